@@ -1,0 +1,294 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""OpenVDB files of the per-line emission grids.
+
+One ``.vdb`` per bake holds three FOG_VOLUME float grids named
+:data:`physics.constants.GRID_NAMES` (``emission_4278``, ``emission_5577``,
+``emission_6300``) with the volume emission rate in photons cm⁻³ s⁻¹.
+
+-   :func:`find_openvdb` : import ``openvdb``, or find the module that ships inside the
+    ``bpy`` wheel without importing ``bpy``.
+-   :func:`write_grids` : :class:`physics.voxels.SparseGrids` → one .vdb, atomically.
+-   :func:`read_grids`, :func:`read_metadata` : read a file back (tests, inspection).
+
+Transform and voxel centres
+---------------------------
+Each grid's transform is a linear scale by the voxel size :math:`\\Delta` in metres and no
+translation: index coordinate :math:`(i, j, k)` maps to world :math:`(i, j, k)\\Delta`,
+which OpenVDB (and Blender/Cycles reading it) takes as the **centre** of voxel
+:math:`(i, j, k)`; the voxel spans :math:`\\pm\\Delta/2` around it. This is the
+convention of :mod:`physics.voxels`.
+
+``openvdb`` is imported inside the functions, never at module import, so importing
+:mod:`physics` stays cheap and works where OpenVDB is absent.
+
+References
+----------
+-   :cite:`Museth2013` : Museth, K. (2013). VDB: High-resolution sparse volumes with
+    dynamic topology. ACM TOG 32(3), 27. doi:10.1145/2487228.2487235
+-   ``shared/reference/ecosystem.md`` §3.2 (``copyFromArray`` tolerance, FOG_VOLUME,
+    C-contiguous float32 in x, y, z order).
+"""
+
+from __future__ import annotations
+
+import glob
+import importlib
+import importlib.util
+import os
+import sys
+import tempfile
+from typing import Any
+
+import numpy as np
+
+from .constants import GRID_NAMES, LINES
+
+__all__ = ["find_openvdb", "write_grids", "read_grids", "read_metadata", "VER_UNITS"]
+
+VER_UNITS: str = "photons cm^-3 s^-1"
+"""Units string written into every grid's metadata."""
+
+_RESERVED_METADATA = {"class", "name", "file_bbox_min", "file_bbox_max", "file_compression",
+                      "file_mem_bytes", "file_voxel_count", "is_local_space", "is_saved_as_half_float",
+                      "value_type", "vector_type"}
+
+
+def _silence_nanobind_leaks(module: Any) -> None:
+    """Turn off nanobind's exit-time "leaked instances" report where the binding allows it."""
+    for obj in (module, getattr(module, "Transform", None)):
+        setter = getattr(obj, "set_leak_warnings", None)
+        if callable(setter):
+            try:
+                setter(False)
+            except Exception:  # pragma: no cover - depends on the binding build
+                pass
+    try:
+        import nanobind  # type: ignore[import-not-found]  # pragma: no cover
+
+        nanobind.set_leak_warnings(False)  # pragma: no cover
+    except Exception:
+        pass
+
+
+def find_openvdb() -> Any:
+    """Import and return the ``openvdb`` module.
+
+    Tries ``import openvdb`` first; otherwise locates the module bundled in the ``bpy``
+    wheel (``<bpy>/<X.Y>/python/lib/python3.*/site-packages``, where
+    ``bpy.utils.expose_bundled_modules()`` points) via ``importlib.util.find_spec``,
+    **without importing bpy**, and adds that folder to ``sys.path``.
+
+    Raises
+    ------
+    ImportError
+        If neither is found, with a message saying where it looked.
+    """
+    try:
+        return importlib.import_module("openvdb")
+    except ImportError:
+        pass
+    spec = importlib.util.find_spec("bpy")
+    looked = "no bpy module found"
+    if spec is not None:
+        roots = list(spec.submodule_search_locations or []) or [os.path.dirname(spec.origin or "")]
+        for root in roots:
+            pattern = os.path.join(root, "*", "python", "lib", "python3*", "site-packages")
+            for site in sorted(glob.glob(pattern)):
+                if glob.glob(os.path.join(site, "openvdb*")):
+                    if site not in sys.path:
+                        sys.path.append(site)
+                    module = importlib.import_module("openvdb")
+                    _silence_nanobind_leaks(module)
+                    return module
+        looked = f"looked in {', '.join(roots)}/<X.Y>/python/lib/python3.*/site-packages"
+    raise ImportError(
+        "the openvdb Python module is not available: install Blender's bpy wheel "
+        f"(it bundles openvdb) or an openvdb build for this Python ({looked})"
+    )
+
+
+def _metadata_value(key: str, value: Any) -> str | int | float | bool:
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        v = int(value)
+        if not -(2**63) <= v < 2**63:
+            raise ValueError(f"metadata {key!r} = {v} does not fit a 64-bit integer")
+        return v
+    if isinstance(value, (float, np.floating)):
+        return float(value)
+    if isinstance(value, str):
+        return value
+    raise ValueError(f"metadata {key!r} has type {type(value).__name__}: only str, int, float and bool are written")
+
+
+def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = None) -> str:
+    """Write the per-line grids of a :class:`physics.voxels.SparseGrids` to one .vdb file.
+
+    Parameters
+    ----------
+    path
+        Destination file. Its folder must exist. Written atomically: a temporary file in
+        the same folder, then ``os.replace``; on any failure the previous file (if any)
+        is left untouched and the temporary file removed.
+    grids
+        :class:`physics.voxels.SparseGrids` with ``n_lines == len(LINES)``.
+    metadata
+        Extra per-grid metadata (str, int, float or bool values), e.g. ``seed``,
+        ``parameter_hash``, ``version``. ``line`` (air wavelength in Å), ``units`` and
+        ``voxel_size_m`` are always added. OpenVDB stores Python floats as 32-bit: pass
+        values that need full precision as strings.
+
+    Returns
+    -------
+    str
+        The path written.
+
+    Notes
+    -----
+    Each 8³ block goes in by ``copyFromArray`` (C-contiguous float32, x, y, z order) with
+    tolerance 0, so voxels equal to the background 0 stay inactive; each grid is then
+    pruned (tolerance 0, lossless). The grids are FOG_VOLUME with background 0. A grid may
+    be empty (no active voxels): the file still holds all three named grids.
+    """
+    vdb = find_openvdb()
+    path = os.fspath(path)
+    if grids.n_lines != len(LINES):
+        raise ValueError(f"grids has {grids.n_lines} lines; a bake file needs {len(LINES)} ({LINES})")
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise FileNotFoundError(f"cannot write {path!r}: folder {folder!r} does not exist")
+    meta = {k: _metadata_value(k, v) for k, v in (metadata or {}).items()}
+    for k in meta:
+        if k in _RESERVED_METADATA:
+            raise ValueError(f"metadata key {k!r} is reserved by OpenVDB")
+
+    vdb_grids = []
+    for line, name in enumerate(GRID_NAMES):
+        g = vdb.FloatGrid(0.0)
+        g.name = name
+        g.gridClass = vdb.GridClass.FOG_VOLUME
+        g.transform = vdb.createLinearTransform(voxelSize=float(grids.voxel_size_m))
+        vdb_grids.append(g)
+    for origin, ver in grids.blocks():
+        ijk = (int(origin[0]), int(origin[1]), int(origin[2]))
+        for line, g in enumerate(vdb_grids):
+            block = ver[line]
+            if block.any():
+                g.copyFromArray(block, ijk=ijk, tolerance=0.0)
+    for line, g in enumerate(vdb_grids):
+        g.prune(0.0)
+        g_meta = dict(meta)
+        g_meta.update(
+            line=int(LINES[line]),
+            units=VER_UNITS,
+            voxel_size_m=float(grids.voxel_size_m),
+        )
+        for k, v in g_meta.items():
+            g[k] = v
+
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".vdb", dir=folder)
+    os.close(fd)
+    try:
+        vdb.write(tmp, grids=vdb_grids, metadata={"creator": "aurora_borealis"})
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    return path
+
+
+def _open_checked(path: str | os.PathLike) -> str:
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"VDB file not found: {path!r}")
+    return path
+
+
+def read_metadata(path: str | os.PathLike) -> dict[str, dict[str, Any]]:
+    """Per-grid metadata of a .vdb file, ``{grid name: {key: value}}``.
+
+    Raises
+    ------
+    FileNotFoundError
+        If the file does not exist.
+    ValueError
+        If it is not a readable OpenVDB file.
+    """
+    vdb = find_openvdb()
+    path = _open_checked(path)
+    try:
+        headers = vdb.readAllGridMetadata(path)
+    except Exception as exc:
+        raise ValueError(f"{path!r} is not a readable OpenVDB file ({exc})") from None
+    return {g.name: dict(g.metadata) for g in headers}
+
+
+def read_grids(path: str | os.PathLike, *, dense: bool = True) -> dict[str, dict[str, Any]]:
+    """Read the grids of a .vdb file back (for tests and inspection).
+
+    Parameters
+    ----------
+    path
+        The .vdb file.
+    dense
+        If true, include each grid's active bounding box as a dense float32 array.
+
+    Returns
+    -------
+    dict
+        ``{name: info}`` with ``info`` holding ``voxel_size_m`` (3,), ``index_to_world``
+        (a function ijk → world metres, voxel centres), ``active_voxels``, ``bbox`` (inclusive
+        index min, max, or ``None`` when empty), ``sum`` (Σ of active values),
+        ``grid_class``, ``metadata``, and with ``dense``: ``array`` (x, y, z) and
+        ``index_min`` (the index of ``array[0, 0, 0]``).
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        Missing file; not a readable OpenVDB file.
+    """
+    vdb = find_openvdb()
+    path = _open_checked(path)
+    try:
+        grid_list, _ = vdb.readAll(path)
+    except Exception as exc:
+        raise ValueError(f"{path!r} is not a readable OpenVDB file ({exc})") from None
+    out: dict[str, dict[str, Any]] = {}
+    for g in grid_list:
+        n_active = int(g.activeVoxelCount())
+        info: dict[str, Any] = {
+            "voxel_size_m": np.asarray(g.transform.voxelSize(), dtype=np.float64),
+            "index_to_world": (lambda t: (lambda ijk: np.asarray(t.indexToWorld(tuple(float(c) for c in ijk)))))(
+                g.transform
+            ),
+            "active_voxels": n_active,
+            "grid_class": str(g.gridClass),
+            "metadata": dict(g.metadata),
+        }
+        if n_active:
+            lo, hi = g.evalActiveVoxelBoundingBox()
+            info["bbox"] = (np.asarray(lo), np.asarray(hi))
+            if dense:
+                shape = tuple(int(h - l + 1) for l, h in zip(lo, hi))
+                arr = np.zeros(shape, dtype=np.float32)
+                g.copyToArray(arr, ijk=tuple(int(v) for v in lo))
+                info["array"] = arr
+                info["index_min"] = np.asarray(lo)
+                info["sum"] = float(arr.sum(dtype=np.float64))
+            else:
+                total = 0.0
+                for it in g.citerOnValues():  # tiles carry count > 1
+                    total += float(it.value) * int(it.count)
+                info["sum"] = total
+        else:
+            info["bbox"] = None
+            info["sum"] = 0.0
+            if dense:
+                info["array"] = np.zeros((0, 0, 0), dtype=np.float32)
+                info["index_min"] = np.zeros(3, dtype=np.int64)
+        out[g.name] = info
+    return out
