@@ -1,0 +1,231 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Colour and brightness of the auroral lines: radiance, working-space RGB, exposure.
+
+Seed §4.2 turns the three line intensities into RGB with the CIE colour-matching
+functions. Here each line is a monochromatic stimulus converted with colour-science into
+the .blend's scene-linear working space, and the photometric chain is explicit so that a
+column of 1 kR renders as the line's true radiance, times a photographic exposure:
+
+    VER (photons cm⁻³ s⁻¹) × path (m) × :func:`photon_radiance_factor`  → W m⁻² sr⁻¹
+    × :func:`line_rgb`  → working-space RGB scaled to luminance in cd m⁻²
+    × :func:`exposure_gain`  → display-linear values (middle grey 0.18)
+
+-   :func:`photon_radiance_factor` : radiance per (photons cm⁻³ s⁻¹ · m) path, per line.
+-   :func:`line_rgb` : linear RGB of unit radiance at one wavelength, no negative parts.
+-   :func:`line_colours` : :func:`line_rgb` of every line of :data:`physics.constants.LINES`.
+-   :func:`exposure_gain` : luminance (cd m⁻²) → display-linear, from ISO, f-number, time.
+
+colour-science is imported inside the functions (it takes ≈0.8 s and warns about the
+optional SciPy and Matplotlib, which these functions silence).
+
+References
+----------
+-   :cite:`CIE1931` : CIE 015:2018 Colorimetry, 4th ed. (CIE 1931 2° standard observer
+    colour-matching functions; :math:`K_m` = 683 lm W⁻¹).
+-   :cite:`Mansencal2024` : Mansencal, T. et al. Colour 0.4.7 (colour-science).
+    doi:10.5281/zenodo.3757045
+-   :cite:`ISO2720` : ISO 2720:1974 General purpose photographic exposure meters
+    (reflected-light calibration constant K = 12.5 cd s m⁻² ISO⁻¹ as used by Canon,
+    Nikon and Sekonic).
+-   :cite:`Hunten1956` : 1 R = 10¹⁰ photons m⁻² s⁻¹ column; physics.md §6.1.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from .constants import LINES, PLANCK, SPEED_OF_LIGHT
+
+__all__ = [
+    "WORKING_SPACES",
+    "LUMINOUS_EFFICACY",
+    "EXPOSURE_METER_K",
+    "MIDDLE_GREY",
+    "photon_radiance_factor",
+    "line_rgb",
+    "line_colours",
+    "exposure_gain",
+]
+
+WORKING_SPACES: dict[str, str] = {
+    "Linear Rec.709": "ITU-R BT.709",
+    "Linear Rec.2020": "ITU-R BT.2020",
+    "ACEScg": "ACEScg",
+}
+"""Blender scene-linear working spaces (``bpy.data.colorspace.working_space`` names in
+Blender 5; 4.5 always uses Linear Rec.709) → colour-science colourspace names."""
+
+LUMINOUS_EFFICACY: float = 683.0
+"""Maximum luminous efficacy :math:`K_m` in lm W⁻¹ (cd sr lm⁻¹ per W sr⁻¹) for photopic
+vision, :cite:`CIE1931`."""
+
+EXPOSURE_METER_K: float = 12.5
+"""Reflected-light exposure meter calibration constant :math:`K` in cd s m⁻² (ISO 2720)."""
+
+MIDDLE_GREY: float = 0.18
+"""Display-linear value a correctly metered scene's average luminance maps to."""
+
+_CAT: str = "Bradford"
+"""Chromatic adaptation D65 → the space's white (only ACEScg, white ≈ D60), as in
+Blender's OCIO config (``ACES-AP1_to_CIE-XYZ-D65_BFD``)."""
+
+
+def photon_radiance_factor(line: int) -> float:
+    """Radiance per unit path integral of volume emission rate, for one line.
+
+    Parameters
+    ----------
+    line
+        Air wavelength in ångström, one of :data:`physics.constants.LINES` (any positive
+        value is accepted).
+
+    Returns
+    -------
+    float
+        :math:`10^6\\,h c / \\lambda / (4\\pi)` in W m⁻² sr⁻¹ per (photons cm⁻³ s⁻¹ · m):
+        a path :math:`\\int \\epsilon\\,ds` (ε in cm⁻³ s⁻¹, s in m) is 100 ∫ε ds photons
+        cm⁻² s⁻¹ = 10⁶ ∫ε ds m⁻² s⁻¹ of column, radiated isotropically into 4π sr.
+
+    Notes
+    -----
+    The photon energy uses the **air** wavelength (as physics.md §6.1 does); the vacuum
+    value would be 0.03 % lower.
+
+    References
+    ----------
+    :cite:`Hunten1956`; physics.md §6.1.
+
+    Examples
+    --------
+    1 kR = 10⁹ photons cm⁻² s⁻¹ column = a path of 10⁷ photons cm⁻³ s⁻¹ · m:
+
+    >>> print(f"{photon_radiance_factor(5577) * 1e7 * 1e9:.1f} nW m-2 sr-1")
+    283.4 nW m-2 sr-1
+    """
+    line = float(line)
+    if not (np.isfinite(line) and line > 0.0):
+        raise ValueError(f"line = {line!r} is invalid: it must be a wavelength > 0 in ångström")
+    wavelength_m = line * 1e-10
+    return 1.0e6 * PLANCK * SPEED_OF_LIGHT / wavelength_m / (4.0 * np.pi)
+
+
+def _colour():
+    """Import colour-science with its optional-dependency warnings silenced."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        import colour
+
+    return colour
+
+
+def line_rgb(wavelength_nm: float, working_space: str = "Linear Rec.709") -> np.ndarray:
+    """Linear RGB of a monochromatic stimulus of unit radiance (1 W m⁻² sr⁻¹).
+
+    Parameters
+    ----------
+    wavelength_nm
+        Wavelength :math:`\\lambda` in nm, within the CMF range 360-830 nm.
+    working_space
+        One of :data:`WORKING_SPACES`: ``"Linear Rec.709"``, ``"Linear Rec.2020"``,
+        ``"ACEScg"``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (3,) float64, ≥ 0: RGB in the working space whose luminance is
+        :math:`Y = 683\\,\\bar y(\\lambda)` cd m⁻² (so RGB (1, 1, 1) is 1 cd m⁻² of the
+        space's white).
+
+    Notes
+    -----
+    :math:`XYZ = K_m\\,(\\bar x, \\bar y, \\bar z)(\\lambda)` with the CIE 1931 2° CMFs
+    (interpolated by colour-science between the 1 nm samples), then XYZ → RGB with the
+    space's matrix, adapting D65 → the space's white by Bradford (ACEScg only).
+
+    Every monochromatic stimulus lies on the spectral locus, outside Rec.709 (and mostly
+    outside Rec.2020 and ACEScg), so some components come out negative. Negative
+    emission is not physical, and Cycles would subtract light with it: the negatives are
+    clipped to 0 and the result rescaled to keep the luminance Y. The hue moves slightly
+    toward the gamut (desaturation), brightness is exact.
+
+    References
+    ----------
+    :cite:`CIE1931`, :cite:`Mansencal2024`.
+
+    Examples
+    --------
+    >>> rgb = line_rgb(557.7)
+    >>> bool(rgb.min() >= 0.0 and rgb[1] > rgb[0] > rgb[2])
+    True
+    """
+    if working_space not in WORKING_SPACES:
+        raise ValueError(f'working_space = "{working_space}" is invalid, it must be one of {tuple(WORKING_SPACES)}')
+    wavelength_nm = float(wavelength_nm)
+    if not (np.isfinite(wavelength_nm) and 360.0 <= wavelength_nm <= 830.0):
+        raise ValueError(f"wavelength_nm = {wavelength_nm!r} is invalid: it must be in [360, 830] nm")
+    colour = _colour()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"]
+        xyz = LUMINOUS_EFFICACY * np.asarray(colour.wavelength_to_XYZ(wavelength_nm, cmfs), dtype=np.float64)
+        space = colour.RGB_COLOURSPACES[WORKING_SPACES[working_space]]
+        d65 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
+        rgb = np.asarray(
+            colour.XYZ_to_RGB(xyz, space, illuminant=d65, chromatic_adaptation_transform=_CAT),
+            dtype=np.float64,
+        )
+        y_row = np.asarray(space.matrix_RGB_to_XYZ, dtype=np.float64)[1]
+    luminance = float(y_row @ rgb)
+    clipped = np.maximum(rgb, 0.0)
+    y_clipped = float(y_row @ clipped)
+    if y_clipped > 0.0:
+        clipped *= luminance / y_clipped
+    return clipped
+
+
+def line_colours(working_space: str = "Linear Rec.709") -> np.ndarray:
+    """:func:`line_rgb` of each line of :data:`physics.constants.LINES`, shape (3, 3).
+
+    Examples
+    --------
+    >>> c = line_colours("ACEScg")
+    >>> c.shape, bool(c.min() >= 0.0)
+    ((3, 3), True)
+    """
+    return np.stack([line_rgb(line / 10.0, working_space) for line in LINES])
+
+
+def exposure_gain(iso: float = 3200.0, f_number: float = 2.8, shutter_s: float = 8.0) -> float:
+    """Factor mapping scene luminance in cd m⁻² to display-linear values.
+
+    Parameters
+    ----------
+    iso
+        Arithmetic ISO speed :math:`S`, > 0 (default 3200).
+    f_number
+        Aperture :math:`N`, > 0 (default 2.8).
+    shutter_s
+        Exposure time :math:`t` in s, > 0 (default 8).
+
+    Returns
+    -------
+    float
+        :math:`g = 0.18\\,t S / (K N^2)` in m² cd⁻¹: the reflected-light exposure equation
+        :math:`N^2/t = L S / K` gives the luminance :math:`L = K N^2 / (t S)` a meter
+        renders as middle grey (0.18).
+
+    References
+    ----------
+    :cite:`ISO2720`.
+
+    Examples
+    --------
+    >>> print(f"{exposure_gain():.2f}")
+    47.02
+    """
+    for name, v in (("iso", iso), ("f_number", f_number), ("shutter_s", shutter_s)):
+        if not (np.isfinite(v) and v > 0.0):
+            raise ValueError(f"{name} = {v!r} is invalid: it must be a finite value > 0")
+    return MIDDLE_GREY * shutter_s * iso / (EXPOSURE_METER_K * f_number**2)
