@@ -146,9 +146,11 @@ def line_rgb(wavelength_nm: float, working_space: str = "Linear Rec.709") -> np.
 
     Every monochromatic stimulus lies on the spectral locus, outside Rec.709 (and mostly
     outside Rec.2020 and ACEScg), so some components come out negative. Negative
-    emission is not physical, and Cycles would subtract light with it: the negatives are
-    clipped to 0 and the result rescaled to keep the luminance Y. The hue moves slightly
-    toward the gamut (desaturation), brightness is exact.
+    emission is not physical, and Cycles would subtract light with it. The colour is
+    therefore desaturated toward the space's white of the same luminance, just enough
+    that no component is negative: luminance Y and dominant wavelength (hue) are exact,
+    only the saturation drops to the gamut boundary. (Clipping negatives and rescaling
+    Y, the simpler alternative, also shifts the hue.)
 
     References
     ----------
@@ -177,12 +179,27 @@ def line_rgb(wavelength_nm: float, working_space: str = "Linear Rec.709") -> np.
             dtype=np.float64,
         )
         y_row = np.asarray(space.matrix_RGB_to_XYZ, dtype=np.float64)[1]
+    return _desaturate_into_gamut(rgb, y_row)
+
+
+def _desaturate_into_gamut(rgb: np.ndarray, y_row: np.ndarray) -> np.ndarray:
+    r"""Mix ``rgb`` with the white of equal luminance just enough to remove negatives.
+
+    :math:`c' = (1-s)\,c + s\,Y\,(1,1,1)` with the smallest :math:`s \in [0, 1]` making
+    every component ≥ 0. The white (1, 1, 1) has luminance 1 in the space (Y row sums to
+    one), so :math:`Y` is kept exactly; the chromaticity moves along the straight line to
+    the white point, so the dominant wavelength (hue) is kept too.
+    """
     luminance = float(y_row @ rgb)
-    clipped = np.maximum(rgb, 0.0)
-    y_clipped = float(y_row @ clipped)
-    if y_clipped > 0.0:
-        clipped *= luminance / y_clipped
-    return clipped
+    if luminance <= 0.0:
+        return np.zeros(3)
+    white = luminance * np.ones(3) / float(y_row.sum())
+    neg = rgb < 0.0
+    if not neg.any():
+        return rgb
+    s = float(np.max(-rgb[neg] / (white[neg] - rgb[neg])))
+    out = (1.0 - s) * rgb + s * white
+    return np.maximum(out, 0.0)  # rounding only
 
 
 def line_colours(working_space: str = "Linear Rec.709") -> np.ndarray:

@@ -1,0 +1,146 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Tests of physics.voxels.SparseGrids: conservation, centres, sparsity, bad input."""
+
+import doctest
+
+import numpy as np
+import pytest
+
+from physics import voxels
+from physics.voxels import SparseGrids
+
+
+def _points(n=20000, seed=0):
+    rng = np.random.default_rng(seed)
+    pos = rng.normal(0.0, 2000.0, (n, 3)) + [5e3, 2e5, 110e3]
+    ph = rng.random((n, 3)) * [1.0, 5.0, 0.5]
+    return pos, ph
+
+
+def test_doctests():
+    assert doctest.testmod(voxels).failed == 0
+
+
+@pytest.mark.parametrize("deposit", ["trilinear", "nearest"])
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_photon_conservation(deposit, dtype):
+    pos, ph = _points()
+    g = SparseGrids(250.0, deposit=deposit, dtype=dtype)
+    for a in range(0, len(pos), 3000):  # several chunks
+        g.add(pos[a:a + 3000], ph[a:a + 3000])
+    total_in = ph.sum(axis=0)
+    np.testing.assert_allclose(g.input_photons, total_in, rtol=1e-12)
+    np.testing.assert_allclose(g.total_photons(), total_in, rtol=1e-5)
+    # sum of VER x voxel volume over the blocks == photons
+    ver_sum = sum(v.sum(axis=(1, 2, 3), dtype=np.float64) for _, v in g.blocks())
+    np.testing.assert_allclose(ver_sum * g.voxel_volume_cm3, total_in, rtol=1e-5)
+    assert g.n_points == len(pos)
+
+
+def test_chunking_does_not_change_result():
+    pos, ph = _points(5000)
+    a, b = SparseGrids(300.0), SparseGrids(300.0)
+    a.add(pos, ph)
+    for i in range(0, 5000, 777):
+        b.add(pos[i:i + 777], ph[i:i + 777])
+    lo, hi = a.index_bbox()
+    np.testing.assert_allclose(a.dense(lo, hi - lo + 1), b.dense(lo, hi - lo + 1), rtol=1e-5, atol=1e-30)
+
+
+def test_nearest_voxel_centre_convention():
+    dx = 100.0
+    g = SparseGrids(dx, deposit="nearest")
+    # voxel (3, -2, 1000) has its centre at (300, -200, 100000) and spans +-50 m
+    pts = np.array([[300.0, -200.0, 100000.0], [349.9, -249.9, 99950.1], [250.1, -150.1, 100049.9]])
+    g.add(pts, np.ones((3, 3)))
+    assert g.active_voxel_count() == 1
+    d = g.dense((3, -2, 1000), (1, 1, 1))
+    assert d[1, 0, 0, 0] == pytest.approx(3.0 / g.voxel_volume_cm3, rel=1e-6)
+    np.testing.assert_allclose(g.voxel_centre_m((3, -2, 1000)), [300.0, -200.0, 100000.0])
+    # 350 m is the boundary: it belongs to the next voxel
+    g.add(np.array([[350.0, -200.0, 100000.0]]), np.ones((1, 3)))
+    assert g.dense((4, -2, 1000), (1, 1, 1))[0, 0, 0, 0] > 0
+
+
+def test_trilinear_weights_and_centroid():
+    dx = 10.0
+    g = SparseGrids(dx, n_lines=1)
+    p = np.array([[12.5, -7.5, 31.0]])  # fractions (0.25, 0.25, 0.1) from voxel (1, -1, 3)
+    g.add(p, np.array([[8.0]]))
+    d = g.dense((1, -1, 3), (2, 2, 2))[0] * g.voxel_volume_cm3
+    assert d.sum() == pytest.approx(8.0, rel=1e-6)
+    assert d[0, 0, 0] == pytest.approx(8 * 0.75 * 0.75 * 0.9, rel=1e-6)
+    assert d[1, 1, 1] == pytest.approx(8 * 0.25 * 0.25 * 0.1, rel=1e-5)
+    idx = np.stack(np.meshgrid(*[np.arange(2)] * 3, indexing="ij"), -1) + [1, -1, 3]
+    centroid = (d[..., None] * g.voxel_centre_m(idx)).sum(axis=(0, 1, 2)) / d.sum()
+    np.testing.assert_allclose(centroid, p[0], atol=1e-4)
+
+
+def test_trilinear_across_block_boundary_negative_coords():
+    g = SparseGrids(1.0, n_lines=1)
+    g.add(np.array([[-0.5, 7.5, 15.5]]), np.array([[1.0]]))  # straddles blocks on all axes
+    assert g.n_blocks == 8
+    assert g.active_voxel_count() == 8
+    assert g.total_photons()[0] == pytest.approx(1.0, rel=1e-6)
+
+
+def test_sparse_memory_thin_long_line():
+    # 1000 km long, 1 voxel thick line at 50 m voxels: the bounding box (20 000 x 1 x 1
+    # voxels but 8^3 blocks) allocates ~2 500 blocks; a dense box of the beams' 3D
+    # extent (1000 km x 20 km x 20 km) would be 1.6e11 voxels.
+    x = np.linspace(-500e3, 500e3, 400_000)
+    pos = np.stack([x, 0.02 * x, 110e3 + 0.02 * x], axis=1)
+    g = SparseGrids(50.0, deposit="nearest")
+    g.add(pos, np.ones((len(x), 3)))
+    lo, hi = g.index_bbox()
+    bbox_voxels = float(np.prod(hi - lo + 1))
+    allocated_voxels = g.n_blocks * 512
+    assert allocated_voxels < 1e-3 * bbox_voxels
+    assert g.nbytes < 64e6
+    np.testing.assert_allclose(g.total_photons(), len(x), rtol=1e-5)
+
+
+def test_zero_and_dark_points_and_empty():
+    g = SparseGrids(100.0)
+    g.add(np.empty((0, 3)), np.empty((0, 3)))
+    assert g.n_blocks == 0 and g.active_voxel_count() == 0 and g.index_bbox() is None
+    assert list(g.blocks()) == []
+    assert g.total_photons().tolist() == [0.0, 0.0, 0.0]
+    # dark points with NaN positions are ignored (no light to place)
+    g.add(np.array([[np.nan, 0, 0], [0, 0, 0]]), np.zeros((2, 3)))
+    assert g.n_blocks == 0 and g.n_points == 2
+    assert g.dense((0, 0, 0), (2, 2, 2)).shape == (3, 2, 2, 2)
+
+
+def test_bad_input():
+    g = SparseGrids(100.0)
+    with pytest.raises(ValueError, match="position_m"):
+        g.add(np.zeros((2, 2)), np.ones((2, 3)))
+    with pytest.raises(ValueError, match="photons_per_s"):
+        g.add(np.zeros((2, 3)), np.ones((2, 2)))
+    with pytest.raises(ValueError, match="photons_per_s"):
+        g.add(np.zeros((1, 3)), np.array([[1.0, -1.0, 0.0]]))
+    with pytest.raises(ValueError, match="photons_per_s"):
+        g.add(np.zeros((1, 3)), np.array([[np.inf, 0.0, 0.0]]))
+    with pytest.raises(ValueError, match="photons_per_s"):
+        g.add(np.zeros((1, 3)), np.array([[np.nan, 0.0, 0.0]]))
+    for bad in (np.nan, np.inf, -np.inf):
+        with pytest.raises(ValueError, match="non-finite"):
+            g.add(np.array([[0.0, bad, 0.0]]), np.ones((1, 3)))
+    with pytest.raises(ValueError, match="voxel size"):
+        SparseGrids(0.001).add(np.array([[1e5, 0, 0]]), np.ones((1, 3)))
+    assert g.n_blocks == 0  # nothing deposited by the failed calls
+    for v in (0.0, -1.0, np.nan, np.inf):
+        with pytest.raises(ValueError, match="voxel_size_m"):
+            SparseGrids(v)
+    with pytest.raises(ValueError, match="deposit"):
+        SparseGrids(1.0, deposit="cubic")
+
+
+def test_deterministic():
+    pos, ph = _points(3000, seed=4)
+    a, b = SparseGrids(200.0), SparseGrids(200.0)
+    a.add(pos, ph)
+    b.add(pos, ph)
+    for (oa, va), (ob, vb) in zip(a.blocks(), b.blocks()):
+        assert (oa == ob).all() and np.array_equal(va, vb)
