@@ -1,0 +1,536 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Electron sheets: the start points of the beams (seed §3.1.1, eq. 1-2).
+
+A sheet's centre path runs from Pi to Pf (a straight line, a polyline or an
+arc of a circle such as the auroral oval) at the display's top altitude. Its
+two boundary layers and ``b`` internal layers are sine curves of wavelength
+:math:`\\lambda` and amplitude :math:`w`, displaced along
+:math:`\\hat{u}_b = \\hat{u}_a \\times \\hat{B}`, whose initial angles are spread
+evenly so the boundary layers differ by the phase shift :math:`\\varphi`.
+Portions of the curves are replaced by cubic Bézier folds every
+:math:`n_p` start points (randomly displaced), whose control points set the
+fold's rotational stage, from a gentle bend to a closed curl. A system is
+``count`` such sheets at a given spacing.
+
+Public API
+----------
+-   :class:`SheetGeometry` : start points of one concrete sheet.
+-   :func:`build_sheets` : all concrete sheets of an :class:`~physics.params.AuroraParams`.
+-   :func:`sheet_start_points` : one sheet.
+-   :func:`path_polyline` : dense centre polyline of a sheet path (m).
+-   :func:`parametric_positions` : the jittered parametric steps (eq. 1's s).
+-   :func:`layer_initial_angles` : initial angles of the b + 2 layers.
+-   :func:`fold_bezier` : control points of one fold.
+-   :func:`bezier` : evaluate cubic Bézier curves.
+
+References
+----------
+-   :cite:`Baranoski2000` : seed paper, §3.1.1, eq. (1)-(2), Fig. 9-10.
+-   :cite:`Hallinan1976` : Hallinan, T. J. (1976). Auroral spirals, 2.
+    Theory. JGR 81(22), 3959-3965 (the sheet model the seed follows).
+
+Notes
+-----
+Readings of ambiguous passages of the seed:
+
+*   **n.** The brief and §3.1.1 call n "the number of points in each sine
+    wave", while eq. (2), :math:`d_r = (D/n)(2\\pi/\\lambda)`, is the phase
+    advance over a step of length :math:`D/n`. We take n per wavelength: the
+    regular step along the sheet is :math:`\\lambda/n` (so
+    :math:`ds = \\lambda/(nD)` in the unit parameter of eq. 1) and eq. (2)
+    becomes :math:`d_r = 2\\pi\\,(D\\,ds)/\\lambda`, the phase advance over that
+    step. One layer has about :math:`nD/\\lambda` start points.
+*   **Jittered step.** "s_new = s_old + (ds ξ). If ξ > 0.5 then we add to
+    ds, otherwise we subtract from ds" is read as: the regular step ds is
+    lengthened or shortened, with equal probability (ξ > 0.5 decides), by a
+    uniform random fraction of itself. With ξ uniform that is
+    :math:`s_{new} = s_{old} + ds\\,(1 + j(2\\xi - 1))`, uniform in
+    :math:`[(1-j)ds, (1+j)ds]`, mean ds (so the point count is kept) and
+    never negative (``step_jitter`` j ≤ 1; the seed's wording is j = 1).
+    The phase :math:`\\varphi_r` advances with the actual step
+    (:math:`d_r` scaled by the step), so every layer stays a true sine of
+    wavelength :math:`\\lambda` sampled at jittered positions.
+*   **Layers.** "b internal layers" plus the two boundaries: b + 2 sine
+    curves, initial angles :math:`\\varphi^i_k = \\varphi_0 + k\\varphi/(b+1)`,
+    :math:`k = 0..b+1`, with a random common phase :math:`\\varphi_0` per sheet.
+*   **Folds.** Fold k replaces the sheet over
+    :math:`[a_k, a_k + \\Delta]` along the path (Δ = ``fold_width_km``), in
+    every layer, by a cubic Bézier from the layer's sine point at
+    :math:`a_k` to the one at :math:`a_k + \\Delta`, with control points
+    raised by the fold amplitude H across the sheet and pulled along it by
+    the stage σ: :math:`P_1 = (\\Delta a(\\sigma), y_0 + H)`,
+    :math:`P_2 = (\\Delta(1 - a(\\sigma)), y_1 + H)`,
+    :math:`a = 1/3 + \\sigma(3/2 - 1/3)`. σ = 0 is a gentle bend (the Bézier
+    is then a degree-elevated parabola); the curve self-intersects, a closed
+    curl, for σ > 4/7. Gaps between folds hold
+    :math:`n_p(1 + j_f(2\\xi - 1))` start points (quasi-periodic spacing
+    :math:`d_f`). The start points falling on a fold keep their order and are
+    spread evenly in arc length along the Bézier, each displaced by a uniform
+    random ±j_f/2 of its spacing.
+*   **Curved paths and systems.** Eq. (1)'s :math:`\\vec{u}_a` is the local
+    tangent of the centre path, so a polyline or arc carries the same
+    layers. Sheets of a system are offset horizontally, perpendicular to the
+    path (to its left: north for an eastward path), centred on the given
+    path.
+*   **Degenerate field.** Where :math:`\\hat{u}_a \\parallel \\hat{B}`
+    (horizontal field along the sheet) the cross product vanishes; we use the
+    horizontal normal :math:`\\hat{z} \\times \\hat{u}_a`, the limit of
+    :math:`\\hat{u}_a \\times \\hat{B}` as B dips below the horizontal.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .frame import world_from_horizontal
+from .params import AuroraParams, SheetParams
+
+__all__ = [
+    "SPAWN_SHEETS",
+    "MIN_FOOTPRINT_WIDTH",
+    "ARC_SEGMENT_DEG",
+    "CURL_PULL",
+    "SheetGeometry",
+    "build_sheets",
+    "sheet_start_points",
+    "path_polyline",
+    "parametric_positions",
+    "layer_initial_angles",
+    "fold_bezier",
+    "bezier",
+]
+
+SPAWN_SHEETS: int = 1
+"""First spawn-key word of the random streams of sheet geometry (see
+:func:`sheet_rng`); beams use another word, so streams never overlap."""
+
+MIN_FOOTPRINT_WIDTH: float = 100.0
+"""Smallest footprint width in metres of a sheet: a zero-thickness sheet
+(w = 0) is given this width, so its energy flux still carries finite power.
+Observed fine-scale arcs are ~40 m to a few hundred metres thick (Borovsky et
+al. 1991; Calvert 1997, see reference/physics.md §7)."""
+
+ARC_SEGMENT_DEG: float = 0.1
+"""Angular step, degrees, of the polyline an arc path is sampled to (sagitta
+under 4 m on a 2000 km circle)."""
+
+CURL_PULL: float = 1.5
+"""Along-sheet pull :math:`a(1)` (fraction of the fold width, dimensionless)
+of a fold's control points at stage 1; loops form for :math:`a > 1`."""
+
+_BEZIER_LENGTH_SAMPLES: int = 129
+
+
+def sheet_rng(seed: int, sheet_index: int, member: int) -> np.random.Generator:
+    """Generator of one concrete sheet's geometry (spawn key (1, sheet, member))."""
+    ss = np.random.SeedSequence(int(seed), spawn_key=(SPAWN_SHEETS, int(sheet_index), int(member)))
+    return np.random.Generator(np.random.PCG64(ss))
+
+
+@dataclass(frozen=True)
+class SheetGeometry:
+    """Start points of one concrete sheet (one member of a system).
+
+    Attributes
+    ----------
+    start_points
+        World positions of the start points, (M, 3) float64, metres.
+    layer
+        Layer index of each point (0 and b + 1 are the boundaries), (M,) int64.
+    s
+        Arc length of each point along the centre path, (M,) float64, metres.
+    on_fold
+        Whether the point lies on a Bézier fold, (M,) bool.
+    centre
+        Centre-curve point of each start point (the sheet before the
+        :math:`w \\sin\\varphi_r` displacement, folds excluded), (M, 3) float64, m.
+    phase
+        Phase :math:`\\varphi_r` of each point, (M,) float64, radians.
+    folds
+        Along-path start and end :math:`[a_k, a_k + \\Delta]` of each fold, (F, 2), metres.
+    length
+        Centre path length :math:`D`, metres.
+    footprint_area
+        Area over which the sheet's energy flux is spread, m²:
+        :math:`D \\max(2w, W_{min})`, see :data:`MIN_FOOTPRINT_WIDTH`.
+    sheet_index, member
+        Index in ``params.sheets`` and position in the system.
+    """
+
+    start_points: np.ndarray
+    layer: np.ndarray
+    s: np.ndarray
+    on_fold: np.ndarray
+    centre: np.ndarray
+    phase: np.ndarray
+    folds: np.ndarray
+    length: float
+    footprint_area: float
+    sheet_index: int
+    member: int
+
+    @property
+    def count(self) -> int:
+        """Number of start points M."""
+        return int(self.start_points.shape[0])
+
+
+# -- paths -------------------------------------------------------------------------
+
+
+def path_polyline(sheet: SheetParams, offset: float = 0.0) -> np.ndarray:
+    """Dense centre polyline of a sheet's path on the tangent plane.
+
+    Parameters
+    ----------
+    sheet
+        Sheet parameters (``path``, ``points_km`` or the ``arc_*`` keys).
+    offset
+        Horizontal offset in metres, perpendicular to the path, positive to
+        its left (a system's member).
+
+    Returns
+    -------
+    numpy.ndarray
+        Vertices ``(x, y)`` in metres, shape (V, 2), V ≥ 2.
+    """
+    if sheet.path == "arc":
+        cx, cy = (1e3 * c for c in sheet.arc_center_km)
+        a0, a1 = sheet.arc_start_deg, sheet.arc_end_deg
+        nseg = max(16, int(math.ceil(abs(a1 - a0) / ARC_SEGMENT_DEG)))
+        bearing = np.radians(np.linspace(a0, a1, nseg + 1))
+        r = 1e3 * sheet.arc_radius_km
+        xy = np.stack([cx + r * np.sin(bearing), cy + r * np.cos(bearing)], axis=-1)
+    else:
+        xy = 1e3 * np.asarray(sheet.points_km, dtype=np.float64)
+        seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+        keep = np.concatenate([[True], seg > 0.0])
+        xy = xy[keep]
+    if offset != 0.0 and xy.shape[0] >= 2:
+        d = np.diff(xy, axis=0)
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        normal_seg = np.stack([-d[:, 1], d[:, 0]], axis=1)
+        normal = np.empty_like(xy)
+        normal[0], normal[-1] = normal_seg[0], normal_seg[-1]
+        mid = normal_seg[:-1] + normal_seg[1:]
+        normal[1:-1] = mid / np.maximum(np.linalg.norm(mid, axis=1, keepdims=True), 1e-12)
+        xy = xy + offset * normal
+    return xy
+
+
+class _Polyline:
+    """Arc-length evaluation of a polyline (positions and unit tangents)."""
+
+    def __init__(self, xy: np.ndarray):
+        self.xy = xy
+        seg = np.diff(xy, axis=0)
+        self.seglen = np.linalg.norm(seg, axis=1)
+        self.tangent = seg / np.maximum(self.seglen, 1e-300)[:, None]
+        self.cum = np.concatenate([[0.0], np.cumsum(self.seglen)])
+        self.length = float(self.cum[-1])
+
+    def at(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        s = np.clip(np.asarray(s, dtype=np.float64), 0.0, self.length)
+        i = np.clip(np.searchsorted(self.cum, s, side="right") - 1, 0, len(self.seglen) - 1)
+        local = s - self.cum[i]
+        return self.xy[i] + local[:, None] * self.tangent[i], self.tangent[i]
+
+
+# -- eq. (1)-(2) building blocks -----------------------------------------------------
+
+
+def parametric_positions(length: float, step: float, jitter: float, rng: np.random.Generator) -> np.ndarray:
+    """Jittered parametric positions along a path (the s of eq. 1, in metres).
+
+    Parameters
+    ----------
+    length
+        Path length :math:`D` in metres.
+    step
+        Regular step :math:`D\\,ds` in metres (:math:`\\lambda/n`).
+    jitter
+        Jitter fraction :math:`j \\in [0, 1]`.
+    rng
+        Random generator.
+
+    Returns
+    -------
+    numpy.ndarray
+        Positions :math:`s_0 = 0 < s_1 \\leq ... \\leq D`, metres, float64:
+        :math:`s_{k+1} = s_k + ds\\,(1 + j(2\\xi - 1))`, ξ uniform in [0, 1].
+    """
+    n_reg = int(length / step)
+    draws = n_reg + 6 * int(math.sqrt(n_reg + 1)) + 16
+    parts = [np.zeros(1)]
+    last = 0.0
+    while True:
+        xi = rng.random(draws)
+        s = last + np.cumsum(step * (1.0 + jitter * (2.0 * xi - 1.0)))
+        inside = s <= length
+        parts.append(s[inside])
+        if not inside[-1]:
+            break
+        last = float(s[-1])
+    return np.concatenate(parts)
+
+
+def layer_initial_angles(layers: int, phase_shift: float, phase0: float = 0.0) -> np.ndarray:
+    """Initial angles :math:`\\varphi^i_k` of the b + 2 layers.
+
+    Parameters
+    ----------
+    layers
+        Internal layers :math:`b \\geq 0`.
+    phase_shift
+        Phase shift :math:`\\varphi` in radians between the boundary layers.
+    phase0
+        Common phase :math:`\\varphi_0` in radians.
+
+    Returns
+    -------
+    numpy.ndarray
+        :math:`\\varphi_0 + k\\varphi/(b+1)`, k = 0..b+1, radians, shape (b + 2,).
+
+    Examples
+    --------
+    >>> layer_initial_angles(1, 0.5).tolist()
+    [0.0, 0.25, 0.5]
+    """
+    k = np.arange(layers + 2, dtype=np.float64)
+    return phase0 + k * (phase_shift / (layers + 1))
+
+
+def fold_bezier(width: float, amplitude: float, stage: float, y0: np.ndarray, y1: np.ndarray) -> np.ndarray:
+    """Control points of folds in the sheet's local frame (x along, y across).
+
+    Parameters
+    ----------
+    width
+        Fold width :math:`\\Delta` along the sheet, metres.
+    amplitude
+        Fold amplitude H across the sheet, metres.
+    stage
+        Rotational stage :math:`\\sigma \\in [0, 1]` (0 gentle bend, 1 closed curl).
+    y0, y1
+        Across-sheet offsets (m) of the layer curves at the fold's two ends, shape (K,).
+
+    Returns
+    -------
+    numpy.ndarray
+        Control points :math:`P_0..P_3`, shape (K, 4, 2), metres.
+    """
+    y0 = np.asarray(y0, dtype=np.float64)
+    y1 = np.asarray(y1, dtype=np.float64)
+    a = 1.0 / 3.0 + stage * (CURL_PULL - 1.0 / 3.0)
+    cp = np.empty(y0.shape + (4, 2))
+    cp[..., 0, 0], cp[..., 0, 1] = 0.0, y0
+    cp[..., 1, 0], cp[..., 1, 1] = width * a, y0 + amplitude
+    cp[..., 2, 0], cp[..., 2, 1] = width * (1.0 - a), y1 + amplitude
+    cp[..., 3, 0], cp[..., 3, 1] = width, y1
+    return cp
+
+
+def bezier(control: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Evaluate cubic Bézier curves.
+
+    Parameters
+    ----------
+    control
+        Control points, shape (..., 4, D).
+    u
+        Curve parameters in [0, 1], shape broadcastable to ``control[..., 0, 0]``
+        with an extra trailing sample axis: (..., S).
+
+    Returns
+    -------
+    numpy.ndarray
+        Points, shape (..., S, D).
+    """
+    u = np.asarray(u, dtype=np.float64)[..., None]
+    v = 1.0 - u
+    c = control[..., None, :, :]
+    return (v**3) * c[..., 0, :] + (3 * v * v * u) * c[..., 1, :] + (3 * v * u * u) * c[..., 2, :] + (u**3) * c[..., 3, :]
+
+
+def _arc_length_parameter(control: np.ndarray, f: np.ndarray, group: np.ndarray) -> np.ndarray:
+    """Bézier parameter u at arc-length fraction f; control (G, 4, 2), f and group (N,)."""
+    us = np.linspace(0.0, 1.0, _BEZIER_LENGTH_SAMPLES)
+    pts = bezier(control, np.broadcast_to(us, control.shape[:-2] + us.shape))
+    seg = np.linalg.norm(np.diff(pts, axis=-2), axis=-1)
+    cum = np.concatenate([np.zeros(seg.shape[:-1] + (1,)), np.cumsum(seg, axis=-1)], axis=-1)
+    cum /= np.maximum(cum[..., -1:], 1e-300)
+    # One monotone table for all curves: curve g occupies [2g, 2g + 1].
+    offs = 2.0 * np.arange(control.shape[0], dtype=np.float64)[:, None]
+    return np.interp(2.0 * group + f, (cum + offs).ravel(), np.broadcast_to(us, cum.shape).ravel())
+
+
+def _ub_directions(tangent_xy: np.ndarray, b_hat: np.ndarray) -> np.ndarray:
+    """Unit :math:`\\hat{u}_a \\times \\hat{B}` per tangent, with the degenerate fallback."""
+    ua = np.zeros((tangent_xy.shape[0], 3))
+    ua[:, :2] = tangent_xy
+    ub = np.cross(ua, b_hat)
+    norm = np.linalg.norm(ub, axis=1)
+    bad = norm < 1e-9
+    if np.any(bad):
+        ub[bad] = np.cross(np.array([0.0, 0.0, 1.0]), ua[bad])
+        norm[bad] = np.linalg.norm(ub[bad], axis=1)
+    return ub / norm[:, None]
+
+
+# -- one sheet -------------------------------------------------------------------
+
+
+def sheet_start_points(
+    sheet: SheetParams,
+    b_hat: np.ndarray,
+    rng: np.random.Generator,
+    offset: float = 0.0,
+    sheet_index: int = 0,
+    member: int = 0,
+) -> SheetGeometry:
+    """Start points of one sheet, seed eq. (1)-(2) with Bézier folds.
+
+    Parameters
+    ----------
+    sheet
+        Sheet parameters (km, degrees as in :class:`~physics.params.SheetParams`).
+    b_hat
+        Unit geomagnetic field :math:`\\hat{B}`, shape (3,).
+    rng
+        Random generator of this sheet.
+    offset
+        Horizontal offset of the centre path, metres (system member).
+    sheet_index, member
+        Recorded in the result.
+
+    Returns
+    -------
+    SheetGeometry
+
+    Notes
+    -----
+    :math:`P(s, \\varphi_r) = C(s) + w \\sin(\\varphi_r)\\,\\hat{u}_b(s)`, where
+    :math:`C(s)` is the centre path at the top altitude (eq. 1 with
+    :math:`P_i + s\\vec{u}_a` generalised to curved paths), and
+    :math:`\\varphi_r = \\varphi^i_k + 2\\pi s/\\lambda` (eq. 2 accumulated over
+    the actual steps). See the module notes for the readings chosen.
+    """
+    b_hat = np.asarray(b_hat, dtype=np.float64)
+    poly = _Polyline(path_polyline(sheet, offset))
+    length = poly.length
+    if not length > 0.0:
+        raise ValueError("sheet path has zero length (Pi = Pf); valid: a path longer than 0 km")
+    w = 1e3 * sheet.thickness_km
+    lam = 1e3 * sheet.wavelength_km
+    step = lam / sheet.points_per_wave
+    top = 1e3 * sheet.top_km
+    phi0 = 2.0 * math.pi * rng.random()
+    angles = layer_initial_angles(sheet.layers, math.radians(sheet.phase_shift_deg), phi0)
+
+    # Fold intervals along the path (shared by all layers).
+    folds = []
+    if sheet.fold_spacing_points > 0:
+        width = 1e3 * sheet.fold_width_km
+        pos = 0.0
+        while True:
+            gap = sheet.fold_spacing_points * (1.0 + sheet.fold_jitter * (2.0 * rng.random() - 1.0))
+            a = pos + gap * step
+            if a + width > length:
+                break
+            folds.append((a, a + width))
+            pos = a + width
+    folds_arr = np.asarray(folds, dtype=np.float64).reshape(-1, 2)
+
+    s_parts, layer_parts, phase_parts = [], [], []
+    for k, ang in enumerate(angles):
+        s = parametric_positions(length, step, sheet.step_jitter, rng)
+        s_parts.append(s)
+        layer_parts.append(np.full(s.shape, k, dtype=np.int64))
+        phase_parts.append(ang + (2.0 * math.pi / lam) * s)
+    s = np.concatenate(s_parts)
+    layer = np.concatenate(layer_parts)
+    phase = np.concatenate(phase_parts)
+
+    xy, tangent = poly.at(s)
+    centre = world_from_horizontal(xy, top)
+    ub = _ub_directions(tangent, b_hat)
+    points = centre + (w * np.sin(phase))[:, None] * ub
+    on_fold = np.zeros(s.shape, dtype=bool)
+
+    if folds_arr.shape[0]:
+        width = 1e3 * sheet.fold_width_km
+        amp = 1e3 * sheet.fold_amplitude_km
+        fold_id = np.searchsorted(folds_arr[:, 0], s, side="right") - 1
+        inside = (fold_id >= 0) & (s <= folds_arr[np.maximum(fold_id, 0), 1])
+        on_fold = inside
+        ends = folds_arr.reshape(-1)
+        exy, etan = poly.at(ends)
+        e_centre = world_from_horizontal(exy, top).reshape(-1, 2, 3)
+        e_ub = _ub_directions(etan, b_hat).reshape(-1, 2, 3)
+        e_tan3 = np.zeros((ends.shape[0], 3))
+        e_tan3[:, :2] = etan
+        e_tan3 = e_tan3.reshape(-1, 2, 3)
+        jf = sheet.fold_jitter
+        nl = angles.shape[0]
+        sel = np.flatnonzero(inside)
+        key = fold_id[sel] * nl + layer[sel]
+        order = np.argsort(key, kind="stable")
+        sel, key = sel[order], key[order]
+        groups, first, counts = np.unique(key, return_index=True, return_counts=True)
+        g_fold, g_layer = groups // nl, groups % nl
+        a0 = folds_arr[g_fold, 0]
+        y0 = w * np.sin(angles[g_layer] + (2.0 * math.pi / lam) * a0)
+        y1 = w * np.sin(angles[g_layer] + (2.0 * math.pi / lam) * (a0 + width))
+        cp = fold_bezier(width, amp, sheet.fold_stage, y0, y1)  # (G, 4, 2)
+        gi = np.repeat(np.arange(groups.shape[0]), counts)
+        m = counts[gi].astype(np.float64)
+        f = (s[sel] - a0[gi]) / width + (jf / m) * (rng.random(sel.shape[0]) - 0.5)
+        f = np.clip(f, 0.0, 1.0)
+        u = _arc_length_parameter(cp, f, gi)
+        us = u[:, None]
+        v = 1.0 - us
+        c = cp[gi]
+        loc = (v**3) * c[:, 0] + (3 * v * v * us) * c[:, 1] + (3 * v * us * us) * c[:, 2] + (us**3) * c[:, 3]
+        points[sel] = e_centre[g_fold[gi], 0] + loc[:, :1] * e_tan3[g_fold[gi], 0] + loc[:, 1:2] * e_ub[g_fold[gi], 0]
+
+    footprint = length * max(2.0 * w, MIN_FOOTPRINT_WIDTH)
+    return SheetGeometry(
+        start_points=points,
+        layer=layer,
+        s=s,
+        on_fold=on_fold,
+        centre=centre,
+        phase=phase,
+        folds=folds_arr,
+        length=length,
+        footprint_area=footprint,
+        sheet_index=sheet_index,
+        member=member,
+    )
+
+
+def build_sheets(params: AuroraParams, b_hat: np.ndarray) -> list[SheetGeometry]:
+    """All concrete sheets of a parameter set (systems expanded).
+
+    Parameters
+    ----------
+    params
+        Validated parameters.
+    b_hat
+        Unit geomagnetic field :math:`\\hat{B}`, shape (3,).
+
+    Returns
+    -------
+    list of SheetGeometry
+        In order of ``params.sheets``, members of a system in order of offset.
+    """
+    out = []
+    for i, sheet in enumerate(params.sheets):
+        for j in range(sheet.count):
+            offset = 1e3 * sheet.spacing_km * (j - 0.5 * (sheet.count - 1))
+            rng = sheet_rng(params.seed, i, j)
+            out.append(sheet_start_points(sheet, b_hat, rng, offset, i, j))
+    return out
