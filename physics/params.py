@@ -47,6 +47,7 @@ __all__ = [
     "PATH_KINDS",
     "PRESETS_DIR",
     "MAX_START_POINTS_PER_SHEET",
+    "IGRF_ALTITUDE_KM",
     "FieldParams",
     "SheetParams",
     "BeamParams",
@@ -80,7 +81,7 @@ PARAMETER_RANGES: dict[str, ParameterRange] = {
     "field.longitude_deg": ParameterRange(
         -180.0, 360.0, "deg", "Observer longitude (east) for an IGRF field (optional)"),
     "field.year": ParameterRange(
-        1900.0, 2035.0, "yr", "Decimal year of the IGRF field (optional)"),
+        1900.0, 2030.0, "yr", "Decimal year of the IGRF-14 field (optional)"),
     # -- one electron sheet (applies to each [[sheets]] entry)
     "sheet.points_km": ParameterRange(
         -5000.0, 5000.0, "km", "Path vertices [x east, y north]: line = [Pi, Pf], polyline = 2 or more"),
@@ -141,6 +142,10 @@ MAX_START_POINTS_PER_SHEET: int = 2_000_000
 """Most start points (layers x points per layer) one sheet may have; beyond it
 ``ValueError`` names ``points_per_wave`` and ``wavelength_km`` (a wavelength far
 below the sheet's size). Raise ``beams.per_point`` for more beams instead."""
+
+IGRF_ALTITUDE_KM: float = 110.0
+"""Altitude in km above the site at which IGRF gives the field direction: the
+height of peak auroral emission (the dip changes by ~0.1 deg over 0-250 km)."""
 
 PRESETS_DIR: Path = Path(__file__).resolve().parent.parent / "presets"
 """Folder of the bundled TOML presets (``<repo>/presets``)."""
@@ -209,9 +214,10 @@ class FieldParams:
     declination_deg
         Declination :math:`D` in degrees east of north, [-180, 180]. Default 10.
     latitude_deg, longitude_deg, year
-        Optional site (degrees) and decimal year: when all three are given and
-        ``physics.igrf`` is available, :meth:`direction_angles` evaluates
-        IGRF there instead of using ``inclination_deg``/``declination_deg``.
+        Optional site (geodetic degrees) and decimal year: when all three are
+        given, :meth:`direction_angles` evaluates IGRF-14 (:mod:`physics.igrf`)
+        at :data:`IGRF_ALTITUDE_KM` above the site, and ``inclination_deg`` /
+        ``declination_deg`` are ignored.
     """
 
     inclination_deg: float = 78.0
@@ -244,9 +250,11 @@ class FieldParams:
         """
         if not self.uses_site:
             return self.inclination_deg, self.declination_deg
-        from . import igrf  # noqa: PLC0415 - optional module of another engineer
+        from . import igrf  # noqa: PLC0415 - imported only when a site is used
 
-        inc, dec = igrf.inclination_declination(self.latitude_deg, self.longitude_deg, self.year)
+        inc, dec, _ = igrf.inclination_declination(
+            self.latitude_deg, self.longitude_deg, IGRF_ALTITUDE_KM, self.year
+        )
         return float(inc), float(dec)
 
 
