@@ -137,7 +137,9 @@ def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = Non
         Extra per-grid metadata (str, int, float or bool values), e.g. ``seed``,
         ``parameter_hash``, ``version``. ``line`` (air wavelength in Å), ``units`` and
         ``voxel_size_m`` are always added. OpenVDB stores Python floats as 32-bit: pass
-        values that need full precision as strings.
+        values that need full precision as strings. The binding stores a string that
+        parses as an integer (``"1"``) as an int: pass versions as ints or as
+        ``"0.1.0"``-style strings.
 
     Returns
     -------

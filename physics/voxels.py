@@ -167,7 +167,8 @@ class SparseGrids:
 
         if self.deposit == "nearest":
             idx = self._indices(pos, 0.5, 0)
-            self._deposit(idx, ph)
+            if not self._deposit_box(idx, None, ph):
+                self._deposit(idx, ph)
         else:
             u = pos * self._inv
             u += _INDEX_OFFSET
@@ -175,6 +176,11 @@ class SparseGrids:
             i0 = u.astype(np.int64)  # floor: u > 0
             f = u - i0
             g = 1.0 - f
+            idx0 = (i0[:, 0], i0[:, 1], i0[:, 2])
+            if self._deposit_box(idx0, (f, g), ph):
+                self._n_points += n_in
+                self._input_photons += totals
+                return
             for corner in range(8):
                 a, b, c = (corner >> 2) & 1, (corner >> 1) & 1, corner & 1
                 w = (f[:, 0] if a else g[:, 0]) * (f[:, 1] if b else g[:, 1])
@@ -204,6 +210,62 @@ class SparseGrids:
                 f"positions reach beyond ±{half:.4g} m, the index range at voxel_size_m = "
                 f"{self.voxel_size_m:g} m; use a larger voxel size"
             )
+
+    def _deposit_box(self, idx: tuple[np.ndarray, ...], frac: tuple[np.ndarray, np.ndarray] | None,
+                     weights: np.ndarray) -> bool:
+        """Accumulate a spatially compact chunk in a local dense box, then merge its blocks.
+
+        ``idx`` are offset voxel indices (the base corner for trilinear, with ``frac`` =
+        (f, 1 - f) of shape (N, 3)); returns False, doing nothing, when the chunk's
+        block-aligned bounding box is too large for this to pay (> 2 voxels per deposit).
+        """
+        n = weights.shape[0]
+        extra = 0 if frac is None else 1
+        lo = [int(a.min()) & ~(BLOCK_SIZE - 1) for a in idx]
+        hi = [((int(a.max()) + extra) | (BLOCK_SIZE - 1)) + 1 for a in idx]
+        dims = [h - l for h, l in zip(hi, lo)]
+        volume = dims[0] * dims[1] * dims[2]
+        n_dep = n * (8 if frac is not None else 1)
+        if volume > max(2 * n_dep, 1 << 15) or volume > (1 << 27):
+            return False
+        sy, sx = dims[2], dims[1] * dims[2]
+        flat = (idx[0] - lo[0]) * sx
+        flat += (idx[1] - lo[1]) * sy
+        flat += idx[2] - lo[2]
+        nb = [d // BLOCK_SIZE for d in dims]
+        boxes = np.empty((self.n_lines, nb[0] * nb[1] * nb[2], _BLOCK_VOXELS), dtype=np.float64)
+        if frac is None:
+            corner_w = None
+        else:
+            # Corner-major (8, N) layout keeps every product a long contiguous loop.
+            f, g = frac
+            offs = np.array([((c >> 2) & 1) * sx + ((c >> 1) & 1) * sy + (c & 1) for c in range(8)])
+            flat = (flat[None, :] + offs[:, None]).reshape(-1)
+            corner_w = np.empty((8, n))
+            for c in range(8):
+                np.multiply(f[:, 0] if c & 4 else g[:, 0], f[:, 1] if c & 2 else g[:, 1], out=corner_w[c])
+                corner_w[c] *= f[:, 2] if c & 1 else g[:, 2]
+            scratch = np.empty((8, n))
+        for line in range(self.n_lines):
+            w = weights[:, line]
+            if corner_w is not None:
+                np.multiply(corner_w, w[None, :], out=scratch)
+                w = scratch.reshape(-1)
+            acc = np.bincount(flat, weights=w, minlength=volume)
+            acc = acc.reshape(nb[0], BLOCK_SIZE, nb[1], BLOCK_SIZE, nb[2], BLOCK_SIZE)
+            boxes[line] = acc.transpose(0, 2, 4, 1, 3, 5).reshape(-1, _BLOCK_VOXELS)
+        lit = np.flatnonzero(boxes.any(axis=(0, 2)))
+        if lit.size == 0:
+            return True
+        bx, rem = np.divmod(lit, nb[1] * nb[2])
+        by, bz = np.divmod(rem, nb[2])
+        key = ((bx + (lo[0] >> BLOCK_LOG2)) << (2 * _COORD_BITS))
+        key |= (by + (lo[1] >> BLOCK_LOG2)) << _COORD_BITS
+        key |= bz + (lo[2] >> BLOCK_LOG2)
+        slot_u, u_of = self._slots_for(key)
+        slots = slot_u[u_of]  # keys are unique: one slot per lit block
+        self._data[slots] += boxes[:, lit].transpose(1, 0, 2).astype(self.dtype, copy=False)
+        return True
 
     def _deposit(self, idx: tuple[np.ndarray, ...], weights: np.ndarray) -> None:
         """Add ``weights`` (N, n_lines) at offset voxel indices ``idx`` (3 arrays of int64)."""
@@ -388,6 +450,33 @@ class SparseGrids:
             dst = tuple(slice(int(x - l), int(y - l)) for x, y, l in zip(a, b, lo))
             out[(slice(None),) + dst] = block[(slice(None),) + src] * scale
         return out
+
+    def vertical_columns_rayleigh(self) -> tuple[np.ndarray, np.ndarray]:
+        r"""Vertical (along +Z) column emission of every (i, j) voxel column, in rayleighs.
+
+        Returns
+        -------
+        tuple
+            ``(ij, columns)``: ``ij`` the (i, j) indices of the columns with light, shape
+            (M, 2) int64; ``columns`` shape (M, n_lines) float64, :math:`\sum_k
+            \epsilon_{ijk}\,\Delta` in R (1 R = 10⁶ photons cm⁻² s⁻¹ column). A sanity
+            number for zenith-looking brightness (IBC classes), not a line-of-sight integral.
+        """
+        if self._n_blocks == 0:
+            return np.empty((0, 2), dtype=np.int64), np.empty((0, self.n_lines))
+        blocks = self._data[self._slots].reshape(-1, self.n_lines, BLOCK_SIZE, BLOCK_SIZE, BLOCK_SIZE)
+        per_block = blocks.sum(axis=-1, dtype=np.float64)  # (nb, L, 8, 8) photons s^-1
+        origins = self.block_origins()
+        bxy, inv = np.unique(origins[:, :2], axis=0, return_inverse=True)
+        acc = np.zeros((bxy.shape[0], self.n_lines, BLOCK_SIZE, BLOCK_SIZE))
+        np.add.at(acc, inv.reshape(-1), per_block)
+        # photons s^-1 in a column of cross-section Δ² -> photons cm^-2 s^-1 -> R
+        acc *= 1.0 / ((self.voxel_size_m * _CM_PER_M) ** 2 * 1.0e6)
+        acc = acc.transpose(0, 2, 3, 1).reshape(-1, self.n_lines)
+        loc = np.stack(np.meshgrid(np.arange(BLOCK_SIZE), np.arange(BLOCK_SIZE), indexing="ij"), -1).reshape(-1, 2)
+        ij = (bxy[:, None, :] + loc[None]).reshape(-1, 2)
+        lit = acc.any(axis=1)
+        return ij[lit], acc[lit]
 
     def voxel_centre_m(self, index: np.ndarray) -> np.ndarray:
         """World position in metres of the centre of voxel(s) ``index`` (…, 3): ``index * voxel_size_m``."""

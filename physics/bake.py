@@ -1,0 +1,191 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Bake an aurora: parameters → emission points → per-line sparse grids → one .vdb file.
+
+The single code path that the add-on, ``scripts/render.py``, ``python -m physics`` and
+the tests call (docs/architecture.md):
+
+    :func:`physics.beams.simulate` (chunks) → :func:`physics.emission.line_photon_rates`
+    → :meth:`physics.voxels.SparseGrids.add` → :func:`physics.vdb.write_grids`
+
+-   :func:`bake` : run the chain, report progress, honour cancellation, return stats.
+-   :class:`BakeCancelled` : raised when ``cancel()`` asks to stop; no file is touched.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from . import beams as _beams
+from .constants import GRID_NAMES
+from .emission import DEFAULT_MODEL, EmissionModel, line_photon_rates
+from .voxels import SparseGrids
+
+__all__ = ["bake", "BakeCancelled", "GRID_FORMAT_VERSION"]
+
+GRID_FORMAT_VERSION: int = 1
+"""Version of the grid file layout (names, units, metadata keys) written by :func:`bake`."""
+
+_WRITE_SHARE: float = 0.05
+"""Share of the progress bar given to writing the file."""
+
+
+class BakeCancelled(Exception):
+    """The bake was cancelled through its ``cancel`` callable; no file was written."""
+
+
+def peak_rss_mb() -> float | None:
+    """Peak resident set size of this process in MB, or ``None`` where unavailable (Windows)."""
+    try:
+        import resource
+        import sys
+    except ImportError:  # pragma: no cover - non-Unix
+        return None
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    # Linux reports kilobytes, macOS bytes.
+    return peak / 1e6 if sys.platform == "darwin" else peak / 1e3
+
+
+def bake(
+    params: Any,
+    path: str | os.PathLike,
+    *,
+    progress: Callable[[float, str], None] | None = None,
+    cancel: Callable[[], bool] | None = None,
+    model: EmissionModel = DEFAULT_MODEL,
+    deposit: str = "trilinear",
+    chunk_points: int | None = None,
+    extra_metadata: dict | None = None,
+) -> dict[str, Any]:
+    """Simulate an aurora and write its three emission grids to one .vdb file.
+
+    Parameters
+    ----------
+    params
+        Validated :class:`physics.params.AuroraParams` (uses ``grid.voxel_size_m``,
+        ``seed``, ``parameter_hash()`` and ``to_dict()``).
+    path
+        Destination .vdb; its folder must exist. Written atomically at the end.
+    progress
+        Optional ``progress(fraction, message)``, fraction in [0, 1], called after every
+        chunk of emission points and around the write.
+    cancel
+        Optional ``cancel() -> bool``, polled after every chunk and before writing; when
+        it returns true the bake stops with :class:`BakeCancelled` and ``path`` is not
+        touched (an existing file stays as it was).
+    model
+        Emission model (altitude yields), :data:`physics.emission.DEFAULT_MODEL`.
+    deposit
+        Voxel deposit, ``"trilinear"`` (default) or ``"nearest"``
+        (:class:`physics.voxels.SparseGrids`).
+    chunk_points
+        Upper bound on points per chunk (memory bound); the grids do not depend on it
+        beyond float32 rounding. Default: :data:`physics.beams.DEFAULT_CHUNK_POINTS`.
+    extra_metadata
+        More per-grid metadata (str, int, float, bool values), e.g. the add-on version.
+
+    Returns
+    -------
+    dict
+        ``path``; ``beams``; ``points``; ``voxel_size_m``; ``active_voxels`` and
+        ``photons_per_s`` (dicts by grid name); ``peak_column_kR`` (brightest vertical
+        column per grid, kR); ``seconds`` (``simulate``, ``emission``, ``voxelize``,
+        ``write``, ``total``); ``blocks``; ``grid_memory_mb``; ``peak_rss_mb`` (``None``
+        where unavailable).
+
+    Raises
+    ------
+    BakeCancelled
+        If ``cancel()`` returned true.
+    ValueError
+        For invalid parameters or inputs (from the stages).
+    """
+    from . import vdb  # openvdb glue, imported only when a bake runs
+
+    t_start = time.perf_counter()
+    path = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise FileNotFoundError(f"cannot bake to {path!r}: folder {folder!r} does not exist")
+
+    def report(fraction: float, message: str) -> None:
+        if progress is not None:
+            progress(min(max(float(fraction), 0.0), 1.0), message)
+
+    def check_cancel() -> None:
+        if cancel is not None and cancel():
+            raise BakeCancelled(f"bake cancelled; {path!r} left unchanged")
+
+    n_beams = int(_beams.count_beams(params))
+    grids = SparseGrids(params.grid.voxel_size_m, deposit=deposit)
+    seconds = {"simulate": 0.0, "emission": 0.0, "voxelize": 0.0, "write": 0.0}
+    done = [0.0]
+
+    def beam_progress(fraction: float) -> None:
+        done[0] = fraction
+
+    kwargs: dict[str, Any] = {"progress": beam_progress}
+    if chunk_points is not None:
+        kwargs["chunk_points"] = chunk_points
+    report(0.0, f"simulating {n_beams} beams")
+    check_cancel()
+    chunks = _beams.simulate(params, **kwargs)
+    n_points = 0
+    while True:
+        t0 = time.perf_counter()
+        chunk = next(chunks, None)
+        t1 = time.perf_counter()
+        seconds["simulate"] += t1 - t0
+        if chunk is None:
+            break
+        rates = line_photon_rates(chunk.altitude, chunk.power, model)
+        t2 = time.perf_counter()
+        grids.add(chunk.position, rates)
+        t3 = time.perf_counter()
+        seconds["emission"] += t2 - t1
+        seconds["voxelize"] += t3 - t2
+        n_points += len(chunk)
+        report(done[0] * (1.0 - _WRITE_SHARE), f"{n_points} emission points, {grids.n_blocks} blocks")
+        check_cancel()
+
+    report(1.0 - _WRITE_SHARE, "writing grids")
+    check_cancel()
+    metadata = {
+        "seed": int(params.seed),
+        "parameter_hash": params.parameter_hash(),
+        "parameters": json.dumps(params.to_dict(), sort_keys=True, separators=(",", ":")),
+        "version": GRID_FORMAT_VERSION,
+        "generator": "aurora_borealis physics.bake",
+        "atmosphere": model.atmosphere,
+        "deposit": deposit,
+        "beams": n_beams,
+        "points": n_points,
+    }
+    metadata.update(extra_metadata or {})
+    t0 = time.perf_counter()
+    vdb.write_grids(path, grids, metadata)
+    seconds["write"] = time.perf_counter() - t0
+    seconds["total"] = time.perf_counter() - t_start
+    report(1.0, f"wrote {path}")
+
+    _, columns = grids.vertical_columns_rayleigh()
+    peak_kr = columns.max(axis=0) / 1e3 if columns.shape[0] else np.zeros(len(GRID_NAMES))
+    photons = grids.total_photons()
+    return {
+        "path": path,
+        "beams": n_beams,
+        "points": n_points,
+        "voxel_size_m": grids.voxel_size_m,
+        "blocks": grids.n_blocks,
+        "active_voxels": {name: grids.active_voxel_count(i) for i, name in enumerate(GRID_NAMES)},
+        "photons_per_s": {name: float(photons[i]) for i, name in enumerate(GRID_NAMES)},
+        "peak_column_kR": {name: float(peak_kr[i]) for i, name in enumerate(GRID_NAMES)},
+        "seconds": seconds,
+        "grid_memory_mb": grids.nbytes / 1e6,
+        "peak_rss_mb": peak_rss_mb(),
+    }

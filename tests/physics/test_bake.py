@@ -1,0 +1,142 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Tests of physics.bake: the params → beams → light → grids → .vdb chain."""
+
+import json
+import sys
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from physics import bake as bake_mod
+from physics import vdb
+from physics.bake import BakeCancelled, bake
+from physics.constants import GRID_NAMES
+
+try:
+    vdb.find_openvdb()
+except ImportError as exc:  # pragma: no cover
+    pytest.skip(f"openvdb unavailable: {exc}", allow_module_level=True)
+
+
+class _FakeParams:
+    """Minimal stand-in for AuroraParams (what bake reads)."""
+
+    seed = 11
+    grid = SimpleNamespace(voxel_size_m=500.0)
+
+    def parameter_hash(self):
+        return "f" * 64
+
+    def to_dict(self):
+        return {"seed": 11, "grid": {"voxel_size_m": 500.0}}
+
+
+def _fake_beams(n_beams=40, steps=50, seed=0):
+    """A tiny synthetic generator: vertical beams 100 W each, 150 → 90 km."""
+    rng = np.random.default_rng(seed)
+
+    def simulate(params, progress=None, chunk_points=None):
+        for b in range(0, n_beams, 10):
+            x = rng.uniform(-5e3, 5e3, (10, 1)) + np.zeros((10, steps))
+            z = np.linspace(150e3, 90e3, steps)[None, :] + np.zeros((10, 1))
+            pos = np.stack([x, np.full_like(x, 2e5), z], axis=-1).reshape(-1, 3)
+            n = pos.shape[0]
+            yield SimpleNamespace(position=pos, altitude=pos[:, 2], power=np.full(n, 100.0 / steps),
+                                  energy_kev=np.full(n, 5.0, np.float32), t=np.zeros(n, np.float32),
+                                  beam_id=np.repeat(np.arange(b, b + 10), steps), __len__=None)
+            if progress:
+                progress(min(1.0, (b + 10) / n_beams))
+
+    return SimpleNamespace(simulate=simulate, count_beams=lambda p: n_beams)
+
+
+class _Chunk(SimpleNamespace):
+    def __len__(self):
+        return self.altitude.shape[0]
+
+
+@pytest.fixture
+def fake(monkeypatch):
+    beams = _fake_beams()
+    orig = beams.simulate
+
+    def simulate(params, **kw):
+        for c in orig(params, **kw):
+            yield _Chunk(**{k: v for k, v in vars(c).items() if k != "__len__"})
+
+    monkeypatch.setattr(bake_mod, "_beams", SimpleNamespace(simulate=simulate, count_beams=beams.count_beams))
+
+
+def test_fake_chain_stats_and_file(tmp_path, fake):
+    calls = []
+    stats = bake(_FakeParams(), tmp_path / "a.vdb", progress=lambda f, m: calls.append((f, m)))
+    assert stats["beams"] == 40 and stats["points"] == 2000
+    assert set(stats["active_voxels"]) == set(GRID_NAMES)
+    assert all(v > 0 for v in stats["active_voxels"].values())
+    fr = [f for f, _ in calls]
+    assert fr[0] == 0.0 and fr[-1] == 1.0 and fr == sorted(fr) and len(fr) >= 5
+    for k in ("simulate", "emission", "voxelize", "write", "total"):
+        assert stats["seconds"][k] >= 0.0
+    assert sys.platform == "win32" or stats["peak_rss_mb"] > 0
+    r = vdb.read_grids(stats["path"])
+    assert list(r) == list(GRID_NAMES)
+    m = r["emission_5577"]["metadata"]
+    assert m["seed"] == 11 and m["parameter_hash"] == "f" * 64 and m["version"] == bake_mod.GRID_FORMAT_VERSION
+    assert json.loads(m["parameters"])["grid"]["voxel_size_m"] == 500.0
+    # total light: 40 beams x 100 W -> 4278 photons, exactly (prompt, all inside the table)
+    expected_4278 = 40 * 100.0 / (35 * 1.602176634e-19) * 0.0155
+    assert stats["photons_per_s"]["emission_4278"] == pytest.approx(expected_4278, rel=1e-5)
+    vol = 500.0**3 * 1e6
+    assert r["emission_4278"]["sum"] * vol == pytest.approx(expected_4278, rel=1e-5)
+    assert stats["peak_column_kR"]["emission_5577"] > stats["peak_column_kR"]["emission_4278"] > 0
+
+
+def test_cancel_leaves_existing_file(tmp_path, fake):
+    path = tmp_path / "keep.vdb"
+    path.write_bytes(b"old contents")
+    n = {"polls": 0}
+
+    def cancel():
+        n["polls"] += 1
+        return n["polls"] > 2
+
+    with pytest.raises(BakeCancelled):
+        bake(_FakeParams(), path, cancel=cancel)
+    assert path.read_bytes() == b"old contents"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.vdb"]
+
+
+def test_missing_folder(tmp_path, fake):
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        bake(_FakeParams(), tmp_path / "nope" / "a.vdb")
+
+
+def _real_params():
+    try:
+        from physics import params as P
+        from physics import beams  # noqa: F401
+    except ImportError as exc:  # pragma: no cover - P1's modules not there yet
+        pytest.skip(f"physics.beams/params unavailable: {exc}")
+    if "folded_curtain" in P.available_presets():
+        return P.load_preset("folded_curtain")
+    return P.AuroraParams()
+
+
+def test_real_chain(tmp_path):
+    params = _real_params()
+    stats = bake(params, tmp_path / "real.vdb")
+    assert stats["points"] > 0 and stats["beams"] > 0
+    r = vdb.read_grids(stats["path"], dense=False)
+    assert list(r) == list(GRID_NAMES)
+    for name in GRID_NAMES:
+        assert r[name]["active_voxels"] > 0
+        assert np.isfinite(r[name]["sum"]) and r[name]["sum"] > 0
+        assert r[name]["metadata"]["parameter_hash"] == params.parameter_hash()
+    # green brighter than blue (physics.md §2.2: 5577/4278 = 3.6-7.3 for keV aurora)
+    ph = stats["photons_per_s"]
+    assert 2.0 < ph["emission_5577"] / ph["emission_4278"] < 8.0
+    # deterministic: the same inputs give the same grids
+    stats2 = bake(params, tmp_path / "real2.vdb")
+    assert stats2["photons_per_s"] == stats["photons_per_s"]
+    assert stats2["active_voxels"] == stats["active_voxels"]
