@@ -404,7 +404,6 @@ def _walk_block(
         idx = np.flatnonzero(valid)
         t_pts = tt.ravel()[idx]
         uv_pts = uv.ravel()[idx]
-        dt_pts = xi.ravel()[idx]
         row = np.repeat(np.arange(na), n)
         beam_local = active[row]
         Lp = L[beam_local]
@@ -417,14 +416,18 @@ def _walk_block(
         pos = pos @ np.stack([d, e1, e2])
         pos += p0[beam_local]
         h = altitude(pos)
-        scale = beam_power / t_max[beam_local]
-        power = dt_pts.astype(np.float64) * scale
-        # Last point of each finishing beam takes the remainder up to t_max.
+        # Power: P_b (t_i - t_{i-1}) / t_max, a telescoping sum; the last point of a
+        # finishing beam takes P_b (t_max - t_{i-1}) / t_max, so a beam sums to P_b.
         ends = np.cumsum(n) - 1
+        t_prev = np.empty_like(t_pts)
+        t_prev[1:] = t_pts[:-1]
+        t_prev[ends - n + 1] = cs_carry[active].astype(np.float64) * unit
         fin_rows = np.flatnonzero(finished)
         last = ends[fin_rows]
-        bl = active[fin_rows]
-        power[last] = (beam_power / t_max[bl]) * (t_max[bl] - t_pts[last] + dt_pts[last].astype(np.float64))
+        t_step = t_pts.copy()
+        t_step[last] = t_max[active[fin_rows]]
+        t_step -= t_prev
+        power = t_step * (beam_power / t_max)[beam_local]
         bid = sp.beam_offset + j0 + beam_local.astype(np.int64)
         t_out = np.minimum(t_pts, 1.0).astype(np.float32)
         out = (h < 0.0) | (h > MAX_ALTITUDE)
