@@ -1,0 +1,61 @@
+# Aurora Borealis — two commands on a fresh machine:
+#   make render   set up .venv if needed, build + install the extension, render the default scene
+#   make test     set up .venv if needed and run the test suite (physics + real bpy)
+# BLENDER=4.5 selects the 4.5 LTS environment (.venv45: Python 3.11, bpy 4.5, numpy 1.26).
+
+BLENDER ?= 5.3
+# Dev-only test oracles, never bundled: ppigrf (IGRF, needs pandas) checks physics/igrf.py.
+DEV_ORACLES := ppigrf==2.1.0
+
+ifeq ($(BLENDER),5.3)
+  VENV := .venv
+  PYTHON_VERSION := 3.13
+  REQUIREMENTS := bpy==5.3.0 colour-science==0.4.7 pytest $(DEV_ORACLES)
+else ifeq ($(BLENDER),4.5)
+  VENV := .venv45
+  PYTHON_VERSION := 3.11
+  # Pinned: an unpinned ppigrf pulls pandas 3 and numpy 2, which breaks bpy 4.5.
+  REQUIREMENTS := bpy==4.5.15 numpy==1.26.4 pytest $(DEV_ORACLES) pandas==2.2.3
+  # colour-science's metadata asks for numpy>=2 yet runs on 4.5's numpy 1.26 (proved by the 4.5 tests).
+  NODEPS_REQUIREMENTS := colour-science==0.4.7
+else
+  $(error BLENDER must be 5.3 or 4.5, not '$(BLENDER)')
+endif
+
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.aurora-requirements
+USER_RESOURCES := $(CURDIR)/.blender_user/$(BLENDER)
+VERSION := $(shell sed -n 's/^version = "\(.*\)"/\1/p' blender_manifest.toml)
+ZIP := dist/aurora_borealis-$(VERSION).zip
+PYTEST_ARGS ?=
+
+.PHONY: all venv extension install render test bench clean
+
+all: test
+
+venv: $(STAMP)
+
+$(STAMP): Makefile
+	@python_bin=$$(scripts/find_python.sh $(PYTHON_VERSION)) || exit 1; \
+	if [ ! -x $(PY) ]; then echo "creating $(VENV) with $$python_bin"; "$$python_bin" -m venv $(VENV) || exit 1; fi
+	$(PY) -m pip install --quiet --disable-pip-version-check $(REQUIREMENTS)
+	$(if $(NODEPS_REQUIREMENTS),$(PY) -m pip install --quiet --disable-pip-version-check --no-deps $(NODEPS_REQUIREMENTS))
+	@touch $@
+
+extension: $(STAMP)
+	$(PY) scripts/build_extension.py
+
+install: extension
+	BLENDER_USER_RESOURCES=$(USER_RESOURCES) $(PY) scripts/install_extension.py $(ZIP)
+
+render: install
+	BLENDER_USER_RESOURCES=$(USER_RESOURCES) $(PY) scripts/render.py --output out/aurora.png
+
+test: extension
+	$(PY) -m pytest $(PYTEST_ARGS)
+
+bench: $(STAMP)
+	$(PY) bench/speed.py
+
+clean:
+	rm -rf dist out .blender_user .pytest_cache

@@ -1,0 +1,237 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Scene building: aurora volume objects, their emission-only material, and the polar night scene.
+
+Everything here writes datablocks from finished results (a baked .vdb, validated parameters);
+no physics is computed here. Units: metres, world frame +X east, +Y north, +Z up.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import bpy
+
+from ..physics import constants, rgb
+
+AURORA_MATERIAL_TAG = "aurora_material"
+"""Custom property marking materials built by :func:`aurora_material` (value: material version)."""
+
+EXPOSURE_NODE = "Aurora Exposure"
+"""Name of the Value node holding the photographic gain (cd m⁻² → display-linear)."""
+
+NIGHT_SKY_LUMINANCE: float = 2.5e-4
+"""Luminance of a dark, moonless natural night sky in cd m⁻² (≈21.6 mag arcsec⁻² in V;
+L = 10.8e4 · 10^(−0.4 m) cd m⁻², the usual astronomical conversion). Airglow and starlight."""
+
+NIGHT_SKY_COLOUR = (0.55, 0.75, 1.0)
+"""Relative linear Rec.709 tint of the night sky background (bluish), luminance-normalised below."""
+
+SNOW_ALBEDO: float = 0.9
+"""Diffuse reflectance of fresh snow in the visible (dimensionless)."""
+
+CAMERA_HEIGHT_M: float = 2.0
+"""Camera height above the ground in metres (a photographer on a tripod)."""
+
+GROUND_SIZE_M: float = 60_000.0
+"""Side of the square snow plane in metres (flat: Earth's drop is 70 m at 30 km)."""
+
+SKY_LUMINANCE_KEY = "aurora_sky_luminance"
+"""Custom property on the world holding the sky luminance in cd m⁻² it was built with."""
+
+CLIP_END_M: float = 3.0e6
+"""Camera far clip in metres: the horizon at 300 km altitude lies ~2000 km away."""
+
+
+def working_space() -> str:
+    """Name of the .blend's scene-linear working colour space (Blender 5: configurable; 4.5: Rec.709)."""
+    colorspace = getattr(bpy.data, "colorspace", None)
+    return getattr(colorspace, "working_space", "Linear Rec.709") if colorspace else "Linear Rec.709"
+
+
+def exposure_gain(scene) -> float:
+    """Display-linear value per cd m⁻² for the scene's camera settings (``scene.aurora``)."""
+    settings = scene.aurora
+    return rgb.exposure_gain(settings.iso, settings.f_number, settings.shutter_s)
+
+
+def _node_tree(idblock):
+    if idblock.node_tree is None:  # 4.5: node trees are opt-in; 5.x always has one
+        idblock.use_nodes = True
+    return idblock.node_tree
+
+
+def _output(node, identifier):
+    return next(socket for socket in node.outputs if socket.identifier == identifier)
+
+
+def aurora_material(scene, name: str = "Aurora Emission") -> bpy.types.Material:
+    """Emission-only volume material reading the three line grids.
+
+    Emission colour = Σ_line grid(VER) · RGB(line) · k(line), strength = photographic gain, where
+    RGB(line) is the working-space colour of 1 W m⁻² sr⁻¹ of the line in cd m⁻² and
+    k(line) converts photons cm⁻³ s⁻¹ integrated over a metre of path to W m⁻² sr⁻¹. Cycles
+    integrates emission strength per metre along each ray, so a pixel shows the line-of-sight
+    column radiance times the camera gain. No density, absorption or scattering.
+    """
+    material = bpy.data.materials.new(name)
+    material[AURORA_MATERIAL_TAG] = 1
+    tree = _node_tree(material)
+    nodes, links = tree.nodes, tree.links
+    nodes.clear()
+    output = nodes.new("ShaderNodeOutputMaterial")
+    output.location = (900, 0)
+    emission = nodes.new("ShaderNodeEmission")
+    emission.location = (650, 0)
+    gain = nodes.new("ShaderNodeValue")
+    gain.name = gain.label = EXPOSURE_NODE
+    gain.location = (400, -250)
+    gain.outputs[0].default_value = exposure_gain(scene)
+
+    space = working_space()
+    total = None
+    for index, (line, grid) in enumerate(zip(constants.LINES, constants.GRID_NAMES)):
+        attribute = nodes.new("ShaderNodeAttribute")
+        attribute.attribute_type = "GEOMETRY"
+        attribute.attribute_name = grid
+        attribute.location = (-400, -200 * index)
+        scale = nodes.new("ShaderNodeVectorMath")
+        scale.operation = "SCALE"
+        scale.label = f"{line / 10:.1f} nm"
+        scale.location = (-150, -200 * index)
+        colour = rgb.line_rgb(line / 10.0, space) * rgb.photon_radiance_factor(line)
+        scale.inputs[0].default_value = tuple(float(c) for c in colour)
+        links.new(_output(attribute, "Fac"), scale.inputs["Scale"])
+        if total is None:
+            total = scale
+        else:
+            add = nodes.new("ShaderNodeVectorMath")
+            add.operation = "ADD"
+            add.location = (100 + 120 * index, -100 * index)
+            links.new(total.outputs[0], add.inputs[0])
+            links.new(scale.outputs[0], add.inputs[1])
+            total = add
+    links.new(total.outputs[0], emission.inputs["Color"])
+    links.new(gain.outputs[0], emission.inputs["Strength"])
+    links.new(emission.outputs[0], output.inputs["Volume"])
+    return material
+
+
+def update_exposure(scene) -> None:
+    """Write the scene's photographic gain into every aurora material."""
+    if scene is None:
+        return
+    value = exposure_gain(scene)
+    for material in bpy.data.materials:
+        if material.get(AURORA_MATERIAL_TAG) and material.node_tree:
+            node = material.node_tree.nodes.get(EXPOSURE_NODE)
+            if node is not None:
+                node.outputs[0].default_value = value
+    world = scene.world
+    if world is not None and world.get(SKY_LUMINANCE_KEY) and world.node_tree:
+        for node in world.node_tree.nodes:
+            if node.bl_idname == "ShaderNodeBackground":
+                node.inputs["Strength"].default_value = world[SKY_LUMINANCE_KEY] * value
+
+
+def blend_relative(path: Path) -> str:
+    """``//``-relative path when the .blend is saved and the file lies beside it, else absolute."""
+    if bpy.data.filepath:
+        try:
+            return bpy.path.relpath(str(path))
+        except ValueError:  # another drive on Windows
+            pass
+    return str(path)
+
+
+def create_aurora_object(context, vdb_path: Path, name: str = "Aurora") -> bpy.types.Object:
+    """Volume object loading the baked grids, with the emission material, linked to the scene.
+
+    Raises ``RuntimeError`` (and removes what it created) when Blender cannot load the file or
+    one of the three grids is missing.
+    """
+    volume = bpy.data.volumes.new(name)
+    volume.filepath = blend_relative(vdb_path)
+    # VER reaches 10⁵–10⁶ photons cm⁻³ s⁻¹ in bright aurora: beyond half floats (max 65504).
+    volume.render.precision = "FULL"
+    volume.render.space = "WORLD"
+    volume.render.step_size = 0.0  # automatic: from the voxel size
+    if hasattr(volume.render, "clipping"):
+        volume.render.clipping = 0.0  # the grids are already sparse; keep every photon
+    volume.grids.load()
+    names = {grid.name for grid in volume.grids}
+    missing = [grid for grid in constants.GRID_NAMES if grid not in names]
+    if missing or volume.grids.error_message:
+        problem = volume.grids.error_message or f"missing grids {', '.join(missing)}"
+        bpy.data.volumes.remove(volume)
+        raise RuntimeError(f"cannot load aurora grids from {vdb_path}: {problem}")
+    volume.materials.append(aurora_material(context.scene, f"{name} Emission"))
+    obj = bpy.data.objects.new(name, volume)
+    context.collection.objects.link(obj)
+    return obj
+
+
+def configure_cycles(scene, *, samples: int = 32, resolution=(960, 540)) -> None:
+    """Cycles on the CPU with settings for emission-only volumes.
+
+    Ray marching (``volume_biased``, 5.x) is an order of magnitude faster than null scattering
+    on emission-only volumes at equal noise (BRIEF environment facts); the step follows the
+    voxel size (``Volume.render.step_size = 0``). No volume bounces: aurora is optically thin.
+    """
+    scene.render.engine = "CYCLES"
+    cycles = scene.cycles
+    cycles.device = "CPU"
+    cycles.samples = samples
+    cycles.use_adaptive_sampling = True
+    if hasattr(cycles, "volume_biased"):
+        cycles.volume_biased = True
+    cycles.volume_bounces = 0
+    cycles.max_bounces = 2
+    cycles.diffuse_bounces = 1
+    cycles.glossy_bounces = 0
+    cycles.transmission_bounces = 0
+    cycles.transparent_max_bounces = 2
+    scene.render.resolution_x, scene.render.resolution_y = resolution
+    scene.render.resolution_percentage = 100
+
+
+def build_night_scene(context, *, pitch_deg: float = 24.0, lens_mm: float = 16.0) -> bpy.types.Object:
+    """Polar night scene: camera looking north, snow ground plane, dark night sky.
+
+    The sky's radiance is the natural night sky luminance times the camera gain, so sky and
+    aurora share one physical exposure. Returns the camera object, made the scene camera.
+    """
+    scene = context.scene
+    camera_data = bpy.data.cameras.new("Aurora Camera")
+    camera_data.lens = lens_mm
+    camera_data.sensor_width = 36.0
+    camera_data.clip_start = 0.1
+    camera_data.clip_end = CLIP_END_M
+    camera = bpy.data.objects.new("Aurora Camera", camera_data)
+    camera.location = (0.0, 0.0, CAMERA_HEIGHT_M)
+    camera.rotation_euler = (math.radians(90.0 + pitch_deg), 0.0, 0.0)  # looks along +Y (north)
+    context.collection.objects.link(camera)
+    scene.camera = camera
+
+    half = GROUND_SIZE_M / 2.0
+    mesh = bpy.data.meshes.new("Snow")
+    mesh.from_pydata([(-half, -half, 0.0), (half, -half, 0.0), (half, half, 0.0), (-half, half, 0.0)], [], [(0, 1, 2, 3)])
+    ground = bpy.data.objects.new("Snow", mesh)
+    ground.location = (0.0, half - 5_000.0, 0.0)
+    context.collection.objects.link(ground)
+    snow = bpy.data.materials.new("Snow")
+    tree = _node_tree(snow)
+    bsdf = next(node for node in tree.nodes if node.bl_idname == "ShaderNodeBsdfPrincipled")
+    bsdf.inputs["Base Color"].default_value = (SNOW_ALBEDO, SNOW_ALBEDO, SNOW_ALBEDO, 1.0)
+    bsdf.inputs["Roughness"].default_value = 0.9
+    ground.data.materials.append(snow)
+
+    world = scene.world or bpy.data.worlds.new("Polar Night")
+    scene.world = world
+    background = next(node for node in _node_tree(world).nodes if node.bl_idname == "ShaderNodeBackground")
+    tint = NIGHT_SKY_COLOUR
+    luminance = 0.2126 * tint[0] + 0.7152 * tint[1] + 0.0722 * tint[2]
+    background.inputs["Color"].default_value = (*(c / luminance for c in tint), 1.0)
+    world[SKY_LUMINANCE_KEY] = NIGHT_SKY_LUMINANCE
+    background.inputs["Strength"].default_value = NIGHT_SKY_LUMINANCE * exposure_gain(scene)
+    return camera

@@ -1,0 +1,182 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Headless aurora render: bake a preset, build the polar night scene, render with Cycles.
+
+Runs both ways, with the same arguments:
+
+    blender -b --factory-startup -P scripts/render.py -- --preset folded_curtain --output out/aurora.png
+    .venv/bin/python scripts/render.py --preset folded_curtain --output out/aurora.png
+
+Writes the image and a .blend beside it (its bake cache in ``aurora_cache/`` next to the .blend).
+The Aurora Borealis extension must be installed in Blender's user folder (``make render`` does it
+in an isolated folder); if it is installed but disabled it is enabled, and ``--extension ZIP``
+installs it first. Exit codes: 0 done, 1 failure, 2 bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+EXTENSION_ID = "aurora_borealis"
+EXTENSION_MODULE = f"bl_ext.user_default.{EXTENSION_ID}"
+
+
+def _preset_names() -> list[str]:
+    sys.path.insert(0, str(REPO))
+    try:
+        from physics import params  # the repo copy: pure numpy, cheap, no bpy
+    finally:
+        sys.path.pop(0)
+    return list(params.available_presets())
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """Bad arguments: one line naming the problem and what is valid, exit code 2, no usage dump."""
+
+    def error(self, message):
+        self.exit(2, f"render.py: error: {message}\n")
+
+
+def _resolution(text: str) -> tuple[int, int]:
+    try:
+        width, height = (int(part) for part in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not WIDTHxHEIGHT, e.g. 960x540") from None
+    if not (4 <= width <= 16384 and 4 <= height <= 16384):
+        raise argparse.ArgumentTypeError(f"{text}: width and height must be within 4..16384")
+    return width, height
+
+
+def _samples(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not an integer (valid: 1..65536)") from None
+    if not 1 <= value <= 65536:
+        raise argparse.ArgumentTypeError(f"{value} is outside the valid range 1..65536")
+    return value
+
+
+def _frame(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not an integer frame number") from None
+    if not 0 <= value <= 1_048_574:
+        raise argparse.ArgumentTypeError(f"{value} is outside the valid range 0..1048574")
+    return value
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    presets = _preset_names()
+    parser = OneLineParser(
+        prog="render.py",
+        description="Bake an aurora preset and render it in a polar night scene with Cycles (CPU).",
+    )
+    parser.add_argument("--preset", default="folded_curtain", choices=presets, metavar="NAME",
+                        help=f"form preset (default folded_curtain); one of: {', '.join(presets)}")
+    parser.add_argument("--output", type=Path, default=REPO / "out" / "aurora.png",
+                        help="image path (PNG); a .blend with the same stem is saved beside it")
+    parser.add_argument("--resolution", type=_resolution, default=(960, 540), metavar="WxH",
+                        help="image size in pixels (default 960x540)")
+    parser.add_argument("--samples", type=_samples, default=32, help="Cycles samples per pixel (default 32)")
+    parser.add_argument("--frame", type=_frame, default=1, help="scene frame to render (default 1)")
+    parser.add_argument("--extension", type=Path, default=None, metavar="ZIP",
+                        help="install this extension zip into the user folder first")
+    return parser.parse_args(argv)
+
+
+def script_args() -> list[str]:
+    """Arguments after ``--`` under ``blender -b -P``, else the plain command line."""
+    argv = sys.argv
+    if "--" in argv:
+        return argv[argv.index("--") + 1:]
+    return argv[1:] if not _inside_blender_binary() else []
+
+
+def _inside_blender_binary() -> bool:
+    return Path(sys.argv[0]).stem.lower().startswith("blender") if sys.argv else False
+
+
+def ensure_extension(zip_path: Path | None) -> None:
+    """Enable the installed extension; install ``zip_path`` first if given or if none is installed."""
+    import addon_utils
+    import bpy
+
+    if zip_path is None and hasattr(bpy.types, "AURORA_OT_add"):
+        return
+    if zip_path is None:
+        addon_utils.enable(EXTENSION_MODULE, default_set=True)
+        if hasattr(bpy.types, "AURORA_OT_add"):
+            return
+        raise RuntimeError(
+            f"the Aurora Borealis extension is not installed in {bpy.utils.resource_path('USER')}; "
+            "run 'make render', or pass --extension dist/aurora_borealis-<version>.zip")
+    if not zip_path.is_file():
+        raise RuntimeError(f"--extension: no such file {zip_path}")
+    result = bpy.ops.extensions.package_install_files(
+        filepath=str(zip_path.resolve()), repo="user_default", enable_on_install=True)
+    if result != {"FINISHED"} or not hasattr(bpy.types, "AURORA_OT_add"):
+        raise RuntimeError(f"installing {zip_path} failed")
+
+
+def render(args: argparse.Namespace) -> None:
+    import bpy
+
+    stages: list[tuple[str, float]] = []
+    clock = time.perf_counter()
+
+    def stage(name):
+        nonlocal clock
+        now = time.perf_counter()
+        stages.append((name, now - clock))
+        print(f"[render.py] {name}: {now - clock:.1f} s", flush=True)
+        clock = now
+
+    ensure_extension(args.extension)
+    bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
+    output = args.output.resolve()
+    blend = output.with_suffix(".blend")
+    output.parent.mkdir(parents=True, exist_ok=True)
+    # Save first so the bake cache goes beside the .blend (//aurora_cache, relative paths).
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend), check_existing=False)
+    stage("setup")
+
+    scene = bpy.context.scene
+    if bpy.ops.aurora.build_scene() != {"FINISHED"}:
+        raise RuntimeError("building the polar night scene failed")
+    if bpy.ops.aurora.add(preset=args.preset) != {"FINISHED"}:
+        raise RuntimeError(f"adding preset '{args.preset}' failed (see the message above)")
+    stage(f"bake '{args.preset}'")
+
+    scene.frame_set(args.frame)
+    scene.render.resolution_x, scene.render.resolution_y = args.resolution
+    scene.cycles.samples = args.samples
+    scene.render.image_settings.file_format = "PNG"
+    scene.render.filepath = str(output)
+    bpy.ops.render.render(write_still=True)
+    stage(f"render {args.resolution[0]}x{args.resolution[1]}, {args.samples} samples")
+
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend), check_existing=False)
+    stage("save")
+    print(f"[render.py] image: {output}\n[render.py] blend: {blend}", flush=True)
+    print(f"[render.py] total: {sum(seconds for _, seconds in stages):.1f} s", flush=True)
+
+
+def main() -> int:
+    args = parse_args(script_args())
+    try:
+        render(args)
+    except Exception as error:  # headless driver: fail loudly, one line, non-zero exit
+        print(f"render.py: error: {error}", file=sys.stderr, flush=True)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    code = main()
+    sys.stdout.flush()
+    sys.exit(code)

@@ -1,0 +1,48 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""scripts/render.py: bad input exits 2 with one line, and a tiny headless render works end to end."""
+
+from __future__ import annotations
+
+import tempfile
+
+import pytest
+from bpy_helpers import REPO, run_python
+
+SCRIPT = str(REPO / "scripts" / "render.py")
+
+
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (["--preset", "no_such_form"], "folded_curtain"),
+        (["--resolution", "0x0"], "4..16384"),
+        (["--resolution", "wide"], "WIDTHxHEIGHT"),
+        (["--samples", "-3"], "1..65536"),
+        (["--frame", "one"], "integer"),
+    ],
+)
+def test_bad_arguments_exit_2_with_one_line(args, expected):
+    result = run_python(SCRIPT, *args, timeout=60)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and expected in lines[0], result.stderr
+    assert "Traceback" not in result.stderr + result.stdout
+
+
+def test_help_lists_the_options():
+    result = run_python(SCRIPT, "--help", timeout=60)
+    assert result.returncode == 0
+    for option in ("--preset", "--output", "--resolution", "--samples", "--frame"):
+        assert option in result.stdout
+
+
+def test_headless_render_writes_image_and_blend(extension_zip, tmp_path):
+    user = tempfile.mkdtemp(prefix="aurora-render-user-")
+    output = tmp_path / "shot.png"
+    result = run_python(SCRIPT, "--extension", str(extension_zip), "--output", str(output),
+                        "--resolution", "48x27", "--samples", "2", env={"BLENDER_USER_RESOURCES": user})
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    assert output.stat().st_size > 0
+    assert output.with_suffix(".blend").stat().st_size > 0
+    assert any((tmp_path / "aurora_cache").glob("*.vdb")), "bake cache must sit beside the .blend"
+    assert "image:" in result.stdout and "total:" in result.stdout
