@@ -23,6 +23,7 @@ import numpy as np
 
 from . import beams as _beams
 from .constants import GRID_NAMES
+from .deposition import DepositionWeights
 from .emission import DEFAULT_MODEL, EmissionModel, line_photon_rates
 from .voxels import SparseGrids
 
@@ -49,6 +50,18 @@ def peak_rss_mb() -> float | None:
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     # Linux reports kilobytes, macOS bytes.
     return peak / 1e6 if sys.platform == "darwin" else peak / 1e3
+
+
+def _deposition_weights(chunk: Any, beam_offsets: np.ndarray, deposition: list[DepositionWeights]) -> np.ndarray:
+    """Per-point deposition weights (mean 1 per beam), from the sheet each point's beam belongs to."""
+    if len(deposition) == 1:
+        return deposition[0](chunk.altitude)
+    sheet = np.searchsorted(beam_offsets, chunk.beam_id, side="right") - 1
+    weights = np.empty(len(chunk))
+    for index in np.unique(sheet):
+        mask = sheet == index
+        weights[mask] = deposition[index](chunk.altitude[mask])
+    return weights
 
 
 def bake(
@@ -121,7 +134,17 @@ def bake(
         if cancel is not None and cancel():
             raise BakeCancelled(f"bake cancelled; {path!r} left unchanged")
 
-    n_beams = int(_beams.count_beams(params))
+    _, plans = _beams.plan(params)
+    n_beams = int(sum(plan.beams for plan in plans))
+    beam_offsets = np.array([plan.beam_offset for plan in plans], dtype=np.int64)
+    deposition = [
+        DepositionWeights.build(
+            plan.energy_kev,
+            1e3 * params.sheets[plan.geometry.sheet_index].bottom_km,
+            1e3 * params.sheets[plan.geometry.sheet_index].top_km,
+        )
+        for plan in plans
+    ]
     grids = SparseGrids(params.grid.voxel_size_m, deposit=deposit)
     seconds = {"simulate": 0.0, "emission": 0.0, "voxelize": 0.0, "write": 0.0}
     done = [0.0]
@@ -143,7 +166,8 @@ def bake(
         seconds["simulate"] += t1 - t0
         if chunk is None:
             break
-        rates = line_photon_rates(chunk.altitude, chunk.power, model)
+        rates = line_photon_rates(chunk.altitude, chunk.power * _deposition_weights(chunk, beam_offsets, deposition),
+                                  model)
         t2 = time.perf_counter()
         grids.add(chunk.position, rates)
         t3 = time.perf_counter()

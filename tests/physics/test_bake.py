@@ -24,6 +24,7 @@ class _FakeParams:
 
     seed = 11
     grid = SimpleNamespace(voxel_size_m=500.0)
+    sheets = (SimpleNamespace(bottom_km=90.0, top_km=150.0),)
 
     def parameter_hash(self):
         return "f" * 64
@@ -48,7 +49,11 @@ def _fake_beams(n_beams=40, steps=50, seed=0):
             if progress:
                 progress(min(1.0, (b + 10) / n_beams))
 
-    return SimpleNamespace(simulate=simulate, count_beams=lambda p: n_beams)
+    def plan(params):
+        sheet = SimpleNamespace(beams=n_beams, beam_offset=0, energy_kev=5.0, geometry=SimpleNamespace(sheet_index=0))
+        return None, [sheet]
+
+    return SimpleNamespace(simulate=simulate, count_beams=lambda p: n_beams, plan=plan)
 
 
 class _Chunk(SimpleNamespace):
@@ -65,7 +70,7 @@ def fake(monkeypatch):
         for c in orig(params, **kw):
             yield _Chunk(**{k: v for k, v in vars(c).items() if k != "__len__"})
 
-    monkeypatch.setattr(bake_mod, "_beams", SimpleNamespace(simulate=simulate, count_beams=beams.count_beams))
+    monkeypatch.setattr(bake_mod, "_beams", SimpleNamespace(simulate=simulate, count_beams=beams.count_beams, plan=beams.plan))
 
 
 def test_fake_chain_stats_and_file(tmp_path, fake):
@@ -84,11 +89,12 @@ def test_fake_chain_stats_and_file(tmp_path, fake):
     m = r["emission_5577"]["metadata"]
     assert m["seed"] == 11 and m["parameter_hash"] == "f" * 64 and m["version"] == bake_mod.GRID_FORMAT_VERSION
     assert json.loads(m["parameters"])["grid"]["voxel_size_m"] == 500.0
-    # total light: 40 beams x 100 W -> 4278 photons, exactly (prompt, all inside the table)
+    # total light: 40 beams x 100 W -> 4278 photons (prompt, all inside the table); the Fang 2010
+    # deposition weights keep each beam's power up to the sampling of the profile by 50 points.
     expected_4278 = 40 * 100.0 / (35 * 1.602176634e-19) * 0.0155
-    assert stats["photons_per_s"]["emission_4278"] == pytest.approx(expected_4278, rel=1e-5)
+    assert stats["photons_per_s"]["emission_4278"] == pytest.approx(expected_4278, rel=0.03)
     vol = 500.0**3 * 1e6
-    assert r["emission_4278"]["sum"] * vol == pytest.approx(expected_4278, rel=1e-5)
+    assert r["emission_4278"]["sum"] * vol == pytest.approx(stats["photons_per_s"]["emission_4278"], rel=1e-5)
     assert stats["peak_column_kR"]["emission_5577"] > stats["peak_column_kR"]["emission_4278"] > 0
 
 

@@ -7,6 +7,8 @@ Uses the openvdb module bundled in the bpy wheel (found without importing bpy).
 import os
 import sys
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -30,7 +32,14 @@ def _grids():
 
 
 def test_no_bpy_imported():
-    assert "bpy" not in sys.modules
+    """Finding openvdb through the bpy wheel's folder must not import bpy (own process)."""
+    import subprocess
+
+    code = "import sys; from physics import vdb; vdb.find_openvdb(); print('bpy' in sys.modules)"
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            cwd=Path(__file__).resolve().parents[2])
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "False"
 
 
 def test_round_trip_names_metadata_class(tmp_path):
