@@ -18,7 +18,7 @@ def test_golden_value_of_pyeppaurora_to_1e6():
 
 def test_coefficients_at_1_kev_match_the_table():
     expected = [3.47697, 9.39108, 4.12696, 1.28245, 0.62806, 1.47111, 0.52442, 2.58294]
-    np.testing.assert_allclose(deposition.fang2010_coefficients(1.0), expected, rtol=5e-6)  # the table is quoted to 6 digits
+    np.testing.assert_allclose(deposition.fang2010_coefficients(1.0), expected, atol=5e-6)  # physics.md quotes 5 decimals
 
 
 @pytest.mark.parametrize("energy, low, high", [(1, 146, 173), (2, 126, 140), (5, 109, 117.5), (10, 101, 110),
