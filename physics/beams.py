@@ -77,9 +77,14 @@ Implementation (speed without changing results):
     integral of :math:`\\cos\\theta(t)` (θ is linear in t), which differs from
     the per-step sum :math:`\\sum L\\,\\Delta t_i \\cos\\theta_i` by
     :math:`O(L\\,dt\\,\\Delta\\alpha\\,\\theta)`, under 1e-6 L.
-*   Steps are drawn in rounds of a fixed length covering almost every beam
-    (mean + 5 σ of the step count); the rare beams still walking continue
-    in further rounds, so any dt (down to 1e-6) runs in bounded memory.
+*   Steps are drawn in rounds: the first covers the steps every beam needs
+    (about :math:`2(1 - \\delta L)/dt`), shorter continuation rounds finish
+    the beams still walking, so little padding is computed and any dt (down
+    to 1e-6) runs in bounded memory (at most :data:`MAX_ROUND_STEPS` steps
+    per beam per round).
+*   Positions are :math:`P_0 + L(a\\hat{d} + u e_1 + v e_2)` in float64; the
+    lateral walk (u, v) is summed in float32 (its magnitude is ~1e-3 L, so
+    the absolute error is ~1e-5 m).
 """
 
 from __future__ import annotations
@@ -250,7 +255,8 @@ class SheetPlan:
     beams: int
     beam_offset: int
     dt: float
-    steps_per_round: int
+    steps_per_round: int  # first round
+    steps_per_next_round: int  # continuation rounds
     block_beams: int
     energy_kev: float
     beam_power: float  # W
@@ -303,7 +309,11 @@ def plan(params: AuroraParams) -> tuple[np.ndarray, list[SheetPlan]]:
                 )
         dt = bp.dt if bp.dt is not None else step_from_energy(sheet.energy_kev)
         n_mean = 2.0 / dt
-        steps = int(min(MAX_ROUND_STEPS, math.ceil(n_mean + 5.0 * math.sqrt(n_mean / 3.0) + 2.0)))
+        # Round 1 covers the steps every beam needs, about 2 (1 - dL) / dt; continuation
+        # rounds cover the rest (t_max spread + 5 sigma of the step count) in two halves.
+        sigma = math.sqrt(n_mean / 3.0)
+        steps = int(min(MAX_ROUND_STEPS, max(4, math.ceil(n_mean * (1.0 - bp.path_variation) - 3.0 * sigma))))
+        steps_next = int(min(MAX_ROUND_STEPS, max(16, math.ceil(0.5 * (n_mean * bp.path_variation + 8.0 * sigma)))))
         block_beams = max(1, BLOCK_POINTS // steps)
         beams = g.count * bp.per_point
         power_total = sheet.energy_flux * (ERG / 1e-4) * g.footprint_area  # erg cm^-2 s^-1 -> W m^-2
@@ -317,6 +327,7 @@ def plan(params: AuroraParams) -> tuple[np.ndarray, list[SheetPlan]]:
                 beam_offset=offset,
                 dt=float(dt),
                 steps_per_round=steps,
+                steps_per_next_round=steps_next,
                 block_beams=block_beams,
                 energy_kev=float(sheet.energy_kev),
                 beam_power=power_total / beams if beams else 0.0,
@@ -358,7 +369,7 @@ def _walk_block(
     t_max = 1.0 - rng.random(nb) * bp.path_variation
     dt = sp.dt
     unit = dt * _XI_SCALE  # t per unit of the integer step
-    thr = np.floor(t_max / unit).astype(np.uint64)  # t <= t_max  <=>  cs <= thr
+    thr = np.floor(t_max / unit).astype(np.int64)  # t <= t_max  <=>  cs <= thr
     alpha = math.radians(bp.loss_cone_deg)
     dalpha = math.radians(bp.loss_cone_decrease_deg)
     # c(t) = int_0^t (1 - cos theta) dtau, theta = alpha - tau dalpha (series to theta^4).
@@ -368,31 +379,40 @@ def _walk_block(
     c4 = alpha * dalpha**3 / 24.0
     c5 = -(dalpha**4) / 120.0
     coef = np.float32(dt * _XI_SCALE)
-    S = sp.steps_per_round
     beam_power = sp.beam_power
     active = np.arange(nb)
-    cs_carry = np.zeros(nb, dtype=np.uint64)
+    cs_carry = np.zeros(nb, dtype=np.int64)
     uv_carry = np.zeros(nb, dtype=np.complex64)
     mask12 = np.uint64((1 << _AZIMUTH_BITS) - 1)
     sh = np.uint64(39)
     one = np.uint64(1)
+    S = sp.steps_per_round
     while active.size:
         na = active.size
         raw = rng.bit_generator.random_raw((na, S))
         k = raw >> sh
         k |= one
+        k = k.view(np.int64)  # < 2^25: exact, and int64 converts to float faster
         cs = np.cumsum(k, axis=1)
         cs += cs_carry[active, None]
-        n = np.count_nonzero(cs <= thr[active, None], axis=1)
+        # Steps with t <= t_max: rows are increasing, so one searchsorted over the
+        # rows laid end to end (row r shifted by r * 2^62 > any cs) counts them all.
+        tt = cs.astype(np.float64)
+        tt *= unit
+        shift = np.arange(na, dtype=np.int64) << (62 - max(0, (na - 1).bit_length()))
+        if na > 1 and max(int(cs[:, -1].max()), int(thr.max())) >= int(shift[1]):
+            n = np.count_nonzero(cs <= thr[active, None], axis=1)
+        else:
+            cs += shift[:, None]
+            n = np.searchsorted(cs.ravel(), thr[active] + shift, side="right") - np.arange(na) * S
+            cs -= shift[:, None]
         n = np.maximum(n, 1)  # a beam always makes its next deflection (see Notes)
         finished = n < S
         # Tilted step: lateral increments xi sin(theta) e^{i psi} (complex64 walk).
-        tt = cs.astype(np.float64)
-        tt *= unit
         th = tt.astype(np.float32)
         th *= np.float32(-dalpha)
         th += np.float32(alpha)
-        xi = k.view(np.int64).astype(np.float32)
+        xi = k.astype(np.float32)
         xi *= coef  # xi * dt, i.e. delta t
         sin_th = th * (np.float32(1.0) - th * th * np.float32(1.0 / 6.0))
         lat = np.take(_AZIMUTHS, (raw & mask12).view(np.int64))
@@ -404,17 +424,25 @@ def _walk_block(
         idx = np.flatnonzero(valid)
         t_pts = tt.ravel()[idx]
         uv_pts = uv.ravel()[idx]
-        row = np.repeat(np.arange(na), n)
-        beam_local = active[row]
-        Lp = L[beam_local]
+        beam_local = np.repeat(active, n)
+        Lp = np.repeat(L[active], n)
         c = t_pts * (c1 + t_pts * (c2 + t_pts * (c3 + t_pts * (c4 + t_pts * c5))))
-        along = Lp * (t_pts - c)
-        lu = Lp * uv_pts.real.astype(np.float64)
-        lv = Lp * uv_pts.imag.astype(np.float64)
+        a = t_pts - c  # along-field distance / L
+        u = uv_pts.real.astype(np.float64)
+        v = uv_pts.imag.astype(np.float64)
         pos = np.empty((idx.size, 3))
-        pos[:, 0], pos[:, 1], pos[:, 2] = along, lu, lv
-        pos = pos @ np.stack([d, e1, e2])
-        pos += p0[beam_local]
+        col = np.empty(idx.size)
+        tmp = np.empty(idx.size)
+        p0a = p0[active]
+        for j in range(3):
+            np.multiply(a, d[j], out=col)
+            np.multiply(u, e1[j], out=tmp)
+            col += tmp
+            np.multiply(v, e2[j], out=tmp)
+            col += tmp
+            col *= Lp
+            col += np.repeat(p0a[:, j], n)
+            pos[:, j] = col
         h = altitude(pos)
         # Power: P_b (t_i - t_{i-1}) / t_max, a telescoping sum; the last point of a
         # finishing beam takes P_b (t_max - t_{i-1}) / t_max, so a beam sums to P_b.
@@ -441,6 +469,7 @@ def _walk_block(
             cs_carry[active[cont]] = cs[cont, -1]
             uv_carry[active[cont]] = uv[cont, -1]
         active = active[cont]
+        S = sp.steps_per_next_round
 
 
 def simulate(

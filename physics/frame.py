@@ -213,7 +213,7 @@ def descent_direction(b_hat: np.ndarray) -> np.ndarray:
 
     Examples
     --------
-    >>> descent_direction(field_direction(-70.0, 0.0))[2] < 0
+    >>> bool(descent_direction(field_direction(-70.0, 0.0))[2] < 0)
     True
     """
     b = np.asarray(b_hat, dtype=np.float64)

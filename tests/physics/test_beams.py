@@ -253,3 +253,11 @@ def test_progress_reports_fractions_up_to_one():
 def test_chunk_points_must_be_a_positive_integer(bad):
     with pytest.raises(ValueError, match="chunk_points"):
         next(simulate(small(), chunk_points=bad))
+
+
+def test_doctests():
+    import doctest
+
+    from physics import beams as module
+
+    assert doctest.testmod(module).failed == 0

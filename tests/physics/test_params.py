@@ -193,3 +193,11 @@ def test_bad_preset_files_name_the_file_and_the_key(tmp_path):
         load_preset("no_such_preset")
     with pytest.raises(ValueError, match="cannot read"):
         load_preset(tmp_path / "missing.toml")
+
+
+def test_doctests():
+    import doctest
+
+    from physics import params as module
+
+    assert doctest.testmod(module).failed == 0
