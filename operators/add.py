@@ -42,12 +42,20 @@ def _progress_reporter(context):
 
 
 def bake_to_cache(context, aurora_params) -> tuple[object, dict | None]:
-    """Bake ``aurora_params`` unless its cache file exists; return (path, stats or None if reused)."""
-    from ..physics import bake
+    """Bake ``aurora_params`` unless the cache holds a readable bake of the same parameter hash.
+
+    Returns (path, stats), stats None when the cached bake was reused.
+    """
+    from ..physics import bake, vdb
 
     path = cache.cache_file(aurora_params)
     if path.exists():
-        return path, None
+        try:
+            grids = vdb.read_metadata(path)
+        except (OSError, ValueError):
+            grids = {}  # unreadable or corrupted: bake again (atomically replaces it)
+        if grids and all(meta.get("parameter_hash") == aurora_params.parameter_hash() for meta in grids.values()):
+            return path, None
     progress, done = _progress_reporter(context)
     try:
         stats = bake.bake(aurora_params, path, progress=progress)

@@ -43,6 +43,16 @@ def test_second_add_with_same_settings_reuses_the_cached_bake(addon):
     assert first.aurora.parameter_hash == second.aurora.parameter_hash
 
 
+def test_corrupted_cache_file_is_baked_again(addon):
+    first = add_default_aurora()
+    path = bpy.path.abspath(first.data.filepath)
+    with open(path, "wb") as handle:
+        handle.write(b"not an OpenVDB file")
+    second = add_default_aurora()
+    assert second.aurora.emission_points > 0, "must re-bake, not reuse the corrupted file"
+    assert second.data.grids.load() and len(second.data.grids) == 3
+
+
 def render_linear(scene, path, resolution=(64, 36), samples=8):
     scene.render.resolution_x, scene.render.resolution_y = resolution
     scene.render.resolution_percentage = 100

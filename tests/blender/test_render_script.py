@@ -46,3 +46,10 @@ def test_headless_render_writes_image_and_blend(extension_zip, tmp_path):
     assert output.with_suffix(".blend").stat().st_size > 0
     assert any((tmp_path / "aurora_cache").glob("*.vdb")), "bake cache must sit beside the .blend"
     assert "image:" in result.stdout and "total:" in result.stdout
+    # The saved .blend opens with the aurora in it, its grids found through the relative path.
+    import bpy
+
+    bpy.ops.wm.open_mainfile(filepath=str(output.with_suffix(".blend")))
+    volumes = [obj for obj in bpy.data.objects if obj.type == "VOLUME"]
+    assert len(volumes) == 1 and volumes[0].data.filepath.startswith("//aurora_cache/")
+    assert volumes[0].data.grids.load() and len(volumes[0].data.grids) == 3
