@@ -9,6 +9,7 @@ import time
 import bpy
 from bpy.props import EnumProperty
 
+from .common import object_mode_poll
 from ..aurora_addon import cache, scene_build
 
 _preset_items_cache: list[tuple[str, str, str]] = []
@@ -75,10 +76,7 @@ class AURORA_OT_add(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        if context.mode != "OBJECT":
-            cls.poll_message_set("Switch to Object Mode to add an aurora")
-            return False
-        return context.scene is not None and context.collection is not None
+        return object_mode_poll(cls, context, "add an aurora")
 
     def execute(self, context):
         from ..physics import params

@@ -6,6 +6,7 @@ from __future__ import annotations
 import bpy
 
 from ..aurora_addon import scene_build
+from .common import object_mode_poll
 
 
 class AURORA_OT_build_scene(bpy.types.Operator):
@@ -17,10 +18,7 @@ class AURORA_OT_build_scene(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        if context.mode != "OBJECT":
-            cls.poll_message_set("Switch to Object Mode to build the scene")
-            return False
-        return context.scene is not None and context.collection is not None
+        return object_mode_poll(cls, context, "build the scene")
 
     def execute(self, context):
         scene_build.build_night_scene(context)

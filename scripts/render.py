@@ -50,24 +50,19 @@ def _resolution(text: str) -> tuple[int, int]:
     return width, height
 
 
-def _samples(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not an integer (valid: 1..65536)") from None
-    if not 1 <= value <= 65536:
-        raise argparse.ArgumentTypeError(f"{value} is outside the valid range 1..65536")
-    return value
+def _integer_in(low: int, high: int, what: str):
+    """argparse type: an integer within [low, high], with a one-line message naming the range."""
 
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{text}' is not an integer {what} (valid: {low}..{high})") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{value} is outside the valid range {low}..{high}")
+        return value
 
-def _frame(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not an integer frame number") from None
-    if not 0 <= value <= 1_048_574:
-        raise argparse.ArgumentTypeError(f"{value} is outside the valid range 0..1048574")
-    return value
+    return parse
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -82,8 +77,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                         help="image path (PNG); a .blend with the same stem is saved beside it")
     parser.add_argument("--resolution", type=_resolution, default=(960, 540), metavar="WxH",
                         help="image size in pixels (default 960x540)")
-    parser.add_argument("--samples", type=_samples, default=32, help="Cycles samples per pixel (default 32)")
-    parser.add_argument("--frame", type=_frame, default=1, help="scene frame to render (default 1)")
+    parser.add_argument("--samples", type=_integer_in(1, 65536, "sample count"), default=32,
+                        help="Cycles samples per pixel (default 32)")
+    parser.add_argument("--frame", type=_integer_in(0, 1_048_574, "frame number"), default=1,
+                        help="scene frame to render (default 1)")
     parser.add_argument("--extension", type=Path, default=None, metavar="ZIP",
                         help="install this extension zip into the user folder first")
     return parser.parse_args(argv)
