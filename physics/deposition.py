@@ -1,10 +1,14 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Energy deposition of precipitating electrons vs altitude (Fang et al. 2010, monoenergetic).
+"""Energy deposition of precipitating electrons vs altitude (Fang et al. 2010 monoenergetic,
+Fang et al. 2008 Maxwellian).
 
 -   :func:`fang2010_coefficients` : the :math:`C_1..C_8` of eq. (5) for an energy.
 -   :func:`energy_dissipation_Fang2010` : :math:`f(y, E)\\,Q/H`, eq. (1)-(4).
 -   :func:`ionization_rate_Fang2010` : ion-pair production rate :math:`q(z)` on a tabulated
     atmosphere.
+-   :func:`fang2008_coefficients`, :func:`energy_dissipation_Fang2008`,
+    :func:`ionization_rate_Fang2008` : the same for an isotropic Maxwellian of
+    characteristic energy :math:`E_0` (:cite:`Fang2008`).
 -   :func:`deposition_profile` : the normalised altitude profile of deposited energy.
 -   :class:`DepositionWeights` : per-point weights that redistribute a beam's power along its
     emission points so the deposited energy follows the profile (fast table lookup).
@@ -14,6 +18,12 @@ References
 -   :cite:`Fang2010` : Fang, X., Randall, C. E., Lummerzheim, D., Wang, W., Lu, G.,
     Solomon, S. C., & Frahm, R. A. (2010). Parameterization of monoenergetic electron impact
     ionization. Geophysical Research Letters, 37, L22106. doi:10.1029/2010GL045406
+-   :cite:`Fang2008` : Fang, X., Randall, C. E., Lummerzheim, D., Solomon, S. C., Mills,
+    M. J., Marsh, D. R., Jackman, C. H., Wang, W., & Lu, G. (2008). Electron impact
+    ionization: A new parameterization for 100 eV to 1 MeV electrons. Journal of
+    Geophysical Research, 113, A09311. doi:10.1029/2008JA013384. Table of :math:`P_{ij}` as
+    coded in ``gemini3d/gemini3d:src/ionization/fang.f90`` (``fang2008``, commit 047787b)
+    and, identically, ``st-bender/pyeppaurora:src/eppaurora/electrons.py`` (``POLY_F2008``).
 """
 
 from __future__ import annotations
@@ -32,6 +42,12 @@ __all__ = [
     "energy_dissipation_Fang2010",
     "scale_height",
     "ionization_rate_Fang2010",
+    "KEV_PER_ERG",
+    "FANG2008_P",
+    "FANG2008_Y_EXPONENT",
+    "fang2008_coefficients",
+    "energy_dissipation_Fang2008",
+    "ionization_rate_Fang2008",
     "deposition_profile",
     "DepositionWeights",
 ]
@@ -49,6 +65,26 @@ FANG2010_P: np.ndarray = np.array(
     ]
 )
 """Fang 2010 Table 1, :math:`P_{ij}` (i = 1..8 rows, j = 0..3 columns), dimensionless."""
+
+FANG2008_P: np.ndarray = np.array(
+    [
+        [3.49979e-1, -6.18200e-2, -4.08124e-2, 1.65414e-2],
+        [5.85425e-1, -5.00793e-2, 5.69309e-2, -4.02491e-3],
+        [1.69692e-1, -2.58981e-2, 1.96822e-2, 1.20505e-3],
+        [-1.22271e-1, -1.15532e-2, 5.37951e-6, 1.20189e-3],
+        [1.57018e0, 2.87896e-1, -4.14857e-1, 5.18158e-2],
+        [8.83195e-1, 4.31402e-2, -8.33599e-2, 1.02515e-2],
+        [1.90953e0, -4.74704e-2, -1.80200e-1, 2.46652e-2],
+        [-1.29566e0, -2.10952e-1, 2.73106e-1, -2.92752e-2],
+    ]
+)
+"""Fang 2008 :math:`P_{ij}` (Maxwellian, i = 1..8 rows, j = 0..3 columns), dimensionless; the
+same digits in gemini3d ``fang.f90`` and pyeppaurora ``POLY_F2008`` (:cite:`Fang2008`)."""
+
+FANG2008_Y_EXPONENT: float = 0.606
+"""Exponent of the normalised column mass in :cite:`Fang2008` eq. (4),
+:math:`y = (\\rho H / 4\\times10^{-6})^{0.606} / E_0` (gemini3d uses 0.606; pyeppaurora
+uses the Roble & Ridley 1987 value :math:`1/1.65 = 0.60606`)."""
 
 ENERGY_PER_ION_PAIR_KEV: float = 0.035
 """Mean energy lost per ion pair :math:`\\Delta\\epsilon` in keV (:cite:`Fang2010`)."""
@@ -129,6 +165,70 @@ def energy_dissipation_Fang2010(energy_kev, flux_kev_cm2_s, scale_height_cm, mas
     return f * np.asarray(flux_kev_cm2_s, dtype=np.float64) / np.asarray(scale_height_cm, dtype=np.float64)
 
 
+def fang2008_coefficients(e0_kev) -> np.ndarray:
+    """Coefficients :math:`C_i = \\exp(\\sum_j P_{ij} (\\ln E_0)^j)`, eq. (7) of :cite:`Fang2008`.
+
+    Parameters
+    ----------
+    e0_kev
+        Characteristic energy :math:`E_0` of the Maxwellian in keV, 0.1-1000, any shape.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``e0.shape + (8,)``, dimensionless.
+
+    Examples
+    --------
+    At :math:`E_0` = 1 keV the coefficients are :math:`\\exp(P_{i0})`:
+
+    >>> np.round(fang2008_coefficients(1.0), 5)[:2]
+    array([1.41904, 1.79575])
+    """
+    log_e = np.log(_check_energy(e0_kev))[..., None]
+    powers = log_e[..., None] ** np.arange(4)
+    return np.exp(np.sum(FANG2008_P * powers, axis=-1))
+
+
+def energy_dissipation_Fang2008(e0_kev, flux_kev_cm2_s, scale_height_cm, mass_density_g_cm3,
+                                y_exponent: float = FANG2008_Y_EXPONENT) -> np.ndarray:
+    """Energy dissipation rate :math:`f(y,E_0)\\,Q_0/(2H)` in keV cm⁻³ s⁻¹, eq. (2)-(7) of :cite:`Fang2008`.
+
+    Parameters
+    ----------
+    e0_kev
+        Characteristic energy :math:`E_0` of the isotropic Maxwellian
+        :math:`\\phi(E) \\propto E \\exp(-E/E_0)` in keV (mean energy :math:`2E_0`).
+    flux_kev_cm2_s
+        Total incident energy flux :math:`Q_0` in keV cm⁻² s⁻¹.
+    scale_height_cm
+        Atmospheric scale height :math:`H` in cm.
+    mass_density_g_cm3
+        Mass density :math:`\\rho` in g cm⁻³.
+    y_exponent
+        Exponent of the normalised column mass, :data:`FANG2008_Y_EXPONENT` (0.606).
+
+    Returns
+    -------
+    numpy.ndarray
+        :math:`f Q_0 / (2H)`; dividing by :data:`ENERGY_PER_ION_PAIR_KEV` gives ion pairs
+        cm⁻³ s⁻¹ (eq. 2: :math:`q = Q_0 f / (2 \\Delta\\epsilon H)`).
+
+    Examples
+    --------
+    The unit-test value of ``st-bender/pyeppaurora`` (which uses the exponent 1/1.65):
+
+    >>> print(f"{float(energy_dissipation_Fang2008(10.0, 1.0, 6e5, 5e-10, 1 / 1.65)):.8e}")
+    4.44256875e-07
+    """
+    e0 = _check_energy(e0_kev)
+    column = np.asarray(mass_density_g_cm3, dtype=np.float64) * np.asarray(scale_height_cm, dtype=np.float64)
+    y = (column / 4.0e-6) ** y_exponent / e0
+    c = np.moveaxis(fang2008_coefficients(e0), -1, 0)
+    f = c[0] * y ** c[1] * np.exp(-c[2] * y ** c[3]) + c[4] * y ** c[5] * np.exp(-c[6] * y ** c[7])
+    return 0.5 * f * np.asarray(flux_kev_cm2_s, dtype=np.float64) / np.asarray(scale_height_cm, dtype=np.float64)
+
+
 def scale_height(altitude_m, table: AtmosphereTable = USSA76) -> tuple[np.ndarray, np.ndarray]:
     """Atmospheric scale height :math:`H = k_B T/(\\bar m g)` in m and mass density in kg m⁻³.
 
@@ -161,13 +261,62 @@ def ionization_rate_Fang2010(altitude_m, energy_kev: float, energy_flux_erg: flo
     ----------
     :cite:`Fang2010`, eq. (1)-(5).
     """
+    return _ionization_on_table(energy_dissipation_Fang2010, altitude_m, energy_kev, energy_flux_erg, table)
+
+
+def ionization_rate_Fang2008(altitude_m, e0_kev: float, energy_flux_erg: float,
+                             table: AtmosphereTable = USSA76) -> np.ndarray:
+    """Ion-pair production rate :math:`q(z)` in cm⁻³ s⁻¹ for an isotropic Maxwellian.
+
+    Parameters
+    ----------
+    altitude_m
+        Altitudes :math:`z` in metres (any shape). Zero outside the atmosphere table, never NaN.
+    e0_kev
+        Characteristic energy :math:`E_0` in keV, 0.1-1000 (mean energy :math:`2E_0`).
+    energy_flux_erg
+        Total energy flux :math:`Q_0` in erg cm⁻² s⁻¹ (≥ 0).
+    table
+        Neutral atmosphere.
+
+    Returns
+    -------
+    numpy.ndarray
+        :math:`q(z)`, ion pairs cm⁻³ s⁻¹, of ``altitude_m``'s shape.
+
+    Notes
+    -----
+    On :data:`physics.atmosphere.USSA76` the peak lies at 148 / 120 / 110 / 108 / 102 / 97 km
+    for :math:`E_0` = 0.5 / 1 / 2 / 3 / 5 / 10 keV, against GLOW's 153 / 120 / 111.5 / 109 /
+    104 / 99 km (physics.md §1.2).
+
+    References
+    ----------
+    :cite:`Fang2008`, eq. (2)-(7).
+
+    Examples
+    --------
+    >>> z = np.arange(90e3, 400e3, 500.0)
+    >>> q = ionization_rate_Fang2008(z, 2.0, 1.0)
+    >>> print(f"{z[q.argmax()] / 1e3:.1f} km")
+    110.0 km
+    """
+    return _ionization_on_table(energy_dissipation_Fang2008, altitude_m, e0_kev, energy_flux_erg, table)
+
+
+KEV_PER_ERG: float = 1.0e-7 / 1.602_176_634e-16
+"""keV in one erg (6.2415e8)."""
+
+
+def _ionization_on_table(dissipation, altitude_m, energy_kev, energy_flux_erg, table) -> np.ndarray:
+    """q(z) in cm⁻³ s⁻¹ from an energy-dissipation law on a table; zero outside it."""
     if not np.isfinite(energy_flux_erg) or energy_flux_erg < 0:
         raise ValueError(f"energy_flux_erg = {energy_flux_erg!r} is out of range; valid range [0, inf)")
+    _check_energy(energy_kev)
     height, rho = scale_height(altitude_m, table)
-    flux_kev = energy_flux_erg * 1.0e-7 / 1.602_176_634e-16  # erg -> keV
     inside = np.isfinite(height)
     q = np.zeros(np.shape(height))
-    q[inside] = energy_dissipation_Fang2010(energy_kev, flux_kev, height[inside] * 100.0, rho[inside] * 1.0e-3)
+    q[inside] = dissipation(energy_kev, energy_flux_erg * KEV_PER_ERG, height[inside] * 100.0, rho[inside] * 1.0e-3)
     return q / ENERGY_PER_ION_PAIR_KEV
 
 

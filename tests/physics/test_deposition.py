@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Fang 2010 deposition: golden value, peak altitudes, energy closure, hard cases, point weights."""
+"""Fang 2010 / Fang 2008 deposition: golden values, peak altitudes, energy closure, hard cases, point weights."""
 
 from __future__ import annotations
 
@@ -7,13 +7,75 @@ import numpy as np
 import pytest
 
 from physics import deposition
+from physics.atmosphere import ATMOSPHERES, atmosphere
 
 GRID = np.arange(90e3, 400e3, 100.0)
+WIDE = np.arange(80e3, 500e3, 100.0)  # the shipped 80-500 km tables
+TABLES = list(ATMOSPHERES)
+
+
+def _closure(q):
+    """∫ q Δε dz / Q for Q = 1 erg cm⁻² s⁻¹ on a 100 m grid."""
+    return q.sum() * 100.0 * 100.0 * deposition.ENERGY_PER_ION_PAIR_KEV / deposition.KEV_PER_ERG
 
 
 def test_golden_value_of_pyeppaurora_to_1e6():
     value = deposition.energy_dissipation_Fang2010(10.0, 1.0, 6.0e5, 5.0e-10)
     assert float(value) == pytest.approx(1.96516057e-7, rel=1e-6)
+
+
+def test_fang2008_golden_value_of_pyeppaurora_to_1e6():
+    # st-bender/pyeppaurora tests/test_ionization.py: fang2008 at E0 = 10 keV, H = 6e5 cm,
+    # rho = 5e-10 g cm^-3, Q0 = 1 keV cm^-2 s^-1 -> 4.44256875e-07; pyeppaurora's y uses 1/1.65.
+    value = deposition.energy_dissipation_Fang2008(10.0, 1.0, 6.0e5, 5.0e-10, y_exponent=1 / 1.65)
+    assert float(value) == pytest.approx(4.44256875e-07, rel=1e-6)
+    # with the paper's 0.606 (gemini3d) the value moves by < 0.1 %
+    assert float(deposition.energy_dissipation_Fang2008(10.0, 1.0, 6.0e5, 5.0e-10)) == pytest.approx(
+        4.44256875e-07, rel=1e-3)
+
+
+def test_fang2008_table_matches_gemini3d_and_pyeppaurora():
+    assert deposition.FANG2008_P.shape == (8, 4)
+    assert deposition.FANG2008_P[0, 0] == 3.49979e-1 and deposition.FANG2008_P[7, 3] == -2.92752e-2
+    np.testing.assert_allclose(deposition.fang2008_coefficients(1.0), np.exp(deposition.FANG2008_P[:, 0]))
+
+
+@pytest.mark.parametrize("table", TABLES)
+@pytest.mark.parametrize("e0, glow_km", [(1, 120), (2, 111.5), (3, 109), (5, 104), (10, 99)])
+def test_fang2008_peak_near_glow_maxwellian(table, e0, glow_km):
+    # physics.md §1.2 GLOW Maxwellian peaks (F10.7 70 and 150 alike), ±4 km: Fang 2008's
+    # stated accuracy is 2 km plus GLOW's 1.5-2 km grid. At E0 = 0.5 keV Fang 2008 peaks at
+    # 140-146 km against GLOW's 153 km; that case is left out.
+    q = deposition.ionization_rate_Fang2008(WIDE, e0, 1.0, atmosphere(table))
+    assert abs(WIDE[q.argmax()] / 1e3 - glow_km) <= 4.0
+
+
+@pytest.mark.parametrize("table", TABLES)
+@pytest.mark.parametrize("e0", [0.5, 1.0, 2.0, 5.0, 10.0])
+def test_fang2008_energy_closure(table, e0):
+    q = deposition.ionization_rate_Fang2008(WIDE, e0, 1.0, atmosphere(table))
+    assert 0.9 <= _closure(q) <= 1.05
+
+
+@pytest.mark.parametrize("table", TABLES)
+@pytest.mark.parametrize("energy, low, high", [(1, 146, 173), (2, 126, 140), (5, 109, 117.5), (10, 101, 110),
+                                               (20, 95, 103)])
+def test_peak_ionization_altitude_on_every_table(table, energy, low, high):
+    # physics.md §1.2: Fang 2010 on NRLMSIS (F10.7 70-200) and GLOW, ±3 km
+    q = deposition.ionization_rate_Fang2010(WIDE, energy, 1.0, atmosphere(table))
+    assert low <= WIDE[q.argmax()] / 1e3 <= high
+
+
+@pytest.mark.parametrize("table", TABLES)
+@pytest.mark.parametrize("energy", [1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0])
+def test_energy_closure_1_to_100_kev(table, energy):
+    # ∫ q Δε dz / Q in [0.9, 1.05] (physics.md §1.2: 0.94-1.01 for 1-100 keV). The NRLMSIS
+    # tables stop at 80 km, 2.5 km under the 100 keV peak: 10.3 % of that beam falls below
+    # them (closure 0.897), so 100 keV is checked on the USSA table, whose 80 km floor sits
+    # 4.4 km under its peak, and to 0.88 on the others.
+    q = deposition.ionization_rate_Fang2010(WIDE, energy, 1.0, atmosphere(table))
+    low = 0.88 if (energy == 100.0 and table.startswith("NRLMSIS")) else 0.9
+    assert low <= _closure(q) <= 1.05
 
 
 def test_coefficients_at_1_kev_match_the_table():
@@ -37,22 +99,37 @@ def test_energy_closure(energy):
     assert 0.9 <= deposited_erg <= 1.05
 
 
-@pytest.mark.parametrize("energy", [0.05, 2000.0, np.nan, np.inf])
-def test_energy_outside_validity_is_a_clear_error(energy):
+RATES = [deposition.ionization_rate_Fang2010, deposition.ionization_rate_Fang2008]
+
+
+@pytest.mark.parametrize("rate", RATES)
+@pytest.mark.parametrize("energy", [0.05, 2000.0, np.nan, np.inf, -1.0])
+def test_energy_outside_validity_is_a_clear_error(rate, energy):
     with pytest.raises(ValueError, match="energy_kev"):
-        deposition.ionization_rate_Fang2010(GRID, energy, 1.0)
+        rate(GRID, energy, 1.0)
 
 
-@pytest.mark.parametrize("flux", [-1.0, np.nan])
-def test_bad_flux_is_a_clear_error(flux):
+@pytest.mark.parametrize("rate", RATES)
+@pytest.mark.parametrize("flux", [-1.0, np.nan, np.inf])
+def test_bad_flux_is_a_clear_error(rate, flux):
     with pytest.raises(ValueError, match="energy_flux_erg"):
-        deposition.ionization_rate_Fang2010(GRID, 5.0, flux)
+        rate(GRID, 5.0, flux)
 
 
-def test_outside_the_table_is_zero_never_nan_and_zero_flux_is_dark():
-    q = deposition.ionization_rate_Fang2010(np.array([10e3, 500e3, np.nan]), 5.0, 1.0)
+@pytest.mark.parametrize("rate", RATES)
+def test_outside_the_table_is_zero_never_nan_and_zero_flux_is_dark(rate):
+    q = rate(np.array([10e3, 500e3, np.nan, np.inf, -np.inf]), 5.0, 1.0)
     assert np.all(q == 0)
-    assert np.all(deposition.ionization_rate_Fang2010(GRID, 5.0, 0.0) == 0)
+    assert np.all(rate(GRID, 5.0, 0.0) == 0)
+    q = rate(np.array([79.9e3, 80e3, 500e3, 500.1e3]), 5.0, 1.0, atmosphere("NRLMSIS 2.1 low"))
+    assert q[0] == 0 and q[3] == 0 and q[1] > 0 and np.isfinite(q).all()
+
+
+@pytest.mark.parametrize("energy", [0.1, 1000.0])
+def test_validity_edges_are_finite(energy):
+    for rate in RATES:
+        q = rate(WIDE, energy, 1.0, atmosphere("NRLMSIS 2.1 medium"))
+        assert np.isfinite(q).all() and q.max() > 0
 
 
 def test_point_weights_keep_power_and_follow_the_profile():
