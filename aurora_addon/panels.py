@@ -1,25 +1,55 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""N-panel: View3D > Sidebar > Aurora, with sub-panels hanging off one parent (``bl_parent_id``)."""
+"""N-panel: View3D > Sidebar > Aurora, sub-panels hanging off one parent (``bl_parent_id``).
+
+Each sub-panel draws the settings that :data:`.properties.SETTINGS` assigns to it, so a new
+parameter appears in the UI by adding one line there.
+"""
 
 from __future__ import annotations
 
 import bpy
 
-from ..operators import AURORA_OT_add, AURORA_OT_build_scene
-
-
-def active_aurora(context):
-    """The active object when it is an aurora volume, else None."""
-    obj = context.active_object
-    if obj is not None and obj.type == "VOLUME" and obj.aurora.parameter_hash:
-        return obj
-    return None
+from ..operators import (
+    AURORA_OT_add,
+    AURORA_OT_bake,
+    AURORA_OT_bake_all,
+    AURORA_OT_build_scene,
+    AURORA_OT_clear_cache,
+    AURORA_OT_remove_preset,
+    AURORA_OT_save_preset,
+)
+from .baking import active_aurora, size_on_disk
+from .properties import SETTINGS
 
 
 class AuroraPanel:
     bl_space_type = "VIEW_3D"
     bl_region_type = "UI"
     bl_category = "Aurora"
+
+
+class AuroraSettingsPanel(AuroraPanel):
+    """A sub-panel of the active aurora's settings."""
+
+    bl_parent_id = "VIEW3D_PT_aurora"
+    groups: tuple[str, ...] = ()
+
+    @classmethod
+    def poll(cls, context):
+        return active_aurora(context) is not None
+
+    def draw_settings(self, settings, groups=None):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        column = layout.column()
+        for name, _key, group in SETTINGS:
+            if group in (groups or self.groups):
+                column.prop(settings, name)
+        return column
+
+    def draw(self, context):
+        self.draw_settings(active_aurora(context).aurora)
 
 
 class VIEW3D_PT_aurora(AuroraPanel, bpy.types.Panel):
@@ -32,29 +62,67 @@ class VIEW3D_PT_aurora(AuroraPanel, bpy.types.Panel):
         column.operator(AURORA_OT_build_scene.bl_idname, icon="WORLD")
         obj = active_aurora(context)
         if obj is None:
-            layout.label(text="Select an aurora to see its settings", icon="INFO")
-        else:
-            layout.label(text=f"{obj.name}: {obj.aurora.preset}", icon="VOLUME_DATA")
+            layout.label(text="Select an aurora to edit it", icon="INFO")
+            return
+        row = layout.row(align=True)
+        row.label(text=f"{obj.name}: {obj.aurora.preset}", icon="VOLUME_DATA")
+        row.operator(AURORA_OT_save_preset.bl_idname, text="", icon="ADD")
+        row.operator(AURORA_OT_remove_preset.bl_idname, text="", icon="REMOVE")
 
 
-class VIEW3D_PT_aurora_bake(AuroraPanel, bpy.types.Panel):
+class VIEW3D_PT_aurora_form(AuroraSettingsPanel, bpy.types.Panel):
+    bl_label = "Form"
+    groups = ("FORM",)
+
+    def draw(self, context):
+        settings = active_aurora(context).aurora
+        self.draw_settings(settings)
+        self.layout.label(text="Folds")
+        self.draw_settings(settings, ("FOLDS",))
+
+
+class VIEW3D_PT_aurora_electrons(AuroraSettingsPanel, bpy.types.Panel):
+    bl_label = "Electrons and Brightness"
+    groups = ("ELECTRONS",)
+
+
+class VIEW3D_PT_aurora_field(AuroraSettingsPanel, bpy.types.Panel):
+    bl_label = "Field and Site"
+    groups = ("FIELD",)
+
+    def draw(self, context):
+        settings = active_aurora(context).aurora
+        self.layout.prop(settings, "use_site")
+        self.draw_settings(settings, ("SITE",) if settings.use_site else ("FIELD",))
+
+
+class VIEW3D_PT_aurora_quality(AuroraSettingsPanel, bpy.types.Panel):
+    bl_label = "Quality"
+    groups = ("QUALITY",)
+
+    def draw(self, context):
+        settings = active_aurora(context).aurora
+        self.layout.prop(settings, "quality", expand=True)
+        self.draw_settings(settings)
+        self.layout.prop(context.scene.aurora, "live_preview")
+
+
+class VIEW3D_PT_aurora_bake(AuroraSettingsPanel, bpy.types.Panel):
     bl_label = "Bake"
-    bl_parent_id = "VIEW3D_PT_aurora"
-
-    @classmethod
-    def poll(cls, context):
-        return active_aurora(context) is not None
 
     def draw(self, context):
         layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
-        settings = active_aurora(context).aurora
-        column = layout.column()
-        column.enabled = False
-        column.prop(settings, "cache_file")
-        column.prop(settings, "emission_points")
-        column.prop(settings, "bake_seconds")
+        obj = active_aurora(context)
+        settings = obj.aurora
+        row = layout.row(align=True)
+        row.operator(AURORA_OT_bake.bl_idname, icon="RENDER_STILL").quality = "FINAL"
+        row.operator(AURORA_OT_bake_all.bl_idname, text="All").quality = "FINAL"
+        layout.operator(AURORA_OT_clear_cache.bl_idname, icon="TRASH")
+        column = layout.column(align=True)
+        column.label(text=f"Status: {settings.bake_status or 'not baked'}")
+        column.label(text=f"Size on disk: {size_on_disk(obj) / 1e6:.1f} MB")
+        column.label(text=f"Last bake: {settings.bake_seconds:.1f} s, {settings.emission_points:,} points")
+        column.label(text=f"Cache: {settings.cache_file}")
 
 
 class VIEW3D_PT_aurora_camera(AuroraPanel, bpy.types.Panel):
@@ -72,4 +140,12 @@ class VIEW3D_PT_aurora_camera(AuroraPanel, bpy.types.Panel):
         layout.prop(settings, "shutter_s")
 
 
-CLASSES = (VIEW3D_PT_aurora, VIEW3D_PT_aurora_bake, VIEW3D_PT_aurora_camera)
+CLASSES = (
+    VIEW3D_PT_aurora,
+    VIEW3D_PT_aurora_form,
+    VIEW3D_PT_aurora_electrons,
+    VIEW3D_PT_aurora_field,
+    VIEW3D_PT_aurora_quality,
+    VIEW3D_PT_aurora_bake,
+    VIEW3D_PT_aurora_camera,
+)

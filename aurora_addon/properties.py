@@ -1,14 +1,102 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Property groups: ``Object.aurora`` (one per aurora object) and ``Scene.aurora`` (camera exposure).
+"""Property groups: ``Object.aurora`` (one per aurora object) and ``Scene.aurora``.
 
-Settings live on each aurora object so several auroras coexist in one scene. The full validated
-parameter set is stored as JSON (``params_json``) so a bake is reproducible from the object alone.
+Settings live on each aurora object, so several auroras coexist in one scene. The editable
+settings mirror physics parameters; their bounds, units and tooltips come from the one range
+table, :data:`physics.params.PARAMETER_RANGES`, never written twice. The preset's full
+validated parameters are kept as JSON (``params_json``); :meth:`AuroraObjectProperties.to_params`
+applies the edited settings on top of them.
 """
 
 from __future__ import annotations
 
+import json
+
 import bpy
-from bpy.props import FloatProperty, IntProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
+
+from ..physics import params as physics_params
+
+INT32_MAX = 2**31 - 1
+
+SETTINGS: tuple[tuple[str, str, str], ...] = (
+    # (property, parameter key, panel)
+    ("seed", "seed", "FORM"),
+    ("top_km", "sheet.top_km", "FORM"),
+    ("bottom_km", "sheet.bottom_km", "FORM"),
+    ("thickness_km", "sheet.thickness_km", "FORM"),
+    ("wavelength_km", "sheet.wavelength_km", "FORM"),
+    ("phase_shift_deg", "sheet.phase_shift_deg", "FORM"),
+    ("points_per_wave", "sheet.points_per_wave", "FORM"),
+    ("layers", "sheet.layers", "FORM"),
+    ("count", "sheet.count", "FORM"),
+    ("spacing_km", "sheet.spacing_km", "FORM"),
+    ("fold_spacing_points", "sheet.fold_spacing_points", "FOLDS"),
+    ("fold_width_km", "sheet.fold_width_km", "FOLDS"),
+    ("fold_amplitude_km", "sheet.fold_amplitude_km", "FOLDS"),
+    ("fold_stage", "sheet.fold_stage", "FOLDS"),
+    ("energy_kev", "sheet.energy_kev", "ELECTRONS"),
+    ("energy_flux", "sheet.energy_flux", "ELECTRONS"),
+    ("inclination_deg", "field.inclination_deg", "FIELD"),
+    ("declination_deg", "field.declination_deg", "FIELD"),
+    ("latitude_deg", "field.latitude_deg", "SITE"),
+    ("longitude_deg", "field.longitude_deg", "SITE"),
+    ("year", "field.year", "SITE"),
+    ("per_point", "beams.per_point", "QUALITY"),
+    ("voxel_size_m", "grid.voxel_size_m", "QUALITY"),
+)
+"""Editable settings: Blender property name, physics parameter key, panel that shows it."""
+
+PREVIEW_VOXEL_FACTOR = 4.0
+"""Preview quality bakes with voxels this many times larger than final (≥ 64× fewer voxels)."""
+
+UNIT_SUFFIX = {"km": " (km)", "deg": " (°)", "keV": " (keV)", "m": " (m)", "yr": "", "erg cm^-2 s^-1": " (erg/cm²/s)"}
+
+
+def _label(name: str, unit: str) -> str:
+    base = name
+    for suffix in ("_km", "_deg", "_kev", "_m"):
+        if base.endswith(suffix):
+            base = base[: -len(suffix)]
+    return base.replace("_", " ").title() + UNIT_SUFFIX.get(unit, "")
+
+
+def _defaults() -> dict[str, object]:
+    """Default of each parameter key, from the physics dataclasses."""
+    defaults = physics_params.AuroraParams().to_dict()
+    flat: dict[str, object] = {"seed": defaults["seed"]}
+    for section in ("field", "beams", "grid"):
+        flat.update({f"{section}.{k}": v for k, v in defaults[section].items()})
+    flat.update({f"sheet.{k}": v for k, v in defaults["sheets"][0].items()})
+    return flat
+
+
+def _same(shown, stored) -> bool:
+    """True when a property shows the stored value (float properties hold float32)."""
+    if stored is None or isinstance(shown, (bool, int, str)):
+        return shown == stored
+    return abs(shown - stored) <= 1e-6 * max(1.0, abs(stored))
+
+
+def _on_setting_changed(self, context):
+    from . import preview
+
+    preview.schedule(self.id_data)
+
+
+def _property_from_range(name: str, key: str, default):
+    """A Blender property whose bounds, unit and tooltip come from the range table."""
+    valid = physics_params.PARAMETER_RANGES[key]
+    description = valid.description + (f" [{valid.unit}]" if valid.unit else "")
+    label = _label(name, valid.unit)
+    if isinstance(valid.min, int) and isinstance(valid.max, int):
+        low, high = max(int(valid.min), -INT32_MAX), min(int(valid.max), INT32_MAX)
+        value = int(default) if default is not None else low
+        return IntProperty(name=label, description=description, default=min(max(value, low), high), min=low,
+                           max=high, update=_on_setting_changed)
+    value = float(default) if default is not None else float(valid.min)
+    return FloatProperty(name=label, description=description, default=value, min=float(valid.min),
+                         max=float(valid.max), update=_on_setting_changed, precision=3)
 
 
 def _update_exposure(self, context):
@@ -18,49 +106,114 @@ def _update_exposure(self, context):
     scene_build.update_exposure(context.scene if context else None)
 
 
+def _settings_annotations() -> dict[str, object]:
+    defaults = _defaults()
+    annotations = {name: _property_from_range(name, key, defaults.get(key)) for name, key, _ in SETTINGS}
+    annotations["year"] = _property_from_range("year", "field.year", 2025.0)
+    annotations["latitude_deg"] = _property_from_range("latitude_deg", "field.latitude_deg", 69.65)
+    annotations["longitude_deg"] = _property_from_range("longitude_deg", "field.longitude_deg", 18.96)
+    return annotations
+
+
 class AuroraObjectProperties(bpy.types.PropertyGroup):
     """Per-object aurora settings and bake record."""
 
-    preset: StringProperty(
-        name="Preset",
-        description="Form preset this aurora was created from",
-        default="",
-    )
-    params_json: StringProperty(
-        name="Parameters",
-        description="Validated physics parameters (JSON) this aurora was baked with",
-        default="",
-        options={"HIDDEN"},
-    )
-    parameter_hash: StringProperty(
-        name="Parameter Hash",
-        description="SHA-256 of the parameters; the cache file is keyed by it",
-        default="",
-    )
-    cache_file: StringProperty(
-        name="Cache File",
-        description="Baked OpenVDB file (three emission grids in photons cm⁻³ s⁻¹)",
-        default="",
-        subtype="FILE_PATH",
-        options={"PATH_SUPPORTS_BLEND_RELATIVE"},  # the cache sits at //aurora_cache
-    )
-    bake_seconds: FloatProperty(
-        name="Last Bake Time",
-        description="Wall-clock time of the last bake",
-        default=0.0,
-        min=0.0,
-        unit="TIME_ABSOLUTE",
-    )
-    emission_points: IntProperty(
-        name="Emission Points",
-        description="Number of electron deflection (emission) points in the last bake",
-        default=0,
-        min=0,
-    )
+    __annotations__ = {
+        **_settings_annotations(),
+        "use_site": BoolProperty(
+            name="Field from Site",
+            description="Take the field direction from IGRF-14 at a site and date instead of inclination/declination",
+            default=False,
+            update=_on_setting_changed,
+        ),
+        "quality": EnumProperty(
+            name="Quality",
+            description="Preview bakes coarse voxels for quick feedback; Final bakes the chosen voxel size",
+            items=(("PREVIEW", "Preview", f"Voxels {PREVIEW_VOXEL_FACTOR:g}× the final size"),
+                   ("FINAL", "Final", "The chosen voxel size and beams")),
+            default="FINAL",
+            update=_on_setting_changed,
+        ),
+        "preset": StringProperty(name="Preset", description="Form preset this aurora was created from"),
+        "params_json": StringProperty(
+            name="Base Parameters",
+            description="Validated parameters (JSON) of the preset, placed for the camera; settings apply on top",
+            options={"HIDDEN"},
+        ),
+        "parameter_hash": StringProperty(
+            name="Parameter Hash", description="SHA-256 of the parameters of the loaded bake"),
+        "cache_file": StringProperty(
+            name="Cache File",
+            description="Baked OpenVDB file (three emission grids in photons cm⁻³ s⁻¹)",
+            subtype="FILE_PATH",
+            options={"PATH_SUPPORTS_BLEND_RELATIVE"},  # the cache sits at //aurora_cache
+        ),
+        "bake_seconds": FloatProperty(
+            name="Last Bake Time", description="Wall-clock time of the last bake in seconds", min=0.0),
+        "emission_points": IntProperty(
+            name="Emission Points", description="Electron deflection (emission) points in the last bake", min=0),
+        "bake_status": StringProperty(name="Status", description="Outcome of the last bake"),
+    }
+
+    def base_params(self):
+        """The preset's parameters this aurora started from (validated)."""
+        if not self.params_json:
+            raise ValueError(f"aurora '{self.id_data.name}' has no base parameters; add it again from a preset")
+        return physics_params.AuroraParams.from_dict(json.loads(self.params_json))
+
+    def load_settings(self, aurora_params) -> None:
+        """Show ``aurora_params`` in the settings (first sheet for sheet keys), without re-baking."""
+        data = aurora_params.to_dict()
+        with preview.suspended():
+            for name, key, _ in SETTINGS:
+                section, _, field = key.partition(".")
+                if key == "seed":
+                    value = data["seed"]
+                elif section == "sheet":
+                    value = data["sheets"][0].get(field)
+                else:
+                    value = data[section].get(field)
+                if value is not None:
+                    setattr(self, name, min(value, INT32_MAX) if isinstance(value, int) else value)
+            self.use_site = aurora_params.field.uses_site
+
+    def to_params(self, quality: str | None = None):
+        """Validated parameters: the base preset with every edited setting applied.
+
+        A sheet setting applies to every sheet only when it differs from the first sheet's base
+        value, so a preset whose sheets differ keeps its differences until the user edits them.
+        Raises ``ValueError`` naming the parameter, value and valid range.
+        """
+        base = self.base_params()
+        data = base.to_dict()
+        first_sheet = dict(data["sheets"][0])
+        for name, key, _ in SETTINGS:
+            section, _, field = key.partition(".")
+            if section == "field" and field in ("latitude_deg", "longitude_deg", "year"):
+                continue
+            value = getattr(self, name)
+            if key == "seed":
+                data["seed"] = value
+            elif section == "sheet":
+                if not _same(value, first_sheet.get(field)):
+                    for sheet in data["sheets"]:
+                        sheet[field] = value
+            elif not _same(value, data[section].get(field)):
+                data[section][field] = value
+        site = ("latitude_deg", "longitude_deg", "year")
+        for field in site:
+            data["field"].pop(field, None)
+            if self.use_site:
+                data["field"][field] = getattr(self, field)
+        if (quality or self.quality) == "PREVIEW":
+            voxel = data["grid"]["voxel_size_m"] * PREVIEW_VOXEL_FACTOR
+            data["grid"]["voxel_size_m"] = min(voxel, physics_params.PARAMETER_RANGES["grid.voxel_size_m"].max)
+            data["beams"]["per_point"] = 1
+        return physics_params.AuroraParams.from_dict(data)
 
 
 class AuroraSceneProperties(bpy.types.PropertyGroup):
-    """Photographic exposure of the scene's camera, applied to every aurora material."""
+    """Photographic exposure of the scene's camera, applied to every aurora material; preview."""
 
     iso: FloatProperty(
         name="ISO",
@@ -81,15 +234,21 @@ class AuroraSceneProperties(bpy.types.PropertyGroup):
         update=_update_exposure,
     )
     shutter_s: FloatProperty(
-        name="Shutter",
+        name="Shutter (s)",
         description="Exposure time in seconds",
         default=8.0,
         min=1.0e-4,
         max=3600.0,
         soft_max=60.0,
-        unit="TIME_ABSOLUTE",
         update=_update_exposure,
     )
+    live_preview: BoolProperty(
+        name="Live Preview",
+        description="Re-bake the active aurora at preview quality shortly after each change",
+        default=True,
+    )
 
+
+from . import preview  # noqa: E402  (preview imports this module's names lazily)
 
 CLASSES = (AuroraObjectProperties, AuroraSceneProperties)

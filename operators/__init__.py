@@ -1,9 +1,20 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Operators, one per module; ``CLASSES`` is registered by ``aurora_addon.registration``."""
+"""Operators, one idea per module; ``CLASSES`` is registered by ``aurora_addon.registration``."""
 
 from .add import AURORA_OT_add
+from .bake import AURORA_OT_bake, AURORA_OT_bake_all
+from .cache import AURORA_OT_clear_cache
+from .presets import AURORA_OT_remove_preset, AURORA_OT_save_preset
 from .scene import AURORA_OT_build_scene
 
-__all__ = ["CLASSES", "AURORA_OT_add", "AURORA_OT_build_scene"]
+__all__ = ["CLASSES"]
 
-CLASSES = (AURORA_OT_add, AURORA_OT_build_scene)
+CLASSES = (
+    AURORA_OT_add,
+    AURORA_OT_bake,
+    AURORA_OT_bake_all,
+    AURORA_OT_clear_cache,
+    AURORA_OT_save_preset,
+    AURORA_OT_remove_preset,
+    AURORA_OT_build_scene,
+)

@@ -1,0 +1,144 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Bakes: a worker thread that never touches bpy, the cache check, and writing the result back.
+
+The worker (:class:`BakeJob`) only runs :func:`physics.bake.bake` on plain values and records
+progress in plain attributes; the main thread (a modal operator's timer, a ``bpy.app.timers``
+callback, or a synchronous loop under ``blender -b``) polls it and applies the finished file to
+the object with :func:`apply_bake`.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from pathlib import Path
+
+import bpy
+
+from . import cache, scene_build
+
+
+class BakeJob:
+    """One bake in a worker thread. Reads and writes no Blender data.
+
+    Attributes read by the main thread: ``progress`` (0..1), ``message``, ``done``, ``stats``
+    (dict when finished), ``error`` (str when failed), ``cancelled``.
+    """
+
+    def __init__(self, aurora_params, path: Path):
+        self.params = aurora_params
+        self.path = Path(path)
+        self.progress = 0.0
+        self.message = "queued"
+        self.done = False
+        self.stats: dict | None = None
+        self.error: str | None = None
+        self.cancelled = False
+        self.seconds = 0.0
+        self._cancel = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def cancel(self) -> None:
+        """Ask the worker to stop; the previous cache file is never touched."""
+        self._cancel.set()
+
+    def _report(self, fraction: float, message: str) -> None:
+        self.progress, self.message = fraction, message
+
+    def run(self) -> None:
+        """Run the bake in the calling thread (used directly under ``blender -b``)."""
+        from ..physics import bake
+
+        start = time.perf_counter()
+        try:
+            self.stats = bake.bake(self.params, self.path, progress=self._report, cancel=self._cancel.is_set)
+        except bake.BakeCancelled:
+            self.cancelled = True
+        except (ValueError, OSError) as error:
+            self.error = str(error)
+        except Exception as error:  # a worker must report, never die silently
+            self.error = f"{type(error).__name__}: {error}"
+        finally:
+            self.seconds = time.perf_counter() - start
+            self.done = True
+
+    def start(self) -> "BakeJob":
+        self._thread = threading.Thread(target=self.run, name="aurora-bake", daemon=True)
+        self._thread.start()
+        return self
+
+    def join(self, timeout: float | None = None) -> None:
+        if self._thread is not None:
+            self._thread.join(timeout)
+
+
+def cached_bake_is_valid(aurora_params, path: Path) -> bool:
+    """True when ``path`` holds a readable bake whose grids carry this parameter hash."""
+    from ..physics import vdb
+
+    if not path.exists():
+        return False
+    try:
+        grids = vdb.read_metadata(path)
+    except (OSError, ValueError):
+        return False  # unreadable or corrupted: bake again (atomically replaces it)
+    expected = aurora_params.parameter_hash()
+    return bool(grids) and all(meta.get("parameter_hash") == expected for meta in grids.values())
+
+
+def job_for(aurora_params) -> tuple[Path, BakeJob | None]:
+    """Cache path of ``aurora_params`` and a job to bake it, or None when the cache is valid."""
+    path = cache.cache_file(aurora_params)
+    return path, None if cached_bake_is_valid(aurora_params, path) else BakeJob(aurora_params, path)
+
+
+def run_with_stderr_progress(job: BakeJob, label: str) -> None:
+    """Synchronous bake for ``blender -b``: progress lines on stderr, every 10 %."""
+    last = [-10]
+
+    def report(fraction, message):
+        percent = int(100 * fraction)
+        if percent - last[0] >= 10 or percent == 100:
+            print(f"aurora bake {label}: {percent:3d}% {message}", file=sys.stderr, flush=True)
+            last[0] = percent
+
+    job._report = report
+    job.run()
+
+
+def apply_bake(obj, aurora_params, path: Path, stats: dict | None, seconds: float = 0.0) -> None:
+    """Point the aurora's volume at a finished bake and record it (main thread only)."""
+    volume = obj.data
+    relative = scene_build.blend_relative(path)
+    if volume.filepath != relative:
+        volume.filepath = relative
+    volume.grids.load()
+    settings = obj.aurora
+    settings.parameter_hash = aurora_params.parameter_hash()
+    settings.cache_file = relative
+    if stats is not None:
+        settings.bake_seconds = seconds
+        settings.emission_points = min(int(stats.get("points", 0)), 2**31 - 1)
+        settings.bake_status = f"baked in {seconds:.1f} s"
+    else:
+        settings.bake_status = "cached bake reused"
+
+
+def active_aurora(context):
+    """The active object when it is an aurora volume, else None."""
+    obj = context.active_object
+    if obj is not None and obj.type == "VOLUME" and obj.aurora.params_json:
+        return obj
+    return None
+
+
+def aurora_objects(scene) -> list:
+    """The scene's aurora objects (volumes made by this add-on)."""
+    return [obj for obj in scene.objects if obj.type == "VOLUME" and obj.aurora.params_json]
+
+
+def size_on_disk(obj) -> int:
+    """Bytes of the aurora's cache file (0 when missing)."""
+    path = Path(bpy.path.abspath(obj.aurora.cache_file)) if obj.aurora.cache_file else None
+    return path.stat().st_size if path is not None and path.exists() else 0

@@ -1,0 +1,180 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""``aurora.bake`` / ``aurora.bake_all``: modal bakes in a worker thread, synchronous under ``blender -b``.
+
+The numpy work runs in :class:`~..aurora_addon.baking.BakeJob` (no bpy in the thread); a 0.1 s
+timer copies progress to the status bar and ``window_manager.progress_*``; Esc cancels and leaves
+the previous bake loaded. Bakes whose cache is valid are reused without work.
+"""
+
+from __future__ import annotations
+
+import bpy
+from bpy.props import EnumProperty
+
+from ..aurora_addon import baking
+from ..aurora_addon.baking import active_aurora
+
+QUALITY_ITEMS = (
+    ("FINAL", "Final", "Bake at the aurora's chosen voxel size and beams"),
+    ("PREVIEW", "Preview", "Bake coarse voxels for quick feedback"),
+    ("OBJECT", "As Set", "Use each aurora's own Quality setting"),
+)
+
+
+class _BakeQueue:
+    """Modal machinery shared by bake and bake_all: one job at a time over a list of objects."""
+
+    quality: EnumProperty(name="Quality", items=QUALITY_ITEMS, default="FINAL")
+
+    _timer = None
+
+    def targets(self, context) -> list:
+        raise NotImplementedError
+
+    def _params(self, obj):
+        return obj.aurora.to_params(None if self.quality == "OBJECT" else self.quality)
+
+    def execute(self, context):
+        self._queue = [obj.name for obj in self.targets(context)]
+        self._done, self._failed = 0, []
+        if bpy.app.background or not context.window:
+            for name in self._queue:
+                self._bake_now(bpy.data.objects[name])
+            return self._finish(context)
+        self._job = None
+        self._start_next(context)
+        if self._job is None and not self._queue:
+            return self._finish(context)
+        window_manager = context.window_manager
+        window_manager.progress_begin(0, 100)
+        self._timer = window_manager.event_timer_add(0.1, window=context.window)
+        window_manager.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def _bake_now(self, obj):
+        try:
+            aurora_params = self._params(obj)
+        except ValueError as error:
+            self._failed.append(f"{obj.name}: {error}")
+            return
+        path, job = baking.job_for(aurora_params)
+        if job is not None:
+            baking.run_with_stderr_progress(job, obj.name)
+            if job.error:
+                self._failed.append(f"{obj.name}: {job.error}")
+                return
+        baking.apply_bake(obj, aurora_params, path, job.stats if job else None, job.seconds if job else 0.0)
+        self._done += 1
+
+    def _start_next(self, context):
+        """Start the next job that needs work; apply cached bakes immediately."""
+        self._job = None
+        while self._queue and self._job is None:
+            obj = bpy.data.objects.get(self._queue[0])
+            if obj is None:
+                self._queue.pop(0)
+                continue
+            try:
+                aurora_params = self._params(obj)
+            except ValueError as error:
+                self._failed.append(f"{obj.name}: {error}")
+                self._queue.pop(0)
+                continue
+            path, job = baking.job_for(aurora_params)
+            if job is None:
+                baking.apply_bake(obj, aurora_params, path, None)
+                self._done += 1
+                self._queue.pop(0)
+            else:
+                obj.aurora.bake_status = "baking…"
+                self._job = job.start()
+
+    def modal(self, context, event):
+        if event.type == "ESC":
+            if self._job is not None:
+                self._job.cancel()
+                self._job.join()
+            for name in self._queue:
+                obj = bpy.data.objects.get(name)
+                if obj is not None:
+                    obj.aurora.bake_status = "cancelled: previous bake kept"
+            self._queue.clear()
+            self._cleanup(context)
+            self.report({"WARNING"}, "Bake cancelled; the previous bakes are kept")
+            return {"CANCELLED"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        job = self._job
+        if job is not None and not job.done:
+            context.window_manager.progress_update(int(100 * job.progress))
+            context.workspace.status_text_set(f"Aurora: baking {self._queue[0]} {100 * job.progress:.0f}% "
+                                              f"({job.message}) — Esc to cancel")
+            return {"RUNNING_MODAL"}
+        if job is not None:
+            obj = bpy.data.objects.get(self._queue[0])
+            if job.error:
+                self._failed.append(f"{self._queue[0]}: {job.error}")
+                if obj is not None:
+                    obj.aurora.bake_status = f"failed: {job.error}"
+            elif obj is not None:
+                baking.apply_bake(obj, job.params, job.path, job.stats, job.seconds)
+                self._done += 1
+            self._queue.pop(0)
+        self._start_next(context)
+        if self._job is None:
+            self._cleanup(context)
+            return self._finish(context)
+        return {"RUNNING_MODAL"}
+
+    def _cleanup(self, context):
+        window_manager = context.window_manager
+        if self._timer is not None:
+            window_manager.event_timer_remove(self._timer)
+            self._timer = None
+        window_manager.progress_end()
+        if context.workspace is not None:
+            context.workspace.status_text_set(None)
+
+    def _finish(self, context):
+        for message in self._failed:
+            self.report({"ERROR"}, message)
+        if self._failed:
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"Baked {self._done} aurora{'s' if self._done != 1 else ''}")
+        return {"FINISHED"}
+
+
+class AURORA_OT_bake(_BakeQueue, bpy.types.Operator):
+    """Bake the active aurora's emission grids (Esc cancels and keeps the previous bake)"""
+
+    bl_idname = "aurora.bake"
+    bl_label = "Bake Aurora"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        if active_aurora(context) is None:
+            cls.poll_message_set("Select an aurora object to bake")
+            return False
+        return True
+
+    def targets(self, context):
+        return [active_aurora(context)]
+
+
+class AURORA_OT_bake_all(_BakeQueue, bpy.types.Operator):
+    """Bake every aurora in the scene, one after the other (Esc cancels the rest)"""
+
+    bl_idname = "aurora.bake_all"
+    bl_label = "Bake All Auroras"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        if context.scene is None or not baking.aurora_objects(context.scene):
+            cls.poll_message_set("The scene has no aurora objects")
+            return False
+        return True
+
+    def targets(self, context):
+        return baking.aurora_objects(context.scene)

@@ -1,0 +1,60 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Placing an aurora around the observer: turn a preset's sheets to face a camera heading.
+
+Only the sheets' geometry turns; the geomagnetic field stays fixed to geographic north, so a
+curtain turned east still follows the real field lines.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .params import AuroraParams
+
+__all__ = ["facing"]
+
+
+def _turn_xy(point, angle_rad):
+    x, y = point
+    cos, sin = math.cos(angle_rad), math.sin(angle_rad)
+    # Clockwise (a bearing) seen from above: north (0, 1) turns to east (1, 0) at +90°.
+    return [x * cos + y * sin, -x * sin + y * cos]
+
+
+def facing(params: AuroraParams, bearing_deg: float) -> AuroraParams:
+    """Return ``params`` with every sheet turned about the observer by ``bearing_deg``.
+
+    Parameters
+    ----------
+    params
+        Validated parameters; presets are written for an observer looking north.
+    bearing_deg
+        Heading in degrees clockwise from geographic north (0: unchanged, 90: east).
+
+    Returns
+    -------
+    AuroraParams
+        The same aurora, placed in the direction of ``bearing_deg``.
+
+    Examples
+    --------
+    >>> from physics.params import load_preset
+    >>> p = facing(load_preset("folded_curtain"), 90.0)
+    >>> [round(c) for c in p.sheets[0].points_km[0]]
+    [200, 250]
+    """
+    if not math.isfinite(bearing_deg):
+        raise ValueError(f"bearing_deg = {bearing_deg!r} is not finite; valid range (-inf, inf) degrees")
+    if bearing_deg % 360.0 == 0.0:
+        return params
+    angle = math.radians(bearing_deg)
+    data = params.to_dict()
+    for sheet in data["sheets"]:
+        sheet["points_km"] = [_turn_xy(p, angle) for p in sheet["points_km"]]
+        sheet["arc_center_km"] = _turn_xy(sheet["arc_center_km"], angle)
+        span = sheet["arc_end_deg"] - sheet["arc_start_deg"]
+        start = (sheet["arc_start_deg"] + bearing_deg) % 360.0
+        # Keep both bearings inside the valid [-360, 360] while preserving the arc's span and sense.
+        sheet["arc_start_deg"] = start - 360.0 if span >= 0 else start
+        sheet["arc_end_deg"] = sheet["arc_start_deg"] + span
+    return AuroraParams.from_dict(data)

@@ -1,0 +1,194 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The add-on as artists use it: settings with bounds, bakes, cache reuse, cancel, presets, panels."""
+
+from __future__ import annotations
+
+import importlib
+import time
+from pathlib import Path
+
+import bpy
+import pytest
+
+
+def module(addon, name):
+    return importlib.import_module(f"{addon.__name__}.{name}")
+
+
+def add(preset="folded_curtain"):
+    assert bpy.ops.aurora.add(preset=preset) == {"FINISHED"}
+    return bpy.context.active_object
+
+
+def test_settings_show_the_preset_and_carry_the_range_tables_bounds(addon):
+    obj = add()
+    settings = obj.aurora
+    assert settings.thickness_km == pytest.approx(3.0) and settings.fold_spacing_points == 80
+    ranges = module(addon, "physics.params").PARAMETER_RANGES
+    for name, key in (("thickness_km", "sheet.thickness_km"), ("energy_kev", "sheet.energy_kev"),
+                      ("layers", "sheet.layers"), ("voxel_size_m", "grid.voxel_size_m")):
+        rna = settings.bl_rna.properties[name]
+        assert (rna.hard_min, rna.hard_max) == pytest.approx((ranges[key].min, ranges[key].max), rel=1e-6), name
+        assert ranges[key].description.split(";")[0][:20] in rna.description
+    settings.thickness_km = 1e9  # Blender clamps to the hard range, as for any property
+    assert settings.thickness_km == pytest.approx(ranges["sheet.thickness_km"].max)
+    settings.layers = -5
+    assert settings.layers == 0
+    with pytest.raises(TypeError):
+        settings.energy_kev = "ten"
+
+
+def test_edited_settings_reach_the_physics_parameters(addon):
+    obj = add()
+    obj.aurora.thickness_km = 5.0
+    obj.aurora.inclination_deg = -70.0
+    obj.aurora.use_site = True
+    params = obj.aurora.to_params()
+    assert params.sheets[0].thickness_km == 5.0
+    assert params.field.uses_site and params.field.latitude_deg == pytest.approx(obj.aurora.latitude_deg)
+    preview = obj.aurora.to_params("PREVIEW")
+    assert preview.grid.voxel_size_m == 4 * params.grid.voxel_size_m
+
+
+def test_bake_twice_reuses_the_cache_and_new_settings_bake_anew(addon):
+    obj = add()
+    first_file = obj.data.filepath
+    assert bpy.ops.aurora.bake(quality="FINAL") == {"FINISHED"}
+    assert obj.aurora.bake_status == "cached bake reused" and obj.data.filepath == first_file
+    obj.aurora.energy_flux = 20.0
+    assert bpy.ops.aurora.bake(quality="FINAL") == {"FINISHED"}
+    assert obj.data.filepath != first_file and obj.aurora.bake_status.startswith("baked in")
+    assert obj.data.grids.load() and len(obj.data.grids) == 3
+
+
+def test_cancelled_bake_keeps_the_previous_bake(addon):
+    obj = add()
+    old_file = Path(bpy.path.abspath(obj.data.filepath))
+    old_bytes = old_file.read_bytes()
+    obj.aurora.seed = 12345
+    baking = module(addon, "aurora_addon.baking")
+    path, job = baking.job_for(obj.aurora.to_params())
+    assert job is not None
+    job.start()
+    job.cancel()
+    job.join(60)
+    assert job.done and job.cancelled and not path.exists()
+    assert obj.data.filepath == bpy.path.relpath(str(old_file)) or Path(bpy.path.abspath(obj.data.filepath)) == old_file
+    assert old_file.read_bytes() == old_bytes
+
+
+def test_bake_all_bakes_every_aurora(addon):
+    first, second = add(), add("homogeneous_arc")
+    for obj in (first, second):
+        obj.aurora.seed += 1
+    assert bpy.ops.aurora.bake_all(quality="PREVIEW") == {"FINISHED"}
+    for obj in (first, second):
+        assert obj.aurora.parameter_hash == obj.aurora.to_params("PREVIEW").parameter_hash()
+
+
+def test_clear_cache_keeps_bakes_in_use(addon):
+    obj = add()
+    in_use = Path(bpy.path.abspath(obj.data.filepath))
+    stray = in_use.with_name("aurora_0000000000000000.vdb")
+    stray.write_bytes(in_use.read_bytes())
+    assert bpy.ops.aurora.clear_cache("EXEC_DEFAULT") == {"FINISHED"}
+    assert in_use.exists() and not stray.exists()
+
+
+def test_undo_after_add_removes_the_aurora(addon):
+    bpy.ops.ed.undo_push(message="empty file")  # the stack needs a step to return to
+    bpy.ops.ed.undo_push(message="before add")
+    add()
+    assert any(o.type == "VOLUME" for o in bpy.data.objects)
+    bpy.ops.ed.undo()
+    assert not any(o.type == "VOLUME" for o in bpy.context.scene.objects)
+
+
+def test_user_presets_save_list_load_and_remove(addon):
+    presets = module(addon, "aurora_addon.presets")
+    obj = add()
+    obj.aurora.fold_stage = 0.2
+    assert bpy.ops.aurora.save_preset(name="My Curtain") == {"FINISHED"}
+    assert "user:My Curtain" in {item[0] for item in presets.items()}
+    copy = add("user:My Curtain")
+    assert copy.aurora.fold_stage == pytest.approx(0.2)
+    assert bpy.ops.aurora.remove_preset("EXEC_DEFAULT", name="My Curtain") == {"FINISHED"}
+    assert "user:My Curtain" not in {item[0] for item in presets.items()}
+    with pytest.raises(RuntimeError, match="invalid"):
+        bpy.ops.aurora.save_preset(name="../escape")
+
+
+def test_malformed_user_preset_gives_its_message_and_breaks_nothing(addon):
+    presets = module(addon, "aurora_addon.presets")
+    folder = presets.user_dir(create=True)
+    bad = folder / "broken.toml"
+    bad.write_text("seed = 1\n[grid]\nvoxel_size_m = 'big'\n", encoding="utf-8")
+    try:
+        with pytest.raises(RuntimeError, match=r"broken\.toml.*voxel_size_m"):
+            bpy.ops.aurora.add(preset="user:broken")
+        assert not any(o.type == "VOLUME" for o in bpy.data.objects)
+        assert add("homogeneous_arc").type == "VOLUME"  # the others still load
+    finally:
+        bad.unlink()
+
+
+def test_preview_job_swaps_in_coarse_grids_after_a_change(addon):
+    preview = module(addon, "aurora_addon.preview")
+    obj = add()
+    obj.aurora.fold_amplitude_km = 8.0
+    preview._pending[obj.name] = 0.0  # what the debounced timer does once changes settle
+    start = time.perf_counter()
+    while preview._tick(obj.name) is not None:
+        time.sleep(preview.POLL_S)
+    assert obj.aurora.parameter_hash == obj.aurora.to_params("PREVIEW").parameter_hash()
+    assert obj.aurora.bake_status.startswith("preview in")
+    assert time.perf_counter() - start < 30
+
+
+class RecordingLayout:
+    """A stand-in for UILayout under ``blender -b`` (which has no regions to draw into).
+
+    Every ``prop`` must name a real RNA property of real data and every operator a registered
+    one, so the panels' draw code is checked against Blender's own definitions.
+    """
+
+    def __init__(self, calls):
+        self.calls = calls
+        self.use_property_split = self.use_property_decorate = self.enabled = False
+
+    def _child(self, *args, **kwargs):
+        return RecordingLayout(self.calls)
+
+    row = column = box = split = _child
+
+    def prop(self, data, name, **kwargs):
+        assert name in data.bl_rna.properties, f"{data} has no property {name!r}"
+        self.calls.append(name)
+
+    def operator(self, idname, **kwargs):
+        category, _, name = idname.partition(".")
+        assert hasattr(getattr(bpy.ops, category), name), idname
+        self.calls.append(idname)
+        return type("Props", (), {})()
+
+    def operator_menu_enum(self, idname, prop, **kwargs):
+        self.operator(idname)
+
+    def label(self, **kwargs):
+        self.calls.append(kwargs.get("text", ""))
+
+
+@pytest.mark.parametrize("preset", ["folded_curtain", "homogeneous_arc"])
+def test_every_panel_draws_for_the_aurora(addon, preset):
+    add(preset)
+    panels = module(addon, "aurora_addon.panels")
+    for panel in panels.CLASSES:
+        if hasattr(panel, "poll") and not panel.poll(bpy.context):
+            continue
+        calls = []
+        # The panel's own methods on a plain object (registered Panel classes cannot be instanced).
+        mixins = tuple(b for b in panel.__mro__[1:] if b.__module__ == panel.__module__)
+        plain = type("Plain", mixins, {k: v for k, v in vars(panel).items() if not k.startswith("__")})()
+        plain.layout = RecordingLayout(calls)
+        panel.draw(plain, bpy.context)
+        assert calls, panel.__name__

@@ -1,0 +1,52 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Turning presets toward a camera heading, and writing presets back as TOML."""
+
+from __future__ import annotations
+
+import doctest
+import math
+import tomllib
+
+import numpy as np
+import pytest
+
+from physics import placement, tomlio
+from physics.params import AuroraParams, available_presets, load_preset
+
+
+def test_doctests():
+    for module in (placement, tomlio):
+        assert doctest.testmod(module).failed == 0
+
+
+@pytest.mark.parametrize("name", available_presets())
+def test_every_preset_round_trips_through_toml(name):
+    params = load_preset(name)
+    assert AuroraParams.from_dict(tomllib.loads(tomlio.dumps(params.to_dict(), header="a\nb"))) == params
+
+
+def test_writer_rejects_what_toml_cannot_hold():
+    with pytest.raises(ValueError, match="non-finite"):
+        tomlio.dumps({"seed": math.nan})
+    with pytest.raises(ValueError, match="cannot write"):
+        tomlio.dumps({"seed": object()})
+    assert tomllib.loads(tomlio.dumps({"name": 'a "quoted" \\ name'}))["name"] == 'a "quoted" \\ name'
+
+
+@pytest.mark.parametrize("bearing", [0.0, 90.0, -135.0, 359.0, 720.0])
+def test_facing_turns_sheets_about_the_observer_and_keeps_the_field(bearing):
+    params = load_preset("folded_curtain")
+    turned = placement.facing(params, bearing)
+    assert turned.field == params.field and turned.beams == params.beams
+    before = np.array(params.sheets[0].points_km)
+    after = np.array(turned.sheets[0].points_km)
+    np.testing.assert_allclose(np.linalg.norm(after, axis=1), np.linalg.norm(before, axis=1))
+    centre_bearing = math.degrees(math.atan2(*after.mean(axis=0)))
+    assert (centre_bearing - bearing + 180.0) % 360.0 - 180.0 == pytest.approx(0.0, abs=1e-9)
+    sheet, turned_sheet = params.sheets[0], turned.sheets[0]
+    assert turned_sheet.arc_end_deg - turned_sheet.arc_start_deg == pytest.approx(sheet.arc_end_deg - sheet.arc_start_deg)
+
+
+def test_facing_rejects_a_non_finite_bearing():
+    with pytest.raises(ValueError, match="bearing_deg"):
+        placement.facing(load_preset("folded_curtain"), math.inf)
