@@ -63,6 +63,30 @@ DEPOSIT_METHODS: tuple[str, ...] = ("trilinear", "nearest")
 _CM_PER_M: float = 100.0
 
 
+_CORNER_OFFSETS: np.ndarray = np.array(
+    [(((c >> 2) & 1) << (2 * BLOCK_LOG2)) + (((c >> 1) & 1) << BLOCK_LOG2) + (c & 1) for c in range(8)],
+    dtype=np.int64,
+)
+"""In-block flat offset of corner c from the lower corner, where no corner leaves the block."""
+
+
+def _neighbour_key(offset: int) -> int:
+    """Packed-key difference to the block at +(bit 2, bit 1, bit 0) of ``offset`` along (x, y, z)."""
+    return (((offset >> 2) & 1) << (2 * _COORD_BITS)) | (((offset >> 1) & 1) << _COORD_BITS) | (offset & 1)
+
+
+def _compact(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted unique values of ``key`` (int64) and, per element, its index among them."""
+    # Points arrive beam by beam, so neighbours share blocks: collapse runs of equal keys
+    # first; the (sorting) unique then sees a few thousand keys instead of the chunk.
+    change = np.empty(key.shape[0], dtype=bool)
+    change[0] = True
+    np.not_equal(key[1:], key[:-1], out=change[1:])
+    uniq, inv = np.unique(key[change], return_inverse=True)
+    run_id = np.cumsum(change) - 1
+    return uniq, inv.reshape(-1)[run_id]
+
+
 class SparseGrids:
     """Per-line sparse voxel grids accumulating photons from emission points.
 
@@ -121,6 +145,7 @@ class SparseGrids:
         self._keys = np.empty(0, dtype=np.int64)  # sorted packed block keys
         self._slots = np.empty(0, dtype=np.int64)  # pool slot of each key
         self._data = np.zeros((0, self.n_lines, _BLOCK_VOXELS), dtype=self.dtype)
+        self._block_stride = self.n_lines * _BLOCK_VOXELS
         self._n_blocks = 0
         self._n_points = 0
         self._input_photons = np.zeros(self.n_lines, dtype=np.float64)
@@ -158,47 +183,119 @@ class SparseGrids:
         if not ((ph >= 0.0).all() and np.isfinite(totals).all()):
             raise ValueError("photons_per_s must be finite and >= 0 for every point")
         n_in = pos.shape[0]
-        lit = ph.dot(np.ones(self.n_lines)) > 0.0
-        if not lit.all():
-            pos, ph = pos[lit], ph[lit]
-            if pos.shape[0] == 0:
+        trilinear = self.deposit == "trilinear"
+        # Axis-major (3, N) scaled coordinates and (n_lines, N) rates: every later pass is
+        # a contiguous loop.
+        u = np.empty((3, n_in))
+        np.multiply(pos.T, self._inv, out=u)
+        phT = np.ascontiguousarray(ph.T)
+        dark = phT.sum(axis=0) == 0.0
+        if dark.any():
+            # Dark points have no light to place (any position, NaN included): move them onto
+            # a lit point, where their zero photons change nothing and allocate no block.
+            lit = int(np.argmin(dark))
+            if dark[lit]:
                 self._n_points += n_in
                 return
-
-        if self.deposit == "nearest":
-            idx = self._indices(pos, 0.5, 0)
-            if not self._deposit_box(idx, None, ph):
-                self._deposit(idx, ph)
+            u[:, dark] = u[:, lit, None]
+        # Voxel (i, j, k) is centred at (i, j, k) Δ: floor(p/Δ) is the lower trilinear
+        # corner, floor(p/Δ + 1/2) the voxel containing p.
+        u += _INDEX_OFFSET if trilinear else _INDEX_OFFSET + 0.5
+        self._check_range(u, 1 if trilinear else 0)
+        vox = u.astype(np.int64)  # floor: u > 0
+        if trilinear:
+            u -= vox  # fractional part f in [0, 1), exact
+        blk = vox >> BLOCK_LOG2
+        key = blk[0] << (2 * _COORD_BITS)
+        key |= blk[1] << _COORD_BITS
+        key |= blk[2]
+        vox &= BLOCK_SIZE - 1  # in-block offsets
+        ukeys, bid = _compact(key)
+        if trilinear:
+            self._add_trilinear(ukeys, bid, vox, u, phT)
         else:
-            u = pos * self._inv
-            u += _INDEX_OFFSET
-            self._check_range(u, 1)
-            i0 = u.astype(np.int64)  # floor: u > 0
-            f = u - i0
-            g = 1.0 - f
-            idx0 = (i0[:, 0], i0[:, 1], i0[:, 2])
-            if self._deposit_box(idx0, (f, g), ph):
-                self._n_points += n_in
-                self._input_photons += totals
-                return
-            for corner in range(8):
-                a, b, c = (corner >> 2) & 1, (corner >> 1) & 1, corner & 1
-                w = (f[:, 0] if a else g[:, 0]) * (f[:, 1] if b else g[:, 1])
-                w *= f[:, 2] if c else g[:, 2]
-                idx = tuple(i0[:, k] + d if d else i0[:, k] for k, d in enumerate((a, b, c)))
-                self._deposit(idx, ph * w[:, None])
+            self._add_nearest(ukeys, bid, vox, phT)
         self._n_points += n_in
         self._input_photons += totals
 
-    def _indices(self, pos: np.ndarray, shift: float, margin: int) -> tuple[np.ndarray, ...]:
-        """Offset integer voxel indices per axis: floor(pos / Δ + shift) + offset."""
-        out = []
-        for k in range(3):
-            u = pos[:, k] * self._inv
-            u += _INDEX_OFFSET + shift
-            self._check_range(u, margin)
-            out.append(u.astype(np.int64))
-        return tuple(out)
+    def _add_nearest(self, ukeys: np.ndarray, bid: np.ndarray, loc: np.ndarray, phT: np.ndarray) -> None:
+        slots = self._slots_for(ukeys) * self._block_stride
+        flat = slots[bid]
+        flat += loc[0] << (2 * BLOCK_LOG2)
+        flat += loc[1] << BLOCK_LOG2
+        flat += loc[2]
+        self._scatter(flat, phT)
+
+    def _add_trilinear(self, ukeys: np.ndarray, bid: np.ndarray, loc: np.ndarray, frac: np.ndarray,
+                       phT: np.ndarray) -> None:
+        """Cloud-in-cell deposit: 8 corners per point, each a flat pool index and a weight."""
+        n = bid.shape[0]
+        m = BLOCK_SIZE - 1
+        # Corners at in-block offset 7 + 1 land in the next block on that axis ("spill"),
+        # unless the point's fraction on that axis is 0 (that corner's weight is 0).
+        edge = loc == m  # (3, N)
+        spill = (edge & (frac > 0.0)).view(np.int8)
+        spill = (spill[0] << 2) | (spill[1] << 1) | spill[2]  # bits as corner bits: 4 +x, 2 +y, 1 +z
+        n_u = ukeys.shape[0]
+        seen = np.zeros(n_u * 8, dtype=bool)
+        seen[(bid << 3) | spill] = True
+        seen = seen.reshape(n_u, 8)
+        # Blocks reached: offset o from block u iff a point of u spills at least on o's axes.
+        where, keys = [np.arange(n_u) << 3], [ukeys]
+        for o in range(1, 8):
+            reach = np.flatnonzero(seen[:, [s for s in range(8) if s & o == o]].any(axis=1))
+            where.append((reach << 3) | o)
+            keys.append(ukeys[reach] + _neighbour_key(o))
+        keys = np.concatenate(keys)
+        uniq, inv = np.unique(keys, return_inverse=True)
+        table = np.zeros(n_u * 8, dtype=np.int64)  # pool offset of (block, spill offset)
+        table[np.concatenate(where)] = (self._slots_for(uniq) * self._block_stride)[inv.reshape(-1)]
+        bid <<= 3
+        flat0 = table[bid]
+        flat0 += loc[0] << (2 * BLOCK_LOG2)
+        flat0 += loc[1] << BLOCK_LOG2
+        flat0 += loc[2]
+        flat = flat0[None, :] + _CORNER_OFFSETS[:, None]  # (8, N), right where no corner spills
+        odd = np.flatnonzero(edge[0] | edge[1] | edge[2])
+        if odd.size:
+            # Points at a block face: every corner from its own block's table entry, with
+            # in-block offsets wrapped (a zero-weight corner wraps inside its own block).
+            b_o, s_o = bid[odd], spill[odd]
+            lx, ly, lz = loc[0, odd], loc[1, odd], loc[2, odd]
+            x1 = ((lx + 1) & m) << (2 * BLOCK_LOG2)
+            lx <<= 2 * BLOCK_LOG2
+            y1 = ((ly + 1) & m) << BLOCK_LOG2
+            ly <<= BLOCK_LOG2
+            z1 = (lz + 1) & m
+            xs, ys, zs = (lx, x1), (ly, y1), (lz, z1)
+            for c in range(8):
+                row = table[b_o + (s_o & c)]
+                row += xs[(c >> 2) & 1]
+                row += ys[(c >> 1) & 1]
+                row += zs[c & 1]
+                flat[c, odd] = row
+        # Weights in the storage precision (float32 by default: the pool's rounding anyway).
+        # g = 1 - f in float64 first (exact for f >= 1/2), so g keeps its relative precision.
+        g = (1.0 - frac).astype(self.dtype, copy=False)
+        f = frac.astype(self.dtype, copy=False)
+        wxy = [np.multiply(f[0] if a else g[0], f[1] if b else g[1]) for a in (0, 1) for b in (0, 1)]
+        w = np.empty((8, n), dtype=self.dtype)
+        for c in range(8):
+            np.multiply(wxy[c >> 1], f[2] if c & 1 else g[2], out=w[c])
+        self._scatter(flat.reshape(-1), phT, w)
+
+    def _scatter(self, flat: np.ndarray, phT: np.ndarray, w: np.ndarray | None = None) -> None:
+        """pool[flat + line offset] += photons (× corner weights ``w`` (8, N)), line by line."""
+        pool = self._data.reshape(-1)
+        phT = phT.astype(self.dtype, copy=False)
+        scratch = np.empty(flat.shape[0], dtype=self.dtype)
+        for line in range(self.n_lines):
+            if w is None:
+                values = phT[line]
+            else:
+                values = scratch
+                np.multiply(w, phT[line], out=scratch.reshape(w.shape))
+            np.add.at(pool[line * _BLOCK_VOXELS:], flat, values)
 
     def _check_range(self, u: np.ndarray, margin: int) -> None:
         # Written so NaN fails too (comparisons with NaN are False).
@@ -211,120 +308,24 @@ class SparseGrids:
                 f"{self.voxel_size_m:g} m; use a larger voxel size"
             )
 
-    def _deposit_box(self, idx: tuple[np.ndarray, ...], frac: tuple[np.ndarray, np.ndarray] | None,
-                     weights: np.ndarray) -> bool:
-        """Accumulate a spatially compact chunk in a local dense box, then merge its blocks.
-
-        ``idx`` are offset voxel indices (the base corner for trilinear, with ``frac`` =
-        (f, 1 - f) of shape (N, 3)); returns False, doing nothing, when the chunk's
-        block-aligned bounding box is too large for this to pay (> 2 voxels per deposit).
-        """
-        n = weights.shape[0]
-        extra = 0 if frac is None else 1
-        lo = [int(a.min()) & ~(BLOCK_SIZE - 1) for a in idx]
-        hi = [((int(a.max()) + extra) | (BLOCK_SIZE - 1)) + 1 for a in idx]
-        dims = [h - l for h, l in zip(hi, lo)]
-        volume = dims[0] * dims[1] * dims[2]
-        n_dep = n * (8 if frac is not None else 1)
-        if volume > max(2 * n_dep, 1 << 15) or volume > (1 << 27):
-            return False
-        sy, sx = dims[2], dims[1] * dims[2]
-        flat = (idx[0] - lo[0]) * sx
-        flat += (idx[1] - lo[1]) * sy
-        flat += idx[2] - lo[2]
-        nb = [d // BLOCK_SIZE for d in dims]
-        boxes = np.empty((self.n_lines, nb[0] * nb[1] * nb[2], _BLOCK_VOXELS), dtype=np.float64)
-        if frac is None:
-            corner_w = None
-        else:
-            # Corner-major (8, N) layout keeps every product a long contiguous loop.
-            f, g = frac
-            offs = np.array([((c >> 2) & 1) * sx + ((c >> 1) & 1) * sy + (c & 1) for c in range(8)])
-            flat = (flat[None, :] + offs[:, None]).reshape(-1)
-            corner_w = np.empty((8, n))
-            for c in range(8):
-                np.multiply(f[:, 0] if c & 4 else g[:, 0], f[:, 1] if c & 2 else g[:, 1], out=corner_w[c])
-                corner_w[c] *= f[:, 2] if c & 1 else g[:, 2]
-            scratch = np.empty((8, n))
-        for line in range(self.n_lines):
-            w = weights[:, line]
-            if corner_w is not None:
-                np.multiply(corner_w, w[None, :], out=scratch)
-                w = scratch.reshape(-1)
-            acc = np.bincount(flat, weights=w, minlength=volume)
-            acc = acc.reshape(nb[0], BLOCK_SIZE, nb[1], BLOCK_SIZE, nb[2], BLOCK_SIZE)
-            boxes[line] = acc.transpose(0, 2, 4, 1, 3, 5).reshape(-1, _BLOCK_VOXELS)
-        lit = np.flatnonzero(boxes.any(axis=(0, 2)))
-        if lit.size == 0:
-            return True
-        bx, rem = np.divmod(lit, nb[1] * nb[2])
-        by, bz = np.divmod(rem, nb[2])
-        key = ((bx + (lo[0] >> BLOCK_LOG2)) << (2 * _COORD_BITS))
-        key |= (by + (lo[1] >> BLOCK_LOG2)) << _COORD_BITS
-        key |= bz + (lo[2] >> BLOCK_LOG2)
-        slot_u, u_of = self._slots_for(key)
-        slots = slot_u[u_of]  # keys are unique: one slot per lit block
-        self._data[slots] += boxes[:, lit].transpose(1, 0, 2).astype(self.dtype, copy=False)
-        return True
-
-    def _deposit(self, idx: tuple[np.ndarray, ...], weights: np.ndarray) -> None:
-        """Add ``weights`` (N, n_lines) at offset voxel indices ``idx`` (3 arrays of int64)."""
-        ix, iy, iz = idx
-        key = (ix >> BLOCK_LOG2) << (2 * _COORD_BITS)
-        key |= (iy >> BLOCK_LOG2) << _COORD_BITS
-        key |= iz >> BLOCK_LOG2
-        m = BLOCK_SIZE - 1
-        local = (ix & m) << (2 * BLOCK_LOG2)
-        local |= (iy & m) << BLOCK_LOG2
-        local |= iz & m
-        slot_u, u_of_point = self._slots_for(key)
-        n_u = slot_u.shape[0]
-        if n_u * _BLOCK_VOXELS <= 2 * key.shape[0]:
-            # Dense enough: histogram into the chunk's own compact blocks (bincount is
-            # cache-friendly), then add each touched block once (slot_u is unique).
-            flat = u_of_point * _BLOCK_VOXELS + local
-            size = n_u * _BLOCK_VOXELS
-            for line in range(self.n_lines):
-                acc = np.bincount(flat, weights=weights[:, line], minlength=size)
-                self._data[slot_u, line] += acc.reshape(n_u, _BLOCK_VOXELS).astype(self.dtype, copy=False)
-        else:
-            # Sparse chunk: scatter straight into the pool.
-            flat = slot_u[u_of_point] * (self.n_lines * _BLOCK_VOXELS) + local
-            pool = self._data.reshape(-1)
-            for line in range(self.n_lines):
-                if line:
-                    flat += _BLOCK_VOXELS
-                np.add.at(pool, flat, weights[:, line].astype(self.dtype, copy=False))
-
-    def _slots_for(self, key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Unique pool slots of the keys' blocks and, per key, its index in that list.
-
-        Allocates blocks for new keys.
-        """
-        # Points arrive beam by beam, so neighbours share blocks: collapse runs of equal
-        # keys before the (sorting) unique, which then sees far fewer keys.
-        change = np.empty(key.shape[0], dtype=bool)
-        change[0] = True
-        np.not_equal(key[1:], key[:-1], out=change[1:])
-        run_keys = key[change]
-        uniq, inv = np.unique(run_keys, return_inverse=True)
+    def _slots_for(self, keys: np.ndarray) -> np.ndarray:
+        """Pool slots of sorted unique block ``keys``, allocating blocks for new keys."""
         n_old = self._keys.shape[0]
-        pos = np.searchsorted(self._keys, uniq)
+        pos = np.searchsorted(self._keys, keys)
         found = pos < n_old
-        found[found] = self._keys[pos[found]] == uniq[found]
-        slot_u = np.empty(uniq.shape[0], dtype=np.int64)
-        slot_u[found] = self._slots[pos[found]]
+        found[found] = self._keys[pos[found]] == keys[found]
+        slots = np.empty(keys.shape[0], dtype=np.int64)
+        slots[found] = self._slots[pos[found]]
         new = ~found
-        n_new = int(new.sum())
+        n_new = int(np.count_nonzero(new))
         if n_new:
             new_slots = np.arange(self._n_blocks, self._n_blocks + n_new, dtype=np.int64)
-            slot_u[new] = new_slots
+            slots[new] = new_slots
             self._reserve(self._n_blocks + n_new)
-            self._keys = np.insert(self._keys, pos[new], uniq[new])
+            self._keys = np.insert(self._keys, pos[new], keys[new])
             self._slots = np.insert(self._slots, pos[new], new_slots)
             self._n_blocks += n_new
-        run_id = np.cumsum(change) - 1
-        return slot_u, inv.reshape(-1)[run_id]
+        return slots
 
     def _reserve(self, n_blocks: int) -> None:
         cap = self._data.shape[0]

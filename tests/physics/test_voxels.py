@@ -144,3 +144,64 @@ def test_deterministic():
     b.add(pos, ph)
     for (oa, va), (ob, vb) in zip(a.blocks(), b.blocks()):
         assert (oa == ob).all() and np.array_equal(va, vb)
+
+
+def _brute_force(pos, ph, dx, deposit):
+    """Reference deposit, float64, one point at a time: (index of the first voxel, dense photons).
+
+    Fractions come from the grids' own index arithmetic (p / Δ + 2^23, whose rounding sets
+    them to ~2e-9), so float64 grids match to rounding.
+    """
+    offset = voxels._INDEX_OFFSET + (0.5 if deposit == "nearest" else 0.0)
+    u = pos * (1.0 / dx) + offset
+    i0 = np.floor(u).astype(np.int64)
+    u -= voxels._INDEX_OFFSET
+    i0 -= voxels._INDEX_OFFSET
+    lo = i0.min(axis=0)
+    out = np.zeros((ph.shape[1],) + tuple(i0.max(axis=0) - lo + 2))
+    for p in range(len(pos)):
+        if deposit == "nearest":
+            out[(slice(None),) + tuple(i0[p] - lo)] += ph[p]
+            continue
+        f = u[p] - i0[p]
+        for c in range(8):
+            d = np.array([(c >> 2) & 1, (c >> 1) & 1, c & 1])
+            w = np.prod(np.where(d == 1, f, 1.0 - f))
+            out[(slice(None),) + tuple(i0[p] + d - lo)] += ph[p] * w
+    return lo, out
+
+
+@pytest.mark.parametrize("deposit", ["trilinear", "nearest"])
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_matches_point_by_point_deposit(deposit, dtype):
+    # Beam-like runs of points straddling block faces on every axis (negative indices too),
+    # points on voxel centres and faces (fractions exactly 0), dark points with NaN
+    # positions, several chunks.
+    rng = np.random.default_rng(7)
+    dx = 2.0
+    starts = rng.uniform(-40.0, 40.0, (60, 3))
+    pos = (starts[:, None, :] + rng.normal(0.0, 1.5, (60, 25, 3)).cumsum(axis=1)).reshape(-1, 3)
+    pos[::7] = np.round(pos[::7] / dx) * dx
+    pos[3::11, 1] = np.round(pos[3::11, 1] / dx) * dx
+    ph = rng.random((len(pos), 3)) * [1.0, 3.0, 0.2]
+    ph[5::13] = 0.0
+    pos[5::26] = np.nan
+    g = SparseGrids(dx, deposit=deposit, dtype=dtype)
+    for a in range(0, len(pos), 400):
+        g.add(pos[a:a + 400], ph[a:a + 400])
+    lit = ph.sum(axis=1) > 0
+    lo, ref = _brute_force(pos[lit], ph[lit], dx, deposit)
+    got = g.dense(lo, ref.shape[1:]) * g.voxel_volume_cm3
+    rtol = 1e-12 if dtype == np.float64 else 2e-6
+    np.testing.assert_allclose(got, ref, rtol=rtol, atol=0.0)
+    assert g.active_voxel_count() == np.count_nonzero(ref.any(axis=0))
+    # every allocated block holds light, and nothing lies outside the reference box
+    assert all(v.any() for _, v in g.blocks())
+    np.testing.assert_allclose(g.total_photons(), ref.sum(axis=(1, 2, 3)), rtol=1e-6 if dtype == np.float32 else 1e-12)
+
+
+def test_trilinear_zero_fraction_at_block_face_allocates_no_neighbour():
+    g = SparseGrids(1.0, n_lines=1)
+    g.add(np.array([[7.0, 15.0, -1.0]]), np.array([[2.0]]))  # voxel centre, in-block offset 7 on all axes
+    assert g.n_blocks == 1 and g.active_voxel_count() == 1
+    assert g.dense((7, 15, -1), (1, 1, 1))[0, 0, 0, 0] * g.voxel_volume_cm3 == pytest.approx(2.0, rel=1e-6)
