@@ -50,7 +50,7 @@ class AURORA_OT_add(bpy.types.Operator):
         from ..physics import placement
 
         try:
-            aurora_params = placement.facing(presets.load(self.preset), camera_bearing(context.scene))
+            aurora_params = placement.placed_for_camera(presets.load(self.preset), camera_bearing(context.scene))
             path, job = baking.job_for(aurora_params)
             if job is not None:
                 baking.run_with_stderr_progress(job, self.preset) if bpy.app.background else job.run()

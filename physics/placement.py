@@ -11,7 +11,11 @@ import math
 
 from .params import AuroraParams
 
-__all__ = ["facing"]
+__all__ = ["OVERHEAD_KM", "is_overhead", "facing", "placed_for_camera"]
+
+OVERHEAD_KM: float = 100.0
+"""Horizontal distance in km within which a form counts as overhead (e.g. a corona): such forms
+are tied to the magnetic zenith, not to where a camera happens to look, and are not turned."""
 
 
 def _turn_xy(point, angle_rad):
@@ -19,6 +23,25 @@ def _turn_xy(point, angle_rad):
     cos, sin = math.cos(angle_rad), math.sin(angle_rad)
     # Clockwise (a bearing) seen from above: north (0, 1) turns to east (1, 0) at +90°.
     return [x * cos + y * sin, -x * sin + y * cos]
+
+
+def is_overhead(params: AuroraParams) -> bool:
+    """True when the sheets' mean path point lies within :data:`OVERHEAD_KM` of the observer."""
+    points = [p for sheet in params.sheets for p in (sheet.points_km if sheet.path != "arc" else [])]
+    if not points:  # arcs of the oval: use the arc's mid bearing point
+        points = []
+        for sheet in params.sheets:
+            bearing = math.radians(0.5 * (sheet.arc_start_deg + sheet.arc_end_deg))
+            cx, cy = sheet.arc_center_km
+            points.append((cx + sheet.arc_radius_km * math.sin(bearing), cy + sheet.arc_radius_km * math.cos(bearing)))
+    x = sum(p[0] for p in points) / len(points)
+    y = sum(p[1] for p in points) / len(points)
+    return math.hypot(x, y) < OVERHEAD_KM
+
+
+def placed_for_camera(params: AuroraParams, bearing_deg: float) -> AuroraParams:
+    """The preset turned toward a camera heading, unless it is an overhead form (kept as is)."""
+    return params if is_overhead(params) else facing(params, bearing_deg)
 
 
 def facing(params: AuroraParams, bearing_deg: float) -> AuroraParams:

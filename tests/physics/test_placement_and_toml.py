@@ -50,3 +50,11 @@ def test_facing_turns_sheets_about_the_observer_and_keeps_the_field(bearing):
 def test_facing_rejects_a_non_finite_bearing():
     with pytest.raises(ValueError, match="bearing_deg"):
         placement.facing(load_preset("folded_curtain"), math.inf)
+
+
+def test_overhead_forms_stay_with_the_field_and_curtains_turn():
+    corona = load_preset("corona")
+    assert placement.is_overhead(corona) and placement.placed_for_camera(corona, 190.0) == corona
+    curtain = load_preset("folded_curtain")
+    assert not placement.is_overhead(curtain)
+    assert placement.placed_for_camera(curtain, 90.0) == placement.facing(curtain, 90.0)

@@ -1,0 +1,119 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Every built-in preset bakes at preview quality and renders aurora; the corona's rays converge
+on the magnetic zenith by perspective alone."""
+
+from __future__ import annotations
+
+import importlib
+import math
+
+import bpy
+import numpy as np
+import pytest
+from mathutils import Vector
+
+from bpy_helpers import REPO
+
+PRESETS = sorted(p.stem for p in (REPO / "presets").glob("*.toml"))
+LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
+
+
+def module(addon, name):
+    return importlib.import_module(f"{addon.__name__}.{name}")
+
+
+def aim_camera(direction, lens_mm, size):
+    """A camera at the observer looking along ``direction`` (world), returned as the scene camera."""
+    data = bpy.data.cameras.new("Test Camera")
+    data.lens, data.sensor_width, data.clip_end = lens_mm, 36.0, 3.0e6
+    camera = bpy.data.objects.new("Test Camera", data)
+    camera.location = (0.0, 0.0, 2.0)
+    camera.rotation_euler = Vector(direction).to_track_quat("-Z", "Y").to_euler()
+    bpy.context.collection.objects.link(camera)
+    scene = bpy.context.scene
+    scene.camera = camera
+    scene.render.resolution_x, scene.render.resolution_y = size
+    scene.render.resolution_percentage = 100
+    return camera
+
+
+def render_pixels(scene, path):
+    scene.cycles.use_denoising = False
+    scene.view_settings.view_transform = "Standard"
+    scene.render.image_settings.file_format = "OPEN_EXR"
+    scene.render.image_settings.color_depth = "32"
+    scene.render.filepath = str(path)
+    bpy.ops.render.render(write_still=True)
+    image = bpy.data.images.load(str(path))
+    width, height = image.size
+    pixels = np.array(image.pixels[:], dtype=np.float64).reshape(height, width, 4)[::-1, :, :3]
+    bpy.data.images.remove(image)
+    return pixels
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_preset_bakes_at_preview_quality_and_renders_aurora(addon, tmp_path, preset):
+    assert bpy.ops.aurora.add(preset=preset) == {"FINISHED"}
+    obj = bpy.context.active_object
+    assert bpy.ops.aurora.bake(quality="PREVIEW") == {"FINISHED"}
+    assert obj.aurora.parameter_hash == obj.aurora.to_params("PREVIEW").parameter_hash()
+    centre = sum((obj.matrix_world @ Vector(c) for c in obj.bound_box), Vector()) / 8.0
+    aim_camera(centre - Vector((0.0, 0.0, 2.0)), 16.0, (48, 27))
+    scene = bpy.context.scene
+    module(addon, "aurora_addon.scene_build").configure_cycles(scene, samples=4, resolution=(48, 27))
+    world = bpy.data.worlds.new("Black")
+    world.color = (0.0, 0.0, 0.0)
+    if world.node_tree is not None:
+        world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.0
+    scene.world = world
+    luminance = render_pixels(scene, tmp_path / f"{preset}.exr") @ LUMINANCE
+    assert np.all(np.isfinite(luminance))
+    assert (luminance > 1e-3).sum() >= 5, f"{preset}: no aurora pixels (max {luminance.max():.2e})"
+
+
+def vanishing_point(luminance):
+    """Least-squares point closest to every ray line (lines along the ridges, across the gradients)."""
+    gy, gx = np.gradient(luminance)
+    weight = gx**2 + gy**2
+    strong = weight > np.quantile(weight, 0.9)
+    normals = np.stack([gx[strong], gy[strong]], axis=1)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    rows, cols = np.nonzero(strong)
+    points = np.stack([cols, rows], axis=1).astype(np.float64)
+    w = weight[strong]
+    # Each ray line through p with normal n: minimise Σ w (n·(x − p))².
+    a = np.einsum("i,ij,ik->jk", w, normals, normals)
+    b = np.einsum("ij,ij->i", normals, points)
+    return np.linalg.solve(a, np.einsum("i,ij,i->j", w, normals, b))
+
+
+def test_corona_rays_converge_on_the_projected_magnetic_zenith(addon, tmp_path):
+    physics_frame = module(addon, "physics.frame")
+    params = module(addon, "physics.params").load_preset("corona")
+    up_field = -np.asarray(physics_frame.field_direction(params.field.inclination_deg, params.field.declination_deg))
+    assert bpy.ops.aurora.add(preset="corona") == {"FINISHED"}
+    size = 128
+    aim_camera(up_field, 12.0, (size, size))  # looking up the field: its vanishing point is the centre
+    scene = bpy.context.scene
+    module(addon, "aurora_addon.scene_build").configure_cycles(scene, samples=8, resolution=(size, size))
+    world = bpy.data.worlds.new("Black")
+    if world.node_tree is not None:
+        world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.0
+    world.color = (0.0, 0.0, 0.0)
+    scene.world = world
+    luminance = render_pixels(scene, tmp_path / "corona.exr") @ LUMINANCE
+    assert (luminance > 0.05 * luminance.max()).mean() > 0.02, "the crown must be in view"
+    point = vanishing_point(luminance)
+    centre = np.array([(size - 1) / 2.0, (size - 1) / 2.0])
+    distance = float(np.linalg.norm(point - centre))
+    print(f"corona vanishing point {point.round(1)}, {distance:.1f} px from the magnetic zenith")
+    assert distance < 4.0
+    # Radial structure: gradients run across the rays, i.e. perpendicular to the radius.
+    gy, gx = np.gradient(luminance)
+    weight = gx**2 + gy**2
+    rows, cols = np.mgrid[0:size, 0:size]
+    radius = np.stack([cols - centre[0], rows - centre[1]], axis=-1)
+    norm = np.linalg.norm(radius, axis=-1) * np.sqrt(weight)
+    ok = (norm > 0) & (weight > np.quantile(weight, 0.9))
+    cosine = np.abs((radius[..., 0] * gx + radius[..., 1] * gy))[ok] / norm[ok]
+    assert np.average(cosine, weights=weight[ok]) < 0.45  # isotropic texture would give 2/π ≈ 0.64
