@@ -1,35 +1,73 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Light from deposited power: photons per second per emission point at the three lines.
+"""Light from deposited power: photons per ion pair at the three lines, per altitude.
 
 Seed §3.3-3.4 samples published spectral-ratio and intensity-vs-height curves at each
-emission point. Here they follow from physics: the power an electron beam deposits at a
-point becomes ion pairs at 35 eV each; N₂⁺ 1NG 427.8 nm is prompt and proportional to
-ionization; O(¹S) 557.7 nm and O(¹D) 630.0 nm are produced with a fixed efficiency per ion
-pair and then either radiate or are quenched by collisions with the local neutral gas, so
-their yields depend on altitude through :mod:`physics.atmosphere`.
+emission point. Here they follow from physics: electrons deposit energy as ion pairs at
+35 eV each (:mod:`physics.deposition`); the ionization is shared between N₂, O₂ and O by
+their cross sections; N₂⁺ 1NG 427.8 nm is prompt and proportional to N₂ ionization; O(¹S)
+(557.7 nm) and O(¹D) (630.0 nm) are produced by channels that depend on the local
+composition and then either radiate or are quenched by collisions, so every yield depends
+on altitude through the neutral atmosphere (:mod:`physics.atmosphere`).
 
--   :func:`line_yields` : photons per ion pair at each line, exact, at any altitudes.
+-   :func:`ionization_fractions` : shares of ionization on N₂, O₂ and O.
+-   :func:`production_O1S`, :func:`production_O1D` : excited atoms per ion pair.
 -   :func:`radiative_fraction_O1S`, :func:`radiative_fraction_O1D` : the fraction of
     excited atoms that emit the line.
--   :class:`EmissionModel`, :func:`emission_model` : the yields tabulated on a fine
-    altitude grid, for the per-point hot path.
+-   :func:`line_yields` : photons per ion pair at each line, exact, at any altitudes.
+-   :class:`EmissionModel`, :func:`emission_model`, :data:`DEFAULT_MODEL` : the yields
+    tabulated on a fine altitude grid, for the per-point hot path.
 -   :func:`line_photon_rates` : photons s⁻¹ per point and line from altitude and power.
+-   :func:`line_profiles`, :class:`LineProfiles` : q(z), the volume emission rates of the
+    three lines, their column brightness in rayleighs and peak altitudes, for a spectrum.
+-   :data:`IBC_CLASSES`, :func:`energy_flux_for_brightness` : the energy flux that gives a
+    target 557.7 nm column brightness (kR or IBC class I-IV).
+
+Calibration
+-----------
+Three production efficiencies are free; they were fitted once to the GLOW Maxwellian runs of
+physics.md §2.1 (E₀ = 0.5-10 keV, 1 erg cm⁻² s⁻¹, F10.7 = 70 and 150) using Fang 2008 on
+the NRLMSIS 2.1 low and medium tables (``bench/light.py --calibration`` prints the
+comparison). Everything else is a sourced rate. Resulting columns, on NRLMSIS 2.1 low /
+medium, against GLOW F10.7 = 70 / 150:
+
+======  ==============  ================  ==================  ==================
+E₀ keV  I(427.8) R      I(557.7) R        557.7/427.8         630.0/427.8
+======  ==============  ================  ==================  ==================
+0.5     208 / 200       1231 / 1423       5.9 / 7.1  (6.5/7.1)  4.9 / 8.7 (5.0/6.8)
+2       239 / 239       1309 / 1457       5.5 / 6.1  (5.5/5.8)  0.75 / 1.09 (0.63/0.90)
+10      251 / 252       847 / 907         3.4 / 3.6  (3.6/3.8)  0.040 / 0.058 (0.06/0.12)
+======  ==============  ================  ==================  ==================
+
+Not modelled: thermal-electron excitation of O(¹D) (GLOW's main 630.0 nm source above
+~250 km in hard aurora, hence our low 630.0/427.8 at 10 keV), electron quenching of O(¹D)
+(no electron density in the tables) and the O(¹S) cascade to O(¹D).
 
 References
 ----------
 -   :cite:`Solomon1988` : Solomon, S. C., Hays, P. B., & Abreu, V. J. (1988). The auroral
     6300 Å emission: observations and modeling. JGR 93(A9), 9867-9882.
-    doi:10.1029/JA093iA09p09867. (GLOW model; rates as coded in ``NCAR/GLOW:gchem.f90``.)
+    doi:10.1029/JA093iA09p09867. (GLOW model; rates, branching ratios and Einstein
+    coefficients as coded in ``NCAR/GLOW:gchem.f90`` v0.981, commit 0eec5f9.)
+-   :cite:`RobleRidley1987` : Roble, R. G., & Ridley, E. C. (1987). An auroral model for the
+    NCAR thermospheric general circulation model (TGCM). Annales Geophysicae 5A(6), 369-382
+    (ionization shared as 0.92 n(N₂) : 1.5 n(O₂) : 0.56 n(O), as in TIE-GCM).
 -   :cite:`Fang2010` : Fang, X. et al. (2010). Parameterization of monoenergetic electron
     impact ionization. GRL 37, L22106. doi:10.1029/2010GL045406 (35 eV per ion pair).
 -   :cite:`BorstZipf1970` : Borst, W. L., & Zipf, E. C. (1970). Cross section for electron
     impact excitation of the (0,0) first negative band of N₂⁺ from threshold to 3 keV.
-    Phys. Rev. A 1, 834.
+    Phys. Rev. A 1, 834. doi:10.1103/PhysRevA.1.834
+-   :cite:`Piper1981` : Piper, L. G., Caledonia, G. E., & Kennealy, J. P. (1981). Rate
+    constants for deactivation of N₂(A³Σu⁺, v'=0,1) by O. J. Chem. Phys. 75, 2847.
+    doi:10.1063/1.442358 (GLOW k26; k29 for O₂ from Piper et al. 1981a).
 -   :cite:`Streit1976` : Streit, G. E. et al. (1976). Temperature dependence of O(¹D) rate
     constants for reactions with O₂, N₂, CO₂, O₃, and H₂O. J. Chem. Phys. 65, 4761.
+    doi:10.1063/1.432930
 -   :cite:`Slanger1972` : Slanger, T. G., Wood, B. J., & Black, G. (1972). Temperature
-    coefficients for N₂O and O(¹S) quenching. Chem. Phys. Lett.
--   ``shared/reference/physics.md`` §2.2 (yields), §3 (Einstein A, quenching).
+    coefficients for N₂O and O(¹S) quenching. Chem. Phys. Lett. 17, 401.
+    doi:10.1016/0009-2614(72)87166-3
+-   :cite:`Hunten1956` : the rayleigh, :data:`physics.constants.RAYLEIGH`.
+-   ``shared/reference/physics.md`` §2 (GLOW columns, ratios, yields), §3 (Einstein A,
+    quenching), §6 (rayleigh, IBC classes).
 """
 
 from __future__ import annotations
@@ -38,18 +76,29 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .atmosphere import USSA76, AtmosphereTable, atmosphere_at
+from .atmosphere import AtmosphereTable, atmosphere, atmosphere_at
 from .constants import ELECTRON_VOLT, LINES
 
 __all__ = [
     "ENERGY_PER_ION_PAIR",
-    "YIELD_4278",
-    "EFFICIENCY_O1S",
-    "EFFICIENCY_O1D",
+    "DEFAULT_ATMOSPHERE",
+    "IONIZATION_WEIGHTS",
+    "YIELD_4278_N2",
+    "N2A_PER_ION_PAIR",
+    "BRANCH_O1S_N2A",
+    "O1S_PER_O_IONIZATION",
+    "O1D_PER_ION_PAIR",
+    "O1D_PER_O_IONIZATION",
     "A_5577",
     "A_2972",
     "A_6300",
     "A_6364",
+    "A_N2A",
+    "resolve_atmosphere",
+    "loss_rates",
+    "ionization_fractions",
+    "production_O1S",
+    "production_O1D",
     "radiative_fraction_O1S",
     "radiative_fraction_O1D",
     "line_yields",
@@ -57,34 +106,64 @@ __all__ = [
     "emission_model",
     "DEFAULT_MODEL",
     "line_photon_rates",
+    "LineProfiles",
+    "line_profiles",
+    "IBC_CLASSES",
+    "energy_flux_for_brightness",
 ]
 
 ENERGY_PER_ION_PAIR: float = 35.0 * ELECTRON_VOLT
 """Mean energy lost per ion pair produced in air, :math:`\\Delta\\epsilon`, in J (35 eV,
 :cite:`Fang2010`; GLOW and gemini3d use the same)."""
 
-YIELD_4278: float = 0.0155
-"""N₂⁺ 1NG (0,1) 427.8 nm photons per *total* ion pair (1 per ≈65), from GLOW
-``out.basic.aur`` column integrals (physics.md §2.2, [derived]). It equals the GLOW
-branching 0.11 (N₂⁺(B), :cite:`BorstZipf1970`) × 0.20 ((0,1) band) per N₂ ionization times
-the N₂ share of ionization. Prompt: no quenching, no altitude dependence."""
+DEFAULT_ATMOSPHERE: str = "NRLMSIS 2.1 medium"
+"""Name of the atmosphere used when none is given (F10.7 = 150, Ap = 4; physics.md §4.1)."""
 
-EFFICIENCY_O1S: float = 0.09
-"""O(¹S) atoms produced per ion pair, dimensionless. **Provisional calibration**: chosen so
-the column ratio I(557.7)/I(427.8) of monoenergetic 1-10 keV beams deposited by
-:cite:`Fang2010` on :data:`physics.atmosphere.USSA76` is 5.4-5.6, inside GLOW's 3.6-7.3
-band (≈5.5 at 2 keV, physics.md §2.2). The
-real production (O₂⁺ recombination, N₂(A) energy transfer, direct impact) depends on
-composition; issue 4 replaces this constant."""
+IONIZATION_WEIGHTS: tuple[float, float, float] = (0.92, 1.5, 0.56)
+"""Relative ionization per molecule of N₂, O₂, O, dimensionless: the ionization rate is
+shared as :math:`0.92 n_{N_2} : 1.5 n_{O_2} : 0.56 n_O` (:cite:`RobleRidley1987`, as in
+TIE-GCM; the 1.5 of O₂ includes dissociative ionization)."""
 
-EFFICIENCY_O1D: float = 1.0
-"""O(¹D) atoms produced per ion pair, dimensionless. **Provisional calibration**: of order
-one (every O(¹S) cascades through O(¹D), plus O₂⁺ recombination and N(²D) + O₂), chosen so
-that 630.0 nm sits high (volume emission peaking near 200-250 km, fading below ~200 km as
->90 % of O(¹D) is quenched there). With Fang 2010 deposition on USSA76, monoenergetic
-beams of 1 / 2 / 5 / 10 / 20 keV then give I(630.0)/I(427.8) = 4.1 / 1.6 / 0.34 / 0.10 /
-0.03 against GLOW's 5.4 / 1.7 / 0.33 / 0.10 / 0.04 (physics.md §2.1, F10.7 = 70). Thermal-electron
-excitation, the main 630.0 nm source in soft aurora, is not modelled."""
+YIELD_4278_N2: float = 0.0205
+"""N₂⁺ 1NG (0,1) 427.8 nm photons per N₂ ionization, dimensionless. GLOW codes 0.11
+(N₂⁺(B) fraction, :cite:`BorstZipf1970`) × 0.20 ((0,1) branching) = 0.022 per N₂ impact
+ionization (physics.md §2.2); GLOW's electrons spend ≈ 40 eV per ion pair
+(``out.basic.aur``: 1.57e10 pairs for 1 erg), Fang's 35 eV, so the same photons per unit
+energy need ≈ 7 % less per ion pair: 0.0205 is the least-squares fit to GLOW's 427.8 nm
+columns (193-257 R per erg cm⁻² s⁻¹, physics.md §2.1), within 4 % of every one."""
+
+A_N2A: float = 0.77
+"""Einstein A of N₂(A³Σu⁺) Vegard-Kaplan emission in s⁻¹ (Shemansky 1969, GLOW A10)."""
+
+_K_N2A_O: float = 3.1e-11 * 1.0e-6
+"""N₂(A) + O rate coefficient, 3.1e-11 cm³ s⁻¹ (:cite:`Piper1981`, GLOW k26), in m³ s⁻¹."""
+
+_K_N2A_O2: float = 4.1e-12 * 1.0e-6
+"""N₂(A) + O₂ rate coefficient, 4.1e-12 cm³ s⁻¹ (Piper et al. 1981a, GLOW k29), in m³ s⁻¹."""
+
+BRANCH_O1S_N2A: float = 0.19
+"""O(¹S) per N₂(A) + O collision (Sharp & Torr 1979, GLOW B18), dimensionless."""
+
+N2A_PER_ION_PAIR: float = 0.58
+"""N₂(A³Σu⁺) molecules (with cascade) produced per ion pair, dimensionless. **Calibrated**
+(with :data:`O1S_PER_O_IONIZATION`) to GLOW's 557.7 nm columns; of the order of GLOW's
+electron-impact excitation of N₂(A, B, C) per ionization."""
+
+O1S_PER_O_IONIZATION: float = 0.155
+"""O(¹S) per ion pair on atomic O, dimensionless. **Calibrated**: lumps direct impact
+excitation of O and dissociative recombination of O₂⁺ (GLOW's other O(¹S) sources), which
+both grow with the O share of ionization; this term carries soft aurora, the N₂(A) term hard
+aurora, so I(557.7)/I(427.8) falls from ≈ 6.5 at E₀ = 0.5 keV to ≈ 3.5 at 10 keV as in GLOW."""
+
+O1D_PER_ION_PAIR: float = 0.94
+"""O(¹D) per ion pair from ion chemistry (O₂⁺ + e, N(²D) + O₂, N⁺ + O₂), dimensionless.
+**Calibrated** with :data:`O1D_PER_O_IONIZATION` to GLOW's 630.0 nm columns."""
+
+O1D_PER_O_IONIZATION: float = 0.94
+"""O(¹D) per ion pair on atomic O (secondary-electron impact on O, whose O(¹D) cross
+section is large down to 2 eV), dimensionless. **Calibrated**: the split between this and
+:data:`O1D_PER_ION_PAIR` sets the 630.0 nm peak (≥ 200 km on every table; GLOW 197-280 km),
+the sum sets the column."""
 
 A_5577: float = 1.06
 """Einstein A of O(¹S)→O(¹D) 557.7 nm in s⁻¹ (Kernahan & Pang 1975 as in GLOW
@@ -102,6 +181,21 @@ radiative rate of O(¹D) is 0.0077 s⁻¹ (lifetime 130 s)."""
 
 _CM3: float = 1.0e-6
 """cm³ in m³: rate coefficients below are quoted in cm³ s⁻¹ and converted once."""
+
+
+def resolve_atmosphere(table: AtmosphereTable | str | None = None) -> AtmosphereTable:
+    """An atmosphere table from a table, a registered name, or ``None`` (:data:`DEFAULT_ATMOSPHERE`).
+
+    Examples
+    --------
+    >>> resolve_atmosphere("nrlmsis 2.1 low").name
+    'NRLMSIS 2.1 low'
+    """
+    if table is None:
+        return atmosphere(DEFAULT_ATMOSPHERE)
+    if isinstance(table, str):
+        return atmosphere(table)
+    return table
 
 
 def _k_o1s_o2(t: np.ndarray) -> np.ndarray:
@@ -125,10 +219,112 @@ def _k_o1d_o2(t: np.ndarray) -> np.ndarray:
 
 _K_O1D_O: float = 3.0e-12 * _CM3
 """O(¹D) + O quenching in m³ s⁻¹ (Abreu et al. 1986, GLOW k27). Electron quenching
-(GLOW k10) is omitted: the neutral model carries no electron density yet."""
+(GLOW k10) is omitted: the neutral model carries no electron density."""
 
 
-def radiative_fraction_O1S(altitude_m: np.ndarray, table: AtmosphereTable = USSA76) -> np.ndarray:
+def loss_rates(altitude_m, table: AtmosphereTable | str | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Total loss rates :math:`A + \\sum_i k_i n_i` of O(¹S) and O(¹D) in s⁻¹ (NaN outside the table).
+
+    Parameters
+    ----------
+    altitude_m
+        Altitude :math:`z` in metres, any shape.
+    table
+        Neutral atmosphere (table, name, or ``None`` for :data:`DEFAULT_ATMOSPHERE`).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(loss_1s, loss_1d)`` in s⁻¹; their inverses are the effective lifetimes.
+    """
+    return _losses(*atmosphere_at(altitude_m, resolve_atmosphere(table)))
+
+
+def _losses(n_n2, n_o2, n_o, t):
+    loss_1s = A_5577 + A_2972 + _k_o1s_o2(t) * n_o2 + _K_O1S_O * n_o
+    loss_1d = A_6300 + A_6364 + _k_o1d_n2(t) * n_n2 + _k_o1d_o2(t) * n_o2 + _K_O1D_O * n_o
+    return loss_1s, loss_1d
+
+
+def ionization_fractions(altitude_m, table: AtmosphereTable | str | None = None) -> np.ndarray:
+    """Shares of the ionization on N₂, O₂ and O, :math:`w_i n_i / \\sum_j w_j n_j`.
+
+    Parameters
+    ----------
+    altitude_m
+        Altitude :math:`z` in metres, any shape S.
+    table
+        Neutral atmosphere (table, name, or ``None`` for :data:`DEFAULT_ATMOSPHERE`).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape S + (3,), dimensionless, summing to 1; 0 outside the table.
+
+    References
+    ----------
+    :cite:`RobleRidley1987` (weights :data:`IONIZATION_WEIGHTS`).
+
+    Examples
+    --------
+    >>> f = ionization_fractions(np.array([100e3, 300e3]), "NRLMSIS 2.1 medium")
+    >>> bool(f[0, 0] > 0.6 and f[1, 2] > 0.75)
+    True
+    """
+    n_n2, n_o2, n_o, _ = atmosphere_at(altitude_m, resolve_atmosphere(table))
+    w = np.stack([IONIZATION_WEIGHTS[0] * n_n2, IONIZATION_WEIGHTS[1] * n_o2, IONIZATION_WEIGHTS[2] * n_o], -1)
+    return np.nan_to_num(w / w.sum(axis=-1, keepdims=True), nan=0.0)
+
+
+def _productions(n_n2, n_o2, n_o):
+    """(427.8 photons, O(¹S), O(¹D)) per ion pair before quenching, from number densities in m⁻³."""
+    w_n2 = IONIZATION_WEIGHTS[0] * n_n2
+    w_o = IONIZATION_WEIGHTS[2] * n_o
+    total = w_n2 + IONIZATION_WEIGHTS[1] * n_o2 + w_o
+    f_n2 = w_n2 / total
+    f_o = w_o / total
+    to_o = _K_N2A_O * n_o / (_K_N2A_O * n_o + _K_N2A_O2 * n_o2 + A_N2A)
+    p_1s = N2A_PER_ION_PAIR * BRANCH_O1S_N2A * to_o + O1S_PER_O_IONIZATION * f_o
+    p_1d = O1D_PER_ION_PAIR + O1D_PER_O_IONIZATION * f_o
+    return YIELD_4278_N2 * f_n2, p_1s, p_1d
+
+
+def production_O1S(altitude_m, table: AtmosphereTable | str | None = None) -> np.ndarray:
+    """O(¹S) atoms produced per ion pair, dimensionless (0 outside the table).
+
+    :math:`P_{1S} = \\epsilon_A\\,b_{18}\\,\\frac{k_{26} n_O}{k_{26} n_O + k_{29} n_{O_2} + A_{VK}}
+    + \\epsilon_O f_O`: energy transfer from N₂(A³Σu⁺) to O (GLOW's main auroral source;
+    :cite:`Piper1981`), plus impact on O and O₂⁺ recombination in proportion to the O share
+    :math:`f_O` of ionization. :math:`\\epsilon_A` = :data:`N2A_PER_ION_PAIR`,
+    :math:`b_{18}` = :data:`BRANCH_O1S_N2A`, :math:`\\epsilon_O` = :data:`O1S_PER_O_IONIZATION`.
+
+    Examples
+    --------
+    >>> p = production_O1S(np.array([95e3, 110e3]), "NRLMSIS 2.1 medium")
+    >>> bool(p[0] < p[1] < 0.2)
+    True
+    """
+    n = atmosphere_at(altitude_m, resolve_atmosphere(table))[:3]
+    return np.nan_to_num(_productions(*n)[1], nan=0.0)
+
+
+def production_O1D(altitude_m, table: AtmosphereTable | str | None = None) -> np.ndarray:
+    """O(¹D) atoms produced per ion pair, dimensionless (0 outside the table).
+
+    :math:`P_{1D} = \\epsilon_{1D} + \\epsilon_{1D,O} f_O` with :data:`O1D_PER_ION_PAIR` and
+    :data:`O1D_PER_O_IONIZATION`.
+
+    Examples
+    --------
+    >>> p = production_O1D(np.array([100e3, 300e3]), "NRLMSIS 2.1 medium")
+    >>> bool(0.9 < p[0] < p[1] < 1.9)
+    True
+    """
+    n = atmosphere_at(altitude_m, resolve_atmosphere(table))[:3]
+    return np.nan_to_num(_productions(*n)[2], nan=0.0)
+
+
+def radiative_fraction_O1S(altitude_m: np.ndarray, table: AtmosphereTable | str | None = None) -> np.ndarray:
     """Fraction of O(¹S) atoms that emit 557.7 nm: :math:`A_{5577} / (A_{5577} + A_{2972} + \\sum_i k_i n_i)`.
 
     Parameters
@@ -136,7 +332,8 @@ def radiative_fraction_O1S(altitude_m: np.ndarray, table: AtmosphereTable = USSA
     altitude_m
         Altitude :math:`z` in metres, any shape.
     table
-        Neutral atmosphere supplying :math:`n_{O_2}`, :math:`n_O` and :math:`T`.
+        Neutral atmosphere supplying :math:`n_{O_2}`, :math:`n_O` and :math:`T` (table,
+        name, or ``None`` for :data:`DEFAULT_ATMOSPHERE`).
 
     Returns
     -------
@@ -153,12 +350,11 @@ def radiative_fraction_O1S(altitude_m: np.ndarray, table: AtmosphereTable = USSA
     >>> bool(0.9 < f[0] < 0.96)
     True
     """
-    _, n_o2, n_o, t = atmosphere_at(altitude_m, table)
-    loss = A_5577 + A_2972 + _k_o1s_o2(t) * n_o2 + _K_O1S_O * n_o
-    return np.nan_to_num(A_5577 / loss, nan=0.0)
+    loss_1s, _ = loss_rates(altitude_m, table)
+    return np.nan_to_num(A_5577 / loss_1s, nan=0.0)
 
 
-def radiative_fraction_O1D(altitude_m: np.ndarray, table: AtmosphereTable = USSA76) -> np.ndarray:
+def radiative_fraction_O1D(altitude_m: np.ndarray, table: AtmosphereTable | str | None = None) -> np.ndarray:
     """Fraction of O(¹D) atoms that emit 630.0 nm: :math:`A_{6300} / (A_{6300} + A_{6364} + \\sum_i k_i n_i)`.
 
     Parameters
@@ -166,12 +362,15 @@ def radiative_fraction_O1D(altitude_m: np.ndarray, table: AtmosphereTable = USSA
     altitude_m
         Altitude :math:`z` in metres, any shape.
     table
-        Neutral atmosphere supplying :math:`n_{N_2}`, :math:`n_{O_2}`, :math:`n_O`, :math:`T`.
+        Neutral atmosphere supplying :math:`n_{N_2}`, :math:`n_{O_2}`, :math:`n_O`, :math:`T`
+        (table, name, or ``None`` for :data:`DEFAULT_ATMOSPHERE`).
 
     Returns
     -------
     numpy.ndarray
         Dimensionless fraction in [0, 0.76); 0 outside the table and for non-finite altitude.
+        The fraction of O(¹D) that *radiates* at all (630.0 + 636.4 nm) is this times
+        :math:`(A_{6300} + A_{6364}) / A_{6300}`.
 
     References
     ----------
@@ -183,26 +382,32 @@ def radiative_fraction_O1D(altitude_m: np.ndarray, table: AtmosphereTable = USSA
     >>> bool(f[0] < 0.02 < 0.5 < f[1])
     True
     """
-    n_n2, n_o2, n_o, t = atmosphere_at(altitude_m, table)
-    loss = A_6300 + A_6364 + _k_o1d_n2(t) * n_n2 + _k_o1d_o2(t) * n_o2 + _K_O1D_O * n_o
-    return np.nan_to_num(A_6300 / loss, nan=0.0)
+    _, loss_1d = loss_rates(altitude_m, table)
+    return np.nan_to_num(A_6300 / loss_1d, nan=0.0)
 
 
-def line_yields(altitude_m: np.ndarray, table: AtmosphereTable = USSA76) -> np.ndarray:
+def line_yields(altitude_m: np.ndarray, table: AtmosphereTable | str | None = None) -> np.ndarray:
     """Photons per ion pair at each line, evaluated exactly at the given altitudes.
 
     Parameters
     ----------
     altitude_m
-        Altitude :math:`z` in metres, shape (N,) (any shape S works: the result is S + (3,)).
+        Altitude :math:`z` in metres, shape S.
     table
-        Neutral atmosphere.
+        Neutral atmosphere (table, name, or ``None`` for :data:`DEFAULT_ATMOSPHERE`).
 
     Returns
     -------
     numpy.ndarray
         Photons per ion pair, shape S + (3,), lines in the order of
-        :data:`physics.constants.LINES`; zero outside the table's altitude range.
+        :data:`physics.constants.LINES`; zero outside the table's altitude range, never NaN.
+
+    Notes
+    -----
+    :math:`Y_{4278} = y_{N_2} f_{N_2}`, :math:`Y_{5577} = P_{1S}\\,A_{5577}/L_{1S}`,
+    :math:`Y_{6300} = P_{1D}\\,A_{6300}/L_{1D}` with :func:`ionization_fractions`,
+    :func:`production_O1S`, :func:`production_O1D` and the loss rates :math:`L` of
+    :func:`loss_rates`.
 
     Examples
     --------
@@ -210,14 +415,16 @@ def line_yields(altitude_m: np.ndarray, table: AtmosphereTable = USSA76) -> np.n
     >>> bool(4.0 < y[0, 1] / y[0, 0] < 7.0)
     True
     """
+    tab = resolve_atmosphere(table)
     z = np.asarray(altitude_m, dtype=np.float64)
-    lo, hi = table.altitude_range_m
-    inside = np.isfinite(z) & (z >= lo) & (z <= hi)
+    n_n2, n_o2, n_o, t = atmosphere_at(z, tab)
+    y_4278, p_1s, p_1d = _productions(n_n2, n_o2, n_o)
+    loss_1s, loss_1d = _losses(n_n2, n_o2, n_o, t)
     out = np.empty(z.shape + (len(LINES),), dtype=np.float64)
-    out[..., 0] = np.where(inside, YIELD_4278, 0.0)
-    out[..., 1] = EFFICIENCY_O1S * radiative_fraction_O1S(z, table)
-    out[..., 2] = EFFICIENCY_O1D * radiative_fraction_O1D(z, table)
-    return out
+    out[..., 0] = y_4278
+    out[..., 1] = p_1s * A_5577 / loss_1s
+    out[..., 2] = p_1d * A_6300 / loss_1d
+    return np.nan_to_num(out, nan=0.0)
 
 
 @dataclass(frozen=True)
@@ -254,16 +461,16 @@ class EmissionModel:
         return self.altitude0_m, self.altitude0_m + (n - 1) * self.step_m
 
 
-def emission_model(table: AtmosphereTable = USSA76, step_m: float = 100.0) -> EmissionModel:
+def emission_model(table: AtmosphereTable | str | None = None, step_m: float = 100.0) -> EmissionModel:
     """Tabulate :func:`line_yields` on a regular grid over the atmosphere's altitude range.
 
     Parameters
     ----------
     table
-        Neutral atmosphere.
+        Neutral atmosphere (table, name, or ``None`` for :data:`DEFAULT_ATMOSPHERE`).
     step_m
         Node spacing in metres, in (0, 10 000]. With 100 m, linear interpolation
-        between nodes departs from :func:`line_yields` by < 0.1 % (the quenching
+        between nodes departs from :func:`line_yields` by < 0.2 % (the quenching
         profiles vary on the 5-30 km scale height).
 
     Returns
@@ -273,11 +480,12 @@ def emission_model(table: AtmosphereTable = USSA76, step_m: float = 100.0) -> Em
     Examples
     --------
     >>> m = emission_model(step_m=1000.0)
-    >>> m.photons_per_joule.shape
-    (311, 3)
+    >>> m.photons_per_joule.shape, m.atmosphere
+    ((421, 3), 'NRLMSIS 2.1 medium')
     """
     if not (np.isfinite(step_m) and 0.0 < step_m <= 10_000.0):
         raise ValueError(f"step_m = {step_m!r} is invalid: it must be in (0, 10000] m")
+    table = resolve_atmosphere(table)
     lo, hi = table.altitude_range_m
     n = int(np.floor((hi - lo) / step_m + 1e-9)) + 1
     z = lo + step_m * np.arange(n)
@@ -290,7 +498,8 @@ def emission_model(table: AtmosphereTable = USSA76, step_m: float = 100.0) -> Em
 
 
 DEFAULT_MODEL: EmissionModel = emission_model()
-"""The emission model on :data:`physics.atmosphere.USSA76` at 100 m altitude steps."""
+"""The emission model on :data:`DEFAULT_ATMOSPHERE` (NRLMSIS 2.1 medium, 80-500 km) at 100 m
+altitude steps; :func:`physics.bake.bake` uses it unless given another."""
 
 
 def line_photon_rates(
@@ -323,12 +532,11 @@ def line_photon_rates(
 
     Notes
     -----
-    :math:`\\dot N_\\ell = P / \\Delta\\epsilon \\cdot Y_\\ell(z)` with :math:`Y_{4278}` =
-    :data:`YIELD_4278`, :math:`Y_{5577} = \\eta_{1S} A_{5577}/(A_{1S} + \\sum k n)` and
-    :math:`Y_{6300} = \\eta_{1D} A_{6300}/(A_{1D} + \\sum k n)`. The yields are
-    interpolated linearly from the model's table by index arithmetic (no search). The
-    excited states are assumed to emit where they are produced; their drift during the
-    lifetime (0.7 s, 110 s) is the spatial spread of issue 5.
+    :math:`\\dot N_\\ell = P / \\Delta\\epsilon \\cdot Y_\\ell(z)` with the yields
+    :math:`Y_\\ell` of :func:`line_yields`, interpolated linearly from the model's table by
+    index arithmetic (no search). The excited states are assumed to emit where they are
+    produced; their drift during the lifetime is :mod:`physics.spread` (issue 5 blurs the
+    grids with it).
 
     References
     ----------
@@ -339,8 +547,8 @@ def line_photon_rates(
     >>> r = line_photon_rates(np.array([110e3, 50e3]), np.array([1.0, 1.0]))
     >>> r.shape
     (2, 3)
-    >>> print(f"{r[0, 0]:.4g}")  # 0.0155 photons per 35 eV
-    2.764e+15
+    >>> print(f"{r[0, 0]:.3g}")  # 0.0205 x N2 share (0.70) per 35 eV
+    2.56e+15
     >>> r[1].tolist()
     [0.0, 0.0, 0.0]
     """
@@ -366,3 +574,161 @@ def line_photon_rates(
         v *= p
         out[line] = v
     return out.T
+
+
+@dataclass(frozen=True)
+class LineProfiles:
+    """Altitude profiles of ionization and line emission for one spectrum and energy flux.
+
+    Parameters
+    ----------
+    altitude_m
+        Altitude grid :math:`z` in metres, shape (N,), increasing.
+    ionization
+        Ion-pair production rate :math:`q(z)` in cm⁻³ s⁻¹, shape (N,).
+    ver
+        Volume emission rate in photons cm⁻³ s⁻¹, shape (N, 3), lines in the order of
+        :data:`physics.constants.LINES`.
+    column_rayleigh
+        Vertical column brightness of each line in R, :math:`\\int VER\\,dz[cm] / 10^6`
+        (trapezoid over the grid), shape (3,).
+    peak_altitude_m
+        Altitude of each line's largest VER in metres, shape (3,); NaN for a line with no
+        light on the grid (zero flux).
+    atmosphere
+        Name of the atmosphere table.
+    spectrum
+        The electron spectrum (:mod:`physics.spectra`).
+    energy_flux_erg
+        Energy flux :math:`Q` in erg cm⁻² s⁻¹.
+    """
+
+    altitude_m: np.ndarray
+    ionization: np.ndarray
+    ver: np.ndarray
+    column_rayleigh: np.ndarray
+    peak_altitude_m: np.ndarray
+    atmosphere: str
+    spectrum: object
+    energy_flux_erg: float
+
+    def table(self) -> dict[str, np.ndarray]:
+        """Column name -> array (altitude in km, q and the three VERs), for printing or CSV."""
+        out = {"altitude_km": self.altitude_m / 1e3, "q_cm3_s": self.ionization}
+        for i, line in enumerate(LINES):
+            out[f"ver_{line}_cm3_s"] = self.ver[:, i]
+        return out
+
+
+def _check_grid(altitude_m) -> np.ndarray:
+    z = np.asarray(altitude_m, dtype=np.float64)
+    if z.ndim != 1 or z.size < 2 or not np.isfinite(z).all() or np.any(np.diff(z) <= 0):
+        raise ValueError("altitude_m must be a 1-D, finite, strictly increasing grid of at least 2 altitudes (m)")
+    return z
+
+
+def line_profiles(altitude_m, spectrum, energy_flux_erg: float,
+                  table: AtmosphereTable | str | None = None) -> LineProfiles:
+    """Ionization, the three lines' volume emission rates, column brightness and peaks.
+
+    Parameters
+    ----------
+    altitude_m
+        Altitude grid :math:`z` in metres, 1-D, strictly increasing (e.g. 80-500 km). Levels
+        outside the atmosphere table get zero ionization and light.
+    spectrum
+        A spectrum of :mod:`physics.spectra` (``Monoenergetic``, ``Maxwellian``, ``Mixture``).
+    energy_flux_erg
+        Precipitating energy flux :math:`Q` in erg cm⁻² s⁻¹, finite and ≥ 0.
+    table
+        Neutral atmosphere (table, name, or ``None`` for :data:`DEFAULT_ATMOSPHERE`).
+
+    Returns
+    -------
+    LineProfiles
+
+    Raises
+    ------
+    ValueError
+        Bad grid, negative or non-finite flux.
+
+    Notes
+    -----
+    :math:`VER_\\ell(z) = q(z)\\,Y_\\ell(z)` with :math:`q` from the spectrum (Fang 2010 /
+    Fang 2008) and the yields :math:`Y_\\ell` of :func:`line_yields`; everything is linear in
+    :math:`Q`. Column brightness :math:`I_\\ell = \\int VER_\\ell\\,dz / 10^6` R with
+    :math:`dz` in cm (:cite:`Hunten1956`). On 1000 levels this takes ≈ 0.5 ms
+    (``bench/light.py``).
+
+    Examples
+    --------
+    >>> from physics.spectra import Maxwellian
+    >>> p = line_profiles(np.arange(80e3, 500e3, 500.0), Maxwellian(2.0), 1.0)
+    >>> [int(round(v, -1)) for v in p.column_rayleigh]  # GLOW: 240, 1393, 215 R
+    [240, 1450, 260]
+    >>> print(f"{p.peak_altitude_m[1] / 1e3:.0f} km")  # GLOW: 113 km
+    111 km
+    """
+    z = _check_grid(altitude_m)
+    tab = resolve_atmosphere(table)
+    q = spectrum.ionization_rate(z, energy_flux_erg, tab)
+    ver = q[:, None] * line_yields(z, tab)
+    dz_cm = np.diff(z) * 100.0
+    column = 0.5 * ((ver[1:] + ver[:-1]) * dz_cm[:, None]).sum(axis=0) / 1.0e6
+    peak = np.where(ver.max(axis=0) > 0, z[np.argmax(ver, axis=0)], np.nan)
+    return LineProfiles(z, q, ver, column, peak, tab.name, spectrum, float(energy_flux_erg))
+
+
+IBC_CLASSES: dict[str, float] = {"I": 1.0e3, "II": 1.0e4, "III": 1.0e5, "IV": 1.0e6}
+"""International Brightness Coefficient classes -> 557.7 nm column brightness in R
+(1, 10, 100, 1000 kR; physics.md §6.2, conventional)."""
+
+_PROFILE_GRID_M: np.ndarray = np.arange(80e3, 500e3 + 1.0, 250.0)
+
+
+def energy_flux_for_brightness(spectrum, target_kr: float | None = None, ibc: str | int | None = None,
+                               table: AtmosphereTable | str | None = None) -> float:
+    """Energy flux (erg cm⁻² s⁻¹) that gives a target 557.7 nm vertical column brightness.
+
+    Parameters
+    ----------
+    spectrum
+        A spectrum of :mod:`physics.spectra`.
+    target_kr
+        Target 557.7 nm column brightness :math:`I_{5577}` in kR, finite and ≥ 0.
+    ibc
+        Or an IBC class: ``"I"``-``"IV"`` or 1-4 (:data:`IBC_CLASSES`). Give exactly one of
+        ``target_kr`` and ``ibc``.
+    table
+        Neutral atmosphere (table, name, or ``None`` for :data:`DEFAULT_ATMOSPHERE`).
+
+    Returns
+    -------
+    float
+        :math:`Q = I_{target} / I_{5577}(Q = 1)`; light is linear in :math:`Q`, so this is
+        exact for the model (column on an 80-500 km, 250 m grid).
+
+    Examples
+    --------
+    >>> from physics.spectra import Maxwellian
+    >>> q = energy_flux_for_brightness(Maxwellian(2.0), ibc="II")
+    >>> print(f"{q:.2f} erg cm-2 s-1")
+    6.88 erg cm-2 s-1
+    """
+    if (target_kr is None) == (ibc is None):
+        raise ValueError("give exactly one of target_kr (kR of 557.7 nm) and ibc (I, II, III, IV)")
+    if ibc is not None:
+        key = {1: "I", 2: "II", 3: "III", 4: "IV"}.get(ibc, ibc) if not isinstance(ibc, bool) else ibc
+        key = key.strip().upper() if isinstance(key, str) else key
+        if key not in IBC_CLASSES:
+            raise ValueError(f"ibc = {ibc!r} is invalid; it must be one of I, II, III, IV (or 1-4)")
+        target_r = IBC_CLASSES[key]
+    else:
+        t = float(target_kr)
+        if not (np.isfinite(t) and t >= 0):
+            raise ValueError(f"target_kr = {target_kr!r} is out of range; valid range [0, inf) kR")
+        target_r = 1.0e3 * t
+    unit = line_profiles(_PROFILE_GRID_M, spectrum, 1.0, table).column_rayleigh[1]
+    if not unit > 0:
+        raise ValueError(f"{spectrum!r} makes no 557.7 nm light on {resolve_atmosphere(table).name}")
+    return target_r / unit

@@ -89,9 +89,15 @@ def test_fake_chain_stats_and_file(tmp_path, fake):
     m = r["emission_5577"]["metadata"]
     assert m["seed"] == 11 and m["parameter_hash"] == "f" * 64 and m["version"] == bake_mod.GRID_FORMAT_VERSION
     assert json.loads(m["parameters"])["grid"]["voxel_size_m"] == 500.0
-    # total light: 40 beams x 100 W -> 4278 photons (prompt, all inside the table); the Fang 2010
-    # deposition weights keep each beam's power up to the sampling of the profile by 50 points.
-    expected_4278 = 40 * 100.0 / (35 * 1.602176634e-19) * 0.0155
+    # total light: 40 beams x 100 W -> 4278 photons (prompt, all inside the table): 35 eV per ion
+    # pair times the 427.8 yield per ion pair (its N2 share depends on altitude), weighted by the
+    # Fang 2010 deposition weights of the 50 points of each beam.
+    from physics.deposition import DepositionWeights
+    from physics.emission import line_yields
+
+    z = np.linspace(150e3, 90e3, 50)
+    weights = DepositionWeights.build(5.0, 90e3, 150e3)(z)
+    expected_4278 = 40 * (100.0 / 50 * weights * line_yields(z)[:, 0]).sum() / (35 * 1.602176634e-19)
     assert stats["photons_per_s"]["emission_4278"] == pytest.approx(expected_4278, rel=0.03)
     vol = 500.0**3 * 1e6
     assert r["emission_4278"]["sum"] * vol == pytest.approx(stats["photons_per_s"]["emission_4278"], rel=1e-5)
