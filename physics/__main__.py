@@ -1,10 +1,17 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Command line: ``python -m physics simulate PRESET [--set key=value ...] --out DIR``.
+"""Command line: ``python -m physics simulate ...`` and ``python -m physics profile ...``.
 
-Bakes a preset (a name from ``presets/`` or a path to a ``.toml`` file) to
-``DIR/<preset>.vdb`` through :func:`physics.bake.bake` and writes
-``DIR/stats.json`` (beams, points, seconds per stage, peak memory). Invalid
-input exits with status 2 and one line naming the parameter, its value and
+``simulate PRESET [--set key=value ...] --out DIR`` bakes a preset (a name from
+``presets/`` or a path to a ``.toml`` file) to ``DIR/<preset>.vdb`` through
+:func:`physics.bake.bake` and writes ``DIR/stats.json`` (beams, points, seconds per
+stage, peak memory).
+
+``profile --spectrum maxwellian|mono --energy-kev E (--flux-erg F | --target-kr K | --ibc C)
+[--activity low|medium|high] [--atmosphere msis|ussa76] [--csv]`` prints, per altitude, the
+ion-pair production q and the three lines' volume emission rates, then each line's column
+brightness in R and peak altitude (:func:`physics.emission.line_profiles`).
+
+Invalid input exits with status 2 and one line naming the parameter, its value and
 its valid range. Subcommands live in :data:`COMMANDS`, so more can be added.
 """
 
@@ -69,7 +76,83 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {"simulate": _simulate}
+ACTIVITIES: tuple[str, ...] = ("low", "medium", "high")
+"""Solar activity levels of ``profile --activity``: NRLMSIS 2.1 at F10.7 = 70 / 150 / 200, Ap = 4 / 4 / 30."""
+
+ATMOSPHERE_KINDS: tuple[str, ...] = ("msis", "ussa76")
+"""``profile --atmosphere`` choices: NRLMSIS 2.1 at ``--activity``, or the U.S. Standard Atmosphere 1976."""
+
+
+def _profile_table_name(args: argparse.Namespace) -> str:
+    kind = str(args.atmosphere).strip().lower()
+    if kind not in ATMOSPHERE_KINDS:
+        raise ValueError(f"--atmosphere {args.atmosphere!r} is invalid; it must be one of {', '.join(ATMOSPHERE_KINDS)}")
+    if kind == "ussa76":
+        if args.activity is not None:
+            raise ValueError("--activity applies to --atmosphere msis only (USSA 1976 has no solar activity)")
+        return "USSA 1976"
+    activity = "medium" if args.activity is None else str(args.activity).strip().lower()
+    if activity not in ACTIVITIES:
+        raise ValueError(f"--activity {args.activity!r} is invalid; it must be one of {', '.join(ACTIVITIES)}")
+    return f"NRLMSIS 2.1 {activity}"
+
+
+def _profile(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .emission import energy_flux_for_brightness, line_profiles
+    from .spectra import spectrum
+
+    spec = spectrum(args.spectrum, args.energy_kev)
+    table = _profile_table_name(args)
+    bottom, top, step = args.bottom_km, args.top_km, args.step_km
+    if not (np.isfinite([bottom, top, step]).all() and 0 <= bottom < top and step > 0):
+        raise ValueError(f"--bottom-km {bottom:g} / --top-km {top:g} / --step-km {step:g}: need 0 <= bottom < top and step > 0 km")
+    n_levels = int(np.floor((top - bottom) / step + 1e-9)) + 1
+    if not 2 <= n_levels <= 100_000:
+        raise ValueError(f"--step-km {step:g} gives {n_levels} levels; valid range [2, 100000]")
+    given = [v is not None for v in (args.flux_erg, args.target_kr, args.ibc)]
+    if sum(given) != 1:
+        raise ValueError("give exactly one of --flux-erg, --target-kr and --ibc")
+    if args.flux_erg is not None:
+        flux = float(args.flux_erg)
+        if not (np.isfinite(flux) and flux >= 0):
+            raise ValueError(f"--flux-erg {args.flux_erg!r} is out of range; valid range [0, inf) erg cm-2 s-1")
+    else:
+        flux = energy_flux_for_brightness(spec, target_kr=args.target_kr, ibc=args.ibc, table=table)
+    z = 1e3 * (bottom + step * np.arange(n_levels))
+    prof = line_profiles(z, spec, flux, table)
+    columns = prof.table()
+    names = list(columns)
+    rows = np.column_stack([columns[k] for k in names])
+    energy = f"E0 = {args.energy_kev:g} keV" if args.spectrum == "maxwellian" else f"E = {args.energy_kev:g} keV"
+    head = f"{args.spectrum} {energy}, Q = {flux:.6g} erg cm-2 s-1, {table}"
+    # the summary always comes from a grid of at most 250 m, whatever the printed spacing
+    fine_step = min(step, 0.25)
+    n_fine = int(np.floor((top - bottom) / fine_step + 1e-9)) + 1
+    fine = prof if fine_step == step else line_profiles(1e3 * (bottom + fine_step * np.arange(n_fine)), spec, flux, table)
+    lines = fine.column_rayleigh
+    peaks = fine.peak_altitude_m / 1e3
+    out = sys.stdout
+    if args.csv:
+        out.write(",".join(names) + "\n")
+        for r in rows:
+            out.write(",".join(f"{v:.6g}" for v in r) + "\n")
+        out.write(f"# {head}\n")
+        out.write("# column_R," + ",".join(f"{v:.6g}" for v in lines) + "\n")
+        out.write("# peak_altitude_km," + ",".join(f"{v:.6g}" for v in peaks) + "\n")
+    else:
+        out.write(f"# {head}\n")
+        out.write("".join(f"{k:>16s}" for k in names) + "\n")
+        for r in rows:
+            out.write(f"{r[0]:16.3f}" + "".join(f"{v:16.6g}" for v in r[1:]) + "\n")
+        labels = [n.split("_")[1] for n in names[2:]]
+        out.write("column brightness (R): " + "  ".join(f"{k} {v:.4g}" for k, v in zip(labels, lines)) + "\n")
+        out.write("peak altitude (km):    " + "  ".join(f"{k} {v:.1f}" for k, v in zip(labels, peaks)) + "\n")
+    return 0
+
+
+COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {"simulate": _simulate, "profile": _profile}
 """Subcommand name -> handler; each handler returns the exit status."""
 
 
@@ -81,6 +164,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=parameter_help(),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    parser.error = _one_line_error  # type: ignore[method-assign]
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sim = sub.add_parser(
         "simulate",
@@ -92,7 +176,34 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter (repeatable)")
     sim.add_argument("--out", required=True, metavar="DIR", help="output folder (created if missing)")
     sim.add_argument("--quiet", action="store_true", help="print nothing on success")
+    prof = sub.add_parser(
+        "profile",
+        help="print q(z), the three lines' volume emission rates, column brightness (R) and peak altitudes",
+        description="Altitude profile of ionization (Fang 2010 mono / Fang 2008 Maxwellian) and of the "
+        "427.8, 557.7, 630.0 nm volume emission rates (photons cm-3 s-1), then each line's vertical "
+        "column brightness in rayleighs and its peak altitude.",
+    )
+    prof.add_argument("--spectrum", required=True, metavar="KIND", help="mono or maxwellian")
+    prof.add_argument("--energy-kev", required=True, type=float, metavar="E",
+                      help="electron energy E (mono) or characteristic energy E0 (maxwellian, mean 2 E0), 0.1-1000 keV")
+    prof.add_argument("--flux-erg", type=float, metavar="F", help="energy flux, erg cm-2 s-1 (>= 0)")
+    prof.add_argument("--target-kr", type=float, metavar="K", help="or: solve the flux for a 557.7 nm column of K kR")
+    prof.add_argument("--ibc", metavar="CLASS", help="or: solve the flux for an IBC class I, II, III, IV (1, 10, 100, 1000 kR)")
+    prof.add_argument("--activity", metavar="LEVEL", help="solar activity for msis: low, medium (default), high")
+    prof.add_argument("--atmosphere", default="msis", metavar="MODEL", help="msis (NRLMSIS 2.1, default) or ussa76")
+    prof.add_argument("--bottom-km", type=float, default=80.0, metavar="KM", help="lowest level, km (default 80)")
+    prof.add_argument("--top-km", type=float, default=500.0, metavar="KM", help="highest level, km (default 500)")
+    prof.add_argument("--step-km", type=float, default=1.0, metavar="KM",
+                      help="spacing of the printed levels, km (default 1); columns and peaks use <= 0.25 km")
+    prof.add_argument("--csv", action="store_true", help="comma-separated rows; the summary follows as # lines")
+    prof.error = _one_line_error  # type: ignore[method-assign]
     return parser
+
+
+def _one_line_error(message: str) -> None:
+    """argparse error handler printing one line (no usage) and exiting with :data:`EXIT_INVALID`."""
+    print(f"error: {' '.join(str(message).split())}", file=sys.stderr)
+    sys.exit(EXIT_INVALID)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,184 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""How far an excited emitter drifts before it radiates: per-line lifetime and diffusion length.
+
+Seed §4 blurs each colour channel of the image with its own Gaussian (red widest, blue
+none), because O(¹D) lives ~110 s, O(¹S) ~0.7 s and N₂⁺(B) well under a millisecond. In
+3D the same effect is diffusion of the excited atom through the neutral gas during its
+effective lifetime; the voxelizer (issue 5) blurs each line's grid with it.
+
+-   :func:`effective_lifetime` : :math:`\\tau = 1/(A + \\sum_i k_i n_i)` per line, s.
+-   :func:`diffusion_coefficient_O` : :math:`D` of an O atom in the N₂/O₂/O mixture,
+    m² s⁻¹ (hard-sphere kinetic theory).
+-   :func:`diffusion_sigma` : per-axis Gaussian σ = :math:`\\sqrt{2 D \\tau}` of the
+    emission point spread, m, per line.
+
+Model
+-----
+An atom created at the origin and emitting at an exponentially distributed time
+:math:`t` (mean :math:`\\tau`) has diffused with per-axis variance :math:`2Dt`; averaged over
+:math:`t` the emission is spread with per-axis variance :math:`2D\\tau` (3D rms displacement
+:math:`\\sqrt{6D\\tau}`). :math:`D` is the first Chapman-Enskog approximation for rigid
+spheres, :math:`D_{Oj} = \\frac{3}{8 n d_{Oj}^2}\\sqrt{k_B T/(2\\pi\\mu_{Oj})}`, combined over
+the mixture by Blanc's law, :math:`1/D = \\sum_j x_j / D_{Oj}` (:cite:`Chapman1970`), with
+collision diameters :math:`d_{Oj} = (\\sigma_O + \\sigma_j)/2` from the Lennard-Jones
+:math:`\\sigma` of :cite:`Svehla1962`. Altitude-local: :math:`D` and :math:`\\tau` are taken at
+the emission altitude, which is fair while :math:`\\sqrt{2D\\tau}` stays below the scale
+height; above ~300 km the red spread reaches tens of km and becomes only indicative
+(the gas is nearly collisionless there). Gravity, winds and the hot (non-thermal) speed of
+freshly made O(¹D) are not modelled. 427.8 nm is prompt: N₂⁺(B) lives ≈ 65 ns
+(:cite:`Gilmore1992`), a spread of millimetres (the same O-atom :math:`D` is used for it: an
+upper bound for an ion tied to the field).
+
+Typical values on NRLMSIS 2.1 medium (per-axis σ): 630.0 nm 2 km at 200 km, 8 km at 250 km,
+21 km at 300 km (τ = 12 / 45 / 91 s); 557.7 nm 24 m at 110 km, 0.2 km at 150 km
+(τ ≈ 0.9 s); 427.8 nm 6 mm at 110 km. The seed's image-space blur (red σ 4.75 px at
+218 px/35°, ≈ 3 km at 250 km range) is of the same order for red.
+
+References
+----------
+-   :cite:`Chapman1970` : Chapman, S., & Cowling, T. G. (1970). The Mathematical Theory of
+    Non-uniform Gases (3rd ed.), Cambridge University Press, §10.3 (rigid elastic spheres),
+    ISBN 978-0-521-40844-8.
+-   :cite:`Svehla1962` : Svehla, R. A. (1962). Estimated viscosities and thermal
+    conductivities of gases at high temperatures. NASA TR R-132 (Lennard-Jones σ: N₂
+    3.798 Å, O₂ 3.467 Å, O 3.050 Å).
+-   :cite:`Gilmore1992` : Gilmore, F. R., Laher, R. R., & Espy, P. J. (1992). Franck-Condon
+    factors, r-centroids, electronic transition moments, and Einstein coefficients for many
+    nitrogen and oxygen band systems. J. Phys. Chem. Ref. Data 21, 1005.
+    doi:10.1063/1.555910
+-   Einstein A and quenching rates: :mod:`physics.emission` (physics.md §3).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .atmosphere import MASS_N2, MASS_O, MASS_O2, AtmosphereTable, atmosphere_at
+from .constants import LINES
+from .deposition import BOLTZMANN
+from .emission import _losses, resolve_atmosphere
+
+__all__ = [
+    "LIFETIME_4278",
+    "DIAMETER_N2",
+    "DIAMETER_O2",
+    "DIAMETER_O",
+    "effective_lifetime",
+    "diffusion_coefficient_O",
+    "diffusion_sigma",
+]
+
+LIFETIME_4278: float = 6.5e-8
+"""Radiative lifetime of N₂⁺(B²Σu⁺, v=0) in s (≈ 65 ns, :cite:`Gilmore1992`); 427.8 nm is
+prompt and unquenched at auroral heights."""
+
+DIAMETER_N2: float = 3.798e-10
+"""Lennard-Jones collision diameter :math:`\\sigma` of N₂ in m (:cite:`Svehla1962`)."""
+
+DIAMETER_O2: float = 3.467e-10
+"""Lennard-Jones collision diameter :math:`\\sigma` of O₂ in m (:cite:`Svehla1962`)."""
+
+DIAMETER_O: float = 3.050e-10
+"""Lennard-Jones collision diameter :math:`\\sigma` of O in m (:cite:`Svehla1962`)."""
+
+
+def effective_lifetime(altitude_m, table: AtmosphereTable | str | None = None) -> np.ndarray:
+    """Effective lifetime :math:`\\tau = 1/(A + \\sum_i k_i n_i)` of each line's emitter, in s.
+
+    Parameters
+    ----------
+    altitude_m
+        Altitude :math:`z` in metres, any shape S.
+    table
+        Neutral atmosphere (table, name, or ``None`` for the emission model's default).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape S + (3,), seconds, lines in the order of :data:`physics.constants.LINES`:
+        N₂⁺(B) (:data:`LIFETIME_4278`), O(¹S), O(¹D). Zero outside the table (nothing is
+        emitted there), never NaN.
+
+    Examples
+    --------
+    >>> tau = effective_lifetime(np.array([110e3, 300e3]), "NRLMSIS 2.1 medium")
+    >>> bool(0.7 < tau[0, 1] < 0.95 and 60 < tau[1, 2] < 130)
+    True
+    """
+    tab = resolve_atmosphere(table)
+    z = np.asarray(altitude_m, dtype=np.float64)
+    n_n2, n_o2, n_o, t = atmosphere_at(z, tab)
+    loss_1s, loss_1d = _losses(n_n2, n_o2, n_o, t)
+    inside = np.isfinite(loss_1s)
+    out = np.zeros(z.shape + (len(LINES),))
+    out[..., 0] = np.where(inside, LIFETIME_4278, 0.0)
+    out[..., 1] = np.where(inside, 1.0 / np.where(inside, loss_1s, 1.0), 0.0)
+    out[..., 2] = np.where(inside, 1.0 / np.where(inside, loss_1d, 1.0), 0.0)
+    return out
+
+
+def diffusion_coefficient_O(altitude_m, table: AtmosphereTable | str | None = None) -> np.ndarray:
+    """Diffusion coefficient :math:`D` of an O atom in the local N₂/O₂/O gas, in m² s⁻¹.
+
+    Parameters
+    ----------
+    altitude_m
+        Altitude :math:`z` in metres, any shape.
+    table
+        Neutral atmosphere (table, name, or ``None`` for the emission model's default).
+
+    Returns
+    -------
+    numpy.ndarray
+        :math:`D` in m² s⁻¹ (rigid-sphere Chapman-Enskog, Blanc's law over N₂, O₂, O);
+        zero outside the table, never NaN.
+
+    Examples
+    --------
+    At 110 km the gas is dense (:math:`D` ~ 10² m² s⁻¹); at 300 km it is ~10⁵ times thinner:
+
+    >>> d = diffusion_coefficient_O(np.array([110e3, 300e3]), "NRLMSIS 2.1 medium")
+    >>> bool(50 < d[0] < 1000 and 1e6 < d[1] < 1e8)
+    True
+    """
+    n_n2, n_o2, n_o, t = atmosphere_at(altitude_m, resolve_atmosphere(table))
+    inv = 0.0
+    n = n_n2 + n_o2 + n_o
+    for n_j, m_j, d_j in ((n_n2, MASS_N2, DIAMETER_N2), (n_o2, MASS_O2, DIAMETER_O2), (n_o, MASS_O, DIAMETER_O)):
+        mu = MASS_O * m_j / (MASS_O + m_j)
+        d = 0.5 * (DIAMETER_O + d_j)
+        # D_Oj = 3/(8 n d^2) sqrt(kT/(2 pi mu)); Blanc: 1/D = sum_j x_j / D_Oj = sum_j n_j 8 d^2 / (3 sqrt(...))
+        inv = inv + n_j * 8.0 * d * d / (3.0 * np.sqrt(BOLTZMANN * t / (2.0 * np.pi * mu)))
+    out = 1.0 / inv
+    return np.where(np.isfinite(out) & (n > 0), out, 0.0)
+
+
+def diffusion_sigma(altitude_m, table: AtmosphereTable | str | None = None) -> np.ndarray:
+    """Per-axis Gaussian spread :math:`\\sigma = \\sqrt{2 D \\tau}` of each line's emission, in m.
+
+    Parameters
+    ----------
+    altitude_m
+        Emission altitude :math:`z` in metres, any shape S.
+    table
+        Neutral atmosphere (table, name, or ``None`` for the emission model's default).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape S + (3,), metres, lines in the order of :data:`physics.constants.LINES`; the 3D
+        rms displacement is :math:`\\sqrt{3}\\,\\sigma`. Zero outside the table.
+
+    Notes
+    -----
+    The voxelizer's per-line blur (issue 5): red wide and high, green small, blue none.
+
+    Examples
+    --------
+    >>> s = diffusion_sigma(np.array([110e3, 250e3]), "NRLMSIS 2.1 medium")
+    >>> bool(s[0, 0] < 0.01 < 1 < s[0, 1] < 100 < 1e3 < s[1, 2])
+    True
+    """
+    tau = effective_lifetime(altitude_m, table)
+    d = diffusion_coefficient_O(altitude_m, table)
+    return np.sqrt(2.0 * d[..., None] * tau)
