@@ -26,7 +26,7 @@ Calibration
 -----------
 Three production efficiencies are free; they were fitted once to the GLOW Maxwellian runs of
 physics.md §2.1 (E₀ = 0.5-10 keV, 1 erg cm⁻² s⁻¹, F10.7 = 70 and 150) using Fang 2008 on
-the NRLMSIS 2.1 low and medium tables (``bench/light.py --calibration`` prints the
+the NRLMSIS 2.1 low and medium tables (``python bench/light.py`` prints the
 comparison). Everything else is a sourced rate. Resulting columns, on NRLMSIS 2.1 low /
 medium, against GLOW F10.7 = 70 / 150:
 
@@ -657,7 +657,7 @@ def line_profiles(altitude_m, spectrum, energy_flux_erg: float,
     :math:`VER_\\ell(z) = q(z)\\,Y_\\ell(z)` with :math:`q` from the spectrum (Fang 2010 /
     Fang 2008) and the yields :math:`Y_\\ell` of :func:`line_yields`; everything is linear in
     :math:`Q`. Column brightness :math:`I_\\ell = \\int VER_\\ell\\,dz / 10^6` R with
-    :math:`dz` in cm (:cite:`Hunten1956`). On 1000 levels this takes ≈ 0.5 ms
+    :math:`dz` in cm (:cite:`Hunten1956`). On 1000 levels this takes ≈ 0.9 ms on one core
     (``bench/light.py``).
 
     Examples
