@@ -41,7 +41,7 @@ HALF_FOV_Y = math.atan(12.0 / 16.0)
 
 def _collect(params: AuroraParams) -> dict[str, np.ndarray]:
     chunks = list(simulate(params))
-    return {f: np.concatenate([getattr(c, f) for c in chunks]) for f in ("position", "altitude", "beam_id")}
+    return {f: np.concatenate([getattr(c, f) for c in chunks]) for f in ("position", "altitude", "beam_id", "power")}
 
 
 @pytest.fixture(scope="module")
@@ -152,6 +152,25 @@ def test_rays_come_from_sparse_start_points_and_homogeneous_forms_from_dense_one
                 assert p.beams.loss_cone_deg <= 2.0, name  # little lateral spread
             else:
                 assert _layer_spacing_km(s) <= voxel_km, (name, i)
+
+
+@pytest.mark.parametrize("name", sorted(FORMS - OVERHEAD))
+def test_rays_are_visible_at_the_voxel_scale(name, points):
+    """Electron power near the emission peak (110-130 km) in 1 km columns (the voxel size)
+    along the east-west extent seen from the observer: rayed forms flicker from column to
+    column, homogeneous ones are smooth (coefficient of variation; measured: homogeneous
+    0.13-0.33, rayed_arc 0.70, rayed forms >= 1.0)."""
+    pts = points(name)
+    h = pts["altitude"] / 1e3
+    sel = (h > 110.0) & (h < 130.0)
+    x = pts["position"][sel, 0] / 1e3
+    lo, hi = np.percentile(x, [5, 95])
+    col, _ = np.histogram(x, bins=np.arange(math.floor(lo), math.ceil(hi) + 1.0, 1.0), weights=pts["power"][sel])
+    cv = col.std() / col.mean()
+    if name in RAYED | MIXED:
+        assert cv >= 0.5, cv
+    else:
+        assert cv <= 0.4, cv
 
 
 def test_rays_are_well_separated_thin_and_tall(points):
