@@ -71,6 +71,19 @@ def _defaults() -> dict[str, object]:
     return flat
 
 
+def at_quality(aurora_params, quality: str):
+    """``aurora_params`` for a bake quality: ``"FINAL"`` as is, ``"PREVIEW"`` with coarse voxels, one beam per point."""
+    if quality == "FINAL":
+        return aurora_params
+    if quality != "PREVIEW":
+        raise ValueError(f"quality = {quality!r} is invalid; valid: 'PREVIEW', 'FINAL'")
+    data = aurora_params.to_dict()
+    voxel = data["grid"]["voxel_size_m"] * PREVIEW_VOXEL_FACTOR
+    data["grid"]["voxel_size_m"] = min(voxel, physics_params.PARAMETER_RANGES["grid.voxel_size_m"].max)
+    data["beams"]["per_point"] = 1
+    return physics_params.AuroraParams.from_dict(data)
+
+
 def _same(shown, stored) -> bool:
     """True when a property shows the stored value (float properties hold float32)."""
     if stored is None or isinstance(shown, (bool, int, str)):
@@ -205,11 +218,7 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
             data["field"].pop(field, None)
             if self.use_site:
                 data["field"][field] = getattr(self, field)
-        if (quality or self.quality) == "PREVIEW":
-            voxel = data["grid"]["voxel_size_m"] * PREVIEW_VOXEL_FACTOR
-            data["grid"]["voxel_size_m"] = min(voxel, physics_params.PARAMETER_RANGES["grid.voxel_size_m"].max)
-            data["beams"]["per_point"] = 1
-        return physics_params.AuroraParams.from_dict(data)
+        return at_quality(physics_params.AuroraParams.from_dict(data), quality or self.quality)
 
 
 class AuroraSceneProperties(bpy.types.PropertyGroup):

@@ -10,7 +10,8 @@ import bpy
 from bpy.props import EnumProperty
 from mathutils import Vector
 
-from ..aurora_addon import baking, presets, scene_build
+from ..aurora_addon import baking, presets, preview, scene_build
+from ..aurora_addon.properties import at_quality
 from .common import object_mode_poll
 
 _preset_items_cache: list[tuple[str, str, str]] = []
@@ -41,6 +42,12 @@ class AURORA_OT_add(bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     preset: EnumProperty(name="Preset", description="Auroral form to add", items=preset_items)
+    quality: EnumProperty(
+        name="Quality",
+        description="Bake quality of the first bake",
+        items=(("FINAL", "Final", "The preset's voxel size and beams"), ("PREVIEW", "Preview", "Coarse voxels")),
+        default="FINAL",
+    )
 
     @classmethod
     def poll(cls, context):
@@ -51,7 +58,8 @@ class AURORA_OT_add(bpy.types.Operator):
 
         try:
             aurora_params = placement.placed_for_camera(presets.load(self.preset), camera_bearing(context.scene))
-            path, job = baking.job_for(aurora_params)
+            baked_params = at_quality(aurora_params, self.quality)
+            path, job = baking.job_for(baked_params)
             if job is not None:
                 baking.run_with_stderr_progress(job, self.preset) if bpy.app.background else job.run()
                 if job.error:
@@ -64,7 +72,9 @@ class AURORA_OT_add(bpy.types.Operator):
         settings.preset = self.preset
         settings.params_json = json.dumps(aurora_params.to_dict())
         settings.load_settings(aurora_params)
-        baking.apply_bake(obj, aurora_params, path, job.stats if job else None, job.seconds if job else 0.0)
+        with preview.suspended():
+            settings.quality = self.quality
+        baking.apply_bake(obj, baked_params, path, job.stats if job else None, job.seconds if job else 0.0)
         for other in context.selected_objects:
             other.select_set(False)
         obj.select_set(True)

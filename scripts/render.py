@@ -65,25 +65,65 @@ def _integer_in(low: int, high: int, what: str):
     return parse
 
 
+def _number_in(low: float, high: float, what: str):
+    """argparse type: a finite number within [low, high]."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{text}' is not a number ({what}, valid: {low:g}..{high:g})") from None
+        if not low <= value <= high:  # also rejects NaN
+            raise argparse.ArgumentTypeError(f"{text} is outside the valid range {low:g}..{high:g} ({what})")
+        return value
+
+    return parse
+
+
+def _frame_range(text: str) -> tuple[int, int]:
+    try:
+        start, end = (int(part) for part in text.split("-"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not START-END, e.g. 1-48") from None
+    if not 0 <= start <= end <= 1_048_574:
+        raise argparse.ArgumentTypeError(f"{text}: need 0 <= START <= END <= 1048574")
+    return start, end
+
+
 def parse_args(argv: list[str]) -> argparse.Namespace:
     presets = _preset_names()
     parser = OneLineParser(
         prog="render.py",
         description="Bake an aurora preset and render it in a polar night scene with Cycles (CPU).",
     )
-    parser.add_argument("--preset", default="folded_curtain", choices=presets, metavar="NAME",
-                        help=f"form preset (default folded_curtain); one of: {', '.join(presets)}")
+    parser.add_argument("--preset", action="append", choices=presets, metavar="NAME",
+                        help="form preset, repeat for several auroras in one scene (default folded_curtain); "
+                             f"one of: {', '.join(presets)}")
     parser.add_argument("--output", type=Path, default=REPO / "out" / "aurora.png",
-                        help="image path (PNG); a .blend with the same stem is saved beside it")
+                        help="image path (PNG); with --frames, '#' marks the frame number (default NAME_####.png); "
+                             "a .blend with the same stem is saved beside it")
     parser.add_argument("--resolution", type=_resolution, default=(960, 540), metavar="WxH",
                         help="image size in pixels (default 960x540)")
     parser.add_argument("--samples", type=_integer_in(1, 65536, "sample count"), default=32,
                         help="Cycles samples per pixel (default 32)")
-    parser.add_argument("--frame", type=_integer_in(0, 1_048_574, "frame number"), default=1,
+    frames = parser.add_mutually_exclusive_group()
+    frames.add_argument("--frame", type=_integer_in(0, 1_048_574, "frame number"), default=1,
                         help="scene frame to render (default 1)")
+    frames.add_argument("--frames", type=_frame_range, default=None, metavar="START-END",
+                        help="render a frame range as numbered images, e.g. 1-48")
+    parser.add_argument("--quality", choices=("final", "preview"), default="final",
+                        help="bake quality: final (the preset's voxels) or preview (4x coarser, fast)")
+    parser.add_argument("--iso", type=_number_in(25.0, 409600.0, "ISO"), default=3200.0,
+                        help="camera ISO (default 3200)")
+    parser.add_argument("--f-number", type=_number_in(0.7, 64.0, "f-number"), default=2.8,
+                        help="camera aperture f-number (default 2.8)")
+    parser.add_argument("--shutter", type=_number_in(1e-4, 3600.0, "shutter time in seconds"), default=8.0,
+                        help="camera exposure time in seconds (default 8)")
     parser.add_argument("--extension", type=Path, default=None, metavar="ZIP",
                         help="install this extension zip into the user folder first")
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    args.preset = args.preset or ["folded_curtain"]
+    return args
 
 
 def script_args() -> list[str]:
@@ -136,7 +176,7 @@ def render(args: argparse.Namespace) -> None:
     ensure_extension(args.extension)
     bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
     output = args.output.resolve()
-    blend = output.with_suffix(".blend")
+    blend = output.with_name(output.stem.rstrip("#_") + ".blend")
     output.parent.mkdir(parents=True, exist_ok=True)
     # Save first so the bake cache goes beside the .blend (//aurora_cache, relative paths).
     bpy.ops.wm.save_as_mainfile(filepath=str(blend), check_existing=False)
@@ -145,17 +185,29 @@ def render(args: argparse.Namespace) -> None:
     scene = bpy.context.scene
     if bpy.ops.aurora.build_scene() != {"FINISHED"}:
         raise RuntimeError("building the polar night scene failed")
-    if bpy.ops.aurora.add(preset=args.preset) != {"FINISHED"}:
-        raise RuntimeError(f"adding preset '{args.preset}' failed (see the message above)")
-    stage(f"bake '{args.preset}'")
+    scene.aurora.iso, scene.aurora.f_number, scene.aurora.shutter_s = args.iso, args.f_number, args.shutter
+    for preset in args.preset:
+        if bpy.ops.aurora.add(preset=preset, quality=args.quality.upper()) != {"FINISHED"}:
+            raise RuntimeError(f"adding preset '{preset}' failed (see the message above)")
+        stage(f"bake '{preset}' ({args.quality})")
 
-    scene.frame_set(args.frame)
     scene.render.resolution_x, scene.render.resolution_y = args.resolution
     scene.cycles.samples = args.samples
     scene.render.image_settings.file_format = "PNG"
-    scene.render.filepath = str(output)
-    bpy.ops.render.render(write_still=True)
-    stage(f"render {args.resolution[0]}x{args.resolution[1]}, {args.samples} samples")
+    size = f"{args.resolution[0]}x{args.resolution[1]}, {args.samples} samples"
+    if args.frames is None:
+        scene.frame_set(args.frame)
+        scene.render.filepath = str(output)
+        bpy.ops.render.render(write_still=True)
+        stage(f"render frame {args.frame}, {size}")
+    else:
+        pattern = str(output) if "#" in output.name else str(output.with_name(f"{output.stem}_####{output.suffix}"))
+        scene.frame_start, scene.frame_end = args.frames
+        scene.render.filepath = pattern
+        scene.render.use_file_extension = False
+        bpy.ops.render.render(animation=True)
+        output = Path(pattern)
+        stage(f"render frames {args.frames[0]}-{args.frames[1]}, {size}")
 
     bpy.ops.wm.save_as_mainfile(filepath=str(blend), check_existing=False)
     stage("save")

@@ -19,6 +19,11 @@ SCRIPT = str(REPO / "scripts" / "render.py")
         (["--resolution", "wide"], "WIDTHxHEIGHT"),
         (["--samples", "-3"], "1..65536"),
         (["--frame", "one"], "integer"),
+        (["--frames", "9-3"], "START <= END"),
+        (["--frame", "2", "--frames", "1-3"], "not allowed"),
+        (["--iso", "nan"], "25..409600"),
+        (["--shutter", "0"], "shutter"),
+        (["--quality", "ultra"], "preview"),
     ],
 )
 def test_bad_arguments_exit_2_with_one_line(args, expected):
@@ -53,3 +58,20 @@ def test_headless_render_writes_image_and_blend(extension_zip, tmp_path):
     volumes = [obj for obj in bpy.data.objects if obj.type == "VOLUME"]
     assert len(volumes) == 1 and volumes[0].data.filepath.startswith("//aurora_cache/")
     assert volumes[0].data.grids.load() and len(volumes[0].data.grids) == 3
+
+
+def test_several_auroras_over_a_frame_range_with_exposure(addon, extension_zip, tmp_path):
+    user = tempfile.mkdtemp(prefix="aurora-render-user-")
+    output = tmp_path / "shot.png"
+    result = run_python(SCRIPT, "--extension", str(extension_zip), "--output", str(output),
+                        "--preset", "rays", "--preset", "homogeneous_arc", "--quality", "preview",
+                        "--frames", "3-4", "--iso", "800", "--shutter", "15", "--resolution", "32x18",
+                        "--samples", "1", env={"BLENDER_USER_RESOURCES": user})
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    assert sorted(p.name for p in tmp_path.glob("shot_*.png")) == ["shot_0003.png", "shot_0004.png"]
+    assert "bake 'rays' (preview)" in result.stdout and "bake 'homogeneous_arc' (preview)" in result.stdout
+    import bpy
+
+    bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "shot.blend"))
+    assert len([o for o in bpy.data.objects if o.type == "VOLUME"]) == 2
+    assert bpy.context.scene.aurora.iso == 800.0 and bpy.context.scene.aurora.shutter_s == 15.0
