@@ -8,13 +8,16 @@
 -   :mod:`physics.noise` : seeded 3D gradient noise (seed §3.2 depth perturbation).
 -   :mod:`physics.beams` : beam random walks down the field, streamed (seed §3.2, eq. 3-4).
 -   :mod:`physics.atmosphere`, :mod:`physics.deposition`, :mod:`physics.emission` : neutral
-    atmosphere, Fang 2010 energy deposition, line emission with quenching.
+    atmosphere (NRLMSIS 2.1, USSA 1976), Fang 2010 / Fang 2008 ionization, line emission
+    with composition-dependent production and quenching, profiles, brightness in rayleighs.
+-   :mod:`physics.spectra` : electron spectra (monoenergetic, Maxwellian, mixtures).
+-   :mod:`physics.spread` : per-line effective lifetime and diffusion length (voxel blur).
 -   :mod:`physics.voxels`, :mod:`physics.vdb` : sparse per-line grids and their .vdb file.
 -   :mod:`physics.rgb` : line colours (colour-science), radiance and photographic exposure.
 -   :mod:`physics.bake` : the whole chain, parameters → .vdb, with progress and cancel.
 
-``python -m physics --help`` is the command-line entry. The names below load their module
-on first use, so importing :mod:`physics` stays cheap inside Blender.
+``python -m physics --help`` is the command-line entry (``simulate``, ``profile``). The names
+below load their module on first use, so importing :mod:`physics` stays cheap inside Blender.
 """
 
 from __future__ import annotations
