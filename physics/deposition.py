@@ -366,6 +366,31 @@ class DepositionWeights:
         weights = deposition_profile(grid, energy_kev, atmosphere) * (top_m - bottom_m)
         return cls(float(bottom_m), float(top_m), float(step_m), weights)
 
+    @classmethod
+    def for_spectrum(cls, spectrum, bottom_m: float, top_m: float, step_m: float = 100.0,
+                     atmosphere: AtmosphereTable = USSA76) -> "DepositionWeights":
+        """Tabulate the weights for a spectrum of :mod:`physics.spectra` (mono, Maxwellian, mixture).
+
+        Same contract as :meth:`build` (mean weight 1 over the span), with the profile of the
+        spectrum's own ionization rate (Fang 2008 for a Maxwellian).
+
+        Examples
+        --------
+        >>> from physics.spectra import Maxwellian
+        >>> w = DepositionWeights.for_spectrum(Maxwellian(2.0), 90e3, 250e3)
+        >>> print(f"{w.table.mean():.2f}")
+        1.00
+        """
+        if not (np.isfinite(bottom_m) and np.isfinite(top_m) and top_m > bottom_m):
+            raise ValueError(f"deposition span [{bottom_m!r}, {top_m!r}] m must be finite with top > bottom")
+        if not (np.isfinite(step_m) and step_m > 0):
+            raise ValueError(f"step_m = {step_m!r} must be finite and > 0 m")
+        grid = np.arange(bottom_m, top_m + 0.5 * step_m, step_m)
+        q = spectrum.ionization_rate(grid, 1.0, atmosphere)
+        total = q.sum() * step_m
+        weights = (q / total if total > 0 else q) * (top_m - bottom_m)
+        return cls(float(bottom_m), float(top_m), float(step_m), weights)
+
     def __call__(self, altitude_m: np.ndarray) -> np.ndarray:
         """Weights at the points' altitudes (m), nearest grid node; 0 outside the span."""
         index = np.rint((np.asarray(altitude_m, dtype=np.float64) - self.bottom_m) / self.step_m)

@@ -24,19 +24,18 @@ on altitude through the neutral atmosphere (:mod:`physics.atmosphere`).
 
 Calibration
 -----------
-Three production efficiencies are free; they were fitted once to the GLOW Maxwellian runs of
-physics.md §2.1 (E₀ = 0.5-10 keV, 1 erg cm⁻² s⁻¹, F10.7 = 70 and 150) using Fang 2008 on
-the NRLMSIS 2.1 low and medium tables (``python bench/light.py`` prints the
-comparison). Everything else is a sourced rate. Resulting columns, on NRLMSIS 2.1 low /
-medium, against GLOW F10.7 = 70 / 150:
+Five numbers are calibrated: the 427.8 nm yield per N₂ ionization, two O(¹S) and two
+O(¹D) efficiencies (below, each marked **Calibrated**). They were fitted once to the GLOW
+Maxwellian runs of physics.md §2.1 (E₀ = 0.5-10 keV, 1 erg cm⁻² s⁻¹, F10.7 = 70 and 150)
+using Fang 2008 on the NRLMSIS 2.1 low and medium tables (``python bench/light.py`` prints
+the comparison); the split of each pair also sets the shape (557.7/427.8 falling with
+energy, 630.0 nm peaking above 200 km). Everything else is a sourced rate. Result, ours on
+NRLMSIS 2.1 low / medium | GLOW F10.7 = 70 / 150::
 
-======  ==============  ================  ==================  ==================
-E₀ keV  I(427.8) R      I(557.7) R        557.7/427.8         630.0/427.8
-======  ==============  ================  ==================  ==================
-0.5     208 / 200       1231 / 1423       5.9 / 7.1  (6.5/7.1)  4.9 / 8.7 (5.0/6.8)
-2       239 / 239       1309 / 1457       5.5 / 6.1  (5.5/5.8)  0.75 / 1.09 (0.63/0.90)
-10      251 / 252       847 / 907         3.4 / 3.6  (3.6/3.8)  0.040 / 0.058 (0.06/0.12)
-======  ==============  ================  ==================  ==================
+    E0 keV  I(427.8) R           I(557.7) R                 557.7/427.8        630.0/427.8
+    0.5     208/200 | 206/193    1228/1421 | 1345/1363      5.9/7.1 | 6.5/7.1  5.9/8.7 | 5.0/6.8
+    2       240/239 | 241/240    1305/1453 | 1320/1393      5.4/6.1 | 5.5/5.8  0.75/1.08 | 0.63/0.90
+    10      251/252 | 252/257     844/904  |  895/965       3.4/3.6 | 3.6/3.8  0.040/0.058 | 0.060/0.117
 
 Not modelled: thermal-electron excitation of O(¹D) (GLOW's main 630.0 nm source above
 ~250 km in hard aurora, hence our low 630.0/427.8 at 10 keV), electron quenching of O(¹D)

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import doctest
+
 import numpy as np
 import pytest
 
@@ -17,6 +19,10 @@ TABLES = list(ATMOSPHERES)
 def _closure(q):
     """∫ q Δε dz / Q for Q = 1 erg cm⁻² s⁻¹ on a 100 m grid."""
     return q.sum() * 100.0 * 100.0 * deposition.ENERGY_PER_ION_PAIR_KEV / deposition.KEV_PER_ERG
+
+
+def test_doctests():
+    assert doctest.testmod(deposition).failed == 0
 
 
 def test_golden_value_of_pyeppaurora_to_1e6():
@@ -142,3 +148,16 @@ def test_point_weights_keep_power_and_follow_the_profile():
     assert np.all(weights(np.array([50e3, 300e3, np.nan])) == 0)
     with pytest.raises(ValueError):
         deposition.DepositionWeights.build(10.0, 250e3, 100e3)
+
+
+def test_point_weights_for_a_spectrum():
+    from physics.spectra import Maxwellian, Monoenergetic
+
+    mono = deposition.DepositionWeights.for_spectrum(Monoenergetic(10.0), 100e3, 250e3)
+    np.testing.assert_allclose(mono.table, deposition.DepositionWeights.build(10.0, 100e3, 250e3).table, rtol=1e-12)
+    maxw = deposition.DepositionWeights.for_spectrum(Maxwellian(2.0), 90e3, 250e3, 100.0, atmosphere("NRLMSIS 2.1 low"))
+    z = 90e3 + 100.0 * np.arange(maxw.table.size)
+    assert 106e3 <= z[maxw.table.argmax()] <= 114e3  # Fang 2008 peak, physics.md §1.2 GLOW 111.5 km
+    assert maxw.table.mean() == pytest.approx(1.0, rel=0.01)
+    with pytest.raises(ValueError, match="step_m"):
+        deposition.DepositionWeights.for_spectrum(Maxwellian(2.0), 90e3, 250e3, 0.0)
