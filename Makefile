@@ -56,6 +56,7 @@ test: extension
 
 bench: $(STAMP)
 	$(PY) bench/speed.py
+	$(PY) bench/preview.py
 
 clean:
 	rm -rf dist out .blender_user .pytest_cache

@@ -16,6 +16,7 @@ import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 
 from ..physics import params as physics_params
+from ..physics.quality import PREVIEW_VOXEL_FACTOR, at_quality
 
 INT32_MAX = 2**31 - 1
 
@@ -47,9 +48,6 @@ SETTINGS: tuple[tuple[str, str, str], ...] = (
 )
 """Editable settings: Blender property name, physics parameter key, panel that shows it."""
 
-PREVIEW_VOXEL_FACTOR = 4.0
-"""Preview quality bakes with voxels this many times larger than final (≥ 64× fewer voxels)."""
-
 UNIT_SUFFIX = {"km": " (km)", "deg": " (°)", "keV": " (keV)", "m": " (m)", "yr": "", "erg cm^-2 s^-1": " (erg/cm²/s)"}
 
 
@@ -69,19 +67,6 @@ def _defaults() -> dict[str, object]:
         flat.update({f"{section}.{k}": v for k, v in defaults[section].items()})
     flat.update({f"sheet.{k}": v for k, v in defaults["sheets"][0].items()})
     return flat
-
-
-def at_quality(aurora_params, quality: str):
-    """``aurora_params`` for a bake quality: ``"FINAL"`` as is, ``"PREVIEW"`` with coarse voxels, one beam per point."""
-    if quality == "FINAL":
-        return aurora_params
-    if quality != "PREVIEW":
-        raise ValueError(f"quality = {quality!r} is invalid; valid: 'PREVIEW', 'FINAL'")
-    data = aurora_params.to_dict()
-    voxel = data["grid"]["voxel_size_m"] * PREVIEW_VOXEL_FACTOR
-    data["grid"]["voxel_size_m"] = min(voxel, physics_params.PARAMETER_RANGES["grid.voxel_size_m"].max)
-    data["beams"]["per_point"] = 1
-    return physics_params.AuroraParams.from_dict(data)
 
 
 def _same(shown, stored) -> bool:

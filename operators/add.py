@@ -11,7 +11,6 @@ from bpy.props import EnumProperty
 from mathutils import Vector
 
 from ..aurora_addon import baking, presets, preview, scene_build
-from ..aurora_addon.properties import at_quality
 from .common import object_mode_poll
 
 _preset_items_cache: list[tuple[str, str, str]] = []
@@ -55,6 +54,7 @@ class AURORA_OT_add(bpy.types.Operator):
 
     def execute(self, context):
         from ..physics import placement
+        from ..physics.quality import at_quality
 
         try:
             aurora_params = placement.placed_for_camera(presets.load(self.preset), camera_bearing(context.scene))

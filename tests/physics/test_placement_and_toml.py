@@ -10,12 +10,12 @@ import tomllib
 import numpy as np
 import pytest
 
-from physics import placement, tomlio
+from physics import placement, quality, tomlio
 from physics.params import AuroraParams, available_presets, load_preset
 
 
 def test_doctests():
-    for module in (placement, tomlio):
+    for module in (placement, quality, tomlio):
         assert doctest.testmod(module).failed == 0
 
 
@@ -58,3 +58,12 @@ def test_overhead_forms_stay_with_the_field_and_curtains_turn():
     curtain = load_preset("folded_curtain")
     assert not placement.is_overhead(curtain)
     assert placement.placed_for_camera(curtain, 90.0) == placement.facing(curtain, 90.0)
+
+
+def test_quality_preview_is_coarser_and_bad_names_are_refused():
+    params = load_preset("folded_curtain")
+    assert quality.at_quality(params, "FINAL") is params
+    preview = quality.at_quality(params, "PREVIEW")
+    assert preview.grid.voxel_size_m == 4 * params.grid.voxel_size_m and preview.beams.per_point == 1
+    with pytest.raises(ValueError, match="PREVIEW, FINAL"):
+        quality.at_quality(params, "ULTRA")

@@ -1,0 +1,43 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Bake quality: the same aurora at preview (fast feedback) or final resolution."""
+
+from __future__ import annotations
+
+from .params import PARAMETER_RANGES, AuroraParams
+
+__all__ = ["PREVIEW_VOXEL_FACTOR", "QUALITIES", "at_quality"]
+
+PREVIEW_VOXEL_FACTOR: float = 4.0
+"""Preview voxels are this many times the final edge length (64× fewer voxels per volume)."""
+
+QUALITIES: tuple[str, ...] = ("PREVIEW", "FINAL")
+"""Valid quality names."""
+
+
+def at_quality(params: AuroraParams, quality: str) -> AuroraParams:
+    """``params`` for a bake quality.
+
+    Parameters
+    ----------
+    params
+        Validated parameters (final quality).
+    quality
+        ``"FINAL"`` returns ``params``; ``"PREVIEW"`` multiplies the voxel edge by
+        :data:`PREVIEW_VOXEL_FACTOR` (capped at its valid maximum) and launches one beam per
+        start point.
+
+    Examples
+    --------
+    >>> from physics.params import load_preset
+    >>> at_quality(load_preset("folded_curtain"), "PREVIEW").grid.voxel_size_m
+    4000.0
+    """
+    if quality == "FINAL":
+        return params
+    if quality != "PREVIEW":
+        raise ValueError(f"quality = {quality!r} is invalid; valid: {', '.join(QUALITIES)}")
+    data = params.to_dict()
+    data["grid"]["voxel_size_m"] = min(data["grid"]["voxel_size_m"] * PREVIEW_VOXEL_FACTOR,
+                                       PARAMETER_RANGES["grid.voxel_size_m"].max)
+    data["beams"]["per_point"] = 1
+    return AuroraParams.from_dict(data)
