@@ -54,13 +54,21 @@ def test_colour_science_converts_on_this_numpy(addon):
     assert rgb[1] > rgb[0] and rgb[1] > rgb[2], f"557.7 nm must be green-dominant on numpy {numpy.__version__}"
 
 
-def test_unregister_then_register_leaves_no_stale_classes(addon):
-    addon_utils.disable(addon.__name__, default_set=True)
-    try:
-        assert not hasattr(bpy.types, "AURORA_OT_add")
-        assert not hasattr(bpy.types, "VIEW3D_PT_aurora")
-        assert "aurora" not in bpy.types.Object.bl_rna.properties
-    finally:
-        addon_utils.enable(addon.__name__, default_set=True)
+def _our_handlers():
+    return [h for h in bpy.app.handlers.load_pre if getattr(h, "__module__", "").startswith("bl_ext.")]
+
+
+def test_unregister_then_register_leaves_no_stale_classes_or_handlers(addon):
+    assert len(_our_handlers()) == 1
+    for _cycle in range(2):
+        addon_utils.disable(addon.__name__, default_set=True)
+        try:
+            assert not hasattr(bpy.types, "AURORA_OT_add")
+            assert not hasattr(bpy.types, "VIEW3D_PT_aurora")
+            assert "aurora" not in bpy.types.Object.bl_rna.properties
+            assert _our_handlers() == []
+        finally:
+            addon_utils.enable(addon.__name__, default_set=True)
     assert hasattr(bpy.types, "AURORA_OT_add") and hasattr(bpy.types, "VIEW3D_PT_aurora")
     assert "aurora" in bpy.types.Object.bl_rna.properties
+    assert len(_our_handlers()) == 1
