@@ -192,3 +192,28 @@ def test_every_panel_draws_for_the_aurora(addon, preset):
         plain.layout = RecordingLayout(calls)
         panel.draw(plain, bpy.context)
         assert calls, panel.__name__
+
+
+def test_unwritable_cache_folder_is_a_clear_error_and_keeps_the_aurora(addon, tmp_path):
+    obj = add()
+    old_file = Path(bpy.path.abspath(obj.data.filepath)).resolve()
+    cache = module(addon, "aurora_addon.cache")
+    blocked = tmp_path / "saved.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blocked))
+    (tmp_path / cache.CACHE_FOLDER).write_text("a file where the cache folder should be")
+    obj = bpy.data.objects[obj.name]
+    obj.aurora.seed += 7
+    with pytest.raises(RuntimeError, match="aurora_cache"):
+        bpy.ops.aurora.bake(quality="FINAL")
+    assert Path(bpy.path.abspath(obj.data.filepath)).resolve() == old_file and obj.data.grids.load()
+
+
+def test_missing_or_corrupted_grids_are_a_clear_error(addon, tmp_path):
+    scene_build = module(addon, "aurora_addon.scene_build")
+    with pytest.raises(RuntimeError, match="cannot load aurora grids"):
+        scene_build.create_aurora_object(bpy.context, tmp_path / "missing.vdb")
+    corrupted = tmp_path / "corrupted.vdb"
+    corrupted.write_bytes(b"\x00" * 64)
+    with pytest.raises(RuntimeError, match="cannot load aurora grids"):
+        scene_build.create_aurora_object(bpy.context, corrupted)
+    assert not bpy.data.volumes and not bpy.data.objects
