@@ -69,27 +69,45 @@ Implementation (speed without changing results):
     parameters only, never by ``chunk_points``); block k draws from its own
     generator, ``SeedSequence(seed, spawn_key=(2, sheet, member, k))``, so
     the points are the same bit for bit for any chunk size.
-*   One 64-bit raw draw per step gives both ξ (its top 25 bits, made odd:
-    :math:`\\xi = (2m+1)/2^{25}`, exactly uniform on the 2²⁴ midpoints, mean
-    1/2) and the azimuth (its low 12 bits: 4096 directions, 0.09°).
-*   t is an exact integer cumulative sum; the lateral walk is one
-    complex64 cumulative sum; the along-field coordinate uses the exact
-    integral of :math:`\\cos\\theta(t)` (θ is linear in t), which differs from
-    the per-step sum :math:`\\sum L\\,\\Delta t_i \\cos\\theta_i` by
-    :math:`O(L\\,dt\\,\\Delta\\alpha\\,\\theta)`, under 1e-6 L.
+*   One 64-bit raw draw feeds two steps, 32 bits each: bits 12-31 give ξ
+    (made odd: :math:`\\xi = (2m+1)/2^{21}`, exactly uniform on the 2²⁰
+    midpoints, mean 1/2; the step quantum is ~1e-6 L dt) and bits 0-11 the
+    azimuth (4096 directions, 0.09°).
+*   t is an exact integer cumulative sum (int64). The along-field
+    coordinate uses the exact integral of :math:`\\cos\\theta(t)` (θ is linear
+    in t): :math:`s = L\\,(t - c(t))`, with :math:`L\\,t` in float64 and the
+    small :math:`c(t) = \\int_0^t (1 - \\cos\\theta) \\le 0.016\\,t` in float32
+    (absolute error ~1e-10 L) from its series, whose terms under 1e-8 are
+    left out (error under 2e-8 L: 3 mm on the default preset's 150 km). The
+    integral differs from the per-step sum :math:`\\sum L\\,\\Delta t_i
+    \\cos\\theta_i` by :math:`O(L\\,dt\\,\\Delta\\alpha\\,\\theta)`, under 1e-6 L.
+*   The lateral walk :math:`\\ell = \\sum L\\,\\Delta t_i \\sin\\theta_i
+    (\\cos\\psi_i e_1 + \\sin\\psi_i e_2)` is one complex64 cumulative sum, in
+    metres, of its world components on the two axes least aligned with
+    :math:`\\hat{d}`; the third follows from :math:`\\ell\\cdot\\hat{d} = 0`
+    (:func:`_lateral_frame`). Its magnitude is ~1e-3 L, so its float32
+    error is ~1e-5 m.
 *   Steps are drawn in rounds: the first covers the steps every beam needs
     (about :math:`2(1 - \\delta L)/dt`), shorter continuation rounds finish
     the beams still walking, so little padding is computed and any dt (down
     to 1e-6) runs in bounded memory (at most :data:`MAX_ROUND_STEPS` steps
     per beam per round).
-*   Positions are :math:`P_0 + L(a\\hat{d} + u e_1 + v e_2)` in float64; the
-    lateral walk (u, v) is summed in float32 (its magnitude is ~1e-3 L, so
-    the absolute error is ~1e-5 m).
+*   :math:`Q = P - C = Q_0 + s\\hat{d} + \\ell` (C the Earth's centre) is
+    built axis-major, (3, N) float64, so every pass is contiguous; the
+    altitude is :math:`|Q| - R` from the same numbers (float64 rounding,
+    under 1e-6 m; tests/physics/test_beams.py checks it against
+    :func:`~physics.frame.altitude` of the chunk's positions), and the
+    chunk's ``position`` is the transpose, an (N, 3) column-major view.
+*   Work arrays are allocated once per :func:`simulate` call; the arrays the
+    chunks are views of are reused for a later round only once no view of
+    them is left (:class:`_Outputs`), so a consumer that keeps its chunks
+    keeps valid data, and one that streams them gets no page faults.
 """
 
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from typing import Callable, Iterator
 
@@ -147,7 +165,26 @@ _AZIMUTH_BITS: int = 12
 _AZIMUTHS: np.ndarray = np.exp(
     1j * (2.0 * np.pi / (1 << _AZIMUTH_BITS)) * (np.arange(1 << _AZIMUTH_BITS) + 0.5)
 ).astype(np.complex64)
-_XI_SCALE: float = 2.0**-25
+_XI_BITS: int = 20
+_XI_SCALE: float = 2.0 ** -(_XI_BITS + 1)
+
+
+def _along_coefficients(alpha: float, dalpha: float) -> list[float]:
+    """Coefficients of :math:`c(t) = \\int_0^t (1 - \\cos\\theta)\\,d\\tau = \\sum_k c_k t^k`, k = 1..5.
+
+    :math:`\\theta = \\alpha - \\tau\\,\\Delta\\alpha`, series to :math:`\\theta^4`; trailing
+    terms under 1e-12 (0.002 mm on a 2000 km path) are left out.
+    """
+    coef = [
+        alpha * alpha / 2.0 - alpha**4 / 24.0,
+        -(alpha * dalpha) / 2.0 + alpha**3 * dalpha / 12.0,
+        dalpha * dalpha / 6.0 - alpha * alpha * dalpha * dalpha / 12.0,
+        alpha * dalpha**3 / 24.0,
+        -(dalpha**4) / 120.0,
+    ]
+    while coef and abs(coef[-1]) < 1e-8:
+        coef.pop()
+    return coef
 
 
 @dataclass(frozen=True)
@@ -157,7 +194,8 @@ class EmissionChunk:
     Attributes
     ----------
     position
-        (N, 3) float64, metres, world frame.
+        (N, 3) float64, metres, world frame (column-major: each coordinate
+        is contiguous, ``position.T`` is a C-contiguous (3, N) array).
     altitude
         (N,) float64, metres above the spherical Earth.
     beam_id
@@ -314,6 +352,8 @@ def plan(params: AuroraParams) -> tuple[np.ndarray, list[SheetPlan]]:
         sigma = math.sqrt(n_mean / 3.0)
         steps = int(min(MAX_ROUND_STEPS, max(4, math.ceil(n_mean * (1.0 - bp.path_variation) - 3.0 * sigma))))
         steps_next = int(min(MAX_ROUND_STEPS, max(16, math.ceil(0.5 * (n_mean * bp.path_variation + 8.0 * sigma)))))
+        steps += steps & 1  # even: one 64-bit draw feeds two steps
+        steps_next += steps_next & 1
         block_beams = max(1, BLOCK_POINTS // steps)
         beams = g.count * bp.per_point
         power_total = sheet.energy_flux * (ERG / 1e-4) * g.footprint_area  # erg cm^-2 s^-1 -> W m^-2
@@ -348,128 +388,240 @@ def _block_rng(seed: int, g: SheetGeometry, block: int) -> np.random.Generator:
     return np.random.Generator(np.random.SFC64(ss))
 
 
+class _Scratch:
+    """Work arrays of one :func:`simulate` call, reused by every round of every block."""
+
+    def __init__(self) -> None:
+        self.arrays: dict[str, np.ndarray] = {}
+
+    def get(self, name: str, dtype: type, shape: tuple[int, ...]) -> np.ndarray:
+        n = math.prod(shape)
+        a = self.arrays.get(name)
+        if a is None or a.size < n or a.dtype != dtype:
+            a = self.arrays[name] = np.empty(max(n, 1), dtype=dtype)
+        return a[:n].reshape(shape)
+
+
+class _Outputs:
+    """The arrays a round's chunks are views of, reused once no chunk refers to them.
+
+    Every numpy view keeps a reference to the array that owns its memory, so an owner whose
+    reference count is back to what it was when it was made has no view left anywhere: it
+    can take the next round's points without touching data a caller still holds (a caller
+    that keeps its chunks simply gets fresh arrays). Reusing them avoids the page faults of
+    fresh multi-megabyte allocations, which cost as much as the whole walk.
+    """
+
+    FIELDS = (("pos", np.float64, 3), ("h", np.float64, 1), ("bid", np.int64, 1),
+              ("t", np.float32, 1), ("power", np.float64, 1), ("energy", np.float32, 1))
+    KEEP = 3
+
+    def __init__(self, capacity: int) -> None:
+        self.capacity = capacity  # points of the largest round
+        self.slabs: list[dict] = []
+
+    @staticmethod
+    def _counts(slab: dict) -> list[int]:
+        return [sys.getrefcount(a) for a in slab["owners"]]
+
+    def get(self, n: int, energy: np.float32) -> dict[str, np.ndarray]:
+        """Views for n points: pos (3, n), h, bid, t, power, energy (n,, filled)."""
+        slab = None
+        for s in self.slabs:
+            if s["size"] >= n and self._counts(s) == s["free"]:
+                slab = s
+                break
+        if slab is None:
+            size = max(n, self.capacity, 1)
+            owners = [np.empty((k, size) if k > 1 else size, dtype=dt) for _, dt, k in self.FIELDS]
+            slab = {"size": size, "owners": owners}
+            if len(self.slabs) >= self.KEEP:
+                self.slabs.pop(0)
+            self.slabs.append(slab)
+            slab["free"] = self._counts(slab)
+        views = {name: (a[:, :n] if k > 1 else a[:n]) for (name, _, k), a in zip(self.FIELDS, slab["owners"])}
+        views["energy"].fill(energy)
+        return views
+
+
+def _lateral_frame(d: np.ndarray) -> tuple:
+    """Constants of the world-frame lateral walk for the descent direction d.
+
+    The lateral step :math:`\\ell = m(\\cos\\psi\\,e_1 + \\sin\\psi\\,e_2)` is summed in world
+    components: those on the two axes (ia, ib) least aligned with d as one complex64
+    cumulative sum (``table`` holds them per azimuth), the third (ip, :math:`|d_{ip}| \\ge
+    1/\\sqrt 3`) from :math:`\\ell \\cdot d = 0`: :math:`\\ell_{ip} = k_a \\ell_{ia} + k_b \\ell_{ib}`.
+
+    Returns
+    -------
+    tuple
+        (d, ip, ia, ib, table, ka, kb).
+    """
+    e1, e2 = orthonormal_basis(d)
+    ip = int(np.argmax(np.abs(d)))
+    ia, ib = (j for j in range(3) if j != ip)
+    lateral = np.outer(_AZIMUTHS.real.astype(np.float64), e1) + np.outer(_AZIMUTHS.imag.astype(np.float64), e2)
+    table = (lateral[:, ia] + 1j * lateral[:, ib]).astype(np.complex64)
+    return d, ip, ia, ib, table, np.float32(-d[ia] / d[ip]), np.float32(-d[ib] / d[ip])
+
+
 def _walk_block(
     sp: SheetPlan,
     params: AuroraParams,
-    d: np.ndarray,
-    e1: np.ndarray,
-    e2: np.ndarray,
+    frame: tuple,
     block: int,
+    scratch: _Scratch,
+    outputs: _Outputs,
+    energy: np.float32,
 ) -> Iterator[tuple[np.ndarray, ...]]:
-    """Yield (position, altitude, beam_id, t, power) arrays of one block, per round."""
+    """Yield (position, altitude, beam_id, t, power, energy) arrays of one block, per round."""
     bp = params.beams
     j0 = block * sp.block_beams
     j1 = min(sp.beams, j0 + sp.block_beams)
     rng = _block_rng(params.seed, sp.geometry, block)
     nb = j1 - j0
-    ids = np.arange(j0, j1, dtype=np.int64)
-    src = ids // sp.per_point
+    src = np.arange(j0, j1, dtype=np.int64) // sp.per_point
     p0 = sp.start[src]
     L = sp.L[src]
     t_max = 1.0 - rng.random(nb) * bp.path_variation
-    dt = sp.dt
-    unit = dt * _XI_SCALE  # t per unit of the integer step
+    unit = sp.dt * _XI_SCALE  # t per unit of the integer step
     thr = np.floor(t_max / unit).astype(np.int64)  # t <= t_max  <=>  cs <= thr
     alpha = math.radians(bp.loss_cone_deg)
     dalpha = math.radians(bp.loss_cone_decrease_deg)
-    # c(t) = int_0^t (1 - cos theta) dtau, theta = alpha - tau dalpha (series to theta^4).
-    c1 = alpha * alpha / 2.0 - alpha**4 / 24.0
-    c2 = -(alpha * dalpha) / 2.0 + alpha**3 * dalpha / 12.0
-    c3 = dalpha * dalpha / 6.0 - alpha * alpha * dalpha * dalpha / 12.0
-    c4 = alpha * dalpha**3 / 24.0
-    c5 = -(dalpha**4) / 120.0
-    coef = np.float32(dt * _XI_SCALE)
-    beam_power = sp.beam_power
+    f32 = np.float32
+    poly = [f32(c) for c in _along_coefficients(alpha, dalpha)]
+    # Per-beam constants, as column vectors broadcast along the steps.
+    beam = {
+        "s_unit": L * unit,  # metres along the field per unit of k (before the tilt)
+        "L32": L.astype(f32),
+        "lat_unit": (L * unit).astype(f32),  # metres of lateral step per unit of k
+        "p_unit": sp.beam_power / t_max * unit,  # W per unit of k
+        "q0x": p0[:, 0].copy(),  # Q0 = P0 - C, C = (0, 0, -R) the Earth's centre
+        "q0y": p0[:, 1].copy(),
+        "q0z": p0[:, 2] + EARTH_RADIUS,
+    }
+    q0_names = ("q0x", "q0y", "q0z")
+    d, ip, ia, ib, table, ka, kb = frame
+    neg_dalpha, alpha32, sixth, one32 = f32(-dalpha), f32(alpha), f32(-1.0 / 6.0), f32(1.0)
+    unit32 = f32(unit)
+    bid0 = sp.beam_offset + j0
     active = np.arange(nb)
     cs_carry = np.zeros(nb, dtype=np.int64)
     uv_carry = np.zeros(nb, dtype=np.complex64)
-    mask12 = np.uint64((1 << _AZIMUTH_BITS) - 1)
-    sh = np.uint64(39)
-    one = np.uint64(1)
+    sh = np.uint32(32 - _XI_BITS - 1)
+    one = np.uint32(1)
+    mask12 = np.uint32((1 << _AZIMUTH_BITS) - 1)
     S = sp.steps_per_round
+    first = True
     while active.size:
         na = active.size
-        raw = rng.bit_generator.random_raw((na, S))
-        k = raw >> sh
+        shape = (na, S)
+        cols = beam if first else {key: v[active] for key, v in beam.items()}
+        cols = {key: v[:, None] for key, v in cols.items()}
+        # One 32-bit draw per step: bits 12-31 give xi = (2m + 1) / 2^21, bits 0-11 the azimuth.
+        k = rng.bit_generator.random_raw((na, S // 2)).view(np.uint32)
+        az = np.bitwise_and(k, mask12, out=scratch.get("az", np.intp, shape))
+        k >>= sh
         k |= one
-        k = k.view(np.int64)  # < 2^25: exact, and int64 converts to float faster
-        cs = np.cumsum(k, axis=1)
-        cs += cs_carry[active, None]
-        # Steps with t <= t_max: rows are increasing, so one searchsorted over the
-        # rows laid end to end (row r shifted by r * 2^62 > any cs) counts them all.
-        tt = cs.astype(np.float64)
-        tt *= unit
-        shift = np.arange(na, dtype=np.int64) << (62 - max(0, (na - 1).bit_length()))
-        if na > 1 and max(int(cs[:, -1].max()), int(thr.max())) >= int(shift[1]):
-            n = np.count_nonzero(cs <= thr[active, None], axis=1)
-        else:
-            cs += shift[:, None]
-            n = np.searchsorted(cs.ravel(), thr[active] + shift, side="right") - np.arange(na) * S
-            cs -= shift[:, None]
-        n = np.maximum(n, 1)  # a beam always makes its next deflection (see Notes)
+        k = k.view(np.int32)
+        cs = np.cumsum(k, axis=1, dtype=np.int64, out=scratch.get("cs", np.int64, shape))
+        if not first:
+            cs += cs_carry[active, None]
+        thr_a = thr[active]
+        n = np.full(na, S, dtype=np.int64)
+        part = np.flatnonzero(cs[:, -1] > thr_a)
+        if part.size:
+            n[part] = np.count_nonzero(cs[part] <= thr_a[part, None], axis=1)
+            np.maximum(n, 1, out=n)  # a beam always makes its next deflection (see Notes)
         finished = n < S
-        # Tilted step: lateral increments xi sin(theta) e^{i psi} (complex64 walk).
-        th = tt.astype(np.float32)
-        th *= np.float32(-dalpha)
-        th += np.float32(alpha)
-        xi = k.astype(np.float32)
-        xi *= coef  # xi * dt, i.e. delta t
-        sin_th = th * (np.float32(1.0) - th * th * np.float32(1.0 / 6.0))
-        lat = np.take(_AZIMUTHS, (raw & mask12).view(np.int64))
-        lat *= xi * sin_th
-        uv = np.cumsum(lat, axis=1)
-        uv += uv_carry[active, None]
-        # Compact the valid steps (first n of each row).
-        valid = np.arange(S)[None, :] < n[:, None]
-        idx = np.flatnonzero(valid)
-        t_pts = tt.ravel()[idx]
-        uv_pts = uv.ravel()[idx]
-        beam_local = np.repeat(active, n)
-        Lp = np.repeat(L[active], n)
-        c = t_pts * (c1 + t_pts * (c2 + t_pts * (c3 + t_pts * (c4 + t_pts * c5))))
-        a = t_pts - c  # along-field distance / L
-        u = uv_pts.real.astype(np.float64)
-        v = uv_pts.imag.astype(np.float64)
-        pos = np.empty((idx.size, 3))
-        col = np.empty(idx.size)
-        tmp = np.empty(idx.size)
-        p0a = p0[active]
-        for j in range(3):
-            np.multiply(a, d[j], out=col)
-            np.multiply(u, e1[j], out=tmp)
-            col += tmp
-            np.multiply(v, e2[j], out=tmp)
-            col += tmp
-            col *= Lp
-            col += np.repeat(p0a[:, j], n)
-            pos[:, j] = col
-        h = altitude(pos)
-        # Power: P_b (t_i - t_{i-1}) / t_max, a telescoping sum; the last point of a
-        # finishing beam takes P_b (t_max - t_{i-1}) / t_max, so a beam sums to P_b.
-        ends = np.cumsum(n) - 1
-        t_prev = np.empty_like(t_pts)
-        t_prev[1:] = t_pts[:-1]
-        t_prev[ends - n + 1] = cs_carry[active].astype(np.float64) * unit
-        fin_rows = np.flatnonzero(finished)
-        last = ends[fin_rows]
-        t_step = t_pts.copy()
-        t_step[last] = t_max[active[fin_rows]]
-        t_step -= t_prev
-        power = t_step * (beam_power / t_max)[beam_local]
-        bid = sp.beam_offset + j0 + beam_local.astype(np.int64)
-        t_out = np.minimum(t_pts, 1.0).astype(np.float32)
-        out = (h < 0.0) | (h > MAX_ALTITUDE)
-        if out.any():
-            keep = ~out
-            pos, h, bid, t_out, power = pos[keep], h[keep], bid[keep], t_out[keep], power[keep]
-        yield pos, h, bid, t_out, power
-        # Carry the beams that used the whole round.
+        fin = np.flatnonzero(finished)
         cont = np.flatnonzero(~finished)
+        compact = fin.size > 0
+        m = int(n.sum())
+        out = outputs.get(m, energy)
+        # Full rounds are computed in the output arrays; padded ones in scratch, then compacted.
+        if compact:
+            dest = {name: scratch.get("pad_" + name, a.dtype, (3, na * S) if a.ndim > 1 else (na * S,))
+                    for name, a in out.items() if name != "energy"}
+        else:
+            dest = out
+        # Power: P_b (t_i - t_{i-1}) / t_max = P_b k_i unit / t_max; the last point of a
+        # finishing beam takes P_b (t_max - t_{i-1}) / t_max, so a beam sums to P_b.
+        power = np.multiply(k, cols["p_unit"], out=dest["power"].reshape(shape))
+        if compact:
+            last = n[fin] - 1
+            prev = np.where(last > 0, cs[fin, np.maximum(last - 1, 0)], cs_carry[active[fin]])
+            tm = t_max[active[fin]]
+            power[fin, last] = (tm - prev * unit) * (sp.beam_power / tm)
         if cont.size:
             cs_carry[active[cont]] = cs[cont, -1]
-            uv_carry[active[cont]] = uv[cont, -1]
+        t32 = np.multiply(cs, unit32, out=dest["t"].reshape(shape), dtype=f32, casting="unsafe")
+        s = np.multiply(cs, cols["s_unit"], out=scratch.get("s", np.float64, shape))  # L t
+        # Tilted step: lateral increment L dt xi sin(theta) e^{i psi}, theta = alpha - t dalpha.
+        w = np.multiply(t32, neg_dalpha, out=scratch.get("w", f32, shape))
+        w += alpha32
+        c = np.multiply(w, w, out=scratch.get("c", f32, shape))
+        c *= sixth
+        c += one32
+        w *= c  # sin(theta), to theta^5/120
+        w *= cols["lat_unit"]
+        w *= k
+        lat = np.take(table, az, out=scratch.get("lat", np.complex64, shape), mode="clip")
+        lat.real *= w
+        lat.imag *= w
+        lab = np.cumsum(lat, axis=1, out=lat)  # (l[ia], l[ib])
+        if not first:
+            lab += uv_carry[active, None]
+        if cont.size:
+            uv_carry[active[cont]] = lab[cont, -1]
+        la, lb = lab.real, lab.imag
+        # Along-field distance s = L (t - c(t)), c(t) = int_0^t (1 - cos theta) (c < 0.02, float32).
+        if poly:
+            np.multiply(t32, poly[-1], out=c)
+            for coef in poly[-2::-1]:
+                c += coef
+                c *= t32
+            c *= cols["L32"]
+            s -= c
+        # Q = P - C = Q0 + s d + l, axis-major (3, N); the chunk's position is its transpose
+        # (an (N, 3) column-major array) once R is taken off z.
+        pos = dest["pos"].reshape(3, na, S)
+        for j, lj in ((ia, la), (ib, lb)):
+            pj = pos[j]
+            np.multiply(s, d[j], out=pj)
+            pj += cols[q0_names[j]]
+            pj += lj
+        lp = np.multiply(la, ka, out=w)  # w is spent
+        np.multiply(lb, kb, out=c)
+        lp += c
+        pj = pos[ip]
+        np.multiply(s, d[ip], out=pj)
+        pj += cols[q0_names[ip]]
+        pj += lp
+        # Altitude |Q| - R: sub-nanometre rounding in float64.
+        h = np.einsum("ijk,ijk->jk", pos, pos, out=dest["h"].reshape(shape))
+        np.sqrt(h, out=h)
+        h -= EARTH_RADIUS
+        pos[2] -= EARTH_RADIUS
+        if t32.max() > one32:
+            np.minimum(t32, one32, out=t32)
+        if compact:
+            idx = np.flatnonzero(np.arange(S) < n[:, None])
+            np.take(dest["pos"], idx, axis=1, out=out["pos"], mode="clip")
+            for name in ("h", "t", "power"):
+                np.take(dest[name], idx, out=out[name], mode="clip")
+            out["bid"][:] = np.repeat(bid0 + active, n)
+        else:
+            out["bid"].reshape(shape)[:] = (bid0 + active)[:, None]
+        pos, h, bid, t_out, power, en = out["pos"], out["h"], out["bid"], out["t"], out["power"], out["energy"]
+        if m and (h.min() < 0.0 or h.max() > MAX_ALTITUDE):
+            keep = np.flatnonzero((h >= 0.0) & (h <= MAX_ALTITUDE))
+            pos, h, bid, t_out, power, en = pos[:, keep], h[keep], bid[keep], t_out[keep], power[keep], en[keep]
+        del out, dest
+        yield pos.T, h, bid, t_out, power, en
         active = active[cont]
         S = sp.steps_per_next_round
+        first = False
 
 
 def simulate(
@@ -512,14 +664,16 @@ def simulate(
         raise ValueError(f"chunk_points = {chunk_points!r} is out of range; valid range [1, inf)")
     chunk_points = int(chunk_points)
     d, plans = plan(params)
-    e1, e2 = orthonormal_basis(d)
+    frame = _lateral_frame(d)
     total = sum(p.beams for p in plans)
     done = 0
+    scratch = _Scratch()
+    outputs = _Outputs(max((p.block_beams * max(p.steps_per_round, p.steps_per_next_round) for p in plans), default=1))
     for sp in plans:
         energy = np.float32(sp.energy_kev)
         n_blocks = -(-sp.beams // sp.block_beams) if sp.beams else 0
         for block in range(n_blocks):
-            for pos, h, bid, t, power in _walk_block(sp, params, d, e1, e2, block):
+            for pos, h, bid, t, power, en in _walk_block(sp, params, frame, block, scratch, outputs, energy):
                 n = h.shape[0]
                 for a in range(0, n, chunk_points):
                     b = min(n, a + chunk_points)
@@ -527,7 +681,7 @@ def simulate(
                         position=pos[a:b],
                         altitude=h[a:b],
                         beam_id=bid[a:b],
-                        energy_kev=np.full(b - a, energy, dtype=np.float32),
+                        energy_kev=en[a:b],
                         t=t[a:b],
                         power=power[a:b],
                     )

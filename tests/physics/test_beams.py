@@ -261,3 +261,53 @@ def test_doctests():
     from physics import beams as module
 
     assert doctest.testmod(module).failed == 0
+
+
+@pytest.mark.parametrize("inc, dec", [(78.0, 10.0), (55.0, -35.0), (-70.0, 120.0)])
+def test_altitude_is_that_of_the_chunk_positions(inc, dec):
+    # h is |P - C| - R from the walk's own float64 numbers: it matches frame.altitude of the
+    # returned positions to float64 rounding (< 1e-6 m), for any field direction
+    from physics.params import FieldParams
+
+    p = small(beams=BeamParams(per_point=3), field=FieldParams(inclination_deg=inc, declination_deg=dec))
+    _, cat = collect(p)
+    assert np.abs(cat["altitude"] - altitude(cat["position"])).max() < 1e-6
+
+
+def test_along_field_distance_is_the_integral_of_cos_theta():
+    # s = (P - P0) . d = L (t - c(t)) = L (sin a - sin(a - t da)) / da, the exact integral (Notes);
+    # to the rounding of the chunk's float32 t (~1e-7 L at most, ~1.5e-8 L on average)
+    a, da = 6.0, 4.0
+    bp = BeamParams(per_point=4, loss_cone_deg=a, loss_cone_decrease_deg=da, path_variation=0.3,
+                    depth_noise_km=0.0)
+    p = small(beams=bp)
+    d, plans = plan(p)
+    sp = plans[0]
+    _, cat = collect(p)
+    src = cat["beam_id"] // sp.per_point
+    s = np.einsum("ij,j->i", cat["position"] - sp.start[src], d)
+    t = cat["t"].astype(float)
+    ar, dar = math.radians(a), math.radians(da)
+    expect = sp.L[src] * (math.sin(ar) - np.sin(ar - t * dar)) / dar
+    assert np.abs(s - expect).max() < 3e-7 * sp.L.max()
+    assert np.abs(s - expect).mean() < 5e-8 * sp.L.max()
+
+
+def test_streamed_chunks_stay_valid_while_views_of_them_are_kept():
+    # output arrays are reused for later rounds only when no view of them is left
+    p = small(beams=BeamParams(per_point=40))
+    kept, copies = [], []
+    for c in simulate(p, chunk_points=5000):
+        kept.append((c.position[:, 2], c.altitude[1:], c.t))  # views only; the chunk is dropped
+        copies.append((c.position[:, 2].copy(), c.altitude[1:].copy(), c.t.copy()))
+    assert len(kept) > 3
+    for views, ref in zip(kept, copies):
+        for v, r in zip(views, ref):
+            np.testing.assert_array_equal(v, r)
+    _, cat = collect(p)
+    np.testing.assert_array_equal(np.concatenate([v[0] for v in kept]), cat["position"][:, 2])
+    # a consumer that drops every chunk before the next (the arrays are reused) sees the same points
+    streamed = [np.column_stack([c.position, c.altitude, c.t, c.power, c.beam_id, c.energy_kev])
+                for c in simulate(p, chunk_points=5000)]
+    ref = np.column_stack([cat[f] for f in ("position", "altitude", "t", "power", "beam_id", "energy_kev")])
+    np.testing.assert_array_equal(np.concatenate(streamed), ref)
