@@ -6,6 +6,8 @@ Never the add-on's own folder (it is replaced on upgrade and may be read-only).
 
 from __future__ import annotations
 
+import functools
+import hashlib
 from pathlib import Path
 
 import bpy
@@ -26,6 +28,18 @@ def cache_dir() -> Path:
     return folder
 
 
+@functools.lru_cache(maxsize=1)
+def physics_fingerprint() -> str:
+    """SHA-256 of the physics package's code and data: a bake made by other physics is not reused."""
+    root = Path(__file__).resolve().parent.parent / "physics"
+    digest = hashlib.sha256()
+    for path in sorted(p for p in root.rglob("*") if p.is_file() and p.suffix in {".py", ".csv", ".shc", ".toml"}):
+        digest.update(path.relative_to(root).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
 def cache_file(params) -> Path:
-    """The .vdb for a parameter set: named by its parameter hash, so equal settings reuse a bake."""
-    return cache_dir() / f"aurora_{params.parameter_hash()[:16]}.vdb"
+    """The .vdb for a parameter set and this physics: equal settings reuse a bake, new physics re-bakes."""
+    key = hashlib.sha256(f"{params.parameter_hash()}:{physics_fingerprint()}".encode()).hexdigest()
+    return cache_dir() / f"aurora_{key[:16]}.vdb"

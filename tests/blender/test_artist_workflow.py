@@ -217,3 +217,12 @@ def test_missing_or_corrupted_grids_are_a_clear_error(addon, tmp_path):
     with pytest.raises(RuntimeError, match="cannot load aurora grids"):
         scene_build.create_aurora_object(bpy.context, corrupted)
     assert not bpy.data.volumes and not bpy.data.objects
+
+
+def test_bakes_of_other_physics_code_are_not_reused(addon, monkeypatch):
+    cache = module(addon, "aurora_addon.cache")
+    params = module(addon, "physics.params").load_preset("folded_curtain")
+    current = cache.cache_file(params)
+    assert cache.cache_file(params) == current and len(cache.physics_fingerprint()) == 64
+    monkeypatch.setattr(cache, "physics_fingerprint", lambda: "0" * 64)
+    assert cache.cache_file(params) != current
