@@ -122,8 +122,8 @@ def fang2010_coefficients(energy_kev) -> np.ndarray:
 
     Examples
     --------
-    >>> np.round(fang2010_coefficients(1.0), 5)[:3]
-    array([3.47697, 9.39108, 4.12696])
+    >>> np.round(fang2010_coefficients(1.0), 5)[:3].tolist()
+    [3.47697, 9.39108, 4.12696]
     """
     log_e = np.log(_check_energy(energy_kev))[..., None]
     powers = log_e[..., None] ** np.arange(4)  # (..., 1, 4)
@@ -182,8 +182,8 @@ def fang2008_coefficients(e0_kev) -> np.ndarray:
     --------
     At :math:`E_0` = 1 keV the coefficients are :math:`\\exp(P_{i0})`:
 
-    >>> np.round(fang2008_coefficients(1.0), 5)[:2]
-    array([1.41904, 1.79575])
+    >>> np.round(fang2008_coefficients(1.0), 5)[:2].tolist()
+    [1.41904, 1.79575]
     """
     log_e = np.log(_check_energy(e0_kev))[..., None]
     powers = log_e[..., None] ** np.arange(4)
