@@ -63,6 +63,9 @@ DEPOSIT_METHODS: tuple[str, ...] = ("trilinear", "nearest")
 _CM_PER_M: float = 100.0
 
 
+_BATCH_POINTS: int = 1 << 15
+"""Points per batch deposited at a time (the batch's ~30 temporary arrays then stay in cache)."""
+
 _CORNER_OFFSETS: np.ndarray = np.array(
     [(((c >> 2) & 1) << (2 * BLOCK_LOG2)) + (((c >> 1) & 1) << BLOCK_LOG2) + (c & 1) for c in range(8)],
     dtype=np.int64,
@@ -75,16 +78,46 @@ def _neighbour_key(offset: int) -> int:
     return (((offset >> 2) & 1) << (2 * _COORD_BITS)) | (((offset >> 1) & 1) << _COORD_BITS) | (offset & 1)
 
 
+_NEIGHBOUR_KEYS: np.ndarray = np.array([_neighbour_key(o) for o in range(8)], dtype=np.int64)
+"""Packed-key differences to the block at spill offset o (bits 4 +x, 2 +y, 1 +z)."""
+
+_SPILL_SUPERSETS: np.ndarray = np.array(
+    [[sum(1 << s for s in range(8) if s & o == o) for o in range(8)]], dtype=np.uint8
+)
+"""Bit s of entry o set where spill s reaches offset o (s has all of o's axes), shape (1, 8)."""
+
+_SPILL_WRAP: np.ndarray = np.array(
+    [0, BLOCK_SIZE, BLOCK_SIZE << BLOCK_LOG2, 0, BLOCK_SIZE << (2 * BLOCK_LOG2), 0, 0, 0], dtype=np.int64
+)
+"""Flat in-block index by which a one-axis spill's offset wraps (0 for no or several axes)."""
+
+
+def _unique_inverse(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``numpy.unique(key, return_inverse=True)`` for a short 1-D int64 array, leaner."""
+    order = np.argsort(key)
+    sorted_key = key[order]
+    first = np.empty(key.shape[0], dtype=bool)
+    first[:1] = True
+    np.not_equal(sorted_key[1:], sorted_key[:-1], out=first[1:])
+    inv = np.empty(key.shape[0], dtype=np.int64)
+    inv[order] = np.cumsum(first) - 1
+    return sorted_key[first], inv
+
+
 def _compact(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Sorted unique values of ``key`` (int64) and, per element, its index among them."""
     # Points arrive beam by beam, so neighbours share blocks: collapse runs of equal keys
-    # first; the (sorting) unique then sees a few thousand keys instead of the chunk.
-    change = np.empty(key.shape[0], dtype=bool)
+    # first; the (sorting) unique then sees a few hundred keys instead of the batch.
+    n = key.shape[0]
+    change = np.empty(n, dtype=bool)
     change[0] = True
     np.not_equal(key[1:], key[:-1], out=change[1:])
-    uniq, inv = np.unique(key[change], return_inverse=True)
-    run_id = np.cumsum(change) - 1
-    return uniq, inv.reshape(-1)[run_id]
+    starts = np.flatnonzero(change)
+    uniq, inv = _unique_inverse(key[starts])
+    runs = np.empty(starts.shape[0], dtype=np.int64)
+    np.subtract(starts[1:], starts[:-1], out=runs[:-1])
+    runs[-1] = n - starts[-1]
+    return uniq, np.repeat(inv, runs)
 
 
 class SparseGrids:
@@ -108,7 +141,9 @@ class SparseGrids:
     x, y, z order (C order, x slowest), with a sorted table of packed block keys. New
     capacity comes from ``numpy.zeros`` (untouched pages cost no resident memory). Indices
     span ±2²³ voxels per axis (±8 390 km at 1 m voxels); points outside raise
-    ``ValueError``. Accumulation is sequential (``numpy.add.at``), hence deterministic.
+    ``ValueError``. Accumulation is sequential (``numpy.add.at`` on flat pool indices,
+    batches of 2¹⁵ points, weights in the storage dtype), hence deterministic; only the
+    blocks that receive light are allocated.
 
     Examples
     --------
@@ -197,34 +232,39 @@ class SparseGrids:
             if dark[lit]:
                 self._n_points += n_in
                 return
-            u[:, dark] = u[:, lit, None]
+            u[:, np.flatnonzero(dark)] = u[:, lit, None]
         # Voxel (i, j, k) is centred at (i, j, k) Δ: floor(p/Δ) is the lower trilinear
         # corner, floor(p/Δ + 1/2) the voxel containing p.
         u += _INDEX_OFFSET if trilinear else _INDEX_OFFSET + 0.5
         self._check_range(u, 1 if trilinear else 0)
+        # Batches of a few thousand points keep every temporary array in cache.
+        for lo in range(0, n_in, _BATCH_POINTS):
+            self._deposit(u[:, lo:lo + _BATCH_POINTS], phT[:, lo:lo + _BATCH_POINTS], trilinear)
+        self._n_points += n_in
+        self._input_photons += totals
+
+    def _deposit(self, u: np.ndarray, phT: np.ndarray, trilinear: bool) -> None:
+        """Deposit a batch: ``u`` (3, n) offset index coordinates (shifted by 1/2 for nearest),
+        ``phT`` (n_lines, n) photon rates."""
         vox = u.astype(np.int64)  # floor: u > 0
         if trilinear:
-            u -= vox  # fractional part f in [0, 1), exact
+            u -= vox  # u - floor(u): the fraction f in [0, 1), exact (u is add()'s own array)
         blk = vox >> BLOCK_LOG2
         key = blk[0] << (2 * _COORD_BITS)
         key |= blk[1] << _COORD_BITS
         key |= blk[2]
         vox &= BLOCK_SIZE - 1  # in-block offsets
         ukeys, bid = _compact(key)
+        phT = phT.astype(self.dtype, copy=False)
         if trilinear:
             self._add_trilinear(ukeys, bid, vox, u, phT)
         else:
-            self._add_nearest(ukeys, bid, vox, phT)
-        self._n_points += n_in
-        self._input_photons += totals
-
-    def _add_nearest(self, ukeys: np.ndarray, bid: np.ndarray, loc: np.ndarray, phT: np.ndarray) -> None:
-        slots = self._slots_for(ukeys) * self._block_stride
-        flat = slots[bid]
-        flat += loc[0] << (2 * BLOCK_LOG2)
-        flat += loc[1] << BLOCK_LOG2
-        flat += loc[2]
-        self._scatter(flat, phT)
+            slots = self._slots_for(ukeys) * self._block_stride
+            flat = slots[bid]
+            flat += vox[0] << (2 * BLOCK_LOG2)
+            flat += vox[1] << BLOCK_LOG2
+            flat += vox[2]
+            self._scatter(flat, phT)
 
     def _add_trilinear(self, ukeys: np.ndarray, bid: np.ndarray, loc: np.ndarray, frac: np.ndarray,
                        phT: np.ndarray) -> None:
@@ -233,33 +273,46 @@ class SparseGrids:
         m = BLOCK_SIZE - 1
         # Corners at in-block offset 7 + 1 land in the next block on that axis ("spill"),
         # unless the point's fraction on that axis is 0 (that corner's weight is 0).
-        edge = loc == m  # (3, N)
-        spill = (edge & (frac > 0.0)).view(np.int8)
+        edge = (loc == m).view(np.int8)  # (3, N)
+        spill = edge & (frac > 0.0).view(np.int8)
         spill = (spill[0] << 2) | (spill[1] << 1) | spill[2]  # bits as corner bits: 4 +x, 2 +y, 1 +z
+        edge = (edge[0] << 2) | (edge[1] << 1) | edge[2]
         n_u = ukeys.shape[0]
-        seen = np.zeros(n_u * 8, dtype=bool)
-        seen[(bid << 3) | spill] = True
-        seen = seen.reshape(n_u, 8)
-        # Blocks reached: offset o from block u iff a point of u spills at least on o's axes.
-        where, keys = [np.arange(n_u) << 3], [ukeys]
-        for o in range(1, 8):
-            reach = np.flatnonzero(seen[:, [s for s in range(8) if s & o == o]].any(axis=1))
-            where.append((reach << 3) | o)
-            keys.append(ukeys[reach] + _neighbour_key(o))
-        keys = np.concatenate(keys)
-        uniq, inv = np.unique(keys, return_inverse=True)
-        table = np.zeros(n_u * 8, dtype=np.int64)  # pool offset of (block, spill offset)
-        table[np.concatenate(where)] = (self._slots_for(uniq) * self._block_stride)[inv.reshape(-1)]
         bid <<= 3
+        seen = np.zeros(n_u * 8, dtype=bool)
+        seen[bid | spill] = True
+        # Blocks reached: offset o from block u iff a point of u spills at least on o's axes.
+        mask = np.packbits(seen.reshape(n_u, 8), axis=1, bitorder="little")  # bit s: spill s seen
+        u_of, o_of = np.nonzero(mask & _SPILL_SUPERSETS[:, 1:])
+        o_of += 1
+        where = np.concatenate([np.arange(n_u) << 3, (u_of << 3) | o_of])
+        uniq, inv = _unique_inverse(np.concatenate([ukeys, ukeys[u_of] + _NEIGHBOUR_KEYS[o_of]]))
+        table = np.zeros(n_u * 8, dtype=np.int64)  # pool offset of (block, spill offset)
+        table[where] = (self._slots_for(uniq) * self._block_stride)[inv]
+        # Where a point spills on one axis only, its corners on that axis are the lower
+        # corner's index + a constant + the jump to the neighbour block (minus the 8 voxels
+        # its in-block offset wraps by): one table lookup per point.
+        one = where[_SPILL_WRAP[where & 7] != 0]
+        jump = np.zeros(n_u * 8, dtype=np.int64)
+        jump[one] = table[one] - table[one & ~7] - _SPILL_WRAP[one & 7]
+        d = jump[bid | spill]
         flat0 = table[bid]
         flat0 += loc[0] << (2 * BLOCK_LOG2)
         flat0 += loc[1] << BLOCK_LOG2
         flat0 += loc[2]
-        flat = flat0[None, :] + _CORNER_OFFSETS[:, None]  # (8, N), right where no corner spills
-        odd = np.flatnonzero(edge[0] | edge[1] | edge[2])
+        flat = np.empty((8, n), dtype=np.int64)
+        x1 = flat0 + np.where(spill == 4, d, 0)
+        dy = np.where(spill == 2, d, 0)
+        z1 = np.where(spill == 1, d, 0)
+        z1 += 1
+        for c, xy in enumerate((flat0, flat0 + dy, x1, x1 + dy)):
+            np.add(xy, _CORNER_OFFSETS[2 * c], out=flat[2 * c])
+            np.add(flat[2 * c], z1, out=flat[2 * c + 1])
+        # The rest: points spilling on 2 or 3 axes (diagonal neighbours) and points at a
+        # block face with a zero fraction there (that corner, of weight 0, is wrapped into
+        # its own block): every corner from the table, in-block offsets wrapped.
+        odd = np.flatnonzero(((spill & (spill - 1)) != 0) | (edge != spill))
         if odd.size:
-            # Points at a block face: every corner from its own block's table entry, with
-            # in-block offsets wrapped (a zero-weight corner wraps inside its own block).
             b_o, s_o = bid[odd], spill[odd]
             lx, ly, lz = loc[0, odd], loc[1, odd], loc[2, odd]
             x1 = ((lx + 1) & m) << (2 * BLOCK_LOG2)
@@ -276,7 +329,7 @@ class SparseGrids:
                 flat[c, odd] = row
         # Weights in the storage precision (float32 by default: the pool's rounding anyway).
         # g = 1 - f in float64 first (exact for f >= 1/2), so g keeps its relative precision.
-        g = (1.0 - frac).astype(self.dtype, copy=False)
+        g = np.subtract(1.0, frac, out=np.empty(frac.shape, dtype=self.dtype))
         f = frac.astype(self.dtype, copy=False)
         wxy = [np.multiply(f[0] if a else g[0], f[1] if b else g[1]) for a in (0, 1) for b in (0, 1)]
         w = np.empty((8, n), dtype=self.dtype)
@@ -287,7 +340,6 @@ class SparseGrids:
     def _scatter(self, flat: np.ndarray, phT: np.ndarray, w: np.ndarray | None = None) -> None:
         """pool[flat + line offset] += photons (× corner weights ``w`` (8, N)), line by line."""
         pool = self._data.reshape(-1)
-        phT = phT.astype(self.dtype, copy=False)
         scratch = np.empty(flat.shape[0], dtype=self.dtype)
         for line in range(self.n_lines):
             if w is None:

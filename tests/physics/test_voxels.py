@@ -173,10 +173,13 @@ def _brute_force(pos, ph, dx, deposit):
 
 @pytest.mark.parametrize("deposit", ["trilinear", "nearest"])
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
-def test_matches_point_by_point_deposit(deposit, dtype):
+@pytest.mark.parametrize("batch", [None, 97])
+def test_matches_point_by_point_deposit(deposit, dtype, batch, monkeypatch):
     # Beam-like runs of points straddling block faces on every axis (negative indices too),
     # points on voxel centres and faces (fractions exactly 0), dark points with NaN
-    # positions, several chunks.
+    # positions, several chunks; with batch=97 each chunk is deposited in several batches.
+    if batch is not None:
+        monkeypatch.setattr(voxels, "_BATCH_POINTS", batch)
     rng = np.random.default_rng(7)
     dx = 2.0
     starts = rng.uniform(-40.0, 40.0, (60, 3))
