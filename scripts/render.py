@@ -50,29 +50,15 @@ def _resolution(text: str) -> tuple[int, int]:
     return width, height
 
 
-def _integer_in(low: int, high: int, what: str):
-    """argparse type: an integer within [low, high], with a one-line message naming the range."""
+def _bounded(kind: type, low, high, what: str):
+    """argparse type: an int or float within [low, high] (NaN refused), one-line message naming the range."""
+    noun = "an integer" if kind is int else "a number"
 
-    def parse(text: str) -> int:
+    def parse(text: str):
         try:
-            value = int(text)
+            value = kind(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"'{text}' is not an integer {what} (valid: {low}..{high})") from None
-        if not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"{value} is outside the valid range {low}..{high}")
-        return value
-
-    return parse
-
-
-def _number_in(low: float, high: float, what: str):
-    """argparse type: a finite number within [low, high]."""
-
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"'{text}' is not a number ({what}, valid: {low:g}..{high:g})") from None
+            raise argparse.ArgumentTypeError(f"'{text}' is not {noun} ({what}, valid: {low:g}..{high:g})") from None
         if not low <= value <= high:  # also rejects NaN
             raise argparse.ArgumentTypeError(f"{text} is outside the valid range {low:g}..{high:g} ({what})")
         return value
@@ -104,20 +90,20 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                              "a .blend with the same stem is saved beside it")
     parser.add_argument("--resolution", type=_resolution, default=(960, 540), metavar="WxH",
                         help="image size in pixels (default 960x540)")
-    parser.add_argument("--samples", type=_integer_in(1, 65536, "sample count"), default=32,
+    parser.add_argument("--samples", type=_bounded(int, 1, 65536, "sample count"), default=32,
                         help="Cycles samples per pixel (default 32)")
     frames = parser.add_mutually_exclusive_group()
-    frames.add_argument("--frame", type=_integer_in(0, 1_048_574, "frame number"), default=1,
+    frames.add_argument("--frame", type=_bounded(int, 0, 1_048_574, "frame number"), default=1,
                         help="scene frame to render (default 1)")
     frames.add_argument("--frames", type=_frame_range, default=None, metavar="START-END",
                         help="render a frame range as numbered images, e.g. 1-48")
     parser.add_argument("--quality", choices=("final", "preview"), default="final",
                         help="bake quality: final (the preset's voxels) or preview (4x coarser, fast)")
-    parser.add_argument("--iso", type=_number_in(25.0, 409600.0, "ISO"), default=3200.0,
+    parser.add_argument("--iso", type=_bounded(float, 25.0, 409600.0, "ISO"), default=3200.0,
                         help="camera ISO (default 3200)")
-    parser.add_argument("--f-number", type=_number_in(0.7, 64.0, "f-number"), default=2.8,
+    parser.add_argument("--f-number", type=_bounded(float, 0.7, 64.0, "f-number"), default=2.8,
                         help="camera aperture f-number (default 2.8)")
-    parser.add_argument("--shutter", type=_number_in(1e-4, 3600.0, "shutter time in seconds"), default=8.0,
+    parser.add_argument("--shutter", type=_bounded(float, 1e-4, 3600.0, "shutter time in seconds"), default=8.0,
                         help="camera exposure time in seconds (default 8)")
     parser.add_argument("--extension", type=Path, default=None, metavar="ZIP",
                         help="install this extension zip into the user folder first")
