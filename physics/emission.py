@@ -126,10 +126,10 @@ TIE-GCM; the 1.5 of O₂ includes dissociative ionization)."""
 YIELD_4278_N2: float = 0.0205
 """N₂⁺ 1NG (0,1) 427.8 nm photons per N₂ ionization, dimensionless. GLOW codes 0.11
 (N₂⁺(B) fraction, :cite:`BorstZipf1970`) × 0.20 ((0,1) branching) = 0.022 per N₂ impact
-ionization (physics.md §2.2); GLOW's electrons spend ≈ 40 eV per ion pair
-(``out.basic.aur``: 1.57e10 pairs for 1 erg), Fang's 35 eV, so the same photons per unit
-energy need ≈ 7 % less per ion pair: 0.0205 is the least-squares fit to GLOW's 427.8 nm
-columns (193-257 R per erg cm⁻² s⁻¹, physics.md §2.1), within 4 % of every one."""
+ionization (physics.md §2.2); GLOW turns 1 erg into 1.57e10 ion pairs (``out.basic.aur``,
+≈ 40 eV per pair, backscattered electrons included), Fang 35 eV, so the same photons per
+unit energy need fewer per ion pair. **Calibrated**: 0.0205 is the least-squares fit to
+GLOW's 427.8 nm columns (193-257 R per erg cm⁻² s⁻¹, physics.md §2.1), within 4 % of each."""
 
 A_N2A: float = 0.77
 """Einstein A of N₂(A³Σu⁺) Vegard-Kaplan emission in s⁻¹ (Shemansky 1969, GLOW A10)."""
@@ -145,8 +145,8 @@ BRANCH_O1S_N2A: float = 0.19
 
 N2A_PER_ION_PAIR: float = 0.58
 """N₂(A³Σu⁺) molecules (with cascade) produced per ion pair, dimensionless. **Calibrated**
-(with :data:`O1S_PER_O_IONIZATION`) to GLOW's 557.7 nm columns; of the order of GLOW's
-electron-impact excitation of N₂(A, B, C) per ionization."""
+(with :data:`O1S_PER_O_IONIZATION`) to GLOW's 557.7 nm columns; a free number of order one,
+as expected for the triplet states that cascade into N₂(A)."""
 
 O1S_PER_O_IONIZATION: float = 0.155
 """O(¹S) per ion pair on atomic O, dimensionless. **Calibrated**: lumps direct impact
