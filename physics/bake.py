@@ -24,7 +24,7 @@ import numpy as np
 from . import beams as _beams
 from .constants import GRID_NAMES
 from .deposition import DepositionWeights
-from .emission import DEFAULT_MODEL, EmissionModel, line_photon_rates
+from .emission import DEFAULT_MODEL, EmissionModel, line_photon_rates, resolve_atmosphere
 from .voxels import SparseGrids
 
 __all__ = ["bake", "BakeCancelled", "GRID_FORMAT_VERSION"]
@@ -137,14 +137,14 @@ def bake(
     _, plans = _beams.plan(params)
     n_beams = int(sum(plan.beams for plan in plans))
     beam_offsets = np.array([plan.beam_offset for plan in plans], dtype=np.int64)
-    deposition = [
-        DepositionWeights.build(
-            plan.energy_kev,
-            1e3 * params.sheets[plan.geometry.sheet_index].bottom_km,
-            1e3 * params.sheets[plan.geometry.sheet_index].top_km,
-        )
-        for plan in plans
-    ]
+    # The light of each sheet follows its spectrum's ionization profile on the emission model's
+    # own atmosphere (Fang 2010 mono, Fang 2008 Maxwellian): expected VER = flux × profile.
+    atmosphere_table = resolve_atmosphere(model.atmosphere)
+    deposition = []
+    for plan in plans:
+        sheet = params.sheets[plan.geometry.sheet_index]
+        deposition.append(DepositionWeights.for_spectrum(
+            sheet.spectrum_model(), 1e3 * sheet.bottom_km, 1e3 * sheet.top_km, atmosphere=atmosphere_table))
     grids = SparseGrids(params.grid.voxel_size_m, deposit=deposit)
     seconds = {"simulate": 0.0, "emission": 0.0, "voxelize": 0.0, "write": 0.0}
     done = [0.0]

@@ -113,9 +113,12 @@ PARAMETER_RANGES: dict[str, ParameterRange] = {
         0.0, 1.0, "", "Rotational stage of the folds: 0 gentle bend .. 1 closed curl"),
     "sheet.count": ParameterRange(1, 32, "", "Sheets in the system (arcs/bands of similar geometry)"),
     "sheet.spacing_km": ParameterRange(1.0, 1000.0, "km", "Spacing between the sheets of a system (seed 10-100)"),
-    "sheet.energy_kev": ParameterRange(0.1, 1000.0, "keV", "Electron energy E of the beams (sets dt)"),
+    "sheet.energy_kev": ParameterRange(
+        0.1, 1000.0, "keV", "Electron energy: E (mono) or characteristic E0 (maxwellian); sets dt"),
     "sheet.energy_flux": ParameterRange(
         0.0, 1000.0, "erg cm^-2 s^-1", "Precipitating energy flux Q over the footprint (10 ~ IBC II)"),
+    "sheet.brightness_kr": ParameterRange(
+        0.0, 10000.0, "kR", "Target 557.7 nm vertical column brightness (optional; sets energy_flux)"),
     # -- beams
     "beams.per_point": ParameterRange(1, 1000000, "", "Beams launched per start point (quality knob)"),
     "beams.dt": ParameterRange(
@@ -134,6 +137,10 @@ PARAMETER_RANGES: dict[str, ParameterRange] = {
 }
 """The one range table: ``key -> (min, max, unit, description)``, closed ranges.
 ``sheet.*`` keys apply to each entry of ``sheets``."""
+
+SPECTRUM_KINDS: tuple[str, ...] = ("mono", "maxwellian")
+"""Valid values of ``sheet.spectrum``: monoenergetic at ``energy_kev`` or Maxwellian of
+characteristic energy ``energy_kev`` (:mod:`physics.spectra`)."""
 
 PATH_KINDS: tuple[str, ...] = ("line", "polyline", "arc")
 """Valid values of ``sheet.path``: straight Pi->Pf, a polyline, or an arc of a circle."""
@@ -304,10 +311,15 @@ class SheetParams:
     count, spacing_km
         Sheets in the system and their spacing (km), offset poleward-and-back
         around the given path.
+    spectrum
+        ``"mono"`` or ``"maxwellian"`` (:data:`SPECTRUM_KINDS`): the electrons' energy spectrum.
     energy_kev
-        Electron energy :math:`E` in keV.
+        Electron energy :math:`E` (mono) or characteristic energy :math:`E_0` (Maxwellian) in keV.
     energy_flux
         Energy flux :math:`Q` in erg cm⁻² s⁻¹ (1 erg cm⁻² s⁻¹ = 1 mW m⁻²).
+    brightness_kr
+        Optional target 557.7 nm vertical column brightness in kR (IBC I-IV = 1, 10, 100,
+        1000 kR); when given, the flux is solved for it and ``energy_flux`` is not used.
     """
 
     path: str = "line"
@@ -331,12 +343,16 @@ class SheetParams:
     fold_stage: float = 0.5
     count: int = 1
     spacing_km: float = 30.0
+    spectrum: str = "mono"
     energy_kev: float = 10.0
     energy_flux: float = 10.0
+    brightness_kr: float | None = None
 
     def __post_init__(self) -> None:
         if self.path not in PATH_KINDS:
             raise ValueError(f"sheet.path = {self.path!r} is not one of {list(PATH_KINDS)}")
+        if self.spectrum not in SPECTRUM_KINDS:
+            raise ValueError(f"sheet.spectrum = {self.spectrum!r} is not one of {list(SPECTRUM_KINDS)}")
         _validate_fields(self, "sheet", "sheet.", skip=("points_km", "arc_center_km"))
         try:
             pts = list(self.points_km)
@@ -374,6 +390,12 @@ class SheetParams:
     def length_km(self) -> float:
         """Length :math:`D` of the sheet's centre path, km."""
         return _path_length_km(self.path, self.points_km, self.arc_radius_km, self.arc_start_deg, self.arc_end_deg)
+
+    def spectrum_model(self):
+        """The sheet's electron spectrum as a :mod:`physics.spectra` object."""
+        from .spectra import spectrum
+
+        return spectrum(self.spectrum, self.energy_kev)
 
     @property
     def start_points_estimate(self) -> float:

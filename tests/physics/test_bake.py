@@ -8,6 +8,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from physics.spectra import Monoenergetic
+
 from physics import bake as bake_mod
 from physics import vdb
 from physics.bake import BakeCancelled, bake
@@ -24,7 +26,7 @@ class _FakeParams:
 
     seed = 11
     grid = SimpleNamespace(voxel_size_m=500.0)
-    sheets = (SimpleNamespace(bottom_km=90.0, top_km=150.0),)
+    sheets = (SimpleNamespace(bottom_km=90.0, top_km=150.0, spectrum_model=lambda: Monoenergetic(5.0)),)
 
     def parameter_hash(self):
         return "f" * 64
@@ -152,3 +154,55 @@ def test_real_chain(tmp_path):
     stats2 = bake(params, tmp_path / "real2.vdb")
     assert stats2["photons_per_s"] == stats["photons_per_s"]
     assert stats2["active_voxels"] == stats["active_voxels"]
+
+
+def _small(**sheet):
+    from physics.params import load_preset, with_overrides
+
+    overrides = {"grid.voxel_size_m": 4000.0, "sheet.points_km": [[-60.0, 200.0], [60.0, 200.0]]}
+    overrides.update({f"sheet.{k}": v for k, v in sheet.items()})
+    return with_overrides(load_preset("homogeneous_arc"), overrides)
+
+
+@pytest.mark.parametrize("spectrum, energy", [("mono", 5.0), ("maxwellian", 2.0)])
+def test_bake_light_equals_flux_times_the_spectrums_column(tmp_path, spectrum, energy):
+    """Σ photons per line = column brightness (R) × 10⁶ × footprint (cm²), up to Monte Carlo noise.
+
+    The column is taken over the sheet's display range (bottom_km..top_km): light above the top
+    of the display (the red line's upper tail) is not simulated, and the whole flux is deposited
+    inside the range (the profile renormalised to it).
+    """
+    from physics import beams
+    from physics.emission import line_profiles
+
+    params = _small(spectrum=spectrum, energy_kev=energy, energy_flux=10.0)
+    stats = bake(params, tmp_path / "a.vdb")
+    _, plans = beams.plan(params)
+    area_cm2 = sum(plan.geometry.footprint_area for plan in plans) * 1e4
+    sheet = params.sheets[0]
+    grid = np.arange(1e3 * sheet.bottom_km, 1e3 * sheet.top_km, 250.0)
+    profile = line_profiles(grid, sheet.spectrum_model(), 10.0)
+    everywhere = line_profiles(np.arange(80e3, 500e3, 250.0), sheet.spectrum_model(), 10.0)
+    inside = profile.ionization.sum() / everywhere.ionization.sum()
+    for name, column in zip(GRID_NAMES, profile.column_rayleigh):
+        expected = column * 1e6 * area_cm2 / inside
+        # Low tolerance side: beams cut short by the dL perturbation lose what lies below their end.
+        assert stats["photons_per_s"][name] == pytest.approx(expected, rel=0.06), name
+
+
+def test_twice_the_flux_gives_twice_the_light(tmp_path):
+    single = bake(_small(energy_flux=5.0), tmp_path / "a.vdb")
+    double = bake(_small(energy_flux=10.0), tmp_path / "b.vdb")
+    for name in GRID_NAMES:  # same seed, same points: exactly linear
+        assert double["photons_per_s"][name] == pytest.approx(2.0 * single["photons_per_s"][name], rel=1e-6)
+    a, b = vdb.read_grids(tmp_path / "a.vdb"), vdb.read_grids(tmp_path / "b.vdb")
+    np.testing.assert_allclose(b["emission_5577"]["array"], 2.0 * a["emission_5577"]["array"], rtol=1e-5, atol=1e-9)
+    other_seed = bake(_reseeded(_small(energy_flux=10.0)), tmp_path / "c.vdb")
+    for name in GRID_NAMES:  # another seed: equal within Monte Carlo noise
+        assert other_seed["photons_per_s"][name] == pytest.approx(double["photons_per_s"][name], rel=0.03)
+
+
+def _reseeded(params):
+    from physics.params import with_overrides
+
+    return with_overrides(params, {"seed": params.seed + 99})

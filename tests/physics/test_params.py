@@ -33,7 +33,7 @@ def test_range_table_covers_every_numeric_field_and_nothing_else():
     fields = {"seed"}
     for name, cls in sections.items():
         for f in dataclasses.fields(cls):
-            if f.name != "path":
+            if f.name not in ("path", "spectrum"):  # string choices, validated against their kinds
                 fields.add(f"{name}.{f.name}")
     assert fields == set(PARAMETER_RANGES)
     for key, r in PARAMETER_RANGES.items():
@@ -201,3 +201,14 @@ def test_doctests():
     from physics import params as module
 
     assert doctest.testmod(module).failed == 0
+
+
+def test_spectrum_and_target_brightness_keys():
+    sheet = SheetParams(spectrum="maxwellian", energy_kev=2.0, brightness_kr=10.0)
+    assert sheet.spectrum_model().mean_energy_kev == pytest.approx(4.0)
+    with pytest.raises(ValueError, match=r"sheet.spectrum = 'kappa' is not one of \['mono', 'maxwellian'\]"):
+        SheetParams(spectrum="kappa")
+    with pytest.raises(ValueError, match="brightness_kr"):
+        SheetParams(brightness_kr=-1.0)
+    p = with_overrides(AuroraParams(), {"sheet.spectrum": "maxwellian", "sheet.brightness_kr": 100})
+    assert AuroraParams.from_dict(p.to_dict()) == p and p.sheets[0].brightness_kr == 100.0
