@@ -73,7 +73,8 @@ Implementation (speed without changing results):
     (made odd: :math:`\\xi = (2m+1)/2^{21}`, exactly uniform on the 2²⁰
     midpoints, mean 1/2; the step quantum is ~1e-6 L dt) and bits 0-11 the
     azimuth (4096 directions, 0.09°).
-*   t is an exact integer cumulative sum (int64). The along-field
+*   t is an exact integer cumulative sum (int32 in a first round of under
+    1024 steps, int64 past it). The along-field
     coordinate uses the exact integral of :math:`\\cos\\theta(t)` (θ is linear
     in t): :math:`s = L\\,(t - c(t))`, with :math:`L\\,t` in float64 and the
     small :math:`c(t) = \\int_0^t (1 - \\cos\\theta) \\le 0.016\\,t` in float32
@@ -524,14 +525,20 @@ def _walk_block(
         k >>= sh
         k |= one
         k = k.view(np.int32)
-        cs = np.cumsum(k, axis=1, dtype=np.int64, out=scratch.get("cs", np.int64, shape))
-        if not first:
-            cs += cs_carry[active, None]
+        if first and S < (1 << (31 - _XI_BITS - 1)):
+            cs = np.cumsum(k, axis=1, out=scratch.get("cs32", np.int32, shape))
+        else:  # sums past 2^31
+            cs = np.cumsum(k, axis=1, dtype=np.int64, out=scratch.get("cs", np.int64, shape))
+            if not first:
+                cs += cs_carry[active, None]
         thr_a = thr[active]
         n = np.full(na, S, dtype=np.int64)
         part = np.flatnonzero(cs[:, -1] > thr_a)
+        # t can pass 1 only at a forced first step or by float32 rounding where t_max ~ 1.
+        clip_t = bool(t_max[active].max() > 1.0 - 1e-6)
         if part.size:
             n[part] = np.count_nonzero(cs[part] <= thr_a[part, None], axis=1)
+            clip_t = clip_t or not n[part].all()
             np.maximum(n, 1, out=n)  # a beam always makes its next deflection (see Notes)
         finished = n < S
         fin = np.flatnonzero(finished)
@@ -603,11 +610,17 @@ def _walk_block(
         np.sqrt(h, out=h)
         h -= EARTH_RADIUS
         pos[2] -= EARTH_RADIUS
-        if t32.max() > one32:
+        if clip_t:
             np.minimum(t32, one32, out=t32)
         if compact:
-            idx = np.flatnonzero(np.arange(S) < n[:, None])
-            np.take(dest["pos"], idx, axis=1, out=out["pos"], mode="clip")
+            # Flat indices of the first n steps of each row: point i of row r is at r S + i - o_r.
+            shift = np.arange(0, na * S, S, dtype=np.int64)
+            shift -= np.cumsum(n)
+            shift += n
+            idx = np.repeat(shift, n)
+            idx += np.arange(m, dtype=np.int64)
+            for j in range(3):
+                np.take(dest["pos"][j], idx, out=out["pos"][j], mode="clip")
             for name in ("h", "t", "power"):
                 np.take(dest[name], idx, out=out[name], mode="clip")
             out["bid"][:] = np.repeat(bid0 + active, n)
