@@ -112,11 +112,21 @@ def photon_radiance_factor(line: int) -> float:
 
 
 def _colour():
-    """Import colour-science with its optional-dependency warnings silenced."""
+    """Import colour-science with its optional-dependency warnings silenced.
+
+    Without Matplotlib, ``colour.plotting`` puts ``unittest.mock.MagicMock`` objects into
+    ``sys.modules`` under ``matplotlib`` and friends. Inside Blender that would hand every other
+    add-on a fake Matplotlib, so the placeholders are taken out again (colour never plots here).
+    """
+    import sys
+
+    before = set(sys.modules)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         import colour
-
+    for name in set(sys.modules) - before:
+        if type(sys.modules[name]).__module__.startswith("unittest.mock"):
+            del sys.modules[name]
     return colour
 
 

@@ -130,3 +130,16 @@ def test_import_is_lazy():
     code = "import sys, physics.rgb, physics.vdb; print('colour' in sys.modules, 'openvdb' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "False"]
+
+
+def test_colour_import_leaves_no_fake_modules_behind():
+    """colour-science mocks Matplotlib when it is missing; none of that may leak into Blender."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from physics import rgb; rgb.line_rgb(557.7); "
+            "print(sorted(n for n, m in sys.modules.items() if type(m).__module__.startswith('unittest.mock')))")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            cwd=__import__("pathlib").Path(__file__).resolve().parents[2])
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "[]"
