@@ -433,13 +433,17 @@ class _Outputs:
                 slab = s
                 break
         if slab is None:
-            size = max(n, self.capacity, 1)
+            # A round much smaller than the largest gets arrays of its own size, not pooled, so
+            # a caller that keeps every chunk holds no more memory than its points.
+            pooled = 2 * n >= self.capacity
+            size = max(n, self.capacity, 1) if pooled else max(n, 1)
             owners = [np.empty((k, size) if k > 1 else size, dtype=dt) for _, dt, k in self.FIELDS]
             slab = {"size": size, "owners": owners}
-            if len(self.slabs) >= self.KEEP:
-                self.slabs.pop(0)
-            self.slabs.append(slab)
-            slab["free"] = self._counts(slab)
+            if pooled:
+                if len(self.slabs) >= self.KEEP:
+                    self.slabs.pop(0)
+                self.slabs.append(slab)
+                slab["free"] = self._counts(slab)
         views = {name: (a[:, :n] if k > 1 else a[:n]) for (name, _, k), a in zip(self.FIELDS, slab["owners"])}
         views["energy"].fill(energy)
         return views

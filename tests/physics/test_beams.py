@@ -311,3 +311,17 @@ def test_streamed_chunks_stay_valid_while_views_of_them_are_kept():
                 for c in simulate(p, chunk_points=5000)]
     ref = np.column_stack([cat[f] for f in ("position", "altitude", "t", "power", "beam_id", "energy_kev")])
     np.testing.assert_array_equal(np.concatenate(streamed), ref)
+
+
+def test_kept_chunks_hold_no_more_memory_than_their_points():
+    # reused output arrays are sized for the largest round; smaller rounds get their own size
+    import tracemalloc
+
+    p = small(beams=BeamParams(per_point=30))
+    tracemalloc.start()
+    chunks = list(simulate(p))
+    held, _ = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    n = sum(len(c) for c in chunks)
+    per_point = 3 * 8 + 8 + 8 + 4 + 4 + 8  # position, altitude, beam_id, energy_kev, t, power
+    assert held < 1.25 * n * per_point + 2e6
