@@ -25,6 +25,7 @@ from . import beams as _beams
 from .constants import GRID_NAMES
 from .deposition import DepositionWeights
 from .emission import DEFAULT_MODEL, EmissionModel, line_photon_rates, resolve_atmosphere
+from .spread import SpreadTable, point_normals
 from .voxels import SparseGrids
 
 __all__ = ["bake", "BakeCancelled", "GRID_FORMAT_VERSION"]
@@ -52,6 +53,40 @@ def peak_rss_mb() -> float | None:
     return peak / 1e6 if sys.platform == "darwin" else peak / 1e3
 
 
+SPREAD_THRESHOLD: float = 0.25
+"""Lines whose excited-state spread σ is below this fraction of the voxel edge are deposited at
+the emission point: the trilinear deposit's own kernel (±1 voxel) already dwarfs them."""
+
+_SPAWN_SPREAD = 0x5B12EAD
+"""SeedSequence spawn key of the diffusion draws (kept apart from the beams' streams)."""
+
+
+def _deposit_spread(grids: SparseGrids, chunk: Any, rates: np.ndarray, table: SpreadTable, seed: int) -> np.ndarray:
+    """Deposit the light of lines that diffuse by ≥ SPREAD_THRESHOLD voxels at Gaussian-jittered points.
+
+    Each excited atom moves by a 3D Gaussian of per-axis σ = √(2Dτ) (:mod:`physics.spread`)
+    before it radiates: depositing each point's line light at one displaced position, drawn per
+    point from a counter-based hash, is a Monte Carlo convolution with that Gaussian whose
+    expectation is exact for σ ≫ voxel; for σ ≪ voxel the line stays where it was emitted.
+    Returns ``rates`` with the light deposited here removed.
+    """
+    sigma = table(chunk.altitude)
+    wide = sigma > SPREAD_THRESHOLD * grids.voxel_size_m
+    if not wide.any():
+        return rates
+    rates = np.array(rates)  # writable copy
+    for line in np.flatnonzero(wide.any(axis=0)):
+        mask = wide[:, line] & (rates[:, line] > 0.0)
+        if not mask.any():
+            continue
+        normals = point_normals(seed + int(line), chunk.beam_id[mask], chunk.t[mask])
+        only = np.zeros((int(mask.sum()), rates.shape[1]))
+        only[:, line] = rates[mask, line]
+        grids.add(chunk.position[mask] + normals * sigma[mask, line, None], only)
+        rates[mask, line] = 0.0
+    return rates
+
+
 def _deposition_weights(chunk: Any, beam_offsets: np.ndarray, deposition: list[DepositionWeights]) -> np.ndarray:
     """Per-point deposition weights (mean 1 per beam), from the sheet each point's beam belongs to."""
     if len(deposition) == 1:
@@ -74,6 +109,7 @@ def bake(
     deposit: str = "trilinear",
     chunk_points: int | None = None,
     extra_metadata: dict | None = None,
+    spread: bool = True,
 ) -> dict[str, Any]:
     """Simulate an aurora and write its three emission grids to one .vdb file.
 
@@ -99,6 +135,10 @@ def bake(
     chunk_points
         Upper bound on points per chunk (memory bound); the grids do not depend on it
         beyond float32 rounding. Default: :data:`physics.beams.DEFAULT_CHUNK_POINTS`.
+    spread
+        Spread each line by its excited state's diffusion before it radiates
+        (:func:`_deposit_spread`; red widest, green small, blue none). ``False`` for tests and
+        benchmarks that need the undiffused emission.
     extra_metadata
         More per-grid metadata (str, int, float, bool values), e.g. the add-on version.
 
@@ -146,6 +186,8 @@ def bake(
         deposition.append(DepositionWeights.for_spectrum(
             sheet.spectrum_model(), 1e3 * sheet.bottom_km, 1e3 * sheet.top_km, atmosphere=atmosphere_table))
     grids = SparseGrids(params.grid.voxel_size_m, deposit=deposit)
+    spread_table = SpreadTable.build(atmosphere_table) if spread else None
+    spread_seed = int(np.random.SeedSequence(params.seed, spawn_key=(_SPAWN_SPREAD,)).generate_state(1)[0])
     seconds = {"simulate": 0.0, "emission": 0.0, "voxelize": 0.0, "write": 0.0}
     done = [0.0]
 
@@ -169,6 +211,8 @@ def bake(
         rates = line_photon_rates(chunk.altitude, chunk.power * _deposition_weights(chunk, beam_offsets, deposition),
                                   model)
         t2 = time.perf_counter()
+        if spread_table is not None:
+            rates = _deposit_spread(grids, chunk, rates, spread_table, spread_seed)
         grids.add(chunk.position, rates)
         t3 = time.perf_counter()
         seconds["emission"] += t2 - t1
@@ -187,6 +231,7 @@ def bake(
         "generator": "aurora_borealis physics.bake",
         "atmosphere": model.atmosphere,
         "deposit": deposit,
+        "spread": bool(spread),
         "beams": n_beams,
         "points": n_points,
     }

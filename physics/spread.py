@@ -51,6 +51,8 @@ References
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .atmosphere import MASS_N2, MASS_O, MASS_O2, AtmosphereTable, atmosphere_at
@@ -66,6 +68,8 @@ __all__ = [
     "effective_lifetime",
     "diffusion_coefficient_O",
     "diffusion_sigma",
+    "SpreadTable",
+    "point_normals",
 ]
 
 LIFETIME_4278: float = 6.5e-8
@@ -182,3 +186,89 @@ def diffusion_sigma(altitude_m, table: AtmosphereTable | str | None = None) -> n
     tau = effective_lifetime(altitude_m, table)
     d = diffusion_coefficient_O(altitude_m, table)
     return np.sqrt(2.0 * d[..., None] * tau)
+
+
+@dataclass(frozen=True)
+class SpreadTable:
+    """:func:`diffusion_sigma` tabulated on a regular altitude grid, for per-point lookup.
+
+    Parameters
+    ----------
+    altitude0_m, step_m
+        First node and spacing in metres.
+    sigma_m
+        Shape (n_nodes, 3): per-axis spread of each line at each node, metres.
+    """
+
+    altitude0_m: float
+    step_m: float
+    sigma_m: np.ndarray
+
+    @classmethod
+    def build(cls, table: AtmosphereTable | str | None = None, step_m: float = 250.0) -> "SpreadTable":
+        """Tabulate over the atmosphere table's altitude range (zero spread outside it)."""
+        atmosphere = resolve_atmosphere(table)
+        low, high = atmosphere.altitude_range_m
+        grid = np.arange(low, high + 0.5 * step_m, step_m)
+        return cls(float(low), float(step_m), np.nan_to_num(diffusion_sigma(grid, atmosphere)))
+
+    def __call__(self, altitude_m: np.ndarray) -> np.ndarray:
+        """Per-axis spread (N, 3) in metres at the points' altitudes (nearest node; 0 outside)."""
+        index = np.rint((np.asarray(altitude_m, dtype=np.float64) - self.altitude0_m) / self.step_m)
+        valid = np.isfinite(index) & (index >= 0) & (index < self.sigma_m.shape[0])
+        out = np.zeros((index.shape[0], 3))
+        out[valid] = self.sigma_m[index[valid].astype(np.int64)]
+        return out
+
+
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+
+
+def _splitmix64(x: np.ndarray) -> np.ndarray:
+    """SplitMix64 finaliser (Steele, Lea & Flood 2014): a bijective 64-bit mix, wrapping arithmetic."""
+    with np.errstate(over="ignore"):
+        x = x + _GOLDEN
+        x = (x ^ (x >> np.uint64(30))) * _MIX1
+        x = (x ^ (x >> np.uint64(27))) * _MIX2
+        return x ^ (x >> np.uint64(31))
+
+
+def point_normals(seed: int, beam_id: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Three standard normal numbers per emission point, fixed by (seed, beam, t) alone.
+
+    The excited atoms' diffusion is drawn per point from a counter-based hash rather than a
+    stream, so the grids do not depend on how the points were chunked.
+
+    Parameters
+    ----------
+    seed
+        The aurora's seed.
+    beam_id
+        (N,) global beam index of each point.
+    t
+        (N,) float32 path parameter of each point (strictly increasing along a beam).
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, 3) float64, independent standard normals (Box-Muller on 53-bit uniforms).
+
+    Examples
+    --------
+    >>> z = point_normals(1, np.arange(100_000), np.full(100_000, 0.5, np.float32))
+    >>> bool(abs(z.mean()) < 0.01 and abs(z.std() - 1) < 0.01)
+    True
+    """
+    key = _splitmix64(np.asarray(beam_id, dtype=np.uint64) ^ _splitmix64(np.uint64(seed & 0xFFFFFFFFFFFFFFFF)))
+    key = _splitmix64(key ^ np.asarray(t, dtype=np.float32).view(np.uint32).astype(np.uint64))
+    out = np.empty((key.shape[0], 3))
+    scale = 1.0 / 9007199254740992.0  # 2**-53
+    for axis in range(3):
+        a = _splitmix64(key + np.uint64(2 * axis + 1))
+        b = _splitmix64(key + np.uint64(2 * axis + 2))
+        u1 = ((a >> np.uint64(11)).astype(np.float64) + 1.0) * scale  # (0, 1]: log is finite
+        u2 = (b >> np.uint64(11)).astype(np.float64) * scale
+        out[:, axis] = np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
+    return out
