@@ -103,6 +103,7 @@ class VIEW3D_PT_aurora_quality(AuroraSettingsPanel, bpy.types.Panel):
     def draw(self, context):
         settings = active_aurora(context).aurora
         self.layout.prop(settings, "quality", expand=True)
+        self.layout.prop(settings, "voxel_auto")
         self.draw_settings(settings)
         self.layout.prop(context.scene.aurora, "live_preview")
 

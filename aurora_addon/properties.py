@@ -69,6 +69,23 @@ def _defaults() -> dict[str, object]:
     return flat
 
 
+def camera_voxel_size(aurora_params, scene) -> float | None:
+    """Voxel edge from the scene camera's pixel footprint (None without a perspective camera)."""
+    from ..physics import camera as physics_camera
+
+    cam = scene.camera if scene is not None else None
+    if cam is None or cam.type != "CAMERA" or cam.data.type != "PERSP":
+        return None
+    render = scene.render
+    width = max(1, round(render.resolution_x * render.resolution_percentage / 100))
+    height = max(1, round(render.resolution_y * render.resolution_percentage / 100))
+    fit_width = cam.data.sensor_fit == "HORIZONTAL" or (cam.data.sensor_fit == "AUTO" and width >= height)
+    sensor = cam.data.sensor_width if cam.data.sensor_fit != "VERTICAL" else cam.data.sensor_height
+    pixels = width if fit_width else height
+    angle = physics_camera.pixel_angle_rad(cam.data.lens, sensor, pixels)
+    return physics_camera.voxel_size_for_camera(aurora_params, tuple(cam.matrix_world.translation), angle)
+
+
 def _same(shown, stored) -> bool:
     """True when a property shows the stored value (float properties hold float32)."""
     if stored is None or isinstance(shown, (bool, int, str)):
@@ -121,6 +138,13 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
         "use_site": BoolProperty(
             name="Field from Site",
             description="Take the field direction from IGRF-14 at a site and date instead of inclination/declination",
+            default=False,
+            update=_on_setting_changed,
+        ),
+        "voxel_auto": BoolProperty(
+            name="Voxel Size from Camera",
+            description="Set the voxel edge to one pixel footprint of the scene camera at the nearest emission "
+                        "(snapped to quarter octaves, 100 m - 4 km)",
             default=False,
             update=_on_setting_changed,
         ),
@@ -203,6 +227,10 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
             data["field"].pop(field, None)
             if self.use_site:
                 data["field"][field] = getattr(self, field)
+        if self.voxel_auto:
+            voxel = camera_voxel_size(physics_params.AuroraParams.from_dict(data), bpy.context.scene)
+            if voxel is not None:
+                data["grid"]["voxel_size_m"] = voxel
         return at_quality(physics_params.AuroraParams.from_dict(data), quality or self.quality)
 
 

@@ -226,3 +226,17 @@ def test_bakes_of_other_physics_code_are_not_reused(addon, monkeypatch):
     assert cache.cache_file(params) == current and len(cache.physics_fingerprint()) == 64
     monkeypatch.setattr(cache, "physics_fingerprint", lambda: "0" * 64)
     assert cache.cache_file(params) != current
+
+
+def test_voxel_size_from_the_camera(addon):
+    assert bpy.ops.aurora.build_scene() == {"FINISHED"}
+    obj = add()
+    physics_camera = module(addon, "physics.camera")
+    obj.aurora.voxel_auto = True
+    scene = bpy.context.scene
+    expected = physics_camera.voxel_size_for_camera(
+        obj.aurora.base_params(), tuple(scene.camera.matrix_world.translation),
+        physics_camera.pixel_angle_rad(scene.camera.data.lens, scene.camera.data.sensor_width, scene.render.resolution_x))
+    assert obj.aurora.to_params().grid.voxel_size_m == pytest.approx(expected)
+    scene.render.resolution_percentage = 25  # fewer pixels: coarser voxels
+    assert obj.aurora.to_params().grid.voxel_size_m > expected

@@ -67,3 +67,20 @@ def test_quality_preview_is_coarser_and_bad_names_are_refused():
     assert preview.grid.voxel_size_m == 4 * params.grid.voxel_size_m and preview.beams.per_point == 1
     with pytest.raises(ValueError, match="PREVIEW, FINAL"):
         quality.at_quality(params, "ULTRA")
+
+
+def test_camera_voxel_size_is_the_pixel_footprint_at_the_nearest_emission():
+    from physics import camera
+
+    params = load_preset("folded_curtain")  # the curtain's nearest point: x = 0, y = 200 km, 100 km up
+    distance = camera.nearest_emission_distance_m(params, (0.0, 0.0, 2.0))
+    assert distance == pytest.approx(math.hypot(200e3, 100e3), rel=0.02)
+    angle = camera.pixel_angle_rad(16.0, 36.0, 960)
+    voxel = camera.voxel_size_for_camera(params, (0.0, 0.0, 2.0), angle)
+    assert voxel <= distance * angle < voxel * 2.0 ** 0.25  # snapped down to the quarter-octave ladder
+    assert camera.voxel_size_for_camera(params, (0.0, 0.0, 2.0), camera.pixel_angle_rad(16.0, 36.0, 48)) == 4000.0
+    assert camera.voxel_size_for_camera(params, (0.0, 0.0, 2.0), angle / 1e3) == 100.0
+    with pytest.raises(ValueError, match="width_px"):
+        camera.pixel_angle_rad(16.0, 36.0, 0)
+    with pytest.raises(ValueError, match="pixels_per_voxel"):
+        camera.voxel_size_for_camera(params, (0.0, 0.0, 2.0), angle, pixels_per_voxel=math.nan)

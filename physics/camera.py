@@ -1,0 +1,102 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Model only what the camera sees: the voxel size from a camera's pixel footprint.
+
+A voxel much smaller than the pixel footprint at the aurora's distance costs bake time and
+memory and changes no pixel; one much larger blurs what the camera can resolve. The voxel edge
+is set to the footprint of one pixel at the nearest emission, snapped to a quarter-octave ladder
+so small camera moves do not trigger re-bakes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .frame import world_from_horizontal
+from .params import AuroraParams
+from .sheets import path_polyline
+
+__all__ = ["VOXEL_BOUNDS_M", "pixel_angle_rad", "nearest_emission_distance_m", "voxel_size_for_camera"]
+
+VOXEL_BOUNDS_M: tuple[float, float] = (100.0, 4000.0)
+"""Sane bounds of a camera-derived voxel edge in metres: below 100 m the beams' own spacing is
+coarser than the grid; above 4 km even a distant curtain loses its rays."""
+
+SAMPLE_SPACING_M: float = 2000.0
+"""Spacing of the samples along a sheet's path used to find its nearest point, metres."""
+
+_LADDER_STEP: float = 2.0 ** 0.25
+"""Voxel sizes are snapped to powers of this factor (a quarter octave)."""
+
+
+def pixel_angle_rad(lens_mm: float, sensor_width_mm: float, width_px: int) -> float:
+    """Mean angle of one pixel across the image width, radians (pinhole, sensor fit horizontal).
+
+    Pixels near the image edge subtend less than central ones; the mean is a fair measure of
+    what the frame resolves.
+
+    Examples
+    --------
+    >>> round(pixel_angle_rad(16.0, 36.0, 960) * 1e3, 3)
+    1.759
+    """
+    for name, value in (("lens_mm", lens_mm), ("sensor_width_mm", sensor_width_mm), ("width_px", width_px)):
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} = {value!r} is out of range; valid range (0, inf)")
+    return math.atan(sensor_width_mm / (2.0 * lens_mm)) * 2.0 / width_px
+
+
+def _densified(xy: np.ndarray, spacing: float) -> np.ndarray:
+    """Polyline vertices with extra points so that no gap exceeds ``spacing`` metres."""
+    pieces = []
+    for a, b in zip(xy[:-1], xy[1:]):
+        n = max(1, int(math.ceil(float(np.linalg.norm(b - a)) / spacing)))
+        pieces.append(a + (b - a) * np.linspace(0.0, 1.0, n, endpoint=False)[:, None])
+    pieces.append(xy[-1:])
+    return np.concatenate(pieces)
+
+
+def nearest_emission_distance_m(params: AuroraParams, camera_m) -> float:
+    """Distance in metres from ``camera_m`` (world, metres) to the nearest part of any sheet.
+
+    The sheets' centre paths are sampled at their bottom, middle and top altitudes (the field's
+    tilt shifts the real emission by at most a few tens of km; this only sets a voxel size).
+    """
+    camera = np.asarray(camera_m, dtype=np.float64).reshape(3)
+    best = math.inf
+    for sheet in params.sheets:
+        xy = _densified(path_polyline(sheet), SAMPLE_SPACING_M)
+        for height_km in (sheet.bottom_km, 0.5 * (sheet.bottom_km + sheet.top_km), sheet.top_km):
+            points = world_from_horizontal(xy, 1e3 * height_km)
+            best = min(best, float(np.min(np.linalg.norm(points - camera, axis=1))))
+    return best
+
+
+def voxel_size_for_camera(params: AuroraParams, camera_m, pixel_angle: float, pixels_per_voxel: float = 1.0,
+                          bounds: tuple[float, float] = VOXEL_BOUNDS_M) -> float:
+    """Voxel edge in metres: ``pixels_per_voxel`` pixel footprints at the nearest emission.
+
+    Parameters
+    ----------
+    params
+        The aurora.
+    camera_m
+        Camera position (world, metres).
+    pixel_angle
+        Angle of one pixel in radians (:func:`pixel_angle_rad`).
+    pixels_per_voxel
+        Voxel edge in pixel footprints (> 0); 1 resolves what the camera resolves.
+    bounds
+        Lowest and highest voxel edge allowed, metres.
+
+    Returns
+    -------
+    float
+        The footprint snapped to the quarter-octave ladder, clamped to ``bounds``.
+    """
+    if not (math.isfinite(pixels_per_voxel) and pixels_per_voxel > 0):
+        raise ValueError(f"pixels_per_voxel = {pixels_per_voxel!r} is out of range; valid range (0, inf)")
+    footprint = nearest_emission_distance_m(params, camera_m) * pixel_angle * pixels_per_voxel
+    snapped = _LADDER_STEP ** math.floor(math.log(max(footprint, 1e-9), _LADDER_STEP))
+    return float(min(max(snapped, bounds[0]), bounds[1]))
