@@ -85,6 +85,16 @@ class VIEW3D_PT_aurora_electrons(AuroraSettingsPanel, bpy.types.Panel):
     bl_label = "Electrons and Brightness"
     groups = ("ELECTRONS",)
 
+    def draw(self, context):
+        settings = active_aurora(context).aurora
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        layout.prop(settings, "spectrum")
+        layout.prop(settings, "energy_kev", text="E0 (keV)" if settings.spectrum == "maxwellian" else "Energy (keV)")
+        layout.prop(settings, "brightness_mode")
+        layout.prop(settings, {"FLUX": "energy_flux", "KR": "brightness_kr", "IBC": "ibc"}[settings.brightness_mode])
+
 
 class VIEW3D_PT_aurora_field(AuroraSettingsPanel, bpy.types.Panel):
     bl_label = "Field and Site"

@@ -141,6 +141,32 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
             default=False,
             update=_on_setting_changed,
         ),
+        "spectrum": EnumProperty(
+            name="Spectrum",
+            description="Energy spectrum of the precipitating electrons",
+            items=(("mono", "Monoenergetic", "All electrons at the given energy (Fang et al. 2010)"),
+                   ("maxwellian", "Maxwellian", "Maxwellian of characteristic energy E0, mean 2 E0 (Fang et al. 2008)")),
+            default="mono",
+            update=_on_setting_changed,
+        ),
+        "brightness_mode": EnumProperty(
+            name="Brightness",
+            description="Set the aurora's brightness as an energy flux or as a 557.7 nm column brightness",
+            items=(("FLUX", "Energy Flux", "Precipitating energy flux in erg cm⁻² s⁻¹"),
+                   ("KR", "Kilorayleigh", "557.7 nm vertical column brightness in kR; the flux is solved for it"),
+                   ("IBC", "IBC Class", "International Brightness Coefficient I-IV (1, 10, 100, 1000 kR of 557.7 nm)")),
+            default="FLUX",
+            update=_on_setting_changed,
+        ),
+        "brightness_kr": _property_from_range("brightness_kr", "sheet.brightness_kr", 10.0),
+        "ibc": EnumProperty(
+            name="IBC Class",
+            description="International Brightness Coefficient of the 557.7 nm line",
+            items=tuple((key, key, f"IBC {key} ({label} of 557.7 nm)") for key, label in
+                        (("I", "1 kR"), ("II", "10 kR"), ("III", "100 kR"), ("IV", "1000 kR"))),
+            default="II",
+            update=_on_setting_changed,
+        ),
         "voxel_auto": BoolProperty(
             name="Voxel Size from Camera",
             description="Set the voxel edge to one pixel footprint of the scene camera at the nearest emission "
@@ -198,6 +224,13 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
                 if value is not None:
                     setattr(self, name, min(value, INT32_MAX) if isinstance(value, int) else value)
             self.use_site = aurora_params.field.uses_site
+            first = aurora_params.sheets[0]
+            self.spectrum = first.spectrum
+            if first.brightness_kr is None:
+                self.brightness_mode = "FLUX"
+            else:
+                self.brightness_mode = "KR"
+                self.brightness_kr = first.brightness_kr
 
     def to_params(self, quality: str | None = None):
         """Validated parameters: the base preset with every edited setting applied.
@@ -222,6 +255,18 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
                         sheet[field] = value
             elif not _same(value, data[section].get(field)):
                 data[section][field] = value
+        if self.spectrum != first_sheet.get("spectrum", "mono"):
+            for sheet in data["sheets"]:
+                sheet["spectrum"] = self.spectrum
+        from ..physics.emission import IBC_CLASSES
+
+        target = {"FLUX": None, "KR": self.brightness_kr, "IBC": IBC_CLASSES[self.ibc] / 1e3}[self.brightness_mode]
+        if self.brightness_mode == "FLUX" and "brightness_kr" in first_sheet:
+            for sheet in data["sheets"]:
+                sheet.pop("brightness_kr", None)
+        elif target is not None and not _same(target, first_sheet.get("brightness_kr")):
+            for sheet in data["sheets"]:
+                sheet["brightness_kr"] = target
         site = ("latitude_deg", "longitude_deg", "year")
         for field in site:
             data["field"].pop(field, None)

@@ -357,7 +357,7 @@ def plan(params: AuroraParams) -> tuple[np.ndarray, list[SheetPlan]]:
         steps_next += steps_next & 1
         block_beams = max(1, BLOCK_POINTS // steps)
         beams = g.count * bp.per_point
-        power_total = sheet.energy_flux * (ERG / 1e-4) * g.footprint_area  # erg cm^-2 s^-1 -> W m^-2
+        power_total = sheet.solved_energy_flux() * (ERG / 1e-4) * g.footprint_area  # erg cm^-2 s^-1 -> W m^-2
         plans.append(
             SheetPlan(
                 geometry=g,

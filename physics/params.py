@@ -391,6 +391,15 @@ class SheetParams:
         """Length :math:`D` of the sheet's centre path, km."""
         return _path_length_km(self.path, self.points_km, self.arc_radius_km, self.arc_start_deg, self.arc_end_deg)
 
+    def solved_energy_flux(self) -> float:
+        """Energy flux in erg cm⁻² s⁻¹: ``energy_flux``, or the flux whose 557.7 nm vertical column
+        equals ``brightness_kr`` for this spectrum on the emission model's default atmosphere."""
+        if self.brightness_kr is None:
+            return self.energy_flux
+        from .emission import energy_flux_for_brightness
+
+        return float(energy_flux_for_brightness(self.spectrum_model(), target_kr=self.brightness_kr))
+
     def spectrum_model(self):
         """The sheet's electron spectrum as a :mod:`physics.spectra` object."""
         from .spectra import spectrum

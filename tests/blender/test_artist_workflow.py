@@ -46,6 +46,13 @@ def test_edited_settings_reach_the_physics_parameters(addon):
     params = obj.aurora.to_params()
     assert params.sheets[0].thickness_km == 5.0
     assert params.field.uses_site and params.field.latitude_deg == pytest.approx(obj.aurora.latitude_deg)
+    obj.aurora.spectrum = "maxwellian"
+    obj.aurora.brightness_mode = "IBC"
+    obj.aurora.ibc = "III"
+    params = obj.aurora.to_params()
+    assert params.sheets[0].spectrum == "maxwellian" and params.sheets[0].brightness_kr == 100.0
+    obj.aurora.brightness_mode = "FLUX"
+    assert obj.aurora.to_params().sheets[0].brightness_kr is None
     preview = obj.aurora.to_params("PREVIEW")
     assert preview.grid.voxel_size_m == 4 * params.grid.voxel_size_m
 

@@ -206,3 +206,15 @@ def _reseeded(params):
     from physics.params import with_overrides
 
     return with_overrides(params, {"seed": params.seed + 99})
+
+
+def test_target_brightness_sets_the_flux(tmp_path):
+    from physics.emission import energy_flux_for_brightness
+
+    by_flux = _small(spectrum="maxwellian", energy_kev=2.0, energy_flux=1.0)
+    target = _small(spectrum="maxwellian", energy_kev=2.0, brightness_kr=10.0)
+    flux = energy_flux_for_brightness(target.sheets[0].spectrum_model(), ibc="II")
+    assert target.sheets[0].solved_energy_flux() == pytest.approx(flux)
+    a, b = bake(by_flux, tmp_path / "a.vdb"), bake(target, tmp_path / "b.vdb")
+    for name in GRID_NAMES:  # same points, flux scaled by the solved factor
+        assert b["photons_per_s"][name] == pytest.approx(flux * a["photons_per_s"][name], rel=1e-6)
