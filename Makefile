@@ -29,7 +29,7 @@ VERSION := $(shell sed -n 's/^version = "\(.*\)"/\1/p' blender_manifest.toml)
 ZIP := dist/aurora_borealis-$(VERSION).zip
 PYTEST_ARGS ?=
 
-.PHONY: all venv extension install render test bench clean
+.PHONY: all venv extension install render test bench bench-render clean
 
 all: test
 
@@ -57,6 +57,14 @@ test: extension
 bench: $(STAMP)
 	$(PY) bench/speed.py
 	$(PY) bench/preview.py
+	$(PY) bench/light.py
+	$(PY) bench/weighting.py
+
+# Cycles time against error (minutes): writes docs/performance.md and docs/render_speed.png.
+# Matplotlib is a dev-only plotting tool, never bundled.
+bench-render: extension
+	$(PY) -m pip install --quiet --disable-pip-version-check matplotlib
+	$(PY) bench/render_speed.py
 
 clean:
 	rm -rf dist out .blender_user .pytest_cache

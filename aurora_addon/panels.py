@@ -79,6 +79,8 @@ class VIEW3D_PT_aurora_form(AuroraSettingsPanel, bpy.types.Panel):
         self.draw_settings(settings)
         self.layout.label(text="Folds")
         self.draw_settings(settings, ("FOLDS",))
+        self.layout.label(text="Motion")
+        self.layout.prop(settings, "drift_kms")
 
 
 class VIEW3D_PT_aurora_electrons(AuroraSettingsPanel, bpy.types.Panel):

@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty, StringProperty
 
 from ..physics import params as physics_params
 from ..physics.quality import PREVIEW_VOXEL_FACTOR, at_quality
@@ -45,6 +45,7 @@ SETTINGS: tuple[tuple[str, str, str], ...] = (
     ("year", "field.year", "SITE"),
     ("per_point", "beams.per_point", "QUALITY"),
     ("voxel_size_m", "grid.voxel_size_m", "QUALITY"),
+    ("time_samples", "grid.time_samples", "QUALITY"),
 )
 """Editable settings: Blender property name, physics parameter key, panel that shows it."""
 
@@ -115,10 +116,15 @@ def _property_from_range(name: str, key: str, default):
 
 
 def _update_exposure(self, context):
-    # Exposure only rescales the material's gain node: no re-bake, no new datablocks.
-    from . import scene_build
+    # Exposure rescales the material's gain node; auroras that move also need their blur re-baked.
+    from . import baking, scene_build
 
-    scene_build.update_exposure(context.scene if context else None)
+    scene = context.scene if context else None
+    scene_build.update_exposure(scene)
+    if scene is not None:
+        for obj in baking.aurora_objects(scene):
+            if any(obj.aurora.drift_kms):
+                preview.schedule(obj)
 
 
 def _settings_annotations() -> dict[str, object]:
@@ -139,6 +145,16 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
             name="Field from Site",
             description="Take the field direction from IGRF-14 at a site and date instead of inclination/declination",
             default=False,
+            update=_on_setting_changed,
+        ),
+        "drift_kms": FloatVectorProperty(
+            name="Drift (km/s)",
+            description="Drift velocity east, north of every sheet in km/s: moves the aurora across "
+                        "the exposure (exposure blur; the seed's arcs drift at e.g. 2.5 km/s)",
+            size=2,
+            default=(0.0, 0.0),
+            min=physics_params.PARAMETER_RANGES["sheet.drift_kms"].min,
+            max=physics_params.PARAMETER_RANGES["sheet.drift_kms"].max,
             update=_on_setting_changed,
         ),
         "spectrum": EnumProperty(
@@ -225,6 +241,7 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
                     setattr(self, name, min(value, INT32_MAX) if isinstance(value, int) else value)
             self.use_site = aurora_params.field.uses_site
             first = aurora_params.sheets[0]
+            self.drift_kms = first.drift_kms
             self.spectrum = first.spectrum
             if first.brightness_kr is None:
                 self.brightness_mode = "FLUX"
@@ -255,6 +272,16 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
                         sheet[field] = value
             elif not _same(value, data[section].get(field)):
                 data[section][field] = value
+        drift = [float(v) for v in self.drift_kms]
+        if not all(_same(a, b) for a, b in zip(drift, first_sheet.get("drift_kms", [0.0, 0.0]))):
+            for sheet in data["sheets"]:
+                sheet["drift_kms"] = drift
+        # Exposure blur follows the scene camera's shutter (only a moving aurora needs it: a still
+        # one keeps its cache key whatever the shutter).
+        scene = bpy.context.scene
+        moving = any(any(sheet.get("drift_kms", (0.0, 0.0))) for sheet in data["sheets"])
+        if scene is not None and moving:
+            data["grid"]["shutter_s"] = float(scene.aurora.shutter_s)
         if self.spectrum != first_sheet.get("spectrum", "mono"):
             for sheet in data["sheets"]:
                 sheet["spectrum"] = self.spectrum

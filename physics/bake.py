@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from . import beams as _beams
+from . import motion as _motion
 from .constants import GRID_NAMES
 from .deposition import DepositionWeights
 from .emission import DEFAULT_MODEL, EmissionModel, line_photon_rates, resolve_atmosphere
@@ -197,29 +198,35 @@ def bake(
     kwargs: dict[str, Any] = {"progress": beam_progress}
     if chunk_points is not None:
         kwargs["chunk_points"] = chunk_points
-    report(0.0, f"simulating {n_beams} beams")
+    # Exposure blur (seed §4.3): the grid is the mean of the aurora at instants across the shutter.
+    times = _motion.sample_times(params)
+    share = 1.0 / len(times)
+    report(0.0, f"simulating {n_beams} beams" + (f" at {len(times)} instants" if len(times) > 1 else ""))
     check_cancel()
-    chunks = _beams.simulate(params, **kwargs)
     n_points = 0
-    while True:
-        t0 = time.perf_counter()
-        chunk = next(chunks, None)
-        t1 = time.perf_counter()
-        seconds["simulate"] += t1 - t0
-        if chunk is None:
-            break
-        rates = line_photon_rates(chunk.altitude, chunk.power * _deposition_weights(chunk, beam_offsets, deposition),
-                                  model)
-        t2 = time.perf_counter()
-        if spread_table is not None:
-            rates = _deposit_spread(grids, chunk, rates, spread_table, spread_seed)
-        grids.add(chunk.position, rates)
-        t3 = time.perf_counter()
-        seconds["emission"] += t2 - t1
-        seconds["voxelize"] += t3 - t2
-        n_points += len(chunk)
-        report(done[0] * (1.0 - _WRITE_SHARE), f"{n_points} emission points, {grids.n_blocks} blocks")
-        check_cancel()
+    for sample, instant in enumerate(times):
+        chunks = _beams.simulate(_motion.at_time(params, float(instant)), **kwargs)
+        while True:
+            t0 = time.perf_counter()
+            chunk = next(chunks, None)
+            t1 = time.perf_counter()
+            seconds["simulate"] += t1 - t0
+            if chunk is None:
+                break
+            weights = _deposition_weights(chunk, beam_offsets, deposition)
+            rates = line_photon_rates(chunk.altitude, chunk.power * (weights * share if share != 1.0 else weights),
+                                      model)
+            t2 = time.perf_counter()
+            if spread_table is not None:
+                rates = _deposit_spread(grids, chunk, rates, spread_table, spread_seed)
+            grids.add(chunk.position, rates)
+            t3 = time.perf_counter()
+            seconds["emission"] += t2 - t1
+            seconds["voxelize"] += t3 - t2
+            n_points += len(chunk)
+            fraction = (sample + done[0]) * share
+            report(fraction * (1.0 - _WRITE_SHARE), f"{n_points} emission points, {grids.n_blocks} blocks")
+            check_cancel()
 
     report(1.0 - _WRITE_SHARE, "writing grids")
     check_cancel()
@@ -232,6 +239,7 @@ def bake(
         "atmosphere": model.atmosphere,
         "deposit": deposit,
         "spread": bool(spread),
+        "time_samples": len(times),
         "beams": n_beams,
         "points": n_points,
     }

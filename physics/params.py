@@ -112,6 +112,8 @@ PARAMETER_RANGES: dict[str, ParameterRange] = {
     "sheet.fold_stage": ParameterRange(
         0.0, 1.0, "", "Rotational stage of the folds: 0 gentle bend .. 1 closed curl"),
     "sheet.count": ParameterRange(1, 32, "", "Sheets in the system (arcs/bands of similar geometry)"),
+    "sheet.drift_kms": ParameterRange(
+        -50.0, 50.0, "km/s", "Drift velocity [east, north] of the sheet (seed section 5: e.g. 2.5 km/s)"),
     "sheet.spacing_km": ParameterRange(1.0, 1000.0, "km", "Spacing between the sheets of a system (seed 10-100)"),
     "sheet.energy_kev": ParameterRange(
         0.1, 1000.0, "keV", "Electron energy: E (mono) or characteristic E0 (maxwellian); sets dt"),
@@ -134,6 +136,10 @@ PARAMETER_RANGES: dict[str, ParameterRange] = {
         0.1, 10000.0, "km", "Correlation length of the start-point noise"),
     # -- grid
     "grid.voxel_size_m": ParameterRange(10.0, 100000.0, "m", "Voxel edge length of the baked grids"),
+    "grid.shutter_s": ParameterRange(
+        0.0, 3600.0, "s", "Exposure time averaged into the grid (exposure blur); 0: one instant"),
+    "grid.time_samples": ParameterRange(
+        0, 256, "", "Time samples across the exposure; 0: from the shutter and the fastest motion"),
 }
 """The one range table: ``key -> (min, max, unit, description)``, closed ranges.
 ``sheet.*`` keys apply to each entry of ``sheets``."""
@@ -311,6 +317,9 @@ class SheetParams:
     count, spacing_km
         Sheets in the system and their spacing (km), offset poleward-and-back
         around the given path.
+    drift_kms
+        Drift velocity ``(east, north)`` of the whole sheet in km/s (seed §5: arcs drift at
+        e.g. 2.5 km/s); it moves the sheet across the exposure (:mod:`physics.motion`).
     spectrum
         ``"mono"`` or ``"maxwellian"`` (:data:`SPECTRUM_KINDS`): the electrons' energy spectrum.
     energy_kev
@@ -343,6 +352,7 @@ class SheetParams:
     fold_stage: float = 0.5
     count: int = 1
     spacing_km: float = 30.0
+    drift_kms: tuple[float, float] = (0.0, 0.0)
     spectrum: str = "mono"
     energy_kev: float = 10.0
     energy_flux: float = 10.0
@@ -353,7 +363,8 @@ class SheetParams:
             raise ValueError(f"sheet.path = {self.path!r} is not one of {list(PATH_KINDS)}")
         if self.spectrum not in SPECTRUM_KINDS:
             raise ValueError(f"sheet.spectrum = {self.spectrum!r} is not one of {list(SPECTRUM_KINDS)}")
-        _validate_fields(self, "sheet", "sheet.", skip=("points_km", "arc_center_km"))
+        _validate_fields(self, "sheet", "sheet.", skip=("points_km", "arc_center_km", "drift_kms"))
+        object.__setattr__(self, "drift_kms", _check_vector("sheet.drift_kms", "sheet.drift_kms", self.drift_kms, 2))
         try:
             pts = list(self.points_km)
         except TypeError:
@@ -454,9 +465,17 @@ class GridParams:
     ----------
     voxel_size_m
         Voxel edge length in metres.
+    shutter_s
+        Exposure time in seconds averaged into the grid (seed §4.3 exposure blur); 0 bakes one
+        instant.
+    time_samples
+        Time samples across the exposure; 0 chooses them from the shutter and the fastest
+        motion (:func:`physics.motion.time_samples`).
     """
 
     voxel_size_m: float = 1000.0
+    shutter_s: float = 0.0
+    time_samples: int = 0
 
     def __post_init__(self) -> None:
         _validate_fields(self, "grid", "grid.")

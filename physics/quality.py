@@ -3,9 +3,13 @@
 
 from __future__ import annotations
 
+from .motion import time_samples
 from .params import PARAMETER_RANGES, AuroraParams
 
 __all__ = ["PREVIEW_VOXEL_FACTOR", "QUALITIES", "at_quality"]
+
+PREVIEW_MAX_TIME_SAMPLES: int = 4
+"""Most exposure-blur time samples a preview bakes."""
 
 PREVIEW_VOXEL_FACTOR: float = 4.0
 """Preview voxels are this many times the final edge length (64× fewer voxels per volume)."""
@@ -23,8 +27,8 @@ def at_quality(params: AuroraParams, quality: str) -> AuroraParams:
         Validated parameters (final quality).
     quality
         ``"FINAL"`` returns ``params``; ``"PREVIEW"`` multiplies the voxel edge by
-        :data:`PREVIEW_VOXEL_FACTOR` (capped at its valid maximum) and launches one beam per
-        start point.
+        :data:`PREVIEW_VOXEL_FACTOR` (capped at its valid maximum), launches one beam per
+        start point and bakes at most :data:`PREVIEW_MAX_TIME_SAMPLES` exposure-blur instants.
 
     Examples
     --------
@@ -40,4 +44,9 @@ def at_quality(params: AuroraParams, quality: str) -> AuroraParams:
     data["grid"]["voxel_size_m"] = min(data["grid"]["voxel_size_m"] * PREVIEW_VOXEL_FACTOR,
                                        PARAMETER_RANGES["grid.voxel_size_m"].max)
     data["beams"]["per_point"] = 1
-    return AuroraParams.from_dict(data)
+    preview = AuroraParams.from_dict(data)
+    samples = time_samples(preview)
+    if samples > PREVIEW_MAX_TIME_SAMPLES:
+        data["grid"]["time_samples"] = PREVIEW_MAX_TIME_SAMPLES
+        preview = AuroraParams.from_dict(data)
+    return preview

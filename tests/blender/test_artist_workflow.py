@@ -247,3 +247,17 @@ def test_voxel_size_from_the_camera(addon):
     assert obj.aurora.to_params().grid.voxel_size_m == pytest.approx(expected)
     scene.render.resolution_percentage = 25  # fewer pixels: coarser voxels
     assert obj.aurora.to_params().grid.voxel_size_m > expected
+
+
+def test_exposure_blur_follows_the_camera_shutter_for_moving_auroras(addon):
+    obj = add("homogeneous_arc")
+    still_hash = obj.aurora.to_params().parameter_hash()
+    bpy.context.scene.aurora.shutter_s = 15.0
+    assert obj.aurora.to_params().parameter_hash() == still_hash  # nothing moves: same bake
+    obj.aurora.drift_kms = (0.0, 1.0)
+    params = obj.aurora.to_params()
+    assert params.grid.shutter_s == 15.0 and params.sheets[0].drift_kms == (0.0, 1.0)
+    motion = module(addon, "physics.motion")
+    assert motion.time_samples(params) == 15  # 15 km of drift over 1 km voxels
+    assert motion.time_samples(obj.aurora.to_params("PREVIEW")) == 4
+    assert bpy.ops.aurora.bake(quality="PREVIEW") == {"FINISHED"}

@@ -21,7 +21,7 @@ from physics.params import (
     with_overrides,
 )
 
-SCALAR_KEYS = [k for k in PARAMETER_RANGES if k not in ("sheet.points_km", "sheet.arc_center_km")]
+SCALAR_KEYS = [k for k in PARAMETER_RANGES if k not in ("sheet.points_km", "sheet.arc_center_km", "sheet.drift_kms")]
 
 
 def _override_key(key: str) -> str:
