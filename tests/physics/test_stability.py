@@ -143,7 +143,8 @@ def test_horizontal_and_vertical_fields(inc):
 @pytest.mark.parametrize("key", sorted(k for k in PARAMETER_RANGES if k.startswith(("sheet.", "beams.", "field.in", "field.de", "grid."))))
 @pytest.mark.parametrize("bad", [float("nan"), float("inf")])
 def test_nan_or_inf_in_any_parameter_is_a_clear_error(key, bad):
-    value = [[bad, 0.0], [1.0, 0.0]] if key == "sheet.points_km" else ([bad, 0.0] if key == "sheet.arc_center_km" else bad)
+    vectors = ("sheet.arc_center_km", "sheet.drift_kms")
+    value = [[bad, 0.0], [1.0, 0.0]] if key == "sheet.points_km" else ([bad, 0.0] if key in vectors else bad)
     with pytest.raises(ValueError, match="valid range"):
         with_overrides(small(), {key: value})
 
