@@ -54,6 +54,11 @@ def peak_rss_mb() -> float | None:
     return peak / 1e6 if sys.platform == "darwin" else peak / 1e3
 
 
+PRUNE_LIGHT_FRACTION: float = 1.0e-3
+"""Share of each line's light the faintest voxels may carry and still be dropped from the file
+(< 0.1 %): the halo of diffused red and the tails of trilinear deposits, which cost Cycles steps
+and memory but no visible light."""
+
 SPREAD_THRESHOLD: float = 0.25
 """Lines whose excited-state spread σ is below this fraction of the voxel edge are deposited at
 the emission point: the trilinear deposit's own kernel (±1 voxel) already dwarfs them."""
@@ -147,7 +152,8 @@ def bake(
     -------
     dict
         ``path``; ``beams``; ``points``; ``voxel_size_m``; ``active_voxels`` and
-        ``photons_per_s`` (dicts by grid name); ``peak_column_kR`` (brightest vertical
+        ``photons_per_s`` (dicts by grid name, before pruning); ``pruned_light_fraction``
+        (share of each line's light left out of the file by :data:`PRUNE_LIGHT_FRACTION`); ``peak_column_kR`` (brightest vertical
         column per grid, kR); ``seconds`` (``simulate``, ``emission``, ``voxelize``,
         ``write``, ``total``); ``blocks``; ``grid_memory_mb``; ``peak_rss_mb`` (``None``
         where unavailable).
@@ -245,7 +251,8 @@ def bake(
     }
     metadata.update(extra_metadata or {})
     t0 = time.perf_counter()
-    vdb.write_grids(path, grids, metadata)
+    tolerances, pruned = vdb.prune_thresholds(grids, PRUNE_LIGHT_FRACTION)
+    vdb.write_grids(path, grids, metadata, tolerances=tolerances)
     seconds["write"] = time.perf_counter() - t0
     seconds["total"] = time.perf_counter() - t_start
     report(1.0, f"wrote {path}")
@@ -264,5 +271,6 @@ def bake(
         "peak_column_kR": {name: float(peak_kr[i]) for i, name in enumerate(GRID_NAMES)},
         "seconds": seconds,
         "grid_memory_mb": grids.nbytes / 1e6,
+        "pruned_light_fraction": {name: float(pruned[i]) for i, name in enumerate(GRID_NAMES)},
         "peak_rss_mb": peak_rss_mb(),
     }

@@ -122,7 +122,51 @@ def _metadata_value(key: str, value: Any) -> str | int | float | bool:
     raise ValueError(f"metadata {key!r} has type {type(value).__name__}: only str, int, float and bool are written")
 
 
-def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = None) -> str:
+def prune_thresholds(grids: Any, light_fraction: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per-line VER below which voxels may go inactive while losing at most ``light_fraction``.
+
+    Parameters
+    ----------
+    grids
+        :class:`physics.voxels.SparseGrids`.
+    light_fraction
+        Largest share of each line's total light (Σ VER, all voxels have one volume) that the
+        faintest voxels may carry, in [0, 1).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(thresholds, lost)``, each (n_lines,): the VER tolerance to pass to OpenVDB (voxels
+        at or below it are dropped; 0 keeps all) and the share of light actually dropped.
+    """
+    if not (0.0 <= light_fraction < 1.0):
+        raise ValueError(f"light_fraction = {light_fraction!r} is out of range; valid range [0, 1)")
+    thresholds, lost = np.zeros(grids.n_lines), np.zeros(grids.n_lines)
+    if light_fraction == 0.0:
+        return thresholds, lost
+    values = [[] for _ in range(grids.n_lines)]
+    for _origin, ver in grids.blocks():
+        for line in range(grids.n_lines):
+            block = ver[line]
+            values[line].append(block[block > 0])
+    for line, parts in enumerate(values):
+        v = np.sort(np.concatenate(parts)) if parts else np.zeros(0)
+        if v.size == 0:
+            continue
+        cumulative = np.cumsum(v, dtype=np.float64)
+        cut = int(np.searchsorted(cumulative, light_fraction * cumulative[-1], side="right"))
+        if cut > 0:
+            # Drop values strictly below the first kept one (ties with it stay).
+            kept = v[cut] if cut < v.size else v[-1]
+            below = v[:cut] < kept
+            thresholds[line] = float(np.nextafter(np.float32(v[:cut][below].max()), np.float32(np.inf))) \
+                if below.any() else 0.0
+            lost[line] = float(v[v < thresholds[line]].sum() / cumulative[-1]) if thresholds[line] > 0 else 0.0
+    return thresholds, lost
+
+
+def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = None,
+                tolerances: Any = None) -> str:
     """Write the per-line grids of a :class:`physics.voxels.SparseGrids` to one .vdb file.
 
     Parameters
@@ -140,6 +184,9 @@ def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = Non
         values that need full precision as strings. The binding stores a string that
         parses as an integer (``"1"``) as an int: pass versions as ints or as
         ``"0.1.0"``-style strings.
+    tolerances
+        Optional per-line VER (n_lines,) below which voxels are left inactive (from
+        :func:`prune_thresholds`); default 0: lossless.
 
     Returns
     -------
@@ -172,12 +219,15 @@ def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = Non
         g.gridClass = vdb.GridClass.FOG_VOLUME
         g.transform = vdb.createLinearTransform(voxelSize=float(grids.voxel_size_m))
         vdb_grids.append(g)
+    cut = np.zeros(len(LINES)) if tolerances is None else np.asarray(tolerances, dtype=np.float64)
     for origin, ver in grids.blocks():
         ijk = (int(origin[0]), int(origin[1]), int(origin[2]))
         for line, g in enumerate(vdb_grids):
             block = ver[line]
+            if cut[line] > 0.0:
+                block = np.where(block < cut[line], np.float32(0.0), block).astype(np.float32, copy=False)
             if block.any():
-                g.copyFromArray(block, ijk=ijk, tolerance=0.0)
+                g.copyFromArray(np.ascontiguousarray(block, dtype=np.float32), ijk=ijk, tolerance=0.0)
     for line, g in enumerate(vdb_grids):
         g.prune(0.0)
         g_meta = dict(meta)

@@ -103,7 +103,10 @@ def test_fake_chain_stats_and_file(tmp_path, fake):
     expected_4278 = 40 * (100.0 / 50 * weights * line_yields(z)[:, 0]).sum() / (35 * 1.602176634e-19)
     assert stats["photons_per_s"]["emission_4278"] == pytest.approx(expected_4278, rel=0.03)
     vol = 500.0**3 * 1e6
-    assert r["emission_4278"]["sum"] * vol == pytest.approx(stats["photons_per_s"]["emission_4278"], rel=1e-5)
+    # The file keeps all but the pruned faintest voxels: at most 0.1 % of each line's light.
+    kept = 1.0 - stats["pruned_light_fraction"]["emission_4278"]
+    assert 0.0 <= 1.0 - kept <= bake_mod.PRUNE_LIGHT_FRACTION
+    assert r["emission_4278"]["sum"] * vol == pytest.approx(stats["photons_per_s"]["emission_4278"] * kept, rel=1e-5)
     assert stats["peak_column_kR"]["emission_5577"] > stats["peak_column_kR"]["emission_4278"] > 0
 
 

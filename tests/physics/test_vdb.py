@@ -144,3 +144,21 @@ def test_bad_arguments(tmp_path):
     with pytest.raises(ValueError, match="lines"):
         vdb.write_grids(tmp_path / "m.vdb", SparseGrids(1.0, n_lines=2), {})
     assert not (tmp_path / "m.vdb").exists()
+
+
+def test_prune_thresholds_drop_the_faintest_voxels_and_at_most_the_given_light(tmp_path):
+    g = SparseGrids(100.0, deposit="nearest")
+    rng = np.random.default_rng(2)
+    pts = rng.uniform(-5e3, 5e3, (4000, 3)) + [0.0, 0.0, 150e3]
+    g.add(pts, rng.pareto(1.5, (4000, 3)) + 1e-6)  # heavy tail: many faint voxels
+    thresholds, lost = vdb.prune_thresholds(g, 1e-3)
+    assert np.all(lost <= 1e-3) and np.all(lost > 0) and np.all(thresholds > 0)
+    vdb.write_grids(tmp_path / "p.vdb", g, META, tolerances=thresholds)
+    r = vdb.read_grids(tmp_path / "p.vdb", dense=False)
+    total = g.total_photons() / (100.0**3 * 1e6)
+    for line, name in enumerate(GRID_NAMES):
+        assert r[name]["sum"] == pytest.approx(total[line] * (1 - lost[line]), rel=1e-5)
+        assert r[name]["active_voxels"] < g.active_voxel_count(line)
+    assert np.all(vdb.prune_thresholds(g, 0.0)[0] == 0)
+    with pytest.raises(ValueError, match="light_fraction"):
+        vdb.prune_thresholds(g, 1.0)
