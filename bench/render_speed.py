@@ -1,0 +1,204 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Cycles speed against error: the add-on's volume settings vs Blender's defaults.
+
+Renders the default preset's scene (polar night camera, the baked curtain) at a small size with
+each configuration over a range of sample counts, and measures the relative RMS error of each
+image against a converged reference. The reference is the add-on's ray marching with a 4× finer
+step (``volume_step_rate = 0.25``) at ``--reference-samples`` samples; its own noise is estimated
+by rendering it twice with different seeds and is printed, so every error above it is real.
+
+Configurations:
+
+-   ``blender-default``: Cycles as a new scene has it (5.x: null scattering, 12 bounces).
+-   ``addon``: :func:`aurora_addon.scene_build.configure_cycles` (ray marching at the voxel
+    step, no volume bounces, 2 bounces in all).
+
+The figure of merit is the time each needs to reach the same error, interpolated on a log-log
+fit of error against time. Writes ``docs/performance.md`` and ``docs/render_speed.png``.
+
+Usage: ``python bench/render_speed.py [--size 192x108] [--reference-samples 512]``
+(``make bench-render``; bpy must be installed; a few minutes on two cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="aurora-bench-user-")
+
+import bpy  # noqa: E402
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(REPO / "scripts"))
+import build_extension  # noqa: E402
+
+SAMPLES = {"blender-default": (8, 32, 128, 512), "addon": (1, 2, 4, 8, 16, 32)}
+"""Sample counts per configuration, chosen so that their error ranges overlap."""
+
+
+def install():
+    zip_path = build_extension.build(Path(tempfile.mkdtemp(prefix="aurora-bench-dist-")))
+    assert bpy.ops.extensions.package_install_files(
+        filepath=str(zip_path), repo="user_default", enable_on_install=True) == {"FINISHED"}
+    import importlib
+
+    return importlib.import_module("bl_ext.user_default.aurora_borealis.aurora_addon.scene_build")
+
+
+def scene_for(size):
+    bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
+    bpy.ops.aurora.build_scene()
+    bpy.ops.aurora.add(preset="folded_curtain")
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = size
+    scene.view_settings.view_transform = "Standard"
+    scene.render.image_settings.file_format = "OPEN_EXR"
+    scene.render.image_settings.color_depth = "32"
+    scene.cycles.use_denoising = False
+    scene.cycles.use_adaptive_sampling = False
+    return scene
+
+
+def blender_defaults(scene):
+    """Reset the Cycles settings the add-on changes to a new scene's values."""
+    defaults = bpy.data.scenes.new("defaults").cycles
+    for name in ("volume_bounces", "max_bounces", "diffuse_bounces", "glossy_bounces", "transmission_bounces",
+                 "transparent_max_bounces", "volume_step_rate", "volume_max_steps"):
+        setattr(scene.cycles, name, getattr(defaults, name))
+    if hasattr(scene.cycles, "volume_biased"):
+        scene.cycles.volume_biased = defaults.volume_biased
+    bpy.data.scenes.remove(defaults.id_data)
+
+
+def render(scene, samples, seed, path):
+    scene.cycles.samples = samples
+    scene.cycles.seed = seed
+    scene.render.filepath = str(path)
+    start = time.perf_counter()
+    bpy.ops.render.render(write_still=True)
+    seconds = time.perf_counter() - start
+    image = bpy.data.images.load(str(path))
+    pixels = np.array(image.pixels[:], dtype=np.float64).reshape(image.size[1], image.size[0], 4)[..., :3]
+    bpy.data.images.remove(image)
+    return pixels, seconds
+
+
+def relative_rms(image, reference):
+    return float(np.sqrt(np.mean((image - reference) ** 2)) / np.mean(reference))
+
+
+def time_at_error(rows, error):
+    """Seconds to reach ``error``: log-log interpolation between the measured points (None outside)."""
+    points = sorted((r[3], r[2]) for r in rows)  # by error, increasing
+    errors = np.log([p[0] for p in points])
+    times = np.log([p[1] for p in points])
+    if not errors[0] <= np.log(error) <= errors[-1]:
+        return None
+    return float(np.exp(np.interp(np.log(error), errors, times)))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size", default="192x108")
+    parser.add_argument("--reference-samples", type=int, default=512)
+    args = parser.parse_args(argv)
+    size = tuple(int(v) for v in args.size.split("x"))
+    scene_build = install()
+    folder = Path(tempfile.mkdtemp(prefix="aurora-bench-render-"))
+
+    scene = scene_for(size)
+    scene_build.configure_cycles(scene, samples=args.reference_samples, resolution=size)
+    scene.cycles.use_adaptive_sampling = False
+    scene.cycles.volume_step_rate = 0.25
+    print(f"reference: add-on ray marching, step rate 0.25, {args.reference_samples} samples, {size[0]}x{size[1]}",
+          flush=True)
+    reference, ref_seconds = render(scene, args.reference_samples, 0, folder / "ref_a.exr")
+    second, _ = render(scene, args.reference_samples, 1, folder / "ref_b.exr")
+    reference_noise = relative_rms(second, reference) / np.sqrt(2.0)
+    print(f"reference: {ref_seconds:.1f} s, own noise {reference_noise:.4f} (relative RMS)", flush=True)
+    reference = 0.5 * (reference + second)
+
+    rows = []
+    for config in ("blender-default", "addon"):
+        scene = scene_for(size)
+        scene_build.configure_cycles(scene, samples=1, resolution=size)
+        scene.cycles.use_adaptive_sampling = False
+        if config == "blender-default":
+            blender_defaults(scene)
+        for samples in SAMPLES[config]:
+            image, seconds = render(scene, samples, 7, folder / f"{config}_{samples}.exr")
+            rows.append((config, samples, seconds, relative_rms(image, reference)))
+            print(f"{config:16} {samples:4d} spp {seconds:7.2f} s  error {rows[-1][3]:.4f}", flush=True)
+
+    default_rows = [r for r in rows if r[0] == "blender-default"]
+    addon_rows = [r for r in rows if r[0] == "addon"]
+    # Equal error: every measured error of either configuration that the other also spans.
+    targets = sorted({r[3] for r in rows if r[3] > 2 * reference_noise})
+    lines = []
+    for error in targets:
+        t_default, t_addon = time_at_error(default_rows, error), time_at_error(addon_rows, error)
+        if t_default is not None and t_addon is not None:
+            lines.append((error, t_default, t_addon, t_default / t_addon))
+    for error, t_default, t_addon, ratio in lines:
+        print(f"equal error {error:.4f}: defaults {t_default:.2f} s, add-on {t_addon:.2f} s, {ratio:.1f}x", flush=True)
+    write_report(rows, lines, reference_noise, size, args.reference_samples)
+    return 0
+
+
+def write_report(rows, lines, reference_noise, size, reference_samples):
+    table = ["| configuration | samples | seconds | relative RMS error |", "|---|---|---|---|"]
+    table += [f"| {c} | {s} | {t:.2f} | {e:.4f} |" for c, s, t, e in rows]
+    equal = ["| error | Blender defaults (s) | add-on (s) | speed-up |", "|---|---|---|---|"]
+    equal += [f"| {e:.4f} | {a:.2f} | {b:.2f} | {r:.1f}× |" for e, a, b, r in lines]
+    text = f"""# Performance
+
+Regenerate with `make bench-render` (`bench/render_speed.py`); the numbers below are from its
+last run on this machine (2 CPU cores, Cycles CPU, bpy {bpy.app.version_string}).
+
+## Cycles: the add-on's volume settings vs Blender's defaults at equal error
+
+Scene: the default preset (`folded_curtain`) in the polar night scene, {size[0]}×{size[1]} px,
+Standard view, linear EXR, no denoising, no adaptive sampling. Reference: the add-on's ray
+marching with a 4× finer step at {reference_samples} samples, averaged over two seeds (its own
+noise: {reference_noise:.4f} relative RMS). Error: relative RMS against the reference.
+
+{chr(10).join(table)}
+
+Time to reach equal error, interpolated (log-log) between measured points, only where both
+configurations' measurements span the error:
+
+{chr(10).join(equal)}
+
+![time against error](render_speed.png)
+"""
+    (REPO / "docs" / "performance.md").write_text(text, encoding="utf-8")
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("matplotlib not installed: table written, plot skipped")
+        return
+    figure, axes = plt.subplots(figsize=(6, 4))
+    for config, marker in (("blender-default", "o"), ("addon", "s")):
+        pts = [(t, e) for c, _, t, e in rows if c == config]
+        axes.loglog(*zip(*pts), marker=marker, label=config)
+    axes.axhline(reference_noise, color="grey", linestyle=":", label="reference noise")
+    axes.set_xlabel("render time (s)")
+    axes.set_ylabel("relative RMS error")
+    axes.legend()
+    axes.set_title("Cycles on the default aurora: time against error")
+    figure.tight_layout()
+    figure.savefig(REPO / "docs" / "render_speed.png", dpi=120)
+    print("wrote docs/performance.md and docs/render_speed.png")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
