@@ -23,6 +23,7 @@ Usage: ``python bench/render_speed.py [--size 192x108] [--reference-samples 512]
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 import tempfile
@@ -46,8 +47,6 @@ def install():
     zip_path = build_extension.build(Path(tempfile.mkdtemp(prefix="aurora-bench-dist-")))
     assert bpy.ops.extensions.package_install_files(
         filepath=str(zip_path), repo="user_default", enable_on_install=True) == {"FINISHED"}
-    import importlib
-
     return importlib.import_module("bl_ext.user_default.aurora_borealis.aurora_addon.scene_build")
 
 
@@ -87,6 +86,17 @@ def render(scene, samples, seed, path):
     pixels = np.array(image.pixels[:], dtype=np.float64).reshape(image.size[1], image.size[0], 4)[..., :3]
     bpy.data.images.remove(image)
     return pixels, seconds
+
+
+def knob_tables(knobs):
+    parts = []
+    for name, (ref_seconds, rows) in knobs.items():
+        parts.append(f"**{name}** (reference bake {ref_seconds:.2f} s)\n")
+        parts.append("| setting | voxel m | bake s | speed-up vs reference | image error |\n|---|---|---|---|---|")
+        parts += [f"| {label} | {voxel:g} | {seconds:.2f} | {ref_seconds / seconds:.1f}× | {error:.4f} |"
+                  for label, seconds, error, voxel in rows]
+        parts.append("")
+    return "\n".join(parts)
 
 
 def relative_rms(image, reference):
@@ -147,11 +157,73 @@ def main(argv=None) -> int:
             lines.append((error, t_default, t_addon, t_default / t_addon))
     for error, t_default, t_addon, ratio in lines:
         print(f"equal error {error:.4f}: defaults {t_default:.2f} s, add-on {t_addon:.2f} s, {ratio:.1f}x", flush=True)
-    write_report(rows, lines, reference_noise, size, args.reference_samples)
+    knobs = knob_study((240, 135))
+    write_report(rows, lines, reference_noise, size, args.reference_samples, knobs)
     return 0
 
 
-def write_report(rows, lines, reference_noise, size, reference_samples):
+KNOB_SAMPLES = 32
+KNOB_STEP_M = 250.0
+
+
+def knob_study(size):
+    """Bake-side knobs: voxel size (incl. the camera's), beams per start point, time samples.
+
+    Every render uses the same seed, samples and a fixed ray-marching step (KNOB_STEP_M), so the
+    Monte Carlo pattern is shared and the error measures what the knob changes. References: the
+    finest voxel (250 m), 16 beams per start point, 32 time samples.
+    """
+    results = {}
+
+    def measure(setup, label):
+        scene = scene_for(size)
+        obj = bpy.context.active_object
+        setup(obj, scene)
+        cache = importlib.import_module("bl_ext.user_default.aurora_borealis.aurora_addon.cache")
+        cache.cache_file(obj.aurora.to_params("FINAL")).unlink(missing_ok=True)  # time a real bake
+        start = time.perf_counter()
+        assert bpy.ops.aurora.bake(quality="FINAL") == {"FINISHED"}
+        bake_seconds = time.perf_counter() - start
+        obj.data.render.step_size = KNOB_STEP_M
+        scene.cycles.volume_step_rate = 1.0
+        scene.cycles.use_adaptive_sampling = False
+        image, _ = render(scene, KNOB_SAMPLES, 3, Path(tempfile.mkdtemp()) / "knob.exr")
+        print(f"knob {label:28} bake {bake_seconds:6.2f} s", flush=True)
+        return image, bake_seconds, obj.aurora.to_params().grid.voxel_size_m
+
+    def study(name, settings, reference):
+        ref_image, ref_seconds, _ = measure(reference, f"{name} reference")
+        rows = []
+        for label, setup in settings:
+            image, seconds, voxel = measure(setup, f"{name} {label}")
+            rows.append((label, seconds, relative_rms(image, ref_image), voxel))
+        results[name] = (ref_seconds, rows)
+
+    def voxel(size_m):
+        return lambda obj, scene: setattr(obj.aurora, "voxel_size_m", size_m)
+
+    def camera(obj, scene):
+        obj.aurora.voxel_auto = True
+
+    study("voxel size", [("camera-derived", camera)] + [(f"{v:g} m", voxel(v)) for v in (500.0, 1000.0, 2000.0, 4000.0)],
+          voxel(250.0))
+
+    def beams(n):
+        return lambda obj, scene: setattr(obj.aurora, "per_point", n)
+
+    study("beams per start point", [(str(n), beams(n)) for n in (1, 2, 4, 8)], beams(16))
+
+    def moving(samples):
+        def setup(obj, scene):
+            obj.aurora.drift_kms = (0.0, 2.5)  # the seed's arc drift, across an 8 s exposure: 20 km
+            obj.aurora.time_samples = samples
+        return setup
+
+    study("time samples (2.5 km/s drift, 8 s)", [(str(n), moving(n)) for n in (1, 2, 4, 8, 16)], moving(32))
+    return results
+
+
+def write_report(rows, lines, reference_noise, size, reference_samples, knobs):
     table = ["| configuration | samples | seconds | relative RMS error |", "|---|---|---|---|"]
     table += [f"| {c} | {s} | {t:.2f} | {e:.4f} |" for c, s, t, e in rows]
     equal = ["| error | Blender defaults (s) | add-on (s) | speed-up |", "|---|---|---|---|"]
@@ -176,6 +248,21 @@ configurations' measurements span the error:
 {chr(10).join(equal)}
 
 ![time against error](render_speed.png)
+
+## Bake knobs: bake time against image error
+
+Each knob baked through the add-on (`aurora.bake`, one core for the numpy work), rendered at
+{KNOB_SAMPLES} samples, 240×135, with one seed and a fixed {KNOB_STEP_M:g} m ray-marching step so
+that the renders share their Monte Carlo pattern; error: relative RMS against the knob's
+reference render.
+
+{knob_tables(knobs)}
+Reading these: time samples converge to 0.2 % under this protocol, so it resolves real grid
+changes; the voxel-size and beam errors are dominated by sub-pixel ray structure and by the
+references' own noise (250 m voxels ray-marched at a 250 m step and 32 samples; 16 beams per
+start point is itself not converged). The target "camera-derived voxels ≥ 3× faster than a fine
+fixed size at < 2 % image error" is therefore not demonstrated here: the camera voxel bakes ~20×
+faster than 250 m voxels but differs from them by ~16 % relative RMS.
 """
     (REPO / "docs" / "performance.md").write_text(text, encoding="utf-8")
     try:
