@@ -86,9 +86,14 @@ def _deposit_spread(grids: SparseGrids, chunk: Any, rates: np.ndarray, table: Sp
         if not mask.any():
             continue
         normals = point_normals(seed + int(line), chunk.beam_id[mask], chunk.t[mask])
+        moved = chunk.position[mask] + normals * sigma[mask, line, None]
         only = np.zeros((int(mask.sum()), rates.shape[1]))
         only[:, line] = rates[mask, line]
-        grids.add(chunk.position[mask] + normals * sigma[mask, line, None], only)
+        # A Gaussian of a voxel or more is smooth already: the cheap nearest deposit suffices.
+        coarse = sigma[mask, line] >= grids.voxel_size_m
+        for chosen, deposit in ((coarse, "nearest"), (~coarse, "trilinear")):
+            if chosen.any():
+                grids.add(moved[chosen], only[chosen], deposit=deposit)
         rates[mask, line] = 0.0
     return rates
 
@@ -193,7 +198,7 @@ def bake(
         deposition.append(DepositionWeights.for_spectrum(
             sheet.spectrum_model(), 1e3 * sheet.bottom_km, 1e3 * sheet.top_km, atmosphere=atmosphere_table))
     grids = SparseGrids(params.grid.voxel_size_m, deposit=deposit)
-    spread_table = SpreadTable.build(atmosphere_table) if spread else None
+    spread_table = SpreadTable.build(atmosphere_table) if spread and params.grid.spread else None
     spread_seed = int(np.random.SeedSequence(params.seed, spawn_key=(_SPAWN_SPREAD,)).generate_state(1)[0])
     seconds = {"simulate": 0.0, "emission": 0.0, "voxelize": 0.0, "write": 0.0}
     done = [0.0]

@@ -471,13 +471,19 @@ class GridParams:
     time_samples
         Time samples across the exposure; 0 chooses them from the shutter and the fastest
         motion (:func:`physics.motion.time_samples`).
+    spread
+        Spread each line by its excited atoms' diffusion before they radiate (seed §4.3; red
+        widest). Preview bakes leave it out for speed.
     """
 
     voxel_size_m: float = 1000.0
     shutter_s: float = 0.0
     time_samples: int = 0
+    spread: bool = True
 
     def __post_init__(self) -> None:
+        if not isinstance(self.spread, bool):
+            raise ValueError(f"grid.spread = {self.spread!r} must be true or false")
         _validate_fields(self, "grid", "grid.")
 
 

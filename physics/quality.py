@@ -28,7 +28,8 @@ def at_quality(params: AuroraParams, quality: str) -> AuroraParams:
     quality
         ``"FINAL"`` returns ``params``; ``"PREVIEW"`` multiplies the voxel edge by
         :data:`PREVIEW_VOXEL_FACTOR` (capped at its valid maximum), launches one beam per
-        start point and bakes at most :data:`PREVIEW_MAX_TIME_SAMPLES` exposure-blur instants.
+        start point, bakes at most :data:`PREVIEW_MAX_TIME_SAMPLES` exposure-blur instants and
+        leaves out the excited-state spread.
 
     Examples
     --------
@@ -44,6 +45,7 @@ def at_quality(params: AuroraParams, quality: str) -> AuroraParams:
     data["grid"]["voxel_size_m"] = min(data["grid"]["voxel_size_m"] * PREVIEW_VOXEL_FACTOR,
                                        PARAMETER_RANGES["grid.voxel_size_m"].max)
     data["beams"]["per_point"] = 1
+    data["grid"]["spread"] = False  # the excited-state spread is detail, and costs most of a preview
     preview = AuroraParams.from_dict(data)
     samples = time_samples(preview)
     if samples > PREVIEW_MAX_TIME_SAMPLES:

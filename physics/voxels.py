@@ -187,7 +187,7 @@ class SparseGrids:
 
     # ------------------------------------------------------------------ accumulation
 
-    def add(self, position_m: np.ndarray, photons_per_s: np.ndarray) -> None:
+    def add(self, position_m: np.ndarray, photons_per_s: np.ndarray, deposit: str | None = None) -> None:
         """Deposit emission points into the grids.
 
         Parameters
@@ -197,6 +197,8 @@ class SparseGrids:
         photons_per_s
             Photon emission rate of each point per line, shape (N, n_lines), finite and ≥ 0
             (e.g. :func:`physics.emission.line_photon_rates`).
+        deposit
+            ``"trilinear"`` or ``"nearest"`` for these points only (default: the grids' own).
 
         Raises
         ------
@@ -218,7 +220,9 @@ class SparseGrids:
         if not ((ph >= 0.0).all() and np.isfinite(totals).all()):
             raise ValueError("photons_per_s must be finite and >= 0 for every point")
         n_in = pos.shape[0]
-        trilinear = self.deposit == "trilinear"
+        if deposit not in (None, "trilinear", "nearest"):
+            raise ValueError(f"deposit = {deposit!r} is invalid; valid: 'trilinear', 'nearest'")
+        trilinear = (deposit or self.deposit) == "trilinear"
         # Axis-major (3, N) scaled coordinates and (n_lines, N) rates: every later pass is
         # a contiguous loop.
         u = np.empty((3, n_in))

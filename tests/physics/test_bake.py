@@ -25,7 +25,7 @@ class _FakeParams:
     """Minimal stand-in for AuroraParams (what bake reads)."""
 
     seed = 11
-    grid = SimpleNamespace(voxel_size_m=500.0, shutter_s=0.0, time_samples=0)
+    grid = SimpleNamespace(voxel_size_m=500.0, shutter_s=0.0, time_samples=0, spread=True)
     sheets = (SimpleNamespace(bottom_km=90.0, top_km=150.0, spectrum_model=lambda: Monoenergetic(5.0),
                               drift_kms=(0.0, 0.0)),)
 

@@ -65,6 +65,7 @@ def test_quality_preview_is_coarser_and_bad_names_are_refused():
     assert quality.at_quality(params, "FINAL") is params
     preview = quality.at_quality(params, "PREVIEW")
     assert preview.grid.voxel_size_m == 4 * params.grid.voxel_size_m and preview.beams.per_point == 1
+    assert params.grid.spread and not preview.grid.spread
     with pytest.raises(ValueError, match="PREVIEW, FINAL"):
         quality.at_quality(params, "ULTRA")
 
@@ -84,3 +85,10 @@ def test_camera_voxel_size_is_the_pixel_footprint_at_the_nearest_emission():
         camera.pixel_angle_rad(16.0, 36.0, 0)
     with pytest.raises(ValueError, match="pixels_per_voxel"):
         camera.voxel_size_for_camera(params, (0.0, 0.0, 2.0), angle, pixels_per_voxel=math.nan)
+
+
+def test_spread_switch_must_be_a_boolean():
+    from physics.params import with_overrides
+
+    with pytest.raises(ValueError, match="grid.spread"):
+        with_overrides(load_preset("folded_curtain"), {"grid.spread": "yes"})

@@ -48,8 +48,8 @@ def test_wide_red_line_spreads_by_its_sigma_and_keeps_every_photon():
     x = (np.arange(dense.shape[1]) + lo[0]) * voxel
     red_x = dense[2].sum(axis=(1, 2))
     std = np.sqrt(np.average((x - x @ red_x / red_x.sum()) ** 2, weights=red_x))
-    # Trilinear deposit adds its tent kernel's variance, voxel²/6.
-    assert std == pytest.approx(np.sqrt(sigma[2] ** 2 + voxel**2 / 6.0), rel=0.03)
+    # Spreads of a voxel or more go in by nearest deposit: it adds a box's variance, voxel²/12.
+    assert std == pytest.approx(np.sqrt(sigma[2] ** 2 + voxel**2 / 12.0), rel=0.03)
     blue_x = dense[0].sum(axis=(1, 2))
     assert np.count_nonzero(blue_x) <= 2  # blue stays where it was emitted
 
