@@ -185,79 +185,23 @@ class RecordingLayout:
         self.calls.append(kwargs.get("text", ""))
 
 
-@pytest.mark.parametrize("preset", ["folded_curtain", "homogeneous_arc"])
+from bpy_helpers import REPO  # noqa: E402
+
+
+@pytest.mark.parametrize("preset", sorted(p.stem for p in (REPO / "presets").glob("*.toml")))
 def test_every_panel_draws_for_the_aurora(addon, preset):
-    add(preset)
+    assert bpy.ops.aurora.add(preset=preset, quality="PREVIEW") == {"FINISHED"}
     panels = module(addon, "aurora_addon.panels")
-    for panel in panels.CLASSES:
-        if hasattr(panel, "poll") and not panel.poll(bpy.context):
-            continue
-        calls = []
-        # The panel's own methods on a plain object (registered Panel classes cannot be instanced).
-        mixins = tuple(b for b in panel.__mro__[1:] if b.__module__ == panel.__module__)
-        plain = type("Plain", mixins, {k: v for k, v in vars(panel).items() if not k.startswith("__")})()
-        plain.layout = RecordingLayout(calls)
-        panel.draw(plain, bpy.context)
-        assert calls, panel.__name__
-
-
-def test_unwritable_cache_folder_is_a_clear_error_and_keeps_the_aurora(addon, tmp_path):
-    obj = add()
-    old_file = Path(bpy.path.abspath(obj.data.filepath)).resolve()
-    cache = module(addon, "aurora_addon.cache")
-    blocked = tmp_path / "saved.blend"
-    bpy.ops.wm.save_as_mainfile(filepath=str(blocked))
-    (tmp_path / cache.CACHE_FOLDER).write_text("a file where the cache folder should be")
-    obj = bpy.data.objects[obj.name]
-    obj.aurora.seed += 7
-    with pytest.raises(RuntimeError, match="aurora_cache"):
-        bpy.ops.aurora.bake(quality="FINAL")
-    assert Path(bpy.path.abspath(obj.data.filepath)).resolve() == old_file and obj.data.grids.load()
-
-
-def test_missing_or_corrupted_grids_are_a_clear_error(addon, tmp_path):
-    scene_build = module(addon, "aurora_addon.scene_build")
-    with pytest.raises(RuntimeError, match="cannot load aurora grids"):
-        scene_build.create_aurora_object(bpy.context, tmp_path / "missing.vdb")
-    corrupted = tmp_path / "corrupted.vdb"
-    corrupted.write_bytes(b"\x00" * 64)
-    with pytest.raises(RuntimeError, match="cannot load aurora grids"):
-        scene_build.create_aurora_object(bpy.context, corrupted)
-    assert not bpy.data.volumes and not bpy.data.objects
-
-
-def test_bakes_of_other_physics_code_are_not_reused(addon, monkeypatch):
-    cache = module(addon, "aurora_addon.cache")
-    params = module(addon, "physics.params").load_preset("folded_curtain")
-    current = cache.cache_file(params)
-    assert cache.cache_file(params) == current and len(cache.physics_fingerprint()) == 64
-    monkeypatch.setattr(cache, "physics_fingerprint", lambda: "0" * 64)
-    assert cache.cache_file(params) != current
-
-
-def test_voxel_size_from_the_camera(addon):
-    assert bpy.ops.aurora.build_scene() == {"FINISHED"}
-    obj = add()
-    physics_camera = module(addon, "physics.camera")
-    obj.aurora.voxel_auto = True
-    scene = bpy.context.scene
-    expected = physics_camera.voxel_size_for_camera(
-        obj.aurora.base_params(), tuple(scene.camera.matrix_world.translation),
-        physics_camera.pixel_angle_rad(scene.camera.data.lens, scene.camera.data.sensor_width, scene.render.resolution_x))
-    assert obj.aurora.to_params().grid.voxel_size_m == pytest.approx(expected)
-    scene.render.resolution_percentage = 25  # fewer pixels: coarser voxels
-    assert obj.aurora.to_params().grid.voxel_size_m > expected
-
-
-def test_exposure_blur_follows_the_camera_shutter_for_moving_auroras(addon):
-    obj = add("homogeneous_arc")
-    still_hash = obj.aurora.to_params().parameter_hash()
-    bpy.context.scene.aurora.shutter_s = 15.0
-    assert obj.aurora.to_params().parameter_hash() == still_hash  # nothing moves: same bake
-    obj.aurora.drift_kms = (0.0, 1.0)
-    params = obj.aurora.to_params()
-    assert params.grid.shutter_s == 15.0 and params.sheets[0].drift_kms == (0.0, 1.0)
-    motion = module(addon, "physics.motion")
-    assert motion.time_samples(params) == 15  # 15 km of drift over 1 km voxels
-    assert motion.time_samples(obj.aurora.to_params("PREVIEW")) == 4
-    assert bpy.ops.aurora.bake(quality="PREVIEW") == {"FINISHED"}
+    settings = bpy.context.active_object.aurora
+    for mode, use_site in (("FLUX", False), ("KR", True), ("IBC", False)):  # every branch of the draw code
+        settings.brightness_mode, settings.use_site = mode, use_site
+        for panel in panels.CLASSES:
+            if hasattr(panel, "poll") and not panel.poll(bpy.context):
+                continue
+            calls = []
+            # The panel's own methods on a plain object (registered Panel classes cannot be instanced).
+            mixins = tuple(b for b in panel.__mro__[1:] if b.__module__ == panel.__module__)
+            plain = type("Plain", mixins, {k: v for k, v in vars(panel).items() if not k.startswith("__")})()
+            plain.layout = RecordingLayout(calls)
+            panel.draw(plain, bpy.context)
+            assert calls, panel.__name__

@@ -101,19 +101,32 @@ def test_corona_rays_converge_on_the_projected_magnetic_zenith(addon, tmp_path):
         world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.0
     world.color = (0.0, 0.0, 0.0)
     scene.world = world
-    luminance = render_pixels(scene, tmp_path / "corona.exr") @ LUMINANCE
+    # The rays are drawn by the green line; the diffused red halo (seed §4.3) has no ray structure.
+    luminance = render_pixels(scene, tmp_path / "corona.exr")[..., 1]
     assert (luminance > 0.05 * luminance.max()).mean() > 0.02, "the crown must be in view"
     point = vanishing_point(luminance)
     centre = np.array([(size - 1) / 2.0, (size - 1) / 2.0])
     distance = float(np.linalg.norm(point - centre))
     print(f"corona vanishing point {point.round(1)}, {distance:.1f} px from the magnetic zenith")
     assert distance < 4.0
-    # Radial structure: gradients run across the rays, i.e. perpendicular to the radius.
+    # The ray lines themselves pass close to the zenith, and not close to a point 30 px away.
+    near = line_miss_distance(luminance, centre)
+    far = min(line_miss_distance(luminance, centre + offset) for offset in ([30.0, 0.0], [0.0, 30.0], [-21.0, -21.0]))
+    print(f"corona ray lines miss the zenith by {near:.1f} px (median), points 30 px away by >= {far:.1f} px")
+    assert near < 6.0 and far > 2.0 * near
+
+
+def line_miss_distance(luminance, point):
+    """Gradient-weighted median distance (px) of the ray lines through strong-gradient pixels from ``point``.
+
+    A ray line runs through a pixel across its gradient (along the ray).
+    """
     gy, gx = np.gradient(luminance)
     weight = gx**2 + gy**2
-    rows, cols = np.mgrid[0:size, 0:size]
-    radius = np.stack([cols - centre[0], rows - centre[1]], axis=-1)
-    norm = np.linalg.norm(radius, axis=-1) * np.sqrt(weight)
-    ok = (norm > 0) & (weight > np.quantile(weight, 0.9))
-    cosine = np.abs((radius[..., 0] * gx + radius[..., 1] * gy))[ok] / norm[ok]
-    assert np.average(cosine, weights=weight[ok]) < 0.45  # isotropic texture would give 2/π ≈ 0.64
+    strong = weight > np.quantile(weight, 0.9)
+    rows, cols = np.nonzero(strong)
+    normals = np.stack([gx[strong], gy[strong]], axis=1) / np.sqrt(weight[strong])[:, None]
+    miss = np.abs(np.einsum("ij,ij->i", normals, point - np.stack([cols, rows], axis=1)))
+    order = np.argsort(miss)
+    cumulative = np.cumsum(weight[strong][order])
+    return float(miss[order][np.searchsorted(cumulative, 0.5 * cumulative[-1])])
