@@ -21,13 +21,11 @@ import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from physics import bake, beams, params  # noqa: E402
-from physics.deposition import DepositionWeights  # noqa: E402
-from physics.emission import DEFAULT_MODEL, line_photon_rates, resolve_atmosphere  # noqa: E402
+from physics.emission import line_photon_rates  # noqa: E402
 
 
 def best(fn, repeat):
@@ -48,13 +46,7 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as folder:
         bake_s = best(lambda: bake.bake(p, Path(folder) / "a.vdb"), max(1, args.repeat // 2))
     chunks = list(beams.simulate(p))
-    _, plans = beams.plan(p)
-    table = resolve_atmosphere(DEFAULT_MODEL.atmosphere)
-    weights = [DepositionWeights.for_spectrum(p.sheets[plan.geometry.sheet_index].spectrum_model(),
-                                              1e3 * p.sheets[plan.geometry.sheet_index].bottom_km,
-                                              1e3 * p.sheets[plan.geometry.sheet_index].top_km, atmosphere=table)
-               for plan in plans]
-    offsets = np.array([plan.beam_offset for plan in plans])
+    offsets, weights = bake.sheet_deposition(p, beams.plan(p)[1])
     points = sum(len(c) for c in chunks)
     weight_s = best(lambda: [bake._deposition_weights(c, offsets, weights) for c in chunks], args.repeat)
     rates_s = best(lambda: [line_photon_rates(c.altitude, c.power) for c in chunks], args.repeat)

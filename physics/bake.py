@@ -98,6 +98,23 @@ def _deposit_spread(grids: SparseGrids, chunk: Any, rates: np.ndarray, table: Sp
     return rates
 
 
+def sheet_deposition(params: Any, plans: list, model: EmissionModel = DEFAULT_MODEL
+                     ) -> tuple[np.ndarray, list[DepositionWeights]]:
+    """First beam index of each planned sheet and its deposition weights.
+
+    The light of each sheet follows its spectrum's ionization profile on the emission model's
+    own atmosphere (Fang 2010 mono, Fang 2008 Maxwellian): expected VER = flux × profile.
+    """
+    table = resolve_atmosphere(model.atmosphere)
+    offsets = np.array([plan.beam_offset for plan in plans], dtype=np.int64)
+    weights = []
+    for plan in plans:
+        sheet = params.sheets[plan.geometry.sheet_index]
+        weights.append(DepositionWeights.for_spectrum(
+            sheet.spectrum_model(), 1e3 * sheet.bottom_km, 1e3 * sheet.top_km, atmosphere=table))
+    return offsets, weights
+
+
 def _deposition_weights(chunk: Any, beam_offsets: np.ndarray, deposition: list[DepositionWeights]) -> np.ndarray:
     """Per-point deposition weights (mean 1 per beam), from the sheet each point's beam belongs to."""
     if len(deposition) == 1:
@@ -186,17 +203,10 @@ def bake(
         if cancel is not None and cancel():
             raise BakeCancelled(f"bake cancelled; {path!r} left unchanged")
 
-    _, plans = _beams.plan(params)
-    n_beams = int(sum(plan.beams for plan in plans))
-    beam_offsets = np.array([plan.beam_offset for plan in plans], dtype=np.int64)
-    # The light of each sheet follows its spectrum's ionization profile on the emission model's
-    # own atmosphere (Fang 2010 mono, Fang 2008 Maxwellian): expected VER = flux × profile.
+    planned = _beams.plan(params)
+    n_beams = int(sum(plan.beams for plan in planned[1]))
+    beam_offsets, deposition = sheet_deposition(params, planned[1], model)
     atmosphere_table = resolve_atmosphere(model.atmosphere)
-    deposition = []
-    for plan in plans:
-        sheet = params.sheets[plan.geometry.sheet_index]
-        deposition.append(DepositionWeights.for_spectrum(
-            sheet.spectrum_model(), 1e3 * sheet.bottom_km, 1e3 * sheet.top_km, atmosphere=atmosphere_table))
     grids = SparseGrids(params.grid.voxel_size_m, deposit=deposit)
     spread_table = SpreadTable.build(atmosphere_table) if spread and params.grid.spread else None
     spread_seed = int(np.random.SeedSequence(params.seed, spawn_key=(_SPAWN_SPREAD,)).generate_state(1)[0])
@@ -216,7 +226,8 @@ def bake(
     check_cancel()
     n_points = 0
     for sample, instant in enumerate(times):
-        chunks = _beams.simulate(_motion.at_time(params, float(instant)), **kwargs)
+        moved = _motion.at_time(params, float(instant))
+        chunks = _beams.simulate(moved, planned=planned if moved is params else None, **kwargs)
         while True:
             t0 = time.perf_counter()
             chunk = next(chunks, None)

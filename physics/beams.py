@@ -646,6 +646,7 @@ def simulate(
     *,
     chunk_points: int = DEFAULT_CHUNK_POINTS,
     progress: Callable[[float], None] | None = None,
+    planned: tuple | None = None,
 ) -> Iterator[EmissionChunk]:
     """Stream the emission points of an aurora in bounded chunks.
 
@@ -659,6 +660,9 @@ def simulate(
     progress
         Optional callable receiving the fraction of beams done, in [0, 1],
         after each block.
+    planned
+        The result of :func:`plan` for these same ``params``, when the caller
+        already has it (the bake does): saves planning twice.
 
     Yields
     ------
@@ -680,7 +684,7 @@ def simulate(
     if isinstance(chunk_points, bool) or not isinstance(chunk_points, (int, np.integer)) or chunk_points < 1:
         raise ValueError(f"chunk_points = {chunk_points!r} is out of range; valid range [1, inf)")
     chunk_points = int(chunk_points)
-    d, plans = plan(params)
+    d, plans = planned if planned is not None else plan(params)
     frame = _lateral_frame(d)
     total = sum(p.beams for p in plans)
     done = 0

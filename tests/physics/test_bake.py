@@ -40,7 +40,7 @@ def _fake_beams(n_beams=40, steps=50, seed=0):
     """A tiny synthetic generator: vertical beams 100 W each, 150 → 90 km."""
     rng = np.random.default_rng(seed)
 
-    def simulate(params, progress=None, chunk_points=None):
+    def simulate(params, progress=None, chunk_points=None, planned=None):
         for b in range(0, n_beams, 10):
             x = rng.uniform(-5e3, 5e3, (10, 1)) + np.zeros((10, steps))
             z = np.linspace(150e3, 90e3, steps)[None, :] + np.zeros((10, 1))
