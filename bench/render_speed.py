@@ -166,6 +166,27 @@ KNOB_SAMPLES = 32
 KNOB_STEP_M = 250.0
 
 
+def bake_and_render(size, setup, samples, seed):
+    """The default preset set up by ``setup(obj, scene)``, freshly baked (timed) and rendered.
+
+    Renders use a fixed KNOB_STEP_M ray-marching step, so renders of different grids share their
+    Monte Carlo pattern. Returns (image, bake seconds, voxel size in m).
+    """
+    scene = scene_for(size)
+    obj = bpy.context.active_object
+    setup(obj, scene)
+    cache = importlib.import_module("bl_ext.user_default.aurora_borealis.aurora_addon.cache")
+    cache.cache_file(obj.aurora.to_params("FINAL")).unlink(missing_ok=True)  # time a real bake
+    start = time.perf_counter()
+    assert bpy.ops.aurora.bake(quality="FINAL") == {"FINISHED"}
+    bake_seconds = time.perf_counter() - start
+    obj.data.render.step_size = KNOB_STEP_M
+    scene.cycles.volume_step_rate = 1.0
+    scene.cycles.use_adaptive_sampling = False
+    image, _ = render(scene, samples, seed, Path(tempfile.mkdtemp()) / "knob.exr")
+    return image, bake_seconds, obj.aurora.to_params().grid.voxel_size_m
+
+
 def knob_study(size):
     """Bake-side knobs: voxel size (incl. the camera's), beams per start point, time samples.
 
@@ -176,20 +197,9 @@ def knob_study(size):
     results = {}
 
     def measure(setup, label):
-        scene = scene_for(size)
-        obj = bpy.context.active_object
-        setup(obj, scene)
-        cache = importlib.import_module("bl_ext.user_default.aurora_borealis.aurora_addon.cache")
-        cache.cache_file(obj.aurora.to_params("FINAL")).unlink(missing_ok=True)  # time a real bake
-        start = time.perf_counter()
-        assert bpy.ops.aurora.bake(quality="FINAL") == {"FINISHED"}
-        bake_seconds = time.perf_counter() - start
-        obj.data.render.step_size = KNOB_STEP_M
-        scene.cycles.volume_step_rate = 1.0
-        scene.cycles.use_adaptive_sampling = False
-        image, _ = render(scene, KNOB_SAMPLES, 3, Path(tempfile.mkdtemp()) / "knob.exr")
+        image, bake_seconds, voxel = bake_and_render(size, setup, KNOB_SAMPLES, seed=3)
         print(f"knob {label:28} bake {bake_seconds:6.2f} s", flush=True)
-        return image, bake_seconds, obj.aurora.to_params().grid.voxel_size_m
+        return image, bake_seconds, voxel
 
     def study(name, settings, reference):
         ref_image, ref_seconds, _ = measure(reference, f"{name} reference")

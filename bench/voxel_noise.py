@@ -11,27 +11,21 @@ Usage: ``python bench/voxel_noise.py`` (several minutes; bpy needed).
 from __future__ import annotations
 
 import sys
-import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import render_speed as bench  # noqa: E402  (sets up the isolated Blender user folder)
-import bpy  # noqa: E402
 
 
 def render_with(voxel_m, samples, seed, camera=False):
-    scene = bench.scene_for((240, 135))
-    obj = bpy.context.active_object
-    if camera:
-        obj.aurora.voxel_auto = True
-    else:
-        obj.aurora.voxel_size_m = voxel_m
-    assert bpy.ops.aurora.bake(quality="FINAL") == {"FINISHED"}
-    obj.data.render.step_size = bench.KNOB_STEP_M
-    scene.cycles.use_adaptive_sampling = False
-    image, _ = bench.render(scene, samples, seed, Path(tempfile.mkdtemp()) / "a.exr")
-    return image
+    def setup(obj, _scene):
+        if camera:
+            obj.aurora.voxel_auto = True
+        else:
+            obj.aurora.voxel_size_m = voxel_m
+
+    return bench.bake_and_render((240, 135), setup, samples, seed)[0]
 
 
 def main() -> int:
