@@ -23,11 +23,13 @@ class BakeJob:
     """One bake in a worker thread. Reads and writes no Blender data.
 
     Attributes read by the main thread: ``progress`` (0..1), ``message``, ``done``, ``stats``
-    (dict when finished), ``error`` (str when failed), ``cancelled``.
+    (dict when finished), ``error`` (str when failed), ``cancelled``. ``on_progress(fraction,
+    message)``, if set, is also called from the thread running the bake (so it must not touch bpy).
     """
 
-    def __init__(self, aurora_params, path: Path):
+    def __init__(self, aurora_params, path: Path, on_progress=None):
         self.params = aurora_params
+        self.on_progress = on_progress
         self.path = Path(path)
         self.progress = 0.0
         self.message = "queued"
@@ -45,6 +47,8 @@ class BakeJob:
 
     def _report(self, fraction: float, message: str) -> None:
         self.progress, self.message = fraction, message
+        if self.on_progress is not None:
+            self.on_progress(fraction, message)
 
     def run(self) -> None:
         """Run the bake in the calling thread (used directly under ``blender -b``)."""
@@ -103,7 +107,7 @@ def run_with_stderr_progress(job: BakeJob, label: str) -> None:
             print(f"aurora bake {label}: {percent:3d}% {message}", file=sys.stderr, flush=True)
             last[0] = percent
 
-    job._report = report
+    job.on_progress = report
     job.run()
 
 

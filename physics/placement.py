@@ -27,10 +27,11 @@ def _turn_xy(point, angle_rad):
 
 def is_overhead(params: AuroraParams) -> bool:
     """True when the sheets' mean path point lies within :data:`OVERHEAD_KM` of the observer."""
-    points = [p for sheet in params.sheets for p in (sheet.points_km if sheet.path != "arc" else [])]
-    if not points:  # arcs of the oval: use the arc's mid bearing point
-        points = []
-        for sheet in params.sheets:
+    points = []
+    for sheet in params.sheets:
+        if sheet.path != "arc":
+            points += list(sheet.points_km)
+        else:  # an arc of the oval: its mid-bearing point
             bearing = math.radians(0.5 * (sheet.arc_start_deg + sheet.arc_end_deg))
             cx, cy = sheet.arc_center_km
             points.append((cx + sheet.arc_radius_km * math.sin(bearing), cy + sheet.arc_radius_km * math.cos(bearing)))

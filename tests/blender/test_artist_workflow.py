@@ -144,12 +144,14 @@ def test_preview_job_swaps_in_coarse_grids_after_a_change(addon):
     obj = add()
     obj.aurora.fold_amplitude_km = 8.0
     preview._pending[obj.name] = 0.0  # what the debounced timer does once changes settle
-    start = time.perf_counter()
-    while preview._tick(obj.name) is not None:
+    for _tick in range(2000):  # the timer's own polling; a bound instead of a clock
+        if preview._tick(obj.name) is None:
+            break
         time.sleep(preview.POLL_S)
+    else:
+        pytest.fail("the preview job never finished")
     assert obj.aurora.parameter_hash == obj.aurora.to_params("PREVIEW").parameter_hash()
     assert obj.aurora.bake_status.startswith("preview in")
-    assert time.perf_counter() - start < 30
 
 
 class RecordingLayout:

@@ -71,17 +71,22 @@ def test_preset_bakes_at_preview_quality_and_renders_aurora(addon, tmp_path, pre
     assert (luminance > 1e-3).sum() >= 5, f"{preset}: no aurora pixels (max {luminance.max():.2e})"
 
 
-def vanishing_point(luminance):
-    """Least-squares point closest to every ray line (lines along the ridges, across the gradients)."""
+def ray_lines(luminance):
+    """Ray lines through the 10 % strongest-gradient pixels: (points (x, y), unit normals, weights).
+
+    A ray line runs through its pixel across the gradient, i.e. along the ray.
+    """
     gy, gx = np.gradient(luminance)
     weight = gx**2 + gy**2
     strong = weight > np.quantile(weight, 0.9)
-    normals = np.stack([gx[strong], gy[strong]], axis=1)
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     rows, cols = np.nonzero(strong)
-    points = np.stack([cols, rows], axis=1).astype(np.float64)
-    w = weight[strong]
-    # Each ray line through p with normal n: minimise Σ w (n·(x − p))².
+    normals = np.stack([gx[strong], gy[strong]], axis=1) / np.sqrt(weight[strong])[:, None]
+    return np.stack([cols, rows], axis=1).astype(np.float64), normals, weight[strong]
+
+
+def vanishing_point(luminance):
+    """Least-squares point closest to every ray line: minimise Σ w (n·(x − p))²."""
+    points, normals, w = ray_lines(luminance)
     a = np.einsum("i,ij,ik->jk", w, normals, normals)
     b = np.einsum("ij,ij->i", normals, points)
     return np.linalg.solve(a, np.einsum("i,ij,i->j", w, normals, b))
@@ -117,16 +122,9 @@ def test_corona_rays_converge_on_the_projected_magnetic_zenith(addon, tmp_path):
 
 
 def line_miss_distance(luminance, point):
-    """Gradient-weighted median distance (px) of the ray lines through strong-gradient pixels from ``point``.
-
-    A ray line runs through a pixel across its gradient (along the ray).
-    """
-    gy, gx = np.gradient(luminance)
-    weight = gx**2 + gy**2
-    strong = weight > np.quantile(weight, 0.9)
-    rows, cols = np.nonzero(strong)
-    normals = np.stack([gx[strong], gy[strong]], axis=1) / np.sqrt(weight[strong])[:, None]
-    miss = np.abs(np.einsum("ij,ij->i", normals, point - np.stack([cols, rows], axis=1)))
+    """Gradient-weighted median distance (px) of the ray lines from ``point``."""
+    points, normals, w = ray_lines(luminance)
+    miss = np.abs(np.einsum("ij,ij->i", normals, point - points))
     order = np.argsort(miss)
-    cumulative = np.cumsum(weight[strong][order])
+    cumulative = np.cumsum(w[order])
     return float(miss[order][np.searchsorted(cumulative, 0.5 * cumulative[-1])])
