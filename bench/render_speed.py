@@ -88,6 +88,20 @@ def render(scene, samples, seed, path):
     return pixels, seconds
 
 
+def knob_reading(knobs):
+    """What the knob tables say about the camera-voxel target, with this run's own figures."""
+    ref_seconds, rows = knobs["voxel size"]
+    _, camera_seconds, camera_error, _ = next(r for r in rows if r[0] == "camera-derived")
+    time_rows = next(v for k, v in knobs.items() if k.startswith("time samples"))[1]
+    verdict = ("met" if ref_seconds / camera_seconds >= 3 and camera_error < 0.02 else "not demonstrated")
+    return (f"Reading these: time samples converge to {min(r[2] for r in time_rows):.1%} under this "
+            "protocol, so it resolves real grid changes; the voxel-size and beam errors include the "
+            "references' own render and beam noise (see `bench/voxel_noise.py`). The target "
+            '"camera-derived voxels ≥ 3× faster than a fine fixed size at < 2 % image error" is '
+            f"{verdict} here: the camera voxel bakes {ref_seconds / camera_seconds:.1f}× faster than "
+            f"the 250 m reference and differs from it by {camera_error:.1%} relative RMS.")
+
+
 def knob_tables(knobs):
     parts = []
     for name, (ref_seconds, rows) in knobs.items():
@@ -267,12 +281,7 @@ that the renders share their Monte Carlo pattern; error: relative RMS against th
 reference render.
 
 {knob_tables(knobs)}
-Reading these: time samples converge to 0.2 % under this protocol, so it resolves real grid
-changes; the voxel-size and beam errors are dominated by sub-pixel ray structure and by the
-references' own noise (250 m voxels ray-marched at a 250 m step and 32 samples; 16 beams per
-start point is itself not converged). The target "camera-derived voxels ≥ 3× faster than a fine
-fixed size at < 2 % image error" is therefore not demonstrated here: the camera voxel bakes ~20×
-faster than 250 m voxels but differs from them by ~16 % relative RMS.
+{knob_reading(knobs)}
 """
     (REPO / "docs" / "performance.md").write_text(text, encoding="utf-8")
     try:
