@@ -31,45 +31,42 @@ class _BakeQueue:
     def targets(self, context) -> list:
         raise NotImplementedError
 
+    @staticmethod
+    def interactive(context) -> bool:
+        """A modal bake needs an event loop: not under ``blender -b`` or without a window."""
+        return not bpy.app.background and context.window is not None
+
     def _params(self, obj):
         return obj.aurora.to_params(None if self.quality == "OBJECT" else self.quality)
 
     def execute(self, context):
         self._queue = [obj.name for obj in self.targets(context)]
         self._done, self._failed = 0, []
-        if bpy.app.background or not context.window:
-            for name in self._queue:
-                self._bake_now(bpy.data.objects[name])
+        if not self.interactive(context):
+            while (job := self._next_job()) is not None:
+                baking.run_with_stderr_progress(job, self._queue[0])
+                self._complete(job)
             return self._finish(context)
-        self._job = None
-        self._start_next(context)
-        if self._job is None and not self._queue:
+        self._job = self._next_job()
+        if self._job is None:
             return self._finish(context)
+        self._job.start()
         window_manager = context.window_manager
         window_manager.progress_begin(0, 100)
         self._timer = window_manager.event_timer_add(0.1, window=context.window)
-        window_manager.modal_handler_add(self)
+        self.listen(context)
         return {"RUNNING_MODAL"}
 
-    def _bake_now(self, obj):
-        try:
-            aurora_params = self._params(obj)
-        except ValueError as error:
-            self._failed.append(f"{obj.name}: {error}")
-            return
-        path, job = baking.job_for(aurora_params)
-        if job is not None:
-            baking.run_with_stderr_progress(job, obj.name)
-            if job.error:
-                self._failed.append(f"{obj.name}: {job.error}")
-                return
-        baking.apply_bake(obj, aurora_params, path, job.stats if job else None, job.seconds if job else 0.0)
-        self._done += 1
+    def listen(self, context) -> None:
+        """Hand this operator Blender's events (a timer tick every 0.1 s, Esc)."""
+        context.window_manager.modal_handler_add(self)
 
-    def _start_next(self, context):
-        """Start the next job that needs work; apply cached bakes immediately."""
-        self._job = None
-        while self._queue and self._job is None:
+    def _next_job(self):
+        """The job of the queue's first aurora that needs work; cached bakes are applied on the way.
+
+        Returns None when the queue is empty. Auroras with invalid settings are reported and skipped.
+        """
+        while self._queue:
             obj = bpy.data.objects.get(self._queue[0])
             if obj is None:
                 self._queue.pop(0)
@@ -81,19 +78,30 @@ class _BakeQueue:
                 self._queue.pop(0)
                 continue
             path, job = baking.job_for(aurora_params)
-            if job is None:
-                baking.apply_bake(obj, aurora_params, path, None)
-                self._done += 1
-                self._queue.pop(0)
-            else:
+            if job is not None:
                 obj.aurora.bake_status = "baking…"
-                self._job = job.start()
+                return job
+            baking.apply_bake(obj, aurora_params, path, None)
+            self._done += 1
+            self._queue.pop(0)
+        return None
+
+    def _complete(self, job):
+        """Apply a finished job to the queue's first aurora (or record its failure) and move on."""
+        name = self._queue.pop(0)
+        obj = bpy.data.objects.get(name)
+        if job.error:
+            self._failed.append(f"{name}: {job.error}")
+            if obj is not None:
+                obj.aurora.bake_status = f"failed: {job.error}"
+        elif obj is not None:
+            baking.apply_bake(obj, job.params, job.path, job.stats, job.seconds)
+            self._done += 1
 
     def modal(self, context, event):
         if event.type == "ESC":
-            if self._job is not None:
-                self._job.cancel()
-                self._job.join()
+            self._job.cancel()
+            self._job.join()
             for name in self._queue:
                 obj = bpy.data.objects.get(name)
                 if obj is not None:
@@ -104,26 +112,17 @@ class _BakeQueue:
             return {"CANCELLED"}
         if event.type != "TIMER":
             return {"PASS_THROUGH"}
-        job = self._job
-        if job is not None and not job.done:
-            context.window_manager.progress_update(int(100 * job.progress))
-            context.workspace.status_text_set(f"Aurora: baking {self._queue[0]} {100 * job.progress:.0f}% "
-                                              f"({job.message}) — Esc to cancel")
+        if not self._job.done:
+            context.window_manager.progress_update(int(100 * self._job.progress))
+            context.workspace.status_text_set(f"Aurora: baking {self._queue[0]} {100 * self._job.progress:.0f}% "
+                                              f"({self._job.message}) — Esc to cancel")
             return {"RUNNING_MODAL"}
-        if job is not None:
-            obj = bpy.data.objects.get(self._queue[0])
-            if job.error:
-                self._failed.append(f"{self._queue[0]}: {job.error}")
-                if obj is not None:
-                    obj.aurora.bake_status = f"failed: {job.error}"
-            elif obj is not None:
-                baking.apply_bake(obj, job.params, job.path, job.stats, job.seconds)
-                self._done += 1
-            self._queue.pop(0)
-        self._start_next(context)
+        self._complete(self._job)
+        self._job = self._next_job()
         if self._job is None:
             self._cleanup(context)
             return self._finish(context)
+        self._job.start()
         return {"RUNNING_MODAL"}
 
     def _cleanup(self, context):

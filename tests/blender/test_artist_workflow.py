@@ -207,3 +207,49 @@ def test_every_panel_draws_for_the_aurora(addon, preset):
             plain.layout = RecordingLayout(calls)
             panel.draw(plain, bpy.context)
             assert calls, panel.__name__
+
+
+def drive_modal_bake(addon, obj, events):
+    """Run aurora.bake's modal code path (no event loop under -b): execute, then feed events."""
+    bake_ops = module(addon, "operators.bake")
+    reports = []
+    queue = type("Queue", (bake_ops._BakeQueue,), {
+        "interactive": staticmethod(lambda context: True),
+        "listen": lambda self, context: None,  # the test feeds the events itself
+        "targets": lambda self, context: [obj],
+        "report": lambda self, kind, message: reports.append((kind, message)),
+    })()
+    queue.quality = "FINAL"
+    state = queue.execute(bpy.context)
+    assert state == {"RUNNING_MODAL"}
+    for event in events(queue):
+        state = queue.modal(bpy.context, type("Event", (), {"type": event})())
+        if state in ({"FINISHED"}, {"CANCELLED"}):
+            break
+    return state, reports
+
+
+def test_modal_bake_polls_the_worker_and_applies_the_result(addon):
+    obj = add()
+    obj.aurora.seed += 3
+
+    def timer_until_done(queue):
+        for _ in range(2000):
+            yield "MOUSEMOVE" if _ % 2 else "TIMER"
+            if queue._job is not None and not queue._job.done:
+                time.sleep(0.02)
+
+    state, reports = drive_modal_bake(addon, obj, timer_until_done)
+    assert state == {"FINISHED"} and reports[-1][0] == {"INFO"}
+    assert obj.aurora.parameter_hash == obj.aurora.to_params().parameter_hash()
+
+
+def test_escape_cancels_the_modal_bake_and_keeps_the_previous_one(addon):
+    obj = add()
+    old_file = obj.data.filepath
+    obj.aurora.seed += 5
+    new_path = module(addon, "aurora_addon.cache").cache_file(obj.aurora.to_params())
+    state, reports = drive_modal_bake(addon, obj, lambda queue: ["ESC"])
+    assert state == {"CANCELLED"} and reports[-1][0] == {"WARNING"}
+    assert obj.data.filepath == old_file and obj.aurora.bake_status == "cancelled: previous bake kept"
+    assert not new_path.exists()
