@@ -7,7 +7,7 @@ atmosphere is an :class:`AtmosphereTable`; one interpolator serves them all.
 
 -   :data:`USSA76` : U.S. Standard Atmosphere 1976 at the eight Table VIII nodes of
     ``physics.md`` §4.2, 90-400 km (the emission model's default).
--   :data:`ATMOSPHERES` : registry of the shipped 80-500 km tables, read lazily from
+-   :data:`ATMOSPHERES` : registry of the shipped 70-500 km tables, read lazily from
     ``physics/data/atmosphere_*.csv`` on first use: ``"USSA 1976"``, ``"NRLMSIS 2.1 low"``,
     ``"NRLMSIS 2.1 medium"``, ``"NRLMSIS 2.1 high"``.
 -   :func:`atmosphere` : a registered table by name (``ValueError`` listing the names).
@@ -126,7 +126,7 @@ USSA76: AtmosphereTable = AtmosphereTable(
 )
 """U.S. Standard Atmosphere 1976 (:cite:`NASA1976`, Table VIII) at eight nodes, 90-400 km;
 densities in m⁻³, temperature in K. The emission model's default. ``ATMOSPHERES["USSA 1976"]``
-is the same standard on a 1 km grid over 80-500 km, equal to this table at its nodes (O exactly,
+is the same standard on a 1 km grid over 70-500 km, equal to this table at its nodes (O exactly,
 N₂ and O₂ within 0.2 %)."""
 
 DATA_DIR: Path = Path(__file__).resolve().parent / "data"
@@ -168,7 +168,7 @@ def load_table(path: str | Path) -> AtmosphereTable:
     --------
     >>> t = load_table(DATA_DIR / "atmosphere_nrlmsis21_low.csv")
     >>> t.name, t.altitude_range_m
-    ('NRLMSIS 2.1 low', (80000.0, 500000.0))
+    ('NRLMSIS 2.1 low', (70000.0, 500000.0))
     """
     path = Path(path)
     name = path.stem
@@ -268,7 +268,7 @@ class _AtmosphereRegistry(MutableMapping):
 
 
 ATMOSPHERES: MutableMapping[str, AtmosphereTable] = _AtmosphereRegistry(_SHIPPED)
-"""Registry of the named atmosphere tables, 80-500 km on a 1 km grid: ``"USSA 1976"``
+"""Registry of the named atmosphere tables, 70-500 km on a 1 km grid: ``"USSA 1976"``
 (:cite:`NASA1976`) and ``"NRLMSIS 2.1 low"``, ``"medium"``, ``"high"`` (:cite:`Emmert2022`).
 Each is read from its file in :data:`DATA_DIR` on first access; assign to add a table."""
 
@@ -361,7 +361,7 @@ def mass_density(altitude_m: np.ndarray, table: AtmosphereTable = USSA76) -> np.
     Notes
     -----
     Where the table carries the model's total mass density (``rho_kg_m3``: all the shipped
-    80-500 km tables) it is interpolated log-linearly, like the number densities; otherwise
+    70-500 km tables) it is interpolated log-linearly, like the number densities; otherwise
     (:data:`USSA76`) it is the sum over N₂, O₂ and O, which misses Ar, He and H: in the
     shipped tables that sum is 1 % low at 100 km (Ar), 0.3-2 % low at 300 km and 2-50 % low
     at 500 km (He, dominant there at low solar activity).

@@ -480,7 +480,7 @@ def emission_model(table: AtmosphereTable | str | None = None, step_m: float = 1
     --------
     >>> m = emission_model(step_m=1000.0)
     >>> m.photons_per_joule.shape, m.atmosphere
-    ((421, 3), 'NRLMSIS 2.1 medium')
+    ((431, 3), 'NRLMSIS 2.1 medium')
     """
     if not (np.isfinite(step_m) and 0.0 < step_m <= 10_000.0):
         raise ValueError(f"step_m = {step_m!r} is invalid: it must be in (0, 10000] m")
@@ -497,7 +497,7 @@ def emission_model(table: AtmosphereTable | str | None = None, step_m: float = 1
 
 
 DEFAULT_MODEL: EmissionModel = emission_model()
-"""The emission model on :data:`DEFAULT_ATMOSPHERE` (NRLMSIS 2.1 medium, 80-500 km) at 100 m
+"""The emission model on :data:`DEFAULT_ATMOSPHERE` (NRLMSIS 2.1 medium, 70-500 km) at 100 m
 altitude steps; :func:`physics.bake.bake` uses it unless given another."""
 
 
@@ -633,7 +633,7 @@ def line_profiles(altitude_m, spectrum, energy_flux_erg: float,
     Parameters
     ----------
     altitude_m
-        Altitude grid :math:`z` in metres, 1-D, strictly increasing (e.g. 80-500 km). Levels
+        Altitude grid :math:`z` in metres, 1-D, strictly increasing (e.g. 70-500 km). Levels
         outside the atmosphere table get zero ionization and light.
     spectrum
         A spectrum of :mod:`physics.spectra` (``Monoenergetic``, ``Maxwellian``, ``Mixture``).
@@ -662,7 +662,7 @@ def line_profiles(altitude_m, spectrum, energy_flux_erg: float,
     Examples
     --------
     >>> from physics.spectra import Maxwellian
-    >>> p = line_profiles(np.arange(80e3, 500e3, 500.0), Maxwellian(2.0), 1.0)
+    >>> p = line_profiles(np.arange(70e3, 500e3, 500.0), Maxwellian(2.0), 1.0)
     >>> [int(round(v, -1)) for v in p.column_rayleigh]  # GLOW: 240, 1393, 215 R
     [240, 1450, 260]
     >>> print(f"{p.peak_altitude_m[1] / 1e3:.0f} km")  # GLOW: 113 km
@@ -682,7 +682,7 @@ IBC_CLASSES: dict[str, float] = {"I": 1.0e3, "II": 1.0e4, "III": 1.0e5, "IV": 1.
 """International Brightness Coefficient classes -> 557.7 nm column brightness in R
 (1, 10, 100, 1000 kR; physics.md §6.2, conventional)."""
 
-_PROFILE_GRID_M: np.ndarray = np.arange(80e3, 500e3 + 1.0, 250.0)
+_PROFILE_GRID_M: np.ndarray = np.arange(70e3, 500e3 + 1.0, 250.0)
 
 
 def energy_flux_for_brightness(spectrum, target_kr: float | None = None, ibc: str | int | None = None,
@@ -705,7 +705,7 @@ def energy_flux_for_brightness(spectrum, target_kr: float | None = None, ibc: st
     -------
     float
         :math:`Q = I_{target} / I_{5577}(Q = 1)`; light is linear in :math:`Q`, so this is
-        exact for the model (column on an 80-500 km, 250 m grid).
+        exact for the model (column on a 70-500 km, 250 m grid, the shipped tables' span).
 
     Examples
     --------

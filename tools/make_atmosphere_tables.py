@@ -12,7 +12,7 @@ repository root::
     /tmp/msisvenv/bin/python tools/make_atmosphere_tables.py          # (re)write the files
     /tmp/msisvenv/bin/python tools/make_atmosphere_tables.py --check  # byte-compare, exit 1 on change
 
-Tables written (80-500 km every 1 km; densities in cm⁻³, temperature in K, mass density in
+Tables written (70-500 km every 1 km; densities in cm⁻³, temperature in K, mass density in
 kg m⁻³):
 
 -   ``atmosphere_nrlmsis21_{low,medium,high}.csv`` : NRLMSIS 2.1 at the fixed auroral site and
@@ -45,8 +45,12 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 DATA = REPO / "physics" / "data"
 
-ALTITUDE_KM = np.arange(80.0, 501.0, 1.0)
-"""Table altitudes in km: 80-500 km every 1 km (421 rows, about 30 kB a file)."""
+ALTITUDE_KM = np.arange(70.0, 501.0, 1.0)
+"""Table altitudes in km: 70-500 km every 1 km (431 rows, about 30 kB a file). The floor is
+70 km so that the hardest beams the light model is tested with (100 keV, Fang 2010
+ionization peak at 82.5-83 km, physics.md §1.2) deposit their energy inside the table
+(∫q·Δε dz / Q = 1.006-1.007); with the earlier 80 km floor 10 % of a 100 keV beam fell below
+it (0.897 on NRLMSIS). The 80-500 km rows did not change."""
 
 SITE_LAT_DEG, SITE_LON_DEG = 69.6, 19.0
 """Tromsø, geodetic latitude and longitude in degrees (physics.md §4.1)."""
@@ -144,7 +148,7 @@ def ussa1976_columns() -> dict[str, np.ndarray]:
 
 def _columns_header() -> list[str]:
     return [
-        "altitude: 80-500 km every 1 km, above the local surface",
+        "altitude: 70-500 km every 1 km, above the local surface",
         "columns: altitude_km [km]; T_K neutral kinetic temperature [K];",
         "  n_N2_per_cm3, n_O2_per_cm3, n_O_per_cm3 number densities [cm^-3];",
         "  rho_kg_m3 total mass density of all species [kg m^-3]",

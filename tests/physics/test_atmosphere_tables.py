@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Tests of the shipped 80-500 km atmosphere tables (physics/data/atmosphere_*.csv) and their
+"""Tests of the shipped 70-500 km atmosphere tables (physics/data/atmosphere_*.csv) and their
 registry, against shared/reference/physics.md §4. Needs neither bpy nor pymsis."""
 
 from __future__ import annotations
@@ -65,8 +65,8 @@ def test_shipped_files_load_and_are_small():
     for name in NAMES:
         table = atmosphere(name)
         assert table.name == name
-        assert table.altitude_range_m == (80 * KM, 500 * KM)
-        assert table.altitude_m.size == 421 and np.all(np.diff(table.altitude_m) == KM)
+        assert table.altitude_range_m == (70 * KM, 500 * KM)
+        assert table.altitude_m.size == 431 and np.all(np.diff(table.altitude_m) == KM)
         assert table.rho_kg_m3 is not None
         for a in (table.n_n2, table.n_o2, table.n_o, table.temperature_k, table.rho_kg_m3):
             assert a.shape == table.altitude_m.shape and np.all(np.isfinite(a)) and np.all(a > 0)
@@ -119,7 +119,7 @@ def test_msis_and_ussa76_agree_within_a_factor_at_100_200_km():
 
 
 def test_o_overtakes_n2_between_150_and_200_km():
-    z = np.arange(80, 501, 0.5) * KM
+    z = np.arange(70, 501, 0.5) * KM
     for table in (atmosphere("USSA 1976"), USSA76, msis("low"), msis("medium")):
         lo, hi = table.altitude_range_m
         zz = z[(z >= lo) & (z <= hi)]
@@ -159,12 +159,12 @@ def test_log_linear_interpolation_exact_at_nodes(name):
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_nan_outside_80_500_km(name):
+def test_nan_outside_70_500_km(name):
     table = atmosphere(name)
-    z = np.array([-1.0, 79.999e3, 500.001e3, 1e9, np.nan, np.inf, -np.inf])
+    z = np.array([-1.0, 69.999e3, 500.001e3, 1e9, np.nan, np.inf, -np.inf])
     for arr in (*atmosphere_at(z, table), mass_density(z, table)):
         assert np.isnan(arr).all()
-    edges = np.array([80e3, 500e3])
+    edges = np.array([70e3, 500e3])
     for arr in (*atmosphere_at(edges, table), mass_density(edges, table)):
         assert np.all(np.isfinite(arr))
     out = atmosphere_at(np.full((2, 3, 1), 120e3), table)

@@ -12,7 +12,7 @@ from physics import deposition
 from physics.atmosphere import ATMOSPHERES, atmosphere
 
 GRID = np.arange(90e3, 400e3, 100.0)
-WIDE = np.arange(80e3, 500e3, 100.0)  # the shipped 80-500 km tables
+WIDE = np.arange(70e3, 500e3, 100.0)  # the shipped 70-500 km tables
 TABLES = list(ATMOSPHERES)
 
 
@@ -75,13 +75,12 @@ def test_peak_ionization_altitude_on_every_table(table, energy, low, high):
 @pytest.mark.parametrize("table", TABLES)
 @pytest.mark.parametrize("energy", [1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0])
 def test_energy_closure_1_to_100_kev(table, energy):
-    # ∫ q Δε dz / Q in [0.9, 1.05] (physics.md §1.2: 0.94-1.01 for 1-100 keV). The NRLMSIS
-    # tables stop at 80 km, 2.5 km under the 100 keV peak: 10.3 % of that beam falls below
-    # them (closure 0.897), so 100 keV is checked on the USSA table, whose 80 km floor sits
-    # 4.4 km under its peak, and to 0.88 on the others.
+    # ∫ q Δε dz / Q in [0.9, 1.05] (issue 4; physics.md §1.2: 0.94-1.01 for 1-100 keV) on
+    # every table. The tables reach down to 70 km, 12.5 km under the 100 keV peak (82.5 km on
+    # NRLMSIS), so the hardest beam deposits inside them (1.006-1.007; with the earlier 80 km
+    # floor it was 0.897 on NRLMSIS).
     q = deposition.ionization_rate_Fang2010(WIDE, energy, 1.0, atmosphere(table))
-    low = 0.88 if (energy == 100.0 and table.startswith("NRLMSIS")) else 0.9
-    assert low <= _closure(q) <= 1.05
+    assert 0.9 <= _closure(q) <= 1.05
 
 
 def test_coefficients_at_1_kev_match_the_table():
@@ -127,7 +126,8 @@ def test_outside_the_table_is_zero_never_nan_and_zero_flux_is_dark(rate):
     q = rate(np.array([10e3, 500e3, np.nan, np.inf, -np.inf]), 5.0, 1.0)
     assert np.all(q == 0)
     assert np.all(rate(GRID, 5.0, 0.0) == 0)
-    q = rate(np.array([79.9e3, 80e3, 500e3, 500.1e3]), 5.0, 1.0, atmosphere("NRLMSIS 2.1 low"))
+    # just outside the 70-500 km table: zero; on its floor a 100 keV beam still ionizes
+    q = rate(np.array([69.9e3, 70e3, 500e3, 500.1e3]), 100.0, 1.0, atmosphere("NRLMSIS 2.1 low"))
     assert q[0] == 0 and q[3] == 0 and q[1] > 0 and np.isfinite(q).all()
 
 

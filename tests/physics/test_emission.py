@@ -78,14 +78,14 @@ def test_red_is_quenched_at_180_km_and_free_at_400_km(table):
 
 
 def test_table_matches_exact_yields():
-    z = np.random.default_rng(0).uniform(80e3, 500e3, 20000)
+    z = np.random.default_rng(0).uniform(70e3, 500e3, 20000)
     exact = line_yields(z) / emission.ENERGY_PER_ION_PAIR
     approx = line_photon_rates(z, np.ones_like(z))
     np.testing.assert_allclose(approx, exact, rtol=2e-3)  # 1 km table nodes: kinks
 
 
 def test_outside_table_nan_inf_zero():
-    z = np.array([0.0, 79.9e3, 500.1e3, 1e7, np.nan, np.inf, -np.inf, 80e3, 500e3])
+    z = np.array([0.0, 69.9e3, 500.1e3, 1e7, np.nan, np.inf, -np.inf, 70e3, 500e3])
     r = line_photon_rates(z, np.ones_like(z))
     assert np.isfinite(r).all()
     assert (r[:7] == 0).all()
@@ -110,7 +110,7 @@ def test_empty_and_linear_in_power():
 
 
 def test_model_range_and_other_tables():
-    assert DEFAULT_MODEL.altitude_range_m == (80e3, 500e3)
+    assert DEFAULT_MODEL.altitude_range_m == (70e3, 500e3)
     assert DEFAULT_MODEL.atmosphere == "NRLMSIS 2.1 medium"
     m = emission_model(USSA76, step_m=1000.0)
     assert m.altitude_range_m == (90e3, 400e3) and m.atmosphere == "USSA 1976"

@@ -28,7 +28,7 @@ from physics.spectra import Maxwellian, Mixture, Monoenergetic
 from physics.spread import diffusion_sigma, effective_lifetime
 
 REPO = Path(__file__).resolve().parents[2]
-Z = np.arange(80e3, 500e3 + 1.0, 250.0)
+Z = np.arange(70e3, 500e3 + 1.0, 250.0)  # the shipped tables' span
 MARGIN = 0.15
 RED_FACTOR = 1.6
 GLOW_TABLES = ["NRLMSIS 2.1 low", "NRLMSIS 2.1 medium"]
@@ -179,7 +179,7 @@ def test_bad_grid_is_a_clear_error(grid):
 
 
 def test_outside_the_table_is_dark_never_nan_and_zero_flux_is_zero_light():
-    z = np.array([-1e3, 0.0, 50e3, 79.9e3, 80e3, 110e3, 500e3, 500.1e3, 2e6])
+    z = np.array([-1e3, 0.0, 50e3, 69.9e3, 70e3, 110e3, 500e3, 500.1e3, 2e6])
     p = line_profiles(z, Monoenergetic(1000.0), 1.0)
     assert np.isfinite(p.ver).all() and np.isfinite(p.ionization).all()
     assert np.all(p.ver[[0, 1, 2, 3, 7, 8]] == 0) and np.all(p.ionization[[0, 1, 2, 3, 7, 8]] == 0)
