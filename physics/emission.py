@@ -29,13 +29,13 @@ O(¹D) efficiencies (below, each marked **Calibrated**). They were fitted once t
 Maxwellian runs of physics.md §2.1 (E₀ = 0.5-10 keV, 1 erg cm⁻² s⁻¹, F10.7 = 70 and 150)
 using Fang 2008 on the NRLMSIS 2.1 low and medium tables (``python bench/light.py`` prints
 the comparison); the split of each pair also sets the shape (557.7/427.8 falling with
-energy, 630.0 nm peaking above 200 km). Everything else is a sourced rate. Result, ours on
-NRLMSIS 2.1 low / medium | GLOW F10.7 = 70 / 150::
+energy, 630.0 nm peaking near 200 km and above). Everything else is a sourced rate. Result,
+ours on NRLMSIS 2.1 low / medium (70-500 km) | GLOW F10.7 = 70 / 150::
 
     E0 keV  I(427.8) R           I(557.7) R                 557.7/427.8        630.0/427.8
-    0.5     208/200 | 206/193    1228/1421 | 1345/1363      5.9/7.1 | 6.5/7.1  5.9/8.7 | 5.0/6.8
-    2       240/239 | 241/240    1305/1453 | 1320/1393      5.4/6.1 | 5.5/5.8  0.75/1.08 | 0.63/0.90
-    10      251/252 | 252/257     844/904  |  895/965       3.4/3.6 | 3.6/3.8  0.040/0.058 | 0.060/0.117
+    0.5     208/200 | 206/193    1228/1421 | 1345/1363      5.9/7.1 | 6.5/7.1  5.8/8.5 | 5.0/6.8
+    2       240/240 | 241/240    1305/1453 | 1320/1393      5.4/6.1 | 5.5/5.8  0.75/1.08 | 0.63/0.90
+    10      252/253 | 252/257     844/904  |  895/965       3.4/3.6 | 3.6/3.8  0.041/0.059 | 0.060/0.117
 
 Not modelled: thermal-electron excitation of O(¹D) (GLOW's main 630.0 nm source above
 ~250 km in hard aurora, hence our low 630.0/427.8 at 10 keV), electron quenching of O(¹D)
@@ -154,15 +154,21 @@ excitation of O and dissociative recombination of O₂⁺ (GLOW's other O(¹S) s
 both grow with the O share of ionization; this term carries soft aurora, the N₂(A) term hard
 aurora, so I(557.7)/I(427.8) falls from ≈ 6.5 at E₀ = 0.5 keV to ≈ 3.5 at 10 keV as in GLOW."""
 
-O1D_PER_ION_PAIR: float = 0.94
+O1D_PER_ION_PAIR: float = 0.83
 """O(¹D) per ion pair from ion chemistry (O₂⁺ + e, N(²D) + O₂, N⁺ + O₂), dimensionless.
 **Calibrated** with :data:`O1D_PER_O_IONIZATION` to GLOW's 630.0 nm columns."""
 
-O1D_PER_O_IONIZATION: float = 0.94
+O1D_PER_O_IONIZATION: float = 0.83
 """O(¹D) per ion pair on atomic O (secondary-electron impact on O, whose O(¹D) cross
 section is large down to 2 eV), dimensionless. **Calibrated**: the split between this and
-:data:`O1D_PER_ION_PAIR` sets the 630.0 nm peak (≥ 200 km on every table; GLOW 197-280 km),
-the sum sets the column."""
+:data:`O1D_PER_ION_PAIR` sets the 630.0 nm peak (≥ 195 km on every table for E₀ = 0.5-10 keV;
+GLOW 197-280 km), the sum sets the column. The split is held at 1 : 1 and the common value is the least-squares
+fit, in ln I, to GLOW's twelve Maxwellian 630.0 nm columns of physics.md §2.1 (E₀ = 0.5-10 keV,
+F10.7 = 70 / 150 on NRLMSIS 2.1 low / medium, Fang 2008, 70-500 km): 0.944 with GLOW's
+A(¹D) = 0.0077 s⁻¹ (the earlier 0.94), 0.830 with the 0.0093 s⁻¹ used now (:data:`A_6300`).
+(A free split would drop this O-impact term altogether, 1.25 on :data:`O1D_PER_ION_PAIR`
+alone, for a 9 % smaller rms error; it is kept because secondary electrons do excite O(¹D)
+on atomic O.)"""
 
 A_5577: float = 1.06
 """Einstein A of O(¹S)→O(¹D) 557.7 nm in s⁻¹ (Kernahan & Pang 1975 as in GLOW
@@ -171,12 +177,25 @@ A_5577: float = 1.06
 A_2972: float = 0.045
 """Einstein A of O(¹S)→O(³P) 297.2 nm in s⁻¹ (GLOW A4; physics.md §3.1)."""
 
-A_6300: float = 0.00585
-"""Einstein A of O(¹D)→O(³P₂) 630.0 nm in s⁻¹ (Baluja & Zeippen 1988 as in GLOW A2)."""
+A_6300: float = 0.0071
+"""Einstein A of O(¹D)→O(³P₂) 630.0 nm in s⁻¹, as coded in GITM
+(``GITMCode/GITM:src/calc_chemistry.Earth.f90``, commit 2732249; physics.md §3.1).
 
-A_6364: float = 0.00185
-"""Einstein A of O(¹D)→O(³P₁) 636.4 nm in s⁻¹ (GLOW A3). With :data:`A_6300` the total
-radiative rate of O(¹D) is 0.0077 s⁻¹ (lifetime 130 s)."""
+The O(¹D) radiative rate is uncertain by 20 %: physics.md §3.1 gives a total of
+0.0077-0.0093 s⁻¹ (lifetime 130-107.5 s). GLOW codes the low end (A2 = 0.00585 + A3 = 0.00185,
+Baluja & Zeippen 1988); GITM (0.0071 + 0.0022), the FLIP model (``RTS(54) = 0.00934`` for
+630.0 + 636.4 nm, P. Richards, rates after Fox & Sung 2001, JGR 106, 21305, as in
+``NOAA-SWPC/IPE:src/ipelib/flip/Rates.f``, commit fabd45e) and the public MATLAB ``tau_O1D.m``
+(1/107.5 s) code the high end, which is used here. The 630.0 nm branching
+A₆₃₀₀/(A₆₃₀₀ + A₆₃₆₄) = 0.763 (GLOW 0.760) is kept from the same source. The choice matters
+only where quenching competes with radiation (≈ 200-400 km): with 0.0077 s⁻¹ the radiative
+fraction at 400 km on NRLMSIS 2.1 high (F10.7 = 200, Ap = 30) is 0.889, with 0.0093 s⁻¹ 0.906.
+The 630.0 nm columns are refitted with the A (:data:`O1D_PER_O_IONIZATION`), so they stay on
+GLOW's."""
+
+A_6364: float = 0.0022
+"""Einstein A of O(¹D)→O(³P₁) 636.4 nm in s⁻¹ (GITM, with :data:`A_6300`). The total
+radiative rate of O(¹D) is 0.0093 s⁻¹ (lifetime 107.5 s)."""
 
 _CM3: float = 1.0e-6
 """cm³ in m³: rate coefficients below are quoted in cm³ s⁻¹ and converted once."""
@@ -316,7 +335,7 @@ def production_O1D(altitude_m, table: AtmosphereTable | str | None = None) -> np
     Examples
     --------
     >>> p = production_O1D(np.array([100e3, 300e3]), "NRLMSIS 2.1 medium")
-    >>> bool(0.9 < p[0] < p[1] < 1.9)
+    >>> bool(0.8 < p[0] < p[1] < 1.7)
     True
     """
     n = atmosphere_at(altitude_m, resolve_atmosphere(table))[:3]

@@ -30,7 +30,7 @@ freshly made O(¹D) are not modelled. 427.8 nm is prompt: N₂⁺(B) lives ≈ 6
 upper bound for an ion tied to the field).
 
 Typical values on NRLMSIS 2.1 medium (per-axis σ): 630.0 nm 2 km at 200 km, 8 km at 250 km,
-21 km at 300 km (τ = 12 / 45 / 91 s); 557.7 nm 24 m at 110 km, 0.2 km at 150 km
+20 km at 300 km (τ = 12 / 42 / 80 s; radiative lifetime 107.5 s); 557.7 nm 24 m at 110 km, 0.2 km at 150 km
 (τ ≈ 0.9 s); 427.8 nm 6 mm at 110 km. The seed's image-space blur (red σ 4.75 px at
 218 px/35°, ≈ 3 km at 250 km range) is of the same order for red.
 

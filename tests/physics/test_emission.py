@@ -63,14 +63,14 @@ def test_quenching_bands_physics_md_3_3(table):
 
 @pytest.mark.parametrize("table", ACTIVITY)
 def test_red_is_quenched_at_180_km_and_free_at_400_km(table):
-    # issue 4: radiative fraction of O(1D) < 0.1 at 180 km and > 0.9 at 400 km. At high activity
-    # (F10.7 = 200, Ap = 30; no band in physics.md §3.3) the hot, dense thermosphere still
-    # quenches 11 % at 400 km with GLOW's A = 0.0077 s^-1 (0.91 radiative with GITM's 0.0093):
-    # checked there to 0.88.
+    # issue 4: radiative fraction of O(1D) < 0.1 at 180 km and > 0.9 at 400 km, every activity.
+    # With A(1D) = 0.0093 s^-1 (GITM, FLIP; physics.md §3.1) it is 0.041-0.067 at 180 km and
+    # 0.906 / 0.971 / 0.996 at 400 km on high / medium / low. The high-activity margin is thin
+    # and rests on A: GLOW's 0.0077 s^-1 gives 0.889 there (see emission.A_6300).
     _, loss_1d = loss_rates(np.array([180e3, 400e3]), table)
     f1d = (emission.A_6300 + emission.A_6364) / loss_1d
     assert f1d[0] < 0.1
-    assert f1d[1] > (0.88 if table.endswith("high") else 0.9)
+    assert f1d[1] > 0.9
     # red = 630.0 nm only: the 636.4 nm share is left out
     np.testing.assert_allclose(radiative_fraction_O1D(np.array([180e3, 400e3]), table),
                                f1d * emission.A_6300 / (emission.A_6300 + emission.A_6364))

@@ -199,7 +199,7 @@ def test_spread_red_much_wider_than_green_much_wider_than_blue(table):
     assert sigma[2] > 30 * sigma[1] > 30 * 30 * sigma[0] > 0
     assert 200.0 < sigma[2] < 50e3 and 1.0 < sigma[1] < 200.0 and sigma[0] < 0.1
     tau = effective_lifetime(p.peak_altitude_m, table)
-    assert 1.0 < tau[2, 2] < 130.1 and 0.5 < tau[1, 1] < 0.91 and tau[0, 0] < 1e-6
+    assert 1.0 < tau[2, 2] < 1.0 / (emission.A_6300 + emission.A_6364) and 0.5 < tau[1, 1] < 0.91 and tau[0, 0] < 1e-6
     z = np.array([100e3, 150e3, 200e3, 250e3, 300e3])
     s = diffusion_sigma(z, table)
     assert np.all(np.diff(s[:, 2]) > 0) and np.all(np.diff(s[:, 1]) > 0)  # wider higher up
