@@ -29,7 +29,7 @@ from .emission import DEFAULT_MODEL, EmissionModel, line_photon_rates, resolve_a
 from .spread import SpreadTable, point_normals
 from .voxels import SparseGrids
 
-__all__ = ["bake", "BakeCancelled", "GRID_FORMAT_VERSION"]
+__all__ = ["bake", "bake_grids", "BakeCancelled", "GRID_FORMAT_VERSION"]
 
 GRID_FORMAT_VERSION: int = 1
 """Version of the grid file layout (names, units, metadata keys) written by :func:`bake`."""
@@ -127,6 +127,93 @@ def _deposition_weights(chunk: Any, beam_offsets: np.ndarray, deposition: list[D
     return weights
 
 
+def bake_grids(
+    params: Any,
+    *,
+    progress: Callable[[float, str], None] | None = None,
+    cancel: Callable[[], bool] | None = None,
+    model: EmissionModel = DEFAULT_MODEL,
+    deposit: str = "trilinear",
+    chunk_points: int | None = None,
+    spread: bool = True,
+    cancelled_message: str = "bake cancelled",
+) -> tuple[SparseGrids, dict[str, Any]]:
+    """Simulate an aurora into in-memory grids: :func:`bake` without the file.
+
+    For inspection and measurement (e.g. :mod:`physics.lineofsight` images of the grids);
+    the arguments are :func:`bake`'s, ``progress`` fractions run over the whole of [0, 1].
+
+    Returns
+    -------
+    tuple
+        ``(grids, info)``: the :class:`~physics.voxels.SparseGrids` (unpruned) and a dict
+        with ``beams``, ``points``, ``time_samples`` and ``seconds`` (``simulate``,
+        ``emission``, ``voxelize``; ``write`` 0).
+
+    Raises
+    ------
+    BakeCancelled
+        If ``cancel()`` returned true (with ``cancelled_message``).
+    """
+
+    def report(fraction: float, message: str) -> None:
+        if progress is not None:
+            progress(min(max(float(fraction), 0.0), 1.0), message)
+
+    def check_cancel() -> None:
+        if cancel is not None and cancel():
+            raise BakeCancelled(cancelled_message)
+
+    planned = _beams.plan(params)
+    n_beams = int(sum(plan.beams for plan in planned[1]))
+    beam_offsets, deposition = sheet_deposition(params, planned[1], model)
+    atmosphere_table = resolve_atmosphere(model.atmosphere)
+    grids = SparseGrids(params.grid.voxel_size_m, deposit=deposit)
+    spread_table = SpreadTable.build(atmosphere_table) if spread and params.grid.spread else None
+    spread_seed = int(np.random.SeedSequence(params.seed, spawn_key=(_SPAWN_SPREAD,)).generate_state(1)[0])
+    seconds = {"simulate": 0.0, "emission": 0.0, "voxelize": 0.0, "write": 0.0}
+    done = [0.0]
+
+    def beam_progress(fraction: float) -> None:
+        done[0] = fraction
+
+    kwargs: dict[str, Any] = {"progress": beam_progress}
+    if chunk_points is not None:
+        kwargs["chunk_points"] = chunk_points
+    # Exposure blur (seed §4.3): the grid is the mean of the aurora at instants across the shutter.
+    times = _motion.sample_times(params)
+    share = 1.0 / len(times)
+    report(0.0, f"simulating {n_beams} beams" + (f" at {len(times)} instants" if len(times) > 1 else ""))
+    check_cancel()
+    n_points = 0
+    for sample, instant in enumerate(times):
+        moved = _motion.at_time(params, float(instant))
+        chunks = _beams.simulate(moved, planned=planned if moved is params else None, **kwargs)
+        while True:
+            t0 = time.perf_counter()
+            chunk = next(chunks, None)
+            t1 = time.perf_counter()
+            seconds["simulate"] += t1 - t0
+            if chunk is None:
+                break
+            weights = _deposition_weights(chunk, beam_offsets, deposition)
+            rates = line_photon_rates(chunk.altitude, chunk.power * (weights * share if share != 1.0 else weights),
+                                      model)
+            t2 = time.perf_counter()
+            if spread_table is not None:
+                rates = _deposit_spread(grids, chunk, rates, spread_table, spread_seed)
+            grids.add(chunk.position, rates)
+            t3 = time.perf_counter()
+            seconds["emission"] += t2 - t1
+            seconds["voxelize"] += t3 - t2
+            n_points += len(chunk)
+            fraction = (sample + done[0]) * share
+            report(fraction, f"{n_points} emission points, {grids.n_blocks} blocks")
+            check_cancel()
+
+    return grids, {"beams": n_beams, "points": n_points, "time_samples": len(times), "seconds": seconds}
+
+
 def bake(
     params: Any,
     path: str | os.PathLike,
@@ -203,53 +290,10 @@ def bake(
         if cancel is not None and cancel():
             raise BakeCancelled(f"bake cancelled; {path!r} left unchanged")
 
-    planned = _beams.plan(params)
-    n_beams = int(sum(plan.beams for plan in planned[1]))
-    beam_offsets, deposition = sheet_deposition(params, planned[1], model)
-    atmosphere_table = resolve_atmosphere(model.atmosphere)
-    grids = SparseGrids(params.grid.voxel_size_m, deposit=deposit)
-    spread_table = SpreadTable.build(atmosphere_table) if spread and params.grid.spread else None
-    spread_seed = int(np.random.SeedSequence(params.seed, spawn_key=(_SPAWN_SPREAD,)).generate_state(1)[0])
-    seconds = {"simulate": 0.0, "emission": 0.0, "voxelize": 0.0, "write": 0.0}
-    done = [0.0]
-
-    def beam_progress(fraction: float) -> None:
-        done[0] = fraction
-
-    kwargs: dict[str, Any] = {"progress": beam_progress}
-    if chunk_points is not None:
-        kwargs["chunk_points"] = chunk_points
-    # Exposure blur (seed §4.3): the grid is the mean of the aurora at instants across the shutter.
-    times = _motion.sample_times(params)
-    share = 1.0 / len(times)
-    report(0.0, f"simulating {n_beams} beams" + (f" at {len(times)} instants" if len(times) > 1 else ""))
-    check_cancel()
-    n_points = 0
-    for sample, instant in enumerate(times):
-        moved = _motion.at_time(params, float(instant))
-        chunks = _beams.simulate(moved, planned=planned if moved is params else None, **kwargs)
-        while True:
-            t0 = time.perf_counter()
-            chunk = next(chunks, None)
-            t1 = time.perf_counter()
-            seconds["simulate"] += t1 - t0
-            if chunk is None:
-                break
-            weights = _deposition_weights(chunk, beam_offsets, deposition)
-            rates = line_photon_rates(chunk.altitude, chunk.power * (weights * share if share != 1.0 else weights),
-                                      model)
-            t2 = time.perf_counter()
-            if spread_table is not None:
-                rates = _deposit_spread(grids, chunk, rates, spread_table, spread_seed)
-            grids.add(chunk.position, rates)
-            t3 = time.perf_counter()
-            seconds["emission"] += t2 - t1
-            seconds["voxelize"] += t3 - t2
-            n_points += len(chunk)
-            fraction = (sample + done[0]) * share
-            report(fraction * (1.0 - _WRITE_SHARE), f"{n_points} emission points, {grids.n_blocks} blocks")
-            check_cancel()
-
+    grids, info = bake_grids(params, progress=lambda f, m: report(f * (1.0 - _WRITE_SHARE), m), cancel=cancel,
+                             model=model, deposit=deposit, chunk_points=chunk_points, spread=spread,
+                             cancelled_message=f"bake cancelled; {path!r} left unchanged")
+    seconds, n_beams, n_points = info["seconds"], info["beams"], info["points"]
     report(1.0 - _WRITE_SHARE, "writing grids")
     check_cancel()
     metadata = {
@@ -261,7 +305,7 @@ def bake(
         "atmosphere": model.atmosphere,
         "deposit": deposit,
         "spread": bool(spread),
-        "time_samples": len(times),
+        "time_samples": info["time_samples"],
         "beams": n_beams,
         "points": n_points,
     }

@@ -535,6 +535,95 @@ class SparseGrids:
         lit = acc.any(axis=1)
         return ij[lit], acc[lit]
 
+    def sample(self, position_m: np.ndarray) -> np.ndarray:
+        """Volume emission rate at world points, trilinear between voxel centres.
+
+        This is the field a renderer's linear grid interpolation sees (Cycles' default for
+        volume attributes), so line integrals of it reproduce a render without its noise
+        (:mod:`physics.lineofsight`).
+
+        Parameters
+        ----------
+        position_m
+            World positions in metres, shape (N, 3); non-finite or out-of-grid points read 0.
+
+        Returns
+        -------
+        numpy.ndarray
+            VER in photons cm⁻³ s⁻¹, shape (N, n_lines) float64.
+        """
+        pos = np.asarray(position_m, dtype=np.float64).reshape(-1, 3)
+        out = np.zeros((pos.shape[0], self.n_lines))
+        if self._n_blocks == 0 or pos.shape[0] == 0:
+            return out
+        lookup = self._block_lookup()
+        u = pos.T * self._inv  # (3, N) index coordinates; centres at integers
+        ok = np.isfinite(u).all(axis=0)
+        u[:, ~ok] = -1e18
+        base = np.floor(u)
+        frac = u - base
+        # Block coordinates relative to the table; a corner outside it reads 0.
+        lo = base.astype(np.int64) if ok.all() else np.where(ok, base, 0).astype(np.int64)
+        scale = 1.0 / self.voxel_volume_cm3
+        pool = self._data.reshape(-1)
+        for c in range(8):
+            v = lo + np.array([[(c >> 2) & 1], [(c >> 1) & 1], [c & 1]], dtype=np.int64)
+            slot = lookup(v >> BLOCK_LOG2, ok)
+            hit = np.flatnonzero(slot >= 0)
+            if hit.size == 0:
+                continue
+            loc = v[:, hit] & (BLOCK_SIZE - 1)
+            flat = slot[hit] * self._block_stride + (loc[0] << (2 * BLOCK_LOG2)) + (loc[1] << BLOCK_LOG2) + loc[2]
+            w = np.ones(hit.size)
+            for axis in range(3):
+                f = frac[axis, hit]
+                w *= f if (c >> (2 - axis)) & 1 else 1.0 - f
+            for line in range(self.n_lines):
+                out[hit, line] += w * pool[flat + line * _BLOCK_VOXELS]
+        out *= scale
+        return out
+
+    _TABLE_ENTRIES: int = 1 << 24
+    """Largest dense block table :meth:`sample` builds (128 MB); sparser grids use a sorted search."""
+
+    def _block_lookup(self):
+        """``lookup(block_coords (3, N), valid (N,)) -> pool slot per point (-1: no block)``.
+
+        A dense table of slots over the blocks' bounding box (one gather per lookup) where it
+        has at most :attr:`_TABLE_ENTRIES` entries, else a binary search of the sorted keys.
+        Cached until blocks are added.
+        """
+        cached = getattr(self, "_lookup_cache", None)
+        if cached is not None and cached[0] == self._n_blocks:
+            return cached[1]
+        blocks = self.block_origins() >> BLOCK_LOG2
+        b_lo = blocks.min(axis=0)
+        shape = blocks.max(axis=0) - b_lo + 1
+        if int(np.prod(shape)) <= self._TABLE_ENTRIES:
+            table = np.full(tuple(shape), -1, dtype=np.int64)
+            rel = blocks - b_lo
+            table[rel[:, 0], rel[:, 1], rel[:, 2]] = self._slots
+
+            def lookup(b, valid):
+                b = b - b_lo[:, None]
+                inside = valid & np.all((b >= 0) & (b < shape[:, None]), axis=0)
+                slot = np.full(b.shape[1], -1, dtype=np.int64)
+                slot[inside] = table[b[0, inside], b[1, inside], b[2, inside]]
+                return slot
+        else:
+            keys, slots = self._keys, self._slots
+            limit = 1 << _COORD_BITS
+
+            def lookup(b, valid):
+                o = b + (_INDEX_OFFSET >> BLOCK_LOG2)
+                inside = valid & np.all((o >= 0) & (o < limit), axis=0)
+                key = (o[0] << (2 * _COORD_BITS)) | (o[1] << _COORD_BITS) | o[2]
+                at = np.minimum(np.searchsorted(keys, key), keys.shape[0] - 1)
+                found = inside & (keys[at] == key)
+                return np.where(found, slots[at], -1)
+        self._lookup_cache = (self._n_blocks, lookup)
+        return lookup
+
     def voxel_centre_m(self, index: np.ndarray) -> np.ndarray:
         """World position in metres of the centre of voxel(s) ``index`` (…, 3): ``index * voxel_size_m``."""
         return np.asarray(index, dtype=np.float64) * self.voxel_size_m
