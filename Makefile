@@ -56,6 +56,7 @@ test: extension
 
 bench: $(STAMP)
 	$(PY) bench/speed.py
+	$(PY) bench/numpy_floor.py
 	$(PY) bench/preview.py
 	$(PY) bench/light.py
 	$(PY) bench/weighting.py
