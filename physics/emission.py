@@ -25,21 +25,23 @@ on altitude through the neutral atmosphere (:mod:`physics.atmosphere`).
 Calibration
 -----------
 Five numbers are calibrated: the 427.8 nm yield per N₂ ionization, two O(¹S) and two
-O(¹D) efficiencies (below, each marked **Calibrated**). They were fitted once to the GLOW
-Maxwellian runs of physics.md §2.1 (E₀ = 0.5-10 keV, 1 erg cm⁻² s⁻¹, F10.7 = 70 and 150)
-using Fang 2008 on the NRLMSIS 2.1 low and medium tables (``python bench/light.py`` prints
-the comparison); the split of each pair also sets the shape (557.7/427.8 falling with
-energy, 630.0 nm peaking near 200 km and above). Everything else is a sourced rate. Result,
-ours on NRLMSIS 2.1 low / medium (70-500 km) | GLOW F10.7 = 70 / 150::
+O(¹D) efficiencies (below, each marked **Calibrated**). They are fitted by least squares in
+ln I to the twelve GLOW Maxwellian columns of physics.md §2.1 (E₀ = 0.5-10 keV,
+1 erg cm⁻² s⁻¹, F10.7 = 70 and 150) using Fang 2008 on the NRLMSIS 2.1 low and medium
+tables, 70-500 km (``python bench/light.py`` prints the comparison); the split of each pair
+also sets the shape (557.7/427.8 falling with energy, 630.0 nm peaking near 200 km and
+above). Everything else is a sourced rate. Result, ours on NRLMSIS 2.1 low / medium
+(70-500 km) | GLOW F10.7 = 70 / 150::
 
     E0 keV  I(427.8) R           I(557.7) R                 557.7/427.8        630.0/427.8
-    0.5     208/200 | 206/193    1228/1421 | 1345/1363      5.9/7.1 | 6.5/7.1  5.8/8.5 | 5.0/6.8
-    2       240/240 | 241/240    1305/1453 | 1320/1393      5.4/6.1 | 5.5/5.8  0.75/1.08 | 0.63/0.90
-    10      252/253 | 252/257     844/904  |  895/965       3.4/3.6 | 3.6/3.8  0.041/0.059 | 0.060/0.117
+    0.5     208/200 | 206/193    1292/1460 | 1345/1363      6.2/7.3 | 6.5/7.1  5.8/8.5 | 5.0/6.8
+    2       240/240 | 241/240    1266/1370 | 1320/1393      5.3/5.7 | 5.5/5.8  0.75/1.08 | 0.63/0.90
+    10      252/253 | 252/257     927/964  |  895/965       3.7/3.8 | 3.6/3.8  0.041/0.059 | 0.060/0.117
 
 Not modelled: thermal-electron excitation of O(¹D) (GLOW's main 630.0 nm source above
 ~250 km in hard aurora, hence our low 630.0/427.8 at 10 keV), electron quenching of O(¹D)
-(no electron density in the tables) and the O(¹S) cascade to O(¹D).
+(no electron density in the tables), the O(¹S) cascade to O(¹D), and the loss of O₂⁺ to
+NO⁺ before it recombines (:func:`production_O1S`).
 
 References
 ----------
@@ -64,6 +66,13 @@ References
 -   :cite:`Slanger1972` : Slanger, T. G., Wood, B. J., & Black, G. (1972). Temperature
     coefficients for N₂O and O(¹S) quenching. Chem. Phys. Lett. 17, 401.
     doi:10.1016/0009-2614(72)87166-3
+-   GLOW ``gchem.f90`` also supplies the O₂⁺ chemistry of :data:`BRANCH_O1S_O2P` with the
+    sources it cites: Yee et al. (1988) for the O(¹S) yield of O₂⁺ + e; McFarland et al. (1973,
+    1974) for N₂⁺ + O₂ and N₂⁺ + O; Chen et al. (1978) and St. Maurice & Torr (1978) for
+    O⁺ + O₂ and O⁺ + N₂; Torr (1985) for N₂⁺ + O → O⁺; Richards & Torr (1985) for N⁺ from N₂.
+    The O(¹D) radiative rate is GITM's (``GITMCode/GITM:src/calc_chemistry.Earth.f90``,
+    commit 2732249), as also coded in FLIP (P. Richards; ``NOAA-SWPC/IPE:src/ipelib/flip/
+    Rates.f``, commit fabd45e).
 -   :cite:`Hunten1956` : the rayleigh, :data:`physics.constants.RAYLEIGH`.
 -   ``shared/reference/physics.md`` §2 (GLOW columns, ratios, yields), §3 (Einstein A,
     quenching), §6 (rayleigh, IBC classes).
@@ -143,16 +152,35 @@ _K_N2A_O2: float = 4.1e-12 * 1.0e-6
 BRANCH_O1S_N2A: float = 0.19
 """O(¹S) per N₂(A) + O collision (Sharp & Torr 1979, GLOW B18), dimensionless."""
 
-N2A_PER_ION_PAIR: float = 0.58
+BRANCH_O1S_O2P: float = 0.03
+"""O(¹S) per O₂⁺ + e dissociative recombination, dimensionless: GLOW's
+:math:`0.12 + 0.02 \\log_{10}(n_e/n_O\\,(300/T_e)^{0.7})` floored at 0.03 (``gchem.f90``
+BZ(1), Yee et al. 1988), which is the floor wherever auroral O(¹S) is made (n_e/n_O < 3e-5
+below ~200 km at 1-100 erg cm⁻² s⁻¹)."""
+
+N2P_PER_N2_IONIZATION: float = 0.84
+"""N₂⁺ per N₂ ionization (the rest is dissociative, N⁺ + N: GLOW B15 = 0.16, Richards & Torr
+1985), dimensionless."""
+
+N2A_PER_ION_PAIR: float = 0.42
 """N₂(A³Σu⁺) molecules (with cascade) produced per ion pair, dimensionless. **Calibrated**
 (with :data:`O1S_PER_O_IONIZATION`) to GLOW's 557.7 nm columns; a free number of order one,
-as expected for the triplet states that cascade into N₂(A)."""
+as expected for the triplet states that cascade into N₂(A). Both are the least-squares fit,
+in ln I, to GLOW's twelve Maxwellian 557.7 nm columns of physics.md §2.1 (E₀ = 0.5-10 keV,
+F10.7 = 70 / 150 on NRLMSIS 2.1 low / medium, Fang 2008, 70-500 km), with the O₂⁺
+recombination source (:data:`BRANCH_O1S_O2P`) fixed: 0.4225 and 0.165, rms 3.5 %, every
+column within 7.5 % of GLOW's. Without that source (before) the fit was 0.58 and 0.155, rms
+4.7 %, and E₀ = 10 keV came out 5-6 % under GLOW on both tables (844 R against 895 R on
+low), because the missing source is largest low down, where the O share of ionization
+vanishes."""
 
-O1S_PER_O_IONIZATION: float = 0.155
-"""O(¹S) per ion pair on atomic O, dimensionless. **Calibrated**: lumps direct impact
-excitation of O and dissociative recombination of O₂⁺ (GLOW's other O(¹S) sources), which
-both grow with the O share of ionization; this term carries soft aurora, the N₂(A) term hard
-aurora, so I(557.7)/I(427.8) falls from ≈ 6.5 at E₀ = 0.5 keV to ≈ 3.5 at 10 keV as in GLOW."""
+O1S_PER_O_IONIZATION: float = 0.165
+"""O(¹S) per ion pair on atomic O, dimensionless. **Calibrated** (see
+:data:`N2A_PER_ION_PAIR`): direct electron-impact excitation of O (GLOW's ``AGLW(2,1)``
+source), which grows with the O share of ionization; this term carries soft aurora, the N₂(A)
+and O₂⁺ terms hard aurora, so I(557.7)/I(427.8) falls from ≈ 6.5 at E₀ = 0.5 keV to ≈ 3.5 at
+10 keV as in GLOW. (Until the O₂⁺ term was added it also stood in for O₂⁺ recombination; but
+O₂⁺ is made from O₂ and N₂, not from O.)"""
 
 O1D_PER_ION_PAIR: float = 0.83
 """O(¹D) per ion pair from ion chemistry (O₂⁺ + e, N(²D) + O₂, N⁺ + O₂), dimensionless.
@@ -161,9 +189,10 @@ O1D_PER_ION_PAIR: float = 0.83
 O1D_PER_O_IONIZATION: float = 0.83
 """O(¹D) per ion pair on atomic O (secondary-electron impact on O, whose O(¹D) cross
 section is large down to 2 eV), dimensionless. **Calibrated**: the split between this and
-:data:`O1D_PER_ION_PAIR` sets the 630.0 nm peak (≥ 195 km on every table for E₀ = 0.5-10 keV;
-GLOW 197-280 km), the sum sets the column. The split is held at 1 : 1 and the common value is the least-squares
-fit, in ln I, to GLOW's twelve Maxwellian 630.0 nm columns of physics.md §2.1 (E₀ = 0.5-10 keV,
+:data:`O1D_PER_ION_PAIR` sets the 630.0 nm peak (≥ 195 km on every table for E₀ = 0.5-10
+keV; GLOW 197-280 km), the sum sets the column. The split is held at 1 : 1 and the common
+value is the least-squares fit, in ln I, to GLOW's twelve Maxwellian 630.0 nm columns of
+physics.md §2.1 (E₀ = 0.5-10 keV,
 F10.7 = 70 / 150 on NRLMSIS 2.1 low / medium, Fang 2008, 70-500 km): 0.944 with GLOW's
 A(¹D) = 0.0077 s⁻¹ (the earlier 0.94), 0.830 with the 0.0093 s⁻¹ used now (:data:`A_6300`).
 (A free split would drop this O-impact term altogether, 1.25 on :data:`O1D_PER_ION_PAIR`
@@ -214,6 +243,27 @@ def resolve_atmosphere(table: AtmosphereTable | str | None = None) -> Atmosphere
     if isinstance(table, str):
         return atmosphere(table)
     return table
+
+
+def _o2p_per_ion_pair(n_n2, n_o2, n_o, f_n2, f_o2, f_o, t):
+    """O₂⁺ ions made per ion pair: O₂ ionization, plus the share of N₂⁺ and O⁺ that charge-transfer to O₂.
+
+    N₂⁺ + O₂ → O₂⁺ + N₂ (k4 = 5.0e-11 (300/T)^0.8, McFarland et al. 1973) against
+    N₂⁺ + O → NO⁺ + N (k3, GLOW's fit to McFarland et al. 1974) and → O⁺ + N₂ (k39 = 2.0e-11,
+    Torr 1985); O⁺ + O₂ → O₂⁺ + O (k2, Chen et al. 1978 / St. Maurice & Torr 1978) against
+    O⁺ + N₂ → NO⁺ + N (k1, St. Maurice & Torr 1978); all in cm³ s⁻¹ as coded in GLOW
+    ``gchem.f90``, with the ion temperature taken equal to the neutral one (the tables carry no
+    ion temperature; they differ little below ~150 km, where this source matters). O₂ ionization
+    is counted whole (its dissociative share gives O⁺, most of which returns to O₂⁺ there).
+    """
+    t3 = t / 300.0
+    k1 = 1.533e-12 - 5.92e-13 * t3 + 8.6e-14 * t3**2
+    k2 = 3.53e-11 - 1.84e-11 * t3 + 4.62e-12 * t3**2 - 4.95e-13 * t3**3 + 2.0e-14 * t3**4
+    k3 = 1.793e-10 - 6.242e-11 * t3 + 1.225e-11 * t3**2 - 1.016e-12 * t3**3 + 3.087e-14 * t3**4
+    k4 = 5.0e-11 * (300.0 / t) ** 0.8
+    from_n2p = k4 * n_o2 / (k4 * n_o2 + (k3 + 2.0e-11) * n_o)
+    from_op = k2 * n_o2 / (k2 * n_o2 + k1 * n_n2)
+    return f_o2 + N2P_PER_N2_IONIZATION * f_n2 * from_n2p + f_o * from_op
 
 
 def _k_o1s_o2(t: np.ndarray) -> np.ndarray:
@@ -294,15 +344,19 @@ def ionization_fractions(altitude_m, table: AtmosphereTable | str | None = None)
     return np.nan_to_num(w / w.sum(axis=-1, keepdims=True), nan=0.0)
 
 
-def _productions(n_n2, n_o2, n_o):
-    """(427.8 photons, O(¹S), O(¹D)) per ion pair before quenching, from number densities in m⁻³."""
+def _productions(n_n2, n_o2, n_o, t):
+    """(427.8 photons, O(¹S), O(¹D)) per ion pair before quenching, from number densities in m⁻³
+    and the temperature in K."""
     w_n2 = IONIZATION_WEIGHTS[0] * n_n2
+    w_o2 = IONIZATION_WEIGHTS[1] * n_o2
     w_o = IONIZATION_WEIGHTS[2] * n_o
-    total = w_n2 + IONIZATION_WEIGHTS[1] * n_o2 + w_o
+    total = w_n2 + w_o2 + w_o
     f_n2 = w_n2 / total
+    f_o2 = w_o2 / total
     f_o = w_o / total
     to_o = _K_N2A_O * n_o / (_K_N2A_O * n_o + _K_N2A_O2 * n_o2 + A_N2A)
-    p_1s = N2A_PER_ION_PAIR * BRANCH_O1S_N2A * to_o + O1S_PER_O_IONIZATION * f_o
+    o2p = _o2p_per_ion_pair(n_n2, n_o2, n_o, f_n2, f_o2, f_o, t)
+    p_1s = N2A_PER_ION_PAIR * BRANCH_O1S_N2A * to_o + BRANCH_O1S_O2P * o2p + O1S_PER_O_IONIZATION * f_o
     p_1d = O1D_PER_ION_PAIR + O1D_PER_O_IONIZATION * f_o
     return YIELD_4278_N2 * f_n2, p_1s, p_1d
 
@@ -311,10 +365,18 @@ def production_O1S(altitude_m, table: AtmosphereTable | str | None = None) -> np
     """O(¹S) atoms produced per ion pair, dimensionless (0 outside the table).
 
     :math:`P_{1S} = \\epsilon_A\\,b_{18}\\,\\frac{k_{26} n_O}{k_{26} n_O + k_{29} n_{O_2} + A_{VK}}
-    + \\epsilon_O f_O`: energy transfer from N₂(A³Σu⁺) to O (GLOW's main auroral source;
-    :cite:`Piper1981`), plus impact on O and O₂⁺ recombination in proportion to the O share
-    :math:`f_O` of ionization. :math:`\\epsilon_A` = :data:`N2A_PER_ION_PAIR`,
-    :math:`b_{18}` = :data:`BRANCH_O1S_N2A`, :math:`\\epsilon_O` = :data:`O1S_PER_O_IONIZATION`.
+    + b_{DR}\\,f_{O_2^+} + \\epsilon_O f_O`: energy transfer from N₂(A³Σu⁺) to O (GLOW's main
+    auroral source; :cite:`Piper1981`), dissociative recombination of the O₂⁺ made per ion pair
+    (:math:`f_{O_2^+}`, from O₂ ionization and charge transfer of N₂⁺ and O⁺ to O₂; GLOW's BZ(1)
+    term, largest below ~105 km where the O share is small), and electron impact on O in
+    proportion to the O share :math:`f_O` of ionization. :math:`\\epsilon_A` =
+    :data:`N2A_PER_ION_PAIR`, :math:`b_{18}` = :data:`BRANCH_O1S_N2A`, :math:`b_{DR}` =
+    :data:`BRANCH_O1S_O2P`, :math:`\\epsilon_O` = :data:`O1S_PER_O_IONIZATION`. Every O₂⁺ is taken
+    to recombine: O₂⁺ + NO and O₂⁺ + N, which compete with recombination when the electron
+    density is low, are left out (the tables carry neither NO, N nor electrons, and keeping
+    them would make light non-linear in flux). That is the bright-aurora limit; at
+    1 erg cm⁻² s⁻¹ it overstates this term, by an estimated 10-40 % (n_e ~ 10⁵ cm⁻³ against
+    NO ~ 10⁷-10⁸ cm⁻³ near 100 km), which the calibrated efficiencies absorb.
 
     Examples
     --------
@@ -322,7 +384,7 @@ def production_O1S(altitude_m, table: AtmosphereTable | str | None = None) -> np
     >>> bool(p[0] < p[1] < 0.2)
     True
     """
-    n = atmosphere_at(altitude_m, resolve_atmosphere(table))[:3]
+    n = atmosphere_at(altitude_m, resolve_atmosphere(table))
     return np.nan_to_num(_productions(*n)[1], nan=0.0)
 
 
@@ -338,7 +400,7 @@ def production_O1D(altitude_m, table: AtmosphereTable | str | None = None) -> np
     >>> bool(0.8 < p[0] < p[1] < 1.7)
     True
     """
-    n = atmosphere_at(altitude_m, resolve_atmosphere(table))[:3]
+    n = atmosphere_at(altitude_m, resolve_atmosphere(table))
     return np.nan_to_num(_productions(*n)[2], nan=0.0)
 
 
@@ -436,7 +498,7 @@ def line_yields(altitude_m: np.ndarray, table: AtmosphereTable | str | None = No
     tab = resolve_atmosphere(table)
     z = np.asarray(altitude_m, dtype=np.float64)
     n_n2, n_o2, n_o, t = atmosphere_at(z, tab)
-    y_4278, p_1s, p_1d = _productions(n_n2, n_o2, n_o)
+    y_4278, p_1s, p_1d = _productions(n_n2, n_o2, n_o, t)
     loss_1s, loss_1d = _losses(n_n2, n_o2, n_o, t)
     out = np.empty(z.shape + (len(LINES),), dtype=np.float64)
     out[..., 0] = y_4278
@@ -675,7 +737,7 @@ def line_profiles(altitude_m, spectrum, energy_flux_erg: float,
     :math:`VER_\\ell(z) = q(z)\\,Y_\\ell(z)` with :math:`q` from the spectrum (Fang 2010 /
     Fang 2008) and the yields :math:`Y_\\ell` of :func:`line_yields`; everything is linear in
     :math:`Q`. Column brightness :math:`I_\\ell = \\int VER_\\ell\\,dz / 10^6` R with
-    :math:`dz` in cm (:cite:`Hunten1956`). On 1000 levels this takes ≈ 0.9 ms on one core
+    :math:`dz` in cm (:cite:`Hunten1956`). On 1000 levels this takes ≈ 1.1 ms on one core
     (``bench/light.py``).
 
     Examples
@@ -683,9 +745,9 @@ def line_profiles(altitude_m, spectrum, energy_flux_erg: float,
     >>> from physics.spectra import Maxwellian
     >>> p = line_profiles(np.arange(70e3, 500e3, 500.0), Maxwellian(2.0), 1.0)
     >>> [int(round(v, -1)) for v in p.column_rayleigh]  # GLOW: 240, 1393, 215 R
-    [240, 1450, 260]
+    [240, 1370, 260]
     >>> print(f"{p.peak_altitude_m[1] / 1e3:.0f} km")  # GLOW: 113 km
-    111 km
+    110 km
     """
     z = _check_grid(altitude_m)
     tab = resolve_atmosphere(table)
@@ -731,7 +793,7 @@ def energy_flux_for_brightness(spectrum, target_kr: float | None = None, ibc: st
     >>> from physics.spectra import Maxwellian
     >>> q = energy_flux_for_brightness(Maxwellian(2.0), ibc="II")
     >>> print(f"{q:.2f} erg cm-2 s-1")
-    6.88 erg cm-2 s-1
+    7.30 erg cm-2 s-1
     """
     if (target_kr is None) == (ibc is None):
         raise ValueError("give exactly one of target_kr (kR of 557.7 nm) and ibc (I, II, III, IV)")

@@ -39,10 +39,11 @@ def test_prompt_blue_yield():
 
 def test_productions_follow_composition():
     # O(1S): below ~110 km O2 takes the N2(A) energy instead of O, so production falls
-    # downwards; O(1D) production grows with the O share of ionization.
+    # downwards (the O2+ recombination source, which needs no O, keeps ~half of it at 90 km);
+    # O(1D) production grows with the O share of ionization.
     z = np.arange(90e3, 300e3, 5e3)
     p1s = production_O1S(z)
-    assert np.all(np.diff(p1s[:5]) > 0) and p1s[0] < 0.5 * p1s[4] and p1s.max() < 0.2
+    assert np.all(np.diff(p1s[:5]) > 0) and p1s[0] < 0.6 * p1s[4] and p1s.max() < 0.2
     assert np.all(np.diff(production_O1D(z)) > 0)
     assert np.all(production_O1S(np.array([50e3, np.nan])) == 0)
 

@@ -8,7 +8,17 @@ tables (the same F10.7 = 70 / 150 inputs):
 -   ``MARGIN`` = 15 % for the 427.8 and 557.7 nm columns and for 557.7/427.8 (GLOW's own
     spread between the two activities is 3-10 %; Fang 2008 vs GLOW transport adds ~5 %);
 -   ``RED_FACTOR`` = 1.6 (×/÷) for 630.0/427.8, which in GLOW itself changes by ×1.4-2
-    between F10.7 = 70 and 150 and which we model without thermal-electron excitation.
+    between F10.7 = 70 and 150 and which we model without thermal-electron excitation;
+-   ``GLOW_TOLERANCE`` = 10 % for each 557.7 nm column against GLOW's own value at the same
+    activity: our light rests on Fang 2008 deposition and NRLMSIS 2.1 where GLOW has its own
+    transport and MSIS-00 (the same light model on MSIS-00 at GLOW's date raises the 557.7
+    columns by 4-13 %; Fang 2008 peaks 1.5-2.5 km under GLOW's deposition at 5-10 keV).
+
+The issue's own bands (427.8 nm 190-260 R, 557.7 nm 0.9-1.46 kR, 557.7 peak 100-120 km for
+E₀ = 1-10 keV) are checked as stated on the tables with GLOW's inputs, NRLMSIS 2.1 low and
+medium (F10.7 = 70 / 150; medium is the default atmosphere). NRLMSIS 2.1 high and USSA 1976
+have no GLOW counterpart; there the peaks get a stated tolerance. The 0.5 keV 557.7 peak is
+checked against GLOW's 153 km with a stated tolerance.
 """
 
 from __future__ import annotations
@@ -31,6 +41,7 @@ REPO = Path(__file__).resolve().parents[2]
 Z = np.arange(70e3, 500e3 + 1.0, 250.0)  # the shipped tables' span
 MARGIN = 0.15
 RED_FACTOR = 1.6
+GLOW_TOLERANCE = 0.10
 GLOW_TABLES = ["NRLMSIS 2.1 low", "NRLMSIS 2.1 medium"]
 ALL_TABLES = ["NRLMSIS 2.1 low", "NRLMSIS 2.1 medium", "NRLMSIS 2.1 high", "USSA 1976"]
 
@@ -84,13 +95,24 @@ def test_maxwellian_columns_and_ratios_in_glow_bands(table, e0):
 @pytest.mark.parametrize("table", GLOW_TABLES)
 @pytest.mark.parametrize("e0", sorted(GLOW_MAXWELLIAN))
 def test_maxwellian_issue_bands(table, e0):
-    # issue 4: 427.8 nm 190-260 R (met as stated) and 557.7 nm 0.9-1.46 kR per erg cm^-2 s^-1,
-    # the latter with a 10 % margin: GLOW's own 557.7 at E0 = 10 keV, F10.7 = 70 is 0.895 kR
-    # (ours 0.84 kR on NRLMSIS low, 0.90 on medium).
+    # issue 4, as stated: 427.8 nm 190-260 R and 557.7 nm 0.9-1.46 kR per erg cm^-2 s^-1.
+    # Ours span 200-253 R and 0.927-1.460 kR on low / medium: the margins are thin at the band's
+    # ends, 10 keV on low (0.927 kR; GLOW's own 0.895 kR is under the band) and 0.5 keV on
+    # medium (1.4597 kR; GLOW 1.363 kR).
     c = line_profiles(Z, Maxwellian(e0), 1.0, table).column_rayleigh
     assert 190.0 <= c[0] <= 260.0
-    assert 0.9 * 0.9e3 <= c[1] <= 1.1 * 1.46e3
+    assert 0.9e3 <= c[1] <= 1.46e3
     assert 3.6 * (1 - MARGIN) <= c[1] / c[0] <= 7.3 * (1 + MARGIN)  # §2.2 overall band
+
+
+@pytest.mark.parametrize("k, table", list(enumerate(GLOW_TABLES)))
+@pytest.mark.parametrize("e0", sorted(GLOW_MAXWELLIAN))
+def test_green_column_near_glow_at_the_same_activity(k, table, e0):
+    # each 557.7 nm column within GLOW_TOLERANCE of GLOW's own at the same F10.7 (70 / 150);
+    # worst now -6 % (1 keV, low) and +7 % (0.5 keV, medium), rms 3.5 % over the twelve.
+    glow = GLOW_MAXWELLIAN[e0][k][1]
+    c = line_profiles(Z, Maxwellian(e0), 1.0, table).column_rayleigh
+    assert abs(c[1] / glow - 1.0) <= GLOW_TOLERANCE, (c[1], glow)
 
 
 @pytest.mark.parametrize("table", ALL_TABLES)
@@ -98,12 +120,24 @@ def test_maxwellian_issue_bands(table, e0):
 def test_peak_altitudes(table, e0):
     p = line_profiles(Z, Maxwellian(e0), 1.0, table)
     green, red = p.peak_altitude_m[1] / 1e3, p.peak_altitude_m[2] / 1e3
-    if e0 >= 1.0:
-        assert 100.0 <= green <= 120.0 + (3.0 if table == "USSA 1976" else 0.0)  # USSA 1 keV: 122 km
+    if e0 >= 1.0 and table in GLOW_TABLES:
+        # issue 4 exactly: 100-120 km for E0 = 1-10 keV (GLOW 101-120 km, physics.md §2.2).
+        # Ours 100.0-118.0 km; the 10 keV peak sits on the band's floor (GLOW 101 km), because
+        # Fang 2008 deposits that spectrum at 96.5-96.8 km against GLOW's 99 km.
+        assert 100.0 <= green <= 120.0
+    elif e0 >= 1.0:
+        # no GLOW run on NRLMSIS high or USSA 1976: the band with 1 km below (the Fang 2008 vs
+        # GLOW deposition offset above; high 10 keV: 99.5 km) and 3 km above (USSA's cooler
+        # lower thermosphere lifts the 1 keV peak to 122.8 km)
+        assert 99.0 <= green <= 123.0
+    elif table in GLOW_TABLES:
+        # E0 = 0.5 keV: GLOW 153 km (physics.md §2.1; its green and ionization peaks coincide).
+        # Ours follows Fang 2008, whose ionization peak for this spectrum lies 13-14 km lower
+        # (139.5-140 km on NRLMSIS 2.1 low and on MSIS-00 at GLOW's own date, a deposition-model
+        # difference, not an atmosphere one): 138.2 / 139.5 km. Tolerance: -16 / +3 km.
+        assert 153.0 - 16.0 <= green <= 153.0 + 3.0
     else:
-        # GLOW puts the 0.5 keV 557.7 peak at 153 km; Fang 2008's ionization peak for that
-        # spectrum is at 139-146 km, and the light follows it (135-142 km).
-        assert 130.0 <= green <= 160.0
+        assert 130.0 <= green <= 160.0  # no GLOW run: 137.0 (high), 144.8 km (USSA)
     assert red > 190.0
     assert red > green + 60.0
 
