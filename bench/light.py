@@ -7,7 +7,7 @@ Usage: ``python bench/light.py [--repeat 200] [--no-calibration]``. Prints
    peaks) for a Maxwellian and a monoenergetic spectrum on a 1000-level grid (target < 5 ms),
    and its parts (ionization, yields);
 2. speed against error: time and column-brightness / peak-altitude error against a 10 m
-   reference grid, for 100 to 10 000 levels over 80-500 km;
+   reference grid, for 100 to 10 000 levels over 70-500 km;
 3. the calibration table: our columns, ratios and peaks for Maxwellian E0 = 0.5-10 keV at
    1 erg cm⁻² s⁻¹ on NRLMSIS 2.1 low / medium beside GLOW F10.7 = 70 / 150
    (physics.md §2.1).
@@ -55,8 +55,8 @@ def _time(fn, repeat):
 
 def speed(repeat: int) -> None:
     table = atmosphere("NRLMSIS 2.1 medium")
-    z = np.linspace(80e3, 500e3, 1000)
-    print("line_profiles on 1000 levels (80-500 km), NRLMSIS 2.1 medium, one core")
+    z = np.linspace(70e3, 500e3, 1000)
+    print("line_profiles on 1000 levels (70-500 km), NRLMSIS 2.1 medium, one core")
     print(f"{'case':34s} {'median ms':>10s} {'min ms':>8s}")
     for name, s in (("Maxwellian E0 = 2 keV", Maxwellian(2.0)), ("mono E = 10 keV", Monoenergetic(10.0))):
         med, low = _time(lambda: line_profiles(z, s, 1.0, table), repeat)
@@ -71,11 +71,11 @@ def speed(repeat: int) -> None:
 def speed_vs_error(repeat: int) -> None:
     table = atmosphere("NRLMSIS 2.1 medium")
     s = Maxwellian(2.0)
-    ref = line_profiles(np.arange(80e3, 500e3 + 1.0, 10.0), s, 1.0, table)
+    ref = line_profiles(np.arange(70e3, 500e3 + 1.0, 10.0), s, 1.0, table)
     print("speed against error (Maxwellian E0 = 2 keV), reference: 10 m grid")
     print(f"{'levels':>7s} {'step m':>8s} {'ms':>7s} {'max |dI|/I':>11s} {'max |dz_peak| m':>16s}")
     for n in (100, 300, 1000, 3000, 10000):
-        z = np.linspace(80e3, 500e3, n)
+        z = np.linspace(70e3, 500e3, n)
         ms, _ = _time(lambda: line_profiles(z, s, 1.0, table), max(5, repeat // 10))
         p = line_profiles(z, s, 1.0, table)
         err = np.max(np.abs(p.column_rayleigh / ref.column_rayleigh - 1))
@@ -85,7 +85,7 @@ def speed_vs_error(repeat: int) -> None:
 
 
 def calibration() -> None:
-    z = np.arange(80e3, 500e3 + 1.0, 250.0)
+    z = np.arange(70e3, 500e3 + 1.0, 250.0)
     print("calibration: Maxwellian, 1 erg cm^-2 s^-1; ours on NRLMSIS 2.1 low | GLOW F10.7=70 ; "
           "ours on medium | GLOW 150")
     head = f"{'E0':>5s} {'I4278 R':>15s} {'I5577 R':>17s} {'I6300 R':>17s} {'5577/4278':>15s} " \

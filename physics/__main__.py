@@ -191,7 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
     prof.add_argument("--ibc", metavar="CLASS", help="or: solve the flux for an IBC class I, II, III, IV (1, 10, 100, 1000 kR)")
     prof.add_argument("--activity", metavar="LEVEL", help="solar activity for msis: low, medium (default), high")
     prof.add_argument("--atmosphere", default="msis", metavar="MODEL", help="msis (NRLMSIS 2.1, default) or ussa76")
-    prof.add_argument("--bottom-km", type=float, default=80.0, metavar="KM", help="lowest level, km (default 80)")
+    prof.add_argument("--bottom-km", type=float, default=70.0, metavar="KM", help="lowest level, km (default 70, the tables' floor)")
     prof.add_argument("--top-km", type=float, default=500.0, metavar="KM", help="highest level, km (default 500)")
     prof.add_argument("--step-km", type=float, default=1.0, metavar="KM",
                       help="spacing of the printed levels, km (default 1); columns and peaks use <= 0.25 km")
