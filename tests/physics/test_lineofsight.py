@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from physics import lineofsight
-from physics.lineofsight import camera_basis, image_rayleigh, line_of_sight_rayleigh, pixel_rays
+from physics.lineofsight import camera_basis, image_rayleigh, line_of_sight_rayleigh, pixel_rays, splat_image_rayleigh
 from physics.voxels import SparseGrids
 
 
@@ -124,3 +124,38 @@ def test_bad_step_and_degenerate_up_are_refused():
         pixel_rays(2, 2, 16.0, 36.0, (0, 0, 1), (0, 0, 2))
     with pytest.raises(ValueError, match="pitch_deg"):
         camera_basis(float("inf"))
+
+
+@pytest.mark.parametrize("lattice_m", [None, 400.0])
+def test_splat_face_on_slab_is_its_column_brightness_with_no_lattice_pattern(lattice_m):
+    g = _slab(1000.0, half_width=40e3)
+    forward, up = camera_basis(90.0)
+    img = splat_image_rayleigh(g, (0.0, 0.0, 0.0), 3, 3, 500.0, 36.0, forward, up, lattice_m=lattice_m)
+    np.testing.assert_allclose(img[..., 0], 1000.0, rtol=1e-3)
+
+
+def test_splat_matches_ray_marching_on_a_smooth_field():
+    g = _slab(1000.0, half_width=40e3)
+    forward, up = camera_basis(60.0)
+    splat = splat_image_rayleigh(g, (0.0, 0.0, 0.0), 32, 18, 16.0, 36.0, forward, up)[..., 0]
+    rays = image_rayleigh(g, (0.0, 0.0, 0.0), 32, 18, 16.0, 36.0, forward, up, supersample=4, step_m=100.0)[..., 0]
+    assert np.linalg.norm(splat - rays) / np.linalg.norm(rays) < 0.01
+    assert splat.sum() > 0 and np.isfinite(splat).all()
+
+
+def test_splat_leaves_out_light_behind_the_camera():
+    g = _slab(1000.0, half_width=10e3)
+    forward, up = camera_basis(-90.0)  # looking down, the slab overhead
+    assert not splat_image_rayleigh(g, (0.0, 0.0, 0.0), 4, 4, 16.0, 36.0, forward, up).any()
+
+
+@pytest.mark.parametrize("kwargs, name", [({"lattice_m": 0.0}, "lattice_m"), ({"blur_m": float("nan")}, "blur_m"),
+                                          ({"lens_mm": -1.0}, "lens_mm")])
+def test_splat_bad_input_names_the_parameter(kwargs, name):
+    g = _slab(1000.0, half_width=5e3)
+    forward, up = camera_basis(90.0)
+    args = {"lens_mm": 16.0}
+    args.update(kwargs)
+    lens = args.pop("lens_mm")
+    with pytest.raises(ValueError, match=name):
+        splat_image_rayleigh(g, (0.0, 0.0, 0.0), 4, 4, lens, 36.0, forward, up, **args)
