@@ -252,8 +252,8 @@ def test_profile_cli_prints_levels_columns_and_peaks(capsys):
     assert main(["profile", "--spectrum", "maxwellian", "--energy-kev", "2", "--flux-erg", "1", "--step-km", "10"]) == 0
     out = capsys.readouterr().out.splitlines()
     assert out[0].startswith("# maxwellian E0 = 2 keV") and "NRLMSIS 2.1 medium" in out[0]
-    assert len(out) == 2 + 43 + 2
-    p = line_profiles(np.arange(80e3, 500e3 + 1, 250.0), Maxwellian(2.0), 1.0)
+    assert len(out) == 2 + 44 + 2  # 70, 80, ..., 500 km
+    p = line_profiles(np.arange(70e3, 500e3 + 1, 250.0), Maxwellian(2.0), 1.0)
     assert out[-2].startswith("column brightness (R): 4278 ") and f"5577 {p.column_rayleigh[1]:.4g}" in out[-2]
     assert out[-1].startswith("peak altitude (km):") and f"6300 {p.peak_altitude_m[2] / 1e3:.1f}" in out[-1]
 
