@@ -29,7 +29,7 @@ VERSION := $(shell sed -n 's/^version = "\(.*\)"/\1/p' blender_manifest.toml)
 ZIP := dist/aurora_borealis-$(VERSION).zip
 PYTEST_ARGS ?=
 
-.PHONY: all venv extension install render test bench bench-render clean
+.PHONY: all venv extension install render test bench bench-render bench-voxel clean
 
 all: test
 
@@ -60,6 +60,11 @@ bench: $(STAMP)
 	$(PY) bench/preview.py
 	$(PY) bench/light.py
 	$(PY) bench/weighting.py
+
+# Voxel size against image error without render noise (about 35 minutes): updates its section
+# of docs/performance.md.
+bench-voxel: $(STAMP)
+	$(PY) bench/voxel_error.py --write
 
 # Cycles time against error (minutes): writes docs/performance.md and docs/render_speed.png.
 # Matplotlib is a dev-only plotting tool, never bundled.

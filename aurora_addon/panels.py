@@ -116,6 +116,8 @@ class VIEW3D_PT_aurora_quality(AuroraSettingsPanel, bpy.types.Panel):
         settings = active_aurora(context).aurora
         self.layout.prop(settings, "quality", expand=True)
         self.layout.prop(settings, "voxel_auto")
+        if settings.voxel_auto:
+            self.layout.prop(settings, "voxel_pixels")
         self.draw_settings(settings)
         self.layout.prop(context.scene.aurora, "live_preview")
 

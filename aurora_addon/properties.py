@@ -70,7 +70,7 @@ def _defaults() -> dict[str, object]:
     return flat
 
 
-def camera_voxel_size(aurora_params, scene) -> float | None:
+def camera_voxel_size(aurora_params, scene, pixels_per_voxel: float | None = None) -> float | None:
     """Voxel edge from the scene camera's pixel footprint (None without a perspective camera)."""
     from ..physics import camera as physics_camera
 
@@ -84,7 +84,10 @@ def camera_voxel_size(aurora_params, scene) -> float | None:
     sensor = cam.data.sensor_width if cam.data.sensor_fit != "VERTICAL" else cam.data.sensor_height
     pixels = width if fit_width else height
     angle = physics_camera.pixel_angle_rad(cam.data.lens, sensor, pixels)
-    return physics_camera.voxel_size_for_camera(aurora_params, tuple(cam.matrix_world.translation), angle)
+    if pixels_per_voxel is None:
+        pixels_per_voxel = physics_camera.DEFAULT_PIXELS_PER_VOXEL
+    return physics_camera.voxel_size_for_camera(aurora_params, tuple(cam.matrix_world.translation), angle,
+                                                pixels_per_voxel=pixels_per_voxel)
 
 
 def _same(shown, stored) -> bool:
@@ -185,9 +188,18 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
         ),
         "voxel_auto": BoolProperty(
             name="Voxel Size from Camera",
-            description="Set the voxel edge to one pixel footprint of the scene camera at the nearest emission "
-                        "(snapped to quarter octaves, 100 m - 4 km)",
+            description="Set the voxel edge from the scene camera's pixel footprint at the nearest emission "
+                        "(Voxel Pixels footprints, snapped to quarter octaves, 100 m - 4 km)",
             default=False,
+            update=_on_setting_changed,
+        ),
+        "voxel_pixels": FloatProperty(
+            name="Voxel Pixels",
+            description="Voxel edge in pixel footprints when the size comes from the camera: a third keeps "
+                        "the voxels' image error under 2 % (docs/performance.md); larger bakes faster and softer",
+            default=1.0 / 3.0,
+            min=0.1,
+            max=4.0,
             update=_on_setting_changed,
         ),
         "quality": EnumProperty(
@@ -300,7 +312,8 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
             if self.use_site:
                 data["field"][field] = getattr(self, field)
         if self.voxel_auto:
-            voxel = camera_voxel_size(physics_params.AuroraParams.from_dict(data), bpy.context.scene)
+            voxel = camera_voxel_size(physics_params.AuroraParams.from_dict(data), bpy.context.scene,
+                                      self.voxel_pixels)
             if voxel is not None:
                 data["grid"]["voxel_size_m"] = voxel
         return at_quality(physics_params.AuroraParams.from_dict(data), quality or self.quality)

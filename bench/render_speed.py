@@ -93,13 +93,12 @@ def knob_reading(knobs):
     ref_seconds, rows = knobs["voxel size"]
     _, camera_seconds, camera_error, _ = next(r for r in rows if r[0] == "camera-derived")
     time_rows = next(v for k, v in knobs.items() if k.startswith("time samples"))[1]
-    verdict = ("met" if ref_seconds / camera_seconds >= 3 and camera_error < 0.02 else "not demonstrated")
     return (f"Reading these: time samples converge to {min(r[2] for r in time_rows):.1%} under this "
             "protocol, so it resolves real grid changes; the voxel-size and beam errors include the "
-            "references' own render and beam noise (see `bench/voxel_noise.py`). The target "
-            '"camera-derived voxels ≥ 3× faster than a fine fixed size at < 2 % image error" is '
-            f"{verdict} here: the camera voxel bakes {ref_seconds / camera_seconds:.1f}× faster than "
-            f"the 250 m reference and differs from it by {camera_error:.1%} relative RMS.")
+            "references' own render and beam noise (see `bench/voxel_noise.py`): here the camera voxel "
+            f"bakes {ref_seconds / camera_seconds:.1f}× faster than the 250 m reference and differs from "
+            f"its render by {camera_error:.1%} relative RMS, noise included. The voxel-size target is "
+            "measured without render or beam noise in the next section.")
 
 
 def knob_tables(knobs):
@@ -283,7 +282,12 @@ reference render.
 {knob_tables(knobs)}
 {knob_reading(knobs)}
 """
-    (REPO / "docs" / "performance.md").write_text(text, encoding="utf-8")
+    path = REPO / "docs" / "performance.md"
+    begin, end = "<!-- voxel-error:begin -->", "<!-- voxel-error:end -->"
+    old = path.read_text(encoding="utf-8") if path.exists() else ""
+    if begin in old and end in old:  # bench/voxel_error.py's section survives this rewrite
+        text = text.rstrip("\n") + "\n\n" + old[old.index(begin):old.index(end) + len(end)] + "\n"
+    path.write_text(text, encoding="utf-8")
     try:
         import matplotlib
 

@@ -3,8 +3,15 @@
 
 A voxel much smaller than the pixel footprint at the aurora's distance costs bake time and
 memory and changes no pixel; one much larger blurs what the camera can resolve. The voxel edge
-is set to the footprint of one pixel at the nearest emission, snapped to a quarter-octave ladder
-so small camera moves do not trigger re-bakes.
+is set to :data:`DEFAULT_PIXELS_PER_VOXEL` pixel footprints at the nearest emission, snapped
+down to a quarter-octave ladder so small camera moves do not trigger re-bakes.
+
+How fine is fine enough was measured, not guessed: ``bench/voxel_error.py`` images bakes of the
+default scene without render noise (:mod:`physics.lineofsight`) and finds the systematic image
+error against 250 m voxels grows as about (edge / footprint)^1.7: 0.4 % at a quarter footprint,
+1.3 % at a third, 1.9 % at 0.4, 4.4 % at 0.65, 7.4 % at one footprint (docs/performance.md). The
+curtains' sheets and lower borders are sharp below the pixel, so a voxel of a whole footprint
+visibly softens them.
 """
 
 from __future__ import annotations
@@ -17,7 +24,13 @@ from .frame import world_from_horizontal
 from .params import AuroraParams
 from .sheets import path_polyline
 
-__all__ = ["VOXEL_BOUNDS_M", "pixel_angle_rad", "nearest_emission_distance_m", "voxel_size_for_camera"]
+__all__ = ["VOXEL_BOUNDS_M", "DEFAULT_PIXELS_PER_VOXEL", "pixel_angle_rad", "nearest_emission_distance_m",
+           "voxel_size_for_camera"]
+
+DEFAULT_PIXELS_PER_VOXEL: float = 1.0 / 3.0
+"""Voxel edge in pixel footprints at the nearest emission: after the ladder's snap down, 0.28-0.33
+footprints, where the voxels' image error stays near 1.4 % at most, under 2 % with its
+uncertainty (module notes)."""
 
 VOXEL_BOUNDS_M: tuple[float, float] = (100.0, 4000.0)
 """Sane bounds of a camera-derived voxel edge in metres: below 100 m the beams' own spacing is
@@ -73,7 +86,8 @@ def nearest_emission_distance_m(params: AuroraParams, camera_m) -> float:
     return best
 
 
-def voxel_size_for_camera(params: AuroraParams, camera_m, pixel_angle: float, pixels_per_voxel: float = 1.0,
+def voxel_size_for_camera(params: AuroraParams, camera_m, pixel_angle: float,
+                          pixels_per_voxel: float = DEFAULT_PIXELS_PER_VOXEL,
                           bounds: tuple[float, float] = VOXEL_BOUNDS_M) -> float:
     """Voxel edge in metres: ``pixels_per_voxel`` pixel footprints at the nearest emission.
 
@@ -86,7 +100,8 @@ def voxel_size_for_camera(params: AuroraParams, camera_m, pixel_angle: float, pi
     pixel_angle
         Angle of one pixel in radians (:func:`pixel_angle_rad`).
     pixels_per_voxel
-        Voxel edge in pixel footprints (> 0); 1 resolves what the camera resolves.
+        Voxel edge in pixel footprints (> 0); the default keeps the voxels' image error under
+        2 %, larger values bake faster and softer.
     bounds
         Lowest and highest voxel edge allowed, metres.
 

@@ -57,6 +57,27 @@ def test_edited_settings_reach_the_physics_parameters(addon):
     assert preview.grid.voxel_size_m == 4 * params.grid.voxel_size_m
 
 
+def test_voxel_size_from_the_camera_follows_resolution_and_voxel_pixels(addon):
+    camera = module(addon, "physics.camera")
+    assert bpy.ops.aurora.build_scene() == {"FINISHED"}
+    obj = add()
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 240, 135, 100
+    obj.aurora.voxel_auto = True
+    assert obj.aurora.voxel_pixels == pytest.approx(camera.DEFAULT_PIXELS_PER_VOXEL)
+    base = obj.aurora.to_params()
+    angle = camera.pixel_angle_rad(scene.camera.data.lens, scene.camera.data.sensor_width, 240)
+    where = tuple(scene.camera.matrix_world.translation)
+    assert base.grid.voxel_size_m == camera.voxel_size_for_camera(base, where, angle)
+    obj.aurora.voxel_pixels = 1.0
+    coarse = obj.aurora.to_params().grid.voxel_size_m
+    assert coarse == camera.voxel_size_for_camera(base, where, angle, pixels_per_voxel=1.0) > base.grid.voxel_size_m
+    scene.render.resolution_percentage = 50  # half the pixels across: twice the footprint
+    assert obj.aurora.to_params().grid.voxel_size_m == pytest.approx(2 * coarse, rel=0.2)
+    obj.aurora.voxel_auto = False
+    assert obj.aurora.to_params().grid.voxel_size_m == obj.aurora.voxel_size_m
+
+
 def test_bake_twice_reuses_the_cache_and_new_settings_bake_anew(addon):
     obj = add()
     first_file = obj.data.filepath

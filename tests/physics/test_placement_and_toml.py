@@ -77,9 +77,11 @@ def test_camera_voxel_size_is_the_pixel_footprint_at_the_nearest_emission():
     distance = camera.nearest_emission_distance_m(params, (0.0, 0.0, 2.0))
     assert distance == pytest.approx(math.hypot(200e3, 100e3), rel=0.02)
     angle = camera.pixel_angle_rad(16.0, 36.0, 960)
-    voxel = camera.voxel_size_for_camera(params, (0.0, 0.0, 2.0), angle)
+    voxel = camera.voxel_size_for_camera(params, (0.0, 0.0, 2.0), angle, pixels_per_voxel=1.0)
     assert voxel <= distance * angle < voxel * 2.0 ** 0.25  # snapped down to the quarter-octave ladder
-    assert camera.voxel_size_for_camera(params, (0.0, 0.0, 2.0), camera.pixel_angle_rad(16.0, 36.0, 48)) == 4000.0
+    default = camera.voxel_size_for_camera(params, (0.0, 0.0, 2.0), angle)
+    assert default <= camera.DEFAULT_PIXELS_PER_VOXEL * distance * angle < default * 2.0 ** 0.25
+    assert camera.voxel_size_for_camera(params, (0.0, 0.0, 2.0), camera.pixel_angle_rad(16.0, 36.0, 12)) == 4000.0
     assert camera.voxel_size_for_camera(params, (0.0, 0.0, 2.0), angle / 1e3) == 100.0
     with pytest.raises(ValueError, match="width_px"):
         camera.pixel_angle_rad(16.0, 36.0, 0)
