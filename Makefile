@@ -60,6 +60,7 @@ bench: $(STAMP)
 	$(PY) bench/preview.py
 	$(PY) bench/light.py
 	$(PY) bench/weighting.py
+	$(PY) bench/memory.py
 
 # Voxel size against image error without render noise (about 35 minutes): updates its section
 # of docs/performance.md.

@@ -27,7 +27,7 @@ from .constants import GRID_NAMES
 from .deposition import DepositionWeights
 from .emission import DEFAULT_MODEL, EmissionModel, line_photon_rates, resolve_atmosphere
 from .spread import SpreadTable, point_normals
-from .voxels import SparseGrids
+from .voxels import DEFAULT_MEMORY_LIMIT_MB, SparseGrids
 
 __all__ = ["bake", "bake_grids", "BakeCancelled", "GRID_FORMAT_VERSION"]
 
@@ -137,6 +137,7 @@ def bake_grids(
     chunk_points: int | None = None,
     spread: bool = True,
     cancelled_message: str = "bake cancelled",
+    memory_limit_mb: float | None = DEFAULT_MEMORY_LIMIT_MB,
 ) -> tuple[SparseGrids, dict[str, Any]]:
     """Simulate an aurora into in-memory grids: :func:`bake` without the file.
 
@@ -168,7 +169,7 @@ def bake_grids(
     n_beams = int(sum(plan.beams for plan in planned[1]))
     beam_offsets, deposition = sheet_deposition(params, planned[1], model)
     atmosphere_table = resolve_atmosphere(model.atmosphere)
-    grids = SparseGrids(params.grid.voxel_size_m, deposit=deposit)
+    grids = SparseGrids(params.grid.voxel_size_m, deposit=deposit, memory_limit_mb=memory_limit_mb)
     spread_table = SpreadTable.build(atmosphere_table) if spread and params.grid.spread else None
     spread_seed = int(np.random.SeedSequence(params.seed, spawn_key=(_SPAWN_SPREAD,)).generate_state(1)[0])
     seconds = {"simulate": 0.0, "emission": 0.0, "voxelize": 0.0, "write": 0.0}
@@ -225,6 +226,7 @@ def bake(
     chunk_points: int | None = None,
     extra_metadata: dict | None = None,
     spread: bool = True,
+    memory_limit_mb: float | None = DEFAULT_MEMORY_LIMIT_MB,
 ) -> dict[str, Any]:
     """Simulate an aurora and write its three emission grids to one .vdb file.
 
@@ -256,6 +258,10 @@ def bake(
         benchmarks that need the undiffused emission.
     extra_metadata
         More per-grid metadata (str, int, float, bool values), e.g. the add-on version.
+    memory_limit_mb
+        Most MB the grids may take (:data:`physics.voxels.DEFAULT_MEMORY_LIMIT_MB`; ``None``:
+        no limit). A bake that needs more stops with :class:`physics.voxels.GridMemoryError`
+        naming the voxel size, and ``path`` is not touched.
 
     Returns
     -------
@@ -292,7 +298,8 @@ def bake(
 
     grids, info = bake_grids(params, progress=lambda f, m: report(f * (1.0 - _WRITE_SHARE), m), cancel=cancel,
                              model=model, deposit=deposit, chunk_points=chunk_points, spread=spread,
-                             cancelled_message=f"bake cancelled; {path!r} left unchanged")
+                             cancelled_message=f"bake cancelled; {path!r} left unchanged",
+                             memory_limit_mb=memory_limit_mb)
     seconds, n_beams, n_points = info["seconds"], info["beams"], info["points"]
     report(1.0 - _WRITE_SHARE, "writing grids")
     check_cancel()

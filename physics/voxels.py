@@ -42,7 +42,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-__all__ = ["SparseGrids", "BLOCK_SIZE", "DEPOSIT_METHODS"]
+__all__ = ["SparseGrids", "BLOCK_SIZE", "DEPOSIT_METHODS", "GridMemoryError", "DEFAULT_MEMORY_LIMIT_MB"]
 
 BLOCK_LOG2: int = 3
 """log₂ of the block edge in voxels."""
@@ -56,6 +56,17 @@ _COORD_BITS: int = 21
 _INDEX_OFFSET: int = 1 << (_COORD_BITS + BLOCK_LOG2 - 1)
 """Added to voxel indices so they are non-negative: indices span ±2²³ voxels per axis."""
 _INDEX_LIMIT: int = 1 << (_COORD_BITS + BLOCK_LOG2)
+
+DEFAULT_MEMORY_LIMIT_MB: float = 2048.0
+"""Most memory a bake's grid pool may take, MB. The process peaks at about 2.3× its pool (the
+write's copies), so this keeps a bake under ~5 GB of RAM: voxels fine enough to need more
+(e.g. camera-derived ones for a 1920-pixel-wide frame) are refused with a clear message before
+they swap the machine."""
+
+
+class GridMemoryError(ValueError):
+    """The grids would need more memory than their limit (a ValueError: bad input, nothing lost)."""
+
 
 DEPOSIT_METHODS: tuple[str, ...] = ("trilinear", "nearest")
 """Valid values of ``SparseGrids(deposit=...)``."""
@@ -134,6 +145,9 @@ class SparseGrids:
     dtype
         Storage type of the accumulated photons s⁻¹, ``numpy.float32`` (default; the VDB
         files are float32) or ``numpy.float64``.
+    memory_limit_mb
+        Most MB the block pool may take (``None``: no limit); a deposit that would need more
+        raises :class:`GridMemoryError` (a bake then stops and writes nothing).
 
     Notes
     -----
@@ -162,6 +176,7 @@ class SparseGrids:
         *,
         deposit: str = "trilinear",
         dtype: type = np.float32,
+        memory_limit_mb: float | None = None,
     ) -> None:
         voxel_size_m = float(voxel_size_m)
         if not (np.isfinite(voxel_size_m) and voxel_size_m > 0.0):
@@ -172,6 +187,9 @@ class SparseGrids:
             raise ValueError(f'deposit = "{deposit}" is invalid, it must be one of {DEPOSIT_METHODS}')
         if np.dtype(dtype) not in (np.dtype(np.float32), np.dtype(np.float64)):
             raise ValueError(f"dtype = {dtype!r} is invalid: it must be float32 or float64")
+        if memory_limit_mb is not None and not (np.isfinite(memory_limit_mb) and memory_limit_mb > 0):
+            raise ValueError(f"memory_limit_mb = {memory_limit_mb!r} is out of range; valid range (0, inf) or None")
+        self.memory_limit_mb: float | None = None if memory_limit_mb is None else float(memory_limit_mb)
         self.voxel_size_m: float = voxel_size_m
         self.n_lines: int = int(n_lines)
         self.deposit: str = deposit
@@ -388,6 +406,15 @@ class SparseGrids:
         if n_blocks <= cap:
             return
         new_cap = max(n_blocks, 2 * cap, 64)
+        if self.memory_limit_mb is not None:
+            block_bytes = self.n_lines * _BLOCK_VOXELS * self.dtype.itemsize
+            limit = int(self.memory_limit_mb * 1e6 // block_bytes)
+            if n_blocks > limit:
+                raise GridMemoryError(
+                    f"voxel_size_m = {self.voxel_size_m:g} m needs more than the grids' memory limit of "
+                    f"{self.memory_limit_mb:g} MB ({n_blocks} blocks of {8 * self.voxel_size_m:g} m and growing); "
+                    "use a larger voxel size (or more Voxel Pixels when it comes from the camera)")
+            new_cap = min(new_cap, limit)
         data = np.zeros((new_cap, self.n_lines, _BLOCK_VOXELS), dtype=self.dtype)
         data[: self._n_blocks] = self._data[: self._n_blocks]
         self._data = data

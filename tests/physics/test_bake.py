@@ -222,3 +222,32 @@ def test_target_brightness_sets_the_flux(tmp_path):
     a, b = bake(by_flux, tmp_path / "a.vdb"), bake(target, tmp_path / "b.vdb")
     for name in GRID_NAMES:  # same points, flux scaled by the solved factor
         assert b["photons_per_s"][name] == pytest.approx(flux * a["photons_per_s"][name], rel=1e-6)
+
+
+def test_grids_beyond_the_memory_limit_stop_the_bake_with_a_message_and_touch_nothing(tmp_path):
+    from physics.voxels import DEFAULT_MEMORY_LIMIT_MB, GridMemoryError
+
+    params = _small()
+    target = tmp_path / "aurora.vdb"
+    target.write_bytes(b"previous bake")
+    with pytest.raises(GridMemoryError, match=r"voxel_size_m = 4000 m needs more than .* 0\.1 MB.*larger voxel size"):
+        bake(params, target, memory_limit_mb=0.1)  # 0.1 MB: 16 blocks of 3 lines
+    assert target.read_bytes() == b"previous bake"
+    assert DEFAULT_MEMORY_LIMIT_MB >= 2000.0  # the 2 GB bar is about RSS; every preset fits far under
+    stats = bake(params, target, memory_limit_mb=None)
+    assert stats["grid_memory_mb"] > 0.1
+
+
+def test_sparse_grids_memory_limit_caps_the_pool_and_is_validated():
+    from physics.voxels import GridMemoryError, SparseGrids
+
+    block_mb = 3 * 512 * 4 / 1e6
+    g = SparseGrids(100.0, memory_limit_mb=10 * block_mb)
+    far = np.column_stack([np.arange(10) * 1000.0, np.zeros(10), np.full(10, 100e3)])  # 10 blocks, 800 m apart
+    g.add(far, np.ones((10, 3)), deposit="nearest")
+    assert g.n_blocks == 10 and g._data.nbytes <= 10 * block_mb * 1e6  # capacity capped at the limit
+    with pytest.raises(GridMemoryError, match="memory limit"):
+        g.add(far + [0.0, 5000.0, 0.0], np.ones((10, 3)), deposit="nearest")
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="memory_limit_mb"):
+            SparseGrids(100.0, memory_limit_mb=bad)
