@@ -59,6 +59,18 @@ def camera_basis(pitch_deg: float = 0.0, heading_deg: float = 0.0) -> tuple[np.n
     return forward, up
 
 
+def _camera_frame(forward, up) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Orthonormal (forward, up, right) of a camera; ``up`` is made perpendicular to ``forward``."""
+    f = np.asarray(forward, dtype=np.float64)
+    f = f / np.linalg.norm(f)
+    u = np.asarray(up, dtype=np.float64)
+    u = u - f * (u @ f)
+    if not np.linalg.norm(u) > 1e-9:
+        raise ValueError("up must not be parallel to forward")
+    u /= np.linalg.norm(u)
+    return f, u, np.cross(f, u)
+
+
 def pixel_rays(width: int, height: int, lens_mm: float, sensor_width_mm: float, forward, up,
                supersample: int = 1) -> np.ndarray:
     """Unit ray directions of every sub-pixel sample, shape (height, width, supersample², 3).
@@ -72,14 +84,7 @@ def pixel_rays(width: int, height: int, lens_mm: float, sensor_width_mm: float, 
     for name, value in (("lens_mm", lens_mm), ("sensor_width_mm", sensor_width_mm)):
         if not (math.isfinite(value) and value > 0):
             raise ValueError(f"{name} = {value!r} is out of range; valid range (0, inf)")
-    f = np.asarray(forward, dtype=np.float64)
-    u = np.asarray(up, dtype=np.float64)
-    f = f / np.linalg.norm(f)
-    u = u - f * (u @ f)
-    if not np.linalg.norm(u) > 1e-9:
-        raise ValueError("up must not be parallel to forward")
-    u /= np.linalg.norm(u)
-    right = np.cross(f, u)
+    f, u, right = _camera_frame(forward, up)
     pitch = sensor_width_mm / width  # mm per pixel, square pixels
     sub = (np.arange(supersample) + 0.5) / supersample
     x = ((np.arange(width)[:, None] + sub[None, :]).reshape(-1) - 0.5 * width) * pitch
@@ -246,12 +251,7 @@ def splat_image_rayleigh(grids: SparseGrids, origin_m, width: int, height: int, 
     blur = 0.6 * spacing if blur_m is None else float(blur_m)
     if not (math.isfinite(blur) and blur > 0.0):
         raise ValueError(f"blur_m = {blur_m!r} is out of range; valid range (0, inf) m")
-    f = np.asarray(forward, dtype=np.float64)
-    f = f / np.linalg.norm(f)
-    u = np.asarray(up, dtype=np.float64)
-    u = u - f * (u @ f)
-    u /= np.linalg.norm(u)
-    right = np.cross(f, u)
+    f, u, right = _camera_frame(forward, up)
     origin = np.asarray(origin_m, dtype=np.float64).reshape(3)
     pitch = sensor_width_mm / width
     out = np.zeros((height * width, grids.n_lines))
