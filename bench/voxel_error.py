@@ -35,6 +35,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")  # one core
 
 import argparse  # noqa: E402
+import contextlib  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
@@ -78,21 +79,18 @@ def rgb_weights() -> np.ndarray:
     return np.array([line_colours()[i] * photon_radiance_factor(line) for i, line in enumerate(LINES)])
 
 
+@contextlib.contextmanager
 def with_stream(stream: int):
-    """Context: beams and diffusion draws from independent stream ``stream`` (0: the bake's own)."""
-
-    class _Stream:
-        def __enter__(self):
-            self.saved = physics_beams.SPAWN_BEAMS, physics_bake._SPAWN_SPREAD
-            # Only the spawn keys of the beam walk and of the diffusion draws change: the sheets'
-            # start points and the correlated depth noise (the form) stay the same.
-            physics_beams.SPAWN_BEAMS = self.saved[0] + 1000 * stream
-            physics_bake._SPAWN_SPREAD = self.saved[1] + 1000 * stream
-
-        def __exit__(self, *exc):
-            physics_beams.SPAWN_BEAMS, physics_bake._SPAWN_SPREAD = self.saved
-
-    return _Stream()
+    """Beams and diffusion draws from independent stream ``stream`` (0: the bake's own)."""
+    saved = physics_beams.SPAWN_BEAMS, physics_bake._SPAWN_SPREAD
+    # Only the spawn keys of the beam walk and of the diffusion draws change: the sheets' start
+    # points and the correlated depth noise (the form) stay the same.
+    physics_beams.SPAWN_BEAMS = saved[0] + 1000 * stream
+    physics_bake._SPAWN_SPREAD = saved[1] + 1000 * stream
+    try:
+        yield
+    finally:
+        physics_beams.SPAWN_BEAMS, physics_bake._SPAWN_SPREAD = saved
 
 
 def image(params, width: int, stream: int, footprint_m: float) -> np.ndarray:

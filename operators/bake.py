@@ -13,6 +13,7 @@ from bpy.props import EnumProperty
 
 from ..aurora_addon import baking
 from ..aurora_addon.baking import active_aurora
+from .common import active_aurora_poll
 
 QUALITY_ITEMS = (
     ("FINAL", "Final", "Bake at the aurora's chosen voxel size and beams"),
@@ -152,10 +153,7 @@ class AURORA_OT_bake(_BakeQueue, bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        if active_aurora(context) is None:
-            cls.poll_message_set("Select an aurora object to bake")
-            return False
-        return True
+        return active_aurora_poll(cls, context, "bake")
 
     def targets(self, context):
         return [active_aurora(context)]

@@ -8,6 +8,7 @@ from bpy.props import EnumProperty, StringProperty
 
 from ..aurora_addon import presets
 from ..aurora_addon.baking import active_aurora
+from .common import active_aurora_poll
 
 _user_items_cache: list[tuple[str, str, str]] = []
 
@@ -29,10 +30,7 @@ class AURORA_OT_save_preset(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        if active_aurora(context) is None:
-            cls.poll_message_set("Select an aurora object to save its settings")
-            return False
-        return True
+        return active_aurora_poll(cls, context, "save its settings")
 
     def invoke(self, context, event):
         if not self.name:

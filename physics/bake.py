@@ -127,6 +127,26 @@ def _deposition_weights(chunk: Any, beam_offsets: np.ndarray, deposition: list[D
     return weights
 
 
+def _reporter(progress: Callable[[float, str], None] | None) -> Callable[[float, str], None]:
+    """``progress`` with its fraction clamped to [0, 1] (a no-op without one)."""
+
+    def report(fraction: float, message: str) -> None:
+        if progress is not None:
+            progress(min(max(float(fraction), 0.0), 1.0), message)
+
+    return report
+
+
+def _canceller(cancel: Callable[[], bool] | None, message: str) -> Callable[[], None]:
+    """A check raising :class:`BakeCancelled` (``message``) once ``cancel()`` returns true."""
+
+    def check_cancel() -> None:
+        if cancel is not None and cancel():
+            raise BakeCancelled(message)
+
+    return check_cancel
+
+
 def bake_grids(
     params: Any,
     *,
@@ -157,13 +177,7 @@ def bake_grids(
         If ``cancel()`` returned true (with ``cancelled_message``).
     """
 
-    def report(fraction: float, message: str) -> None:
-        if progress is not None:
-            progress(min(max(float(fraction), 0.0), 1.0), message)
-
-    def check_cancel() -> None:
-        if cancel is not None and cancel():
-            raise BakeCancelled(cancelled_message)
+    report, check_cancel = _reporter(progress), _canceller(cancel, cancelled_message)
 
     planned = _beams.plan(params)
     n_beams = int(sum(plan.beams for plan in planned[1]))
@@ -288,18 +302,11 @@ def bake(
     if not os.path.isdir(folder):
         raise FileNotFoundError(f"cannot bake to {path!r}: folder {folder!r} does not exist")
 
-    def report(fraction: float, message: str) -> None:
-        if progress is not None:
-            progress(min(max(float(fraction), 0.0), 1.0), message)
-
-    def check_cancel() -> None:
-        if cancel is not None and cancel():
-            raise BakeCancelled(f"bake cancelled; {path!r} left unchanged")
-
+    cancelled = f"bake cancelled; {path!r} left unchanged"
+    report, check_cancel = _reporter(progress), _canceller(cancel, cancelled)
     grids, info = bake_grids(params, progress=lambda f, m: report(f * (1.0 - _WRITE_SHARE), m), cancel=cancel,
                              model=model, deposit=deposit, chunk_points=chunk_points, spread=spread,
-                             cancelled_message=f"bake cancelled; {path!r} left unchanged",
-                             memory_limit_mb=memory_limit_mb)
+                             cancelled_message=cancelled, memory_limit_mb=memory_limit_mb)
     seconds, n_beams, n_points = info["seconds"], info["beams"], info["points"]
     report(1.0 - _WRITE_SHARE, "writing grids")
     check_cancel()

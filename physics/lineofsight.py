@@ -59,6 +59,15 @@ def camera_basis(pitch_deg: float = 0.0, heading_deg: float = 0.0) -> tuple[np.n
     return forward, up
 
 
+def _check_camera(width, height, lens_mm, sensor_width_mm, supersample=1) -> None:
+    for name, value in (("width", width), ("height", height), ("supersample", supersample)):
+        if isinstance(value, bool) or int(value) != value or value < 1:
+            raise ValueError(f"{name} = {value!r} is out of range; valid: an integer >= 1")
+    for name, value in (("lens_mm", lens_mm), ("sensor_width_mm", sensor_width_mm)):
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} = {value!r} is out of range; valid range (0, inf)")
+
+
 def _camera_frame(forward, up) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Orthonormal (forward, up, right) of a camera; ``up`` is made perpendicular to ``forward``."""
     f = np.asarray(forward, dtype=np.float64)
@@ -78,12 +87,7 @@ def pixel_rays(width: int, height: int, lens_mm: float, sensor_width_mm: float, 
     Sub-pixel samples sit at the centres of a ``supersample`` × ``supersample`` grid inside each
     pixel, so their mean is a box-filtered pixel.
     """
-    for name, value in (("width", width), ("height", height), ("supersample", supersample)):
-        if isinstance(value, bool) or int(value) != value or value < 1:
-            raise ValueError(f"{name} = {value!r} is out of range; valid: an integer >= 1")
-    for name, value in (("lens_mm", lens_mm), ("sensor_width_mm", sensor_width_mm)):
-        if not (math.isfinite(value) and value > 0):
-            raise ValueError(f"{name} = {value!r} is out of range; valid range (0, inf)")
+    _check_camera(width, height, lens_mm, sensor_width_mm, supersample)
     f, u, right = _camera_frame(forward, up)
     pitch = sensor_width_mm / width  # mm per pixel, square pixels
     sub = (np.arange(supersample) + 0.5) / supersample
@@ -241,7 +245,7 @@ def splat_image_rayleigh(grids: SparseGrids, origin_m, width: int, height: int, 
     -   :cite:`Zwicker2001` : Zwicker, M., Pfister, H., van Baar, J., & Gross, M. (2001). EWA
         volume splatting. IEEE Visualization 2001, 29–36. doi:10.1109/VISUAL.2001.964490
     """
-    pixel_rays(1, 1, lens_mm, sensor_width_mm, forward, up)  # validates the camera arguments
+    _check_camera(width, height, lens_mm, sensor_width_mm)
     delta = grids.voxel_size_m
     lattice = delta if lattice_m is None else float(lattice_m)
     if not (math.isfinite(lattice) and lattice > 0.0):

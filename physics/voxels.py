@@ -202,6 +202,7 @@ class SparseGrids:
         self._n_blocks = 0
         self._n_points = 0
         self._input_photons = np.zeros(self.n_lines, dtype=np.float64)
+        self._lookup_cache = None  # (n_blocks it was built for, lookup) of sample()
 
     # ------------------------------------------------------------------ accumulation
 
@@ -585,12 +586,12 @@ class SparseGrids:
             return out
         lookup = self._block_lookup()
         u = pos.T * self._inv  # (3, N) index coordinates; centres at integers
-        ok = np.isfinite(u).all(axis=0)
-        u[:, ~ok] = -1e18
+        # Points off the index range (or not finite) read 0: parked at the origin, masked out.
+        ok = (np.abs(u) < _INDEX_LIMIT).all(axis=0)
+        u[:, ~ok] = 0.0
         base = np.floor(u)
         frac = u - base
-        # Block coordinates relative to the table; a corner outside it reads 0.
-        lo = base.astype(np.int64) if ok.all() else np.where(ok, base, 0).astype(np.int64)
+        lo = base.astype(np.int64)
         scale = 1.0 / self.voxel_volume_cm3
         pool = self._data.reshape(-1)
         for c in range(8):
@@ -620,7 +621,7 @@ class SparseGrids:
         has at most :attr:`_TABLE_ENTRIES` entries, else a binary search of the sorted keys.
         Cached until blocks are added.
         """
-        cached = getattr(self, "_lookup_cache", None)
+        cached = self._lookup_cache
         if cached is not None and cached[0] == self._n_blocks:
             return cached[1]
         blocks = self.block_origins() >> BLOCK_LOG2
