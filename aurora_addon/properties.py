@@ -297,7 +297,7 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
         if self.spectrum != first_sheet.get("spectrum", "mono"):
             for sheet in data["sheets"]:
                 sheet["spectrum"] = self.spectrum
-        from ..physics.emission import IBC_CLASSES
+        from ..physics.brightness import IBC_CLASSES
 
         target = {"FLUX": None, "KR": self.brightness_kr, "IBC": IBC_CLASSES[self.ibc] / 1e3}[self.brightness_mode]
         if self.brightness_mode == "FLUX" and "brightness_kr" in first_sheet:

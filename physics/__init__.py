@@ -7,9 +7,12 @@
 -   :mod:`physics.sheets` : electron sheets, layers and Bézier folds (seed §3.1.1, eq. 1-2).
 -   :mod:`physics.noise` : seeded 3D gradient noise (seed §3.2 depth perturbation).
 -   :mod:`physics.beams` : beam random walks down the field, streamed (seed §3.2, eq. 3-4).
--   :mod:`physics.atmosphere`, :mod:`physics.deposition`, :mod:`physics.emission` : neutral
-    atmosphere (NRLMSIS 2.1, USSA 1976), Fang 2010 / Fang 2008 ionization, line emission
-    with composition-dependent production and quenching, profiles, brightness in rayleighs.
+-   :mod:`physics.atmosphere`, :mod:`physics.deposition` : neutral atmosphere (NRLMSIS 2.1,
+    USSA 1976), Fang 2010 / Fang 2008 ionization.
+-   :mod:`physics.chemistry` : line yields per ion pair, with composition-dependent
+    production and quenching; the per-point photon rates.
+-   :mod:`physics.brightness` : altitude profiles, column brightness in rayleighs, the flux
+    for a target brightness (kR, IBC class). :mod:`physics.emission` gathers both namespaces.
 -   :mod:`physics.spectra` : electron spectra (monoenergetic, Maxwellian, mixtures).
 -   :mod:`physics.spread` : per-line effective lifetime and diffusion length (voxel blur).
 -   :mod:`physics.voxels`, :mod:`physics.vdb` : sparse per-line grids and their .vdb file.

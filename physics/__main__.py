@@ -9,7 +9,7 @@ stage, peak memory).
 ``profile --spectrum maxwellian|mono --energy-kev E (--flux-erg F | --target-kr K | --ibc C)
 [--activity low|medium|high] [--atmosphere msis|ussa76] [--csv]`` prints, per altitude, the
 ion-pair production q and the three lines' volume emission rates, then each line's column
-brightness in R and peak altitude (:func:`physics.emission.line_profiles`).
+brightness in R and peak altitude (:func:`physics.brightness.line_profiles`).
 
 Invalid input exits with status 2 and one line naming the parameter, its value and
 its valid range. Subcommands live in :data:`COMMANDS`, so more can be added.
@@ -100,7 +100,7 @@ def _profile_table_name(args: argparse.Namespace) -> str:
 def _profile(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from .emission import energy_flux_for_brightness, line_profiles
+    from .brightness import energy_flux_for_brightness, line_profiles
     from .spectra import spectrum
 
     spec = spectrum(args.spectrum, args.energy_kev)

@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Tabulated neutral atmosphere: N₂, O₂, O number densities, temperature and mass density vs altitude.
 
-The light model (:mod:`physics.emission`) needs the quenchers of O(¹S) and O(¹D) and the
+The line chemistry (:mod:`physics.chemistry`) needs the quenchers of O(¹S) and O(¹D) and the
 temperature of their rate coefficients; the deposition model needs the mass density. Every
 atmosphere is an :class:`AtmosphereTable`; one interpolator serves them all.
 
@@ -48,6 +48,8 @@ __all__ = [
     "ATMOSPHERES",
     "DATA_DIR",
     "atmosphere",
+    "DEFAULT_ATMOSPHERE",
+    "resolve_atmosphere",
     "load_table",
     "atmosphere_at",
     "mass_density",
@@ -297,6 +299,26 @@ def atmosphere(name: str) -> AtmosphereTable:
             if key.lower() == name.strip().lower():
                 return ATMOSPHERES[key]
     raise ValueError(f'"{name}" atmosphere is invalid, it must be one of {list(ATMOSPHERES)}!')
+
+
+DEFAULT_ATMOSPHERE: str = "NRLMSIS 2.1 medium"
+"""Name of the atmosphere used when none is given (F10.7 = 150, Ap = 4; physics.md §4.1)."""
+
+
+def resolve_atmosphere(table: AtmosphereTable | str | None = None) -> AtmosphereTable:
+    """An atmosphere table from a table, a registered name, or ``None`` (:data:`DEFAULT_ATMOSPHERE`).
+
+    Examples
+    --------
+    >>> resolve_atmosphere("nrlmsis 2.1 low").name
+    'NRLMSIS 2.1 low'
+    """
+    if table is None:
+        return atmosphere(DEFAULT_ATMOSPHERE)
+    if isinstance(table, str):
+        return atmosphere(table)
+    return table
+
 
 
 def atmosphere_at(

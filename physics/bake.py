@@ -4,7 +4,7 @@
 The single code path that the add-on, ``scripts/render.py``, ``python -m physics`` and
 the tests call (docs/architecture.md):
 
-    :func:`physics.beams.simulate` (chunks) → :func:`physics.emission.line_photon_rates`
+    :func:`physics.beams.simulate` (chunks) → :func:`physics.chemistry.line_photon_rates`
     → :meth:`physics.voxels.SparseGrids.add` → :func:`physics.vdb.write_grids`
 
 -   :func:`bake` : run the chain, report progress, honour cancellation, return stats.
@@ -25,7 +25,8 @@ from . import beams as _beams
 from . import motion as _motion
 from .constants import GRID_NAMES
 from .deposition import DepositionWeights
-from .emission import DEFAULT_MODEL, EmissionModel, line_photon_rates, resolve_atmosphere
+from .atmosphere import resolve_atmosphere
+from .chemistry import DEFAULT_MODEL, EmissionModel, line_photon_rates
 from .spread import SpreadTable, point_normals
 from .voxels import DEFAULT_MEMORY_LIMIT_MB, SparseGrids
 
@@ -259,7 +260,7 @@ def bake(
         it returns true the bake stops with :class:`BakeCancelled` and ``path`` is not
         touched (an existing file stays as it was).
     model
-        Emission model (altitude yields), :data:`physics.emission.DEFAULT_MODEL`.
+        Emission model (altitude yields), :data:`physics.chemistry.DEFAULT_MODEL`.
     deposit
         Voxel deposit, ``"trilinear"`` (default) or ``"nearest"``
         (:class:`physics.voxels.SparseGrids`).

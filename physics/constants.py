@@ -2,7 +2,7 @@
 """Physical constants used across the aurora model, in SI units.
 
 Each constant carries its unit and its source in the docstring below it.
-Model-specific constants live with their model (e.g. ``physics.emission``).
+Model-specific constants live with their model (e.g. ``physics.chemistry``).
 
 References
 ----------
@@ -12,6 +12,8 @@ References
     doi:10.1016/0021-9169(56)90111-8
 -   :cite:`CODATA2018` : Tiesinga, E. et al. (2021). CODATA recommended
     values of the fundamental physical constants: 2018.
+-   :cite:`Fang2010` : Fang, X. et al. (2010). Parameterization of monoenergetic electron
+    impact ionization. GRL 37, L22106. doi:10.1029/2010GL045406.
 """
 
 from __future__ import annotations
@@ -21,6 +23,9 @@ __all__ = [
     "PLANCK",
     "SPEED_OF_LIGHT",
     "ELECTRON_VOLT",
+    "BOLTZMANN",
+    "ENERGY_PER_ION_PAIR_EV",
+    "ENERGY_PER_ION_PAIR",
     "RAYLEIGH",
     "ERG",
     "LINES",
@@ -38,6 +43,16 @@ SPEED_OF_LIGHT: float = 299_792_458.0
 
 ELECTRON_VOLT: float = 1.602_176_634e-19
 """Electron volt in joules (CODATA 2018, exact)."""
+
+BOLTZMANN: float = 1.380_649e-23
+"""Boltzmann constant :math:`k_B` in J K⁻¹ (CODATA 2018, exact)."""
+
+ENERGY_PER_ION_PAIR_EV: float = 35.0
+"""Mean energy lost per ion pair produced in air, :math:`\\Delta\\epsilon`, in eV
+(:cite:`Fang2010`; GLOW and gemini3d use the same)."""
+
+ENERGY_PER_ION_PAIR: float = ENERGY_PER_ION_PAIR_EV * ELECTRON_VOLT
+""":data:`ENERGY_PER_ION_PAIR_EV` in J."""
 
 ERG: float = 1.0e-7
 """One erg in joules."""

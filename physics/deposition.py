@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .atmosphere import MASS_N2, MASS_O, MASS_O2, USSA76, AtmosphereTable, atmosphere_at
-from .constants import EARTH_RADIUS
+from .constants import BOLTZMANN, EARTH_RADIUS, ELECTRON_VOLT, ENERGY_PER_ION_PAIR_EV, ERG
 
 __all__ = [
     "FANG2010_P",
@@ -86,18 +86,15 @@ FANG2008_Y_EXPONENT: float = 0.606
 :math:`y = (\\rho H / 4\\times10^{-6})^{0.606} / E_0` (gemini3d uses 0.606; pyeppaurora
 uses the Roble & Ridley 1987 value :math:`1/1.65 = 0.60606`)."""
 
-ENERGY_PER_ION_PAIR_KEV: float = 0.035
-"""Mean energy lost per ion pair :math:`\\Delta\\epsilon` in keV (:cite:`Fang2010`)."""
+ENERGY_PER_ION_PAIR_KEV: float = ENERGY_PER_ION_PAIR_EV / 1000.0
+"""Mean energy lost per ion pair :math:`\\Delta\\epsilon` in keV,
+:data:`physics.constants.ENERGY_PER_ION_PAIR_EV` (:cite:`Fang2010`)."""
 
 ENERGY_RANGE_KEV: tuple[float, float] = (0.1, 1000.0)
 """Validity of the parameterisation in keV (100 eV to 1 MeV, :cite:`Fang2010`)."""
 
 SURFACE_GRAVITY: float = 9.80665
 """Standard gravity :math:`g_0` in m s⁻²; :math:`g(z) = g_0 (R_E/(R_E+z))^2`."""
-
-BOLTZMANN: float = 1.380_649e-23
-"""Boltzmann constant :math:`k_B` in J K⁻¹ (CODATA 2018, exact)."""
-
 
 def _check_energy(energy_kev) -> np.ndarray:
     energy = np.asarray(energy_kev, dtype=np.float64)
@@ -309,7 +306,7 @@ def ionization_rate_Fang2008(altitude_m, e0_kev: float, energy_flux_erg: float,
     return _ionization_on_table(energy_dissipation_Fang2008, altitude_m, e0_kev, energy_flux_erg, table)
 
 
-KEV_PER_ERG: float = 1.0e-7 / 1.602_176_634e-16
+KEV_PER_ERG: float = ERG / (1000.0 * ELECTRON_VOLT)
 """keV in one erg (6.2415e8)."""
 
 

@@ -407,7 +407,7 @@ class SheetParams:
         equals ``brightness_kr`` for this spectrum on the emission model's default atmosphere."""
         if self.brightness_kr is None:
             return self.energy_flux
-        from .emission import energy_flux_for_brightness
+        from .brightness import energy_flux_for_brightness
 
         return float(energy_flux_for_brightness(self.spectrum_model(), target_kr=self.brightness_kr))
 

@@ -2,7 +2,7 @@
 """Electron energy spectra of a sheet: monoenergetic, Maxwellian, and mixtures of them.
 
 A spectrum says two things the model needs: the ion-pair production profile :math:`q(z)` it
-gives for an energy flux on a neutral atmosphere (the light of :mod:`physics.emission`
+gives for an energy flux on a neutral atmosphere (the light of :mod:`physics.brightness`
 follows from it), and how to draw electron energies for beams so that a sheet's beams, each
 carrying an equal share of the energy flux, reproduce that spectrum.
 

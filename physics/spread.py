@@ -46,7 +46,7 @@ References
     factors, r-centroids, electronic transition moments, and Einstein coefficients for many
     nitrogen and oxygen band systems. J. Phys. Chem. Ref. Data 21, 1005.
     doi:10.1063/1.555910
--   Einstein A and quenching rates: :mod:`physics.emission` (physics.md §3).
+-   Einstein A and quenching rates: :mod:`physics.chemistry` (physics.md §3).
 """
 
 from __future__ import annotations
@@ -55,10 +55,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .atmosphere import MASS_N2, MASS_O, MASS_O2, AtmosphereTable, atmosphere_at
-from .constants import LINES
-from .deposition import BOLTZMANN
-from .emission import _losses, resolve_atmosphere
+from .atmosphere import MASS_N2, MASS_O, MASS_O2, AtmosphereTable, atmosphere_at, resolve_atmosphere
+from .chemistry import loss_rates_from_densities
+from .constants import BOLTZMANN, LINES
 
 __all__ = [
     "LIFETIME_4278",
@@ -112,7 +111,7 @@ def effective_lifetime(altitude_m, table: AtmosphereTable | str | None = None) -
     tab = resolve_atmosphere(table)
     z = np.asarray(altitude_m, dtype=np.float64)
     n_n2, n_o2, n_o, t = atmosphere_at(z, tab)
-    loss_1s, loss_1d = _losses(n_n2, n_o2, n_o, t)
+    loss_1s, loss_1d = loss_rates_from_densities(n_n2, n_o2, n_o, t)
     inside = np.isfinite(loss_1s)
     out = np.zeros(z.shape + (len(LINES),))
     out[..., 0] = np.where(inside, LIFETIME_4278, 0.0)

@@ -215,7 +215,7 @@ class SparseGrids:
             World positions in metres, shape (N, 3) (+X east, +Y north, +Z up).
         photons_per_s
             Photon emission rate of each point per line, shape (N, n_lines), finite and ≥ 0
-            (e.g. :func:`physics.emission.line_photon_rates`).
+            (e.g. :func:`physics.chemistry.line_photon_rates`).
         deposit
             ``"trilinear"`` or ``"nearest"`` for these points only (default: the grids' own).
 
