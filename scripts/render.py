@@ -7,6 +7,12 @@ Runs both ways, with the same arguments:
     .venv/bin/python scripts/render.py --preset folded_curtain --output out/aurora.png
 
 Writes the image and a .blend beside it (its bake cache in ``aurora_cache/`` next to the .blend).
+The image format follows the ``--output`` suffix (.png, .jpg, .exr, .tif); another suffix, a folder
+or a place that cannot be written is refused before anything runs. **A user's .blend is never
+overwritten**: ``NAME.blend`` is replaced only when it is this script's own earlier output, unchanged
+since (its SHA-256 is recorded in ``aurora_cache/render_outputs.json``); any other existing
+``NAME.blend`` (or a lone ``.blend1`` backup) makes the script save the first free ``NAME-2.blend``,
+``NAME-3.blend``, ... instead, and say so; the printed ``blend:`` line is the file written.
 The Aurora Borealis extension must be installed in Blender's user folder (``make render`` does it
 in an isolated folder); if it is installed but disabled it is enabled, and ``--extension ZIP``
 installs it first. Exit codes: 0 done, 1 failure, 2 bad arguments.
@@ -15,6 +21,9 @@ installs it first. Exit codes: 0 done, 1 failure, 2 bad arguments.
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -66,6 +75,83 @@ def _bounded(kind: type, low, high, what: str):
     return parse
 
 
+IMAGE_FORMATS: dict[str, str] = {".png": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG", ".exr": "OPEN_EXR",
+                                  ".tif": "TIFF", ".tiff": "TIFF"}
+"""``--output`` suffix -> Blender image format: the file written is the file named."""
+
+
+def _output_path(text: str) -> Path:
+    """argparse type: an image path whose suffix names the format, in a folder that can be written."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("--output is empty; give an image file such as out/aurora.png")
+    path = Path(text).expanduser()
+    if path.is_dir() or text.endswith(("/", "\\")):
+        raise argparse.ArgumentTypeError(f"{text} is a folder; give an image file in it, e.g. {path / 'aurora.png'}")
+    if path.suffix.lower() not in IMAGE_FORMATS:
+        raise argparse.ArgumentTypeError(
+            f"{text}: the image suffix must be one of {', '.join(sorted(IMAGE_FORMATS))} (it sets the format written)")
+    ancestor = path.resolve().parent
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: {ancestor} is a file, not a folder")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"{text}: the folder {ancestor} cannot be written")
+    return path
+
+
+RENDER_RECORD = "render_outputs.json"
+"""File in the .blend's ``aurora_cache/`` holding the SHA-256 of each .blend this script saved."""
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _recorded_outputs(folder: Path) -> dict[str, str]:
+    """``{blend name: sha256}`` of this script's earlier saves in ``folder`` ({} when none or unreadable)."""
+    record = folder / "aurora_cache" / RENDER_RECORD
+    try:
+        if record.stat().st_size > 1 << 20:
+            return {}
+        data = json.loads(record.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return {str(k): str(v) for k, v in data.items()} if isinstance(data, dict) else {}
+
+
+def record_output(blend: Path) -> None:
+    """Remember ``blend``'s content as this script's own output (atomic write)."""
+    folder = blend.parent / "aurora_cache"
+    folder.mkdir(exist_ok=True)
+    outputs = _recorded_outputs(blend.parent)
+    outputs[blend.name] = _sha256(blend)
+    tmp = folder / f".{RENDER_RECORD}.{os.getpid()}.tmp"
+    tmp.write_text(json.dumps(outputs, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+    os.replace(tmp, folder / RENDER_RECORD)
+
+
+def free_blend_path(output: Path) -> Path:
+    """The .blend to save beside ``output``, never a user's file.
+
+    ``NAME.blend`` when it is free (no .blend, no ``.blend1`` backup) or is this script's own
+    earlier output, unchanged since; else the first free ``NAME-N.blend``.
+    """
+    stem = output.stem.rstrip("#_") or "aurora"
+    ours = _recorded_outputs(output.parent)
+    for index in range(1, 10_000):
+        candidate = output.with_name(f"{stem}.blend" if index == 1 else f"{stem}-{index}.blend")
+        if not candidate.exists() and not candidate.with_suffix(".blend1").exists():
+            return candidate
+        if candidate.is_file() and candidate.name in ours and ours[candidate.name] == _sha256(candidate):
+            return candidate  # our own untouched output from an earlier run: no user work in it
+    raise RuntimeError(f"no free .blend name beside {output} ({stem}.blend .. {stem}-9999.blend all exist)")
+
+
 def _frame_range(text: str) -> tuple[int, int]:
     try:
         start, end = (int(part) for part in text.split("-"))
@@ -85,9 +171,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--preset", action="append", choices=presets, metavar="NAME",
                         help="form preset, repeat for several auroras in one scene (default folded_curtain); "
                              f"one of: {', '.join(presets)}")
-    parser.add_argument("--output", type=Path, default=REPO / "out" / "aurora.png",
-                        help="image path (PNG); with --frames, '#' marks the frame number (default NAME_####.png); "
-                             "a .blend with the same stem is saved beside it")
+    parser.add_argument("--output", type=_output_path, default=REPO / "out" / "aurora.png",
+                        help="image path; its suffix sets the format (.png, .jpg, .exr, .tif); with --frames, '#' "
+                             "marks the frame number (default NAME_####.png); a .blend with the same stem is saved "
+                             "beside it, under a new name NAME-2.blend, ... if that .blend exists (never overwritten)")
     parser.add_argument("--resolution", type=_resolution, default=(960, 540), metavar="WxH",
                         help="image size in pixels (default 960x540)")
     parser.add_argument("--samples", type=_bounded(int, 1, 65536, "sample count"), default=32,
@@ -162,10 +249,15 @@ def render(args: argparse.Namespace) -> None:
     ensure_extension(args.extension)
     bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
     output = args.output.resolve()
-    blend = output.with_name(output.stem.rstrip("#_") + ".blend")
     output.parent.mkdir(parents=True, exist_ok=True)
-    # Save first so the bake cache goes beside the .blend (//aurora_cache, relative paths).
+    blend = free_blend_path(output)
+    if blend.name != output.stem.rstrip("#_") + ".blend":
+        print(f"[render.py] {blend.with_name(output.stem.rstrip('#_') + '.blend')} exists and is not this script's: "
+              f"saving the scene as {blend.name} instead", flush=True)
+    # Save first so the bake cache goes beside the .blend (//aurora_cache, relative paths). From here
+    # on the file is this run's own, so the final save may replace it.
     bpy.ops.wm.save_as_mainfile(filepath=str(blend), check_existing=False)
+    record_output(blend)
     stage("setup")
 
     scene = bpy.context.scene
@@ -179,7 +271,7 @@ def render(args: argparse.Namespace) -> None:
 
     scene.render.resolution_x, scene.render.resolution_y = args.resolution
     scene.cycles.samples = args.samples
-    scene.render.image_settings.file_format = "PNG"
+    scene.render.image_settings.file_format = IMAGE_FORMATS[output.suffix.lower()]
     size = f"{args.resolution[0]}x{args.resolution[1]}, {args.samples} samples"
     if args.frames is None:
         scene.frame_set(args.frame)
@@ -196,6 +288,7 @@ def render(args: argparse.Namespace) -> None:
         stage(f"render frames {args.frames[0]}-{args.frames[1]}, {size}")
 
     bpy.ops.wm.save_as_mainfile(filepath=str(blend), check_existing=False)
+    record_output(blend)
     stage("save")
     print(f"[render.py] image: {output}\n[render.py] blend: {blend}", flush=True)
     print(f"[render.py] total: {sum(seconds for _, seconds in stages):.1f} s", flush=True)

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import os
 import tempfile
 
 import pytest
@@ -34,6 +35,37 @@ def test_bad_arguments_exit_2_with_one_line(args, expected):
     assert "Traceback" not in result.stderr + result.stdout
 
 
+def test_bad_output_paths_exit_2_before_any_work(tmp_path):
+    """A folder, an unknown suffix, a path under a file, an unwritable folder or nothing: one line, exit 2."""
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    locked = tmp_path / "locked"
+    locked.mkdir(mode=0o500)
+    cases = [(str(tmp_path), "is a folder"), (str(tmp_path / "shot.gif"), ".png"),
+             (str(afile / "shot.png"), "is a file"), ("", "empty")]
+    if os.geteuid() != 0:  # root writes anywhere
+        cases.append((str(locked / "shot.png"), "cannot be written"))
+    for output, expected in cases:
+        result = run_python(SCRIPT, "--output", output, timeout=60)
+        lines = result.stderr.strip().splitlines()
+        assert result.returncode == 2 and len(lines) == 1 and expected in lines[0], (output, result.stderr)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "locked"]
+
+
+def test_blend_name_replaces_only_this_scripts_untouched_output(tmp_path):
+    import render
+
+    output = tmp_path / "shot.png"
+    assert render.free_blend_path(output) == tmp_path / "shot.blend"
+    (tmp_path / "shot.blend").write_bytes(b"saved by render.py")
+    render.record_output(tmp_path / "shot.blend")
+    assert render.free_blend_path(output) == tmp_path / "shot.blend"  # a rerun replaces its own file
+    (tmp_path / "shot.blend").write_bytes(b"opened and saved by the artist")
+    assert render.free_blend_path(output) == tmp_path / "shot-2.blend"
+    (tmp_path / "shot-2.blend1").write_bytes(b"a lone backup")
+    assert render.free_blend_path(output) == tmp_path / "shot-3.blend"
+
+
 def test_help_lists_the_options():
     result = run_python(SCRIPT, "--help", timeout=60)
     assert result.returncode == 0
@@ -44,17 +76,23 @@ def test_help_lists_the_options():
 def test_headless_render_writes_image_and_blend(extension_zip, tmp_path):
     user = tempfile.mkdtemp(prefix="aurora-render-user-")
     output = tmp_path / "shot.png"
+    # The user's own shot.blend (and its backup) sit where the render's .blend would go: never touched.
+    users_blend, users_backup = tmp_path / "shot.blend", tmp_path / "shot.blend1"
+    users_blend.write_bytes(b"the artist's work")
+    users_backup.write_bytes(b"the artist's backup")
     result = run_python(SCRIPT, "--extension", str(extension_zip), "--output", str(output),
                         "--resolution", "48x27", "--samples", "2", env={"BLENDER_USER_RESOURCES": user})
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     assert output.stat().st_size > 0
-    assert output.with_suffix(".blend").stat().st_size > 0
+    assert users_blend.read_bytes() == b"the artist's work" and users_backup.read_bytes() == b"the artist's backup"
+    blend = tmp_path / "shot-2.blend"
+    assert blend.stat().st_size > 0 and f"blend: {blend}" in result.stdout and "instead" in result.stdout
     assert any((tmp_path / "aurora_cache").glob("*.vdb")), "bake cache must sit beside the .blend"
     assert "image:" in result.stdout and "total:" in result.stdout
     # The saved .blend opens with the aurora in it, its grids found through the relative path.
     import bpy
 
-    bpy.ops.wm.open_mainfile(filepath=str(output.with_suffix(".blend")))
+    bpy.ops.wm.open_mainfile(filepath=str(blend))
     volumes = [obj for obj in bpy.data.objects if obj.type == "VOLUME"]
     assert len(volumes) == 1 and volumes[0].data.filepath.startswith("//aurora_cache/")
     assert volumes[0].data.grids.load() and len(volumes[0].data.grids) == 3
