@@ -70,7 +70,20 @@ class LineProfiles:
     energy_flux_erg: float
 
     def table(self) -> dict[str, np.ndarray]:
-        """Column name -> array (altitude in km, q and the three VERs), for printing or CSV."""
+        """Column name -> array (altitude in km, q and the three VERs), for printing or CSV.
+
+        Examples
+        --------
+        The 557.7 nm volume emission rate (photons cm⁻³ s⁻¹) of a 2 keV Maxwellian at
+        1 erg cm⁻² s⁻¹, every 10 km from 100 km: brightest near its 110 km peak.
+
+        >>> from physics.spectra import Maxwellian
+        >>> t = line_profiles(np.arange(100e3, 151e3, 10e3), Maxwellian(2.0), 1.0).table()
+        >>> list(t)
+        ['altitude_km', 'q_cm3_s', 'ver_4278_cm3_s', 'ver_5577_cm3_s', 'ver_6300_cm3_s']
+        >>> [f"{z:.0f} km: {v:.0f}" for z, v in zip(t["altitude_km"], t["ver_5577_cm3_s"])]
+        ['100 km: 87', '110 km: 497', '120 km: 306', '130 km: 154', '140 km: 89', '150 km: 58']
+        """
         out = {"altitude_km": self.altitude_m / 1e3, "q_cm3_s": self.ionization}
         for i, line in enumerate(LINES):
             out[f"ver_{line}_cm3_s"] = self.ver[:, i]

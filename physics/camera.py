@@ -109,6 +109,22 @@ def voxel_size_for_camera(params: AuroraParams, camera_m, pixel_angle: float,
     -------
     float
         The footprint snapped to the quarter-octave ladder, clamped to ``bounds``.
+
+    Examples
+    --------
+    The homogeneous arc seen from the origin through a 16 mm lens on a 36 mm sensor, 240 px
+    wide: its nearest emission is 179 km away, where one pixel (7.03 mrad) spans 1.26 km; a
+    third of that, 420 m, snaps down the quarter-octave ladder to 2^8.5 m.
+
+    >>> from physics.params import load_preset
+    >>> arc = load_preset("homogeneous_arc")
+    >>> print(f"{nearest_emission_distance_m(arc, (0.0, 0.0, 0.0)) / 1e3:.0f} km")
+    179 km
+    >>> angle = pixel_angle_rad(16.0, 36.0, 240)
+    >>> print(f"{voxel_size_for_camera(arc, (0.0, 0.0, 0.0), angle):.1f} m")
+    362.0 m
+    >>> voxel_size_for_camera(arc, (0.0, 0.0, 0.0), angle / 4)  # 960 px: clamped to 100 m
+    100.0
     """
     if not (math.isfinite(pixels_per_voxel) and pixels_per_voxel > 0):
         raise ValueError(f"pixels_per_voxel = {pixels_per_voxel!r} is out of range; valid range (0, inf)")

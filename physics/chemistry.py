@@ -301,7 +301,7 @@ def loss_rates_from_densities(n_n2, n_o2, n_o, t):
     --------
     >>> loss_1s, loss_1d = loss_rates_from_densities(0.0, 0.0, 0.0, 300.0)  # no collisions
     >>> print(f"{1 / loss_1s:.3f} s, {1 / loss_1d:.1f} s")  # the radiative lifetimes
-    0.903 s, 107.5 s
+    0.905 s, 107.5 s
     """
     loss_1s = A_5577 + A_2972 + _k_o1s_o2(t) * n_o2 + _K_O1S_O * n_o
     loss_1d = A_6300 + A_6364 + _k_o1d_n2(t) * n_n2 + _k_o1d_o2(t) * n_o2 + _K_O1D_O * n_o

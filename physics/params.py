@@ -696,6 +696,16 @@ def with_overrides(params: AuroraParams, overrides: Mapping[str, Any]) -> Aurora
     ------
     ValueError
         Unknown key, or an invalid value (naming the key, value and range).
+
+    Examples
+    --------
+    >>> curtain = with_overrides(load_preset("folded_curtain"), {"seed": "7", "sheet.thickness_km": 2.5})
+    >>> curtain.seed, curtain.sheets[0].thickness_km
+    (7, 2.5)
+    >>> with_overrides(curtain, {"sheet.thickness_km": -1})
+    Traceback (most recent call last):
+    ...
+    ValueError: sheets[0].thickness_km = -1.0 is out of range; valid range [0, 50] km
     """
     d = params.to_dict()
     for key, raw in overrides.items():

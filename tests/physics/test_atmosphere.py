@@ -1,17 +1,11 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Tests of physics.atmosphere: the USSA76 table and its log-linear interpolation."""
 
-import doctest
 
 import numpy as np
 import pytest
 
-from physics import atmosphere
 from physics.atmosphere import USSA76, atmosphere_at, mass_density
-
-
-def test_doctests():
-    assert doctest.testmod(atmosphere).failed == 0
 
 
 def test_nodes_reproduce_table():

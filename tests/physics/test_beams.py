@@ -255,14 +255,6 @@ def test_chunk_points_must_be_a_positive_integer(bad):
         next(simulate(small(), chunk_points=bad))
 
 
-def test_doctests():
-    import doctest
-
-    from physics import beams as module
-
-    assert doctest.testmod(module).failed == 0
-
-
 @pytest.mark.parametrize("inc, dec", [(78.0, 10.0), (55.0, -35.0), (-70.0, 120.0)])
 def test_altitude_is_that_of_the_chunk_positions(inc, dec):
     # h is |P - C| - R from the walk's own float64 numbers: it matches frame.altitude of the

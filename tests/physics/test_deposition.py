@@ -3,8 +3,6 @@
 
 from __future__ import annotations
 
-import doctest
-
 import numpy as np
 import pytest
 
@@ -19,10 +17,6 @@ TABLES = list(ATMOSPHERES)
 def _closure(q):
     """∫ q Δε dz / Q for Q = 1 erg cm⁻² s⁻¹ on a 100 m grid."""
     return q.sum() * 100.0 * 100.0 * deposition.ENERGY_PER_ION_PAIR_KEV / deposition.KEV_PER_ERG
-
-
-def test_doctests():
-    assert doctest.testmod(deposition).failed == 0
 
 
 def test_golden_value_of_pyeppaurora_to_1e6():

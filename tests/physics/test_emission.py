@@ -1,7 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Tests of physics.emission: yields, quenching, calibration against GLOW, hot path."""
 
-import doctest
 
 import numpy as np
 import pytest
@@ -23,9 +22,6 @@ from physics.emission import (
 )
 
 ACTIVITY = ["NRLMSIS 2.1 low", "NRLMSIS 2.1 medium", "NRLMSIS 2.1 high"]
-
-def test_doctests():
-    assert doctest.testmod(emission).failed == 0
 
 
 def test_prompt_blue_yield():

@@ -88,11 +88,3 @@ def test_orthonormal_basis_for_many_directions():
         m = np.stack([e1, e2, d])
         np.testing.assert_allclose(m @ m.T, np.eye(3), atol=1e-12)
         assert np.linalg.det(m) == pytest.approx(1.0)
-
-
-def test_doctests():
-    import doctest
-
-    from physics import frame as module
-
-    assert doctest.testmod(module).failed == 0

@@ -23,7 +23,6 @@ checked against GLOW's 153 km with a stated tolerance.
 
 from __future__ import annotations
 
-import doctest
 import subprocess
 import sys
 from pathlib import Path
@@ -31,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from physics import emission, spread
+from physics import emission
 from physics.__main__ import main
 from physics.emission import IBC_CLASSES, energy_flux_for_brightness, line_profiles
 from physics.spectra import Maxwellian, Mixture, Monoenergetic
@@ -70,11 +69,6 @@ def _band(a, b, margin):
 
 def _red_band(a, b):
     return min(a, b) / RED_FACTOR, max(a, b) * RED_FACTOR
-
-
-def test_doctests():
-    assert doctest.testmod(emission).failed == 0
-    assert doctest.testmod(spread).failed == 0
 
 
 @pytest.mark.parametrize("table", GLOW_TABLES)

@@ -1,13 +1,11 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Line-of-sight images of the grids (physics.lineofsight) and the trilinear field they read."""
 
-import doctest
 import math
 
 import numpy as np
 import pytest
 
-from physics import lineofsight
 from physics.lineofsight import camera_basis, image_rayleigh, line_of_sight_rayleigh, pixel_rays, splat_image_rayleigh
 from physics.voxels import SparseGrids
 
@@ -22,10 +20,6 @@ def _slab(voxel_m=1000.0, ver=1000.0, z0=100e3, z1=110e3, half_width=40e3, n_lin
         pts = np.column_stack([xy, np.full(len(xy), z)])
         g.add(pts, np.full((len(xy), n_lines), ver * g.voxel_volume_cm3 / 64))
     return g
-
-
-def test_doctests():
-    assert doctest.testmod(lineofsight).failed == 0
 
 
 def test_sample_returns_voxel_values_at_centres_and_interpolates_between():

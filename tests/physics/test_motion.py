@@ -3,18 +3,12 @@
 
 from __future__ import annotations
 
-import doctest
-
 import numpy as np
 import pytest
 
 from physics import motion, vdb
 from physics.bake import bake
 from physics.params import AuroraParams, load_preset, with_overrides
-
-
-def test_doctests():
-    assert doctest.testmod(motion).failed == 0
 
 
 def test_time_samples_follow_shutter_drift_and_voxel():

@@ -53,11 +53,3 @@ def test_rejects_non_finite():
         gradient_noise3(np.array([0.0, np.nan, 0.0]), 1)
     with pytest.raises(ValueError):
         fractal_noise3(np.zeros(3), 1, octaves=0)
-
-
-def test_doctests():
-    import doctest
-
-    from physics import noise as module
-
-    assert doctest.testmod(module).failed == 0

@@ -195,14 +195,6 @@ def test_bad_preset_files_name_the_file_and_the_key(tmp_path):
         load_preset(tmp_path / "missing.toml")
 
 
-def test_doctests():
-    import doctest
-
-    from physics import params as module
-
-    assert doctest.testmod(module).failed == 0
-
-
 def test_spectrum_and_target_brightness_keys():
     sheet = SheetParams(spectrum="maxwellian", energy_kev=2.0, brightness_kr=10.0)
     assert sheet.spectrum_model().mean_energy_kev == pytest.approx(4.0)

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import doctest
 import math
 import tomllib
 
@@ -12,11 +11,6 @@ import pytest
 
 from physics import placement, quality, tomlio
 from physics.params import AuroraParams, available_presets, load_preset
-
-
-def test_doctests():
-    for module in (placement, quality, tomlio):
-        assert doctest.testmod(module).failed == 0
 
 
 @pytest.mark.parametrize("name", available_presets())

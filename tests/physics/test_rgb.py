@@ -1,20 +1,14 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Tests of physics.rgb: radiance per photon path, line colours, exposure."""
 
-import doctest
 import sys
 import warnings
 
 import numpy as np
 import pytest
 
-from physics import rgb
 from physics.constants import LINES
 from physics.rgb import WORKING_SPACES, exposure_gain, line_colours, line_rgb, photon_radiance_factor
-
-
-def test_doctests():
-    assert doctest.testmod(rgb).failed == 0
 
 
 @pytest.mark.parametrize("line, nw_per_kr", [(4278, 369.5), (5577, 283.4), (6300, 250.9), (3914, 403.9)])

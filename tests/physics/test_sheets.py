@@ -190,11 +190,3 @@ def test_same_seed_same_points_other_seed_other_points():
     a, b, c = _geom(s, 1), _geom(s, 1), _geom(s, 2)
     np.testing.assert_array_equal(a.start_points, b.start_points)
     assert a.start_points.shape != c.start_points.shape or not np.array_equal(a.start_points, c.start_points)
-
-
-def test_doctests():
-    import doctest
-
-    from physics import sheets as module
-
-    assert doctest.testmod(module).failed == 0

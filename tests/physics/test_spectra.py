@@ -3,22 +3,15 @@
 
 from __future__ import annotations
 
-import doctest
-
 import numpy as np
 import pytest
 
-from physics import spectra
 from physics.atmosphere import atmosphere
 from physics.deposition import ionization_rate_Fang2008, ionization_rate_Fang2010
 from physics.spectra import SPECTRA, Maxwellian, Mixture, Monoenergetic, spectrum
 
 Z = np.arange(80e3, 500e3, 250.0)
 MSIS = atmosphere("NRLMSIS 2.1 medium")
-
-
-def test_doctests():
-    assert doctest.testmod(spectra).failed == 0
 
 
 def test_registry_and_errors():

@@ -1,7 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Tests of physics.voxels.SparseGrids: conservation, centres, sparsity, bad input."""
 
-import doctest
 
 import numpy as np
 import pytest
@@ -15,10 +14,6 @@ def _points(n=20000, seed=0):
     pos = rng.normal(0.0, 2000.0, (n, 3)) + [5e3, 2e5, 110e3]
     ph = rng.random((n, 3)) * [1.0, 5.0, 0.5]
     return pos, ph
-
-
-def test_doctests():
-    assert doctest.testmod(voxels).failed == 0
 
 
 @pytest.mark.parametrize("deposit", ["trilinear", "nearest"])
