@@ -26,6 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from physics import bake, beams, params  # noqa: E402
 from physics.emission import line_photon_rates  # noqa: E402
+from physics.resolve import resolve  # noqa: E402
 
 
 def best(fn, repeat):
@@ -46,7 +47,8 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as folder:
         bake_s = best(lambda: bake.bake(p, Path(folder) / "a.vdb"), max(1, args.repeat // 2))
     chunks = list(beams.simulate(p))
-    offsets, weights = bake.sheet_deposition(p, beams.plan(p)[1])
+    plan = resolve(p)
+    offsets, weights = plan.beam_offsets(), plan.sheet_deposition()
     points = sum(len(c) for c in chunks)
     weight_s = best(lambda: [bake._deposition_weights(c, offsets, weights) for c in chunks], args.repeat)
     rates_s = best(lambda: [line_photon_rates(c.altitude, c.power) for c in chunks], args.repeat)

@@ -4,7 +4,8 @@
 The single code path that the add-on, ``scripts/render.py``, ``python -m physics`` and
 the tests call (docs/architecture.md):
 
-    :func:`physics.beams.simulate` (chunks) → :func:`physics.chemistry.line_photon_rates`
+    :func:`physics.resolve.resolve` (the plan) → :func:`physics.beams.walk` (chunks)
+    → :func:`physics.chemistry.line_photon_rates` → :func:`physics.spread.deposit_spread`
     → :meth:`physics.voxels.SparseGrids.add` → :func:`physics.vdb.write_grids`
 
 -   :func:`bake` : run the chain, report progress, honour cancellation, return stats.
@@ -22,15 +23,15 @@ from typing import Any
 import numpy as np
 
 from . import beams as _beams
-from . import motion as _motion
 from .constants import GRID_NAMES
 from .deposition import DepositionWeights
 from .atmosphere import resolve_atmosphere
 from .chemistry import DEFAULT_MODEL, EmissionModel, line_photon_rates
-from .spread import SpreadTable, point_normals
+from .resolve import resolve
+from .spread import SPREAD_THRESHOLD, SpreadTable, deposit_spread
 from .voxels import DEFAULT_MEMORY_LIMIT_MB, SparseGrids
 
-__all__ = ["bake", "bake_grids", "BakeCancelled", "GRID_FORMAT_VERSION"]
+__all__ = ["bake", "bake_grids", "BakeCancelled", "GRID_FORMAT_VERSION", "SPREAD_THRESHOLD"]
 
 GRID_FORMAT_VERSION: int = 1
 """Version of the grid file layout (names, units, metadata keys) written by :func:`bake`."""
@@ -60,60 +61,8 @@ PRUNE_LIGHT_FRACTION: float = 1.0e-3
 (< 0.1 %): the halo of diffused red and the tails of trilinear deposits, which cost Cycles steps
 and memory but no visible light."""
 
-SPREAD_THRESHOLD: float = 0.25
-"""Lines whose excited-state spread σ is below this fraction of the voxel edge are deposited at
-the emission point: the trilinear deposit's own kernel (±1 voxel) already dwarfs them."""
-
 _SPAWN_SPREAD = 0x5B12EAD
 """SeedSequence spawn key of the diffusion draws (kept apart from the beams' streams)."""
-
-
-def _deposit_spread(grids: SparseGrids, chunk: Any, rates: np.ndarray, table: SpreadTable, seed: int) -> np.ndarray:
-    """Deposit the light of lines that diffuse by ≥ SPREAD_THRESHOLD voxels at Gaussian-jittered points.
-
-    Each excited atom moves by a 3D Gaussian of per-axis σ = √(2Dτ) (:mod:`physics.spread`)
-    before it radiates: depositing each point's line light at one displaced position, drawn per
-    point from a counter-based hash, is a Monte Carlo convolution with that Gaussian whose
-    expectation is exact for σ ≫ voxel; for σ ≪ voxel the line stays where it was emitted.
-    Returns ``rates`` with the light deposited here removed.
-    """
-    sigma = table(chunk.altitude)
-    wide = sigma > SPREAD_THRESHOLD * grids.voxel_size_m
-    if not wide.any():
-        return rates
-    rates = np.array(rates)  # writable copy
-    for line in np.flatnonzero(wide.any(axis=0)):
-        mask = wide[:, line] & (rates[:, line] > 0.0)
-        if not mask.any():
-            continue
-        normals = point_normals(seed + int(line), chunk.beam_id[mask], chunk.t[mask])
-        moved = chunk.position[mask] + normals * sigma[mask, line, None]
-        only = np.zeros((int(mask.sum()), rates.shape[1]))
-        only[:, line] = rates[mask, line]
-        # A Gaussian of a voxel or more is smooth already: the cheap nearest deposit suffices.
-        coarse = sigma[mask, line] >= grids.voxel_size_m
-        for chosen, deposit in ((coarse, "nearest"), (~coarse, "trilinear")):
-            if chosen.any():
-                grids.add(moved[chosen], only[chosen], deposit=deposit)
-        rates[mask, line] = 0.0
-    return rates
-
-
-def sheet_deposition(params: Any, plans: list, model: EmissionModel = DEFAULT_MODEL
-                     ) -> tuple[np.ndarray, list[DepositionWeights]]:
-    """First beam index of each planned sheet and its deposition weights.
-
-    The light of each sheet follows its spectrum's ionization profile on the emission model's
-    own atmosphere (Fang 2010 mono, Fang 2008 Maxwellian): expected VER = flux × profile.
-    """
-    table = resolve_atmosphere(model.atmosphere)
-    offsets = np.array([plan.beam_offset for plan in plans], dtype=np.int64)
-    weights = []
-    for plan in plans:
-        sheet = params.sheets[plan.geometry.sheet_index]
-        weights.append(DepositionWeights.for_spectrum(
-            sheet.spectrum_model(), 1e3 * sheet.bottom_km, 1e3 * sheet.top_km, atmosphere=table))
-    return offsets, weights
 
 
 def _deposition_weights(chunk: Any, beam_offsets: np.ndarray, deposition: list[DepositionWeights]) -> np.ndarray:
@@ -180,9 +129,8 @@ def bake_grids(
 
     report, check_cancel = _reporter(progress), _canceller(cancel, cancelled_message)
 
-    planned = _beams.plan(params)
-    n_beams = int(sum(plan.beams for plan in planned[1]))
-    beam_offsets, deposition = sheet_deposition(params, planned[1], model)
+    plan = resolve(params, model)
+    n_beams = plan.n_beams
     atmosphere_table = resolve_atmosphere(model.atmosphere)
     grids = SparseGrids(params.grid.voxel_size_m, deposit=deposit, memory_limit_mb=memory_limit_mb)
     spread_table = SpreadTable.build(atmosphere_table) if spread and params.grid.spread else None
@@ -197,14 +145,15 @@ def bake_grids(
     if chunk_points is not None:
         kwargs["chunk_points"] = chunk_points
     # Exposure blur (seed §4.3): the grid is the mean of the aurora at instants across the shutter.
-    times = _motion.sample_times(params)
+    times = plan.times
     share = 1.0 / len(times)
     report(0.0, f"simulating {n_beams} beams" + (f" at {len(times)} instants" if len(times) > 1 else ""))
     check_cancel()
     n_points = 0
-    for sample, instant in enumerate(times):
-        moved = _motion.at_time(params, float(instant))
-        chunks = _beams.simulate(moved, planned=planned if moved is params else None, **kwargs)
+    for sample, sheets in enumerate(plan.instants):
+        beam_offsets, deposition = plan.beam_offsets(sample), plan.sheet_deposition(sample)
+        # Each chunk is used at once, so the walk may write the next round into the same arrays.
+        chunks = _beams.walk(sheets, plan.descent, params.beams, params.seed, reuse=True, **kwargs)
         while True:
             t0 = time.perf_counter()
             chunk = next(chunks, None)
@@ -217,7 +166,7 @@ def bake_grids(
                                       model)
             t2 = time.perf_counter()
             if spread_table is not None:
-                rates = _deposit_spread(grids, chunk, rates, spread_table, spread_seed)
+                rates = deposit_spread(grids, chunk, rates, spread_table, spread_seed)
             grids.add(chunk.position, rates)
             t3 = time.perf_counter()
             seconds["emission"] += t2 - t1
@@ -269,7 +218,7 @@ def bake(
         beyond float32 rounding. Default: :data:`physics.beams.DEFAULT_CHUNK_POINTS`.
     spread
         Spread each line by its excited state's diffusion before it radiates
-        (:func:`_deposit_spread`; red widest, green small, blue none). ``False`` for tests and
+        (:func:`physics.spread.deposit_spread`; red widest, green small, blue none). ``False`` for tests and
         benchmarks that need the undiffused emission.
     extra_metadata
         More per-grid metadata (str, int, float, bool values), e.g. the add-on version.

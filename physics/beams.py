@@ -20,6 +20,8 @@ Public API
 -   :func:`collisions_from_energy`, :func:`step_from_energy` : dt from E.
 -   :func:`path_lengths` : the per-beam L from the display's altitude range.
 -   :func:`plan` : the sheets, field and per-sheet beam setup (for tools).
+-   :func:`plan_sheets`, :func:`walk`, :func:`block_count` : the stages under
+    :func:`simulate`, driven by :mod:`physics.resolve` and :mod:`physics.bake`.
 
 References
 ----------
@@ -99,23 +101,25 @@ Implementation (speed without changing results):
     under 1e-6 m; tests/physics/test_beams.py checks it against
     :func:`~physics.frame.altitude` of the chunk's positions), and the
     chunk's ``position`` is the transpose, an (N, 3) column-major view.
-*   Work arrays are allocated once per :func:`simulate` call; the arrays the
-    chunks are views of are reused for a later round only once no view of
-    them is left (:class:`_Outputs`), so a consumer that keeps its chunks
-    keeps valid data, and one that streams them gets no page faults.
+*   Work arrays are allocated once per :func:`walk` call. The arrays the
+    chunks are views of follow one explicit rule (:class:`_Outputs`):
+    :func:`simulate` gives every round arrays of its own (a caller may keep
+    its chunks); the bake, which uses each chunk at once, asks
+    :func:`walk` for ``reuse=True`` and gets no page faults.
+*   The walk of one block runs in named stages (:class:`_BlockWalk`:
+    draw, advance, place, compact), one round at a time.
 """
 
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass
 from typing import Callable, Iterator
 
 import numpy as np
 
 from .constants import EARTH_RADIUS, ERG
-from .frame import altitude, descent_direction, field_direction, orthonormal_basis
+from .frame import altitude, orthonormal_basis
 from .noise import fractal_noise3
 from .params import AuroraParams
 from .sheets import SheetGeometry, build_sheets
@@ -133,7 +137,10 @@ __all__ = [
     "step_from_energy",
     "path_lengths",
     "plan",
+    "plan_sheets",
+    "block_count",
     "count_beams",
+    "walk",
     "simulate",
 ]
 
@@ -302,7 +309,9 @@ class SheetPlan:
 
 
 def plan(params: AuroraParams) -> tuple[np.ndarray, list[SheetPlan]]:
-    """Field direction and per-sheet beam setup of a parameter set.
+    """Field direction and per-sheet beam setup of a parameter set (nominal geometry).
+
+    A convenience for tools and tests: :func:`physics.resolve.resolve` makes the whole plan.
 
     Returns
     -------
@@ -315,9 +324,30 @@ def plan(params: AuroraParams) -> tuple[np.ndarray, list[SheetPlan]]:
     ValueError
         If start points lie above 1000 km or below ground.
     """
-    inc, dec = params.field.direction_angles()
-    b_hat = field_direction(inc, dec)
-    d = descent_direction(b_hat)
+    from .resolve import resolve
+
+    resolved = resolve(params, light=False, motion=False)
+    return resolved.descent, list(resolved.sheets)
+
+
+def plan_sheets(params: AuroraParams, b_hat: np.ndarray, d: np.ndarray, energy_flux: tuple[float, ...]
+                ) -> list[SheetPlan]:
+    """Per concrete sheet: start points, path lengths and walk constants.
+
+    Parameters
+    ----------
+    params
+        The parameters (at one instant: :func:`physics.motion.at_time`).
+    b_hat, d
+        Unit field vector and descent direction (3,), resolved once (:mod:`physics.resolve`).
+    energy_flux
+        Energy flux per entry of ``params.sheets``, erg cm⁻² s⁻¹ (solved once).
+
+    Raises
+    ------
+    ValueError
+        If start points lie above 1000 km or below ground.
+    """
     geoms = build_sheets(params, b_hat)
     bp = params.beams
     noise_seed = int(np.random.SeedSequence(params.seed, spawn_key=(SPAWN_NOISE,)).generate_state(1)[0] & 0x7FFFFFFF)
@@ -357,7 +387,7 @@ def plan(params: AuroraParams) -> tuple[np.ndarray, list[SheetPlan]]:
         steps_next += steps_next & 1
         block_beams = max(1, BLOCK_POINTS // steps)
         beams = g.count * bp.per_point
-        power_total = sheet.solved_energy_flux() * (ERG / 1e-4) * g.footprint_area  # erg cm^-2 s^-1 -> W m^-2
+        power_total = energy_flux[g.sheet_index] * (ERG / 1e-4) * g.footprint_area  # erg cm^-2 s^-1 -> W m^-2
         plans.append(
             SheetPlan(
                 geometry=g,
@@ -375,7 +405,7 @@ def plan(params: AuroraParams) -> tuple[np.ndarray, list[SheetPlan]]:
             )
         )
         offset += beams
-    return d, plans
+    return plans
 
 
 def count_beams(params: AuroraParams) -> int:
@@ -404,47 +434,33 @@ class _Scratch:
 
 
 class _Outputs:
-    """The arrays a round's chunks are views of, reused once no chunk refers to them.
+    """The arrays a round's points are written to, under one explicit reuse rule.
 
-    Every numpy view keeps a reference to the array that owns its memory, so an owner whose
-    reference count is back to what it was when it was made has no view left anywhere: it
-    can take the next round's points without touching data a caller still holds (a caller
-    that keeps its chunks simply gets fresh arrays). Reusing them avoids the page faults of
-    fresh multi-megabyte allocations, which cost as much as the whole walk.
+    ``reuse=True`` (the bake's own streaming consumer): one set of arrays, sized for the
+    largest round, takes every round, so a chunk's arrays are valid only until the next chunk
+    is requested; reusing them avoids the page faults of fresh multi-megabyte allocations,
+    which cost as much as the whole walk. ``reuse=False`` (:func:`simulate`'s default): every
+    round gets arrays of its own, so a caller may keep its chunks.
     """
 
     FIELDS = (("pos", np.float64, 3), ("h", np.float64, 1), ("bid", np.int64, 1),
               ("t", np.float32, 1), ("power", np.float64, 1), ("energy", np.float32, 1))
-    KEEP = 3
 
-    def __init__(self, capacity: int) -> None:
+    def __init__(self, capacity: int, reuse: bool) -> None:
         self.capacity = capacity  # points of the largest round
-        self.slabs: list[dict] = []
-
-    @staticmethod
-    def _counts(slab: dict) -> list[int]:
-        return [sys.getrefcount(a) for a in slab["owners"]]
+        self.reuse = reuse
+        self.owners: list[np.ndarray] | None = None
 
     def get(self, n: int, energy: np.float32) -> dict[str, np.ndarray]:
         """Views for n points: pos (3, n), h, bid, t, power, energy (n,, filled)."""
-        slab = None
-        for s in self.slabs:
-            if s["size"] >= n and self._counts(s) == s["free"]:
-                slab = s
-                break
-        if slab is None:
-            # A round much smaller than the largest gets arrays of its own size, not pooled, so
-            # a caller that keeps every chunk holds no more memory than its points.
-            pooled = 2 * n >= self.capacity
-            size = max(n, self.capacity, 1) if pooled else max(n, 1)
+        if self.reuse and self.owners is not None and self.owners[0].shape[1] >= n:
+            owners = self.owners
+        else:
+            size = max(n, self.capacity, 1) if self.reuse else max(n, 1)
             owners = [np.empty((k, size) if k > 1 else size, dtype=dt) for _, dt, k in self.FIELDS]
-            slab = {"size": size, "owners": owners}
-            if pooled:
-                if len(self.slabs) >= self.KEEP:
-                    self.slabs.pop(0)
-                self.slabs.append(slab)
-                slab["free"] = self._counts(slab)
-        views = {name: (a[:, :n] if k > 1 else a[:n]) for (name, _, k), a in zip(self.FIELDS, slab["owners"])}
+            if self.reuse:
+                self.owners = owners
+        views = {name: (a[:, :n] if k > 1 else a[:n]) for (name, _, k), a in zip(self.FIELDS, owners)}
         views["energy"].fill(energy)
         return views
 
@@ -470,133 +486,174 @@ def _lateral_frame(d: np.ndarray) -> tuple:
     return d, ip, ia, ib, table, np.float32(-d[ia] / d[ip]), np.float32(-d[ib] / d[ip])
 
 
-def _walk_block(
-    sp: SheetPlan,
-    params: AuroraParams,
-    frame: tuple,
-    block: int,
-    scratch: _Scratch,
-    outputs: _Outputs,
-    energy: np.float32,
-) -> Iterator[tuple[np.ndarray, ...]]:
-    """Yield (position, altitude, beam_id, t, power, energy) arrays of one block, per round."""
-    bp = params.beams
-    j0 = block * sp.block_beams
-    j1 = min(sp.beams, j0 + sp.block_beams)
-    rng = _block_rng(params.seed, sp.geometry, block)
-    nb = j1 - j0
-    src = np.arange(j0, j1, dtype=np.int64) // sp.per_point
-    p0 = sp.start[src]
-    L = sp.L[src]
-    t_max = 1.0 - rng.random(nb) * bp.path_variation
-    unit = sp.dt * _XI_SCALE  # t per unit of the integer step
-    thr = np.floor(t_max / unit).astype(np.int64)  # t <= t_max  <=>  cs <= thr
-    alpha = math.radians(bp.loss_cone_deg)
-    dalpha = math.radians(bp.loss_cone_decrease_deg)
-    f32 = np.float32
-    poly = [f32(c) for c in _along_coefficients(alpha, dalpha)]
-    # Per-beam constants, as column vectors broadcast along the steps.
-    beam = {
-        "s_unit": L * unit,  # metres along the field per unit of k (before the tilt)
-        "L32": L.astype(f32),
-        "lat_unit": (L * unit).astype(f32),  # metres of lateral step per unit of k
-        "p_unit": sp.beam_power / t_max * unit,  # W per unit of k
-        "q0x": p0[:, 0].copy(),  # Q0 = P0 - C, C = (0, 0, -R) the Earth's centre
-        "q0y": p0[:, 1].copy(),
-        "q0z": p0[:, 2] + EARTH_RADIUS,
-    }
-    q0_names = ("q0x", "q0y", "q0z")
-    d, ip, ia, ib, table, ka, kb = frame
-    neg_dalpha, alpha32, sixth, one32 = f32(-dalpha), f32(alpha), f32(-1.0 / 6.0), f32(1.0)
-    unit32 = f32(unit)
-    bid0 = sp.beam_offset + j0
-    active = np.arange(nb)
-    cs_carry = np.zeros(nb, dtype=np.int64)
-    uv_carry = np.zeros(nb, dtype=np.complex64)
-    sh = np.uint32(32 - _XI_BITS - 1)
-    one = np.uint32(1)
-    mask12 = np.uint32((1 << _AZIMUTH_BITS) - 1)
-    S = sp.steps_per_round
-    first = True
-    while active.size:
-        na = active.size
-        shape = (na, S)
-        cols = beam if first else {key: v[active] for key, v in beam.items()}
-        cols = {key: v[:, None] for key, v in cols.items()}
-        # One 32-bit draw per step: bits 12-31 give xi = (2m + 1) / 2^21, bits 0-11 the azimuth.
-        k = rng.bit_generator.random_raw((na, S // 2)).view(np.uint32)
-        az = np.bitwise_and(k, mask12, out=scratch.get("az", np.intp, shape))
-        k >>= sh
-        k |= one
-        k = k.view(np.int32)
+@dataclass
+class _Steps:
+    """One round's padded steps (na beams x S steps) once drawn and advanced."""
+
+    active: np.ndarray  # (na,) block-local indices of the beams walking this round
+    first: bool  # the block's first round
+    k: np.ndarray  # (na, S) int32 step integers (t advances by k * unit)
+    azimuth: np.ndarray  # (na, S) azimuth table indices
+    cs: np.ndarray  # (na, S) cumulative step integers (t = cs * unit)
+    n: np.ndarray  # (na,) points each beam makes this round (>= 1)
+    finished: np.ndarray  # indices into active of beams ending this round
+    walking: np.ndarray  # indices into active of beams that walk on
+    clip_t: bool  # some t may pass 1 (forced first step, float32 rounding near t_max = 1)
+
+    @property
+    def compact(self) -> bool:
+        """Padded rows must be packed: some beam stops before the round's last step."""
+        return self.finished.size > 0
+
+
+class _BlockWalk:
+    """The random walk of one block of beams, in named stages per round.
+
+    :meth:`rounds` repeats, until every beam of the block has ended:
+
+    1.  :meth:`draw` — raw 32-bit draws: step integers (ξ) and azimuths;
+    2.  :meth:`advance` — cumulative t, where each beam ends, the points' power and t;
+    3.  :meth:`place` — along-field and lateral displacement, positions and altitudes;
+    4.  :meth:`compact` — pack the finished beams' padded rows into the output arrays.
+    """
+
+    def __init__(self, sp: SheetPlan, bp, seed: int, frame: tuple, block: int, scratch: _Scratch,
+                 outputs: _Outputs, energy: np.float32) -> None:
+        self.sp, self.frame, self.scratch, self.outputs, self.energy = sp, frame, scratch, outputs, energy
+        j0 = block * sp.block_beams
+        j1 = min(sp.beams, j0 + sp.block_beams)
+        self.rng = _block_rng(seed, sp.geometry, block)
+        nb = j1 - j0
+        src = np.arange(j0, j1, dtype=np.int64) // sp.per_point
+        p0 = sp.start[src]
+        L = sp.L[src]
+        self.t_max = 1.0 - self.rng.random(nb) * bp.path_variation
+        self.unit = sp.dt * _XI_SCALE  # t per unit of the integer step
+        self.threshold = np.floor(self.t_max / self.unit).astype(np.int64)  # t <= t_max  <=>  cs <= threshold
+        alpha = math.radians(bp.loss_cone_deg)
+        dalpha = math.radians(bp.loss_cone_decrease_deg)
+        f32 = np.float32
+        self.poly = [f32(c) for c in _along_coefficients(alpha, dalpha)]
+        self.neg_dalpha, self.alpha32 = f32(-dalpha), f32(alpha)
+        # Per-beam constants, as column vectors broadcast along the steps.
+        self.beam = {
+            "s_unit": L * self.unit,  # metres along the field per unit of k (before the tilt)
+            "L32": L.astype(f32),
+            "lat_unit": (L * self.unit).astype(f32),  # metres of lateral step per unit of k
+            "p_unit": sp.beam_power / self.t_max * self.unit,  # W per unit of k
+            "q0x": p0[:, 0].copy(),  # Q0 = P0 - C, C = (0, 0, -R) the Earth's centre
+            "q0y": p0[:, 1].copy(),
+            "q0z": p0[:, 2] + EARTH_RADIUS,
+        }
+        self.bid0 = sp.beam_offset + j0
+        self.nb = nb
+        self.cs_carry = np.zeros(nb, dtype=np.int64)
+        self.lateral_carry = np.zeros(nb, dtype=np.complex64)
+
+    def rounds(self) -> Iterator[tuple[np.ndarray, ...]]:
+        """Yield (position, altitude, beam_id, t, power, energy) arrays, one set per round."""
+        active = np.arange(self.nb)
+        S = self.sp.steps_per_round
+        first = True
+        while active.size:
+            cols = self.beam if first else {key: v[active] for key, v in self.beam.items()}
+            cols = {key: v[:, None] for key, v in cols.items()}
+            k, azimuth = self.draw(active.size, S)
+            steps = self.advance(active, first, k, azimuth)
+            out = self.outputs.get(int(steps.n.sum()), self.energy)
+            # Full rounds are computed in the output arrays; padded ones in scratch, then compacted.
+            dest = self._padded(out, active.size * S) if steps.compact else out
+            self.place(steps, cols, dest)
+            self.compact(steps, dest, out)
+            yield self._in_range(out)
+            active = active[steps.walking]
+            S = self.sp.steps_per_next_round
+            first = False
+
+    # -- stage 1 -------------------------------------------------------------------------
+    def draw(self, na: int, S: int) -> tuple[np.ndarray, np.ndarray]:
+        """One 32-bit draw per step: bits 12-31 give ξ = (2m + 1) / 2²¹ (as the odd integer
+        2m + 1, int32), bits 0-11 the azimuth index."""
+        k = self.rng.bit_generator.random_raw((na, S // 2)).view(np.uint32)
+        azimuth = np.bitwise_and(k, np.uint32((1 << _AZIMUTH_BITS) - 1), out=self.scratch.get("az", np.intp, k.shape))
+        k >>= np.uint32(32 - _XI_BITS - 1)
+        k |= np.uint32(1)
+        return k.view(np.int32), azimuth
+
+    # -- stage 2 -------------------------------------------------------------------------
+    def advance(self, active: np.ndarray, first: bool, k: np.ndarray, azimuth: np.ndarray) -> _Steps:
+        """t as an exact integer cumulative sum, and the points each beam makes this round."""
+        na, S = k.shape
         if first and S < (1 << (31 - _XI_BITS - 1)):
-            cs = np.cumsum(k, axis=1, out=scratch.get("cs32", np.int32, shape))
+            cs = np.cumsum(k, axis=1, out=self.scratch.get("cs32", np.int32, k.shape))
         else:  # sums past 2^31
-            cs = np.cumsum(k, axis=1, dtype=np.int64, out=scratch.get("cs", np.int64, shape))
+            cs = np.cumsum(k, axis=1, dtype=np.int64, out=self.scratch.get("cs", np.int64, k.shape))
             if not first:
-                cs += cs_carry[active, None]
-        thr_a = thr[active]
+                cs += self.cs_carry[active, None]
+        threshold = self.threshold[active]
         n = np.full(na, S, dtype=np.int64)
-        part = np.flatnonzero(cs[:, -1] > thr_a)
+        part = np.flatnonzero(cs[:, -1] > threshold)
         # t can pass 1 only at a forced first step or by float32 rounding where t_max ~ 1.
-        clip_t = bool(t_max[active].max() > 1.0 - 1e-6)
+        clip_t = bool(self.t_max[active].max() > 1.0 - 1e-6)
         if part.size:
-            n[part] = np.count_nonzero(cs[part] <= thr_a[part, None], axis=1)
+            n[part] = np.count_nonzero(cs[part] <= threshold[part, None], axis=1)
             clip_t = clip_t or not n[part].all()
             np.maximum(n, 1, out=n)  # a beam always makes its next deflection (see Notes)
-        finished = n < S
-        fin = np.flatnonzero(finished)
-        cont = np.flatnonzero(~finished)
-        compact = fin.size > 0
-        m = int(n.sum())
-        out = outputs.get(m, energy)
-        # Full rounds are computed in the output arrays; padded ones in scratch, then compacted.
-        if compact:
-            dest = {name: scratch.get("pad_" + name, a.dtype, (3, na * S) if a.ndim > 1 else (na * S,))
-                    for name, a in out.items() if name != "energy"}
-        else:
-            dest = out
+        stops = n < S
+        return _Steps(active=active, first=first, k=k, azimuth=azimuth, cs=cs, n=n,
+                      finished=np.flatnonzero(stops), walking=np.flatnonzero(~stops), clip_t=clip_t)
+
+    # -- stage 3 -------------------------------------------------------------------------
+    def place(self, steps: _Steps, cols: dict[str, np.ndarray], dest: dict[str, np.ndarray]) -> None:
+        """Power, t, positions and altitudes of every padded step, written into ``dest``."""
+        f32 = np.float32
+        scratch = self.scratch
+        k, cs, n, active = steps.k, steps.cs, steps.n, steps.active
+        shape = k.shape
+        fin, cont = steps.finished, steps.walking
+        d, ip, ia, ib, table, ka, kb = self.frame
         # Power: P_b (t_i - t_{i-1}) / t_max = P_b k_i unit / t_max; the last point of a
         # finishing beam takes P_b (t_max - t_{i-1}) / t_max, so a beam sums to P_b.
         power = np.multiply(k, cols["p_unit"], out=dest["power"].reshape(shape))
-        if compact:
+        if fin.size:
             last = n[fin] - 1
-            prev = np.where(last > 0, cs[fin, np.maximum(last - 1, 0)], cs_carry[active[fin]])
-            tm = t_max[active[fin]]
-            power[fin, last] = (tm - prev * unit) * (sp.beam_power / tm)
+            prev = np.where(last > 0, cs[fin, np.maximum(last - 1, 0)], self.cs_carry[active[fin]])
+            tm = self.t_max[active[fin]]
+            power[fin, last] = (tm - prev * self.unit) * (self.sp.beam_power / tm)
         if cont.size:
-            cs_carry[active[cont]] = cs[cont, -1]
-        t32 = np.multiply(cs, unit32, out=dest["t"].reshape(shape), dtype=f32, casting="unsafe")
+            self.cs_carry[active[cont]] = cs[cont, -1]
+        t32 = np.multiply(cs, f32(self.unit), out=dest["t"].reshape(shape), dtype=f32, casting="unsafe")
         s = np.multiply(cs, cols["s_unit"], out=scratch.get("s", np.float64, shape))  # L t
         # Tilted step: lateral increment L dt xi sin(theta) e^{i psi}, theta = alpha - t dalpha.
-        w = np.multiply(t32, neg_dalpha, out=scratch.get("w", f32, shape))
-        w += alpha32
+        w = np.multiply(t32, self.neg_dalpha, out=scratch.get("w", f32, shape))
+        w += self.alpha32
         c = np.multiply(w, w, out=scratch.get("c", f32, shape))
-        c *= sixth
-        c += one32
+        c *= f32(-1.0 / 6.0)
+        c += f32(1.0)
         w *= c  # sin(theta), to theta^5/120
         w *= cols["lat_unit"]
         w *= k
-        lat = np.take(table, az, out=scratch.get("lat", np.complex64, shape), mode="clip")
+        lat = np.take(table, steps.azimuth, out=scratch.get("lat", np.complex64, shape), mode="clip")
         lat.real *= w
         lat.imag *= w
         lab = np.cumsum(lat, axis=1, out=lat)  # (l[ia], l[ib])
-        if not first:
-            lab += uv_carry[active, None]
+        if not steps.first:
+            lab += self.lateral_carry[active, None]
         if cont.size:
-            uv_carry[active[cont]] = lab[cont, -1]
+            self.lateral_carry[active[cont]] = lab[cont, -1]
         la, lb = lab.real, lab.imag
         # Along-field distance s = L (t - c(t)), c(t) = int_0^t (1 - cos theta) (c < 0.02, float32).
-        if poly:
-            np.multiply(t32, poly[-1], out=c)
-            for coef in poly[-2::-1]:
+        if self.poly:
+            np.multiply(t32, self.poly[-1], out=c)
+            for coef in self.poly[-2::-1]:
                 c += coef
                 c *= t32
             c *= cols["L32"]
             s -= c
         # Q = P - C = Q0 + s d + l, axis-major (3, N); the chunk's position is its transpose
         # (an (N, 3) column-major array) once R is taken off z.
-        pos = dest["pos"].reshape(3, na, S)
+        pos = dest["pos"].reshape((3,) + shape)
+        q0_names = ("q0x", "q0y", "q0z")
         for j, lj in ((ia, la), (ib, lb)):
             pj = pos[j]
             np.multiply(s, d[j], out=pj)
@@ -614,31 +671,108 @@ def _walk_block(
         np.sqrt(h, out=h)
         h -= EARTH_RADIUS
         pos[2] -= EARTH_RADIUS
-        if clip_t:
-            np.minimum(t32, one32, out=t32)
-        if compact:
-            # Flat indices of the first n steps of each row: point i of row r is at r S + i - o_r.
-            shift = np.arange(0, na * S, S, dtype=np.int64)
-            shift -= np.cumsum(n)
-            shift += n
-            idx = np.repeat(shift, n)
-            idx += np.arange(m, dtype=np.int64)
-            for j in range(3):
-                np.take(dest["pos"][j], idx, out=out["pos"][j], mode="clip")
-            for name in ("h", "t", "power"):
-                np.take(dest[name], idx, out=out[name], mode="clip")
-            out["bid"][:] = np.repeat(bid0 + active, n)
-        else:
-            out["bid"].reshape(shape)[:] = (bid0 + active)[:, None]
+        if steps.clip_t:
+            np.minimum(t32, f32(1.0), out=t32)
+
+    # -- stage 4 -------------------------------------------------------------------------
+    def compact(self, steps: _Steps, dest: dict[str, np.ndarray], out: dict[str, np.ndarray]) -> None:
+        """Beam ids, and the first n steps of each padded row packed into the output arrays."""
+        n, active = steps.n, steps.active
+        na, S = steps.k.shape
+        if not steps.compact:
+            out["bid"].reshape(na, S)[:] = (self.bid0 + active)[:, None]
+            return
+        # Flat indices of the first n steps of each row: point i of row r is at r S + i - o_r.
+        shift = np.arange(0, na * S, S, dtype=np.int64)
+        shift -= np.cumsum(n)
+        shift += n
+        idx = np.repeat(shift, n)
+        idx += np.arange(int(n.sum()), dtype=np.int64)
+        for j in range(3):
+            np.take(dest["pos"][j], idx, out=out["pos"][j], mode="clip")
+        for name in ("h", "t", "power"):
+            np.take(dest[name], idx, out=out[name], mode="clip")
+        out["bid"][:] = np.repeat(self.bid0 + active, n)
+
+    def _padded(self, out: dict[str, np.ndarray], size: int) -> dict[str, np.ndarray]:
+        return {name: self.scratch.get("pad_" + name, a.dtype, (3, size) if a.ndim > 1 else (size,))
+                for name, a in out.items() if name != "energy"}
+
+    @staticmethod
+    def _in_range(out: dict[str, np.ndarray]) -> tuple[np.ndarray, ...]:
+        """The round's arrays, without points outside [0, 1000] km (near-horizontal fields only)."""
         pos, h, bid, t_out, power, en = out["pos"], out["h"], out["bid"], out["t"], out["power"], out["energy"]
-        if m and (h.min() < 0.0 or h.max() > MAX_ALTITUDE):
+        if h.shape[0] and (h.min() < 0.0 or h.max() > MAX_ALTITUDE):
             keep = np.flatnonzero((h >= 0.0) & (h <= MAX_ALTITUDE))
             pos, h, bid, t_out, power, en = pos[:, keep], h[keep], bid[keep], t_out[keep], power[keep], en[keep]
-        del out, dest
-        yield pos.T, h, bid, t_out, power, en
-        active = active[cont]
-        S = sp.steps_per_next_round
-        first = False
+        return pos.T, h, bid, t_out, power, en
+
+
+def block_count(sp: SheetPlan) -> int:
+    """Blocks of beams of one concrete sheet (fixed by the parameters, never by chunk sizes)."""
+    return -(-sp.beams // sp.block_beams) if sp.beams else 0
+
+
+def walk(
+    sheets,
+    descent: np.ndarray,
+    beam_params,
+    seed: int,
+    *,
+    chunk_points: int = DEFAULT_CHUNK_POINTS,
+    progress: Callable[[float], None] | None = None,
+    reuse: bool = False,
+    blocks: list[tuple[int, int]] | None = None,
+) -> Iterator[EmissionChunk]:
+    """Stream the emission points of planned sheets (:func:`physics.resolve.resolve`).
+
+    Parameters
+    ----------
+    sheets
+        The :class:`SheetPlan` of one instant, in beam order.
+    descent
+        Unit descent direction (3,).
+    beam_params
+        The :class:`~physics.params.BeamParams` of the walk.
+    seed
+        The aurora's seed (each block draws from its own stream of it).
+    chunk_points
+        Upper bound on the points of one chunk (≥ 1).
+    progress
+        Optional callable receiving the fraction of beams done, in [0, 1], after each block.
+    reuse
+        The buffer rule (:class:`_Outputs`): ``True`` writes every round into the same arrays,
+        so a chunk is valid only until the next one is requested (for consumers that use each
+        chunk at once); ``False`` gives every round arrays of its own.
+    blocks
+        Only these ``(sheet index, block index)`` pairs, in this order (a share of the work,
+        :mod:`physics.parallel`); default every block of every sheet.
+    """
+    if isinstance(chunk_points, bool) or not isinstance(chunk_points, (int, np.integer)) or chunk_points < 1:
+        raise ValueError(f"chunk_points = {chunk_points!r} is out of range; valid range [1, inf)")
+    chunk_points = int(chunk_points)
+    frame = _lateral_frame(descent)
+    if blocks is None:
+        blocks = [(i, b) for i, sp in enumerate(sheets) for b in range(block_count(sp))]
+    total = sum(min(sheets[i].block_beams, sheets[i].beams - b * sheets[i].block_beams) for i, b in blocks)
+    done = 0
+    scratch = _Scratch()
+    outputs = _Outputs(max((p.block_beams * max(p.steps_per_round, p.steps_per_next_round) for p in sheets),
+                           default=1), reuse)
+    for index, block in blocks:
+        sp = sheets[index]
+        walker = _BlockWalk(sp, beam_params, seed, frame, block, scratch, outputs, np.float32(sp.energy_kev))
+        for pos, h, bid, t, power, en in walker.rounds():
+            n = h.shape[0]
+            for a in range(0, n, chunk_points):
+                b = min(n, a + chunk_points)
+                yield EmissionChunk(position=pos[a:b], altitude=h[a:b], beam_id=bid[a:b], energy_kev=en[a:b],
+                                    t=t[a:b], power=power[a:b])
+        done += min(sp.block_beams, sp.beams - block * sp.block_beams)
+        if progress is not None:
+            progress(done / total if total else 1.0)
+    if progress is not None and total == 0:
+        progress(1.0)
 
 
 def simulate(
@@ -646,9 +780,8 @@ def simulate(
     *,
     chunk_points: int = DEFAULT_CHUNK_POINTS,
     progress: Callable[[float], None] | None = None,
-    planned: tuple | None = None,
 ) -> Iterator[EmissionChunk]:
-    """Stream the emission points of an aurora in bounded chunks.
+    """Stream the emission points of an aurora (its nominal geometry) in bounded chunks.
 
     Parameters
     ----------
@@ -660,14 +793,11 @@ def simulate(
     progress
         Optional callable receiving the fraction of beams done, in [0, 1],
         after each block.
-    planned
-        The result of :func:`plan` for these same ``params``, when the caller
-        already has it (the bake does): saves planning twice.
 
     Yields
     ------
     EmissionChunk
-        Non-empty chunks of at most ``chunk_points`` points.
+        Non-empty chunks of at most ``chunk_points`` points; a caller may keep them.
 
     Raises
     ------
@@ -683,31 +813,8 @@ def simulate(
     """
     if isinstance(chunk_points, bool) or not isinstance(chunk_points, (int, np.integer)) or chunk_points < 1:
         raise ValueError(f"chunk_points = {chunk_points!r} is out of range; valid range [1, inf)")
-    chunk_points = int(chunk_points)
-    d, plans = planned if planned is not None else plan(params)
-    frame = _lateral_frame(d)
-    total = sum(p.beams for p in plans)
-    done = 0
-    scratch = _Scratch()
-    outputs = _Outputs(max((p.block_beams * max(p.steps_per_round, p.steps_per_next_round) for p in plans), default=1))
-    for sp in plans:
-        energy = np.float32(sp.energy_kev)
-        n_blocks = -(-sp.beams // sp.block_beams) if sp.beams else 0
-        for block in range(n_blocks):
-            for pos, h, bid, t, power, en in _walk_block(sp, params, frame, block, scratch, outputs, energy):
-                n = h.shape[0]
-                for a in range(0, n, chunk_points):
-                    b = min(n, a + chunk_points)
-                    yield EmissionChunk(
-                        position=pos[a:b],
-                        altitude=h[a:b],
-                        beam_id=bid[a:b],
-                        energy_kev=en[a:b],
-                        t=t[a:b],
-                        power=power[a:b],
-                    )
-            done += min(sp.block_beams, sp.beams - block * sp.block_beams)
-            if progress is not None:
-                progress(done / total if total else 1.0)
-    if progress is not None and total == 0:
-        progress(1.0)
+    from .resolve import resolve
+
+    resolved = resolve(params, light=False, motion=False)
+    yield from walk(resolved.sheets, resolved.descent, params.beams, params.seed, chunk_points=chunk_points,
+                    progress=progress)

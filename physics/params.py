@@ -228,9 +228,9 @@ class FieldParams:
         Declination :math:`D` in degrees east of north, [-180, 180]. Default 10.
     latitude_deg, longitude_deg, year
         Optional site (geodetic degrees) and decimal year: when all three are
-        given, :meth:`direction_angles` evaluates IGRF-14 (:mod:`physics.igrf`)
-        at :data:`IGRF_ALTITUDE_KM` above the site, and ``inclination_deg`` /
-        ``declination_deg`` are ignored.
+        given, :func:`physics.resolve.field_angles` evaluates IGRF-14
+        (:mod:`physics.igrf`) at :data:`IGRF_ALTITUDE_KM` above the site, and
+        ``inclination_deg`` / ``declination_deg`` are ignored.
     """
 
     inclination_deg: float = 78.0
@@ -252,23 +252,6 @@ class FieldParams:
     def uses_site(self) -> bool:
         """True when the field comes from a site and date through IGRF."""
         return self.latitude_deg is not None
-
-    def direction_angles(self) -> tuple[float, float]:
-        """Inclination and declination in degrees, from IGRF when a site is set.
-
-        Returns
-        -------
-        tuple of float
-            :math:`(I, D)` in degrees.
-        """
-        if not self.uses_site:
-            return self.inclination_deg, self.declination_deg
-        from . import igrf  # noqa: PLC0415 - imported only when a site is used
-
-        inc, dec, _ = igrf.inclination_declination(
-            self.latitude_deg, self.longitude_deg, IGRF_ALTITUDE_KM, self.year
-        )
-        return float(inc), float(dec)
 
 
 def _path_length_km(kind: str, points: tuple[tuple[float, float], ...], radius: float, a0: float, a1: float) -> float:
@@ -328,7 +311,8 @@ class SheetParams:
         Energy flux :math:`Q` in erg cm⁻² s⁻¹ (1 erg cm⁻² s⁻¹ = 1 mW m⁻²).
     brightness_kr
         Optional target 557.7 nm vertical column brightness in kR (IBC I-IV = 1, 10, 100,
-        1000 kR); when given, the flux is solved for it and ``energy_flux`` is not used.
+        1000 kR); when given, :func:`physics.resolve.solved_energy_flux` solves the flux for
+        it and ``energy_flux`` is not used.
     """
 
     path: str = "line"
@@ -401,15 +385,6 @@ class SheetParams:
     def length_km(self) -> float:
         """Length :math:`D` of the sheet's centre path, km."""
         return _path_length_km(self.path, self.points_km, self.arc_radius_km, self.arc_start_deg, self.arc_end_deg)
-
-    def solved_energy_flux(self) -> float:
-        """Energy flux in erg cm⁻² s⁻¹: ``energy_flux``, or the flux whose 557.7 nm vertical column
-        equals ``brightness_kr`` for this spectrum on the emission model's default atmosphere."""
-        if self.brightness_kr is None:
-            return self.energy_flux
-        from .brightness import energy_flux_for_brightness
-
-        return float(energy_flux_for_brightness(self.spectrum_model(), target_kr=self.brightness_kr))
 
     def spectrum_model(self):
         """The sheet's electron spectrum as a :mod:`physics.spectra` object."""

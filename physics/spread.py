@@ -69,6 +69,8 @@ __all__ = [
     "diffusion_sigma",
     "SpreadTable",
     "point_normals",
+    "SPREAD_THRESHOLD",
+    "deposit_spread",
 ]
 
 LIFETIME_4278: float = 6.5e-8
@@ -271,3 +273,58 @@ def point_normals(seed: int, beam_id: np.ndarray, t: np.ndarray) -> np.ndarray:
         u2 = (b >> np.uint64(11)).astype(np.float64) * scale
         out[:, axis] = np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
     return out
+
+
+SPREAD_THRESHOLD: float = 0.25
+"""Lines whose excited-state spread σ is below this fraction of the voxel edge are deposited at
+the emission point: the trilinear deposit's own kernel (±1 voxel) already dwarfs them."""
+
+
+def deposit_spread(grids, chunk, rates: np.ndarray, table: SpreadTable, seed: int) -> np.ndarray:
+    """Deposit the light of lines that diffuse by ≥ :data:`SPREAD_THRESHOLD` voxels at jittered points.
+
+    Each excited atom moves by a 3D Gaussian of per-axis σ = √(2Dτ) (:func:`diffusion_sigma`)
+    before it radiates: depositing each point's line light at one displaced position, drawn per
+    point from a counter-based hash (:func:`point_normals`), is a Monte Carlo convolution with
+    that Gaussian whose expectation is exact for σ ≫ voxel; for σ ≪ voxel the line stays where
+    it was emitted.
+
+    Parameters
+    ----------
+    grids
+        The :class:`~physics.voxels.SparseGrids` receiving the light.
+    chunk
+        Emission points (``position``, ``altitude``, ``beam_id``, ``t``; an
+        :class:`~physics.beams.EmissionChunk`).
+    rates
+        (N, n_lines) photons s⁻¹ per point and line.
+    table
+        The :class:`SpreadTable` of the emission model's atmosphere.
+    seed
+        Seed of the diffusion draws.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``rates`` with the light deposited here removed (``rates`` itself when nothing spreads).
+    """
+    sigma = table(chunk.altitude)
+    wide = sigma > SPREAD_THRESHOLD * grids.voxel_size_m
+    if not wide.any():
+        return rates
+    rates = np.array(rates)  # writable copy
+    for line in np.flatnonzero(wide.any(axis=0)):
+        mask = wide[:, line] & (rates[:, line] > 0.0)
+        if not mask.any():
+            continue
+        normals = point_normals(seed + int(line), chunk.beam_id[mask], chunk.t[mask])
+        moved = chunk.position[mask] + normals * sigma[mask, line, None]
+        only = np.zeros((int(mask.sum()), rates.shape[1]))
+        only[:, line] = rates[mask, line]
+        # A Gaussian of a voxel or more is smooth already: the cheap nearest deposit suffices.
+        coarse = sigma[mask, line] >= grids.voxel_size_m
+        for chosen, deposit in ((coarse, "nearest"), (~coarse, "trilinear")):
+            if chosen.any():
+                grids.add(moved[chosen], only[chosen], deposit=deposit)
+        rates[mask, line] = 0.0
+    return rates

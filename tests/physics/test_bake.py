@@ -25,6 +25,7 @@ class _FakeParams:
     """Minimal stand-in for AuroraParams (what bake reads)."""
 
     seed = 11
+    beams = SimpleNamespace()  # read only by the (faked) walk
     grid = SimpleNamespace(voxel_size_m=500.0, shutter_s=0.0, time_samples=0, spread=True)
     sheets = (SimpleNamespace(bottom_km=90.0, top_km=150.0, spectrum_model=lambda: Monoenergetic(5.0),
                               drift_kms=(0.0, 0.0)),)
@@ -37,10 +38,10 @@ class _FakeParams:
 
 
 def _fake_beams(n_beams=40, steps=50, seed=0):
-    """A tiny synthetic generator: vertical beams 100 W each, 150 → 90 km."""
+    """A tiny synthetic walk: vertical beams 100 W each, 150 → 90 km, and its plan."""
     rng = np.random.default_rng(seed)
 
-    def simulate(params, progress=None, chunk_points=None, planned=None):
+    def walk(sheets, descent, beam_params, seed, progress=None, chunk_points=None, reuse=False):
         for b in range(0, n_beams, 10):
             x = rng.uniform(-5e3, 5e3, (10, 1)) + np.zeros((10, steps))
             z = np.linspace(150e3, 90e3, steps)[None, :] + np.zeros((10, 1))
@@ -52,11 +53,19 @@ def _fake_beams(n_beams=40, steps=50, seed=0):
             if progress:
                 progress(min(1.0, (b + 10) / n_beams))
 
-    def plan(params):
-        sheet = SimpleNamespace(beams=n_beams, beam_offset=0, energy_kev=5.0, geometry=SimpleNamespace(sheet_index=0))
-        return None, [sheet]
+    def resolve(params, model=None):
+        from physics.deposition import DepositionWeights
+        from physics.emission import DEFAULT_MODEL, resolve_atmosphere
+        from physics.resolve import Plan
 
-    return SimpleNamespace(simulate=simulate, count_beams=lambda p: n_beams, plan=plan)
+        sheet = SimpleNamespace(beams=n_beams, beam_offset=0, energy_kev=5.0, geometry=SimpleNamespace(sheet_index=0))
+        weights = (DepositionWeights.for_spectrum(Monoenergetic(5.0), 90e3, 150e3,
+                                                  atmosphere=resolve_atmosphere(DEFAULT_MODEL.atmosphere)),)
+        return Plan(params=params, inclination_deg=90.0, declination_deg=0.0, field=np.array([0.0, 0.0, -1.0]),
+                    descent=np.array([0.0, 0.0, -1.0]), energy_flux=(1.0,), deposition=weights,
+                    times=np.zeros(1), instants=((sheet,),))
+
+    return SimpleNamespace(walk=walk, resolve=resolve)
 
 
 class _Chunk(SimpleNamespace):
@@ -67,13 +76,14 @@ class _Chunk(SimpleNamespace):
 @pytest.fixture
 def fake(monkeypatch):
     beams = _fake_beams()
-    orig = beams.simulate
+    orig = beams.walk
 
-    def simulate(params, **kw):
-        for c in orig(params, **kw):
+    def walk(*args, **kw):
+        for c in orig(*args, **kw):
             yield _Chunk(**{k: v for k, v in vars(c).items() if k != "__len__"})
 
-    monkeypatch.setattr(bake_mod, "_beams", SimpleNamespace(simulate=simulate, count_beams=beams.count_beams, plan=beams.plan))
+    monkeypatch.setattr(bake_mod, "_beams", SimpleNamespace(walk=walk))
+    monkeypatch.setattr(bake_mod, "resolve", beams.resolve)
 
 
 def test_fake_chain_stats_and_file(tmp_path, fake):
@@ -214,11 +224,12 @@ def _reseeded(params):
 
 def test_target_brightness_sets_the_flux(tmp_path):
     from physics.emission import energy_flux_for_brightness
+    from physics.resolve import solved_energy_flux
 
     by_flux = _small(spectrum="maxwellian", energy_kev=2.0, energy_flux=1.0)
     target = _small(spectrum="maxwellian", energy_kev=2.0, brightness_kr=10.0)
     flux = energy_flux_for_brightness(target.sheets[0].spectrum_model(), ibc="II")
-    assert target.sheets[0].solved_energy_flux() == pytest.approx(flux)
+    assert solved_energy_flux(target.sheets[0]) == pytest.approx(flux)
     a, b = bake(by_flux, tmp_path / "a.vdb"), bake(target, tmp_path / "b.vdb")
     for name in GRID_NAMES:  # same points, flux scaled by the solved factor
         assert b["photons_per_s"][name] == pytest.approx(flux * a["photons_per_s"][name], rel=1e-6)

@@ -154,9 +154,11 @@ def test_far_too_short_wavelength_is_a_clear_error():
 
 def test_site_field_goes_through_igrf():
     f = FieldParams(latitude_deg=69.65, longitude_deg=18.96, year=2025.0)
-    inc, dec = f.direction_angles()
+    from physics.resolve import field_angles
+
+    inc, dec = field_angles(f)
     assert 77.5 < inc < 79.5 and 9.0 < dec < 12.0  # Tromso, reference/physics.md §5
-    assert FieldParams().direction_angles() == (78.0, 10.0)
+    assert field_angles(FieldParams()) == (78.0, 10.0)
 
 
 @pytest.mark.parametrize("name", available_presets())

@@ -21,6 +21,7 @@ from physics.deposition import deposition_profile
 from physics.frame import field_direction
 from physics.params import PRESETS_DIR, AuroraParams, available_presets, load_preset
 from physics.sheets import build_sheets
+from physics.resolve import field_angles
 
 # Form of each bundled preset: what the checks below expect of it.
 RAYED = {"rayed_band", "rays", "corona", "drapery"}  # made of rays only
@@ -64,7 +65,7 @@ def _layer_spacing_km(sheet) -> float:
 
 def _mz_hat(params: AuroraParams) -> np.ndarray:
     """Unit vector to the magnetic zenith (the up-field direction -B)."""
-    return -field_direction(*params.field.direction_angles())
+    return -field_direction(*field_angles(params.field))
 
 
 # -- every preset --------------------------------------------------------------------
@@ -175,7 +176,7 @@ def test_rays_are_visible_at_the_voxel_scale(name, points):
 
 def test_rays_are_well_separated_thin_and_tall(points):
     p = load_preset("rays")
-    for g in build_sheets(p, field_direction(*p.field.direction_angles())):
+    for g in build_sheets(p, field_direction(*field_angles(p.field))):
         # start points of all layers together along the path: >= 3 km apart on average
         layers = p.sheets[g.sheet_index].layers + 2
         assert g.length / (g.count - layers) >= 3000.0
@@ -209,7 +210,7 @@ def test_arcs_are_thin_and_unfolded_bands_are_thick_and_folded():
 def test_arc_system_has_three_or_more_arcs_10_to_100_km_apart():
     p = load_preset("arc_system")
     assert sum(s.count for s in p.sheets) >= 3
-    geoms = build_sheets(p, field_direction(*p.field.direction_angles()))
+    geoms = build_sheets(p, field_direction(*field_angles(p.field)))
     assert len(geoms) >= 3
     north = np.sort([g.centre[:, 1].mean() / 1e3 for g in geoms])
     gaps = np.diff(north)
@@ -225,7 +226,7 @@ def test_diffuse_patch_is_wide_thick_faint_and_unfolded():
     others = [t.energy_flux for n in FORMS - {"diffuse_patch"} for t in load_preset(n).sheets]
     assert s.energy_flux <= 2.0 and s.energy_flux < min(others)
     assert s.energy_kev <= 3.0  # soft: emission high and spread out
-    geom = build_sheets(p, field_direction(*p.field.direction_angles()))[0]
+    geom = build_sheets(p, field_direction(*field_angles(p.field)))[0]
     across = (geom.start_points - geom.centre)[:, 1] / 1e3
     # the start points fill the width: every fifth of it holds >= 10 % of them
     hist, _ = np.histogram(across, bins=5, range=(-s.thickness_km, s.thickness_km))

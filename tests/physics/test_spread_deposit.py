@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from physics import spread
-from physics.bake import SPREAD_THRESHOLD, _deposit_spread
+from physics.spread import SPREAD_THRESHOLD
+from physics.spread import deposit_spread as _deposit_spread
 from physics.voxels import SparseGrids
 
 TABLE = spread.SpreadTable.build("NRLMSIS 2.1 medium")
