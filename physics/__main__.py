@@ -12,13 +12,15 @@ ion-pair production q and the three lines' volume emission rates, then each line
 brightness in R and peak altitude (:func:`physics.brightness.line_profiles`).
 
 Invalid input exits with status 2 and one line naming the parameter, its value and
-its valid range. Subcommands live in :data:`COMMANDS`, so more can be added.
+its valid range; a write that fails (disk full, a file size limit) exits with status 1 and one
+line naming the file, and the previous file is kept. Subcommands live in :data:`COMMANDS`, so more can be added.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import textwrap
 from pathlib import Path
@@ -30,6 +32,10 @@ __all__ = ["main", "build_parser", "parameter_help", "COMMANDS"]
 
 EXIT_INVALID: int = 2
 """Exit status for invalid input (as argparse uses for bad arguments)."""
+
+EXIT_FAILED: int = 1
+"""Exit status when valid input could not be carried out (a write failed: disk full, a size limit);
+the previous output file is kept."""
 
 
 def parameter_help() -> str:
@@ -55,18 +61,42 @@ def _parse_sets(items: list[str]) -> dict[str, str]:
     return out
 
 
+def _output_folder(text: str) -> Path:
+    """``--out``: a folder that is or can be made, and written; else ``ValueError`` saying why."""
+    if not text.strip():
+        raise ValueError("--out is empty; give an output folder, e.g. --out out/bake")
+    out = Path(text).expanduser()
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {text}: is a file; give a folder (the bake is written as FOLDER/<preset>.vdb)")
+    ancestor = out.absolute()
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise ValueError(f"--out {text}: {ancestor} is a file, not a folder")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise ValueError(f"--out {text}: the folder {ancestor} cannot be written")
+    return out
+
+
 def _simulate(args: argparse.Namespace) -> int:
+    out = _output_folder(args.out)
     params = with_overrides(load_preset(args.preset), _parse_sets(args.set or []))
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"--out {args.out}: cannot make the folder ({exc.strerror})") from None
     from .bake import bake  # imported only when baking (pulls in the light chain)
 
     stem = Path(args.preset).stem
     stats = bake(params, out / f"{stem}.vdb")
     text = json.dumps(stats, indent=2, sort_keys=True, default=str)
     tmp = out / "stats.json.tmp"
-    tmp.write_text(text + "\n")
-    tmp.replace(out / "stats.json")
+    try:
+        tmp.write_text(text + "\n")
+        tmp.replace(out / "stats.json")
+    except OSError:
+        tmp.unlink(missing_ok=True)
+        raise
     if not args.quiet:
         sec = stats.get("seconds", {})
         print(
@@ -218,6 +248,9 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:
         print(f"error: {' '.join(str(e).split())}", file=sys.stderr)
         return EXIT_INVALID
+    except OSError as e:  # the input was fine; the disk or the system failed (full, a size limit)
+        print(f"error: {' '.join(str(e).split())}", file=sys.stderr)
+        return EXIT_FAILED
 
 
 if __name__ == "__main__":

@@ -9,6 +9,9 @@ One ``.vdb`` per bake holds three FOG_VOLUME float grids named
     ``bpy`` wheel without importing ``bpy``.
 -   :func:`write_grids` : :class:`physics.voxels.SparseGrids` → one .vdb, atomically.
 -   :func:`read_grids`, :func:`read_metadata` : read a file back (tests, inspection).
+-   :func:`validate_bake`, :func:`inspect_file` : check a file without trusting it (bounded reads,
+    no OpenVDB): complete to the last byte, the three grids there with their voxel counts.
+-   :func:`remove_stale_temporaries` : delete what writes killed part-way left behind.
 
 Transform and voxel centres
 ---------------------------
@@ -43,7 +46,8 @@ import numpy as np
 
 from .constants import GRID_NAMES, LINES
 
-__all__ = ["find_openvdb", "write_grids", "read_grids", "read_metadata", "VER_UNITS"]
+__all__ = ["find_openvdb", "write_grids", "read_grids", "read_metadata", "VER_UNITS", "BakeFileError",
+           "inspect_file", "validate_bake", "remove_stale_temporaries"]
 
 VER_UNITS: str = "photons cm^-3 s^-1"
 """Units string written into every grid's metadata."""
@@ -173,8 +177,10 @@ def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = Non
     ----------
     path
         Destination file. Its folder must exist. Written atomically: a temporary file in
-        the same folder, then ``os.replace``; on any failure the previous file (if any)
-        is left untouched and the temporary file removed.
+        the same folder, checked with :func:`validate_bake` (complete to its last byte, each
+        grid's voxel count as in memory), then ``os.replace``; on any failure the previous
+        file (if any) is left untouched and the temporary file removed. Temporaries of
+        writes killed part-way are removed first (:func:`remove_stale_temporaries`).
     grids
         :class:`physics.voxels.SparseGrids` with ``n_lines == len(LINES)``.
     metadata
@@ -192,6 +198,12 @@ def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = Non
     -------
     str
         The path written.
+
+    Raises
+    ------
+    OSError
+        The file could not be written completely (disk full, a file size limit); the message
+        names the file and says the previous one is kept.
 
     Notes
     -----
@@ -239,10 +251,20 @@ def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = Non
         for k, v in g_meta.items():
             g[k] = v
 
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".vdb", dir=folder)
+    remove_stale_temporaries(folder)
+    expected = {g.name: int(g.activeVoxelCount()) for g in vdb_grids}
+    fd, tmp = tempfile.mkstemp(prefix=TEMP_PREFIX, suffix=".vdb", dir=folder)
     os.close(fd)
     try:
         vdb.write(tmp, grids=vdb_grids, metadata={"creator": "aurora_borealis"})
+        # OpenVDB's stream ignores failed writes (a full disk, a file size limit): check the file
+        # holds together to its last byte before it may replace a good one.
+        try:
+            validate_bake(tmp, voxel_counts=expected)
+        except BakeFileError as exc:
+            raise OSError(f"writing {path} failed, the disk is full or a file size limit was reached "
+                          f"({exc}); the previous file is kept") from None
+        _fsync(tmp)
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -251,6 +273,20 @@ def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = Non
             pass
         raise
     return path
+
+
+def _fsync(path: str) -> None:
+    """Flush ``path`` to the disk, so a crash right after the rename cannot leave it empty."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:  # pragma: no cover - e.g. a platform that cannot open files read-only for fsync
+        return
+    try:
+        os.fsync(fd)
+    except OSError:  # pragma: no cover - file systems without fsync
+        pass
+    finally:
+        os.close(fd)
 
 
 def _open_checked(path: str | os.PathLike) -> str:
@@ -344,3 +380,208 @@ def read_grids(path: str | os.PathLike, *, dense: bool = True) -> dict[str, dict
                 info["index_min"] = np.zeros(3, dtype=np.int64)
         out[g.name] = info
     return out
+
+
+# -- checking a file without trusting it ----------------------------------------------------------
+
+class BakeFileError(ValueError):
+    """A .vdb file that is not a complete bake: truncated, a grid missing, garbage, or not OpenVDB."""
+
+
+_VDB_MAGIC = 0x56444220
+_MAX_STRING_BYTES = 1 << 20
+"""Longest name, type or metadata value accepted in a header (a bake's longest is a few kB)."""
+_MAX_ENTRIES = 4096
+"""Most metadata entries, or grids, accepted in one header."""
+TEMP_PREFIX = ".aurora-tmp-"
+"""Name prefix of the temporary file a write goes through (``.aurora-tmp-XXXX.vdb``)."""
+STALE_TEMP_S: float = 900.0
+"""Age in seconds after which an untouched temporary file belongs to a dead writer: a live write
+appends to its file continuously, so 15 minutes without a change means the process is gone."""
+
+
+class _Header:
+    """Bounded little-endian reads of an untrusted file: every read checks the file's size first."""
+
+    def __init__(self, fh: Any, size: int, path: str):
+        self.fh, self.size, self.path = fh, size, path
+
+    def bad(self, why: str) -> BakeFileError:
+        return BakeFileError(f"{self.path!r} is not a complete bake file: {why}")
+
+    def read(self, n: int) -> bytes:
+        if n < 0 or self.fh.tell() + n > self.size:
+            raise self.bad(f"it ends at byte {self.size}, inside a header that needs {n} more bytes (truncated?)")
+        return self.fh.read(n)
+
+    def u32(self) -> int:
+        return int.from_bytes(self.read(4), "little")
+
+    def i64(self) -> int:
+        return int.from_bytes(self.read(8), "little", signed=True)
+
+    def string(self) -> bytes:
+        n = self.u32()
+        if n > _MAX_STRING_BYTES:
+            raise self.bad(f"a header string claims {n} bytes (garbage)")
+        return self.read(n)
+
+    def seek(self, position: int) -> None:
+        if not 0 <= position <= self.size:
+            raise self.bad(f"a grid points to byte {position}, past the end of the file at {self.size} (truncated?)")
+        self.fh.seek(position)
+
+    def metadata(self) -> dict[str, Any]:
+        count = self.u32()
+        if count > _MAX_ENTRIES:
+            raise self.bad(f"a header claims {count} metadata entries (garbage)")
+        out: dict[str, Any] = {}
+        for _ in range(count):
+            name, kind, value = self.string().decode("utf-8", "replace"), self.string(), self.string()
+            out[name] = _decode_meta(kind, value)
+        return out
+
+
+def _decode_meta(kind: bytes, value: bytes) -> Any:
+    import struct
+
+    formats = {b"int32": "<i", b"int64": "<q", b"float": "<f", b"double": "<d", b"bool": "<?"}
+    if kind == b"string":
+        return value.decode("utf-8", "replace")
+    fmt = formats.get(kind)
+    if fmt is not None and len(value) == struct.calcsize(fmt):
+        return struct.unpack(fmt, value)[0]
+    return None  # vectors and other types: not needed to judge a bake
+
+
+def inspect_file(path: str | os.PathLike) -> dict[str, dict[str, Any]]:
+    """Per-grid header metadata of a .vdb, read without trusting the file and without OpenVDB.
+
+    Walks the file's own table of contents: the header, then each grid's descriptor, whose
+    recorded end offset leads to the next; the last grid must end exactly at the file's size, so
+    a truncated file is caught without reading its voxels. Every length is bounded (strings
+    1 MiB, 4096 entries) and every offset checked against the size, so a damaged or hostile file
+    costs at most a few reads of a few kB: never unbounded memory or time.
+
+    Returns
+    -------
+    dict
+        ``{grid name: metadata}``; the metadata's scalar values decoded (``file_voxel_count``
+        is OpenVDB's own count of the grid's active voxels), others ``None``.
+
+    Raises
+    ------
+    BakeFileError
+        Not a regular file, not OpenVDB, truncated, or a header that does not hold together;
+        the message says which.
+    """
+    import stat
+
+    path = os.fspath(path)
+    try:
+        info = os.stat(path)
+    except OSError as exc:
+        raise BakeFileError(f"{path!r} cannot be read ({exc.strerror})") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise BakeFileError(f"{path!r} is not a regular file")
+    try:
+        with open(path, "rb") as fh:
+            h = _Header(fh, info.st_size, path)
+            if int.from_bytes(h.read(8), "little") != _VDB_MAGIC:
+                raise h.bad("it does not start with the OpenVDB magic number")
+            version = h.u32()
+            if not 222 <= version < 1000:
+                raise h.bad(f"OpenVDB file version {version} is not one this add-on writes (222 or later)")
+            h.read(8)  # library major, minor
+            if h.read(1) != b"\x01":
+                raise h.bad("it has no grid offsets (not written by this add-on)")
+            h.read(36)  # UUID
+            h.metadata()  # file-level metadata
+            n_grids = h.u32()
+            if n_grids > _MAX_ENTRIES:
+                raise h.bad(f"it claims {n_grids} grids (garbage)")
+            grids: dict[str, dict[str, Any]] = {}
+            end = h.fh.tell()
+            for _ in range(n_grids):
+                h.seek(end)
+                name = h.string().decode("utf-8", "replace").split("\x1e")[0]
+                h.string()  # grid type
+                h.string()  # instance parent
+                grid_pos, block_pos, end = h.i64(), h.i64(), h.i64()
+                if not h.fh.tell() <= grid_pos <= block_pos <= end:
+                    raise h.bad(f"grid {name!r} has offsets out of order (garbage)")
+                h.seek(end)  # its data must be in the file
+                h.seek(grid_pos)
+                h.u32()  # compression flags
+                grids[name] = h.metadata()
+            if end != info.st_size:
+                raise h.bad(f"its last grid ends at byte {end} but the file has {info.st_size} bytes")
+    except OSError as exc:
+        raise BakeFileError(f"{path!r} cannot be read ({exc.strerror})") from None
+    return grids
+
+
+def validate_bake(path: str | os.PathLike, *, parameter_hash: str | None = None, size: int | None = None,
+                  voxel_counts: dict[str, int] | None = None) -> dict[str, dict[str, Any]]:
+    """Check that ``path`` is a complete bake, cheaply (a few kB read; no voxel is loaded).
+
+    The checks, each naming what failed: a regular file; ``size`` bytes when given (the size
+    recorded when it was written); the OpenVDB table of contents complete to the last byte
+    (:func:`inspect_file`); the three grids :data:`GRID_NAMES` present, each with its voxel
+    count; ``parameter_hash`` in every grid when given; ``voxel_counts`` (``{name: count}``)
+    equal when given. One file per call, so a frame sequence checks each frame.
+
+    Returns
+    -------
+    dict
+        ``{grid name: metadata}`` as :func:`inspect_file`.
+
+    Raises
+    ------
+    BakeFileError
+        The first check that failed.
+    """
+    path = os.fspath(path)
+    if size is not None:
+        try:
+            actual = os.stat(path).st_size
+        except OSError as exc:
+            raise BakeFileError(f"{path!r} cannot be read ({exc.strerror})") from None
+        if actual != size:
+            raise BakeFileError(f"{path!r} has {actual} bytes; it was written with {size}")
+    grids = inspect_file(path)
+    missing = [name for name in GRID_NAMES if name not in grids]
+    if missing:
+        raise BakeFileError(f"{path!r} lacks the grid{'s' if len(missing) > 1 else ''} {', '.join(missing)}")
+    for name in GRID_NAMES:
+        meta = grids[name]
+        count = meta.get("file_voxel_count")
+        if not isinstance(count, int) or count < 0:
+            raise BakeFileError(f"{path!r}: grid {name} has no voxel count in its header")
+        if voxel_counts is not None and name in voxel_counts and count != int(voxel_counts[name]):
+            raise BakeFileError(f"{path!r}: grid {name} holds {count} voxels; {voxel_counts[name]} were written")
+        if parameter_hash is not None and meta.get("parameter_hash") != parameter_hash:
+            raise BakeFileError(f"{path!r}: grid {name} was baked from other parameters")
+    return grids
+
+
+def remove_stale_temporaries(folder: str | os.PathLike, older_than_s: float = STALE_TEMP_S) -> list[str]:
+    """Delete the temporary files of writes that died in ``folder`` (untouched for ``older_than_s``).
+
+    Only names this module makes (``.aurora-tmp-*.vdb``, and ``.tmp-*.vdb`` of earlier versions)
+    are candidates, and only when no write has changed them for ``older_than_s`` seconds, so a
+    bake still writing in another Blender is left alone. Returns the paths removed.
+    """
+    import time
+
+    removed = []
+    now = time.time()
+    for pattern in (f"{TEMP_PREFIX}*.vdb", ".tmp-*.vdb"):
+        for candidate in glob.glob(os.path.join(glob.escape(os.fspath(folder)), pattern)):
+            try:
+                if now - os.stat(candidate).st_mtime >= older_than_s:
+                    os.unlink(candidate)
+                    removed.append(candidate)
+            except OSError:
+                pass  # gone already, or not ours to remove
+    return removed
