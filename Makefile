@@ -4,13 +4,14 @@
 # BLENDER=4.5 selects the 4.5 LTS environment (.venv45: Python 3.11, bpy 4.5, numpy 1.26).
 
 BLENDER ?= 5.3
-# Dev-only test oracles, never bundled: ppigrf (IGRF, needs pandas) checks physics/igrf.py.
+# Dev-only test oracles, never bundled: ppigrf (IGRF, needs pandas) checks physics/igrf.py;
+# astropy (5.3 only: it needs numpy 2; offline with its bundled IERS tables) checks physics/astronomy.py.
 DEV_ORACLES := ppigrf==2.1.0
 
 ifeq ($(BLENDER),5.3)
   VENV := .venv
   PYTHON_VERSION := 3.13
-  REQUIREMENTS := bpy==5.3.0 colour-science==0.4.7 pytest $(DEV_ORACLES)
+  REQUIREMENTS := bpy==5.3.0 colour-science==0.4.7 pytest $(DEV_ORACLES) astropy==8.0.3
 else ifeq ($(BLENDER),4.5)
   VENV := .venv45
   PYTHON_VERSION := 3.11
