@@ -37,10 +37,10 @@ faster than 1 / sum(K_k c_k). The script
 
 How the counts were obtained
 ----------------------------
-By reading, line by line, ``physics/beams.py`` ``_walk_block`` (``walk_items``, ``WALK_CONT``,
+By reading, line by line, ``physics/beams.py`` ``_BlockWalk`` (``walk_items``, ``WALK_CONT``,
 ``WALK_COMPACT``), ``physics/deposition.py`` ``DepositionWeights.__call__`` and
 ``physics/emission.py`` ``line_photon_rates`` (``LIGHT``), and ``physics/voxels.py``
-``SparseGrids.add`` / ``_deposit`` / ``_add_trilinear`` / ``_scatter`` (``VOXEL_ADD``,
+``SparseGrids.add`` / ``physics.scatter`` ``deposit`` / ``add_trilinear`` / ``scatter`` (``VOXEL_ADD``,
 ``DARK``, ``TRILINEAR``, ``ODD``, ``NEAREST``); every entry names the statement it counts.
 Conventions: a pass over 8-byte data (float64, int64, intp, complex64) is one "elementwise
 f64" pass, over 4-byte or smaller data (float32, int32, uint32, bool, int8) one "elementwise
@@ -52,7 +52,7 @@ entries are per *padded* step; the padded steps, continuation-round steps and co
 per emitted point, the share of points on the trilinear "odd" path (spill on 2-3 axes) and
 of dark points come from one instrumented run of the preset, which wraps
 ``physics.beams._block_rng`` and ``_Outputs.get`` and ``SparseGrids.add`` /
-``_add_trilinear`` / ``_scatter`` in this process only (nothing in ``physics/`` changes).
+``physics.scatter.add_trilinear`` / ``scatter`` in this process only (nothing in ``physics/`` changes).
 
 The minimal chains (``MIN_COMMON`` + ``MIN_TRILINEAR`` / ``MIN_NEAREST``) are generous lower
 bounds, not designs: 32 random bits per step split into xi and azimuth (2 passes), one
@@ -94,6 +94,7 @@ from physics.deposition import DepositionWeights  # noqa: E402
 from physics.emission import line_photon_rates  # noqa: E402
 from physics.params import load_preset  # noqa: E402
 from physics.voxels import SparseGrids  # noqa: E402
+from physics import scatter as scatter_kernels  # noqa: E402
 from speed import _grid_chain  # noqa: E402
 
 TARGET = 30e6  # emission points per second per core (issue 3)
@@ -179,7 +180,7 @@ def measure_primitives(rows: int, steps: int, flat: np.ndarray, pool: np.ndarray
 # (primitive, passes, statement). Per padded step of a walk round unless said otherwise.
 
 def walk_items(n_poly: int) -> list[tuple[str, float, str]]:
-    """physics/beams.py _walk_block, every round, per padded step (n_poly: c(t) series terms)."""
+    """physics/beams.py _BlockWalk, every round, per padded step (n_poly: c(t) series terms)."""
     return [
         ("raw", 0.5, "random_raw((na, S // 2)): one 64-bit draw per two steps"),
         ("ew64", 1, "az = bitwise_and(k, mask12, out=intp)"),
@@ -411,21 +412,21 @@ def instrumented_run(params, max_capture: int):
         return add
 
     def tri_wrap(orig):
-        def tri(self, ukeys, bid, loc, frac, phT):
+        def tri(grids, ukeys, bid, loc, frac, phT):
             edge = (loc == 7).view(np.int8)
             spill = edge & (frac > 0.0).view(np.int8)
             spill = (spill[0] << 2) | (spill[1] << 1) | spill[2]
             edge = (edge[0] << 2) | (edge[1] << 1) | edge[2]
             stat["odd"] += int(np.count_nonzero(((spill & (spill - 1)) != 0) | (edge != spill)))
             stat["deposited"] += bid.shape[0]
-            return orig(self, ukeys, bid, loc, frac, phT)
+            return orig(grids, ukeys, bid, loc, frac, phT)
         return tri
 
     def scatter_wrap(orig):
-        def scatter(self, flat, phT, w=None):
+        def scatter(grids, flat, phT, w=None):
             if sum(f.shape[0] for f in flats) < max_capture:
                 flats.append(flat.copy())
-            return orig(self, flat, phT, w)
+            return orig(grids, flat, phT, w)
         return scatter
 
     _, plans = beams.plan(params)
@@ -434,8 +435,8 @@ def instrumented_run(params, max_capture: int):
     grids = SparseGrids(params.grid.voxel_size_m)
     n = 0
     with _patched(beams, "_block_rng", rng_wrap), _patched(beams._Outputs, "get", get_wrap), \
-            _patched(SparseGrids, "add", add_wrap), _patched(SparseGrids, "_add_trilinear", tri_wrap), \
-            _patched(SparseGrids, "_scatter", scatter_wrap):
+            _patched(SparseGrids, "add", add_wrap), _patched(scatter_kernels, "add_trilinear", tri_wrap), \
+            _patched(scatter_kernels, "scatter", scatter_wrap):
         for c in beams.simulate(params, chunk_points=1 << 40):
             n += len(c)
             grids.add(c.position, line_photon_rates(c.altitude, c.power * dep(c.altitude)))

@@ -24,12 +24,15 @@ References
 from __future__ import annotations
 
 import math
+import weakref
 
 import numpy as np
 
-from .voxels import BLOCK_SIZE, SparseGrids
 
-__all__ = ["camera_basis", "pixel_rays", "line_of_sight_rayleigh", "image_rayleigh", "splat_image_rayleigh"]
+
+from .voxels import BLOCK_LOG2, BLOCK_SIZE, BLOCK_VOXELS, COORD_BITS, INDEX_LIMIT, INDEX_OFFSET, SparseGrids
+
+__all__ = ["sample_grids", "camera_basis", "pixel_rays", "line_of_sight_rayleigh", "image_rayleigh", "splat_image_rayleigh"]
 
 _CM_PER_M: float = 100.0
 _RAYLEIGH: float = 1.0e6
@@ -161,7 +164,7 @@ def line_of_sight_rayleigh(grids: SparseGrids, origin_m, directions: np.ndarray,
         k = np.arange(owner.size) - np.repeat(np.cumsum(counts) - counts, counts)
         t = t0[batch][owner] + (k + 0.5) * step
         points = origin + t[:, None] * flat[batch][owner]
-        values = grids.sample(points)
+        values = sample_grids(grids, points)
         sums = np.zeros((batch.size, grids.n_lines))
         np.add.at(sums, owner, values)
         # The last step of a ray is cut at t1: the midpoint rule over whole steps overshoots by
@@ -329,3 +332,103 @@ def _phi(x: np.ndarray) -> np.ndarray:
     poly = t * (0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429))))
     erf = 1.0 - poly * np.exp(-z * z)
     return 0.5 * (1.0 + np.sign(x) * erf)
+
+
+# -- the grids' trilinear field (moved here from SparseGrids: a reader, not storage) --------------
+
+_LOOKUPS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+"""Per grids: (n_blocks it was built for, block lookup) of :func:`sample_grids`."""
+
+
+def sample_grids(grids: SparseGrids, position_m: np.ndarray) -> np.ndarray:
+    """Volume emission rate at world points, trilinear between voxel centres.
+
+    This is the field a renderer's linear grid interpolation sees (Cycles' default for
+    volume attributes), so line integrals of it reproduce a render without its noise
+    (:mod:`physics.lineofsight`).
+
+    Parameters
+    ----------
+    grids
+        The :class:`~physics.voxels.SparseGrids` to read.
+    position_m
+        World positions in metres, shape (N, 3); non-finite or out-of-grid points read 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        VER in photons cm⁻³ s⁻¹, shape (N, n_lines) float64.
+    """
+    pos = np.asarray(position_m, dtype=np.float64).reshape(-1, 3)
+    out = np.zeros((pos.shape[0], grids.n_lines))
+    if grids.n_blocks == 0 or pos.shape[0] == 0:
+        return out
+    lookup = _block_lookup(grids)
+    u = pos.T * (1.0 / grids.voxel_size_m)  # (3, N) index coordinates; centres at integers
+    # Points off the index range (or not finite) read 0: parked at the origin, masked out.
+    ok = (np.abs(u) < INDEX_LIMIT).all(axis=0)
+    u[:, ~ok] = 0.0
+    base = np.floor(u)
+    frac = u - base
+    lo = base.astype(np.int64)
+    scale = 1.0 / grids.voxel_volume_cm3
+    pool = grids.pool
+    for c in range(8):
+        v = lo + np.array([[(c >> 2) & 1], [(c >> 1) & 1], [c & 1]], dtype=np.int64)
+        slot = lookup(v >> BLOCK_LOG2, ok)
+        hit = np.flatnonzero(slot >= 0)
+        if hit.size == 0:
+            continue
+        loc = v[:, hit] & (BLOCK_SIZE - 1)
+        flat = slot[hit] * grids.block_stride + (loc[0] << (2 * BLOCK_LOG2)) + (loc[1] << BLOCK_LOG2) + loc[2]
+        w = np.ones(hit.size)
+        for axis in range(3):
+            f = frac[axis, hit]
+            w *= f if (c >> (2 - axis)) & 1 else 1.0 - f
+        for line in range(grids.n_lines):
+            out[hit, line] += w * pool[flat + line * BLOCK_VOXELS]
+    out *= scale
+    return out
+
+
+_TABLE_ENTRIES: int = 1 << 24
+"""Largest dense block table :func:`sample_grids` builds (128 MB); sparser grids use a sorted search."""
+
+
+def _block_lookup(grids: SparseGrids):
+    """``lookup(block_coords (3, N), valid (N,)) -> pool slot per point (-1: no block)`` of ``grids``.
+
+    A dense table of slots over the blocks' bounding box (one gather per lookup) where it
+    has at most :attr:`_TABLE_ENTRIES` entries, else a binary search of the sorted keys.
+    Cached until blocks are added.
+    """
+    cached = _LOOKUPS.get(grids)
+    if cached is not None and cached[0] == grids.n_blocks:
+        return cached[1]
+    blocks = grids.block_origins() >> BLOCK_LOG2
+    b_lo = blocks.min(axis=0)
+    shape = blocks.max(axis=0) - b_lo + 1
+    if int(np.prod(shape)) <= _TABLE_ENTRIES:
+        table = np.full(tuple(shape), -1, dtype=np.int64)
+        rel = blocks - b_lo
+        table[rel[:, 0], rel[:, 1], rel[:, 2]] = grids.slots
+
+        def lookup(b, valid):
+            b = b - b_lo[:, None]
+            inside = valid & np.all((b >= 0) & (b < shape[:, None]), axis=0)
+            slot = np.full(b.shape[1], -1, dtype=np.int64)
+            slot[inside] = table[b[0, inside], b[1, inside], b[2, inside]]
+            return slot
+    else:
+        keys, slots = grids.keys, grids.slots
+        limit = 1 << COORD_BITS
+
+        def lookup(b, valid):
+            o = b + (INDEX_OFFSET >> BLOCK_LOG2)
+            inside = valid & np.all((o >= 0) & (o < limit), axis=0)
+            key = (o[0] << (2 * COORD_BITS)) | (o[1] << COORD_BITS) | o[2]
+            at = np.minimum(np.searchsorted(keys, key), keys.shape[0] - 1)
+            found = inside & (keys[at] == key)
+            return np.where(found, slots[at], -1)
+    _LOOKUPS[grids] = (grids.n_blocks, lookup)
+    return lookup

@@ -7,8 +7,12 @@ OpenVDB grids. Memory grows with the *active blocks* (8³ voxels each, as OpenVD
 nodes), never with the bounding box, so a 1000 km curtain 100 m thick costs what its
 light occupies.
 
--   :class:`SparseGrids` : accumulate chunks of points with :meth:`SparseGrids.add`, read
-    back the volume emission rate (VER) in photons cm⁻³ s⁻¹ per block or as a dense box.
+-   :class:`SparseGrids` : the storage (a pool of 8³ blocks and their sorted keys): accumulate
+    chunks of points with :meth:`SparseGrids.add`, read back the volume emission rate (VER) in
+    photons cm⁻³ s⁻¹ per block or as a dense box.
+
+The deposit kernels (points → flat pool indices → scatter-adds) live in :mod:`physics.scatter`;
+the trilinear field a renderer samples is read by :func:`physics.lineofsight.sample_grids`.
 
 Voxel-centre convention
 -----------------------
@@ -42,7 +46,8 @@ from collections.abc import Iterator
 
 import numpy as np
 
-__all__ = ["SparseGrids", "BLOCK_SIZE", "DEPOSIT_METHODS", "GridMemoryError", "DEFAULT_MEMORY_LIMIT_MB"]
+__all__ = ["SparseGrids", "BLOCK_SIZE", "BLOCK_LOG2", "BLOCK_VOXELS", "COORD_BITS", "INDEX_OFFSET", "INDEX_LIMIT",
+           "DEPOSIT_METHODS", "GridMemoryError", "DEFAULT_MEMORY_LIMIT_MB"]
 
 BLOCK_LOG2: int = 3
 """log₂ of the block edge in voxels."""
@@ -50,12 +55,15 @@ BLOCK_LOG2: int = 3
 BLOCK_SIZE: int = 1 << BLOCK_LOG2
 """Block edge in voxels (8, OpenVDB's leaf node size, :cite:`Museth2013`)."""
 
-_BLOCK_VOXELS: int = BLOCK_SIZE**3
-_COORD_BITS: int = 21
-"""Bits per axis of a packed block key (3 × 21 = 63 bits of an int64)."""
-_INDEX_OFFSET: int = 1 << (_COORD_BITS + BLOCK_LOG2 - 1)
+BLOCK_VOXELS: int = BLOCK_SIZE**3
+"""Voxels per block."""
+COORD_BITS: int = 21
+"""Bits per axis of a packed block key (3 × 21 = 63 bits of an int64): key = bx << 42 | by << 21 | bz."""
+INDEX_OFFSET: int = 1 << (COORD_BITS + BLOCK_LOG2 - 1)
 """Added to voxel indices so they are non-negative: indices span ±2²³ voxels per axis."""
-_INDEX_LIMIT: int = 1 << (_COORD_BITS + BLOCK_LOG2)
+INDEX_LIMIT: int = 1 << (COORD_BITS + BLOCK_LOG2)
+"""Offset voxel indices lie in [0, INDEX_LIMIT)."""
+_BLOCK_VOXELS, _COORD_BITS, _INDEX_OFFSET, _INDEX_LIMIT = BLOCK_VOXELS, COORD_BITS, INDEX_OFFSET, INDEX_LIMIT
 
 DEFAULT_MEMORY_LIMIT_MB: float = 2048.0
 """Most memory a bake's grid pool may take, MB. The process peaks at about 2.3× its pool (the
@@ -72,63 +80,6 @@ DEPOSIT_METHODS: tuple[str, ...] = ("trilinear", "nearest")
 """Valid values of ``SparseGrids(deposit=...)``."""
 
 _CM_PER_M: float = 100.0
-
-
-_BATCH_POINTS: int = 1 << 15
-"""Points per batch deposited at a time (the batch's ~30 temporary arrays then stay in cache)."""
-
-_CORNER_OFFSETS: np.ndarray = np.array(
-    [(((c >> 2) & 1) << (2 * BLOCK_LOG2)) + (((c >> 1) & 1) << BLOCK_LOG2) + (c & 1) for c in range(8)],
-    dtype=np.int64,
-)
-"""In-block flat offset of corner c from the lower corner, where no corner leaves the block."""
-
-
-def _neighbour_key(offset: int) -> int:
-    """Packed-key difference to the block at +(bit 2, bit 1, bit 0) of ``offset`` along (x, y, z)."""
-    return (((offset >> 2) & 1) << (2 * _COORD_BITS)) | (((offset >> 1) & 1) << _COORD_BITS) | (offset & 1)
-
-
-_NEIGHBOUR_KEYS: np.ndarray = np.array([_neighbour_key(o) for o in range(8)], dtype=np.int64)
-"""Packed-key differences to the block at spill offset o (bits 4 +x, 2 +y, 1 +z)."""
-
-_SPILL_SUPERSETS: np.ndarray = np.array(
-    [[sum(1 << s for s in range(8) if s & o == o) for o in range(8)]], dtype=np.uint8
-)
-"""Bit s of entry o set where spill s reaches offset o (s has all of o's axes), shape (1, 8)."""
-
-_SPILL_WRAP: np.ndarray = np.array(
-    [0, BLOCK_SIZE, BLOCK_SIZE << BLOCK_LOG2, 0, BLOCK_SIZE << (2 * BLOCK_LOG2), 0, 0, 0], dtype=np.int64
-)
-"""Flat in-block index by which a one-axis spill's offset wraps (0 for no or several axes)."""
-
-
-def _unique_inverse(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``numpy.unique(key, return_inverse=True)`` for a short 1-D int64 array, leaner."""
-    order = np.argsort(key)
-    sorted_key = key[order]
-    first = np.empty(key.shape[0], dtype=bool)
-    first[:1] = True
-    np.not_equal(sorted_key[1:], sorted_key[:-1], out=first[1:])
-    inv = np.empty(key.shape[0], dtype=np.int64)
-    inv[order] = np.cumsum(first) - 1
-    return sorted_key[first], inv
-
-
-def _compact(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Sorted unique values of ``key`` (int64) and, per element, its index among them."""
-    # Points arrive beam by beam, so neighbours share blocks: collapse runs of equal keys
-    # first; the (sorting) unique then sees a few hundred keys instead of the batch.
-    n = key.shape[0]
-    change = np.empty(n, dtype=bool)
-    change[0] = True
-    np.not_equal(key[1:], key[:-1], out=change[1:])
-    starts = np.flatnonzero(change)
-    uniq, inv = _unique_inverse(key[starts])
-    runs = np.empty(starts.shape[0], dtype=np.int64)
-    np.subtract(starts[1:], starts[:-1], out=runs[:-1])
-    runs[-1] = n - starts[-1]
-    return uniq, np.repeat(inv, runs)
 
 
 class SparseGrids:
@@ -202,7 +153,6 @@ class SparseGrids:
         self._n_blocks = 0
         self._n_points = 0
         self._input_photons = np.zeros(self.n_lines, dtype=np.float64)
-        self._lookup_cache = None  # (n_blocks it was built for, lookup) of sample()
 
     # ------------------------------------------------------------------ accumulation
 
@@ -261,116 +211,11 @@ class SparseGrids:
         u += _INDEX_OFFSET if trilinear else _INDEX_OFFSET + 0.5
         self._check_range(u, 1 if trilinear else 0)
         # Batches of a few thousand points keep every temporary array in cache.
-        for lo in range(0, n_in, _BATCH_POINTS):
-            self._deposit(u[:, lo:lo + _BATCH_POINTS], phT[:, lo:lo + _BATCH_POINTS], trilinear)
+        for lo in range(0, n_in, _scatter.BATCH_POINTS):
+            _scatter.deposit(self, u[:, lo:lo + _scatter.BATCH_POINTS], phT[:, lo:lo + _scatter.BATCH_POINTS],
+                             trilinear)
         self._n_points += n_in
         self._input_photons += totals
-
-    def _deposit(self, u: np.ndarray, phT: np.ndarray, trilinear: bool) -> None:
-        """Deposit a batch: ``u`` (3, n) offset index coordinates (shifted by 1/2 for nearest),
-        ``phT`` (n_lines, n) photon rates."""
-        vox = u.astype(np.int64)  # floor: u > 0
-        if trilinear:
-            u -= vox  # u - floor(u): the fraction f in [0, 1), exact (u is add()'s own array)
-        blk = vox >> BLOCK_LOG2
-        key = blk[0] << (2 * _COORD_BITS)
-        key |= blk[1] << _COORD_BITS
-        key |= blk[2]
-        vox &= BLOCK_SIZE - 1  # in-block offsets
-        ukeys, bid = _compact(key)
-        phT = phT.astype(self.dtype, copy=False)
-        if trilinear:
-            self._add_trilinear(ukeys, bid, vox, u, phT)
-        else:
-            slots = self._slots_for(ukeys) * self._block_stride
-            flat = slots[bid]
-            flat += vox[0] << (2 * BLOCK_LOG2)
-            flat += vox[1] << BLOCK_LOG2
-            flat += vox[2]
-            self._scatter(flat, phT)
-
-    def _add_trilinear(self, ukeys: np.ndarray, bid: np.ndarray, loc: np.ndarray, frac: np.ndarray,
-                       phT: np.ndarray) -> None:
-        """Cloud-in-cell deposit: 8 corners per point, each a flat pool index and a weight."""
-        n = bid.shape[0]
-        m = BLOCK_SIZE - 1
-        # Corners at in-block offset 7 + 1 land in the next block on that axis ("spill"),
-        # unless the point's fraction on that axis is 0 (that corner's weight is 0).
-        edge = (loc == m).view(np.int8)  # (3, N)
-        spill = edge & (frac > 0.0).view(np.int8)
-        spill = (spill[0] << 2) | (spill[1] << 1) | spill[2]  # bits as corner bits: 4 +x, 2 +y, 1 +z
-        edge = (edge[0] << 2) | (edge[1] << 1) | edge[2]
-        n_u = ukeys.shape[0]
-        bid <<= 3
-        seen = np.zeros(n_u * 8, dtype=bool)
-        seen[bid | spill] = True
-        # Blocks reached: offset o from block u iff a point of u spills at least on o's axes.
-        mask = np.packbits(seen.reshape(n_u, 8), axis=1, bitorder="little")  # bit s: spill s seen
-        u_of, o_of = np.nonzero(mask & _SPILL_SUPERSETS[:, 1:])
-        o_of += 1
-        where = np.concatenate([np.arange(n_u) << 3, (u_of << 3) | o_of])
-        uniq, inv = _unique_inverse(np.concatenate([ukeys, ukeys[u_of] + _NEIGHBOUR_KEYS[o_of]]))
-        table = np.zeros(n_u * 8, dtype=np.int64)  # pool offset of (block, spill offset)
-        table[where] = (self._slots_for(uniq) * self._block_stride)[inv]
-        # Where a point spills on one axis only, its corners on that axis are the lower
-        # corner's index + a constant + the jump to the neighbour block (minus the 8 voxels
-        # its in-block offset wraps by): one table lookup per point.
-        one = where[_SPILL_WRAP[where & 7] != 0]
-        jump = np.zeros(n_u * 8, dtype=np.int64)
-        jump[one] = table[one] - table[one & ~7] - _SPILL_WRAP[one & 7]
-        d = jump[bid | spill]
-        flat0 = table[bid]
-        flat0 += loc[0] << (2 * BLOCK_LOG2)
-        flat0 += loc[1] << BLOCK_LOG2
-        flat0 += loc[2]
-        flat = np.empty((8, n), dtype=np.int64)
-        x1 = flat0 + np.where(spill == 4, d, 0)
-        dy = np.where(spill == 2, d, 0)
-        z1 = np.where(spill == 1, d, 0)
-        z1 += 1
-        for c, xy in enumerate((flat0, flat0 + dy, x1, x1 + dy)):
-            np.add(xy, _CORNER_OFFSETS[2 * c], out=flat[2 * c])
-            np.add(flat[2 * c], z1, out=flat[2 * c + 1])
-        # The rest: points spilling on 2 or 3 axes (diagonal neighbours) and points at a
-        # block face with a zero fraction there (that corner, of weight 0, is wrapped into
-        # its own block): every corner from the table, in-block offsets wrapped.
-        odd = np.flatnonzero(((spill & (spill - 1)) != 0) | (edge != spill))
-        if odd.size:
-            b_o, s_o = bid[odd], spill[odd]
-            lx, ly, lz = loc[0, odd], loc[1, odd], loc[2, odd]
-            x1 = ((lx + 1) & m) << (2 * BLOCK_LOG2)
-            lx <<= 2 * BLOCK_LOG2
-            y1 = ((ly + 1) & m) << BLOCK_LOG2
-            ly <<= BLOCK_LOG2
-            z1 = (lz + 1) & m
-            xs, ys, zs = (lx, x1), (ly, y1), (lz, z1)
-            for c in range(8):
-                row = table[b_o + (s_o & c)]
-                row += xs[(c >> 2) & 1]
-                row += ys[(c >> 1) & 1]
-                row += zs[c & 1]
-                flat[c, odd] = row
-        # Weights in the storage precision (float32 by default: the pool's rounding anyway).
-        # g = 1 - f in float64 first (exact for f >= 1/2), so g keeps its relative precision.
-        g = np.subtract(1.0, frac, out=np.empty(frac.shape, dtype=self.dtype))
-        f = frac.astype(self.dtype, copy=False)
-        wxy = [np.multiply(f[0] if a else g[0], f[1] if b else g[1]) for a in (0, 1) for b in (0, 1)]
-        w = np.empty((8, n), dtype=self.dtype)
-        for c in range(8):
-            np.multiply(wxy[c >> 1], f[2] if c & 1 else g[2], out=w[c])
-        self._scatter(flat.reshape(-1), phT, w)
-
-    def _scatter(self, flat: np.ndarray, phT: np.ndarray, w: np.ndarray | None = None) -> None:
-        """pool[flat + line offset] += photons (× corner weights ``w`` (8, N)), line by line."""
-        pool = self._data.reshape(-1)
-        scratch = np.empty(flat.shape[0], dtype=self.dtype)
-        for line in range(self.n_lines):
-            if w is None:
-                values = phT[line]
-            else:
-                values = scratch
-                np.multiply(w, phT[line], out=scratch.reshape(w.shape))
-            np.add.at(pool[line * _BLOCK_VOXELS:], flat, values)
 
     def _check_range(self, u: np.ndarray, margin: int) -> None:
         # Written so NaN fails too (comparisons with NaN are False).
@@ -383,7 +228,7 @@ class SparseGrids:
                 f"{self.voxel_size_m:g} m; use a larger voxel size"
             )
 
-    def _slots_for(self, keys: np.ndarray) -> np.ndarray:
+    def slots_for(self, keys: np.ndarray) -> np.ndarray:
         """Pool slots of sorted unique block ``keys``, allocating blocks for new keys."""
         n_old = self._keys.shape[0]
         pos = np.searchsorted(self._keys, keys)
@@ -421,6 +266,31 @@ class SparseGrids:
         self._data = data
 
     # ------------------------------------------------------------------ read-out
+
+    @property
+    def keys(self) -> np.ndarray:
+        """Sorted packed block keys (read-only view; see :data:`COORD_BITS`)."""
+        view = self._keys.view()
+        view.flags.writeable = False
+        return view
+
+    @property
+    def slots(self) -> np.ndarray:
+        """Pool slot of each key of :attr:`keys` (read-only view)."""
+        view = self._slots.view()
+        view.flags.writeable = False
+        return view
+
+    @property
+    def pool(self) -> np.ndarray:
+        """The block pool as one flat array: voxel (x, y, z) of line l of the block in slot s is
+        at ``s * block_stride + l * BLOCK_VOXELS + (x << 6 | y << 3 | z)``; photons s⁻¹."""
+        return self._data.reshape(-1)
+
+    @property
+    def block_stride(self) -> int:
+        """Pool entries per block (n_lines × 8³)."""
+        return self._block_stride
 
     @property
     def voxel_volume_cm3(self) -> float:
@@ -564,93 +434,11 @@ class SparseGrids:
         return ij[lit], acc[lit]
 
     def sample(self, position_m: np.ndarray) -> np.ndarray:
-        """Volume emission rate at world points, trilinear between voxel centres.
+        """Volume emission rate at world points, trilinear between voxel centres
+        (:func:`physics.lineofsight.sample_grids`, where the reader lives)."""
+        from .lineofsight import sample_grids
 
-        This is the field a renderer's linear grid interpolation sees (Cycles' default for
-        volume attributes), so line integrals of it reproduce a render without its noise
-        (:mod:`physics.lineofsight`).
-
-        Parameters
-        ----------
-        position_m
-            World positions in metres, shape (N, 3); non-finite or out-of-grid points read 0.
-
-        Returns
-        -------
-        numpy.ndarray
-            VER in photons cm⁻³ s⁻¹, shape (N, n_lines) float64.
-        """
-        pos = np.asarray(position_m, dtype=np.float64).reshape(-1, 3)
-        out = np.zeros((pos.shape[0], self.n_lines))
-        if self._n_blocks == 0 or pos.shape[0] == 0:
-            return out
-        lookup = self._block_lookup()
-        u = pos.T * self._inv  # (3, N) index coordinates; centres at integers
-        # Points off the index range (or not finite) read 0: parked at the origin, masked out.
-        ok = (np.abs(u) < _INDEX_LIMIT).all(axis=0)
-        u[:, ~ok] = 0.0
-        base = np.floor(u)
-        frac = u - base
-        lo = base.astype(np.int64)
-        scale = 1.0 / self.voxel_volume_cm3
-        pool = self._data.reshape(-1)
-        for c in range(8):
-            v = lo + np.array([[(c >> 2) & 1], [(c >> 1) & 1], [c & 1]], dtype=np.int64)
-            slot = lookup(v >> BLOCK_LOG2, ok)
-            hit = np.flatnonzero(slot >= 0)
-            if hit.size == 0:
-                continue
-            loc = v[:, hit] & (BLOCK_SIZE - 1)
-            flat = slot[hit] * self._block_stride + (loc[0] << (2 * BLOCK_LOG2)) + (loc[1] << BLOCK_LOG2) + loc[2]
-            w = np.ones(hit.size)
-            for axis in range(3):
-                f = frac[axis, hit]
-                w *= f if (c >> (2 - axis)) & 1 else 1.0 - f
-            for line in range(self.n_lines):
-                out[hit, line] += w * pool[flat + line * _BLOCK_VOXELS]
-        out *= scale
-        return out
-
-    _TABLE_ENTRIES: int = 1 << 24
-    """Largest dense block table :meth:`sample` builds (128 MB); sparser grids use a sorted search."""
-
-    def _block_lookup(self):
-        """``lookup(block_coords (3, N), valid (N,)) -> pool slot per point (-1: no block)``.
-
-        A dense table of slots over the blocks' bounding box (one gather per lookup) where it
-        has at most :attr:`_TABLE_ENTRIES` entries, else a binary search of the sorted keys.
-        Cached until blocks are added.
-        """
-        cached = self._lookup_cache
-        if cached is not None and cached[0] == self._n_blocks:
-            return cached[1]
-        blocks = self.block_origins() >> BLOCK_LOG2
-        b_lo = blocks.min(axis=0)
-        shape = blocks.max(axis=0) - b_lo + 1
-        if int(np.prod(shape)) <= self._TABLE_ENTRIES:
-            table = np.full(tuple(shape), -1, dtype=np.int64)
-            rel = blocks - b_lo
-            table[rel[:, 0], rel[:, 1], rel[:, 2]] = self._slots
-
-            def lookup(b, valid):
-                b = b - b_lo[:, None]
-                inside = valid & np.all((b >= 0) & (b < shape[:, None]), axis=0)
-                slot = np.full(b.shape[1], -1, dtype=np.int64)
-                slot[inside] = table[b[0, inside], b[1, inside], b[2, inside]]
-                return slot
-        else:
-            keys, slots = self._keys, self._slots
-            limit = 1 << _COORD_BITS
-
-            def lookup(b, valid):
-                o = b + (_INDEX_OFFSET >> BLOCK_LOG2)
-                inside = valid & np.all((o >= 0) & (o < limit), axis=0)
-                key = (o[0] << (2 * _COORD_BITS)) | (o[1] << _COORD_BITS) | o[2]
-                at = np.minimum(np.searchsorted(keys, key), keys.shape[0] - 1)
-                found = inside & (keys[at] == key)
-                return np.where(found, slots[at], -1)
-        self._lookup_cache = (self._n_blocks, lookup)
-        return lookup
+        return sample_grids(self, position_m)
 
     def voxel_centre_m(self, index: np.ndarray) -> np.ndarray:
         """World position in metres of the centre of voxel(s) ``index`` (…, 3): ``index * voxel_size_m``."""
@@ -661,3 +449,6 @@ class SparseGrids:
             f"SparseGrids(voxel_size_m={self.voxel_size_m:g}, n_lines={self.n_lines}, "
             f"deposit={self.deposit!r}, blocks={self._n_blocks}, points={self._n_points})"
         )
+
+
+from . import scatter as _scatter  # noqa: E402  (the kernels read this module's block layout)

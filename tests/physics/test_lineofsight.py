@@ -49,8 +49,10 @@ def test_sample_search_path_matches_table_path(monkeypatch):
     g.add(rng.normal(size=(4000, 3)) * 3000 + [0, 0, 1e5], rng.random((4000, 3)))
     q = rng.normal(size=(5000, 3)) * 3000 + [0, 0, 1e5]
     table = g.sample(q)
-    monkeypatch.setattr(SparseGrids, "_TABLE_ENTRIES", 1)
-    g._lookup_cache = None
+    from physics import lineofsight
+
+    monkeypatch.setattr(lineofsight, "_TABLE_ENTRIES", 1)
+    lineofsight._LOOKUPS.pop(g)
     np.testing.assert_array_equal(g.sample(q), table)
 
 

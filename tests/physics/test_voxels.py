@@ -174,7 +174,9 @@ def test_matches_point_by_point_deposit(deposit, dtype, batch, monkeypatch):
     # points on voxel centres and faces (fractions exactly 0), dark points with NaN
     # positions, several chunks; with batch=97 each chunk is deposited in several batches.
     if batch is not None:
-        monkeypatch.setattr(voxels, "_BATCH_POINTS", batch)
+        from physics import scatter
+
+        monkeypatch.setattr(scatter, "BATCH_POINTS", batch)
     rng = np.random.default_rng(7)
     dx = 2.0
     starts = rng.uniform(-40.0, 40.0, (60, 3))
