@@ -1,18 +1,44 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Aurora Borealis: physically based volumetric aurora for Blender.
 
-Extension entry point. Everything lives in ``aurora_addon`` (Blender glue), ``operators``
-(thin operators) and ``physics`` (pure numpy); this module only registers.
+Extension entry point and registration. ``physics`` is pure numpy; ``aurora_addon`` holds the
+Blender glue (properties, panels, previews, scene building) and never imports ``operators``;
+``operators`` (thin) import ``aurora_addon``. Only this module sees both: it registers every class
+with one factory, then the property pointers and handlers, and unregisters in reverse.
 """
+
+_state: dict = {}
+
+
+def _classes() -> tuple:
+    from . import operators
+    from .aurora_addon import panels, properties
+
+    return properties.CLASSES + operators.CLASSES + panels.CLASSES
 
 
 def register():
-    from .aurora_addon import registration
+    import bpy
+    from bpy.props import PointerProperty
 
-    registration.register()
+    from .aurora_addon import preview, properties
+
+    register_classes, unregister_classes = bpy.utils.register_classes_factory(_classes())
+    register_classes()
+    _state["unregister_classes"] = unregister_classes
+    bpy.types.Object.aurora = PointerProperty(type=properties.AuroraObjectProperties)
+    bpy.types.Scene.aurora = PointerProperty(type=properties.AuroraSceneProperties)
+    bpy.app.handlers.load_pre.append(preview.stop_previews)
 
 
 def unregister():
-    from .aurora_addon import registration
+    import bpy
 
-    registration.unregister()
+    from .aurora_addon import preview
+
+    preview.cancel_all()
+    if preview.stop_previews in bpy.app.handlers.load_pre:
+        bpy.app.handlers.load_pre.remove(preview.stop_previews)
+    del bpy.types.Scene.aurora
+    del bpy.types.Object.aurora
+    _state.pop("unregister_classes")()

@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """N-panel: View3D > Sidebar > Aurora, sub-panels hanging off one parent (``bl_parent_id``).
 
-Each sub-panel draws the settings that :data:`.properties.SETTINGS` assigns to it, so a new
+Operators are named by their ``bl_idname`` strings, so this package never imports ``operators``
+(which import it). Each sub-panel draws the settings that :data:`.properties.SETTINGS` assigns to it, so a new
 parameter appears in the UI by adding one line there.
 """
 
@@ -9,15 +10,6 @@ from __future__ import annotations
 
 import bpy
 
-from ..operators import (
-    AURORA_OT_add,
-    AURORA_OT_bake,
-    AURORA_OT_bake_all,
-    AURORA_OT_build_scene,
-    AURORA_OT_clear_cache,
-    AURORA_OT_remove_preset,
-    AURORA_OT_save_preset,
-)
 from .baking import active_aurora, size_on_disk
 from .properties import SETTINGS
 
@@ -58,16 +50,16 @@ class VIEW3D_PT_aurora(AuroraPanel, bpy.types.Panel):
     def draw(self, context):
         layout = self.layout
         column = layout.column(align=True)
-        column.operator_menu_enum(AURORA_OT_add.bl_idname, "preset", text="Add Aurora", icon="ADD")
-        column.operator(AURORA_OT_build_scene.bl_idname, icon="WORLD")
+        column.operator_menu_enum("aurora.add", "preset", text="Add Aurora", icon="ADD")
+        column.operator("aurora.build_scene", icon="WORLD")
         obj = active_aurora(context)
         if obj is None:
             layout.label(text="Select an aurora to edit it", icon="INFO")
             return
         row = layout.row(align=True)
         row.label(text=f"{obj.name}: {obj.aurora.preset}", icon="VOLUME_DATA")
-        row.operator(AURORA_OT_save_preset.bl_idname, text="", icon="ADD")
-        row.operator(AURORA_OT_remove_preset.bl_idname, text="", icon="REMOVE")
+        row.operator("aurora.save_preset", text="", icon="ADD")
+        row.operator("aurora.remove_preset", text="", icon="REMOVE")
 
 
 class VIEW3D_PT_aurora_form(AuroraSettingsPanel, bpy.types.Panel):
@@ -130,9 +122,9 @@ class VIEW3D_PT_aurora_bake(AuroraSettingsPanel, bpy.types.Panel):
         obj = active_aurora(context)
         settings = obj.aurora
         row = layout.row(align=True)
-        row.operator(AURORA_OT_bake.bl_idname, icon="RENDER_STILL").quality = "FINAL"
-        row.operator(AURORA_OT_bake_all.bl_idname, text="All").quality = "FINAL"
-        layout.operator(AURORA_OT_clear_cache.bl_idname, icon="TRASH")
+        row.operator("aurora.bake", icon="RENDER_STILL").quality = "FINAL"
+        row.operator("aurora.bake_all", text="All").quality = "FINAL"
+        layout.operator("aurora.clear_cache", icon="TRASH")
         column = layout.column(align=True)
         column.label(text=f"Status: {settings.bake_status or 'not baked'}")
         column.label(text=f"Size on disk: {size_on_disk(obj) / 1e6:.1f} MB")

@@ -98,3 +98,9 @@ def cancel_all() -> None:
     for job in _jobs.values():
         job.cancel()
     _jobs.clear()
+
+
+@bpy.app.handlers.persistent
+def stop_previews(*_args) -> None:
+    """``load_pre`` handler: a preview job of the old file must not write into objects of the new one."""
+    cancel_all()

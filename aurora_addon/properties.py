@@ -5,7 +5,7 @@ Settings live on each aurora object, so several auroras coexist in one scene. Th
 settings mirror physics parameters; their bounds, units and tooltips come from the one range
 table, :data:`physics.params.PARAMETER_RANGES`, never written twice. The preset's full
 validated parameters are kept as JSON (``params_json``); :meth:`AuroraObjectProperties.to_params`
-applies the edited settings on top of them.
+applies the edited settings on top of them through :func:`physics.edits.apply_edits` (tested without bpy).
 """
 
 from __future__ import annotations
@@ -88,13 +88,6 @@ def camera_voxel_size(aurora_params, scene, pixels_per_voxel: float | None = Non
         pixels_per_voxel = physics_camera.DEFAULT_PIXELS_PER_VOXEL
     return physics_camera.voxel_size_for_camera(aurora_params, tuple(cam.matrix_world.translation), angle,
                                                 pixels_per_voxel=pixels_per_voxel)
-
-
-def _same(shown, stored) -> bool:
-    """True when a property shows the stored value (float properties hold float32)."""
-    if stored is None or isinstance(shown, (bool, int, str)):
-        return shown == stored
-    return abs(shown - stored) <= 1e-6 * max(1.0, abs(stored))
 
 
 def _on_setting_changed(self, context):
@@ -262,61 +255,30 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
                 self.brightness_kr = first.brightness_kr
 
     def to_params(self, quality: str | None = None):
-        """Validated parameters: the base preset with every edited setting applied.
+        """Validated parameters: the base preset with every edited setting applied
+        (:func:`physics.edits.apply_edits` holds the merge rules).
 
-        A sheet setting applies to every sheet only when it differs from the first sheet's base
-        value, so a preset whose sheets differ keeps its differences until the user edits them.
         Raises ``ValueError`` naming the parameter, value and valid range.
         """
-        base = self.base_params()
-        data = base.to_dict()
-        first_sheet = dict(data["sheets"][0])
-        for name, key, _ in SETTINGS:
-            section, _, field = key.partition(".")
-            if section == "field" and field in ("latitude_deg", "longitude_deg", "year"):
-                continue
-            value = getattr(self, name)
-            if key == "seed":
-                data["seed"] = value
-            elif section == "sheet":
-                if not _same(value, first_sheet.get(field)):
-                    for sheet in data["sheets"]:
-                        sheet[field] = value
-            elif not _same(value, data[section].get(field)):
-                data[section][field] = value
-        drift = [float(v) for v in self.drift_kms]
-        if not all(_same(a, b) for a, b in zip(drift, first_sheet.get("drift_kms", [0.0, 0.0]))):
-            for sheet in data["sheets"]:
-                sheet["drift_kms"] = drift
-        # Exposure blur follows the scene camera's shutter (only a moving aurora needs it: a still
-        # one keeps its cache key whatever the shutter).
-        scene = bpy.context.scene
-        moving = any(any(sheet.get("drift_kms", (0.0, 0.0))) for sheet in data["sheets"])
-        if scene is not None and moving:
-            data["grid"]["shutter_s"] = float(scene.aurora.shutter_s)
-        if self.spectrum != first_sheet.get("spectrum", "mono"):
-            for sheet in data["sheets"]:
-                sheet["spectrum"] = self.spectrum
         from ..physics.brightness import IBC_CLASSES
+        from ..physics.edits import SITE_KEYS, Edits, apply_edits
 
-        target = {"FLUX": None, "KR": self.brightness_kr, "IBC": IBC_CLASSES[self.ibc] / 1e3}[self.brightness_mode]
-        if self.brightness_mode == "FLUX" and "brightness_kr" in first_sheet:
-            for sheet in data["sheets"]:
-                sheet.pop("brightness_kr", None)
-        elif target is not None and not _same(target, first_sheet.get("brightness_kr")):
-            for sheet in data["sheets"]:
-                sheet["brightness_kr"] = target
-        site = ("latitude_deg", "longitude_deg", "year")
-        for field in site:
-            data["field"].pop(field, None)
-            if self.use_site:
-                data["field"][field] = getattr(self, field)
+        site_names = {key: name for name, key, _ in SETTINGS if key in SITE_KEYS}
+        scene = bpy.context.scene
+        edits = Edits(
+            values={key: getattr(self, name) for name, key, _ in SETTINGS if key not in SITE_KEYS},
+            drift_kms=tuple(float(v) for v in self.drift_kms),
+            spectrum=self.spectrum,
+            brightness_kr={"FLUX": None, "KR": self.brightness_kr,
+                           "IBC": IBC_CLASSES[self.ibc] / 1e3}[self.brightness_mode],
+            site=tuple(getattr(self, site_names[key]) for key in SITE_KEYS) if self.use_site else None,
+            shutter_s=float(scene.aurora.shutter_s) if scene is not None else None,
+        )
+        voxel_for = None
         if self.voxel_auto:
-            voxel = camera_voxel_size(physics_params.AuroraParams.from_dict(data), bpy.context.scene,
-                                      self.voxel_pixels)
-            if voxel is not None:
-                data["grid"]["voxel_size_m"] = voxel
-        return at_quality(physics_params.AuroraParams.from_dict(data), quality or self.quality)
+            def voxel_for(aurora_params):
+                return camera_voxel_size(aurora_params, bpy.context.scene, self.voxel_pixels)
+        return apply_edits(self.base_params(), edits, quality=quality or self.quality, voxel_for=voxel_for)
 
 
 class AuroraSceneProperties(bpy.types.PropertyGroup):

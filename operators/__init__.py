@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Operators, one idea per module; ``CLASSES`` is registered by ``aurora_addon.registration``."""
+"""Operators, one idea per module; ``CLASSES`` is registered by the root package's ``register``."""
 
 from .add import AURORA_OT_add
 from .bake import AURORA_OT_bake, AURORA_OT_bake_all

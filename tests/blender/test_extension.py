@@ -21,7 +21,7 @@ def test_zip_validates_with_blenders_own_tool(extension_zip):
 
 def test_zip_ships_the_extension_and_no_dev_files(extension_zip):
     names = zipfile.ZipFile(extension_zip).namelist()
-    for required in ("blender_manifest.toml", "__init__.py", "aurora_addon/registration.py", "operators/add.py",
+    for required in ("blender_manifest.toml", "__init__.py", "aurora_addon/panels.py", "operators/add.py",
                      "physics/beams.py", "presets/folded_curtain.toml",
                      "wheels/colour_science-0.4.7-py3-none-any.whl"):
         assert required in names
@@ -72,3 +72,18 @@ def test_unregister_then_register_leaves_no_stale_classes_or_handlers(addon):
     assert hasattr(bpy.types, "AURORA_OT_add") and hasattr(bpy.types, "VIEW3D_PT_aurora")
     assert "aurora" in bpy.types.Object.bl_rna.properties
     assert len(_our_handlers()) == 1
+
+
+def test_addon_glue_never_imports_the_operators_and_panels_name_real_ones():
+    # One direction only: operators import aurora_addon; the root package registers both.
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    for path in (root / "aurora_addon").glob("*.py"):
+        text = path.read_text(encoding="utf-8")
+        assert not re.search(r"from \.\.operators|from \.\. import operators|import operators", text), path.name
+    idnames = set(re.findall(r'bl_idname = "(aurora\.\w+)"', "".join(
+        p.read_text(encoding="utf-8") for p in (root / "operators").glob("*.py"))))
+    used = set(re.findall(r'operator(?:_menu_enum)?\("(aurora\.\w+)"', (root / "aurora_addon" / "panels.py").read_text()))
+    assert used and used <= idnames

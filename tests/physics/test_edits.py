@@ -1,0 +1,67 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The merge of a preset and a user's edits (physics.edits), without bpy."""
+
+import pytest
+
+from physics.edits import Edits, apply_edits
+from physics.params import AuroraParams, load_preset
+
+
+def _two_sheets():
+    data = load_preset("folded_curtain").to_dict()
+    data["sheets"] = [dict(data["sheets"][0], top_km=250.0), dict(data["sheets"][0], top_km=300.0)]
+    return AuroraParams.from_dict(data)
+
+
+def test_no_edits_give_the_base_back():
+    base = _two_sheets()
+    assert apply_edits(base, Edits(spectrum=base.sheets[0].spectrum)) == base
+
+
+def test_a_sheet_setting_applies_to_every_sheet_only_once_edited():
+    base = _two_sheets()
+    same = apply_edits(base, Edits(values={"sheet.top_km": 250.0}))
+    assert [s.top_km for s in same.sheets] == [250.0, 300.0]  # shown = first sheet's: differences kept
+    edited = apply_edits(base, Edits(values={"sheet.top_km": 260.0}))
+    assert [s.top_km for s in edited.sheets] == [260.0, 260.0]
+    # float32 rounding of a shown value is not an edit
+    assert apply_edits(base, Edits(values={"sheet.top_km": 250.0 * (1 + 1e-8)})).sheets[1].top_km == 300.0
+
+
+def test_section_settings_seed_and_site():
+    base = load_preset("folded_curtain")
+    p = apply_edits(base, Edits(values={"seed": 9, "beams.per_point": 3, "field.inclination_deg": 70.0}))
+    assert (p.seed, p.beams.per_point, p.field.inclination_deg) == (9, 3, 70.0)
+    sited = apply_edits(base, Edits(site=(69.65, 18.96, 2025.0)))
+    assert (sited.field.latitude_deg, sited.field.longitude_deg, sited.field.year) == (69.65, 18.96, 2025.0)
+    assert apply_edits(sited, Edits()).field.latitude_deg is None  # the site is cleared as a whole
+    with pytest.raises(ValueError, match="field.year"):
+        apply_edits(base, Edits(values={"field.year": 2020.0}))
+    with pytest.raises(ValueError, match="beams.per_point"):
+        apply_edits(base, Edits(values={"beams.per_point": 0}))
+
+
+def test_shutter_only_for_a_moving_aurora_and_brightness_modes():
+    base = load_preset("folded_curtain")
+    assert apply_edits(base, Edits(shutter_s=8.0)).grid.shutter_s == base.grid.shutter_s
+    moving = apply_edits(base, Edits(drift_kms=(0.0, 2.5), shutter_s=8.0))
+    assert moving.grid.shutter_s == 8.0 and all(s.drift_kms == (0.0, 2.5) for s in moving.sheets)
+    target = apply_edits(base, Edits(brightness_kr=100.0))
+    assert all(s.brightness_kr == 100.0 for s in target.sheets)
+    assert apply_edits(target, Edits()).sheets[0].brightness_kr is None  # by flux: the target goes
+    assert apply_edits(base, Edits(spectrum="maxwellian")).sheets[0].spectrum == "maxwellian"
+
+
+def test_camera_voxel_is_computed_on_the_merged_parameters_and_quality_comes_last():
+    base = load_preset("folded_curtain")
+    seen = []
+
+    def voxel_for(params):
+        seen.append(params.sheets[0].top_km)
+        return 777.0
+
+    p = apply_edits(base, Edits(values={"sheet.top_km": 240.0}), voxel_for=voxel_for)
+    assert seen == [240.0] and p.grid.voxel_size_m == 777.0
+    assert apply_edits(base, Edits(), voxel_for=lambda params: None).grid.voxel_size_m == base.grid.voxel_size_m
+    preview = apply_edits(base, Edits(), quality="PREVIEW")
+    assert preview.grid.voxel_size_m > base.grid.voxel_size_m
