@@ -3,7 +3,7 @@
 
 Usage: ``python bench/light.py [--repeat 200] [--no-calibration]``. Prints
 
-1. the time of one :func:`physics.emission.line_profiles` call (q, three VERs, columns,
+1. the time of one :func:`physics.brightness.line_profiles` call (q, three VERs, columns,
    peaks) for a Maxwellian and a monoenergetic spectrum on a 1000-level grid (target < 5 ms),
    and its parts (ionization, yields);
 2. speed against error: time and column-brightness / peak-altitude error against a 10 m
@@ -30,17 +30,14 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from physics.atmosphere import atmosphere  # noqa: E402
-from physics.emission import line_profiles, line_yields  # noqa: E402
+from physics.brightness import line_profiles  # noqa: E402
+from physics.chemistry import line_yields  # noqa: E402
 from physics.spectra import Maxwellian, Monoenergetic  # noqa: E402
+from tools.glow_reference import cases  # noqa: E402
 
-GLOW = {  # physics.md §2.1 Maxwellian, (I4278, I5577, I6300, z5577, z6300) at F10.7 = 70 / 150
-    0.5: ((206, 1345, 1030, 153, 197), (193, 1363, 1321, 153, 229)),
-    1.0: ((226, 1360, 426, 120, 197), (220, 1411, 573, 120, 197)),
-    2.0: ((241, 1320, 152, 113, 197), (240, 1393, 215, 113, 197)),
-    3.0: ((246, 1252, 80, 110, 197), (247, 1331, 119, 110, 197)),
-    5.0: ((250, 1115, 36, 106, 197), (253, 1194, 59, 105, 197)),
-    10.0: ((252, 895, 15, 101, 254), (257, 965, 30, 101, 281)),
-}
+# physics.md §2.1 Maxwellian, (I4278, I5577, I6300, z5577, z6300) at F10.7 = 70 / 150
+GLOW = {c.energy_kev: tuple(k.column_r + k.peak_km[1:] for k in cases("maxwellian") if k.energy_kev == c.energy_kev)
+        for c in cases("maxwellian", 70)}
 
 
 def _time(fn, repeat):

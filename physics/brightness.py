@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .atmosphere import AtmosphereTable, resolve_atmosphere
-from .chemistry import line_yields
+from .chemistry import CALIBRATED, Efficiencies, line_yields
 from .constants import LINES
 
 __all__ = [
@@ -82,7 +82,7 @@ class LineProfiles:
         >>> list(t)
         ['altitude_km', 'q_cm3_s', 'ver_4278_cm3_s', 'ver_5577_cm3_s', 'ver_6300_cm3_s']
         >>> [f"{z:.0f} km: {v:.0f}" for z, v in zip(t["altitude_km"], t["ver_5577_cm3_s"])]
-        ['100 km: 87', '110 km: 497', '120 km: 306', '130 km: 154', '140 km: 89', '150 km: 58']
+        ['100 km: 88', '110 km: 499', '120 km: 307', '130 km: 154', '140 km: 90', '150 km: 58']
         """
         out = {"altitude_km": self.altitude_m / 1e3, "q_cm3_s": self.ionization}
         for i, line in enumerate(LINES):
@@ -98,7 +98,8 @@ def _check_grid(altitude_m) -> np.ndarray:
 
 
 def line_profiles(altitude_m, spectrum, energy_flux_erg: float,
-                  table: AtmosphereTable | str | None = None) -> LineProfiles:
+                  table: AtmosphereTable | str | None = None,
+                  efficiencies: Efficiencies = CALIBRATED) -> LineProfiles:
     """Ionization, the three lines' volume emission rates, column brightness and peaks.
 
     Parameters
@@ -112,6 +113,8 @@ def line_profiles(altitude_m, spectrum, energy_flux_erg: float,
         Precipitating energy flux :math:`Q` in erg cm⁻² s⁻¹, finite and ≥ 0.
     table
         Neutral atmosphere (table, name, or ``None`` for :data:`DEFAULT_ATMOSPHERE`).
+    efficiencies
+        The line chemistry's calibrated numbers (:data:`physics.chemistry.CALIBRATED`).
 
     Returns
     -------
@@ -135,14 +138,14 @@ def line_profiles(altitude_m, spectrum, energy_flux_erg: float,
     >>> from physics.spectra import Maxwellian
     >>> p = line_profiles(np.arange(70e3, 500e3, 500.0), Maxwellian(2.0), 1.0)
     >>> [int(round(v, -1)) for v in p.column_rayleigh]  # GLOW: 240, 1393, 215 R
-    [240, 1370, 260]
+    [240, 1380, 260]
     >>> print(f"{p.peak_altitude_m[1] / 1e3:.0f} km")  # GLOW: 113 km
     110 km
     """
     z = _check_grid(altitude_m)
     tab = resolve_atmosphere(table)
     q = spectrum.ionization_rate(z, energy_flux_erg, tab)
-    ver = q[:, None] * line_yields(z, tab)
+    ver = q[:, None] * line_yields(z, tab, efficiencies)
     dz_cm = np.diff(z) * 100.0
     column = 0.5 * ((ver[1:] + ver[:-1]) * dz_cm[:, None]).sum(axis=0) / 1.0e6
     peak = np.where(ver.max(axis=0) > 0, z[np.argmax(ver, axis=0)], np.nan)
@@ -183,7 +186,7 @@ def energy_flux_for_brightness(spectrum, target_kr: float | None = None, ibc: st
     >>> from physics.spectra import Maxwellian
     >>> q = energy_flux_for_brightness(Maxwellian(2.0), ibc="II")
     >>> print(f"{q:.2f} erg cm-2 s-1")
-    7.30 erg cm-2 s-1
+    7.27 erg cm-2 s-1
     """
     if (target_kr is None) == (ibc is None):
         raise ValueError("give exactly one of target_kr (kR of 557.7 nm) and ibc (I, II, III, IV)")

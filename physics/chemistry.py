@@ -25,18 +25,17 @@ brightness are :mod:`physics.brightness`.
 Calibration
 -----------
 Five numbers are calibrated: the 427.8 nm yield per N₂ ionization, two O(¹S) and two
-O(¹D) efficiencies (below, each marked **Calibrated**). They are fitted by least squares in
-ln I to the twelve GLOW Maxwellian columns of physics.md §2.1 (E₀ = 0.5-10 keV,
-1 erg cm⁻² s⁻¹, F10.7 = 70 and 150) using Fang 2008 on the NRLMSIS 2.1 low and medium
-tables, 70-500 km (``python bench/light.py`` prints the comparison); the split of each pair
-also sets the shape (557.7/427.8 falling with energy, 630.0 nm peaking near 200 km and
-above). Everything else is a sourced rate. Result, ours on NRLMSIS 2.1 low / medium
-(70-500 km) | GLOW F10.7 = 70 / 150::
-
-    E0 keV  I(427.8) R           I(557.7) R                 557.7/427.8        630.0/427.8
-    0.5     208/200 | 206/193    1292/1460 | 1345/1363      6.2/7.3 | 6.5/7.1  5.8/8.5 | 5.0/6.8
-    2       240/240 | 241/240    1266/1370 | 1320/1393      5.3/5.7 | 5.5/5.8  0.75/1.08 | 0.63/0.90
-    10      252/253 | 252/257     927/964  |  895/965       3.7/3.8 | 3.6/3.8  0.041/0.059 | 0.060/0.117
+O(¹D) efficiencies (below, each marked **Calibrated**; together :data:`CALIBRATED`).
+``python tools/fit_emission.py`` fits them by least squares in ln I to GLOW's twelve
+Maxwellian columns (physics.md §2.1, read from ``tools/data/glow_reference.csv``: E₀ =
+0.5-10 keV, 1 erg cm⁻² s⁻¹, F10.7 = 70 and 150) using Fang 2008 on the NRLMSIS 2.1 low and
+medium tables, 70-500 km, and prints them to the three digits coded here; the split of each
+pair also sets the shape (557.7/427.8 falling with energy, 630.0 nm peaking near 200 km and
+above). Everything else is a sourced rate. Errors against GLOW, 427.8 / 557.7 / 630.0 nm:
+rms of ln I 1.5 / 3.5 / 28.3 %, held out 1.7 / 5.1 / 33.6 % (each energy left out of the fit
+in turn). The tool also prints the cases the fit never sees (monoenergetic columns, peak
+altitudes, the other activity level); ``tests/physics/test_calibration_fit.py`` holds them
+to tolerances taken from the sources' own scatter.
 
 Not modelled: thermal-electron excitation of O(¹D) (GLOW's main 630.0 nm source above
 ~250 km in hard aurora, hence our low 630.0/427.8 at 10 keV), electron quenching of O(¹D)
@@ -80,6 +79,7 @@ References
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -101,6 +101,8 @@ __all__ = [
     "A_6300",
     "A_6364",
     "A_N2A",
+    "Efficiencies",
+    "CALIBRATED",
     "loss_rates",
     "loss_rates_from_densities",
     "ionization_fractions",
@@ -120,13 +122,13 @@ IONIZATION_WEIGHTS: tuple[float, float, float] = (0.92, 1.5, 0.56)
 shared as :math:`0.92 n_{N_2} : 1.5 n_{O_2} : 0.56 n_O` (:cite:`RobleRidley1987`, as in
 TIE-GCM; the 1.5 of O₂ includes dissociative ionization)."""
 
-YIELD_4278_N2: float = 0.0205
-"""N₂⁺ 1NG (0,1) 427.8 nm photons per N₂ ionization, dimensionless. GLOW codes 0.11
-(N₂⁺(B) fraction, :cite:`BorstZipf1970`) × 0.20 ((0,1) branching) = 0.022 per N₂ impact
-ionization (physics.md §2.2); GLOW turns 1 erg into 1.57e10 ion pairs (``out.basic.aur``,
-≈ 40 eV per pair, backscattered electrons included), Fang 35 eV, so the same photons per
-unit energy need fewer per ion pair. **Calibrated**: 0.0205 is the least-squares fit to
-GLOW's 427.8 nm columns (193-257 R per erg cm⁻² s⁻¹, physics.md §2.1), within 4 % of each."""
+YIELD_4278_N2: float = 0.0204
+"""N₂⁺ 1NG (0,1) 427.8 nm photons per N₂ ionization, dimensionless. **Calibrated** (see
+Calibration): the fit to GLOW's 427.8 nm columns (193-257 R per erg cm⁻² s⁻¹). GLOW codes
+0.11 (N₂⁺(B) fraction, :cite:`BorstZipf1970`) × 0.20 ((0,1) branching) = 0.022 per N₂
+impact ionization (physics.md §2.2), but turns 1 erg into 1.57e10 ion pairs
+(``out.basic.aur``, ≈ 40 eV per pair, backscattered electrons included) where Fang counts
+35 eV, so the same photons per unit energy need fewer per ion pair here."""
 
 A_N2A: float = 0.77
 """Einstein A of N₂(A³Σu⁺) Vegard-Kaplan emission in s⁻¹ (Shemansky 1969, GLOW A10)."""
@@ -150,25 +152,19 @@ N2P_PER_N2_IONIZATION: float = 0.84
 """N₂⁺ per N₂ ionization (the rest is dissociative, N⁺ + N: GLOW B15 = 0.16, Richards & Torr
 1985), dimensionless."""
 
-N2A_PER_ION_PAIR: float = 0.42
+N2A_PER_ION_PAIR: float = 0.422
 """N₂(A³Σu⁺) molecules (with cascade) produced per ion pair, dimensionless. **Calibrated**
-(with :data:`O1S_PER_O_IONIZATION`) to GLOW's 557.7 nm columns; a free number of order one,
-as expected for the triplet states that cascade into N₂(A). Both are the least-squares fit,
-in ln I, to GLOW's twelve Maxwellian 557.7 nm columns of physics.md §2.1 (E₀ = 0.5-10 keV,
-F10.7 = 70 / 150 on NRLMSIS 2.1 low / medium, Fang 2008, 70-500 km), with the O₂⁺
-recombination source (:data:`BRANCH_O1S_O2P`) fixed: 0.4225 and 0.165, rms 3.5 %, every
-column within 7.5 % of GLOW's. Without that source (before) the fit was 0.58 and 0.155, rms
-4.7 %, and E₀ = 10 keV came out 5-6 % under GLOW on both tables (844 R against 895 R on
-low), because the missing source is largest low down, where the O share of ionization
-vanishes."""
+(with :data:`O1S_PER_O_IONIZATION`, see Calibration) to GLOW's 557.7 nm columns, with the
+O₂⁺ recombination source (:data:`BRANCH_O1S_O2P`) fixed; a free number of order one, as
+expected for the triplet states that cascade into N₂(A). This term and the O₂⁺ one carry
+hard aurora, whose O(¹S) is made low down where the O share of ionization vanishes."""
 
-O1S_PER_O_IONIZATION: float = 0.165
-"""O(¹S) per ion pair on atomic O, dimensionless. **Calibrated** (see
+O1S_PER_O_IONIZATION: float = 0.166
+"""O(¹S) per ion pair on atomic O, dimensionless. **Calibrated** (with
 :data:`N2A_PER_ION_PAIR`): direct electron-impact excitation of O (GLOW's ``AGLW(2,1)``
 source), which grows with the O share of ionization; this term carries soft aurora, the N₂(A)
 and O₂⁺ terms hard aurora, so I(557.7)/I(427.8) falls from ≈ 6.5 at E₀ = 0.5 keV to ≈ 3.5 at
-10 keV as in GLOW. (Until the O₂⁺ term was added it also stood in for O₂⁺ recombination; but
-O₂⁺ is made from O₂ and N₂, not from O.)"""
+10 keV as in GLOW."""
 
 O1D_PER_ION_PAIR: float = 0.83
 """O(¹D) per ion pair from ion chemistry (O₂⁺ + e, N(²D) + O₂, N⁺ + O₂), dimensionless.
@@ -178,14 +174,12 @@ O1D_PER_O_IONIZATION: float = 0.83
 """O(¹D) per ion pair on atomic O (secondary-electron impact on O, whose O(¹D) cross
 section is large down to 2 eV), dimensionless. **Calibrated**: the split between this and
 :data:`O1D_PER_ION_PAIR` sets the 630.0 nm peak (≥ 195 km on every table for E₀ = 0.5-10
-keV; GLOW 197-280 km), the sum sets the column. The split is held at 1 : 1 and the common
-value is the least-squares fit, in ln I, to GLOW's twelve Maxwellian 630.0 nm columns of
-physics.md §2.1 (E₀ = 0.5-10 keV,
-F10.7 = 70 / 150 on NRLMSIS 2.1 low / medium, Fang 2008, 70-500 km): 0.944 with GLOW's
-A(¹D) = 0.0077 s⁻¹ (the earlier 0.94), 0.830 with the 0.0093 s⁻¹ used now (:data:`A_6300`).
-(A free split would drop this O-impact term altogether, 1.25 on :data:`O1D_PER_ION_PAIR`
-alone, for a 9 % smaller rms error; it is kept because secondary electrons do excite O(¹D)
-on atomic O.)"""
+keV; GLOW 197-281 km), the sum sets the column. The split is held at 1 : 1 and the common
+value is fitted to GLOW's 630.0 nm columns (see Calibration); it goes with the O(¹D)
+radiative rate :data:`A_6300` + :data:`A_6364` = 0.0093 s⁻¹ (with GLOW's 0.0077 s⁻¹ the same
+fit gives 0.944). A free split would drop this O-impact term altogether (1.25 on
+:data:`O1D_PER_ION_PAIR` alone, for a 9 % smaller rms error); it is kept because secondary
+electrons do excite O(¹D) on atomic O."""
 
 A_5577: float = 1.06
 """Einstein A of O(¹S)→O(¹D) 557.7 nm in s⁻¹ (Kernahan & Pang 1975 as in GLOW
@@ -207,12 +201,34 @@ Baluja & Zeippen 1988); GITM (0.0071 + 0.0022), the FLIP model (``RTS(54) = 0.00
 A₆₃₀₀/(A₆₃₀₀ + A₆₃₆₄) = 0.763 (GLOW 0.760) is kept from the same source. The choice matters
 only where quenching competes with radiation (≈ 200-400 km): with 0.0077 s⁻¹ the radiative
 fraction at 400 km on NRLMSIS 2.1 high (F10.7 = 200, Ap = 30) is 0.889, with 0.0093 s⁻¹ 0.906.
-The 630.0 nm columns are refitted with the A (:data:`O1D_PER_O_IONIZATION`), so they stay on
-GLOW's."""
+The 630.0 nm efficiencies are fitted with this A (:data:`O1D_PER_O_IONIZATION`)."""
 
 A_6364: float = 0.0022
 """Einstein A of O(¹D)→O(³P₁) 636.4 nm in s⁻¹ (GITM, with :data:`A_6300`). The total
 radiative rate of O(¹D) is 0.0093 s⁻¹ (lifetime 107.5 s)."""
+
+class Efficiencies(NamedTuple):
+    """The five calibrated numbers of the line chemistry, dimensionless (see Calibration).
+
+    Every yield is affine in them, which is what ``tools/fit_emission.py`` uses to fit them.
+    """
+
+    yield_4278_n2: float
+    """427.8 nm photons per N₂ ionization, :data:`YIELD_4278_N2`."""
+    n2a_per_ion_pair: float
+    """N₂(A³Σu⁺) per ion pair, :data:`N2A_PER_ION_PAIR`."""
+    o1s_per_o_ionization: float
+    """O(¹S) per ion pair on O, :data:`O1S_PER_O_IONIZATION`."""
+    o1d_per_ion_pair: float
+    """O(¹D) per ion pair from ion chemistry, :data:`O1D_PER_ION_PAIR`."""
+    o1d_per_o_ionization: float
+    """O(¹D) per ion pair on O, :data:`O1D_PER_O_IONIZATION`."""
+
+
+CALIBRATED: Efficiencies = Efficiencies(
+    YIELD_4278_N2, N2A_PER_ION_PAIR, O1S_PER_O_IONIZATION, O1D_PER_ION_PAIR, O1D_PER_O_IONIZATION)
+"""The efficiencies the model uses (the module constants above)."""
+
 
 _CM3: float = 1.0e-6
 """cm³ in m³: rate coefficients below are quoted in cm³ s⁻¹ and converted once."""
@@ -338,7 +354,7 @@ def ionization_fractions(altitude_m, table: AtmosphereTable | str | None = None)
     return np.nan_to_num(w / w.sum(axis=-1, keepdims=True), nan=0.0)
 
 
-def _productions(n_n2, n_o2, n_o, t):
+def _productions(n_n2, n_o2, n_o, t, eff: Efficiencies = CALIBRATED):
     """(427.8 photons, O(¹S), O(¹D)) per ion pair before quenching, from number densities in m⁻³
     and the temperature in K."""
     w_n2 = IONIZATION_WEIGHTS[0] * n_n2
@@ -350,9 +366,9 @@ def _productions(n_n2, n_o2, n_o, t):
     f_o = w_o / total
     to_o = _K_N2A_O * n_o / (_K_N2A_O * n_o + _K_N2A_O2 * n_o2 + A_N2A)
     o2p = _o2p_per_ion_pair(n_n2, n_o2, n_o, f_n2, f_o2, f_o, t)
-    p_1s = N2A_PER_ION_PAIR * BRANCH_O1S_N2A * to_o + BRANCH_O1S_O2P * o2p + O1S_PER_O_IONIZATION * f_o
-    p_1d = O1D_PER_ION_PAIR + O1D_PER_O_IONIZATION * f_o
-    return YIELD_4278_N2 * f_n2, p_1s, p_1d
+    p_1s = eff.n2a_per_ion_pair * BRANCH_O1S_N2A * to_o + BRANCH_O1S_O2P * o2p + eff.o1s_per_o_ionization * f_o
+    p_1d = eff.o1d_per_ion_pair + eff.o1d_per_o_ionization * f_o
+    return eff.yield_4278_n2 * f_n2, p_1s, p_1d
 
 
 def production_O1S(altitude_m, table: AtmosphereTable | str | None = None) -> np.ndarray:
@@ -460,7 +476,8 @@ def radiative_fraction_O1D(altitude_m: np.ndarray, table: AtmosphereTable | str 
     return np.nan_to_num(A_6300 / loss_1d, nan=0.0)
 
 
-def line_yields(altitude_m: np.ndarray, table: AtmosphereTable | str | None = None) -> np.ndarray:
+def line_yields(altitude_m: np.ndarray, table: AtmosphereTable | str | None = None,
+                efficiencies: Efficiencies = CALIBRATED) -> np.ndarray:
     """Photons per ion pair at each line, evaluated exactly at the given altitudes.
 
     Parameters
@@ -469,6 +486,8 @@ def line_yields(altitude_m: np.ndarray, table: AtmosphereTable | str | None = No
         Altitude :math:`z` in metres, shape S.
     table
         Neutral atmosphere (table, name, or ``None`` for :data:`DEFAULT_ATMOSPHERE`).
+    efficiencies
+        The calibrated numbers, :data:`CALIBRATED` unless a fit is trying others.
 
     Returns
     -------
@@ -492,7 +511,7 @@ def line_yields(altitude_m: np.ndarray, table: AtmosphereTable | str | None = No
     tab = resolve_atmosphere(table)
     z = np.asarray(altitude_m, dtype=np.float64)
     n_n2, n_o2, n_o, t = atmosphere_at(z, tab)
-    y_4278, p_1s, p_1d = _productions(n_n2, n_o2, n_o, t)
+    y_4278, p_1s, p_1d = _productions(n_n2, n_o2, n_o, t, efficiencies)
     loss_1s, loss_1d = loss_rates_from_densities(n_n2, n_o2, n_o, t)
     out = np.empty(z.shape + (len(LINES),), dtype=np.float64)
     out[..., 0] = y_4278
@@ -621,8 +640,8 @@ def line_photon_rates(
     >>> r = line_photon_rates(np.array([110e3, 50e3]), np.array([1.0, 1.0]))
     >>> r.shape
     (2, 3)
-    >>> print(f"{r[0, 0]:.3g}")  # 0.0205 x N2 share (0.70) per 35 eV
-    2.56e+15
+    >>> print(f"{r[0, 0]:.3g}")  # YIELD_4278_N2 (0.0204) x N2 share (0.70) per 35 eV
+    2.55e+15
     >>> r[1].tolist()
     [0.0, 0.0, 0.0]
     """

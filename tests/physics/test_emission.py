@@ -25,7 +25,7 @@ ACTIVITY = ["NRLMSIS 2.1 low", "NRLMSIS 2.1 medium", "NRLMSIS 2.1 high"]
 
 
 def test_prompt_blue_yield():
-    # 1 W = 1/(35 eV) ion pairs/s; 427.8 = 0.0205 photons per N2 ionization (physics.md §2.2 via GLOW)
+    # 1 W = 1/(35 eV) ion pairs/s; 427.8 = YIELD_4278_N2 photons per N2 ionization (physics.md §2.2 via GLOW)
     z = np.array([150e3])
     r = line_photon_rates(z, np.array([1.0]))
     f_n2 = ionization_fractions(z)[0, 0]
