@@ -12,22 +12,25 @@ _state: dict = {}
 
 def _classes() -> tuple:
     from . import operators
-    from .aurora_addon import panels, properties
+    from .aurora_addon import landscape_settings, panels, properties
 
-    return properties.CLASSES + operators.CLASSES + panels.CLASSES
+    # Sub-panels after their parent (panels.CLASSES holds VIEW3D_PT_aurora).
+    return (properties.CLASSES + landscape_settings.CLASSES + operators.CLASSES + panels.CLASSES
+            + landscape_settings.PANELS)
 
 
 def register():
     import bpy
     from bpy.props import PointerProperty
 
-    from .aurora_addon import preview, properties
+    from .aurora_addon import landscape_settings, preview, properties
 
     register_classes, unregister_classes = bpy.utils.register_classes_factory(_classes())
     register_classes()
     _state["unregister_classes"] = unregister_classes
     bpy.types.Object.aurora = PointerProperty(type=properties.AuroraObjectProperties)
     bpy.types.Scene.aurora = PointerProperty(type=properties.AuroraSceneProperties)
+    bpy.types.Scene.aurora_landscape = PointerProperty(type=landscape_settings.AuroraLandscapeProperties)
     bpy.app.handlers.load_pre.append(preview.stop_previews)
 
 
@@ -39,6 +42,7 @@ def unregister():
     preview.cancel_all()
     if preview.stop_previews in bpy.app.handlers.load_pre:
         bpy.app.handlers.load_pre.remove(preview.stop_previews)
+    del bpy.types.Scene.aurora_landscape
     del bpy.types.Scene.aurora
     del bpy.types.Object.aurora
     _state.pop("unregister_classes")()

@@ -7,7 +7,6 @@ no physics is computed here. Units: metres, world frame +X east, +Y north, +Z up
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import bpy
@@ -26,15 +25,6 @@ L = 10.8e4 · 10^(−0.4 m) cd m⁻², the usual astronomical conversion). Airgl
 
 NIGHT_SKY_COLOUR = (0.55, 0.75, 1.0)
 """Relative linear Rec.709 tint of the night sky background (bluish), luminance-normalised below."""
-
-SNOW_ALBEDO: float = 0.9
-"""Diffuse reflectance of fresh snow in the visible (dimensionless)."""
-
-CAMERA_HEIGHT_M: float = 2.0
-"""Camera height above the ground in metres (a photographer on a tripod)."""
-
-GROUND_SIZE_M: float = 60_000.0
-"""Side of the square snow plane in metres (flat: Earth's drop is 70 m at 30 km)."""
 
 SKY_LUMINANCE_KEY = "aurora_sky_luminance"
 """Custom property on the world holding the sky luminance in cd m⁻² it was built with."""
@@ -186,6 +176,11 @@ def configure_cycles(scene, *, samples: int = 32, resolution=(960, 540)) -> None
     if hasattr(cycles, "volume_biased"):
         cycles.volume_biased = True
     cycles.volume_bounces = 0
+    # The aurora lights the scene through these limits: a bounce limit stops *further*
+    # scattering, so a diffuse ray from the snow (or a mirror ray off the lake, with no glossy
+    # bounce allowed) still marches through the emission volume, which stays visible to diffuse
+    # and glossy rays (tests/blender/test_landscape.py measures both). Deeper paths add almost
+    # nothing at night: snow lit by snow lit by the aurora.
     cycles.max_bounces = 2
     cycles.diffuse_bounces = 1
     cycles.glossy_bounces = 0
@@ -195,37 +190,36 @@ def configure_cycles(scene, *, samples: int = 32, resolution=(960, 540)) -> None
     scene.render.resolution_percentage = 100
 
 
-def build_night_scene(context, *, pitch_deg: float = 24.0, lens_mm: float = 16.0) -> bpy.types.Object:
-    """Polar night scene: camera looking north, snow ground plane, dark night sky.
+def build_night_scene(context, settings=None) -> bpy.types.Object:
+    """Polar night scene: the landscape (:mod:`.landscape`: terrain on the curved Earth, forest
+    or lake, camera looking north) and the dark night sky.
 
-    The sky's radiance is the natural night sky luminance times the camera gain, so sky and
-    aurora share one physical exposure. Returns the camera object, made the scene camera.
+    ``settings``: an ``AuroraLandscapeProperties`` (default: the scene's ``aurora_landscape``).
+    Rebuilding replaces only what an earlier build made. Raises ``ValueError`` for bad settings
+    before anything is written. Returns the scene camera.
     """
+    from . import landscape
+
     scene = context.scene
-    camera_data = bpy.data.cameras.new("Aurora Camera")
-    camera_data.lens = lens_mm
-    camera_data.sensor_width = 36.0
-    camera_data.clip_start = 0.1
-    camera_data.clip_end = CLIP_END_M
-    camera = bpy.data.objects.new("Aurora Camera", camera_data)
-    camera.location = (0.0, 0.0, CAMERA_HEIGHT_M)
-    camera.rotation_euler = (math.radians(90.0 + pitch_deg), 0.0, 0.0)  # looks along +Y (north)
-    context.collection.objects.link(camera)
-    scene.camera = camera
+    settings = settings if settings is not None else scene.aurora_landscape
+    camera = landscape.build(context, settings.landscape, settings.camera, settings.keep_camera,
+                             settings.forest(), settings.lake_frozen, settings.relief_m, settings.seed)
+    build_world(scene)
+    return camera
 
-    half = GROUND_SIZE_M / 2.0
-    mesh = bpy.data.meshes.new("Snow")
-    mesh.from_pydata([(-half, -half, 0.0), (half, -half, 0.0), (half, half, 0.0), (-half, half, 0.0)], [], [(0, 1, 2, 3)])
-    ground = bpy.data.objects.new("Snow", mesh)
-    ground.location = (0.0, half - 5_000.0, 0.0)
-    context.collection.objects.link(ground)
-    snow = bpy.data.materials.new("Snow")
-    tree = _node_tree(snow)
-    bsdf = next(node for node in tree.nodes if node.bl_idname == "ShaderNodeBsdfPrincipled")
-    bsdf.inputs["Base Color"].default_value = (SNOW_ALBEDO, SNOW_ALBEDO, SNOW_ALBEDO, 1.0)
-    bsdf.inputs["Roughness"].default_value = 0.9
-    ground.data.materials.append(snow)
 
+def build_world(scene) -> bpy.types.World:
+    """The night sky: ``sky.build_sky`` where the sky module exists, else a uniform background.
+
+    The uniform sky's radiance is the natural night sky luminance times the camera gain, so sky
+    and aurora share one physical exposure.
+    """
+    try:
+        from . import sky
+    except ImportError:
+        sky = None
+    if sky is not None and hasattr(sky, "build_sky"):
+        return sky.build_sky(scene)
     world = scene.world or bpy.data.worlds.new("Polar Night")
     scene.world = world
     background = next(node for node in _node_tree(world).nodes if node.bl_idname == "ShaderNodeBackground")
@@ -234,4 +228,4 @@ def build_night_scene(context, *, pitch_deg: float = 24.0, lens_mm: float = 16.0
     background.inputs["Color"].default_value = (*(c / luminance for c in tint), 1.0)
     world[SKY_LUMINANCE_KEY] = NIGHT_SKY_LUMINANCE
     background.inputs["Strength"].default_value = NIGHT_SKY_LUMINANCE * exposure_gain(scene)
-    return camera
+    return world

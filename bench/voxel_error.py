@@ -62,7 +62,8 @@ from physics.rgb import line_colours, photon_radiance_factor  # noqa: E402
 
 CAMERA_M = (0.0, 0.0, 2.0)
 PITCH_DEG, LENS_MM, SENSOR_MM = 24.0, 16.0, 36.0
-"""The default scene's camera (aurora_addon.scene_build.build_night_scene)."""
+"""The camera of the recorded voxel-error figures: the scene's default before the landscape's
+camera presets (aurora_addon.landscape.CAMERA_PRESETS; its 14 mm at 22° is a little wider)."""
 
 PIXELS_PER_VOXEL = (0.25, DEFAULT_PIXELS_PER_VOXEL, 0.7, 1.0)
 """Camera-derived voxel edges measured, in pixel footprints (the add-on's default among them)."""

@@ -5,7 +5,7 @@ from .add import AURORA_OT_add
 from .bake import AURORA_OT_bake, AURORA_OT_bake_all
 from .cache import AURORA_OT_clear_cache
 from .presets import AURORA_OT_remove_preset, AURORA_OT_save_preset
-from .scene import AURORA_OT_build_scene
+from .scene import AURORA_OT_add_forest, AURORA_OT_build_scene
 
 __all__ = ["CLASSES"]
 
@@ -17,4 +17,5 @@ CLASSES = (
     AURORA_OT_save_preset,
     AURORA_OT_remove_preset,
     AURORA_OT_build_scene,
+    AURORA_OT_add_forest,
 )

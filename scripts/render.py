@@ -192,6 +192,11 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                         help="camera aperture f-number (default 2.8)")
     parser.add_argument("--shutter", type=_bounded(float, 1e-4, 3600.0, "shutter time in seconds"), default=8.0,
                         help="camera exposure time in seconds (default 8)")
+    parser.add_argument("--landscape", choices=("forest", "tundra", "lake"), default="forest",
+                        help="foreground: boreal forest (default), open tundra or lake shore")
+    parser.add_argument("--camera", choices=("auto", "14mm", "20mm", "24mm", "fisheye"), default="auto",
+                        help="camera preset; auto (default): the all-sky fisheye when every preset is an "
+                             "overhead form (corona), else 14 mm looking north")
     parser.add_argument("--extension", type=Path, default=None, metavar="ZIP",
                         help="install this extension zip into the user folder first")
     args = parser.parse_args(argv)
@@ -233,6 +238,20 @@ def ensure_extension(zip_path: Path | None) -> None:
         raise RuntimeError(f"installing {zip_path} failed")
 
 
+def camera_preset(choice: str, presets: list[str]) -> str:
+    """The Scene panel's camera key for ``--camera``: auto picks the all-sky fisheye when every
+    preset is an overhead form (a corona fills the sky around the magnetic zenith), else 14 mm."""
+    if choice != "auto":
+        return choice.upper()
+    sys.path.insert(0, str(REPO))
+    try:
+        from physics import params, placement
+    finally:
+        sys.path.pop(0)
+    overhead = all(placement.is_overhead(params.load_preset(name)) for name in presets)
+    return "FISHEYE" if overhead else "14MM"
+
+
 def render(args: argparse.Namespace) -> None:
     import bpy
 
@@ -261,6 +280,8 @@ def render(args: argparse.Namespace) -> None:
     stage("setup")
 
     scene = bpy.context.scene
+    scene.aurora_landscape.landscape = args.landscape.upper()
+    scene.aurora_landscape.camera = camera_preset(args.camera, args.preset)
     if bpy.ops.aurora.build_scene() != {"FINISHED"}:
         raise RuntimeError("building the polar night scene failed")
     scene.aurora.iso, scene.aurora.f_number, scene.aurora.shutter_s = args.iso, args.f_number, args.shutter

@@ -25,6 +25,8 @@ SCRIPT = str(REPO / "scripts" / "render.py")
         (["--iso", "nan"], "25..409600"),
         (["--shutter", "0"], "shutter"),
         (["--quality", "ultra"], "preview"),
+        (["--landscape", "jungle"], "tundra"),
+        (["--camera", "50mm"], "fisheye"),
     ],
 )
 def test_bad_arguments_exit_2_with_one_line(args, expected):
@@ -69,7 +71,7 @@ def test_blend_name_replaces_only_this_scripts_untouched_output(tmp_path):
 def test_help_lists_the_options():
     result = run_python(SCRIPT, "--help", timeout=60)
     assert result.returncode == 0
-    for option in ("--preset", "--output", "--resolution", "--samples", "--frame"):
+    for option in ("--preset", "--output", "--resolution", "--samples", "--frame", "--landscape", "--camera"):
         assert option in result.stdout
 
 
@@ -113,3 +115,17 @@ def test_several_auroras_over_a_frame_range_with_exposure(addon, extension_zip, 
     bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "shot.blend"))
     assert len([o for o in bpy.data.objects if o.type == "VOLUME"]) == 2
     assert bpy.context.scene.aurora.iso == 800.0 and bpy.context.scene.aurora.shutter_s == 15.0
+
+
+def test_auto_camera_is_the_fisheye_for_overhead_forms_only():
+    import sys
+
+    sys.path.insert(0, str(REPO / "scripts"))
+    try:
+        import render
+    finally:
+        sys.path.pop(0)
+    assert render.camera_preset("auto", ["corona"]) == "FISHEYE"
+    assert render.camera_preset("auto", ["folded_curtain"]) == "14MM"
+    assert render.camera_preset("auto", ["corona", "folded_curtain"]) == "14MM"
+    assert render.camera_preset("24mm", ["corona"]) == "24MM"

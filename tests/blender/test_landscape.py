@@ -1,0 +1,233 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The polar night landscape in real bpy: what the builder makes and replaces, the forest's
+instancing, and small Cycles renders: tree silhouettes, the horizon line, snow lit by the aurora,
+the lake's mirror image."""
+
+from __future__ import annotations
+
+import importlib
+import math
+
+import bpy
+import numpy as np
+import pytest
+
+LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
+
+
+def landscape_module(addon):
+    return importlib.import_module(f"{addon.__name__}.aurora_addon.landscape")
+
+
+def build(landscape="FOREST", **settings):
+    scene = bpy.context.scene
+    scene.aurora_landscape.landscape = landscape
+    for key, value in settings.items():
+        setattr(scene.aurora_landscape, key, value)
+    assert bpy.ops.aurora.build_scene() == {"FINISHED"}
+    return scene
+
+
+def render(scene, path, size=(96, 54), samples=16):
+    scene.render.resolution_x, scene.render.resolution_y = size
+    scene.render.resolution_percentage = 100
+    scene.cycles.samples = samples
+    scene.cycles.use_adaptive_sampling = False
+    scene.cycles.use_denoising = False
+    scene.cycles.seed = 1
+    scene.view_settings.view_transform = "Standard"
+    scene.render.image_settings.file_format = "OPEN_EXR"
+    scene.render.image_settings.color_depth = "32"
+    scene.render.filepath = str(path)
+    bpy.ops.render.render(write_still=True)
+    image = bpy.data.images.load(str(path))
+    pixels = np.array(image.pixels[:], dtype=np.float64).reshape(size[1], size[0], 4)[::-1, :, :3]
+    bpy.data.images.remove(image)
+    return pixels  # row 0 = top
+
+
+def horizon_row(scene, elevation_deg=0.0):
+    """Image row (from the top, fractional) where the scene camera sees ``elevation_deg``."""
+    from bpy_extras.object_utils import world_to_camera_view
+    from mathutils import Vector
+
+    camera = scene.camera
+    bearing = Vector((0.0, math.cos(math.radians(elevation_deg)), math.sin(math.radians(elevation_deg))))
+    point = camera.matrix_world.translation + 1e5 * bearing
+    view = world_to_camera_view(scene, camera, point)
+    return (1.0 - view.y) * scene.render.resolution_y - 0.5
+
+
+def test_build_creates_tagged_terrain_forest_camera_and_a_second_build_replaces_only_its_own(addon):
+    land = landscape_module(addon)
+    user = bpy.data.objects.new("User Rock", bpy.data.meshes.new("User Rock"))
+    bpy.context.collection.objects.link(user)
+    scene = build()
+    collection = land.landscape_collection(scene)
+    names = {obj.name for obj in collection.objects}
+    assert {"Aurora Terrain", "Aurora Forest", "Aurora Camera"} <= names
+    assert scene.camera.name == "Aurora Camera" and scene.camera.data.lens == 14.0
+    trees = land.tree_count(scene)
+    assert 3_000 < trees < 60_000
+    terrain = collection.objects["Aurora Terrain"]
+    z = np.array([v.co.z for v in terrain.data.vertices])
+    radius = np.array([math.hypot(v.co.x, v.co.y) for v in terrain.data.vertices])
+    far = radius > 60_000
+    assert z[far].max() < 0.0, "80 km out the ground has dropped below the tangent plane (curvature)"
+    # The user's object moved into the landscape collection must survive a rebuild.
+    guest = bpy.data.objects.new("User Lamp", bpy.data.lights.new("User Lamp", "POINT"))
+    collection.objects.link(guest)
+    meshes_before = len(bpy.data.meshes)
+    build(landscape="TUNDRA")
+    collection = land.landscape_collection(scene)
+    assert {obj.name for obj in collection.objects} == {"Aurora Terrain", "Aurora Camera"}
+    assert land.tree_count(scene) == 0
+    assert "User Rock" in scene.objects and "User Lamp" in scene.objects
+    assert [c for c in bpy.data.collections if c.get(land.TAG)] == [collection], "old collections removed"
+    assert len(bpy.data.meshes) < meshes_before, "the forest's meshes went with it"
+    assert not any(o.name.startswith("Aurora Terrain.") for o in bpy.data.objects), "no duplicates"
+
+
+def test_keep_camera_keeps_the_users_camera(addon):
+    data = bpy.data.cameras.new("Mine")
+    mine = bpy.data.objects.new("Mine", data)
+    bpy.context.collection.objects.link(mine)
+    bpy.context.scene.camera = mine
+    scene = build(landscape="TUNDRA", keep_camera=True)
+    assert scene.camera == mine and "Aurora Camera" not in bpy.data.objects
+    build(landscape="TUNDRA", keep_camera=False)
+    assert scene.camera.name == "Aurora Camera" and "Mine" in bpy.data.objects
+
+
+def test_bad_input_builds_nothing_and_keeps_the_previous_scene(addon):
+    land = landscape_module(addon)
+    scene = build(landscape="TUNDRA")
+    before = sorted(o.name for o in bpy.data.objects)
+    with pytest.raises(ValueError, match="tree height"):
+        land.build(bpy.context, "FOREST", "14MM", forest=land.ForestSettings(height_m=0.2))
+    with pytest.raises(ValueError, match="camera preset"):
+        land.build(bpy.context, "FOREST", "200MM")
+    with pytest.raises(ValueError, match="tree density"):
+        land.build(bpy.context, "LAKE", "14MM", forest=land.ForestSettings(density_per_ha=1e5))
+    assert sorted(o.name for o in bpy.data.objects) == before
+    assert land.landscape_collection(scene) is not None
+
+
+def test_forest_is_instanced_not_realized(addon):
+    land = landscape_module(addon)
+    scene = build(tree_density=10.0, forest_radius_m=800.0)
+    forest = land.landscape_collection(scene).objects["Aurora Forest"]
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    evaluated = forest.evaluated_get(depsgraph)
+    assert len(evaluated.data.vertices) == 0 or evaluated.data.polygons[:] == [], "no realized tree mesh"
+    # Instances are read while iterating: Blender reuses the iterator's struct.
+    instances = [(i.object.original.data.name, i.matrix_world.to_scale().z) for i in depsgraph.object_instances
+                 if i.is_instance and i.parent and i.parent.original == forest]
+    assert len(instances) == land.tree_count(scene) > 100
+    # Every tree is one of the 6 variant meshes (each stored once).
+    assert len({name for name, _ in instances}) == 6
+    heights = np.array([scale for _, scale in instances])
+    assert heights.min() > 0.2 and heights.max() < 3.0
+
+
+def test_add_forest_honours_the_ground_objects_extent(addon):
+    bpy.ops.mesh.primitive_plane_add(size=400.0, location=(1000.0, 2000.0, 30.0))
+    ground = bpy.context.active_object
+    scene = bpy.context.scene
+    scene.aurora_landscape.tree_density = 50.0
+    assert bpy.ops.aurora.add_forest() == {"FINISHED"}
+    forest = next(o for o in scene.objects if o.name.startswith("Aurora Forest"))
+    co = np.array([v.co[:] for v in forest.data.vertices])
+    assert 0.8 * 0.65 * 50 * 16 < len(co) < 1.2 * 0.65 * 50 * 16  # 16 ha, 35 % left to glades
+    assert np.all(np.abs(co[:, 0] - 1000.0) <= 200.0) and np.all(np.abs(co[:, 1] - 2000.0) <= 200.0)
+    np.testing.assert_allclose(co[:, 2], 30.0 - 0.2, atol=1e-3)
+    # Again on the same ground: replaced, not doubled; the ground itself untouched.
+    bpy.context.view_layer.objects.active = ground
+    assert bpy.ops.aurora.add_forest() == {"FINISHED"}
+    assert len([o for o in scene.objects if o.name.startswith("Aurora Forest")]) == 1
+    assert ground.name in scene.objects
+    # Too small for one tree: a clear message, nothing added.
+    bpy.ops.mesh.primitive_plane_add(size=0.5, location=(0.0, 0.0, 0.0))
+    scene.aurora_landscape.tree_density = 1.0
+    count = len(bpy.data.objects)
+    with pytest.raises(RuntimeError, match="no tree fits on 'Plane.001'"):
+        bpy.ops.aurora.add_forest()
+    assert len(bpy.data.objects) == count
+
+
+def test_tree_silhouettes_are_darker_than_the_sky_above_them(addon, tmp_path):
+    land = landscape_module(addon)
+    scene = build(tree_density=60.0, forest_radius_m=300.0)
+    night = render(scene, tmp_path / "trees.exr", size=(128, 72)) @ LUMINANCE
+    # Where the trees are: the same view with the conifers glowing and the world black.
+    for material in bpy.data.materials:
+        if material.name.startswith("Aurora Conifer"):
+            material.node_tree.nodes.clear()
+            out = material.node_tree.nodes.new("ShaderNodeOutputMaterial")
+            light = material.node_tree.nodes.new("ShaderNodeEmission")
+            material.node_tree.links.new(light.outputs[0], out.inputs["Surface"])
+    scene.world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.0
+    scene.cycles.samples = 4
+    tree = render(scene, tmp_path / "mask.exr", size=(128, 72), samples=4) @ LUMINANCE > 0.9
+    assert tree.sum() > 50, "trees in view"
+    pairs = []
+    for column in range(tree.shape[1]):
+        rows = np.flatnonzero(tree[:, column])
+        if len(rows) and rows[0] >= 4 and tree[rows[0]:rows[0] + 2, column].all():
+            top = rows[0]
+            pairs.append((night[top + 1, column], night[top - 3:top - 1, column].mean()))
+    pairs = np.array(pairs)
+    assert len(pairs) >= 10
+    print(f"tree / sky above it: median {np.median(pairs[:, 0] / pairs[:, 1]):.3f} over {len(pairs)} columns")
+    # Snow on a few crowns may catch the sky; the silhouettes as a whole are dark.
+    assert np.median(pairs[:, 0] / pairs[:, 1]) < 0.5 and np.mean(pairs[:, 0] < 0.6 * pairs[:, 1]) > 0.75
+
+
+def test_horizon_is_a_step_in_the_column_profile(addon, tmp_path):
+    scene = build(landscape="TUNDRA", relief_m=0.0)  # bare curved snow: the horizon is sharp
+    scene.world.node_tree.nodes["Background"].inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
+    pixels = render(scene, tmp_path / "horizon.exr", size=(64, 96), samples=16)
+    profile = np.median(pixels @ LUMINANCE, axis=1)
+    step = np.abs(np.diff(profile))
+    expected = horizon_row(scene, -math.degrees(math.sqrt(2 * 2.0 / 6_371_000.0)))
+    found = int(np.argmax(step)) + 0.5
+    assert abs(found - expected) <= 1.5, f"horizon at row {found}, expected {expected:.1f}"
+    assert step.max() > 5 * np.median(step)
+
+
+@pytest.fixture()
+def curtain(addon):
+    """The default scene's camera with a preview curtain; returns (scene, aurora object)."""
+    def make(landscape, **settings):
+        scene = build(landscape, **settings)
+        assert bpy.ops.aurora.add(preset="folded_curtain", quality="PREVIEW") == {"FINISHED"}
+        return scene, bpy.context.active_object
+    return make
+
+
+def test_the_aurora_lights_the_snow_green(curtain, tmp_path):
+    scene, aurora = curtain("TUNDRA")
+    scene.camera.rotation_euler[0] = math.radians(90.0 - 25.0)  # look down at the snow
+    lit = render(scene, tmp_path / "lit.exr", size=(32, 18), samples=32).reshape(-1, 3).mean(axis=0)
+    aurora.hide_render = True
+    dark = render(scene, tmp_path / "dark.exr", size=(32, 18), samples=32).reshape(-1, 3).mean(axis=0)
+    print(f"snow with aurora {lit}, without {dark}")
+    assert lit @ LUMINANCE > 1.05 * (dark @ LUMINANCE)
+    assert lit[1] / (lit[0] + lit[2]) > 1.05 * dark[1] / (dark[0] + dark[2]), "greener"
+
+
+def test_lake_mirrors_the_aurora_below_the_horizon(curtain, tmp_path):
+    scene, aurora = curtain("LAKE")
+    scene.camera.rotation_euler[0] = math.radians(90.0 + 5.0)  # horizon mid-frame: sky and mirror
+    scene.camera.data.lens = 20.0
+    size = (64, 64)
+    with_aurora = render(scene, tmp_path / "lake.exr", size=size)
+    aurora.hide_render = True
+    without = render(scene, tmp_path / "lake_dark.exr", size=size)
+    excess = (with_aurora - without)[..., 1]  # green
+    horizon = int(round(horizon_row(scene)))
+    above = excess[:horizon - 1].max()
+    below = excess[horizon + 2:, 16:48]
+    assert above > 0, "the curtain is in view"
+    # The mirror image: bright green below the horizon, where only the lake can show the sky.
+    assert below.max() > 0.01 * above and (below > 0.005 * above).sum() >= 10
