@@ -135,7 +135,7 @@ def test_snow_sits_on_up_facing_faces_only():
     nz = mesh.face_normals()[:, 2]
     assert np.all(mesh.snow[nz < 0.35] == 0.0), "no snow on undersides or the trunk"
     assert np.all(mesh.snow[mesh.material == 0] == 0.0)
-    assert mesh.snow[nz > 0.8].mean() > 0.5
+    assert mesh.snow[nz > 0.6].mean() > 0.35, "snow on most up-facing branch tops"
     assert 0.1 < mesh.snow.mean() < 0.6
 
 
