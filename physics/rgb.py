@@ -144,23 +144,29 @@ def line_rgb(wavelength_nm: float, working_space: str = "Linear Rec.709") -> np.
     Returns
     -------
     numpy.ndarray
-        Shape (3,) float64, ≥ 0: RGB in the working space whose luminance is
-        :math:`Y = 683\\,\\bar y(\\lambda)` cd m⁻² (so RGB (1, 1, 1) is 1 cd m⁻² of the
-        space's white).
+        Shape (3,) float64, ≥ 0: RGB in the working space that a D65 display shows with the
+        luminance :math:`Y = 683\\,\\bar y(\\lambda)` cd m⁻², the same in every working space
+        (in Rec.709 and Rec.2020 RGB (1, 1, 1) is 1 cd m⁻² of D65 white).
 
     Notes
     -----
     :math:`XYZ = K_m\\,(\\bar x, \\bar y, \\bar z)(\\lambda)` with the CIE 1931 2° CMFs
     (interpolated by colour-science between the 1 nm samples), then XYZ → RGB with the
-    space's matrix, adapting D65 → the space's white by Bradford (ACEScg only).
+    space's matrix, adapting D65 → the space's white by Bradford (ACEScg only), the inverse
+    of what Blender's display transform does (``ACES-AP1_to_CIE-XYZ-D65_BFD``).
 
     Every monochromatic stimulus lies on the spectral locus, outside Rec.709 (and mostly
     outside Rec.2020 and ACEScg), so some components come out negative. Negative
-    emission is not physical, and Cycles would subtract light with it. The colour is
-    therefore desaturated toward the space's white of the same luminance, just enough
-    that no component is negative: luminance Y and dominant wavelength (hue) are exact,
-    only the saturation drops to the gamut boundary. (Clipping negatives and rescaling
-    Y, the simpler alternative, also shifts the hue.)
+    emission is not physical, and Cycles would subtract light with it. The stimulus is
+    therefore mixed, in display XYZ, with D65 white of the same luminance, just enough that
+    no component is negative: the displayed luminance Y and dominant wavelength (hue) are
+    exact, only the saturation drops to the gamut boundary. The mix is made toward the
+    *display's* white (D65, which is (1, 1, 1) only in Rec.709 and Rec.2020) at the
+    *display's* luminance: mixing toward the working space's own white at its own
+    luminance would be the same in those two spaces but not in ACEScg, whose adapted (D60)
+    luminance of a saturated blue differs from what the display shows (0.57 of it at
+    427.8 nm). (Clipping negatives and rescaling Y, the simpler alternative, also shifts
+    the hue.)
 
     References
     ----------
@@ -184,26 +190,25 @@ def line_rgb(wavelength_nm: float, working_space: str = "Linear Rec.709") -> np.
         xyz = LUMINOUS_EFFICACY * np.asarray(colour.wavelength_to_XYZ(wavelength_nm, cmfs), dtype=np.float64)
         space = colour.RGB_COLOURSPACES[WORKING_SPACES[working_space]]
         d65 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
-        rgb = np.asarray(
-            colour.XYZ_to_RGB(xyz, space, illuminant=d65, chromatic_adaptation_transform=_CAT),
-            dtype=np.float64,
-        )
-        y_row = np.asarray(space.matrix_RGB_to_XYZ, dtype=np.float64)[1]
-    return _desaturate_into_gamut(rgb, y_row)
+        to_rgb = lambda v: np.asarray(  # noqa: E731
+            colour.XYZ_to_RGB(v, space, illuminant=d65, chromatic_adaptation_transform=_CAT), dtype=np.float64)
+        rgb = to_rgb(xyz)
+        # D65 white of luminance 1 as the working space holds it
+        display_white = to_rgb(colour.xy_to_XYZ(d65))
+    return _desaturate_into_gamut(rgb, float(xyz[1]) * display_white)
 
 
-def _desaturate_into_gamut(rgb: np.ndarray, y_row: np.ndarray) -> np.ndarray:
-    r"""Mix ``rgb`` with the white of equal luminance just enough to remove negatives.
+def _desaturate_into_gamut(rgb: np.ndarray, white: np.ndarray) -> np.ndarray:
+    r"""Mix ``rgb`` with ``white`` (the display white at the stimulus's luminance, ≥ 0) just
+    enough to remove negative components.
 
-    :math:`c' = (1-s)\,c + s\,Y\,(1,1,1)` with the smallest :math:`s \in [0, 1]` making
-    every component ≥ 0. The white (1, 1, 1) has luminance 1 in the space (Y row sums to
-    one), so :math:`Y` is kept exactly; the chromaticity moves along the straight line to
-    the white point, so the dominant wavelength (hue) is kept too.
+    :math:`c' = (1-s)\,c + s\,w` with the smallest :math:`s \in [0, 1]` making every
+    component ≥ 0. Both :math:`c` and :math:`w` show the same luminance, and the display's
+    XYZ is linear in RGB, so that luminance is kept exactly; the chromaticity moves along the
+    straight line to the white point, so the dominant wavelength (hue) is kept too.
     """
-    luminance = float(y_row @ rgb)
-    if luminance <= 0.0:
+    if not float(white.max()) > 0.0:
         return np.zeros(3)
-    white = luminance * np.ones(3) / float(y_row.sum())
     neg = rgb < 0.0
     if not neg.any():
         return rgb

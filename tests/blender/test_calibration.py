@@ -1,16 +1,20 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Radiometric calibration: a slab of known volume emission rate renders as its analytic radiance.
+"""Radiometric calibration, black-box: a slab of known volume emission rate displays its analytic luminance.
 
-A uniform slab of VER ε (photons cm⁻³ s⁻¹) and thickness T (m), seen face-on, has the column
-ε·T·100 cm, i.e. ε·T/10⁴ R, and the radiance L = ε·T·k(line) W m⁻² sr⁻¹ with k from
-:func:`physics.rgb.photon_radiance_factor`. The aurora material shows L in cd m⁻² through the
-line colour (683·CMF) times the photographic gain, so pixel / (gain · RGB(line)) must equal L.
+A uniform slab of VER ε (photons cm⁻³ s⁻¹) and thickness T (m) has the column ε·T·100 cm and,
+seen along a ray at angle θ to its normal, the radiance L = 10⁶ ε T / cos θ · h c / λ / (4π)
+W m⁻² sr⁻¹. A D65 display shows it with the luminance 683 ȳ(λ) L cd m⁻², times the
+photographic gain. Nothing here comes from ``physics.rgb``: the rendered working-space pixels
+go to XYZ with colour-science's matrices (Bradford from ACEScg's D60 white to D65, as Blender's
+``ACES-AP1_to_CIE-XYZ-D65_BFD``), ȳ is read from the CIE 1931 table, L from CODATA constants.
 """
 
 from __future__ import annotations
 
 import importlib
 import math
+
+import warnings
 
 import bpy
 import numpy as np
@@ -26,12 +30,12 @@ def module(addon, name):
     return importlib.import_module(f"{addon.__name__}.{name}")
 
 
-def write_slab(addon, path, line_index, ver):
+def write_slab(addon, path, line_index, ver, thickness_m=SLAB_THICKNESS_M):
     """One uniform slab, perpendicular to +Y at DISTANCE_M, in the given line's grid only."""
     grids = module(addon, "physics.voxels").SparseGrids(VOXEL_M, deposit="nearest")
     half = 20_000.0
     xs = np.arange(-half, half + 1, VOXEL_M)
-    ys = DISTANCE_M + np.arange(0.0, SLAB_THICKNESS_M, VOXEL_M)
+    ys = DISTANCE_M + np.arange(0.0, thickness_m, VOXEL_M)
     zs = np.arange(-half, half + 1, VOXEL_M)
     centres = np.stack(np.meshgrid(xs, ys, zs, indexing="ij"), axis=-1).reshape(-1, 3)
     photons = np.zeros((len(centres), 3))
@@ -40,13 +44,13 @@ def write_slab(addon, path, line_index, ver):
     module(addon, "physics.vdb").write_grids(path, grids, {"seed": 0, "parameter_hash": "slab", "version": 1})
 
 
-def render_slab(addon, tmp_path, line_index, working_space="Linear Rec.709"):
+def render_slab(addon, tmp_path, line_index, working_space="Linear Rec.709", thickness_m=SLAB_THICKNESS_M):
     scene = bpy.context.scene
     if working_space != "Linear Rec.709":
         assert bpy.ops.wm.set_working_color_space(working_space=working_space) == {"FINISHED"}
-    path = tmp_path / f"slab_{line_index}.vdb"
+    path = tmp_path / f"slab_{line_index}_{thickness_m:.0f}.vdb"
     ver = 3.0e5
-    write_slab(addon, path, line_index, ver)
+    write_slab(addon, path, line_index, ver, thickness_m)
     scene_build = module(addon, "aurora_addon.scene_build")
     obj = scene_build.create_aurora_object(bpy.context, path, name="Slab")
     camera_data = bpy.data.cameras.new("Calibration")
@@ -65,41 +69,95 @@ def render_slab(addon, tmp_path, line_index, working_space="Linear Rec.709"):
     scene.view_settings.view_transform = "Standard"
     scene.render.image_settings.file_format = "OPEN_EXR"
     scene.render.image_settings.color_depth = "32"
-    scene.render.filepath = str(tmp_path / f"slab_{line_index}.exr")
+    scene.render.filepath = str(tmp_path / f"slab_{line_index}_{thickness_m:.0f}.exr")
     bpy.ops.render.render(write_still=True)
     image = bpy.data.images.load(scene.render.filepath)
     pixels = np.array(image.pixels[:], dtype=np.float64).reshape(24, 24, 4)[..., :3]
     bpy.data.images.remove(image)
     material = obj.data.materials[0]
     gain = material.node_tree.nodes[scene_build.EXPOSURE_NODE].outputs[0].default_value
-    return pixels[6:18, 6:18].reshape(-1, 3), ver, gain
+    return pixels[CENTRE, CENTRE].reshape(-1, 3), ver, gain
 
 
-@pytest.mark.parametrize("line_index, line", [(0, 4278), (1, 5577), (2, 6300)])
-def test_slab_renders_its_analytic_radiance_within_3_percent(addon, tmp_path, line_index, line):
-    pixels, ver, gain = render_slab(addon, tmp_path, line_index)
-    rgb = module(addon, "physics.rgb")
-    colour = rgb.line_rgb(line / 10.0, "Linear Rec.709")
-    channel = int(np.argmax(colour))
-    # Off-axis rays cross the slab obliquely: mean 1/cos over the central pixels (< 0.1 %).
-    expected_radiance = ver * SLAB_THICKNESS_M * rgb.photon_radiance_factor(line)
-    measured = pixels[:, channel].mean() / (gain * colour[channel])
-    print(f"calibration {line}: measured/analytic = {measured / expected_radiance:.4f}")
-    assert measured == pytest.approx(expected_radiance, rel=0.03)
-    # The same slab read as a column brightness: ε·T[cm]/10⁶ R.
-    column_rayleigh = ver * SLAB_THICKNESS_M * 100.0 / 1e6
-    assert measured / rgb.photon_radiance_factor(line) * 100.0 / 1e6 == pytest.approx(column_rayleigh, rel=0.03)
+SPACES = ["Linear Rec.709"] + (["Linear Rec.2020", "ACEScg"] if bpy.app.version >= (5, 0, 0) else [])
+COLOURSPACE = {"Linear Rec.709": "ITU-R BT.709", "Linear Rec.2020": "ITU-R BT.2020", "ACEScg": "ACEScg"}
+PLANCK, LIGHT = 6.62607015e-34, 299792458.0  # CODATA 2018, exact
+CENTRE = slice(6, 18)  # the central 12 x 12 of 24 x 24 pixels
 
 
-SPACES = ["Linear Rec.709"] + (["ACEScg"] if bpy.app.version >= (5, 0, 0) else [])
+def _colour():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        import colour
+    return colour
+
+
+def _d65():
+    return np.asarray(_colour().CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"])
+
+
+def _convert(function, value, space):
+    colour = _colour()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return np.asarray(function(value, colour.RGB_COLOURSPACES[COLOURSPACE[space]], illuminant=_d65(),
+                                   chromatic_adaptation_transform="Bradford"), dtype=np.float64)
+
+
+def display_xyz(rgb, space):
+    """Working-space RGB -> the XYZ a D65 display shows (Bradford for ACEScg), via colour-science."""
+    return _convert(_colour().RGB_to_XYZ, rgb, space)
+
+
+def cie_xyz_bar(wavelength_nm):
+    """CIE 1931 2° colour-matching functions at a wavelength, linear between the 1 nm samples."""
+    cmfs = _colour().MSDS_CMFS["CIE 1931 2 Degree Standard Observer"]
+    return np.array([np.interp(wavelength_nm, cmfs.wavelengths, cmfs.values[:, k]) for k in range(3)])
+
+
+def mean_obliquity():
+    """Mean 1/cos θ of the central pixels' rays: 200 mm lens on the default 36 mm sensor, 24 px."""
+    tan = (np.arange(24)[CENTRE] + 0.5 - 12.0) / 12.0 * (18.0 / 200.0)
+    return float(np.mean(np.sqrt(1.0 + tan[:, None] ** 2 + tan[None, :] ** 2)))
+
+
+def analytic_luminance(line, ver, thickness_m):
+    """683 ȳ(λ) L in cd m⁻² averaged over the central pixels, from first principles."""
+    radiance = 1e6 * ver * thickness_m * mean_obliquity() * PLANCK * LIGHT / (line * 1e-10) / (4.0 * np.pi)
+    return 683.0 * cie_xyz_bar(line / 10.0)[1] * radiance
 
 
 @pytest.mark.parametrize("space", SPACES)
 @pytest.mark.parametrize("line_index, line", [(0, 4278), (1, 5577), (2, 6300)])
-def test_line_renders_the_chromaticity_colour_science_predicts(addon, tmp_path, space, line_index, line):
-    pixels, _, _ = render_slab(addon, tmp_path, line_index, space)
+def test_slab_displays_its_analytic_luminance_and_the_lines_hue(addon, tmp_path, space, line_index, line):
+    pixels, ver, gain = render_slab(addon, tmp_path, line_index, space)
     mean = pixels.mean(axis=0)
-    predicted = module(addon, "physics.rgb").line_rgb(line / 10.0, space)
-    assert np.all(mean >= 0)
-    # Chromaticity as RGB proportions: within 0.01 of colour-science's prediction.
-    np.testing.assert_allclose(mean / mean.sum(), predicted / predicted.sum(), atol=0.01)
+    xyz = display_xyz(mean, space) / gain
+    expected = analytic_luminance(line, ver, SLAB_THICKNESS_M)
+    print(f"calibration {line} {space}: displayed / analytic luminance = {xyz[1] / expected:.5f}")
+    # Emission of a uniform slab is integrated exactly by ray marching; what is left is float32
+    # pixels and the CMF interpolation: 0.2 % catches any colour or radiance error worth the name
+    # (the ACEScg blue once showed 0.57 of its luminance).
+    assert xyz[1] == pytest.approx(expected, rel=2e-3)
+    # Hue: the displayed chromaticity lies on the line from the spectral locus to D65 white ...
+    locus = cie_xyz_bar(line / 10.0)
+    xy, xy_locus = xyz[:2] / xyz.sum(), locus[:2] / locus.sum()
+    toward = (_d65() - xy_locus) / np.linalg.norm(_d65() - xy_locus)
+    offset = xy - xy_locus
+    assert abs(offset[0] * toward[1] - offset[1] * toward[0]) < 1e-3
+    # ... as saturated as the working space allows: the locus itself inside the gamut, else on
+    # the gamut's boundary (its smallest component zero), between the locus and the white
+    if np.min(_convert(_colour().XYZ_to_RGB, locus, space)) >= 0.0:
+        np.testing.assert_allclose(xy, xy_locus, atol=1e-3)
+    else:
+        assert 0.0 <= mean.min() < 1e-3 * mean.max()
+        assert 0.0 < offset @ toward < np.linalg.norm(_d65() - xy_locus)
+
+
+def test_twice_the_path_displays_twice_the_light(addon, tmp_path):
+    # independent of any colour: a slab twice as thick doubles every channel (the shader reads
+    # the grid as emission per unit length, neither clamped nor normalised)
+    thin, _, _ = render_slab(addon, tmp_path, 1)
+    bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)  # only the thick slab in view
+    thick, _, _ = render_slab(addon, tmp_path, 1, thickness_m=2 * SLAB_THICKNESS_M)
+    np.testing.assert_allclose(thick.mean(axis=0), 2.0 * thin.mean(axis=0), rtol=2e-3)

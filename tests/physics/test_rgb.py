@@ -31,20 +31,19 @@ def _colour():
 
 
 @pytest.mark.parametrize("space", list(WORKING_SPACES))
-def test_no_negative_components_and_luminance_kept(space):
+def test_no_negative_components_and_displayed_luminance_kept(space):
+    # the luminance a D65 display shows (working RGB -> XYZ D65, Bradford from ACEScg's white)
+    # is the stimulus' own 683 ybar in every working space, desaturated or not
     colour = _colour()
     cs = colour.RGB_COLOURSPACES[WORKING_SPACES[space]]
     cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"]
+    d65 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
     for wl in list(np.linspace(380, 780, 41)) + [427.8, 557.7, 630.0]:
         c = line_rgb(wl, space)
         assert c.shape == (3,) and np.isfinite(c).all() and (c >= 0).all()
         xyz = 683.0 * colour.wavelength_to_XYZ(wl, cmfs)
-        d65 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
-        unclipped = colour.XYZ_to_RGB(xyz, cs, illuminant=d65, chromatic_adaptation_transform="Bradford")
-        y_row = np.asarray(cs.matrix_RGB_to_XYZ)[1]
-        assert float(y_row @ c) == pytest.approx(float(y_row @ unclipped), rel=1e-9)
-        if space != "ACEScg":  # D65 spaces: that is the stimulus' own luminance 683 ybar
-            assert float(y_row @ c) == pytest.approx(xyz[1], rel=1e-9)
+        shown = colour.RGB_to_XYZ(c, cs, illuminant=d65, chromatic_adaptation_transform="Bradford")
+        assert float(shown[1]) == pytest.approx(float(xyz[1]), rel=1e-9), wl
 
 
 def test_557_chromaticity_vs_colour_science():
