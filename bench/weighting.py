@@ -26,6 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from physics import bake, beams, params  # noqa: E402
 from physics.emission import line_photon_rates  # noqa: E402
+from physics.parallel import deposition_weights  # noqa: E402
 from physics.resolve import resolve  # noqa: E402
 
 
@@ -50,7 +51,7 @@ def main(argv=None) -> int:
     plan = resolve(p)
     offsets, weights = plan.beam_offsets(), plan.sheet_deposition()
     points = sum(len(c) for c in chunks)
-    weight_s = best(lambda: [bake._deposition_weights(c, offsets, weights) for c in chunks], args.repeat)
+    weight_s = best(lambda: [deposition_weights(c, offsets, weights) for c in chunks], args.repeat)
     rates_s = best(lambda: [line_photon_rates(c.altitude, c.power) for c in chunks], args.repeat)
     print(f"light model inside a bake, preset '{args.preset}', {points} points, one core (best of {args.repeat})")
     print(f"{'stage':28} {'seconds':>8} {'share of bake':>14}")

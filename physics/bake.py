@@ -4,9 +4,10 @@
 The single code path that the add-on, ``scripts/render.py``, ``python -m physics`` and
 the tests call (docs/architecture.md):
 
-    :func:`physics.resolve.resolve` (the plan) → :func:`physics.beams.walk` (chunks)
-    → :func:`physics.chemistry.line_photon_rates` → :func:`physics.spread.deposit_spread`
-    → :meth:`physics.voxels.SparseGrids.add` → :func:`physics.vdb.write_grids`
+    :func:`physics.resolve.resolve` (the plan) → :func:`physics.parallel.run` (tasks over worker
+    processes, each :func:`physics.beams.walk` → :func:`physics.chemistry.line_photon_rates`
+    → :func:`physics.spread.deposit_spread` → :meth:`physics.voxels.SparseGrids.add`, merged in
+    task order) → :func:`physics.vdb.write_grids`
 
 -   :func:`bake` : run the chain, report progress, honour cancellation, return stats.
 -   :class:`BakeCancelled` : raised when ``cancel()`` asks to stop; no file is touched.
@@ -22,13 +23,12 @@ from typing import Any
 
 import numpy as np
 
-from . import beams as _beams
-from .constants import GRID_NAMES
-from .deposition import DepositionWeights
+from . import parallel as _parallel
 from .atmosphere import resolve_atmosphere
-from .chemistry import DEFAULT_MODEL, EmissionModel, line_photon_rates
+from .chemistry import DEFAULT_MODEL, EmissionModel
+from .constants import GRID_NAMES
 from .resolve import resolve
-from .spread import SPREAD_THRESHOLD, SpreadTable, deposit_spread
+from .spread import SPREAD_THRESHOLD, SpreadTable
 from .voxels import DEFAULT_MEMORY_LIMIT_MB, SparseGrids
 
 __all__ = ["bake", "bake_grids", "BakeCancelled", "GRID_FORMAT_VERSION", "SPREAD_THRESHOLD"]
@@ -65,18 +65,6 @@ _SPAWN_SPREAD = 0x5B12EAD
 """SeedSequence spawn key of the diffusion draws (kept apart from the beams' streams)."""
 
 
-def _deposition_weights(chunk: Any, beam_offsets: np.ndarray, deposition: list[DepositionWeights]) -> np.ndarray:
-    """Per-point deposition weights (mean 1 per beam), from the sheet each point's beam belongs to."""
-    if len(deposition) == 1:
-        return deposition[0](chunk.altitude)
-    sheet = np.searchsorted(beam_offsets, chunk.beam_id, side="right") - 1
-    weights = np.empty(len(chunk))
-    for index in np.unique(sheet):
-        mask = sheet == index
-        weights[mask] = deposition[index](chunk.altitude[mask])
-    return weights
-
-
 def _reporter(progress: Callable[[float, str], None] | None) -> Callable[[float, str], None]:
     """``progress`` with its fraction clamped to [0, 1] (a no-op without one)."""
 
@@ -108,6 +96,7 @@ def bake_grids(
     spread: bool = True,
     cancelled_message: str = "bake cancelled",
     memory_limit_mb: float | None = DEFAULT_MEMORY_LIMIT_MB,
+    workers: int | None = None,
 ) -> tuple[SparseGrids, dict[str, Any]]:
     """Simulate an aurora into in-memory grids: :func:`bake` without the file.
 
@@ -118,8 +107,9 @@ def bake_grids(
     -------
     tuple
         ``(grids, info)``: the :class:`~physics.voxels.SparseGrids` (unpruned) and a dict
-        with ``beams``, ``points``, ``time_samples`` and ``seconds`` (``simulate``,
-        ``emission``, ``voxelize``; ``write`` 0).
+        with ``beams``, ``points``, ``time_samples``, ``seconds`` (``simulate``,
+        ``emission``, ``voxelize`` summed over the workers, ``merge``; ``write`` 0), ``workers``
+        and ``workers_peak_rss_mb`` (largest worker peak, 0 without workers).
 
     Raises
     ------
@@ -135,48 +125,28 @@ def bake_grids(
     grids = SparseGrids(params.grid.voxel_size_m, deposit=deposit, memory_limit_mb=memory_limit_mb)
     spread_table = SpreadTable.build(atmosphere_table) if spread and params.grid.spread else None
     spread_seed = int(np.random.SeedSequence(params.seed, spawn_key=(_SPAWN_SPREAD,)).generate_state(1)[0])
-    seconds = {"simulate": 0.0, "emission": 0.0, "voxelize": 0.0, "write": 0.0}
-    done = [0.0]
-
-    def beam_progress(fraction: float) -> None:
-        done[0] = fraction
-
-    kwargs: dict[str, Any] = {"progress": beam_progress}
-    if chunk_points is not None:
-        kwargs["chunk_points"] = chunk_points
     # Exposure blur (seed §4.3): the grid is the mean of the aurora at instants across the shutter.
     times = plan.times
-    share = 1.0 / len(times)
-    report(0.0, f"simulating {n_beams} beams" + (f" at {len(times)} instants" if len(times) > 1 else ""))
+    if workers is None:
+        workers = _parallel.default_workers()
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or not 1 <= workers <= 256:
+        raise ValueError(f"workers = {workers!r} is out of range; valid range [1, 256]")
+    expected_points = sum(2.0 * sp.beams / sp.dt for sheets in plan.instants for sp in sheets)
+    if expected_points < _parallel.MIN_PARALLEL_POINTS:
+        workers = 1
+    report(0.0, f"simulating {n_beams} beams" + (f" at {len(times)} instants" if len(times) > 1 else "")
+           + (f" on {workers} workers" if workers > 1 else ""))
     check_cancel()
-    n_points = 0
-    for sample, sheets in enumerate(plan.instants):
-        beam_offsets, deposition = plan.beam_offsets(sample), plan.sheet_deposition(sample)
-        # Each chunk is used at once, so the walk may write the next round into the same arrays.
-        chunks = _beams.walk(sheets, plan.descent, params.beams, params.seed, reuse=True, **kwargs)
-        while True:
-            t0 = time.perf_counter()
-            chunk = next(chunks, None)
-            t1 = time.perf_counter()
-            seconds["simulate"] += t1 - t0
-            if chunk is None:
-                break
-            weights = _deposition_weights(chunk, beam_offsets, deposition)
-            rates = line_photon_rates(chunk.altitude, chunk.power * (weights * share if share != 1.0 else weights),
-                                      model)
-            t2 = time.perf_counter()
-            if spread_table is not None:
-                rates = deposit_spread(grids, chunk, rates, spread_table, spread_seed)
-            grids.add(chunk.position, rates)
-            t3 = time.perf_counter()
-            seconds["emission"] += t2 - t1
-            seconds["voxelize"] += t3 - t2
-            n_points += len(chunk)
-            fraction = (sample + done[0]) * share
-            report(fraction, f"{n_points} emission points, {grids.n_blocks} blocks")
-            check_cancel()
 
-    return grids, {"beams": n_beams, "points": n_points, "time_samples": len(times), "seconds": seconds}
+    def task_progress(fraction: float, points: int) -> None:
+        report(fraction, f"{points} emission points, {grids.n_blocks} blocks")
+
+    n_points, seconds, worker_peak = _parallel.run(
+        plan, grids, model=model, deposit=deposit, spread_table=spread_table, spread_seed=spread_seed,
+        workers=int(workers), progress=task_progress, check_cancel=check_cancel)
+    seconds["write"] = 0.0
+    return grids, {"beams": n_beams, "points": n_points, "time_samples": len(times), "seconds": seconds,
+                   "workers": int(workers), "workers_peak_rss_mb": worker_peak}
 
 
 def bake(
@@ -191,6 +161,7 @@ def bake(
     extra_metadata: dict | None = None,
     spread: bool = True,
     memory_limit_mb: float | None = DEFAULT_MEMORY_LIMIT_MB,
+    workers: int | None = None,
 ) -> dict[str, Any]:
     """Simulate an aurora and write its three emission grids to one .vdb file.
 
@@ -214,8 +185,9 @@ def bake(
         Voxel deposit, ``"trilinear"`` (default) or ``"nearest"``
         (:class:`physics.voxels.SparseGrids`).
     chunk_points
-        Upper bound on points per chunk (memory bound); the grids do not depend on it
-        beyond float32 rounding. Default: :data:`physics.beams.DEFAULT_CHUNK_POINTS`.
+        Accepted for compatibility and ignored: the bake works in rounds of one block of beams
+        (:mod:`physics.parallel`), which bound its memory by themselves, so the grids never
+        depend on a chunk size.
     spread
         Spread each line by its excited state's diffusion before it radiates
         (:func:`physics.spread.deposit_spread`; red widest, green small, blue none). ``False`` for tests and
@@ -226,6 +198,11 @@ def bake(
         Most MB the grids may take (:data:`physics.voxels.DEFAULT_MEMORY_LIMIT_MB`; ``None``:
         no limit). A bake that needs more stops with :class:`physics.voxels.GridMemoryError`
         naming the voxel size, and ``path`` is not touched.
+    workers
+        Worker processes (:mod:`physics.parallel`; default
+        :func:`physics.parallel.default_workers`, every core); bakes of fewer than
+        :data:`physics.parallel.MIN_PARALLEL_POINTS` points run in this process. The grids are
+        the same bit for bit for any number.
 
     Returns
     -------
@@ -256,7 +233,7 @@ def bake(
     report, check_cancel = _reporter(progress), _canceller(cancel, cancelled)
     grids, info = bake_grids(params, progress=lambda f, m: report(f * (1.0 - _WRITE_SHARE), m), cancel=cancel,
                              model=model, deposit=deposit, chunk_points=chunk_points, spread=spread,
-                             cancelled_message=cancelled, memory_limit_mb=memory_limit_mb)
+                             cancelled_message=cancelled, memory_limit_mb=memory_limit_mb, workers=workers)
     seconds, n_beams, n_points = info["seconds"], info["beams"], info["points"]
     report(1.0 - _WRITE_SHARE, "writing grids")
     check_cancel()
@@ -297,4 +274,6 @@ def bake(
         "grid_memory_mb": grids.nbytes / 1e6,
         "pruned_light_fraction": {name: float(pruned[i]) for i, name in enumerate(GRID_NAMES)},
         "peak_rss_mb": peak_rss_mb(),
+        "workers": info["workers"],
+        "workers_peak_rss_mb": info["workers_peak_rss_mb"],
     }

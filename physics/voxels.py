@@ -217,6 +217,31 @@ class SparseGrids:
         self._n_points += n_in
         self._input_photons += totals
 
+    def merge(self, other: "SparseGrids") -> None:
+        """Add another grid set of the same voxel size and lines into this one (block by block,
+        in ``other``'s key order: deterministic)."""
+        self.merge_blocks(other.keys, other.slots, other.pool[: other.n_blocks * other.block_stride],
+                          n_points=other.n_points, input_photons=other.input_photons)
+
+    def merge_blocks(self, keys: np.ndarray, slots: np.ndarray, data: np.ndarray, *, n_points: int = 0,
+                     input_photons: np.ndarray | None = None) -> None:
+        """Add blocks given as sorted packed ``keys``, their ``slots`` in ``data`` (a flat pool of
+        ``len(keys)`` blocks in this layout, photons s⁻¹) into these grids.
+
+        Raises
+        ------
+        GridMemoryError
+            If the merged grids would pass their memory limit (nothing is added then).
+        """
+        keys = np.asarray(keys, dtype=np.int64)
+        if keys.shape[0]:
+            rows = np.asarray(data, dtype=self.dtype).reshape(-1, self.n_lines, BLOCK_VOXELS)[np.asarray(slots)]
+            mine = self.slots_for(keys)
+            self._data[mine] += rows
+        self._n_points += int(n_points)
+        if input_photons is not None:
+            self._input_photons += input_photons
+
     def _check_range(self, u: np.ndarray, margin: int) -> None:
         # Written so NaN fails too (comparisons with NaN are False).
         if not (u.min() >= 0.0 and u.max() < _INDEX_LIMIT - margin):

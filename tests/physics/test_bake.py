@@ -41,7 +41,7 @@ def _fake_beams(n_beams=40, steps=50, seed=0):
     """A tiny synthetic walk: vertical beams 100 W each, 150 → 90 km, and its plan."""
     rng = np.random.default_rng(seed)
 
-    def walk(sheets, descent, beam_params, seed, progress=None, chunk_points=None, reuse=False):
+    def walk(sheets, descent, beam_params, seed, progress=None, chunk_points=None, reuse=False, blocks=None):
         for b in range(0, n_beams, 10):
             x = rng.uniform(-5e3, 5e3, (10, 1)) + np.zeros((10, steps))
             z = np.linspace(150e3, 90e3, steps)[None, :] + np.zeros((10, 1))
@@ -58,7 +58,8 @@ def _fake_beams(n_beams=40, steps=50, seed=0):
         from physics.emission import DEFAULT_MODEL, resolve_atmosphere
         from physics.resolve import Plan
 
-        sheet = SimpleNamespace(beams=n_beams, beam_offset=0, energy_kev=5.0, geometry=SimpleNamespace(sheet_index=0))
+        sheet = SimpleNamespace(beams=n_beams, beam_offset=0, energy_kev=5.0, geometry=SimpleNamespace(sheet_index=0),
+                                block_beams=n_beams, dt=0.01)
         weights = (DepositionWeights.for_spectrum(Monoenergetic(5.0), 90e3, 150e3,
                                                   atmosphere=resolve_atmosphere(DEFAULT_MODEL.atmosphere)),)
         return Plan(params=params, inclination_deg=90.0, declination_deg=0.0, field=np.array([0.0, 0.0, -1.0]),
@@ -82,7 +83,9 @@ def fake(monkeypatch):
         for c in orig(*args, **kw):
             yield _Chunk(**{k: v for k, v in vars(c).items() if k != "__len__"})
 
-    monkeypatch.setattr(bake_mod, "_beams", SimpleNamespace(walk=walk))
+    from physics import parallel
+
+    monkeypatch.setattr(parallel, "_beams", SimpleNamespace(walk=walk, block_count=lambda sp: 1))
     monkeypatch.setattr(bake_mod, "resolve", beams.resolve)
 
 

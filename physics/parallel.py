@@ -1,0 +1,425 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Every core: a bake's beams split into fixed tasks, run in worker processes, merged in order.
+
+The light of an aurora is a sum over blocks of beams, each block drawing from its own random
+stream (:mod:`physics.beams`). A **task** is a fixed run of consecutive blocks of one sheet at
+one instant (:data:`TASK_BLOCKS`, set by the parameters only); it walks its beams, turns them
+into light and deposits them into grids of its own. The bake's grids are the sum of the task
+grids, added **in task order** in float32. So the result depends on neither the number of
+workers nor the order in which they finish: 1 and N workers give the same grids bit for bit.
+With one worker the tasks run in the calling process, by the same code.
+
+Workers are plain Python processes started with the interpreter running the bake
+(``sys.executable``: Blender's bundled Python, or the one that imported the ``bpy`` module),
+importing this package by its folder, so they need neither bpy nor the add-on's package name.
+They talk to the bake over their stdin/stdout pipes (pickled numpy arrays and plain values),
+stay alive between bakes (a preview does not pay their start twice) and are killed when a bake is
+cancelled, so cancelling takes no longer than the next poll (:data:`POLL_S`).
+
+-   :func:`default_workers` : how many workers a bake uses by default.
+-   :func:`make_tasks` : the tasks of a plan.
+-   :func:`run_task` : one task, into its own :class:`~physics.voxels.SparseGrids`.
+-   :func:`run` : all tasks of a plan, over ``workers`` processes, into one grid set.
+"""
+
+from __future__ import annotations
+
+import atexit
+import dataclasses
+import os
+import pickle
+import queue
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import beams as _beams
+from .chemistry import line_photon_rates
+from .spread import deposit_spread
+from .voxels import SparseGrids
+
+__all__ = ["TASK_BLOCKS", "POLL_S", "MIN_PARALLEL_POINTS", "Task", "default_workers", "deposition_weights", "make_tasks", "run_task", "run",
+           "shutdown"]
+
+TASK_BLOCKS: int = 2
+"""Blocks of beams per task (fixed, so the grids never depend on how the work is shared): about
+2.6e5 padded steps, 0.1 s of one core, small enough to balance two to sixteen workers."""
+
+POLL_S: float = 0.05
+"""How often the bake checks ``cancel()`` while workers run, in seconds."""
+
+MIN_PARALLEL_POINTS: float = 2.0e6
+"""Below this many expected emission points a bake runs in its own process: starting workers
+(~0.3 s the first time) costs more than they save (the preview)."""
+
+_ROOT = str(Path(__file__).resolve().parent.parent)
+"""The folder holding this ``physics`` package (the repository, or the installed extension)."""
+
+
+def default_workers() -> int:
+    """Workers a bake uses by default: ``AURORA_BAKE_WORKERS`` if set, else every CPU core."""
+    text = os.environ.get("AURORA_BAKE_WORKERS", "").strip()
+    if text:
+        try:
+            value = int(text)
+        except ValueError:
+            raise ValueError(f"AURORA_BAKE_WORKERS = {text!r} is not an integer; valid range [1, 256]") from None
+        if not 1 <= value <= 256:
+            raise ValueError(f"AURORA_BAKE_WORKERS = {value} is out of range; valid range [1, 256]")
+        return value
+    return max(1, os.cpu_count() or 1)
+
+
+@dataclass(frozen=True)
+class Task:
+    """A fixed share of a bake: ``blocks`` (sheet index, block index) of instant ``instant``."""
+
+    index: int
+    instant: int
+    blocks: tuple[tuple[int, int], ...]
+    beams: int
+
+
+def make_tasks(plan) -> list[Task]:
+    """The tasks of a :class:`~physics.resolve.Plan`, in merge order (instant, sheet, block)."""
+    tasks = []
+    for instant, sheets in enumerate(plan.instants):
+        for s, sp in enumerate(sheets):
+            n_blocks = _beams.block_count(sp)
+            for first in range(0, n_blocks, TASK_BLOCKS):
+                blocks = tuple((s, b) for b in range(first, min(n_blocks, first + TASK_BLOCKS)))
+                n = sum(min(sp.block_beams, sp.beams - b * sp.block_beams) for _, b in blocks)
+                tasks.append(Task(len(tasks), instant, blocks, n))
+    return tasks
+
+
+@dataclass
+class _Context:
+    """What every task of one bake shares (built once per process)."""
+
+    plan: Any
+    model: Any
+    deposit: str
+    spread_table: Any
+    spread_seed: int
+    share: float
+
+
+def deposition_weights(chunk, beam_offsets: np.ndarray, deposition: list) -> np.ndarray:
+    """Per-point deposition weights (mean 1 per beam), from the sheet each point's beam belongs to."""
+    if len(deposition) == 1:
+        return deposition[0](chunk.altitude)
+    sheet = np.searchsorted(beam_offsets, chunk.beam_id, side="right") - 1
+    weights = np.empty(len(chunk))
+    for index in np.unique(sheet):
+        mask = sheet == index
+        weights[mask] = deposition[index](chunk.altitude[mask])
+    return weights
+
+
+def run_task(ctx: _Context, task: Task, on_chunk: Callable[[float, int], None] | None = None
+             ) -> tuple[SparseGrids, int, dict[str, float]]:
+    """Walk one task's beams, turn them into light and deposit it into grids of its own.
+
+    ``on_chunk(fraction of the task's beams done, points so far)``, if given, is called after
+    every chunk (the in-process bake reports progress and polls ``cancel`` there).
+
+    Returns the task's grids (unlimited, the merge applies the bake's memory limit), its number
+    of emission points and its seconds (``simulate``, ``emission``, ``voxelize``).
+    """
+    plan = ctx.plan
+    params = plan.params
+    grids = SparseGrids(params.grid.voxel_size_m, deposit=ctx.deposit)
+    sheets = plan.instants[task.instant]
+    beam_offsets, deposition = plan.beam_offsets(task.instant), plan.sheet_deposition(task.instant)
+    seconds = {"simulate": 0.0, "emission": 0.0, "voxelize": 0.0}
+    n_points = 0
+    done = [0.0]
+
+    def block_done(fraction: float) -> None:
+        done[0] = fraction
+
+    # Each round is one chunk (rounds are bounded by the block size), so the deposit order, and
+    # with it the float32 rounding, is fixed by the task alone.
+    chunks = _beams.walk(sheets, plan.descent, params.beams, params.seed, reuse=True, blocks=list(task.blocks),
+                         chunk_points=1 << 62, progress=block_done)
+    while True:
+        t0 = time.perf_counter()
+        chunk = next(chunks, None)
+        t1 = time.perf_counter()
+        seconds["simulate"] += t1 - t0
+        if chunk is None:
+            break
+        weights = deposition_weights(chunk, beam_offsets, deposition)
+        power = chunk.power * (weights * ctx.share if ctx.share != 1.0 else weights)
+        rates = line_photon_rates(chunk.altitude, power, ctx.model)
+        t2 = time.perf_counter()
+        if ctx.spread_table is not None:
+            rates = deposit_spread(grids, chunk, rates, ctx.spread_table, ctx.spread_seed)
+        grids.add(chunk.position, rates)
+        seconds["emission"] += t2 - t1
+        seconds["voxelize"] += time.perf_counter() - t2
+        n_points += len(chunk)
+        if on_chunk is not None:
+            on_chunk(done[0], n_points)
+    return grids, n_points, seconds
+
+
+# -- worker processes -----------------------------------------------------------------------
+
+_BOOT = """
+import sys
+sys.path.insert(0, sys.argv[1])
+from physics import parallel
+parallel._serve(sys.stdin.buffer, sys.stdout.buffer)
+"""
+
+
+def _peak_rss_mb() -> float:
+    try:
+        import resource
+    except ImportError:  # pragma: no cover - Windows
+        return 0.0
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / 1e6 if sys.platform == "darwin" else peak / 1e3
+
+
+def _serve(inp, out) -> None:
+    """A worker's loop: read (setup | task) messages, answer each task with its grids."""
+    from .chemistry import EmissionModel
+    from .params import AuroraParams
+    from .resolve import resolve
+    from .spread import SpreadTable
+
+    ctx = None
+    key = None
+    while True:
+        try:
+            message = pickle.load(inp)
+        except EOFError:
+            return
+        kind = message[0]
+        try:
+            if kind == "setup":
+                _, setup_key, params_dict, model_fields, deposit, spread_fields, spread_seed, share = message
+                if setup_key != key:
+                    params = AuroraParams.from_dict(params_dict)
+                    model = EmissionModel(**model_fields)
+                    table = SpreadTable(**spread_fields) if spread_fields is not None else None
+                    ctx = _Context(resolve(params, model), model, deposit, table, spread_seed, share)
+                    key = setup_key
+                reply = ("ready",)
+            else:
+                _, task = message
+                grids, n_points, seconds = run_task(ctx, Task(*task))
+                reply = ("done", task[0], (grids.keys.copy(), grids.slots.copy(),
+                         grids.pool[: grids.n_blocks * grids.block_stride].copy(), grids.n_points, grids.input_photons),
+                         n_points, seconds, _peak_rss_mb())
+        except Exception as error:  # report, never die silently
+            reply = ("error", f"{type(error).__name__}: {error}")
+        pickle.dump(reply, out, protocol=pickle.HIGHEST_PROTOCOL)
+        out.flush()
+
+
+class _Worker:
+    def __init__(self) -> None:
+        self.replies: queue.Queue = queue.Queue()  # (worker, reply); a bake may swap in its own
+        env = dict(os.environ)
+        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+            env[var] = "1"  # one core each: the workers are the parallelism
+        self.proc = subprocess.Popen([sys.executable, "-c", _BOOT, _ROOT], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, env=env)
+        self.reader = threading.Thread(target=self._read, daemon=True, name="aurora-bake-worker-reader")
+        self.reader.start()
+
+    def _read(self) -> None:
+        stream = self.proc.stdout
+        while True:
+            try:
+                reply = pickle.load(stream)
+            except Exception:  # EOF or a killed worker
+                self.replies.put((self, ("exit",)))
+                return
+            self.replies.put((self, reply))
+
+    def send(self, message) -> None:
+        pickle.dump(message, self.proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+        self.proc.stdin.flush()
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+        try:
+            self.proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:  # pragma: no cover
+            pass
+        for stream in (self.proc.stdin, self.proc.stdout):
+            try:
+                stream.close()
+            except OSError:  # pragma: no cover
+                pass
+
+
+_pool: list[_Worker] = []
+_pool_lock = threading.Lock()
+
+
+def shutdown() -> None:
+    """Stop every worker process (at exit, and after a cancelled or failed bake)."""
+    with _pool_lock:
+        while _pool:
+            _pool.pop().kill()
+
+
+atexit.register(shutdown)
+
+
+def _workers(n: int) -> list[_Worker]:
+    with _pool_lock:
+        _pool[:] = [w for w in _pool if w.alive()]
+        while len(_pool) < n:
+            _pool.append(_Worker())
+        return _pool[:n]
+
+
+def _fields(obj) -> dict:
+    return {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
+
+
+def run(
+    plan,
+    grids: SparseGrids,
+    *,
+    model,
+    deposit: str,
+    spread_table,
+    spread_seed: int,
+    workers: int,
+    progress: Callable[[float, int], None],
+    check_cancel: Callable[[], None],
+) -> tuple[int, dict[str, float], float]:
+    """Run every task of ``plan`` and add their grids into ``grids`` in task order.
+
+    Parameters
+    ----------
+    workers
+        Processes to use; 1 runs the tasks here. Either way the grids are the same bit for bit.
+    progress
+        ``progress(fraction of beams done, points so far)`` after every merged task.
+    check_cancel
+        Called between tasks and every :data:`POLL_S` while waiting; whatever it raises (a
+        cancelled bake) stops the workers and propagates.
+
+    Returns
+    -------
+    tuple
+        Emission points, seconds (``simulate``, ``emission``, ``voxelize`` summed over tasks;
+        ``merge`` in this process) and the workers' largest peak RSS in MB (0 without workers).
+    """
+    tasks = make_tasks(plan)
+    total_beams = sum(t.beams for t in tasks) or 1
+    share = 1.0 / len(plan.times)
+    seconds = {"simulate": 0.0, "emission": 0.0, "voxelize": 0.0, "merge": 0.0}
+    done_beams = 0
+    n_points = 0
+    workers = max(1, min(int(workers), len(tasks)))
+    if workers == 1:
+        ctx = _Context(plan, model, deposit, spread_table, spread_seed, share)
+        for task in tasks:
+            def on_chunk(fraction: float, points: int, task: Task = task) -> None:
+                progress((done_beams + fraction * task.beams) / total_beams, n_points + points)
+                check_cancel()
+
+            part, n, secs = run_task(ctx, task, on_chunk)
+            t0 = time.perf_counter()
+            grids.merge(part)
+            seconds["merge"] += time.perf_counter() - t0
+            for k, v in secs.items():
+                seconds[k] += v
+            n_points += n
+            done_beams += task.beams
+            progress(done_beams / total_beams, n_points)
+            check_cancel()
+        return n_points, seconds, 0.0
+
+    pool = _workers(workers)
+    replies: queue.Queue = queue.Queue()
+    for w in pool:
+        w.replies = replies
+    setup = ("setup", plan.params.parameter_hash() + f"/{id(model)}/{deposit}/{spread_seed}/{share!r}",
+             plan.params.to_dict(), _fields(model), deposit,
+             _fields(spread_table) if spread_table is not None else None, spread_seed, share)
+    worker_peak = 0.0
+    try:
+        for w in pool:
+            w.send(setup)
+        for _ in pool:
+            _expect(replies, "ready", check_cancel)
+        pending = list(reversed(tasks))
+        results: dict[int, tuple] = {}
+        next_merge = 0
+
+        def feed(w: _Worker) -> None:
+            if pending:
+                w.send(("task", dataclasses.astuple(pending.pop())))
+
+        for w in pool:
+            feed(w)
+        while next_merge < len(tasks):
+            while next_merge in results:
+                blocks, n, secs = results.pop(next_merge)
+                keys, slots, data, grid_points, photons = blocks
+                t0 = time.perf_counter()
+                grids.merge_blocks(keys, slots, data, n_points=grid_points, input_photons=photons)
+                seconds["merge"] += time.perf_counter() - t0
+                for k, v in secs.items():
+                    seconds[k] += v
+                n_points += n
+                done_beams += tasks[next_merge].beams
+                next_merge += 1
+                progress(done_beams / total_beams, n_points)
+                check_cancel()
+            if next_merge >= len(tasks):
+                break
+            check_cancel()
+            try:
+                w, reply = replies.get(timeout=POLL_S)
+            except queue.Empty:
+                continue
+            if reply[0] == "done":
+                _, index, blocks, n, secs, peak = reply
+                worker_peak = max(worker_peak, peak)
+                results[index] = (blocks, n, secs)
+                feed(w)
+            elif reply[0] == "error":
+                raise RuntimeError(f"bake worker failed: {reply[1]}")
+            else:
+                raise RuntimeError("a bake worker exited unexpectedly")
+    except BaseException:
+        shutdown()  # stop work in flight at once; the next bake starts fresh workers
+        raise
+    return n_points, seconds, worker_peak
+
+
+def _expect(replies: queue.Queue, kind: str, check_cancel: Callable[[], None]) -> None:
+    while True:
+        check_cancel()
+        try:
+            _, reply = replies.get(timeout=POLL_S)
+        except queue.Empty:
+            continue
+        if reply[0] == kind:
+            return
+        if reply[0] == "error":
+            raise RuntimeError(f"bake worker failed: {reply[1]}")
+        raise RuntimeError("a bake worker exited unexpectedly")

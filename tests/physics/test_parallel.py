@@ -1,0 +1,92 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Bakes over worker processes (physics.parallel): the same grids bit for bit, prompt cancels."""
+
+import hashlib
+
+import numpy as np
+import pytest
+
+from physics import bake as bake_mod
+from physics import parallel, vdb
+from physics.params import load_preset, with_overrides
+from physics.resolve import resolve
+
+
+def _params(**extra):
+    # Small but several tasks (~12): two sheets of a system, a few blocks each, with spread on.
+    overrides = {"grid.voxel_size_m": 2000.0, "sheet.points_km": [[-120.0, 200.0], [120.0, 200.0]],
+                 "sheet.count": 2, "beams.per_point": 2}
+    overrides.update(extra)
+    return with_overrides(load_preset("homogeneous_arc"), overrides)
+
+
+def _digest(grids) -> str:
+    h = hashlib.sha256()
+    for origin, ver in grids.blocks():
+        h.update(origin.tobytes())
+        h.update(ver.tobytes())
+    return h.hexdigest()
+
+
+@pytest.fixture
+def parallel_always(monkeypatch):
+    monkeypatch.setattr(parallel, "MIN_PARALLEL_POINTS", 0.0)
+    yield
+    parallel.shutdown()
+
+
+def test_one_and_two_workers_and_any_chunk_size_give_the_same_grids(parallel_always):
+    params = _params()
+    assert len(parallel.make_tasks(resolve(params))) >= 4
+    one, info1 = bake_mod.bake_grids(params, workers=1)
+    two, info2 = bake_mod.bake_grids(params, workers=2)
+    chunked, _ = bake_mod.bake_grids(params, workers=2, chunk_points=1000)
+    assert info1["workers"] == 1 and info2["workers"] == 2 and info1["points"] == info2["points"]
+    assert _digest(one) == _digest(two) == _digest(chunked)
+    assert one.n_points == two.n_points
+    np.testing.assert_array_equal(one.input_photons, two.input_photons)
+    assert info2["workers_peak_rss_mb"] > 0 or not hasattr(__import__("os"), "getuid")
+
+
+def test_motion_blur_tasks_cover_every_instant(parallel_always):
+    params = _params(**{"sheet.drift_kms": [1.0, 0.0], "grid.shutter_s": 4.0})
+    plan = resolve(params)
+    tasks = parallel.make_tasks(plan)
+    assert len(plan.times) == 2 and {t.instant for t in tasks} == {0, 1}
+    assert sum(t.beams for t in tasks) == 2 * plan.n_beams
+    one, _ = bake_mod.bake_grids(params, workers=1)
+    two, _ = bake_mod.bake_grids(params, workers=2)
+    assert _digest(one) == _digest(two)
+
+
+def test_cancel_during_a_parallel_bake_keeps_the_previous_bake(tmp_path, parallel_always):
+    path = tmp_path / "aurora.vdb"
+    first = bake_mod.bake(_params(), path, workers=2)
+    before = path.read_bytes()
+    seen = []
+
+    def progress(fraction, message):
+        seen.append(fraction)
+
+    with pytest.raises(bake_mod.BakeCancelled, match="left unchanged"):
+        bake_mod.bake(_params(seed=5), path, workers=2, progress=progress, cancel=lambda: len(seen) > 1)
+    assert path.read_bytes() == before and max(seen) < 1.0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["aurora.vdb"]
+    assert not parallel._pool  # the workers in flight were stopped
+    again = bake_mod.bake(_params(), tmp_path / "b.vdb", workers=2)  # fresh workers bake again
+    assert again["points"] == first["points"]
+    assert vdb.read_metadata(tmp_path / "b.vdb")["emission_5577"]["parameter_hash"] == \
+        vdb.read_metadata(path)["emission_5577"]["parameter_hash"]
+
+
+def test_memory_guard_refuses_a_parallel_bake_clearly(tmp_path, parallel_always):
+    from physics.voxels import GridMemoryError
+
+    with pytest.raises(GridMemoryError, match=r"voxel_size_m = 2000 m needs more than the grids' memory limit"):
+        bake_mod.bake(_params(), tmp_path / "a.vdb", workers=2, memory_limit_mb=0.01)
+    assert not (tmp_path / "a.vdb").exists()
+
+
+def test_worker_count_is_checked():
+    with pytest.raises(ValueError, match=r"workers = 0 is out of range; valid range \[1, 256\]"):
+        bake_mod.bake_grids(_params(), workers=0)
