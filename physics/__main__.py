@@ -182,7 +182,14 @@ def _profile(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {"simulate": _simulate, "profile": _profile}
+def _bake_frames(args: argparse.Namespace) -> int:
+    from .timeline import run_plan_file
+
+    return run_plan_file(args.plan)
+
+
+COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
+    "simulate": _simulate, "profile": _profile, "bake-frames": _bake_frames}
 """Subcommand name -> handler; each handler returns the exit status."""
 
 
@@ -227,6 +234,11 @@ def build_parser() -> argparse.ArgumentParser:
                       help="spacing of the printed levels, km (default 1); columns and peaks use <= 0.25 km")
     prof.add_argument("--csv", action="store_true", help="comma-separated rows; the summary follows as # lines")
     prof.error = _one_line_error  # type: ignore[method-assign]
+    frames = sub.add_parser(
+        "bake-frames",
+        help="bake the frames of a sequence plan (JSON written by physics.timeline); one JSON line per frame",
+    )
+    frames.add_argument("plan", metavar="PLAN", help="plan file: {'jobs': [FrameJob.to_dict() ...], 'bake_kwargs': {...}}")
     return parser
 
 

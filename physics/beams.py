@@ -120,6 +120,7 @@ import numpy as np
 
 from .constants import EARTH_RADIUS, ERG
 from .frame import altitude, orthonormal_basis
+from .motion import intensity_factor
 from .noise import fractal_noise3
 from .params import AuroraParams
 from .sheets import SheetGeometry, build_sheets
@@ -360,8 +361,10 @@ def plan_sheets(params: AuroraParams, b_hat: np.ndarray, d: np.ndarray, energy_f
         L = path_lengths(g.start_points, d, bottom, top)
         start = g.start_points
         if bp.depth_noise_km > 0.0 and g.count:
+            # Noise coordinates travel with the curls (physics.sheets), so frames stay coherent.
+            where = g.noise_points if g.noise_points is not None else start
             shift = 1e3 * bp.depth_noise_km * fractal_noise3(
-                start / (1e3 * bp.depth_noise_scale_km), noise_seed, octaves=2
+                where / (1e3 * bp.depth_noise_scale_km), noise_seed, octaves=2
             )
             start = start + shift[:, None] * d
         if g.count:
@@ -388,6 +391,7 @@ def plan_sheets(params: AuroraParams, b_hat: np.ndarray, d: np.ndarray, energy_f
         block_beams = max(1, BLOCK_POINTS // steps)
         beams = g.count * bp.per_point
         power_total = energy_flux[g.sheet_index] * (ERG / 1e-4) * g.footprint_area  # erg cm^-2 s^-1 -> W m^-2
+        power_total *= intensity_factor(sheet, params.grid.time_s)  # pulsation, flicker (physics.motion)
         plans.append(
             SheetPlan(
                 geometry=g,

@@ -114,6 +114,16 @@ PARAMETER_RANGES: dict[str, ParameterRange] = {
     "sheet.count": ParameterRange(1, 32, "", "Sheets in the system (arcs/bands of similar geometry)"),
     "sheet.drift_kms": ParameterRange(
         -50.0, 50.0, "km/s", "Drift velocity [east, north] of the sheet (seed section 5: e.g. 2.5 km/s)"),
+    "sheet.curl_speed_kms": ParameterRange(
+        -20.0, 20.0, "km/s", "Speed of folds and curls along the sheet (seed section 5: 8.5 km/s); the same "
+        "beams and noise advect"),
+    "sheet.pulse_period_s": ParameterRange(
+        0.0, 600.0, "s", "Pulsation period (pulsating aurora: 2-20 s, mostly 6-10); 0: steady"),
+    "sheet.pulse_phase": ParameterRange(0.0, 1.0, "", "Pulsation phase at time 0, fraction of the period"),
+    "sheet.pulse_duty": ParameterRange(0.05, 0.95, "", "Fraction of each pulsation period the sheet is on"),
+    "sheet.flicker_hz": ParameterRange(0.0, 100.0, "Hz", "Flicker frequency (2-20 Hz in nature); 0: none"),
+    "sheet.flicker_fraction": ParameterRange(
+        0.0, 1.0, "", "Share of the light that flickers (10-20 % in nature)"),
     "sheet.spacing_km": ParameterRange(1.0, 1000.0, "km", "Spacing between the sheets of a system (seed 10-100)"),
     "sheet.energy_kev": ParameterRange(
         0.1, 1000.0, "keV", "Electron energy: E (mono) or characteristic E0 (maxwellian); sets dt"),
@@ -138,6 +148,8 @@ PARAMETER_RANGES: dict[str, ParameterRange] = {
     "grid.voxel_size_m": ParameterRange(10.0, 100000.0, "m", "Voxel edge length of the baked grids"),
     "grid.shutter_s": ParameterRange(
         0.0, 3600.0, "s", "Exposure time averaged into the grid (exposure blur); 0: one instant"),
+    "grid.time_s": ParameterRange(
+        -1.0e7, 1.0e7, "s", "Aurora time of the exposure's centre (frames of a sequence; 0: the preset's instant)"),
     "grid.time_samples": ParameterRange(
         0, 256, "", "Time samples across the exposure; 0: from the shutter and the fastest motion"),
 }
@@ -155,6 +167,9 @@ MAX_START_POINTS_PER_SHEET: int = 2_000_000
 """Most start points (layers x points per layer) one sheet may have; beyond it
 ``ValueError`` names ``points_per_wave`` and ``wavelength_km`` (a wavelength far
 below the sheet's size). Raise ``beams.per_point`` for more beams instead."""
+
+MIN_PULSE_PERIOD_S: float = 0.5
+"""Shortest pulsation period, s: faster on-off modulation is flicker (``flicker_hz``)."""
 
 IGRF_ALTITUDE_KM: float = 110.0
 """Altitude in km above the site at which IGRF gives the field direction: the
@@ -303,6 +318,15 @@ class SheetParams:
     drift_kms
         Drift velocity ``(east, north)`` of the whole sheet in km/s (seed §5: arcs drift at
         e.g. 2.5 km/s); it moves the sheet across the exposure (:mod:`physics.motion`).
+    curl_speed_kms
+        Speed in km/s at which folds, start points and the depth noise travel along the sheet
+        (seed §5: curls at 8.5 km/s), positive from the path's start to its end; the pattern
+        re-enters at the start (:func:`physics.sheets.sheet_start_points`).
+    pulse_period_s, pulse_phase, pulse_duty
+        Pulsating aurora: on-off period in s (0: steady), phase at time 0 (fraction of a period)
+        and on fraction (:func:`physics.motion.intensity_factor`).
+    flicker_hz, flicker_fraction
+        Flickering: frequency in Hz (0: none) and the share of the light that flickers.
     spectrum
         ``"mono"`` or ``"maxwellian"`` (:data:`SPECTRUM_KINDS`): the electrons' energy spectrum.
     energy_kev
@@ -337,6 +361,12 @@ class SheetParams:
     count: int = 1
     spacing_km: float = 30.0
     drift_kms: tuple[float, float] = (0.0, 0.0)
+    curl_speed_kms: float = 0.0
+    pulse_period_s: float = 0.0
+    pulse_phase: float = 0.0
+    pulse_duty: float = 0.5
+    flicker_hz: float = 0.0
+    flicker_fraction: float = 0.15
     spectrum: str = "mono"
     energy_kev: float = 10.0
     energy_flux: float = 10.0
@@ -362,6 +392,11 @@ class SheetParams:
             raise ValueError(f"sheet.points_km has {len(pts)} points; a line path needs exactly 2 (Pi, Pf)")
         if self.path == "polyline" and len(pts) < 2:
             raise ValueError(f"sheet.points_km has {len(pts)} points; a polyline needs 2 or more")
+        if 0.0 < self.pulse_period_s < MIN_PULSE_PERIOD_S:
+            raise ValueError(
+                f"sheet.pulse_period_s = {self.pulse_period_s!r} is too short; valid: 0 (steady) or "
+                f"[{MIN_PULSE_PERIOD_S:g}, 600] s (pulsating aurora: 2-20 s; faster modulation is flicker_hz)"
+            )
         if self.bottom_km >= self.top_km:
             raise ValueError(
                 f"sheet.bottom_km = {self.bottom_km!r} must be below sheet.top_km = {self.top_km!r}"
@@ -443,6 +478,12 @@ class GridParams:
     shutter_s
         Exposure time in seconds averaged into the grid (seed §4.3 exposure blur); 0 bakes one
         instant.
+    time_s
+        Aurora time in seconds of the exposure's centre: curls have travelled ``curl_speed_kms``
+        times it and pulsation is at its phase (:mod:`physics.motion`, :mod:`physics.timeline`).
+        Sheet positions are those of time 0 in the sheet's own frame; drift moves them only
+        within the exposure (a sequence moves the object, or :func:`physics.timeline.frame_params`
+        moves the sheets).
     time_samples
         Time samples across the exposure; 0 chooses them from the shutter and the fastest
         motion (:func:`physics.motion.time_samples`).
@@ -453,6 +494,7 @@ class GridParams:
 
     voxel_size_m: float = 1000.0
     shutter_s: float = 0.0
+    time_s: float = 0.0
     time_samples: int = 0
     spread: bool = True
 

@@ -158,6 +158,10 @@ class SheetGeometry:
         :math:`D \\max(2w, W_{min})`, see :data:`MIN_FOOTPRINT_WIDTH`.
     sheet_index, member
         Index in ``params.sheets`` and position in the system.
+    noise_points
+        Where the start points' depth noise is evaluated, (M, 3) metres: the start points
+        carried back along the path by the curls' travel, so the noise advects with them;
+        ``None`` when nothing travels (the start points themselves).
     """
 
     start_points: np.ndarray
@@ -171,6 +175,7 @@ class SheetGeometry:
     footprint_area: float
     sheet_index: int
     member: int
+    noise_points: np.ndarray | None = None
 
     @property
     def count(self) -> int:
@@ -390,6 +395,7 @@ def sheet_start_points(
     offset: float = 0.0,
     sheet_index: int = 0,
     member: int = 0,
+    travel: float = 0.0,
 ) -> SheetGeometry:
     """Start points of one sheet, seed eq. (1)-(2) with Bézier folds.
 
@@ -405,6 +411,9 @@ def sheet_start_points(
         Horizontal offset of the centre path, metres (system member).
     sheet_index, member
         Recorded in the result.
+    travel
+        How far, in metres, the curls have travelled along the path (``curl_speed_kms`` times
+        the aurora's time; seed §5). See *Travelling curls* below.
 
     Returns
     -------
@@ -417,6 +426,18 @@ def sheet_start_points(
     :math:`P_i + s\\vec{u}_a` generalised to curved paths), and
     :math:`\\varphi_r = \\varphi^i_k + 2\\pi s/\\lambda` (eq. 2 accumulated over
     the actual steps). See the module notes for the readings chosen.
+
+    *Travelling curls.* The random draws (jittered steps, fold gaps, fold jitter) are made once
+    in the sheet's material coordinate m, exactly as for a still sheet, and carried along the
+    path: a start point sits at :math:`s = (m + \\text{travel}) \\bmod D`, a fold starting at
+    :math:`a_k` at :math:`(a_k + \\text{travel}) \\bmod D`. The pattern leaves at the path's
+    end and re-enters at its start, so the point count (and with it every beam's random
+    stream) is the same at every instant: consecutive frames differ by the motion, not by new
+    random numbers. The layers' sine stays put (it is the sheet's shape, not a pattern on
+    it): a travelling point follows it. While it travels, a fold grows over its first width
+    from the path's start and shrinks over its last width before the end (amplitude and stage
+    scaled by the distance, :math:`\\tau = \\min(a, D - a - \\Delta)/\\Delta` clipped to [0, 1]), so
+    it never jumps at the seam; a still sheet (travel 0) keeps its folds unscaled.
     """
     b_hat = np.asarray(b_hat, dtype=np.float64)
     poly = _Polyline(path_polyline(sheet, offset))
@@ -452,6 +473,10 @@ def sheet_start_points(
         phase_parts.append(ang + (2.0 * math.pi / lam) * s)
     s = np.concatenate(s_parts)
     layer = np.concatenate(layer_parts)
+    material = s
+    if travel != 0.0:
+        s = np.mod(material + travel, length)
+        phase_parts = [angles[k] + (2.0 * math.pi / lam) * s[layer == k] for k in range(angles.shape[0])]
     phase = np.concatenate(phase_parts)
 
     xy, tangent = poly.at(s)
@@ -460,13 +485,29 @@ def sheet_start_points(
     points = centre + (w * np.sin(phase))[:, None] * ub
     on_fold = np.zeros(s.shape, dtype=bool)
 
+    noise_points = None
+    if travel != 0.0:
+        # The noise is a field carried along with the pattern: evaluated where the point was
+        # before travelling (along the local tangent), it is continuous in space at every instant.
+        back = np.zeros((s.shape[0], 3))
+        back[:, :2] = tangent * travel
+        noise_points = points - back
+    world_folds = folds_arr
+    taper = np.ones(folds_arr.shape[0])
+    if travel != 0.0 and folds_arr.shape[0]:
+        width = 1e3 * sheet.fold_width_km
+        start_w = np.mod(folds_arr[:, 0] + travel, length)
+        world_folds = np.stack([start_w, start_w + width], axis=1)
+        taper = np.clip(np.minimum(start_w, length - start_w - width) / width, 0.0, 1.0)
+
     if folds_arr.shape[0]:
         width = 1e3 * sheet.fold_width_km
         amp = 1e3 * sheet.fold_amplitude_km
-        fold_id = np.searchsorted(folds_arr[:, 0], s, side="right") - 1
-        inside = (fold_id >= 0) & (s <= folds_arr[np.maximum(fold_id, 0), 1])
+        fold_id = np.searchsorted(folds_arr[:, 0], material, side="right") - 1
+        inside = (fold_id >= 0) & (material <= folds_arr[np.maximum(fold_id, 0), 1])
+        inside &= taper[np.maximum(fold_id, 0)] > 0.0
         on_fold = inside
-        ends = folds_arr.reshape(-1)
+        ends = world_folds.reshape(-1)
         exy, etan = poly.at(ends)
         e_centre = world_from_horizontal(exy, top).reshape(-1, 2, 3)
         e_ub = _ub_directions(etan, b_hat).reshape(-1, 2, 3)
@@ -481,13 +522,17 @@ def sheet_start_points(
         sel, key = sel[order], key[order]
         groups, first, counts = np.unique(key, return_index=True, return_counts=True)
         g_fold, g_layer = groups // nl, groups % nl
-        a0 = folds_arr[g_fold, 0]
+        a0 = world_folds[g_fold, 0]
         y0 = w * np.sin(angles[g_layer] + (2.0 * math.pi / lam) * a0)
         y1 = w * np.sin(angles[g_layer] + (2.0 * math.pi / lam) * (a0 + width))
-        cp = fold_bezier(width, amp, sheet.fold_stage, y0, y1)  # (G, 4, 2)
+        if travel != 0.0:
+            tau = taper[g_fold]
+            cp = fold_bezier(width, amp * tau, sheet.fold_stage * tau, y0, y1)  # (G, 4, 2)
+        else:
+            cp = fold_bezier(width, amp, sheet.fold_stage, y0, y1)  # (G, 4, 2)
         gi = np.repeat(np.arange(groups.shape[0]), counts)
         m = counts[gi].astype(np.float64)
-        f = (s[sel] - a0[gi]) / width + (jf / m) * (rng.random(sel.shape[0]) - 0.5)
+        f = (material[sel] - folds_arr[g_fold[gi], 0]) / width + (jf / m) * (rng.random(sel.shape[0]) - 0.5)
         f = np.clip(f, 0.0, 1.0)
         u = _arc_length_parameter(cp, f, gi)
         us = u[:, None]
@@ -495,6 +540,8 @@ def sheet_start_points(
         c = cp[gi]
         loc = (v**3) * c[:, 0] + (3 * v * v * us) * c[:, 1] + (3 * v * us * us) * c[:, 2] + (us**3) * c[:, 3]
         points[sel] = e_centre[g_fold[gi], 0] + loc[:, :1] * e_tan3[g_fold[gi], 0] + loc[:, 1:2] * e_ub[g_fold[gi], 0]
+        if noise_points is not None:
+            noise_points[sel] = points[sel] - travel * e_tan3[g_fold[gi], 0]
 
     footprint = length * max(2.0 * w, MIN_FOOTPRINT_WIDTH)
     return SheetGeometry(
@@ -509,6 +556,7 @@ def sheet_start_points(
         footprint_area=footprint,
         sheet_index=sheet_index,
         member=member,
+        noise_points=noise_points,
     )
 
 
@@ -529,8 +577,9 @@ def build_sheets(params: AuroraParams, b_hat: np.ndarray) -> list[SheetGeometry]
     """
     out = []
     for i, sheet in enumerate(params.sheets):
+        travel = 1e3 * sheet.curl_speed_kms * params.grid.time_s  # m along the path (seed §5)
         for j in range(sheet.count):
             offset = 1e3 * sheet.spacing_km * (j - 0.5 * (sheet.count - 1))
             rng = sheet_rng(params.seed, i, j)
-            out.append(sheet_start_points(sheet, b_hat, rng, offset, i, j))
+            out.append(sheet_start_points(sheet, b_hat, rng, offset, i, j, travel=travel))
     return out

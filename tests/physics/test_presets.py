@@ -25,8 +25,10 @@ from physics.resolve import field_angles
 
 # Form of each bundled preset: what the checks below expect of it.
 RAYED = {"rayed_band", "rays", "corona", "drapery"}  # made of rays only
-HOMOGENEOUS = {"homogeneous_arc", "homogeneous_band", "arc_system", "diffuse_patch", "folded_curtain"}
-MIXED = {"rayed_arc"}  # a homogeneous base sheet (index 0) and its rays (index 1)
+HOMOGENEOUS = {"homogeneous_arc", "homogeneous_band", "arc_system", "diffuse_patch", "folded_curtain",
+               "pulsating_patches"}
+PATCHES = {"pulsating_patches"}  # separate patches (gaps between them), some off at time 0
+MIXED = {"rayed_arc", "drifting_arc"}  # a homogeneous base sheet (index 0) and its rays (index 1)
 OVERHEAD = {"corona"}
 FORMS = RAYED | HOMOGENEOUS | MIXED
 
@@ -155,7 +157,7 @@ def test_rays_come_from_sparse_start_points_and_homogeneous_forms_from_dense_one
                 assert _layer_spacing_km(s) <= voxel_km, (name, i)
 
 
-@pytest.mark.parametrize("name", sorted(FORMS - OVERHEAD))
+@pytest.mark.parametrize("name", sorted(FORMS - OVERHEAD - PATCHES))
 def test_rays_are_visible_at_the_voxel_scale(name, points):
     """Electron power near the emission peak (110-130 km) in 1 km columns (the voxel size)
     along the east-west extent seen from the observer: rayed forms flicker from column to

@@ -1,0 +1,224 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Animation time: the time model, frame parameters, travelling curls, pulsation, VDB sequences."""
+
+from __future__ import annotations
+
+import doctest
+import os
+
+import numpy as np
+import pytest
+
+from physics import beams, motion, timeline, vdb
+from physics.bake import bake_grids
+from physics.params import AuroraParams, load_preset, with_overrides
+
+REAL_1FPS = timeline.TimeModel(mode="real_time", fps=1.0, exposure_s=0.0)
+
+
+def _small(**sheet):
+    """A 400 km sheet at 4 km voxels: a bake of it takes a fraction of a second."""
+    base = {"seed": 3, "grid": {"voxel_size_m": 4000.0, "spread": False},
+            "beams": {"dt": 1 / 60, "depth_noise_km": 5.0},
+            "sheets": [{"points_km": [[-200.0, 200.0], [200.0, 200.0]], "thickness_km": 1.0, "layers": 0,
+                        "wavelength_km": 20.0, "points_per_wave": 10, "top_km": 200.0, "bottom_km": 100.0,
+                        **sheet}]}
+    return AuroraParams.from_dict(base)
+
+
+def test_doctests():
+    assert doctest.testmod(motion).failed == 0
+
+
+def test_time_model_maps_frames_to_aurora_time_and_shutter():
+    real = timeline.TimeModel(mode="real_time", fps=60.0, exposure_s=1 / 120, frame_start=1)
+    assert real.frame_time_s(61) == pytest.approx(1.0)
+    assert real.shutter_frames == pytest.approx(0.5)
+    lapse = timeline.TimeModel(mode="time_lapse", fps=24.0, interval_s=10.0, exposure_s=8.0, frame_start=5)
+    assert lapse.frame_time_s(7) == pytest.approx(20.0) and lapse.frame_time_s(5) == 0.0
+    assert lapse.shutter_frames == pytest.approx(0.8)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"fps": 0.0}, "fps = 0.0 is out of range"),
+    ({"fps": float("nan")}, "fps"),
+    ({"mode": "time_lapse", "interval_s": 4.0, "exposure_s": 8.0}, "exposure_s = 8 s is longer than interval_s"),
+    ({"mode": "real_time", "fps": 24.0, "exposure_s": 8.0}, "use time-lapse"),
+    ({"exposure_s": -1.0}, "exposure_s"),
+    ({"frame_start": -3}, "frame_start = -3 is out of range"),
+    ({"mode": "slow"}, "time mode"),
+])
+def test_bad_time_model_is_a_clear_error(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        timeline.TimeModel(**kwargs)
+
+
+def test_bad_motion_parameters_are_clear_errors():
+    with pytest.raises(ValueError, match=r"curl_speed_kms = 100.0 is out of range; valid range \[-20, 20\]"):
+        with_overrides(AuroraParams(), {"sheet.curl_speed_kms": 100.0})
+    with pytest.raises(ValueError, match="pulse_period_s = 0.1 is too short"):
+        with_overrides(AuroraParams(), {"sheet.pulse_period_s": 0.1})
+    with pytest.raises(ValueError, match="frame = -1 is out of range"):
+        timeline.frame_params(AuroraParams(), -1, REAL_1FPS)
+
+
+def test_frame_params_of_a_still_or_object_drifted_aurora_share_one_hash():
+    still = load_preset("folded_curtain")
+    tm = timeline.TimeModel()
+    hashes = {timeline.frame_params(still, f, tm).parameter_hash() for f in (1, 2, 50)}
+    assert len(hashes) == 1
+    drifting = with_overrides(still, {"sheet.drift_kms": [0.0, 2.5]})
+    # Cycles blurs the object's motion: the bake is the still sheet in its own frame.
+    frames = [timeline.frame_params(drifting, f, tm, blur_drift=False) for f in (1, 9)]
+    assert frames[0].parameter_hash() == frames[1].parameter_hash() == timeline.frame_params(still, 1, tm).parameter_hash()
+    # Baked blur keeps the sheet where it is and averages the drift over the exposure only.
+    blurred = timeline.frame_params(drifting, 9, tm)
+    assert blurred.grid.shutter_s == 8.0 and blurred.sheets[0].points_km == drifting.sheets[0].points_km
+    moved = timeline.frame_params(drifting, 9, tm, move=True)  # 80 s later, 200 km north
+    np.testing.assert_allclose(np.array(moved.sheets[0].points_km)[:, 1], [400.0, 400.0])
+
+
+def test_curls_travel_along_the_sheet_with_the_same_beams():
+    v = 8.5  # km/s, the seed's curls
+    p = _small(curl_speed_kms=v, fold_spacing_points=60, fold_jitter=0.0, fold_width_km=20.0,
+               fold_amplitude_km=15.0, fold_stage=0.7)
+    centroids = []
+    for frame in (2, 3):  # aurora time 1 s and 2 s
+        fp = timeline.frame_params(p, frame, REAL_1FPS)
+        _, plans = beams.plan(fp)
+        geometry = plans[0].geometry
+        assert geometry.folds.shape[0] >= 1
+        fold_beams = np.flatnonzero(geometry.on_fold & (geometry.s < geometry.s.max() / 2))
+        xs, ws = [], []
+        for chunk in beams.simulate(fp):
+            on = np.isin(chunk.beam_id, fold_beams)
+            xs.append(chunk.position[on, 0])
+            ws.append(chunk.power[on])
+        x, w = np.concatenate(xs), np.concatenate(ws)
+        centroids.append(np.sum(x * w) / np.sum(w))
+    assert (centroids[1] - centroids[0]) / 1e3 == pytest.approx(v * 1.0, rel=0.1)
+    print(f"fold centroid moved {(centroids[1] - centroids[0]) / 1e3:.4f} km in 1 s at {v} km/s")
+
+
+def test_still_curls_give_identical_frames_and_moving_curls_keep_the_beams():
+    still = _small(fold_spacing_points=60)
+    grids = [bake_grids(timeline.frame_params(still, f, REAL_1FPS))[0] for f in (1, 7)]
+    lo, hi = grids[0].index_bbox()
+    assert [b.tolist() for b in grids[1].index_bbox()] == [lo.tolist(), hi.tolist()]
+    shape = tuple(int(n) for n in hi - lo + 1)
+    np.testing.assert_array_equal(grids[0].dense(lo, shape), grids[1].dense(lo, shape))
+    moving = with_overrides(still, {"sheet.curl_speed_kms": 3.0})
+    counts = [sum(p.beams for p in beams.plan(timeline.frame_params(moving, f, REAL_1FPS))[1]) for f in (1, 5, 40)]
+    assert len(set(counts)) == 1  # the pattern re-enters at the start: no beam is born or lost
+
+
+def test_pulsation_has_the_set_period_and_duty_cycle():
+    period, duty = 7.0, 0.35
+    p = _small(pulse_period_s=period, pulse_duty=duty, pulse_phase=0.2, points_per_wave=2)
+    tm = timeline.TimeModel(mode="real_time", fps=10.0, exposure_s=0.0)
+    frames = np.arange(1, 601)  # 60 s at 10 fps
+    light = np.array([sum(sp.beam_power * sp.beams for sp in beams.plan(timeline.frame_params(p, int(f), tm))[1])
+                      for f in frames])
+    n = 16 * light.size  # zero-padded: bins of 1/960 Hz, the period is not a whole fraction of 60 s
+    spectrum = np.abs(np.fft.rfft(light - light.mean(), n=n))
+    freqs = np.fft.rfftfreq(n, d=tm.seconds_per_frame)
+    peak = freqs[np.argmax(spectrum)]
+    assert 1.0 / peak == pytest.approx(period, rel=0.02)
+    assert np.mean(light > 0.5 * light.max()) == pytest.approx(duty, abs=0.02)
+    # The grids follow the light (same beams, power scaled): an on frame and a half-on frame.
+    on, edge = (int(frames[np.argmax(light)]), int(frames[np.argmin(np.abs(light - 0.5 * light.max()))]))
+    photons = [bake_grids(timeline.frame_params(p, f, tm))[0].total_photons() for f in (on, edge)]
+    ratio = light[edge - 1] / light[on - 1]
+    np.testing.assert_allclose(photons[1], photons[0] * ratio, rtol=1e-5)
+
+
+def test_exposure_averages_pulsation_and_flicker():
+    s = with_overrides(_small(pulse_period_s=8.0, pulse_duty=0.5), {"grid.shutter_s": 80.0})
+    assert motion.time_samples(s) == 64  # capped; 10 periods x 8
+    flicker = with_overrides(_small(flicker_hz=10.0, flicker_fraction=0.2), {"grid.shutter_s": 1 / 60})
+    assert motion.time_samples(flicker) == 2
+    t = np.linspace(0.0, 1.0, 10001)
+    assert np.mean(motion.intensity_factor(flicker.sheets[0], t)) == pytest.approx(1.0, abs=1e-3)
+
+
+def test_animated_flux_doubles_the_light_with_the_same_beams():
+    p = _small(energy_flux=5.0)
+    tm = timeline.TimeModel()
+    first = bake_grids(timeline.frame_params(p, 1, tm))
+    tenth = bake_grids(timeline.frame_params(with_overrides(p, {"sheet.energy_flux": 10.0}), 10, tm))
+    assert first[1]["points"] == tenth[1]["points"]
+    np.testing.assert_allclose(tenth[0].total_photons(), 2.0 * first[0].total_photons(), rtol=1e-6)
+
+
+def _sequence(params, frames, folder, tm=REAL_1FPS):
+    return timeline.plan_sequence({f: timeline.frame_params(params, f, tm) for f in frames}, folder,
+                                  fingerprint="test", digits=4)
+
+
+def _grids(path):
+    return {name: (g["array"], tuple(g["index_min"])) for name, g in vdb.read_grids(path).items()}
+
+
+def test_sequence_bake_resumes_after_cancel_without_partial_frames(tmp_path):
+    p = _small(curl_speed_kms=5.0)
+    jobs = _sequence(p, range(1, 5), tmp_path)
+    assert [j.path.name for j in jobs] == ["aurora_0001.vdb", "aurora_0002.vdb", "aurora_0003.vdb", "aurora_0004.vdb"]
+    seen = []
+
+    def cancel_after_two():
+        return len([j for j in jobs if j.path.exists()]) >= 2
+
+    with pytest.raises(timeline.SequenceCancelled, match="finished frames are kept"):
+        timeline.bake_sequence(jobs, cancel=cancel_after_two, progress=seen.append)
+    names = sorted(os.listdir(tmp_path))
+    assert names == ["aurora_0001.vdb", "aurora_0002.vdb"]  # whole frames only, no temporary file
+    assert all(timeline.frame_is_baked(j) for j in jobs[:2])
+    assert seen[-1]["done"] == 2 and 0.0 <= seen[-1]["fraction"] <= 1.0
+    stats = timeline.bake_sequence(jobs)
+    assert stats["reused"] == [1, 2] and stats["baked"] == [3, 4]
+    again = timeline.bake_sequence(jobs)
+    assert again["baked"] == [] and again["reused"] == [1, 2, 3, 4]
+    # A changed setting re-bakes only the frames it changes (animated flux from frame 3 on).
+    changed = {f: timeline.frame_params(with_overrides(p, {"sheet.energy_flux": 20.0}) if f >= 3 else p, f, REAL_1FPS)
+               for f in range(1, 5)}
+    redo = timeline.bake_sequence(timeline.plan_sequence(changed, tmp_path, fingerprint="test", digits=4))
+    assert redo["reused"] == [1, 2] and redo["baked"] == [3, 4]
+
+
+def test_still_sequence_bakes_one_frame_and_copies_it(tmp_path):
+    jobs = _sequence(_small(), range(1, 4), tmp_path)
+    stats = timeline.bake_sequence(jobs)
+    assert stats["baked"] == [1] and stats["copied"] == [2, 3]
+    a, c = _grids(jobs[0].path), _grids(jobs[2].path)
+    for name in a:
+        np.testing.assert_array_equal(a[name][0], c[name][0])
+
+
+def test_frames_split_over_processes_equal_one_process(tmp_path):
+    p = _small(curl_speed_kms=4.0, fold_spacing_points=60, pulse_period_s=6.0)
+    one, two = tmp_path / "one", tmp_path / "two"
+    one.mkdir(), two.mkdir()
+    timeline.bake_sequence(_sequence(p, range(1, 7), one))
+    # Two separate plans (a farm's split), the second in two worker processes.
+    timeline.bake_sequence(_sequence(p, range(1, 4), two))
+    stats = timeline.bake_sequence(_sequence(p, range(4, 7), two), workers=2)
+    assert stats["baked"] == [4, 5, 6]
+    for frame in range(1, 7):
+        a, b = _grids(one / f"aurora_{frame:04d}.vdb"), _grids(two / f"aurora_{frame:04d}.vdb")
+        assert a.keys() == b.keys()
+        for name in a:
+            assert a[name][1] == b[name][1]
+            np.testing.assert_array_equal(a[name][0], b[name][0])
+
+
+def test_motion_presets_carry_natures_numbers():
+    arc = load_preset("drifting_arc")
+    assert all(s.drift_kms == (0.0, -2.5) and s.curl_speed_kms == 8.5 for s in arc.sheets)  # seed §5
+    patches = load_preset("pulsating_patches")
+    assert len(patches.sheets) >= 4
+    periods = [s.pulse_period_s for s in patches.sheets]
+    assert all(2.0 <= t <= 20.0 for t in periods) and sum(6.0 <= t <= 10.0 for t in periods) >= 2
+    assert len({s.pulse_phase for s in patches.sheets}) == len(patches.sheets)
+    for s in patches.sheets:
+        assert 0.2 <= abs(s.drift_kms[0]) <= 0.3 and 10.0 <= 2 * s.thickness_km <= 100.0
+        assert 10.0 <= s.length_km <= 100.0
