@@ -33,7 +33,7 @@ class AuroraSettingsPanel(AuroraPanel):
     def draw_settings(self, settings, groups=None):
         layout = self.layout
         layout.use_property_split = True
-        layout.use_property_decorate = False
+        layout.use_property_decorate = True  # the keyframe diamonds: every setting can be animated
         column = layout.column()
         for name, _key, group in SETTINGS:
             if group in (groups or self.groups):
@@ -71,8 +71,24 @@ class VIEW3D_PT_aurora_form(AuroraSettingsPanel, bpy.types.Panel):
         self.draw_settings(settings)
         self.layout.label(text="Folds")
         self.draw_settings(settings, ("FOLDS",))
-        self.layout.label(text="Motion")
-        self.layout.prop(settings, "drift_kms")
+
+
+class VIEW3D_PT_aurora_motion(AuroraSettingsPanel, bpy.types.Panel):
+    bl_label = "Motion"
+    groups = ("MOTION",)
+
+    def draw(self, context):
+        settings = active_aurora(context).aurora
+        layout = self.layout
+        layout.use_property_split = True
+        column = layout.column()
+        column.prop(settings, "drift_kms")
+        row = column.row(align=True)
+        row.operator("aurora.keyframe_drift", icon="KEY_HLT")
+        row.prop(settings, "drift_keyframed", text="", icon="DECORATE_KEYFRAME")
+        self.draw_settings(settings)
+        layout.label(text="Pulsation and Flicker")
+        self.draw_settings(settings, ("PULSATION",))
 
 
 class VIEW3D_PT_aurora_electrons(AuroraSettingsPanel, bpy.types.Panel):
@@ -130,6 +146,14 @@ class VIEW3D_PT_aurora_bake(AuroraSettingsPanel, bpy.types.Panel):
         column.label(text=f"Size on disk: {size_on_disk(obj) / 1e6:.1f} MB")
         column.label(text=f"Last bake: {settings.bake_seconds:.1f} s, {settings.emission_points:,} points")
         column.label(text=f"Cache: {settings.cache_file}")
+        scene = context.scene
+        layout.operator("aurora.bake_animation", icon="RENDER_ANIMATION")
+        column = layout.column(align=True)
+        column.label(text=f"Frames {scene.frame_start}-{scene.frame_end}, "
+                          f"{'time-lapse' if scene.aurora.time_mode == 'TIME_LAPSE' else 'real time'}")
+        column.label(text=f"Animation: {settings.sequence_status or 'not baked'}")
+        if settings.sequence_folder:
+            column.label(text=f"Sequence: {settings.sequence_folder}")
 
 
 class VIEW3D_PT_aurora_camera(AuroraPanel, bpy.types.Panel):
@@ -145,11 +169,15 @@ class VIEW3D_PT_aurora_camera(AuroraPanel, bpy.types.Panel):
         layout.prop(settings, "iso")
         layout.prop(settings, "f_number")
         layout.prop(settings, "shutter_s")
+        layout.prop(settings, "time_mode")
+        if settings.time_mode == "TIME_LAPSE":
+            layout.prop(settings, "interval_s")
 
 
 CLASSES = (
     VIEW3D_PT_aurora,
     VIEW3D_PT_aurora_form,
+    VIEW3D_PT_aurora_motion,
     VIEW3D_PT_aurora_electrons,
     VIEW3D_PT_aurora_field,
     VIEW3D_PT_aurora_quality,

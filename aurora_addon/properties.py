@@ -46,15 +46,22 @@ SETTINGS: tuple[tuple[str, str, str], ...] = (
     ("per_point", "beams.per_point", "QUALITY"),
     ("voxel_size_m", "grid.voxel_size_m", "QUALITY"),
     ("time_samples", "grid.time_samples", "QUALITY"),
+    ("curl_speed_kms", "sheet.curl_speed_kms", "MOTION"),
+    ("pulse_period_s", "sheet.pulse_period_s", "PULSATION"),
+    ("pulse_phase", "sheet.pulse_phase", "PULSATION"),
+    ("pulse_duty", "sheet.pulse_duty", "PULSATION"),
+    ("flicker_hz", "sheet.flicker_hz", "PULSATION"),
+    ("flicker_fraction", "sheet.flicker_fraction", "PULSATION"),
 )
 """Editable settings: Blender property name, physics parameter key, panel that shows it."""
 
-UNIT_SUFFIX = {"km": " (km)", "deg": " (°)", "keV": " (keV)", "m": " (m)", "yr": "", "erg cm^-2 s^-1": " (erg/cm²/s)"}
+UNIT_SUFFIX = {"km": " (km)", "deg": " (°)", "keV": " (keV)", "m": " (m)", "yr": "", "erg cm^-2 s^-1": " (erg/cm²/s)",
+               "km/s": " (km/s)", "s": " (s)", "Hz": " (Hz)"}
 
 
 def _label(name: str, unit: str) -> str:
     base = name
-    for suffix in ("_km", "_deg", "_kev", "_m"):
+    for suffix in ("_kms", "_km", "_deg", "_kev", "_m", "_s", "_hz"):
         if base.endswith(suffix):
             base = base[: -len(suffix)]
     return base.replace("_", " ").title() + UNIT_SUFFIX.get(unit, "")
@@ -222,6 +229,20 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
         "emission_points": IntProperty(
             name="Emission Points", description="Electron deflection (emission) points in the last bake", min=0),
         "bake_status": StringProperty(name="Status", description="Outcome of the last bake"),
+        "drift_keyframed": BoolProperty(
+            name="Drift Keyframed",
+            description="The drift is carried by keyframes on the object's location (Cycles motion blur blurs it); "
+                        "the bakes keep the sheets in their own frame",
+            default=False,
+            update=_on_setting_changed,
+        ),
+        "sequence_folder": StringProperty(
+            name="Sequence Folder",
+            description="Folder of the baked VDB sequence (aurora_0001.vdb, …)",
+            subtype="DIR_PATH",
+            options={"PATH_SUPPORTS_BLEND_RELATIVE"},
+        ),
+        "sequence_status": StringProperty(name="Animation", description="Outcome of the last animation bake"),
     }
 
     def base_params(self):
@@ -273,6 +294,7 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
                            "IBC": IBC_CLASSES[self.ibc] / 1e3}[self.brightness_mode],
             site=tuple(getattr(self, site_names[key]) for key in SITE_KEYS) if self.use_site else None,
             shutter_s=float(scene.aurora.shutter_s) if scene is not None else None,
+            drift_keyframed=self.drift_keyframed,
         )
         voxel_for = None
         if self.voxel_auto:
@@ -310,6 +332,23 @@ class AuroraSceneProperties(bpy.types.PropertyGroup):
         max=3600.0,
         soft_max=60.0,
         update=_update_exposure,
+    )
+    time_mode: EnumProperty(
+        name="Time",
+        description="How much aurora time one frame stands for",
+        items=(("TIME_LAPSE", "Time-Lapse", "One frame is Interval seconds of aurora time, exposed for the Shutter "
+                                            "(photographers shoot every 2-20 s)"),
+               ("REAL_TIME", "Real Time", "One frame is 1/fps s of aurora time (the seed's animations run at 60 fps); "
+                                          "the Shutter must fit in a frame")),
+        default="TIME_LAPSE",
+    )
+    interval_s: FloatProperty(
+        name="Interval (s)",
+        description="Time-lapse: aurora seconds between frames (at least the Shutter)",
+        default=10.0,
+        min=0.01,
+        max=3600.0,
+        soft_max=60.0,
     )
     live_preview: BoolProperty(
         name="Live Preview",

@@ -2,6 +2,7 @@
 """Operators, one idea per module; ``CLASSES`` is registered by the root package's ``register``."""
 
 from .add import AURORA_OT_add
+from .animation import AURORA_OT_bake_animation, AURORA_OT_keyframe_drift
 from .bake import AURORA_OT_bake, AURORA_OT_bake_all
 from .cache import AURORA_OT_clear_cache
 from .presets import AURORA_OT_remove_preset, AURORA_OT_save_preset
@@ -13,6 +14,8 @@ CLASSES = (
     AURORA_OT_add,
     AURORA_OT_bake,
     AURORA_OT_bake_all,
+    AURORA_OT_bake_animation,
+    AURORA_OT_keyframe_drift,
     AURORA_OT_clear_cache,
     AURORA_OT_save_preset,
     AURORA_OT_remove_preset,

@@ -11,8 +11,10 @@ same in the UI, in headless scripts and in tests:
     but only when it differs from the **first** sheet's base value, so a preset whose sheets
     differ keeps its differences until the user edits that setting;
 -   the field site (latitude, longitude, year) is set or cleared as a whole;
--   a moving aurora takes the camera's shutter as its exposure (a still one keeps its cache key
-    whatever the shutter);
+-   a drift carried by the object's keyframes (``drift_keyframed``) is left out of the
+    parameters: Cycles' object motion blur blurs it and the physics stays in the sheet's frame;
+-   a moving or changing aurora (drift, travelling curls, pulsation, flicker) takes the camera's
+    shutter as its exposure (a still one keeps its cache key whatever the shutter);
 -   a voxel size from the camera, when asked for, is computed on the merged parameters;
 -   the quality (:func:`physics.quality.at_quality`) is applied last.
 """
@@ -63,6 +65,8 @@ class Edits:
         inclination and declination.
     shutter_s
         The camera's exposure time in s (applied to moving auroras), or ``None``.
+    drift_keyframed
+        The drift is keyframed on the object (left out of the parameters).
     """
 
     values: Mapping[str, Any] = field(default_factory=dict)
@@ -71,6 +75,7 @@ class Edits:
     brightness_kr: float | None = None
     site: tuple[float, float, float] | None = None
     shutter_s: float | None = None
+    drift_keyframed: bool = False
 
 
 def apply_edits(
@@ -120,7 +125,14 @@ def apply_edits(
     if not all(_same(a, b) for a, b in zip(drift, first_sheet.get("drift_kms", [0.0, 0.0]))):
         for sheet in data["sheets"]:
             sheet["drift_kms"] = drift
-    moving = any(any(sheet.get("drift_kms", (0.0, 0.0))) for sheet in data["sheets"])
+    if edits.drift_keyframed:
+        # The object's location keyframes carry the drift and Cycles' motion blur blurs it
+        # (measured: bench/volume_motion_blur.py); the physics stays in the sheet's frame.
+        for sheet in data["sheets"]:
+            sheet["drift_kms"] = [0.0, 0.0]
+    moving = any(any(sheet.get("drift_kms", (0.0, 0.0))) or sheet.get("curl_speed_kms", 0.0)
+                 or sheet.get("pulse_period_s", 0.0) or (sheet.get("flicker_hz", 0.0) and sheet.get("flicker_fraction", 0.0))
+                 for sheet in data["sheets"])
     if edits.shutter_s is not None and moving:
         data["grid"]["shutter_s"] = float(edits.shutter_s)
     if edits.spectrum != first_sheet.get("spectrum", "mono"):
