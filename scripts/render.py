@@ -13,6 +13,12 @@ overwritten**: ``NAME.blend`` is replaced only when it is this script's own earl
 since (its SHA-256 is recorded in ``aurora_cache/render_outputs.json``); any other existing
 ``NAME.blend`` (or a lone ``.blend1`` backup) makes the script save the first free ``NAME-2.blend``,
 ``NAME-3.blend``, ... instead, and say so; the printed ``blend:`` line is the file written.
+With ``--frames A-B`` the auroras are animated first: drift becomes location keyframes (Cycles
+motion blur with the time model's shutter), and auroras that change over time (travelling curls,
+pulsation, keyframed settings) bake a VDB sequence for the range; then the range renders as a
+image sequence in the ``--output`` format, or an MP4 through Blender's FFmpeg output (``--video``).
+``--time-lapse S`` (default 10 s per frame) or ``--real-time`` sets how much aurora time a
+frame stands for; ``--shutter`` is each frame's exposure.
 The Aurora Borealis extension must be installed in Blender's user folder (``make render`` does it
 in an isolated folder); if it is installed but disabled it is enabled, and ``--extension ZIP``
 installs it first. Exit codes: 0 done, 1 failure, 2 bad arguments.
@@ -197,10 +203,32 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--camera", choices=("auto", "14mm", "20mm", "24mm", "fisheye"), default="auto",
                         help="camera preset; auto (default): the all-sky fisheye when every preset is an "
                              "overhead form (corona), else 14 mm looking north")
+    timing = parser.add_mutually_exclusive_group()
+    timing.add_argument("--time-lapse", type=_bounded(float, 0.01, 3600.0, "seconds of aurora time per frame"),
+                        default=None, metavar="S",
+                        help="animation: one frame is S seconds of aurora time (default 10, or the shutter if longer)")
+    timing.add_argument("--real-time", action="store_true",
+                        help="animation: one frame is 1/fps s of aurora time (the shutter must fit in a frame)")
+    parser.add_argument("--fps", type=_bounded(int, 1, 240, "frames per second"), default=24,
+                        help="animation frame rate (default 24)")
+    parser.add_argument("--video", action="store_true",
+                        help="with --frames: write one MP4 (H.264) through Blender's FFmpeg output instead of images")
+    parser.add_argument("--workers", type=_bounded(int, 0, 256, "worker processes"), default=0,
+                        help="processes baking frames at once (default 0: one per core but one)")
     parser.add_argument("--extension", type=Path, default=None, metavar="ZIP",
                         help="install this extension zip into the user folder first")
     args = parser.parse_args(argv)
     args.preset = args.preset or ["folded_curtain"]
+    if args.video and args.frames is None:
+        parser.error("--video needs --frames START-END")
+    explicit_interval = args.time_lapse is not None
+    if not explicit_interval:
+        args.time_lapse = max(10.0, args.shutter)
+    if args.frames is not None and args.real_time and args.shutter > 1.0 / args.fps:
+        parser.error(f"--shutter {args.shutter:g} s is longer than a real-time frame (1/{args.fps} s); "
+                     "shorten it or use --time-lapse")
+    if args.frames is not None and explicit_interval and args.shutter > args.time_lapse:
+        parser.error(f"--shutter {args.shutter:g} s is longer than the --time-lapse interval ({args.time_lapse:g} s)")
     return args
 
 
@@ -285,14 +313,24 @@ def render(args: argparse.Namespace) -> None:
     if bpy.ops.aurora.build_scene() != {"FINISHED"}:
         raise RuntimeError("building the polar night scene failed")
     scene.aurora.iso, scene.aurora.f_number, scene.aurora.shutter_s = args.iso, args.f_number, args.shutter
+    scene.aurora.time_mode = "REAL_TIME" if args.real_time else "TIME_LAPSE"
+    scene.aurora.interval_s = args.time_lapse
+    scene.render.fps, scene.render.fps_base = args.fps, 1.0
+    if args.frames is not None:
+        scene.frame_start, scene.frame_end = args.frames
     for preset in args.preset:
         if bpy.ops.aurora.add(preset=preset, quality=args.quality.upper()) != {"FINISHED"}:
             raise RuntimeError(f"adding preset '{preset}' failed (see the message above)")
         stage(f"bake '{preset}' ({args.quality})")
+        if args.frames is not None:
+            animate(bpy, bpy.context.active_object, args, stage)
 
     scene.render.resolution_x, scene.render.resolution_y = args.resolution
     scene.cycles.samples = args.samples
-    scene.render.image_settings.file_format = IMAGE_FORMATS[output.suffix.lower()]
+    if args.video:
+        set_video_output(scene)
+    else:
+        scene.render.image_settings.file_format = IMAGE_FORMATS[output.suffix.lower()]
     size = f"{args.resolution[0]}x{args.resolution[1]}, {args.samples} samples"
     if args.frames is None:
         scene.frame_set(args.frame)
@@ -300,8 +338,10 @@ def render(args: argparse.Namespace) -> None:
         bpy.ops.render.render(write_still=True)
         stage(f"render frame {args.frame}, {size}")
     else:
-        pattern = str(output) if "#" in output.name else str(output.with_name(f"{output.stem}_####{output.suffix}"))
-        scene.frame_start, scene.frame_end = args.frames
+        if args.video:
+            pattern = str(output.with_suffix(".mp4"))
+        else:
+            pattern = str(output) if "#" in output.name else str(output.with_name(f"{output.stem}_####{output.suffix}"))
         scene.render.filepath = pattern
         scene.render.use_file_extension = False
         bpy.ops.render.render(animation=True)
@@ -313,6 +353,32 @@ def render(args: argparse.Namespace) -> None:
     stage("save")
     print(f"[render.py] image: {output}\n[render.py] blend: {blend}", flush=True)
     print(f"[render.py] total: {sum(seconds for _, seconds in stages):.1f} s", flush=True)
+
+
+def animate(bpy, obj, args, stage) -> None:
+    """Drift as keyframes; a VDB sequence over the range when the aurora changes over time."""
+    settings = obj.aurora
+    if any(settings.drift_kms) and bpy.ops.aurora.keyframe_drift() != {"FINISHED"}:
+        raise RuntimeError(f"keyframing the drift of '{obj.name}' failed (see the message above)")
+    from importlib import import_module
+
+    motion = import_module(f"{EXTENSION_MODULE}.physics.motion")
+    if motion.is_time_dependent(settings.to_params()):
+        start, end = args.frames
+        if bpy.ops.aurora.bake_animation(frame_start=start, frame_end=end, workers=args.workers) != {"FINISHED"}:
+            raise RuntimeError(f"baking the animation of '{obj.name}' failed (see the message above)")
+        stage(f"bake animation '{obj.name}' ({settings.sequence_status.rsplit(',', 1)[0]})")
+
+
+def set_video_output(scene) -> None:
+    """An H.264 MP4 through Blender's FFmpeg output."""
+    settings = scene.render.image_settings
+    if hasattr(settings, "media_type"):  # Blender 5.x: the container is a media type
+        settings.media_type = "VIDEO"
+    settings.file_format = "FFMPEG"
+    scene.render.ffmpeg.format = "MPEG4"
+    scene.render.ffmpeg.codec = "H264"
+    scene.render.ffmpeg.constant_rate_factor = "HIGH"
 
 
 def main() -> int:

@@ -27,6 +27,11 @@ SCRIPT = str(REPO / "scripts" / "render.py")
         (["--quality", "ultra"], "preview"),
         (["--landscape", "jungle"], "tundra"),
         (["--camera", "50mm"], "fisheye"),
+        (["--video"], "--video needs --frames"),
+        (["--frames", "1-2", "--real-time", "--shutter", "8"], "longer than a real-time frame"),
+        (["--frames", "1-2", "--time-lapse", "4", "--shutter", "8"], "longer than the --time-lapse interval"),
+        (["--frames=-1-3"], "START-END"),
+        (["--fps", "0"], "1..240"),
     ],
 )
 def test_bad_arguments_exit_2_with_one_line(args, expected):
@@ -129,3 +134,25 @@ def test_auto_camera_is_the_fisheye_for_overhead_forms_only():
     assert render.camera_preset("auto", ["folded_curtain"]) == "14MM"
     assert render.camera_preset("auto", ["corona", "folded_curtain"]) == "14MM"
     assert render.camera_preset("24mm", ["corona"]) == "24MM"
+
+
+def test_animated_range_bakes_a_sequence_then_renders_an_mp4(addon, extension_zip, tmp_path):
+    user = tempfile.mkdtemp(prefix="aurora-render-user-")
+    output = tmp_path / "anim.png"
+    result = run_python(SCRIPT, "--extension", str(extension_zip), "--output", str(output),
+                        "--preset", "drifting_arc", "--quality", "preview", "--frames", "1-2", "--real-time",
+                        "--fps", "30", "--shutter", "0.02", "--video", "--resolution", "32x18", "--samples", "1",
+                        "--workers", "1", env={"BLENDER_USER_RESOURCES": user})
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    assert (tmp_path / "anim.mp4").stat().st_size > 0
+    assert "bake animation 'Aurora' (frames 1-2: 2 baked" in result.stdout
+    sequence = sorted(p.name for p in (tmp_path / "aurora_cache" / "Aurora_sequence").iterdir())
+    assert sequence == ["aurora_0001.vdb", "aurora_0002.vdb"]
+    import bpy
+
+    bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "anim.blend"))
+    obj = next(o for o in bpy.data.objects if o.type == "VOLUME")
+    assert obj.data.is_sequence and obj.data.frame_duration == 2 and obj.aurora.drift_keyframed
+    scene = bpy.context.scene
+    assert scene.aurora.time_mode == "REAL_TIME" and scene.render.fps == 30
+    assert scene.render.use_motion_blur and abs(scene.render.motion_blur_shutter - 0.6) < 1e-6  # 0.02 s x 30 fps
