@@ -234,17 +234,17 @@ def plan_sequence(frames: Mapping[int, AuroraParams] | Iterable[tuple[int, Auror
 
 
 def frame_is_baked(job: FrameJob) -> bool:
-    """True when ``job.path`` is a readable bake of all three grids carrying ``job.key``."""
+    """True when ``job.path`` is a complete bake (:func:`physics.vdb.validate_bake`: the whole file,
+    all three grids) whose grids carry ``job.key``."""
     from . import vdb
-    from .constants import GRID_NAMES
 
     if not job.path.is_file():
         return False
     try:
-        grids = vdb.read_metadata(job.path)
-    except (OSError, ValueError, RuntimeError):
-        return False  # unreadable or corrupted: bake it again (atomically replaced)
-    return set(GRID_NAMES) <= set(grids) and all(meta.get("frame_key") == job.key for meta in grids.values())
+        grids = vdb.validate_bake(job.path)
+    except (vdb.BakeFileError, OSError, ValueError):
+        return False  # incomplete or corrupted: bake it again (atomically replaced)
+    return all(meta.get("frame_key") == job.key for meta in grids.values())
 
 
 def _copy_atomic(source: Path, dest: Path) -> None:
