@@ -28,8 +28,7 @@ import weakref
 
 import numpy as np
 
-
-
+from .forward import LayerCamera, render_rayleigh
 from .voxels import BLOCK_LOG2, BLOCK_SIZE, BLOCK_VOXELS, COORD_BITS, INDEX_LIMIT, INDEX_OFFSET, SparseGrids
 
 __all__ = ["sample_grids", "camera_basis", "pixel_rays", "line_of_sight_rayleigh", "image_rayleigh", "splat_image_rayleigh"]
@@ -196,31 +195,6 @@ def image_rayleigh(grids: SparseGrids, origin_m, width: int, height: int, lens_m
     return line_of_sight_rayleigh(grids, origin_m, directions, step_m).mean(axis=2)
 
 
-_SPLAT_SIGMAS: float = 4.0
-"""Half-width of a splat's image footprint in standard deviations (its light beyond: < 1e-4)."""
-
-_SPLAT_POINTS: int = 1 << 20
-"""Lattice points splatted at a time."""
-
-
-def _nonzero_voxels(grids: SparseGrids):
-    """Yield (centres m (n, 3), VER (n, n_lines)) of the non-zero voxels, a few blocks at a time."""
-    offsets = np.stack(np.meshgrid(*(np.arange(BLOCK_SIZE),) * 3, indexing="ij"), -1).reshape(-1, 3)
-    centres, values, n = [], [], 0
-    for origin_index, ver in grids.blocks():
-        flat = ver.reshape(grids.n_lines, -1).T
-        lit = flat.any(axis=1)
-        if lit.any():
-            centres.append((origin_index + offsets[lit]) * grids.voxel_size_m)
-            values.append(flat[lit].astype(np.float64))
-            n += int(lit.sum())
-        if n >= 1 << 16:
-            yield np.concatenate(centres), np.concatenate(values)
-            centres, values, n = [], [], 0
-    if n:
-        yield np.concatenate(centres), np.concatenate(values)
-
-
 def splat_image_rayleigh(grids: SparseGrids, origin_m, width: int, height: int, lens_mm: float,
                          sensor_width_mm: float, forward, up, *, lattice_m: float | None = None,
                          blur_m: float | None = None) -> np.ndarray:
@@ -241,7 +215,8 @@ def splat_image_rayleigh(grids: SparseGrids, origin_m, width: int, height: int, 
     pitch); its share of each pixel box is a product of two normal-CDF differences. The result
     is the box-filtered image of the trilinear field blurred by that Gaussian, which is
     negligible where ``blur_m`` is well under the pixel footprint (give every compared image the
-    same ``blur_m``). Lattice points behind the camera are left out.
+    same ``blur_m``). Lattice points behind the camera are left out. The engine is the aurora
+    layer's, :func:`physics.forward.render_rayleigh`, here for a perspective camera.
 
     References
     ----------
@@ -249,89 +224,10 @@ def splat_image_rayleigh(grids: SparseGrids, origin_m, width: int, height: int, 
         volume splatting. IEEE Visualization 2001, 29–36. doi:10.1109/VISUAL.2001.964490
     """
     _check_camera(width, height, lens_mm, sensor_width_mm)
-    delta = grids.voxel_size_m
-    lattice = delta if lattice_m is None else float(lattice_m)
-    if not (math.isfinite(lattice) and lattice > 0.0):
-        raise ValueError(f"lattice_m = {lattice_m!r} is out of range; valid range (0, inf) m")
-    k = max(1, math.ceil(delta / lattice - 1e-9))
-    spacing = delta / k
-    blur = 0.6 * spacing if blur_m is None else float(blur_m)
-    if not (math.isfinite(blur) and blur > 0.0):
-        raise ValueError(f"blur_m = {blur_m!r} is out of range; valid range (0, inf) m")
-    f, u, right = _camera_frame(forward, up)
-    origin = np.asarray(origin_m, dtype=np.float64).reshape(3)
-    pitch = sensor_width_mm / width
-    out = np.zeros((height * width, grids.n_lines))
-    if k == 1:
-        sub, sub_w = np.zeros((1, 3)), np.ones(1)
-    else:
-        o = (np.arange(2 * k) + 0.5) * spacing - delta
-        tent = 1.0 - np.abs(o) / delta
-        sub = np.stack(np.meshgrid(o, o, o, indexing="ij"), -1).reshape(-1, 3)
-        sub_w = np.einsum("i,j,k->ijk", tent, tent, tent).reshape(-1)
-    cell_cm3 = (spacing * _CM_PER_M) ** 3
-    per_voxel = sub.shape[0]
-    for centres, values in _nonzero_voxels(grids):
-        step = max(1, _SPLAT_POINTS // per_voxel)
-        for a in range(0, centres.shape[0], step):
-            c = centres[a:a + step]
-            points = (c[:, None, :] + sub[None, :, :]).reshape(-1, 3) - origin
-            photons = (values[a:a + step, None, :] * sub_w[None, :, None]).reshape(-1, grids.n_lines) * cell_cm3
-            _splat(out, points, photons, f, u, right, lens_mm, pitch, width, height, blur)
-    # Pixel solid angles: pitch² f / (f² + x² + y²)^(3/2) at the pixel centres (pixels are small).
-    xc = (np.arange(width) + 0.5 - 0.5 * width) * pitch
-    yc = (0.5 * height - np.arange(height) - 0.5) * pitch
-    omega = (pitch**2 * lens_mm / (lens_mm**2 + xc[None, :] ** 2 + yc[:, None] ** 2) ** 1.5).reshape(-1)
-    out /= omega[:, None] * _RAYLEIGH
-    return out.reshape(height, width, grids.n_lines)
-
-
-def _splat(out, points, photons, f, u, right, lens_mm, pitch, width, height, blur_m) -> None:
-    """Add each point's photons / r² (cm⁻²), spread as a projected Gaussian, into ``out`` (pixels, lines)."""
-    z = points @ f
-    front = z > 0.0
-    if not front.all():
-        points, photons, z = points[front], photons[front], z[front]
-    if z.size == 0:
-        return
-    px = lens_mm * (points @ right) / z / pitch + 0.5 * width  # continuous pixel coordinates
-    py = 0.5 * height - lens_mm * (points @ u) / z / pitch
-    sig = blur_m * lens_mm / (z * pitch)
-    weight = photons / ((points**2).sum(axis=1) * _CM_PER_M**2)[:, None]
-    reach = np.ceil(_SPLAT_SIGMAS * sig).astype(np.int64)
-    n_pixels = out.shape[0]
-    for m in np.unique(reach):
-        sel = np.flatnonzero(reach == m)
-        span = np.arange(-m, m + 1)
-        ix = np.floor(px[sel]).astype(np.int64)[:, None] + span[None, :]  # (n, 2m+1)
-        iy = np.floor(py[sel]).astype(np.int64)[:, None] + span[None, :]
-        s = sig[sel, None]
-        wx = _cdf_diff(ix, px[sel, None], s) * ((ix >= 0) & (ix < width))
-        wy = _cdf_diff(iy, py[sel, None], s) * ((iy >= 0) & (iy < height))
-        keep = (wx.sum(axis=1) > 0) & (wy.sum(axis=1) > 0)
-        if not keep.any():
-            continue
-        sel, ix, iy, wx, wy = sel[keep], ix[keep], iy[keep], wx[keep], wy[keep]
-        w = wy[:, :, None] * wx[:, None, :]  # (n, rows, cols)
-        flat = (np.clip(iy, 0, height - 1)[:, :, None] * width + np.clip(ix, 0, width - 1)[:, None, :]).reshape(-1)
-        for line in range(out.shape[1]):
-            contrib = (w * weight[sel, line, None, None]).reshape(-1)
-            out[:, line] += np.bincount(flat, contrib, minlength=n_pixels)
-
-
-def _cdf_diff(index: np.ndarray, centre: np.ndarray, sigma: np.ndarray) -> np.ndarray:
-    """Share of a normal(centre, sigma) in the unit pixel [index, index + 1)."""
-    lo = (index - centre) / sigma
-    return _phi(lo + 1.0 / sigma) - _phi(lo)
-
-
-def _phi(x: np.ndarray) -> np.ndarray:
-    """Standard normal CDF (Abramowitz & Stegun 7.1.26 erf, |error| < 1.5e-7), vectorised."""
-    z = np.abs(x) / math.sqrt(2.0)
-    t = 1.0 / (1.0 + 0.3275911 * z)
-    poly = t * (0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429))))
-    erf = 1.0 - poly * np.exp(-z * z)
-    return 0.5 * (1.0 + np.sign(x) * erf)
+    f, u, _ = _camera_frame(forward, up)
+    camera = LayerCamera(width, height, tuple(np.asarray(origin_m, dtype=np.float64).reshape(3)), tuple(f), tuple(u),
+                         "PERSPECTIVE", sensor_width_mm=sensor_width_mm, lens_mm=lens_mm)
+    return render_rayleigh(grids, camera, lattice_m=lattice_m, blur_m=blur_m)
 
 
 # -- the grids' trilinear field (moved here from SparseGrids: a reader, not storage) --------------

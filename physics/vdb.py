@@ -12,6 +12,7 @@ One ``.vdb`` per bake holds three FOG_VOLUME float grids named
 -   :func:`validate_bake`, :func:`inspect_file` : check a file without trusting it (bounded reads,
     no OpenVDB): complete to the last byte, the three grids there with their voxel counts.
 -   :func:`remove_stale_temporaries` : delete what writes killed part-way left behind.
+-   :func:`read_sparse` : a file back into SparseGrids (the aurora layer reads bakes so).
 
 Transform and voxel centres
 ---------------------------
@@ -47,7 +48,8 @@ import numpy as np
 from .constants import GRID_NAMES, LINES
 
 __all__ = ["find_openvdb", "write_grids", "read_grids", "read_metadata", "VER_UNITS", "BakeFileError",
-           "inspect_file", "validate_bake", "remove_stale_temporaries"]
+           "inspect_file", "validate_bake", "remove_stale_temporaries",
+           "read_sparse"]
 
 VER_UNITS: str = "photons cm^-3 s^-1"
 """Units string written into every grid's metadata."""
@@ -585,3 +587,61 @@ def remove_stale_temporaries(folder: str | os.PathLike, older_than_s: float = ST
             except OSError:
                 pass  # gone already, or not ours to remove
     return removed
+READ_SLAB_VOXELS: int = 1 << 24
+"""Most voxels :func:`read_sparse` copies out of a file at a time (64 MB of float32)."""
+
+
+def read_sparse(path: str | os.PathLike, *, memory_limit_mb: float | None = None) -> Any:
+    """Read a bake file back into :class:`physics.voxels.SparseGrids` (VER in photons cm⁻³ s⁻¹).
+
+    The inverse of :func:`write_grids` up to the pruning it applied: every active voxel of the
+    grids :data:`physics.constants.GRID_NAMES` goes back to its voxel. The file is read in z-slabs
+    of at most :data:`READ_SLAB_VOXELS` voxels of the grids' joint bounding box, so memory stays
+    bounded whatever the box. For the aurora layer (:mod:`physics.forward`) and inspection.
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        Missing file; not a readable OpenVDB file; a grid missing; grids of different voxel sizes.
+    """
+    from .voxels import SparseGrids
+
+    vdb = find_openvdb()
+    path = _open_checked(path)
+    try:
+        grid_list, _ = vdb.readAll(path)
+    except Exception as exc:
+        raise ValueError(f"{path!r} is not a readable OpenVDB file ({exc})") from None
+    by_name = {g.name: g for g in grid_list}
+    missing = [name for name in GRID_NAMES if name not in by_name]
+    if missing:
+        raise ValueError(f"{path!r} has no grid {', '.join(missing)}; an aurora bake holds {', '.join(GRID_NAMES)}")
+    grids_in = [by_name[name] for name in GRID_NAMES]
+    sizes = {tuple(np.round(np.asarray(g.transform.voxelSize(), dtype=np.float64), 9)) for g in grids_in}
+    if len(sizes) != 1 or len(set(next(iter(sizes)))) != 1:
+        raise ValueError(f"{path!r}: the grids' voxels are not one cube size ({sorted(sizes)})")
+    voxel = float(next(iter(sizes))[0])
+    out = SparseGrids(voxel, n_lines=len(GRID_NAMES), deposit="nearest", memory_limit_mb=memory_limit_mb)
+    boxes = [g.evalActiveVoxelBoundingBox() for g in grids_in if int(g.activeVoxelCount())]
+    if not boxes:
+        return out
+    lo = np.min([np.asarray(b[0]) for b in boxes], axis=0).astype(np.int64)
+    hi = np.max([np.asarray(b[1]) for b in boxes], axis=0).astype(np.int64)
+    nx, ny, nz = (hi - lo + 1).tolist()
+    dz = max(1, min(nz, READ_SLAB_VOXELS // max(1, nx * ny)))
+    cm3 = (voxel * 100.0) ** 3
+    for z0 in range(int(lo[2]), int(hi[2]) + 1, dz):
+        depth = min(dz, int(hi[2]) + 1 - z0)
+        for line, g in enumerate(grids_in):
+            if not int(g.activeVoxelCount()):
+                continue
+            arr = np.zeros((nx, ny, depth), dtype=np.float32)
+            g.copyToArray(arr, ijk=(int(lo[0]), int(lo[1]), z0))
+            idx = np.argwhere(arr > 0.0)
+            if idx.size == 0:
+                continue
+            photons = np.zeros((idx.shape[0], len(GRID_NAMES)))
+            photons[:, line] = arr[idx[:, 0], idx[:, 1], idx[:, 2]].astype(np.float64) * cm3
+            centres = (idx + np.array([lo[0], lo[1], z0])) * voxel
+            out.add(centres, photons, deposit="nearest")
+    return out

@@ -162,3 +162,20 @@ def test_prune_thresholds_drop_the_faintest_voxels_and_at_most_the_given_light(t
     assert np.all(vdb.prune_thresholds(g, 0.0)[0] == 0)
     with pytest.raises(ValueError, match="light_fraction"):
         vdb.prune_thresholds(g, 1.0)
+
+
+def test_read_sparse_gives_back_every_voxel_across_slabs(tmp_path, monkeypatch):
+    rng = np.random.default_rng(11)
+    g = SparseGrids(250.0)
+    g.add(rng.normal(size=(4000, 3)) * [20e3, 3e3, 10e3] + [0.0, 200e3, 110e3], rng.random((4000, 3)) * 1e18)
+    path = tmp_path / "sparse.vdb"
+    vdb.write_grids(path, g, META)
+    monkeypatch.setattr(vdb, "READ_SLAB_VOXELS", 5000)  # many z-slabs
+    back = vdb.read_sparse(path)
+    assert back.voxel_size_m == 250.0 and back.active_voxel_count() == g.active_voxel_count()
+    lo, hi = g.index_bbox()
+    shape = tuple(int(s) for s in hi - lo + 1)
+    np.testing.assert_allclose(back.dense(lo, shape), g.dense(lo, shape), rtol=1e-6)
+    with pytest.raises(ValueError, match="not a readable OpenVDB"):
+        (tmp_path / "bad.vdb").write_bytes(b"nope")
+        vdb.read_sparse(tmp_path / "bad.vdb")

@@ -1,0 +1,545 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Forward mapping of the emission grids into a camera image: the seed's renderer (§4.1), noise-free.
+
+The seed projects every emission point through a pinhole onto the image raster and accumulates
+its light in the pixel it hits (§4.1, Fig. 13), converts the three lines to RGB (§4.2) and
+composites the result between a background and a foreground mask (§5). Here the points are the
+grids' trilinear field (what Cycles samples) on a lattice, and each lattice point's photons go
+to the pixels as the exact box-filter integral of a small Gaussian (EWA splatting,
+:cite:`Zwicker2001`), so a pixel holds its mean brightness over the pixel, without the sampling
+noise of a ray tracer:
+
+    pixel mean column brightness [R] = 10⁻⁶ Ω_p⁻¹ Σ_points N_point / r²      (N photons s⁻¹, r cm)
+
+(a point source of N photons s⁻¹ seen over a pixel of solid angle Ω_p is a radiance
+N / (4π r² Ω_p) photons cm⁻² s⁻¹ sr⁻¹, and 4πI / 10⁶ is rayleighs, :cite:`Hunten1956`).
+
+Cameras (:class:`LayerCamera`): Blender's perspective camera and Cycles' equisolid fisheye
+(``r = 2 f sin(θ/2)``, the usual all-sky lens; equal-area, so every pixel of the circle subtends
+``(pitch / f)²`` sr exactly). Orthographic and other panoramic cameras are refused with a
+``ValueError`` naming the camera type (the add-on then renders the aurora with Cycles).
+
+Colours (:func:`layer_rgb`): per-line rayleighs × 10⁴ (a column of 1 R is a path integral of
+10⁴ photons cm⁻³ s⁻¹ · m) × :func:`physics.rgb.photon_radiance_factor` × the line's working-space
+RGB × the photographic gain, i.e. exactly the weights of the add-on's Cycles emission material.
+An optional per-line transmittance of the atmosphere as a function of the elevation of each
+point's line of sight multiplies every point's photons before they are splatted.
+
+Work is split in chunks of lit voxels over worker processes (:func:`render_rayleigh`,
+``workers``); each chunk returns only the image rows it touched, the chunks are summed in their
+submission order (deterministic for a given ``workers``), and at most ``2 × workers`` chunks are
+in flight, which bounds the memory.
+
+References
+----------
+-   :cite:`Baranoski2000` : Baranoski, G. V. G., Rokne, J. G., Shirley, P., Trondsen, T. S., &
+    Bastos, R. (2000). Simulating the aurora borealis. Pacific Graphics 2000, §4-§5.
+-   :cite:`Zwicker2001` : Zwicker, M., Pfister, H., van Baar, J., & Gross, M. (2001). EWA volume
+    splatting. IEEE Visualization 2001, 29–36. doi:10.1109/VISUAL.2001.964490
+-   :cite:`Hunten1956` : Hunten, D. M., Roach, F. E., & Chamberlain, J. W. (1956). A photometric
+    unit for the airglow and aurora. J. Atmos. Terr. Phys. 8, 345–346.
+-   Cycles ``kernel/camera/projection.h`` (``fisheye_equisolid_to_direction``): the equisolid
+    mapping and its sensor fit, which :class:`LayerCamera` reproduces.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .voxels import BLOCK_SIZE, SparseGrids
+
+__all__ = ["PROJECTIONS", "LayerCamera", "LayerCancelled", "render_rayleigh", "layer_rgb", "line_weights",
+           "total_flux"]
+
+PROJECTIONS: tuple[str, ...] = ("PERSPECTIVE", "FISHEYE_EQUISOLID")
+"""Cameras the layer can image (Blender ``Camera.type = 'PERSP'``; ``'PANO'`` with
+``panorama_type = 'FISHEYE_EQUISOLID'``)."""
+
+_CM_PER_M: float = 100.0
+_RAYLEIGH: float = 1.0e6
+"""Photons cm⁻² s⁻¹ of column per rayleigh."""
+
+_PATH_M_PER_RAYLEIGH: float = 1.0e4
+"""A column of 1 R = 10⁶ photons cm⁻² s⁻¹ is a path integral of 10⁴ photons cm⁻³ s⁻¹ · m."""
+
+SPLAT_SIGMAS: float = 4.0
+"""Half-width of a splat's image footprint in standard deviations (its light beyond: < 1e-4)."""
+
+CHUNK_POINTS: int = 1 << 18
+"""Lattice points per chunk of work (a chunk's arrays stay under ~0.1 GB)."""
+
+_VOXELS_PER_BATCH: int = 1 << 16
+
+
+class LayerCancelled(Exception):
+    """The layer render was cancelled through its ``cancel`` callable."""
+
+
+def _unit(v, name: str) -> np.ndarray:
+    a = np.asarray(v, dtype=np.float64).reshape(3)
+    n = float(np.linalg.norm(a))
+    if not (math.isfinite(n) and n > 0.0):
+        raise ValueError(f"{name} = {v!r} is not a finite non-zero vector")
+    return a / n
+
+
+@dataclass(frozen=True)
+class LayerCamera:
+    """A camera the layer images, in the world frame (metres; +X east, +Y north, +Z up).
+
+    Parameters
+    ----------
+    width, height
+        Image size in pixels (≥ 1). Row 0 is the top of the image.
+    origin_m
+        Projection centre (world, metres).
+    forward, up
+        Viewing direction and the image's up (``up`` is made perpendicular to ``forward``);
+        Blender's camera looks along its local −Z with +Y up.
+    projection
+        One of :data:`PROJECTIONS`.
+    sensor_width_mm
+        Sensor extent across the image **width** in mm, after Blender's sensor fit (AUTO or
+        HORIZONTAL with width ≥ height: ``sensor_width``; otherwise the fitted side's size
+        scaled by the aspect); pixels are square, so the pixel pitch is this / ``width``.
+    lens_mm
+        Perspective focal length, mm.
+    fisheye_lens_mm, fisheye_fov_rad
+        Equisolid focal length (mm) and field of view (radians, (0, 2π]); points farther than
+        half the field of view from ``forward`` are not imaged (black, as in Cycles).
+    """
+
+    width: int
+    height: int
+    origin_m: tuple = (0.0, 0.0, 0.0)
+    forward: tuple = (0.0, 1.0, 0.0)
+    up: tuple = (0.0, 0.0, 1.0)
+    projection: str = "PERSPECTIVE"
+    sensor_width_mm: float = 36.0
+    lens_mm: float = 50.0
+    fisheye_lens_mm: float = 10.5
+    fisheye_fov_rad: float = math.pi
+    _basis: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        for name in ("width", "height"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or int(value) != value or value < 1:
+                raise ValueError(f"{name} = {value!r} is out of range; valid: an integer >= 1")
+        if self.projection not in PROJECTIONS:
+            raise ValueError(f"projection = {self.projection!r} is not supported by the aurora layer; "
+                             f"valid: {', '.join(PROJECTIONS)}")
+        names = ["sensor_width_mm", "lens_mm" if self.projection == "PERSPECTIVE" else "fisheye_lens_mm"]
+        for name in names:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} = {value!r} is out of range; valid range (0, inf) mm")
+        if self.projection == "FISHEYE_EQUISOLID" and not (0.0 < self.fisheye_fov_rad <= 2.0 * math.pi):
+            raise ValueError(f"fisheye_fov_rad = {self.fisheye_fov_rad!r} is out of range; valid range (0, 2π]")
+        origin = np.asarray(self.origin_m, dtype=np.float64).reshape(3)
+        if not np.all(np.isfinite(origin)):
+            raise ValueError(f"origin_m = {self.origin_m!r} is not finite")
+        f = _unit(self.forward, "forward")
+        u = np.asarray(self.up, dtype=np.float64).reshape(3)
+        u = u - f * (u @ f)
+        if not np.linalg.norm(u) > 1e-9:
+            raise ValueError("up must not be parallel to forward")
+        u /= np.linalg.norm(u)
+        object.__setattr__(self, "_basis", np.stack([np.cross(f, u), u, f]))  # rows: right, up, forward
+
+    @property
+    def pitch_mm(self) -> float:
+        """Pixel pitch on the sensor, mm."""
+        return self.sensor_width_mm / self.width
+
+    @property
+    def focal_mm(self) -> float:
+        return self.lens_mm if self.projection == "PERSPECTIVE" else self.fisheye_lens_mm
+
+    def project(self, points_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Continuous pixel coordinates of world points.
+
+        Returns
+        -------
+        tuple
+            ``(px, py, scale, visible)``: x from the image's left edge and y from its top edge in
+            pixels; ``scale`` pixels per metre of a small displacement at the point, across the
+            line of sight (the image's local magnification); ``visible`` where the point is
+            imaged at all (in front of a perspective camera, inside a fisheye's field of view).
+        """
+        rel = np.asarray(points_m, dtype=np.float64) - np.asarray(self.origin_m, dtype=np.float64)
+        cam = rel @ self._basis.T  # (n, 3): right, up, forward
+        x, y, z = cam[:, 0], cam[:, 1], cam[:, 2]
+        pitch, focal = self.pitch_mm, self.focal_mm
+        if self.projection == "PERSPECTIVE":
+            visible = z > 0.0
+            zs = np.where(visible, z, 1.0)
+            px = focal * x / zs / pitch + 0.5 * self.width
+            py = 0.5 * self.height - focal * y / zs / pitch
+            return px, py, focal / (zs * pitch), visible
+        r = np.sqrt(x * x + y * y + z * z)
+        rs = np.where(r > 0.0, r, 1.0)
+        theta = np.arccos(np.clip(z / rs, -1.0, 1.0))
+        visible = (r > 0.0) & (theta <= 0.5 * self.fisheye_fov_rad)
+        radius = 2.0 * focal * np.sin(0.5 * theta) / pitch  # pixels from the image centre
+        lateral = np.hypot(x, y)
+        ls = np.where(lateral > 0.0, lateral, 1.0)
+        cos_phi = np.where(lateral > 0.0, x / ls, 1.0)
+        sin_phi = np.where(lateral > 0.0, y / ls, 0.0)
+        px = 0.5 * self.width + radius * cos_phi
+        py = 0.5 * self.height - radius * sin_phi
+        # Equisolid magnification: f cos(θ/2) radially, f / cos(θ/2) tangentially; their geometric
+        # mean f keeps a splat's area (the mapping is equal-area), the shape is made round.
+        return px, py, focal / (rs * pitch), visible
+
+    def pixel_solid_angle(self) -> np.ndarray:
+        """Solid angle of every pixel in sr, shape (height, width)."""
+        pitch, focal = self.pitch_mm, self.focal_mm
+        if self.projection == "FISHEYE_EQUISOLID":
+            return np.full((self.height, self.width), (pitch / focal) ** 2)  # equal-area: exact
+        xc = (np.arange(self.width) + 0.5 - 0.5 * self.width) * pitch
+        yc = (0.5 * self.height - np.arange(self.height) - 0.5) * pitch
+        # pitch² f / (f² + x² + y²)^(3/2) at the pixel centre (pixels are small against f).
+        return pitch**2 * focal / (focal**2 + xc[None, :] ** 2 + yc[:, None] ** 2) ** 1.5
+
+    def elevation(self, points_m: np.ndarray) -> np.ndarray:
+        """Elevation of each point's line of sight above the horizontal plane, radians."""
+        rel = np.asarray(points_m, dtype=np.float64) - np.asarray(self.origin_m, dtype=np.float64)
+        return np.arctan2(rel[:, 2], np.hypot(rel[:, 0], rel[:, 1]))
+
+
+def _lattice(delta: float, lattice_m: float | None) -> tuple[float, np.ndarray, np.ndarray]:
+    """(spacing, sub-point offsets (m, 3), tent weights (m,)) of the lattice that carries the field."""
+    lattice = delta if lattice_m is None else float(lattice_m)
+    if not (math.isfinite(lattice) and lattice > 0.0):
+        raise ValueError(f"lattice_m = {lattice_m!r} is out of range; valid range (0, inf) m")
+    k = max(1, math.ceil(delta / lattice - 1e-9))
+    spacing = delta / k
+    if k == 1:
+        return spacing, np.zeros((1, 3)), np.ones(1)
+    o = (np.arange(2 * k) + 0.5) * spacing - delta
+    tent = 1.0 - np.abs(o) / delta
+    sub = np.stack(np.meshgrid(o, o, o, indexing="ij"), -1).reshape(-1, 3)
+    return spacing, sub, np.einsum("i,j,k->ijk", tent, tent, tent).reshape(-1)
+
+
+def _lit_voxels(grids: SparseGrids) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """Yield (centres m (n, 3), VER (n, n_lines)) of the non-zero voxels, a few blocks at a time."""
+    offsets = np.stack(np.meshgrid(*(np.arange(BLOCK_SIZE),) * 3, indexing="ij"), -1).reshape(-1, 3)
+    centres, values, n = [], [], 0
+    for origin_index, ver in grids.blocks():
+        flat = ver.reshape(grids.n_lines, -1).T
+        lit = flat.any(axis=1)
+        if lit.any():
+            centres.append((origin_index + offsets[lit]) * grids.voxel_size_m)
+            values.append(flat[lit].astype(np.float64))
+            n += int(lit.sum())
+        if n >= _VOXELS_PER_BATCH:
+            yield np.concatenate(centres), np.concatenate(values)
+            centres, values, n = [], [], 0
+    if n:
+        yield np.concatenate(centres), np.concatenate(values)
+
+
+@dataclass(frozen=True)
+class _Task:
+    """One chunk of work: plain arrays, picklable for worker processes."""
+
+    camera: LayerCamera
+    centres: np.ndarray
+    values: np.ndarray
+    sub: np.ndarray
+    sub_w: np.ndarray
+    cell_cm3: float
+    blur_m: float
+    world_from_grid: np.ndarray | None
+    transmittance: tuple[np.ndarray, np.ndarray] | None
+
+
+def _run_task(task: _Task) -> tuple[int, np.ndarray]:
+    """Splat one chunk; returns (first row, photons cm⁻² s⁻¹ of the rows it touched (rows, W, lines))."""
+    cam = task.camera
+    n_lines = task.values.shape[1]
+    points = (task.centres[:, None, :] + task.sub[None, :, :]).reshape(-1, 3)
+    photons = (task.values[:, None, :] * task.sub_w[None, :, None]).reshape(-1, n_lines) * task.cell_cm3
+    if task.world_from_grid is not None:
+        m = task.world_from_grid
+        points = points @ m[:3, :3].T + m[:3, 3]
+        photons = photons * abs(float(np.linalg.det(m[:3, :3])))
+    if task.transmittance is not None:
+        grid_deg, table = task.transmittance
+        elevation = np.degrees(cam.elevation(points))
+        photons = photons * np.stack([np.interp(elevation, grid_deg, table[:, i]) for i in range(n_lines)], -1)
+    return _splat(cam, points, photons, task.blur_m)
+
+
+def _splat(cam: LayerCamera, points: np.ndarray, photons: np.ndarray, blur_m: float) -> tuple[int, np.ndarray]:
+    """Each point's photons / r² (cm⁻²), spread as a projected Gaussian of σ = blur_m, per pixel."""
+    width, height, n_lines = cam.width, cam.height, photons.shape[1]
+    px, py, scale, visible = cam.project(points)
+    sig = blur_m * scale
+    # Points whose splat misses the image altogether are dropped before the pixel loops.
+    reach_f = SPLAT_SIGMAS * sig + 1.0
+    keep = visible & (px > -reach_f) & (px < width + reach_f) & (py > -reach_f) & (py < height + reach_f)
+    if not keep.all():
+        points, photons, px, py, sig = points[keep], photons[keep], px[keep], py[keep], sig[keep]
+    if px.size == 0:
+        return 0, np.zeros((0, width, n_lines))
+    rel = points - np.asarray(cam.origin_m, dtype=np.float64)
+    weight = photons / ((rel**2).sum(axis=1) * _CM_PER_M**2)[:, None]
+    reach = np.ceil(SPLAT_SIGMAS * sig).astype(np.int64)
+    row0 = int(max(0, np.floor(py - reach).min()))
+    row1 = int(min(height, np.floor(py + reach).max() + 1))
+    band = max(row1 - row0, 0)
+    out = np.zeros((band * width, n_lines))
+    if band == 0:
+        return 0, out.reshape(0, width, n_lines)
+    for m in np.unique(reach):
+        sel = np.flatnonzero(reach == m)
+        span = np.arange(-m, m + 1)
+        ix = np.floor(px[sel]).astype(np.int64)[:, None] + span[None, :]  # (n, 2m+1)
+        iy = np.floor(py[sel]).astype(np.int64)[:, None] + span[None, :]
+        s = sig[sel, None]
+        wx = _cdf_diff(ix, px[sel, None], s) * ((ix >= 0) & (ix < width))
+        wy = _cdf_diff(iy, py[sel, None], s) * ((iy >= 0) & (iy < height))
+        hit = (wx.sum(axis=1) > 0) & (wy.sum(axis=1) > 0)
+        if not hit.any():
+            continue
+        sel, ix, iy, wx, wy = sel[hit], ix[hit], iy[hit], wx[hit], wy[hit]
+        w = wy[:, :, None] * wx[:, None, :]  # (n, rows, cols)
+        rows = np.clip(iy, row0, row1 - 1) - row0
+        flat = (rows[:, :, None] * width + np.clip(ix, 0, width - 1)[:, None, :]).reshape(-1)
+        for line in range(n_lines):
+            contrib = (w * weight[sel, line, None, None]).reshape(-1)
+            out[:, line] += np.bincount(flat, contrib, minlength=out.shape[0])
+    return row0, out.reshape(band, width, n_lines)
+
+
+def _cdf_diff(index: np.ndarray, centre: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+    """Share of a normal(centre, sigma) in the unit pixel [index, index + 1)."""
+    lo = (index - centre) / sigma
+    return _phi(lo + 1.0 / sigma) - _phi(lo)
+
+
+def _phi(x: np.ndarray) -> np.ndarray:
+    """Standard normal CDF (Abramowitz & Stegun 7.1.26 erf, |error| < 1.5e-7), vectorised."""
+    z = np.abs(x) / math.sqrt(2.0)
+    t = 1.0 / (1.0 + 0.3275911 * z)
+    poly = t * (0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429))))
+    erf = 1.0 - poly * np.exp(-z * z)
+    return 0.5 * (1.0 + np.sign(x) * erf)
+
+
+def _tasks(grids: SparseGrids, camera: LayerCamera, lattice_m, blur_m, world_from_grid, transmittance
+           ) -> tuple[int, Iterator[_Task]]:
+    delta = grids.voxel_size_m
+    spacing, sub, sub_w = _lattice(delta, lattice_m)
+    blur = 0.6 * spacing if blur_m is None else float(blur_m)
+    if not (math.isfinite(blur) and blur > 0.0):
+        raise ValueError(f"blur_m = {blur_m!r} is out of range; valid range (0, inf) m")
+    matrix = None
+    if world_from_grid is not None:
+        matrix = np.asarray(world_from_grid, dtype=np.float64).reshape(4, 4)
+        if not np.all(np.isfinite(matrix)) or abs(np.linalg.det(matrix[:3, :3])) < 1e-12:
+            raise ValueError("world_from_grid must be a finite, invertible 4×4 affine matrix")
+        if np.allclose(matrix, np.eye(4)):
+            matrix = None
+    table = None
+    if transmittance is not None:
+        grid_deg = np.asarray(transmittance[0], dtype=np.float64).reshape(-1)
+        values = np.asarray(transmittance[1], dtype=np.float64).reshape(grid_deg.size, grids.n_lines)
+        if grid_deg.size < 2 or np.any(np.diff(grid_deg) <= 0) or not np.all(np.isfinite(values)) \
+                or np.any(values < 0) or np.any(values > 1):
+            raise ValueError("transmittance must be (elevations in degrees, increasing; values (n, n_lines) "
+                             "within 0..1)")
+        table = (grid_deg, values)
+    cell_cm3 = (spacing * _CM_PER_M) ** 3
+    per_chunk = max(1, CHUNK_POINTS // sub.shape[0])
+    n_lit = grids.active_voxel_count()
+    n_tasks = max(1, math.ceil(n_lit / per_chunk))
+
+    def generate() -> Iterator[_Task]:
+        for centres, values in _lit_voxels(grids):
+            for a in range(0, centres.shape[0], per_chunk):
+                yield _Task(camera, centres[a:a + per_chunk], values[a:a + per_chunk], sub, sub_w, cell_cm3, blur,
+                            matrix, table)
+
+    return n_tasks, generate()
+
+
+def render_rayleigh(
+    grids: SparseGrids,
+    camera: LayerCamera,
+    *,
+    lattice_m: float | None = None,
+    blur_m: float | None = None,
+    world_from_grid=None,
+    transmittance=None,
+    workers: int = 1,
+    progress: Callable[[float, str], None] | None = None,
+    cancel: Callable[[], bool] | None = None,
+) -> np.ndarray:
+    r"""Box-filtered image of each line's brightness, shape (height, width, n_lines), rayleighs.
+
+    Parameters
+    ----------
+    grids
+        Emission grids (VER in photons cm⁻³ s⁻¹ per line), e.g. from :func:`physics.bake.bake_grids`
+        or :func:`physics.vdb.read_sparse`.
+    camera
+        The camera (:class:`LayerCamera`).
+    lattice_m
+        Spacing of the lattice carrying the trilinear field, metres; default the voxel edge (the
+        voxel centres themselves, splatted as Gaussians). A finer lattice (Δ/k) reproduces the
+        trilinear field exactly, at k³·8 points per voxel.
+    blur_m
+        σ of each lattice point's Gaussian, metres; default 0.6 × the lattice spacing (a lattice
+        of such Gaussians sums to a flat field within 0.2 %, so the lattice leaves no pattern).
+    world_from_grid
+        Optional 4×4 affine transform of the grids into the world (the volume object's matrix).
+    transmittance
+        Optional ``(elevation_deg (n,), T (n, n_lines))``: the atmosphere's transmittance per
+        line against the elevation of the line of sight, linearly interpolated.
+    workers
+        Worker processes (1: this process). Physics is pure numpy, so workers run under
+        Blender's Python as under plain Python.
+    progress, cancel
+        ``progress(fraction, message)`` after every chunk; ``cancel() -> bool`` polled after
+        every chunk, raising :class:`LayerCancelled` when true.
+
+    Notes
+    -----
+    A pixel's mean brightness is :math:`10^{-6}\,\Omega_p^{-1}\int_{\mathrm{cone}} \epsilon\,dV /
+    r^2`; the grids' trilinear field :math:`\sum_v c_v \Lambda(x - x_v)` (Λ the unit tent on every
+    axis) is evaluated on a lattice of spacing :math:`s = \Delta/k`, :math:`k = \lceil\Delta /
+    \mathrm{lattice\_m}\rceil`: the points :math:`x_v + o`, :math:`o \in \{(j + \tfrac12)s -
+    \Delta\}^3` carry :math:`c_v\Lambda(o)` (the 8 voxels whose tents cover a lattice point add
+    up to the field there); for k = 1 the voxel centres carry :math:`c_v`. Each point's photons
+    :math:`\epsilon s^3` are spread over the pixels as an isotropic Gaussian of σ = ``blur_m``,
+    projected by the camera's local magnification; its share of each pixel box is a product of
+    two normal-CDF differences, so the result is the box-filtered image of the field blurred by
+    that Gaussian. Points behind a perspective camera or outside a fisheye's field are left out.
+    """
+    if isinstance(workers, bool) or int(workers) != workers or workers < 1:
+        raise ValueError(f"workers = {workers!r} is out of range; valid: an integer >= 1")
+    n_tasks, tasks = _tasks(grids, camera, lattice_m, blur_m, world_from_grid, transmittance)
+    out = np.zeros((camera.height, camera.width, grids.n_lines))
+
+    def report(done: int) -> None:
+        if progress is not None:
+            progress(min(done / n_tasks, 1.0), f"aurora layer: {done}/{n_tasks} chunks")
+
+    def check_cancel() -> None:
+        if cancel is not None and cancel():
+            raise LayerCancelled("aurora layer cancelled")
+
+    def accumulate(result: tuple[int, np.ndarray]) -> None:
+        row0, band = result
+        out[row0:row0 + band.shape[0]] += band
+
+    report(0)
+    check_cancel()
+    done = 0
+    if workers == 1:
+        for task in tasks:
+            accumulate(_run_task(task))
+            done += 1
+            report(done)
+            check_cancel()
+    else:
+        with _pool(int(workers)) as pool:
+            pending: list = []
+            try:
+                for task in tasks:
+                    pending.append(pool.submit(_run_task, task))
+                    while len(pending) >= 2 * workers:  # bounded memory: at most 2 × workers in flight
+                        accumulate(pending.pop(0).result())  # in submission order: deterministic sums
+                        done += 1
+                        report(done)
+                        check_cancel()
+                while pending:
+                    accumulate(pending.pop(0).result())
+                    done += 1
+                    report(done)
+                    check_cancel()
+            except BaseException:
+                for future in pending:
+                    future.cancel()
+                raise
+    omega = camera.pixel_solid_angle()
+    return out / (omega[:, :, None] * _RAYLEIGH)
+
+
+def _pool(workers: int):
+    """A started process pool whose workers can import this package under the name it has here.
+
+    Worker processes are spawned (fork is unsafe inside Blender's threads, and unavailable on
+    Windows). Inside Blender this package lives under ``bl_ext.<repo>.<id>.physics``, whose
+    parents a plain child process cannot import (the extension's ``__init__`` imports bpy): each
+    worker first runs :mod:`physics._worker_boot`, which registers this package under its full
+    name without importing any parent package's code. Spawned workers would also re-run the
+    calling script (``multiprocessing`` re-imports ``__main__``; a ``blender -P`` script or a
+    bench has no ``__main__`` guard): the pool's processes are started while ``__main__`` hides
+    its file, so they never do; they need nothing from it.
+    """
+    import multiprocessing
+    import runpy
+    import sys
+    from concurrent.futures import ProcessPoolExecutor
+
+    package = __name__.rsplit(".", 1)[0]
+    folder = os.path.dirname(os.path.abspath(__file__))
+    boot = os.path.join(folder, "_worker_boot.py")
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=runpy.run_path,
+                               initargs=(boot, {"PACKAGE": package, "PACKAGE_DIR": folder}))
+    main = sys.modules.get("__main__")
+    hidden = {name: main.__dict__.pop(name) for name in ("__file__", "__spec__") if main is not None
+              and name in main.__dict__}
+    if main is not None and "__spec__" in hidden:
+        main.__spec__ = None
+    try:
+        # A submit with no idle worker starts one: these start them all now, while __main__ hides.
+        warm = [pool.submit(os.getpid) for _ in range(workers)]
+        for future in warm:
+            future.result()
+    except BaseException:
+        pool.shutdown(cancel_futures=True)
+        raise
+    finally:
+        if main is not None:
+            main.__dict__.update(hidden)
+    return pool
+
+
+def line_weights(line_rgb: np.ndarray, lines_angstrom, exposure_gain: float) -> np.ndarray:
+    """(n_lines, 3) weights turning per-line rayleighs into working-space RGB, as the Cycles material does.
+
+    ``line_rgb[i]`` is :func:`physics.rgb.line_rgb` of line i (cd m⁻² per W m⁻² sr⁻¹ as RGB); the
+    weight is 10⁴ (m of path per R) × :func:`physics.rgb.photon_radiance_factor` × that × gain.
+    """
+    from .rgb import photon_radiance_factor
+
+    colours = np.asarray(line_rgb, dtype=np.float64).reshape(-1, 3)
+    factors = np.array([photon_radiance_factor(int(line)) for line in lines_angstrom])
+    if colours.shape[0] != factors.size:
+        raise ValueError(f"line_rgb has {colours.shape[0]} rows for {factors.size} lines")
+    if not (math.isfinite(exposure_gain) and exposure_gain >= 0):
+        raise ValueError(f"exposure_gain = {exposure_gain!r} is out of range; valid range [0, inf)")
+    return _PATH_M_PER_RAYLEIGH * factors[:, None] * colours * float(exposure_gain)
+
+
+def layer_rgb(rayleigh: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Linear working-space RGB (height, width, 3) of a per-line rayleigh image and :func:`line_weights`."""
+    return np.einsum("hwl,lc->hwc", np.asarray(rayleigh, dtype=np.float64), np.asarray(weights, dtype=np.float64))
+
+
+def total_flux(image: np.ndarray, camera: LayerCamera) -> np.ndarray:
+    """Σ pixel value × pixel solid angle per channel: the image's flux, independent of resolution."""
+    omega = camera.pixel_solid_angle()
+    return np.einsum("hwc,hw->c", np.asarray(image, dtype=np.float64), omega)
