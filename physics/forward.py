@@ -53,7 +53,7 @@ import numpy as np
 
 from .voxels import BLOCK_SIZE, SparseGrids
 
-__all__ = ["PROJECTIONS", "LayerCamera", "LayerCancelled", "render_rayleigh", "layer_rgb", "line_weights",
+__all__ = ["PROJECTIONS", "LayerCamera", "LayerCancelled", "layer_rgb", "line_weights", "render_rayleigh",
            "total_flux"]
 
 PROJECTIONS: tuple[str, ...] = ("PERSPECTIVE", "FISHEYE_EQUISOLID")
