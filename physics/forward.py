@@ -70,6 +70,20 @@ _PATH_M_PER_RAYLEIGH: float = 1.0e4
 SPLAT_SIGMAS: float = 4.0
 """Half-width of a splat's image footprint in standard deviations (its light beyond: < 1e-4)."""
 
+VOXEL_BLUR: float = 0.45
+"""σ of the Gaussian each voxel centre carries, in voxel edges, when the lattice is the voxels
+themselves (the default): close to the trilinear tent's own σ = Δ/√6 = 0.41 Δ, so the splatted field
+has the trilinear field's second moment, while a lattice of such Gaussians still sums to a flat
+field within 4 % (ripple 2 exp(−2π²σ²/Δ²) per axis, which lines of sight across many voxels average
+out). Measured against converged Cycles renders (folded_curtain, 4 km voxels, 48×27 perspective and
+32×32 fisheye): relative L2 0.9 % and 1.2 % at 0.45, 0.9 % and 1.1 % at 0.40, 1.6 % and 1.4 % at
+0.5, 3.3 % and 2.0 % at 0.6."""
+
+LATTICE_BLUR: float = 0.6
+"""σ of each lattice point's Gaussian, in lattice spacings, for a lattice finer than the voxels
+(k > 1), where the points carry the tent-weighted field: a lattice of such Gaussians sums to a flat
+field within 0.2 %."""
+
 CHUNK_POINTS: int = 1 << 18
 """Lattice points per chunk of work (a chunk's arrays stay under ~0.1 GB)."""
 
@@ -339,7 +353,10 @@ def _tasks(grids: SparseGrids, camera: LayerCamera, lattice_m, blur_m, world_fro
            ) -> tuple[int, Iterator[_Task]]:
     delta = grids.voxel_size_m
     spacing, sub, sub_w = _lattice(delta, lattice_m)
-    blur = 0.6 * spacing if blur_m is None else float(blur_m)
+    if blur_m is None:
+        blur = (VOXEL_BLUR if sub.shape[0] == 1 else LATTICE_BLUR) * spacing
+    else:
+        blur = float(blur_m)
     if not (math.isfinite(blur) and blur > 0.0):
         raise ValueError(f"blur_m = {blur_m!r} is out of range; valid range (0, inf) m")
     matrix = None
@@ -398,8 +415,8 @@ def render_rayleigh(
         voxel centres themselves, splatted as Gaussians). A finer lattice (Δ/k) reproduces the
         trilinear field exactly, at k³·8 points per voxel.
     blur_m
-        σ of each lattice point's Gaussian, metres; default 0.6 × the lattice spacing (a lattice
-        of such Gaussians sums to a flat field within 0.2 %, so the lattice leaves no pattern).
+        σ of each lattice point's Gaussian, metres; default :data:`VOXEL_BLUR` voxel edges on the
+        voxel lattice, :data:`LATTICE_BLUR` spacings on a finer one.
     world_from_grid
         Optional 4×4 affine transform of the grids into the world (the volume object's matrix).
     transmittance
@@ -419,7 +436,8 @@ def render_rayleigh(
     axis) is evaluated on a lattice of spacing :math:`s = \Delta/k`, :math:`k = \lceil\Delta /
     \mathrm{lattice\_m}\rceil`: the points :math:`x_v + o`, :math:`o \in \{(j + \tfrac12)s -
     \Delta\}^3` carry :math:`c_v\Lambda(o)` (the 8 voxels whose tents cover a lattice point add
-    up to the field there); for k = 1 the voxel centres carry :math:`c_v`. Each point's photons
+    up to the field there); for k = 1 the voxel centres carry :math:`c_v` (a Gaussian of the
+    tent's width then stands in for the tent). Each point's photons
     :math:`\epsilon s^3` are spread over the pixels as an isotropic Gaussian of σ = ``blur_m``,
     projected by the camera's local magnification; its share of each pixel box is a product of
     two normal-CDF differences, so the result is the box-filtered image of the field blurred by

@@ -227,6 +227,10 @@ def splat_image_rayleigh(grids: SparseGrids, origin_m, width: int, height: int, 
     f, u, _ = _camera_frame(forward, up)
     camera = LayerCamera(width, height, tuple(np.asarray(origin_m, dtype=np.float64).reshape(3)), tuple(f), tuple(u),
                          "PERSPECTIVE", sensor_width_mm=sensor_width_mm, lens_mm=lens_mm)
+    if blur_m is None:  # this imager's own default: 0.6 lattice spacings (the layer's differs at k = 1)
+        lattice = grids.voxel_size_m if lattice_m is None else float(lattice_m)
+        if math.isfinite(lattice) and lattice > 0.0:
+            blur_m = 0.6 * grids.voxel_size_m / max(1, math.ceil(grids.voxel_size_m / lattice - 1e-9))
     return render_rayleigh(grids, camera, lattice_m=lattice_m, blur_m=blur_m)
 
 

@@ -40,7 +40,8 @@ def test_perspective_layer_is_the_line_of_sight_splat():
     g = _blob()
     f, u = camera_basis(20.0)
     cam = LayerCamera(48, 27, (0.0, 0.0, 2.0), tuple(f), tuple(u), sensor_width_mm=36.0, lens_mm=16.0)
-    np.testing.assert_array_equal(render_rayleigh(g, cam), splat_image_rayleigh(g, (0, 0, 2), 48, 27, 16.0, 36.0, f, u))
+    np.testing.assert_array_equal(render_rayleigh(g, cam, blur_m=300.0),
+                                  splat_image_rayleigh(g, (0, 0, 2), 48, 27, 16.0, 36.0, f, u, blur_m=300.0))
 
 
 def test_fisheye_sees_an_overhead_slab_at_its_column_brightness():
