@@ -32,4 +32,5 @@ def _register(package: str, folder: str) -> None:
     spec.loader.exec_module(module)
 
 
-_register(globals()["PACKAGE"], globals()["PACKAGE_DIR"])
+if "PACKAGE" in globals():  # run by a worker; importing this module (tests, docs) does nothing
+    _register(globals()["PACKAGE"], globals()["PACKAGE_DIR"])
