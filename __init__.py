@@ -12,10 +12,10 @@ _state: dict = {}
 
 def _classes() -> tuple:
     from . import operators
-    from .aurora_addon import landscape_settings, panels, properties
+    from .aurora_addon import landscape_settings, panels, properties, sky
 
     # Sub-panels after their parent (panels.CLASSES holds VIEW3D_PT_aurora).
-    return (properties.CLASSES + landscape_settings.CLASSES + operators.CLASSES + panels.CLASSES
+    return (properties.CLASSES + landscape_settings.CLASSES + sky.CLASSES + operators.CLASSES + panels.CLASSES
             + landscape_settings.PANELS)
 
 
@@ -23,7 +23,7 @@ def register():
     import bpy
     from bpy.props import PointerProperty
 
-    from .aurora_addon import landscape_settings, preview, properties
+    from .aurora_addon import landscape_settings, preview, properties, sky
 
     register_classes, unregister_classes = bpy.utils.register_classes_factory(_classes())
     register_classes()
@@ -31,15 +31,20 @@ def register():
     bpy.types.Object.aurora = PointerProperty(type=properties.AuroraObjectProperties)
     bpy.types.Scene.aurora = PointerProperty(type=properties.AuroraSceneProperties)
     bpy.types.Scene.aurora_landscape = PointerProperty(type=landscape_settings.AuroraLandscapeProperties)
+    bpy.types.Scene.aurora_sky = PointerProperty(type=sky.AuroraSkyProperties)
     bpy.app.handlers.load_pre.append(preview.stop_previews)
+    bpy.app.handlers.load_post.append(sky.migrate_site)
 
 
 def unregister():
     import bpy
 
-    from .aurora_addon import preview
+    from .aurora_addon import preview, sky
 
     preview.cancel_all()
+    if sky.migrate_site in bpy.app.handlers.load_post:
+        bpy.app.handlers.load_post.remove(sky.migrate_site)
+    del bpy.types.Scene.aurora_sky
     if preview.stop_previews in bpy.app.handlers.load_pre:
         bpy.app.handlers.load_pre.remove(preview.stop_previews)
     del bpy.types.Scene.aurora_landscape

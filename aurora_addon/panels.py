@@ -113,7 +113,16 @@ class VIEW3D_PT_aurora_field(AuroraSettingsPanel, bpy.types.Panel):
     def draw(self, context):
         settings = active_aurora(context).aurora
         self.layout.prop(settings, "use_site")
-        self.draw_settings(settings, ("SITE",) if settings.use_site else ("FIELD",))
+        if not settings.use_site:
+            self.draw_settings(settings, ("FIELD",))
+            return
+        # The site and date are the scene's (the same ones the stars and the Moon use).
+        column = self.layout.column()
+        column.use_property_split = True
+        sky = context.scene.aurora_sky
+        column.prop(sky, "latitude_deg")
+        column.prop(sky, "longitude_deg")
+        column.prop(sky, "time_utc")
 
 
 class VIEW3D_PT_aurora_quality(AuroraSettingsPanel, bpy.types.Panel):
@@ -172,6 +181,37 @@ class VIEW3D_PT_aurora_camera(AuroraPanel, bpy.types.Panel):
         layout.prop(settings, "time_mode")
         if settings.time_mode == "TIME_LAPSE":
             layout.prop(settings, "interval_s")
+        row = layout.row(align=True)
+        row.operator("aurora.expose_for_aurora", icon="LIGHT_SUN")
+        row.operator("aurora.exposure_rig", icon="CAMERA_DATA")
+
+
+class VIEW3D_PT_aurora_sky(AuroraPanel, bpy.types.Panel):
+    bl_label = "Sky"
+    bl_parent_id = "VIEW3D_PT_aurora"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        sky = context.scene.aurora_sky
+        column = layout.column()
+        column.prop(sky, "latitude_deg")
+        column.prop(sky, "longitude_deg")
+        column.prop(sky, "time_utc")
+        column.prop(sky, "use_stars")
+        sub = column.column()
+        sub.active = sky.use_stars
+        sub.prop(sky, "star_limit_v")
+        sub.prop(sky, "star_size_px")
+        column.prop(sky, "sky_zenith_luminance")
+        column.prop(sky, "use_moon")
+        column.prop(sky, "use_extinction")
+        sub = column.column()
+        sub.active = sky.use_extinction
+        sub.prop(sky, "aerosol_tau_550")
+        layout.operator("aurora.add_star_sky", icon="WORLD")
 
 
 CLASSES = (
@@ -183,4 +223,5 @@ CLASSES = (
     VIEW3D_PT_aurora_quality,
     VIEW3D_PT_aurora_bake,
     VIEW3D_PT_aurora_camera,
+    VIEW3D_PT_aurora_sky,
 )

@@ -275,6 +275,14 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
                 self.brightness_mode = "KR"
                 self.brightness_kr = first.brightness_kr
 
+    @staticmethod
+    def _scene_site(scene) -> tuple[float, float, float]:
+        """(latitude, longitude, decimal year) of the scene's one site and time."""
+        from . import sky
+
+        latitude, longitude, _time = sky.site(scene)
+        return latitude, longitude, sky.decimal_year(scene)
+
     def to_params(self, quality: str | None = None):
         """Validated parameters: the base preset with every edited setting applied
         (:func:`physics.edits.apply_edits` holds the merge rules).
@@ -284,7 +292,6 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
         from ..physics.brightness import IBC_CLASSES
         from ..physics.edits import SITE_KEYS, Edits, apply_edits
 
-        site_names = {key: name for name, key, _ in SETTINGS if key in SITE_KEYS}
         scene = bpy.context.scene
         edits = Edits(
             values={key: getattr(self, name) for name, key, _ in SETTINGS if key not in SITE_KEYS},
@@ -292,7 +299,9 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
             spectrum=self.spectrum,
             brightness_kr={"FLUX": None, "KR": self.brightness_kr,
                            "IBC": IBC_CLASSES[self.ibc] / 1e3}[self.brightness_mode],
-            site=tuple(getattr(self, site_names[key]) for key in SITE_KEYS) if self.use_site else None,
+            # One site and time per scene (scene.aurora_sky) feed the field, the stars and the Moon;
+            # the per-object latitude/longitude/year are kept only to migrate older files (sky.migrate_site).
+            site=self._scene_site(scene) if self.use_site else None,
             shutter_s=float(scene.aurora.shutter_s) if scene is not None else None,
             drift_keyframed=self.drift_keyframed,
         )

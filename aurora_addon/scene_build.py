@@ -63,7 +63,17 @@ def aurora_material(scene, name: str = "Aurora Emission") -> bpy.types.Material:
     k(line) converts photons cm⁻³ s⁻¹ integrated over a metre of path to W m⁻² sr⁻¹. Cycles
     integrates emission strength per metre along each ray, so a pixel shows the line-of-sight
     column radiance times the camera gain. No density, absorption or scattering.
+
+    Atmospheric extinction (``scene.aurora_sky.use_extinction``): each line's emission is
+    multiplied by T = 10^(−0.4 k X), X the Kasten–Young airmass of the ray's elevation
+    (from the Geometry node's Incoming vector, which points back along the ray). All auroral
+    emission lies above the ≤ 30 km of air that dims it, so one factor per ray is exact for
+    every sample on it. k per line sits in Value nodes that :func:`.sky.update_extinction`
+    rewrites (0 turns extinction off).
     """
+    from . import nodes as node_math
+    from . import sky
+
     material = bpy.data.materials.new(name)
     material[AURORA_MATERIAL_TAG] = 1
     tree = _node_tree(material)
@@ -79,6 +89,11 @@ def aurora_material(scene, name: str = "Aurora Emission") -> bpy.types.Material:
     gain.outputs[0].default_value = exposure_gain(scene)
 
     space = working_space()
+    expr = node_math.Expr(tree, x=-1000, y=700)
+    geometry = nodes.new("ShaderNodeNewGeometry")
+    geometry.location = (-1200, 700)
+    airmass = node_math.kasten_young_airmass(expr, expr.mul(expr.z_of(geometry.outputs["Incoming"]), -1.0))
+    k_lines = sky.line_k(scene)
     total = None
     for index, (line, grid) in enumerate(zip(constants.LINES, constants.GRID_NAMES)):
         attribute = nodes.new("ShaderNodeAttribute")
@@ -91,7 +106,9 @@ def aurora_material(scene, name: str = "Aurora Emission") -> bpy.types.Material:
         scale.location = (-150, -200 * index)
         colour = rgb.line_rgb(line / 10.0, space) * rgb.photon_radiance_factor(line)
         scale.inputs[0].default_value = tuple(float(c) for c in colour)
-        links.new(_output(attribute, "Fac"), scale.inputs["Scale"])
+        k_node = expr.value(float(k_lines[index]), f"{node_math.EXTINCTION_K_PREFIX}{line}")
+        links.new(expr.mul(_output(attribute, "Fac"), node_math.transmittance(expr, airmass, k_node)),
+                  scale.inputs["Scale"])
         if total is None:
             total = scale
         else:
@@ -108,12 +125,12 @@ def aurora_material(scene, name: str = "Aurora Emission") -> bpy.types.Material:
 
 
 def update_exposure(scene) -> None:
-    """Write the scene's photographic gain into every aurora material."""
+    """Write the scene's photographic gain into every aurora and sky material, the world and the moonlight."""
     if scene is None:
         return
     value = exposure_gain(scene)
     for material in bpy.data.materials:
-        if material.get(AURORA_MATERIAL_TAG) and material.node_tree:
+        if (material.get(AURORA_MATERIAL_TAG) or material.get("aurora_sky")) and material.node_tree:
             node = material.node_tree.nodes.get(EXPOSURE_NODE)
             if node is not None:
                 node.outputs[0].default_value = value
@@ -122,6 +139,9 @@ def update_exposure(scene) -> None:
         for node in world.node_tree.nodes:
             if node.bl_idname == "ShaderNodeBackground":
                 node.inputs["Strength"].default_value = world[SKY_LUMINANCE_KEY] * value
+    from . import sky
+
+    sky.update_sky_exposure(scene, value)
 
 
 def blend_relative(path: Path) -> str:

@@ -7,6 +7,7 @@ from .bake import AURORA_OT_bake, AURORA_OT_bake_all
 from .cache import AURORA_OT_clear_cache
 from .presets import AURORA_OT_remove_preset, AURORA_OT_save_preset
 from .scene import AURORA_OT_add_forest, AURORA_OT_build_scene
+from .sky import AURORA_OT_add_star_sky, AURORA_OT_expose_for_aurora, AURORA_OT_exposure_rig
 
 __all__ = ["CLASSES"]
 
@@ -21,4 +22,7 @@ CLASSES = (
     AURORA_OT_remove_preset,
     AURORA_OT_build_scene,
     AURORA_OT_add_forest,
+    AURORA_OT_add_star_sky,
+    AURORA_OT_exposure_rig,
+    AURORA_OT_expose_for_aurora,
 )

@@ -53,6 +53,7 @@ __all__ = [
     "ks_airmass",
     "dark_sky_luminance",
     "airglow_rgb",
+    "moonlit_sky_rgb",
     "moon_magnitude",
     "moon_illuminance_lx",
     "moonlit_sky_luminance",
@@ -154,6 +155,33 @@ def airglow_rgb(working_space: str = "Linear Rec.709") -> np.ndarray:
     airglow = airglow / float(airglow @ y_row)
     mix = AIRGLOW_FRACTION * airglow + (1.0 - AIRGLOW_FRACTION) * blackbody_rgb(5772.0, working_space)
     return mix / float(mix @ y_row)
+
+
+def moonlit_sky_rgb(working_space: str = "Linear Rec.709", moon_temperature_k: float = 4600.0) -> np.ndarray:
+    """Working-space colour (luminance 1) of moonlit sky: moonlight × Rayleigh's λ⁻⁴.
+
+    Moonlight is sunlight reddened by the lunar surface (B−V 0.92, a 4,600 K blackbody by
+    Ballesteros 2012); scattering by air molecules weights it by λ⁻⁴, which makes the moonlit
+    sky the pale blue of a long moonlit exposure. (Aerosol scattering, flatter in λ, is left out.)
+    """
+    import warnings
+
+    from .rgb import _CAT, WORKING_SPACES, _colour
+    from .stars import _cmfs
+
+    wavelengths, xyz_bar = _cmfs()
+    lam = wavelengths * 1e-9
+    spectrum = lam**-5 / np.expm1(1.438776877e-2 / (lam * moon_temperature_k)) * wavelengths**-4.0
+    xyz = spectrum @ xyz_bar
+    colour = _colour()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        space = colour.RGB_COLOURSPACES[WORKING_SPACES[working_space]]
+        d65 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
+        rgb = np.maximum(np.asarray(colour.XYZ_to_RGB(xyz / xyz[1], space, illuminant=d65,
+                                                       chromatic_adaptation_transform=_CAT)), 0.0)
+    y_row = np.asarray(space.matrix_RGB_to_XYZ, dtype=np.float64)[1]
+    return rgb / float(rgb @ y_row)
 
 
 def moon_magnitude(phase_angle_deg):

@@ -158,6 +158,31 @@ def free_blend_path(output: Path) -> Path:
     raise RuntimeError(f"no free .blend name beside {output} ({stem}.blend .. {stem}-9999.blend all exist)")
 
 
+def _site(text: str) -> tuple[float, float]:
+    try:
+        latitude, longitude = (float(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not LAT,LON in degrees, e.g. 69.65,18.96") from None
+    if not -90.0 <= latitude <= 90.0:  # also rejects NaN
+        raise argparse.ArgumentTypeError(f"latitude {latitude:g} is outside the valid range -90..90 degrees")
+    if not -180.0 <= longitude <= 360.0:
+        raise argparse.ArgumentTypeError(f"longitude {longitude:g} is outside the valid range -180..360 degrees")
+    return latitude, longitude
+
+
+def _utc_time(text: str) -> str:
+    sys.path.insert(0, str(REPO))
+    try:
+        from physics import astronomy  # the repo copy: pure numpy, cheap, no bpy
+    finally:
+        sys.path.pop(0)
+    try:
+        astronomy.parse_utc(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    return text
+
+
 def _frame_range(text: str) -> tuple[int, int]:
     try:
         start, end = (int(part) for part in text.split("-"))
@@ -215,6 +240,13 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                         help="with --frames: write one MP4 (H.264) through Blender's FFmpeg output instead of images")
     parser.add_argument("--workers", type=_bounded(int, 0, 256, "worker processes"), default=0,
                         help="processes baking frames at once (default 0: one per core but one)")
+    parser.add_argument("--site", type=_site, default=None, metavar="LAT,LON",
+                        help="observer latitude,longitude in degrees, north and east positive: the stars, the Moon "
+                             "and IGRF fields use it (default 69.65,18.96, Tromsø)")
+    parser.add_argument("--time", type=_utc_time, default=None, metavar="ISO-8601-UTC",
+                        help="date and time of the scene in UTC, e.g. 2026-12-15T21:00:00Z (default that)")
+    parser.add_argument("--moon", action=argparse.BooleanOptionalAction, default=False,
+                        help="add the Moon for the site and time: disk, moonlight, moonlit sky (default off)")
     parser.add_argument("--extension", type=Path, default=None, metavar="ZIP",
                         help="install this extension zip into the user folder first")
     args = parser.parse_args(argv)
@@ -310,6 +342,12 @@ def render(args: argparse.Namespace) -> None:
     scene = bpy.context.scene
     scene.aurora_landscape.landscape = args.landscape.upper()
     scene.aurora_landscape.camera = camera_preset(args.camera, args.preset)
+    sky = scene.aurora_sky
+    if args.site is not None:
+        sky.latitude_deg, sky.longitude_deg = args.site
+    if args.time is not None:
+        sky.time_utc = args.time
+    sky.use_moon = args.moon
     if bpy.ops.aurora.build_scene() != {"FINISHED"}:
         raise RuntimeError("building the polar night scene failed")
     scene.aurora.iso, scene.aurora.f_number, scene.aurora.shutter_s = args.iso, args.f_number, args.shutter
@@ -331,6 +369,11 @@ def render(args: argparse.Namespace) -> None:
         set_video_output(scene)
     else:
         scene.render.image_settings.file_format = IMAGE_FORMATS[output.suffix.lower()]
+    # The star sky for the site and time; its star disks are sized from the camera's pixel, so it is
+    # (re)built at the final resolution. Then the exposure rig: gain everywhere, AgX view.
+    if bpy.ops.aurora.add_star_sky() != {"FINISHED"}:
+        raise RuntimeError("adding the star sky failed (see the message above)")
+    bpy.ops.aurora.exposure_rig()
     size = f"{args.resolution[0]}x{args.resolution[1]}, {args.samples} samples"
     if args.frames is None:
         scene.frame_set(args.frame)

@@ -45,7 +45,12 @@ def test_edited_settings_reach_the_physics_parameters(addon):
     obj.aurora.use_site = True
     params = obj.aurora.to_params()
     assert params.sheets[0].thickness_km == 5.0
-    assert params.field.uses_site and params.field.latitude_deg == pytest.approx(obj.aurora.latitude_deg)
+    # The site and date are the scene's one site and time (scene.aurora_sky).
+    bpy.context.scene.aurora_sky.latitude_deg = 64.8
+    bpy.context.scene.aurora_sky.time_utc = "2027-07-02T12:00:00Z"
+    params = obj.aurora.to_params()
+    assert params.field.uses_site and params.field.latitude_deg == pytest.approx(64.8)
+    assert params.field.year == pytest.approx(2027.5, abs=0.01)
     obj.aurora.spectrum = "maxwellian"
     obj.aurora.brightness_mode = "IBC"
     obj.aurora.ibc = "III"

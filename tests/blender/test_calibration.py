@@ -52,6 +52,7 @@ def render_slab(addon, tmp_path, line_index, working_space="Linear Rec.709", thi
     ver = 3.0e5
     write_slab(addon, path, line_index, ver, thickness_m)
     scene_build = module(addon, "aurora_addon.scene_build")
+    scene.aurora_sky.use_extinction = False  # seen at 0° elevation; extinction has its own test (test_sky)
     obj = scene_build.create_aurora_object(bpy.context, path, name="Slab")
     camera_data = bpy.data.cameras.new("Calibration")
     camera_data.lens = 200.0  # narrow: every pixel crosses the slab within 5° of its normal

@@ -32,6 +32,10 @@ SCRIPT = str(REPO / "scripts" / "render.py")
         (["--frames", "1-2", "--time-lapse", "4", "--shutter", "8"], "longer than the --time-lapse interval"),
         (["--frames=-1-3"], "START-END"),
         (["--fps", "0"], "1..240"),
+        (["--site", "91,0"], "-90..90"),
+        (["--site", "north"], "LAT,LON"),
+        (["--site", "60,400"], "-180..360"),
+        (["--time", "2026-12-15T25:00Z"], "time_utc"),
     ],
 )
 def test_bad_arguments_exit_2_with_one_line(args, expected):
