@@ -218,9 +218,10 @@ def build_night_scene(context, settings=None) -> bpy.types.Object:
     Rebuilding replaces only what an earlier build made. Raises ``ValueError`` for bad settings
     before anything is written. Returns the scene camera.
     """
-    from . import landscape
+    from . import landscape, sky
 
     scene = context.scene
+    sky.validate_sky(scene)  # a bad site, time or catalogue raises before anything is built
     settings = settings if settings is not None else scene.aurora_landscape
     camera = landscape.build(context, settings.landscape, settings.camera, settings.keep_camera,
                              settings.forest(), settings.lake_frozen, settings.relief_m, settings.seed)
