@@ -212,6 +212,11 @@ class VIEW3D_PT_aurora_sky(AuroraPanel, bpy.types.Panel):
         sub.active = sky.use_extinction
         sub.prop(sky, "aerosol_tau_550")
         layout.operator("aurora.add_star_sky", icon="WORLD")
+        from . import sky as sky_module
+
+        stale = sky_module.stars_need_resize(context.scene)
+        if stale:
+            layout.label(text=stale, icon="ERROR")
 
 
 CLASSES = (

@@ -219,6 +219,10 @@ def _emission_material(scene, name: str, kind: str):
     gain.outputs[0].default_value = exposure_gain(scene)
     tree.links.new(gain.outputs[0], emission.inputs["Strength"])
     tree.links.new(emission.outputs[0], output.inputs["Surface"])
+    # Seen by camera rays only: never sampled as lights. Thousands of emissive star triangles in
+    # the light tree would send shadow rays through the aurora volume from every snow and tree hit;
+    # the starlight on the ground is in the world background, the moonlight in its sun lamp.
+    material.cycles.emission_sampling = "NONE"
     return material, tree, emission
 
 
@@ -322,9 +326,24 @@ def _add_stars(scene, collection, when) -> bpy.types.Object:
     obj = _tagged(bpy.data.objects.new("Aurora Stars", mesh), "stars")
     obj["aurora_star_count"] = int(field["enu"].shape[0])
     obj["aurora_star_radius_deg"] = math.degrees(theta)
+    obj["aurora_star_pixel_rad"] = _pixel_angle_rad(scene)
     _camera_rays_only(obj)
     collection.objects.link(obj)
     return obj
+
+
+def stars_need_resize(scene) -> str:
+    """A warning when the star disks were sized for another resolution or lens (else "").
+
+    The flux stays right whatever the size; disks far under a pixel only need more samples.
+    """
+    obj = next((o for o in scene.objects if o.get(SKY_TAG) == "stars"), None)
+    if obj is None or "aurora_star_pixel_rad" not in obj:
+        return ""
+    ratio = _pixel_angle_rad(scene) / obj["aurora_star_pixel_rad"]
+    if 0.8 <= ratio <= 1.25:
+        return ""
+    return "Stars were sized for another resolution or lens: Add Star Sky again"
 
 
 def _sun_enu(lat: float, lon: float, when) -> np.ndarray:
@@ -455,6 +474,12 @@ def _world(scene, moon_info) -> bpy.types.World:
         moon_sky = expr.mul(expr.mul(a, f_rho), scattered)
         colour = expr.vector("ADD", colour, expr.scale(tuple(nightsky.moonlit_sky_rgb(working_space())), moon_sky))
     tree.links.new(colour, background.inputs["Color"])
+    # No importance sampling of the world as a light: the sky varies over tens of degrees, so the
+    # snow's and trees' BSDF rays find it with little noise, while light samples toward it send a
+    # shadow ray through the aurora volume from every hit. Blender's automatic 1024² map also
+    # evaluates this node graph a million times per render: with it the default scene took 3x the
+    # time, with a 128² map 1.16x, without 1.02x (bench/sky_cost.py; the moonlight has its own lamp).
+    world.cycles.sampling_method = "NONE"
     world[SKY_LUMINANCE_KEY] = zenith
     background.inputs["Strength"].default_value = zenith * exposure_gain(scene)
     tree.links.new(background.outputs[0], output.inputs["Surface"])

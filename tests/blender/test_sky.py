@@ -156,7 +156,7 @@ def test_star_images_land_on_their_apparent_places(addon, tmp_path):
     assert props.use_extinction
 
 
-def star_flux(addon, tmp_path, name, lens_mm, resolution, star_enu, samples=64):
+def star_flux(addon, tmp_path, name, lens_mm, resolution, star_enu, star_size_px, samples=128):
     """Summed image flux of the star at the frame's centre, in lx (pixel sums × pixel solid angle / gain)."""
     scene = bpy.context.scene
     sky = module(addon, "aurora_addon.sky")
@@ -165,6 +165,7 @@ def star_flux(addon, tmp_path, name, lens_mm, resolution, star_enu, samples=64):
         bpy.data.objects.remove(obj)
     camera_at(star_enu, lens_mm=lens_mm)
     scene.render.resolution_x, scene.render.resolution_y = resolution
+    scene.aurora_sky.star_size_px = star_size_px
     sky.build_sky(scene)
     pixels = render(addon, tmp_path, name, resolution, samples=samples)
     width, height = resolution
@@ -181,13 +182,13 @@ def test_star_flux_is_independent_of_resolution_and_lens(addon, tmp_path):
     field = sky.star_field(scene, astronomy.parse_utc(WHEN))
     high = np.flatnonzero(field["altitude_deg"] > 25.0)
     brightest = high[np.argmin(field["v_mag"][high])]
-    # Aim slightly off the star so it does not sit on a pixel corner in every image.
     target = field["enu"][brightest]
     expected = field["illuminance_lx"][brightest]
+    # Disks of 1.5 and 2.5 px radius: the images differ in size and shape, the flux must not.
     fluxes = {
-        "100mm 96px": star_flux(addon, tmp_path, "a", 100.0, (96, 64), target),
-        "100mm 160px": star_flux(addon, tmp_path, "b", 100.0, (160, 106), target),
-        "50mm 96px": star_flux(addon, tmp_path, "c", 50.0, (96, 64), target),
+        "100mm 96px": star_flux(addon, tmp_path, "a", 100.0, (96, 64), target, 1.5),
+        "100mm 160px": star_flux(addon, tmp_path, "b", 100.0, (160, 106), target, 1.5),
+        "50mm 96px": star_flux(addon, tmp_path, "c", 50.0, (96, 64), target, 2.5),
     }
     values = np.array(list(fluxes.values()))
     assert values.max() / values.min() < 1.05, fluxes
