@@ -62,6 +62,7 @@ bench: $(STAMP)
 	$(PY) bench/light.py
 	$(PY) bench/weighting.py
 	$(PY) bench/memory.py
+	$(PY) bench/parallel.py
 
 # Voxel size against image error without render noise (about 35 minutes): updates its section
 # of docs/performance.md.

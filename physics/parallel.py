@@ -110,6 +110,7 @@ class _Context:
     spread_table: Any
     spread_seed: int
     share: float
+    grids: Any = None  # task grids, cleared and refilled by every task of this process
 
 
 def deposition_weights(chunk, beam_offsets: np.ndarray, deposition: list) -> np.ndarray:
@@ -131,15 +132,21 @@ def run_task(ctx: _Context, task: Task, on_chunk: Callable[[float, int], None] |
     ``on_chunk(fraction of the task's beams done, points so far)``, if given, is called after
     every chunk (the in-process bake reports progress and polls ``cancel`` there).
 
-    Returns the task's grids (unlimited, the merge applies the bake's memory limit), its number
-    of emission points and its seconds (``simulate``, ``emission``, ``voxelize``).
+    Returns the task's grids (``ctx.grids``, valid until the next task; unlimited, the merge
+    applies the bake's memory limit), its number
+    of emission points and its seconds (wall: ``simulate``, ``emission``, ``voxelize``; ``cpu``:
+    the process's CPU time over the task).
     """
     plan = ctx.plan
     params = plan.params
-    grids = SparseGrids(params.grid.voxel_size_m, deposit=ctx.deposit)
+    if ctx.grids is None:
+        ctx.grids = SparseGrids(params.grid.voxel_size_m, deposit=ctx.deposit)
+    grids = ctx.grids
+    grids.clear()
     sheets = plan.instants[task.instant]
     beam_offsets, deposition = plan.beam_offsets(task.instant), plan.sheet_deposition(task.instant)
-    seconds = {"simulate": 0.0, "emission": 0.0, "voxelize": 0.0}
+    seconds = {"simulate": 0.0, "emission": 0.0, "voxelize": 0.0, "cpu": 0.0}
+    cpu0 = time.process_time()
     n_points = 0
     done = [0.0]
 
@@ -169,6 +176,7 @@ def run_task(ctx: _Context, task: Task, on_chunk: Callable[[float, int], None] |
         n_points += len(chunk)
         if on_chunk is not None:
             on_chunk(done[0], n_points)
+    seconds["cpu"] = time.process_time() - cpu0
     return grids, n_points, seconds
 
 
@@ -323,13 +331,16 @@ def run(
     Returns
     -------
     tuple
-        Emission points, seconds (``simulate``, ``emission``, ``voxelize`` summed over tasks;
-        ``merge`` in this process) and the workers' largest peak RSS in MB (0 without workers).
+        Emission points, seconds (``simulate``, ``emission``, ``voxelize``, ``cpu`` summed over
+        tasks; ``merge`` in this process; ``worker_cpu``: each worker's CPU seconds, a list) and
+        the workers' largest peak RSS in MB (0 without workers). Summed CPU seconds measure
+        the work where wall-clock time is distorted by other load on the machine.
     """
     tasks = make_tasks(plan)
     total_beams = sum(t.beams for t in tasks) or 1
     share = 1.0 / len(plan.times)
-    seconds = {"simulate": 0.0, "emission": 0.0, "voxelize": 0.0, "merge": 0.0}
+    seconds = {"simulate": 0.0, "emission": 0.0, "voxelize": 0.0, "cpu": 0.0, "merge": 0.0}
+    worker_cpu: dict[int, float] = {}
     done_beams = 0
     n_points = 0
     workers = max(1, min(int(workers), len(tasks)))
@@ -350,6 +361,7 @@ def run(
             done_beams += task.beams
             progress(done_beams / total_beams, n_points)
             check_cancel()
+        seconds["worker_cpu"] = [seconds["cpu"]]
         return n_points, seconds, 0.0
 
     pool = _workers(workers)
@@ -399,6 +411,7 @@ def run(
             if reply[0] == "done":
                 _, index, blocks, n, secs, peak = reply
                 worker_peak = max(worker_peak, peak)
+                worker_cpu[id(w)] = worker_cpu.get(id(w), 0.0) + secs["cpu"]
                 results[index] = (blocks, n, secs)
                 feed(w)
             elif reply[0] == "error":
@@ -408,6 +421,7 @@ def run(
     except BaseException:
         shutdown()  # stop work in flight at once; the next bake starts fresh workers
         raise
+    seconds["worker_cpu"] = sorted(worker_cpu.values(), reverse=True)
     return n_points, seconds, worker_peak
 
 

@@ -217,6 +217,16 @@ class SparseGrids:
         self._n_points += n_in
         self._input_photons += totals
 
+    def clear(self) -> None:
+        """Remove every block but keep the pool's memory (zeroing only what was used), so grids
+        refilled many times (a worker's task grids) pay no fresh page faults."""
+        self._data[: self._n_blocks] = 0.0
+        self._keys = np.empty(0, dtype=np.int64)
+        self._slots = np.empty(0, dtype=np.int64)
+        self._n_blocks = 0
+        self._n_points = 0
+        self._input_photons = np.zeros(self.n_lines, dtype=np.float64)
+
     def merge(self, other: "SparseGrids") -> None:
         """Add another grid set of the same voxel size and lines into this one (block by block,
         in ``other``'s key order: deterministic)."""
