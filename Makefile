@@ -30,7 +30,7 @@ VERSION := $(shell sed -n 's/^version = "\(.*\)"/\1/p' blender_manifest.toml)
 ZIP := dist/aurora_borealis-$(VERSION).zip
 PYTEST_ARGS ?=
 
-.PHONY: all venv extension install render test bench bench-render bench-voxel clean
+.PHONY: all venv extension install render test bench bench-render bench-voxel bench-converge clean
 
 all: test
 
@@ -68,6 +68,13 @@ bench: $(STAMP)
 # of docs/performance.md.
 bench-voxel: $(STAMP)
 	$(PY) bench/voxel_error.py --write
+
+# Beam noise and voxel error at the make-render picture (960x540) against bake seconds and peak
+# memory, for the default, a rayed and an overhead preset (tens of minutes): writes
+# bench/results/converge.json, its section of docs/performance.md and docs/converge.png.
+bench-converge: $(STAMP)
+	$(PY) -m pip install --quiet --disable-pip-version-check matplotlib
+	$(PY) bench/converge.py --write
 
 # Cycles time against error (minutes): writes docs/performance.md and docs/render_speed.png.
 # Matplotlib is a dev-only plotting tool, never bundled.

@@ -97,11 +97,14 @@ def bake_grids(
     cancelled_message: str = "bake cancelled",
     memory_limit_mb: float | None = DEFAULT_MEMORY_LIMIT_MB,
     workers: int | None = None,
+    view=None,
 ) -> tuple[SparseGrids, dict[str, Any]]:
     """Simulate an aurora into in-memory grids: :func:`bake` without the file.
 
     For inspection and measurement (e.g. :mod:`physics.lineofsight` images of the grids);
     the arguments are :func:`bake`'s, ``progress`` fractions run over the whole of [0, 1].
+    ``view`` (a :class:`physics.camera.View`) deposits only the light inside it (the beams are
+    still walked whole: the same points, fewer deposits), e.g. one tile of a frame.
 
     Returns
     -------
@@ -143,7 +146,7 @@ def bake_grids(
 
     n_points, seconds, worker_peak = _parallel.run(
         plan, grids, model=model, deposit=deposit, spread_table=spread_table, spread_seed=spread_seed,
-        workers=int(workers), progress=task_progress, check_cancel=check_cancel)
+        workers=int(workers), progress=task_progress, check_cancel=check_cancel, view=view)
     seconds["write"] = 0.0
     return grids, {"beams": n_beams, "points": n_points, "time_samples": len(times), "seconds": seconds,
                    "workers": int(workers), "workers_peak_rss_mb": worker_peak}

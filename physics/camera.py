@@ -25,7 +25,7 @@ from .params import AuroraParams
 from .sheets import path_polyline
 
 __all__ = ["VOXEL_BOUNDS_M", "DEFAULT_PIXELS_PER_VOXEL", "pixel_angle_rad", "nearest_emission_distance_m",
-           "voxel_size_for_camera"]
+           "voxel_size_for_camera", "View"]
 
 DEFAULT_PIXELS_PER_VOXEL: float = 1.0 / 3.0
 """Voxel edge in pixel footprints at the nearest emission: after the ladder's snap down, 0.28-0.33
@@ -131,3 +131,57 @@ def voxel_size_for_camera(params: AuroraParams, camera_m, pixel_angle: float,
     footprint = nearest_emission_distance_m(params, camera_m) * pixel_angle * pixels_per_voxel
     snapped = _LADDER_STEP ** math.floor(math.log(max(footprint, 1e-9), _LADDER_STEP))
     return float(min(max(snapped, bounds[0]), bounds[1]))
+
+
+class View:
+    """A camera's view cone, for baking only the light a (tile of a) frame can see.
+
+    Parameters
+    ----------
+    origin_m
+        Camera position (3,), metres, world frame.
+    forward, up
+        Unit viewing direction and the image's up direction (orthogonalised here).
+    half_tan_x, half_tan_y
+        Tangents of the half field of view across and up the image (sensor half-width / lens).
+    margin_m
+        Extra room around the cone, metres at the point's depth: light deposited just outside
+        the cone that can still reach its pixels (trilinear corners, the diffusing red line).
+    """
+
+    def __init__(self, origin_m, forward, up, half_tan_x: float, half_tan_y: float, margin_m: float) -> None:
+        f = np.asarray(forward, dtype=np.float64)
+        f = f / np.linalg.norm(f)
+        u = np.asarray(up, dtype=np.float64)
+        u = u - (u @ f) * f
+        u = u / np.linalg.norm(u)
+        for name, value in (("half_tan_x", half_tan_x), ("half_tan_y", half_tan_y), ("margin_m", margin_m)):
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name} = {value!r} is out of range; valid range [0, inf)")
+        self.origin = np.asarray(origin_m, dtype=np.float64).reshape(3)
+        self.forward, self.up, self.right = f, u, np.cross(f, u)
+        self.half_tan_x, self.half_tan_y, self.margin_m = float(half_tan_x), float(half_tan_y), float(margin_m)
+
+    @classmethod
+    def of_camera(cls, origin_m, forward, up, lens_mm: float, sensor_width_mm: float, width: int, height: int,
+                  margin_m: float) -> "View":
+        """The view of a pinhole camera (sensor fit horizontal) of ``width`` × ``height`` pixels."""
+        half_x = 0.5 * sensor_width_mm / lens_mm
+        return cls(origin_m, forward, up, half_x, half_x * height / width, margin_m)
+
+    def to_tuple(self) -> tuple:
+        """Plain values (for worker processes): :meth:`from_tuple` rebuilds the view."""
+        return (tuple(self.origin), tuple(self.forward), tuple(self.up), self.half_tan_x, self.half_tan_y,
+                self.margin_m)
+
+    @classmethod
+    def from_tuple(cls, values: tuple) -> "View":
+        return cls(*values)
+
+    def contains(self, position_m: np.ndarray) -> np.ndarray:
+        """(N,) bool: points (N, 3) inside the cone widened by ``margin_m`` (in front of the camera)."""
+        q = np.asarray(position_m, dtype=np.float64) - self.origin
+        z = q @ self.forward
+        x = np.abs(q @ self.right)
+        y = np.abs(q @ self.up)
+        return (z > 0.0) & (x <= z * self.half_tan_x + self.margin_m) & (y <= z * self.half_tan_y + self.margin_m)

@@ -111,6 +111,7 @@ class _Context:
     spread_seed: int
     share: float
     grids: Any = None  # task grids, cleared and refilled by every task of this process
+    view: Any = None  # physics.camera.View: only points it contains are deposited
 
 
 def deposition_weights(chunk, beam_offsets: np.ndarray, deposition: list) -> np.ndarray:
@@ -164,6 +165,13 @@ def run_task(ctx: _Context, task: Task, on_chunk: Callable[[float, int], None] |
         seconds["simulate"] += t1 - t0
         if chunk is None:
             break
+        if ctx.view is not None:
+            keep = ctx.view.contains(chunk.position)
+            if not keep.all():
+                chunk = _beams.EmissionChunk(**{f.name: getattr(chunk, f.name)[keep]
+                                                for f in dataclasses.fields(_beams.EmissionChunk)})
+                if not len(chunk):
+                    continue
         weights = deposition_weights(chunk, beam_offsets, deposition)
         power = chunk.power * (weights * ctx.share if ctx.share != 1.0 else weights)
         rates = line_photon_rates(chunk.altitude, power, ctx.model)
@@ -216,12 +224,15 @@ def _serve(inp, out) -> None:
         kind = message[0]
         try:
             if kind == "setup":
-                _, setup_key, params_dict, model_fields, deposit, spread_fields, spread_seed, share = message
+                _, setup_key, params_dict, model_fields, deposit, spread_fields, spread_seed, share, view = message
                 if setup_key != key:
+                    from .camera import View
+
                     params = AuroraParams.from_dict(params_dict)
                     model = EmissionModel(**model_fields)
                     table = SpreadTable(**spread_fields) if spread_fields is not None else None
-                    ctx = _Context(resolve(params, model), model, deposit, table, spread_seed, share)
+                    ctx = _Context(resolve(params, model), model, deposit, table, spread_seed, share,
+                                   view=View.from_tuple(view) if view is not None else None)
                     key = setup_key
                 reply = ("ready",)
             else:
@@ -315,6 +326,7 @@ def run(
     workers: int,
     progress: Callable[[float, int], None],
     check_cancel: Callable[[], None],
+    view=None,
 ) -> tuple[int, dict[str, float], float]:
     """Run every task of ``plan`` and add their grids into ``grids`` in task order.
 
@@ -327,6 +339,8 @@ def run(
     check_cancel
         Called between tasks and every :data:`POLL_S` while waiting; whatever it raises (a
         cancelled bake) stops the workers and propagates.
+    view
+        Optional :class:`physics.camera.View`: only the points inside it are deposited.
 
     Returns
     -------
@@ -345,7 +359,7 @@ def run(
     n_points = 0
     workers = max(1, min(int(workers), len(tasks)))
     if workers == 1:
-        ctx = _Context(plan, model, deposit, spread_table, spread_seed, share)
+        ctx = _Context(plan, model, deposit, spread_table, spread_seed, share, view=view)
         for task in tasks:
             def on_chunk(fraction: float, points: int, task: Task = task) -> None:
                 progress((done_beams + fraction * task.beams) / total_beams, n_points + points)
@@ -368,9 +382,10 @@ def run(
     replies: queue.Queue = queue.Queue()
     for w in pool:
         w.replies = replies
-    setup = ("setup", plan.params.parameter_hash() + f"/{id(model)}/{deposit}/{spread_seed}/{share!r}",
+    view_values = view.to_tuple() if view is not None else None
+    setup = ("setup", plan.params.parameter_hash() + f"/{id(model)}/{deposit}/{spread_seed}/{share!r}/{view_values}",
              plan.params.to_dict(), _fields(model), deposit,
-             _fields(spread_table) if spread_table is not None else None, spread_seed, share)
+             _fields(spread_table) if spread_table is not None else None, spread_seed, share, view_values)
     worker_peak = 0.0
     try:
         for w in pool:

@@ -90,3 +90,27 @@ def test_memory_guard_refuses_a_parallel_bake_clearly(tmp_path, parallel_always)
 def test_worker_count_is_checked():
     with pytest.raises(ValueError, match=r"workers = 0 is out of range; valid range \[1, 256\]"):
         bake_mod.bake_grids(_params(), workers=0)
+
+
+def test_a_view_deposits_only_what_it_sees():
+    from physics.camera import View
+
+    params = _params(**{"grid.spread": False})
+    full, info_full = bake_mod.bake_grids(params, workers=1)
+    # Looking north-east from the observer: the sheet's eastern half, no margin.
+    view = View((0.0, 0.0, 2.0), (0.6, 0.8, 0.25), (0.0, 0.0, 1.0), 0.3, 0.3, 0.0)
+    part, info_part = bake_mod.bake_grids(params, workers=1, view=view)
+    assert 0 < info_part["points"] < info_full["points"] and 0 < part.n_blocks < full.n_blocks
+    # Voxels well inside the view hold the same light (the dropped points never reach them);
+    # voxels well outside it hold none.
+    lo, hi = full.index_bbox()
+    box = full.dense(lo, hi - lo + 1)
+    box_part = part.dense(lo, hi - lo + 1)
+    idx = np.stack(np.meshgrid(*(np.arange(a, b + 1) for a, b in zip(lo, hi)), indexing="ij"), -1).reshape(-1, 3)
+    centres = idx * full.voxel_size_m
+    shrunk = View(view.origin, view.forward, view.up, 0.25, 0.25, 0.0).contains(centres)
+    np.testing.assert_allclose(box_part.reshape(3, -1)[:, shrunk], box.reshape(3, -1)[:, shrunk], rtol=1e-5)
+    widened = View(view.origin, view.forward, view.up, 0.36, 0.36, 0.0).contains(centres)
+    assert (box_part.reshape(3, -1)[:, ~widened] == 0).all()
+    with pytest.raises(ValueError, match="margin_m"):
+        View((0, 0, 0), (0, 1, 0), (0, 0, 1), 0.3, 0.3, float("nan"))

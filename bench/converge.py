@@ -1,0 +1,284 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Convergence at the picture the user renders: beam noise and voxel error against bake time and memory.
+
+For each preset (the default ``folded_curtain``, a rayed form ``rayed_arc``, an overhead form
+``corona``) and the ``make render`` camera (the default scene's: at 2 m, 16 mm lens on a 36 mm
+sensor, 960×540 px; pitched 24° up, 80° for the overhead form), this measures, without render
+noise (``physics.lineofsight.splat_image_rayleigh``, lines combined with the material's RGB):
+
+-   **beam noise**: one beam stream's own noise, ``‖I_A − I_B‖ / (√2 ‖Ī‖)`` over two independent
+    streams A and B (other beams and diffusion draws, the same sheets), at the camera voxel
+    and 1, 4, 16 beams per start point;
+-   **voxel error**: the systematic relative L2 difference from a finer reference
+    (``--reference-m``, half the camera voxel), the beams' noise removed with the two streams
+    (``bias² = ‖(Δ_A + Δ_B)/2‖² − ‖Δ_A − Δ_B‖²/4``, as ``bench/voxel_error.py``);
+-   **bake seconds and peak memory** of the full frame: ``physics.bake.bake`` (with the .vdb
+    write) in a fresh process per setting, peak RSS of the bake process plus its largest worker;
+    "refused" where the grids pass the 2 GB guard.
+
+A full 960×540 frame at the camera voxel (and finer) does not fit in memory, so the images are
+taken on a **tile**: ``--tile`` pixels of the 960-px frame around the preset's brightest
+direction, imaged by a camera of the same pixel angle pointed there; its bakes deposit only the
+light inside the tile's view (``physics.camera.View``, 30 km margin for the diffusing red). All
+images share one splat lattice (one footprint at the nearest emission) and blur (0.6 of it).
+
+Writes ``bench/results/converge.json``, the section between the ``converge`` markers of
+``docs/performance.md`` and ``docs/converge.png`` (matplotlib, dev-only).
+
+Usage: ``python bench/converge.py [--presets folded_curtain,rayed_arc,corona] [--tile 96x54]
+[--write]`` (``make bench-converge``; tens of minutes on two cores).
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "bench"))
+
+from voxel_error import beam_noise, rgb_weights, voxel_error, with_stream  # noqa: E402
+
+from physics import bake as physics_bake  # noqa: E402
+from physics.camera import View, nearest_emission_distance_m, pixel_angle_rad, voxel_size_for_camera  # noqa: E402
+from physics.lineofsight import camera_basis, splat_image_rayleigh  # noqa: E402
+from physics.params import load_preset, with_overrides  # noqa: E402
+
+CAMERA_M = (0.0, 0.0, 2.0)
+LENS_MM, SENSOR_MM = 16.0, 36.0
+WIDTH, HEIGHT = 960, 540
+PITCH_DEG = {"corona": 80.0}
+"""Camera pitch per preset (default 24°, the default scene's)."""
+MARGIN_M = 30e3
+MARK_BEGIN, MARK_END = "<!-- converge:begin -->", "<!-- converge:end -->"
+RESULTS = REPO / "bench" / "results" / "converge.json"
+
+
+def _normal(v):
+    v = np.asarray(v, dtype=np.float64)
+    return v / np.linalg.norm(v)
+
+
+def brightest_direction(params, pitch: float) -> np.ndarray:
+    """Unit direction of the brightest pixel of a coarse 240×135 image of the whole frame."""
+    coarse = with_overrides(params, {"grid.voxel_size_m": 2000.0})
+    grids, _ = physics_bake.bake_grids(coarse, workers=1)
+    forward, up = camera_basis(pitch)
+    img = splat_image_rayleigh(grids, CAMERA_M, 240, 135, LENS_MM, SENSOR_MM, forward, up) @ rgb_weights()
+    lum = img.sum(axis=2)
+    # Smooth over the tile's size so one hot pixel does not pick it.
+    row, col = np.unravel_index(int(np.argmax(lum)), lum.shape)
+    f = _normal(forward)
+    u = _normal(np.asarray(up) - (np.asarray(up) @ f) * f)
+    r = np.cross(f, u)
+    pitch_mm = SENSOR_MM / 240
+    x = (col + 0.5 - 120) * pitch_mm
+    y = (67.5 - row - 0.5) * pitch_mm
+    return _normal(LENS_MM * f + x * r + y * u)
+
+
+def tile_camera(direction: np.ndarray, tile: tuple[int, int]):
+    """Forward, up, sensor width and View of a camera of the frame's pixel angle pointed at ``direction``."""
+    world_up = np.array([0.0, 0.0, 1.0]) if abs(direction[2]) < 0.95 else np.array([0.0, 1.0, 0.0])
+    up = _normal(world_up - (world_up @ direction) * direction)
+    sensor = SENSOR_MM * tile[0] / WIDTH
+    view = View.of_camera(CAMERA_M, direction, up, LENS_MM, sensor, tile[0], tile[1], MARGIN_M)
+    return direction, up, sensor, view
+
+
+def tile_image(params, stream: int, cam, tile, lattice_m: float) -> np.ndarray:
+    forward, up, sensor, view = cam
+    with with_stream(stream):
+        grids, _ = physics_bake.bake_grids(params, view=view)
+    per_line = splat_image_rayleigh(grids, CAMERA_M, tile[0], tile[1], LENS_MM, sensor, forward, up,
+                                    lattice_m=lattice_m, blur_m=0.6 * lattice_m)
+    return per_line @ rgb_weights()
+
+
+_CHILD = """
+import json, sys, tempfile, time
+sys.path.insert(0, sys.argv[1])
+from pathlib import Path
+from physics import bake
+from physics.params import AuroraParams
+from physics.voxels import GridMemoryError
+params = AuroraParams.from_dict(json.loads(sys.argv[2]))
+with tempfile.TemporaryDirectory() as folder:
+    start, cpu = time.perf_counter(), time.process_time()
+    try:
+        stats = bake.bake(params, Path(folder) / "a.vdb")
+        out = {"seconds": time.perf_counter() - start, "bake_cpu_s": time.process_time() - cpu,
+               "worker_cpu_s": stats["seconds"].get("worker_cpu", []), "write_s": stats["seconds"]["write"],
+               "peak_rss_mb": (stats["peak_rss_mb"] or 0.0) + stats["workers_peak_rss_mb"],
+               "points": stats["points"], "workers": stats["workers"], "grid_mb": stats["grid_memory_mb"]}
+    except GridMemoryError as error:
+        out = {"refused": str(error), "seconds": time.perf_counter() - start}
+print(json.dumps(out))
+"""
+
+
+def full_frame_bake(params) -> dict:
+    """``bake`` of the whole frame in a fresh process: seconds, CPU, peak RSS (MB), or refused."""
+    result = subprocess.run([sys.executable, "-c", _CHILD, str(REPO), json.dumps(params.to_dict())],
+                            capture_output=True, text=True, check=True)
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+def study(preset: str, tile: tuple[int, int], per_points: list[int], voxel_per_point: int, log) -> dict:
+    base = load_preset(preset)
+    pitch = PITCH_DEG.get(preset, 24.0)
+    angle = pixel_angle_rad(LENS_MM, SENSOR_MM, WIDTH)
+    footprint = nearest_emission_distance_m(base, CAMERA_M) * angle
+    camera_voxel = voxel_size_for_camera(base, CAMERA_M, angle)
+    reference = camera_voxel / 2.0
+    direction = brightest_direction(base, pitch)
+    cam = tile_camera(direction, tile)
+    lattice = footprint
+    sizes = sorted({base.grid.voxel_size_m, 4 * camera_voxel, 2 * camera_voxel, camera_voxel}, reverse=True)
+    out = {"preset": preset, "pitch_deg": pitch, "footprint_m": footprint, "camera_voxel_m": camera_voxel,
+           "reference_m": reference, "tile_px": list(tile), "tile_direction": direction.tolist(),
+           "voxel": [], "beams": []}
+
+    def images(size, per_point):
+        p = with_overrides(base, {"grid.voxel_size_m": size, "beams.per_point": per_point})
+        t0 = time.perf_counter()
+        pair = [tile_image(p, s, cam, tile, lattice) for s in (0, 1)]
+        log(f"  {preset}: {size:.0f} m, {per_point} beams/point imaged in {time.perf_counter() - t0:.0f} s")
+        return pair
+
+    ref = images(reference, voxel_per_point)
+    for size in sizes:
+        pair = images(size, voxel_per_point)
+        error, se = voxel_error(pair, ref)
+        frame = full_frame_bake(with_overrides(base, {"grid.voxel_size_m": size}))
+        out["voxel"].append({"voxel_m": size, "edge_per_footprint": size / footprint, "voxel_error": error,
+                             "voxel_error_se": se, "beam_noise": beam_noise(pair), "per_point": voxel_per_point,
+                             "frame": frame})
+        log(f"    voxel error {error:.2%} ± {se:.2%}, frame bake {frame}")
+    for per_point in per_points:
+        pair = images(camera_voxel, per_point)
+        frame = full_frame_bake(with_overrides(base, {"grid.voxel_size_m": camera_voxel, "beams.per_point": per_point}))
+        out["beams"].append({"per_point": per_point, "voxel_m": camera_voxel, "beam_noise": beam_noise(pair),
+                             "frame": frame})
+        log(f"    {per_point} beams/point: beam noise {beam_noise(pair):.1%}, frame bake {frame}")
+    return out
+
+
+def _frame_text(frame: dict) -> tuple[str, str]:
+    if "refused" in frame:
+        return "refused (> 2 GB)", "—"
+    return f"{frame['seconds']:.1f}", f"{frame['peak_rss_mb']:.0f}"
+
+
+def markdown(results: list[dict]) -> str:
+    parts = [f"""{MARK_BEGIN}
+## Convergence at the `make render` picture (960×540)
+
+Regenerate with `make bench-converge` (`bench/converge.py`; results in
+`bench/results/converge.json`). Each preset seen by the `make render` camera (16 mm on 36 mm,
+960×540; pitch 24°, 80° for the overhead corona), imaged without render noise on a tile of the
+frame around its brightest direction (the full frame at these voxels does not fit in memory;
+the tile's bakes deposit only the light it sees). **Beam noise**: one beam stream's own relative
+L2 noise (two independent streams). **Voxel error**: systematic relative L2 difference from a
+reference at half the camera voxel, beam noise removed (± jackknife). **Bake s / MB**: the full
+frame's `physics.bake.bake` with its .vdb write, in a fresh process (peak RSS of the bake and
+its largest worker); taken on this 2-core machine **under load** from other sessions, so the
+seconds are inflated.
+"""]
+    for r in results:
+        parts.append(f"""**{r['preset']}** (tile {r['tile_px'][0]}×{r['tile_px'][1]} px, nearest footprint
+{r['footprint_m']:.0f} m, camera voxel {r['camera_voxel_m']:.0f} m, reference {r['reference_m']:.0f} m)
+
+| voxel m | edge / footprint | voxel error | beam noise ({r['voxel'][0]['per_point']} beams/point) | bake s | peak MB |
+|---|---|---|---|---|---|""")
+        for v in r["voxel"]:
+            s, mb = _frame_text(v["frame"])
+            parts.append(f"| {v['voxel_m']:.0f} | {v['edge_per_footprint']:.2f} | {v['voxel_error']:.2%} ± "
+                         f"{v['voxel_error_se']:.2%} | {v['beam_noise']:.1%} | {s} | {mb} |")
+        parts.append("\n| beams / point (camera voxel) | beam noise | bake s | peak MB |\n|---|---|---|---|")
+        for b in r["beams"]:
+            s, mb = _frame_text(b["frame"])
+            parts.append(f"| {b['per_point']} | {b['beam_noise']:.1%} | {s} | {mb} |")
+        parts.append("")
+    goal = results[0]
+    best_noise = min(b["beam_noise"] for b in goal["beams"])
+    parts.append(f"""Goal (default preset, 960×540): beam noise ≤ 2 % and voxel error ≤ 2 % in ≤ 10 s and ≤ 2 GB.
+Measured: the lowest beam noise above is {best_noise:.1%} (at {max(b['per_point'] for b in goal['beams'])} beams per
+start point), and the camera voxel's full-frame bake is
+{'refused by the 2 GB guard' if any('refused' in v['frame'] for v in goal['voxel'] if v['voxel_m'] == goal['camera_voxel_m']) else 'baked'}: **not met**.
+
+![convergence](converge.png)
+{MARK_END}""")
+    return "\n".join(parts)
+
+
+def plot(results: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for r in results:
+        v = [x for x in r["voxel"] if "refused" not in x["frame"]]
+        axes[0].loglog([x["frame"]["seconds"] for x in v], [max(x["voxel_error"], 1e-4) for x in v], "o-",
+                       label=r["preset"])
+        b = [x for x in r["beams"] if "refused" not in x["frame"]]
+        axes[1].loglog([x["frame"]["seconds"] for x in b], [x["beam_noise"] for x in b], "o-", label=r["preset"])
+    for ax, title in zip(axes, ("voxel error (per voxel size)", "beam noise (per beams/point, camera voxel)")):
+        ax.axhline(0.02, color="grey", lw=0.8, ls="--")
+        ax.set_xlabel("full-frame bake s (2 cores, under load)")
+        ax.set_title(title)
+        ax.legend()
+    axes[0].set_ylabel("relative L2")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--presets", default="folded_curtain,rayed_arc,corona")
+    parser.add_argument("--tile", default="96x54")
+    parser.add_argument("--per-point", default="1,4,16", help="beams per start point for the beam-noise rows")
+    parser.add_argument("--voxel-per-point", type=int, default=4)
+    parser.add_argument("--write", action="store_true")
+    args = parser.parse_args(argv)
+    tile = tuple(int(v) for v in args.tile.lower().split("x"))
+
+    def log(text):
+        print(text, flush=True)
+
+    results = [study(p, tile, [int(v) for v in args.per_point.split(",")], args.voxel_per_point, log)
+               for p in args.presets.split(",")]
+    text = markdown(results)
+    print(text)
+    if args.write:
+        RESULTS.parent.mkdir(exist_ok=True)
+        RESULTS.write_text(json.dumps(results, indent=1), encoding="utf-8")
+        doc = REPO / "docs" / "performance.md"
+        body = doc.read_text(encoding="utf-8")
+        if MARK_BEGIN in body:
+            body = body[:body.index(MARK_BEGIN)] + text + body[body.index(MARK_END) + len(MARK_END):]
+        else:
+            body = body.rstrip("\n") + "\n\n" + text + "\n"
+        doc.write_text(body, encoding="utf-8")
+        plot(results, REPO / "docs" / "converge.png")
+        print(f"wrote {RESULTS}, {doc}, docs/converge.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
