@@ -63,6 +63,7 @@ bench: $(STAMP)
 	$(PY) bench/weighting.py
 	$(PY) bench/memory.py
 	$(PY) bench/parallel.py
+	$(PY) bench/vdb_write.py
 
 # Voxel size against image error without render noise (about 35 minutes): updates its section
 # of docs/performance.md.

@@ -46,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from .constants import GRID_NAMES, LINES
+from .voxels import BLOCK_SIZE
 
 __all__ = ["find_openvdb", "write_grids", "read_grids", "read_metadata", "VER_UNITS", "BakeFileError",
            "inspect_file", "validate_bake", "remove_stale_temporaries",
@@ -171,6 +172,33 @@ def prune_thresholds(grids: Any, light_fraction: float) -> tuple[np.ndarray, np.
     return thresholds, lost
 
 
+_RUN_BLOCKS: int = 64
+"""Most blocks stacked along z into one ``copyFromArray`` call (bounds the copy to 1.5 MB)."""
+
+
+def _z_runs(grids: Any):
+    """Yield ``(ijk, ver)`` for runs of blocks stacked along z: ``ijk`` the first voxel's index,
+    ``ver`` (n_lines, 8, 8, 8 k) float32 VER. One ``copyFromArray`` per run instead of per block
+    (the blocks of a curtain come in columns along the nearly vertical field): the same voxels,
+    fewer calls."""
+    origins = grids.block_origins()
+    if origins.shape[0] == 0:
+        return
+    follows = np.zeros(origins.shape[0], dtype=bool)
+    follows[1:] = ((origins[1:, 0] == origins[:-1, 0]) & (origins[1:, 1] == origins[:-1, 1])
+                   & (origins[1:, 2] == origins[:-1, 2] + BLOCK_SIZE))
+    starts = np.flatnonzero(~follows)
+    ends = np.append(starts[1:], origins.shape[0])
+    blocks = grids.blocks()
+    for a, b in zip(starts, ends):
+        for lo in range(int(a), int(b), _RUN_BLOCKS):
+            hi = min(int(b), lo + _RUN_BLOCKS)
+            run = np.stack([next(blocks)[1] for _ in range(lo, hi)], axis=1)  # (n_lines, k, 8, 8, 8)
+            n_lines, k = run.shape[0], run.shape[1]
+            ver = run.transpose(0, 2, 3, 1, 4).reshape(n_lines, BLOCK_SIZE, BLOCK_SIZE, BLOCK_SIZE * k)
+            yield (int(origins[lo, 0]), int(origins[lo, 1]), int(origins[lo, 2])), ver
+
+
 def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = None,
                 tolerances: Any = None) -> str:
     """Write the per-line grids of a :class:`physics.voxels.SparseGrids` to one .vdb file.
@@ -209,8 +237,8 @@ def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = Non
 
     Notes
     -----
-    Each 8³ block goes in by ``copyFromArray`` (C-contiguous float32, x, y, z order) with
-    tolerance 0, so voxels equal to the background 0 stay inactive; each grid is then
+    Each run of 8³ blocks stacked along z goes in by one ``copyFromArray`` (C-contiguous
+    float32, x, y, z order) with tolerance 0, so voxels equal to the background 0 stay inactive; each grid is then
     pruned (tolerance 0, lossless). The grids are FOG_VOLUME with background 0. A grid may
     be empty (no active voxels): the file still holds all three named grids.
     """
@@ -234,14 +262,13 @@ def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = Non
         g.transform = vdb.createLinearTransform(voxelSize=float(grids.voxel_size_m))
         vdb_grids.append(g)
     cut = np.zeros(len(LINES)) if tolerances is None else np.asarray(tolerances, dtype=np.float64)
-    for origin, ver in grids.blocks():
-        ijk = (int(origin[0]), int(origin[1]), int(origin[2]))
+    for ijk, run in _z_runs(grids):
         for line, g in enumerate(vdb_grids):
-            block = ver[line]
+            column = run[line]
             if cut[line] > 0.0:
-                block = np.where(block < cut[line], np.float32(0.0), block).astype(np.float32, copy=False)
-            if block.any():
-                g.copyFromArray(np.ascontiguousarray(block, dtype=np.float32), ijk=ijk, tolerance=0.0)
+                column = np.where(column < cut[line], np.float32(0.0), column).astype(np.float32, copy=False)
+            if column.any():
+                g.copyFromArray(np.ascontiguousarray(column, dtype=np.float32), ijk=ijk, tolerance=0.0)
     for line, g in enumerate(vdb_grids):
         g.prune(0.0)
         g_meta = dict(meta)
