@@ -8,7 +8,7 @@ noise (``physics.lineofsight.splat_image_rayleigh``, lines combined with the mat
 
 -   **beam noise**: one beam stream's own noise, ``‖I_A − I_B‖ / (√2 ‖Ī‖)`` over two independent
     streams A and B (other beams and diffusion draws, the same sheets), at the camera voxel
-    and 1, 4, 16 beams per start point;
+    and 1, 4, 8 beams per start point;
 -   **voxel error**: the systematic relative L2 difference from a finer reference
     (``--reference-m``, half the camera voxel), the beams' noise removed with the two streams
     (``bias² = ‖(Δ_A + Δ_B)/2‖² − ‖Δ_A − Δ_B‖²/4``, as ``bench/voxel_error.py``);
@@ -25,7 +25,7 @@ images share one splat lattice (one footprint at the nearest emission) and blur 
 Writes ``bench/results/converge.json``, the section between the ``converge`` markers of
 ``docs/performance.md`` and ``docs/converge.png`` (matplotlib, dev-only).
 
-Usage: ``python bench/converge.py [--presets folded_curtain,rayed_arc,corona] [--tile 96x54]
+Usage: ``python bench/converge.py [--presets folded_curtain,rayed_arc,corona] [--tile 64x36]
 [--write]`` (``make bench-converge``; tens of minutes on two cores).
 """
 
@@ -110,7 +110,25 @@ def tile_image(params, stream: int, cam, tile, lattice_m: float) -> np.ndarray:
 
 _CHILD = """
 import json, sys, tempfile, time
+try:  # Linux: the peak RSS carried over from the forked bench process is reset, so this is the bake's own
+    with open("/proc/self/clear_refs", "w") as fh:
+        fh.write("5")
+except OSError:
+    pass
 sys.path.insert(0, sys.argv[1])
+
+
+def _hwm_mb():
+    # getrusage keeps the forked parent's peak across exec; VmHWM was reset above.
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1e3
+    except OSError:
+        return None
+
+
 from pathlib import Path
 from physics import bake
 from physics.params import AuroraParams
@@ -122,7 +140,7 @@ with tempfile.TemporaryDirectory() as folder:
         stats = bake.bake(params, Path(folder) / "a.vdb")
         out = {"seconds": time.perf_counter() - start, "bake_cpu_s": time.process_time() - cpu,
                "worker_cpu_s": stats["seconds"].get("worker_cpu", []), "write_s": stats["seconds"]["write"],
-               "peak_rss_mb": (stats["peak_rss_mb"] or 0.0) + stats["workers_peak_rss_mb"],
+               "peak_rss_mb": (_hwm_mb() or stats["peak_rss_mb"] or 0.0) + stats["workers_peak_rss_mb"],
                "points": stats["points"], "workers": stats["workers"], "grid_mb": stats["grid_memory_mb"]}
     except GridMemoryError as error:
         out = {"refused": str(error), "seconds": time.perf_counter() - start}
@@ -160,8 +178,11 @@ def study(preset: str, tile: tuple[int, int], per_points: list[int], voxel_per_p
         return pair
 
     ref = images(reference, voxel_per_point)
+    camera_pair = None
     for size in sizes:
         pair = images(size, voxel_per_point)
+        if size == camera_voxel:
+            camera_pair = pair
         error, se = voxel_error(pair, ref)
         frame = full_frame_bake(with_overrides(base, {"grid.voxel_size_m": size}))
         out["voxel"].append({"voxel_m": size, "edge_per_footprint": size / footprint, "voxel_error": error,
@@ -169,7 +190,7 @@ def study(preset: str, tile: tuple[int, int], per_points: list[int], voxel_per_p
                              "frame": frame})
         log(f"    voxel error {error:.2%} ± {se:.2%}, frame bake {frame}")
     for per_point in per_points:
-        pair = images(camera_voxel, per_point)
+        pair = camera_pair if per_point == voxel_per_point else images(camera_voxel, per_point)
         frame = full_frame_bake(with_overrides(base, {"grid.voxel_size_m": camera_voxel, "beams.per_point": per_point}))
         out["beams"].append({"per_point": per_point, "voxel_m": camera_voxel, "beam_noise": beam_noise(pair),
                              "frame": frame})
@@ -251,8 +272,8 @@ def plot(results: list[dict], path: Path) -> None:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--presets", default="folded_curtain,rayed_arc,corona")
-    parser.add_argument("--tile", default="96x54")
-    parser.add_argument("--per-point", default="1,4,16", help="beams per start point for the beam-noise rows")
+    parser.add_argument("--tile", default="64x36")
+    parser.add_argument("--per-point", default="1,4,8", help="beams per start point for the beam-noise rows")
     parser.add_argument("--voxel-per-point", type=int, default=4)
     parser.add_argument("--write", action="store_true")
     args = parser.parse_args(argv)
