@@ -101,8 +101,9 @@ def tile_camera(direction: np.ndarray, tile: tuple[int, int]):
 
 def tile_image(params, stream: int, cam, tile, lattice_m: float) -> np.ndarray:
     forward, up, sensor, view = cam
+    # One process: the stream switch patches this process's spawn keys, which workers do not see.
     with with_stream(stream):
-        grids, _ = physics_bake.bake_grids(params, view=view)
+        grids, _ = physics_bake.bake_grids(params, view=view, workers=1)
     per_line = splat_image_rayleigh(grids, CAMERA_M, tile[0], tile[1], LENS_MM, sensor, forward, up,
                                     lattice_m=lattice_m, blur_m=0.6 * lattice_m)
     return per_line @ rgb_weights()
@@ -148,11 +149,22 @@ print(json.dumps(out))
 """
 
 
-def full_frame_bake(params) -> dict:
+FRAMES = REPO / "bench" / "results" / "converge_frames.json"
+"""Full-frame bake figures by parameter hash, kept between runs (``--fresh-frames`` re-measures)."""
+
+
+def full_frame_bake(params, fresh: bool = False) -> dict:
     """``bake`` of the whole frame in a fresh process: seconds, CPU, peak RSS (MB), or refused."""
+    cache = json.loads(FRAMES.read_text(encoding="utf-8")) if FRAMES.is_file() else {}
+    key = params.parameter_hash()
+    if key in cache and not fresh:
+        return cache[key]
     result = subprocess.run([sys.executable, "-c", _CHILD, str(REPO), json.dumps(params.to_dict())],
                             capture_output=True, text=True, check=True)
-    return json.loads(result.stdout.strip().splitlines()[-1])
+    cache[key] = json.loads(result.stdout.strip().splitlines()[-1])
+    FRAMES.parent.mkdir(exist_ok=True)
+    FRAMES.write_text(json.dumps(cache, indent=1, sort_keys=True), encoding="utf-8")
+    return cache[key]
 
 
 def study(preset: str, tile: tuple[int, int], per_points: list[int], voxel_per_point: int, log) -> dict:
