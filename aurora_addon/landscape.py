@@ -415,6 +415,18 @@ def camera_object(preset: str, name="Aurora Camera"):
     return camera
 
 
+def aim_at_magnetic_zenith(camera, inclination_deg: float, declination_deg: float) -> None:
+    """Point ``camera`` up the field line (the magnetic zenith, where a corona's rays converge),
+    image top toward geographic north. The upward field direction: −B̂ in the north, +B̂ south."""
+    from mathutils import Vector
+
+    from ..physics import frame
+
+    b = frame.field_direction(inclination_deg, declination_deg)
+    up = -b if b[2] < 0.0 else b
+    camera.rotation_euler = Vector(up.tolist()).to_track_quat("-Z", "Y").to_euler()
+
+
 # ---------------------------------------------------------------------------------------------
 # The whole landscape
 

@@ -300,16 +300,21 @@ def ensure_extension(zip_path: Path | None) -> None:
 
 def camera_preset(choice: str, presets: list[str]) -> str:
     """The Scene panel's camera key for ``--camera``: auto picks the all-sky fisheye when every
-    preset is an overhead form (a corona fills the sky around the magnetic zenith), else 14 mm."""
+    preset is an overhead form (a corona fills the sky around the magnetic zenith), else 14 mm.
+    A lens chosen for overhead forms is aimed at their magnetic zenith instead of north (render)."""
     if choice != "auto":
         return choice.upper()
+    return "FISHEYE" if overhead(presets) else "14MM"
+
+
+def overhead(presets: list[str]) -> bool:
+    """True when every preset is an overhead form (physics.placement.is_overhead)."""
     sys.path.insert(0, str(REPO))
     try:
         from physics import params, placement
     finally:
         sys.path.pop(0)
-    overhead = all(placement.is_overhead(params.load_preset(name)) for name in presets)
-    return "FISHEYE" if overhead else "14MM"
+    return all(placement.is_overhead(params.load_preset(name)) for name in presets)
 
 
 def render(args: argparse.Namespace) -> None:
@@ -350,6 +355,13 @@ def render(args: argparse.Namespace) -> None:
     sky.use_moon = args.moon
     if bpy.ops.aurora.build_scene() != {"FINISHED"}:
         raise RuntimeError("building the polar night scene failed")
+    if scene.aurora_landscape.camera != "FISHEYE" and overhead(args.preset):
+        import importlib
+
+        landscape = importlib.import_module(f"{EXTENSION_MODULE}.aurora_addon.landscape")
+        resolve = importlib.import_module(f"{EXTENSION_MODULE}.physics.resolve")
+        presets = importlib.import_module(f"{EXTENSION_MODULE}.aurora_addon.presets")
+        landscape.aim_at_magnetic_zenith(scene.camera, *resolve.field_angles(presets.load(args.preset[0]).field))
     scene.aurora.iso, scene.aurora.f_number, scene.aurora.shutter_s = args.iso, args.f_number, args.shutter
     scene.aurora.time_mode = "REAL_TIME" if args.real_time else "TIME_LAPSE"
     scene.aurora.interval_s = args.time_lapse

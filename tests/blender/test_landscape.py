@@ -231,3 +231,16 @@ def test_lake_mirrors_the_aurora_below_the_horizon(curtain, tmp_path):
     assert above > 0, "the curtain is in view"
     # The mirror image: bright green below the horizon, where only the lake can show the sky.
     assert below.max() > 0.01 * above and (below > 0.005 * above).sum() >= 10
+
+
+@pytest.mark.parametrize("inclination", [78.0, -70.0])
+def test_aim_at_magnetic_zenith_looks_up_the_field_in_both_hemispheres(addon, inclination):
+    land = landscape_module(addon)
+    frame = importlib.import_module(f"{addon.__name__}.physics.frame")
+    scene = build(landscape="TUNDRA", camera="20MM")
+    land.aim_at_magnetic_zenith(scene.camera, inclination, 10.0)
+    bpy.context.view_layer.update()
+    forward = np.array(scene.camera.matrix_world.to_3x3().col[2]) * -1.0
+    b = frame.field_direction(inclination, 10.0)
+    np.testing.assert_allclose(forward, -b if b[2] < 0 else b, atol=1e-6)
+    assert forward[2] > 0.9, "up, 12-20 degrees from the zenith"

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Every built-in preset bakes at preview quality and renders aurora; the corona's rays converge
+"""Every built-in preset bakes at preview quality and shows aurora in the default scene; the corona's rays converge
 on the magnetic zenith by perspective alone."""
 
 from __future__ import annotations
@@ -52,23 +52,26 @@ def render_pixels(scene, path):
 
 
 @pytest.mark.parametrize("preset", PRESETS)
-def test_preset_bakes_at_preview_quality_and_renders_aurora(addon, tmp_path, preset):
-    assert bpy.ops.aurora.add(preset=preset) == {"FINISHED"}
-    obj = bpy.context.active_object
-    assert bpy.ops.aurora.bake(quality="PREVIEW") == {"FINISHED"}
-    assert obj.aurora.parameter_hash == obj.aurora.to_params("PREVIEW").parameter_hash()
-    centre = sum((obj.matrix_world @ Vector(c) for c in obj.bound_box), Vector()) / 8.0
-    aim_camera(centre - Vector((0.0, 0.0, 2.0)), 16.0, (48, 27))
+def test_preset_with_default_options_bakes_at_preview_quality_and_shows_aurora(addon, tmp_path, preset):
+    """render.py's defaults: the boreal forest scene and its automatic camera (14 mm north, or the
+    all-sky fisheye for an overhead form such as the corona); the aurora must be in the frame."""
+    import render  # scripts/ (conftest puts it on the path)
+
     scene = bpy.context.scene
+    scene.aurora_landscape.camera = render.camera_preset("auto", [preset])
+    assert bpy.ops.aurora.build_scene() == {"FINISHED"}
+    assert bpy.ops.aurora.add(preset=preset, quality="PREVIEW") == {"FINISHED"}
+    obj = bpy.context.active_object
+    assert obj.aurora.parameter_hash == obj.aurora.to_params("PREVIEW").parameter_hash()
     module(addon, "aurora_addon.scene_build").configure_cycles(scene, samples=4, resolution=(48, 27))
-    world = bpy.data.worlds.new("Black")
-    world.color = (0.0, 0.0, 0.0)
-    if world.node_tree is not None:
-        world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.0
-    scene.world = world
-    luminance = render_pixels(scene, tmp_path / f"{preset}.exr") @ LUMINANCE
-    assert np.all(np.isfinite(luminance))
-    assert (luminance > 1e-3).sum() >= 5, f"{preset}: no aurora pixels (max {luminance.max():.2e})"
+    with_aurora = render_pixels(scene, tmp_path / f"{preset}.exr")
+    obj.hide_render = True
+    without = render_pixels(scene, tmp_path / f"{preset}_dark.exr")
+    assert np.all(np.isfinite(with_aurora))
+    # Aurora pixels: green light well above the night scene behind them (sky, stars, snow, trees).
+    excess = (with_aurora - without)[..., 1]
+    aurora = excess > np.maximum(0.5 * (without @ LUMINANCE), 1e-3)
+    assert aurora.sum() >= 5, f"{preset}: no aurora in the default frame (max excess {excess.max():.2e})"
 
 
 def ray_lines(luminance):

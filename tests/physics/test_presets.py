@@ -123,7 +123,9 @@ def test_preset_simulates_fast_and_where_it_should(name, points):
         return
     # Non-overhead forms: 100-300 km north, framed by a camera at the origin looking north.
     assert 100.0 <= low[:, 1].min() and low[:, 1].max() <= 300.0
-    assert np.abs(low[:, 0]).max() <= 350.0
+    # Long sheets run out of the 14 mm frame (ends >= 52 deg off north: issue 12), but no farther
+    # than 60-65 deg, where their light would be baked for nothing.
+    assert np.abs(low[:, 0]).max() <= 1.05 * low[:, 1].max() * math.tan(math.radians(62.0))
     q = pts["position"]
     pitch = math.radians(PITCH_DEG)
     fwd = np.array([0.0, math.cos(pitch), math.sin(pitch)])
