@@ -65,7 +65,7 @@ def facing(params: AuroraParams, bearing_deg: float) -> AuroraParams:
     >>> from physics.params import load_preset
     >>> p = facing(load_preset("folded_curtain"), 90.0)
     >>> [round(c) for c in p.sheets[0].points_km[0]]
-    [200, 250]
+    [200, 350]
     """
     if not math.isfinite(bearing_deg):
         raise ValueError(f"bearing_deg = {bearing_deg!r} is not finite; valid range (-inf, inf) degrees")

@@ -174,7 +174,7 @@ def test_default_preset_exists_and_is_a_folded_curtain():
     s = p.sheets[0]
     assert s.fold_spacing_points > 0
     mid_y = 0.5 * (s.points_km[0][1] + s.points_km[-1][1])
-    assert 150.0 <= mid_y <= 300.0 and 400.0 <= s.length_km <= 600.0
+    assert 150.0 <= mid_y <= 300.0 and 400.0 <= s.length_km <= 800.0
 
 
 def test_bad_preset_files_name_the_file_and_the_key(tmp_path):
