@@ -23,7 +23,7 @@ def register():
     import bpy
     from bpy.props import PointerProperty
 
-    from .aurora_addon import landscape_settings, preview, properties, sky
+    from .aurora_addon import cache, landscape_settings, preview, properties, sky
 
     register_classes, unregister_classes = bpy.utils.register_classes_factory(_classes())
     register_classes()
@@ -34,14 +34,17 @@ def register():
     bpy.types.Scene.aurora_sky = PointerProperty(type=sky.AuroraSkyProperties)
     bpy.app.handlers.load_pre.append(preview.stop_previews)
     bpy.app.handlers.load_post.append(sky.migrate_site)
+    bpy.app.handlers.save_post.append(cache.record_saved_file)
 
 
 def unregister():
     import bpy
 
-    from .aurora_addon import preview, sky
+    from .aurora_addon import cache, preview, sky
 
     preview.cancel_all()
+    if cache.record_saved_file in bpy.app.handlers.save_post:
+        bpy.app.handlers.save_post.remove(cache.record_saved_file)
     if sky.migrate_site in bpy.app.handlers.load_post:
         bpy.app.handlers.load_post.remove(sky.migrate_site)
     del bpy.types.Scene.aurora_sky

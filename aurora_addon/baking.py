@@ -9,6 +9,8 @@ the object with :func:`apply_bake`.
 
 from __future__ import annotations
 
+import os
+import shutil
 import sys
 import threading
 import time
@@ -78,17 +80,57 @@ class BakeJob:
 
 
 def cached_bake_is_valid(aurora_params, path: Path) -> bool:
-    """True when ``path`` holds a readable bake whose grids carry this parameter hash."""
+    """True when ``path`` is a complete bake of these parameters (:func:`physics.vdb.validate_bake`:
+    the size recorded when it was baked, complete to its last byte, the three grids with their voxel
+    counts, this parameter hash). Bounded reads of a few kB; any doubt means bake again."""
     from ..physics import vdb
 
-    if not path.exists():
-        return False
     try:
-        grids = vdb.read_metadata(path)
-    except (OSError, ValueError):
-        return False  # unreadable or corrupted: bake again (atomically replaces it)
-    expected = aurora_params.parameter_hash()
-    return bool(grids) and all(meta.get("parameter_hash") == expected for meta in grids.values())
+        vdb.validate_bake(path, parameter_hash=aurora_params.parameter_hash(), size=cache.recorded_size(path))
+    except vdb.BakeFileError:
+        return False  # truncated, a grid missing, other parameters: bake again (atomically replaces it)
+    return True
+
+
+def load_volume(volume, path: Path) -> Path:
+    """Point ``volume`` at the bake ``path`` and load its grids afresh; returns the file it shows.
+
+    Blender keeps what it read from a path, grids or the error, for the whole session, so a file
+    rebaked in place under the same path would keep showing an earlier failed read. The grids are
+    always unloaded first; if the load still fails although the file is a valid bake, Blender holds
+    such a stale failure, and the bake is shown through a fresh name beside it (a hard link, else a
+    copy), which the cache manifest records like any bake.
+    """
+    from ..physics import vdb
+
+    path = Path(path)
+    volume.filepath = scene_build.blend_relative(path)
+    volume.grids.unload()
+    if volume.grids.load():
+        return path
+    try:
+        vdb.validate_bake(path)
+    except vdb.BakeFileError:
+        return path  # really broken: the volume shows the error; the caller's status says more
+    for index in range(2, 100):
+        alias = path.with_name(f"{path.stem}.{index}{path.suffix}")
+        if alias.exists():
+            try:
+                same = os.path.samefile(alias, path) or alias.read_bytes() == path.read_bytes()
+            except OSError:
+                same = False
+            if not same:
+                continue  # an alias of an earlier bake of this name: try the next
+        else:
+            try:
+                os.link(path, alias)
+            except OSError:
+                shutil.copy2(path, alias)
+        volume.filepath = scene_build.blend_relative(alias)
+        volume.grids.unload()
+        if volume.grids.load():
+            return alias
+    return path
 
 
 def job_for(aurora_params) -> tuple[Path, BakeJob | None]:
@@ -113,11 +155,10 @@ def run_with_stderr_progress(job: BakeJob, label: str) -> None:
 
 def apply_bake(obj, aurora_params, path: Path, stats: dict | None, seconds: float = 0.0) -> None:
     """Point the aurora's volume at a finished bake and record it (main thread only)."""
-    volume = obj.data
+    path = load_volume(obj.data, Path(path))
     relative = scene_build.blend_relative(path)
-    if volume.filepath != relative:
-        volume.filepath = relative
-    volume.grids.load()
+    written = path.stat().st_size if stats is not None and path.exists() else None
+    cache.record_use(path, bpy.data.filepath, size=written)
     settings = obj.aurora
     settings.parameter_hash = aurora_params.parameter_hash()
     settings.cache_file = relative

@@ -1,13 +1,31 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Where bakes go: ``//aurora_cache/`` beside a saved .blend, else the extension's user folder.
+"""Where bakes go: ``//aurora_cache/`` beside a saved .blend, else the extension's user folder;
+and who uses them: each cache folder's ``manifest.json``.
 
 Never the add-on's own folder (it is replaced on upgrade and may be read-only).
+
+Ownership (what *Clear Unused Bakes* may delete)
+------------------------------------------------
+Several .blend files may share one cache folder (every file of a project folder uses its
+``aurora_cache``; an unsaved session bakes into the user folder and the file saved from it keeps
+pointing there). So the folder's manifest records, per bake, its size when written and who uses
+it: each .blend by path (relative to the project folder when inside it, so moving the folder keeps
+the records), an unsaved session by a session id. A bake is recorded when it is applied to an
+aurora, and on every save the file claims the bakes it uses and drops the ones it no longer uses.
+A bake is deleted only when it provably belongs to nothing: recorded, not used by the open file,
+and every claim lapsed (the claiming .blend is gone, or is the open file, which no longer uses it,
+or an unsaved session silent for :data:`UNSAVED_RECORD_DAYS`). A bake the manifest does not know
+(older versions, copied in) is kept.
 """
 
 from __future__ import annotations
 
 import functools
 import hashlib
+import json
+import os
+import time
+import uuid
 from pathlib import Path
 
 import bpy
@@ -43,3 +61,192 @@ def cache_file(params) -> Path:
     """The .vdb for a parameter set and this physics: equal settings reuse a bake, new physics re-bakes."""
     key = hashlib.sha256(f"{params.parameter_hash()}:{physics_fingerprint()}".encode()).hexdigest()
     return cache_dir() / f"aurora_{key[:16]}.vdb"
+
+
+# -- who uses which bake: the folder's manifest --------------------------------------------------
+
+MANIFEST_NAME = "manifest.json"
+"""File in each cache folder recording, per bake, its size when written and the .blend files using it."""
+
+MAX_MANIFEST_BYTES = 4 << 20
+"""A manifest larger than this is not read (it is then treated as recording nothing: all is kept)."""
+
+UNSAVED_RECORD_DAYS = 30.0
+"""An unsaved session's claim on a bake lapses after this many days (the session cannot be asked
+whether it is still open; a file saved from it claims its bakes by path on save)."""
+
+SESSION = f"unsaved:{uuid.uuid4().hex[:16]}"
+"""This Blender process's name in manifests while its file is unsaved."""
+
+
+def user_id(folder: Path, blend: str | os.PathLike | None) -> str:
+    """How a manifest in ``folder`` names a .blend: relative to the folder holding the cache folder
+    when inside it (so moving a project folder keeps its records), else absolute; :data:`SESSION`
+    for an unsaved file."""
+    if not blend:
+        return SESSION
+    path = Path(os.path.abspath(blend))
+    try:
+        return path.relative_to(Path(os.path.abspath(folder)).parent).as_posix()
+    except ValueError:
+        return str(path)
+
+
+def read_manifest(folder: Path) -> dict:
+    """``{"bakes": {file name: {"size": bytes or None, "users": {user id: unix time}}}}`` of
+    ``folder``; an absent, oversized or unreadable manifest records nothing (so nothing is removed)."""
+    empty: dict = {"version": 1, "bakes": {}}
+    path = Path(folder) / MANIFEST_NAME
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_MANIFEST_BYTES + 1)
+        if len(raw) > MAX_MANIFEST_BYTES:
+            return empty
+        data = json.loads(raw.decode("utf-8"))
+    except (OSError, ValueError, RecursionError):
+        return empty
+    bakes = data.get("bakes") if isinstance(data, dict) else None
+    if not isinstance(bakes, dict):
+        return empty
+    clean = {}
+    for name, entry in bakes.items():
+        if not isinstance(entry, dict):
+            continue
+        size = entry.get("size")
+        users = entry.get("users") if isinstance(entry.get("users"), dict) else {}
+        clean[str(name)] = {"size": size if isinstance(size, int) and not isinstance(size, bool) else None,
+                            "users": {str(u): float(t) for u, t in users.items() if isinstance(t, (int, float))}}
+    return {"version": 1, "bakes": clean}
+
+
+def _write_manifest(folder: Path, manifest: dict) -> None:
+    """Atomic replace of the folder's manifest; a failure to write it never fails a bake."""
+    folder = Path(folder)
+    tmp = folder / f".{MANIFEST_NAME}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp"
+    try:
+        tmp.write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+        os.replace(tmp, folder / MANIFEST_NAME)
+    except OSError:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+
+
+def record_use(path: Path, blend: str | None, size: int | None = None) -> None:
+    """Record that ``blend`` (None/"" for this unsaved session) uses the bake ``path``; ``size``
+    is the file's size when it was just written."""
+    folder = Path(path).parent
+    manifest = read_manifest(folder)
+    entry = manifest["bakes"].setdefault(Path(path).name, {"size": None, "users": {}})
+    if size is not None:
+        entry["size"] = int(size)
+    entry["users"][user_id(folder, blend)] = time.time()
+    _write_manifest(folder, manifest)
+
+
+def recorded_size(path: Path) -> int | None:
+    """The size recorded when ``path`` was baked, or None when the manifest does not say."""
+    entry = read_manifest(Path(path).parent)["bakes"].get(Path(path).name)
+    return entry["size"] if entry else None
+
+
+def _used_paths() -> set[Path]:
+    """Bake files the open .blend's volumes point at (resolved)."""
+    return {Path(bpy.path.abspath(v.filepath)).resolve() for v in bpy.data.volumes if v.filepath}
+
+
+def sync_saved_file() -> None:
+    """After a save: the file claims, by path, every bake its volumes use (in whichever cache
+    folder), replacing this session's unsaved claims, and drops its claim on the bakes of its
+    own cache folder it no longer uses."""
+    blend = bpy.data.filepath
+    if not blend:
+        return
+    used = _used_paths()
+    folders = {p.parent for p in used if p.exists()}
+    own = Path(bpy.path.abspath(f"//{CACHE_FOLDER}"))
+    if own.is_dir():
+        folders.add(own.resolve())
+    for folder in folders:
+        manifest = read_manifest(folder)
+        me = user_id(folder, blend)
+        changed = False
+        for name, entry in manifest["bakes"].items():
+            users = entry["users"]
+            if (folder / name).resolve() in used:
+                changed |= users.pop(SESSION, None) is not None or me not in users
+                users[me] = time.time()
+            elif me in users:
+                del users[me]
+                changed = True
+        for path in used:
+            if path.parent == folder and path.name not in manifest["bakes"] and path.exists():
+                manifest["bakes"][path.name] = {"size": None, "users": {me: time.time()}}
+                changed = True
+        if changed:
+            _write_manifest(folder, manifest)
+
+
+@bpy.app.handlers.persistent
+def record_saved_file(*_args) -> None:
+    """``save_post`` handler: :func:`sync_saved_file`, never failing the save."""
+    try:
+        sync_saved_file()
+    except OSError:  # a read-only cache folder: the records stay as they were (nothing is removed)
+        pass
+
+
+def _claim_lapsed(folder: Path, user: str, me: str, now: float, stamp: float) -> bool:
+    """True when ``user``'s claim proves nothing: it is this file (which no longer uses the bake),
+    a .blend that no longer exists, or an unsaved session silent for :data:`UNSAVED_RECORD_DAYS`."""
+    if user == me:
+        return True
+    if user.startswith("unsaved:"):
+        return now - stamp > UNSAVED_RECORD_DAYS * 86400.0
+    path = Path(user) if os.path.isabs(user) else Path(os.path.abspath(folder)).parent / user
+    return not path.exists()
+
+
+def unused_bakes(folder: Path | None = None) -> tuple[list[Path], list[Path]]:
+    """Bakes of ``folder`` (default :func:`cache_dir`) that provably belong to nothing, and those kept.
+
+    A bake goes only when the manifest records it and every claim on it has lapsed
+    (:func:`_claim_lapsed`) and the open file does not use it. A bake the manifest does not
+    record (made by an older version, or copied in) is kept: nothing proves it unused.
+    """
+    folder = Path(folder) if folder is not None else cache_dir()
+    manifest = read_manifest(folder)
+    used = _used_paths()
+    me = user_id(folder, bpy.data.filepath)
+    now = time.time()
+    removable, kept = [], []
+    for path in sorted(folder.glob("aurora_*.vdb")):
+        entry = manifest["bakes"].get(path.name)
+        if path.resolve() in used or entry is None:
+            kept.append(path)
+        elif all(_claim_lapsed(folder, user, me, now, stamp) for user, stamp in entry["users"].items()):
+            removable.append(path)
+        else:
+            kept.append(path)
+    return removable, kept
+
+
+def remove_bakes(paths: list[Path]) -> int:
+    """Delete ``paths`` (bakes of one folder) and their manifest entries; returns the bytes freed."""
+    freed = 0
+    by_folder: dict[Path, list[Path]] = {}
+    for path in paths:
+        by_folder.setdefault(Path(path).parent, []).append(Path(path))
+    for folder, group in by_folder.items():
+        manifest = read_manifest(folder)
+        for path in group:
+            try:
+                size = path.stat().st_size
+                path.unlink()
+            except OSError:
+                continue
+            freed += size
+            manifest["bakes"].pop(path.name, None)
+        _write_manifest(folder, manifest)
+    return freed

@@ -1,32 +1,56 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""``aurora.clear_cache``: delete baked grids no aurora in this file uses."""
+"""``aurora.clear_cache``: delete the bakes of this file's cache folder that provably belong to nothing.
+
+The ownership rule lives in :func:`aurora_addon.cache.unused_bakes` (the folder's manifest of which
+.blend uses which bake); this operator lists what goes, asks, and deletes.
+"""
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import bpy
 
 from ..aurora_addon import cache
+from ..physics import vdb
+
+_SHOWN = 12
+"""Bakes listed by name in the confirmation; the rest are counted."""
 
 
 class AURORA_OT_clear_cache(bpy.types.Operator):
-    """Delete the cached bakes (.vdb) of this file's cache folder that no aurora object uses"""
+    """Delete the cached bakes (.vdb) of this file's cache folder that no .blend uses: recorded in the \
+folder's manifest, and every file that used them gone or no longer using them. Lists them first"""
 
     bl_idname = "aurora.clear_cache"
     bl_label = "Clear Unused Bakes"
     bl_options = {"REGISTER"}
 
     def invoke(self, context, event):
-        return context.window_manager.invoke_confirm(self, event)
+        removable, kept = cache.unused_bakes()
+        if not removable:
+            self.report({"INFO"}, f"No unused bakes: {len(kept)} kept (used by this or another .blend, "
+                                  "or of unknown owner)")
+            return {"CANCELLED"}
+        return context.window_manager.invoke_props_dialog(self, width=460)
+
+    def draw(self, context):
+        removable, kept = cache.unused_bakes()
+        total = sum(path.stat().st_size for path in removable if path.exists())
+        layout = self.layout
+        layout.label(text=f"Delete {len(removable)} unused bake{'s' if len(removable) != 1 else ''} "
+                          f"({total / 1e6:.1f} MB) from {cache.cache_dir()}:", icon="TRASH")
+        column = layout.column(align=True)
+        for path in removable[:_SHOWN]:
+            column.label(text=f"    {path.name}  ({path.stat().st_size / 1e6:.1f} MB)")
+        if len(removable) > _SHOWN:
+            column.label(text=f"    … and {len(removable) - _SHOWN} more")
+        layout.label(text=f"Kept: {len(kept)} used by this or another .blend, or of unknown owner")
 
     def execute(self, context):
-        in_use = {Path(bpy.path.abspath(volume.filepath)).resolve() for volume in bpy.data.volumes if volume.filepath}
-        removed, freed = 0, 0
-        for path in cache.cache_dir().glob("aurora_*.vdb"):
-            if path.resolve() not in in_use:
-                freed += path.stat().st_size
-                path.unlink()
-                removed += 1
-        self.report({"INFO"}, f"Removed {removed} unused bake{'s' if removed != 1 else ''} ({freed / 1e6:.1f} MB)")
+        folder = cache.cache_dir()
+        removable, kept = cache.unused_bakes(folder)
+        freed = cache.remove_bakes(removable)
+        stale = vdb.remove_stale_temporaries(folder)
+        extra = f", {len(stale)} left-over temporary file{'s' if len(stale) != 1 else ''}" if stale else ""
+        self.report({"INFO"}, f"Removed {len(removable)} unused bake{'s' if len(removable) != 1 else ''} "
+                              f"({freed / 1e6:.1f} MB){extra}; kept {len(kept)}")
         return {"FINISHED"}

@@ -122,10 +122,8 @@ def test_bake_all_bakes_every_aurora(addon):
 def test_clear_cache_keeps_bakes_in_use(addon):
     obj = add()
     in_use = Path(bpy.path.abspath(obj.data.filepath))
-    stray = in_use.with_name("aurora_0000000000000000.vdb")
-    stray.write_bytes(in_use.read_bytes())
     assert bpy.ops.aurora.clear_cache("EXEC_DEFAULT") == {"FINISHED"}
-    assert in_use.exists() and not stray.exists()
+    assert in_use.exists()  # (what else it removes: tests/blender/test_cache_trust.py)
 
 
 def test_undo_after_add_removes_the_aurora(addon):
