@@ -163,7 +163,9 @@ def sync_saved_file() -> None:
     blend = bpy.data.filepath
     if not blend:
         return
-    used = _used_paths()
+    # Only this add-on's cache folders get a manifest: never a folder of the user's own volumes,
+    # nor a sequence's frame folder.
+    used = {p for p in _used_paths() if p.parent.name == CACHE_FOLDER and p.name.startswith("aurora_")}
     folders = {p.parent for p in used if p.exists()}
     own = Path(bpy.path.abspath(f"//{CACHE_FOLDER}"))
     if own.is_dir():
