@@ -13,7 +13,10 @@ brightness in R and peak altitude (:func:`physics.brightness.line_profiles`).
 
 Invalid input exits with status 2 and one line naming the parameter, its value and
 its valid range; a write that fails (disk full, a file size limit) exits with status 1 and one
-line naming the file, and the previous file is kept. Subcommands live in :data:`COMMANDS`, so more can be added.
+line naming the file, and the previous file is kept. A bake whose estimated work is over
+:data:`physics.budget.MAX_EMISSION_POINTS`, or whose field is too flat for beams to descend, is
+refused before any work (status 2, with the estimate); one estimated over 30 s prints its
+progress on stderr every 10 %. Subcommands live in :data:`COMMANDS`, so more can be added.
 """
 
 from __future__ import annotations
@@ -87,8 +90,21 @@ def _simulate(args: argparse.Namespace) -> int:
         raise ValueError(f"--out {args.out}: cannot make the folder ({exc.strerror})") from None
     from .bake import bake  # imported only when baking (pulls in the light chain)
 
+    from .budget import check
+
+    work = check(params)  # refuses days of work or beams that cannot descend, before any work
+    progress = None
+    if not args.quiet and work.seconds > 30.0:  # a long bake says how far it is, every 10 %
+        last = [-10]
+
+        def progress(fraction: float, message: str) -> None:
+            if int(100 * fraction) - last[0] >= 10:
+                last[0] = int(100 * fraction)
+                print(f"{last[0]:3d}% {message}", file=sys.stderr, flush=True)
+
+        print(f"~{work.points:.3g} emission points, about {work.seconds / 60:.0f} min", file=sys.stderr, flush=True)
     stem = Path(args.preset).stem
-    stats = bake(params, out / f"{stem}.vdb")
+    stats = bake(params, out / f"{stem}.vdb", progress=progress)
     text = json.dumps(stats, indent=2, sort_keys=True, default=str)
     tmp = out / "stats.json.tmp"
     try:
@@ -133,6 +149,14 @@ def _profile(args: argparse.Namespace) -> int:
     from .brightness import energy_flux_for_brightness, line_profiles
     from .spectra import spectrum
 
+    def within(option: str, value: float, key: str) -> float:
+        # The CLI's physics has the bake's ranges: beyond them the numbers overflow to inf or NaN.
+        rng = PARAMETER_RANGES[key]
+        if not (np.isfinite(value) and rng.min <= value <= rng.max):
+            raise ValueError(f"{option} {value:g} is out of range; valid range [{rng.min:g}, {rng.max:g}] {rng.unit}")
+        return float(value)
+
+    within("--energy-kev", args.energy_kev, "sheet.energy_kev")
     spec = spectrum(args.spectrum, args.energy_kev)
     table = _profile_table_name(args)
     bottom, top, step = args.bottom_km, args.top_km, args.step_km
@@ -145,10 +169,10 @@ def _profile(args: argparse.Namespace) -> int:
     if sum(given) != 1:
         raise ValueError("give exactly one of --flux-erg, --target-kr and --ibc")
     if args.flux_erg is not None:
-        flux = float(args.flux_erg)
-        if not (np.isfinite(flux) and flux >= 0):
-            raise ValueError(f"--flux-erg {args.flux_erg!r} is out of range; valid range [0, inf) erg cm-2 s-1")
+        flux = within("--flux-erg", args.flux_erg, "sheet.energy_flux")
     else:
+        if args.target_kr is not None:
+            within("--target-kr", args.target_kr, "sheet.brightness_kr")
         flux = energy_flux_for_brightness(spec, target_kr=args.target_kr, ibc=args.ibc, table=table)
     z = 1e3 * (bottom + step * np.arange(n_levels))
     prof = line_profiles(z, spec, flux, table)
@@ -163,6 +187,9 @@ def _profile(args: argparse.Namespace) -> int:
     fine = prof if fine_step == step else line_profiles(1e3 * (bottom + fine_step * np.arange(n_fine)), spec, flux, table)
     lines = fine.column_rayleigh
     peaks = fine.peak_altitude_m / 1e3
+    if not (np.isfinite(rows).all() and np.isfinite(lines).all() and np.isfinite(peaks).all()):  # never print inf
+        raise ValueError(f"the profile of {args.spectrum} at {args.energy_kev:g} keV and Q = {flux:.6g} erg cm-2 s-1 "
+                         "is not finite; valid: --energy-kev [0.1, 1000], --flux-erg [0, 1000]")
     out = sys.stdout
     if args.csv:
         out.write(",".join(names) + "\n")
@@ -223,8 +250,8 @@ def build_parser() -> argparse.ArgumentParser:
     prof.add_argument("--spectrum", required=True, metavar="KIND", help="mono or maxwellian")
     prof.add_argument("--energy-kev", required=True, type=float, metavar="E",
                       help="electron energy E (mono) or characteristic energy E0 (maxwellian, mean 2 E0), 0.1-1000 keV")
-    prof.add_argument("--flux-erg", type=float, metavar="F", help="energy flux, erg cm-2 s-1 (>= 0)")
-    prof.add_argument("--target-kr", type=float, metavar="K", help="or: solve the flux for a 557.7 nm column of K kR")
+    prof.add_argument("--flux-erg", type=float, metavar="F", help="energy flux, erg cm-2 s-1 (0-1000)")
+    prof.add_argument("--target-kr", type=float, metavar="K", help="or: solve the flux for a 557.7 nm column of K kR (0-10000)")
     prof.add_argument("--ibc", metavar="CLASS", help="or: solve the flux for an IBC class I, II, III, IV (1, 10, 100, 1000 kR)")
     prof.add_argument("--activity", metavar="LEVEL", help="solar activity for msis: low, medium (default), high")
     prof.add_argument("--atmosphere", default="msis", metavar="MODEL", help="msis (NRLMSIS 2.1, default) or ussa76")

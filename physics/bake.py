@@ -23,10 +23,12 @@ from typing import Any
 
 import numpy as np
 
+from . import budget as _budget
 from . import parallel as _parallel
 from .atmosphere import resolve_atmosphere
 from .chemistry import DEFAULT_MODEL, EmissionModel
 from .constants import GRID_NAMES
+from .params import AuroraParams
 from .resolve import resolve
 from .spread import SPREAD_THRESHOLD, SpreadTable
 from .voxels import DEFAULT_MEMORY_LIMIT_MB, SparseGrids
@@ -118,10 +120,15 @@ def bake_grids(
     ------
     BakeCancelled
         If ``cancel()`` returned true (with ``cancelled_message``).
+    ValueError
+        From :func:`physics.budget.check`, before any work: days of work, beams that cannot
+        descend, or a drift that carries a sheet out of range.
     """
 
     report, check_cancel = _reporter(progress), _canceller(cancel, cancelled_message)
 
+    if isinstance(params, AuroraParams):  # (stand-ins of the chain's tests carry no physics to check)
+        _budget.check(params)
     plan = resolve(params, model)
     n_beams = plan.n_beams
     atmosphere_table = resolve_atmosphere(model.atmosphere)

@@ -31,6 +31,8 @@ import dataclasses
 import hashlib
 import json
 import math
+import os
+import stat
 from dataclasses import dataclass
 from dataclasses import field as dc_field
 from pathlib import Path
@@ -54,6 +56,8 @@ __all__ = [
     "GridParams",
     "AuroraParams",
     "load_preset",
+    "check_value",
+    "MAX_PRESET_BYTES",
     "available_presets",
     "with_overrides",
 ]
@@ -204,6 +208,20 @@ def _check_number(label: str, key: str, value: Any) -> float | int:
     if not (rng.min <= value <= rng.max):
         raise ValueError(f"{label} = {value!r} is out of range; {valid}")
     return value
+
+
+def check_value(key: str, value: Any) -> float | int:
+    """Validate one value of the range table's ``key`` as every field is validated (finite, an
+    integer where the key is, within the closed range); returns it as float or int.
+
+    Raises
+    ------
+    ValueError
+        Naming the key, the value and the valid range.
+    """
+    if key not in PARAMETER_RANGES:
+        raise ValueError(f"unknown parameter key {key!r}; see `python -m physics --help`")
+    return _check_number(key, key, value)
 
 
 def _check_vector(label: str, key: str, value: Any, length: int) -> tuple[float, ...]:
@@ -631,16 +649,41 @@ def available_presets() -> list[str]:
     return sorted(p.stem for p in PRESETS_DIR.glob("*.toml"))
 
 
+MAX_PRESET_BYTES: int = 1 << 20
+"""Largest preset file read (1 MiB; the bundled presets are under 2 kB): a larger file, a device,
+a folder or a pipe is refused without reading it whole."""
+
+
 def _read_toml(path: Path) -> dict[str, Any]:
+    """Parse a preset file, read with a bound: a clear ``ValueError`` naming the file for anything
+    that is not a TOML text file of at most :data:`MAX_PRESET_BYTES`."""
     if tomllib is None:  # pragma: no cover
         raise ValueError(f"{path}: TOML presets need Python 3.11+ (tomllib)")
     try:
+        info = os.stat(path)
+        if not stat.S_ISREG(info.st_mode):
+            raise ValueError(f"{path}: not a regular file (a folder, device or pipe); a preset is a .toml text file")
+        if info.st_size > MAX_PRESET_BYTES:
+            raise ValueError(f"{path}: {info.st_size} bytes is larger than a preset may be "
+                             f"({MAX_PRESET_BYTES // (1 << 20)} MiB)")
         with open(path, "rb") as fh:
-            return tomllib.load(fh)
+            raw = fh.read(MAX_PRESET_BYTES + 1)  # bounded even if the file grows meanwhile
     except OSError as e:
         raise ValueError(f"{path}: cannot read preset ({e.strerror})") from None
+    if len(raw) > MAX_PRESET_BYTES:
+        raise ValueError(f"{path}: larger than a preset may be ({MAX_PRESET_BYTES // (1 << 20)} MiB)")
+    try:
+        text = raw.decode("utf-8")
+        if "\x00" in text:
+            raise UnicodeDecodeError("utf-8", raw, raw.index(b"\x00"), raw.index(b"\x00") + 1, "NUL byte")
+    except UnicodeDecodeError as e:
+        raise ValueError(f"{path}: not UTF-8 text (binary byte at offset {e.start}); a preset is a TOML text file") from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ValueError(f"{path}: invalid TOML: {e}") from None
+    except RecursionError:
+        raise ValueError(f"{path}: invalid TOML: arrays or tables nested too deeply") from None
 
 
 def load_preset(name_or_path: str | Path) -> AuroraParams:
@@ -659,8 +702,9 @@ def load_preset(name_or_path: str | Path) -> AuroraParams:
     Raises
     ------
     ValueError
-        Unknown preset name, unreadable or invalid TOML, unknown key, or a
-        value out of range; the message names the file and the key.
+        Unknown preset name, unreadable or invalid TOML, not a regular text file of at most
+        :data:`MAX_PRESET_BYTES` (a device, binary bytes, a huge file: refused after a bounded
+        read), unknown key, or a value out of range; the message names the file and the key.
     """
     text = str(name_or_path)
     candidate = Path(text).expanduser()
