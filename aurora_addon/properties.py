@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 
 import bpy
+import numpy as np
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty, StringProperty
 
 from ..physics import params as physics_params
@@ -103,6 +104,17 @@ def _on_setting_changed(self, context):
     preview.schedule(self.id_data)
 
 
+def float32_inside(low: float, high: float) -> tuple[float, float]:
+    """The float32 bounds nearest ``[low, high]`` from inside: Blender stores float properties as
+    float32, and float32(0.01) < 0.01 would make the property's own minimum fail the physics."""
+    lo, hi = np.float32(low), np.float32(high)
+    if float(lo) < low:
+        lo = np.nextafter(lo, np.float32(np.inf))
+    if float(hi) > high:
+        hi = np.nextafter(hi, np.float32(-np.inf))
+    return float(lo), float(hi)
+
+
 def _property_from_range(name: str, key: str, default):
     """A Blender property whose bounds, unit and tooltip come from the range table."""
     valid = physics_params.PARAMETER_RANGES[key]
@@ -114,8 +126,9 @@ def _property_from_range(name: str, key: str, default):
         return IntProperty(name=label, description=description, default=min(max(value, low), high), min=low,
                            max=high, update=_on_setting_changed)
     value = float(default) if default is not None else float(valid.min)
-    return FloatProperty(name=label, description=description, default=value, min=float(valid.min),
-                         max=float(valid.max), update=_on_setting_changed, precision=3)
+    low, high = float32_inside(valid.min, valid.max)
+    return FloatProperty(name=label, description=description, default=min(max(value, low), high), min=low,
+                         max=high, update=_on_setting_changed, precision=3)
 
 
 def _update_exposure(self, context):
@@ -264,6 +277,8 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
                 else:
                     value = data[section].get(field)
                 if value is not None:
+                    # An integer beyond Blender's 32-bit properties (a seed up to 2^63 - 1) shows
+                    # clamped; physics.edits keeps the preset's own value until the user edits it.
                     setattr(self, name, min(value, INT32_MAX) if isinstance(value, int) else value)
             self.use_site = aurora_params.field.uses_site
             first = aurora_params.sheets[0]

@@ -6,7 +6,8 @@ few settings on top (N-panel). :func:`apply_edits` is the one rule that merges t
 same in the UI, in headless scripts and in tests:
 
 -   a top-level or section setting (``seed``, ``field.*``, ``beams.*``, ``grid.*``) replaces the
-    base value when it differs from it;
+    base value when it differs from it; an integer beyond Blender's 32-bit properties (a preset's
+    64-bit seed) shows clamped to them and is kept, not clamped, until the user edits it;
 -   a sheet setting (``sheet.*``, drift, spectrum, target brightness) applies to **every** sheet,
     but only when it differs from the **first** sheet's base value, so a preset whose sheets
     differ keeps its differences until the user edits that setting;
@@ -37,8 +38,16 @@ _REL = 1e-6
 """Relative tolerance of "the shown value is the stored one": float settings hold float32."""
 
 
+PROPERTY_INT_MAX: int = 2**31 - 1
+"""Largest value of Blender's integer properties: a stored integer beyond it is shown clamped."""
+
+
 def _same(shown: Any, stored: Any) -> bool:
-    """True when a setting shows the stored value (float settings hold float32 in Blender)."""
+    """True when a setting shows the stored value (float settings hold float32 in Blender; an
+    integer beyond the 32-bit properties, such as a 64-bit seed, shows clamped to them)."""
+    if isinstance(shown, int) and not isinstance(shown, bool) and isinstance(stored, int) \
+            and not isinstance(stored, bool):
+        return shown == max(-PROPERTY_INT_MAX, min(stored, PROPERTY_INT_MAX))
     if stored is None or isinstance(shown, (bool, int, str)):
         return shown == stored
     return abs(shown - stored) <= _REL * max(1.0, abs(stored))
@@ -111,7 +120,8 @@ def apply_edits(
         if key in SITE_KEYS:
             raise ValueError(f"{key} is set through Edits.site (latitude, longitude and year together)")
         if key == "seed":
-            data["seed"] = value
+            if not _same(value, data["seed"]):  # a 64-bit preset seed is kept, never clamped silently
+                data["seed"] = value
         elif section == "sheet":
             if not _same(value, first_sheet.get(name)):
                 for sheet in data["sheets"]:
