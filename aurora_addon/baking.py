@@ -9,6 +9,7 @@ the object with :func:`apply_bake`.
 
 from __future__ import annotations
 
+import filecmp
 import os
 import shutil
 import sys
@@ -116,7 +117,7 @@ def load_volume(volume, path: Path) -> Path:
         alias = path.with_name(f"{path.stem}.{index}{path.suffix}")
         if alias.exists():
             try:
-                same = os.path.samefile(alias, path) or alias.read_bytes() == path.read_bytes()
+                same = os.path.samefile(alias, path) or filecmp.cmp(alias, path, shallow=False)  # streamed
             except OSError:
                 same = False
             if not same:
