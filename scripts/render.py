@@ -93,9 +93,10 @@ def _output_path(text: str) -> Path:
     path = Path(text).expanduser()
     if path.is_dir() or text.endswith(("/", "\\")):
         raise argparse.ArgumentTypeError(f"{text} is a folder; give an image file in it, e.g. {path / 'aurora.png'}")
-    if path.suffix.lower() not in IMAGE_FORMATS:
+    if path.suffix.lower() not in IMAGE_FORMATS and path.suffix.lower() != ".mp4":
         raise argparse.ArgumentTypeError(
-            f"{text}: the image suffix must be one of {', '.join(sorted(IMAGE_FORMATS))} (it sets the format written)")
+            f"{text}: the suffix must be one of {', '.join(sorted(IMAGE_FORMATS))} (it sets the format written), "
+            "or .mp4 with --video")
     ancestor = path.resolve().parent
     while not ancestor.exists():
         ancestor = ancestor.parent
@@ -253,6 +254,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     args.preset = args.preset or ["folded_curtain"]
     if args.video and args.frames is None:
         parser.error("--video needs --frames START-END")
+    if args.output.suffix.lower() == ".mp4" and not args.video:
+        parser.error(f"--output {args.output}: an .mp4 is written only with --video (and --frames)")
     explicit_interval = args.time_lapse is not None
     if not explicit_interval:
         args.time_lapse = max(10.0, args.shutter)

@@ -53,7 +53,7 @@ def test_bad_output_paths_exit_2_before_any_work(tmp_path):
     locked = tmp_path / "locked"
     locked.mkdir(mode=0o500)
     cases = [(str(tmp_path), "is a folder"), (str(tmp_path / "shot.gif"), ".png"),
-             (str(afile / "shot.png"), "is a file"), ("", "empty")]
+             (str(afile / "shot.png"), "is a file"), ("", "empty"), (str(tmp_path / "shot.mp4"), "--video")]
     if os.geteuid() != 0:  # root writes anywhere
         cases.append((str(locked / "shot.png"), "cannot be written"))
     for output, expected in cases:
