@@ -81,4 +81,15 @@ def facing(params: AuroraParams, bearing_deg: float) -> AuroraParams:
         # Keep both bearings inside the valid [-360, 360] while preserving the arc's span and sense.
         sheet["arc_start_deg"] = start - 360.0 if span >= 0 else start
         sheet["arc_end_deg"] = sheet["arc_start_deg"] + span
-    return AuroraParams.from_dict(data)
+    try:
+        return AuroraParams.from_dict(data)
+    except ValueError:
+        # Name what the user set (the preset's path and the heading), not the turned point.
+        from .params import PARAMETER_RANGES
+
+        pts, ctr = PARAMETER_RANGES["sheet.points_km"], PARAMETER_RANGES["sheet.arc_center_km"]
+        raise ValueError(
+            f"the preset's sheet.points_km / sheet.arc_center_km, turned {bearing_deg:g} deg to face the camera, "
+            f"leave their valid range (points_km [{pts.min:g}, {pts.max:g}] km, arc_center_km "
+            f"[{ctr.min:g}, {ctr.max:g}] km per coordinate); bring the preset's sheets nearer the observer, "
+            "or face the camera closer to north") from None

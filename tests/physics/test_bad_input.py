@@ -130,3 +130,14 @@ def test_drift_errors_name_the_drift_and_shutter_not_a_moved_point():
         from physics import bake  # noqa: F401  (only reached if check let it through)
     message = str(error.value)
     assert "drift_kms" in message and "grid.shutter_s = 3600" in message, message
+
+
+def test_turning_a_preset_for_the_camera_names_the_preset_keys_not_a_turned_point():
+    from physics.placement import facing
+
+    params = with_overrides(load_preset("homogeneous_arc"), {"sheet.points_km": [[4000, 4000], [4500, 4000]]})
+    with pytest.raises(ValueError) as error:
+        facing(params, 45.0)  # (4000, 4000) turns to (5657, 0): out of the +-5000 km square
+    message = str(error.value)
+    assert "sheet.points_km" in message and "turned 45 deg" in message and "[-5000, 5000]" in message, message
+    assert "5656" not in message and "5657" not in message
