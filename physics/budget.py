@@ -22,14 +22,14 @@ from .constants import EARTH_RADIUS
 
 __all__ = ["Work", "estimate", "check", "minimum_inclination_deg", "MAX_EMISSION_POINTS", "POINTS_PER_SECOND"]
 
-POINTS_PER_SECOND: float = 3.0e5
+POINTS_PER_SECOND: float = 7.0e5
 """Emission points a bake turns into grids per second, end to end (simulate, light, voxelize, write):
-``python -m physics simulate folded_curtain --out out/bake`` gives 1.13 M points in 3.7 s on one core
-of the project's 2-core machine (under load). Used only to say how long a refused bake would take."""
+``python -m physics simulate folded_curtain --out out/bake`` gives 1.59 M points in 2.27 s on the
+project's 2-core machine (under load). Used only to say how long a refused bake would take."""
 
 MAX_EMISSION_POINTS: float = 2.0e9
-"""Most emission points one bake may have: about 2 hours at :data:`POINTS_PER_SECOND` (the bundled
-presets' final bakes have 10⁵-10⁷). Beyond it the bake is refused with its estimate, never left to
+"""Most emission points one bake may have: about 50 minutes at :data:`POINTS_PER_SECOND` (the
+bundled presets' final bakes have 10⁴-10⁷). Beyond it the bake is refused with its estimate, never left to
 run for days."""
 
 

@@ -86,8 +86,11 @@ def test_huge_jobs_are_refused_with_an_estimate_of_the_work():
         budget.check(params)
     message = str(error.value)
     assert "days" in message and "beams.per_point = 1000000" in message and "limit" in message, message
-    # the estimate is the bake's own count (folded_curtain measures 1.13 M points)
-    assert budget.estimate(load_preset("folded_curtain")).points == pytest.approx(1.134e6, rel=0.05)
+    # the estimate is close to the bake's own count (drapery: 91 200 estimated, 93 073 baked)
+    from physics.bake import bake_grids
+
+    _, info = bake_grids(load_preset("drapery"), spread=False)
+    assert budget.estimate(load_preset("drapery")).points == pytest.approx(info["points"], rel=0.05)
 
 
 def test_huge_jobs_exit_2_from_the_command_line_before_any_work(tmp_path):
