@@ -66,7 +66,7 @@ def test_preset_with_default_options_bakes_at_preview_quality_and_shows_aurora(a
     # moving aurora's exposure blur follows the scene's shutter): then it bakes what they say.
     assert bpy.ops.aurora.bake(quality="PREVIEW") == {"FINISHED"}
     assert obj.aurora.parameter_hash == obj.aurora.to_params("PREVIEW").parameter_hash()
-    module(addon, "aurora_addon.scene_build").configure_cycles(scene, samples=4, resolution=(48, 27))
+    module(addon, "aurora_addon.scene_build").configure_cycles(scene, samples=4, resolution=(96, 54))
     with_aurora = render_pixels(scene, tmp_path / f"{preset}.exr")
     obj.hide_render = True
     without = render_pixels(scene, tmp_path / f"{preset}_dark.exr")
