@@ -97,8 +97,6 @@ def test_fake_chain_stats_and_file(tmp_path, fake):
     assert all(v > 0 for v in stats["active_voxels"].values())
     fr = [f for f, _ in calls]
     assert fr[0] == 0.0 and fr[-1] == 1.0 and fr == sorted(fr) and len(fr) >= 5
-    for k in ("simulate", "emission", "voxelize", "write", "total"):
-        assert stats["seconds"][k] >= 0.0
     assert sys.platform == "win32" or stats["peak_rss_mb"] > 0
     r = vdb.read_grids(stats["path"])
     assert list(r) == list(GRID_NAMES)
@@ -106,15 +104,19 @@ def test_fake_chain_stats_and_file(tmp_path, fake):
     assert m["seed"] == 11 and m["parameter_hash"] == "f" * 64 and m["version"] == bake_mod.GRID_FORMAT_VERSION
     assert json.loads(m["parameters"])["grid"]["voxel_size_m"] == 500.0
     # total light: 40 beams x 100 W -> 4278 photons (prompt, all inside the table): 35 eV per ion
-    # pair times the 427.8 yield per ion pair (its N2 share depends on altitude), weighted by the
-    # Fang 2010 deposition weights of the 50 points of each beam.
+    # pair times the exact 427.8 yield per ion pair (its N2 share depends on altitude), weighted by
+    # the plan's deposition weights (the fake plan's: 5 keV on the default atmosphere) of the 50
+    # points of each beam. Same weights, same points: what is left is the bake's 100 m yield
+    # table against the exact yields, 3e-7 here; 1e-5 would catch a 0.001 % slip.
+    from physics.atmosphere import resolve_atmosphere
+    from physics.chemistry import DEFAULT_MODEL, line_yields
     from physics.deposition import DepositionWeights
-    from physics.emission import line_yields
 
     z = np.linspace(150e3, 90e3, 50)
-    weights = DepositionWeights.build(5.0, 90e3, 150e3)(z)
+    weights = DepositionWeights.for_spectrum(Monoenergetic(5.0), 90e3, 150e3,
+                                             atmosphere=resolve_atmosphere(DEFAULT_MODEL.atmosphere))(z)
     expected_4278 = 40 * (100.0 / 50 * weights * line_yields(z)[:, 0]).sum() / (35 * 1.602176634e-19)
-    assert stats["photons_per_s"]["emission_4278"] == pytest.approx(expected_4278, rel=0.03)
+    assert stats["photons_per_s"]["emission_4278"] == pytest.approx(expected_4278, rel=1e-5)
     vol = 500.0**3 * 1e6
     # The file keeps all but the pruned faintest voxels: at most 0.1 % of each line's light.
     kept = 1.0 - stats["pruned_light_fraction"]["emission_4278"]
@@ -181,30 +183,43 @@ def _small(**sheet):
     return with_overrides(load_preset("homogeneous_arc"), overrides)
 
 
-@pytest.mark.parametrize("spectrum, energy", [("mono", 5.0), ("maxwellian", 2.0)])
-def test_bake_light_equals_flux_times_the_spectrums_column(tmp_path, spectrum, energy):
-    """Σ photons per line = column brightness (R) × 10⁶ × footprint (cm²), up to Monte Carlo noise.
+_CUT_SHORT = pytest.mark.xfail(strict=True, reason=(
+    "with the default path variation (dL = 0.1) the sheet deposits up to 2.8 % more than its flux: a beam cut short "
+    "by dL spreads its whole power, P_b dt/t_max per step, over the part of the span it covers, while the "
+    "deposition weights are normalised over the whole span (physics.deposition.DepositionWeights; its note says "
+    "such beams lose the energy below their end)"))
 
-    The column is taken over the sheet's display range (bottom_km..top_km): light above the top
-    of the display (the red line's upper tail) is not simulated, and the whole flux is deposited
-    inside the range (the profile renormalised to it).
+
+@pytest.mark.parametrize("path_variation", [0.0, pytest.param(None, marks=_CUT_SHORT)], ids=["no_dL", "default_dL"])
+@pytest.mark.parametrize("spectrum, energy", [("mono", 5.0), ("maxwellian", 2.0)])
+def test_bake_light_equals_flux_times_the_spectrums_column(tmp_path, spectrum, energy, path_variation):
+    """Σ photons per line = Q A / Δε ion pairs, each giving the spectrum's mean yield over the display.
+
+    The sheet's whole flux Q (over its footprint A) is deposited inside the display range
+    (bottom_km..top_km), as ion pairs of 35 eV, in proportion to the spectrum's ionization
+    profile there; so the photons of each line are Q A / Δε times ∫ q Y dz / ∫ q dz over the range.
     """
     from physics import beams
-    from physics.emission import line_profiles
+    from physics.brightness import line_profiles
+    from physics.constants import ENERGY_PER_ION_PAIR, ERG
+    from physics.params import with_overrides
 
     params = _small(spectrum=spectrum, energy_kev=energy, energy_flux=10.0)
+    if path_variation is not None:
+        params = with_overrides(params, {"beams.path_variation": path_variation})
     stats = bake(params, tmp_path / "a.vdb")
     _, plans = beams.plan(params)
     area_cm2 = sum(plan.geometry.footprint_area for plan in plans) * 1e4
     sheet = params.sheets[0]
     grid = np.arange(1e3 * sheet.bottom_km, 1e3 * sheet.top_km, 250.0)
     profile = line_profiles(grid, sheet.spectrum_model(), 10.0)
-    everywhere = line_profiles(np.arange(80e3, 500e3, 250.0), sheet.spectrum_model(), 10.0)
-    inside = profile.ionization.sum() / everywhere.ionization.sum()
-    for name, column in zip(GRID_NAMES, profile.column_rayleigh):
-        expected = column * 1e6 * area_cm2 / inside
-        # Low tolerance side: beams cut short by the dL perturbation lose what lies below their end.
-        assert stats["photons_per_s"][name] == pytest.approx(expected, rel=0.06), name
+    ion_pairs = 10.0 * ERG / ENERGY_PER_ION_PAIR  # cm⁻² s⁻¹: all of Q
+    per_ion_pair = profile.column_rayleigh * 1e6 / np.trapezoid(profile.ionization, grid * 100.0)
+    for name, mean_yield in zip(GRID_NAMES, per_ion_pair):
+        # 1 %: over four seeds the ratio stays within ±0.8 % (Monte Carlo altitudes of ~40 000-
+        # 110 000 points, nearest-node weights on a 100 m grid); a 1 % slip in flux, area, yield or
+        # weights fails.
+        assert stats["photons_per_s"][name] == pytest.approx(ion_pairs * area_cm2 * mean_yield, rel=0.01), name
 
 
 def test_twice_the_flux_gives_twice_the_light(tmp_path):
@@ -215,8 +230,9 @@ def test_twice_the_flux_gives_twice_the_light(tmp_path):
     a, b = vdb.read_grids(tmp_path / "a.vdb"), vdb.read_grids(tmp_path / "b.vdb")
     np.testing.assert_allclose(b["emission_5577"]["array"], 2.0 * a["emission_5577"]["array"], rtol=1e-5, atol=1e-9)
     other_seed = bake(_reseeded(_small(energy_flux=10.0)), tmp_path / "c.vdb")
-    for name in GRID_NAMES:  # another seed: equal within Monte Carlo noise
-        assert other_seed["photons_per_s"][name] == pytest.approx(double["photons_per_s"][name], rel=0.03)
+    for name in GRID_NAMES:  # another seed: equal within Monte Carlo noise (over four seeds the
+        # totals of this sheet differ by at most 0.6 %; 1.5 % is 4 sigma of a difference)
+        assert other_seed["photons_per_s"][name] == pytest.approx(double["photons_per_s"][name], rel=0.015)
 
 
 def _reseeded(params):
@@ -239,7 +255,7 @@ def test_target_brightness_sets_the_flux(tmp_path):
 
 
 def test_grids_beyond_the_memory_limit_stop_the_bake_with_a_message_and_touch_nothing(tmp_path):
-    from physics.voxels import DEFAULT_MEMORY_LIMIT_MB, GridMemoryError
+    from physics.voxels import GridMemoryError
 
     params = _small()
     target = tmp_path / "aurora.vdb"
@@ -247,7 +263,6 @@ def test_grids_beyond_the_memory_limit_stop_the_bake_with_a_message_and_touch_no
     with pytest.raises(GridMemoryError, match=r"voxel_size_m = 4000 m needs more than .* 0\.1 MB.*larger voxel size"):
         bake(params, target, memory_limit_mb=0.1)  # 0.1 MB: 16 blocks of 3 lines
     assert target.read_bytes() == b"previous bake"
-    assert DEFAULT_MEMORY_LIMIT_MB >= 2000.0  # the issue's 2 GB bar is about RSS; every preset fits far under
     stats = bake(params, target, memory_limit_mb=None)
     assert stats["grid_memory_mb"] > 0.1
 

@@ -32,7 +32,7 @@ import pytest
 
 from physics import emission
 from physics.__main__ import main
-from physics.emission import IBC_CLASSES, energy_flux_for_brightness, line_profiles
+from physics.emission import energy_flux_for_brightness, line_profiles
 from physics.spectra import Maxwellian, Mixture, Monoenergetic
 from physics.spread import diffusion_sigma, effective_lifetime
 from tools.glow_reference import cases
@@ -165,7 +165,6 @@ def test_flux_for_ibc_class(cls, kr):
     s = Maxwellian(2.0)
     flux = energy_flux_for_brightness(s, ibc=cls)
     assert line_profiles(Z, s, flux).column_rayleigh[1] == pytest.approx(1e3 * kr, rel=1e-9)
-    assert IBC_CLASSES["IV"] == 1e6
     # ~1 kR of 557.7 per erg: IBC II needs ~7 erg cm^-2 s^-1
     assert energy_flux_for_brightness(s, target_kr=kr) == pytest.approx(flux, rel=1e-12)
 

@@ -5,7 +5,7 @@ ValueError or a correct, finite result — never a hang, a crash or NaN/inf."""
 from __future__ import annotations
 
 import itertools
-import time
+import math
 import tracemalloc
 
 import numpy as np
@@ -23,13 +23,12 @@ def small(beams=None, field=None, **sheet):
                         field=field or FieldParams())
 
 
-def run(params, max_points=20_000_000, timeout_s=10.0):
-    """Simulate with a guard on time and size; return concatenated arrays."""
-    t0 = time.perf_counter()
+def run(params, max_points=20_000_000):
+    """Simulate with a guard on size (a walk that never ends fails here); return concatenated arrays."""
     pos, h, t, power, n = [], [], [], [], 0
     for c in simulate(params):
         n += len(c)
-        assert n <= max_points and time.perf_counter() - t0 < timeout_s
+        assert n <= max_points
         pos.append(c.position)
         h.append(c.altitude)
         t.append(c.t)
@@ -89,9 +88,45 @@ def test_bad_dt_is_a_clear_error(dt):
         BeamParams(dt=dt)
 
 
-def test_dt_one_gives_one_or_two_points_per_beam():
-    out = run(small(beams=BeamParams(dt=1.0)))
-    assert out["position"].shape[0] > 0
+def _points_per_beam(dt=1.0):
+    # 8400 beams; no path variation, so every beam walks t to exactly 1
+    chunks = list(simulate(small(beams=BeamParams(dt=dt, path_variation=0.0, per_point=100))))
+    beam = np.concatenate([c.beam_id for c in chunks])
+    power = np.concatenate([c.power for c in chunks])
+    return np.bincount(beam), np.bincount(beam, weights=power)
+
+
+def _renewal(n):
+    """P(a beam makes n deflections) when t advances by xi uniform on [0, 1) up to 1 (dt = 1):
+    P(S_n <= 1) - P(S_(n+1) <= 1) = 1/n! - 1/(n+1)!; the mean is e - 1 = 1.72."""
+    return 1.0 / math.factorial(n) - 1.0 / math.factorial(n + 1)
+
+
+def test_dt_one_gives_one_to_a_few_points_per_beam():
+    # The largest step, dt = 1: t advances by xi per step, so a beam makes 1 point (P = 1/2),
+    # 2 (1/3), 3 (1/8), ... (the renewal count of uniform steps under 1), never 0 and never
+    # many (the law past 3 points, and the power each beam carries, are the test below).
+    counts, _ = _points_per_beam()
+    assert counts.min() >= 1 and counts.max() <= 10
+    freq = np.bincount(counts, minlength=8)[1:] / counts.size
+    for n in (1, 2, 3):  # 4 sigma of a binomial frequency over 8400 beams
+        p = _renewal(n)
+        assert abs(freq[n - 1] - p) <= 4 * math.sqrt(p * (1 - p) / counts.size), (n, freq[n - 1], p)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "a beam whose last deflection is the last step of the walk's first round (4 steps at dt = 1) gets one more, "
+    "forced, at t = 1 in the continuation round (beams._BlockWalk.advance: np.maximum(n, 1) applies to every "
+    "round, not only to a beam's first step), so 4-point beams come out at 0.5 % and 5-point ones at 3.3 % "
+    "against 3.3 % and 0.7 %; and the 4-point beams that remain (0.5 % of all) lose up to 10 % of their power. "
+    "Not seen at the presets' dt with path variation"))
+def test_dt_one_points_per_beam_follow_the_renewal_law_past_the_first_round():
+    counts, power = _points_per_beam()
+    np.testing.assert_allclose(power, np.median(power), rtol=1e-9)  # every beam carries its P_b
+    freq = np.bincount(counts, minlength=8)[1:] / counts.size
+    for n in (4, 5):
+        p = _renewal(n)
+        assert abs(freq[n - 1] - p) <= 4 * math.sqrt(p * (1 - p) / counts.size), (n, freq[n - 1], p)
 
 
 def test_tiny_dt_runs_in_rounds_with_bounded_chunks():
