@@ -3,7 +3,10 @@
 
 from __future__ import annotations
 
+import hashlib
+import importlib
 import math
+import os
 
 import bpy
 import numpy as np
@@ -38,9 +41,46 @@ def test_add_creates_volume_object_with_three_non_empty_grids(addon):
 
 def test_second_add_with_same_settings_reuses_the_cached_bake(addon):
     first = add_default_aurora()
+    assert first.aurora.bake_status.startswith("baked in")
+    path = bpy.path.abspath(first.data.filepath)
+    before = os.stat(path)
     second = add_default_aurora()
-    assert first.data.filepath == second.data.filepath
-    assert first.aurora.parameter_hash == second.aurora.parameter_hash
+    # no bake ran: the operator says so, and the file is the very same one (a bake writes a new
+    # file and renames it over the old, which changes the inode and the modification time)
+    assert second.aurora.bake_status == "cached bake reused"
+    after = os.stat(bpy.path.abspath(second.data.filepath))
+    assert (after.st_ino, after.st_mtime_ns, after.st_size) == (before.st_ino, before.st_mtime_ns, before.st_size)
+    assert second.aurora.parameter_hash == first.aurora.parameter_hash
+
+
+def _grid_checksums(addon, path):
+    """sha256 of each grid's dense float32 voxels, with its index box and world transform."""
+    out = {}
+    vdb = importlib.import_module(f"{addon.__name__}.physics.vdb")
+    for name, info in vdb.read_grids(path).items():
+        digest = hashlib.sha256(np.ascontiguousarray(info["array"], dtype=np.float32).tobytes())
+        digest.update(np.asarray(info["index_min"], dtype=np.int64).tobytes())
+        for corner in ((0, 0, 0), (1, 1, 1)):  # origin and voxel size of the transform
+            digest.update(np.asarray(info["index_to_world"](corner), dtype=np.float64).tobytes())
+        out[name] = digest.hexdigest()
+    return out
+
+
+def test_the_operator_bakes_what_the_physics_api_bakes(addon, tmp_path):
+    # aurora.add in an empty scene (no camera: bearing 0) at Preview quality, against the physics
+    # package alone with the same parameters: the same grids bit for bit
+    assert bpy.ops.aurora.add(preset="homogeneous_arc", quality="PREVIEW") == {"FINISHED"}
+    obj = bpy.context.active_object
+    def physics(name):
+        return importlib.import_module(f"{addon.__name__}.physics.{name}")
+
+    preset = physics("params").load_preset("homogeneous_arc")
+    params = physics("quality").at_quality(physics("placement").placed_for_camera(preset, 0.0), "PREVIEW")
+    assert obj.aurora.parameter_hash == params.parameter_hash()
+    api = physics("bake").bake(params, tmp_path / "api.vdb")
+    operator = _grid_checksums(addon, bpy.path.abspath(obj.data.filepath))
+    assert operator == _grid_checksums(addon, api["path"])
+    assert set(operator) == set(GRIDS)
 
 
 def test_corrupted_cache_file_is_baked_again(addon):

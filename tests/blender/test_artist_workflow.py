@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import time
 from pathlib import Path
 
@@ -161,6 +162,47 @@ def test_malformed_user_preset_gives_its_message_and_breaks_nothing(addon):
         assert add("homogeneous_arc").type == "VOLUME"  # the others still load
     finally:
         bad.unlink()
+
+
+def _malformed_cases():
+    """The malformed preset texts of tests/physics/test_presets.py (one list for both suites)."""
+    spec = importlib.util.spec_from_file_location(
+        "physics_test_presets", Path(__file__).resolve().parents[1] / "physics" / "test_presets.py")
+    source = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(source)
+    return source.MALFORMED
+
+
+def test_malformed_user_presets_break_nothing_else_in_the_listing(addon):
+    # a user folder holding a good preset and every malformed case, read through the add-on's
+    # own listing (presets.items(), what the Add menu shows) and loader (presets.load)
+    presets = module(addon, "aurora_addon.presets")
+    params = module(addon, "physics.params")
+    folder = presets.user_dir(create=True)
+    written = [folder / "good.toml"]
+    written[0].write_text((Path(params.PRESETS_DIR) / "rays.toml").read_text(encoding="utf-8"), encoding="utf-8")
+    for case, (text, _) in _malformed_cases().items():
+        written.append(folder / f"zz_{case}.toml")
+        written[-1].write_text(text, encoding="utf-8")
+    try:
+        listed = [identifier for identifier, _, _ in presets.items()]
+        assert listed[:len(params.available_presets())] == params.available_presets()  # bundled first
+        assert set(listed) == set(params.available_presets()) | {f"user:{p.stem}" for p in written}
+        loaded, failed = {}, {}
+        for identifier in listed:
+            try:
+                loaded[identifier] = presets.load(identifier)
+            except ValueError as error:
+                failed[identifier] = str(error)
+        assert set(failed) == {f"user:{p.stem}" for p in written[1:]}
+        for identifier, message in failed.items():
+            assert f"{identifier[len('user:'):]}.toml" in message  # each names its own file
+        assert loaded["user:good"] == params.load_preset("rays")
+        for name in params.available_presets():
+            assert loaded[name] == params.load_preset(name)
+    finally:
+        for path in written:
+            path.unlink()
 
 
 def test_preview_job_swaps_in_coarse_grids_after_a_change(addon):

@@ -2,7 +2,8 @@
 """The bundled form presets (presets/*.toml, seed §2.3): they load, validate and simulate
 fast; each is the form it claims (geometry checked on start points and emission points,
 without voxelizing); corona rays converge on the magnetic zenith by perspective alone; a
-malformed preset gives a clear message and leaves the others loadable.
+malformed preset gives a clear message (that it leaves the others loadable is tested through
+the add-on's own listing, tests/blender/test_artist_workflow.py).
 
 Frame: observer at the origin, +x east, +y north, +z up (km on the tangent plane in the
 presets, metres in the physics).
@@ -11,7 +12,6 @@ presets, metres in the physics).
 from __future__ import annotations
 
 import math
-import shutil
 
 import numpy as np
 import pytest
@@ -369,25 +369,3 @@ def test_malformed_preset_gives_a_clear_message(tmp_path, case):
     assert f"{case}.toml" in msg  # the file
     for frag in fragments:  # the key and the problem
         assert frag in msg, (frag, msg)
-
-
-def test_malformed_presets_break_nothing_else(tmp_path):
-    """A folder of user presets holding good copies and every malformed case: each good one
-    still loads (to the same parameters as the bundled file), each bad one fails alone."""
-    for name in available_presets():
-        shutil.copy(PRESETS_DIR / f"{name}.toml", tmp_path / f"{name}.toml")
-    for case, (text, _) in MALFORMED.items():
-        (tmp_path / f"zz_{case}.toml").write_text(text, encoding="utf-8")
-    loaded, failed = {}, {}
-    for path in sorted(tmp_path.glob("*.toml")):
-        try:
-            loaded[path.stem] = load_preset(path)
-        except ValueError as e:
-            failed[path.stem] = str(e)
-    assert set(loaded) == set(available_presets())
-    assert set(failed) == {f"zz_{c}" for c in MALFORMED}
-    for name, params in loaded.items():
-        assert params == load_preset(name)
-    for stem, msg in failed.items():
-        assert f"{stem}.toml" in msg
-    assert not any(p.name.startswith("zz_") for p in PRESETS_DIR.glob("*.toml"))
