@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Every built-in preset bakes at preview quality and shows aurora in the default scene; the corona's rays converge
-on the magnetic zenith by perspective alone."""
+"""Every built-in preset bakes at preview quality and shows aurora in the default scene, and renders
+what its grids hold (against the noise-free line of sight of the same grids, under a black sky);
+the corona's rays converge on the magnetic zenith by perspective alone."""
 
 from __future__ import annotations
 
@@ -75,6 +76,73 @@ def test_preset_with_default_options_bakes_at_preview_quality_and_shows_aurora(a
     excess = (with_aurora - without)[..., 1]
     aurora = excess > np.maximum(0.5 * (without @ LUMINANCE), 1e-3)
     assert aurora.sum() >= 5, f"{preset}: no aurora in the default frame (max excess {excess.max():.2e})"
+
+
+# Measured on the eleven presets (4 samples, 48 x 27 px; Blender 5.3): totals within 1.8 % of the line of
+# sight, relative L2 0.08-0.30 (sample noise, and Cycles' 1.5 px Blackman-Harris pixel filter
+# against the 2 x 2 box here). A render 4 % off in brightness, or with its light in the wrong
+# pixels (shifted, flipped, missing a line: L2 near 1), fails.
+TOTAL_TOLERANCE = 0.04
+L2_TOLERANCE = 0.45
+SAMPLES = 4
+
+_CORONA_45 = pytest.mark.xfail(bpy.app.version < (5, 0, 0), strict=True, reason=(
+    "Blender 4.5 renders the corona 0.50-0.55 relative L2 away from the line of sight of its grids, at 4 and at "
+    "32 samples (5.x: 0.18 at 4), and every preset's total 1-3 % low, as it renders the 4 km calibration slab "
+    "3 % dim (test_calibration): a 4.5 Cycles volume-integration difference, not investigated further"))
+
+
+def line_of_sight_pixels(addon, obj, camera, size):
+    """Display-linear RGB that the object's grids should render to: the noise-free line of sight."""
+    bake = module(addon, "physics.bake")
+    lineofsight = module(addon, "physics.lineofsight")
+    rgb = module(addon, "physics.rgb")
+    constants = module(addon, "physics.constants")
+    grids, _ = bake.bake_grids(obj.aurora.to_params("PREVIEW"))
+    matrix = camera.matrix_world
+    forward = -np.array(matrix.col[2][:3])
+    up = np.array(matrix.col[1][:3])
+    rayleigh = lineofsight.image_rayleigh(grids, np.array(matrix.translation), size[0], size[1], camera.data.lens,
+                                          camera.data.sensor_width, forward, up, supersample=2)
+    material = obj.data.materials[0]
+    gain = material.node_tree.nodes[module(addon, "aurora_addon.scene_build").EXPOSURE_NODE].outputs[0].default_value
+    space = module(addon, "aurora_addon.scene_build").working_space()
+    out = np.zeros(rayleigh.shape[:2] + (3,))
+    for k, line in enumerate(constants.LINES):
+        # 1 R = a path of 1e4 photons cm^-3 s^-1 m; radiance = path x photon_radiance_factor
+        radiance = 1e4 * rayleigh[..., k] * rgb.photon_radiance_factor(line)
+        out += radiance[..., None] * rgb.line_rgb(line / 10.0, space) * gain
+    return out
+
+
+@pytest.mark.parametrize("preset", [pytest.param(p, marks=_CORONA_45) if p == "corona" else p for p in PRESETS])
+def test_preset_renders_what_its_grids_hold(addon, tmp_path, preset):
+    """Alone under a black sky, seen by a pinhole camera aimed at it, each preset's preview render
+    is the noise-free line of sight of the same grids (physics.lineofsight: the ray integral of
+    each line, in rayleighs) through the line colours and the exposure gain."""
+    assert bpy.ops.aurora.add(preset=preset, quality="PREVIEW") == {"FINISHED"}
+    obj = bpy.context.active_object
+    assert bpy.ops.aurora.bake(quality="PREVIEW") == {"FINISHED"}
+    assert obj.aurora.parameter_hash == obj.aurora.to_params("PREVIEW").parameter_hash()
+    centre = sum((obj.matrix_world @ Vector(c) for c in obj.bound_box), Vector()) / 8.0
+    aim_camera(centre - Vector((0.0, 0.0, 2.0)), 16.0, (48, 27))
+    scene = bpy.context.scene
+    module(addon, "aurora_addon.scene_build").configure_cycles(scene, samples=SAMPLES, resolution=(48, 27))
+    world = bpy.data.worlds.new("Black")
+    world.color = (0.0, 0.0, 0.0)
+    if world.node_tree is not None:
+        world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.0
+    scene.world = world
+    pixels = render_pixels(scene, tmp_path / f"{preset}.exr")
+    assert np.all(np.isfinite(pixels))
+    expected = line_of_sight_pixels(addon, obj, scene.camera, (48, 27))
+    luminance, predicted = pixels @ LUMINANCE, expected @ LUMINANCE
+    total = luminance.sum() / predicted.sum()
+    error = np.linalg.norm(luminance - predicted) / np.linalg.norm(predicted)
+    print(f"{preset}: render / line of sight, total {total:.4f}, relative L2 {error:.3f}, "
+          f"max {luminance.max():.3g} vs {predicted.max():.3g}")
+    assert total == pytest.approx(1.0, rel=TOTAL_TOLERANCE), preset
+    assert error < L2_TOLERANCE, preset
 
 
 def ray_lines(luminance):
