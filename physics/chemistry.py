@@ -34,8 +34,11 @@ pair also sets the shape (557.7/427.8 falling with energy, 630.0 nm peaking near
 above). Everything else is a sourced rate. Errors against GLOW, 427.8 / 557.7 / 630.0 nm:
 rms of ln I 1.5 / 3.5 / 28.3 %, held out 1.7 / 5.1 / 33.6 % (each energy left out of the fit
 in turn). The tool also prints the cases the fit never sees (monoenergetic columns, peak
-altitudes, the other activity level); ``tests/physics/test_calibration_fit.py`` holds them
-to tolerances taken from the sources' own scatter.
+altitudes, each activity fitted from the other, and F10.7 = 200 at Ap = 30 on NRLMSIS 2.1 high
+against GLOW runs made by ``tools/glow_runs.py``); ``tests/physics/test_calibration_fit.py``
+holds them to tolerances taken from the sources' own scatter. Where they fail, the test says
+so: the 557.7 nm activity trend runs opposite in energy to GLOW's (16-19 % under GLOW at
+0.5-1 keV on the high table), and 630.0 nm misses GLOW's thermal-electron source.
 
 Not modelled: thermal-electron excitation of O(¹D) (GLOW's main 630.0 nm source above
 ~250 km in hard aurora, hence our low 630.0/427.8 at 10 keV), electron quenching of O(¹D)

@@ -7,7 +7,8 @@ Usage: ``python tools/fit_emission.py``. Prints
    precision the code carries them: :data:`SIGNIFICANT` digits) and the fit's rms error;
 2. held-out validation: leave-one-out over energies (each E₀ fitted without both of its
    columns) and across activity (fitted on one F10.7, predicting the other);
-3. the cases no fit sees: GLOW's monoenergetic columns and ratios, and the peak altitudes.
+3. the cases no fit sees: GLOW's monoenergetic columns and ratios, the peak altitudes, and a
+   third activity level (F10.7 = 200, Ap = 30, from GLOW runs made by ``tools/glow_runs.py``).
 
 The model (:mod:`physics.chemistry`) is affine in the efficiencies
 :class:`~physics.chemistry.Efficiencies`, so one ``line_profiles`` call per efficiency and
@@ -37,7 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from physics.brightness import line_profiles  # noqa: E402
 from physics.chemistry import CALIBRATED, Efficiencies  # noqa: E402
-from tools.glow_reference import GlowCase, cases  # noqa: E402
+from tools.glow_reference import GlowCase, cases, glowpython_cases  # noqa: E402
 
 GRID_M: np.ndarray = np.arange(70e3, 500e3 + 1.0, 250.0)
 """Altitude grid of every column, m (the shipped tables' span, as ``energy_flux_for_brightness``)."""
@@ -197,6 +198,14 @@ def main() -> int:
     for c in maxwellian.cases:
         p = line_profiles(GRID_M, c.spectrum_model(), 1.0, c.table).peak_altitude_m / 1e3
         print(f"{c.energy_kev:6.1f} {c.f107:6d} " + " ".join(f"{o:6.1f}|{g:<6.1f}" for o, g in zip(p, c.peak_km)))
+    print()
+    print("never fitted: F10.7 = 200, Ap = 30 (NRLMSIS 2.1 high) against GLOW run here (tools/glow_runs.py)")
+    print(f"{'E0 keV':>7s}  ours / GLOW - 1 (4278 5577 6300)   peaks ours|GLOW km")
+    for c in glowpython_cases("maxwellian", 200):
+        p = line_profiles(GRID_M, c.spectrum_model(), 1.0, c.table)
+        ratio = np.log(p.column_rayleigh / np.array(c.column_r))
+        print(f"{c.energy_kev:7.1f}  " + " ".join(_pct(v) for v in ratio) + "   "
+              + " ".join(f"{o / 1e3:6.1f}|{g:<6.1f}" for o, g in zip(p.peak_altitude_m, c.peak_km)))
     return 0
 
 

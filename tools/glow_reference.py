@@ -16,8 +16,9 @@ from pathlib import Path
 
 DATA: Path = Path(__file__).resolve().parent / "data" / "glow_reference.csv"
 
-TABLE_FOR_F107: dict[int, str] = {70: "NRLMSIS 2.1 low", 150: "NRLMSIS 2.1 medium"}
-"""Our atmosphere table with GLOW's inputs (F10.7 = 70 / 150, Ap = 4; physics.md §4.1)."""
+TABLE_FOR_F107: dict[int, str] = {70: "NRLMSIS 2.1 low", 150: "NRLMSIS 2.1 medium", 200: "NRLMSIS 2.1 high"}
+"""Our atmosphere table with GLOW's inputs (F10.7 = 70 / 150 at Ap = 4, 200 at Ap = 30;
+physics.md §4.1)."""
 
 
 @dataclass(frozen=True)
@@ -91,3 +92,29 @@ def mono_peak_band_km(energy_kev: float, path: Path = MONO_PEAKS) -> tuple[float
     if not z:
         raise ValueError(f"no monoenergetic peak altitude at {energy_kev} keV in {path.name}")
     return min(z) - PEAK_BAND_MARGIN_KM, max(z) + PEAK_BAND_MARGIN_KM
+
+
+GLOWPYTHON: Path = Path(__file__).resolve().parent / "data" / "glowpython_runs.csv"
+"""GLOW runs made here by ``tools/glow_runs.py`` (glowpython 4.0.4): physics.md's two activities
+again, and F10.7 = 200 at Ap = 30 (the inputs of NRLMSIS 2.1 high), which no fit sees."""
+
+AP_FOR_F107: dict[int, int] = {70: 4, 150: 4, 200: 30}
+"""The Ap index that goes with each F10.7 in our tables and in the GLOW runs."""
+
+
+def glowpython_cases(spectrum: str | None = None, f107: int | None = None, path: Path = GLOWPYTHON) -> list[GlowCase]:
+    """The glowpython runs as :class:`GlowCase` (no published ratios: NaN), optionally one kind and F10.7."""
+    with open(path, newline="", encoding="utf-8") as handle:
+        rows = list(csv.DictReader(line for line in handle if not line.startswith("#")))
+    out = []
+    for row in rows:
+        case = GlowCase(
+            spectrum=row["spectrum"], energy_kev=float(row["energy_kev"]), f107=int(row["f107"]),
+            column_r=tuple(float(row[f"i_{line}"]) for line in ("4278", "5577", "6300")),
+            peak_km=tuple(float(row[f"z_{line}"]) for line in ("4278", "5577", "6300")),
+            ratios=(math.nan, math.nan))
+        if int(row["ap"]) != AP_FOR_F107[case.f107]:
+            raise ValueError(f"{path.name}: a run at F10.7 = {case.f107} must use Ap = {AP_FOR_F107[case.f107]}")
+        if spectrum in (None, case.spectrum) and f107 in (None, case.f107):
+            out.append(case)
+    return out

@@ -29,7 +29,7 @@ from physics import chemistry
 from physics.brightness import line_profiles
 from physics.chemistry import CALIBRATED, Efficiencies
 from tools import fit_emission as fe
-from tools.glow_reference import PEAK_BAND_MARGIN_KM, cases, mono_peak_band_km
+from tools.glow_reference import PEAK_BAND_MARGIN_KM, cases, glowpython_cases, mono_peak_band_km
 
 FANG2010_COLUMN = 0.04
 GLOW_GRID_ABOVE_200_KM = 10.0
@@ -156,3 +156,43 @@ def test_never_fitted_red_peaks_in_glows_range(maxwellian):
     for c in maxwellian.cases:
         z = line_profiles(fe.GRID_M, c.spectrum_model(), 1.0, c.table).peak_altitude_m[2] / 1e3
         assert min(glow) - GLOW_GRID_ABOVE_200_KM <= z <= max(glow) + GLOW_GRID_ABOVE_200_KM, (c, z)
+
+
+def build_scatter() -> np.ndarray:
+    """Per line: the largest |ln(glowpython / physics.md)| over the twelve Maxwellian runs both made
+    on the same inputs: how far two builds of GLOW itself are apart (a source's own scatter)."""
+    ours = {(c.energy_kev, c.f107): c.column_r for c in glowpython_cases("maxwellian") if c.f107 in (70, 150)}
+    published = {(c.energy_kev, c.f107): c.column_r for c in cases("maxwellian")}
+    assert set(ours) == set(published)
+    return np.max(np.abs(np.log(np.array([ours[k] for k in published]) / np.array(list(published.values())))), axis=0)
+
+
+@pytest.mark.parametrize("line", [
+    0,
+    pytest.param(1, marks=pytest.mark.xfail(strict=True, reason=(
+        "at F10.7 = 200, Ap = 30 our 557.7 nm columns come out 16-19 % under GLOW's for E0 = 0.5-1 keV: from "
+        "NRLMSIS 2.1 medium to high they fall by 28 % at 0.5 keV and 8 % at 10 keV where GLOW's fall by 4 % and "
+        "17 %, the activity trend seen across F10.7 = 70 / 150"))),
+    pytest.param(2, marks=pytest.mark.xfail(strict=True, reason=(
+        "at F10.7 = 200, Ap = 30 our 630.0 nm columns are 40-51 % over GLOW's at E0 = 0.5-1 keV and 48-77 % under at "
+        "5-10 keV, where GLOW's grow 1.5-2.2x from F10.7 = 150 (thermal-electron excitation of O(1D) in the hot "
+        "thermosphere, which the line chemistry does not model: physics.chemistry, Not modelled)"))),
+])
+def test_never_fitted_high_activity_columns(line):
+    # F10.7 = 200, Ap = 30: our NRLMSIS 2.1 high table against GLOW on the same inputs. Tolerance:
+    # the scatter between two builds of GLOW (glowpython against physics.md's run, up to 6 %)
+    # plus two standard deviations of GLOW's own activity spread
+    tol = build_scatter()[line] + 2 * activity_spread()[line]
+    for case in glowpython_cases("maxwellian", 200):
+        ours = line_profiles(fe.GRID_M, case.spectrum_model(), 1.0, case.table).column_rayleigh[line]
+        assert abs(math.log(ours / case.column_r[line])) <= tol, (case.energy_kev, ours, case.column_r[line], tol)
+
+
+def test_never_fitted_high_activity_mono_green_peaks_in_the_models_band():
+    # the physics.md §1.2 band spans Fang 2010 up to F10.7 = 200, Ap = 30; GLOW's 557.7 peak
+    # at that activity joins it
+    for case in glowpython_cases("mono", 200):
+        z = line_profiles(fe.GRID_M, case.spectrum_model(), 1.0, case.table).peak_altitude_m[1] / 1e3
+        lo, hi = mono_peak_band_km(case.energy_kev)
+        lo, hi = min(lo, case.peak_km[1] - PEAK_BAND_MARGIN_KM), max(hi, case.peak_km[1] + PEAK_BAND_MARGIN_KM)
+        assert lo <= z <= hi, (case.energy_kev, z, lo, hi)
