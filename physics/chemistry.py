@@ -630,9 +630,9 @@ def line_photon_rates(
     -----
     :math:`\\dot N_\\ell = P / \\Delta\\epsilon \\cdot Y_\\ell(z)` with the yields
     :math:`Y_\\ell` of :func:`line_yields`, interpolated linearly from the model's table by
-    index arithmetic (no search). The excited states are assumed to emit where they are
-    produced; their drift during the lifetime is :mod:`physics.spread` (issue 5 blurs the
-    grids with it).
+    index arithmetic (no search). The excited states are taken to emit where they are
+    produced; their drift during the lifetime is :mod:`physics.spread`, by which the bake
+    spreads each line's emission.
 
     References
     ----------
