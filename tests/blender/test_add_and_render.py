@@ -40,8 +40,7 @@ def test_add_creates_volume_object_with_three_non_empty_grids(addon):
 
 
 def test_second_add_with_same_settings_reuses_the_cached_bake(addon):
-    first = add_default_aurora()
-    assert first.aurora.bake_status.startswith("baked in")
+    first = add_default_aurora()  # baked, or reused from an earlier test of the session
     path = bpy.path.abspath(first.data.filepath)
     before = os.stat(path)
     second = add_default_aurora()

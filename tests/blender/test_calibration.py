@@ -155,6 +155,9 @@ def test_slab_displays_its_analytic_luminance_and_the_lines_hue(addon, tmp_path,
         assert 0.0 < offset @ toward < np.linalg.norm(_d65() - xy_locus)
 
 
+@pytest.mark.xfail(bpy.app.version < (5, 0, 0), strict=True, reason=(
+    "Blender 4.5's Cycles (no volume_biased ray marching) renders this 4 km slab at 0.969 of its analytic "
+    "luminance and an 8 km one at 0.985, while the 2 km one is exact; 5.x renders all three within 0.01 %"))
 def test_twice_the_path_displays_twice_the_light(addon, tmp_path):
     # independent of any colour: a slab twice as thick doubles every channel (the shader reads
     # the grid as emission per unit length, neither clamped nor normalised)

@@ -214,7 +214,9 @@ def test_bake_light_equals_flux_times_the_spectrums_column(tmp_path, spectrum, e
     grid = np.arange(1e3 * sheet.bottom_km, 1e3 * sheet.top_km, 250.0)
     profile = line_profiles(grid, sheet.spectrum_model(), 10.0)
     ion_pairs = 10.0 * ERG / ENERGY_PER_ION_PAIR  # cm⁻² s⁻¹: all of Q
-    per_ion_pair = profile.column_rayleigh * 1e6 / np.trapezoid(profile.ionization, grid * 100.0)
+    q = profile.ionization
+    ion_column = 0.5 * ((q[1:] + q[:-1]) * np.diff(grid * 100.0)).sum()  # trapezoid, as the columns
+    per_ion_pair = profile.column_rayleigh * 1e6 / ion_column
     for name, mean_yield in zip(GRID_NAMES, per_ion_pair):
         # 1 %: over four seeds the ratio stays within ±0.8 % (Monte Carlo altitudes of ~40 000-
         # 110 000 points, nearest-node weights on a 100 m grid); a 1 % slip in flux, area, yield or
