@@ -119,7 +119,9 @@ def line_of_sight_pixels(addon, obj, camera, size):
 def test_preset_renders_what_its_grids_hold(addon, tmp_path, preset):
     """Alone under a black sky, seen by a pinhole camera aimed at it, each preset's preview render
     is the noise-free line of sight of the same grids (physics.lineofsight: the ray integral of
-    each line, in rayleighs) through the line colours and the exposure gain."""
+    each line, in rayleighs) through the line colours and the exposure gain. Atmospheric
+    extinction is off here: it is a factor per ray that the sky's own tests check."""
+    bpy.context.scene.aurora_sky.use_extinction = False
     assert bpy.ops.aurora.add(preset=preset, quality="PREVIEW") == {"FINISHED"}
     obj = bpy.context.active_object
     assert bpy.ops.aurora.bake(quality="PREVIEW") == {"FINISHED"}
