@@ -30,7 +30,7 @@ VERSION := $(shell sed -n 's/^version = "\(.*\)"/\1/p' blender_manifest.toml)
 ZIP := dist/aurora_borealis-$(VERSION).zip
 PYTEST_ARGS ?=
 
-.PHONY: all venv extension install render test bench bench-render bench-voxel bench-converge clean
+.PHONY: all venv extension install render test bench bench-render bench-voxel bench-converge bench-animation clean
 
 all: test
 
@@ -76,6 +76,13 @@ bench-voxel: $(STAMP)
 bench-converge: $(STAMP)
 	$(PY) -m pip install --quiet --disable-pip-version-check matplotlib
 	$(PY) bench/converge.py --write
+
+# Animation (minutes): per-frame bake time, 240 preview frames in 1 and 2 processes with the memory
+# after each frame, render time per frame, and whether Cycles' object motion blur blurs volumes;
+# JSON in bench/results/, the "Animation" section of docs/performance.md.
+bench-animation: extension
+	$(PY) bench/volume_motion_blur.py
+	$(PY) bench/animation.py --write
 
 # Cycles time against error (minutes): writes docs/performance.md and docs/render_speed.png.
 # Matplotlib is a dev-only plotting tool, never bundled.

@@ -156,6 +156,10 @@ def run_with_stderr_progress(job: BakeJob, label: str) -> None:
 
 def apply_bake(obj, aurora_params, path: Path, stats: dict | None, seconds: float = 0.0) -> None:
     """Point the aurora's volume at a finished bake and record it (main thread only)."""
+    if obj.data.is_sequence:
+        # A still bake replaces a loaded sequence (Bake Animation loads it again, reusing its frames).
+        obj.data.is_sequence = False
+        obj.aurora.sequence_status = "still bake loaded; Bake Animation plays the sequence again"
     path = load_volume(obj.data, Path(path))
     relative = scene_build.blend_relative(path)
     written = path.stat().st_size if stats is not None and path.exists() else None

@@ -283,10 +283,12 @@ reference render.
 {knob_reading(knobs)}
 """
     path = REPO / "docs" / "performance.md"
-    begin, end = "<!-- voxel-error:begin -->", "<!-- voxel-error:end -->"
     old = path.read_text(encoding="utf-8") if path.exists() else ""
-    if begin in old and end in old:  # bench/voxel_error.py's section survives this rewrite
-        text = text.rstrip("\n") + "\n\n" + old[old.index(begin):old.index(end) + len(end)] + "\n"
+    # The sections other benches write (voxel_error.py, converge.py, animation.py) survive this rewrite.
+    for name in ("voxel-error", "converge", "animation"):
+        begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
+        if begin in old and end in old:
+            text = text.rstrip("\n") + "\n\n" + old[old.index(begin):old.index(end) + len(end)] + "\n"
     path.write_text(text, encoding="utf-8")
     try:
         import matplotlib

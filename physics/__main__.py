@@ -11,6 +11,11 @@ stage, peak memory).
 ion-pair production q and the three lines' volume emission rates, then each line's column
 brightness in R and peak altitude (:func:`physics.brightness.line_profiles`).
 
+``sequence PRESET --frames A-B --out DIR [--real-time --fps F | --interval S] [--exposure S]
+[--workers N]`` bakes one file per frame, ``DIR/aurora_<frame>.vdb`` (:mod:`physics.timeline`):
+frames already baked with the same parameters are kept, so a bake resumes and separate ranges
+(a farm's split) fill one folder with the files one process would write.
+
 Invalid input exits with status 2 and one line naming the parameter, its value and
 its valid range; a write that fails (disk full, a file size limit) exits with status 1 and one
 line naming the file, and the previous file is kept. A bake whose estimated work is over
@@ -209,6 +214,38 @@ def _profile(args: argparse.Namespace) -> int:
     return 0
 
 
+def _frame_range(text: str) -> tuple[int, int]:
+    start, sep, end = str(text).partition("-")
+    try:
+        first, last = int(start), int(end)
+    except ValueError:
+        raise ValueError(f"--frames {text!r} is not START-END, e.g. 1-240") from None
+    if not sep or not 0 <= first <= last:
+        raise ValueError(f"--frames {text!r}: need 0 <= START <= END")
+    return first, last
+
+
+def _sequence(args: argparse.Namespace) -> int:
+    from .timeline import TimeModel, bake_sequence, frame_digits, frame_params, plan_sequence
+
+    out = _output_folder(args.out)
+    params = with_overrides(load_preset(args.preset), _parse_sets(args.set or []))
+    first, last = _frame_range(args.frames)
+    model = TimeModel(mode="real_time" if args.real_time else "time_lapse", fps=args.fps,
+                      interval_s=args.interval, exposure_s=args.exposure, frame_start=args.frame_start)
+    if args.workers < 1:
+        raise ValueError(f"--workers {args.workers} is out of range; valid range [1, 256]")
+    out.mkdir(parents=True, exist_ok=True)
+    # No object carries the drift outside Blender: the sheets move (world-frame grids per frame).
+    jobs = plan_sequence({f: frame_params(params, f, model, move=True) for f in range(first, last + 1)}, out,
+                         digits=max(frame_digits(last), args.digits))
+    stats = bake_sequence(jobs, workers=args.workers)
+    if not args.quiet:
+        print(f"{out}: frames {first}-{last}: {len(stats['baked'])} baked, {len(stats['reused'])} reused, "
+              f"{len(stats['copied'])} copied, {stats['seconds']:.1f} s")
+    return 0
+
+
 def _bake_frames(args: argparse.Namespace) -> int:
     from .timeline import run_plan_file
 
@@ -216,7 +253,7 @@ def _bake_frames(args: argparse.Namespace) -> int:
 
 
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
-    "simulate": _simulate, "profile": _profile, "bake-frames": _bake_frames}
+    "simulate": _simulate, "profile": _profile, "sequence": _sequence, "bake-frames": _bake_frames}
 """Subcommand name -> handler; each handler returns the exit status."""
 
 
@@ -261,6 +298,26 @@ def build_parser() -> argparse.ArgumentParser:
                       help="spacing of the printed levels, km (default 1); columns and peaks use <= 0.25 km")
     prof.add_argument("--csv", action="store_true", help="comma-separated rows; the summary follows as # lines")
     prof.error = _one_line_error  # type: ignore[method-assign]
+    seq = sub.add_parser(
+        "sequence",
+        help="bake a preset as a VDB sequence DIR/aurora_<frame>.vdb (resumes; frame ranges can be split)",
+        description="Bake frames START-END of a preset as DIR/aurora_<frame>.vdb, one file per frame, each "
+        "carrying its parameter key: frames already baked are kept, so a cancelled bake resumes and a farm "
+        "can bake separate ranges into one folder. The sheets drift to each frame's time (world frame).",
+    )
+    seq.add_argument("preset", metavar="PRESET", help="preset name from presets/ or a path to a .toml file")
+    seq.add_argument("--frames", required=True, metavar="START-END", help="frame range, e.g. 1-240")
+    seq.add_argument("--out", required=True, metavar="DIR", help="sequence folder (created if missing)")
+    seq.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter (repeatable)")
+    seq.add_argument("--real-time", action="store_true", help="a frame is 1/fps s (default: time-lapse)")
+    seq.add_argument("--fps", type=float, default=24.0, help="frames per second (default 24)")
+    seq.add_argument("--interval", type=float, default=10.0, help="time-lapse: aurora s per frame (default 10)")
+    seq.add_argument("--exposure", type=float, default=8.0, help="exposure per frame, s (default 8)")
+    seq.add_argument("--frame-start", type=int, default=1, help="frame at aurora time 0 (default 1)")
+    seq.add_argument("--digits", type=int, default=4, help="zero-padded frame digits (default 4)")
+    seq.add_argument("--workers", type=int, default=1, help="processes baking frames at once (default 1)")
+    seq.add_argument("--quiet", action="store_true", help="print nothing on success")
+    seq.error = _one_line_error  # type: ignore[method-assign]
     frames = sub.add_parser(
         "bake-frames",
         help="bake the frames of a sequence plan (JSON written by physics.timeline); one JSON line per frame",

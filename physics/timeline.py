@@ -284,8 +284,9 @@ def bake_sequence(
     jobs
         From :func:`plan_sequence`; their folder must exist.
     workers
-        Processes baking frames at once (1: this process; more: ``python -m physics
-        bake-frames`` worker processes, each baking its share one frame at a time).
+        Processes baking frames at once (1: this process, each frame spread over the cores by
+        :mod:`physics.parallel`; more: ``python -m physics bake-frames`` worker processes, each
+        baking its share one frame at a time on one core).
     progress
         Optional ``progress(state)`` with ``state`` a dict: ``frame`` (being baked or just
         done), ``frame_fraction`` (0..1 of that frame, in-process only), ``done``, ``total``
@@ -308,6 +309,10 @@ def bake_sequence(
 
     t0 = time.perf_counter()
     bake_kwargs = dict(bake_kwargs or {})
+    if workers > 1:
+        # Frames are the parallel unit: each frame bakes in its own process on one core (no
+        # pool inside a pool). One frame at a time uses every core through physics.parallel.
+        bake_kwargs.setdefault("workers", 1)
     total = len(jobs)
     reused = [job.frame for job in jobs if frame_is_baked(job)]
     todo = [job for job in jobs if job.frame not in set(reused)]

@@ -109,6 +109,9 @@ def test_animation_bake_plays_as_a_volume_sequence_and_resumes(addon, tmp_path):
     # Baking 1-5 again bakes nothing: every frame carries its key.
     assert bpy.ops.aurora.bake_animation(frame_start=1, frame_end=5, workers=1) == {"FINISHED"}
     assert "0 baked, 5 reused" in obj.aurora.sequence_status
+    # A still bake (or a live preview) loads one file: the volume stops being a sequence.
+    assert bpy.ops.aurora.bake(quality="PREVIEW") == {"FINISHED"}
+    assert not volume.is_sequence and "still bake loaded" in obj.aurora.sequence_status
 
 
 def test_keyframed_flux_is_followed_frame_by_frame(addon, tmp_path):

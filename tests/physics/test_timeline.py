@@ -222,3 +222,19 @@ def test_motion_presets_carry_natures_numbers():
     for s in patches.sheets:
         assert 0.2 <= abs(s.drift_kms[0]) <= 0.3 and 10.0 <= 2 * s.thickness_km <= 100.0
         assert 10.0 <= s.length_km <= 100.0
+
+
+def test_sequence_command_bakes_resumes_and_refuses_bad_input(tmp_path, capsys):
+    from physics.__main__ import main
+
+    args = ["sequence", "homogeneous_arc", "--out", str(tmp_path), "--set", "grid.voxel_size_m=8000",
+            "--set", "grid.spread=false", "--set", "sheet.curl_speed_kms=3", "--real-time", "--fps", "2",
+            "--exposure", "0"]
+    assert main([*args, "--frames", "1-2"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["aurora_0001.vdb", "aurora_0002.vdb"]
+    assert main([*args, "--frames", "1-3"]) == 0
+    assert "1 baked, 2 reused" in capsys.readouterr().out
+    assert main([*args, "--frames", "3-1"]) == 2
+    assert main([*args[:-2], "--exposure", "2", "--frames", "1-2"]) == 2
+    err = capsys.readouterr().err
+    assert "--frames '3-1'" in err and "exposure_s = 2 s is longer than one real-time frame" in err
