@@ -517,6 +517,10 @@ def build_sky(scene) -> bpy.types.World:
     """
     when = validate_sky(scene)
     props = scene.aurora_sky
+    previous = scene.world
+    if previous is not None and not previous.get(SKY_TAG):
+        # The artist's own world stays in the file (a world nobody uses is dropped on save).
+        previous.use_fake_user = True
     remove_sky(scene)
     for collection in [c for c in bpy.data.collections if c.get(SKY_TAG)]:
         bpy.data.collections.remove(collection)

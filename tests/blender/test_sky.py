@@ -263,6 +263,7 @@ def test_rebuild_replaces_only_its_own_datablocks_and_the_moon_comes_up(addon):
     mine = bpy.data.objects.new("User Empty", None)
     scene.collection.objects.link(mine)
     user_world = bpy.data.worlds.new("User World")
+    scene.world = user_world
     sky_settings(scene, use_moon=True, time_utc="2026-12-24T21:00:00Z")  # a waxing gibbous moon, high
     assert bpy.ops.aurora.add_star_sky() == {"FINISHED"}
     first = count_blocks()
@@ -275,6 +276,7 @@ def test_rebuild_replaces_only_its_own_datablocks_and_the_moon_comes_up(addon):
     assert bpy.ops.aurora.add_star_sky() == {"FINISHED"}
     assert count_blocks() == first
     assert mine.name in bpy.data.objects and user_world.name in bpy.data.worlds
+    assert user_world.use_fake_user  # it was the scene's world: kept for the artist to switch back
     assert scene.world.get(sky.SKY_TAG) == "world"
 
 
@@ -313,6 +315,15 @@ def test_expose_for_aurora_meters_the_aurora_to_the_chosen_level(addon):
     assert all(not o.hide_render for o in scene.objects)
     assert bpy.ops.aurora.expose_for_aurora(target=1.0, adjust="ISO", width=64) == {"FINISHED"}
     assert scene.aurora.shutter_s == pytest.approx(shutter * gain_ratio)
+
+
+def test_expose_for_aurora_without_aurora_says_so(addon):
+    camera_at((0.0, 1.0, 0.3), lens_mm=24.0)
+    sky_settings(bpy.context.scene, use_stars=False)
+    shutter = bpy.context.scene.aurora.shutter_s
+    with pytest.raises(RuntimeError, match="no aurora in the camera's view"):
+        bpy.ops.aurora.expose_for_aurora(width=16)
+    assert bpy.context.scene.aurora.shutter_s == shutter
 
 
 def test_exposure_rig_puts_one_gain_on_aurora_sky_and_moonlight(addon):
