@@ -90,5 +90,12 @@ bench-render: extension
 	$(PY) -m pip install --quiet --disable-pip-version-check matplotlib
 	$(PY) bench/render_speed.py
 
+# The landscape's cost (minutes): render time against noise with and without the forest (and
+# the star sky), the aurora's light on the snow, memory and build time for 1,000 / 10,000 trees.
+# Writes bench/results/landscape.json and its section of docs/performance.md.
+LANDSCAPE_BENCH_ARGS ?=
+bench-landscape: extension
+	$(PY) bench/landscape.py $(LANDSCAPE_BENCH_ARGS)
+
 clean:
 	rm -rf dist out .blender_user .pytest_cache

@@ -284,8 +284,8 @@ reference render.
 """
     path = REPO / "docs" / "performance.md"
     old = path.read_text(encoding="utf-8") if path.exists() else ""
-    # The sections other benches write (voxel_error.py, converge.py, animation.py) survive this rewrite.
-    for name in ("voxel-error", "converge", "animation"):
+    # The sections other benches write (voxel_error.py, converge.py, animation.py, landscape.py) survive this rewrite.
+    for name in ("voxel-error", "converge", "animation", "landscape"):
         begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
         if begin in old and end in old:
             text = text.rstrip("\n") + "\n\n" + old[old.index(begin):old.index(end) + len(end)] + "\n"
