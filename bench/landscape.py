@@ -167,19 +167,18 @@ def peak_mb(text: str) -> float:
 
 
 def ratios(sweeps):
+    """Time of each scene for the errors both it and the aurora-only scene reach (above twice
+    either reference's own noise), with the aurora-only time."""
     base = sweeps["aurora only"]
-    targets = sorted({r[3] for s in sweeps.values() for r in s["rows"]
-                      if r[3] > 2 * max(s2["reference_noise"] for s2 in sweeps.values())})
     out = []
-    for error in targets:
+    for error in sorted({r[3] for s in sweeps.values() for r in s["rows"]}):
         t0 = render_speed.time_at_error(base["rows"], error)
-        if t0 is None:
+        if t0 is None or error <= 2 * base["reference_noise"]:
             continue
         entry = {"error": error, "aurora only": t0}
         for kind, sweep in sweeps.items():
-            if kind != "aurora only":
-                t = render_speed.time_at_error(sweep["rows"], error)
-                entry[kind] = t
+            if kind != "aurora only" and error > 2 * sweep["reference_noise"]:
+                entry[kind] = render_speed.time_at_error(sweep["rows"], error)
         out.append(entry)
     return out
 
@@ -212,13 +211,18 @@ def write_docs(result):
               f"the volume hidden from diffuse rays ({light['seconds_lit'] / light['seconds_unlit']:.2f}×); it "
               f"brightens the snow {light['snow_brightening']:.2f}×.", "",
               "Forest memory and build time (Geometry-Nodes instances, never realized; render 240×135, 1 sample):", "",
-              "| trees | build s | render s | Cycles peak MB | process RSS growth MB | triangles stored | triangles if realized |",
-              "|---|---|---|---|---|---|---|"]
+              "| trees | build s | render s | process RSS growth MB | triangles stored | triangles if realized |",
+              "|---|---|---|---|---|---|"]
     for row in result["forest"]:
         lines.append(f"| {row['trees']:,} | {row['build_seconds']:.2f} | {row['render_seconds_240x135_1spp']:.2f} | "
-                     f"{row['cycles_peak_mb']:.0f} | {row['rss_growth_mb']:.0f} | {row['instanced_triangles']:,} | "
+                     f"{row['rss_growth_mb']:.0f} | {row['instanced_triangles']:,} | "
                      f"{row['realized_triangles']:,} |")
-    lines += ["", MARK_END]
+    lines += ["", "With stars the relative RMS is dominated by the star disks (sub-pixel emitters, a few "
+              "samples each), so the default scene's error stays far above the aurora-only range at these "
+              "sample counts and no equal-error time exists for it here (—); at equal samples it costs "
+              + ", ".join(f"{d[2] / a[2]:.2f}× ({d[1]} spp)" for a, d in zip(result["sweeps"]["aurora only"]["rows"],
+                                                                     result["sweeps"].get("default", {}).get("rows", [])))
+              + " the aurora-only render.", "", MARK_END]
     body = "\n".join(lines)
     path = REPO / "docs" / "performance.md"
     text = path.read_text(encoding="utf-8") if path.exists() else ""
@@ -235,8 +239,15 @@ def main(argv=None) -> int:
     parser.add_argument("--reference-samples", type=int, default=64)
     parser.add_argument("--trees", default="1000,10000")
     parser.add_argument("--note", default="", help="a sentence on the conditions (e.g. a loaded machine)")
+    parser.add_argument("--docs-from", type=Path, default=None, metavar="JSON",
+                        help="only rewrite the docs section from a saved result (bench/results/landscape.json)")
     args = parser.parse_args(argv)
     size = tuple(int(v) for v in args.size.split("x"))
+    if args.docs_from is not None:
+        result = json.loads(args.docs_from.read_text(encoding="utf-8"))
+        result["equal_error"] = ratios(result["sweeps"])
+        write_docs(result)
+        return 0
     render_speed.install()
     folder = Path(tempfile.mkdtemp(prefix="aurora-bench-landscape-"))
     kinds = ["aurora only", "forest"] + (["default"] if has_sky() else [])
