@@ -7,16 +7,20 @@ BLENDER ?= 5.3
 # Dev-only test oracles, never bundled: ppigrf (IGRF, needs pandas) checks physics/igrf.py;
 # astropy (5.3 only: it needs numpy 2; offline with its bundled IERS tables) checks physics/astronomy.py.
 DEV_ORACLES := ppigrf==2.1.0
+# Dev-only tools, never bundled: ruff (lint; make test) and mypy (types of physics/; make test),
+# configured in pyproject.toml. mutmut (make mutate) and matplotlib (make bench-render) are
+# installed by their own targets.
+DEV_TOOLS := ruff==0.17.7 mypy==2.4.1
 
 ifeq ($(BLENDER),5.3)
   VENV := .venv
   PYTHON_VERSION := 3.13
-  REQUIREMENTS := bpy==5.3.0 colour-science==0.4.7 pytest $(DEV_ORACLES) astropy==8.0.3
+  REQUIREMENTS := bpy==5.3.0 colour-science==0.4.7 pytest $(DEV_ORACLES) astropy==8.0.3 $(DEV_TOOLS)
 else ifeq ($(BLENDER),4.5)
   VENV := .venv45
   PYTHON_VERSION := 3.11
   # Pinned: an unpinned ppigrf pulls pandas 3 and numpy 2, which breaks bpy 4.5.
-  REQUIREMENTS := bpy==4.5.15 numpy==1.26.4 pytest $(DEV_ORACLES) pandas==2.2.3
+  REQUIREMENTS := bpy==4.5.15 numpy==1.26.4 pytest $(DEV_ORACLES) pandas==2.2.3 $(DEV_TOOLS)
   # colour-science's metadata asks for numpy>=2 yet runs on 4.5's numpy 1.26 (proved by the 4.5 tests).
   NODEPS_REQUIREMENTS := colour-science==0.4.7
 else
@@ -30,7 +34,7 @@ VERSION := $(shell sed -n 's/^version = "\(.*\)"/\1/p' blender_manifest.toml)
 ZIP := dist/aurora_borealis-$(VERSION).zip
 PYTEST_ARGS ?=
 
-.PHONY: all venv extension install render test bench bench-render bench-voxel bench-converge bench-animation clean
+.PHONY: all venv extension install render test bench bench-render bench-voxel bench-converge bench-animation mutate clean
 
 all: test
 
@@ -55,6 +59,8 @@ render: install
 test: extension
 	$(PY) -m pytest $(PYTEST_ARGS)
 
+# Each benchmark records its figures in bench/results/; report.py regenerates the README's
+# performance section from them (tests/physics/test_figures.py checks the two agree).
 bench: $(STAMP)
 	$(PY) bench/speed.py
 	$(PY) bench/numpy_floor.py
@@ -64,6 +70,7 @@ bench: $(STAMP)
 	$(PY) bench/memory.py
 	$(PY) bench/parallel.py
 	$(PY) bench/vdb_write.py
+	$(PY) bench/report.py
 
 # Voxel size against image error without render noise (about 35 minutes): updates its section
 # of docs/performance.md.
@@ -89,6 +96,15 @@ bench-animation: extension
 bench-render: extension
 	$(PY) -m pip install --quiet --disable-pip-version-check matplotlib
 	$(PY) bench/render_speed.py
+	$(PY) bench/report.py
+
+# Mutation testing of the physics core (slow, never part of make test): one module at a time
+# against its own tests, results in docs/mutation.json and docs/testing.md. MODULES=physics/x.py
+# picks modules; MUTATE_MINUTES caps each module's run.
+MUTATE_MINUTES ?= 30
+mutate: $(STAMP)
+	$(PY) -m pip install --quiet --disable-pip-version-check mutmut==3.10.0
+	$(PY) tools/mutate.py $(MODULES) --minutes-per-module $(MUTATE_MINUTES)
 
 # The landscape's cost (minutes): render time against noise with and without the forest (and
 # the star sky), the aurora's light on the snow, memory and build time for 1,000 / 10,000 trees.

@@ -28,6 +28,9 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from results import machine, record  # noqa: E402
 
 from physics.atmosphere import atmosphere  # noqa: E402
 from physics.brightness import line_profiles  # noqa: E402
@@ -50,19 +53,22 @@ def _time(fn, repeat):
     return 1e3 * float(np.median(t)), 1e3 * float(np.min(t))
 
 
-def speed(repeat: int) -> None:
+def speed(repeat: int) -> dict:
     table = atmosphere("NRLMSIS 2.1 medium")
     z = np.linspace(70e3, 500e3, 1000)
     print("line_profiles on 1000 levels (70-500 km), NRLMSIS 2.1 medium, one core")
     print(f"{'case':34s} {'median ms':>10s} {'min ms':>8s}")
+    figures = {}
     for name, s in (("Maxwellian E0 = 2 keV", Maxwellian(2.0)), ("mono E = 10 keV", Monoenergetic(10.0))):
         med, low = _time(lambda: line_profiles(z, s, 1.0, table), repeat)
         print(f"{name:34s} {med:10.3f} {low:8.3f}")
+        figures[name] = {"median_ms": round(med, 4), "min_ms": round(low, 4)}
     med, low = _time(lambda: Maxwellian(2.0).ionization_rate(z, 1.0, table), repeat)
     print(f"{'  of which ionization (Fang 2008)':34s} {med:10.3f} {low:8.3f}")
     med, low = _time(lambda: line_yields(z, table), repeat)
     print(f"{'  of which line yields':34s} {med:10.3f} {low:8.3f}")
     print()
+    return {"levels": 1000, "line_profiles": figures}
 
 
 def speed_vs_error(repeat: int) -> None:
@@ -105,7 +111,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=200, help="timed repetitions (median reported)")
     ap.add_argument("--no-calibration", action="store_true", help="skip the GLOW comparison table")
     args = ap.parse_args(argv)
-    speed(args.repeat)
+    context = machine()
+    record("light", speed(args.repeat), context=context)
     speed_vs_error(args.repeat)
     if not args.no_calibration:
         calibration()

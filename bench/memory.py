@@ -59,10 +59,16 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     sys.path.insert(0, str(REPO))
     from physics import camera, params
+    from physics.voxels import DEFAULT_MEMORY_LIMIT_MB
 
     print(f"{'bake':34s} {'voxel m':>8s} {'beams':>7s} {'points':>10s} {'blocks':>8s} {'pool MB':>8s} "
           f"{'RSS MB':>8s} {'seconds':>8s}")
     worst = ("", 0.0)
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from results import machine, record
+
+    context = machine()
+    rows: dict[str, dict] = {}
 
     def show(label, row):
         if "refused" in row:
@@ -73,6 +79,7 @@ def main(argv=None) -> int:
 
     for preset in params.available_presets():
         row = run(preset)
+        rows[f"preset {preset}"] = row
         show(f"preset {preset}", row)
         if row["rss_mb"] > worst[1]:
             worst = (preset, row["rss_mb"])
@@ -80,9 +87,12 @@ def main(argv=None) -> int:
     for width in (int(w) for w in args.widths.split(",") if w):
         angle = camera.pixel_angle_rad(16.0, 36.0, width)
         voxel = camera.voxel_size_for_camera(base, (0.0, 0.0, 2.0), angle)
-        show(f"folded_curtain, camera @ {width} px", run("folded_curtain", voxel))
+        rows[f"camera {width} px"] = row = run("folded_curtain", voxel)
+        show(f"folded_curtain, camera @ {width} px", row)
     verdict = "within" if worst[1] <= LIMIT_MB else "OVER"
     print(f"\nlargest preset peak RSS: {worst[0]} {worst[1]:.0f} MB, {verdict} the {LIMIT_MB:.0f} MB bar")
+    record("memory", {"limit_mb": LIMIT_MB, "grid_limit_mb": DEFAULT_MEMORY_LIMIT_MB, "largest_preset": worst[0],
+                      "largest_preset_rss_mb": worst[1], "rows": rows}, context=context)
     return 0
 
 

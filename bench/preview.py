@@ -23,6 +23,9 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from results import machine, record  # noqa: E402
 
 from physics import bake, params, quality  # noqa: E402
 
@@ -34,6 +37,7 @@ def main(argv=None) -> int:
     parser.add_argument("--preset", default="folded_curtain")
     parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args(argv)
+    context = machine()
     base = params.load_preset(args.preset)
     rows = []
     with tempfile.TemporaryDirectory() as folder:
@@ -50,6 +54,11 @@ def main(argv=None) -> int:
     print(f"{'quality':8} {'voxel m':>8} {'points':>10} {'median s':>9} {'best s':>7} {'+debounce s':>12}")
     for name, voxel, points, median, best in rows:
         print(f"{name:8} {voxel:8.0f} {points:10d} {median:9.3f} {best:7.3f} {median + DEBOUNCE_S:12.3f}")
+    record("preview", {
+        "preset": args.preset, "repeat": args.repeat, "debounce_s": DEBOUNCE_S,
+        "qualities": {name: {"voxel_m": voxel, "points": points, "median_s": round(median, 4), "best_s": round(best, 4)}
+                      for name, voxel, points, median, best in rows},
+    }, context=context)
     return 0
 
 

@@ -3,9 +3,15 @@
 
 Renders the default preset's scene (polar night camera, the baked curtain) at a small size with
 each configuration over a range of sample counts, and measures the relative RMS error of each
-image against a converged reference. The reference is the add-on's ray marching with a 4× finer
-step (``volume_step_rate = 0.25``) at ``--reference-samples`` samples; its own noise is estimated
-by rendering it twice with different seeds and is printed, so every error above it is real.
+image against a converged reference. Two references, each rendered twice with different seeds
+(their own noise is printed, so every error above it is real):
+
+-   the add-on's own method refined: its ray marching with a 4× finer step
+    (``volume_step_rate = 0.25``) at ``--reference-samples`` samples. It shares the add-on's
+    ray-marching bias, so errors against it flatter the add-on;
+-   an independent one: Cycles' unbiased null-scattering volume integrator (Blender's default
+    settings) at ``--independent-samples`` samples, which converges to the exact line integral
+    of the interpolated grids. Both equal-error tables are reported.
 
 Configurations:
 
@@ -14,9 +20,12 @@ Configurations:
     step, no volume bounces, 2 bounces in all).
 
 The figure of merit is the time each needs to reach the same error, interpolated on a log-log
-fit of error against time. Writes ``docs/performance.md`` and ``docs/render_speed.png``.
+fit of error against time. Records ``bench/results/render_speed.json``; ``docs/performance.md``
+(its Cycles and bake-knob sections, by ``bench/report.py``) and ``docs/render_speed.png`` are
+written from that record.
 
-Usage: ``python bench/render_speed.py [--size 192x108] [--reference-samples 512]``
+Usage: ``python bench/render_speed.py [--size 192x108] [--reference-samples 512]
+[--independent-samples 2048]``
 (``make bench-render``; bpy must be installed; a few minutes on two cores).
 """
 
@@ -37,7 +46,10 @@ import bpy  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(REPO / "scripts"))
+sys.path.insert(0, str(REPO / "bench"))
 import build_extension  # noqa: E402
+import report  # noqa: E402
+from results import load, machine, record  # noqa: E402
 
 SAMPLES = {"blender-default": (8, 32, 128, 512), "addon": (1, 2, 4, 8, 16, 32)}
 """Sample counts per configuration, chosen so that their error ranges overlap."""
@@ -88,30 +100,6 @@ def render(scene, samples, seed, path):
     return pixels, seconds
 
 
-def knob_reading(knobs):
-    """What the knob tables say about the camera-voxel target, with this run's own figures."""
-    ref_seconds, rows = knobs["voxel size"]
-    _, camera_seconds, camera_error, _ = next(r for r in rows if r[0] == "camera-derived")
-    time_rows = next(v for k, v in knobs.items() if k.startswith("time samples"))[1]
-    return (f"Reading these: time samples converge to {min(r[2] for r in time_rows):.1%} under this "
-            "protocol, so it resolves real grid changes; the voxel-size and beam errors include the "
-            "references' own render and beam noise (see `bench/voxel_noise.py`): here the camera voxel "
-            f"bakes {ref_seconds / camera_seconds:.1f}× faster than the 250 m reference and differs from "
-            f"its render by {camera_error:.1%} relative RMS, noise included. The voxel-size target is "
-            "measured without render or beam noise in the next section.")
-
-
-def knob_tables(knobs):
-    parts = []
-    for name, (ref_seconds, rows) in knobs.items():
-        parts.append(f"**{name}** (reference bake {ref_seconds:.2f} s)\n")
-        parts.append("| setting | voxel m | bake s | speed-up vs reference | image error |\n|---|---|---|---|---|")
-        parts += [f"| {label} | {voxel:g} | {seconds:.2f} | {ref_seconds / seconds:.1f}× | {error:.4f} |"
-                  for label, seconds, error, voxel in rows]
-        parts.append("")
-    return "\n".join(parts)
-
-
 def relative_rms(image, reference):
     return float(np.sqrt(np.mean((image - reference) ** 2)) / np.mean(reference))
 
@@ -130,7 +118,9 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="192x108")
     parser.add_argument("--reference-samples", type=int, default=512)
+    parser.add_argument("--independent-samples", type=int, default=2048)
     args = parser.parse_args(argv)
+    context = machine()
     size = tuple(int(v) for v in args.size.split("x"))
     scene_build = install()
     folder = Path(tempfile.mkdtemp(prefix="aurora-bench-render-"))
@@ -147,6 +137,19 @@ def main(argv=None) -> int:
     print(f"reference: {ref_seconds:.1f} s, own noise {reference_noise:.4f} (relative RMS)", flush=True)
     reference = 0.5 * (reference + second)
 
+    scene = scene_for(size)
+    scene_build.configure_cycles(scene, samples=args.independent_samples, resolution=size)
+    scene.cycles.use_adaptive_sampling = False
+    blender_defaults(scene)
+    print(f"independent reference: Blender's null scattering, {args.independent_samples} samples", flush=True)
+    independent, independent_seconds = render(scene, args.independent_samples, 0, folder / "ind_a.exr")
+    second, _ = render(scene, args.independent_samples, 1, folder / "ind_b.exr")
+    independent_noise = relative_rms(second, independent) / np.sqrt(2.0)
+    independent = 0.5 * (independent + second)
+    references_differ = relative_rms(reference, independent)
+    print(f"independent reference: {independent_seconds:.1f} s, own noise {independent_noise:.4f}; "
+          f"the two references differ by {references_differ:.4f}", flush=True)
+
     rows = []
     for config in ("blender-default", "addon"):
         scene = scene_for(size)
@@ -156,22 +159,50 @@ def main(argv=None) -> int:
             blender_defaults(scene)
         for samples in SAMPLES[config]:
             image, seconds = render(scene, samples, 7, folder / f"{config}_{samples}.exr")
-            rows.append((config, samples, seconds, relative_rms(image, reference)))
-            print(f"{config:16} {samples:4d} spp {seconds:7.2f} s  error {rows[-1][3]:.4f}", flush=True)
+            rows.append((config, samples, seconds, relative_rms(image, reference), relative_rms(image, independent)))
+            print(f"{config:16} {samples:4d} spp {seconds:7.2f} s  error {rows[-1][3]:.4f} "
+                  f"(independent {rows[-1][4]:.4f})", flush=True)
 
-    default_rows = [r for r in rows if r[0] == "blender-default"]
-    addon_rows = [r for r in rows if r[0] == "addon"]
-    # Equal error: every measured error of either configuration that the other also spans.
-    targets = sorted({r[3] for r in rows if r[3] > 2 * reference_noise})
-    lines = []
-    for error in targets:
-        t_default, t_addon = time_at_error(default_rows, error), time_at_error(addon_rows, error)
-        if t_default is not None and t_addon is not None:
-            lines.append((error, t_default, t_addon, t_default / t_addon))
-    for error, t_default, t_addon, ratio in lines:
-        print(f"equal error {error:.4f}: defaults {t_default:.2f} s, add-on {t_addon:.2f} s, {ratio:.1f}x", flush=True)
+    def equal_error(column, noise):
+        by = [(r[0], r[1], r[2], r[column]) for r in rows]
+        default_rows = [r for r in by if r[0] == "blender-default"]
+        addon_rows = [r for r in by if r[0] == "addon"]
+        # Equal error: every measured error of either configuration that the other also spans.
+        out = []
+        for error in sorted({r[3] for r in by if r[3] > 2 * noise}):
+            t_default, t_addon = time_at_error(default_rows, error), time_at_error(addon_rows, error)
+            if t_default is not None and t_addon is not None:
+                out.append({"error": round(error, 5), "default_s": round(t_default, 3), "addon_s": round(t_addon, 3),
+                            "speedup": round(t_default / t_addon, 2)})
+        return out
+
+    lines = equal_error(3, reference_noise)
+    lines_independent = equal_error(4, max(independent_noise, references_differ))
+    for row in lines:
+        print(f"equal error {row['error']:.4f}: defaults {row['default_s']:.2f} s, add-on {row['addon_s']:.2f} s, "
+              f"{row['speedup']:.1f}x", flush=True)
     knobs = knob_study((240, 135))
-    write_report(rows, lines, reference_noise, size, args.reference_samples, knobs)
+    record("render_speed", {
+        "bpy": bpy.app.version_string,
+        "size": list(size),
+        "reference": {"method": "add-on ray marching, volume_step_rate 0.25", "samples": args.reference_samples,
+                      "noise": round(reference_noise, 5)},
+        "independent_reference": {"method": "Cycles null scattering (Blender's default volume settings)",
+                                  "samples": args.independent_samples, "noise": round(independent_noise, 5),
+                                  "seconds": round(independent_seconds, 2)},
+        "references_differ": round(references_differ, 5),
+        "rows": [{"config": c, "samples": n, "seconds": round(t, 3), "error": round(e, 5),
+                  "error_independent": round(ei, 5)} for c, n, t, e, ei in rows],
+        "equal_error": lines,
+        "equal_error_independent": lines_independent,
+        "knob_samples": KNOB_SAMPLES,
+        "knob_step_m": KNOB_STEP_M,
+        "knobs": {name: {"reference_s": round(ref, 3),
+                         "rows": [{"label": lab, "seconds": round(sec, 3), "error": round(err, 5), "voxel_m": vox}
+                                  for lab, sec, err, vox in knob_rows]}
+                  for name, (ref, knob_rows) in knobs.items()},
+    }, context=context)
+    write_report()
     return 0
 
 
@@ -246,50 +277,12 @@ def knob_study(size):
     return results
 
 
-def write_report(rows, lines, reference_noise, size, reference_samples, knobs):
-    table = ["| configuration | samples | seconds | relative RMS error |", "|---|---|---|---|"]
-    table += [f"| {c} | {s} | {t:.2f} | {e:.4f} |" for c, s, t, e in rows]
-    equal = ["| error | Blender defaults (s) | add-on (s) | speed-up |", "|---|---|---|---|"]
-    equal += [f"| {e:.4f} | {a:.2f} | {b:.2f} | {r:.1f}× |" for e, a, b, r in lines]
-    text = f"""# Performance
-
-Regenerate with `make bench-render` (`bench/render_speed.py`); the numbers below are from its
-last run on this machine (2 CPU cores, Cycles CPU, bpy {bpy.app.version_string}).
-
-## Cycles: the add-on's volume settings vs Blender's defaults at equal error
-
-Scene: the default preset (`folded_curtain`) in the polar night scene, {size[0]}×{size[1]} px,
-Standard view, linear EXR, no denoising, no adaptive sampling. Reference: the add-on's ray
-marching with a 4× finer step at {reference_samples} samples, averaged over two seeds (its own
-noise: {reference_noise:.4f} relative RMS). Error: relative RMS against the reference.
-
-{chr(10).join(table)}
-
-Time to reach equal error, interpolated (log-log) between measured points, only where both
-configurations' measurements span the error:
-
-{chr(10).join(equal)}
-
-![time against error](render_speed.png)
-
-## Bake knobs: bake time against image error
-
-Each knob baked through the add-on (`aurora.bake`, one core for the numpy work), rendered at
-{KNOB_SAMPLES} samples, 240×135, with one seed and a fixed {KNOB_STEP_M:g} m ray-marching step so
-that the renders share their Monte Carlo pattern; error: relative RMS against the knob's
-reference render.
-
-{knob_tables(knobs)}
-{knob_reading(knobs)}
-"""
+def write_report():
+    """docs/performance.md's Cycles and knob sections and docs/render_speed.png, from the record."""
+    data = load("render_speed")["figures"]
     path = REPO / "docs" / "performance.md"
     old = path.read_text(encoding="utf-8") if path.exists() else ""
-    # The sections other benches write (voxel_error.py, converge.py, animation.py, landscape.py) survive this rewrite.
-    for name in ("voxel-error", "converge", "animation", "landscape"):
-        begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
-        if begin in old and end in old:
-            text = text.rstrip("\n") + "\n\n" + old[old.index(begin):old.index(end) + len(end)] + "\n"
-    path.write_text(text, encoding="utf-8")
+    path.write_text(report.performance_doc(load("render_speed"), old), encoding="utf-8")
     try:
         import matplotlib
 
@@ -300,9 +293,11 @@ reference render.
         return
     figure, axes = plt.subplots(figsize=(6, 4))
     for config, marker in (("blender-default", "o"), ("addon", "s")):
-        pts = [(t, e) for c, _, t, e in rows if c == config]
-        axes.loglog(*zip(*pts), marker=marker, label=config)
-    axes.axhline(reference_noise, color="grey", linestyle=":", label="reference noise")
+        pts = [(r["seconds"], r["error"]) for r in data["rows"] if r["config"] == config]
+        axes.loglog(*zip(*pts), marker=marker, label=f"{config} vs add-on reference")
+        pts = [(r["seconds"], r["error_independent"]) for r in data["rows"] if r["config"] == config]
+        axes.loglog(*zip(*pts), marker=marker, linestyle="--", label=f"{config} vs null-scattering reference")
+    axes.axhline(data["reference"]["noise"], color="grey", linestyle=":", label="reference noise")
     axes.set_xlabel("render time (s)")
     axes.set_ylabel("relative RMS error")
     axes.legend()

@@ -1,10 +1,13 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Speed of the beam engine on one core: vectorised simulate vs the per-point baseline.
+"""Speed of the product's bake on one core: ``physics.bake.bake_grids`` with the preset's own settings.
 
-Usage: ``python bench/speed.py [--preset folded_curtain] [--no-baseline] [--per-point 1,4,16]``
-(``make bench``). Prints a table: implementation, beams, points, seconds, points/s, MB peak,
-for simulate alone and simulate + emission + voxelize ("end to end", no file write), then
-the grid statistics of both implementations and their relative differences.
+Usage: ``python bench/speed.py [--preset folded_curtain] [--repeat 3] [--no-baseline]``
+(``make bench``). Times the very call the add-on's bake makes (:func:`physics.bake.bake_grids`:
+the sheets' spectrum weighting, the line emission, the excited-state spread, every time sample
+of the preset, the trilinear deposit), without the .vdb write, and prints its stages. Then the
+beam walk alone (:func:`physics.beams.simulate`) against the seed's walk written one point at
+a time (``bench/beams_baseline.py``), which is what vectorising the walk bought.
+Records ``bench/results/speed.json``.
 """
 
 from __future__ import annotations
@@ -17,7 +20,6 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
-import tracemalloc  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -26,94 +28,78 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from beams_baseline import simulate_baseline  # noqa: E402
-from physics.beams import count_beams, plan, simulate  # noqa: E402
-from physics.params import load_preset, with_overrides  # noqa: E402
+from results import machine, record  # noqa: E402
+
+from physics import motion  # noqa: E402
+from physics.bake import bake_grids  # noqa: E402
+from physics.beams import simulate  # noqa: E402
+from physics.params import load_preset  # noqa: E402
 
 
-def _grid_chain(params):
-    """(consume(chunk), stats()) feeding chunks through emission + voxelize like physics.bake."""
-    from physics.deposition import DepositionWeights
-    from physics.emission import line_photon_rates
-    from physics.voxels import SparseGrids
-
-    _, plans = plan(params)
-    sp = plans[0]
-    sheet = params.sheets[0]
-    dep = DepositionWeights.build(sp.energy_kev, 1e3 * sheet.bottom_km, 1e3 * sheet.top_km)
-    grids = SparseGrids(params.grid.voxel_size_m)
-    acc = {"w": 0.0, "wh": 0.0, "whh": 0.0, "power": 0.0, "wy": 0.0}
-
-    def consume(c):
-        rates = line_photon_rates(c.altitude, c.power * dep(c.altitude))
-        grids.add(c.position, rates)
-        w = rates[:, 1]
-        acc["w"] += w.sum()
-        acc["wh"] += (w * c.altitude).sum()
-        acc["whh"] += (w * c.altitude**2).sum()
-        acc["wy"] += (w * c.position[:, 1]).sum()
-        acc["power"] += c.power.sum()
-
-    def stats():
-        mean = acc["wh"] / acc["w"]
-        return {
-            "photons_5577": float(grids.total_photons()[1]),
-            "photons_6300": float(grids.total_photons()[2]),
-            "active_voxels": int(grids.active_voxel_count()),
-            "mean_alt_5577_km": mean / 1e3,
-            "sd_alt_5577_km": np.sqrt(acc["whh"] / acc["w"] - mean**2) / 1e3,
-            "mean_y_5577_km": acc["wy"] / acc["w"] / 1e3,
-            "power_W": acc["power"],
-        }
-
-    return consume, stats
+def _walk_seconds(impl, params) -> tuple[float, int]:
+    start = time.perf_counter()
+    points = sum(len(c) for c in impl(params))
+    return time.perf_counter() - start, points
 
 
-def run(name, params, impl, chain, trace):
-    if trace:
-        tracemalloc.start()
-    consume, stats = _grid_chain(params) if chain else (None, None)
-    n = 0
-    t0 = time.perf_counter()
-    for c in impl(params):
-        n += len(c)
-        if consume:
-            consume(c)
-    sec = time.perf_counter() - t0
-    peak = tracemalloc.get_traced_memory()[1] / 1e6 if trace else float("nan")
-    if trace:
-        tracemalloc.stop()
-    row = (name, count_beams(params), n, sec, n / sec, peak)
-    print(f"{row[0]:34s} {row[1]:>9d} {row[2]:>11d} {row[3]:>9.3f} {row[4] / 1e6:>9.2f}M {row[5]:>9.1f}")
-    return row, (stats() if stats else None)
-
-
-def main(argv=None):
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", default="folded_curtain")
-    ap.add_argument("--no-baseline", action="store_true")
-    ap.add_argument("--per-point", default="1,4,16", help="beams.per_point values for the memory scan")
+    ap.add_argument("--repeat", type=int, default=3, help="timed bakes (the fastest is reported)")
+    ap.add_argument("--no-baseline", action="store_true", help="skip the per-point walk (slow)")
     args = ap.parse_args(argv)
+    context = machine()  # the load before this benchmark adds its own
     params = load_preset(args.preset)
-    print(f"preset {args.preset}, numpy {np.__version__}, one thread")
-    print(f"{'run':34s} {'beams':>9s} {'points':>11s} {'seconds':>9s} {'points/s':>10s} {'MB peak':>9s}")
-    simulate(params)  # import warm-up
-    sum(len(c) for c in simulate(params))
-    row_v, _ = run("simulate (vectorised)", params, simulate, False, False)
-    row_ve, st_v = run("simulate+emission+voxelize", params, simulate, True, False)
-    for k in [int(x) for x in args.per_point.split(",") if x]:
-        p = with_overrides(params, {"beams.per_point": k})
-        run(f"simulate, per_point={k} (traced)", p, simulate, False, True)
-    if args.no_baseline:
-        return 0
-    row_b, _ = run("baseline simulate (per point)", params, simulate_baseline, False, False)
-    row_be, st_b = run("baseline simulate+emission+voxelize", params, simulate_baseline, True, False)
-    print(f"\nspeed-up, simulate: {row_b[3] / row_v[3]:.1f}x; end to end: {row_be[3] / row_ve[3]:.1f}x")
-    print("\nThe two walks use different random streams, so their grids agree statistically: between seeds")
-    print("either implementation's 5577 photons move by ~1.5 % (the beam bottoms, where 557.7 nm peaks, set it).")
-    print(f"\n{'grid statistic':24s} {'vectorised':>14s} {'baseline':>14s} {'rel. diff':>10s}")
-    for key in st_v:
-        a, b = st_v[key], st_b[key]
-        print(f"{key:24s} {a:>14.6g} {b:>14.6g} {abs(a - b) / max(abs(b), 1e-300):>10.2e}")
+    sheets = params.sheets
+    settings = {
+        "preset": args.preset,
+        "spectra": sorted({s.spectrum for s in sheets}),
+        "spread": bool(params.grid.spread),
+        "time_samples": motion.time_samples(params),
+        "voxel_size_m": params.grid.voxel_size_m,
+        "deposit": "trilinear",
+    }
+    print(f"preset {args.preset}: spectra {settings['spectra']}, spread {settings['spread']}, "
+          f"{settings['time_samples']} time sample(s), {settings['voxel_size_m']:.0f} m voxels, "
+          f"numpy {np.__version__}, one thread")
+    bake_grids(params)  # warm-up: imports, atmosphere and spread tables
+    runs = []
+    for _ in range(max(1, args.repeat)):
+        start = time.perf_counter()
+        grids, info = bake_grids(params)
+        runs.append((time.perf_counter() - start, info))
+    total, info = min(runs, key=lambda r: r[0])
+    stages = {k: round(v, 4) for k, v in info["seconds"].items() if k != "write"}
+    figures = {
+        "settings": settings,
+        "beams": info["beams"],
+        "points": info["points"],
+        "active_voxels": int(grids.active_voxel_count()),
+        "bake_grids_s": round(total, 4),
+        "stages_s": stages,
+        "points_per_s": round(info["points"] / total),
+        "repeat": len(runs),
+    }
+    print(f"\n{'bake_grids (best of ' + str(len(runs)) + ')':28s} {'seconds':>8s} {'M points/s':>11s}")
+    print(f"{'whole':28s} {total:8.3f} {info['points'] / total / 1e6:11.2f}")
+    for key, sec in stages.items():
+        print(f"{'  ' + key:28s} {sec:8.3f} {info['points'] / sec / 1e6 if sec else float('inf'):11.2f}")
+    print(f"{info['beams']} beams, {info['points']} emission points, {figures['active_voxels']} active voxels")
+    if not args.no_baseline:
+        walk_s, points = min(_walk_seconds(simulate, params) for _ in range(max(1, args.repeat)))
+        base_s, base_points = _walk_seconds(simulate_baseline, params)
+        figures["walk"] = {
+            "simulate_s": round(walk_s, 4),
+            "simulate_points_per_s": round(points / walk_s),
+            "baseline_s": round(base_s, 4),
+            "baseline_points_per_s": round(base_points / base_s),
+            "speedup": round((base_s / base_points) / (walk_s / points), 1),
+        }
+        w = figures["walk"]
+        print(f"\nbeam walk alone: vectorised {w['simulate_s']:.3f} s ({w['simulate_points_per_s'] / 1e6:.1f} M "
+              f"points/s), per-point seed baseline {w['baseline_s']:.3f} s "
+              f"({w['baseline_points_per_s'] / 1e6:.2f} M points/s): {w['speedup']}x per point")
+    record("speed", figures, context=context)
     return 0
 
 

@@ -23,6 +23,9 @@ from pathlib import Path  # noqa: E402
 
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from results import machine, record  # noqa: E402
 
 from physics import bake, beams, params  # noqa: E402
 from physics.emission import line_photon_rates  # noqa: E402
@@ -44,6 +47,7 @@ def main(argv=None) -> int:
     parser.add_argument("--preset", default="folded_curtain")
     parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args(argv)
+    context = machine()
     p = params.load_preset(args.preset)
     with tempfile.TemporaryDirectory() as folder:
         bake_s = best(lambda: bake.bake(p, Path(folder) / "a.vdb"), max(1, args.repeat // 2))
@@ -58,6 +62,10 @@ def main(argv=None) -> int:
     print(f"{'whole bake':28} {bake_s:8.3f} {'100 %':>14}")
     print(f"{'deposition weighting':28} {weight_s:8.3f} {100 * weight_s / bake_s:12.1f} %")
     print(f"{'line photon rates':28} {rates_s:8.3f} {100 * rates_s / bake_s:12.1f} %")
+    record("weighting", {"preset": args.preset, "points": points, "bake_s": round(bake_s, 4),
+                         "deposition_weights_s": round(weight_s, 4), "line_photon_rates_s": round(rates_s, 4),
+                         "deposition_weights_share": round(weight_s / bake_s, 5),
+                         "line_photon_rates_share": round(rates_s / bake_s, 5)}, context=context)
     return 0
 
 

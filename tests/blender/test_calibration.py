@@ -13,12 +13,16 @@ from __future__ import annotations
 
 import importlib
 import math
-
+import sys
 import warnings
+from pathlib import Path
 
 import bpy
 import numpy as np
 import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+from results import record_test_figure  # noqa: E402
 
 SLAB_THICKNESS_M = 2_000.0
 VOXEL_M = 500.0
@@ -136,6 +140,9 @@ def test_slab_displays_its_analytic_luminance_and_the_lines_hue(addon, tmp_path,
     xyz = display_xyz(mean, space) / gain
     expected = analytic_luminance(line, ver, SLAB_THICKNESS_M)
     print(f"calibration {line} {space}: displayed / analytic luminance = {xyz[1] / expected:.5f}")
+    # docs/architecture.md quotes this very measurement (bench/report.py reads the record).
+    record_test_figure("calibration", bpy.app.version_string, {f"{line} {space}": round(xyz[1] / expected, 5)},
+                       "tests/blender/test_calibration.py::test_slab_displays_its_analytic_luminance_and_the_lines_hue")
     # Emission of a uniform slab is integrated exactly by ray marching; what is left is float32
     # pixels and the CMF interpolation: 0.2 % catches any colour or radiance error worth the name
     # (the ACEScg blue once showed 0.57 of its luminance).

@@ -13,7 +13,11 @@ from physics.spread import SPREAD_THRESHOLD
 from physics.spread import deposit_spread as _deposit_spread
 from physics.voxels import SparseGrids
 
-TABLE = spread.SpreadTable.build("NRLMSIS 2.1 medium")
+
+@pytest.fixture(scope="module")
+def table():
+    # Built inside the tests, not at import: code run at collection escapes mutation testing.
+    return spread.SpreadTable.build("NRLMSIS 2.1 medium")
 
 
 def chunk_at(altitude_m, n, position=(0.0, 200e3, None)):
@@ -34,14 +38,14 @@ def test_point_normals_are_fixed_per_point_whatever_the_chunking():
     assert abs(np.corrcoef(whole.T)[0, 1]) < 0.05 and not np.array_equal(spread.point_normals(4, beam, t), whole)
 
 
-def test_wide_red_line_spreads_by_its_sigma_and_keeps_every_photon():
+def test_wide_red_line_spreads_by_its_sigma_and_keeps_every_photon(table):
     voxel = 1000.0
     chunk = chunk_at(300e3, 40_000)
-    sigma = TABLE(chunk.altitude[:1])[0]
+    sigma = table(chunk.altitude[:1])[0]
     assert sigma[2] > 10 * voxel and sigma[0] < SPREAD_THRESHOLD * voxel  # red ≫ voxel, blue ≪ voxel
     grids = SparseGrids(voxel)
     rates = np.tile([1.0, 1.0, 1.0], (40_000, 1))
-    rest = _deposit_spread(grids, chunk, rates, TABLE, seed=5)
+    rest = _deposit_spread(grids, chunk, rates, table, seed=5)
     grids.add(chunk.position, rest)
     np.testing.assert_allclose(grids.total_photons(), [40_000.0] * 3, rtol=1e-6)
     lo, hi = grids.index_bbox()
@@ -55,9 +59,9 @@ def test_wide_red_line_spreads_by_its_sigma_and_keeps_every_photon():
     assert np.count_nonzero(blue_x) <= 2  # blue stays where it was emitted
 
 
-def test_narrow_lines_are_deposited_unchanged():
+def test_narrow_lines_are_deposited_unchanged(table):
     chunk = chunk_at(105e3, 1000)
-    assert np.all(TABLE(chunk.altitude) < SPREAD_THRESHOLD * 1000.0)
+    assert np.all(table(chunk.altitude) < SPREAD_THRESHOLD * 1000.0)
     rates = np.ones((1000, 3))
     grids = SparseGrids(1000.0)
-    assert _deposit_spread(grids, chunk, rates, TABLE, seed=1) is rates and grids.n_blocks == 0
+    assert _deposit_spread(grids, chunk, rates, table, seed=1) is rates and grids.n_blocks == 0

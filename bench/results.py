@@ -1,0 +1,91 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Recorded benchmark results: every figure the README and docs quote is read from here.
+
+Each benchmark calls :func:`record` with its figures; they land in ``bench/results/<name>.json``
+together with the command that produced them, the date, the machine and its load at the start
+(the timings of a shared machine are inflated by whatever else runs; the load says how much).
+``bench/report.py`` turns the files into the README's performance section, and
+``tests/physics/test_figures.py`` fails when the README and the files disagree.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import os
+import platform
+import sys
+from pathlib import Path
+from typing import Any
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def _script() -> str:
+    script = Path(sys.argv[0]).resolve()
+    try:
+        return script.relative_to(RESULTS.parent.parent).as_posix()
+    except ValueError:
+        return script.as_posix()
+
+
+def machine() -> dict[str, Any]:
+    """What the figures were measured on."""
+    import numpy as np
+
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    return {
+        "cpus": os.cpu_count(),
+        "load_average_1min": round(load, 2) if load is not None else None,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "platform": platform.platform(terse=True),
+    }
+
+
+def record(name: str, figures: dict[str, Any], *, command: str | None = None,
+           context: dict[str, Any] | None = None) -> Path:
+    """Write ``figures`` to ``bench/results/<name>.json`` (atomically) and return the path."""
+    RESULTS.mkdir(exist_ok=True)
+    data = {
+        "benchmark": name,
+        "command": command or " ".join(["python", _script(), *sys.argv[1:]]),
+        "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "machine": context if context is not None else machine(),
+        "figures": figures,
+    }
+    path = RESULTS / f"{name}.json"
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+    os.replace(tmp, path)
+    print(f"recorded {path.relative_to(RESULTS.parent.parent)}")
+    return path
+
+
+def load(name: str) -> dict[str, Any]:
+    """The recorded result ``name`` (``FileNotFoundError`` naming the command that makes it)."""
+    path = RESULTS / f"{name}.json"
+    if not path.exists():
+        raise FileNotFoundError(f"{path} is missing: run `make bench` (bench/{name}.py) to record it")
+    return json.loads(path.read_text())
+
+
+def record_test_figure(name: str, version: str, values: dict[str, float], test: str) -> Path:
+    """Record figures a test measures (``bench/results/<name>.json``, one entry per ``version``).
+
+    Written by the test itself on every run, without a date, and only when a value changed, so
+    a deterministic measurement leaves the file untouched; the docs quote these figures
+    (``bench/report.py``), so the figure in the docs is the one the test measured.
+    """
+    RESULTS.mkdir(exist_ok=True)
+    path = RESULTS / f"{name}.json"
+    data = json.loads(path.read_text()) if path.exists() else {"benchmark": name, "recorded_by": test, "figures": {}}
+    entry = data["figures"].setdefault(version, {})
+    if all(entry.get(k) == v for k, v in values.items()) and data.get("recorded_by") == test:
+        return path
+    entry.update(values)
+    data["recorded_by"] = test
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+    os.replace(tmp, path)
+    return path

@@ -1,0 +1,50 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Every generated figure in README.md and docs/ is what bench/results/ recorded.
+
+``bench/report.py`` formats the README's performance section, docs/performance.md's tables and
+the slab calibration figure of docs/architecture.md from ``bench/results/*.json``; a hand edit,
+or a benchmark rerun without regenerating, fails here.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "bench"))
+
+import report  # noqa: E402
+import results  # noqa: E402
+
+
+@pytest.mark.parametrize("path", sorted(report.generated(), key=str), ids=lambda p: p.relative_to(REPO).as_posix())
+def test_file_says_what_the_recorded_results_give(path):
+    expected = report.generated()[path]
+    assert path.read_text(encoding="utf-8") == expected, (
+        f"{path.relative_to(REPO)} differs from bench/results: run `python bench/report.py` (after the benchmark)")
+
+
+def test_a_changed_result_changes_the_readme(monkeypatch):
+    before = report.readme_section()
+    recorded = results.load("speed")
+    changed = copy.deepcopy(recorded)
+    changed["figures"]["points_per_s"] = recorded["figures"]["points_per_s"] * 2 + 1
+    real_load = results.load
+    monkeypatch.setattr(report, "load", lambda name: changed if name == "speed" else real_load(name))
+    after = report.readme_section()
+    assert f"{changed['figures']['points_per_s'] / 1e6:.2f} M points/s" in after and after != before
+
+
+def test_every_result_names_the_command_that_made_it():
+    for path in sorted(results.RESULTS.glob("*.json")):
+        data = json.loads(path.read_text())
+        if "command" in data:  # a benchmark's record; test records name their test instead
+            script = data["command"].split()[1]
+            assert (REPO / script).is_file(), f"{path.name}: {script} does not exist"
+        else:
+            assert (REPO / data["recorded_by"].split("::")[0]).is_file(), path.name

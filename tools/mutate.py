@@ -1,0 +1,248 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Mutation testing of the physics core with mutmut (dev-only; ``make mutate``, never ``make test``).
+
+Usage::
+
+    python tools/mutate.py [MODULE ...] [--minutes-per-module 30] [--report-only]
+
+Each module is mutated alone, in its own scratch copy of the repository under
+``.cache/mutate/<module>/`` (git-ignored), and its mutants are run against that module's own
+test files only (``MODULES`` below), one module after another on one worker: the suite is far
+too slow to run whole for every mutant, and a module's behaviour is specified by its own tests.
+A module whose run passes ``--minutes-per-module`` is stopped; the mutants it had not reached
+are reported as "not run", never as killed.
+
+Results go to ``docs/mutation.json`` (one entry per module, replaced when that module is run
+again, with the date, the duration and the mutmut version) and ``docs/testing.md`` is
+regenerated from it (``--report-only`` regenerates it without running anything). A surviving
+mutant is either equivalent, listed with its reason in ``tools/mutation_equivalent.toml``, or a
+missing test, listed as such in the report.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+SCRATCH = REPO / ".cache" / "mutate"
+RESULTS = REPO / "docs" / "mutation.json"
+REPORT = REPO / "docs" / "testing.md"
+EQUIVALENT = REPO / "tools" / "mutation_equivalent.toml"
+
+# Module -> its own test files, in the order of value (what a wrong number in it costs a user).
+MODULES: dict[str, list[str]] = {
+    "physics/chemistry.py": ["tests/physics/test_emission.py", "tests/physics/test_light.py"],
+    "physics/deposition.py": ["tests/physics/test_deposition.py", "tests/physics/test_spectra.py"],
+    "physics/beams.py": ["tests/physics/test_beams.py", "tests/physics/test_stability.py"],
+    "physics/voxels.py": ["tests/physics/test_voxels.py", "tests/physics/test_spread_deposit.py"],
+    "physics/sheets.py": ["tests/physics/test_sheets.py"],
+    "physics/spread.py": ["tests/physics/test_spread_deposit.py", "tests/physics/test_light.py"],
+    "physics/rgb.py": ["tests/physics/test_rgb.py"],
+    "physics/vdb.py": ["tests/physics/test_vdb.py"],
+    "physics/brightness.py": ["tests/physics/test_light.py", "tests/physics/test_emission.py"],
+}
+
+# mutmut's status words; "detected" means a test failed (or hung) on the mutant.
+DETECTED = ("killed", "timeout", "segfault", "caught by type check")
+
+
+def _copy_tree(dest: Path) -> None:
+    """Copy the tracked (and untracked, not ignored) files of the work tree into ``dest``."""
+    if dest.exists():
+        shutil.rmtree(dest)
+    files = subprocess.run(
+        ["git", "ls-files", "--cached", "--others", "--exclude-standard", "-z"],
+        cwd=REPO, check=True, capture_output=True,
+    ).stdout.decode().split("\0")
+    for name in filter(None, files):
+        src = REPO / name
+        if src.is_file() and not name.endswith(".png"):
+            (dest / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, dest / name)
+
+
+def _write_config(dest: Path, module: str, tests: list[str]) -> None:
+    top = sorted({p.split("/")[0] for p in os.listdir(dest)} - {"physics", "mutants", "setup.cfg"})
+    lines = [
+        "[mutmut]",
+        "source_paths=physics",
+        f"only_mutate={module}",
+        "pytest_add_cli_args_test_selection=",
+        *(f"    {t}" for t in tests),
+        # -x: a killed mutant stops at its first failing test; no cache files in the copy.
+        "pytest_add_cli_args=",
+        *(f"    {a}" for a in ("-x", "-q", "-p", "no:cacheprovider")),
+        "also_copy=",
+        *(f"    {t}" for t in top),
+    ]
+    (dest / "setup.cfg").write_text("\n".join(lines) + "\n")
+
+
+def _mutmut(dest: Path, *args: str, timeout: float | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "mutmut", *args], cwd=dest, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def _statuses(dest: Path) -> dict[str, str]:
+    out = _mutmut(dest, "results", "--all", "true").stdout
+    found = {}
+    for line in out.splitlines():
+        m = re.match(r"\s*(\S+__mutmut_\d+): (.+)$", line)
+        if m:
+            found[m.group(1)] = m.group(2).strip()
+    return found
+
+
+def _diff(dest: Path, name: str) -> str:
+    out = _mutmut(dest, "show", name).stdout
+    keep = [ln for ln in out.splitlines() if ln.startswith(("-", "+")) and not ln.startswith(("---", "+++"))]
+    return "\n".join(keep)
+
+
+def run_module(module: str, tests: list[str], minutes: float) -> dict:
+    dest = SCRATCH / Path(module).stem
+    _copy_tree(dest)
+    _write_config(dest, module, tests)
+    start = time.time()
+    proc = subprocess.Popen([sys.executable, "-m", "mutmut", "run", "--max-children", "1"], cwd=dest,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    stopped = False
+    try:
+        _, err = proc.communicate(timeout=60.0 * minutes)
+    except subprocess.TimeoutExpired:
+        stopped = True
+        os.killpg(proc.pid, signal.SIGTERM)
+        _, err = proc.communicate()
+    seconds = time.time() - start
+    if proc.returncode not in (0, None) and not stopped:
+        tail = err.strip().splitlines()[-5:]
+        raise SystemExit(f"mutmut failed on {module}:\n" + "\n".join(tail))
+    statuses = _statuses(dest)
+    survivors = {n: _diff(dest, n) for n, s in sorted(statuses.items()) if s in ("survived", "no tests")}
+    counts: dict[str, int] = {}
+    for s in statuses.values():
+        counts[s] = counts.get(s, 0) + 1
+    import mutmut  # noqa: PLC0415  (dev-only; only its version is recorded)
+
+    return {
+        "module": module,
+        "tests": tests,
+        "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "seconds": round(seconds),
+        "stopped_after_minutes": minutes if stopped else None,
+        "mutmut": mutmut.__version__ if hasattr(mutmut, "__version__") else "3",
+        "counts": counts,
+        "survivors": survivors,
+        "statuses": {n: statuses[n] for n in sorted(statuses)},
+    }
+
+
+def load_results() -> dict:
+    return json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
+
+
+def _rate(entry: dict) -> tuple[int, int, int]:
+    """(detected, run, total): the kill rate is detected / run; mutants not run are not counted killed."""
+    c = entry["counts"]
+    total = sum(c.values())
+    not_run = c.get("not checked", 0) + c.get("check was interrupted by user", 0)
+    detected = sum(c.get(k, 0) for k in DETECTED)
+    return detected, total - not_run, total
+
+
+def render_report(results: dict, equivalent: dict[str, str]) -> str:
+    out = [
+        "# Testing",
+        "",
+        "<!-- generated by tools/mutate.py (make mutate) from docs/mutation.json: do not edit -->",
+        "",
+        "`make test` runs the whole suite (tests/physics without bpy, tests/blender with the real bpy",
+        "module). `make mutate` is separate and slow: it mutates the physics core with [mutmut](https://mutmut.readthedocs.io)",
+        "(`tools/mutate.py`), one module at a time against that module's own test files, and",
+        "regenerates this page. A mutant is *killed* when a test fails on it (or it hangs: timeout);",
+        "*survived* means every selected test passed; *no tests* means no selected test ran the",
+        "mutated function. Goal: at least 90 % killed in every physics module, every survivor",
+        "either killed by a new test or listed below as equivalent, with the reason.",
+        "",
+        "## Kill rate per module",
+        "",
+        "| module | tests | run (UTC) | minutes | mutants | run | killed | survived | no tests | kill rate "
+        "| equivalent | kill rate without equivalent |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for module in MODULES:
+        entry = results.get(module)
+        if entry is None:
+            names = ", ".join(Path(t).name for t in MODULES[module])
+            out.append(f"| `{module}` | {names} | not run yet | | | | | | | | | |")
+            continue
+        detected, ran, total = _rate(entry)
+        c = entry["counts"]
+        eq = sum(1 for n in entry["survivors"] if n in equivalent)
+        rate = f"{100 * detected / ran:.1f} %" if ran else "–"
+        rate_eq = f"{100 * detected / (ran - eq):.1f} %" if ran - eq > 0 else "–"
+        stopped = f" (stopped at {entry['stopped_after_minutes']} min)" if entry["stopped_after_minutes"] else ""
+        out.append(
+            f"| `{module}` | {', '.join(Path(t).name for t in entry['tests'])} | {entry['date']} | "
+            f"{entry['seconds'] / 60:.0f}{stopped} | {total} | {ran} | {detected} | {c.get('survived', 0)} | "
+            f"{c.get('no tests', 0)} | {rate} | {eq} | {rate_eq} |"
+        )
+    out += ["", "Modules marked *not run yet* have no recorded run on this machine; run them with",
+            "`make mutate MODULES=physics/<module>.py`.", ""]
+    out += ["## Surviving mutants", ""]
+    for module in MODULES:
+        entry = results.get(module)
+        if not entry or not entry["survivors"]:
+            continue
+        out += [f"### `{module}`", ""]
+        for name, diff in entry["survivors"].items():
+            status = entry["statuses"][name]
+            reason = equivalent.get(name)
+            why = f"equivalent: {reason}" if reason else f"**{status}, not yet killed**"
+            out += [f"- `{name.split('.', 2)[-1]}` ({why})", "", "  ```diff",
+                    *(f"  {ln}" for ln in diff.splitlines()), "  ```", ""]
+    return "\n".join(out).rstrip() + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("modules", nargs="*", help="physics/<name>.py (default: all, in order of value)")
+    ap.add_argument("--minutes-per-module", type=float, default=30.0)
+    ap.add_argument("--report-only", action="store_true")
+    args = ap.parse_args(argv)
+    modules = args.modules or list(MODULES)
+    unknown = [m for m in modules if m not in MODULES]
+    if unknown:
+        raise SystemExit(f"modules: {unknown} not in {list(MODULES)}")
+    results = load_results()
+    equivalent = tomllib.loads(EQUIVALENT.read_text()) if EQUIVALENT.exists() else {}
+    if not args.report_only:
+        for module in modules:
+            if not (REPO / module).exists():
+                print(f"{module}: no such file, skipped")
+                continue
+            print(f"{module}: mutating against {', '.join(MODULES[module])} ...", flush=True)
+            entry = run_module(module, MODULES[module], args.minutes_per_module)
+            results[module] = entry
+            RESULTS.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
+            detected, ran, total = _rate(entry)
+            print(f"{module}: {detected}/{ran} killed of {total} mutants in {entry['seconds']} s", flush=True)
+    REPORT.write_text(render_report(results, equivalent.get("equivalent", {})))
+    print(f"wrote {REPORT.relative_to(REPO)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
