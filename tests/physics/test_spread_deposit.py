@@ -65,3 +65,100 @@ def test_narrow_lines_are_deposited_unchanged(table):
     rates = np.ones((1000, 3))
     grids = SparseGrids(1000.0)
     assert _deposit_spread(grids, chunk, rates, table, seed=1) is rates and grids.n_blocks == 0
+
+
+def _splitmix64_reference(state: int) -> int:
+    """SplitMix64's output for one state, in Python integers (Steele, Lea & Flood 2014)."""
+    mask = (1 << 64) - 1
+    z = (state + 0x9E3779B97F4A7C15) & mask
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & mask
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & mask
+    return z ^ (z >> 31)
+
+
+def test_point_hash_is_splitmix64_bit_for_bit():
+    # The spread's normals are part of the grids' bit-for-bit determinism across versions:
+    # the hash is pinned to SplitMix64 (its first output from state 0 is 0xE220A8397B1DCDAF).
+    states = [0, 1, 0x9E3779B97F4A7C15, 2**63 + 12345, 2**64 - 1]
+    got = spread._splitmix64(np.array(states, dtype=np.uint64))
+    assert int(got[0]) == 0xE220A8397B1DCDAF
+    assert [int(v) for v in got] == [_splitmix64_reference(s) for s in states]
+
+
+def test_oxygen_diffusion_is_chapman_enskog_over_blancs_law():
+    # Rigid spheres, first Chapman-Enskog approximation (Chapman & Cowling 1970, §10.3):
+    # D_Oj = 3 / (8 n d²) · sqrt(k T / (2π μ)); Blanc's law 1/D = Σ_j x_j / D_Oj.
+    from physics.atmosphere import atmosphere, atmosphere_at
+    from physics.constants import BOLTZMANN
+
+    table = atmosphere("NRLMSIS 2.1 medium")
+    z = np.array([100e3, 180e3, 350e3])
+    n_n2, n_o2, n_o, t = atmosphere_at(z, table)
+    species = ((n_n2, spread.MASS_N2, spread.DIAMETER_N2), (n_o2, spread.MASS_O2, spread.DIAMETER_O2),
+               (n_o, spread.MASS_O, spread.DIAMETER_O))
+    n = n_n2 + n_o2 + n_o
+    inverse = 0.0
+    for n_j, m_j, d_j in species:
+        mu = spread.MASS_O * m_j / (spread.MASS_O + m_j)
+        d = (spread.DIAMETER_O + d_j) / 2.0
+        d_oj = 3.0 / (8.0 * n * d**2) * np.sqrt(BOLTZMANN * t / (2.0 * np.pi * mu))
+        inverse = inverse + (n_j / n) / d_oj
+    np.testing.assert_allclose(spread.diffusion_coefficient_O(z, table), 1.0 / inverse, rtol=1e-12)
+
+
+def _point_normals_reference(seed: int, beam: int, t: float) -> list[float]:
+    """physics.spread.point_normals for one point, in Python integers and math (no numpy hashing)."""
+    import math
+    import struct
+
+    mask = (1 << 64) - 1
+    key = _splitmix64_reference((beam & mask) ^ _splitmix64_reference(seed & mask))
+    key = _splitmix64_reference(key ^ struct.unpack("<I", struct.pack("<f", t))[0])
+    out = []
+    for axis in range(3):
+        a = _splitmix64_reference((key + 2 * axis + 1) & mask)
+        b = _splitmix64_reference((key + 2 * axis + 2) & mask)
+        u1 = ((a >> 11) + 1.0) * 2.0**-53  # (0, 1]
+        u2 = (b >> 11) * 2.0**-53
+        out.append(math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2))
+    return out
+
+
+def test_point_normals_are_box_muller_on_the_hashed_point():
+    beam = np.array([0, 1, 7, 123_456_789], dtype=np.int64)
+    t = np.array([0.0, 0.25, 0.5, 1.0], dtype=np.float32)
+    expected = [_point_normals_reference(11, int(b), float(v)) for b, v in zip(beam, t)]
+    np.testing.assert_allclose(spread.point_normals(11, beam, t), expected, rtol=1e-13, atol=1e-13)
+
+
+@pytest.mark.parametrize("name", ["NRLMSIS 2.1 high", "USSA 1976"])
+def test_spread_follows_the_atmosphere_it_is_given(name):
+    # Every function honours its table (the default is NRLMSIS 2.1 medium): another gives other values.
+    from physics.atmosphere import atmosphere
+
+    z = np.array([110e3, 250e3])
+    for fn in (spread.effective_lifetime, spread.diffusion_coefficient_O, spread.diffusion_sigma):
+        other, default = fn(z, atmosphere(name)), fn(z)
+        np.testing.assert_array_equal(fn(z, name), other)
+        assert not np.allclose(other, default, rtol=1e-3), fn.__name__
+    built = spread.SpreadTable.build(name)
+    assert not np.allclose(built(z), spread.SpreadTable.build()(z), rtol=1e-3)
+
+
+def test_sigma_is_the_diffusion_length_over_the_lifetime():
+    # σ = sqrt(2 D τ) per axis: the rms displacement of a random walk after τ.
+    z = np.array([100e3, 150e3, 300e3])
+    d = spread.diffusion_coefficient_O(z, "NRLMSIS 2.1 low")
+    tau = spread.effective_lifetime(z, "NRLMSIS 2.1 low")
+    np.testing.assert_allclose(spread.diffusion_sigma(z, "NRLMSIS 2.1 low"), np.sqrt(2.0 * d[:, None] * tau),
+                               rtol=1e-14)
+
+
+def test_spread_table_nodes_and_edges(table):
+    # The default table has a node every 250 m over the atmosphere's 70-500 km: a lookup there is
+    # diffusion_sigma exactly; the first and last nodes are inside, beyond them or not finite is zero.
+    nodes = np.array([70e3, 70.25e3, 74.25e3, 213.5e3, 500e3])
+    np.testing.assert_array_equal(table(nodes), spread.diffusion_sigma(nodes, "NRLMSIS 2.1 medium"))
+    assert np.all(table(nodes[[0, -1]]) > 0)
+    outside = np.array([69.8e3, 500.2e3, np.nan, np.inf, -np.inf])
+    np.testing.assert_array_equal(table(outside), 0.0)
