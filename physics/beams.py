@@ -182,7 +182,8 @@ def _along_coefficients(alpha: float, dalpha: float) -> list[float]:
     """Coefficients of :math:`c(t) = \\int_0^t (1 - \\cos\\theta)\\,d\\tau = \\sum_k c_k t^k`, k = 1..5.
 
     :math:`\\theta = \\alpha - \\tau\\,\\Delta\\alpha`, series to :math:`\\theta^4`; trailing
-    terms under 1e-12 (0.002 mm on a 2000 km path) are left out.
+    terms under 1e-8 are left out (with t <= 1 they move a point by at most 1e-8 of its path
+    length: 2 cm on a 2000 km path, far below any voxel).
     """
     coef = [
         alpha * alpha / 2.0 - alpha**4 / 24.0,

@@ -348,9 +348,11 @@ class DepositionWeights:
 
     Notes
     -----
-    Provisional reading for the first pipeline: beams whose path the δL perturbation cuts
-    short lose the energy below their end (a few per cent). Issue 4 makes beams carry energy
-    so that penetration itself follows the spectrum.
+    The weights depend on altitude only: a beam whose path the δL perturbation cuts short
+    (``beams.path_variation``) deposits nothing below its end, so the sheet loses the weight
+    of the span it skipped (for the default 0.1, about the bottom tenth of a short beam's
+    path). The spectrum enters through the profile (:meth:`for_spectrum`), not through beams
+    of different energies.
     """
 
     bottom_m: float

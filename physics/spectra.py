@@ -1,10 +1,12 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Electron energy spectra of a sheet: monoenergetic, Maxwellian, and mixtures of them.
 
-A spectrum says two things the model needs: the ion-pair production profile :math:`q(z)` it
-gives for an energy flux on a neutral atmosphere (the light of :mod:`physics.brightness`
-follows from it), and how to draw electron energies for beams so that a sheet's beams, each
-carrying an equal share of the energy flux, reproduce that spectrum.
+A spectrum says what the model needs: the ion-pair production profile :math:`q(z)` it gives
+for an energy flux on a neutral atmosphere (the light of :mod:`physics.brightness` follows from
+it, and a bake weights its beams' points by it through
+:meth:`physics.deposition.DepositionWeights.for_spectrum`). Beams in a bake all share the
+sheet's nominal energy; :meth:`sample_energies` draws energies weighted by energy flux for
+checking the profiles against a sum of monoenergetic beams (``tests/physics/test_spectra.py``).
 
 -   :class:`Monoenergetic` : all electrons at one energy :math:`E` (:cite:`Fang2010`).
 -   :class:`Maxwellian` : :math:`\\phi(E) \\propto E \\exp(-E/E_0)`, characteristic energy
@@ -99,7 +101,7 @@ class Maxwellian:
     -----
     :meth:`ionization_rate` is the Fang 2008 parameterisation fitted to transport runs for
     this spectrum (total ionization within a few per cent, physics.md §1.1).
-    :meth:`sample_energies` draws beam energies weighted by energy flux,
+    :meth:`sample_energies` draws electron energies weighted by energy flux,
     :math:`E\\,\\phi(E) \\propto E^2 e^{-E/E_0}`, i.e. a gamma distribution of shape 3 and
     scale :math:`E_0`, clipped to Fang's 0.1-1000 keV. Beams that then deposit by Fang 2010
     monoenergetic profiles sum to the Fang 2010 profile integrated over the Maxwellian,

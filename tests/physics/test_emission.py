@@ -78,7 +78,9 @@ def test_table_matches_exact_yields():
     z = np.random.default_rng(0).uniform(70e3, 500e3, 20000)
     exact = line_yields(z) / emission.ENERGY_PER_ION_PAIR
     approx = line_photon_rates(z, np.ones_like(z))
-    np.testing.assert_allclose(approx, exact, rtol=2e-3)  # 1 km table nodes: kinks
+    # The default model tabulates the yields every 100 m and interpolates linearly: the error
+    # goes as the step squared (1e-4 measured at 100 m, 1e-6 at 10 m, 8e-3 at 1 km).
+    np.testing.assert_allclose(approx, exact, rtol=2e-4)
 
 
 def test_outside_table_nan_inf_zero():
