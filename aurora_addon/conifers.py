@@ -6,7 +6,7 @@ four-triangle pyramid: two upper faces, two lower faces) reaching the crown radi
 
     r(z) = R · (1 − z/H)^p,   z ≥ crown base,
 
-with H/R ≈ 6–10 for boreal spruce (``reference/scene.md`` §3). Whorls sit every ~0.3–0.5 m
+with H/R ≈ 6–10 for boreal spruce (a modelling choice, not a measured proportion). Whorls sit every ~0.3–0.5 m
 (spruce) or ~0.7 m (pine), turned by the golden angle so branches of successive whorls fill the
 gaps. Up-facing branch surfaces carry snow (a per-face value 0..1 from the face normal's z and a
 per-branch draw), which the material mixes with needles; the trunk never does.

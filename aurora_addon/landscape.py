@@ -45,7 +45,7 @@ LANDSCAPES = {
 }
 
 SNOW_ALBEDO = 0.9
-"""Diffuse reflectance of the snow (fresh snow 0.96-0.99, less with impurities: scene.md §1)."""
+"""Diffuse reflectance of the snow (fresh snow 0.96-0.99, less with impurities: :cite:`WarrenWiscombe1980`)."""
 
 FOREST_RADIUS_M = 2_000.0
 """Trees stand within this distance of the camera by default; farther ones are below a pixel at

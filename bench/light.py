@@ -10,7 +10,7 @@ Usage: ``python bench/light.py [--repeat 200] [--no-calibration]``. Prints
    reference grid, for 100 to 10 000 levels over 70-500 km;
 3. the calibration table: our columns, ratios and peaks for Maxwellian E0 = 0.5-10 keV at
    1 erg cm⁻² s⁻¹ on NRLMSIS 2.1 low / medium beside GLOW F10.7 = 70 / 150
-   (physics.md §2.1).
+   (GLOW runs: :cite:`Solomon1988`, tools/data/glow_reference.csv).
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ from physics.chemistry import line_yields  # noqa: E402
 from physics.spectra import Maxwellian, Monoenergetic  # noqa: E402
 from tools.glow_reference import cases  # noqa: E402
 
-# physics.md §2.1 Maxwellian, (I4278, I5577, I6300, z5577, z6300) at F10.7 = 70 / 150
+# GLOW runs (:cite:`Solomon1988`, tools/data/glow_reference.csv), Maxwellian: (I4278, I5577, I6300, z5577, z6300) at F10.7 = 70 / 150
 GLOW = {c.energy_kev: tuple(k.column_r + k.peak_km[1:] for k in cases("maxwellian") if k.energy_kev == c.energy_kev)
         for c in cases("maxwellian", 70)}
 

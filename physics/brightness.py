@@ -12,7 +12,8 @@ the energy flux that gives a target 557.7 nm brightness (kR or IBC class).
 References
 ----------
 -   :cite:`Hunten1956` : the rayleigh, :data:`physics.constants.RAYLEIGH`.
--   ``shared/reference/physics.md`` §2.1 (GLOW columns and peaks), §6 (rayleigh, IBC classes).
+-   :cite:`Solomon1988` : GLOW, whose runs (``tools/data/glow_reference.csv``) give the columns and peaks
+    the model is held to; :cite:`Chamberlain1961`, :cite:`WMO2017` : the IBC classes.
 """
 
 from __future__ import annotations
@@ -154,7 +155,7 @@ def line_profiles(altitude_m, spectrum, energy_flux_erg: float,
 
 IBC_CLASSES: dict[str, float] = {"I": 1.0e3, "II": 1.0e4, "III": 1.0e5, "IV": 1.0e6}
 """International Brightness Coefficient classes -> 557.7 nm column brightness in R
-(1, 10, 100, 1000 kR; physics.md §6.2, conventional)."""
+(1, 10, 100, 1000 kR; :cite:`Chamberlain1961`, :cite:`WMO2017`, conventional)."""
 
 _PROFILE_GRID_M: np.ndarray = np.arange(70e3, 500e3 + 1.0, 250.0)
 

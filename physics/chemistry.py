@@ -27,7 +27,7 @@ Calibration
 Five numbers are calibrated: the 427.8 nm yield per N₂ ionization, two O(¹S) and two
 O(¹D) efficiencies (below, each marked **Calibrated**; together :data:`CALIBRATED`).
 ``python tools/fit_emission.py`` fits them by least squares in ln I to GLOW's twelve
-Maxwellian columns (physics.md §2.1, read from ``tools/data/glow_reference.csv``: E₀ =
+Maxwellian columns (GLOW, :cite:`Solomon1988`, read from ``tools/data/glow_reference.csv``: E₀ =
 0.5-10 keV, 1 erg cm⁻² s⁻¹, F10.7 = 70 and 150) using Fang 2008 on the NRLMSIS 2.1 low and
 medium tables, 70-500 km, and prints them to the three digits coded here; the split of each
 pair also sets the shape (557.7/427.8 falling with energy, 630.0 nm peaking near 200 km and
@@ -75,8 +75,8 @@ References
     The O(¹D) radiative rate is GITM's (``GITMCode/GITM:src/calc_chemistry.Earth.f90``,
     commit 2732249), as also coded in FLIP (P. Richards; ``NOAA-SWPC/IPE:src/ipelib/flip/
     Rates.f``, commit fabd45e).
--   ``shared/reference/physics.md`` §2 (GLOW columns, ratios, yields), §3 (Einstein A,
-    quenching).
+-   :cite:`Solomon1988` : GLOW's columns, ratios and yields (``tools/data/glow_reference.csv``),
+    Einstein A coefficients and quenching rates.
 """
 
 from __future__ import annotations
@@ -129,7 +129,7 @@ YIELD_4278_N2: float = 0.0204
 """N₂⁺ 1NG (0,1) 427.8 nm photons per N₂ ionization, dimensionless. **Calibrated** (see
 Calibration): the fit to GLOW's 427.8 nm columns (193-257 R per erg cm⁻² s⁻¹). GLOW codes
 0.11 (N₂⁺(B) fraction, :cite:`BorstZipf1970`) × 0.20 ((0,1) branching) = 0.022 per N₂
-impact ionization (physics.md §2.2), but turns 1 erg into 1.57e10 ion pairs
+impact ionization (GLOW: :cite:`Solomon1988`), but turns 1 erg into 1.57e10 ion pairs
 (``out.basic.aur``, ≈ 40 eV per pair, backscattered electrons included) where Fang counts
 35 eV, so the same photons per unit energy need fewer per ion pair here."""
 
@@ -186,16 +186,16 @@ electrons do excite O(¹D) on atomic O."""
 
 A_5577: float = 1.06
 """Einstein A of O(¹S)→O(¹D) 557.7 nm in s⁻¹ (Kernahan & Pang 1975 as in GLOW
-``gchem.f90`` A5; physics.md §3.1)."""
+``gchem.f90`` A5; GLOW's rates: :cite:`Solomon1988`)."""
 
 A_2972: float = 0.045
-"""Einstein A of O(¹S)→O(³P) 297.2 nm in s⁻¹ (GLOW A4; physics.md §3.1)."""
+"""Einstein A of O(¹S)→O(³P) 297.2 nm in s⁻¹ (GLOW A4; GLOW's rates: :cite:`Solomon1988`)."""
 
 A_6300: float = 0.0071
 """Einstein A of O(¹D)→O(³P₂) 630.0 nm in s⁻¹, as coded in GITM
-(``GITMCode/GITM:src/calc_chemistry.Earth.f90``, commit 2732249; physics.md §3.1).
+(``GITMCode/GITM:src/calc_chemistry.Earth.f90``, commit 2732249; GLOW's rates: :cite:`Solomon1988`).
 
-The O(¹D) radiative rate is uncertain by 20 %: physics.md §3.1 gives a total of
+The O(¹D) radiative rate is uncertain by 20 %: the codes below give a total of
 0.0077-0.0093 s⁻¹ (lifetime 130-107.5 s). GLOW codes the low end (A2 = 0.00585 + A3 = 0.00185,
 Baluja & Zeippen 1988); GITM (0.0071 + 0.0022), the FLIP model (``RTS(54) = 0.00934`` for
 630.0 + 636.4 nm, P. Richards, rates after Fox & Sung 2001, JGR 106, 21305, as in
@@ -435,7 +435,7 @@ def radiative_fraction_O1S(altitude_m: np.ndarray, table: AtmosphereTable | str 
 
     References
     ----------
-    physics.md §3.1-3.3 (GLOW rates; 50 % quenched near 86 km, 98 % radiative at 110 km).
+    :cite:`Solomon1988` (GLOW rates; 50 % quenched near 86 km, 98 % radiative at 110 km).
 
     Examples
     --------
@@ -467,7 +467,7 @@ def radiative_fraction_O1D(altitude_m: np.ndarray, table: AtmosphereTable | str 
 
     References
     ----------
-    physics.md §3.1-3.3 (90 % quenched below ≈190-210 km).
+    :cite:`Solomon1988` (GLOW rates; 90 % quenched below ≈190-210 km).
 
     Examples
     --------
@@ -636,7 +636,7 @@ def line_photon_rates(
 
     References
     ----------
-    physics.md §2.2 and §3; seed §3.3-3.4.
+    :cite:`Solomon1988`; seed §3.3-3.4.
 
     Examples
     --------

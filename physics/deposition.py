@@ -285,7 +285,7 @@ def ionization_rate_Fang2008(altitude_m, e0_kev: float, energy_flux_erg: float,
     -----
     On :data:`physics.atmosphere.USSA76` the peak lies at 148 / 120 / 110 / 108 / 102 / 97 km
     for :math:`E_0` = 0.5 / 1 / 2 / 3 / 5 / 10 keV, against GLOW's 153 / 120 / 111.5 / 109 /
-    104 / 99 km (physics.md §1.2); on NRLMSIS 2.1 low at 139.5 / 118.5 / 110 / 106.5 / 102.5 /
+    104 / 99 km (peak altitudes of Fang 2010 and GLOW (:cite:`Fang2010`, :cite:`Solomon1988`)); on NRLMSIS 2.1 low at 139.5 / 118.5 / 110 / 106.5 / 102.5 /
     96.5 km. The 13 km gap at 0.5 keV is the parameterization's, not the atmosphere's: on
     MSIS-00 at GLOW's own inputs (2016 day 355, Tromsø, F10.7 = 70, Ap = 4) Fang 2008 still
     peaks at 140 km, and GLOW's Maxwellian has no low-energy tail there (``itail = 0`` in

@@ -27,7 +27,7 @@ References
 -   :cite:`ISO2720` : ISO 2720:1974 General purpose photographic exposure meters
     (reflected-light calibration constant K = 12.5 cd s m⁻² ISO⁻¹ as used by Canon,
     Nikon and Sekonic).
--   :cite:`Hunten1956` : 1 R = 10¹⁰ photons m⁻² s⁻¹ column; physics.md §6.1.
+-   :cite:`Hunten1956` : 1 R = 10¹⁰ photons m⁻² s⁻¹ column.
 """
 
 from __future__ import annotations
@@ -90,12 +90,12 @@ def photon_radiance_factor(line: int) -> float:
 
     Notes
     -----
-    The photon energy uses the **air** wavelength (as physics.md §6.1 does); the vacuum
+    The photon energy uses the **air** wavelength (as :cite:`Hunten1956` does); the vacuum
     value would be 0.03 % lower.
 
     References
     ----------
-    :cite:`Hunten1956`; physics.md §6.1.
+    :cite:`Hunten1956`.
 
     Examples
     --------

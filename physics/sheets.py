@@ -110,8 +110,8 @@ SPAWN_SHEETS: int = 1
 MIN_FOOTPRINT_WIDTH: float = 100.0
 """Smallest footprint width in metres of a sheet: a zero-thickness sheet
 (w = 0) is given this width, so its energy flux still carries finite power.
-Observed fine-scale arcs are ~40 m to a few hundred metres thick (Borovsky et
-al. 1991; Calvert 1997, see reference/physics.md §7)."""
+Observed fine-scale arcs are ~40 m to a few hundred metres thick (:cite:`Borovsky1991`;
+:cite:`Calvert1997`)."""
 
 ARC_SEGMENT_DEG: float = 0.1
 """Angular step, degrees, of the polyline an arc path is sampled to (sagitta

@@ -100,7 +100,7 @@ class Maxwellian:
     Notes
     -----
     :meth:`ionization_rate` is the Fang 2008 parameterisation fitted to transport runs for
-    this spectrum (total ionization within a few per cent, physics.md §1.1).
+    this spectrum (total ionization within a few per cent, :cite:`Fang2010`, :cite:`Fang2008`).
     :meth:`sample_energies` draws electron energies weighted by energy flux,
     :math:`E\\,\\phi(E) \\propto E^2 e^{-E/E_0}`, i.e. a gamma distribution of shape 3 and
     scale :math:`E_0`, clipped to Fang's 0.1-1000 keV. Beams that then deposit by Fang 2010

@@ -46,7 +46,7 @@ References
     factors, r-centroids, electronic transition moments, and Einstein coefficients for many
     nitrogen and oxygen band systems. J. Phys. Chem. Ref. Data 21, 1005.
     doi:10.1063/1.555910
--   Einstein A and quenching rates: :mod:`physics.chemistry` (physics.md §3).
+-   Einstein A and quenching rates: :mod:`physics.chemistry` (GLOW's rates: :cite:`Solomon1988`).
 """
 
 from __future__ import annotations

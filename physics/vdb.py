@@ -29,7 +29,7 @@ References
 ----------
 -   :cite:`Museth2013` : Museth, K. (2013). VDB: High-resolution sparse volumes with
     dynamic topology. ACM TOG 32(3), 27. doi:10.1145/2487228.2487235
--   ``shared/reference/ecosystem.md`` §3.2 (``copyFromArray`` tolerance, FOG_VOLUME,
+-   :cite:`OpenVDBPython` : the ``openvdb`` module (``copyFromArray`` tolerance, FOG_VOLUME,
     C-contiguous float32 in x, y, z order).
 """
 

@@ -165,7 +165,7 @@ def main() -> int:
     coded = rounded(eff)
     err = log_errors(maxwellian, coded)
     names = ("YIELD_4278_N2", "N2A_PER_ION_PAIR", "O1S_PER_O_IONIZATION", "O1D_PER_ION_PAIR", "O1D_PER_O_IONIZATION")
-    print("fit: least squares in ln I to GLOW's 12 Maxwellian columns (physics.md §2.1)")
+    print("fit: least squares in ln I to GLOW's 12 Maxwellian columns (GLOW runs: :cite:`Solomon1988`, tools/data/glow_reference.csv)")
     for name, value, code in zip(names, eff, CALIBRATED):
         mark = "" if float(f"{value:.{SIGNIFICANT}g}") == code else f"   <- physics.chemistry has {code}"
         print(f"  {name:22s} = {value:.{SIGNIFICANT}g}{mark}")

@@ -2,7 +2,7 @@
 """GLOW reference runs: the one reader of ``tools/data/glow_reference.csv`` (dev-only).
 
 The calibration (``tools/fit_emission.py``), ``bench/light.py`` and the tests read the GLOW
-columns, ratios and peak altitudes of ``shared/reference/physics.md`` §2.1 through
+columns, ratios and peak altitudes of GLOW runs: :cite:`Solomon1988`, tools/data/glow_reference.csv through
 :func:`load`, so the numbers are typed once. Not shipped with the extension (``/tools/`` is
 excluded by the manifest); physics/ never imports it.
 """
@@ -18,12 +18,12 @@ DATA: Path = Path(__file__).resolve().parent / "data" / "glow_reference.csv"
 
 TABLE_FOR_F107: dict[int, str] = {70: "NRLMSIS 2.1 low", 150: "NRLMSIS 2.1 medium", 200: "NRLMSIS 2.1 high"}
 """Our atmosphere table with GLOW's inputs (F10.7 = 70 / 150 at Ap = 4, 200 at Ap = 30;
-physics.md §4.1)."""
+:cite:`Emmert2022`)."""
 
 
 @dataclass(frozen=True)
 class GlowCase:
-    """One GLOW run at 1 erg cm⁻² s⁻¹; NaN where physics.md gives no number.
+    """One GLOW run at 1 erg cm⁻² s⁻¹; NaN where the runs give no number.
 
     ``column_r`` and ``peak_km`` are per line (427.8, 557.7, 630.0 nm) in R and km;
     ``ratios`` are the published (two-digit) I(557.7)/I(427.8) and I(630.0)/I(427.8).
@@ -77,12 +77,12 @@ def cases(spectrum: str | None = None, f107: int | None = None) -> list[GlowCase
 MONO_PEAKS: Path = Path(__file__).resolve().parent / "data" / "mono_peak_ionization.csv"
 
 PEAK_BAND_MARGIN_KM: float = 3.0
-"""physics.md §1.2: "a fair test band for peak altitude is the range across models and solar
-activity, ±3 km"."""
+"""Margin of the peak-altitude band: the peaks of Fang 2010 and GLOW (:cite:`Fang2010`, :cite:`Solomon1988`)
+scatter by about ±3 km across models and solar activity."""
 
 
 def mono_peak_band_km(energy_kev: float, path: Path = MONO_PEAKS) -> tuple[float, float]:
-    """The physics.md §1.2 band for a monoenergetic beam's peak altitude, km: the range of the
+    """The band for a monoenergetic beam's peak altitude, km: the range of the
     ionization peaks of Fang 2010 and GLOW across solar activity, and of GLOW's own 557.7 nm
     peaks, widened by :data:`PEAK_BAND_MARGIN_KM`."""
     with open(path, newline="", encoding="utf-8") as handle:

@@ -16,10 +16,9 @@ Tables written (70-500 km every 1 km; densities in cm⁻³, temperature in K, ma
 kg m⁻³):
 
 -   ``atmosphere_nrlmsis21_{low,medium,high}.csv`` : NRLMSIS 2.1 at the fixed auroral site and
-    time of ``shared/reference/physics.md`` §4.1 (Tromsø 69.6° N 19.0° E, 2003-01-15 00 UT),
+    time (:cite:`Emmert2022`; Tromsø 69.6° N 19.0° E, 2003-01-15 00 UT),
     for three solar/geomagnetic activity levels (:data:`ACTIVITY`). F10.7, F10.7a and Ap are
-    all passed explicitly, so pymsis never tries to download a space-weather file (physics.md
-    §4.3: if any one is ``None`` it does).
+    all passed explicitly, so pymsis never tries to download a space-weather file (pymsis downloads one if any of them is ``None``).
 -   ``atmosphere_ussa1976.csv`` : U.S. Standard Atmosphere 1976 from the ussa1976 package's
     implementation of the standard's equations, with atomic oxygen pinned to Table VIII (see
     :func:`ussa1976_columns`).
@@ -48,15 +47,15 @@ DATA = REPO / "physics" / "data"
 ALTITUDE_KM = np.arange(70.0, 501.0, 1.0)
 """Table altitudes in km: 70-500 km every 1 km (431 rows, about 30 kB a file). The floor is
 70 km so that the hardest beams the light model is tested with (100 keV, Fang 2010
-ionization peak at 82.5-83 km, physics.md §1.2) deposit their energy inside the table
+ionization peak at 82.5-83 km, peak altitudes of Fang 2010 and GLOW (:cite:`Fang2010`, :cite:`Solomon1988`)) deposit their energy inside the table
 (∫q·Δε dz / Q = 1.006-1.007); with the earlier 80 km floor 10 % of a 100 keV beam fell below
 it (0.897 on NRLMSIS). The 80-500 km rows did not change."""
 
 SITE_LAT_DEG, SITE_LON_DEG = 69.6, 19.0
-"""Tromsø, geodetic latitude and longitude in degrees (physics.md §4.1)."""
+"""Tromsø, geodetic latitude and longitude in degrees (the tables' reference site)."""
 
 SITE_DATE = "2003-01-15T00:00"
-"""UT date and time of the NRLMSIS runs: winter polar night at the site (physics.md §4.1)."""
+"""UT date and time of the NRLMSIS runs: winter polar night at the site."""
 
 ACTIVITY: dict[str, tuple[float, float, float]] = {
     "low": (70.0, 70.0, 4.0),
@@ -64,7 +63,7 @@ ACTIVITY: dict[str, tuple[float, float, float]] = {
     "high": (200.0, 200.0, 30.0),
 }
 """Activity level -> (F10.7 of the previous day, 81-day mean F10.7a, both in sfu =
-10⁻²² W m⁻² Hz⁻¹; daily Ap). The three cases of physics.md §4.1: solar minimum and quiet,
+10⁻²² W m⁻² Hz⁻¹; daily Ap). The three cases: solar minimum and quiet,
 moderate solar and quiet, solar maximum and active (Ap = 30 ~ Kp 4+). All seven ap entries
 (daily Ap and the six 3-hourly ap values) are set to Ap; with pymsis' default options only the
 daily Ap is used."""
@@ -75,7 +74,7 @@ M_O_KG = 15.9994 * 1.660_539_066_60e-27
 # U.S. Standard Atmosphere 1976, Table VIII (pp. 210-215): atomic oxygen in cm⁻³ at the
 # altitudes (km) transcribed in rayference/ussa1976:tests/test_core.py (commit 1a045a9). The
 # 86 km value is the standard's boundary condition (ussa1976.core.O_7 = 8.6e16 m⁻³).
-# physics.md §4.2 quotes the 90-400 km rows.
+# :cite:`NASA1976` Table VIII lists the 90-400 km rows.
 USSA_TABLE_VIII_O_KM = np.array([86.0, 90.0, 95.0, 100.0, 110.0, 120.0, 150.0, 200.0, 300.0, 400.0, 500.0])
 USSA_TABLE_VIII_O_CM3 = np.array(
     [8.6e10, 2.443e11, 4.365e11, 4.298e11, 2.303e11, 9.275e10, 1.780e10, 4.050e9, 5.443e8, 9.584e7, 1.836e7]
@@ -165,7 +164,7 @@ def nrlmsis21_header(activity: str) -> list[str]:
         "source: NRLMSIS 2.1 (Emmert et al. 2022, JGR Space Physics 127, e2022JA030896,",
         "  doi:10.1029/2022JA030896), run through pymsis "
         f"{pymsis.__version__} (doi:10.5281/zenodo.5348502), version=2.1, default options",
-        f"site: Tromso {SITE_LAT_DEG} N {SITE_LON_DEG} E (geodetic), {SITE_DATE} UT (winter night; physics.md 4.1)",
+        f"site: Tromso {SITE_LAT_DEG} N {SITE_LON_DEG} E (geodetic), {SITE_DATE} UT (winter night, the tables' reference site)",
         f"inputs: F10.7 = {f107:g} sfu, F10.7a (81-day mean) = {f107a:g} sfu, Ap = {ap:g}"
         " (all seven ap entries); passed explicitly, no space-weather download",
         *_columns_header(),

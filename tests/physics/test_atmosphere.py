@@ -13,7 +13,7 @@ def test_nodes_reproduce_table():
     np.testing.assert_allclose(n_n2, USSA76.n_n2, rtol=1e-12)
     np.testing.assert_allclose(n_o2, USSA76.n_o2, rtol=1e-12)
     np.testing.assert_allclose(n_o, USSA76.n_o, rtol=1e-12)
-    # physics.md §4.2: N2 at 100 km = 9.210e12 cm^-3
+    # USSA 1976 Table VIII: :cite:`NASA1976`: N2 at 100 km = 9.210e12 cm^-3
     assert atmosphere_at(np.array([100e3]))[0][0] == pytest.approx(9.210e18, rel=1e-9)
 
 
@@ -28,7 +28,7 @@ def test_temperature_and_density_monotone():
     n_n2, n_o2, n_o, t = atmosphere_at(z)
     assert np.all(np.diff(n_n2) < 0) and np.all(np.diff(n_o2) < 0)
     assert np.all(np.diff(t) > 0)
-    # O overtakes N2 between 150 and 200 km (physics.md §4.2)
+    # O overtakes N2 between 150 and 200 km (USSA 1976 Table VIII: :cite:`NASA1976`)
     cross = z[np.argmax(n_o > n_n2)]
     assert 150e3 < cross < 200e3
     rho = mass_density(np.array([100e3]))[0]

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Tests of the shipped 70-500 km atmosphere tables (physics/data/atmosphere_*.csv) and their
-registry, against shared/reference/physics.md §4. Needs neither bpy nor pymsis."""
+registry, against NRLMSIS 2.1 and USSA 1976: :cite:`Emmert2022`, :cite:`NASA1976`. Needs neither bpy nor pymsis."""
 
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ CM3 = 1e6  # cm^-3 -> m^-3
 LEVELS = ("low", "medium", "high")
 NAMES = ("USSA 1976", "NRLMSIS 2.1 low", "NRLMSIS 2.1 medium", "NRLMSIS 2.1 high")
 
-# physics.md §4.1, NRLMSIS 2.1 (pymsis 0.13.0), Tromsø 2003-01-15 00 UT:
+# NRLMSIS 2.1 (:cite:`Emmert2022`; pymsis 0.13.0), Tromsø 2003-01-15 00 UT:
 # level -> rows (z km, T K, rho kg m^-3, N2, O2, O in cm^-3).
 PHYSICS_MD_MSIS = {
     "low": [  # F10.7 = 70, Ap = 4
@@ -86,12 +86,12 @@ def test_nrlmsis_matches_physics_md_within_5_percent(level):
     np.testing.assert_allclose(n_n2, rows[:, 3] * CM3, rtol=0.05)
     np.testing.assert_allclose(n_o2, rows[:, 4] * CM3, rtol=0.05)
     np.testing.assert_allclose(n_o, rows[:, 5] * CM3, rtol=0.05)
-    # The table is physics.md's run (3 significant digits there), not merely close to it.
+    # The table is the NRLMSIS run quoted above (3 significant digits), not merely close to it.
     np.testing.assert_allclose(n_n2, rows[:, 3] * CM3, rtol=0.006)
 
 
 def test_ussa_table_equals_table_viii_at_its_nodes():
-    # physics.md §4.2 / the 8-node USSA76: O pinned exactly, N2 and O2 from the equations.
+    # USSA 1976 Table VIII: :cite:`NASA1976` / the 8-node USSA76: O pinned exactly, N2 and O2 from the equations.
     u = atmosphere("USSA 1976")
     n_n2, n_o2, n_o, _ = atmosphere_at(USSA76.altitude_m, u)
     np.testing.assert_allclose(n_o, USSA76.n_o, rtol=1e-5)
@@ -104,7 +104,7 @@ def test_ussa_table_equals_table_viii_at_its_nodes():
 
 
 def test_msis_and_ussa76_agree_within_a_factor_at_100_200_km():
-    # physics.md §4.2: within ~1.5 for N2 and O at 100-200 km. That holds for the moderate
+    # USSA 1976 Table VIII: :cite:`NASA1976`: within ~1.5 for N2 and O at 100-200 km. That holds for the moderate
     # activity level (USSA76 is a moderate-activity reference); low and high activity depart
     # by up to ~2 (cold thermosphere: N2 1.86x lower at 200 km; storm: O 2x lower at 120-130 km).
     # Checked every 1 km against the shipped USSA table, and at the Table VIII nodes.

@@ -166,7 +166,7 @@ def test_real_chain(tmp_path):
         assert r[name]["active_voxels"] > 0
         assert np.isfinite(r[name]["sum"]) and r[name]["sum"] > 0
         assert r[name]["metadata"]["parameter_hash"] == params.parameter_hash()
-    # green brighter than blue (physics.md §2.2: 5577/4278 = 3.6-7.3 for keV aurora)
+    # green brighter than blue (GLOW: :cite:`Solomon1988`: 5577/4278 = 3.6-7.3 for keV aurora)
     ph = stats["photons_per_s"]
     assert 2.0 < ph["emission_5577"] / ph["emission_4278"] < 8.0
     # deterministic: the same inputs give the same grids

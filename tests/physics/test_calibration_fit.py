@@ -11,10 +11,10 @@ the sources, never from our results:
     how far GLOW's own columns move for one step of the one input we take from elsewhere (the
     neutral atmosphere: NRLMSIS 2.1 tables here, MSIS-00 in GLOW). Computed from the data file.
 -   :data:`FANG2010_COLUMN` = 4 %: Fang 2010's stated accuracy of total ionization
-    (physics.md §1.1); the monoenergetic columns rest on Fang 2010, the fitted ones on Fang 2008.
+    (:cite:`Fang2010`, :cite:`Fang2008`); the monoenergetic columns rest on Fang 2010, the fitted ones on Fang 2008.
 -   Published ratios carry two significant digits: half a unit of the second digit.
--   Peaks: physics.md §1.2, "a fair test band for peak altitude is the range across models and
-    solar activity, ±3 km"; GLOW's grid is 8-10 km above 200 km, so z(630.0) is good to ±10 km.
+-   Peaks: the range across models and solar activity of the peaks of Fang 2010 and GLOW
+    (:cite:`Fang2010`, :cite:`Solomon1988`), ±3 km; GLOW's grid is 8-10 km above 200 km, so z(630.0) is good to ±10 km.
 """
 
 from __future__ import annotations

@@ -43,7 +43,7 @@ def test_fang2008_table_matches_gemini3d_and_pyeppaurora():
 @pytest.mark.parametrize("table", TABLES)
 @pytest.mark.parametrize("e0, glow_km", [(1, 120), (2, 111.5), (3, 109), (5, 104), (10, 99)])
 def test_fang2008_peak_near_glow_maxwellian(table, e0, glow_km):
-    # physics.md §1.2 GLOW Maxwellian peaks (F10.7 70 and 150 alike), ±4 km: Fang 2008's
+    # peak altitudes of Fang 2010 and GLOW (:cite:`Fang2010`, :cite:`Solomon1988`) GLOW Maxwellian peaks (F10.7 70 and 150 alike), ±4 km: Fang 2008's
     # stated accuracy is 2 km plus GLOW's 1.5-2 km grid. At E0 = 0.5 keV Fang 2008 peaks at
     # 140-146 km against GLOW's 153 km; that case is left out.
     q = deposition.ionization_rate_Fang2008(WIDE, e0, 1.0, atmosphere(table))
@@ -61,7 +61,7 @@ def test_fang2008_energy_closure(table, e0):
 @pytest.mark.parametrize("energy, low, high", [(1, 146, 173), (2, 126, 140), (5, 109, 117.5), (10, 101, 110),
                                                (20, 95, 103)])
 def test_peak_ionization_altitude_on_every_table(table, energy, low, high):
-    # physics.md §1.2: Fang 2010 on NRLMSIS (F10.7 70-200) and GLOW, ±3 km
+    # peak altitudes of Fang 2010 and GLOW (:cite:`Fang2010`, :cite:`Solomon1988`): Fang 2010 on NRLMSIS (F10.7 70-200) and GLOW, ±3 km
     q = deposition.ionization_rate_Fang2010(WIDE, energy, 1.0, atmosphere(table))
     assert low <= WIDE[q.argmax()] / 1e3 <= high
 
@@ -69,7 +69,7 @@ def test_peak_ionization_altitude_on_every_table(table, energy, low, high):
 @pytest.mark.parametrize("table", TABLES)
 @pytest.mark.parametrize("energy", [1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0])
 def test_energy_closure_1_to_100_kev(table, energy):
-    # ∫ q Δε dz / Q in [0.9, 1.05] (issue 4; physics.md §1.2: 0.94-1.01 for 1-100 keV) on
+    # ∫ q Δε dz / Q in [0.9, 1.05] (issue 4; peak altitudes of Fang 2010 and GLOW (:cite:`Fang2010`, :cite:`Solomon1988`): 0.94-1.01 for 1-100 keV) on
     # every table. The tables reach down to 70 km, 12.5 km under the 100 keV peak (82.5 km on
     # NRLMSIS), so the hardest beam deposits inside them (1.006-1.007; with the earlier 80 km
     # floor it was 0.897 on NRLMSIS).
@@ -79,13 +79,13 @@ def test_energy_closure_1_to_100_kev(table, energy):
 
 def test_coefficients_at_1_kev_match_the_table():
     expected = [3.47697, 9.39108, 4.12696, 1.28245, 0.62806, 1.47111, 0.52442, 2.58294]
-    np.testing.assert_allclose(deposition.fang2010_coefficients(1.0), expected, atol=5e-6)  # physics.md quotes 5 decimals
+    np.testing.assert_allclose(deposition.fang2010_coefficients(1.0), expected, atol=5e-6)  # the coefficients are quoted to 5 decimals
 
 
 @pytest.mark.parametrize("energy, low, high", [(1, 146, 173), (2, 126, 140), (5, 109, 117.5), (10, 101, 110),
                                                (20, 95, 103)])
 def test_peak_ionization_altitude_in_the_published_band(energy, low, high):
-    # physics.md §1.2: Fang 2010 on NRLMSIS and GLOW, ±3 km; here on USSA76.
+    # peak altitudes of Fang 2010 and GLOW (:cite:`Fang2010`, :cite:`Solomon1988`): Fang 2010 on NRLMSIS and GLOW, ±3 km; here on USSA76.
     q = deposition.ionization_rate_Fang2010(GRID, energy, 1.0)
     assert low <= GRID[q.argmax()] / 1e3 <= high
 
@@ -151,7 +151,7 @@ def test_point_weights_for_a_spectrum():
     np.testing.assert_allclose(mono.table, deposition.DepositionWeights.build(10.0, 100e3, 250e3).table, rtol=1e-12)
     maxw = deposition.DepositionWeights.for_spectrum(Maxwellian(2.0), 90e3, 250e3, 100.0, atmosphere("NRLMSIS 2.1 low"))
     z = 90e3 + 100.0 * np.arange(maxw.table.size)
-    assert 106e3 <= z[maxw.table.argmax()] <= 114e3  # Fang 2008 peak, physics.md §1.2 GLOW 111.5 km
+    assert 106e3 <= z[maxw.table.argmax()] <= 114e3  # Fang 2008 peak, peak altitudes of Fang 2010 and GLOW (:cite:`Fang2010`, :cite:`Solomon1988`) GLOW 111.5 km
     assert maxw.table.mean() == pytest.approx(1.0, rel=0.01)
     with pytest.raises(ValueError, match="step_m"):
         deposition.DepositionWeights.for_spectrum(Maxwellian(2.0), 90e3, 250e3, 0.0)

@@ -25,7 +25,7 @@ ACTIVITY = ["NRLMSIS 2.1 low", "NRLMSIS 2.1 medium", "NRLMSIS 2.1 high"]
 
 
 def test_prompt_blue_yield():
-    # 1 W = 1/(35 eV) ion pairs/s; 427.8 = YIELD_4278_N2 photons per N2 ionization (physics.md §2.2 via GLOW)
+    # 1 W = 1/(35 eV) ion pairs/s; 427.8 = YIELD_4278_N2 photons per N2 ionization (GLOW, :cite:`Solomon1988`)
     z = np.array([150e3])
     r = line_photon_rates(z, np.array([1.0]))
     f_n2 = ionization_fractions(z)[0, 0]
@@ -46,7 +46,7 @@ def test_productions_follow_composition():
 
 @pytest.mark.parametrize("table", ACTIVITY[:2])
 def test_quenching_bands_physics_md_3_3(table):
-    # physics.md §3.3 (NRLMSIS 2.1, F10.7 = 70 / 150, GLOW rates): O(1S) radiative fraction
+    # GLOW's rates (:cite:`Solomon1988`) on NRLMSIS 2.1 (F10.7 = 70 / 150, GLOW rates): O(1S) radiative fraction
     # 0.65-0.69 / 0.81-0.83 / 0.92-0.93 / 0.98 at 90 / 95 / 100 / 110 km (±0.03 here: our
     # A(297.2) and O quenching); O(1D) 10 % radiative at 189-208 km, 90 % at 294-382 km.
     z = np.array([90e3, 95e3, 100e3, 110e3])
@@ -61,7 +61,7 @@ def test_quenching_bands_physics_md_3_3(table):
 @pytest.mark.parametrize("table", ACTIVITY)
 def test_red_is_quenched_at_180_km_and_free_at_400_km(table):
     # issue 4: radiative fraction of O(1D) < 0.1 at 180 km and > 0.9 at 400 km, every activity.
-    # With A(1D) = 0.0093 s^-1 (GITM, FLIP; physics.md §3.1) it is 0.041-0.067 at 180 km and
+    # With A(1D) = 0.0093 s^-1 (GITM, FLIP; GLOW's rates: :cite:`Solomon1988`) it is 0.041-0.067 at 180 km and
     # 0.906 / 0.971 / 0.996 at 400 km on high / medium / low. The high-activity margin is thin
     # and rests on A: GLOW's 0.0077 s^-1 gives 0.889 there (see emission.A_6300).
     _, loss_1d = loss_rates(np.array([180e3, 400e3]), table)

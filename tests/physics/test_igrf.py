@@ -100,7 +100,7 @@ def _angle_difference(a_deg, b_deg):
     return np.abs((a_deg - b_deg + 180.0) % 360.0 - 180.0)
 
 
-# -- sourced values (reference/physics.md §5, IGRF-14 via ppigrf 2.1.0) ---------------------
+# -- sourced values (IGRF-14, :cite:`IGRF14`, via ppigrf 2.1.0) ---------------------
 
 # (lat, lon, epoch, altitude km, I deg, D deg, F nT or None)
 PHYSICS_MD_TABLE = [
@@ -133,7 +133,7 @@ def test_physics_md_table(lat, lon, epoch, alt, inc, dec, total):
 
 
 def test_tromso_in_test_band():
-    """physics.md §5 test band: Tromsø I = 78.0–78.5° over the IGRF-14 era 2000–2029."""
+    """IGRF-14: :cite:`IGRF14` test band: Tromsø I = 78.0–78.5° over the IGRF-14 era 2000–2029."""
     years = np.arange(2000.0, 2030.0, 1.0)
     inc = np.array([igrf.inclination_declination(69.65, 18.96, 0.0, y)[0] for y in years])
     assert np.all((inc >= 78.0) & (inc <= 78.5))

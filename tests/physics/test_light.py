@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Light from physics (issue 4): line profiles against GLOW, brightness, spread, hard cases, the profile CLI.
 
-GLOW bands (physics.md §2.1, Tromsø winter midnight, 1 erg cm⁻² s⁻¹) are the range across
+GLOW bands (GLOW runs: :cite:`Solomon1988`, tools/data/glow_reference.csv, Tromsø winter midnight, 1 erg cm⁻² s⁻¹) are the range across
 F10.7 = 70 and 150 widened by a stated margin, checked on the NRLMSIS 2.1 low and medium
 tables (the same F10.7 = 70 / 150 inputs):
 
@@ -45,7 +45,7 @@ GLOW_TOLERANCE = 0.10
 GLOW_TABLES = ["NRLMSIS 2.1 low", "NRLMSIS 2.1 medium"]
 ALL_TABLES = ["NRLMSIS 2.1 low", "NRLMSIS 2.1 medium", "NRLMSIS 2.1 high", "USSA 1976"]
 
-# physics.md §2.1 (tools/data/glow_reference.csv), Maxwellian: E0 -> (I4278, I5577, I6300) in R
+# GLOW runs (:cite:`Solomon1988`, tools/data/glow_reference.csv), Maxwellian: E0 -> (I4278, I5577, I6300) in R
 # at F10.7 = 70 and at 150; monoenergetic: E -> (5577/4278, 6300/4278) at F10.7 = 70 and at 150
 GLOW_MAXWELLIAN = {c.energy_kev: tuple(c2.column_r for c2 in cases("maxwellian") if c2.energy_kev == c.energy_kev)
                    for c in cases("maxwellian", 70)}
@@ -79,8 +79,8 @@ def test_maxwellian_columns_and_ratios_in_glow_bands(table, e0):
 @pytest.mark.parametrize("table", GLOW_TABLES)
 @pytest.mark.parametrize("e0", sorted(GLOW_MAXWELLIAN))
 def test_maxwellian_issue_bands(table, e0):
-    # issue 4: 427.8 nm 190-260 R and 557.7 nm ≈0.9-1.46 kR per erg cm^-2 s^-1 (physics.md
-    # §2.2, a summary of GLOW: its own 10 keV column on low, 0.895 kR, is under that band). The
+    # issue 4: 427.8 nm 190-260 R and 557.7 nm ≈0.9-1.46 kR per erg cm^-2 s^-1 (GLOW's
+    # summary, :cite:`Solomon1988`: its own 10 keV column on low, 0.895 kR, is under that band). The
     # 557.7 band is widened by GLOW's own activity spread (5.6 %, rms of ln(F10.7 150 / 70) over
     # E0, from the data file): ours span 0.930-1.467 kR, the top being 0.5 keV on medium, where
     # the fitted constants sit 7.6 % over GLOW's 1.363 kR (test_calibration_fit has the errors).
@@ -109,7 +109,7 @@ def test_peak_altitudes(table, e0):
     p = line_profiles(Z, Maxwellian(e0), 1.0, table)
     green, red = p.peak_altitude_m[1] / 1e3, p.peak_altitude_m[2] / 1e3
     if e0 >= 1.0 and table in GLOW_TABLES:
-        # issue 4 exactly: 100-120 km for E0 = 1-10 keV (GLOW 101-120 km, physics.md §2.2).
+        # issue 4 exactly: 100-120 km for E0 = 1-10 keV (GLOW 101-120 km, GLOW: :cite:`Solomon1988`).
         # Ours 100.0-118.0 km; the 10 keV peak sits on the band's floor (GLOW 101 km), because
         # Fang 2008 deposits that spectrum at 96.5-96.8 km against GLOW's 99 km.
         assert 100.0 <= green <= 120.0
@@ -119,7 +119,7 @@ def test_peak_altitudes(table, e0):
         # lower thermosphere lifts the 1 keV peak to 122.8 km)
         assert 99.0 <= green <= 123.0
     elif table in GLOW_TABLES:
-        # E0 = 0.5 keV: GLOW 153 km (physics.md §2.1; its green and ionization peaks coincide).
+        # E0 = 0.5 keV: GLOW 153 km (GLOW runs: :cite:`Solomon1988`, tools/data/glow_reference.csv; its green and ionization peaks coincide).
         # Ours follows Fang 2008, whose ionization peak for this spectrum lies 13-14 km lower
         # (139.5-140 km on NRLMSIS 2.1 low and on MSIS-00 at GLOW's own date, a deposition-model
         # difference, not an atmosphere one): 138.2 / 139.5 km. Tolerance: -16 / +3 km.

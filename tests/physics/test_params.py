@@ -157,7 +157,7 @@ def test_site_field_goes_through_igrf():
     from physics.resolve import field_angles
 
     inc, dec = field_angles(f)
-    assert 77.5 < inc < 79.5 and 9.0 < dec < 12.0  # Tromso, reference/physics.md §5
+    assert 77.5 < inc < 79.5 and 9.0 < dec < 12.0  # Tromso, IGRF-14: :cite:`IGRF14`
     assert field_angles(FieldParams()) == (78.0, 10.0)
 
 

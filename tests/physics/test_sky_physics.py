@@ -87,7 +87,7 @@ def test_dark_sky_profile():
 
 
 def test_moonlight_matches_krisciunas_schaefer_checks():
-    # scene.md: I* 0.313 lx full, 0.0285 lx at quarter; zenith sky with a full moon (k 0.172)
+    # :cite:`KS1991`: I* 0.313 lx full, 0.0285 lx at quarter; zenith sky with a full moon (k 0.172)
     # 18.74 mag/arcsec² with the Moon at 30° altitude, 19.36 at 10°.
     assert nightsky.moon_illuminance_lx([0.0, 90.0]) == pytest.approx([0.313, 0.0285], rel=0.01)
     for moon_altitude, expected in ((30.0, 18.74), (10.0, 19.36)):
