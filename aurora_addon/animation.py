@@ -241,7 +241,7 @@ def apply_sequence(obj, jobs: list) -> None:
 
     Blender maps scene frame F to sequence frame ``F - frame_start + 1``, clips it to
     ``[1, frame_duration]`` and adds ``frame_offset``, then reads the file whose trailing
-    digits are that number (reference/scene.md §6). The files are numbered by scene frame,
+    digits are that number (:cite:`BlenderVolume`). The files are numbered by scene frame,
     so the offset is ``first - 1``; outside the baked range the aurora is hidden (CLIP).
     """
     first, last = jobs[0].frame, jobs[-1].frame

@@ -69,10 +69,9 @@ def intensity_factor(sheet, t_s: float | np.ndarray) -> float | np.ndarray:
 
     Pulsation: on for ``pulse_duty`` of each ``pulse_period_s``, off otherwise, with raised-
     cosine edges of :data:`PULSE_EDGE` periods centred on the switching instants (pulsating
-    aurora rises and falls in a fraction of a second; Humberset et al. 2018 via
-    reference/scene.md §4). The on state carries the sheet's set flux, the off state none.
+    aurora rises and falls in a fraction of a second; :cite:`Humberset2018`). The on state carries the sheet's set flux, the off state none.
     Flicker: ``1 + f sin(2π ν t)`` with ``f = flicker_fraction`` (10-20 % of the light flickers,
-    McFadden et al. via scene.md §4), mean 1 over whole periods.
+    :cite:`McFadden1987`), mean 1 over whole periods.
 
     Examples
     --------

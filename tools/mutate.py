@@ -22,7 +22,9 @@ missing test, listed as such in the report.
 from __future__ import annotations
 
 import argparse
+import ast
 import datetime as dt
+import difflib
 import json
 import os
 import re
@@ -104,14 +106,33 @@ def _statuses(dest: Path) -> dict[str, str]:
     return found
 
 
-def _diff(dest: Path, name: str) -> str:
-    out = _mutmut(dest, "show", name).stdout
-    keep = [ln for ln in out.splitlines() if ln.startswith(("-", "+")) and not ln.startswith(("---", "+++"))]
-    return "\n".join(keep)
+def _function_sources(dest: Path, module: str) -> dict[str, str]:
+    """Source of every function mutmut wrote into its copy of ``module`` (originals and mutants)."""
+    path = dest / "mutants" / module
+    text = path.read_text(encoding="utf-8")
+    tree = ast.parse(text)
+    return {node.name: ast.get_source_segment(text, node) or "" for node in ast.walk(tree)
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and "__mutmut_" in node.name}
 
 
-def run_module(module: str, tests: list[str], minutes: float) -> dict:
+def _diff(sources: dict[str, str], name: str) -> str:
+    """The changed lines of mutant ``name`` against its original (``mutmut show`` is far slower)."""
+    function = name.rsplit(".", 1)[-1]
+    original = sources.get(function.rsplit("__mutmut_", 1)[0] + "__mutmut_orig")
+    mutant = sources.get(function)
+    if original is None or mutant is None:
+        return "(source not found)"
+    strip = lambda src: [ln.replace(function, "f").replace(function.rsplit("__mutmut_", 1)[0] + "__mutmut_orig", "f")
+                         for ln in src.splitlines()]  # noqa: E731
+    lines = difflib.unified_diff(strip(original), strip(mutant), lineterm="", n=0)
+    return "\n".join(ln for ln in lines if ln[:1] in "+-" and not ln.startswith(("---", "+++")))
+
+
+def run_module(module: str, tests: list[str], minutes: float, collect_only: bool = False) -> dict:
     dest = SCRATCH / Path(module).stem
+    if collect_only:
+        run = json.loads((dest / "run.json").read_text())
+        return _collect(dest, module, tests, run)
     _copy_tree(dest)
     _write_config(dest, module, tests)
     start = time.time()
@@ -129,8 +150,17 @@ def run_module(module: str, tests: list[str], minutes: float) -> dict:
     if proc.returncode not in (0, None) and not stopped:
         tail = err.strip().splitlines()[-5:]
         raise SystemExit(f"mutmut failed on {module}:\n" + "\n".join(tail))
+    run = {"date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"), "seconds": round(seconds),
+           "stopped_after_minutes": minutes if stopped else None}
+    (dest / "run.json").write_text(json.dumps(run))
+    return _collect(dest, module, tests, run)
+
+
+def _collect(dest: Path, module: str, tests: list[str], run: dict) -> dict:
+    """The results of the mutmut run in ``dest`` (``run``: its date, seconds and stop)."""
     statuses = _statuses(dest)
-    survivors = {n: _diff(dest, n) for n, s in sorted(statuses.items()) if s in ("survived", "no tests")}
+    sources = _function_sources(dest, module)
+    survivors = {n: _diff(sources, n) for n, s in sorted(statuses.items()) if s in ("survived", "no tests")}
     counts: dict[str, int] = {}
     for s in statuses.values():
         counts[s] = counts.get(s, 0) + 1
@@ -139,9 +169,7 @@ def run_module(module: str, tests: list[str], minutes: float) -> dict:
     return {
         "module": module,
         "tests": tests,
-        "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
-        "seconds": round(seconds),
-        "stopped_after_minutes": minutes if stopped else None,
+        **run,
         "mutmut": mutmut.__version__ if hasattr(mutmut, "__version__") else "3",
         "counts": counts,
         "survivors": survivors,
@@ -221,6 +249,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("modules", nargs="*", help="physics/<name>.py (default: all, in order of value)")
     ap.add_argument("--minutes-per-module", type=float, default=30.0)
     ap.add_argument("--report-only", action="store_true")
+    ap.add_argument("--collect-only", action="store_true",
+                    help="re-read the last run of each module from .cache/mutate instead of running mutmut")
     args = ap.parse_args(argv)
     modules = args.modules or list(MODULES)
     unknown = [m for m in modules if m not in MODULES]
@@ -234,7 +264,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{module}: no such file, skipped")
                 continue
             print(f"{module}: mutating against {', '.join(MODULES[module])} ...", flush=True)
-            entry = run_module(module, MODULES[module], args.minutes_per_module)
+            entry = run_module(module, MODULES[module], args.minutes_per_module, args.collect_only)
             results[module] = entry
             RESULTS.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
             detected, ran, total = _rate(entry)
