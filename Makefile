@@ -8,7 +8,7 @@ BLENDER ?= 5.3
 # astropy (5.3 only: it needs numpy 2; offline with its bundled IERS tables) checks physics/astronomy.py.
 DEV_ORACLES := ppigrf==2.1.0
 # Dev-only tools, never bundled: ruff (lint; make test) and mypy (types of physics/; make test),
-# configured in pyproject.toml. mutmut (make mutate) and matplotlib (make bench-render) are
+# configured in pyproject.toml (ruff format's settings are there too, for the one-time format). mutmut (make mutate) and matplotlib (make bench-render) are
 # installed by their own targets.
 DEV_TOOLS := ruff==0.17.7 mypy==2.4.1
 
@@ -56,7 +56,10 @@ install: extension
 render: install
 	BLENDER_USER_RESOURCES=$(USER_RESOURCES) $(PY) scripts/render.py --output out/aurora.png
 
+# Lint (ruff) and types of physics/ (mypy) first: both take seconds and are configured in pyproject.toml.
 test: extension
+	$(PY) -m ruff check --quiet .
+	$(PY) -m mypy
 	$(PY) -m pytest $(PYTEST_ARGS)
 
 # Each benchmark records its figures in bench/results/; report.py regenerates the README's

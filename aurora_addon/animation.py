@@ -17,7 +17,6 @@ import threading
 import time
 from pathlib import Path
 
-
 from ..physics import timeline
 from . import cache, scene_build
 
@@ -212,7 +211,7 @@ class SequenceJob:
             self.seconds = time.perf_counter() - start
             self.done = True
 
-    def start(self) -> "SequenceJob":
+    def start(self) -> SequenceJob:
         self._thread = threading.Thread(target=self.run, name="aurora-sequence", daemon=True)
         self._thread.start()
         return self

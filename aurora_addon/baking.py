@@ -70,7 +70,7 @@ class BakeJob:
             self.seconds = time.perf_counter() - start
             self.done = True
 
-    def start(self) -> "BakeJob":
+    def start(self) -> BakeJob:
         self._thread = threading.Thread(target=self.run, name="aurora-bake", daemon=True)
         self._thread.start()
         return self

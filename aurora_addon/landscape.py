@@ -454,7 +454,9 @@ def build(context, landscape: str = "FOREST", camera: str = "14MM", keep_camera:
     lake = terrain.Lake(seed=seed) if landscape == "LAKE" else None
     scatter = z = None
     if landscape != "TUNDRA":
-        inside = (lambda x, y: np.hypot(x, y) < forest.radius_m)
+        def inside(x, y):
+            return np.hypot(x, y) < forest.radius_m
+
         keep = inside if lake is None else (lambda x, y: inside(x, y) & (lake.inside(x, y) > 0.08))
         scatter = terrain.forest_scatter(forest.radius_m, forest.density_per_ha, forest.height_m, forest.variants,
                                          forest.seed + seed, clearing_m=30.0 if lake is None else 20.0,

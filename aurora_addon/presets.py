@@ -9,9 +9,9 @@ as ``user:<name>``. Every file is validated on load (:func:`physics.params.load_
 from __future__ import annotations
 
 import os
-import tomllib
 import re
 import tempfile
+import tomllib
 from pathlib import Path
 
 import bpy

@@ -17,7 +17,7 @@ import numpy as np
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty, StringProperty
 
 from ..physics import params as physics_params
-from ..physics.quality import PREVIEW_VOXEL_FACTOR, at_quality
+from ..physics.quality import PREVIEW_VOXEL_FACTOR
 
 INT32_MAX = 2**31 - 1
 

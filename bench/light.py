@@ -60,7 +60,7 @@ def speed(repeat: int) -> dict:
     print(f"{'case':34s} {'median ms':>10s} {'min ms':>8s}")
     figures = {}
     for name, s in (("Maxwellian E0 = 2 keV", Maxwellian(2.0)), ("mono E = 10 keV", Monoenergetic(10.0))):
-        med, low = _time(lambda: line_profiles(z, s, 1.0, table), repeat)
+        med, low = _time(lambda: line_profiles(z, s, 1.0, table), repeat)  # noqa: B023  (timed here, in the loop)
         print(f"{name:34s} {med:10.3f} {low:8.3f}")
         figures[name] = {"median_ms": round(med, 4), "min_ms": round(low, 4)}
     med, low = _time(lambda: Maxwellian(2.0).ionization_rate(z, 1.0, table), repeat)
@@ -79,7 +79,7 @@ def speed_vs_error(repeat: int) -> None:
     print(f"{'levels':>7s} {'step m':>8s} {'ms':>7s} {'max |dI|/I':>11s} {'max |dz_peak| m':>16s}")
     for n in (100, 300, 1000, 3000, 10000):
         z = np.linspace(70e3, 500e3, n)
-        ms, _ = _time(lambda: line_profiles(z, s, 1.0, table), max(5, repeat // 10))
+        ms, _ = _time(lambda: line_profiles(z, s, 1.0, table), max(5, repeat // 10))  # noqa: B023  (called at once)
         p = line_profiles(z, s, 1.0, table)
         err = np.max(np.abs(p.column_rayleigh / ref.column_rayleigh - 1))
         dz = np.max(np.abs(p.peak_altitude_m - ref.peak_altitude_m))

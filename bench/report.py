@@ -42,7 +42,7 @@ def readme_section() -> str:
         "which `make bench` rewrites; `tests/physics/test_figures.py` fails when they disagree.",
         "",
         "- `make bench`:",
-        f"  - `bench/speed.py`: the add-on's own bake call, `physics.bake.bake_grids`,",
+        "  - `bench/speed.py`: the add-on's own bake call, `physics.bake.bake_grids`,",
         f"    on the `{settings['preset']}` preset as it ships ({', '.join(settings['spectra'])} spectrum weighting,",
         f"    excited-state spread {'on' if settings['spread'] else 'off'}, {settings['time_samples']} time sample(s),"
         f" {settings['voxel_size_m']:g} m voxels,",
@@ -57,7 +57,7 @@ def readme_section() -> str:
         lines.append("    walk written one point at a time (`bench/beams_baseline.py`).")
     scatter = min(f["ns_per_element"]["scatter_add_at_f32"], f["ns_per_element"]["scatter_bincount_f32"])
     lines += [
-        f"  - `bench/numpy_floor.py`: numpy's primitives per element on one core;",
+        "  - `bench/numpy_floor.py`: numpy's primitives per element on one core;",
         f"    the fastest scatter-add costs {scatter:.1f} ns, so the trilinear deposit's "
         f"{f['scatters_per_point']} scatters per point",
         f"    (8 corners × 3 lines) alone take {f['trilinear_floor_ns_per_point']:.0f} ns per point, at most "
@@ -78,12 +78,12 @@ def readme_section() -> str:
          f"{v['rss_mb']:.0f} MB at {k.split()[1]} px wide ({v['voxel']:.0f} m voxels)")
         for k, v in cams.items())
     lines += [
-        f"  - `bench/light.py`: one altitude profile (ionization, three VERs, columns, peaks)",
+        "  - `bench/light.py`: one altitude profile (ionization, three VERs, columns, peaks)",
         f"    on {light['figures']['levels']} levels takes at most {slowest:.2f} ms (median); the GLOW calibration "
         "table is printed beside it.",
-        f"  - `bench/weighting.py`: the light model's share of a bake: deposition weights",
+        "  - `bench/weighting.py`: the light model's share of a bake: deposition weights",
         f"    {100 * w['deposition_weights_share']:.1f} %, line photon rates {100 * w['line_photon_rates_share']:.1f} %.",
-        f"  - `bench/memory.py`: peak RSS of every preset's final bake, each in its own",
+        "  - `bench/memory.py`: peak RSS of every preset's final bake, each in its own",
         f"    process: at most {m['largest_preset_rss_mb']:.0f} MB ({m['largest_preset']}), against the "
         f"{m['limit_mb']:.0f} MB bar; the default preset",
         f"    at camera-derived voxels: {cam_text}.",
@@ -97,7 +97,7 @@ def readme_section() -> str:
         ratios = [row["speedup"] for row in r["equal_error"]]
         indep = [row["speedup"] for row in r.get("equal_error_independent", [])]
         lines += [
-            f"- `make bench-render` writes [`docs/performance.md`](docs/performance.md): the "
+            "- `make bench-render` writes [`docs/performance.md`](docs/performance.md): the "
             "add-on's Cycles",
             f"  settings reach Blender's default-settings image error {min(ratios):.0f}-{max(ratios):.0f}× sooner "
             "against the add-on's own fine-step reference"

@@ -31,8 +31,8 @@ import json
 import os
 import sys
 import textwrap
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from .params import PARAMETER_RANGES, PATH_KINDS, available_presets, load_preset, with_overrides
 

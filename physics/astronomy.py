@@ -46,6 +46,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 __all__ = [
     "J2000",
@@ -108,8 +109,8 @@ def parse_utc(text: str) -> _dt.datetime:
         raise ValueError(f"time_utc = {text!r} is not an ISO-8601 UTC time; use YYYY-MM-DDTHH:MM[:SS]Z, "
                          "e.g. 2026-12-15T22:00:00Z") from None
     if when.tzinfo is None:
-        when = when.replace(tzinfo=_dt.timezone.utc)
-    when = when.astimezone(_dt.timezone.utc)
+        when = when.replace(tzinfo=_dt.UTC)
+    when = when.astimezone(_dt.UTC)
     low, high = TIME_RANGE_YEARS
     if not low <= when.year < high:
         raise ValueError(f"time_utc = {text!r} is outside the valid years {low}..{high - 1}")
@@ -119,7 +120,7 @@ def parse_utc(text: str) -> _dt.datetime:
 def julian_date(when: _dt.datetime) -> float:
     """Julian date (UT) of a timezone-aware or naive-UTC ``datetime``."""
     if when.tzinfo is not None:
-        when = when.astimezone(_dt.timezone.utc).replace(tzinfo=None)
+        when = when.astimezone(_dt.UTC).replace(tzinfo=None)
     delta = when - _dt.datetime(2000, 1, 1, 12, 0, 0)
     return J2000 + delta.days + (delta.seconds + delta.microseconds * 1e-6) / 86400.0
 
@@ -228,7 +229,7 @@ def sun_position(jd_ut: float) -> tuple[float, float]:
     return lam % 360.0, distance
 
 
-def apparent_radec(ra_rad, dec_rad, pm_ra_masyr, pm_dec_masyr, catalogue_epoch: float,
+def apparent_radec(ra_rad: npt.ArrayLike, dec_rad: npt.ArrayLike, pm_ra_masyr: npt.ArrayLike, pm_dec_masyr: npt.ArrayLike, catalogue_epoch: float,
                    jd_ut: float) -> tuple[np.ndarray, np.ndarray]:
     """Apparent (geocentric, true equator and equinox of date) RA/Dec in radians.
 
@@ -284,7 +285,7 @@ def validate_site(latitude_deg: float, longitude_deg: float) -> tuple[float, flo
     return lat, lon
 
 
-def altaz(ra_rad, dec_rad, latitude_deg: float, longitude_deg: float, jd_ut: float):
+def altaz(ra_rad: npt.ArrayLike, dec_rad: npt.ArrayLike, latitude_deg: float, longitude_deg: float, jd_ut: float) -> tuple[np.ndarray, np.ndarray]:
     """True (airless) altitude and azimuth in degrees of apparent RA/Dec (radians).
 
     H = GAST + λ_E − α; sin h = sin φ sin δ + cos φ cos δ cos H;
@@ -302,7 +303,7 @@ def altaz(ra_rad, dec_rad, latitude_deg: float, longitude_deg: float, jd_ut: flo
     return altitude, azimuth % 360.0
 
 
-def refraction_deg(true_altitude_deg, pressure_hpa: float = 1010.0, temperature_c: float = -10.0):
+def refraction_deg(true_altitude_deg: npt.ArrayLike, pressure_hpa: float = 1010.0, temperature_c: float = -10.0) -> np.ndarray:
     """Atmospheric refraction R in degrees for a true (airless) altitude h in degrees.
 
     Sæmundsson (1986), the inverse of Bennett's (1982) formula, :cite:`Meeus1998` eq. 16.4:
@@ -316,16 +317,16 @@ def refraction_deg(true_altitude_deg, pressure_hpa: float = 1010.0, temperature_
     return arcmin / 60.0 * (pressure_hpa / 1010.0) * (283.0 / (273.0 + temperature_c))
 
 
-def enu_from_altaz(altitude_deg, azimuth_deg) -> np.ndarray:
+def enu_from_altaz(altitude_deg: npt.ArrayLike, azimuth_deg: npt.ArrayLike) -> np.ndarray:
     """Unit vectors (..., 3) east, north, up: (cos h sin A, cos h cos A, sin h)."""
     h = np.radians(np.asarray(altitude_deg, dtype=np.float64))
     a = np.radians(np.asarray(azimuth_deg, dtype=np.float64))
     return np.stack([np.cos(h) * np.sin(a), np.cos(h) * np.cos(a), np.sin(h)], axis=-1)
 
 
-def star_directions(ra_rad, dec_rad, pm_ra_masyr, pm_dec_masyr, catalogue_epoch: float,
+def star_directions(ra_rad: npt.ArrayLike, dec_rad: npt.ArrayLike, pm_ra_masyr: npt.ArrayLike, pm_dec_masyr: npt.ArrayLike, catalogue_epoch: float,
                     latitude_deg: float, longitude_deg: float, when: _dt.datetime, *,
-                    refraction: bool = True, pressure_hpa: float = 1010.0, temperature_c: float = -10.0):
+                    refraction: bool = True, pressure_hpa: float = 1010.0, temperature_c: float = -10.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Apparent altitude/azimuth (degrees) and ENU unit vectors of catalogue stars.
 
     Returns ``(altitude_deg, azimuth_deg, enu)``: the altitude includes refraction when

@@ -41,6 +41,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 
 __all__ = [
     "AtmosphereTable",
@@ -322,7 +323,7 @@ def resolve_atmosphere(table: AtmosphereTable | str | None = None) -> Atmosphere
 
 
 def atmosphere_at(
-    altitude_m: np.ndarray, table: AtmosphereTable = USSA76
+    altitude_m: npt.ArrayLike, table: AtmosphereTable = USSA76
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Number densities of N₂, O₂, O and temperature at the given altitudes.
 

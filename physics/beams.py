@@ -113,8 +113,8 @@ Implementation (speed without changing results):
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Callable, Iterator
 
 import numpy as np
 
@@ -122,7 +122,7 @@ from .constants import EARTH_RADIUS, ERG
 from .frame import altitude, orthonormal_basis
 from .motion import intensity_factor
 from .noise import fractal_noise3
-from .params import AuroraParams
+from .params import AuroraParams, BeamParams
 from .sheets import SheetGeometry, build_sheets
 
 __all__ = [
@@ -719,9 +719,9 @@ def block_count(sp: SheetPlan) -> int:
 
 
 def walk(
-    sheets,
+    sheets: list[SheetPlan],
     descent: np.ndarray,
-    beam_params,
+    beam_params: BeamParams,
     seed: int,
     *,
     chunk_points: int = DEFAULT_CHUNK_POINTS,

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 
 from .frame import world_from_horizontal
 from .params import AuroraParams
@@ -70,7 +71,7 @@ def _densified(xy: np.ndarray, spacing: float) -> np.ndarray:
     return np.concatenate(pieces)
 
 
-def nearest_emission_distance_m(params: AuroraParams, camera_m) -> float:
+def nearest_emission_distance_m(params: AuroraParams, camera_m: npt.ArrayLike) -> float:
     """Distance in metres from ``camera_m`` (world, metres) to the nearest part of any sheet.
 
     The sheets' centre paths are sampled at their bottom, middle and top altitudes (the field's
@@ -86,7 +87,7 @@ def nearest_emission_distance_m(params: AuroraParams, camera_m) -> float:
     return best
 
 
-def voxel_size_for_camera(params: AuroraParams, camera_m, pixel_angle: float,
+def voxel_size_for_camera(params: AuroraParams, camera_m: npt.ArrayLike, pixel_angle: float,
                           pixels_per_voxel: float = DEFAULT_PIXELS_PER_VOXEL,
                           bounds: tuple[float, float] = VOXEL_BOUNDS_M) -> float:
     """Voxel edge in metres: ``pixels_per_voxel`` pixel footprints at the nearest emission.

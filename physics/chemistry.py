@@ -85,6 +85,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 
 from .atmosphere import AtmosphereTable, atmosphere_at, resolve_atmosphere
 from .constants import ENERGY_PER_ION_PAIR, LINES
@@ -282,7 +283,7 @@ _K_O1D_O: float = 3.0e-12 * _CM3
 (GLOW k10) is omitted: the neutral model carries no electron density."""
 
 
-def loss_rates(altitude_m, table: AtmosphereTable | str | None = None) -> tuple[np.ndarray, np.ndarray]:
+def loss_rates(altitude_m: npt.ArrayLike, table: AtmosphereTable | str | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Total loss rates :math:`A + \\sum_i k_i n_i` of O(¹S) and O(¹D) in s⁻¹ (NaN outside the table).
 
     Parameters
@@ -300,7 +301,8 @@ def loss_rates(altitude_m, table: AtmosphereTable | str | None = None) -> tuple[
     return loss_rates_from_densities(*atmosphere_at(altitude_m, resolve_atmosphere(table)))
 
 
-def loss_rates_from_densities(n_n2, n_o2, n_o, t):
+def loss_rates_from_densities(n_n2: np.ndarray, n_o2: np.ndarray, n_o: np.ndarray,
+                              t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Total loss rates of O(¹S) and O(¹D) in s⁻¹ from number densities and temperature.
 
     Parameters
@@ -327,7 +329,7 @@ def loss_rates_from_densities(n_n2, n_o2, n_o, t):
     return loss_1s, loss_1d
 
 
-def ionization_fractions(altitude_m, table: AtmosphereTable | str | None = None) -> np.ndarray:
+def ionization_fractions(altitude_m: npt.ArrayLike, table: AtmosphereTable | str | None = None) -> np.ndarray:
     """Shares of the ionization on N₂, O₂ and O, :math:`w_i n_i / \\sum_j w_j n_j`.
 
     Parameters
@@ -374,7 +376,7 @@ def _productions(n_n2, n_o2, n_o, t, eff: Efficiencies = CALIBRATED):
     return eff.yield_4278_n2 * f_n2, p_1s, p_1d
 
 
-def production_O1S(altitude_m, table: AtmosphereTable | str | None = None) -> np.ndarray:
+def production_O1S(altitude_m: npt.ArrayLike, table: AtmosphereTable | str | None = None) -> np.ndarray:
     """O(¹S) atoms produced per ion pair, dimensionless (0 outside the table).
 
     :math:`P_{1S} = \\epsilon_A\\,b_{18}\\,\\frac{k_{26} n_O}{k_{26} n_O + k_{29} n_{O_2} + A_{VK}}
@@ -401,7 +403,7 @@ def production_O1S(altitude_m, table: AtmosphereTable | str | None = None) -> np
     return np.nan_to_num(_productions(*n)[1], nan=0.0)
 
 
-def production_O1D(altitude_m, table: AtmosphereTable | str | None = None) -> np.ndarray:
+def production_O1D(altitude_m: npt.ArrayLike, table: AtmosphereTable | str | None = None) -> np.ndarray:
     """O(¹D) atoms produced per ion pair, dimensionless (0 outside the table).
 
     :math:`P_{1D} = \\epsilon_{1D} + \\epsilon_{1D,O} f_O` with :data:`O1D_PER_ION_PAIR` and

@@ -29,11 +29,16 @@ References
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from .atmosphere import MASS_N2, MASS_O, MASS_O2, USSA76, AtmosphereTable, atmosphere_at
 from .constants import BOLTZMANN, EARTH_RADIUS, ELECTRON_VOLT, ENERGY_PER_ION_PAIR_EV, ERG
+
+if TYPE_CHECKING:  # annotations only (these modules import this one, or are heavy)
+    from .spectra import Spectrum
 
 __all__ = [
     "FANG2010_P",
@@ -104,7 +109,7 @@ def _check_energy(energy_kev) -> np.ndarray:
     return energy
 
 
-def fang2010_coefficients(energy_kev) -> np.ndarray:
+def fang2010_coefficients(energy_kev: npt.ArrayLike) -> np.ndarray:
     """Coefficients :math:`C_i = \\exp(\\sum_j P_{ij} (\\ln E)^j)`, eq. (5) of :cite:`Fang2010`.
 
     Parameters
@@ -127,7 +132,7 @@ def fang2010_coefficients(energy_kev) -> np.ndarray:
     return np.exp(np.sum(FANG2010_P * powers, axis=-1))
 
 
-def energy_dissipation_Fang2010(energy_kev, flux_kev_cm2_s, scale_height_cm, mass_density_g_cm3) -> np.ndarray:
+def energy_dissipation_Fang2010(energy_kev: npt.ArrayLike, flux_kev_cm2_s: npt.ArrayLike, scale_height_cm: npt.ArrayLike, mass_density_g_cm3: npt.ArrayLike) -> np.ndarray:
     """Energy dissipation rate :math:`f(y,E)\\,Q/H` in keV cm⁻³ s⁻¹, eq. (1)-(4) of :cite:`Fang2010`.
 
     Parameters
@@ -162,7 +167,7 @@ def energy_dissipation_Fang2010(energy_kev, flux_kev_cm2_s, scale_height_cm, mas
     return f * np.asarray(flux_kev_cm2_s, dtype=np.float64) / np.asarray(scale_height_cm, dtype=np.float64)
 
 
-def fang2008_coefficients(e0_kev) -> np.ndarray:
+def fang2008_coefficients(e0_kev: npt.ArrayLike) -> np.ndarray:
     """Coefficients :math:`C_i = \\exp(\\sum_j P_{ij} (\\ln E_0)^j)`, eq. (7) of :cite:`Fang2008`.
 
     Parameters
@@ -187,7 +192,7 @@ def fang2008_coefficients(e0_kev) -> np.ndarray:
     return np.exp(np.sum(FANG2008_P * powers, axis=-1))
 
 
-def energy_dissipation_Fang2008(e0_kev, flux_kev_cm2_s, scale_height_cm, mass_density_g_cm3,
+def energy_dissipation_Fang2008(e0_kev: npt.ArrayLike, flux_kev_cm2_s: npt.ArrayLike, scale_height_cm: npt.ArrayLike, mass_density_g_cm3: npt.ArrayLike,
                                 y_exponent: float = FANG2008_Y_EXPONENT) -> np.ndarray:
     """Energy dissipation rate :math:`f(y,E_0)\\,Q_0/(2H)` in keV cm⁻³ s⁻¹, eq. (2)-(7) of :cite:`Fang2008`.
 
@@ -226,7 +231,7 @@ def energy_dissipation_Fang2008(e0_kev, flux_kev_cm2_s, scale_height_cm, mass_de
     return 0.5 * f * np.asarray(flux_kev_cm2_s, dtype=np.float64) / np.asarray(scale_height_cm, dtype=np.float64)
 
 
-def scale_height(altitude_m, table: AtmosphereTable = USSA76) -> tuple[np.ndarray, np.ndarray]:
+def scale_height(altitude_m: npt.ArrayLike, table: AtmosphereTable = USSA76) -> tuple[np.ndarray, np.ndarray]:
     """Atmospheric scale height :math:`H = k_B T/(\\bar m g)` in m and mass density in kg m⁻³.
 
     NaN outside the table's altitude range.
@@ -239,7 +244,7 @@ def scale_height(altitude_m, table: AtmosphereTable = USSA76) -> tuple[np.ndarra
     return BOLTZMANN * temperature * total / (rho * gravity), rho
 
 
-def ionization_rate_Fang2010(altitude_m, energy_kev: float, energy_flux_erg: float,
+def ionization_rate_Fang2010(altitude_m: npt.ArrayLike, energy_kev: float, energy_flux_erg: float,
                              table: AtmosphereTable = USSA76) -> np.ndarray:
     """Ion-pair production rate :math:`q(z)` in cm⁻³ s⁻¹ for monoenergetic electrons.
 
@@ -261,7 +266,7 @@ def ionization_rate_Fang2010(altitude_m, energy_kev: float, energy_flux_erg: flo
     return _ionization_on_table(energy_dissipation_Fang2010, altitude_m, energy_kev, energy_flux_erg, table)
 
 
-def ionization_rate_Fang2008(altitude_m, e0_kev: float, energy_flux_erg: float,
+def ionization_rate_Fang2008(altitude_m: npt.ArrayLike, e0_kev: float, energy_flux_erg: float,
                              table: AtmosphereTable = USSA76) -> np.ndarray:
     """Ion-pair production rate :math:`q(z)` in cm⁻³ s⁻¹ for an isotropic Maxwellian.
 
@@ -322,7 +327,7 @@ def _ionization_on_table(dissipation, altitude_m, energy_kev, energy_flux_erg, t
     return q / ENERGY_PER_ION_PAIR_KEV
 
 
-def deposition_profile(altitude_m, energy_kev: float, table: AtmosphereTable = USSA76) -> np.ndarray:
+def deposition_profile(altitude_m: npt.ArrayLike, energy_kev: float, table: AtmosphereTable = USSA76) -> np.ndarray:
     """Deposited energy per metre of altitude, normalised to unit integral over ``altitude_m``.
 
     ``altitude_m`` must be an increasing, evenly spaced grid (m). Returns m⁻¹; all zero when
@@ -362,7 +367,7 @@ class DepositionWeights:
 
     @classmethod
     def build(cls, energy_kev: float, bottom_m: float, top_m: float, step_m: float = 100.0,
-              atmosphere: AtmosphereTable = USSA76) -> "DepositionWeights":
+              atmosphere: AtmosphereTable = USSA76) -> DepositionWeights:
         """Tabulate the weights for one energy and altitude span (m)."""
         if not (np.isfinite(bottom_m) and np.isfinite(top_m) and top_m > bottom_m):
             raise ValueError(f"deposition span [{bottom_m!r}, {top_m!r}] m must be finite with top > bottom")
@@ -371,8 +376,8 @@ class DepositionWeights:
         return cls(float(bottom_m), float(top_m), float(step_m), weights)
 
     @classmethod
-    def for_spectrum(cls, spectrum, bottom_m: float, top_m: float, step_m: float = 100.0,
-                     atmosphere: AtmosphereTable = USSA76) -> "DepositionWeights":
+    def for_spectrum(cls, spectrum: Spectrum, bottom_m: float, top_m: float, step_m: float = 100.0,
+                     atmosphere: AtmosphereTable = USSA76) -> DepositionWeights:
         """Tabulate the weights for a spectrum of :mod:`physics.spectra` (mono, Maxwellian, mixture).
 
         Same contract as :meth:`build` (mean weight 1 over the span), with the profile of the

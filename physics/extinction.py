@@ -39,8 +39,11 @@ References
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 __all__ = [
     "MAGNITUDE_TO_TAU",
@@ -69,7 +72,7 @@ _OZONE_CM2 = np.array([0.01, 0.04, 0.15, 1.6, 3.0, 3.4, 4.3, 5.2, 4.3, 3.5, 2.0]
 approximately (±20 %, unverified) off Serdyuchenko et al. (2014); peak ≈ 5.2 × 10⁻²¹ cm² at 602 nm."""
 
 
-def airmass(elevation_deg):
+def airmass(elevation_deg: npt.ArrayLike) -> np.ndarray:
     """Relative optical airmass X of an apparent elevation h in degrees (Kasten & Young 1989).
 
     X = 1 / [sin h + 0.50572 (h + 6.07995°)^−1.6364], i.e. their formula in the zenith
@@ -81,14 +84,14 @@ def airmass(elevation_deg):
     return 1.0 / (np.sin(np.radians(h)) + 0.50572 * (h + 6.07995) ** -1.6364)
 
 
-def rayleigh_optical_depth(wavelength_nm, pressure_hpa: float = 1013.25):
+def rayleigh_optical_depth(wavelength_nm: npt.ArrayLike, pressure_hpa: float = 1013.25) -> np.ndarray:
     """Rayleigh optical depth of the whole atmosphere at the zenith (Hansen & Travis 1974)."""
     lam = np.asarray(wavelength_nm, dtype=np.float64) / 1000.0
     return 0.008569 * lam**-4 * (1.0 + 0.0113 * lam**-2 + 0.00013 * lam**-4) * pressure_hpa / 1013.25
 
 
-def extinction_coefficient(wavelength_nm, *, site_altitude_m: float = 0.0, aerosol_tau_550: float = 0.05,
-                           angstrom_alpha: float = 1.3, ozone: bool = True):
+def extinction_coefficient(wavelength_nm: npt.ArrayLike, *, site_altitude_m: float = 0.0, aerosol_tau_550: float = 0.05,
+                           angstrom_alpha: float = 1.3, ozone: bool = True) -> np.ndarray:
     """Zenith extinction k(λ) in magnitudes per airmass.
 
     Parameters
@@ -122,12 +125,12 @@ def extinction_coefficient(wavelength_nm, *, site_altitude_m: float = 0.0, aeros
     return MAGNITUDE_TO_TAU * tau
 
 
-def line_extinction_coefficients(lines_angstrom=(4278, 5577, 6300), **kwargs) -> np.ndarray:
+def line_extinction_coefficients(lines_angstrom: Sequence[int] = (4278, 5577, 6300), **kwargs: Any) -> np.ndarray:
     """:func:`extinction_coefficient` of each auroral line (ångström, as in ``constants.LINES``)."""
     return np.asarray(extinction_coefficient(np.asarray(lines_angstrom, dtype=np.float64) / 10.0, **kwargs))
 
 
-def transmittance(elevation_deg, wavelength_nm=V_EFFECTIVE_NM, *, k_mag=None, **kwargs):
+def transmittance(elevation_deg: npt.ArrayLike, wavelength_nm: npt.ArrayLike=V_EFFECTIVE_NM, *, k_mag: npt.ArrayLike | None=None, **kwargs: Any) -> np.ndarray:
     """Fraction of light that crosses the atmosphere at an apparent elevation (degrees).
 
     T = 10^(−0.4 k X(h)), with X from :func:`airmass` and k from

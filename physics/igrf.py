@@ -46,8 +46,10 @@ import math
 import numbers
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 __all__ = [
     "IGRF14_PATH",
@@ -248,7 +250,7 @@ def decimal_year(date: _dt.date | _dt.datetime | float) -> float:
         date = date.astype("datetime64[us]").item()
     if isinstance(date, _dt.datetime):
         if date.tzinfo is not None:
-            date = date.astimezone(_dt.timezone.utc).replace(tzinfo=None)
+            date = date.astimezone(_dt.UTC).replace(tzinfo=None)
         start = _dt.datetime(date.year, 1, 1)
         end = _dt.datetime(date.year + 1, 1, 1)
         return date.year + (date - start) / (end - start)
@@ -415,13 +417,13 @@ def _field_geocentric_chunk(g, h, r, sin_t, cos_t, lon_rad, degree_max):
 
 
 def field_enu(
-    lat_deg,
-    lon_deg,
-    altitude_km,
-    date,
+    lat_deg: npt.ArrayLike,
+    lon_deg: npt.ArrayLike,
+    altitude_km: npt.ArrayLike,
+    date: _dt.date | _dt.datetime | float,
     *,
     coefficients: ShcModel | None = None,
-):
+) -> tuple[Any, Any, Any]:
     """IGRF main-field vector in geodetic east, north and up components.
 
     Parameters
@@ -495,13 +497,13 @@ def field_enu(
 
 
 def inclination_declination(
-    lat_deg,
-    lon_deg,
-    altitude_km,
-    date,
+    lat_deg: npt.ArrayLike,
+    lon_deg: npt.ArrayLike,
+    altitude_km: npt.ArrayLike,
+    date: _dt.date | _dt.datetime | float,
     *,
     coefficients: ShcModel | None = None,
-):
+) -> tuple[Any, Any, Any]:
     """IGRF inclination, declination and total intensity.
 
     Parameters
@@ -534,7 +536,7 @@ def inclination_declination(
     return inclination_declination_from_enu(b_e, b_n, b_u)
 
 
-def inclination_declination_from_enu(b_e, b_n, b_u):
+def inclination_declination_from_enu(b_e: npt.ArrayLike, b_n: npt.ArrayLike, b_u: npt.ArrayLike) -> tuple[Any, Any, Any]:
     """Inclination, declination and total intensity of a field given in east/north/up.
 
     Parameters

@@ -27,6 +27,7 @@ import math
 import weakref
 
 import numpy as np
+import numpy.typing as npt
 
 from .forward import LayerCamera, render_rayleigh
 from .voxels import BLOCK_LOG2, BLOCK_SIZE, BLOCK_VOXELS, COORD_BITS, INDEX_LIMIT, INDEX_OFFSET, SparseGrids
@@ -82,7 +83,7 @@ def _camera_frame(forward, up) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return f, u, np.cross(f, u)
 
 
-def pixel_rays(width: int, height: int, lens_mm: float, sensor_width_mm: float, forward, up,
+def pixel_rays(width: int, height: int, lens_mm: float, sensor_width_mm: float, forward: npt.ArrayLike, up: npt.ArrayLike,
                supersample: int = 1) -> np.ndarray:
     """Unit ray directions of every sub-pixel sample, shape (height, width, supersample², 3).
 
@@ -110,7 +111,7 @@ def _box(grids: SparseGrids) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def line_of_sight_rayleigh(grids: SparseGrids, origin_m, directions: np.ndarray,
+def line_of_sight_rayleigh(grids: SparseGrids, origin_m: npt.ArrayLike, directions: np.ndarray,
                            step_m: float | None = None) -> np.ndarray:
     """Brightness of every line along every ray, in rayleighs.
 
@@ -173,8 +174,8 @@ def line_of_sight_rayleigh(grids: SparseGrids, origin_m, directions: np.ndarray,
     return out.reshape(d.shape[:-1] + (grids.n_lines,))
 
 
-def image_rayleigh(grids: SparseGrids, origin_m, width: int, height: int, lens_mm: float, sensor_width_mm: float,
-                   forward, up, *, supersample: int = 2, step_m: float | None = None) -> np.ndarray:
+def image_rayleigh(grids: SparseGrids, origin_m: npt.ArrayLike, width: int, height: int, lens_mm: float, sensor_width_mm: float,
+                   forward: npt.ArrayLike, up: npt.ArrayLike, *, supersample: int = 2, step_m: float | None = None) -> np.ndarray:
     r"""Box-filtered image of each line's brightness, shape (height, width, n_lines), rayleighs.
 
     Examples
@@ -195,8 +196,8 @@ def image_rayleigh(grids: SparseGrids, origin_m, width: int, height: int, lens_m
     return line_of_sight_rayleigh(grids, origin_m, directions, step_m).mean(axis=2)
 
 
-def splat_image_rayleigh(grids: SparseGrids, origin_m, width: int, height: int, lens_mm: float,
-                         sensor_width_mm: float, forward, up, *, lattice_m: float | None = None,
+def splat_image_rayleigh(grids: SparseGrids, origin_m: npt.ArrayLike, width: int, height: int, lens_mm: float,
+                         sensor_width_mm: float, forward: npt.ArrayLike, up: npt.ArrayLike, *, lattice_m: float | None = None,
                          blur_m: float | None = None) -> np.ndarray:
     r"""Box-filtered image of each line's brightness by splatting, shape (height, width, n_lines), R.
 

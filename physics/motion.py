@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from .params import AuroraParams
+from .params import AuroraParams, SheetParams
 
 __all__ = [
     "MAX_TIME_SAMPLES",
@@ -64,7 +64,7 @@ def is_time_dependent(params: AuroraParams) -> bool:
                for s in params.sheets)
 
 
-def intensity_factor(sheet, t_s: float | np.ndarray) -> float | np.ndarray:
+def intensity_factor(sheet: SheetParams, t_s: float | np.ndarray) -> float | np.ndarray:
     """Light of a sheet at aurora time ``t_s`` (s) relative to its steady light, ≥ 0.
 
     Pulsation: on for ``pulse_duty`` of each ``pulse_period_s``, off otherwise, with raised-

@@ -36,14 +36,19 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from . import beams as _beams
 from .chemistry import line_photon_rates
-from .spread import deposit_spread
+from .spread import SpreadTable, deposit_spread
 from .voxels import SparseGrids
+
+if TYPE_CHECKING:  # annotations only
+    from .beams import EmissionChunk
+    from .chemistry import EmissionModel
+    from .resolve import Plan
 
 __all__ = ["TASK_BLOCKS", "POLL_S", "MIN_PARALLEL_POINTS", "Task", "default_workers", "deposition_weights", "make_tasks", "run_task", "run",
            "shutdown"]
@@ -87,7 +92,7 @@ class Task:
     beams: int
 
 
-def make_tasks(plan) -> list[Task]:
+def make_tasks(plan: Plan) -> list[Task]:
     """The tasks of a :class:`~physics.resolve.Plan`, in merge order (instant, sheet, block)."""
     tasks = []
     for instant, sheets in enumerate(plan.instants):
@@ -114,7 +119,7 @@ class _Context:
     view: Any = None  # physics.camera.View: only points it contains are deposited
 
 
-def deposition_weights(chunk, beam_offsets: np.ndarray, deposition: list) -> np.ndarray:
+def deposition_weights(chunk: EmissionChunk, beam_offsets: np.ndarray, deposition: list) -> np.ndarray:
     """Per-point deposition weights (mean 1 per beam), from the sheet each point's beam belongs to."""
     if len(deposition) == 1:
         return deposition[0](chunk.altitude)
@@ -268,7 +273,7 @@ class _Worker:
                 return
             self.replies.put((self, reply))
 
-    def send(self, message) -> None:
+    def send(self, message: object) -> None:
         pickle.dump(message, self.proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
         self.proc.stdin.flush()
 
@@ -316,12 +321,12 @@ def _fields(obj) -> dict:
 
 
 def run(
-    plan,
+    plan: Plan,
     grids: SparseGrids,
     *,
-    model,
+    model: EmissionModel | None,
     deposit: str,
-    spread_table,
+    spread_table: SpreadTable | None,
     spread_seed: int,
     workers: int,
     progress: Callable[[float, int], None],
@@ -362,7 +367,8 @@ def run(
         ctx = _Context(plan, model, deposit, spread_table, spread_seed, share, view=view)
         for task in tasks:
             def on_chunk(fraction: float, points: int, task: Task = task) -> None:
-                progress((done_beams + fraction * task.beams) / total_beams, n_points + points)
+                # Reads the running totals when called, i.e. during this task: late binding is meant.
+                progress((done_beams + fraction * task.beams) / total_beams, n_points + points)  # noqa: B023
                 check_cancel()
 
             part, n, secs = run_task(ctx, task, on_chunk)

@@ -33,10 +33,14 @@ import json
 import math
 import os
 import stat
+from collections.abc import Mapping
 from dataclasses import dataclass
 from dataclasses import field as dc_field
 from pathlib import Path
-from typing import Any, Mapping, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+if TYPE_CHECKING:  # annotations only: spectra imports nothing from here, but is imported lazily
+    from .spectra import Spectrum
 
 try:  # Python 3.11+
     import tomllib
@@ -439,7 +443,7 @@ class SheetParams:
         """Length :math:`D` of the sheet's centre path, km."""
         return _path_length_km(self.path, self.points_km, self.arc_radius_km, self.arc_start_deg, self.arc_end_deg)
 
-    def spectrum_model(self):
+    def spectrum_model(self) -> Spectrum:
         """The sheet's electron spectrum as a :mod:`physics.spectra` object."""
         from .spectra import spectrum
 
@@ -587,7 +591,7 @@ class AuroraParams:
         }
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> "AuroraParams":
+    def from_dict(cls, d: Mapping[str, Any]) -> AuroraParams:
         """Build validated parameters from a nested dict (as in a TOML preset).
 
         Missing keys take their defaults; unknown keys raise ``ValueError``

@@ -23,10 +23,14 @@ and never look the parameters up again.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .params import IGRF_ALTITUDE_KM, AuroraParams, FieldParams, SheetParams
+
+if TYPE_CHECKING:  # annotations only
+    from .chemistry import EmissionModel
 
 __all__ = ["Plan", "resolve", "field_angles", "solved_energy_flux"]
 
@@ -41,6 +45,7 @@ def field_angles(field: FieldParams) -> tuple[float, float]:
         return field.inclination_deg, field.declination_deg
     from . import igrf  # imported only when a site is used
 
+    assert field.year is not None  # uses_site: latitude, longitude and year are all set
     inc, dec, _ = igrf.inclination_declination(field.latitude_deg, field.longitude_deg, IGRF_ALTITUDE_KM, field.year)
     return float(inc), float(dec)
 
@@ -111,7 +116,7 @@ class Plan:
         return [self.deposition[sp.geometry.sheet_index] for sp in self.instants[instant]]
 
 
-def resolve(params: AuroraParams, model=None, *, light: bool = True, motion: bool = True) -> Plan:
+def resolve(params: AuroraParams, model: EmissionModel | None = None, *, light: bool = True, motion: bool = True) -> Plan:
     """Resolve validated parameters into a :class:`Plan`.
 
     Parameters
@@ -131,7 +136,8 @@ def resolve(params: AuroraParams, model=None, *, light: bool = True, motion: boo
     ValueError
         If start points lie above 1000 km or below ground (from :func:`physics.beams.plan_sheets`).
     """
-    from . import beams, motion as motion_mod
+    from . import beams
+    from . import motion as motion_mod
     from .frame import descent_direction, field_direction
 
     inc, dec = field_angles(params.field)

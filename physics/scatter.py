@@ -14,9 +14,14 @@ the grids' block pool (:attr:`~physics.voxels.SparseGrids.pool`, allocating bloc
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .voxels import BLOCK_LOG2, BLOCK_SIZE, BLOCK_VOXELS, COORD_BITS
+
+if TYPE_CHECKING:  # annotations only
+    from .voxels import SparseGrids
 
 __all__ = ["BATCH_POINTS", "deposit", "add_trilinear", "scatter"]
 
@@ -78,7 +83,7 @@ def _compact(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 
-def deposit(grids, u: np.ndarray, phT: np.ndarray, trilinear: bool) -> None:
+def deposit(grids: SparseGrids, u: np.ndarray, phT: np.ndarray, trilinear: bool) -> None:
     """Deposit a batch: ``u`` (3, n) offset index coordinates (shifted by 1/2 for nearest),
     ``phT`` (n_lines, n) photon rates."""
     vox = u.astype(np.int64)  # floor: u > 0
@@ -101,7 +106,7 @@ def deposit(grids, u: np.ndarray, phT: np.ndarray, trilinear: bool) -> None:
         flat += vox[2]
         scatter(grids, flat, phT)
 
-def add_trilinear(grids, ukeys: np.ndarray, bid: np.ndarray, loc: np.ndarray, frac: np.ndarray,
+def add_trilinear(grids: SparseGrids, ukeys: np.ndarray, bid: np.ndarray, loc: np.ndarray, frac: np.ndarray,
                    phT: np.ndarray) -> None:
     """Cloud-in-cell deposit: 8 corners per point, each a flat pool index and a weight."""
     n = bid.shape[0]
@@ -172,7 +177,7 @@ def add_trilinear(grids, ukeys: np.ndarray, bid: np.ndarray, loc: np.ndarray, fr
         np.multiply(wxy[c >> 1], f[2] if c & 1 else g[2], out=w[c])
     scatter(grids, flat.reshape(-1), phT, w)
 
-def scatter(grids, flat: np.ndarray, phT: np.ndarray, w: np.ndarray | None = None) -> None:
+def scatter(grids: SparseGrids, flat: np.ndarray, phT: np.ndarray, w: np.ndarray | None = None) -> None:
     """pool[flat + line offset] += photons (× corner weights ``w`` (8, N)), line by line."""
     pool = grids.pool
     scratch = np.empty(flat.shape[0], dtype=grids.dtype)

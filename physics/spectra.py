@@ -25,10 +25,11 @@ References
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable, Union
 
 import numpy as np
+import numpy.typing as npt
 
 from .atmosphere import USSA76, AtmosphereTable
 from .deposition import ENERGY_RANGE_KEV, ionization_rate_Fang2008, ionization_rate_Fang2010
@@ -74,7 +75,7 @@ class Monoenergetic:
         """Mean electron energy in keV (number-flux weighted)."""
         return self.energy_kev
 
-    def ionization_rate(self, altitude_m, energy_flux_erg: float, table: AtmosphereTable = USSA76) -> np.ndarray:
+    def ionization_rate(self, altitude_m: npt.ArrayLike, energy_flux_erg: float, table: AtmosphereTable = USSA76) -> np.ndarray:
         """Ion-pair production rate :math:`q(z)` in cm⁻³ s⁻¹ for energy flux :math:`Q` in erg cm⁻² s⁻¹."""
         return ionization_rate_Fang2010(altitude_m, self.energy_kev, energy_flux_erg, table)
 
@@ -129,7 +130,7 @@ class Maxwellian:
         """Mean electron energy :math:`2E_0` in keV (number-flux weighted)."""
         return 2.0 * self.e0_kev
 
-    def ionization_rate(self, altitude_m, energy_flux_erg: float, table: AtmosphereTable = USSA76) -> np.ndarray:
+    def ionization_rate(self, altitude_m: npt.ArrayLike, energy_flux_erg: float, table: AtmosphereTable = USSA76) -> np.ndarray:
         """Ion-pair production rate :math:`q(z)` in cm⁻³ s⁻¹ for energy flux :math:`Q_0` in erg cm⁻² s⁻¹."""
         return ionization_rate_Fang2008(altitude_m, self.e0_kev, energy_flux_erg, table)
 
@@ -185,12 +186,13 @@ class Mixture:
         number = sum(f / s.mean_energy_kev for f, s in self.components)
         return 1.0 / number
 
-    def ionization_rate(self, altitude_m, energy_flux_erg: float, table: AtmosphereTable = USSA76) -> np.ndarray:
+    def ionization_rate(self, altitude_m: npt.ArrayLike, energy_flux_erg: float, table: AtmosphereTable = USSA76) -> np.ndarray:
         """Ion-pair production rate in cm⁻³ s⁻¹: the flux-weighted sum of the components'."""
-        q = None
+        q: np.ndarray | None = None
         for f, s in self.components:
             part = s.ionization_rate(altitude_m, energy_flux_erg * f, table)
             q = part if q is None else q + part
+        assert q is not None  # a mixture has at least one component (checked at construction)
         return q
 
     def sample_energies(self, rng: np.random.Generator, n: int) -> np.ndarray:
@@ -209,7 +211,7 @@ class Mixture:
         return {"kind": self.kind, "components": [[f, s.to_dict()] for f, s in self.components]}
 
 
-Spectrum = Union[Monoenergetic, Maxwellian, Mixture]
+Spectrum = Monoenergetic | Maxwellian | Mixture
 """Any electron spectrum of this module."""
 
 SPECTRA: dict[str, Callable[[float], Spectrum]] = {

@@ -52,12 +52,18 @@ References
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from .atmosphere import MASS_N2, MASS_O, MASS_O2, AtmosphereTable, atmosphere_at, resolve_atmosphere
 from .chemistry import loss_rates_from_densities
 from .constants import BOLTZMANN, LINES
+
+if TYPE_CHECKING:  # annotations only (these modules import this one, or are heavy)
+    from .beams import EmissionChunk
+    from .voxels import SparseGrids
 
 __all__ = [
     "LIFETIME_4278",
@@ -87,7 +93,7 @@ DIAMETER_O: float = 3.050e-10
 """Lennard-Jones collision diameter :math:`\\sigma` of O in m (:cite:`Svehla1962`)."""
 
 
-def effective_lifetime(altitude_m, table: AtmosphereTable | str | None = None) -> np.ndarray:
+def effective_lifetime(altitude_m: npt.ArrayLike, table: AtmosphereTable | str | None = None) -> np.ndarray:
     """Effective lifetime :math:`\\tau = 1/(A + \\sum_i k_i n_i)` of each line's emitter, in s.
 
     Parameters
@@ -122,7 +128,7 @@ def effective_lifetime(altitude_m, table: AtmosphereTable | str | None = None) -
     return out
 
 
-def diffusion_coefficient_O(altitude_m, table: AtmosphereTable | str | None = None) -> np.ndarray:
+def diffusion_coefficient_O(altitude_m: npt.ArrayLike, table: AtmosphereTable | str | None = None) -> np.ndarray:
     """Diffusion coefficient :math:`D` of an O atom in the local N₂/O₂/O gas, in m² s⁻¹.
 
     Parameters
@@ -146,8 +152,8 @@ def diffusion_coefficient_O(altitude_m, table: AtmosphereTable | str | None = No
     >>> bool(50 < d[0] < 1000 and 1e6 < d[1] < 1e8)
     True
     """
-    n_n2, n_o2, n_o, t = atmosphere_at(altitude_m, resolve_atmosphere(table))
-    inv = 0.0
+    n_n2, n_o2, n_o, t = atmosphere_at(np.asarray(altitude_m, dtype=np.float64), resolve_atmosphere(table))
+    inv: np.ndarray | float = 0.0
     n = n_n2 + n_o2 + n_o
     for n_j, m_j, d_j in ((n_n2, MASS_N2, DIAMETER_N2), (n_o2, MASS_O2, DIAMETER_O2), (n_o, MASS_O, DIAMETER_O)):
         mu = MASS_O * m_j / (MASS_O + m_j)
@@ -158,7 +164,7 @@ def diffusion_coefficient_O(altitude_m, table: AtmosphereTable | str | None = No
     return np.where(np.isfinite(out) & (n > 0), out, 0.0)
 
 
-def diffusion_sigma(altitude_m, table: AtmosphereTable | str | None = None) -> np.ndarray:
+def diffusion_sigma(altitude_m: npt.ArrayLike, table: AtmosphereTable | str | None = None) -> np.ndarray:
     """Per-axis Gaussian spread :math:`\\sigma = \\sqrt{2 D \\tau}` of each line's emission, in m.
 
     Parameters
@@ -206,7 +212,7 @@ class SpreadTable:
     sigma_m: np.ndarray
 
     @classmethod
-    def build(cls, table: AtmosphereTable | str | None = None, step_m: float = 250.0) -> "SpreadTable":
+    def build(cls, table: AtmosphereTable | str | None = None, step_m: float = 250.0) -> SpreadTable:
         """Tabulate over the atmosphere table's altitude range (zero spread outside it)."""
         atmosphere = resolve_atmosphere(table)
         low, high = atmosphere.altitude_range_m
@@ -227,13 +233,13 @@ _MIX2 = np.uint64(0x94D049BB133111EB)
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 
 
-def _splitmix64(x: np.ndarray) -> np.ndarray:
+def _splitmix64(x: np.ndarray | np.uint64) -> np.ndarray:
     """SplitMix64 finaliser (Steele, Lea & Flood 2014): a bijective 64-bit mix, wrapping arithmetic."""
     with np.errstate(over="ignore"):
         x = x + _GOLDEN
         x = (x ^ (x >> np.uint64(30))) * _MIX1
         x = (x ^ (x >> np.uint64(27))) * _MIX2
-        return x ^ (x >> np.uint64(31))
+        return np.asarray(x ^ (x >> np.uint64(31)))
 
 
 def point_normals(seed: int, beam_id: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -280,7 +286,7 @@ SPREAD_THRESHOLD: float = 0.25
 the emission point: the trilinear deposit's own kernel (±1 voxel) already dwarfs them."""
 
 
-def deposit_spread(grids, chunk, rates: np.ndarray, table: SpreadTable, seed: int) -> np.ndarray:
+def deposit_spread(grids: SparseGrids, chunk: EmissionChunk, rates: np.ndarray, table: SpreadTable, seed: int) -> np.ndarray:
     """Deposit the light of lines that diffuse by ≥ :data:`SPREAD_THRESHOLD` voxels at jittered points.
 
     Each excited atom moves by a 3D Gaussian of per-axis σ = √(2Dτ) (:func:`diffusion_sigma`)

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 
 __all__ = [
     "CATALOGUE_PATH",
@@ -126,7 +127,7 @@ def load_catalogue(path: Path | str | None = None) -> Catalogue:
     return Catalogue(**arrays)
 
 
-def hp_to_v(hp_mag, b_v):
+def hp_to_v(hp_mag: npt.ArrayLike, b_v: npt.ArrayLike) -> np.ndarray:
     """Johnson V from Hipparcos Hp and Johnson B−V (Bessell 2000, table 2).
 
     V − Hp runs from +0.07 (B−V = −0.22) through −0.13 (solar, 0.65) to −0.17 (1.2) and back
@@ -136,12 +137,12 @@ def hp_to_v(hp_mag, b_v):
     return np.asarray(hp_mag, dtype=np.float64) + np.interp(np.asarray(b_v, dtype=np.float64), _BV_TABLE, _V_HP)
 
 
-def v_to_illuminance(v_mag):
+def v_to_illuminance(v_mag: npt.ArrayLike) -> np.ndarray:
     """Illuminance in lx at normal incidence of a star of V magnitude (outside the atmosphere)."""
     return V_ZERO_ILLUMINANCE_LX * 10.0 ** (-0.4 * np.asarray(v_mag, dtype=np.float64))
 
 
-def bv_to_temperature(b_v):
+def bv_to_temperature(b_v: npt.ArrayLike) -> np.ndarray:
     """Effective temperature in K from B−V (Ballesteros 2012), B−V clipped to −0.4..2.0.
 
     10,125 K at B−V = 0, 5,778 K... at 0.65 (the Sun is 5,772 K).
@@ -165,7 +166,7 @@ def _cmfs() -> tuple[np.ndarray, np.ndarray]:
     return _XYZ_CACHE["cmfs"]
 
 
-def blackbody_rgb(temperature_k, working_space: str = "Linear Rec.709") -> np.ndarray:
+def blackbody_rgb(temperature_k: npt.ArrayLike, working_space: str = "Linear Rec.709") -> np.ndarray:
     """Working-space linear RGB of a blackbody, scaled to luminance Y = 1, shape (..., 3).
 
     Planck's law B_λ(T) integrated against the CIE 1931 2° CMFs (5 nm steps), XYZ → RGB

@@ -37,10 +37,13 @@ import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from . import motion
 from .params import AuroraParams
+
+if TYPE_CHECKING:  # annotations only
+    from .voxels import SparseGrids
 
 __all__ = [
     "TIME_MODES",
@@ -200,7 +203,7 @@ class FrameJob:
         return {"frame": self.frame, "params": self.params.to_dict(), "key": self.key, "path": str(self.path)}
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> "FrameJob":
+    def from_dict(cls, d: Mapping[str, Any]) -> FrameJob:
         return cls(int(d["frame"]), AuroraParams.from_dict(d["params"]), str(d["key"]), Path(d["path"]))
 
 
@@ -442,7 +445,7 @@ def run_plan_file(path: str | os.PathLike) -> int:
     return 0
 
 
-def frame_grids(params: AuroraParams, frame: int, time_model: TimeModel, **kwargs: Any):
+def frame_grids(params: AuroraParams, frame: int, time_model: TimeModel, **kwargs: Any) -> tuple[SparseGrids, dict[str, Any]]:
     """In-memory grids of one frame, sheets moved to where they are at that frame.
 
     For renderers of the sequence outside Blender (e.g. a forward-mapped layer): the grids of

@@ -255,7 +255,7 @@ def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = Non
             raise ValueError(f"metadata key {k!r} is reserved by OpenVDB")
 
     vdb_grids = []
-    for line, name in enumerate(GRID_NAMES):
+    for name in GRID_NAMES:
         g = vdb.FloatGrid(0.0)
         g.name = name
         g.gridClass = vdb.GridClass.FOG_VOLUME

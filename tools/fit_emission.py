@@ -66,7 +66,7 @@ class Basis:
         """Column brightness (n, 3) in R that the efficiencies give."""
         return self.offset + np.einsum("k,nkl->nl", np.asarray(eff, dtype=float), self.slope)
 
-    def subset(self, keep) -> "Basis":
+    def subset(self, keep) -> Basis:
         keep = np.asarray(keep, dtype=bool)
         return Basis(tuple(c for c, k in zip(self.cases, keep) if k), self.offset[keep], self.slope[keep])
 

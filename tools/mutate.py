@@ -122,8 +122,10 @@ def _diff(sources: dict[str, str], name: str) -> str:
     mutant = sources.get(function)
     if original is None or mutant is None:
         return "(source not found)"
-    strip = lambda src: [ln.replace(function, "f").replace(function.rsplit("__mutmut_", 1)[0] + "__mutmut_orig", "f")
-                         for ln in src.splitlines()]  # noqa: E731
+    def strip(src: str) -> list[str]:  # the function's own name differs between original and mutant
+        return [ln.replace(function, "f").replace(function.rsplit("__mutmut_", 1)[0] + "__mutmut_orig", "f")
+                for ln in src.splitlines()]
+
     lines = difflib.unified_diff(strip(original), strip(mutant), lineterm="", n=0)
     return "\n".join(ln for ln in lines if ln[:1] in "+-" and not ln.startswith(("---", "+++")))
 

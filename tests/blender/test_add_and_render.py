@@ -10,7 +10,6 @@ import os
 
 import bpy
 import numpy as np
-import pytest
 
 GRIDS = ("emission_4278", "emission_5577", "emission_6300")
 

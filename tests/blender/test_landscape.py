@@ -156,7 +156,7 @@ def test_add_forest_honours_the_ground_objects_extent(addon):
 
 
 def test_tree_silhouettes_are_darker_than_the_sky_above_them(addon, tmp_path):
-    land = landscape_module(addon)
+    landscape_module(addon)
     scene = build(tree_density=60.0, forest_radius_m=300.0)
     night = render(scene, tmp_path / "trees.exr", size=(128, 72)) @ LUMINANCE
     # Where the trees are: the same view with the conifers glowing and the world black.

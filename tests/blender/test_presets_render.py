@@ -6,14 +6,12 @@ the corona's rays converge on the magnetic zenith by perspective alone."""
 from __future__ import annotations
 
 import importlib
-import math
 
 import bpy
 import numpy as np
 import pytest
-from mathutils import Vector
-
 from bpy_helpers import REPO
+from mathutils import Vector
 
 PRESETS = sorted(p.stem for p in (REPO / "presets").glob("*.toml"))
 LUMINANCE = np.array([0.2126, 0.7152, 0.0722])

@@ -8,12 +8,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from physics.spectra import Monoenergetic
-
 from physics import bake as bake_mod
 from physics import vdb
 from physics.bake import BakeCancelled, bake
 from physics.constants import GRID_NAMES
+from physics.spectra import Monoenergetic
 
 try:
     vdb.find_openvdb()
@@ -147,8 +146,8 @@ def test_missing_folder(tmp_path, fake):
 
 def _real_params():
     try:
-        from physics import params as P
         from physics import beams  # noqa: F401
+        from physics import params as P
     except ImportError as exc:  # pragma: no cover - P1's modules not there yet
         pytest.skip(f"physics.beams/params unavailable: {exc}")
     if "folded_curtain" in P.available_presets():

@@ -20,8 +20,8 @@ from physics.beams import count_beams, plan, simulate
 from physics.deposition import deposition_profile
 from physics.frame import field_direction
 from physics.params import PRESETS_DIR, AuroraParams, available_presets, load_preset
-from physics.sheets import build_sheets
 from physics.resolve import field_angles
+from physics.sheets import build_sheets
 
 # Form of each bundled preset: what the checks below expect of it.
 RAYED = {"rayed_band", "rays", "corona", "drapery"}  # made of rays only

@@ -6,7 +6,6 @@ Uses the openvdb module bundled in the bpy wheel (found without importing bpy).
 
 import os
 import sys
-
 from pathlib import Path
 
 import numpy as np
