@@ -14,9 +14,10 @@ from physics.spread import deposit_spread as _deposit_spread
 from physics.voxels import SparseGrids
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def table():
-    # Built inside the tests, not at import: code run at collection escapes mutation testing.
+    # Built inside each test, not at import or once per module: mutation testing maps a function
+    # to the tests that ran it, and code run at collection (or in another test) escapes it.
     return spread.SpreadTable.build("NRLMSIS 2.1 medium")
 
 
@@ -36,6 +37,8 @@ def test_point_normals_are_fixed_per_point_whatever_the_chunking():
     np.testing.assert_array_equal(np.concatenate([spread.point_normals(3, beam[:7], t[:7]),
                                                   spread.point_normals(3, beam[7:], t[7:])]), whole)
     assert abs(np.corrcoef(whole.T)[0, 1]) < 0.05 and not np.array_equal(spread.point_normals(4, beam, t), whole)
+    # t is hashed as the float32 the beams store, whatever array type it comes in
+    np.testing.assert_array_equal(spread.point_normals(3, beam, t.astype(np.float64)), whole)
 
 
 def test_wide_red_line_spreads_by_its_sigma_and_keeps_every_photon(table):
@@ -104,6 +107,8 @@ def test_oxygen_diffusion_is_chapman_enskog_over_blancs_law():
         d_oj = 3.0 / (8.0 * n * d**2) * np.sqrt(BOLTZMANN * t / (2.0 * np.pi * mu))
         inverse = inverse + (n_j / n) / d_oj
     np.testing.assert_allclose(spread.diffusion_coefficient_O(z, table), 1.0 / inverse, rtol=1e-12)
+    outside = np.array([0.0, 60e3, 600e3, np.nan])  # no gas tabulated: zero, never NaN
+    np.testing.assert_array_equal(spread.diffusion_coefficient_O(outside, table), 0.0)
 
 
 def _point_normals_reference(seed: int, beam: int, t: float) -> list[float]:
