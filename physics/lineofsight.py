@@ -237,7 +237,7 @@ def splat_image_rayleigh(grids: SparseGrids, origin_m: npt.ArrayLike, width: int
 
 # -- the grids' trilinear field (moved here from SparseGrids: a reader, not storage) --------------
 
-_LOOKUPS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_LOOKUPS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 """Per grids: (n_blocks it was built for, block lookup) of :func:`sample_grids`."""
 
 

@@ -23,7 +23,7 @@ def _layout() -> str:
 def test_readme_layout_names_every_module_and_operator():
     layout = _layout()
     modules = [p for folder in ("physics", "aurora_addon", "operators") for p in sorted((REPO / folder).glob("*.py"))
-               if p.stem != "__init__"]
+               if p.stem == "__main__" or not p.stem.startswith("_")]  # private helpers need no entry
     missing = [p.relative_to(REPO).as_posix() for p in modules
                if not re.search(rf"\b{re.escape(p.stem if p.stem != '__main__' else '__main__')}\b", layout)]
     operators = sorted(set(re.findall(r'bl_idname = "(aurora\.[a-z_]+)"',
