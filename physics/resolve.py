@@ -45,7 +45,8 @@ def field_angles(field: FieldParams) -> tuple[float, float]:
         return field.inclination_deg, field.declination_deg
     from . import igrf  # imported only when a site is used
 
-    assert field.year is not None  # uses_site: latitude, longitude and year are all set
+    # uses_site: latitude, longitude and year are all set
+    assert field.latitude_deg is not None and field.longitude_deg is not None and field.year is not None
     inc, dec, _ = igrf.inclination_declination(field.latitude_deg, field.longitude_deg, IGRF_ALTITUDE_KM, field.year)
     return float(inc), float(dec)
 
