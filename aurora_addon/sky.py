@@ -562,8 +562,8 @@ def migrate_site(*_args) -> None:
                 continue
             props.latitude_deg, props.longitude_deg = settings.latitude_deg, settings.longitude_deg
             year = int(settings.year)
-            start = dt.datetime(year, 1, 1, tzinfo=dt.timezone.utc)
-            days = (dt.datetime(year + 1, 1, 1, tzinfo=dt.timezone.utc) - start).days
+            start = dt.datetime(year, 1, 1, tzinfo=dt.UTC)
+            days = (dt.datetime(year + 1, 1, 1, tzinfo=dt.UTC) - start).days
             day = start + dt.timedelta(days=int((settings.year - year) * days))
             props.time_utc = day.replace(hour=21).strftime("%Y-%m-%dT%H:%M:%SZ")
             break

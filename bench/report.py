@@ -13,6 +13,7 @@ it changes nothing and exits 1 when a file differs from what the results give
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from pathlib import Path
 
@@ -46,10 +47,12 @@ def readme_section() -> str:
         f"    on the `{settings['preset']}` preset as it ships ({', '.join(settings['spectra'])} spectrum weighting,",
         f"    excited-state spread {'on' if settings['spread'] else 'off'}, {settings['time_samples']} time sample(s),"
         f" {settings['voxel_size_m']:g} m voxels,",
-        f"    {settings['deposit']} deposit), one core: {s['points'] / 1e6:.2f} M emission points in "
+        f"    {settings['deposit']} deposit), one worker: {s['points'] / 1e6:.2f} M emission points in "
         f"{s['bake_grids_s']:.2f} s, {s['points_per_s'] / 1e6:.2f} M points/s",
         f"    end to end (walk {stages['simulate']:.2f} s, light {stages['emission']:.2f} s, spread + voxelize "
         f"{stages['voxelize']:.2f} s)."
+        + (f" On the default {s['default_workers']} workers (every core, the add-on's default): "
+           f"{s['bake_grids_default_workers_s']:.2f} s." if "default_workers" in s else "")
         + (f" The beam walk alone runs at {walk['simulate_points_per_s'] / 1e6:.1f} M points/s, "
            f"{walk['speedup']:g}× the seed's" if walk else ""),
     ]
@@ -201,9 +204,9 @@ reference render.
 {chr(10).join(knobs)}
 {_knob_reading(r['knobs'])}
 """
-    begin, end = "<!-- voxel-error:begin -->", "<!-- voxel-error:end -->"
-    if begin in old and end in old:  # bench/voxel_error.py's section survives this rewrite
-        text = text.rstrip("\n") + "\n\n" + old[old.index(begin):old.index(end) + len(end)] + "\n"
+    # The sections other benchmarks write (bench/voxel_error.py, bench/converge.py, ...) survive.
+    for match in re.finditer(r"<!-- ([a-z0-9-]+):begin -->.*?<!-- \1:end -->", old, flags=re.S):
+        text = text.rstrip("\n") + "\n\n" + match.group(0) + "\n"
     return text
 
 

@@ -165,7 +165,7 @@ class View:
 
     @classmethod
     def of_camera(cls, origin_m, forward, up, lens_mm: float, sensor_width_mm: float, width: int, height: int,
-                  margin_m: float) -> "View":
+                  margin_m: float) -> View:
         """The view of a pinhole camera (sensor fit horizontal) of ``width`` × ``height`` pixels."""
         half_x = 0.5 * sensor_width_mm / lens_mm
         return cls(origin_m, forward, up, half_x, half_x * height / width, margin_m)
@@ -176,7 +176,7 @@ class View:
                 self.margin_m)
 
     @classmethod
-    def from_tuple(cls, values: tuple) -> "View":
+    def from_tuple(cls, values: tuple) -> View:
         return cls(*values)
 
     def contains(self, position_m: np.ndarray) -> np.ndarray:

@@ -39,6 +39,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 
 from . import extinction
 
@@ -79,27 +80,27 @@ FOOTCANDLE: float = 10.763910
 """One foot-candle in lx."""
 
 
-def magnitude_per_arcsec2_to_luminance(mag):
+def magnitude_per_arcsec2_to_luminance(mag: npt.ArrayLike) -> np.ndarray:
     """Surface brightness in V mag arcsec⁻² → cd m⁻²: L = 10.8 × 10⁴ · 10^(−0.4 m)."""
     return 10.8e4 * 10.0 ** (-0.4 * np.asarray(mag, dtype=np.float64))
 
 
-def van_rhijn(zenith_angle_deg, layer_height_m: float = AIRGLOW_HEIGHT_M, earth_radius_m: float = 6_371_000.0):
+def van_rhijn(zenith_angle_deg: npt.ArrayLike, layer_height_m: float = AIRGLOW_HEIGHT_M, earth_radius_m: float = 6_371_000.0) -> np.ndarray:
     """Path-length gain of a thin emitting shell at height H seen at zenith angle z (1 at the zenith)."""
     z = np.radians(np.clip(np.asarray(zenith_angle_deg, dtype=np.float64), 0.0, 90.0))
     ratio = earth_radius_m / (earth_radius_m + layer_height_m)
     return 1.0 / np.sqrt(1.0 - (ratio * np.sin(z)) ** 2)
 
 
-def ks_airmass(zenith_angle_deg):
+def ks_airmass(zenith_angle_deg: npt.ArrayLike) -> np.ndarray:
     """KS91's sky airmass X(z) = (1 − 0.96 sin² z)^(−1/2): 1 at the zenith, 5 at the horizon."""
     z = np.radians(np.clip(np.asarray(zenith_angle_deg, dtype=np.float64), 0.0, 90.0))
     return 1.0 / np.sqrt(1.0 - 0.96 * np.sin(z) ** 2)
 
 
-def dark_sky_luminance(elevation_deg, zenith_luminance: float = DARK_ZENITH_LUMINANCE, *,
+def dark_sky_luminance(elevation_deg: npt.ArrayLike, zenith_luminance: float = DARK_ZENITH_LUMINANCE, *,
                        airglow_fraction: float = AIRGLOW_FRACTION, extinction_on: bool = True,
-                       k_mag: float | None = None):
+                       k_mag: float | None = None) -> np.ndarray:
     """Moonless sky luminance in cd m⁻² at an apparent elevation (degrees), as observed.
 
     ``zenith_luminance`` is the observed zenith value (extinction included); ``k_mag`` the V
@@ -136,8 +137,9 @@ def airglow_rgb(working_space: str = "Linear Rec.709") -> np.ndarray:
     # Photons → energy ∝ 1/λ; XYZ luminance per W m⁻² sr⁻¹ handled by line_rgb for lines.
     energy = continuum_photons / wavelengths
     xyz = 683.0 * (energy[:, None] * xyz_bar).sum(axis=0) * 5.0  # 5 nm steps
-    from .rgb import _colour
     import warnings
+
+    from .rgb import _colour
 
     colour = _colour()
     from .rgb import _CAT, WORKING_SPACES
@@ -184,13 +186,13 @@ def moonlit_sky_rgb(working_space: str = "Linear Rec.709", moon_temperature_k: f
     return rgb / float(rgb @ y_row)
 
 
-def moon_magnitude(phase_angle_deg):
+def moon_magnitude(phase_angle_deg: npt.ArrayLike) -> np.ndarray:
     """Apparent V magnitude of the Moon at mean distance, KS91 eq. 9: m = −12.73 + 0.026|α| + 4×10⁻⁹ α⁴."""
     alpha = np.abs(np.asarray(phase_angle_deg, dtype=np.float64))
     return -12.73 + 0.026 * alpha + 4e-9 * alpha**4
 
 
-def moon_illuminance_lx(phase_angle_deg, distance_km: float = 384_400.0):
+def moon_illuminance_lx(phase_angle_deg: npt.ArrayLike, distance_km: float = 384_400.0) -> np.ndarray:
     """Illuminance of the Moon outside the atmosphere in lx (KS91 eq. 8, scaled by distance⁻²).
 
     I* = 10^(−0.4 (m + 16.57)) foot-candles: 0.313 lx at full moon, 0.0285 lx at quarter.
@@ -199,8 +201,8 @@ def moon_illuminance_lx(phase_angle_deg, distance_km: float = 384_400.0):
     return footcandles * FOOTCANDLE * (384_400.0 / distance_km) ** 2
 
 
-def moonlit_sky_luminance(separation_deg, zenith_angle_deg, moon_zenith_angle_deg, phase_angle_deg,
-                          k_mag: float = 0.172, distance_km: float = 384_400.0):
+def moonlit_sky_luminance(separation_deg: npt.ArrayLike, zenith_angle_deg: npt.ArrayLike, moon_zenith_angle_deg: float, phase_angle_deg: npt.ArrayLike,
+                          k_mag: float = 0.172, distance_km: float = 384_400.0) -> np.ndarray:
     """Sky luminance added by moonlight, cd m⁻² (Krisciunas & Schaefer 1991, eqs. 15-21).
 
     B = f(ρ) · I* · 10^(−0.4 k X(Z_moon)) · (1 − 10^(−0.4 k X(Z))) nL with

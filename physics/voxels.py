@@ -227,7 +227,7 @@ class SparseGrids:
         self._n_points = 0
         self._input_photons = np.zeros(self.n_lines, dtype=np.float64)
 
-    def merge(self, other: "SparseGrids") -> None:
+    def merge(self, other: SparseGrids) -> None:
         """Add another grid set of the same voxel size and lines into this one (block by block,
         in ``other``'s key order: deterministic)."""
         self.merge_blocks(other.keys, other.slots, other.pool[: other.n_blocks * other.block_stride],

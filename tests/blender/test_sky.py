@@ -77,8 +77,8 @@ def bright_group(field, radius_deg=8.0):
 
 def project(scene, camera, enu, resolution):
     """Pixel (column, row from the top) of a direction through the scene camera."""
-    from bpy_extras.object_utils import world_to_camera_view
     import mathutils
+    from bpy_extras.object_utils import world_to_camera_view
 
     co = world_to_camera_view(scene, camera, mathutils.Vector(tuple(enu * 1.0e6)))
     width, height = resolution
