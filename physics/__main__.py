@@ -94,7 +94,6 @@ def _simulate(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise ValueError(f"--out {args.out}: cannot make the folder ({exc.strerror})") from None
     from .bake import bake  # imported only when baking (pulls in the light chain)
-
     from .budget import check
 
     work = check(params)  # refuses days of work or beams that cannot descend, before any work

@@ -95,7 +95,7 @@ def mono_peak_band_km(energy_kev: float, path: Path = MONO_PEAKS) -> tuple[float
 
 
 GLOWPYTHON: Path = Path(__file__).resolve().parent / "data" / "glowpython_runs.csv"
-"""GLOW runs made here by ``tools/glow_runs.py`` (glowpython 4.0.4): physics.md's two activities
+"""GLOW runs made here by ``tools/glow_runs.py`` (glowpython 4.0.4): the two activities of tools/data/glow_reference.csv
 again, and F10.7 = 200 at Ap = 30 (the inputs of NRLMSIS 2.1 high), which no fit sees."""
 
 AP_FOR_F107: dict[int, int] = {70: 4, 150: 4, 200: 30}

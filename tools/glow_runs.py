@@ -9,10 +9,10 @@ the data file the tests read)::
     /tmp/glowenv/bin/pip install "numpy<2" pandas==2.2.3 glowpython==4.0.4
     /tmp/glowenv/bin/python tools/glow_runs.py > tools/data/glowpython_runs.csv
 
-Inputs as physics.md §2.1 (and §10): Tromsø (69.6N, 19.0E), 2016 day 355 00 UT, energy flux
+Inputs as the runs of tools/data/glow_reference.csv: Tromsø (69.6N, 19.0E), 2016 day 355 00 UT, energy flux
 1 erg cm⁻² s⁻¹, 250 energy bins, F10.7 = F10.7a = F10.7p given explicitly (so GLOW never
-downloads indices). Besides F10.7 = 70 and 150 at Ap = 4 (physics.md's two activities, which
-measure how far this build of GLOW is from the one physics.md ran) it runs F10.7 = 200 at
+downloads indices). Besides F10.7 = 70 and 150 at Ap = 4 (the reference runs' two activities, which
+measure how far this build of GLOW is from the one those runs used) it runs F10.7 = 200 at
 Ap = 30, the inputs of our NRLMSIS 2.1 high table, which no fit sees. Columns are the
 trapezoid of GLOW's volume emission rate over its altitude grid (NaN levels as 0), peaks the
 altitude of the largest rate.

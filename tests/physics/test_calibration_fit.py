@@ -159,7 +159,7 @@ def test_never_fitted_red_peaks_in_glows_range(maxwellian):
 
 
 def build_scatter() -> np.ndarray:
-    """Per line: the largest |ln(glowpython / physics.md)| over the twelve Maxwellian runs both made
+    """Per line: the largest |ln(glowpython / reference run)| over the twelve Maxwellian runs both made
     on the same inputs: how far two builds of GLOW itself are apart (a source's own scatter)."""
     ours = {(c.energy_kev, c.f107): c.column_r for c in glowpython_cases("maxwellian") if c.f107 in (70, 150)}
     published = {(c.energy_kev, c.f107): c.column_r for c in cases("maxwellian")}
@@ -180,7 +180,7 @@ def build_scatter() -> np.ndarray:
 ])
 def test_never_fitted_high_activity_columns(line):
     # F10.7 = 200, Ap = 30: our NRLMSIS 2.1 high table against GLOW on the same inputs. Tolerance:
-    # the scatter between two builds of GLOW (glowpython against physics.md's run, up to 6 %)
+    # the scatter between two builds of GLOW (glowpython against the reference runs, up to 6 %)
     # plus two standard deviations of GLOW's own activity spread
     tol = build_scatter()[line] + 2 * activity_spread()[line]
     for case in glowpython_cases("maxwellian", 200):
@@ -189,7 +189,7 @@ def test_never_fitted_high_activity_columns(line):
 
 
 def test_never_fitted_high_activity_mono_green_peaks_in_the_models_band():
-    # the physics.md §1.2 band spans Fang 2010 up to F10.7 = 200, Ap = 30; GLOW's 557.7 peak
+    # the band of the peak altitudes of Fang 2010 and GLOW (:cite:`Fang2010`, :cite:`Solomon1988`) spans Fang 2010 up to F10.7 = 200, Ap = 30; GLOW's 557.7 peak
     # at that activity joins it
     for case in glowpython_cases("mono", 200):
         z = line_profiles(fe.GRID_M, case.spectrum_model(), 1.0, case.table).peak_altitude_m[1] / 1e3
