@@ -32,10 +32,9 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import render_speed  # noqa: E402  (installs nothing by itself; sets an isolated Blender user folder)
-
 import bpy  # noqa: E402
 import numpy as np  # noqa: E402
+import render_speed  # noqa: E402  (installs nothing by itself; sets an isolated Blender user folder)
 
 REPO = render_speed.REPO
 SAMPLES = (2, 4, 8, 16)
