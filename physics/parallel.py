@@ -258,6 +258,9 @@ class _Worker:
         env = dict(os.environ)
         for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
             env[var] = "1"  # one core each: the workers are the parallelism
+        env["AURORA_BAKE_WORKERS"] = "1"  # a worker never starts workers of its own
+        # The parent's import path (inside Blender: its bundled site-packages with numpy).
+        env["PYTHONPATH"] = os.pathsep.join([_ROOT, *[p for p in sys.path if p]])
         self.proc = subprocess.Popen([sys.executable, "-c", _BOOT, _ROOT], stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, env=env)
         self.reader = threading.Thread(target=self._read, daemon=True, name="aurora-bake-worker-reader")
