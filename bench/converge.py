@@ -231,6 +231,9 @@ its largest worker); taken on this 2-core machine **under load** from other sess
 seconds are inflated.
 """]
     for r in results:
+        if "failed" in r:
+            parts.append(f"**{r['preset']}**: not measured on a {r.get('tile', 'tile')}: {r['failed']}\n")
+            continue
         parts.append(f"""**{r['preset']}** (tile {r['tile_px'][0]}×{r['tile_px'][1]} px, nearest footprint
 {r['footprint_m']:.0f} m, camera voxel {r['camera_voxel_m']:.0f} m, reference {r['reference_m']:.0f} m)
 
@@ -264,17 +267,19 @@ def plot(results: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    for r in results:
+    for r in (r for r in results if "failed" not in r):
         v = [x for x in r["voxel"] if "refused" not in x["frame"]]
         axes[0].loglog([x["frame"]["seconds"] for x in v], [max(x["voxel_error"], 1e-4) for x in v], "o-",
                        label=r["preset"])
-        b = [x for x in r["beams"] if "refused" not in x["frame"]]
-        axes[1].loglog([x["frame"]["seconds"] for x in b], [x["beam_noise"] for x in b], "o-", label=r["preset"])
-    for ax, title in zip(axes, ("voxel error (per voxel size)", "beam noise (per beams/point, camera voxel)")):
+        # The camera voxel's full-frame bakes are refused (> 2 GB): beam noise against beams instead.
+        axes[1].loglog([x["per_point"] for x in r["beams"]], [x["beam_noise"] for x in r["beams"]], "o-",
+                       label=r["preset"])
+    for ax, title in zip(axes, ("voxel error (per voxel size)", "beam noise at the camera voxel")):
         ax.axhline(0.02, color="grey", lw=0.8, ls="--")
-        ax.set_xlabel("full-frame bake s (2 cores, under load)")
         ax.set_title(title)
         ax.legend()
+    axes[0].set_xlabel("full-frame bake s (2 cores, under load)")
+    axes[1].set_xlabel("beams per start point")
     axes[0].set_ylabel("relative L2")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -293,8 +298,13 @@ def main(argv=None) -> int:
     def log(text):
         print(text, flush=True)
 
-    results = [study(p, tile, [int(v) for v in args.per_point.split(",")], args.voxel_per_point, log)
-               for p in args.presets.split(",")]
+    results = []
+    for preset in args.presets.split(","):
+        try:
+            results.append(study(preset, tile, [int(v) for v in args.per_point.split(",")], args.voxel_per_point, log))
+        except (ValueError, MemoryError) as error:  # the grids' memory guard: report it, keep the others
+            log(f"  {preset}: not measured, {error}")
+            results.append({"preset": preset, "failed": str(error)})
     text = markdown(results)
     print(text)
     if args.write:
