@@ -137,6 +137,14 @@ class VIEW3D_PT_aurora_quality(AuroraSettingsPanel, bpy.types.Panel):
             self.layout.prop(settings, "voxel_pixels")
         self.draw_settings(settings)
         self.layout.prop(context.scene.aurora, "live_preview")
+        scene_settings = context.scene.aurora
+        box = self.layout.box()
+        box.label(text="Render")
+        box.prop(scene_settings, "use_aurora_layer")
+        box.prop(scene_settings, "layer_workers")
+        row = box.row(align=True)
+        row.operator("aurora.render_layer", text="Layer (Frame)", icon="RENDER_STILL").animation = False
+        row.operator("aurora.render_layer", text="Layer (Range)", icon="RENDER_ANIMATION").animation = True
 
 
 class VIEW3D_PT_aurora_bake(AuroraSettingsPanel, bpy.types.Panel):

@@ -327,6 +327,14 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
         return apply_edits(self.base_params(), edits, quality=quality or self.quality, voxel_for=voxel_for)
 
 
+def _update_aurora_layer(self, context):
+    """Turning the layer off gives the aurora back to Cycles (camera rays, film, compositor nodes)."""
+    if not self.use_aurora_layer and context is not None and context.scene is not None:
+        from . import layer
+
+        layer.restore_cycles(context.scene)
+
+
 class AuroraSceneProperties(bpy.types.PropertyGroup):
     """Photographic exposure of the scene's camera, applied to every aurora material; preview."""
 
@@ -378,6 +386,20 @@ class AuroraSceneProperties(bpy.types.PropertyGroup):
         name="Live Preview",
         description="Re-bake the active aurora at preview quality shortly after each change",
         default=True,
+    )
+    use_aurora_layer: BoolProperty(
+        name="Aurora Layer",
+        description="Render the aurora as a noise-free forward-mapped layer composited behind the Cycles "
+                    "foreground (Render Aurora Layer computes it); off: Cycles renders the aurora volume",
+        default=False,
+        update=_update_aurora_layer,
+    )
+    layer_workers: IntProperty(
+        name="Layer Workers",
+        description="Worker processes for the aurora layer (0: every core but one)",
+        default=0,
+        min=0,
+        max=64,
     )
 
 

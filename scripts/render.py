@@ -248,6 +248,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                         help="date and time of the scene in UTC, e.g. 2026-12-15T21:00:00Z (default that)")
     parser.add_argument("--moon", action=argparse.BooleanOptionalAction, default=False,
                         help="add the Moon for the site and time: disk, moonlight, moonlit sky (default off)")
+    parser.add_argument("--aurora-layer", action="store_true",
+                        help="image the aurora by forward mapping (noise-free, no render samples) and composite "
+                             "it behind the Cycles foreground; a camera it cannot image falls back to Cycles")
     parser.add_argument("--extension", type=Path, default=None, metavar="ZIP",
                         help="install this extension zip into the user folder first")
     args = parser.parse_args(argv)
@@ -390,7 +393,10 @@ def render(args: argparse.Namespace) -> None:
         raise RuntimeError("adding the star sky failed (see the message above)")
     bpy.ops.aurora.exposure_rig()
     size = f"{args.resolution[0]}x{args.resolution[1]}, {args.samples} samples"
-    if args.frames is None:
+    layer = aurora_layer(scene) if args.aurora_layer else None
+    if layer is not None:
+        output = render_with_layer(scene, layer, args, output, size, stage)
+    elif args.frames is None:
         scene.frame_set(args.frame)
         scene.render.filepath = str(output)
         bpy.ops.render.render(write_still=True)
@@ -437,6 +443,64 @@ def set_video_output(scene) -> None:
     scene.render.ffmpeg.format = "MPEG4"
     scene.render.ffmpeg.codec = "H264"
     scene.render.ffmpeg.constant_rate_factor = "HIGH"
+
+
+def aurora_layer(scene):
+    """The add-on's layer module when the scene camera suits it, else None (Cycles renders the aurora)."""
+    import importlib
+
+    layer = importlib.import_module(f"{EXTENSION_MODULE}.aurora_addon.layer")
+    try:
+        layer.layer_camera(scene)
+    except layer.LayerUnsupported as error:
+        print(f"[render.py] aurora layer: {error}; rendering the aurora with Cycles instead", flush=True)
+        return None
+    return layer
+
+
+def render_with_layer(scene, layer, args, output: Path, size: str, stage) -> Path:
+    """The aurora layer of every frame composited over Cycles; returns the image path (pattern for frames).
+
+    A still renders the Cycles scene and composites in one render. A frame range whose camera and
+    scene do not move (only the aurora changes) renders the Cycles scene pass once and composites
+    every frame from it, with no Cycles work per frame; otherwise Cycles renders the scene pass
+    with every frame. The layer images are written first, one per frame, and the compositor reads
+    them as an image sequence, so --video works as without the layer.
+    """
+    import bpy
+
+    frames = [args.frame] if args.frames is None else list(range(args.frames[0], args.frames[1] + 1))
+    if not args.video:
+        scene.render.image_settings.color_mode = "RGB"
+    scene_pass = None
+    if len(frames) > 1 and layer.scene_is_static(scene):
+        scene.frame_set(frames[0])
+        scene_pass = layer.load_image(layer.render_scene_pass(
+            scene, layer.layer_path(scene, frames[0]).with_name(f"{output.stem.rstrip('#_')}_scene_pass.exr")))
+        stage(f"Cycles scene pass, once for all {len(frames)} frames (static camera and scene), {size}")
+    elif len(frames) > 1:
+        print("[render.py] the camera or scene moves: Cycles renders the scene pass with every frame", flush=True)
+    paths = []
+    for frame in frames:
+        paths.append(layer.frame_layer(scene, frame))
+        stage(f"aurora layer frame {frame}")
+    layer.build_composite(scene, layer.load_image(paths[0], sequence=True), scene_pass)
+    what = "composite" if scene_pass is not None else f"Cycles scene pass + composite, {size}"
+    if args.frames is None:
+        scene.frame_set(args.frame)
+        scene.render.filepath = str(output)
+        bpy.ops.render.render(write_still=True)
+        stage(f"{what}, frame {args.frame}")
+        return output
+    if args.video:
+        pattern = str(output.with_suffix(".mp4"))
+    else:
+        pattern = str(output) if "#" in output.name else str(output.with_name(f"{output.stem}_####{output.suffix}"))
+    scene.render.filepath = pattern
+    scene.render.use_file_extension = False
+    bpy.ops.render.render(animation=True)
+    stage(f"{what}, frames {frames[0]}-{frames[-1]}")
+    return Path(pattern)
 
 
 def main() -> int:

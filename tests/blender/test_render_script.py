@@ -160,3 +160,18 @@ def test_animated_range_bakes_a_sequence_then_renders_an_mp4(addon, extension_zi
     scene = bpy.context.scene
     assert scene.aurora.time_mode == "REAL_TIME" and scene.render.fps == 30
     assert scene.render.use_motion_blur and abs(scene.render.motion_blur_shutter - 0.6) < 1e-6  # 0.02 s x 30 fps
+
+
+def test_aurora_layer_frames_render_the_cycles_scene_pass_once(extension_zip, tmp_path):
+    """--aurora-layer: the layer per frame composited over one Cycles scene pass (static scene)."""
+    user = tempfile.mkdtemp(prefix="aurora-render-user-")
+    output = tmp_path / "layer_####.png"
+    result = run_python(SCRIPT, "--extension", str(extension_zip), "--output", str(output), "--aurora-layer",
+                        "--preset", "homogeneous_arc", "--quality", "preview", "--frames", "1-2",
+                        "--resolution", "32x18", "--samples", "2", "--landscape", "tundra",
+                        env={"BLENDER_USER_RESOURCES": user})
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    assert "Cycles scene pass, once for all 2 frames" in result.stdout
+    assert "aurora layer frame 1" in result.stdout and "aurora layer frame 2" in result.stdout
+    for frame in (1, 2):
+        assert (tmp_path / f"layer_{frame:04d}.png").stat().st_size > 0

@@ -1,0 +1,232 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The aurora layer (physics.forward through aurora_addon.layer) against Cycles, on both Blender versions.
+
+-   the layer equals a converged Cycles render of the same aurora (no scene): relative L2 ≤ 2 %,
+    mean ≤ 1 %, for three presets and two cameras (perspective, equisolid fisheye);
+-   the fisheye layer's corona rays converge where Cycles' do, on the magnetic zenith;
+-   the composite (Cycles scene with the aurora hidden from camera rays + the layer behind the
+    foreground's alpha) equals a full Cycles render within its noise, mask edges included;
+-   a camera the layer cannot image is refused with a clear message, and Cycles renders the aurora.
+
+Cycles uses a 1-pixel box filter here, the layer's pixel (its default Blackman-Harris filter
+would blur edges by a further pixel).
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+
+import bpy
+import numpy as np
+import pytest
+from mathutils import Vector
+from test_presets_render import aim_camera, line_miss_distance, vanishing_point
+
+
+def module(addon, name):
+    return importlib.import_module(f"{addon.__name__}.{name}")
+
+
+def black_world(scene):
+    world = bpy.data.worlds.new("Black")
+    world.color = (0.0, 0.0, 0.0)
+    if world.node_tree is not None:
+        world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.0
+    scene.world = world
+
+
+def cycles_pixels(addon, scene, path, samples, seed=0):
+    """A Cycles render of the scene as linear RGB (rows top first), box filter, no denoising."""
+    module(addon, "aurora_addon.scene_build").configure_cycles(
+        scene, samples=samples, resolution=(scene.render.resolution_x, scene.render.resolution_y))
+    cycles = scene.cycles
+    cycles.use_adaptive_sampling = False
+    cycles.use_denoising = False
+    cycles.pixel_filter_type = "BOX"
+    cycles.filter_width = 1.0
+    cycles.seed = seed
+    scene.view_settings.view_transform = "Standard"
+    settings = scene.render.image_settings
+    settings.file_format = "OPEN_EXR"
+    settings.color_depth = "32"
+    scene.render.filepath = str(path)
+    bpy.ops.render.render(write_still=True)
+    return read_exr(path)
+
+
+def read_exr(path):
+    image = bpy.data.images.load(str(path))
+    width, height = image.size
+    pixels = np.array(image.pixels[:], dtype=np.float64).reshape(height, width, 4)[::-1, :, :3]
+    bpy.data.images.remove(image)
+    return pixels
+
+
+def fisheye_camera(direction, size):
+    data = bpy.data.cameras.new("Fisheye")
+    data.type = "PANO"
+    data.panorama_type = "FISHEYE_EQUISOLID"
+    data.fisheye_fov = math.pi
+    data.fisheye_lens = 8.0
+    data.sensor_width = data.sensor_height = 2 * 2 * 8.0 * math.sin(math.pi / 4)  # the 180° circle fills the frame
+    data.clip_end = 3.0e6
+    camera = bpy.data.objects.new("Fisheye", data)
+    camera.location = (0.0, 0.0, 2.0)
+    camera.rotation_euler = Vector(direction).to_track_quat("-Z", "Y").to_euler()
+    bpy.context.collection.objects.link(camera)
+    scene = bpy.context.scene
+    scene.camera = camera
+    scene.render.resolution_x = scene.render.resolution_y = size
+    scene.render.resolution_percentage = 100
+    return camera
+
+
+def baked(preset):
+    assert bpy.ops.aurora.add(preset=preset) == {"FINISHED"}
+    obj = bpy.context.active_object
+    assert bpy.ops.aurora.bake(quality="PREVIEW") == {"FINISHED"}
+    return obj
+
+
+def aurora_centre(obj):
+    return sum((obj.matrix_world @ Vector(c) for c in obj.bound_box), Vector()) / 8.0
+
+
+def layer_pixels(addon, scene):
+    layer = module(addon, "aurora_addon.layer")
+    return layer.render_rgb(layer.LayerInputs(scene))
+
+
+def relative_errors(image, reference):
+    l2 = float(np.linalg.norm(image - reference) / np.linalg.norm(reference))
+    mean = float(abs(image.mean() - reference.mean()) / reference.mean())
+    return l2, mean
+
+
+CASES = [("folded_curtain", "perspective"), ("rayed_band", "perspective"), ("corona", "perspective"),
+         ("folded_curtain", "fisheye"), ("rayed_band", "fisheye"), ("corona", "fisheye")]
+
+
+@pytest.mark.parametrize("preset, camera", CASES)
+def test_layer_equals_converged_cycles(addon, tmp_path, preset, camera):
+    obj = baked(preset)
+    scene = bpy.context.scene
+    black_world(scene)
+    if camera == "perspective":
+        aim_camera(aurora_centre(obj) - Vector((0.0, 0.0, 2.0)), 16.0, (48, 27))
+    else:
+        fisheye_camera((0.0, 0.0, 1.0), 32)
+    layer = layer_pixels(addon, scene)
+    cycles = cycles_pixels(addon, scene, tmp_path / "cycles.exr", samples=256)
+    l2, mean = relative_errors(layer, cycles)
+    print(f"layer vs Cycles, {preset} {camera}: relative L2 {100 * l2:.2f} %, mean {100 * mean:.2f} %")
+    assert l2 <= 0.02 and mean <= 0.01
+
+
+def test_fisheye_corona_rays_converge_on_the_magnetic_zenith_as_in_cycles(addon, tmp_path):
+    physics_frame = module(addon, "physics.frame")
+    params = module(addon, "physics.params").load_preset("corona")
+    up_field = -np.asarray(physics_frame.field_direction(params.field.inclination_deg, params.field.declination_deg))
+    baked("corona")
+    size = 96
+    fisheye_camera(up_field, size)  # equisolid: lines through the centre stay straight
+    scene = bpy.context.scene
+    black_world(scene)
+    centre = np.array([(size - 1) / 2.0, (size - 1) / 2.0])
+    for name, image in (("layer", layer_pixels(addon, scene)),
+                        ("Cycles", cycles_pixels(addon, scene, tmp_path / "corona.exr", samples=8))):
+        green = image[..., 1]
+        point = vanishing_point(green)
+        distance = float(np.linalg.norm(point - centre))
+        near = line_miss_distance(green, centre)
+        print(f"fisheye corona ({name}): vanishing point {distance:.1f} px from the magnetic zenith, "
+              f"ray lines miss it by {near:.1f} px")
+        assert distance < 4.0 and near < 5.0
+
+
+def occluded_scene(addon, obj):
+    """The aurora behind a grey slab that covers the left part of the frame, under a faint sky."""
+    scene = bpy.context.scene
+    aim_camera(aurora_centre(obj) - Vector((0.0, 0.0, 2.0)), 16.0, (48, 27))
+    camera = scene.camera
+    bpy.context.view_layer.update()  # the camera's matrix_world follows its new rotation
+    forward = camera.matrix_world.to_3x3() @ Vector((0.0, 0.0, -1.0))
+    right = camera.matrix_world.to_3x3() @ Vector((1.0, 0.0, 0.0))
+    bpy.ops.mesh.primitive_plane_add(size=1.0)
+    slab = bpy.context.active_object
+    slab.rotation_euler = camera.rotation_euler
+    slab.scale = (40.0, 60.0, 1.0)
+    slab.location = camera.location + forward * 50.0 - right * 22.0  # its edge crosses the frame, tilted
+    slab.rotation_euler.z += 0.3
+    material = bpy.data.materials.new("Grey")
+    material.diffuse_color = (0.5, 0.5, 0.5, 1.0)
+    slab.data.materials.append(material)
+    world = bpy.data.worlds.new("Faint")
+    scene.world = world
+    if world.node_tree is None:
+        world.use_nodes = True
+    background = world.node_tree.nodes["Background"]
+    background.inputs["Color"].default_value = (0.2, 0.3, 0.6, 1.0)
+    background.inputs["Strength"].default_value = 0.02
+    bpy.context.view_layer.objects.active = obj
+    return scene, slab
+
+
+def test_composite_equals_a_full_cycles_render_within_noise(addon, tmp_path):
+    obj = baked("folded_curtain")
+    scene, _slab = occluded_scene(addon, obj)
+    samples = 64
+    full_a = cycles_pixels(addon, scene, tmp_path / "full_a.exr", samples, seed=1)
+    full_b = cycles_pixels(addon, scene, tmp_path / "full_b.exr", samples, seed=2)
+    layer = module(addon, "aurora_addon.layer")
+    path = layer.write_exr(layer.render_rgb(layer.LayerInputs(scene)), tmp_path / "layer.exr")
+    # The foreground's coverage, from the scene pass the composite reads: edge pixels are 0 < α < 1.
+    layer.configure_scene_pass(scene)
+    alpha = coverage(scene, tmp_path / "scene_pass.exr")
+    layer.build_composite(scene, layer.load_image(path))
+    assert not obj.visible_camera and scene.render.film_transparent
+    composite = cycles_pixels(addon, scene, tmp_path / "composite.exr", samples, seed=3)
+    edge = (alpha > 0.02) & (alpha < 0.98)
+    assert (alpha > 0.98).mean() > 0.2 and (alpha < 0.02).mean() > 0.2 and edge.sum() >= 10
+    aurora_covered = (alpha > 0.98) & (layer_pixels(addon, scene).sum(axis=-1) > 0)
+    assert aurora_covered.any(), "the slab must hide some aurora"
+    # Alpha compositing gives a partly covered pixel the aurora's mean over the whole pixel, where
+    # Cycles sees it over the uncovered part only: exact where the aurora is flat across the pixel,
+    # a few % off on edge pixels that cut bright structure (here 5 km pixels on 4 km voxels).
+    for name, mask, bias in (("whole frame", np.ones_like(edge), 0.02), ("mask edge", edge, 0.05)):
+        noise = float(np.linalg.norm((full_a - full_b)[mask]) / math.sqrt(2.0))
+        difference = float(np.linalg.norm((composite - full_a)[mask]))
+        scale = float(np.linalg.norm(full_a[mask]))
+        print(f"composite vs full Cycles, {name}: {100 * difference / scale:.2f} %, "
+              f"one render's noise {100 * noise / scale:.2f} %")
+        assert difference <= 2.0 * noise + bias * scale
+    layer.restore_cycles(scene)
+    assert obj.visible_camera and not scene.render.film_transparent
+
+
+def coverage(scene, path):
+    """α of the scene pass (transparent film, aurora hidden from camera rays), rows top first."""
+    scene.render.image_settings.file_format = "OPEN_EXR"
+    scene.render.image_settings.color_mode = "RGBA"
+    scene.render.filepath = str(path)
+    bpy.ops.render.render(write_still=True)
+    image = bpy.data.images.load(str(path))
+    width, height = image.size
+    alpha = np.array(image.pixels[:], dtype=np.float64).reshape(height, width, 4)[::-1, :, 3]
+    bpy.data.images.remove(image)
+    return alpha
+
+
+def test_orthographic_camera_is_refused_and_cycles_keeps_the_aurora(addon):
+    obj = baked("homogeneous_arc")
+    scene = bpy.context.scene
+    aim_camera(aurora_centre(obj), 16.0, (16, 9))
+    scene.camera.data.type = "ORTHO"
+    layer = module(addon, "aurora_addon.layer")
+    with pytest.raises(layer.LayerUnsupported, match="orthographic.*PERSP.*FISHEYE_EQUISOLID"):
+        layer.layer_camera(scene)
+    # Under blender -b an operator's error report raises; the message names the camera and the fallback.
+    with pytest.raises(RuntimeError, match="orthographic.*rendered by Cycles instead"):
+        bpy.ops.aurora.render_layer()
+    assert obj.visible_camera and not scene.aurora.use_aurora_layer and not scene.render.film_transparent
