@@ -34,7 +34,7 @@ VERSION := $(shell sed -n 's/^version = "\(.*\)"/\1/p' blender_manifest.toml)
 ZIP := dist/aurora_borealis-$(VERSION).zip
 PYTEST_ARGS ?=
 
-.PHONY: all venv extension install render test bench bench-render bench-voxel bench-converge bench-animation mutate clean
+.PHONY: all venv extension install render test bench bench-render bench-voxel bench-converge bench-animation bench-layer mutate clean
 
 all: test
 
@@ -115,6 +115,11 @@ mutate: $(STAMP)
 LANDSCAPE_BENCH_ARGS ?=
 bench-landscape: extension
 	$(PY) bench/landscape.py $(LANDSCAPE_BENCH_ARGS)
+
+# The aurora layer against Cycles, time against error at 480x270 and 960x540 (about 15 minutes on two
+# cores): writes bench/results/layer_speed.json and its section of docs/performance.md.
+bench-layer: extension
+	$(PY) bench/layer_speed.py
 
 clean:
 	rm -rf dist out .blender_user .pytest_cache

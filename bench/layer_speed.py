@@ -1,0 +1,226 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The aurora layer against Cycles: time against error for the aurora alone, at two render sizes.
+
+The default preset (``folded_curtain``, final quality) seen by the default scene's camera, with
+nothing else in the scene (black world, no ground), so that both renderers image the same grids.
+For each size:
+
+-   **reference**: Cycles with the add-on's settings and a 1-pixel box filter at ``--reference``
+    samples, rendered twice with different seeds; the mean of the two is the reference and their
+    difference gives its own noise, which is taken out of every error below
+    (``error² = ‖I − R‖² − σ_R²``, relative to ‖R‖), so errors under the reference's noise read 0.
+-   **Cycles** at 1, 2, 4, ... samples (time of ``bpy.ops.render.render``, one process, all cores);
+-   **layer** (:func:`aurora_addon.layer.render_rgb`, the forward mapping), with 1 and 2 worker
+    processes, reading the bake file as the add-on does.
+
+Equal error: the Cycles time at the layer's error, interpolated log-log between the measured
+sample counts (or extrapolated from the last two when the layer's error lies beyond them, marked
+so). Writes ``bench/results/layer_speed.json`` and the section between the ``aurora-layer``
+markers of ``docs/performance.md``.
+
+Usage: ``python bench/layer_speed.py [--sizes 480x270,960x540] [--reference 256]``
+(``make bench-layer``; bpy must be installed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import importlib
+import json
+import math
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="aurora-bench-user-")
+
+import bpy  # noqa: E402
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(REPO / "scripts"))
+import build_extension  # noqa: E402
+
+RESULT = REPO / "bench" / "results" / "layer_speed.json"
+DOC = REPO / "docs" / "performance.md"
+BEGIN, END = "<!-- aurora-layer:begin -->", "<!-- aurora-layer:end -->"
+SAMPLES = (1, 2, 4, 8, 16)
+
+
+def install():
+    zip_path = build_extension.build(Path(tempfile.mkdtemp(prefix="aurora-bench-dist-")))
+    assert bpy.ops.extensions.package_install_files(
+        filepath=str(zip_path), repo="user_default", enable_on_install=True) == {"FINISHED"}
+    return importlib.import_module("bl_ext.user_default.aurora_borealis.aurora_addon")
+
+
+def aurora_alone(addon, size, folder: Path):
+    """The default scene's camera and the default aurora, and nothing else."""
+    bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
+    bpy.ops.wm.save_as_mainfile(filepath=str(folder / "layer_bench.blend"))
+    assert bpy.ops.aurora.build_scene() == {"FINISHED"}
+    assert bpy.ops.aurora.add(preset="folded_curtain") == {"FINISHED"}
+    scene = bpy.context.scene
+    keep = {scene.camera.name} | {obj.name for obj in addon.baking.aurora_objects(scene)}
+    for obj in [o for o in scene.objects if o.name not in keep]:
+        bpy.data.objects.remove(obj)
+    world = bpy.data.worlds.new("Black")
+    world.color = (0.0, 0.0, 0.0)
+    if world.node_tree is not None:
+        world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.0
+    scene.world = world
+    addon.scene_build.configure_cycles(scene, samples=1, resolution=size)
+    cycles = scene.cycles
+    cycles.use_adaptive_sampling = False
+    cycles.use_denoising = False
+    cycles.pixel_filter_type = "BOX"
+    cycles.filter_width = 1.0
+    scene.view_settings.view_transform = "Standard"
+    scene.render.image_settings.file_format = "OPEN_EXR"
+    scene.render.image_settings.color_depth = "32"
+    return scene
+
+
+def cycles(scene, samples, seed, path):
+    scene.cycles.samples = samples
+    scene.cycles.seed = seed
+    scene.render.filepath = str(path)
+    start = time.perf_counter()
+    bpy.ops.render.render(write_still=True)
+    seconds = time.perf_counter() - start
+    image = bpy.data.images.load(str(path))
+    width, height = image.size
+    pixels = np.array(image.pixels[:], dtype=np.float64).reshape(height, width, 4)[::-1, :, :3]
+    bpy.data.images.remove(image)
+    return pixels, seconds
+
+
+def error(image, reference, reference_noise2):
+    """Relative L2 error against the reference with the reference's own noise taken out."""
+    d2 = float(np.sum((image - reference) ** 2)) - reference_noise2
+    return math.sqrt(max(d2, 0.0)) / float(np.linalg.norm(reference))
+
+
+def time_at_error(rows, target):
+    """Cycles seconds at ``target`` error: log-log interpolation, else extrapolation from the end."""
+    pts = sorted((r["seconds"], r["error"]) for r in rows if r["error"] > 0)
+    if len(pts) < 2:
+        return None, False
+    for (t0, e0), (t1, e1) in zip(pts, pts[1:]):
+        if e1 <= target <= e0:
+            f = math.log(target / e0) / math.log(e1 / e0)
+            return math.exp(math.log(t0) + f * math.log(t1 / t0)), False
+    (t0, e0), (t1, e1) = (pts[-2], pts[-1]) if target < pts[-1][1] else (pts[0], pts[1])
+    slope = math.log(e1 / e0) / math.log(t1 / t0)
+    return math.exp(math.log(t1) + math.log(target / e1) / slope), True
+
+
+def measure(addon, size, reference_samples, folder):
+    scene = aurora_alone(addon, size, folder)
+    layer = addon.layer
+    inputs = layer.LayerInputs(scene)
+    runs = {}
+    for workers in (1, 2):
+        start = time.perf_counter()
+        pixels = layer.render_rgb(inputs, workers=workers)
+        runs[workers] = (pixels, time.perf_counter() - start)
+    ref_a, ta = cycles(scene, reference_samples, 101, folder / "ref_a.exr")
+    ref_b, tb = cycles(scene, reference_samples, 202, folder / "ref_b.exr")
+    reference = 0.5 * (ref_a + ref_b)
+    # Var of the mean of two renders = half a render's; ‖a − b‖² = 2 × a render's noise².
+    noise2 = 0.25 * float(np.sum((ref_a - ref_b) ** 2))
+    rows = []
+    for samples in SAMPLES:
+        pixels, seconds = cycles(scene, samples, 7, folder / f"cycles_{samples}.exr")
+        rows.append({"samples": samples, "seconds": seconds, "error": error(pixels, reference, noise2)})
+        print(f"{size[0]}x{size[1]} Cycles {samples:3d} spp: {seconds:6.2f} s, error {rows[-1]['error']:.4f}",
+              flush=True)
+    layer_rows = []
+    for workers, (pixels, seconds) in runs.items():
+        e = error(pixels, reference, noise2)
+        at, extrapolated = time_at_error(rows, e)
+        layer_rows.append({"workers": workers, "seconds": seconds, "error": e,
+                           "mean_error": float(abs(pixels.mean() - reference.mean()) / reference.mean()),
+                           "cycles_seconds_at_equal_error": at, "extrapolated": extrapolated,
+                           "speedup": at / seconds if at else None})
+        print(f"{size[0]}x{size[1]} layer, {workers} worker(s): {seconds:6.2f} s, error {e:.4f}, "
+              f"Cycles at that error {at and round(at, 1)} s{' (extrapolated)' if extrapolated else ''}", flush=True)
+    grids_voxel = importlib.import_module("bl_ext.user_default.aurora_borealis.physics.vdb").read_sparse(
+        inputs.volumes[0][1]).voxel_size_m
+    return {"size": list(size), "voxel_size_m": grids_voxel,
+            "reference": {"samples": reference_samples, "seconds": [ta, tb],
+                          "noise": math.sqrt(noise2) / float(np.linalg.norm(reference))},
+            "cycles": rows, "layer": layer_rows}
+
+
+def section(result) -> str:
+    lines = [
+        "## Aurora layer against Cycles (aurora alone)",
+        "",
+        f"`{result['command']}` ({result['date']}, {result['machine']['cpus']} CPUs, load average "
+        f"{result['machine']['load_average_1min']} at the start: other work was running, so every time is "
+        "inflated). The default preset at final quality seen by the default scene's camera, no scene; "
+        "errors are relative L2 against a Cycles reference (two seeds averaged, its own noise taken out), "
+        "Cycles with a 1-pixel box filter, the layer as `aurora_addon.layer.render_rgb` runs it (reading the "
+        "bake file).",
+        "",
+        "| size | renderer | samples / workers | seconds | error | Cycles s at equal error | speed-up |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for entry in result["figures"]["sizes"]:
+        size = f"{entry['size'][0]}×{entry['size'][1]}"
+        for row in entry["cycles"]:
+            lines.append(f"| {size} | Cycles | {row['samples']} spp | {row['seconds']:.2f} | {row['error']:.4f} | | |")
+        for row in entry["layer"]:
+            at = row["cycles_seconds_at_equal_error"]
+            mark = " (extrapolated)" if row["extrapolated"] else ""
+            lines.append(f"| {size} | layer | {row['workers']} worker(s) | {row['seconds']:.2f} | {row['error']:.4f} "
+                         f"| {'' if at is None else f'{at:.1f}{mark}'} | "
+                         f"{'' if row['speedup'] is None else f'{row['speedup']:.0f}×'} |")
+        ref = entry["reference"]
+        lines.append(f"| {size} | reference | 2 × {ref['samples']} spp | {sum(ref['seconds']):.1f} | "
+                     f"noise {ref['noise']:.4f} | | |")
+    lines += ["", "Goal (issue 15): the layer ≥ 20× faster than Cycles at equal error.", ""]
+    return "\n".join(lines)
+
+
+def write_doc(result) -> None:
+    text = DOC.read_text() if DOC.exists() else ""
+    block = f"{BEGIN}\n{section(result)}{END}"
+    if BEGIN in text and END in text:
+        text = text[:text.index(BEGIN)] + block + text[text.index(END) + len(END):]
+    else:
+        text = text.rstrip("\n") + "\n\n" + block + "\n"
+    DOC.write_text(text)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--sizes", default="480x270,960x540")
+    parser.add_argument("--reference", type=int, default=256, help="Cycles samples of each reference render")
+    parser.add_argument("--no-write", action="store_true", help="print only")
+    args = parser.parse_args(argv)
+    sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
+    addon = install()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    folder = Path(tempfile.mkdtemp(prefix="aurora-layer-bench-"))
+    entries = [measure(addon, size, args.reference, folder) for size in sizes]
+    result = {"benchmark": "layer_speed", "command": "python bench/layer_speed.py " + " ".join(argv or sys.argv[1:]),
+              "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+              "machine": {"cpus": os.cpu_count(), "load_average_1min": None if load is None else round(load, 2),
+                          "python": platform.python_version(), "blender": bpy.app.version_string},
+              "figures": {"sizes": entries}}
+    if not args.no_write:
+        RESULT.parent.mkdir(exist_ok=True)
+        RESULT.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
+        write_doc(result)
+        print(f"wrote {RESULT.relative_to(REPO)} and {DOC.relative_to(REPO)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
