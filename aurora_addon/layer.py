@@ -145,6 +145,13 @@ def transmittance_table(scene):
     return elevation, table
 
 
+CYCLES_HALF_VOXEL_OFFSET: bool = bpy.app.version < (5, 0, 0)
+"""Blender 4.5's Cycles draws a .vdb half a voxel (+Δ/2) off the voxel-centre convention that the
+files, OpenVDB and 5.x Cycles follow (measured: a lone voxel's image moves by Δ/2,
+tests/blender/test_layer.py): on 4.5 the layer moves the grids the same way, so it lies where
+Cycles draws them, for the composite's sake."""
+
+
 class LayerInputs:
     """Everything the layer needs, read from Blender on the main thread (plain values only)."""
 
@@ -178,6 +185,8 @@ def render_rgb(inputs: LayerInputs, *, workers: int = 1, progress=None, cancel=N
                 progress((index + fraction) / n, f"{name}: {message}")
 
         grids = vdb.read_sparse(path)
+        if CYCLES_HALF_VOXEL_OFFSET:
+            matrix = matrix @ _translation(0.5 * grids.voxel_size_m)
         rayleigh = forward.render_rayleigh(grids, cam, world_from_grid=matrix, transmittance=inputs.transmittance,
                                            workers=workers, progress=report, cancel=cancel)
         out += forward.layer_rgb(rayleigh, inputs.weights)
@@ -232,6 +241,12 @@ class LayerJob:
 
     def join(self, timeout: float | None = None) -> None:
         self._thread.join(timeout)
+
+
+def _translation(offset_m: float) -> np.ndarray:
+    matrix = np.eye(4)
+    matrix[:3, 3] = offset_m
+    return matrix
 
 
 def default_workers() -> int:
