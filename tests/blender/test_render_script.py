@@ -175,3 +175,24 @@ def test_aurora_layer_frames_render_the_cycles_scene_pass_once(extension_zip, tm
     assert "aurora layer frame 1" in result.stdout and "aurora layer frame 2" in result.stdout
     for frame in (1, 2):
         assert (tmp_path / f"layer_{frame:04d}.png").stat().st_size > 0
+
+
+def test_aurora_layer_follows_a_drifting_arc_sequence_into_an_mp4(extension_zip, tmp_path):
+    """--aurora-layer over a VDB sequence with drift keyframes: one Cycles scene pass, one video."""
+    user = tempfile.mkdtemp(prefix="aurora-render-user-")
+    output = tmp_path / "drift.png"
+    result = run_python(SCRIPT, "--extension", str(extension_zip), "--output", str(output), "--aurora-layer",
+                        "--preset", "drifting_arc", "--quality", "preview", "--frames", "1-2", "--real-time",
+                        "--fps", "30", "--shutter", "0.02", "--video", "--resolution", "32x18", "--samples", "1",
+                        "--workers", "1", "--landscape", "tundra", env={"BLENDER_USER_RESOURCES": user})
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    assert "Cycles scene pass, once for all 2 frames" in result.stdout
+    assert (tmp_path / "drift.mp4").stat().st_size > 0
+    layers = sorted((tmp_path / "aurora_cache" / "layer").glob("drift_layer_*.exr"))
+    assert [p.name for p in layers] == ["drift_layer_0001.exr", "drift_layer_0002.exr"]
+    import bpy
+    import numpy as np
+
+    images = [bpy.data.images.load(str(p)) for p in layers]
+    first, second = (np.array(image.pixels[:]) for image in images)
+    assert first.sum() > 0 and not np.allclose(first, second), "the arc drifts between the frames"
