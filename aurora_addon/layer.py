@@ -25,6 +25,7 @@ scene's atmospheric extinction where the sky module provides it.
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -164,11 +165,40 @@ class LayerInputs:
         self.weights = line_weights(scene)
         self.transmittance = transmittance_table(scene)
         self.volumes = []
-        for obj in aurora_volumes(scene):
+        objects = aurora_volumes(scene)
+        for obj in objects:
             path = volume_file(obj)
             if not path.is_file():
                 raise FileNotFoundError(f"aurora '{obj.name}' has no baked grids at {path}; bake it first")
             self.volumes.append((obj.name, path, np.array(obj.matrix_world, dtype=np.float64)))
+        self.shutter_matrices = _shutter_matrices(scene, objects)
+
+
+MOTION_SAMPLES: int = 9
+"""Object transforms sampled across the shutter when Cycles motion blur is on (the layer averages
+the images of the grids at these transforms, as Cycles blurs the moving volume)."""
+
+
+def _shutter_matrices(scene, objects) -> list[list[np.ndarray]]:
+    """Per aurora, its world matrices at :data:`MOTION_SAMPLES` instants across the shutter, or
+    just the frame's when motion blur is off or the object does not move during the exposure."""
+    frame_matrices = [[np.array(obj.matrix_world, dtype=np.float64)] for obj in objects]
+    render = scene.render
+    if not render.use_motion_blur or not objects or render.motion_blur_shutter <= 0.0:
+        return frame_matrices
+    shutter = float(render.motion_blur_shutter)
+    start = {"START": 0.0, "END": -shutter}.get(render.motion_blur_position, -0.5 * shutter)
+    frame = scene.frame_current
+    samples = [[] for _ in objects]
+    try:
+        for k in range(MOTION_SAMPLES):
+            t = frame + start + shutter * (k + 0.5) / MOTION_SAMPLES
+            scene.frame_set(math.floor(t), subframe=t - math.floor(t))
+            for index, obj in enumerate(objects):
+                samples[index].append(np.array(obj.matrix_world, dtype=np.float64))
+    finally:
+        scene.frame_set(frame)
+    return [s if not all(np.allclose(m, s[0]) for m in s) else f for s, f in zip(samples, frame_matrices)]
 
 
 def render_rgb(inputs: LayerInputs, *, workers: int = 1, progress=None, cancel=None) -> np.ndarray:
@@ -179,17 +209,22 @@ def render_rgb(inputs: LayerInputs, *, workers: int = 1, progress=None, cancel=N
     cam = inputs.camera
     out = np.zeros((cam.height, cam.width, 3))
     n = max(1, len(inputs.volumes))
-    for index, (name, path, matrix) in enumerate(inputs.volumes):
-        def report(fraction, message, index=index, name=name):
+    for index, (name, path, _) in enumerate(inputs.volumes):
+        matrices = inputs.shutter_matrices[index]
+
+        def report(fraction, message, index=index, name=name, sample=0, count=1):
             if progress is not None:
-                progress((index + fraction) / n, f"{name}: {message}")
+                progress((index + (sample + fraction) / count) / n, f"{name}: {message}")
 
         grids = vdb.read_sparse(path)
-        if CYCLES_HALF_VOXEL_OFFSET:
-            matrix = matrix @ _translation(0.5 * grids.voxel_size_m)
-        rayleigh = forward.render_rayleigh(grids, cam, world_from_grid=matrix, transmittance=inputs.transmittance,
-                                           workers=workers, progress=report, cancel=cancel)
-        out += forward.layer_rgb(rayleigh, inputs.weights)
+        for sample, matrix in enumerate(matrices):
+            if CYCLES_HALF_VOXEL_OFFSET:
+                matrix = matrix @ _translation(0.5 * grids.voxel_size_m)
+            rayleigh = forward.render_rayleigh(
+                grids, cam, world_from_grid=matrix, transmittance=inputs.transmittance, workers=workers,
+                progress=lambda f, m, sample=sample, count=len(matrices): report(f, m, sample=sample, count=count),
+                cancel=cancel)
+            out += forward.layer_rgb(rayleigh, inputs.weights) / len(matrices)  # the shutter's mean image
     return out
 
 

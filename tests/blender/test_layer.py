@@ -153,6 +153,41 @@ def test_a_lone_voxel_renders_where_the_layer_puts_it(addon, tmp_path):
     assert ratio == pytest.approx(1.0, abs=0.025) and abs(centroid_l - centroid_c) < 0.1
 
 
+def test_motion_blur_spreads_the_layer_as_cycles_spreads_the_volume(addon, tmp_path):
+    """A lone voxel keyframed to move 4 km east per frame, Cycles motion blur over a whole frame."""
+    g = module(addon, "physics.voxels").SparseGrids(1000.0, deposit="nearest")
+    g.add(np.array([[0.0, 100e3, 0.0]]), np.array([[0.0, 1e27, 0.0]]))
+    path = tmp_path / "one.vdb"
+    module(addon, "physics.vdb").write_grids(path, g, {"seed": 0, "parameter_hash": "one", "version": 1})
+    obj = module(addon, "aurora_addon.scene_build").create_aurora_object(bpy.context, path, name="One")
+    obj.aurora.params_json = "{}"
+    for frame, x in ((1, -4000.0), (2, 0.0), (3, 4000.0)):
+        obj.location = (x, 0.0, 0.0)
+        obj.keyframe_insert("location", frame=frame)
+    for curve in obj.animation_data.action.fcurves if hasattr(obj.animation_data.action, "fcurves") else []:
+        for point in curve.keyframe_points:
+            point.interpolation = "LINEAR"
+    scene = bpy.context.scene
+    scene.frame_set(2)
+    black_world(scene)
+    aim_camera(Vector((0.0, 1.0, 0.0)), 200.0, (40, 40)).location = (0.0, 0.0, 0.0)
+    scene.render.use_motion_blur = True
+    scene.render.motion_blur_shutter = 1.0
+    layer = layer_pixels(addon, scene)[..., 1].sum(axis=0)
+    cycles = cycles_pixels(addon, scene, tmp_path / "blur.exr", samples=256)[..., 1].sum(axis=0)
+    x = np.arange(40)
+
+    def spread(columns):
+        mean = (x * columns).sum() / columns.sum()
+        return mean, math.sqrt((((x - mean) ** 2) * columns).sum() / columns.sum())
+
+    (mean_l, width_l), (mean_c, width_c) = spread(layer), spread(cycles)
+    print(f"motion blur: centroid {mean_l:.2f} / {mean_c:.2f} px, width {width_l:.2f} / {width_c:.2f} px, "
+          f"flux {cycles.sum() / layer.sum():.4f}")
+    assert width_l > 2.0  # 4 km of motion is 8.9 px here: the blur dominates the 1 km voxel
+    assert abs(mean_l - mean_c) < 0.15 and width_l == pytest.approx(width_c, rel=0.05)
+
+
 def test_fisheye_corona_rays_converge_on_the_magnetic_zenith_as_in_cycles(addon, tmp_path):
     physics_frame = module(addon, "physics.frame")
     params = module(addon, "physics.params").load_preset("corona")
