@@ -116,10 +116,12 @@ LANDSCAPE_BENCH_ARGS ?=
 bench-landscape: extension
 	$(PY) bench/landscape.py $(LANDSCAPE_BENCH_ARGS)
 
-# The aurora layer against Cycles, time against error at 480x270 and 960x540 (about 15 minutes on two
-# cores): writes bench/results/layer_speed.json and its section of docs/performance.md.
+# The aurora layer against Cycles: time against error at 480x270 and 960x540, and a 48-frame drifting
+# arc at 960x540 (about 30 minutes on two cores): bench/results/layer_*.json, a docs/performance.md section.
 bench-layer: extension
 	$(PY) bench/layer_speed.py
+	$(PY) bench/layer_sequence.py
+	$(PY) bench/layer_speed.py --doc-only
 
 clean:
 	rm -rf dist out .blender_user .pytest_cache

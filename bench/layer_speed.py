@@ -185,6 +185,21 @@ def section(result) -> str:
         lines.append(f"| {size} | reference | 2 × {ref['samples']} spp | {sum(ref['seconds']):.1f} | "
                      f"noise {ref['noise']:.4f} | | |")
     lines += ["", "Goal (issue 15): the layer ≥ 20× faster than Cycles at equal error.", ""]
+    sequence = REPO / "bench" / "results" / "layer_sequence.json"
+    if sequence.exists():
+        seq = json.loads(sequence.read_text())
+        f = seq["figures"]
+        lines += [
+            f"**Sequence** (`{seq['command']}`, {seq['date']}, load average {seq['machine']['load_average_1min']}): "
+            f"the `drifting_arc` preset ({f['quality']} bake, VDB sequence with drift keyframes) over {f['frames']} "
+            f"frames at {f['size']}, render stages only (bakes left out, the same for both): with the layer "
+            f"{f['layer_seconds']:.1f} s in all (the Cycles scene pass "
+            f"{'rendered once, the scene being static' if f['scene_pass_once'] else 'rendered with every frame'}); "
+            f"full Cycles frames at {f['samples']} samples {f['cycles_seconds_per_frame']:.1f} s per frame "
+            f"(measured on {f['cycles_frames_measured']} frames), {f['cycles_seconds_extrapolated']:.0f} s for "
+            f"{f['frames']}: {f['speedup']:.0f}× faster.",
+            "",
+        ]
     return "\n".join(lines)
 
 
@@ -203,7 +218,12 @@ def main(argv=None) -> int:
     parser.add_argument("--sizes", default="480x270,960x540")
     parser.add_argument("--reference", type=int, default=256, help="Cycles samples of each reference render")
     parser.add_argument("--no-write", action="store_true", help="print only")
+    parser.add_argument("--doc-only", action="store_true",
+                        help="only regenerate the docs/performance.md section from bench/results")
     args = parser.parse_args(argv)
+    if args.doc_only:
+        write_doc(json.loads(RESULT.read_text()))
+        return 0
     sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
     addon = install()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
