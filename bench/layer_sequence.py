@@ -33,7 +33,7 @@ STAGE = re.compile(r"^\[render\.py\] (?P<name>.+): (?P<seconds>[0-9.]+) s$")
 
 def run(args: list[str], user: str) -> dict[str, float]:
     command = [sys.executable, str(REPO / "scripts" / "render.py"), *args]
-    result = subprocess.run(command, capture_output=True, text=True, cwd=REPO,
+    result = subprocess.run(command, capture_output=True, text=True, cwd=REPO, check=False,
                             env={**os.environ, "BLENDER_USER_RESOURCES": user})
     if result.returncode != 0:
         raise RuntimeError(f"{' '.join(command)} failed:\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}")
@@ -58,9 +58,9 @@ def main(argv=None) -> int:
     parser.add_argument("--samples", type=int, default=32)
     parser.add_argument("--quality", default="preview", choices=("preview", "final"))
     args = parser.parse_args(argv)
-    zip_path = subprocess.run([sys.executable, str(REPO / "scripts" / "build_extension.py")], cwd=REPO,
-                              capture_output=True, text=True, check=True)
-    dist = sorted((REPO / "dist").glob("aurora_borealis-*.zip"))[-1]
+    subprocess.run([sys.executable, str(REPO / "scripts" / "build_extension.py")], cwd=REPO, capture_output=True,
+                   text=True, check=True)
+    dist = max((REPO / "dist").glob("aurora_borealis-*.zip"))
     folder = Path(tempfile.mkdtemp(prefix="aurora-layer-seq-"))
     common = ["--extension", str(dist), "--preset", "drifting_arc", "--quality", args.quality, "--resolution",
               args.size, "--samples", str(args.samples)]
@@ -68,7 +68,6 @@ def main(argv=None) -> int:
                  str(folder / "layer" / "f.png")], tempfile.mkdtemp(prefix="aurora-seq-user-"))
     cycles = run([*common, "--frames", f"1-{args.cycles_frames}", "--output", str(folder / "cycles" / "f.png")],
                  tempfile.mkdtemp(prefix="aurora-seq-user-"))
-    del zip_path
     layer_s = rendering(layer)
     cycles_per_frame = rendering(cycles) / args.cycles_frames
     figures = {"frames": args.frames, "size": args.size, "samples": args.samples, "quality": args.quality,

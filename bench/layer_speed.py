@@ -184,7 +184,16 @@ def section(result) -> str:
         ref = entry["reference"]
         lines.append(f"| {size} | reference | 2 × {ref['samples']} spp | {sum(ref['seconds']):.1f} | "
                      f"noise {ref['noise']:.4f} | | |")
-    lines += ["", "Goal (issue 15): the layer ≥ 20× faster than Cycles at equal error.", ""]
+    best = []
+    for entry in result["figures"]["sizes"]:
+        speedups = [row["speedup"] for row in entry["layer"] if row["speedup"]]
+        if speedups:
+            best.append(f"{max(speedups):.1f}× at {entry['size'][0]}×{entry['size'][1]}")
+    met = all(max((row["speedup"] or 0.0) for row in entry["layer"]) >= 20.0 for entry in result["figures"]["sizes"])
+    lines += ["", f"Goal (issue 15): the layer ≥ 20× faster than Cycles at equal error. Measured here: "
+              f"{', '.join(best) or 'no equal-error point'}; the goal is {'met' if met else 'not met'} on this run. "
+              "The layer's cost grows with the lit voxels (every one is splatted over the pixels its Gaussian "
+              "reaches), Cycles' with pixels × samples.", ""]
     sequence = REPO / "bench" / "results" / "layer_sequence.json"
     if sequence.exists():
         seq = json.loads(sequence.read_text())
