@@ -129,21 +129,21 @@ def test_layer_equals_converged_cycles(addon, tmp_path, preset, quality, camera)
 
 
 def test_a_lone_voxel_renders_where_the_layer_puts_it(addon, tmp_path):
-    """One voxel 100 km north, a 200 mm lens: the same flux and where Cycles draws it.
+    """One voxel 100 km north and 100 km up, a 200 mm lens: the same flux and where Cycles draws it.
 
     Blender 4.5's Cycles draws a .vdb half a voxel off (aurora_addon.layer.CYCLES_HALF_VOXEL_OFFSET,
-    which the layer follows there: without it the centroids differ by 1.13 px here, 508 m). A lone
-    voxel's flux: Cycles/layer 0.999 on 5.3, 0.982 on 4.5 (its tent against the layer's Gaussian at
-    the grid's edge; whole auroras agree within 0.15 % on both, above)."""
+    which the layer follows there: without it a lone voxel on the horizon moved by 1.13 px, 508 m).
+    Measured here: Cycles/layer flux 1.001 on 5.3, 0.993 on 4.5 (whole auroras agree within 0.15 %
+    on both, above)."""
     g = module(addon, "physics.voxels").SparseGrids(1000.0, deposit="nearest")
-    g.add(np.array([[0.0, 100e3, 0.0]]), np.array([[0.0, 1e27, 0.0]]))
+    g.add(np.array([[0.0, 100e3, 100e3]]), np.array([[0.0, 1e27, 0.0]]))  # 45° up: little extinction
     path = tmp_path / "one.vdb"
     module(addon, "physics.vdb").write_grids(path, g, {"seed": 0, "parameter_hash": "one", "version": 1})
     obj = module(addon, "aurora_addon.scene_build").create_aurora_object(bpy.context, path, name="One")
     obj.aurora.params_json = "{}"  # an aurora object for the layer
     scene = bpy.context.scene
     black_world(scene)
-    aim_camera(Vector((0.0, 1.0, 0.0)), 200.0, (40, 40)).location = (0.0, 0.0, 0.0)
+    aim_camera(Vector((0.0, 1.0, 1.0)), 200.0, (40, 40)).location = (0.0, 0.0, 0.0)
     layer = layer_pixels(addon, scene)[..., 1]
     cycles = cycles_pixels(addon, scene, tmp_path / "one.exr", samples=64)[..., 1]
     ratio = cycles.sum() / layer.sum()
@@ -156,7 +156,7 @@ def test_a_lone_voxel_renders_where_the_layer_puts_it(addon, tmp_path):
 def test_motion_blur_spreads_the_layer_as_cycles_spreads_the_volume(addon, tmp_path):
     """A lone voxel keyframed to move 4 km east per frame, Cycles motion blur over a whole frame."""
     g = module(addon, "physics.voxels").SparseGrids(1000.0, deposit="nearest")
-    g.add(np.array([[0.0, 100e3, 0.0]]), np.array([[0.0, 1e27, 0.0]]))
+    g.add(np.array([[0.0, 100e3, 100e3]]), np.array([[0.0, 1e27, 0.0]]))  # 45° up: little extinction
     path = tmp_path / "one.vdb"
     module(addon, "physics.vdb").write_grids(path, g, {"seed": 0, "parameter_hash": "one", "version": 1})
     obj = module(addon, "aurora_addon.scene_build").create_aurora_object(bpy.context, path, name="One")
@@ -170,7 +170,7 @@ def test_motion_blur_spreads_the_layer_as_cycles_spreads_the_volume(addon, tmp_p
     scene = bpy.context.scene
     scene.frame_set(2)
     black_world(scene)
-    aim_camera(Vector((0.0, 1.0, 0.0)), 200.0, (40, 40)).location = (0.0, 0.0, 0.0)
+    aim_camera(Vector((0.0, 1.0, 1.0)), 200.0, (40, 40)).location = (0.0, 0.0, 0.0)
     scene.render.use_motion_blur = True
     scene.render.motion_blur_shutter = 1.0
     layer = layer_pixels(addon, scene)[..., 1].sum(axis=0)
@@ -184,7 +184,7 @@ def test_motion_blur_spreads_the_layer_as_cycles_spreads_the_volume(addon, tmp_p
     (mean_l, width_l), (mean_c, width_c) = spread(layer), spread(cycles)
     print(f"motion blur: centroid {mean_l:.2f} / {mean_c:.2f} px, width {width_l:.2f} / {width_c:.2f} px, "
           f"flux {cycles.sum() / layer.sum():.4f}")
-    assert width_l > 2.0  # 4 km of motion is 8.9 px here: the blur dominates the 1 km voxel
+    assert width_l > 1.5  # unblurred, the 1 km voxel is 0.8 px wide (σ) here: the motion dominates
     assert abs(mean_l - mean_c) < 0.15 and width_l == pytest.approx(width_c, rel=0.05)
 
 
