@@ -217,14 +217,15 @@ def render_rgb(inputs: LayerInputs, *, workers: int = 1, progress=None, cancel=N
                 progress((index + (sample + fraction) / count) / n, f"{name}: {message}")
 
         grids = vdb.read_sparse(path)
+        count = len(matrices)
         for sample, matrix in enumerate(matrices):
             if CYCLES_HALF_VOXEL_OFFSET:
                 matrix = matrix @ _translation(0.5 * grids.voxel_size_m)
             rayleigh = forward.render_rayleigh(
                 grids, cam, world_from_grid=matrix, transmittance=inputs.transmittance, workers=workers,
-                progress=lambda f, m, sample=sample, count=len(matrices): report(f, m, sample=sample, count=count),
+                progress=lambda f, m, sample=sample, count=count: report(f, m, sample=sample, count=count),
                 cancel=cancel)
-            out += forward.layer_rgb(rayleigh, inputs.weights) / len(matrices)  # the shutter's mean image
+            out += forward.layer_rgb(rayleigh, inputs.weights) / count  # the shutter's mean image
     return out
 
 

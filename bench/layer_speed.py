@@ -180,7 +180,7 @@ def section(result) -> str:
             mark = " (extrapolated)" if row["extrapolated"] else ""
             lines.append(f"| {size} | layer | {row['workers']} worker(s) | {row['seconds']:.2f} | {row['error']:.4f} "
                          f"| {'' if at is None else f'{at:.1f}{mark}'} | "
-                         f"{'' if row['speedup'] is None else f'{row['speedup']:.0f}×'} |")
+                         f"{'' if row['speedup'] is None else format(row['speedup'], '.0f') + '×'} |")
         ref = entry["reference"]
         lines.append(f"| {size} | reference | 2 × {ref['samples']} spp | {sum(ref['seconds']):.1f} | "
                      f"noise {ref['noise']:.4f} | | |")
