@@ -34,9 +34,9 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from physics import timeline
-from physics.params import load_preset
-from physics.quality import at_quality
+from physics import timeline  # noqa: E402
+from physics.params import load_preset  # noqa: E402
+from physics.quality import at_quality  # noqa: E402
 
 PRESET = "drifting_arc"
 MARK_BEGIN, MARK_END = "<!-- animation:begin -->", "<!-- animation:end -->"
