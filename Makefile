@@ -56,9 +56,10 @@ install: extension
 render: install
 	BLENDER_USER_RESOURCES=$(USER_RESOURCES) $(PY) scripts/render.py --output out/aurora.png
 
-# Lint (ruff) and types of physics/ (mypy) first: both take seconds and are configured in pyproject.toml.
+# Lint and format check (ruff) and types of physics/ (mypy) first: they take seconds and are configured in pyproject.toml.
 test: extension
 	$(PY) -m ruff check --quiet .
+	$(PY) -m ruff format --check --quiet .
 	$(PY) -m mypy
 	$(PY) -m pytest $(PYTEST_ARGS)
 

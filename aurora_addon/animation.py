@@ -35,8 +35,13 @@ def time_model(scene) -> timeline.TimeModel:
     fps = scene.render.fps / scene.render.fps_base
     mode = "real_time" if settings.time_mode == "REAL_TIME" else "time_lapse"
     try:
-        return timeline.TimeModel(mode=mode, fps=fps, interval_s=settings.interval_s,
-                                  exposure_s=settings.shutter_s, frame_start=max(0, scene.frame_start))
+        return timeline.TimeModel(
+            mode=mode,
+            fps=fps,
+            interval_s=settings.interval_s,
+            exposure_s=settings.shutter_s,
+            frame_start=max(0, scene.frame_start),
+        )
     except ValueError as error:
         # Name the settings as the user sees them.
         message = str(error).replace("exposure_s", "Shutter").replace("interval_s", "Interval")
@@ -142,8 +147,9 @@ def frame_parameters(obj, scene, frames, quality: str | None = None) -> dict:
             scene.frame_set(frame)
             try:
                 params = obj.aurora.to_params(quality)
-                out[frame] = timeline.frame_params(params, frame, model, move=False,
-                                                   blur_drift=not obj.aurora.drift_keyframed)
+                out[frame] = timeline.frame_params(
+                    params, frame, model, move=False, blur_drift=not obj.aurora.drift_keyframed
+                )
             except ValueError as error:
                 raise ValueError(f"frame {frame}: {error}") from None
     finally:
@@ -155,15 +161,21 @@ def plan(obj, scene, frame_start: int, frame_end: int, quality: str | None = Non
     """The :func:`physics.timeline.plan_sequence` of the aurora over ``frame_start..frame_end``."""
     for name, value in (("Frame Start", frame_start), ("Frame End", frame_end)):
         if not 0 <= value <= timeline.MAX_FRAME:
-            raise ValueError(f"{name} = {value} is out of range; valid range [0, {timeline.MAX_FRAME}] "
-                             "(sequence files are numbered by frame)")
+            raise ValueError(
+                f"{name} = {value} is out of range; valid range [0, {timeline.MAX_FRAME}] "
+                "(sequence files are numbered by frame)"
+            )
     if frame_end < frame_start:
         raise ValueError(f"Frame End = {frame_end} is before Frame Start = {frame_start}")
     frames = range(frame_start, frame_end + 1)
     # Width from the scene's whole range, so separately baked ranges share one file pattern.
     digits = timeline.frame_digits(max(frame_end, scene.frame_end))
-    return timeline.plan_sequence(frame_parameters(obj, scene, frames, quality), sequence_folder(obj),
-                                  fingerprint=cache.physics_fingerprint(), digits=digits)
+    return timeline.plan_sequence(
+        frame_parameters(obj, scene, frames, quality),
+        sequence_folder(obj),
+        fingerprint=cache.physics_fingerprint(),
+        digits=digits,
+    )
 
 
 def default_workers() -> int:
@@ -178,8 +190,14 @@ class SequenceJob:
         self.jobs = jobs
         self.workers = workers
         self.on_progress = on_progress
-        self.state: dict = {"done": 0, "total": len(jobs), "fraction": 0.0, "frame_fraction": 0.0,
-                            "frame": None, "message": "queued"}
+        self.state: dict = {
+            "done": 0,
+            "total": len(jobs),
+            "fraction": 0.0,
+            "frame_fraction": 0.0,
+            "frame": None,
+            "message": "queued",
+        }
         self.done = False
         self.stats: dict | None = None
         self.error: str | None = None
@@ -199,8 +217,9 @@ class SequenceJob:
     def run(self) -> None:
         start = time.perf_counter()
         try:
-            self.stats = timeline.bake_sequence(self.jobs, workers=self.workers, progress=self._report,
-                                                cancel=self._cancel.is_set)
+            self.stats = timeline.bake_sequence(
+                self.jobs, workers=self.workers, progress=self._report, cancel=self._cancel.is_set
+            )
         except timeline.SequenceCancelled:
             self.cancelled = True
         except (ValueError, OSError, RuntimeError) as error:
@@ -227,8 +246,12 @@ def run_with_stderr_progress(job: SequenceJob, label: str) -> None:
 
     def report(state):
         if state["done"] != last[0]:
-            print(f"aurora animation {label}: {state['done']}/{state['total']} frames "
-                  f"({100 * state['fraction']:.0f}%) {state['message']}", file=sys.stderr, flush=True)
+            print(
+                f"aurora animation {label}: {state['done']}/{state['total']} frames "
+                f"({100 * state['fraction']:.0f}%) {state['message']}",
+                file=sys.stderr,
+                flush=True,
+            )
             last[0] = state["done"]
 
     job.on_progress = report

@@ -114,8 +114,10 @@ def read_manifest(folder: Path) -> dict:
             continue
         size = entry.get("size")
         users = entry.get("users") if isinstance(entry.get("users"), dict) else {}
-        clean[str(name)] = {"size": size if isinstance(size, int) and not isinstance(size, bool) else None,
-                            "users": {str(u): float(t) for u, t in users.items() if isinstance(t, (int, float))}}
+        clean[str(name)] = {
+            "size": size if isinstance(size, int) and not isinstance(size, bool) else None,
+            "users": {str(u): float(t) for u, t in users.items() if isinstance(t, (int, float))},
+        }
     return {"version": 1, "bakes": clean}
 
 

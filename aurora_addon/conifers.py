@@ -32,20 +32,27 @@ class ConiferShape:
 
     kind: str = "spruce"
     height_m: float = 12.0
-    slenderness: float = 7.0        # H / R
-    taper_power: float = 1.0        # p in r(z) = R (1 − z/H)^p
-    crown_base: float = 0.06        # first whorl, as a fraction of H
+    slenderness: float = 7.0  # H / R
+    taper_power: float = 1.0  # p in r(z) = R (1 − z/H)^p
+    crown_base: float = 0.06  # first whorl, as a fraction of H
     whorl_spacing_m: float = 0.4
     branches_per_whorl: int = 9
-    droop_deg: float = 28.0         # droop of the lowest branches; the top ones rise a little
-    blade_width: float = 0.32       # half-width at mid-length, as a fraction of branch length
-    snow_cover: float = 0.7         # share of branches holding snow
+    droop_deg: float = 28.0  # droop of the lowest branches; the top ones rise a little
+    blade_width: float = 0.32  # half-width at mid-length, as a fraction of branch length
+    snow_cover: float = 0.7  # share of branches holding snow
     seed: int = 0
 
     def __post_init__(self):
-        checks = (("height_m", 1.0, 80.0), ("slenderness", 1.5, 30.0), ("taper_power", 0.2, 3.0),
-                  ("crown_base", 0.0, 0.9), ("whorl_spacing_m", 0.05, 5.0), ("droop_deg", -30.0, 80.0),
-                  ("blade_width", 0.02, 1.0), ("snow_cover", 0.0, 1.0))
+        checks = (
+            ("height_m", 1.0, 80.0),
+            ("slenderness", 1.5, 30.0),
+            ("taper_power", 0.2, 3.0),
+            ("crown_base", 0.0, 0.9),
+            ("whorl_spacing_m", 0.05, 5.0),
+            ("droop_deg", -30.0, 80.0),
+            ("blade_width", 0.02, 1.0),
+            ("snow_cover", 0.0, 1.0),
+        )
         for name, low, high in checks:
             value = getattr(self, name)
             if not (low <= value <= high):
@@ -82,8 +89,8 @@ class ConiferMesh:
 
     vertices: np.ndarray
     faces: np.ndarray
-    snow: np.ndarray        # 0..1 per face
-    material: np.ndarray    # 0 bark, 1 needles (per face)
+    snow: np.ndarray  # 0..1 per face
+    material: np.ndarray  # 0 bark, 1 needles (per face)
 
     def face_normals(self) -> np.ndarray:
         a, b, c = (self.vertices[self.faces[:, k]] for k in range(3))
@@ -125,9 +132,11 @@ def conifer_mesh(shape: ConiferShape) -> ConiferMesh:
     z = whorl_heights(shape, rng)
     n_b = shape.branches_per_whorl
     zz = np.repeat(z, n_b)
-    azimuth = (np.repeat(np.arange(len(z)) * GOLDEN_ANGLE, n_b)
-               + np.tile(np.arange(n_b) * 2.0 * np.pi / n_b, len(z))
-               + rng.uniform(-0.25, 0.25, len(zz)) * 2.0 * np.pi / n_b)
+    azimuth = (
+        np.repeat(np.arange(len(z)) * GOLDEN_ANGLE, n_b)
+        + np.tile(np.arange(n_b) * 2.0 * np.pi / n_b, len(z))
+        + rng.uniform(-0.25, 0.25, len(zz)) * 2.0 * np.pi / n_b
+    )
     reach = crown_radius(zz, shape.height_m, shape.radius_m, shape.taper_power)
     length = np.maximum(reach * rng.uniform(0.8, 1.08, len(zz)), 0.05)
     # Lower branches droop most; near the top they rise a little (the leader's whorls).
@@ -161,9 +170,9 @@ def conifer_mesh(shape: ConiferShape) -> ConiferMesh:
     mesh = ConiferMesh(vertices=vertices, faces=faces, snow=np.zeros(len(faces)), material=material)
     # Snow settles where the surface faces up (normal z from 0.35 to 0.75: smoothstep), on the
     # share ``snow_cover`` of branches; the trunk and undersides stay dark.
-    t = np.clip((mesh.face_normals()[len(trunk_f):, 2] - 0.35) / 0.4, 0.0, 1.0)
+    t = np.clip((mesh.face_normals()[len(trunk_f) :, 2] - 0.35) / 0.4, 0.0, 1.0)
     holds = np.repeat(rng.random(len(zz)) < shape.snow_cover, 4)
-    mesh.snow[len(trunk_f):] = t * t * (3.0 - 2.0 * t) * holds
+    mesh.snow[len(trunk_f) :] = t * t * (3.0 - 2.0 * t) * holds
     return mesh
 
 
@@ -181,12 +190,28 @@ def variants(count: int = 6, height_m: float = 12.0, seed: int = 0) -> list[Coni
         scale = float(rng.uniform(0.8, 1.2))
         base = ConiferShape(height_m=height_m * scale, seed=int(seed * 101 + index))
         if index % 3 == 2:
-            shapes.append(replace(base, kind="pine", slenderness=float(rng.uniform(3.5, 4.5)), taper_power=0.55,
-                                  crown_base=float(rng.uniform(0.5, 0.62)), whorl_spacing_m=0.7,
-                                  branches_per_whorl=7, droop_deg=8.0, blade_width=0.45, snow_cover=0.5))
+            shapes.append(
+                replace(
+                    base,
+                    kind="pine",
+                    slenderness=float(rng.uniform(3.5, 4.5)),
+                    taper_power=0.55,
+                    crown_base=float(rng.uniform(0.5, 0.62)),
+                    whorl_spacing_m=0.7,
+                    branches_per_whorl=7,
+                    droop_deg=8.0,
+                    blade_width=0.45,
+                    snow_cover=0.5,
+                )
+            )
         else:
-            shapes.append(replace(base, slenderness=float(rng.uniform(6.0, 10.0)),
-                                  taper_power=float(rng.uniform(0.9, 1.2)),
-                                  crown_base=float(rng.uniform(0.03, 0.1)),
-                                  whorl_spacing_m=float(rng.uniform(0.3, 0.5))))
+            shapes.append(
+                replace(
+                    base,
+                    slenderness=float(rng.uniform(6.0, 10.0)),
+                    taper_power=float(rng.uniform(0.9, 1.2)),
+                    crown_base=float(rng.uniform(0.03, 0.1)),
+                    whorl_spacing_m=float(rng.uniform(0.3, 0.5)),
+                )
+            )
     return shapes

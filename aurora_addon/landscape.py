@@ -88,8 +88,14 @@ def remove_built(scene) -> None:
 
 def forest_collection(scene, ground_name: str):
     """The collection *Add Forest* made on the object named ``ground_name``, or None."""
-    return next((c for c in scene.collection.children
-                 if _tagged(c) and c.get(TAG) == "forest" and c.get("ground") == ground_name), None)
+    return next(
+        (
+            c
+            for c in scene.collection.children
+            if _tagged(c) and c.get(TAG) == "forest" and c.get("ground") == ground_name
+        ),
+        None,
+    )
 
 
 def remove_collection(scene, collection) -> None:
@@ -99,8 +105,7 @@ def remove_collection(scene, collection) -> None:
     Datablocks still used elsewhere (a material the user assigned) are kept.
     """
     collections = [collection, *collection.children_recursive]
-    collections += [obj["variants"] for obj in collection.objects
-                    if _tagged(obj) and obj.get("variants") is not None]
+    collections += [obj["variants"] for obj in collection.objects if _tagged(obj) and obj.get("variants") is not None]
     others = [c for c in scene.collection.children_recursive if c not in collections]
     for coll in collections:
         for obj in list(coll.objects):
@@ -210,8 +215,9 @@ def _mesh(name, vertices, polygons_flat, loop_totals):
     return mesh
 
 
-def terrain_mesh(relief: terrain.Relief, lake: terrain.Lake | None, radius_m=terrain.TERRAIN_RADIUS_M,
-                 rings=180, segments=512):
+def terrain_mesh(
+    relief: terrain.Relief, lake: terrain.Lake | None, radius_m=terrain.TERRAIN_RADIUS_M, rings=180, segments=512
+):
     xy, quads, fan = terrain.polar_grid(radius_m, rings, segments)
     z = terrain.ground_height(xy[:, 0], xy[:, 1], relief, lake)
     vertices = np.column_stack([xy, z])
@@ -226,9 +232,13 @@ def lake_mesh(lake: terrain.Lake, segments=256):
     """The lake surface: a flat disk at the lake level, a little larger than the shore."""
     angle = np.linspace(0.0, 2.0 * np.pi, segments, endpoint=False)
     cx, cy = lake.centre
-    ring = np.column_stack([cx + 1.1 * lake.half_width_m * np.cos(angle),
-                            cy + 1.1 * lake.half_length_m * np.sin(angle),
-                            np.full(segments, lake.level_m)])
+    ring = np.column_stack(
+        [
+            cx + 1.1 * lake.half_width_m * np.cos(angle),
+            cy + 1.1 * lake.half_length_m * np.sin(angle),
+            np.full(segments, lake.level_m),
+        ]
+    )
     return _mesh("Aurora Lake", ring, np.arange(segments), [segments])
 
 
@@ -287,7 +297,9 @@ def forest_points_mesh(scatter: terrain.Scatter, z, nominal_heights):
     variant = mesh.attributes.new("variant", "INT", "POINT")
     variant.data.foreach_set("value", scatter.variant.astype(np.int32))
     scale = mesh.attributes.new("scale", "FLOAT", "POINT")
-    scale.data.foreach_set("value", (scatter.height_m / np.asarray(nominal_heights)[scatter.variant]).astype(np.float32))
+    scale.data.foreach_set(
+        "value", (scatter.height_m / np.asarray(nominal_heights)[scatter.variant]).astype(np.float32)
+    )
     rotation = mesh.attributes.new("rotation", "FLOAT_VECTOR", "POINT")
     euler = np.zeros((n, 3), dtype=np.float32)
     euler[:, 2] = scatter.turn_rad
@@ -330,9 +342,16 @@ def scatter_on_object(ground, forest: ForestSettings, clearing_m=60.0, heading_d
     low, high = corners.min(axis=0), corners.max(axis=0)
     centre = 0.5 * (low[:2] + high[:2])
     half = np.maximum(0.5 * (high[:2] - low[:2]), 1.0)
-    scatter = terrain.forest_scatter(half, forest.density_per_ha, forest.height_m, forest.variants,
-                                     forest.seed, centre=centre - np.asarray(origin), clearing_m=clearing_m,
-                                     heading_deg=heading_deg)
+    scatter = terrain.forest_scatter(
+        half,
+        forest.density_per_ha,
+        forest.height_m,
+        forest.variants,
+        forest.seed,
+        centre=centre - np.asarray(origin),
+        clearing_m=clearing_m,
+        heading_deg=heading_deg,
+    )
     inverse = ground.matrix_world.inverted()
     top = high[2] + 10.0
     depsgraph = bpy.context.evaluated_depsgraph_get()
@@ -346,8 +365,12 @@ def scatter_on_object(ground, forest: ForestSettings, clearing_m=60.0, heading_d
             if world_normal.z > math.cos(math.radians(40.0)):
                 z[index] = (ground.matrix_world @ location).z
     ok = np.isfinite(z)
-    scatter = terrain.Scatter(xy=scatter.xy[ok] + np.asarray(origin), height_m=scatter.height_m[ok],
-                              variant=scatter.variant[ok], turn_rad=scatter.turn_rad[ok])
+    scatter = terrain.Scatter(
+        xy=scatter.xy[ok] + np.asarray(origin),
+        height_m=scatter.height_m[ok],
+        variant=scatter.variant[ok],
+        turn_rad=scatter.turn_rad[ok],
+    )
     return scatter, z[ok] - 0.2  # sink the trunk base a little into the snow
 
 
@@ -369,8 +392,10 @@ def add_forest(context, ground, forest: ForestSettings):
     scatter, z = scatter_on_object(ground, forest, heading_deg=heading, origin=origin)
     conifers.variants(forest.variants, forest.height_m, forest.seed)
     if len(scatter) == 0:
-        raise ValueError(f"no tree fits on '{ground.name}': it is smaller than the tree spacing "
-                         f"({terrain.spacing_for_density(forest.density_per_ha):.1f} m) or too steep")
+        raise ValueError(
+            f"no tree fits on '{ground.name}': it is smaller than the tree spacing "
+            f"({terrain.spacing_for_density(forest.density_per_ha):.1f} m) or too steep"
+        )
     previous = forest_collection(scene, ground.name)
     if previous is not None:
         remove_collection(scene, previous)
@@ -431,9 +456,16 @@ def aim_at_magnetic_zenith(camera, inclination_deg: float, declination_deg: floa
 # The whole landscape
 
 
-def build(context, landscape: str = "FOREST", camera: str = "14MM", keep_camera: bool = False,
-          forest: ForestSettings = ForestSettings(), lake_frozen: bool = False,
-          relief_m: float = 250.0, seed: int = 0):
+def build(
+    context,
+    landscape: str = "FOREST",
+    camera: str = "14MM",
+    keep_camera: bool = False,
+    forest: ForestSettings = ForestSettings(),
+    lake_frozen: bool = False,
+    relief_m: float = 250.0,
+    seed: int = 0,
+):
     """Build (or rebuild) the landscape in ``context.scene``; returns the scene camera.
 
     Parameters: ``landscape`` one of :data:`LANDSCAPES`; ``camera`` one of
@@ -454,13 +486,20 @@ def build(context, landscape: str = "FOREST", camera: str = "14MM", keep_camera:
     lake = terrain.Lake(seed=seed) if landscape == "LAKE" else None
     scatter = z = None
     if landscape != "TUNDRA":
+
         def inside(x, y):
             return np.hypot(x, y) < forest.radius_m
 
         keep = inside if lake is None else (lambda x, y: inside(x, y) & (lake.inside(x, y) > 0.08))
-        scatter = terrain.forest_scatter(forest.radius_m, forest.density_per_ha, forest.height_m, forest.variants,
-                                         forest.seed + seed, clearing_m=30.0 if lake is None else 20.0,
-                                         keep=keep)
+        scatter = terrain.forest_scatter(
+            forest.radius_m,
+            forest.density_per_ha,
+            forest.height_m,
+            forest.variants,
+            forest.seed + seed,
+            clearing_m=30.0 if lake is None else 20.0,
+            keep=keep,
+        )
         z = terrain.ground_height(scatter.xy[:, 0], scatter.xy[:, 1], relief, lake) - 0.2
         conifers.variants(forest.variants, forest.height_m, forest.seed)  # validates the variant count
     user_camera = scene.camera if keep_camera and scene.camera is not None and not _tagged(scene.camera) else None
@@ -495,5 +534,8 @@ def tree_count(scene) -> int:
     collection = landscape_collection(scene)
     if collection is None:
         return 0
-    return sum(len(obj.data.vertices) for obj in collection.objects
-               if obj.type == "MESH" and obj.modifiers.get("Aurora Forest"))
+    return sum(
+        len(obj.data.vertices)
+        for obj in collection.objects
+        if obj.type == "MESH" and obj.modifiers.get("Aurora Forest")
+    )

@@ -21,9 +21,14 @@ class AuroraLandscapeProperties(bpy.types.PropertyGroup):
     camera: EnumProperty(
         name="Camera",
         description="Lens of the scene camera at the tripod (north; the fisheye looks straight up)",
-        items=[(key, label, f"{label}" + (f", pitched {pitch:g}° up" if key != "FISHEYE" else
-                                          ": equisolid 180°, north at the top"))
-               for key, (label, _lens, pitch) in landscape.CAMERA_PRESETS.items()],
+        items=[
+            (
+                key,
+                label,
+                f"{label}" + (f", pitched {pitch:g}° up" if key != "FISHEYE" else ": equisolid 180°, north at the top"),
+            )
+            for key, (label, _lens, pitch) in landscape.CAMERA_PRESETS.items()
+        ],
         default="14MM",
     )
     keep_camera: BoolProperty(
@@ -34,22 +39,34 @@ class AuroraLandscapeProperties(bpy.types.PropertyGroup):
     tree_density: FloatProperty(
         name="Tree Density (/ha)",
         description="Trees per hectare before glades are cut out (open boreal forest: 10-100)",
-        default=20.0, min=0.5, max=5000.0, soft_max=200.0,
+        default=20.0,
+        min=0.5,
+        max=5000.0,
+        soft_max=200.0,
     )
     tree_height_m: FloatProperty(
         name="Tree Height (m)",
         description="Mean conifer height in metres (lognormal spread, sigma 0.25)",
-        default=11.0, min=1.0, max=60.0, soft_max=30.0,
+        default=11.0,
+        min=1.0,
+        max=60.0,
+        soft_max=30.0,
     )
     forest_radius_m: FloatProperty(
         name="Forest Radius (m)",
         description="Trees stand within this distance of the camera",
-        default=landscape.FOREST_RADIUS_M, min=100.0, max=20_000.0, soft_max=5_000.0,
+        default=landscape.FOREST_RADIUS_M,
+        min=100.0,
+        max=20_000.0,
+        soft_max=5_000.0,
     )
     relief_m: FloatProperty(
         name="Hills (m)",
         description="Height of the distant hills in metres (the foreground stays gentle)",
-        default=250.0, min=0.0, max=3000.0, soft_max=800.0,
+        default=250.0,
+        min=0.0,
+        max=3000.0,
+        soft_max=800.0,
     )
     lake_frozen: BoolProperty(
         name="Frozen Lake",
@@ -59,8 +76,9 @@ class AuroraLandscapeProperties(bpy.types.PropertyGroup):
     seed: IntProperty(name="Seed", description="Seed of the hills and the forest", default=0, min=0)
 
     def forest(self) -> landscape.ForestSettings:
-        return landscape.ForestSettings(density_per_ha=self.tree_density, height_m=self.tree_height_m,
-                                        radius_m=self.forest_radius_m, seed=self.seed)
+        return landscape.ForestSettings(
+            density_per_ha=self.tree_density, height_m=self.tree_height_m, radius_m=self.forest_radius_m, seed=self.seed
+        )
 
 
 class VIEW3D_PT_aurora_scene(bpy.types.Panel):

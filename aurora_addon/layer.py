@@ -56,6 +56,7 @@ class LayerUnsupported(ValueError):
 
 # -- the camera ---------------------------------------------------------------------------------
 
+
 def render_size(scene) -> tuple[int, int]:
     """Output size in pixels (resolution × percentage)."""
     r = scene.render
@@ -78,16 +79,21 @@ def layer_camera(scene) -> forward.LayerCamera:
     data = obj.data
     name = f"camera '{obj.name}'"
     if data.type == "ORTHO":
-        raise LayerUnsupported(f"{name} is orthographic; the aurora layer images perspective cameras and the "
-                               "equisolid fisheye (type PERSP, or PANO with panorama type FISHEYE_EQUISOLID)")
+        raise LayerUnsupported(
+            f"{name} is orthographic; the aurora layer images perspective cameras and the "
+            "equisolid fisheye (type PERSP, or PANO with panorama type FISHEYE_EQUISOLID)"
+        )
     if data.type == "PANO" and data.panorama_type != "FISHEYE_EQUISOLID":
-        raise LayerUnsupported(f"{name} has panorama type {data.panorama_type}; of the panoramic cameras the "
-                               "aurora layer images FISHEYE_EQUISOLID only")
+        raise LayerUnsupported(
+            f"{name} has panorama type {data.panorama_type}; of the panoramic cameras the "
+            "aurora layer images FISHEYE_EQUISOLID only"
+        )
     if data.type not in ("PERSP", "PANO"):
         raise LayerUnsupported(f"{name} has type {data.type}; valid: PERSP, or PANO FISHEYE_EQUISOLID")
     if abs(data.shift_x) > 1e-9 or abs(data.shift_y) > 1e-9:
-        raise LayerUnsupported(f"{name} has a lens shift ({data.shift_x:g}, {data.shift_y:g}); the aurora layer "
-                               "needs shift 0, 0")
+        raise LayerUnsupported(
+            f"{name} has a lens shift ({data.shift_x:g}, {data.shift_y:g}); the aurora layer needs shift 0, 0"
+        )
     if abs(scene.render.pixel_aspect_x - scene.render.pixel_aspect_y) > 1e-9:
         raise LayerUnsupported("the render's pixel aspect is not 1:1; the aurora layer needs square pixels")
     width, height = render_size(scene)
@@ -100,12 +106,21 @@ def layer_camera(scene) -> forward.LayerCamera:
     rotation = matrix[:3, :3] / np.linalg.norm(matrix[:3, :3], axis=0)
     projection = "PERSPECTIVE" if data.type == "PERSP" else "FISHEYE_EQUISOLID"
     return forward.LayerCamera(
-        width, height, tuple(matrix[:3, 3]), tuple(-rotation[:, 2]), tuple(rotation[:, 1]), projection,
-        sensor_width_mm=across_width, lens_mm=data.lens, fisheye_lens_mm=data.fisheye_lens,
-        fisheye_fov_rad=data.fisheye_fov)
+        width,
+        height,
+        tuple(matrix[:3, 3]),
+        tuple(-rotation[:, 2]),
+        tuple(rotation[:, 1]),
+        projection,
+        sensor_width_mm=across_width,
+        lens_mm=data.lens,
+        fisheye_lens_mm=data.fisheye_lens,
+        fisheye_fov_rad=data.fisheye_fov,
+    )
 
 
 # -- the layer image ----------------------------------------------------------------------------
+
 
 def aurora_volumes(scene) -> list:
     """Aurora objects that render (not hidden for rendering)."""
@@ -222,9 +237,14 @@ def render_rgb(inputs: LayerInputs, *, workers: int = 1, progress=None, cancel=N
             if CYCLES_HALF_VOXEL_OFFSET:
                 matrix = matrix @ _translation(0.5 * grids.voxel_size_m)
             rayleigh = forward.render_rayleigh(
-                grids, cam, world_from_grid=matrix, transmittance=inputs.transmittance, workers=workers,
+                grids,
+                cam,
+                world_from_grid=matrix,
+                transmittance=inputs.transmittance,
+                workers=workers,
                 progress=lambda f, m, sample=sample, count=count: report(f, m, sample=sample, count=count),
-                cancel=cancel)
+                cancel=cancel,
+            )
             out += forward.layer_rgb(rayleigh, inputs.weights) / count  # the shutter's mean image
     return out
 
@@ -259,8 +279,9 @@ class LayerJob:
 
         start = time.perf_counter()
         try:
-            self.pixels = render_rgb(self.inputs, workers=self.workers, progress=self._report,
-                                     cancel=self._cancel.is_set)
+            self.pixels = render_rgb(
+                self.inputs, workers=self.workers, progress=self._report, cancel=self._cancel.is_set
+            )
         except forward.LayerCancelled:
             self.cancelled = True
         except (ValueError, OSError) as error:
@@ -339,6 +360,7 @@ def write_exr(pixels: np.ndarray, path: Path) -> Path:
 
 
 # -- ray visibility and the compositor -----------------------------------------------------------
+
 
 def configure_scene_pass(scene) -> None:
     """Cycles side of the composite: transparent film, Environment pass, aurora hidden from camera rays."""
@@ -504,12 +526,14 @@ def build_composite(scene, layer_image, scene_pass_image=None):
     total = nodes.mix("ADD", "Scene + Aurora", 100, 0, sky, masked)
     result = nodes.opaque("Opaque", 300, 0, total)
     if _V5:
-        output = next((n for n in tree.nodes if n.bl_idname == "NodeGroupOutput"), None) \
-            or nodes.new("NodeGroupOutput", "Output", 500, 0)
+        output = next((n for n in tree.nodes if n.bl_idname == "NodeGroupOutput"), None) or nodes.new(
+            "NodeGroupOutput", "Output", 500, 0
+        )
         tree.links.new(result, output.inputs[0])
     else:
-        output = next((n for n in tree.nodes if n.bl_idname == "CompositorNodeComposite"), None) \
-            or nodes.new("CompositorNodeComposite", "Output", 500, 0)
+        output = next((n for n in tree.nodes if n.bl_idname == "CompositorNodeComposite"), None) or nodes.new(
+            "CompositorNodeComposite", "Output", 500, 0
+        )
         output.use_alpha = False
         tree.links.new(result, output.inputs[0])
     scene.render.use_compositing = True
@@ -520,8 +544,13 @@ def render_scene_pass(scene, path: Path) -> Path:
     """Render the Cycles side once (aurora hidden from camera rays) into a multilayer EXR at ``path``."""
     configure_scene_pass(scene)
     settings = scene.render.image_settings
-    saved = (scene.render.filepath, scene.render.use_compositing, settings.file_format,
-             getattr(settings, "media_type", None), settings.color_depth)
+    saved = (
+        scene.render.filepath,
+        scene.render.use_compositing,
+        settings.file_format,
+        getattr(settings, "media_type", None),
+        settings.color_depth,
+    )
     try:
         if _V5:
             settings.media_type = "MULTI_LAYER_IMAGE"

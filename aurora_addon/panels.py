@@ -166,8 +166,10 @@ class VIEW3D_PT_aurora_bake(AuroraSettingsPanel, bpy.types.Panel):
         scene = context.scene
         layout.operator("aurora.bake_animation", icon="RENDER_ANIMATION")
         column = layout.column(align=True)
-        column.label(text=f"Frames {scene.frame_start}-{scene.frame_end}, "
-                          f"{'time-lapse' if scene.aurora.time_mode == 'TIME_LAPSE' else 'real time'}")
+        column.label(
+            text=f"Frames {scene.frame_start}-{scene.frame_end}, "
+            f"{'time-lapse' if scene.aurora.time_mode == 'TIME_LAPSE' else 'real time'}"
+        )
         column.label(text=f"Animation: {settings.sequence_status or 'not baked'}")
         if settings.sequence_folder:
             column.label(text=f"Sequence: {settings.sequence_folder}")

@@ -37,8 +37,10 @@ def user_presets() -> list[str]:
 
 def items() -> list[tuple[str, str, str]]:
     """(identifier, label, description) of every preset: bundled first, then the user's."""
-    entries = [(name, name.replace("_", " ").title(), f"Built-in preset '{name}'")
-               for name in physics_params.available_presets()]
+    entries = [
+        (name, name.replace("_", " ").title(), f"Built-in preset '{name}'")
+        for name in physics_params.available_presets()
+    ]
     entries += [(USER_PREFIX + name, f"{name} (user)", f"Your preset in {user_dir()}") for name in user_presets()]
     return entries
 
@@ -46,9 +48,9 @@ def items() -> list[tuple[str, str, str]]:
 def load(identifier: str):
     """Validated parameters of a preset identifier; ``ValueError`` names the file, key and problem."""
     if identifier.startswith(USER_PREFIX):
-        path = user_dir() / f"{identifier[len(USER_PREFIX):]}.toml"
+        path = user_dir() / f"{identifier[len(USER_PREFIX) :]}.toml"
         if not path.is_file():
-            raise ValueError(f"user preset '{identifier[len(USER_PREFIX):]}' not found in {user_dir()}")
+            raise ValueError(f"user preset '{identifier[len(USER_PREFIX) :]}' not found in {user_dir()}")
         return physics_params.load_preset(path)
     return physics_params.load_preset(identifier)
 

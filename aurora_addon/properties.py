@@ -56,8 +56,17 @@ SETTINGS: tuple[tuple[str, str, str], ...] = (
 )
 """Editable settings: Blender property name, physics parameter key, panel that shows it."""
 
-UNIT_SUFFIX = {"km": " (km)", "deg": " (°)", "keV": " (keV)", "m": " (m)", "yr": "", "erg cm^-2 s^-1": " (erg/cm²/s)",
-               "km/s": " (km/s)", "s": " (s)", "Hz": " (Hz)"}
+UNIT_SUFFIX = {
+    "km": " (km)",
+    "deg": " (°)",
+    "keV": " (keV)",
+    "m": " (m)",
+    "yr": "",
+    "erg cm^-2 s^-1": " (erg/cm²/s)",
+    "km/s": " (km/s)",
+    "s": " (s)",
+    "Hz": " (Hz)",
+}
 
 
 def _label(name: str, unit: str) -> str:
@@ -94,8 +103,9 @@ def camera_voxel_size(aurora_params, scene, pixels_per_voxel: float | None = Non
     angle = physics_camera.pixel_angle_rad(cam.data.lens, sensor, pixels)
     if pixels_per_voxel is None:
         pixels_per_voxel = physics_camera.DEFAULT_PIXELS_PER_VOXEL
-    return physics_camera.voxel_size_for_camera(aurora_params, tuple(cam.matrix_world.translation), angle,
-                                                pixels_per_voxel=pixels_per_voxel)
+    return physics_camera.voxel_size_for_camera(
+        aurora_params, tuple(cam.matrix_world.translation), angle, pixels_per_voxel=pixels_per_voxel
+    )
 
 
 def _on_setting_changed(self, context):
@@ -123,12 +133,25 @@ def _property_from_range(name: str, key: str, default):
     if isinstance(valid.min, int) and isinstance(valid.max, int):
         low, high = max(int(valid.min), -INT32_MAX), min(int(valid.max), INT32_MAX)
         value = int(default) if default is not None else low
-        return IntProperty(name=label, description=description, default=min(max(value, low), high), min=low,
-                           max=high, update=_on_setting_changed)
+        return IntProperty(
+            name=label,
+            description=description,
+            default=min(max(value, low), high),
+            min=low,
+            max=high,
+            update=_on_setting_changed,
+        )
     value = float(default) if default is not None else float(valid.min)
     low, high = float32_inside(valid.min, valid.max)
-    return FloatProperty(name=label, description=description, default=min(max(value, low), high), min=low,
-                         max=high, update=_on_setting_changed, precision=3)
+    return FloatProperty(
+        name=label,
+        description=description,
+        default=min(max(value, low), high),
+        min=low,
+        max=high,
+        update=_on_setting_changed,
+        precision=3,
+    )
 
 
 def _update_exposure(self, context):
@@ -166,7 +189,7 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
         "drift_kms": FloatVectorProperty(
             name="Drift (km/s)",
             description="Drift velocity east, north of every sheet in km/s: moves the aurora across "
-                        "the exposure (exposure blur; the seed's arcs drift at e.g. 2.5 km/s)",
+            "the exposure (exposure blur; the seed's arcs drift at e.g. 2.5 km/s)",
             size=2,
             default=(0.0, 0.0),
             min=physics_params.PARAMETER_RANGES["sheet.drift_kms"].min,
@@ -176,17 +199,21 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
         "spectrum": EnumProperty(
             name="Spectrum",
             description="Energy spectrum of the precipitating electrons",
-            items=(("mono", "Monoenergetic", "All electrons at the given energy (Fang et al. 2010)"),
-                   ("maxwellian", "Maxwellian", "Maxwellian of characteristic energy E0, mean 2 E0 (Fang et al. 2008)")),
+            items=(
+                ("mono", "Monoenergetic", "All electrons at the given energy (Fang et al. 2010)"),
+                ("maxwellian", "Maxwellian", "Maxwellian of characteristic energy E0, mean 2 E0 (Fang et al. 2008)"),
+            ),
             default="mono",
             update=_on_setting_changed,
         ),
         "brightness_mode": EnumProperty(
             name="Brightness",
             description="Set the aurora's brightness as an energy flux or as a 557.7 nm column brightness",
-            items=(("FLUX", "Energy Flux", "Precipitating energy flux in erg cm⁻² s⁻¹"),
-                   ("KR", "Kilorayleigh", "557.7 nm vertical column brightness in kR; the flux is solved for it"),
-                   ("IBC", "IBC Class", "International Brightness Coefficient I-IV (1, 10, 100, 1000 kR of 557.7 nm)")),
+            items=(
+                ("FLUX", "Energy Flux", "Precipitating energy flux in erg cm⁻² s⁻¹"),
+                ("KR", "Kilorayleigh", "557.7 nm vertical column brightness in kR; the flux is solved for it"),
+                ("IBC", "IBC Class", "International Brightness Coefficient I-IV (1, 10, 100, 1000 kR of 557.7 nm)"),
+            ),
             default="FLUX",
             update=_on_setting_changed,
         ),
@@ -194,22 +221,24 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
         "ibc": EnumProperty(
             name="IBC Class",
             description="International Brightness Coefficient of the 557.7 nm line",
-            items=tuple((key, key, f"IBC {key} ({label} of 557.7 nm)") for key, label in
-                        (("I", "1 kR"), ("II", "10 kR"), ("III", "100 kR"), ("IV", "1000 kR"))),
+            items=tuple(
+                (key, key, f"IBC {key} ({label} of 557.7 nm)")
+                for key, label in (("I", "1 kR"), ("II", "10 kR"), ("III", "100 kR"), ("IV", "1000 kR"))
+            ),
             default="II",
             update=_on_setting_changed,
         ),
         "voxel_auto": BoolProperty(
             name="Voxel Size from Camera",
             description="Set the voxel edge from the scene camera's pixel footprint at the nearest emission "
-                        "(Voxel Pixels footprints, snapped to quarter octaves, 100 m - 4 km)",
+            "(Voxel Pixels footprints, snapped to quarter octaves, 100 m - 4 km)",
             default=False,
             update=_on_setting_changed,
         ),
         "voxel_pixels": FloatProperty(
             name="Voxel Pixels",
             description="Voxel edge in pixel footprints when the size comes from the camera: a third keeps "
-                        "the voxels' image error under 2 % (docs/performance.md); larger bakes faster and softer",
+            "the voxels' image error under 2 % (docs/performance.md); larger bakes faster and softer",
             default=1.0 / 3.0,
             min=0.1,
             max=4.0,
@@ -218,8 +247,10 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
         "quality": EnumProperty(
             name="Quality",
             description="Preview bakes coarse voxels for quick feedback; Final bakes the chosen voxel size",
-            items=(("PREVIEW", "Preview", f"Voxels {PREVIEW_VOXEL_FACTOR:g}× the final size"),
-                   ("FINAL", "Final", "The chosen voxel size and beams")),
+            items=(
+                ("PREVIEW", "Preview", f"Voxels {PREVIEW_VOXEL_FACTOR:g}× the final size"),
+                ("FINAL", "Final", "The chosen voxel size and beams"),
+            ),
             default="FINAL",
             update=_on_setting_changed,
         ),
@@ -230,7 +261,8 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
             options={"HIDDEN"},
         ),
         "parameter_hash": StringProperty(
-            name="Parameter Hash", description="SHA-256 of the parameters of the loaded bake"),
+            name="Parameter Hash", description="SHA-256 of the parameters of the loaded bake"
+        ),
         "cache_file": StringProperty(
             name="Cache File",
             description="Baked OpenVDB file (three emission grids in photons cm⁻³ s⁻¹)",
@@ -238,14 +270,16 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
             options={"PATH_SUPPORTS_BLEND_RELATIVE"},  # the cache sits at //aurora_cache
         ),
         "bake_seconds": FloatProperty(
-            name="Last Bake Time", description="Wall-clock time of the last bake in seconds", min=0.0),
+            name="Last Bake Time", description="Wall-clock time of the last bake in seconds", min=0.0
+        ),
         "emission_points": IntProperty(
-            name="Emission Points", description="Electron deflection (emission) points in the last bake", min=0),
+            name="Emission Points", description="Electron deflection (emission) points in the last bake", min=0
+        ),
         "bake_status": StringProperty(name="Status", description="Outcome of the last bake"),
         "drift_keyframed": BoolProperty(
             name="Drift Keyframed",
             description="The drift is carried by keyframes on the object's location (Cycles motion blur blurs it); "
-                        "the bakes keep the sheets in their own frame",
+            "the bakes keep the sheets in their own frame",
             default=False,
             update=_on_setting_changed,
         ),
@@ -312,8 +346,9 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
             values={key: getattr(self, name) for name, key, _ in SETTINGS if key not in SITE_KEYS},
             drift_kms=tuple(float(v) for v in self.drift_kms),
             spectrum=self.spectrum,
-            brightness_kr={"FLUX": None, "KR": self.brightness_kr,
-                           "IBC": IBC_CLASSES[self.ibc] / 1e3}[self.brightness_mode],
+            brightness_kr={"FLUX": None, "KR": self.brightness_kr, "IBC": IBC_CLASSES[self.ibc] / 1e3}[
+                self.brightness_mode
+            ],
             # One site and time per scene (scene.aurora_sky) feed the field, the stars and the Moon;
             # the per-object latitude/longitude/year are kept only to migrate older files (sky.migrate_site).
             site=self._scene_site(scene) if self.use_site else None,
@@ -322,8 +357,10 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
         )
         voxel_for = None
         if self.voxel_auto:
+
             def voxel_for(aurora_params):
                 return camera_voxel_size(aurora_params, bpy.context.scene, self.voxel_pixels)
+
         return apply_edits(self.base_params(), edits, quality=quality or self.quality, voxel_for=voxel_for)
 
 
@@ -368,10 +405,20 @@ class AuroraSceneProperties(bpy.types.PropertyGroup):
     time_mode: EnumProperty(
         name="Time",
         description="How much aurora time one frame stands for",
-        items=(("TIME_LAPSE", "Time-Lapse", "One frame is Interval seconds of aurora time, exposed for the Shutter "
-                                            "(photographers shoot every 2-20 s)"),
-               ("REAL_TIME", "Real Time", "One frame is 1/fps s of aurora time (the seed's animations run at 60 fps); "
-                                          "the Shutter must fit in a frame")),
+        items=(
+            (
+                "TIME_LAPSE",
+                "Time-Lapse",
+                "One frame is Interval seconds of aurora time, exposed for the Shutter "
+                "(photographers shoot every 2-20 s)",
+            ),
+            (
+                "REAL_TIME",
+                "Real Time",
+                "One frame is 1/fps s of aurora time (the seed's animations run at 60 fps); "
+                "the Shutter must fit in a frame",
+            ),
+        ),
         default="TIME_LAPSE",
     )
     interval_s: FloatProperty(
@@ -390,7 +437,7 @@ class AuroraSceneProperties(bpy.types.PropertyGroup):
     use_aurora_layer: BoolProperty(
         name="Aurora Layer",
         description="Render the aurora as a noise-free forward-mapped layer composited behind the Cycles "
-                    "foreground (Render Aurora Layer computes it); off: Cycles renders the aurora volume",
+        "foreground (Render Aurora Layer computes it); off: Cycles renders the aurora volume",
         default=False,
         update=_update_aurora_layer,
     )

@@ -107,8 +107,9 @@ def aurora_material(scene, name: str = "Aurora Emission") -> bpy.types.Material:
         colour = rgb.line_rgb(line / 10.0, space) * rgb.photon_radiance_factor(line)
         scale.inputs[0].default_value = tuple(float(c) for c in colour)
         k_node = expr.value(float(k_lines[index]), f"{node_math.EXTINCTION_K_PREFIX}{line}")
-        links.new(expr.mul(_output(attribute, "Fac"), node_math.transmittance(expr, airmass, k_node)),
-                  scale.inputs["Scale"])
+        links.new(
+            expr.mul(_output(attribute, "Fac"), node_math.transmittance(expr, airmass, k_node)), scale.inputs["Scale"]
+        )
         if total is None:
             total = scale
         else:
@@ -223,8 +224,16 @@ def build_night_scene(context, settings=None) -> bpy.types.Object:
     scene = context.scene
     sky.validate_sky(scene)  # a bad site, time or catalogue raises before anything is built
     settings = settings if settings is not None else scene.aurora_landscape
-    camera = landscape.build(context, settings.landscape, settings.camera, settings.keep_camera,
-                             settings.forest(), settings.lake_frozen, settings.relief_m, settings.seed)
+    camera = landscape.build(
+        context,
+        settings.landscape,
+        settings.camera,
+        settings.keep_camera,
+        settings.forest(),
+        settings.lake_frozen,
+        settings.relief_m,
+        settings.seed,
+    )
     build_world(scene)
     return camera
 

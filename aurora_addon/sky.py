@@ -73,35 +73,70 @@ class AuroraSkyProperties(bpy.types.PropertyGroup):
     """The scene's one site and UTC time (field, stars, Moon) and the sky's settings."""
 
     latitude_deg: FloatProperty(
-        name="Latitude (°)", description="Geodetic latitude of the observer, north positive [deg]",
-        default=69.65, min=-90.0, max=90.0, update=_on_site_changed)
+        name="Latitude (°)",
+        description="Geodetic latitude of the observer, north positive [deg]",
+        default=69.65,
+        min=-90.0,
+        max=90.0,
+        update=_on_site_changed,
+    )
     longitude_deg: FloatProperty(
-        name="Longitude (°)", description="Longitude of the observer, east positive [deg]",
-        default=18.96, min=-180.0, max=360.0, update=_on_site_changed)
+        name="Longitude (°)",
+        description="Longitude of the observer, east positive [deg]",
+        default=18.96,
+        min=-180.0,
+        max=360.0,
+        update=_on_site_changed,
+    )
     time_utc: StringProperty(
-        name="Time (UTC)", description="Date and time of the scene, ISO-8601 UTC, e.g. 2026-12-15T21:00:00Z",
-        default=DEFAULT_TIME_UTC, update=_on_site_changed)
+        name="Time (UTC)",
+        description="Date and time of the scene, ISO-8601 UTC, e.g. 2026-12-15T21:00:00Z",
+        default=DEFAULT_TIME_UTC,
+        update=_on_site_changed,
+    )
     use_stars: BoolProperty(name="Stars", description="Catalogue stars at their apparent places", default=True)
     star_limit_v: FloatProperty(
-        name="Faintest Star (V)", description="Faintest V magnitude drawn (the shipped catalogue reaches 7.0)",
-        default=6.5, min=0.0, max=7.0)
+        name="Faintest Star (V)",
+        description="Faintest V magnitude drawn (the shipped catalogue reaches 7.0)",
+        default=6.5,
+        min=0.0,
+        max=7.0,
+    )
     star_size_px: FloatProperty(
-        name="Star Size (px)", description="Angular radius of a star's disk in pixels of the scene camera; "
-                                           "the star's total flux does not depend on it",
-        default=0.75, min=0.25, max=8.0)
+        name="Star Size (px)",
+        description="Angular radius of a star's disk in pixels of the scene camera; "
+        "the star's total flux does not depend on it",
+        default=0.75,
+        min=0.25,
+        max=8.0,
+    )
     sky_zenith_luminance: FloatProperty(
-        name="Zenith Sky (cd/m²)", description="Luminance of the moonless natural sky at the zenith in cd m⁻² "
-                                               "(1.7e-4 at solar minimum to 2.5e-4 at maximum)",
-        default=nightsky.DARK_ZENITH_LUMINANCE, min=0.0, max=1.0, precision=6)
-    use_moon: BoolProperty(name="Moon", description="The Moon for the site and time: disk, moonlight, moonlit sky",
-                           default=False)
+        name="Zenith Sky (cd/m²)",
+        description="Luminance of the moonless natural sky at the zenith in cd m⁻² "
+        "(1.7e-4 at solar minimum to 2.5e-4 at maximum)",
+        default=nightsky.DARK_ZENITH_LUMINANCE,
+        min=0.0,
+        max=1.0,
+        precision=6,
+    )
+    use_moon: BoolProperty(
+        name="Moon", description="The Moon for the site and time: disk, moonlight, moonlit sky", default=False
+    )
     use_extinction: BoolProperty(
-        name="Extinction", description="Dim the aurora, stars and Moon by 10^(-0.4 k X) with the airmass X of "
-                                       "their elevation (k per line)",
-        default=True, update=_on_extinction_changed)
+        name="Extinction",
+        description="Dim the aurora, stars and Moon by 10^(-0.4 k X) with the airmass X of "
+        "their elevation (k per line)",
+        default=True,
+        update=_on_extinction_changed,
+    )
     aerosol_tau_550: FloatProperty(
-        name="Aerosol Depth", description="Aerosol optical depth at 550 nm (0.05 clean polar air, 0.2-0.3 hazy)",
-        default=0.05, min=0.0, max=3.0, update=_on_extinction_changed)
+        name="Aerosol Depth",
+        description="Aerosol optical depth at 550 nm (0.05 clean polar air, 0.2-0.3 hazy)",
+        default=0.05,
+        min=0.0,
+        max=3.0,
+        update=_on_extinction_changed,
+    )
 
 
 def site(scene) -> tuple[float, float, str]:
@@ -235,8 +270,7 @@ def _camera_rays_only(obj, glossy: bool = True) -> None:
     obj.visible_glossy = glossy
 
 
-def _star_mesh(scene, directions: np.ndarray, radiance_rgb: np.ndarray, radius_rad: float, distance: float,
-               hip=None):
+def _star_mesh(scene, directions: np.ndarray, radiance_rgb: np.ndarray, radius_rad: float, distance: float, hip=None):
     """Hexagon disks facing the observer, one per star, with the per-face radiance attribute."""
     count = directions.shape[0]
     centre = directions * distance
@@ -246,8 +280,9 @@ def _star_mesh(scene, directions: np.ndarray, radiance_rgb: np.ndarray, radius_r
     e2 = np.cross(directions, e1)
     r = distance * math.tan(radius_rad)
     angles = np.arange(6) * (math.pi / 3.0)
-    verts = (centre[:, None, :] + r * (np.cos(angles)[None, :, None] * e1[:, None, :]
-                                       + np.sin(angles)[None, :, None] * e2[:, None, :]))
+    verts = centre[:, None, :] + r * (
+        np.cos(angles)[None, :, None] * e1[:, None, :] + np.sin(angles)[None, :, None] * e2[:, None, :]
+    )
     mesh = _tagged(bpy.data.meshes.new("Aurora Stars"), "stars")
     mesh.vertices.add(count * 6)
     mesh.vertices.foreach_set("co", verts.reshape(-1).astype(np.float32))
@@ -286,16 +321,29 @@ def star_field(scene, when) -> dict[str, np.ndarray]:
     catalogue = stars.load_catalogue()
     catalogue = catalogue.brighter_than(props.star_limit_v)
     altitude, _azimuth, enu = astronomy.star_directions(
-        catalogue.ra_rad, catalogue.dec_rad, catalogue.pm_ra_masyr, catalogue.pm_dec_masyr,
-        stars.CATALOGUE_EPOCH, lat, lon, when)
+        catalogue.ra_rad,
+        catalogue.dec_rad,
+        catalogue.pm_ra_masyr,
+        catalogue.pm_dec_masyr,
+        stars.CATALOGUE_EPOCH,
+        lat,
+        lon,
+        when,
+    )
     up = altitude > -1.0  # refraction lifts stars 0.6° at the horizon; the terrain hides the rest
     v = catalogue.v_mag[up]
     illuminance = stars.v_to_illuminance(v)
     if props.use_extinction:
         illuminance = illuminance * extinction.transmittance(altitude[up], k_mag=v_k(scene))
     rgb = stars.blackbody_rgb(stars.bv_to_temperature(catalogue.b_v[up]), working_space())
-    return {"enu": enu[up], "altitude_deg": altitude[up], "v_mag": v, "illuminance_lx": illuminance,
-            "rgb": rgb, "hip": catalogue.hip[up]}
+    return {
+        "enu": enu[up],
+        "altitude_deg": altitude[up],
+        "v_mag": v,
+        "illuminance_lx": illuminance,
+        "rgb": rgb,
+        "hip": catalogue.hip[up],
+    }
 
 
 def _add_stars(scene, collection, when) -> bpy.types.Object:
@@ -454,8 +502,7 @@ def _world(scene, moon_info) -> bpy.types.World:
     x_sky = expr.pow(expr.add(0.04, expr.mul(0.96, expr.mul(sin_h, sin_h))), -0.5)
     f = nightsky.AIRGLOW_FRACTION
     k = v_k(scene) if props.use_extinction else 0.0
-    shape = expr.mul(expr.add(expr.mul(f, x_sky), 1.0 - f),
-                     expr.pow(10.0, expr.mul(-0.4 * k, expr.sub(x_sky, 1.0))))
+    shape = expr.mul(expr.add(expr.mul(f, x_sky), 1.0 - f), expr.pow(10.0, expr.mul(-0.4 * k, expr.sub(x_sky, 1.0))))
     tint = nightsky.airglow_rgb(working_space())
     colour = expr.scale(tuple(tint), shape)
     zenith = max(props.sky_zenith_luminance, 1e-12)
@@ -468,8 +515,10 @@ def _world(scene, moon_info) -> bpy.types.World:
         a = footcandles * 10.0 ** (-0.4 * k_real * x_moon) * nightsky.NANOLAMBERT / zenith
         cos_rho = expr.vector("DOT_PRODUCT", direction, tuple(float(c) for c in moon_dir), output=1)
         rho_deg = expr.mul(expr.math("ARCCOSINE", cos_rho), 180.0 / math.pi)
-        f_rho = expr.add(expr.mul(10.0**5.36, expr.add(1.06, expr.mul(cos_rho, cos_rho))),
-                         expr.pow(10.0, expr.sub(6.15, expr.div(rho_deg, 40.0))))
+        f_rho = expr.add(
+            expr.mul(10.0**5.36, expr.add(1.06, expr.mul(cos_rho, cos_rho))),
+            expr.pow(10.0, expr.sub(6.15, expr.div(rho_deg, 40.0))),
+        )
         scattered = expr.sub(1.0, expr.pow(10.0, expr.mul(-0.4 * k_real, x_sky)))
         moon_sky = expr.mul(expr.mul(a, f_rho), scattered)
         colour = expr.vector("ADD", colour, expr.scale(tuple(nightsky.moonlit_sky_rgb(working_space())), moon_sky))

@@ -79,8 +79,12 @@ class Relief:
     octaves: int = 6
 
     def __post_init__(self):
-        for name, low, high in (("near_m", 0.0, 1000.0), ("far_m", 0.0, 3000.0),
-                                ("growth_m", 1.0, 1e6), ("wavelength_m", 10.0, 1e6)):
+        for name, low, high in (
+            ("near_m", 0.0, 1000.0),
+            ("far_m", 0.0, 3000.0),
+            ("growth_m", 1.0, 1e6),
+            ("wavelength_m", 10.0, 1e6),
+        ):
             value = getattr(self, name)
             if not (low <= value <= high):  # also rejects NaN
                 raise ValueError(f"relief {name} = {value} is outside the valid range {low:g}..{high:g}")
@@ -102,8 +106,11 @@ class Relief:
         for octave in range(self.octaves):
             scale = 2.0**octave
             # An offset per octave so lattice points never line up across octaves.
-            total = total + noise(x * scale / self.wavelength_m + 17.3 * octave,
-                                  y * scale / self.wavelength_m - 9.1 * octave) / scale
+            total = (
+                total
+                + noise(x * scale / self.wavelength_m + 17.3 * octave, y * scale / self.wavelength_m - 9.1 * octave)
+                / scale
+            )
             norm += 1.0 / scale
         # Shift so the mean ground is near zero and the observer stands at height 0.
         hills = 0.5 * (total / norm + 1.0)  # 0..1: valleys to crests
@@ -158,8 +165,7 @@ def ground_height(x, y, relief: Relief, lake: Lake | None = None):
     return z - curvature_drop(np.hypot(x, y))
 
 
-def polar_grid(radius_m: float = TERRAIN_RADIUS_M, rings: int = 180, segments: int = 512,
-               inner_m: float = 1.0):
+def polar_grid(radius_m: float = TERRAIN_RADIUS_M, rings: int = 180, segments: int = 512, inner_m: float = 1.0):
     """Vertices (x, y) and quad/triangle faces of a disk, rings spaced geometrically.
 
     Ring spacing grows with distance like a pixel's footprint on the ground, so the mesh has
@@ -173,8 +179,9 @@ def polar_grid(radius_m: float = TERRAIN_RADIUS_M, rings: int = 180, segments: i
     radii = np.geomspace(inner_m, radius_m, rings)
     angles = np.linspace(0.0, 2.0 * np.pi, segments, endpoint=False)
     rr, aa = np.meshgrid(radii, angles, indexing="ij")
-    xy = np.concatenate([[[0.0, 0.0]], np.stack([rr.ravel() * np.cos(aa.ravel()),
-                                                 rr.ravel() * np.sin(aa.ravel())], axis=1)])
+    xy = np.concatenate(
+        [[[0.0, 0.0]], np.stack([rr.ravel() * np.cos(aa.ravel()), rr.ravel() * np.sin(aa.ravel())], axis=1)]
+    )
     index = 1 + np.arange(rings * segments).reshape(rings, segments)
     nxt = np.roll(index, -1, axis=1)
     quads = np.stack([index[:-1], nxt[:-1], nxt[1:], index[1:]], axis=-1).reshape(-1, 4)
@@ -182,8 +189,14 @@ def polar_grid(radius_m: float = TERRAIN_RADIUS_M, rings: int = 180, segments: i
     return xy, quads, fan
 
 
-def poisson_disk(half_extent_m, min_distance_m: float, rng: np.random.Generator,
-                 centre=(0.0, 0.0), rounds: int = 24, max_points: int = 2_000_000) -> np.ndarray:
+def poisson_disk(
+    half_extent_m,
+    min_distance_m: float,
+    rng: np.random.Generator,
+    centre=(0.0, 0.0),
+    rounds: int = 24,
+    max_points: int = 2_000_000,
+) -> np.ndarray:
     """Points in a rectangle, no two closer than ``min_distance_m``: parallel dart throwing.
 
     The rectangle is ``centre ± half_extent_m`` (a number or (half-x, half-y)). A grid of cells of
@@ -202,8 +215,10 @@ def poisson_disk(half_extent_m, min_distance_m: float, rng: np.random.Generator,
     cell = r / math.sqrt(2.0)
     nx, ny = int(math.ceil(2.0 * hx / cell)), int(math.ceil(2.0 * hy / cell))
     if nx * ny > 4 * max_points:
-        raise ValueError(f"tree spacing {r:g} m over ±{hx:g}×±{hy:g} m needs {nx * ny:,} cells; "
-                         f"the limit is {4 * max_points:,}: raise the spacing or shrink the area")
+        raise ValueError(
+            f"tree spacing {r:g} m over ±{hx:g}×±{hy:g} m needs {nx * ny:,} cells; "
+            f"the limit is {4 * max_points:,}: raise the spacing or shrink the area"
+        )
     grid = np.full((nx + 4, ny + 4, 2), np.nan)  # padded by 2 cells: neighbour lookups never wrap
     cand_grid = np.full((nx + 4, ny + 4, 2), np.nan)
     prio_grid = np.full((nx + 4, ny + 4), -1.0)
@@ -262,9 +277,19 @@ def spacing_for_density(trees_per_hectare: float) -> float:
     return math.sqrt(0.6 * 10_000.0 / trees_per_hectare)
 
 
-def forest_scatter(half_extent_m, trees_per_hectare: float, mean_height_m: float, variants: int,
-                   seed: int, centre=(0.0, 0.0), clearing_m: float = 60.0, heading_deg: float = 0.0,
-                   patchiness: float = 0.35, keep=None, max_trees: int = 200_000) -> Scatter:
+def forest_scatter(
+    half_extent_m,
+    trees_per_hectare: float,
+    mean_height_m: float,
+    variants: int,
+    seed: int,
+    centre=(0.0, 0.0),
+    clearing_m: float = 60.0,
+    heading_deg: float = 0.0,
+    patchiness: float = 0.35,
+    keep=None,
+    max_trees: int = 200_000,
+) -> Scatter:
     """Poisson-disk trees thinned into natural stands, with a clearing in front of the camera.
 
     ``clearing_m``: no trees within that distance of the observer, and within 2× that distance
@@ -298,5 +323,9 @@ def forest_scatter(half_extent_m, trees_per_hectare: float, mean_height_m: float
     if len(xy) > max_trees:
         raise ValueError(f"{len(xy):,} trees exceed the limit of {max_trees:,}: lower the density or the area")
     n = len(xy)
-    return Scatter(xy=xy, height_m=mean_height_m * np.exp(rng.normal(0.0, 0.25, n)).clip(0.3, 2.5),
-                   variant=rng.integers(0, variants, n), turn_rad=rng.uniform(0.0, 2.0 * np.pi, n))
+    return Scatter(
+        xy=xy,
+        height_m=mean_height_m * np.exp(rng.normal(0.0, 0.25, n)).clip(0.3, 2.5),
+        variant=rng.integers(0, variants, n),
+        turn_rad=rng.uniform(0.0, 2.0 * np.pi, n),
+    )

@@ -38,9 +38,14 @@ def simulate_baseline(params: AuroraParams, chunk_points: int = 1 << 20) -> Iter
     def flush() -> EmissionChunk:
         pos = np.stack([np.asarray(buf["x"]), np.asarray(buf["y"]), np.asarray(buf["z"])], axis=1)
         n = pos.shape[0]
-        chunk = EmissionChunk(pos, np.asarray(buf["h"]), np.asarray(buf["id"], dtype=np.int64),
-                              np.full(n, energy, np.float32), np.asarray(buf["t"], np.float32),
-                              np.asarray(buf["p"]))
+        chunk = EmissionChunk(
+            pos,
+            np.asarray(buf["h"]),
+            np.asarray(buf["id"], dtype=np.int64),
+            np.full(n, energy, np.float32),
+            np.asarray(buf["t"], np.float32),
+            np.asarray(buf["p"]),
+        )
         for v in buf.values():
             v.clear()
         return chunk

@@ -103,8 +103,9 @@ def tile_image(params, stream: int, cam, tile, lattice_m: float) -> np.ndarray:
     # One process: the stream switch patches this process's spawn keys, which workers do not see.
     with with_stream(stream):
         grids, _ = physics_bake.bake_grids(params, view=view, workers=1)
-    per_line = splat_image_rayleigh(grids, CAMERA_M, tile[0], tile[1], LENS_MM, sensor, forward, up,
-                                    lattice_m=lattice_m, blur_m=0.6 * lattice_m)
+    per_line = splat_image_rayleigh(
+        grids, CAMERA_M, tile[0], tile[1], LENS_MM, sensor, forward, up, lattice_m=lattice_m, blur_m=0.6 * lattice_m
+    )
     return per_line @ rgb_weights()
 
 
@@ -158,8 +159,12 @@ def full_frame_bake(params, fresh: bool = False) -> dict:
     key = params.parameter_hash()
     if key in cache and not fresh:
         return cache[key]
-    result = subprocess.run([sys.executable, "-c", _CHILD, str(REPO), json.dumps(params.to_dict())],
-                            capture_output=True, text=True, check=True)
+    result = subprocess.run(
+        [sys.executable, "-c", _CHILD, str(REPO), json.dumps(params.to_dict())],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     cache[key] = json.loads(result.stdout.strip().splitlines()[-1])
     FRAMES.parent.mkdir(exist_ok=True)
     FRAMES.write_text(json.dumps(cache, indent=1, sort_keys=True), encoding="utf-8")
@@ -177,9 +182,17 @@ def study(preset: str, tile: tuple[int, int], per_points: list[int], voxel_per_p
     cam = tile_camera(direction, tile)
     lattice = footprint
     sizes = sorted({base.grid.voxel_size_m, 4 * camera_voxel, 2 * camera_voxel, camera_voxel}, reverse=True)
-    out = {"preset": preset, "pitch_deg": pitch, "footprint_m": footprint, "camera_voxel_m": camera_voxel,
-           "reference_m": reference, "tile_px": list(tile), "tile_direction": direction.tolist(),
-           "voxel": [], "beams": []}
+    out = {
+        "preset": preset,
+        "pitch_deg": pitch,
+        "footprint_m": footprint,
+        "camera_voxel_m": camera_voxel,
+        "reference_m": reference,
+        "tile_px": list(tile),
+        "tile_direction": direction.tolist(),
+        "voxel": [],
+        "beams": [],
+    }
 
     def images(size, per_point):
         p = with_overrides(base, {"grid.voxel_size_m": size, "beams.per_point": per_point})
@@ -196,15 +209,24 @@ def study(preset: str, tile: tuple[int, int], per_points: list[int], voxel_per_p
             camera_pair = pair
         error, se = voxel_error(pair, ref)
         frame = full_frame_bake(with_overrides(base, {"grid.voxel_size_m": size}))
-        out["voxel"].append({"voxel_m": size, "edge_per_footprint": size / footprint, "voxel_error": error,
-                             "voxel_error_se": se, "beam_noise": beam_noise(pair), "per_point": voxel_per_point,
-                             "frame": frame})
+        out["voxel"].append(
+            {
+                "voxel_m": size,
+                "edge_per_footprint": size / footprint,
+                "voxel_error": error,
+                "voxel_error_se": se,
+                "beam_noise": beam_noise(pair),
+                "per_point": voxel_per_point,
+                "frame": frame,
+            }
+        )
         log(f"    voxel error {error:.2%} ± {se:.2%}, frame bake {frame}")
     for per_point in per_points:
         pair = camera_pair if per_point == voxel_per_point else images(camera_voxel, per_point)
         frame = full_frame_bake(with_overrides(base, {"grid.voxel_size_m": camera_voxel, "beams.per_point": per_point}))
-        out["beams"].append({"per_point": per_point, "voxel_m": camera_voxel, "beam_noise": beam_noise(pair),
-                             "frame": frame})
+        out["beams"].append(
+            {"per_point": per_point, "voxel_m": camera_voxel, "beam_noise": beam_noise(pair), "frame": frame}
+        )
         log(f"    {per_point} beams/point: beam noise {beam_noise(pair):.1%}, frame bake {frame}")
     return out
 
@@ -216,7 +238,8 @@ def _frame_text(frame: dict) -> tuple[str, str]:
 
 
 def markdown(results: list[dict]) -> str:
-    parts = [f"""{MARK_BEGIN}
+    parts = [
+        f"""{MARK_BEGIN}
 ## Convergence at the `make render` picture (960×540)
 
 Regenerate with `make bench-converge` (`bench/converge.py`; results in
@@ -229,20 +252,23 @@ reference at half the camera voxel, beam noise removed (± jackknife). **Bake s 
 frame's `physics.bake.bake` with its .vdb write, in a fresh process (peak RSS of the bake and
 its largest worker); taken on this 2-core machine **under load** from other sessions, so the
 seconds are inflated.
-"""]
+"""
+    ]
     for r in results:
         if "failed" in r:
             parts.append(f"**{r['preset']}**: not measured on a {r.get('tile', 'tile')}: {r['failed']}\n")
             continue
-        parts.append(f"""**{r['preset']}** (tile {r['tile_px'][0]}×{r['tile_px'][1]} px, nearest footprint
-{r['footprint_m']:.0f} m, camera voxel {r['camera_voxel_m']:.0f} m, reference {r['reference_m']:.0f} m)
+        parts.append(f"""**{r["preset"]}** (tile {r["tile_px"][0]}×{r["tile_px"][1]} px, nearest footprint
+{r["footprint_m"]:.0f} m, camera voxel {r["camera_voxel_m"]:.0f} m, reference {r["reference_m"]:.0f} m)
 
-| voxel m | edge / footprint | voxel error | beam noise ({r['voxel'][0]['per_point']} beams/point) | bake s | peak MB |
+| voxel m | edge / footprint | voxel error | beam noise ({r["voxel"][0]["per_point"]} beams/point) | bake s | peak MB |
 |---|---|---|---|---|---|""")
         for v in r["voxel"]:
             s, mb = _frame_text(v["frame"])
-            parts.append(f"| {v['voxel_m']:.0f} | {v['edge_per_footprint']:.2f} | {v['voxel_error']:.2%} ± "
-                         f"{v['voxel_error_se']:.2%} | {v['beam_noise']:.1%} | {s} | {mb} |")
+            parts.append(
+                f"| {v['voxel_m']:.0f} | {v['edge_per_footprint']:.2f} | {v['voxel_error']:.2%} ± "
+                f"{v['voxel_error_se']:.2%} | {v['beam_noise']:.1%} | {s} | {mb} |"
+            )
         parts.append("\n| beams / point (camera voxel) | beam noise | bake s | peak MB |\n|---|---|---|---|")
         for b in r["beams"]:
             s, mb = _frame_text(b["frame"])
@@ -251,9 +277,9 @@ seconds are inflated.
     goal = results[0]
     best_noise = min(b["beam_noise"] for b in goal["beams"])
     parts.append(f"""Goal (default preset, 960×540): beam noise ≤ 2 % and voxel error ≤ 2 % in ≤ 10 s and ≤ 2 GB.
-Measured: the lowest beam noise above is {best_noise:.1%} (at {max(b['per_point'] for b in goal['beams'])} beams per
+Measured: the lowest beam noise above is {best_noise:.1%} (at {max(b["per_point"] for b in goal["beams"])} beams per
 start point), and the camera voxel's full-frame bake is
-{'refused by the 2 GB guard' if any('refused' in v['frame'] for v in goal['voxel'] if v['voxel_m'] == goal['camera_voxel_m']) else 'baked'}: **not met**.
+{"refused by the 2 GB guard" if any("refused" in v["frame"] for v in goal["voxel"] if v["voxel_m"] == goal["camera_voxel_m"]) else "baked"}: **not met**.
 
 ![convergence](converge.png)
 {MARK_END}""")
@@ -269,11 +295,13 @@ def plot(results: list[dict], path: Path) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for r in (r for r in results if "failed" not in r):
         v = [x for x in r["voxel"] if "refused" not in x["frame"]]
-        axes[0].loglog([x["frame"]["seconds"] for x in v], [max(x["voxel_error"], 1e-4) for x in v], "o-",
-                       label=r["preset"])
+        axes[0].loglog(
+            [x["frame"]["seconds"] for x in v], [max(x["voxel_error"], 1e-4) for x in v], "o-", label=r["preset"]
+        )
         # The camera voxel's full-frame bakes are refused (> 2 GB): beam noise against beams instead.
-        axes[1].loglog([x["per_point"] for x in r["beams"]], [x["beam_noise"] for x in r["beams"]], "o-",
-                       label=r["preset"])
+        axes[1].loglog(
+            [x["per_point"] for x in r["beams"]], [x["beam_noise"] for x in r["beams"]], "o-", label=r["preset"]
+        )
     for ax, title in zip(axes, ("voxel error (per voxel size)", "beam noise at the camera voxel")):
         ax.axhline(0.02, color="grey", lw=0.8, ls="--")
         ax.set_title(title)
@@ -313,7 +341,7 @@ def main(argv=None) -> int:
         doc = REPO / "docs" / "performance.md"
         body = doc.read_text(encoding="utf-8")
         if MARK_BEGIN in body:
-            body = body[:body.index(MARK_BEGIN)] + text + body[body.index(MARK_END) + len(MARK_END):]
+            body = body[: body.index(MARK_BEGIN)] + text + body[body.index(MARK_END) + len(MARK_END) :]
         else:
             body = body.rstrip("\n") + "\n\n" + text + "\n"
         doc.write_text(body, encoding="utf-8")

@@ -112,8 +112,12 @@ def aurora_light_cost(size, folder, samples=16):
     bottom = max(1, size[1] // 10)  # the bottom tenth of the frame is snow only (EXR rows run bottom-up)
     snow_lit = float((lit[:bottom] @ lum).mean())
     snow_dark = float((dark[:bottom] @ lum).mean())
-    return {"samples": samples, "seconds_lit": lit_seconds, "seconds_unlit": dark_seconds,
-            "snow_brightening": snow_lit / snow_dark}
+    return {
+        "samples": samples,
+        "seconds_lit": lit_seconds,
+        "seconds_unlit": dark_seconds,
+        "snow_brightening": snow_lit / snow_dark,
+    }
 
 
 def forest_cost(trees, folder):
@@ -143,9 +147,16 @@ def forest_cost(trees, folder):
     render_seconds = time.perf_counter() - start
     bpy.app.handlers.render_stats.remove(handler)
     peak = max((peak_mb(text) for text in stats), default=float("nan"))
-    return {"requested": trees, "trees": count, "build_seconds": build_seconds, "render_seconds_240x135_1spp": render_seconds,
-            "cycles_peak_mb": peak, "rss_growth_mb": rss_mb() - rss_before,
-            "instanced_triangles": variant_tris, "realized_triangles": int(round(mean_tris * count))}
+    return {
+        "requested": trees,
+        "trees": count,
+        "build_seconds": build_seconds,
+        "render_seconds_240x135_1spp": render_seconds,
+        "cycles_peak_mb": peak,
+        "rss_growth_mb": rss_mb() - rss_before,
+        "instanced_triangles": variant_tris,
+        "realized_triangles": int(round(mean_tris * count)),
+    }
 
 
 def rss_mb() -> float:
@@ -184,18 +195,29 @@ def ratios(sweeps):
 
 def write_docs(result):
     size = result["size"]
-    lines = [MARK_BEGIN, "## Landscape: forest, sky and the aurora's light on the snow", "",
-             f"`make bench-landscape` (`bench/landscape.py`), {size[0]}×{size[1]}, Cycles CPU, "
-             f"{result['machine']}. {result['note']}", "",
-             "Render time and noise against samples (error: relative RMS against each scene's own "
-             f"{result['reference_samples']}-sample reference):", "",
-             "| scene | trees | samples | seconds | error |", "|---|---|---|---|---|"]
+    lines = [
+        MARK_BEGIN,
+        "## Landscape: forest, sky and the aurora's light on the snow",
+        "",
+        f"`make bench-landscape` (`bench/landscape.py`), {size[0]}×{size[1]}, Cycles CPU, "
+        f"{result['machine']}. {result['note']}",
+        "",
+        "Render time and noise against samples (error: relative RMS against each scene's own "
+        f"{result['reference_samples']}-sample reference):",
+        "",
+        "| scene | trees | samples | seconds | error |",
+        "|---|---|---|---|---|",
+    ]
     for kind, sweep in result["sweeps"].items():
         for _, samples, seconds, error in sweep["rows"]:
             lines.append(f"| {kind} | {sweep['trees']:,} | {samples} | {seconds:.2f} | {error:.4f} |")
-    lines += ["", "Time for equal error, relative to the aurora-only scene (goal: ≤ 1.5×):", "",
-              "| error | aurora only s | " + " | ".join(k for k in result["sweeps"] if k != "aurora only") + " |",
-              "|---|---|" + "---|" * (len(result["sweeps"]) - 1)]
+    lines += [
+        "",
+        "Time for equal error, relative to the aurora-only scene (goal: ≤ 1.5×):",
+        "",
+        "| error | aurora only s | " + " | ".join(k for k in result["sweeps"] if k != "aurora only") + " |",
+        "|---|---|" + "---|" * (len(result["sweeps"]) - 1),
+    ]
     for entry in result["equal_error"]:
         cells = []
         for kind in result["sweeps"]:
@@ -205,28 +227,44 @@ def write_docs(result):
             cells.append("—" if t is None else f"{t:.2f} s ({t / entry['aurora only']:.2f}×)")
         lines.append(f"| {entry['error']:.4f} | {entry['aurora only']:.2f} | " + " | ".join(cells) + " |")
     light = result["aurora_light"]
-    lines += ["", f"The aurora's light on the snow (aurora visible to diffuse rays, the add-on's setting) at "
-              f"{light['samples']} samples: {light['seconds_lit']:.2f} s against {light['seconds_unlit']:.2f} s with "
-              f"the volume hidden from diffuse rays ({light['seconds_lit'] / light['seconds_unlit']:.2f}×); it "
-              f"brightens the snow {light['snow_brightening']:.2f}×.", "",
-              "Forest memory and build time (Geometry-Nodes instances, never realized; render 240×135, 1 sample):", "",
-              "| trees | build s | render s | process RSS growth MB | triangles stored | triangles if realized |",
-              "|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        f"The aurora's light on the snow (aurora visible to diffuse rays, the add-on's setting) at "
+        f"{light['samples']} samples: {light['seconds_lit']:.2f} s against {light['seconds_unlit']:.2f} s with "
+        f"the volume hidden from diffuse rays ({light['seconds_lit'] / light['seconds_unlit']:.2f}×); it "
+        f"brightens the snow {light['snow_brightening']:.2f}×.",
+        "",
+        "Forest memory and build time (Geometry-Nodes instances, never realized; render 240×135, 1 sample):",
+        "",
+        "| trees | build s | render s | process RSS growth MB | triangles stored | triangles if realized |",
+        "|---|---|---|---|---|---|",
+    ]
     for row in result["forest"]:
-        lines.append(f"| {row['trees']:,} | {row['build_seconds']:.2f} | {row['render_seconds_240x135_1spp']:.2f} | "
-                     f"{row['rss_growth_mb']:.0f} | {row['instanced_triangles']:,} | "
-                     f"{row['realized_triangles']:,} |")
-    lines += ["", "With stars the relative RMS is dominated by the star disks (sub-pixel emitters, a few "
-              "samples each), so the default scene's error stays far above the aurora-only range at these "
-              "sample counts and no equal-error time exists for it here (—); at equal samples it costs "
-              + ", ".join(f"{d[2] / a[2]:.2f}× ({d[1]} spp)" for a, d in zip(result["sweeps"]["aurora only"]["rows"],
-                                                                     result["sweeps"].get("default", {}).get("rows", [])))
-              + " the aurora-only render.", "", MARK_END]
+        lines.append(
+            f"| {row['trees']:,} | {row['build_seconds']:.2f} | {row['render_seconds_240x135_1spp']:.2f} | "
+            f"{row['rss_growth_mb']:.0f} | {row['instanced_triangles']:,} | "
+            f"{row['realized_triangles']:,} |"
+        )
+    lines += [
+        "",
+        "With stars the relative RMS is dominated by the star disks (sub-pixel emitters, a few "
+        "samples each), so the default scene's error stays far above the aurora-only range at these "
+        "sample counts and no equal-error time exists for it here (—); at equal samples it costs "
+        + ", ".join(
+            f"{d[2] / a[2]:.2f}× ({d[1]} spp)"
+            for a, d in zip(
+                result["sweeps"]["aurora only"]["rows"], result["sweeps"].get("default", {}).get("rows", [])
+            )
+        )
+        + " the aurora-only render.",
+        "",
+        MARK_END,
+    ]
     body = "\n".join(lines)
     path = REPO / "docs" / "performance.md"
     text = path.read_text(encoding="utf-8") if path.exists() else ""
     if MARK_BEGIN in text:
-        text = text[:text.index(MARK_BEGIN)] + body + text[text.index(MARK_END) + len(MARK_END):]
+        text = text[: text.index(MARK_BEGIN)] + body + text[text.index(MARK_END) + len(MARK_END) :]
     else:
         text = text.rstrip("\n") + "\n\n" + body + "\n"
     path.write_text(text, encoding="utf-8")
@@ -238,8 +276,13 @@ def main(argv=None) -> int:
     parser.add_argument("--reference-samples", type=int, default=64)
     parser.add_argument("--trees", default="1000,10000")
     parser.add_argument("--note", default="", help="a sentence on the conditions (e.g. a loaded machine)")
-    parser.add_argument("--docs-from", type=Path, default=None, metavar="JSON",
-                        help="only rewrite the docs section from a saved result (bench/results/landscape.json)")
+    parser.add_argument(
+        "--docs-from",
+        type=Path,
+        default=None,
+        metavar="JSON",
+        help="only rewrite the docs section from a saved result (bench/results/landscape.json)",
+    )
     args = parser.parse_args(argv)
     size = tuple(int(v) for v in args.size.split("x"))
     if args.docs_from is not None:
@@ -254,10 +297,17 @@ def main(argv=None) -> int:
     forest = [forest_cost(int(n), folder) for n in args.trees.split(",")]
     for row in forest:
         print(row, flush=True)
-    result = {"size": size, "reference_samples": args.reference_samples, "sky": has_sky(),
-              "machine": f"{platform.machine()}, Blender {bpy.app.version_string}", "note": args.note,
-              "sweeps": sweeps, "equal_error": ratios(sweeps), "aurora_light": aurora_light_cost(size, folder),
-              "forest": forest}
+    result = {
+        "size": size,
+        "reference_samples": args.reference_samples,
+        "sky": has_sky(),
+        "machine": f"{platform.machine()}, Blender {bpy.app.version_string}",
+        "note": args.note,
+        "sweeps": sweeps,
+        "equal_error": ratios(sweeps),
+        "aurora_light": aurora_light_cost(size, folder),
+        "forest": forest,
+    }
     out = REPO / "bench" / "results" / "landscape.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=1), encoding="utf-8")

@@ -33,8 +33,14 @@ STAGE = re.compile(r"^\[render\.py\] (?P<name>.+): (?P<seconds>[0-9.]+) s$")
 
 def run(args: list[str], user: str) -> dict[str, float]:
     command = [sys.executable, str(REPO / "scripts" / "render.py"), *args]
-    result = subprocess.run(command, capture_output=True, text=True, cwd=REPO, check=False,
-                            env={**os.environ, "BLENDER_USER_RESOURCES": user})
+    result = subprocess.run(
+        command,
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        check=False,
+        env={**os.environ, "BLENDER_USER_RESOURCES": user},
+    )
     if result.returncode != 0:
         raise RuntimeError(f"{' '.join(command)} failed:\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}")
     stages = {}
@@ -58,30 +64,66 @@ def main(argv=None) -> int:
     parser.add_argument("--samples", type=int, default=32)
     parser.add_argument("--quality", default="preview", choices=("preview", "final"))
     args = parser.parse_args(argv)
-    subprocess.run([sys.executable, str(REPO / "scripts" / "build_extension.py")], cwd=REPO, capture_output=True,
-                   text=True, check=True)
+    subprocess.run(
+        [sys.executable, str(REPO / "scripts" / "build_extension.py")],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     dist = max((REPO / "dist").glob("aurora_borealis-*.zip"))
     folder = Path(tempfile.mkdtemp(prefix="aurora-layer-seq-"))
-    common = ["--extension", str(dist), "--preset", "drifting_arc", "--quality", args.quality, "--resolution",
-              args.size, "--samples", str(args.samples)]
-    layer = run([*common, "--aurora-layer", "--frames", f"1-{args.frames}", "--output",
-                 str(folder / "layer" / "f.png")], tempfile.mkdtemp(prefix="aurora-seq-user-"))
-    cycles = run([*common, "--frames", f"1-{args.cycles_frames}", "--output", str(folder / "cycles" / "f.png")],
-                 tempfile.mkdtemp(prefix="aurora-seq-user-"))
+    common = [
+        "--extension",
+        str(dist),
+        "--preset",
+        "drifting_arc",
+        "--quality",
+        args.quality,
+        "--resolution",
+        args.size,
+        "--samples",
+        str(args.samples),
+    ]
+    layer = run(
+        [*common, "--aurora-layer", "--frames", f"1-{args.frames}", "--output", str(folder / "layer" / "f.png")],
+        tempfile.mkdtemp(prefix="aurora-seq-user-"),
+    )
+    cycles = run(
+        [*common, "--frames", f"1-{args.cycles_frames}", "--output", str(folder / "cycles" / "f.png")],
+        tempfile.mkdtemp(prefix="aurora-seq-user-"),
+    )
     layer_s = rendering(layer)
     cycles_per_frame = rendering(cycles) / args.cycles_frames
-    figures = {"frames": args.frames, "size": args.size, "samples": args.samples, "quality": args.quality,
-               "layer_seconds": layer_s, "layer_stages": layer, "cycles_frames_measured": args.cycles_frames,
-               "cycles_seconds_per_frame": cycles_per_frame, "cycles_seconds_extrapolated": cycles_per_frame * args.frames,
-               "speedup": cycles_per_frame * args.frames / layer_s,
-               "scene_pass_once": any(name.startswith("Cycles scene pass, once") for name in layer)}
+    figures = {
+        "frames": args.frames,
+        "size": args.size,
+        "samples": args.samples,
+        "quality": args.quality,
+        "layer_seconds": layer_s,
+        "layer_stages": layer,
+        "cycles_frames_measured": args.cycles_frames,
+        "cycles_seconds_per_frame": cycles_per_frame,
+        "cycles_seconds_extrapolated": cycles_per_frame * args.frames,
+        "speedup": cycles_per_frame * args.frames / layer_s,
+        "scene_pass_once": any(name.startswith("Cycles scene pass, once") for name in layer),
+    }
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     RESULT.parent.mkdir(exist_ok=True)
-    RESULT.write_text(json.dumps({
-        "benchmark": "layer_sequence", "command": "python bench/layer_sequence.py " + " ".join(argv or sys.argv[1:]),
-        "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
-        "machine": {"cpus": os.cpu_count(), "load_average_1min": None if load is None else round(load, 2)},
-        "figures": figures}, indent=1, sort_keys=True) + "\n")
+    RESULT.write_text(
+        json.dumps(
+            {
+                "benchmark": "layer_sequence",
+                "command": "python bench/layer_sequence.py " + " ".join(argv or sys.argv[1:]),
+                "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+                "machine": {"cpus": os.cpu_count(), "load_average_1min": None if load is None else round(load, 2)},
+                "figures": figures,
+            },
+            indent=1,
+            sort_keys=True,
+        )
+        + "\n"
+    )
     print(json.dumps(figures, indent=1))
     return 0
 

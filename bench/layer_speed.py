@@ -54,7 +54,8 @@ SAMPLES = (1, 2, 4, 8, 16)
 def install():
     zip_path = build_extension.build(Path(tempfile.mkdtemp(prefix="aurora-bench-dist-")))
     assert bpy.ops.extensions.package_install_files(
-        filepath=str(zip_path), repo="user_default", enable_on_install=True) == {"FINISHED"}
+        filepath=str(zip_path), repo="user_default", enable_on_install=True
+    ) == {"FINISHED"}
     return importlib.import_module("bl_ext.user_default.aurora_borealis.aurora_addon")
 
 
@@ -137,24 +138,45 @@ def measure(addon, size, reference_samples, folder):
     for samples in SAMPLES:
         pixels, seconds = cycles(scene, samples, 7, folder / f"cycles_{samples}.exr")
         rows.append({"samples": samples, "seconds": seconds, "error": error(pixels, reference, noise2)})
-        print(f"{size[0]}x{size[1]} Cycles {samples:3d} spp: {seconds:6.2f} s, error {rows[-1]['error']:.4f}",
-              flush=True)
+        print(
+            f"{size[0]}x{size[1]} Cycles {samples:3d} spp: {seconds:6.2f} s, error {rows[-1]['error']:.4f}", flush=True
+        )
     layer_rows = []
     for workers, (pixels, seconds) in runs.items():
         e = error(pixels, reference, noise2)
         at, extrapolated = time_at_error(rows, e)
-        layer_rows.append({"workers": workers, "seconds": seconds, "error": e,
-                           "mean_error": float(abs(pixels.mean() - reference.mean()) / reference.mean()),
-                           "cycles_seconds_at_equal_error": at, "extrapolated": extrapolated,
-                           "speedup": at / seconds if at else None})
-        print(f"{size[0]}x{size[1]} layer, {workers} worker(s): {seconds:6.2f} s, error {e:.4f}, "
-              f"Cycles at that error {at and round(at, 1)} s{' (extrapolated)' if extrapolated else ''}", flush=True)
-    grids_voxel = importlib.import_module("bl_ext.user_default.aurora_borealis.physics.vdb").read_sparse(
-        inputs.volumes[0][1]).voxel_size_m
-    return {"size": list(size), "voxel_size_m": grids_voxel,
-            "reference": {"samples": reference_samples, "seconds": [ta, tb],
-                          "noise": math.sqrt(noise2) / float(np.linalg.norm(reference))},
-            "cycles": rows, "layer": layer_rows}
+        layer_rows.append(
+            {
+                "workers": workers,
+                "seconds": seconds,
+                "error": e,
+                "mean_error": float(abs(pixels.mean() - reference.mean()) / reference.mean()),
+                "cycles_seconds_at_equal_error": at,
+                "extrapolated": extrapolated,
+                "speedup": at / seconds if at else None,
+            }
+        )
+        print(
+            f"{size[0]}x{size[1]} layer, {workers} worker(s): {seconds:6.2f} s, error {e:.4f}, "
+            f"Cycles at that error {at and round(at, 1)} s{' (extrapolated)' if extrapolated else ''}",
+            flush=True,
+        )
+    grids_voxel = (
+        importlib.import_module("bl_ext.user_default.aurora_borealis.physics.vdb")
+        .read_sparse(inputs.volumes[0][1])
+        .voxel_size_m
+    )
+    return {
+        "size": list(size),
+        "voxel_size_m": grids_voxel,
+        "reference": {
+            "samples": reference_samples,
+            "seconds": [ta, tb],
+            "noise": math.sqrt(noise2) / float(np.linalg.norm(reference)),
+        },
+        "cycles": rows,
+        "layer": layer_rows,
+    }
 
 
 def section(result) -> str:
@@ -178,22 +200,30 @@ def section(result) -> str:
         for row in entry["layer"]:
             at = row["cycles_seconds_at_equal_error"]
             mark = " (extrapolated)" if row["extrapolated"] else ""
-            lines.append(f"| {size} | layer | {row['workers']} worker(s) | {row['seconds']:.2f} | {row['error']:.4f} "
-                         f"| {'' if at is None else f'{at:.1f}{mark}'} | "
-                         f"{'' if row['speedup'] is None else format(row['speedup'], '.0f') + '×'} |")
+            lines.append(
+                f"| {size} | layer | {row['workers']} worker(s) | {row['seconds']:.2f} | {row['error']:.4f} "
+                f"| {'' if at is None else f'{at:.1f}{mark}'} | "
+                f"{'' if row['speedup'] is None else format(row['speedup'], '.0f') + '×'} |"
+            )
         ref = entry["reference"]
-        lines.append(f"| {size} | reference | 2 × {ref['samples']} spp | {sum(ref['seconds']):.1f} | "
-                     f"noise {ref['noise']:.4f} | | |")
+        lines.append(
+            f"| {size} | reference | 2 × {ref['samples']} spp | {sum(ref['seconds']):.1f} | "
+            f"noise {ref['noise']:.4f} | | |"
+        )
     best = []
     for entry in result["figures"]["sizes"]:
         speedups = [row["speedup"] for row in entry["layer"] if row["speedup"]]
         if speedups:
             best.append(f"{max(speedups):.1f}× at {entry['size'][0]}×{entry['size'][1]}")
     met = all(max((row["speedup"] or 0.0) for row in entry["layer"]) >= 20.0 for entry in result["figures"]["sizes"])
-    lines += ["", f"Goal (issue 15): the layer ≥ 20× faster than Cycles at equal error. Measured here: "
-              f"{', '.join(best) or 'no equal-error point'}; the goal is {'met' if met else 'not met'} on this run. "
-              "The layer's cost grows with the lit voxels (every one is splatted over the pixels its Gaussian "
-              "reaches), Cycles' with pixels × samples.", ""]
+    lines += [
+        "",
+        f"Goal (issue 15): the layer ≥ 20× faster than Cycles at equal error. Measured here: "
+        f"{', '.join(best) or 'no equal-error point'}; the goal is {'met' if met else 'not met'} on this run. "
+        "The layer's cost grows with the lit voxels (every one is splatted over the pixels its Gaussian "
+        "reaches), Cycles' with pixels × samples.",
+        "",
+    ]
     sequence = REPO / "bench" / "results" / "layer_sequence.json"
     if sequence.exists():
         seq = json.loads(sequence.read_text())
@@ -216,7 +246,7 @@ def write_doc(result) -> None:
     text = DOC.read_text() if DOC.exists() else ""
     block = f"{BEGIN}\n{section(result)}{END}"
     if BEGIN in text and END in text:
-        text = text[:text.index(BEGIN)] + block + text[text.index(END) + len(END):]
+        text = text[: text.index(BEGIN)] + block + text[text.index(END) + len(END) :]
     else:
         text = text.rstrip("\n") + "\n\n" + block + "\n"
     DOC.write_text(text)
@@ -227,8 +257,9 @@ def main(argv=None) -> int:
     parser.add_argument("--sizes", default="480x270,960x540")
     parser.add_argument("--reference", type=int, default=256, help="Cycles samples of each reference render")
     parser.add_argument("--no-write", action="store_true", help="print only")
-    parser.add_argument("--doc-only", action="store_true",
-                        help="only regenerate the docs/performance.md section from bench/results")
+    parser.add_argument(
+        "--doc-only", action="store_true", help="only regenerate the docs/performance.md section from bench/results"
+    )
     args = parser.parse_args(argv)
     if args.doc_only:
         write_doc(json.loads(RESULT.read_text()))
@@ -238,11 +269,18 @@ def main(argv=None) -> int:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     folder = Path(tempfile.mkdtemp(prefix="aurora-layer-bench-"))
     entries = [measure(addon, size, args.reference, folder) for size in sizes]
-    result = {"benchmark": "layer_speed", "command": "python bench/layer_speed.py " + " ".join(argv or sys.argv[1:]),
-              "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
-              "machine": {"cpus": os.cpu_count(), "load_average_1min": None if load is None else round(load, 2),
-                          "python": platform.python_version(), "blender": bpy.app.version_string},
-              "figures": {"sizes": entries}}
+    result = {
+        "benchmark": "layer_speed",
+        "command": "python bench/layer_speed.py " + " ".join(argv or sys.argv[1:]),
+        "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "machine": {
+            "cpus": os.cpu_count(),
+            "load_average_1min": None if load is None else round(load, 2),
+            "python": platform.python_version(),
+            "blender": bpy.app.version_string,
+        },
+        "figures": {"sizes": entries},
+    }
     if not args.no_write:
         RESULT.parent.mkdir(exist_ok=True)
         RESULT.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")

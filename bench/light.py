@@ -39,8 +39,10 @@ from physics.spectra import Maxwellian, Monoenergetic  # noqa: E402
 from tools.glow_reference import cases  # noqa: E402
 
 # GLOW runs (:cite:`Solomon1988`, tools/data/glow_reference.csv), Maxwellian: (I4278, I5577, I6300, z5577, z6300) at F10.7 = 70 / 150
-GLOW = {c.energy_kev: tuple(k.column_r + k.peak_km[1:] for k in cases("maxwellian") if k.energy_kev == c.energy_kev)
-        for c in cases("maxwellian", 70)}
+GLOW = {
+    c.energy_kev: tuple(k.column_r + k.peak_km[1:] for k in cases("maxwellian") if k.energy_kev == c.energy_kev)
+    for c in cases("maxwellian", 70)
+}
 
 
 def _time(fn, repeat):
@@ -89,10 +91,13 @@ def speed_vs_error(repeat: int) -> None:
 
 def calibration() -> None:
     z = np.arange(70e3, 500e3 + 1.0, 250.0)
-    print("calibration: Maxwellian, 1 erg cm^-2 s^-1; ours on NRLMSIS 2.1 low | GLOW F10.7=70 ; "
-          "ours on medium | GLOW 150")
-    head = f"{'E0':>5s} {'I4278 R':>15s} {'I5577 R':>17s} {'I6300 R':>17s} {'5577/4278':>15s} " \
-           f"{'6300/4278':>17s} {'z5577 km':>15s} {'z6300 km':>15s}"
+    print(
+        "calibration: Maxwellian, 1 erg cm^-2 s^-1; ours on NRLMSIS 2.1 low | GLOW F10.7=70 ; ours on medium | GLOW 150"
+    )
+    head = (
+        f"{'E0':>5s} {'I4278 R':>15s} {'I5577 R':>17s} {'I6300 R':>17s} {'5577/4278':>15s} "
+        f"{'6300/4278':>17s} {'z5577 km':>15s} {'z6300 km':>15s}"
+    )
     for k, name in enumerate(("low", "medium")):
         print(f"-- NRLMSIS 2.1 {name} vs GLOW F10.7 = {(70, 150)[k]}")
         print(head)
@@ -100,9 +105,11 @@ def calibration() -> None:
             g = glow[k]
             p = line_profiles(z, Maxwellian(e0), 1.0, f"NRLMSIS 2.1 {name}")
             c, pk = p.column_rayleigh, p.peak_altitude_m / 1e3
-            print(f"{e0:5.1f} {c[0]:7.0f}|{g[0]:<7.0f} {c[1]:8.0f}|{g[1]:<8.0f} {c[2]:8.0f}|{g[2]:<8.0f} "
-                  f"{c[1] / c[0]:7.2f}|{g[1] / g[0]:<7.2f} {c[2] / c[0]:8.3f}|{g[2] / g[0]:<8.3f} "
-                  f"{pk[1]:7.1f}|{g[3]:<7.1f} {pk[2]:7.1f}|{g[4]:<7.1f}")
+            print(
+                f"{e0:5.1f} {c[0]:7.0f}|{g[0]:<7.0f} {c[1]:8.0f}|{g[1]:<8.0f} {c[2]:8.0f}|{g[2]:<8.0f} "
+                f"{c[1] / c[0]:7.2f}|{g[1] / g[0]:<7.2f} {c[2] / c[0]:8.3f}|{g[2] / g[0]:<8.3f} "
+                f"{pk[1]:7.1f}|{g[3]:<7.1f} {pk[2]:7.1f}|{g[4]:<7.1f}"
+            )
     print()
 
 

@@ -48,8 +48,13 @@ LIMIT_MB = 2000.0
 
 def run(preset: str, voxel_m: float = 0.0) -> dict:
     env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
-    done = subprocess.run([sys.executable, "-c", _CHILD, str(REPO), preset, str(voxel_m)], capture_output=True,
-                          text=True, env=env, check=True)
+    done = subprocess.run(
+        [sys.executable, "-c", _CHILD, str(REPO), preset, str(voxel_m)],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
+    )
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
@@ -61,8 +66,10 @@ def main(argv=None) -> int:
     from physics import camera, params
     from physics.voxels import DEFAULT_MEMORY_LIMIT_MB
 
-    print(f"{'bake':34s} {'voxel m':>8s} {'beams':>7s} {'points':>10s} {'blocks':>8s} {'pool MB':>8s} "
-          f"{'RSS MB':>8s} {'seconds':>8s}")
+    print(
+        f"{'bake':34s} {'voxel m':>8s} {'beams':>7s} {'points':>10s} {'blocks':>8s} {'pool MB':>8s} "
+        f"{'RSS MB':>8s} {'seconds':>8s}"
+    )
     worst = ("", 0.0)
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from results import machine, record
@@ -74,8 +81,11 @@ def main(argv=None) -> int:
         if "refused" in row:
             print(f"{label:34s} {row['voxel']:8.0f} refused after {row['seconds']:.1f} s: {row['refused']}", flush=True)
             return
-        print(f"{label:34s} {row['voxel']:8.0f} {row['beams']:7d} {row['points']:10d} {row['blocks']:8d} "
-              f"{row['pool_mb']:8.1f} {row['rss_mb']:8.0f} {row['seconds']:8.2f}", flush=True)
+        print(
+            f"{label:34s} {row['voxel']:8.0f} {row['beams']:7d} {row['points']:10d} {row['blocks']:8d} "
+            f"{row['pool_mb']:8.1f} {row['rss_mb']:8.0f} {row['seconds']:8.2f}",
+            flush=True,
+        )
 
     for preset in params.available_presets():
         row = run(preset)
@@ -91,8 +101,17 @@ def main(argv=None) -> int:
         show(f"folded_curtain, camera @ {width} px", row)
     verdict = "within" if worst[1] <= LIMIT_MB else "OVER"
     print(f"\nlargest preset peak RSS: {worst[0]} {worst[1]:.0f} MB, {verdict} the {LIMIT_MB:.0f} MB bar")
-    record("memory", {"limit_mb": LIMIT_MB, "grid_limit_mb": DEFAULT_MEMORY_LIMIT_MB, "largest_preset": worst[0],
-                      "largest_preset_rss_mb": worst[1], "rows": rows}, context=context)
+    record(
+        "memory",
+        {
+            "limit_mb": LIMIT_MB,
+            "grid_limit_mb": DEFAULT_MEMORY_LIMIT_MB,
+            "largest_preset": worst[0],
+            "largest_preset_rss_mb": worst[1],
+            "rows": rows,
+        },
+        context=context,
+    )
     return 0
 
 

@@ -68,15 +68,21 @@ def main() -> int:
     print(f"numpy {np.__version__}, one thread, {N} elements per call (best of 15)")
     for name, ns in costs.items():
         print(f"{name:24s} {ns:8.2f} ns/element")
-    print(f"trilinear deposit floor: {SCATTERS_PER_POINT} scatters x {scatter:.2f} ns = {floor_ns:.0f} ns per point "
-          f"({1e3 / floor_ns:.1f} M points/s at most, deposit alone)")
-    record("numpy_floor", {
-        "elements": N,
-        "ns_per_element": {k: round(v, 3) for k, v in costs.items()},
-        "scatters_per_point": SCATTERS_PER_POINT,
-        "trilinear_floor_ns_per_point": round(floor_ns, 1),
-        "trilinear_floor_points_per_s": round(1e9 / floor_ns),
-    }, context=context)
+    print(
+        f"trilinear deposit floor: {SCATTERS_PER_POINT} scatters x {scatter:.2f} ns = {floor_ns:.0f} ns per point "
+        f"({1e3 / floor_ns:.1f} M points/s at most, deposit alone)"
+    )
+    record(
+        "numpy_floor",
+        {
+            "elements": N,
+            "ns_per_element": {k: round(v, 3) for k, v in costs.items()},
+            "scatters_per_point": SCATTERS_PER_POINT,
+            "trilinear_floor_ns_per_point": round(floor_ns, 1),
+            "trilinear_floor_points_per_s": round(1e9 / floor_ns),
+        },
+        context=context,
+    )
     return 0
 
 

@@ -59,8 +59,7 @@ def cancel_delay(params, workers: int) -> tuple[float, float]:
 
     with tempfile.TemporaryDirectory() as folder:
         try:
-            physics_bake.bake(params, Path(folder) / "a.vdb", workers=workers, progress=progress,
-                              cancel=flag.is_set)
+            physics_bake.bake(params, Path(folder) / "a.vdb", workers=workers, progress=progress, cancel=flag.is_set)
         except physics_bake.BakeCancelled:
             return time.perf_counter() - when[0], when[1]
     raise RuntimeError("the bake finished before it was cancelled")
@@ -74,17 +73,21 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     params = with_overrides(load_preset(args.preset), {"beams.per_point": args.per_point})
     if os.getloadavg()[0] > 0.5 * (os.cpu_count() or 1) if hasattr(os, "getloadavg") else False:
-        print(f"note: load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores: wall-clock times are "
-              "inflated by other work; read the CPU-time scaling")
+        print(
+            f"note: load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores: wall-clock times are "
+            "inflated by other work; read the CPU-time scaling"
+        )
     timed(params, args.workers)  # start the workers once (their start-up is not the bake's)
     rows = {}
     for workers in (1, args.workers):
         grids, info, wall, cpu = timed(params, workers)
         rows[workers] = (digest(grids), info, wall, cpu)
         worker_cpu = info["seconds"]["worker_cpu"]
-        print(f"{args.preset}, {args.per_point} beams/point, {info['points']} points, {workers} worker(s): "
-              f"wall {wall:.2f} s, bake process CPU {cpu:.2f} s, worker CPU "
-              f"{', '.join(f'{c:.2f}' for c in worker_cpu)} s, {info['points'] / wall / 1e6:.2f} M points/s wall")
+        print(
+            f"{args.preset}, {args.per_point} beams/point, {info['points']} points, {workers} worker(s): "
+            f"wall {wall:.2f} s, bake process CPU {cpu:.2f} s, worker CPU "
+            f"{', '.join(f'{c:.2f}' for c in worker_cpu)} s, {info['points'] / wall / 1e6:.2f} M points/s wall"
+        )
     cpu_one = rows[1][3]
     n = args.workers
     critical = max(max(rows[n][1]["seconds"]["worker_cpu"]), rows[n][3])

@@ -54,11 +54,19 @@ def main(argv=None) -> int:
     print(f"{'quality':8} {'voxel m':>8} {'points':>10} {'median s':>9} {'best s':>7} {'+debounce s':>12}")
     for name, voxel, points, median, best in rows:
         print(f"{name:8} {voxel:8.0f} {points:10d} {median:9.3f} {best:7.3f} {median + DEBOUNCE_S:12.3f}")
-    record("preview", {
-        "preset": args.preset, "repeat": args.repeat, "debounce_s": DEBOUNCE_S,
-        "qualities": {name: {"voxel_m": voxel, "points": points, "median_s": round(median, 4), "best_s": round(best, 4)}
-                      for name, voxel, points, median, best in rows},
-    }, context=context)
+    record(
+        "preview",
+        {
+            "preset": args.preset,
+            "repeat": args.repeat,
+            "debounce_s": DEBOUNCE_S,
+            "qualities": {
+                name: {"voxel_m": voxel, "points": points, "median_s": round(median, 4), "best_s": round(best, 4)}
+                for name, voxel, points, median, best in rows
+            },
+        },
+        context=context,
+    )
     return 0
 
 

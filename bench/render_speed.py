@@ -58,7 +58,8 @@ SAMPLES = {"blender-default": (8, 32, 128, 512), "addon": (1, 2, 4, 8, 16, 32)}
 def install():
     zip_path = build_extension.build(Path(tempfile.mkdtemp(prefix="aurora-bench-dist-")))
     assert bpy.ops.extensions.package_install_files(
-        filepath=str(zip_path), repo="user_default", enable_on_install=True) == {"FINISHED"}
+        filepath=str(zip_path), repo="user_default", enable_on_install=True
+    ) == {"FINISHED"}
     return importlib.import_module("bl_ext.user_default.aurora_borealis.aurora_addon.scene_build")
 
 
@@ -79,8 +80,16 @@ def scene_for(size):
 def blender_defaults(scene):
     """Reset the Cycles settings the add-on changes to a new scene's values."""
     defaults = bpy.data.scenes.new("defaults").cycles
-    for name in ("volume_bounces", "max_bounces", "diffuse_bounces", "glossy_bounces", "transmission_bounces",
-                 "transparent_max_bounces", "volume_step_rate", "volume_max_steps"):
+    for name in (
+        "volume_bounces",
+        "max_bounces",
+        "diffuse_bounces",
+        "glossy_bounces",
+        "transmission_bounces",
+        "transparent_max_bounces",
+        "volume_step_rate",
+        "volume_max_steps",
+    ):
         setattr(scene.cycles, name, getattr(defaults, name))
     if hasattr(scene.cycles, "volume_biased"):
         scene.cycles.volume_biased = defaults.volume_biased
@@ -129,8 +138,10 @@ def main(argv=None) -> int:
     scene_build.configure_cycles(scene, samples=args.reference_samples, resolution=size)
     scene.cycles.use_adaptive_sampling = False
     scene.cycles.volume_step_rate = 0.25
-    print(f"reference: add-on ray marching, step rate 0.25, {args.reference_samples} samples, {size[0]}x{size[1]}",
-          flush=True)
+    print(
+        f"reference: add-on ray marching, step rate 0.25, {args.reference_samples} samples, {size[0]}x{size[1]}",
+        flush=True,
+    )
     reference, ref_seconds = render(scene, args.reference_samples, 0, folder / "ref_a.exr")
     second, _ = render(scene, args.reference_samples, 1, folder / "ref_b.exr")
     reference_noise = relative_rms(second, reference) / np.sqrt(2.0)
@@ -147,8 +158,11 @@ def main(argv=None) -> int:
     independent_noise = relative_rms(second, independent) / np.sqrt(2.0)
     independent = 0.5 * (independent + second)
     references_differ = relative_rms(reference, independent)
-    print(f"independent reference: {independent_seconds:.1f} s, own noise {independent_noise:.4f}; "
-          f"the two references differ by {references_differ:.4f}", flush=True)
+    print(
+        f"independent reference: {independent_seconds:.1f} s, own noise {independent_noise:.4f}; "
+        f"the two references differ by {references_differ:.4f}",
+        flush=True,
+    )
 
     rows = []
     for config in ("blender-default", "addon"):
@@ -160,8 +174,11 @@ def main(argv=None) -> int:
         for samples in SAMPLES[config]:
             image, seconds = render(scene, samples, 7, folder / f"{config}_{samples}.exr")
             rows.append((config, samples, seconds, relative_rms(image, reference), relative_rms(image, independent)))
-            print(f"{config:16} {samples:4d} spp {seconds:7.2f} s  error {rows[-1][3]:.4f} "
-                  f"(independent {rows[-1][4]:.4f})", flush=True)
+            print(
+                f"{config:16} {samples:4d} spp {seconds:7.2f} s  error {rows[-1][3]:.4f} "
+                f"(independent {rows[-1][4]:.4f})",
+                flush=True,
+            )
 
     def equal_error(column, noise):
         by = [(r[0], r[1], r[2], r[column]) for r in rows]
@@ -172,36 +189,69 @@ def main(argv=None) -> int:
         for error in sorted({r[3] for r in by if r[3] > 2 * noise}):
             t_default, t_addon = time_at_error(default_rows, error), time_at_error(addon_rows, error)
             if t_default is not None and t_addon is not None:
-                out.append({"error": round(error, 5), "default_s": round(t_default, 3), "addon_s": round(t_addon, 3),
-                            "speedup": round(t_default / t_addon, 2)})
+                out.append(
+                    {
+                        "error": round(error, 5),
+                        "default_s": round(t_default, 3),
+                        "addon_s": round(t_addon, 3),
+                        "speedup": round(t_default / t_addon, 2),
+                    }
+                )
         return out
 
     lines = equal_error(3, reference_noise)
     lines_independent = equal_error(4, max(independent_noise, references_differ))
     for row in lines:
-        print(f"equal error {row['error']:.4f}: defaults {row['default_s']:.2f} s, add-on {row['addon_s']:.2f} s, "
-              f"{row['speedup']:.1f}x", flush=True)
+        print(
+            f"equal error {row['error']:.4f}: defaults {row['default_s']:.2f} s, add-on {row['addon_s']:.2f} s, "
+            f"{row['speedup']:.1f}x",
+            flush=True,
+        )
     knobs = knob_study((240, 135))
-    record("render_speed", {
-        "bpy": bpy.app.version_string,
-        "size": list(size),
-        "reference": {"method": "add-on ray marching, volume_step_rate 0.25", "samples": args.reference_samples,
-                      "noise": round(reference_noise, 5)},
-        "independent_reference": {"method": "Cycles null scattering (Blender's default volume settings)",
-                                  "samples": args.independent_samples, "noise": round(independent_noise, 5),
-                                  "seconds": round(independent_seconds, 2)},
-        "references_differ": round(references_differ, 5),
-        "rows": [{"config": c, "samples": n, "seconds": round(t, 3), "error": round(e, 5),
-                  "error_independent": round(ei, 5)} for c, n, t, e, ei in rows],
-        "equal_error": lines,
-        "equal_error_independent": lines_independent,
-        "knob_samples": KNOB_SAMPLES,
-        "knob_step_m": KNOB_STEP_M,
-        "knobs": {name: {"reference_s": round(ref, 3),
-                         "rows": [{"label": lab, "seconds": round(sec, 3), "error": round(err, 5), "voxel_m": vox}
-                                  for lab, sec, err, vox in knob_rows]}
-                  for name, (ref, knob_rows) in knobs.items()},
-    }, context=context)
+    record(
+        "render_speed",
+        {
+            "bpy": bpy.app.version_string,
+            "size": list(size),
+            "reference": {
+                "method": "add-on ray marching, volume_step_rate 0.25",
+                "samples": args.reference_samples,
+                "noise": round(reference_noise, 5),
+            },
+            "independent_reference": {
+                "method": "Cycles null scattering (Blender's default volume settings)",
+                "samples": args.independent_samples,
+                "noise": round(independent_noise, 5),
+                "seconds": round(independent_seconds, 2),
+            },
+            "references_differ": round(references_differ, 5),
+            "rows": [
+                {
+                    "config": c,
+                    "samples": n,
+                    "seconds": round(t, 3),
+                    "error": round(e, 5),
+                    "error_independent": round(ei, 5),
+                }
+                for c, n, t, e, ei in rows
+            ],
+            "equal_error": lines,
+            "equal_error_independent": lines_independent,
+            "knob_samples": KNOB_SAMPLES,
+            "knob_step_m": KNOB_STEP_M,
+            "knobs": {
+                name: {
+                    "reference_s": round(ref, 3),
+                    "rows": [
+                        {"label": lab, "seconds": round(sec, 3), "error": round(err, 5), "voxel_m": vox}
+                        for lab, sec, err, vox in knob_rows
+                    ],
+                }
+                for name, (ref, knob_rows) in knobs.items()
+            },
+        },
+        context=context,
+    )
     write_report()
     return 0
 
@@ -259,8 +309,11 @@ def knob_study(size):
     def camera(obj, scene):
         obj.aurora.voxel_auto = True
 
-    study("voxel size", [("camera-derived", camera)] + [(f"{v:g} m", voxel(v)) for v in (500.0, 1000.0, 2000.0, 4000.0)],
-          voxel(250.0))
+    study(
+        "voxel size",
+        [("camera-derived", camera)] + [(f"{v:g} m", voxel(v)) for v in (500.0, 1000.0, 2000.0, 4000.0)],
+        voxel(250.0),
+    )
 
     def beams(n):
         return lambda obj, scene: setattr(obj.aurora, "per_point", n)
@@ -271,6 +324,7 @@ def knob_study(size):
         def setup(obj, scene):
             obj.aurora.drift_kms = (0.0, 2.5)  # the seed's arc drift, across an 8 s exposure: 20 km
             obj.aurora.time_samples = samples
+
         return setup
 
     study("time samples (2.5 km/s drift, 8 s)", [(str(n), moving(n)) for n in (1, 2, 4, 8, 16)], moving(32))

@@ -31,7 +31,8 @@ BEGIN, END = "<!-- performance:begin -->", "<!-- performance:end -->"
 def readme_section() -> str:
     """The README's performance section, from ``bench/results/*.json``."""
     speed, floor, preview, light, weighting, memory = (
-        load(n) for n in ("speed", "numpy_floor", "preview", "light", "weighting", "memory"))
+        load(n) for n in ("speed", "numpy_floor", "preview", "light", "weighting", "memory")
+    )
     s, f, p = speed["figures"], floor["figures"], preview["figures"]["qualities"]
     settings = s["settings"]
     stages = s["stages_s"]
@@ -51,10 +52,18 @@ def readme_section() -> str:
         f"{s['bake_grids_s']:.2f} s, {s['points_per_s'] / 1e6:.2f} M points/s",
         f"    end to end (walk {stages['simulate']:.2f} s, light {stages['emission']:.2f} s, spread + voxelize "
         f"{stages['voxelize']:.2f} s)."
-        + (f" On the default {s['default_workers']} workers (every core, the add-on's default): "
-           f"{s['bake_grids_default_workers_s']:.2f} s." if "default_workers" in s else "")
-        + (f" The beam walk alone runs at {walk['simulate_points_per_s'] / 1e6:.1f} M points/s, "
-           f"{walk['speedup']:g}× the seed's" if walk else ""),
+        + (
+            f" On the default {s['default_workers']} workers (every core, the add-on's default): "
+            f"{s['bake_grids_default_workers_s']:.2f} s."
+            if "default_workers" in s
+            else ""
+        )
+        + (
+            f" The beam walk alone runs at {walk['simulate_points_per_s'] / 1e6:.1f} M points/s, "
+            f"{walk['speedup']:g}× the seed's"
+            if walk
+            else ""
+        ),
     ]
     if walk:
         lines.append("    walk written one point at a time (`bench/beams_baseline.py`).")
@@ -65,8 +74,7 @@ def readme_section() -> str:
         f"{f['scatters_per_point']} scatters per point",
         f"    (8 corners × 3 lines) alone take {f['trilinear_floor_ns_per_point']:.0f} ns per point, at most "
         f"{f['trilinear_floor_points_per_s'] / 1e6:.1f} M points/s.",
-        f"  - `bench/preview.py`: a preview re-bake of the default preset takes "
-        f"{p['PREVIEW']['median_s']:.2f} s",
+        f"  - `bench/preview.py`: a preview re-bake of the default preset takes {p['PREVIEW']['median_s']:.2f} s",
         f"    (median; {p['PREVIEW']['median_s'] + preview['figures']['debounce_s']:.2f} s with the live preview's "
         f"debounce), a final bake {p['FINAL']['median_s']:.2f} s.",
     ]
@@ -76,10 +84,14 @@ def readme_section() -> str:
     m = memory["figures"]
     cams = {k: v for k, v in m["rows"].items() if k.startswith("camera")}
     cam_text = "; ".join(
-        (f"at {k.split()[1]} px wide ({v['voxel']:.0f} m voxels) refused with a message once its grids pass "
-         f"{m['grid_limit_mb']:.0f} MB" if "refused" in v else
-         f"{v['rss_mb']:.0f} MB at {k.split()[1]} px wide ({v['voxel']:.0f} m voxels)")
-        for k, v in cams.items())
+        (
+            f"at {k.split()[1]} px wide ({v['voxel']:.0f} m voxels) refused with a message once its grids pass "
+            f"{m['grid_limit_mb']:.0f} MB"
+            if "refused" in v
+            else f"{v['rss_mb']:.0f} MB at {k.split()[1]} px wide ({v['voxel']:.0f} m voxels)"
+        )
+        for k, v in cams.items()
+    )
     lines += [
         "  - `bench/light.py`: one altitude profile (ionization, three VERs, columns, peaks)",
         f"    on {light['figures']['levels']} levels takes at most {slowest:.2f} ms (median); the GLOW calibration "
@@ -100,12 +112,15 @@ def readme_section() -> str:
         ratios = [row["speedup"] for row in r["equal_error"]]
         indep = [row["speedup"] for row in r.get("equal_error_independent", [])]
         lines += [
-            "- `make bench-render` writes [`docs/performance.md`](docs/performance.md): the "
-            "add-on's Cycles",
+            "- `make bench-render` writes [`docs/performance.md`](docs/performance.md): the add-on's Cycles",
             f"  settings reach Blender's default-settings image error {min(ratios):.0f}-{max(ratios):.0f}× sooner "
             "against the add-on's own fine-step reference"
-            + (f", {min(indep):.0f}-{max(indep):.0f}× against Blender's null scattering at "
-               f"{r['independent_reference']['samples']} samples" if indep else "")
+            + (
+                f", {min(indep):.0f}-{max(indep):.0f}× against Blender's null scattering at "
+                f"{r['independent_reference']['samples']} samples"
+                if indep
+                else ""
+            )
             + ",",
             "  and bake time against image error for voxel size (camera-derived included), beams and time samples.",
         ]
@@ -117,8 +132,11 @@ def readme_section() -> str:
         "",
         "| result | command | recorded (UTC) | CPUs | load average at the start |",
         "|---|---|---|---|---|",
-        *(f"| `bench/results/{r['benchmark']}.json` | `{r['command']}` | {r['date']} | {r['machine']['cpus']} | "
-          f"{r['machine']['load_average_1min']} |" for r in runs),
+        *(
+            f"| `bench/results/{r['benchmark']}.json` | `{r['command']}` | {r['date']} | {r['machine']['cpus']} | "
+            f"{r['machine']['load_average_1min']} |"
+            for r in runs
+        ),
     ]
     return "\n".join(lines) + "\n"
 
@@ -128,12 +146,14 @@ def _knob_reading(knobs: dict) -> str:
     voxel = knobs["voxel size"]
     camera = next(r for r in voxel["rows"] if r["label"] == "camera-derived")
     time_rows = next(v for k, v in knobs.items() if k.startswith("time samples"))["rows"]
-    return (f"Reading these: time samples converge to {min(r['error'] for r in time_rows):.1%} under this "
-            "protocol, so it resolves real grid changes; the voxel-size and beam errors include the "
-            "references' own render and beam noise (see `bench/voxel_noise.py`): here the camera voxel "
-            f"bakes {voxel['reference_s'] / camera['seconds']:.1f}× faster than the 250 m reference and differs "
-            f"from its render by {camera['error']:.1%} relative RMS, noise included. The voxel-size target is "
-            "measured without render or beam noise in the next section.")
+    return (
+        f"Reading these: time samples converge to {min(r['error'] for r in time_rows):.1%} under this "
+        "protocol, so it resolves real grid changes; the voxel-size and beam errors include the "
+        "references' own render and beam noise (see `bench/voxel_noise.py`): here the camera voxel "
+        f"bakes {voxel['reference_s'] / camera['seconds']:.1f}× faster than the 250 m reference and differs "
+        f"from its render by {camera['error']:.1%} relative RMS, noise included. The voxel-size target is "
+        "measured without render or beam noise in the next section."
+    )
 
 
 def performance_doc(result: dict, old: str = "") -> str:
@@ -141,30 +161,39 @@ def performance_doc(result: dict, old: str = "") -> str:
     r = result["figures"]
     m = result["machine"]
     size, ref, ind = r["size"], r["reference"], r["independent_reference"]
-    rows = ["| configuration | samples | seconds | error vs add-on reference | error vs null-scattering reference |",
-            "|---|---|---|---|---|"]
-    rows += [f"| {x['config']} | {x['samples']} | {x['seconds']:.2f} | {x['error']:.4f} | {x['error_independent']:.4f} |"
-             for x in r["rows"]]
+    rows = [
+        "| configuration | samples | seconds | error vs add-on reference | error vs null-scattering reference |",
+        "|---|---|---|---|---|",
+    ]
+    rows += [
+        f"| {x['config']} | {x['samples']} | {x['seconds']:.2f} | {x['error']:.4f} | {x['error_independent']:.4f} |"
+        for x in r["rows"]
+    ]
 
     def equal(lines: list[dict]) -> str:
         out = ["| error | Blender defaults (s) | add-on (s) | speed-up |", "|---|---|---|---|"]
-        out += [f"| {x['error']:.4f} | {x['default_s']:.2f} | {x['addon_s']:.2f} | {x['speedup']:.1f}× |" for x in lines]
+        out += [
+            f"| {x['error']:.4f} | {x['default_s']:.2f} | {x['addon_s']:.2f} | {x['speedup']:.1f}× |" for x in lines
+        ]
         return "\n".join(out) if lines else "(no error level that both configurations span)"
 
     knobs = []
     for name, k in r["knobs"].items():
         knobs.append(f"**{name}** (reference bake {k['reference_s']:.2f} s)\n")
         knobs.append("| setting | voxel m | bake s | speed-up vs reference | image error |\n|---|---|---|---|---|")
-        knobs += [f"| {x['label']} | {x['voxel_m']:g} | {x['seconds']:.2f} | {k['reference_s'] / x['seconds']:.1f}× | "
-                  f"{x['error']:.4f} |" for x in k["rows"]]
+        knobs += [
+            f"| {x['label']} | {x['voxel_m']:g} | {x['seconds']:.2f} | {k['reference_s'] / x['seconds']:.1f}× | "
+            f"{x['error']:.4f} |"
+            for x in k["rows"]
+        ]
         knobs.append("")
     text = f"""# Performance
 
 <!-- generated by bench/report.py from bench/results/render_speed.json (make bench-render): do not edit -->
 
 Regenerate with `make bench-render` (`bench/render_speed.py`); the numbers below are from its
-run of {result['date']} ({m['cpus']} CPU cores shared with other work, load average
-{m['load_average_1min']} at the start; Cycles CPU, bpy {r['bpy']}). Timings taken under load are
+run of {result["date"]} ({m["cpus"]} CPU cores shared with other work, load average
+{m["load_average_1min"]} at the start; Cycles CPU, bpy {r["bpy"]}). Timings taken under load are
 inflated; the errors are not.
 
 ## Cycles: the add-on's volume settings vs Blender's defaults at equal error
@@ -173,12 +202,12 @@ Scene: the default preset (`folded_curtain`) in the polar night scene, {size[0]}
 Standard view, linear EXR, no denoising, no adaptive sampling. Error: relative RMS against a
 reference image. Two references, each averaged over two seeds:
 
-- **add-on reference**: {ref['method']}, {ref['samples']} samples (own noise {ref['noise']:.4f}).
+- **add-on reference**: {ref["method"]}, {ref["samples"]} samples (own noise {ref["noise"]:.4f}).
   It is the add-on's own method refined, so it shares the ray-marching bias of the add-on's
   settings: errors against it flatter the add-on.
-- **null-scattering reference**: {ind['method']}, {ind['samples']} samples (own noise
-  {ind['noise']:.4f}), an unbiased estimator of the line integral through the same grids, and
-  not the add-on's method. The two references differ by {r['references_differ']:.4f} relative RMS:
+- **null-scattering reference**: {ind["method"]}, {ind["samples"]} samples (own noise
+  {ind["noise"]:.4f}), an unbiased estimator of the line integral through the same grids, and
+  not the add-on's method. The two references differ by {r["references_differ"]:.4f} relative RMS:
   errors below that cannot be resolved against the independent reference.
 
 {chr(10).join(rows)}
@@ -186,23 +215,23 @@ reference image. Two references, each averaged over two seeds:
 Time to reach equal error, interpolated (log-log) between measured points, only where both
 configurations' measurements span the error. Against the add-on reference:
 
-{equal(r['equal_error'])}
+{equal(r["equal_error"])}
 
 Against the null-scattering reference:
 
-{equal(r['equal_error_independent'])}
+{equal(r["equal_error_independent"])}
 
 ![time against error](render_speed.png)
 
 ## Bake knobs: bake time against image error
 
 Each knob baked through the add-on (`aurora.bake`, one core for the numpy work), rendered at
-{r['knob_samples']} samples, 240×135, with one seed and a fixed {r['knob_step_m']:g} m ray-marching step so
+{r["knob_samples"]} samples, 240×135, with one seed and a fixed {r["knob_step_m"]:g} m ray-marching step so
 that the renders share their Monte Carlo pattern; error: relative RMS against the knob's
 reference render.
 
 {chr(10).join(knobs)}
-{_knob_reading(r['knobs'])}
+{_knob_reading(r["knobs"])}
 """
     # The sections other benchmarks write (bench/voxel_error.py, bench/converge.py, ...) survive.
     for match in re.finditer(r"<!-- ([a-z0-9-]+):begin -->.*?<!-- \1:end -->", old, flags=re.S):
@@ -217,8 +246,10 @@ def calibration_figure() -> str:
     ratios = figures[version]
     worst = max(abs(r - 1.0) for r in ratios.values())
     spaces = sorted({key.split(" ", 1)[1] for key in ratios})
-    return (f"displayed luminance within {100 * worst:.2f} % of the analytic one for all three lines in "
-            f"{', '.join(spaces)}, bpy {version}")
+    return (
+        f"displayed luminance within {100 * worst:.2f} % of the analytic one for all three lines in "
+        f"{', '.join(spaces)}, bpy {version}"
+    )
 
 
 def replace_section(text: str, section: str, begin: str = BEGIN, end: str = END, newline: bool = True) -> str:
@@ -232,8 +263,13 @@ def replace_section(text: str, section: str, begin: str = BEGIN, end: str = END,
 def generated() -> dict[Path, str]:
     """Every generated file's expected text: README.md, docs/architecture.md, docs/performance.md."""
     out = {README: replace_section(README.read_text(encoding="utf-8"), readme_section())}
-    out[ARCHITECTURE] = replace_section(ARCHITECTURE.read_text(encoding="utf-8"), calibration_figure(),
-                                        "<!-- figure:calibration -->", "<!-- /figure:calibration -->", newline=False)
+    out[ARCHITECTURE] = replace_section(
+        ARCHITECTURE.read_text(encoding="utf-8"),
+        calibration_figure(),
+        "<!-- figure:calibration -->",
+        "<!-- /figure:calibration -->",
+        newline=False,
+    )
     try:
         render = load("render_speed")
     except FileNotFoundError:

@@ -43,8 +43,9 @@ def machine() -> dict[str, Any]:
     }
 
 
-def record(name: str, figures: dict[str, Any], *, command: str | None = None,
-           context: dict[str, Any] | None = None) -> Path:
+def record(
+    name: str, figures: dict[str, Any], *, command: str | None = None, context: dict[str, Any] | None = None
+) -> Path:
     """Write ``figures`` to ``bench/results/<name>.json`` (atomically) and return the path."""
     RESULTS.mkdir(exist_ok=True)
     data = {

@@ -40,7 +40,8 @@ RESULTS = REPO / "bench" / "results" / "sky_cost.json"
 def install():
     zip_path = build_extension.build(Path(tempfile.mkdtemp(prefix="aurora-bench-dist-")))
     assert bpy.ops.extensions.package_install_files(
-        filepath=str(zip_path), repo="user_default", enable_on_install=True) == {"FINISHED"}
+        filepath=str(zip_path), repo="user_default", enable_on_install=True
+    ) == {"FINISHED"}
     return importlib.import_module("bl_ext.user_default.aurora_borealis.aurora_addon.sky")
 
 

@@ -67,9 +67,11 @@ def main(argv: list[str] | None = None) -> int:
         "voxel_size_m": params.grid.voxel_size_m,
         "deposit": "trilinear",
     }
-    print(f"preset {args.preset}: spectra {settings['spectra']}, spread {settings['spread']}, "
-          f"{settings['time_samples']} time sample(s), {settings['voxel_size_m']:.0f} m voxels, "
-          f"numpy {np.__version__}, one thread")
+    print(
+        f"preset {args.preset}: spectra {settings['spectra']}, spread {settings['spread']}, "
+        f"{settings['time_samples']} time sample(s), {settings['voxel_size_m']:.0f} m voxels, "
+        f"numpy {np.__version__}, one thread"
+    )
     bake_grids(params, workers=1)  # warm-up: imports, atmosphere and spread tables
     runs = []
     for _ in range(max(1, args.repeat)):
@@ -109,9 +111,11 @@ def main(argv: list[str] | None = None) -> int:
             "speedup": round((base_s / base_points) / (walk_s / points), 1),
         }
         w = figures["walk"]
-        print(f"\nbeam walk alone: vectorised {w['simulate_s']:.3f} s ({w['simulate_points_per_s'] / 1e6:.1f} M "
-              f"points/s), per-point seed baseline {w['baseline_s']:.3f} s "
-              f"({w['baseline_points_per_s'] / 1e6:.2f} M points/s): {w['speedup']}x per point")
+        print(
+            f"\nbeam walk alone: vectorised {w['simulate_s']:.3f} s ({w['simulate_points_per_s'] / 1e6:.1f} M "
+            f"points/s), per-point seed baseline {w['baseline_s']:.3f} s "
+            f"({w['baseline_points_per_s'] / 1e6:.2f} M points/s): {w['speedup']}x per point"
+        )
     record("speed", figures, context=context)
     return 0
 

@@ -68,11 +68,14 @@ def main(argv=None) -> int:
     same = [x.activeVoxelCount() for x in a] == [x.activeVoxelCount() for x in b]
     tolerances, _ = vdb.prune_thresholds(grids, physics_bake.PRUNE_LIGHT_FRACTION)
     with tempfile.TemporaryDirectory() as folder:
-        write_s, _ = cpu_best(lambda: vdb.write_grids(Path(folder) / "a.vdb", grids, {"seed": 1},
-                                                      tolerances=tolerances), args.repeat)
-    print(f"{args.preset} at {args.voxel_m:g} m: {grids.n_blocks} blocks; copy into OpenVDB grids, CPU s: "
-          f"per block {block_s:.2f}, per z-run {run_s:.2f} ({block_s / run_s:.2f}x), same voxels: {same}; "
-          f"whole write_grids (prune, file, verification) {write_s:.2f} s CPU")
+        write_s, _ = cpu_best(
+            lambda: vdb.write_grids(Path(folder) / "a.vdb", grids, {"seed": 1}, tolerances=tolerances), args.repeat
+        )
+    print(
+        f"{args.preset} at {args.voxel_m:g} m: {grids.n_blocks} blocks; copy into OpenVDB grids, CPU s: "
+        f"per block {block_s:.2f}, per z-run {run_s:.2f} ({block_s / run_s:.2f}x), same voxels: {same}; "
+        f"whole write_grids (prune, file, verification) {write_s:.2f} s CPU"
+    )
     return 0
 
 

@@ -147,8 +147,7 @@ def main() -> dict:
 
     results = {}
     t0 = time.perf_counter()
-    for label, moving, blur in (("still", False, False), ("moving_no_blur", True, False),
-                                ("moving_blur", True, True)):
+    for label, moving, blur in (("still", False, False), ("moving_no_blur", True, False), ("moving_blur", True, True)):
         img = _render(bpy, tmp / f"{label}.exr", moving, blur)
         total, mean, var = _moments(img, m_per_px)
         results[label] = {"total": total, "centroid_m": mean, "variance_m2": var}

@@ -100,14 +100,15 @@ def image(params, width: int, stream: int, footprint_m: float) -> np.ndarray:
     with with_stream(stream):
         grids, _ = physics_bake.bake_grids(params)
     lattice = footprint_m / LATTICE_PER_FOOTPRINT
-    per_line = splat_image_rayleigh(grids, CAMERA_M, width, height, LENS_MM, SENSOR_MM, forward, up,
-                                    lattice_m=lattice, blur_m=0.6 * lattice)
+    per_line = splat_image_rayleigh(
+        grids, CAMERA_M, width, height, LENS_MM, SENSOR_MM, forward, up, lattice_m=lattice, blur_m=0.6 * lattice
+    )
     return per_line @ rgb_weights()
 
 
 def strips(a: np.ndarray) -> np.ndarray:
     """Per-strip sums of squares of an (H, W, 3) image over STRIPS column strips."""
-    return np.array([float((s ** 2).sum()) for s in np.array_split(a, STRIPS, axis=1)])
+    return np.array([float((s**2).sum()) for s in np.array_split(a, STRIPS, axis=1)])
 
 
 def voxel_error(images_v, images_ref) -> tuple[float, float]:
@@ -155,24 +156,40 @@ def study(preset, width: int, per_point: int, reference_m: float, timings: dict)
         images[size] = [image(params, width, stream, footprint_m) for stream in (0, 1)]
         if size not in timings:
             timings[size] = bake_seconds(with_overrides(base, {"grid.voxel_size_m": size}))
-        print(f"  {width} px, {size:7.1f} m: imaged in {time.perf_counter() - start:5.1f} s, "
-              f"bake {timings[size]:6.2f} s", flush=True)
+        print(
+            f"  {width} px, {size:7.1f} m: imaged in {time.perf_counter() - start:5.1f} s, bake {timings[size]:6.2f} s",
+            flush=True,
+        )
     rows = []
     for size in sorted(labels):
         error, se = voxel_error(images[size], images[reference_m]) if size != reference_m else (0.0, 0.0)
-        rows.append((labels[size], size, size / footprint_m, timings[size], timings[reference_m] / timings[size],
-                     error, se, beam_noise(images[size])))
+        rows.append(
+            (
+                labels[size],
+                size,
+                size / footprint_m,
+                timings[size],
+                timings[reference_m] / timings[size],
+                error,
+                se,
+                beam_noise(images[size]),
+            )
+        )
     return rows, camera_m
 
 
 def table(width: int, rows) -> str:
     height = round(width * 9 / 16)
-    lines = [f"**{width}×{height} px**\n",
-             "| voxel | edge m | edge / footprint | bake s | speed-up vs reference | voxel error | "
-             "beam noise (one stream) |",
-             "|---|---|---|---|---|---|---|"]
-    lines += [f"| {label} | {size:.0f} | {ratio:.2f} | {seconds:.2f} | {speed:.1f}× | {error:.2%} ± {se:.2%} | "
-              f"{noise:.1%} |" for label, size, ratio, seconds, speed, error, se, noise in rows]
+    lines = [
+        f"**{width}×{height} px**\n",
+        "| voxel | edge m | edge / footprint | bake s | speed-up vs reference | voxel error | "
+        "beam noise (one stream) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    lines += [
+        f"| {label} | {size:.0f} | {ratio:.2f} | {seconds:.2f} | {speed:.1f}× | {error:.2%} ± {se:.2%} | {noise:.1%} |"
+        for label, size, ratio, seconds, speed, error, se, noise in rows
+    ]
     return "\n".join(lines)
 
 
@@ -194,9 +211,11 @@ def main(argv=None) -> int:
         parts.append(text + "\n")
         _, _, _, _, speed, error, se, _ = next(r for r in rows if r[1] == camera_m)
         met = speed >= 3.0 and error + 2 * se < 0.02
-        verdicts.append(f"{width} px: camera-derived {camera_m:.0f} m, {speed:.1f}× faster than "
-                        f"{args.reference_m:g} m, voxel error {error:.2%} ± {se:.2%}: "
-                        f"{'met' if met else 'not met'}")
+        verdicts.append(
+            f"{width} px: camera-derived {camera_m:.0f} m, {speed:.1f}× faster than "
+            f"{args.reference_m:g} m, voxel error {error:.2%} ± {se:.2%}: "
+            f"{'met' if met else 'not met'}"
+        )
     for line in verdicts:
         print(line)
     if args.write:
@@ -217,12 +236,12 @@ remove. **Bake s**: `physics.bake.bake` with the .vdb write at the preset's beam
 Target "camera-derived voxels bake ≥ 3× faster than a fixed fine size at < 2 % image error"
 (error + 2 standard errors < 2 %):
 
-{chr(10).join('- ' + v for v in verdicts)}
+{chr(10).join("- " + v for v in verdicts)}
 {MARK_END}"""
         path = REPO / "docs" / "performance.md"
         text = path.read_text(encoding="utf-8")
         if MARK_BEGIN in text:
-            text = text[:text.index(MARK_BEGIN)] + body + text[text.index(MARK_END) + len(MARK_END):]
+            text = text[: text.index(MARK_BEGIN)] + body + text[text.index(MARK_END) + len(MARK_END) :]
         else:
             text = text.rstrip("\n") + "\n\n" + body + "\n"
         path.write_text(text, encoding="utf-8")

@@ -35,8 +35,11 @@ def main() -> int:
         noise = bench.relative_rms(render_with(250.0, samples, 4), reference) / 2**0.5
         coarse = bench.relative_rms(render_with(500.0, samples, 3), reference)
         camera = bench.relative_rms(render_with(0.0, samples, 3, camera=True), reference)
-        print(f"{samples:4d} spp: reference self-noise {noise:.4f}; 500 m vs reference {coarse:.4f}; "
-              f"camera-derived vs reference {camera:.4f}", flush=True)
+        print(
+            f"{samples:4d} spp: reference self-noise {noise:.4f}; 500 m vs reference {coarse:.4f}; "
+            f"camera-derived vs reference {camera:.4f}",
+            flush=True,
+        )
     return 0
 
 

@@ -61,10 +61,19 @@ def main(argv=None) -> int:
     print(f"{'whole bake':28} {bake_s:8.3f} {'100 %':>14}")
     print(f"{'deposition weighting':28} {weight_s:8.3f} {100 * weight_s / bake_s:12.1f} %")
     print(f"{'line photon rates':28} {rates_s:8.3f} {100 * rates_s / bake_s:12.1f} %")
-    record("weighting", {"preset": args.preset, "points": points, "bake_s": round(bake_s, 4),
-                         "deposition_weights_s": round(weight_s, 4), "line_photon_rates_s": round(rates_s, 4),
-                         "deposition_weights_share": round(weight_s / bake_s, 5),
-                         "line_photon_rates_share": round(rates_s / bake_s, 5)}, context=context)
+    record(
+        "weighting",
+        {
+            "preset": args.preset,
+            "points": points,
+            "bake_s": round(bake_s, 4),
+            "deposition_weights_s": round(weight_s, 4),
+            "line_photon_rates_s": round(rates_s, 4),
+            "deposition_weights_share": round(weight_s / bake_s, 5),
+            "line_photon_rates_share": round(rates_s / bake_s, 5),
+        },
+        context=context,
+    )
     return 0
 
 

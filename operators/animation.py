@@ -50,8 +50,13 @@ class AURORA_OT_bake_animation(bpy.types.Operator):
     frame_start: IntProperty(name="Start", description="First frame (0: the scene's)", default=0, min=0)
     frame_end: IntProperty(name="End", description="Last frame (0: the scene's)", default=0, min=0)
     quality: EnumProperty(name="Quality", items=QUALITY_ITEMS, default="OBJECT")
-    workers: IntProperty(name="Processes", description="Frames baked at once in worker processes (0: one per "
-                         "core but one)", default=0, min=0, max=256)
+    workers: IntProperty(
+        name="Processes",
+        description="Frames baked at once in worker processes (0: one per core but one)",
+        default=0,
+        min=0,
+        max=256,
+    )
 
     _timer = None
 
@@ -95,10 +100,13 @@ class AURORA_OT_bake_animation(bpy.types.Operator):
         if not self._job.done:
             state = self._job.state
             context.window_manager.progress_update(int(100 * state["fraction"]))
-            frame = f", frame {state['frame']} {100 * state['frame_fraction']:.0f}%" if state["frame"] is not None else ""
+            frame = (
+                f", frame {state['frame']} {100 * state['frame_fraction']:.0f}%" if state["frame"] is not None else ""
+            )
             context.workspace.status_text_set(
                 f"Aurora: {self._name} {state['done']}/{state['total']} frames ({100 * state['fraction']:.0f}%)"
-                f"{frame} — Esc to cancel")
+                f"{frame} — Esc to cancel"
+            )
             return {"RUNNING_MODAL"}
         self._cleanup(context)
         return self._finish(context)
@@ -125,14 +133,18 @@ class AURORA_OT_bake_animation(bpy.types.Operator):
             done = job.state["done"]
             if obj is not None:
                 obj.aurora.sequence_status = f"cancelled at {done}/{len(jobs)} frames of {span}; bake again to resume"
-            self.report({"WARNING"}, f"Animation bake cancelled after {done} of {len(jobs)} frames; "
-                                     "the finished frames are kept")
+            self.report(
+                {"WARNING"},
+                f"Animation bake cancelled after {done} of {len(jobs)} frames; the finished frames are kept",
+            )
             return {"CANCELLED"}
         if obj is not None:
             animation.apply_sequence(obj, jobs)
             stats = job.stats or {}
-            obj.aurora.sequence_status = (f"{span}: {len(stats.get('baked', []))} baked, "
-                                          f"{len(stats.get('reused', [])) + len(stats.get('copied', []))} reused, "
-                                          f"{job.seconds:.1f} s")
+            obj.aurora.sequence_status = (
+                f"{span}: {len(stats.get('baked', []))} baked, "
+                f"{len(stats.get('reused', [])) + len(stats.get('copied', []))} reused, "
+                f"{job.seconds:.1f} s"
+            )
         self.report({"INFO"}, f"Baked {self._name} {span}")
         return {"FINISHED"}

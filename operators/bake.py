@@ -115,8 +115,9 @@ class _BakeQueue:
             return {"PASS_THROUGH"}
         if not self._job.done:
             context.window_manager.progress_update(int(100 * self._job.progress))
-            context.workspace.status_text_set(f"Aurora: baking {self._queue[0]} {100 * self._job.progress:.0f}% "
-                                              f"({self._job.message}) — Esc to cancel")
+            context.workspace.status_text_set(
+                f"Aurora: baking {self._queue[0]} {100 * self._job.progress:.0f}% ({self._job.message}) — Esc to cancel"
+            )
             return {"RUNNING_MODAL"}
         self._complete(self._job)
         self._job = self._next_job()

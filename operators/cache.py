@@ -27,8 +27,9 @@ folder's manifest, and every file that used them gone or no longer using them. L
     def invoke(self, context, event):
         removable, kept = cache.unused_bakes()
         if not removable:
-            self.report({"INFO"}, f"No unused bakes: {len(kept)} kept (used by this or another .blend, "
-                                  "or of unknown owner)")
+            self.report(
+                {"INFO"}, f"No unused bakes: {len(kept)} kept (used by this or another .blend, or of unknown owner)"
+            )
             return {"CANCELLED"}
         return context.window_manager.invoke_props_dialog(self, width=460)
 
@@ -36,8 +37,11 @@ folder's manifest, and every file that used them gone or no longer using them. L
         removable, kept = cache.unused_bakes()
         total = sum(path.stat().st_size for path in removable if path.exists())
         layout = self.layout
-        layout.label(text=f"Delete {len(removable)} unused bake{'s' if len(removable) != 1 else ''} "
-                          f"({total / 1e6:.1f} MB) from {cache.cache_dir()}:", icon="TRASH")
+        layout.label(
+            text=f"Delete {len(removable)} unused bake{'s' if len(removable) != 1 else ''} "
+            f"({total / 1e6:.1f} MB) from {cache.cache_dir()}:",
+            icon="TRASH",
+        )
         column = layout.column(align=True)
         for path in removable[:_SHOWN]:
             column.label(text=f"    {path.name}  ({path.stat().st_size / 1e6:.1f} MB)")
@@ -51,6 +55,9 @@ folder's manifest, and every file that used them gone or no longer using them. L
         freed = cache.remove_bakes(removable)
         stale = vdb.remove_stale_temporaries(folder)
         extra = f", {len(stale)} left-over temporary file{'s' if len(stale) != 1 else ''}" if stale else ""
-        self.report({"INFO"}, f"Removed {len(removable)} unused bake{'s' if len(removable) != 1 else ''} "
-                              f"({freed / 1e6:.1f} MB){extra}; kept {len(kept)}")
+        self.report(
+            {"INFO"},
+            f"Removed {len(removable)} unused bake{'s' if len(removable) != 1 else ''} "
+            f"({freed / 1e6:.1f} MB){extra}; kept {len(kept)}",
+        )
         return {"FINISHED"}

@@ -23,8 +23,9 @@ class AURORA_OT_render_layer(bpy.types.Operator):
     bl_label = "Render Aurora Layer"
     bl_options = {"REGISTER"}
 
-    animation: BoolProperty(name="Frame Range", description="Every frame of the scene's range, not only this one",
-                            default=False)
+    animation: BoolProperty(
+        name="Frame Range", description="Every frame of the scene's range, not only this one", default=False
+    )
 
     _timer = None
 
@@ -90,8 +91,9 @@ class AURORA_OT_render_layer(bpy.types.Operator):
         if not job.done:
             done = len(self._frames) - len(self._pending)
             context.window_manager.progress_update(int(100 * (done + job.progress) / len(self._frames)))
-            context.workspace.status_text_set(f"Aurora layer: frame {job.frame} {100 * job.progress:.0f}% "
-                                              f"({job.message}) — Esc to cancel")
+            context.workspace.status_text_set(
+                f"Aurora layer: frame {job.frame} {100 * job.progress:.0f}% ({job.message}) — Esc to cancel"
+            )
             return {"RUNNING_MODAL"}
         if job.error or job.pixels is None:
             self._cleanup(context)

@@ -15,7 +15,8 @@ _user_items_cache: list[tuple[str, str, str]] = []
 
 def user_preset_items(_self, _context):
     _user_items_cache[:] = [(name, name, f"Remove your preset '{name}'") for name in presets.user_presets()] or [
-        ("", "(none)", "No user presets saved")]
+        ("", "(none)", "No user presets saved")
+    ]
     return _user_items_cache
 
 

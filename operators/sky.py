@@ -105,8 +105,11 @@ def meter_aurora(scene, *, width: int = 128, samples: int = 8) -> float:
     world = scene.world
     strengths = []
     if world is not None and world.node_tree is not None:
-        strengths = [(node, node.inputs["Strength"].default_value) for node in world.node_tree.nodes
-                     if node.bl_idname == "ShaderNodeBackground"]
+        strengths = [
+            (node, node.inputs["Strength"].default_value)
+            for node in world.node_tree.nodes
+            if node.bl_idname == "ShaderNodeBackground"
+        ]
     folder = Path(tempfile.mkdtemp(prefix="aurora-meter-"))
     try:
         for obj in hidden:
@@ -158,15 +161,24 @@ class AURORA_OT_expose_for_aurora(bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     target: FloatProperty(
-        name="Level", description="Scene-linear value the aurora's 99th-percentile pixel should reach "
-                                  "(1.0 ≈ 2.5 stops over middle grey, just under AgX's shoulder)",
-        default=1.0, min=0.01, max=16.0)
+        name="Level",
+        description="Scene-linear value the aurora's 99th-percentile pixel should reach "
+        "(1.0 ≈ 2.5 stops over middle grey, just under AgX's shoulder)",
+        default=1.0,
+        min=0.01,
+        max=16.0,
+    )
     adjust: EnumProperty(
-        name="Adjust", items=(("SHUTTER", "Shutter", "Keep ISO and aperture, change the exposure time"),
-                              ("ISO", "ISO", "Keep shutter and aperture, change the ISO")),
-        default="SHUTTER")
-    width: IntProperty(name="Meter Width (px)", description="Width of the metering render", default=128,
-                       min=16, max=1024)
+        name="Adjust",
+        items=(
+            ("SHUTTER", "Shutter", "Keep ISO and aperture, change the exposure time"),
+            ("ISO", "ISO", "Keep shutter and aperture, change the ISO"),
+        ),
+        default="SHUTTER",
+    )
+    width: IntProperty(
+        name="Meter Width (px)", description="Width of the metering render", default=128, min=16, max=1024
+    )
 
     @classmethod
     def poll(cls, context):

@@ -136,7 +136,9 @@ ATMOSPHERE_KINDS: tuple[str, ...] = ("msis", "ussa76")
 def _profile_table_name(args: argparse.Namespace) -> str:
     kind = str(args.atmosphere).strip().lower()
     if kind not in ATMOSPHERE_KINDS:
-        raise ValueError(f"--atmosphere {args.atmosphere!r} is invalid; it must be one of {', '.join(ATMOSPHERE_KINDS)}")
+        raise ValueError(
+            f"--atmosphere {args.atmosphere!r} is invalid; it must be one of {', '.join(ATMOSPHERE_KINDS)}"
+        )
     if kind == "ussa76":
         if args.activity is not None:
             raise ValueError("--activity applies to --atmosphere msis only (USSA 1976 has no solar activity)")
@@ -165,7 +167,9 @@ def _profile(args: argparse.Namespace) -> int:
     table = _profile_table_name(args)
     bottom, top, step = args.bottom_km, args.top_km, args.step_km
     if not (np.isfinite([bottom, top, step]).all() and 0 <= bottom < top and step > 0):
-        raise ValueError(f"--bottom-km {bottom:g} / --top-km {top:g} / --step-km {step:g}: need 0 <= bottom < top and step > 0 km")
+        raise ValueError(
+            f"--bottom-km {bottom:g} / --top-km {top:g} / --step-km {step:g}: need 0 <= bottom < top and step > 0 km"
+        )
     n_levels = int(np.floor((top - bottom) / step + 1e-9)) + 1
     if not 2 <= n_levels <= 100_000:
         raise ValueError(f"--step-km {step:g} gives {n_levels} levels; valid range [2, 100000]")
@@ -188,12 +192,16 @@ def _profile(args: argparse.Namespace) -> int:
     # the summary always comes from a grid of at most 250 m, whatever the printed spacing
     fine_step = min(step, 0.25)
     n_fine = int(np.floor((top - bottom) / fine_step + 1e-9)) + 1
-    fine = prof if fine_step == step else line_profiles(1e3 * (bottom + fine_step * np.arange(n_fine)), spec, flux, table)
+    fine = (
+        prof if fine_step == step else line_profiles(1e3 * (bottom + fine_step * np.arange(n_fine)), spec, flux, table)
+    )
     lines = fine.column_rayleigh
     peaks = fine.peak_altitude_m / 1e3
     if not (np.isfinite(rows).all() and np.isfinite(lines).all() and np.isfinite(peaks).all()):  # never print inf
-        raise ValueError(f"the profile of {args.spectrum} at {args.energy_kev:g} keV and Q = {flux:.6g} erg cm-2 s-1 "
-                         "is not finite; valid: --energy-kev [0.1, 1000], --flux-erg [0, 1000]")
+        raise ValueError(
+            f"the profile of {args.spectrum} at {args.energy_kev:g} keV and Q = {flux:.6g} erg cm-2 s-1 "
+            "is not finite; valid: --energy-kev [0.1, 1000], --flux-erg [0, 1000]"
+        )
     out = sys.stdout
     if args.csv:
         out.write(",".join(names) + "\n")
@@ -230,18 +238,28 @@ def _sequence(args: argparse.Namespace) -> int:
     out = _output_folder(args.out)
     params = with_overrides(load_preset(args.preset), _parse_sets(args.set or []))
     first, last = _frame_range(args.frames)
-    model = TimeModel(mode="real_time" if args.real_time else "time_lapse", fps=args.fps,
-                      interval_s=args.interval, exposure_s=args.exposure, frame_start=args.frame_start)
+    model = TimeModel(
+        mode="real_time" if args.real_time else "time_lapse",
+        fps=args.fps,
+        interval_s=args.interval,
+        exposure_s=args.exposure,
+        frame_start=args.frame_start,
+    )
     if args.workers < 1:
         raise ValueError(f"--workers {args.workers} is out of range; valid range [1, 256]")
     out.mkdir(parents=True, exist_ok=True)
     # No object carries the drift outside Blender: the sheets move (world-frame grids per frame).
-    jobs = plan_sequence({f: frame_params(params, f, model, move=True) for f in range(first, last + 1)}, out,
-                         digits=max(frame_digits(last), args.digits))
+    jobs = plan_sequence(
+        {f: frame_params(params, f, model, move=True) for f in range(first, last + 1)},
+        out,
+        digits=max(frame_digits(last), args.digits),
+    )
     stats = bake_sequence(jobs, workers=args.workers)
     if not args.quiet:
-        print(f"{out}: frames {first}-{last}: {len(stats['baked'])} baked, {len(stats['reused'])} reused, "
-              f"{len(stats['copied'])} copied, {stats['seconds']:.1f} s")
+        print(
+            f"{out}: frames {first}-{last}: {len(stats['baked'])} baked, {len(stats['reused'])} reused, "
+            f"{len(stats['copied'])} copied, {stats['seconds']:.1f} s"
+        )
     return 0
 
 
@@ -252,7 +270,11 @@ def _bake_frames(args: argparse.Namespace) -> int:
 
 
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
-    "simulate": _simulate, "profile": _profile, "sequence": _sequence, "bake-frames": _bake_frames}
+    "simulate": _simulate,
+    "profile": _profile,
+    "sequence": _sequence,
+    "bake-frames": _bake_frames,
+}
 """Subcommand name -> handler; each handler returns the exit status."""
 
 
@@ -284,17 +306,33 @@ def build_parser() -> argparse.ArgumentParser:
         "column brightness in rayleighs and its peak altitude.",
     )
     prof.add_argument("--spectrum", required=True, metavar="KIND", help="mono or maxwellian")
-    prof.add_argument("--energy-kev", required=True, type=float, metavar="E",
-                      help="electron energy E (mono) or characteristic energy E0 (maxwellian, mean 2 E0), 0.1-1000 keV")
+    prof.add_argument(
+        "--energy-kev",
+        required=True,
+        type=float,
+        metavar="E",
+        help="electron energy E (mono) or characteristic energy E0 (maxwellian, mean 2 E0), 0.1-1000 keV",
+    )
     prof.add_argument("--flux-erg", type=float, metavar="F", help="energy flux, erg cm-2 s-1 (0-1000)")
-    prof.add_argument("--target-kr", type=float, metavar="K", help="or: solve the flux for a 557.7 nm column of K kR (0-10000)")
-    prof.add_argument("--ibc", metavar="CLASS", help="or: solve the flux for an IBC class I, II, III, IV (1, 10, 100, 1000 kR)")
+    prof.add_argument(
+        "--target-kr", type=float, metavar="K", help="or: solve the flux for a 557.7 nm column of K kR (0-10000)"
+    )
+    prof.add_argument(
+        "--ibc", metavar="CLASS", help="or: solve the flux for an IBC class I, II, III, IV (1, 10, 100, 1000 kR)"
+    )
     prof.add_argument("--activity", metavar="LEVEL", help="solar activity for msis: low, medium (default), high")
     prof.add_argument("--atmosphere", default="msis", metavar="MODEL", help="msis (NRLMSIS 2.1, default) or ussa76")
-    prof.add_argument("--bottom-km", type=float, default=70.0, metavar="KM", help="lowest level, km (default 70, the tables' floor)")
+    prof.add_argument(
+        "--bottom-km", type=float, default=70.0, metavar="KM", help="lowest level, km (default 70, the tables' floor)"
+    )
     prof.add_argument("--top-km", type=float, default=500.0, metavar="KM", help="highest level, km (default 500)")
-    prof.add_argument("--step-km", type=float, default=1.0, metavar="KM",
-                      help="spacing of the printed levels, km (default 1); columns and peaks use <= 0.25 km")
+    prof.add_argument(
+        "--step-km",
+        type=float,
+        default=1.0,
+        metavar="KM",
+        help="spacing of the printed levels, km (default 1); columns and peaks use <= 0.25 km",
+    )
     prof.add_argument("--csv", action="store_true", help="comma-separated rows; the summary follows as # lines")
     prof.error = _one_line_error  # type: ignore[method-assign]
     seq = sub.add_parser(
@@ -321,7 +359,9 @@ def build_parser() -> argparse.ArgumentParser:
         "bake-frames",
         help="bake the frames of a sequence plan (JSON written by physics.timeline); one JSON line per frame",
     )
-    frames.add_argument("plan", metavar="PLAN", help="plan file: {'jobs': [FrameJob.to_dict() ...], 'bake_kwargs': {...}}")
+    frames.add_argument(
+        "plan", metavar="PLAN", help="plan file: {'jobs': [FrameJob.to_dict() ...], 'bake_kwargs': {...}}"
+    )
     return parser
 
 

@@ -25,8 +25,9 @@ def _register(package: str, folder: str) -> None:
             stand_in = types.ModuleType(parent)
             stand_in.__path__ = []  # a namespace: holds only what is registered below
             sys.modules[parent] = stand_in
-    spec = importlib.util.spec_from_file_location(package, os.path.join(folder, "__init__.py"),
-                                                  submodule_search_locations=[folder])
+    spec = importlib.util.spec_from_file_location(
+        package, os.path.join(folder, "__init__.py"), submodule_search_locations=[folder]
+    )
     module = importlib.util.module_from_spec(spec)
     sys.modules[package] = module
     spec.loader.exec_module(module)

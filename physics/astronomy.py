@@ -106,8 +106,9 @@ def parse_utc(text: str) -> _dt.datetime:
     try:
         when = _dt.datetime.fromisoformat(cleaned)
     except ValueError:
-        raise ValueError(f"time_utc = {text!r} is not an ISO-8601 UTC time; use YYYY-MM-DDTHH:MM[:SS]Z, "
-                         "e.g. 2026-12-15T22:00:00Z") from None
+        raise ValueError(
+            f"time_utc = {text!r} is not an ISO-8601 UTC time; use YYYY-MM-DDTHH:MM[:SS]Z, e.g. 2026-12-15T22:00:00Z"
+        ) from None
     if when.tzinfo is None:
         when = when.replace(tzinfo=_dt.UTC)
     when = when.astimezone(_dt.UTC)
@@ -163,10 +164,12 @@ def nutation(jd_ut: float) -> tuple[float, float]:
     omega = math.radians(125.04452 - 1934.136261 * t)
     sun_l = math.radians(280.4665 + 36000.7698 * t)
     moon_l = math.radians(218.3165 + 481267.8813 * t)
-    dpsi = (-17.20 * math.sin(omega) - 1.32 * math.sin(2 * sun_l) - 0.23 * math.sin(2 * moon_l)
-            + 0.21 * math.sin(2 * omega))
-    deps = (9.20 * math.cos(omega) + 0.57 * math.cos(2 * sun_l) + 0.10 * math.cos(2 * moon_l)
-            - 0.09 * math.cos(2 * omega))
+    dpsi = (
+        -17.20 * math.sin(omega) - 1.32 * math.sin(2 * sun_l) - 0.23 * math.sin(2 * moon_l) + 0.21 * math.sin(2 * omega)
+    )
+    deps = (
+        9.20 * math.cos(omega) + 0.57 * math.cos(2 * sun_l) + 0.10 * math.cos(2 * moon_l) - 0.09 * math.cos(2 * omega)
+    )
     return dpsi / 3600.0, deps / 3600.0
 
 
@@ -229,8 +232,14 @@ def sun_position(jd_ut: float) -> tuple[float, float]:
     return lam % 360.0, distance
 
 
-def apparent_radec(ra_rad: npt.ArrayLike, dec_rad: npt.ArrayLike, pm_ra_masyr: npt.ArrayLike, pm_dec_masyr: npt.ArrayLike, catalogue_epoch: float,
-                   jd_ut: float) -> tuple[np.ndarray, np.ndarray]:
+def apparent_radec(
+    ra_rad: npt.ArrayLike,
+    dec_rad: npt.ArrayLike,
+    pm_ra_masyr: npt.ArrayLike,
+    pm_dec_masyr: npt.ArrayLike,
+    catalogue_epoch: float,
+    jd_ut: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """Apparent (geocentric, true equator and equinox of date) RA/Dec in radians.
 
     Parameters
@@ -258,8 +267,10 @@ def apparent_radec(ra_rad: npt.ArrayLike, dec_rad: npt.ArrayLike, pm_ra_masyr: n
     # Tangent-plane unit vectors east (p) and north (q) at each star.
     p = np.stack([-np.sin(ra), np.cos(ra), np.zeros_like(ra)], axis=-1)
     q = np.stack([-np.sin(dec) * np.cos(ra), -np.sin(dec) * np.sin(ra), np.cos(dec)], axis=-1)
-    u = (_unit(ra, dec) + years * mas * (np.asarray(pm_ra_masyr, dtype=np.float64)[..., None] * p
-                                        + np.asarray(pm_dec_masyr, dtype=np.float64)[..., None] * q))
+    u = _unit(ra, dec) + years * mas * (
+        np.asarray(pm_ra_masyr, dtype=np.float64)[..., None] * p
+        + np.asarray(pm_dec_masyr, dtype=np.float64)[..., None] * q
+    )
     # Annual aberration, in the ecliptic of date then rotated to the mean equator of date.
     lam = math.radians(sun_position(jd_ut)[0])
     eps0 = math.radians(mean_obliquity_deg(jd_ut))
@@ -285,7 +296,9 @@ def validate_site(latitude_deg: float, longitude_deg: float) -> tuple[float, flo
     return lat, lon
 
 
-def altaz(ra_rad: npt.ArrayLike, dec_rad: npt.ArrayLike, latitude_deg: float, longitude_deg: float, jd_ut: float) -> tuple[np.ndarray, np.ndarray]:
+def altaz(
+    ra_rad: npt.ArrayLike, dec_rad: npt.ArrayLike, latitude_deg: float, longitude_deg: float, jd_ut: float
+) -> tuple[np.ndarray, np.ndarray]:
     """True (airless) altitude and azimuth in degrees of apparent RA/Dec (radians).
 
     H = GAST + λ_E − α; sin h = sin φ sin δ + cos φ cos δ cos H;
@@ -298,12 +311,17 @@ def altaz(ra_rad: npt.ArrayLike, dec_rad: npt.ArrayLike, latitude_deg: float, lo
     dec = np.asarray(dec_rad, dtype=np.float64)
     sin_h = math.sin(phi) * np.sin(dec) + math.cos(phi) * np.cos(dec) * np.cos(hour)
     altitude = np.degrees(np.arcsin(np.clip(sin_h, -1.0, 1.0)))
-    azimuth = np.degrees(np.arctan2(-np.cos(dec) * np.sin(hour),
-                                    np.sin(dec) * math.cos(phi) - np.cos(dec) * np.cos(hour) * math.sin(phi)))
+    azimuth = np.degrees(
+        np.arctan2(
+            -np.cos(dec) * np.sin(hour), np.sin(dec) * math.cos(phi) - np.cos(dec) * np.cos(hour) * math.sin(phi)
+        )
+    )
     return altitude, azimuth % 360.0
 
 
-def refraction_deg(true_altitude_deg: npt.ArrayLike, pressure_hpa: float = 1010.0, temperature_c: float = -10.0) -> np.ndarray:
+def refraction_deg(
+    true_altitude_deg: npt.ArrayLike, pressure_hpa: float = 1010.0, temperature_c: float = -10.0
+) -> np.ndarray:
     """Atmospheric refraction R in degrees for a true (airless) altitude h in degrees.
 
     Sæmundsson (1986), the inverse of Bennett's (1982) formula, :cite:`Meeus1998` eq. 16.4:
@@ -324,9 +342,20 @@ def enu_from_altaz(altitude_deg: npt.ArrayLike, azimuth_deg: npt.ArrayLike) -> n
     return np.stack([np.cos(h) * np.sin(a), np.cos(h) * np.cos(a), np.sin(h)], axis=-1)
 
 
-def star_directions(ra_rad: npt.ArrayLike, dec_rad: npt.ArrayLike, pm_ra_masyr: npt.ArrayLike, pm_dec_masyr: npt.ArrayLike, catalogue_epoch: float,
-                    latitude_deg: float, longitude_deg: float, when: _dt.datetime, *,
-                    refraction: bool = True, pressure_hpa: float = 1010.0, temperature_c: float = -10.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def star_directions(
+    ra_rad: npt.ArrayLike,
+    dec_rad: npt.ArrayLike,
+    pm_ra_masyr: npt.ArrayLike,
+    pm_dec_masyr: npt.ArrayLike,
+    catalogue_epoch: float,
+    latitude_deg: float,
+    longitude_deg: float,
+    when: _dt.datetime,
+    *,
+    refraction: bool = True,
+    pressure_hpa: float = 1010.0,
+    temperature_c: float = -10.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Apparent altitude/azimuth (degrees) and ENU unit vectors of catalogue stars.
 
     Returns ``(altitude_deg, azimuth_deg, enu)``: the altitude includes refraction when
@@ -390,13 +419,26 @@ def moon_position(latitude_deg: float, longitude_deg: float, when: _dt.datetime)
     def c(a, b):
         return math.cos(math.radians(a + b * t))
 
-    lam = (218.32 + 481267.881 * t + 6.29 * s(135.0, 477198.87) - 1.27 * s(259.3, -413335.36)
-           + 0.66 * s(235.7, 890534.22) + 0.21 * s(269.9, 954397.74) - 0.19 * s(357.5, 35999.05)
-           - 0.11 * s(186.5, 966404.03))
-    beta = (5.13 * s(93.3, 483202.02) + 0.28 * s(228.2, 960400.89) - 0.28 * s(318.3, 6003.15)
-            - 0.17 * s(217.6, -407332.21))
-    parallax = (0.9508 + 0.0518 * c(135.0, 477198.87) + 0.0095 * c(259.3, -413335.36)
-                + 0.0078 * c(235.7, 890534.22) + 0.0028 * c(269.9, 954397.74))
+    lam = (
+        218.32
+        + 481267.881 * t
+        + 6.29 * s(135.0, 477198.87)
+        - 1.27 * s(259.3, -413335.36)
+        + 0.66 * s(235.7, 890534.22)
+        + 0.21 * s(269.9, 954397.74)
+        - 0.19 * s(357.5, 35999.05)
+        - 0.11 * s(186.5, 966404.03)
+    )
+    beta = (
+        5.13 * s(93.3, 483202.02) + 0.28 * s(228.2, 960400.89) - 0.28 * s(318.3, 6003.15) - 0.17 * s(217.6, -407332.21)
+    )
+    parallax = (
+        0.9508
+        + 0.0518 * c(135.0, 477198.87)
+        + 0.0095 * c(259.3, -413335.36)
+        + 0.0078 * c(235.7, 890534.22)
+        + 0.0028 * c(269.9, 954397.74)
+    )
     distance_geo = EARTH_EQUATORIAL_RADIUS_KM / math.sin(math.radians(parallax))
     lam_r, beta_r = math.radians(lam), math.radians(beta)
     ecl = np.array([math.cos(beta_r) * math.cos(lam_r), math.cos(beta_r) * math.sin(lam_r), math.sin(beta_r)])
@@ -421,12 +463,18 @@ def moon_position(latitude_deg: float, longitude_deg: float, when: _dt.datetime)
     # Position angle of the bright limb (Meeus eq. 48.5) from the Sun's and Moon's RA/Dec.
     sun_equ = _rot(0, -eps) @ np.array([math.cos(sun_lam_r), math.sin(sun_lam_r), 0.0])
     sun_ra, sun_dec = math.atan2(sun_equ[1], sun_equ[0]), math.asin(sun_equ[2])
-    chi = math.degrees(math.atan2(math.cos(sun_dec) * math.sin(sun_ra - ra),
-                                  math.sin(sun_dec) * math.cos(dec)
-                                  - math.cos(sun_dec) * math.sin(dec) * math.cos(sun_ra - ra)))
+    chi = math.degrees(
+        math.atan2(
+            math.cos(sun_dec) * math.sin(sun_ra - ra),
+            math.sin(sun_dec) * math.cos(dec) - math.cos(sun_dec) * math.sin(dec) * math.cos(sun_ra - ra),
+        )
+    )
     return MoonPosition(
-        altitude_deg=float(altitude), azimuth_deg=float(azimuth), distance_km=distance,
-        phase_angle_deg=abs(alpha), illuminated_fraction=(1.0 + math.cos(math.radians(alpha))) / 2.0,
+        altitude_deg=float(altitude),
+        azimuth_deg=float(azimuth),
+        distance_km=distance,
+        phase_angle_deg=abs(alpha),
+        illuminated_fraction=(1.0 + math.cos(math.radians(alpha))) / 2.0,
         angular_radius_deg=math.degrees(math.asin(MOON_RADIUS_KM / distance)),
         bright_limb_angle_deg=chi % 360.0,
     )

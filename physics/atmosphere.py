@@ -184,7 +184,7 @@ def load_table(path: str | Path) -> AtmosphereTable:
                 continue
             if line.startswith("#"):
                 if header is None and line[1:].lstrip().startswith("name:"):
-                    name = line[1:].lstrip()[len("name:"):].strip() or name
+                    name = line[1:].lstrip()[len("name:") :].strip() or name
                 continue
             if header is None:
                 header = [c.strip() for c in line.split(",")]
@@ -192,15 +192,17 @@ def load_table(path: str | Path) -> AtmosphereTable:
                 rows.append(line)
     required = ("altitude_km", "T_K", "n_N2_per_cm3", "n_O2_per_cm3", "n_O_per_cm3")
     if header is None or any(c not in header for c in required):
-        raise ValueError(f"atmosphere table {path}: needs the columns {', '.join(required)} "
-                         f"(optional rho_kg_m3); found {header}")
+        raise ValueError(
+            f"atmosphere table {path}: needs the columns {', '.join(required)} (optional rho_kg_m3); found {header}"
+        )
     try:
         data = np.loadtxt(rows, delimiter=",", dtype=np.float64, ndmin=2)
     except ValueError as e:
         raise ValueError(f"atmosphere table {path}: unreadable row ({e})") from None
     if data.shape[0] < 2 or data.shape[1] != len(header):
-        raise ValueError(f"atmosphere table {path}: needs at least two rows of {len(header)} values, "
-                         f"got shape {data.shape}")
+        raise ValueError(
+            f"atmosphere table {path}: needs at least two rows of {len(header)} values, got shape {data.shape}"
+        )
     if not np.all(np.isfinite(data)):
         raise ValueError(f"atmosphere table {path}: non-finite values")
     col = {c: data[:, i] for i, c in enumerate(header)}
@@ -319,7 +321,6 @@ def resolve_atmosphere(table: AtmosphereTable | str | None = None) -> Atmosphere
     if isinstance(table, str):
         return atmosphere(table)
     return table
-
 
 
 def atmosphere_at(

@@ -144,19 +144,38 @@ def bake_grids(
     expected_points = sum(2.0 * sp.beams / sp.dt for sheets in plan.instants for sp in sheets)
     if expected_points < _parallel.MIN_PARALLEL_POINTS:
         workers = 1
-    report(0.0, f"simulating {n_beams} beams" + (f" at {len(times)} instants" if len(times) > 1 else "")
-           + (f" on {workers} workers" if workers > 1 else ""))
+    report(
+        0.0,
+        f"simulating {n_beams} beams"
+        + (f" at {len(times)} instants" if len(times) > 1 else "")
+        + (f" on {workers} workers" if workers > 1 else ""),
+    )
     check_cancel()
 
     def task_progress(fraction: float, points: int) -> None:
         report(fraction, f"{points} emission points, {grids.n_blocks} blocks")
 
     n_points, seconds, worker_peak = _parallel.run(
-        plan, grids, model=model, deposit=deposit, spread_table=spread_table, spread_seed=spread_seed,
-        workers=int(workers), progress=task_progress, check_cancel=check_cancel, view=view)
+        plan,
+        grids,
+        model=model,
+        deposit=deposit,
+        spread_table=spread_table,
+        spread_seed=spread_seed,
+        workers=int(workers),
+        progress=task_progress,
+        check_cancel=check_cancel,
+        view=view,
+    )
     seconds["write"] = 0.0
-    return grids, {"beams": n_beams, "points": n_points, "time_samples": len(times), "seconds": seconds,
-                   "workers": int(workers), "workers_peak_rss_mb": worker_peak}
+    return grids, {
+        "beams": n_beams,
+        "points": n_points,
+        "time_samples": len(times),
+        "seconds": seconds,
+        "workers": int(workers),
+        "workers_peak_rss_mb": worker_peak,
+    }
 
 
 def bake(
@@ -241,9 +260,18 @@ def bake(
 
     cancelled = f"bake cancelled; {path!r} left unchanged"
     report, check_cancel = _reporter(progress), _canceller(cancel, cancelled)
-    grids, info = bake_grids(params, progress=lambda f, m: report(f * (1.0 - _WRITE_SHARE), m), cancel=cancel,
-                             model=model, deposit=deposit, chunk_points=chunk_points, spread=spread,
-                             cancelled_message=cancelled, memory_limit_mb=memory_limit_mb, workers=workers)
+    grids, info = bake_grids(
+        params,
+        progress=lambda f, m: report(f * (1.0 - _WRITE_SHARE), m),
+        cancel=cancel,
+        model=model,
+        deposit=deposit,
+        chunk_points=chunk_points,
+        spread=spread,
+        cancelled_message=cancelled,
+        memory_limit_mb=memory_limit_mb,
+        workers=workers,
+    )
     seconds, n_beams, n_points = info["seconds"], info["beams"], info["points"]
     report(1.0 - _WRITE_SHARE, "writing grids")
     check_cancel()

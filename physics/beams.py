@@ -248,8 +248,10 @@ def collisions_from_energy(energy_kev: float | np.ndarray) -> float | np.ndarray
     >>> round(collisions_from_energy(10.0))
     300
     """
-    return np.asarray(energy_kev, dtype=np.float64) / COLLISION_ENERGY_KEV if np.ndim(energy_kev) else (
-        float(energy_kev) / COLLISION_ENERGY_KEV
+    return (
+        np.asarray(energy_kev, dtype=np.float64) / COLLISION_ENERGY_KEV
+        if np.ndim(energy_kev)
+        else (float(energy_kev) / COLLISION_ENERGY_KEV)
     )
 
 
@@ -332,8 +334,9 @@ def plan(params: AuroraParams) -> tuple[np.ndarray, list[SheetPlan]]:
     return resolved.descent, list(resolved.sheets)
 
 
-def plan_sheets(params: AuroraParams, b_hat: np.ndarray, d: np.ndarray, energy_flux: tuple[float, ...]
-                ) -> list[SheetPlan]:
+def plan_sheets(
+    params: AuroraParams, b_hat: np.ndarray, d: np.ndarray, energy_flux: tuple[float, ...]
+) -> list[SheetPlan]:
     """Per concrete sheet: start points, path lengths and walk constants.
 
     Parameters
@@ -364,8 +367,8 @@ def plan_sheets(params: AuroraParams, b_hat: np.ndarray, d: np.ndarray, energy_f
         if bp.depth_noise_km > 0.0 and g.count:
             # Noise coordinates travel with the curls (physics.sheets), so frames stay coherent.
             where = g.noise_points if g.noise_points is not None else start
-            shift = 1e3 * bp.depth_noise_km * fractal_noise3(
-                where / (1e3 * bp.depth_noise_scale_km), noise_seed, octaves=2
+            shift = (
+                1e3 * bp.depth_noise_km * fractal_noise3(where / (1e3 * bp.depth_noise_scale_km), noise_seed, octaves=2)
             )
             start = start + shift[:, None] * d
         if g.count:
@@ -448,8 +451,14 @@ class _Outputs:
     round gets arrays of its own, so a caller may keep its chunks.
     """
 
-    FIELDS = (("pos", np.float64, 3), ("h", np.float64, 1), ("bid", np.int64, 1),
-              ("t", np.float32, 1), ("power", np.float64, 1), ("energy", np.float32, 1))
+    FIELDS = (
+        ("pos", np.float64, 3),
+        ("h", np.float64, 1),
+        ("bid", np.int64, 1),
+        ("t", np.float32, 1),
+        ("power", np.float64, 1),
+        ("energy", np.float32, 1),
+    )
 
     def __init__(self, capacity: int, reuse: bool) -> None:
         self.capacity = capacity  # points of the largest round
@@ -522,8 +531,17 @@ class _BlockWalk:
     4.  :meth:`compact` — pack the finished beams' padded rows into the output arrays.
     """
 
-    def __init__(self, sp: SheetPlan, bp, seed: int, frame: tuple, block: int, scratch: _Scratch,
-                 outputs: _Outputs, energy: np.float32) -> None:
+    def __init__(
+        self,
+        sp: SheetPlan,
+        bp,
+        seed: int,
+        frame: tuple,
+        block: int,
+        scratch: _Scratch,
+        outputs: _Outputs,
+        energy: np.float32,
+    ) -> None:
         self.sp, self.frame, self.scratch, self.outputs, self.energy = sp, frame, scratch, outputs, energy
         j0 = block * sp.block_beams
         j1 = min(sp.beams, j0 + sp.block_beams)
@@ -605,8 +623,17 @@ class _BlockWalk:
             clip_t = clip_t or not n[part].all()
             np.maximum(n, 1, out=n)  # a beam always makes its next deflection (see Notes)
         stops = n < S
-        return _Steps(active=active, first=first, k=k, azimuth=azimuth, cs=cs, n=n,
-                      finished=np.flatnonzero(stops), walking=np.flatnonzero(~stops), clip_t=clip_t)
+        return _Steps(
+            active=active,
+            first=first,
+            k=k,
+            azimuth=azimuth,
+            cs=cs,
+            n=n,
+            finished=np.flatnonzero(stops),
+            walking=np.flatnonzero(~stops),
+            clip_t=clip_t,
+        )
 
     # -- stage 3 -------------------------------------------------------------------------
     def place(self, steps: _Steps, cols: dict[str, np.ndarray], dest: dict[str, np.ndarray]) -> None:
@@ -700,8 +727,11 @@ class _BlockWalk:
         out["bid"][:] = np.repeat(self.bid0 + active, n)
 
     def _padded(self, out: dict[str, np.ndarray], size: int) -> dict[str, np.ndarray]:
-        return {name: self.scratch.get("pad_" + name, a.dtype, (3, size) if a.ndim > 1 else (size,))
-                for name, a in out.items() if name != "energy"}
+        return {
+            name: self.scratch.get("pad_" + name, a.dtype, (3, size) if a.ndim > 1 else (size,))
+            for name, a in out.items()
+            if name != "energy"
+        }
 
     @staticmethod
     def _in_range(out: dict[str, np.ndarray]) -> tuple[np.ndarray, ...]:
@@ -762,8 +792,9 @@ def walk(
     total = sum(min(sheets[i].block_beams, sheets[i].beams - b * sheets[i].block_beams) for i, b in blocks)
     done = 0
     scratch = _Scratch()
-    outputs = _Outputs(max((p.block_beams * max(p.steps_per_round, p.steps_per_next_round) for p in sheets),
-                           default=1), reuse)
+    outputs = _Outputs(
+        max((p.block_beams * max(p.steps_per_round, p.steps_per_next_round) for p in sheets), default=1), reuse
+    )
     for index, block in blocks:
         sp = sheets[index]
         walker = _BlockWalk(sp, beam_params, seed, frame, block, scratch, outputs, np.float32(sp.energy_kev))
@@ -771,8 +802,9 @@ def walk(
             n = h.shape[0]
             for a in range(0, n, chunk_points):
                 b = min(n, a + chunk_points)
-                yield EmissionChunk(position=pos[a:b], altitude=h[a:b], beam_id=bid[a:b], energy_kev=en[a:b],
-                                    t=t[a:b], power=power[a:b])
+                yield EmissionChunk(
+                    position=pos[a:b], altitude=h[a:b], beam_id=bid[a:b], energy_kev=en[a:b], t=t[a:b], power=power[a:b]
+                )
         done += min(sp.block_beams, sp.beams - block * sp.block_beams)
         if progress is not None:
             progress(done / total if total else 1.0)
@@ -821,5 +853,6 @@ def simulate(
     from .resolve import resolve
 
     resolved = resolve(params, light=False, motion=False)
-    yield from walk(resolved.sheets, resolved.descent, params.beams, params.seed, chunk_points=chunk_points,
-                    progress=progress)
+    yield from walk(
+        resolved.sheets, resolved.descent, params.beams, params.seed, chunk_points=chunk_points, progress=progress
+    )

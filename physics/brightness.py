@@ -103,9 +103,13 @@ def _check_grid(altitude_m) -> np.ndarray:
     return z
 
 
-def line_profiles(altitude_m: npt.ArrayLike, spectrum: Spectrum, energy_flux_erg: float,
-                  table: AtmosphereTable | str | None = None,
-                  efficiencies: Efficiencies = CALIBRATED) -> LineProfiles:
+def line_profiles(
+    altitude_m: npt.ArrayLike,
+    spectrum: Spectrum,
+    energy_flux_erg: float,
+    table: AtmosphereTable | str | None = None,
+    efficiencies: Efficiencies = CALIBRATED,
+) -> LineProfiles:
     """Ionization, the three lines' volume emission rates, column brightness and peaks.
 
     Parameters
@@ -165,8 +169,12 @@ IBC_CLASSES: dict[str, float] = {"I": 1.0e3, "II": 1.0e4, "III": 1.0e5, "IV": 1.
 _PROFILE_GRID_M: np.ndarray = np.arange(70e3, 500e3 + 1.0, 250.0)
 
 
-def energy_flux_for_brightness(spectrum: Spectrum, target_kr: float | None = None, ibc: str | int | None = None,
-                               table: AtmosphereTable | str | None = None) -> float:
+def energy_flux_for_brightness(
+    spectrum: Spectrum,
+    target_kr: float | None = None,
+    ibc: str | int | None = None,
+    table: AtmosphereTable | str | None = None,
+) -> float:
     """Energy flux (erg cm⁻² s⁻¹) that gives a target 557.7 nm vertical column brightness.
 
     Parameters

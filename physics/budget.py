@@ -100,8 +100,10 @@ def _check_descent(params: Any) -> None:
         lowest = ((EARTH_RADIUS + 1e3 * sheet.top_km) * math.cos(math.radians(inc)) - EARTH_RADIUS) / 1e3
         if params.field.uses_site:
             f = params.field
-            given = (f"the IGRF field at field.latitude_deg = {f.latitude_deg:g}, field.longitude_deg = "
-                     f"{f.longitude_deg:g}, field.year = {f.year:g} dips {inc:.1f} deg, which")
+            given = (
+                f"the IGRF field at field.latitude_deg = {f.latitude_deg:g}, field.longitude_deg = "
+                f"{f.longitude_deg:g}, field.year = {f.year:g} dips {inc:.1f} deg, which"
+            )
         else:
             given = f"field.inclination_deg = {inc:g}"
         raise ValueError(
@@ -109,7 +111,8 @@ def _check_descent(params: Any) -> None:
             f"horizon from top_km = {sheet.top_km:g} km never gets below {lowest:.0f} km over the curved Earth, "
             f"so beams cannot descend to bottom_km = {sheet.bottom_km:g} km and the aurora would be nearly dark; "
             f"valid: |inclination| >= {needed:.1f} deg for these altitudes (aurora forms where the field is "
-            f"steep), or bottom_km above {lowest:.0f} km")
+            f"steep), or bottom_km above {lowest:.0f} km"
+        )
 
 
 def _check_drift(params: Any) -> None:
@@ -131,7 +134,8 @@ def _check_drift(params: Any) -> None:
                 f"sheet.drift_kms = {list(fastest.drift_kms)} km/s over grid.shutter_s = {params.grid.shutter_s:g} s "
                 f"moves a sheet up to {travel:.4g} km, past the valid range of its path (sheet.points_km "
                 f"[{pts.min:g}, {pts.max:g}] km, sheet.arc_center_km [{ctr.min:g}, {ctr.max:g}] km); lower the drift "
-                "or the shutter, or start the sheet further from the edge") from None
+                "or the shutter, or start the sheet further from the edge"
+            ) from None
 
 
 def check(params: Any) -> Work:
@@ -161,5 +165,6 @@ def check(params: Any) -> Work:
             f"{MAX_EMISSION_POINTS:.2g} points (~{_duration(MAX_EMISSION_POINTS / POINTS_PER_SECOND)}). "
             f"Lower beams.per_point = {params.beams.per_point}, sheet.points_per_wave = {first.points_per_wave} "
             f"or sheet.count = {first.count}, or raise beams.dt"
-            + (f" or lower grid.time_samples = {params.grid.time_samples}" if params.grid.time_samples > 1 else ""))
+            + (f" or lower grid.time_samples = {params.grid.time_samples}" if params.grid.time_samples > 1 else "")
+        )
     return work

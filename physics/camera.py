@@ -25,8 +25,14 @@ from .frame import world_from_horizontal
 from .params import AuroraParams
 from .sheets import path_polyline
 
-__all__ = ["VOXEL_BOUNDS_M", "DEFAULT_PIXELS_PER_VOXEL", "pixel_angle_rad", "nearest_emission_distance_m",
-           "voxel_size_for_camera", "View"]
+__all__ = [
+    "VOXEL_BOUNDS_M",
+    "DEFAULT_PIXELS_PER_VOXEL",
+    "pixel_angle_rad",
+    "nearest_emission_distance_m",
+    "voxel_size_for_camera",
+    "View",
+]
 
 DEFAULT_PIXELS_PER_VOXEL: float = 1.0 / 3.0
 """Voxel edge in pixel footprints at the nearest emission: after the ladder's snap down, 0.28-0.33
@@ -40,7 +46,7 @@ coarser than the grid; above 4 km even a distant curtain loses its rays."""
 SAMPLE_SPACING_M: float = 2000.0
 """Spacing of the samples along a sheet's path used to find its nearest point, metres."""
 
-_LADDER_STEP: float = 2.0 ** 0.25
+_LADDER_STEP: float = 2.0**0.25
 """Voxel sizes are snapped to powers of this factor (a quarter octave)."""
 
 
@@ -87,9 +93,13 @@ def nearest_emission_distance_m(params: AuroraParams, camera_m: npt.ArrayLike) -
     return best
 
 
-def voxel_size_for_camera(params: AuroraParams, camera_m: npt.ArrayLike, pixel_angle: float,
-                          pixels_per_voxel: float = DEFAULT_PIXELS_PER_VOXEL,
-                          bounds: tuple[float, float] = VOXEL_BOUNDS_M) -> float:
+def voxel_size_for_camera(
+    params: AuroraParams,
+    camera_m: npt.ArrayLike,
+    pixel_angle: float,
+    pixels_per_voxel: float = DEFAULT_PIXELS_PER_VOXEL,
+    bounds: tuple[float, float] = VOXEL_BOUNDS_M,
+) -> float:
     """Voxel edge in metres: ``pixels_per_voxel`` pixel footprints at the nearest emission.
 
     Parameters
@@ -164,16 +174,23 @@ class View:
         self.half_tan_x, self.half_tan_y, self.margin_m = float(half_tan_x), float(half_tan_y), float(margin_m)
 
     @classmethod
-    def of_camera(cls, origin_m, forward, up, lens_mm: float, sensor_width_mm: float, width: int, height: int,
-                  margin_m: float) -> View:
+    def of_camera(
+        cls, origin_m, forward, up, lens_mm: float, sensor_width_mm: float, width: int, height: int, margin_m: float
+    ) -> View:
         """The view of a pinhole camera (sensor fit horizontal) of ``width`` × ``height`` pixels."""
         half_x = 0.5 * sensor_width_mm / lens_mm
         return cls(origin_m, forward, up, half_x, half_x * height / width, margin_m)
 
     def to_tuple(self) -> tuple:
         """Plain values (for worker processes): :meth:`from_tuple` rebuilds the view."""
-        return (tuple(self.origin), tuple(self.forward), tuple(self.up), self.half_tan_x, self.half_tan_y,
-                self.margin_m)
+        return (
+            tuple(self.origin),
+            tuple(self.forward),
+            tuple(self.up),
+            self.half_tan_x,
+            self.half_tan_y,
+            self.margin_m,
+        )
 
     @classmethod
     def from_tuple(cls, values: tuple) -> View:

@@ -211,6 +211,7 @@ A_6364: float = 0.0022
 """Einstein A of O(¹D)→O(³P₁) 636.4 nm in s⁻¹ (GITM, with :data:`A_6300`). The total
 radiative rate of O(¹D) is 0.0093 s⁻¹ (lifetime 107.5 s)."""
 
+
 class Efficiencies(NamedTuple):
     """The five calibrated numbers of the line chemistry, dimensionless (see Calibration).
 
@@ -230,7 +231,8 @@ class Efficiencies(NamedTuple):
 
 
 CALIBRATED: Efficiencies = Efficiencies(
-    YIELD_4278_N2, N2A_PER_ION_PAIR, O1S_PER_O_IONIZATION, O1D_PER_ION_PAIR, O1D_PER_O_IONIZATION)
+    YIELD_4278_N2, N2A_PER_ION_PAIR, O1S_PER_O_IONIZATION, O1D_PER_ION_PAIR, O1D_PER_O_IONIZATION
+)
 """The efficiencies the model uses (the module constants above)."""
 
 
@@ -301,8 +303,9 @@ def loss_rates(altitude_m: npt.ArrayLike, table: AtmosphereTable | str | None = 
     return loss_rates_from_densities(*atmosphere_at(altitude_m, resolve_atmosphere(table)))
 
 
-def loss_rates_from_densities(n_n2: np.ndarray, n_o2: np.ndarray, n_o: np.ndarray,
-                              t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def loss_rates_from_densities(
+    n_n2: np.ndarray, n_o2: np.ndarray, n_o: np.ndarray, t: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Total loss rates of O(¹S) and O(¹D) in s⁻¹ from number densities and temperature.
 
     Parameters
@@ -481,8 +484,9 @@ def radiative_fraction_O1D(altitude_m: np.ndarray, table: AtmosphereTable | str 
     return np.nan_to_num(A_6300 / loss_1d, nan=0.0)
 
 
-def line_yields(altitude_m: np.ndarray, table: AtmosphereTable | str | None = None,
-                efficiencies: Efficiencies = CALIBRATED) -> np.ndarray:
+def line_yields(
+    altitude_m: np.ndarray, table: AtmosphereTable | str | None = None, efficiencies: Efficiencies = CALIBRATED
+) -> np.ndarray:
     """Photons per ion pair at each line, evaluated exactly at the given altitudes.
 
     Parameters
@@ -600,9 +604,7 @@ DEFAULT_MODEL: EmissionModel = emission_model()
 altitude steps; :func:`physics.bake.bake` uses it unless given another."""
 
 
-def line_photon_rates(
-    altitude_m: np.ndarray, power_w: np.ndarray, model: EmissionModel = DEFAULT_MODEL
-) -> np.ndarray:
+def line_photon_rates(altitude_m: np.ndarray, power_w: np.ndarray, model: EmissionModel = DEFAULT_MODEL) -> np.ndarray:
     """Photons per second emitted at each line by each emission point.
 
     Parameters
@@ -653,9 +655,7 @@ def line_photon_rates(
     z = np.asarray(altitude_m, dtype=np.float64).reshape(-1)
     p = np.asarray(power_w, dtype=np.float64).reshape(-1)
     if z.shape != p.shape:
-        raise ValueError(
-            f"altitude_m and power_w must have the same length, got {z.shape[0]} and {p.shape[0]}"
-        )
+        raise ValueError(f"altitude_m and power_w must have the same length, got {z.shape[0]} and {p.shape[0]}")
     if p.size and not (np.isfinite(p).all() and p.min() >= 0.0):
         raise ValueError("power_w must be finite and >= 0 W for every emission point")
     n_nodes = model.photons_per_joule.shape[0]
@@ -672,4 +672,3 @@ def line_photon_rates(
         v *= p
         out[line] = v
     return out.T
-

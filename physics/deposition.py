@@ -101,6 +101,7 @@ ENERGY_RANGE_KEV: tuple[float, float] = (0.1, 1000.0)
 SURFACE_GRAVITY: float = 9.80665
 """Standard gravity :math:`g_0` in m s⁻²; :math:`g(z) = g_0 (R_E/(R_E+z))^2`."""
 
+
 def _check_energy(energy_kev) -> np.ndarray:
     energy = np.asarray(energy_kev, dtype=np.float64)
     lo, hi = ENERGY_RANGE_KEV
@@ -132,7 +133,12 @@ def fang2010_coefficients(energy_kev: npt.ArrayLike) -> np.ndarray:
     return np.exp(np.sum(FANG2010_P * powers, axis=-1))
 
 
-def energy_dissipation_Fang2010(energy_kev: npt.ArrayLike, flux_kev_cm2_s: npt.ArrayLike, scale_height_cm: npt.ArrayLike, mass_density_g_cm3: npt.ArrayLike) -> np.ndarray:
+def energy_dissipation_Fang2010(
+    energy_kev: npt.ArrayLike,
+    flux_kev_cm2_s: npt.ArrayLike,
+    scale_height_cm: npt.ArrayLike,
+    mass_density_g_cm3: npt.ArrayLike,
+) -> np.ndarray:
     """Energy dissipation rate :math:`f(y,E)\\,Q/H` in keV cm⁻³ s⁻¹, eq. (1)-(4) of :cite:`Fang2010`.
 
     Parameters
@@ -192,8 +198,13 @@ def fang2008_coefficients(e0_kev: npt.ArrayLike) -> np.ndarray:
     return np.exp(np.sum(FANG2008_P * powers, axis=-1))
 
 
-def energy_dissipation_Fang2008(e0_kev: npt.ArrayLike, flux_kev_cm2_s: npt.ArrayLike, scale_height_cm: npt.ArrayLike, mass_density_g_cm3: npt.ArrayLike,
-                                y_exponent: float = FANG2008_Y_EXPONENT) -> np.ndarray:
+def energy_dissipation_Fang2008(
+    e0_kev: npt.ArrayLike,
+    flux_kev_cm2_s: npt.ArrayLike,
+    scale_height_cm: npt.ArrayLike,
+    mass_density_g_cm3: npt.ArrayLike,
+    y_exponent: float = FANG2008_Y_EXPONENT,
+) -> np.ndarray:
     """Energy dissipation rate :math:`f(y,E_0)\\,Q_0/(2H)` in keV cm⁻³ s⁻¹, eq. (2)-(7) of :cite:`Fang2008`.
 
     Parameters
@@ -244,8 +255,9 @@ def scale_height(altitude_m: npt.ArrayLike, table: AtmosphereTable = USSA76) -> 
     return BOLTZMANN * temperature * total / (rho * gravity), rho
 
 
-def ionization_rate_Fang2010(altitude_m: npt.ArrayLike, energy_kev: float, energy_flux_erg: float,
-                             table: AtmosphereTable = USSA76) -> np.ndarray:
+def ionization_rate_Fang2010(
+    altitude_m: npt.ArrayLike, energy_kev: float, energy_flux_erg: float, table: AtmosphereTable = USSA76
+) -> np.ndarray:
     """Ion-pair production rate :math:`q(z)` in cm⁻³ s⁻¹ for monoenergetic electrons.
 
     Parameters
@@ -266,8 +278,9 @@ def ionization_rate_Fang2010(altitude_m: npt.ArrayLike, energy_kev: float, energ
     return _ionization_on_table(energy_dissipation_Fang2010, altitude_m, energy_kev, energy_flux_erg, table)
 
 
-def ionization_rate_Fang2008(altitude_m: npt.ArrayLike, e0_kev: float, energy_flux_erg: float,
-                             table: AtmosphereTable = USSA76) -> np.ndarray:
+def ionization_rate_Fang2008(
+    altitude_m: npt.ArrayLike, e0_kev: float, energy_flux_erg: float, table: AtmosphereTable = USSA76
+) -> np.ndarray:
     """Ion-pair production rate :math:`q(z)` in cm⁻³ s⁻¹ for an isotropic Maxwellian.
 
     Parameters
@@ -366,8 +379,14 @@ class DepositionWeights:
     table: np.ndarray  # weights on the grid bottom_m + k step_m
 
     @classmethod
-    def build(cls, energy_kev: float, bottom_m: float, top_m: float, step_m: float = 100.0,
-              atmosphere: AtmosphereTable = USSA76) -> DepositionWeights:
+    def build(
+        cls,
+        energy_kev: float,
+        bottom_m: float,
+        top_m: float,
+        step_m: float = 100.0,
+        atmosphere: AtmosphereTable = USSA76,
+    ) -> DepositionWeights:
         """Tabulate the weights for one energy and altitude span (m)."""
         if not (np.isfinite(bottom_m) and np.isfinite(top_m) and top_m > bottom_m):
             raise ValueError(f"deposition span [{bottom_m!r}, {top_m!r}] m must be finite with top > bottom")
@@ -376,8 +395,14 @@ class DepositionWeights:
         return cls(float(bottom_m), float(top_m), float(step_m), weights)
 
     @classmethod
-    def for_spectrum(cls, spectrum: Spectrum, bottom_m: float, top_m: float, step_m: float = 100.0,
-                     atmosphere: AtmosphereTable = USSA76) -> DepositionWeights:
+    def for_spectrum(
+        cls,
+        spectrum: Spectrum,
+        bottom_m: float,
+        top_m: float,
+        step_m: float = 100.0,
+        atmosphere: AtmosphereTable = USSA76,
+    ) -> DepositionWeights:
         """Tabulate the weights for a spectrum of :mod:`physics.spectra` (mono, Maxwellian, mixture).
 
         Same contract as :meth:`build` (mean weight 1 over the span), with the profile of the

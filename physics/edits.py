@@ -45,8 +45,12 @@ PROPERTY_INT_MAX: int = 2**31 - 1
 def _same(shown: Any, stored: Any) -> bool:
     """True when a setting shows the stored value (float settings hold float32 in Blender; an
     integer beyond the 32-bit properties, such as a 64-bit seed, shows clamped to them)."""
-    if isinstance(shown, int) and not isinstance(shown, bool) and isinstance(stored, int) \
-            and not isinstance(stored, bool):
+    if (
+        isinstance(shown, int)
+        and not isinstance(shown, bool)
+        and isinstance(stored, int)
+        and not isinstance(stored, bool)
+    ):
         return shown == max(-PROPERTY_INT_MAX, min(stored, PROPERTY_INT_MAX))
     if stored is None or isinstance(shown, (bool, int, str)):
         return shown == stored
@@ -140,9 +144,13 @@ def apply_edits(
         # (measured: bench/volume_motion_blur.py); the physics stays in the sheet's frame.
         for sheet in data["sheets"]:
             sheet["drift_kms"] = [0.0, 0.0]
-    moving = any(any(sheet.get("drift_kms", (0.0, 0.0))) or sheet.get("curl_speed_kms", 0.0)
-                 or sheet.get("pulse_period_s", 0.0) or (sheet.get("flicker_hz", 0.0) and sheet.get("flicker_fraction", 0.0))
-                 for sheet in data["sheets"])
+    moving = any(
+        any(sheet.get("drift_kms", (0.0, 0.0)))
+        or sheet.get("curl_speed_kms", 0.0)
+        or sheet.get("pulse_period_s", 0.0)
+        or (sheet.get("flicker_hz", 0.0) and sheet.get("flicker_fraction", 0.0))
+        for sheet in data["sheets"]
+    )
     if edits.shutter_s is not None and moving:
         data["grid"]["shutter_s"] = float(edits.shutter_s)
     if edits.spectrum != first_sheet.get("spectrum", "mono"):

@@ -90,8 +90,14 @@ def rayleigh_optical_depth(wavelength_nm: npt.ArrayLike, pressure_hpa: float = 1
     return 0.008569 * lam**-4 * (1.0 + 0.0113 * lam**-2 + 0.00013 * lam**-4) * pressure_hpa / 1013.25
 
 
-def extinction_coefficient(wavelength_nm: npt.ArrayLike, *, site_altitude_m: float = 0.0, aerosol_tau_550: float = 0.05,
-                           angstrom_alpha: float = 1.3, ozone: bool = True) -> np.ndarray:
+def extinction_coefficient(
+    wavelength_nm: npt.ArrayLike,
+    *,
+    site_altitude_m: float = 0.0,
+    aerosol_tau_550: float = 0.05,
+    angstrom_alpha: float = 1.3,
+    ozone: bool = True,
+) -> np.ndarray:
     """Zenith extinction k(λ) in magnitudes per airmass.
 
     Parameters
@@ -130,7 +136,13 @@ def line_extinction_coefficients(lines_angstrom: Sequence[int] = (4278, 5577, 63
     return np.asarray(extinction_coefficient(np.asarray(lines_angstrom, dtype=np.float64) / 10.0, **kwargs))
 
 
-def transmittance(elevation_deg: npt.ArrayLike, wavelength_nm: npt.ArrayLike=V_EFFECTIVE_NM, *, k_mag: npt.ArrayLike | None=None, **kwargs: Any) -> np.ndarray:
+def transmittance(
+    elevation_deg: npt.ArrayLike,
+    wavelength_nm: npt.ArrayLike = V_EFFECTIVE_NM,
+    *,
+    k_mag: npt.ArrayLike | None = None,
+    **kwargs: Any,
+) -> np.ndarray:
     """Fraction of light that crosses the atmosphere at an apparent elevation (degrees).
 
     T = 10^(−0.4 k X(h)), with X from :func:`airmass` and k from

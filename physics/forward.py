@@ -53,8 +53,7 @@ import numpy as np
 
 from .voxels import BLOCK_SIZE, SparseGrids
 
-__all__ = ["PROJECTIONS", "LayerCamera", "LayerCancelled", "layer_rgb", "line_weights", "render_rayleigh",
-           "total_flux"]
+__all__ = ["PROJECTIONS", "LayerCamera", "LayerCancelled", "layer_rgb", "line_weights", "render_rayleigh", "total_flux"]
 
 PROJECTIONS: tuple[str, ...] = ("PERSPECTIVE", "FISHEYE_EQUISOLID")
 """Cameras the layer can image (Blender ``Camera.type = 'PERSP'``; ``'PANO'`` with
@@ -146,8 +145,10 @@ class LayerCamera:
             if isinstance(value, bool) or int(value) != value or value < 1:
                 raise ValueError(f"{name} = {value!r} is out of range; valid: an integer >= 1")
         if self.projection not in PROJECTIONS:
-            raise ValueError(f"projection = {self.projection!r} is not supported by the aurora layer; "
-                             f"valid: {', '.join(PROJECTIONS)}")
+            raise ValueError(
+                f"projection = {self.projection!r} is not supported by the aurora layer; "
+                f"valid: {', '.join(PROJECTIONS)}"
+            )
         names = ["sensor_width_mm", "lens_mm" if self.projection == "PERSPECTIVE" else "fisheye_lens_mm"]
         for name in names:
             value = getattr(self, name)
@@ -349,8 +350,9 @@ def _phi(x: np.ndarray) -> np.ndarray:
     return 0.5 * (1.0 + np.sign(x) * erf)
 
 
-def _tasks(grids: SparseGrids, camera: LayerCamera, lattice_m, blur_m, world_from_grid, transmittance
-           ) -> tuple[int, Iterator[_Task]]:
+def _tasks(
+    grids: SparseGrids, camera: LayerCamera, lattice_m, blur_m, world_from_grid, transmittance
+) -> tuple[int, Iterator[_Task]]:
     delta = grids.voxel_size_m
     spacing, sub, sub_w = _lattice(delta, lattice_m)
     if blur_m is None:
@@ -370,10 +372,16 @@ def _tasks(grids: SparseGrids, camera: LayerCamera, lattice_m, blur_m, world_fro
     if transmittance is not None:
         grid_deg = np.asarray(transmittance[0], dtype=np.float64).reshape(-1)
         values = np.asarray(transmittance[1], dtype=np.float64).reshape(grid_deg.size, grids.n_lines)
-        if grid_deg.size < 2 or np.any(np.diff(grid_deg) <= 0) or not np.all(np.isfinite(values)) \
-                or np.any(values < 0) or np.any(values > 1):
-            raise ValueError("transmittance must be (elevations in degrees, increasing; values (n, n_lines) "
-                             "within 0..1)")
+        if (
+            grid_deg.size < 2
+            or np.any(np.diff(grid_deg) <= 0)
+            or not np.all(np.isfinite(values))
+            or np.any(values < 0)
+            or np.any(values > 1)
+        ):
+            raise ValueError(
+                "transmittance must be (elevations in degrees, increasing; values (n, n_lines) within 0..1)"
+            )
         table = (grid_deg, values)
     cell_cm3 = (spacing * _CM_PER_M) ** 3
     per_chunk = max(1, CHUNK_POINTS // sub.shape[0])
@@ -383,8 +391,17 @@ def _tasks(grids: SparseGrids, camera: LayerCamera, lattice_m, blur_m, world_fro
     def generate() -> Iterator[_Task]:
         for centres, values in _lit_voxels(grids):
             for a in range(0, centres.shape[0], per_chunk):
-                yield _Task(camera, centres[a:a + per_chunk], values[a:a + per_chunk], sub, sub_w, cell_cm3, blur,
-                            matrix, table)
+                yield _Task(
+                    camera,
+                    centres[a : a + per_chunk],
+                    values[a : a + per_chunk],
+                    sub,
+                    sub_w,
+                    cell_cm3,
+                    blur,
+                    matrix,
+                    table,
+                )
 
     return n_tasks, generate()
 
@@ -458,7 +475,7 @@ def render_rayleigh(
 
     def accumulate(result: tuple[int, np.ndarray]) -> None:
         row0, band = result
-        out[row0:row0 + band.shape[0]] += band
+        out[row0 : row0 + band.shape[0]] += band
 
     report(0)
     check_cancel()
@@ -513,12 +530,16 @@ def _pool(workers: int):
     package = __name__.rsplit(".", 1)[0]
     folder = os.path.dirname(os.path.abspath(__file__))
     boot = os.path.join(folder, "_worker_boot.py")
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=runpy.run_path,
-                               initargs=(boot, {"PACKAGE": package, "PACKAGE_DIR": folder}))
+    pool = ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=runpy.run_path,
+        initargs=(boot, {"PACKAGE": package, "PACKAGE_DIR": folder}),
+    )
     main = sys.modules.get("__main__")
-    hidden = {name: main.__dict__.pop(name) for name in ("__file__", "__spec__") if main is not None
-              and name in main.__dict__}
+    hidden = {
+        name: main.__dict__.pop(name) for name in ("__file__", "__spec__") if main is not None and name in main.__dict__
+    }
     if main is not None and "__spec__" in hidden:
         main.__spec__ = None
     try:

@@ -161,9 +161,7 @@ def read_shc(path: str | Path) -> ShcModel:
     header = lines[0]
     n_min, n_max, n_times, spline_order = (int(v) for v in header[:4])
     if spline_order != 2:
-        raise ValueError(
-            f"{path}: spline order {spline_order} is not supported (only 2, piecewise linear)"
-        )
+        raise ValueError(f"{path}: spline order {spline_order} is not supported (only 2, piecewise linear)")
     epochs = np.array([float(v) for v in lines[1]], dtype=np.float64)
     if epochs.size != n_times or np.any(np.diff(epochs) <= 0.0):
         raise ValueError(f"{path}: expected {n_times} increasing epochs, got {epochs.tolist()}")
@@ -275,8 +273,7 @@ def _coefficients_at(model: ShcModel, date) -> tuple[np.ndarray, np.ndarray]:
     start, end = model.valid_range
     if not (start <= year <= end):
         raise ValueError(
-            f"date must lie in the model's validity {start:.1f}–{end:.1f} (decimal years); "
-            f"got {date!r} (= {year:.4f})"
+            f"date must lie in the model's validity {start:.1f}–{end:.1f} (decimal years); got {date!r} (= {year:.4f})"
         )
     epochs = model.epochs
     k = int(np.clip(np.searchsorted(epochs, year, side="right") - 1, 0, epochs.size - 2))
@@ -536,7 +533,9 @@ def inclination_declination(
     return inclination_declination_from_enu(b_e, b_n, b_u)
 
 
-def inclination_declination_from_enu(b_e: npt.ArrayLike, b_n: npt.ArrayLike, b_u: npt.ArrayLike) -> tuple[Any, Any, Any]:
+def inclination_declination_from_enu(
+    b_e: npt.ArrayLike, b_n: npt.ArrayLike, b_u: npt.ArrayLike
+) -> tuple[Any, Any, Any]:
     """Inclination, declination and total intensity of a field given in east/north/up.
 
     Parameters

@@ -32,7 +32,14 @@ import numpy.typing as npt
 from .forward import LayerCamera, render_rayleigh
 from .voxels import BLOCK_LOG2, BLOCK_SIZE, BLOCK_VOXELS, COORD_BITS, INDEX_LIMIT, INDEX_OFFSET, SparseGrids
 
-__all__ = ["sample_grids", "camera_basis", "pixel_rays", "line_of_sight_rayleigh", "image_rayleigh", "splat_image_rayleigh"]
+__all__ = [
+    "sample_grids",
+    "camera_basis",
+    "pixel_rays",
+    "line_of_sight_rayleigh",
+    "image_rayleigh",
+    "splat_image_rayleigh",
+]
 
 _CM_PER_M: float = 100.0
 _RAYLEIGH: float = 1.0e6
@@ -83,8 +90,15 @@ def _camera_frame(forward, up) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return f, u, np.cross(f, u)
 
 
-def pixel_rays(width: int, height: int, lens_mm: float, sensor_width_mm: float, forward: npt.ArrayLike, up: npt.ArrayLike,
-               supersample: int = 1) -> np.ndarray:
+def pixel_rays(
+    width: int,
+    height: int,
+    lens_mm: float,
+    sensor_width_mm: float,
+    forward: npt.ArrayLike,
+    up: npt.ArrayLike,
+    supersample: int = 1,
+) -> np.ndarray:
     """Unit ray directions of every sub-pixel sample, shape (height, width, supersample², 3).
 
     Sub-pixel samples sit at the centres of a ``supersample`` × ``supersample`` grid inside each
@@ -96,7 +110,7 @@ def pixel_rays(width: int, height: int, lens_mm: float, sensor_width_mm: float, 
     sub = (np.arange(supersample) + 0.5) / supersample
     x = ((np.arange(width)[:, None] + sub[None, :]).reshape(-1) - 0.5 * width) * pitch
     y = (0.5 * height - (np.arange(height)[:, None] + sub[None, :]).reshape(-1)) * pitch
-    d = (lens_mm * f[None, None, :] + x[None, :, None] * right + y[:, None, None] * u)
+    d = lens_mm * f[None, None, :] + x[None, :, None] * right + y[:, None, None] * u
     d /= np.linalg.norm(d, axis=-1, keepdims=True)
     s = supersample
     # (H s, W s, 3) -> (H, W, s*s, 3): the sub-pixel samples of each pixel together.
@@ -111,8 +125,9 @@ def _box(grids: SparseGrids) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def line_of_sight_rayleigh(grids: SparseGrids, origin_m: npt.ArrayLike, directions: np.ndarray,
-                           step_m: float | None = None) -> np.ndarray:
+def line_of_sight_rayleigh(
+    grids: SparseGrids, origin_m: npt.ArrayLike, directions: np.ndarray, step_m: float | None = None
+) -> np.ndarray:
     """Brightness of every line along every ray, in rayleighs.
 
     Parameters
@@ -174,8 +189,19 @@ def line_of_sight_rayleigh(grids: SparseGrids, origin_m: npt.ArrayLike, directio
     return out.reshape(d.shape[:-1] + (grids.n_lines,))
 
 
-def image_rayleigh(grids: SparseGrids, origin_m: npt.ArrayLike, width: int, height: int, lens_mm: float, sensor_width_mm: float,
-                   forward: npt.ArrayLike, up: npt.ArrayLike, *, supersample: int = 2, step_m: float | None = None) -> np.ndarray:
+def image_rayleigh(
+    grids: SparseGrids,
+    origin_m: npt.ArrayLike,
+    width: int,
+    height: int,
+    lens_mm: float,
+    sensor_width_mm: float,
+    forward: npt.ArrayLike,
+    up: npt.ArrayLike,
+    *,
+    supersample: int = 2,
+    step_m: float | None = None,
+) -> np.ndarray:
     r"""Box-filtered image of each line's brightness, shape (height, width, n_lines), rayleighs.
 
     Examples
@@ -196,9 +222,19 @@ def image_rayleigh(grids: SparseGrids, origin_m: npt.ArrayLike, width: int, heig
     return line_of_sight_rayleigh(grids, origin_m, directions, step_m).mean(axis=2)
 
 
-def splat_image_rayleigh(grids: SparseGrids, origin_m: npt.ArrayLike, width: int, height: int, lens_mm: float,
-                         sensor_width_mm: float, forward: npt.ArrayLike, up: npt.ArrayLike, *, lattice_m: float | None = None,
-                         blur_m: float | None = None) -> np.ndarray:
+def splat_image_rayleigh(
+    grids: SparseGrids,
+    origin_m: npt.ArrayLike,
+    width: int,
+    height: int,
+    lens_mm: float,
+    sensor_width_mm: float,
+    forward: npt.ArrayLike,
+    up: npt.ArrayLike,
+    *,
+    lattice_m: float | None = None,
+    blur_m: float | None = None,
+) -> np.ndarray:
     r"""Box-filtered image of each line's brightness by splatting, shape (height, width, n_lines), R.
 
     :func:`image_rayleigh` marches rays, whose pixel integral converges slowly where light is
@@ -226,8 +262,16 @@ def splat_image_rayleigh(grids: SparseGrids, origin_m: npt.ArrayLike, width: int
     """
     _check_camera(width, height, lens_mm, sensor_width_mm)
     f, u, _ = _camera_frame(forward, up)
-    camera = LayerCamera(width, height, tuple(np.asarray(origin_m, dtype=np.float64).reshape(3)), tuple(f), tuple(u),
-                         "PERSPECTIVE", sensor_width_mm=sensor_width_mm, lens_mm=lens_mm)
+    camera = LayerCamera(
+        width,
+        height,
+        tuple(np.asarray(origin_m, dtype=np.float64).reshape(3)),
+        tuple(f),
+        tuple(u),
+        "PERSPECTIVE",
+        sensor_width_mm=sensor_width_mm,
+        lens_mm=lens_mm,
+    )
     if blur_m is None:  # this imager's own default: 0.6 lattice spacings (the layer's differs at k = 1)
         lattice = grids.voxel_size_m if lattice_m is None else float(lattice_m)
         if math.isfinite(lattice) and lattice > 0.0:
@@ -331,5 +375,6 @@ def _block_lookup(grids: SparseGrids):
             at = np.minimum(np.searchsorted(keys, key), keys.shape[0] - 1)
             found = inside & (keys[at] == key)
             return np.where(found, slots[at], -1)
+
     _LOOKUPS[grids] = (grids.n_blocks, lookup)
     return lookup

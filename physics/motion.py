@@ -60,8 +60,10 @@ def is_time_dependent(params: AuroraParams) -> bool:
 
     Drift alone is not: the sheet keeps its own frame and the object carries it.
     """
-    return any(s.curl_speed_kms != 0.0 or s.pulse_period_s > 0.0 or (s.flicker_hz > 0.0 and s.flicker_fraction > 0.0)
-               for s in params.sheets)
+    return any(
+        s.curl_speed_kms != 0.0 or s.pulse_period_s > 0.0 or (s.flicker_hz > 0.0 and s.flicker_fraction > 0.0)
+        for s in params.sheets
+    )
 
 
 def intensity_factor(sheet: SheetParams, t_s: float | np.ndarray) -> float | np.ndarray:
@@ -113,8 +115,10 @@ def time_samples(params: AuroraParams) -> int:
     n = math.ceil(grid.shutter_s * fastest_speed_ms(params) / grid.voxel_size_m)
     for sheet in params.sheets:
         # Pulsation and flicker need samples per period the shutter spans (none when it is short).
-        for hz in (1.0 / sheet.pulse_period_s if sheet.pulse_period_s > 0.0 else 0.0,
-                   sheet.flicker_hz if sheet.flicker_fraction > 0.0 else 0.0):
+        for hz in (
+            1.0 / sheet.pulse_period_s if sheet.pulse_period_s > 0.0 else 0.0,
+            sheet.flicker_hz if sheet.flicker_fraction > 0.0 else 0.0,
+        ):
             cycles = grid.shutter_s * hz
             if cycles > 1.0 / SAMPLES_PER_PERIOD:
                 n = max(n, math.ceil(SAMPLES_PER_PERIOD * cycles))

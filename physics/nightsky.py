@@ -85,7 +85,9 @@ def magnitude_per_arcsec2_to_luminance(mag: npt.ArrayLike) -> np.ndarray:
     return 10.8e4 * 10.0 ** (-0.4 * np.asarray(mag, dtype=np.float64))
 
 
-def van_rhijn(zenith_angle_deg: npt.ArrayLike, layer_height_m: float = AIRGLOW_HEIGHT_M, earth_radius_m: float = 6_371_000.0) -> np.ndarray:
+def van_rhijn(
+    zenith_angle_deg: npt.ArrayLike, layer_height_m: float = AIRGLOW_HEIGHT_M, earth_radius_m: float = 6_371_000.0
+) -> np.ndarray:
     """Path-length gain of a thin emitting shell at height H seen at zenith angle z (1 at the zenith)."""
     z = np.radians(np.clip(np.asarray(zenith_angle_deg, dtype=np.float64), 0.0, 90.0))
     ratio = earth_radius_m / (earth_radius_m + layer_height_m)
@@ -98,9 +100,14 @@ def ks_airmass(zenith_angle_deg: npt.ArrayLike) -> np.ndarray:
     return 1.0 / np.sqrt(1.0 - 0.96 * np.sin(z) ** 2)
 
 
-def dark_sky_luminance(elevation_deg: npt.ArrayLike, zenith_luminance: float = DARK_ZENITH_LUMINANCE, *,
-                       airglow_fraction: float = AIRGLOW_FRACTION, extinction_on: bool = True,
-                       k_mag: float | None = None) -> np.ndarray:
+def dark_sky_luminance(
+    elevation_deg: npt.ArrayLike,
+    zenith_luminance: float = DARK_ZENITH_LUMINANCE,
+    *,
+    airglow_fraction: float = AIRGLOW_FRACTION,
+    extinction_on: bool = True,
+    k_mag: float | None = None,
+) -> np.ndarray:
     """Moonless sky luminance in cd m⁻² at an apparent elevation (degrees), as observed.
 
     ``zenith_luminance`` is the observed zenith value (extinction included); ``k_mag`` the V
@@ -148,10 +155,13 @@ def airglow_rgb(working_space: str = "Linear Rec.709") -> np.ndarray:
         warnings.simplefilter("ignore")
         space = colour.RGB_COLOURSPACES[WORKING_SPACES[working_space]]
         d65 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
-        continuum = np.maximum(np.asarray(colour.XYZ_to_RGB(xyz, space, illuminant=d65,
-                                                             chromatic_adaptation_transform=_CAT)), 0.0)
-    lines = sum(rayleighs / wavelength * line_rgb(wavelength, working_space)
-                for wavelength, rayleighs in ((557.7, 250.0), (589.3, 40.0), (630.0, 60.0)))
+        continuum = np.maximum(
+            np.asarray(colour.XYZ_to_RGB(xyz, space, illuminant=d65, chromatic_adaptation_transform=_CAT)), 0.0
+        )
+    lines = sum(
+        rayleighs / wavelength * line_rgb(wavelength, working_space)
+        for wavelength, rayleighs in ((557.7, 250.0), (589.3, 40.0), (630.0, 60.0))
+    )
     airglow = continuum + lines
     y_row = np.asarray(space.matrix_RGB_to_XYZ, dtype=np.float64)[1]
     airglow = airglow / float(airglow @ y_row)
@@ -180,8 +190,9 @@ def moonlit_sky_rgb(working_space: str = "Linear Rec.709", moon_temperature_k: f
         warnings.simplefilter("ignore")
         space = colour.RGB_COLOURSPACES[WORKING_SPACES[working_space]]
         d65 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
-        rgb = np.maximum(np.asarray(colour.XYZ_to_RGB(xyz / xyz[1], space, illuminant=d65,
-                                                       chromatic_adaptation_transform=_CAT)), 0.0)
+        rgb = np.maximum(
+            np.asarray(colour.XYZ_to_RGB(xyz / xyz[1], space, illuminant=d65, chromatic_adaptation_transform=_CAT)), 0.0
+        )
     y_row = np.asarray(space.matrix_RGB_to_XYZ, dtype=np.float64)[1]
     return rgb / float(rgb @ y_row)
 
@@ -201,8 +212,14 @@ def moon_illuminance_lx(phase_angle_deg: npt.ArrayLike, distance_km: float = 384
     return footcandles * FOOTCANDLE * (384_400.0 / distance_km) ** 2
 
 
-def moonlit_sky_luminance(separation_deg: npt.ArrayLike, zenith_angle_deg: npt.ArrayLike, moon_zenith_angle_deg: float, phase_angle_deg: npt.ArrayLike,
-                          k_mag: float = 0.172, distance_km: float = 384_400.0) -> np.ndarray:
+def moonlit_sky_luminance(
+    separation_deg: npt.ArrayLike,
+    zenith_angle_deg: npt.ArrayLike,
+    moon_zenith_angle_deg: float,
+    phase_angle_deg: npt.ArrayLike,
+    k_mag: float = 0.172,
+    distance_km: float = 384_400.0,
+) -> np.ndarray:
     """Sky luminance added by moonlight, cd m⁻² (Krisciunas & Schaefer 1991, eqs. 15-21).
 
     B = f(ρ) · I* · 10^(−0.4 k X(Z_moon)) · (1 − 10^(−0.4 k X(Z))) nL with

@@ -27,15 +27,28 @@ __all__ = ["GRADIENTS", "permutation_table", "gradient_noise3", "fractal_noise3"
 
 GRADIENTS: np.ndarray = np.array(
     [
-        [1, 1, 0], [-1, 1, 0], [1, -1, 0], [-1, -1, 0],
-        [1, 0, 1], [-1, 0, 1], [1, 0, -1], [-1, 0, -1],
-        [0, 1, 1], [0, -1, 1], [0, 1, -1], [0, -1, -1],
-        [1, 1, 0], [-1, 1, 0], [0, -1, 1], [0, -1, -1],
+        [1, 1, 0],
+        [-1, 1, 0],
+        [1, -1, 0],
+        [-1, -1, 0],
+        [1, 0, 1],
+        [-1, 0, 1],
+        [1, 0, -1],
+        [-1, 0, -1],
+        [0, 1, 1],
+        [0, -1, 1],
+        [0, 1, -1],
+        [0, -1, -1],
+        [1, 1, 0],
+        [-1, 1, 0],
+        [0, -1, 1],
+        [0, -1, -1],
     ],
     dtype=np.float64,
 )
 """The 16 lattice gradients of :cite:`Perlin2002` (12 cube-edge directions,
 four repeated), dimensionless."""
+
 
 def permutation_table(seed: int) -> np.ndarray:
     """The seeded lattice hash: a permutation of 0..255, repeated twice.
@@ -107,11 +120,7 @@ def gradient_noise3(points: np.ndarray, seed: int) -> np.ndarray:
                 wz = u[:, 2] if dz else 1.0 - u[:, 2]
                 h = perm[perm[perm[xi + dx] + yi + dy] + zi + dz] & 15
                 g = GRADIENTS[h]
-                dot = (
-                    g[:, 0] * (f[:, 0] - dx)
-                    + g[:, 1] * (f[:, 1] - dy)
-                    + g[:, 2] * (f[:, 2] - dz)
-                )
+                dot = g[:, 0] * (f[:, 0] - dx) + g[:, 1] * (f[:, 1] - dy) + g[:, 2] * (f[:, 2] - dz)
                 result += wx * wy * wz * dot
     return np.clip(result, -1.0, 1.0).reshape(shape)
 

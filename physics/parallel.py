@@ -50,8 +50,18 @@ if TYPE_CHECKING:  # annotations only
     from .chemistry import EmissionModel
     from .resolve import Plan
 
-__all__ = ["TASK_BLOCKS", "POLL_S", "MIN_PARALLEL_POINTS", "Task", "default_workers", "deposition_weights", "make_tasks", "run_task", "run",
-           "shutdown"]
+__all__ = [
+    "TASK_BLOCKS",
+    "POLL_S",
+    "MIN_PARALLEL_POINTS",
+    "Task",
+    "default_workers",
+    "deposition_weights",
+    "make_tasks",
+    "run_task",
+    "run",
+    "shutdown",
+]
 
 TASK_BLOCKS: int = 2
 """Blocks of beams per task (fixed, so the grids never depend on how the work is shared): about
@@ -131,8 +141,9 @@ def deposition_weights(chunk: EmissionChunk, beam_offsets: np.ndarray, depositio
     return weights
 
 
-def run_task(ctx: _Context, task: Task, on_chunk: Callable[[float, int], None] | None = None
-             ) -> tuple[SparseGrids, int, dict[str, float]]:
+def run_task(
+    ctx: _Context, task: Task, on_chunk: Callable[[float, int], None] | None = None
+) -> tuple[SparseGrids, int, dict[str, float]]:
     """Walk one task's beams, turn them into light and deposit it into grids of its own.
 
     ``on_chunk(fraction of the task's beams done, points so far)``, if given, is called after
@@ -161,8 +172,16 @@ def run_task(ctx: _Context, task: Task, on_chunk: Callable[[float, int], None] |
 
     # Each round is one chunk (rounds are bounded by the block size), so the deposit order, and
     # with it the float32 rounding, is fixed by the task alone.
-    chunks = _beams.walk(sheets, plan.descent, params.beams, params.seed, reuse=True, blocks=list(task.blocks),
-                         chunk_points=1 << 62, progress=block_done)
+    chunks = _beams.walk(
+        sheets,
+        plan.descent,
+        params.beams,
+        params.seed,
+        reuse=True,
+        blocks=list(task.blocks),
+        chunk_points=1 << 62,
+        progress=block_done,
+    )
     while True:
         t0 = time.perf_counter()
         chunk = next(chunks, None)
@@ -173,8 +192,9 @@ def run_task(ctx: _Context, task: Task, on_chunk: Callable[[float, int], None] |
         if ctx.view is not None:
             keep = ctx.view.contains(chunk.position)
             if not keep.all():
-                chunk = _beams.EmissionChunk(**{f.name: getattr(chunk, f.name)[keep]
-                                                for f in dataclasses.fields(_beams.EmissionChunk)})
+                chunk = _beams.EmissionChunk(
+                    **{f.name: getattr(chunk, f.name)[keep] for f in dataclasses.fields(_beams.EmissionChunk)}
+                )
                 if not len(chunk):
                     continue
         weights = deposition_weights(chunk, beam_offsets, deposition)
@@ -236,16 +256,34 @@ def _serve(inp, out) -> None:
                     params = AuroraParams.from_dict(params_dict)
                     model = EmissionModel(**model_fields)
                     table = SpreadTable(**spread_fields) if spread_fields is not None else None
-                    ctx = _Context(resolve(params, model), model, deposit, table, spread_seed, share,
-                                   view=View.from_tuple(view) if view is not None else None)
+                    ctx = _Context(
+                        resolve(params, model),
+                        model,
+                        deposit,
+                        table,
+                        spread_seed,
+                        share,
+                        view=View.from_tuple(view) if view is not None else None,
+                    )
                     key = setup_key
                 reply = ("ready",)
             else:
                 _, task = message
                 grids, n_points, seconds = run_task(ctx, Task(*task))
-                reply = ("done", task[0], (grids.keys.copy(), grids.slots.copy(),
-                         grids.pool[: grids.n_blocks * grids.block_stride].copy(), grids.n_points, grids.input_photons),
-                         n_points, seconds, _peak_rss_mb())
+                reply = (
+                    "done",
+                    task[0],
+                    (
+                        grids.keys.copy(),
+                        grids.slots.copy(),
+                        grids.pool[: grids.n_blocks * grids.block_stride].copy(),
+                        grids.n_points,
+                        grids.input_photons,
+                    ),
+                    n_points,
+                    seconds,
+                    _peak_rss_mb(),
+                )
         except Exception as error:  # report, never die silently
             reply = ("error", f"{type(error).__name__}: {error}")
         pickle.dump(reply, out, protocol=pickle.HIGHEST_PROTOCOL)
@@ -261,8 +299,9 @@ class _Worker:
         env["AURORA_BAKE_WORKERS"] = "1"  # a worker never starts workers of its own
         # The parent's import path (inside Blender: its bundled site-packages with numpy).
         env["PYTHONPATH"] = os.pathsep.join([_ROOT, *[p for p in sys.path if p]])
-        self.proc = subprocess.Popen([sys.executable, "-c", _BOOT, _ROOT], stdin=subprocess.PIPE,
-                                     stdout=subprocess.PIPE, env=env)
+        self.proc = subprocess.Popen(
+            [sys.executable, "-c", _BOOT, _ROOT], stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env
+        )
         self.reader = threading.Thread(target=self._read, daemon=True, name="aurora-bake-worker-reader")
         self.reader.start()
 
@@ -369,6 +408,7 @@ def run(
     if workers == 1:
         ctx = _Context(plan, model, deposit, spread_table, spread_seed, share, view=view)
         for task in tasks:
+
             def on_chunk(fraction: float, points: int, task: Task = task) -> None:
                 # Reads the running totals when called, i.e. during this task: late binding is meant.
                 progress((done_beams + fraction * task.beams) / total_beams, n_points + points)  # noqa: B023
@@ -392,9 +432,17 @@ def run(
     for w in pool:
         w.replies = replies
     view_values = view.to_tuple() if view is not None else None
-    setup = ("setup", plan.params.parameter_hash() + f"/{id(model)}/{deposit}/{spread_seed}/{share!r}/{view_values}",
-             plan.params.to_dict(), _fields(model), deposit,
-             _fields(spread_table) if spread_table is not None else None, spread_seed, share, view_values)
+    setup = (
+        "setup",
+        plan.params.parameter_hash() + f"/{id(model)}/{deposit}/{spread_seed}/{share!r}/{view_values}",
+        plan.params.to_dict(),
+        _fields(model),
+        deposit,
+        _fields(spread_table) if spread_table is not None else None,
+        spread_seed,
+        share,
+        view_values,
+    )
     worker_peak = 0.0
     try:
         for w in pool:

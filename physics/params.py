@@ -81,85 +81,99 @@ PARAMETER_RANGES: dict[str, ParameterRange] = {
     "seed": ParameterRange(0, 2**63 - 1, "", "Random seed; the same inputs give the same grids bit for bit"),
     # -- geomagnetic field
     "field.inclination_deg": ParameterRange(
-        -90.0, 90.0, "deg", "Field inclination (dip) I, positive downward (north); beams always descend"),
-    "field.declination_deg": ParameterRange(
-        -180.0, 180.0, "deg", "Field declination D, east of geographic north"),
+        -90.0, 90.0, "deg", "Field inclination (dip) I, positive downward (north); beams always descend"
+    ),
+    "field.declination_deg": ParameterRange(-180.0, 180.0, "deg", "Field declination D, east of geographic north"),
     "field.latitude_deg": ParameterRange(
-        -90.0, 90.0, "deg", "Observer latitude for an IGRF field (optional, with longitude_deg and year)"),
+        -90.0, 90.0, "deg", "Observer latitude for an IGRF field (optional, with longitude_deg and year)"
+    ),
     "field.longitude_deg": ParameterRange(
-        -180.0, 360.0, "deg", "Observer longitude (east) for an IGRF field (optional)"),
-    "field.year": ParameterRange(
-        1900.0, 2030.0, "yr", "Decimal year of the IGRF-14 field (optional)"),
+        -180.0, 360.0, "deg", "Observer longitude (east) for an IGRF field (optional)"
+    ),
+    "field.year": ParameterRange(1900.0, 2030.0, "yr", "Decimal year of the IGRF-14 field (optional)"),
     # -- one electron sheet (applies to each [[sheets]] entry)
     "sheet.points_km": ParameterRange(
-        -5000.0, 5000.0, "km", "Path vertices [x east, y north]: line = [Pi, Pf], polyline = 2 or more"),
+        -5000.0, 5000.0, "km", "Path vertices [x east, y north]: line = [Pi, Pf], polyline = 2 or more"
+    ),
     "sheet.arc_center_km": ParameterRange(
-        -20000.0, 20000.0, "km", "Centre [x, y] of the circle an arc path follows (auroral oval)"),
+        -20000.0, 20000.0, "km", "Centre [x, y] of the circle an arc path follows (auroral oval)"
+    ),
     "sheet.arc_radius_km": ParameterRange(1.0, 10000.0, "km", "Radius of an arc path"),
     "sheet.arc_start_deg": ParameterRange(
-        -360.0, 360.0, "deg", "Bearing (clockwise from north, seen from arc_center_km) of the arc's start"),
+        -360.0, 360.0, "deg", "Bearing (clockwise from north, seen from arc_center_km) of the arc's start"
+    ),
     "sheet.arc_end_deg": ParameterRange(-360.0, 360.0, "deg", "Bearing of the arc's end"),
     "sheet.top_km": ParameterRange(30.0, 1000.0, "km", "Top of the display: altitude of the start points"),
     "sheet.bottom_km": ParameterRange(
-        20.0, 990.0, "km", "Bottom of the display: altitude beams reach at t = 1 (sets L)"),
+        20.0, 990.0, "km", "Bottom of the display: altitude beams reach at t = 1 (sets L)"
+    ),
     "sheet.thickness_km": ParameterRange(
-        0.0, 50.0, "km", "Sheet thickness w: sine amplitude of the layers (start points within +-w)"),
+        0.0, 50.0, "km", "Sheet thickness w: sine amplitude of the layers (start points within +-w)"
+    ),
     "sheet.wavelength_km": ParameterRange(0.01, 100000.0, "km", "Wavelength lambda of the layers' sine curves"),
     "sheet.phase_shift_deg": ParameterRange(
-        0.0, 63.0, "deg", "Phase shift phi between the boundary layers (seed: up to 0.35 pi = 63 deg)"),
+        0.0, 63.0, "deg", "Phase shift phi between the boundary layers (seed: up to 0.35 pi = 63 deg)"
+    ),
     "sheet.points_per_wave": ParameterRange(2, 100000, "", "Start points n per wavelength of each layer"),
     "sheet.layers": ParameterRange(0, 64, "", "Internal layers b between the two boundary layers"),
-    "sheet.step_jitter": ParameterRange(
-        0.0, 1.0, "", "Jitter j of the parametric step: step = ds (1 + j (2 xi - 1))"),
-    "sheet.fold_spacing_points": ParameterRange(
-        0, 1000000, "", "Mean start points np between folds (0: no folds)"),
+    "sheet.step_jitter": ParameterRange(0.0, 1.0, "", "Jitter j of the parametric step: step = ds (1 + j (2 xi - 1))"),
+    "sheet.fold_spacing_points": ParameterRange(0, 1000000, "", "Mean start points np between folds (0: no folds)"),
     "sheet.fold_jitter": ParameterRange(
-        0.0, 1.0, "", "Random displacement of np (fraction) and of the points on a fold"),
+        0.0, 1.0, "", "Random displacement of np (fraction) and of the points on a fold"
+    ),
     "sheet.fold_width_km": ParameterRange(0.1, 1000.0, "km", "Length of sheet each fold replaces"),
     "sheet.fold_amplitude_km": ParameterRange(0.0, 1000.0, "km", "How far a fold bulges across the sheet"),
-    "sheet.fold_stage": ParameterRange(
-        0.0, 1.0, "", "Rotational stage of the folds: 0 gentle bend .. 1 closed curl"),
+    "sheet.fold_stage": ParameterRange(0.0, 1.0, "", "Rotational stage of the folds: 0 gentle bend .. 1 closed curl"),
     "sheet.count": ParameterRange(1, 32, "", "Sheets in the system (arcs/bands of similar geometry)"),
     "sheet.drift_kms": ParameterRange(
-        -50.0, 50.0, "km/s", "Drift velocity [east, north] of the sheet (seed section 5: e.g. 2.5 km/s)"),
+        -50.0, 50.0, "km/s", "Drift velocity [east, north] of the sheet (seed section 5: e.g. 2.5 km/s)"
+    ),
     "sheet.curl_speed_kms": ParameterRange(
-        -20.0, 20.0, "km/s", "Speed of folds and curls along the sheet (seed section 5: 8.5 km/s); the same "
-        "beams and noise advect"),
+        -20.0,
+        20.0,
+        "km/s",
+        "Speed of folds and curls along the sheet (seed section 5: 8.5 km/s); the same beams and noise advect",
+    ),
     "sheet.pulse_period_s": ParameterRange(
-        0.0, 600.0, "s", "Pulsation period (pulsating aurora: 2-20 s, mostly 6-10); 0: steady"),
+        0.0, 600.0, "s", "Pulsation period (pulsating aurora: 2-20 s, mostly 6-10); 0: steady"
+    ),
     "sheet.pulse_phase": ParameterRange(0.0, 1.0, "", "Pulsation phase at time 0, fraction of the period"),
     "sheet.pulse_duty": ParameterRange(0.05, 0.95, "", "Fraction of each pulsation period the sheet is on"),
     "sheet.flicker_hz": ParameterRange(0.0, 100.0, "Hz", "Flicker frequency (2-20 Hz in nature); 0: none"),
-    "sheet.flicker_fraction": ParameterRange(
-        0.0, 1.0, "", "Share of the light that flickers (10-20 % in nature)"),
+    "sheet.flicker_fraction": ParameterRange(0.0, 1.0, "", "Share of the light that flickers (10-20 % in nature)"),
     "sheet.spacing_km": ParameterRange(1.0, 1000.0, "km", "Spacing between the sheets of a system (seed 10-100)"),
     "sheet.energy_kev": ParameterRange(
-        0.1, 1000.0, "keV", "Electron energy: E (mono) or characteristic E0 (maxwellian); sets dt"),
+        0.1, 1000.0, "keV", "Electron energy: E (mono) or characteristic E0 (maxwellian); sets dt"
+    ),
     "sheet.energy_flux": ParameterRange(
-        0.0, 1000.0, "erg cm^-2 s^-1", "Precipitating energy flux Q over the footprint (10 ~ IBC II)"),
+        0.0, 1000.0, "erg cm^-2 s^-1", "Precipitating energy flux Q over the footprint (10 ~ IBC II)"
+    ),
     "sheet.brightness_kr": ParameterRange(
-        0.0, 10000.0, "kR", "Target 557.7 nm vertical column brightness (optional; sets energy_flux)"),
+        0.0, 10000.0, "kR", "Target 557.7 nm vertical column brightness (optional; sets energy_flux)"
+    ),
     # -- beams
     "beams.per_point": ParameterRange(1, 1000000, "", "Beams launched per start point (quality knob)"),
-    "beams.dt": ParameterRange(
-        1e-6, 1.0, "", "Path step dt (optional; default from energy: 10 keV -> 1/300)"),
+    "beams.dt": ParameterRange(1e-6, 1.0, "", "Path step dt (optional; default from energy: 10 keV -> 1/300)"),
     "beams.loss_cone_deg": ParameterRange(0.0, 10.0, "deg", "Loss-cone angle alpha_D: initial polar tilt"),
     "beams.loss_cone_decrease_deg": ParameterRange(
-        0.0, 10.0, "deg", "Decrease d_alpha of the tilt over the path (seed 0.015 rad = 0.86 deg)"),
-    "beams.path_variation": ParameterRange(
-        0.0, 1.0, "", "Path-length variation dL: t runs over [0, 1 - zeta dL]"),
+        0.0, 10.0, "deg", "Decrease d_alpha of the tilt over the path (seed 0.015 rad = 0.86 deg)"
+    ),
+    "beams.path_variation": ParameterRange(0.0, 1.0, "", "Path-length variation dL: t runs over [0, 1 - zeta dL]"),
     "beams.depth_noise_km": ParameterRange(
-        0.0, 100.0, "km", "Amplitude of the correlated start-point shift along the field"),
-    "beams.depth_noise_scale_km": ParameterRange(
-        0.1, 10000.0, "km", "Correlation length of the start-point noise"),
+        0.0, 100.0, "km", "Amplitude of the correlated start-point shift along the field"
+    ),
+    "beams.depth_noise_scale_km": ParameterRange(0.1, 10000.0, "km", "Correlation length of the start-point noise"),
     # -- grid
     "grid.voxel_size_m": ParameterRange(10.0, 100000.0, "m", "Voxel edge length of the baked grids"),
     "grid.shutter_s": ParameterRange(
-        0.0, 3600.0, "s", "Exposure time averaged into the grid (exposure blur); 0: one instant"),
+        0.0, 3600.0, "s", "Exposure time averaged into the grid (exposure blur); 0: one instant"
+    ),
     "grid.time_s": ParameterRange(
-        -1.0e7, 1.0e7, "s", "Aurora time of the exposure's centre (frames of a sequence; 0: the preset's instant)"),
+        -1.0e7, 1.0e7, "s", "Aurora time of the exposure's centre (frames of a sequence; 0: the preset's instant)"
+    ),
     "grid.time_samples": ParameterRange(
-        0, 256, "", "Time samples across the exposure; 0: from the shutter and the fastest motion"),
+        0, 256, "", "Time samples across the exposure; 0: from the shutter and the fastest motion"
+    ),
 }
 """The one range table: ``key -> (min, max, unit, description)``, closed ranges.
 ``sheet.*`` keys apply to each entry of ``sheets``."""
@@ -281,8 +295,7 @@ class FieldParams:
         site = (self.latitude_deg, self.longitude_deg, self.year)
         if any(v is not None for v in site) and not all(v is not None for v in site):
             raise ValueError(
-                "field.latitude_deg, field.longitude_deg and field.year must be given together "
-                f"(got {site!r})"
+                f"field.latitude_deg, field.longitude_deg and field.year must be given together (got {site!r})"
             )
 
     @property
@@ -420,14 +433,11 @@ class SheetParams:
                 f"[{MIN_PULSE_PERIOD_S:g}, 600] s (pulsating aurora: 2-20 s; faster modulation is flicker_hz)"
             )
         if self.bottom_km >= self.top_km:
-            raise ValueError(
-                f"sheet.bottom_km = {self.bottom_km!r} must be below sheet.top_km = {self.top_km!r}"
-            )
+            raise ValueError(f"sheet.bottom_km = {self.bottom_km!r} must be below sheet.top_km = {self.top_km!r}")
         length = self.length_km
         if not length > 0.0:
             raise ValueError(
-                "sheet path has zero length (Pi = Pf, or arc_start_deg = arc_end_deg); "
-                "valid: a path longer than 0 km"
+                "sheet path has zero length (Pi = Pf, or arc_start_deg = arc_end_deg); valid: a path longer than 0 km"
             )
         n_start = self.start_points_estimate
         if n_start > MAX_START_POINTS_PER_SHEET:
@@ -668,8 +678,9 @@ def _read_toml(path: Path) -> dict[str, Any]:
         if not stat.S_ISREG(info.st_mode):
             raise ValueError(f"{path}: not a regular file (a folder, device or pipe); a preset is a .toml text file")
         if info.st_size > MAX_PRESET_BYTES:
-            raise ValueError(f"{path}: {info.st_size} bytes is larger than a preset may be "
-                             f"({MAX_PRESET_BYTES // (1 << 20)} MiB)")
+            raise ValueError(
+                f"{path}: {info.st_size} bytes is larger than a preset may be ({MAX_PRESET_BYTES // (1 << 20)} MiB)"
+            )
         with open(path, "rb") as fh:
             raw = fh.read(MAX_PRESET_BYTES + 1)  # bounded even if the file grows meanwhile
     except OSError as e:
@@ -681,7 +692,9 @@ def _read_toml(path: Path) -> dict[str, Any]:
         if "\x00" in text:
             raise UnicodeDecodeError("utf-8", raw, raw.index(b"\x00"), raw.index(b"\x00") + 1, "NUL byte")
     except UnicodeDecodeError as e:
-        raise ValueError(f"{path}: not UTF-8 text (binary byte at offset {e.start}); a preset is a TOML text file") from None
+        raise ValueError(
+            f"{path}: not UTF-8 text (binary byte at offset {e.start}); a preset is a TOML text file"
+        ) from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:

@@ -92,4 +92,5 @@ def facing(params: AuroraParams, bearing_deg: float) -> AuroraParams:
             f"the preset's sheet.points_km / sheet.arc_center_km, turned {bearing_deg:g} deg to face the camera, "
             f"leave their valid range (points_km [{pts.min:g}, {pts.max:g}] km, arc_center_km "
             f"[{ctr.min:g}, {ctr.max:g}] km per coordinate); bring the preset's sheets nearer the observer, "
-            "or face the camera closer to north") from None
+            "or face the camera closer to north"
+        ) from None

@@ -42,8 +42,9 @@ def at_quality(params: AuroraParams, quality: str) -> AuroraParams:
     if quality != "PREVIEW":
         raise ValueError(f"quality = {quality!r} is invalid; valid: {', '.join(QUALITIES)}")
     data = params.to_dict()
-    data["grid"]["voxel_size_m"] = min(data["grid"]["voxel_size_m"] * PREVIEW_VOXEL_FACTOR,
-                                       PARAMETER_RANGES["grid.voxel_size_m"].max)
+    data["grid"]["voxel_size_m"] = min(
+        data["grid"]["voxel_size_m"] * PREVIEW_VOXEL_FACTOR, PARAMETER_RANGES["grid.voxel_size_m"].max
+    )
     data["beams"]["per_point"] = 1
     data["grid"]["spread"] = False  # the excited-state spread is detail, and costs most of a preview
     preview = AuroraParams.from_dict(data)

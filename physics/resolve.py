@@ -117,7 +117,9 @@ class Plan:
         return [self.deposition[sp.geometry.sheet_index] for sp in self.instants[instant]]
 
 
-def resolve(params: AuroraParams, model: EmissionModel | None = None, *, light: bool = True, motion: bool = True) -> Plan:
+def resolve(
+    params: AuroraParams, model: EmissionModel | None = None, *, light: bool = True, motion: bool = True
+) -> Plan:
     """Resolve validated parameters into a :class:`Plan`.
 
     Parameters
@@ -153,8 +155,9 @@ def resolve(params: AuroraParams, model: EmissionModel | None = None, *, light: 
 
         table = resolve_atmosphere((model or DEFAULT_MODEL).atmosphere)
         deposition = tuple(
-            DepositionWeights.for_spectrum(sheet.spectrum_model(), 1e3 * sheet.bottom_km, 1e3 * sheet.top_km,
-                                           atmosphere=table)
+            DepositionWeights.for_spectrum(
+                sheet.spectrum_model(), 1e3 * sheet.bottom_km, 1e3 * sheet.top_km, atmosphere=table
+            )
             for sheet in params.sheets
         )
     times = motion_mod.sample_times(params) if motion else np.zeros(1)
@@ -162,6 +165,14 @@ def resolve(params: AuroraParams, model: EmissionModel | None = None, *, light: 
     for instant in times:
         moved = motion_mod.at_time(params, float(instant))
         instants.append(tuple(beams.plan_sheets(moved, b_hat, d, fluxes)))
-    return Plan(params=params, inclination_deg=inc, declination_deg=dec, field=b_hat, descent=d,
-                energy_flux=fluxes, deposition=deposition, times=np.asarray(times, dtype=np.float64),
-                instants=tuple(instants))
+    return Plan(
+        params=params,
+        inclination_deg=inc,
+        declination_deg=dec,
+        field=b_hat,
+        descent=d,
+        energy_flux=fluxes,
+        deposition=deposition,
+        times=np.asarray(times, dtype=np.float64),
+        instants=tuple(instants),
+    )

@@ -191,7 +191,8 @@ def line_rgb(wavelength_nm: float, working_space: str = "Linear Rec.709") -> np.
         space = colour.RGB_COLOURSPACES[WORKING_SPACES[working_space]]
         d65 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
         to_rgb = lambda v: np.asarray(  # noqa: E731
-            colour.XYZ_to_RGB(v, space, illuminant=d65, chromatic_adaptation_transform=_CAT), dtype=np.float64)
+            colour.XYZ_to_RGB(v, space, illuminant=d65, chromatic_adaptation_transform=_CAT), dtype=np.float64
+        )
         rgb = to_rgb(xyz)
         # D65 white of luminance 1 as the working space holds it
         display_white = to_rgb(colour.xy_to_XYZ(d65))

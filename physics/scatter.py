@@ -82,7 +82,6 @@ def _compact(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return uniq, np.repeat(inv, runs)
 
 
-
 def deposit(grids: SparseGrids, u: np.ndarray, phT: np.ndarray, trilinear: bool) -> None:
     """Deposit a batch: ``u`` (3, n) offset index coordinates (shifted by 1/2 for nearest),
     ``phT`` (n_lines, n) photon rates."""
@@ -106,8 +105,10 @@ def deposit(grids: SparseGrids, u: np.ndarray, phT: np.ndarray, trilinear: bool)
         flat += vox[2]
         scatter(grids, flat, phT)
 
-def add_trilinear(grids: SparseGrids, ukeys: np.ndarray, bid: np.ndarray, loc: np.ndarray, frac: np.ndarray,
-                   phT: np.ndarray) -> None:
+
+def add_trilinear(
+    grids: SparseGrids, ukeys: np.ndarray, bid: np.ndarray, loc: np.ndarray, frac: np.ndarray, phT: np.ndarray
+) -> None:
     """Cloud-in-cell deposit: 8 corners per point, each a flat pool index and a weight."""
     n = bid.shape[0]
     m = BLOCK_SIZE - 1
@@ -177,6 +178,7 @@ def add_trilinear(grids: SparseGrids, ukeys: np.ndarray, bid: np.ndarray, loc: n
         np.multiply(wxy[c >> 1], f[2] if c & 1 else g[2], out=w[c])
     scatter(grids, flat.reshape(-1), phT, w)
 
+
 def scatter(grids: SparseGrids, flat: np.ndarray, phT: np.ndarray, w: np.ndarray | None = None) -> None:
     """pool[flat + line offset] += photons (× corner weights ``w`` (8, N)), line by line."""
     pool = grids.pool
@@ -187,5 +189,4 @@ def scatter(grids: SparseGrids, flat: np.ndarray, phT: np.ndarray, w: np.ndarray
         else:
             values = scratch
             np.multiply(w, phT[line], out=scratch.reshape(w.shape))
-        np.add.at(pool[line * BLOCK_VOXELS:], flat, values)
-
+        np.add.at(pool[line * BLOCK_VOXELS :], flat, values)

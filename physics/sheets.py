@@ -357,7 +357,9 @@ def bezier(control: np.ndarray, u: np.ndarray) -> np.ndarray:
     u = np.asarray(u, dtype=np.float64)[..., None]
     v = 1.0 - u
     c = control[..., None, :, :]
-    return (v**3) * c[..., 0, :] + (3 * v * v * u) * c[..., 1, :] + (3 * v * u * u) * c[..., 2, :] + (u**3) * c[..., 3, :]
+    return (
+        (v**3) * c[..., 0, :] + (3 * v * v * u) * c[..., 1, :] + (3 * v * u * u) * c[..., 2, :] + (u**3) * c[..., 3, :]
+    )
 
 
 def _arc_length_parameter(control: np.ndarray, f: np.ndarray, group: np.ndarray) -> np.ndarray:

@@ -75,7 +75,9 @@ class Monoenergetic:
         """Mean electron energy in keV (number-flux weighted)."""
         return self.energy_kev
 
-    def ionization_rate(self, altitude_m: npt.ArrayLike, energy_flux_erg: float, table: AtmosphereTable = USSA76) -> np.ndarray:
+    def ionization_rate(
+        self, altitude_m: npt.ArrayLike, energy_flux_erg: float, table: AtmosphereTable = USSA76
+    ) -> np.ndarray:
         """Ion-pair production rate :math:`q(z)` in cm⁻³ s⁻¹ for energy flux :math:`Q` in erg cm⁻² s⁻¹."""
         return ionization_rate_Fang2010(altitude_m, self.energy_kev, energy_flux_erg, table)
 
@@ -130,7 +132,9 @@ class Maxwellian:
         """Mean electron energy :math:`2E_0` in keV (number-flux weighted)."""
         return 2.0 * self.e0_kev
 
-    def ionization_rate(self, altitude_m: npt.ArrayLike, energy_flux_erg: float, table: AtmosphereTable = USSA76) -> np.ndarray:
+    def ionization_rate(
+        self, altitude_m: npt.ArrayLike, energy_flux_erg: float, table: AtmosphereTable = USSA76
+    ) -> np.ndarray:
         """Ion-pair production rate :math:`q(z)` in cm⁻³ s⁻¹ for energy flux :math:`Q_0` in erg cm⁻² s⁻¹."""
         return ionization_rate_Fang2008(altitude_m, self.e0_kev, energy_flux_erg, table)
 
@@ -186,7 +190,9 @@ class Mixture:
         number = sum(f / s.mean_energy_kev for f, s in self.components)
         return 1.0 / number
 
-    def ionization_rate(self, altitude_m: npt.ArrayLike, energy_flux_erg: float, table: AtmosphereTable = USSA76) -> np.ndarray:
+    def ionization_rate(
+        self, altitude_m: npt.ArrayLike, energy_flux_erg: float, table: AtmosphereTable = USSA76
+    ) -> np.ndarray:
         """Ion-pair production rate in cm⁻³ s⁻¹: the flux-weighted sum of the components'."""
         q: np.ndarray | None = None
         for f, s in self.components:

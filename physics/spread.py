@@ -286,7 +286,9 @@ SPREAD_THRESHOLD: float = 0.25
 the emission point: the trilinear deposit's own kernel (±1 voxel) already dwarfs them."""
 
 
-def deposit_spread(grids: SparseGrids, chunk: EmissionChunk, rates: np.ndarray, table: SpreadTable, seed: int) -> np.ndarray:
+def deposit_spread(
+    grids: SparseGrids, chunk: EmissionChunk, rates: np.ndarray, table: SpreadTable, seed: int
+) -> np.ndarray:
     """Deposit the light of lines that diffuse by ≥ :data:`SPREAD_THRESHOLD` voxels at jittered points.
 
     Each excited atom moves by a 3D Gaussian of per-axis σ = √(2Dτ) (:func:`diffusion_sigma`)

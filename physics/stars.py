@@ -56,14 +56,106 @@ V_ZERO_ILLUMINANCE_LX: float = 2.54e-6
 
 # Bessell (2000) table 2: B_T − V_T, Δ(B−V) = (B−V) − (B_T−V_T), V − Hp (mag).
 _BT_VT = np.arange(-0.25, 2.0001, 0.05)
-_DELTA_BV = 1e-3 * np.array([
-    31, 21, 11, 5, 2, -5, -10, -17, -20, -21, -23, -25, -25, -26, -30, -35, -45, -51, -60, -68, -76, -85,
-    -94, -104, -113, -122, -131, -142, -154, -166, -178, -189, -199, -210, -222, -234, -245, -256, -266,
-    -277, -288, -299, -309, -320, -331, -342])
-_V_HP = 1e-3 * np.array([
-    66, 51, 36, 21, 6, -11, -25, -38, -48, -58, -69, -79, -87, -94, -101, -108, -114, -120, -127, -131,
-    -134, -137, -142, -147, -151, -155, -158, -157, -160, -162, -164, -166, -166, -165, -164, -161, -157,
-    -153, -148, -143, -137, -131, -125, -119, -112, -106])
+_DELTA_BV = 1e-3 * np.array(
+    [
+        31,
+        21,
+        11,
+        5,
+        2,
+        -5,
+        -10,
+        -17,
+        -20,
+        -21,
+        -23,
+        -25,
+        -25,
+        -26,
+        -30,
+        -35,
+        -45,
+        -51,
+        -60,
+        -68,
+        -76,
+        -85,
+        -94,
+        -104,
+        -113,
+        -122,
+        -131,
+        -142,
+        -154,
+        -166,
+        -178,
+        -189,
+        -199,
+        -210,
+        -222,
+        -234,
+        -245,
+        -256,
+        -266,
+        -277,
+        -288,
+        -299,
+        -309,
+        -320,
+        -331,
+        -342,
+    ]
+)
+_V_HP = 1e-3 * np.array(
+    [
+        66,
+        51,
+        36,
+        21,
+        6,
+        -11,
+        -25,
+        -38,
+        -48,
+        -58,
+        -69,
+        -79,
+        -87,
+        -94,
+        -101,
+        -108,
+        -114,
+        -120,
+        -127,
+        -131,
+        -134,
+        -137,
+        -142,
+        -147,
+        -151,
+        -155,
+        -158,
+        -157,
+        -160,
+        -162,
+        -164,
+        -166,
+        -166,
+        -165,
+        -164,
+        -161,
+        -157,
+        -153,
+        -148,
+        -143,
+        -137,
+        -131,
+        -125,
+        -119,
+        -112,
+        -106,
+    ]
+)
 _BV_TABLE = _BT_VT + _DELTA_BV  # Johnson B−V, increasing
 
 
@@ -110,8 +202,10 @@ def load_catalogue(path: Path | str | None = None) -> Catalogue:
     """
     path = Path(path) if path is not None else CATALOGUE_PATH
     if not path.is_file():
-        raise ValueError(f"star catalogue file {path} is missing; reinstall the extension or rebuild it with "
-                         "tools/make_star_catalogue.py")
+        raise ValueError(
+            f"star catalogue file {path} is missing; reinstall the extension or rebuild it with "
+            "tools/make_star_catalogue.py"
+        )
     try:
         with np.load(path) as data:
             missing = [name for name in _FIELDS if name not in data]
@@ -194,8 +288,9 @@ def blackbody_rgb(temperature_k: npt.ArrayLike, working_space: str = "Linear Rec
         warnings.simplefilter("ignore")
         space = colour.RGB_COLOURSPACES[WORKING_SPACES[working_space]]
         d65 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
-        rgb = np.asarray(colour.XYZ_to_RGB(xyz, space, illuminant=d65, chromatic_adaptation_transform=_CAT),
-                         dtype=np.float64)
+        rgb = np.asarray(
+            colour.XYZ_to_RGB(xyz, space, illuminant=d65, chromatic_adaptation_transform=_CAT), dtype=np.float64
+        )
         y_row = np.asarray(space.matrix_RGB_to_XYZ, dtype=np.float64)[1]
     rgb = np.maximum(rgb, 0.0)
     return rgb / (rgb @ y_row)[..., None]

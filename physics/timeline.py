@@ -109,18 +109,24 @@ class TimeModel:
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ValueError(f"{name} = {value!r} is not a finite number; valid range ({low:g}, {high:g}]")
             if not (low < value <= high) or (name == "interval_s" and value < low):
-                raise ValueError(f"{name} = {value!r} is out of range; valid range "
-                                 f"{'(' if name == 'fps' else '['}{low:g}, {high:g}]")
+                raise ValueError(
+                    f"{name} = {value!r} is out of range; valid range {'(' if name == 'fps' else '['}{low:g}, {high:g}]"
+                )
         frame_time = self.seconds_per_frame
         e = self.exposure_s
         if isinstance(e, bool) or not isinstance(e, (int, float)) or not math.isfinite(e) or e < 0.0:
             raise ValueError(f"exposure_s = {e!r} is out of range; valid range [0, {frame_time:g}] s")
         if e > frame_time * (1.0 + 1e-9):
-            what = (f"interval_s = {self.interval_s:g} s" if self.mode == "time_lapse"
-                    else f"one real-time frame (1/{self.fps:g} s = {frame_time:.4g} s)")
+            what = (
+                f"interval_s = {self.interval_s:g} s"
+                if self.mode == "time_lapse"
+                else f"one real-time frame (1/{self.fps:g} s = {frame_time:.4g} s)"
+            )
             fix = "lengthen the interval" if self.mode == "time_lapse" else "use time-lapse or a shorter exposure"
-            raise ValueError(f"exposure_s = {e:g} s is longer than {what}: a frame cannot expose longer than "
-                             f"the time it stands for; {fix} (valid exposure: [0, {frame_time:.4g}] s)")
+            raise ValueError(
+                f"exposure_s = {e:g} s is longer than {what}: a frame cannot expose longer than "
+                f"the time it stands for; {fix} (valid exposure: [0, {frame_time:.4g}] s)"
+            )
         _check_frame("frame_start", self.frame_start)
 
     @property
@@ -139,17 +145,23 @@ class TimeModel:
 
 
 def _check_frame(name: str, frame: Any) -> int:
-    if isinstance(frame, bool) or not isinstance(frame, (int,)) and not (isinstance(frame, float) and frame.is_integer()):
+    if (
+        isinstance(frame, bool)
+        or not isinstance(frame, (int,))
+        and not (isinstance(frame, float) and frame.is_integer())
+    ):
         raise ValueError(f"{name} = {frame!r} is not an integer frame; valid range [0, {MAX_FRAME}]")
     frame = int(frame)
     if not 0 <= frame <= MAX_FRAME:
-        raise ValueError(f"{name} = {frame} is out of range; valid range [0, {MAX_FRAME}] "
-                         "(sequence files are numbered by frame)")
+        raise ValueError(
+            f"{name} = {frame} is out of range; valid range [0, {MAX_FRAME}] (sequence files are numbered by frame)"
+        )
     return frame
 
 
-def frame_params(params: AuroraParams, frame: int, time_model: TimeModel, *, move: bool = False,
-                 blur_drift: bool = True) -> AuroraParams:
+def frame_params(
+    params: AuroraParams, frame: int, time_model: TimeModel, *, move: bool = False, blur_drift: bool = True
+) -> AuroraParams:
     """Parameters of one frame of an animation.
 
     Parameters
@@ -177,8 +189,9 @@ def frame_params(params: AuroraParams, frame: int, time_model: TimeModel, *, mov
     """
     frame = _check_frame("frame", frame)
     if move and not blur_drift:
-        raise ValueError("frame_params: move=True needs blur_drift=True (the drift that moves the sheets "
-                         "also blurs them)")
+        raise ValueError(
+            "frame_params: move=True needs blur_drift=True (the drift that moves the sheets also blurs them)"
+        )
     data = params.to_dict()
     if not blur_drift:
         for sheet in data["sheets"]:
@@ -217,8 +230,13 @@ def frame_digits(last_frame: int) -> int:
     return max(4, len(str(int(last_frame))))
 
 
-def plan_sequence(frames: Mapping[int, AuroraParams] | Iterable[tuple[int, AuroraParams]], folder: str | os.PathLike,
-                  *, fingerprint: str = "", digits: int | None = None) -> list[FrameJob]:
+def plan_sequence(
+    frames: Mapping[int, AuroraParams] | Iterable[tuple[int, AuroraParams]],
+    folder: str | os.PathLike,
+    *,
+    fingerprint: str = "",
+    digits: int | None = None,
+) -> list[FrameJob]:
     """One :class:`FrameJob` per frame, in frame order.
 
     ``frames`` maps each scene frame to its parameters (from :func:`frame_params`). Files are
@@ -232,8 +250,7 @@ def plan_sequence(frames: Mapping[int, AuroraParams] | Iterable[tuple[int, Auror
         _check_frame("frame", frame)
     width = digits if digits is not None else frame_digits(items[-1][0])
     folder = Path(folder)
-    return [FrameJob(f, p, frame_key(p, fingerprint), folder / f"{SEQUENCE_STEM}{f:0{width}d}.vdb")
-            for f, p in items]
+    return [FrameJob(f, p, frame_key(p, fingerprint), folder / f"{SEQUENCE_STEM}{f:0{width}d}.vdb") for f, p in items]
 
 
 def frame_is_baked(job: FrameJob) -> bool:
@@ -262,8 +279,12 @@ def _copy_atomic(source: Path, dest: Path) -> None:
         raise
 
 
-def _bake_one(job: FrameJob, progress: Callable[[float, str], None] | None, cancel: Callable[[], bool] | None,
-              bake_kwargs: Mapping[str, Any]) -> dict[str, Any]:
+def _bake_one(
+    job: FrameJob,
+    progress: Callable[[float, str], None] | None,
+    cancel: Callable[[], bool] | None,
+    bake_kwargs: Mapping[str, Any],
+) -> dict[str, Any]:
     from .bake import bake
 
     # "frame" is the first frame baked with this key (repeated frames are copies of it).
@@ -330,8 +351,14 @@ def bake_sequence(
             first_of[job.key] = job
             if job in todo:
                 unique.append(job)
-    state = {"frame": None, "frame_fraction": 0.0, "done": len(reused), "total": total, "fraction": 0.0,
-             "message": f"{len(reused)} of {total} frames already baked"}
+    state = {
+        "frame": None,
+        "frame_fraction": 0.0,
+        "done": len(reused),
+        "total": total,
+        "fraction": 0.0,
+        "message": f"{len(reused)} of {total} frames already baked",
+    }
 
     def emit(**changes: Any) -> None:
         state.update(changes)
@@ -347,16 +374,22 @@ def bake_sequence(
             for job in unique:
                 start = time.perf_counter()
                 emit(frame=job.frame, frame_fraction=0.0, message=f"frame {job.frame}")
-                _bake_one(job, lambda f, m, job=job: emit(frame_fraction=f, message=f"frame {job.frame}: {m}"),
-                          cancel, bake_kwargs)
+                _bake_one(
+                    job,
+                    lambda f, m, job=job: emit(frame_fraction=f, message=f"frame {job.frame}: {m}"),
+                    cancel,
+                    bake_kwargs,
+                )
                 per_frame[job.frame] = time.perf_counter() - start
                 baked.append(job.frame)
                 emit(done=state["done"] + 1, frame_fraction=0.0, message=f"frame {job.frame} baked")
         else:
             baked = _bake_in_workers(unique, workers, bake_kwargs, emit, state, cancel, per_frame)
     except BakeCancelled:
-        raise SequenceCancelled(f"sequence bake cancelled after {state['done']} of {total} frames; "
-                                "the finished frames are kept and a new bake resumes") from None
+        raise SequenceCancelled(
+            f"sequence bake cancelled after {state['done']} of {total} frames; "
+            "the finished frames are kept and a new bake resumes"
+        ) from None
     copied = []
     for job, source in repeats:
         if cancel is not None and cancel():
@@ -364,8 +397,14 @@ def bake_sequence(
         _copy_with_frame(source, job)
         copied.append(job.frame)
         emit(done=state["done"] + 1, frame=job.frame, message=f"frame {job.frame} = frame {source.frame}")
-    return {"baked": sorted(baked), "reused": reused, "copied": copied, "seconds": time.perf_counter() - t0,
-            "per_frame": per_frame, "peak_rss_mb": peak_rss_mb()}
+    return {
+        "baked": sorted(baked),
+        "reused": reused,
+        "copied": copied,
+        "seconds": time.perf_counter() - t0,
+        "per_frame": per_frame,
+        "peak_rss_mb": peak_rss_mb(),
+    }
 
 
 def _copy_with_frame(source: FrameJob, job: FrameJob) -> None:
@@ -373,8 +412,15 @@ def _copy_with_frame(source: FrameJob, job: FrameJob) -> None:
     _copy_atomic(source.path, job.path)
 
 
-def _bake_in_workers(jobs: list[FrameJob], workers: int, bake_kwargs: Mapping[str, Any], emit, state,
-                     cancel: Callable[[], bool] | None, per_frame: dict[int, float]) -> list[int]:
+def _bake_in_workers(
+    jobs: list[FrameJob],
+    workers: int,
+    bake_kwargs: Mapping[str, Any],
+    emit,
+    state,
+    cancel: Callable[[], bool] | None,
+    per_frame: dict[int, float],
+) -> list[int]:
     """Bake ``jobs`` in ``workers`` child processes (``python -m physics bake-frames``), round robin.
 
     The children get this process's ``sys.path`` (inside Blender it holds the bundled openvdb)
@@ -403,8 +449,14 @@ def _bake_in_workers(jobs: list[FrameJob], workers: int, bake_kwargs: Mapping[st
         for i, share in enumerate(shares):
             plan_path = tmpdir / f"plan_{i}.json"
             plan_path.write_text(json.dumps({"jobs": [j.to_dict() for j in share], "bake_kwargs": dict(bake_kwargs)}))
-            proc = subprocess.Popen([sys.executable, "-m", "physics", "bake-frames", str(plan_path)], cwd=root,
-                                    env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "physics", "bake-frames", str(plan_path)],
+                cwd=root,
+                env=env,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                text=True,
+            )
             procs.append(proc)
             reader = threading.Thread(target=read, args=(proc,), daemon=True)
             reader.start()
@@ -445,7 +497,9 @@ def run_plan_file(path: str | os.PathLike) -> int:
     return 0
 
 
-def frame_grids(params: AuroraParams, frame: int, time_model: TimeModel, **kwargs: Any) -> tuple[SparseGrids, dict[str, Any]]:
+def frame_grids(
+    params: AuroraParams, frame: int, time_model: TimeModel, **kwargs: Any
+) -> tuple[SparseGrids, dict[str, Any]]:
     """In-memory grids of one frame, sheets moved to where they are at that frame.
 
     For renderers of the sequence outside Blender (e.g. a forward-mapped layer): the grids of
@@ -455,4 +509,3 @@ def frame_grids(params: AuroraParams, frame: int, time_model: TimeModel, **kwarg
     from .bake import bake_grids
 
     return bake_grids(frame_params(params, frame, time_model, move=True), **kwargs)
-

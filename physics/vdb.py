@@ -48,16 +48,35 @@ import numpy as np
 from .constants import GRID_NAMES, LINES
 from .voxels import BLOCK_SIZE
 
-__all__ = ["find_openvdb", "write_grids", "read_grids", "read_metadata", "VER_UNITS", "BakeFileError",
-           "inspect_file", "validate_bake", "remove_stale_temporaries",
-           "read_sparse"]
+__all__ = [
+    "find_openvdb",
+    "write_grids",
+    "read_grids",
+    "read_metadata",
+    "VER_UNITS",
+    "BakeFileError",
+    "inspect_file",
+    "validate_bake",
+    "remove_stale_temporaries",
+    "read_sparse",
+]
 
 VER_UNITS: str = "photons cm^-3 s^-1"
 """Units string written into every grid's metadata."""
 
-_RESERVED_METADATA = {"class", "name", "file_bbox_min", "file_bbox_max", "file_compression",
-                      "file_mem_bytes", "file_voxel_count", "is_local_space", "is_saved_as_half_float",
-                      "value_type", "vector_type"}
+_RESERVED_METADATA = {
+    "class",
+    "name",
+    "file_bbox_min",
+    "file_bbox_max",
+    "file_compression",
+    "file_mem_bytes",
+    "file_voxel_count",
+    "is_local_space",
+    "is_saved_as_half_float",
+    "value_type",
+    "vector_type",
+}
 
 
 def _silence_nanobind_leaks(module: Any) -> None:
@@ -166,8 +185,9 @@ def prune_thresholds(grids: Any, light_fraction: float) -> tuple[np.ndarray, np.
             # Drop values strictly below the first kept one (ties with it stay).
             kept = v[cut] if cut < v.size else v[-1]
             below = v[:cut] < kept
-            thresholds[line] = float(np.nextafter(np.float32(v[:cut][below].max()), np.float32(np.inf))) \
-                if below.any() else 0.0
+            thresholds[line] = (
+                float(np.nextafter(np.float32(v[:cut][below].max()), np.float32(np.inf))) if below.any() else 0.0
+            )
             lost[line] = float(v[v < thresholds[line]].sum() / cumulative[-1]) if thresholds[line] > 0 else 0.0
     return thresholds, lost
 
@@ -185,8 +205,11 @@ def _z_runs(grids: Any):
     if origins.shape[0] == 0:
         return
     follows = np.zeros(origins.shape[0], dtype=bool)
-    follows[1:] = ((origins[1:, 0] == origins[:-1, 0]) & (origins[1:, 1] == origins[:-1, 1])
-                   & (origins[1:, 2] == origins[:-1, 2] + BLOCK_SIZE))
+    follows[1:] = (
+        (origins[1:, 0] == origins[:-1, 0])
+        & (origins[1:, 1] == origins[:-1, 1])
+        & (origins[1:, 2] == origins[:-1, 2] + BLOCK_SIZE)
+    )
     starts = np.flatnonzero(~follows)
     ends = np.append(starts[1:], origins.shape[0])
     blocks = grids.blocks()
@@ -199,8 +222,7 @@ def _z_runs(grids: Any):
             yield (int(origins[lo, 0]), int(origins[lo, 1]), int(origins[lo, 2])), ver
 
 
-def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = None,
-                tolerances: Any = None) -> str:
+def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = None, tolerances: Any = None) -> str:
     """Write the per-line grids of a :class:`physics.voxels.SparseGrids` to one .vdb file.
 
     Parameters
@@ -291,8 +313,10 @@ def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = Non
         try:
             validate_bake(tmp, voxel_counts=expected)
         except BakeFileError as exc:
-            raise OSError(f"writing {path} failed, the disk is full or a file size limit was reached "
-                          f"({exc}); the previous file is kept") from None
+            raise OSError(
+                f"writing {path} failed, the disk is full or a file size limit was reached "
+                f"({exc}); the previous file is kept"
+            ) from None
         _fsync(tmp)
         os.replace(tmp, path)
     except BaseException:
@@ -379,7 +403,7 @@ def read_grids(path: str | os.PathLike, *, dense: bool = True) -> dict[str, dict
         n_active = int(g.activeVoxelCount())
         info: dict[str, Any] = {
             "voxel_size_m": np.asarray(g.transform.voxelSize(), dtype=np.float64),
-            "index_to_world": (lambda t: (lambda ijk: np.asarray(t.indexToWorld(tuple(float(c) for c in ijk)))))(
+            "index_to_world": (lambda t: lambda ijk: np.asarray(t.indexToWorld(tuple(float(c) for c in ijk))))(
                 g.transform
             ),
             "active_voxels": n_active,
@@ -412,6 +436,7 @@ def read_grids(path: str | os.PathLike, *, dense: bool = True) -> dict[str, dict
 
 
 # -- checking a file without trusting it ----------------------------------------------------------
+
 
 class BakeFileError(ValueError):
     """A .vdb file that is not a complete bake: truncated, a grid missing, garbage, or not OpenVDB."""
@@ -550,8 +575,13 @@ def inspect_file(path: str | os.PathLike) -> dict[str, dict[str, Any]]:
     return grids
 
 
-def validate_bake(path: str | os.PathLike, *, parameter_hash: str | None = None, size: int | None = None,
-                  voxel_counts: dict[str, int] | None = None) -> dict[str, dict[str, Any]]:
+def validate_bake(
+    path: str | os.PathLike,
+    *,
+    parameter_hash: str | None = None,
+    size: int | None = None,
+    voxel_counts: dict[str, int] | None = None,
+) -> dict[str, dict[str, Any]]:
     """Check that ``path`` is a complete bake, cheaply (a few kB read; no voxel is loaded).
 
     The checks, each naming what failed: a regular file; ``size`` bytes when given (the size
@@ -614,6 +644,8 @@ def remove_stale_temporaries(folder: str | os.PathLike, older_than_s: float = ST
             except OSError:
                 pass  # gone already, or not ours to remove
     return removed
+
+
 READ_SLAB_VOXELS: int = 1 << 24
 """Most voxels :func:`read_sparse` copies out of a file at a time (64 MB of float32)."""
 

@@ -46,8 +46,18 @@ from collections.abc import Iterator
 
 import numpy as np
 
-__all__ = ["SparseGrids", "BLOCK_SIZE", "BLOCK_LOG2", "BLOCK_VOXELS", "COORD_BITS", "INDEX_OFFSET", "INDEX_LIMIT",
-           "DEPOSIT_METHODS", "GridMemoryError", "DEFAULT_MEMORY_LIMIT_MB"]
+__all__ = [
+    "SparseGrids",
+    "BLOCK_SIZE",
+    "BLOCK_LOG2",
+    "BLOCK_VOXELS",
+    "COORD_BITS",
+    "INDEX_OFFSET",
+    "INDEX_LIMIT",
+    "DEPOSIT_METHODS",
+    "GridMemoryError",
+    "DEFAULT_MEMORY_LIMIT_MB",
+]
 
 BLOCK_LOG2: int = 3
 """log₂ of the block edge in voxels."""
@@ -212,8 +222,9 @@ class SparseGrids:
         self._check_range(u, 1 if trilinear else 0)
         # Batches of a few thousand points keep every temporary array in cache.
         for lo in range(0, n_in, _scatter.BATCH_POINTS):
-            _scatter.deposit(self, u[:, lo:lo + _scatter.BATCH_POINTS], phT[:, lo:lo + _scatter.BATCH_POINTS],
-                             trilinear)
+            _scatter.deposit(
+                self, u[:, lo : lo + _scatter.BATCH_POINTS], phT[:, lo : lo + _scatter.BATCH_POINTS], trilinear
+            )
         self._n_points += n_in
         self._input_photons += totals
 
@@ -230,11 +241,23 @@ class SparseGrids:
     def merge(self, other: SparseGrids) -> None:
         """Add another grid set of the same voxel size and lines into this one (block by block,
         in ``other``'s key order: deterministic)."""
-        self.merge_blocks(other.keys, other.slots, other.pool[: other.n_blocks * other.block_stride],
-                          n_points=other.n_points, input_photons=other.input_photons)
+        self.merge_blocks(
+            other.keys,
+            other.slots,
+            other.pool[: other.n_blocks * other.block_stride],
+            n_points=other.n_points,
+            input_photons=other.input_photons,
+        )
 
-    def merge_blocks(self, keys: np.ndarray, slots: np.ndarray, data: np.ndarray, *, n_points: int = 0,
-                     input_photons: np.ndarray | None = None) -> None:
+    def merge_blocks(
+        self,
+        keys: np.ndarray,
+        slots: np.ndarray,
+        data: np.ndarray,
+        *,
+        n_points: int = 0,
+        input_photons: np.ndarray | None = None,
+    ) -> None:
         """Add blocks given as sorted packed ``keys``, their ``slots`` in ``data`` (a flat pool of
         ``len(keys)`` blocks in this layout, photons s⁻¹) into these grids.
 
@@ -294,7 +317,8 @@ class SparseGrids:
                 raise GridMemoryError(
                     f"voxel_size_m = {self.voxel_size_m:g} m needs more than the grids' memory limit of "
                     f"{self.memory_limit_mb:g} MB ({n_blocks} blocks of {8 * self.voxel_size_m:g} m and growing); "
-                    "use a larger voxel size (or more Voxel Pixels when it comes from the camera)")
+                    "use a larger voxel size (or more Voxel Pixels when it comes from the camera)"
+                )
             new_cap = min(new_cap, limit)
         data = np.zeros((new_cap, self.n_lines, _BLOCK_VOXELS), dtype=self.dtype)
         data[: self._n_blocks] = self._data[: self._n_blocks]

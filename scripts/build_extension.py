@@ -59,8 +59,18 @@ def fetch_wheels() -> None:
         target.parent.mkdir(parents=True, exist_ok=True)
         print(f"fetching {requirement} -> {target.parent.relative_to(REPO)}/", flush=True)
         subprocess.run(
-            [sys.executable, "-m", "pip", "download", "--quiet", "--no-deps", "--only-binary=:all:",
-             "--dest", str(target.parent), requirement],
+            [
+                sys.executable,
+                "-m",
+                "pip",
+                "download",
+                "--quiet",
+                "--no-deps",
+                "--only-binary=:all:",
+                "--dest",
+                str(target.parent),
+                requirement,
+            ],
             check=True,
         )
         if not target.exists():
@@ -76,7 +86,8 @@ def build(output_dir: Path | None = None) -> Path:
     target = zip_path(output_dir)
     subprocess.run(
         [sys.executable, str(tool), "build", "--source-dir", str(REPO), "--output-filepath", str(target)],
-        check=True, stdout=subprocess.DEVNULL,
+        check=True,
+        stdout=subprocess.DEVNULL,
     )
     subprocess.run([sys.executable, str(tool), "validate", str(target)], check=True)
     return target
@@ -88,8 +99,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     start = time.perf_counter()
     target = build(args.output_dir)
-    print(f"extension: {target.relative_to(REPO) if target.is_relative_to(REPO) else target} "
-          f"({target.stat().st_size / 1e6:.1f} MB, {time.perf_counter() - start:.1f} s)")
+    print(
+        f"extension: {target.relative_to(REPO) if target.is_relative_to(REPO) else target} "
+        f"({target.stat().st_size / 1e6:.1f} MB, {time.perf_counter() - start:.1f} s)"
+    )
     return 0
 
 

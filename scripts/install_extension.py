@@ -19,13 +19,16 @@ def main(argv: list[str]) -> int:
         print("usage: install_extension.py EXTENSION_ZIP (an existing file)", file=sys.stderr)
         return 2
     if "BLENDER_USER_RESOURCES" not in os.environ:
-        print("install_extension.py: set BLENDER_USER_RESOURCES (refusing to touch your real Blender config)",
-              file=sys.stderr)
+        print(
+            "install_extension.py: set BLENDER_USER_RESOURCES (refusing to touch your real Blender config)",
+            file=sys.stderr,
+        )
         return 2
     import bpy
 
     result = bpy.ops.extensions.package_install_files(
-        filepath=str(Path(argv[0]).resolve()), repo="user_default", enable_on_install=True)
+        filepath=str(Path(argv[0]).resolve()), repo="user_default", enable_on_install=True
+    )
     if result != {"FINISHED"} or not hasattr(bpy.types, "AURORA_OT_add"):
         print(f"install_extension.py: installing {argv[0]} failed", file=sys.stderr)
         return 1

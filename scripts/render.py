@@ -81,8 +81,14 @@ def _bounded(kind: type, low, high, what: str):
     return parse
 
 
-IMAGE_FORMATS: dict[str, str] = {".png": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG", ".exr": "OPEN_EXR",
-                                  ".tif": "TIFF", ".tiff": "TIFF"}
+IMAGE_FORMATS: dict[str, str] = {
+    ".png": "PNG",
+    ".jpg": "JPEG",
+    ".jpeg": "JPEG",
+    ".exr": "OPEN_EXR",
+    ".tif": "TIFF",
+    ".tiff": "TIFF",
+}
 """``--output`` suffix -> Blender image format: the file written is the file named."""
 
 
@@ -96,7 +102,8 @@ def _output_path(text: str) -> Path:
     if path.suffix.lower() not in IMAGE_FORMATS and path.suffix.lower() != ".mp4":
         raise argparse.ArgumentTypeError(
             f"{text}: the suffix must be one of {', '.join(sorted(IMAGE_FORMATS))} (it sets the format written), "
-            "or .mp4 with --video")
+            "or .mp4 with --video"
+        )
     ancestor = path.resolve().parent
     while not ancestor.exists():
         ancestor = ancestor.parent
@@ -200,59 +207,141 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         prog="render.py",
         description="Bake an aurora preset and render it in a polar night scene with Cycles (CPU).",
     )
-    parser.add_argument("--preset", action="append", choices=presets, metavar="NAME",
-                        help="form preset, repeat for several auroras in one scene (default folded_curtain); "
-                             f"one of: {', '.join(presets)}")
-    parser.add_argument("--output", type=_output_path, default=REPO / "out" / "aurora.png",
-                        help="image path; its suffix sets the format (.png, .jpg, .exr, .tif); with --frames, '#' "
-                             "marks the frame number (default NAME_####.png); a .blend with the same stem is saved "
-                             "beside it, under a new name NAME-2.blend, ... if that .blend exists (never overwritten)")
-    parser.add_argument("--resolution", type=_resolution, default=(960, 540), metavar="WxH",
-                        help="image size in pixels (default 960x540)")
-    parser.add_argument("--samples", type=_bounded(int, 1, 65536, "sample count"), default=32,
-                        help="Cycles samples per pixel (default 32)")
+    parser.add_argument(
+        "--preset",
+        action="append",
+        choices=presets,
+        metavar="NAME",
+        help="form preset, repeat for several auroras in one scene (default folded_curtain); "
+        f"one of: {', '.join(presets)}",
+    )
+    parser.add_argument(
+        "--output",
+        type=_output_path,
+        default=REPO / "out" / "aurora.png",
+        help="image path; its suffix sets the format (.png, .jpg, .exr, .tif); with --frames, '#' "
+        "marks the frame number (default NAME_####.png); a .blend with the same stem is saved "
+        "beside it, under a new name NAME-2.blend, ... if that .blend exists (never overwritten)",
+    )
+    parser.add_argument(
+        "--resolution",
+        type=_resolution,
+        default=(960, 540),
+        metavar="WxH",
+        help="image size in pixels (default 960x540)",
+    )
+    parser.add_argument(
+        "--samples",
+        type=_bounded(int, 1, 65536, "sample count"),
+        default=32,
+        help="Cycles samples per pixel (default 32)",
+    )
     frames = parser.add_mutually_exclusive_group()
-    frames.add_argument("--frame", type=_bounded(int, 0, 1_048_574, "frame number"), default=1,
-                        help="scene frame to render (default 1)")
-    frames.add_argument("--frames", type=_frame_range, default=None, metavar="START-END",
-                        help="render a frame range as numbered images, e.g. 1-48")
-    parser.add_argument("--quality", choices=("final", "preview"), default="final",
-                        help="bake quality: final (the preset's voxels) or preview (4x coarser, fast)")
-    parser.add_argument("--iso", type=_bounded(float, 25.0, 409600.0, "ISO"), default=3200.0,
-                        help="camera ISO (default 3200)")
-    parser.add_argument("--f-number", type=_bounded(float, 0.7, 64.0, "f-number"), default=2.8,
-                        help="camera aperture f-number (default 2.8)")
-    parser.add_argument("--shutter", type=_bounded(float, 1e-4, 3600.0, "shutter time in seconds"), default=8.0,
-                        help="camera exposure time in seconds (default 8)")
-    parser.add_argument("--landscape", choices=("forest", "tundra", "lake"), default="forest",
-                        help="foreground: boreal forest (default), open tundra or lake shore")
-    parser.add_argument("--camera", choices=("auto", "14mm", "20mm", "24mm", "fisheye"), default="auto",
-                        help="camera preset; auto (default): the all-sky fisheye when every preset is an "
-                             "overhead form (corona), else 14 mm looking north")
+    frames.add_argument(
+        "--frame", type=_bounded(int, 0, 1_048_574, "frame number"), default=1, help="scene frame to render (default 1)"
+    )
+    frames.add_argument(
+        "--frames",
+        type=_frame_range,
+        default=None,
+        metavar="START-END",
+        help="render a frame range as numbered images, e.g. 1-48",
+    )
+    parser.add_argument(
+        "--quality",
+        choices=("final", "preview"),
+        default="final",
+        help="bake quality: final (the preset's voxels) or preview (4x coarser, fast)",
+    )
+    parser.add_argument(
+        "--iso", type=_bounded(float, 25.0, 409600.0, "ISO"), default=3200.0, help="camera ISO (default 3200)"
+    )
+    parser.add_argument(
+        "--f-number",
+        type=_bounded(float, 0.7, 64.0, "f-number"),
+        default=2.8,
+        help="camera aperture f-number (default 2.8)",
+    )
+    parser.add_argument(
+        "--shutter",
+        type=_bounded(float, 1e-4, 3600.0, "shutter time in seconds"),
+        default=8.0,
+        help="camera exposure time in seconds (default 8)",
+    )
+    parser.add_argument(
+        "--landscape",
+        choices=("forest", "tundra", "lake"),
+        default="forest",
+        help="foreground: boreal forest (default), open tundra or lake shore",
+    )
+    parser.add_argument(
+        "--camera",
+        choices=("auto", "14mm", "20mm", "24mm", "fisheye"),
+        default="auto",
+        help="camera preset; auto (default): the all-sky fisheye when every preset is an "
+        "overhead form (corona), else 14 mm looking north",
+    )
     timing = parser.add_mutually_exclusive_group()
-    timing.add_argument("--time-lapse", type=_bounded(float, 0.01, 3600.0, "seconds of aurora time per frame"),
-                        default=None, metavar="S",
-                        help="animation: one frame is S seconds of aurora time (default 10, or the shutter if longer)")
-    timing.add_argument("--real-time", action="store_true",
-                        help="animation: one frame is 1/fps s of aurora time (the shutter must fit in a frame)")
-    parser.add_argument("--fps", type=_bounded(int, 1, 240, "frames per second"), default=24,
-                        help="animation frame rate (default 24)")
-    parser.add_argument("--video", action="store_true",
-                        help="with --frames: write one MP4 (H.264) through Blender's FFmpeg output instead of images")
-    parser.add_argument("--workers", type=_bounded(int, 0, 256, "worker processes"), default=0,
-                        help="processes baking frames at once (default 0: one per core but one)")
-    parser.add_argument("--site", type=_site, default=None, metavar="LAT,LON",
-                        help="observer latitude,longitude in degrees, north and east positive: the stars, the Moon "
-                             "and IGRF fields use it (default 69.65,18.96, Tromsø)")
-    parser.add_argument("--time", type=_utc_time, default=None, metavar="ISO-8601-UTC",
-                        help="date and time of the scene in UTC, e.g. 2026-12-15T21:00:00Z (default that)")
-    parser.add_argument("--moon", action=argparse.BooleanOptionalAction, default=False,
-                        help="add the Moon for the site and time: disk, moonlight, moonlit sky (default off)")
-    parser.add_argument("--aurora-layer", action="store_true",
-                        help="image the aurora by forward mapping (noise-free, no render samples) and composite "
-                             "it behind the Cycles foreground; a camera it cannot image falls back to Cycles")
-    parser.add_argument("--extension", type=Path, default=None, metavar="ZIP",
-                        help="install this extension zip into the user folder first")
+    timing.add_argument(
+        "--time-lapse",
+        type=_bounded(float, 0.01, 3600.0, "seconds of aurora time per frame"),
+        default=None,
+        metavar="S",
+        help="animation: one frame is S seconds of aurora time (default 10, or the shutter if longer)",
+    )
+    timing.add_argument(
+        "--real-time",
+        action="store_true",
+        help="animation: one frame is 1/fps s of aurora time (the shutter must fit in a frame)",
+    )
+    parser.add_argument(
+        "--fps", type=_bounded(int, 1, 240, "frames per second"), default=24, help="animation frame rate (default 24)"
+    )
+    parser.add_argument(
+        "--video",
+        action="store_true",
+        help="with --frames: write one MP4 (H.264) through Blender's FFmpeg output instead of images",
+    )
+    parser.add_argument(
+        "--workers",
+        type=_bounded(int, 0, 256, "worker processes"),
+        default=0,
+        help="processes baking frames at once (default 0: one per core but one)",
+    )
+    parser.add_argument(
+        "--site",
+        type=_site,
+        default=None,
+        metavar="LAT,LON",
+        help="observer latitude,longitude in degrees, north and east positive: the stars, the Moon "
+        "and IGRF fields use it (default 69.65,18.96, Tromsø)",
+    )
+    parser.add_argument(
+        "--time",
+        type=_utc_time,
+        default=None,
+        metavar="ISO-8601-UTC",
+        help="date and time of the scene in UTC, e.g. 2026-12-15T21:00:00Z (default that)",
+    )
+    parser.add_argument(
+        "--moon",
+        action=argparse.BooleanOptionalAction,
+        default=False,
+        help="add the Moon for the site and time: disk, moonlight, moonlit sky (default off)",
+    )
+    parser.add_argument(
+        "--aurora-layer",
+        action="store_true",
+        help="image the aurora by forward mapping (noise-free, no render samples) and composite "
+        "it behind the Cycles foreground; a camera it cannot image falls back to Cycles",
+    )
+    parser.add_argument(
+        "--extension",
+        type=Path,
+        default=None,
+        metavar="ZIP",
+        help="install this extension zip into the user folder first",
+    )
     args = parser.parse_args(argv)
     args.preset = args.preset or ["folded_curtain"]
     if args.video and args.frames is None:
@@ -263,8 +352,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     if not explicit_interval:
         args.time_lapse = max(10.0, args.shutter)
     if args.frames is not None and args.real_time and args.shutter > 1.0 / args.fps:
-        parser.error(f"--shutter {args.shutter:g} s is longer than a real-time frame (1/{args.fps} s); "
-                     "shorten it or use --time-lapse")
+        parser.error(
+            f"--shutter {args.shutter:g} s is longer than a real-time frame (1/{args.fps} s); "
+            "shorten it or use --time-lapse"
+        )
     if args.frames is not None and explicit_interval and args.shutter > args.time_lapse:
         parser.error(f"--shutter {args.shutter:g} s is longer than the --time-lapse interval ({args.time_lapse:g} s)")
     return args
@@ -274,7 +365,7 @@ def script_args() -> list[str]:
     """Arguments after ``--`` under ``blender -b -P``, else the plain command line."""
     argv = sys.argv
     if "--" in argv:
-        return argv[argv.index("--") + 1:]
+        return argv[argv.index("--") + 1 :]
     return argv[1:] if not _inside_blender_binary() else []
 
 
@@ -295,11 +386,13 @@ def ensure_extension(zip_path: Path | None) -> None:
             return
         raise RuntimeError(
             f"the Aurora Borealis extension is not installed in {bpy.utils.resource_path('USER')}; "
-            "run 'make render', or pass --extension dist/aurora_borealis-<version>.zip")
+            "run 'make render', or pass --extension dist/aurora_borealis-<version>.zip"
+        )
     if not zip_path.is_file():
         raise RuntimeError(f"--extension: no such file {zip_path}")
     result = bpy.ops.extensions.package_install_files(
-        filepath=str(zip_path.resolve()), repo="user_default", enable_on_install=True)
+        filepath=str(zip_path.resolve()), repo="user_default", enable_on_install=True
+    )
     if result != {"FINISHED"} or not hasattr(bpy.types, "AURORA_OT_add"):
         raise RuntimeError(f"installing {zip_path} failed")
 
@@ -342,8 +435,11 @@ def render(args: argparse.Namespace) -> None:
     output.parent.mkdir(parents=True, exist_ok=True)
     blend = free_blend_path(output)
     if blend.name != output.stem.rstrip("#_") + ".blend":
-        print(f"[render.py] {blend.with_name(output.stem.rstrip('#_') + '.blend')} exists and is not this script's: "
-              f"saving the scene as {blend.name} instead", flush=True)
+        print(
+            f"[render.py] {blend.with_name(output.stem.rstrip('#_') + '.blend')} exists and is not this script's: "
+            f"saving the scene as {blend.name} instead",
+            flush=True,
+        )
     # Save first so the bake cache goes beside the .blend (//aurora_cache, relative paths). From here
     # on the file is this run's own, so the final save may replace it.
     bpy.ops.wm.save_as_mainfile(filepath=str(blend), check_existing=False)
@@ -475,8 +571,11 @@ def render_with_layer(scene, layer, args, output: Path, size: str, stage) -> Pat
     scene_pass = None
     if len(frames) > 1 and layer.scene_is_static(scene):
         scene.frame_set(frames[0])
-        scene_pass = layer.load_image(layer.render_scene_pass(
-            scene, layer.layer_path(scene, frames[0]).with_name(f"{output.stem.rstrip('#_')}_scene_pass.exr")))
+        scene_pass = layer.load_image(
+            layer.render_scene_pass(
+                scene, layer.layer_path(scene, frames[0]).with_name(f"{output.stem.rstrip('#_')}_scene_pass.exr")
+            )
+        )
         stage(f"Cycles scene pass, once for all {len(frames)} frames (static camera and scene), {size}")
     elif len(frames) > 1:
         print("[render.py] the camera or scene moves: Cycles renders the scene pass with every frame", flush=True)

@@ -81,8 +81,10 @@ def basis(runs: list[GlowCase]) -> Basis:
     for run in runs:
         spectrum = run.spectrum_model()
         zero = line_profiles(GRID_M, spectrum, 1.0, run.table, Efficiencies(0.0, 0.0, 0.0, 0.0, 0.0)).column_rayleigh
-        unit = [line_profiles(GRID_M, spectrum, 1.0, run.table, Efficiencies(*np.eye(5)[k])).column_rayleigh - zero
-                for k in range(5)]
+        unit = [
+            line_profiles(GRID_M, spectrum, 1.0, run.table, Efficiencies(*np.eye(5)[k])).column_rayleigh - zero
+            for k in range(5)
+        ]
         offset.append(zero)
         slope.append(unit)
     return Basis(tuple(runs), np.array(offset), np.array(slope))
@@ -165,7 +167,9 @@ def main() -> int:
     coded = rounded(eff)
     err = log_errors(maxwellian, coded)
     names = ("YIELD_4278_N2", "N2A_PER_ION_PAIR", "O1S_PER_O_IONIZATION", "O1D_PER_ION_PAIR", "O1D_PER_O_IONIZATION")
-    print("fit: least squares in ln I to GLOW's 12 Maxwellian columns (GLOW runs: :cite:`Solomon1988`, tools/data/glow_reference.csv)")
+    print(
+        "fit: least squares in ln I to GLOW's 12 Maxwellian columns (GLOW runs: :cite:`Solomon1988`, tools/data/glow_reference.csv)"
+    )
     for name, value, code in zip(names, eff, CALIBRATED):
         mark = "" if float(f"{value:.{SIGNIFICANT}g}") == code else f"   <- physics.chemistry has {code}"
         print(f"  {name:22s} = {value:.{SIGNIFICANT}g}{mark}")
@@ -179,20 +183,27 @@ def main() -> int:
     for i, c in enumerate(maxwellian.cases):
         row = " ".join(_pct(v) for v in err[i]), " ".join(_pct(v) for v in loo[i]), " ".join(_pct(v) for v in act[i])
         print(f"{c.energy_kev:7.1f} {c.f107:6d} | {row[0]} | {row[1]} | {row[2]}")
-    print("rms    " + "       | " + " | ".join(" ".join(f"{100 * rms(e[:, k]):6.1f}%" for k in range(3))
-                                             for e in (err, loo, act)))
+    print(
+        "rms    "
+        + "       | "
+        + " | ".join(" ".join(f"{100 * rms(e[:, k]):6.1f}%" for k in range(3)) for e in (err, loo, act))
+    )
     print()
     mono = basis(cases("mono"))
     columns = mono.columns(coded)
     print("never fitted: monoenergetic, ours / GLOW (columns; published two-digit ratios); 557.7 peak km")
-    print(f"{'E keV':>6s} {'F10.7':>6s} {'I4278':>7s} {'I5577':>7s} {'5577/4278':>10s} {'6300/4278':>10s} "
-          f"{'z5577 ours|GLOW':>16s}")
+    print(
+        f"{'E keV':>6s} {'F10.7':>6s} {'I4278':>7s} {'I5577':>7s} {'5577/4278':>10s} {'6300/4278':>10s} "
+        f"{'z5577 ours|GLOW':>16s}"
+    )
     for i, c in enumerate(mono.cases):
         p = line_profiles(GRID_M, c.spectrum_model(), 1.0, c.table)
         ratio = columns[i, 1:] / columns[i, 0]
-        print(f"{c.energy_kev:6.1f} {c.f107:6d} {columns[i, 0] / c.column_r[0]:7.3f} "
-              f"{columns[i, 1] / c.column_r[1]:7.3f} {ratio[0] / c.ratios[0]:10.3f} {ratio[1] / c.ratios[1]:10.3f} "
-              f"{p.peak_altitude_m[1] / 1e3:8.1f}|{c.peak_km[1]:<7.1f}")
+        print(
+            f"{c.energy_kev:6.1f} {c.f107:6d} {columns[i, 0] / c.column_r[0]:7.3f} "
+            f"{columns[i, 1] / c.column_r[1]:7.3f} {ratio[0] / c.ratios[0]:10.3f} {ratio[1] / c.ratios[1]:10.3f} "
+            f"{p.peak_altitude_m[1] / 1e3:8.1f}|{c.peak_km[1]:<7.1f}"
+        )
     print()
     print("never fitted: Maxwellian peak altitudes, ours | GLOW km")
     for c in maxwellian.cases:
@@ -204,8 +215,12 @@ def main() -> int:
     for c in glowpython_cases("maxwellian", 200):
         p = line_profiles(GRID_M, c.spectrum_model(), 1.0, c.table)
         ratio = np.log(p.column_rayleigh / np.array(c.column_r))
-        print(f"{c.energy_kev:7.1f}  " + " ".join(_pct(v) for v in ratio) + "   "
-              + " ".join(f"{o / 1e3:6.1f}|{g:<6.1f}" for o, g in zip(p.peak_altitude_m, c.peak_km)))
+        print(
+            f"{c.energy_kev:7.1f}  "
+            + " ".join(_pct(v) for v in ratio)
+            + "   "
+            + " ".join(f"{o / 1e3:6.1f}|{g:<6.1f}" for o, g in zip(p.peak_altitude_m, c.peak_km))
+        )
     return 0
 
 

@@ -109,10 +109,13 @@ def glowpython_cases(spectrum: str | None = None, f107: int | None = None, path:
     out = []
     for row in rows:
         case = GlowCase(
-            spectrum=row["spectrum"], energy_kev=float(row["energy_kev"]), f107=int(row["f107"]),
+            spectrum=row["spectrum"],
+            energy_kev=float(row["energy_kev"]),
+            f107=int(row["f107"]),
             column_r=tuple(float(row[f"i_{line}"]) for line in ("4278", "5577", "6300")),
             peak_km=tuple(float(row[f"z_{line}"]) for line in ("4278", "5577", "6300")),
-            ratios=(math.nan, math.nan))
+            ratios=(math.nan, math.nan),
+        )
         if int(row["ap"]) != AP_FOR_F107[case.f107]:
             raise ValueError(f"{path.name}: a run at F10.7 = {case.f107} must use Ap = {AP_FOR_F107[case.f107]}")
         if spectrum in (None, case.spectrum) and f107 in (None, case.f107):

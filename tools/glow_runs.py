@@ -52,8 +52,13 @@ def main() -> int:
                 ver = np.nan_to_num(np.asarray(ds["ver"].sel(wavelength=line).values, dtype=float))
                 columns.append(float(np.sum(0.5 * (ver[1:] + ver[:-1]) * np.diff(z) * 1e5)) / 1e6)
                 peaks.append(float(z[np.argmax(ver)]))
-            print(f"{spectrum},{energy:g},{f107},{ap}," + ",".join(f"{c:.1f}" for c in columns) + ","
-                  + ",".join(f"{p:.1f}" for p in peaks), flush=True)
+            print(
+                f"{spectrum},{energy:g},{f107},{ap},"
+                + ",".join(f"{c:.1f}" for c in columns)
+                + ","
+                + ",".join(f"{p:.1f}" for p in peaks),
+                flush=True,
+            )
     return 0
 
 

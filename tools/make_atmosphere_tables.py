@@ -93,8 +93,14 @@ def nrlmsis21_columns(activity: str) -> dict[str, np.ndarray]:
 
     f107, f107a, ap = ACTIVITY[activity]
     out = pymsis.calculate(
-        np.datetime64(SITE_DATE), SITE_LON_DEG, SITE_LAT_DEG, ALTITUDE_KM,
-        f107s=[f107], f107as=[f107a], aps=[[ap] * 7], version=2.1,
+        np.datetime64(SITE_DATE),
+        SITE_LON_DEG,
+        SITE_LAT_DEG,
+        ALTITUDE_KM,
+        f107s=[f107],
+        f107as=[f107a],
+        aps=[[ap] * 7],
+        version=2.1,
     ).reshape(ALTITUDE_KM.size, -1)
     v = pymsis.Variable
     return {
@@ -138,11 +144,18 @@ def ussa1976_columns() -> dict[str, np.ndarray]:
     o = np.empty_like(o_pkg)
     o[above] = o_pkg[above] * np.exp(np.interp(ALTITUDE_KM[above], USSA_TABLE_VIII_O_KM, ln_ratio))
     h_o_km = (USSA_TABLE_VIII_O_KM[1] - USSA_TABLE_VIII_O_KM[0]) / np.log(
-        USSA_TABLE_VIII_O_CM3[1] / USSA_TABLE_VIII_O_CM3[0])
+        USSA_TABLE_VIII_O_CM3[1] / USSA_TABLE_VIII_O_CM3[0]
+    )
     o[~above] = USSA_TABLE_VIII_O_CM3[0] * np.exp((ALTITUDE_KM[~above] - USSA_TABLE_VIII_O_KM[0]) / h_o_km)
     rho = rho + (o - o_pkg) * 1e6 * M_O_KG
-    return {"altitude_km": ALTITUDE_KM, "T_K": t, "n_N2_per_cm3": n_n2, "n_O2_per_cm3": n_o2,
-            "n_O_per_cm3": o, "rho_kg_m3": rho}
+    return {
+        "altitude_km": ALTITUDE_KM,
+        "T_K": t,
+        "n_N2_per_cm3": n_n2,
+        "n_O2_per_cm3": n_o2,
+        "n_O_per_cm3": o,
+        "rho_kg_m3": rho,
+    }
 
 
 def _columns_header() -> list[str]:
@@ -208,8 +221,7 @@ def render_csv(header: list[str], columns: dict[str, np.ndarray]) -> str:
 
 def tables() -> dict[str, str]:
     """File name -> CSV text of every shipped table."""
-    out = {f"atmosphere_nrlmsis21_{a}.csv": render_csv(nrlmsis21_header(a), nrlmsis21_columns(a))
-           for a in ACTIVITY}
+    out = {f"atmosphere_nrlmsis21_{a}.csv": render_csv(nrlmsis21_header(a), nrlmsis21_columns(a)) for a in ACTIVITY}
     out["atmosphere_ussa1976.csv"] = render_csv(ussa1976_header(), ussa1976_columns())
     return out
 
@@ -217,8 +229,9 @@ def tables() -> dict[str, str]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=DATA, help="output folder (default physics/data)")
-    parser.add_argument("--check", action="store_true",
-                        help="compare with the files in --out instead of writing; exit 1 if any differs")
+    parser.add_argument(
+        "--check", action="store_true", help="compare with the files in --out instead of writing; exit 1 if any differs"
+    )
     args = parser.parse_args(argv)
     changed = []
     for name, text in tables().items():

@@ -61,9 +61,11 @@ def main(argv: list[str] | None = None) -> int:
     tmp = args.output.with_suffix(".tmp.npz")
     np.savez_compressed(tmp, **out)
     tmp.replace(args.output)
-    print(f"{args.output.relative_to(REPO) if args.output.is_relative_to(REPO) else args.output}: "
-          f"{keep.sum()} stars with V <= {args.v_limit} ({(v <= 6.5).sum()} to V 6.5), "
-          f"{args.output.stat().st_size / 1e3:.0f} kB")
+    print(
+        f"{args.output.relative_to(REPO) if args.output.is_relative_to(REPO) else args.output}: "
+        f"{keep.sum()} stars with V <= {args.v_limit} ({(v <= 6.5).sum()} to V 6.5), "
+        f"{args.output.stat().st_size / 1e3:.0f} kB"
+    )
     return 0
 
 

@@ -63,10 +63,16 @@ def _copy_tree(dest: Path) -> None:
     """Copy the tracked (and untracked, not ignored) files of the work tree into ``dest``."""
     if dest.exists():
         shutil.rmtree(dest)
-    files = subprocess.run(
-        ["git", "ls-files", "--cached", "--others", "--exclude-standard", "-z"],
-        cwd=REPO, check=True, capture_output=True,
-    ).stdout.decode().split("\0")
+    files = (
+        subprocess.run(
+            ["git", "ls-files", "--cached", "--others", "--exclude-standard", "-z"],
+            cwd=REPO,
+            check=True,
+            capture_output=True,
+        )
+        .stdout.decode()
+        .split("\0")
+    )
     for name in filter(None, files):
         src = REPO / name
         if src.is_file() and not name.endswith(".png"):
@@ -92,8 +98,9 @@ def _write_config(dest: Path, module: str, tests: list[str]) -> None:
 
 
 def _mutmut(dest: Path, *args: str, timeout: float | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "mutmut", *args], cwd=dest, capture_output=True,
-                          text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "mutmut", *args], cwd=dest, capture_output=True, text=True, timeout=timeout
+    )
 
 
 def _statuses(dest: Path) -> dict[str, str]:
@@ -111,8 +118,11 @@ def _function_sources(dest: Path, module: str) -> dict[str, str]:
     path = dest / "mutants" / module
     text = path.read_text(encoding="utf-8")
     tree = ast.parse(text)
-    return {node.name: ast.get_source_segment(text, node) or "" for node in ast.walk(tree)
-            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and "__mutmut_" in node.name}
+    return {
+        node.name: ast.get_source_segment(text, node) or ""
+        for node in ast.walk(tree)
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and "__mutmut_" in node.name
+    }
 
 
 def _diff(sources: dict[str, str], name: str) -> str:
@@ -122,9 +132,12 @@ def _diff(sources: dict[str, str], name: str) -> str:
     mutant = sources.get(function)
     if original is None or mutant is None:
         return "(source not found)"
+
     def strip(src: str) -> list[str]:  # the function's own name differs between original and mutant
-        return [ln.replace(function, "f").replace(function.rsplit("__mutmut_", 1)[0] + "__mutmut_orig", "f")
-                for ln in src.splitlines()]
+        return [
+            ln.replace(function, "f").replace(function.rsplit("__mutmut_", 1)[0] + "__mutmut_orig", "f")
+            for ln in src.splitlines()
+        ]
 
     lines = difflib.unified_diff(strip(original), strip(mutant), lineterm="", n=0)
     return "\n".join(ln for ln in lines if ln[:1] in "+-" and not ln.startswith(("---", "+++")))
@@ -138,9 +151,14 @@ def run_module(module: str, tests: list[str], minutes: float, collect_only: bool
     _copy_tree(dest)
     _write_config(dest, module, tests)
     start = time.time()
-    proc = subprocess.Popen([sys.executable, "-m", "mutmut", "run", "--max-children", "1"], cwd=dest,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "mutmut", "run", "--max-children", "1"],
+        cwd=dest,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     stopped = False
     try:
         _, err = proc.communicate(timeout=60.0 * minutes)
@@ -152,8 +170,11 @@ def run_module(module: str, tests: list[str], minutes: float, collect_only: bool
     if proc.returncode not in (0, None) and not stopped:
         tail = err.strip().splitlines()[-5:]
         raise SystemExit(f"mutmut failed on {module}:\n" + "\n".join(tail))
-    run = {"date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"), "seconds": round(seconds),
-           "stopped_after_minutes": minutes if stopped else None}
+    run = {
+        "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "seconds": round(seconds),
+        "stopped_after_minutes": minutes if stopped else None,
+    }
     (dest / "run.json").write_text(json.dumps(run))
     return _collect(dest, module, tests, run)
 
@@ -229,8 +250,12 @@ def render_report(results: dict, equivalent: dict[str, str]) -> str:
             f"{entry['seconds'] / 60:.0f}{stopped} | {total} | {ran} | {detected} | {c.get('survived', 0)} | "
             f"{c.get('no tests', 0)} | {rate} | {eq} | {rate_eq} |"
         )
-    out += ["", "Modules marked *not run yet* have no recorded run on this machine; run them with",
-            "`make mutate MODULES=physics/<module>.py`.", ""]
+    out += [
+        "",
+        "Modules marked *not run yet* have no recorded run on this machine; run them with",
+        "`make mutate MODULES=physics/<module>.py`.",
+        "",
+    ]
     out += ["## Surviving mutants", ""]
     for module in MODULES:
         entry = results.get(module)
@@ -241,8 +266,14 @@ def render_report(results: dict, equivalent: dict[str, str]) -> str:
             status = entry["statuses"][name]
             reason = equivalent.get(name)
             why = f"equivalent: {reason}" if reason else f"**{status}, not yet killed**"
-            out += [f"- `{name.split('.', 2)[-1]}` ({why})", "", "  ```diff",
-                    *(f"  {ln}" for ln in diff.splitlines()), "  ```", ""]
+            out += [
+                f"- `{name.split('.', 2)[-1]}` ({why})",
+                "",
+                "  ```diff",
+                *(f"  {ln}" for ln in diff.splitlines()),
+                "  ```",
+                "",
+            ]
     return "\n".join(out).rstrip() + "\n"
 
 
@@ -251,8 +282,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("modules", nargs="*", help="physics/<name>.py (default: all, in order of value)")
     ap.add_argument("--minutes-per-module", type=float, default=30.0)
     ap.add_argument("--report-only", action="store_true")
-    ap.add_argument("--collect-only", action="store_true",
-                    help="re-read the last run of each module from .cache/mutate instead of running mutmut")
+    ap.add_argument(
+        "--collect-only",
+        action="store_true",
+        help="re-read the last run of each module from .cache/mutate instead of running mutmut",
+    )
     args = ap.parse_args(argv)
     modules = args.modules or list(MODULES)
     unknown = [m for m in modules if m not in MODULES]

@@ -48,7 +48,8 @@ def extension_zip() -> Path:
 def addon(extension_zip):
     """Install and enable the extension once; yield its Python module."""
     result = bpy.ops.extensions.package_install_files(
-        filepath=str(extension_zip), repo="user_default", enable_on_install=True)
+        filepath=str(extension_zip), repo="user_default", enable_on_install=True
+    )
     assert result == {"FINISHED"}
     module = sys.modules[EXTENSION_MODULE]
     yield module
@@ -59,5 +60,3 @@ def clean_file(request):
     """An empty factory file per test (keeps the installed extension enabled)."""
     bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
     yield
-
-

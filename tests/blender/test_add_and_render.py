@@ -69,6 +69,7 @@ def test_the_operator_bakes_what_the_physics_api_bakes(addon, tmp_path):
     # package alone with the same parameters: the same grids bit for bit
     assert bpy.ops.aurora.add(preset="homogeneous_arc", quality="PREVIEW") == {"FINISHED"}
     obj = bpy.context.active_object
+
     def physics(name):
         return importlib.import_module(f"{addon.__name__}.physics.{name}")
 

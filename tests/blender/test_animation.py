@@ -120,9 +120,9 @@ def test_keyframed_flux_is_followed_frame_by_frame(addon, tmp_path):
     scene.frame_start, scene.frame_end = 1, 10
     flux = obj.aurora.energy_flux
     obj.aurora.energy_flux = flux
-    obj.keyframe_insert('aurora.energy_flux', frame=1)
+    obj.keyframe_insert("aurora.energy_flux", frame=1)
     obj.aurora.energy_flux = 2 * flux
-    obj.keyframe_insert('aurora.energy_flux', frame=10)
+    obj.keyframe_insert("aurora.energy_flux", frame=10)
     animation = module(addon, "aurora_addon.animation")
     params = animation.frame_parameters(obj, scene, [1, 4, 10])
     assert scene.frame_current == 1  # restored
@@ -144,8 +144,11 @@ def test_modal_animation_bake_reports_progress_and_escape_keeps_finished_frames(
     animation = module(addon, "aurora_addon.animation")
     reports = []
     # Registered operator classes cannot be instanced: run the methods on a plain object.
-    plain = type("Plain", (), {k: v for k, v in vars(ops.AURORA_OT_bake_animation).items()
-                               if not k.startswith("__") and callable(v)})()
+    plain = type(
+        "Plain",
+        (),
+        {k: v for k, v in vars(ops.AURORA_OT_bake_animation).items() if not k.startswith("__") and callable(v)},
+    )()
     plain.report = lambda kind, message: reports.append((kind, message))
     plain.frame_start, plain.frame_end, plain.quality, plain.workers = 1, 40, "OBJECT", 1
     plain._timer = None

@@ -26,8 +26,12 @@ def test_settings_show_the_preset_and_carry_the_range_tables_bounds(addon):
     settings = obj.aurora
     assert settings.thickness_km == pytest.approx(3.0) and settings.fold_spacing_points == 80
     ranges = module(addon, "physics.params").PARAMETER_RANGES
-    for name, key in (("thickness_km", "sheet.thickness_km"), ("energy_kev", "sheet.energy_kev"),
-                      ("layers", "sheet.layers"), ("voxel_size_m", "grid.voxel_size_m")):
+    for name, key in (
+        ("thickness_km", "sheet.thickness_km"),
+        ("energy_kev", "sheet.energy_kev"),
+        ("layers", "sheet.layers"),
+        ("voxel_size_m", "grid.voxel_size_m"),
+    ):
         rna = settings.bl_rna.properties[name]
         assert (rna.hard_min, rna.hard_max) == pytest.approx((ranges[key].min, ranges[key].max), rel=1e-6), name
         assert ranges[key].description.split(";")[0][:20] in rna.description
@@ -167,7 +171,8 @@ def test_malformed_user_preset_gives_its_message_and_breaks_nothing(addon):
 def _malformed_cases():
     """The malformed preset texts of tests/physics/test_presets.py (one list for both suites)."""
     spec = importlib.util.spec_from_file_location(
-        "physics_test_presets", Path(__file__).resolve().parents[1] / "physics" / "test_presets.py")
+        "physics_test_presets", Path(__file__).resolve().parents[1] / "physics" / "test_presets.py"
+    )
     source = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(source)
     return source.MALFORMED
@@ -186,7 +191,7 @@ def test_malformed_user_presets_break_nothing_else_in_the_listing(addon):
         written[-1].write_text(text, encoding="utf-8")
     try:
         listed = [identifier for identifier, _, _ in presets.items()]
-        assert listed[:len(params.available_presets())] == params.available_presets()  # bundled first
+        assert listed[: len(params.available_presets())] == params.available_presets()  # bundled first
         assert set(listed) == set(params.available_presets()) | {f"user:{p.stem}" for p in written}
         loaded, failed = {}, {}
         for identifier in listed:
@@ -196,7 +201,7 @@ def test_malformed_user_presets_break_nothing_else_in_the_listing(addon):
                 failed[identifier] = str(error)
         assert set(failed) == {f"user:{p.stem}" for p in written[1:]}
         for identifier, message in failed.items():
-            assert f"{identifier[len('user:'):]}.toml" in message  # each names its own file
+            assert f"{identifier[len('user:') :]}.toml" in message  # each names its own file
         assert loaded["user:good"] == params.load_preset("rays")
         for name in params.available_presets():
             assert loaded[name] == params.load_preset(name)
@@ -279,12 +284,16 @@ def drive_modal_bake(addon, obj, events):
     """Run aurora.bake's modal code path (no event loop under -b): execute, then feed events."""
     bake_ops = module(addon, "operators.bake")
     reports = []
-    queue = type("Queue", (bake_ops._BakeQueue,), {
-        "interactive": staticmethod(lambda context: True),
-        "listen": lambda self, context: None,  # the test feeds the events itself
-        "targets": lambda self, context: [obj],
-        "report": lambda self, kind, message: reports.append((kind, message)),
-    })()
+    queue = type(
+        "Queue",
+        (bake_ops._BakeQueue,),
+        {
+            "interactive": staticmethod(lambda context: True),
+            "listen": lambda self, context: None,  # the test feeds the events itself
+            "targets": lambda self, context: [obj],
+            "report": lambda self, kind, message: reports.append((kind, message)),
+        },
+    )()
     queue.quality = "FINAL"
     state = queue.execute(bpy.context)
     assert state == {"RUNNING_MODAL"}

@@ -105,8 +105,15 @@ def _convert(function, value, space):
     colour = _colour()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return np.asarray(function(value, colour.RGB_COLOURSPACES[COLOURSPACE[space]], illuminant=_d65(),
-                                   chromatic_adaptation_transform="Bradford"), dtype=np.float64)
+        return np.asarray(
+            function(
+                value,
+                colour.RGB_COLOURSPACES[COLOURSPACE[space]],
+                illuminant=_d65(),
+                chromatic_adaptation_transform="Bradford",
+            ),
+            dtype=np.float64,
+        )
 
 
 def display_xyz(rgb, space):
@@ -141,8 +148,12 @@ def test_slab_displays_its_analytic_luminance_and_the_lines_hue(addon, tmp_path,
     expected = analytic_luminance(line, ver, SLAB_THICKNESS_M)
     print(f"calibration {line} {space}: displayed / analytic luminance = {xyz[1] / expected:.5f}")
     # docs/architecture.md quotes this very measurement (bench/report.py reads the record).
-    record_test_figure("calibration", bpy.app.version_string, {f"{line} {space}": round(xyz[1] / expected, 5)},
-                       "tests/blender/test_calibration.py::test_slab_displays_its_analytic_luminance_and_the_lines_hue")
+    record_test_figure(
+        "calibration",
+        bpy.app.version_string,
+        {f"{line} {space}": round(xyz[1] / expected, 5)},
+        "tests/blender/test_calibration.py::test_slab_displays_its_analytic_luminance_and_the_lines_hue",
+    )
     # Emission of a uniform slab is integrated exactly by ray marching; what is left is float32
     # pixels and the CMF interpolation: 0.2 % catches any colour or radiance error worth the name
     # (the ACEScg blue once showed 0.57 of its luminance).
@@ -162,9 +173,14 @@ def test_slab_displays_its_analytic_luminance_and_the_lines_hue(addon, tmp_path,
         assert 0.0 < offset @ toward < np.linalg.norm(_d65() - xy_locus)
 
 
-@pytest.mark.xfail(bpy.app.version < (5, 0, 0), strict=True, reason=(
-    "Blender 4.5's Cycles (no volume_biased ray marching) renders this 4 km slab at 0.969 of its analytic "
-    "luminance and an 8 km one at 0.985, while the 2 km one is exact; 5.x renders all three within 0.01 %"))
+@pytest.mark.xfail(
+    bpy.app.version < (5, 0, 0),
+    strict=True,
+    reason=(
+        "Blender 4.5's Cycles (no volume_biased ray marching) renders this 4 km slab at 0.969 of its analytic "
+        "luminance and an 8 km one at 0.985, while the 2 km one is exact; 5.x renders all three within 0.01 %"
+    ),
+)
 def test_twice_the_path_displays_twice_the_light(addon, tmp_path):
     # independent of any colour: a slab twice as thick doubles every channel (the shader reads
     # the grid as emission per unit length, neither clamped nor normalised)

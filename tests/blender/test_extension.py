@@ -14,16 +14,25 @@ import build_extension
 
 
 def test_zip_validates_with_blenders_own_tool(extension_zip):
-    result = subprocess.run([sys.executable, str(build_extension.blender_ext_script()), "validate", str(extension_zip)],
-                            capture_output=True, text=True)
+    result = subprocess.run(
+        [sys.executable, str(build_extension.blender_ext_script()), "validate", str(extension_zip)],
+        capture_output=True,
+        text=True,
+    )
     assert result.returncode == 0, result.stdout + result.stderr
 
 
 def test_zip_ships_the_extension_and_no_dev_files(extension_zip):
     names = zipfile.ZipFile(extension_zip).namelist()
-    for required in ("blender_manifest.toml", "__init__.py", "aurora_addon/panels.py", "operators/add.py",
-                     "physics/beams.py", "presets/folded_curtain.toml",
-                     "wheels/colour_science-0.4.7-py3-none-any.whl"):
+    for required in (
+        "blender_manifest.toml",
+        "__init__.py",
+        "aurora_addon/panels.py",
+        "operators/add.py",
+        "physics/beams.py",
+        "presets/folded_curtain.toml",
+        "wheels/colour_science-0.4.7-py3-none-any.whl",
+    ):
         assert required in names
     top_level = {name.split("/")[0] for name in names}
     assert not top_level & {"tests", "scripts", "bench", "docs", "dist", "out", "Makefile", ".venv", ".git"}
@@ -83,7 +92,13 @@ def test_addon_glue_never_imports_the_operators_and_panels_name_real_ones():
     for path in (root / "aurora_addon").glob("*.py"):
         text = path.read_text(encoding="utf-8")
         assert not re.search(r"from \.\.operators|from \.\. import operators|import operators", text), path.name
-    idnames = set(re.findall(r'bl_idname = "(aurora\.\w+)"', "".join(
-        p.read_text(encoding="utf-8") for p in (root / "operators").glob("*.py"))))
-    used = set(re.findall(r'operator(?:_menu_enum)?\("(aurora\.\w+)"', (root / "aurora_addon" / "panels.py").read_text()))
+    idnames = set(
+        re.findall(
+            r'bl_idname = "(aurora\.\w+)"',
+            "".join(p.read_text(encoding="utf-8") for p in (root / "operators").glob("*.py")),
+        )
+    )
+    used = set(
+        re.findall(r'operator(?:_menu_enum)?\("(aurora\.\w+)"', (root / "aurora_addon" / "panels.py").read_text())
+    )
     assert used and used <= idnames

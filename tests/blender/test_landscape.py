@@ -121,8 +121,11 @@ def test_forest_is_instanced_not_realized(addon):
     evaluated = forest.evaluated_get(depsgraph)
     assert len(evaluated.data.vertices) == 0 or evaluated.data.polygons[:] == [], "no realized tree mesh"
     # Instances are read while iterating: Blender reuses the iterator's struct.
-    instances = [(i.object.original.data.name, i.matrix_world.to_scale().z) for i in depsgraph.object_instances
-                 if i.is_instance and i.parent and i.parent.original == forest]
+    instances = [
+        (i.object.original.data.name, i.matrix_world.to_scale().z)
+        for i in depsgraph.object_instances
+        if i.is_instance and i.parent and i.parent.original == forest
+    ]
     assert len(instances) == land.tree_count(scene) > 100
     # Every tree is one of the 6 variant meshes (each stored once).
     assert len({name for name, _ in instances}) == 6
@@ -173,9 +176,9 @@ def test_tree_silhouettes_are_darker_than_the_sky_above_them(addon, tmp_path):
     pairs = []
     for column in range(tree.shape[1]):
         rows = np.flatnonzero(tree[:, column])
-        if len(rows) and rows[0] >= 4 and tree[rows[0]:rows[0] + 2, column].all():
+        if len(rows) and rows[0] >= 4 and tree[rows[0] : rows[0] + 2, column].all():
             top = rows[0]
-            pairs.append((night[top + 1, column], night[top - 3:top - 1, column].mean()))
+            pairs.append((night[top + 1, column], night[top - 3 : top - 1, column].mean()))
     pairs = np.array(pairs)
     assert len(pairs) >= 10
     print(f"tree / sky above it: median {np.median(pairs[:, 0] / pairs[:, 1]):.3f} over {len(pairs)} columns")
@@ -198,10 +201,12 @@ def test_horizon_is_a_step_in_the_column_profile(addon, tmp_path):
 @pytest.fixture()
 def curtain(addon):
     """The default scene's camera with a preview curtain; returns (scene, aurora object)."""
+
     def make(landscape, **settings):
         scene = build(landscape, **settings)
         assert bpy.ops.aurora.add(preset="folded_curtain", quality="PREVIEW") == {"FINISHED"}
         return scene, bpy.context.active_object
+
     return make
 
 
@@ -226,8 +231,8 @@ def test_lake_mirrors_the_aurora_below_the_horizon(curtain, tmp_path):
     without = render(scene, tmp_path / "lake_dark.exr", size=size)
     excess = (with_aurora - without)[..., 1]  # green
     horizon = int(round(horizon_row(scene)))
-    above = excess[:horizon - 1].max()
-    below = excess[horizon + 2:, 16:48]
+    above = excess[: horizon - 1].max()
+    below = excess[horizon + 2 :, 16:48]
     assert above > 0, "the curtain is in view"
     # The mirror image: bright green below the horizon, where only the lake can show the sky.
     assert below.max() > 0.01 * above and (below > 0.005 * above).sum() >= 10

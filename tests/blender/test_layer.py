@@ -39,7 +39,8 @@ def black_world(scene):
 def cycles_pixels(addon, scene, path, samples, seed=0):
     """A Cycles render of the scene as linear RGB (rows top first), box filter, no denoising."""
     module(addon, "aurora_addon.scene_build").configure_cycles(
-        scene, samples=samples, resolution=(scene.render.resolution_x, scene.render.resolution_y))
+        scene, samples=samples, resolution=(scene.render.resolution_x, scene.render.resolution_y)
+    )
     cycles = scene.cycles
     cycles.use_adaptive_sampling = False
     cycles.use_denoising = False
@@ -107,9 +108,14 @@ def relative_errors(image, reference):
 # The corona bakes at final quality (1 km voxels): at preview quality (4 km, about a pixel footprint
 # here) its rays are one voxel thin and the layer's Gaussian, standing in for the trilinear tent,
 # differs from Cycles by 1.9 % (5.3) to 2.1 % (4.5) relative L2 at the perspective camera.
-CASES = [("folded_curtain", "PREVIEW", "perspective"), ("rayed_band", "PREVIEW", "perspective"),
-         ("corona", "FINAL", "perspective"), ("folded_curtain", "PREVIEW", "fisheye"),
-         ("rayed_band", "PREVIEW", "fisheye"), ("corona", "FINAL", "fisheye")]
+CASES = [
+    ("folded_curtain", "PREVIEW", "perspective"),
+    ("rayed_band", "PREVIEW", "perspective"),
+    ("corona", "FINAL", "perspective"),
+    ("folded_curtain", "PREVIEW", "fisheye"),
+    ("rayed_band", "PREVIEW", "fisheye"),
+    ("corona", "FINAL", "fisheye"),
+]
 
 
 @pytest.mark.parametrize("preset, quality, camera", CASES)
@@ -124,7 +130,9 @@ def test_layer_equals_converged_cycles(addon, tmp_path, preset, quality, camera)
     layer = layer_pixels(addon, scene)
     cycles = cycles_pixels(addon, scene, tmp_path / "cycles.exr", samples=256)
     l2, mean = relative_errors(layer, cycles)
-    print(f"layer vs Cycles, {preset} ({quality.lower()}) {camera}: relative L2 {100 * l2:.2f} %, mean {100 * mean:.2f} %")
+    print(
+        f"layer vs Cycles, {preset} ({quality.lower()}) {camera}: relative L2 {100 * l2:.2f} %, mean {100 * mean:.2f} %"
+    )
     assert l2 <= 0.02 and mean <= 0.01
 
 
@@ -148,7 +156,10 @@ def test_a_lone_voxel_renders_where_the_layer_puts_it(addon, tmp_path):
     cycles = cycles_pixels(addon, scene, tmp_path / "one.exr", samples=64)[..., 1]
     ratio = cycles.sum() / layer.sum()
     columns_l, columns_c = layer.sum(axis=0), cycles.sum(axis=0)
-    centroid_l, centroid_c = (np.arange(40) * columns_l).sum() / columns_l.sum(), (np.arange(40) * columns_c).sum() / columns_c.sum()
+    centroid_l, centroid_c = (
+        (np.arange(40) * columns_l).sum() / columns_l.sum(),
+        (np.arange(40) * columns_c).sum() / columns_c.sum(),
+    )
     print(f"lone voxel: Cycles/layer flux {ratio:.4f}, column centroids {centroid_l:.2f} / {centroid_c:.2f} px")
     assert ratio == pytest.approx(1.0, abs=0.025) and abs(centroid_l - centroid_c) < 0.1
 
@@ -182,8 +193,10 @@ def test_motion_blur_spreads_the_layer_as_cycles_spreads_the_volume(addon, tmp_p
         return mean, math.sqrt((((x - mean) ** 2) * columns).sum() / columns.sum())
 
     (mean_l, width_l), (mean_c, width_c) = spread(layer), spread(cycles)
-    print(f"motion blur: centroid {mean_l:.2f} / {mean_c:.2f} px, width {width_l:.2f} / {width_c:.2f} px, "
-          f"flux {cycles.sum() / layer.sum():.4f}")
+    print(
+        f"motion blur: centroid {mean_l:.2f} / {mean_c:.2f} px, width {width_l:.2f} / {width_c:.2f} px, "
+        f"flux {cycles.sum() / layer.sum():.4f}"
+    )
     assert width_l > 1.5  # unblurred, the 1 km voxel is 0.8 px wide (σ) here: the motion dominates
     assert abs(mean_l - mean_c) < 0.15 and width_l == pytest.approx(width_c, rel=0.05)
 
@@ -198,14 +211,18 @@ def test_fisheye_corona_rays_converge_on_the_magnetic_zenith_as_in_cycles(addon,
     scene = bpy.context.scene
     black_world(scene)
     centre = np.array([(size - 1) / 2.0, (size - 1) / 2.0])
-    for name, image in (("layer", layer_pixels(addon, scene)),
-                        ("Cycles", cycles_pixels(addon, scene, tmp_path / "corona.exr", samples=8))):
+    for name, image in (
+        ("layer", layer_pixels(addon, scene)),
+        ("Cycles", cycles_pixels(addon, scene, tmp_path / "corona.exr", samples=8)),
+    ):
         green = image[..., 1]
         point = vanishing_point(green)
         distance = float(np.linalg.norm(point - centre))
         near = line_miss_distance(green, centre)
-        print(f"fisheye corona ({name}): vanishing point {distance:.1f} px from the magnetic zenith, "
-              f"ray lines miss it by {near:.1f} px")
+        print(
+            f"fisheye corona ({name}): vanishing point {distance:.1f} px from the magnetic zenith, "
+            f"ray lines miss it by {near:.1f} px"
+        )
         assert distance < 4.0 and near < 5.0
 
 
@@ -262,8 +279,10 @@ def test_composite_equals_a_full_cycles_render_within_noise(addon, tmp_path):
         noise = float(np.linalg.norm((full_a - full_b)[mask]) / math.sqrt(2.0))
         difference = float(np.linalg.norm((composite - full_a)[mask]))
         scale = float(np.linalg.norm(full_a[mask]))
-        print(f"composite vs full Cycles, {name}: {100 * difference / scale:.2f} %, "
-              f"one render's noise {100 * noise / scale:.2f} %")
+        print(
+            f"composite vs full Cycles, {name}: {100 * difference / scale:.2f} %, "
+            f"one render's noise {100 * noise / scale:.2f} %"
+        )
         assert difference <= 2.0 * noise + bias * scale
     layer.restore_cycles(scene)
     assert obj.visible_camera and not scene.render.film_transparent

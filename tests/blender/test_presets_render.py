@@ -84,10 +84,15 @@ TOTAL_TOLERANCE = 0.04
 L2_TOLERANCE = 0.45
 SAMPLES = 4
 
-_CORONA_45 = pytest.mark.xfail(bpy.app.version < (5, 0, 0), strict=True, reason=(
-    "Blender 4.5 renders the corona 0.50-0.55 relative L2 away from the line of sight of its grids, at 4 and at "
-    "32 samples (5.x: 0.18 at 4), and every preset's total 1-3 % low, as it renders the 4 km calibration slab "
-    "3 % dim (test_calibration): a 4.5 Cycles volume-integration difference, not investigated further"))
+_CORONA_45 = pytest.mark.xfail(
+    bpy.app.version < (5, 0, 0),
+    strict=True,
+    reason=(
+        "Blender 4.5 renders the corona 0.50-0.55 relative L2 away from the line of sight of its grids, at 4 and at "
+        "32 samples (5.x: 0.18 at 4), and every preset's total 1-3 % low, as it renders the 4 km calibration slab "
+        "3 % dim (test_calibration): a 4.5 Cycles volume-integration difference, not investigated further"
+    ),
+)
 
 
 def line_of_sight_pixels(addon, obj, camera, size):
@@ -100,8 +105,17 @@ def line_of_sight_pixels(addon, obj, camera, size):
     matrix = camera.matrix_world
     forward = -np.array(matrix.col[2][:3])
     up = np.array(matrix.col[1][:3])
-    rayleigh = lineofsight.image_rayleigh(grids, np.array(matrix.translation), size[0], size[1], camera.data.lens,
-                                          camera.data.sensor_width, forward, up, supersample=2)
+    rayleigh = lineofsight.image_rayleigh(
+        grids,
+        np.array(matrix.translation),
+        size[0],
+        size[1],
+        camera.data.lens,
+        camera.data.sensor_width,
+        forward,
+        up,
+        supersample=2,
+    )
     material = obj.data.materials[0]
     gain = material.node_tree.nodes[module(addon, "aurora_addon.scene_build").EXPOSURE_NODE].outputs[0].default_value
     space = module(addon, "aurora_addon.scene_build").working_space()
@@ -139,8 +153,10 @@ def test_preset_renders_what_its_grids_hold(addon, tmp_path, preset):
     luminance, predicted = pixels @ LUMINANCE, expected @ LUMINANCE
     total = luminance.sum() / predicted.sum()
     error = np.linalg.norm(luminance - predicted) / np.linalg.norm(predicted)
-    print(f"{preset}: render / line of sight, total {total:.4f}, relative L2 {error:.3f}, "
-          f"max {luminance.max():.3g} vs {predicted.max():.3g}")
+    print(
+        f"{preset}: render / line of sight, total {total:.4f}, relative L2 {error:.3f}, "
+        f"max {luminance.max():.3g} vs {predicted.max():.3g}"
+    )
     assert total == pytest.approx(1.0, rel=TOTAL_TOLERANCE), preset
     assert error < L2_TOLERANCE, preset
 

@@ -52,8 +52,13 @@ def test_bad_output_paths_exit_2_before_any_work(tmp_path):
     afile.write_text("x")
     locked = tmp_path / "locked"
     locked.mkdir(mode=0o500)
-    cases = [(str(tmp_path), "is a folder"), (str(tmp_path / "shot.gif"), ".png"),
-             (str(afile / "shot.png"), "is a file"), ("", "empty"), (str(tmp_path / "shot.mp4"), "--video")]
+    cases = [
+        (str(tmp_path), "is a folder"),
+        (str(tmp_path / "shot.gif"), ".png"),
+        (str(afile / "shot.png"), "is a file"),
+        ("", "empty"),
+        (str(tmp_path / "shot.mp4"), "--video"),
+    ]
     if os.geteuid() != 0:  # root writes anywhere
         cases.append((str(locked / "shot.png"), "cannot be written"))
     for output, expected in cases:
@@ -91,8 +96,18 @@ def test_headless_render_writes_image_and_blend(extension_zip, tmp_path):
     users_blend, users_backup = tmp_path / "shot.blend", tmp_path / "shot.blend1"
     users_blend.write_bytes(b"the artist's work")
     users_backup.write_bytes(b"the artist's backup")
-    result = run_python(SCRIPT, "--extension", str(extension_zip), "--output", str(output),
-                        "--resolution", "48x27", "--samples", "2", env={"BLENDER_USER_RESOURCES": user})
+    result = run_python(
+        SCRIPT,
+        "--extension",
+        str(extension_zip),
+        "--output",
+        str(output),
+        "--resolution",
+        "48x27",
+        "--samples",
+        "2",
+        env={"BLENDER_USER_RESOURCES": user},
+    )
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     assert output.stat().st_size > 0
     assert users_blend.read_bytes() == b"the artist's work" and users_backup.read_bytes() == b"the artist's backup"
@@ -112,10 +127,30 @@ def test_headless_render_writes_image_and_blend(extension_zip, tmp_path):
 def test_several_auroras_over_a_frame_range_with_exposure(addon, extension_zip, tmp_path):
     user = tempfile.mkdtemp(prefix="aurora-render-user-")
     output = tmp_path / "shot.png"
-    result = run_python(SCRIPT, "--extension", str(extension_zip), "--output", str(output),
-                        "--preset", "rays", "--preset", "homogeneous_arc", "--quality", "preview",
-                        "--frames", "3-4", "--iso", "800", "--shutter", "15", "--resolution", "32x18",
-                        "--samples", "1", env={"BLENDER_USER_RESOURCES": user})
+    result = run_python(
+        SCRIPT,
+        "--extension",
+        str(extension_zip),
+        "--output",
+        str(output),
+        "--preset",
+        "rays",
+        "--preset",
+        "homogeneous_arc",
+        "--quality",
+        "preview",
+        "--frames",
+        "3-4",
+        "--iso",
+        "800",
+        "--shutter",
+        "15",
+        "--resolution",
+        "32x18",
+        "--samples",
+        "1",
+        env={"BLENDER_USER_RESOURCES": user},
+    )
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     assert sorted(p.name for p in tmp_path.glob("shot_*.png")) == ["shot_0003.png", "shot_0004.png"]
     assert "bake 'rays' (preview)" in result.stdout and "bake 'homogeneous_arc' (preview)" in result.stdout
@@ -143,10 +178,32 @@ def test_auto_camera_is_the_fisheye_for_overhead_forms_only():
 def test_animated_range_bakes_a_sequence_then_renders_an_mp4(addon, extension_zip, tmp_path):
     user = tempfile.mkdtemp(prefix="aurora-render-user-")
     output = tmp_path / "anim.png"
-    result = run_python(SCRIPT, "--extension", str(extension_zip), "--output", str(output),
-                        "--preset", "drifting_arc", "--quality", "preview", "--frames", "1-2", "--real-time",
-                        "--fps", "30", "--shutter", "0.02", "--video", "--resolution", "32x18", "--samples", "1",
-                        "--workers", "1", env={"BLENDER_USER_RESOURCES": user})
+    result = run_python(
+        SCRIPT,
+        "--extension",
+        str(extension_zip),
+        "--output",
+        str(output),
+        "--preset",
+        "drifting_arc",
+        "--quality",
+        "preview",
+        "--frames",
+        "1-2",
+        "--real-time",
+        "--fps",
+        "30",
+        "--shutter",
+        "0.02",
+        "--video",
+        "--resolution",
+        "32x18",
+        "--samples",
+        "1",
+        "--workers",
+        "1",
+        env={"BLENDER_USER_RESOURCES": user},
+    )
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     assert (tmp_path / "anim.mp4").stat().st_size > 0
     assert "bake animation 'Aurora' (frames 1-2: 2 baked" in result.stdout
@@ -166,10 +223,27 @@ def test_aurora_layer_frames_render_the_cycles_scene_pass_once(extension_zip, tm
     """--aurora-layer: the layer per frame composited over one Cycles scene pass (static scene)."""
     user = tempfile.mkdtemp(prefix="aurora-render-user-")
     output = tmp_path / "layer_####.png"
-    result = run_python(SCRIPT, "--extension", str(extension_zip), "--output", str(output), "--aurora-layer",
-                        "--preset", "homogeneous_arc", "--quality", "preview", "--frames", "1-2",
-                        "--resolution", "32x18", "--samples", "2", "--landscape", "tundra",
-                        env={"BLENDER_USER_RESOURCES": user})
+    result = run_python(
+        SCRIPT,
+        "--extension",
+        str(extension_zip),
+        "--output",
+        str(output),
+        "--aurora-layer",
+        "--preset",
+        "homogeneous_arc",
+        "--quality",
+        "preview",
+        "--frames",
+        "1-2",
+        "--resolution",
+        "32x18",
+        "--samples",
+        "2",
+        "--landscape",
+        "tundra",
+        env={"BLENDER_USER_RESOURCES": user},
+    )
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     assert "Cycles scene pass, once for all 2 frames" in result.stdout
     assert "aurora layer frame 1" in result.stdout and "aurora layer frame 2" in result.stdout
@@ -181,10 +255,35 @@ def test_aurora_layer_follows_a_drifting_arc_sequence_into_an_mp4(extension_zip,
     """--aurora-layer over a VDB sequence with drift keyframes: one Cycles scene pass, one video."""
     user = tempfile.mkdtemp(prefix="aurora-render-user-")
     output = tmp_path / "drift.png"
-    result = run_python(SCRIPT, "--extension", str(extension_zip), "--output", str(output), "--aurora-layer",
-                        "--preset", "drifting_arc", "--quality", "preview", "--frames", "1-2", "--real-time",
-                        "--fps", "30", "--shutter", "0.02", "--video", "--resolution", "32x18", "--samples", "1",
-                        "--workers", "1", "--landscape", "tundra", env={"BLENDER_USER_RESOURCES": user})
+    result = run_python(
+        SCRIPT,
+        "--extension",
+        str(extension_zip),
+        "--output",
+        str(output),
+        "--aurora-layer",
+        "--preset",
+        "drifting_arc",
+        "--quality",
+        "preview",
+        "--frames",
+        "1-2",
+        "--real-time",
+        "--fps",
+        "30",
+        "--shutter",
+        "0.02",
+        "--video",
+        "--resolution",
+        "32x18",
+        "--samples",
+        "1",
+        "--workers",
+        "1",
+        "--landscape",
+        "tundra",
+        env={"BLENDER_USER_RESOURCES": user},
+    )
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     assert "Cycles scene pass, once for all 2 frames" in result.stdout
     assert (tmp_path / "drift.mp4").stat().st_size > 0

@@ -88,10 +88,10 @@ def project(scene, camera, enu, resolution):
 def centroid(pixels, column, row, half=3):
     luminance = pixels @ np.array([0.2126, 0.7152, 0.0722])
     c0, r0 = int(round(column)), int(round(row))
-    window = luminance[r0 - half:r0 + half + 1, c0 - half:c0 + half + 1]
+    window = luminance[r0 - half : r0 + half + 1, c0 - half : c0 + half + 1]
     window = window - np.median(luminance)
     window = np.clip(window, 0.0, None)
-    rows, cols = np.mgrid[r0 - half:r0 + half + 1, c0 - half:c0 + half + 1]
+    rows, cols = np.mgrid[r0 - half : r0 + half + 1, c0 - half : c0 + half + 1]
     total = window.sum()
     return (cols * window).sum() / total, (rows * window).sum() / total, total
 
@@ -110,13 +110,25 @@ def astropy_direction(hip_index_fields, catalogue_fields):
 
     ra, dec, pmra, pmdec = catalogue_fields
     t = Time(WHEN.rstrip("Z"), scale="utc")
-    coords = SkyCoord(ra=ra * u.rad, dec=dec * u.rad, pm_ra_cosdec=pmra * u.mas / u.yr, pm_dec=pmdec * u.mas / u.yr,
-                      distance=1e6 * u.pc, obstime=Time(1991.25, format="jyear"), frame="icrs")
+    coords = SkyCoord(
+        ra=ra * u.rad,
+        dec=dec * u.rad,
+        pm_ra_cosdec=pmra * u.mas / u.yr,
+        pm_dec=pmdec * u.mas / u.yr,
+        distance=1e6 * u.pc,
+        obstime=Time(1991.25, format="jyear"),
+        frame="icrs",
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        frame = AltAz(obstime=t, location=EarthLocation(lat=SITE[0] * u.deg, lon=SITE[1] * u.deg, height=0 * u.m),
-                      pressure=1010 * u.hPa, temperature=-10 * u.deg_C, relative_humidity=0.3,
-                      obswl=0.55 * u.micron)
+        frame = AltAz(
+            obstime=t,
+            location=EarthLocation(lat=SITE[0] * u.deg, lon=SITE[1] * u.deg, height=0 * u.m),
+            pressure=1010 * u.hPa,
+            temperature=-10 * u.deg_C,
+            relative_humidity=0.3,
+            obswl=0.55 * u.micron,
+        )
         altaz = coords.apply_space_motion(new_obstime=t).transform_to(frame)
     alt, az = np.radians(altaz.alt.deg), np.radians(altaz.az.deg)
     return np.stack([np.cos(alt) * np.sin(az), np.cos(alt) * np.cos(az), np.sin(alt)], axis=-1)
@@ -141,8 +153,10 @@ def test_star_images_land_on_their_apparent_places(addon, tmp_path):
 
     catalogue = stars.load_catalogue()
     rows = [int(np.flatnonzero(catalogue.hip == hip)[0]) for hip in field["hip"][members]]
-    oracle = astropy_direction(None, (catalogue.ra_rad[rows], catalogue.dec_rad[rows],
-                                      catalogue.pm_ra_masyr[rows], catalogue.pm_dec_masyr[rows]))
+    oracle = astropy_direction(
+        None,
+        (catalogue.ra_rad[rows], catalogue.dec_rad[rows], catalogue.pm_ra_masyr[rows], catalogue.pm_dec_masyr[rows]),
+    )
     expected_dirs = oracle if oracle is not None else field["enu"][members]
     checked = 0
     for enu in expected_dirs:
@@ -232,8 +246,10 @@ def test_extinction_dims_a_slab_at_ten_degrees_by_the_expected_factor(addon, tmp
 
 
 def count_blocks():
-    return {name: len(getattr(bpy.data, name)) for name in ("objects", "meshes", "materials", "worlds", "lights",
-                                                             "collections")}
+    return {
+        name: len(getattr(bpy.data, name))
+        for name in ("objects", "meshes", "materials", "worlds", "lights", "collections")
+    }
 
 
 def test_bad_site_time_or_catalogue_builds_nothing(addon, tmp_path, monkeypatch):
@@ -311,7 +327,8 @@ def test_expose_for_aurora_meters_the_aurora_to_the_chosen_level(addon):
     # The metering render leaves the scene as it was (sky strength rescaled by the new gain only).
     gain_ratio = scene.aurora.shutter_s / shutter
     assert scene.world.node_tree.nodes["Background"].inputs["Strength"].default_value == pytest.approx(
-        strength * gain_ratio, rel=1e-5)
+        strength * gain_ratio, rel=1e-5
+    )
     assert all(not o.hide_render for o in scene.objects)
     assert bpy.ops.aurora.expose_for_aurora(target=1.0, adjust="ISO", width=64) == {"FINISHED"}
     assert scene.aurora.shutter_s == pytest.approx(shutter * gain_ratio)
@@ -344,4 +361,5 @@ def test_exposure_rig_puts_one_gain_on_aurora_sky_and_moonlight(addon):
     assert lamp.energy == pytest.approx(lamp[sky.ILLUMINANCE_KEY] * gain)
     world = scene.world
     assert world.node_tree.nodes["Background"].inputs["Strength"].default_value == pytest.approx(
-        world[scene_build.SKY_LUMINANCE_KEY] * gain)
+        world[scene_build.SKY_LUMINANCE_KEY] * gain
+    )

@@ -48,8 +48,15 @@ def test_parse_utc_rejects_malformed_time_with_a_clear_message(bad):
         astronomy.parse_utc(bad)
 
 
-@pytest.mark.parametrize("lat, lon, name", [(90.5, 0.0, "latitude_deg"), (-91.0, 0.0, "latitude_deg"),
-                                            (float("nan"), 0.0, "latitude_deg"), (0.0, 400.0, "longitude_deg")])
+@pytest.mark.parametrize(
+    "lat, lon, name",
+    [
+        (90.5, 0.0, "latitude_deg"),
+        (-91.0, 0.0, "latitude_deg"),
+        (float("nan"), 0.0, "latitude_deg"),
+        (0.0, 400.0, "longitude_deg"),
+    ],
+)
 def test_bad_site_is_refused_naming_the_parameter_and_range(lat, lon, name):
     with pytest.raises(ValueError, match=rf"{name}.*-?\d+\.\.\d+"):
         astronomy.altaz(0.0, 0.0, lat, lon, astronomy.J2000)
@@ -60,7 +67,8 @@ def test_gmst_matches_the_usno_example():
     assert astronomy.gmst_deg(astronomy.J2000) == pytest.approx(18.697374558 * 15.0, abs=1e-9)
     # One solar day later the sky has turned 360.9856°.
     assert (astronomy.gmst_deg(astronomy.J2000 + 1.0) - astronomy.gmst_deg(astronomy.J2000)) % 360 == pytest.approx(
-        0.98564736629, abs=1e-6)
+        0.98564736629, abs=1e-6
+    )
 
 
 def test_polaris_altitude_equals_latitude(catalogue):
@@ -74,15 +82,17 @@ def test_polaris_altitude_equals_latitude(catalogue):
     assert polaris.size == 1
     args = [getattr(catalogue, f)[polaris] for f in ("ra_rad", "dec_rad", "pm_ra_masyr", "pm_dec_masyr")]
     for lat, lon in (SITE, (60.0, -150.0), (45.0, 100.0)):
-        alt, _az, _enu = astronomy.star_directions(*args, stars.CATALOGUE_EPOCH, lat, lon,
-                                                   astronomy.parse_utc("2026-12-16T02:30:00Z"))
+        alt, _az, _enu = astronomy.star_directions(
+            *args, stars.CATALOGUE_EPOCH, lat, lon, astronomy.parse_utc("2026-12-16T02:30:00Z")
+        )
         if (lat, lon) == SITE:
             assert alt[0] == pytest.approx(lat, abs=0.3)
         base = astronomy.parse_utc(WHEN)
 
         day = [base + dt.timedelta(hours=h) for h in np.arange(0.0, 23.9345, 23.9345 / 48)]
-        true_alts = [astronomy.star_directions(*args, stars.CATALOGUE_EPOCH, lat, lon, t, refraction=False)[0][0]
-                     for t in day]
+        true_alts = [
+            astronomy.star_directions(*args, stars.CATALOGUE_EPOCH, lat, lon, t, refraction=False)[0][0] for t in day
+        ]
         assert np.mean(true_alts) == pytest.approx(lat, abs=0.02)
         assert np.ptp(true_alts) == pytest.approx(2 * 0.63, abs=0.05)
 
@@ -106,13 +116,26 @@ def test_star_places_match_astropy(catalogue):
     when = astronomy.parse_utc(WHEN)
     for lat, lon in (SITE, (-33.9, 18.4), (64.8, -147.7)):
         alt, az, enu = astronomy.star_directions(
-            catalogue.ra_rad[idx], catalogue.dec_rad[idx], catalogue.pm_ra_masyr[idx], catalogue.pm_dec_masyr[idx],
-            stars.CATALOGUE_EPOCH, lat, lon, when, refraction=False)
+            catalogue.ra_rad[idx],
+            catalogue.dec_rad[idx],
+            catalogue.pm_ra_masyr[idx],
+            catalogue.pm_dec_masyr[idx],
+            stars.CATALOGUE_EPOCH,
+            lat,
+            lon,
+            when,
+            refraction=False,
+        )
         t = Time(WHEN.rstrip("Z"), scale="utc")
-        coords = SkyCoord(ra=catalogue.ra_rad[idx] * u.rad, dec=catalogue.dec_rad[idx] * u.rad,
-                          pm_ra_cosdec=catalogue.pm_ra_masyr[idx] * u.mas / u.yr,
-                          pm_dec=catalogue.pm_dec_masyr[idx] * u.mas / u.yr, distance=1e6 * u.pc,
-                          obstime=Time(stars.CATALOGUE_EPOCH, format="jyear"), frame="icrs")
+        coords = SkyCoord(
+            ra=catalogue.ra_rad[idx] * u.rad,
+            dec=catalogue.dec_rad[idx] * u.rad,
+            pm_ra_cosdec=catalogue.pm_ra_masyr[idx] * u.mas / u.yr,
+            pm_dec=catalogue.pm_dec_masyr[idx] * u.mas / u.yr,
+            distance=1e6 * u.pc,
+            obstime=Time(stars.CATALOGUE_EPOCH, format="jyear"),
+            frame="icrs",
+        )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             frame = AltAz(obstime=t, location=EarthLocation(lat=lat * u.deg, lon=lon * u.deg, height=0 * u.m))
@@ -129,8 +152,14 @@ def test_refracted_altitudes_match_astropy_above_ten_degrees():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         dry = AltAz(obstime=t, location=loc)
-        wet = AltAz(obstime=t, location=loc, pressure=1010 * u.hPa, temperature=-10 * u.deg_C,
-                    relative_humidity=0.5, obswl=0.55 * u.micron)
+        wet = AltAz(
+            obstime=t,
+            location=loc,
+            pressure=1010 * u.hPa,
+            temperature=-10 * u.deg_C,
+            relative_humidity=0.5,
+            obswl=0.55 * u.micron,
+        )
         coords = SkyCoord(alt=np.array([10.0, 15.0, 30.0, 60.0]) * u.deg, az=np.zeros(4) * u.deg, frame=dry)
         refracted = coords.transform_to(wet).alt.deg
     ours = coords.alt.deg + astronomy.refraction_deg(coords.alt.deg, 1010.0, -10.0)

@@ -1,7 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Tests of physics.atmosphere: the USSA76 table and its log-linear interpolation."""
 
-
 import numpy as np
 import pytest
 

@@ -201,8 +201,10 @@ def _write(path: Path, body: str) -> Path:
 
 
 def test_load_table_reads_names_units_and_column_order(tmp_path):
-    p = _write(tmp_path / "t.csv", "n_O_per_cm3,altitude_km,T_K,n_N2_per_cm3,n_O2_per_cm3\n"
-                                   "1e10,100,200,1e12,1e11\n2e9,110,250,1e11,1e10\n")
+    p = _write(
+        tmp_path / "t.csv",
+        "n_O_per_cm3,altitude_km,T_K,n_N2_per_cm3,n_O2_per_cm3\n1e10,100,200,1e12,1e11\n2e9,110,250,1e11,1e10\n",
+    )
     t = load_table(p)
     assert t.name == "test table" and t.rho_kg_m3 is None
     np.testing.assert_array_equal(t.altitude_m, [100e3, 110e3])
@@ -211,17 +213,21 @@ def test_load_table_reads_names_units_and_column_order(tmp_path):
     np.testing.assert_array_equal(t.temperature_k, [200, 250])
     # no rho column: mass density is the N2 + O2 + O sum
     assert mass_density(np.array([100e3]), t)[0] == pytest.approx(
-        (1e18 * 28.0134 + 1e17 * 31.9988 + 1e16 * 15.9994) * 1.66053906660e-27)
+        (1e18 * 28.0134 + 1e17 * 31.9988 + 1e16 * 15.9994) * 1.66053906660e-27
+    )
 
 
-@pytest.mark.parametrize("body, message", [
-    ("altitude_km,T_K,n_N2_per_cm3,n_O2_per_cm3\n100,200,1,1\n110,200,1,1\n", "columns"),
-    ("altitude_km,T_K,n_N2_per_cm3,n_O2_per_cm3,n_O_per_cm3\n110,200,1,1,1\n100,200,1,1,1\n", "increasing"),
-    ("altitude_km,T_K,n_N2_per_cm3,n_O2_per_cm3,n_O_per_cm3\n100,200,1,1,1\n110,200,1,-1,1\n", "positive"),
-    ("altitude_km,T_K,n_N2_per_cm3,n_O2_per_cm3,n_O_per_cm3\n100,200,1,1,1\n110,200,1,nan,1\n", "finite"),
-    ("altitude_km,T_K,n_N2_per_cm3,n_O2_per_cm3,n_O_per_cm3\n100,200,1,1,x\n110,200,1,1,1\n", "row"),
-    ("altitude_km,T_K,n_N2_per_cm3,n_O2_per_cm3,n_O_per_cm3\n100,200,1,1,1\n", "two rows"),
-])
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        ("altitude_km,T_K,n_N2_per_cm3,n_O2_per_cm3\n100,200,1,1\n110,200,1,1\n", "columns"),
+        ("altitude_km,T_K,n_N2_per_cm3,n_O2_per_cm3,n_O_per_cm3\n110,200,1,1,1\n100,200,1,1,1\n", "increasing"),
+        ("altitude_km,T_K,n_N2_per_cm3,n_O2_per_cm3,n_O_per_cm3\n100,200,1,1,1\n110,200,1,-1,1\n", "positive"),
+        ("altitude_km,T_K,n_N2_per_cm3,n_O2_per_cm3,n_O_per_cm3\n100,200,1,1,1\n110,200,1,nan,1\n", "finite"),
+        ("altitude_km,T_K,n_N2_per_cm3,n_O2_per_cm3,n_O_per_cm3\n100,200,1,1,x\n110,200,1,1,1\n", "row"),
+        ("altitude_km,T_K,n_N2_per_cm3,n_O2_per_cm3,n_O_per_cm3\n100,200,1,1,1\n", "two rows"),
+    ],
+)
 def test_load_table_rejects_bad_files_naming_them(tmp_path, body, message):
     p = _write(tmp_path / "bad.csv", body)
     with pytest.raises(ValueError, match=message) as err:
@@ -230,9 +236,11 @@ def test_load_table_rejects_bad_files_naming_them(tmp_path, body, message):
 
 
 def test_import_reads_no_table_and_loading_needs_no_pymsis():
-    code = ("import sys, physics.atmosphere as a; assert not a.ATMOSPHERES._tables; "
-            "[a.atmosphere(n) for n in a.ATMOSPHERES]; "
-            "print(sorted({'pymsis', 'ussa1976', 'xarray', 'pandas', 'bpy'} & set(sys.modules)))")
+    code = (
+        "import sys, physics.atmosphere as a; assert not a.ATMOSPHERES._tables; "
+        "[a.atmosphere(n) for n in a.ATMOSPHERES]; "
+        "print(sorted({'pymsis', 'ussa1976', 'xarray', 'pandas', 'bpy'} & set(sys.modules)))"
+    )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "[]"

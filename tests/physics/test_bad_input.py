@@ -18,17 +18,21 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "physics", *args], capture_output=True, text=True, cwd=REPO,
-                          timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "physics", *args], capture_output=True, text=True, cwd=REPO, timeout=120
+    )
 
 
-@pytest.mark.parametrize("shape, words", [
-    ("nested", ["nested too deeply"]),
-    ("huge", ["larger than", "MiB"]),
-    ("binary", ["not UTF-8 text"]),
-    ("nul", ["not UTF-8 text"]),
-    ("folder", ["not a regular file"]),
-])
+@pytest.mark.parametrize(
+    "shape, words",
+    [
+        ("nested", ["nested too deeply"]),
+        ("huge", ["larger than", "MiB"]),
+        ("binary", ["not UTF-8 text"]),
+        ("nul", ["not UTF-8 text"]),
+        ("folder", ["not a regular file"]),
+    ],
+)
 def test_preset_files_of_any_shape_get_one_line_naming_the_file(tmp_path, shape, words):
     path = tmp_path / f"{shape}.toml"
     if shape == "nested":
@@ -63,12 +67,15 @@ def test_nested_values_in_a_preset_name_the_key(tmp_path):
         load_preset(path)
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--flux-erg", "1e308"], ["--flux-erg", "valid range [0, 1000]"]),
-    (["--flux-erg", "1e30"], ["--flux-erg", "valid range"]),
-    (["--target-kr", "1e300"], ["--target-kr", "valid range [0, 10000]"]),
-    (["--energy-kev", "1e300", "--flux-erg", "1"], ["energy", "1000"]),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--flux-erg", "1e308"], ["--flux-erg", "valid range [0, 1000]"]),
+        (["--flux-erg", "1e30"], ["--flux-erg", "valid range"]),
+        (["--target-kr", "1e300"], ["--target-kr", "valid range [0, 10000]"]),
+        (["--energy-kev", "1e300", "--flux-erg", "1"], ["energy", "1000"]),
+    ],
+)
 def test_profile_refuses_what_would_overflow_never_prints_inf(args, words):
     base = ["profile", "--spectrum", "maxwellian"]
     if "--energy-kev" not in args:
@@ -111,8 +118,10 @@ def test_a_field_too_flat_for_beams_to_descend_is_an_error_that_says_why(inclina
 
 
 def test_a_site_whose_field_is_too_flat_names_the_site():
-    params = with_overrides(load_preset("homogeneous_arc"), {
-        "field.latitude_deg": -12.05, "field.longitude_deg": -75.3, "field.year": 2025.0})  # Huancayo: dip equator
+    params = with_overrides(
+        load_preset("homogeneous_arc"),
+        {"field.latitude_deg": -12.05, "field.longitude_deg": -75.3, "field.year": 2025.0},
+    )  # Huancayo: dip equator
     with pytest.raises(ValueError, match="field.latitude_deg = -12.05.*cannot descend"):
         budget.check(params)
 
@@ -126,8 +135,10 @@ def test_steep_fields_and_every_preset_pass():
 
 
 def test_drift_errors_name_the_drift_and_shutter_not_a_moved_point():
-    params = with_overrides(load_preset("homogeneous_arc"), {
-        "sheet.drift_kms": [50.0, 0.0], "grid.shutter_s": 3600.0, "grid.time_samples": 2})
+    params = with_overrides(
+        load_preset("homogeneous_arc"),
+        {"sheet.drift_kms": [50.0, 0.0], "grid.shutter_s": 3600.0, "grid.time_samples": 2},
+    )
     with pytest.raises(ValueError) as error:
         budget.check(params)
         from physics import bake  # noqa: F401  (only reached if check let it through)

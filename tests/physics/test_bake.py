@@ -26,8 +26,9 @@ class _FakeParams:
     seed = 11
     beams = SimpleNamespace()  # read only by the (faked) walk
     grid = SimpleNamespace(voxel_size_m=500.0, shutter_s=0.0, time_samples=0, spread=True)
-    sheets = (SimpleNamespace(bottom_km=90.0, top_km=150.0, spectrum_model=lambda: Monoenergetic(5.0),
-                              drift_kms=(0.0, 0.0)),)
+    sheets = (
+        SimpleNamespace(bottom_km=90.0, top_km=150.0, spectrum_model=lambda: Monoenergetic(5.0), drift_kms=(0.0, 0.0)),
+    )
 
     def parameter_hash(self):
         return "f" * 64
@@ -46,9 +47,15 @@ def _fake_beams(n_beams=40, steps=50, seed=0):
             z = np.linspace(150e3, 90e3, steps)[None, :] + np.zeros((10, 1))
             pos = np.stack([x, np.full_like(x, 2e5), z], axis=-1).reshape(-1, 3)
             n = pos.shape[0]
-            yield SimpleNamespace(position=pos, altitude=pos[:, 2], power=np.full(n, 100.0 / steps),
-                                  energy_kev=np.full(n, 5.0, np.float32), t=np.zeros(n, np.float32),
-                                  beam_id=np.repeat(np.arange(b, b + 10), steps), __len__=None)
+            yield SimpleNamespace(
+                position=pos,
+                altitude=pos[:, 2],
+                power=np.full(n, 100.0 / steps),
+                energy_kev=np.full(n, 5.0, np.float32),
+                t=np.zeros(n, np.float32),
+                beam_id=np.repeat(np.arange(b, b + 10), steps),
+                __len__=None,
+            )
             if progress:
                 progress(min(1.0, (b + 10) / n_beams))
 
@@ -57,13 +64,30 @@ def _fake_beams(n_beams=40, steps=50, seed=0):
         from physics.emission import DEFAULT_MODEL, resolve_atmosphere
         from physics.resolve import Plan
 
-        sheet = SimpleNamespace(beams=n_beams, beam_offset=0, energy_kev=5.0, geometry=SimpleNamespace(sheet_index=0),
-                                block_beams=n_beams, dt=0.01)
-        weights = (DepositionWeights.for_spectrum(Monoenergetic(5.0), 90e3, 150e3,
-                                                  atmosphere=resolve_atmosphere(DEFAULT_MODEL.atmosphere)),)
-        return Plan(params=params, inclination_deg=90.0, declination_deg=0.0, field=np.array([0.0, 0.0, -1.0]),
-                    descent=np.array([0.0, 0.0, -1.0]), energy_flux=(1.0,), deposition=weights,
-                    times=np.zeros(1), instants=((sheet,),))
+        sheet = SimpleNamespace(
+            beams=n_beams,
+            beam_offset=0,
+            energy_kev=5.0,
+            geometry=SimpleNamespace(sheet_index=0),
+            block_beams=n_beams,
+            dt=0.01,
+        )
+        weights = (
+            DepositionWeights.for_spectrum(
+                Monoenergetic(5.0), 90e3, 150e3, atmosphere=resolve_atmosphere(DEFAULT_MODEL.atmosphere)
+            ),
+        )
+        return Plan(
+            params=params,
+            inclination_deg=90.0,
+            declination_deg=0.0,
+            field=np.array([0.0, 0.0, -1.0]),
+            descent=np.array([0.0, 0.0, -1.0]),
+            energy_flux=(1.0,),
+            deposition=weights,
+            times=np.zeros(1),
+            instants=((sheet,),),
+        )
 
     return SimpleNamespace(walk=walk, resolve=resolve)
 
@@ -112,8 +136,9 @@ def test_fake_chain_stats_and_file(tmp_path, fake):
     from physics.deposition import DepositionWeights
 
     z = np.linspace(150e3, 90e3, 50)
-    weights = DepositionWeights.for_spectrum(Monoenergetic(5.0), 90e3, 150e3,
-                                             atmosphere=resolve_atmosphere(DEFAULT_MODEL.atmosphere))(z)
+    weights = DepositionWeights.for_spectrum(
+        Monoenergetic(5.0), 90e3, 150e3, atmosphere=resolve_atmosphere(DEFAULT_MODEL.atmosphere)
+    )(z)
     expected_4278 = 40 * (100.0 / 50 * weights * line_yields(z)[:, 0]).sum() / (35 * 1.602176634e-19)
     assert stats["photons_per_s"]["emission_4278"] == pytest.approx(expected_4278, rel=1e-5)
     vol = 500.0**3 * 1e6
@@ -182,11 +207,15 @@ def _small(**sheet):
     return with_overrides(load_preset("homogeneous_arc"), overrides)
 
 
-_CUT_SHORT = pytest.mark.xfail(strict=True, reason=(
-    "with the default path variation (dL = 0.1) the sheet deposits up to 2.8 % more than its flux: a beam cut short "
-    "by dL spreads its whole power, P_b dt/t_max per step, over the part of the span it covers, while the "
-    "deposition weights are normalised over the whole span (physics.deposition.DepositionWeights; its note says "
-    "such beams lose the energy below their end)"))
+_CUT_SHORT = pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "with the default path variation (dL = 0.1) the sheet deposits up to 2.8 % more than its flux: a beam cut short "
+        "by dL spreads its whole power, P_b dt/t_max per step, over the part of the span it covers, while the "
+        "deposition weights are normalised over the whole span (physics.deposition.DepositionWeights; its note says "
+        "such beams lose the energy below their end)"
+    ),
+)
 
 
 @pytest.mark.parametrize("path_variation", [0.0, pytest.param(None, marks=_CUT_SHORT)], ids=["no_dL", "default_dL"])

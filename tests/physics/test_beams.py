@@ -24,8 +24,9 @@ from physics.params import AuroraParams, BeamParams, SheetParams, load_preset
 
 
 def small(beams=None, seed=3, field=None, **sheet):
-    base = dict(points_km=((-20.0, 200.0), (20.0, 200.0)), wavelength_km=20.0, points_per_wave=20,
-                layers=0, thickness_km=1.0)
+    base = dict(
+        points_km=((-20.0, 200.0), (20.0, 200.0)), wavelength_km=20.0, points_per_wave=20, layers=0, thickness_km=1.0
+    )
     base.update(sheet)
     kw = {}
     if field is not None:
@@ -35,8 +36,10 @@ def small(beams=None, seed=3, field=None, **sheet):
 
 def collect(params, **kw):
     chunks = list(simulate(params, **kw))
-    cat = {f: np.concatenate([getattr(c, f) for c in chunks]) for f in
-           ("position", "altitude", "beam_id", "energy_kev", "t", "power")}
+    cat = {
+        f: np.concatenate([getattr(c, f) for c in chunks])
+        for f in ("position", "altitude", "beam_id", "energy_kev", "t", "power")
+    }
     return chunks, cat
 
 
@@ -105,8 +108,9 @@ def test_mean_along_field_descent_per_step_is_L_dt_over_2(alpha_deg):
 
 def test_lateral_spread_matches_the_random_walk():
     alpha = 2.5
-    bp = BeamParams(per_point=20, loss_cone_deg=alpha, loss_cone_decrease_deg=0.0, path_variation=0.0,
-                    depth_noise_km=0.0)
+    bp = BeamParams(
+        per_point=20, loss_cone_deg=alpha, loss_cone_decrease_deg=0.0, path_variation=0.0, depth_noise_km=0.0
+    )
     p = small(beams=bp)
     d, plans = plan(p)
     sp = plans[0]
@@ -130,8 +134,7 @@ def test_lateral_spread_matches_the_random_walk():
 def test_tilt_decreases_with_depth():
     # theta = alpha_D - t d_alpha: with d_alpha = alpha_D the lateral steps vanish at t = 1
     a = 3.0
-    bp = BeamParams(per_point=10, loss_cone_deg=a, loss_cone_decrease_deg=a, path_variation=0.0,
-                    depth_noise_km=0.0)
+    bp = BeamParams(per_point=10, loss_cone_deg=a, loss_cone_decrease_deg=a, path_variation=0.0, depth_noise_km=0.0)
     p = small(beams=bp)
     d, plans = plan(p)
     _, cat = collect(p)
@@ -270,8 +273,7 @@ def test_along_field_distance_is_the_integral_of_cos_theta():
     # s = (P - P0) . d = L (t - c(t)) = L (sin a - sin(a - t da)) / da, the exact integral (Notes);
     # to the rounding of the chunk's float32 t (~1e-7 L at most, ~1.5e-8 L on average)
     a, da = 6.0, 4.0
-    bp = BeamParams(per_point=4, loss_cone_deg=a, loss_cone_decrease_deg=da, path_variation=0.3,
-                    depth_noise_km=0.0)
+    bp = BeamParams(per_point=4, loss_cone_deg=a, loss_cone_decrease_deg=da, path_variation=0.3, depth_noise_km=0.0)
     p = small(beams=bp)
     d, plans = plan(p)
     sp = plans[0]
@@ -299,8 +301,10 @@ def test_streamed_chunks_stay_valid_while_views_of_them_are_kept():
     _, cat = collect(p)
     np.testing.assert_array_equal(np.concatenate([v[0] for v in kept]), cat["position"][:, 2])
     # a consumer that drops every chunk before the next (the arrays are reused) sees the same points
-    streamed = [np.column_stack([c.position, c.altitude, c.t, c.power, c.beam_id, c.energy_kev])
-                for c in simulate(p, chunk_points=5000)]
+    streamed = [
+        np.column_stack([c.position, c.altitude, c.t, c.power, c.beam_id, c.energy_kev])
+        for c in simulate(p, chunk_points=5000)
+    ]
     ref = np.column_stack([cat[f] for f in ("position", "altitude", "t", "power", "beam_id", "energy_kev")])
     np.testing.assert_array_equal(np.concatenate(streamed), ref)
 

@@ -61,8 +61,13 @@ def _half_digit(value: float) -> float:
 def test_the_codes_efficiencies_are_the_fits(maxwellian):
     # what tools/fit_emission.py prints, to the SIGNIFICANT digits the code carries
     assert fe.rounded(fe.fit(maxwellian)) == CALIBRATED
-    assert CALIBRATED == (chemistry.YIELD_4278_N2, chemistry.N2A_PER_ION_PAIR, chemistry.O1S_PER_O_IONIZATION,
-                          chemistry.O1D_PER_ION_PAIR, chemistry.O1D_PER_O_IONIZATION)
+    assert CALIBRATED == (
+        chemistry.YIELD_4278_N2,
+        chemistry.N2A_PER_ION_PAIR,
+        chemistry.O1S_PER_O_IONIZATION,
+        chemistry.O1D_PER_ION_PAIR,
+        chemistry.O1D_PER_O_IONIZATION,
+    )
 
 
 def test_the_fit_recovers_efficiencies_that_made_the_data(maxwellian):
@@ -71,19 +76,28 @@ def test_the_fit_recovers_efficiencies_that_made_the_data(maxwellian):
     truth = Efficiencies(0.03, 0.61, 0.09, 1.1, 1.1)
     made = fe.Basis(maxwellian.cases, maxwellian.offset, maxwellian.slope)
     columns = made.columns(truth)
-    direct = np.array([line_profiles(fe.GRID_M, c.spectrum_model(), 1.0, c.table, truth).column_rayleigh
-                       for c in maxwellian.cases])
+    direct = np.array(
+        [line_profiles(fe.GRID_M, c.spectrum_model(), 1.0, c.table, truth).column_rayleigh for c in maxwellian.cases]
+    )
     np.testing.assert_allclose(columns, direct, rtol=1e-12)  # the model is affine in the efficiencies
-    synthetic = fe.Basis(tuple(c.__class__(c.spectrum, c.energy_kev, c.f107, tuple(col), c.peak_km, c.ratios)
-                               for c, col in zip(maxwellian.cases, columns)), maxwellian.offset, maxwellian.slope)
+    synthetic = fe.Basis(
+        tuple(
+            c.__class__(c.spectrum, c.energy_kev, c.f107, tuple(col), c.peak_km, c.ratios)
+            for c, col in zip(maxwellian.cases, columns)
+        ),
+        maxwellian.offset,
+        maxwellian.slope,
+    )
     np.testing.assert_allclose(fe.fit(synthetic), truth, rtol=1e-9)
 
 
 def test_docstring_quotes_the_fits_errors(maxwellian):
     # the Calibration section's figures are the tool's: in-sample and leave-one-energy-out rms
     err, loo = fe.log_errors(maxwellian, CALIBRATED), fe.leave_one_energy_out(maxwellian)
-    quoted = re.search(r"rms of ln I\s+([\d.]+) / ([\d.]+) / ([\d.]+) %, held out\s+([\d.]+) / ([\d.]+) / ([\d.]+) %",
-                       chemistry.__doc__)
+    quoted = re.search(
+        r"rms of ln I\s+([\d.]+) / ([\d.]+) / ([\d.]+) %, held out\s+([\d.]+) / ([\d.]+) / ([\d.]+) %",
+        chemistry.__doc__,
+    )
     assert quoted, "the Calibration section must quote the fit's rms errors"
     expected = [f"{100 * fe.rms(e[:, k]):.1f}" for e in (err, loo) for k in range(3)]
     assert list(quoted.groups()) == expected
@@ -98,14 +112,24 @@ def test_held_out_energies_within_glows_own_activity_spread(maxwellian):
         assert fe.rms(loo[:, k]) <= spread[k], (fe.LINES[k], fe.rms(loo[:, k]), spread[k])
 
 
-@pytest.mark.parametrize("line", [
-    0,
-    pytest.param(1, marks=pytest.mark.xfail(strict=True, reason=(
-        "fitted on one activity, the other's 557.7 nm columns come out at 6.0 % rms, no closer than GLOW's own "
-        "change between F10.7 = 70 and 150 (5.6 %): from NRLMSIS 2.1 low to medium our 557.7 column grows most at "
-        "soft energies (+13 % at 0.5 keV, +4 % at 10 keV) where GLOW's grows most at hard ones (+1 %, +8 %)"))),
-    2,
-])
+@pytest.mark.parametrize(
+    "line",
+    [
+        0,
+        pytest.param(
+            1,
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason=(
+                    "fitted on one activity, the other's 557.7 nm columns come out at 6.0 % rms, no closer than GLOW's own "
+                    "change between F10.7 = 70 and 150 (5.6 %): from NRLMSIS 2.1 low to medium our 557.7 column grows most at "
+                    "soft energies (+13 % at 0.5 keV, +4 % at 10 keV) where GLOW's grows most at hard ones (+1 %, +8 %)"
+                ),
+            ),
+        ),
+        2,
+    ],
+)
 def test_held_out_activity_within_glows_own_activity_spread(maxwellian, line):
     # fitted on F10.7 = 70 alone, predicting 150, and the other way round
     across = fe.across_activity(maxwellian)
@@ -134,13 +158,20 @@ def test_never_fitted_mono_green_peak_in_the_models_band(case):
     assert lo <= z <= hi
 
 
-_SOFT = pytest.mark.xfail(strict=True, reason=(
-    "E0 = 0.5 keV: Fang 2008 puts this spectrum's ionization peak 13-14 km under GLOW's 153 km (139.5-140 km on "
-    "NRLMSIS 2.1 low and on MSIS-00 at GLOW's date): a deposition-model difference the line chemistry inherits"))
+_SOFT = pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "E0 = 0.5 keV: Fang 2008 puts this spectrum's ionization peak 13-14 km under GLOW's 153 km (139.5-140 km on "
+        "NRLMSIS 2.1 low and on MSIS-00 at GLOW's date): a deposition-model difference the line chemistry inherits"
+    ),
+)
 
 
-@pytest.mark.parametrize("case", [pytest.param(c, marks=_SOFT) if c.energy_kev < 1 else c
-                                  for c in cases("maxwellian")], ids=lambda c: f"{c.energy_kev:g}keV-F{c.f107}")
+@pytest.mark.parametrize(
+    "case",
+    [pytest.param(c, marks=_SOFT) if c.energy_kev < 1 else c for c in cases("maxwellian")],
+    ids=lambda c: f"{c.energy_kev:g}keV-F{c.f107}",
+)
 def test_never_fitted_maxwellian_blue_and_green_peaks(case):
     # GLOW gives 427.8 peaks at F10.7 = 70 only; the band is GLOW's value at both activities +-3 km
     peak = line_profiles(fe.GRID_M, case.spectrum_model(), 1.0, case.table).peak_altitude_m / 1e3
@@ -167,17 +198,34 @@ def build_scatter() -> np.ndarray:
     return np.max(np.abs(np.log(np.array([ours[k] for k in published]) / np.array(list(published.values())))), axis=0)
 
 
-@pytest.mark.parametrize("line", [
-    0,
-    pytest.param(1, marks=pytest.mark.xfail(strict=True, reason=(
-        "at F10.7 = 200, Ap = 30 our 557.7 nm columns come out 16-19 % under GLOW's for E0 = 0.5-1 keV: from "
-        "NRLMSIS 2.1 medium to high they fall by 28 % at 0.5 keV and 8 % at 10 keV where GLOW's fall by 4 % and "
-        "17 %, the activity trend seen across F10.7 = 70 / 150"))),
-    pytest.param(2, marks=pytest.mark.xfail(strict=True, reason=(
-        "at F10.7 = 200, Ap = 30 our 630.0 nm columns are 40-51 % over GLOW's at E0 = 0.5-1 keV and 48-77 % under at "
-        "5-10 keV, where GLOW's grow 1.5-2.2x from F10.7 = 150 (thermal-electron excitation of O(1D) in the hot "
-        "thermosphere, which the line chemistry does not model: physics.chemistry, Not modelled)"))),
-])
+@pytest.mark.parametrize(
+    "line",
+    [
+        0,
+        pytest.param(
+            1,
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason=(
+                    "at F10.7 = 200, Ap = 30 our 557.7 nm columns come out 16-19 % under GLOW's for E0 = 0.5-1 keV: from "
+                    "NRLMSIS 2.1 medium to high they fall by 28 % at 0.5 keV and 8 % at 10 keV where GLOW's fall by 4 % and "
+                    "17 %, the activity trend seen across F10.7 = 70 / 150"
+                ),
+            ),
+        ),
+        pytest.param(
+            2,
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason=(
+                    "at F10.7 = 200, Ap = 30 our 630.0 nm columns are 40-51 % over GLOW's at E0 = 0.5-1 keV and 48-77 % under at "
+                    "5-10 keV, where GLOW's grow 1.5-2.2x from F10.7 = 150 (thermal-electron excitation of O(1D) in the hot "
+                    "thermosphere, which the line chemistry does not model: physics.chemistry, Not modelled)"
+                ),
+            ),
+        ),
+    ],
+)
 def test_never_fitted_high_activity_columns(line):
     # F10.7 = 200, Ap = 30: our NRLMSIS 2.1 high table against GLOW on the same inputs. Tolerance:
     # the scatter between two builds of GLOW (glowpython against the reference runs, up to 6 %)

@@ -31,7 +31,8 @@ def test_fang2008_golden_value_of_pyeppaurora_to_1e6():
     assert float(value) == pytest.approx(4.44256875e-07, rel=1e-6)
     # with the paper's 0.606 (gemini3d) the value moves by < 0.1 %
     assert float(deposition.energy_dissipation_Fang2008(10.0, 1.0, 6.0e5, 5.0e-10)) == pytest.approx(
-        4.44256875e-07, rel=1e-3)
+        4.44256875e-07, rel=1e-3
+    )
 
 
 def test_fang2008_table_matches_gemini3d_and_pyeppaurora():
@@ -58,8 +59,9 @@ def test_fang2008_energy_closure(table, e0):
 
 
 @pytest.mark.parametrize("table", TABLES)
-@pytest.mark.parametrize("energy, low, high", [(1, 146, 173), (2, 126, 140), (5, 109, 117.5), (10, 101, 110),
-                                               (20, 95, 103)])
+@pytest.mark.parametrize(
+    "energy, low, high", [(1, 146, 173), (2, 126, 140), (5, 109, 117.5), (10, 101, 110), (20, 95, 103)]
+)
 def test_peak_ionization_altitude_on_every_table(table, energy, low, high):
     # peak altitudes of Fang 2010 and GLOW (:cite:`Fang2010`, :cite:`Solomon1988`): Fang 2010 on NRLMSIS (F10.7 70-200) and GLOW, ±3 km
     q = deposition.ionization_rate_Fang2010(WIDE, energy, 1.0, atmosphere(table))
@@ -79,11 +81,14 @@ def test_energy_closure_1_to_100_kev(table, energy):
 
 def test_coefficients_at_1_kev_match_the_table():
     expected = [3.47697, 9.39108, 4.12696, 1.28245, 0.62806, 1.47111, 0.52442, 2.58294]
-    np.testing.assert_allclose(deposition.fang2010_coefficients(1.0), expected, atol=5e-6)  # the coefficients are quoted to 5 decimals
+    np.testing.assert_allclose(
+        deposition.fang2010_coefficients(1.0), expected, atol=5e-6
+    )  # the coefficients are quoted to 5 decimals
 
 
-@pytest.mark.parametrize("energy, low, high", [(1, 146, 173), (2, 126, 140), (5, 109, 117.5), (10, 101, 110),
-                                               (20, 95, 103)])
+@pytest.mark.parametrize(
+    "energy, low, high", [(1, 146, 173), (2, 126, 140), (5, 109, 117.5), (10, 101, 110), (20, 95, 103)]
+)
 def test_peak_ionization_altitude_in_the_published_band(energy, low, high):
     # peak altitudes of Fang 2010 and GLOW (:cite:`Fang2010`, :cite:`Solomon1988`): Fang 2010 on NRLMSIS and GLOW, ±3 km; here on USSA76.
     q = deposition.ionization_rate_Fang2010(GRID, energy, 1.0)
@@ -151,7 +156,9 @@ def test_point_weights_for_a_spectrum():
     np.testing.assert_allclose(mono.table, deposition.DepositionWeights.build(10.0, 100e3, 250e3).table, rtol=1e-12)
     maxw = deposition.DepositionWeights.for_spectrum(Maxwellian(2.0), 90e3, 250e3, 100.0, atmosphere("NRLMSIS 2.1 low"))
     z = 90e3 + 100.0 * np.arange(maxw.table.size)
-    assert 106e3 <= z[maxw.table.argmax()] <= 114e3  # Fang 2008 peak, peak altitudes of Fang 2010 and GLOW (:cite:`Fang2010`, :cite:`Solomon1988`) GLOW 111.5 km
+    assert (
+        106e3 <= z[maxw.table.argmax()] <= 114e3
+    )  # Fang 2008 peak, peak altitudes of Fang 2010 and GLOW (:cite:`Fang2010`, :cite:`Solomon1988`) GLOW 111.5 km
     assert maxw.table.mean() == pytest.approx(1.0, rel=0.01)
     with pytest.raises(ValueError, match="step_m"):
         deposition.DepositionWeights.for_spectrum(Maxwellian(2.0), 90e3, 250e3, 0.0)

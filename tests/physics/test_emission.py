@@ -1,7 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Tests of physics.emission: yields, quenching, calibration against GLOW, hot path."""
 
-
 import numpy as np
 import pytest
 
@@ -69,8 +68,10 @@ def test_red_is_quenched_at_180_km_and_free_at_400_km(table):
     assert f1d[0] < 0.1
     assert f1d[1] > 0.9
     # red = 630.0 nm only: the 636.4 nm share is left out
-    np.testing.assert_allclose(radiative_fraction_O1D(np.array([180e3, 400e3]), table),
-                               f1d * emission.A_6300 / (emission.A_6300 + emission.A_6364))
+    np.testing.assert_allclose(
+        radiative_fraction_O1D(np.array([180e3, 400e3]), table),
+        f1d * emission.A_6300 / (emission.A_6300 + emission.A_6364),
+    )
     assert radiative_fraction_O1S(np.array([110e3]), table)[0] > 0.9
 
 
@@ -116,5 +117,6 @@ def test_model_range_and_other_tables():
     assert emission_model("NRLMSIS 2.1 low", 500.0).atmosphere == "NRLMSIS 2.1 low"
     with pytest.raises(ValueError, match="atmosphere"):
         emission_model("MSIS 3000")
-    np.testing.assert_allclose(line_yields(np.array([120e3]), atmosphere("NRLMSIS 2.1 medium")),
-                               line_yields(np.array([120e3])))
+    np.testing.assert_allclose(
+        line_yields(np.array([120e3]), atmosphere("NRLMSIS 2.1 medium")), line_yields(np.array([120e3]))
+    )

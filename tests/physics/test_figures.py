@@ -26,7 +26,8 @@ import results  # noqa: E402
 def test_file_says_what_the_recorded_results_give(path):
     expected = report.generated()[path]
     assert path.read_text(encoding="utf-8") == expected, (
-        f"{path.relative_to(REPO)} differs from bench/results: run `python bench/report.py` (after the benchmark)")
+        f"{path.relative_to(REPO)} differs from bench/results: run `python bench/report.py` (after the benchmark)"
+    )
 
 
 def test_a_changed_result_changes_the_readme(monkeypatch):

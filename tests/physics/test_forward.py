@@ -31,17 +31,27 @@ def _blob(seed=3, n=3000, centre=(20e3, 150e3, 110e3), spread=(20e3, 5e3, 15e3))
 
 
 def _zenith_fisheye(size=64):
-    return LayerCamera(size, size, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), (0.0, 1.0, 0.0), "FISHEYE_EQUISOLID",
-                       sensor_width_mm=2 * 2 * 8.0 * math.sin(math.pi / 4), fisheye_lens_mm=8.0,
-                       fisheye_fov_rad=math.pi)
+    return LayerCamera(
+        size,
+        size,
+        (0.0, 0.0, 0.0),
+        (0.0, 0.0, 1.0),
+        (0.0, 1.0, 0.0),
+        "FISHEYE_EQUISOLID",
+        sensor_width_mm=2 * 2 * 8.0 * math.sin(math.pi / 4),
+        fisheye_lens_mm=8.0,
+        fisheye_fov_rad=math.pi,
+    )
 
 
 def test_perspective_layer_is_the_line_of_sight_splat():
     g = _blob()
     f, u = camera_basis(20.0)
     cam = LayerCamera(48, 27, (0.0, 0.0, 2.0), tuple(f), tuple(u), sensor_width_mm=36.0, lens_mm=16.0)
-    np.testing.assert_array_equal(render_rayleigh(g, cam, blur_m=300.0),
-                                  splat_image_rayleigh(g, (0, 0, 2), 48, 27, 16.0, 36.0, f, u, blur_m=300.0))
+    np.testing.assert_array_equal(
+        render_rayleigh(g, cam, blur_m=300.0),
+        splat_image_rayleigh(g, (0, 0, 2), 48, 27, 16.0, 36.0, f, u, blur_m=300.0),
+    )
 
 
 def test_fisheye_sees_an_overhead_slab_at_its_column_brightness():
@@ -54,7 +64,7 @@ def test_fisheye_sees_an_overhead_slab_at_its_column_brightness():
     pitch = cam.pitch_mm
     r_px = 12.0
     theta = 2.0 * math.asin(r_px * pitch / (2.0 * cam.fisheye_lens_mm))
-    row = img[24, 24 + 11:24 + 13].mean()  # pixel centres at 11.5 and 12.5 px from the centre
+    row = img[24, 24 + 11 : 24 + 13].mean()  # pixel centres at 11.5 and 12.5 px from the centre
     assert row == pytest.approx(1000.0 / math.cos(theta), rel=0.02)
 
 
@@ -79,8 +89,17 @@ def test_total_flux_does_not_depend_on_the_resolution(projection):
     f, u = camera_basis(40.0)
     flux = []
     for width in (40, 120):
-        cam = LayerCamera(width, width * 9 // 16, (0.0, 0.0, 2.0), tuple(f), tuple(u), projection,
-                          sensor_width_mm=36.0, lens_mm=16.0, fisheye_lens_mm=8.0)
+        cam = LayerCamera(
+            width,
+            width * 9 // 16,
+            (0.0, 0.0, 2.0),
+            tuple(f),
+            tuple(u),
+            projection,
+            sensor_width_mm=36.0,
+            lens_mm=16.0,
+            fisheye_lens_mm=8.0,
+        )
         flux.append(forward.total_flux(render_rayleigh(g, cam), cam))
     np.testing.assert_allclose(flux[0], flux[1], rtol=0.01)
     assert flux[0].min() > 0
@@ -91,9 +110,15 @@ def test_orthographic_camera_is_refused_naming_the_valid_cameras():
         LayerCamera(10, 10, projection="ORTHOGRAPHIC")
 
 
-@pytest.mark.parametrize("kwargs, name", [({"width": 0}, "width"), ({"lens_mm": -1.0}, "lens_mm"),
-                                          ({"forward": (0, 0, 0)}, "forward"),
-                                          ({"origin_m": (math.nan, 0, 0)}, "origin_m")])
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        ({"width": 0}, "width"),
+        ({"lens_mm": -1.0}, "lens_mm"),
+        ({"forward": (0, 0, 0)}, "forward"),
+        ({"origin_m": (math.nan, 0, 0)}, "origin_m"),
+    ],
+)
 def test_bad_camera_values_name_the_parameter(kwargs, name):
     args = {"width": 10, "height": 10, **kwargs}
     with pytest.raises(ValueError, match=name):

@@ -227,9 +227,7 @@ def _dipole_model(g10=0.0, g11=0.0, h11=0.0):
     g = np.zeros((2, 2, 2))
     h = np.zeros((2, 2, 2))
     g[:, 1, 0], g[:, 1, 1], h[:, 1, 1] = g10, g11, h11
-    return igrf.ShcModel(
-        epochs=np.array([2000.0, 2010.0]), g=g, h=h, degree_max=1, valid_range=(2000.0, 2010.0)
-    )
+    return igrf.ShcModel(epochs=np.array([2000.0, 2010.0]), g=g, h=h, degree_max=1, valid_range=(2000.0, 2010.0))
 
 
 def test_axial_dipole_analytic():
@@ -237,8 +235,9 @@ def test_axial_dipole_analytic():
     g10 = -30000.0
     model = _dipole_model(g10=g10)
     a = igrf.IGRF_REFERENCE_RADIUS
-    equatorial, polar = igrf.WGS84_SEMI_MAJOR_AXIS, igrf.WGS84_SEMI_MAJOR_AXIS * math.sqrt(
-        1.0 - igrf.WGS84_ECCENTRICITY_SQUARED
+    equatorial, polar = (
+        igrf.WGS84_SEMI_MAJOR_AXIS,
+        igrf.WGS84_SEMI_MAJOR_AXIS * math.sqrt(1.0 - igrf.WGS84_ECCENTRICITY_SQUARED),
     )
     b_e, b_n, b_u = igrf.field_enu(0.0, [0.0, 77.0, -120.0], 0.0, 2005.0, coefficients=model)
     np.testing.assert_allclose(b_n, -g10 * (a / equatorial) ** 3, rtol=1e-12)
@@ -308,9 +307,7 @@ def test_chunked_evaluation_matches_pieces():
     whole = np.array(igrf.field_enu(lat, lon, alt, 2021.3))
     cut = count // 3
     halves = (slice(0, cut), slice(cut, None))
-    pieces = np.concatenate(
-        [np.array(igrf.field_enu(lat[sl], lon[sl], alt[sl], 2021.3)) for sl in halves], axis=1
-    )
+    pieces = np.concatenate([np.array(igrf.field_enu(lat[sl], lon[sl], alt[sl], 2021.3)) for sl in halves], axis=1)
     np.testing.assert_allclose(whole, pieces, rtol=0, atol=1e-9)
     assert np.all(np.isfinite(whole))
 

@@ -47,10 +47,13 @@ ALL_TABLES = ["NRLMSIS 2.1 low", "NRLMSIS 2.1 medium", "NRLMSIS 2.1 high", "USSA
 
 # GLOW runs (:cite:`Solomon1988`, tools/data/glow_reference.csv), Maxwellian: E0 -> (I4278, I5577, I6300) in R
 # at F10.7 = 70 and at 150; monoenergetic: E -> (5577/4278, 6300/4278) at F10.7 = 70 and at 150
-GLOW_MAXWELLIAN = {c.energy_kev: tuple(c2.column_r for c2 in cases("maxwellian") if c2.energy_kev == c.energy_kev)
-                   for c in cases("maxwellian", 70)}
-GLOW_MONO = {c.energy_kev: tuple(c2.ratios for c2 in cases("mono") if c2.energy_kev == c.energy_kev)
-             for c in cases("mono", 70)}
+GLOW_MAXWELLIAN = {
+    c.energy_kev: tuple(c2.column_r for c2 in cases("maxwellian") if c2.energy_kev == c.energy_kev)
+    for c in cases("maxwellian", 70)
+}
+GLOW_MONO = {
+    c.energy_kev: tuple(c2.ratios for c2 in cases("mono") if c2.energy_kev == c.energy_kev) for c in cases("mono", 70)
+}
 
 
 def _band(a, b, margin):
@@ -172,8 +175,16 @@ def test_flux_for_ibc_class(cls, kr):
 def test_flux_for_brightness_errors_and_zero():
     s = Monoenergetic(5.0)
     assert energy_flux_for_brightness(s, target_kr=0.0) == 0.0
-    for kwargs in ({}, {"target_kr": 1.0, "ibc": "I"}, {"ibc": "V"}, {"ibc": 0}, {"ibc": True},
-                   {"target_kr": -1.0}, {"target_kr": np.nan}, {"target_kr": np.inf}):
+    for kwargs in (
+        {},
+        {"target_kr": 1.0, "ibc": "I"},
+        {"ibc": "V"},
+        {"ibc": 0},
+        {"ibc": True},
+        {"target_kr": -1.0},
+        {"target_kr": np.nan},
+        {"target_kr": np.inf},
+    ):
         with pytest.raises(ValueError):
             energy_flux_for_brightness(s, **kwargs)
 
@@ -192,8 +203,16 @@ def test_energy_outside_validity_is_a_clear_error(energy):
         Monoenergetic(energy)
 
 
-@pytest.mark.parametrize("grid", [np.array([100e3]), np.array([200e3, 100e3]), np.array([100e3, np.nan]),
-                                  np.zeros((2, 2)), np.array([100e3, 100e3])])
+@pytest.mark.parametrize(
+    "grid",
+    [
+        np.array([100e3]),
+        np.array([200e3, 100e3]),
+        np.array([100e3, np.nan]),
+        np.zeros((2, 2)),
+        np.array([100e3, 100e3]),
+    ],
+)
 def test_bad_grid_is_a_clear_error(grid):
     with pytest.raises(ValueError, match="altitude_m"):
         line_profiles(grid, Maxwellian(2.0), 1.0)
@@ -246,8 +265,24 @@ def test_profile_cli_prints_levels_columns_and_peaks(capsys):
 
 
 def test_profile_cli_csv_and_ibc(capsys):
-    argv = ["profile", "--spectrum", "mono", "--energy-kev", "5", "--ibc", "III", "--csv", "--atmosphere",
-            "ussa76", "--bottom-km", "90", "--top-km", "300", "--step-km", "0.5"]
+    argv = [
+        "profile",
+        "--spectrum",
+        "mono",
+        "--energy-kev",
+        "5",
+        "--ibc",
+        "III",
+        "--csv",
+        "--atmosphere",
+        "ussa76",
+        "--bottom-km",
+        "90",
+        "--top-km",
+        "300",
+        "--step-km",
+        "0.5",
+    ]
     assert main(argv) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[0] == "altitude_km,q_cm3_s,ver_4278_cm3_s,ver_5577_cm3_s,ver_6300_cm3_s"
@@ -273,8 +308,21 @@ def test_profile_cli_csv_and_ibc(capsys):
         (["--spectrum", "mono", "--energy-kev", "5", "--ibc", "VI"], ["ibc", "VI"]),
         (["--spectrum", "mono", "--energy-kev", "5", "--flux-erg", "1", "--activity", "extreme"], ["extreme", "low"]),
         (["--spectrum", "mono", "--energy-kev", "5", "--flux-erg", "1", "--atmosphere", "cira"], ["cira", "msis"]),
-        (["--spectrum", "mono", "--energy-kev", "5", "--flux-erg", "1", "--atmosphere", "ussa76", "--activity", "low"],
-         ["--activity", "msis"]),
+        (
+            [
+                "--spectrum",
+                "mono",
+                "--energy-kev",
+                "5",
+                "--flux-erg",
+                "1",
+                "--atmosphere",
+                "ussa76",
+                "--activity",
+                "low",
+            ],
+            ["--activity", "msis"],
+        ),
         (["--spectrum", "mono", "--energy-kev", "5", "--flux-erg", "1", "--top-km", "50"], ["--top-km"]),
         (["--spectrum", "mono", "--energy-kev", "5", "--flux-erg", "1", "--step-km", "0"], ["--step-km"]),
         (["--spectrum", "mono", "--energy-kev", "5", "--flux-erg", "1", "--step-km", "1e-6"], ["--step-km", "levels"]),

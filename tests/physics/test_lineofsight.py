@@ -14,8 +14,9 @@ def _slab(voxel_m=1000.0, ver=1000.0, z0=100e3, z1=110e3, half_width=40e3, n_lin
     """Uniform VER slab z0..z1, |x|, |y| < half_width, deposited at 4 points per voxel edge."""
     g = SparseGrids(voxel_m, n_lines=n_lines)
     s = voxel_m / 4
-    xy = np.stack(np.meshgrid(np.arange(-half_width, half_width, s), np.arange(-half_width, half_width, s)),
-                  -1).reshape(-1, 2)
+    xy = np.stack(
+        np.meshgrid(np.arange(-half_width, half_width, s), np.arange(-half_width, half_width, s)), -1
+    ).reshape(-1, 2)
     for z in np.arange(z0 + s / 2, z1, s):
         pts = np.column_stack([xy, np.full(len(xy), z)])
         g.add(pts, np.full((len(xy), n_lines), ver * g.voxel_volume_cm3 / 64))
@@ -100,10 +101,16 @@ def test_camera_basis_heading_and_pitch():
     assert forward @ up == pytest.approx(0.0, abs=1e-12) and up[2] > 0
 
 
-@pytest.mark.parametrize("kwargs, name", [
-    ({"width": 0}, "width"), ({"height": 1.5}, "height"), ({"supersample": True}, "supersample"),
-    ({"lens_mm": 0.0}, "lens_mm"), ({"sensor_width_mm": float("nan")}, "sensor_width_mm"),
-])
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        ({"width": 0}, "width"),
+        ({"height": 1.5}, "height"),
+        ({"supersample": True}, "supersample"),
+        ({"lens_mm": 0.0}, "lens_mm"),
+        ({"sensor_width_mm": float("nan")}, "sensor_width_mm"),
+    ],
+)
 def test_bad_camera_input_names_the_parameter(kwargs, name):
     forward, up = camera_basis(10.0)
     args = {"width": 4, "height": 3, "lens_mm": 16.0, "sensor_width_mm": 36.0, "forward": forward, "up": up}
@@ -145,8 +152,10 @@ def test_splat_leaves_out_light_behind_the_camera():
     assert not splat_image_rayleigh(g, (0.0, 0.0, 0.0), 4, 4, 16.0, 36.0, forward, up).any()
 
 
-@pytest.mark.parametrize("kwargs, name", [({"lattice_m": 0.0}, "lattice_m"), ({"blur_m": float("nan")}, "blur_m"),
-                                          ({"lens_mm": -1.0}, "lens_mm")])
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [({"lattice_m": 0.0}, "lattice_m"), ({"blur_m": float("nan")}, "blur_m"), ({"lens_mm": -1.0}, "lens_mm")],
+)
 def test_splat_bad_input_names_the_parameter(kwargs, name):
     g = _slab(1000.0, half_width=5e3)
     forward, up = camera_basis(90.0)

@@ -57,8 +57,17 @@ def test_simulate_writes_vdb_and_stats(tmp_path):
         vdb.find_openvdb()
     except Exception:  # pragma: no cover - no openvdb here
         pytest.skip("openvdb not available")
-    rc = main(["simulate", "homogeneous_arc", "--quiet", "--out", str(tmp_path),
-               "--set", "sheet.points_km=[[-20, 150], [20, 150]]"])
+    rc = main(
+        [
+            "simulate",
+            "homogeneous_arc",
+            "--quiet",
+            "--out",
+            str(tmp_path),
+            "--set",
+            "sheet.points_km=[[-20, 150], [20, 150]]",
+        ]
+    )
     assert rc == 0
     stats = json.loads((tmp_path / "stats.json").read_text())
     assert stats["beams"] > 0 and stats["points"] > 0

@@ -26,8 +26,9 @@ def test_time_samples_follow_shutter_drift_and_voxel():
 def test_at_time_moves_sheets_by_their_drift_only():
     p = with_overrides(load_preset("folded_curtain"), {"sheet.drift_kms": [0.0, -2.0]})
     moved = motion.at_time(p, 5.0)
-    np.testing.assert_allclose(np.array(moved.sheets[0].points_km) - np.array(p.sheets[0].points_km),
-                               [[0.0, -10.0], [0.0, -10.0]])
+    np.testing.assert_allclose(
+        np.array(moved.sheets[0].points_km) - np.array(p.sheets[0].points_km), [[0.0, -10.0], [0.0, -10.0]]
+    )
     assert moved.seed == p.seed and moved.field == p.field
     assert motion.at_time(p, 0.0) is p
 
@@ -40,8 +41,10 @@ def test_bad_drift_is_a_clear_error():
 
 
 def test_blurred_grid_keeps_light_and_centre_and_spreads_along_the_drift(tmp_path):
-    base = with_overrides(load_preset("homogeneous_arc"), {"grid.voxel_size_m": 2000.0,
-                                                          "sheet.points_km": [[-40.0, 150.0], [40.0, 150.0]]})
+    base = with_overrides(
+        load_preset("homogeneous_arc"),
+        {"grid.voxel_size_m": 2000.0, "sheet.points_km": [[-40.0, 150.0], [40.0, 150.0]]},
+    )
     blurred = with_overrides(base, {"grid.shutter_s": 10.0, "sheet.drift_kms": [0.0, 2.0]})  # 20 km north
     still_stats = bake(base, tmp_path / "still.vdb", spread=False)
     blur_stats = bake(blurred, tmp_path / "blur.vdb", spread=False)

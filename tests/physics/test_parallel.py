@@ -14,8 +14,12 @@ from physics.resolve import resolve
 
 def _params(**extra):
     # Small but several tasks (~12): two sheets of a system, a few blocks each, with spread on.
-    overrides = {"grid.voxel_size_m": 2000.0, "sheet.points_km": [[-120.0, 200.0], [120.0, 200.0]],
-                 "sheet.count": 2, "beams.per_point": 2}
+    overrides = {
+        "grid.voxel_size_m": 2000.0,
+        "sheet.points_km": [[-120.0, 200.0], [120.0, 200.0]],
+        "sheet.count": 2,
+        "beams.per_point": 2,
+    }
     overrides.update(extra)
     return with_overrides(load_preset("homogeneous_arc"), overrides)
 
@@ -75,8 +79,10 @@ def test_cancel_during_a_parallel_bake_keeps_the_previous_bake(tmp_path, paralle
     assert not parallel._pool  # the workers in flight were stopped
     again = bake_mod.bake(_params(), tmp_path / "b.vdb", workers=2)  # fresh workers bake again
     assert again["points"] == first["points"]
-    assert vdb.read_metadata(tmp_path / "b.vdb")["emission_5577"]["parameter_hash"] == \
-        vdb.read_metadata(path)["emission_5577"]["parameter_hash"]
+    assert (
+        vdb.read_metadata(tmp_path / "b.vdb")["emission_5577"]["parameter_hash"]
+        == vdb.read_metadata(path)["emission_5577"]["parameter_hash"]
+    )
 
 
 def test_memory_guard_refuses_a_parallel_bake_clearly(tmp_path, parallel_always):

@@ -38,7 +38,9 @@ def test_facing_turns_sheets_about_the_observer_and_keeps_the_field(bearing):
     centre_bearing = math.degrees(math.atan2(*after.mean(axis=0)))
     assert (centre_bearing - bearing + 180.0) % 360.0 - 180.0 == pytest.approx(0.0, abs=1e-9)
     sheet, turned_sheet = params.sheets[0], turned.sheets[0]
-    assert turned_sheet.arc_end_deg - turned_sheet.arc_start_deg == pytest.approx(sheet.arc_end_deg - sheet.arc_start_deg)
+    assert turned_sheet.arc_end_deg - turned_sheet.arc_start_deg == pytest.approx(
+        sheet.arc_end_deg - sheet.arc_start_deg
+    )
 
 
 def test_facing_rejects_a_non_finite_bearing():
@@ -72,9 +74,9 @@ def test_camera_voxel_size_is_the_pixel_footprint_at_the_nearest_emission():
     assert distance == pytest.approx(math.hypot(200e3, 100e3), rel=0.02)
     angle = camera.pixel_angle_rad(16.0, 36.0, 960)
     voxel = camera.voxel_size_for_camera(params, (0.0, 0.0, 2.0), angle, pixels_per_voxel=1.0)
-    assert voxel <= distance * angle < voxel * 2.0 ** 0.25  # snapped down to the quarter-octave ladder
+    assert voxel <= distance * angle < voxel * 2.0**0.25  # snapped down to the quarter-octave ladder
     default = camera.voxel_size_for_camera(params, (0.0, 0.0, 2.0), angle)
-    assert default <= camera.DEFAULT_PIXELS_PER_VOXEL * distance * angle < default * 2.0 ** 0.25
+    assert default <= camera.DEFAULT_PIXELS_PER_VOXEL * distance * angle < default * 2.0**0.25
     assert camera.voxel_size_for_camera(params, (0.0, 0.0, 2.0), camera.pixel_angle_rad(16.0, 36.0, 12)) == 4000.0
     assert camera.voxel_size_for_camera(params, (0.0, 0.0, 2.0), angle / 1e3) == 100.0
     with pytest.raises(ValueError, match="width_px"):

@@ -25,8 +25,14 @@ from physics.sheets import build_sheets
 
 # Form of each bundled preset: what the checks below expect of it.
 RAYED = {"rayed_band", "rays", "corona", "drapery"}  # made of rays only
-HOMOGENEOUS = {"homogeneous_arc", "homogeneous_band", "arc_system", "diffuse_patch", "folded_curtain",
-               "pulsating_patches"}
+HOMOGENEOUS = {
+    "homogeneous_arc",
+    "homogeneous_band",
+    "arc_system",
+    "diffuse_patch",
+    "folded_curtain",
+    "pulsating_patches",
+}
 PATCHES = {"pulsating_patches"}  # separate patches (gaps between them), some off at time 0
 MIXED = {"rayed_arc", "drifting_arc"}  # a homogeneous base sheet (index 0) and its rays (index 1)
 OVERHEAD = {"corona"}
@@ -254,8 +260,7 @@ def test_drapery_has_longer_rays_and_more_folds_than_rayed_band_and_default_curt
     # longer rays: softer electrons deposit higher, over a taller range
     assert _median_emission_altitude_km(drapery) >= _median_emission_altitude_km(band) + 20.0
     assert _median_emission_altitude_km(drapery) >= _median_emission_altitude_km(curtain) + 20.0
-    span = {n: np.subtract(*np.percentile(points(n)["altitude"], [95, 5])) / 1e3
-            for n in ("drapery", "rayed_band")}
+    span = {n: np.subtract(*np.percentile(points(n)["altitude"], [95, 5])) / 1e3 for n in ("drapery", "rayed_band")}
     assert span["drapery"] >= 1.5 * span["rayed_band"], span
     # rayed (sparse) where the default curtain is dense
     assert _layer_spacing_km(drapery) >= 3.0 * _layer_spacing_km(curtain)
@@ -340,7 +345,7 @@ def test_corona_rays_converge_on_the_projected_magnetic_zenith(points):
 
 # -- malformed presets ------------------------------------------------------------------
 
-GOOD_SHEET = '[[sheets]]\npoints_km = [[-50.0, 200.0], [50.0, 200.0]]\n'
+GOOD_SHEET = "[[sheets]]\npoints_km = [[-50.0, 200.0], [50.0, 200.0]]\n"
 
 MALFORMED = {
     "bad_toml": ("seed = 1\n[[sheets]\n", ["invalid TOML"]),

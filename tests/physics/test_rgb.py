@@ -60,14 +60,19 @@ def test_557_chromaticity_vs_colour_science():
         c = line_rgb(557.7, space)
         xyz = np.asarray(cs.matrix_RGB_to_XYZ) @ c
         if space == "ACEScg":  # back to D65 for comparison
-            xyz = colour.chromatic_adaptation(xyz, colour.xy_to_XYZ(cs.whitepoint),
-                                              colour.xy_to_XYZ(colour.CCS_ILLUMINANTS[
-                                                  "CIE 1931 2 Degree Standard Observer"]["D65"]),
-                                              method="Von Kries", transform="Bradford")
+            xyz = colour.chromatic_adaptation(
+                xyz,
+                colour.xy_to_XYZ(cs.whitepoint),
+                colour.xy_to_XYZ(colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]),
+                method="Von Kries",
+                transform="Bradford",
+            )
         xy = colour.XYZ_to_xy(xyz)
         assert np.hypot(*(xy - xy_true)) < tol, space
         if space != "ACEScg":  # ACEScg (AP1) holds 557.7 nm; the others do not
-            assert min(c) == pytest.approx(0.0, abs=1e-9 * max(c))  # on the gamut boundary  # same white: hue exact (collinear with white and locus)
+            assert min(c) == pytest.approx(
+                0.0, abs=1e-9 * max(c)
+            )  # on the gamut boundary  # same white: hue exact (collinear with white and locus)
             d1, d2 = xy - white, xy_true - white
             assert abs(d1[0] * d2[1] - d1[1] * d2[0]) < 1e-9
         assert c[1] > c[0] > c[2]  # green dominant, yellowish
@@ -120,6 +125,7 @@ def test_warnings_silenced(recwarn):
 def test_import_is_lazy():
     # importing physics.rgb must not import colour (it costs ~0.8 s)
     import subprocess
+
     code = "import sys, physics.rgb, physics.vdb; print('colour' in sys.modules, 'openvdb' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "False"]
@@ -130,9 +136,15 @@ def test_colour_import_leaves_no_fake_modules_behind():
     import subprocess
     import sys
 
-    code = ("import sys; from physics import rgb; rgb.line_rgb(557.7); "
-            "print(sorted(n for n, m in sys.modules.items() if type(m).__module__.startswith('unittest.mock')))")
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                            cwd=__import__("pathlib").Path(__file__).resolve().parents[2])
+    code = (
+        "import sys; from physics import rgb; rgb.line_rgb(557.7); "
+        "print(sorted(n for n, m in sys.modules.items() if type(m).__module__.startswith('unittest.mock')))"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        cwd=__import__("pathlib").Path(__file__).resolve().parents[2],
+    )
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "[]"

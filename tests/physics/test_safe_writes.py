@@ -34,9 +34,14 @@ def _simulate(out: Path, *extra: str, limit_bytes: int | None = None) -> subproc
     def limit():  # in the child only: a disk that is full after limit_bytes of any one file
         resource.setrlimit(resource.RLIMIT_FSIZE, (limit_bytes, limit_bytes))
 
-    return subprocess.run([sys.executable, "-m", "physics", "simulate", "homogeneous_arc", "--out", str(out),
-                           *SMALL, *extra], capture_output=True, text=True, cwd=REPO, timeout=300,
-                          preexec_fn=limit if limit_bytes is not None else None)
+    return subprocess.run(
+        [sys.executable, "-m", "physics", "simulate", "homogeneous_arc", "--out", str(out), *SMALL, *extra],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
+        preexec_fn=limit if limit_bytes is not None else None,
+    )
 
 
 def _grids(points=((300.0, -200.0, 100e3), (-1000.0, 5000.0, 150e3), (0.0, 0.0, 250e3))) -> SparseGrids:
@@ -68,8 +73,12 @@ def test_bad_out_folders_exit_2_with_one_line_and_no_work(tmp_path, case):
     locked.mkdir(mode=0o500)
     if case == "unwritable" and os.geteuid() == 0:
         pytest.skip("root writes into any folder")
-    out, words = {"file": (afile, "is a file"), "under_file": (afile / "bake", "is a file"),
-                  "empty": ("", "empty"), "unwritable": (locked / "bake", "cannot be written")}[case]
+    out, words = {
+        "file": (afile, "is a file"),
+        "under_file": (afile / "bake", "is a file"),
+        "empty": ("", "empty"),
+        "unwritable": (locked / "bake", "cannot be written"),
+    }[case]
     result = _simulate(out)
     lines = result.stderr.strip().splitlines()
     assert result.returncode == 2 and len(lines) == 1 and words in lines[0], result.stderr
@@ -119,7 +128,11 @@ def test_hostile_headers_cost_bounded_time_and_memory(tmp_path):
         "huge_string": magic + (1).to_bytes(4, "little") + (0xFFFFFFF0).to_bytes(4, "little"),
         "many_entries": magic + (0xFFFFFFFF).to_bytes(4, "little"),
         "many_grids": magic + bytes(4) + (0xFFFFFFFF).to_bytes(4, "little"),
-        "far_offset": magic + bytes(4) + (1).to_bytes(4, "little") + b"\x01\x00\x00\x00a" + bytes(8)
+        "far_offset": magic
+        + bytes(4)
+        + (1).to_bytes(4, "little")
+        + b"\x01\x00\x00\x00a"
+        + bytes(8)
         + (2**62).to_bytes(8, "little") * 3,
         "text": b"not a vdb file at all" * 100,
         "empty": b"",

@@ -28,8 +28,14 @@ B = field_direction(78.0, 10.0)
 
 
 def _sheet(**kw) -> SheetParams:
-    base = dict(points_km=((-100.0, 200.0), (100.0, 200.0)), wavelength_km=20.0, thickness_km=2.0,
-                points_per_wave=40, layers=3, phase_shift_deg=50.0)
+    base = dict(
+        points_km=((-100.0, 200.0), (100.0, 200.0)),
+        wavelength_km=20.0,
+        thickness_km=2.0,
+        points_per_wave=40,
+        layers=3,
+        phase_shift_deg=50.0,
+    )
     base.update(kw)
     return SheetParams(**base)
 
@@ -100,9 +106,17 @@ def test_point_count_matches_n_per_wave():
 
 def test_fold_spacing_averages_np_points():
     np_mean = 12
-    s = SheetParams(points_km=((-4000.0, 0.0), (4000.0, 0.0)), wavelength_km=40.0, points_per_wave=40,
-                    layers=0, fold_spacing_points=np_mean, fold_jitter=0.3, fold_width_km=3.0,
-                    fold_amplitude_km=2.0, top_km=250.0)
+    s = SheetParams(
+        points_km=((-4000.0, 0.0), (4000.0, 0.0)),
+        wavelength_km=40.0,
+        points_per_wave=40,
+        layers=0,
+        fold_spacing_points=np_mean,
+        fold_jitter=0.3,
+        fold_width_km=3.0,
+        fold_amplitude_km=2.0,
+        top_km=250.0,
+    )
     g = _geom(s)
     assert g.folds.shape[0] > 500
     gaps = g.folds[1:, 0] - g.folds[:-1, 1]
@@ -172,14 +186,21 @@ def test_systems_are_offset_by_the_spacing():
 
 
 def test_arc_and_polyline_paths():
-    arc = SheetParams(path="arc", arc_center_km=(0.0, 2200.0), arc_radius_km=2000.0, arc_start_deg=175.0,
-                      arc_end_deg=185.0, thickness_km=0.0, wavelength_km=50.0, points_per_wave=20)
+    arc = SheetParams(
+        path="arc",
+        arc_center_km=(0.0, 2200.0),
+        arc_radius_km=2000.0,
+        arc_start_deg=175.0,
+        arc_end_deg=185.0,
+        thickness_km=0.0,
+        wavelength_km=50.0,
+        points_per_wave=20,
+    )
     g = _geom(arc)
     r = np.hypot(g.centre[:, 0], g.centre[:, 1] - 2200e3)
     np.testing.assert_allclose(r, 2000e3, rtol=1e-5)
     assert g.length == pytest.approx(2000e3 * math.radians(10.0), rel=1e-5)
-    poly = SheetParams(path="polyline", points_km=((-100.0, 150.0), (0.0, 200.0), (100.0, 150.0)),
-                       thickness_km=0.0)
+    poly = SheetParams(path="polyline", points_km=((-100.0, 150.0), (0.0, 200.0), (100.0, 150.0)), thickness_km=0.0)
     gp = _geom(poly)
     assert gp.length == pytest.approx(2 * math.hypot(100e3, 50e3))
     assert gp.centre[:, 1].max() == pytest.approx(200e3, abs=1e3)  # within one point spacing of the vertex

@@ -30,9 +30,14 @@ def test_transmittance_is_the_magnitude_law():
     assert extinction.transmittance(30.0, k_mag=0.2) == pytest.approx(10 ** (-0.08 * 1.994), rel=1e-3)
 
 
-@pytest.mark.parametrize("kwargs, name", [({"site_altitude_m": -1.0}, "site_altitude_m"),
-                                          ({"aerosol_tau_550": float("nan")}, "aerosol_tau_550"),
-                                          ({"angstrom_alpha": 9.0}, "angstrom_alpha")])
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        ({"site_altitude_m": -1.0}, "site_altitude_m"),
+        ({"aerosol_tau_550": float("nan")}, "aerosol_tau_550"),
+        ({"angstrom_alpha": 9.0}, "angstrom_alpha"),
+    ],
+)
 def test_extinction_bad_input_names_the_parameter(kwargs, name):
     with pytest.raises(ValueError, match=name):
         extinction.extinction_coefficient(557.7, **kwargs)

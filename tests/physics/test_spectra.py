@@ -24,17 +24,24 @@ def test_registry_and_errors():
             spectrum("maxwellian", bad)
         with pytest.raises(ValueError, match="energy_kev"):
             Monoenergetic(bad)
-    for comps in ((), ((-1.0, Maxwellian(1.0)),), ((0.0, Maxwellian(1.0)),), ((np.nan, Maxwellian(1.0)),),
-                  ((1.0, "maxwellian"),)):
+    for comps in (
+        (),
+        ((-1.0, Maxwellian(1.0)),),
+        ((0.0, Maxwellian(1.0)),),
+        ((np.nan, Maxwellian(1.0)),),
+        ((1.0, "maxwellian"),),
+    ):
         with pytest.raises(ValueError, match="mixture"):
             Mixture(comps)
 
 
 def test_ionization_dispatch_and_linearity():
-    np.testing.assert_array_equal(Monoenergetic(5.0).ionization_rate(Z, 2.0, MSIS),
-                                  ionization_rate_Fang2010(Z, 5.0, 2.0, MSIS))
-    np.testing.assert_array_equal(Maxwellian(2.0).ionization_rate(Z, 2.0, MSIS),
-                                  ionization_rate_Fang2008(Z, 2.0, 2.0, MSIS))
+    np.testing.assert_array_equal(
+        Monoenergetic(5.0).ionization_rate(Z, 2.0, MSIS), ionization_rate_Fang2010(Z, 5.0, 2.0, MSIS)
+    )
+    np.testing.assert_array_equal(
+        Maxwellian(2.0).ionization_rate(Z, 2.0, MSIS), ionization_rate_Fang2008(Z, 2.0, 2.0, MSIS)
+    )
     mix = Mixture(((1.0, Maxwellian(0.5)), (3.0, Monoenergetic(10.0))))
     expected = 0.25 * ionization_rate_Fang2008(Z, 0.5, 1.0, MSIS) + 0.75 * ionization_rate_Fang2010(Z, 10.0, 1.0, MSIS)
     np.testing.assert_allclose(mix.ionization_rate(Z, 1.0, MSIS), expected, rtol=1e-12)

@@ -24,8 +24,12 @@ def table():
 def chunk_at(altitude_m, n, position=(0.0, 200e3, None)):
     x, y, _ = position
     pos = np.tile([x, y, altitude_m], (n, 1)).astype(np.float64)
-    return SimpleNamespace(position=pos, altitude=np.full(n, altitude_m), beam_id=np.arange(n, dtype=np.int64),
-                           t=np.full(n, 0.5, np.float32))
+    return SimpleNamespace(
+        position=pos,
+        altitude=np.full(n, altitude_m),
+        beam_id=np.arange(n, dtype=np.int64),
+        t=np.full(n, 0.5, np.float32),
+    )
 
 
 def test_point_normals_are_fixed_per_point_whatever_the_chunking():
@@ -34,8 +38,9 @@ def test_point_normals_are_fixed_per_point_whatever_the_chunking():
     whole = spread.point_normals(3, beam, t)
     order = np.random.default_rng(0).permutation(5000)
     np.testing.assert_array_equal(spread.point_normals(3, beam[order], t[order]), whole[order])
-    np.testing.assert_array_equal(np.concatenate([spread.point_normals(3, beam[:7], t[:7]),
-                                                  spread.point_normals(3, beam[7:], t[7:])]), whole)
+    np.testing.assert_array_equal(
+        np.concatenate([spread.point_normals(3, beam[:7], t[:7]), spread.point_normals(3, beam[7:], t[7:])]), whole
+    )
     assert abs(np.corrcoef(whole.T)[0, 1]) < 0.05 and not np.array_equal(spread.point_normals(4, beam, t), whole)
     # t is hashed as the float32 the beams store, whatever array type it comes in
     np.testing.assert_array_equal(spread.point_normals(3, beam, t.astype(np.float64)), whole)
@@ -97,8 +102,11 @@ def test_oxygen_diffusion_is_chapman_enskog_over_blancs_law():
     table = atmosphere("NRLMSIS 2.1 medium")
     z = np.array([100e3, 180e3, 350e3])
     n_n2, n_o2, n_o, t = atmosphere_at(z, table)
-    species = ((n_n2, spread.MASS_N2, spread.DIAMETER_N2), (n_o2, spread.MASS_O2, spread.DIAMETER_O2),
-               (n_o, spread.MASS_O, spread.DIAMETER_O))
+    species = (
+        (n_n2, spread.MASS_N2, spread.DIAMETER_N2),
+        (n_o2, spread.MASS_O2, spread.DIAMETER_O2),
+        (n_o, spread.MASS_O, spread.DIAMETER_O),
+    )
     n = n_n2 + n_o2 + n_o
     inverse = 0.0
     for n_j, m_j, d_j in species:
@@ -155,8 +163,9 @@ def test_sigma_is_the_diffusion_length_over_the_lifetime():
     z = np.array([100e3, 150e3, 300e3])
     d = spread.diffusion_coefficient_O(z, "NRLMSIS 2.1 low")
     tau = spread.effective_lifetime(z, "NRLMSIS 2.1 low")
-    np.testing.assert_allclose(spread.diffusion_sigma(z, "NRLMSIS 2.1 low"), np.sqrt(2.0 * d[:, None] * tau),
-                               rtol=1e-14)
+    np.testing.assert_allclose(
+        spread.diffusion_sigma(z, "NRLMSIS 2.1 low"), np.sqrt(2.0 * d[:, None] * tau), rtol=1e-14
+    )
 
 
 def test_spread_table_nodes_and_edges(table):

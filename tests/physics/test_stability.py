@@ -16,11 +16,13 @@ from physics.params import PARAMETER_RANGES, AuroraParams, BeamParams, FieldPara
 
 
 def small(beams=None, field=None, **sheet):
-    base = dict(points_km=((-20.0, 200.0), (20.0, 200.0)), wavelength_km=20.0, points_per_wave=20,
-                layers=0, thickness_km=1.0)
+    base = dict(
+        points_km=((-20.0, 200.0), (20.0, 200.0)), wavelength_km=20.0, points_per_wave=20, layers=0, thickness_km=1.0
+    )
     base.update(sheet)
-    return AuroraParams(seed=9, sheets=(SheetParams(**base),), beams=beams or BeamParams(),
-                        field=field or FieldParams())
+    return AuroraParams(
+        seed=9, sheets=(SheetParams(**base),), beams=beams or BeamParams(), field=field or FieldParams()
+    )
 
 
 def run(params, max_points=20_000_000):
@@ -114,12 +116,16 @@ def test_dt_one_gives_one_to_a_few_points_per_beam():
         assert abs(freq[n - 1] - p) <= 4 * math.sqrt(p * (1 - p) / counts.size), (n, freq[n - 1], p)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "a beam whose last deflection is the last step of the walk's first round (4 steps at dt = 1) gets one more, "
-    "forced, at t = 1 in the continuation round (beams._BlockWalk.advance: np.maximum(n, 1) applies to every "
-    "round, not only to a beam's first step), so 4-point beams come out at 0.5 % and 5-point ones at 3.3 % "
-    "against 3.3 % and 0.7 %; and the 4-point beams that remain (0.5 % of all) lose up to 10 % of their power. "
-    "Not seen at the presets' dt with path variation"))
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "a beam whose last deflection is the last step of the walk's first round (4 steps at dt = 1) gets one more, "
+        "forced, at t = 1 in the continuation round (beams._BlockWalk.advance: np.maximum(n, 1) applies to every "
+        "round, not only to a beam's first step), so 4-point beams come out at 0.5 % and 5-point ones at 3.3 % "
+        "against 3.3 % and 0.7 %; and the 4-point beams that remain (0.5 % of all) lose up to 10 % of their power. "
+        "Not seen at the presets' dt with path variation"
+    ),
+)
 def test_dt_one_points_per_beam_follow_the_renewal_law_past_the_first_round():
     counts, power = _points_per_beam()
     np.testing.assert_allclose(power, np.median(power), rtol=1e-9)  # every beam carries its P_b
@@ -131,8 +137,12 @@ def test_dt_one_points_per_beam_follow_the_renewal_law_past_the_first_round():
 
 def test_tiny_dt_runs_in_rounds_with_bounded_chunks():
     # one start point per layer (a 10 m sheet of 100 000 km waves): 2 beams of ~2e6 steps each
-    p = small(points_km=((0.0, 200.0), (0.01, 200.0)), wavelength_km=1e5, points_per_wave=2,
-              beams=BeamParams(dt=1e-6, path_variation=0.0))
+    p = small(
+        points_km=((0.0, 200.0), (0.01, 200.0)),
+        wavelength_km=1e5,
+        points_per_wave=2,
+        beams=BeamParams(dt=1e-6, path_variation=0.0),
+    )
     assert count_beams(p) == 2
     n = 0
     t_last = 0.0
@@ -175,7 +185,9 @@ def test_horizontal_and_vertical_fields(inc):
         assert out["altitude"].min() < 105e3
 
 
-@pytest.mark.parametrize("key", sorted(k for k in PARAMETER_RANGES if k.startswith(("sheet.", "beams.", "field.in", "field.de", "grid."))))
+@pytest.mark.parametrize(
+    "key", sorted(k for k in PARAMETER_RANGES if k.startswith(("sheet.", "beams.", "field.in", "field.de", "grid.")))
+)
 @pytest.mark.parametrize("bad", [float("nan"), float("inf")])
 def test_nan_or_inf_in_any_parameter_is_a_clear_error(key, bad):
     vectors = ("sheet.arc_center_km", "sheet.drift_kms")
@@ -192,15 +204,25 @@ def test_start_points_above_1000_km_are_a_clear_error():
 
 def test_start_points_below_ground_are_a_clear_error():
     # a shallow field tilts u_b = u_a x B near vertical, so +-w reaches 20 km below ground
-    p = small(points_km=((-200.0, 200.0), (200.0, 200.0)), top_km=30.0, bottom_km=20.0, thickness_km=50.0, wavelength_km=200.0,
-              field=FieldParams(inclination_deg=10.0, declination_deg=0.0))
+    p = small(
+        points_km=((-200.0, 200.0), (200.0, 200.0)),
+        top_km=30.0,
+        bottom_km=20.0,
+        thickness_km=50.0,
+        wavelength_km=200.0,
+        field=FieldParams(inclination_deg=10.0, declination_deg=0.0),
+    )
     with pytest.raises(ValueError, match="below ground"):
         next(simulate(p))
 
 
 def test_horizontal_field_far_walks_are_clipped_to_the_atmosphere():
     # a horizontal field over a tall display walks ~10 000 km: points above 1000 km are dropped
-    p = small(top_km=950.0, bottom_km=100.0, field=FieldParams(inclination_deg=0.0, declination_deg=0.0),
-              beams=BeamParams(dt=0.01))
+    p = small(
+        top_km=950.0,
+        bottom_km=100.0,
+        field=FieldParams(inclination_deg=0.0, declination_deg=0.0),
+        beams=BeamParams(dt=0.01),
+    )
     out = run(p)
     assert out["altitude"].max() <= MAX_ALTITUDE

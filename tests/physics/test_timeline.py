@@ -18,11 +18,23 @@ REAL_1FPS = timeline.TimeModel(mode="real_time", fps=1.0, exposure_s=0.0)
 
 def _small(**sheet):
     """A 400 km sheet at 4 km voxels: a bake of it takes a fraction of a second."""
-    base = {"seed": 3, "grid": {"voxel_size_m": 4000.0, "spread": False},
-            "beams": {"dt": 1 / 60, "depth_noise_km": 5.0},
-            "sheets": [{"points_km": [[-200.0, 200.0], [200.0, 200.0]], "thickness_km": 1.0, "layers": 0,
-                        "wavelength_km": 20.0, "points_per_wave": 10, "top_km": 200.0, "bottom_km": 100.0,
-                        **sheet}]}
+    base = {
+        "seed": 3,
+        "grid": {"voxel_size_m": 4000.0, "spread": False},
+        "beams": {"dt": 1 / 60, "depth_noise_km": 5.0},
+        "sheets": [
+            {
+                "points_km": [[-200.0, 200.0], [200.0, 200.0]],
+                "thickness_km": 1.0,
+                "layers": 0,
+                "wavelength_km": 20.0,
+                "points_per_wave": 10,
+                "top_km": 200.0,
+                "bottom_km": 100.0,
+                **sheet,
+            }
+        ],
+    }
     return AuroraParams.from_dict(base)
 
 
@@ -39,15 +51,18 @@ def test_time_model_maps_frames_to_aurora_time_and_shutter():
     assert lapse.shutter_frames == pytest.approx(0.8)
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"fps": 0.0}, "fps = 0.0 is out of range"),
-    ({"fps": float("nan")}, "fps"),
-    ({"mode": "time_lapse", "interval_s": 4.0, "exposure_s": 8.0}, "exposure_s = 8 s is longer than interval_s"),
-    ({"mode": "real_time", "fps": 24.0, "exposure_s": 8.0}, "use time-lapse"),
-    ({"exposure_s": -1.0}, "exposure_s"),
-    ({"frame_start": -3}, "frame_start = -3 is out of range"),
-    ({"mode": "slow"}, "time mode"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"fps": 0.0}, "fps = 0.0 is out of range"),
+        ({"fps": float("nan")}, "fps"),
+        ({"mode": "time_lapse", "interval_s": 4.0, "exposure_s": 8.0}, "exposure_s = 8 s is longer than interval_s"),
+        ({"mode": "real_time", "fps": 24.0, "exposure_s": 8.0}, "use time-lapse"),
+        ({"exposure_s": -1.0}, "exposure_s"),
+        ({"frame_start": -3}, "frame_start = -3 is out of range"),
+        ({"mode": "slow"}, "time mode"),
+    ],
+)
 def test_bad_time_model_is_a_clear_error(kwargs, match):
     with pytest.raises(ValueError, match=match):
         timeline.TimeModel(**kwargs)
@@ -70,7 +85,9 @@ def test_frame_params_of_a_still_or_object_drifted_aurora_share_one_hash():
     drifting = with_overrides(still, {"sheet.drift_kms": [0.0, 2.5]})
     # Cycles blurs the object's motion: the bake is the still sheet in its own frame.
     frames = [timeline.frame_params(drifting, f, tm, blur_drift=False) for f in (1, 9)]
-    assert frames[0].parameter_hash() == frames[1].parameter_hash() == timeline.frame_params(still, 1, tm).parameter_hash()
+    assert (
+        frames[0].parameter_hash() == frames[1].parameter_hash() == timeline.frame_params(still, 1, tm).parameter_hash()
+    )
     # Baked blur keeps the sheet where it is and averages the drift over the exposure only.
     blurred = timeline.frame_params(drifting, 9, tm)
     assert blurred.grid.shutter_s == 8.0 and blurred.sheets[0].points_km == drifting.sheets[0].points_km
@@ -80,8 +97,14 @@ def test_frame_params_of_a_still_or_object_drifted_aurora_share_one_hash():
 
 def test_curls_travel_along_the_sheet_with_the_same_beams():
     v = 8.5  # km/s, the seed's curls
-    p = _small(curl_speed_kms=v, fold_spacing_points=60, fold_jitter=0.0, fold_width_km=20.0,
-               fold_amplitude_km=15.0, fold_stage=0.7)
+    p = _small(
+        curl_speed_kms=v,
+        fold_spacing_points=60,
+        fold_jitter=0.0,
+        fold_width_km=20.0,
+        fold_amplitude_km=15.0,
+        fold_stage=0.7,
+    )
     centroids = []
     for frame in (2, 3):  # aurora time 1 s and 2 s
         fp = timeline.frame_params(p, frame, REAL_1FPS)
@@ -117,8 +140,9 @@ def test_pulsation_has_the_set_period_and_duty_cycle():
     p = _small(pulse_period_s=period, pulse_duty=duty, pulse_phase=0.2, points_per_wave=2)
     tm = timeline.TimeModel(mode="real_time", fps=10.0, exposure_s=0.0)
     frames = np.arange(1, 601)  # 60 s at 10 fps
-    light = np.array([sum(sp.beam_power * sp.beams for sp in beams.plan(timeline.frame_params(p, int(f), tm))[1])
-                      for f in frames])
+    light = np.array(
+        [sum(sp.beam_power * sp.beams for sp in beams.plan(timeline.frame_params(p, int(f), tm))[1]) for f in frames]
+    )
     n = 16 * light.size  # zero-padded: bins of 1/960 Hz, the period is not a whole fraction of 60 s
     spectrum = np.abs(np.fft.rfft(light - light.mean(), n=n))
     freqs = np.fft.rfftfreq(n, d=tm.seconds_per_frame)
@@ -151,8 +175,9 @@ def test_animated_flux_doubles_the_light_with_the_same_beams():
 
 
 def _sequence(params, frames, folder, tm=REAL_1FPS):
-    return timeline.plan_sequence({f: timeline.frame_params(params, f, tm) for f in frames}, folder,
-                                  fingerprint="test", digits=4)
+    return timeline.plan_sequence(
+        {f: timeline.frame_params(params, f, tm) for f in frames}, folder, fingerprint="test", digits=4
+    )
 
 
 def _grids(path):
@@ -179,8 +204,10 @@ def test_sequence_bake_resumes_after_cancel_without_partial_frames(tmp_path):
     again = timeline.bake_sequence(jobs)
     assert again["baked"] == [] and again["reused"] == [1, 2, 3, 4]
     # A changed setting re-bakes only the frames it changes (animated flux from frame 3 on).
-    changed = {f: timeline.frame_params(with_overrides(p, {"sheet.energy_flux": 20.0}) if f >= 3 else p, f, REAL_1FPS)
-               for f in range(1, 5)}
+    changed = {
+        f: timeline.frame_params(with_overrides(p, {"sheet.energy_flux": 20.0}) if f >= 3 else p, f, REAL_1FPS)
+        for f in range(1, 5)
+    }
     redo = timeline.bake_sequence(timeline.plan_sequence(changed, tmp_path, fingerprint="test", digits=4))
     assert redo["reused"] == [1, 2] and redo["baked"] == [3, 4]
 
@@ -227,9 +254,23 @@ def test_motion_presets_carry_natures_numbers():
 def test_sequence_command_bakes_resumes_and_refuses_bad_input(tmp_path, capsys):
     from physics.__main__ import main
 
-    args = ["sequence", "homogeneous_arc", "--out", str(tmp_path), "--set", "grid.voxel_size_m=8000",
-            "--set", "grid.spread=false", "--set", "sheet.curl_speed_kms=3", "--real-time", "--fps", "2",
-            "--exposure", "0"]
+    args = [
+        "sequence",
+        "homogeneous_arc",
+        "--out",
+        str(tmp_path),
+        "--set",
+        "grid.voxel_size_m=8000",
+        "--set",
+        "grid.spread=false",
+        "--set",
+        "sheet.curl_speed_kms=3",
+        "--real-time",
+        "--fps",
+        "2",
+        "--exposure",
+        "0",
+    ]
     assert main([*args, "--frames", "1-2"]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["aurora_0001.vdb", "aurora_0002.vdb"]
     assert main([*args, "--frames", "1-3"]) == 0

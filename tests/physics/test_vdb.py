@@ -35,8 +35,9 @@ def test_no_bpy_imported():
     import subprocess
 
     code = "import sys; from physics import vdb; vdb.find_openvdb(); print('bpy' in sys.modules)"
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                            cwd=Path(__file__).resolve().parents[2])
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=Path(__file__).resolve().parents[2]
+    )
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "False"
 

@@ -1,7 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Tests of physics.voxels.SparseGrids: conservation, centres, sparsity, bad input."""
 
-
 import numpy as np
 import pytest
 
@@ -22,7 +21,7 @@ def test_photon_conservation(deposit, dtype):
     pos, ph = _points()
     g = SparseGrids(250.0, deposit=deposit, dtype=dtype)
     for a in range(0, len(pos), 3000):  # several chunks
-        g.add(pos[a:a + 3000], ph[a:a + 3000])
+        g.add(pos[a : a + 3000], ph[a : a + 3000])
     total_in = ph.sum(axis=0)
     np.testing.assert_allclose(g.input_photons, total_in, rtol=1e-12)
     np.testing.assert_allclose(g.total_photons(), total_in, rtol=1e-5)
@@ -37,7 +36,7 @@ def test_chunking_does_not_change_result():
     a, b = SparseGrids(300.0), SparseGrids(300.0)
     a.add(pos, ph)
     for i in range(0, 5000, 777):
-        b.add(pos[i:i + 777], ph[i:i + 777])
+        b.add(pos[i : i + 777], ph[i : i + 777])
     lo, hi = a.index_bbox()
     np.testing.assert_allclose(a.dense(lo, hi - lo + 1), b.dense(lo, hi - lo + 1), rtol=1e-5, atol=1e-30)
 
@@ -188,7 +187,7 @@ def test_matches_point_by_point_deposit(deposit, dtype, batch, monkeypatch):
     pos[5::26] = np.nan
     g = SparseGrids(dx, deposit=deposit, dtype=dtype)
     for a in range(0, len(pos), 400):
-        g.add(pos[a:a + 400], ph[a:a + 400])
+        g.add(pos[a : a + 400], ph[a : a + 400])
     lit = ph.sum(axis=1) > 0
     lo, ref = _brute_force(pos[lit], ph[lit], dx, deposit)
     got = g.dense(lo, ref.shape[1:]) * g.voxel_volume_cm3
