@@ -13,12 +13,10 @@ from __future__ import annotations
 import os
 import re
 import sys
-import threading
-import time
 from pathlib import Path
 
 from ..physics import timeline
-from . import cache, scene_build
+from . import baking, cache, scene_build
 
 DRIFT_PATH = "location"
 """Data path of the drift keyframes (the object's location, metres per frame from km/s)."""
@@ -183,13 +181,17 @@ def default_workers() -> int:
     return max(1, (os.cpu_count() or 1) - 1)
 
 
-class SequenceJob:
-    """A sequence bake in a worker thread (no bpy): progress per frame and overall, cancel."""
+class SequenceJob(baking.WorkerJob):
+    """A sequence bake (:func:`physics.timeline.bake_sequence`) in a worker thread (no bpy):
+    progress per frame and overall (``state``), cancel."""
+
+    thread_name = "aurora-sequence"
+    expected_errors = (ValueError, OSError, RuntimeError)
 
     def __init__(self, jobs: list, workers: int = 1, on_progress=None):
+        super().__init__(on_progress)
         self.jobs = jobs
         self.workers = workers
-        self.on_progress = on_progress
         self.state: dict = {
             "done": 0,
             "total": len(jobs),
@@ -198,46 +200,19 @@ class SequenceJob:
             "frame": None,
             "message": "queued",
         }
-        self.done = False
-        self.stats: dict | None = None
-        self.error: str | None = None
-        self.cancelled = False
-        self.seconds = 0.0
-        self._cancel = threading.Event()
-        self._thread: threading.Thread | None = None
-
-    def cancel(self) -> None:
-        self._cancel.set()
 
     def _report(self, state: dict) -> None:
         self.state = state
         if self.on_progress is not None:
             self.on_progress(state)
 
-    def run(self) -> None:
-        start = time.perf_counter()
-        try:
-            self.stats = timeline.bake_sequence(
-                self.jobs, workers=self.workers, progress=self._report, cancel=self._cancel.is_set
-            )
-        except timeline.SequenceCancelled:
-            self.cancelled = True
-        except (ValueError, OSError, RuntimeError) as error:
-            self.error = str(error)
-        except Exception as error:  # a worker must report, never die silently
-            self.error = f"{type(error).__name__}: {error}"
-        finally:
-            self.seconds = time.perf_counter() - start
-            self.done = True
+    def _cancelled_error(self) -> type[BaseException]:
+        return timeline.SequenceCancelled
 
-    def start(self) -> SequenceJob:
-        self._thread = threading.Thread(target=self.run, name="aurora-sequence", daemon=True)
-        self._thread.start()
-        return self
-
-    def join(self, timeout: float | None = None) -> None:
-        if self._thread is not None:
-            self._thread.join(timeout)
+    def _work(self) -> dict:
+        return timeline.bake_sequence(
+            self.jobs, workers=self.workers, progress=self._report, cancel=self._cancel.is_set
+        )
 
 
 def run_with_stderr_progress(job: SequenceJob, label: str) -> None:

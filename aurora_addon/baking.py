@@ -22,20 +22,20 @@ import bpy
 from . import cache, scene_build
 
 
-class BakeJob:
-    """One bake in a worker thread. Reads and writes no Blender data.
+class WorkerJob:
+    """The life of one job in a worker thread that reads and writes no Blender data.
 
-    Attributes read by the main thread: ``progress`` (0..1), ``message``, ``done``, ``stats``
-    (dict when finished), ``error`` (str when failed), ``cancelled``. ``on_progress(fraction,
-    message)``, if set, is also called from the thread running the bake (so it must not touch bpy).
+    Subclasses give :meth:`_work` (returns the stats dict), the exception that means "cancelled"
+    and the exceptions whose message is shown as is. Attributes read by the main thread:
+    ``done``, ``stats`` (dict when finished), ``error`` (str when failed), ``cancelled``,
+    ``seconds``.
     """
 
-    def __init__(self, aurora_params, path: Path, on_progress=None):
-        self.params = aurora_params
+    thread_name = "aurora-job"
+    expected_errors: tuple[type[BaseException], ...] = (ValueError, OSError)
+
+    def __init__(self, on_progress=None):
         self.on_progress = on_progress
-        self.path = Path(path)
-        self.progress = 0.0
-        self.message = "queued"
         self.done = False
         self.stats: dict | None = None
         self.error: str | None = None
@@ -45,24 +45,23 @@ class BakeJob:
         self._thread: threading.Thread | None = None
 
     def cancel(self) -> None:
-        """Ask the worker to stop; the previous cache file is never touched."""
+        """Ask the worker to stop; what the previous job left is never touched."""
         self._cancel.set()
 
-    def _report(self, fraction: float, message: str) -> None:
-        self.progress, self.message = fraction, message
-        if self.on_progress is not None:
-            self.on_progress(fraction, message)
+    def _cancelled_error(self) -> type[BaseException]:
+        raise NotImplementedError
+
+    def _work(self) -> dict:
+        raise NotImplementedError
 
     def run(self) -> None:
-        """Run the bake in the calling thread (used directly under ``blender -b``)."""
-        from ..physics import bake
-
+        """Run the job in the calling thread (used directly under ``blender -b``)."""
         start = time.perf_counter()
         try:
-            self.stats = bake.bake(self.params, self.path, progress=self._report, cancel=self._cancel.is_set)
-        except bake.BakeCancelled:
+            self.stats = self._work()
+        except self._cancelled_error():
             self.cancelled = True
-        except (ValueError, OSError) as error:
+        except self.expected_errors as error:
             self.error = str(error)
         except Exception as error:  # a worker must report, never die silently
             self.error = f"{type(error).__name__}: {error}"
@@ -70,14 +69,47 @@ class BakeJob:
             self.seconds = time.perf_counter() - start
             self.done = True
 
-    def start(self) -> BakeJob:
-        self._thread = threading.Thread(target=self.run, name="aurora-bake", daemon=True)
+    def start(self):
+        self._thread = threading.Thread(target=self.run, name=self.thread_name, daemon=True)
         self._thread.start()
         return self
 
     def join(self, timeout: float | None = None) -> None:
         if self._thread is not None:
             self._thread.join(timeout)
+
+
+class BakeJob(WorkerJob):
+    """One bake (:func:`physics.bake.bake`) in a worker thread.
+
+    Besides :class:`WorkerJob`'s attributes: ``progress`` (0..1) and ``message``.
+    ``on_progress(fraction, message)``, if set, is also called from the thread running the bake
+    (so it must not touch bpy).
+    """
+
+    thread_name = "aurora-bake"
+
+    def __init__(self, aurora_params, path: Path, on_progress=None):
+        super().__init__(on_progress)
+        self.params = aurora_params
+        self.path = Path(path)
+        self.progress = 0.0
+        self.message = "queued"
+
+    def _report(self, fraction: float, message: str) -> None:
+        self.progress, self.message = fraction, message
+        if self.on_progress is not None:
+            self.on_progress(fraction, message)
+
+    def _cancelled_error(self) -> type[BaseException]:
+        from ..physics import bake
+
+        return bake.BakeCancelled
+
+    def _work(self) -> dict:
+        from ..physics import bake
+
+        return bake.bake(self.params, self.path, progress=self._report, cancel=self._cancel.is_set)
 
 
 def cached_bake_is_valid(aurora_params, path: Path) -> bool:
