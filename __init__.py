@@ -15,14 +15,7 @@ def _classes() -> tuple:
     from .aurora_addon import landscape_settings, panels, properties, sky
 
     # Sub-panels after their parent (panels.CLASSES holds VIEW3D_PT_aurora).
-    return (
-        properties.CLASSES
-        + landscape_settings.CLASSES
-        + sky.CLASSES
-        + operators.CLASSES
-        + panels.CLASSES
-        + landscape_settings.PANELS
-    )
+    return properties.CLASSES + landscape_settings.CLASSES + sky.CLASSES + operators.CLASSES + panels.CLASSES
 
 
 def register():

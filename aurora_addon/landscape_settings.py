@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""``Scene.aurora_landscape``: what *Polar Night Scene* builds, and the *Scene* sub-panel."""
+"""``Scene.aurora_landscape``: what *Polar Night Scene* builds (its *Scene* sub-panel is in :mod:`.panels`)."""
 
 from __future__ import annotations
 
@@ -81,38 +81,4 @@ class AuroraLandscapeProperties(bpy.types.PropertyGroup):
         )
 
 
-class VIEW3D_PT_aurora_scene(bpy.types.Panel):
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "Aurora"
-    bl_label = "Scene"
-    bl_parent_id = "VIEW3D_PT_aurora"
-    bl_options = {"DEFAULT_CLOSED"}
-
-    def draw(self, context):
-        layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
-        settings = context.scene.aurora_landscape
-        layout.prop(settings, "landscape")
-        layout.prop(settings, "camera")
-        layout.prop(settings, "keep_camera")
-        column = layout.column()
-        column.active = settings.landscape != "TUNDRA"
-        column.prop(settings, "tree_density")
-        column.prop(settings, "tree_height_m")
-        column.prop(settings, "forest_radius_m")
-        layout.prop(settings, "relief_m")
-        row = layout.row()
-        row.active = settings.landscape == "LAKE"
-        row.prop(settings, "lake_frozen")
-        layout.prop(settings, "seed")
-        layout.operator("aurora.build_scene", icon="WORLD")
-        layout.operator("aurora.add_forest", icon="OUTLINER_OB_POINTCLOUD")
-        trees = landscape.tree_count(context.scene)
-        if trees:
-            layout.label(text=f"Forest: {trees:,} trees")
-
-
 CLASSES = (AuroraLandscapeProperties,)
-PANELS = (VIEW3D_PT_aurora_scene,)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import bpy
 
+from . import landscape
 from .baking import active_aurora, size_on_disk
 from .properties import SETTINGS
 
@@ -229,6 +230,36 @@ class VIEW3D_PT_aurora_sky(AuroraPanel, bpy.types.Panel):
             layout.label(text=stale, icon="ERROR")
 
 
+class VIEW3D_PT_aurora_scene(AuroraPanel, bpy.types.Panel):
+    bl_label = "Scene"
+    bl_parent_id = "VIEW3D_PT_aurora"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        settings = context.scene.aurora_landscape
+        layout.prop(settings, "landscape")
+        layout.prop(settings, "camera")
+        layout.prop(settings, "keep_camera")
+        column = layout.column()
+        column.active = settings.landscape != "TUNDRA"
+        column.prop(settings, "tree_density")
+        column.prop(settings, "tree_height_m")
+        column.prop(settings, "forest_radius_m")
+        layout.prop(settings, "relief_m")
+        row = layout.row()
+        row.active = settings.landscape == "LAKE"
+        row.prop(settings, "lake_frozen")
+        layout.prop(settings, "seed")
+        layout.operator("aurora.build_scene", icon="WORLD")
+        layout.operator("aurora.add_forest", icon="OUTLINER_OB_POINTCLOUD")
+        trees = landscape.tree_count(context.scene)
+        if trees:
+            layout.label(text=f"Forest: {trees:,} trees")
+
+
 CLASSES = (
     VIEW3D_PT_aurora,
     VIEW3D_PT_aurora_form,
@@ -239,4 +270,5 @@ CLASSES = (
     VIEW3D_PT_aurora_bake,
     VIEW3D_PT_aurora_camera,
     VIEW3D_PT_aurora_sky,
+    VIEW3D_PT_aurora_scene,
 )
