@@ -15,7 +15,7 @@ from bpy.props import EnumProperty, IntProperty
 from ..aurora_addon import animation
 from ..aurora_addon.baking import active_aurora
 from .bake import QUALITY_ITEMS
-from .common import active_aurora_poll
+from .common import ModalProgress, active_aurora_poll
 
 
 class AURORA_OT_keyframe_drift(bpy.types.Operator):
@@ -40,7 +40,7 @@ class AURORA_OT_keyframe_drift(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class AURORA_OT_bake_animation(bpy.types.Operator):
+class AURORA_OT_bake_animation(ModalProgress, bpy.types.Operator):
     """Bake the active aurora as a VDB sequence over the frame range (Esc cancels; baking again resumes)"""
 
     bl_idname = "aurora.bake_animation"
@@ -57,8 +57,6 @@ class AURORA_OT_bake_animation(bpy.types.Operator):
         min=0,
         max=256,
     )
-
-    _timer = None
 
     @classmethod
     def poll(cls, context):
@@ -83,10 +81,8 @@ class AURORA_OT_bake_animation(bpy.types.Operator):
             animation.run_with_stderr_progress(self._job, obj.name)
             return self._finish(context)
         self._job.start()
-        window_manager = context.window_manager
-        window_manager.progress_begin(0, 100)
-        self._timer = window_manager.event_timer_add(0.1, window=context.window)
-        window_manager.modal_handler_add(self)
+        self._begin_progress(context)
+        context.window_manager.modal_handler_add(self)
         return {"RUNNING_MODAL"}
 
     def modal(self, context, event):
@@ -110,15 +106,6 @@ class AURORA_OT_bake_animation(bpy.types.Operator):
             return {"RUNNING_MODAL"}
         self._cleanup(context)
         return self._finish(context)
-
-    def _cleanup(self, context):
-        window_manager = context.window_manager
-        if self._timer is not None:
-            window_manager.event_timer_remove(self._timer)
-            self._timer = None
-        window_manager.progress_end()
-        if context.workspace is not None:
-            context.workspace.status_text_set(None)
 
     def _finish(self, context):
         obj = bpy.data.objects.get(self._name)

@@ -13,7 +13,7 @@ from bpy.props import EnumProperty
 
 from ..aurora_addon import baking
 from ..aurora_addon.baking import active_aurora
-from .common import active_aurora_poll
+from .common import ModalProgress, active_aurora_poll
 
 QUALITY_ITEMS = (
     ("FINAL", "Final", "Bake at the aurora's chosen voxel size and beams"),
@@ -22,12 +22,10 @@ QUALITY_ITEMS = (
 )
 
 
-class _BakeQueue:
+class _BakeQueue(ModalProgress):
     """Modal machinery shared by bake and bake_all: one job at a time over a list of objects."""
 
     quality: EnumProperty(name="Quality", items=QUALITY_ITEMS, default="FINAL")
-
-    _timer = None
 
     def targets(self, context) -> list:
         raise NotImplementedError
@@ -52,9 +50,7 @@ class _BakeQueue:
         if self._job is None:
             return self._finish(context)
         self._job.start()
-        window_manager = context.window_manager
-        window_manager.progress_begin(0, 100)
-        self._timer = window_manager.event_timer_add(0.1, window=context.window)
+        self._begin_progress(context)
         self.listen(context)
         return {"RUNNING_MODAL"}
 
@@ -126,15 +122,6 @@ class _BakeQueue:
             return self._finish(context)
         self._job.start()
         return {"RUNNING_MODAL"}
-
-    def _cleanup(self, context):
-        window_manager = context.window_manager
-        if self._timer is not None:
-            window_manager.event_timer_remove(self._timer)
-            self._timer = None
-        window_manager.progress_end()
-        if context.workspace is not None:
-            context.workspace.status_text_set(None)
 
     def _finish(self, context):
         for message in self._failed:

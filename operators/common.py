@@ -20,3 +20,23 @@ def active_aurora_poll(cls, context, action: str) -> bool:
         cls.poll_message_set(f"Select an aurora object to {action}")
         return False
     return True
+
+
+class ModalProgress:
+    """The progress bar, 0.1 s timer and status text of a modal operator that polls a worker job."""
+
+    _timer = None
+
+    def _begin_progress(self, context) -> None:
+        window_manager = context.window_manager
+        window_manager.progress_begin(0, 100)
+        self._timer = window_manager.event_timer_add(0.1, window=context.window)
+
+    def _cleanup(self, context) -> None:
+        window_manager = context.window_manager
+        if self._timer is not None:
+            window_manager.event_timer_remove(self._timer)
+            self._timer = None
+        window_manager.progress_end()
+        if context.workspace is not None:
+            context.workspace.status_text_set(None)

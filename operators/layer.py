@@ -14,9 +14,10 @@ import bpy
 from bpy.props import BoolProperty
 
 from ..aurora_addon import baking, layer
+from .common import ModalProgress
 
 
-class AURORA_OT_render_layer(bpy.types.Operator):
+class AURORA_OT_render_layer(ModalProgress, bpy.types.Operator):
     """Image the baked auroras for the scene camera without noise and composite them over the Cycles scene"""
 
     bl_idname = "aurora.render_layer"
@@ -26,8 +27,6 @@ class AURORA_OT_render_layer(bpy.types.Operator):
     animation: BoolProperty(
         name="Frame Range", description="Every frame of the scene's range, not only this one", default=False
     )
-
-    _timer = None
 
     @classmethod
     def poll(cls, context):
@@ -65,10 +64,8 @@ class AURORA_OT_render_layer(bpy.types.Operator):
             self._job = self._next_job(context)
         except (ValueError, OSError) as error:
             return self._refuse(context, error)
-        window_manager = context.window_manager
-        window_manager.progress_begin(0, 100)
-        self._timer = window_manager.event_timer_add(0.1, window=context.window)
-        window_manager.modal_handler_add(self)
+        self._begin_progress(context)
+        context.window_manager.modal_handler_add(self)
         return {"RUNNING_MODAL"}
 
     def _next_job(self, context):
@@ -107,13 +104,7 @@ class AURORA_OT_render_layer(bpy.types.Operator):
         return self._finish(context)
 
     def _cleanup(self, context):
-        window_manager = context.window_manager
-        if self._timer is not None:
-            window_manager.event_timer_remove(self._timer)
-            self._timer = None
-        window_manager.progress_end()
-        if context.workspace is not None:
-            context.workspace.status_text_set(None)
+        super()._cleanup(context)
         if context.scene.frame_current != getattr(self, "_first", context.scene.frame_current):
             context.scene.frame_set(self._first)
 

@@ -144,10 +144,12 @@ def test_modal_animation_bake_reports_progress_and_escape_keeps_finished_frames(
     animation = module(addon, "aurora_addon.animation")
     reports = []
     # Registered operator classes cannot be instanced: run the methods on a plain object.
+    operator = ops.AURORA_OT_bake_animation
+    mixins = tuple(base for base in operator.__bases__ if base is not bpy.types.Operator)
     plain = type(
         "Plain",
-        (),
-        {k: v for k, v in vars(ops.AURORA_OT_bake_animation).items() if not k.startswith("__") and callable(v)},
+        mixins,
+        {k: v for k, v in vars(operator).items() if not k.startswith("__") and callable(v)},
     )()
     plain.report = lambda kind, message: reports.append((kind, message))
     plain.frame_start, plain.frame_end, plain.quality, plain.workers = 1, 40, "OBJECT", 1
