@@ -74,9 +74,8 @@ VOXEL_BLUR: float = 0.45
 themselves (the default): close to the trilinear tent's own σ = Δ/√6 = 0.41 Δ, so the splatted field
 has the trilinear field's second moment, while a lattice of such Gaussians still sums to a flat
 field within 4 % (ripple 2 exp(−2π²σ²/Δ²) per axis, which lines of sight across many voxels average
-out). Measured against converged Cycles renders (folded_curtain, 4 km voxels, 48×27 perspective and
-32×32 fisheye): relative L2 0.9 % and 1.2 % at 0.45, 0.9 % and 1.1 % at 0.40, 1.6 % and 1.4 % at
-0.5, 3.3 % and 2.0 % at 0.6."""
+out). ``tests/blender/test_layer.py`` measures the layer at this σ against converged Cycles renders
+(three presets, perspective and fisheye; relative L2 ≤ 2 %)."""
 
 LATTICE_BLUR: float = 0.6
 """σ of each lattice point's Gaussian, in lattice spacings, for a lattice finer than the voxels
