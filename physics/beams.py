@@ -57,7 +57,9 @@ Readings and implementation choices:
     L, so the whole beam, and its end depth, moves with its neighbours.
 *   **Power.** A sheet's power is :math:`Q\\,A` (energy flux times footprint
     area, :attr:`~physics.sheets.SheetGeometry.footprint_area`), shared
-    equally by its beams. A beam gives each emission point the energy lost
+    by its beams in proportion to their start point's
+    :attr:`~physics.sheets.SheetGeometry.weight` (mean 1: brightness along the
+    sheet; equally when it is ``None``). A beam gives each emission point the energy lost
     over its step, :math:`P_b\\,\\Delta t_i / t_{max}`; the last point also
     takes the remainder up to :math:`t_{max}`, so a beam's points sum to
     :math:`P_b` exactly and streaming needs no look-ahead. A beam whose first
@@ -309,7 +311,7 @@ class SheetPlan:
     steps_per_next_round: int  # continuation rounds
     block_beams: int
     energy_kev: float
-    beam_power: float  # W
+    beam_power: float  # W per beam of unit weight (SheetGeometry.weight)
 
 
 def plan(params: AuroraParams) -> tuple[np.ndarray, list[SheetPlan]]:
@@ -550,6 +552,9 @@ class _BlockWalk:
         src = np.arange(j0, j1, dtype=np.int64) // sp.per_point
         p0 = sp.start[src]
         L = sp.L[src]
+        # Each beam's power P_b: the sheet's share per beam times its start point's weight.
+        weight = sp.geometry.weight
+        self.beam_power = sp.beam_power * (weight[src] if weight is not None else np.ones(nb))
         self.t_max = 1.0 - self.rng.random(nb) * bp.path_variation
         self.unit = sp.dt * _XI_SCALE  # t per unit of the integer step
         self.threshold = np.floor(self.t_max / self.unit).astype(np.int64)  # t <= t_max  <=>  cs <= threshold
@@ -563,7 +568,7 @@ class _BlockWalk:
             "s_unit": L * self.unit,  # metres along the field per unit of k (before the tilt)
             "L32": L.astype(f32),
             "lat_unit": (L * self.unit).astype(f32),  # metres of lateral step per unit of k
-            "p_unit": sp.beam_power / self.t_max * self.unit,  # W per unit of k
+            "p_unit": self.beam_power / self.t_max * self.unit,  # W per unit of k
             "q0x": p0[:, 0].copy(),  # Q0 = P0 - C, C = (0, 0, -R) the Earth's centre
             "q0y": p0[:, 1].copy(),
             "q0z": p0[:, 2] + EARTH_RADIUS,
@@ -651,7 +656,7 @@ class _BlockWalk:
             last = n[fin] - 1
             prev = np.where(last > 0, cs[fin, np.maximum(last - 1, 0)], self.cs_carry[active[fin]])
             tm = self.t_max[active[fin]]
-            power[fin, last] = (tm - prev * self.unit) * (self.sp.beam_power / tm)
+            power[fin, last] = (tm - prev * self.unit) * (self.beam_power[active[fin]] / tm)
         if cont.size:
             self.cs_carry[active[cont]] = cs[cont, -1]
         t32 = np.multiply(cs, f32(self.unit), out=dest["t"].reshape(shape), dtype=f32, casting="unsafe")

@@ -149,6 +149,11 @@ def apply_edits(
         or sheet.get("curl_speed_kms", 0.0)
         or sheet.get("pulse_period_s", 0.0)
         or (sheet.get("flicker_hz", 0.0) and sheet.get("flicker_fraction", 0.0))
+        or (
+            sheet.get("fold_spacing_points", 0)
+            and sheet.get("fold_evolution", 0.0)
+            and sheet.get("fold_evolution_period_s", 0.0)
+        )
         for sheet in data["sheets"]
     )
     if edits.shutter_s is not None and moving:

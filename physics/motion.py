@@ -10,7 +10,8 @@ the shutter, in voxels, and from how many pulsation or flicker periods the shutt
 The aurora's time is ``grid.time_s`` (the exposure's centre). What depends on it:
 
 -   curls and folds travel along the sheet at ``curl_speed_kms`` (:mod:`physics.sheets`
-    advects the same start points, beams and noise coordinates; seed §5);
+    advects the same start points, beams, noise coordinates and brightness pattern; seed §5);
+-   evolving folds wind up and relax (``fold_evolution``, :func:`physics.sheets.fold_evolution_factors`);
 -   the light of a pulsating or flickering sheet is scaled by :func:`intensity_factor`;
 -   drift moves the sheet only *within* the exposure (:func:`at_time`); where the sheet is at
     a frame is the object's transform (the add-on keyframes it) or
@@ -31,6 +32,7 @@ __all__ = [
     "PULSE_EDGE",
     "fastest_speed_ms",
     "is_time_dependent",
+    "folds_evolve",
     "intensity_factor",
     "time_samples",
     "sample_times",
@@ -55,13 +57,22 @@ def fastest_speed_ms(params: AuroraParams) -> float:
     return max(max(1e3 * math.hypot(*sheet.drift_kms), 1e3 * abs(sheet.curl_speed_kms)) for sheet in params.sheets)
 
 
+def folds_evolve(sheet: SheetParams) -> bool:
+    """True when the sheet has folds that wind up and relax over time."""
+    return sheet.fold_spacing_points > 0 and sheet.fold_evolution > 0.0 and sheet.fold_evolution_period_s > 0.0
+
+
 def is_time_dependent(params: AuroraParams) -> bool:
-    """True when the grids change with ``grid.time_s`` (curls travel, light pulsates or flickers).
+    """True when the grids change with ``grid.time_s`` (curls travel, folds evolve, light
+    pulsates or flickers).
 
     Drift alone is not: the sheet keeps its own frame and the object carries it.
     """
     return any(
-        s.curl_speed_kms != 0.0 or s.pulse_period_s > 0.0 or (s.flicker_hz > 0.0 and s.flicker_fraction > 0.0)
+        s.curl_speed_kms != 0.0
+        or s.pulse_period_s > 0.0
+        or (s.flicker_hz > 0.0 and s.flicker_fraction > 0.0)
+        or folds_evolve(s)
         for s in params.sheets
     )
 
@@ -114,10 +125,12 @@ def time_samples(params: AuroraParams) -> int:
         return 1
     n = math.ceil(grid.shutter_s * fastest_speed_ms(params) / grid.voxel_size_m)
     for sheet in params.sheets:
-        # Pulsation and flicker need samples per period the shutter spans (none when it is short).
+        # Pulsation, flicker and evolving folds need samples per period the shutter spans
+        # (none when it is short).
         for hz in (
             1.0 / sheet.pulse_period_s if sheet.pulse_period_s > 0.0 else 0.0,
             sheet.flicker_hz if sheet.flicker_fraction > 0.0 else 0.0,
+            1.0 / sheet.fold_evolution_period_s if folds_evolve(sheet) else 0.0,
         ):
             cycles = grid.shutter_s * hz
             if cycles > 1.0 / SAMPLES_PER_PERIOD:

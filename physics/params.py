@@ -124,6 +124,25 @@ PARAMETER_RANGES: dict[str, ParameterRange] = {
     "sheet.fold_width_km": ParameterRange(0.1, 1000.0, "km", "Length of sheet each fold replaces"),
     "sheet.fold_amplitude_km": ParameterRange(0.0, 1000.0, "km", "How far a fold bulges across the sheet"),
     "sheet.fold_stage": ParameterRange(0.0, 1.0, "", "Rotational stage of the folds: 0 gentle bend .. 1 closed curl"),
+    "sheet.fold_evolution": ParameterRange(
+        0.0,
+        1.0,
+        "",
+        "How far each fold winds up and relaxes over time: amplitude x (1 +- e), stage +- e/2 (0: folds keep their shape)",
+    ),
+    "sheet.fold_evolution_period_s": ParameterRange(
+        0.0, 3600.0, "s", "Period of each fold's winding up and relaxing (each fold at its own phase); 0: none"
+    ),
+    "sheet.brightness_variation": ParameterRange(
+        0.0,
+        2.0,
+        "",
+        "Brightness variation along the sheet: standard deviation of the log of the light per start point "
+        "(0: uniform; 0.5: most within 0.6-1.65 times the mean); the sheet's total power is kept",
+    ),
+    "sheet.brightness_scale_km": ParameterRange(
+        0.1, 10000.0, "km", "Length along the sheet over which the brightness varies (correlation length)"
+    ),
     "sheet.count": ParameterRange(1, 32, "", "Sheets in the system (arcs/bands of similar geometry)"),
     "sheet.drift_kms": ParameterRange(
         -50.0, 50.0, "km/s", "Drift velocity [east, north] of the sheet (seed section 5: e.g. 2.5 km/s)"
@@ -362,6 +381,17 @@ class SheetParams:
         and on fraction (:func:`physics.motion.intensity_factor`).
     flicker_hz, flicker_fraction
         Flickering: frequency in Hz (0: none) and the share of the light that flickers.
+    fold_evolution, fold_evolution_period_s
+        Folds that evolve: each fold winds up and relaxes with period ``fold_evolution_period_s``
+        (s; 0: never) at its own random phase, its amplitude scaled by :math:`1 + e\\sin` and its
+        stage shifted by :math:`(e/2)\\sin` (``fold_evolution`` e in [0, 1];
+        :func:`physics.sheets.fold_evolution_factors`).
+    brightness_variation, brightness_scale_km
+        Brightness along the sheet: the light of each start point is scaled by a smooth random
+        log-normal factor of log standard deviation ``brightness_variation`` (0: uniform) and
+        correlation length ``brightness_scale_km`` along the sheet, normalised so the sheet's
+        power is unchanged; it travels with the curls (:func:`physics.sheets.along_sheet_weights`).
+        A ``brightness_kr`` target is then the sheet's mean column brightness.
     spectrum
         ``"mono"`` or ``"maxwellian"`` (:data:`SPECTRUM_KINDS`): the electrons' energy spectrum.
     energy_kev
@@ -402,6 +432,10 @@ class SheetParams:
     pulse_duty: float = 0.5
     flicker_hz: float = 0.0
     flicker_fraction: float = 0.15
+    fold_evolution: float = 0.0
+    fold_evolution_period_s: float = 60.0
+    brightness_variation: float = 0.0
+    brightness_scale_km: float = 50.0
     spectrum: str = "mono"
     energy_kev: float = 10.0
     energy_flux: float = 10.0

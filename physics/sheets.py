@@ -21,6 +21,8 @@ Public API
 -   :func:`parametric_positions` : the jittered parametric steps (eq. 1's s).
 -   :func:`layer_initial_angles` : initial angles of the b + 2 layers.
 -   :func:`fold_bezier` : control points of one fold.
+-   :func:`fold_evolution_factors` : how far each fold has wound up at an instant.
+-   :func:`along_sheet_weights` : the start points' light along the sheet.
 -   :func:`bezier` : evaluate cubic Bézier curves.
 
 References
@@ -67,6 +69,23 @@ Readings of ambiguous passages of the seed:
     :math:`d_f`). The start points falling on a fold keep their order and are
     spread evenly in arc length along the Bézier, each displaced by a uniform
     random ±j_f/2 of its spacing.
+*   **Evolving folds** (beyond the seed, which names "small-scale temporal variations
+    associated with the formation of curls and folds" as future work). With
+    ``fold_evolution`` e > 0 and a period T, fold k winds up and relaxes as
+    :math:`g_k(t) = \\sin 2\\pi(t/T + \\phi_k)`, :math:`\\phi_k` uniform per fold: amplitude
+    :math:`H(1 + e g_k)`, stage :math:`\\mathrm{clip}(\\sigma + e g_k/2, 0, 1)`. A fold
+    that winds up also bulges further, as growing curls do (:cite:`Hallinan1976`). The
+    phases come from a stream of their own, so the start points and beams are the same at
+    every instant and with evolution on or off.
+*   **Brightness along the sheet.** The seed varies "the number of electron beams along
+    each electron sheet" (§5). With the same beams at every instant (temporal coherence), we
+    vary their power instead: start point i carries
+    :math:`w_i = e^{\\sigma n(m_i)} / \\langle e^{\\sigma n} \\rangle`, n a smooth Gaussian
+    random function of the material arc length m (periodic over the path, so the pattern
+    re-enters seamlessly with the curls; Gaussian covariance of length
+    ``brightness_scale_km``, unit variance), σ = ``brightness_variation``, the mean taken
+    over the sheet's start points so its power :math:`QA` is exactly kept. The weights depend
+    on m alone: a start point keeps its light as it travels.
 *   **Curved paths and systems.** Eq. (1)'s :math:`\\vec{u}_a` is the local
     tangent of the centre path, so a polyline or arc carries the same
     layers. Sheets of a system are offset horizontally, perpendicular to the
@@ -90,6 +109,8 @@ from .params import AuroraParams, SheetParams
 
 __all__ = [
     "SPAWN_SHEETS",
+    "SPAWN_SHEET_TIME",
+    "MAX_BRIGHTNESS_SAMPLES",
     "MIN_FOOTPRINT_WIDTH",
     "ARC_SEGMENT_DEG",
     "CURL_PULL",
@@ -100,6 +121,8 @@ __all__ = [
     "parametric_positions",
     "layer_initial_angles",
     "fold_bezier",
+    "fold_evolution_factors",
+    "along_sheet_weights",
     "bezier",
 ]
 
@@ -121,12 +144,27 @@ CURL_PULL: float = 1.5
 """Along-sheet pull :math:`a(1)` (fraction of the fold width, dimensionless)
 of a fold's control points at stage 1; loops form for :math:`a > 1`."""
 
+SPAWN_SHEET_TIME: int = 0x5EE7
+"""First spawn-key word of the streams of a sheet's evolution (:func:`sheet_time_rng`): the
+brightness pattern along it (second word 0) and the folds' phases (1). Streams of their own, so
+turning either on changes neither the start points nor the beams."""
+
+MAX_BRIGHTNESS_SAMPLES: int = 1 << 20
+"""Most samples of the brightness pattern along one sheet (at least 8 per correlation length
+below it: a path 130 000 correlation lengths long)."""
+
 _BEZIER_LENGTH_SAMPLES: int = 129
 
 
 def sheet_rng(seed: int, sheet_index: int, member: int) -> np.random.Generator:
     """Generator of one concrete sheet's geometry (spawn key (1, sheet, member))."""
     ss = np.random.SeedSequence(int(seed), spawn_key=(SPAWN_SHEETS, int(sheet_index), int(member)))
+    return np.random.Generator(np.random.PCG64(ss))
+
+
+def sheet_time_rng(seed: int, sheet_index: int, member: int, stream: int) -> np.random.Generator:
+    """Generator of one evolution stream of a concrete sheet (spawn key (0x5EE7, stream, sheet, member))."""
+    ss = np.random.SeedSequence(int(seed), spawn_key=(SPAWN_SHEET_TIME, int(stream), int(sheet_index), int(member)))
     return np.random.Generator(np.random.PCG64(ss))
 
 
@@ -162,6 +200,9 @@ class SheetGeometry:
         Where the start points' depth noise is evaluated, (M, 3) metres: the start points
         carried back along the path by the curls' travel, so the noise advects with them;
         ``None`` when nothing travels (the start points themselves).
+    weight
+        Relative light of each start point, (M,) float64, mean exactly 1 (brightness along the
+        sheet, :func:`along_sheet_weights`); ``None`` when uniform.
     """
 
     start_points: np.ndarray
@@ -176,6 +217,7 @@ class SheetGeometry:
     sheet_index: int
     member: int
     noise_points: np.ndarray | None = None
+    weight: np.ndarray | None = None
 
     @property
     def count(self) -> int:
@@ -338,6 +380,90 @@ def fold_bezier(width: float, amplitude: float, stage: float, y0: np.ndarray, y1
     return cp
 
 
+def fold_evolution_factors(sheet: SheetParams, count: int, time_s: float, rng: np.random.Generator) -> np.ndarray:
+    """How far each fold has wound up at aurora time ``time_s``: :math:`g_k(t) \\in [-1, 1]`.
+
+    Parameters
+    ----------
+    sheet
+        Sheet parameters (``fold_evolution``, ``fold_evolution_period_s``).
+    count
+        Number of folds F (their phases are drawn in fold order, so fold k keeps its phase
+        whatever the folds after it).
+    time_s
+        Aurora time in seconds.
+    rng
+        The folds' phase stream (:func:`sheet_time_rng` stream 1).
+
+    Returns
+    -------
+    numpy.ndarray
+        :math:`\\sin 2\\pi(t/T + \\phi_k)`, shape (F,); zeros when the folds do not evolve.
+        Amplitude :math:`H(1 + e g_k)` and stage :math:`\\sigma + e g_k / 2` follow (module notes).
+    """
+    if not (sheet.fold_evolution > 0.0 and sheet.fold_evolution_period_s > 0.0) or count == 0:
+        return np.zeros(count)
+    phase = rng.random(count)
+    return np.sin(2.0 * math.pi * (time_s / sheet.fold_evolution_period_s + phase))
+
+
+def along_sheet_weights(
+    material: np.ndarray, length: float, scale: float, variation: float, rng: np.random.Generator
+) -> np.ndarray:
+    """Relative light of start points at material arc lengths ``material``, mean 1 over them.
+
+    Parameters
+    ----------
+    material
+        Material arc length of each start point along the path, metres, in [0, ``length``].
+    length
+        Path length D, metres (the pattern is periodic over it).
+    scale
+        Correlation length ℓ of the pattern, metres.
+    variation
+        Log standard deviation σ ≥ 0.
+    rng
+        The pattern's stream (:func:`sheet_time_rng` stream 0).
+
+    Returns
+    -------
+    numpy.ndarray
+        :math:`w_i = e^{\\sigma n(m_i)}` divided by its mean over the points, (M,) float64.
+
+    Notes
+    -----
+    n is a random Fourier series on the circle of circumference D whose mode k has variance
+    :math:`S_k = e^{-2\\pi^2 (k\\ell/D)^2}` (the spectrum of a Gaussian covariance of length ℓ),
+    synthesised by an inverse FFT on at least 8 samples per ℓ and interpolated linearly. It is
+    scaled by the variance :math:`\\tfrac12 + \\sum_{k\\ge1} S_k` of the same process *with*
+    its mean mode, which is then dropped: a sheet much longer than ℓ gets a unit-variance
+    pattern, one much shorter nearly none (its variation would be a common factor, and the
+    normalisation removes that).
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(1)
+    >>> m = np.linspace(0.0, 500e3, 2001)
+    >>> w = along_sheet_weights(m, 500e3, 50e3, 0.5, rng)
+    >>> round(float(w.mean()), 12), bool(w.min() > 0.0)
+    (1.0, True)
+    """
+    if variation <= 0.0 or material.size == 0:
+        return np.ones(material.shape)
+    n_grid = int(min(MAX_BRIGHTNESS_SAMPLES, 1 << max(6, math.ceil(math.log2(8.0 * length / scale)))))
+    k = np.arange(n_grid // 2 + 1, dtype=np.float64)
+    amp = np.exp(-((math.pi * k * scale / length) ** 2))  # sqrt(S_k)
+    amp[0] = amp[-1] = 0.0  # no mean mode, no Nyquist mode
+    coef = amp * (rng.standard_normal(k.size) - 1j * rng.standard_normal(k.size)) * (0.5 * n_grid)
+    field = np.fft.irfft(coef, n_grid) / math.sqrt(0.5 + float(np.sum(amp * amp)))
+    x = np.mod(np.asarray(material, dtype=np.float64) / length, 1.0) * n_grid
+    i = np.floor(x).astype(np.int64) % n_grid
+    f = x - np.floor(x)
+    value = (1.0 - f) * field[i] + f * field[(i + 1) % n_grid]
+    w = np.exp(variation * value)
+    return w / w.mean()
+
+
 def bezier(control: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Evaluate cubic Bézier curves.
 
@@ -398,6 +524,8 @@ def sheet_start_points(
     sheet_index: int = 0,
     member: int = 0,
     travel: float = 0.0,
+    time_s: float = 0.0,
+    seed: int = 0,
 ) -> SheetGeometry:
     """Start points of one sheet, seed eq. (1)-(2) with Bézier folds.
 
@@ -416,6 +544,11 @@ def sheet_start_points(
     travel
         How far, in metres, the curls have travelled along the path (``curl_speed_kms`` times
         the aurora's time; seed §5). See *Travelling curls* below.
+    time_s
+        Aurora time in seconds: the stage of evolving folds (:func:`fold_evolution_factors`).
+    seed
+        The aurora's seed: the evolution streams (:func:`sheet_time_rng`) of the folds' phases
+        and of the brightness along the sheet.
 
     Returns
     -------
@@ -504,7 +637,12 @@ def sheet_start_points(
 
     if folds_arr.shape[0]:
         width = 1e3 * sheet.fold_width_km
-        amp = 1e3 * sheet.fold_amplitude_km
+        # Evolving folds: amplitude H (1 + e g), stage sigma + e g / 2 (g = 0: as set).
+        grow = sheet.fold_evolution * fold_evolution_factors(
+            sheet, folds_arr.shape[0], time_s, sheet_time_rng(seed, sheet_index, member, 1)
+        )
+        amp = 1e3 * sheet.fold_amplitude_km * (1.0 + grow) * taper
+        stage = np.clip(sheet.fold_stage + 0.5 * grow, 0.0, 1.0) * taper
         fold_id = np.searchsorted(folds_arr[:, 0], material, side="right") - 1
         inside = (fold_id >= 0) & (material <= folds_arr[np.maximum(fold_id, 0), 1])
         inside &= taper[np.maximum(fold_id, 0)] > 0.0
@@ -527,11 +665,7 @@ def sheet_start_points(
         a0 = world_folds[g_fold, 0]
         y0 = w * np.sin(angles[g_layer] + (2.0 * math.pi / lam) * a0)
         y1 = w * np.sin(angles[g_layer] + (2.0 * math.pi / lam) * (a0 + width))
-        if travel != 0.0:
-            tau = taper[g_fold]
-            cp = fold_bezier(width, amp * tau, sheet.fold_stage * tau, y0, y1)  # (G, 4, 2)
-        else:
-            cp = fold_bezier(width, amp, sheet.fold_stage, y0, y1)  # (G, 4, 2)
+        cp = fold_bezier(width, amp[g_fold], stage[g_fold], y0, y1)  # (G, 4, 2)
         gi = np.repeat(np.arange(groups.shape[0]), counts)
         m = counts[gi].astype(np.float64)
         f = (material[sel] - folds_arr[g_fold[gi], 0]) / width + (jf / m) * (rng.random(sel.shape[0]) - 0.5)
@@ -545,6 +679,15 @@ def sheet_start_points(
         if noise_points is not None:
             noise_points[sel] = points[sel] - travel * e_tan3[g_fold[gi], 0]
 
+    weight = None
+    if sheet.brightness_variation > 0.0:
+        weight = along_sheet_weights(
+            material,
+            length,
+            1e3 * sheet.brightness_scale_km,
+            sheet.brightness_variation,
+            sheet_time_rng(seed, sheet_index, member, 0),
+        )
     footprint = length * max(2.0 * w, MIN_FOOTPRINT_WIDTH)
     return SheetGeometry(
         start_points=points,
@@ -559,6 +702,7 @@ def sheet_start_points(
         sheet_index=sheet_index,
         member=member,
         noise_points=noise_points,
+        weight=weight,
     )
 
 
@@ -583,5 +727,9 @@ def build_sheets(params: AuroraParams, b_hat: np.ndarray) -> list[SheetGeometry]
         for j in range(sheet.count):
             offset = 1e3 * sheet.spacing_km * (j - 0.5 * (sheet.count - 1))
             rng = sheet_rng(params.seed, i, j)
-            out.append(sheet_start_points(sheet, b_hat, rng, offset, i, j, travel=travel))
+            out.append(
+                sheet_start_points(
+                    sheet, b_hat, rng, offset, i, j, travel=travel, time_s=params.grid.time_s, seed=params.seed
+                )
+            )
     return out

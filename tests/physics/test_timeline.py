@@ -241,6 +241,8 @@ def test_frames_split_over_processes_equal_one_process(tmp_path):
 def test_motion_presets_carry_natures_numbers():
     arc = load_preset("drifting_arc")
     assert all(s.drift_kms == (0.0, -2.5) and s.curl_speed_kms == 8.5 for s in arc.sheets)  # seed §5
+    assert all(s.brightness_variation > 0.0 for s in arc.sheets)  # seed §5: beams varied along the sheet
+    assert motion.folds_evolve(arc.sheets[1])
     patches = load_preset("pulsating_patches")
     assert len(patches.sheets) >= 4
     periods = [s.pulse_period_s for s in patches.sheets]
@@ -279,3 +281,136 @@ def test_sequence_command_bakes_resumes_and_refuses_bad_input(tmp_path, capsys):
     assert main([*args[:-2], "--exposure", "2", "--frames", "1-2"]) == 2
     err = capsys.readouterr().err
     assert "--frames '3-1'" in err and "exposure_s = 2 s is longer than one real-time frame" in err
+
+
+# -- brightness along the sheet and evolving folds ------------------------------------------
+
+
+def test_brightness_pattern_along_the_sheet_has_the_set_variation_and_length():
+    from physics.sheets import along_sheet_weights
+
+    length, scale, sigma = 20000e3, 50e3, 0.5  # 400 correlation lengths: sample statistics to ~5 %
+    m = np.linspace(0.0, length, 400001)
+    w = along_sheet_weights(m, length, scale, sigma, np.random.default_rng(7))
+    log_w = np.log(w)
+    assert w.mean() == pytest.approx(1.0, rel=1e-12) and w.min() > 0.0
+    assert np.std(log_w) == pytest.approx(sigma, rel=0.1)
+    n = (log_w - log_w.mean()) / np.std(log_w)
+    lag = int(round(scale / (m[1] - m[0])))
+    # Gaussian covariance of length l: correlation exp(-1/2) one length apart, ~0 at four lengths.
+    assert np.mean(n[:-lag] * n[lag:]) == pytest.approx(np.exp(-0.5), abs=0.08)
+    assert abs(np.mean(n[: -4 * lag] * n[4 * lag :])) < 0.1
+    assert w[0] == pytest.approx(w[-1], rel=1e-9)  # periodic: the pattern re-enters seamlessly
+    # A sheet far shorter than the length scale is nearly uniform (the normalisation removes the rest).
+    short = along_sheet_weights(np.linspace(0.0, 10e3, 101), 10e3, 1000e3, sigma, np.random.default_rng(7))
+    assert np.ptp(short) < 1e-6
+
+
+def test_brightness_along_the_sheet_moves_power_between_beams_and_keeps_the_sheets():
+    uniform = _small(fold_spacing_points=60)
+    varied = with_overrides(uniform, {"sheet.brightness_variation": 0.6, "sheet.brightness_scale_km": 40.0})
+    (plan_u,), (plan_v,) = beams.plan(uniform)[1], beams.plan(varied)[1]
+    np.testing.assert_array_equal(plan_u.start, plan_v.start)  # same start points and beams
+    weight = plan_v.geometry.weight
+    assert plan_u.geometry.weight is None and weight.mean() == pytest.approx(1.0, rel=1e-12)
+    assert np.std(np.log(weight)) > 0.1 and weight.max() / weight.min() > 1.5  # (10 lengths: a sample of it)
+
+    def per_beam(params):
+        total = np.zeros(sum(p.beams for p in beams.plan(params)[1]))
+        for chunk in beams.simulate(params):
+            np.add.at(total, chunk.beam_id, chunk.power)
+        return total
+
+    pu, pv = per_beam(uniform), per_beam(varied)
+    assert pv.sum() == pytest.approx(pu.sum(), rel=1e-9)  # the sheet's power Q A is kept
+    np.testing.assert_allclose(pv, pu * np.repeat(weight, plan_v.per_point), rtol=1e-9)
+
+
+def test_brightness_pattern_travels_with_the_curls():
+    v = 6.0  # km/s
+    p = _small(curl_speed_kms=v, brightness_variation=0.5, brightness_scale_km=30.0)
+    g1, g2 = (beams.plan(timeline.frame_params(p, f, REAL_1FPS))[1][0].geometry for f in (2, 4))  # 1 s, 3 s
+    np.testing.assert_array_equal(g1.weight, g2.weight)  # each start point keeps its light
+    moved = np.mod(g2.s - g1.s, g1.length)
+    np.testing.assert_allclose(moved, 2.0 * v * 1e3, rtol=1e-9)  # ... and carries it v dt along
+    # The light's centroid (away from the seam) moves v dt.
+    window = (g1.s > 50e3) & (g1.s < 250e3)
+    c1 = np.sum(g1.s[window] * g1.weight[window]) / np.sum(g1.weight[window])
+    c2 = np.sum(g2.s[window] * g2.weight[window]) / np.sum(g2.weight[window])
+    assert (c2 - c1) / 1e3 == pytest.approx(2.0 * v, rel=1e-6)
+    # No curls: the pattern stays, and a sequence of it is one bake.
+    still = with_overrides(p, {"sheet.curl_speed_kms": 0.0})
+    assert not motion.is_time_dependent(still)
+    assert len({timeline.frame_params(still, f, REAL_1FPS).parameter_hash() for f in (1, 5)}) == 1
+
+
+def _fold_bulge(params, time_s):
+    """Peak across-sheet offset (m) of each fold's start points at one instant."""
+    p = with_overrides(params, {"grid.time_s": time_s})
+    g = beams.plan(p)[1][0].geometry
+    y = g.start_points[:, 1] - 200e3  # the sheet runs east-west at y = 200 km
+    ends = np.mod(g.folds + 1e3 * params.sheets[0].curl_speed_kms * time_s, g.length)
+    bulge = []
+    for a, _ in ends:
+        on = g.on_fold & (g.s >= a) & (g.s <= a + 20e3)
+        bulge.append(np.max(np.abs(y[on])))
+    return np.array(bulge), g
+
+
+def test_folds_wind_up_and_relax_with_the_set_period():
+    from physics.sheets import CURL_PULL, fold_evolution_factors, sheet_time_rng
+
+    period, depth = 40.0, 0.5
+    p = _small(
+        thickness_km=0.05,
+        points_per_wave=40,  # 40 points per fold: the sampled peak is the curve's
+        fold_spacing_points=120,
+        fold_jitter=0.0,
+        fold_width_km=20.0,
+        fold_amplitude_km=15.0,
+        fold_stage=0.5,
+        fold_evolution=depth,
+        fold_evolution_period_s=period,
+    )
+    assert motion.is_time_dependent(p)
+    base, g0 = _fold_bulge(with_overrides(p, {"sheet.fold_evolution": 0.0}), 0.0)
+    n_folds = g0.folds.shape[0]
+    assert n_folds >= 3
+    for t in (0.0, 7.0, 23.0):
+        bulge, g = _fold_bulge(p, t)
+        grow = fold_evolution_factors(p.sheets[0], n_folds, t, sheet_time_rng(p.seed, 0, 0, 1))
+        # The bulge is 3/4 of the amplitude H (1 + e g) (a cubic Bezier lifted by H at both controls).
+        np.testing.assert_allclose(bulge / base, 1.0 + depth * grow, rtol=0.03)
+        assert g.count == g0.count  # the same start points and beams at every instant
+    # Periodic and continuous: one period later the same sheet; 0.1 s later nearly the same one.
+    a = beams.plan(with_overrides(p, {"grid.time_s": 5.0}))[1][0].start
+    np.testing.assert_allclose(beams.plan(with_overrides(p, {"grid.time_s": 5.0 + period}))[1][0].start, a, atol=1e-3)
+    step = np.abs(beams.plan(with_overrides(p, {"grid.time_s": 5.1}))[1][0].start - a).max()
+    # Control points move at most 2 pi / T (e H + e/2 W (a(1) - a(0))) per second (factor 2: the
+    # points' arc-length positions on the curve move too).
+    rate = 2 * np.pi / period * (depth * 15e3 + depth / 2 * 20e3 * (CURL_PULL - 1 / 3))
+    assert 0.0 < step < 2.0 * rate * 0.1
+    # Frames follow the evolution; without it the frames are one.
+    tm = timeline.TimeModel(mode="time_lapse", interval_s=10.0, exposure_s=0.0)
+    assert timeline.frame_params(p, 1, tm).grid.time_s == 0.0 and timeline.frame_params(p, 3, tm).grid.time_s == 20.0
+    off = with_overrides(p, {"sheet.fold_evolution": 0.0})
+    assert not motion.is_time_dependent(off)
+    assert len({timeline.frame_params(off, f, tm).parameter_hash() for f in (1, 2, 3)}) == 1
+
+
+def test_evolving_folds_are_sampled_across_a_long_exposure():
+    p = with_overrides(
+        _small(fold_spacing_points=60, fold_evolution=0.5, fold_evolution_period_s=20.0), {"grid.shutter_s": 10.0}
+    )
+    assert motion.time_samples(p) == 4  # half a period x 8 samples per period
+
+
+def test_bad_brightness_and_evolution_settings_are_clear_errors():
+    with pytest.raises(ValueError, match=r"brightness_variation = -0.5 is out of range; valid range \[0, 2\]"):
+        with_overrides(AuroraParams(), {"sheet.brightness_variation": -0.5})
+    with pytest.raises(ValueError, match=r"brightness_scale_km = 0.0 is out of range; valid range \[0.1, 10000\]"):
+        with_overrides(AuroraParams(), {"sheet.brightness_scale_km": 0.0})
+    with pytest.raises(ValueError, match=r"fold_evolution = 1.5 is out of range; valid range \[0, 1\]"):
+        with_overrides(AuroraParams(), {"sheet.fold_evolution": 1.5})
+    with pytest.raises(ValueError, match=r"fold_evolution_period_s = -1.0 is out of range"):
+        with_overrides(AuroraParams(), {"sheet.fold_evolution_period_s": -1.0})
