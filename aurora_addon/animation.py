@@ -241,6 +241,8 @@ def apply_sequence(obj, jobs: list) -> None:
     digits are that number (:cite:`BlenderVolume`). The files are numbered by scene frame,
     so the offset is ``first - 1``; outside the baked range the aurora is hidden (CLIP).
     """
+    import bpy
+
     first, last = jobs[0].frame, jobs[-1].frame
     volume = obj.data
     volume.filepath = scene_build.blend_relative(jobs[0].path)
@@ -253,6 +255,8 @@ def apply_sequence(obj, jobs: list) -> None:
     settings = obj.aurora
     settings.sequence_folder = scene_build.blend_relative(jobs[0].path.parent)
     settings.cache_file = volume.filepath
+    if cache.is_sequence_folder(jobs[0].path.parent):
+        cache.record_sequence_use(jobs[0].path.parent, bpy.data.filepath)  # Clear Unused Bakes knows it
 
 
 def is_sequence_baked(jobs: list) -> bool:

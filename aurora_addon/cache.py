@@ -16,6 +16,11 @@ A bake is deleted only when it provably belongs to nothing: recorded, not used b
 and every claim lapsed (the claiming .blend is gone, or is the open file, which no longer uses it,
 or an unsaved session silent for :data:`UNSAVED_RECORD_DAYS`). A bake the manifest does not know
 (older versions, copied in) is kept.
+
+A baked VDB sequence is one bake: its folder ``<object>_sequence/`` in the cache folder, recorded in
+the cache folder's manifest as ``"<object>_sequence/"`` and used by a volume whose file lies in it.
+Removing it deletes only the frame files the sequence bake writes (``aurora_<digits>.vdb``) and its
+stale temporaries; any other file in the folder is the user's and stays (and with it the folder).
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ import functools
 import hashlib
 import json
 import os
+import re
 import time
 import uuid
 from pathlib import Path
@@ -34,6 +40,12 @@ from .. import __package__ as base_package
 
 CACHE_FOLDER = "aurora_cache"
 """Folder name of the bake cache, beside the .blend (``//aurora_cache``)."""
+
+SEQUENCE_SUFFIX = "_sequence"
+"""Name ending of a baked VDB sequence's folder in the cache folder (``<object>_sequence``)."""
+
+_FRAME_FILE = re.compile(r"aurora_[0-9]{4,}\.vdb")
+"""Names of the frame files a sequence bake writes (:data:`physics.timeline.SEQUENCE_STEM`)."""
 
 
 def cache_dir() -> Path:
@@ -147,6 +159,45 @@ def record_use(path: Path, blend: str | None, size: int | None = None) -> None:
     _write_manifest(folder, manifest)
 
 
+def sequence_key(folder: Path) -> str:
+    """Manifest name of a sequence folder: its name with a trailing ``/`` (never a file's name)."""
+    return f"{Path(folder).name}/"
+
+
+def record_sequence_use(folder: Path, blend: str | None) -> None:
+    """Record that ``blend`` uses the baked sequence in ``folder`` (in its cache folder's manifest)."""
+    folder = Path(folder)
+    manifest = read_manifest(folder.parent)
+    entry = manifest["bakes"].setdefault(sequence_key(folder), {"size": None, "users": {}})
+    entry["users"][user_id(folder.parent, blend)] = time.time()
+    _write_manifest(folder.parent, manifest)
+
+
+def is_sequence_folder(path: Path) -> bool:
+    """True for a folder a sequence bake makes: ``<name>_sequence`` directly in a cache folder."""
+    path = Path(path)
+    return path.name.endswith(SEQUENCE_SUFFIX) and path.parent.name == CACHE_FOLDER
+
+
+def sequence_frames(folder: Path) -> list[Path]:
+    """The frame files of a sequence folder that its bake wrote (``aurora_<digits>.vdb``), sorted."""
+    try:
+        return sorted(p for p in Path(folder).iterdir() if _FRAME_FILE.fullmatch(p.name) and p.is_file())
+    except OSError:
+        return []
+
+
+def bake_size(path: Path) -> int:
+    """Bytes of a bake: a file, or the frame files of a sequence folder."""
+    path = Path(path)
+    try:
+        if path.is_dir():
+            return sum(p.stat().st_size for p in sequence_frames(path))
+        return path.stat().st_size
+    except OSError:
+        return 0
+
+
 def recorded_size(path: Path) -> int | None:
     """The size recorded when ``path`` was baked, or None when the manifest does not say."""
     entry = read_manifest(Path(path).parent)["bakes"].get(Path(path).name)
@@ -154,8 +205,15 @@ def recorded_size(path: Path) -> int | None:
 
 
 def _used_paths() -> set[Path]:
-    """Bake files the open .blend's volumes point at (resolved)."""
-    return {Path(bpy.path.abspath(v.filepath)).resolve() for v in bpy.data.volumes if v.filepath}
+    """Bake files the open .blend's volumes point at (resolved), and the folder of each sequence."""
+    used = set()
+    for volume in bpy.data.volumes:
+        if volume.filepath:
+            path = Path(bpy.path.abspath(volume.filepath)).resolve()
+            used.add(path)
+            if is_sequence_folder(path.parent):
+                used.add(path.parent)
+    return used
 
 
 def sync_saved_file() -> None:
@@ -167,7 +225,7 @@ def sync_saved_file() -> None:
         return
     # Only this add-on's cache folders get a manifest: never a folder of the user's own volumes,
     # nor a sequence's frame folder.
-    used = {p for p in _used_paths() if p.parent.name == CACHE_FOLDER and p.name.startswith("aurora_")}
+    used = {p for p in _used_paths() if p.parent.name == CACHE_FOLDER and (p.name.startswith("aurora_") or p.is_dir())}
     folders = {p.parent for p in used if p.exists()}
     own = Path(bpy.path.abspath(f"//{CACHE_FOLDER}"))
     if own.is_dir():
@@ -178,15 +236,16 @@ def sync_saved_file() -> None:
         changed = False
         for name, entry in manifest["bakes"].items():
             users = entry["users"]
-            if (folder / name).resolve() in used:
+            if (folder / name.rstrip("/")).resolve() in used:
                 changed |= users.pop(SESSION, None) is not None or me not in users
                 users[me] = time.time()
             elif me in users:
                 del users[me]
                 changed = True
         for path in used:
-            if path.parent == folder and path.name not in manifest["bakes"] and path.exists():
-                manifest["bakes"][path.name] = {"size": None, "users": {me: time.time()}}
+            name = sequence_key(path) if path.is_dir() else path.name
+            if path.parent == folder and name not in manifest["bakes"] and path.exists():
+                manifest["bakes"][name] = {"size": None, "users": {me: time.time()}}
                 changed = True
         if changed:
             _write_manifest(folder, manifest)
@@ -217,7 +276,8 @@ def unused_bakes(folder: Path | None = None) -> tuple[list[Path], list[Path]]:
 
     A bake goes only when the manifest records it and every claim on it has lapsed
     (:func:`_claim_lapsed`) and the open file does not use it. A bake the manifest does not
-    record (made by an older version, or copied in) is kept: nothing proves it unused.
+    record (made by an older version, or copied in) is kept: nothing proves it unused. A baked
+    sequence is listed by its folder (:func:`is_sequence_folder`).
     """
     folder = Path(folder) if folder is not None else cache_dir()
     manifest = read_manifest(folder)
@@ -225,8 +285,9 @@ def unused_bakes(folder: Path | None = None) -> tuple[list[Path], list[Path]]:
     me = user_id(folder, bpy.data.filepath)
     now = time.time()
     removable, kept = [], []
-    for path in sorted(folder.glob("aurora_*.vdb")):
-        entry = manifest["bakes"].get(path.name)
+    sequences = sorted(p for p in folder.glob(f"*{SEQUENCE_SUFFIX}") if p.is_dir() and is_sequence_folder(p))
+    for path in sorted(folder.glob("aurora_*.vdb")) + sequences:
+        entry = manifest["bakes"].get(sequence_key(path) if path in sequences else path.name)
         if path.resolve() in used or entry is None:
             kept.append(path)
         elif all(_claim_lapsed(folder, user, me, now, stamp) for user, stamp in entry["users"].items()):
@@ -236,8 +297,30 @@ def unused_bakes(folder: Path | None = None) -> tuple[list[Path], list[Path]]:
     return removable, kept
 
 
+def _remove_sequence(folder: Path) -> int | None:
+    """Delete a sequence folder's frame files and stale temporaries, then the folder if nothing
+    else is in it (another file there is the user's); the bytes freed, None if a frame stayed."""
+    from ..physics import vdb
+
+    freed = 0
+    for frame in sequence_frames(folder):
+        try:
+            size = frame.stat().st_size
+            frame.unlink()
+        except OSError:
+            return None
+        freed += size
+    vdb.remove_stale_temporaries(folder)
+    try:
+        folder.rmdir()
+    except OSError:  # not empty: the user's files stay
+        pass
+    return freed
+
+
 def remove_bakes(paths: list[Path]) -> int:
-    """Delete ``paths`` (bakes of one folder) and their manifest entries; returns the bytes freed."""
+    """Delete ``paths`` (bakes of one folder: files, or sequence folders) and their manifest
+    entries; returns the bytes freed."""
     freed = 0
     by_folder: dict[Path, list[Path]] = {}
     for path in paths:
@@ -245,6 +328,15 @@ def remove_bakes(paths: list[Path]) -> int:
     for folder, group in by_folder.items():
         manifest = read_manifest(folder)
         for path in group:
+            if path.is_dir():
+                if not is_sequence_folder(path):
+                    continue  # only a sequence bake's own folder
+                size = _remove_sequence(path)
+                if size is None:
+                    continue
+                freed += size
+                manifest["bakes"].pop(sequence_key(path), None)
+                continue
             try:
                 size = path.stat().st_size
                 path.unlink()

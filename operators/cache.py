@@ -16,9 +16,17 @@ _SHOWN = 12
 """Bakes listed by name in the confirmation; the rest are counted."""
 
 
+def _name(path) -> str:
+    """A bake as the dialog names it: a file, or a sequence folder and its frame count."""
+    if path.is_dir():
+        return f"{path.name}/ ({len(cache.sequence_frames(path))} frames)"
+    return path.name
+
+
 class AURORA_OT_clear_cache(bpy.types.Operator):
-    """Delete the cached bakes (.vdb) of this file's cache folder that no .blend uses: recorded in the \
-folder's manifest, and every file that used them gone or no longer using them. Lists them first"""
+    """Delete the cached bakes (.vdb files and baked sequences) of this file's cache folder that no \
+.blend uses: recorded in the folder's manifest, and every file that used them gone or no longer \
+using them. Lists them first"""
 
     bl_idname = "aurora.clear_cache"
     bl_label = "Clear Unused Bakes"
@@ -35,7 +43,7 @@ folder's manifest, and every file that used them gone or no longer using them. L
 
     def draw(self, context):
         removable, kept = cache.unused_bakes()
-        total = sum(path.stat().st_size for path in removable if path.exists())
+        total = sum(cache.bake_size(path) for path in removable)
         layout = self.layout
         layout.label(
             text=f"Delete {len(removable)} unused bake{'s' if len(removable) != 1 else ''} "
@@ -44,7 +52,7 @@ folder's manifest, and every file that used them gone or no longer using them. L
         )
         column = layout.column(align=True)
         for path in removable[:_SHOWN]:
-            column.label(text=f"    {path.name}  ({path.stat().st_size / 1e6:.1f} MB)")
+            column.label(text=f"    {_name(path)}  ({cache.bake_size(path) / 1e6:.1f} MB)")
         if len(removable) > _SHOWN:
             column.label(text=f"    … and {len(removable) - _SHOWN} more")
         layout.label(text=f"Kept: {len(kept)} used by this or another .blend, or of unknown owner")

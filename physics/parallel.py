@@ -10,13 +10,15 @@ workers nor the order in which they finish: 1 and N workers give the same grids 
 With one worker the tasks run in the calling process, by the same code.
 
 Workers are plain Python processes started with the interpreter running the bake
-(``sys.executable``: Blender's bundled Python, or the one that imported the ``bpy`` module),
-importing this package by its folder, so they need neither bpy nor the add-on's package name.
+(:func:`worker_python`: ``sys.executable``, which is Blender's bundled Python inside Blender 2.91+
+and the one that imported the ``bpy`` module otherwise; the bundled Python found under
+``sys.prefix`` where ``sys.executable`` is the Blender program itself), importing this package by its folder, so they need neither bpy nor the add-on's package name.
 They talk to the bake over their stdin/stdout pipes (pickled numpy arrays and plain values),
 stay alive between bakes (a preview does not pay their start twice) and are killed when a bake is
 cancelled, so cancelling takes no longer than the next poll (:data:`POLL_S`).
 
 -   :func:`default_workers` : how many workers a bake uses by default.
+-   :func:`worker_python` : the interpreter worker processes run.
 -   :func:`make_tasks` : the tasks of a plan.
 -   :func:`run_task` : one task, into its own :class:`~physics.voxels.SparseGrids`.
 -   :func:`run` : all tasks of a plan, over ``workers`` processes, into one grid set.
@@ -56,6 +58,7 @@ __all__ = [
     "MIN_PARALLEL_POINTS",
     "Task",
     "default_workers",
+    "worker_python",
     "deposition_weights",
     "make_tasks",
     "run_task",
@@ -90,6 +93,44 @@ def default_workers() -> int:
             raise ValueError(f"AURORA_BAKE_WORKERS = {value} is out of range; valid range [1, 256]")
         return value
     return max(1, os.cpu_count() or 1)
+
+
+def worker_python() -> str:
+    """Path of the Python interpreter that worker processes (these and the frame workers of
+    :func:`physics.timeline.bake_sequence`) are started with.
+
+    ``sys.executable`` when it is a Python: a plain interpreter, the one that imported the
+    ``bpy`` module, or Blender's bundled Python (Blender 2.91+ sets ``sys.executable`` to it).
+    Where it is the Blender program itself (older builds and some packagings; it would start a
+    second Blender, not run ``-c``), the bundled interpreter of the running Python, found under
+    ``sys.prefix`` (``<version>/python`` in a Blender install): ``bin/python3.X``, ``bin/python3``,
+    ``bin/python``, ``bin/python.exe`` or ``python.exe``.
+
+    Raises
+    ------
+    RuntimeError
+        When no interpreter is found: a message saying so and that one worker (``workers=1``,
+        ``AURORA_BAKE_WORKERS=1``) bakes without any.
+    """
+    exe = sys.executable or ""
+    name = os.path.basename(exe).lower()
+    if exe and not name.startswith("blender") and os.path.isfile(exe):
+        return exe
+    major, minor = sys.version_info[:2]
+    candidates = [
+        os.path.join(sys.prefix, "bin", f"python{major}.{minor}"),
+        os.path.join(sys.prefix, "bin", f"python{major}"),
+        os.path.join(sys.prefix, "bin", "python"),
+        os.path.join(sys.prefix, "bin", "python.exe"),
+        os.path.join(sys.prefix, "python.exe"),
+    ]
+    for candidate in candidates:
+        if os.path.isfile(candidate) and os.access(candidate, os.X_OK):
+            return candidate
+    raise RuntimeError(
+        f"no Python interpreter to start bake workers with: sys.executable is {exe!r} and none of "
+        f"{', '.join(candidates)} exists; bake with one worker (workers=1, AURORA_BAKE_WORKERS=1)"
+    )
 
 
 @dataclass(frozen=True)
@@ -300,7 +341,7 @@ class _Worker:
         # The parent's import path (inside Blender: its bundled site-packages with numpy).
         env["PYTHONPATH"] = os.pathsep.join([_ROOT, *[p for p in sys.path if p]])
         self.proc = subprocess.Popen(
-            [sys.executable, "-c", _BOOT, _ROOT], stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env
+            [worker_python(), "-c", _BOOT, _ROOT], stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env
         )
         self.reader = threading.Thread(target=self._read, daemon=True, name="aurora-bake-worker-reader")
         self.reader.start()

@@ -423,9 +423,13 @@ def _bake_in_workers(
 ) -> list[int]:
     """Bake ``jobs`` in ``workers`` child processes (``python -m physics bake-frames``), round robin.
 
-    The children get this process's ``sys.path`` (inside Blender it holds the bundled openvdb)
-    and run the physics package alone, never bpy. Each prints one JSON line per finished frame.
+    The children run :func:`physics.parallel.worker_python` (the interpreter running this bake,
+    Blender's bundled Python under ``blender -b``), get this process's ``sys.path`` (inside
+    Blender it holds the bundled openvdb) and run the physics package alone, never bpy. Each prints one JSON line per finished frame.
     """
+    from .parallel import worker_python
+
+    python = worker_python()
     root = str(Path(__file__).resolve().parent.parent)
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([root, *[p for p in sys.path if p]])
@@ -450,7 +454,7 @@ def _bake_in_workers(
             plan_path = tmpdir / f"plan_{i}.json"
             plan_path.write_text(json.dumps({"jobs": [j.to_dict() for j in share], "bake_kwargs": dict(bake_kwargs)}))
             proc = subprocess.Popen(
-                [sys.executable, "-m", "physics", "bake-frames", str(plan_path)],
+                [python, "-m", "physics", "bake-frames", str(plan_path)],
                 cwd=root,
                 env=env,
                 stdout=subprocess.PIPE,

@@ -169,3 +169,43 @@ def test_modal_animation_bake_reports_progress_and_escape_keeps_finished_frames(
     folder = jobs[0].path.parent
     names = sorted(p.name for p in folder.iterdir())
     assert 2 <= len(names) < 40 and all(n.startswith("aurora_") and n.endswith(".vdb") for n in names)
+
+
+def test_frames_bake_in_parallel_processes_under_bpy_as_in_one(addon, tmp_path, monkeypatch):
+    """Bake Animation's frame workers run with the real bpy module's interpreter, and with Blender's
+    bundled Python where ``sys.executable`` is the Blender program; every split gives the same files."""
+    import os
+    import sys
+
+    from physics import vdb
+
+    obj = small_aurora(tmp_path, curl_speed_kms=5.0)
+    obj.aurora.voxel_size_m = 8000.0
+    scene = bpy.context.scene
+    scene.aurora.time_mode, scene.aurora.interval_s, scene.aurora.shutter_s = "TIME_LAPSE", 10.0, 0.0
+
+    def bake(workers):
+        assert bpy.ops.aurora.bake_animation(frame_start=1, frame_end=2, workers=workers) == {"FINISHED"}
+        assert "2 baked" in obj.aurora.sequence_status
+        folder = Path(bpy.path.abspath(obj.aurora.sequence_folder))
+        out = {}
+        for path in sorted(folder.glob("aurora_*.vdb")):
+            out[path.name] = {n: g["array"] for n, g in vdb.read_grids(path).items()}
+            path.unlink()
+        return out
+
+    results = [bake(2), bake(1)]
+    prefix = tmp_path / "5.3" / "python"
+    (prefix / "bin").mkdir(parents=True)
+    os.symlink(sys.executable, prefix / "bin" / f"python{sys.version_info[0]}.{sys.version_info[1]}")
+    monkeypatch.setattr(sys, "executable", str(tmp_path / "blender"))  # as in a build where it is Blender
+    monkeypatch.setattr(sys, "prefix", str(prefix))
+    results.append(bake(2))
+    assert sorted(results[0]) == ["aurora_0001.vdb", "aurora_0002.vdb"]
+    for other in results[1:]:
+        assert other.keys() == results[0].keys()
+        for name, grids in results[0].items():
+            for grid, array in grids.items():
+                np.testing.assert_array_equal(other[name][grid], array)
+    first, second = (results[0][n]["emission_5577"].sum() for n in ("aurora_0001.vdb", "aurora_0002.vdb"))
+    assert first != second  # the curls travel: two different frames

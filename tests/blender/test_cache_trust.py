@@ -137,3 +137,40 @@ def test_clear_cache_removes_left_over_temporary_files(addon):
     os.utime(dead, (old, old))
     _clear()
     assert not dead.exists()
+
+
+def test_clear_cache_removes_an_unused_sequence_bake_and_never_a_users_file(addon, tmp_path):
+    cache = module(addon, "aurora_addon.cache")
+    _save(tmp_path / "seq.blend")
+    obj = add()
+    obj.aurora.voxel_size_m, obj.aurora.curl_speed_kms = 8000.0, 3.0  # every frame its own bake
+    scene = bpy.context.scene
+    scene.aurora.time_mode, scene.aurora.interval_s, scene.aurora.shutter_s = "TIME_LAPSE", 10.0, 0.0
+    assert bpy.ops.aurora.bake_animation(frame_start=1, frame_end=2, workers=1) == {"FINISHED"}
+    folder = Path(bpy.path.abspath(obj.aurora.sequence_folder)).resolve()
+    frames = sorted(folder.glob("aurora_*.vdb"))
+    assert folder.parent.name == "aurora_cache" and [p.name for p in frames] == ["aurora_0001.vdb", "aurora_0002.vdb"]
+    notes = folder / "notes.txt"  # the user's own files in the folder
+    notes.write_text("mine")
+    theirs = folder / "aurora_final.vdb"
+    theirs.write_bytes(frames[0].read_bytes())
+    unknown = folder.with_name("Copied_sequence")  # a sequence folder no manifest records
+    unknown.mkdir()
+    (unknown / "aurora_0001.vdb").write_bytes(frames[0].read_bytes())
+    _save(tmp_path / "seq.blend")
+    _clear()
+    assert all(p.exists() for p in frames)  # the volume plays it
+    assert bpy.ops.aurora.bake(quality="PREVIEW") == {"FINISHED"}  # a still bake: the sequence is unused
+    _save(tmp_path / "seq.blend")
+    removable, kept = cache.unused_bakes()
+    assert folder in removable and unknown in kept
+    _clear()
+    assert not any(p.exists() for p in frames) and notes.read_text() == "mine" and theirs.exists()
+    assert (unknown / "aurora_0001.vdb").exists() and shows_three_grids(obj)
+    notes.unlink(), theirs.unlink()
+    # Baked again and left again, with nothing of the user's in it: the folder goes too.
+    assert bpy.ops.aurora.bake_animation(frame_start=1, frame_end=2, workers=1) == {"FINISHED"}
+    assert bpy.ops.aurora.bake(quality="PREVIEW") == {"FINISHED"}
+    _save(tmp_path / "seq.blend")
+    _clear()
+    assert not folder.exists()

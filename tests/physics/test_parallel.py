@@ -120,3 +120,29 @@ def test_a_view_deposits_only_what_it_sees():
     assert (box_part.reshape(3, -1)[:, ~widened] == 0).all()
     with pytest.raises(ValueError, match="margin_m"):
         View((0, 0, 0), (0, 1, 0), (0, 0, 1), 0.3, 0.3, float("nan"))
+
+
+def test_workers_start_with_blenders_python_when_sys_executable_is_blender(monkeypatch, tmp_path, parallel_always):
+    import os
+    import sys
+
+    real = sys.executable
+    assert parallel.worker_python() == real  # plain Python and the bpy module: the running interpreter
+    # Blender built so that sys.executable is the program itself: its bundled Python is under sys.prefix.
+    prefix = tmp_path / "5.3" / "python"
+    (prefix / "bin").mkdir(parents=True)
+    bundled = prefix / "bin" / f"python{sys.version_info[0]}.{sys.version_info[1]}"
+    os.symlink(real, bundled)
+    monkeypatch.setattr(sys, "executable", str(tmp_path / "blender"))
+    monkeypatch.setattr(sys, "prefix", str(prefix))
+    assert parallel.worker_python() == str(bundled)
+    parallel.shutdown()  # workers of earlier tests were started with the real path
+    params = _params()
+    one, _ = bake_mod.bake_grids(params, workers=1)
+    two, info = bake_mod.bake_grids(params, workers=2)  # workers started through the bundled path
+    assert info["workers"] == 2 and _digest(one) == _digest(two)
+    # No Python anywhere: a clear message, naming the way out.
+    monkeypatch.setattr(sys, "prefix", str(tmp_path / "nowhere"))
+    parallel.shutdown()
+    with pytest.raises(RuntimeError, match=r"no Python interpreter to start bake workers with.*workers=1"):
+        bake_mod.bake_grids(params, workers=2)
