@@ -71,6 +71,8 @@ def test_bad_time_model_is_a_clear_error(kwargs, match):
 def test_bad_motion_parameters_are_clear_errors():
     with pytest.raises(ValueError, match=r"curl_speed_kms = 100.0 is out of range; valid range \[-20, 20\]"):
         with_overrides(AuroraParams(), {"sheet.curl_speed_kms": 100.0})
+    with pytest.raises(ValueError, match=r"drift_kms.*is out of range; valid range \[-50, 50\]"):
+        with_overrides(AuroraParams(), {"sheet.drift_kms": [300.0, 0.0]})
     with pytest.raises(ValueError, match="pulse_period_s = 0.1 is too short"):
         with_overrides(AuroraParams(), {"sheet.pulse_period_s": 0.1})
     with pytest.raises(ValueError, match="frame = -1 is out of range"):
