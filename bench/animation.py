@@ -44,6 +44,11 @@ TIME_LAPSE = timeline.TimeModel(mode="time_lapse", interval_s=10.0, exposure_s=8
 REAL_TIME = timeline.TimeModel(mode="real_time", fps=24.0, exposure_s=1.0 / 48.0)
 
 
+def _load() -> float:
+    """1-minute load average (0 where the platform has none): how busy the machine was."""
+    return round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else 0.0
+
+
 def _rss_mb() -> float:
     """Current resident set size of this process, MB (Linux /proc; 0 elsewhere)."""
     try:
@@ -237,8 +242,8 @@ def main() -> int:
     out = REPO / "bench" / "results" / "animation.json"
     if args.from_json:
         return _write(markdown(json.loads(out.read_text())))
+    load_start = _load()
     results = {
-        "machine": f"{os.cpu_count()} cores, measured while other jobs shared the machine: timings inflated",
         "preset": PRESET,
         "per_frame": [
             per_frame("PREVIEW", 5, REAL_TIME),
@@ -248,6 +253,14 @@ def main() -> int:
         "sequence": [sequence(args.frames, 1), sequence(args.frames, args.workers)],
     }
     results["render"] = None if args.no_render else render_per_frame()
+    load_end = _load()
+    results["load_average_1min"] = [load_start, load_end]
+    cores = os.cpu_count() or 1
+    busy = max(load_start, load_end) > 0.5 * cores
+    results["machine"] = (
+        f"{cores} cores, 1-min load average {load_start:.1f} at the start and {load_end:.1f} at the end"
+        + (": other jobs shared the machine, timings inflated" if busy else ": idle")
+    )
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=2) + "\n")
     text = markdown(results)
