@@ -33,6 +33,7 @@ import sys
 import textwrap
 from collections.abc import Callable
 from pathlib import Path
+from typing import NoReturn
 
 from .params import PARAMETER_RANGES, PATH_KINDS, available_presets, load_preset, with_overrides
 
@@ -365,7 +366,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _one_line_error(message: str) -> None:
+def _one_line_error(message: str) -> NoReturn:
     """argparse error handler printing one line (no usage) and exiting with :data:`EXIT_INVALID`."""
     print(f"error: {' '.join(str(message).split())}", file=sys.stderr)
     sys.exit(EXIT_INVALID)

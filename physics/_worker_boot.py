@@ -28,6 +28,8 @@ def _register(package: str, folder: str) -> None:
     spec = importlib.util.spec_from_file_location(
         package, os.path.join(folder, "__init__.py"), submodule_search_locations=[folder]
     )
+    if spec is None or spec.loader is None:  # only when __init__.py is missing: a broken install
+        raise ImportError(f"cannot load the package {package!r} from {folder}")
     module = importlib.util.module_from_spec(spec)
     sys.modules[package] = module
     spec.loader.exec_module(module)

@@ -218,12 +218,12 @@ def load_table(path: str | Path) -> AtmosphereTable:
         "n_o2": col["n_O2_per_cm3"] * _CM3,
         "n_o": col["n_O_per_cm3"] * _CM3,
         "temperature_k": col["T_K"].copy(),
-        "rho_kg_m3": col["rho_kg_m3"].copy() if "rho_kg_m3" in col else None,
     }
-    for a in arrays.values():
+    rho = col["rho_kg_m3"].copy() if "rho_kg_m3" in col else None
+    for a in [*arrays.values(), rho]:
         if a is not None:
             a.flags.writeable = False  # registry tables are shared: read-only
-    return AtmosphereTable(name=name, temperature_altitude_m=arrays["altitude_m"], **arrays)
+    return AtmosphereTable(name=name, temperature_altitude_m=arrays["altitude_m"], rho_kg_m3=rho, **arrays)
 
 
 class _AtmosphereRegistry(MutableMapping):

@@ -205,12 +205,14 @@ def energy_flux_for_brightness(
     if (target_kr is None) == (ibc is None):
         raise ValueError("give exactly one of target_kr (kR of 557.7 nm) and ibc (I, II, III, IV)")
     if ibc is not None:
-        key = {1: "I", 2: "II", 3: "III", 4: "IV"}.get(ibc, ibc) if not isinstance(ibc, bool) else ibc
-        key = key.strip().upper() if isinstance(key, str) else key
-        if key not in IBC_CLASSES:
+        numbered: dict[object, str] = {1: "I", 2: "II", 3: "III", 4: "IV"}
+        key = ibc if isinstance(ibc, bool) else numbered.get(ibc, ibc)
+        name = key.strip().upper() if isinstance(key, str) else None
+        if name is None or name not in IBC_CLASSES:
             raise ValueError(f"ibc = {ibc!r} is invalid; it must be one of I, II, III, IV (or 1-4)")
-        target_r = IBC_CLASSES[key]
+        target_r = IBC_CLASSES[name]
     else:
+        assert target_kr is not None  # exactly one of the two was given (checked above)
         t = float(target_kr)
         if not (np.isfinite(t) and t >= 0):
             raise ValueError(f"target_kr = {target_kr!r} is out of range; valid range [0, inf) kR")

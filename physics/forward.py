@@ -48,6 +48,7 @@ import math
 import os
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -536,7 +537,7 @@ def _pool(workers: int):
         initargs=(boot, {"PACKAGE": package, "PACKAGE_DIR": folder}),
     )
     main = sys.modules.get("__main__")
-    hidden = {
+    hidden: dict[str, Any] = {
         name: main.__dict__.pop(name) for name in ("__file__", "__spec__") if main is not None and name in main.__dict__
     }
     if main is not None and "__spec__" in hidden:

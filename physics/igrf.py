@@ -46,7 +46,7 @@ import math
 import numbers
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeAlias
 
 import numpy as np
 import numpy.typing as npt
@@ -66,6 +66,9 @@ __all__ = [
     "inclination_declination",
     "inclination_declination_from_enu",
 ]
+
+# What a date may be given as (see decimal_year).
+DateLike: TypeAlias = _dt.date | _dt.datetime | np.datetime64 | float
 
 IGRF14_PATH: Path = Path(__file__).resolve().parent / "data" / "IGRF14.shc"
 """Path of the shipped IGRF-14 coefficient table (``.shc``), :cite:`IGRF14`."""
@@ -217,7 +220,7 @@ def load_coefficients(path: str | Path = IGRF14_PATH) -> ShcModel:
     return read_shc(path)
 
 
-def decimal_year(date: _dt.date | _dt.datetime | float) -> float:
+def decimal_year(date: DateLike) -> float:
     """A date as a decimal year.
 
     Parameters
@@ -253,9 +256,9 @@ def decimal_year(date: _dt.date | _dt.datetime | float) -> float:
         end = _dt.datetime(date.year + 1, 1, 1)
         return date.year + (date - start) / (end - start)
     if isinstance(date, _dt.date):
-        start = _dt.date(date.year, 1, 1)
-        end = _dt.date(date.year + 1, 1, 1)
-        return date.year + (date - start).days / (end - start).days
+        first = _dt.date(date.year, 1, 1)
+        last = _dt.date(date.year + 1, 1, 1)
+        return date.year + (date - first).days / (last - first).days
     if isinstance(date, numbers.Real) and not isinstance(date, bool):
         value = float(date)
         if not math.isfinite(value):
@@ -267,7 +270,7 @@ def decimal_year(date: _dt.date | _dt.datetime | float) -> float:
     )
 
 
-def _coefficients_at(model: ShcModel, date) -> tuple[np.ndarray, np.ndarray]:
+def _coefficients_at(model: ShcModel, date: DateLike) -> tuple[np.ndarray, np.ndarray]:
     """Gauss coefficients :math:`g_n^m, h_n^m` (nT) at ``date``, linear in time."""
     year = decimal_year(date)
     start, end = model.valid_range
@@ -417,7 +420,7 @@ def field_enu(
     lat_deg: npt.ArrayLike,
     lon_deg: npt.ArrayLike,
     altitude_km: npt.ArrayLike,
-    date: _dt.date | _dt.datetime | float,
+    date: DateLike,
     *,
     coefficients: ShcModel | None = None,
 ) -> tuple[Any, Any, Any]:
@@ -497,7 +500,7 @@ def inclination_declination(
     lat_deg: npt.ArrayLike,
     lon_deg: npt.ArrayLike,
     altitude_km: npt.ArrayLike,
-    date: _dt.date | _dt.datetime | float,
+    date: DateLike,
     *,
     coefficients: ShcModel | None = None,
 ) -> tuple[Any, Any, Any]:

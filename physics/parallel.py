@@ -38,7 +38,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -145,7 +145,7 @@ class Task:
 
 def make_tasks(plan: Plan) -> list[Task]:
     """The tasks of a :class:`~physics.resolve.Plan`, in merge order (instant, sheet, block)."""
-    tasks = []
+    tasks: list[Task] = []
     for instant, sheets in enumerate(plan.instants):
         for s, sp in enumerate(sheets):
             n_blocks = _beams.block_count(sp)
@@ -273,14 +273,14 @@ def _peak_rss_mb() -> float:
     return peak / 1e6 if sys.platform == "darwin" else peak / 1e3
 
 
-def _serve(inp, out) -> None:
+def _serve(inp: IO[bytes], out: IO[bytes]) -> None:
     """A worker's loop: read (setup | task) messages, answer each task with its grids."""
     from .chemistry import EmissionModel
     from .params import AuroraParams
     from .resolve import resolve
     from .spread import SpreadTable
 
-    ctx = None
+    ctx: _Context | None = None
     key = None
     while True:
         try:
@@ -288,6 +288,7 @@ def _serve(inp, out) -> None:
         except EOFError:
             return
         kind = message[0]
+        reply: tuple[Any, ...]
         try:
             if kind == "setup":
                 _, setup_key, params_dict, model_fields, deposit, spread_fields, spread_seed, share, view = message
@@ -310,6 +311,8 @@ def _serve(inp, out) -> None:
                 reply = ("ready",)
             else:
                 _, task = message
+                if ctx is None:
+                    raise RuntimeError("a task came before any setup message")
                 grids, n_points, seconds = run_task(ctx, Task(*task))
                 reply = (
                     "done",
@@ -343,11 +346,15 @@ class _Worker:
         self.proc = subprocess.Popen(
             [worker_python(), "-c", _BOOT, _ROOT], stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env
         )
+        stdin, stdout = self.proc.stdin, self.proc.stdout
+        assert stdin is not None and stdout is not None  # both are pipes (above)
+        self.stdin: IO[bytes] = stdin
+        self.stdout: IO[bytes] = stdout
         self.reader = threading.Thread(target=self._read, daemon=True, name="aurora-bake-worker-reader")
         self.reader.start()
 
     def _read(self) -> None:
-        stream = self.proc.stdout
+        stream = self.stdout
         while True:
             try:
                 reply = pickle.load(stream)
@@ -357,8 +364,8 @@ class _Worker:
             self.replies.put((self, reply))
 
     def send(self, message: object) -> None:
-        pickle.dump(message, self.proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
-        self.proc.stdin.flush()
+        pickle.dump(message, self.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+        self.stdin.flush()
 
     def alive(self) -> bool:
         return self.proc.poll() is None
@@ -370,7 +377,7 @@ class _Worker:
             self.proc.wait(timeout=5)
         except subprocess.TimeoutExpired:  # pragma: no cover
             pass
-        for stream in (self.proc.stdin, self.proc.stdout):
+        for stream in (self.stdin, self.stdout):
             try:
                 stream.close()
             except OSError:  # pragma: no cover
@@ -415,7 +422,7 @@ def run(
     progress: Callable[[float, int], None],
     check_cancel: Callable[[], None],
     view=None,
-) -> tuple[int, dict[str, float], float]:
+) -> tuple[int, dict[str, Any], float]:
     """Run every task of ``plan`` and add their grids into ``grids`` in task order.
 
     Parameters
@@ -441,7 +448,8 @@ def run(
     tasks = make_tasks(plan)
     total_beams = sum(t.beams for t in tasks) or 1
     share = 1.0 / len(plan.times)
-    seconds = {"simulate": 0.0, "emission": 0.0, "voxelize": 0.0, "cpu": 0.0, "merge": 0.0}
+    # Seconds per stage (floats), and "worker_cpu": a list of floats.
+    seconds: dict[str, Any] = {"simulate": 0.0, "emission": 0.0, "voxelize": 0.0, "cpu": 0.0, "merge": 0.0}
     worker_cpu: dict[int, float] = {}
     done_beams = 0
     n_points = 0

@@ -449,10 +449,10 @@ class SheetParams:
         _validate_fields(self, "sheet", "sheet.", skip=("points_km", "arc_center_km", "drift_kms"))
         object.__setattr__(self, "drift_kms", _check_vector("sheet.drift_kms", "sheet.drift_kms", self.drift_kms, 2))
         try:
-            pts = list(self.points_km)
+            raw = list(self.points_km)
         except TypeError:
             raise ValueError(f"sheet.points_km = {self.points_km!r} must be a list of [x, y] pairs") from None
-        pts = tuple(_check_vector(f"sheet.points_km[{i}]", "sheet.points_km", p, 2) for i, p in enumerate(pts))
+        pts = tuple(_check_vector(f"sheet.points_km[{i}]", "sheet.points_km", p, 2) for i, p in enumerate(raw))
         object.__setattr__(self, "points_km", pts)
         object.__setattr__(
             self, "arc_center_km", _check_vector("sheet.arc_center_km", "sheet.arc_center_km", self.arc_center_km, 2)

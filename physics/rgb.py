@@ -72,7 +72,7 @@ _CAT: str = "Bradford"
 Blender's OCIO config (``ACES-AP1_to_CIE-XYZ-D65_BFD``)."""
 
 
-def photon_radiance_factor(line: int) -> float:
+def photon_radiance_factor(line: float) -> float:
     """Radiance per unit path integral of volume emission rate, for one line.
 
     Parameters

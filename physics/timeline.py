@@ -342,7 +342,8 @@ def bake_sequence(
     todo = [job for job in jobs if job.frame not in set(reused)]
     # Frames whose key repeats (a still aurora, a steady pulsation cycle) are baked once.
     first_of: dict[str, FrameJob] = {}
-    unique, repeats = [], []
+    unique: list[FrameJob] = []
+    repeats: list[tuple[FrameJob, FrameJob]] = []
     for job in jobs:
         if job.key in first_of:
             if job in todo:
@@ -351,7 +352,7 @@ def bake_sequence(
             first_of[job.key] = job
             if job in todo:
                 unique.append(job)
-    state = {
+    state: dict[str, Any] = {
         "frame": None,
         "frame_fraction": 0.0,
         "done": len(reused),
@@ -374,12 +375,11 @@ def bake_sequence(
             for job in unique:
                 start = time.perf_counter()
                 emit(frame=job.frame, frame_fraction=0.0, message=f"frame {job.frame}")
-                _bake_one(
-                    job,
-                    lambda f, m, job=job: emit(frame_fraction=f, message=f"frame {job.frame}: {m}"),
-                    cancel,
-                    bake_kwargs,
-                )
+
+                def frame_progress(f: float, m: str, job: FrameJob = job) -> None:
+                    emit(frame_fraction=f, message=f"frame {job.frame}: {m}")
+
+                _bake_one(job, frame_progress, cancel, bake_kwargs)
                 per_frame[job.frame] = time.perf_counter() - start
                 baked.append(job.frame)
                 emit(done=state["done"] + 1, frame_fraction=0.0, message=f"frame {job.frame} baked")
@@ -479,7 +479,9 @@ def _bake_in_workers(
             reader.join()
         failed = [p for p in procs if p.returncode != 0]
         if failed:
-            raise RuntimeError(f"a frame worker failed: {failed[0].stderr.read().strip()[-2000:]}")
+            err = failed[0].stderr  # a pipe (above)
+            detail = err.read().strip()[-2000:] if err is not None else ""
+            raise RuntimeError(f"a frame worker failed: {detail}")
     finally:
         for p in procs:
             if p.poll() is None:
