@@ -80,6 +80,13 @@ def _copy_tree(dest: Path) -> None:
             shutil.copy2(src, dest / name)
 
 
+def _commit() -> str:
+    """The commit the work tree is on, with ``+changes`` when its tracked files differ from it."""
+    head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True)
+    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO, capture_output=True)
+    return head.stdout.strip() + (" +changes" if dirty.stdout.strip() else "")
+
+
 def _write_config(dest: Path, module: str, tests: list[str]) -> None:
     top = sorted({p.split("/")[0] for p in os.listdir(dest)} - {"physics", "mutants", "setup.cfg"})
     lines = [
@@ -148,6 +155,7 @@ def run_module(module: str, tests: list[str], minutes: float, collect_only: bool
     if collect_only:
         run = json.loads((dest / "run.json").read_text())
         return _collect(dest, module, tests, run)
+    commit = _commit()
     _copy_tree(dest)
     _write_config(dest, module, tests)
     start = time.time()
@@ -172,6 +180,7 @@ def run_module(module: str, tests: list[str], minutes: float, collect_only: bool
         raise SystemExit(f"mutmut failed on {module}:\n" + "\n".join(tail))
     run = {
         "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "commit": commit,
         "seconds": round(seconds),
         "stopped_after_minutes": minutes if stopped else None,
     }
@@ -229,15 +238,15 @@ def render_report(results: dict, equivalent: dict[str, str]) -> str:
         "",
         "## Kill rate per module",
         "",
-        "| module | tests | run (UTC) | minutes | mutants | run | killed | survived | no tests | kill rate "
+        "| module | tests | commit | run (UTC) | minutes | mutants | run | killed | survived | no tests | kill rate "
         "| equivalent | kill rate without equivalent |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for module in MODULES:
         entry = results.get(module)
         if entry is None:
             names = ", ".join(Path(t).name for t in MODULES[module])
-            out.append(f"| `{module}` | {names} | not run yet | | | | | | | | | |")
+            out.append(f"| `{module}` | {names} | | not run yet | | | | | | | | | |")
             continue
         detected, ran, total = _rate(entry)
         c = entry["counts"]
@@ -246,7 +255,8 @@ def render_report(results: dict, equivalent: dict[str, str]) -> str:
         rate_eq = f"{100 * detected / (ran - eq):.1f} %" if ran - eq > 0 else "–"
         stopped = f" (stopped at {entry['stopped_after_minutes']} min)" if entry["stopped_after_minutes"] else ""
         out.append(
-            f"| `{module}` | {', '.join(Path(t).name for t in entry['tests'])} | {entry['date']} | "
+            f"| `{module}` | {', '.join(Path(t).name for t in entry['tests'])} | {entry.get('commit', '')} | "
+            f"{entry['date']} | "
             f"{entry['seconds'] / 60:.0f}{stopped} | {total} | {ran} | {detected} | {c.get('survived', 0)} | "
             f"{c.get('no tests', 0)} | {rate} | {eq} | {rate_eq} |"
         )
