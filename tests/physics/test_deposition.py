@@ -162,3 +162,103 @@ def test_point_weights_for_a_spectrum():
     assert maxw.table.mean() == pytest.approx(1.0, rel=0.01)
     with pytest.raises(ValueError, match="step_m"):
         deposition.DepositionWeights.for_spectrum(Maxwellian(2.0), 90e3, 250e3, 0.0)
+
+
+@pytest.mark.parametrize("table", ["NRLMSIS 2.1 medium", "NRLMSIS 2.1 high"])
+def test_scale_height_is_the_tables_hydrostatic_pressure_scale_height(table):
+    # NRLMSIS is in hydrostatic (diffusive) equilibrium with inverse-square gravity, so the
+    # pressure scale height -p/(dp/dz) of its own N2 + O2 + O (p = n k T) is kT/(m g(z)).
+    # Measured: 1.002-1.007 from 180 to 480 km (He and H are left out of the table; the rest
+    # is the central difference across the 1 km nodes; below 180 km the temperature gradient
+    # makes that difference coarse). Gravity ~ 1/r^3 would give 0.98 at 180 km, 0.93 at 480 km.
+    tab = atmosphere(table)
+    z = np.arange(180e3, 481e3, 20e3)
+    height, rho = deposition.scale_height(z, tab)
+
+    def pressure(zz):
+        n_n2, n_o2, n_o, t = deposition.atmosphere_at(zz, tab)
+        return (n_n2 + n_o2 + n_o) * t
+
+    hydrostatic = -pressure(z) * 1e3 / (pressure(z + 500.0) - pressure(z - 500.0))
+    np.testing.assert_allclose(height / hydrostatic, 1.0, atol=0.01)
+    assert (rho > 0).all()
+    # float32 altitudes (Blender's arrays) are computed in float64.
+    z32 = z.astype(np.float32)
+    np.testing.assert_array_equal(
+        deposition.scale_height(z32, tab)[0], deposition.scale_height(z32.astype(float), tab)[0]
+    )
+
+
+def test_ionization_rate_is_the_dissipation_law_on_the_tables_column():
+    # q(z) = f(y, E) Q / H / 35 eV with H in cm and rho in g cm^-3 (Fang 2010 eq. 1-4 units).
+    tab = atmosphere("NRLMSIS 2.1 low")
+    z = np.array([95e3, 110e3, 150e3])
+    height, rho = deposition.scale_height(z, tab)
+    expected = deposition.energy_dissipation_Fang2010(10.0, 2.0 * deposition.KEV_PER_ERG, height * 1e2, rho * 1e-3)
+    q = deposition.ionization_rate_Fang2010(z, 10.0, 2.0, tab)
+    np.testing.assert_allclose(q * deposition.ENERGY_PER_ION_PAIR_KEV, expected, rtol=1e-12)
+
+
+@pytest.mark.parametrize("coefficients", [deposition.fang2010_coefficients, deposition.fang2008_coefficients])
+def test_coefficients_of_many_energies_are_each_energys(coefficients):
+    energies = np.array([[0.5, 3.0], [10.0, 100.0]])
+    many = coefficients(energies)
+    assert many.shape == (2, 2, 8)
+    for idx in np.ndindex(energies.shape):
+        np.testing.assert_allclose(many[idx], coefficients(energies[idx]), rtol=1e-14)
+
+
+def test_deposition_profile_integrates_to_one_on_any_grid():
+    for z, energy in [
+        (np.arange(300e3, 400e3, 100.0), 10.0),  # the far tail: raw integral 7e4
+        (np.arange(95e3, 97e3, 100.0), 5.0),  # below the peak: raw integral 3e-6 < 1
+        (np.array([110e3, 110.5e3]), 3.0),  # two nodes
+    ]:
+        p = deposition.deposition_profile(z, energy, atmosphere("NRLMSIS 2.1 medium"))
+        assert p.sum() * (z[1] - z[0]) == pytest.approx(1.0, rel=1e-12)
+    assert np.isfinite(deposition.deposition_profile(np.array([110e3]), 3.0)).all()
+    # Nothing deposited inside the grid (outside the table): all zero, not NaN.
+    assert (deposition.deposition_profile(np.arange(600e3, 610e3, 100.0), 10.0) == 0).all()
+    # The profile is that table's: NRLMSIS high is denser at 300 km than low, so the tail is stronger.
+    z = np.arange(90e3, 400e3, 100.0)
+    lo = deposition.deposition_profile(z, 1.0, atmosphere("NRLMSIS 2.1 low"))
+    hi = deposition.deposition_profile(z, 1.0, atmosphere("NRLMSIS 2.1 high"))
+    assert hi[z >= 200e3].sum() > 1.5 * lo[z >= 200e3].sum()
+
+
+@pytest.mark.parametrize("make", ["build", "for_spectrum"])
+def test_point_weights_cover_the_whole_span_and_only_it(make):
+    from physics.spectra import Monoenergetic
+
+    bottom, top = 95e3, 251.07e3  # a span that is not a whole number of 100 m steps
+    tab = atmosphere("NRLMSIS 2.1 high")
+    if make == "build":
+        w = deposition.DepositionWeights.build(10.0, bottom, top, 100.0, tab)
+    else:
+        w = deposition.DepositionWeights.for_spectrum(Monoenergetic(10.0), bottom, top, 100.0, tab)
+    assert (w.bottom_m, w.top_m, w.step_m) == (bottom, top, 100.0)
+    # Points at the bottom and the top of the span get their weight; just outside, none.
+    inside = w(np.array([bottom, bottom + 40.0, top - 40.0, top]))
+    assert (inside > 0).all()
+    assert (w(np.array([bottom - 60.0, top + 150.0, -np.inf, np.inf])) == 0).all()
+    # Weights are that table's deposition profile, scaled to mean 1 over the span.
+    grid = bottom + 100.0 * np.arange(w.table.size)
+    np.testing.assert_allclose(w.table, deposition.deposition_profile(grid, 10.0, tab) * (top - bottom), rtol=1e-9)
+    # float32 altitudes pick the same nodes as their float64 values.
+    z32 = np.random.default_rng(1).uniform(bottom, top, 50_000).astype(np.float32)
+    np.testing.assert_array_equal(w(z32), w(z32.astype(np.float64)))
+
+
+@pytest.mark.parametrize("make", ["build", "for_spectrum"])
+def test_point_weights_span_and_step_checks(make):
+    from physics.spectra import Monoenergetic
+
+    def weights(bottom, top, step=100.0):
+        if make == "build":
+            return deposition.DepositionWeights.build(10.0, bottom, top, step)
+        return deposition.DepositionWeights.for_spectrum(Monoenergetic(10.0), bottom, top, step)
+
+    for bottom, top in [(100e3, 100e3), (250e3, 100e3), (100e3, np.inf), (np.nan, 100e3), (-np.inf, 100e3)]:
+        with pytest.raises(ValueError, match=r"^deposition span \[.*\] m must be finite with top > bottom$"):
+            weights(bottom, top)
+    assert weights(100e3, 101e3, 0.5).table.size == 2001  # a fine step is valid

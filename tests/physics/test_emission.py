@@ -8,6 +8,7 @@ from physics import emission
 from physics.atmosphere import USSA76, atmosphere
 from physics.constants import ELECTRON_VOLT
 from physics.emission import (
+    CALIBRATED,
     DEFAULT_MODEL,
     emission_model,
     ionization_fractions,
@@ -120,3 +121,100 @@ def test_model_range_and_other_tables():
     np.testing.assert_allclose(
         line_yields(np.array([120e3]), atmosphere("NRLMSIS 2.1 medium")), line_yields(np.array([120e3]))
     )
+
+
+def test_every_function_reads_the_table_it_is_given(cut_table):
+    # A table cut to 100-150 km is the same atmosphere there (its nodes are the full table's)
+    # and no atmosphere elsewhere: every function must agree with the full table inside and
+    # give "no light" outside (loss rates NaN: unknown), whatever the default table holds there.
+    full = atmosphere("NRLMSIS 2.1 medium")
+    cut = cut_table(full, 100, 150)
+    z = np.array([[101.3e3, 120e3, 149.9e3], [90e3, 160e3, 300e3]])  # any shape S: (2, 3)
+    inside = np.s_[0]
+    for f in (ionization_fractions, production_O1S, production_O1D, radiative_fraction_O1S, radiative_fraction_O1D):
+        got, ref = f(z, cut), f(z, full)
+        assert got.shape == ref.shape and got.shape[:2] == (2, 3)
+        np.testing.assert_allclose(got[inside], ref[inside], rtol=1e-12)
+        assert (ref[1] > 0).all() and (got[1] == 0).all(), f.__name__
+    for got, ref in zip(loss_rates(z, cut), loss_rates(z, full), strict=True):
+        np.testing.assert_allclose(got[inside], ref[inside], rtol=1e-12)
+        assert np.isnan(got[1]).all() and np.isfinite(ref[1]).all()
+    y = line_yields(z, cut)
+    assert y.shape == (2, 3, 3) and (y[1] == 0).all()
+    np.testing.assert_allclose(y[inside], line_yields(z, full)[inside], rtol=1e-12)
+    # Ionization shares: per point (the last axis), over N2, O2, O; the same as one by one.
+    f = ionization_fractions(z, full)
+    np.testing.assert_allclose(f.sum(-1), 1.0, rtol=1e-12)
+    np.testing.assert_allclose(f[1, 2], ionization_fractions(np.array([300e3]), full)[0], rtol=1e-12)
+
+
+def test_radiative_fractions_stay_below_their_branching_ratio():
+    # Quenching only removes atoms: the 557.7 (630.0) share of O(1S) (O(1D)) is at most
+    # A_line / sum(A) (557.7 vs 297.2 nm; 630.0 vs 636.4 nm), reached where collisions stop.
+    z = np.arange(80e3, 500e3, 10e3)
+    cap_1s = emission.A_5577 / (emission.A_5577 + emission.A_2972)
+    cap_1d = emission.A_6300 / (emission.A_6300 + emission.A_6364)
+    f1s, f1d = radiative_fraction_O1S(z), radiative_fraction_O1D(z)
+    assert (f1s <= cap_1s).all() and f1s[-1] == pytest.approx(cap_1s, rel=1e-3)
+    assert (f1d <= cap_1d).all() and f1d[-1] == pytest.approx(cap_1d, rel=0.02)
+    assert f1s[0] < 0.8 * cap_1s and f1d[10] < 0.2 * cap_1d  # 80 km, 180 km: quenched
+
+
+def test_line_yields_scale_with_the_efficiencies_given():
+    # 427.8 is prompt: photons per ion pair are the N2 efficiency times the N2 share, so a
+    # fit trying twice the efficiency must see twice the blue and the same green and red.
+    z = np.array([100e3, 200e3])
+    y = line_yields(z)
+    y2 = line_yields(z, efficiencies=CALIBRATED._replace(yield_4278_n2=2 * CALIBRATED.yield_4278_n2))
+    np.testing.assert_allclose(y2[:, 0], 2 * y[:, 0], rtol=1e-12)
+    np.testing.assert_allclose(y2[:, 1:], y[:, 1:], rtol=1e-12)
+
+
+def test_emission_model_tabulates_the_table_it_is_given():
+    # Built here, not imported: DEFAULT_MODEL is made at import and would not see a change.
+    high = atmosphere("NRLMSIS 2.1 high")
+    m = emission_model(high, step_m=250.0)
+    nodes = 70e3 + 250.0 * np.arange(1721)
+    assert m.altitude_range_m == (70e3, 500e3) and m.photons_per_joule.shape == (1721, 3)
+    exact = line_yields(nodes, high) / emission.ENERGY_PER_ION_PAIR
+    # At the nodes (the top one included) the lookup is the table itself...
+    np.testing.assert_allclose(line_photon_rates(nodes, np.ones(nodes.size), m), exact, rtol=1e-12)
+    # ...between them linear interpolation, within the step's error (250 m: ~6e-4, as step^2).
+    mid = nodes[:-1] + 125.0
+    np.testing.assert_allclose(
+        line_photon_rates(mid, np.ones(mid.size), m), line_yields(mid, high) / emission.ENERGY_PER_ION_PAIR, rtol=1.5e-3
+    )
+    for a in (m.photons_per_joule, m.base, m.slope):
+        assert not a.flags.writeable
+    # The documented default is the model the bake uses.
+    d = emission_model()
+    assert (d.altitude0_m, d.step_m, d.atmosphere) == (
+        DEFAULT_MODEL.altitude0_m,
+        DEFAULT_MODEL.step_m,
+        DEFAULT_MODEL.atmosphere,
+    )
+    np.testing.assert_array_equal(d.photons_per_joule, DEFAULT_MODEL.photons_per_joule)
+
+
+def test_emission_model_step_range_is_0_to_10_km(cut_table):
+    cut = cut_table(atmosphere("NRLMSIS 2.1 medium"), 100, 110)
+    assert emission_model(cut, step_m=0.5).photons_per_joule.shape == (20001, 3)
+    assert emission_model(cut, step_m=10_000.0).photons_per_joule.shape == (2, 3)
+    for bad in (0.0, -1.0, 10_000.5, np.nan, np.inf):
+        with pytest.raises(ValueError, match=r"step_m = .* must be in \(0, 10000\] m"):
+            emission_model(cut, step_m=bad)
+
+
+def test_photon_rates_input_forms():
+    z = np.array([101.37e3, 250.11e3, 480.9e3])
+    p = np.array([0.0, 0.5, 2.0])  # zero and fractional watts are valid powers
+    r = line_photon_rates(z, p)
+    assert (r[0] == 0).all() and (r[1:] > 0).all()
+    # Any shape is taken point by point, like the flat arrays.
+    np.testing.assert_array_equal(line_photon_rates(z[:, None], p), r)
+    np.testing.assert_array_equal(line_photon_rates(z, p[:, None]), r)
+    # Altitudes in float32 (Blender's arrays) are computed in float64, not rounded to float32 steps.
+    z32 = z.astype(np.float32)
+    np.testing.assert_array_equal(line_photon_rates(z32, p), line_photon_rates(z32.astype(np.float64), p))
+    with pytest.raises(ValueError, match=r"^power_w must be finite and >= 0 W for every emission point$"):
+        line_photon_rates(z, -p)

@@ -32,6 +32,7 @@ import pytest
 
 from physics import emission
 from physics.__main__ import main
+from physics.atmosphere import atmosphere
 from physics.emission import energy_flux_for_brightness, line_profiles
 from physics.spectra import Maxwellian, Mixture, Monoenergetic
 from physics.spread import diffusion_sigma, effective_lifetime
@@ -347,3 +348,59 @@ def test_profile_cli_bad_input_in_a_real_process():
     for args in (["--spectrum", "mono", "--energy-kev", "5000", "--flux-erg", "1"], ["--bogus"]):
         out = _run(*args)
         assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr
+
+
+def test_ibc_numbers_and_names_are_the_same_classes():
+    s = Maxwellian(2.0)
+    for number, name in ((1, "I"), (2, "II"), (3, "III"), (4, "IV")):
+        flux = energy_flux_for_brightness(s, ibc=name)
+        assert energy_flux_for_brightness(s, ibc=number) == flux
+        assert energy_flux_for_brightness(s, ibc=f" {name.lower()} ") == flux
+    with pytest.raises(
+        ValueError, match=r"^give exactly one of target_kr \(kR of 557.7 nm\) and ibc \(I, II, III, IV\)$"
+    ):
+        energy_flux_for_brightness(s)
+    with pytest.raises(ValueError, match=r"^target_kr = -1.0 is out of range; valid range \[0, inf\) kR$"):
+        energy_flux_for_brightness(s, target_kr=-1.0)
+
+
+def test_flux_for_brightness_on_a_faint_or_dark_table(cut_table):
+    # 10 keV electrons on an atmosphere known only at 450-500 km make 0.03 R of 557.7 per
+    # erg cm^-2 s^-1: faint, but light, so the flux for 1 R is found (and gives 1 R).
+    high = cut_table(atmosphere("NRLMSIS 2.1 medium"), 450, 500)
+    flux = energy_flux_for_brightness(Monoenergetic(10.0), target_kr=1e-3, table=high)
+    assert line_profiles(Z, Monoenergetic(10.0), flux, high).column_rayleigh[1] == pytest.approx(1.0, rel=1e-9)
+    # 0.1 keV electrons on 70-75 km make none: a clear error naming the table.
+    low = cut_table(atmosphere("NRLMSIS 2.1 medium"), 70, 75)
+    with pytest.raises(ValueError, match=r"makes no 557.7 nm light on NRLMSIS 2.1 medium 70-75 km$"):
+        energy_flux_for_brightness(Maxwellian(0.1), target_kr=1.0, table=low)
+
+
+def test_profiles_carry_their_inputs_and_a_line_without_light_has_no_peak():
+    s = Maxwellian(2.0)
+    z = np.arange(90e3, 300e3, 250.0)
+    p = line_profiles(z, s, 2.0, "NRLMSIS 2.1 high")
+    assert (p.atmosphere, p.spectrum, p.energy_flux_erg) == ("NRLMSIS 2.1 high", s, 2.0)
+    assert p.column_rayleigh[1] != line_profiles(z, s, 2.0).column_rayleigh[1]  # another atmosphere
+    np.testing.assert_allclose(p.table()["altitude_km"], np.arange(90.0, 300.0, 0.25), rtol=1e-15)
+    # A fit trying no 427.8 efficiency gets no blue, and no blue peak; the others are kept.
+    dark_blue = emission.CALIBRATED._replace(yield_4278_n2=0.0)
+    q = line_profiles(z, s, 2.0, "NRLMSIS 2.1 high", dark_blue)
+    assert (q.ver[:, 0] == 0).all() and np.isnan(q.peak_altitude_m[0])
+    np.testing.assert_array_equal(q.ver[:, 1:], p.ver[:, 1:])
+    np.testing.assert_array_equal(q.peak_altitude_m[1:], p.peak_altitude_m[1:])
+
+
+def test_grid_forms_that_are_valid():
+    s = Maxwellian(2.0)
+    assert line_profiles(np.array([100e3, 120e3]), s, 1.0).ver.shape == (2, 3)  # two altitudes
+    assert line_profiles(100e3 + 0.5 * np.arange(5), s, 1.0).ver.shape == (5, 3)  # 0.5 m steps
+    # float32 grids (Blender's arrays) are computed in float64
+    z32 = np.arange(90e3, 300e3, 250.0).astype(np.float32)
+    p32, p64 = line_profiles(z32, s, 1.0), line_profiles(z32.astype(np.float64), s, 1.0)
+    np.testing.assert_array_equal(p32.column_rayleigh, p64.column_rayleigh)
+    np.testing.assert_array_equal(p32.table()["altitude_km"], p64.table()["altitude_km"])
+    with pytest.raises(
+        ValueError, match=r"^altitude_m must be a 1-D, finite, strictly increasing grid of at least 2 altitudes \(m\)$"
+    ):
+        line_profiles(np.array([100e3]), s, 1.0)

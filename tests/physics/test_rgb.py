@@ -136,8 +136,16 @@ def test_colour_import_leaves_no_fake_modules_behind():
     import subprocess
     import sys
 
+    # Matplotlib is blocked in the child, so colour-science makes its stand-ins whether or not
+    # this environment has Matplotlib (bench-render installs it here; Blender has none).
     code = (
-        "import sys; from physics import rgb; rgb.line_rgb(557.7); "
+        "import sys\n"
+        "class NoMatplotlib:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name.split('.')[0] == 'matplotlib':\n"
+        "            raise ImportError(name)\n"
+        "sys.meta_path.insert(0, NoMatplotlib())\n"
+        "from physics import rgb; rgb.line_rgb(557.7)\n"
         "print(sorted(n for n, m in sys.modules.items() if type(m).__module__.startswith('unittest.mock')))"
     )
     result = subprocess.run(
@@ -148,3 +156,38 @@ def test_colour_import_leaves_no_fake_modules_behind():
     )
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "[]"
+
+
+def test_radiance_factor_is_the_rayleigh_definition():
+    # A path of 1 photon cm^-3 s^-1 over 1 m is a column of 100 photons cm^-2 s^-1 (1e-4 R),
+    # i.e. 100e4 photons m^-2 s^-1 over 4 pi sr (Hunten 1956), each of energy h c / lambda
+    # (exact SI h and c).
+    h, c = 6.62607015e-34, 299792458.0
+    for line in (*LINES, 0.5, 1e5):  # any positive wavelength in angstrom
+        per_photon_j = h * c / (line * 1e-10)
+        assert photon_radiance_factor(line) == pytest.approx(100.0 * 1e4 * per_photon_j / (4 * np.pi), rel=1e-12)
+
+
+def test_line_colours_are_each_lines_rgb():
+    for space in WORKING_SPACES:
+        expected = np.stack([line_rgb(line / 10.0, space) for line in (4278, 5577, 6300)])
+        np.testing.assert_array_equal(line_colours(space), expected)
+    np.testing.assert_array_equal(line_colours(), line_colours("Linear Rec.709"))
+
+
+def test_wavelength_range_is_the_cmf_range_360_to_830_nm():
+    assert line_rgb(360.0).min() >= 0 and line_rgb(830.0).min() >= 0
+    for wl in (359.99, 830.01):
+        with pytest.raises(ValueError, match=r"wavelength_nm = .* is invalid: it must be in \[360, 830\] nm"):
+            line_rgb(wl)
+
+
+def test_exposure_gain_short_and_fast_settings():
+    # Values below 1 are ordinary: half a second, f/0.95, ISO 0.5 follow the same law.
+    g = exposure_gain()
+    assert exposure_gain(shutter_s=0.5) == pytest.approx(g / 16)
+    assert exposure_gain(f_number=0.95) == pytest.approx(g * (2.8 / 0.95) ** 2)
+    assert exposure_gain(iso=0.5) == pytest.approx(g / 6400)
+    for name in ("iso", "f_number", "shutter_s"):
+        with pytest.raises(ValueError, match=rf"^{name} = 0.0 is invalid: it must be a finite value > 0$"):
+            exposure_gain(**{name: 0.0})
