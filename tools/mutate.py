@@ -15,8 +15,10 @@ are reported as "not run", never as killed.
 Results go to ``docs/mutation.json`` (one entry per module, replaced when that module is run
 again, with the date, the duration and the mutmut version) and ``docs/testing.md`` is
 regenerated from it (``--report-only`` regenerates it without running anything). A surviving
-mutant is either equivalent, listed with its reason in ``tools/mutation_equivalent.toml``, or a
-missing test, listed as such in the report.
+mutant is either equivalent (no accepted input tells it from the original), listed with its
+reason under ``[equivalent]`` in ``tools/mutation_equivalent.toml``; or a real change that no
+independent check can resolve, listed with its measured size under ``[accepted]`` there (still
+counted as survived); or a missing test, listed as such in the report.
 """
 
 from __future__ import annotations
@@ -222,7 +224,8 @@ def _rate(entry: dict) -> tuple[int, int, int]:
     return detected, total - not_run, total
 
 
-def render_report(results: dict, equivalent: dict[str, str]) -> str:
+def render_report(results: dict, equivalent: dict[str, str], accepted: dict[str, str] | None = None) -> str:
+    accepted = accepted or {}
     out = [
         "# Testing",
         "",
@@ -234,7 +237,9 @@ def render_report(results: dict, equivalent: dict[str, str]) -> str:
         "regenerates this page. A mutant is *killed* when a test fails on it (or it hangs: timeout);",
         "*survived* means every selected test passed; *no tests* means no selected test ran the",
         "mutated function. Goal: at least 90 % killed in every physics module, every survivor",
-        "either killed by a new test or listed below as equivalent, with the reason.",
+        "either killed by a new test or listed below as equivalent, with the reason. A few real",
+        "changes below what any independent value resolves are listed as *accepted*, with their",
+        "measured size; they count as survived.",
         "",
         "## Kill rate per module",
         "",
@@ -275,7 +280,12 @@ def render_report(results: dict, equivalent: dict[str, str]) -> str:
         for name, diff in entry["survivors"].items():
             status = entry["statuses"][name]
             reason = equivalent.get(name)
-            why = f"equivalent: {reason}" if reason else f"**{status}, not yet killed**"
+            if reason:
+                why = f"equivalent: {reason}"
+            elif name in accepted:
+                why = f"{status}, accepted: {accepted[name]}"
+            else:
+                why = f"**{status}, not yet killed**"
             out += [
                 f"- `{name.split('.', 2)[-1]}` ({why})",
                 "",
@@ -315,7 +325,7 @@ def main(argv: list[str] | None = None) -> int:
             RESULTS.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
             detected, ran, total = _rate(entry)
             print(f"{module}: {detected}/{ran} killed of {total} mutants in {entry['seconds']} s", flush=True)
-    REPORT.write_text(render_report(results, equivalent.get("equivalent", {})))
+    REPORT.write_text(render_report(results, equivalent.get("equivalent", {}), equivalent.get("accepted", {})))
     print(f"wrote {REPORT.relative_to(REPO)}")
     return 0
 
