@@ -1,0 +1,194 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The cache folder's bookkeeping (``aurora_addon/cache.py``) case by case, on the real ``bpy``.
+
+``test_cache_trust.py`` drives the same code through the installed extension and real bakes;
+these tests call its functions directly on small files, one rule at a time, so that a wrong
+comparison or a dropped record fails a named check. The module is loaded from this checkout's
+source (:mod:`addon_source`), so ``make mutate`` can mutate it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+import bpy
+from addon_source import load
+
+cache = load("cache")
+DAY = 86400.0
+
+
+def _manifest(folder: Path, bakes: dict) -> None:
+    (folder / cache.MANIFEST_NAME).write_text(json.dumps({"version": 1, "bakes": bakes}))
+
+
+def _bake(folder: Path, name: str, size: int = 8) -> Path:
+    path = folder / name
+    path.write_bytes(b"\0" * size)
+    return path
+
+
+def test_user_ids():
+    folder = Path("/projects/show/aurora_cache")
+    assert cache.user_id(folder, None) == cache.SESSION and cache.user_id(folder, "") == cache.SESSION
+    assert cache.SESSION.startswith("unsaved:") and len(cache.SESSION) == len("unsaved:") + 16
+    # inside the project folder (the one holding aurora_cache): relative, so moving it keeps them
+    assert cache.user_id(folder, "/projects/show/shots/a.blend") == "shots/a.blend"
+    assert cache.user_id(folder, Path("/projects/show/b.blend")) == "b.blend"
+    assert cache.user_id(folder, "/elsewhere/c.blend") == str(Path("/elsewhere/c.blend"))
+
+
+def test_read_manifest_keeps_what_is_well_formed(tmp_path):
+    empty = {"version": 1, "bakes": {}}
+    assert cache.read_manifest(tmp_path) == empty  # absent
+    for text in ("{not json", "[]", '{"bakes": []}', '{"bakes": 3}', "\xff"):
+        (tmp_path / cache.MANIFEST_NAME).write_text(text, encoding="latin-1")
+        assert cache.read_manifest(tmp_path) == empty, text
+    _manifest(
+        tmp_path,
+        {
+            "aurora_a.vdb": {"size": 120, "users": {"a.blend": 5, "unsaved:x": 7.5, "bad": "yesterday"}},
+            "aurora_b.vdb": {"size": True, "users": ["a.blend"]},
+            "aurora_c.vdb": "not an entry",
+            "aurora_d.vdb": {"size": "12"},
+        },
+    )
+    assert cache.read_manifest(tmp_path) == {
+        "version": 1,
+        "bakes": {
+            "aurora_a.vdb": {"size": 120, "users": {"a.blend": 5.0, "unsaved:x": 7.5}},
+            "aurora_b.vdb": {"size": None, "users": {}},
+            "aurora_d.vdb": {"size": None, "users": {}},
+        },
+    }
+
+
+def test_an_oversized_manifest_records_nothing(tmp_path):
+    record = json.dumps({"bakes": {"aurora_a.vdb": {"size": 1, "users": {}}}})
+    path = tmp_path / cache.MANIFEST_NAME
+    path.write_text(record + " " * (cache.MAX_MANIFEST_BYTES - len(record)))  # exactly the limit: read
+    assert list(cache.read_manifest(tmp_path)["bakes"]) == ["aurora_a.vdb"]
+    path.write_text(record + " " * (cache.MAX_MANIFEST_BYTES + 1 - len(record)))  # one byte more: not
+    assert cache.read_manifest(tmp_path)["bakes"] == {}
+
+
+def test_record_use_and_recorded_size(tmp_path):
+    bake = _bake(tmp_path, "aurora_a.vdb")
+    assert cache.recorded_size(bake) is None
+    before = time.time()
+    cache.record_use(bake, None, size=8)
+    cache.record_use(bake, str(tmp_path.parent / "shot.blend"))  # no size: the recorded one stays
+    entry = cache.read_manifest(tmp_path)["bakes"]["aurora_a.vdb"]
+    assert entry["size"] == 8 and cache.recorded_size(bake) == 8
+    assert set(entry["users"]) == {cache.SESSION, "shot.blend"}
+    assert all(before <= t <= time.time() for t in entry["users"].values())
+    # the file on disk is the whole manifest, and no temporary file is left beside it
+    assert json.loads((tmp_path / cache.MANIFEST_NAME).read_text())["bakes"]["aurora_a.vdb"]["size"] == 8
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["aurora_a.vdb", cache.MANIFEST_NAME]
+
+
+def test_a_manifest_that_cannot_be_written_fails_nothing(tmp_path):
+    missing = tmp_path / "gone"
+    cache._write_manifest(missing, {"version": 1, "bakes": {}})  # no folder: nothing raised
+    assert not missing.exists()
+    (tmp_path / cache.MANIFEST_NAME).mkdir()  # a folder where the manifest goes: replace fails
+    cache._write_manifest(tmp_path, {"version": 1, "bakes": {}})
+    assert [p.name for p in tmp_path.iterdir()] == [cache.MANIFEST_NAME]  # its temporary file removed
+
+
+def test_which_claims_have_lapsed(tmp_path):
+    folder = tmp_path / "aurora_cache"
+    folder.mkdir()
+    (tmp_path / "here.blend").write_bytes(b"")
+    now = 1.0e9
+    lapsed = cache._claim_lapsed
+    assert lapsed(folder, "me.blend", "me.blend", now, now)  # the open file, which no longer uses it
+    assert not lapsed(folder, "here.blend", "me.blend", now, now)  # another file that exists
+    assert lapsed(folder, "gone.blend", "me.blend", now, now)  # a file that is gone
+    assert not lapsed(folder, str(tmp_path / "here.blend"), "me.blend", now, now)  # absolute path
+    assert lapsed(folder, str(tmp_path / "gone.blend"), "me.blend", now, now)
+    days = cache.UNSAVED_RECORD_DAYS
+    assert not lapsed(folder, "unsaved:1", "me.blend", now, now - days * DAY)  # silent 30 days: kept
+    assert lapsed(folder, "unsaved:1", "me.blend", now, now - days * DAY - 1.0)  # a second more: lapsed
+    assert days == 30.0
+
+
+def test_unused_bakes_only_what_provably_belongs_to_nothing(tmp_path):
+    folder = tmp_path / "aurora_cache"
+    folder.mkdir()
+    (tmp_path / "other.blend").write_bytes(b"")
+    old = time.time() - 40 * DAY
+    names = ["aurora_mine.vdb", "aurora_other.vdb", "aurora_unknown.vdb", "aurora_shown.vdb", "aurora_old.vdb"]
+    paths = {n: _bake(folder, n) for n in names}
+    _bake(folder, "user_volume.vdb")  # not a bake of this add-on: never listed
+    _manifest(
+        folder,
+        {
+            "aurora_mine.vdb": {"size": 8, "users": {cache.SESSION: time.time()}},
+            "aurora_other.vdb": {"size": 8, "users": {"other.blend": time.time(), cache.SESSION: time.time()}},
+            "aurora_shown.vdb": {"size": 8, "users": {cache.SESSION: time.time()}},
+            "aurora_old.vdb": {"size": 8, "users": {"unsaved:abandoned": old, "gone.blend": old}},
+        },
+    )
+    volume = bpy.data.volumes.new("shown")
+    volume.filepath = str(paths["aurora_shown.vdb"])
+    removable, kept = cache.unused_bakes(folder)
+    assert removable == [paths["aurora_mine.vdb"], paths["aurora_old.vdb"]]  # sorted by name
+    assert kept == [paths["aurora_other.vdb"], paths["aurora_shown.vdb"], paths["aurora_unknown.vdb"]]
+    freed = cache.remove_bakes([*removable, folder / "aurora_never_there.vdb"])
+    assert freed == 16 and not any(p.exists() for p in removable)
+    assert set(cache.read_manifest(folder)["bakes"]) == {"aurora_other.vdb", "aurora_shown.vdb"}
+
+
+def test_saving_claims_the_bakes_the_file_uses(tmp_path):
+    # Saved first, while nothing exists: an installed extension's own save handler (other tests
+    # install it) then has nothing to do, and what follows is this module's work alone.
+    blend = tmp_path / "show.blend"
+    assert bpy.ops.wm.save_as_mainfile(filepath=str(blend)) == {"FINISHED"}
+    folder = tmp_path / "aurora_cache"
+    folder.mkdir()
+    assert cache.cache_dir() == folder
+    kept, dropped, new = (_bake(folder, n) for n in ("aurora_kept.vdb", "aurora_dropped.vdb", "aurora_new.vdb"))
+    plain = _bake(tmp_path, "aurora_plain.vdb")  # a user's volume outside any aurora_cache: no manifest
+    _manifest(
+        folder,
+        {
+            "aurora_kept.vdb": {"size": 8, "users": {cache.SESSION: 1.0}},
+            "aurora_dropped.vdb": {"size": 8, "users": {"show.blend": 1.0, "other.blend": 1.0}},
+        },
+    )
+    for path in (kept, new, plain):
+        bpy.data.volumes.new(path.stem).filepath = str(path)
+    cache.sync_saved_file()
+    bakes = cache.read_manifest(folder)["bakes"]
+    assert set(bakes["aurora_kept.vdb"]["users"]) == {"show.blend"}  # the session's claim replaced
+    assert set(bakes["aurora_dropped.vdb"]["users"]) == {"other.blend"}  # no longer used by show.blend
+    assert bakes["aurora_new.vdb"]["size"] is None and set(bakes["aurora_new.vdb"]["users"]) == {"show.blend"}
+    assert abs(bakes["aurora_new.vdb"]["users"]["show.blend"] - time.time()) < 60
+    assert not (tmp_path / cache.MANIFEST_NAME).exists()
+    # Saving again with nothing changed writes nothing.
+    manifest = folder / cache.MANIFEST_NAME
+    os.utime(manifest, (1.0e9, 1.0e9))
+    cache.sync_saved_file()
+    assert manifest.stat().st_mtime == 1.0e9
+    # A file that stops using a bake it claimed drops the claim.
+    bpy.data.volumes.remove(bpy.data.volumes["aurora_kept"])
+    cache.sync_saved_file()
+    assert cache.read_manifest(folder)["bakes"]["aurora_kept.vdb"]["users"] == {}
+
+
+def test_the_cache_file_names_the_parameters_and_the_physics(tmp_path):
+    from physics.params import load_preset, with_overrides
+
+    assert bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "f.blend")) == {"FINISHED"}
+    a = load_preset("rays")
+    b = with_overrides(a, {"seed": a.seed + 1})
+    path = cache.cache_file(a)
+    assert path.parent == tmp_path / "aurora_cache" and path.parent.is_dir()
+    assert path.name.startswith("aurora_") and path.suffix == ".vdb" and len(path.stem) == len("aurora_") + 16
+    assert cache.cache_file(load_preset("rays")) == path and cache.cache_file(b) != path
+    fingerprint = cache.physics_fingerprint()
+    assert len(fingerprint) == 64 and int(fingerprint, 16) >= 0
