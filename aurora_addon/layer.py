@@ -5,14 +5,20 @@ The layer (:mod:`physics.forward`, the seed's forward mapping, §4.1) images the
 scene camera without noise; Cycles renders everything else. The composite (seed §5: background,
 aurora, foreground mask) is, per pixel,
 
-    out = Combined + Environment + (1 − α) · Layer
+    out = Combined + Environment + Uncovered · Layer
 
 with Cycles rendering the scene with a transparent film and the aurora invisible to camera rays
-(it still lights the snow and the trees through diffuse rays): ``Combined`` is then the
-foreground (premultiplied), ``α`` its coverage, ``Environment`` the sky and stars that camera rays
-see between the foreground (the aurora is emission only, so light behind it adds). This is a
-normal node tree in the scene's compositor (Blender 4.5: ``scene.node_tree``; 5.x: a compositor
-node group, ``scene.compositing_node_group``), its nodes named ``Aurora Layer …``.
+(it still lights the snow and the trees through diffuse rays): ``Combined`` is then everything
+the camera sees on surfaces (premultiplied), ``Environment`` the sky that camera rays see between
+them, and ``Uncovered`` the share of the pixel not covered by a surface **nearer than the sky**
+(:func:`sky_threshold_m`). The aurora is emission only and lies in front of the sky, so the Moon's
+disk and the star disks add under it; only the foreground (terrain, trees) holds it out. The
+film's alpha cannot tell the two apart (the Moon is opaque, and overlapping star disks end a camera
+path at the transparent-bounce limit, which Cycles counts as opaque), so ``Uncovered`` is Cycles'
+Mist pass with the mist set to a step at that distance: a surface nearer than the threshold
+covers its share of the pixel, one beyond it covers nothing. This is a normal node tree in the
+scene's compositor (Blender 4.5: ``scene.node_tree``; 5.x: a compositor node group,
+``scene.compositing_node_group``), its nodes named ``Aurora Layer …``.
 
 The scene's side can come from a Render Layers node (rendered with every frame) or from a saved
 multilayer EXR of it (``scene pass``), so that a sequence in which only the aurora changes renders
@@ -46,6 +52,14 @@ LAYER_FOLDER = "layer"
 
 _FILM_KEY = "aurora_layer_film_transparent_was"
 """Scene custom property: the film transparency before the layer set it (restored when off)."""
+
+_MIST_KEY = "aurora_layer_mist_was"
+"""World custom property: the world's mist start, depth and falloff before the layer set them."""
+
+SKY_THRESHOLD_FRACTION: float = 0.5
+"""Surfaces farther than this fraction of the sky's distance (:func:`aurora_addon.sky.sky_distance`,
+where the star and Moon disks stand) count as sky in the composite: far beyond any terrain that
+can cover the aurora (the horizon from a 9 km summit is 340 km away), well short of the sky."""
 
 _V5 = bpy.app.version >= (5, 0, 0)
 
@@ -362,13 +376,32 @@ def write_exr(pixels: np.ndarray, path: Path) -> Path:
 # -- ray visibility and the compositor -----------------------------------------------------------
 
 
+def sky_threshold_m(scene) -> float:
+    """Distance (m) beyond which a surface is sky, which the aurora lies in front of (see the module)."""
+    from . import sky
+
+    return SKY_THRESHOLD_FRACTION * sky.sky_distance(scene)
+
+
 def configure_scene_pass(scene) -> None:
-    """Cycles side of the composite: transparent film, Environment pass, aurora hidden from camera rays."""
+    """Cycles side of the composite: transparent film, Environment and Mist passes, the mist as a
+    step at :func:`sky_threshold_m`, the aurora hidden from camera rays."""
     if _FILM_KEY not in scene:
         scene[_FILM_KEY] = bool(scene.render.film_transparent)
     scene.render.film_transparent = True
     for view_layer in scene.view_layers:
         view_layer.use_pass_environment = True
+        view_layer.use_pass_mist = True
+    if scene.world is None:  # Cycles takes the mist settings from the world
+        scene.world = bpy.data.worlds.new("Aurora Layer World")
+        scene.world.color = (0.0, 0.0, 0.0)
+    world = scene.world
+    mist = world.mist_settings
+    if _MIST_KEY not in world:
+        world[_MIST_KEY] = {"start": mist.start, "depth": mist.depth, "falloff": mist.falloff}
+    # mist = clamp((distance - start) / depth): 0 on a foreground surface, 1 on the sky objects;
+    # Cycles' Mist pass is 1 - Σ over a pixel's samples of (1 - mist) × the surface's alpha.
+    mist.start, mist.depth, mist.falloff = sky_threshold_m(scene), 1.0, "LINEAR"
     for obj in baking.aurora_objects(scene):
         obj.visible_camera = False  # still lights the snow and trees through diffuse rays
 
@@ -380,6 +413,12 @@ def restore_cycles(scene) -> None:
     if _FILM_KEY in scene:
         scene.render.film_transparent = bool(scene[_FILM_KEY])
         del scene[_FILM_KEY]
+    world = scene.world
+    if world is not None and _MIST_KEY in world:
+        saved = world[_MIST_KEY]
+        mist = world.mist_settings
+        mist.start, mist.depth, mist.falloff = float(saved["start"]), float(saved["depth"]), str(saved["falloff"])
+        del world[_MIST_KEY]
     tree = _existing_tree(scene)
     if tree is not None:
         for node in [n for n in tree.nodes if n.name.startswith(NODE_PREFIX)]:
@@ -458,13 +497,6 @@ class _Nodes:
         self.tree.links.new(b, ins[1])
         return out
 
-    def one_minus(self, label: str, x: float, y: float, value):
-        node = self.new("ShaderNodeMath" if _V5 else "CompositorNodeMath", label, x, y)
-        node.operation = "SUBTRACT"
-        node.inputs[0].default_value = 1.0
-        self.tree.links.new(value, node.inputs[1])
-        return node.outputs[0]
-
     def opaque(self, label: str, x: float, y: float, image):
         node = self.new("CompositorNodeSetAlpha", label, x, y)
         if _V5:
@@ -512,7 +544,7 @@ def build_composite(scene, layer_image, scene_pass_image=None):
         source = nodes.new("CompositorNodeImage", "Scene Pass (saved)", -600, 200)
         source.image = scene_pass_image
         combined = _socket(source.outputs, "Combined", "Image")
-    alpha = _socket(source.outputs, "Alpha")
+    uncovered = _socket(source.outputs, "Mist")
     environment = _socket(source.outputs, "Environment", "Env")
     layer = nodes.new("CompositorNodeImage", "Image", -600, -200)
     layer.image = layer_image
@@ -520,8 +552,7 @@ def build_composite(scene, layer_image, scene_pass_image=None):
         # Files are numbered by scene frame: file n is frame n.
         layer.frame_start, layer.frame_offset = 1, 0
         layer.frame_duration = max(1, scene.frame_end)
-    behind = nodes.one_minus("Uncovered (1 - Alpha)", -350, -300, alpha)
-    masked = nodes.mix("MULTIPLY", "Behind Foreground", -150, -200, layer.outputs["Image"], behind)
+    masked = nodes.mix("MULTIPLY", "Behind Foreground", -150, -200, layer.outputs["Image"], uncovered)
     sky = nodes.mix("ADD", "Scene + Sky", -150, 150, combined, environment)
     total = nodes.mix("ADD", "Scene + Aurora", 100, 0, sky, masked)
     result = nodes.opaque("Opaque", 300, 0, total)

@@ -313,3 +313,71 @@ def test_orthographic_camera_is_refused_and_cycles_keeps_the_aurora(addon):
     with pytest.raises(RuntimeError, match="orthographic.*rendered by Cycles instead"):
         bpy.ops.aurora.render_layer()
     assert obj.visible_camera and not scene.aurora.use_aurora_layer and not scene.render.film_transparent
+
+
+def composite_only(scene, layer, scene_pass, layer_path, path):
+    """The compositor alone (a saved scene pass and a layer image: Cycles renders nothing), rows top first."""
+    layer.build_composite(scene, layer.load_image(layer_path), layer.load_image(scene_pass))
+    scene.render.image_settings.file_format = "OPEN_EXR"
+    scene.render.image_settings.color_depth = "32"
+    scene.view_settings.view_transform = "Standard"
+    scene.render.filepath = str(path)
+    bpy.ops.render.render(write_still=True)
+    return read_exr(path)
+
+
+@pytest.mark.parametrize("target", ["moon", "stars"])
+def test_the_moon_and_stars_add_under_the_layer_and_only_the_foreground_holds_it_out(addon, tmp_path, target):
+    """The aurora lies in front of the sky: the Moon's opaque disk and overlapping star disks (which
+    end a camera path after the transparent-bounce limit, so Cycles counts them opaque) must not
+    hide the layer, while a slab 200 m away still does. The composite of a constant layer L minus
+    that of a black layer is the layer's share of each pixel: L on the sky objects, 0 on the slab."""
+    sky = module(addon, "aurora_addon.sky")
+    astronomy = module(addon, "physics.astronomy")
+    layer = module(addon, "aurora_addon.layer")
+    scene = bpy.context.scene
+    props = scene.aurora_sky
+    props.latitude_deg, props.longitude_deg = 69.65, 18.96
+    props.time_utc = "2026-12-24T21:00:00Z"  # a gibbous Moon 30-odd degrees up
+    props.use_moon = target == "moon"
+    when = astronomy.parse_utc(props.time_utc)
+    if target == "moon":
+        moon = astronomy.moon_position(props.latitude_deg, props.longitude_deg, when)
+        direction, lens = astronomy.enu_from_altaz(moon.altitude_deg, moon.azimuth_deg), 600.0
+    else:
+        field = sky.star_field(scene, when)
+        high = np.flatnonzero(field["altitude_deg"] > 40.0)
+        direction, lens = field["enu"][high[np.argmin(field["v_mag"][high])]], 50.0
+        props.star_size_px = 3.0  # disks ~2° wide at this size: many overlap
+    camera = aim_camera(Vector(direction), lens, (48, 48))
+    camera.location = (0.0, 0.0, 0.0)
+    module(addon, "aurora_addon.scene_build").configure_cycles(scene, samples=4, resolution=(48, 48))
+    sky.build_sky(scene)
+    bpy.context.view_layer.update()
+    right = camera.matrix_world.to_3x3() @ Vector((1.0, 0.0, 0.0))
+    forward = camera.matrix_world.to_3x3() @ Vector((0.0, 0.0, -1.0))
+    bpy.ops.mesh.primitive_plane_add(size=1.0)
+    slab = bpy.context.active_object  # covers the left third of the frame, 200 m away
+    width = 200.0 * 36.0 / lens  # the frame's width there
+    slab.rotation_euler = camera.rotation_euler
+    slab.scale = (width, 2.0 * width, 1.0)
+    slab.location = camera.location + forward * 200.0 - right * (2.0 * width / 3.0)
+    layer.configure_scene_pass(scene)
+    alpha = coverage(scene, tmp_path / "alpha.exr")  # the transparent film's alpha, before any composite
+    scene_pass = layer.render_scene_pass(scene, tmp_path / "scene_pass.exr")
+    constant = 1000.0
+    lit = layer.write_exr(np.full((48, 48, 3), constant), tmp_path / "lit.exr")
+    black = layer.write_exr(np.zeros((48, 48, 3)), tmp_path / "black.exr")
+    share = (
+        composite_only(scene, layer, scene_pass, lit, tmp_path / "a.exr")
+        - composite_only(scene, layer, scene_pass, black, tmp_path / "b.exr")
+    )[..., 1] / constant
+    slab_pixels = share[:, :10]
+    sky_pixels = (alpha > 0.5) & (np.arange(48)[None, :] >= 20)  # the Moon or the star disks Cycles counts opaque
+    print(
+        f"{target}: {int(sky_pixels.sum())} opaque sky pixels, layer share there {share[sky_pixels].min():.4f}; "
+        f"on the slab {np.abs(slab_pixels).max():.4f}"
+    )
+    assert sky_pixels.sum() >= 5
+    np.testing.assert_allclose(share[sky_pixels], 1.0, atol=1e-3)
+    np.testing.assert_allclose(slab_pixels, 0.0, atol=1e-3)
