@@ -141,7 +141,7 @@ def bake_grids(
         workers = _parallel.default_workers()
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or not 1 <= workers <= 256:
         raise ValueError(f"workers = {workers!r} is out of range; valid range [1, 256]")
-    expected_points = sum(2.0 * sp.beams / sp.dt for sheets in plan.instants for sp in sheets)
+    expected_points = sum(2.0 * sp.beams * sp.nodes / sp.dt for sheets in plan.instants for sp in sheets)
     if expected_points < _parallel.MIN_PARALLEL_POINTS:
         workers = 1
     report(

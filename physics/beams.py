@@ -28,6 +28,9 @@ References
 -   :cite:`Baranoski2000` : seed paper, §3.2, eq. (3)-(4), Fig. 11.
 -   :cite:`Rees1989` : Rees, M. H. (1989). Physics and Chemistry of the Upper
     Atmosphere. Cambridge University Press (≈35 eV lost per ion pair).
+-   :cite:`Roberts2018` : Roberts, M. (2018). The unreasonable effectiveness of quasirandom
+    sequences. extremelearning.com.au (the R2 sequence, generators 1/ρ and 1/ρ², ρ the
+    plastic number).
 
 Notes
 -----
@@ -66,6 +69,32 @@ Readings and implementation choices:
     step already passes :math:`t_{max}` still makes that one deflection and
     carries all of :math:`P_b`. Points that leave [0, 1000] km (possible only
     for near-horizontal fields) are dropped with their power.
+
+Expected walk (``beams.literal`` off, the default): a beam is a random walk (its ξ steps and
+tilt θ as above), but what it deposits is its average over the two draws that only add noise
+to a picture, computed exactly where possible (variance reduction by conditioning,
+"Rao-Blackwellisation"; measured by ``bench/noise_sources.py``: at the default preset's
+``make render`` camera voxel, one beam per start point, the end ζ gave 31 % of the 34 %
+beam noise, the azimuths 15 %, the steps ξ 8 %, the diffusion draws 0.7 %):
+
+*   **End depth.** Every beam walks on to its first step at or past t = 1, and each
+    deflection point carries the literal point's power averaged over ζ
+    (:class:`_ExpectedPower`): the same light at every depth, as if all ends had been drawn,
+    and still exactly :math:`P_b` per beam.
+*   **Lateral walk.** Given the steps, the literal point's lateral displacement has mean 0 and
+    per-axis variance :math:`\\sigma_i^2 = \\tfrac12\\sum_{j \\le i} m_j^2` (:math:`m_j` the
+    steps' lateral lengths; Gaussian by the central limit theorem past a few steps, where σ
+    stops being negligible). Each point becomes m nodes (:func:`nodes_per_step`: 1, 2 or 4,
+    as the voxels resolve σ) at offsets :math:`\\pm\\sigma_i z`, z standard 2D normals shared
+    by antithetic pairs and taken along each beam from a randomly shifted R2 lattice
+    (:cite:`Roberts2018`): every node's offset is exactly N(0, σ²) and a beam's cross-section
+    is filled evenly. The m nodes tile the point's step at the midpoints of equal parts moved
+    on by dt/3, the mean lag of the literal walk's emission behind the energy loss, so the
+    light's centroid along the path is the literal one's.
+*   tests/physics/test_expected_walk.py checks the lateral displacement and the light's
+    distribution in depth against the literal walk (two-sample KS tests), and the power.
+*   What it buys (``bench/noise_sources.py``, one beam per point, 128 m voxels): beam noise
+    34 % → 1.4 % for 4 nodes per point.
 
 Implementation (speed without changing results):
 
@@ -114,6 +143,7 @@ Implementation (speed without changing results):
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -134,6 +164,8 @@ __all__ = [
     "BLOCK_POINTS",
     "MAX_ROUND_STEPS",
     "DEFAULT_CHUNK_POINTS",
+    "NODES_PER_STEP",
+    "nodes_per_step",
     "EmissionChunk",
     "SheetPlan",
     "collisions_from_energy",
@@ -170,6 +202,12 @@ MAX_ROUND_STEPS: int = 1 << 16
 DEFAULT_CHUNK_POINTS: int = 1 << 20
 """Default bound on the points of one :class:`EmissionChunk`."""
 
+NODES_PER_STEP: int = 4
+"""Most emission points per step of the expected walk (``beams.literal`` off): the midpoints of
+equal parts of the step, each carrying the power of its part and a lateral offset (two antithetic
+pairs), so a beam's light fills its lateral spread evenly instead of following one random path
+(:func:`nodes_per_step`)."""
+
 SPAWN_BEAMS: int = 2
 SPAWN_NOISE: int = 3
 _AZIMUTH_BITS: int = 12
@@ -178,6 +216,102 @@ _AZIMUTHS: np.ndarray = np.exp(
 ).astype(np.complex64)
 _XI_BITS: int = 20
 _XI_SCALE: float = 2.0 ** -(_XI_BITS + 1)
+
+
+_R2: tuple[float, float] = (1.0 / 1.32471795724474602596, 1.0 / 1.32471795724474602596**2)
+"""Generators of the R2 rank-1 lattice, :math:`1/\rho` and :math:`1/\rho^2` (ρ the plastic number,
+:cite:`Roberts2018`): the 2D sequence of lowest known discrepancy of this kind."""
+
+_RAYLEIGH: np.ndarray = np.sqrt(-2.0 * np.log1p(-(np.arange(1 << _AZIMUTH_BITS) + 0.5) / (1 << _AZIMUTH_BITS))).astype(
+    np.float32
+)
+"""Rayleigh quantiles at the midpoints of 4096 equal-probability bins: the radius |z| of a
+standard 2D normal z (at most 4.3)."""
+
+
+@functools.lru_cache(maxsize=64)
+def _pair_sign(nodes: int) -> np.ndarray:
+    """+1, -1, +1, ... for the nodes of a round: nodes 2p and 2p + 1 form pair p (+z, -z); rounds
+    have an even number of steps, so a pair never straddles two rounds."""
+    sign = np.where(np.arange(nodes) % 2, np.float32(-1.0), np.float32(1.0)).astype(np.float32)
+    sign.flags.writeable = False
+    return sign
+
+
+class _ExpectedPower:
+    r"""The literal walk's power per deflection point, averaged over its end :math:`t_{max}`.
+
+    The literal walk ends at :math:`t_{max} = 1 - \zeta\,\delta L` (ζ uniform on [0, 1]): its
+    point i (at :math:`t_i \le t_{max}`) carries :math:`P_b\,\Delta t_i/t_{max}`, the last
+    one also the rest up to :math:`t_{max}`, and a first step past :math:`t_{max}` all of
+    :math:`P_b`. Averaged over ζ, the deflection point at :math:`t_i` carries
+    :math:`P_b\,[\Delta t_i\,w(t_i) + T(t_{i-1}, t_i)]`, where
+    :math:`w(t) = E[1(t \le t_{max})/t_{max}]` is :math:`-\ln(\max(t, a))/\delta L` below 1
+    (:math:`a = 1 - \delta L`; 1 for δL = 0) and 0 from 1 on, and
+    :math:`T(t_{i-1}, t_i) = E[1(t_{i-1} \le t_{max} < t_i)(t_{max} - t_{i-1})/t_{max}]` is the
+    rest of a walk ending within the step, :math:`\frac{1}{\delta L}\int_{l}^{h}
+    (1 - t_{i-1}/\tau)\,d\tau` over :math:`[l, h] = [\max(t_{i-1}, a), \min(t_i, 1)]`. (The
+    literal walk gives that rest to the point before the step; here the step's own point takes
+    it: the same energy, ~0.1 % of a beam's, one step lower.) A walk carried on to its first
+    step at or past t = 1 thus deposits exactly :math:`P_b`: the sum telescopes to
+    :math:`E[\sum_i \mathrm{power}_i]/P_b = 1`, the first step's
+    :math:`T(0, t_1) = P(t_{max} < t_1)` being the forced first deflection.
+
+    Examples
+    --------
+    A walk of equal steps of 0.01 deposits exactly its beam's power (δL = 0.1):
+
+    >>> t = np.linspace(0.0, 1.0, 101)
+    >>> print(f"{float(_ExpectedPower(0.1)(t[:-1], t[1:]).sum()):.12f}")
+    1.000000000000
+    """
+
+    def __init__(self, path_variation: float) -> None:
+        dl = float(path_variation)
+        self.dl, self.a = dl, 1.0 - dl
+        self.c = 1.0 if dl == 0.0 else (-math.log(self.a) / dl if self.a > 0.0 else 0.0)
+
+    def __call__(self, t_lo: np.ndarray, t_hi: np.ndarray) -> np.ndarray:
+        """Per step (t_lo, t_hi] (float64, t_hi unclipped), the deflection point's power / P_b."""
+        out = np.multiply(np.subtract(t_hi, t_lo), self.c)
+        end = t_hi >= 1.0
+        out[end] = 0.0  # w = 0 from t = 1 on
+        if self.dl == 0.0:  # t_max = 1: the step that reaches 1 takes the rest from its start
+            out[end] += np.maximum(1.0 - t_lo[end], 0.0)
+            return out
+        tail = np.flatnonzero((t_hi > self.a).reshape(-1))
+        if tail.size:
+            lo, hi = t_lo.reshape(-1)[tail], t_hi.reshape(-1)[tail]
+            flat = out.reshape(-1)
+            inside = hi < 1.0
+            # w(t_i) = -ln(t_i)/dL between a and 1 (replacing c t)
+            flat[tail[inside]] = (hi[inside] - lo[inside]) * (-np.log(hi[inside]) / self.dl)
+            low, high = np.maximum(lo, self.a), np.minimum(hi, 1.0)
+            step = high > low
+            with np.errstate(divide="ignore", invalid="ignore"):
+                rest = high - low - np.where(lo > 0.0, lo * np.log(high / low), 0.0)
+            flat[tail[step]] += rest[step] / self.dl
+        return out
+
+
+def nodes_per_step(L_max: float, dt: float, loss_cone_deg: float, voxel_size_m: float) -> int:
+    r"""Emission points per step of the expected walk: only as many as the voxels resolve.
+
+    The lateral spread of a beam reaches a per-axis σ of about
+    :math:`L \sin\alpha_D \sqrt{dt/3}` at its end (n ≈ 2/dt steps of mean square length
+    :math:`(L\,dt)^2/3`, half of it per axis). Where that is under a quarter voxel the
+    deposit's own kernel hides it and one point per step suffices; under half a voxel, two;
+    else :data:`NODES_PER_STEP` (measured with ``bench/noise_sources.py``: 5.2 / 2.5 / 1.4 %
+    beam noise for 1 / 2 / 4 at the default preset's 128 m camera voxel, one beam per point).
+
+    Examples
+    --------
+    >>> nodes_per_step(155e3, 1 / 300, 2.5, 128.0), nodes_per_step(155e3, 1 / 300, 2.5, 1000.0)
+    (4, 1)
+    """
+    sigma = L_max * math.sin(math.radians(loss_cone_deg)) * math.sqrt(dt / 3.0)
+    ratio = sigma / voxel_size_m
+    return 1 if ratio < 0.25 else (2 if ratio < 0.5 else NODES_PER_STEP)
 
 
 def _along_coefficients(alpha: float, dalpha: float) -> list[float]:
@@ -312,6 +446,7 @@ class SheetPlan:
     block_beams: int
     energy_kev: float
     beam_power: float  # W per beam of unit weight (SheetGeometry.weight)
+    nodes: int = 1  # emission points per step of the expected walk (nodes_per_step)
 
 
 def plan(params: AuroraParams) -> tuple[np.ndarray, list[SheetPlan]]:
@@ -412,6 +547,11 @@ def plan_sheets(
                 block_beams=block_beams,
                 energy_kev=float(sheet.energy_kev),
                 beam_power=power_total / beams if beams else 0.0,
+                nodes=1
+                if bp.literal
+                else nodes_per_step(
+                    float(L.max()) if L.size else 0.0, float(dt), bp.loss_cone_deg, params.grid.voxel_size_m
+                ),
             )
         )
         offset += beams
@@ -515,11 +655,22 @@ class _Steps:
     finished: np.ndarray  # indices into active of beams ending this round
     walking: np.ndarray  # indices into active of beams that walk on
     clip_t: bool  # some t may pass 1 (forced first step, float32 rounding near t_max = 1)
+    nodes: int = 1  # emission points per step (the expected walk's quadrature nodes; 1 literal)
 
     @property
     def compact(self) -> bool:
         """Padded rows must be packed: some beam stops before the round's last step."""
         return self.finished.size > 0
+
+    @property
+    def width(self) -> int:
+        """Padded points per beam this round."""
+        return int(self.k.shape[1]) * self.nodes
+
+    @property
+    def points(self) -> np.ndarray:
+        """(na,) points each beam makes this round."""
+        return self.n * self.nodes if self.nodes != 1 else self.n
 
 
 class _BlockWalk:
@@ -555,9 +706,19 @@ class _BlockWalk:
         # Each beam's power P_b: the sheet's share per beam times its start point's weight.
         weight = sp.geometry.weight
         self.beam_power = sp.beam_power * (weight[src] if weight is not None else np.ones(nb))
-        self.t_max = 1.0 - self.rng.random(nb) * bp.path_variation
+        self.literal = bool(bp.literal)
+        self.nodes = sp.nodes
         self.unit = sp.dt * _XI_SCALE  # t per unit of the integer step
-        self.threshold = np.floor(self.t_max / self.unit).astype(np.int64)  # t <= t_max  <=>  cs <= threshold
+        if self.literal:
+            self.t_max = 1.0 - self.rng.random(nb) * bp.path_variation
+            self.threshold = np.floor(self.t_max / self.unit).astype(np.int64)  # t <= t_max  <=>  cs <= threshold
+        else:
+            # Every beam walks on to t = 1; its end t_max enters through the power (_ExpectedPower).
+            self.t_max = np.ones(nb)
+            self.threshold = np.full(nb, math.ceil(1.0 / self.unit) - 1, dtype=np.int64)  # cs <= it <=> t < 1
+            self.expected_power = _ExpectedPower(bp.path_variation)
+            self.var_carry = np.zeros(nb, dtype=np.float32)
+            self.lattice = self.rng.random((nb, 2))  # each beam's shift of the R2 lattice (place_nodes)
         alpha = math.radians(bp.loss_cone_deg)
         dalpha = math.radians(bp.loss_cone_decrease_deg)
         f32 = np.float32
@@ -566,9 +727,11 @@ class _BlockWalk:
         # Per-beam constants, as column vectors broadcast along the steps.
         self.beam = {
             "s_unit": L * self.unit,  # metres along the field per unit of k (before the tilt)
+            "L": L,
             "L32": L.astype(f32),
             "lat_unit": (L * self.unit).astype(f32),  # metres of lateral step per unit of k
             "p_unit": self.beam_power / self.t_max * self.unit,  # W per unit of k
+            "p_beam": self.beam_power,
             "q0x": p0[:, 0].copy(),  # Q0 = P0 - C, C = (0, 0, -R) the Earth's centre
             "q0y": p0[:, 1].copy(),
             "q0z": p0[:, 2] + EARTH_RADIUS,
@@ -577,6 +740,7 @@ class _BlockWalk:
         self.nb = nb
         self.cs_carry = np.zeros(nb, dtype=np.int64)
         self.lateral_carry = np.zeros(nb, dtype=np.complex64)
+        self.steps_done = 0  # steps of the rounds walked so far (the same for every walking beam)
 
     def rounds(self) -> Iterator[tuple[np.ndarray, ...]]:
         """Yield (position, altitude, beam_id, t, power, energy) arrays, one set per round."""
@@ -588,12 +752,16 @@ class _BlockWalk:
             cols = {key: v[:, None] for key, v in cols.items()}
             k, azimuth = self.draw(active.size, S)
             steps = self.advance(active, first, k, azimuth)
-            out = self.outputs.get(int(steps.n.sum()), self.energy)
+            out = self.outputs.get(int(steps.points.sum()), self.energy)
             # Full rounds are computed in the output arrays; padded ones in scratch, then compacted.
-            dest = self._padded(out, active.size * S) if steps.compact else out
-            self.place(steps, cols, dest)
+            dest = self._padded(out, active.size * steps.width) if steps.compact else out
+            if self.literal:
+                self.place(steps, cols, dest)
+            else:
+                self.place_nodes(steps, cols, dest)
             self.compact(steps, dest, out)
             yield self._in_range(out)
+            self.steps_done += S
             active = active[steps.walking]
             S = self.sp.steps_per_next_round
             first = False
@@ -621,6 +789,24 @@ class _BlockWalk:
         threshold = self.threshold[active]
         n = np.full(na, S, dtype=np.int64)
         part = np.flatnonzero(cs[:, -1] > threshold)
+        if not self.literal:
+            # The step that reaches t = 1 is the beam's last (clipped to 1 in place_nodes).
+            if part.size:
+                n[part] = np.count_nonzero(cs[part] <= threshold[part, None], axis=1) + 1
+            finished = np.zeros(na, dtype=bool)
+            finished[part] = True
+            return _Steps(
+                active=active,
+                first=first,
+                k=k,
+                azimuth=azimuth,
+                cs=cs,
+                n=n,
+                finished=part,
+                walking=np.flatnonzero(~finished),
+                clip_t=False,
+                nodes=self.nodes,
+            )
         # t can pass 1 only at a forced first step or by float32 rounding where t_max ~ 1.
         clip_t = bool(self.t_max[active].max() > 1.0 - 1e-6)
         if part.size:
@@ -711,15 +897,146 @@ class _BlockWalk:
         if steps.clip_t:
             np.minimum(t32, f32(1.0), out=t32)
 
+    # -- stage 3 (expected walk) -----------------------------------------------------------
+    def place_nodes(self, steps: _Steps, cols: dict[str, np.ndarray], dest: dict[str, np.ndarray]) -> None:
+        r"""The expected walk's nodes: power, t, positions and altitudes, written into ``dest``.
+
+        Each deflection point :math:`t_i` (the last one, past t = 1, clipped to 1) becomes ``nodes``
+        points sharing its expected power (:class:`_ExpectedPower`), on the beam's axis
+        :math:`Q_0 + s(t_i)\hat{d}` moved laterally by :math:`\pm\sigma_i\,z`: σ² the per-axis
+        variance of the literal walk's lateral displacement there given these steps,
+        :math:`\tfrac12\sum_{j\le i} m_j^2` (:math:`m_j = L\,\Delta t_j \sin\theta_j`, the
+        steps' lateral lengths; the azimuths, uniform, average out), and z a standard 2D normal shared by each pair of
+        consecutive nodes, the pair taking +z and −z (antithetic). Pair p of a beam takes the
+        p-th point of a rank-1 lattice (the R2 sequence, :cite:`Roberts2018`) shifted by the
+        beam's own uniform (u, v): azimuth 2π frac(u + p g₁) and Rayleigh radius
+        :math:`\sqrt{-2\ln(1 - \mathrm{frac}(v + p g_2))}`. Each z is thus exactly standard
+        normal, and a beam's successive pairs fill its cross-section evenly (low discrepancy)
+        instead of at random.
+        """
+        f32 = np.float32
+        scratch = self.scratch
+        k, cs, active = steps.k, steps.cs, steps.active
+        na, S = k.shape
+        m = steps.nodes
+        shape = (na, S * m)
+        cont = steps.walking
+        if cont.size:
+            self.cs_carry[active[cont]] = cs[cont, -1]
+        d, ip, ia, ib, table, ka, kb = self.frame
+        # Step bounds in t, float64 (integer sums times the unit); the last step passes t = 1.
+        t_hi = np.multiply(cs, self.unit, out=scratch.get("t_hi", np.float64, (na, S)))
+        t_lo = np.subtract(cs, k, out=scratch.get("t_lo", cs.dtype, (na, S)))
+        t_lo = np.multiply(t_lo, self.unit, out=scratch.get("t_lo64", np.float64, (na, S)))
+        # The deflection point's power, shared by its m nodes (padding past the end: zero).
+        power = dest["power"].reshape(na, S, m)
+        power[...] = (self.expected_power(t_lo, t_hi) * (cols["p_beam"] / m))[..., None]
+        np.minimum(t_hi, 1.0, out=t_hi)  # the last point sits at t = 1
+        np.minimum(t_lo, 1.0, out=t_lo)
+        span = np.subtract(t_hi, t_lo, out=scratch.get("span", np.float64, (na, S)))
+        # The m nodes tile the point's step, at the midpoints of m equal parts moved on by dt/3: the
+        # literal walk emits the energy lost over a step at the step's end, on average dt/3 (in t)
+        # past where it was lost (E[dt^2] / (2 E[dt]) for steps dt xi), so the nodes keep the
+        # literal light's centroid along the path while spreading it evenly (none past t = 1).
+        tn = scratch.get("tn", np.float64, (na, S, m))
+        lag = self.sp.dt / 3.0
+        for j in range(m):
+            np.multiply(span, (j + 0.5) / m, out=tn[..., j])
+            tn[..., j] += t_lo
+        tn += lag
+        np.minimum(tn, 1.0, out=tn)
+        t32 = dest["t"].reshape(na, S, m)
+        t32[...] = tn
+        # Along-field distance s = L (t - c(t)) at the nodes.
+        s = np.multiply(tn.reshape(na, S * m), cols["L"], out=scratch.get("s", np.float64, shape))
+        c = scratch.get("c", f32, shape)
+        tf = t32.reshape(shape)
+        if self.poly:
+            np.multiply(tf, self.poly[-1], out=c)
+            for coef in self.poly[-2::-1]:
+                c += coef
+                c *= tf
+            c *= cols["L32"]
+            s -= c
+        # Lateral step lengths m_i = L (t_hi - t_lo) sin(theta(t_hi)), their running sum of squares.
+        th = scratch.get("th", f32, (na, S))
+        th[...] = t_hi
+        th *= self.neg_dalpha
+        th += self.alpha32
+        sq = np.multiply(th, th, out=scratch.get("sq", f32, (na, S)))
+        sq *= f32(-1.0 / 6.0)
+        sq += f32(1.0)
+        th *= sq  # sin(theta), to theta^5/120
+        mi = scratch.get("mi", f32, (na, S))
+        mi[...] = span
+        mi *= cols["L32"]
+        mi *= th
+        np.multiply(mi, mi, out=mi)  # m_i^2
+        var = np.cumsum(mi, axis=1, out=scratch.get("var", f32, (na, S)))
+        if not steps.first:
+            var += self.var_carry[active, None]
+        if cont.size:
+            self.var_carry[active[cont]] = var[cont, -1]
+        # sigma^2 = V_i / 2 per axis at the deflection point, for each of its m nodes.
+        sigma = scratch.get("sigma", f32, (na, S, m))
+        var *= f32(0.5)
+        np.sqrt(var, out=var)
+        sigma[...] = var[..., None]
+        sig = sigma.reshape(shape)
+        # Pairs of consecutive nodes share z = R e^{i psi} from the beam's shifted R2 lattice, +z and -z.
+        n_pairs = S * m // 2
+        pairs = np.arange(self.steps_done * m // 2, self.steps_done * m // 2 + n_pairs, dtype=np.float64)
+        lattice = self.lattice[active]
+        z = scratch.get("z", np.complex64, (na, n_pairs))
+        phase = scratch.get("phase", np.float64, (na, n_pairs))
+        index = scratch.get("lattice_index", np.intp, (na, n_pairs))
+        radius = scratch.get("radius", f32, (na, n_pairs))
+        for col, g, out_table in ((0, _R2[0], None), (1, _R2[1], _RAYLEIGH)):
+            np.multiply(pairs, g, out=phase)
+            phase += lattice[:, col, None]
+            np.floor(phase, out=index, casting="unsafe")
+            phase -= index
+            phase *= 1 << _AZIMUTH_BITS
+            np.floor(phase, out=index, casting="unsafe")
+            if out_table is None:
+                np.take(table, index, out=z, mode="clip")
+            else:
+                np.take(out_table, index, out=radius, mode="clip")
+        z.real *= radius
+        z.imag *= radius
+        lat = np.repeat(z, 2, axis=1) if m * S > 0 else z
+        sign = _pair_sign(S * m)
+        sig *= sign
+        lat.real *= sig
+        lat.imag *= sig
+        la, lb = lat.real, lat.imag
+        pos = dest["pos"].reshape((3,) + shape)
+        q0_names = ("q0x", "q0y", "q0z")
+        for j, lj in ((ia, la), (ib, lb)):
+            pj = pos[j]
+            np.multiply(s, d[j], out=pj)
+            pj += cols[q0_names[j]]
+            pj += lj
+        lp = np.multiply(la, ka, out=scratch.get("lp", f32, shape))
+        lp += lb * kb
+        pj = pos[ip]
+        np.multiply(s, d[ip], out=pj)
+        pj += cols[q0_names[ip]]
+        pj += lp
+        h = np.einsum("ijk,ijk->jk", pos, pos, out=dest["h"].reshape(shape))
+        np.sqrt(h, out=h)
+        h -= EARTH_RADIUS
+        pos[2] -= EARTH_RADIUS
+
     # -- stage 4 -------------------------------------------------------------------------
     def compact(self, steps: _Steps, dest: dict[str, np.ndarray], out: dict[str, np.ndarray]) -> None:
-        """Beam ids, and the first n steps of each padded row packed into the output arrays."""
-        n, active = steps.n, steps.active
-        na, S = steps.k.shape
+        """Beam ids, and the first n points of each padded row packed into the output arrays."""
+        n, active = steps.points, steps.active
+        na, S = steps.k.shape[0], steps.width
         if not steps.compact:
             out["bid"].reshape(na, S)[:] = (self.bid0 + active)[:, None]
             return
-        # Flat indices of the first n steps of each row: point i of row r is at r S + i - o_r.
+        # Flat indices of the first n points of each row: point i of row r is at r S + i - o_r.
         shift = np.arange(0, na * S, S, dtype=np.int64)
         shift -= np.cumsum(n)
         shift += n
@@ -798,7 +1115,8 @@ def walk(
     done = 0
     scratch = _Scratch()
     outputs = _Outputs(
-        max((p.block_beams * max(p.steps_per_round, p.steps_per_next_round) for p in sheets), default=1), reuse
+        max((p.block_beams * max(p.steps_per_round, p.steps_per_next_round) * p.nodes for p in sheets), default=1),
+        reuse,
     )
     for index, block in blocks:
         sp = sheets[index]

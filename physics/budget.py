@@ -57,19 +57,27 @@ def estimate(params: Any) -> Work:
     """Beams and emission points of ``params`` without simulating (start points from
     :attr:`~physics.params.SheetParams.start_points_estimate`).
 
-    A beam's t advances by ``dt ξ``, ξ uniform in [0, 1], over [0, 1 - ζ δL]: it makes about
-    ``2 (1 - δL/2) / dt`` emission points (10 keV: ≈ 570, as a bake measures).
+    A beam's t advances by ``dt ξ``, ξ uniform in [0, 1], over [0, 1 - ζ δL]: the literal walk
+    makes about ``2 (1 - δL/2) / dt`` emission points (10 keV: ≈ 570, as a bake measures); the
+    expected walk goes on to t = 1 and makes :func:`physics.beams.nodes_per_step` points per
+    step, from the path length of a straight field line through the display.
     """
     from . import beams as _beams
     from . import motion as _motion
+    from .resolve import field_angles
 
     bp = params.beams
     beams = points = 0.0
+    sin_inc = max(abs(math.sin(math.radians(field_angles(params.field)[0]))), math.sin(_beams.MIN_DESCENT_ANGLE))
     for sheet in params.sheets:
         n = sheet.count * sheet.start_points_estimate * bp.per_point
         dt = bp.dt if bp.dt is not None else _beams.step_from_energy(sheet.energy_kev)
         beams += n
-        points += n * 2.0 * (1.0 - 0.5 * bp.path_variation) / dt
+        if bp.literal:
+            points += n * 2.0 * (1.0 - 0.5 * bp.path_variation) / dt
+        else:
+            L = 1e3 * (sheet.top_km - sheet.bottom_km) / sin_inc
+            points += n * 2.0 / dt * _beams.nodes_per_step(L, dt, bp.loss_cone_deg, params.grid.voxel_size_m)
     samples = int(_motion.time_samples(params))
     return Work(beams=beams, points=points * samples, time_samples=samples)
 

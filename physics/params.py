@@ -519,6 +519,12 @@ class BeamParams:
     depth_noise_km, depth_noise_scale_km
         Amplitude and correlation length (km) of the 3D noise shifting start
         points along the field.
+    literal
+        Deposit the seed's random walk as drawn: each beam its own random end
+        depth and lateral path (the look of single rays at one beam per start
+        point, at far more noise). Off (default): each beam deposits its
+        expectation over the end depth and lateral walk, with the same
+        statistics (:mod:`physics.beams`, "Expected walk").
     """
 
     per_point: int = 1
@@ -528,8 +534,11 @@ class BeamParams:
     path_variation: float = 0.1
     depth_noise_km: float = 5.0
     depth_noise_scale_km: float = 25.0
+    literal: bool = False
 
     def __post_init__(self) -> None:
+        if not isinstance(self.literal, bool):
+            raise ValueError(f"beams.literal = {self.literal!r} must be true or false")
         _validate_fields(self, "beams", "beams.")
 
 

@@ -184,6 +184,10 @@ def scatter(grids: SparseGrids, flat: np.ndarray, phT: np.ndarray, w: np.ndarray
     pool = grids.pool
     scratch = np.empty(flat.shape[0], dtype=grids.dtype)
     for line in range(grids.n_lines):
+        # A line without light here adds exact zeros: skip it (the spread's one-line deposits and
+        # the unspread rest, whose spread lines are zero, would otherwise pay for all three).
+        if not phT[line].any():
+            continue
         if w is None:
             values = phT[line]
         else:

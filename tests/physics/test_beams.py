@@ -1,7 +1,9 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """physics.beams: the seed §3.2 walk, its statistics, power bookkeeping, determinism, streaming.
 
-Statistical tolerances are stated next to each check (k-sigma of the estimator).
+These check the literal walk (``beams.literal``); tests/physics/test_expected_walk.py checks the
+expected walk the bake deposits against it. Statistical tolerances are stated next to each check
+(k-sigma of the estimator).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ def small(beams=None, seed=3, field=None, **sheet):
     kw = {}
     if field is not None:
         kw["field"] = field
-    return AuroraParams(seed=seed, sheets=(SheetParams(**base),), beams=beams or BeamParams(), **kw)
+    return AuroraParams(seed=seed, sheets=(SheetParams(**base),), beams=beams or BeamParams(literal=True), **kw)
 
 
 def collect(params, **kw):
@@ -73,7 +75,7 @@ def test_energy_to_collisions_and_dt():
     assert step_from_energy(1.0) == pytest.approx(1 / 30)
     assert step_from_energy(0.1) == pytest.approx(1 / 3)
     np.testing.assert_allclose(collisions_from_energy(np.array([1.0, 100.0])), [30.0, 3000.0])
-    _, plans = plan(small(beams=BeamParams(dt=0.01)))
+    _, plans = plan(small(beams=BeamParams(literal=True, dt=0.01)))
     assert plans[0].dt == 0.01
 
 
@@ -86,7 +88,9 @@ def test_beam_ids_are_global_and_complete():
 
 @pytest.mark.parametrize("alpha_deg", [0.0, 2.5])
 def test_mean_along_field_descent_per_step_is_L_dt_over_2(alpha_deg):
-    bp = BeamParams(loss_cone_deg=alpha_deg, loss_cone_decrease_deg=0.0, path_variation=0.0, depth_noise_km=0.0)
+    bp = BeamParams(
+        literal=True, loss_cone_deg=alpha_deg, loss_cone_decrease_deg=0.0, path_variation=0.0, depth_noise_km=0.0
+    )
     p = small(beams=bp)
     d, plans = plan(p)
     sp = plans[0]
@@ -109,7 +113,12 @@ def test_mean_along_field_descent_per_step_is_L_dt_over_2(alpha_deg):
 def test_lateral_spread_matches_the_random_walk():
     alpha = 2.5
     bp = BeamParams(
-        per_point=20, loss_cone_deg=alpha, loss_cone_decrease_deg=0.0, path_variation=0.0, depth_noise_km=0.0
+        literal=True,
+        per_point=20,
+        loss_cone_deg=alpha,
+        loss_cone_decrease_deg=0.0,
+        path_variation=0.0,
+        depth_noise_km=0.0,
     )
     p = small(beams=bp)
     d, plans = plan(p)
@@ -134,7 +143,9 @@ def test_lateral_spread_matches_the_random_walk():
 def test_tilt_decreases_with_depth():
     # theta = alpha_D - t d_alpha: with d_alpha = alpha_D the lateral steps vanish at t = 1
     a = 3.0
-    bp = BeamParams(per_point=10, loss_cone_deg=a, loss_cone_decrease_deg=a, path_variation=0.0, depth_noise_km=0.0)
+    bp = BeamParams(
+        literal=True, per_point=10, loss_cone_deg=a, loss_cone_decrease_deg=a, path_variation=0.0, depth_noise_km=0.0
+    )
     p = small(beams=bp)
     d, plans = plan(p)
     _, cat = collect(p)
@@ -156,7 +167,7 @@ def test_tilt_decreases_with_depth():
 
 def test_end_depths_follow_the_path_variation():
     dl = 0.5
-    bp = BeamParams(per_point=50, path_variation=dl, depth_noise_km=0.0)
+    bp = BeamParams(literal=True, per_point=50, path_variation=dl, depth_noise_km=0.0)
     p = small(beams=bp)
     _, plans = plan(p)
     dt = plans[0].dt
@@ -171,7 +182,7 @@ def test_end_depths_follow_the_path_variation():
 
 
 def test_beams_end_at_the_display_bottom_without_perturbations():
-    bp = BeamParams(per_point=5, path_variation=0.0, depth_noise_km=0.0)
+    bp = BeamParams(literal=True, per_point=5, path_variation=0.0, depth_noise_km=0.0)
     p = small(beams=bp, top_km=230.0, bottom_km=110.0)
     _, cat = collect(p)
     order, ids, first, counts = per_beam(cat)
@@ -183,7 +194,7 @@ def test_beams_end_at_the_display_bottom_without_perturbations():
 
 def test_correlated_depth_noise_makes_neighbours_end_together():
     def end_alt(noise_km):
-        bp = BeamParams(path_variation=0.0, depth_noise_km=noise_km, depth_noise_scale_km=30.0)
+        bp = BeamParams(literal=True, path_variation=0.0, depth_noise_km=noise_km, depth_noise_scale_km=30.0)
         p = small(beams=bp, points_km=((-200.0, 200.0), (200.0, 200.0)), thickness_km=0.0, layers=0)
         _, cat = collect(p)
         order, ids, first, counts = per_beam(cat)
@@ -247,7 +258,7 @@ def test_southern_hemisphere_beams_descend():
 
 def test_progress_reports_fractions_up_to_one():
     seen = []
-    for _ in simulate(small(beams=BeamParams(per_point=30)), progress=seen.append):
+    for _ in simulate(small(beams=BeamParams(literal=True, per_point=30)), progress=seen.append):
         pass
     assert seen and seen[-1] == 1.0 and all(0 < a <= b for a, b in zip(seen, seen[1:]))
 
@@ -264,7 +275,7 @@ def test_altitude_is_that_of_the_chunk_positions(inc, dec):
     # returned positions to float64 rounding (< 1e-6 m), for any field direction
     from physics.params import FieldParams
 
-    p = small(beams=BeamParams(per_point=3), field=FieldParams(inclination_deg=inc, declination_deg=dec))
+    p = small(beams=BeamParams(literal=True, per_point=3), field=FieldParams(inclination_deg=inc, declination_deg=dec))
     _, cat = collect(p)
     assert np.abs(cat["altitude"] - altitude(cat["position"])).max() < 1e-6
 
@@ -273,7 +284,9 @@ def test_along_field_distance_is_the_integral_of_cos_theta():
     # s = (P - P0) . d = L (t - c(t)) = L (sin a - sin(a - t da)) / da, the exact integral (Notes);
     # to the rounding of the chunk's float32 t (~1e-7 L at most, ~1.5e-8 L on average)
     a, da = 6.0, 4.0
-    bp = BeamParams(per_point=4, loss_cone_deg=a, loss_cone_decrease_deg=da, path_variation=0.3, depth_noise_km=0.0)
+    bp = BeamParams(
+        literal=True, per_point=4, loss_cone_deg=a, loss_cone_decrease_deg=da, path_variation=0.3, depth_noise_km=0.0
+    )
     p = small(beams=bp)
     d, plans = plan(p)
     sp = plans[0]
@@ -289,7 +302,7 @@ def test_along_field_distance_is_the_integral_of_cos_theta():
 
 def test_streamed_chunks_stay_valid_while_views_of_them_are_kept():
     # output arrays are reused for later rounds only when no view of them is left
-    p = small(beams=BeamParams(per_point=40))
+    p = small(beams=BeamParams(literal=True, per_point=40))
     kept, copies = [], []
     for c in simulate(p, chunk_points=5000):
         kept.append((c.position[:, 2], c.altitude[1:], c.t))  # views only; the chunk is dropped
@@ -313,7 +326,7 @@ def test_kept_chunks_hold_no_more_memory_than_their_points():
     # reused output arrays are sized for the largest round; smaller rounds get their own size
     import tracemalloc
 
-    p = small(beams=BeamParams(per_point=30))
+    p = small(beams=BeamParams(literal=True, per_point=30))
     tracemalloc.start()
     chunks = list(simulate(p))
     held, _ = tracemalloc.get_traced_memory()

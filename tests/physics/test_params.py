@@ -33,7 +33,7 @@ def test_range_table_covers_every_numeric_field_and_nothing_else():
     fields = {"seed"}
     for name, cls in sections.items():
         for f in dataclasses.fields(cls):
-            if f.name not in ("path", "spectrum", "spread"):  # choices and switches, not ranges
+            if f.name not in ("path", "spectrum", "spread", "literal"):  # choices and switches, not ranges
                 fields.add(f"{name}.{f.name}")
     assert fields == set(PARAMETER_RANGES)
     for key, r in PARAMETER_RANGES.items():

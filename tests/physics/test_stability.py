@@ -91,8 +91,8 @@ def test_bad_dt_is_a_clear_error(dt):
 
 
 def _points_per_beam(dt=1.0):
-    # 8400 beams; no path variation, so every beam walks t to exactly 1
-    chunks = list(simulate(small(beams=BeamParams(dt=dt, path_variation=0.0, per_point=100))))
+    # 8400 beams of the literal walk; no path variation, so every beam walks t to exactly 1
+    chunks = list(simulate(small(beams=BeamParams(literal=True, dt=dt, path_variation=0.0, per_point=100))))
     beam = np.concatenate([c.beam_id for c in chunks])
     power = np.concatenate([c.power for c in chunks])
     return np.bincount(beam), np.bincount(beam, weights=power)

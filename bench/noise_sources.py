@@ -1,0 +1,156 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Where the beam noise comes from: each random source of the walk varied alone on the converge tile.
+
+``bench/converge.py`` measures one beam stream's noise, ``‖I_A − I_B‖ / (√2 ‖Ī‖)``, from two
+independent streams A and B of the same sheets. Here stream B takes each random source from
+its own stream or from stream A's, so the noise of one source alone (B varies only that source)
+and without it (B varies all the others) are measured on the same tile, camera and lattice:
+
+-   ``zeta``: each beam's path end :math:`t_{max} = 1 - \\zeta\\,\\delta L` (seed §3.2);
+-   ``xi``: the step lengths :math:`L\\,dt\\,\\xi` (t's advance, eq. 3);
+-   ``azimuth``: the azimuths ψ of the lateral walk (literal), of the lateral offsets (expected);
+-   ``lattice``: the expected walk's per-beam shifts of its lateral offsets' lattice;
+-   ``diffusion``: the excited atoms' diffusion draws (:func:`physics.spread.deposit_spread`).
+
+Independent sources add in variance, so the squares of the "alone" rows sum to about the square
+of the "all" row.
+
+Usage: ``python bench/noise_sources.py [--preset folded_curtain] [--per-point 1] [--tile 64x36]``
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import contextlib  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "bench"))
+
+import converge  # noqa: E402
+from voxel_error import beam_noise  # noqa: E402
+
+from physics import bake as physics_bake  # noqa: E402
+from physics import beams as physics_beams  # noqa: E402
+from physics.camera import nearest_emission_distance_m, pixel_angle_rad, voxel_size_for_camera  # noqa: E402
+from physics.params import load_preset, with_overrides  # noqa: E402
+
+SOURCES = ("zeta", "lattice", "xi", "azimuth", "diffusion")
+_XI_MASK = np.uint64(0xFFFFF000FFFFF000)  # bits 12-31 of each 32-bit half: xi (physics.beams.draw)
+
+
+class _MixedRng:
+    """A block's generator whose t_max, step and azimuth draws come from chosen streams."""
+
+    def __init__(self, rngs: dict) -> None:
+        self.rngs = rngs
+        self.bit_generator = self
+
+    def random(self, shape):
+        # The literal walk's t_max draws, or the expected walk's lattice shifts.
+        return self.rngs["zeta"].random(shape)
+
+    def random_raw(self, shape):
+        xi = self.rngs["xi"].bit_generator.random_raw(shape)
+        az = self.rngs["azimuth"].bit_generator.random_raw(shape)
+        return (xi & _XI_MASK) | (az & ~_XI_MASK)
+
+
+@contextlib.contextmanager
+def streams(choice: dict):
+    """Each source in SOURCES from stream ``choice[source]`` (0 or 1)."""
+    saved = physics_beams._block_rng, physics_bake._SPAWN_SPREAD
+    original = saved[0]
+
+    def block_rng(seed, g, block):
+        # Each source draws its own generator of its stream (so the streams stay apart).
+        rngs = {}
+        for j, source in enumerate(("zeta", "xi", "azimuth")):
+            stream = max(choice[source], choice["lattice"]) if source == "zeta" else choice[source]
+            ss = np.random.SeedSequence(
+                int(seed), spawn_key=(physics_beams.SPAWN_BEAMS + 1000 * stream, g.sheet_index, g.member, block, j)
+            )
+            rngs[source] = np.random.Generator(np.random.SFC64(ss))
+        return _MixedRng(rngs)
+
+    physics_beams._block_rng = block_rng
+    physics_bake._SPAWN_SPREAD = saved[1] + 1000 * choice["diffusion"]
+    try:
+        yield
+    finally:
+        physics_beams._block_rng = original
+        physics_bake._SPAWN_SPREAD = saved[1]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--preset", default="folded_curtain")
+    parser.add_argument("--per-point", type=int, default=1)
+    parser.add_argument("--tile", default="64x36")
+    parser.add_argument("--voxel-m", type=float, default=None, help="default: the camera voxel")
+    parser.add_argument("--nodes", type=int, default=None, help="points per step of the expected walk")
+    parser.add_argument("--only", default=None, help="comma-separated rows to measure (e.g. all)")
+    parser.add_argument("--literal", action="store_true", help="the seed-literal walk (beams.literal)")
+    parser.add_argument("--set", action="append", default=[], help="extra override key=value (float)")
+    args = parser.parse_args(argv)
+    tile = tuple(int(v) for v in args.tile.lower().split("x"))
+    if args.nodes:
+        physics_beams.NODES_PER_STEP = args.nodes
+    base = load_preset(args.preset)
+    angle = pixel_angle_rad(converge.LENS_MM, converge.SENSOR_MM, converge.WIDTH)
+    footprint = nearest_emission_distance_m(base, converge.CAMERA_M) * angle
+    voxel = args.voxel_m or voxel_size_for_camera(base, converge.CAMERA_M, angle)
+    pitch = converge.PITCH_DEG.get(args.preset, 24.0)
+    cam = converge.tile_camera(converge.brightest_direction(base, pitch), tile)
+    overrides = {"grid.voxel_size_m": voxel, "beams.per_point": args.per_point, "beams.literal": args.literal}
+    for item in args.set:
+        key, value = item.split("=")
+        overrides[key] = float(value)
+    used = [s for s in SOURCES if s not in (("lattice",) if args.literal else ("zeta", "azimuth"))]
+    params = with_overrides(base, overrides)
+
+    def image(choice):
+        with streams(choice):
+            grids, _ = physics_bake.bake_grids(params, view=cam[3], workers=1)
+        per_line = converge.splat_image_rayleigh(
+            grids,
+            converge.CAMERA_M,
+            tile[0],
+            tile[1],
+            converge.LENS_MM,
+            cam[2],
+            cam[0],
+            cam[1],
+            lattice_m=footprint,
+            blur_m=0.6 * footprint,
+        )
+        return per_line @ converge.rgb_weights()
+
+    t0 = time.perf_counter()
+    a = image(dict.fromkeys(SOURCES, 0))
+    print(f"{args.preset}, {voxel:.0f} m voxels, {args.per_point} beams/point, tile {tile[0]}x{tile[1]}, {overrides}")
+    print("| stream B varies | beam noise |\n|---|---|")
+    rows = (
+        [("all", set(used))] + [(f"{s} alone", {s}) for s in used] + [(f"all but {s}", set(used) - {s}) for s in used]
+    )
+    if args.only:
+        rows = [r for r in rows if r[0] in args.only.split(",")]
+    for label, varied in rows:
+        b = image({s: int(s in varied) for s in SOURCES})
+        print(f"| {label} | {beam_noise([a, b]):.1%} |", flush=True)
+    print(f"({time.perf_counter() - t0:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
