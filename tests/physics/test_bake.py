@@ -71,6 +71,7 @@ def _fake_beams(n_beams=40, steps=50, seed=0):
             geometry=SimpleNamespace(sheet_index=0),
             block_beams=n_beams,
             dt=0.01,
+            nodes=1,
         )
         weights = (
             DepositionWeights.for_spectrum(
