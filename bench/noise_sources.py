@@ -15,7 +15,11 @@ and without it (B varies all the others) are measured on the same tile, camera a
 Independent sources add in variance, so the squares of the "alone" rows sum to about the square
 of the "all" row.
 
-Usage: ``python bench/noise_sources.py [--preset folded_curtain] [--per-point 1] [--tile 64x36]``
+Usage: ``python bench/noise_sources.py [--preset folded_curtain] [--per-point 1] [--tile 64x36]
+[--literal] [--nodes N]``; ``--write`` runs the recorded set instead (the literal walk's sources,
+the expected walk at 1, 2, 4 nodes per point and 1, 2, 4 beams per point), writes
+``bench/results/noise_sources.json`` and the section between the ``noise-sources`` markers of
+``docs/performance.md``; ``--doc-only`` rewrites that section from the JSON.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import contextlib  # noqa: E402
+import json  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -46,6 +51,8 @@ from physics.camera import nearest_emission_distance_m, pixel_angle_rad, voxel_s
 from physics.params import load_preset, with_overrides  # noqa: E402
 
 SOURCES = ("zeta", "lattice", "xi", "azimuth", "diffusion")
+MARK_BEGIN, MARK_END = "<!-- noise-sources:begin -->", "<!-- noise-sources:end -->"
+RESULT = REPO / "bench" / "results" / "noise_sources.json"
 _XI_MASK = np.uint64(0xFFFFF000FFFFF000)  # bits 12-31 of each 32-bit half: xi (physics.beams.draw)
 
 
@@ -92,6 +99,43 @@ def streams(choice: dict):
         physics_bake._SPAWN_SPREAD = saved[1]
 
 
+def markdown(data: dict) -> str:
+    f = data["figures"]
+    load = data["machine"].get("load_average_1min")
+    lines = [
+        MARK_BEGIN,
+        "## Where the beam noise comes from (and what the expected walk removes)",
+        "",
+        f"Regenerate with `python bench/noise_sources.py --write` ({data['date']}, load {load}; results in",
+        "`bench/results/noise_sources.json`). The converge bench's measure, one beam stream's own relative L2",
+        f"noise, on its tile of the `make render` frame ({f['preset']}, {f['tile'][0]}×{f['tile'][1]} px, "
+        f"{f['voxel_m']:.0f} m voxels), stream B",
+        "taking one random source at a time from its own stream (the others from stream A's). *Tile CPU s*:",
+        "one worker's CPU seconds for the tile's bake (every beam walked, the tile's light deposited).",
+        "",
+        "| walk | beams / point | nodes / point | stream B varies | beam noise | tile CPU s |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in f["rows"]:
+        lines.append(
+            f"| {r['walk']} | {r['per_point']} | {r['nodes']} | {r['varies']} | {r['beam_noise']:.1%} | "
+            f"{r['cpu_s']:.1f} |"
+        )
+    lines += ["", MARK_END]
+    return "\n".join(lines)
+
+
+def write_doc(data: dict) -> None:
+    doc = REPO / "docs" / "performance.md"
+    body = doc.read_text(encoding="utf-8")
+    text = markdown(data)
+    if MARK_BEGIN in body:
+        body = body[: body.index(MARK_BEGIN)] + text + body[body.index(MARK_END) + len(MARK_END) :]
+    else:
+        body = body.rstrip("\n") + "\n\n" + text + "\n"
+    doc.write_text(body, encoding="utf-8")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--preset", default="folded_curtain")
@@ -102,7 +146,12 @@ def main(argv=None) -> int:
     parser.add_argument("--only", default=None, help="comma-separated rows to measure (e.g. all)")
     parser.add_argument("--literal", action="store_true", help="the seed-literal walk (beams.literal)")
     parser.add_argument("--set", action="append", default=[], help="extra override key=value (float)")
+    parser.add_argument("--write", action="store_true", help="run the recorded set, write JSON and docs")
+    parser.add_argument("--doc-only", action="store_true", help="rewrite the docs section from the JSON")
     args = parser.parse_args(argv)
+    if args.doc_only:
+        write_doc(json.loads(RESULT.read_text(encoding="utf-8")))
+        return 0
     tile = tuple(int(v) for v in args.tile.lower().split("x"))
     if args.nodes:
         physics_beams.NODES_PER_STEP = args.nodes
@@ -119,9 +168,10 @@ def main(argv=None) -> int:
     used = [s for s in SOURCES if s not in (("lattice",) if args.literal else ("zeta", "azimuth"))]
     params = with_overrides(base, overrides)
 
-    def image(choice):
+    def image(choice, params=params):
         with streams(choice):
-            grids, _ = physics_bake.bake_grids(params, view=cam[3], workers=1)
+            grids, info = physics_bake.bake_grids(params, view=cam[3], workers=1)
+        image.cpu = info["seconds"]["cpu"]
         per_line = converge.splat_image_rayleigh(
             grids,
             converge.CAMERA_M,
@@ -136,6 +186,8 @@ def main(argv=None) -> int:
         )
         return per_line @ converge.rgb_weights()
 
+    if args.write:
+        return record(args.preset, base, voxel, image, tile)
     t0 = time.perf_counter()
     a = image(dict.fromkeys(SOURCES, 0))
     print(f"{args.preset}, {voxel:.0f} m voxels, {args.per_point} beams/point, tile {tile[0]}x{tile[1]}, {overrides}")
@@ -149,6 +201,43 @@ def main(argv=None) -> int:
         b = image({s: int(s in varied) for s in SOURCES})
         print(f"| {label} | {beam_noise([a, b]):.1%} |", flush=True)
     print(f"({time.perf_counter() - t0:.0f} s)")
+    return 0
+
+
+def record(preset: str, base, voxel: float, image, tile) -> int:
+    """The recorded set: the literal walk's sources alone, the expected walk's nodes and beams."""
+    import results
+
+    rows = []
+    setups = [("literal", 1, None, "all"), *[("literal", 1, None, s) for s in ("zeta", "xi", "azimuth", "diffusion")]]
+    setups += [("expected", 1, m, "all") for m in (1, 2, 4)] + [("expected", b, 4, "all") for b in (2, 4)]
+    for walk, per_point, nodes, varies in setups:
+        physics_beams.NODES_PER_STEP = nodes or 4
+        p = with_overrides(
+            base, {"grid.voxel_size_m": voxel, "beams.per_point": per_point, "beams.literal": walk == "literal"}
+        )
+        used = [s for s in SOURCES if s not in (("lattice",) if walk == "literal" else ("zeta", "azimuth"))]
+        varied = set(used) if varies == "all" else {varies}
+        a = image(dict.fromkeys(SOURCES, 0), p)
+        cpu = image.cpu
+        b = image({s: int(s in varied) for s in SOURCES}, p)
+        _, plans = physics_beams.plan(p)
+        row = {
+            "walk": walk,
+            "per_point": per_point,
+            "nodes": plans[0].nodes,
+            "varies": varies if varies == "all" else f"{varies} alone",
+            "beam_noise": beam_noise([a, b]),
+            "cpu_s": cpu,
+        }
+        rows.append(row)
+        print(row, flush=True)
+    physics_beams.NODES_PER_STEP = 4
+    figures = {"preset": preset, "tile": list(tile), "voxel_m": voxel}
+    figures["rows"] = rows
+    results.record("noise_sources", figures)
+    write_doc(json.loads(RESULT.read_text(encoding="utf-8")))
+    print(markdown(json.loads(RESULT.read_text(encoding="utf-8"))))
     return 0
 
 

@@ -219,7 +219,7 @@ _XI_SCALE: float = 2.0 ** -(_XI_BITS + 1)
 
 
 _R2: tuple[float, float] = (1.0 / 1.32471795724474602596, 1.0 / 1.32471795724474602596**2)
-"""Generators of the R2 rank-1 lattice, :math:`1/\rho` and :math:`1/\rho^2` (ρ the plastic number,
+"""Generators of the R2 rank-1 lattice, :math:`1/\\rho` and :math:`1/\\rho^2` (ρ the plastic number,
 :cite:`Roberts2018`): the 2D sequence of lowest known discrepancy of this kind."""
 
 _RAYLEIGH: np.ndarray = np.sqrt(-2.0 * np.log1p(-(np.arange(1 << _AZIMUTH_BITS) + 0.5) / (1 << _AZIMUTH_BITS))).astype(
