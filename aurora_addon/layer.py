@@ -245,11 +245,11 @@ def render_rgb(inputs: LayerInputs, *, workers: int = 1, progress=None, cancel=N
             if progress is not None:
                 progress((index + (sample + fraction) / count) / n, f"{name}: {message}")
 
-        grids = vdb.read_sparse(path)
+        grids = vdb.read_lit(path)  # (voxel edge, centres, VER): the list the layer splats
         count = len(matrices)
         for sample, matrix in enumerate(matrices):
             if CYCLES_HALF_VOXEL_OFFSET:
-                matrix = matrix @ _translation(0.5 * grids.voxel_size_m)
+                matrix = matrix @ _translation(0.5 * grids[0])
             rayleigh = forward.render_rayleigh(
                 grids,
                 cam,

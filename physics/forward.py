@@ -26,9 +26,10 @@ An optional per-line transmittance of the atmosphere as a function of the elevat
 point's line of sight multiplies every point's photons before they are splatted.
 
 Work is split in chunks of lit voxels over worker processes (:func:`render_rayleigh`,
-``workers``); each chunk returns only the image rows it touched, the chunks are summed in their
-submission order (deterministic for a given ``workers``), and at most ``2 × workers`` chunks are
-in flight, which bounds the memory.
+``workers``: the bake's own, :func:`physics.parallel.map_ordered`, kept alive between renders);
+each chunk returns only the image rows it touched, the chunks are summed in their submission order
+(the image does not depend on ``workers``), and at most ``2 × workers`` chunks are in flight,
+which bounds the memory.
 
 References
 ----------
@@ -44,11 +45,10 @@ References
 
 from __future__ import annotations
 
+import dataclasses
 import math
-import os
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
@@ -243,8 +243,17 @@ def _lattice(delta: float, lattice_m: float | None) -> tuple[float, np.ndarray, 
     return spacing, sub, np.einsum("i,j,k->ijk", tent, tent, tent).reshape(-1)
 
 
-def _lit_voxels(grids: SparseGrids) -> Iterator[tuple[np.ndarray, np.ndarray]]:
-    """Yield (centres m (n, 3), VER (n, n_lines)) of the non-zero voxels, a few blocks at a time."""
+def _lit_voxels(grids) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """Yield (centres m (n, 3), VER (n, n_lines)) of the non-zero voxels, a batch at a time.
+
+    ``grids``: :class:`~physics.voxels.SparseGrids`, or :func:`physics.vdb.read_lit`'s
+    ``(voxel edge, centres, VER)``.
+    """
+    if isinstance(grids, tuple):
+        _, centres_all, values_all = grids
+        for a in range(0, centres_all.shape[0], _VOXELS_PER_BATCH):
+            yield centres_all[a : a + _VOXELS_PER_BATCH], values_all[a : a + _VOXELS_PER_BATCH].astype(np.float64)
+        return
     offsets = np.stack(np.meshgrid(*(np.arange(BLOCK_SIZE),) * 3, indexing="ij"), -1).reshape(-1, 3)
     centres, values, n = [], [], 0
     for origin_index, ver in grids.blocks():
@@ -261,6 +270,14 @@ def _lit_voxels(grids: SparseGrids) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         yield np.concatenate(centres), np.concatenate(values)
 
 
+def _grid_shape(grids) -> tuple[float, int, int]:
+    """(voxel edge m, lines, lit voxels) of SparseGrids or a :func:`physics.vdb.read_lit` tuple."""
+    if isinstance(grids, tuple):
+        voxel, centres, values = grids
+        return float(voxel), int(values.shape[1]), int(centres.shape[0])
+    return grids.voxel_size_m, grids.n_lines, grids.active_voxel_count()
+
+
 @dataclass(frozen=True)
 class _Task:
     """One chunk of work: plain arrays, picklable for worker processes."""
@@ -274,6 +291,28 @@ class _Task:
     blur_m: float
     world_from_grid: np.ndarray | None
     transmittance: tuple[np.ndarray, np.ndarray] | None
+
+    def payload(self) -> tuple:
+        """The task as plain values (a worker process imports this package under its own name)."""
+        cam = self.camera
+        camera = {f.name: getattr(cam, f.name) for f in dataclasses.fields(cam) if f.init}
+        return (
+            camera,
+            self.centres,
+            self.values,
+            self.sub,
+            self.sub_w,
+            self.cell_cm3,
+            self.blur_m,
+            self.world_from_grid,
+            self.transmittance,
+        )
+
+
+def run_payload(payload: tuple) -> tuple[int, np.ndarray]:
+    """:func:`_run_task` of a :meth:`_Task.payload` (what a worker process runs)."""
+    camera, *rest = payload
+    return _run_task(_Task(LayerCamera(**camera), *rest))
 
 
 def _run_task(task: _Task) -> tuple[int, np.ndarray]:
@@ -307,18 +346,23 @@ def _splat(cam: LayerCamera, points: np.ndarray, photons: np.ndarray, blur_m: fl
         return 0, np.zeros((0, width, n_lines))
     rel = points - np.asarray(cam.origin_m, dtype=np.float64)
     weight = photons / ((rel**2).sum(axis=1) * _CM_PER_M**2)[:, None]
-    reach = np.ceil(SPLAT_SIGMAS * sig).astype(np.int64)
-    row0 = int(max(0, np.floor(py - reach).min()))
-    row1 = int(min(height, np.floor(py + reach).max() + 1))
+    # Each point covers the pixels from floor(p - 4σ) to floor(p + 4σ): ceil(8σ) + 1 of them or
+    # one fewer, on each axis (at σ = 0.3 px: 4 where a window centred on the pixel needs 5).
+    reach = SPLAT_SIGMAS * sig
+    x0 = np.floor(px - reach).astype(np.int64)
+    y0 = np.floor(py - reach).astype(np.int64)
+    taps = np.maximum(np.floor(px + reach).astype(np.int64) - x0, np.floor(py + reach).astype(np.int64) - y0) + 1
+    row0 = max(0, int(np.min(y0)))
+    row1 = min(height, int(np.max(y0 + taps)))
     band = max(row1 - row0, 0)
     out = np.zeros((band * width, n_lines))
     if band == 0:
         return 0, out.reshape(0, width, n_lines)
-    for m in np.unique(reach):
-        sel = np.flatnonzero(reach == m)
-        span = np.arange(-m, m + 1)
-        ix = np.floor(px[sel]).astype(np.int64)[:, None] + span[None, :]  # (n, 2m+1)
-        iy = np.floor(py[sel]).astype(np.int64)[:, None] + span[None, :]
+    for m in np.unique(taps):
+        sel = np.flatnonzero(taps == m)
+        span = np.arange(m)
+        ix = x0[sel, None] + span[None, :]  # (n, m)
+        iy = y0[sel, None] + span[None, :]
         s = sig[sel, None]
         wx = _cdf_diff(ix, px[sel, None], s) * ((ix >= 0) & (ix < width))
         wy = _cdf_diff(iy, py[sel, None], s) * ((iy >= 0) & (iy < height))
@@ -351,9 +395,9 @@ def _phi(x: np.ndarray) -> np.ndarray:
 
 
 def _tasks(
-    grids: SparseGrids, camera: LayerCamera, lattice_m, blur_m, world_from_grid, transmittance
+    grids, camera: LayerCamera, lattice_m, blur_m, world_from_grid, transmittance
 ) -> tuple[int, Iterator[_Task]]:
-    delta = grids.voxel_size_m
+    delta, n_lines, n_lit = _grid_shape(grids)
     spacing, sub, sub_w = _lattice(delta, lattice_m)
     if blur_m is None:
         blur = (VOXEL_BLUR if sub.shape[0] == 1 else LATTICE_BLUR) * spacing
@@ -371,7 +415,7 @@ def _tasks(
     table = None
     if transmittance is not None:
         grid_deg = np.asarray(transmittance[0], dtype=np.float64).reshape(-1)
-        values = np.asarray(transmittance[1], dtype=np.float64).reshape(grid_deg.size, grids.n_lines)
+        values = np.asarray(transmittance[1], dtype=np.float64).reshape(grid_deg.size, n_lines)
         if (
             grid_deg.size < 2
             or np.any(np.diff(grid_deg) <= 0)
@@ -385,7 +429,6 @@ def _tasks(
         table = (grid_deg, values)
     cell_cm3 = (spacing * _CM_PER_M) ** 3
     per_chunk = max(1, CHUNK_POINTS // sub.shape[0])
-    n_lit = grids.active_voxel_count()
     n_tasks = max(1, math.ceil(n_lit / per_chunk))
 
     def generate() -> Iterator[_Task]:
@@ -407,7 +450,7 @@ def _tasks(
 
 
 def render_rayleigh(
-    grids: SparseGrids,
+    grids: SparseGrids | tuple,
     camera: LayerCamera,
     *,
     lattice_m: float | None = None,
@@ -423,8 +466,9 @@ def render_rayleigh(
     Parameters
     ----------
     grids
-        Emission grids (VER in photons cm⁻³ s⁻¹ per line), e.g. from :func:`physics.bake.bake_grids`
-        or :func:`physics.vdb.read_sparse`.
+        Emission grids (VER in photons cm⁻³ s⁻¹ per line): :class:`~physics.voxels.SparseGrids`
+        (e.g. from :func:`physics.bake.bake_grids`), or the lit voxels of a bake file,
+        :func:`physics.vdb.read_lit`.
     camera
         The camera (:class:`LayerCamera`).
     lattice_m
@@ -440,8 +484,9 @@ def render_rayleigh(
         Optional ``(elevation_deg (n,), T (n, n_lines))``: the atmosphere's transmittance per
         line against the elevation of the line of sight, linearly interpolated.
     workers
-        Worker processes (1: this process). Physics is pure numpy, so workers run under
-        Blender's Python as under plain Python.
+        Worker processes (1: this process): the bake's workers (:mod:`physics.parallel`), started
+        once and kept between renders. Physics is pure numpy, so workers run under Blender's
+        Python as under plain Python.
     progress, cancel
         ``progress(fraction, message)`` after every chunk; ``cancel() -> bool`` polled after
         every chunk, raising :class:`LayerCancelled` when true.
@@ -463,7 +508,7 @@ def render_rayleigh(
     if isinstance(workers, bool) or int(workers) != workers or workers < 1:
         raise ValueError(f"workers = {workers!r} is out of range; valid: an integer >= 1")
     n_tasks, tasks = _tasks(grids, camera, lattice_m, blur_m, world_from_grid, transmittance)
-    out = np.zeros((camera.height, camera.width, grids.n_lines))
+    out = np.zeros((camera.height, camera.width, _grid_shape(grids)[1]))
 
     def report(done: int) -> None:
         if progress is not None:
@@ -479,81 +524,19 @@ def render_rayleigh(
 
     report(0)
     check_cancel()
-    done = 0
-    if workers == 1:
-        for task in tasks:
-            accumulate(_run_task(task))
-            done += 1
-            report(done)
-            check_cancel()
-    else:
-        with _pool(int(workers)) as pool:
-            pending: list = []
-            try:
-                for task in tasks:
-                    pending.append(pool.submit(_run_task, task))
-                    while len(pending) >= 2 * workers:  # bounded memory: at most 2 × workers in flight
-                        accumulate(pending.pop(0).result())  # in submission order: deterministic sums
-                        done += 1
-                        report(done)
-                        check_cancel()
-                while pending:
-                    accumulate(pending.pop(0).result())
-                    done += 1
-                    report(done)
-                    check_cancel()
-            except BaseException:
-                for future in pending:
-                    future.cancel()
-                raise
+    from . import parallel
+
+    workers = 1 if n_tasks == 1 else int(workers)  # one chunk: starting workers cannot pay
+    payloads = tasks if workers == 1 else (task.payload() for task in tasks)
+    function = "forward:_run_task" if workers == 1 else "forward:run_payload"
+    for done, result in enumerate(
+        parallel.map_ordered(function, payloads, workers=workers, check_cancel=check_cancel), start=1
+    ):
+        accumulate(result)
+        report(done)
+    check_cancel()
     omega = camera.pixel_solid_angle()
     return out / (omega[:, :, None] * _RAYLEIGH)
-
-
-def _pool(workers: int):
-    """A started process pool whose workers can import this package under the name it has here.
-
-    Worker processes are spawned (fork is unsafe inside Blender's threads, and unavailable on
-    Windows). Inside Blender this package lives under ``bl_ext.<repo>.<id>.physics``, whose
-    parents a plain child process cannot import (the extension's ``__init__`` imports bpy): each
-    worker first runs :mod:`physics._worker_boot`, which registers this package under its full
-    name without importing any parent package's code. Spawned workers would also re-run the
-    calling script (``multiprocessing`` re-imports ``__main__``; a ``blender -P`` script or a
-    bench has no ``__main__`` guard): the pool's processes are started while ``__main__`` hides
-    its file, so they never do; they need nothing from it.
-    """
-    import multiprocessing
-    import runpy
-    import sys
-    from concurrent.futures import ProcessPoolExecutor
-
-    package = __name__.rsplit(".", 1)[0]
-    folder = os.path.dirname(os.path.abspath(__file__))
-    boot = os.path.join(folder, "_worker_boot.py")
-    pool = ProcessPoolExecutor(
-        max_workers=workers,
-        mp_context=multiprocessing.get_context("spawn"),
-        initializer=runpy.run_path,
-        initargs=(boot, {"PACKAGE": package, "PACKAGE_DIR": folder}),
-    )
-    main = sys.modules.get("__main__")
-    hidden: dict[str, Any] = {
-        name: main.__dict__.pop(name) for name in ("__file__", "__spec__") if main is not None and name in main.__dict__
-    }
-    if main is not None and "__spec__" in hidden:
-        main.__spec__ = None
-    try:
-        # A submit with no idle worker starts one: these start them all now, while __main__ hides.
-        warm = [pool.submit(os.getpid) for _ in range(workers)]
-        for future in warm:
-            future.result()
-    except BaseException:
-        pool.shutdown(cancel_futures=True)
-        raise
-    finally:
-        if main is not None:
-            main.__dict__.update(hidden)
-    return pool
 
 
 def line_weights(line_rgb: np.ndarray, lines_angstrom, exposure_gain: float) -> np.ndarray:

@@ -22,12 +22,15 @@ cancelled, so cancelling takes no longer than the next poll (:data:`POLL_S`).
 -   :func:`make_tasks` : the tasks of a plan.
 -   :func:`run_task` : one task, into its own :class:`~physics.voxels.SparseGrids`.
 -   :func:`run` : all tasks of a plan, over ``workers`` processes, into one grid set.
+-   :func:`map_ordered` : any other numpy work of this package (the aurora layer's chunks,
+    :mod:`physics.forward`) over the same worker processes, results in submission order.
 """
 
 from __future__ import annotations
 
 import atexit
 import dataclasses
+import importlib
 import os
 import pickle
 import queue
@@ -35,7 +38,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
@@ -63,6 +66,7 @@ __all__ = [
     "make_tasks",
     "run_task",
     "run",
+    "map_ordered",
     "shutdown",
 ]
 
@@ -290,7 +294,10 @@ def _serve(inp: IO[bytes], out: IO[bytes]) -> None:
         kind = message[0]
         reply: tuple[Any, ...]
         try:
-            if kind == "setup":
+            if kind == "call":
+                _, index, function, payload = message
+                reply = ("result", index, _resolve(function)(payload))
+            elif kind == "setup":
                 _, setup_key, params_dict, model_fields, deposit, spread_fields, spread_seed, share, view = message
                 if setup_key != key:
                     from .camera import View
@@ -332,6 +339,12 @@ def _serve(inp: IO[bytes], out: IO[bytes]) -> None:
             reply = ("error", f"{type(error).__name__}: {error}")
         pickle.dump(reply, out, protocol=pickle.HIGHEST_PROTOCOL)
         out.flush()
+
+
+def _resolve(function: str) -> Callable[[Any], Any]:
+    """``"module:name"`` of this package (e.g. ``"forward:run_payload"``) as the function itself."""
+    module, _, name = function.partition(":")
+    return getattr(importlib.import_module(f"{__package__}.{module}"), name)
 
 
 class _Worker:
@@ -386,6 +399,14 @@ class _Worker:
 
 _pool: list[_Worker] = []
 _pool_lock = threading.Lock()
+_use_lock = threading.Lock()
+"""Held while a bake or a :func:`map_ordered` uses the workers (one user at a time: a layer render
+started during a bake waits for it)."""
+
+
+def _acquire(check_cancel: Callable[[], None]) -> None:
+    while not _use_lock.acquire(timeout=POLL_S):
+        check_cancel()
 
 
 def shutdown() -> None:
@@ -450,7 +471,6 @@ def run(
     share = 1.0 / len(plan.times)
     # Seconds per stage (floats), and "worker_cpu": a list of floats.
     seconds: dict[str, Any] = {"simulate": 0.0, "emission": 0.0, "voxelize": 0.0, "cpu": 0.0, "merge": 0.0}
-    worker_cpu: dict[int, float] = {}
     done_beams = 0
     n_points = 0
     workers = max(1, min(int(workers), len(tasks)))
@@ -476,6 +496,47 @@ def run(
         seconds["worker_cpu"] = [seconds["cpu"]]
         return n_points, seconds, 0.0
 
+    _acquire(check_cancel)
+    try:
+        return _run_workers(
+            plan,
+            grids,
+            tasks,
+            total_beams,
+            share,
+            seconds,
+            model,
+            deposit,
+            spread_table,
+            spread_seed,
+            workers,
+            progress,
+            check_cancel,
+            view,
+        )
+    finally:
+        _use_lock.release()
+
+
+def _run_workers(
+    plan,
+    grids,
+    tasks,
+    total_beams,
+    share,
+    seconds,
+    model,
+    deposit,
+    spread_table,
+    spread_seed,
+    workers,
+    progress,
+    check_cancel,
+    view,
+):
+    worker_cpu: dict[int, float] = {}
+    done_beams = 0
+    n_points = 0
     pool = _workers(workers)
     replies: queue.Queue = queue.Queue()
     for w in pool:
@@ -544,6 +605,92 @@ def run(
         raise
     seconds["worker_cpu"] = sorted(worker_cpu.values(), reverse=True)
     return n_points, seconds, worker_peak
+
+
+def map_ordered(
+    function: str,
+    payloads: Iterable[Any],
+    *,
+    workers: int,
+    check_cancel: Callable[[], None],
+    in_flight: int = 2,
+) -> Iterator[Any]:
+    """Yield ``function(payload)`` for every payload, in the payloads' order, over worker processes.
+
+    Parameters
+    ----------
+    function
+        ``"module:name"`` of a function of this package (``"forward:run_payload"``). It and its
+        payloads must pickle as plain values (numpy arrays, numbers, tuples, dicts): a worker
+        imports this package as ``physics``, whatever its name in the calling process.
+    workers
+        Processes (the same ones the bake uses, kept alive between calls); 1 runs every call here.
+    check_cancel
+        Called between results and every :data:`POLL_S` while waiting; whatever it raises stops
+        the workers (work in flight is dropped) and propagates.
+    in_flight
+        Payloads sent ahead per worker (bounds memory: at most ``in_flight × workers`` payloads
+        and results exist at once).
+    """
+    call = _resolve(function)
+    if workers <= 1:
+        for payload in payloads:
+            check_cancel()
+            yield call(payload)
+        return
+    _acquire(check_cancel)
+    try:
+        pool = _workers(int(workers))
+    except BaseException:
+        _use_lock.release()
+        raise
+    replies: queue.Queue = queue.Queue()
+    for w in pool:
+        w.replies = replies
+    source = iter(payloads)
+    exhausted = False
+    sent = 0
+    next_out = 0
+    results: dict[int, Any] = {}
+    load = {id(w): 0 for w in pool}
+    try:
+        while True:
+            for w in pool:  # top every worker up to its share of the work in flight
+                while not exhausted and load[id(w)] < in_flight:
+                    payload = next(source, _END)
+                    if payload is _END:
+                        exhausted = True
+                        break
+                    w.send(("call", sent, function, payload))
+                    load[id(w)] += 1
+                    sent += 1
+            while next_out in results:
+                value = results.pop(next_out)
+                next_out += 1
+                yield value
+                check_cancel()
+            if exhausted and next_out == sent:
+                return
+            check_cancel()
+            try:
+                w, reply = replies.get(timeout=POLL_S)
+            except queue.Empty:
+                continue
+            if reply[0] == "result":
+                results[reply[1]] = reply[2]
+                load[id(w)] -= 1
+            elif reply[0] == "error":
+                raise RuntimeError(f"worker failed in {function}: {reply[1]}")
+            else:
+                raise RuntimeError(f"a worker exited unexpectedly in {function}")
+    except BaseException:  # cancelled, failed, or the caller stopped early: drop the work in flight
+        shutdown()
+        raise
+    finally:
+        _use_lock.release()
+
+
+_END = object()
 
 
 def _expect(replies: queue.Queue, kind: str, check_cancel: Callable[[], None]) -> None:

@@ -59,6 +59,7 @@ __all__ = [
     "validate_bake",
     "remove_stale_temporaries",
     "read_sparse",
+    "read_lit",
 ]
 
 VER_UNITS: str = "photons cm^-3 s^-1"
@@ -647,7 +648,8 @@ def remove_stale_temporaries(folder: str | os.PathLike, older_than_s: float = ST
 
 
 READ_SLAB_VOXELS: int = 1 << 24
-"""Most voxels :func:`read_sparse` copies out of a file at a time (64 MB of float32)."""
+"""Most voxels :func:`read_sparse` and :func:`read_lit` copy out of a file at a time, all lines together
+(64 MB of float32)."""
 
 
 def read_sparse(path: str | os.PathLike, *, memory_limit_mb: float | None = None) -> Any:
@@ -656,7 +658,7 @@ def read_sparse(path: str | os.PathLike, *, memory_limit_mb: float | None = None
     The inverse of :func:`write_grids` up to the pruning it applied: every active voxel of the
     grids :data:`physics.constants.GRID_NAMES` goes back to its voxel. The file is read in z-slabs
     of at most :data:`READ_SLAB_VOXELS` voxels of the grids' joint bounding box, so memory stays
-    bounded whatever the box. For the aurora layer (:mod:`physics.forward`) and inspection.
+    bounded whatever the box. For inspection; the aurora layer reads :func:`read_lit`.
 
     Raises
     ------
@@ -665,6 +667,31 @@ def read_sparse(path: str | os.PathLike, *, memory_limit_mb: float | None = None
     """
     from .voxels import SparseGrids
 
+    voxel, slabs = _lit_slabs(path)
+    out = SparseGrids(voxel, n_lines=len(GRID_NAMES), deposit="nearest", memory_limit_mb=memory_limit_mb)
+    cm3 = (voxel * 100.0) ** 3
+    for centres, ver in slabs:
+        out.add(centres, ver.astype(np.float64) * cm3, deposit="nearest")
+    return out
+
+
+def read_lit(path: str | os.PathLike) -> tuple[float, np.ndarray, np.ndarray]:
+    """The lit voxels of a bake file: ``(voxel edge m, centres (n, 3) m, VER (n, lines) float32)``.
+
+    Every voxel active in any of the grids :data:`physics.constants.GRID_NAMES`, with its VER in
+    photons cm⁻³ s⁻¹ per line (0 where that line's grid has none), in the files' index frame
+    (centre = index × edge). What :func:`read_sparse` holds, without building sparse blocks: the
+    aurora layer (:mod:`physics.forward`) only needs the list.
+    """
+    voxel, slabs = _lit_slabs(path)
+    parts = list(slabs)
+    if not parts:
+        return voxel, np.zeros((0, 3)), np.zeros((0, len(GRID_NAMES)), dtype=np.float32)
+    return voxel, np.concatenate([c for c, _ in parts]), np.concatenate([v for _, v in parts])
+
+
+def _lit_slabs(path: str | os.PathLike):
+    """(voxel edge, iterator of (centres m (n, 3), VER (n, lines) float32) per z-slab of the file)."""
     vdb = find_openvdb()
     path = _open_checked(path)
     try:
@@ -680,27 +707,27 @@ def read_sparse(path: str | os.PathLike, *, memory_limit_mb: float | None = None
     if len(sizes) != 1 or len(set(next(iter(sizes)))) != 1:
         raise ValueError(f"{path!r}: the grids' voxels are not one cube size ({sorted(sizes)})")
     voxel = float(next(iter(sizes))[0])
-    out = SparseGrids(voxel, n_lines=len(GRID_NAMES), deposit="nearest", memory_limit_mb=memory_limit_mb)
     boxes = [g.evalActiveVoxelBoundingBox() for g in grids_in if int(g.activeVoxelCount())]
-    if not boxes:
-        return out
-    lo = np.min([np.asarray(b[0]) for b in boxes], axis=0).astype(np.int64)
-    hi = np.max([np.asarray(b[1]) for b in boxes], axis=0).astype(np.int64)
-    nx, ny, nz = (hi - lo + 1).tolist()
-    dz = max(1, min(nz, READ_SLAB_VOXELS // max(1, nx * ny)))
-    cm3 = (voxel * 100.0) ** 3
-    for z0 in range(int(lo[2]), int(hi[2]) + 1, dz):
-        depth = min(dz, int(hi[2]) + 1 - z0)
-        for line, g in enumerate(grids_in):
-            if not int(g.activeVoxelCount()):
-                continue
-            arr = np.zeros((nx, ny, depth), dtype=np.float32)
-            g.copyToArray(arr, ijk=(int(lo[0]), int(lo[1]), z0))
-            idx = np.argwhere(arr > 0.0)
+
+    def slabs():
+        if not boxes:
+            return
+        lo = np.min([np.asarray(b[0]) for b in boxes], axis=0).astype(np.int64)
+        hi = np.max([np.asarray(b[1]) for b in boxes], axis=0).astype(np.int64)
+        nx, ny, nz = (hi - lo + 1).tolist()
+        dz = max(1, min(nz, READ_SLAB_VOXELS // max(1, nx * ny * len(grids_in))))
+        for z0 in range(int(lo[2]), int(hi[2]) + 1, dz):
+            depth = min(dz, int(hi[2]) + 1 - z0)
+            arr = np.zeros((len(grids_in), nx, ny, depth), dtype=np.float32)
+            for line, g in enumerate(grids_in):
+                if int(g.activeVoxelCount()):
+                    g.copyToArray(arr[line], ijk=(int(lo[0]), int(lo[1]), z0))
+            lit = (arr > 0.0).any(axis=0)
+            idx = np.argwhere(lit)
             if idx.size == 0:
                 continue
-            photons = np.zeros((idx.shape[0], len(GRID_NAMES)))
-            photons[:, line] = arr[idx[:, 0], idx[:, 1], idx[:, 2]].astype(np.float64) * cm3
-            centres = (idx + np.array([lo[0], lo[1], z0])) * voxel
-            out.add(centres, photons, deposit="nearest")
-    return out
+            ver = arr[:, lit].T  # (n, lines), in argwhere's (C) order
+            np.maximum(ver, 0.0, out=ver)
+            yield (idx + np.array([lo[0], lo[1], z0])) * voxel, ver
+
+    return voxel, slabs()

@@ -178,3 +178,33 @@ def test_cancel_stops_the_layer():
         render_rayleigh(g, cam, cancel=lambda: True)
     with pytest.raises(ValueError, match="workers"):
         render_rayleigh(g, cam, workers=0)
+
+
+def test_cancel_with_workers_stops_them_and_the_next_render_starts_fresh(monkeypatch):
+    from physics import parallel
+
+    monkeypatch.setattr(forward, "CHUNK_POINTS", 256)
+    g = _blob(n=1500)
+    f, u = camera_basis(20.0)
+    cam = LayerCamera(32, 18, (0.0, 0.0, 2.0), tuple(f), tuple(u), sensor_width_mm=36.0, lens_mm=16.0)
+    seen = []
+    with pytest.raises(LayerCancelled):
+        render_rayleigh(g, cam, workers=2, progress=lambda fr, msg: seen.append(fr), cancel=lambda: len(seen) > 2)
+    assert not parallel._pool  # the work in flight was dropped with its workers
+    np.testing.assert_array_equal(render_rayleigh(g, cam, workers=2), render_rayleigh(g, cam))
+
+
+def test_the_layer_of_a_bake_file_read_as_a_voxel_list_is_the_layer_of_its_grids(tmp_path, monkeypatch):
+    from physics import vdb
+
+    g = _blob(n=2000)
+    path = tmp_path / "blob.vdb"
+    vdb.write_grids(path, g, {"seed": 0, "parameter_hash": "blob", "version": 1})
+    monkeypatch.setattr(vdb, "READ_SLAB_VOXELS", 20000)  # several z-slabs
+    voxel, centres, ver = lit = vdb.read_lit(path)
+    assert voxel == g.voxel_size_m and centres.shape == (g.active_voxel_count(), 3) and ver.dtype == np.float32
+    f, u = camera_basis(20.0)
+    cam = LayerCamera(40, 24, (0.0, 0.0, 2.0), tuple(f), tuple(u), sensor_width_mm=36.0, lens_mm=16.0)
+    np.testing.assert_allclose(
+        render_rayleigh(lit, cam), render_rayleigh(vdb.read_sparse(path), cam), rtol=1e-9, atol=0
+    )
