@@ -85,6 +85,7 @@ def main(argv=None) -> int:
         "--samples",
         str(args.samples),
     ]
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     layer = run(
         [*common, "--aurora-layer", "--frames", f"1-{args.frames}", "--output", str(folder / "layer" / "f.png")],
         tempfile.mkdtemp(prefix="aurora-seq-user-"),
@@ -108,7 +109,7 @@ def main(argv=None) -> int:
         "speedup": cycles_per_frame * args.frames / layer_s,
         "scene_pass_once": any(name.startswith("Cycles scene pass, once") for name in layer),
     }
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    load_end = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     RESULT.parent.mkdir(exist_ok=True)
     RESULT.write_text(
         json.dumps(
@@ -116,7 +117,11 @@ def main(argv=None) -> int:
                 "benchmark": "layer_sequence",
                 "command": "python bench/layer_sequence.py " + " ".join(argv or sys.argv[1:]),
                 "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
-                "machine": {"cpus": os.cpu_count(), "load_average_1min": None if load is None else round(load, 2)},
+                "machine": {
+                    "cpus": os.cpu_count(),
+                    "load_average_1min": None if load is None else round(load, 2),
+                    "load_average_1min_end": None if load_end is None else round(load_end, 2),
+                },
                 "figures": figures,
             },
             indent=1,

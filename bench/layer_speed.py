@@ -10,8 +10,10 @@ For each size:
     difference gives its own noise, which is taken out of every error below
     (``error² = ‖I − R‖² − σ_R²``, relative to ‖R‖), so errors under the reference's noise read 0.
 -   **Cycles** at 1, 2, 4, ... samples (time of ``bpy.ops.render.render``, one process, all cores);
--   **layer** (:func:`aurora_addon.layer.render_rgb`, the forward mapping), with 1 and 2 worker
-    processes, reading the bake file as the add-on does.
+-   **layer** (:func:`aurora_addon.layer.render_rgb`, the forward mapping), reading the bake file
+    as the add-on does: in this process, then with 2 worker processes started for it (the first
+    render of a session pays their start) and again with them running (every later frame or
+    render); the seconds of reading the file are recorded apart.
 
 Equal error: the Cycles time at the layer's error, interpolated log-log between the measured
 sample counts (or extrapolated from the last two when the layer's error lies beyond them, marked
@@ -120,33 +122,40 @@ def time_at_error(rows, target):
     return math.exp(math.log(t1) + math.log(target / e1) / slope), True
 
 
-def measure(addon, size, reference_samples, folder):
+def measure(addon, size, reference_samples, folder, samples_list=SAMPLES):
     scene = aurora_alone(addon, size, folder)
     layer = addon.layer
     inputs = layer.LayerInputs(scene)
+    parallel = importlib.import_module("bl_ext.user_default.aurora_borealis.physics.parallel")
+    vdb = importlib.import_module("bl_ext.user_default.aurora_borealis.physics.vdb")
+    parallel.shutdown()  # the 2-worker run starts its workers, as a session's first render does
     runs = {}
-    for workers in (1, 2):
+    for key, workers in (("1", 1), ("2, starting them", 2), ("2, running", 2)):
         start = time.perf_counter()
         pixels = layer.render_rgb(inputs, workers=workers)
-        runs[workers] = (pixels, time.perf_counter() - start)
+        runs[key] = (workers, pixels, time.perf_counter() - start)
+    start = time.perf_counter()
+    vdb.read_lit(inputs.volumes[0][1])
+    read_seconds = time.perf_counter() - start
     ref_a, ta = cycles(scene, reference_samples, 101, folder / "ref_a.exr")
     ref_b, tb = cycles(scene, reference_samples, 202, folder / "ref_b.exr")
     reference = 0.5 * (ref_a + ref_b)
     # Var of the mean of two renders = half a render's; ‖a − b‖² = 2 × a render's noise².
     noise2 = 0.25 * float(np.sum((ref_a - ref_b) ** 2))
     rows = []
-    for samples in SAMPLES:
+    for samples in samples_list:
         pixels, seconds = cycles(scene, samples, 7, folder / f"cycles_{samples}.exr")
         rows.append({"samples": samples, "seconds": seconds, "error": error(pixels, reference, noise2)})
         print(
             f"{size[0]}x{size[1]} Cycles {samples:3d} spp: {seconds:6.2f} s, error {rows[-1]['error']:.4f}", flush=True
         )
     layer_rows = []
-    for workers, (pixels, seconds) in runs.items():
+    for key, (workers, pixels, seconds) in runs.items():
         e = error(pixels, reference, noise2)
         at, extrapolated = time_at_error(rows, e)
         layer_rows.append(
             {
+                "run": key,
                 "workers": workers,
                 "seconds": seconds,
                 "error": e,
@@ -157,18 +166,16 @@ def measure(addon, size, reference_samples, folder):
             }
         )
         print(
-            f"{size[0]}x{size[1]} layer, {workers} worker(s): {seconds:6.2f} s, error {e:.4f}, "
+            f"{size[0]}x{size[1]} layer, workers {key}: {seconds:6.2f} s, error {e:.4f}, "
             f"Cycles at that error {at and round(at, 1)} s{' (extrapolated)' if extrapolated else ''}",
             flush=True,
         )
-    grids_voxel = (
-        importlib.import_module("bl_ext.user_default.aurora_borealis.physics.vdb")
-        .read_sparse(inputs.volumes[0][1])
-        .voxel_size_m
-    )
+    voxel, centres, _ = vdb.read_lit(inputs.volumes[0][1])
     return {
         "size": list(size),
-        "voxel_size_m": grids_voxel,
+        "voxel_size_m": voxel,
+        "lit_voxels": int(centres.shape[0]),
+        "layer_read_seconds": read_seconds,
         "reference": {
             "samples": reference_samples,
             "seconds": [ta, tb],
@@ -184,8 +191,9 @@ def section(result) -> str:
         "## Aurora layer against Cycles (aurora alone)",
         "",
         f"`{result['command']}` ({result['date']}, {result['machine']['cpus']} CPUs, load average "
-        f"{result['machine']['load_average_1min']} at the start: other work was running, so every time is "
-        "inflated). The default preset at final quality seen by the default scene's camera, no scene; "
+        f"{result['machine']['load_average_1min']} at the start and {result['machine'].get('load_average_1min_end')} "
+        f"at the end{load_note(result)}). "
+        "The default preset at final quality seen by the default scene's camera, no scene; "
         "errors are relative L2 against a Cycles reference (two seeds averaged, its own noise taken out), "
         "Cycles with a 1-pixel box filter, the layer as `aurora_addon.layer.render_rgb` runs it (reading the "
         "bake file).",
@@ -193,6 +201,22 @@ def section(result) -> str:
         "| size | renderer | samples / workers | seconds | error | Cycles s at equal error | speed-up |",
         "|---|---|---|---|---|---|---|",
     ]
+    runs = [e["run"] for e in result["figures"]["sizes"] if "run" in e]
+    if len({r["command"] for r in runs}) > 1:
+        lines[2] = (
+            "Runs, one size each: "
+            + "; ".join(
+                f"`{r['command']}` ({r['date']}, load average {r['load_average_1min']} at the start and "
+                f"{r['load_average_1min_end']} at the end{load_note(r)})"
+                for r in runs
+            )
+            + (
+                f", {result['machine']['cpus']} CPUs. The default preset at final quality seen by the default scene's "
+                "camera, no scene; errors are relative L2 against a Cycles reference (two seeds averaged, its own noise "
+                "taken out), Cycles with a 1-pixel box filter, the layer as `aurora_addon.layer.render_rgb` runs it "
+                "(reading the bake file)."
+            )
+        )
     for entry in result["figures"]["sizes"]:
         size = f"{entry['size'][0]}×{entry['size'][1]}"
         for row in entry["cycles"]:
@@ -201,7 +225,7 @@ def section(result) -> str:
             at = row["cycles_seconds_at_equal_error"]
             mark = " (extrapolated)" if row["extrapolated"] else ""
             lines.append(
-                f"| {size} | layer | {row['workers']} worker(s) | {row['seconds']:.2f} | {row['error']:.4f} "
+                f"| {size} | layer | {row.get('run', row['workers'])} | {row['seconds']:.2f} | {row['error']:.4f} "
                 f"| {'' if at is None else f'{at:.1f}{mark}'} | "
                 f"{'' if row['speedup'] is None else format(row['speedup'], '.0f') + '×'} |"
             )
@@ -212,16 +236,26 @@ def section(result) -> str:
         )
     best = []
     for entry in result["figures"]["sizes"]:
-        speedups = [row["speedup"] for row in entry["layer"] if row["speedup"]]
+        speedups = [row["speedup"] for row in entry["layer"] if row["speedup"] and row.get("run") != "2, running"]
         if speedups:
             best.append(f"{max(speedups):.1f}× at {entry['size'][0]}×{entry['size'][1]}")
-    met = all(max((row["speedup"] or 0.0) for row in entry["layer"]) >= 20.0 for entry in result["figures"]["sizes"])
+    met = all(
+        max((row["speedup"] or 0.0) for row in entry["layer"] if row.get("run") != "2, running") >= 20.0
+        for entry in result["figures"]["sizes"]
+    )
+    profile = "; ".join(
+        f"{e['size'][0]}×{e['size'][1]}: {e['lit_voxels']:,} lit voxels of {e['voxel_size_m']:.0f} m, "
+        f"reading the .vdb {e['layer_read_seconds']:.2f} s"
+        for e in result["figures"]["sizes"]
+        if "lit_voxels" in e
+    )
     lines += [
         "",
-        f"Goal (issue 15): the layer ≥ 20× faster than Cycles at equal error. Measured here: "
-        f"{', '.join(best) or 'no equal-error point'}; the goal is {'met' if met else 'not met'} on this run. "
-        "The layer's cost grows with the lit voxels (every one is splatted over the pixels its Gaussian "
-        "reaches), Cycles' with pixels × samples.",
+        f"Goal (issue 15): the layer ≥ 20× faster than Cycles at equal error, for a still (the layer in this "
+        f"process or starting its workers). Measured here: {', '.join(best) or 'no equal-error point'}; the goal "
+        f"is **{'met' if met else 'not met'}** on this run. The layer's error is its bias (it has no noise); "
+        "Cycles' time at that error is interpolated between its sample counts. The layer's cost grows with the "
+        f"lit voxels (each splatted over the few pixels its Gaussian reaches), Cycles' with pixels × samples ({profile}).",
         "",
     ]
     sequence = REPO / "bench" / "results" / "layer_sequence.json"
@@ -229,7 +263,8 @@ def section(result) -> str:
         seq = json.loads(sequence.read_text())
         f = seq["figures"]
         lines += [
-            f"**Sequence** (`{seq['command']}`, {seq['date']}, load average {seq['machine']['load_average_1min']}): "
+            f"**Sequence** (`{seq['command']}`, {seq['date']}, load average {seq['machine']['load_average_1min']} "
+            f"at the start and {seq['machine'].get('load_average_1min_end')} at the end{load_note(seq)}): "
             f"the `drifting_arc` preset ({f['quality']} bake, VDB sequence with drift keyframes) over {f['frames']} "
             f"frames at {f['size']}, render stages only (bakes left out, the same for both): with the layer "
             f"{f['layer_seconds']:.1f} s in all (the Cycles scene pass "
@@ -240,6 +275,16 @@ def section(result) -> str:
             "",
         ]
     return "\n".join(lines)
+
+
+def load_note(result) -> str:
+    machine = result.get("machine", result)
+    loads = [machine.get(k) for k in ("load_average_1min", "load_average_1min_end")]
+    if any(v is None for v in loads):
+        return ""
+    if max(loads) < 1.0:
+        return ": idle"
+    return ": other work was running, so every time is inflated, Cycles' and the layer's alike"
 
 
 def write_doc(result) -> None:
@@ -256,7 +301,13 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--sizes", default="480x270,960x540")
     parser.add_argument("--reference", type=int, default=256, help="Cycles samples of each reference render")
+    parser.add_argument("--samples", default=",".join(map(str, SAMPLES)), help="Cycles sample counts to time")
     parser.add_argument("--no-write", action="store_true", help="print only")
+    parser.add_argument(
+        "--merge",
+        action="store_true",
+        help="keep the recorded sizes not measured now (one size per run keeps each under the bench lock's 15 min)",
+    )
     parser.add_argument(
         "--doc-only", action="store_true", help="only regenerate the docs/performance.md section from bench/results"
     )
@@ -268,14 +319,33 @@ def main(argv=None) -> int:
     addon = install()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     folder = Path(tempfile.mkdtemp(prefix="aurora-layer-bench-"))
-    entries = [measure(addon, size, args.reference, folder) for size in sizes]
+    date = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    command = "python bench/layer_speed.py " + " ".join(argv or sys.argv[1:])
+    entries = []
+    for size in sizes:
+        start_load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+        entry = measure(addon, size, args.reference, folder, [int(v) for v in args.samples.split(",")])
+        end_load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+        entry["run"] = {
+            "command": command,
+            "date": date,
+            "load_average_1min": None if start_load is None else round(start_load, 2),
+            "load_average_1min_end": None if end_load is None else round(end_load, 2),
+        }
+        entries.append(entry)
+    if args.merge and RESULT.exists():
+        measured = {tuple(e["size"]) for e in entries}
+        kept = [e for e in json.loads(RESULT.read_text())["figures"]["sizes"] if tuple(e["size"]) not in measured]
+        entries = sorted(kept + entries, key=lambda e: e["size"][0] * e["size"][1])
+    load_end = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     result = {
         "benchmark": "layer_speed",
-        "command": "python bench/layer_speed.py " + " ".join(argv or sys.argv[1:]),
-        "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "command": command,
+        "date": date,
         "machine": {
             "cpus": os.cpu_count(),
             "load_average_1min": None if load is None else round(load, 2),
+            "load_average_1min_end": None if load_end is None else round(load_end, 2),
             "python": platform.python_version(),
             "blender": bpy.app.version_string,
         },
