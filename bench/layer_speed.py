@@ -51,6 +51,8 @@ RESULT = REPO / "bench" / "results" / "layer_speed.json"
 DOC = REPO / "docs" / "performance.md"
 BEGIN, END = "<!-- aurora-layer:begin -->", "<!-- aurora-layer:end -->"
 SAMPLES = (1, 2, 4, 8, 16)
+BLUR_SWEEP = (0.36, 0.39, 0.42, 0.45, 0.5)
+"""Voxel σ (in voxel edges) at which the layer's error is also measured against the reference."""
 
 
 def install():
@@ -149,6 +151,16 @@ def measure(addon, size, reference_samples, folder, samples_list=SAMPLES):
         print(
             f"{size[0]}x{size[1]} Cycles {samples:3d} spp: {seconds:6.2f} s, error {rows[-1]['error']:.4f}", flush=True
         )
+    # The layer's error against the same reference at several voxel σ (physics.forward.VOXEL_BLUR).
+    forward = importlib.import_module("bl_ext.user_default.aurora_borealis.physics.forward")
+    chosen = forward.VOXEL_BLUR
+    sweep = []
+    try:
+        for blur in BLUR_SWEEP:
+            forward.VOXEL_BLUR = blur
+            sweep.append({"voxel_blur": blur, "error": error(layer.render_rgb(inputs, workers=1), reference, noise2)})
+    finally:
+        forward.VOXEL_BLUR = chosen
     layer_rows = []
     for key, (workers, pixels, seconds) in runs.items():
         e = error(pixels, reference, noise2)
@@ -176,6 +188,8 @@ def measure(addon, size, reference_samples, folder, samples_list=SAMPLES):
         "voxel_size_m": voxel,
         "lit_voxels": int(centres.shape[0]),
         "layer_read_seconds": read_seconds,
+        "voxel_blur": chosen,
+        "blur_sweep": sweep,
         "reference": {
             "samples": reference_samples,
             "seconds": [ta, tb],
@@ -249,6 +263,16 @@ def section(result) -> str:
         for e in result["figures"]["sizes"]
         if "lit_voxels" in e
     )
+    for entry in result["figures"]["sizes"]:
+        if entry.get("blur_sweep"):
+            lines += [
+                "",
+                f"The layer's error at {entry['size'][0]}×{entry['size'][1]} against the same reference, by the "
+                f"σ each voxel's Gaussian has (in voxel edges; the layer uses {entry['voxel_blur']:g}, the "
+                "trilinear tent's own σ being 0.408): "
+                + ", ".join(f"{row['voxel_blur']:g}: {100 * row['error']:.2f} %" for row in entry["blur_sweep"])
+                + ".",
+            ]
     lines += [
         "",
         f"Goal (issue 15): the layer ≥ 20× faster than Cycles at equal error, for a still (the layer in this "

@@ -70,13 +70,14 @@ _PATH_M_PER_RAYLEIGH: float = 1.0e4
 SPLAT_SIGMAS: float = 4.0
 """Half-width of a splat's image footprint in standard deviations (its light beyond: < 1e-4)."""
 
-VOXEL_BLUR: float = 0.45
+VOXEL_BLUR: float = 0.42
 """σ of the Gaussian each voxel centre carries, in voxel edges, when the lattice is the voxels
-themselves (the default): close to the trilinear tent's own σ = Δ/√6 = 0.41 Δ, so the splatted field
+themselves (the default): about the trilinear tent's own σ = Δ/√6 = 0.41 Δ, so the splatted field
 has the trilinear field's second moment, while a lattice of such Gaussians still sums to a flat
-field within 4 % (ripple 2 exp(−2π²σ²/Δ²) per axis, which lines of sight across many voxels average
-out). ``tests/blender/test_layer.py`` measures the layer at this σ against converged Cycles renders
-(three presets, perspective and fisheye; relative L2 ≤ 2 %)."""
+field within 6 % (ripple 2 exp(−2π²σ²/Δ²) per axis, which lines of sight across many voxels average
+out). ``bench/layer_speed.py`` records the layer's error against converged Cycles at several σ
+(docs/performance.md); ``tests/blender/test_layer.py`` measures it at this σ (three presets,
+perspective and fisheye; relative L2 ≤ 2 %)."""
 
 LATTICE_BLUR: float = 0.6
 """σ of each lattice point's Gaussian, in lattice spacings, for a lattice finer than the voxels
@@ -212,6 +213,24 @@ class LayerCamera:
         # mean f keeps a splat's area (the mapping is equal-area), the shape is made round.
         return px, py, focal / (rs * pitch), visible
 
+    def splat_sigmas(self, px: np.ndarray, py: np.ndarray, sigma_px: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """σ along the image's x and y (pixels) of an isotropic 3D Gaussian imaged with ``sigma_px``
+        (its σ times :meth:`project`'s ``scale``) at image point (px, py).
+
+        Perspective: the image covariance of a 3D Gaussian of σ at camera point (x, y, z) is
+        (σ f / z)² (I + u uᵀ), u = (x, y) / z = the image point's offset over f: stretched by
+        1/cos θ along the radius at θ off axis (1.6× at the edge of a 14 mm frame). The splat
+        keeps the two marginal variances, leaving out the correlation term (u_x u_y). The
+        equisolid fisheye's splat stays round (its radial and tangential magnifications,
+        f cos(θ/2) and f / cos(θ/2), have the geometric mean ``scale``).
+        """
+        if self.projection != "PERSPECTIVE":
+            return sigma_px, sigma_px
+        k = self.pitch_mm / self.focal_mm
+        ux = (px - 0.5 * self.width) * k
+        uy = (0.5 * self.height - py) * k
+        return sigma_px * np.sqrt(1.0 + ux * ux), sigma_px * np.sqrt(1.0 + uy * uy)
+
     def pixel_solid_angle(self) -> np.ndarray:
         """Solid angle of every pixel in sr, shape (height, width)."""
         pitch, focal = self.pitch_mm, self.focal_mm
@@ -336,22 +355,28 @@ def _splat(cam: LayerCamera, points: np.ndarray, photons: np.ndarray, blur_m: fl
     """Each point's photons / r² (cm⁻²), spread as a projected Gaussian of σ = blur_m, per pixel."""
     width, height, n_lines = cam.width, cam.height, photons.shape[1]
     px, py, scale, visible = cam.project(points)
-    sig = blur_m * scale
+    sig_x, sig_y = cam.splat_sigmas(px, py, blur_m * scale)
     # Points whose splat misses the image altogether are dropped before the pixel loops.
-    reach_f = SPLAT_SIGMAS * sig + 1.0
-    keep = visible & (px > -reach_f) & (px < width + reach_f) & (py > -reach_f) & (py < height + reach_f)
+    reach_x, reach_y = SPLAT_SIGMAS * sig_x + 1.0, SPLAT_SIGMAS * sig_y + 1.0
+    keep = visible & (px > -reach_x) & (px < width + reach_x) & (py > -reach_y) & (py < height + reach_y)
     if not keep.all():
-        points, photons, px, py, sig = points[keep], photons[keep], px[keep], py[keep], sig[keep]
+        points, photons, px, py = points[keep], photons[keep], px[keep], py[keep]
+        sig_x, sig_y = sig_x[keep], sig_y[keep]
     if px.size == 0:
         return 0, np.zeros((0, width, n_lines))
     rel = points - np.asarray(cam.origin_m, dtype=np.float64)
     weight = photons / ((rel**2).sum(axis=1) * _CM_PER_M**2)[:, None]
     # Each point covers the pixels from floor(p - 4σ) to floor(p + 4σ): ceil(8σ) + 1 of them or
     # one fewer, on each axis (at σ = 0.3 px: 4 where a window centred on the pixel needs 5).
-    reach = SPLAT_SIGMAS * sig
-    x0 = np.floor(px - reach).astype(np.int64)
-    y0 = np.floor(py - reach).astype(np.int64)
-    taps = np.maximum(np.floor(px + reach).astype(np.int64) - x0, np.floor(py + reach).astype(np.int64) - y0) + 1
+    x0 = np.floor(px - SPLAT_SIGMAS * sig_x).astype(np.int64)
+    y0 = np.floor(py - SPLAT_SIGMAS * sig_y).astype(np.int64)
+    taps = (
+        np.maximum(
+            np.floor(px + SPLAT_SIGMAS * sig_x).astype(np.int64) - x0,
+            np.floor(py + SPLAT_SIGMAS * sig_y).astype(np.int64) - y0,
+        )
+        + 1
+    )
     row0 = max(0, int(np.min(y0)))
     row1 = min(height, int(np.max(y0 + taps)))
     band = max(row1 - row0, 0)
@@ -363,9 +388,8 @@ def _splat(cam: LayerCamera, points: np.ndarray, photons: np.ndarray, blur_m: fl
         span = np.arange(m)
         ix = x0[sel, None] + span[None, :]  # (n, m)
         iy = y0[sel, None] + span[None, :]
-        s = sig[sel, None]
-        wx = _cdf_diff(ix, px[sel, None], s) * ((ix >= 0) & (ix < width))
-        wy = _cdf_diff(iy, py[sel, None], s) * ((iy >= 0) & (iy < height))
+        wx = _cdf_diff(ix, px[sel, None], sig_x[sel, None]) * ((ix >= 0) & (ix < width))
+        wy = _cdf_diff(iy, py[sel, None], sig_y[sel, None]) * ((iy >= 0) & (iy < height))
         hit = (wx.sum(axis=1) > 0) & (wy.sum(axis=1) > 0)
         if not hit.any():
             continue

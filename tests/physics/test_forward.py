@@ -208,3 +208,24 @@ def test_the_layer_of_a_bake_file_read_as_a_voxel_list_is_the_layer_of_its_grids
     np.testing.assert_allclose(
         render_rayleigh(lit, cam), render_rayleigh(vdb.read_sparse(path), cam), rtol=1e-9, atol=0
     )
+
+
+def test_an_off_axis_splat_is_stretched_along_the_radius_as_the_pinhole_stretches_a_blob():
+    # A 3D Gaussian blob 40 degrees right of the axis of a 14 mm lens: its image is 1/cos(40°) = 1.31
+    # times wider than tall. The splat's second moments (less the pixel box's 1/12) are those of
+    # the blob's points projected through the pinhole.
+    cam = LayerCamera(200, 120, (0.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), sensor_width_mm=36.0, lens_mm=14.0)
+    centre = np.array([math.tan(math.radians(40.0)) * 100e3, 100e3, 0.0])
+    sigma = 1500.0
+    g = SparseGrids(1000.0, deposit="nearest")
+    g.add(centre[None, :] - 500.0, np.ones((1, 3)) * 1e24)  # one voxel; its centre is `centre`
+    img = render_rayleigh(g, cam, blur_m=sigma)[..., 1] * cam.pixel_solid_angle()
+    rows, cols = np.indices(img.shape) + 0.5
+    total = img.sum()
+    mx, my = (cols * img).sum() / total, (rows * img).sum() / total
+    var_x = (((cols - mx) ** 2) * img).sum() / total - 1.0 / 12.0
+    var_y = (((rows - my) ** 2) * img).sum() / total - 1.0 / 12.0
+    blob = centre + np.random.default_rng(5).normal(size=(200_000, 3)) * sigma
+    px, py, _, _ = cam.project(blob)
+    assert math.sqrt(var_x / var_y) == pytest.approx(1.0 / math.cos(math.radians(40.0)), rel=0.03)
+    assert var_x == pytest.approx(px.var(), rel=0.03) and var_y == pytest.approx(py.var(), rel=0.03)
