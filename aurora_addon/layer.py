@@ -263,55 +263,31 @@ def render_rgb(inputs: LayerInputs, *, workers: int = 1, progress=None, cancel=N
     return out
 
 
-class LayerJob:
-    """One frame's layer in a worker thread (which starts the worker processes). Reads no Blender data.
+class LayerJob(baking.WorkerJob):
+    """One frame's layer in a worker thread (the bake's job lifecycle, :class:`~.baking.WorkerJob`),
+    on the bake's worker processes. Reads no Blender data.
 
-    Attributes read by the main thread: ``progress`` (0..1), ``message``, ``done``, ``pixels``
-    (the RGB image when finished), ``error`` (str when failed), ``cancelled``, ``seconds``.
+    Besides :class:`~.baking.WorkerJob`'s attributes: ``progress`` (0..1), ``message`` and
+    ``pixels`` (the RGB image when finished).
     """
 
+    thread_name = "aurora-layer"
+
     def __init__(self, inputs: LayerInputs, frame: int, workers: int):
-        import threading
-
+        super().__init__()
         self.inputs, self.frame, self.workers = inputs, frame, workers
-        self.progress, self.message, self.done = 0.0, "queued", False
+        self.progress, self.message = 0.0, "queued"
         self.pixels: np.ndarray | None = None
-        self.error: str | None = None
-        self.cancelled = False
-        self.seconds = 0.0
-        self._cancel = threading.Event()
-        self._thread = threading.Thread(target=self.run, name="aurora-layer", daemon=True)
-
-    def cancel(self) -> None:
-        self._cancel.set()
 
     def _report(self, fraction: float, message: str) -> None:
         self.progress, self.message = fraction, message
 
-    def run(self) -> None:
-        import time
+    def _cancelled_error(self) -> type[BaseException]:
+        return forward.LayerCancelled
 
-        start = time.perf_counter()
-        try:
-            self.pixels = render_rgb(
-                self.inputs, workers=self.workers, progress=self._report, cancel=self._cancel.is_set
-            )
-        except forward.LayerCancelled:
-            self.cancelled = True
-        except (ValueError, OSError) as error:
-            self.error = str(error)
-        except Exception as error:  # a worker must report, never die silently
-            self.error = f"{type(error).__name__}: {error}"
-        finally:
-            self.seconds = time.perf_counter() - start
-            self.done = True
-
-    def start(self) -> LayerJob:
-        self._thread.start()
-        return self
-
-    def join(self, timeout: float | None = None) -> None:
-        self._thread.join(timeout)
+    def _work(self) -> dict:
+        self.pixels = render_rgb(self.inputs, workers=self.workers, progress=self._report, cancel=self._cancel.is_set)
+        return {"frame": self.frame}
 
 
 def _translation(offset_m: float) -> np.ndarray:

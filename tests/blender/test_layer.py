@@ -381,3 +381,25 @@ def test_the_moon_and_stars_add_under_the_layer_and_only_the_foreground_holds_it
     assert sky_pixels.sum() >= 5
     np.testing.assert_allclose(share[sky_pixels], 1.0, atol=1e-3)
     np.testing.assert_allclose(slab_pixels, 0.0, atol=1e-3)
+
+
+def test_the_layer_job_runs_reports_and_cancels_as_the_bake_job_does(addon, tmp_path):
+    """The modal operator's worker-thread job (its modal path needs a window; the job itself does not)."""
+    g = module(addon, "physics.voxels").SparseGrids(1000.0, deposit="nearest")
+    g.add(np.array([[0.0, 100e3, 100e3]]), np.array([[0.0, 1e27, 0.0]]))
+    path = tmp_path / "one.vdb"
+    module(addon, "physics.vdb").write_grids(path, g, {"seed": 0, "parameter_hash": "one", "version": 1})
+    obj = module(addon, "aurora_addon.scene_build").create_aurora_object(bpy.context, path, name="One")
+    obj.aurora.params_json = "{}"
+    scene = bpy.context.scene
+    aim_camera(Vector((0.0, 1.0, 1.0)), 200.0, (40, 40)).location = (0.0, 0.0, 0.0)
+    layer = module(addon, "aurora_addon.layer")
+    inputs = layer.LayerInputs(scene)
+    job = layer.LayerJob(inputs, 1, 1).start()
+    job.join(60.0)
+    assert job.done and job.error is None and not job.cancelled and job.progress == 1.0
+    np.testing.assert_array_equal(job.pixels, layer.render_rgb(inputs))
+    stopped = layer.LayerJob(inputs, 1, 1)
+    stopped.cancel()
+    stopped.run()
+    assert stopped.done and stopped.cancelled and stopped.pixels is None and stopped.error is None
