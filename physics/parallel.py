@@ -29,6 +29,7 @@ cancelled, so cancelling takes no longer than the next poll (:data:`POLL_S`).
 from __future__ import annotations
 
 import atexit
+import contextlib
 import dataclasses
 import importlib
 import os
@@ -404,9 +405,15 @@ _use_lock = threading.Lock()
 started during a bake waits for it)."""
 
 
-def _acquire(check_cancel: Callable[[], None]) -> None:
+@contextlib.contextmanager
+def _in_use(check_cancel: Callable[[], None]) -> Iterator[None]:
+    """Hold :data:`_use_lock`, polling ``check_cancel`` while another user has the workers."""
     while not _use_lock.acquire(timeout=POLL_S):
         check_cancel()
+    try:
+        yield
+    finally:
+        _use_lock.release()
 
 
 def shutdown() -> None:
@@ -496,115 +503,76 @@ def run(
         seconds["worker_cpu"] = [seconds["cpu"]]
         return n_points, seconds, 0.0
 
-    _acquire(check_cancel)
-    try:
-        return _run_workers(
-            plan,
-            grids,
-            tasks,
-            total_beams,
-            share,
-            seconds,
-            model,
+    with _in_use(check_cancel):  # one user of the workers at a time
+        worker_cpu: dict[int, float] = {}
+        pool = _workers(workers)
+        replies: queue.Queue = queue.Queue()
+        for w in pool:
+            w.replies = replies
+        view_values = view.to_tuple() if view is not None else None
+        setup = (
+            "setup",
+            plan.params.parameter_hash() + f"/{id(model)}/{deposit}/{spread_seed}/{share!r}/{view_values}",
+            plan.params.to_dict(),
+            _fields(model),
             deposit,
-            spread_table,
+            _fields(spread_table) if spread_table is not None else None,
             spread_seed,
-            workers,
-            progress,
-            check_cancel,
-            view,
+            share,
+            view_values,
         )
-    finally:
-        _use_lock.release()
+        worker_peak = 0.0
+        try:
+            for w in pool:
+                w.send(setup)
+            for _ in pool:
+                _expect(replies, "ready", check_cancel)
+            pending = list(reversed(tasks))
+            results: dict[int, tuple] = {}
+            next_merge = 0
 
+            def feed(w: _Worker) -> None:
+                if pending:
+                    w.send(("task", dataclasses.astuple(pending.pop())))
 
-def _run_workers(
-    plan,
-    grids,
-    tasks,
-    total_beams,
-    share,
-    seconds,
-    model,
-    deposit,
-    spread_table,
-    spread_seed,
-    workers,
-    progress,
-    check_cancel,
-    view,
-):
-    worker_cpu: dict[int, float] = {}
-    done_beams = 0
-    n_points = 0
-    pool = _workers(workers)
-    replies: queue.Queue = queue.Queue()
-    for w in pool:
-        w.replies = replies
-    view_values = view.to_tuple() if view is not None else None
-    setup = (
-        "setup",
-        plan.params.parameter_hash() + f"/{id(model)}/{deposit}/{spread_seed}/{share!r}/{view_values}",
-        plan.params.to_dict(),
-        _fields(model),
-        deposit,
-        _fields(spread_table) if spread_table is not None else None,
-        spread_seed,
-        share,
-        view_values,
-    )
-    worker_peak = 0.0
-    try:
-        for w in pool:
-            w.send(setup)
-        for _ in pool:
-            _expect(replies, "ready", check_cancel)
-        pending = list(reversed(tasks))
-        results: dict[int, tuple] = {}
-        next_merge = 0
-
-        def feed(w: _Worker) -> None:
-            if pending:
-                w.send(("task", dataclasses.astuple(pending.pop())))
-
-        for w in pool:
-            feed(w)
-        while next_merge < len(tasks):
-            while next_merge in results:
-                blocks, n, secs = results.pop(next_merge)
-                keys, slots, data, grid_points, photons = blocks
-                t0 = time.perf_counter()
-                grids.merge_blocks(keys, slots, data, n_points=grid_points, input_photons=photons)
-                seconds["merge"] += time.perf_counter() - t0
-                for k, v in secs.items():
-                    seconds[k] += v
-                n_points += n
-                done_beams += tasks[next_merge].beams
-                next_merge += 1
-                progress(done_beams / total_beams, n_points)
-                check_cancel()
-            if next_merge >= len(tasks):
-                break
-            check_cancel()
-            try:
-                w, reply = replies.get(timeout=POLL_S)
-            except queue.Empty:
-                continue
-            if reply[0] == "done":
-                _, index, blocks, n, secs, peak = reply
-                worker_peak = max(worker_peak, peak)
-                worker_cpu[id(w)] = worker_cpu.get(id(w), 0.0) + secs["cpu"]
-                results[index] = (blocks, n, secs)
+            for w in pool:
                 feed(w)
-            elif reply[0] == "error":
-                raise RuntimeError(f"bake worker failed: {reply[1]}")
-            else:
-                raise RuntimeError("a bake worker exited unexpectedly")
-    except BaseException:
-        shutdown()  # stop work in flight at once; the next bake starts fresh workers
-        raise
-    seconds["worker_cpu"] = sorted(worker_cpu.values(), reverse=True)
-    return n_points, seconds, worker_peak
+            while next_merge < len(tasks):
+                while next_merge in results:
+                    blocks, n, secs = results.pop(next_merge)
+                    keys, slots, data, grid_points, photons = blocks
+                    t0 = time.perf_counter()
+                    grids.merge_blocks(keys, slots, data, n_points=grid_points, input_photons=photons)
+                    seconds["merge"] += time.perf_counter() - t0
+                    for k, v in secs.items():
+                        seconds[k] += v
+                    n_points += n
+                    done_beams += tasks[next_merge].beams
+                    next_merge += 1
+                    progress(done_beams / total_beams, n_points)
+                    check_cancel()
+                if next_merge >= len(tasks):
+                    break
+                check_cancel()
+                try:
+                    w, reply = replies.get(timeout=POLL_S)
+                except queue.Empty:
+                    continue
+                if reply[0] == "done":
+                    _, index, blocks, n, secs, peak = reply
+                    worker_peak = max(worker_peak, peak)
+                    worker_cpu[id(w)] = worker_cpu.get(id(w), 0.0) + secs["cpu"]
+                    results[index] = (blocks, n, secs)
+                    feed(w)
+                elif reply[0] == "error":
+                    raise RuntimeError(f"bake worker failed: {reply[1]}")
+                else:
+                    raise RuntimeError("a bake worker exited unexpectedly")
+        except BaseException:
+            shutdown()  # stop work in flight at once; the next bake starts fresh workers
+            raise
+        seconds["worker_cpu"] = sorted(worker_cpu.values(), reverse=True)
+        return n_points, seconds, worker_peak
 
 
 def map_ordered(
@@ -638,12 +606,14 @@ def map_ordered(
             check_cancel()
             yield call(payload)
         return
-    _acquire(check_cancel)
-    try:
-        pool = _workers(int(workers))
-    except BaseException:
-        _use_lock.release()
-        raise
+    with _in_use(check_cancel):
+        yield from _map_on_workers(function, payloads, int(workers), check_cancel, in_flight)
+
+
+def _map_on_workers(
+    function: str, payloads: Iterable[Any], workers: int, check_cancel: Callable[[], None], in_flight: int
+) -> Iterator[Any]:
+    pool = _workers(workers)
     replies: queue.Queue = queue.Queue()
     for w in pool:
         w.replies = replies
@@ -686,8 +656,6 @@ def map_ordered(
     except BaseException:  # cancelled, failed, or the caller stopped early: drop the work in flight
         shutdown()
         raise
-    finally:
-        _use_lock.release()
 
 
 _END = object()
