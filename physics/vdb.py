@@ -679,8 +679,8 @@ def read_lit(path: str | os.PathLike) -> tuple[float, np.ndarray, np.ndarray]:
     """The lit voxels of a bake file: ``(voxel edge m, centres (n, 3) m, VER (n, lines) float32)``.
 
     Every voxel active in any of the grids :data:`physics.constants.GRID_NAMES`, with its VER in
-    photons cm⁻³ s⁻¹ per line (0 where that line's grid has none), in the files' index frame
-    (centre = index × edge). What :func:`read_sparse` holds, without building sparse blocks: the
+    photons cm⁻³ s⁻¹ per line (0 where that line's grid has none), at the voxel centres the file's
+    transform gives (today index × edge). What :func:`read_sparse` holds, without building sparse blocks: the
     aurora layer (:mod:`physics.forward`) only needs the list.
     """
     voxel, slabs = _lit_slabs(path)
@@ -708,6 +708,13 @@ def _lit_slabs(path: str | os.PathLike):
         raise ValueError(f"{path!r}: the grids' voxels are not one cube size ({sorted(sizes)})")
     voxel = float(next(iter(sizes))[0])
     boxes = [g.evalActiveVoxelBoundingBox() for g in grids_in if int(g.activeVoxelCount())]
+    # The file's (linear) index-to-world map as an affine one: today a scale by the voxel edge,
+    # but a grid written with a rotated or shifted transform is read where it is.
+    transform = grids_in[0].transform
+    origin = np.asarray(transform.indexToWorld((0.0, 0.0, 0.0)), dtype=np.float64)
+    axes = np.stack(
+        [np.asarray(transform.indexToWorld(step), dtype=np.float64) - origin for step in np.eye(3).tolist()]
+    )
 
     def slabs():
         if not boxes:
@@ -728,6 +735,6 @@ def _lit_slabs(path: str | os.PathLike):
                 continue
             ver = arr[:, lit].T  # (n, lines), in argwhere's (C) order
             np.maximum(ver, 0.0, out=ver)
-            yield (idx + np.array([lo[0], lo[1], z0])) * voxel, ver
+            yield (idx + np.array([lo[0], lo[1], z0])) @ axes + origin, ver
 
     return voxel, slabs()
