@@ -524,8 +524,9 @@ def render_rayleigh(
     \Delta\}^3` carry :math:`c_v\Lambda(o)` (the 8 voxels whose tents cover a lattice point add
     up to the field there); for k = 1 the voxel centres carry :math:`c_v` (a Gaussian of the
     tent's width then stands in for the tent). Each point's photons
-    :math:`\epsilon s^3` are spread over the pixels as an isotropic Gaussian of σ = ``blur_m``,
-    projected by the camera's local magnification; its share of each pixel box is a product of
+    :math:`\epsilon s^3` are spread over the pixels as an isotropic 3D Gaussian of σ = ``blur_m``
+    imaged by the camera (:meth:`LayerCamera.splat_sigmas`: stretched along the radius off a
+    perspective camera's axis); its share of each pixel box is a product of
     two normal-CDF differences, so the result is the box-filtered image of the field blurred by
     that Gaussian. Points behind a perspective camera or outside a fisheye's field are left out.
     """
