@@ -364,7 +364,7 @@ def _splat(cam: LayerCamera, points: np.ndarray, photons: np.ndarray, blur_m: fl
         sig_x, sig_y = sig_x[keep], sig_y[keep]
     if px.size == 0:
         return 0, np.zeros((0, width, n_lines))
-    rel = points - np.asarray(cam.origin_m, dtype=np.float64)
+    rel: np.ndarray = points - np.asarray(cam.origin_m, dtype=np.float64)
     weight = photons / ((rel**2).sum(axis=1) * _CM_PER_M**2)[:, None]
     # Each point covers the pixels from floor(p - 4σ) to floor(p + 4σ): ceil(8σ) + 1 of them or
     # one fewer, on each axis (at σ = 0.3 px: 4 where a window centred on the pixel needs 5).
