@@ -278,7 +278,8 @@ def section(result) -> str:
         f"Goal (issue 15): the layer ≥ 20× faster than Cycles at equal error, for a still (the layer in this "
         f"process or starting its workers). Measured here: {', '.join(best) or 'no equal-error point'}; the goal "
         f"is **{'met' if met else 'not met'}** on this run. The layer's error is its bias (it has no noise); "
-        "Cycles' time at that error is interpolated between its sample counts. The layer's cost grows with the "
+        "Cycles' time at that error is interpolated log-log between its sample counts, or extrapolated from the last "
+        "two (marked) where the layer's error is below that of the most samples timed. The layer's cost grows with the "
         f"lit voxels (each splatted over the few pixels its Gaussian reaches), Cycles' with pixels × samples ({profile}).",
         "",
     ]
