@@ -74,8 +74,8 @@ Expected walk (``beams.literal`` off, the default): a beam is a random walk (its
 tilt θ as above), but what it deposits is its average over the two draws that only add noise
 to a picture, computed exactly where possible (variance reduction by conditioning,
 "Rao-Blackwellisation"; measured by ``bench/noise_sources.py``: at the default preset's
-``make render`` camera voxel, one beam per start point, the end ζ gave 31 % of the 34 %
-beam noise, the azimuths 15 %, the steps ξ 8 %, the diffusion draws 0.7 %):
+``make render`` camera voxel, one beam per start point, the end ζ alone gives 26 % of the 31 %
+beam noise, the azimuths 16 %, the steps ξ 8 %, the diffusion draws 0.9 %; docs/performance.md):
 
 *   **End depth.** Every beam walks on to its first step at or past t = 1, and each
     deflection point carries the literal point's power averaged over ζ
@@ -94,7 +94,8 @@ beam noise, the azimuths 15 %, the steps ξ 8 %, the diffusion draws 0.7 %):
 *   tests/physics/test_expected_walk.py checks the lateral displacement and the light's
     distribution in depth against the literal walk (two-sample KS tests), and the power.
 *   What it buys (``bench/noise_sources.py``, one beam per point, 128 m voxels): beam noise
-    34 % → 1.4 % for 4 nodes per point.
+    31 % → 1.4 % for 4 nodes per point, at 3× the tile's CPU time (the literal walk would need
+    some 500 beams per point for that).
 
 Implementation (speed without changing results):
 
@@ -301,7 +302,7 @@ def nodes_per_step(L_max: float, dt: float, loss_cone_deg: float, voxel_size_m: 
     :math:`L \sin\alpha_D \sqrt{dt/3}` at its end (n ≈ 2/dt steps of mean square length
     :math:`(L\,dt)^2/3`, half of it per axis). Where that is under a quarter voxel the
     deposit's own kernel hides it and one point per step suffices; under half a voxel, two;
-    else :data:`NODES_PER_STEP` (measured with ``bench/noise_sources.py``: 5.2 / 2.5 / 1.4 %
+    else :data:`NODES_PER_STEP` (measured with ``bench/noise_sources.py``: 5.2 / 2.6 / 1.4 %
     beam noise for 1 / 2 / 4 at the default preset's 128 m camera voxel, one beam per point).
 
     Examples
