@@ -34,7 +34,17 @@ SKY_TAG = "aurora_sky"
 """Custom property on every datablock :func:`build_sky` makes (value: what it is)."""
 
 STAR_RADIANCE = "aurora_star_radiance"
-"""Face attribute of the star mesh: RGB luminance L = E T / Ω in cd m⁻² (before the gain)."""
+"""Face attribute of the star mesh: the disk's mean RGB luminance L = E T / Ω in cd m⁻² (before the gain)."""
+
+STAR_PROFILE = "aurora_star_profile"
+"""Point attribute of the star mesh: 1 − ρ, ρ the hexagonal radius over the disk's (1 at the centre)."""
+
+STAR_PROFILE_POWER = 1
+"""Radial profile of a star's disk, L(ρ) = L̄ · (n+1)(n+2)/2 · (1 − ρ)^n (mean L̄ over the hexagon,
+so the flux is E T for any n). A flat disk (n = 0) has a hard edge that a pixel's samples hit or
+miss; a cone (n = 1) falls continuously to zero at the rim, an integrand that a pixel's few
+stratified samples estimate far better (at 480×270, stars and sky only, a cone of 1.5 px radius
+had about half the error of a flat disk of 0.75 px, which is as wide at half maximum)."""
 
 ILLUMINANCE_KEY = "aurora_sky_illuminance_lx"
 """Custom property on the moonlight lamp: its strength per unit exposure gain (the illuminance in lx
@@ -104,9 +114,10 @@ class AuroraSkyProperties(bpy.types.PropertyGroup):
     )
     star_size_px: FloatProperty(
         name="Star Size (px)",
-        description="Angular radius of a star's disk in pixels of the scene camera; "
+        description="Angular radius of a star's disk in pixels of the scene camera (its brightness "
+        "falls linearly to zero at the rim: the image is about this wide at half maximum); "
         "the star's total flux does not depend on it",
-        default=0.75,
+        default=1.5,
         min=0.25,
         max=8.0,
     )
@@ -271,7 +282,9 @@ def _camera_rays_only(obj, glossy: bool = True) -> None:
 
 
 def _star_mesh(scene, directions: np.ndarray, radiance_rgb: np.ndarray, radius_rad: float, distance: float, hip=None):
-    """Hexagon disks facing the observer, one per star, with the per-face radiance attribute."""
+    """Hexagon disks facing the observer, one per star: a fan of six triangles around the
+    star's centre, with the per-face radiance and ``hip`` attributes and a per-vertex
+    :data:`STAR_PROFILE` (1 at the centre, 0 on the rim) for the shader's radial profile."""
     count = directions.shape[0]
     centre = directions * distance
     helper = np.where(np.abs(directions[:, 2:3]) < 0.9, np.array([[0.0, 0.0, 1.0]]), np.array([[1.0, 0.0, 0.0]]))
@@ -280,24 +293,34 @@ def _star_mesh(scene, directions: np.ndarray, radiance_rgb: np.ndarray, radius_r
     e2 = np.cross(directions, e1)
     r = distance * math.tan(radius_rad)
     angles = np.arange(6) * (math.pi / 3.0)
-    verts = centre[:, None, :] + r * (
+    rim = centre[:, None, :] + r * (
         np.cos(angles)[None, :, None] * e1[:, None, :] + np.sin(angles)[None, :, None] * e2[:, None, :]
     )
+    verts = np.concatenate([centre[:, None, :], rim], axis=1)  # vertex 0 of each star: its centre
+    k = np.arange(6)
+    fan = np.stack([np.zeros(6, dtype=np.int64), 1 + k, 1 + (k + 1) % 6], axis=1)  # (6, 3)
+    loops = (np.arange(count)[:, None, None] * 7 + fan[None]).reshape(-1)
+    faces = count * 6
     mesh = _tagged(bpy.data.meshes.new("Aurora Stars"), "stars")
-    mesh.vertices.add(count * 6)
+    mesh.vertices.add(count * 7)
     mesh.vertices.foreach_set("co", verts.reshape(-1).astype(np.float32))
-    mesh.loops.add(count * 6)
-    mesh.loops.foreach_set("vertex_index", np.arange(count * 6, dtype=np.int32))
-    mesh.polygons.add(count)
-    mesh.polygons.foreach_set("loop_start", np.arange(0, count * 6, 6, dtype=np.int32))
+    mesh.loops.add(faces * 3)
+    mesh.loops.foreach_set("vertex_index", loops.astype(np.int32))
+    mesh.polygons.add(faces)
+    mesh.polygons.foreach_set("loop_start", np.arange(0, faces * 3, 3, dtype=np.int32))
     if _loop_total_writable(mesh):  # 4.5 and 5.x derive it from the next face's loop_start
-        mesh.polygons.foreach_set("loop_total", np.full(count, 6, dtype=np.int32))
+        mesh.polygons.foreach_set("loop_total", np.full(faces, 3, dtype=np.int32))
     mesh.update(calc_edges=True)
     if hip is not None:
-        mesh.attributes.new("hip", "INT", "FACE").data.foreach_set("value", np.asarray(hip, dtype=np.int32))
+        mesh.attributes.new("hip", "INT", "FACE").data.foreach_set(
+            "value", np.repeat(np.asarray(hip, dtype=np.int32), 6)
+        )
+    profile = np.zeros((count, 7), dtype=np.float32)
+    profile[:, 0] = 1.0
+    mesh.attributes.new(STAR_PROFILE, "FLOAT", "POINT").data.foreach_set("value", profile.reshape(-1))
     attribute = mesh.attributes.new(STAR_RADIANCE, "FLOAT_COLOR", "FACE")
     rgba = np.concatenate([radiance_rgb, np.ones((count, 1))], axis=1).astype(np.float32)
-    attribute.data.foreach_set("color", rgba.reshape(-1))
+    attribute.data.foreach_set("color", np.repeat(rgba, 6, axis=0).reshape(-1))
     mesh.validate(clean_customdata=False)
     return mesh
 
@@ -369,7 +392,17 @@ def _add_stars(scene, collection, when) -> bpy.types.Object:
     attribute.attribute_type = "GEOMETRY"
     attribute.attribute_name = STAR_RADIANCE
     attribute.location = (150, 100)
-    tree.links.new(attribute.outputs["Color"], emission.inputs["Color"])
+    colour = attribute.outputs["Color"]
+    if STAR_PROFILE_POWER:
+        n = STAR_PROFILE_POWER
+        expr = nodes.Expr(tree, x=-400, y=300)
+        profile = tree.nodes.new("ShaderNodeAttribute")
+        profile.attribute_type = "GEOMETRY"
+        profile.attribute_name = STAR_PROFILE
+        profile.location = (-600, 300)
+        weight = expr.mul((n + 1) * (n + 2) / 2.0, expr.pow(profile.outputs["Fac"], float(n)))
+        colour = expr.scale(colour, weight)
+    tree.links.new(colour, emission.inputs["Color"])
     mesh.materials.append(material)
     obj = _tagged(bpy.data.objects.new("Aurora Stars", mesh), "stars")
     obj["aurora_star_count"] = int(field["enu"].shape[0])
