@@ -27,6 +27,14 @@ and stars into hard discs; its toe keeps the dark sky's low values nearly linear
 gradient is kept; Filmic skews the hue of saturated lights (green toward yellow), which AgX was
 made to avoid."""
 
+WHITE_BALANCE_K = 4000.0
+"""The camera's white balance for the night sky, kelvin. The dark sky's light is physically a
+pale yellow-green under a daylight (D65) white: the 557.7 nm airglow line, sodium and a flat
+photon continuum (``physics.nightsky.airglow_rgb``); night photographers set 3,500-4,500 K
+instead, which renders that sky the bluish-green (and the snow the blue-white) of their
+photographs. It is a camera setting applied in the view, like the ISO, so the scene-linear render
+and every photometric figure keep the one physical scale."""
+
 
 class AURORA_OT_add_star_sky(bpy.types.Operator):
     """Add the night sky for the scene's site and UTC time: dark-sky world, catalogue stars, optional Moon"""
@@ -61,6 +69,9 @@ def apply_exposure_rig(scene) -> None:
     view.look = "None"
     view.exposure = 0.0
     view.gamma = 1.0
+    view.use_white_balance = True
+    view.white_balance_temperature = WHITE_BALANCE_K
+    view.white_balance_tint = 0.0
     camera = scene.camera
     if camera is not None and camera.type == "CAMERA":
         camera.data.dof.aperture_fstop = scene.aurora.f_number
