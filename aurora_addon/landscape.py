@@ -54,7 +54,7 @@ FOREST_RADIUS_M = 2_000.0
 
 @dataclass(frozen=True)
 class ForestSettings:
-    density_per_ha: float = 20.0
+    density_per_ha: float = 60.0
     height_m: float = 11.0
     radius_m: float = FOREST_RADIUS_M
     variants: int = 6

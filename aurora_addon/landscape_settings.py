@@ -39,7 +39,7 @@ class AuroraLandscapeProperties(bpy.types.PropertyGroup):
     tree_density: FloatProperty(
         name="Tree Density (/ha)",
         description="Trees per hectare before glades are cut out (open boreal forest: 10-100)",
-        default=20.0,
+        default=landscape.ForestSettings.density_per_ha,
         min=0.5,
         max=5000.0,
         soft_max=200.0,
