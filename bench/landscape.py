@@ -11,12 +11,22 @@ Scenes (the default folded curtain, baked once at final quality, the default 14 
     catalogue stars), when the add-on has one.
 
 For each scene: a reference at ``--reference-samples`` (twice, two seeds: its own noise is
-printed) and renders at a range of sample counts; error = relative RMS against the scene's own
-reference. The figure of merit is the time each scene needs for the same error (log-log
-interpolation, as ``bench/render_speed.py``), divided by the aurora-only time (goal ≤ 1.5×).
+printed) and renders at a range of sample counts, each measured two ways against the scene's
+own reference:
+
+-   ``display``: the picture a user sees, i.e. the render through the scene's view transform
+    (the Exposure Rig's AgX, as ``make render``), 16-bit, RMS over pixels and channels relative
+    to the reference picture's mean. A star's core and an aurora's highlight roll off there as
+    they do on screen, so their noise counts as much as it shows;
+-   ``linear``: relative RMS of the scene-linear image. A star is a tiny emitter 10³–10⁴× the
+    sky, so with stars its error measures the stars' sub-pixel coverage alone.
+
+The figure of merit is the time each scene needs for the same error (log-log interpolation, as
+``bench/render_speed.py``), divided by the aurora-only time (goal ≤ 1.5×), for each measure.
 
 Writes ``bench/results/landscape.json`` and its section of ``docs/performance.md``.
-Usage: ``python bench/landscape.py [--size 960x540] [--reference-samples 64]`` (``make bench-landscape``).
+Usage: ``python bench/landscape.py [--size 960x540] [--reference-samples 64] [--samples 2,4,8,16]``
+(``make bench-landscape``; ``--docs-from bench/results/landscape.json`` only rewrites the docs).
 """
 
 from __future__ import annotations
@@ -25,6 +35,7 @@ import argparse
 import importlib
 import json
 import math
+import os
 import platform
 import sys
 import tempfile
@@ -76,7 +87,9 @@ def scene_for(kind, size, folder):
     assert bpy.ops.aurora.add(preset="folded_curtain") == {"FINISHED"}
     scene.render.resolution_x, scene.render.resolution_y = size
     scene.render.resolution_percentage = 100
-    scene.view_settings.view_transform = "Standard"
+    if kind == "default":
+        assert bpy.ops.aurora.add_star_sky() == {"FINISHED"}  # star disks sized for this resolution, as render.py
+    assert bpy.ops.aurora.exposure_rig() == {"FINISHED"}  # the view a user sees (render.py does the same)
     scene.render.image_settings.file_format = "OPEN_EXR"
     scene.render.image_settings.color_depth = "32"
     scene.cycles.use_denoising = False
@@ -84,20 +97,58 @@ def scene_for(kind, size, folder):
     return scene
 
 
-def noise_sweep(kind, size, reference_samples, folder):
+def render_both(scene, samples, seed, path):
+    """Scene-linear pixels (EXR), display pixels (the scene's view transform, 16-bit PNG, raw
+    code values 0..1) and the render's seconds."""
+    linear, seconds = render_speed.render(scene, samples, seed, path)
+    settings = scene.render.image_settings
+    settings.file_format, settings.color_depth = "PNG", "16"
+    png = path.with_suffix(".png")
+    bpy.data.images["Render Result"].save_render(str(png), scene=scene)
+    settings.file_format, settings.color_depth = "OPEN_EXR", "32"
+    image = bpy.data.images.load(str(png))
+    image.colorspace_settings.name = "Non-Color"  # the code values as written, not linearised again
+    display = np.array(image.pixels[:], dtype=np.float64).reshape(image.size[1], image.size[0], 4)[..., :3]
+    bpy.data.images.remove(image)
+    return linear, display, seconds
+
+
+def noise_sweep(kind, size, reference_samples, samples_list, folder):
     scene = scene_for(kind, size, folder)
-    reference, ref_seconds = render_speed.render(scene, reference_samples, 0, folder / f"{kind}_ref_a.exr")
-    second, _ = render_speed.render(scene, reference_samples, 1, folder / f"{kind}_ref_b.exr")
-    reference_noise = render_speed.relative_rms(second, reference) / math.sqrt(2.0)
-    reference = 0.5 * (reference + second)
-    print(f"{kind}: reference {reference_samples} spp {ref_seconds:.1f} s, own noise {reference_noise:.4f}", flush=True)
+    lin_a, disp_a, ref_seconds = render_both(scene, reference_samples, 0, folder / f"{kind}_ref_a.exr")
+    lin_b, disp_b, _ = render_both(scene, reference_samples, 1, folder / f"{kind}_ref_b.exr")
+    reference_noise = render_speed.relative_rms(lin_b, lin_a) / math.sqrt(2.0)
+    display_noise = render_speed.relative_rms(disp_b, disp_a) / math.sqrt(2.0)
+    lin_ref, disp_ref = 0.5 * (lin_a + lin_b), 0.5 * (disp_a + disp_b)
+    print(
+        f"{kind}: reference {reference_samples} spp {ref_seconds:.1f} s, own noise {reference_noise:.4f} "
+        f"linear, {display_noise:.4f} display",
+        flush=True,
+    )
     rows = []
-    for samples in SAMPLES:
-        image, seconds = render_speed.render(scene, samples, 7, folder / f"{kind}_{samples}.exr")
-        rows.append((kind, samples, seconds, render_speed.relative_rms(image, reference)))
-        print(f"{kind:12} {samples:4d} spp {seconds:7.2f} s  error {rows[-1][3]:.4f}", flush=True)
+    for samples in samples_list:
+        linear, display, seconds = render_both(scene, samples, 7, folder / f"{kind}_{samples}.exr")
+        rows.append(
+            (
+                kind,
+                samples,
+                seconds,
+                render_speed.relative_rms(linear, lin_ref),
+                render_speed.relative_rms(display, disp_ref),
+            )
+        )
+        print(
+            f"{kind:12} {samples:4d} spp {seconds:7.2f} s  error {rows[-1][3]:.4f} linear {rows[-1][4]:.4f} display",
+            flush=True,
+        )
     trees = importlib.import_module(f"{MODULE}.aurora_addon.landscape").tree_count(scene)
-    return {"rows": rows, "reference_seconds": ref_seconds, "reference_noise": reference_noise, "trees": trees}
+    return {
+        "rows": rows,
+        "reference_seconds": ref_seconds,
+        "reference_noise": reference_noise,
+        "reference_noise_display": display_noise,
+        "trees": trees,
+    }
 
 
 def aurora_light_cost(size, folder, samples=16):
@@ -176,56 +227,96 @@ def peak_mb(text: str) -> float:
     return float(match.group(1)) * (1024.0 if match.group(2) == "G" else 1.0)
 
 
-def ratios(sweeps):
+METRICS = {"display": (4, "reference_noise_display"), "linear": (3, "reference_noise")}
+"""Error measure: (its column in a sweep row, the key of the reference's own noise)."""
+
+
+def ratios(sweeps, metric="linear"):
     """Time of each scene for the errors both it and the aurora-only scene reach (above twice
-    either reference's own noise), with the aurora-only time."""
+    either reference's own noise), with the aurora-only time, for one error measure."""
+    column, noise_key = METRICS[metric]
+
+    def rows_of(sweep):  # render_speed.time_at_error reads (…, seconds, error)
+        return [(r[0], r[1], r[2], r[column]) for r in sweep["rows"] if len(r) > column]
+
     base = sweeps["aurora only"]
+    if noise_key not in base:
+        return []
     out = []
-    for error in sorted({r[3] for s in sweeps.values() for r in s["rows"]}):
-        t0 = render_speed.time_at_error(base["rows"], error)
-        if t0 is None or error <= 2 * base["reference_noise"]:
+    for error in sorted({r[3] for s in sweeps.values() for r in rows_of(s)}):
+        t0 = render_speed.time_at_error(rows_of(base), error)
+        if t0 is None or error <= 2 * base[noise_key]:
             continue
         entry = {"error": error, "aurora only": t0}
         for kind, sweep in sweeps.items():
-            if kind != "aurora only" and error > 2 * sweep["reference_noise"]:
-                entry[kind] = render_speed.time_at_error(sweep["rows"], error)
+            if kind != "aurora only" and error > 2 * sweep.get(noise_key, math.inf):
+                entry[kind] = render_speed.time_at_error(rows_of(sweep), error)
         out.append(entry)
+    return out
+
+
+def _equal_error_table(result, metric):
+    kinds = [k for k in result["sweeps"] if k != "aurora only"]
+    lines = [
+        "| error | aurora only s | " + " | ".join(kinds) + " |",
+        "|---|---|" + "---|" * len(kinds),
+    ]
+    entries = result.get("equal_error", {}).get(metric, [])
+    for entry in entries:
+        cells = []
+        for kind in kinds:
+            t = entry.get(kind)
+            cells.append("—" if t is None else f"{t:.2f} s ({t / entry['aurora only']:.2f}×)")
+        lines.append(f"| {entry['error']:.4f} | {entry['aurora only']:.2f} | " + " | ".join(cells) + " |")
+    return lines if entries else ["(no error level reached by the aurora-only scene above its reference's noise)"]
+
+
+def _summary(result, metric):
+    """Per scene: the range of its equal-error time ratios (None where no error level is shared)."""
+    out = {}
+    for kind in result["sweeps"]:
+        if kind == "aurora only":
+            continue
+        values = [e[kind] / e["aurora only"] for e in result.get("equal_error", {}).get(metric, []) if e.get(kind)]
+        out[kind] = (min(values), max(values)) if values else None
     return out
 
 
 def write_docs(result):
     size = result["size"]
+    display_rows = all(len(r) > 4 for s in result["sweeps"].values() for r in s["rows"])
     lines = [
         MARK_BEGIN,
         "## Landscape: forest, sky and the aurora's light on the snow",
         "",
         f"`make bench-landscape` (`bench/landscape.py`), {size[0]}×{size[1]}, Cycles CPU, "
-        f"{result['machine']}. {result['note']}",
+        f"{result['machine']}, load average {result.get('load_average', '?')} (1 min, at the start and end). "
+        f"{result['note']}",
         "",
-        "Render time and noise against samples (error: relative RMS against each scene's own "
-        f"{result['reference_samples']}-sample reference):",
+        "Render time and noise against samples. Error against each scene's own "
+        f"{result['reference_samples']}-sample reference (two seeds averaged): *display*, the RMS of "
+        "the picture a user sees (the AgX view of the Exposure Rig, 16-bit) relative to its mean; "
+        "*linear*, the relative RMS of the scene-linear image:",
         "",
-        "| scene | trees | samples | seconds | error |",
-        "|---|---|---|---|---|",
+        "| scene | trees | samples | seconds | display error | linear error |",
+        "|---|---|---|---|---|---|",
     ]
     for kind, sweep in result["sweeps"].items():
-        for _, samples, seconds, error in sweep["rows"]:
-            lines.append(f"| {kind} | {sweep['trees']:,} | {samples} | {seconds:.2f} | {error:.4f} |")
-    lines += [
-        "",
-        "Time for equal error, relative to the aurora-only scene (goal: ≤ 1.5×):",
-        "",
-        "| error | aurora only s | " + " | ".join(k for k in result["sweeps"] if k != "aurora only") + " |",
-        "|---|---|" + "---|" * (len(result["sweeps"]) - 1),
-    ]
-    for entry in result["equal_error"]:
-        cells = []
-        for kind in result["sweeps"]:
-            if kind == "aurora only":
-                continue
-            t = entry.get(kind)
-            cells.append("—" if t is None else f"{t:.2f} s ({t / entry['aurora only']:.2f}×)")
-        lines.append(f"| {entry['error']:.4f} | {entry['aurora only']:.2f} | " + " | ".join(cells) + " |")
+        for row in sweep["rows"]:
+            display = f"{row[4]:.4f}" if len(row) > 4 else "—"
+            lines.append(f"| {kind} | {sweep['trees']:,} | {row[1]} | {row[2]:.2f} | {display} | {row[3]:.4f} |")
+    for metric in ("display", "linear") if display_rows else ("linear",):
+        lines += ["", f"Time for equal *{metric}* error, relative to the aurora-only scene (goal: ≤ 1.5×):", ""]
+        lines += _equal_error_table(result, metric)
+    verdicts = []
+    for metric in ("display", "linear") if display_rows else ("linear",):
+        for kind, span in _summary(result, metric).items():
+            if span is None:
+                verdicts.append(f"{kind}, {metric}: no shared error level")
+            else:
+                met = "met" if span[1] <= 1.5 else "not met"
+                verdicts.append(f"{kind}, {metric}: {span[0]:.2f}–{span[1]:.2f}× ({met})")
+    lines += ["", "Goal (forest and stars ≤ 1.5× the aurora-only time at equal error): " + "; ".join(verdicts) + "."]
     light = result["aurora_light"]
     lines += [
         "",
@@ -245,21 +336,21 @@ def write_docs(result):
             f"{row['rss_growth_mb']:.0f} | {row['instanced_triangles']:,} | "
             f"{row['realized_triangles']:,} |"
         )
-    lines += [
-        "",
-        "With stars the relative RMS is dominated by the star disks (sub-pixel emitters, a few "
-        "samples each), so the default scene's error stays far above the aurora-only range at these "
-        "sample counts and no equal-error time exists for it here (—); at equal samples it costs "
-        + ", ".join(
+    default = result["sweeps"].get("default")
+    if default is not None:
+        per_sample = ", ".join(
             f"{d[2] / a[2]:.2f}× ({d[1]} spp)"
-            for a, d in zip(
-                result["sweeps"]["aurora only"]["rows"], result["sweeps"].get("default", {}).get("rows", [])
-            )
+            for a, d in zip(result["sweeps"]["aurora only"]["rows"], default["rows"])
+            if a[1] == d[1]
         )
-        + " the aurora-only render.",
-        "",
-        MARK_END,
-    ]
+        lines += [
+            "",
+            "In the linear measure the default scene's error is its stars' (each a disk of a pixel or two, "
+            "10³–10⁴× the sky, whose coverage a pixel's few samples estimate), so it says little about "
+            "the picture; the display measure weighs a star's noise as the screen shows it. At equal "
+            f"samples the default scene takes {per_sample} the aurora-only time.",
+        ]
+    lines += ["", MARK_END]
     body = "\n".join(lines)
     path = REPO / "docs" / "performance.md"
     text = path.read_text(encoding="utf-8") if path.exists() else ""
@@ -270,10 +361,15 @@ def write_docs(result):
     path.write_text(text, encoding="utf-8")
 
 
+def equal_error(sweeps):
+    return {metric: ratios(sweeps, metric) for metric in METRICS}
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="960x540")
     parser.add_argument("--reference-samples", type=int, default=64)
+    parser.add_argument("--samples", default=",".join(str(n) for n in SAMPLES), help="sample counts of the sweep")
     parser.add_argument("--trees", default="1000,10000")
     parser.add_argument("--note", default="", help="a sentence on the conditions (e.g. a loaded machine)")
     parser.add_argument(
@@ -285,15 +381,18 @@ def main(argv=None) -> int:
     )
     args = parser.parse_args(argv)
     size = tuple(int(v) for v in args.size.split("x"))
+    samples_list = tuple(int(v) for v in args.samples.split(","))
     if args.docs_from is not None:
         result = json.loads(args.docs_from.read_text(encoding="utf-8"))
-        result["equal_error"] = ratios(result["sweeps"])
+        result["equal_error"] = equal_error(result["sweeps"])
         write_docs(result)
         return 0
+    load_start = os.getloadavg()[0]
     render_speed.install()
     folder = Path(tempfile.mkdtemp(prefix="aurora-bench-landscape-"))
     kinds = ["aurora only", "forest"] + (["default"] if has_sky() else [])
-    sweeps = {kind: noise_sweep(kind, size, args.reference_samples, folder) for kind in kinds}
+    sweeps = {kind: noise_sweep(kind, size, args.reference_samples, samples_list, folder) for kind in kinds}
+    light = aurora_light_cost(size, folder)
     forest = [forest_cost(int(n), folder) for n in args.trees.split(",")]
     for row in forest:
         print(row, flush=True)
@@ -301,11 +400,13 @@ def main(argv=None) -> int:
         "size": size,
         "reference_samples": args.reference_samples,
         "sky": has_sky(),
-        "machine": f"{platform.machine()}, Blender {bpy.app.version_string}",
+        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Blender {bpy.app.version_string}",
+        "load_average": f"{load_start:.1f} / {os.getloadavg()[0]:.1f}",
+        "command": "python bench/landscape.py " + " ".join(argv if argv is not None else sys.argv[1:]),
         "note": args.note,
         "sweeps": sweeps,
-        "equal_error": ratios(sweeps),
-        "aurora_light": aurora_light_cost(size, folder),
+        "equal_error": equal_error(sweeps),
+        "aurora_light": light,
         "forest": forest,
     }
     out = REPO / "bench" / "results" / "landscape.json"
