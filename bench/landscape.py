@@ -371,6 +371,7 @@ def main(argv=None) -> int:
     parser.add_argument("--reference-samples", type=int, default=64)
     parser.add_argument("--samples", default=",".join(str(n) for n in SAMPLES), help="sample counts of the sweep")
     parser.add_argument("--trees", default="1000,10000")
+    parser.add_argument("--light-samples", type=int, default=16, help="samples of the aurora-light renders")
     parser.add_argument("--note", default="", help="a sentence on the conditions (e.g. a loaded machine)")
     parser.add_argument(
         "--docs-from",
@@ -392,7 +393,7 @@ def main(argv=None) -> int:
     folder = Path(tempfile.mkdtemp(prefix="aurora-bench-landscape-"))
     kinds = ["aurora only", "forest"] + (["default"] if has_sky() else [])
     sweeps = {kind: noise_sweep(kind, size, args.reference_samples, samples_list, folder) for kind in kinds}
-    light = aurora_light_cost(size, folder)
+    light = aurora_light_cost(size, folder, args.light_samples)
     forest = [forest_cost(int(n), folder) for n in args.trees.split(",")]
     for row in forest:
         print(row, flush=True)
