@@ -43,9 +43,11 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+# render_speed first: it points BLENDER_USER_RESOURCES at an isolated folder, which must happen
+# before bpy starts (else the extension repository bpy knows is not the one installed into).
+import render_speed  # noqa: E402, I001
 import bpy  # noqa: E402
 import numpy as np  # noqa: E402
-import render_speed  # noqa: E402  (installs nothing by itself; sets an isolated Blender user folder)
 
 REPO = render_speed.REPO
 SAMPLES = (2, 4, 8, 16)
