@@ -354,6 +354,9 @@ def test_exposure_rig_puts_one_gain_on_aurora_sky_and_moonlight(addon):
     assert bpy.ops.aurora.exposure_rig() == {"FINISHED"}
     gain = scene_build.exposure_gain(scene)
     assert scene.view_settings.view_transform == "AgX"
+    # The night photographer's white balance, a view setting (the scene-linear render is untouched).
+    assert scene.view_settings.use_white_balance
+    assert scene.view_settings.white_balance_temperature == pytest.approx(4000.0)
     assert scene.camera.data.dof.aperture_fstop == pytest.approx(scene.aurora.f_number)
     for material in (m for m in bpy.data.materials if m.get(sky.SKY_TAG)):
         assert material.node_tree.nodes[scene_build.EXPOSURE_NODE].outputs[0].default_value == pytest.approx(gain)
