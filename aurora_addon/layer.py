@@ -245,11 +245,11 @@ def render_rgb(inputs: LayerInputs, *, workers: int = 1, progress=None, cancel=N
             if progress is not None:
                 progress((index + (sample + fraction) / count) / n, f"{name}: {message}")
 
-        grids = vdb.read_lit(path)  # (voxel edge, centres, VER): the list the layer splats
+        grids = _read(path)
         count = len(matrices)
         for sample, matrix in enumerate(matrices):
             if CYCLES_HALF_VOXEL_OFFSET:
-                matrix = matrix @ _translation(0.5 * grids[0])
+                matrix = matrix @ _translation(_half_voxel(grids))
             rayleigh = forward.render_rayleigh(
                 grids,
                 cam,
@@ -290,7 +290,23 @@ class LayerJob(baking.WorkerJob):
         return {"frame": self.frame}
 
 
-def _translation(offset_m: float) -> np.ndarray:
+def _read(path):
+    """A bake file as the layer splats it: :func:`physics.vdb.read_lit`'s voxel list for cubic grids,
+    :func:`physics.vdb.read_sparse`'s SparseGrids (which carry the frame the layer's lattice needs)
+    for field-aligned ones."""
+    framed = any(vdb.FRAME_KEY in meta for meta in vdb.read_metadata(path).values())
+    return vdb.read_sparse(path) if framed else vdb.read_lit(path)
+
+
+def _half_voxel(grids) -> np.ndarray:
+    """Blender 4.5's half-voxel offset in world metres: half an index step on every axis (along the
+    frame's axes for field-aligned grids)."""
+    if isinstance(grids, tuple):  # read_lit's (voxel edge, centres, VER): cubic voxels
+        return np.full(3, 0.5 * grids[0])
+    return grids.voxel_centre_m(np.full(3, 0.5))
+
+
+def _translation(offset_m) -> np.ndarray:
     matrix = np.eye(4)
     matrix[:3, 3] = offset_m
     return matrix

@@ -31,7 +31,7 @@ from .constants import GRID_NAMES
 from .params import AuroraParams
 from .resolve import resolve
 from .spread import SPREAD_THRESHOLD, SpreadTable
-from .voxels import DEFAULT_MEMORY_LIMIT_MB, SparseGrids
+from .voxels import DEFAULT_MEMORY_LIMIT_MB, SparseGrids, field_aligned_frame
 
 __all__ = ["bake", "bake_grids", "BakeCancelled", "GRID_FORMAT_VERSION", "SPREAD_THRESHOLD"]
 
@@ -132,7 +132,12 @@ def bake_grids(
     plan = resolve(params, model)
     n_beams = plan.n_beams
     atmosphere_table = resolve_atmosphere(model.atmosphere)
-    grids = SparseGrids(params.grid.voxel_size_m, deposit=deposit, memory_limit_mb=memory_limit_mb)
+    grids = SparseGrids(
+        params.grid.voxel_size_m,
+        deposit=deposit,
+        memory_limit_mb=memory_limit_mb,
+        frame=field_aligned_frame(plan.field, getattr(params.grid, "along_field", None) or 1.0),
+    )
     spread_table = SpreadTable.build(atmosphere_table) if spread and params.grid.spread else None
     spread_seed = int(np.random.SeedSequence(params.seed, spawn_key=(_SPAWN_SPREAD,)).generate_state(1)[0])
     # Exposure blur (seed §4.3): the grid is the mean of the aurora at instants across the shutter.

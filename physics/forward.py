@@ -262,6 +262,35 @@ def _lattice(delta: float, lattice_m: float | None) -> tuple[float, np.ndarray, 
     return spacing, sub, np.einsum("i,j,k->ijk", tent, tent, tent).reshape(-1)
 
 
+def _frame_lattice(
+    grids: SparseGrids, lattice_m: float | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, bool]:
+    """The lattice of grids with a frame (voxels of edges ``grids.edges_m`` along the frame's axes):
+    per axis k_a = ⌈edge_a / lattice⌉ points per voxel edge (default lattice: the shortest edge,
+    so a field-aligned grid's long voxels get k = ⌈r⌉ points along the field and the voxel centres
+    across it). Returns (world spacing per axis (3,), world sub-point offsets (m, 3), tent weights
+    (m,), cell volume in cm³, whether any axis keeps its voxel centres only (k = 1))."""
+    edges = grids.edges_m
+    lattice = float(edges.min()) if lattice_m is None else float(lattice_m)
+    if not (math.isfinite(lattice) and lattice > 0.0):
+        raise ValueError(f"lattice_m = {lattice_m!r} is out of range; valid range (0, inf) m")
+    ks = [max(1, math.ceil(e / lattice - 1e-9)) for e in edges]
+    delta = grids.voxel_size_m
+    offsets, tents = [], []
+    for k in ks:  # in the grid's own units (index × Δ), tents of half-width Δ
+        if k == 1:
+            offsets.append(np.zeros(1))
+            tents.append(np.ones(1))
+        else:
+            o = (np.arange(2 * k) + 0.5) * (delta / k) - delta
+            offsets.append(o)
+            tents.append(1.0 - np.abs(o) / delta)
+    sub = np.stack(np.meshgrid(*offsets, indexing="ij"), -1).reshape(-1, 3) @ grids.frame.T
+    weights = np.einsum("i,j,k->ijk", *tents).reshape(-1)
+    cell_cm3 = grids.voxel_volume_cm3 / float(np.prod(ks))
+    return edges / np.asarray(ks, dtype=np.float64), sub, weights, cell_cm3, min(ks) == 1
+
+
 def _lit_voxels(grids) -> Iterator[tuple[np.ndarray, np.ndarray]]:
     """Yield (centres m (n, 3), VER (n, n_lines)) of the non-zero voxels, a batch at a time.
 
@@ -279,7 +308,7 @@ def _lit_voxels(grids) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         flat = ver.reshape(grids.n_lines, -1).T
         lit = flat.any(axis=1)
         if lit.any():
-            centres.append((origin_index + offsets[lit]) * grids.voxel_size_m)
+            centres.append(grids.voxel_centre_m(origin_index + offsets[lit]))
             values.append(flat[lit].astype(np.float64))
             n += int(lit.sum())
         if n >= _VOXELS_PER_BATCH:
@@ -422,9 +451,16 @@ def _tasks(
     grids, camera: LayerCamera, lattice_m, blur_m, world_from_grid, transmittance
 ) -> tuple[int, Iterator[_Task]]:
     delta, n_lines, n_lit = _grid_shape(grids)
-    spacing, sub, sub_w = _lattice(delta, lattice_m)
+    if isinstance(grids, SparseGrids) and grids.has_frame:  # field-aligned voxels: a lattice per axis
+        spacings, sub, sub_w, cell_cm3, centred = _frame_lattice(grids, lattice_m)
+        spacing = float(spacings.max())
+        default_blur = (VOXEL_BLUR if centred else LATTICE_BLUR) * spacing
+    else:
+        spacing, sub, sub_w = _lattice(delta, lattice_m)
+        cell_cm3 = (spacing * _CM_PER_M) ** 3
+        default_blur = (VOXEL_BLUR if sub.shape[0] == 1 else LATTICE_BLUR) * spacing
     if blur_m is None:
-        blur = (VOXEL_BLUR if sub.shape[0] == 1 else LATTICE_BLUR) * spacing
+        blur = default_blur
     else:
         blur = float(blur_m)
     if not (math.isfinite(blur) and blur > 0.0):
@@ -451,7 +487,6 @@ def _tasks(
                 "transmittance must be (elevations in degrees, increasing; values (n, n_lines) within 0..1)"
             )
         table = (grid_deg, values)
-    cell_cm3 = (spacing * _CM_PER_M) ** 3
     per_chunk = max(1, CHUNK_POINTS // sub.shape[0])
     n_tasks = max(1, math.ceil(n_lit / per_chunk))
 
@@ -498,7 +533,9 @@ def render_rayleigh(
     lattice_m
         Spacing of the lattice carrying the trilinear field, metres; default the voxel edge (the
         voxel centres themselves, splatted as Gaussians). A finer lattice (Δ/k) reproduces the
-        trilinear field exactly, at k³·8 points per voxel.
+        trilinear field exactly, at k³·8 points per voxel. Grids with a frame (field-aligned
+        voxels, longer along one axis) get ⌈edge / lattice⌉ points per edge on each axis; the
+        default lattice is their shortest edge.
     blur_m
         σ of each lattice point's Gaussian, metres; default :data:`VOXEL_BLUR` voxel edges on the
         voxel lattice, :data:`LATTICE_BLUR` spacings on a finer one.

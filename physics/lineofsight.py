@@ -120,9 +120,14 @@ def pixel_rays(
 def _box(grids: SparseGrids) -> tuple[np.ndarray, np.ndarray]:
     """World box (lo, hi) in metres holding every point where the grids' trilinear field is > 0."""
     origins = grids.block_origins()
-    lo = (origins.min(axis=0) - 1) * grids.voxel_size_m
-    hi = (origins.max(axis=0) + BLOCK_SIZE) * grids.voxel_size_m
-    return lo, hi
+    lo_index = origins.min(axis=0) - 1
+    hi_index = origins.max(axis=0) + BLOCK_SIZE
+    if not grids.has_frame:
+        return lo_index * grids.voxel_size_m, hi_index * grids.voxel_size_m
+    # The world box of the index box's 8 corners (a frame rotates and stretches the index box).
+    corners = np.array([[(hi_index if (c >> a) & 1 else lo_index)[a] for a in range(3)] for c in range(8)])
+    world = grids.voxel_centre_m(corners)
+    return world.min(axis=0), world.max(axis=0)
 
 
 def line_of_sight_rayleigh(
@@ -139,15 +144,16 @@ def line_of_sight_rayleigh(
     directions
         Unit ray directions, shape (..., 3).
     step_m
-        Midpoint-rule step along the rays; default half the voxel edge (the trilinear field is
-        piecewise linear along a ray between voxel faces, so the rule's error is well under 1 %).
+        Midpoint-rule step along the rays; default half the (shortest) voxel edge (the trilinear
+        field is piecewise linear along a ray between voxel faces, so the rule's error is well
+        under 1 %).
 
     Returns
     -------
     numpy.ndarray
         Shape (..., n_lines): :math:`10^{-6} \\int \\epsilon\\,dl` with dl in cm, in R.
     """
-    step = 0.5 * grids.voxel_size_m if step_m is None else float(step_m)
+    step = 0.5 * float(grids.edges_m.min()) if step_m is None else float(step_m)
     if not (math.isfinite(step) and step > 0.0):
         raise ValueError(f"step_m = {step_m!r} is out of range; valid range (0, inf) m")
     origin = np.asarray(origin_m, dtype=np.float64).reshape(3)
@@ -273,9 +279,10 @@ def splat_image_rayleigh(
         lens_mm=lens_mm,
     )
     if blur_m is None:  # this imager's own default: 0.6 lattice spacings (the layer's differs at k = 1)
-        lattice = grids.voxel_size_m if lattice_m is None else float(lattice_m)
+        edges = grids.edges_m
+        lattice = float(edges.min()) if lattice_m is None else float(lattice_m)
         if math.isfinite(lattice) and lattice > 0.0:
-            blur_m = 0.6 * grids.voxel_size_m / max(1, math.ceil(grids.voxel_size_m / lattice - 1e-9))
+            blur_m = 0.6 * max(float(e) / max(1, math.ceil(e / lattice - 1e-9)) for e in edges)
     return render_rayleigh(grids, camera, lattice_m=lattice_m, blur_m=blur_m)
 
 
@@ -290,7 +297,8 @@ def sample_grids(grids: SparseGrids, position_m: np.ndarray) -> np.ndarray:
 
     This is the field a renderer's linear grid interpolation sees (Cycles' default for
     volume attributes), so line integrals of it reproduce a render without its noise
-    (:mod:`physics.lineofsight`).
+    (:mod:`physics.lineofsight`). With a frame (field-aligned grids) the interpolation is
+    trilinear in index space, along the frame's axes, as OpenVDB's and Cycles' samplers.
 
     Parameters
     ----------
@@ -309,7 +317,7 @@ def sample_grids(grids: SparseGrids, position_m: np.ndarray) -> np.ndarray:
     if grids.n_blocks == 0 or pos.shape[0] == 0:
         return out
     lookup = _block_lookup(grids)
-    u = pos.T * (1.0 / grids.voxel_size_m)  # (3, N) index coordinates; centres at integers
+    u = np.ascontiguousarray(grids.world_to_index(pos).T)  # (3, N) index coordinates; centres at integers
     # Points off the index range (or not finite) read 0: parked at the origin, masked out.
     ok = (np.abs(u) < INDEX_LIMIT).all(axis=0)
     u[:, ~ok] = 0.0

@@ -49,7 +49,7 @@ import numpy as np
 from . import beams as _beams
 from .chemistry import line_photon_rates
 from .spread import SpreadTable, deposit_spread
-from .voxels import SparseGrids
+from .voxels import SparseGrids, field_aligned_frame
 
 if TYPE_CHECKING:  # annotations only
     from .beams import EmissionChunk
@@ -203,7 +203,11 @@ def run_task(
     plan = ctx.plan
     params = plan.params
     if ctx.grids is None:
-        ctx.grids = SparseGrids(params.grid.voxel_size_m, deposit=ctx.deposit)
+        ctx.grids = SparseGrids(
+            params.grid.voxel_size_m,
+            deposit=ctx.deposit,
+            frame=field_aligned_frame(plan.field, getattr(params.grid, "along_field", None) or 1.0),
+        )
     grids = ctx.grids
     grids.clear()
     sheets = plan.instants[task.instant]

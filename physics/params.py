@@ -184,6 +184,9 @@ PARAMETER_RANGES: dict[str, ParameterRange] = {
     "beams.depth_noise_scale_km": ParameterRange(0.1, 10000.0, "km", "Correlation length of the start-point noise"),
     # -- grid
     "grid.voxel_size_m": ParameterRange(10.0, 100000.0, "m", "Voxel edge length of the baked grids"),
+    "grid.along_field": ParameterRange(
+        1.0, 64.0, "", "Voxel edge along the field in voxel edges (field-aligned grids); 1: cubic voxels"
+    ),
     "grid.shutter_s": ParameterRange(
         0.0, 3600.0, "s", "Exposure time averaged into the grid (exposure blur); 0: one instant"
     ),
@@ -549,7 +552,12 @@ class GridParams:
     Parameters
     ----------
     voxel_size_m
-        Voxel edge length in metres.
+        Voxel edge length in metres (across the field, for field-aligned grids).
+    along_field
+        Voxel edge along the field in voxel edges: > 1 bakes field-aligned grids (two axes
+        across B, the third along it, :func:`physics.voxels.field_aligned_frame`), whose voxels
+        are that much longer along the field, where auroral light varies slowly; ``None``
+        (default, left out of the parameters and their hash) or 1: cubic voxels on the world axes.
     shutter_s
         Exposure time in seconds averaged into the grid (seed §4.3 exposure blur); 0 bakes one
         instant.
@@ -568,6 +576,7 @@ class GridParams:
     """
 
     voxel_size_m: float = 1000.0
+    along_field: float | None = None
     shutter_s: float = 0.0
     time_s: float = 0.0
     time_samples: int = 0

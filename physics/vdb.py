@@ -20,7 +20,10 @@ Each grid's transform is a linear scale by the voxel size :math:`\\Delta` in met
 translation: index coordinate :math:`(i, j, k)` maps to world :math:`(i, j, k)\\Delta`,
 which OpenVDB (and Blender/Cycles reading it) takes as the **centre** of voxel
 :math:`(i, j, k)`; the voxel spans :math:`\\pm\\Delta/2` around it. This is the
-convention of :mod:`physics.voxels`.
+convention of :mod:`physics.voxels`. Grids with a frame F (field-aligned voxels) are written
+with the affine transform :math:`F\\Delta` (OpenVDB's ``createLinearTransform(matrix)``, rows
+the index axes' world vectors); Blender's volume object places the grid by the file's own
+transform, and :func:`read_sparse` gives the frame back.
 
 ``openvdb`` is imported inside the functions, never at module import, so importing
 :mod:`physics` stays cheap and works where OpenVDB is absent.
@@ -60,6 +63,7 @@ __all__ = [
     "remove_stale_temporaries",
     "read_sparse",
     "read_lit",
+    "FRAME_KEY",
 ]
 
 VER_UNITS: str = "photons cm^-3 s^-1"
@@ -223,6 +227,30 @@ def _z_runs(grids: Any):
             yield (int(origins[lo, 0]), int(origins[lo, 1]), int(origins[lo, 2])), ver
 
 
+FRAME_KEY: str = "grid_frame"
+"""Metadata of grids with a frame: ``"Δ,F00,F01,…,F22"`` (voxel edge in m, then F row by row)."""
+
+
+def _transform(vdb: Any, grids: Any) -> Any:
+    """The OpenVDB transform of ``grids``: a uniform scale by Δ, or F Δ for grids with a frame."""
+    if not getattr(grids, "has_frame", False):
+        return vdb.createLinearTransform(voxelSize=float(grids.voxel_size_m))
+    rows = (np.asarray(grids.frame, dtype=np.float64) * float(grids.voxel_size_m)).T  # row a: axis a's vector
+    return vdb.createLinearTransform([[float(v) for v in row] + [0.0] for row in rows] + [[0.0, 0.0, 0.0, 1.0]])
+
+
+def _index_to_world(transform: Any) -> np.ndarray:
+    """The 4×4 affine index → world matrix (columns) of a linear OpenVDB transform."""
+    origin = np.asarray(transform.indexToWorld((0.0, 0.0, 0.0)), dtype=np.float64)
+    m = np.eye(4)
+    for axis in range(3):
+        unit = [0.0, 0.0, 0.0]
+        unit[axis] = 1.0
+        m[:3, axis] = np.asarray(transform.indexToWorld(tuple(unit)), dtype=np.float64) - origin
+    m[:3, 3] = origin
+    return m
+
+
 def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = None, tolerances: Any = None) -> str:
     """Write the per-line grids of a :class:`physics.voxels.SparseGrids` to one .vdb file.
 
@@ -282,7 +310,7 @@ def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = Non
         g = vdb.FloatGrid(0.0)
         g.name = name
         g.gridClass = vdb.GridClass.FOG_VOLUME
-        g.transform = vdb.createLinearTransform(voxelSize=float(grids.voxel_size_m))
+        g.transform = _transform(vdb, grids)
         vdb_grids.append(g)
     cut = np.zeros(len(LINES)) if tolerances is None else np.asarray(tolerances, dtype=np.float64)
     for ijk, run in _z_runs(grids):
@@ -300,6 +328,11 @@ def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = Non
             units=VER_UNITS,
             voxel_size_m=float(grids.voxel_size_m),
         )
+        if getattr(grids, "has_frame", False):
+            # The transform holds F Δ; Δ and F themselves, exactly (repr of doubles: OpenVDB keeps
+            # Python floats as float32), so read_sparse gives the same grids back.
+            g_meta["voxel_edges_m"] = ",".join(f"{e:.9g}" for e in grids.edges_m)
+            g_meta[FRAME_KEY] = ",".join(repr(float(v)) for v in [grids.voxel_size_m, *grids.frame.reshape(-1)])
         for k, v in g_meta.items():
             g[k] = v
 
@@ -658,18 +691,20 @@ def read_sparse(path: str | os.PathLike, *, memory_limit_mb: float | None = None
     The inverse of :func:`write_grids` up to the pruning it applied: every active voxel of the
     grids :data:`physics.constants.GRID_NAMES` goes back to its voxel. The file is read in z-slabs
     of at most :data:`READ_SLAB_VOXELS` voxels of the grids' joint bounding box, so memory stays
-    bounded whatever the box. For inspection; the aurora layer reads :func:`read_lit`.
+    bounded whatever the box. For inspection, and for the aurora layer when the grids are
+    field-aligned (their frame comes back, from the transform and the :data:`FRAME_KEY` metadata);
+    for cubic grids the layer reads :func:`read_lit`.
 
     Raises
     ------
     FileNotFoundError, ValueError
-        Missing file; not a readable OpenVDB file; a grid missing; grids of different voxel sizes.
+        Missing file; not a readable OpenVDB file; a grid missing; grids of different transforms.
     """
     from .voxels import SparseGrids
 
-    voxel, slabs = _lit_slabs(path)
-    out = SparseGrids(voxel, n_lines=len(GRID_NAMES), deposit="nearest", memory_limit_mb=memory_limit_mb)
-    cm3 = (voxel * 100.0) ** 3
+    voxel, frame, slabs = _lit_slabs(path)
+    out = SparseGrids(voxel, n_lines=len(GRID_NAMES), deposit="nearest", memory_limit_mb=memory_limit_mb, frame=frame)
+    cm3 = out.voxel_volume_cm3
     for centres, ver in slabs:
         out.add(centres, ver.astype(np.float64) * cm3, deposit="nearest")
     return out
@@ -683,15 +718,25 @@ def read_lit(path: str | os.PathLike) -> tuple[float, np.ndarray, np.ndarray]:
     transform gives (today index × edge). What :func:`read_sparse` holds, without building sparse blocks: the
     aurora layer (:mod:`physics.forward`) only needs the list.
     """
-    voxel, slabs = _lit_slabs(path)
+    voxel, frame, slabs = _lit_slabs(path)
+    if frame is not None:
+        raise ValueError(
+            f"{path!r} holds field-aligned grids (voxels {frame_text(voxel, frame)}): read them with read_sparse, "
+            "whose SparseGrids carry the frame"
+        )
     parts = list(slabs)
     if not parts:
         return voxel, np.zeros((0, 3)), np.zeros((0, len(GRID_NAMES)), dtype=np.float32)
     return voxel, np.concatenate([c for c, _ in parts]), np.concatenate([v for _, v in parts])
 
 
+def frame_text(voxel: float, frame: np.ndarray) -> str:
+    """``"250 x 250 x 1000 m"``: a framed grid's voxel edges along its index axes."""
+    return " x ".join(f"{e:.6g}" for e in np.linalg.norm(frame, axis=0) * voxel) + " m"
+
+
 def _lit_slabs(path: str | os.PathLike):
-    """(voxel edge, iterator of (centres m (n, 3), VER (n, lines) float32) per z-slab of the file)."""
+    """(voxel edge, frame or None, iterator of (centres m (n, 3), VER (n, lines) float32) per z-slab)."""
     vdb = find_openvdb()
     path = _open_checked(path)
     try:
@@ -703,10 +748,27 @@ def _lit_slabs(path: str | os.PathLike):
     if missing:
         raise ValueError(f"{path!r} has no grid {', '.join(missing)}; an aurora bake holds {', '.join(GRID_NAMES)}")
     grids_in = [by_name[name] for name in GRID_NAMES]
-    sizes = {tuple(np.round(np.asarray(g.transform.voxelSize(), dtype=np.float64), 9)) for g in grids_in}
-    if len(sizes) != 1 or len(set(next(iter(sizes)))) != 1:
-        raise ValueError(f"{path!r}: the grids' voxels are not one cube size ({sorted(sizes)})")
-    voxel = float(next(iter(sizes))[0])
+    matrices = [_index_to_world(g.transform) for g in grids_in]
+    if any(not np.allclose(mat, matrices[0], rtol=1e-9, atol=1e-9) for mat in matrices[1:]):
+        raise ValueError(f"{path!r}: the grids do not share one transform")
+    linear = matrices[0][:3, :3]
+    text = dict(grids_in[0].metadata).get(FRAME_KEY)
+    frame = None
+    if text is None:  # cubic voxels: Δ is the transform's scale
+        rounded = {tuple(np.round(np.asarray(g.transform.voxelSize(), dtype=np.float64), 9)) for g in grids_in}
+        if len(rounded) != 1 or len(set(next(iter(rounded)))) != 1:
+            raise ValueError(f"{path!r}: the grids' voxels are not one cube size ({sorted(rounded)})")
+        voxel = float(next(iter(rounded))[0])
+    else:
+        try:
+            values = [float(v) for v in str(text).split(",")]
+        except ValueError:
+            values = []
+        if len(values) != 10:
+            raise ValueError(f"{path!r}: its {FRAME_KEY} metadata {text!r} is not 'voxel,F00,...,F22'")
+        voxel, frame = values[0], np.array(values[1:]).reshape(3, 3)
+        if not np.allclose(frame * voxel, linear, rtol=1e-9, atol=1e-9 * voxel):
+            raise ValueError(f"{path!r}: its {FRAME_KEY} metadata disagrees with the grids' transform")
     boxes = [g.evalActiveVoxelBoundingBox() for g in grids_in if int(g.activeVoxelCount())]
     # The file's (linear) index-to-world map as an affine one: today a scale by the voxel edge,
     # but a grid written with a rotated or shifted transform is read where it is.
@@ -737,4 +799,4 @@ def _lit_slabs(path: str | os.PathLike):
             np.maximum(ver, 0.0, out=ver)
             yield (idx + np.array([lo[0], lo[1], z0])) @ axes + origin, ver
 
-    return voxel, slabs()
+    return voxel, frame, slabs()

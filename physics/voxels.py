@@ -10,6 +10,8 @@ light occupies.
 -   :class:`SparseGrids` : the storage (a pool of 8³ blocks and their sorted keys): accumulate
     chunks of points with :meth:`SparseGrids.add`, read back the volume emission rate (VER) in
     photons cm⁻³ s⁻¹ per block or as a dense box.
+-   :func:`field_aligned_frame` : the axes of a field-aligned grid (third axis along B, its
+    voxels ``along`` times longer there).
 
 The deposit kernels (points → flat pool indices → scatter-adds) live in :mod:`physics.scatter`;
 the trilinear field a renderer samples is read by :func:`physics.lineofsight.sample_grids`.
@@ -21,6 +23,17 @@ covers :math:`[(i-\\tfrac12)\\Delta, (i+\\tfrac12)\\Delta)` on each axis, where
 :math:`\\Delta` is the voxel size. This is OpenVDB's convention (integer index
 coordinates are voxel centres), so the grid transform is a pure scale by :math:`\\Delta`
 with no offset (:func:`physics.vdb.write_grids`).
+
+Field-aligned grids
+-------------------
+Auroral light is long along the field (the emission spans ~100–250 km along B) and thin across it
+(curtains of ~km): cubic voxels fine enough for the thickness waste most of their cells along B.
+Grids may carry a ``frame`` F, a 3×3 matrix whose columns are the world vectors of the index axes
+per voxel edge: voxel (i, j, k) then has its centre at world :math:`F\\,(i, j, k)\\,\\Delta` and
+the volume :math:`|\\det F|\\,\\Delta^3`. :func:`field_aligned_frame` gives F = R diag(1, 1, r):
+two axes across the field, the third along it, its edge r Δ. OpenVDB grids take any affine index
+-to-world transform, and Blender's volume objects honour it (:func:`physics.vdb.write_grids`);
+the trilinear field a renderer sees is trilinear in index space, i.e. along the frame's axes.
 
 Deposit
 -------
@@ -57,6 +70,8 @@ __all__ = [
     "DEPOSIT_METHODS",
     "GridMemoryError",
     "DEFAULT_MEMORY_LIMIT_MB",
+    "field_aligned_frame",
+    "MAX_ALONG_FIELD",
 ]
 
 BLOCK_LOG2: int = 3
@@ -91,6 +106,52 @@ DEPOSIT_METHODS: tuple[str, ...] = ("trilinear", "nearest")
 
 _CM_PER_M: float = 100.0
 
+MAX_ALONG_FIELD: float = 64.0
+"""Largest along-field voxel edge of :func:`field_aligned_frame`, in cross-field edges."""
+
+
+def field_aligned_frame(field: np.ndarray, along: float) -> np.ndarray | None:
+    """Axes of a field-aligned grid: ``SparseGrids(frame=...)`` for the field direction ``field``.
+
+    Parameters
+    ----------
+    field
+        The field direction (3,), world frame (any length; its sign does not matter).
+    along
+        Voxel edge along the field in cross-field voxel edges, in [1, :data:`MAX_ALONG_FIELD`].
+
+    Returns
+    -------
+    numpy.ndarray or None
+        ``None`` for ``along == 1`` (cubic voxels on the world axes: the grids as without a
+        frame); else F = [e₁, e₂, r b̂] (3×3, columns), b̂ the field direction pointing up (+Z, so
+        the third index grows with altitude; east for a horizontal field), e₁ the world axis least
+        parallel to b̂ (X, or Y for a nearly east–west field) made perpendicular to it, e₂ = b̂ × e₁:
+        right-handed and orthogonal, det F = r.
+
+    Examples
+    --------
+    >>> field_aligned_frame(np.array([0.0, 0.0, -1.0]), 4.0).tolist()
+    [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 4.0]]
+    """
+    along = float(along)
+    if not (np.isfinite(along) and 1.0 <= along <= MAX_ALONG_FIELD):
+        raise ValueError(f"along = {along!r} is out of range; valid range [1, {MAX_ALONG_FIELD:g}] voxel edges")
+    b = np.asarray(field, dtype=np.float64).reshape(3)
+    norm = float(np.linalg.norm(b))
+    if not (np.isfinite(norm) and norm > 0.0):
+        raise ValueError(f"field = {b.tolist()} is invalid: it must be a finite non-zero vector")
+    if along == 1.0:
+        return None
+    b = b / norm
+    if b[2] < 0.0 or (b[2] == 0.0 and (b[0] < 0.0 or (b[0] == 0.0 and b[1] < 0.0))):
+        b = -b
+    axis = np.array([1.0, 0.0, 0.0]) if abs(b[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = axis - (axis @ b) * b
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(b, e1)
+    return np.column_stack([e1, e2, along * b])
+
 
 class SparseGrids:
     """Per-line sparse voxel grids accumulating photons from emission points.
@@ -109,6 +170,10 @@ class SparseGrids:
     memory_limit_mb
         Most MB the block pool may take (``None``: no limit); a deposit that would need more
         raises :class:`GridMemoryError` (a bake then stops and writes nothing).
+    frame
+        Optional 3×3 matrix F (columns: world vector of each index axis per voxel edge; finite,
+        |det F| ≥ 10⁻⁶): voxel (i, j, k) is centred at world F (i, j, k) Δ (module notes, e.g.
+        :func:`field_aligned_frame`). ``None`` (default): F = I, cubic voxels on the world axes.
 
     Notes
     -----
@@ -138,6 +203,7 @@ class SparseGrids:
         deposit: str = "trilinear",
         dtype: type = np.float32,
         memory_limit_mb: float | None = None,
+        frame: np.ndarray | None = None,
     ) -> None:
         voxel_size_m = float(voxel_size_m)
         if not (np.isfinite(voxel_size_m) and voxel_size_m > 0.0):
@@ -156,6 +222,20 @@ class SparseGrids:
         self.deposit: str = deposit
         self.dtype = np.dtype(dtype)
         self._inv = 1.0 / voxel_size_m
+        self._frame: np.ndarray | None = None
+        self._index_from_world: np.ndarray | None = None  # F⁻¹ / Δ
+        self._det = 1.0
+        if frame is not None:
+            f = np.array(frame, dtype=np.float64)
+            if f.shape != (3, 3) or not np.isfinite(f).all() or not abs(float(np.linalg.det(f))) >= 1e-6:
+                raise ValueError(
+                    f"frame = {np.asarray(frame).tolist()!r} is invalid: it must be a finite 3x3 matrix with |det| >= 1e-6"
+                )
+            if not np.array_equal(f, np.eye(3)):
+                self._frame = f
+                self._frame.flags.writeable = False
+                self._index_from_world = np.linalg.inv(f) * self._inv
+                self._det = abs(float(np.linalg.det(f)))
         self._keys = np.empty(0, dtype=np.int64)  # sorted packed block keys
         self._slots = np.empty(0, dtype=np.int64)  # pool slot of each key
         self._data = np.zeros((0, self.n_lines, _BLOCK_VOXELS), dtype=self.dtype)
@@ -205,7 +285,10 @@ class SparseGrids:
         # Axis-major (3, N) scaled coordinates and (n_lines, N) rates: every later pass is
         # a contiguous loop.
         u = np.empty((3, n_in))
-        np.multiply(pos.T, self._inv, out=u)
+        if self._index_from_world is None:
+            np.multiply(pos.T, self._inv, out=u)
+        else:
+            np.matmul(self._index_from_world, pos.T, out=u)
         phT = np.ascontiguousarray(ph.T)
         dark = phT.sum(axis=0) == 0.0
         if dark.any():
@@ -239,8 +322,10 @@ class SparseGrids:
         self._input_photons = np.zeros(self.n_lines, dtype=np.float64)
 
     def merge(self, other: SparseGrids) -> None:
-        """Add another grid set of the same voxel size and lines into this one (block by block,
-        in ``other``'s key order: deterministic)."""
+        """Add another grid set of the same voxel size, frame and lines into this one (block by
+        block, in ``other``'s key order: deterministic)."""
+        if other.voxel_size_m != self.voxel_size_m or not np.array_equal(other.frame, self.frame):
+            raise ValueError("merge needs grids of the same voxel_size_m and frame")
         self.merge_blocks(
             other.keys,
             other.slots,
@@ -278,7 +363,7 @@ class SparseGrids:
     def _check_range(self, u: np.ndarray, margin: int) -> None:
         # Written so NaN fails too (comparisons with NaN are False).
         if not (u.min() >= 0.0 and u.max() < _INDEX_LIMIT - margin):
-            half = (_INDEX_OFFSET - 1) * self.voxel_size_m
+            half = (_INDEX_OFFSET - 1) * float(self.edges_m.min())
             if not np.isfinite(u).all():
                 raise ValueError("position_m has non-finite values at points that carry light")
             raise ValueError(
@@ -316,13 +401,19 @@ class SparseGrids:
             if n_blocks > limit:
                 raise GridMemoryError(
                     f"voxel_size_m = {self.voxel_size_m:g} m needs more than the grids' memory limit of "
-                    f"{self.memory_limit_mb:g} MB ({n_blocks} blocks of {8 * self.voxel_size_m:g} m and growing); "
+                    f"{self.memory_limit_mb:g} MB ({n_blocks} blocks of {self._block_text()} and growing); "
                     "use a larger voxel size (or more Voxel Pixels when it comes from the camera)"
+                    + ", or voxels longer along the field (grid.along_field)"
                 )
             new_cap = min(new_cap, limit)
         data = np.zeros((new_cap, self.n_lines, _BLOCK_VOXELS), dtype=self.dtype)
         data[: self._n_blocks] = self._data[: self._n_blocks]
         self._data = data
+
+    def _block_text(self) -> str:
+        if self._frame is None:
+            return f"{8 * self.voxel_size_m:g} m"
+        return " x ".join(f"{8 * e:.6g}" for e in self.edges_m) + " m"
 
     # ------------------------------------------------------------------ read-out
 
@@ -353,8 +444,43 @@ class SparseGrids:
 
     @property
     def voxel_volume_cm3(self) -> float:
-        """Voxel volume :math:`\\Delta^3` in cm³."""
-        return (self.voxel_size_m * _CM_PER_M) ** 3
+        """Voxel volume :math:`|\\det F|\\,\\Delta^3` in cm³ (Δ³ without a frame)."""
+        return (self.voxel_size_m * _CM_PER_M) ** 3 * self._det
+
+    @property
+    def frame(self) -> np.ndarray:
+        """The index axes' world vectors per voxel edge, F (3×3, columns; read-only; the identity
+        without a frame)."""
+        if self._frame is None:
+            identity = np.eye(3)
+            identity.flags.writeable = False
+            return identity
+        return self._frame
+
+    @property
+    def has_frame(self) -> bool:
+        """Whether the grids carry a frame other than the identity (e.g. field-aligned)."""
+        return self._frame is not None
+
+    @property
+    def index_to_world(self) -> np.ndarray:
+        """4×4 affine matrix taking index coordinates (i, j, k, 1) to world metres (voxel centres):
+        F Δ and no translation (the OpenVDB transform of :func:`physics.vdb.write_grids`)."""
+        m = np.eye(4)
+        m[:3, :3] = self.frame * self.voxel_size_m
+        return m
+
+    @property
+    def edges_m(self) -> np.ndarray:
+        """World length of a voxel along each index axis, metres (3,): Δ |F e_a|."""
+        return np.linalg.norm(self.frame, axis=0) * self.voxel_size_m
+
+    def world_to_index(self, position_m: np.ndarray) -> np.ndarray:
+        """Index coordinates (…, 3) of world points (…, 3): voxel centres at integers."""
+        pos = np.asarray(position_m, dtype=np.float64)
+        if self._index_from_world is None:
+            return pos * self._inv
+        return pos @ self._index_from_world.T
 
     @property
     def n_blocks(self) -> int:
@@ -443,7 +569,7 @@ class SparseGrids:
         numpy.ndarray
             VER in photons cm⁻³ s⁻¹, shape (n_lines, nx, ny, nz) float64; zero where no
             block is allocated. Voxel [l, a, b, c] has its centre at world
-            ``(index_min + (a, b, c)) * voxel_size_m``.
+            ``voxel_centre_m(index_min + (a, b, c))``.
         """
         lo = np.asarray(index_min, dtype=np.int64).reshape(3)
         shape = tuple(int(s) for s in shape)
@@ -466,7 +592,8 @@ class SparseGrids:
         return out
 
     def vertical_columns_rayleigh(self) -> tuple[np.ndarray, np.ndarray]:
-        r"""Vertical (along +Z) column emission of every (i, j) voxel column, in rayleighs.
+        r"""Vertical (along +Z) column emission of every (i, j) voxel column, in rayleighs (with a
+        frame: along the third index axis, as the vertical column of the height it spans).
 
         Returns
         -------
@@ -485,7 +612,9 @@ class SparseGrids:
         acc = np.zeros((bxy.shape[0], self.n_lines, BLOCK_SIZE, BLOCK_SIZE))
         np.add.at(acc, inv.reshape(-1), per_block)
         # photons s^-1 in a column of cross-section Δ² -> photons cm^-2 s^-1 -> R
-        acc *= 1.0 / ((self.voxel_size_m * _CM_PER_M) ** 2 * 1.0e6)
+        # (With a frame: columns along the third index axis, whose voxels rise by F[2, 2] Δ: the
+        # light of a field line's voxels over the vertical column it spans.)
+        acc *= abs(float(self.frame[2, 2])) * self.voxel_size_m * _CM_PER_M / (self.voxel_volume_cm3 * 1.0e6)
         acc = acc.transpose(0, 2, 3, 1).reshape(-1, self.n_lines)
         loc = np.stack(np.meshgrid(np.arange(BLOCK_SIZE), np.arange(BLOCK_SIZE), indexing="ij"), -1).reshape(-1, 2)
         ij = (bxy[:, None, :] + loc[None]).reshape(-1, 2)
@@ -500,13 +629,19 @@ class SparseGrids:
         return sample_grids(self, position_m)
 
     def voxel_centre_m(self, index: np.ndarray) -> np.ndarray:
-        """World position in metres of the centre of voxel(s) ``index`` (…, 3): ``index * voxel_size_m``."""
-        return np.asarray(index, dtype=np.float64) * self.voxel_size_m
+        """World position in metres of the centre of voxel(s) ``index`` (…, 3): F ``index`` Δ
+        (``index * voxel_size_m`` without a frame)."""
+        idx = np.asarray(index, dtype=np.float64)
+        if self._frame is None:
+            return idx * self.voxel_size_m
+        return (idx @ self._frame.T) * self.voxel_size_m
 
     def __repr__(self) -> str:
         return (
             f"SparseGrids(voxel_size_m={self.voxel_size_m:g}, n_lines={self.n_lines}, "
-            f"deposit={self.deposit!r}, blocks={self._n_blocks}, points={self._n_points})"
+            f"deposit={self.deposit!r}, blocks={self._n_blocks}, points={self._n_points}"
+            + (f", edges_m={np.round(self.edges_m, 3).tolist()}" if self._frame is not None else "")
+            + ")"
         )
 
 

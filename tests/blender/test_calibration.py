@@ -188,3 +188,89 @@ def test_twice_the_path_displays_twice_the_light(addon, tmp_path):
     bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)  # only the thick slab in view
     thick, _, _ = render_slab(addon, tmp_path, 1, thickness_m=2 * SLAB_THICKNESS_M)
     np.testing.assert_allclose(thick.mean(axis=0), 2.0 * thin.mean(axis=0), rtol=2e-3)
+
+
+# -- field-aligned grids: the voxels follow B (tilted) and are 4x longer along it ---------------
+
+ALIGNED_FIELD = (0.21, -0.16, -0.965)  # downward, ~75° inclination, some declination
+ALIGNED_ALONG = 4.0
+
+
+def write_aligned_slab(addon, path, normal_axis, ver, layers):
+    """A uniform slab of ``layers`` voxels across index axis ``normal_axis`` of field-aligned grids,
+    ±6 km laterally (the camera's central pixels see ±4.5 km, its corners lie beyond ±8 km),
+    centred on that axis' world direction at DISTANCE_M; 557.7 nm only.
+    Returns the grids and the slab's thickness along its normal in metres."""
+    voxels = module(addon, "physics.voxels")
+    frame = voxels.field_aligned_frame(np.array(ALIGNED_FIELD), ALIGNED_ALONG)
+    grids = voxels.SparseGrids(VOXEL_M, deposit="nearest", frame=frame)
+    edge = float(grids.edges_m[normal_axis])
+    first = round(DISTANCE_M / edge)
+    axes = [np.arange(-n, n + 1) for n in np.round(6000.0 / grids.edges_m).astype(int)]
+    axes[normal_axis] = np.arange(first, first + layers)
+    index = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    photons = np.zeros((len(index), 3))
+    photons[:, 1] = ver * grids.voxel_volume_cm3
+    grids.add(grids.voxel_centre_m(index), photons)
+    module(addon, "physics.vdb").write_grids(path, grids, {"seed": 0, "parameter_hash": "slab", "version": 1})
+    return grids, layers * edge
+
+
+@pytest.mark.parametrize("normal_axis, layers", [(0, 4), (2, 1)], ids=["across-B", "along-B"])
+def test_field_aligned_slab_renders_its_analytic_luminance(addon, tmp_path, normal_axis, layers):
+    # The rotated, stretched transform is the file's own: Blender's volume object must place the
+    # voxels by it and Cycles step through them (along B: a slab one 2 km voxel thick, seen along
+    # its long edge) to the same analytic luminance as the axis-aligned slab, within 1 %.
+    from mathutils import Matrix
+
+    scene = bpy.context.scene
+    path = tmp_path / f"aligned_{normal_axis}.vdb"
+    ver = 3.0e5
+    grids, thickness = write_aligned_slab(addon, path, normal_axis, ver, layers)
+    scene_build = module(addon, "aurora_addon.scene_build")
+    scene.aurora_sky.use_extinction = False
+    obj = scene_build.create_aurora_object(bpy.context, path, name="Aligned slab")
+    # The camera at the origin looks along the slab's normal (a column of the frame).
+    forward = grids.frame[:, normal_axis] / np.linalg.norm(grids.frame[:, normal_axis])
+    helper = np.array([0.0, 0.0, 1.0]) if abs(forward[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    right = np.cross(forward, helper)
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    camera_data = bpy.data.cameras.new("Calibration")
+    camera_data.lens = 200.0
+    camera_data.clip_end = 1e6
+    camera = bpy.data.objects.new("Calibration", camera_data)
+    camera.matrix_world = Matrix(
+        [[*right, 0.0], [*up, 0.0], [*(-forward), 0.0], [0.0, 0.0, 0.0, 1.0]]
+    ).transposed()  # columns: camera X = right, Y = up, Z = -forward
+    bpy.context.collection.objects.link(camera)
+    scene.camera = camera
+    scene.world = bpy.data.worlds.new("Black")
+    scene.world.color = (0.0, 0.0, 0.0)
+    if scene.world.node_tree is not None:
+        scene.world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.0
+    scene_build.configure_cycles(scene, samples=16, resolution=(24, 24))
+    scene.cycles.use_denoising = False
+    scene.view_settings.view_transform = "Standard"
+    scene.render.image_settings.file_format = "OPEN_EXR"
+    scene.render.image_settings.color_depth = "32"
+    scene.render.filepath = str(tmp_path / f"aligned_{normal_axis}.exr")
+    bpy.ops.render.render(write_still=True)
+    image = bpy.data.images.load(scene.render.filepath)
+    pixels = np.array(image.pixels[:], dtype=np.float64).reshape(24, 24, 4)[..., :3]
+    bpy.data.images.remove(image)
+    gain = obj.data.materials[0].node_tree.nodes[scene_build.EXPOSURE_NODE].outputs[0].default_value
+    xyz = display_xyz(pixels[CENTRE, CENTRE].reshape(-1, 3).mean(axis=0), "Linear Rec.709") / gain
+    expected = analytic_luminance(5577, ver, thickness)
+    print(
+        f"field-aligned slab ({'across' if normal_axis == 0 else 'along'} B): displayed / analytic = {xyz[1] / expected:.5f}"
+    )
+    record_test_figure(
+        "calibration_field_aligned",
+        bpy.app.version_string,
+        {f"{'across' if normal_axis == 0 else 'along'} B": round(xyz[1] / expected, 5)},
+        "tests/blender/test_calibration.py::test_field_aligned_slab_renders_its_analytic_luminance",
+    )
+    assert xyz[1] == pytest.approx(expected, rel=1e-2)
+    # Placed by the file's transform: the slab's light is in the centre, none at the image's corners
+    assert pixels[0, 0].max() < 1e-3 * pixels[CENTRE, CENTRE].max()

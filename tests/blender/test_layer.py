@@ -136,15 +136,20 @@ def test_layer_equals_converged_cycles(addon, tmp_path, preset, quality, camera)
     assert l2 <= 0.02 and mean <= 0.01
 
 
-def test_a_lone_voxel_renders_where_the_layer_puts_it(addon, tmp_path):
+@pytest.mark.parametrize("along", [1.0, 4.0], ids=["cubic", "field-aligned"])
+def test_a_lone_voxel_renders_where_the_layer_puts_it(addon, tmp_path, along):
     """One voxel 100 km north and 100 km up, a 200 mm lens: the same flux and where Cycles draws it.
 
     Blender 4.5's Cycles draws a .vdb half a voxel off (aurora_addon.layer.CYCLES_HALF_VOXEL_OFFSET,
     which the layer follows there: without it a lone voxel on the horizon moved by 1.13 px, 508 m).
     Measured here: Cycles/layer flux 1.001 on 5.3, 0.993 on 4.5 (whole auroras agree within 0.15 %
-    on both, above)."""
-    g = module(addon, "physics.voxels").SparseGrids(1000.0, deposit="nearest")
-    g.add(np.array([[0.0, 100e3, 100e3]]), np.array([[0.0, 1e27, 0.0]]))  # 45° up: little extinction
+    on both, above). The field-aligned voxel (1 × 1 × 4 km, its long axis along a tilted B, the
+    file's own transform) must land where Cycles draws it too, along and across the field."""
+    voxels = module(addon, "physics.voxels")
+    frame = voxels.field_aligned_frame(np.array([0.21, -0.16, -0.965]), along)
+    g = voxels.SparseGrids(1000.0, deposit="nearest", frame=frame)
+    centre = g.voxel_centre_m(np.round(g.world_to_index(np.array([0.0, 100e3, 100e3]))))
+    g.add(centre[None], np.array([[0.0, 1e27, 0.0]]))  # 45° up: little extinction
     path = tmp_path / "one.vdb"
     module(addon, "physics.vdb").write_grids(path, g, {"seed": 0, "parameter_hash": "one", "version": 1})
     obj = module(addon, "aurora_addon.scene_build").create_aurora_object(bpy.context, path, name="One")
@@ -155,13 +160,17 @@ def test_a_lone_voxel_renders_where_the_layer_puts_it(addon, tmp_path):
     layer = layer_pixels(addon, scene)[..., 1]
     cycles = cycles_pixels(addon, scene, tmp_path / "one.exr", samples=64)[..., 1]
     ratio = cycles.sum() / layer.sum()
-    columns_l, columns_c = layer.sum(axis=0), cycles.sum(axis=0)
-    centroid_l, centroid_c = (
-        (np.arange(40) * columns_l).sum() / columns_l.sum(),
-        (np.arange(40) * columns_c).sum() / columns_c.sum(),
+    centroids = []
+    for axis in (0, 1):  # columns, then rows
+        for image in (layer, cycles):
+            profile = image.sum(axis=axis)
+            centroids.append((np.arange(40) * profile).sum() / profile.sum())
+    print(
+        f"lone voxel (along {along:g}): Cycles/layer flux {ratio:.4f}, column centroids {centroids[0]:.2f} / "
+        f"{centroids[1]:.2f} px, row centroids {centroids[2]:.2f} / {centroids[3]:.2f} px"
     )
-    print(f"lone voxel: Cycles/layer flux {ratio:.4f}, column centroids {centroid_l:.2f} / {centroid_c:.2f} px")
-    assert ratio == pytest.approx(1.0, abs=0.025) and abs(centroid_l - centroid_c) < 0.1
+    assert ratio == pytest.approx(1.0, abs=0.025)
+    assert abs(centroids[0] - centroids[1]) < 0.1 and abs(centroids[2] - centroids[3]) < 0.1
 
 
 def test_motion_blur_spreads_the_layer_as_cycles_spreads_the_volume(addon, tmp_path):

@@ -164,3 +164,43 @@ def test_splat_bad_input_names_the_parameter(kwargs, name):
     lens = args.pop("lens_mm")
     with pytest.raises(ValueError, match=name):
         splat_image_rayleigh(g, (0.0, 0.0, 0.0), 4, 4, lens, 36.0, forward, up, **args)
+
+
+def _aligned_slab(along=4.0, voxel_m=1000.0, ver=1000.0):
+    """The face-on slab of _slab, deposited into field-aligned grids (B tilted 13° from vertical)."""
+    from physics.voxels import field_aligned_frame
+
+    g = SparseGrids(voxel_m, n_lines=1, frame=field_aligned_frame(np.array([0.2, 0.1, -0.975]), along))
+    s = voxel_m / 4
+    xy = np.stack(np.meshgrid(np.arange(-40e3, 40e3, s), np.arange(-40e3, 40e3, s)), -1).reshape(-1, 2)
+    for z in np.arange(100e3 + s / 2, 110e3, s):
+        g.add(np.column_stack([xy, np.full(len(xy), z)]), np.full((len(xy), 1), ver * s**3 * 1e6))
+    return g
+
+
+@pytest.mark.parametrize("along", [2.0, 4.0])
+def test_field_aligned_slab_is_its_column_brightness_by_rays_and_by_splats(along):
+    # 1000 cm^-3 s^-1 over 10 km = 1 kR seen face-on, whatever the voxels' shape and tilt.
+    g = _aligned_slab(along)
+    assert g.has_frame and g.edges_m[2] == pytest.approx(1000.0 * along)
+    forward, up = camera_basis(90.0)
+    rays = image_rayleigh(g, (0.0, 0.0, 0.0), 3, 3, 500.0, 36.0, forward, up)
+    splat = splat_image_rayleigh(g, (0.0, 0.0, 0.0), 3, 3, 500.0, 36.0, forward, up)
+    np.testing.assert_allclose(rays[..., 0], 1000.0, rtol=5e-3)
+    np.testing.assert_allclose(splat[..., 0], 1000.0, rtol=5e-3)
+    # sampling is trilinear along the frame's axes: the voxel centres read their own values
+    lo, _ = g.index_bbox()
+    idx = lo + np.array([[40, 40, 3], [41, 40, 3], [40, 40, 4]])
+    centres = g.voxel_centre_m(idx)
+    dense = np.array([g.dense(i, (1, 1, 1))[0, 0, 0, 0] for i in idx])
+    np.testing.assert_allclose(g.sample(centres)[:, 0], dense, rtol=1e-6)
+    mid = g.sample(0.5 * (centres[0] + centres[2])[None])[0, 0]
+    assert mid == pytest.approx(0.5 * (dense[0] + dense[2]), rel=1e-6)
+
+
+def test_field_aligned_grids_image_like_cubic_grids_on_a_smooth_field():
+    cubic, aligned = _slab(1000.0, half_width=40e3), _aligned_slab(4.0)
+    forward, up = camera_basis(60.0)
+    a = splat_image_rayleigh(aligned, (0.0, 0.0, 0.0), 32, 18, 16.0, 36.0, forward, up, lattice_m=500.0)[..., 0]
+    c = splat_image_rayleigh(cubic, (0.0, 0.0, 0.0), 32, 18, 16.0, 36.0, forward, up, lattice_m=500.0)[..., 0]
+    assert np.linalg.norm(a - c) / np.linalg.norm(c) < 0.03

@@ -52,6 +52,16 @@ def test_one_and_two_workers_and_any_chunk_size_give_the_same_grids(parallel_alw
     assert info2["workers_peak_rss_mb"] > 0 or not hasattr(__import__("os"), "getuid")
 
 
+def test_field_aligned_grids_are_the_same_bit_for_bit_on_one_and_two_workers(parallel_always):
+    params = _params(**{"grid.along_field": 4.0, "grid.voxel_size_m": 1000.0})
+    one, _ = bake_mod.bake_grids(params, workers=1)
+    two, _ = bake_mod.bake_grids(params, workers=2)
+    assert one.has_frame and two.has_frame and np.array_equal(one.frame, two.frame)
+    assert one.edges_m.tolist() == pytest.approx([1000.0, 1000.0, 4000.0])
+    assert _digest(one) == _digest(two)
+    np.testing.assert_allclose(one.total_photons(), one.input_photons, rtol=1e-5)
+
+
 def test_motion_blur_tasks_cover_every_instant(parallel_always):
     params = _params(**{"sheet.drift_kms": [1.0, 0.0], "grid.shutter_s": 4.0})
     plan = resolve(params)
@@ -90,6 +100,9 @@ def test_memory_guard_refuses_a_parallel_bake_clearly(tmp_path, parallel_always)
 
     with pytest.raises(GridMemoryError, match=r"voxel_size_m = 2000 m needs more than the grids' memory limit"):
         bake_mod.bake(_params(), tmp_path / "a.vdb", workers=2, memory_limit_mb=0.01)
+    assert not (tmp_path / "a.vdb").exists()
+    with pytest.raises(GridMemoryError, match=r"voxel_size_m = 2000 m needs more .* x 64000 m and growing"):
+        bake_mod.bake(_params(**{"grid.along_field": 4.0}), tmp_path / "a.vdb", workers=2, memory_limit_mb=0.01)
     assert not (tmp_path / "a.vdb").exists()
 
 

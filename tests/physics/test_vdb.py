@@ -179,3 +179,26 @@ def test_read_sparse_gives_back_every_voxel_across_slabs(tmp_path, monkeypatch):
     with pytest.raises(ValueError, match="not a readable OpenVDB"):
         (tmp_path / "bad.vdb").write_bytes(b"nope")
         vdb.read_sparse(tmp_path / "bad.vdb")
+
+
+def test_field_aligned_grids_are_written_with_their_transform_and_read_back(tmp_path):
+    from physics.voxels import field_aligned_frame
+
+    frame = field_aligned_frame(np.array([0.17, -0.14, -0.975]), 4.0)
+    g = SparseGrids(250.0, frame=frame)
+    rng = np.random.default_rng(12)
+    g.add(rng.normal(size=(3000, 3)) * [10e3, 3e3, 20e3] + [0.0, 200e3, 110e3], rng.random((3000, 3)) * 1e18)
+    path = tmp_path / "aligned.vdb"
+    vdb.write_grids(path, g, META)
+    info = vdb.read_grids(path)["emission_5577"]
+    # OpenVDB's own transform puts index (i, j, k) where the grids do (voxel centres), 1 km along B
+    ijk = np.array([3.0, -7.0, 440.0])
+    np.testing.assert_allclose(info["index_to_world"](ijk), g.voxel_centre_m(ijk), atol=1e-6)
+    np.testing.assert_allclose(info["voxel_size_m"], [250.0, 250.0, 1000.0])
+    back = vdb.read_sparse(path)
+    assert back.has_frame and np.array_equal(back.frame, g.frame) and back.voxel_size_m == 250.0
+    assert back.active_voxel_count() == g.active_voxel_count()
+    lo, hi = g.index_bbox()
+    shape = tuple(int(s) for s in hi - lo + 1)
+    np.testing.assert_allclose(back.dense(lo, shape), g.dense(lo, shape), rtol=1e-6)
+    np.testing.assert_allclose(back.total_photons(), g.total_photons(), rtol=1e-5)

@@ -204,3 +204,85 @@ def test_trilinear_zero_fraction_at_block_face_allocates_no_neighbour():
     g.add(np.array([[7.0, 15.0, -1.0]]), np.array([[2.0]]))  # voxel centre, in-block offset 7 on all axes
     assert g.n_blocks == 1 and g.active_voxel_count() == 1
     assert g.dense((7, 15, -1), (1, 1, 1))[0, 0, 0, 0] * g.voxel_volume_cm3 == pytest.approx(2.0, rel=1e-6)
+
+
+# -- field-aligned grids (a frame: voxels along B longer than across) ---------------------------
+
+B_TILTED = np.array([0.17, -0.14, -0.975])  # downward, ~77° inclination, some declination
+
+
+def test_field_aligned_frame_is_orthogonal_right_handed_and_along_b_pointing_up():
+    from physics.voxels import field_aligned_frame
+
+    f = field_aligned_frame(B_TILTED, 4.0)
+    b = B_TILTED / np.linalg.norm(B_TILTED)
+    np.testing.assert_allclose(f[:, 2], -4.0 * b)  # the third axis along B, upward, 4 edges long
+    np.testing.assert_allclose(f.T @ f, np.diag([1.0, 1.0, 16.0]), atol=1e-12)
+    assert np.linalg.det(f) == pytest.approx(4.0)
+    assert field_aligned_frame(B_TILTED, 1.0) is None  # cubic: the grids as without a frame
+    horizontal = field_aligned_frame(np.array([0.0, -1.0, 0.0]), 2.0)  # a horizontal (equatorial) field
+    assert np.linalg.det(horizontal) == pytest.approx(2.0) and horizontal[1, 2] == pytest.approx(2.0)
+    for bad in (0.5, 65.0, float("nan")):
+        with pytest.raises(ValueError, match="along = .* valid range \\[1, 64\\]"):
+            field_aligned_frame(B_TILTED, bad)
+    with pytest.raises(ValueError, match="field"):
+        field_aligned_frame(np.zeros(3), 4.0)
+
+
+def test_field_aligned_deposit_conserves_light_and_keeps_the_centroid():
+    from physics.voxels import field_aligned_frame
+
+    rng = np.random.default_rng(3)
+    frame = field_aligned_frame(B_TILTED, 4.0)
+    g = SparseGrids(100.0, frame=frame)
+    pts = rng.normal(size=(5000, 3)) * [3000.0, 3000.0, 20000.0] + [1e4, -5e3, 110e3]
+    ph = rng.random((5000, 3))
+    g.add(pts, ph)
+    assert g.voxel_volume_cm3 == pytest.approx(4.0 * (100.0 * 100.0) ** 3)
+    np.testing.assert_allclose(g.total_photons(), ph.sum(axis=0), rtol=1e-5)
+    lo, hi = g.index_bbox()
+    d = g.dense(lo, tuple(hi - lo + 1))[0] * g.voxel_volume_cm3
+    idx = np.stack(np.meshgrid(*[np.arange(a, b + 1) for a, b in zip(lo, hi)], indexing="ij"), -1)
+    centroid = (d[..., None] * g.voxel_centre_m(idx)).sum(axis=(0, 1, 2)) / d.sum()
+    expected = (ph[:, 0, None] * pts).sum(axis=0) / ph[:, 0].sum()
+    np.testing.assert_allclose(centroid, expected, atol=1e-3)  # trilinear moves no centroid
+    # the index space follows the field: a point moved 400 m along B moves one index along axis 3
+    p0 = np.array([[1e4, -5e3, 110e3]])
+    b_up = -B_TILTED / np.linalg.norm(B_TILTED)
+    np.testing.assert_allclose(g.world_to_index(p0 + 400.0 * b_up) - g.world_to_index(p0), [[0.0, 0.0, 1.0]], atol=1e-9)
+    np.testing.assert_allclose(g.voxel_centre_m(g.world_to_index(p0)), p0, atol=1e-6)
+
+
+def test_field_aligned_grids_use_fewer_blocks_for_a_field_line():
+    from physics.voxels import field_aligned_frame
+
+    b_up = -B_TILTED / np.linalg.norm(B_TILTED)
+    line = np.array([0.0, 0.0, 100e3]) + np.linspace(0.0, 150e3, 20000)[:, None] * b_up
+    cubic, aligned = SparseGrids(100.0), SparseGrids(100.0, frame=field_aligned_frame(B_TILTED, 8.0))
+    for g in (cubic, aligned):
+        g.add(line, np.ones((len(line), 3)))
+    assert aligned.n_blocks * 8 <= cubic.n_blocks
+
+
+def test_frame_is_checked_and_merge_needs_the_same_frame():
+    from physics.voxels import field_aligned_frame
+
+    for bad in (np.zeros((3, 3)), np.eye(2), np.full((3, 3), np.nan)):
+        with pytest.raises(ValueError, match="frame = .* invalid"):
+            SparseGrids(100.0, frame=bad)
+    assert not SparseGrids(100.0, frame=np.eye(3)).has_frame
+    a, b = SparseGrids(100.0, frame=field_aligned_frame(B_TILTED, 4.0)), SparseGrids(100.0)
+    with pytest.raises(ValueError, match="same voxel_size_m and frame"):
+        a.merge(b)
+
+
+def test_memory_guard_refuses_field_aligned_grids_with_a_clear_message():
+    from physics.voxels import GridMemoryError, field_aligned_frame
+
+    g = SparseGrids(100.0, frame=field_aligned_frame(B_TILTED, 4.0), memory_limit_mb=0.05)
+    pts = np.random.default_rng(1).uniform(-5e4, 5e4, size=(20000, 3)) + [0.0, 0.0, 2e5]
+    with pytest.raises(
+        GridMemoryError,
+        match=r"voxel_size_m = 100 m needs more than the grids' memory limit of 0.05 MB .*800 x 800 x 3200 m",
+    ):
+        g.add(pts, np.ones((len(pts), 3)))
