@@ -235,15 +235,17 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
         "voxel_auto": BoolProperty(
             name="Voxel Size from Camera",
             description="Set the voxel edge from the scene camera's pixel footprint at the nearest emission "
-            "(Voxel Pixels footprints, snapped to quarter octaves, 100 m - 4 km)",
+            "(Voxel Pixels footprints, snapped to quarter octaves, 100 m - 4 km), in field-aligned grids "
+            "whose voxels are 4 times longer along the magnetic field",
             default=False,
             update=_on_setting_changed,
         ),
         "voxel_pixels": FloatProperty(
             name="Voxel Pixels",
-            description="Voxel edge in pixel footprints when the size comes from the camera: a third keeps "
-            "the voxels' image error under 2 % (docs/performance.md); larger bakes faster and softer",
-            default=1.0 / 3.0,
+            description="Voxel edge across the field in pixel footprints when the size comes from the camera: "
+            "two thirds keep the default preset's voxel error near 1 % at 960x540 (docs/performance.md); "
+            "larger bakes faster and softer",
+            default=2.0 / 3.0,
             min=0.1,
             max=4.0,
             update=_on_setting_changed,

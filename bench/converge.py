@@ -9,9 +9,12 @@ noise (``physics.lineofsight.splat_image_rayleigh``, lines combined with the mat
 -   **beam noise**: one beam stream's own noise, ``‖I_A − I_B‖ / (√2 ‖Ī‖)`` over two independent
     streams A and B (other beams and diffusion draws, the same sheets), at the camera voxel
     and 1, 4, 8 beams per start point;
--   **voxel error**: the systematic relative L2 difference from a finer reference
-    (``--reference-m``, half the camera voxel), the beams' noise removed with the two streams
-    (``bias² = ‖(Δ_A + Δ_B)/2‖² − ‖Δ_A − Δ_B‖²/4``, as ``bench/voxel_error.py``);
+-   **voxel error**: the systematic relative L2 difference from a finer reference (cubic voxels of
+    1/6 pixel footprint at the nearest emission), the beams' noise removed with the two streams
+    (``bias² = ‖(Δ_A + Δ_B)/2‖² − ‖Δ_A − Δ_B‖²/4``, as ``bench/voxel_error.py``), for cubic voxels
+    (the preset's, and 4/3, 2/3, 1/3 footprint) and field-aligned ones (``--aligned``: cross-field
+    edge in footprints × ``grid.along_field``; the first is the camera default,
+    ``physics.camera.DEFAULT_PIXELS_PER_VOXEL`` × ``DEFAULT_ALONG_FIELD``);
 -   **bake seconds and peak memory** of the full frame: ``physics.bake.bake`` (with the .vdb
     write) in a fresh process per setting, peak RSS of the bake process plus its largest worker;
     "refused" where the grids pass the 2 GB guard.
@@ -26,7 +29,9 @@ Writes ``bench/results/converge.json``, the section between the ``converge`` mar
 ``docs/performance.md`` and ``docs/converge.png`` (matplotlib, dev-only).
 
 Usage: ``python bench/converge.py [--presets folded_curtain,rayed_arc,corona] [--tile 64x36]
-[--write]`` (``make bench-converge``; tens of minutes on two cores).
+[--aligned 0.667x4,0.333x8] [--write]`` (``make bench-converge``; tens of minutes on two cores).
+With ``--write`` and a subset of the presets, the other presets' entries of the previous results
+are kept (each entry records its own date and load).
 """
 
 from __future__ import annotations
@@ -52,7 +57,14 @@ sys.path.insert(0, str(REPO / "bench"))
 from voxel_error import beam_noise, rgb_weights, voxel_error, with_stream  # noqa: E402
 
 from physics import bake as physics_bake  # noqa: E402
-from physics.camera import View, nearest_emission_distance_m, pixel_angle_rad, voxel_size_for_camera  # noqa: E402
+from physics.camera import (  # noqa: E402
+    DEFAULT_ALONG_FIELD,
+    DEFAULT_PIXELS_PER_VOXEL,
+    View,
+    nearest_emission_distance_m,
+    pixel_angle_rad,
+    voxel_size_for_camera,
+)
 from physics.lineofsight import camera_basis, splat_image_rayleigh  # noqa: E402
 from physics.params import load_preset, with_overrides  # noqa: E402
 
@@ -157,7 +169,7 @@ def full_frame_bake(params, fresh: bool = False) -> dict:
     """``bake`` of the whole frame in a fresh process: seconds, CPU, peak RSS (MB), or refused."""
     cache = json.loads(FRAMES.read_text(encoding="utf-8")) if FRAMES.is_file() else {}
     key = params.parameter_hash()
-    if key in cache and not fresh:
+    if key in cache and not ((fresh or FRESH_FRAMES) and key not in _MEASURED):
         return cache[key]
     result = subprocess.run(
         [sys.executable, "-c", _CHILD, str(REPO), json.dumps(params.to_dict())],
@@ -166,27 +178,55 @@ def full_frame_bake(params, fresh: bool = False) -> dict:
         check=True,
     )
     cache[key] = json.loads(result.stdout.strip().splitlines()[-1])
+    _MEASURED.add(key)
     FRAMES.parent.mkdir(exist_ok=True)
     FRAMES.write_text(json.dumps(cache, indent=1, sort_keys=True), encoding="utf-8")
     return cache[key]
 
 
-def study(preset: str, tile: tuple[int, int], per_points: list[int], voxel_per_point: int, log) -> dict:
+def _grid(size: float, along: float) -> dict:
+    """The overrides of a voxel row: cubic (along 1) or field-aligned."""
+    return {"grid.voxel_size_m": size} | ({"grid.along_field": along} if along > 1.0 else {})
+
+
+FRESH_FRAMES = False
+"""Re-measure full-frame bakes already in :data:`FRAMES` (``--fresh-frames``), once per run."""
+_MEASURED: set[str] = set()
+
+
+def study(
+    preset: str,
+    tile: tuple[int, int],
+    per_points: list[int],
+    voxel_per_point: int,
+    log,
+    aligned: list[tuple[float, float]] | None = None,
+) -> dict:
     base = load_preset(preset)
     pitch = PITCH_DEG.get(preset, 24.0)
     angle = pixel_angle_rad(LENS_MM, SENSOR_MM, WIDTH)
     footprint = nearest_emission_distance_m(base, CAMERA_M) * angle
-    camera_voxel = voxel_size_for_camera(base, CAMERA_M, angle)
-    reference = camera_voxel / 2.0
+    # Cubic rows from the third-of-a-footprint voxel (the earlier camera rule), reference half of it.
+    third = voxel_size_for_camera(base, CAMERA_M, angle, pixels_per_voxel=1.0 / 3.0)
+    reference = third / 2.0
+    aligned = aligned or [(DEFAULT_PIXELS_PER_VOXEL, DEFAULT_ALONG_FIELD)]
+    # The camera default (first aligned row): what make render and voxel_auto bake.
+    camera_voxel = voxel_size_for_camera(base, CAMERA_M, angle, pixels_per_voxel=aligned[0][0])
+    camera_along = aligned[0][1]
     direction = brightest_direction(base, pitch)
     cam = tile_camera(direction, tile)
     lattice = footprint
-    sizes = sorted({base.grid.voxel_size_m, 4 * camera_voxel, 2 * camera_voxel, camera_voxel}, reverse=True)
+    rows = [(size, 1.0) for size in sorted({base.grid.voxel_size_m, 4 * third, 2 * third, third}, reverse=True)]
+    rows += [(voxel_size_for_camera(base, CAMERA_M, angle, pixels_per_voxel=k), a) for k, a in aligned]
+    rows = list(dict.fromkeys(rows))
     out = {
         "preset": preset,
+        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        "load_average_1min": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None,
         "pitch_deg": pitch,
         "footprint_m": footprint,
         "camera_voxel_m": camera_voxel,
+        "camera_along_field": camera_along,
         "reference_m": reference,
         "tile_px": list(tile),
         "tile_direction": direction.tolist(),
@@ -194,24 +234,28 @@ def study(preset: str, tile: tuple[int, int], per_points: list[int], voxel_per_p
         "beams": [],
     }
 
-    def images(size, per_point):
-        p = with_overrides(base, {"grid.voxel_size_m": size, "beams.per_point": per_point})
+    def images(size, per_point, along=1.0):
+        p = with_overrides(base, _grid(size, along) | {"beams.per_point": per_point})
         t0 = time.perf_counter()
         pair = [tile_image(p, s, cam, tile, lattice) for s in (0, 1)]
-        log(f"  {preset}: {size:.0f} m, {per_point} beams/point imaged in {time.perf_counter() - t0:.0f} s")
+        log(
+            f"  {preset}: {size:.0f} m x {along:g} along B, {per_point} beams/point imaged in "
+            f"{time.perf_counter() - t0:.0f} s"
+        )
         return pair
 
     ref = images(reference, voxel_per_point)
     camera_pair = None
-    for size in sizes:
-        pair = images(size, voxel_per_point)
-        if size == camera_voxel:
+    for size, along in rows:
+        pair = images(size, voxel_per_point, along)
+        if (size, along) == (camera_voxel, camera_along):
             camera_pair = pair
         error, se = voxel_error(pair, ref)
-        frame = full_frame_bake(with_overrides(base, {"grid.voxel_size_m": size}))
+        frame = full_frame_bake(with_overrides(base, _grid(size, along)))
         out["voxel"].append(
             {
                 "voxel_m": size,
+                "along_field": along,
                 "edge_per_footprint": size / footprint,
                 "voxel_error": error,
                 "voxel_error_se": se,
@@ -222,10 +266,18 @@ def study(preset: str, tile: tuple[int, int], per_points: list[int], voxel_per_p
         )
         log(f"    voxel error {error:.2%} ± {se:.2%}, frame bake {frame}")
     for per_point in per_points:
-        pair = camera_pair if per_point == voxel_per_point else images(camera_voxel, per_point)
-        frame = full_frame_bake(with_overrides(base, {"grid.voxel_size_m": camera_voxel, "beams.per_point": per_point}))
+        pair = camera_pair if per_point == voxel_per_point else images(camera_voxel, per_point, camera_along)
+        frame = full_frame_bake(
+            with_overrides(base, _grid(camera_voxel, camera_along) | {"beams.per_point": per_point})
+        )
         out["beams"].append(
-            {"per_point": per_point, "voxel_m": camera_voxel, "beam_noise": beam_noise(pair), "frame": frame}
+            {
+                "per_point": per_point,
+                "voxel_m": camera_voxel,
+                "along_field": camera_along,
+                "beam_noise": beam_noise(pair),
+                "frame": frame,
+            }
         )
         log(f"    {per_point} beams/point: beam noise {beam_noise(pair):.1%}, frame bake {frame}")
     return out
@@ -235,6 +287,40 @@ def _frame_text(frame: dict) -> tuple[str, str]:
     if "refused" in frame:
         return "refused (> 2 GB)", "—"
     return f"{frame['seconds']:.1f}", f"{frame['peak_rss_mb']:.0f}"
+
+
+def _goal(goal: dict) -> str:
+    """The goal's verdict, criterion by criterion, from the camera default's rows."""
+    row = next(
+        (
+            v
+            for v in goal["voxel"]
+            if v["voxel_m"] == goal["camera_voxel_m"]
+            and v.get("along_field", 1.0) == goal.get("camera_along_field", 1.0)
+        ),
+        None,
+    )
+    best = min(goal["beams"], key=lambda b: b["beam_noise"])
+    checks = []
+    if row is not None:
+        frame = row["frame"]
+        checks.append((f"voxel error {row['voxel_error']:.2%} ≤ 2 %", row["voxel_error"] <= 0.02))
+        if "refused" in frame:
+            checks.append(("full-frame bake refused by the 2 GB guard", False))
+        else:
+            checks.append((f"bake {frame['seconds']:.1f} s ≤ 10 s", frame["seconds"] <= 10.0))
+            checks.append((f"peak {frame['peak_rss_mb']:.0f} MB ≤ 2048 MB", frame["peak_rss_mb"] <= 2048.0))
+    checks.append(
+        (f"beam noise {best['beam_noise']:.1%} (at {best['per_point']} beams/point) ≤ 2 %", best["beam_noise"] <= 0.02)
+    )
+    along = goal.get("camera_along_field", 1.0)
+    text = "; ".join(f"{what}: {'met' if ok else 'not met'}" for what, ok in checks)
+    verdict = "met" if all(ok for _, ok in checks) else "not met"
+    return (
+        f"Goal (default preset, 960×540): beam noise ≤ 2 % and voxel error ≤ 2 % in ≤ 10 s and ≤ 2 GB.\n"
+        f"At the camera default ({goal['camera_voxel_m']:.0f} m voxels, {along:g}× along B): {text}. "
+        f"**Goal {verdict}.**"
+    )
 
 
 def markdown(results: list[dict]) -> str:
@@ -248,39 +334,41 @@ Regenerate with `make bench-converge` (`bench/converge.py`; results in
 frame around its brightest direction (the full frame at these voxels does not fit in memory;
 the tile's bakes deposit only the light it sees). **Beam noise**: one beam stream's own relative
 L2 noise (two independent streams). **Voxel error**: systematic relative L2 difference from a
-reference at half the camera voxel, beam noise removed (± jackknife). **Bake s / MB**: the full
-frame's `physics.bake.bake` with its .vdb write, in a fresh process (peak RSS of the bake and
-its largest worker); taken on this 2-core machine **under load** from other sessions, so the
-seconds are inflated.
+reference of cubic voxels of 1/6 footprint, beam noise removed (± jackknife); rows with "× B"
+are field-aligned grids (`grid.along_field`: voxels that many times longer along the magnetic
+field), the first of them the camera default (`physics.camera`, what `make render` and *Voxel
+Size from Camera* bake). **Bake s / MB**: the full frame's `physics.bake.bake` with its .vdb
+write, in a fresh process (peak RSS of the bake and its largest worker); taken on this 2-core
+machine with the load average given per preset (other sessions' work inflates the seconds).
 """
     ]
     for r in results:
         if "failed" in r:
             parts.append(f"**{r['preset']}**: not measured on a {r.get('tile', 'tile')}: {r['failed']}\n")
             continue
+        when = f", {r['date']}, load {r['load_average_1min']}" if "date" in r else ""
         parts.append(f"""**{r["preset"]}** (tile {r["tile_px"][0]}×{r["tile_px"][1]} px, nearest footprint
-{r["footprint_m"]:.0f} m, camera voxel {r["camera_voxel_m"]:.0f} m, reference {r["reference_m"]:.0f} m)
+{r["footprint_m"]:.0f} m, camera default {r["camera_voxel_m"]:.0f} m × {r.get("camera_along_field", 1.0):g} along B,
+reference {r["reference_m"]:.0f} m{when})
 
-| voxel m | edge / footprint | voxel error | beam noise ({r["voxel"][0]["per_point"]} beams/point) | bake s | peak MB |
-|---|---|---|---|---|---|""")
+| voxel m | edge / footprint | voxel error | beam noise ({r["voxel"][0]["per_point"]} beams/point) | bake s | write s | peak MB |
+|---|---|---|---|---|---|---|""")
         for v in r["voxel"]:
             s, mb = _frame_text(v["frame"])
+            along = v.get("along_field", 1.0)
+            name = f"{v['voxel_m']:.0f} × {along:g} B" if along > 1.0 else f"{v['voxel_m']:.0f}"
+            write = f"{v['frame']['write_s']:.1f}" if "write_s" in v["frame"] else "—"
             parts.append(
-                f"| {v['voxel_m']:.0f} | {v['edge_per_footprint']:.2f} | {v['voxel_error']:.2%} ± "
-                f"{v['voxel_error_se']:.2%} | {v['beam_noise']:.1%} | {s} | {mb} |"
+                f"| {name} | {v['edge_per_footprint']:.2f} | {v['voxel_error']:.2%} ± "
+                f"{v['voxel_error_se']:.2%} | {v['beam_noise']:.1%} | {s} | {write} | {mb} |"
             )
-        parts.append("\n| beams / point (camera voxel) | beam noise | bake s | peak MB |\n|---|---|---|---|")
+        parts.append("\n| beams / point (camera default) | beam noise | bake s | peak MB |\n|---|---|---|---|")
         for b in r["beams"]:
             s, mb = _frame_text(b["frame"])
             parts.append(f"| {b['per_point']} | {b['beam_noise']:.1%} | {s} | {mb} |")
         parts.append("")
-    goal = results[0]
-    best_noise = min(b["beam_noise"] for b in goal["beams"])
-    parts.append(f"""Goal (default preset, 960×540): beam noise ≤ 2 % and voxel error ≤ 2 % in ≤ 10 s and ≤ 2 GB.
-Measured: the lowest beam noise above is {best_noise:.1%} (at {max(b["per_point"] for b in goal["beams"])} beams per
-start point), and the camera voxel's full-frame bake is
-{"refused by the 2 GB guard" if any("refused" in v["frame"] for v in goal["voxel"] if v["voxel_m"] == goal["camera_voxel_m"]) else "baked"}: **not met**.
-
+    parts.append(_goal(results[0]) if "failed" not in results[0] else "Goal: the default preset was not measured.")
+    parts.append(f"""
 ![convergence](converge.png)
 {MARK_END}""")
     return "\n".join(parts)
@@ -294,10 +382,15 @@ def plot(results: list[dict], path: Path) -> None:
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for r in (r for r in results if "failed" not in r):
-        v = [x for x in r["voxel"] if "refused" not in x["frame"]]
-        axes[0].loglog(
-            [x["frame"]["seconds"] for x in v], [max(x["voxel_error"], 1e-4) for x in v], "o-", label=r["preset"]
-        )
+        for aligned, style, label in ((False, "o-", "cubic"), (True, "s--", "field-aligned")):
+            v = [x for x in r["voxel"] if "refused" not in x["frame"] and (x.get("along_field", 1.0) > 1.0) == aligned]
+            if v:
+                axes[0].loglog(
+                    [x["frame"]["seconds"] for x in v],
+                    [max(x["voxel_error"], 1e-4) for x in v],
+                    style,
+                    label=f"{r['preset']} ({label})",
+                )
         # The camera voxel's full-frame bakes are refused (> 2 GB): beam noise against beams instead.
         axes[1].loglog(
             [x["per_point"] for x in r["beams"]], [x["beam_noise"] for x in r["beams"]], "o-", label=r["preset"]
@@ -319,8 +412,16 @@ def main(argv=None) -> int:
     parser.add_argument("--tile", default="64x36")
     parser.add_argument("--per-point", default="1,4,8", help="beams per start point for the beam-noise rows")
     parser.add_argument("--voxel-per-point", type=int, default=4)
+    parser.add_argument(
+        "--aligned",
+        default=f"{DEFAULT_PIXELS_PER_VOXEL!r}x{DEFAULT_ALONG_FIELD!r},{1 / 3!r}x8.0",
+        help="field-aligned rows, cross-field edge in footprints x along_field (the first: the camera default)",
+    )
     parser.add_argument("--write", action="store_true")
+    parser.add_argument("--fresh-frames", action="store_true", help="re-measure cached full-frame bakes")
     args = parser.parse_args(argv)
+    global FRESH_FRAMES
+    FRESH_FRAMES = args.fresh_frames
     tile = tuple(int(v) for v in args.tile.lower().split("x"))
 
     def log(text):
@@ -329,7 +430,9 @@ def main(argv=None) -> int:
     results = []
     for preset in args.presets.split(","):
         try:
-            results.append(study(preset, tile, [int(v) for v in args.per_point.split(",")], args.voxel_per_point, log))
+            aligned = [tuple(float(x) for x in item.split("x")) for item in args.aligned.split(",") if item]
+            per_points = [int(v) for v in args.per_point.split(",")]
+            results.append(study(preset, tile, per_points, args.voxel_per_point, log, aligned))
         except (ValueError, MemoryError) as error:  # the grids' memory guard: report it, keep the others
             log(f"  {preset}: not measured, {error}")
             results.append({"preset": preset, "failed": str(error)})
@@ -337,6 +440,13 @@ def main(argv=None) -> int:
     print(text)
     if args.write:
         RESULTS.parent.mkdir(exist_ok=True)
+        # Presets not run this time keep their previous entries (each records its date and load).
+        previous = json.loads(RESULTS.read_text(encoding="utf-8")) if RESULTS.is_file() else []
+        ran = {r["preset"] for r in results}
+        order = [p for p in ("folded_curtain", "rayed_arc", "corona")]
+        merged = {r["preset"]: r for r in previous if r["preset"] not in ran} | {r["preset"]: r for r in results}
+        results = sorted(merged.values(), key=lambda r: order.index(r["preset"]) if r["preset"] in order else 99)
+        text = markdown(results)
         RESULTS.write_text(json.dumps(results, indent=1), encoding="utf-8")
         doc = REPO / "docs" / "performance.md"
         body = doc.read_text(encoding="utf-8")

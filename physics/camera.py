@@ -2,16 +2,20 @@
 """Model only what the camera sees: the voxel size from a camera's pixel footprint.
 
 A voxel much smaller than the pixel footprint at the aurora's distance costs bake time and
-memory and changes no pixel; one much larger blurs what the camera can resolve. The voxel edge
-is set to :data:`DEFAULT_PIXELS_PER_VOXEL` pixel footprints at the nearest emission, snapped
-down to a quarter-octave ladder so small camera moves do not trigger re-bakes.
+memory and changes no pixel; one much larger blurs what the camera can resolve. The camera's
+voxels are field-aligned (:func:`physics.voxels.field_aligned_frame`): their edge across the
+field is :data:`DEFAULT_PIXELS_PER_VOXEL` pixel footprints at the nearest emission, snapped down
+to a quarter-octave ladder so small camera moves do not trigger re-bakes, and their edge along
+the field :data:`DEFAULT_ALONG_FIELD` times that, where auroral light varies slowly.
 
-How fine is fine enough was measured, not guessed: ``bench/voxel_error.py`` images bakes of the
-default scene without render noise (:mod:`physics.lineofsight`) and finds the systematic image
-error against 250 m voxels grows as about (edge / footprint)^1.7: 0.4 % at a quarter footprint,
-1.3 % at a third, 1.9 % at 0.4, 4.4 % at 0.65, 7.4 % at one footprint (docs/performance.md). The
-curtains' sheets and lower borders are sharp below the pixel, so a voxel of a whole footprint
-visibly softens them.
+How fine is fine enough was measured, not guessed, at the ``make render`` picture (960×540):
+``bench/converge.py`` images bakes of the default preset without render noise on a tile of the
+frame (:mod:`physics.lineofsight`) against a reference of cubic voxels of 1/6 footprint
+(docs/performance.md, "Convergence"): cubic voxels of 1/3 footprint (128 m) hold 0.2 % but their
+full frame needs > 2 GB; field-aligned ones of 2/3 footprint across and 2.6 along (256 m × 1 km)
+hold about 1 % in a few hundred MB. The curtains' sheets and lower borders are sharp below the
+pixel across the field, so a cubic voxel of a whole footprint visibly softens them
+(``bench/voxel_error.py``: 7.4 % at one footprint).
 """
 
 from __future__ import annotations
@@ -28,16 +32,22 @@ from .sheets import path_polyline
 __all__ = [
     "VOXEL_BOUNDS_M",
     "DEFAULT_PIXELS_PER_VOXEL",
+    "DEFAULT_ALONG_FIELD",
     "pixel_angle_rad",
     "nearest_emission_distance_m",
     "voxel_size_for_camera",
     "View",
 ]
 
-DEFAULT_PIXELS_PER_VOXEL: float = 1.0 / 3.0
-"""Voxel edge in pixel footprints at the nearest emission: after the ladder's snap down, 0.28-0.33
-footprints, where the voxels' image error stays near 1.4 % at most, under 2 % with its
-uncertainty (module notes)."""
+DEFAULT_PIXELS_PER_VOXEL: float = 2.0 / 3.0
+"""Voxel edge across the field in pixel footprints at the nearest emission (after the ladder's snap
+down 0.56-0.67 footprints), for field-aligned voxels :data:`DEFAULT_ALONG_FIELD` times longer along
+the field: the default preset's voxel error at 960×540 stays near 1 % (module notes)."""
+
+DEFAULT_ALONG_FIELD: float = 4.0
+"""Along-field edge of the camera's voxels in cross-field edges (``grid.along_field``): 2.6
+footprints at the default :data:`DEFAULT_PIXELS_PER_VOXEL`; ``bench/converge.py`` measured no
+error from it at 4 (1/3 footprint across) and 2.9 % at 5.2 footprints (8 at 2/3)."""
 
 VOXEL_BOUNDS_M: tuple[float, float] = (100.0, 4000.0)
 """Sane bounds of a camera-derived voxel edge in metres: below 100 m the beams' own spacing is
@@ -124,8 +134,8 @@ def voxel_size_for_camera(
     Examples
     --------
     The homogeneous arc seen from the origin through a 16 mm lens on a 36 mm sensor, 240 px
-    wide: its nearest emission is 179 km away, where one pixel (7.03 mrad) spans 1.26 km; a
-    third of that, 420 m, snaps down the quarter-octave ladder to 2^8.5 m.
+    wide: its nearest emission is 179 km away, where one pixel (7.03 mrad) spans 1.26 km; two
+    thirds of that, 840 m, snap down the quarter-octave ladder to 2^9.5 m.
 
     >>> from physics.params import load_preset
     >>> arc = load_preset("homogeneous_arc")
@@ -133,8 +143,8 @@ def voxel_size_for_camera(
     179 km
     >>> angle = pixel_angle_rad(16.0, 36.0, 240)
     >>> print(f"{voxel_size_for_camera(arc, (0.0, 0.0, 0.0), angle):.1f} m")
-    362.0 m
-    >>> voxel_size_for_camera(arc, (0.0, 0.0, 0.0), angle / 4)  # 960 px: clamped to 100 m
+    724.1 m
+    >>> voxel_size_for_camera(arc, (0.0, 0.0, 0.0), angle / 1000)  # a huge frame: clamped to 100 m
     100.0
     """
     if not (math.isfinite(pixels_per_voxel) and pixels_per_voxel > 0):

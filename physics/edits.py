@@ -16,7 +16,8 @@ same in the UI, in headless scripts and in tests:
     parameters: Cycles' object motion blur blurs it and the physics stays in the sheet's frame;
 -   a moving or changing aurora (drift, travelling curls, pulsation, flicker) takes the camera's
     shutter as its exposure (a still one keeps its cache key whatever the shutter);
--   a voxel size from the camera, when asked for, is computed on the merged parameters;
+-   a voxel size from the camera, when asked for, is computed on the merged parameters, and its
+    voxels are field-aligned (``grid.along_field`` = :data:`physics.camera.DEFAULT_ALONG_FIELD`);
 -   the quality (:func:`physics.quality.at_quality`) is applied last.
 """
 
@@ -110,7 +111,8 @@ def apply_edits(
         ``"FINAL"`` or ``"PREVIEW"`` (:func:`physics.quality.at_quality`).
     voxel_for
         Optional ``voxel_for(params) -> metres or None``: the voxel edge from the camera, computed
-        on the merged parameters (``None`` keeps the voxel setting).
+        on the merged parameters (``None`` keeps the voxel setting); the camera's voxels are
+        field-aligned (``grid.along_field``, :data:`physics.camera.DEFAULT_ALONG_FIELD`).
 
     Raises
     ------
@@ -176,5 +178,8 @@ def apply_edits(
     if voxel_for is not None:
         voxel = voxel_for(AuroraParams.from_dict(data))
         if voxel is not None:
+            from .camera import DEFAULT_ALONG_FIELD
+
             data["grid"]["voxel_size_m"] = voxel
+            data["grid"]["along_field"] = DEFAULT_ALONG_FIELD
     return at_quality(AuroraParams.from_dict(data), quality)

@@ -251,7 +251,13 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         "--quality",
         choices=("final", "preview"),
         default="final",
-        help="bake quality: final (the preset's voxels) or preview (4x coarser, fast)",
+        help="bake quality: final (field-aligned voxels from the camera's pixel footprint, unless "
+        "--preset-voxels) or preview (the preset's voxels, 4x coarser, fast)",
+    )
+    parser.add_argument(
+        "--preset-voxels",
+        action="store_true",
+        help="final quality at the preset's own voxel size instead of the camera-derived one",
     )
     parser.add_argument(
         "--iso", type=_bounded(float, 25.0, 409600.0, "ISO"), default=3200.0, help="camera ISO (default 3200)"
@@ -470,14 +476,27 @@ def render(args: argparse.Namespace) -> None:
     scene.render.fps, scene.render.fps_base = args.fps, 1.0
     if args.frames is not None:
         scene.frame_start, scene.frame_end = args.frames
+    # The camera-derived voxels follow the pixel footprint: the frame's size is set first.
+    scene.render.resolution_x, scene.render.resolution_y = args.resolution
+    from_camera = args.quality == "final" and not args.preset_voxels
     for preset in args.preset:
-        if bpy.ops.aurora.add(preset=preset, quality=args.quality.upper()) != {"FINISHED"}:
+        # Voxels from the camera: add at preview (seconds), then bake the final grids once at the
+        # camera's field-aligned voxels (physics.camera), not first at the preset's.
+        quality = "PREVIEW" if from_camera else args.quality.upper()
+        if bpy.ops.aurora.add(preset=preset, quality=quality) != {"FINISHED"}:
             raise RuntimeError(f"adding preset '{preset}' failed (see the message above)")
-        stage(f"bake '{preset}' ({args.quality})")
+        if from_camera:
+            obj = bpy.context.active_object
+            obj.aurora.voxel_auto = True
+            if bpy.ops.aurora.bake(quality="FINAL") != {"FINISHED"}:
+                raise RuntimeError(f"baking preset '{preset}' failed (see the message above)")
+            grid = obj.aurora.to_params("FINAL").grid
+            stage(f"bake '{preset}' (final, {grid.voxel_size_m:.0f} m voxels x {grid.along_field or 1:g} along B)")
+        else:
+            stage(f"bake '{preset}' ({args.quality})")
         if args.frames is not None:
             animate(bpy, bpy.context.active_object, args, stage)
 
-    scene.render.resolution_x, scene.render.resolution_y = args.resolution
     scene.cycles.samples = args.samples
     if args.video:
         set_video_output(scene)

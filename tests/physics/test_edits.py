@@ -62,6 +62,11 @@ def test_camera_voxel_is_computed_on_the_merged_parameters_and_quality_comes_las
 
     p = apply_edits(base, Edits(values={"sheet.top_km": 240.0}), voxel_for=voxel_for)
     assert seen == [240.0] and p.grid.voxel_size_m == 777.0
-    assert apply_edits(base, Edits(), voxel_for=lambda params: None).grid.voxel_size_m == base.grid.voxel_size_m
+    # the camera's voxels are field-aligned; without them the grids stay the preset's cubic ones
+    from physics.camera import DEFAULT_ALONG_FIELD
+
+    assert p.grid.along_field == DEFAULT_ALONG_FIELD > 1.0
+    kept = apply_edits(base, Edits(), voxel_for=lambda params: None).grid
+    assert kept.voxel_size_m == base.grid.voxel_size_m and kept.along_field is None
     preview = apply_edits(base, Edits(), quality="PREVIEW")
     assert preview.grid.voxel_size_m > base.grid.voxel_size_m
