@@ -1,12 +1,12 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The .vdb write: one ``copyFromArray`` per run of blocks along z against one per 8³ block.
+"""The .vdb write: one ``copyFromArray`` per run of a line's lit blocks along z against one per 8³ block.
 
 Bakes the default preset at ``--voxel-m`` into grids (no file), then builds the three OpenVDB
 grids both ways (best of ``--repeat``, CPU seconds of this process, so other load on the machine
 does not distort them), checks they hold the same active voxels, and times the whole
 ``physics.vdb.write_grids`` (pruning, file, verification) as the bake runs it.
 
-Usage: ``python bench/vdb_write.py [--voxel-m 500] [--repeat 3]`` (``make bench``).
+Usage: ``python bench/vdb_write.py [--voxel-m 500] [--along-field 1] [--repeat 3]`` (``make bench``).
 """
 
 from __future__ import annotations
@@ -16,8 +16,6 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-
-import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -38,10 +36,9 @@ def per_block(openvdb, grids):
 
 def per_run(openvdb, grids):
     out = [openvdb.FloatGrid(0.0) for _ in range(grids.n_lines)]
-    for ijk, ver in vdb._z_runs(grids):
-        for line, g in enumerate(out):
-            if ver[line].any():
-                g.copyFromArray(np.ascontiguousarray(ver[line]), ijk=ijk, tolerance=0.0)
+    for line, g in enumerate(out):
+        for ijk, ver in vdb._line_runs(grids, line, 0.0):
+            g.copyFromArray(ver, ijk=ijk, tolerance=0.0)
     return out
 
 
@@ -58,9 +55,13 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--preset", default="folded_curtain")
     parser.add_argument("--voxel-m", type=float, default=500.0)
+    parser.add_argument("--along-field", type=float, default=1.0, help="grid.along_field (field-aligned grids)")
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args(argv)
-    params = with_overrides(load_preset(args.preset), {"grid.voxel_size_m": args.voxel_m})
+    overrides = {"grid.voxel_size_m": args.voxel_m}
+    if args.along_field > 1.0:
+        overrides["grid.along_field"] = args.along_field
+    params = with_overrides(load_preset(args.preset), overrides)
     grids, _ = physics_bake.bake_grids(params, workers=1)
     openvdb = vdb.find_openvdb()
     block_s, a = cpu_best(lambda: per_block(openvdb, grids), args.repeat)
@@ -72,7 +73,7 @@ def main(argv=None) -> int:
             lambda: vdb.write_grids(Path(folder) / "a.vdb", grids, {"seed": 1}, tolerances=tolerances), args.repeat
         )
     print(
-        f"{args.preset} at {args.voxel_m:g} m: {grids.n_blocks} blocks; copy into OpenVDB grids, CPU s: "
+        f"{args.preset} at {args.voxel_m:g} m x {args.along_field:g} along B: {grids.n_blocks} blocks; copy into OpenVDB grids, CPU s: "
         f"per block {block_s:.2f}, per z-run {run_s:.2f} ({block_s / run_s:.2f}x), same voxels: {same}; "
         f"whole write_grids (prune, file, verification) {write_s:.2f} s CPU"
     )

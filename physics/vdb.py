@@ -175,11 +175,12 @@ def prune_thresholds(grids: Any, light_fraction: float) -> tuple[np.ndarray, np.
     thresholds, lost = np.zeros(grids.n_lines), np.zeros(grids.n_lines)
     if light_fraction == 0.0:
         return thresholds, lost
-    values = [[] for _ in range(grids.n_lines)]
-    for _origin, ver in grids.blocks():
-        for line in range(grids.n_lines):
-            block = ver[line]
-            values[line].append(block[block > 0])
+    scale = 1.0 / grids.voxel_volume_cm3
+    pool = grids.pool[: grids.n_blocks * grids.block_stride].reshape(grids.n_blocks, grids.n_lines, -1)
+    values = []
+    for line in range(grids.n_lines):
+        ver = np.asarray(pool[:, line] * scale, dtype=np.float32).reshape(-1)  # VER, as SparseGrids.blocks
+        values.append([ver[ver > 0]])
     for line, parts in enumerate(values):
         v = np.sort(np.concatenate(parts)) if parts else np.zeros(0)
         if v.size == 0:
@@ -198,33 +199,46 @@ def prune_thresholds(grids: Any, light_fraction: float) -> tuple[np.ndarray, np.
 
 
 _RUN_BLOCKS: int = 64
-"""Most blocks stacked along z into one ``copyFromArray`` call (bounds the copy to 1.5 MB)."""
+"""Most blocks stacked along z into one ``copyFromArray`` call (bounds the copy to 128 kB)."""
 
 
-def _z_runs(grids: Any):
-    """Yield ``(ijk, ver)`` for runs of blocks stacked along z: ``ijk`` the first voxel's index,
-    ``ver`` (n_lines, 8, 8, 8 k) float32 VER. One ``copyFromArray`` per run instead of per block
-    (the blocks of a curtain come in columns along the nearly vertical field): the same voxels,
-    fewer calls."""
+def _line_runs(grids: Any, line: int, cut: float):
+    """Yield ``(ijk, ver)`` for runs of one line's lit blocks stacked along z: ``ijk`` the first
+    voxel's index, ``ver`` (8, 8, 8 k) float32 VER with values below ``cut`` set to 0.
+
+    One ``copyFromArray`` per run instead of per block (the blocks of a curtain come in columns
+    along the index z axis: the nearly vertical field, or the field itself in field-aligned grids),
+    and per line only the blocks where that line has light (the diffused red fills several times
+    the blocks of the blue and green): the same voxels, fewer calls and fewer voxels visited."""
     origins = grids.block_origins()
     if origins.shape[0] == 0:
         return
-    follows = np.zeros(origins.shape[0], dtype=bool)
-    follows[1:] = (
-        (origins[1:, 0] == origins[:-1, 0])
-        & (origins[1:, 1] == origins[:-1, 1])
-        & (origins[1:, 2] == origins[:-1, 2] + BLOCK_SIZE)
-    )
+    n_lines = grids.n_lines
+    pool = grids.pool[: grids.n_blocks * grids.block_stride].reshape(-1, n_lines, BLOCK_SIZE**3)
+    slots = np.asarray(grids.slots)
+    lit = pool[:, line].any(axis=1)[slots]  # per key
+    keys = np.flatnonzero(lit)
+    if keys.size == 0:
+        return
+    o = origins[keys]
+    follows = np.zeros(keys.size, dtype=bool)
+    follows[1:] = (o[1:, 0] == o[:-1, 0]) & (o[1:, 1] == o[:-1, 1]) & (o[1:, 2] == o[:-1, 2] + BLOCK_SIZE)
     starts = np.flatnonzero(~follows)
-    ends = np.append(starts[1:], origins.shape[0])
-    blocks = grids.blocks()
+    ends = np.append(starts[1:], keys.size)
+    scale = 1.0 / grids.voxel_volume_cm3
     for a, b in zip(starts, ends):
         for lo in range(int(a), int(b), _RUN_BLOCKS):
             hi = min(int(b), lo + _RUN_BLOCKS)
-            run = np.stack([next(blocks)[1] for _ in range(lo, hi)], axis=1)  # (n_lines, k, 8, 8, 8)
-            n_lines, k = run.shape[0], run.shape[1]
-            ver = run.transpose(0, 2, 3, 1, 4).reshape(n_lines, BLOCK_SIZE, BLOCK_SIZE, BLOCK_SIZE * k)
-            yield (int(origins[lo, 0]), int(origins[lo, 1]), int(origins[lo, 2])), ver
+            k = hi - lo
+            run = pool[slots[keys[lo:hi]], line] * scale  # (k, 512) VER, as SparseGrids.blocks
+            run = np.asarray(run, dtype=np.float32)
+            if cut > 0.0:
+                run[run < cut] = 0.0
+            ver = run.reshape(k, BLOCK_SIZE, BLOCK_SIZE, BLOCK_SIZE).transpose(1, 2, 0, 3)
+            yield (
+                (int(o[lo, 0]), int(o[lo, 1]), int(o[lo, 2])),
+                np.ascontiguousarray(ver.reshape(BLOCK_SIZE, BLOCK_SIZE, BLOCK_SIZE * k)),
+            )
 
 
 FRAME_KEY: str = "grid_frame"
@@ -288,8 +302,9 @@ def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = Non
 
     Notes
     -----
-    Each run of 8³ blocks stacked along z goes in by one ``copyFromArray`` (C-contiguous
-    float32, x, y, z order) with tolerance 0, so voxels equal to the background 0 stay inactive; each grid is then
+    Each line's run of lit 8³ blocks stacked along z goes in by one ``copyFromArray``
+    (C-contiguous float32, x, y, z order) with tolerance 0, so voxels equal to the background 0
+    stay inactive; each grid is then
     pruned (tolerance 0, lossless). The grids are FOG_VOLUME with background 0. A grid may
     be empty (no active voxels): the file still holds all three named grids.
     """
@@ -313,13 +328,9 @@ def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = Non
         g.transform = _transform(vdb, grids)
         vdb_grids.append(g)
     cut = np.zeros(len(LINES)) if tolerances is None else np.asarray(tolerances, dtype=np.float64)
-    for ijk, run in _z_runs(grids):
-        for line, g in enumerate(vdb_grids):
-            column = run[line]
-            if cut[line] > 0.0:
-                column = np.where(column < cut[line], np.float32(0.0), column).astype(np.float32, copy=False)
-            if column.any():
-                g.copyFromArray(np.ascontiguousarray(column, dtype=np.float32), ijk=ijk, tolerance=0.0)
+    for line, g in enumerate(vdb_grids):
+        for ijk, column in _line_runs(grids, line, float(cut[line])):
+            g.copyFromArray(column, ijk=ijk, tolerance=0.0)
     for line, g in enumerate(vdb_grids):
         g.prune(0.0)
         g_meta = dict(meta)
