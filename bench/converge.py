@@ -347,8 +347,13 @@ machine with the load average given per preset (other sessions' work inflates th
             parts.append(f"**{r['preset']}**: not measured on a {r.get('tile', 'tile')}: {r['failed']}\n")
             continue
         when = f", {r['date']}, load {r['load_average_1min']}" if "date" in r else ""
+        camera = (
+            f"camera default {r['camera_voxel_m']:.0f} m × {r['camera_along_field']:g} along B"
+            if "camera_along_field" in r
+            else f"camera voxel {r['camera_voxel_m']:.0f} m (the earlier cubic 1/3-footprint rule; not re-run)"
+        )
         parts.append(f"""**{r["preset"]}** (tile {r["tile_px"][0]}×{r["tile_px"][1]} px, nearest footprint
-{r["footprint_m"]:.0f} m, camera default {r["camera_voxel_m"]:.0f} m × {r.get("camera_along_field", 1.0):g} along B,
+{r["footprint_m"]:.0f} m, {camera},
 reference {r["reference_m"]:.0f} m{when})
 
 | voxel m | edge / footprint | voxel error | beam noise ({r["voxel"][0]["per_point"]} beams/point) | bake s | write s | peak MB |
@@ -381,7 +386,8 @@ def plot(results: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    for r in (r for r in results if "failed" not in r):
+    for index, r in enumerate(r for r in results if "failed" not in r):
+        colour = f"C{index}"
         for aligned, style, label in ((False, "o-", "cubic"), (True, "s--", "field-aligned")):
             v = [x for x in r["voxel"] if "refused" not in x["frame"] and (x.get("along_field", 1.0) > 1.0) == aligned]
             if v:
@@ -389,11 +395,16 @@ def plot(results: list[dict], path: Path) -> None:
                     [x["frame"]["seconds"] for x in v],
                     [max(x["voxel_error"], 1e-4) for x in v],
                     style,
+                    color=colour,
                     label=f"{r['preset']} ({label})",
                 )
         # The camera voxel's full-frame bakes are refused (> 2 GB): beam noise against beams instead.
         axes[1].loglog(
-            [x["per_point"] for x in r["beams"]], [x["beam_noise"] for x in r["beams"]], "o-", label=r["preset"]
+            [x["per_point"] for x in r["beams"]],
+            [x["beam_noise"] for x in r["beams"]],
+            "o-",
+            color=colour,
+            label=r["preset"],
         )
     for ax, title in zip(axes, ("voxel error (per voxel size)", "beam noise at the camera voxel")):
         ax.axhline(0.02, color="grey", lw=0.8, ls="--")
@@ -419,6 +430,9 @@ def main(argv=None) -> int:
     )
     parser.add_argument("--write", action="store_true")
     parser.add_argument("--fresh-frames", action="store_true", help="re-measure cached full-frame bakes")
+    parser.add_argument(
+        "--doc-only", action="store_true", help="regenerate the docs section and plot from the recorded JSON"
+    )
     args = parser.parse_args(argv)
     global FRESH_FRAMES
     FRESH_FRAMES = args.fresh_frames
@@ -427,6 +441,10 @@ def main(argv=None) -> int:
     def log(text):
         print(text, flush=True)
 
+    if args.doc_only:
+        results = json.loads(RESULTS.read_text(encoding="utf-8"))
+        _write_docs(markdown(results), results)
+        return 0
     results = []
     for preset in args.presets.split(","):
         try:
@@ -448,16 +466,22 @@ def main(argv=None) -> int:
         results = sorted(merged.values(), key=lambda r: order.index(r["preset"]) if r["preset"] in order else 99)
         text = markdown(results)
         RESULTS.write_text(json.dumps(results, indent=1), encoding="utf-8")
-        doc = REPO / "docs" / "performance.md"
-        body = doc.read_text(encoding="utf-8")
-        if MARK_BEGIN in body:
-            body = body[: body.index(MARK_BEGIN)] + text + body[body.index(MARK_END) + len(MARK_END) :]
-        else:
-            body = body.rstrip("\n") + "\n\n" + text + "\n"
-        doc.write_text(body, encoding="utf-8")
-        plot(results, REPO / "docs" / "converge.png")
-        print(f"wrote {RESULTS}, {doc}, docs/converge.png")
+        _write_docs(text, results)
+        print(f"wrote {RESULTS}")
     return 0
+
+
+def _write_docs(text: str, results: list[dict]) -> None:
+    """The section between the markers of docs/performance.md, and docs/converge.png."""
+    doc = REPO / "docs" / "performance.md"
+    body = doc.read_text(encoding="utf-8")
+    if MARK_BEGIN in body:
+        body = body[: body.index(MARK_BEGIN)] + text + body[body.index(MARK_END) + len(MARK_END) :]
+    else:
+        body = body.rstrip("\n") + "\n\n" + text + "\n"
+    doc.write_text(body, encoding="utf-8")
+    plot(results, REPO / "docs" / "converge.png")
+    print(f"wrote {doc}, docs/converge.png")
 
 
 if __name__ == "__main__":
