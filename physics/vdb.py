@@ -176,7 +176,7 @@ def prune_thresholds(grids: Any, light_fraction: float) -> tuple[np.ndarray, np.
     if light_fraction == 0.0:
         return thresholds, lost
     scale = 1.0 / grids.voxel_volume_cm3
-    pool = grids.pool[: grids.n_blocks * grids.block_stride].reshape(grids.n_blocks, grids.n_lines, -1)
+    pool = grids.pool[: grids.n_blocks * grids.block_stride].reshape(grids.n_blocks, grids.n_lines, BLOCK_SIZE**3)
     values = []
     for line in range(grids.n_lines):
         ver = np.asarray(pool[:, line] * scale, dtype=np.float32).reshape(-1)  # VER, as SparseGrids.blocks

@@ -605,12 +605,19 @@ class SparseGrids:
         """
         if self._n_blocks == 0:
             return np.empty((0, 2), dtype=np.int64), np.empty((0, self.n_lines))
-        blocks = self._data[self._slots].reshape(-1, self.n_lines, BLOCK_SIZE, BLOCK_SIZE, BLOCK_SIZE)
-        per_block = blocks.sum(axis=-1, dtype=np.float64)  # (nb, L, 8, 8) photons s^-1
+        n = self._n_blocks
+        # Sum along z in pool order first (no copy of the pool), then put the (8x smaller) sums in
+        # key order: keys sort by (x, y, z), so each (x, y) column of blocks is one contiguous run.
+        per_slot = (
+            self._data[:n].reshape(n, self.n_lines, BLOCK_SIZE, BLOCK_SIZE, BLOCK_SIZE).sum(axis=-1, dtype=np.float64)
+        )
+        per_block = per_slot[self._slots]  # (nb, L, 8, 8) photons s^-1, key order
         origins = self.block_origins()
-        bxy, inv = np.unique(origins[:, :2], axis=0, return_inverse=True)
-        acc = np.zeros((bxy.shape[0], self.n_lines, BLOCK_SIZE, BLOCK_SIZE))
-        np.add.at(acc, inv.reshape(-1), per_block)
+        new_column = np.ones(n, dtype=bool)
+        new_column[1:] = np.any(origins[1:, :2] != origins[:-1, :2], axis=1)
+        starts = np.flatnonzero(new_column)
+        bxy = origins[starts, :2]
+        acc = np.add.reduceat(per_block, starts, axis=0)
         # photons s^-1 in a column of cross-section Δ² -> photons cm^-2 s^-1 -> R
         # (With a frame: columns along the third index axis, whose voxels rise by F[2, 2] Δ: the
         # light of a field line's voxels over the vertical column it spans.)

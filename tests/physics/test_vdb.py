@@ -202,3 +202,8 @@ def test_field_aligned_grids_are_written_with_their_transform_and_read_back(tmp_
     shape = tuple(int(s) for s in hi - lo + 1)
     np.testing.assert_allclose(back.dense(lo, shape), g.dense(lo, shape), rtol=1e-6)
     np.testing.assert_allclose(back.total_photons(), g.total_photons(), rtol=1e-5)
+
+
+def test_prune_thresholds_of_empty_grids_are_zero():
+    thresholds, lost = vdb.prune_thresholds(SparseGrids(100.0), 1e-3)
+    assert not thresholds.any() and not lost.any()
