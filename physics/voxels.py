@@ -150,7 +150,7 @@ def field_aligned_frame(field: np.ndarray, along: float) -> np.ndarray | None:
     e1 = axis - (axis @ b) * b
     e1 /= np.linalg.norm(e1)
     e2 = np.cross(b, e1)
-    return np.column_stack([e1, e2, along * b])
+    return np.column_stack([e1, e2, along * b]) + 0.0  # (+ 0.0: no negative zeros)
 
 
 class SparseGrids:
