@@ -209,3 +209,23 @@ def test_frames_bake_in_parallel_processes_under_bpy_as_in_one(addon, tmp_path, 
                 np.testing.assert_array_equal(other[name][grid], array)
     first, second = (results[0][n]["emission_5577"].sum() for n in ("aurora_0001.vdb", "aurora_0002.vdb"))
     assert first != second  # the curls travel: two different frames
+
+
+def test_a_presets_own_drift_keyframes_the_object_and_leaves_its_still_one_instant(addon, tmp_path):
+    """homogeneous_arc drifts 50 m/s equatorward (presets/homogeneous_arc.toml): the N-panel shows
+    it, Keyframe Drift moves the object v * dt, and its bakes stay one instant in the sheet's frame."""
+    motion = module(addon, "physics.motion")
+    obj = small_aurora(tmp_path)
+    scene = bpy.context.scene
+    scene.frame_start, scene.frame_end = 1, 20
+    scene.aurora.time_mode, scene.aurora.interval_s, scene.aurora.shutter_s = "TIME_LAPSE", 10.0, 8.0
+    assert tuple(obj.aurora.drift_kms) == pytest.approx((0.0, -0.05))
+    assert motion.time_samples(obj.aurora.to_params()) == 1  # 0.4 km in 8 s: under one voxel
+    assert bpy.ops.aurora.keyframe_drift() == {"FINISHED"}
+    scene.frame_set(1)
+    first = np.array(obj.matrix_world.translation[:2])
+    scene.frame_set(4)
+    np.testing.assert_allclose(np.array(obj.matrix_world.translation[:2]) - first, (0.0, -1500.0), rtol=1e-3)
+    params = obj.aurora.to_params()
+    assert params.sheets[0].drift_kms == (0.0, 0.0) and motion.time_samples(params) == 1
+    assert not motion.is_time_dependent(params)  # drift alone: no sequence to bake

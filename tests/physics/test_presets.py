@@ -377,3 +377,69 @@ def test_malformed_preset_gives_a_clear_message(tmp_path, case):
     assert f"{case}.toml" in msg  # the file
     for frag in fragments:  # the key and the problem
         assert frag in msg, (frag, msg)
+
+
+# -- motion (issue 14): what nature gives each preset, and what it costs a still ------------------
+
+# Drift of each preset's sheets, km/s (east, north), from ../shared/reference/scene.md section 4: arcs
+# and bands drift at 0-150 m/s (here equatorward), patches at 230-287 m/s (Humberset 2018), the
+# seed's drifting arc at 2.5 km/s. Presets not named here do not drift.
+PRESET_DRIFT_KMS = {
+    "homogeneous_arc": (0.0, -0.05),
+    "arc_system": (0.0, -0.05),
+    "rayed_arc": (0.0, -0.05),
+    "homogeneous_band": (0.0, -0.1),
+    "rayed_band": (0.0, -0.1),
+    "drapery": (0.0, -0.1),
+    "diffuse_patch": (0.25, 0.0),
+    "pulsating_patches": (0.25, 0.0),
+    "drifting_arc": (0.0, -2.5),
+}
+
+# Exposure-blur time samples of a still re-bake (the add-on's settings with the camera's default
+# 8 s shutter) at Final and Preview quality. Every preset but these bakes one, as it did before its
+# drift was set: a drift of 50-100 m/s moves 0.4-0.8 km in 8 s, under one 1 km voxel. The diffuse
+# patch's 2 km in 8 s is two voxels (2 samples, the emission points x 2, at Final only).
+STILL_REBAKE_SAMPLES = {"drifting_arc": (64, 4), "pulsating_patches": (12, 4), "diffuse_patch": (2, 1)}
+
+
+@pytest.mark.parametrize("name", available_presets())
+def test_preset_motion_animates_and_costs_a_still_what_it_did(name):
+    from physics import motion
+    from physics.edits import Edits, apply_edits
+    from physics.quality import at_quality
+    from physics.timeline import TimeModel, frame_params
+
+    p = load_preset(name)
+    drift = PRESET_DRIFT_KMS.get(name, (0.0, 0.0))
+    assert all(s.drift_kms == drift for s in p.sheets)  # one drift: the N-panel shows and keyframes it
+    # Animated (time-lapse, 10 s a frame, moving the sheets as the object's keyframes do): v * 10 s a frame.
+    model = TimeModel(mode="time_lapse", interval_s=10.0, exposure_s=8.0)
+    one, two = (frame_params(p, f, model, move=True) for f in (1, 2))
+    for a, b in zip(one.sheets, two.sheets):
+        np.testing.assert_allclose(np.subtract(b.points_km, a.points_km), [[10.0 * v for v in drift]] * 2, atol=1e-9)
+    if not motion.is_time_dependent(p):
+        # Drift alone: the object's keyframes carry it, every frame is the same bake (no sequence).
+        keyed = [frame_params(p, f, model, blur_drift=False).parameter_hash() for f in (1, 2)]
+        assert keyed[0] == keyed[1]
+    # A still as Add Aurora, render.py and `python -m physics bake` bake it (the preset's shutter, 0):
+    # one instant, t = 0, the nominal geometry whatever the motion.
+    for quality in ("FINAL", "PREVIEW"):
+        still = at_quality(p, quality)
+        assert motion.time_samples(still) == 1 and list(motion.sample_times(still)) == [0.0]
+        assert motion.at_time(still, 0.0) is still
+    # A still re-bake in the add-on (the scene's 8 s shutter blurs a moving aurora).
+    rebake = [
+        motion.time_samples(apply_edits(p, Edits(drift_kms=drift, shutter_s=8.0), quality=q))
+        for q in ("FINAL", "PREVIEW")
+    ]
+    assert tuple(rebake) == STILL_REBAKE_SAMPLES.get(name, (1, 1))
+
+
+def test_the_default_preset_stays_still():
+    """folded_curtain's still is what other benchmarks measure: no motion keys (its parameter
+    hash, and so its cache key and picture, are unchanged); set motion in the N-panel."""
+    from physics import motion
+
+    p = load_preset("folded_curtain")
+    assert not motion.is_time_dependent(p) and all(s.drift_kms == (0.0, 0.0) for s in p.sheets)
