@@ -381,7 +381,7 @@ def test_malformed_preset_gives_a_clear_message(tmp_path, case):
 
 # -- motion (issue 14): what nature gives each preset, and what it costs a still ------------------
 
-# Drift of each preset's sheets, km/s (east, north), from ../shared/reference/scene.md section 4: arcs
+# Drift of each preset's sheets, km/s (east, north), as measured: arcs
 # and bands drift at 0-150 m/s (here equatorward), patches at 230-287 m/s (Humberset 2018), the
 # seed's drifting arc at 2.5 km/s. Presets not named here do not drift.
 PRESET_DRIFT_KMS = {
