@@ -651,9 +651,9 @@ def sheet_start_points(
         exy, etan = poly.at(ends)
         e_centre = world_from_horizontal(exy, top).reshape(-1, 2, 3)
         e_ub = _ub_directions(etan, b_hat).reshape(-1, 2, 3)
-        e_tan3 = np.zeros((ends.shape[0], 3))
-        e_tan3[:, :2] = etan
-        e_tan3 = e_tan3.reshape(-1, 2, 3)
+        flat_tan3 = np.zeros((ends.shape[0], 3))
+        flat_tan3[:, :2] = etan
+        e_tan3 = flat_tan3.reshape(-1, 2, 3)
         jf = sheet.fold_jitter
         nl = angles.shape[0]
         sel = np.flatnonzero(inside)
