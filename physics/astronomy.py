@@ -212,7 +212,7 @@ def nutation_matrix(jd_ut: float) -> np.ndarray:
     return _rot(0, -eps) @ _rot(2, -math.radians(dpsi)) @ _rot(0, eps0)
 
 
-def _unit(ra_rad, dec_rad) -> np.ndarray:
+def _unit(ra_rad: npt.ArrayLike, dec_rad: npt.ArrayLike) -> np.ndarray:
     cd = np.cos(dec_rad)
     return np.stack([cd * np.cos(ra_rad), cd * np.sin(ra_rad), np.sin(dec_rad)], axis=-1)
 
@@ -413,10 +413,10 @@ def moon_position(latitude_deg: float, longitude_deg: float, when: _dt.datetime)
     jd = julian_date(when)
     t = _centuries_tt(jd)
 
-    def s(a, b):
+    def s(a: float, b: float) -> float:
         return math.sin(math.radians(a + b * t))
 
-    def c(a, b):
+    def c(a: float, b: float) -> float:
         return math.cos(math.radians(a + b * t))
 
     lam = (

@@ -19,7 +19,7 @@ import json
 import os
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -32,6 +32,9 @@ from .params import AuroraParams
 from .resolve import resolve
 from .spread import SPREAD_THRESHOLD, SpreadTable
 from .voxels import DEFAULT_MEMORY_LIMIT_MB, SparseGrids, field_aligned_frame
+
+if TYPE_CHECKING:  # annotations only
+    from .camera import View
 
 __all__ = ["bake", "bake_grids", "BakeCancelled", "GRID_FORMAT_VERSION", "SPREAD_THRESHOLD"]
 
@@ -99,7 +102,7 @@ def bake_grids(
     cancelled_message: str = "bake cancelled",
     memory_limit_mb: float | None = DEFAULT_MEMORY_LIMIT_MB,
     workers: int | None = None,
-    view=None,
+    view: View | None = None,
 ) -> tuple[SparseGrids, dict[str, Any]]:
     """Simulate an aurora into in-memory grids: :func:`bake` without the file.
 

@@ -96,7 +96,7 @@ class LineProfiles:
         return out
 
 
-def _check_grid(altitude_m) -> np.ndarray:
+def _check_grid(altitude_m: npt.ArrayLike) -> np.ndarray:
     z = np.asarray(altitude_m, dtype=np.float64)
     if z.ndim != 1 or z.size < 2 or not np.isfinite(z).all() or np.any(np.diff(z) <= 0):
         raise ValueError("altitude_m must be a 1-D, finite, strictly increasing grid of at least 2 altitudes (m)")

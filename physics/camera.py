@@ -170,7 +170,15 @@ class View:
         the cone that can still reach its pixels (trilinear corners, the diffusing red line).
     """
 
-    def __init__(self, origin_m, forward, up, half_tan_x: float, half_tan_y: float, margin_m: float) -> None:
+    def __init__(
+        self,
+        origin_m: npt.ArrayLike,
+        forward: npt.ArrayLike,
+        up: npt.ArrayLike,
+        half_tan_x: float,
+        half_tan_y: float,
+        margin_m: float,
+    ) -> None:
         f = np.asarray(forward, dtype=np.float64)
         f = f / np.linalg.norm(f)
         u = np.asarray(up, dtype=np.float64)
@@ -185,7 +193,15 @@ class View:
 
     @classmethod
     def of_camera(
-        cls, origin_m, forward, up, lens_mm: float, sensor_width_mm: float, width: int, height: int, margin_m: float
+        cls,
+        origin_m: npt.ArrayLike,
+        forward: npt.ArrayLike,
+        up: npt.ArrayLike,
+        lens_mm: float,
+        sensor_width_mm: float,
+        width: int,
+        height: int,
+        margin_m: float,
     ) -> View:
         """The view of a pinhole camera (sensor fit horizontal) of ``width`` × ``height`` pixels."""
         half_x = 0.5 * sensor_width_mm / lens_mm

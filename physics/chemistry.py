@@ -240,7 +240,15 @@ _CM3: float = 1.0e-6
 """cm³ in m³: rate coefficients below are quoted in cm³ s⁻¹ and converted once."""
 
 
-def _o2p_per_ion_pair(n_n2, n_o2, n_o, f_n2, f_o2, f_o, t):
+def _o2p_per_ion_pair(
+    n_n2: np.ndarray,
+    n_o2: np.ndarray,
+    n_o: np.ndarray,
+    f_n2: np.ndarray,
+    f_o2: np.ndarray,
+    f_o: np.ndarray,
+    t: np.ndarray,
+) -> np.ndarray:
     """O₂⁺ ions made per ion pair: O₂ ionization, plus the share of N₂⁺ and O⁺ that charge-transfer to O₂.
 
     N₂⁺ + O₂ → O₂⁺ + N₂ (k4 = 5.0e-11 (300/T)^0.8, McFarland et al. 1973) against
@@ -362,7 +370,9 @@ def ionization_fractions(altitude_m: npt.ArrayLike, table: AtmosphereTable | str
     return np.nan_to_num(w / w.sum(axis=-1, keepdims=True), nan=0.0)
 
 
-def _productions(n_n2, n_o2, n_o, t, eff: Efficiencies = CALIBRATED):
+def _productions(
+    n_n2: np.ndarray, n_o2: np.ndarray, n_o: np.ndarray, t: np.ndarray, eff: Efficiencies = CALIBRATED
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(427.8 photons, O(¹S), O(¹D)) per ion pair before quenching, from number densities in m⁻³
     and the temperature in K."""
     w_n2 = IONIZATION_WEIGHTS[0] * n_n2

@@ -28,6 +28,7 @@ References
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -102,7 +103,7 @@ SURFACE_GRAVITY: float = 9.80665
 """Standard gravity :math:`g_0` in m s⁻²; :math:`g(z) = g_0 (R_E/(R_E+z))^2`."""
 
 
-def _check_energy(energy_kev) -> np.ndarray:
+def _check_energy(energy_kev: npt.ArrayLike) -> np.ndarray:
     energy = np.asarray(energy_kev, dtype=np.float64)
     lo, hi = ENERGY_RANGE_KEV
     if not np.all(np.isfinite(energy)) or np.any((energy < lo) | (energy > hi)):
@@ -328,7 +329,13 @@ KEV_PER_ERG: float = ERG / (1000.0 * ELECTRON_VOLT)
 """keV in one erg (6.2415e8)."""
 
 
-def _ionization_on_table(dissipation, altitude_m, energy_kev, energy_flux_erg, table) -> np.ndarray:
+def _ionization_on_table(
+    dissipation: Callable[[float, float, np.ndarray, np.ndarray], np.ndarray],
+    altitude_m: npt.ArrayLike,
+    energy_kev: float,
+    energy_flux_erg: float,
+    table: AtmosphereTable,
+) -> np.ndarray:
     """q(z) in cm⁻³ s⁻¹ from an energy-dissipation law on a table; zero outside it."""
     if not np.isfinite(energy_flux_erg) or energy_flux_erg < 0:
         raise ValueError(f"energy_flux_erg = {energy_flux_erg!r} is out of range; valid range [0, inf)")

@@ -47,10 +47,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 
 from .voxels import BLOCK_SIZE, SparseGrids
 
@@ -94,7 +95,7 @@ class LayerCancelled(Exception):
     """The layer render was cancelled through its ``cancel`` callable."""
 
 
-def _unit(v, name: str) -> np.ndarray:
+def _unit(v: npt.ArrayLike, name: str) -> np.ndarray:
     a = np.asarray(v, dtype=np.float64).reshape(3)
     n = float(np.linalg.norm(a))
     if not (math.isfinite(n) and n > 0.0):
@@ -318,7 +319,7 @@ def _lit_voxels(grids) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         yield np.concatenate(centres), np.concatenate(values)
 
 
-def _grid_shape(grids) -> tuple[float, int, int]:
+def _grid_shape(grids: SparseGrids | tuple) -> tuple[float, int, int]:
     """(voxel edge m, lines, lit voxels) of SparseGrids or a :func:`physics.vdb.read_lit` tuple."""
     if isinstance(grids, tuple):
         voxel, centres, values = grids
@@ -448,7 +449,12 @@ def _phi(x: np.ndarray) -> np.ndarray:
 
 
 def _tasks(
-    grids, camera: LayerCamera, lattice_m, blur_m, world_from_grid, transmittance
+    grids: SparseGrids | tuple,
+    camera: LayerCamera,
+    lattice_m: float | None,
+    blur_m: float | None,
+    world_from_grid: npt.ArrayLike | None,
+    transmittance: tuple[npt.ArrayLike, npt.ArrayLike] | None,
 ) -> tuple[int, Iterator[_Task]]:
     delta, n_lines, n_lit = _grid_shape(grids)
     if isinstance(grids, SparseGrids) and grids.has_frame:  # field-aligned voxels: a lattice per axis
@@ -514,8 +520,8 @@ def render_rayleigh(
     *,
     lattice_m: float | None = None,
     blur_m: float | None = None,
-    world_from_grid=None,
-    transmittance=None,
+    world_from_grid: npt.ArrayLike | None = None,
+    transmittance: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
     workers: int = 1,
     progress: Callable[[float, str], None] | None = None,
     cancel: Callable[[], bool] | None = None,
@@ -601,7 +607,7 @@ def render_rayleigh(
     return out / (omega[:, :, None] * _RAYLEIGH)
 
 
-def line_weights(line_rgb: np.ndarray, lines_angstrom, exposure_gain: float) -> np.ndarray:
+def line_weights(line_rgb: np.ndarray, lines_angstrom: Iterable[float], exposure_gain: float) -> np.ndarray:
     """(n_lines, 3) weights turning per-line rayleighs into working-space RGB, as the Cycles material does.
 
     ``line_rgb[i]`` is :func:`physics.rgb.line_rgb` of line i (cd m⁻² per W m⁻² sr⁻¹ as RGB); the

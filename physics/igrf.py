@@ -286,7 +286,7 @@ def _coefficients_at(model: ShcModel, date: DateLike) -> tuple[np.ndarray, np.nd
     return g, h
 
 
-def _as_checked_array(value, name: str, unit: str, valid: tuple[float, float] | None):
+def _as_checked_array(value: npt.ArrayLike, name: str, unit: str, valid: tuple[float, float] | None) -> np.ndarray:
     """``value`` as a float64 array; ValueError naming ``name`` if non-finite or out of range."""
     try:
         array = np.asarray(value, dtype=np.float64)
@@ -309,7 +309,9 @@ def _as_checked_array(value, name: str, unit: str, valid: tuple[float, float] | 
     return array
 
 
-def _geodetic_to_geocentric(lat_rad: np.ndarray, h_km: np.ndarray):
+def _geodetic_to_geocentric(
+    lat_rad: np.ndarray, h_km: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Geocentric radius (km), sine and cosine of the geocentric colatitude, and
     cosine/sine of :math:`\\delta = \\varphi - \\varphi_c`, the angle from the geocentric
     to the geodetic vertical, for WGS84 geodetic latitude and altitude."""
@@ -343,7 +345,15 @@ about ten arrays of ``(N + 1) x _CHUNK`` floats (a few MB for N = 13); 4096 was 
 fastest of 1024–16384 on 10⁴ positions."""
 
 
-def _field_geocentric(g, h, r, sin_t, cos_t, lon_rad, degree_max):
+def _field_geocentric(
+    g: np.ndarray,
+    h: np.ndarray,
+    r: np.ndarray,
+    sin_t: np.ndarray,
+    cos_t: np.ndarray,
+    lon_rad: np.ndarray,
+    degree_max: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:math:`(B_r, B_\\theta, B_\\phi)` in nT from the potential's gradient, :cite:`Alken2021` eq. 1.
 
     Evaluated in chunks of :data:`_CHUNK` positions; see :func:`_field_geocentric_chunk`.
@@ -356,10 +366,18 @@ def _field_geocentric(g, h, r, sin_t, cos_t, lon_rad, degree_max):
             _field_geocentric_chunk(g, h, r[part], sin_t[part], cos_t[part], lon_rad[part], degree_max),
         ):
             target[part] = value
-    return tuple(out)
+    return out[0], out[1], out[2]
 
 
-def _field_geocentric_chunk(g, h, r, sin_t, cos_t, lon_rad, degree_max):
+def _field_geocentric_chunk(
+    g: np.ndarray,
+    h: np.ndarray,
+    r: np.ndarray,
+    sin_t: np.ndarray,
+    cos_t: np.ndarray,
+    lon_rad: np.ndarray,
+    degree_max: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The field at one chunk of positions.
 
     One pass over the degrees n; for each, the recursion of :cite:`Wertz1978` runs
@@ -493,7 +511,8 @@ def field_enu(
     b_e = b_p
     b_n = -cos_d * b_t - sin_d * b_r
     b_u = -sin_d * b_t + cos_d * b_r
-    return tuple(b.reshape(shape)[()] for b in (b_e, b_n, b_u))
+    e, n, u = (b.reshape(shape)[()] for b in (b_e, b_n, b_u))
+    return e, n, u
 
 
 def inclination_declination(

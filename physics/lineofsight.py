@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import weakref
+from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
@@ -69,16 +70,16 @@ def camera_basis(pitch_deg: float = 0.0, heading_deg: float = 0.0) -> tuple[np.n
     return forward, up
 
 
-def _check_camera(width, height, lens_mm, sensor_width_mm, supersample=1) -> None:
+def _check_camera(width: int, height: int, lens_mm: float, sensor_width_mm: float, supersample: int = 1) -> None:
     for name, value in (("width", width), ("height", height), ("supersample", supersample)):
         if isinstance(value, bool) or int(value) != value or value < 1:
             raise ValueError(f"{name} = {value!r} is out of range; valid: an integer >= 1")
-    for name, value in (("lens_mm", lens_mm), ("sensor_width_mm", sensor_width_mm)):
-        if not (math.isfinite(value) and value > 0):
-            raise ValueError(f"{name} = {value!r} is out of range; valid range (0, inf)")
+    for name, size in (("lens_mm", lens_mm), ("sensor_width_mm", sensor_width_mm)):
+        if not (math.isfinite(size) and size > 0):
+            raise ValueError(f"{name} = {size!r} is out of range; valid range (0, inf)")
 
 
-def _camera_frame(forward, up) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _camera_frame(forward: npt.ArrayLike, up: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Orthonormal (forward, up, right) of a camera; ``up`` is made perpendicular to ``forward``."""
     f = np.asarray(forward, dtype=np.float64)
     f = f / np.linalg.norm(f)
@@ -348,7 +349,7 @@ _TABLE_ENTRIES: int = 1 << 24
 """Largest dense block table :func:`sample_grids` builds (128 MB); sparser grids use a sorted search."""
 
 
-def _block_lookup(grids: SparseGrids):
+def _block_lookup(grids: SparseGrids) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     """``lookup(block_coords (3, N), valid (N,)) -> pool slot per point (-1: no block)`` of ``grids``.
 
     A dense table of slots over the blocks' bounding box (one gather per lookup) where it
@@ -366,7 +367,7 @@ def _block_lookup(grids: SparseGrids):
         rel = blocks - b_lo
         table[rel[:, 0], rel[:, 1], rel[:, 2]] = grids.slots
 
-        def lookup(b, valid):
+        def lookup(b: np.ndarray, valid: np.ndarray) -> np.ndarray:
             b = b - b_lo[:, None]
             inside = valid & np.all((b >= 0) & (b < shape[:, None]), axis=0)
             slot = np.full(b.shape[1], -1, dtype=np.int64)
@@ -376,7 +377,7 @@ def _block_lookup(grids: SparseGrids):
         keys, slots = grids.keys, grids.slots
         limit = 1 << COORD_BITS
 
-        def lookup(b, valid):
+        def lookup(b: np.ndarray, valid: np.ndarray) -> np.ndarray:
             o = b + (INDEX_OFFSET >> BLOCK_LOG2)
             inside = valid & np.all((o >= 0) & (o < limit), axis=0)
             key = (o[0] << (2 * COORD_BITS)) | (o[1] << COORD_BITS) | o[2]

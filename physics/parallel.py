@@ -53,6 +53,7 @@ from .voxels import SparseGrids, field_aligned_frame
 
 if TYPE_CHECKING:  # annotations only
     from .beams import EmissionChunk
+    from .camera import View
     from .chemistry import EmissionModel
     from .resolve import Plan
 
@@ -438,7 +439,7 @@ def _workers(n: int) -> list[_Worker]:
         return _pool[:n]
 
 
-def _fields(obj) -> dict:
+def _fields(obj: Any) -> dict[str, Any]:
     return {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
 
 
@@ -453,7 +454,7 @@ def run(
     workers: int,
     progress: Callable[[float, int], None],
     check_cancel: Callable[[], None],
-    view=None,
+    view: View | None = None,
 ) -> tuple[int, dict[str, Any], float]:
     """Run every task of ``plan`` and add their grids into ``grids`` in task order.
 

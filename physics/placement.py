@@ -18,7 +18,7 @@ OVERHEAD_KM: float = 100.0
 are tied to the magnetic zenith, not to where a camera happens to look, and are not turned."""
 
 
-def _turn_xy(point, angle_rad):
+def _turn_xy(point: tuple[float, float] | list[float], angle_rad: float) -> list[float]:
     x, y = point
     cos, sin = math.cos(angle_rad), math.sin(angle_rad)
     # Clockwise (a bearing) seen from above: north (0, 1) turns to east (1, 0) at +90°.

@@ -33,6 +33,7 @@ References
 from __future__ import annotations
 
 import warnings
+from typing import Any
 
 import numpy as np
 
@@ -111,7 +112,7 @@ def photon_radiance_factor(line: float) -> float:
     return 1.0e6 * PLANCK * SPEED_OF_LIGHT / wavelength_m / (4.0 * np.pi)
 
 
-def _colour():
+def _colour() -> Any:
     """Import colour-science with its optional-dependency warnings silenced.
 
     Without Matplotlib, ``colour.plotting`` puts ``unittest.mock.MagicMock`` objects into

@@ -416,8 +416,8 @@ def _bake_in_workers(
     jobs: list[FrameJob],
     workers: int,
     bake_kwargs: Mapping[str, Any],
-    emit,
-    state,
+    emit: Callable[..., None],
+    state: dict[str, Any],
     cancel: Callable[[], bool] | None,
     per_frame: dict[int, float],
 ) -> list[int]:
