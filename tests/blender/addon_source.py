@@ -16,7 +16,9 @@ import warnings
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
-_ROOT = "aurora_borealis_checkout"  # this checkout as a package: the ``..`` of aurora_addon
+# This checkout as a package, the ``..`` of aurora_addon: named as an extension beside the
+# installed one, so bpy.utils.extension_path_user accepts it (its user folder is its own).
+_ROOT = "bl_ext.user_default.aurora_borealis_checkout"
 
 
 def load(name: str) -> types.ModuleType:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import threading
 import time
+from pathlib import Path
 
 from addon_source import load
 
@@ -45,7 +46,18 @@ def test_a_finished_job():
     job.start().join(10.0)
     assert job.done and job.error is None and not job.cancelled
     assert job.stats == {"points": 3, "thread": "aurora-test-job"}  # ran in its own thread
-    assert job.seconds >= 0.02
+    assert 0.02 <= job.seconds < 10.0
+    assert job._thread.daemon  # a bake in flight never keeps Blender from quitting
+
+
+def test_join_waits_no_longer_than_asked():
+    release = threading.Event()
+    job = Job(lambda job: release.wait(10.0) and {}).start()
+    job.join(0.05)
+    assert not job.done  # still running: join gave up after its timeout
+    release.set()
+    job.join(10.0)
+    assert job.done
 
 
 def test_how_a_job_fails_or_is_cancelled():
@@ -88,6 +100,10 @@ def test_bake_job_progress_and_stderr_lines(capsys):
                 self._report(f, f"step {f}")
             return {"points": 1}
 
+    params, report = object(), lambda f, m: None
+    carried = baking.BakeJob(params, "/nonexistent/aurora_x.vdb", on_progress=report)
+    assert carried.params is params and carried.path == Path("/nonexistent/aurora_x.vdb")
+    assert carried.on_progress is report
     job = Steps(None, "/nonexistent/aurora_x.vdb")
     assert (job.progress, job.message, job.thread_name) == (0.0, "queued", "aurora-bake")
     seen = []

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 import bpy
-from addon_source import load
+from addon_source import REPO, load
 
 cache = load("cache")
 DAY = 86400.0
@@ -85,8 +85,13 @@ def test_record_use_and_recorded_size(tmp_path):
     assert entry["size"] == 8 and cache.recorded_size(bake) == 8
     assert set(entry["users"]) == {cache.SESSION, "shot.blend"}
     assert all(before <= t <= time.time() for t in entry["users"].values())
-    # the file on disk is the whole manifest, and no temporary file is left beside it
+    # the file on disk is the documented format, and no temporary file is left beside it
     assert json.loads((tmp_path / cache.MANIFEST_NAME).read_text())["bakes"]["aurora_a.vdb"]["size"] == 8
+    cache.record_use(_bake(tmp_path, "aurora_b.vdb"), None)  # used, size unknown
+    on_disk = json.loads((tmp_path / cache.MANIFEST_NAME).read_text())
+    assert on_disk["version"] == 1 and set(on_disk["bakes"]["aurora_b.vdb"]) == {"size", "users"}
+    assert on_disk["bakes"]["aurora_b.vdb"]["size"] is None
+    (tmp_path / "aurora_b.vdb").unlink()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["aurora_a.vdb", cache.MANIFEST_NAME]
 
 
@@ -138,8 +143,10 @@ def test_unused_bakes_only_what_provably_belongs_to_nothing(tmp_path):
     removable, kept = cache.unused_bakes(folder)
     assert removable == [paths["aurora_mine.vdb"], paths["aurora_old.vdb"]]  # sorted by name
     assert kept == [paths["aurora_other.vdb"], paths["aurora_shown.vdb"], paths["aurora_unknown.vdb"]]
-    freed = cache.remove_bakes([*removable, folder / "aurora_never_there.vdb"])
-    assert freed == 16 and not any(p.exists() for p in removable)
+    # A file already gone is skipped, the rest still removed; an unrecorded one is removed too.
+    extra = _bake(folder, "aurora_unrecorded.vdb", size=5)
+    freed = cache.remove_bakes([removable[0], folder / "aurora_never_there.vdb", removable[1], extra])
+    assert freed == 21 and not any(p.exists() for p in [*removable, extra])
     assert set(cache.read_manifest(folder)["bakes"]) == {"aurora_other.vdb", "aurora_shown.vdb"}
 
 
@@ -150,6 +157,7 @@ def test_saving_claims_the_bakes_the_file_uses(tmp_path):
     assert bpy.ops.wm.save_as_mainfile(filepath=str(blend)) == {"FINISHED"}
     folder = tmp_path / "aurora_cache"
     folder.mkdir()
+    (tmp_path / "other.blend").write_bytes(b"")
     assert cache.cache_dir() == folder
     kept, dropped, new = (_bake(folder, n) for n in ("aurora_kept.vdb", "aurora_dropped.vdb", "aurora_new.vdb"))
     plain = _bake(tmp_path, "aurora_plain.vdb")  # a user's volume outside any aurora_cache: no manifest
@@ -158,9 +166,11 @@ def test_saving_claims_the_bakes_the_file_uses(tmp_path):
         {
             "aurora_kept.vdb": {"size": 8, "users": {cache.SESSION: 1.0}},
             "aurora_dropped.vdb": {"size": 8, "users": {"show.blend": 1.0, "other.blend": 1.0}},
+            "aurora_both.vdb": {"size": 8, "users": {cache.SESSION: 1.0, "show.blend": 1.0}},
         },
     )
-    for path in (kept, new, plain):
+    both = _bake(folder, "aurora_both.vdb")
+    for path in (kept, new, plain, both):
         bpy.data.volumes.new(path.stem).filepath = str(path)
     cache.sync_saved_file()
     bakes = cache.read_manifest(folder)["bakes"]
@@ -168,12 +178,21 @@ def test_saving_claims_the_bakes_the_file_uses(tmp_path):
     assert set(bakes["aurora_dropped.vdb"]["users"]) == {"other.blend"}  # no longer used by show.blend
     assert bakes["aurora_new.vdb"]["size"] is None and set(bakes["aurora_new.vdb"]["users"]) == {"show.blend"}
     assert abs(bakes["aurora_new.vdb"]["users"]["show.blend"] - time.time()) < 60
+    assert set(bakes["aurora_both.vdb"]["users"]) == {"show.blend"}  # claimed by path already: session dropped
+    on_disk = json.loads((folder / cache.MANIFEST_NAME).read_text())["bakes"]["aurora_new.vdb"]
+    assert set(on_disk) == {"size", "users"} and on_disk["size"] is None
     assert not (tmp_path / cache.MANIFEST_NAME).exists()
     # Saving again with nothing changed writes nothing.
     manifest = folder / cache.MANIFEST_NAME
     os.utime(manifest, (1.0e9, 1.0e9))
     cache.sync_saved_file()
     assert manifest.stat().st_mtime == 1.0e9
+    # Clear Unused Bakes from this saved file: its own folder by default; the bake only it
+    # claimed and no longer shows goes, the one another file claims stays.
+    bpy.data.volumes.remove(bpy.data.volumes["aurora_both"])
+    assert cache.unused_bakes() == cache.unused_bakes(folder)
+    removable, _ = cache.unused_bakes()
+    assert removable == [both]
     # A file that stops using a bake it claimed drops the claim.
     bpy.data.volumes.remove(bpy.data.volumes["aurora_kept"])
     cache.sync_saved_file()
@@ -192,3 +211,12 @@ def test_the_cache_file_names_the_parameters_and_the_physics(tmp_path):
     assert cache.cache_file(load_preset("rays")) == path and cache.cache_file(b) != path
     fingerprint = cache.physics_fingerprint()
     assert len(fingerprint) == 64 and int(fingerprint, 16) >= 0
+
+
+def test_an_unsaved_file_bakes_into_the_extensions_user_folder():
+    folder = cache.cache_dir()
+    assert folder.name == cache.CACHE_FOLDER and folder.is_dir()
+    # under Blender's user resources (a temporary folder in these tests), in this package's own
+    # extension folder, never inside the add-on's source
+    assert folder.is_relative_to(os.environ["BLENDER_USER_RESOURCES"])
+    assert folder.parent.name == "aurora_borealis_checkout" and not folder.is_relative_to(REPO)
