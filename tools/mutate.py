@@ -65,6 +65,16 @@ MODULES: dict[str, list[str]] = {
     "aurora_addon/baking.py": ["tests/blender/test_bake_job.py"],
 }
 
+# Tests left out of a module's mutation run because one run of them costs more than the rest of
+# its tests together (mutmut runs them for every mutant they cover); each still runs in make test.
+DESELECT: dict[str, list[str]] = {
+    "physics/beams.py": [
+        "tests/physics/test_stability.py::test_a_hundred_million_beams_stream_without_allocating_them",
+        "tests/physics/test_beams.py::test_streamed_chunks_stay_valid_while_views_of_them_are_kept",
+    ],
+    "physics/vdb.py": ["tests/physics/test_vdb.py::test_read_sparse_gives_back_every_voxel_across_slabs"],
+}
+
 # mutmut's status words; "detected" means a test failed (or hung) on the mutant.
 DETECTED = ("killed", "timeout", "segfault", "caught by type check")
 
@@ -109,6 +119,7 @@ def _write_config(dest: Path, module: str, tests: list[str]) -> None:
         # -x: a killed mutant stops at its first failing test; no cache files in the copy.
         "pytest_add_cli_args=",
         *(f"    {a}" for a in ("-x", "-q", "-p", "no:cacheprovider")),
+        *(f"    --deselect={t}" for t in DESELECT.get(module, [])),
         "also_copy=",
         *(f"    {t}" for t in top),
     ]
@@ -275,6 +286,10 @@ def render_report(results: dict, equivalent: dict[str, str], accepted: dict[str,
             f"{entry['seconds'] / 60:.0f}{stopped} | {total} | {ran} | {detected} | {c.get('survived', 0)} | "
             f"{c.get('no tests', 0)} | {rate} | {eq} | {rate_eq} |"
         )
+    out += ["", "Left out of the mutation runs (each still runs in `make test`), as too slow to repeat per mutant:", ""]
+    out += [
+        f"- `{module}`: " + ", ".join(f"`{t.split('::')[-1]}`" for t in tests) for module, tests in DESELECT.items()
+    ]
     out += [
         "",
         "Modules marked *not run yet* have no recorded run on this machine; run them with",
