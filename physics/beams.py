@@ -146,10 +146,11 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from .constants import EARTH_RADIUS, ERG
 from .frame import altitude, orthonormal_basis
@@ -394,7 +395,7 @@ def collisions_from_energy(energy_kev: float | np.ndarray) -> float | np.ndarray
 
 def step_from_energy(energy_kev: float) -> float:
     """Path step :math:`dt = \\min(1, 1/N(E))` (seed §3.2: 10 keV -> 1/300)."""
-    return min(1.0, 1.0 / collisions_from_energy(float(energy_kev)))
+    return min(1.0, 1.0 / float(collisions_from_energy(float(energy_kev))))
 
 
 def path_lengths(start: np.ndarray, direction: np.ndarray, bottom: float, top: float) -> np.ndarray:
@@ -533,7 +534,7 @@ def plan_sheets(
         block_beams = max(1, BLOCK_POINTS // steps)
         beams = g.count * bp.per_point
         power_total = energy_flux[g.sheet_index] * (ERG / 1e-4) * g.footprint_area  # erg cm^-2 s^-1 -> W m^-2
-        power_total *= intensity_factor(sheet, params.grid.time_s)  # pulsation, flicker (physics.motion)
+        power_total *= float(intensity_factor(sheet, params.grid.time_s))  # pulsation, flicker (physics.motion)
         plans.append(
             SheetPlan(
                 geometry=g,
@@ -576,7 +577,7 @@ class _Scratch:
     def __init__(self) -> None:
         self.arrays: dict[str, np.ndarray] = {}
 
-    def get(self, name: str, dtype: type, shape: tuple[int, ...]) -> np.ndarray:
+    def get(self, name: str, dtype: npt.DTypeLike, shape: tuple[int, ...]) -> np.ndarray:
         n = math.prod(shape)
         a = self.arrays.get(name)
         if a is None or a.size < n or a.dtype != dtype:
@@ -688,7 +689,7 @@ class _BlockWalk:
     def __init__(
         self,
         sp: SheetPlan,
-        bp,
+        bp: BeamParams,
         seed: int,
         frame: tuple,
         block: int,
@@ -726,7 +727,7 @@ class _BlockWalk:
         self.poly = [f32(c) for c in _along_coefficients(alpha, dalpha)]
         self.neg_dalpha, self.alpha32 = f32(-dalpha), f32(alpha)
         # Per-beam constants, as column vectors broadcast along the steps.
-        self.beam = {
+        self.beam: dict[str, np.ndarray] = {
             "s_unit": L * self.unit,  # metres along the field per unit of k (before the tilt)
             "L": L,
             "L32": L.astype(f32),
@@ -1072,7 +1073,7 @@ def block_count(sp: SheetPlan) -> int:
 
 
 def walk(
-    sheets: list[SheetPlan],
+    sheets: Sequence[SheetPlan],
     descent: np.ndarray,
     beam_params: BeamParams,
     seed: int,
