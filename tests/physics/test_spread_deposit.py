@@ -176,3 +176,61 @@ def test_spread_table_nodes_and_edges(table):
     assert np.all(table(nodes[[0, -1]]) > 0)
     outside = np.array([69.8e3, 500.2e3, np.nan, np.inf, -np.inf])
     np.testing.assert_array_equal(table(outside), 0.0)
+
+
+def test_each_point_spreads_only_its_wide_lines(table):
+    # 300 km: red (sigma 20 km) and green (2 km) wide at 1 km voxels, blue not; 100 km: none wide.
+    voxel = 1000.0
+    high, low = chunk_at(300e3, 10), chunk_at(100e3, 10)
+    chunk = SimpleNamespace(**{k: np.concatenate([getattr(high, k), getattr(low, k)]) for k in vars(high)})
+    chunk.beam_id = np.arange(20, dtype=np.int64)
+    rates = np.ones((20, 3))
+    rates[:10, 1] = 0.0  # green is wide up there but has no light: the red must still spread
+    grids = SparseGrids(voxel)
+    rest = _deposit_spread(grids, chunk, rates, table, seed=2)
+    np.testing.assert_array_equal(rest[:10], [[1.0, 0.0, 0.0]] * 10)  # red (and no green) moved out
+    np.testing.assert_array_equal(rest[10:], rates[10:])  # 100 km: nothing wide, nothing moved
+    np.testing.assert_allclose(grids.total_photons(), [0.0, 0.0, 10.0], rtol=1e-6)
+
+
+def test_each_point_of_a_beam_gets_its_own_displacement(table):
+    # Two deflection points of one beam at one place: their red goes to independent places
+    # (drawn from beam and t), so with sigma = 20 km on 1 km voxels, two voxels.
+    chunk = chunk_at(300e3, 2)
+    chunk.beam_id = np.zeros(2, dtype=np.int64)
+    chunk.t = np.array([0.2, 0.7], np.float32)
+    grids = SparseGrids(1000.0)
+    _deposit_spread(grids, chunk, np.array([[0.0, 0.0, 1.0]] * 2), table, seed=9)
+    lo, hi = grids.index_bbox()
+    assert np.count_nonzero(grids.dense(lo, tuple(int(v) for v in hi - lo + 1))[2]) == 2
+
+
+def test_spreads_below_a_voxel_go_in_trilinear_whatever_the_grids_deposit(table):
+    # Green at 300 km: sigma 2.1 km, between the threshold (0.25 voxel) and one 3 km voxel:
+    # a sub-voxel Gaussian, deposited trilinear (smooth) even into nearest-deposit grids.
+    voxel = 3000.0
+    sigma = table(np.array([300e3]))[0, 1]
+    assert SPREAD_THRESHOLD * voxel < sigma < voxel
+    chunk = chunk_at(300e3, 1)
+    grids = SparseGrids(voxel, deposit="nearest")
+    _deposit_spread(grids, chunk, np.array([[0.0, 1.0, 0.0]]), table, seed=4)
+    lo, hi = grids.index_bbox()
+    dense = grids.dense(lo, tuple(int(v) for v in hi - lo + 1))[1]
+    assert np.count_nonzero(dense) == 8  # one point, its trilinear corners
+    np.testing.assert_allclose(grids.total_photons()[1], 1.0, rtol=1e-6)
+
+
+def test_lifetimes_without_collisions_are_one_over_the_einstein_a():
+    # High up, collisions stop: an excited state lives 1/sum(A) of its transitions (seed §4:
+    # ~110 s for O(1D), ~0.7 s for O(1S) with older A values; here the chemistry's A's).
+    from physics import chemistry
+
+    tau = spread.effective_lifetime(np.array([300e3, 500e3]), "NRLMSIS 2.1 low")
+    assert tau[0, 1] == pytest.approx(1.0 / (chemistry.A_5577 + chemistry.A_2972), rel=1e-3)
+    assert tau[1, 2] == pytest.approx(1.0 / (chemistry.A_6300 + chemistry.A_6364), rel=0.01)
+    assert tau[0, 0] < 1e-6  # 427.8 is prompt
+
+
+def test_float32_altitudes_pick_the_nodes_of_their_float64_values(table):
+    z32 = np.random.default_rng(6).uniform(70e3, 500e3, 50_000).astype(np.float32)
+    np.testing.assert_array_equal(table(z32), table(z32.astype(np.float64)))
