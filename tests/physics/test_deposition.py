@@ -262,3 +262,7 @@ def test_point_weights_span_and_step_checks(make):
         with pytest.raises(ValueError, match=r"^deposition span \[.*\] m must be finite with top > bottom$"):
             weights(bottom, top)
     assert weights(100e3, 101e3, 0.5).table.size == 2001  # a fine step is valid
+    # Mean weight 1 however faint the span's deposition (raw integral 3e-6 here), and all
+    # zero (not NaN) where nothing is deposited (above the table).
+    np.testing.assert_allclose(weights(95e3, 97e3).table.mean() * 21 / 20, 1.0, rtol=1e-12)  # 21 nodes, 20 steps
+    assert (weights(600e3, 610e3).table == 0).all()

@@ -137,7 +137,12 @@ def test_colour_import_leaves_no_fake_modules_behind():
     import sys
 
     # Matplotlib is blocked in the child, so colour-science makes its stand-ins whether or not
-    # this environment has Matplotlib (bench-render installs it here; Blender has none).
+    # this environment has Matplotlib (bench-render installs it here; Blender has none). The
+    # import runs here too, so that make mutate knows this test covers it (it maps tests to
+    # code by what runs in the test's own process).
+    from physics import rgb
+
+    rgb._colour()
     code = (
         "import sys\n"
         "class NoMatplotlib:\n"
@@ -165,7 +170,9 @@ def test_radiance_factor_is_the_rayleigh_definition():
     h, c = 6.62607015e-34, 299792458.0
     for line in (*LINES, 0.5, 1e5):  # any positive wavelength in angstrom
         per_photon_j = h * c / (line * 1e-10)
-        assert photon_radiance_factor(line) == pytest.approx(100.0 * 1e4 * per_photon_j / (4 * np.pi), rel=1e-12)
+        assert photon_radiance_factor(line) == pytest.approx(
+            100.0 * 1e4 * per_photon_j / (4 * np.pi), rel=1e-12, abs=0.0
+        )
 
 
 def test_line_colours_are_each_lines_rgb():
