@@ -396,7 +396,7 @@ def test_grid_forms_that_are_valid():
     assert line_profiles(np.array([100e3, 120e3]), s, 1.0).ver.shape == (2, 3)  # two altitudes
     assert line_profiles(100e3 + 0.5 * np.arange(5), s, 1.0).ver.shape == (5, 3)  # 0.5 m steps
     # float32 grids (Blender's arrays) are computed in float64
-    z32 = np.arange(90e3, 300e3, 250.0).astype(np.float32)
+    z32 = np.arange(90e3, 300e3, 100.0).astype(np.float32)  # 90.1 km etc.: not exact in binary
     p32, p64 = line_profiles(z32, s, 1.0), line_profiles(z32.astype(np.float64), s, 1.0)
     np.testing.assert_array_equal(p32.column_rayleigh, p64.column_rayleigh)
     np.testing.assert_array_equal(p32.table()["altitude_km"], p64.table()["altitude_km"])
