@@ -37,4 +37,7 @@ def load(name: str) -> types.ModuleType:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # __package__ != __spec__.parent, deliberately
         spec.loader.exec_module(module)
+    # Later relative imports (inside functions) read __package__; without a spec to compare it
+    # with, importlib does not warn that they differ.
+    module.__spec__ = None
     return module

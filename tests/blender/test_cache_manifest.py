@@ -220,3 +220,49 @@ def test_an_unsaved_file_bakes_into_the_extensions_user_folder():
     # extension folder, never inside the add-on's source
     assert folder.is_relative_to(os.environ["BLENDER_USER_RESOURCES"])
     assert folder.parent.name == "aurora_borealis_checkout" and not folder.is_relative_to(REPO)
+
+
+def test_sequence_bakes_are_one_bake_each(tmp_path):
+    folder = tmp_path / "aurora_cache"
+    seq = folder / "aurora_1234abcd_sequence"
+    seq.mkdir(parents=True)
+    frames = [_bake(seq, f"aurora_{n:04d}.vdb", size=10) for n in (2, 1, 10)]
+    mine = _bake(seq, "notes.txt", size=3)  # the user's file in the folder
+    _bake(seq, "aurora_12.vdb", size=7)  # not a frame name (fewer than 4 digits)
+    assert cache.sequence_key(seq) == "aurora_1234abcd_sequence/"
+    assert cache.is_sequence_folder(seq)
+    assert not cache.is_sequence_folder(folder / "aurora_x")  # not a sequence's name
+    assert not cache.is_sequence_folder(tmp_path / "other" / "aurora_1234abcd_sequence")  # not in a cache folder
+    assert cache.sequence_frames(seq) == sorted(frames) and cache.sequence_frames(tmp_path / "gone") == []
+    assert cache.bake_size(seq) == 30 and cache.bake_size(frames[0]) == 10 and cache.bake_size(tmp_path / "gone") == 0
+    cache.record_sequence_use(seq, None)
+    entry = cache.read_manifest(folder)["bakes"]["aurora_1234abcd_sequence/"]
+    assert entry["size"] is None and set(entry["users"]) == {cache.SESSION}
+    # Shown by a volume (any of its frames): kept, and listed by its folder.
+    volume = bpy.data.volumes.new("seq")
+    volume.filepath = str(frames[0])
+    assert cache.unused_bakes(folder) == ([], [seq])
+    bpy.data.volumes.remove(volume)  # this unsaved session no longer shows it: it goes
+    assert cache.unused_bakes(folder) == ([seq], [])
+    plain = folder / "aurora_plain_dir"
+    plain.mkdir()  # a folder that is not a sequence bake's: never removed
+    assert cache.remove_bakes([seq, plain]) == 30
+    assert not any(f.exists() for f in frames) and mine.exists() and plain.is_dir()  # the user's file stays
+    assert "aurora_1234abcd_sequence/" not in cache.read_manifest(folder)["bakes"]
+    mine.unlink()
+    (seq / "aurora_12.vdb").unlink()
+    _bake(seq, "aurora_0001.vdb")
+    assert cache.remove_bakes([seq]) == 8 and not seq.exists()  # emptied: the folder goes too
+
+
+def test_saving_claims_a_sequence_by_its_folder(tmp_path):
+    assert bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "show.blend")) == {"FINISHED"}
+    folder = tmp_path / "aurora_cache"
+    seq = folder / "aurora_feed_sequence"
+    seq.mkdir(parents=True)
+    frame = _bake(seq, "aurora_0001.vdb")
+    bpy.data.volumes.new("seq").filepath = str(frame)
+    cache.sync_saved_file()
+    bakes = cache.read_manifest(folder)["bakes"]
+    assert list(bakes) == ["aurora_feed_sequence/"] and set(bakes["aurora_feed_sequence/"]["users"]) == {"show.blend"}
+    assert not (seq / cache.MANIFEST_NAME).exists()  # a frame folder gets no manifest
