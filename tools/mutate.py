@@ -101,9 +101,23 @@ def _copy_tree(dest: Path) -> None:
 
 
 def _commit() -> str:
-    """The commit the work tree is on, with ``+changes`` when its tracked files differ from it."""
+    """The commit the work tree is on, with ``+changes`` when its tracked files differ from it
+    (this tool's own outputs, docs/mutation.json and docs/testing.md, aside)."""
     head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True)
-    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO, capture_output=True)
+    dirty = subprocess.run(
+        [
+            "git",
+            "status",
+            "--porcelain",
+            "--untracked-files=no",
+            "--",
+            ".",
+            ":!docs/mutation.json",
+            ":!docs/testing.md",
+        ],
+        cwd=REPO,
+        capture_output=True,
+    )
     return head.stdout.strip() + (" +changes" if dirty.stdout.strip() else "")
 
 
