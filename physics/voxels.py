@@ -220,7 +220,7 @@ class SparseGrids:
         self.voxel_size_m: float = voxel_size_m
         self.n_lines: int = int(n_lines)
         self.deposit: str = deposit
-        self.dtype = np.dtype(dtype)
+        self.dtype: np.dtype = np.dtype(dtype)
         self._inv = 1.0 / voxel_size_m
         self._frame: np.ndarray | None = None
         self._index_from_world: np.ndarray | None = None  # F⁻¹ / Δ
