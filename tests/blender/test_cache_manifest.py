@@ -235,9 +235,15 @@ def test_sequence_bakes_are_one_bake_each(tmp_path):
     assert not cache.is_sequence_folder(tmp_path / "other" / "aurora_1234abcd_sequence")  # not in a cache folder
     assert cache.sequence_frames(seq) == sorted(frames) and cache.sequence_frames(tmp_path / "gone") == []
     assert cache.bake_size(seq) == 30 and cache.bake_size(frames[0]) == 10 and cache.bake_size(tmp_path / "gone") == 0
+    cache.record_sequence_use(seq, str(tmp_path / "show.blend"))  # named relative to the project folder
+    on_disk = json.loads((folder / cache.MANIFEST_NAME).read_text())["bakes"]["aurora_1234abcd_sequence/"]
+    assert on_disk["size"] is None and set(on_disk) == {"size", "users"} and set(on_disk["users"]) == {"show.blend"}
     cache.record_sequence_use(seq, None)
     entry = cache.read_manifest(folder)["bakes"]["aurora_1234abcd_sequence/"]
-    assert entry["size"] is None and set(entry["users"]) == {cache.SESSION}
+    assert entry["size"] is None and set(entry["users"]) == {"show.blend", cache.SESSION}
+    del entry["users"]["show.blend"]  # no show.blend exists here: its claim would lapse anyway
+    cache._write_manifest(folder, {"version": 1, "bakes": {"aurora_1234abcd_sequence/": entry}})
+    _bake(folder, "aurora_x_sequence")  # a file with a sequence's name: not a sequence, never listed
     # Shown by a volume (any of its frames): kept, and listed by its folder.
     volume = bpy.data.volumes.new("seq")
     volume.filepath = str(frames[0])
@@ -246,7 +252,10 @@ def test_sequence_bakes_are_one_bake_each(tmp_path):
     assert cache.unused_bakes(folder) == ([seq], [])
     plain = folder / "aurora_plain_dir"
     plain.mkdir()  # a folder that is not a sequence bake's: never removed
-    assert cache.remove_bakes([seq, plain]) == 30
+    before, after = _bake(folder, "aurora_before.vdb", size=4), _bake(folder, "aurora_after.vdb", size=2)
+    # files and sequences in one call, in any order: each removed, their bytes summed
+    assert cache.remove_bakes([before, plain, seq, after]) == 36
+    assert not before.exists() and not after.exists()
     assert not any(f.exists() for f in frames) and mine.exists() and plain.is_dir()  # the user's file stays
     assert "aurora_1234abcd_sequence/" not in cache.read_manifest(folder)["bakes"]
     mine.unlink()
@@ -266,3 +275,18 @@ def test_saving_claims_a_sequence_by_its_folder(tmp_path):
     bakes = cache.read_manifest(folder)["bakes"]
     assert list(bakes) == ["aurora_feed_sequence/"] and set(bakes["aurora_feed_sequence/"]["users"]) == {"show.blend"}
     assert not (seq / cache.MANIFEST_NAME).exists()  # a frame folder gets no manifest
+
+
+def test_saving_replaces_the_sessions_claim_where_the_file_already_claims_the_bake(tmp_path):
+    # The one change a save makes here: a bake claimed by the unsaved session and by this file
+    # (saved from that session) keeps the file's claim only, on disk.
+    assert bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "show.blend")) == {"FINISHED"}
+    folder = tmp_path / "aurora_cache"
+    folder.mkdir()
+    bake = _bake(folder, "aurora_both.vdb")
+    _manifest(folder, {"aurora_both.vdb": {"size": 8, "users": {cache.SESSION: 1.0, "show.blend": 1.0}}})
+    bpy.data.volumes.new("both").filepath = str(bake)
+    cache.sync_saved_file()
+    assert set(json.loads((folder / cache.MANIFEST_NAME).read_text())["bakes"]["aurora_both.vdb"]["users"]) == {
+        "show.blend"
+    }
