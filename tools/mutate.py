@@ -75,6 +75,22 @@ DESELECT: dict[str, list[str]] = {
     "physics/vdb.py": ["tests/physics/test_vdb.py::test_read_sparse_gives_back_every_voxel_across_slabs"],
 }
 
+# What a module's figures cover, where that is not the whole module.
+NOTES: dict[str, str] = {
+    "aurora_addon/baking.py": (
+        "its tests (the worker job's life, BakeJob's progress, the `blender -b` progress lines) are "
+        "the module's logic that runs without the add-on registered; its *no tests* mutants are in "
+        "the functions that read or write an aurora object's registered properties (apply_bake, "
+        "load_volume, size_on_disk, active_aurora, aurora_objects) or run a bake (job_for, "
+        "cached_bake_is_valid, BakeJob._work), which the extension tests (test_cache_trust.py, "
+        "test_artist_workflow.py) drive through the installed zip, under module names mutmut "
+        "cannot map to its mutants"
+    ),
+    "aurora_addon/cache.py": (
+        "run on the real bpy, the module loaded from the source tree (tests/blender/addon_source.py)"
+    ),
+}
+
 # mutmut's status words; "detected" means a test failed (or hung) on the mutant.
 DETECTED = ("killed", "timeout", "segfault", "caught by type check")
 
@@ -272,25 +288,27 @@ def render_report(results: dict, equivalent: dict[str, str], accepted: dict[str,
         "regenerates this page. A mutant is *killed* when a test fails on it (or it hangs: timeout);",
         "*survived* means every selected test passed; *no tests* means no selected test ran the",
         "mutated function. Goal: at least 90 % killed in every physics module, every survivor",
-        "either killed by a new test or listed below as equivalent, with the reason. A few real",
-        "changes below what any independent value resolves are listed as *accepted*, with their",
-        "measured size; they count as survived.",
+        "either killed by a new test or listed below as equivalent, with the reason. Real changes",
+        "that no test mutmut runs can catch (a size below what any independent value resolves, a",
+        "file layout only its own reader sees) are listed as *accepted*, with why; they count as",
+        "survived.",
         "",
         "## Kill rate per module",
         "",
         "| module | tests | commit | run (UTC) | minutes | mutants | run | killed | survived | no tests | kill rate "
-        "| equivalent | kill rate without equivalent |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| equivalent | kill rate without equivalent | accepted |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for module in MODULES:
         entry = results.get(module)
         if entry is None:
             names = ", ".join(Path(t).name for t in MODULES[module])
-            out.append(f"| `{module}` | {names} | | not run yet | | | | | | | | | |")
+            out.append(f"| `{module}` | {names} | | not run yet | | | | | | | | | | |")
             continue
         detected, ran, total = _rate(entry)
         c = entry["counts"]
         eq = sum(1 for n in entry["survivors"] if n in equivalent)
+        acc = sum(1 for n in entry["survivors"] if n in accepted and n not in equivalent)
         rate = f"{100 * detected / ran:.1f} %" if ran else "–"
         rate_eq = f"{100 * detected / (ran - eq):.1f} %" if ran - eq > 0 else "–"
         stopped = f" (stopped at {entry['stopped_after_minutes']} min)" if entry["stopped_after_minutes"] else ""
@@ -298,8 +316,9 @@ def render_report(results: dict, equivalent: dict[str, str], accepted: dict[str,
             f"| `{module}` | {', '.join(Path(t).name for t in entry['tests'])} | {entry.get('commit', '')} | "
             f"{entry['date']} | "
             f"{entry['seconds'] / 60:.0f}{stopped} | {total} | {ran} | {detected} | {c.get('survived', 0)} | "
-            f"{c.get('no tests', 0)} | {rate} | {eq} | {rate_eq} |"
+            f"{c.get('no tests', 0)} | {rate} | {eq} | {rate_eq} | {acc} |"
         )
+    out += [""] + [f"- `{module}`: {note}." for module, note in NOTES.items()]
     out += ["", "Left out of the mutation runs (each still runs in `make test`), as too slow to repeat per mutant:", ""]
     out += [
         f"- `{module}`: " + ", ".join(f"`{t.split('::')[-1]}`" for t in tests) for module, tests in DESELECT.items()
