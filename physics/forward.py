@@ -292,7 +292,7 @@ def _frame_lattice(
     return edges / np.asarray(ks, dtype=np.float64), sub, weights, cell_cm3, min(ks) == 1
 
 
-def _lit_voxels(grids) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+def _lit_voxels(grids: SparseGrids | tuple) -> Iterator[tuple[np.ndarray, np.ndarray]]:
     """Yield (centres m (n, 3), VER (n, n_lines)) of the non-zero voxels, a batch at a time.
 
     ``grids``: :class:`~physics.voxels.SparseGrids`, or :func:`physics.vdb.read_lit`'s

@@ -44,6 +44,7 @@ import importlib.util
 import os
 import sys
 import tempfile
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -202,7 +203,7 @@ _RUN_BLOCKS: int = 64
 """Most blocks stacked along z into one ``copyFromArray`` call (bounds the copy to 128 kB)."""
 
 
-def _line_runs(grids: Any, line: int, cut: float):
+def _line_runs(grids: Any, line: int, cut: float) -> Iterator[tuple[tuple[int, int, int], np.ndarray]]:
     """Yield ``(ijk, ver)`` for runs of one line's lit blocks stacked along z: ``ijk`` the first
     voxel's index, ``ver`` (8, 8, 8 k) float32 VER with values below ``cut`` set to 0.
 
@@ -746,7 +747,7 @@ def frame_text(voxel: float, frame: np.ndarray) -> str:
     return " x ".join(f"{e:.6g}" for e in np.linalg.norm(frame, axis=0) * voxel) + " m"
 
 
-def _lit_slabs(path: str | os.PathLike):
+def _lit_slabs(path: str | os.PathLike) -> tuple[float, Any, Iterator[tuple[np.ndarray, np.ndarray]]]:
     """(voxel edge, frame or None, iterator of (centres m (n, 3), VER (n, lines) float32) per z-slab)."""
     vdb = find_openvdb()
     path = _open_checked(path)
@@ -789,7 +790,7 @@ def _lit_slabs(path: str | os.PathLike):
         [np.asarray(transform.indexToWorld(step), dtype=np.float64) - origin for step in np.eye(3).tolist()]
     )
 
-    def slabs():
+    def slabs() -> Iterator[tuple[np.ndarray, np.ndarray]]:
         if not boxes:
             return
         lo = np.min([np.asarray(b[0]) for b in boxes], axis=0).astype(np.int64)

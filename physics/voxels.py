@@ -554,7 +554,7 @@ class SparseGrids:
             block = self._data[slot].reshape(self.n_lines, BLOCK_SIZE, BLOCK_SIZE, BLOCK_SIZE)
             yield origin, np.ascontiguousarray(block * scale, dtype=np.float32)
 
-    def dense(self, index_min: np.ndarray, shape: tuple[int, int, int]) -> np.ndarray:
+    def dense(self, index_min: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
         """Dense copy of a box of the grids as volume emission rate.
 
         Parameters
