@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Placing an aurora around the observer: turn a preset's sheets to face a camera heading.
 
-Only the sheets' geometry turns; the geomagnetic field stays fixed to geographic north, so a
+Only the sheets' geometry and their drift velocity turn; the geomagnetic field stays fixed to geographic north, so a
 curtain turned east still follows the real field lines.
 """
 
@@ -76,6 +76,9 @@ def facing(params: AuroraParams, bearing_deg: float) -> AuroraParams:
     for sheet in data["sheets"]:
         sheet["points_km"] = [_turn_xy(p, angle) for p in sheet["points_km"]]
         sheet["arc_center_km"] = _turn_xy(sheet["arc_center_km"], angle)
+        # The drift is a direction on the ground too: an arc drifting equatorward (toward the
+        # observer) must still drift toward the observer once it is turned to face the camera.
+        sheet["drift_kms"] = _turn_xy(sheet["drift_kms"], angle)
         span = sheet["arc_end_deg"] - sheet["arc_start_deg"]
         start = (sheet["arc_start_deg"] + bearing_deg) % 360.0
         # Keep both bearings inside the valid [-360, 360] while preserving the arc's span and sense.

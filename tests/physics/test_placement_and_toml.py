@@ -43,6 +43,20 @@ def test_facing_turns_sheets_about_the_observer_and_keeps_the_field(bearing):
     )
 
 
+@pytest.mark.parametrize("bearing", [90.0, -135.0])
+def test_facing_turns_the_drift_with_the_sheets(bearing):
+    # drifting_arc drifts south, toward the observer; turned to face the camera it must still
+    # drift toward the observer (along -centre), at the same speed, and its curls keep their speed.
+    params = load_preset("drifting_arc")
+    turned = placement.facing(params, bearing)
+    for sheet, turned_sheet in zip(params.sheets, turned.sheets):
+        drift = np.array(turned_sheet.drift_kms)
+        assert np.linalg.norm(drift) == pytest.approx(np.linalg.norm(sheet.drift_kms), rel=1e-12)
+        centre = np.array(turned_sheet.points_km).mean(axis=0)
+        np.testing.assert_allclose(drift / np.linalg.norm(drift), -centre / np.linalg.norm(centre), atol=1e-9)
+        assert turned_sheet.curl_speed_kms == sheet.curl_speed_kms
+
+
 def test_facing_rejects_a_non_finite_bearing():
     with pytest.raises(ValueError, match="bearing_deg"):
         placement.facing(load_preset("folded_curtain"), math.inf)
