@@ -49,7 +49,7 @@ import numpy as np
 from . import beams as _beams
 from .chemistry import line_photon_rates
 from .spread import SpreadTable, deposit_spread
-from .voxels import SparseGrids, field_aligned_frame
+from .voxels import GridMemoryError, SparseGrids, field_aligned_frame
 
 if TYPE_CHECKING:  # annotations only
     from .beams import EmissionChunk
@@ -174,6 +174,10 @@ class _Context:
     share: float
     grids: Any = None  # task grids, cleared and refilled by every task of this process
     view: Any = None  # physics.camera.View: only points it contains are deposited
+    # The bake's grid limit, MB (None: none). A task's blocks are a subset of the merged grids'
+    # blocks, so a task past the limit means the bake is past it too: refusing in the task stops a
+    # worker from growing a grid that the merge would refuse anyway (16 GB were seen over 2 workers).
+    memory_limit_mb: float | None = None
 
 
 def deposition_weights(chunk: EmissionChunk, beam_offsets: np.ndarray, deposition: list) -> np.ndarray:
@@ -196,8 +200,8 @@ def run_task(
     ``on_chunk(fraction of the task's beams done, points so far)``, if given, is called after
     every chunk (the in-process bake reports progress and polls ``cancel`` there).
 
-    Returns the task's grids (``ctx.grids``, valid until the next task; unlimited, the merge
-    applies the bake's memory limit), its number
+    Returns the task's grids (``ctx.grids``, valid until the next task; held to the bake's
+    memory limit, ``ctx.memory_limit_mb``, as the merge is), its number
     of emission points and its seconds (wall: ``simulate``, ``emission``, ``voxelize``; ``cpu``:
     the process's CPU time over the task).
     """
@@ -208,6 +212,7 @@ def run_task(
             params.grid.voxel_size_m,
             deposit=ctx.deposit,
             frame=field_aligned_frame(plan.field, getattr(params.grid, "along_field", None) or 1.0),
+            memory_limit_mb=ctx.memory_limit_mb,
         )
     grids = ctx.grids
     grids.clear()
@@ -304,7 +309,9 @@ def _serve(inp: IO[bytes], out: IO[bytes]) -> None:
                 _, index, function, payload = message
                 reply = ("result", index, _resolve(function)(payload))
             elif kind == "setup":
-                _, setup_key, params_dict, model_fields, deposit, spread_fields, spread_seed, share, view = message
+                (_, setup_key, params_dict, model_fields, deposit, spread_fields, spread_seed, share, view, limit) = (
+                    message
+                )
                 if setup_key != key:
                     from .camera import View
 
@@ -319,6 +326,7 @@ def _serve(inp: IO[bytes], out: IO[bytes]) -> None:
                         spread_seed,
                         share,
                         view=View.from_tuple(view) if view is not None else None,
+                        memory_limit_mb=limit,
                     )
                     key = setup_key
                 reply = ("ready",)
@@ -341,6 +349,8 @@ def _serve(inp: IO[bytes], out: IO[bytes]) -> None:
                     seconds,
                     _peak_rss_mb(),
                 )
+        except GridMemoryError as error:  # bad input, not a failure: the bake re-raises it as such
+            reply = ("memory", str(error))
         except Exception as error:  # report, never die silently
             reply = ("error", f"{type(error).__name__}: {error}")
         pickle.dump(reply, out, protocol=pickle.HIGHEST_PROTOCOL)
@@ -487,7 +497,9 @@ def run(
     n_points = 0
     workers = max(1, min(int(workers), len(tasks)))
     if workers == 1:
-        ctx = _Context(plan, model, deposit, spread_table, spread_seed, share, view=view)
+        ctx = _Context(
+            plan, model, deposit, spread_table, spread_seed, share, view=view, memory_limit_mb=grids.memory_limit_mb
+        )
         for task in tasks:
 
             def on_chunk(fraction: float, points: int, task: Task = task) -> None:
@@ -525,6 +537,7 @@ def run(
             spread_seed,
             share,
             view_values,
+            grids.memory_limit_mb,
         )
         worker_peak = 0.0
         try:
@@ -569,6 +582,8 @@ def run(
                     worker_cpu[id(w)] = worker_cpu.get(id(w), 0.0) + secs["cpu"]
                     results[index] = (blocks, n, secs)
                     feed(w)
+                elif reply[0] == "memory":
+                    raise GridMemoryError(reply[1])
                 elif reply[0] == "error":
                     raise RuntimeError(f"bake worker failed: {reply[1]}")
                 else:

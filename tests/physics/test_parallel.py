@@ -106,6 +106,26 @@ def test_memory_guard_refuses_a_parallel_bake_clearly(tmp_path, parallel_always)
     assert not (tmp_path / "a.vdb").exists()
 
 
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_task_past_the_memory_limit_is_refused_before_its_grids_are_merged(
+    tmp_path, parallel_always, monkeypatch, workers
+):
+    # A task's blocks are a subset of the bake's, so a task grid past the limit is refused where it
+    # grows (in the worker), not after it has been built whole and sent back to be merged: an
+    # unlimited task grid once reached 5.8 GB in each of two workers under a 2 GB limit.
+    from physics.voxels import GridMemoryError, SparseGrids
+
+    merged = []
+    for name in ("merge", "merge_blocks"):
+        original = getattr(SparseGrids, name)
+        monkeypatch.setattr(
+            SparseGrids, name, lambda self, *a, _o=original, **k: (merged.append(1), _o(self, *a, **k))[1]
+        )
+    with pytest.raises(GridMemoryError, match=r"voxel_size_m = 2000 m needs more than the grids' memory limit"):
+        bake_mod.bake(_params(), tmp_path / "a.vdb", workers=workers, memory_limit_mb=0.01)
+    assert merged == [] and not (tmp_path / "a.vdb").exists()
+
+
 def test_worker_count_is_checked():
     with pytest.raises(ValueError, match=r"workers = 0 is out of range; valid range \[1, 256\]"):
         bake_mod.bake_grids(_params(), workers=0)
