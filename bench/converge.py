@@ -379,11 +379,18 @@ reference {r["reference_m"]:.0f} m{when})
     return "\n".join(parts)
 
 
+def _minor_label(value: float, _position: int) -> str:
+    """Label the 2 and 5 minor ticks of a decade only: every minor label crowds the axis."""
+    mantissa = round(value / 10 ** np.floor(np.log10(value)))
+    return f"{value:g}" if mantissa in (2, 5) else ""
+
+
 def plot(results: list[dict], path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for index, r in enumerate(r for r in results if "failed" not in r):
@@ -410,6 +417,9 @@ def plot(results: list[dict], path: Path) -> None:
         ax.axhline(0.02, color="grey", lw=0.8, ls="--")
         ax.set_title(title)
         ax.legend()
+    for ax in axes:  # plain numbers on the log axes (the default minor labels overlap: 2×10⁰ 3×10⁰ …)
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.FuncFormatter(_minor_label))
     axes[0].set_xlabel("full-frame bake s (2 cores, under load)")
     axes[1].set_xlabel("beams per start point")
     axes[0].set_ylabel("relative L2")
