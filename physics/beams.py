@@ -644,6 +644,46 @@ def _lateral_frame(d: np.ndarray) -> tuple:
     return d, ip, ia, ib, table, np.float32(-d[ia] / d[ip]), np.float32(-d[ib] / d[ip])
 
 
+def _place_positions(
+    dest: dict[str, np.ndarray],
+    shape: tuple[int, ...],
+    s: np.ndarray,
+    frame: tuple,
+    cols: dict[str, np.ndarray],
+    la: np.ndarray,
+    lb: np.ndarray,
+    lp: np.ndarray,
+    spare: np.ndarray,
+) -> None:
+    """Write points Q = Q0 + s d + l (m, axis-major) into ``dest["pos"]`` and their altitudes.
+
+    Shared by the literal walk and the expected walk. ``s``: along-field distances (m);
+    ``la``, ``lb``: the lateral offsets on the frame's axes ia, ib (m); the third component
+    follows from l·d = 0 (:func:`_lateral_frame`). ``lp`` and ``spare`` are float32 buffers of
+    ``shape`` that this overwrites. The altitude |Q| - R goes into ``dest["h"]`` (sub-nanometre
+    rounding in float64) and R is then taken off z, so the chunk's position is the transpose.
+    """
+    d, ip, ia, ib, _table, ka, kb = frame
+    pos = dest["pos"].reshape((3,) + shape)
+    q0_names = ("q0x", "q0y", "q0z")
+    for j, lj in ((ia, la), (ib, lb)):
+        pj = pos[j]
+        np.multiply(s, d[j], out=pj)
+        pj += cols[q0_names[j]]
+        pj += lj
+    np.multiply(la, ka, out=lp)
+    np.multiply(lb, kb, out=spare)
+    lp += spare
+    pj = pos[ip]
+    np.multiply(s, d[ip], out=pj)
+    pj += cols[q0_names[ip]]
+    pj += lp
+    h = np.einsum("ijk,ijk->jk", pos, pos, out=dest["h"].reshape(shape))
+    np.sqrt(h, out=h)
+    h -= EARTH_RADIUS
+    pos[2] -= EARTH_RADIUS
+
+
 @dataclass
 class _Steps:
     """One round's padded steps (na beams x S steps) once drawn and advanced."""
@@ -877,25 +917,7 @@ class _BlockWalk:
             s -= c
         # Q = P - C = Q0 + s d + l, axis-major (3, N); the chunk's position is its transpose
         # (an (N, 3) column-major array) once R is taken off z.
-        pos = dest["pos"].reshape((3,) + shape)
-        q0_names = ("q0x", "q0y", "q0z")
-        for j, lj in ((ia, la), (ib, lb)):
-            pj = pos[j]
-            np.multiply(s, d[j], out=pj)
-            pj += cols[q0_names[j]]
-            pj += lj
-        lp = np.multiply(la, ka, out=w)  # w is spent
-        np.multiply(lb, kb, out=c)
-        lp += c
-        pj = pos[ip]
-        np.multiply(s, d[ip], out=pj)
-        pj += cols[q0_names[ip]]
-        pj += lp
-        # Altitude |Q| - R: sub-nanometre rounding in float64.
-        h = np.einsum("ijk,ijk->jk", pos, pos, out=dest["h"].reshape(shape))
-        np.sqrt(h, out=h)
-        h -= EARTH_RADIUS
-        pos[2] -= EARTH_RADIUS
+        _place_positions(dest, shape, s, self.frame, cols, la, lb, w, c)  # w and c are spent
         if steps.clip_t:
             np.minimum(t32, f32(1.0), out=t32)
 
@@ -1012,23 +1034,9 @@ class _BlockWalk:
         lat.real *= sig
         lat.imag *= sig
         la, lb = lat.real, lat.imag
-        pos = dest["pos"].reshape((3,) + shape)
-        q0_names = ("q0x", "q0y", "q0z")
-        for j, lj in ((ia, la), (ib, lb)):
-            pj = pos[j]
-            np.multiply(s, d[j], out=pj)
-            pj += cols[q0_names[j]]
-            pj += lj
-        lp = np.multiply(la, ka, out=scratch.get("lp", f32, shape))
-        lp += lb * kb
-        pj = pos[ip]
-        np.multiply(s, d[ip], out=pj)
-        pj += cols[q0_names[ip]]
-        pj += lp
-        h = np.einsum("ijk,ijk->jk", pos, pos, out=dest["h"].reshape(shape))
-        np.sqrt(h, out=h)
-        h -= EARTH_RADIUS
-        pos[2] -= EARTH_RADIUS
+        _place_positions(
+            dest, shape, s, self.frame, cols, la, lb, scratch.get("lp", f32, shape), scratch.get("lp_b", f32, shape)
+        )
 
     # -- stage 4 -------------------------------------------------------------------------
     def compact(self, steps: _Steps, dest: dict[str, np.ndarray], out: dict[str, np.ndarray]) -> None:
