@@ -138,8 +138,7 @@ def load_volume(volume, path: Path) -> Path:
 
     path = Path(path)
     volume.filepath = scene_build.blend_relative(path)
-    volume.grids.unload()
-    if volume.grids.load():
+    if _load_grids(volume):
         return path
     try:
         vdb.validate_bake(path)
@@ -160,10 +159,24 @@ def load_volume(volume, path: Path) -> Path:
             except OSError:
                 shutil.copy2(path, alias)
         volume.filepath = scene_build.blend_relative(alias)
-        volume.grids.unload()
-        if volume.grids.load():
+        if _load_grids(volume):
             return alias
     return path
+
+
+def _load_grids(volume) -> bool:
+    """Unload ``volume``'s grids and load them from its file; True when they loaded.
+
+    Blender (4.5 and 5.3) keeps the message of a volume's failed read through its next load: the
+    first load after a failure reports it even when the new file loads (its grids are there), and
+    the one after that succeeds. So a failed load is tried once more before the file counts as
+    unreadable; a file Blender really cannot read fails both.
+    """
+    for _attempt in range(2):
+        volume.grids.unload()
+        if volume.grids.load():
+            return True
+    return False
 
 
 def job_for(aurora_params) -> tuple[Path, BakeJob | None]:
