@@ -62,7 +62,7 @@ MODULES: dict[str, list[str]] = {
     # extension tests that install the zip (test_cache_trust.py, ...) run other module names,
     # which mutmut cannot map to its mutants, so they are not selected here.
     "aurora_addon/cache.py": ["tests/blender/test_cache_manifest.py"],
-    "aurora_addon/baking.py": ["tests/blender/test_bake_job.py"],
+    "aurora_addon/baking.py": ["tests/blender/test_bake_job.py", "tests/blender/test_bake_apply.py"],
 }
 
 # Tests left out of a module's mutation run because one run of them costs more than the rest of
@@ -78,13 +78,10 @@ DESELECT: dict[str, list[str]] = {
 # What a module's figures cover, where that is not the whole module.
 NOTES: dict[str, str] = {
     "aurora_addon/baking.py": (
-        "its tests (the worker job's life, BakeJob's progress, the `blender -b` progress lines) are "
-        "the module's logic that runs without the add-on registered; its *no tests* mutants are in "
-        "the functions that read or write an aurora object's registered properties (apply_bake, "
-        "load_volume, size_on_disk, active_aurora, aurora_objects) or run a bake (job_for, "
-        "cached_bake_is_valid, BakeJob._work), which the extension tests (test_cache_trust.py, "
-        "test_artist_workflow.py) drive through the installed zip, under module names mutmut "
-        "cannot map to its mutants"
+        "run on the real bpy, the module loaded from the source tree and the add-on registered from it "
+        "(tests/blender/addon_source.py), so the functions on an aurora object's registered properties "
+        "(apply_bake, load_volume, active_aurora, aurora_objects, size_on_disk) and the real bakes "
+        "(job_for, cached_bake_is_valid, BakeJob) are tested directly"
     ),
     "aurora_addon/cache.py": (
         "run on the real bpy, the module loaded from the source tree (tests/blender/addon_source.py)"
