@@ -207,6 +207,32 @@ def test_load_volume_skips_an_alias_of_an_earlier_bake(source_addon, tmp_path):
     assert not os.path.samefile(earlier, path)  # left as it was
 
 
+def test_load_volume_tells_an_earlier_bake_of_the_same_size_and_time_by_its_bytes(source_addon, tmp_path):
+    path = tmp_path / "aurora_m.vdb"
+    _failed_read(path)
+    _bake(source_addon, path)
+    earlier = tmp_path / "aurora_m.2.vdb"
+    data = bytearray(path.read_bytes())
+    data[-1] ^= 0xFF  # another bake's last byte: same size
+    earlier.write_bytes(bytes(data))
+    stat = path.stat()
+    os.utime(earlier, ns=(stat.st_atime_ns, stat.st_mtime_ns))  # and the same time
+    assert baking.load_volume(bpy.data.volumes.new("v"), path) == tmp_path / "aurora_m.3.vdb"
+    assert earlier.read_bytes() == bytes(data)
+
+
+def test_load_volume_gives_up_after_the_ninety_ninth_name(source_addon, tmp_path):
+    path = tmp_path / "aurora_n.vdb"
+    _failed_read(path)
+    _bake(source_addon, path)
+    for index in range(2, 100):  # every alias name taken by other files
+        (tmp_path / f"aurora_n.{index}.vdb").write_bytes(b"another bake")
+    volume = bpy.data.volumes.new("v")
+    assert baking.load_volume(volume, path) == path
+    assert volume.filepath == str(path) and volume.grids.error_message  # the failure shows
+    assert not (tmp_path / "aurora_n.100.vdb").exists() and len(os.listdir(tmp_path)) == 99
+
+
 def test_load_volume_copies_where_the_folder_has_no_hard_links(source_addon, tmp_path, monkeypatch):
     path = tmp_path / "aurora_h.vdb"
     _failed_read(path)
