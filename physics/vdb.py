@@ -85,23 +85,6 @@ _RESERVED_METADATA = {
 }
 
 
-def _silence_nanobind_leaks(module: Any) -> None:
-    """Turn off nanobind's exit-time "leaked instances" report where the binding allows it."""
-    for obj in (module, getattr(module, "Transform", None)):
-        setter = getattr(obj, "set_leak_warnings", None)
-        if callable(setter):
-            try:
-                setter(False)
-            except Exception:  # pragma: no cover - depends on the binding build
-                pass
-    try:
-        import nanobind  # type: ignore[import-not-found]  # pragma: no cover
-
-        nanobind.set_leak_warnings(False)  # pragma: no cover
-    except Exception:
-        pass
-
-
 def find_openvdb() -> Any:
     """Import and return the ``openvdb`` module.
 
@@ -129,9 +112,7 @@ def find_openvdb() -> Any:
                 if glob.glob(os.path.join(site, "openvdb*")):
                     if site not in sys.path:
                         sys.path.append(site)
-                    module = importlib.import_module("openvdb")
-                    _silence_nanobind_leaks(module)
-                    return module
+                    return importlib.import_module("openvdb")
         looked = f"looked in {', '.join(roots)}/<X.Y>/python/lib/python3.*/site-packages"
     raise ImportError(
         "the openvdb Python module is not available: install Blender's bpy wheel "
@@ -178,24 +159,20 @@ def prune_thresholds(grids: Any, light_fraction: float) -> tuple[np.ndarray, np.
         return thresholds, lost
     scale = 1.0 / grids.voxel_volume_cm3
     pool = grids.pool[: grids.n_blocks * grids.block_stride].reshape(grids.n_blocks, grids.n_lines, BLOCK_SIZE**3)
-    values = []
     for line in range(grids.n_lines):
-        ver = np.asarray(pool[:, line] * scale, dtype=np.float32).reshape(-1)  # VER, as SparseGrids.blocks
-        values.append([ver[ver > 0]])
-    for line, parts in enumerate(values):
-        v = np.sort(np.concatenate(parts)) if parts else np.zeros(0)
+        ver = np.asarray(pool[:, line] * scale, dtype=np.float32)  # VER in float32, as the file holds it
+        v = np.sort(ver[ver > 0])
         if v.size == 0:
             continue
         cumulative = np.cumsum(v, dtype=np.float64)
+        # v[:cut] carries at most light_fraction of the light, and cut < v.size (the target is below
+        # the total). Of those, drop the values strictly below v[cut], the first kept: ties with it
+        # stay, as a cut at a value must keep or drop all voxels of that value together.
         cut = int(np.searchsorted(cumulative, light_fraction * cumulative[-1], side="right"))
-        if cut > 0:
-            # Drop values strictly below the first kept one (ties with it stay).
-            kept = v[cut] if cut < v.size else v[-1]
-            below = v[:cut] < kept
-            thresholds[line] = (
-                float(np.nextafter(np.float32(v[:cut][below].max()), np.float32(np.inf))) if below.any() else 0.0
-            )
-            lost[line] = float(v[v < thresholds[line]].sum() / cumulative[-1]) if thresholds[line] > 0 else 0.0
+        dropped = v[:cut][v[:cut] < v[cut]]
+        if dropped.size:
+            thresholds[line] = float(np.nextafter(np.float32(dropped[-1]), np.float32(np.inf)))
+            lost[line] = float(v[v < thresholds[line]].sum() / cumulative[-1])
     return thresholds, lost
 
 
@@ -766,11 +743,11 @@ def _lit_slabs(path: str | os.PathLike) -> tuple[float, Any, Iterator[tuple[np.n
     linear = matrices[0][:3, :3]
     text = dict(grids_in[0].metadata).get(FRAME_KEY)
     frame = None
-    if text is None:  # cubic voxels: Δ is the transform's scale
-        rounded = {tuple(np.round(np.asarray(g.transform.voxelSize(), dtype=np.float64), 9)) for g in grids_in}
-        if len(rounded) != 1 or len(set(next(iter(rounded)))) != 1:
-            raise ValueError(f"{path!r}: the grids' voxels are not one cube size ({sorted(rounded)})")
-        voxel = float(next(iter(rounded))[0])
+    if text is None:  # cubic voxels: Δ is the transform's scale (the grids share it, checked above)
+        edges = np.round(np.asarray(grids_in[0].transform.voxelSize(), dtype=np.float64), 9).tolist()
+        if len(set(edges)) != 1:
+            raise ValueError(f"{path!r}: the grids' voxels are not cubes ({' x '.join(f'{e:g}' for e in edges)} m)")
+        voxel = float(edges[0])
     else:
         try:
             values = [float(v) for v in str(text).split(",")]

@@ -72,7 +72,6 @@ DESELECT: dict[str, list[str]] = {
         "tests/physics/test_stability.py::test_a_hundred_million_beams_stream_without_allocating_them",
         "tests/physics/test_beams.py::test_streamed_chunks_stay_valid_while_views_of_them_are_kept",
     ],
-    "physics/vdb.py": ["tests/physics/test_vdb.py::test_read_sparse_gives_back_every_voxel_across_slabs"],
 }
 
 # What a module's figures cover, where that is not the whole module.
