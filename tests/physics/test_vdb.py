@@ -195,6 +195,7 @@ def test_field_aligned_grids_are_written_with_their_transform_and_read_back(tmp_
     path = tmp_path / "aligned.vdb"
     vdb.write_grids(path, g, META)
     info = vdb.read_grids(path)["emission_5577"]
+    assert info["metadata"]["voxel_edges_m"] == "250,250,1000"  # the edges along the index axes
     # OpenVDB's own transform puts index (i, j, k) where the grids do (voxel centres), 1 km along B
     ijk = np.array([3.0, -7.0, 440.0])
     np.testing.assert_allclose(info["index_to_world"](ijk), g.voxel_centre_m(ijk), atol=1e-6)
@@ -289,7 +290,9 @@ def test_read_lit_refuses_field_aligned_grids_and_names_their_voxels(tmp_path):
     g = SparseGrids(250.0, frame=frame)
     g.add(np.array([[0.0, 200e3, 110e3]]), np.ones((1, 3)))
     path = vdb.write_grids(tmp_path / "aligned.vdb", g, {})
-    with pytest.raises(ValueError, match=r"250 x 250 x 1000 m\): read them with read_sparse"):
+    with pytest.raises(
+        ValueError, match=r"250 x 250 x 1000 m\): read them with read_sparse, whose SparseGrids carry the frame"
+    ):
         vdb.read_lit(path)
     assert vdb.frame_text(250.0, frame) == "250 x 250 x 1000 m"
 
@@ -432,7 +435,10 @@ def _no_bpy(monkeypatch, path):
 def test_find_openvdb_says_where_it_looked(tmp_path, monkeypatch):
     vdb.find_openvdb()
     _no_bpy(monkeypatch, tmp_path)
-    with pytest.raises(ImportError, match=r"install Blender's bpy wheel .*\(no bpy module found\)"):
+    with pytest.raises(
+        ImportError,
+        match=r"^the openvdb Python module is not available: install Blender's bpy wheel \(it bundles openvdb\) .*\(no bpy module found\)$",
+    ):
         vdb.find_openvdb()
     # a bpy package (a wheel's layout) whose site-packages has no openvdb
     (tmp_path / "bpy" / "5.3" / "python" / "lib" / "python3.13" / "site-packages").mkdir(parents=True)
@@ -441,6 +447,14 @@ def test_find_openvdb_says_where_it_looked(tmp_path, monkeypatch):
     with pytest.raises(ImportError, match=looked):
         vdb.find_openvdb()
     assert sys.path == [str(tmp_path)]  # nothing added
+    # a bpy namespace package over two folders: both are looked in
+    (tmp_path / "bpy" / "__init__.py").unlink()
+    (tmp_path / "more" / "bpy").mkdir(parents=True)
+    monkeypatch.setattr(sys, "path", [str(tmp_path), str(tmp_path / "more")])
+    both = re.escape(f"(looked in {tmp_path / 'bpy'}, {tmp_path / 'more' / 'bpy'}/<X.Y>/")
+    with pytest.raises(ImportError, match=both):
+        vdb.find_openvdb()
+    monkeypatch.setattr(sys, "path", [str(tmp_path)])
     # a bpy module that is one file: its folder is where the versions would be
     shutil.rmtree(tmp_path / "bpy")
     (tmp_path / "bpy.py").write_text("")
@@ -523,6 +537,10 @@ def test_inspect_file_names_grids_as_openvdb_does(tmp_path):
     pos = data.index(b"\x01\x00\x00\x00k")  # the metadata key "k", its length first
     bad = _patched(tmp_path, data, "bad_key.vdb", (pos + 4, "<B", 0xFF))
     assert "\ufffd" in vdb.inspect_file(bad)["twice"]
+    # and so is a grid name
+    first = _layout(data)[1][0]["name"]
+    bad = _patched(tmp_path, data, "bad_name.vdb", (first + 4, "<B", 0xFF))
+    assert list(vdb.inspect_file(bad)) == ["\ufffdy grid", "twice"]
 
 
 def _refused(path, match):
@@ -537,8 +555,8 @@ def test_inspect_file_refuses_damaged_headers_saying_what_is_wrong(tmp_path):
     first = grids[0]
     gp = struct.unpack_from("<q", data, first["grid_pos"])[0]
 
-    def refused(match, *edits, name="bad.vdb"):
-        _refused(_patched(tmp_path, data, name, *edits), match)
+    def refused(match, *edits):
+        _refused(_patched(tmp_path, data, "bad.vdb", *edits), match)
 
     refused("it does not start with the OpenVDB magic number", (0, "<Q", 0x56444221))
     refused("OpenVDB file version 221 is not one this add-on writes (222 or later)", (8, "<I", 221))
@@ -563,7 +581,8 @@ def test_inspect_file_refuses_damaged_headers_saying_what_is_wrong(tmp_path):
         f"a grid points to byte {size + 1}, past the end of the file at {size} (truncated?)",
         (first["end"], "<q", size + 1),
     )
-    # the limits themselves are accepted: 4096 entries or grids, a 1 MiB string, a grid with no blocks
+    # the limits themselves are not refused as garbage (4096 entries or grids: read on as far as the
+    # file goes), nor a block offset equal to its grid's (a 1 MiB string is read on too: above)
     for offset in (head["file_meta_count"], head["n_grids"]):
         with pytest.raises(vdb.BakeFileError) as error:
             vdb.inspect_file(_patched(tmp_path, data, "limit.vdb", (offset, "<I", 4096)))
@@ -752,9 +771,9 @@ def test_read_grids_of_an_empty_grid(tmp_path):
     assert vdb.read_grids(tmp_path / "e.vdb", dense=False)["emission_5577"]["sum"] == 0.0
 
 
-def _line_of(values_per_line, edge=100.0):
+def _line_of(values_per_line, edge=100.0, dtype=np.float32):
     """SparseGrids whose line l holds VER ``values_per_line[l]`` in voxels along x (nearest)."""
-    g = SparseGrids(edge, deposit="nearest")
+    g = SparseGrids(edge, deposit="nearest", dtype=dtype)
     for line, values in enumerate(values_per_line):
         values = np.asarray(values, dtype=np.float64)
         ph = np.zeros((values.size, 3))
@@ -788,7 +807,8 @@ def test_prune_thresholds_exact_cases(values, fraction, dropped):
 
 def test_prune_thresholds_judge_the_float32_values_the_file_holds():
     # 1 and 1 + 1e-9 are one float32 value: kept or dropped together, never split by a float64 cut
-    thresholds, lost = vdb.prune_thresholds(_line_of([[1.0, 1.0 + 1e-9, 10.0]]), 0.1)
+    # (grids that hold float64 keep them apart until they are written)
+    thresholds, lost = vdb.prune_thresholds(_line_of([[1.0, 1.0 + 1e-9, 10.0]], dtype=np.float64), 0.1)
     assert thresholds[0] == 0.0 and lost[0] == 0.0
     # adjacent float32 values: the threshold is the kept one itself, and it is kept (not lost)
     up = float(np.nextafter(np.float32(1.0), np.float32(2.0)))
@@ -816,3 +836,48 @@ def test_runs_of_blocks_land_where_the_blocks_are(tmp_path):
         assert info["active_voxels"] == g.active_voxel_count(line)
         expected = g.dense(info["index_min"], info["array"].shape)[line]
         np.testing.assert_allclose(info["array"], expected, rtol=1.2e-7, atol=0)
+
+
+def test_read_grids_sums_in_float64(tmp_path):
+    # 2^24 and 2999 ones: a float32 sum drops some of the ones (2^24 + 1 rounds to 2^24)
+    g = SparseGrids(100.0, deposit="nearest")
+    n = np.arange(3000)
+    ver = np.ones(3000)
+    ver[0] = 2.0**24
+    g.add(np.stack([n % 50, n // 50, 0 * n], axis=1) * 100.0, np.outer(ver, [1, 1, 1]) * g.voxel_volume_cm3)
+    path = vdb.write_grids(tmp_path / "sum.vdb", g, {})
+    assert vdb.read_grids(path)["emission_4278"]["sum"] == 2.0**24 + 2999
+    assert vdb.read_grids(path, dense=False)["emission_4278"]["sum"] == 2.0**24 + 2999
+
+
+def test_voxel_edges_that_are_not_whole_metres_read_back(tmp_path):
+    g = SparseGrids(12.345, deposit="nearest")
+    g.add(np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 5.0, 3.0]]) * 12.345, np.ones((3, 3)))
+    path = vdb.write_grids(tmp_path / "edge.vdb", g, {})
+    assert vdb.read_lit(path)[0] == 12.345 and vdb.read_sparse(path).voxel_size_m == 12.345
+
+
+def test_only_blocks_stacked_along_z_share_a_copy(tmp_path):
+    """Pairs of blocks next to each other in key order (x, y, z) that are not one above the other:
+    each would land in the wrong place if it were copied as the continuation of the one before."""
+    g = SparseGrids(100.0, deposit="nearest")
+    traps = [
+        (-5, 9, 0),  # the first block (its y is 9)
+        (10, 0, 0),
+        (11, 0, 1),  # x differs, z one block up
+        (20, 20, 0),
+        (21, 20, 1),  # x differs; the new y equals the old x
+        (30, 31, 0),
+        (31, 31, 1),  # x differs; the new x equals the old y
+        (40, 3, 2),
+        (40, 5, 3),  # y differs; the new z equals the old y
+        (50, 2, 1),
+        (50, 9, 2),  # y differs; the new y equals the first block's
+        (60, 1, 4),
+        (60, 4, 5),  # y differs; the new y equals the old z
+    ]
+    ijk = np.array(traps) * 8 + [1, 2, 3]  # one voxel per block
+    values = np.arange(1.0, len(traps) + 1.0)
+    g.add(ijk * 100.0, np.outer(values, [1.0, 0.0, 0.0]) * g.voxel_volume_cm3)
+    voxel, centres, ver = vdb.read_lit(vdb.write_grids(tmp_path / "traps.vdb", g, {}))
+    _assert_lit(centres, ver, 100.0, ijk, np.outer(values, [1.0, 0.0, 0.0]))
