@@ -21,6 +21,14 @@ own reference:
 -   ``linear``: relative RMS of the scene-linear image. A star is a tiny emitter 10³–10⁴× the
     sky, so with stars its error measures the stars' sub-pixel coverage alone.
 
+Each sample count is rendered twice with the same seed: raw (no denoiser, adaptive sampling
+off) and through Blender's default denoiser (OpenImageDenoise, which the ``bpy`` wheel ships and
+``make render``'s picture goes through), every scene alike; both against the raw references.
+
+The reference is itself noisy: an error is reported less the averaged reference's own noise
+(independent of the render's, so their variances subtract), and only error levels where that
+noise is at most half the measured variance are compared.
+
 The figure of merit is the time each scene needs for the same error (log-log interpolation, as
 ``bench/render_speed.py``), divided by the aurora-only time (goal ≤ 1.5×), for each measure.
 
@@ -42,17 +50,26 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-# render_speed first: it points BLENDER_USER_RESOURCES at an isolated folder, which must happen
-# before bpy starts (else the extension repository bpy knows is not the one installed into).
-import render_speed  # noqa: E402, I001
-import bpy  # noqa: E402
-import numpy as np  # noqa: E402
+import numpy as np
 
-REPO = render_speed.REPO
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from report import time_at_error  # noqa: E402
+
+bpy = render_speed = None  # imported by blender(): the docs section is written without Blender
+
+REPO = Path(__file__).resolve().parents[1]
 SAMPLES = (2, 4, 8, 16)
 MARK_BEGIN, MARK_END = "<!-- landscape:begin -->", "<!-- landscape:end -->"
 MODULE = "bl_ext.user_default.aurora_borealis"
+
+
+def blender():
+    """Import render_speed, then bpy: render_speed points BLENDER_USER_RESOURCES at an isolated
+    folder, which must happen before bpy starts (else the extension repository bpy knows is not
+    the one installed into)."""
+    global bpy, render_speed
+    import render_speed  # noqa: I001 (before bpy: see above)
+    import bpy
 
 
 def uniform_sky(scene):
@@ -99,10 +116,14 @@ def scene_for(kind, size, folder):
     return scene
 
 
-def render_both(scene, samples, seed, path):
+def render_both(scene, samples, seed, path, denoise=False):
     """Scene-linear pixels (EXR), display pixels (the scene's view transform, 16-bit PNG, raw
-    code values 0..1) and the render's seconds."""
-    linear, seconds = render_speed.render(scene, samples, seed, path)
+    code values 0..1) and the render's seconds (denoising included), raw or denoised."""
+    scene.cycles.use_denoising = denoise
+    try:
+        linear, seconds = render_speed.render(scene, samples, seed, path)
+    finally:
+        scene.cycles.use_denoising = False
     settings = scene.render.image_settings
     settings.file_format, settings.color_depth = "PNG", "16"
     png = path.with_suffix(".png")
@@ -127,25 +148,29 @@ def noise_sweep(kind, size, reference_samples, samples_list, folder):
         f"linear, {display_noise:.4f} display",
         flush=True,
     )
-    rows = []
+    rows, denoised = [], []
     for samples in samples_list:
-        linear, display, seconds = render_both(scene, samples, 7, folder / f"{kind}_{samples}.exr")
-        rows.append(
-            (
-                kind,
-                samples,
-                seconds,
-                render_speed.relative_rms(linear, lin_ref),
-                render_speed.relative_rms(display, disp_ref),
+        for out, denoise in ((rows, False), (denoised, True)):
+            name = f"{kind}_{samples}{'_denoised' if denoise else ''}.exr"
+            linear, display, seconds = render_both(scene, samples, 7, folder / name, denoise)
+            out.append(
+                (
+                    kind,
+                    samples,
+                    seconds,
+                    render_speed.relative_rms(linear, lin_ref),
+                    render_speed.relative_rms(display, disp_ref),
+                )
             )
-        )
-        print(
-            f"{kind:12} {samples:4d} spp {seconds:7.2f} s  error {rows[-1][3]:.4f} linear {rows[-1][4]:.4f} display",
-            flush=True,
-        )
+            print(
+                f"{kind:12} {samples:4d} spp {'denoised' if denoise else 'raw':8} {seconds:7.2f} s  "
+                f"error {out[-1][3]:.4f} linear {out[-1][4]:.4f} display",
+                flush=True,
+            )
     trees = importlib.import_module(f"{MODULE}.aurora_addon.landscape").tree_count(scene)
     return {
         "rows": rows,
+        "denoised": denoised,
         "reference_seconds": ref_seconds,
         "reference_noise": reference_noise,
         "reference_noise_display": display_noise,
@@ -232,38 +257,59 @@ def peak_mb(text: str) -> float:
 METRICS = {"display": (4, "reference_noise_display"), "linear": (3, "reference_noise")}
 """Error measure: (its column in a sweep row, the key of the reference's own noise)."""
 
+TREATMENTS = {"raw": "rows", "denoised": "denoised"}
+"""How the renders were treated: the key of their rows in a sweep."""
 
-def ratios(sweeps, metric="linear"):
-    """Time of each scene for the errors both it and the aurora-only scene reach (above twice
-    either reference's own noise), with the aurora-only time, for one error measure."""
-    column, noise_key = METRICS[metric]
 
-    def rows_of(sweep):  # render_speed.time_at_error reads (…, seconds, error)
-        return [(r[0], r[1], r[2], r[column]) for r in sweep["rows"] if len(r) > column]
+def reference_floor(sweep, metric):
+    """The averaged reference's own noise (relative RMS): one reference's, over √2 for two seeds."""
+    return sweep.get(METRICS[metric][1], math.inf) / math.sqrt(2.0)
 
-    base = sweeps["aurora only"]
-    if noise_key not in base:
+
+def corrected(error, floor):
+    """The error against the converged image: the measured one less the reference's own noise,
+    which is independent of the render's, so the variances subtract."""
+    return math.sqrt(max(error**2 - floor**2, 0.0))
+
+
+def sweep_rows(sweep, metric, treatment="raw"):
+    """(kind, samples, seconds, corrected error) for one measure and treatment, where the
+    reference's noise is at most half the measured variance (so the correction is a small one)."""
+    column = METRICS[metric][0]
+    floor = reference_floor(sweep, metric)
+    return [
+        (r[0], r[1], r[2], corrected(r[column], floor))
+        for r in sweep.get(TREATMENTS[treatment], [])
+        if len(r) > column and r[column] ** 2 >= 2 * floor**2
+    ]
+
+
+def ratios(sweeps, metric="linear", treatment="raw"):
+    """Time of each scene for the (corrected) errors both it and the aurora-only scene reach,
+    with the aurora-only time, for one error measure and treatment."""
+    base = sweep_rows(sweeps["aurora only"], metric, treatment)
+    if not base:
         return []
     out = []
-    for error in sorted({r[3] for s in sweeps.values() for r in rows_of(s)}):
-        t0 = render_speed.time_at_error(rows_of(base), error)
-        if t0 is None or error <= 2 * base[noise_key]:
+    for error in sorted({r[3] for s in sweeps.values() for r in sweep_rows(s, metric, treatment)}):
+        t0 = time_at_error(base, error)
+        if t0 is None:
             continue
         entry = {"error": error, "aurora only": t0}
         for kind, sweep in sweeps.items():
-            if kind != "aurora only" and error > 2 * sweep.get(noise_key, math.inf):
-                entry[kind] = render_speed.time_at_error(rows_of(sweep), error)
+            rows = sweep_rows(sweep, metric, treatment)
+            if kind != "aurora only" and rows:
+                entry[kind] = time_at_error(rows, error)
         out.append(entry)
     return out
 
 
-def _equal_error_table(result, metric):
-    kinds = [k for k in result["sweeps"] if k != "aurora only"]
+def _equal_error_table(sweeps, entries):
+    kinds = [k for k in sweeps if k != "aurora only"]
     lines = [
         "| error | aurora only s | " + " | ".join(kinds) + " |",
         "|---|---|" + "---|" * len(kinds),
     ]
-    entries = result.get("equal_error", {}).get(metric, [])
     for entry in entries:
         cells = []
         for kind in kinds:
@@ -273,51 +319,81 @@ def _equal_error_table(result, metric):
     return lines if entries else ["(no error level reached by the aurora-only scene above its reference's noise)"]
 
 
-def _summary(result, metric):
+def _summary(sweeps, entries):
     """Per scene: the range of its equal-error time ratios (None where no error level is shared)."""
     out = {}
-    for kind in result["sweeps"]:
+    for kind in sweeps:
         if kind == "aurora only":
             continue
-        values = [e[kind] / e["aurora only"] for e in result.get("equal_error", {}).get(metric, []) if e.get(kind)]
+        values = [e[kind] / e["aurora only"] for e in entries if e.get(kind)]
         out[kind] = (min(values), max(values)) if values else None
     return out
 
 
-def write_docs(result):
-    size = result["size"]
-    display_rows = all(len(r) > 4 for s in result["sweeps"].values() for r in s["rows"])
+def _measures(sweeps):
+    """(treatment, metric) pairs the sweeps hold, the user's picture (denoised, display) first."""
+    rows = [r for s in sweeps.values() for r in s["rows"]]
+    metrics = ("display", "linear") if rows and all(len(r) > 4 for r in rows) else ("linear",)
+    treatments = ("denoised", "raw") if all(s.get("denoised") for s in sweeps.values()) else ("raw",)
+    return [(t, m) for t in treatments for m in metrics]
+
+
+def section(result) -> str:
+    """The docs section, from a recorded result alone (tests/physics/test_figures.py checks it)."""
+    size, sweeps = result["size"], result["sweeps"]
+    measures = _measures(sweeps)
+    denoised = any(t == "denoised" for t, _ in measures)
     lines = [
         MARK_BEGIN,
         "## Landscape: forest, sky and the aurora's light on the snow",
         "",
         f"`make bench-landscape` (`bench/landscape.py`), {size[0]}×{size[1]}, Cycles CPU, "
         f"{result['machine']}, load average {result.get('load_average', '?')} (1 min, at the start and end). "
-        f"{result['note']}",
+        f"Command: `{result.get('command', '?')}`. {result['note']}",
         "",
         "Render time and noise against samples. Error against each scene's own "
-        f"{result['reference_samples']}-sample reference (two seeds averaged): *display*, the RMS of "
-        "the picture a user sees (the AgX view of the Exposure Rig, 16-bit) relative to its mean; "
-        "*linear*, the relative RMS of the scene-linear image:",
+        f"{result['reference_samples']}-sample reference (two seeds averaged, no denoiser), less that "
+        "reference's own noise (the *floor* row; levels where it is over half the measured variance are "
+        "left out of the comparisons): *display*, the RMS of the picture a user sees (the AgX view of the "
+        "Exposure Rig, 16-bit) relative to its mean; *linear*, the relative RMS of the scene-linear image."
+        + (
+            " *Denoised*: the same render through OpenImageDenoise, Blender's default, which `make render`'s "
+            "picture goes through; every scene alike."
+            if denoised
+            else ""
+        ),
         "",
-        "| scene | trees | samples | seconds | display error | linear error |",
-        "|---|---|---|---|---|---|",
+        "| scene | trees | samples | denoised | seconds | display error | linear error |",
+        "|---|---|---|---|---|---|---|",
     ]
-    for kind, sweep in result["sweeps"].items():
-        for row in sweep["rows"]:
-            display = f"{row[4]:.4f}" if len(row) > 4 else "—"
-            lines.append(f"| {kind} | {sweep['trees']:,} | {row[1]} | {row[2]:.2f} | {display} | {row[3]:.4f} |")
-    for metric in ("display", "linear") if display_rows else ("linear",):
-        lines += ["", f"Time for equal *{metric}* error, relative to the aurora-only scene (goal: ≤ 1.5×):", ""]
-        lines += _equal_error_table(result, metric)
+    for kind, sweep in sweeps.items():
+        floor_d, floor_l = reference_floor(sweep, "display"), reference_floor(sweep, "linear")
+        lines.append(
+            f"| {kind} | {sweep['trees']:,} | {result['reference_samples']}×2 (floor) | no | "
+            f"{sweep['reference_seconds']:.2f} | {floor_d:.4f} | {floor_l:.4f} |"
+        )
+        for treatment in ("raw", "denoised"):
+            for row in sweep.get(TREATMENTS[treatment], []):
+                display = f"{corrected(row[4], floor_d):.4f}" if len(row) > 4 else "—"
+                lines.append(
+                    f"| {kind} | {sweep['trees']:,} | {row[1]} | {'yes' if treatment == 'denoised' else 'no'} | "
+                    f"{row[2]:.2f} | {display} | {corrected(row[3], floor_l):.4f} |"
+                )
     verdicts = []
-    for metric in ("display", "linear") if display_rows else ("linear",):
-        for kind, span in _summary(result, metric).items():
+    for treatment, metric in measures:
+        entries = ratios(sweeps, metric, treatment)
+        lines += [
+            "",
+            f"Time for equal *{metric}* error, {treatment}, relative to the aurora-only scene (goal: ≤ 1.5×):",
+            "",
+        ]
+        lines += _equal_error_table(sweeps, entries)
+        for kind, span in _summary(sweeps, entries).items():
             if span is None:
-                verdicts.append(f"{kind}, {metric}: no shared error level")
+                verdicts.append(f"{kind}, {treatment} {metric}: no shared error level")
             else:
                 met = "met" if span[1] <= 1.5 else "not met"
-                verdicts.append(f"{kind}, {metric}: {span[0]:.2f}–{span[1]:.2f}× ({met})")
+                verdicts.append(f"{kind}, {treatment} {metric}: {span[0]:.2f}–{span[1]:.2f}× ({met})")
     lines += ["", "Goal (forest and stars ≤ 1.5× the aurora-only time at equal error): " + "; ".join(verdicts) + "."]
     light = result["aurora_light"]
     lines += [
@@ -338,11 +414,11 @@ def write_docs(result):
             f"{row['rss_growth_mb']:.0f} | {row['instanced_triangles']:,} | "
             f"{row['realized_triangles']:,} |"
         )
-    default = result["sweeps"].get("default")
+    default = sweeps.get("default")
     if default is not None:
         per_sample = ", ".join(
             f"{d[2] / a[2]:.2f}× ({d[1]} spp)"
-            for a, d in zip(result["sweeps"]["aurora only"]["rows"], default["rows"])
+            for a, d in zip(sweeps["aurora only"]["rows"], default["rows"])
             if a[1] == d[1]
         )
         lines += [
@@ -350,10 +426,14 @@ def write_docs(result):
             "In the linear measure the default scene's error is its stars' (each a disk of a pixel or two, "
             "10³–10⁴× the sky, whose coverage a pixel's few samples estimate), so it says little about "
             "the picture; the display measure weighs a star's noise as the screen shows it. At equal "
-            f"samples the default scene takes {per_sample} the aurora-only time.",
+            f"samples (raw) the default scene takes {per_sample} the aurora-only time.",
         ]
     lines += ["", MARK_END]
-    body = "\n".join(lines)
+    return "\n".join(lines)
+
+
+def write_docs(result):
+    body = section(result)
     path = REPO / "docs" / "performance.md"
     text = path.read_text(encoding="utf-8") if path.exists() else ""
     if MARK_BEGIN in text:
@@ -364,7 +444,7 @@ def write_docs(result):
 
 
 def equal_error(sweeps):
-    return {metric: ratios(sweeps, metric) for metric in METRICS}
+    return {f"{t} {m}": ratios(sweeps, m, t) for t, m in _measures(sweeps)}
 
 
 def main(argv=None) -> int:
@@ -391,6 +471,7 @@ def main(argv=None) -> int:
         write_docs(result)
         return 0
     load_start = os.getloadavg()[0]
+    blender()
     render_speed.install()
     folder = Path(tempfile.mkdtemp(prefix="aurora-bench-landscape-"))
     kinds = ["aurora only", "forest"] + (["default"] if has_sky() else [])

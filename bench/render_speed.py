@@ -49,6 +49,7 @@ sys.path.insert(0, str(REPO / "scripts"))
 sys.path.insert(0, str(REPO / "bench"))
 import build_extension  # noqa: E402
 import report  # noqa: E402
+from report import time_at_error  # noqa: E402
 from results import load, machine, record  # noqa: E402
 
 SAMPLES = {"blender-default": (8, 32, 128, 512), "addon": (1, 2, 4, 8, 16, 32)}
@@ -111,16 +112,6 @@ def render(scene, samples, seed, path):
 
 def relative_rms(image, reference):
     return float(np.sqrt(np.mean((image - reference) ** 2)) / np.mean(reference))
-
-
-def time_at_error(rows, error):
-    """Seconds to reach ``error``: log-log interpolation between the measured points (None outside)."""
-    points = sorted((r[3], r[2]) for r in rows)  # by error, increasing
-    errors = np.log([p[0] for p in points])
-    times = np.log([p[1] for p in points])
-    if not errors[0] <= np.log(error) <= errors[-1]:
-        return None
-    return float(np.exp(np.interp(np.log(error), errors, times)))
 
 
 def main(argv=None) -> int:

@@ -5,7 +5,9 @@ Usage: ``python bench/report.py [--check]`` (``make bench`` and ``make bench-ren
 It writes the README's performance section (between ``<!-- performance:begin -->`` and
 ``<!-- performance:end -->``), docs/performance.md's Cycles and bake-knob sections (from
 ``render_speed.json``) and the slab calibration figure of docs/architecture.md (from
-``calibration.json``, which ``tests/blender/test_calibration.py`` records). With ``--check``
+``calibration.json``, which ``tests/blender/test_calibration.py`` records), and the landscape
+section of docs/performance.md (from ``landscape.json``, by ``bench/landscape.py``'s own
+formatter). With ``--check``
 it changes nothing and exits 1 when a file differs from what the results give
 (``tests/physics/test_figures.py`` makes the same check). No figure there is typed by hand.
 """
@@ -252,6 +254,34 @@ def calibration_figure() -> str:
     )
 
 
+def time_at_error(rows, error):
+    """Seconds to reach ``error``: log-log interpolation between the measured points (None outside).
+
+    ``rows``: sequences whose items 2 and 3 are the seconds and the error."""
+    import numpy as np
+
+    points = sorted((r[3], r[2]) for r in rows)  # by error, increasing
+    errors = np.log([p[0] for p in points])
+    times = np.log([p[1] for p in points])
+    if not errors[0] <= np.log(error) <= errors[-1]:
+        return None
+    return float(np.exp(np.interp(np.log(error), errors, times)))
+
+
+def landscape_section(text: str) -> str:
+    """``text`` with its landscape section as ``bench/results/landscape.json`` gives it (bench/landscape.py)."""
+    import json
+
+    import landscape
+
+    path = REPO / "bench" / "results" / "landscape.json"
+    if not path.exists() or landscape.MARK_BEGIN not in text:
+        return text
+    body = landscape.section(json.loads(path.read_text(encoding="utf-8")))
+    head, rest = text.split(landscape.MARK_BEGIN, 1)
+    return head + body + rest.split(landscape.MARK_END, 1)[1]
+
+
 def replace_section(text: str, section: str, begin: str = BEGIN, end: str = END, newline: bool = True) -> str:
     if begin not in text or end not in text:
         raise ValueError(f"missing the {begin} ... {end} markers")
@@ -275,7 +305,7 @@ def generated() -> dict[Path, str]:
     except FileNotFoundError:
         return out
     old = PERFORMANCE.read_text(encoding="utf-8") if PERFORMANCE.exists() else ""
-    out[PERFORMANCE] = performance_doc(render, old)
+    out[PERFORMANCE] = landscape_section(performance_doc(render, old))
     return out
 
 

@@ -49,3 +49,14 @@ def test_every_result_names_the_command_that_made_it():
             assert (REPO / script).is_file(), f"{path.name}: {script} does not exist"
         elif "recorded_by" in data:
             assert (REPO / data["recorded_by"].split("::")[0]).is_file(), path.name
+
+
+def test_a_changed_landscape_result_changes_its_section():
+    import landscape
+
+    recorded = json.loads((results.RESULTS / "landscape.json").read_text(encoding="utf-8"))
+    changed = copy.deepcopy(recorded)
+    row = changed["sweeps"]["forest"]["rows"][0]
+    row[2] = row[2] * 3 + 1.0  # seconds of the forest's first render
+    before, after = landscape.section(recorded), landscape.section(changed)
+    assert f"| {row[2]:.2f} |" in after and f"| {row[2]:.2f} |" not in before
