@@ -330,6 +330,21 @@ def _summary(sweeps, entries):
     return out
 
 
+def _apart(sweeps, kind, metric, treatment):
+    """Why two scenes share no error level: the range each reaches (corrected errors, samples)."""
+    rows, base = sweep_rows(sweeps[kind], metric, treatment), sweep_rows(sweeps["aurora only"], metric, treatment)
+    if not rows or not base:
+        scene = kind if not rows else "the aurora-only scene"
+        return f" ({scene}'s errors are all within its reference's noise)"
+    low, high = min(rows, key=lambda r: r[3]), max(base, key=lambda r: r[3])
+    if low[3] > high[3]:
+        return (
+            f" (its lowest, {low[3]:.4f} at {low[1]} spp, is above the aurora-only scene's highest, "
+            f"{high[3]:.4f} at {high[1]} spp)"
+        )
+    return ""
+
+
 def _measures(sweeps):
     """(treatment, metric) pairs the sweeps hold, the user's picture (denoised, display) first."""
     rows = [r for s in sweeps.values() for r in s["rows"]]
@@ -390,7 +405,9 @@ def section(result) -> str:
         lines += _equal_error_table(sweeps, entries)
         for kind, span in _summary(sweeps, entries).items():
             if span is None:
-                verdicts.append(f"{kind}, {treatment} {metric}: no shared error level")
+                verdicts.append(
+                    f"{kind}, {treatment} {metric}: no shared error level{_apart(sweeps, kind, metric, treatment)}"
+                )
             else:
                 met = "met" if span[1] <= 1.5 else "not met"
                 verdicts.append(f"{kind}, {treatment} {metric}: {span[0]:.2f}–{span[1]:.2f}× ({met})")
