@@ -26,8 +26,11 @@ off) and through Blender's default denoiser (OpenImageDenoise, which the ``bpy``
 ``make render``'s picture goes through), every scene alike; both against the raw references.
 
 The reference is itself noisy: an error is reported less the averaged reference's own noise
-(independent of the render's, so their variances subtract), and only error levels where that
-noise is at most half the measured variance are compared.
+(independent of the render's, so their variances subtract). That noise is the RMS of two
+references' difference over every pixel, so its variance is known to a few per cent; errors are
+compared down to where the reference holds 80 % of the measured variance (:data:`FLOOR_SHARE`),
+where such an uncertainty moves the corrected error by about a tenth. A denoised render of
+the aurora-only scene at a few samples lands there.
 
 The figure of merit is the time each scene needs for the same error (log-log interpolation, as
 ``bench/render_speed.py``), divided by the aurora-only time (goal ≤ 1.5×), for each measure.
@@ -272,15 +275,19 @@ def corrected(error, floor):
     return math.sqrt(max(error**2 - floor**2, 0.0))
 
 
+FLOOR_SHARE = 0.8
+"""The largest share of a measured error's variance that may be the reference's own noise."""
+
+
 def sweep_rows(sweep, metric, treatment="raw"):
     """(kind, samples, seconds, corrected error) for one measure and treatment, where the
-    reference's noise is at most half the measured variance (so the correction is a small one)."""
+    reference's noise is at most :data:`FLOOR_SHARE` of the measured variance."""
     column = METRICS[metric][0]
     floor = reference_floor(sweep, metric)
     return [
         (r[0], r[1], r[2], corrected(r[column], floor))
         for r in sweep.get(TREATMENTS[treatment], [])
-        if len(r) > column and r[column] ** 2 >= 2 * floor**2
+        if len(r) > column and FLOOR_SHARE * r[column] ** 2 >= floor**2
     ]
 
 
@@ -368,8 +375,8 @@ def section(result) -> str:
         "",
         "Render time and noise against samples. Error against each scene's own "
         f"{result['reference_samples']}-sample reference (two seeds averaged, no denoiser), less that "
-        "reference's own noise (the *floor* row; levels where it is over half the measured variance are "
-        "left out of the comparisons): *display*, the RMS of the picture a user sees (the AgX view of the "
+        f"reference's own noise (the *floor* row; levels where it is over {FLOOR_SHARE:.0%} of the measured "
+        "variance are left out of the comparisons): *display*, the RMS of the picture a user sees (the AgX view of the "
         "Exposure Rig, 16-bit) relative to its mean; *linear*, the relative RMS of the scene-linear image."
         + (
             " *Denoised*: the same render through OpenImageDenoise, Blender's default, which `make render`'s "

@@ -32,7 +32,9 @@ def test_the_reference_noise_is_taken_out_of_the_error():
 
 
 def test_errors_the_reference_noise_dominates_are_left_out():
-    s = sweep(1.0, 0.05, 0.03, samples=(1, 64))  # at 64 samples the render is far less noisy than the reference
+    # The averaged reference's noise is 0.03/√2 = 0.0212: at 1 sample the render's own noise (0.02)
+    # is 47 % of the variance, at 4 samples (0.01) 18 %, under the 20 % kept.
+    s = sweep(1.0, 0.02, 0.03, samples=(1, 4))
     assert [r[1] for r in landscape.sweep_rows(s, "display")] == [1]
 
 
