@@ -36,7 +36,7 @@ The figure of merit is the time each scene needs for the same error (log-log int
 ``bench/render_speed.py``), divided by the aurora-only time (goal ≤ 1.5×), for each measure.
 
 Writes ``bench/results/landscape.json`` and its section of ``docs/performance.md``.
-Usage: ``python bench/landscape.py [--size 960x540] [--reference-samples 64] [--samples 2,4,8,16]``
+Usage: ``python bench/landscape.py [--size 960x540] [--reference-samples 32] [--samples 1,2,4,8]``
 (``make bench-landscape``; ``--docs-from bench/results/landscape.json`` only rewrites the docs).
 """
 
@@ -61,7 +61,9 @@ from report import time_at_error  # noqa: E402
 bpy = render_speed = None  # imported by blender(): the docs section is written without Blender
 
 REPO = Path(__file__).resolve().parents[1]
-SAMPLES = (2, 4, 8, 16)
+SAMPLES = (1, 2, 4, 8)
+"""The sweep's sample counts, up to 8 so that the forest's errors (higher at equal samples) reach
+into the aurora-only scene's range; each count is rendered raw and denoised."""
 MARK_BEGIN, MARK_END = "<!-- landscape:begin -->", "<!-- landscape:end -->"
 MODULE = "bl_ext.user_default.aurora_borealis"
 
@@ -474,10 +476,10 @@ def equal_error(sweeps):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="960x540")
-    parser.add_argument("--reference-samples", type=int, default=64)
+    parser.add_argument("--reference-samples", type=int, default=32, help="samples of each of the two references")
     parser.add_argument("--samples", default=",".join(str(n) for n in SAMPLES), help="sample counts of the sweep")
     parser.add_argument("--trees", default="1000,10000")
-    parser.add_argument("--light-samples", type=int, default=16, help="samples of the aurora-light renders")
+    parser.add_argument("--light-samples", type=int, default=8, help="samples of the aurora-light renders")
     parser.add_argument("--note", default="", help="a sentence on the conditions (e.g. a loaded machine)")
     parser.add_argument(
         "--docs-from",
