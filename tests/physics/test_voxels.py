@@ -286,3 +286,133 @@ def test_memory_guard_refuses_field_aligned_grids_with_a_clear_message():
         match=r"voxel_size_m = 100 m needs more than the grids' memory limit of 0.05 MB .*800 x 800 x 3200 m",
     ):
         g.add(pts, np.ones((len(pts), 3)))
+
+
+# -- column brightness, merging, clearing, sampling ---------------------------------------------
+
+
+def _columns_from_dense(g):
+    """{(i, j): column in R} from the dense box of the grids: sum over the third index of VER, each
+    voxel rising |F[2, 2]| Δ (Δ in cm; 1 R = 1e6 photons cm^-2 s^-1)."""
+    lo, hi = g.index_bbox()
+    d = g.dense(lo, tuple(hi - lo + 1))
+    col = d.sum(axis=3) * abs(g.frame[2, 2]) * g.voxel_size_m * 100.0 / 1e6  # (L, nx, ny)
+    return {(int(lo[0] + a), int(lo[1] + b)): col[:, a, b] for a, b in zip(*np.nonzero(col.any(axis=0)))}
+
+
+def test_vertical_columns_of_a_slab_are_its_emission_times_its_thickness():
+    # 10 x 10 columns of 24 voxels each (three blocks high, starting mid-block), every voxel
+    # 2 photons/s of line 0 and 6 of line 2: VER (2, 0, 6) / dV, column VER x 24 dz
+    dx = 50.0
+    g = SparseGrids(dx, deposit="nearest", dtype=np.float64)
+    i, j, k = np.meshgrid(np.arange(-3, 7), np.arange(5, 15), np.arange(4, 28), indexing="ij")
+    centres = np.stack([i, j, k], -1).reshape(-1, 3) * dx
+    g.add(centres, np.tile([2.0, 0.0, 6.0], (len(centres), 1)))
+    ij, col = g.vertical_columns_rayleigh()
+    assert ij.dtype == np.int64 and ij.shape == (100, 2) and col.shape == (100, 3)
+    assert sorted(map(tuple, ij.tolist())) == sorted((a, b) for a in range(-3, 7) for b in range(5, 15))
+    dz_cm = dx * 100.0
+    expect = np.array([2.0, 0.0, 6.0]) / g.voxel_volume_cm3 * 24 * dz_cm / 1e6
+    np.testing.assert_allclose(col, np.tile(expect, (100, 1)), rtol=1e-12)
+    empty_ij, empty_col = SparseGrids(dx, n_lines=2).vertical_columns_rayleigh()
+    assert empty_ij.shape == (0, 2) and empty_ij.dtype == np.int64 and empty_col.shape == (0, 2)
+
+
+@pytest.mark.parametrize("aligned", [False, True])
+def test_vertical_columns_sum_each_column_of_the_dense_grids(aligned):
+    from physics.voxels import field_aligned_frame
+
+    frame = field_aligned_frame(B_TILTED, 4.0) if aligned else None
+    pos, ph = _points(4000, seed=2)
+    ph[:, 1] = 0.0  # a dark line
+    g = SparseGrids(400.0, frame=frame)
+    g.add(pos, ph)
+    ij, col = g.vertical_columns_rayleigh()
+    expect = _columns_from_dense(g)
+    assert len(ij) == len(expect) and len(set(map(tuple, ij.tolist()))) == len(ij)
+    for (a, b), c in zip(ij.tolist(), col, strict=True):
+        np.testing.assert_allclose(c, expect[(a, b)], rtol=1e-6, atol=0.0)
+    assert np.all(col[:, 1] == 0.0) and np.all(col.any(axis=1))
+    # the columns hold every photon: a column of voxels of volume V, each rising h = |F22| dz,
+    # holds (R x 1e6) V / h photons/s
+    rise_cm = abs(g.frame[2, 2]) * g.voxel_size_m * 100.0
+    np.testing.assert_allclose(col.sum(axis=0) * 1e6 * g.voxel_volume_cm3 / rise_cm, g.total_photons(), rtol=1e-5)
+
+
+def test_merge_adds_the_other_grids_as_if_their_points_were_added_here():
+    pos, ph = _points(6000, seed=5)
+    whole = SparseGrids(300.0, dtype=np.float64)
+    whole.add(pos, ph)
+    a, b = SparseGrids(300.0, dtype=np.float64), SparseGrids(300.0, dtype=np.float64)
+    a.add(pos[:2500], ph[:2500])
+    b.add(pos[2500:], ph[2500:])
+    a.merge(b)
+    assert a.n_points == 6000 and a.n_blocks == whole.n_blocks
+    np.testing.assert_allclose(a.input_photons, ph.sum(axis=0), rtol=1e-12)
+    lo, hi = whole.index_bbox()
+    np.testing.assert_allclose(a.dense(lo, hi - lo + 1), whole.dense(lo, hi - lo + 1), rtol=1e-12, atol=0.0)
+    np.testing.assert_array_equal(a.keys, whole.keys)
+    # merging empty grids changes nothing; b is left as it was
+    before = a.dense(lo, hi - lo + 1)
+    a.merge(SparseGrids(300.0, dtype=np.float64))
+    np.testing.assert_array_equal(a.dense(lo, hi - lo + 1), before)
+    assert a.n_points == 6000 and b.n_points == 3500
+    with pytest.raises(ValueError, match="same voxel_size_m and frame"):
+        a.merge(SparseGrids(301.0))
+
+
+def test_merge_blocks_takes_blocks_by_slot_and_refuses_past_the_memory_limit():
+    from physics.voxels import GridMemoryError
+
+    src = SparseGrids(100.0, n_lines=1, dtype=np.float64)
+    # three blocks, added one at a time out of key order: slots and key order differ
+    for p, v in (((5000.0, 0.0, 0.0), 1.0), ((-5000.0, 0.0, 0.0), 2.0), ((0.0, 0.0, 0.0), 4.0)):
+        src.add(np.array([p]), np.array([[v]]))
+    assert not np.array_equal(src.slots, np.arange(3))
+    dst = SparseGrids(100.0, n_lines=1, dtype=np.float64)
+    dst.merge_blocks(
+        src.keys, src.slots, src.pool[: src.n_blocks * src.block_stride], n_points=3, input_photons=np.array([7.0])
+    )
+    for p, v in (((5000.0, 0.0, 0.0), 1.0), ((-5000.0, 0.0, 0.0), 2.0), ((0.0, 0.0, 0.0), 4.0)):
+        idx = np.round(np.array(p) / 100.0).astype(int)
+        assert dst.dense(idx, (1, 1, 1))[0, 0, 0, 0] * dst.voxel_volume_cm3 == pytest.approx(v, rel=1e-12)
+    assert dst.n_points == 3 and dst.input_photons.tolist() == [7.0]
+    # float32 blocks merge into float64 grids (converted), and the counts are kept without them
+    dst.merge_blocks(src.keys, src.slots, src.pool[: src.n_blocks * src.block_stride].astype(np.float32))
+    assert dst.total_photons()[0] == pytest.approx(14.0, rel=1e-6) and dst.n_points == 3
+    # past the limit: GridMemoryError, nothing added
+    small = SparseGrids(100.0, n_lines=1, dtype=np.float64, memory_limit_mb=2 * 512 * 8 / 1e6)
+    with pytest.raises(GridMemoryError, match="memory limit"):
+        small.merge_blocks(src.keys, src.slots, src.pool[: src.n_blocks * src.block_stride], n_points=3)
+    assert small.n_blocks == 0 and small.n_points == 0 and small.total_photons()[0] == 0.0
+
+
+def test_clear_empties_the_grids_and_keeps_the_pool():
+    pos, ph = _points(3000, seed=6)
+    g = SparseGrids(200.0)
+    g.add(pos, ph)
+    nbytes = g.nbytes
+    g.clear()
+    assert g.n_blocks == 0 and g.n_points == 0 and g.index_bbox() is None
+    assert g.input_photons.tolist() == [0.0, 0.0, 0.0] and g.total_photons().tolist() == [0.0, 0.0, 0.0]
+    assert g.keys.shape == (0,) and g.slots.shape == (0,) and g.keys.dtype == np.int64
+    assert g.nbytes >= nbytes - 16 * 3000 and not g.pool.any()  # the pool kept, and zero
+    # refilled with other points, the grids are those of fresh grids
+    pos2, ph2 = _points(2000, seed=7)
+    g.add(pos2, ph2)
+    fresh = SparseGrids(200.0)
+    fresh.add(pos2, ph2)
+    np.testing.assert_array_equal(g.keys, fresh.keys)
+    assert g.n_points == 2000
+    np.testing.assert_array_equal(g.input_photons, fresh.input_photons)
+    for (oa, va), (ob, vb) in zip(g.blocks(), fresh.blocks(), strict=True):
+        np.testing.assert_array_equal(oa, ob)
+        np.testing.assert_array_equal(va, vb)
+
+
+def test_sample_reads_the_voxel_values_at_their_centres():
+    g = SparseGrids(100.0, n_lines=2, deposit="nearest", dtype=np.float64)
+    g.add(np.array([[300.0, -200.0, 1e5], [400.0, -200.0, 1e5]]), np.array([[1.0, 2.0], [3.0, 0.0]]))
+    got = g.sample(np.array([[300.0, -200.0, 1e5], [350.0, -200.0, 1e5], [0.0, 0.0, 0.0]]))
+    v = 1.0 / g.voxel_volume_cm3
+    np.testing.assert_allclose(got, [[1.0 * v, 2.0 * v], [2.0 * v, 1.0 * v], [0.0, 0.0]], rtol=1e-12)
