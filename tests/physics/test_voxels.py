@@ -416,3 +416,164 @@ def test_sample_reads_the_voxel_values_at_their_centres():
     got = g.sample(np.array([[300.0, -200.0, 1e5], [350.0, -200.0, 1e5], [0.0, 0.0, 0.0]]))
     v = 1.0 / g.voxel_volume_cm3
     np.testing.assert_allclose(got, [[1.0 * v, 2.0 * v], [2.0 * v, 1.0 * v], [0.0, 0.0]], rtol=1e-12)
+
+
+# -- the constructor's checks, the index range's ends, the pool's growth and its limit ----------
+
+
+def test_constructor_refuses_bad_lines_dtypes_and_limits_naming_them():
+    for bad in (0, -1, 1.5):
+        with pytest.raises(ValueError, match=r"^n_lines = .* is invalid: it must be an integer >= 1$"):
+            SparseGrids(100.0, n_lines=bad)
+    for bad in (np.int32, np.float16, np.complex128):
+        with pytest.raises(ValueError, match=r"^dtype = .* is invalid: it must be float32 or float64$"):
+            SparseGrids(100.0, dtype=bad)
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match=r"^memory_limit_mb = .* is out of range; valid range \(0, inf\) or None$"):
+            SparseGrids(100.0, memory_limit_mb=bad)
+    g = SparseGrids(100.0, memory_limit_mb=np.float32(0.5))
+    assert g.memory_limit_mb == 0.5 and type(g.memory_limit_mb) is float
+    assert SparseGrids(100.0).memory_limit_mb is None
+    # an empty grid holds nothing, in its storage type
+    for dtype in (np.float32, np.float64):
+        e = SparseGrids(100.0, dtype=dtype)
+        assert e.dtype == np.dtype(dtype) and e.pool.dtype == np.dtype(dtype) and e.nbytes == 0
+    assert SparseGrids(100.0).dtype == np.float32  # the VDB files' type by default
+
+
+def test_the_index_range_is_usable_to_its_last_voxel_and_refused_past_it():
+    half = voxels.INDEX_OFFSET
+    for deposit, inside, outside in (
+        # trilinear needs the voxel above too: u = x + 2^23 must lie in [0, 2^24 - 1)
+        ("trilinear", (-half, half - 1.5), (-half - 1e-3, half - 1.0)),
+        # nearest: u = x + 2^23 + 1/2 in [0, 2^24)
+        ("nearest", (-half - 0.5, half - 0.75), (-half - 0.5 - 1e-3, half - 0.5)),
+    ):
+        g = SparseGrids(1.0, n_lines=1, deposit=deposit, dtype=np.float64)
+        for x in inside:
+            g.add(np.array([[x, 0.0, 0.0]]), np.array([[1.0]]))
+        assert g.total_photons()[0] == pytest.approx(2.0, rel=1e-12)
+        lo, hi = g.index_bbox()
+        assert lo[0] == -half and hi[0] == half - 1  # the first and the last voxel of the range
+        for x in outside:
+            with pytest.raises(
+                ValueError,
+                match=r"^positions reach beyond ±8\.389e\+06 m, the index range at voxel_size_m = 1 m; use a larger voxel size$",
+            ):
+                g.add(np.array([[x, 0.0, 0.0]]), np.array([[1.0]]))
+    with pytest.raises(ValueError, match=r"^position_m has non-finite values at points that carry light$"):
+        SparseGrids(1.0).add(np.array([[np.nan, 0.0, 0.0]]), np.ones((1, 3)))
+    with pytest.raises(ValueError, match=r"beyond ±8389 m, the index range at voxel_size_m = 0\.001 m"):
+        SparseGrids(0.001).add(np.array([[1e5, 0.0, 0.0]]), np.ones((1, 3)))
+
+
+def _block_points(n):
+    """n points in n distinct blocks (8 m blocks of 1 m voxels), one photon/s each."""
+    return np.stack([np.arange(n) * 8.0 + 0.0, np.zeros(n), np.zeros(n)], axis=1), np.ones((n, 3))
+
+
+def test_the_pool_grows_when_full_and_never_past_its_limit():
+    block_bytes = 3 * 512 * 4
+    g = SparseGrids(1.0)
+    pos, ph = _block_points(200)
+    g.add(pos[:10], ph[:10])
+    first = g.pool.size
+    g.add(pos[10:64], ph[10:64])  # exactly fills what the first growth reserved
+    assert g.pool.size == first
+    sizes = {g.pool.size}
+    for i in range(64, 200):  # one block at a time: the pool grows by doubling, a few times only
+        g.add(pos[i : i + 1], ph[i : i + 1])
+        sizes.add(g.pool.size)
+    assert len(sizes) <= 4 and g.n_blocks == 200
+    assert g.pool.dtype == np.float32
+    # a limit just under four blocks holds three, and refuses the fourth with the message
+    limited = SparseGrids(1.0, memory_limit_mb=(4 * block_bytes - 0.01) / 1e6)
+    limited.add(pos[:3], ph[:3])
+    assert limited.n_blocks == 3 and limited.pool.nbytes <= 3 * block_bytes
+    with pytest.raises(
+        voxels.GridMemoryError,
+        match=r"^voxel_size_m = 1 m needs more than the grids' memory limit of 0\.024576 MB \(4 blocks of 8 m and "
+        r"growing\); use a larger voxel size \(or more Voxel Pixels when it comes from the camera\), or voxels "
+        r"longer along the field \(grid\.along_field\)$",
+    ):
+        limited.add(pos[3:4], ph[3:4])
+    assert limited.n_blocks == 3 and limited.total_photons().tolist() == [3.0, 3.0, 3.0]
+    # float64 grids of one line: the limit counts their own block size
+    one = SparseGrids(1.0, n_lines=1, dtype=np.float64, memory_limit_mb=2 * 512 * 8 / 1e6)
+    one.add(pos[:2], ph[:2, :1])
+    with pytest.raises(voxels.GridMemoryError):
+        one.add(pos[2:3], ph[2:3, :1])
+
+
+# -- add: input types, dark points, per-call deposit; read-out types and boxes -------------------
+
+
+def test_float32_input_is_deposited_at_its_exact_values():
+    pos, ph = _points(3000, seed=8)
+    p32, ph32 = pos.astype(np.float32), ph.astype(np.float32)
+    a, b = SparseGrids(250.0, dtype=np.float64), SparseGrids(250.0, dtype=np.float64)
+    a.add(p32, ph32)
+    b.add(p32.astype(np.float64), ph32.astype(np.float64))
+    np.testing.assert_array_equal(a.input_photons, b.input_photons)
+    np.testing.assert_array_equal(a.keys, b.keys)
+    lo, hi = b.index_bbox()
+    np.testing.assert_array_equal(a.dense(lo, hi - lo + 1), b.dense(lo, hi - lo + 1))
+
+
+def test_dark_points_anywhere_in_a_chunk_leave_the_lit_ones_and_are_counted():
+    g = SparseGrids(100.0, n_lines=2, dtype=np.float64)
+    pos = np.array([[np.nan, 0.0, 0.0], [100.0, 0.0, 0.0], [1e30, 0.0, 0.0], [200.0, 0.0, 0.0]])
+    ph = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 0.0], [2.0, 0.0]])
+    g.add(pos, ph)  # the first point is dark
+    assert g.total_photons().tolist() == [3.0, 0.0] and g.n_points == 4
+    assert g.active_voxel_count() == 2 and g.active_voxel_count(0) == 2 and g.active_voxel_count(1) == 0
+    g.add(pos[[0, 2]], ph[[0, 2]])  # a chunk of dark points only
+    assert g.n_points == 6 and g.total_photons().tolist() == [3.0, 0.0]
+
+
+def test_add_names_what_is_wrong():
+    g = SparseGrids(100.0)
+    with pytest.raises(ValueError, match=r"^photons_per_s must have shape \(5, 3\), got \(5, 2\)$"):
+        g.add(np.zeros((5, 3)), np.ones((5, 2)))
+    with pytest.raises(ValueError, match=r"^photons_per_s must be finite and >= 0 for every point$"):
+        g.add(np.zeros((1, 3)), -np.ones((1, 3)))
+    with pytest.raises(ValueError, match=r"^deposit = 'cubic' is invalid; valid: 'trilinear', 'nearest'$"):
+        g.add(np.zeros((1, 3)), np.ones((1, 3)), deposit="cubic")
+    with pytest.raises(ValueError, match=r"^shape = \(-1, 1, 1\) is invalid: sizes must be >= 0$"):
+        g.dense((0, 0, 0), (-1, 1, 1))
+
+
+def test_read_out_types_are_documented_ones():
+    g = SparseGrids(100.0, dtype=np.float64)
+    g.add(*_points(500))
+    assert all(v.dtype == np.float32 and v.flags.c_contiguous for _, v in g.blocks())  # the VDB files' type
+    f32 = SparseGrids(100.0)
+    f32.add(*_points(500))
+    assert f32.total_photons().dtype == np.float64
+    np.testing.assert_array_equal(f32.total_photons(), f32.pool.reshape(-1, 3, 512).astype(np.float64).sum(axis=(0, 2)))
+    idx = np.array([[123457, -7, 3]], dtype=np.float32)
+    np.testing.assert_array_equal(g.voxel_centre_m(idx), idx.astype(np.float64) * 100.0)
+    assert g.dense((0, 0, 0), (0, 2, 2)).shape == (3, 0, 2, 2)
+
+
+def test_dense_boxes_are_slices_of_the_whole_box_and_the_bbox_is_exact():
+    g = SparseGrids(10.0, n_lines=1, deposit="nearest", dtype=np.float64)
+    rng = np.random.default_rng(12)
+    idx = rng.integers(-40, 40, size=(300, 3))
+    g.add(idx * 10.0, rng.random((300, 1)) + 0.1)
+    lo, hi = g.index_bbox()
+    np.testing.assert_array_equal(lo, idx.min(axis=0))
+    np.testing.assert_array_equal(hi, idx.max(axis=0))
+    whole = g.dense(lo, tuple(hi - lo + 1))
+    for _ in range(30):
+        a = rng.integers(-50, 40, 3)
+        size = rng.integers(0, 30, 3)
+        box = g.dense(a, tuple(size))
+        ref = np.zeros((1,) + tuple(size))
+        # the part of the box inside the whole box, copied from it
+        s0, s1 = np.maximum(a, lo), np.minimum(a + size, hi + 1)
+        if np.all(s1 > s0):
+            ref[(slice(None),) + tuple(slice(x - y, z - y) for x, z, y in zip(s0, s1, a))] = whole[
+                (slice(None),) + tuple(slice(x - y, z - y) for x, z, y in zip(s0, s1, lo))
+            ]
+        np.testing.assert_array_equal(box, ref)
