@@ -577,3 +577,81 @@ def test_dense_boxes_are_slices_of_the_whole_box_and_the_bbox_is_exact():
                 (slice(None),) + tuple(slice(x - y, z - y) for x, z, y in zip(s0, s1, lo))
             ]
         np.testing.assert_array_equal(box, ref)
+
+
+# -- frames: their construction, what the grids make of them -----------------------------------
+
+
+def test_field_aligned_frame_orients_every_field_the_documented_way():
+    from physics.voxels import field_aligned_frame
+
+    # the third axis points up, or (horizontal fields) east, or (along the meridian) north
+    for field, up in (
+        ([0.0, 0.0, -2.0], [0.0, 0.0, 1.0]),
+        ([0.0, 0.0, 0.5], [0.0, 0.0, 1.0]),
+        ([-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
+        ([1.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
+        ([0.0, -3.0, 0.0], [0.0, 1.0, 0.0]),
+        ([-0.6, -0.8, 0.0], [0.6, 0.8, 0.0]),
+        ([-0.6, 0.8, 0.0], [0.6, -0.8, 0.0]),
+    ):
+        f = field_aligned_frame(np.array([field]), 3.0)  # any shape of 3 numbers
+        np.testing.assert_allclose(f[:, 2], 3.0 * np.array(up), atol=1e-15)
+        np.testing.assert_allclose(f.T @ f, np.diag([1.0, 1.0, 9.0]), atol=1e-12)
+        assert np.linalg.det(f) == pytest.approx(3.0)  # right-handed
+        assert not np.signbit(f[f == 0.0]).any()  # no negative zeros
+    # e1 is the world axis least parallel to b, made perpendicular to it: X unless b is near X
+    b = B_TILTED / np.linalg.norm(B_TILTED)
+    f = field_aligned_frame(B_TILTED, 2.0)
+    x = np.array([1.0, 0.0, 0.0])
+    np.testing.assert_allclose(f[:, 0], (x - (x @ b) * b) / np.linalg.norm(x - (x @ b) * b), atol=1e-15)
+    near_x = np.array([0.95, 0.1, -0.2])
+    f = field_aligned_frame(near_x, 2.0)
+    bx = -near_x / np.linalg.norm(near_x)
+    y = np.array([0.0, 1.0, 0.0])
+    np.testing.assert_allclose(f[:, 0], (y - (y @ bx) * bx) / np.linalg.norm(y - (y @ bx) * bx), atol=1e-15)
+    np.testing.assert_allclose(f[:, 1], np.cross(bx, f[:, 0]), atol=1e-15)
+    assert field_aligned_frame(B_TILTED, 64.0)[:, 2] @ b == pytest.approx(-64.0)  # the largest is valid
+    with pytest.raises(ValueError, match=r"^along = 0\.5 is out of range; valid range \[1, 64\] voxel edges$"):
+        field_aligned_frame(B_TILTED, 0.5)
+    for bad in ([0.0, 0.0, 0.0], [np.nan, 0.0, 1.0], [np.inf, 0.0, 1.0]):
+        with pytest.raises(ValueError, match=r"^field = \[.*\] is invalid: it must be a finite non-zero vector$"):
+            field_aligned_frame(np.array(bad), 2.0)
+
+
+def test_grids_with_a_frame_map_index_and_world_both_ways():
+    from physics.voxels import field_aligned_frame
+
+    frame = field_aligned_frame(B_TILTED, 4.0)
+    given = frame.copy()
+    g = SparseGrids(50.0, frame=given)
+    given[:] = 0.0  # the grids keep their own copy
+    assert g.has_frame and np.array_equal(g.frame, frame)
+    with pytest.raises(ValueError):
+        g.frame[0, 0] = 2.0  # read-only
+    m = g.index_to_world
+    np.testing.assert_array_equal(m[:3, :3], frame * 50.0)
+    np.testing.assert_array_equal(m[3], [0.0, 0.0, 0.0, 1.0])
+    np.testing.assert_array_equal(m[:3, 3], 0.0)
+    np.testing.assert_allclose(g.edges_m, [50.0, 50.0, 200.0], rtol=1e-12)
+    assert g.voxel_volume_cm3 == pytest.approx(4.0 * 5000.0**3, rel=1e-12)
+    idx = np.array([[3.0, -2.0, 7.5], [0.25, 1.0, -4.0]])
+    np.testing.assert_allclose(g.voxel_centre_m(idx), idx @ (frame * 50.0).T, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(g.world_to_index(g.voxel_centre_m(idx)), idx, rtol=0, atol=1e-12)
+    assert repr(g) == (
+        "SparseGrids(voxel_size_m=50, n_lines=3, deposit='trilinear', blocks=0, points=0, edges_m=[50.0, 50.0, 200.0])"
+    )
+    # without a frame: the identity (read-only), cubic edges, a plain scale
+    c = SparseGrids(50.0)
+    assert not c.has_frame and np.array_equal(c.frame, np.eye(3)) and not c.frame.flags.writeable
+    np.testing.assert_array_equal(c.index_to_world, np.diag([50.0, 50.0, 50.0, 1.0]))
+    np.testing.assert_array_equal(c.edges_m, [50.0, 50.0, 50.0])
+    assert repr(c) == "SparseGrids(voxel_size_m=50, n_lines=3, deposit='trilinear', blocks=0, points=0)"
+    # a left-handed frame is a frame: its volume is |det F|
+    flip = SparseGrids(10.0, frame=np.diag([1.0, -1.0, 2.0]))
+    assert flip.voxel_volume_cm3 == pytest.approx(2.0 * 1000.0**3)
+    with pytest.raises(
+        ValueError, match=r"^frame = .* is invalid: it must be a finite 3x3 matrix with \|det\| >= 1e-6$"
+    ):
+        SparseGrids(10.0, frame=np.diag([1.0, 1.0, 1e-7]))
+    SparseGrids(10.0, frame=np.diag([1.0, 1.0, 1e-6]))  # the smallest accepted
