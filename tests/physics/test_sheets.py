@@ -262,6 +262,7 @@ def _check_fold_points(g, sheet, b, material, travel=0.0, grow=None):
     the points' material arc lengths; ``grow``: e g_k per fold (evolving folds). Returns the tapers."""
     w, lam, width = 1e3 * sheet.thickness_km, 1e3 * sheet.wavelength_km, 1e3 * sheet.fold_width_km
     angles = _layer_angles(g, sheet)
+    np.testing.assert_allclose(g.folds[:, 1] - g.folds[:, 0], width, rtol=1e-12)  # each fold is Delta long
     grow = np.zeros(g.folds.shape[0]) if grow is None else grow
     start = np.mod(g.folds[:, 0] + travel, g.length)
     taper = np.ones(g.folds.shape[0])
@@ -371,6 +372,7 @@ def test_fold_points_lie_on_their_bezier_at_their_arc_length(path, stage):
     s = _sheet(layers=1, points_km=((-100.0, 200.0), (100.0, 180.0)), **kw)
     g = _geom(s, seed=11)
     assert g.folds.shape[0] > 8 and g.on_fold.sum() > 100
+    assert _geom(_folded(fold_spacing_points=1)).folds.shape[0] > 5  # n_p = 1 is folds too
     # the first fold begins within a fold width of Pi: a still sheet keeps it whole (no taper)
     assert g.folds[0, 0] < 1e3 * s.fold_width_km
     taper, jitter = _check_fold_points(g, s, B, g.s)
@@ -408,6 +410,10 @@ def test_travelling_curls_carry_the_points_and_folds_along_the_path():
     np.testing.assert_array_equal(g.folds, still.folds)  # recorded in material coordinates
     taper, _ = _check_fold_points(g, s, B, still.s, travel=travel)
     assert taper[3] == pytest.approx(0.5) and np.any(taper == 0.0) and np.sum(taper == 1.0) > 5
+    # a metre of travel is travel too
+    metre = sheet_start_points(s, B, sheet_rng(5, 0, 0), travel=1.0)
+    np.testing.assert_allclose(metre.s, np.mod(still.s + 1.0, still.length), rtol=0, atol=1e-9)
+    assert metre.noise_points is not None
     # the depth noise is sampled where each point was before travelling: back along the path
     ua = np.array([120e3, -10e3, 0.0]) / math.hypot(120e3, 10e3)
     np.testing.assert_allclose(g.noise_points, g.start_points - travel * ua, rtol=0, atol=1e-6)
@@ -446,6 +452,9 @@ def test_evolving_folds_wind_up_with_their_own_phase(stage):
     assert np.ptp(grow) > 1.0  # the folds are at different stages
     assert np.any(stage + 0.5 * grow < 0.0) or np.any(stage + 0.5 * grow > 1.0)  # the stage is clipped
     _check_fold_points(g, s, B, g.s, grow=grow)
+    # the defaults are time 0 and seed 0
+    at0 = sheet_start_points(s, B, sheet_rng(8, 0, 0), time_s=0.0, seed=0)
+    np.testing.assert_array_equal(sheet_start_points(s, B, sheet_rng(8, 0, 0)).start_points, at0.start_points)
     # the start points off the folds and the beams' streams do not change with evolution
     still = sheet_start_points(_folded(fold_stage=stage), B, sheet_rng(8, 0, 0), time_s=t, seed=8)
     np.testing.assert_array_equal(g.start_points[~g.on_fold], still.start_points[~still.on_fold])
@@ -461,7 +470,7 @@ def test_fold_evolution_factors_are_periodic_sines_with_a_phase_per_fold():
     assert abs(g[0].mean()) < 4 * math.sqrt(0.5 / 200) and np.mean(g[0] ** 2) == pytest.approx(0.5, abs=0.1)
     # fold k keeps its phase whatever the folds after it
     np.testing.assert_array_equal(fold_evolution_factors(s, 1, 0.1, np.random.default_rng(3)), g[0][:1])
-    for off in (dict(fold_evolution=0.0), dict(fold_evolution_period_s=0.0)):
+    for off in (dict(fold_evolution=0.0), dict(fold_evolution=0.5, fold_evolution_period_s=0.0)):
         z = fold_evolution_factors(_sheet(**off), 5, 0.1, np.random.default_rng(3))
         np.testing.assert_array_equal(z, np.zeros(5))
     assert fold_evolution_factors(s, 0, 0.1, np.random.default_rng(3)).shape == (0,)
@@ -531,9 +540,34 @@ def test_along_sheet_weights_are_a_periodic_log_normal_pattern_of_mean_one():
     # (the estimates' sd over seeds is ~0.03 at one length, ~0.06 at two: 400 lengths)
     assert np.mean(n[:-lag] * n[lag:]) == pytest.approx(math.exp(-0.5), abs=0.1)
     assert np.mean(n[: -2 * lag] * n[2 * lag :]) == pytest.approx(math.exp(-2.0), abs=0.15)
+    # continuous: the largest change between points l/200 apart is ~0.007 here (0.02: no jumps)
+    assert np.abs(np.diff(lw)).max() < 0.02
+    # float32 positions are read at their values
+    m32 = m[:2000].astype(np.float32)
+    np.testing.assert_allclose(
+        along_sheet_weights(m32, length, scale, 0.4, np.random.default_rng(9)),
+        along_sheet_weights(m32.astype(np.float64), length, scale, 0.4, np.random.default_rng(9)),
+        rtol=1e-13,
+    )
     # smooth on the scale of l/8: linear between nodes at least 8 per correlation length
     nodes = np.flatnonzero(np.abs(np.diff(lw, 2)) > 1e-9)
     assert np.all(np.diff(nodes) <= (scale / 8) / (m[1] - m[0]) + 1)
+
+
+@pytest.mark.parametrize("lengths", [2.0, 4.0])
+def test_short_sheets_keep_the_variance_of_their_own_modes(lengths):
+    # A sheet D = 2 or 4 correlation lengths long holds only its few longest modes: the expected
+    # variance of log w over the sheet is sigma^2 sum S_k / (1/2 + sum S_k), k >= 1, with
+    # S_k = exp(-2 pi^2 (k l / D)^2) (the notes' spectrum); 400 sheets: the mean to ~5 %.
+    length = 100e3
+    m = np.arange(0.0, length, length / 4096)
+    var = [
+        np.var(np.log(along_sheet_weights(m, length, length / lengths, 0.5, np.random.default_rng(s))))
+        for s in range(400)
+    ]
+    k = np.arange(1, 64)
+    spectrum = np.exp(-2.0 * (np.pi * k / lengths) ** 2)
+    assert np.mean(var) / 0.25 == pytest.approx(spectrum.sum() / (0.5 + spectrum.sum()), rel=0.15)
 
 
 def test_along_sheet_weights_edge_cases():
