@@ -410,6 +410,11 @@ def test_travelling_curls_carry_the_points_and_folds_along_the_path():
     np.testing.assert_array_equal(g.folds, still.folds)  # recorded in material coordinates
     taper, _ = _check_fold_points(g, s, B, still.s, travel=travel)
     assert taper[3] == pytest.approx(0.5) and np.any(taper == 0.0) and np.sum(taper == 1.0) > 5
+    # fold 0 carried across the path's end (taper 0) while fold 1 is whole: each fold its own taper
+    seam = still.length - still.folds[0, 0] - 0.5 * width
+    across = sheet_start_points(s, B, sheet_rng(5, 0, 0), travel=seam)
+    taper, _ = _check_fold_points(across, s, B, still.s, travel=seam)
+    assert taper[0] == 0.0 and taper[1] > 0.0
     # a metre of travel is travel too
     metre = sheet_start_points(s, B, sheet_rng(5, 0, 0), travel=1.0)
     np.testing.assert_allclose(metre.s, np.mod(still.s + 1.0, still.length), rtol=0, atol=1e-9)
@@ -691,16 +696,15 @@ def test_a_batch_of_steps_that_falls_short_is_continued_from_its_last_point():
         """The first batch of steps all at their shortest (xi = 0), the rest regular (xi = 1/2)."""
 
         def __init__(self):
-            self.calls = 0
+            self.sizes = []
 
         def random(self, n):
-            self.calls += 1
-            return np.full(n, 0.0 if self.calls == 1 else 0.5)
+            self.sizes.append(n)
+            return np.full(n, 0.0 if len(self.sizes) == 1 else 0.5)
 
     rng = Short()
     s = parametric_positions(1000.0, 1.0, 0.5, rng)
-    assert rng.calls >= 2
-    first = np.flatnonzero(np.diff(s) == 1.0)[0]  # where the regular steps begin
-    np.testing.assert_allclose(np.diff(s[: first + 1]), 0.5)
-    np.testing.assert_allclose(np.diff(s[first:]), 1.0)
-    assert s[0] == 0.0 and s[-1] <= 1000.0 < s[-1] + 1.0
+    first = rng.sizes[0]  # that many half steps, then whole steps from the last of them
+    assert len(rng.sizes) >= 2 and 0.5 * first < 1000.0
+    expect = np.concatenate([0.5 * np.arange(first + 1), 0.5 * first + np.arange(1.0, 1001.0)])
+    np.testing.assert_array_equal(s, expect[expect <= 1000.0])
