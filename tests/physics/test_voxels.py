@@ -291,13 +291,20 @@ def test_memory_guard_refuses_field_aligned_grids_with_a_clear_message():
 # -- column brightness, merging, clearing, sampling ---------------------------------------------
 
 
-def _columns_from_dense(g):
-    """{(i, j): column in R} from the dense box of the grids: sum over the third index of VER, each
-    voxel rising |F[2, 2]| Δ (Δ in cm; 1 R = 1e6 photons cm^-2 s^-1)."""
-    lo, hi = g.index_bbox()
-    d = g.dense(lo, tuple(hi - lo + 1))
-    col = d.sum(axis=3) * abs(g.frame[2, 2]) * g.voxel_size_m * 100.0 / 1e6  # (L, nx, ny)
-    return {(int(lo[0] + a), int(lo[1] + b)): col[:, a, b] for a, b in zip(*np.nonzero(col.any(axis=0)))}
+def _columns_from_pool(g):
+    """{(i, j): column in R}, summed here from the pool in float64: photons/s over the third index
+    of each (i, j), over the voxel volume V, times the rise |F[2, 2]| dz of a voxel (dz in cm;
+    1 R = 1e6 photons cm^-2 s^-1)."""
+    out: dict = {}
+    for origin, slot in zip(g.block_origins(), g.slots, strict=True):
+        block = g.pool[slot * g.block_stride : (slot + 1) * g.block_stride].astype(np.float64)
+        col = block.reshape(g.n_lines, 8, 8, 8).sum(axis=3)
+        for a in range(8):
+            for b in range(8):
+                key = (int(origin[0] + a), int(origin[1] + b))
+                out[key] = out.get(key, 0.0) + col[:, a, b]
+    scale = abs(g.frame[2, 2]) * g.voxel_size_m * 100.0 / (g.voxel_volume_cm3 * 1e6)
+    return {k: v * scale for k, v in out.items() if np.any(v)}
 
 
 def test_vertical_columns_of_a_slab_are_its_emission_times_its_thickness():
@@ -314,6 +321,10 @@ def test_vertical_columns_of_a_slab_are_its_emission_times_its_thickness():
     dz_cm = dx * 100.0
     expect = np.array([2.0, 0.0, 6.0]) / g.voxel_volume_cm3 * 24 * dz_cm / 1e6
     np.testing.assert_allclose(col, np.tile(expect, (100, 1)), rtol=1e-12)
+    one = SparseGrids(dx, n_lines=1, deposit="nearest")
+    one.add(np.array([[100.0, 50.0, 1e5]]), np.array([[3.0]]))  # one block, one column
+    ij1, col1 = one.vertical_columns_rayleigh()
+    assert ij1.tolist() == [[2, 1]] and col1[0, 0] == pytest.approx(3.0 / one.voxel_volume_cm3 * dz_cm / 1e6, rel=1e-7)
     empty_ij, empty_col = SparseGrids(dx, n_lines=2).vertical_columns_rayleigh()
     assert empty_ij.shape == (0, 2) and empty_ij.dtype == np.int64 and empty_col.shape == (0, 2)
 
@@ -328,10 +339,10 @@ def test_vertical_columns_sum_each_column_of_the_dense_grids(aligned):
     g = SparseGrids(400.0, frame=frame)
     g.add(pos, ph)
     ij, col = g.vertical_columns_rayleigh()
-    expect = _columns_from_dense(g)
+    expect = _columns_from_pool(g)
     assert len(ij) == len(expect) and len(set(map(tuple, ij.tolist()))) == len(ij)
     for (a, b), c in zip(ij.tolist(), col, strict=True):
-        np.testing.assert_allclose(c, expect[(a, b)], rtol=1e-6, atol=0.0)
+        np.testing.assert_allclose(c, expect[(a, b)], rtol=1e-12, atol=0.0)  # float64 sums of the float32 voxels
     assert np.all(col[:, 1] == 0.0) and np.all(col.any(axis=1))
     # the columns hold every photon: a column of voxels of volume V, each rising h = |F22| dz,
     # holds (R x 1e6) V / h photons/s
@@ -357,7 +368,7 @@ def test_merge_adds_the_other_grids_as_if_their_points_were_added_here():
     a.merge(SparseGrids(300.0, dtype=np.float64))
     np.testing.assert_array_equal(a.dense(lo, hi - lo + 1), before)
     assert a.n_points == 6000 and b.n_points == 3500
-    with pytest.raises(ValueError, match="same voxel_size_m and frame"):
+    with pytest.raises(ValueError, match=r"^merge needs grids of the same voxel_size_m and frame$"):
         a.merge(SparseGrids(301.0))
 
 
@@ -468,13 +479,13 @@ def test_the_index_range_is_usable_to_its_last_voxel_and_refused_past_it():
 
 
 def _block_points(n):
-    """n points in n distinct blocks (8 m blocks of 1 m voxels), one photon/s each."""
-    return np.stack([np.arange(n) * 8.0 + 0.0, np.zeros(n), np.zeros(n)], axis=1), np.ones((n, 3))
+    """n points in n distinct blocks (16 m blocks of 2 m voxels), one photon/s each."""
+    return np.stack([np.arange(n) * 16.0, np.zeros(n), np.zeros(n)], axis=1), np.ones((n, 3))
 
 
 def test_the_pool_grows_when_full_and_never_past_its_limit():
     block_bytes = 3 * 512 * 4
-    g = SparseGrids(1.0)
+    g = SparseGrids(2.0)
     pos, ph = _block_points(200)
     g.add(pos[:10], ph[:10])
     first = g.pool.size
@@ -487,19 +498,19 @@ def test_the_pool_grows_when_full_and_never_past_its_limit():
     assert len(sizes) <= 4 and g.n_blocks == 200
     assert g.pool.dtype == np.float32
     # a limit just under four blocks holds three, and refuses the fourth with the message
-    limited = SparseGrids(1.0, memory_limit_mb=(4 * block_bytes - 0.01) / 1e6)
+    limited = SparseGrids(2.0, memory_limit_mb=(4 * block_bytes - 0.01) / 1e6)
     limited.add(pos[:3], ph[:3])
     assert limited.n_blocks == 3 and limited.pool.nbytes <= 3 * block_bytes
     with pytest.raises(
         voxels.GridMemoryError,
-        match=r"^voxel_size_m = 1 m needs more than the grids' memory limit of 0\.024576 MB \(4 blocks of 8 m and "
+        match=r"^voxel_size_m = 2 m needs more than the grids' memory limit of 0\.024576 MB \(4 blocks of 16 m and "
         r"growing\); use a larger voxel size \(or more Voxel Pixels when it comes from the camera\), or voxels "
         r"longer along the field \(grid\.along_field\)$",
     ):
         limited.add(pos[3:4], ph[3:4])
     assert limited.n_blocks == 3 and limited.total_photons().tolist() == [3.0, 3.0, 3.0]
     # float64 grids of one line: the limit counts their own block size
-    one = SparseGrids(1.0, n_lines=1, dtype=np.float64, memory_limit_mb=2 * 512 * 8 / 1e6)
+    one = SparseGrids(2.0, n_lines=1, dtype=np.float64, memory_limit_mb=2 * 512 * 8 / 1e6)
     one.add(pos[:2], ph[:2, :1])
     with pytest.raises(voxels.GridMemoryError):
         one.add(pos[2:3], ph[2:3, :1])
@@ -551,7 +562,7 @@ def test_read_out_types_are_documented_ones():
     f32.add(*_points(500))
     assert f32.total_photons().dtype == np.float64
     np.testing.assert_array_equal(f32.total_photons(), f32.pool.reshape(-1, 3, 512).astype(np.float64).sum(axis=(0, 2)))
-    idx = np.array([[123457, -7, 3]], dtype=np.float32)
+    idx = np.array([[123457.3, -7.1, 3.7]], dtype=np.float32)
     np.testing.assert_array_equal(g.voxel_centre_m(idx), idx.astype(np.float64) * 100.0)
     assert g.dense((0, 0, 0), (0, 2, 2)).shape == (3, 0, 2, 2)
 
@@ -559,7 +570,7 @@ def test_read_out_types_are_documented_ones():
 def test_dense_boxes_are_slices_of_the_whole_box_and_the_bbox_is_exact():
     g = SparseGrids(10.0, n_lines=1, deposit="nearest", dtype=np.float64)
     rng = np.random.default_rng(12)
-    idx = rng.integers(-40, 40, size=(300, 3))
+    idx = rng.integers(-37, 43, size=(300, 3))  # extremes mid-block (the blocks start at multiples of 8)
     g.add(idx * 10.0, rng.random((300, 1)) + 0.1)
     lo, hi = g.index_bbox()
     np.testing.assert_array_equal(lo, idx.min(axis=0))
@@ -596,6 +607,9 @@ def test_field_aligned_frame_orients_every_field_the_documented_way():
         ([-0.6, 0.8, 0.0], [0.6, -0.8, 0.0]),
     ):
         f = field_aligned_frame(np.array([field]), 3.0)  # any shape of 3 numbers
+        # float32 input is read at its values
+        f32 = np.float32(field)
+        np.testing.assert_array_equal(field_aligned_frame(f32, 3.0), field_aligned_frame(f32.astype(np.float64), 3.0))
         np.testing.assert_allclose(f[:, 2], 3.0 * np.array(up), atol=1e-15)
         np.testing.assert_allclose(f.T @ f, np.diag([1.0, 1.0, 9.0]), atol=1e-12)
         assert np.linalg.det(f) == pytest.approx(3.0)  # right-handed
@@ -644,6 +658,7 @@ def test_grids_with_a_frame_map_index_and_world_both_ways():
     # without a frame: the identity (read-only), cubic edges, a plain scale
     c = SparseGrids(50.0)
     assert not c.has_frame and np.array_equal(c.frame, np.eye(3)) and not c.frame.flags.writeable
+    assert c.voxel_volume_cm3 == 5000.0**3
     np.testing.assert_array_equal(c.index_to_world, np.diag([50.0, 50.0, 50.0, 1.0]))
     np.testing.assert_array_equal(c.edges_m, [50.0, 50.0, 50.0])
     assert repr(c) == "SparseGrids(voxel_size_m=50, n_lines=3, deposit='trilinear', blocks=0, points=0)"
@@ -651,7 +666,18 @@ def test_grids_with_a_frame_map_index_and_world_both_ways():
     flip = SparseGrids(10.0, frame=np.diag([1.0, -1.0, 2.0]))
     assert flip.voxel_volume_cm3 == pytest.approx(2.0 * 1000.0**3)
     with pytest.raises(
-        ValueError, match=r"^frame = .* is invalid: it must be a finite 3x3 matrix with \|det\| >= 1e-6$"
+        ValueError,
+        match=r"^frame = \[\[1\.0, 0\.0, 0\.0\], \[0\.0, 1\.0, 0\.0\], \[0\.0, 0\.0, 1e-07\]\] is invalid: "
+        r"it must be a finite 3x3 matrix with \|det\| >= 1e-6$",
     ):
         SparseGrids(10.0, frame=np.diag([1.0, 1.0, 1e-7]))
+    # a float32 frame is read at its values: the grids of the same frame in float64
+    f32 = frame.astype(np.float32)
+    a, b = SparseGrids(50.0, frame=f32), SparseGrids(50.0, frame=f32.astype(np.float64))
+    pts = np.array([[1234.5, -777.7, 105e3], [-3e3, 2e3, 140e3]])
+    np.testing.assert_array_equal(a.world_to_index(pts), b.world_to_index(pts))
+    # float32 positions too
+    p32 = pts.astype(np.float32)
+    np.testing.assert_array_equal(g.world_to_index(p32), g.world_to_index(p32.astype(np.float64)))
+    np.testing.assert_array_equal(c.world_to_index(p32), p32.astype(np.float64) * (1.0 / 50.0))
     SparseGrids(10.0, frame=np.diag([1.0, 1.0, 1e-6]))  # the smallest accepted
