@@ -605,6 +605,9 @@ def test_field_aligned_frame_orients_every_field_the_documented_way():
         ([0.0, -3.0, 0.0], [0.0, 1.0, 0.0]),
         ([-0.6, -0.8, 0.0], [0.6, 0.8, 0.0]),
         ([-0.6, 0.8, 0.0], [0.6, -0.8, 0.0]),
+        ([0.6, 0.8, 0.0], [0.6, 0.8, 0.0]),
+        ([0.6, -0.8, 0.0], [0.6, -0.8, 0.0]),
+        ([0.0, 1.0, 0.0], [0.0, 1.0, 0.0]),
     ):
         f = field_aligned_frame(np.array([field]), 3.0)  # any shape of 3 numbers
         # float32 input is read at its values
@@ -652,6 +655,8 @@ def test_grids_with_a_frame_map_index_and_world_both_ways():
     idx = np.array([[3.0, -2.0, 7.5], [0.25, 1.0, -4.0]])
     np.testing.assert_allclose(g.voxel_centre_m(idx), idx @ (frame * 50.0).T, rtol=0, atol=1e-9)
     np.testing.assert_allclose(g.world_to_index(g.voxel_centre_m(idx)), idx, rtol=0, atol=1e-12)
+    fine = SparseGrids(0.12345, frame=frame)  # edges to the millimetre
+    assert repr(fine).endswith("edges_m=[0.123, 0.123, 0.494])")
     assert repr(g) == (
         "SparseGrids(voxel_size_m=50, n_lines=3, deposit='trilinear', blocks=0, points=0, edges_m=[50.0, 50.0, 200.0])"
     )
