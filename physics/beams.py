@@ -126,7 +126,9 @@ Implementation (speed without changing results):
     (about :math:`2(1 - \\delta L)/dt`), shorter continuation rounds finish
     the beams still walking, so little padding is computed and any dt (down
     to 1e-6) runs in bounded memory (at most :data:`MAX_ROUND_STEPS` steps
-    per beam per round).
+    per beam per round). A round's draws are taken before the previous round is
+    placed, so the literal walk sees whether a beam's walk ends at a round's last
+    step (its next step passes :math:`t_{max}`).
 *   :math:`Q = P - C = Q_0 + s\\hat{d} + \\ell` (C the Earth's centre) is
     built axis-major, (3, N) float64, so every pass is contiguous; the
     altitude is :math:`|Q| - R` from the same numbers (float64 rounding,
@@ -147,7 +149,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -789,11 +791,22 @@ class _BlockWalk:
         active = np.arange(self.nb)
         S = self.sp.steps_per_round
         first = True
+        buffer = 0
+        k, azimuth = self.draw(active.size, S, buffer)
         while active.size:
             cols = self.beam if first else {key: v[active] for key, v in self.beam.items()}
             cols = {key: v[:, None] for key, v in cols.items()}
-            k, azimuth = self.draw(active.size, S)
             steps = self.advance(active, first, k, azimuth)
+            if steps.walking.size:
+                # The next round's draws come now, before this round's points are placed: they are
+                # the generator's next draws either way (placing draws nothing), and the literal
+                # walk needs each walking beam's next step to know whether its walk ends here.
+                buffer ^= 1
+                k, azimuth = self.draw(steps.walking.size, self.sp.steps_per_next_round, buffer)
+                if self.literal:
+                    steps, keep = self.end_at_round(steps, k)
+                    if keep is not None:
+                        k, azimuth = k[keep], azimuth[keep]
             out = self.outputs.get(int(steps.points.sum()), self.energy)
             # Full rounds are computed in the output arrays; padded ones in scratch, then compacted.
             dest = self._padded(out, active.size * steps.width) if steps.compact else out
@@ -809,11 +822,14 @@ class _BlockWalk:
             first = False
 
     # -- stage 1 -------------------------------------------------------------------------
-    def draw(self, na: int, S: int) -> tuple[np.ndarray, np.ndarray]:
+    def draw(self, na: int, S: int, buffer: int) -> tuple[np.ndarray, np.ndarray]:
         """One 32-bit draw per step: bits 12-31 give ξ = (2m + 1) / 2²¹ (as the odd integer
-        2m + 1, int32), bits 0-11 the azimuth index."""
+        2m + 1, int32), bits 0-11 the azimuth index. ``buffer`` (0 or 1) picks the azimuths'
+        work array: a round's draws are taken while the previous round's are still in use."""
         k = self.rng.bit_generator.random_raw((na, S // 2)).view(np.uint32)
-        azimuth = np.bitwise_and(k, np.uint32((1 << _AZIMUTH_BITS) - 1), out=self.scratch.get("az", np.intp, k.shape))
+        azimuth = np.bitwise_and(
+            k, np.uint32((1 << _AZIMUTH_BITS) - 1), out=self.scratch.get(f"az{buffer}", np.intp, k.shape)
+        )
         k >>= np.uint32(32 - _XI_BITS - 1)
         k |= np.uint32(1)
         return k.view(np.int32), azimuth
@@ -854,7 +870,10 @@ class _BlockWalk:
         if part.size:
             n[part] = np.count_nonzero(cs[part] <= threshold[part, None], axis=1)
             clip_t = clip_t or not n[part].all()
-            np.maximum(n, 1, out=n)  # a beam always makes its next deflection (see Notes)
+            # A beam always makes its first deflection (see Notes). Only a first round can have
+            # n = 0: a continuation round walks only beams whose next step is inside t_max
+            # (end_at_round), so a beam that ended at a round's last step gets no extra point.
+            np.maximum(n, 1, out=n)
         stops = n < S
         return _Steps(
             active=active,
@@ -867,6 +886,22 @@ class _BlockWalk:
             walking=np.flatnonzero(~stops),
             clip_t=clip_t,
         )
+
+    def end_at_round(self, steps: _Steps, k_next: np.ndarray) -> tuple[_Steps, np.ndarray | None]:
+        """Literal walk: the walking beams whose next step (the first of ``k_next``, the next
+        round's draws) passes t_max end at this round's last step, which takes the rest of their
+        power; the rows of ``k_next`` to keep (``None``: all).
+
+        Without this look-ahead such a beam would make a point at the next round's first step
+        past t_max, one more than the renewal count of its steps (seed §3.2: the walk stops at
+        the last t within t_max)."""
+        cont = steps.walking
+        ends = steps.cs[cont, -1].astype(np.int64) + k_next[:, 0] > self.threshold[steps.active[cont]]
+        if not ends.any():
+            return steps, None
+        finished = np.sort(np.concatenate([steps.finished, cont[ends]]))
+        steps = replace(steps, finished=finished, walking=cont[~ends])
+        return steps, ~ends
 
     # -- stage 3 -------------------------------------------------------------------------
     def place(self, steps: _Steps, cols: dict[str, np.ndarray], dest: dict[str, np.ndarray]) -> None:

@@ -116,16 +116,6 @@ def test_dt_one_gives_one_to_a_few_points_per_beam():
         assert abs(freq[n - 1] - p) <= 4 * math.sqrt(p * (1 - p) / counts.size), (n, freq[n - 1], p)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "a beam whose last deflection is the last step of the walk's first round (4 steps at dt = 1) gets one more, "
-        "forced, at t = 1 in the continuation round (beams._BlockWalk.advance: np.maximum(n, 1) applies to every "
-        "round, not only to a beam's first step), so 4-point beams come out at 0.5 % and 5-point ones at 3.3 % "
-        "against 3.3 % and 0.7 %; and the 4-point beams that remain (0.5 % of all) lose up to 10 % of their power. "
-        "Not seen at the presets' dt with path variation"
-    ),
-)
 def test_dt_one_points_per_beam_follow_the_renewal_law_past_the_first_round():
     counts, power = _points_per_beam()
     np.testing.assert_allclose(power, np.median(power), rtol=1e-9)  # every beam carries its P_b
