@@ -6,6 +6,7 @@ Dev-only: ``make mutate``, never ``make test``.
 Usage::
 
     python tools/mutate.py [MODULE ...] [--minutes-per-module 30] [--report-only]
+    python tools/mutate.py MODULE --mutants 'physics.beams.x_walk__mutmut_*' ...
 
 Each module is mutated alone, in its own scratch copy of the repository under
 ``.cache/mutate/<module>/`` (git-ignored), and its mutants are run against that module's own
@@ -21,6 +22,13 @@ mutant is either equivalent (no accepted input tells it from the original), list
 reason under ``[equivalent]`` in ``tools/mutation_equivalent.toml``; or a real change that no
 independent check can resolve, listed with its measured size under ``[accepted]`` there (still
 counted as survived); or a missing test, listed as such in the report.
+
+``--mutants`` runs a slice: only the mutants matching mutmut's name globs (every mutant of the
+functions named, e.g. after a change to them or to the tests that cover them), in a scratch
+copy of its own, merged into the module's recorded run: the sliced functions' results replace
+theirs, the others' stay from the run that recorded them (whose commit the entry keeps, with
+each slice's). A slice refuses to merge when a function outside it has changed since that run
+(its mutants, numbered per function, would not be the recorded ones).
 """
 
 from __future__ import annotations
@@ -29,6 +37,7 @@ import argparse
 import ast
 import datetime as dt
 import difflib
+import fnmatch
 import json
 import os
 import re
@@ -50,7 +59,11 @@ EQUIVALENT = REPO / "tools" / "mutation_equivalent.toml"
 MODULES: dict[str, list[str]] = {
     "physics/chemistry.py": ["tests/physics/test_emission.py", "tests/physics/test_light.py"],
     "physics/deposition.py": ["tests/physics/test_deposition.py", "tests/physics/test_spectra.py"],
-    "physics/beams.py": ["tests/physics/test_beams.py", "tests/physics/test_stability.py"],
+    "physics/beams.py": [
+        "tests/physics/test_beams.py",
+        "tests/physics/test_stability.py",
+        "tests/physics/test_beams_exact.py",
+    ],
     "physics/voxels.py": ["tests/physics/test_voxels.py", "tests/physics/test_spread_deposit.py"],
     "physics/sheets.py": ["tests/physics/test_sheets.py"],
     "physics/spread.py": ["tests/physics/test_spread_deposit.py", "tests/physics/test_light.py"],
@@ -198,17 +211,30 @@ def _diff(sources: dict[str, str], name: str) -> str:
     return "\n".join(ln for ln in lines if ln[:1] in "+-" and not ln.startswith(("---", "+++")))
 
 
-def run_module(module: str, tests: list[str], minutes: float, collect_only: bool = False) -> dict:
-    dest = SCRATCH / Path(module).stem
+def _function_hashes(dest: Path, module: str) -> dict[str, str]:
+    """mutmut's hash of every function of ``module`` in the run in ``dest`` ({} if none)."""
+    meta = dest / "mutants" / (module + ".meta")
+    return json.loads(meta.read_text()).get("hash_by_function_name", {}) if meta.exists() else {}
+
+
+def _function_of(name: str) -> str:
+    """The function a mutant belongs to, in mutmut's mangled form (``physics.beams.x_walk``)."""
+    return name.rsplit("__mutmut_", 1)[0]
+
+
+def run_module(
+    module: str, tests: list[str], minutes: float, collect_only: bool = False, patterns: list[str] | None = None
+) -> dict:
+    dest = SCRATCH / (Path(module).stem + ("-slice" if patterns else ""))
     if collect_only:
         run = json.loads((dest / "run.json").read_text())
-        return _collect(dest, module, tests, run)
+        return _collect(dest, module, tests, run, patterns)
     commit = _commit()
     _copy_tree(dest)
     _write_config(dest, module, tests)
     start = time.time()
     proc = subprocess.Popen(
-        [sys.executable, "-m", "mutmut", "run", "--max-children", "1"],
+        [sys.executable, "-m", "mutmut", "run", "--max-children", "1", *(patterns or [])],
         cwd=dest,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
@@ -233,12 +259,15 @@ def run_module(module: str, tests: list[str], minutes: float, collect_only: bool
         "stopped_after_minutes": minutes if stopped else None,
     }
     (dest / "run.json").write_text(json.dumps(run))
-    return _collect(dest, module, tests, run)
+    return _collect(dest, module, tests, run, patterns)
 
 
-def _collect(dest: Path, module: str, tests: list[str], run: dict) -> dict:
-    """The results of the mutmut run in ``dest`` (``run``: its date, seconds and stop)."""
+def _collect(dest: Path, module: str, tests: list[str], run: dict, patterns: list[str] | None = None) -> dict:
+    """The results of the mutmut run in ``dest`` (``run``: its date, seconds and stop); of a
+    slice, only its mutants', with every function's hash (to check the merge, :func:`merge_slice`)."""
     statuses = _statuses(dest)
+    if patterns:
+        statuses = {n: s for n, s in statuses.items() if any(fnmatch.fnmatch(n, p) for p in patterns)}
     sources = _function_sources(dest, module)
     survivors = {n: _diff(sources, n) for n, s in sorted(statuses.items()) if s in ("survived", "no tests")}
     counts: dict[str, int] = {}
@@ -254,6 +283,48 @@ def _collect(dest: Path, module: str, tests: list[str], run: dict) -> dict:
         "counts": counts,
         "survivors": survivors,
         "statuses": {n: statuses[n] for n in sorted(statuses)},
+        "function_hashes": _function_hashes(dest, module),
+    }
+
+
+def merge_slice(entry: dict | None, part: dict, patterns: list[str]) -> dict:
+    """The module's recorded run ``entry`` with the slice ``part`` (run with ``patterns``) merged in.
+
+    Every function with a mutant in the slice takes the slice's results; the others keep the
+    recorded ones, which must be of the same code (same mutmut hash), or this refuses.
+    """
+    if entry is None:
+        raise SystemExit(f"{part['module']}: no recorded run to merge a slice into; run the module whole first")
+    sliced = {_function_of(n) for n in part["statuses"]}
+    if not sliced:
+        raise SystemExit(f"{part['module']}: no mutant matches {patterns}")
+    module_prefix = part["module"].removesuffix(".py").replace("/", ".") + "."
+    old_hashes, new_hashes = entry.get("function_hashes", {}), part["function_hashes"]
+    changed = sorted(
+        f
+        for f in new_hashes
+        if module_prefix + f not in sliced and (not old_hashes or old_hashes.get(f) != new_hashes[f])
+    )
+    if changed:
+        raise SystemExit(
+            f"{part['module']}: functions changed since the recorded run (or its hashes were not recorded) "
+            f"must be in the slice: {changed}"
+        )
+    kept = {n: s for n, s in entry["statuses"].items() if _function_of(n) not in sliced}
+    statuses = {**kept, **part["statuses"]}
+    survivors = {n: d for n, d in entry["survivors"].items() if _function_of(n) not in sliced}
+    survivors.update(part["survivors"])
+    counts: dict[str, int] = {}
+    for s in statuses.values():
+        counts[s] = counts.get(s, 0) + 1
+    run = {k: part[k] for k in ("date", "commit", "seconds", "stopped_after_minutes")}
+    return {
+        **entry,
+        "counts": counts,
+        "survivors": dict(sorted(survivors.items())),
+        "statuses": dict(sorted(statuses.items())),
+        "function_hashes": {**old_hashes, **new_hashes},
+        "slices": [*entry.get("slices", []), {**run, "mutants": patterns, "run": len(part["statuses"])}],
     }
 
 
@@ -308,10 +379,18 @@ def render_report(results: dict, equivalent: dict[str, str], accepted: dict[str,
         rate = f"{100 * detected / ran:.1f} %" if ran else "–"
         rate_eq = f"{100 * detected / (ran - eq):.1f} %" if ran - eq > 0 else "–"
         stopped = f" (stopped at {entry['stopped_after_minutes']} min)" if entry["stopped_after_minutes"] else ""
+        slices = entry.get("slices", [])
+        commit, date, minutes = entry.get("commit", ""), entry["date"], entry["seconds"] / 60
+        for part in slices:  # slices re-ran some functions' mutants later, at their own commit
+            commit += f"; {part['run']} re-run at {part['commit']}"
+            date += f"; {part['date']}"
+            minutes += part["seconds"] / 60
+            if part["stopped_after_minutes"]:
+                stopped += f" (a slice stopped at {part['stopped_after_minutes']} min)"
         out.append(
-            f"| `{module}` | {', '.join(Path(t).name for t in entry['tests'])} | {entry.get('commit', '')} | "
-            f"{entry['date']} | "
-            f"{entry['seconds'] / 60:.0f}{stopped} | {total} | {ran} | {detected} | {c.get('survived', 0)} | "
+            f"| `{module}` | {', '.join(Path(t).name for t in entry['tests'])} | {commit} | "
+            f"{date} | "
+            f"{minutes:.0f}{stopped} | {total} | {ran} | {detected} | {c.get('survived', 0)} | "
             f"{c.get('no tests', 0)} | {rate} | {eq} | {rate_eq} | {acc} |"
         )
     out += [""] + [f"- `{module}`: {note}." for module, note in NOTES.items()]
@@ -359,6 +438,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--minutes-per-module", type=float, default=30.0)
     ap.add_argument("--report-only", action="store_true")
     ap.add_argument(
+        "--mutants",
+        nargs="+",
+        metavar="GLOB",
+        help="run only these mutants (mutmut names, globs) of one module and merge them into its recorded run",
+    )
+    ap.add_argument(
         "--collect-only",
         action="store_true",
         help="re-read the last run of each module from .cache/mutate instead of running mutmut",
@@ -368,6 +453,8 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [m for m in modules if m not in MODULES]
     if unknown:
         raise SystemExit(f"modules: {unknown} not in {list(MODULES)}")
+    if args.mutants and len(modules) != 1:
+        raise SystemExit("--mutants: name exactly one module")
     results = load_results()
     equivalent = tomllib.loads(EQUIVALENT.read_text()) if EQUIVALENT.exists() else {}
     if not args.report_only:
@@ -376,7 +463,9 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{module}: no such file, skipped")
                 continue
             print(f"{module}: mutating against {', '.join(MODULES[module])} ...", flush=True)
-            entry = run_module(module, MODULES[module], args.minutes_per_module, args.collect_only)
+            entry = run_module(module, MODULES[module], args.minutes_per_module, args.collect_only, args.mutants)
+            if args.mutants:
+                entry = merge_slice(results.get(module), entry, args.mutants)
             results[module] = entry
             RESULTS.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
             detected, ran, total = _rate(entry)
