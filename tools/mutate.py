@@ -465,7 +465,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{module}: mutating against {', '.join(MODULES[module])} ...", flush=True)
             entry = run_module(module, MODULES[module], args.minutes_per_module, args.collect_only, args.mutants)
             if args.mutants:
-                entry = merge_slice(results.get(module), entry, args.mutants)
+                base = results.get(module)
+                if base is not None and not base.get("function_hashes"):
+                    # recorded before hashes were kept: take them from that run's own copy
+                    base = {**base, "function_hashes": _function_hashes(SCRATCH / Path(module).stem, module)}
+                entry = merge_slice(base, entry, args.mutants)
             results[module] = entry
             RESULTS.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
             detected, ran, total = _rate(entry)
