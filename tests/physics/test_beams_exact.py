@@ -177,3 +177,29 @@ def test_reused_output_arrays_give_the_points_fresh_ones_do(literal):
     order = np.argsort(cat["beam_id"], kind="stable")
     for f in ref:
         np.testing.assert_array_equal(cat[f][order], ref[f])
+
+
+@pytest.mark.parametrize("literal", [True, False])
+def test_each_beam_carries_its_start_points_share_of_the_light_along_the_sheet(literal):
+    # With brightness along the sheet (weights of mean 1 over the start points), a beam's power is
+    # the sheet's power per beam times its start point's weight, and the sheet keeps Q A.
+    sheet = SheetParams(
+        points_km=((-20.0, 200.0), (20.0, 200.0)),
+        wavelength_km=20.0,
+        points_per_wave=20,
+        layers=0,
+        thickness_km=1.0,
+        brightness_variation=0.8,
+        brightness_scale_km=5.0,
+    )
+    bp = BeamParams(literal=literal, depth_noise_km=0.0, dt=0.05, per_point=2)
+    p = AuroraParams(seed=5, sheets=(sheet,), beams=bp)
+    _, plans = plan(p)
+    sp = plans[0]
+    weight = sp.geometry.weight
+    assert weight is not None and weight.std() > 0.1
+    chunks = list(simulate(p))
+    bid = np.concatenate([c.beam_id for c in chunks]) - sp.beam_offset
+    per_beam = np.bincount(bid, weights=np.concatenate([c.power for c in chunks]), minlength=sp.beams)
+    np.testing.assert_allclose(per_beam, sp.beam_power * weight[np.arange(sp.beams) // sp.per_point], rtol=1e-9)
+    assert per_beam.sum() == pytest.approx(sp.beam_power * sp.beams, rel=1e-9)
