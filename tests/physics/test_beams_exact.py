@@ -16,7 +16,7 @@ import warnings
 import numpy as np
 import pytest
 
-from physics.beams import NODES_PER_STEP, _ExpectedPower, nodes_per_step, plan, simulate
+from physics.beams import NODES_PER_STEP, _ExpectedPower, nodes_per_step, plan, simulate, step_from_energy
 from physics.params import AuroraParams, BeamParams, GridParams, SheetParams
 
 
@@ -203,3 +203,24 @@ def test_each_beam_carries_its_start_points_share_of_the_light_along_the_sheet(l
     per_beam = np.bincount(bid, weights=np.concatenate([c.power for c in chunks]), minlength=sp.beams)
     np.testing.assert_allclose(per_beam, sp.beam_power * weight[np.arange(sp.beams) // sp.per_point], rtol=1e-9)
     assert per_beam.sum() == pytest.approx(sp.beam_power * sp.beams, rel=1e-9)
+
+
+def test_plan_gives_the_nominal_geometry_of_a_drifting_exposure():
+    # plan() is the nominal (t = 0) geometry, not the first instant of the exposure: with 4 km of
+    # drift over an 8 s shutter (4 time samples) its start points are those of the same aurora at rest.
+    from physics.params import with_overrides
+
+    base = AuroraParams(seed=5)
+    moving = with_overrides(base, {"grid.shutter_s": 8.0, "sheet.drift_kms": [0.0, 0.5]})
+    _, still = plan(base)
+    _, nominal = plan(moving)
+    assert len(still) == len(nominal)
+    for a, b in zip(still, nominal):
+        np.testing.assert_array_equal(a.start, b.start)
+
+
+def test_the_step_is_capped_at_the_whole_path():
+    # dt = min(1, 1/N(E)): under 1/30 keV an electron makes fewer than one collision on its path
+    assert step_from_energy(0.02) == 1.0
+    assert step_from_energy(1 / 30) == pytest.approx(1.0)
+    assert step_from_energy(0.05) == pytest.approx(2 / 3)
