@@ -320,11 +320,15 @@ def merge_slice(entry: dict | None, part: dict, patterns: list[str]) -> dict:
     run = {k: part[k] for k in ("date", "commit", "seconds", "stopped_after_minutes")}
     return {
         **entry,
+        "tests": list(dict.fromkeys([*entry["tests"], *part["tests"]])),  # the slices' own tests listed too
         "counts": counts,
         "survivors": dict(sorted(survivors.items())),
         "statuses": dict(sorted(statuses.items())),
         "function_hashes": {**old_hashes, **new_hashes},
-        "slices": [*entry.get("slices", []), {**run, "mutants": patterns, "run": len(part["statuses"])}],
+        "slices": [
+            *entry.get("slices", []),
+            {**run, "mutants": patterns, "tests": part["tests"], "run": len(part["statuses"])},
+        ],
     }
 
 
