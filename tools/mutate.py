@@ -38,6 +38,7 @@ import ast
 import datetime as dt
 import difflib
 import fnmatch
+import hashlib
 import json
 import os
 import re
@@ -225,7 +226,9 @@ def _function_of(name: str) -> str:
 def run_module(
     module: str, tests: list[str], minutes: float, collect_only: bool = False, patterns: list[str] | None = None
 ) -> dict:
-    dest = SCRATCH / (Path(module).stem + ("-slice" if patterns else ""))
+    # a slice runs in a copy of its own, named by its globs, so slices can run side by side
+    tag = "-slice-" + hashlib.sha1("\0".join(patterns).encode()).hexdigest()[:8] if patterns else ""
+    dest = SCRATCH / (Path(module).stem + tag)
     if collect_only:
         run = json.loads((dest / "run.json").read_text())
         return _collect(dest, module, tests, run, patterns)
