@@ -187,8 +187,10 @@ def _function_sources(dest: Path, module: str) -> dict[str, str]:
     path = dest / "mutants" / module
     text = path.read_text(encoding="utf-8")
     tree = ast.parse(text)
+    lines = text.splitlines()
+    # by line numbers: ast.get_source_segment rescans the text for every one of ~2000 functions
     return {
-        node.name: ast.get_source_segment(text, node) or ""
+        node.name: "\n".join(lines[node.lineno - 1 : node.end_lineno])
         for node in ast.walk(tree)
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and "__mutmut_" in node.name
     }
