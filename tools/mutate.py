@@ -267,9 +267,26 @@ def run_module(
     return _collect(dest, module, tests, run, patterns)
 
 
+def _tests_run(dest: Path) -> list[str]:
+    """The test files the run in ``dest`` selected (from its setup.cfg: what ran, not today's map)."""
+    cfg = dest / "setup.cfg"
+    if not cfg.exists():
+        return []
+    tests, inside = [], False
+    for line in cfg.read_text().splitlines():
+        if line.startswith("pytest_add_cli_args_test_selection="):
+            inside = True
+        elif inside and line.startswith("    "):
+            tests.append(line.strip())
+        else:
+            inside = False
+    return tests
+
+
 def _collect(dest: Path, module: str, tests: list[str], run: dict, patterns: list[str] | None = None) -> dict:
     """The results of the mutmut run in ``dest`` (``run``: its date, seconds and stop); of a
     slice, only its mutants', with every function's hash (to check the merge, :func:`merge_slice`)."""
+    tests = _tests_run(dest) or tests
     statuses = _statuses(dest)
     if patterns:
         statuses = {n: s for n, s in statuses.items() if any(fnmatch.fnmatch(n, p) for p in patterns)}
