@@ -103,6 +103,7 @@ NOTES: dict[str, str] = {
 
 # mutmut's status words; "detected" means a test failed (or hung) on the mutant.
 DETECTED = ("killed", "timeout", "segfault", "caught by type check")
+NOT_RUN = ("not checked", "check was interrupted by user")
 
 
 def _copy_tree(dest: Path) -> None:
@@ -333,8 +334,17 @@ def merge_slice(entry: dict | None, part: dict, patterns: list[str]) -> dict:
             f"must be in the slice: {changed}"
         )
     kept = {n: s for n, s in entry["statuses"].items() if _function_of(n) not in sliced}
-    statuses = {**kept, **part["statuses"]}
-    survivors = {n: d for n, d in entry["survivors"].items() if _function_of(n) not in sliced}
+    # A mutant the slice did not reach (stopped) keeps its recorded result where its function is
+    # unchanged: the slice's tests include the recorded run's, so a kill stands and a survivor
+    # stays one until a run shows otherwise.
+    unchanged = {module_prefix + f for f in new_hashes if old_hashes.get(f) == new_hashes[f]}
+    unreached = {
+        n
+        for n, s in part["statuses"].items()
+        if s in NOT_RUN and _function_of(n) in unchanged and n in entry["statuses"]
+    }
+    statuses = {**kept, **part["statuses"], **{n: entry["statuses"][n] for n in unreached}}
+    survivors = {n: d for n, d in entry["survivors"].items() if _function_of(n) not in sliced or n in unreached}
     survivors.update(part["survivors"])
     counts: dict[str, int] = {}
     for s in statuses.values():
@@ -362,7 +372,7 @@ def _rate(entry: dict) -> tuple[int, int, int]:
     """(detected, run, total): the kill rate is detected / run; mutants not run are not counted killed."""
     c = entry["counts"]
     total = sum(c.values())
-    not_run = c.get("not checked", 0) + c.get("check was interrupted by user", 0)
+    not_run = sum(c.get(k, 0) for k in NOT_RUN)
     detected = sum(c.get(k, 0) for k in DETECTED)
     return detected, total - not_run, total
 
