@@ -774,18 +774,26 @@ def _lit_slabs(path: str | os.PathLike) -> tuple[float, Any, Iterator[tuple[np.n
         hi = np.max([np.asarray(b[1]) for b in boxes], axis=0).astype(np.int64)
         nx, ny, nz = (hi - lo + 1).tolist()
         dz = max(1, min(nz, READ_SLAB_VOXELS // max(1, nx * ny * len(grids_in))))
+        # copyToArray writes every voxel of the box (the background where a grid has none), so
+        # one buffer serves every full slab without zeroing.
+        buffer = np.empty((len(grids_in), nx, ny, dz), dtype=np.float32)
         for z0 in range(int(lo[2]), int(hi[2]) + 1, dz):
             depth = min(dz, int(hi[2]) + 1 - z0)
-            arr = np.zeros((len(grids_in), nx, ny, depth), dtype=np.float32)
+            arr = buffer if depth == dz else np.empty((len(grids_in), nx, ny, depth), dtype=np.float32)
             for line, g in enumerate(grids_in):
                 if int(g.activeVoxelCount()):
                     g.copyToArray(arr[line], ijk=(int(lo[0]), int(lo[1]), z0))
-            lit = (arr > 0.0).any(axis=0)
-            idx = np.argwhere(lit)
-            if idx.size == 0:
+                else:
+                    arr[line].fill(0.0)
+            lit = np.flatnonzero((arr > 0.0).any(axis=0))
+            if lit.size == 0:
                 continue
-            ver = arr[:, lit].T  # (n, lines), in argwhere's (C) order
+            ver = arr.reshape(len(grids_in), -1)[:, lit].T  # (n, lines), in C order of the slab
             np.maximum(ver, 0.0, out=ver)
-            yield (idx + np.array([lo[0], lo[1], z0])) @ axes + origin, ver
+            i, j, k = np.unravel_index(lit, (nx, ny, depth))
+            index = np.stack([i + lo[0], j + lo[1], k + z0], axis=1).astype(np.float64)
+            # einsum, not ``@``: an int64 matrix product takes numpy's slow generic loop, a float64
+            # one BLAS's threads, both seconds on a million voxels for a (3, 3) map.
+            yield np.einsum("nj,jk->nk", index, axes) + origin, ver
 
     return voxel, frame, slabs()
