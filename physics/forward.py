@@ -190,7 +190,9 @@ class LayerCamera:
             imaged at all (in front of a perspective camera, inside a fisheye's field of view).
         """
         rel = np.asarray(points_m, dtype=np.float64) - np.asarray(self.origin_m, dtype=np.float64)
-        cam = rel @ self._basis.T  # (n, 3): right, up, forward
+        # einsum, not ``@``: an (n, 3) × (3, 3) product goes to BLAS, whose threads spin against
+        # the worker processes (and anything else on the machine) for no gain at this size.
+        cam = np.einsum("nj,kj->nk", rel, self._basis)  # (n, 3): right, up, forward
         x, y, z = cam[:, 0], cam[:, 1], cam[:, 2]
         pitch, focal = self.pitch_mm, self.focal_mm
         if self.projection == "PERSPECTIVE":
@@ -372,13 +374,18 @@ def _run_task(task: _Task) -> tuple[int, np.ndarray]:
     photons = (task.values[:, None, :] * task.sub_w[None, :, None]).reshape(-1, n_lines) * task.cell_cm3
     if task.world_from_grid is not None:
         m = task.world_from_grid
-        points = points @ m[:3, :3].T + m[:3, 3]
+        points = np.einsum("nj,kj->nk", points, m[:3, :3]) + m[:3, 3]  # not BLAS: see project
         photons = photons * abs(float(np.linalg.det(m[:3, :3])))
     if task.transmittance is not None:
         grid_deg, table = task.transmittance
         elevation = np.degrees(cam.elevation(points))
         photons = photons * np.stack([np.interp(elevation, grid_deg, table[:, i]) for i in range(n_lines)], -1)
     return _splat(cam, points, photons, task.blur_m)
+
+
+SPLAT_BATCH: int = 4096
+"""Points whose pixel weights are formed at once: a batch's (points × rows × columns) arrays stay
+in the processor's cache (a few MB), which a whole chunk's do not."""
 
 
 def _splat(cam: LayerCamera, points: np.ndarray, photons: np.ndarray, blur_m: float) -> tuple[int, np.ndarray]:
@@ -395,48 +402,42 @@ def _splat(cam: LayerCamera, points: np.ndarray, photons: np.ndarray, blur_m: fl
     if px.size == 0:
         return 0, np.zeros((0, width, n_lines))
     rel: np.ndarray = points - np.asarray(cam.origin_m, dtype=np.float64)
-    weight = photons / ((rel**2).sum(axis=1) * _CM_PER_M**2)[:, None]
-    # Each point covers the pixels from floor(p - 4σ) to floor(p + 4σ): ceil(8σ) + 1 of them or
-    # one fewer, on each axis (at σ = 0.3 px: 4 where a window centred on the pixel needs 5).
+    weight = photons / (np.einsum("nj,nj->n", rel, rel) * _CM_PER_M**2)[:, None]
+    # Each point covers the pixels from floor(p - 4σ) to floor(p + 4σ) on each axis, mx × my of
+    # them (the two differ off a perspective camera's axis, where the splat is stretched).
     x0 = np.floor(px - SPLAT_SIGMAS * sig_x).astype(np.int64)
     y0 = np.floor(py - SPLAT_SIGMAS * sig_y).astype(np.int64)
-    taps = (
-        np.maximum(
-            np.floor(px + SPLAT_SIGMAS * sig_x).astype(np.int64) - x0,
-            np.floor(py + SPLAT_SIGMAS * sig_y).astype(np.int64) - y0,
-        )
-        + 1
-    )
+    mx = np.floor(px + SPLAT_SIGMAS * sig_x).astype(np.int64) - x0 + 1
+    my = np.floor(py + SPLAT_SIGMAS * sig_y).astype(np.int64) - y0 + 1
     row0 = max(0, int(np.min(y0)))
-    row1 = min(height, int(np.max(y0 + taps)))
+    row1 = min(height, int(np.max(y0 + my)))
     band = max(row1 - row0, 0)
-    out = np.zeros((band * width, n_lines))
     if band == 0:
-        return 0, out.reshape(0, width, n_lines)
-    for m in np.unique(taps):
-        sel = np.flatnonzero(taps == m)
-        span = np.arange(m)
-        ix = x0[sel, None] + span[None, :]  # (n, m)
-        iy = y0[sel, None] + span[None, :]
-        wx = _cdf_diff(ix, px[sel, None], sig_x[sel, None]) * ((ix >= 0) & (ix < width))
-        wy = _cdf_diff(iy, py[sel, None], sig_y[sel, None]) * ((iy >= 0) & (iy < height))
-        hit = (wx.sum(axis=1) > 0) & (wy.sum(axis=1) > 0)
-        if not hit.any():
-            continue
-        sel, ix, iy, wx, wy = sel[hit], ix[hit], iy[hit], wx[hit], wy[hit]
-        w = wy[:, :, None] * wx[:, None, :]  # (n, rows, cols)
-        rows = np.clip(iy, row0, row1 - 1) - row0
-        flat = (rows[:, :, None] * width + np.clip(ix, 0, width - 1)[:, None, :]).reshape(-1)
-        for line in range(n_lines):
-            contrib = (w * weight[sel, line, None, None]).reshape(-1)
-            out[:, line] += np.bincount(flat, contrib, minlength=out.shape[0])
-    return row0, out.reshape(band, width, n_lines)
-
-
-def _cdf_diff(index: np.ndarray, centre: np.ndarray, sigma: np.ndarray) -> np.ndarray:
-    """Share of a normal(centre, sigma) in the unit pixel [index, index + 1)."""
-    lo = (index - centre) / sigma
-    return _phi(lo + 1.0 / sigma) - _phi(lo)
+        return 0, np.zeros((0, width, n_lines))
+    size = band * width
+    out = np.zeros((n_lines, size))
+    # Points with the same window shape are splatted together, SPLAT_BATCH at a time.
+    order = np.argsort(mx * (int(np.max(my)) + 1) + my, kind="stable")
+    shape_x, shape_y = mx[order], my[order]
+    cuts = np.flatnonzero((np.diff(shape_x) != 0) | (np.diff(shape_y) != 0)) + 1
+    for first, last in zip([0, *cuts.tolist()], [*cuts.tolist(), order.size]):
+        edges_x, edges_y = np.arange(int(shape_x[first]) + 1), np.arange(int(shape_y[first]) + 1)
+        for a in range(first, last, SPLAT_BATCH):
+            sel = order[a : min(last, a + SPLAT_BATCH)]
+            ix = x0[sel, None] + edges_x  # pixel edges (n, mx + 1): a pixel's weight is a CDF difference
+            iy = y0[sel, None] + edges_y
+            wx = np.diff(_phi((ix - px[sel, None]) / sig_x[sel, None]), axis=1)
+            wy = np.diff(_phi((iy - py[sel, None]) / sig_y[sel, None]), axis=1)
+            cols, rows = ix[:, :-1], iy[:, :-1]
+            wx[(cols < 0) | (cols >= width)] = 0.0  # light falling off the image is lost, as in a camera
+            wy[(rows < row0) | (rows >= row1)] = 0.0
+            flat = (
+                (np.clip(rows, row0, row1 - 1) - row0)[:, :, None] * width + np.clip(cols, 0, width - 1)[:, None, :]
+            ).reshape(-1)
+            for line in range(n_lines):
+                contrib = (wy * weight[sel, line, None])[:, :, None] * wx[:, None, :]
+                out[line] += np.bincount(flat, contrib.reshape(-1), minlength=size)
+    return row0, out.T.reshape(band, width, n_lines)
 
 
 def _phi(x: np.ndarray) -> np.ndarray:
