@@ -212,27 +212,39 @@ class LayerCamera:
         sin_phi = np.where(lateral > 0.0, y / ls, 0.0)
         px = 0.5 * self.width + radius * cos_phi
         py = 0.5 * self.height - radius * sin_phi
-        # Equisolid magnification: f cos(θ/2) radially, f / cos(θ/2) tangentially; their geometric
-        # mean f keeps a splat's area (the mapping is equal-area), the shape is made round.
+        # Equisolid magnification: f cos(θ/2) radially, f / cos(θ/2) tangentially; ``scale`` is
+        # their geometric mean (the mapping is equal-area), splat_covariance gives the shape.
         return px, py, focal / (rs * pitch), visible
 
-    def splat_sigmas(self, px: np.ndarray, py: np.ndarray, sigma_px: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """σ along the image's x and y (pixels) of an isotropic 3D Gaussian imaged with ``sigma_px``
-        (its σ times :meth:`project`'s ``scale``) at image point (px, py).
+    def splat_covariance(
+        self, px: np.ndarray, py: np.ndarray, sigma_px: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Image covariance (var x, var y, cov xy; pixels², x right, y down) of an isotropic 3D
+        Gaussian imaged with ``sigma_px`` (its σ times :meth:`project`'s ``scale``) at (px, py).
 
-        Perspective: the image covariance of a 3D Gaussian of σ at camera point (x, y, z) is
-        (σ f / z)² (I + u uᵀ), u = (x, y) / z = the image point's offset over f: stretched by
-        1/cos θ along the radius at θ off axis (1.6× at the edge of a 14 mm frame). The splat
-        keeps the two marginal variances, leaving out the correlation term (u_x u_y). The
-        equisolid fisheye's splat stays round (its radial and tangential magnifications,
-        f cos(θ/2) and f / cos(θ/2), have the geometric mean ``scale``).
+        Perspective: (σ f / z)² (I + u uᵀ), u = the image point's offset from the centre over f,
+        i.e. stretched by 1/cos θ along the radius at θ off axis (1.6× at the edge of a 14 mm
+        frame) and correlated between x and y off both axes. Equisolid fisheye: magnifications
+        f cos(θ/2) along the radius and f / cos(θ/2) across it (``scale`` is their geometric
+        mean f / r), so the splat is squeezed radially and widened tangentially by cos(θ/2)^±1.
         """
-        if self.projection != "PERSPECTIVE":
-            return sigma_px, sigma_px
-        k = self.pitch_mm / self.focal_mm
-        ux = (px - 0.5 * self.width) * k
-        uy = (0.5 * self.height - py) * k
-        return sigma_px * np.sqrt(1.0 + ux * ux), sigma_px * np.sqrt(1.0 + uy * uy)
+        s2 = sigma_px * sigma_px
+        dx, dy = px - 0.5 * self.width, py - 0.5 * self.height
+        if self.projection == "PERSPECTIVE":
+            k = self.pitch_mm / self.focal_mm
+            ux, uy = dx * k, dy * k
+            return s2 * (1.0 + ux * ux), s2 * (1.0 + uy * uy), s2 * ux * uy
+        radius = np.hypot(dx, dy)
+        half_theta = np.arcsin(np.clip(radius * self.pitch_mm / (2.0 * self.focal_mm), 0.0, 1.0))
+        c2 = np.cos(half_theta) ** 2
+        radial, tangential = s2 * c2, s2 / np.maximum(c2, 1e-12)
+        rs = np.where(radius > 0.0, radius, 1.0)
+        cx, cy = np.where(radius > 0.0, dx / rs, 1.0), np.where(radius > 0.0, dy / rs, 0.0)
+        return (
+            radial * cx * cx + tangential * cy * cy,
+            radial * cy * cy + tangential * cx * cx,
+            (radial - tangential) * cx * cy,
+        )
 
     def pixel_solid_angle(self) -> np.ndarray:
         """Solid angle of every pixel in sr, shape (height, width)."""
@@ -383,6 +395,14 @@ def _run_task(task: _Task) -> tuple[int, np.ndarray]:
     return _splat(cam, points, photons, task.blur_m)
 
 
+CORRELATED_PROJECTIONS: tuple[str, ...] = ("FISHEYE_EQUISOLID",)
+"""Projections whose splats carry the x-y correlation of their image covariance
+(:meth:`LayerCamera.splat_covariance`). The fisheye's splats are squeezed along the radius and
+widened across it by cos(θ/2)^±1 (2× in aspect at the horizon of a 180° lens), along directions
+that are diagonal almost everywhere. A perspective camera's correlation (u_x u_y off both axes)
+changes the default scene's 960×540 layer by 0.04 % relative L2 at twice the splat's cost, so it
+keeps the marginals there."""
+
 SPLAT_BATCH: int = 4096
 """Points whose pixel weights are formed at once: a batch's (points × rows × columns) arrays stay
 in the processor's cache (a few MB), which a whole chunk's do not."""
@@ -392,15 +412,24 @@ def _splat(cam: LayerCamera, points: np.ndarray, photons: np.ndarray, blur_m: fl
     """Each point's photons / r² (cm⁻²), spread as a projected Gaussian of σ = blur_m, per pixel."""
     width, height, n_lines = cam.width, cam.height, photons.shape[1]
     px, py, scale, visible = cam.project(points)
-    sig_x, sig_y = cam.splat_sigmas(px, py, blur_m * scale)
+    var_x, var_y, cov_xy = cam.splat_covariance(px, py, blur_m * scale)
+    sig_x, sig_y = np.sqrt(var_x), np.sqrt(var_y)
     # Points whose splat misses the image altogether are dropped before the pixel loops.
     reach_x, reach_y = SPLAT_SIGMAS * sig_x + 1.0, SPLAT_SIGMAS * sig_y + 1.0
     keep = visible & (px > -reach_x) & (px < width + reach_x) & (py > -reach_y) & (py < height + reach_y)
     if not keep.all():
         points, photons, px, py = points[keep], photons[keep], px[keep], py[keep]
-        sig_x, sig_y = sig_x[keep], sig_y[keep]
+        sig_x, sig_y, var_x, var_y, cov_xy = sig_x[keep], sig_y[keep], var_x[keep], var_y[keep], cov_xy[keep]
     if px.size == 0:
         return 0, np.zeros((0, width, n_lines))
+    # A correlated splat is the marginal Gaussian in y times, within each pixel row, x's
+    # distribution there: x | y is normal with mean px + slope (y - py) and variance
+    # var_x - cov² / var_y; over the row it is a mixture, matched in mean and variance from y's
+    # mean and variance within the row. A perspective camera's splats keep their two marginals
+    # only (CORRELATED_PROJECTIONS).
+    correlated = cam.projection in CORRELATED_PROJECTIONS
+    slope = cov_xy / var_y
+    var_x_given_y = np.maximum(var_x - cov_xy * slope, 1e-6 * var_x)
     rel: np.ndarray = points - np.asarray(cam.origin_m, dtype=np.float64)
     weight = photons / (np.einsum("nj,nj->n", rel, rel) * _CM_PER_M**2)[:, None]
     # Each point covers the pixels from floor(p - 4σ) to floor(p + 4σ) on each axis, mx × my of
@@ -426,18 +455,44 @@ def _splat(cam: LayerCamera, points: np.ndarray, photons: np.ndarray, blur_m: fl
             sel = order[a : min(last, a + SPLAT_BATCH)]
             ix = x0[sel, None] + edges_x  # pixel edges (n, mx + 1): a pixel's weight is a CDF difference
             iy = y0[sel, None] + edges_y
-            wx = np.diff(_phi((ix - px[sel, None]) / sig_x[sel, None]), axis=1)
-            wy = np.diff(_phi((iy - py[sel, None]) / sig_y[sel, None]), axis=1)
+            cy = _phi((iy - py[sel, None]) / sig_y[sel, None])
+            wy = np.diff(cy, axis=1)
+            if correlated:
+                row_mean, row_var = _row_moments(iy, py[sel, None], sig_y[sel, None], cy, wy)
+                b = slope[sel, None]
+                centre_x = px[sel, None] + b * (row_mean - py[sel, None])  # (n, my)
+                sd_x = np.sqrt(var_x_given_y[sel, None] + b * b * row_var)
+                wx = np.diff(_phi((ix[:, None, :] - centre_x[:, :, None]) / sd_x[:, :, None]), axis=2)
+            else:  # separable: one row of x weights for all rows
+                wx = np.diff(_phi((ix - px[sel, None]) / sig_x[sel, None]), axis=1)[:, None, :]
             cols, rows = ix[:, :-1], iy[:, :-1]
-            wx[(cols < 0) | (cols >= width)] = 0.0  # light falling off the image is lost, as in a camera
+            wx[np.broadcast_to(((cols < 0) | (cols >= width))[:, None, :], wx.shape)] = 0.0  # off the image: lost
             wy[(rows < row0) | (rows >= row1)] = 0.0
             flat = (
                 (np.clip(rows, row0, row1 - 1) - row0)[:, :, None] * width + np.clip(cols, 0, width - 1)[:, None, :]
             ).reshape(-1)
             for line in range(n_lines):
-                contrib = (wy * weight[sel, line, None])[:, :, None] * wx[:, None, :]
+                contrib = (wy * weight[sel, line, None])[:, :, None] * wx
                 out[line] += np.bincount(flat, contrib.reshape(-1), minlength=size)
     return row0, out.T.reshape(band, width, n_lines)
+
+
+def _row_moments(
+    edges: np.ndarray, centre: np.ndarray, sigma: np.ndarray, cdf: np.ndarray, share: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and variance of a normal(centre, sigma) restricted to each pixel row [edge j, edge j+1)
+    (the truncated normal's moments), given its CDF at the edges and each row's share; rows holding
+    almost none of it (< 1e-6) get their centre and a uniform row's variance 1/12."""
+    a = (edges - centre) / sigma  # (n, m + 1) standardised edges
+    pdf = np.exp(-0.5 * a * a) * (1.0 / math.sqrt(2.0 * math.pi))
+    lo, hi = a[:, :-1], a[:, 1:]
+    tiny = share < 1e-6  # below the CDF's own error (1.5e-7) the moments would be noise
+    z = np.where(tiny, 1.0, share)
+    d1 = (pdf[:, :-1] - pdf[:, 1:]) / z
+    d2 = (lo * pdf[:, :-1] - hi * pdf[:, 1:]) / z
+    mean = np.where(tiny, edges[:, :-1] + 0.5, centre + sigma * d1)
+    var = np.where(tiny, 1.0 / 12.0, np.maximum(sigma * sigma * (1.0 + d2 - d1 * d1), 0.0))
+    return mean, var
 
 
 def _phi(x: np.ndarray) -> np.ndarray:
@@ -569,7 +624,7 @@ def render_rayleigh(
     up to the field there); for k = 1 the voxel centres carry :math:`c_v` (a Gaussian of the
     tent's width then stands in for the tent). Each point's photons
     :math:`\epsilon s^3` are spread over the pixels as an isotropic 3D Gaussian of σ = ``blur_m``
-    imaged by the camera (:meth:`LayerCamera.splat_sigmas`: stretched along the radius off a
+    imaged by the camera (:meth:`LayerCamera.splat_covariance`: stretched along the radius off a
     perspective camera's axis); its share of each pixel box is a product of
     two normal-CDF differences, so the result is the box-filtered image of the field blurred by
     that Gaussian. Points behind a perspective camera or outside a fisheye's field are left out.

@@ -229,3 +229,66 @@ def test_an_off_axis_splat_is_stretched_along_the_radius_as_the_pinhole_stretche
     px, py, _, _ = cam.project(blob)
     assert math.sqrt(var_x / var_y) == pytest.approx(1.0 / math.cos(math.radians(40.0)), rel=0.03)
     assert var_x == pytest.approx(px.var(), rel=0.03) and var_y == pytest.approx(py.var(), rel=0.03)
+
+
+def _image_moments(img):
+    """Centroid and covariance (pixels², the pixel box's 1/12 taken out) of an image's light."""
+    rows, cols = np.indices(img.shape) + 0.5
+    total = img.sum()
+    mx, my = (cols * img).sum() / total, (rows * img).sum() / total
+    var_x = (((cols - mx) ** 2) * img).sum() / total - 1.0 / 12.0
+    var_y = (((rows - my) ** 2) * img).sum() / total - 1.0 / 12.0
+    cov = ((cols - mx) * (rows - my) * img).sum() / total
+    return mx, my, var_x, var_y, cov
+
+
+def test_a_fisheye_splat_has_the_shape_the_equisolid_lens_gives_a_blob():
+    # A 3D Gaussian blob 70 degrees off the axis of a zenith fisheye, at azimuth 40 degrees: the
+    # lens squeezes it along the radius by cos(35°) and widens it across by 1/cos(35°), along a
+    # diagonal of the image. The splat's second moments, correlation included, are those of the
+    # blob's points projected through the lens (a round splat has var_x = var_y and no covariance).
+    cam = LayerCamera(
+        160,
+        160,
+        (0.0, 0.0, 0.0),
+        (0.0, 0.0, 1.0),
+        (0.0, 1.0, 0.0),
+        "FISHEYE_EQUISOLID",
+        sensor_width_mm=24.0,
+        fisheye_lens_mm=8.0,
+        fisheye_fov_rad=math.pi,
+    )
+    theta, phi = math.radians(70.0), math.radians(40.0)
+    direction = np.array([math.sin(theta) * math.cos(phi), math.sin(theta) * math.sin(phi), math.cos(theta)])
+    centre, sigma = 100e3 * direction, 2500.0
+    g = SparseGrids(1000.0, deposit="nearest")
+    g.add(centre[None, :] - 500.0, np.ones((1, 3)) * 1e24)  # one voxel; its centre is `centre`
+    img = render_rayleigh(g, cam, blur_m=sigma)[..., 1] * cam.pixel_solid_angle()
+    _, _, var_x, var_y, cov = _image_moments(img)
+    px, py, _, _ = cam.project(centre + np.random.default_rng(6).normal(size=(200_000, 3)) * sigma)
+    expected = np.cov(np.stack([px, py]))
+    assert abs(cov) > 0.2 * math.sqrt(var_x * var_y)  # a diagonal, elongated splat
+    np.testing.assert_allclose([var_x, var_y, cov], [expected[0, 0], expected[1, 1], expected[0, 1]], rtol=0.04)
+
+
+def test_a_fisheye_splat_keeps_its_light_whatever_its_shape():
+    # The correlated splat moves a point's light between its rows and columns, never off them: a
+    # wide, strongly elongated splat 60 degrees off the axis holds the light of a narrow one.
+    cam = LayerCamera(
+        120,
+        120,
+        (0.0, 0.0, 0.0),
+        (0.0, 0.0, 1.0),
+        (0.0, 1.0, 0.0),
+        "FISHEYE_EQUISOLID",
+        sensor_width_mm=24.0,
+        fisheye_lens_mm=8.0,
+        fisheye_fov_rad=math.pi,
+    )
+    g = SparseGrids(1000.0, deposit="nearest")
+    g.add(np.array([[52e3, 44e3, 40e3]]), np.ones((1, 3)) * 1e24)
+    narrow, wide = (render_rayleigh(g, cam, blur_m=b)[..., 0] * cam.pixel_solid_angle() for b in (200.0, 3000.0))
+    assert (wide > 0).sum() > 4 * (narrow > 0).sum()
+    # Both lose their tails beyond 4 σ (6e-5 per axis); a sheared row can reach a little further
+    # past the window's corner (3e-5 here).
+    assert wide.sum() == pytest.approx(narrow.sum(), rel=1e-4)
