@@ -2,16 +2,21 @@
 """A drifting-arc sequence rendered with the aurora layer against full Cycles frames.
 
 Runs ``scripts/render.py`` twice on the ``drifting_arc`` preset (the motion session's VDB sequence
-with drift keyframes), at ``--size`` over ``--frames``: once with ``--aurora-layer`` (one Cycles
-scene pass for the static scene, then the layer of every frame composited), once as full Cycles
-frames over the first ``--cycles-frames`` frames only, extrapolated per frame to the whole range
-(Cycles costs the same every frame). Both runs' bakes are left out of the comparison (the same
-work for both); every other stage that ``render.py`` times is summed. Writes
-``bench/results/layer_sequence.json`` and its lines in the ``aurora-layer`` section of
-``docs/performance.md``.
+with drift keyframes), at ``--size``, for a sequence of ``--frames`` frames: once with
+``--aurora-layer`` (one Cycles scene pass for the static scene, then the layer of every frame
+composited), once as full Cycles frames. Both runs' bakes are left out of the comparison (the same
+work for both); every other stage that ``render.py`` times is summed.
 
-Usage: ``python bench/layer_sequence.py [--frames 48] [--size 960x540] [--quality preview]``
-(``make bench-layer``).
+Runs on a loaded machine can take the whole sequence past the bench lock's 15 minutes, so each
+run may render only the first frames and be extrapolated linearly, which is exact for costs that
+are the same every frame: the layer run renders ``--layer-frames`` (default all) and its total is
+the scene pass (once) plus the per-frame stages (layer, composite) × ``--frames``; the Cycles run
+renders ``--cycles-frames`` and is scaled per frame. Every extrapolation is recorded and stated.
+Writes ``bench/results/layer_sequence.json`` and its lines in the ``aurora-layer`` section of
+``docs/performance.md`` (through ``bench/layer_speed.py --doc-only``).
+
+Usage: ``python bench/layer_sequence.py [--frames 48] [--layer-frames 8] [--cycles-frames 2]
+[--size 960x540] [--quality final]`` (``make bench-layer``).
 """
 
 from __future__ import annotations
@@ -33,21 +38,27 @@ STAGE = re.compile(r"^\[render\.py\] (?P<name>.+): (?P<seconds>[0-9.]+) s$")
 
 def run(args: list[str], user: str) -> dict[str, float]:
     command = [sys.executable, str(REPO / "scripts" / "render.py"), *args]
-    result = subprocess.run(
+    # The stage lines are echoed as they come, so a long run shows where it is.
+    process = subprocess.Popen(
         command,
-        capture_output=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
         text=True,
         cwd=REPO,
-        check=False,
         env={**os.environ, "BLENDER_USER_RESOURCES": user},
     )
-    if result.returncode != 0:
-        raise RuntimeError(f"{' '.join(command)} failed:\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}")
-    stages = {}
-    for line in result.stdout.splitlines():
+    stages: dict[str, float] = {}
+    tail: list[str] = []
+    assert process.stdout is not None
+    for line in process.stdout:
+        tail = [*tail[-40:], line]
         match = STAGE.match(line.strip())
-        if match and match["name"] != "total":
-            stages[match["name"]] = stages.get(match["name"], 0.0) + float(match["seconds"])
+        if match:
+            print(line.strip(), flush=True)
+            if match["name"] != "total":
+                stages[match["name"]] = stages.get(match["name"], 0.0) + float(match["seconds"])
+    if process.wait() != 0:
+        raise RuntimeError(f"{' '.join(command)} failed:\n{''.join(tail)}")
     return stages
 
 
@@ -56,14 +67,25 @@ def rendering(stages: dict[str, float]) -> float:
     return sum(s for name, s in stages.items() if not name.startswith(("setup", "bake", "save")))
 
 
+def once(stages: dict[str, float]) -> float:
+    """Seconds of the stages a sequence pays once whatever its length (the static scene's pass)."""
+    return sum(s for name, s in stages.items() if name.startswith("Cycles scene pass, once"))
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--frames", type=int, default=48)
-    parser.add_argument("--cycles-frames", type=int, default=2)
+    parser.add_argument("--frames", type=int, default=48, help="frames of the sequence")
+    parser.add_argument("--layer-frames", type=int, default=None, help="frames the layer run renders (default all)")
+    parser.add_argument("--cycles-frames", type=int, default=2, help="frames the full Cycles run renders")
     parser.add_argument("--size", default="960x540")
     parser.add_argument("--samples", type=int, default=32)
-    parser.add_argument("--quality", default="preview", choices=("preview", "final"))
+    parser.add_argument("--quality", default="final", choices=("preview", "final"))
     args = parser.parse_args(argv)
+    layer_frames = args.frames if args.layer_frames is None else args.layer_frames
+    # The layer run needs two frames at least: one frame is a still (scene and layer in one render).
+    for name, value, least in (("--layer-frames", layer_frames, 2), ("--cycles-frames", args.cycles_frames, 1)):
+        if not least <= value <= args.frames:
+            parser.error(f"{name} {value} is out of range; valid: {least} to --frames ({args.frames})")
     subprocess.run(
         [sys.executable, str(REPO / "scripts" / "build_extension.py")],
         cwd=REPO,
@@ -87,14 +109,16 @@ def main(argv=None) -> int:
     ]
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     layer = run(
-        [*common, "--aurora-layer", "--frames", f"1-{args.frames}", "--output", str(folder / "layer" / "f.png")],
+        [*common, "--aurora-layer", "--frames", f"1-{layer_frames}", "--output", str(folder / "layer" / "f.png")],
         tempfile.mkdtemp(prefix="aurora-seq-user-"),
     )
     cycles = run(
         [*common, "--frames", f"1-{args.cycles_frames}", "--output", str(folder / "cycles" / "f.png")],
         tempfile.mkdtemp(prefix="aurora-seq-user-"),
     )
-    layer_s = rendering(layer)
+    layer_once = once(layer)
+    layer_per_frame = (rendering(layer) - layer_once) / layer_frames
+    layer_s = layer_once + layer_per_frame * args.frames
     cycles_per_frame = rendering(cycles) / args.cycles_frames
     figures = {
         "frames": args.frames,
@@ -102,7 +126,11 @@ def main(argv=None) -> int:
         "samples": args.samples,
         "quality": args.quality,
         "layer_seconds": layer_s,
+        "layer_frames_measured": layer_frames,
+        "layer_scene_pass_seconds": layer_once,
+        "layer_seconds_per_frame": layer_per_frame,
         "layer_stages": layer,
+        "cycles_stages": cycles,
         "cycles_frames_measured": args.cycles_frames,
         "cycles_seconds_per_frame": cycles_per_frame,
         "cycles_seconds_extrapolated": cycles_per_frame * args.frames,

@@ -287,16 +287,24 @@ def section(result) -> str:
     if sequence.exists():
         seq = json.loads(sequence.read_text())
         f = seq["figures"]
+        measured = f.get("layer_frames_measured", f["frames"])
+        layer_how = (
+            f"measured on all {f['frames']} frames"
+            if measured == f["frames"]
+            else f"the scene pass {f['layer_scene_pass_seconds']:.1f} s once plus {f['layer_seconds_per_frame']:.2f} s per "
+            f"frame of layer and composite, measured on {measured} frames and extrapolated to {f['frames']}"
+        )
         lines += [
             f"**Sequence** (`{seq['command']}`, {seq['date']}, load average {seq['machine']['load_average_1min']} "
             f"at the start and {seq['machine'].get('load_average_1min_end')} at the end{load_note(seq)}): "
             f"the `drifting_arc` preset ({f['quality']} bake, VDB sequence with drift keyframes) over {f['frames']} "
-            f"frames at {f['size']}, render stages only (bakes left out, the same for both): with the layer "
-            f"{f['layer_seconds']:.1f} s in all (the Cycles scene pass "
+            f"frames at {f['size']}, {f['samples']} samples, render stages only (bakes left out, the same for both): "
+            f"with the layer {f['layer_seconds']:.1f} s in all ({layer_how}; the Cycles scene pass "
             f"{'rendered once, the scene being static' if f['scene_pass_once'] else 'rendered with every frame'}); "
-            f"full Cycles frames at {f['samples']} samples {f['cycles_seconds_per_frame']:.1f} s per frame "
+            f"full Cycles frames {f['cycles_seconds_per_frame']:.1f} s per frame "
             f"(measured on {f['cycles_frames_measured']} frames), {f['cycles_seconds_extrapolated']:.0f} s for "
-            f"{f['frames']}: {f['speedup']:.0f}× faster.",
+            f"{f['frames']}: {f['speedup']:.1f}× faster. The layer's frames carry no aurora noise, Cycles' frames "
+            f"the noise of {f['samples']} samples; the two are not compared at equal error here.",
             "",
         ]
     return "\n".join(lines)
