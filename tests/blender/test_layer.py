@@ -284,15 +284,22 @@ def test_composite_equals_a_full_cycles_render_within_noise(addon, tmp_path):
     # Alpha compositing gives a partly covered pixel the aurora's mean over the whole pixel, where
     # Cycles sees it over the uncovered part only: exact where the aurora is flat across the pixel,
     # a few % off on edge pixels that cut bright structure (here 5 km pixels on 4 km voxels).
+    reference = 0.5 * (full_a + full_b)
     for name, mask, bias in (("whole frame", np.ones_like(edge), 0.02), ("mask edge", edge, 0.05)):
-        noise = float(np.linalg.norm((full_a - full_b)[mask]) / math.sqrt(2.0))
-        difference = float(np.linalg.norm((composite - full_a)[mask]))
-        scale = float(np.linalg.norm(full_a[mask]))
+        # One render's noise, from the two seeds (E‖a − b‖² = 2 σ²). Against the two renders' mean the
+        # reference holds σ²/2 of it and the composite at most σ² (the same scene less the aurora's
+        # camera-ray noise), so E d² <= bias² + 1.5 σ². The noise part is allowed twice its norm:
+        # pure noise over the fewest terms allowed here (30) exceeds that with probability 1e-4 (the
+        # F(30, 30) tail at 4, both norms estimated); the seeds are fixed, so the outcome is too.
+        noise2 = 0.5 * float(np.sum((full_a - full_b)[mask] ** 2))
+        d2 = float(np.sum((composite - reference)[mask] ** 2))
+        scale = float(np.linalg.norm(reference[mask]))
+        limit = math.sqrt((bias * scale) ** 2 + 4.0 * 1.5 * noise2)
         print(
-            f"composite vs full Cycles, {name}: {100 * difference / scale:.2f} %, "
-            f"one render's noise {100 * noise / scale:.2f} %"
+            f"composite vs full Cycles (two seeds' mean), {name}: {100 * math.sqrt(d2) / scale:.2f} %, "
+            f"one render's noise {100 * math.sqrt(noise2) / scale:.2f} %, limit {100 * limit / scale:.2f} %"
         )
-        assert difference <= 2.0 * noise + bias * scale
+        assert math.sqrt(d2) <= limit
     layer.restore_cycles(scene)
     assert obj.visible_camera and not scene.render.film_transparent
 
