@@ -273,6 +273,23 @@ def section(result) -> str:
                 + ", ".join(f"{row['voxel_blur']:g}: {100 * row['error']:.2f} %" for row in entry["blur_sweep"])
                 + ".",
             ]
+    against = []
+    for e in result["figures"]["sizes"]:
+        pixels = 3 * e["size"][0] * e["size"][1]
+        err = min(row["error"] for row in e["layer"])
+        against.append(
+            f"at {e['size'][0]}×{e['size'][1]} the reference's own noise is {100 * e['reference']['noise']:.2f} % "
+            f"against the layer's {100 * err:.2f} %, estimated over {pixels:,} pixel values (so known to "
+            f"√(2/{pixels:,}) = {100 * math.sqrt(2 / pixels):.2f} % of its square) and taken out"
+        )
+    lines += [
+        "",
+        "What the errors are against: the reference is Cycles itself (the add-on's volume settings, converged "
+        "as far as the samples above go), not the exact line integral; "
+        + "; ".join(against)
+        + ". So the layer's error is its bias against converged Cycles, not the reference's noise; Cycles' own "
+        "ray-marching bias against the exact integral is in neither error and not measured here.",
+    ]
     lines += [
         "",
         f"Goal (issue 15): the layer ≥ 20× faster than Cycles at equal error, for a still (the layer in this "
