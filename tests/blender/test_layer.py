@@ -270,10 +270,19 @@ def test_composite_equals_a_full_cycles_render_within_noise(addon, tmp_path):
     full_a = cycles_pixels(addon, scene, tmp_path / "full_a.exr", samples, seed=1)
     full_b = cycles_pixels(addon, scene, tmp_path / "full_b.exr", samples, seed=2)
     layer = module(addon, "aurora_addon.layer")
-    path = layer.write_exr(layer.render_rgb(layer.LayerInputs(scene)), tmp_path / "layer.exr")
+    layer_rgb = layer.render_rgb(layer.LayerInputs(scene))
+    path = layer.write_exr(layer_rgb, tmp_path / "layer.exr")
     # The foreground's coverage, from the scene pass the composite reads: edge pixels are 0 < α < 1.
     layer.configure_scene_pass(scene)
     alpha = coverage(scene, tmp_path / "scene_pass.exr")
+    # The same at 4 × 4 sub-pixels: the layer's and the coverage's structure inside each pixel.
+    render = scene.render
+    render.resolution_x, render.resolution_y = 4 * render.resolution_x, 4 * render.resolution_y
+    try:
+        alpha_fine = coverage(scene, tmp_path / "scene_pass_fine.exr")
+        layer_fine = layer.render_rgb(layer.LayerInputs(scene))
+    finally:
+        render.resolution_x, render.resolution_y = render.resolution_x // 4, render.resolution_y // 4
     layer.build_composite(scene, layer.load_image(path))
     assert not obj.visible_camera and scene.render.film_transparent
     composite = cycles_pixels(addon, scene, tmp_path / "composite.exr", samples, seed=3)
@@ -281,23 +290,35 @@ def test_composite_equals_a_full_cycles_render_within_noise(addon, tmp_path):
     assert (alpha > 0.98).mean() > 0.2 and (alpha < 0.02).mean() > 0.2 and edge.sum() >= 10
     aurora_covered = (alpha > 0.98) & (layer_pixels(addon, scene).sum(axis=-1) > 0)
     assert aurora_covered.any(), "the slab must hide some aurora"
-    # Alpha compositing gives a partly covered pixel the aurora's mean over the whole pixel, where
-    # Cycles sees it over the uncovered part only: exact where the aurora is flat across the pixel,
-    # a few % off on edge pixels that cut bright structure (here 5 km pixels on 4 km voxels).
+
+    # Alpha compositing gives a partly covered pixel u · (the aurora's mean over the pixel), where
+    # Cycles sums the aurora over the pixel's uncovered part: the composite is off by minus the
+    # covariance, over the pixel, of the uncovered share and the aurora (a few % on edge pixels
+    # that cut bright structure, here 5 km pixels on 4 km voxels). That is the method's, and is
+    # predicted from the 4 × 4 sub-pixel images; the layer's own agreement with Cycles (2 %, the
+    # cross-check's bound) is allowed everywhere.
+    def pixel_mean(fine):
+        h, w = alpha.shape
+        return fine.reshape(h, 4, w, 4, *fine.shape[2:]).mean(axis=(1, 3))
+
+    uncovered_fine = (1.0 - alpha_fine)[..., None]
+    method = pixel_mean(uncovered_fine) * pixel_mean(layer_fine) - pixel_mean(uncovered_fine * layer_fine)
     reference = 0.5 * (full_a + full_b)
-    for name, mask, bias in (("whole frame", np.ones_like(edge), 0.02), ("mask edge", edge, 0.05)):
+    for name, mask in (("whole frame", np.ones_like(edge)), ("mask edge", edge)):
         # One render's noise, from the two seeds (E‖a − b‖² = 2 σ²). Against the two renders' mean the
         # reference holds σ²/2 of it and the composite at most σ² (the same scene less the aurora's
         # camera-ray noise), so E d² <= bias² + 1.5 σ². The noise part is allowed twice its norm:
         # pure noise over the fewest terms allowed here (30) exceeds that with probability 1e-4 (the
         # F(30, 30) tail at 4, both norms estimated); the seeds are fixed, so the outcome is too.
         noise2 = 0.5 * float(np.sum((full_a - full_b)[mask] ** 2))
-        d2 = float(np.sum((composite - reference)[mask] ** 2))
         scale = float(np.linalg.norm(reference[mask]))
-        limit = math.sqrt((bias * scale) ** 2 + 4.0 * 1.5 * noise2)
+        raw = float(np.linalg.norm((composite - reference)[mask])) / scale
+        d2 = float(np.sum((composite - reference - method)[mask] ** 2))
+        limit = math.sqrt((0.02 * scale) ** 2 + 4.0 * 1.5 * noise2)
         print(
-            f"composite vs full Cycles (two seeds' mean), {name}: {100 * math.sqrt(d2) / scale:.2f} %, "
-            f"one render's noise {100 * math.sqrt(noise2) / scale:.2f} %, limit {100 * limit / scale:.2f} %"
+            f"composite vs full Cycles (two seeds' mean), {name}: {100 * raw:.2f} %, less the method's "
+            f"predicted edge error {100 * math.sqrt(d2) / scale:.2f} %, one render's noise "
+            f"{100 * math.sqrt(noise2) / scale:.2f} %, limit {100 * limit / scale:.2f} %"
         )
         assert math.sqrt(d2) <= limit
     layer.restore_cycles(scene)
