@@ -475,6 +475,32 @@ def plan(params: AuroraParams) -> tuple[np.ndarray, list[SheetPlan]]:
     return resolved.descent, list(resolved.sheets)
 
 
+def _along_path_order(g: SheetGeometry) -> SheetGeometry:
+    """The sheet's start points sorted by their arc length ``s`` along the path (stable).
+
+    Beams are walked in blocks of consecutive start points and a bake's tasks are runs of blocks
+    (:mod:`physics.parallel`); the sheets come layer by layer, each layer spanning the whole path,
+    so in their own order every block lights nearly every voxel block of the curtain. Sorted along
+    the path, a block covers one stretch: its task grids hold that stretch's voxel blocks only,
+    and the merge moves each voxel block about once instead of once per task. The set of start
+    points, and so the statistics of the light, is the same.
+    """
+    if g.count < 2 or bool(np.all(g.s[1:] >= g.s[:-1])):
+        return g
+    order = np.argsort(g.s, kind="stable")
+    return replace(
+        g,
+        start_points=g.start_points[order],
+        layer=g.layer[order],
+        s=g.s[order],
+        on_fold=g.on_fold[order],
+        centre=g.centre[order],
+        phase=g.phase[order],
+        noise_points=None if g.noise_points is None else g.noise_points[order],
+        weight=None if g.weight is None else g.weight[order],
+    )
+
+
 def plan_sheets(
     params: AuroraParams, b_hat: np.ndarray, d: np.ndarray, energy_flux: tuple[float, ...]
 ) -> list[SheetPlan]:
@@ -494,7 +520,7 @@ def plan_sheets(
     ValueError
         If start points lie above 1000 km or below ground.
     """
-    geoms = build_sheets(params, b_hat)
+    geoms = [_along_path_order(g) for g in build_sheets(params, b_hat)]
     bp = params.beams
     noise_seed = int(np.random.SeedSequence(params.seed, spawn_key=(SPAWN_NOISE,)).generate_state(1)[0] & 0x7FFFFFFF)
     plans = []

@@ -353,9 +353,19 @@ class SparseGrids:
         """
         keys = np.asarray(keys, dtype=np.int64)
         if keys.shape[0]:
-            rows = np.asarray(data, dtype=self.dtype).reshape(-1, self.n_lines, BLOCK_VOXELS)[np.asarray(slots)]
+            source = np.asarray(data, dtype=self.dtype).reshape(-1, self.n_lines, BLOCK_VOXELS)
+            slots = np.asarray(slots, dtype=np.int64)
+            n_old = self._n_blocks
             mine = self.slots_for(keys)
-            self._data[mine] += rows
+            # Blocks new here are zero, and 0 + x is x exactly (photons are >= 0, never -0): copy
+            # them straight into their slots, which slots_for numbered n_old, n_old + 1, ... in key
+            # order, in one pass; only the blocks both hold are added (a gather, add and scatter).
+            new = mine >= n_old
+            n_new = int(np.count_nonzero(new))
+            np.take(source, slots[new], axis=0, out=self._data[n_old : n_old + n_new])
+            if n_new < keys.shape[0]:
+                both = ~new
+                self._data[mine[both]] += source[slots[both]]
         self._n_points += int(n_points)
         if input_photons is not None:
             self._input_photons += input_photons
