@@ -545,7 +545,9 @@ def run(
                 w.send(setup)
             for _ in pool:
                 _expect(replies, "ready", check_cancel)
-            pending = list(reversed(tasks))
+            # Largest first (then in task order): the last, partial task of a sheet then runs
+            # beside full ones instead of after them (merges still go in task order).
+            pending = sorted(tasks, key=lambda t: (t.beams, -t.index))
             results: dict[int, tuple] = {}
             next_merge = 0
 
