@@ -304,9 +304,11 @@ def nodes_per_step(L_max: float, dt: float, loss_cone_deg: float, voxel_size_m: 
     The lateral spread of a beam reaches a per-axis σ of about
     :math:`L \sin\alpha_D \sqrt{dt/3}` at its end (n ≈ 2/dt steps of mean square length
     :math:`(L\,dt)^2/3`, half of it per axis). Where that is under a quarter voxel the
-    deposit's own kernel hides it and one point per step suffices; under half a voxel, two;
-    else :data:`NODES_PER_STEP` (measured with ``bench/noise_sources.py``: 5.2 / 2.6 / 1.4 %
-    beam noise for 1 / 2 / 4 at the default preset's 128 m camera voxel, one beam per point).
+    deposit's own kernel hides it and one point per step suffices; under one voxel, two;
+    else :data:`NODES_PER_STEP`. Measured with ``bench/noise_sources.py`` (one beam per point,
+    the default preset on the ``make render`` tile): at 128 m voxels (σ ≈ 1.8 voxels) 5.2 / 2.6 /
+    1.4 % beam noise for 1 / 2 / 4 nodes; at the camera default, 256 m × 4 along B (σ ≈ 0.9
+    voxel), 1.4 % for 2 nodes and 0.7 % for 4: two meet the 2 % target there at half the points.
 
     Examples
     --------
@@ -315,7 +317,7 @@ def nodes_per_step(L_max: float, dt: float, loss_cone_deg: float, voxel_size_m: 
     """
     sigma = L_max * math.sin(math.radians(loss_cone_deg)) * math.sqrt(dt / 3.0)
     ratio = sigma / voxel_size_m
-    return 1 if ratio < 0.25 else (2 if ratio < 0.5 else NODES_PER_STEP)
+    return 1 if ratio < 0.25 else (2 if ratio < 1.0 else NODES_PER_STEP)
 
 
 def _along_coefficients(alpha: float, dalpha: float) -> list[float]:

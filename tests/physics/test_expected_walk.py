@@ -109,5 +109,12 @@ def test_each_beam_deposits_its_power(path_variation, voxel_m):
 
 def test_nodes_follow_what_the_voxels_resolve():
     # sigma = L sin(alpha) sqrt(dt/3) = 225 m for the default preset's 155 km paths
-    assert [nodes_per_step(155e3, 1 / 300, 2.5, v) for v in (128.0, 400.0, 600.0, 1000.0, 4000.0)] == [4, 4, 2, 1, 1]
+    assert [nodes_per_step(155e3, 1 / 300, 2.5, v) for v in (128.0, 200.0, 400.0, 600.0, 1000.0, 4000.0)] == [
+        4,
+        4,
+        2,
+        2,
+        1,
+        1,
+    ]
     assert nodes_per_step(155e3, 1 / 300, 0.0, 10.0) == 1  # no loss cone: no lateral spread to fill
