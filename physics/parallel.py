@@ -453,6 +453,19 @@ def _fields(obj: Any) -> dict[str, Any]:
     return {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
 
 
+def _reserve_for(grids: SparseGrids, first: Task, total_beams: int) -> None:
+    """After the first task's merge, room for the blocks of all tasks at its rate (plus 10 %).
+
+    Each task covers its own stretch of a sheet (:mod:`physics.beams` walks start points along the
+    path), so blocks grow about linearly with the beams merged; one allocation then replaces the
+    pool's doublings, each of which copied every block so far (0.7 s of the bake process's CPU at
+    the camera voxel). An overestimate (e.g. exposure instants that light the same blocks again)
+    costs untouched address space only.
+    """
+    if first.beams:
+        grids.reserve(int(1.1 * grids.n_blocks * total_beams / first.beams) + 1)
+
+
 def run(
     plan: Plan,
     grids: SparseGrids,
@@ -510,6 +523,8 @@ def run(
             part, n, secs = run_task(ctx, task, on_chunk)
             t0 = time.perf_counter()
             grids.merge(part)
+            if task.index == 0:
+                _reserve_for(grids, task, total_beams)
             seconds["merge"] += time.perf_counter() - t0
             for k, v in secs.items():
                 seconds[k] += v
@@ -563,6 +578,8 @@ def run(
                     keys, slots, data, grid_points, photons = blocks
                     t0 = time.perf_counter()
                     grids.merge_blocks(keys, slots, data, n_points=grid_points, input_photons=photons)
+                    if next_merge == 0:
+                        _reserve_for(grids, tasks[0], total_beams)
                     seconds["merge"] += time.perf_counter() - t0
                     for k, v in secs.items():
                         seconds[k] += v

@@ -400,6 +400,23 @@ class SparseGrids:
             self._n_blocks += n_new
         return slots
 
+    def reserve(self, n_blocks: int) -> None:
+        """Make room for ``n_blocks`` blocks in all (a hint, capped at the memory limit; never raises).
+
+        The pool grows by doubling otherwise, and every growth copies every block so far into fresh
+        pages; a merge that knows about how many blocks are coming (:func:`physics.parallel.run`)
+        allocates once. Capacity beyond the blocks used is never touched, so it costs address space
+        only (``numpy.zeros``), not resident memory.
+        """
+        n_blocks = int(n_blocks)
+        if self.memory_limit_mb is not None:
+            block_bytes = self.n_lines * _BLOCK_VOXELS * self.dtype.itemsize
+            n_blocks = min(n_blocks, int(self.memory_limit_mb * 1e6 // block_bytes))
+        if n_blocks > self._data.shape[0]:
+            data = np.zeros((n_blocks, self.n_lines, _BLOCK_VOXELS), dtype=self.dtype)
+            data[: self._n_blocks] = self._data[: self._n_blocks]
+            self._data = data
+
     def _reserve(self, n_blocks: int) -> None:
         cap = self._data.shape[0]
         if n_blocks <= cap:

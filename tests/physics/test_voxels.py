@@ -686,3 +686,22 @@ def test_grids_with_a_frame_map_index_and_world_both_ways():
     np.testing.assert_array_equal(g.world_to_index(p32), g.world_to_index(p32.astype(np.float64)))
     np.testing.assert_array_equal(c.world_to_index(p32), p32.astype(np.float64) * (1.0 / 50.0))
     SparseGrids(10.0, frame=np.diag([1.0, 1.0, 1e-6]))  # the smallest accepted
+
+
+def test_reserve_is_a_capacity_hint_capped_at_the_limit_that_changes_no_voxel():
+    rng = np.random.default_rng(5)
+    pos = rng.normal(size=(3000, 3)) * [20e3, 5e3, 10e3] + [0.0, 0.0, 150e3]
+    rates = rng.random((3000, 3))
+    plain, hinted = SparseGrids(250.0, memory_limit_mb=20.0), SparseGrids(250.0, memory_limit_mb=20.0)
+    hinted.add(pos[:1000], rates[:1000])
+    hinted.reserve(10**9)  # far past the limit: capped, not refused
+    assert hinted.nbytes <= 20.0e6 + hinted.keys.nbytes + hinted.slots.nbytes
+    hinted.add(pos[1000:], rates[1000:])
+    plain.add(pos[:1000], rates[:1000])
+    plain.add(pos[1000:], rates[1000:])
+    assert np.array_equal(plain.keys, hinted.keys)
+    lo, hi = plain.index_bbox()
+    shape = tuple(int(s) for s in hi - lo + 1)
+    assert np.array_equal(plain.dense(lo, shape), hinted.dense(lo, shape))
+    with pytest.raises(voxels.GridMemoryError, match="memory limit"):
+        hinted.add(rng.uniform(-3e6, 3e6, (5000, 3)) * [1, 1, 0] + [0, 0, 150e3], np.ones((5000, 3)))
