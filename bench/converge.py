@@ -17,7 +17,7 @@ noise (``physics.lineofsight.splat_image_rayleigh``, lines combined with the mat
     ``physics.camera.DEFAULT_PIXELS_PER_VOXEL`` × ``DEFAULT_ALONG_FIELD``);
 -   **bake seconds and peak memory** of the full frame: ``physics.bake.bake`` (with the .vdb
     write) in a fresh process per setting, peak RSS of the bake process plus its largest worker;
-    "refused" where the grids pass the 2 GB guard.
+    "refused" where the grids pass the memory guard (the bake's 2 GB, or ``--frame-memory-mb``).
 
 A full 960×540 frame at the camera voxel (and finer) does not fit in memory, so the images are
 taken on a **tile**: ``--tile`` pixels of the 960-px frame around the preset's brightest
@@ -67,6 +67,7 @@ from physics.camera import (  # noqa: E402
 )
 from physics.lineofsight import camera_basis, splat_image_rayleigh  # noqa: E402
 from physics.params import load_preset, with_overrides  # noqa: E402
+from physics.voxels import DEFAULT_MEMORY_LIMIT_MB  # noqa: E402
 
 CAMERA_M = (0.0, 0.0, 2.0)
 LENS_MM, SENSOR_MM = 16.0, 36.0
@@ -147,16 +148,18 @@ from physics import bake
 from physics.params import AuroraParams
 from physics.voxels import GridMemoryError
 params = AuroraParams.from_dict(json.loads(sys.argv[2]))
+limit = float(sys.argv[3])
 with tempfile.TemporaryDirectory() as folder:
     start, cpu = time.perf_counter(), time.process_time()
     try:
-        stats = bake.bake(params, Path(folder) / "a.vdb")
+        stats = bake.bake(params, Path(folder) / "a.vdb", memory_limit_mb=limit)
         out = {"seconds": time.perf_counter() - start, "bake_cpu_s": time.process_time() - cpu,
                "worker_cpu_s": stats["seconds"].get("worker_cpu", []), "write_s": stats["seconds"]["write"],
                "peak_rss_mb": (_hwm_mb() or stats["peak_rss_mb"] or 0.0) + stats["workers_peak_rss_mb"],
                "points": stats["points"], "workers": stats["workers"], "grid_mb": stats["grid_memory_mb"]}
     except GridMemoryError as error:
         out = {"refused": str(error), "seconds": time.perf_counter() - start}
+out["memory_limit_mb"] = limit
 print(json.dumps(out))
 """
 
@@ -172,7 +175,7 @@ def full_frame_bake(params, fresh: bool = False) -> dict:
     if key in cache and not ((fresh or FRESH_FRAMES) and key not in _MEASURED):
         return cache[key]
     result = subprocess.run(
-        [sys.executable, "-c", _CHILD, str(REPO), json.dumps(params.to_dict())],
+        [sys.executable, "-c", _CHILD, str(REPO), json.dumps(params.to_dict()), repr(FRAME_MEMORY_MB)],
         capture_output=True,
         text=True,
         check=True,
@@ -188,6 +191,10 @@ def _grid(size: float, along: float) -> dict:
     """The overrides of a voxel row: cubic (along 1) or field-aligned."""
     return {"grid.voxel_size_m": size} | ({"grid.along_field": along} if along > 1.0 else {})
 
+
+FRAME_MEMORY_MB = DEFAULT_MEMORY_LIMIT_MB
+"""Grid memory limit of the full-frame bakes (``--frame-memory-mb``; the bake's default): a lower one
+keeps a measurement on a shared machine from holding gigabytes (the process peaks at ~2.3x its grids)."""
 
 FRESH_FRAMES = False
 """Re-measure full-frame bakes already in :data:`FRAMES` (``--fresh-frames``), once per run."""
@@ -283,9 +290,13 @@ def study(
     return out
 
 
+def _refused_text(frame: dict) -> str:
+    return f"refused (grids > {frame.get('memory_limit_mb', DEFAULT_MEMORY_LIMIT_MB) / 1024:g} GB)"
+
+
 def _frame_text(frame: dict) -> tuple[str, str]:
     if "refused" in frame:
-        return "refused (> 2 GB)", "—"
+        return _refused_text(frame), "—"
     return f"{frame['seconds']:.1f}", f"{frame['peak_rss_mb']:.0f}"
 
 
@@ -306,7 +317,7 @@ def _goal(goal: dict) -> str:
         frame = row["frame"]
         checks.append((f"voxel error {row['voxel_error']:.2%} ≤ 2 %", row["voxel_error"] <= 0.02))
         if "refused" in frame:
-            checks.append(("full-frame bake refused by the 2 GB guard", False))
+            checks.append((f"full-frame bake {_refused_text(frame)}", False))
         else:
             checks.append((f"bake {frame['seconds']:.1f} s ≤ 10 s", frame["seconds"] <= 10.0))
             checks.append((f"peak {frame['peak_rss_mb']:.0f} MB ≤ 2048 MB", frame["peak_rss_mb"] <= 2048.0))
@@ -441,11 +452,18 @@ def main(argv=None) -> int:
     parser.add_argument("--write", action="store_true")
     parser.add_argument("--fresh-frames", action="store_true", help="re-measure cached full-frame bakes")
     parser.add_argument(
+        "--frame-memory-mb",
+        type=float,
+        default=DEFAULT_MEMORY_LIMIT_MB,
+        help="grid memory limit of the full-frame bakes (default: the bake's own)",
+    )
+    parser.add_argument(
         "--doc-only", action="store_true", help="regenerate the docs section and plot from the recorded JSON"
     )
     args = parser.parse_args(argv)
-    global FRESH_FRAMES
+    global FRESH_FRAMES, FRAME_MEMORY_MB
     FRESH_FRAMES = args.fresh_frames
+    FRAME_MEMORY_MB = args.frame_memory_mb
     tile = tuple(int(v) for v in args.tile.lower().split("x"))
 
     def log(text):
