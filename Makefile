@@ -72,7 +72,7 @@ bench: $(STAMP)
 	$(PY) bench/light.py
 	$(PY) bench/weighting.py
 	$(PY) bench/memory.py
-	$(PY) bench/parallel.py
+	$(PY) bench/parallel.py --write
 	$(PY) bench/vdb_write.py
 	$(PY) bench/report.py
 
@@ -86,7 +86,7 @@ bench-voxel: $(STAMP)
 # bench/results/converge.json, its section of docs/performance.md and docs/converge.png.
 bench-converge: $(STAMP)
 	$(PY) -m pip install --quiet --disable-pip-version-check matplotlib
-	$(PY) bench/converge.py --write
+	$(PY) bench/converge.py --fresh-frames --write
 
 # Animation (minutes): per-frame bake time, 240 preview frames in 1 and 2 processes with the memory
 # after each frame, render time per frame, and whether Cycles' object motion blur blurs volumes;

@@ -8,7 +8,7 @@ noise (``physics.lineofsight.splat_image_rayleigh``, lines combined with the mat
 
 -   **beam noise**: one beam stream's own noise, ``‖I_A − I_B‖ / (√2 ‖Ī‖)`` over two independent
     streams A and B (other beams and diffusion draws, the same sheets), at the camera voxel
-    and 1, 4, 8 beams per start point;
+    and 1, 2 beams per start point (``--per-point``; the voxel rows at ``--voxel-per-point``, 1);
 -   **voxel error**: the systematic relative L2 difference from a finer reference (cubic voxels of
     1/6 pixel footprint at the nearest emission), the beams' noise removed with the two streams
     (``bias² = ‖(Δ_A + Δ_B)/2‖² − ‖Δ_A − Δ_B‖²/4``, as ``bench/voxel_error.py``), for cubic voxels
@@ -442,8 +442,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--presets", default="folded_curtain,rayed_arc,corona")
     parser.add_argument("--tile", default="64x36")
-    parser.add_argument("--per-point", default="1,4,8", help="beams per start point for the beam-noise rows")
-    parser.add_argument("--voxel-per-point", type=int, default=4)
+    parser.add_argument("--per-point", default="1,2", help="beams per start point for the beam-noise rows")
+    parser.add_argument("--voxel-per-point", type=int, default=1)
     parser.add_argument(
         "--aligned",
         default=f"{DEFAULT_PIXELS_PER_VOXEL!r}x{DEFAULT_ALONG_FIELD!r},{1 / 3!r}x8.0",
