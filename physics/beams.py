@@ -478,18 +478,21 @@ def plan(params: AuroraParams) -> tuple[np.ndarray, list[SheetPlan]]:
 
 
 def _along_path_order(g: SheetGeometry) -> SheetGeometry:
-    """The sheet's start points sorted by their arc length ``s`` along the path (stable).
+    """The sheet's start points sorted along the path by their material coordinate (stable).
 
     Beams are walked in blocks of consecutive start points and a bake's tasks are runs of blocks
     (:mod:`physics.parallel`); the sheets come layer by layer, each layer spanning the whole path,
     so in their own order every block lights nearly every voxel block of the curtain. Sorted along
     the path, a block covers one stretch: its task grids hold that stretch's voxel blocks only,
     and the merge moves each voxel block about once instead of once per task. The set of start
-    points, and so the statistics of the light, is the same.
+    points, and so the statistics of the light, is the same. The key is the coordinate before the
+    curls' travel (:attr:`~physics.sheets.SheetGeometry.material`), not ``s``: a start point then
+    keeps its beam, and its beam's random draws, from frame to frame.
     """
-    if g.count < 2 or bool(np.all(g.s[1:] >= g.s[:-1])):
+    key = g.material if g.material is not None else g.s
+    if g.count < 2 or bool(np.all(key[1:] >= key[:-1])):
         return g
-    order = np.argsort(g.s, kind="stable")
+    order = np.argsort(key, kind="stable")
     return replace(
         g,
         start_points=g.start_points[order],
@@ -500,6 +503,7 @@ def _along_path_order(g: SheetGeometry) -> SheetGeometry:
         phase=g.phase[order],
         noise_points=None if g.noise_points is None else g.noise_points[order],
         weight=None if g.weight is None else g.weight[order],
+        material=None if g.material is None else g.material[order],
     )
 
 

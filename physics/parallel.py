@@ -453,17 +453,20 @@ def _fields(obj: Any) -> dict[str, Any]:
     return {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
 
 
-def _reserve_for(grids: SparseGrids, first: Task, total_beams: int) -> None:
-    """After the first task's merge, room for the blocks of all tasks at its rate (plus 10 %).
+def _reserve_for(grids: SparseGrids, tasks: list[Task]) -> None:
+    """After the first task's merge, room for the blocks of its instant's tasks at its rate (+10 %).
 
     Each task covers its own stretch of a sheet (:mod:`physics.beams` walks start points along the
     path), so blocks grow about linearly with the beams merged; one allocation then replaces the
     pool's doublings, each of which copied every block so far (0.7 s of the bake process's CPU at
-    the camera voxel). An overestimate (e.g. exposure instants that light the same blocks again)
-    costs untouched address space only.
+    the camera voxel). Later exposure instants light about the same blocks again, so they are not
+    counted; where they do need more, the pool grows as before. Room never used costs untouched
+    address space only.
     """
+    first = tasks[0]
+    beams = sum(t.beams for t in tasks if t.instant == first.instant)
     if first.beams:
-        grids.reserve(int(1.1 * grids.n_blocks * total_beams / first.beams) + 1)
+        grids.reserve(int(1.1 * grids.n_blocks * beams / first.beams) + 1)
 
 
 def run(
@@ -524,7 +527,7 @@ def run(
             t0 = time.perf_counter()
             grids.merge(part)
             if task.index == 0:
-                _reserve_for(grids, task, total_beams)
+                _reserve_for(grids, tasks)
             seconds["merge"] += time.perf_counter() - t0
             for k, v in secs.items():
                 seconds[k] += v
@@ -579,7 +582,7 @@ def run(
                     t0 = time.perf_counter()
                     grids.merge_blocks(keys, slots, data, n_points=grid_points, input_photons=photons)
                     if next_merge == 0:
-                        _reserve_for(grids, tasks[0], total_beams)
+                        _reserve_for(grids, tasks)
                     seconds["merge"] += time.perf_counter() - t0
                     for k, v in secs.items():
                         seconds[k] += v

@@ -203,6 +203,10 @@ class SheetGeometry:
     weight
         Relative light of each start point, (M,) float64, mean exactly 1 (brightness along the
         sheet, :func:`along_sheet_weights`); ``None`` when uniform.
+    material
+        Arc length of each point before the curls' travel, its material coordinate m
+        (``s = (m + travel) mod D``), (M,) float64, metres: the same at every instant, so it
+        orders the points the same way in every frame. ``None``: the same as ``s``.
     """
 
     start_points: np.ndarray
@@ -218,6 +222,7 @@ class SheetGeometry:
     member: int
     noise_points: np.ndarray | None = None
     weight: np.ndarray | None = None
+    material: np.ndarray | None = None
 
     @property
     def count(self) -> int:
@@ -703,6 +708,7 @@ def sheet_start_points(
         member=member,
         noise_points=noise_points,
         weight=weight,
+        material=material,
     )
 
 
