@@ -149,7 +149,9 @@ scaling** = CPU of the 1-worker bake / max(each worker's CPU, the bake process's
 {rows}
 
 The bake process merges each task's grids as they arrive (tasks are runs of beams along the
-sheet, so each holds its own stretch of blocks) and writes nothing here (`bake_grids`).
+sheet, so each holds its own stretch of blocks) and writes nothing here (`bake_grids`). A scaling
+above the worker count comes from that merge: with 1 worker it runs in the one process and counts in
+its CPU; with more it runs in the bake process beside the workers (its CPU is in its own column).
 {MARK_END}"""
 
 
