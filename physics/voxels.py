@@ -635,10 +635,10 @@ class SparseGrids:
         n = self._n_blocks
         # Sum along z in pool order first (no copy of the pool), then put the (8x smaller) sums in
         # key order: keys sort by (x, y, z), so each (x, y) column of blocks is one contiguous run.
-        # (The 8-voxel sums by one matrix-vector product in the pool's float32: 8 terms round by
-        # < 1e-6 relative, and it is several times faster than a float64 reduction over an axis of 8.)
-        per_slot = self._data[:n].reshape(-1, BLOCK_SIZE) @ np.ones(BLOCK_SIZE, dtype=self._data.dtype)
-        per_block = per_slot.reshape(n, self.n_lines, BLOCK_SIZE, BLOCK_SIZE)[self._slots].astype(np.float64)
+        per_slot = (
+            self._data[:n].reshape(n, self.n_lines, BLOCK_SIZE, BLOCK_SIZE, BLOCK_SIZE).sum(axis=-1, dtype=np.float64)
+        )
+        per_block = per_slot[self._slots]  # (nb, L, 8, 8) photons s^-1, key order
         origins = self.block_origins()
         new_column = np.ones(n, dtype=bool)
         new_column[1:] = np.any(origins[1:, :2] != origins[:-1, :2], axis=1)
