@@ -224,3 +224,36 @@ def test_the_step_is_capped_at_the_whole_path():
     assert step_from_energy(0.02) == 1.0
     assert step_from_energy(1 / 30) == pytest.approx(1.0)
     assert step_from_energy(0.05) == pytest.approx(2 / 3)
+
+
+def test_expected_walk_offsets_follow_the_shifted_r2_lattice():
+    # Pair p of a beam's nodes sits at +-sigma z_p, z_p = R_p e^{i psi_p}, (psi_p / 2 pi, F(R_p)) the
+    # p-th point of the R2 lattice shifted by the beam's own uniform (u, v) (module Notes): one pair
+    # on, the azimuth turns by 2 pi / rho (to the 4096 directions' resolution); the start azimuth is
+    # independent of the radii; and each offset component is normal (E|x| / sqrt(E x^2) = sqrt(2/pi)).
+    from physics.frame import orthonormal_basis
+
+    d, sp, cat = _walk(False, loss_cone_deg=3.0, loss_cone_decrease_deg=0.0, path_variation=0.0, per_point=16)
+    assert sp.nodes == 4  # step 1 holds pairs 0 and 1
+    bid = cat["beam_id"]
+    first = np.flatnonzero(np.concatenate([[True], bid[1:] != bid[:-1]]))
+    src = (bid - sp.beam_offset) // sp.per_point
+    rel = cat["position"] - sp.start[src]
+    lateral = rel - np.outer(rel @ d, d)
+    e1, e2 = orthonormal_basis(d)
+    psi = np.arctan2(lateral @ e2, lateral @ e1)
+    r = np.linalg.norm(lateral, axis=1)
+    p0, p1 = first, first + 2  # the + node of pairs 0 and 1
+    turn = np.mod(psi[p1] - psi[p0], 2 * np.pi) / (2 * np.pi)
+    np.testing.assert_allclose(turn, 1.0 / 1.32471795724474602596 % 1.0, atol=2.0 / 4096)
+    np.testing.assert_allclose(psi[first + 1], psi[p0] - np.pi * np.sign(psi[p0]), atol=1e-4)  # -z
+    start = np.mod(psi[p0], 2 * np.pi)
+    ratio = np.log(r[p1] / r[p0])
+    assert abs(np.corrcoef(start, ratio)[0, 1]) < 4 / math.sqrt(first.size)
+    # a node's offset components, each N(0, sigma^2): over steps 50-60 (sigma nearly the same there)
+    rows = (first[:, None] + np.arange(50 * 4, 60 * 4)).ravel()
+    for axis in range(3):
+        if axis == int(np.argmax(np.abs(d))):
+            continue
+        x = lateral[rows, axis] / np.sqrt(np.mean(lateral[rows, axis] ** 2))
+        assert np.mean(np.abs(x)) == pytest.approx(math.sqrt(2 / math.pi), abs=0.03)
