@@ -334,14 +334,14 @@ def merge_slice(entry: dict | None, part: dict, patterns: list[str]) -> dict:
             f"must be in the slice: {changed}"
         )
     kept = {n: s for n, s in entry["statuses"].items() if _function_of(n) not in sliced}
-    # A mutant the slice did not reach (stopped) keeps its recorded result where its function is
-    # unchanged: the slice's tests include the recorded run's, so a kill stands and a survivor
-    # stays one until a run shows otherwise.
+    # A mutant the slice did not run (stopped, or outside its globs) keeps its recorded result
+    # where its function is unchanged: the slice's tests include the recorded run's, so a kill
+    # stands and a survivor stays one until a run shows otherwise.
     unchanged = {module_prefix + f for f in new_hashes if old_hashes.get(f) == new_hashes[f]}
     unreached = {
         n
-        for n, s in part["statuses"].items()
-        if s in NOT_RUN and _function_of(n) in unchanged and n in entry["statuses"]
+        for n in entry["statuses"]
+        if _function_of(n) in sliced and _function_of(n) in unchanged and part["statuses"].get(n, NOT_RUN[0]) in NOT_RUN
     }
     statuses = {**kept, **part["statuses"], **{n: entry["statuses"][n] for n in unreached}}
     survivors = {n: d for n, d in entry["survivors"].items() if _function_of(n) not in sliced or n in unreached}
