@@ -61,11 +61,11 @@ def test_expected_power_is_the_literal_power_averaged_over_the_end(dl, walk):
     assert np.all(got[0][t[:-1] >= 1.0] == 0.0)  # padding past the end
 
 
-@pytest.mark.parametrize("voxel_ratio, nodes", [(0.2, 1), (0.26, 2), (0.45, 2), (0.55, NODES_PER_STEP), (3.0, 4)])
+@pytest.mark.parametrize("voxel_ratio, nodes", [(0.2, 1), (0.26, 2), (0.95, 2), (1.05, NODES_PER_STEP), (3.0, 4)])
 def test_nodes_follow_the_beam_spread_against_the_voxel(voxel_ratio, nodes):
     # The rule (nodes_per_step): sigma = L sin(alpha_D) sqrt(dt / 3), the end spread of a walk of
     # ~2/dt steps of mean square (L dt)^2 / 3 (half per axis); 1 node under a quarter voxel, 2
-    # under a half, else 4. The ratios sit a few per cent from the bounds.
+    # under one voxel, else 4. The ratios sit a few per cent from the bounds.
     L, dt, alpha = 150e3, 1 / 300, 2.5
     sigma = L * math.sin(math.radians(alpha)) * math.sqrt(dt / 3.0)
     assert nodes_per_step(L, dt, alpha, sigma / voxel_ratio) == nodes
