@@ -21,15 +21,21 @@ the ``parallel`` markers of ``docs/performance.md``; ``--doc-only`` rewrites it 
 
 from __future__ import annotations
 
-import argparse
-import hashlib
-import json
 import os
-import sys
-import tempfile
-import threading
-import time
-from pathlib import Path
+
+# One core per process (as the bake's workers run): BLAS threads in the 1-worker bake would count
+# several cores' CPU against one.
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import hashlib  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import threading  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
