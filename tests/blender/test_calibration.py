@@ -48,6 +48,26 @@ def write_slab(addon, path, line_index, ver, thickness_m=SLAB_THICKNESS_M):
     module(addon, "physics.vdb").write_grids(path, grids, {"seed": 0, "parameter_hash": "slab", "version": 1})
 
 
+def render_black_world(scene, scene_build, exr_path):
+    """Render ``scene`` (its camera set) over a black world at 24x24 px, 16 samples, no denoising,
+    Standard view, to a 32-bit EXR at ``exr_path``; its linear RGB pixels, (24, 24, 3) float64."""
+    scene.world = bpy.data.worlds.new("Black")  # a new world is grey (0.05) unless told otherwise
+    scene.world.color = (0.0, 0.0, 0.0)
+    if scene.world.node_tree is not None:  # 5.x: worlds always have nodes
+        scene.world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.0
+    scene_build.configure_cycles(scene, samples=16, resolution=(24, 24))
+    scene.cycles.use_denoising = False
+    scene.view_settings.view_transform = "Standard"
+    scene.render.image_settings.file_format = "OPEN_EXR"
+    scene.render.image_settings.color_depth = "32"
+    scene.render.filepath = str(exr_path)
+    bpy.ops.render.render(write_still=True)
+    image = bpy.data.images.load(scene.render.filepath)
+    pixels = np.array(image.pixels[:], dtype=np.float64).reshape(24, 24, 4)[..., :3]
+    bpy.data.images.remove(image)
+    return pixels
+
+
 def render_slab(addon, tmp_path, line_index, working_space="Linear Rec.709", thickness_m=SLAB_THICKNESS_M):
     scene = bpy.context.scene
     if working_space != "Linear Rec.709":
@@ -65,20 +85,7 @@ def render_slab(addon, tmp_path, line_index, working_space="Linear Rec.709", thi
     camera.rotation_euler = (math.radians(90.0), 0.0, 0.0)  # looks along +Y
     bpy.context.collection.objects.link(camera)
     scene.camera = camera
-    scene.world = bpy.data.worlds.new("Black")  # a new world is grey (0.05) unless told otherwise
-    scene.world.color = (0.0, 0.0, 0.0)
-    if scene.world.node_tree is not None:  # 5.x: worlds always have nodes
-        scene.world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.0
-    scene_build.configure_cycles(scene, samples=16, resolution=(24, 24))
-    scene.cycles.use_denoising = False
-    scene.view_settings.view_transform = "Standard"
-    scene.render.image_settings.file_format = "OPEN_EXR"
-    scene.render.image_settings.color_depth = "32"
-    scene.render.filepath = str(tmp_path / f"slab_{line_index}_{thickness_m:.0f}.exr")
-    bpy.ops.render.render(write_still=True)
-    image = bpy.data.images.load(scene.render.filepath)
-    pixels = np.array(image.pixels[:], dtype=np.float64).reshape(24, 24, 4)[..., :3]
-    bpy.data.images.remove(image)
+    pixels = render_black_world(scene, scene_build, tmp_path / f"slab_{line_index}_{thickness_m:.0f}.exr")
     material = obj.data.materials[0]
     gain = material.node_tree.nodes[scene_build.EXPOSURE_NODE].outputs[0].default_value
     return pixels[CENTRE, CENTRE].reshape(-1, 3), ver, gain
@@ -245,20 +252,7 @@ def test_field_aligned_slab_renders_its_analytic_luminance(addon, tmp_path, norm
     ).transposed()  # columns: camera X = right, Y = up, Z = -forward
     bpy.context.collection.objects.link(camera)
     scene.camera = camera
-    scene.world = bpy.data.worlds.new("Black")
-    scene.world.color = (0.0, 0.0, 0.0)
-    if scene.world.node_tree is not None:
-        scene.world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.0
-    scene_build.configure_cycles(scene, samples=16, resolution=(24, 24))
-    scene.cycles.use_denoising = False
-    scene.view_settings.view_transform = "Standard"
-    scene.render.image_settings.file_format = "OPEN_EXR"
-    scene.render.image_settings.color_depth = "32"
-    scene.render.filepath = str(tmp_path / f"aligned_{normal_axis}.exr")
-    bpy.ops.render.render(write_still=True)
-    image = bpy.data.images.load(scene.render.filepath)
-    pixels = np.array(image.pixels[:], dtype=np.float64).reshape(24, 24, 4)[..., :3]
-    bpy.data.images.remove(image)
+    pixels = render_black_world(scene, scene_build, tmp_path / f"aligned_{normal_axis}.exr")
     gain = obj.data.materials[0].node_tree.nodes[scene_build.EXPOSURE_NODE].outputs[0].default_value
     xyz = display_xyz(pixels[CENTRE, CENTRE].reshape(-1, 3).mean(axis=0), "Linear Rec.709") / gain
     expected = analytic_luminance(5577, ver, thickness)

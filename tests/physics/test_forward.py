@@ -242,14 +242,11 @@ def _image_moments(img):
     return mx, my, var_x, var_y, cov
 
 
-def test_a_fisheye_splat_has_the_shape_the_equisolid_lens_gives_a_blob():
-    # A 3D Gaussian blob 70 degrees off the axis of a zenith fisheye, at azimuth 40 degrees: the
-    # lens squeezes it along the radius by cos(35°) and widens it across by 1/cos(35°), along a
-    # diagonal of the image. The splat's second moments, correlation included, are those of the
-    # blob's points projected through the lens (a round splat has var_x = var_y and no covariance).
-    cam = LayerCamera(
-        160,
-        160,
+def _zenith_fisheye(size: int) -> LayerCamera:
+    """A size x size px equisolid 180° fisheye (8 mm on a 24 mm sensor) at the origin, looking up."""
+    return LayerCamera(
+        size,
+        size,
         (0.0, 0.0, 0.0),
         (0.0, 0.0, 1.0),
         (0.0, 1.0, 0.0),
@@ -258,6 +255,14 @@ def test_a_fisheye_splat_has_the_shape_the_equisolid_lens_gives_a_blob():
         fisheye_lens_mm=8.0,
         fisheye_fov_rad=math.pi,
     )
+
+
+def test_a_fisheye_splat_has_the_shape_the_equisolid_lens_gives_a_blob():
+    # A 3D Gaussian blob 70 degrees off the axis of a zenith fisheye, at azimuth 40 degrees: the
+    # lens squeezes it along the radius by cos(35°) and widens it across by 1/cos(35°), along a
+    # diagonal of the image. The splat's second moments, correlation included, are those of the
+    # blob's points projected through the lens (a round splat has var_x = var_y and no covariance).
+    cam = _zenith_fisheye(160)
     theta, phi = math.radians(70.0), math.radians(40.0)
     direction = np.array([math.sin(theta) * math.cos(phi), math.sin(theta) * math.sin(phi), math.cos(theta)])
     centre, sigma = 100e3 * direction, 2500.0
@@ -274,17 +279,7 @@ def test_a_fisheye_splat_has_the_shape_the_equisolid_lens_gives_a_blob():
 def test_a_fisheye_splat_keeps_its_light_whatever_its_shape():
     # The correlated splat moves a point's light between its rows and columns, never off them: a
     # wide, strongly elongated splat 60 degrees off the axis holds the light of a narrow one.
-    cam = LayerCamera(
-        120,
-        120,
-        (0.0, 0.0, 0.0),
-        (0.0, 0.0, 1.0),
-        (0.0, 1.0, 0.0),
-        "FISHEYE_EQUISOLID",
-        sensor_width_mm=24.0,
-        fisheye_lens_mm=8.0,
-        fisheye_fov_rad=math.pi,
-    )
+    cam = _zenith_fisheye(120)
     g = SparseGrids(1000.0, deposit="nearest")
     g.add(np.array([[52e3, 44e3, 40e3]]), np.ones((1, 3)) * 1e24)
     narrow, wide = (render_rayleigh(g, cam, blur_m=b)[..., 0] * cam.pixel_solid_angle() for b in (200.0, 3000.0))
