@@ -221,6 +221,37 @@ def _function_hashes(dest: Path, module: str) -> dict[str, str]:
     return json.loads(meta.read_text()).get("hash_by_function_name", {}) if meta.exists() else {}
 
 
+def _hashes_at(commit: str, module: str) -> dict[str, str]:
+    """mutmut's hash of every function of ``module`` as it was at ``commit`` ({} when that commit
+    is not in the history, e.g. rebased away): the same hash mutmut records, computed from the
+    committed source, for runs recorded before hashes were kept."""
+    from mutmut.mutation.file_mutation import compute_function_hashes  # noqa: PLC0415  (dev-only)
+
+    shown = subprocess.run(["git", "show", f"{commit}:{module}"], cwd=REPO, capture_output=True, text=True)
+    return compute_function_hashes(shown.stdout) if shown.returncode == 0 else {}
+
+
+def recorded_hashes(entry: dict) -> dict[str, str]:
+    """The function hashes of the code a recorded run (without stored hashes) measured: its
+    commit's, and for every function a later slice re-ran whole (a ``__mutmut_*`` glob), that
+    slice's commit's. A commit marked ``+changes`` (uncommitted edits) or missing gives no hash
+    for the functions it covers, so they count as changed and must be re-run."""
+    module = entry["module"]
+    prefix = module.removesuffix(".py").replace("/", ".") + "."
+
+    def at(commit: str) -> dict[str, str]:
+        token = re.match(r"[0-9a-f]{7,40}", commit)
+        return {} if token is None or "+changes" in commit.split(";")[0] else _hashes_at(token.group(0), module)
+
+    hashes = at(entry["commit"])
+    for part in entry.get("slices", []):
+        whole = [p.removesuffix("__mutmut_*") for p in part["mutants"] if p.endswith("__mutmut_*")]
+        for function, digest in at(part["commit"]).items():
+            if prefix + function in whole:
+                hashes[function] = digest
+    return hashes
+
+
 def _function_of(name: str) -> str:
     """The function a mutant belongs to, in mutmut's mangled form (``physics.beams.x_walk``)."""
     return name.rsplit("__mutmut_", 1)[0]
@@ -503,8 +534,10 @@ def main(argv: list[str] | None = None) -> int:
             if args.mutants:
                 base = results.get(module)
                 if base is not None and not base.get("function_hashes"):
-                    # recorded before hashes were kept: take them from that run's own copy
-                    base = {**base, "function_hashes": _function_hashes(SCRATCH / Path(module).stem, module)}
+                    # recorded before hashes were kept: take them from that run's own copy, or
+                    # (that copy gone, e.g. on another machine) from the commits it recorded
+                    hashes = _function_hashes(SCRATCH / Path(module).stem, module) or recorded_hashes(base)
+                    base = {**base, "function_hashes": hashes}
                 entry = merge_slice(base, entry, args.mutants)
             results[module] = entry
             RESULTS.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
