@@ -694,8 +694,14 @@ def test_reserve_is_a_capacity_hint_capped_at_the_limit_that_changes_no_voxel():
     rates = rng.random((3000, 3))
     plain, hinted = SparseGrids(250.0, memory_limit_mb=20.0), SparseGrids(250.0, memory_limit_mb=20.0)
     hinted.add(pos[:1000], rates[:1000])
+    used = hinted.n_blocks
+    hinted.reserve(used - 1)  # less than it holds: nothing shrinks, nothing is lost
+    assert hinted.n_blocks == used
     hinted.reserve(10**9)  # far past the limit: capped, not refused
-    assert hinted.nbytes <= 20.0e6 + hinted.keys.nbytes + hinted.slots.nbytes
+    block_bytes = 3 * voxels.BLOCK_VOXELS * 4  # three float32 lines
+    tables = hinted.keys.nbytes + hinted.slots.nbytes
+    # the pool is the whole limit, to within the one block the floor leaves over
+    assert 20.0e6 - block_bytes < hinted.nbytes - tables <= 20.0e6
     hinted.add(pos[1000:], rates[1000:])
     plain.add(pos[:1000], rates[:1000])
     plain.add(pos[1000:], rates[1000:])
