@@ -407,6 +407,9 @@ def test_travelling_curls_carry_the_points_and_folds_along_the_path():
     assert g.count == still.count
     np.testing.assert_array_equal(g.layer, still.layer)
     np.testing.assert_allclose(g.s, np.mod(still.s + travel, still.length), rtol=0, atol=1e-6)
+    # each point keeps its material coordinate (the still sheet's s), which orders the beams
+    # the same way in every frame (beams._along_path_order)
+    np.testing.assert_array_equal(g.material, still.s)
     np.testing.assert_array_equal(g.folds, still.folds)  # recorded in material coordinates
     taper, _ = _check_fold_points(g, s, B, still.s, travel=travel)
     assert taper[3] == pytest.approx(0.5) and np.any(taper == 0.0) and np.sum(taper == 1.0) > 5
