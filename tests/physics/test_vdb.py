@@ -253,13 +253,26 @@ def test_read_lit_gives_every_lit_voxel_at_its_centre_with_its_lines(tmp_path, m
 def test_slabs_hold_at_most_read_slab_voxels(tmp_path, monkeypatch):
     g = SparseGrids(100.0, deposit="nearest")
     z = np.arange(40)
-    g.add(np.stack([np.zeros(40), np.zeros(40), z * 100.0], axis=1), np.ones((40, 3)))  # a lit column
-    path = vdb.write_grids(tmp_path / "column.vdb", g, {})
-    for budget, depth in ((3 * 7, 7), (3 * 7 + 2, 7), (1, 1), (1 << 24, 40)):
+    # two lit columns side by side (x = 0 and 1 voxel), each voxel with its own light, so a slab
+    # read into a buffer of the wrong depth puts voxels at the wrong x or z
+    column = np.stack([np.zeros(40), np.zeros(40), z * 100.0], axis=1)
+    light = np.stack([z + 1.0, 2.0 * (z + 1.0), 3.0 * (z + 1.0)], axis=1)
+    g.add(np.concatenate([column, column + [100.0, 0.0, 0.0]]), np.concatenate([light, 10.0 * light]))
+    path = vdb.write_grids(tmp_path / "columns.vdb", g, {})
+    for budget, depth in ((3 * 2 * 7, 7), (3 * 2 * 7 + 5, 7), (1, 1), (1 << 24, 40)):
         monkeypatch.setattr(vdb, "READ_SLAB_VOXELS", budget)
         slabs = list(vdb._lit_slabs(path)[2])
-        assert [len(c) for c, _ in slabs] == [min(depth, 40 - z0) for z0 in range(0, 40, depth)], budget
-        assert np.concatenate([c for c, _ in slabs])[:, 2].tolist() == (z * 100.0).tolist()
+        # the last slab of depth 7 is 5 deep: 40 = 5 x 7 + 5
+        assert [len(c) for c, _ in slabs] == [2 * min(depth, 40 - z0) for z0 in range(0, 40, depth)], budget
+        assert all(v.dtype == np.float32 for _, v in slabs), budget
+        centres = np.concatenate([c for c, _ in slabs])
+        ver = np.concatenate([v for _, v in slabs]) * g.voxel_volume_cm3
+        index = np.rint(centres / 100.0).astype(int)
+        assert np.all(index[:, 1] == 0) and sorted(map(tuple, index[:, [0, 2]])) == [
+            (x, k) for x in (0, 1) for k in range(40)
+        ], budget
+        want = light[index[:, 2]] * np.where(index[:, 0] == 1, 10.0, 1.0)[:, None]
+        np.testing.assert_allclose(ver, want, rtol=2e-7, atol=0)  # float32: about one ulp
 
 
 def test_read_lit_of_empty_grids(tmp_path):
