@@ -428,8 +428,7 @@ def path_lengths(start: np.ndarray, direction: np.ndarray, bottom: float, top: f
     qq = np.einsum("ij,ij->i", q, q)
     disc = qd * qd - (qq - rb * rb)
     l_max = (top - bottom) / math.sin(MIN_DESCENT_ANGLE)
-    with np.errstate(invalid="ignore"):
-        root = -qd - np.sqrt(np.maximum(disc, 0.0))
+    root = -qd - np.sqrt(np.maximum(disc, 0.0))
     L = np.where((disc >= 0.0) & (root >= 0.0), root, l_max)
     L = np.minimum(L, l_max)
     L[qq <= rb * rb] = 0.0
@@ -490,8 +489,6 @@ def _along_path_order(g: SheetGeometry) -> SheetGeometry:
     keeps its beam, and its beam's random draws, from frame to frame.
     """
     key = g.material if g.material is not None else g.s
-    if g.count < 2 or bool(np.all(key[1:] >= key[:-1])):
-        return g
     order = np.argsort(key, kind="stable")
     return replace(
         g,
@@ -537,25 +534,24 @@ def plan_sheets(
         top, bottom = 1e3 * sheet.top_km, 1e3 * sheet.bottom_km
         L = path_lengths(g.start_points, d, bottom, top)
         start = g.start_points
-        if bp.depth_noise_km > 0.0 and g.count:
+        if bp.depth_noise_km > 0.0:
             # Noise coordinates travel with the curls (physics.sheets), so frames stay coherent.
             where = g.noise_points if g.noise_points is not None else start
             shift = (
                 1e3 * bp.depth_noise_km * fractal_noise3(where / (1e3 * bp.depth_noise_scale_km), noise_seed, octaves=2)
             )
             start = start + shift[:, None] * d
-        if g.count:
-            h = altitude(start)
-            if h.max() > MAX_ALTITUDE:
-                raise ValueError(
-                    f"{label}: start points reach {h.max() / 1e3:.4g} km, above {MAX_ALTITUDE / 1e3:g} km; "
-                    f"lower {label}.top_km ({sheet.top_km:g}), thickness_km, fold_amplitude_km or beams.depth_noise_km"
-                )
-            if h.min() < 0.0:
-                raise ValueError(
-                    f"{label}: start points reach {h.min() / 1e3:.4g} km, below ground; "
-                    f"raise {label}.top_km ({sheet.top_km:g}) or lower thickness_km, fold_amplitude_km"
-                )
+        h = altitude(start)
+        if h.max() > MAX_ALTITUDE:
+            raise ValueError(
+                f"{label}: start points reach {h.max() / 1e3:.4g} km, above {MAX_ALTITUDE / 1e3:g} km; "
+                f"lower {label}.top_km ({sheet.top_km:g}), thickness_km, fold_amplitude_km or beams.depth_noise_km"
+            )
+        if h.min() < 0.0:
+            raise ValueError(
+                f"{label}: start points reach {h.min() / 1e3:.4g} km, below ground; "
+                f"raise {label}.top_km ({sheet.top_km:g}) or lower thickness_km, fold_amplitude_km"
+            )
         dt = bp.dt if bp.dt is not None else step_from_energy(sheet.energy_kev)
         n_mean = 2.0 / dt
         # Round 1 covers the steps every beam needs, about 2 (1 - dL) / dt; continuation
@@ -565,7 +561,7 @@ def plan_sheets(
         steps_next = int(min(MAX_ROUND_STEPS, max(16, math.ceil(0.5 * (n_mean * bp.path_variation + 8.0 * sigma)))))
         steps += steps & 1  # even: one 64-bit draw feeds two steps
         steps_next += steps_next & 1
-        block_beams = max(1, BLOCK_POINTS // steps)
+        block_beams = BLOCK_POINTS // steps  # >= 2: steps <= MAX_ROUND_STEPS = BLOCK_POINTS / 2
         beams = g.count * bp.per_point
         power_total = energy_flux[g.sheet_index] * (ERG / 1e-4) * g.footprint_area  # erg cm^-2 s^-1 -> W m^-2
         power_total *= float(intensity_factor(sheet, params.grid.time_s))  # pulsation, flicker (physics.motion)
@@ -582,12 +578,10 @@ def plan_sheets(
                 steps_per_next_round=steps_next,
                 block_beams=block_beams,
                 energy_kev=float(sheet.energy_kev),
-                beam_power=power_total / beams if beams else 0.0,
+                beam_power=power_total / beams,
                 nodes=1
                 if bp.literal
-                else nodes_per_step(
-                    float(L.max()) if L.size else 0.0, float(dt), bp.loss_cone_deg, params.grid.voxel_size_m
-                ),
+                else nodes_per_step(float(L.max()), float(dt), bp.loss_cone_deg, params.grid.voxel_size_m),
             )
         )
         offset += beams
@@ -615,7 +609,7 @@ class _Scratch:
         n = math.prod(shape)
         a = self.arrays.get(name)
         if a is None or a.size < n or a.dtype != dtype:
-            a = self.arrays[name] = np.empty(max(n, 1), dtype=dtype)
+            a = self.arrays[name] = np.empty(n, dtype=dtype)
         return a[:n].reshape(shape)
 
 
@@ -630,12 +624,12 @@ class _Outputs:
     """
 
     FIELDS = (
-        ("pos", np.float64, 3),
-        ("h", np.float64, 1),
-        ("bid", np.int64, 1),
-        ("t", np.float32, 1),
-        ("power", np.float64, 1),
-        ("energy", np.float32, 1),
+        ("pos", np.float64, (3,)),
+        ("h", np.float64, ()),
+        ("bid", np.int64, ()),
+        ("t", np.float32, ()),
+        ("power", np.float64, ()),
+        ("energy", np.float32, ()),
     )
 
     def __init__(self, capacity: int, reuse: bool) -> None:
@@ -645,14 +639,14 @@ class _Outputs:
 
     def get(self, n: int, energy: np.float32) -> dict[str, np.ndarray]:
         """Views for n points: pos (3, n), h, bid, t, power, energy (n,, filled)."""
-        if self.reuse and self.owners is not None and self.owners[0].shape[1] >= n:
+        if self.reuse and self.owners is not None and self.owners[0].shape[-1] >= n:
             owners = self.owners
         else:
-            size = max(n, self.capacity, 1) if self.reuse else max(n, 1)
-            owners = [np.empty((k, size) if k > 1 else size, dtype=dt) for _, dt, k in self.FIELDS]
+            size = max(n, self.capacity) if self.reuse else n  # a round has at least one point
+            owners = [np.empty(lead + (size,), dtype=dt) for _, dt, lead in self.FIELDS]
             if self.reuse:
                 self.owners = owners
-        views = {name: (a[:, :n] if k > 1 else a[:n]) for (name, _, k), a in zip(self.FIELDS, owners)}
+        views = {name: a[..., :n] for (name, _, _), a in zip(self.FIELDS, owners)}
         views["energy"].fill(energy)
         return views
 
@@ -1126,17 +1120,18 @@ class _BlockWalk:
         out["bid"][:] = np.repeat(self.bid0 + active, n)
 
     def _padded(self, out: dict[str, np.ndarray], size: int) -> dict[str, np.ndarray]:
+        """Work arrays of ``size`` padded points for the fields a stage writes and :meth:`compact`
+        packs (beam ids and the energy go straight into ``out``)."""
         return {
-            name: self.scratch.get("pad_" + name, a.dtype, (3, size) if a.ndim > 1 else (size,))
-            for name, a in out.items()
-            if name != "energy"
+            name: self.scratch.get("pad_" + name, out[name].dtype, out[name].shape[:-1] + (size,))
+            for name in ("pos", "h", "t", "power")
         }
 
     @staticmethod
     def _in_range(out: dict[str, np.ndarray]) -> tuple[np.ndarray, ...]:
         """The round's arrays, without points outside [0, 1000] km (near-horizontal fields only)."""
         pos, h, bid, t_out, power, en = out["pos"], out["h"], out["bid"], out["t"], out["power"], out["energy"]
-        if h.shape[0] and (h.min() < 0.0 or h.max() > MAX_ALTITUDE):
+        if h.min() < 0.0 or h.max() > MAX_ALTITUDE:  # a round has at least one point
             keep = np.flatnonzero((h >= 0.0) & (h <= MAX_ALTITUDE))
             pos, h, bid, t_out, power, en = pos[:, keep], h[keep], bid[keep], t_out[keep], power[keep], en[keep]
         return pos.T, h, bid, t_out, power, en
@@ -1144,7 +1139,14 @@ class _BlockWalk:
 
 def block_count(sp: SheetPlan) -> int:
     """Blocks of beams of one concrete sheet (fixed by the parameters, never by chunk sizes)."""
-    return -(-sp.beams // sp.block_beams) if sp.beams else 0
+    return -(-sp.beams // sp.block_beams)
+
+
+def _chunk_points(chunk_points: int) -> int:
+    """``chunk_points`` as an int, or a ValueError naming it and its range."""
+    if isinstance(chunk_points, bool) or not isinstance(chunk_points, (int, np.integer)) or chunk_points < 1:
+        raise ValueError(f"chunk_points = {chunk_points!r} is out of range; valid range [1, inf)")
+    return int(chunk_points)
 
 
 def walk(
@@ -1182,9 +1184,7 @@ def walk(
         Only these ``(sheet index, block index)`` pairs, in this order (a share of the work,
         :mod:`physics.parallel`); default every block of every sheet.
     """
-    if isinstance(chunk_points, bool) or not isinstance(chunk_points, (int, np.integer)) or chunk_points < 1:
-        raise ValueError(f"chunk_points = {chunk_points!r} is out of range; valid range [1, inf)")
-    chunk_points = int(chunk_points)
+    chunk_points = _chunk_points(chunk_points)
     frame = _lateral_frame(descent)
     if blocks is None:
         blocks = [(i, b) for i, sp in enumerate(sheets) for b in range(block_count(sp))]
@@ -1207,7 +1207,7 @@ def walk(
                 )
         done += min(sp.block_beams, sp.beams - block * sp.block_beams)
         if progress is not None:
-            progress(done / total if total else 1.0)
+            progress(done / total)  # a block has at least one beam
     if progress is not None and total == 0:
         progress(1.0)
 
@@ -1248,11 +1248,6 @@ def simulate(
     >>> n > 0
     True
     """
-    if isinstance(chunk_points, bool) or not isinstance(chunk_points, (int, np.integer)) or chunk_points < 1:
-        raise ValueError(f"chunk_points = {chunk_points!r} is out of range; valid range [1, inf)")
-    from .resolve import resolve
-
-    resolved = resolve(params, light=False, motion=False)
-    yield from walk(
-        resolved.sheets, resolved.descent, params.beams, params.seed, chunk_points=chunk_points, progress=progress
-    )
+    chunk_points = _chunk_points(chunk_points)  # before the plan: a bad value fails at once
+    descent, sheets = plan(params)
+    yield from walk(sheets, descent, params.beams, params.seed, chunk_points=chunk_points, progress=progress)

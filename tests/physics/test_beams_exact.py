@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from physics.beams import NODES_PER_STEP, _ExpectedPower, nodes_per_step, plan, simulate, step_from_energy
-from physics.params import AuroraParams, BeamParams, GridParams, SheetParams
+from physics.params import AuroraParams, BeamParams, FieldParams, GridParams, SheetParams
 
 
 def _expected_power_by_quadrature(t: np.ndarray, dl: float, n: int = 50_000) -> np.ndarray:
@@ -257,3 +257,393 @@ def test_expected_walk_offsets_follow_the_shifted_r2_lattice():
             continue
         x = lateral[rows, axis] / np.sqrt(np.mean(lateral[rows, axis] ** 2))
         assert np.mean(np.abs(x)) == pytest.approx(math.sqrt(2 / math.pi), abs=0.03)
+
+
+# -- path lengths on the sphere, exact cases ------------------------------------------------------
+# Start points and the bottom are whole metres, so every product path_lengths forms is an integer
+# below 2^53, exact in float64: the grazing and on-the-sphere cases below are exact, not rounded.
+
+_BOTTOM, _TOP = 100_000.0, 1_100_000.0
+_L_MAX = (_TOP - _BOTTOM) / math.sin(math.radians(5.0))  # no crossing: (h_t - h_b) / sin 5 deg
+
+
+def _lengths(start, direction):
+    from physics.beams import path_lengths
+
+    return path_lengths(np.array(start, dtype=np.float64), np.array(direction, dtype=np.float64), _BOTTOM, _TOP)
+
+
+def test_path_length_is_the_distance_to_the_bottom_sphere():
+    from physics.constants import EARTH_RADIUS as R
+
+    rb = R + _BOTTOM
+    # straight down from 250 km: 150 km; from 300 km at x = 500 km off the axis: down to the
+    # sphere point below, z = sqrt(rb^2 - x^2); 0.5 m above the bottom: 0.5 m
+    L = _lengths([[0.0, 0.0, 250e3], [500e3, 0.0, 300e3], [0.0, 0.0, _BOTTOM + 0.5]], [0.0, 0.0, -1.0])
+    expect = [150e3, R + 300e3 - math.sqrt(rb * rb - 500e3**2), 0.5]
+    np.testing.assert_allclose(L, expect, rtol=1e-12, atol=0.0)
+    # a path grazing the sphere (straight down at x = rb from the axis) touches it at z = 0 (R + h on)
+    assert _lengths([[rb, 0.0, 2_000e3]], [0.0, 0.0, -1.0])[0] == R + 2_000e3
+
+
+def test_path_length_without_a_crossing_ahead_and_below_the_bottom():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a ray that misses the sphere warns nothing (no sqrt of < 0)
+        horizontal = _lengths([[0.0, 0.0, 250e3]], [1.0, 0.0, 0.0])  # it rises: never reaches the bottom
+        up = _lengths([[0.0, 0.0, 250e3], [0.0, 0.0, _BOTTOM], [0.0, 0.0, 50e3]], [0.0, 0.0, 1.0])
+    assert horizontal[0] == pytest.approx(_L_MAX, rel=1e-12)
+    assert up[0] == pytest.approx(_L_MAX, rel=1e-12)  # the crossing lies behind
+    assert up[1] == 0.0 and up[2] == 0.0  # on or below the bottom: nothing to walk
+    down = _lengths([[0.0, 0.0, 50e3], [0.0, 0.0, _BOTTOM]], [0.0, 0.0, -1.0])
+    assert down.tolist() == [0.0, 0.0]
+
+
+def test_path_lengths_take_start_points_in_any_real_dtype_as_float64():
+    start = np.array([[1234.5, -800.25, 250e3], [40e3, 3e3, 180e3]])
+    d = np.array([0.3, 0.1, -0.9])
+    d /= np.linalg.norm(d)
+    from physics.beams import path_lengths
+
+    ref = path_lengths(start.astype(np.float32).astype(np.float64), d, _BOTTOM, _TOP)
+    np.testing.assert_array_equal(path_lengths(start.astype(np.float32), d, _BOTTOM, _TOP), ref)
+    whole = np.round(start).astype(np.int64)
+    np.testing.assert_array_equal(path_lengths(whole, d, _BOTTOM, _TOP), path_lengths(whole * 1.0, d, _BOTTOM, _TOP))
+
+
+# -- the start points' order along the path ----------------------------------------------------------
+
+
+def _per_point(g):
+    """The per-start-point arrays of a SheetGeometry, by field name (folds are per fold)."""
+    import dataclasses
+
+    out = {}
+    for f in dataclasses.fields(g):
+        a = getattr(g, f.name)
+        if isinstance(a, np.ndarray) and f.name != "folds" and a.shape[:1] == (g.count,):
+            out[f.name] = a
+    return out
+
+
+@pytest.mark.parametrize("material", [True, False])
+def test_start_points_are_sorted_along_the_path_with_all_that_belongs_to_them(material):
+    # A sheet's start points come layer by layer; _along_path_order sorts them by their material
+    # coordinate (s where there is none), stably, and every per-point array (position, layer, s,
+    # phase, noise coordinates, weight, ...) moves with its point. Here the points are shuffled,
+    # s is what curls travelling 7 km would give (mod D), so it orders them differently, the key
+    # is coarsened to 2 km (ties, to see the stability) and the noise coordinates differ from the
+    # positions, so each field is told apart.
+    import dataclasses
+
+    from physics.beams import _along_path_order
+
+    sheet = SheetParams(
+        points_km=((-20.0, 200.0), (20.0, 200.0)),
+        wavelength_km=20.0,
+        points_per_wave=20,
+        layers=2,
+        thickness_km=1.0,
+        brightness_variation=0.8,
+        brightness_scale_km=5.0,
+    )
+    p = AuroraParams(seed=5, sheets=(sheet,), beams=BeamParams(depth_noise_km=0.0, dt=0.05))
+    g0 = plan(p)[1][0].geometry
+    shuffle = np.random.default_rng(1).permutation(g0.count)
+    fields = {name: a[shuffle] for name, a in _per_point(g0).items()}
+    fields["material"] = np.floor(fields["material"] / 2e3) * 2e3
+    fields["s"] = np.mod(fields["material"] + 7e3, g0.length)
+    fields["noise_points"] = fields["start_points"] + np.array([10.0, -20.0, 30.0])
+    if not material:
+        fields["material"] = None
+    g = dataclasses.replace(g0, **fields)
+    assert g.weight is not None and np.unique(g.start_points, axis=0).shape[0] == g.count
+    out = _along_path_order(g)
+    # each output point's input index, found by its position
+    where = {tuple(row): i for i, row in enumerate(g.start_points)}
+    perm = np.array([where[tuple(row)] for row in out.start_points])
+    assert sorted(perm.tolist()) == list(range(g.count))
+    key = g.material if material else g.s
+    assert np.all(np.diff(key[perm]) >= 0.0)  # along the path by the key
+    ties = np.diff(key[perm]) == 0.0
+    assert ties.sum() > g.count // 4 and np.all(np.diff(perm)[ties] > 0)  # stable: ties keep their order
+    got = _per_point(out)
+    assert sorted(got) == sorted(name for name, a in fields.items() if a is not None)
+    for name, a in got.items():
+        np.testing.assert_array_equal(a, fields[name][perm], err_msg=name)
+    if not material:
+        assert out.material is None
+    for f in dataclasses.fields(g):  # the rest of the sheet is untouched
+        if f.name not in fields:
+            assert getattr(out, f.name) is getattr(g, f.name), f.name
+
+
+# -- plan_sheets: start points, path lengths, power, rounds ----------------------------------------
+
+
+def _sheet(**kw):
+    base = dict(points_km=((-20.0, 200.0), (20.0, 200.0)), wavelength_km=20.0, points_per_wave=20, layers=0)
+    return SheetParams(**{**base, "thickness_km": 1.0, **kw})
+
+
+@pytest.mark.parametrize("travel", [False, True])
+def test_depth_noise_moves_each_start_point_along_the_descent_by_A_n(travel):
+    # Module Notes: the start point moves along d by A n(P / l), n the fractal gradient noise of
+    # physics.noise (two octaves, in [-1, 1]) on the aurora's noise stream (spawn key SPAWN_NOISE),
+    # evaluated where the point sits before the curls' travel (geometry.noise_points); L stays that
+    # of the unperturbed point. A = 0.5 km, l = 3 km. Rounding: ~1e-10 m on 200 km coordinates.
+    from physics.beams import SPAWN_NOISE
+    from physics.noise import fractal_noise3
+
+    sheet = _sheet(curl_speed_kms=2.0 if travel else 0.0)
+    p = AuroraParams(
+        seed=11,
+        sheets=(sheet,),
+        beams=BeamParams(depth_noise_km=0.5, depth_noise_scale_km=3.0, dt=0.05),
+        grid=GridParams(time_s=3.0),
+    )
+    d, plans = plan(p)
+    sp = plans[0]
+    g = sp.geometry
+    assert (g.noise_points is not None) == travel
+    where = g.noise_points if travel else g.start_points
+    seed = int(np.random.SeedSequence(p.seed, spawn_key=(SPAWN_NOISE,)).generate_state(1)[0] & 0x7FFFFFFF)
+    n = fractal_noise3(where / 3e3, seed, octaves=2)
+    shift = sp.start - g.start_points
+    np.testing.assert_allclose(shift, 500.0 * n[:, None] * d, rtol=0.0, atol=1e-6)
+    assert np.abs(n).max() > 0.1  # the noise is there to see
+    from physics.beams import path_lengths
+
+    np.testing.assert_array_equal(sp.L, path_lengths(g.start_points, d, 1e3 * sheet.bottom_km, 1e3 * sheet.top_km))
+
+
+def test_plan_paths_end_at_the_bottom_or_take_the_flat_field_length():
+    # t = 1 reaches the display's bottom on the curved Earth (module Notes): the nominal start point
+    # moved by L along d sits at bottom_km, to float64 rounding of ~1e7 m coordinates (1e-6 m).
+    # A horizontal field never gets there: L = (h_top - h_bottom) / sin 5 deg.
+    sheet = _sheet(top_km=230.0, bottom_km=95.0)
+    d, plans = plan(AuroraParams(seed=3, sheets=(sheet,), beams=BeamParams(dt=0.05)))
+    g = plans[0].geometry
+    from physics.frame import altitude
+
+    np.testing.assert_allclose(altitude(g.start_points + plans[0].L[:, None] * d), 95e3, rtol=0.0, atol=1e-6)
+    flat = AuroraParams(
+        seed=3, sheets=(sheet,), beams=BeamParams(dt=0.05), field=FieldParams(inclination_deg=0.0, declination_deg=0.0)
+    )
+    L = plan(flat)[1][0].L
+    np.testing.assert_allclose(L, (230e3 - 95e3) / math.sin(math.radians(5.0)), rtol=1e-12)
+
+
+def test_sheet_power_follows_its_flicker():
+    # The sheet's power Q A is scaled by its light at the instant (physics.motion): flicker
+    # 1 + f sin(2 pi nu t), here f = 0.2, nu = 1 Hz at t = 1/8 s (sin = 1/sqrt 2) against t = 0.
+    sheet = _sheet(flicker_hz=1.0, flicker_fraction=0.2)
+
+    def power(t):
+        sp = plan(AuroraParams(seed=3, sheets=(sheet,), beams=BeamParams(dt=0.05), grid=GridParams(time_s=t)))[1][0]
+        return sp.beam_power * sp.beams
+
+    assert power(0.125) / power(0.0) == pytest.approx(1.0 + 0.2 / math.sqrt(2.0), rel=1e-12)
+
+
+@pytest.mark.parametrize("above", [True, False])
+def test_start_points_out_of_range_name_the_sheet_and_the_altitude_they_reach(above):
+    from physics.frame import altitude, field_direction
+    from physics.resolve import field_angles
+    from physics.sheets import build_sheets
+
+    if above:
+        sheet, field, word = _sheet(top_km=1000.0, bottom_km=900.0, thickness_km=50.0, wavelength_km=2000.0), None, ""
+    else:
+        sheet = _sheet(
+            points_km=((-200.0, 200.0), (200.0, 200.0)),
+            top_km=30.0,
+            bottom_km=20.0,
+            thickness_km=50.0,
+            wavelength_km=200.0,
+        )
+        field = FieldParams(inclination_deg=10.0, declination_deg=0.0)
+    kw = {} if field is None else {"field": field}
+    p = AuroraParams(seed=9, sheets=(sheet, sheet), beams=BeamParams(depth_noise_km=0.0), **kw)
+    h = altitude(build_sheets(p, field_direction(*field_angles(p.field)))[0].start_points)
+    reach = f"{(h.max() if above else h.min()) / 1e3:.4g}"
+    word = "above 1000 km" if above else "below ground"
+    with pytest.raises(ValueError, match=rf"^sheets\[0\]: start points reach {reach} km, {word}; "):
+        plan(p)
+
+
+def _rounds(p):
+    """Per beam of a one-block sheet: the rounds it walks (walk yields one chunk per round here)."""
+    d, plans = plan(p)
+    sp = plans[0]
+    from physics.beams import block_count
+
+    assert block_count(sp) == 1
+    chunks = list(simulate(p))
+    rounds = np.zeros(sp.beams, dtype=np.int64)
+    for c in chunks:
+        rounds[np.unique(c.beam_id) - sp.beam_offset] += 1
+    points = np.bincount(np.concatenate([c.beam_id for c in chunks]) - sp.beam_offset, minlength=sp.beams)
+    return sp, rounds, points, len(chunks)
+
+
+@pytest.mark.parametrize("literal", [True, False])
+@pytest.mark.parametrize("dl", [0.105, 0.12, 0.5])
+def test_rounds_are_even_and_sized_to_the_walks(literal, dl):
+    # dt = 1/100: n = 2/dt = 200 steps of mean dt/2 to t = 1, their count's sigma sqrt(n/3) = 8.2.
+    # Round 1 holds the steps nearly every walk needs, n (1 - dL) less 3 sigma: under 0.13 % of the
+    # beams end in it (a binomial count over ~500 beams: at most 4, its mean + 4 sigma); two
+    # continuation rounds share the rest, n dL + 8 sigma, so every walk ends within 3 rounds
+    # (5 sigma). Every round has an even number of steps (a 64-bit draw feeds two; dL = 0.105 and
+    # 0.12 give odd counts before the rounding up). The plan's nodes are the walk's points per
+    # step: a literal walk makes ~n (1 - dL/2) points (mean t_max), an expected one m (n + 1/2).
+    sp, rounds, points, n_chunks = _rounds(
+        AuroraParams(
+            seed=5,
+            sheets=(_sheet(),),
+            beams=BeamParams(literal=literal, dt=0.01, path_variation=dl, depth_noise_km=0.0, per_point=6),
+        )
+    )
+    assert sp.steps_per_round % 2 == 0 and sp.steps_per_next_round % 2 == 0
+    assert sp.beams >= 480 and rounds.min() >= 1
+    assert np.count_nonzero(rounds == 1) <= 4
+    assert rounds.max() <= 3 and n_chunks <= 3
+    per_step = points.mean() / (sp.nodes * 200.0)
+    assert per_step == pytest.approx(1.0 - dl / 2.0 if literal else 1.0, abs=0.03)
+
+
+def test_a_beam_whose_first_step_passes_its_end_still_deflects_once():
+    # dt = 1, dL = 0.5: t_max = 1 - zeta / 2, and the first step xi passes it for a quarter of the
+    # beams (E[1 - t_max]); each still makes that one deflection and carries all of P_b (Notes).
+    p = AuroraParams(
+        seed=5, sheets=(_sheet(),), beams=BeamParams(literal=True, dt=1.0, path_variation=0.5, depth_noise_km=0.0)
+    )
+    d, plans = plan(p)
+    sp = plans[0]
+    chunks = list(simulate(p))
+    bid = np.concatenate([c.beam_id for c in chunks]) - sp.beam_offset
+    counts = np.bincount(bid, minlength=sp.beams)
+    assert counts.min() == 1 and np.count_nonzero(counts == 1) > sp.beams // 4
+    per_beam = np.bincount(bid, weights=np.concatenate([c.power for c in chunks]), minlength=sp.beams)
+    np.testing.assert_allclose(per_beam, sp.beam_power, rtol=1e-12)
+
+
+@pytest.mark.parametrize("n_mean, first", [(2125.0, (2000, 2048)), (3100.0, (2048, 4096))])
+def test_first_rounds_past_2_to_the_31_step_units_keep_t_exact(n_mean, first):
+    # t is an integer sum of steps of up to 2^21 units (module Notes): past 1024 steps a round's sums
+    # may pass 2^31 (about 2048 steps on average), so they are summed in int64. First rounds of
+    # ~2046 and ~3000 steps: each beam's t rises step by step to its end at t = 1 (dL = 0).
+    p = AuroraParams(
+        seed=5,
+        sheets=(_sheet(points_per_wave=2),),
+        beams=BeamParams(literal=True, dt=2.0 / n_mean, path_variation=0.0, depth_noise_km=0.0, per_point=4),
+    )
+    d, plans = plan(p)
+    sp = plans[0]
+    assert first[0] <= sp.steps_per_round < first[1]
+    chunks = list(simulate(p))
+    bid = np.concatenate([c.beam_id for c in chunks])
+    t = np.concatenate([c.t for c in chunks]).astype(np.float64)
+    order = np.argsort(bid, kind="stable")
+    bid, t = bid[order], t[order]
+    same = bid[1:] == bid[:-1]
+    assert np.all(np.diff(t)[same] >= 0.0)  # float32 t: steps under its 6e-8 rounding near 1 can tie
+    last = np.append(~same, True)
+    assert t.min() > 0.0 and np.all(t[last] <= 1.0) and np.all(t[last] > 1.0 - sp.dt)
+
+
+# -- walk: progress, chunking, the output arrays, the work arrays -----------------------------------
+
+
+def test_progress_is_the_share_of_beams_walked_after_each_block():
+    # dt = 1/500: 1000-step walks, blocks of 154 beams; 492 beams make 4 blocks. Each report comes
+    # after a block's points, and is the share of the beams seen so far.
+    from physics.beams import block_count, walk
+
+    p = AuroraParams(
+        seed=5, sheets=(_sheet(),), beams=BeamParams(literal=True, dt=0.002, depth_noise_km=0.0, per_point=6)
+    )
+    d, plans = plan(p)
+    seen: set[int] = set()
+    reports = []
+    for c in walk(plans, d, p.beams, p.seed, progress=lambda f: reports.append((f, len(seen)))):
+        seen.update(np.unique(c.beam_id).tolist())
+    assert len(reports) == block_count(plans[0]) >= 3 and len(seen) == plans[0].beams
+    np.testing.assert_allclose([f for f, _ in reports], [n / plans[0].beams for _, n in reports], rtol=1e-15)
+    assert reports[-1][0] == 1.0
+
+
+def test_a_walk_of_nothing_reports_it_is_done():
+    from physics.beams import walk
+
+    p = AuroraParams(seed=5, sheets=(_sheet(),), beams=BeamParams(dt=0.05))
+    d, plans = plan(p)
+    reports: list[float] = []
+    assert list(walk(plans, d, p.beams, p.seed, blocks=[], progress=reports.append)) == []
+    assert reports == [1.0]
+    assert list(walk(plans, d, p.beams, p.seed, blocks=[])) == []  # without a progress callable
+    reports.clear()
+    assert list(walk([], d, p.beams, p.seed, progress=reports.append)) == [] and reports == [1.0]
+
+
+def test_one_point_chunks_are_the_same_points():
+    p = AuroraParams(seed=5, sheets=(_sheet(),), beams=BeamParams(literal=True, dt=0.25, depth_noise_km=0.0))
+    one = list(simulate(p, chunk_points=1))
+    ref = list(simulate(p))
+    assert all(len(c) == 1 for c in one) and len(one) == sum(len(c) for c in ref)
+    for f in ("position", "beam_id", "t", "power"):
+        np.testing.assert_array_equal(
+            np.concatenate([getattr(c, f) for c in one]), np.concatenate([getattr(c, f) for c in ref])
+        )
+
+
+@pytest.mark.parametrize("bad", [0, 2.0, True])
+def test_walk_checks_chunk_points_itself(bad):
+    from physics.beams import walk
+
+    p = AuroraParams(seed=5, sheets=(_sheet(),), beams=BeamParams(dt=0.05))
+    d, plans = plan(p)
+    with pytest.raises(ValueError, match=r"^chunk_points = .* is out of range; valid range \[1, inf\)$"):
+        next(walk(plans, d, p.beams, p.seed, chunk_points=bad))
+
+
+@pytest.mark.parametrize("reuse", [True, False])
+def test_reused_output_arrays_are_one_set_for_the_whole_walk(reuse):
+    # _Outputs: reuse=True gives every round of every block the same arrays, sized once for the
+    # largest round of any sheet (here the second sheet's full blocks, after a first sheet of a few
+    # beams), so the bake's consumer never meets a fresh allocation; reuse=False gives each round
+    # arrays of its own. dt = 1/500 and no path variation: first rounds of whole blocks are full.
+    from physics.beams import walk
+
+    short = _sheet(points_km=((-2.0, 200.0), (2.0, 200.0)))
+    p = AuroraParams(
+        seed=5,
+        sheets=(short, _sheet()),
+        beams=BeamParams(literal=True, dt=0.002, path_variation=0.0, depth_noise_km=0.0, per_point=4),
+    )
+    d, plans = plan(p)
+    assert plans[0].beams < plans[0].block_beams < plans[1].beams
+    arrays = [
+        (c.position, c.altitude, c.beam_id, c.t, c.power, c.energy_kev)
+        for c in walk(plans, d, p.beams, p.seed, reuse=reuse)
+    ]
+    assert len(arrays) > 4
+    for later in arrays[1:]:
+        for a, b in zip(arrays[0], later):
+            assert np.shares_memory(a, b) == reuse
+
+
+def test_work_arrays_are_kept_by_name_and_dtype_and_grow_when_too_small():
+    from physics.beams import _Scratch
+
+    scratch = _Scratch()
+    a = scratch.get("x", np.float64, (4, 5))
+    assert a.shape == (4, 5) and a.dtype == np.float64
+    same = scratch.get("x", np.float64, (2, 10))  # as large: the same storage, reshaped
+    assert same.shape == (2, 10) and np.shares_memory(a, same)
+    assert np.shares_memory(a, scratch.get("x", np.float64, (3,)))  # smaller: a view of it
+    big = scratch.get("x", np.float64, (30,))  # larger: new storage, kept under the name
+    assert not np.shares_memory(a, big) and np.shares_memory(big, scratch.get("x", np.float64, (6, 5)))
+    other = scratch.get("x", np.float32, (3,))  # another dtype: its own
+    assert other.dtype == np.float32 and not np.shares_memory(other, big)
+    assert not np.shares_memory(scratch.get("y", np.float64, (3,)), scratch.get("x", np.float64, (3,)))
+    assert scratch.get("z", np.int64, (0, 3)).shape == (0, 3)
