@@ -647,3 +647,187 @@ def test_work_arrays_are_kept_by_name_and_dtype_and_grow_when_too_small():
     assert other.dtype == np.float32 and not np.shares_memory(other, big)
     assert not np.shares_memory(scratch.get("y", np.float64, (3,)), scratch.get("x", np.float64, (3,)))
     assert scratch.get("z", np.int64, (0, 3)).shape == (0, 3)
+
+
+# -- the literal walk, step by step from its definition ---------------------------------------------
+
+
+def _literal_walk_by_hand(p):
+    """Every beam of a one-block sheet walked from the module's definition, one beam at a time in
+    float64 (no work arrays, no rounds of padded steps, no float32 series): the block's generator,
+    SFC64 of SeedSequence(seed, spawn_key=(2, sheet, member, block)), first draws each beam's end
+    t_max = 1 - zeta dL, then one 64-bit raw draw per two steps, round by round (the plan's round
+    sizes: a round's rows go to the beams still inside t_max, in beam order), each 32-bit half
+    giving xi = (2m + 1) / 2^21 from bits 12-31 (the step is dt xi: k = 2m + 1 units of dt 2^-21)
+    and the azimuth psi = 2 pi (a + 1/2) / 4096 from bits 0-11. Point i is at t_i, the i-th sum of
+    the steps, as long as t_i <= t_max (at least the first); it lies at L (sin a - sin(a - t da)) / da
+    along d (the integral of cos theta) and sum_j L dt xi_j sin(theta_j) (cos psi_j e1 + sin psi_j
+    e2) across it, theta_j = a - t_j da; it carries P_b dt xi_i / t_max, the last one the rest up to
+    t_max."""
+    from physics.beams import block_count
+    from physics.frame import orthonormal_basis
+
+    d, plans = plan(p)
+    (sp,) = plans
+    assert block_count(sp) == 1
+    bp, g = p.beams, sp.geometry
+    ss = np.random.SeedSequence(p.seed, spawn_key=(2, g.sheet_index, g.member, 0))
+    rng = np.random.Generator(np.random.SFC64(ss))
+    t_max = 1.0 - rng.random(sp.beams) * bp.path_variation
+    unit = sp.dt / 2.0**21
+    threshold = np.floor(t_max / unit)  # t <= t_max for a sum of k units: k <= threshold
+    rows = [[] for _ in range(sp.beams)]
+    walking, size, total = np.arange(sp.beams), sp.steps_per_round, np.zeros(sp.beams)
+    while walking.size:
+        raw = rng.bit_generator.random_raw((walking.size, size // 2)).view(np.uint32)
+        for j, row in zip(walking, raw):
+            rows[j].append(row)
+        total[walking] += ((raw >> 11) | 1).sum(axis=1, dtype=np.int64)
+        walking = walking[total[walking] <= threshold[walking]]
+        size = sp.steps_per_next_round
+    e1, e2 = orthonormal_basis(d)
+    a, da = math.radians(bp.loss_cone_deg), math.radians(bp.loss_cone_decrease_deg)
+    weight = g.weight if g.weight is not None else np.ones(g.count)
+    out = {"position": [], "t": [], "power": [], "beam_id": []}
+    for j in range(sp.beams):
+        raw = np.concatenate(rows[j])
+        k = ((raw >> 11) | 1).astype(np.int64)
+        psi = 2.0 * np.pi * ((raw & 4095) + 0.5) / 4096
+        cs = np.cumsum(k)
+        n = max(1, int(np.count_nonzero(cs <= threshold[j])))
+        t = cs[:n] * unit
+        theta = a - t * da
+        lateral = np.cumsum(
+            (sp.L[j // sp.per_point] * k[:n] * unit * np.sin(theta))[:, None]
+            * (np.cos(psi[:n])[:, None] * e1 + np.sin(psi[:n])[:, None] * e2),
+            axis=0,
+        )
+        along = sp.L[j // sp.per_point] * (math.sin(a) - np.sin(a - t * da)) / da
+        p_b = sp.beam_power * weight[j // sp.per_point]
+        power = p_b * k[:n] * unit / t_max[j]
+        power[-1] = p_b * (t_max[j] - (cs[n - 2] * unit if n > 1 else 0.0)) / t_max[j]
+        out["position"].append(sp.start[j // sp.per_point] + along[:, None] * d + lateral)
+        out["t"].append(t)
+        out["power"].append(power)
+        out["beam_id"].append(np.full(n, sp.beam_offset + j))
+    return sp, {f: np.concatenate(v) for f, v in out.items()}
+
+
+@pytest.mark.parametrize("dt, dl", [(0.01, 0.3), (0.2, 0.6)])
+def test_literal_walk_is_its_definition_step_by_step(dt, dl):
+    # A 10-degree loss cone losing 5 degrees over the path (the largest tilts, where sin theta and
+    # the along-field integral matter most); dt = 1/100 walks 2-3 rounds (round 1 holds 116 steps),
+    # dt = 1/5 many rounds of 4 and 16 steps. Tolerances: t is float32 (2e-7); positions carry the
+    # float32 series of c(t) (3e-7 L) and the complex64 lateral sums (1e-5 of ~2 % of L): 1e-6 L.
+    p = AuroraParams(
+        seed=7,
+        sheets=(_sheet(brightness_variation=0.5, brightness_scale_km=5.0),),
+        beams=BeamParams(
+            literal=True,
+            dt=dt,
+            path_variation=dl,
+            loss_cone_deg=10.0,
+            loss_cone_decrease_deg=5.0,
+            depth_noise_km=0.5,
+            per_point=2,
+        ),
+    )
+    sp, ref = _literal_walk_by_hand(p)
+    chunks = list(simulate(p))
+    got = {f: np.concatenate([getattr(c, f) for c in chunks]) for f in ref}
+    order = np.argsort(got["beam_id"], kind="stable")
+    got = {f: v[order] for f, v in got.items()}
+    np.testing.assert_array_equal(got["beam_id"], ref["beam_id"])
+    np.testing.assert_allclose(got["t"], ref["t"], rtol=0.0, atol=2e-7)
+    np.testing.assert_allclose(got["power"], ref["power"], rtol=1e-12, atol=0.0)
+    np.testing.assert_allclose(got["position"], ref["position"], rtol=0.0, atol=1e-6 * sp.L.max())
+
+
+def _expected_walk_by_hand(p):
+    """Every beam of a one-block sheet walked as the expected walk defines it (module Notes,
+    place_nodes), one beam at a time in float64: the generator first draws each beam's lattice
+    shift (u, v), then the rounds' raw draws (as in the literal walk, to the first step reaching
+    t = 1, rows to the beams still short of 1). Step i (t_lo, t_hi], both clipped to 1, has the
+    power P_b E_zeta[...] (_ExpectedPower, checked above against its definition) shared by its m
+    nodes at t_lo + (j + 1/2)(t_hi - t_lo)/m + dt/3 (clipped to 1), along d as in the literal walk;
+    across it sigma_i z, sigma_i^2 half the running sum of (L (t_hi - t_lo) sin theta(t_hi))^2, and
+    node q of the walk (counting on over rounds) takes +z (q even) or -z (q odd) of pair q // 2:
+    z = R e^{i psi}, psi = 2 pi (a + 1/2) / 4096 with a = floor(4096 frac(u + P / rho)), R the
+    Rayleigh quantile sqrt(-2 ln(1 - (b + 1/2) / 4096)) with b = floor(4096 frac(v + P / rho^2))."""
+    from physics.beams import _ExpectedPower, block_count
+    from physics.frame import orthonormal_basis
+
+    d, plans = plan(p)
+    (sp,) = plans
+    assert block_count(sp) == 1
+    bp, g = p.beams, sp.geometry
+    m = sp.nodes
+    rng = np.random.Generator(
+        np.random.SFC64(np.random.SeedSequence(p.seed, spawn_key=(2, g.sheet_index, g.member, 0)))
+    )
+    lattice = rng.random((sp.beams, 2))
+    unit = sp.dt / 2.0**21
+    below_one = math.ceil(1.0 / unit) - 1  # t < 1 for a sum of k units: k <= below_one
+    rows = [[] for _ in range(sp.beams)]
+    walking, size, total = np.arange(sp.beams), sp.steps_per_round, np.zeros(sp.beams)
+    while walking.size:
+        raw = rng.bit_generator.random_raw((walking.size, size // 2)).view(np.uint32)
+        for j, row in zip(walking, raw):
+            rows[j].append(row)
+        total[walking] += ((raw >> 11) | 1).sum(axis=1, dtype=np.int64)
+        walking = walking[total[walking] <= below_one]
+        size = sp.steps_per_next_round
+    e1, e2 = orthonormal_basis(d)
+    a, da = math.radians(bp.loss_cone_deg), math.radians(bp.loss_cone_decrease_deg)
+    rho = 1.32471795724474602596
+    weight = g.weight if g.weight is not None else np.ones(g.count)
+    expected = _ExpectedPower(bp.path_variation)
+    out = {"position": [], "t": [], "power": [], "beam_id": []}
+    for j in range(sp.beams):
+        L, p_b = sp.L[j // sp.per_point], sp.beam_power * weight[j // sp.per_point]
+        k = ((np.concatenate(rows[j]) >> 11) | 1).astype(np.int64)
+        cs = np.cumsum(k)
+        n = int(np.count_nonzero(cs <= below_one)) + 1
+        hi, lo = cs[:n] * unit, (cs[:n] - k[:n]) * unit
+        power = np.repeat(expected(lo, hi) * p_b / m, m)
+        hi, lo = np.minimum(hi, 1.0), np.minimum(lo, 1.0)
+        t = np.minimum((lo[:, None] + (hi - lo)[:, None] * (np.arange(m) + 0.5) / m + sp.dt / 3.0).ravel(), 1.0)
+        sigma = np.repeat(np.sqrt(0.5 * np.cumsum((L * (hi - lo) * np.sin(a - hi * da)) ** 2)), m)
+        q = np.arange(n * m)
+        pair = q // 2
+        psi = 2.0 * np.pi * (np.floor(4096 * np.mod(lattice[j, 0] + pair / rho, 1.0)) + 0.5) / 4096
+        b = np.floor(4096 * np.mod(lattice[j, 1] + pair / rho**2, 1.0))
+        radius = np.sqrt(-2.0 * np.log(1.0 - (b + 0.5) / 4096))
+        offset = np.where(q % 2 == 0, 1.0, -1.0) * sigma * radius
+        lateral = offset[:, None] * (np.cos(psi)[:, None] * e1 + np.sin(psi)[:, None] * e2)
+        along = L * (math.sin(a) - np.sin(a - t * da)) / da
+        out["position"].append(sp.start[j // sp.per_point] + along[:, None] * d + lateral)
+        out["t"].append(t)
+        out["power"].append(power)
+        out["beam_id"].append(np.full(n * m, sp.beam_offset + j))
+    return sp, {f: np.concatenate(v) for f, v in out.items()}
+
+
+@pytest.mark.parametrize("voxel_m, nodes", [(128.0, 4), (3000.0, 2), (10000.0, 1)])
+def test_expected_walk_is_its_definition_step_by_step(voxel_m, nodes):
+    # As the literal walk's test: a 10-degree loss cone losing 5 degrees, dt = 1/100 (2-3 rounds),
+    # every node count. Tolerances: t and positions as there (float32 t, 1e-6 L); the power is
+    # float64 (1e-12).
+    p = AuroraParams(
+        seed=7,
+        sheets=(_sheet(brightness_variation=0.5, brightness_scale_km=5.0),),
+        beams=BeamParams(
+            dt=0.01, path_variation=0.3, loss_cone_deg=10.0, loss_cone_decrease_deg=5.0, depth_noise_km=0.5, per_point=2
+        ),
+        grid=GridParams(voxel_size_m=voxel_m),
+    )
+    sp, ref = _expected_walk_by_hand(p)
+    assert sp.nodes == nodes
+    chunks = list(simulate(p))
+    got = {f: np.concatenate([getattr(c, f) for c in chunks]) for f in ref}
+    order = np.argsort(got["beam_id"], kind="stable")
+    got = {f: v[order] for f, v in got.items()}
+    np.testing.assert_array_equal(got["beam_id"], ref["beam_id"])
+    np.testing.assert_allclose(got["t"], ref["t"], rtol=0.0, atol=2e-7)
+    np.testing.assert_allclose(got["power"], ref["power"], rtol=1e-12, atol=0.0)
+    np.testing.assert_allclose(got["position"], ref["position"], rtol=0.0, atol=1e-6 * sp.L.max())
