@@ -724,7 +724,6 @@ class _Steps:
     n: np.ndarray  # (na,) points each beam makes this round (>= 1)
     finished: np.ndarray  # indices into active of beams ending this round
     walking: np.ndarray  # indices into active of beams that walk on
-    clip_t: bool  # some t may pass 1 (forced first step, float32 rounding near t_max = 1)
     nodes: int = 1  # emission points per step (the expected walk's quadrature nodes; 1 literal)
 
     @property
@@ -888,14 +887,10 @@ class _BlockWalk:
                 n=n,
                 finished=part,
                 walking=np.flatnonzero(~finished),
-                clip_t=False,
                 nodes=self.nodes,
             )
-        # t can pass 1 only at a forced first step or by float32 rounding where t_max ~ 1.
-        clip_t = bool(self.t_max[active].max() > 1.0 - 1e-6)
         if part.size:
             n[part] = np.count_nonzero(cs[part] <= threshold[part, None], axis=1)
-            clip_t = clip_t or not n[part].all()
             # A beam always makes its first deflection (see Notes). Only a first round can have
             # n = 0: a continuation round walks only beams whose next step is inside t_max
             # (end_at_round), so a beam that ended at a round's last step gets no extra point.
@@ -910,7 +905,6 @@ class _BlockWalk:
             n=n,
             finished=np.flatnonzero(stops),
             walking=np.flatnonzero(~stops),
-            clip_t=clip_t,
         )
 
     def end_at_round(self, steps: _Steps, k_next: np.ndarray) -> tuple[_Steps, np.ndarray | None]:
@@ -979,8 +973,8 @@ class _BlockWalk:
         # Q = P - C = Q0 + s d + l, axis-major (3, N); the chunk's position is its transpose
         # (an (N, 3) column-major array) once R is taken off z.
         _place_positions(dest, shape, s, self.frame, cols, la, lb, w, c)  # w and c are spent
-        if steps.clip_t:
-            np.minimum(t32, f32(1.0), out=t32)
+        # t <= t_max <= 1 in integers, but float32 rounds a t within 6e-8 of 1 up to 1.0000001
+        np.minimum(t32, f32(1.0), out=t32)
 
     # -- stage 3 (expected walk) -----------------------------------------------------------
     def place_nodes(self, steps: _Steps, cols: dict[str, np.ndarray], dest: dict[str, np.ndarray]) -> None:
