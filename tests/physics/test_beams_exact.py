@@ -329,10 +329,11 @@ def _per_point(g):
 def test_start_points_are_sorted_along_the_path_with_all_that_belongs_to_them(material):
     # A sheet's start points come layer by layer; _along_path_order sorts them by their material
     # coordinate (s where there is none), stably, and every per-point array (position, layer, s,
-    # phase, noise coordinates, weight, ...) moves with its point. Here the points are shuffled,
-    # s is what curls travelling 7 km would give (mod D), so it orders them differently, the key
-    # is coarsened to 2 km (ties, to see the stability) and the noise coordinates differ from the
-    # positions, so each field is told apart.
+    # phase, noise coordinates, weight, ...) moves with its point. The sheet comes straight from
+    # build_sheets (plan_sheets would have sorted it already); here its points are shuffled, s is
+    # what curls travelling 7 km would give (mod D), so it orders them differently, the key is
+    # coarsened to 2 km (ties, to see the stability), and the noise coordinates and fold flags
+    # differ from point to point, so each field is told apart.
     import dataclasses
 
     from physics.beams import _along_path_order
@@ -347,9 +348,14 @@ def test_start_points_are_sorted_along_the_path_with_all_that_belongs_to_them(ma
         brightness_scale_km=5.0,
     )
     p = AuroraParams(seed=5, sheets=(sheet,), beams=BeamParams(depth_noise_km=0.0, dt=0.05))
-    g0 = plan(p)[1][0].geometry
+    from physics.frame import field_direction
+    from physics.resolve import field_angles
+    from physics.sheets import build_sheets
+
+    g0 = build_sheets(p, field_direction(*field_angles(p.field)))[0]
     shuffle = np.random.default_rng(1).permutation(g0.count)
     fields = {name: a[shuffle] for name, a in _per_point(g0).items()}
+    fields["on_fold"] = shuffle % 3 == 0  # (no folds here: all False, which no order tells apart)
     fields["material"] = np.floor(fields["material"] / 2e3) * 2e3
     fields["s"] = np.mod(fields["material"] + 7e3, g0.length)
     fields["noise_points"] = fields["start_points"] + np.array([10.0, -20.0, 30.0])
