@@ -667,7 +667,7 @@ def _lateral_frame(d: np.ndarray) -> tuple:
     e1, e2 = orthonormal_basis(d)
     ip = int(np.argmax(np.abs(d)))
     ia, ib = (j for j in range(3) if j != ip)
-    lateral = np.outer(_AZIMUTHS.real.astype(np.float64), e1) + np.outer(_AZIMUTHS.imag.astype(np.float64), e2)
+    lateral = np.outer(_AZIMUTHS.real, e1) + np.outer(_AZIMUTHS.imag, e2)  # float32 x float64: float64
     table = (lateral[:, ia] + 1j * lateral[:, ib]).astype(np.complex64)
     return d, ip, ia, ib, table, np.float32(-d[ia] / d[ip]), np.float32(-d[ib] / d[ip])
 
@@ -916,7 +916,8 @@ class _BlockWalk:
         past t_max, one more than the renewal count of its steps (seed §3.2: the walk stops at
         the last t within t_max)."""
         cont = steps.walking
-        ends = steps.cs[cont, -1].astype(np.int64) + k_next[:, 0] > self.threshold[steps.active[cont]]
+        # int32 sums only in first rounds of under 1024 steps of < 2^21 units: this one stays below 2^31
+        ends = steps.cs[cont, -1] + k_next[:, 0] > self.threshold[steps.active[cont]]
         if not ends.any():
             return steps, None
         finished = np.sort(np.concatenate([steps.finished, cont[ends]]))
