@@ -837,3 +837,27 @@ def test_expected_walk_is_its_definition_step_by_step(voxel_m, nodes):
     np.testing.assert_allclose(got["t"], ref["t"], rtol=0.0, atol=2e-7)
     np.testing.assert_allclose(got["power"], ref["power"], rtol=1e-12, atol=0.0)
     np.testing.assert_allclose(got["position"], ref["position"], rtol=0.0, atol=1e-6 * sp.L.max())
+
+
+def test_nodes_at_exactly_a_quarter_voxel_and_at_one_voxel():
+    # The rule's bounds are strict: under a quarter voxel one node, under one voxel two, else four;
+    # sigma / (4 sigma) is exactly 1/4 in floating point.
+    L, dt, alpha = 150e3, 1 / 300, 2.5
+    sigma = L * math.sin(math.radians(alpha)) * math.sqrt(dt / 3.0)
+    assert nodes_per_step(L, dt, alpha, 4.0 * sigma) == 2
+    assert nodes_per_step(L, dt, alpha, sigma) == NODES_PER_STEP
+
+
+@pytest.mark.parametrize("loss_cone, decrease", [(10.0, 10.0), (10.0, 5.0), (2.5, 0.86)])
+def test_along_field_series_is_the_integral_of_one_minus_cos_theta(loss_cone, decrease):
+    # c(t) = int_0^t (1 - cos(a - tau da)) dtau = t - (sin a - sin(a - t da)) / da (module Notes).
+    # The series to theta^4 leaves out theta^6/720 - ..., so on t in [0, 1] (theta <= a) it is
+    # within a^6/720 of the integral, plus 1e-8 for each term dropped as under 1e-8.
+    from physics.beams import _along_coefficients
+
+    a, da = math.radians(loss_cone), math.radians(decrease)
+    coef = _along_coefficients(a, da)
+    t = np.linspace(0.0, 1.0, 101)
+    series = sum(c * t ** (k + 1) for k, c in enumerate(coef))
+    exact = t - (math.sin(a) - np.sin(a - t * da)) / da
+    assert np.abs(series - exact).max() <= a**6 / 720 + 1e-8 * (5 - len(coef))
