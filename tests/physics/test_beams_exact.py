@@ -861,3 +861,14 @@ def test_along_field_series_is_the_integral_of_one_minus_cos_theta(loss_cone, de
     series = sum(c * t ** (k + 1) for k, c in enumerate(coef))
     exact = t - (math.sin(a) - np.sin(a - t * da)) / da
     assert np.abs(series - exact).max() <= a**6 / 720 + 1e-8 * (5 - len(coef))
+
+
+def test_collisions_are_float64_for_energies_of_any_real_dtype():
+    # N(E) = E / eps_c, in float64 whatever the energies' dtype: float32 energies divided as they
+    # are would give float32 counts (a few 1e-8 off); integers are exact in float64.
+    from physics.beams import COLLISION_ENERGY_KEV, collisions_from_energy
+
+    for e in (np.array([10.0, 3.7, 0.5], dtype=np.float32), np.array([10, 30, 1])):
+        got = collisions_from_energy(e)
+        assert got.dtype == np.float64
+        np.testing.assert_array_equal(got, e.astype(np.float64) / COLLISION_ENERGY_KEV)
