@@ -182,6 +182,18 @@ def create_aurora_object(context, vdb_path: Path, name: str = "Aurora") -> bpy.t
     return obj
 
 
+ADAPTIVE_THRESHOLD = 0.01
+"""Adaptive sampling's noise threshold (Cycles' own default)."""
+
+ADAPTIVE_MIN_SAMPLES = 16
+"""Samples every pixel takes before adaptive sampling may stop it. Cycles tests a pixel every 16
+samples past this minimum, so with 16 a converged pixel stops at 32, 48, ... samples: at
+``make render``'s 32 every pixel takes all 32 (as before), and a larger sample count goes to the
+noisy pixels (treeline, stars, aurora-lit snow). Left at 0 (automatic), Cycles picks 64 at the
+default threshold, so no pixel stopped before 64 samples: at 32 samples adaptive sampling was on
+and did nothing (bench/landscape.py measured the images bit-identical)."""
+
+
 def configure_cycles(scene, *, samples: int = 32, resolution=(960, 540)) -> None:
     """Cycles on the CPU with settings for emission-only volumes.
 
@@ -194,6 +206,8 @@ def configure_cycles(scene, *, samples: int = 32, resolution=(960, 540)) -> None
     cycles.device = "CPU"
     cycles.samples = samples
     cycles.use_adaptive_sampling = True
+    cycles.adaptive_threshold = ADAPTIVE_THRESHOLD
+    cycles.adaptive_min_samples = ADAPTIVE_MIN_SAMPLES
     if hasattr(cycles, "volume_biased"):
         cycles.volume_biased = True
     cycles.volume_bounces = 0

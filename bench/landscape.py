@@ -3,7 +3,8 @@
 sky, where the scene has one), the aurora's light on the snow, and the forest's memory and
 build time for 1,000 and 10,000 trees.
 
-Scenes (the default folded curtain, baked once at final quality, the default 14 mm camera):
+Scenes (the default folded curtain, baked as ``make render`` bakes it: final quality, voxels from
+the camera's pixel footprint; the default 14 mm camera):
 
 -   ``aurora only``: open tundra (bare snow hills) under a uniform night sky, no stars;
 -   ``forest``: the boreal forest under the same uniform sky, no stars;
@@ -21,22 +22,26 @@ own reference:
 -   ``linear``: relative RMS of the scene-linear image. A star is a tiny emitter 10³–10⁴× the
     sky, so with stars its error measures the stars' sub-pixel coverage alone.
 
-Each sample count is rendered twice with the same seed: raw (no denoiser, adaptive sampling
-off) and through Blender's default denoiser (OpenImageDenoise, which the ``bpy`` wheel ships and
-``make render``'s picture goes through), every scene alike; both against the raw references.
+Two sweeps, every scene alike, one seed for all their renders:
+
+-   ``raw`` (``--samples``): every pixel the given samples, no adaptive sampling, no denoiser:
+    noise against samples;
+-   ``product`` (``--product-samples``): the Cycles settings the scene builder leaves and
+    ``make render`` renders with (its adaptive sampling and denoiser, read off the built scene,
+    so the bench follows the product's defaults), the sample count being the most a pixel gets.
 
 The reference is itself noisy: an error is reported less the averaged reference's own noise
 (independent of the render's, so their variances subtract). That noise is the RMS of two
 references' difference over every pixel, so its variance is known to a few per cent; errors are
 compared down to where the reference holds 80 % of the measured variance (:data:`FLOOR_SHARE`),
-where such an uncertainty moves the corrected error by about a tenth. A denoised render of
-the aurora-only scene at a few samples lands there.
+where such an uncertainty moves the corrected error by about a tenth.
 
 The figure of merit is the time each scene needs for the same error (log-log interpolation, as
 ``bench/render_speed.py``), divided by the aurora-only time (goal ≤ 1.5×), for each measure.
 
 Writes ``bench/results/landscape.json`` and its section of ``docs/performance.md``.
-Usage: ``python bench/landscape.py [--size 960x540] [--reference-samples 32] [--samples 1,2,4,8]``
+Usage: ``python bench/landscape.py [--size 960x540] [--reference-samples 32] [--samples 1,2,4,8,16]
+[--product-samples 32,64]``
 (``make bench-landscape``; ``--docs-from bench/results/landscape.json`` only rewrites the docs).
 """
 
@@ -61,9 +66,12 @@ from report import time_at_error  # noqa: E402
 bpy = render_speed = None  # imported by blender(): the docs section is written without Blender
 
 REPO = Path(__file__).resolve().parents[1]
-SAMPLES = (1, 2, 4, 8)
-"""The sweep's sample counts, up to 8 so that the forest's errors (higher at equal samples) reach
-into the aurora-only scene's range; each count is rendered raw and denoised."""
+SAMPLES = (1, 2, 4, 8, 16)
+"""The raw sweep's sample counts, up to 16 so that the forest's errors (higher at equal samples)
+reach into the aurora-only scene's range."""
+PRODUCT_SAMPLES = (32, 64)
+"""The product sweep's sample counts (the most a pixel gets; ``make render`` renders 32): adaptive
+sampling tests a pixel every 16 samples past its minimum, so at 32 no pixel stops early."""
 MARK_BEGIN, MARK_END = "<!-- landscape:begin -->", "<!-- landscape:end -->"
 MODULE = "bl_ext.user_default.aurora_borealis"
 
@@ -98,7 +106,21 @@ def has_sky() -> bool:
     return hasattr(sky, "build_sky")
 
 
+PRODUCT_SETTINGS = (
+    "use_adaptive_sampling",
+    "adaptive_threshold",
+    "adaptive_min_samples",
+    "use_denoising",
+    "denoiser",
+)
+"""The Cycles settings of the picture ``make render`` writes that the bench's raw renders turn off."""
+
+
 def scene_for(kind, size, folder):
+    """One of the three scenes, built as ``scripts/render.py`` builds the default scene: the frame's
+    size first, the aurora added at preview and baked at final quality with the camera's voxels,
+    the star sky for the final resolution, then the Exposure Rig. Returns the scene and the Cycles
+    settings the product left on it (:data:`PRODUCT_SETTINGS`)."""
     bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
     bpy.ops.wm.save_as_mainfile(filepath=str(folder / "bench.blend"))  # one bake cache for every scene
     scene = bpy.context.scene
@@ -108,27 +130,35 @@ def scene_for(kind, size, folder):
     assert bpy.ops.aurora.build_scene() == {"FINISHED"}
     if kind != "default":
         uniform_sky(scene)
-    assert bpy.ops.aurora.add(preset="folded_curtain") == {"FINISHED"}
     scene.render.resolution_x, scene.render.resolution_y = size
     scene.render.resolution_percentage = 100
+    assert bpy.ops.aurora.add(preset="folded_curtain", quality="PREVIEW") == {"FINISHED"}
+    bpy.context.active_object.aurora.voxel_auto = True  # render.py's final quality: voxels from the camera
+    assert bpy.ops.aurora.bake(quality="FINAL") == {"FINISHED"}
     if kind == "default":
         assert bpy.ops.aurora.add_star_sky() == {"FINISHED"}  # star disks sized for this resolution, as render.py
     assert bpy.ops.aurora.exposure_rig() == {"FINISHED"}  # the view a user sees (render.py does the same)
+    product = {name: getattr(scene.cycles, name) for name in PRODUCT_SETTINGS}
     scene.render.image_settings.file_format = "OPEN_EXR"
     scene.render.image_settings.color_depth = "32"
-    scene.cycles.use_denoising = False
-    scene.cycles.use_adaptive_sampling = False
-    return scene
+    return scene, product
 
 
-def render_both(scene, samples, seed, path, denoise=False):
-    """Scene-linear pixels (EXR), display pixels (the scene's view transform, 16-bit PNG, raw
-    code values 0..1) and the render's seconds (denoising included), raw or denoised."""
-    scene.cycles.use_denoising = denoise
-    try:
-        linear, seconds = render_speed.render(scene, samples, seed, path)
-    finally:
+def treat(scene, product, treatment):
+    """Cycles settings for a treatment: ``raw`` (every pixel the given samples, no denoiser) or
+    ``product`` (the settings ``make render`` renders with: its adaptive sampling and denoiser)."""
+    if treatment == "product":
+        for name, value in product.items():
+            setattr(scene.cycles, name, value)
+    else:
+        scene.cycles.use_adaptive_sampling = False
         scene.cycles.use_denoising = False
+
+
+def render_both(scene, samples, seed, path):
+    """Scene-linear pixels (EXR), display pixels (the scene's view transform, 16-bit PNG, raw
+    code values 0..1) and the render's seconds (denoising included) at the scene's settings."""
+    linear, seconds = render_speed.render(scene, samples, seed, path)
     settings = scene.render.image_settings
     settings.file_format, settings.color_depth = "PNG", "16"
     png = path.with_suffix(".png")
@@ -141,8 +171,11 @@ def render_both(scene, samples, seed, path, denoise=False):
     return linear, display, seconds
 
 
-def noise_sweep(kind, size, reference_samples, samples_list, folder):
-    scene = scene_for(kind, size, folder)
+def noise_sweep(kind, size, reference_samples, sweeps, folder):
+    """References (raw, two seeds) and, per treatment in ``sweeps`` ({treatment: sample counts}),
+    one render per sample count with a third seed."""
+    scene, product = scene_for(kind, size, folder)
+    treat(scene, product, "raw")
     lin_a, disp_a, ref_seconds = render_both(scene, reference_samples, 0, folder / f"{kind}_ref_a.exr")
     lin_b, disp_b, _ = render_both(scene, reference_samples, 1, folder / f"{kind}_ref_b.exr")
     reference_noise = render_speed.relative_rms(lin_b, lin_a) / math.sqrt(2.0)
@@ -153,40 +186,40 @@ def noise_sweep(kind, size, reference_samples, samples_list, folder):
         f"linear, {display_noise:.4f} display",
         flush=True,
     )
-    rows, denoised = [], []
-    for samples in samples_list:
-        for out, denoise in ((rows, False), (denoised, True)):
-            name = f"{kind}_{samples}{'_denoised' if denoise else ''}.exr"
-            linear, display, seconds = render_both(scene, samples, 7, folder / name, denoise)
-            out.append(
-                (
-                    kind,
-                    samples,
-                    seconds,
-                    render_speed.relative_rms(linear, lin_ref),
-                    render_speed.relative_rms(display, disp_ref),
-                )
+    out = {key: [] for key in TREATMENTS.values()}
+    for treatment, samples_list in sweeps.items():
+        treat(scene, product, treatment)
+        for samples in samples_list:
+            linear, display, seconds = render_both(scene, samples, 7, folder / f"{kind}_{samples}_{treatment}.exr")
+            row = (
+                kind,
+                samples,
+                seconds,
+                render_speed.relative_rms(linear, lin_ref),
+                render_speed.relative_rms(display, disp_ref),
             )
+            out[TREATMENTS[treatment]].append(row)
             print(
-                f"{kind:12} {samples:4d} spp {'denoised' if denoise else 'raw':8} {seconds:7.2f} s  "
-                f"error {out[-1][3]:.4f} linear {out[-1][4]:.4f} display",
+                f"{kind:12} {samples:4d} spp {treatment:8} {seconds:7.2f} s  error {row[3]:.4f} linear "
+                f"{row[4]:.4f} display",
                 flush=True,
             )
     trees = importlib.import_module(f"{MODULE}.aurora_addon.landscape").tree_count(scene)
     return {
-        "rows": rows,
-        "denoised": denoised,
+        **out,
         "reference_seconds": ref_seconds,
         "reference_noise": reference_noise,
         "reference_noise_display": display_noise,
         "trees": trees,
+        "product_settings": product,
     }
 
 
 def aurora_light_cost(size, folder, samples=16):
     """Render time of the aurora-only scene with the aurora visible to diffuse rays (it lights the
     snow) and with that switched off, at equal samples; and the snow's brightening."""
-    scene = scene_for("aurora only", size, folder)
+    scene, product = scene_for("aurora only", size, folder)
+    treat(scene, product, "raw")
     aurora = next(o for o in scene.objects if o.type == "VOLUME")
     lit, lit_seconds = render_speed.render(scene, samples, 3, folder / "lit.exr")
     aurora.visible_diffuse = False
@@ -262,8 +295,8 @@ def peak_mb(text: str) -> float:
 METRICS = {"display": (4, "reference_noise_display"), "linear": (3, "reference_noise")}
 """Error measure: (its column in a sweep row, the key of the reference's own noise)."""
 
-TREATMENTS = {"raw": "rows", "denoised": "denoised"}
-"""How the renders were treated: the key of their rows in a sweep."""
+TREATMENTS = {"raw": "rows", "product": "product"}
+"""How the renders were treated (:func:`treat`): the key of their rows in a sweep."""
 
 
 def reference_floor(sweep, metric):
@@ -355,18 +388,36 @@ def _apart(sweeps, kind, metric, treatment):
 
 
 def _measures(sweeps):
-    """(treatment, metric) pairs the sweeps hold, the user's picture (denoised, display) first."""
+    """(treatment, metric) pairs the sweeps hold, the user's picture (product, display) first."""
     rows = [r for s in sweeps.values() for r in s["rows"]]
     metrics = ("display", "linear") if rows and all(len(r) > 4 for r in rows) else ("linear",)
-    treatments = ("denoised", "raw") if all(s.get("denoised") for s in sweeps.values()) else ("raw",)
+    treatments = [t for t in ("product", "raw") if all(s.get(TREATMENTS[t]) for s in sweeps.values())]
     return [(t, m) for t in treatments for m in metrics]
+
+
+def _product_text(sweeps) -> str:
+    """The product's settings as the sweeps recorded them, in words."""
+    settings = next((s["product_settings"] for s in sweeps.values() if s.get("product_settings")), None)
+    if settings is None:
+        return ""
+    if settings["use_adaptive_sampling"]:
+        minimum = settings["adaptive_min_samples"] or "automatic"
+        adaptive = f"adaptive sampling (noise threshold {settings['adaptive_threshold']:g}, min samples {minimum})"
+    else:
+        adaptive = "no adaptive sampling"
+    names = {"OPENIMAGEDENOISE": "OpenImageDenoise", "OPTIX": "OptiX"}
+    name = names.get(settings["denoiser"], settings["denoiser"])
+    denoiser = f"the {name} denoiser" if settings["use_denoising"] else "no denoiser"
+    return (
+        f" *Product*: the same scene with the Cycles settings `make render` renders with, {adaptive} and "
+        f"{denoiser}; the sample count is the maximum a pixel gets."
+    )
 
 
 def section(result) -> str:
     """The docs section, from a recorded result alone (tests/physics/test_figures.py checks it)."""
     size, sweeps = result["size"], result["sweeps"]
     measures = _measures(sweeps)
-    denoised = any(t == "denoised" for t, _ in measures)
     lines = [
         MARK_BEGIN,
         "## Landscape: forest, sky and the aurora's light on the snow",
@@ -379,28 +430,23 @@ def section(result) -> str:
         f"{result['reference_samples']}-sample reference (two seeds averaged, no denoiser), less that "
         f"reference's own noise (the *floor* row; levels where it is over {FLOOR_SHARE:.0%} of the measured "
         "variance are left out of the comparisons): *display*, the RMS of the picture a user sees (the AgX view of the "
-        "Exposure Rig, 16-bit) relative to its mean; *linear*, the relative RMS of the scene-linear image."
-        + (
-            " *Denoised*: the same render through OpenImageDenoise, Blender's default, which `make render`'s "
-            "picture goes through; every scene alike."
-            if denoised
-            else ""
-        ),
+        "Exposure Rig, 16-bit) relative to its mean; *linear*, the relative RMS of the scene-linear image. "
+        "*Raw*: every pixel the given samples, no denoiser." + _product_text(sweeps),
         "",
-        "| scene | trees | samples | denoised | seconds | display error | linear error |",
+        "| scene | trees | samples | treatment | seconds | display error | linear error |",
         "|---|---|---|---|---|---|---|",
     ]
     for kind, sweep in sweeps.items():
         floor_d, floor_l = reference_floor(sweep, "display"), reference_floor(sweep, "linear")
         lines.append(
-            f"| {kind} | {sweep['trees']:,} | {result['reference_samples']}×2 (floor) | no | "
+            f"| {kind} | {sweep['trees']:,} | {result['reference_samples']}×2 (floor) | raw | "
             f"{sweep['reference_seconds']:.2f} | {floor_d:.4f} | {floor_l:.4f} |"
         )
-        for treatment in ("raw", "denoised"):
-            for row in sweep.get(TREATMENTS[treatment], []):
+        for treatment, key in TREATMENTS.items():
+            for row in sweep.get(key, []):
                 display = f"{corrected(row[4], floor_d):.4f}" if len(row) > 4 else "—"
                 lines.append(
-                    f"| {kind} | {sweep['trees']:,} | {row[1]} | {'yes' if treatment == 'denoised' else 'no'} | "
+                    f"| {kind} | {sweep['trees']:,} | {row[1]} | {treatment} | "
                     f"{row[2]:.2f} | {display} | {corrected(row[3], floor_l):.4f} |"
                 )
     verdicts = []
@@ -477,7 +523,14 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="960x540")
     parser.add_argument("--reference-samples", type=int, default=32, help="samples of each of the two references")
-    parser.add_argument("--samples", default=",".join(str(n) for n in SAMPLES), help="sample counts of the sweep")
+    parser.add_argument(
+        "--samples", default=",".join(str(n) for n in SAMPLES), help="sample counts of the raw sweep ('' for none)"
+    )
+    parser.add_argument(
+        "--product-samples",
+        default=",".join(str(n) for n in PRODUCT_SAMPLES),
+        help="sample counts of the sweep at make render's own Cycles settings ('' for none)",
+    )
     parser.add_argument("--trees", default="1000,10000")
     parser.add_argument("--light-samples", type=int, default=8, help="samples of the aurora-light renders")
     parser.add_argument("--note", default="", help="a sentence on the conditions (e.g. a loaded machine)")
@@ -490,7 +543,8 @@ def main(argv=None) -> int:
     )
     args = parser.parse_args(argv)
     size = tuple(int(v) for v in args.size.split("x"))
-    samples_list = tuple(int(v) for v in args.samples.split(","))
+    counts = {"raw": args.samples, "product": args.product_samples}
+    sweep_samples = {t: tuple(int(v) for v in text.split(",") if v.strip()) for t, text in counts.items()}
     if args.docs_from is not None:
         result = json.loads(args.docs_from.read_text(encoding="utf-8"))
         result["equal_error"] = equal_error(result["sweeps"])
@@ -501,7 +555,7 @@ def main(argv=None) -> int:
     render_speed.install()
     folder = Path(tempfile.mkdtemp(prefix="aurora-bench-landscape-"))
     kinds = ["aurora only", "forest"] + (["default"] if has_sky() else [])
-    sweeps = {kind: noise_sweep(kind, size, args.reference_samples, samples_list, folder) for kind in kinds}
+    sweeps = {kind: noise_sweep(kind, size, args.reference_samples, sweep_samples, folder) for kind in kinds}
     light = aurora_light_cost(size, folder, args.light_samples)
     forest = [forest_cost(int(n), folder) for n in args.trees.split(",")]
     for row in forest:

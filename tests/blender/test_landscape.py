@@ -28,11 +28,14 @@ def build(landscape="FOREST", **settings):
     return scene
 
 
-def render(scene, path, size=(96, 54), samples=16):
+def render(scene, path, size=(96, 54), samples=16, adaptive=False):
+    """Scene-linear pixels (row 0 at the top), no denoiser; ``adaptive``: with the adaptive
+    sampling the scene builder set (else every pixel takes every sample)."""
     scene.render.resolution_x, scene.render.resolution_y = size
     scene.render.resolution_percentage = 100
     scene.cycles.samples = samples
-    scene.cycles.use_adaptive_sampling = False
+    if not adaptive:
+        scene.cycles.use_adaptive_sampling = False
     scene.cycles.use_denoising = False
     scene.cycles.seed = 1
     scene.view_settings.view_transform = "Standard"
@@ -236,6 +239,24 @@ def test_lake_mirrors_the_aurora_below_the_horizon(curtain, tmp_path):
     assert above > 0, "the curtain is in view"
     # The mirror image: bright green below the horizon, where only the lake can show the sky.
     assert below.max() > 0.01 * above and (below > 0.005 * above).sum() >= 10
+
+
+def test_adaptive_sampling_stops_the_converged_pixels_early(curtain, tmp_path):
+    """The scene builder's adaptive sampling stops converged pixels at 32 samples, where Cycles'
+    automatic minimum (64 samples at its default threshold) let no pixel stop before 64. With one
+    seed, a pixel that takes every sample repeats the non-adaptive render's value exactly; one
+    that stopped early differs, by its noise."""
+    scene, _ = curtain("FOREST")
+    assert scene.cycles.use_adaptive_sampling
+    size, samples = (64, 36), 64
+    adaptive = render(scene, tmp_path / "adaptive.exr", size=size, samples=samples, adaptive=True)
+    full = render(scene, tmp_path / "full.exr", size=size, samples=samples)
+    stopped = np.any(adaptive != full, axis=-1)
+    print(f"{stopped.mean():.0%} of the pixels stopped early")
+    assert stopped.mean() > 0.25, "the smooth sky and snow stop early"
+    assert (~stopped).sum() >= 5, "the noisiest pixels (treeline) take every sample"
+    lum_a, lum_f = adaptive[stopped] @ LUMINANCE, full[stopped] @ LUMINANCE
+    assert abs(lum_a.mean() / lum_f.mean() - 1.0) < 0.05, "the stopped pixels keep their brightness"
 
 
 @pytest.mark.parametrize("inclination", [78.0, -70.0])
