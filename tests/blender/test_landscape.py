@@ -257,6 +257,9 @@ def test_adaptive_sampling_stops_the_converged_pixels_early(curtain, tmp_path):
     assert (~stopped).sum() >= 5, "the noisiest pixels (treeline) take every sample"
     lum_a, lum_f = adaptive[stopped] @ LUMINANCE, full[stopped] @ LUMINANCE
     assert abs(lum_a.mean() / lum_f.mean() - 1.0) < 0.05, "the stopped pixels keep their brightness"
+    # At make render's 32 samples no pixel stops before its last sample: the picture is unchanged.
+    at_32 = render(scene, tmp_path / "adaptive_32.exr", size=size, samples=32, adaptive=True)
+    np.testing.assert_array_equal(at_32, render(scene, tmp_path / "full_32.exr", size=size, samples=32))
 
 
 @pytest.mark.parametrize("inclination", [78.0, -70.0])
