@@ -51,8 +51,9 @@ RESULT = REPO / "bench" / "results" / "layer_speed.json"
 DOC = REPO / "docs" / "performance.md"
 BEGIN, END = "<!-- aurora-layer:begin -->", "<!-- aurora-layer:end -->"
 SAMPLES = (1, 2, 4, 8, 16)
-BLUR_SWEEP = (0.36, 0.39, 0.42, 0.45, 0.5)
-"""Voxel σ (in voxel edges) at which the layer's error is also measured against the reference."""
+SUBDIVISIONS = (1, 2, 3)
+"""Subdivisions k (lattice points per voxel edge, physics.forward.FOOTPRINT_SUBDIVISION) at which the
+layer's error and seconds (in this process) are also measured against the reference."""
 
 
 def install():
@@ -151,16 +152,21 @@ def measure(addon, size, reference_samples, folder, samples_list=SAMPLES):
         print(
             f"{size[0]}x{size[1]} Cycles {samples:3d} spp: {seconds:6.2f} s, error {rows[-1]['error']:.4f}", flush=True
         )
-    # The layer's error against the same reference at several voxel σ (physics.forward.VOXEL_BLUR).
+    # The layer's error and seconds against the same reference at several subdivisions
+    # (physics.forward.FOOTPRINT_SUBDIVISION; k = 1: each voxel centre a Gaussian of VOXEL_BLUR).
     forward = importlib.import_module("bl_ext.user_default.aurora_borealis.physics.forward")
-    chosen = forward.VOXEL_BLUR
+    chosen = forward.FOOTPRINT_SUBDIVISION
     sweep = []
     try:
-        for blur in BLUR_SWEEP:
-            forward.VOXEL_BLUR = blur
-            sweep.append({"voxel_blur": blur, "error": error(layer.render_rgb(inputs, workers=1), reference, noise2)})
+        for k in SUBDIVISIONS:
+            forward.FOOTPRINT_SUBDIVISION = k
+            start = time.perf_counter()
+            pixels = layer.render_rgb(inputs, workers=1)
+            seconds = time.perf_counter() - start
+            sweep.append({"subdivision": k, "seconds": seconds, "error": error(pixels, reference, noise2)})
+            print(f"{size[0]}x{size[1]} layer, k = {k}: {seconds:6.2f} s, error {sweep[-1]['error']:.4f}", flush=True)
     finally:
-        forward.VOXEL_BLUR = chosen
+        forward.FOOTPRINT_SUBDIVISION = chosen
     layer_rows = []
     for key, (workers, pixels, seconds) in runs.items():
         e = error(pixels, reference, noise2)
@@ -188,8 +194,9 @@ def measure(addon, size, reference_samples, folder, samples_list=SAMPLES):
         "voxel_size_m": voxel,
         "lit_voxels": int(centres.shape[0]),
         "layer_read_seconds": read_seconds,
-        "voxel_blur": chosen,
-        "blur_sweep": sweep,
+        "voxel_blur": forward.VOXEL_BLUR,
+        "subdivision": chosen,
+        "subdivision_sweep": sweep,
         "reference": {
             "samples": reference_samples,
             "seconds": [ta, tb],
@@ -248,15 +255,15 @@ def section(result) -> str:
             f"| {size} | reference | 2 × {ref['samples']} spp | {sum(ref['seconds']):.1f} | "
             f"noise {ref['noise']:.4f} | | |"
         )
-    best = []
+    best, verdicts = [], []
     for entry in result["figures"]["sizes"]:
+        name = f"{entry['size'][0]}×{entry['size'][1]}"
         speedups = [row["speedup"] for row in entry["layer"] if row["speedup"] and row.get("run") != "2, running"]
         if speedups:
-            best.append(f"{max(speedups):.1f}× at {entry['size'][0]}×{entry['size'][1]}")
-    met = all(
-        max((row["speedup"] or 0.0) for row in entry["layer"] if row.get("run") != "2, running") >= 20.0
-        for entry in result["figures"]["sizes"]
-    )
+            best.append(f"{max(speedups):.1f}× at {name}")
+            verdicts.append(f"{'met' if max(speedups) >= 20.0 else 'not met'} at {name}")
+        else:
+            verdicts.append(f"not measured at {name} (no equal-error point)")
     profile = "; ".join(
         f"{e['size'][0]}×{e['size'][1]}: {e['lit_voxels']:,} lit voxels of {e['voxel_size_m']:.0f} m, "
         f"reading the .vdb {e['layer_read_seconds']:.2f} s"
@@ -264,11 +271,24 @@ def section(result) -> str:
         if "lit_voxels" in e
     )
     for entry in result["figures"]["sizes"]:
-        if entry.get("blur_sweep"):
+        if entry.get("subdivision_sweep"):
+            lines += [
+                "",
+                f"The layer at {entry['size'][0]}×{entry['size'][1]} by its subdivision k (the splatted points are "
+                "the trilinear field on the lattice of Δ/k through the voxel centres, each a Gaussian of the Δ/k "
+                f"tent's σ; k = 1: the voxel centres, σ {entry['voxel_blur']:g} Δ; the layer uses k = "
+                f"{entry['subdivision']}), error against the same reference and seconds in this process: "
+                + ", ".join(
+                    f"k = {row['subdivision']}: {100 * row['error']:.2f} % in {row['seconds']:.2f} s"
+                    for row in entry["subdivision_sweep"]
+                )
+                + ".",
+            ]
+        elif entry.get("blur_sweep"):
             lines += [
                 "",
                 f"The layer's error at {entry['size'][0]}×{entry['size'][1]} against the same reference, by the "
-                f"σ each voxel's Gaussian has (in voxel edges; the layer uses {entry['voxel_blur']:g}, the "
+                f"σ each voxel's Gaussian has (in voxel edges; the layer used {entry['voxel_blur']:g}, the "
                 "trilinear tent's own σ being 0.408): "
                 + ", ".join(f"{row['voxel_blur']:g}: {100 * row['error']:.2f} %" for row in entry["blur_sweep"])
                 + ".",
@@ -294,7 +314,7 @@ def section(result) -> str:
         "",
         f"Goal (issue 15): the layer ≥ 20× faster than Cycles at equal error, for a still (the layer in this "
         f"process or starting its workers). Measured here: {', '.join(best) or 'no equal-error point'}; the goal "
-        f"is **{'met' if met else 'not met'}** on this run. The layer's error is its bias (it has no noise); "
+        f"is **{'; '.join(verdicts)}**. The layer's error is its bias (it has no noise); "
         "Cycles' time at that error is interpolated log-log between its sample counts, or extrapolated from the last "
         "two (marked) where the layer's error is below that of the most samples timed. The layer's cost grows with the "
         f"lit voxels (each splatted over the few pixels its Gaussian reaches), Cycles' with pixels × samples ({profile}).",
@@ -328,13 +348,16 @@ def section(result) -> str:
 
 
 def load_note(result) -> str:
+    """What the load averages say: only the load at the start tells of other work, since the end's
+    includes the bench's own renders (Cycles on every core, the layer's worker processes)."""
     machine = result.get("machine", result)
-    loads = [machine.get(k) for k in ("load_average_1min", "load_average_1min_end")]
-    if any(v is None for v in loads):
+    start, end = (machine.get(k) for k in ("load_average_1min", "load_average_1min_end"))
+    if start is None or end is None:
         return ""
-    if max(loads) < 1.0:
-        return ": idle"
-    return ": other work was running, so every time is inflated, Cycles' and the layer's alike"
+    if start < 1.0:
+        own = "" if end < 1.0 else f"; the {end} at the end counts the bench's own renders, which use every core"
+        return f": idle at the start{own}"
+    return ": other work was running at the start, so every time is inflated, Cycles' and the layer's alike"
 
 
 def write_doc(result) -> None:

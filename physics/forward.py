@@ -7,7 +7,11 @@ composites the result between a background and a foreground mask (§5). Here the
 grids' trilinear field (what Cycles samples) on a lattice, and each lattice point's photons go
 to the pixels as the exact box-filter integral of a small Gaussian (EWA splatting,
 :cite:`Zwicker2001`), so a pixel holds its mean brightness over the pixel, without the sampling
-noise of a ray tracer:
+noise of a ray tracer. By default the lattice is that of spacing Δ/2 through the voxel centres
+(:data:`FOOTPRINT_SUBDIVISION`), on whose cells the trilinear field is itself trilinear, so its
+points' Δ/2 tents rebuild the field exactly and a Gaussian stands in only for those small tents:
+the splats then have the footprint of the trilinear voxels that Cycles ray-marches, not just its
+second moments:
 
     pixel mean column brightness [R] = 10⁻⁶ Ω_p⁻¹ Σ_points N_point / r²      (N photons s⁻¹, r cm)
 
@@ -84,6 +88,22 @@ LATTICE_BLUR: float = 0.6
 """σ of each lattice point's Gaussian, in lattice spacings, for a lattice finer than the voxels
 (k > 1), where the points carry the tent-weighted field: a lattice of such Gaussians sums to a flat
 field within 0.2 %."""
+
+FOOTPRINT_SUBDIVISION: int = 2
+"""Default subdivision k of cubic grids: the splatted points are the trilinear field on the lattice
+of spacing Δ/k through the voxel centres (:func:`_subdivide`). The trilinear field is trilinear on
+every Δ/k sub-cell of such a lattice, so the Δ/k tents of those points rebuild it exactly; each
+point carries a Gaussian of the Δ/k tent's own σ (:data:`SUBDIVIDED_BLUR`), so the kernel whose
+shape the Gaussian only approximates is k times smaller than the voxel's. Against converged Cycles
+(``bench/layer_speed.py``) k = 2 cuts the layer's error about threefold for some 8-12 times the
+points (k³ per lit voxel, plus the lattice's boundary around a thin sheet)."""
+
+SUBDIVIDED_BLUR: float = 1.0 / math.sqrt(6.0)
+"""σ of each subdivided lattice point's Gaussian, in lattice spacings: the tent's own σ, s/√6."""
+
+DENSE_MERGE_CELLS: int = 1 << 22
+"""Largest box of the subdivided lattice (points) merged by counting into a dense array; a chunk
+whose box is larger is merged by sorting (the same points, in the same order)."""
 
 CHUNK_POINTS: int = 1 << 18
 """Lattice points per chunk of work (a chunk's arrays stay under ~0.1 GB)."""
@@ -277,6 +297,49 @@ def _lattice(delta: float, lattice_m: float | None) -> tuple[float, np.ndarray, 
     return spacing, sub, np.einsum("i,j,k->ijk", tent, tent, tent).reshape(-1)
 
 
+def _subdivide(centres: np.ndarray, values: np.ndarray, delta: float, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The trilinear field of voxels (centres m on a lattice of edge Δ along the world axes, VER
+    (n, lines)) on the lattice of spacing Δ/k through their centres: (points m (m, 3), field (m, lines)).
+
+    Voxel v adds c_v Λ(o/k) to the point at its centre + o Δ/k for every o in (−k, k)³ (Λ the unit
+    tent per axis); points that several voxels reach are merged, so a lattice point appears once per
+    chunk, in increasing index order (x slowest). Σ field · (Δ/k)³ = Σ c_v Δ³ exactly.
+    """
+    n_lines = values.shape[1]
+    if centres.shape[0] == 0:
+        return np.zeros((0, 3)), np.zeros((0, n_lines))
+    origin = centres[0]
+    index = np.rint((centres - origin) / delta).astype(np.int64) * k
+    o = np.arange(-(k - 1), k)
+    tent = 1.0 - np.abs(o) / k
+    lo = index.min(axis=0) - (k - 1)
+    span = index.max(axis=0) + (k - 1) - lo + 1
+    strides = np.array([span[1] * span[2], span[2], 1], dtype=np.int64)
+    offsets = np.stack(np.meshgrid(o, o, o, indexing="ij"), -1).reshape(-1, 3) @ strides
+    weights = np.einsum("i,j,k->ijk", tent, tent, tent).reshape(-1)
+    keys = ((index - lo) @ strides)[:, None] + offsets[None, :]  # (n, (2k - 1)³)
+    flat = keys.reshape(-1)
+    cells = int(np.prod(span))
+    if cells <= DENSE_MERGE_CELLS:
+        at = np.flatnonzero(np.bincount(flat, minlength=cells))
+        field = np.stack(
+            [
+                np.bincount(flat, (values[:, line, None] * weights).reshape(-1), minlength=cells)[at]
+                for line in range(n_lines)
+            ],
+            axis=-1,
+        )
+    else:
+        order = np.argsort(flat, kind="stable")
+        sorted_keys = flat[order]
+        starts = np.flatnonzero(np.r_[True, sorted_keys[1:] != sorted_keys[:-1]])
+        at = sorted_keys[starts]
+        contrib = (values[:, None, :] * weights[None, :, None]).reshape(-1, n_lines)[order]
+        field = np.add.reduceat(contrib, starts, axis=0)
+    fine = np.stack([at // strides[0], (at // strides[1]) % span[1], at % span[2]], axis=-1) + lo
+    return origin + fine * (delta / k), field
+
+
 def _frame_lattice(
     grids: SparseGrids, lattice_m: float | None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, bool]:
@@ -354,6 +417,10 @@ class _Task:
     blur_m: float
     world_from_grid: np.ndarray | None
     transmittance: tuple[np.ndarray, np.ndarray] | None
+    voxel_m: float = 0.0
+    subdivision: int = 1
+    """k > 1: the chunk's voxels (edge ``voxel_m``) are splatted as their field on the Δ/k lattice
+    (:func:`_subdivide`; ``sub`` is then the one zero offset)."""
 
     def payload(self) -> tuple:
         """The task as plain values (a worker process imports this package under its own name)."""
@@ -369,6 +436,8 @@ class _Task:
             self.blur_m,
             self.world_from_grid,
             self.transmittance,
+            self.voxel_m,
+            self.subdivision,
         )
 
 
@@ -382,8 +451,11 @@ def _run_task(task: _Task) -> tuple[int, np.ndarray]:
     """Splat one chunk; returns (first row, photons cm⁻² s⁻¹ of the rows it touched (rows, W, lines))."""
     cam = task.camera
     n_lines = task.values.shape[1]
-    points = (task.centres[:, None, :] + task.sub[None, :, :]).reshape(-1, 3)
-    photons = (task.values[:, None, :] * task.sub_w[None, :, None]).reshape(-1, n_lines) * task.cell_cm3
+    centres, values = task.centres, task.values
+    if task.subdivision > 1:
+        centres, values = _subdivide(centres, values, task.voxel_m, task.subdivision)
+    points = (centres[:, None, :] + task.sub[None, :, :]).reshape(-1, 3)
+    photons = (values[:, None, :] * task.sub_w[None, :, None]).reshape(-1, n_lines) * task.cell_cm3
     if task.world_from_grid is not None:
         m = task.world_from_grid
         points = np.einsum("nj,kj->nk", points, m[:3, :3]) + m[:3, 3]  # not BLAS: see project
@@ -428,8 +500,6 @@ def _splat(cam: LayerCamera, points: np.ndarray, photons: np.ndarray, blur_m: fl
     # mean and variance within the row. A perspective camera's splats keep their two marginals
     # only (CORRELATED_PROJECTIONS).
     correlated = cam.projection in CORRELATED_PROJECTIONS
-    slope = cov_xy / var_y
-    var_x_given_y = np.maximum(var_x - cov_xy * slope, 1e-6 * var_x)
     rel: np.ndarray = points - np.asarray(cam.origin_m, dtype=np.float64)
     weight = photons / (np.einsum("nj,nj->n", rel, rel) * _CM_PER_M**2)[:, None]
     # Each point covers the pixels from floor(p - 4σ) to floor(p + 4σ) on each axis, mx × my of
@@ -444,6 +514,10 @@ def _splat(cam: LayerCamera, points: np.ndarray, photons: np.ndarray, blur_m: fl
     if band == 0:
         return 0, np.zeros((0, width, n_lines))
     size = band * width
+    if not correlated:
+        return row0, _splat_separable(px, py, sig_x, sig_y, weight, x0, y0, mx, my, width, row0, row1)
+    slope = cov_xy / var_y
+    var_x_given_y = np.maximum(var_x - cov_xy * slope, 1e-6 * var_x)
     out = np.zeros((n_lines, size))
     # Points with the same window shape are splatted together, SPLAT_BATCH at a time.
     order = np.argsort(mx * (int(np.max(my)) + 1) + my, kind="stable")
@@ -457,14 +531,11 @@ def _splat(cam: LayerCamera, points: np.ndarray, photons: np.ndarray, blur_m: fl
             iy = y0[sel, None] + edges_y
             cy = _phi((iy - py[sel, None]) / sig_y[sel, None])
             wy = np.diff(cy, axis=1)
-            if correlated:
-                row_mean, row_var = _row_moments(iy, py[sel, None], sig_y[sel, None], cy, wy)
-                b = slope[sel, None]
-                centre_x = px[sel, None] + b * (row_mean - py[sel, None])  # (n, my)
-                sd_x = np.sqrt(var_x_given_y[sel, None] + b * b * row_var)
-                wx = np.diff(_phi((ix[:, None, :] - centre_x[:, :, None]) / sd_x[:, :, None]), axis=2)
-            else:  # separable: one row of x weights for all rows
-                wx = np.diff(_phi((ix - px[sel, None]) / sig_x[sel, None]), axis=1)[:, None, :]
+            row_mean, row_var = _row_moments(iy, py[sel, None], sig_y[sel, None], cy, wy)
+            b = slope[sel, None]
+            centre_x = px[sel, None] + b * (row_mean - py[sel, None])  # (n, my)
+            sd_x = np.sqrt(var_x_given_y[sel, None] + b * b * row_var)
+            wx = np.diff(_phi((ix[:, None, :] - centre_x[:, :, None]) / sd_x[:, :, None]), axis=2)
             cols, rows = ix[:, :-1], iy[:, :-1]
             wx[np.broadcast_to(((cols < 0) | (cols >= width))[:, None, :], wx.shape)] = 0.0  # off the image: lost
             wy[(rows < row0) | (rows >= row1)] = 0.0
@@ -475,6 +546,60 @@ def _splat(cam: LayerCamera, points: np.ndarray, photons: np.ndarray, blur_m: fl
                 contrib = (wy * weight[sel, line, None])[:, :, None] * wx
                 out[line] += np.bincount(flat, contrib.reshape(-1), minlength=size)
     return row0, out.T.reshape(band, width, n_lines)
+
+
+def _splat_separable(
+    px: np.ndarray,
+    py: np.ndarray,
+    sig_x: np.ndarray,
+    sig_y: np.ndarray,
+    weight: np.ndarray,
+    x0: np.ndarray,
+    y0: np.ndarray,
+    mx: np.ndarray,
+    my: np.ndarray,
+    width: int,
+    row0: int,
+    row1: int,
+) -> np.ndarray:
+    """Separable splats (x and y independent) into rows row0..row1: (rows, width, lines).
+
+    Each point's window (mx × my pixels from (x0, y0)) spans its Gaussian to :data:`SPLAT_SIGMAS`
+    σ on each side; its weights are scaled to sum to one there (the tails' < 1e-4 stays in the
+    window), and pixels off the image lose theirs.
+    """
+    n_lines = weight.shape[1]
+    band = row1 - row0
+    size = band * width
+    out = np.zeros((n_lines, size))
+    # Points with the same window shape are splatted together.
+    cls = mx * (int(np.max(my)) + 1) + my
+    order = np.argsort(cls, kind="stable")
+    cuts = np.flatnonzero(np.diff(cls[order])) + 1
+    for first, last in zip([0, *cuts.tolist()], [*cuts.tolist(), order.size]):
+        group = order[first:last]
+        wmx, wmy = int(mx[group].max()), int(my[group].max())
+        edges_x, edges_y = np.arange(wmx + 1), np.arange(wmy + 1)
+        for a in range(0, group.size, SPLAT_BATCH):
+            sel = group[a : a + SPLAT_BATCH]
+            ix = x0[sel, None] + edges_x  # pixel edges (n, wmx + 1): a pixel's weight is a CDF difference
+            iy = y0[sel, None] + edges_y
+            wx = np.diff(_phi((ix - px[sel, None]) / sig_x[sel, None]), axis=1)
+            wy = np.diff(_phi((iy - py[sel, None]) / sig_y[sel, None]), axis=1)
+            # The window holds all of each Gaussian but its tails beyond SPLAT_SIGMAS σ: scaled to 1.
+            wx /= wx.sum(axis=1, keepdims=True)
+            wy /= wy.sum(axis=1, keepdims=True)
+            cols, rows = ix[:, :-1], iy[:, :-1]
+            wx *= (cols >= 0) & (cols < width)  # off the image: lost
+            wy *= (rows >= row0) & (rows < row1)
+            flat = ((np.clip(rows, row0, row1 - 1) - row0) * width)[:, :, None] + np.clip(cols, 0, width - 1)[
+                :, None, :
+            ]
+            flat = flat.reshape(-1)
+            kernel = wy[:, :, None] * wx[:, None, :]
+            for line in range(n_lines):
+                out[line] += np.bincount(flat, (kernel * weight[sel, line, None, None]).reshape(-1), minlength=size)
+    return out.T.reshape(band, width, n_lines)
 
 
 def _row_moments(
@@ -511,12 +636,31 @@ def _tasks(
     blur_m: float | None,
     world_from_grid: npt.ArrayLike | None,
     transmittance: tuple[npt.ArrayLike, npt.ArrayLike] | None,
+    subdivision: int | None = None,
 ) -> tuple[int, Iterator[_Task]]:
     delta, n_lines, n_lit = _grid_shape(grids)
-    if isinstance(grids, SparseGrids) and grids.has_frame:  # field-aligned voxels: a lattice per axis
+    framed = isinstance(grids, SparseGrids) and grids.has_frame
+    if subdivision is not None:
+        if isinstance(subdivision, bool) or int(subdivision) != subdivision or subdivision < 1:
+            raise ValueError(f"subdivision = {subdivision!r} is out of range; valid: an integer >= 1")
+        if subdivision > 1 and (lattice_m is not None or framed):
+            raise ValueError(
+                "subdivision > 1 is for cubic grids without lattice_m (field-aligned grids and an explicit "
+                "lattice_m take the tent-weighted lattice)"
+            )
+    k = 1
+    if not framed and lattice_m is None:
+        k = FOOTPRINT_SUBDIVISION if subdivision is None else int(subdivision)
+        if k > 1 and isinstance(grids, tuple) and not _on_world_lattice(grids[1], delta):
+            k = 1  # a file whose voxels are not along the world axes: its voxel centres
+    if isinstance(grids, SparseGrids) and framed:  # field-aligned voxels: a lattice per axis
         spacings, sub, sub_w, cell_cm3, centred = _frame_lattice(grids, lattice_m)
         spacing = float(spacings.max())
         default_blur = (VOXEL_BLUR if centred else LATTICE_BLUR) * spacing
+    elif k > 1:
+        spacing, sub, sub_w = delta / k, np.zeros((1, 3)), np.ones(1)
+        cell_cm3 = (spacing * _CM_PER_M) ** 3
+        default_blur = SUBDIVIDED_BLUR * spacing
     else:
         spacing, sub, sub_w = _lattice(delta, lattice_m)
         cell_cm3 = (spacing * _CM_PER_M) ** 3
@@ -549,7 +693,8 @@ def _tasks(
                 "transmittance must be (elevations in degrees, increasing; values (n, n_lines) within 0..1)"
             )
         table = (grid_deg, values)
-    per_chunk = max(1, CHUNK_POINTS // sub.shape[0])
+    # A subdivided voxel becomes about k³ points, twice that on a thin sheet's boundary.
+    per_chunk = max(1, CHUNK_POINTS // (sub.shape[0] if k == 1 else 2 * k**3))
     n_tasks = max(1, math.ceil(n_lit / per_chunk))
 
     def generate() -> Iterator[_Task]:
@@ -565,9 +710,19 @@ def _tasks(
                     blur,
                     matrix,
                     table,
+                    delta,
+                    k,
                 )
 
     return n_tasks, generate()
+
+
+def _on_world_lattice(centres: np.ndarray, delta: float) -> bool:
+    """Whether voxel centres (m) lie on one lattice of edge Δ along the world axes."""
+    if centres.shape[0] == 0:
+        return True
+    rel = (centres - centres[0]) / delta
+    return bool(np.max(np.abs(rel - np.rint(rel))) < 1e-6)
 
 
 def render_rayleigh(
@@ -575,6 +730,7 @@ def render_rayleigh(
     camera: LayerCamera,
     *,
     lattice_m: float | None = None,
+    subdivision: int | None = None,
     blur_m: float | None = None,
     world_from_grid: npt.ArrayLike | None = None,
     transmittance: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
@@ -593,14 +749,22 @@ def render_rayleigh(
     camera
         The camera (:class:`LayerCamera`).
     lattice_m
-        Spacing of the lattice carrying the trilinear field, metres; default the voxel edge (the
-        voxel centres themselves, splatted as Gaussians). A finer lattice (Δ/k) reproduces the
-        trilinear field exactly, at k³·8 points per voxel. Grids with a frame (field-aligned
+        Spacing of a tent-weighted lattice carrying the trilinear field, metres (the measuring
+        benches' lattice, :func:`physics.lineofsight.splat_image_rayleigh`); default none: the
+        ``subdivision`` lattice. A finer lattice (Δ/k, offset by half a spacing) carries the tent
+        weights at k³·8 points per voxel. Grids with a frame (field-aligned
         voxels, longer along one axis) get ⌈edge / lattice⌉ points per edge on each axis; the
         default lattice is their shortest edge.
+    subdivision
+        k ≥ 1 for cubic grids without ``lattice_m``: the splatted points are the trilinear field on
+        the lattice of spacing Δ/k through the voxel centres (:func:`_subdivide`), each a Gaussian of
+        σ = :data:`SUBDIVIDED_BLUR` · Δ/k; default :data:`FOOTPRINT_SUBDIVISION`. k = 1 is the voxel
+        centres with :data:`VOXEL_BLUR`. A voxel list (:func:`physics.vdb.read_lit`) whose centres
+        are not on a lattice along the world axes is splatted at its centres (k = 1).
     blur_m
-        σ of each lattice point's Gaussian, metres; default :data:`VOXEL_BLUR` voxel edges on the
-        voxel lattice, :data:`LATTICE_BLUR` spacings on a finer one.
+        σ of each lattice point's Gaussian, metres; default :data:`SUBDIVIDED_BLUR` spacings on the
+        subdivided lattice, :data:`VOXEL_BLUR` voxel edges on the voxel lattice,
+        :data:`LATTICE_BLUR` spacings on a finer ``lattice_m``.
     world_from_grid
         Optional 4×4 affine transform of the grids into the world (the volume object's matrix).
     transmittance
@@ -622,7 +786,10 @@ def render_rayleigh(
     \mathrm{lattice\_m}\rceil`: the points :math:`x_v + o`, :math:`o \in \{(j + \tfrac12)s -
     \Delta\}^3` carry :math:`c_v\Lambda(o)` (the 8 voxels whose tents cover a lattice point add
     up to the field there); for k = 1 the voxel centres carry :math:`c_v` (a Gaussian of the
-    tent's width then stands in for the tent). Each point's photons
+    tent's width then stands in for the tent). The default ``subdivision`` lattice
+    :math:`x_v + j\Delta/k` holds the field itself, :math:`f(y) = \sum_v c_v \Lambda(y - x_v)`:
+    the field is trilinear on each of its cells, so the Δ/k tents of its points rebuild it
+    exactly, and each point's Gaussian has the Δ/k tent's σ. Each point's photons
     :math:`\epsilon s^3` are spread over the pixels as an isotropic 3D Gaussian of σ = ``blur_m``
     imaged by the camera (:meth:`LayerCamera.splat_covariance`: stretched along the radius off a
     perspective camera's axis); its share of each pixel box is a product of
@@ -631,7 +798,7 @@ def render_rayleigh(
     """
     if isinstance(workers, bool) or int(workers) != workers or workers < 1:
         raise ValueError(f"workers = {workers!r} is out of range; valid: an integer >= 1")
-    n_tasks, tasks = _tasks(grids, camera, lattice_m, blur_m, world_from_grid, transmittance)
+    n_tasks, tasks = _tasks(grids, camera, lattice_m, blur_m, world_from_grid, transmittance, subdivision)
     out = np.zeros((camera.height, camera.width, _grid_shape(grids)[1]))
 
     def report(done: int) -> None:

@@ -284,7 +284,7 @@ def splat_image_rayleigh(
         lattice = float(edges.min()) if lattice_m is None else float(lattice_m)
         if math.isfinite(lattice) and lattice > 0.0:
             blur_m = 0.6 * max(float(e) / max(1, math.ceil(e / lattice - 1e-9)) for e in edges)
-    return render_rayleigh(grids, camera, lattice_m=lattice_m, blur_m=blur_m)
+    return render_rayleigh(grids, camera, lattice_m=lattice_m, subdivision=1, blur_m=blur_m)
 
 
 # -- the grids' trilinear field (moved here from SparseGrids: a reader, not storage) --------------

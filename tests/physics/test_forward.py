@@ -49,7 +49,7 @@ def test_perspective_layer_is_the_line_of_sight_splat():
     f, u = camera_basis(20.0)
     cam = LayerCamera(48, 27, (0.0, 0.0, 2.0), tuple(f), tuple(u), sensor_width_mm=36.0, lens_mm=16.0)
     np.testing.assert_array_equal(
-        render_rayleigh(g, cam, blur_m=300.0),
+        render_rayleigh(g, cam, subdivision=1, blur_m=300.0),
         splat_image_rayleigh(g, (0, 0, 2), 48, 27, 16.0, 36.0, f, u, blur_m=300.0),
     )
 
@@ -219,7 +219,7 @@ def test_an_off_axis_splat_is_stretched_along_the_radius_as_the_pinhole_stretche
     sigma = 1500.0
     g = SparseGrids(1000.0, deposit="nearest")
     g.add(centre[None, :] - 500.0, np.ones((1, 3)) * 1e24)  # one voxel; its centre is `centre`
-    img = render_rayleigh(g, cam, blur_m=sigma)[..., 1] * cam.pixel_solid_angle()
+    img = render_rayleigh(g, cam, subdivision=1, blur_m=sigma)[..., 1] * cam.pixel_solid_angle()
     rows, cols = np.indices(img.shape) + 0.5
     total = img.sum()
     mx, my = (cols * img).sum() / total, (rows * img).sum() / total
@@ -268,7 +268,7 @@ def test_a_fisheye_splat_has_the_shape_the_equisolid_lens_gives_a_blob():
     centre, sigma = 100e3 * direction, 2500.0
     g = SparseGrids(1000.0, deposit="nearest")
     g.add(centre[None, :] - 500.0, np.ones((1, 3)) * 1e24)  # one voxel; its centre is `centre`
-    img = render_rayleigh(g, cam, blur_m=sigma)[..., 1] * cam.pixel_solid_angle()
+    img = render_rayleigh(g, cam, subdivision=1, blur_m=sigma)[..., 1] * cam.pixel_solid_angle()
     _, _, var_x, var_y, cov = _image_moments(img)
     px, py, _, _ = cam.project(centre + np.random.default_rng(6).normal(size=(200_000, 3)) * sigma)
     expected = np.cov(np.stack([px, py]))

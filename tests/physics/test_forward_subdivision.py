@@ -1,0 +1,155 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The layer's subdivided lattice (physics.forward._subdivide): the trilinear field on the Δ/k
+lattice, merged, and the image it gives against the exact footprint of a trilinear voxel."""
+
+import math
+
+import numpy as np
+import pytest
+
+from physics import forward
+from physics.forward import LayerCamera, render_rayleigh
+from physics.voxels import SparseGrids
+
+
+def _voxels(seed=4, n=60, delta=1000.0):
+    """n distinct voxels (centres on the Δ lattice, clustered so that their tents overlap), 3 lines."""
+    rng = np.random.default_rng(seed)
+    index = np.unique(rng.integers(-3, 4, size=(3 * n, 3)), axis=0)[:n]
+    centres = index * delta + np.array([250e3, -40e3, 100e3])  # an origin off the lattice's zero
+    return centres, rng.random((index.shape[0], 3)) * 100.0
+
+
+def _trilinear(centres, values, delta, points):
+    """Σ_v c_v Π_a max(0, 1 − |y_a − x_v,a| / Δ) at each point, brute force."""
+    d = np.abs(points[:, None, :] - centres[None, :, :]) / delta
+    tent = np.prod(np.clip(1.0 - d, 0.0, None), axis=-1)  # (points, voxels)
+    return tent @ values
+
+
+@pytest.mark.parametrize("k", [2, 3])
+def test_subdivided_points_carry_the_trilinear_field_once_each(k):
+    delta = 1000.0
+    centres, values = _voxels()
+    points, field = forward._subdivide(centres, values, delta, k)
+    np.testing.assert_allclose(field, _trilinear(centres, values, delta, points), rtol=1e-12, atol=1e-12)
+    # On the Δ/k lattice through the centres, each point once, and every point the tents reach is there.
+    steps = (points - centres[0]) / (delta / k)
+    np.testing.assert_allclose(steps, np.rint(steps), atol=1e-9)
+    assert np.unique(np.rint(steps), axis=0).shape[0] == points.shape[0]
+    lo, hi = np.rint(steps).min(axis=0), np.rint(steps).max(axis=0)
+    grid = np.stack(np.meshgrid(*(np.arange(a, b + 1) for a, b in zip(lo, hi)), indexing="ij"), -1).reshape(-1, 3)
+    every = _trilinear(centres, values, delta, centres[0] + grid * (delta / k))
+    assert np.count_nonzero(every.any(axis=1)) == points.shape[0]
+    # The lattice's cells hold the voxels' photons: Σ field (Δ/k)³ = Σ c Δ³.
+    np.testing.assert_allclose(field.sum(axis=0) / k**3, values.sum(axis=0), rtol=1e-12)
+
+
+def test_the_sorting_merge_gives_the_counting_merge_points(monkeypatch):
+    centres, values = _voxels(seed=9)
+    dense = forward._subdivide(centres, values, 1000.0, 2)
+    monkeypatch.setattr(forward, "DENSE_MERGE_CELLS", 0)
+    sorted_ = forward._subdivide(centres, values, 1000.0, 2)
+    np.testing.assert_array_equal(dense[0], sorted_[0])
+    np.testing.assert_allclose(dense[1], sorted_[1], rtol=1e-13)
+
+
+def _one_voxel_camera():
+    """A 14 mm camera looking north 30° up; one 1 km voxel 16 km away, 35° right and 10° above
+    the axis (so its three axes all show in the image), about 3 pixels across."""
+    elev = math.radians(30.0)
+    forward_ = (0.0, math.cos(elev), math.sin(elev))
+    up = (0.0, -math.sin(elev), math.cos(elev))
+    cam = LayerCamera(120, 80, (0.0, 0.0, 0.0), forward_, up, sensor_width_mm=36.0, lens_mm=14.0)
+    az, el = math.radians(35.0), math.radians(40.0)
+    direction = np.array([math.cos(el) * math.sin(az), math.cos(el) * math.cos(az), math.sin(el)])
+    return cam, np.round(16e3 * direction / 1000.0) * 1000.0
+
+
+def _exact_footprint(cam, centre, delta, n=96, sub=8):
+    """The box-filtered image of one trilinear voxel (VER 1 photon cm⁻³ s⁻¹): its tent Λ³ by an n³
+    midpoint rule, each point's photons / r² shared bilinearly among the sub × sub sub-pixels around
+    it, summed per pixel (photons cm⁻² s⁻¹ per pixel, as the layer's image × its solid angle)."""
+    o = (np.arange(n) + 0.5) / n * 2.0 * delta - delta
+    tent = 1.0 - np.abs(o) / delta
+    pts = centre + np.stack(np.meshgrid(o, o, o, indexing="ij"), -1).reshape(-1, 3)
+    w = np.einsum("i,j,k->ijk", tent, tent, tent).reshape(-1) * (2.0 * delta / n * 100.0) ** 3
+    px, py, _, _ = cam.project(pts)
+    w = w / (np.sum((pts - np.asarray(cam.origin_m)) ** 2, axis=1) * 1e4)
+    fx, fy = px * sub - 0.5, py * sub - 0.5  # in sub-pixels from the first sub-pixel's centre
+    ix, iy = np.floor(fx).astype(int), np.floor(fy).astype(int)
+    ax, ay = fx - ix, fy - iy
+    width, height = cam.width * sub, cam.height * sub
+    img = np.zeros(width * height)
+    for dx, dy, share in ((0, 0, (1 - ax) * (1 - ay)), (1, 0, ax * (1 - ay)), (0, 1, (1 - ax) * ay), (1, 1, ax * ay)):
+        img += np.bincount((iy + dy) * width + ix + dx, w * share, minlength=width * height)
+    return img.reshape(cam.height, sub, cam.width, sub).sum(axis=(1, 3))
+
+
+def test_a_subdivided_voxel_has_the_footprint_of_its_trilinear_tent():
+    # The voxel-centre Gaussian (k = 1) has the tent's second moments but not its shape; the
+    # subdivided lattice rebuilds the tent from Δ/k tents, each a Gaussian of their own σ, so its
+    # image is the exact footprint within a small fraction of the k = 1 error.
+    cam, centre = _one_voxel_camera()
+    delta = 1000.0
+    g = SparseGrids(delta, n_lines=1, deposit="nearest")
+    g.add(centre[None, :], np.full((1, 1), g.voxel_volume_cm3))  # VER 1 photon cm⁻³ s⁻¹
+    exact = _exact_footprint(cam, centre, delta)
+    omega = cam.pixel_solid_angle()
+    images = {k: render_rayleigh(g, cam, subdivision=k)[..., 0] * omega * 1e6 for k in (1, 2, 3)}
+    _, _, scale, _ = cam.project(centre[None, :])
+    assert 2.5 < scale[0] * delta < 4.0  # pixels across the voxel: its shape is resolved
+    err = {k: np.linalg.norm(img - exact) / np.linalg.norm(exact) for k, img in images.items()}
+    for img in images.values():
+        assert img.sum() == pytest.approx(exact.sum(), rel=1e-3)
+    assert err[1] > 0.03  # the Gaussian's shape error at 3 px per voxel
+    assert err[2] < min(0.02, 0.35 * err[1])
+    assert err[3] < 0.6 * err[2]
+
+
+def test_the_default_layer_is_subdivided_and_explicit_lattices_keep_theirs():
+    cam, centre = _one_voxel_camera()
+    g = SparseGrids(1000.0, n_lines=1, deposit="nearest")
+    g.add(centre[None, :], np.ones((1, 1)) * 1e20)
+    default = render_rayleigh(g, cam)
+    np.testing.assert_array_equal(default, render_rayleigh(g, cam, subdivision=forward.FOOTPRINT_SUBDIVISION))
+    assert not np.allclose(default, render_rayleigh(g, cam, subdivision=1), rtol=1e-3, atol=0)
+    np.testing.assert_array_equal(
+        render_rayleigh(g, cam, lattice_m=500.0), render_rayleigh(g, cam, lattice_m=500.0, subdivision=1)
+    )
+
+
+def test_a_voxel_list_off_the_world_axes_is_splatted_at_its_centres():
+    # A bake file written with a rotated transform: read_lit's centres are not on a lattice along
+    # the world axes, so the subdivision (which needs those axes) gives way to the voxel centres.
+    cam, centre = _one_voxel_camera()
+    turn = np.array([[math.cos(0.3), -math.sin(0.3), 0.0], [math.sin(0.3), math.cos(0.3), 0.0], [0.0, 0.0, 1.0]])
+    centres = centre + np.array([[0.0, 0.0, 0.0], [1000.0, 0.0, 0.0], [0.0, 0.0, 1000.0]]) @ turn.T
+    lit = (1000.0, centres, np.ones((3, 3), dtype=np.float32))
+    np.testing.assert_array_equal(render_rayleigh(lit, cam), render_rayleigh(lit, cam, subdivision=1))
+    aligned = (1000.0, centre + np.array([[0.0, 0.0, 0.0], [1000.0, 0.0, 0.0]]), np.ones((2, 3), dtype=np.float32))
+    assert not np.allclose(render_rayleigh(aligned, cam), render_rayleigh(aligned, cam, subdivision=1), rtol=1e-3)
+
+
+@pytest.mark.parametrize("value", [0, -1, 1.5, True, "2"])
+def test_a_bad_subdivision_names_itself(value):
+    cam, centre = _one_voxel_camera()
+    g = SparseGrids(1000.0, n_lines=1)
+    g.add(centre[None, :], np.ones((1, 1)))
+    with pytest.raises((ValueError, TypeError), match="subdivision"):
+        render_rayleigh(g, cam, subdivision=value)
+
+
+def test_subdivision_with_an_explicit_lattice_or_field_aligned_grids_is_refused():
+    cam, centre = _one_voxel_camera()
+    g = SparseGrids(1000.0, n_lines=1)
+    g.add(centre[None, :], np.ones((1, 1)))
+    with pytest.raises(ValueError, match="subdivision > 1 is for cubic grids"):
+        render_rayleigh(g, cam, lattice_m=500.0, subdivision=2)
+    from physics.voxels import field_aligned_frame
+
+    aligned = SparseGrids(1000.0, n_lines=1, frame=field_aligned_frame(np.array([0.2, 0.1, -0.975]), 4.0))
+    aligned.add(centre[None, :], np.ones((1, 1)))
+    with pytest.raises(ValueError, match="subdivision > 1 is for cubic grids"):
+        render_rayleigh(aligned, cam, subdivision=2)
+    render_rayleigh(aligned, cam)  # the default: their own lattice
