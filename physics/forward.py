@@ -101,6 +101,13 @@ points (k³ per lit voxel, plus the lattice's boundary around a thin sheet)."""
 SUBDIVIDED_BLUR: float = 1.0 / math.sqrt(6.0)
 """σ of each subdivided lattice point's Gaussian, in lattice spacings: the tent's own σ, s/√6."""
 
+SUBDIVIDE_FROM_PX: float = 0.25
+"""A chunk of voxels is subdivided only when one of them images at least this many pixels across
+(``scale`` × Δ); smaller voxels keep their centres and :data:`VOXEL_BLUR`. A lone voxel's image
+differs from its exact box-filtered footprint by 7.1 %, 1.6 % and 0.6 % at 3.4, 0.83 and 0.42 px
+with the voxel-centre Gaussian, 1.4 %, 0.4 % and 0.1 % subdivided; below a quarter pixel the pixel
+box hides the shape, and subdividing costs some 6× the time for nothing."""
+
 DENSE_MERGE_CELLS: int = 1 << 22
 """Largest box of the subdivided lattice (points) merged by counting into a dense array; a chunk
 whose box is larger is merged by sorting (the same points, in the same order)."""
@@ -421,6 +428,9 @@ class _Task:
     subdivision: int = 1
     """k > 1: the chunk's voxels (edge ``voxel_m``) are splatted as their field on the Δ/k lattice
     (:func:`_subdivide`; ``sub`` is then the one zero offset)."""
+    coarse_blur_m: float | None = None
+    """With k > 1: σ (m) at which a chunk whose voxels all image smaller than
+    :data:`SUBDIVIDE_FROM_PX` is splatted at its voxel centres instead (None: always subdivided)."""
 
     def payload(self) -> tuple:
         """The task as plain values (a worker process imports this package under its own name)."""
@@ -438,6 +448,7 @@ class _Task:
             self.transmittance,
             self.voxel_m,
             self.subdivision,
+            self.coarse_blur_m,
         )
 
 
@@ -452,10 +463,14 @@ def _run_task(task: _Task) -> tuple[int, np.ndarray]:
     cam = task.camera
     n_lines = task.values.shape[1]
     centres, values = task.centres, task.values
+    blur_m, cell_cm3 = task.blur_m, task.cell_cm3
     if task.subdivision > 1:
-        centres, values = _subdivide(centres, values, task.voxel_m, task.subdivision)
+        if task.coarse_blur_m is not None and _voxel_px(task) < SUBDIVIDE_FROM_PX:
+            blur_m, cell_cm3 = task.coarse_blur_m, (task.voxel_m * _CM_PER_M) ** 3
+        else:
+            centres, values = _subdivide(centres, values, task.voxel_m, task.subdivision)
     points = (centres[:, None, :] + task.sub[None, :, :]).reshape(-1, 3)
-    photons = (values[:, None, :] * task.sub_w[None, :, None]).reshape(-1, n_lines) * task.cell_cm3
+    photons = (values[:, None, :] * task.sub_w[None, :, None]).reshape(-1, n_lines) * cell_cm3
     if task.world_from_grid is not None:
         m = task.world_from_grid
         points = np.einsum("nj,kj->nk", points, m[:3, :3]) + m[:3, 3]  # not BLAS: see project
@@ -464,7 +479,18 @@ def _run_task(task: _Task) -> tuple[int, np.ndarray]:
         grid_deg, table = task.transmittance
         elevation = np.degrees(cam.elevation(points))
         photons = photons * np.stack([np.interp(elevation, grid_deg, table[:, i]) for i in range(n_lines)], -1)
-    return _splat(cam, points, photons, task.blur_m)
+    return _splat(cam, points, photons, blur_m)
+
+
+def _voxel_px(task: _Task) -> float:
+    """Largest image size (pixels) of a chunk's voxels that the camera images, 0 if none."""
+    centres, voxel = task.centres, task.voxel_m
+    if task.world_from_grid is not None:
+        m = task.world_from_grid
+        centres = np.einsum("nj,kj->nk", centres, m[:3, :3]) + m[:3, 3]
+        voxel *= abs(float(np.linalg.det(m[:3, :3]))) ** (1.0 / 3.0)
+    _, _, scale, visible = task.camera.project(centres)
+    return float(np.max(scale[visible], initial=0.0)) * voxel
 
 
 CORRELATED_PROJECTIONS: tuple[str, ...] = ("FISHEYE_EQUISOLID",)
@@ -564,42 +590,42 @@ def _splat_separable(
 ) -> np.ndarray:
     """Separable splats (x and y independent) into rows row0..row1: (rows, width, lines).
 
-    Each point's window (mx × my pixels from (x0, y0)) spans its Gaussian to :data:`SPLAT_SIGMAS`
-    σ on each side; its weights are scaled to sum to one there (the tails' < 1e-4 stays in the
-    window), and pixels off the image lose theirs.
+    Each point's window is mx × my pixels from (x0, y0) (its Gaussian to :data:`SPLAT_SIGMAS` σ);
+    pixels off the image lose their light. The band is accumulated column by column, so that a
+    batch of points that lie close together in x adds to a short stretch of it.
     """
     n_lines = weight.shape[1]
     band = row1 - row0
-    size = band * width
-    out = np.zeros((n_lines, size))
-    # Points with the same window shape are splatted together.
+    out = np.zeros((n_lines, width * band))  # column-major: index col * band + (row - row0)
+    # Points with the same window shape are splatted together, SPLAT_BATCH at a time.
     cls = mx * (int(np.max(my)) + 1) + my
     order = np.argsort(cls, kind="stable")
     cuts = np.flatnonzero(np.diff(cls[order])) + 1
     for first, last in zip([0, *cuts.tolist()], [*cuts.tolist(), order.size]):
         group = order[first:last]
-        wmx, wmy = int(mx[group].max()), int(my[group].max())
+        wmx, wmy = int(mx[group[0]]), int(my[group[0]])
         edges_x, edges_y = np.arange(wmx + 1), np.arange(wmy + 1)
         for a in range(0, group.size, SPLAT_BATCH):
             sel = group[a : a + SPLAT_BATCH]
-            ix = x0[sel, None] + edges_x  # pixel edges (n, wmx + 1): a pixel's weight is a CDF difference
+            ix = x0[sel, None] + edges_x  # pixel edges (n, mx + 1): a pixel's weight is a CDF difference
             iy = y0[sel, None] + edges_y
             wx = np.diff(_phi((ix - px[sel, None]) / sig_x[sel, None]), axis=1)
             wy = np.diff(_phi((iy - py[sel, None]) / sig_y[sel, None]), axis=1)
-            # The window holds all of each Gaussian but its tails beyond SPLAT_SIGMAS σ: scaled to 1.
-            wx /= wx.sum(axis=1, keepdims=True)
-            wy /= wy.sum(axis=1, keepdims=True)
-            cols, rows = ix[:, :-1], iy[:, :-1]
-            wx *= (cols >= 0) & (cols < width)  # off the image: lost
-            wy *= (rows >= row0) & (rows < row1)
-            flat = ((np.clip(rows, row0, row1 - 1) - row0) * width)[:, :, None] + np.clip(cols, 0, width - 1)[
-                :, None, :
-            ]
-            flat = flat.reshape(-1)
+            cols, rows = ix[:, :-1], iy[:, :-1] - row0
+            if np.min(cols) < 0 or np.max(cols) >= width or np.min(rows) < 0 or np.max(rows) >= band:
+                wx *= (cols >= 0) & (cols < width)  # off the image: lost
+                wy *= (rows >= 0) & (rows < band)
+                cols, rows = np.clip(cols, 0, width - 1), np.clip(rows, 0, band - 1)
+            flat = ((cols * band)[:, None, :] + rows[:, :, None]).reshape(-1)
+            lo = int(np.min(flat))
+            flat -= lo
+            span = int(np.max(flat)) + 1
             kernel = wy[:, :, None] * wx[:, None, :]
             for line in range(n_lines):
-                out[line] += np.bincount(flat, (kernel * weight[sel, line, None, None]).reshape(-1), minlength=size)
-    return out.T.reshape(band, width, n_lines)
+                out[line, lo : lo + span] += np.bincount(
+                    flat, (kernel * weight[sel, line, None, None]).reshape(-1), minlength=span
+                )
+    return out.reshape(n_lines, width, band).transpose(2, 1, 0)
 
 
 def _row_moments(
@@ -665,6 +691,9 @@ def _tasks(
         spacing, sub, sub_w = _lattice(delta, lattice_m)
         cell_cm3 = (spacing * _CM_PER_M) ** 3
         default_blur = (VOXEL_BLUR if sub.shape[0] == 1 else LATTICE_BLUR) * spacing
+    # With the default σ, chunks of voxels too small in the image for their shape to show keep
+    # their centres (SUBDIVIDE_FROM_PX); an explicit σ is that of every point.
+    coarse_blur = VOXEL_BLUR * delta if k > 1 and blur_m is None else None
     if blur_m is None:
         blur = default_blur
     else:
@@ -712,6 +741,7 @@ def _tasks(
                     table,
                     delta,
                     k,
+                    coarse_blur,
                 )
 
     return n_tasks, generate()

@@ -119,6 +119,21 @@ def test_the_default_layer_is_subdivided_and_explicit_lattices_keep_theirs():
     )
 
 
+def test_voxels_smaller_than_a_quarter_pixel_keep_their_centres():
+    # The subdivision pays where the voxel's shape shows: a voxel 0.18 px across is splatted at
+    # its centre by default; one 0.3 px across is subdivided.
+    cam, near = _one_voxel_camera()  # 3.4 px at 16 km
+    for distance, subdivided in ((300e3, False), (180e3, True)):
+        centre = np.round(near / np.linalg.norm(near) * distance / 1000.0) * 1000.0
+        g = SparseGrids(1000.0, n_lines=1, deposit="nearest")
+        g.add(centre[None, :], np.ones((1, 1)) * 1e20)
+        size = cam.project(centre[None, :])[2][0] * 1000.0
+        assert (size >= forward.SUBDIVIDE_FROM_PX) == subdivided
+        default, coarse = render_rayleigh(g, cam), render_rayleigh(g, cam, subdivision=1)
+        assert np.array_equal(default, coarse) != subdivided
+        np.testing.assert_array_equal(default, render_rayleigh(g, cam, subdivision=2))
+
+
 def test_a_voxel_list_off_the_world_axes_is_splatted_at_its_centres():
     # A bake file written with a rotated transform: read_lit's centres are not on a lattice along
     # the world axes, so the subdivision (which needs those axes) gives way to the voxel centres.
