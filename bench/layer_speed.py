@@ -278,10 +278,7 @@ def section(result) -> str:
                 "the trilinear field on the lattice of Δ/k through the voxel centres, each a Gaussian of the Δ/k "
                 f"tent's σ; k = 1: the voxel centres, σ {entry['voxel_blur']:g} Δ; the layer uses k = "
                 f"{entry['subdivision']}), error against the same reference and seconds in this process: "
-                + ", ".join(
-                    f"k = {row['subdivision']}: {100 * row['error']:.2f} % in {row['seconds']:.2f} s"
-                    for row in entry["subdivision_sweep"]
-                )
+                + ", ".join(sweep_text(entry, row) for row in entry["subdivision_sweep"])
                 + ".",
             ]
         elif entry.get("blur_sweep"):
@@ -345,6 +342,15 @@ def section(result) -> str:
             "",
         ]
     return "\n".join(lines)
+
+
+def sweep_text(entry, row) -> str:
+    """One subdivision's error and seconds, with Cycles' seconds at that error and the speed-up."""
+    at, extrapolated = time_at_error(entry["cycles"], row["error"])
+    text = f"k = {row['subdivision']}: {100 * row['error']:.2f} % in {row['seconds']:.2f} s"
+    if at is None:
+        return text
+    return f"{text} (Cycles at that error {at:.0f} s{', extrapolated' if extrapolated else ''}: {at / row['seconds']:.1f}×)"
 
 
 def load_note(result) -> str:
