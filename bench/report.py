@@ -80,6 +80,17 @@ def readme_section() -> str:
         f"    (median; {p['PREVIEW']['median_s'] + preview['figures']['debounce_s']:.2f} s with the live preview's "
         f"debounce), a final bake {p['FINAL']['median_s']:.2f} s.",
     ]
+    if "PREVIEW_EVERY_POINT" in p:
+        every, errors = p["PREVIEW_EVERY_POINT"], preview["figures"]["image_errors"]
+        lines += [
+            f"    The preview pools start points closer than {preview['figures']['pool_spacing_voxels']:g} preview "
+            f"voxel along each layer ({p['PREVIEW']['points'] / 1e6:.2f} M points;",
+            f"    from every start point {every['points'] / 1e6:.2f} M points, {every['median_s']:.2f} s): its image "
+            f"differs from the unpooled preview's by {errors['pooling_vs_every_point']:.1%}",
+            f"    (relative L2 at {preview['figures']['image_width_px']} px; that preview's own beam noise "
+            f"{errors['every_point_beam_noise']:.1%}, its difference from the final bake "
+            f"{errors['every_point_vs_final']:.0%}).",
+        ]
     lp = light["figures"]["line_profiles"]
     slowest = max(v["median_ms"] for v in lp.values())
     w = weighting["figures"]

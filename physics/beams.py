@@ -22,6 +22,7 @@ Public API
 -   :func:`plan` : the sheets, field and per-sheet beam setup (for tools).
 -   :func:`plan_sheets`, :func:`walk`, :func:`block_count` : the stages under
     :func:`simulate`, driven by :mod:`physics.resolve` and :mod:`physics.bake`.
+-   :func:`pool_start_points` : start points pooled to a least spacing (``beams.pool_spacing_voxels``).
 
 References
 ----------
@@ -177,6 +178,7 @@ __all__ = [
     "path_lengths",
     "plan",
     "plan_sheets",
+    "pool_start_points",
     "block_count",
     "count_beams",
     "walk",
@@ -504,6 +506,77 @@ def _along_path_order(g: SheetGeometry) -> SheetGeometry:
     )
 
 
+def pool_start_points(g: SheetGeometry, spacing_m: float) -> SheetGeometry:
+    """The sheet's start points pooled to a least spacing along each layer (power kept exactly).
+
+    Each layer's start points (in the along-path order of :func:`_along_path_order`) are taken in
+    runs of ``k = round(spacing_m / ds)`` neighbours, ``ds`` the layer's mean spacing
+    (``length`` over its points); each run becomes its middle point, whose weight is the run's
+    summed weight (1 per point where ``g.weight`` is ``None``), rescaled to mean 1. A sheet's
+    power is shared by its beams in proportion to these weights (:func:`plan_sheets`), so every
+    run's light, and the sheet's total, is kept; only where inside the run it starts is not.
+    The kept points stay in along-path order; with ``k`` < 2 ``g`` is returned unchanged.
+
+    Parameters
+    ----------
+    g
+        A sheet's start points, ordered by :func:`_along_path_order`.
+    spacing_m
+        Least spacing of the kept start points along each layer, metres (finite, > 0).
+
+    Raises
+    ------
+    ValueError
+        If ``spacing_m`` is not finite and positive.
+
+    Examples
+    --------
+    >>> from physics.params import load_preset
+    >>> from physics.resolve import resolve
+    >>> g = resolve(load_preset("folded_curtain"), light=False, motion=False).sheets[0].geometry
+    >>> pooled = pool_start_points(g, 2000.0)
+    >>> g.count, pooled.count, round(float(pooled.weight.mean()), 12)
+    (2794, 1399, 1.0)
+    """
+    if not (math.isfinite(spacing_m) and spacing_m > 0.0):
+        raise ValueError(f"spacing_m = {spacing_m!r} is out of range; valid range (0, inf)")
+    if g.count < 2:
+        return g
+    keep = np.zeros(g.count, dtype=bool)
+    weight = np.zeros(g.count, dtype=np.float64)
+    source = g.weight if g.weight is not None else np.ones(g.count)
+    pooled = False
+    for layer in np.unique(g.layer):
+        members = np.flatnonzero(g.layer == layer)
+        k = round(spacing_m * members.size / g.length) if g.length > 0.0 else 1
+        if k < 2:
+            keep[members] = True
+            weight[members] = source[members]
+            continue
+        pooled = True
+        starts = np.arange(0, members.size, k)
+        sizes = np.minimum(starts + k, members.size) - starts
+        middle = members[starts + sizes // 2]
+        keep[middle] = True
+        weight[middle] = np.add.reduceat(source[members], starts)
+    if not pooled:
+        return g
+    kept = np.flatnonzero(keep)
+    w = weight[kept]
+    return replace(
+        g,
+        start_points=g.start_points[kept],
+        layer=g.layer[kept],
+        s=g.s[kept],
+        on_fold=g.on_fold[kept],
+        centre=g.centre[kept],
+        phase=g.phase[kept],
+        noise_points=None if g.noise_points is None else g.noise_points[kept],
+        weight=w / w.mean(),
+        material=None if g.material is None else g.material[kept],
+    )
+
+
 def plan_sheets(
     params: AuroraParams, b_hat: np.ndarray, d: np.ndarray, energy_flux: tuple[float, ...]
 ) -> list[SheetPlan]:
@@ -523,8 +596,10 @@ def plan_sheets(
     ValueError
         If start points lie above 1000 km or below ground.
     """
-    geoms = [_along_path_order(g) for g in build_sheets(params, b_hat)]
     bp = params.beams
+    geoms = [_along_path_order(g) for g in build_sheets(params, b_hat)]
+    if bp.pool_spacing_voxels is not None:
+        geoms = [pool_start_points(g, bp.pool_spacing_voxels * params.grid.voxel_size_m) for g in geoms]
     noise_seed = int(np.random.SeedSequence(params.seed, spawn_key=(SPAWN_NOISE,)).generate_state(1)[0] & 0x7FFFFFFF)
     plans = []
     offset = 0

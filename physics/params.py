@@ -182,6 +182,13 @@ PARAMETER_RANGES: dict[str, ParameterRange] = {
         0.0, 100.0, "km", "Amplitude of the correlated start-point shift along the field"
     ),
     "beams.depth_noise_scale_km": ParameterRange(0.1, 10000.0, "km", "Correlation length of the start-point noise"),
+    "beams.pool_spacing_voxels": ParameterRange(
+        0.01,
+        64.0,
+        "",
+        "Least spacing, in voxel edges, of the start points that launch beams along each layer: closer "
+        "neighbours are pooled into one beam carrying their light (optional; default every start point)",
+    ),
     # -- grid
     "grid.voxel_size_m": ParameterRange(10.0, 100000.0, "m", "Voxel edge length of the baked grids"),
     "grid.along_field": ParameterRange(
@@ -528,6 +535,13 @@ class BeamParams:
         point, at far more noise). Off (default): each beam deposits its
         expectation over the end depth and lateral walk, with the same
         statistics (:mod:`physics.beams`, "Expected walk").
+    pool_spacing_voxels
+        Start points closer than this many voxel edges (``grid.voxel_size_m``) along a layer
+        launch their beams together: each run of neighbours becomes one start point (its middle
+        one) carrying the run's light (:func:`physics.beams.pool_start_points`). ``None``
+        (default, left out of the parameters and their hash): every start point launches its
+        own beams. The preview sets it (:func:`physics.quality.at_quality`): start points
+        much closer than a voxel add points, not detail.
     """
 
     per_point: int = 1
@@ -538,6 +552,7 @@ class BeamParams:
     depth_noise_km: float = 5.0
     depth_noise_scale_km: float = 25.0
     literal: bool = False
+    pool_spacing_voxels: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.literal, bool):
