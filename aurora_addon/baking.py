@@ -89,12 +89,15 @@ class BakeJob(WorkerJob):
 
     thread_name = "aurora-bake"
 
-    def __init__(self, aurora_params, path: Path, on_progress=None):
+    def __init__(self, aurora_params, path: Path, on_progress=None, fit_memory: bool = False):
         super().__init__(on_progress)
         self.params = aurora_params
         self.path = Path(path)
         self.progress = 0.0
         self.message = "queued"
+        # Camera-derived voxels: past the grids' memory limit, bake coarser rungs of the camera's
+        # ladder instead (physics.bake.bake_fitting); params and path then become the bake's.
+        self.fit_memory = fit_memory
 
     def _report(self, fraction: float, message: str) -> None:
         self.progress, self.message = fraction, message
@@ -109,7 +112,18 @@ class BakeJob(WorkerJob):
     def _work(self) -> dict:
         from ..physics import bake
 
-        return bake.bake(self.params, self.path, progress=self._report, cancel=self._cancel.is_set)
+        if not self.fit_memory:
+            return bake.bake(self.params, self.path, progress=self._report, cancel=self._cancel.is_set)
+        folder = self.path.parent
+        params, stats = bake.bake_fitting(
+            self.params,
+            lambda p: cache.cache_file(p, folder),
+            memory_limit_mb=bake.FIT_MEMORY_LIMIT_MB,
+            progress=self._report,
+            cancel=self._cancel.is_set,
+        )
+        self.params, self.path = params, Path(stats["path"])
+        return stats
 
 
 def cached_bake_is_valid(aurora_params, path: Path) -> bool:
@@ -179,10 +193,15 @@ def _load_grids(volume) -> bool:
     return False
 
 
-def job_for(aurora_params) -> tuple[Path, BakeJob | None]:
-    """Cache path of ``aurora_params`` and a job to bake it, or None when the cache is valid."""
+def job_for(aurora_params, fit_memory: bool = False) -> tuple[Path, BakeJob | None]:
+    """Cache path of ``aurora_params`` and a job to bake it, or None when the cache is valid.
+
+    ``fit_memory``: the voxels come from the camera, and a bake past the memory limit falls back
+    to coarser ones (:class:`BakeJob`)."""
     path = cache.cache_file(aurora_params)
-    return path, None if cached_bake_is_valid(aurora_params, path) else BakeJob(aurora_params, path)
+    if cached_bake_is_valid(aurora_params, path):
+        return path, None
+    return path, BakeJob(aurora_params, path, fit_memory=fit_memory)
 
 
 def run_with_stderr_progress(job: BakeJob, label: str) -> None:
@@ -218,6 +237,23 @@ def apply_bake(obj, aurora_params, path: Path, stats: dict | None, seconds: floa
         settings.bake_status = f"baked in {seconds:.1f} s"
     else:
         settings.bake_status = "cached bake reused"
+
+
+def keep_fallback(obj, baked_params) -> str:
+    """After a bake fell back to coarser voxels than the camera's (:class:`BakeJob` ``fit_memory``):
+    set the aurora's Voxel Pixels to the voxel baked, so its settings give the bake that is loaded
+    (and the next bake reuses it); returns the sentence saying so."""
+    from ..physics import camera as physics_camera
+    from . import preview
+    from .properties import camera_pixel
+
+    pixel = camera_pixel(bpy.context.scene)
+    if pixel is None:
+        return "no camera to derive Voxel Pixels from"
+    pixels = physics_camera.pixels_per_voxel_for(baked_params, pixel[0], pixel[1], baked_params.grid.voxel_size_m)
+    with preview.suspended():  # the bake is loaded already: no preview re-bake for this change
+        obj.aurora.voxel_pixels = pixels
+    return f"Voxel Pixels set to {obj.aurora.voxel_pixels:.2f}"
 
 
 def active_aurora(context):

@@ -69,10 +69,13 @@ def physics_fingerprint() -> str:
     return digest.hexdigest()
 
 
-def cache_file(params) -> Path:
-    """The .vdb for a parameter set and this physics: equal settings reuse a bake, new physics re-bakes."""
+def cache_file(params, folder: Path | None = None) -> Path:
+    """The .vdb for a parameter set and this physics: equal settings reuse a bake, new physics re-bakes.
+
+    ``folder``: the cache folder (:func:`cache_dir`, the default, reads bpy: a worker thread passes
+    the folder its job was made with)."""
     key = hashlib.sha256(f"{params.parameter_hash()}:{physics_fingerprint()}".encode()).hexdigest()
-    return cache_dir() / f"aurora_{key[:16]}.vdb"
+    return (folder if folder is not None else cache_dir()) / f"aurora_{key[:16]}.vdb"
 
 
 # -- who uses which bake: the folder's manifest --------------------------------------------------

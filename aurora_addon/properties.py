@@ -91,8 +91,9 @@ def _defaults() -> dict[str, object]:
     return flat
 
 
-def camera_voxel_size(aurora_params, scene, pixels_per_voxel: float | None = None) -> float | None:
-    """Voxel edge from the scene camera's pixel footprint (None without a perspective camera)."""
+def camera_pixel(scene) -> tuple[tuple[float, ...], float] | None:
+    """The scene camera's position (m) and the angle of one of its pixels (rad), or None without
+    a perspective camera."""
     from ..physics import camera as physics_camera
 
     cam = scene.camera if scene is not None else None
@@ -104,12 +105,20 @@ def camera_voxel_size(aurora_params, scene, pixels_per_voxel: float | None = Non
     fit_width = cam.data.sensor_fit == "HORIZONTAL" or (cam.data.sensor_fit == "AUTO" and width >= height)
     sensor = cam.data.sensor_width if cam.data.sensor_fit != "VERTICAL" else cam.data.sensor_height
     pixels = width if fit_width else height
-    angle = physics_camera.pixel_angle_rad(cam.data.lens, sensor, pixels)
+    position = tuple(float(v) for v in cam.matrix_world.translation)
+    return position, physics_camera.pixel_angle_rad(cam.data.lens, sensor, pixels)
+
+
+def camera_voxel_size(aurora_params, scene, pixels_per_voxel: float | None = None) -> float | None:
+    """Voxel edge from the scene camera's pixel footprint (None without a perspective camera)."""
+    from ..physics import camera as physics_camera
+
+    pixel = camera_pixel(scene)
+    if pixel is None:
+        return None
     if pixels_per_voxel is None:
         pixels_per_voxel = physics_camera.DEFAULT_PIXELS_PER_VOXEL
-    return physics_camera.voxel_size_for_camera(
-        aurora_params, tuple(cam.matrix_world.translation), angle, pixels_per_voxel=pixels_per_voxel
-    )
+    return physics_camera.voxel_size_for_camera(aurora_params, pixel[0], pixel[1], pixels_per_voxel=pixels_per_voxel)
 
 
 def _on_setting_changed(self, context):

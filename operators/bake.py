@@ -35,12 +35,15 @@ class _BakeQueue(ModalProgress):
         """A modal bake needs an event loop: not under ``blender -b`` or without a window."""
         return not bpy.app.background and context.window is not None
 
+    def _quality(self, obj) -> str:
+        return obj.aurora.quality if self.quality == "OBJECT" else self.quality
+
     def _params(self, obj):
-        return obj.aurora.to_params(None if self.quality == "OBJECT" else self.quality)
+        return obj.aurora.to_params(self._quality(obj))
 
     def execute(self, context):
         self._queue = [obj.name for obj in self.targets(context)]
-        self._done, self._failed = 0, []
+        self._done, self._failed, self._warnings = 0, [], []
         if not self.interactive(context):
             while (job := self._next_job()) is not None:
                 baking.run_with_stderr_progress(job, self._queue[0])
@@ -74,7 +77,9 @@ class _BakeQueue(ModalProgress):
                 self._failed.append(f"{obj.name}: {error}")
                 self._queue.pop(0)
                 continue
-            path, job = baking.job_for(aurora_params)
+            # Final voxels from the camera may be too fine to fit: the job then falls back to coarser ones.
+            fit = obj.aurora.voxel_auto and self._quality(obj) == "FINAL"
+            path, job = baking.job_for(aurora_params, fit_memory=fit)
             if job is not None:
                 obj.aurora.bake_status = "baking…"
                 return job
@@ -93,6 +98,9 @@ class _BakeQueue(ModalProgress):
                 obj.aurora.bake_status = f"failed: {job.error}"
         elif obj is not None:
             baking.apply_bake(obj, job.params, job.path, job.stats, job.seconds)
+            fallback = (job.stats or {}).get("fallback")
+            if fallback:
+                self._warnings.append(f"{name}: {fallback['message']}; {baking.keep_fallback(obj, job.params)}")
             self._done += 1
 
     def modal(self, context, event):
@@ -124,6 +132,8 @@ class _BakeQueue(ModalProgress):
         return {"RUNNING_MODAL"}
 
     def _finish(self, context):
+        for message in self._warnings:
+            self.report({"WARNING"}, message)
         for message in self._failed:
             self.report({"ERROR"}, message)
         if self._failed:

@@ -10,6 +10,8 @@ the tests call (docs/architecture.md):
     task order) → :func:`physics.vdb.write_grids`
 
 -   :func:`bake` : run the chain, report progress, honour cancellation, return stats.
+-   :func:`bake_fitting` : :func:`bake`, falling back to coarser voxels while the grids would
+    pass the memory limit (camera-derived voxels for a large frame).
 -   :class:`BakeCancelled` : raised when ``cancel()`` asks to stop; no file is touched.
 """
 
@@ -36,10 +38,29 @@ from .voxels import DEFAULT_MEMORY_LIMIT_MB, SparseGrids, field_aligned_frame
 if TYPE_CHECKING:  # annotations only
     from .camera import View
 
-__all__ = ["bake", "bake_grids", "BakeCancelled", "GRID_FORMAT_VERSION", "SPREAD_THRESHOLD"]
+__all__ = [
+    "bake",
+    "bake_fitting",
+    "bake_grids",
+    "BakeCancelled",
+    "FALLBACK_RUNGS",
+    "FIT_MEMORY_LIMIT_MB",
+    "GRID_FORMAT_VERSION",
+    "SPREAD_THRESHOLD",
+]
 
 GRID_FORMAT_VERSION: int = 1
 """Version of the grid file layout (names, units, metadata keys) written by :func:`bake`."""
+
+FALLBACK_RUNGS: int = 4
+"""Most quarter-octave rungs :func:`bake_fitting` steps the voxel edge up (4: at most twice the
+edge asked for, an eighth of the blocks of a volume, a quarter of those of a sheet)."""
+
+FIT_MEMORY_LIMIT_MB: float = 1024.0
+"""Grid memory limit of bakes at camera-derived voxels (:func:`bake_fitting`, the add-on's *Voxel
+Size from Camera* at Final quality, ``make render``), MB: a bake peaks at about 2.9x its pool (the
+``make render`` bake at 960x540: 446 MB of grids, 1294 MB peak RSS with its worker,
+``bench/converge.py``), so this keeps one under about 3 GB."""
 
 _WRITE_SHARE: float = 0.05
 """Share of the progress bar given to writing the file."""
@@ -323,3 +344,94 @@ def bake(
         "workers": info["workers"],
         "workers_peak_rss_mb": info["workers_peak_rss_mb"],
     }
+
+
+def bake_fitting(
+    params: AuroraParams,
+    path_for: Callable[[AuroraParams], str | os.PathLike],
+    *,
+    max_rungs: int = FALLBACK_RUNGS,
+    memory_limit_mb: float = FIT_MEMORY_LIMIT_MB,
+    progress: Callable[[float, str], None] | None = None,
+    **kwargs: Any,
+) -> tuple[AuroraParams, dict[str, Any]]:
+    """:func:`bake`, stepping the voxel edge up the camera's ladder while the grids pass the limit.
+
+    For voxels derived from a camera (:func:`physics.camera.voxel_size_for_camera`): a large frame
+    asks for voxels whose grids need more than ``memory_limit_mb``. Each refusal
+    (:class:`physics.voxels.GridMemoryError`, raised before the file is touched) is followed by a
+    bake one quarter-octave rung coarser (:func:`physics.camera.coarser_voxel`), up to
+    ``max_rungs`` rungs; the parameters and path of the bake that fits are returned.
+
+    Parameters
+    ----------
+    params
+        The parameters asked for.
+    path_for
+        ``path_for(params)``: where the bake of those parameters goes (e.g. a cache keyed by
+        their hash).
+    max_rungs
+        Most rungs to step up (≥ 0; 0: :func:`bake` alone).
+    memory_limit_mb
+        The grids' memory limit, MB (> 0; default :data:`FIT_MEMORY_LIMIT_MB`).
+    progress
+        As :func:`bake`'s; each attempt reports over the whole of [0, 1].
+    **kwargs
+        Passed on to :func:`bake` (``cancel``, ``workers``, ...).
+
+    Returns
+    -------
+    tuple
+        ``(params, stats)``: the parameters baked (``params`` itself when it fitted) and
+        :func:`bake`'s stats, plus ``fallback``: ``None``, or a dict with ``voxel_size_m`` asked
+        for, ``rungs`` stepped, ``refused`` (one message per refused voxel size) and ``message``
+        (one sentence for the user, naming both voxel sizes and the limit).
+
+    Raises
+    ------
+    physics.voxels.GridMemoryError
+        When the voxel ``max_rungs`` rungs up still does not fit (its message names every voxel
+        size tried).
+    """
+    from .camera import coarser_voxel
+    from .params import with_overrides
+    from .voxels import GridMemoryError
+
+    if isinstance(max_rungs, bool) or not isinstance(max_rungs, int) or max_rungs < 0:
+        raise ValueError(f"max_rungs = {max_rungs!r} is out of range; valid range: an integer >= 0")
+    asked = float(params.grid.voxel_size_m)
+    refused: list[str] = []
+    current = params
+    for rung in range(max_rungs + 1):
+        try:
+            stats = bake(current, path_for(current), progress=progress, memory_limit_mb=memory_limit_mb, **kwargs)
+        except GridMemoryError as error:
+            refused.append(str(error))
+            voxel = float(current.grid.voxel_size_m)
+            coarser = coarser_voxel(voxel, 1) if rung < max_rungs else voxel
+            if coarser <= voxel:  # the last rung, or the ladder's top
+                raise GridMemoryError(
+                    f"voxel_size_m = {asked:g} m and {rung} coarser rung(s) up to {voxel:g} m all need more than "
+                    f"the grids' memory limit of {memory_limit_mb:g} MB; use larger voxels "
+                    "(more Voxel Pixels when they come from the camera) or a smaller frame"
+                ) from error
+            current = with_overrides(current, {"grid.voxel_size_m": coarser})
+            if progress is not None:
+                progress(0.0, f"{voxel:g} m voxels need more than {memory_limit_mb:g} MB: trying {coarser:.0f} m")
+            continue
+        stats["fallback"] = (
+            None
+            if rung == 0
+            else {
+                "voxel_size_m": asked,
+                "rungs": rung,
+                "refused": refused,
+                "message": (
+                    f"{asked:.0f} m voxels need more than the grids' memory limit of {memory_limit_mb:g} MB: "
+                    f"baked at {float(current.grid.voxel_size_m):.0f} m ({rung} quarter-octave rung"
+                    f"{'s' if rung != 1 else ''} coarser)"
+                ),
+            }
+        )
+        return current, stats
+    raise AssertionError("unreachable")  # pragma: no cover

@@ -36,6 +36,8 @@ __all__ = [
     "pixel_angle_rad",
     "nearest_emission_distance_m",
     "voxel_size_for_camera",
+    "coarser_voxel",
+    "pixels_per_voxel_for",
     "View",
 ]
 
@@ -152,6 +154,46 @@ def voxel_size_for_camera(
     footprint = nearest_emission_distance_m(params, camera_m) * pixel_angle * pixels_per_voxel
     snapped = _LADDER_STEP ** math.floor(math.log(max(footprint, 1e-9), _LADDER_STEP))
     return float(min(max(snapped, bounds[0]), bounds[1]))
+
+
+def coarser_voxel(voxel_m: float, rungs: int = 1) -> float:
+    """The voxel edge ``rungs`` quarter-octave rungs up the ladder of :func:`voxel_size_for_camera`.
+
+    ``voxel_m`` is taken at its nearest rung; the result is that rung's power of 2^¼ plus
+    ``rungs``, computed as :func:`voxel_size_for_camera` computes its own (so the same edge is the
+    same float), and at most ``VOXEL_BOUNDS_M[1]``. A bake that the camera's voxels would take past
+    its memory limit falls back up this ladder (:func:`physics.bake.bake_fitting`).
+
+    Examples
+    --------
+    >>> round(coarser_voxel(128.0), 3), round(coarser_voxel(128.0, 2), 3), coarser_voxel(3000.0, 4)
+    (152.219, 181.019, 4000.0)
+    """
+    if isinstance(rungs, bool) or not isinstance(rungs, int) or rungs < 0:
+        raise ValueError(f"rungs = {rungs!r} is out of range; valid range: an integer >= 0")
+    if not (math.isfinite(voxel_m) and voxel_m > 0.0):
+        raise ValueError(f"voxel_m = {voxel_m!r} is out of range; valid range (0, inf) m")
+    exponent = round(math.log(voxel_m, _LADDER_STEP)) + rungs
+    return float(min(_LADDER_STEP**exponent, VOXEL_BOUNDS_M[1]))
+
+
+def pixels_per_voxel_for(params: AuroraParams, camera_m: npt.ArrayLike, pixel_angle: float, voxel_m: float) -> float:
+    """The ``pixels_per_voxel`` for which :func:`voxel_size_for_camera` gives ``voxel_m`` (a ladder rung).
+
+    The middle of the rung's range (in log), so a value stored in float32 (a Blender property)
+    still snaps to the same rung.
+
+    Examples
+    --------
+    >>> from physics.params import load_preset
+    >>> curtain, angle = load_preset("folded_curtain"), pixel_angle_rad(16.0, 36.0, 1920)
+    >>> pixels = pixels_per_voxel_for(curtain, (0.0, 0.0, 2.0), angle, coarser_voxel(128.0, 2))
+    >>> voxel_size_for_camera(curtain, (0.0, 0.0, 2.0), angle, pixels) == coarser_voxel(128.0, 2)
+    True
+    """
+    footprint = nearest_emission_distance_m(params, camera_m) * pixel_angle
+    exponent = round(math.log(voxel_m, _LADDER_STEP))
+    return float(_LADDER_STEP ** (exponent + 0.5) / footprint)
 
 
 class View:

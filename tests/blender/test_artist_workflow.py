@@ -88,6 +88,38 @@ def test_voxel_size_from_the_camera_follows_resolution_and_voxel_pixels(addon):
     assert obj.aurora.to_params().grid.voxel_size_m == obj.aurora.voxel_size_m
 
 
+def test_a_camera_final_bake_past_the_memory_limit_falls_back_a_rung_and_its_settings_follow(addon, monkeypatch):
+    camera, physics_bake = module(addon, "physics.camera"), module(addon, "physics.bake")
+    assert bpy.ops.aurora.build_scene() == {"FINISHED"}
+    obj = add()
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 240, 135, 100
+    obj.aurora.voxel_auto = True
+    asked = obj.aurora.to_params("FINAL")
+    fallback = camera.coarser_voxel(asked.grid.voxel_size_m, 1)
+    coarse = module(addon, "physics.params").with_overrides(asked, {"grid.voxel_size_m": fallback})
+    n_asked, n_coarse = (physics_bake.bake_grids(p, workers=1)[0].n_blocks for p in (asked, coarse))
+    assert n_asked > n_coarse
+    block_mb = 3 * 512 * 4 / 1e6
+    monkeypatch.setattr(physics_bake, "FIT_MEMORY_LIMIT_MB", 0.5 * (n_asked + n_coarse) * block_mb)
+    pixels_before = obj.aurora.voxel_pixels
+    assert bpy.ops.aurora.bake(quality="FINAL") == {"FINISHED"}  # a warning, not a failure
+    # The bake that fitted is loaded, and the settings now give it: Voxel Pixels moved up one rung.
+    assert obj.aurora.voxel_pixels > pixels_before
+    now = obj.aurora.to_params("FINAL")
+    assert (
+        now.grid.voxel_size_m == fallback
+        and obj.aurora.parameter_hash == now.parameter_hash() == coarse.parameter_hash()
+    )
+    assert obj.aurora.bake_status.startswith("baked in") and obj.data.grids.load()
+    assert bpy.ops.aurora.bake(quality="FINAL") == {"FINISHED"}
+    assert obj.aurora.bake_status == "cached bake reused"
+    # Without Voxel Size from Camera the limit is the bake's own: nothing falls back.
+    obj.aurora.voxel_auto = False
+    assert bpy.ops.aurora.bake(quality="FINAL") == {"FINISHED"}
+    assert obj.aurora.to_params("FINAL").grid.voxel_size_m == obj.aurora.voxel_size_m
+
+
 def test_bake_twice_reuses_the_cache_and_new_settings_bake_anew(addon):
     obj = add()
     first_file = obj.data.filepath
