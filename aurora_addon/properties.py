@@ -245,8 +245,9 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
             name="Voxel Size from Camera",
             description="Set the voxel edge from the scene camera's pixel footprint at the nearest emission "
             "(Voxel Pixels footprints, snapped to quarter octaves, 100 m - 4 km), in field-aligned grids "
-            "whose voxels are 4 times longer along the magnetic field; a Final bake whose grids would need "
-            "more than 1 GB bakes up to four quarter octaves coarser and raises Voxel Pixels to match",
+            "whose voxels are 4 times longer along the magnetic field; a Final bake whose grids would pass "
+            "the camera bakes' memory limit bakes up to four quarter octaves coarser and raises Voxel Pixels "
+            "to match",
             default=False,
             update=_on_setting_changed,
         ),

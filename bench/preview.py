@@ -9,7 +9,8 @@ The preview pools start points closer than half a preview voxel along each layer
 (``beams.pool_spacing_voxels``, :data:`physics.quality.PREVIEW_POOL_SPACING_VOXELS`); the row
 ``PREVIEW_EVERY_POINT`` times the same preview from every start point, and the error columns say
 what the pooling costs: the relative L2 difference of the images (``physics.lineofsight``, no
-render noise, the ``make render`` camera at ``--width`` px) of the pooled and the unpooled
+render noise, the ``make render`` camera at ``--width`` px, splatted on a lattice of one pixel
+footprint) of the pooled and the unpooled
 preview (the same beam stream), beside the unpooled preview's own beam noise (two streams) and its
 difference from the final bake (what a preview gives up anyway: 4x voxels, no spread).
 
@@ -52,18 +53,39 @@ def settings(base, name: str):
 def image_errors(base, width: int) -> dict[str, float]:
     """Relative L2 image differences (module notes) at the ``make render`` camera, ``width`` px."""
     import numpy as np
-    from voxel_error import CAMERA_M, LENS_MM, SENSOR_MM, beam_noise, image
+    from voxel_error import CAMERA_M, LENS_MM, PITCH_DEG, SENSOR_MM, beam_noise, rgb_weights, with_stream
 
     from physics.camera import nearest_emission_distance_m, pixel_angle_rad
+    from physics.lineofsight import camera_basis, splat_image_rayleigh
 
+    # One splat lattice point per pixel footprint at the nearest emission (the previews' voxels
+    # are two footprints): the same lattice and blur for every image compared.
     footprint = nearest_emission_distance_m(base, CAMERA_M) * pixel_angle_rad(LENS_MM, SENSOR_MM, width)
+    forward, up = camera_basis(PITCH_DEG)
+
+    def image(p, stream):
+        with with_stream(stream):
+            grids, _ = bake.bake_grids(p)
+        per_line = splat_image_rayleigh(
+            grids,
+            CAMERA_M,
+            width,
+            round(width * 9 / 16),
+            LENS_MM,
+            SENSOR_MM,
+            forward,
+            up,
+            lattice_m=footprint,
+            blur_m=0.6 * footprint,
+        )
+        return per_line @ rgb_weights()
 
     def rel(a, b):
         return float(np.linalg.norm(a - b) / np.linalg.norm(b))
 
-    unpooled = [image(settings(base, UNPOOLED), width, stream, footprint) for stream in (0, 1)]
-    pooled = image(settings(base, "PREVIEW"), width, 0, footprint)
-    final = image(base, width, 0, footprint)
+    unpooled = [image(settings(base, UNPOOLED), stream) for stream in (0, 1)]
+    pooled = image(settings(base, "PREVIEW"), 0)
+    final = image(base, 0)
     return {
         "pooling_vs_every_point": rel(pooled, unpooled[0]),
         "every_point_beam_noise": beam_noise(unpooled),

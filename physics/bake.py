@@ -56,11 +56,12 @@ FALLBACK_RUNGS: int = 4
 """Most quarter-octave rungs :func:`bake_fitting` steps the voxel edge up (4: at most twice the
 edge asked for, an eighth of the blocks of a volume, a quarter of those of a sheet)."""
 
-FIT_MEMORY_LIMIT_MB: float = 1024.0
+FIT_MEMORY_LIMIT_MB: float = 640.0
 """Grid memory limit of bakes at camera-derived voxels (:func:`bake_fitting`, the add-on's *Voxel
-Size from Camera* at Final quality, ``make render``), MB: a bake peaks at about 2.9x its pool (the
-``make render`` bake at 960x540: 446 MB of grids, 1294 MB peak RSS with its worker,
-``bench/converge.py``), so this keeps one under about 3 GB."""
+Size from Camera* at Final quality, ``make render``), MB, to keep such a bake under about 3 GB of
+RAM: ``bench/camera_fit.py`` measured the default preset's peak RSS (bake process plus its worker)
+at 3.0x its pool at 960x540 (446 MB of grids, 1327 MB) and 4.4x at 1920x1080 after two refused
+rungs at a 1024 MB limit (1027 MB of grids at 181 m, 4548 MB)."""
 
 _WRITE_SHARE: float = 0.05
 """Share of the progress bar given to writing the file."""
