@@ -4,7 +4,8 @@ sky, where the scene has one), the aurora's light on the snow, and the forest's 
 build time for 1,000 and 10,000 trees.
 
 Scenes (the default folded curtain, baked as ``make render`` bakes it: final quality, voxels from
-the camera's pixel footprint; the default 14 mm camera):
+the camera's pixel footprint, or with ``--preset-voxels`` the preset's own, as
+``render.py --preset-voxels``; the default 14 mm camera):
 
 -   ``aurora only``: open tundra (bare snow hills) under a uniform night sky, no stars;
 -   ``forest``: the boreal forest under the same uniform sky, no stars;
@@ -116,6 +117,10 @@ PRODUCT_SETTINGS = (
 """The Cycles settings of the picture ``make render`` writes that the bench's raw renders turn off."""
 
 
+PRESET_VOXELS = False
+"""Bake at the preset's own voxels (``render.py --preset-voxels``) instead of the camera's: ``--preset-voxels``."""
+
+
 def scene_for(kind, size, folder):
     """One of the three scenes, built as ``scripts/render.py`` builds the default scene: the frame's
     size first, the aurora added at preview and baked at final quality with the camera's voxels,
@@ -132,9 +137,12 @@ def scene_for(kind, size, folder):
         uniform_sky(scene)
     scene.render.resolution_x, scene.render.resolution_y = size
     scene.render.resolution_percentage = 100
-    assert bpy.ops.aurora.add(preset="folded_curtain", quality="PREVIEW") == {"FINISHED"}
-    bpy.context.active_object.aurora.voxel_auto = True  # render.py's final quality: voxels from the camera
-    assert bpy.ops.aurora.bake(quality="FINAL") == {"FINISHED"}
+    if PRESET_VOXELS:
+        assert bpy.ops.aurora.add(preset="folded_curtain") == {"FINISHED"}
+    else:
+        assert bpy.ops.aurora.add(preset="folded_curtain", quality="PREVIEW") == {"FINISHED"}
+        bpy.context.active_object.aurora.voxel_auto = True  # render.py's final quality: voxels from the camera
+        assert bpy.ops.aurora.bake(quality="FINAL") == {"FINISHED"}
     if kind == "default":
         assert bpy.ops.aurora.add_star_sky() == {"FINISHED"}  # star disks sized for this resolution, as render.py
     assert bpy.ops.aurora.exposure_rig() == {"FINISHED"}  # the view a user sees (render.py does the same)
@@ -424,7 +432,7 @@ def section(result) -> str:
         "",
         f"`make bench-landscape` (`bench/landscape.py`), {size[0]}×{size[1]}, Cycles CPU, "
         f"{result['machine']}, load average {result.get('load_average', '?')} (1 min, at the start and end). "
-        f"Command: `{result.get('command', '?')}`. {result['note']}",
+        f"Command: `{result.get('command', '?').split(' --note ')[0]}`. {result['note']}",
         "",
         "Render time and noise against samples. Error against each scene's own "
         f"{result['reference_samples']}-sample reference (two seeds averaged, no denoiser), less that "
@@ -486,22 +494,59 @@ def section(result) -> str:
             f"{row['rss_growth_mb']:.0f} | {row['instanced_triangles']:,} | "
             f"{row['realized_triangles']:,} |"
         )
-    default = sweeps.get("default")
-    if default is not None:
-        per_sample = ", ".join(
-            f"{d[2] / a[2]:.2f}× ({d[1]} spp)"
-            for a, d in zip(sweeps["aurora only"]["rows"], default["rows"])
-            if a[1] == d[1]
-        )
-        lines += [
-            "",
-            "In the linear measure the default scene's error is its stars' (each a disk of a pixel or two, "
-            "10³–10⁴× the sky, whose coverage a pixel's few samples estimate), so it says little about "
-            "the picture; the display measure weighs a star's noise as the screen shows it. At equal "
-            f"samples (raw) the default scene takes {per_sample} the aurora-only time.",
-        ]
+    lines += _equal_samples(sweeps)
     lines += ["", MARK_END]
     return "\n".join(lines)
+
+
+def _at_equal_samples(sweeps, kind, key):
+    """(samples, time ratio, this scene's row, the aurora-only row) at each sample count both have."""
+    base = {r[1]: r for r in sweeps["aurora only"].get(key, [])}
+    return [(r[1], r[2] / base[r[1]][2], r, base[r[1]]) for r in sweeps[kind].get(key, []) if r[1] in base]
+
+
+def _error_text(sweep, row, metric):
+    """A corrected error, or "within the reference's noise" where the floor holds most of it."""
+    column = METRICS[metric][0]
+    floor = reference_floor(sweep, metric)
+    if FLOOR_SHARE * row[column] ** 2 < floor**2:
+        return f"≤ {row[column]:.4f} (within the reference's noise)"
+    return f"{corrected(row[column], floor):.4f}"
+
+
+def _equal_samples(sweeps):
+    """Paragraphs on the scenes at equal samples: time per sample, and the product's picture."""
+    lines = []
+    for kind in [k for k in sweeps if k != "aurora only"]:
+        raw = _at_equal_samples(sweeps, kind, "rows")
+        if raw:
+            per_sample = ", ".join(f"{ratio:.2f}× ({n} spp)" for n, ratio, _, _ in raw)
+            lines += ["", f"At equal samples (raw) the {kind} scene takes {per_sample} the aurora-only time."]
+        product = _at_equal_samples(sweeps, kind, "product")
+        for n, ratio, row, base in product:
+            lines += [
+                "",
+                f"At the product's settings and {n} samples the {kind} scene takes {ratio:.2f}× the aurora-only "
+                f"time; display error {_error_text(sweeps[kind], row, 'display')} against "
+                f"{_error_text(sweeps['aurora only'], base, 'display')}, linear "
+                f"{_error_text(sweeps[kind], row, 'linear')} against "
+                f"{_error_text(sweeps['aurora only'], base, 'linear')} (aurora only).",
+            ]
+    forest, default = sweeps.get("forest"), sweeps.get("default")
+    if forest is not None and default is not None:
+        top = max((r[1] for r in default["rows"]), default=None)
+        pair = [(f, d) for f in forest["rows"] for d in default["rows"] if f[1] == d[1] == top]
+        if pair:
+            f, d = pair[0]
+            fl = (reference_floor(forest, "linear"), reference_floor(default, "linear"))
+            fd = (reference_floor(forest, "display"), reference_floor(default, "display"))
+            lines += [
+                "",
+                f"The star sky's own share, raw at {top} samples: the default scene's linear error is "
+                f"{corrected(d[3], fl[1]) / corrected(f[3], fl[0]):.2f}× the forest's and its display error "
+                f"{corrected(d[4], fd[1]) / corrected(f[4], fd[0]):.2f}×.",
+            ]
+    return lines
 
 
 def write_docs(result):
@@ -519,6 +564,19 @@ def equal_error(sweeps):
     return {f"{t} {m}": ratios(sweeps, m, t) for t, m in _measures(sweeps)}
 
 
+def _without_note(argv):
+    """The command-line arguments less ``--note`` and its sentence (the docs print the note apart)."""
+    out, skip = [], False
+    for arg in argv:
+        if skip:
+            skip = False
+        elif arg == "--note":
+            skip = True
+        elif not arg.startswith("--note="):
+            out.append(arg)
+    return out
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="960x540")
@@ -530,6 +588,11 @@ def main(argv=None) -> int:
         "--product-samples",
         default=",".join(str(n) for n in PRODUCT_SAMPLES),
         help="sample counts of the sweep at make render's own Cycles settings ('' for none)",
+    )
+    parser.add_argument(
+        "--preset-voxels",
+        action="store_true",
+        help="bake at the preset's voxels (render.py --preset-voxels), not the camera's (make render's default)",
     )
     parser.add_argument("--trees", default="1000,10000")
     parser.add_argument("--light-samples", type=int, default=8, help="samples of the aurora-light renders")
@@ -550,6 +613,8 @@ def main(argv=None) -> int:
         result["equal_error"] = equal_error(result["sweeps"])
         write_docs(result)
         return 0
+    global PRESET_VOXELS
+    PRESET_VOXELS = args.preset_voxels
     load_start = os.getloadavg()[0]
     blender()
     render_speed.install()
@@ -563,10 +628,11 @@ def main(argv=None) -> int:
     result = {
         "size": size,
         "reference_samples": args.reference_samples,
+        "voxels": "preset" if args.preset_voxels else "camera",
         "sky": has_sky(),
         "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Blender {bpy.app.version_string}",
         "load_average": f"{load_start:.1f} / {os.getloadavg()[0]:.1f}",
-        "command": "python bench/landscape.py " + " ".join(argv if argv is not None else sys.argv[1:]),
+        "command": "python bench/landscape.py " + " ".join(_without_note(argv if argv is not None else sys.argv[1:])),
         "note": args.note,
         "sweeps": sweeps,
         "equal_error": equal_error(sweeps),
