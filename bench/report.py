@@ -137,7 +137,41 @@ def readme_section() -> str:
             + ",",
             "  and bake time against image error for voxel size (camera-derived included), beams and time samples.",
         ]
-    runs = [speed, floor, preview, light, weighting, memory] + ([render] if render is not None else [])
+    try:
+        fit = load("camera_fit")
+    except FileNotFoundError:
+        fit = None
+    if fit is not None:
+        lines.append(
+            "- `bench/camera_fit.py` (run by hand): the default preset at the `make render` camera's own voxels "
+            "(Final, *Voxel Size from Camera*):"
+        )
+        for width, row in sorted(fit["figures"]["widths"].items(), key=lambda item: int(item[0])):
+            b = row["bake"]
+            if "refused" in b:
+                text = f"refused past {b['memory_limit_mb']:g} MB of grids"
+            else:
+                rungs = f" ({b['rungs']} rung{'s' if b['rungs'] != 1 else ''} coarser)" if b["rungs"] else ""
+                text = (
+                    f"baked at {b['voxel_baked_m']:.0f} m{rungs} in {b['seconds']:.1f} s "
+                    f"(pool {b['pool_mb']:.0f} MB, peak {b['peak_rss_mb']:.0f} MB, grid limit {b['memory_limit_mb']:g} MB)"
+                )
+            lines.append(
+                f"  - at {width} px the camera asks {row['voxel_asked_m']:.0f} m × {row['along_field']:g} along B: {text}"
+            )
+            if "lines" in row:
+                ln = row["lines"]
+                lines[-1] += (
+                    f"; at the voxel asked the shared pool holds {ln['pool_mb_shared']:.0f} MB, per-line blocks would hold "
+                    f"{ln['pool_mb_per_line']:.0f} MB ({ln['saving']:.0%} less: 427.8/557.7/630.0 nm light "
+                    f"{'/'.join(str(n) for n in ln['blocks_per_line'])} of {ln['blocks_union']} blocks)"
+                )
+            lines[-1] += "."
+    runs = (
+        [speed, floor, preview, light, weighting, memory]
+        + ([render] if render is not None else [])
+        + ([fit] if fit is not None else [])
+    )
     lines += [
         "- `make bench-voxel` adds the voxel size's image error without render or beam noise to",
         "  [`docs/performance.md`](docs/performance.md) (`physics.lineofsight` images of the bakes, two beam",
