@@ -58,10 +58,12 @@ edge asked for, an eighth of the blocks of a volume, a quarter of those of a she
 
 FIT_MEMORY_LIMIT_MB: float = 640.0
 """Grid memory limit of bakes at camera-derived voxels (:func:`bake_fitting`, the add-on's *Voxel
-Size from Camera* at Final quality, ``make render``), MB, to keep such a bake under about 3 GB of
-RAM: ``bench/camera_fit.py`` measured the default preset's peak RSS (bake process plus its worker)
-at 3.0x its pool at 960x540 (446 MB of grids, 1327 MB) and 4.4x at 1920x1080 after two refused
-rungs at a 1024 MB limit (1027 MB of grids at 181 m, 4548 MB)."""
+Size from Camera* at Final quality, ``make render``), MB. ``bench/camera_fit.py`` measured the
+default preset's peak RSS (bake process plus its largest worker): 1281 MB at 960x540 (446 MB of
+grids at the camera's 256 m: fits); at 1920x1080 the camera's 128 m need 2260 MB of grids, and the
+bake lands 3 rungs coarser at 215 m (642 MB) with a 3610 MB peak (4548 MB at 181 m under a
+1024 MB limit). The peak there is not the pool alone: lowering the limit further would push the
+960 px picture off its converged voxel."""
 
 _WRITE_SHARE: float = 0.05
 """Share of the progress bar given to writing the file."""
