@@ -281,11 +281,11 @@ class _ExpectedPower:
         """Per step (t_lo, t_hi] (float64, t_hi unclipped), the deflection point's power / P_b."""
         out = np.multiply(np.subtract(t_hi, t_lo), self.c)
         end = t_hi >= 1.0
-        out[end] = 0.0  # w = 0 from t = 1 on
         if self.dl == 0.0:  # t_max = 1: the step that reaches 1 takes the rest from its start
-            out[end] += np.maximum(1.0 - t_lo[end], 0.0)
+            out[end] = np.maximum(1.0 - t_lo[end], 0.0)
             return out
-        tail = np.flatnonzero((t_hi > self.a).reshape(-1))
+        out[end] = 0.0  # w = 0 from t = 1 on
+        tail = np.flatnonzero(t_hi > self.a)
         if tail.size:
             lo, hi = t_lo.reshape(-1)[tail], t_hi.reshape(-1)[tail]
             flat = out.reshape(-1)
@@ -1081,14 +1081,22 @@ class _BlockWalk:
         d, ip, ia, ib, table, ka, kb = self.frame
         # Step bounds in t, float64 (integer sums times the unit); the last step passes t = 1.
         t_hi = np.multiply(cs, self.unit, out=scratch.get("t_hi", np.float64, (na, S)))
-        t_lo = np.subtract(cs, k, out=scratch.get("t_lo", cs.dtype, (na, S)))
-        t_lo = np.multiply(t_lo, self.unit, out=scratch.get("t_lo64", np.float64, (na, S)))
+        t_lo = np.subtract(cs, k, out=scratch.get("t_lo", np.float64, (na, S)))  # exact: sums < 2^53
+        t_lo *= self.unit
         # The deflection point's power, shared by its m nodes (padding past the end: zero).
         power = dest["power"].reshape(na, S, m)
         power[...] = (self.expected_power(t_lo, t_hi) * (cols["p_beam"] / m))[..., None]
-        np.minimum(t_hi, 1.0, out=t_hi)  # the last point sits at t = 1
-        np.minimum(t_lo, 1.0, out=t_lo)
-        span = np.subtract(t_hi, t_lo, out=scratch.get("span", np.float64, (na, S)))
+        np.minimum(t_hi, 1.0, out=t_hi)  # the last point sits at t = 1 (every step starts below it)
+        # sin(theta) at the step's end, theta = alpha - t_hi dalpha (to theta^5/120), for the lateral lengths
+        th = scratch.get("th", f32, (na, S))
+        th[...] = t_hi
+        th *= self.neg_dalpha
+        th += self.alpha32
+        sq = np.multiply(th, th, out=scratch.get("sq", f32, (na, S)))
+        sq *= f32(-1.0 / 6.0)
+        sq += f32(1.0)
+        th *= sq
+        span = np.subtract(t_hi, t_lo, out=t_hi)  # t_hi is spent
         # The m nodes tile the point's step, at the midpoints of m equal parts moved on by dt/3: the
         # literal walk emits the energy lost over a step at the step's end, on average dt/3 (in t)
         # past where it was lost (E[dt^2] / (2 E[dt]) for steps dt xi), so the nodes keep the
@@ -1103,7 +1111,8 @@ class _BlockWalk:
         t32 = dest["t"].reshape(na, S, m)
         t32[...] = tn
         # Along-field distance s = L (t - c(t)) at the nodes.
-        s = np.multiply(tn.reshape(na, S * m), cols["L"], out=scratch.get("s", np.float64, shape))
+        s = tn.reshape(shape)  # tn is spent once t32 holds it
+        s *= cols["L"]
         c = scratch.get("c", f32, shape)
         tf = t32.reshape(shape)
         if self.poly:
@@ -1114,20 +1123,12 @@ class _BlockWalk:
             c *= cols["L32"]
             s -= c
         # Lateral step lengths m_i = L (t_hi - t_lo) sin(theta(t_hi)), their running sum of squares.
-        th = scratch.get("th", f32, (na, S))
-        th[...] = t_hi
-        th *= self.neg_dalpha
-        th += self.alpha32
-        sq = np.multiply(th, th, out=scratch.get("sq", f32, (na, S)))
-        sq *= f32(-1.0 / 6.0)
-        sq += f32(1.0)
-        th *= sq  # sin(theta), to theta^5/120
-        mi = scratch.get("mi", f32, (na, S))
+        mi = sq  # sq is spent: its array takes m_i, m_i^2, then their running sum
         mi[...] = span
         mi *= cols["L32"]
         mi *= th
         np.multiply(mi, mi, out=mi)  # m_i^2
-        var = np.cumsum(mi, axis=1, out=scratch.get("var", f32, (na, S)))
+        var = np.cumsum(mi, axis=1, out=mi)
         if not steps.first:
             var += self.var_carry[active, None]
         if cont.size:
@@ -1140,7 +1141,8 @@ class _BlockWalk:
         sig = sigma.reshape(shape)
         # Pairs of consecutive nodes share z = R e^{i psi} from the beam's shifted R2 lattice, +z and -z.
         n_pairs = S * m // 2
-        pairs = np.arange(self.steps_done * m // 2, self.steps_done * m // 2 + n_pairs, dtype=np.float64)
+        first_pair = self.steps_done * m // 2  # steps_done is a sum of even round lengths
+        pairs = np.arange(first_pair, first_pair + n_pairs)  # (times a float generator: float64 phases)
         lattice = self.lattice[active]
         z = scratch.get("z", np.complex64, (na, n_pairs))
         phase = scratch.get("phase", np.float64, (na, n_pairs))
@@ -1159,15 +1161,13 @@ class _BlockWalk:
                 np.take(out_table, index, out=radius, mode="clip")
         z.real *= radius
         z.imag *= radius
-        lat = np.repeat(z, 2, axis=1) if m * S > 0 else z
+        lat = np.repeat(z, 2, axis=1)
         sign = _pair_sign(S * m)
         sig *= sign
         lat.real *= sig
         lat.imag *= sig
         la, lb = lat.real, lat.imag
-        _place_positions(
-            dest, shape, s, self.frame, cols, la, lb, scratch.get("lp", f32, shape), scratch.get("lp_b", f32, shape)
-        )
+        _place_positions(dest, shape, s, self.frame, cols, la, lb, c, sig)  # c and sig are spent
 
     # -- stage 4 -------------------------------------------------------------------------
     def compact(self, steps: _Steps, dest: dict[str, np.ndarray], out: dict[str, np.ndarray]) -> None:
