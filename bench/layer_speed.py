@@ -279,7 +279,8 @@ def section(result) -> str:
                 f"tent's σ; k = 1: the voxel centres, σ {entry['voxel_blur']:g} Δ; the layer uses k = "
                 f"{entry['subdivision']}), error against the same reference and seconds in this process: "
                 + ", ".join(sweep_text(entry, row) for row in entry["subdivision_sweep"])
-                + ".",
+                + "."
+                + convergence_text(entry),
             ]
         elif entry.get("blur_sweep"):
             lines += [
@@ -353,6 +354,22 @@ def sweep_text(entry, row) -> str:
     return f"{text} (Cycles at that error {at:.0f} s{', extrapolated' if extrapolated else ''}: {at / row['seconds']:.1f}×)"
 
 
+def convergence_text(entry) -> str:
+    """How Cycles' error falls with its samples over the last two counts timed, and what that makes
+    of its time at a lower error (the extrapolation's own slope)."""
+    rows = sorted(entry["cycles"], key=lambda r: r["samples"])[-2:]
+    if len(rows) < 2 or min(r["error"] for r in rows) <= 0:
+        return ""
+    (a, b) = rows
+    slope = math.log(b["error"] / a["error"]) / math.log(b["samples"] / a["samples"])
+    time_slope = math.log(b["error"] / a["error"]) / math.log(b["seconds"] / a["seconds"])
+    return (
+        f" Cycles' error fell as samples^{slope:.2f} from {a['samples']} to {b['samples']} spp (its sampler is "
+        f"quasi-random), so its time at equal error grows as error^{1 / time_slope:.2f}, not error^-2: a "
+        "smaller layer error buys less Cycles time than a Monte Carlo rate would say."
+    )
+
+
 def load_note(result) -> str:
     """What the load averages say: only the load at the start tells of other work, since the end's
     includes the bench's own renders (Cycles on every core, the layer's worker processes)."""
@@ -363,7 +380,10 @@ def load_note(result) -> str:
     if start < 1.0:
         own = "" if end < 1.0 else f"; the {end} at the end counts the bench's own renders, which use every core"
         return f": idle at the start{own}"
-    return ": other work was running at the start, so every time is inflated, Cycles' and the layer's alike"
+    return (
+        ": a one-minute average, so the start's counts work that ran in the minute before the bench or beside it, "
+        "and every time may be inflated, Cycles' and the layer's alike"
+    )
 
 
 def write_doc(result) -> None:
