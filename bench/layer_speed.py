@@ -155,9 +155,10 @@ def measure(addon, size, reference_samples, folder, samples_list=SAMPLES):
     # The layer's error and seconds against the same reference at several subdivisions
     # (physics.forward.FOOTPRINT_SUBDIVISION; k = 1: each voxel centre a Gaussian of VOXEL_BLUR).
     forward = importlib.import_module("bl_ext.user_default.aurora_borealis.physics.forward")
-    chosen = forward.FOOTPRINT_SUBDIVISION
+    chosen, threshold = forward.FOOTPRINT_SUBDIVISION, forward.SUBDIVIDE_FROM_PX
     sweep = []
     try:
+        forward.SUBDIVIDE_FROM_PX = 0.0  # every k as such, whatever the voxels' size in the image
         for k in SUBDIVISIONS:
             forward.FOOTPRINT_SUBDIVISION = k
             start = time.perf_counter()
@@ -166,7 +167,7 @@ def measure(addon, size, reference_samples, folder, samples_list=SAMPLES):
             sweep.append({"subdivision": k, "seconds": seconds, "error": error(pixels, reference, noise2)})
             print(f"{size[0]}x{size[1]} layer, k = {k}: {seconds:6.2f} s, error {sweep[-1]['error']:.4f}", flush=True)
     finally:
-        forward.FOOTPRINT_SUBDIVISION = chosen
+        forward.FOOTPRINT_SUBDIVISION, forward.SUBDIVIDE_FROM_PX = chosen, threshold
     layer_rows = []
     for key, (workers, pixels, seconds) in runs.items():
         e = error(pixels, reference, noise2)
@@ -189,7 +190,10 @@ def measure(addon, size, reference_samples, folder, samples_list=SAMPLES):
             flush=True,
         )
     voxel, centres, _ = vdb.read_lit(inputs.volumes[0][1])
+    _, _, scale, visible = inputs.camera.project(centres)
     return {
+        "voxel_px": [float(np.min(scale[visible]) * voxel), float(np.max(scale[visible]) * voxel)],
+        "subdivide_from_px": threshold,
         "size": list(size),
         "voxel_size_m": voxel,
         "lit_voxels": int(centres.shape[0]),
@@ -276,8 +280,8 @@ def section(result) -> str:
                 "",
                 f"The layer at {entry['size'][0]}×{entry['size'][1]} by its subdivision k (the splatted points are "
                 "the trilinear field on the lattice of Δ/k through the voxel centres, each a Gaussian of the Δ/k "
-                f"tent's σ; k = 1: the voxel centres, σ {entry['voxel_blur']:g} Δ; the layer uses k = "
-                f"{entry['subdivision']}), error against the same reference and seconds in this process: "
+                f"tent's σ; k = 1: the voxel centres, σ {entry['voxel_blur']:g} Δ; {uses_text(entry)}), error "
+                "against the same reference and seconds in this process: "
                 + ", ".join(sweep_text(entry, row) for row in entry["subdivision_sweep"])
                 + "."
                 + convergence_text(entry),
@@ -352,6 +356,18 @@ def sweep_text(entry, row) -> str:
     if at is None:
         return text
     return f"{text} (Cycles at that error {at:.0f} s{', extrapolated' if extrapolated else ''}: {at / row['seconds']:.1f}×)"
+
+
+def uses_text(entry) -> str:
+    """Which k the layer's own rows above used."""
+    if "subdivide_from_px" not in entry:
+        return f"the layer uses k = {entry['subdivision']}"
+    lo, hi = entry["voxel_px"]
+    k = entry["subdivision"] if hi >= entry["subdivide_from_px"] else 1
+    return (
+        f"the layer uses k = {entry['subdivision']} where a voxel images {entry['subdivide_from_px']:g} px or more "
+        f"and k = 1 below; here the voxels image at {lo:.2f}-{hi:.2f} px, so its rows above are k = {k}"
+    )
 
 
 def convergence_text(entry) -> str:

@@ -7,11 +7,12 @@ composites the result between a background and a foreground mask (§5). Here the
 grids' trilinear field (what Cycles samples) on a lattice, and each lattice point's photons go
 to the pixels as the exact box-filter integral of a small Gaussian (EWA splatting,
 :cite:`Zwicker2001`), so a pixel holds its mean brightness over the pixel, without the sampling
-noise of a ray tracer. By default the lattice is that of spacing Δ/2 through the voxel centres
-(:data:`FOOTPRINT_SUBDIVISION`), on whose cells the trilinear field is itself trilinear, so its
-points' Δ/2 tents rebuild the field exactly and a Gaussian stands in only for those small tents:
-the splats then have the footprint of the trilinear voxels that Cycles ray-marches, not just its
-second moments:
+noise of a ray tracer. Where a voxel images a pixel or more (:data:`SUBDIVIDE_FROM_PX`) the
+lattice is that of spacing Δ/3 through the voxel centres (:data:`FOOTPRINT_SUBDIVISION`), on whose
+cells the trilinear field is itself trilinear, so its points' Δ/3 tents rebuild the field exactly
+and a Gaussian stands in only for those small tents: the splats then have the footprint of the
+trilinear voxels that Cycles ray-marches, not just its second moments. Smaller voxels are splatted
+at their centres:
 
     pixel mean column brightness [R] = 10⁻⁶ Ω_p⁻¹ Σ_points N_point / r²      (N photons s⁻¹, r cm)
 
@@ -89,24 +90,29 @@ LATTICE_BLUR: float = 0.6
 (k > 1), where the points carry the tent-weighted field: a lattice of such Gaussians sums to a flat
 field within 0.2 %."""
 
-FOOTPRINT_SUBDIVISION: int = 2
-"""Default subdivision k of cubic grids: the splatted points are the trilinear field on the lattice
-of spacing Δ/k through the voxel centres (:func:`_subdivide`). The trilinear field is trilinear on
-every Δ/k sub-cell of such a lattice, so the Δ/k tents of those points rebuild it exactly; each
-point carries a Gaussian of the Δ/k tent's own σ (:data:`SUBDIVIDED_BLUR`), so the kernel whose
-shape the Gaussian only approximates is k times smaller than the voxel's. Against converged Cycles
-(``bench/layer_speed.py``) k = 2 cuts the layer's error about threefold for some 8-12 times the
-points (k³ per lit voxel, plus the lattice's boundary around a thin sheet)."""
+FOOTPRINT_SUBDIVISION: int = 3
+"""Subdivision k of cubic grids whose voxels image at least :data:`SUBDIVIDE_FROM_PX` across: the
+splatted points are the trilinear field on the lattice of spacing Δ/k through the voxel centres
+(:func:`_subdivide`). The trilinear field is trilinear on every Δ/k sub-cell of such a lattice, so
+the Δ/k tents of those points rebuild it exactly; each point carries a Gaussian of the Δ/k tent's
+own σ (:data:`SUBDIVIDED_BLUR`), so the kernel whose shape the Gaussian only approximates is k
+times smaller than the voxel's. ``bench/layer_speed.py`` (docs/performance.md) measured the default
+aurora at 1.4 px per voxel (960×540) against converged Cycles, in one process: k = 1, 2, 3 gave
+0.75, 0.25 and 0.06 % error in 1.4, 7.8 and 31 s, 20×, 14× and 22× Cycles' time at those errors;
+at 0.7 px per voxel (480×270) 28.8×, 19.6× and 20.3×: k = 2 is neither the fast nor the exact
+choice, so the layer takes k = 1 below a pixel and k = 3 from a pixel."""
 
 SUBDIVIDED_BLUR: float = 1.0 / math.sqrt(6.0)
 """σ of each subdivided lattice point's Gaussian, in lattice spacings: the tent's own σ, s/√6."""
 
-SUBDIVIDE_FROM_PX: float = 0.25
-"""A chunk of voxels is subdivided only when one of them images at least this many pixels across
-(``scale`` × Δ); smaller voxels keep their centres and :data:`VOXEL_BLUR`. A lone voxel's image
-differs from its exact box-filtered footprint by 7.1 %, 1.6 % and 0.6 % at 3.4, 0.83 and 0.42 px
-with the voxel-centre Gaussian, 1.4 %, 0.4 % and 0.1 % subdivided; below a quarter pixel the pixel
-box hides the shape, and subdividing costs some 6× the time for nothing."""
+SUBDIVIDE_FROM_PX: float = 1.0
+"""A chunk of voxels is subdivided (:data:`FOOTPRINT_SUBDIVISION`) only when one of them images at
+least this many pixels across (``scale`` × Δ); smaller voxels keep their centres and
+:data:`VOXEL_BLUR`, whose shape error the pixel box then mostly hides. A lone voxel's image differs
+from its exact box-filtered footprint by 7.1 %, 1.6 % and 0.6 % at 3.4, 0.83 and 0.42 px with the
+voxel-centre Gaussian, 1.4 %, 0.4 % and 0.1 % at k = 2 (tests/physics/test_forward_subdivision.py);
+the pixel comes from the two sizes ``bench/layer_speed.py`` measures (see FOOTPRINT_SUBDIVISION),
+where the voxels image at 0.7 and 1.4 px: k = 1 measured best at the first, k = 3 at the second."""
 
 DENSE_MERGE_CELLS: int = 1 << 22
 """Largest box of the subdivided lattice (points) merged by counting into a dense array; a chunk
@@ -707,6 +713,13 @@ def _tasks(
             raise ValueError("world_from_grid must be a finite, invertible 4×4 affine matrix")
         if np.allclose(matrix, np.eye(4)):
             matrix = None
+    if coarse_blur is not None and isinstance(grids, tuple):
+        # A voxel list whose voxels all image under SUBDIVIDE_FROM_PX is splatted at its centres
+        # throughout, in chunks of voxel-centre size (each chunk would decide the same).
+        probe = _Task(camera, grids[1], grids[2][:0], sub, sub_w, cell_cm3, blur, matrix, None, delta, k)
+        if _voxel_px(probe) < SUBDIVIDE_FROM_PX:
+            k, blur, coarse_blur = 1, coarse_blur, None
+            spacing, sub, sub_w, cell_cm3 = delta, np.zeros((1, 3)), np.ones(1), (delta * _CM_PER_M) ** 3
     table = None
     if transmittance is not None:
         grid_deg = np.asarray(transmittance[0], dtype=np.float64).reshape(-1)

@@ -119,19 +119,24 @@ def test_the_default_layer_is_subdivided_and_explicit_lattices_keep_theirs():
     )
 
 
-def test_voxels_smaller_than_a_quarter_pixel_keep_their_centres():
-    # The subdivision pays where the voxel's shape shows: a voxel 0.18 px across is splatted at
-    # its centre by default; one 0.3 px across is subdivided.
+@pytest.mark.parametrize("as_list", [False, True])
+def test_voxels_smaller_than_a_pixel_keep_their_centres(as_list):
+    # The subdivision pays where the voxel's shape shows: a voxel 0.68 px across is splatted at
+    # its centre by default, one 1.37 px across is subdivided (chunk by chunk for SparseGrids, for
+    # the whole list for a read_lit voxel list).
     cam, near = _one_voxel_camera()  # 3.4 px at 16 km
-    for distance, subdivided in ((300e3, False), (180e3, True)):
+    for distance, subdivided in ((80e3, False), (40e3, True)):
         centre = np.round(near / np.linalg.norm(near) * distance / 1000.0) * 1000.0
-        g = SparseGrids(1000.0, n_lines=1, deposit="nearest")
-        g.add(centre[None, :], np.ones((1, 1)) * 1e20)
+        if as_list:
+            g = (1000.0, centre[None, :], np.ones((1, 3), dtype=np.float32))
+        else:
+            g = SparseGrids(1000.0, n_lines=1, deposit="nearest")
+            g.add(centre[None, :], np.ones((1, 1)) * 1e20)
         size = cam.project(centre[None, :])[2][0] * 1000.0
         assert (size >= forward.SUBDIVIDE_FROM_PX) == subdivided
         default, coarse = render_rayleigh(g, cam), render_rayleigh(g, cam, subdivision=1)
         assert np.array_equal(default, coarse) != subdivided
-        np.testing.assert_array_equal(default, render_rayleigh(g, cam, subdivision=2))
+        np.testing.assert_array_equal(default, render_rayleigh(g, cam, subdivision=forward.FOOTPRINT_SUBDIVISION))
 
 
 def test_a_voxel_list_off_the_world_axes_is_splatted_at_its_centres():
