@@ -52,12 +52,12 @@ def test_a_scene_with_twice_the_variance_costs_two():
     assert entries and all(e["forest"] / e["aurora only"] == pytest.approx(2.0, rel=1e-9) for e in entries)
 
 
-def test_denoised_rows_are_compared_among_themselves():
+def test_product_rows_are_compared_among_themselves():
     base, forest = sweep(1.0, 0.2, 0.01), sweep(1.0, 0.2, 0.01)
-    base["denoised"] = [(k, n, t, e / 4, e / 4) for k, n, t, e, _ in base["rows"]]
-    forest["denoised"] = [(k, n, 3 * t, e / 4, e / 4) for k, n, t, e, _ in forest["rows"]]
+    base["product"] = [(k, n, t, e / 4, e / 4) for k, n, t, e, _ in base["rows"]]
+    forest["product"] = [(k, n, 3 * t, e / 4, e / 4) for k, n, t, e, _ in forest["rows"]]
     sweeps = {"aurora only": base, "forest": forest}
     raw = landscape.ratios(sweeps, "linear", "raw")
-    denoised = landscape.ratios(sweeps, "linear", "denoised")
+    product = landscape.ratios(sweeps, "linear", "product")
     assert all(e["forest"] / e["aurora only"] == pytest.approx(1.0) for e in raw if e.get("forest"))
-    assert denoised and all(e["forest"] / e["aurora only"] == pytest.approx(3.0) for e in denoised if e.get("forest"))
+    assert product and all(e["forest"] / e["aurora only"] == pytest.approx(3.0) for e in product if e.get("forest"))
