@@ -64,6 +64,7 @@ MODULES: dict[str, list[str]] = {
         "tests/physics/test_beams.py",
         "tests/physics/test_stability.py",
         "tests/physics/test_beams_exact.py",
+        "tests/physics/test_pool.py",
     ],
     "physics/voxels.py": ["tests/physics/test_voxels.py", "tests/physics/test_spread_deposit.py"],
     "physics/sheets.py": ["tests/physics/test_sheets.py"],
