@@ -548,7 +548,7 @@ def pool_start_points(g: SheetGeometry, spacing_m: float) -> SheetGeometry:
     pooled = False
     for layer in np.unique(g.layer):
         members = np.flatnonzero(g.layer == layer)
-        k = round(spacing_m * members.size / g.length) if g.length > 0.0 else 1
+        k = round(spacing_m * members.size / g.length)  # sheets are longer than 0 (sheet_start_points)
         if k < 2:
             keep[members] = True
             weight[members] = source[members]

@@ -30,8 +30,8 @@ def geometry(counts=(10, 7), length=10.0, weight=True, seed=0):
         start_points=points,
         layer=layer,
         s=material.copy(),
-        on_fold=np.zeros(m, dtype=bool),
-        centre=points.copy(),
+        on_fold=np.arange(m) % 3 == 0,
+        centre=points + [0.0, 0.0, 1.0],
         phase=np.arange(m, dtype=float),
         folds=np.zeros((0, 2)),
         length=length,
@@ -40,6 +40,7 @@ def geometry(counts=(10, 7), length=10.0, weight=True, seed=0):
         member=0,
         weight=None if w is None else w / w.mean(),
         material=material,
+        noise_points=points - [0.5, 0.0, 0.0],
     )
 
 
@@ -62,11 +63,33 @@ def test_each_run_of_a_layer_becomes_its_middle_point_carrying_the_runs_weight(w
     np.testing.assert_array_equal(pooled.start_points, g.start_points[kept])
     np.testing.assert_array_equal(pooled.layer, g.layer[kept])
     np.testing.assert_array_equal(pooled.material, g.material[kept])
+    # every per-point field follows its point (each differs from point to point here)
+    for name in ("s", "on_fold", "centre", "phase", "noise_points"):
+        np.testing.assert_array_equal(getattr(pooled, name), getattr(g, name)[kept], err_msg=name)
     assert np.all(np.diff(pooled.material) >= 0.0)  # still in along-path order
     # Weights: the runs' sums, rescaled to mean 1 (so the sheet's power is shared the same way).
     w = np.array([expected_weight[i] for i in kept])
     np.testing.assert_allclose(pooled.weight, w * (len(kept) / total), rtol=1e-12)
     assert pooled.weight.mean() == pytest.approx(1.0, rel=1e-12)
+
+
+def test_a_layer_too_sparse_to_pool_keeps_every_point_and_its_weight_beside_a_pooled_one():
+    # layer 0: 2 points over 10 m, round(3 x 2 / 10) = 1 (kept as they are); layer 1: 10 points,
+    # runs of 3 (middles 1, 4, 7, 9); the sparse layer comes first, so the pooled one follows it
+    g = geometry(counts=(2, 10), seed=3)
+    pooled = pool_start_points(g, 3.0)
+    sparse, dense = np.flatnonzero(g.layer == 0), np.flatnonzero(g.layer == 1)
+    kept = np.sort(np.concatenate([sparse, dense[[1, 4, 7, 9]]]))
+    np.testing.assert_array_equal(pooled.start_points, g.start_points[kept])
+    weight = g.weight.copy()
+    for middle, (a, b) in zip([1, 4, 7, 9], [(0, 3), (3, 6), (6, 9), (9, 10)]):
+        weight[dense[middle]] = g.weight[dense[a:b]].sum()
+    np.testing.assert_allclose(pooled.weight, weight[kept] / weight[kept].mean(), rtol=1e-12)
+    # a sheet of one point, or of points with no material length, is left as it is
+    one = geometry(counts=(1,), seed=4)
+    assert pool_start_points(one, 3.0) is one
+    two = geometry(counts=(2,), seed=4)
+    assert pool_start_points(two, 30.0).count == 1  # round(30 x 2 / 10) = 6: one run of both
 
 
 def test_spacing_under_the_start_points_own_keeps_the_sheet_unchanged():
