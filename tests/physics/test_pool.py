@@ -5,6 +5,7 @@ light, so a sheet's power, and the light of every stretch of it, is kept."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -85,7 +86,12 @@ def test_a_layer_too_sparse_to_pool_keeps_every_point_and_its_weight_beside_a_po
     for middle, (a, b) in zip([1, 4, 7, 9], [(0, 3), (3, 6), (6, 9), (9, 10)]):
         weight[dense[middle]] = g.weight[dense[a:b]].sum()
     np.testing.assert_allclose(pooled.weight, weight[kept] / weight[kept].mean(), rtol=1e-12)
-    # a sheet of one point, or of points with no material length, is left as it is
+    # a sheet that records no material coordinate (SheetGeometry's default: the same as s) pools
+    # the same way and still records none
+    unmarked = pool_start_points(dataclasses.replace(g, material=None), 3.0)
+    assert unmarked.material is None
+    np.testing.assert_array_equal(unmarked.start_points, pooled.start_points)
+    # a sheet of one point is left as it is; two points in one run become one
     one = geometry(counts=(1,), seed=4)
     assert pool_start_points(one, 3.0) is one
     two = geometry(counts=(2,), seed=4)
