@@ -315,3 +315,34 @@ def test_a_bake_job_reports_invalid_parameters(source_addon, tmp_path):
     job = baking.BakeJob(_params(source_addon), tmp_path / "no folder" / "aurora_l.vdb")
     job.run()
     assert job.done and not job.cancelled and "does not exist" in job.error
+
+
+def test_keep_fallback_sets_voxel_pixels_to_the_voxel_baked(source_addon):
+    camera = _physics(source_addon, "camera")
+    properties = load("properties")
+    scene = bpy.context.scene
+    obj = _aurora("Fallback", json.dumps({"preset": "folded_curtain"}))
+    params = _params(source_addon)
+    before = obj.aurora.voxel_pixels
+    saved = scene.camera
+    try:
+        scene.camera = None  # no camera: nothing to derive it from, nothing changes
+        assert baking.keep_fallback(obj, params) == "no camera to derive Voxel Pixels from"
+        assert obj.aurora.voxel_pixels == before
+        cam = bpy.data.objects.new("FallbackCamera", bpy.data.cameras.new("FallbackCamera"))
+        scene.collection.objects.link(cam)
+        cam.location = (3.0e3, -2.0e3, 2.0)
+        scene.camera = cam
+        bpy.context.view_layer.update()
+        position, angle = properties.camera_pixel(scene)
+        # the bake fell back two quarter-octave rungs from the camera's voxel
+        baked_m = camera.coarser_voxel(camera.voxel_size_for_camera(params, position, angle, before), 2)
+        params = _physics(source_addon, "params").with_overrides(params, {"grid.voxel_size_m": baked_m})
+        expected = camera.pixels_per_voxel_for(params, position, angle, baked_m)
+        message = baking.keep_fallback(obj, params)
+        assert obj.aurora.voxel_pixels == pytest.approx(expected, rel=1e-6) and expected != pytest.approx(before)
+        # the value set gives the voxel baked again
+        assert camera.voxel_size_for_camera(params, position, angle, obj.aurora.voxel_pixels) == baked_m
+        assert message == f"Voxel Pixels set to {obj.aurora.voxel_pixels:.2f}"
+    finally:
+        scene.camera = saved

@@ -160,6 +160,10 @@ def test_point_weights_for_a_spectrum():
         106e3 <= z[maxw.table.argmax()] <= 114e3
     )  # Fang 2008 peak, peak altitudes of Fang 2010 and GLOW (:cite:`Fang2010`, :cite:`Solomon1988`) GLOW 111.5 km
     assert maxw.table.mean() == pytest.approx(1.0, rel=0.01)
+    # a span that holds only a trace of a soft spectrum's ionization (8e-21 of it in 85-92 km) is
+    # still normalised over the span, however small the total (mean 0.986: the grid's 71 nodes)
+    trace = deposition.DepositionWeights.for_spectrum(Maxwellian(0.3), 85e3, 92e3)
+    assert 0 < trace.table.sum() and trace.table.mean() == pytest.approx(7e3 / 7.1e3, rel=1e-9)
     with pytest.raises(ValueError, match="step_m"):
         deposition.DepositionWeights.for_spectrum(Maxwellian(2.0), 90e3, 250e3, 0.0)
 
