@@ -346,3 +346,29 @@ def test_keep_fallback_sets_voxel_pixels_to_the_voxel_baked(source_addon):
         assert message == f"Voxel Pixels set to {obj.aurora.voxel_pixels:.2f}"
     finally:
         scene.camera = saved
+
+
+def test_a_bake_job_fitting_memory_falls_back_to_coarser_voxels_and_records_that_bake(
+    source_addon, tmp_path, monkeypatch
+):
+    _save(tmp_path / "fit.blend")
+    bake = _physics(source_addon, "bake")
+    params = _physics(source_addon, "params").with_overrides(
+        _params(source_addon, seed=9), {"grid.voxel_size_m": 2000.0}
+    )
+    plain_path, plain = baking.job_for(params)
+    assert plain.fit_memory is False  # the default: the preset's own voxels, no fallback
+    monkeypatch.setattr(bake, "FIT_MEMORY_LIMIT_MB", 0.5)  # 2 km grids of this arc pass it, coarser ones fit
+    path, job = baking.job_for(params, fit_memory=True)
+    assert job.fit_memory is True and path == plain_path
+    seen = []
+    job.on_progress = lambda fraction, message: seen.append(fraction)
+    job.run()
+    assert job.error is None and not job.cancelled and seen[-1] == 1.0
+    baked = job.params.grid.voxel_size_m
+    assert baked > 2000.0 and job.params.grid.voxel_size_m != params.grid.voxel_size_m
+    # the bake that fits is the job's result: its own cache file, in the same folder, of its parameters
+    assert job.path == baking.cache.cache_file(job.params) != path and job.path.parent == path.parent
+    assert job.stats["path"] == str(job.path) and not path.exists()
+    meta = _physics(source_addon, "vdb").validate_bake(job.path, parameter_hash=job.params.parameter_hash())
+    assert sorted(meta) == GRIDS
