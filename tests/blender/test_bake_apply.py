@@ -372,3 +372,25 @@ def test_a_bake_job_fitting_memory_falls_back_to_coarser_voxels_and_records_that
     assert job.stats["path"] == str(job.path) and not path.exists()
     meta = _physics(source_addon, "vdb").validate_bake(job.path, parameter_hash=job.params.parameter_hash())
     assert sorted(meta) == GRIDS
+
+
+def test_a_bake_job_made_directly_fits_memory_only_when_asked_and_keeps_its_folder(source_addon, tmp_path, monkeypatch):
+    bake = _physics(source_addon, "bake")
+    params = _physics(source_addon, "params").with_overrides(
+        _params(source_addon, seed=10), {"grid.voxel_size_m": 2000.0}
+    )
+    monkeypatch.setattr(bake, "FIT_MEMORY_LIMIT_MB", 0.5)  # as above: 2 km grids of this arc pass it
+    direct = baking.BakeJob(params, tmp_path / "direct.vdb")
+    direct.run()  # not asked to fit: bakes the voxels given (the grids' own limit is far larger)
+    assert direct.error is None and direct.params is params and direct.path == tmp_path / "direct.vdb"
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    fitting = baking.BakeJob(params, elsewhere / "asked.vdb", fit_memory=True)
+    fitting.run()  # the bake that fits goes next to the path asked for, not into the default cache
+    assert fitting.error is None and fitting.params.grid.voxel_size_m > 2000.0
+    assert fitting.path == baking.cache.cache_file(fitting.params, elsewhere) and fitting.path.exists()
+    cancelled = baking.BakeJob(params, elsewhere / "cancelled.vdb", fit_memory=True)
+    cancelled.cancel()
+    cancelled.run()  # the fitting bake honours a cancel too
+    assert cancelled.cancelled and cancelled.stats is None and cancelled.params is params
+    assert sorted(p.name for p in elsewhere.iterdir()) == [fitting.path.name]
