@@ -262,10 +262,12 @@ def section(result) -> str:
     best, verdicts = [], []
     for entry in result["figures"]["sizes"]:
         name = f"{entry['size'][0]}×{entry['size'][1]}"
-        speedups = [row["speedup"] for row in entry["layer"] if row["speedup"] and row.get("run") != "2, running"]
-        if speedups:
-            best.append(f"{max(speedups):.1f}× at {name}")
-            verdicts.append(f"{'met' if max(speedups) >= 20.0 else 'not met'} at {name}")
+        rows = [row for row in entry["layer"] if row["speedup"] and row.get("run") != "2, running"]
+        if rows:
+            top = max(rows, key=lambda row: row["speedup"])
+            how = " (Cycles' time extrapolated: it was not run to that error)" if top["extrapolated"] else ""
+            best.append(f"{top['speedup']:.1f}× at {name}{how}")
+            verdicts.append(f"{'met' if top['speedup'] >= 20.0 else 'not met'} at {name}")
         else:
             verdicts.append(f"not measured at {name} (no equal-error point)")
     profile = "; ".join(
@@ -361,7 +363,7 @@ def sweep_text(entry, row) -> str:
 def uses_text(entry) -> str:
     """Which k the layer's own rows above used."""
     if "subdivide_from_px" not in entry:
-        return f"the layer uses k = {entry['subdivision']}"
+        return f"this run's layer used k = {entry['subdivision']} throughout"
     lo, hi = entry["voxel_px"]
     k = entry["subdivision"] if hi >= entry["subdivide_from_px"] else 1
     return (
