@@ -209,6 +209,8 @@ def test_the_cache_file_names_the_parameters_and_the_physics(tmp_path):
     assert path.parent == tmp_path / "aurora_cache" and path.parent.is_dir()
     assert path.name.startswith("aurora_") and path.suffix == ".vdb" and len(path.stem) == len("aurora_") + 16
     assert cache.cache_file(load_preset("rays")) == path and cache.cache_file(b) != path
+    # a folder given (a worker thread's, which must not read bpy): the same name in that folder
+    assert cache.cache_file(a, tmp_path / "elsewhere") == tmp_path / "elsewhere" / path.name
     fingerprint = cache.physics_fingerprint()
     assert len(fingerprint) == 64 and int(fingerprint, 16) >= 0
 
