@@ -492,18 +492,7 @@ def _along_path_order(g: SheetGeometry) -> SheetGeometry:
     """
     key = g.material if g.material is not None else g.s
     order = np.argsort(key, kind="stable")
-    return replace(
-        g,
-        start_points=g.start_points[order],
-        layer=g.layer[order],
-        s=g.s[order],
-        on_fold=g.on_fold[order],
-        centre=g.centre[order],
-        phase=g.phase[order],
-        noise_points=None if g.noise_points is None else g.noise_points[order],
-        weight=None if g.weight is None else g.weight[order],
-        material=None if g.material is None else g.material[order],
-    )
+    return g.take(order)
 
 
 def pool_start_points(g: SheetGeometry, spacing_m: float) -> SheetGeometry:
@@ -563,18 +552,7 @@ def pool_start_points(g: SheetGeometry, spacing_m: float) -> SheetGeometry:
         return g
     kept = np.flatnonzero(keep)
     w = weight[kept]
-    return replace(
-        g,
-        start_points=g.start_points[kept],
-        layer=g.layer[kept],
-        s=g.s[kept],
-        on_fold=g.on_fold[kept],
-        centre=g.centre[kept],
-        phase=g.phase[kept],
-        noise_points=None if g.noise_points is None else g.noise_points[kept],
-        weight=w / w.mean(),
-        material=None if g.material is None else g.material[kept],
-    )
+    return g.take(kept, weight=w / w.mean())
 
 
 def plan_sheets(

@@ -100,7 +100,7 @@ Readings of ambiguous passages of the seed:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -228,6 +228,35 @@ class SheetGeometry:
     def count(self) -> int:
         """Number of start points M."""
         return int(self.start_points.shape[0])
+
+    def take(self, index: np.ndarray, weight: np.ndarray | None = None) -> SheetGeometry:
+        """The same sheet with only the start points ``index``, in that order.
+
+        Every per-point field (positions, layer, arc length, fold flag, centre, phase, noise
+        points, weight, material coordinate) follows its point; the per-sheet fields (folds,
+        length, footprint area, indices) are kept, so the sheet's power and extent do not change.
+
+        Parameters
+        ----------
+        index
+            Indices of the points to keep, (K,) int; a permutation reorders the sheet.
+        weight
+            Relative light of the kept points, (K,) float64, replacing theirs; ``None`` keeps
+            each kept point's own weight.
+        """
+        own = None if self.weight is None else self.weight[index]
+        return replace(
+            self,
+            start_points=self.start_points[index],
+            layer=self.layer[index],
+            s=self.s[index],
+            on_fold=self.on_fold[index],
+            centre=self.centre[index],
+            phase=self.phase[index],
+            noise_points=None if self.noise_points is None else self.noise_points[index],
+            weight=own if weight is None else weight,
+            material=None if self.material is None else self.material[index],
+        )
 
 
 # -- paths -------------------------------------------------------------------------

@@ -17,6 +17,7 @@ from physics.sheets import (
     ARC_SEGMENT_DEG,
     CURL_PULL,
     MIN_FOOTPRINT_WIDTH,
+    SheetGeometry,
     _Polyline,
     along_sheet_weights,
     bezier,
@@ -711,3 +712,56 @@ def test_a_batch_of_steps_that_falls_short_is_continued_from_its_last_point():
     assert len(rng.sizes) >= 2 and 0.5 * first < 1000.0
     expect = np.concatenate([0.5 * np.arange(first + 1), 0.5 * first + np.arange(1.0, 1001.0)])
     np.testing.assert_array_equal(s, expect[expect <= 1000.0])
+
+
+def _numbered_geometry(m, optional=True):
+    """A sheet whose every per-point field holds the point's own number, so a field that does not
+    follow its point shows as a wrong number."""
+    n = np.arange(m, dtype=float)
+    return SheetGeometry(
+        start_points=np.column_stack([n, n + 0.1, n + 0.2]),
+        layer=np.arange(m) * 7,
+        s=n + 0.3,
+        on_fold=np.arange(m) % 2 == 1,
+        centre=np.column_stack([n + 0.4, n, n]),
+        phase=n + 0.5,
+        folds=np.array([[1.0, 2.0]]),
+        length=123.0,
+        footprint_area=45.0,
+        sheet_index=3,
+        member=2,
+        noise_points=np.column_stack([n + 0.6, n, n]) if optional else None,
+        weight=n + 0.7 if optional else None,
+        material=n + 0.8 if optional else None,
+    )
+
+
+@pytest.mark.parametrize("optional", [True, False])
+def test_take_carries_every_per_point_field_with_its_point_and_keeps_the_sheet(optional):
+    g = _numbered_geometry(6, optional)
+    index = np.array([4, 0, 5, 2])
+    t = g.take(index)
+    assert t.count == 4
+    np.testing.assert_array_equal(t.start_points[:, 0], index)
+    for name, offset in (("s", 0.3), ("phase", 0.5)):
+        np.testing.assert_array_equal(getattr(t, name), index + offset)
+    np.testing.assert_array_equal(t.layer, index * 7)
+    np.testing.assert_array_equal(t.on_fold, index % 2 == 1)
+    np.testing.assert_array_equal(t.centre[:, 0], index + 0.4)
+    if optional:
+        np.testing.assert_array_equal(t.noise_points[:, 0], index + 0.6)
+        np.testing.assert_array_equal(t.weight, index + 0.7)
+        np.testing.assert_array_equal(t.material, index + 0.8)
+    else:
+        assert t.noise_points is None and t.weight is None and t.material is None
+    np.testing.assert_array_equal(t.folds, g.folds)
+    assert (t.length, t.footprint_area, t.sheet_index, t.member) == (123.0, 45.0, 3, 2)
+    assert g.count == 6  # the sheet taken from is unchanged
+
+
+@pytest.mark.parametrize("optional", [True, False])
+def test_take_with_weights_gives_the_kept_points_those_weights(optional):
+    g = _numbered_geometry(5, optional)
+    t = g.take(np.array([1, 3]), weight=np.array([2.5, 0.5]))
+    np.testing.assert_array_equal(t.weight, [2.5, 0.5])
+    np.testing.assert_array_equal(t.s, [1.3, 3.3])
