@@ -290,7 +290,8 @@ def splat_image_rayleigh(
 # -- the grids' trilinear field (moved here from SparseGrids: a reader, not storage) --------------
 
 _LOOKUPS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-"""Per grids: (n_blocks it was built for, block lookup) of :func:`sample_grids`."""
+"""Per grids: (n_blocks it was built for, block lookup) of :func:`sample_grids` (a line's block
+added at a key already there changes no key index, so the lookup holds until keys are added)."""
 
 
 def sample_grids(grids: SparseGrids, position_m: np.ndarray) -> np.ndarray:
@@ -326,21 +327,22 @@ def sample_grids(grids: SparseGrids, position_m: np.ndarray) -> np.ndarray:
     frac = u - base
     lo = base.astype(np.int64)
     scale = 1.0 / grids.voxel_volume_cm3
-    pool = grids.pool
+    pool, slots = grids.pool, grids.slots
     for c in range(8):
         v = lo + np.array([[(c >> 2) & 1], [(c >> 1) & 1], [c & 1]], dtype=np.int64)
-        slot = lookup(v >> BLOCK_LOG2, ok)
-        hit = np.flatnonzero(slot >= 0)
+        key = lookup(v >> BLOCK_LOG2, ok)
+        hit = np.flatnonzero(key >= 0)
         if hit.size == 0:
             continue
         loc = v[:, hit] & (BLOCK_SIZE - 1)
-        flat = slot[hit] * grids.block_stride + (loc[0] << (2 * BLOCK_LOG2)) + (loc[1] << BLOCK_LOG2) + loc[2]
+        local = (loc[0] << (2 * BLOCK_LOG2)) + (loc[1] << BLOCK_LOG2) + loc[2]
         w = np.ones(hit.size)
         for axis in range(3):
             f = frac[axis, hit]
             w *= f if (c >> (2 - axis)) & 1 else 1.0 - f
         for line in range(grids.n_lines):
-            out[hit, line] += w * pool[flat + line * BLOCK_VOXELS]
+            # A line without a block at a key reads the pool's zero block (slot 0).
+            out[hit, line] += w * pool[slots[key[hit], line] * BLOCK_VOXELS + local]
     out *= scale
     return out
 
@@ -350,7 +352,7 @@ _TABLE_ENTRIES: int = 1 << 24
 
 
 def _block_lookup(grids: SparseGrids) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
-    """``lookup(block_coords (3, N), valid (N,)) -> pool slot per point (-1: no block)`` of ``grids``.
+    """``lookup(block_coords (3, N), valid (N,)) -> key index per point (-1: no block)`` of ``grids``.
 
     A dense table of slots over the blocks' bounding box (one gather per lookup) where it
     has at most :attr:`_TABLE_ENTRIES` entries, else a binary search of the sorted keys.
@@ -365,7 +367,7 @@ def _block_lookup(grids: SparseGrids) -> Callable[[np.ndarray, np.ndarray], np.n
     if int(np.prod(shape)) <= _TABLE_ENTRIES:
         table = np.full(tuple(shape), -1, dtype=np.int64)
         rel = blocks - b_lo
-        table[rel[:, 0], rel[:, 1], rel[:, 2]] = grids.slots
+        table[rel[:, 0], rel[:, 1], rel[:, 2]] = np.arange(blocks.shape[0])
 
         def lookup(b: np.ndarray, valid: np.ndarray) -> np.ndarray:
             b = b - b_lo[:, None]
@@ -374,7 +376,7 @@ def _block_lookup(grids: SparseGrids) -> Callable[[np.ndarray, np.ndarray], np.n
             slot[inside] = table[b[0, inside], b[1, inside], b[2, inside]]
             return slot
     else:
-        keys, slots = grids.keys, grids.slots
+        keys = grids.keys
         limit = 1 << COORD_BITS
 
         def lookup(b: np.ndarray, valid: np.ndarray) -> np.ndarray:
@@ -383,7 +385,7 @@ def _block_lookup(grids: SparseGrids) -> Callable[[np.ndarray, np.ndarray], np.n
             key = (o[0] << (2 * COORD_BITS)) | (o[1] << COORD_BITS) | o[2]
             at = np.minimum(np.searchsorted(keys, key), keys.shape[0] - 1)
             found = inside & (keys[at] == key)
-            return np.where(found, slots[at], -1)
+            return np.where(found, at, -1)
 
     _LOOKUPS[grids] = (grids.n_blocks, lookup)
     return lookup

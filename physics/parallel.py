@@ -49,7 +49,7 @@ import numpy as np
 from . import beams as _beams
 from .chemistry import line_photon_rates
 from .spread import SpreadTable, deposit_spread
-from .voxels import GridMemoryError, SparseGrids, field_aligned_frame
+from .voxels import BLOCK_VOXELS, GridMemoryError, SparseGrids, field_aligned_frame
 
 if TYPE_CHECKING:  # annotations only
     from .beams import EmissionChunk
@@ -303,6 +303,10 @@ def _serve(inp: IO[bytes], out: IO[bytes]) -> None:
         except EOFError:
             return
         kind = message[0]
+        if kind == "release":  # the bake is merged: give the task grids' pool back (no reply)
+            if ctx is not None:
+                ctx.grids = None
+            continue
         reply: tuple[Any, ...]
         try:
             if kind == "call":
@@ -335,13 +339,15 @@ def _serve(inp: IO[bytes], out: IO[bytes]) -> None:
                 if ctx is None:
                     raise RuntimeError("a task came before any setup message")
                 grids, n_points, seconds = run_task(ctx, Task(*task))
+                # Views, not copies: pickle writes them out before the next task refills the grids
+                # (a copy of a task's pool was the worker's largest allocation at fine voxels).
                 reply = (
                     "done",
                     task[0],
                     (
-                        grids.keys.copy(),
-                        grids.slots.copy(),
-                        grids.pool[: grids.n_blocks * grids.block_stride].copy(),
+                        grids.keys,
+                        grids.slots,
+                        grids.pool[: grids.pool_rows * BLOCK_VOXELS],
                         grids.n_points,
                         grids.input_photons,
                     ),
@@ -466,7 +472,7 @@ def _reserve_for(grids: SparseGrids, tasks: list[Task]) -> None:
     first = tasks[0]
     beams = sum(t.beams for t in tasks if t.instant == first.instant)
     if first.beams:
-        grids.reserve(int(1.1 * grids.n_blocks * beams / first.beams) + 1)
+        grids.reserve(int(1.1 * grids.n_line_blocks * beams / first.beams) + 1)
 
 
 def run(
@@ -613,6 +619,10 @@ def run(
         except BaseException:
             shutdown()  # stop work in flight at once; the next bake starts fresh workers
             raise
+        # Idle workers need no task grids: each held its largest task's pool (hundreds of MB at
+        # camera voxels) beside the bake process while it wrote the file, and then until the next bake.
+        for w in pool:
+            w.send(("release",))
         seconds["worker_cpu"] = sorted(worker_cpu.values(), reverse=True)
         return n_points, seconds, worker_peak
 

@@ -10,6 +10,12 @@ the grids' block pool (:attr:`~physics.voxels.SparseGrids.pool`, allocating bloc
 -   :func:`add_trilinear` : the 8 corner indices and weights of every point.
 -   :func:`scatter` : ``pool[flat] += photons × weights``, line by line (``numpy.add.at``: sequential,
     hence deterministic).
+
+Each line allocates only the blocks it lights (:class:`~physics.voxels.SparseGrids` stores one-line
+blocks): a batch's corner indices are first formed once in a *batch layout* (block j of the
+batch's sorted unique keys at ``j × 512``), then mapped per line to that line's pool slots. Blocks a
+line does not reach with light map to the pool's zero block, where that line's points add only
+exact zeros (photons 0 × weight).
 """
 
 from __future__ import annotations
@@ -82,6 +88,19 @@ def _compact(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return uniq, np.repeat(inv, runs)
 
 
+def _reached_by_line(phT: np.ndarray, owner: np.ndarray, n_owners: int) -> np.ndarray:
+    """(n_owners, n_lines) bool: which owners (blocks) some point with light of each line names in
+    ``owner`` (n,) (a point's block, or block and spill code)."""
+    reached = np.zeros((n_owners, phT.shape[0]), dtype=bool)
+    for line in range(phT.shape[0]):
+        lit = phT[line] > 0.0
+        if lit.all():
+            reached[owner, line] = True
+        elif lit.any():
+            reached[owner[lit], line] = True
+    return reached
+
+
 def deposit(grids: SparseGrids, u: np.ndarray, phT: np.ndarray, trilinear: bool) -> None:
     """Deposit a batch: ``u`` (3, n) offset index coordinates (shifted by 1/2 for nearest),
     ``phT`` (n_lines, n) photon rates."""
@@ -98,12 +117,11 @@ def deposit(grids: SparseGrids, u: np.ndarray, phT: np.ndarray, trilinear: bool)
     if trilinear:
         add_trilinear(grids, ukeys, bid, vox, u, phT)
     else:
-        slots = grids.slots_for(ukeys) * grids.block_stride
-        flat = slots[bid]
-        flat += vox[0] << (2 * BLOCK_LOG2)
-        flat += vox[1] << BLOCK_LOG2
-        flat += vox[2]
-        scatter(grids, flat, phT)
+        slots = grids.slots_for(ukeys, _reached_by_line(phT, bid, ukeys.shape[0]))  # (blocks, lines)
+        local = vox[0] << (2 * BLOCK_LOG2)
+        local += vox[1] << BLOCK_LOG2
+        local += vox[2]
+        scatter(grids, bid, local, slots, phT)
 
 
 def add_trilinear(
@@ -128,8 +146,17 @@ def add_trilinear(
     o_of += 1
     where = np.concatenate([np.arange(n_u) << 3, (u_of << 3) | o_of])
     uniq, inv = _unique_inverse(np.concatenate([ukeys, ukeys[u_of] + _NEIGHBOUR_KEYS[o_of]]))
-    table = np.zeros(n_u * 8, dtype=np.int64)  # pool offset of (block, spill offset)
-    table[where] = (grids.slots_for(uniq) * grids.block_stride)[inv]
+    # Which of the reached blocks each line lights: a point lights, in each line it has light in,
+    # its own block and the neighbours its spill reaches (their corners have weight > 0).
+    seen_by_line = _reached_by_line(phT, bid | spill, n_u * 8).reshape(n_u, 8, -1)
+    lit = np.zeros((uniq.shape[0], phT.shape[0]), dtype=bool)
+    for line in range(phT.shape[0]):
+        line_mask = np.packbits(seen_by_line[:, :, line], axis=1, bitorder="little")  # (n_u, 1)
+        reach = np.concatenate([line_mask[:, 0] != 0, (line_mask[u_of, 0] & _SPILL_SUPERSETS[0, o_of]) != 0])
+        lit[inv[reach], line] = True
+    slots = grids.slots_for(uniq, lit)  # (uniq, lines)
+    table = np.zeros(n_u * 8, dtype=np.int64)  # batch-layout offset of (block, spill offset)
+    table[where] = inv << (3 * BLOCK_LOG2)
     # Where a point spills on one axis only, its corners on that axis are the lower
     # corner's index + a constant + the jump to the neighbour block (minus the 8 voxels
     # its in-block offset wraps by): one table lookup per point.
@@ -176,13 +203,26 @@ def add_trilinear(
     w = np.empty((8, n), dtype=grids.dtype)
     for c in range(8):
         np.multiply(wxy[c >> 1], f[2] if c & 1 else g[2], out=w[c])
-    scatter(grids, flat.reshape(-1), phT, w)
+    corners = flat.reshape(-1)
+    scatter(grids, corners >> (3 * BLOCK_LOG2), corners & (BLOCK_VOXELS - 1), slots, phT, w)
 
 
-def scatter(grids: SparseGrids, flat: np.ndarray, phT: np.ndarray, w: np.ndarray | None = None) -> None:
-    """pool[flat + line offset] += photons (× corner weights ``w`` (8, N)), line by line."""
+def scatter(
+    grids: SparseGrids,
+    block: np.ndarray,
+    local: np.ndarray,
+    slots: np.ndarray,
+    phT: np.ndarray,
+    w: np.ndarray | None = None,
+) -> None:
+    """pool[slots[block, line] × 512 + local] += photons (× corner weights ``w`` (8, N)), line by line.
+
+    ``block`` and ``local`` (same shape: N, or 8N corners corner-major) are each entry's batch
+    block and in-block offset; ``slots`` (batch blocks, n_lines) the pool slot of each batch block
+    per line (0, the zero block, where a line has none)."""
     pool = grids.pool
-    scratch = np.empty(flat.shape[0], dtype=grids.dtype)
+    scratch = np.empty(local.shape[0], dtype=grids.dtype)
+    index = np.empty(local.shape[0], dtype=np.int64)
     for line in range(grids.n_lines):
         # A line without light here adds exact zeros: skip it (the spread's one-line deposits and
         # the unspread rest, whose spread lines are zero, would otherwise pay for all three).
@@ -193,4 +233,6 @@ def scatter(grids: SparseGrids, flat: np.ndarray, phT: np.ndarray, w: np.ndarray
         else:
             values = scratch
             np.multiply(w, phT[line], out=scratch.reshape(w.shape))
-        np.add.at(pool[line * BLOCK_VOXELS :], flat, values)
+        np.take(slots[:, line] << (3 * BLOCK_LOG2), block, out=index)
+        index += local
+        np.add.at(pool, index, values)

@@ -157,23 +157,65 @@ def prune_thresholds(grids: Any, light_fraction: float) -> tuple[np.ndarray, np.
     thresholds, lost = np.zeros(grids.n_lines), np.zeros(grids.n_lines)
     if light_fraction == 0.0:
         return thresholds, lost
-    scale = 1.0 / grids.voxel_volume_cm3
-    pool = grids.pool[: grids.n_blocks * grids.block_stride].reshape(grids.n_blocks, grids.n_lines, BLOCK_SIZE**3)
     for line in range(grids.n_lines):
-        ver = np.asarray(pool[:, line] * scale, dtype=np.float32)  # VER in float32, as the file holds it
-        v = np.sort(ver[ver > 0])
-        if v.size == 0:
+        # Sorting every voxel (and a float64 running sum of them) took 6x a line's blocks in
+        # memory: instead the light per band of values (the float32's top 16 bits: 128 bands per
+        # octave, ordered as the values), in a pass over a few blocks at a time; only the band
+        # where the running light passes the target is then sorted, for the exact cut.
+        light = np.zeros(_PRUNE_BANDS)
+        for ver in _line_values(grids, line):
+            light += np.bincount(ver.view(np.int32) >> _PRUNE_BAND_SHIFT, weights=ver, minlength=_PRUNE_BANDS)
+        cumulative = np.cumsum(light)
+        if cumulative[-1] == 0.0:
             continue
-        cumulative = np.cumsum(v, dtype=np.float64)
-        # v[:cut] carries at most light_fraction of the light, and cut < v.size (the target is below
-        # the total). Of those, drop the values strictly below v[cut], the first kept: ties with it
-        # stay, as a cut at a value must keep or drop all voxels of that value together.
-        cut = int(np.searchsorted(cumulative, light_fraction * cumulative[-1], side="right"))
-        dropped = v[:cut][v[:cut] < v[cut]]
+        target = light_fraction * cumulative[-1]
+        # The faintest values carrying at most the target: every band whose running light stays
+        # within it, then the sorted values of the first band that passes it. Of those, the values
+        # strictly below the first one kept go (ties with it stay: a cut at a value must keep or
+        # drop all voxels of that value together).
+        band = int(np.searchsorted(cumulative, target, side="right"))
+        before = cumulative[band - 1] if band else 0.0
+        below = np.flatnonzero(light[:band])
+        last_below = int(below[-1]) if below.size else -1
+        values = np.sort(_band_values(grids, line, (band, last_below)))
+        in_band = values[(values.view(np.int32) >> _PRUNE_BAND_SHIFT) == band]
+        running = before + np.cumsum(in_band, dtype=np.float64)
+        first_kept = in_band[min(int(np.searchsorted(running, target, side="right")), in_band.size - 1)]
+        dropped = values[values < first_kept]
         if dropped.size:
             thresholds[line] = float(np.nextafter(np.float32(dropped[-1]), np.float32(np.inf)))
-            lost[line] = float(v[v < thresholds[line]].sum() / cumulative[-1])
+            lost[line] = float((before + in_band[in_band < first_kept].sum(dtype=np.float64)) / cumulative[-1])
     return thresholds, lost
+
+
+_PRUNE_BAND_SHIFT: int = 16
+"""Low bits of a float32's pattern dropped to give its band in :func:`prune_thresholds` (positive
+floats order as their bit patterns, so bands of 2¹⁶ patterns order as the values)."""
+
+_PRUNE_BANDS: int = 1 << (31 - _PRUNE_BAND_SHIFT)
+"""Bands of positive float32 values."""
+
+_VALUE_BLOCKS: int = 1 << 13
+"""Blocks of one line :func:`prune_thresholds` reads at a time (4 M voxels, 17 MB of float32)."""
+
+
+def _line_values(grids: Any, line: int) -> Iterator[np.ndarray]:
+    """The lit voxels' VER of one line, float32 as the file holds it, a few blocks at a time."""
+    scale = 1.0 / grids.voxel_volume_cm3
+    pool = grids.pool.reshape(-1, BLOCK_SIZE**3)
+    slots = grids.line_slots(line)
+    for lo in range(0, slots.size, _VALUE_BLOCKS):
+        ver = np.asarray(pool[slots[lo : lo + _VALUE_BLOCKS]] * scale, dtype=np.float32).reshape(-1)
+        yield ver[ver > 0]
+
+
+def _band_values(grids: Any, line: int, bands: tuple[int, ...]) -> np.ndarray:
+    """The lit voxels' VER of one line (float32) that fall in the ``bands`` of :func:`prune_thresholds`."""
+    parts = []
+    for ver in _line_values(grids, line):
+        band = ver.view(np.int32) >> _PRUNE_BAND_SHIFT
+        parts.append(ver[np.isin(band, bands)])
+    return np.concatenate(parts) if parts else np.zeros(0, dtype=np.float32)
 
 
 _RUN_BLOCKS: int = 64
@@ -188,17 +230,12 @@ def _line_runs(grids: Any, line: int, cut: float) -> Iterator[tuple[tuple[int, i
     along the index z axis: the nearly vertical field, or the field itself in field-aligned grids),
     and per line only the blocks where that line has light (the diffused red fills several times
     the blocks of the blue and green): the same voxels, fewer calls and fewer voxels visited."""
-    origins = grids.block_origins()
-    if origins.shape[0] == 0:
-        return
-    n_lines = grids.n_lines
-    pool = grids.pool[: grids.n_blocks * grids.block_stride].reshape(-1, n_lines, BLOCK_SIZE**3)
-    slots = np.asarray(grids.slots)
-    lit = pool[:, line].any(axis=1)[slots]  # per key
-    keys = np.flatnonzero(lit)
+    keys = grids.line_keys(line)  # the blocks this line has (SparseGrids allocates only where it lights)
     if keys.size == 0:
         return
-    o = origins[keys]
+    pool = grids.pool.reshape(-1, BLOCK_SIZE**3)
+    slots = np.asarray(grids.slots)[keys, line]
+    o = grids.block_origins()[keys]
     follows = np.zeros(keys.size, dtype=bool)
     follows[1:] = (o[1:, 0] == o[:-1, 0]) & (o[1:, 1] == o[:-1, 1]) & (o[1:, 2] == o[:-1, 2] + BLOCK_SIZE)
     starts = np.flatnonzero(~follows)
@@ -208,7 +245,7 @@ def _line_runs(grids: Any, line: int, cut: float) -> Iterator[tuple[tuple[int, i
         for lo in range(int(a), int(b), _RUN_BLOCKS):
             hi = min(int(b), lo + _RUN_BLOCKS)
             k = hi - lo
-            run = pool[slots[keys[lo:hi]], line] * scale  # (k, 512) VER, as SparseGrids.blocks
+            run = pool[slots[lo:hi]] * scale  # (k, 512) VER, as SparseGrids.blocks
             run = np.asarray(run, dtype=np.float32)
             if cut > 0.0:
                 run[run < cut] = 0.0

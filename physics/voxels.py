@@ -7,9 +7,10 @@ OpenVDB grids. Memory grows with the *active blocks* (8³ voxels each, as OpenVD
 nodes), never with the bounding box, so a 1000 km curtain 100 m thick costs what its
 light occupies.
 
--   :class:`SparseGrids` : the storage (a pool of 8³ blocks and their sorted keys): accumulate
-    chunks of points with :meth:`SparseGrids.add`, read back the volume emission rate (VER) in
-    photons cm⁻³ s⁻¹ per block or as a dense box.
+-   :class:`SparseGrids` : the storage (a pool of one-line 8³ blocks, the sorted keys of the
+    block positions and each position's block per line): accumulate chunks of points with
+    :meth:`SparseGrids.add`, read back the volume emission rate (VER) in photons cm⁻³ s⁻¹ per
+    block or as a dense box.
 -   :func:`field_aligned_frame` : the axes of a field-aligned grid (third axis along B, its
     voxels ``along`` times longer there).
 
@@ -91,10 +92,10 @@ INDEX_LIMIT: int = 1 << (COORD_BITS + BLOCK_LOG2)
 _BLOCK_VOXELS, _COORD_BITS, _INDEX_OFFSET, _INDEX_LIMIT = BLOCK_VOXELS, COORD_BITS, INDEX_OFFSET, INDEX_LIMIT
 
 DEFAULT_MEMORY_LIMIT_MB: float = 2048.0
-"""Most memory a bake's grid pool may take, MB. The process peaks at about 2.3× its pool (the
-write's copies), so this keeps a bake under ~5 GB of RAM: voxels fine enough to need more
-(e.g. camera-derived ones for a 1920-pixel-wide frame) are refused with a clear message before
-they swap the machine."""
+"""Most memory a bake's grid pool may take, MB. The bake process holds its pool and, while it
+writes the file, OpenVDB's copy of the grids (about as large), so this keeps a bake under ~5 GB
+of RAM: voxels fine enough to need more are refused with a clear message before they swap the
+machine."""
 
 
 class GridMemoryError(ValueError):
@@ -105,6 +106,9 @@ DEPOSIT_METHODS: tuple[str, ...] = ("trilinear", "nearest")
 """Valid values of ``SparseGrids(deposit=...)``."""
 
 _CM_PER_M: float = 100.0
+
+_KEYS_AT_A_TIME: int = 1 << 15
+"""Block positions a whole-grid reader gathers at a time (all lines: 12 MB of float32 blocks)."""
 
 MAX_ALONG_FIELD: float = 64.0
 """Largest along-field voxel edge of :func:`field_aligned_frame`, in cross-field edges."""
@@ -177,13 +181,16 @@ class SparseGrids:
 
     Notes
     -----
-    Storage is a pool of blocks, shape (capacity, n_lines, 8, 8, 8) flattened per block in
-    x, y, z order (C order, x slowest), with a sorted table of packed block keys. New
-    capacity comes from ``numpy.zeros`` (untouched pages cost no resident memory). Indices
-    span ±2²³ voxels per axis (±8 390 km at 1 m voxels); points outside raise
-    ``ValueError``. Accumulation is sequential (``numpy.add.at`` on flat pool indices,
-    batches of 2¹⁵ points, weights in the storage dtype), hence deterministic; only the
-    blocks that receive light are allocated.
+    Storage is a pool of one-line blocks, shape (capacity, 8, 8, 8) flattened per block in
+    x, y, z order (C order, x slowest), a sorted table of packed block keys (the positions where
+    any line has light) and, per key, the pool slot of each line's block there (:attr:`slots`;
+    0 where that line has none: slot 0 is the pool's one shared block of zeros, never written).
+    Each line allocates only the blocks it lights: the diffused red fills several times the
+    blocks of the blue and green, which would otherwise pay for the red's (:cite:`Museth2013`'s
+    grids are per line anyway). New capacity comes from ``numpy.zeros`` (untouched pages cost no
+    resident memory). Indices span ±2²³ voxels per axis (±8 390 km at 1 m voxels); points
+    outside raise ``ValueError``. Accumulation is sequential (``numpy.add.at`` on flat pool
+    indices, batches of 2¹⁵ points, weights in the storage dtype), hence deterministic.
 
     Examples
     --------
@@ -237,10 +244,9 @@ class SparseGrids:
                 self._index_from_world = np.linalg.inv(f) * self._inv
                 self._det = abs(float(np.linalg.det(f)))
         self._keys = np.empty(0, dtype=np.int64)  # sorted packed block keys
-        self._slots = np.empty(0, dtype=np.int64)  # pool slot of each key
-        self._data = np.zeros((0, self.n_lines, _BLOCK_VOXELS), dtype=self.dtype)
-        self._block_stride = self.n_lines * _BLOCK_VOXELS
-        self._n_blocks = 0
+        self._slots = np.empty((0, self.n_lines), dtype=np.int64)  # pool slot per key and line (0: none)
+        self._data = np.zeros((0, _BLOCK_VOXELS), dtype=self.dtype)  # row 0: the shared zero block
+        self._n_used = 1  # pool rows in use, the zero block included
         self._n_points = 0
         self._input_photons = np.zeros(self.n_lines, dtype=np.float64)
 
@@ -314,10 +320,10 @@ class SparseGrids:
     def clear(self) -> None:
         """Remove every block but keep the pool's memory (zeroing only what was used), so grids
         refilled many times (a worker's task grids) pay no fresh page faults."""
-        self._data[: self._n_blocks] = 0.0
+        self._data[1 : self._n_used] = 0.0
         self._keys = np.empty(0, dtype=np.int64)
-        self._slots = np.empty(0, dtype=np.int64)
-        self._n_blocks = 0
+        self._slots = np.empty((0, self.n_lines), dtype=np.int64)
+        self._n_used = 1
         self._n_points = 0
         self._input_photons = np.zeros(self.n_lines, dtype=np.float64)
 
@@ -329,7 +335,7 @@ class SparseGrids:
         self.merge_blocks(
             other.keys,
             other.slots,
-            other.pool[: other.n_blocks * other.block_stride],
+            other.pool[: other.pool_rows * BLOCK_VOXELS],
             n_points=other.n_points,
             input_photons=other.input_photons,
         )
@@ -343,8 +349,9 @@ class SparseGrids:
         n_points: int = 0,
         input_photons: np.ndarray | None = None,
     ) -> None:
-        """Add blocks given as sorted packed ``keys``, their ``slots`` in ``data`` (a flat pool of
-        ``len(keys)`` blocks in this layout, photons s⁻¹) into these grids.
+        """Add blocks given as sorted packed ``keys``, their ``slots`` (one row per key, one column
+        per line; 0: no block of that line) in ``data`` (a flat pool in this layout, its first
+        block the zero block, photons s⁻¹) into these grids: each line only where it has a block.
 
         Raises
         ------
@@ -353,18 +360,20 @@ class SparseGrids:
         """
         keys = np.asarray(keys, dtype=np.int64)
         if keys.shape[0]:
-            source = np.asarray(data, dtype=self.dtype).reshape(-1, self.n_lines, BLOCK_VOXELS)
-            slots = np.asarray(slots, dtype=np.int64)
-            n_old = self._n_blocks
-            mine = self.slots_for(keys)
+            source = np.asarray(data, dtype=self.dtype).reshape(-1, BLOCK_VOXELS)
+            slots = np.asarray(slots, dtype=np.int64).reshape(keys.shape[0], self.n_lines)
+            present = slots > 0
+            n_old = self._n_used
+            mine = self.slots_for(keys, present)
             # Blocks new here are zero, and 0 + x is x exactly (photons are >= 0, never -0): copy
-            # them straight into their slots, which slots_for numbered n_old, n_old + 1, ... in key
-            # order, in one pass; only the blocks both hold are added (a gather, add and scatter).
-            new = mine >= n_old
+            # them straight into their slots, which slots_for numbered n_old, n_old + 1, ... in
+            # (key, line) order, in one pass; only the blocks both hold are added (a gather, add
+            # and scatter). A line's block absent from ``data`` is zero there: nothing to add.
+            new = present & (mine >= n_old)
             n_new = int(np.count_nonzero(new))
             np.take(source, slots[new], axis=0, out=self._data[n_old : n_old + n_new])
-            if n_new < keys.shape[0]:
-                both = ~new
+            both = present & ~new
+            if n_new < int(np.count_nonzero(present)):
                 self._data[mine[both]] += source[slots[both]]
         self._n_points += int(n_points)
         if input_photons is not None:
@@ -381,41 +390,46 @@ class SparseGrids:
                 f"{self.voxel_size_m:g} m; use a larger voxel size"
             )
 
-    def slots_for(self, keys: np.ndarray) -> np.ndarray:
-        """Pool slots of sorted unique block ``keys``, allocating blocks for new keys."""
+    def slots_for(self, keys: np.ndarray, lit: np.ndarray | None = None) -> np.ndarray:
+        """Pool slots (len(keys), n_lines) of sorted unique block ``keys``, allocating a block for
+        every line ``lit`` marks ((len(keys), n_lines) bool; ``None``: every line) that has none
+        there yet. A line neither lit nor holding a block at a key gets slot 0, the zero block:
+        only zeros may be added there. New blocks are numbered in (key, line) order."""
         n_old = self._keys.shape[0]
         pos = np.searchsorted(self._keys, keys)
         found = pos < n_old
         found[found] = self._keys[pos[found]] == keys[found]
-        slots = np.empty(keys.shape[0], dtype=np.int64)
+        slots = np.zeros((keys.shape[0], self.n_lines), dtype=np.int64)
         slots[found] = self._slots[pos[found]]
-        new = ~found
-        n_new = int(np.count_nonzero(new))
+        need = slots == 0
+        if lit is not None:
+            need &= lit
+        n_new = int(np.count_nonzero(need))
         if n_new:
-            new_slots = np.arange(self._n_blocks, self._n_blocks + n_new, dtype=np.int64)
-            slots[new] = new_slots
-            self._reserve(self._n_blocks + n_new)
+            self._reserve(self._n_used + n_new)
+            slots[need] = np.arange(self._n_used, self._n_used + n_new, dtype=np.int64)
+            self._n_used += n_new
+            self._slots[pos[found]] = slots[found]
+            new = ~found & need.any(axis=1)  # keys that no line lit stay out of the table
             self._keys = np.insert(self._keys, pos[new], keys[new])
-            self._slots = np.insert(self._slots, pos[new], new_slots)
-            self._n_blocks += n_new
+            self._slots = np.insert(self._slots, pos[new], slots[new], axis=0)
         return slots
 
     def reserve(self, n_blocks: int) -> None:
-        """Make room for ``n_blocks`` blocks in all (a hint, capped at the memory limit; never raises).
+        """Make room for ``n_blocks`` one-line blocks in all (a hint, capped at the memory limit;
+        never raises).
 
         The pool grows by doubling otherwise, and every growth copies every block so far into fresh
         pages; a merge that knows about how many blocks are coming (:func:`physics.parallel.run`)
         allocates once. Capacity beyond the blocks used is never touched, so it costs address space
         only (``numpy.zeros``), not resident memory.
         """
-        n_blocks = int(n_blocks)
+        n_blocks = int(n_blocks) + 1  # and the zero block
         if self.memory_limit_mb is not None:
-            block_bytes = self.n_lines * _BLOCK_VOXELS * self.dtype.itemsize
+            block_bytes = _BLOCK_VOXELS * self.dtype.itemsize
             n_blocks = min(n_blocks, int(self.memory_limit_mb * 1e6 // block_bytes))
         if n_blocks > self._data.shape[0]:
-            data = np.zeros((n_blocks, self.n_lines, _BLOCK_VOXELS), dtype=self.dtype)
-            data[: self._n_blocks] = self._data[: self._n_blocks]
-            self._data = data
+            self._data = self._grown(n_blocks)
 
     def _reserve(self, n_blocks: int) -> None:
         cap = self._data.shape[0]
@@ -423,19 +437,24 @@ class SparseGrids:
             return
         new_cap = max(n_blocks, 2 * cap, 64)
         if self.memory_limit_mb is not None:
-            block_bytes = self.n_lines * _BLOCK_VOXELS * self.dtype.itemsize
+            block_bytes = _BLOCK_VOXELS * self.dtype.itemsize
             limit = int(self.memory_limit_mb * 1e6 // block_bytes)
             if n_blocks > limit:
                 raise GridMemoryError(
                     f"voxel_size_m = {self.voxel_size_m:g} m needs more than the grids' memory limit of "
-                    f"{self.memory_limit_mb:g} MB ({n_blocks} blocks of {self._block_text()} and growing); "
+                    f"{self.memory_limit_mb:g} MB ({n_blocks - 1} one-line blocks of {self._block_text()} and growing); "
                     "use a larger voxel size (or more Voxel Pixels when it comes from the camera)"
                     + ", or voxels longer along the field (grid.along_field)"
                 )
             new_cap = min(new_cap, limit)
-        data = np.zeros((new_cap, self.n_lines, _BLOCK_VOXELS), dtype=self.dtype)
-        data[: self._n_blocks] = self._data[: self._n_blocks]
-        self._data = data
+        self._data = self._grown(new_cap)
+
+    def _grown(self, capacity: int) -> np.ndarray:
+        """A fresh pool of ``capacity`` blocks holding the blocks so far (the zero block first)."""
+        data = np.zeros((capacity, _BLOCK_VOXELS), dtype=self.dtype)
+        used = self._data[: self._n_used]  # empty before the first block
+        data[: used.shape[0]] = used
+        return data
 
     def _block_text(self) -> str:
         if self._frame is None:
@@ -453,21 +472,33 @@ class SparseGrids:
 
     @property
     def slots(self) -> np.ndarray:
-        """Pool slot of each key of :attr:`keys` (read-only view)."""
+        """Pool slot of each line's block at each key of :attr:`keys`, shape (n_blocks, n_lines)
+        int64 (read-only view); 0 where that line has no block there (the zero block)."""
         view = self._slots.view()
         view.flags.writeable = False
         return view
 
     @property
     def pool(self) -> np.ndarray:
-        """The block pool as one flat array: voxel (x, y, z) of line l of the block in slot s is
-        at ``s * block_stride + l * BLOCK_VOXELS + (x << 6 | y << 3 | z)``; photons s⁻¹."""
+        """The block pool as one flat array: voxel (x, y, z) of the block in slot s is at
+        ``s * BLOCK_VOXELS + (x << 6 | y << 3 | z)``, line l's block at key index k in slot
+        ``slots[k, l]``; photons s⁻¹. Slot 0 is all zeros."""
         return self._data.reshape(-1)
 
     @property
-    def block_stride(self) -> int:
-        """Pool entries per block (n_lines × 8³)."""
-        return self._block_stride
+    def pool_rows(self) -> int:
+        """Pool blocks in use, the zero block included (``pool[: pool_rows * BLOCK_VOXELS]``
+        holds every block; 0 before the first block)."""
+        return self._n_used if self._keys.shape[0] else 0
+
+    def line_slots(self, line: int) -> np.ndarray:
+        """Pool slots of line ``line``'s blocks, in key order (int64, only where it has one)."""
+        column = self._slots[:, line]
+        return column[column > 0]
+
+    def line_keys(self, line: int) -> np.ndarray:
+        """Indices into :attr:`keys` of the blocks of line ``line`` (int64, ascending)."""
+        return np.flatnonzero(self._slots[:, line] > 0)
 
     @property
     def voxel_volume_cm3(self) -> float:
@@ -511,8 +542,18 @@ class SparseGrids:
 
     @property
     def n_blocks(self) -> int:
-        """Number of allocated 8³ blocks."""
-        return self._n_blocks
+        """Number of 8³ block positions where any line has a block (the keys)."""
+        return int(self._keys.shape[0])
+
+    @property
+    def n_line_blocks(self) -> int:
+        """Number of one-line 8³ blocks allocated, all lines together (the memory they take:
+        ``n_line_blocks × 512 × itemsize``)."""
+        return self._n_used - 1
+
+    def line_block_counts(self) -> np.ndarray:
+        """One-line blocks allocated per line, shape (n_lines,) int64."""
+        return np.count_nonzero(self._slots, axis=0).astype(np.int64)
 
     @property
     def n_points(self) -> int:
@@ -534,14 +575,28 @@ class SparseGrids:
 
         Equals Σ VER × voxel volume; matches :attr:`input_photons` up to float32 rounding.
         """
-        return self._data[: self._n_blocks].sum(axis=(0, 2), dtype=np.float64)
+        if self.n_blocks == 0:
+            return np.zeros(self.n_lines)
+        per_block = self._data[: self._n_used].sum(axis=1, dtype=np.float64)
+        return np.bincount(self._line_of_rows(), weights=per_block, minlength=self.n_lines)[: self.n_lines]
+
+    def _line_of_rows(self) -> np.ndarray:
+        """The line of each pool row in use ((pool rows,) int64; the zero block's: n_lines)."""
+        line = np.full(self._n_used, self.n_lines, dtype=np.int64)
+        for index in range(self.n_lines):
+            line[self.line_slots(index)] = index
+        return line
 
     def active_voxel_count(self, line: int | None = None) -> int:
         """Number of voxels with non-zero emission, for one line or for any line (``None``)."""
-        d = self._data[: self._n_blocks]
-        if line is None:
-            return int(np.count_nonzero(d.any(axis=1)))
-        return int(np.count_nonzero(d[:, line]))
+        if line is not None:
+            counts = np.count_nonzero(self._data[: self._n_used], axis=1)
+            return int(counts[self.line_slots(line)].sum())
+        total = 0
+        for lo in range(0, self.n_blocks, _KEYS_AT_A_TIME):  # the voxels of all lines, a few keys at a time
+            slots = self._slots[lo : lo + _KEYS_AT_A_TIME]
+            total += int(np.count_nonzero(self._data[slots].any(axis=1)))
+        return total
 
     def _unoffset(self, keys: np.ndarray) -> np.ndarray:
         mask = (1 << _COORD_BITS) - 1
@@ -630,30 +685,38 @@ class SparseGrids:
             \epsilon_{ijk}\,\Delta` in R (1 R = 10⁶ photons cm⁻² s⁻¹ column). A sanity
             number for zenith-looking brightness (IBC classes), not a line-of-sight integral.
         """
-        if self._n_blocks == 0:
+        n = self.n_blocks
+        if n == 0:
             return np.empty((0, 2), dtype=np.int64), np.empty((0, self.n_lines))
-        n = self._n_blocks
-        # Sum along z in pool order first (no copy of the pool), then put the (8x smaller) sums in
-        # key order: keys sort by (x, y, z), so each (x, y) column of blocks is one contiguous run.
-        per_slot = (
-            self._data[:n].reshape(n, self.n_lines, BLOCK_SIZE, BLOCK_SIZE, BLOCK_SIZE).sum(axis=-1, dtype=np.float64)
-        )
-        per_block = per_slot[self._slots]  # (nb, L, 8, 8) photons s^-1, key order
+        # Keys sort by (x, y, z), so each (x, y) column of blocks is one contiguous run of keys.
         origins = self.block_origins()
         new_column = np.ones(n, dtype=bool)
         new_column[1:] = np.any(origins[1:, :2] != origins[:-1, :2], axis=1)
         starts = np.flatnonzero(new_column)
         bxy = origins[starts, :2]
-        acc = np.add.reduceat(per_block, starts, axis=0)
+        column = np.cumsum(new_column) - 1
+        acc = np.zeros((starts.shape[0], self.n_lines, BLOCK_SIZE, BLOCK_SIZE))
+        # A few keys at a time (bounded memory): sum each block along z, then its column's run.
+        for lo in range(0, n, _KEYS_AT_A_TIME):
+            hi = min(n, lo + _KEYS_AT_A_TIME)
+            per_block = (
+                self._data[self._slots[lo:hi]]
+                .reshape(hi - lo, self.n_lines, BLOCK_SIZE, BLOCK_SIZE, BLOCK_SIZE)
+                .sum(axis=-1, dtype=np.float64)
+            )  # (keys, L, 8, 8) photons s^-1; the zero block where a line has none
+            runs = np.flatnonzero(new_column[lo:hi])
+            if runs.size == 0 or runs[0] != 0:
+                runs = np.concatenate([[0], runs])
+            acc[column[lo + runs]] += np.add.reduceat(per_block, runs, axis=0)
         # photons s^-1 in a column of cross-section Δ² -> photons cm^-2 s^-1 -> R
         # (With a frame: columns along the third index axis, whose voxels rise by F[2, 2] Δ: the
         # light of a field line's voxels over the vertical column it spans.)
         acc *= abs(float(self.frame[2, 2])) * self.voxel_size_m * _CM_PER_M / (self.voxel_volume_cm3 * 1.0e6)
-        acc = acc.transpose(0, 2, 3, 1).reshape(-1, self.n_lines)
+        columns = acc.transpose(0, 2, 3, 1).reshape(-1, self.n_lines)
         loc = np.stack(np.meshgrid(np.arange(BLOCK_SIZE), np.arange(BLOCK_SIZE), indexing="ij"), -1).reshape(-1, 2)
         ij = (bxy[:, None, :] + loc[None]).reshape(-1, 2)
-        lit = acc.any(axis=1)
-        return ij[lit], acc[lit]
+        lit = columns.any(axis=1)
+        return ij[lit], columns[lit]
 
     def sample(self, position_m: np.ndarray) -> np.ndarray:
         """Volume emission rate at world points, trilinear between voxel centres
@@ -673,7 +736,8 @@ class SparseGrids:
     def __repr__(self) -> str:
         return (
             f"SparseGrids(voxel_size_m={self.voxel_size_m:g}, n_lines={self.n_lines}, "
-            f"deposit={self.deposit!r}, blocks={self._n_blocks}, points={self._n_points}"
+            f"deposit={self.deposit!r}, blocks={self.n_blocks}, line_blocks={self.n_line_blocks}, "
+            f"points={self._n_points}"
             + (f", edges_m={np.round(self.edges_m, 3).tolist()}" if self._frame is not None else "")
             + ")"
         )

@@ -98,9 +98,9 @@ def test_a_camera_final_bake_past_the_memory_limit_falls_back_a_rung_and_its_set
     asked = obj.aurora.to_params("FINAL")
     fallback = camera.coarser_voxel(asked.grid.voxel_size_m, 1)
     coarse = module(addon, "physics.params").with_overrides(asked, {"grid.voxel_size_m": fallback})
-    n_asked, n_coarse = (physics_bake.bake_grids(p, workers=1)[0].n_blocks for p in (asked, coarse))
-    assert n_asked > n_coarse
-    block_mb = 3 * 512 * 4 / 1e6
+    n_asked, n_coarse = (physics_bake.bake_grids(p, workers=1)[0].n_line_blocks for p in (asked, coarse))
+    assert n_asked > n_coarse + 2
+    block_mb = 512 * 4 / 1e6  # one line's block
     monkeypatch.setattr(physics_bake, "FIT_MEMORY_LIMIT_MB", 0.5 * (n_asked + n_coarse) * block_mb)
     pixels_before = obj.aurora.voxel_pixels
     assert bpy.ops.aurora.bake(quality="FINAL") == {"FINISHED"}  # a warning, not a failure

@@ -301,11 +301,11 @@ def test_grids_beyond_the_memory_limit_stop_the_bake_with_a_message_and_touch_no
 def test_sparse_grids_memory_limit_caps_the_pool_and_is_validated():
     from physics.voxels import GridMemoryError, SparseGrids
 
-    block_mb = 3 * 512 * 4 / 1e6
-    g = SparseGrids(100.0, memory_limit_mb=10 * block_mb)
+    block_mb = 512 * 4 / 1e6  # one line's block
+    g = SparseGrids(100.0, memory_limit_mb=31 * block_mb)  # 10 positions x 3 lines and the zero block
     far = np.column_stack([np.arange(10) * 1000.0, np.zeros(10), np.full(10, 100e3)])  # 10 blocks, 800 m apart
     g.add(far, np.ones((10, 3)), deposit="nearest")
-    assert g.n_blocks == 10 and g._data.nbytes <= 10 * block_mb * 1e6  # capacity capped at the limit
+    assert g.n_blocks == 10 and g._data.nbytes <= 31 * block_mb * 1e6  # capacity capped at the limit
     with pytest.raises(GridMemoryError, match="memory limit"):
         g.add(far + [0.0, 5000.0, 0.0], np.ones((10, 3)), deposit="nearest")
     for bad in (0.0, -1.0, float("nan")):

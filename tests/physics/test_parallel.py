@@ -48,6 +48,13 @@ def test_one_and_two_workers_and_any_chunk_size_give_the_same_grids(parallel_alw
     assert info1["workers"] == 1 and info2["workers"] == 2 and info1["points"] == info2["points"]
     assert _digest(one) == _digest(two) == _digest(chunked)
     assert one.n_points == two.n_points
+    # the same blocks per line, in the same pool slots; each line holds only blocks it lit (the
+    # diffused red lights more blocks than the blue, which would otherwise pay for the red's)
+    np.testing.assert_array_equal(one.slots, two.slots)
+    counts = two.line_block_counts()
+    assert counts[0] < counts[2] and counts.sum() < 3 * two.n_blocks
+    rows = two.pool.reshape(-1, 512)
+    assert all(rows[two.line_slots(line)].any(axis=1).all() for line in range(3)) and not rows[0].any()
     np.testing.assert_array_equal(one.input_photons, two.input_photons)
     assert info2["workers_peak_rss_mb"] > 0 or not hasattr(__import__("os"), "getuid")
 

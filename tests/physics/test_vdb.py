@@ -894,3 +894,36 @@ def test_only_blocks_stacked_along_z_share_a_copy(tmp_path):
     g.add(ijk * 100.0, np.outer(values, [1.0, 0.0, 0.0]) * g.voxel_volume_cm3)
     voxel, centres, ver = vdb.read_lit(vdb.write_grids(tmp_path / "traps.vdb", g, {}))
     _assert_lit(centres, ver, 100.0, ijk, np.outer(values, [1.0, 0.0, 0.0]))
+
+
+def _sorted_prune(ver: np.ndarray, fraction: float) -> tuple[float, float]:
+    """The prune by its definition, the plain way: sort every value, a float64 running sum."""
+    v = np.sort(ver[ver > 0])
+    cumulative = np.cumsum(v, dtype=np.float64)
+    cut = int(np.searchsorted(cumulative, fraction * cumulative[-1], side="right"))
+    dropped = v[:cut][v[:cut] < v[cut]]
+    if not dropped.size:
+        return 0.0, 0.0
+    threshold = float(np.nextafter(np.float32(dropped[-1]), np.float32(np.inf)))
+    return threshold, float(v[v < threshold].sum(dtype=np.float64) / cumulative[-1])
+
+
+@pytest.mark.parametrize("blocks_at_a_time", [2, 1 << 13])
+@pytest.mark.parametrize("fraction", [1e-3, 0.05, 0.5])
+def test_prune_thresholds_read_a_few_blocks_at_a_time_and_cut_where_sorting_all_would(
+    blocks_at_a_time, fraction, monkeypatch
+):
+    monkeypatch.setattr(vdb, "_VALUE_BLOCKS", blocks_at_a_time)
+    g = SparseGrids(100.0, deposit="nearest")
+    rng = np.random.default_rng(4)
+    pts = rng.uniform(-4e3, 4e3, (6000, 3)) + [0.0, 0.0, 150e3]
+    ph = (rng.pareto(1.2, (6000, 3)) + 1e-3) * 1e12
+    ph[:2000, 0] = 0.0  # a line with fewer blocks
+    ph[::5, 1] = ph[0, 1]  # many ties in one line
+    g.add(pts, ph)
+    thresholds, lost = vdb.prune_thresholds(g, fraction)
+    for line in range(3):
+        ver = np.asarray(g.pool.reshape(-1, 512)[g.line_slots(line)] * (1.0 / g.voxel_volume_cm3), dtype=np.float32)
+        want_threshold, want_lost = _sorted_prune(ver.reshape(-1), fraction)
+        assert thresholds[line] == want_threshold and thresholds[line] > 0.0
+        assert lost[line] == pytest.approx(want_lost, rel=1e-12) and lost[line] <= fraction

@@ -296,8 +296,8 @@ def _columns_from_pool(g):
     of each (i, j), over the voxel volume V, times the rise |F[2, 2]| dz of a voxel (dz in cm;
     1 R = 1e6 photons cm^-2 s^-1)."""
     out: dict = {}
-    for origin, slot in zip(g.block_origins(), g.slots, strict=True):
-        block = g.pool[slot * g.block_stride : (slot + 1) * g.block_stride].astype(np.float64)
+    for origin, slots in zip(g.block_origins(), g.slots, strict=True):
+        block = g.pool.reshape(-1, 512)[slots].astype(np.float64)  # (lines, 512): slot 0 is zeros
         col = block.reshape(g.n_lines, 8, 8, 8).sum(axis=3)
         for a in range(8):
             for b in range(8):
@@ -329,10 +329,12 @@ def test_vertical_columns_of_a_slab_are_its_emission_times_its_thickness():
     assert empty_ij.shape == (0, 2) and empty_ij.dtype == np.int64 and empty_col.shape == (0, 2)
 
 
-@pytest.mark.parametrize("aligned", [False, True])
-def test_vertical_columns_sum_each_column_of_the_dense_grids(aligned):
+@pytest.mark.parametrize("aligned, keys_at_a_time", [(False, None), (True, None), (False, 3), (True, 7)])
+def test_vertical_columns_sum_each_column_of_the_dense_grids(aligned, keys_at_a_time, monkeypatch):
     from physics.voxels import field_aligned_frame
 
+    if keys_at_a_time is not None:  # whole-grid readers go a few keys at a time: columns cut across reads
+        monkeypatch.setattr(voxels, "_KEYS_AT_A_TIME", keys_at_a_time)
     frame = field_aligned_frame(B_TILTED, 4.0) if aligned else None
     pos, ph = _points(4000, seed=2)
     ph[:, 1] = 0.0  # a dark line
@@ -348,6 +350,8 @@ def test_vertical_columns_sum_each_column_of_the_dense_grids(aligned):
     # holds (R x 1e6) V / h photons/s
     rise_cm = abs(g.frame[2, 2]) * g.voxel_size_m * 100.0
     np.testing.assert_allclose(col.sum(axis=0) * 1e6 * g.voxel_volume_cm3 / rise_cm, g.total_photons(), rtol=1e-5)
+    # voxels lit in any line, counted over the same reads
+    assert g.active_voxel_count() == sum(int(np.count_nonzero(ver.any(axis=0))) for _, ver in g.blocks())
 
 
 def test_merge_adds_the_other_grids_as_if_their_points_were_added_here():
@@ -379,22 +383,20 @@ def test_merge_blocks_takes_blocks_by_slot_and_refuses_past_the_memory_limit():
     # three blocks, added one at a time out of key order: slots and key order differ
     for p, v in (((5000.0, 0.0, 0.0), 1.0), ((-5000.0, 0.0, 0.0), 2.0), ((0.0, 0.0, 0.0), 4.0)):
         src.add(np.array([p]), np.array([[v]]))
-    assert not np.array_equal(src.slots, np.arange(3))
+    assert not np.array_equal(src.slots[:, 0], np.arange(1, 4))  # slot 0 is the zero block
     dst = SparseGrids(100.0, n_lines=1, dtype=np.float64)
-    dst.merge_blocks(
-        src.keys, src.slots, src.pool[: src.n_blocks * src.block_stride], n_points=3, input_photons=np.array([7.0])
-    )
+    dst.merge_blocks(src.keys, src.slots, src.pool[: src.pool_rows * 512], n_points=3, input_photons=np.array([7.0]))
     for p, v in (((5000.0, 0.0, 0.0), 1.0), ((-5000.0, 0.0, 0.0), 2.0), ((0.0, 0.0, 0.0), 4.0)):
         idx = np.round(np.array(p) / 100.0).astype(int)
         assert dst.dense(idx, (1, 1, 1))[0, 0, 0, 0] * dst.voxel_volume_cm3 == pytest.approx(v, rel=1e-12)
     assert dst.n_points == 3 and dst.input_photons.tolist() == [7.0]
     # float32 blocks merge into float64 grids (converted), and the counts are kept without them
-    dst.merge_blocks(src.keys, src.slots, src.pool[: src.n_blocks * src.block_stride].astype(np.float32))
+    dst.merge_blocks(src.keys, src.slots, src.pool[: src.pool_rows * 512].astype(np.float32))
     assert dst.total_photons()[0] == pytest.approx(14.0, rel=1e-6) and dst.n_points == 3
     # past the limit: GridMemoryError, nothing added
-    small = SparseGrids(100.0, n_lines=1, dtype=np.float64, memory_limit_mb=2 * 512 * 8 / 1e6)
-    with pytest.raises(GridMemoryError, match="memory limit"):
-        small.merge_blocks(src.keys, src.slots, src.pool[: src.n_blocks * src.block_stride], n_points=3)
+    small = SparseGrids(100.0, n_lines=1, dtype=np.float64, memory_limit_mb=3 * 512 * 8 / 1e6)
+    with pytest.raises(GridMemoryError, match="memory limit"):  # 3 blocks and the zero block: 4 > 3
+        small.merge_blocks(src.keys, src.slots, src.pool[: src.pool_rows * 512], n_points=3)
     assert small.n_blocks == 0 and small.n_points == 0 and small.total_photons()[0] == 0.0
 
 
@@ -406,7 +408,7 @@ def test_clear_empties_the_grids_and_keeps_the_pool():
     g.clear()
     assert g.n_blocks == 0 and g.n_points == 0 and g.index_bbox() is None
     assert g.input_photons.tolist() == [0.0, 0.0, 0.0] and g.total_photons().tolist() == [0.0, 0.0, 0.0]
-    assert g.keys.shape == (0,) and g.slots.shape == (0,) and g.keys.dtype == np.int64
+    assert g.keys.shape == (0,) and g.slots.shape == (0, 3) and g.keys.dtype == np.int64
     assert g.nbytes >= nbytes - 16 * 3000 and not g.pool.any()  # the pool kept, and zero
     # refilled with other points, the grids are those of fresh grids
     pos2, ph2 = _points(2000, seed=7)
@@ -414,7 +416,8 @@ def test_clear_empties_the_grids_and_keeps_the_pool():
     fresh = SparseGrids(200.0)
     fresh.add(pos2, ph2)
     np.testing.assert_array_equal(g.keys, fresh.keys)
-    assert g.n_points == 2000
+    np.testing.assert_array_equal(g.slots, fresh.slots)  # the same slots: the zero block first again
+    assert g.n_points == 2000 and g.n_line_blocks == fresh.n_line_blocks and g.pool_rows == fresh.pool_rows
     np.testing.assert_array_equal(g.input_photons, fresh.input_photons)
     for (oa, va), (ob, vb) in zip(g.blocks(), fresh.blocks(), strict=True):
         np.testing.assert_array_equal(oa, ob)
@@ -484,33 +487,41 @@ def _block_points(n):
 
 
 def test_the_pool_grows_when_full_and_never_past_its_limit():
-    block_bytes = 3 * 512 * 4
+    block_bytes = 512 * 4  # one line's float32 block
     g = SparseGrids(2.0)
     pos, ph = _block_points(200)
-    g.add(pos[:10], ph[:10])
+    g.add(pos[:10], ph[:10])  # 10 positions x 3 lines and the zero block: 31 of the first 64
     first = g.pool.size
-    g.add(pos[10:64], ph[10:64])  # exactly fills what the first growth reserved
-    assert g.pool.size == first
+    assert first == 64 * 512
+    g.add(pos[10:21], ph[10:21])  # exactly fills what the first growth reserved
+    assert g.pool.size == first and g.n_line_blocks == 63
     sizes = {g.pool.size}
-    for i in range(64, 200):  # one block at a time: the pool grows by doubling, a few times only
+    for i in range(21, 200):  # one position at a time: the pool grows by doubling, a few times only
         g.add(pos[i : i + 1], ph[i : i + 1])
         sizes.add(g.pool.size)
-    assert len(sizes) <= 4 and g.n_blocks == 200
+    assert sizes == {64 * 512 << k for k in range(5)} and g.n_blocks == 200 and g.n_line_blocks == 600
     assert g.pool.dtype == np.float32
-    # a limit just under four blocks holds three, and refuses the fourth with the message
-    limited = SparseGrids(2.0, memory_limit_mb=(4 * block_bytes - 0.01) / 1e6)
+    # a limit just under eleven one-line blocks holds three positions (and the zero block), and
+    # refuses the fourth with the message
+    limited = SparseGrids(2.0, memory_limit_mb=(11 * block_bytes - 0.01) / 1e6)
     limited.add(pos[:3], ph[:3])
-    assert limited.n_blocks == 3 and limited.pool.nbytes <= 3 * block_bytes
+    assert limited.n_blocks == 3 and limited.pool.nbytes <= 10 * block_bytes
     with pytest.raises(
         voxels.GridMemoryError,
-        match=r"^voxel_size_m = 2 m needs more than the grids' memory limit of 0\.024576 MB \(4 blocks of 16 m and "
-        r"growing\); use a larger voxel size \(or more Voxel Pixels when it comes from the camera\), or voxels "
-        r"longer along the field \(grid\.along_field\)$",
+        match=r"^voxel_size_m = 2 m needs more than the grids' memory limit of 0\.022528 MB \(12 one-line blocks of "
+        r"16 m and growing\); use a larger voxel size \(or more Voxel Pixels when it comes from the camera\), or "
+        r"voxels longer along the field \(grid\.along_field\)$",
     ):
         limited.add(pos[3:4], ph[3:4])
     assert limited.n_blocks == 3 and limited.total_photons().tolist() == [3.0, 3.0, 3.0]
+    # a line without light takes no memory: nine positions of one line fit where three of three did
+    lines_apart = SparseGrids(2.0, memory_limit_mb=(11 * block_bytes - 0.01) / 1e6)
+    only_red = np.zeros((9, 3))
+    only_red[:, 2] = 1.0
+    lines_apart.add(pos[:9], only_red)
+    assert lines_apart.n_blocks == 9 and lines_apart.line_block_counts().tolist() == [0, 0, 9]
     # float64 grids of one line: the limit counts their own block size
-    one = SparseGrids(2.0, n_lines=1, dtype=np.float64, memory_limit_mb=2 * 512 * 8 / 1e6)
+    one = SparseGrids(2.0, n_lines=1, dtype=np.float64, memory_limit_mb=3 * 512 * 8 / 1e6)
     one.add(pos[:2], ph[:2, :1])
     with pytest.raises(voxels.GridMemoryError):
         one.add(pos[2:3], ph[2:3, :1])
@@ -561,7 +572,9 @@ def test_read_out_types_are_documented_ones():
     f32 = SparseGrids(100.0)
     f32.add(*_points(500))
     assert f32.total_photons().dtype == np.float64
-    np.testing.assert_array_equal(f32.total_photons(), f32.pool.reshape(-1, 3, 512).astype(np.float64).sum(axis=(0, 2)))
+    rows = f32.pool.reshape(-1, 512)
+    by_line = [rows[f32.slots[:, line]].astype(np.float64).sum() for line in range(3)]
+    np.testing.assert_allclose(f32.total_photons(), by_line, rtol=1e-12)
     idx = np.array([[123457.3, -7.1, 3.7]], dtype=np.float32)
     np.testing.assert_array_equal(g.voxel_centre_m(idx), idx.astype(np.float64) * 100.0)
     assert g.dense((0, 0, 0), (0, 2, 2)).shape == (3, 0, 2, 2)
@@ -658,7 +671,8 @@ def test_grids_with_a_frame_map_index_and_world_both_ways():
     fine = SparseGrids(0.12345, frame=frame)  # edges to the millimetre
     assert repr(fine).endswith("edges_m=[0.123, 0.123, 0.494])")
     assert repr(g) == (
-        "SparseGrids(voxel_size_m=50, n_lines=3, deposit='trilinear', blocks=0, points=0, edges_m=[50.0, 50.0, 200.0])"
+        "SparseGrids(voxel_size_m=50, n_lines=3, deposit='trilinear', blocks=0, line_blocks=0, points=0, "
+        "edges_m=[50.0, 50.0, 200.0])"
     )
     # without a frame: the identity (read-only), cubic edges, a plain scale
     c = SparseGrids(50.0)
@@ -666,7 +680,7 @@ def test_grids_with_a_frame_map_index_and_world_both_ways():
     assert c.voxel_volume_cm3 == 5000.0**3
     np.testing.assert_array_equal(c.index_to_world, np.diag([50.0, 50.0, 50.0, 1.0]))
     np.testing.assert_array_equal(c.edges_m, [50.0, 50.0, 50.0])
-    assert repr(c) == "SparseGrids(voxel_size_m=50, n_lines=3, deposit='trilinear', blocks=0, points=0)"
+    assert repr(c) == "SparseGrids(voxel_size_m=50, n_lines=3, deposit='trilinear', blocks=0, line_blocks=0, points=0)"
     # a left-handed frame is a frame: its volume is |det F|
     flip = SparseGrids(10.0, frame=np.diag([1.0, -1.0, 2.0]))
     assert flip.voxel_volume_cm3 == pytest.approx(2.0 * 1000.0**3)
@@ -698,7 +712,7 @@ def test_reserve_is_a_capacity_hint_capped_at_the_limit_that_changes_no_voxel():
     hinted.reserve(used - 1)  # less than it holds: nothing shrinks, nothing is lost
     assert hinted.n_blocks == used
     hinted.reserve(10**9)  # far past the limit: capped, not refused
-    block_bytes = 3 * voxels.BLOCK_VOXELS * 4  # three float32 lines
+    block_bytes = voxels.BLOCK_VOXELS * 4  # one float32 line
     tables = hinted.keys.nbytes + hinted.slots.nbytes
     # the pool is the whole limit, to within the one block the floor leaves over
     assert 20.0e6 - block_bytes < hinted.nbytes - tables <= 20.0e6
@@ -711,3 +725,69 @@ def test_reserve_is_a_capacity_hint_capped_at_the_limit_that_changes_no_voxel():
     assert np.array_equal(plain.dense(lo, shape), hinted.dense(lo, shape))
     with pytest.raises(voxels.GridMemoryError, match="memory limit"):
         hinted.add(rng.uniform(-3e6, 3e6, (5000, 3)) * [1, 1, 0] + [0, 0, 150e3], np.ones((5000, 3)))
+
+
+# -- per-line blocks: each line allocates only the blocks it lights ------------------------------
+
+
+def _line_alone(pos, ph, line, deposit, dtype=np.float32):
+    """One-line grids fed only ``line``'s light of the points (the blocks that line lights)."""
+    g = SparseGrids(250.0, n_lines=1, deposit=deposit, dtype=dtype)
+    for a in range(0, len(pos), 3000):
+        g.add(pos[a : a + 3000], ph[a : a + 3000, line : line + 1])
+    return g
+
+
+@pytest.mark.parametrize("deposit", ["trilinear", "nearest"])
+def test_each_line_holds_exactly_the_blocks_it_lights_with_the_values_it_would_alone(deposit):
+    pos, ph = _points(12000, seed=21)
+    # Lines lit in different places: blue only west of x = 5 km, red everywhere but in a band of
+    # green-only points, and some points dark in every line; points on block faces and corners
+    # (fractions 0 on one or more axes, spills along one to three axes) are included.
+    ph[pos[:, 0] > 5e3, 0] = 0.0
+    band = np.abs(pos[:, 1] - 2e5) < 800.0
+    ph[band, 2] = 0.0
+    ph[band, 0] = 0.0
+    ph[::97] = 0.0
+    pos[:300] = np.round(pos[:300] / 2000.0) * 2000.0 + [0.0, 0.0, 250.0 * 7]  # on block faces
+    g = SparseGrids(250.0, deposit=deposit)
+    for a in range(0, len(pos), 3000):
+        g.add(pos[a : a + 3000], ph[a : a + 3000])
+    counts = g.line_block_counts()
+    assert counts[0] < counts[2] and counts.sum() == g.n_line_blocks < 3 * g.n_blocks  # the saving itself
+    rows = g.pool.reshape(-1, 512)
+    assert not rows[0].any()  # the shared zero block stays zero
+    for line in range(3):
+        alone = _line_alone(pos, ph, line, deposit)
+        np.testing.assert_array_equal(g.keys[g.line_keys(line)], alone.keys)  # no block it does not light
+        np.testing.assert_array_equal(rows[g.line_slots(line)], alone.pool.reshape(-1, 512)[alone.slots[:, 0]])
+        assert rows[g.line_slots(line)].any(axis=1).all()  # every block it holds has light
+    # merged from task grids (one per 3000 points, as a bake's tasks): the same blocks per line
+    merged = SparseGrids(250.0, deposit=deposit)
+    for a in range(0, len(pos), 3000):
+        part = SparseGrids(250.0, deposit=deposit)
+        part.add(pos[a : a + 3000], ph[a : a + 3000])
+        merged.merge(part)
+    np.testing.assert_array_equal(merged.keys, g.keys)
+    np.testing.assert_array_equal(merged.line_block_counts(), counts)
+    for line in range(3):
+        np.testing.assert_array_equal(merged.keys[merged.line_keys(line)], g.keys[g.line_keys(line)])
+
+
+def test_a_line_block_added_where_other_lines_have_blocks_is_read_back_everywhere():
+    # blue first, red later at the same position: red's block joins the key blue made
+    g = SparseGrids(100.0, deposit="nearest")
+    p = np.array([[0.0, 0.0, 100e3]])
+    g.add(p, np.array([[1.0, 0.0, 0.0]]))
+    assert g.line_block_counts().tolist() == [1, 0, 0] and g.slots.tolist() == [[1, 0, 0]]
+    before = g.sample(p)
+    g.add(p, np.array([[0.0, 0.0, 3.0]]))
+    assert g.n_blocks == 1 and g.line_block_counts().tolist() == [1, 0, 1] and g.slots.tolist() == [[1, 0, 2]]
+    cm3 = g.voxel_volume_cm3
+    np.testing.assert_allclose(g.sample(p)[0] * cm3, [1.0, 0.0, 3.0], rtol=1e-6)  # the sampler sees the new block
+    assert before[0, 2] == 0.0
+    assert g.total_photons().tolist() == [1.0, 0.0, 3.0] and g.active_voxel_count() == 1
+    assert [g.active_voxel_count(line) for line in range(3)] == [1, 0, 1]
+    (origin, ver), *_ = list(g.blocks())
+    assert ver[:, 0, 0, 0].tolist() == pytest.approx([1.0 / cm3, 0.0, 3.0 / cm3])
+    np.testing.assert_allclose(g.dense(origin, (8, 8, 8))[:, 0, 0, 0] * cm3, [1.0, 0.0, 3.0], rtol=1e-6)
