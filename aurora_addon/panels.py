@@ -136,6 +136,8 @@ class VIEW3D_PT_aurora_quality(AuroraSettingsPanel, bpy.types.Panel):
         self.layout.prop(settings, "voxel_auto")
         if settings.voxel_auto:
             self.layout.prop(settings, "voxel_pixels")
+            if settings.camera_note("FINAL"):
+                self.layout.label(text="No perspective scene camera: Final bakes the Voxel Size", icon="INFO")
         self.draw_settings(settings)
         self.layout.prop(context.scene.aurora, "live_preview")
         scene_settings = context.scene.aurora

@@ -243,12 +243,13 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
         ),
         "voxel_auto": BoolProperty(
             name="Voxel Size from Camera",
-            description="Set the voxel edge from the scene camera's pixel footprint at the nearest emission "
-            "(Voxel Pixels footprints, snapped to quarter octaves, 100 m - 4 km), in field-aligned grids "
-            "whose voxels are 4 times longer along the magnetic field; a Final bake whose grids would pass "
-            "the camera bakes' memory limit bakes up to four quarter octaves coarser and raises Voxel Pixels "
-            "to match",
-            default=False,
+            description="Final bakes take the voxel edge from the scene camera's pixel footprint at the nearest "
+            "emission (Voxel Pixels footprints, snapped to quarter octaves, 100 m - 4 km), in field-aligned grids "
+            "whose voxels are 4 times longer along the magnetic field: converged at the render's resolution "
+            "(docs/performance.md). Finer frames bake longer; a bake whose grids would pass the camera bakes' "
+            "memory limit bakes up to four quarter octaves coarser and raises Voxel Pixels to match. Without a "
+            "perspective scene camera, and for previews, the Voxel Size is used",
+            default=True,
             update=_on_setting_changed,
         ),
         "voxel_pixels": FloatProperty(
@@ -348,6 +349,21 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
 
         latitude, longitude, _time = sky.site(scene)
         return latitude, longitude, sky.decimal_year(scene)
+
+    def voxels_from_camera(self, quality: str | None = None) -> bool:
+        """True when a bake at ``quality`` (default: this aurora's) takes its voxels from the scene
+        camera: *Voxel Size from Camera* on, a Final bake, and a perspective scene camera."""
+        return self.voxel_auto and (quality or self.quality) == "FINAL" and camera_pixel(bpy.context.scene) is not None
+
+    def camera_note(self, quality: str | None = None) -> str | None:
+        """The sentence to tell the user when *Voxel Size from Camera* cannot apply to a Final bake
+        (no perspective scene camera), else None."""
+        if not self.voxel_auto or (quality or self.quality) != "FINAL" or self.voxels_from_camera(quality):
+            return None
+        return (
+            f"no perspective scene camera: Voxel Size from Camera baked the Voxel Size, "
+            f"{self.voxel_size_m:g} m, instead"
+        )
 
     def to_params(self, quality: str | None = None):
         """Validated parameters: the base preset with every edited setting applied

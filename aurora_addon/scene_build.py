@@ -155,30 +155,57 @@ def blend_relative(path: Path) -> str:
     return str(path)
 
 
-def create_aurora_object(context, vdb_path: Path, name: str = "Aurora") -> bpy.types.Object:
-    """Volume object loading the baked grids, with the emission material, linked to the scene.
-
-    Raises ``RuntimeError`` (and removes what it created) when Blender cannot load the file or
-    one of the three grids is missing.
-    """
+def new_aurora_object(context, name: str = "Aurora") -> bpy.types.Object:
+    """Volume object with the emission material, linked to the scene, with no grids yet (the bake
+    that follows points it at its file: :func:`.baking.apply_bake`)."""
     volume = bpy.data.volumes.new(name)
-    volume.filepath = blend_relative(vdb_path)
     # VER reaches 10⁵–10⁶ photons cm⁻³ s⁻¹ in bright aurora: beyond half floats (max 65504).
     volume.render.precision = "FULL"
     volume.render.space = "WORLD"
     volume.render.step_size = 0.0  # automatic: from the voxel size
     if hasattr(volume.render, "clipping"):
         volume.render.clipping = 0.0  # the grids are already sparse; keep every photon
+    volume.materials.append(aurora_material(context.scene, f"{name} Emission"))
+    obj = bpy.data.objects.new(name, volume)
+    context.collection.objects.link(obj)
+    return obj
+
+
+def remove_aurora_object(obj) -> None:
+    """Remove an aurora object made by :func:`new_aurora_object`, its volume and its material."""
+    volume = obj.data
+    materials = [m for m in volume.materials if m is not None and m.get(AURORA_MATERIAL_TAG) and m.users <= 1]
+    bpy.data.objects.remove(obj)
+    if volume.users == 0:
+        bpy.data.volumes.remove(volume)
+    for material in materials:
+        if material.users == 0:
+            bpy.data.materials.remove(material)
+
+
+def check_grids(volume, vdb_path) -> None:
+    """Raise ``RuntimeError`` unless ``volume`` loaded its file with the three emission grids."""
     volume.grids.load()
     names = {grid.name for grid in volume.grids}
     missing = [grid for grid in constants.GRID_NAMES if grid not in names]
     if missing or volume.grids.error_message:
         problem = volume.grids.error_message or f"missing grids {', '.join(missing)}"
-        bpy.data.volumes.remove(volume)
         raise RuntimeError(f"cannot load aurora grids from {vdb_path}: {problem}")
-    volume.materials.append(aurora_material(context.scene, f"{name} Emission"))
-    obj = bpy.data.objects.new(name, volume)
-    context.collection.objects.link(obj)
+
+
+def create_aurora_object(context, vdb_path: Path, name: str = "Aurora") -> bpy.types.Object:
+    """Volume object loading the baked grids, with the emission material, linked to the scene.
+
+    Raises ``RuntimeError`` (and removes what it created) when Blender cannot load the file or
+    one of the three grids is missing.
+    """
+    obj = new_aurora_object(context, name)
+    obj.data.filepath = blend_relative(vdb_path)
+    try:
+        check_grids(obj.data, vdb_path)
+    except RuntimeError:
+        remove_aurora_object(obj)
+        raise
     return obj
 
 

@@ -1,5 +1,14 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""``aurora.add``: preset → parameters placed for the camera → bake (cache) → volume object."""
+"""``aurora.add``: preset → parameters placed for the camera → aurora object → bake (cache).
+
+The first bake is the one the new aurora's own settings give (:meth:`AuroraObjectProperties.to_params`),
+so a later *Bake* of unchanged settings reuses it; at Final quality with *Voxel Size from Camera*
+(the default) its voxels come from the scene camera and fall back past the memory limit, exactly
+as *Bake* does. Interactively such a bake can take seconds to tens of seconds (the frame's size
+sets the voxels), so the aurora appears at once from a preview bake and the Final bake runs as the
+modal *Bake* (progress bar, Esc keeps the preview); under ``blender -b`` it bakes in place, with
+progress on stderr.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +16,7 @@ import json
 import math
 
 import bpy
-from bpy.props import EnumProperty
+from bpy.props import BoolProperty, EnumProperty
 from mathutils import Vector
 
 from ..aurora_addon import baking, presets, preview, scene_build
@@ -44,40 +53,85 @@ class AURORA_OT_add(bpy.types.Operator):
     quality: EnumProperty(
         name="Quality",
         description="Bake quality of the first bake",
-        items=(("FINAL", "Final", "The preset's voxel size and beams"), ("PREVIEW", "Preview", "Coarse voxels")),
+        items=(
+            ("FINAL", "Final", "Voxels from the camera (or the preset's voxel size) and the preset's beams"),
+            ("PREVIEW", "Preview", "Coarse voxels"),
+        ),
         default="FINAL",
+    )
+    voxel_from_camera: BoolProperty(
+        name="Voxel Size from Camera",
+        description="The new aurora's Voxel Size from Camera setting: Final bakes take their voxels from "
+        "the scene camera's pixel footprint (off: the preset's voxel size)",
+        default=True,
     )
 
     @classmethod
     def poll(cls, context):
         return object_mode_poll(cls, context, "add an aurora")
 
+    @staticmethod
+    def interactive(context) -> bool:
+        """A modal Final bake needs an event loop: not under ``blender -b`` or without a window."""
+        return not bpy.app.background and context.window is not None
+
     def execute(self, context):
         from ..physics import placement
-        from ..physics.quality import at_quality
 
         try:
             aurora_params = placement.placed_for_camera(presets.load(self.preset), camera_bearing(context.scene))
-            baked_params = at_quality(aurora_params, self.quality)
-            path, job = baking.job_for(baked_params)
-            if job is not None:
-                baking.run_with_stderr_progress(job, self.preset) if bpy.app.background else job.run()
-                if job.error:
-                    raise ValueError(job.error)
-            obj = scene_build.create_aurora_object(context, path, name="Aurora")
-        except (ValueError, OSError, RuntimeError) as error:
+        except (ValueError, OSError) as error:
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
+        obj = scene_build.new_aurora_object(context, name="Aurora")
         settings = obj.aurora
-        settings.preset = self.preset
-        settings.params_json = json.dumps(aurora_params.to_dict())
-        settings.load_settings(aurora_params)
         with preview.suspended():
+            settings.preset = self.preset
+            settings.params_json = json.dumps(aurora_params.to_dict())
+            settings.load_settings(aurora_params)
             settings.quality = self.quality
-        baking.apply_bake(obj, baked_params, path, job.stats if job else None, job.seconds if job else 0.0)
+            settings.voxel_auto = self.voxel_from_camera
+        # A long camera bake in the UI runs modal after a preview; a script's runs here.
+        modal_final = settings.voxels_from_camera(self.quality) and self.interactive(context)
+        first = "PREVIEW" if modal_final else self.quality
+        try:
+            job, warning = self._first_bake(obj, first)
+        except (ValueError, OSError, RuntimeError) as error:
+            scene_build.remove_aurora_object(obj)
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
         for other in context.selected_objects:
             other.select_set(False)
         obj.select_set(True)
         context.view_layer.objects.active = obj
+        note = warning or settings.camera_note(first)
+        if note:
+            self.report({"WARNING"}, f"{obj.name}: {note}")
+        if modal_final:
+            self.report({"INFO"}, f"Added aurora '{self.preset}' ({settings.bake_status}); baking Final…")
+            bpy.ops.aurora.bake("INVOKE_DEFAULT", quality="FINAL")
+            return {"FINISHED"}
         self.report({"INFO"}, f"Added aurora '{self.preset}': {settings.bake_status}")
         return {"FINISHED"}
+
+    def _first_bake(self, obj, quality: str):
+        """Bake what ``obj``'s settings give at ``quality`` (or reuse its cache) and load it.
+
+        Returns the job (None when the cache was valid) and the warning of a fallback to coarser
+        voxels (None without one); raises ``ValueError``/``RuntimeError`` when the bake or its load fails.
+        """
+        settings = obj.aurora
+        baked_params = settings.to_params(quality)
+        path, job = baking.job_for(baked_params, fit_memory=settings.voxels_from_camera(quality))
+        warning = None
+        if job is not None:
+            baking.run_with_stderr_progress(job, self.preset) if bpy.app.background else job.run()
+            if job.error:
+                raise ValueError(job.error)
+            baked_params, path = job.params, job.path
+        baking.apply_bake(obj, baked_params, path, job.stats if job else None, job.seconds if job else 0.0)
+        scene_build.check_grids(obj.data, path)
+        fallback = (job.stats or {}).get("fallback") if job is not None else None
+        if fallback:
+            warning = f"{fallback['message']}; {baking.keep_fallback(obj, baked_params)}"
+        return job, warning

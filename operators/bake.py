@@ -78,7 +78,10 @@ class _BakeQueue(ModalProgress):
                 self._queue.pop(0)
                 continue
             # Final voxels from the camera may be too fine to fit: the job then falls back to coarser ones.
-            fit = obj.aurora.voxel_auto and self._quality(obj) == "FINAL"
+            fit = obj.aurora.voxels_from_camera(self._quality(obj))
+            note = obj.aurora.camera_note(self._quality(obj))
+            if note:  # Voxel Size from Camera asked for, no camera to derive it from
+                self._warnings.append(f"{obj.name}: {note}")
             path, job = baking.job_for(aurora_params, fit_memory=fit)
             if job is not None:
                 obj.aurora.bake_status = "baking…"

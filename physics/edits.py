@@ -18,6 +18,9 @@ same in the UI, in headless scripts and in tests:
     shutter as its exposure (a still one keeps its cache key whatever the shutter);
 -   a voxel size from the camera, when asked for, is computed on the merged parameters, and its
     voxels are field-aligned (``grid.along_field`` = :data:`physics.camera.DEFAULT_ALONG_FIELD`);
+    it sets the *final* bake only: a preview keeps the voxel setting (4× coarser), so the live
+    preview costs what ``bench/preview.py`` measures whatever the camera (camera voxels 4× coarser
+    are still several times finer than the preset's, and cost seconds at 1920×1080);
 -   the quality (:func:`physics.quality.at_quality`) is applied last.
 """
 
@@ -112,7 +115,8 @@ def apply_edits(
     voxel_for
         Optional ``voxel_for(params) -> metres or None``: the voxel edge from the camera, computed
         on the merged parameters (``None`` keeps the voxel setting); the camera's voxels are
-        field-aligned (``grid.along_field``, :data:`physics.camera.DEFAULT_ALONG_FIELD`).
+        field-aligned (``grid.along_field``, :data:`physics.camera.DEFAULT_ALONG_FIELD`). Used at
+        ``"FINAL"`` quality only (module notes).
 
     Raises
     ------
@@ -175,7 +179,7 @@ def apply_edits(
     if edits.site is not None:
         for key, value in zip(SITE_KEYS, edits.site):
             data["field"][key.partition(".")[2]] = value
-    if voxel_for is not None:
+    if voxel_for is not None and quality == "FINAL":
         voxel = voxel_for(AuroraParams.from_dict(data))
         if voxel is not None:
             from .camera import DEFAULT_ALONG_FIELD

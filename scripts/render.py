@@ -480,14 +480,15 @@ def render(args: argparse.Namespace) -> None:
     scene.render.resolution_x, scene.render.resolution_y = args.resolution
     from_camera = args.quality == "final" and not args.preset_voxels
     for preset in args.preset:
-        # Voxels from the camera: add at preview (seconds), then bake the final grids once at the
-        # camera's field-aligned voxels (physics.camera), not first at the preset's.
+        # Voxels from the camera (the add-on's default): add at preview (seconds), then bake the
+        # final grids once at the camera's field-aligned voxels (physics.camera). The aurora keeps
+        # its Preview quality setting, which --frames' sequence bakes follow.
         quality = "PREVIEW" if from_camera else args.quality.upper()
-        if bpy.ops.aurora.add(preset=preset, quality=quality) != {"FINISHED"}:
+        added = bpy.ops.aurora.add(preset=preset, quality=quality, voxel_from_camera=not args.preset_voxels)
+        if added != {"FINISHED"}:
             raise RuntimeError(f"adding preset '{preset}' failed (see the message above)")
         if from_camera:
             obj = bpy.context.active_object
-            obj.aurora.voxel_auto = True
             if bpy.ops.aurora.bake(quality="FINAL") != {"FINISHED"}:
                 raise RuntimeError(f"baking preset '{preset}' failed (see the message above)")
             grid = obj.aurora.to_params("FINAL").grid

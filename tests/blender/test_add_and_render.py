@@ -74,7 +74,11 @@ def test_the_operator_bakes_what_the_physics_api_bakes(addon, tmp_path):
         return importlib.import_module(f"{addon.__name__}.physics.{name}")
 
     preset = physics("params").load_preset("homogeneous_arc")
-    params = physics("quality").at_quality(physics("placement").placed_for_camera(preset, 0.0), "PREVIEW")
+    placed = physics("placement").placed_for_camera(preset, 0.0)
+    # It drifts: its exposure blur spans the scene's shutter (physics.edits), as any later bake's.
+    assert any(placed.sheets[0].drift_kms)
+    exposed = physics("params").with_overrides(placed, {"grid.shutter_s": float(bpy.context.scene.aurora.shutter_s)})
+    params = physics("quality").at_quality(exposed, "PREVIEW")
     assert obj.aurora.parameter_hash == params.parameter_hash()
     api = physics("bake").bake(params, tmp_path / "api.vdb")
     operator = _grid_checksums(addon, bpy.path.abspath(obj.data.filepath))
@@ -111,8 +115,13 @@ def render_linear(scene, path, resolution=(64, 36), samples=8):
 
 def test_tiny_cycles_render_shows_green_curtain_over_dark_sky(addon, tmp_path):
     assert bpy.ops.aurora.build_scene() == {"FINISHED"}
-    add_default_aurora()
     scene = bpy.context.scene
+    # The default Final bake: voxels from the camera at the frame rendered (64x36 here: 3.4 km).
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 64, 36, 100
+    obj = add_default_aurora()
+    assert obj.aurora.to_params("FINAL").grid.along_field and obj.aurora.parameter_hash == (
+        obj.aurora.to_params("FINAL").parameter_hash()
+    )
     pixels = render_linear(scene, tmp_path / "tiny.exr")
     assert np.all(np.isfinite(pixels))
     luminance = pixels @ np.array([0.2126, 0.7152, 0.0722])

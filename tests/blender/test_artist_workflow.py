@@ -67,13 +67,19 @@ def test_edited_settings_reach_the_physics_parameters(addon):
     assert preview.grid.voxel_size_m == 4 * params.grid.voxel_size_m
 
 
+def small_night_scene(width=240, height=135):
+    """The polar night scene (its camera) at a small frame, so camera voxels bake in a second."""
+    assert bpy.ops.aurora.build_scene() == {"FINISHED"}
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = width, height, 100
+    return scene
+
+
 def test_voxel_size_from_the_camera_follows_resolution_and_voxel_pixels(addon):
     camera = module(addon, "physics.camera")
-    assert bpy.ops.aurora.build_scene() == {"FINISHED"}
+    scene = small_night_scene()
     obj = add()
-    scene = bpy.context.scene
-    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 240, 135, 100
-    obj.aurora.voxel_auto = True
+    assert obj.aurora.voxel_auto  # the default
     assert obj.aurora.voxel_pixels == pytest.approx(camera.DEFAULT_PIXELS_PER_VOXEL)
     base = obj.aurora.to_params()
     angle = camera.pixel_angle_rad(scene.camera.data.lens, scene.camera.data.sensor_width, 240)
@@ -90,11 +96,10 @@ def test_voxel_size_from_the_camera_follows_resolution_and_voxel_pixels(addon):
 
 def test_a_camera_final_bake_past_the_memory_limit_falls_back_a_rung_and_its_settings_follow(addon, monkeypatch):
     camera, physics_bake = module(addon, "physics.camera"), module(addon, "physics.bake")
-    assert bpy.ops.aurora.build_scene() == {"FINISHED"}
-    obj = add()
-    scene = bpy.context.scene
-    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 240, 135, 100
-    obj.aurora.voxel_auto = True
+    small_night_scene()
+    assert bpy.ops.aurora.add(preset="folded_curtain", quality="PREVIEW") == {"FINISHED"}  # no Final bake yet
+    obj = bpy.context.active_object
+    obj.aurora.seed += 7  # not a bake an earlier test left in the session's cache
     asked = obj.aurora.to_params("FINAL")
     fallback = camera.coarser_voxel(asked.grid.voxel_size_m, 1)
     coarse = module(addon, "physics.params").with_overrides(asked, {"grid.voxel_size_m": fallback})
@@ -118,6 +123,104 @@ def test_a_camera_final_bake_past_the_memory_limit_falls_back_a_rung_and_its_set
     obj.aurora.voxel_auto = False
     assert bpy.ops.aurora.bake(quality="FINAL") == {"FINISHED"}
     assert obj.aurora.to_params("FINAL").grid.voxel_size_m == obj.aurora.voxel_size_m
+
+
+def plain_add_operator(addon, reports, interactive=False, **props):
+    """aurora.add's own methods on a plain object (registered operators cannot be instanced), its
+    reports recorded and, with ``interactive``, the UI's path (a modal Final bake after a preview)."""
+    add_ops = module(addon, "operators.add")
+    cls = add_ops.AURORA_OT_add
+    methods = {k: v for k, v in vars(cls).items() if not k.startswith("__") and callable(v)}
+    plain = type("PlainAdd", (), methods)()
+    plain.preset, plain.quality, plain.voxel_from_camera = "folded_curtain", "FINAL", True
+    for key, value in props.items():
+        setattr(plain, key, value)
+    plain.report = lambda kind, message: reports.append((set(kind), message))
+    plain.interactive = lambda context: interactive
+    return plain
+
+
+def test_add_at_final_bakes_the_cameras_voxels_and_a_later_bake_reuses_them(addon):
+    camera = module(addon, "physics.camera")
+    scene = small_night_scene()
+    obj = add()
+    assert obj.aurora.voxel_auto and obj.aurora.quality == "FINAL"
+    final = obj.aurora.to_params("FINAL")
+    angle = camera.pixel_angle_rad(scene.camera.data.lens, scene.camera.data.sensor_width, 240)
+    where = tuple(scene.camera.matrix_world.translation)
+    assert final.grid.voxel_size_m == camera.voxel_size_for_camera(final, where, angle)
+    assert final.grid.along_field == camera.DEFAULT_ALONG_FIELD
+    # What Add baked is what the settings give, so Bake has nothing to do.
+    assert obj.aurora.parameter_hash == final.parameter_hash()
+    assert bpy.ops.aurora.bake(quality="FINAL") == {"FINISHED"}
+    assert obj.aurora.bake_status == "cached bake reused"
+    # The preview keeps the preset's voxels, 4x coarser, whatever the camera (bench/preview.py's bake).
+    preview = obj.aurora.to_params("PREVIEW")
+    assert preview.grid.voxel_size_m == 4 * obj.aurora.voxel_size_m and not preview.grid.along_field
+
+
+def test_add_without_a_camera_bakes_the_presets_voxels_and_says_so(addon):
+    reports = []
+    operator = plain_add_operator(addon, reports)
+    assert operator.execute(bpy.context) == {"FINISHED"}
+    obj = bpy.context.active_object
+    assert obj.aurora.voxel_auto and bpy.context.scene.camera is None
+    final = obj.aurora.to_params("FINAL")
+    assert final.grid.voxel_size_m == obj.aurora.voxel_size_m and not final.grid.along_field
+    assert obj.aurora.parameter_hash == final.parameter_hash()
+    warnings = [message for kind, message in reports if kind == {"WARNING"}]
+    assert warnings == [f"{obj.name}: {obj.aurora.camera_note('FINAL')}"]
+    assert "no perspective scene camera" in warnings[0] and f"{obj.aurora.voxel_size_m:g} m" in warnings[0]
+    assert reports[-1][0] == {"INFO"}
+    # Asked not to, Add bakes the preset's voxels with a camera too, and says nothing.
+    small_night_scene()
+    reports.clear()
+    assert plain_add_operator(addon, reports, voxel_from_camera=False).execute(bpy.context) == {"FINISHED"}
+    obj = bpy.context.active_object
+    assert not obj.aurora.voxel_auto and obj.aurora.to_params("FINAL").grid.voxel_size_m == obj.aurora.voxel_size_m
+    assert [kind for kind, _ in reports] == [{"INFO"}]
+
+
+def test_add_in_the_ui_shows_a_preview_then_bakes_final_through_the_modal_bake(addon):
+    # In the UI a camera bake can take tens of seconds: the aurora appears from a preview bake and
+    # the Final bake runs as aurora.bake (modal there; under -b, as here, it runs in place).
+    reports = []
+    small_night_scene()
+    assert plain_add_operator(addon, reports, interactive=True).execute(bpy.context) == {"FINISHED"}
+    obj = bpy.context.active_object
+    cache = module(addon, "aurora_addon.cache")
+    assert cache.cache_file(obj.aurora.to_params("PREVIEW")).exists()
+    assert obj.aurora.parameter_hash == obj.aurora.to_params("FINAL").parameter_hash()
+    assert obj.aurora.to_params("FINAL").grid.along_field  # the camera's voxels
+    assert reports[-1][0] == {"INFO"} and "baking Final" in reports[-1][1]
+
+
+def test_add_falls_back_past_the_memory_limit_with_a_warning_and_its_settings_follow(addon, monkeypatch):
+    physics_bake = module(addon, "physics.bake")
+    small_night_scene(160, 90)  # voxels no other test of the session bakes (the cache is shared)
+    monkeypatch.setattr(physics_bake, "FIT_MEMORY_LIMIT_MB", 0.01)  # even 4 rungs coarser do not fit
+    reports = []
+    assert plain_add_operator(addon, reports).execute(bpy.context) == {"CANCELLED"}
+    assert reports[-1][0] == {"ERROR"} and "memory limit" in reports[-1][1]
+    assert not any(o.type == "VOLUME" for o in bpy.data.objects)  # nothing half-made is left
+    assert not any(m.name.startswith("Aurora Emission") for m in bpy.data.materials)
+    # A limit that the voxel one rung coarser fits: the warning names both, Voxel Pixels follows.
+    camera = module(addon, "physics.camera")
+    reports.clear()
+    monkeypatch.setattr(physics_bake, "FIT_MEMORY_LIMIT_MB", 1e9)
+    assert plain_add_operator(addon, reports, quality="PREVIEW").execute(bpy.context) == {"FINISHED"}
+    obj_params = bpy.context.active_object.aurora.to_params("FINAL")
+    bpy.data.objects.remove(bpy.context.active_object)
+    fallback = camera.coarser_voxel(obj_params.grid.voxel_size_m, 1)
+    coarse = module(addon, "physics.params").with_overrides(obj_params, {"grid.voxel_size_m": fallback})
+    n_asked, n_coarse = (physics_bake.bake_grids(p, workers=1)[0].n_blocks for p in (obj_params, coarse))
+    monkeypatch.setattr(physics_bake, "FIT_MEMORY_LIMIT_MB", 0.5 * (n_asked + n_coarse) * 3 * 512 * 4 / 1e6)
+    reports.clear()
+    assert plain_add_operator(addon, reports).execute(bpy.context) == {"FINISHED"}
+    obj = bpy.context.active_object
+    warnings = [message for kind, message in reports if kind == {"WARNING"}]
+    assert len(warnings) == 1 and "Voxel Pixels set to" in warnings[0], reports
+    assert obj.aurora.parameter_hash == obj.aurora.to_params("FINAL").parameter_hash() == coarse.parameter_hash()
 
 
 def test_bake_twice_reuses_the_cache_and_new_settings_bake_anew(addon):

@@ -70,3 +70,10 @@ def test_camera_voxel_is_computed_on_the_merged_parameters_and_quality_comes_las
     assert kept.voxel_size_m == base.grid.voxel_size_m and kept.along_field is None
     preview = apply_edits(base, Edits(), quality="PREVIEW")
     assert preview.grid.voxel_size_m > base.grid.voxel_size_m
+    # A preview ignores the camera: the voxel setting 4x coarser, so the live preview's cost does
+    # not grow with the render's resolution (camera voxels at 1920 px are 8x finer than the preset's).
+    seen.clear()
+    assert apply_edits(base, Edits(values={"sheet.top_km": 240.0}), quality="PREVIEW", voxel_for=voxel_for) == (
+        apply_edits(base, Edits(values={"sheet.top_km": 240.0}), quality="PREVIEW")
+    )
+    assert seen == []
