@@ -89,15 +89,19 @@ class BakeJob(WorkerJob):
 
     thread_name = "aurora-bake"
 
-    def __init__(self, aurora_params, path: Path, on_progress=None, fit_memory: bool = False):
+    def __init__(
+        self, aurora_params, path: Path, on_progress=None, fit_memory: bool = False, max_rungs: int | None = None
+    ):
         super().__init__(on_progress)
         self.params = aurora_params
         self.path = Path(path)
         self.progress = 0.0
         self.message = "queued"
         # Camera-derived voxels: past the grids' memory limit, bake coarser rungs of the camera's
-        # ladder instead (physics.bake.bake_fitting); params and path then become the bake's.
+        # ladder instead (physics.bake.bake_fitting), at most max_rungs (None: its default);
+        # params and path then become the bake's.
         self.fit_memory = fit_memory
+        self.max_rungs = max_rungs
 
     def _report(self, fraction: float, message: str) -> None:
         self.progress, self.message = fraction, message
@@ -114,14 +118,26 @@ class BakeJob(WorkerJob):
 
         if not self.fit_memory:
             return bake.bake(self.params, self.path, progress=self._report, cancel=self._cancel.is_set)
+        from ..physics.voxels import GridMemoryError
+
         folder = self.path.parent
-        params, stats = bake.bake_fitting(
-            self.params,
-            lambda p: cache.cache_file(p, folder),
-            memory_limit_mb=bake.FIT_MEMORY_LIMIT_MB,
-            progress=self._report,
-            cancel=self._cancel.is_set,
-        )
+        rungs = bake.FALLBACK_RUNGS if self.max_rungs is None else self.max_rungs
+        try:
+            params, stats = bake.bake_fitting(
+                self.params,
+                lambda p: cache.cache_file(p, folder),
+                max_rungs=rungs,
+                memory_limit_mb=bake.FIT_MEMORY_LIMIT_MB,
+                progress=self._report,
+                cancel=self._cancel.is_set,
+            )
+        except GridMemoryError as error:
+            if rungs < bake.FALLBACK_RUNGS:  # the ladder stopped where Voxel Pixels ends
+                raise GridMemoryError(
+                    f"{error}; Voxel Pixels at its maximum gives no coarser voxels: render a smaller frame, "
+                    "or turn Voxel Size from Camera off and set a larger Voxel Size"
+                ) from error
+            raise
         self.params, self.path = params, Path(stats["path"])
         return stats
 
@@ -193,15 +209,15 @@ def _load_grids(volume) -> bool:
     return False
 
 
-def job_for(aurora_params, fit_memory: bool = False) -> tuple[Path, BakeJob | None]:
+def job_for(aurora_params, fit_memory: bool = False, max_rungs: int | None = None) -> tuple[Path, BakeJob | None]:
     """Cache path of ``aurora_params`` and a job to bake it, or None when the cache is valid.
 
     ``fit_memory``: the voxels come from the camera, and a bake past the memory limit falls back
-    to coarser ones (:class:`BakeJob`)."""
+    to coarser ones, at most ``max_rungs`` quarter octaves (:class:`BakeJob`)."""
     path = cache.cache_file(aurora_params)
     if cached_bake_is_valid(aurora_params, path):
         return path, None
-    return path, BakeJob(aurora_params, path, fit_memory=fit_memory)
+    return path, BakeJob(aurora_params, path, fit_memory=fit_memory, max_rungs=max_rungs)
 
 
 def run_with_stderr_progress(job: BakeJob, label: str) -> None:
@@ -245,12 +261,18 @@ def keep_fallback(obj, baked_params) -> str:
     (and the next bake reuses it); returns the sentence saying so."""
     from ..physics import camera as physics_camera
     from . import preview
-    from .properties import camera_pixel
+    from .properties import VOXEL_PIXELS_RANGE, camera_pixel
 
     pixel = camera_pixel(bpy.context.scene)
     if pixel is None:
         return "no camera to derive Voxel Pixels from"
-    pixels = physics_camera.pixels_per_voxel_for(baked_params, pixel[0], pixel[1], baked_params.grid.voxel_size_m)
+    voxel = baked_params.grid.voxel_size_m
+    pixels = physics_camera.pixels_per_voxel_for(baked_params, pixel[0], pixel[1], voxel)
+    # The middle of the rung may lie past the maximum when the rung is the highest the maximum
+    # gives (the fallback goes no further: AuroraObjectProperties.fallback_rungs): the maximum then.
+    pixels = min(max(pixels, VOXEL_PIXELS_RANGE[0]), VOXEL_PIXELS_RANGE[1])
+    if physics_camera.voxel_size_for_camera(baked_params, pixel[0], pixel[1], pixels) != voxel:
+        return f"Voxel Pixels cannot give the {voxel:.0f} m voxels baked: kept at {obj.aurora.voxel_pixels:.2f}"
     with preview.suspended():  # the bake is loaded already: no preview re-bake for this change
         obj.aurora.voxel_pixels = pixels
     return f"Voxel Pixels set to {obj.aurora.voxel_pixels:.2f}"

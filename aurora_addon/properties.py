@@ -21,6 +21,11 @@ from ..physics.quality import PREVIEW_VOXEL_FACTOR
 
 INT32_MAX = 2**31 - 1
 
+VOXEL_PIXELS_RANGE: tuple[float, float] = (0.1, 4.0)
+"""Bounds of Voxel Pixels (both exact in float32). A Final bake from the camera falls back to
+coarser voxels only as far as the maximum can give them (:meth:`AuroraObjectProperties.fallback_rungs`),
+so the settings always give the voxel baked (:func:`.baking.keep_fallback`)."""
+
 SETTINGS: tuple[tuple[str, str, str], ...] = (
     # (property, parameter key, panel)
     ("seed", "seed", "FORM"),
@@ -258,8 +263,8 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
             "two thirds keep the default preset's voxel error near 1 % at 960x540 (docs/performance.md); "
             "larger bakes faster and softer",
             default=2.0 / 3.0,
-            min=0.1,
-            max=4.0,
+            min=VOXEL_PIXELS_RANGE[0],
+            max=VOXEL_PIXELS_RANGE[1],
             update=_on_setting_changed,
         ),
         "quality": EnumProperty(
@@ -354,6 +359,19 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
         """True when a bake at ``quality`` (default: this aurora's) takes its voxels from the scene
         camera: *Voxel Size from Camera* on, a Final bake, and a perspective scene camera."""
         return self.voxel_auto and (quality or self.quality) == "FINAL" and camera_pixel(bpy.context.scene) is not None
+
+    def fallback_rungs(self, aurora_params) -> int:
+        """Most quarter-octave rungs a Final bake of ``aurora_params`` from the camera may fall back
+        past the memory limit: :data:`physics.bake.FALLBACK_RUNGS`, fewer where the voxel would be
+        coarser than Voxel Pixels' maximum gives (the settings could not give that bake again)."""
+        from ..physics import bake
+        from ..physics import camera as physics_camera
+
+        coarsest = camera_voxel_size(aurora_params, bpy.context.scene, VOXEL_PIXELS_RANGE[1])
+        if coarsest is None:
+            return 0
+        rungs = physics_camera.rungs_between(aurora_params.grid.voxel_size_m, coarsest)
+        return max(0, min(bake.FALLBACK_RUNGS, rungs))
 
     def camera_note(self, quality: str | None = None) -> str | None:
         """The sentence to tell the user when *Voxel Size from Camera* cannot apply to a Final bake

@@ -122,7 +122,9 @@ class AURORA_OT_add(bpy.types.Operator):
         """
         settings = obj.aurora
         baked_params = settings.to_params(quality)
-        path, job = baking.job_for(baked_params, fit_memory=settings.voxels_from_camera(quality))
+        fit = settings.voxels_from_camera(quality)
+        rungs = settings.fallback_rungs(baked_params) if fit else None
+        path, job = baking.job_for(baked_params, fit_memory=fit, max_rungs=rungs)
         warning = None
         if job is not None:
             baking.run_with_stderr_progress(job, self.preset) if bpy.app.background else job.run()

@@ -82,7 +82,8 @@ class _BakeQueue(ModalProgress):
             note = obj.aurora.camera_note(self._quality(obj))
             if note:  # Voxel Size from Camera asked for, no camera to derive it from
                 self._warnings.append(f"{obj.name}: {note}")
-            path, job = baking.job_for(aurora_params, fit_memory=fit)
+            rungs = obj.aurora.fallback_rungs(aurora_params) if fit else None
+            path, job = baking.job_for(aurora_params, fit_memory=fit, max_rungs=rungs)
             if job is not None:
                 obj.aurora.bake_status = "baking…"
                 return job

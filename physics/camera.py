@@ -37,6 +37,7 @@ __all__ = [
     "nearest_emission_distance_m",
     "voxel_size_for_camera",
     "coarser_voxel",
+    "rungs_between",
     "pixels_per_voxel_for",
     "View",
 ]
@@ -175,6 +176,21 @@ def coarser_voxel(voxel_m: float, rungs: int = 1) -> float:
         raise ValueError(f"voxel_m = {voxel_m!r} is out of range; valid range (0, inf) m")
     exponent = round(math.log(voxel_m, _LADDER_STEP)) + rungs
     return float(min(_LADDER_STEP**exponent, VOXEL_BOUNDS_M[1]))
+
+
+def rungs_between(fine_m: float, coarse_m: float) -> int:
+    """How many quarter-octave rungs of :func:`voxel_size_for_camera`'s ladder ``coarse_m`` lies
+    above ``fine_m`` (each taken at its nearest rung; negative when it lies below).
+
+    Examples
+    --------
+    >>> rungs_between(128.0, coarser_voxel(128.0, 3)), rungs_between(256.0, 128.0)
+    (3, -4)
+    """
+    for name, value in (("fine_m", fine_m), ("coarse_m", coarse_m)):
+        if not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f"{name} = {value!r} is out of range; valid range (0, inf) m")
+    return round(math.log(coarse_m, _LADDER_STEP)) - round(math.log(fine_m, _LADDER_STEP))
 
 
 def pixels_per_voxel_for(params: AuroraParams, camera_m: npt.ArrayLike, pixel_angle: float, voxel_m: float) -> float:

@@ -125,6 +125,40 @@ def test_a_camera_final_bake_past_the_memory_limit_falls_back_a_rung_and_its_set
     assert obj.aurora.to_params("FINAL").grid.voxel_size_m == obj.aurora.voxel_size_m
 
 
+def test_a_camera_bake_falls_back_no_further_than_voxel_pixels_can_give(addon, monkeypatch):
+    # Voxel Pixels near its maximum: a fallback of several rungs would need more than it can hold,
+    # and the settings would no longer give the bake loaded (nor reuse it next time).
+    camera, physics_bake = module(addon, "physics.camera"), module(addon, "physics.bake")
+    properties = module(addon, "aurora_addon.properties")
+    scene = small_night_scene(480, 270)  # 3 to 4 footprints: 2.3-3.1 km voxels, under the 4 km bound
+    assert bpy.ops.aurora.add(preset="folded_curtain", quality="PREVIEW") == {"FINISHED"}
+    obj = bpy.context.active_object
+    obj.aurora.voxel_pixels = 3.0
+    asked = obj.aurora.to_params("FINAL")
+    angle = camera.pixel_angle_rad(scene.camera.data.lens, scene.camera.data.sensor_width, 480)
+    where = tuple(scene.camera.matrix_world.translation)
+    coarsest = camera.voxel_size_for_camera(asked, where, angle, properties.VOXEL_PIXELS_RANGE[1])
+    rungs = camera.rungs_between(asked.grid.voxel_size_m, coarsest)
+    assert 0 < rungs < physics_bake.FALLBACK_RUNGS
+    with_voxel = module(addon, "physics.params").with_overrides
+    beyond = with_voxel(asked, {"grid.voxel_size_m": camera.coarser_voxel(coarsest, 1)})
+    top = with_voxel(asked, {"grid.voxel_size_m": coarsest})
+    n_top, n_beyond = (physics_bake.bake_grids(p, workers=1)[0].n_blocks for p in (top, beyond))
+    assert n_top > n_beyond
+    block_mb = 3 * 512 * 4 / 1e6
+    monkeypatch.setattr(physics_bake, "FIT_MEMORY_LIMIT_MB", 0.5 * (n_top + n_beyond) * block_mb)  # only beyond fits
+    preview_hash = obj.aurora.parameter_hash
+    with pytest.raises(RuntimeError, match="Voxel Pixels at its maximum gives no coarser voxels"):
+        bpy.ops.aurora.bake(quality="FINAL")
+    assert obj.aurora.parameter_hash == preview_hash and obj.aurora.voxel_pixels == pytest.approx(3.0)
+    assert obj.aurora.fallback_rungs(asked) == rungs
+    # A limit the coarsest voxel Voxel Pixels gives fits: baked there, and the settings give it.
+    monkeypatch.setattr(physics_bake, "FIT_MEMORY_LIMIT_MB", (n_top + 1) * block_mb)
+    assert bpy.ops.aurora.bake(quality="FINAL") == {"FINISHED"}
+    assert obj.aurora.voxel_pixels <= properties.VOXEL_PIXELS_RANGE[1]
+    assert obj.aurora.parameter_hash == obj.aurora.to_params("FINAL").parameter_hash() == top.parameter_hash()
+
+
 def plain_add_operator(addon, reports, interactive=False, **props):
     """aurora.add's own methods on a plain object (registered operators cannot be instanced), its
     reports recorded and, with ``interactive``, the UI's path (a modal Final bake after a preview)."""

@@ -344,6 +344,21 @@ def test_keep_fallback_sets_voxel_pixels_to_the_voxel_baked(source_addon):
         # the value set gives the voxel baked again
         assert camera.voxel_size_for_camera(params, position, angle, obj.aurora.voxel_pixels) == baked_m
         assert message == f"Voxel Pixels set to {obj.aurora.voxel_pixels:.2f}"
+        # The highest rung Voxel Pixels' maximum gives: its middle lies past the maximum, so the
+        # maximum is set, which gives that rung (Blender would clamp a larger value to it anyway).
+        top = properties.VOXEL_PIXELS_RANGE[1]
+        coarsest = camera.voxel_size_for_camera(params, position, angle, top)
+        params = _physics(source_addon, "params").with_overrides(params, {"grid.voxel_size_m": coarsest})
+        assert camera.pixels_per_voxel_for(params, position, angle, coarsest) > top
+        assert baking.keep_fallback(obj, params) == f"Voxel Pixels set to {top:.2f}"
+        assert obj.aurora.voxel_pixels == top
+        # A rung past it (the camera changed during the bake): no Voxel Pixels gives it; nothing changes.
+        beyond = camera.coarser_voxel(coarsest, 1)
+        params = _physics(source_addon, "params").with_overrides(params, {"grid.voxel_size_m": beyond})
+        obj.aurora.voxel_pixels = before
+        message = baking.keep_fallback(obj, params)
+        assert message == f"Voxel Pixels cannot give the {beyond:.0f} m voxels baked: kept at {before:.2f}"
+        assert obj.aurora.voxel_pixels == before
     finally:
         scene.camera = saved
 
@@ -394,3 +409,37 @@ def test_a_bake_job_made_directly_fits_memory_only_when_asked_and_keeps_its_fold
     cancelled.run()  # the fitting bake honours a cancel too
     assert cancelled.cancelled and cancelled.stats is None and cancelled.params is params
     assert sorted(p.name for p in elsewhere.iterdir()) == [fitting.path.name]
+
+
+def test_a_fitting_bake_job_steps_at_most_max_rungs_and_says_where_voxel_pixels_ends(
+    source_addon, tmp_path, monkeypatch
+):
+    bake, camera = _physics(source_addon, "bake"), _physics(source_addon, "camera")
+    params = _physics(source_addon, "params").with_overrides(
+        _params(source_addon, seed=11), {"grid.voxel_size_m": 2000.0}
+    )
+    monkeypatch.setattr(bake, "FIT_MEMORY_LIMIT_MB", 0.5)  # as above: 2 km grids of this arc pass it
+    free = baking.BakeJob(params, tmp_path / "free.vdb", fit_memory=True)
+    assert free.max_rungs is None  # the default: physics.bake's own ladder
+    free.run()
+    needed = camera.rungs_between(2000.0, free.params.grid.voxel_size_m)
+    assert free.error is None and 0 < needed < bake.FALLBACK_RUNGS
+    # As many rungs as it needs: the same bake.
+    path, job = baking.job_for(params, fit_memory=True, max_rungs=needed)
+    assert job.max_rungs == needed and job.fit_memory is True
+    job.run()
+    assert job.error is None and job.params == free.params and job.path == baking.cache.cache_file(job.params)
+    # One fewer (Voxel Pixels at its maximum gives no coarser voxel): refused, and the message says why.
+    short = baking.BakeJob(params, tmp_path / "short.vdb", fit_memory=True, max_rungs=needed - 1)
+    short.run()
+    assert short.stats is None and short.params is params and not short.cancelled
+    assert f"{needed - 1} coarser rung(s)" in short.error and "memory limit of 0.5 MB" in short.error
+    assert short.error.endswith(
+        "; Voxel Pixels at its maximum gives no coarser voxels: render a smaller frame, "
+        "or turn Voxel Size from Camera off and set a larger Voxel Size"
+    )
+    # The whole ladder refused says only physics.bake's message (no word of Voxel Pixels).
+    monkeypatch.setattr(bake, "FIT_MEMORY_LIMIT_MB", 1e-3)
+    everything = baking.BakeJob(params, tmp_path / "all.vdb", fit_memory=True, max_rungs=bake.FALLBACK_RUNGS)
+    everything.run()
+    assert "memory limit" in everything.error and "Voxel Pixels at its maximum" not in everything.error

@@ -9,7 +9,7 @@ import math
 import pytest
 
 from physics import bake
-from physics.camera import coarser_voxel
+from physics.camera import coarser_voxel, rungs_between
 from physics.params import AuroraParams, GridParams, SheetParams
 from physics.voxels import BLOCK_VOXELS, GridMemoryError
 
@@ -84,3 +84,14 @@ def test_the_ladder_steps_a_quarter_octave_and_stops_at_the_top():
             coarser_voxel(bad)
     with pytest.raises(ValueError, match="rungs"):
         coarser_voxel(128.0, -1)
+
+
+def test_rungs_between_counts_the_ladder_coarser_voxel_climbs():
+    for rungs in range(6):
+        assert rungs_between(181.0, coarser_voxel(181.0, rungs)) == rungs
+    assert rungs_between(256.0, 128.0) == -4  # below: negative
+    assert rungs_between(130.0, 128.0) == 0  # each taken at its nearest rung
+    assert rungs_between(128.0, 140.0) == 1  # 140 m is nearest the rung above 128 m (152 m)
+    for name, args in (("fine_m", (0.0, 128.0)), ("coarse_m", (128.0, math.inf)), ("coarse_m", (128.0, -1.0))):
+        with pytest.raises(ValueError, match=name):
+            rungs_between(*args)
