@@ -20,6 +20,15 @@ Usage: ``python bench/noise_sources.py [--preset folded_curtain] [--per-point 1]
 the expected walk at 1, 2, 4 nodes per point and 1, 2, 4 beams per point), writes
 ``bench/results/noise_sources.json`` and the section between the ``noise-sources`` markers of
 ``docs/performance.md``; ``--doc-only`` rewrites that section from the JSON.
+
+``--write-camera`` measures the levers at each preset's own camera default instead (the voxels
+``make render`` and *Voxel Size from Camera* bake: ``physics.camera``, field-aligned ×4): for
+``folded_curtain``, ``rayed_arc`` and ``corona`` (``--presets``), the beam noise and tile CPU at
+the walk's own nodes per step (``physics.beams.nodes_per_step``) with 1, 2 and 4 beams per point,
+and at 1 beam with the nodes forced to 4, 8, 16 and 32 (a diagnostic: ``nodes_per_step`` replaced
+for the run), with the lateral spread σ (``nodes_per_step``'s estimate) in voxels. It writes
+``bench/results/noise_camera.json`` and the section between the ``noise-camera`` markers;
+``--doc-only`` rewrites both sections.
 """
 
 from __future__ import annotations
@@ -47,7 +56,12 @@ from voxel_error import beam_noise  # noqa: E402
 
 from physics import bake as physics_bake  # noqa: E402
 from physics import beams as physics_beams  # noqa: E402
-from physics.camera import nearest_emission_distance_m, pixel_angle_rad, voxel_size_for_camera  # noqa: E402
+from physics.camera import (  # noqa: E402
+    DEFAULT_ALONG_FIELD,
+    nearest_emission_distance_m,
+    pixel_angle_rad,
+    voxel_size_for_camera,
+)
 from physics.params import load_preset, with_overrides  # noqa: E402
 
 SOURCES = ("zeta", "lattice", "xi", "azimuth", "diffusion")
@@ -136,6 +150,160 @@ def write_doc(data: dict) -> None:
     doc.write_text(body, encoding="utf-8")
 
 
+CAMERA_MARK_BEGIN, CAMERA_MARK_END = "<!-- noise-camera:begin -->", "<!-- noise-camera:end -->"
+CAMERA_RESULT = REPO / "bench" / "results" / "noise_camera.json"
+CAMERA_PRESETS = ("folded_curtain", "rayed_arc", "corona")
+FORCED_NODES = (4, 8, 16, 32)
+CAMERA_PER_POINT = (1, 2, 4)
+TARGET = 0.02
+"""Issue 13's beam-noise target at the picture the user renders."""
+
+
+@contextlib.contextmanager
+def forced_nodes(nodes: int | None):
+    """The expected walk's nodes per step forced to ``nodes`` (None: ``nodes_per_step``'s own)."""
+    original = physics_beams.nodes_per_step
+    if nodes is not None:
+        physics_beams.nodes_per_step = lambda *args, **kwargs: nodes
+    try:
+        yield
+    finally:
+        physics_beams.nodes_per_step = original
+
+
+def lateral_sigma_m(params) -> float:
+    """The beams' lateral spread at their end, per axis, as ``nodes_per_step`` estimates it (m)."""
+    import math
+
+    _, plans = physics_beams.plan(params)
+    plan = plans[0]
+    return float(plan.L.max()) * math.sin(math.radians(params.beams.loss_cone_deg)) * math.sqrt(plan.dt / 3.0)
+
+
+def camera_markdown(data: dict) -> str:
+    load = data["machine"].get("load_average_1min")
+    f = data["figures"]
+    lines = [
+        CAMERA_MARK_BEGIN,
+        "## Beam noise at each preset's camera default: nodes per step and beams per point",
+        "",
+        f"Regenerate with `python bench/noise_sources.py --write-camera` ({data['date']}, load {load}; results in",
+        "`bench/results/noise_camera.json`). The converge bench's beam noise (one stream's own, all sources",
+        f"varied) on each preset's {f['tile'][0]}×{f['tile'][1]} px tile of the `make render` frame, at the camera",
+        "default (field-aligned voxels, 4× along B): the walk's own nodes per step (*rule*,",
+        "`physics.beams.nodes_per_step`) with more beams per point, and one beam with the nodes forced (a",
+        "diagnostic). *σ / voxel*: the beams' lateral spread in voxels, the rule's input. *Tile CPU s*: one",
+        "worker's CPU seconds for the tile's bake; the full frame's bake time scales with the points walked.",
+        "",
+        "| preset | voxel m | σ / voxel | nodes / step | beams / point | beam noise | tile CPU s |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for preset in f["presets"]:
+        entry = f["entries"][preset]
+        for r in entry["rows"]:
+            nodes = f"{r['nodes']} (rule)" if r["rule"] else str(r["nodes"])
+            lines.append(
+                f"| {preset} | {entry['voxel_m']:.0f} | {entry['sigma_voxels']:.2f} | {nodes} | {r['per_point']} | "
+                f"{r['beam_noise']:.1%} | {r['cpu_s']:.1f} |"
+            )
+    lines += ["", f"Cheapest setting at or under {TARGET:.0%} per preset (tile CPU against the rule's one beam):", ""]
+    for preset in f["presets"]:
+        rows = f["entries"][preset]["rows"]
+        base = next(r for r in rows if r["rule"] and r["per_point"] == 1)
+        good = [r for r in rows if r["beam_noise"] <= TARGET]
+        if good:
+            best = min(good, key=lambda r: r["cpu_s"])
+            lines.append(
+                f"- {preset}: {best['nodes']} nodes × {best['per_point']} beams/point, {best['beam_noise']:.1%}, "
+                f"{best['cpu_s'] / base['cpu_s']:.1f}× the CPU of the rule's {base['beam_noise']:.1%}"
+            )
+        else:
+            lowest = min(rows, key=lambda r: r["beam_noise"])
+            lines.append(
+                f"- {preset}: none measured; lowest {lowest['beam_noise']:.1%} ({lowest['nodes']} nodes × "
+                f"{lowest['per_point']} beams/point, {lowest['cpu_s'] / base['cpu_s']:.1f}× the CPU)"
+            )
+    lines += ["", CAMERA_MARK_END]
+    return "\n".join(lines)
+
+
+def write_camera_doc(data: dict) -> None:
+    doc = REPO / "docs" / "performance.md"
+    body = doc.read_text(encoding="utf-8")
+    text = camera_markdown(data)
+    if CAMERA_MARK_BEGIN in body:
+        body = body[: body.index(CAMERA_MARK_BEGIN)] + text + body[body.index(CAMERA_MARK_END) + len(CAMERA_MARK_END) :]
+    else:  # right after the noise sources' section
+        at = body.index(MARK_END) + len(MARK_END)
+        body = body[:at] + "\n\n" + text + body[at:]
+    doc.write_text(body, encoding="utf-8")
+
+
+def record_camera(presets: list[str], tile: tuple[int, int]) -> int:
+    """The levers at each preset's camera default (``--write-camera``)."""
+    import results
+
+    angle = pixel_angle_rad(converge.LENS_MM, converge.SENSOR_MM, converge.WIDTH)
+    entries = {}
+    for preset in presets:
+        base = load_preset(preset)
+        footprint = nearest_emission_distance_m(base, converge.CAMERA_M) * angle
+        voxel = voxel_size_for_camera(base, converge.CAMERA_M, angle)
+        cam = converge.tile_camera(converge.brightest_direction(base, converge.PITCH_DEG.get(preset, 24.0)), tile)
+        camera_default = with_overrides(base, {"grid.voxel_size_m": voxel, "grid.along_field": DEFAULT_ALONG_FIELD})
+        _, plans = physics_beams.plan(camera_default)
+        rule_nodes = plans[0].nodes
+
+        def image(choice, params, cam=cam, footprint=footprint):
+            with streams(choice):
+                grids, info = physics_bake.bake_grids(params, view=cam[3], workers=1)
+            image.cpu = info["seconds"]["cpu"]
+            per_line = converge.splat_image_rayleigh(
+                grids,
+                converge.CAMERA_M,
+                tile[0],
+                tile[1],
+                converge.LENS_MM,
+                cam[2],
+                cam[0],
+                cam[1],
+                lattice_m=footprint,
+                blur_m=0.6 * footprint,
+            )
+            return per_line @ converge.rgb_weights()
+
+        setups = [(None, b) for b in CAMERA_PER_POINT] + [(m, 1) for m in FORCED_NODES if m != rule_nodes]
+        rows = []
+        for nodes, per_point in setups:
+            params = with_overrides(camera_default, {"beams.per_point": per_point})
+            with forced_nodes(nodes):
+                a = image(dict.fromkeys(SOURCES, 0), params)
+                cpu = image.cpu
+                b = image({s: int(s not in ("zeta", "azimuth")) for s in SOURCES}, params)
+                _, plans = physics_beams.plan(params)
+            row = {
+                "nodes": plans[0].nodes,
+                "rule": nodes is None,
+                "per_point": per_point,
+                "beam_noise": beam_noise([a, b]),
+                "cpu_s": cpu,
+            }
+            rows.append(row)
+            print(preset, row, flush=True)
+        entries[preset] = {
+            "voxel_m": voxel,
+            "along_field": DEFAULT_ALONG_FIELD,
+            "footprint_m": footprint,
+            "sigma_voxels": lateral_sigma_m(camera_default) / voxel,
+            "rows": rows,
+        }
+    results.record("noise_camera", {"presets": presets, "tile": list(tile), "target": TARGET, "entries": entries})
+    data = json.loads(CAMERA_RESULT.read_text(encoding="utf-8"))
+    write_camera_doc(data)
+    print(camera_markdown(data))
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--preset", default="folded_curtain")
@@ -147,12 +315,20 @@ def main(argv=None) -> int:
     parser.add_argument("--literal", action="store_true", help="the seed-literal walk (beams.literal)")
     parser.add_argument("--set", action="append", default=[], help="extra override key=value (float)")
     parser.add_argument("--write", action="store_true", help="run the recorded set, write JSON and docs")
-    parser.add_argument("--doc-only", action="store_true", help="rewrite the docs section from the JSON")
+    parser.add_argument("--doc-only", action="store_true", help="rewrite the docs sections from the JSON")
+    parser.add_argument(
+        "--write-camera", action="store_true", help="the levers at each preset's camera default: JSON and docs"
+    )
+    parser.add_argument("--presets", default=",".join(CAMERA_PRESETS), help="presets of --write-camera")
     args = parser.parse_args(argv)
     if args.doc_only:
         write_doc(json.loads(RESULT.read_text(encoding="utf-8")))
+        if CAMERA_RESULT.exists():
+            write_camera_doc(json.loads(CAMERA_RESULT.read_text(encoding="utf-8")))
         return 0
     tile = tuple(int(v) for v in args.tile.lower().split("x"))
+    if args.write_camera:
+        return record_camera(args.presets.split(","), tile)
     if args.nodes:
         physics_beams.NODES_PER_STEP = args.nodes
     base = load_preset(args.preset)
