@@ -143,9 +143,9 @@ def test_a_camera_bake_falls_back_no_further_than_voxel_pixels_can_give(addon, m
     with_voxel = module(addon, "physics.params").with_overrides
     beyond = with_voxel(asked, {"grid.voxel_size_m": camera.coarser_voxel(coarsest, 1)})
     top = with_voxel(asked, {"grid.voxel_size_m": coarsest})
-    n_top, n_beyond = (physics_bake.bake_grids(p, workers=1)[0].n_blocks for p in (top, beyond))
-    assert n_top > n_beyond
-    block_mb = 3 * 512 * 4 / 1e6
+    n_top, n_beyond = (physics_bake.bake_grids(p, workers=1)[0].n_line_blocks for p in (top, beyond))
+    assert n_top > n_beyond + 2
+    block_mb = 512 * 4 / 1e6  # one line's block
     monkeypatch.setattr(physics_bake, "FIT_MEMORY_LIMIT_MB", 0.5 * (n_top + n_beyond) * block_mb)  # only beyond fits
     preview_hash = obj.aurora.parameter_hash
     with pytest.raises(RuntimeError, match="Voxel Pixels at its maximum gives no coarser voxels"):
@@ -247,8 +247,9 @@ def test_add_falls_back_past_the_memory_limit_with_a_warning_and_its_settings_fo
     bpy.data.objects.remove(bpy.context.active_object)
     fallback = camera.coarser_voxel(obj_params.grid.voxel_size_m, 1)
     coarse = module(addon, "physics.params").with_overrides(obj_params, {"grid.voxel_size_m": fallback})
-    n_asked, n_coarse = (physics_bake.bake_grids(p, workers=1)[0].n_blocks for p in (obj_params, coarse))
-    monkeypatch.setattr(physics_bake, "FIT_MEMORY_LIMIT_MB", 0.5 * (n_asked + n_coarse) * 3 * 512 * 4 / 1e6)
+    n_asked, n_coarse = (physics_bake.bake_grids(p, workers=1)[0].n_line_blocks for p in (obj_params, coarse))
+    assert n_asked > n_coarse + 2
+    monkeypatch.setattr(physics_bake, "FIT_MEMORY_LIMIT_MB", 0.5 * (n_asked + n_coarse) * 512 * 4 / 1e6)
     reports.clear()
     assert plain_add_operator(addon, reports).execute(bpy.context) == {"FINISHED"}
     obj = bpy.context.active_object
