@@ -12,16 +12,23 @@ the camera's pixel footprint, or with ``--preset-voxels`` the preset's own, as
 -   ``default``: the boreal forest under the scene's own sky (``sky.build_sky``: airglow,
     catalogue stars), when the add-on has one.
 
-For each scene: a reference at ``--reference-samples`` (twice, two seeds: its own noise is
-printed) and renders at a range of sample counts, each measured two ways against the scene's
-own reference:
+For each scene, renders at a range of sample counts, each twice (two seeds). Their *noise* is
+what changes from one seed to the next, the RMS of the two renders' difference over √2 (the
+noise of one render; no reference needed, and it is the error of an unbiased render against the
+converged picture), measured two ways:
 
--   ``display``: the picture a user sees, i.e. the render through the scene's view transform
-    (the Exposure Rig's AgX, as ``make render``), 16-bit, RMS over pixels and channels relative
-    to the reference picture's mean. A star's core and an aurora's highlight roll off there as
-    they do on screen, so their noise counts as much as it shows;
--   ``linear``: relative RMS of the scene-linear image. A star is a tiny emitter 10³–10⁴× the
-    sky, so with stars its error measures the stars' sub-pixel coverage alone.
+-   ``display noise``: in the picture a user sees, i.e. the render through the scene's view
+    transform (the Exposure Rig's AgX, as ``make render``), 16-bit, RMS over pixels and channels
+    in 8-bit code levels (1 = 1/255 of the output range). The view's code values are already
+    perceptual, so equal levels are equal visible grain, however dark or bright the picture; a
+    star's core and an aurora's highlight roll off there as they do on screen;
+-   ``linear noise``: relative to the mean of the scene-linear image. A star is a tiny emitter
+    10³–10⁴× the sky, so with stars this measures the stars' sub-pixel coverage alone.
+
+With ``--reference-samples`` N > 0, each scene also gets a reference (twice, two seeds) and the
+first render of each pair is measured against it (``display`` and ``linear`` *error*, the old
+measures): that catches a denoiser's bias, which noise does not, as far as the reference's own
+noise allows.
 
 Two sweeps, every scene alike, one seed for all their renders:
 
@@ -31,18 +38,24 @@ Two sweeps, every scene alike, one seed for all their renders:
     ``make render`` renders with (its adaptive sampling and denoiser, read off the built scene,
     so the bench follows the product's defaults), the sample count being the most a pixel gets.
 
-The reference is itself noisy: an error is reported less the averaged reference's own noise
+A reference is itself noisy: an error is reported less the averaged reference's own noise
 (independent of the render's, so their variances subtract). That noise is the RMS of two
 references' difference over every pixel, so its variance is known to a few per cent; errors are
 compared down to where the reference holds 80 % of the measured variance (:data:`FLOOR_SHARE`),
 where such an uncertainty moves the corrected error by about a tenth.
 
-The figure of merit is the time each scene needs for the same error (log-log interpolation, as
+The figure of merit is the time each scene needs for the same noise (log-log interpolation, as
 ``bench/render_speed.py``), divided by the aurora-only time (goal ≤ 1.5×), for each measure.
+The user's picture is ``make render``'s: the product's settings, seen through the view
+transform, i.e. the *product, display noise* comparison.
+
+A sweep too long for one run can be split: ``--merge earlier.json`` keeps that run's sweeps,
+aurora-light and forest rows wherever this run does not make its own (e.g. the raw sweep in one
+run, ``--samples ''`` and the product sweep in the next).
 
 Writes ``bench/results/landscape.json`` and its section of ``docs/performance.md``.
-Usage: ``python bench/landscape.py [--size 960x540] [--reference-samples 32] [--samples 1,2,4,8,16]
-[--product-samples 32,64]``
+Usage: ``python bench/landscape.py [--size 960x540] [--reference-samples 0] [--samples 1,2,4,8,16]
+[--product-samples 16,32] [--merge JSON]``
 (``make bench-landscape``; ``--docs-from bench/results/landscape.json`` only rewrites the docs).
 """
 
@@ -54,6 +67,7 @@ import json
 import math
 import os
 import platform
+import shlex
 import sys
 import tempfile
 import time
@@ -70,9 +84,13 @@ REPO = Path(__file__).resolve().parents[1]
 SAMPLES = (1, 2, 4, 8, 16)
 """The raw sweep's sample counts, up to 16 so that the forest's errors (higher at equal samples)
 reach into the aurora-only scene's range."""
-PRODUCT_SAMPLES = (32, 64)
-"""The product sweep's sample counts (the most a pixel gets; ``make render`` renders 32): adaptive
-sampling tests a pixel every 16 samples past its minimum, so at 32 no pixel stops early."""
+PRODUCT_SAMPLES = (16, 32)
+"""The product sweep's sample counts (the most a pixel gets; ``make render`` renders 32; at 16,
+the adaptive minimum, every pixel gets 16)."""
+SEEDS = (7, 8)
+"""The two seeds of every sweep render (the references use 0 and 1)."""
+LEVELS = 255.0
+"""Display noise unit: one 8-bit code level of the view's output."""
 MARK_BEGIN, MARK_END = "<!-- landscape:begin -->", "<!-- landscape:end -->"
 MODULE = "bl_ext.user_default.aurora_borealis"
 
@@ -179,48 +197,64 @@ def render_both(scene, samples, seed, path):
     return linear, display, seconds
 
 
+def seed_noise(a, b):
+    """The noise of one of two renders that differ only in their seed: RMS of their difference
+    over √2 (their noises are independent and alike, so the difference's variance is twice one's)."""
+    return float(np.sqrt(np.mean((a - b) ** 2)) / math.sqrt(2.0))
+
+
 def noise_sweep(kind, size, reference_samples, sweeps, folder):
-    """References (raw, two seeds) and, per treatment in ``sweeps`` ({treatment: sample counts}),
-    one render per sample count with a third seed."""
+    """References (raw, two seeds; none if ``reference_samples`` is 0) and, per treatment in
+    ``sweeps`` ({treatment: sample counts}), two renders per sample count (:data:`SEEDS`).
+
+    A row is (kind, samples, seconds (mean of the two), linear error, display error, linear
+    noise, display noise in levels), the errors None without a reference."""
     scene, product = scene_for(kind, size, folder)
     treat(scene, product, "raw")
-    lin_a, disp_a, ref_seconds = render_both(scene, reference_samples, 0, folder / f"{kind}_ref_a.exr")
-    lin_b, disp_b, _ = render_both(scene, reference_samples, 1, folder / f"{kind}_ref_b.exr")
-    reference_noise = render_speed.relative_rms(lin_b, lin_a) / math.sqrt(2.0)
-    display_noise = render_speed.relative_rms(disp_b, disp_a) / math.sqrt(2.0)
-    lin_ref, disp_ref = 0.5 * (lin_a + lin_b), 0.5 * (disp_a + disp_b)
-    print(
-        f"{kind}: reference {reference_samples} spp {ref_seconds:.1f} s, own noise {reference_noise:.4f} "
-        f"linear, {display_noise:.4f} display",
-        flush=True,
-    )
+    extra = {}
+    if reference_samples > 0:
+        lin_a, disp_a, ref_seconds = render_both(scene, reference_samples, 0, folder / f"{kind}_ref_a.exr")
+        lin_b, disp_b, _ = render_both(scene, reference_samples, 1, folder / f"{kind}_ref_b.exr")
+        reference_noise = render_speed.relative_rms(lin_b, lin_a) / math.sqrt(2.0)
+        display_noise = render_speed.relative_rms(disp_b, disp_a) / math.sqrt(2.0)
+        lin_ref, disp_ref = 0.5 * (lin_a + lin_b), 0.5 * (disp_a + disp_b)
+        extra = {
+            "reference_seconds": ref_seconds,
+            "reference_noise": reference_noise,
+            "reference_noise_display": display_noise,
+        }
+        print(
+            f"{kind}: reference {reference_samples} spp {ref_seconds:.1f} s, own noise {reference_noise:.4f} "
+            f"linear, {display_noise:.4f} display",
+            flush=True,
+        )
     out = {key: [] for key in TREATMENTS.values()}
     for treatment, samples_list in sweeps.items():
         treat(scene, product, treatment)
         for samples in samples_list:
-            linear, display, seconds = render_both(scene, samples, 7, folder / f"{kind}_{samples}_{treatment}.exr")
+            pair = [
+                render_both(scene, samples, seed, folder / f"{kind}_{samples}_{treatment}_{seed}.exr") for seed in SEEDS
+            ]
+            (linear, display, seconds), (linear_b, display_b, seconds_b) = pair
+            errors = (None, None)
+            if extra:
+                errors = (render_speed.relative_rms(linear, lin_ref), render_speed.relative_rms(display, disp_ref))
             row = (
                 kind,
                 samples,
-                seconds,
-                render_speed.relative_rms(linear, lin_ref),
-                render_speed.relative_rms(display, disp_ref),
+                0.5 * (seconds + seconds_b),
+                *errors,
+                seed_noise(linear, linear_b) / float(np.mean(0.5 * (linear + linear_b))),
+                seed_noise(display, display_b) * LEVELS,
             )
             out[TREATMENTS[treatment]].append(row)
             print(
-                f"{kind:12} {samples:4d} spp {treatment:8} {seconds:7.2f} s  error {row[3]:.4f} linear "
-                f"{row[4]:.4f} display",
+                f"{kind:12} {samples:4d} spp {treatment:8} {row[2]:7.2f} s  noise {row[5]:.4f} linear "
+                f"{row[6]:.3f} display levels",
                 flush=True,
             )
     trees = importlib.import_module(f"{MODULE}.aurora_addon.landscape").tree_count(scene)
-    return {
-        **out,
-        "reference_seconds": ref_seconds,
-        "reference_noise": reference_noise,
-        "reference_noise_display": display_noise,
-        "trees": trees,
-        "product_settings": product,
-    }
+    return {**out, **extra, "trees": trees, "product_settings": product}
 
 
 def aurora_light_cost(size, folder, samples=16):
@@ -300,16 +334,24 @@ def peak_mb(text: str) -> float:
     return float(match.group(1)) * (1024.0 if match.group(2) == "G" else 1.0)
 
 
-METRICS = {"display": (4, "reference_noise_display"), "linear": (3, "reference_noise")}
-"""Error measure: (its column in a sweep row, the key of the reference's own noise)."""
+METRICS = {
+    "display noise": (6, None),
+    "linear noise": (5, None),
+    "display error": (4, "reference_noise_display"),
+    "linear error": (3, "reference_noise"),
+}
+"""Measure: (its column in a sweep row, the key of the reference's own noise; None for the
+seed-to-seed noise, which needs no reference)."""
 
 TREATMENTS = {"raw": "rows", "product": "product"}
 """How the renders were treated (:func:`treat`): the key of their rows in a sweep."""
 
 
 def reference_floor(sweep, metric):
-    """The averaged reference's own noise (relative RMS): one reference's, over √2 for two seeds."""
-    return sweep.get(METRICS[metric][1], math.inf) / math.sqrt(2.0)
+    """The averaged reference's own noise (relative RMS): one reference's, over √2 for two seeds;
+    0 for the seed-to-seed noise."""
+    key = METRICS[metric][1]
+    return 0.0 if key is None else sweep.get(key, math.inf) / math.sqrt(2.0)
 
 
 def corrected(error, floor):
@@ -330,11 +372,11 @@ def sweep_rows(sweep, metric, treatment="raw"):
     return [
         (r[0], r[1], r[2], corrected(r[column], floor))
         for r in sweep.get(TREATMENTS[treatment], [])
-        if len(r) > column and FLOOR_SHARE * r[column] ** 2 >= floor**2
+        if len(r) > column and r[column] is not None and FLOOR_SHARE * r[column] ** 2 >= floor**2
     ]
 
 
-def ratios(sweeps, metric="linear", treatment="raw"):
+def ratios(sweeps, metric="linear noise", treatment="raw"):
     """Time of each scene for the (corrected) errors both it and the aurora-only scene reach,
     with the aurora-only time, for one error measure and treatment."""
     base = sweep_rows(sweeps["aurora only"], metric, treatment)
@@ -354,10 +396,20 @@ def ratios(sweeps, metric="linear", treatment="raw"):
     return out
 
 
-def _equal_error_table(sweeps, entries):
+UNITS = {"display noise": "levels", "linear noise": "", "display error": "", "linear error": ""}
+"""The unit each measure's figures carry in the docs."""
+
+
+def _figure(value, metric) -> str:
+    """A measure's value as the docs print it: levels with two decimals, relative ones with four."""
+    return f"{value:.2f}" if metric == "display noise" else f"{value:.4f}"
+
+
+def _equal_error_table(sweeps, entries, metric):
     kinds = [k for k in sweeps if k != "aurora only"]
+    unit = f" ({UNITS[metric]})" if UNITS[metric] else ""
     lines = [
-        "| error | aurora only s | " + " | ".join(kinds) + " |",
+        f"| {metric}{unit} | aurora only s | " + " | ".join(kinds) + " |",
         "|---|---|" + "---|" * len(kinds),
     ]
     for entry in entries:
@@ -365,8 +417,8 @@ def _equal_error_table(sweeps, entries):
         for kind in kinds:
             t = entry.get(kind)
             cells.append("—" if t is None else f"{t:.2f} s ({t / entry['aurora only']:.2f}×)")
-        lines.append(f"| {entry['error']:.4f} | {entry['aurora only']:.2f} | " + " | ".join(cells) + " |")
-    return lines if entries else ["(no error level reached by the aurora-only scene above its reference's noise)"]
+        lines.append(f"| {_figure(entry['error'], metric)} | {entry['aurora only']:.2f} | " + " | ".join(cells) + " |")
+    return lines if entries else ["(no level reached by the aurora-only scene that the others reach)"]
 
 
 def _summary(sweeps, entries):
@@ -381,7 +433,7 @@ def _summary(sweeps, entries):
 
 
 def _apart(sweeps, kind, metric, treatment):
-    """Why two scenes share no error level: the range each reaches (corrected errors, samples)."""
+    """Why two scenes share no level: the range each reaches (corrected errors or noise, samples)."""
     rows, base = sweep_rows(sweeps[kind], metric, treatment), sweep_rows(sweeps["aurora only"], metric, treatment)
     if not rows or not base:
         scene = kind if not rows else "the aurora-only scene"
@@ -389,18 +441,22 @@ def _apart(sweeps, kind, metric, treatment):
     low, high = min(rows, key=lambda r: r[3]), max(base, key=lambda r: r[3])
     if low[3] > high[3]:
         return (
-            f" (its lowest, {low[3]:.4f} at {low[1]} spp, is above the aurora-only scene's highest, "
-            f"{high[3]:.4f} at {high[1]} spp)"
+            f" (its lowest, {_figure(low[3], metric)} at {low[1]} spp, is above the aurora-only scene's highest, "
+            f"{_figure(high[3], metric)} at {high[1]} spp)"
         )
     return ""
 
 
+def _has(sweeps, metric, treatment) -> bool:
+    """Whether every scene has rows of this treatment that hold this measure."""
+    column = METRICS[metric][0]
+    rows = [s.get(TREATMENTS[treatment], []) for s in sweeps.values()]
+    return all(r and all(len(x) > column and x[column] is not None for x in r) for r in rows)
+
+
 def _measures(sweeps):
-    """(treatment, metric) pairs the sweeps hold, the user's picture (product, display) first."""
-    rows = [r for s in sweeps.values() for r in s["rows"]]
-    metrics = ("display", "linear") if rows and all(len(r) > 4 for r in rows) else ("linear",)
-    treatments = [t for t in ("product", "raw") if all(s.get(TREATMENTS[t]) for s in sweeps.values())]
-    return [(t, m) for t in treatments for m in metrics]
+    """(treatment, metric) pairs the sweeps hold, the user's picture (product, display noise) first."""
+    return [(t, m) for t in ("product", "raw") for m in METRICS if _has(sweeps, m, t)]
 
 
 def _product_text(sweeps) -> str:
@@ -422,66 +478,100 @@ def _product_text(sweeps) -> str:
     )
 
 
+def _runs_text(result) -> str:
+    """Where the result was recorded: its command and load, and those of any run merged into it."""
+    runs = [result, *result.get("merged", [])]
+    parts = [
+        f"`{run.get('command', '?').split(' --note ')[0]}` (load average {run.get('load_average', '?')}, "
+        f"1 min, at the start and end)"
+        for run in runs
+    ]
+    return ("Commands: " if len(parts) > 1 else "Command: ") + "; then ".join(reversed(parts)) + "."
+
+
+def _cell(row, column, floor, metric):
+    if len(row) <= column or row[column] is None:
+        return "—"
+    return _figure(corrected(row[column], floor), metric)
+
+
 def section(result) -> str:
     """The docs section, from a recorded result alone (tests/physics/test_figures.py checks it)."""
     size, sweeps = result["size"], result["sweeps"]
     measures = _measures(sweeps)
+    has_reference = result.get("reference_samples", 0) > 0
     lines = [
         MARK_BEGIN,
         "## Landscape: forest, sky and the aurora's light on the snow",
         "",
         f"`make bench-landscape` (`bench/landscape.py`), {size[0]}×{size[1]}, Cycles CPU, "
-        f"{result['machine']}, load average {result.get('load_average', '?')} (1 min, at the start and end). "
-        f"Command: `{result.get('command', '?').split(' --note ')[0]}`. {result['note']}",
+        f"{result['machine']}. {_runs_text(result)} {result['note']}".rstrip(),
         "",
-        "Render time and noise against samples. Error against each scene's own "
-        f"{result['reference_samples']}-sample reference (two seeds averaged, no denoiser), less that "
-        f"reference's own noise (the *floor* row; levels where it is over {FLOOR_SHARE:.0%} of the measured "
-        "variance are left out of the comparisons): *display*, the RMS of the picture a user sees (the AgX view of the "
-        "Exposure Rig, 16-bit) relative to its mean; *linear*, the relative RMS of the scene-linear image. "
-        "*Raw*: every pixel the given samples, no denoiser." + _product_text(sweeps),
+        "Render time and noise against samples. Every render is made twice (two seeds); its *noise* is what "
+        "changes from one seed to the next (the RMS of the two renders' difference over √2, the error of an "
+        "unbiased render against the converged picture, with no reference needed): *display noise*, in the picture "
+        "a user sees (the AgX view of the Exposure Rig, 16-bit), RMS over pixels and channels in 8-bit code levels "
+        "(1 = 1/255 of the output range: the view's code values are perceptual, so equal levels are equal visible "
+        "grain however dark the picture); *linear noise*, relative to the scene-linear image's mean."
+        + (
+            f" *Error*: the first render of each pair against the scene's own {result['reference_samples']}-sample "
+            f"reference (two seeds averaged), less that reference's own noise (the *floor* row; levels where it is "
+            f"over {FLOOR_SHARE:.0%} of the measured variance are left out of the comparisons)."
+            if has_reference
+            else ""
+        )
+        + " *Raw*: every pixel the given samples, no denoiser."
+        + _product_text(sweeps),
         "",
-        "| scene | trees | samples | treatment | seconds | display error | linear error |",
-        "|---|---|---|---|---|---|---|",
+        "| scene | trees | samples | treatment | seconds | display noise (levels) | linear noise "
+        + ("| display error | linear error |" if has_reference else "|"),
+        "|---|---|---|---|---|---|---|" + ("---|---|" if has_reference else ""),
     ]
     for kind, sweep in sweeps.items():
-        floor_d, floor_l = reference_floor(sweep, "display"), reference_floor(sweep, "linear")
-        lines.append(
-            f"| {kind} | {sweep['trees']:,} | {result['reference_samples']}×2 (floor) | raw | "
-            f"{sweep['reference_seconds']:.2f} | {floor_d:.4f} | {floor_l:.4f} |"
-        )
+        floor_d, floor_l = reference_floor(sweep, "display error"), reference_floor(sweep, "linear error")
+        if has_reference and "reference_seconds" in sweep:
+            lines.append(
+                f"| {kind} | {sweep['trees']:,} | {result['reference_samples']}×2 (floor) | raw | "
+                f"{sweep['reference_seconds']:.2f} | — | — | {floor_d:.4f} | {floor_l:.4f} |"
+            )
         for treatment, key in TREATMENTS.items():
             for row in sweep.get(key, []):
-                display = f"{corrected(row[4], floor_d):.4f}" if len(row) > 4 else "—"
+                cells = [_cell(row, 6, 0.0, "display noise"), _cell(row, 5, 0.0, "linear noise")]
+                if has_reference:
+                    cells += [_cell(row, 4, floor_d, "display error"), _cell(row, 3, floor_l, "linear error")]
                 lines.append(
-                    f"| {kind} | {sweep['trees']:,} | {row[1]} | {treatment} | "
-                    f"{row[2]:.2f} | {display} | {corrected(row[3], floor_l):.4f} |"
+                    f"| {kind} | {sweep['trees']:,} | {row[1]} | {treatment} | {row[2]:.2f} | "
+                    + " | ".join(cells)
+                    + " |"
                 )
     verdicts = []
     for treatment, metric in measures:
         entries = ratios(sweeps, metric, treatment)
         lines += [
             "",
-            f"Time for equal *{metric}* error, {treatment}, relative to the aurora-only scene (goal: ≤ 1.5×):",
+            f"Time for equal *{metric}*, {treatment}, relative to the aurora-only scene (goal: ≤ 1.5×):",
             "",
         ]
-        lines += _equal_error_table(sweeps, entries)
+        lines += _equal_error_table(sweeps, entries, metric)
         for kind, span in _summary(sweeps, entries).items():
             if span is None:
                 verdicts.append(
-                    f"{kind}, {treatment} {metric}: no shared error level{_apart(sweeps, kind, metric, treatment)}"
+                    f"{kind}, {treatment} {metric}: no shared level{_apart(sweeps, kind, metric, treatment)}"
                 )
             else:
                 met = "met" if span[1] <= 1.5 else "not met"
                 verdicts.append(f"{kind}, {treatment} {metric}: {span[0]:.2f}–{span[1]:.2f}× ({met})")
-    lines += ["", "Goal (forest and stars ≤ 1.5× the aurora-only time at equal error): " + "; ".join(verdicts) + "."]
-    light = result["aurora_light"]
+    lines += ["", "Goal (forest and stars ≤ 1.5× the aurora-only time at equal noise): " + "; ".join(verdicts) + "."]
+    light = result.get("aurora_light")
+    if light:
+        lines += [
+            "",
+            f"The aurora's light on the snow (aurora visible to diffuse rays, the add-on's setting) at "
+            f"{light['samples']} samples: {light['seconds_lit']:.2f} s against {light['seconds_unlit']:.2f} s with "
+            f"the volume hidden from diffuse rays ({light['seconds_lit'] / light['seconds_unlit']:.2f}×); it "
+            f"brightens the snow {light['snow_brightening']:.2f}×.",
+        ]
     lines += [
-        "",
-        f"The aurora's light on the snow (aurora visible to diffuse rays, the add-on's setting) at "
-        f"{light['samples']} samples: {light['seconds_lit']:.2f} s against {light['seconds_unlit']:.2f} s with "
-        f"the volume hidden from diffuse rays ({light['seconds_lit'] / light['seconds_unlit']:.2f}×); it "
-        f"brightens the snow {light['snow_brightening']:.2f}×.",
         "",
         "Forest memory and build time (Geometry-Nodes instances, never realized; render 240×135, 1 sample):",
         "",
@@ -506,12 +596,12 @@ def _at_equal_samples(sweeps, kind, key):
 
 
 def _error_text(sweep, row, metric):
-    """A corrected error, or "within the reference's noise" where the floor holds most of it."""
+    """A measure's value; an error "within the reference's noise" where the floor holds most of it."""
     column = METRICS[metric][0]
     floor = reference_floor(sweep, metric)
     if FLOOR_SHARE * row[column] ** 2 < floor**2:
         return f"≤ {row[column]:.4f} (within the reference's noise)"
-    return f"{corrected(row[column], floor):.4f}"
+    return _figure(corrected(row[column], floor), metric) + (" levels" if metric == "display noise" else "")
 
 
 def _equal_samples(sweeps):
@@ -523,28 +613,27 @@ def _equal_samples(sweeps):
             per_sample = ", ".join(f"{ratio:.2f}× ({n} spp)" for n, ratio, _, _ in raw)
             lines += ["", f"At equal samples (raw) the {kind} scene takes {per_sample} the aurora-only time."]
         product = _at_equal_samples(sweeps, kind, "product")
+        metrics = [m for m in METRICS if _has(sweeps, m, "product")]
         for n, ratio, row, base in product:
+            said = ", ".join(
+                f"{m} {_error_text(sweeps[kind], row, m)} against {_error_text(sweeps['aurora only'], base, m)}"
+                for m in metrics
+            )
             lines += [
                 "",
                 f"At the product's settings and {n} samples the {kind} scene takes {ratio:.2f}× the aurora-only "
-                f"time; display error {_error_text(sweeps[kind], row, 'display')} against "
-                f"{_error_text(sweeps['aurora only'], base, 'display')}, linear "
-                f"{_error_text(sweeps[kind], row, 'linear')} against "
-                f"{_error_text(sweeps['aurora only'], base, 'linear')} (aurora only).",
+                f"time; {said} (aurora only).",
             ]
     forest, default = sweeps.get("forest"), sweeps.get("default")
-    if forest is not None and default is not None:
+    if forest is not None and default is not None and _has(sweeps, "display noise", "raw"):
         top = max((r[1] for r in default["rows"]), default=None)
         pair = [(f, d) for f in forest["rows"] for d in default["rows"] if f[1] == d[1] == top]
         if pair:
             f, d = pair[0]
-            fl = (reference_floor(forest, "linear"), reference_floor(default, "linear"))
-            fd = (reference_floor(forest, "display"), reference_floor(default, "display"))
             lines += [
                 "",
-                f"The star sky's own share, raw at {top} samples: the default scene's linear error is "
-                f"{corrected(d[3], fl[1]) / corrected(f[3], fl[0]):.2f}× the forest's and its display error "
-                f"{corrected(d[4], fd[1]) / corrected(f[4], fd[0]):.2f}×.",
+                f"The star sky's own share, raw at {top} samples: the default scene's linear noise is "
+                f"{d[5] / f[5]:.2f}× the forest's and its display noise {d[6] / f[6]:.2f}×.",
             ]
     return lines
 
@@ -564,6 +653,35 @@ def equal_error(sweeps):
     return {f"{t} {m}": ratios(sweeps, m, t) for t, m in _measures(sweeps)}
 
 
+def merged(result, earlier):
+    """``result`` with ``earlier``'s sweep rows, aurora-light and forest rows wherever ``result``
+    has none of its own; both runs must be of the same size, voxels and reference samples."""
+    for key in ("size", "voxels", "reference_samples"):
+        if list(np.atleast_1d(result[key])) != list(np.atleast_1d(earlier[key])):
+            raise ValueError(f"--merge: the earlier run's {key} is {earlier[key]}, this run's {result[key]}")
+    out = dict(result)
+    sweeps = {}
+    for kind, sweep in result["sweeps"].items():
+        before = earlier["sweeps"].get(kind, {})
+        joined = dict(before)
+        joined.update({k: v for k, v in sweep.items() if v or k not in before})
+        for key in TREATMENTS.values():
+            joined[key] = sweep.get(key) or before.get(key, [])
+        sweeps[kind] = joined
+    out["sweeps"] = sweeps
+    for key in ("aurora_light", "forest"):
+        if not result.get(key):
+            out[key] = earlier.get(key)
+    out["merged"] = [
+        *earlier.get("merged", []),
+        {"command": earlier.get("command", "?"), "load_average": earlier.get("load_average", "?")},
+    ]
+    if earlier.get("note") and earlier["note"] not in result.get("note", ""):
+        out["note"] = (earlier["note"] + " " + result.get("note", "")).strip()
+    out["equal_error"] = equal_error(sweeps)
+    return out
+
+
 def _without_note(argv):
     """The command-line arguments less ``--note`` and its sentence (the docs print the note apart)."""
     out, skip = [], False
@@ -580,7 +698,9 @@ def _without_note(argv):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="960x540")
-    parser.add_argument("--reference-samples", type=int, default=32, help="samples of each of the two references")
+    parser.add_argument(
+        "--reference-samples", type=int, default=0, help="samples of each of the two references (0: no reference)"
+    )
     parser.add_argument(
         "--samples", default=",".join(str(n) for n in SAMPLES), help="sample counts of the raw sweep ('' for none)"
     )
@@ -594,9 +714,18 @@ def main(argv=None) -> int:
         action="store_true",
         help="bake at the preset's voxels (render.py --preset-voxels), not the camera's (make render's default)",
     )
-    parser.add_argument("--trees", default="1000,10000")
-    parser.add_argument("--light-samples", type=int, default=8, help="samples of the aurora-light renders")
+    parser.add_argument("--trees", default="1000,10000", help="forest sizes of the memory rows ('' for none)")
+    parser.add_argument(
+        "--light-samples", type=int, default=8, help="samples of the aurora-light renders (0: not measured)"
+    )
     parser.add_argument("--note", default="", help="a sentence on the conditions (e.g. a loaded machine)")
+    parser.add_argument(
+        "--merge",
+        type=Path,
+        default=None,
+        metavar="JSON",
+        help="an earlier run's result whose rows this run keeps where it makes none (a sweep split over runs)",
+    )
     parser.add_argument(
         "--docs-from",
         type=Path,
@@ -613,6 +742,7 @@ def main(argv=None) -> int:
         result["equal_error"] = equal_error(result["sweeps"])
         write_docs(result)
         return 0
+    earlier = json.loads(args.merge.read_text(encoding="utf-8")) if args.merge is not None else None
     global PRESET_VOXELS
     PRESET_VOXELS = args.preset_voxels
     load_start = os.getloadavg()[0]
@@ -621,8 +751,8 @@ def main(argv=None) -> int:
     folder = Path(tempfile.mkdtemp(prefix="aurora-bench-landscape-"))
     kinds = ["aurora only", "forest"] + (["default"] if has_sky() else [])
     sweeps = {kind: noise_sweep(kind, size, args.reference_samples, sweep_samples, folder) for kind in kinds}
-    light = aurora_light_cost(size, folder, args.light_samples)
-    forest = [forest_cost(int(n), folder) for n in args.trees.split(",")]
+    light = aurora_light_cost(size, folder, args.light_samples) if args.light_samples > 0 else None
+    forest = [forest_cost(int(n), folder) for n in args.trees.split(",") if n.strip()]
     for row in forest:
         print(row, flush=True)
     result = {
@@ -632,16 +762,21 @@ def main(argv=None) -> int:
         "sky": has_sky(),
         "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Blender {bpy.app.version_string}",
         "load_average": f"{load_start:.1f} / {os.getloadavg()[0]:.1f}",
-        "command": "python bench/landscape.py " + " ".join(_without_note(argv if argv is not None else sys.argv[1:])),
+        "command": "python bench/landscape.py " + shlex.join(_without_note(argv if argv is not None else sys.argv[1:])),
         "note": args.note,
         "sweeps": sweeps,
         "equal_error": equal_error(sweeps),
         "aurora_light": light,
         "forest": forest,
     }
+    if earlier is not None:
+        result = merged(result, earlier)
     out = REPO / "bench" / "results" / "landscape.json"
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=1), encoding="utf-8")
+    staged = out.with_suffix(".json.tmp")  # a crash mid-write must not lose the recorded result
+    staged.write_text(json.dumps(result, indent=1), encoding="utf-8")
+    json.loads(staged.read_text(encoding="utf-8"))
+    staged.replace(out)
     write_docs(result)
     print(f"wrote {out} and docs/performance.md", flush=True)
     return 0

@@ -7,6 +7,7 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
@@ -27,7 +28,7 @@ def sweep(seconds_per_sample, noise_per_sample, reference_noise, samples=(1, 2, 
 
 def test_the_reference_noise_is_taken_out_of_the_error():
     s = sweep(1.0, 0.2, 0.03)
-    rows = landscape.sweep_rows(s, "linear")
+    rows = landscape.sweep_rows(s, "linear error")
     assert [r[3] for r in rows] == pytest.approx([0.2 / math.sqrt(n) for n in (1, 2, 4, 8)], rel=1e-12)
 
 
@@ -35,12 +36,12 @@ def test_errors_the_reference_noise_dominates_are_left_out():
     # The averaged reference's noise is 0.03/√2 = 0.0212: at 1 sample the render's own noise (0.02)
     # is 47 % of the variance, at 4 samples (0.01) 18 %, under the 20 % kept.
     s = sweep(1.0, 0.02, 0.03, samples=(1, 4))
-    assert [r[1] for r in landscape.sweep_rows(s, "display")] == [1]
+    assert [r[1] for r in landscape.sweep_rows(s, "display error")] == [1]
 
 
 def test_a_scene_twice_as_slow_per_sample_at_equal_noise_costs_two():
     sweeps = {"aurora only": sweep(1.0, 0.2, 0.01), "forest": sweep(2.0, 0.2, 0.01)}
-    entries = landscape.ratios(sweeps, "linear")
+    entries = landscape.ratios(sweeps, "linear error")
     assert entries and all(e["forest"] / e["aurora only"] == pytest.approx(2.0, rel=1e-9) for e in entries)
 
 
@@ -48,7 +49,7 @@ def test_a_scene_with_twice_the_variance_costs_two():
     # Equal error needs twice the samples when the variance per sample doubles; log-log
     # interpolation is exact for error ∝ time^-1/2.
     sweeps = {"aurora only": sweep(1.0, 0.2, 0.01), "forest": sweep(1.0, 0.2 * math.sqrt(2.0), 0.01)}
-    entries = [e for e in landscape.ratios(sweeps, "display") if e.get("forest")]
+    entries = [e for e in landscape.ratios(sweeps, "display error") if e.get("forest")]
     assert entries and all(e["forest"] / e["aurora only"] == pytest.approx(2.0, rel=1e-9) for e in entries)
 
 
@@ -57,7 +58,84 @@ def test_product_rows_are_compared_among_themselves():
     base["product"] = [(k, n, t, e / 4, e / 4) for k, n, t, e, _ in base["rows"]]
     forest["product"] = [(k, n, 3 * t, e / 4, e / 4) for k, n, t, e, _ in forest["rows"]]
     sweeps = {"aurora only": base, "forest": forest}
-    raw = landscape.ratios(sweeps, "linear", "raw")
-    product = landscape.ratios(sweeps, "linear", "product")
+    raw = landscape.ratios(sweeps, "linear error", "raw")
+    product = landscape.ratios(sweeps, "linear error", "product")
     assert all(e["forest"] / e["aurora only"] == pytest.approx(1.0) for e in raw if e.get("forest"))
     assert product and all(e["forest"] / e["aurora only"] == pytest.approx(3.0) for e in product if e.get("forest"))
+
+
+def test_seed_noise_is_one_renders_noise():
+    # Two renders of one picture with independent noise of σ = 0.03 each: their difference has
+    # σ√2, and the noise reported is one render's.
+    rng = np.random.default_rng(5)
+    truth = rng.uniform(0.1, 1.0, (200, 300, 3))
+    a, b = (truth + rng.normal(0.0, 0.03, truth.shape) for _ in range(2))
+    assert landscape.seed_noise(a, b) == pytest.approx(0.03, rel=0.01)
+    assert landscape.seed_noise(a, a) == 0.0
+
+
+def noise_sweep(seconds_per_sample, noise_per_sample, samples=(1, 2, 4, 8), key="rows"):
+    """Rows measured by seed-to-seed noise alone (no reference: the errors are None)."""
+    rows = [
+        (
+            "scene",
+            n,
+            seconds_per_sample * n,
+            None,
+            None,
+            noise_per_sample / math.sqrt(n),
+            255 * noise_per_sample / n**0.5,
+        )
+        for n in samples
+    ]
+    return {key: rows, "trees": 0}
+
+
+def test_noise_needs_no_reference_and_twice_the_variance_costs_two():
+    sweeps = {"aurora only": noise_sweep(1.0, 0.02), "forest": noise_sweep(1.0, 0.02 * math.sqrt(2.0))}
+    assert landscape._measures(sweeps) == [("raw", "display noise"), ("raw", "linear noise")]
+    for metric in ("display noise", "linear noise"):
+        entries = [e for e in landscape.ratios(sweeps, metric) if e.get("forest")]
+        assert entries and all(e["forest"] / e["aurora only"] == pytest.approx(2.0, rel=1e-9) for e in entries)
+
+
+def result_of(sweeps, **extra):
+    return {
+        "size": [96, 54],
+        "reference_samples": 0,
+        "voxels": "preset",
+        "machine": "test",
+        "command": "python bench/landscape.py --size 96x54",
+        "load_average": "0.1 / 0.2",
+        "note": "",
+        "sweeps": sweeps,
+        "aurora_light": {"samples": 8, "seconds_lit": 2.0, "seconds_unlit": 1.0, "snow_brightening": 1.1},
+        "forest": [],
+        **extra,
+    }
+
+
+def test_the_section_says_the_noise_verdict_without_a_reference():
+    sweeps = {"aurora only": noise_sweep(1.0, 0.02), "forest": noise_sweep(1.0, 0.02 * math.sqrt(2.0))}
+    text = landscape.section(result_of(sweeps))
+    assert "forest, raw display noise: 2.00–2.00× (not met)" in text
+    assert "| forest | 0 | 1 | raw | 1.00 | 7.21 | 0.0283 |" in text  # 255 × 0.02 × √2 levels at 1 spp
+    assert "floor" not in text and "display error" not in text
+
+
+def test_a_split_sweep_merges_raw_and_product_runs():
+    raw = {k: noise_sweep(1.0, 0.02) for k in ("aurora only", "forest")}
+    product = {k: {**noise_sweep(3.0, 0.005, (16, 32), key="product"), "rows": []} for k in ("aurora only", "forest")}
+    first = result_of(raw)
+    second = result_of(product, command="python bench/landscape.py --size 96x54 --samples ''", aurora_light=None)
+    joined = landscape.merged(second, first)
+    for kind in ("aurora only", "forest"):
+        assert joined["sweeps"][kind]["rows"] == raw[kind]["rows"]
+        assert joined["sweeps"][kind]["product"] == product[kind]["product"]
+    assert joined["aurora_light"] == first["aurora_light"]
+    assert [m["command"] for m in joined["merged"]] == [first["command"]]
+    text = landscape.section(joined)
+    assert "Commands: `python bench/landscape.py --size 96x54` (load" in text and "then `" in text
+    assert ("product", "display noise") in landscape._measures(joined["sweeps"])
+    with pytest.raises(ValueError, match="size"):
+        landscape.merged(result_of(product, size=[192, 108]), first)
