@@ -91,6 +91,9 @@ SEEDS = (7, 8)
 """The two seeds of every sweep render (the references use 0 and 1)."""
 LEVELS = 255.0
 """Display noise unit: one 8-bit code level of the view's output."""
+ROUNDING_LEVELS = 1.0 / math.sqrt(12.0)
+"""RMS of rounding to whole 8-bit levels (uniform within ±½ level): the error an 8-bit PNG, which
+``make render`` writes, carries on any picture; render noise well under it cannot be seen there."""
 MARK_BEGIN, MARK_END = "<!-- landscape:begin -->", "<!-- landscape:end -->"
 MODULE = "bl_ext.user_default.aurora_borealis"
 
@@ -604,6 +607,16 @@ def _error_text(sweep, row, metric):
     return _figure(corrected(row[column], floor), metric) + (" levels" if metric == "display noise" else "")
 
 
+def _rounding_text(row, base) -> str:
+    """Both pictures' display noise against the 8-bit output's own rounding (:data:`ROUNDING_LEVELS`)."""
+    if len(row) <= 6 or row[6] is None or base[6] is None:
+        return ""
+    side = {True: "under", False: "over"}
+    a, b = row[6] <= ROUNDING_LEVELS, base[6] <= ROUNDING_LEVELS
+    where = f"both {side[a]}" if a == b else f"this scene's {side[a]}, the aurora-only scene's {side[b]}"
+    return f" Against the {ROUNDING_LEVELS:.2f} levels an 8-bit PNG's own rounding carries: {where}."
+
+
 def _equal_samples(sweeps):
     """Paragraphs on the scenes at equal samples: time per sample, and the product's picture."""
     lines = []
@@ -622,7 +635,7 @@ def _equal_samples(sweeps):
             lines += [
                 "",
                 f"At the product's settings and {n} samples the {kind} scene takes {ratio:.2f}× the aurora-only "
-                f"time; {said} (aurora only).",
+                f"time; {said} (aurora only).{_rounding_text(row, base)}",
             ]
     forest, default = sweeps.get("forest"), sweeps.get("default")
     if forest is not None and default is not None and _has(sweeps, "display noise", "raw"):

@@ -139,3 +139,14 @@ def test_a_split_sweep_merges_raw_and_product_runs():
     assert ("product", "display noise") in landscape._measures(joined["sweeps"])
     with pytest.raises(ValueError, match="size"):
         landscape.merged(result_of(product, size=[192, 108]), first)
+
+
+def test_the_product_noise_is_weighed_against_the_8_bit_rounding():
+    # One 8-bit level's rounding is uniform in ±½ level: RMS 1/√12 = 0.289 levels.
+    base = {"aurora only": noise_sweep(1.0, 0.02), "forest": noise_sweep(1.0, 0.02)}
+    for kind, levels in (("aurora only", 0.2), ("forest", 0.35)):
+        base[kind]["product"] = [(kind, 32, 30.0, None, None, 0.01, levels)]
+    text = landscape.section(result_of(base))
+    assert "0.29 levels an 8-bit PNG's own rounding carries: this scene's over, the aurora-only scene's under." in text
+    base["forest"]["product"] = [("forest", 32, 30.0, None, None, 0.01, 0.28)]
+    assert "rounding carries: both under." in landscape.section(result_of(base))
