@@ -206,12 +206,25 @@ def seed_noise(a, b):
     return float(np.sqrt(np.mean((a - b) ** 2)) / math.sqrt(2.0))
 
 
+BANDS = 10
+"""Horizontal bands of the frame (top first) over which a row's display noise is also given:
+where in the picture the noise is (sky, treeline, foreground snow)."""
+
+
+def band_noise(a, b, bands=BANDS):
+    """:func:`seed_noise` over each of ``bands`` horizontal bands of equal height, top first
+    (``a`` and ``b`` hold their rows top first)."""
+    edges = np.linspace(0, a.shape[0], bands + 1).round().astype(int)
+    return [seed_noise(a[lo:hi], b[lo:hi]) for lo, hi in zip(edges[:-1], edges[1:])]
+
+
 def noise_sweep(kind, size, reference_samples, sweeps, folder):
     """References (raw, two seeds; none if ``reference_samples`` is 0) and, per treatment in
     ``sweeps`` ({treatment: sample counts}), two renders per sample count (:data:`SEEDS`).
 
     A row is (kind, samples, seconds (mean of the two), linear error, display error, linear
-    noise, display noise in levels), the errors None without a reference."""
+    noise, display noise in levels, display noise in levels per band (:func:`band_noise`)), the
+    errors None without a reference."""
     scene, product = scene_for(kind, size, folder)
     treat(scene, product, "raw")
     extra = {}
@@ -249,6 +262,7 @@ def noise_sweep(kind, size, reference_samples, sweeps, folder):
                 *errors,
                 seed_noise(linear, linear_b) / float(np.mean(0.5 * (linear + linear_b))),
                 seed_noise(display, display_b) * LEVELS,
+                [LEVELS * v for v in band_noise(display[::-1], display_b[::-1])],  # image rows run bottom-up
             )
             out[TREATMENTS[treatment]].append(row)
             print(
@@ -588,6 +602,7 @@ def section(result) -> str:
             f"{row['realized_triangles']:,} |"
         )
     lines += _equal_samples(sweeps)
+    lines += _bands(sweeps)
     lines += ["", MARK_END]
     return "\n".join(lines)
 
@@ -648,6 +663,25 @@ def _equal_samples(sweeps):
                 f"The star sky's own share, raw at {top} samples: the default scene's linear noise is "
                 f"{d[5] / f[5]:.2f}× the forest's and its display noise {d[6] / f[6]:.2f}×.",
             ]
+    return lines
+
+
+def _bands(sweeps):
+    """A table of the display noise by horizontal band, for every row that records it."""
+    rows = [(kind, t, r) for kind, s in sweeps.items() for t, key in TREATMENTS.items() for r in s.get(key, [])]
+    rows = [(kind, t, r) for kind, t, r in rows if len(r) > 7 and r[7]]
+    if not rows:
+        return []
+    count = len(rows[0][2][7])
+    lines = [
+        "",
+        f"Where the noise is: display noise (levels) in {count} horizontal bands of the frame, top first:",
+        "",
+        "| scene | samples | treatment | " + " | ".join(str(i + 1) for i in range(count)) + " |",
+        "|---|---|---|" + "---|" * count,
+    ]
+    for kind, treatment, row in rows:
+        lines.append(f"| {kind} | {row[1]} | {treatment} | " + " | ".join(f"{v:.2f}" for v in row[7]) + " |")
     return lines
 
 

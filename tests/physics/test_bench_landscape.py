@@ -150,3 +150,17 @@ def test_the_product_noise_is_weighed_against_the_8_bit_rounding():
     assert "0.29 levels an 8-bit PNG's own rounding carries: this scene's over, the aurora-only scene's under." in text
     base["forest"]["product"] = [("forest", 32, 30.0, None, None, 0.01, 0.28)]
     assert "rounding carries: both under." in landscape.section(result_of(base))
+
+
+def test_band_noise_says_where_in_the_frame_the_noise_is():
+    rng = np.random.default_rng(9)
+    a = np.full((100, 40, 3), 0.3)
+    b = a.copy()
+    b[90:] += rng.normal(0.0, 0.02, b[90:].shape)  # only the bottom tenth differs (rows top first)
+    bands = landscape.band_noise(a, b)
+    assert len(bands) == 10 and bands[:9] == [0.0] * 9
+    assert bands[9] == pytest.approx(0.02 / math.sqrt(2.0), rel=0.05)
+    sweeps = {"aurora only": noise_sweep(1.0, 0.02), "forest": noise_sweep(1.0, 0.02)}
+    sweeps["forest"]["product"] = [("forest", 32, 30.0, None, None, 0.01, 0.3, [255 * v for v in bands])]
+    text = landscape.section(result_of(sweeps))
+    assert "| forest | 32 | product | " + "0.00 | " * 9 + f"{255 * bands[9]:.2f} |" in text
