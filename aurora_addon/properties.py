@@ -269,10 +269,11 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
         ),
         "quality": EnumProperty(
             name="Quality",
-            description="Preview bakes coarse voxels for quick feedback; Final bakes the chosen voxel size",
+            description="Preview bakes coarse voxels for quick feedback; Final bakes converged voxels "
+            "(from the camera by default)",
             items=(
                 ("PREVIEW", "Preview", f"Voxels {PREVIEW_VOXEL_FACTOR:g}× the final size"),
-                ("FINAL", "Final", "The chosen voxel size and beams"),
+                ("FINAL", "Final", "Voxels from the camera (Voxel Size from Camera) or the Voxel Size, and the beams"),
             ),
             default="FINAL",
             update=_on_setting_changed,
