@@ -220,7 +220,7 @@ def camera_markdown(data: dict) -> str:
         else:
             lowest = min(rows, key=lambda r: r["beam_noise"])
             lines.append(
-                f"- {preset}: none measured; lowest {lowest['beam_noise']:.1%} ({lowest['nodes']} nodes × "
+                f"- {preset}: none measured; lowest {lowest['beam_noise']:.2%} ({lowest['nodes']} nodes × "
                 f"{lowest['per_point']} beams/point, {lowest['cpu_s'] / base['cpu_s']:.1f}× the CPU)"
             )
     lines += ["", CAMERA_MARK_END]

@@ -60,3 +60,15 @@ def test_a_changed_landscape_result_changes_its_section():
     row[2] = row[2] * 3 + 1.0  # seconds of the forest's first render
     before, after = landscape.section(recorded), landscape.section(changed)
     assert f"| {row[2]:.2f} |" in after and f"| {row[2]:.2f} |" not in before
+
+
+def test_the_beam_noise_sections_say_what_their_results_give():
+    import noise_sources
+
+    body = (REPO / "docs" / "performance.md").read_text(encoding="utf-8")
+    for result, markdown in (
+        (noise_sources.RESULT, noise_sources.markdown),
+        (noise_sources.CAMERA_RESULT, noise_sources.camera_markdown),
+    ):
+        text = markdown(json.loads(result.read_text(encoding="utf-8")))
+        assert text in body, f"{result.name}: run `python bench/noise_sources.py --doc-only`"
