@@ -159,7 +159,8 @@ def scene_for(kind, size, folder):
     scene.render.resolution_x, scene.render.resolution_y = size
     scene.render.resolution_percentage = 100
     if PRESET_VOXELS:
-        assert bpy.ops.aurora.add(preset="folded_curtain") == {"FINISHED"}
+        # Add bakes the camera's voxels at Final unless told not to (as render.py --preset-voxels).
+        assert bpy.ops.aurora.add(preset="folded_curtain", voxel_from_camera=False) == {"FINISHED"}
     else:
         assert bpy.ops.aurora.add(preset="folded_curtain", quality="PREVIEW") == {"FINISHED"}
         bpy.context.active_object.aurora.voxel_auto = True  # render.py's final quality: voxels from the camera
