@@ -67,7 +67,9 @@ def install():
 def scene_for(size):
     bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
     bpy.ops.aurora.build_scene()
-    bpy.ops.aurora.add(preset="folded_curtain")
+    # The recorded studies set their own voxels (Voxel Size, or voxel_auto for the camera-derived row);
+    # since 1973c42 Add would otherwise bake the camera voxels of the home file's 1920x1080 frame first.
+    bpy.ops.aurora.add(preset="folded_curtain", voxel_from_camera=False)
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = size
     scene.view_settings.view_transform = "Standard"
