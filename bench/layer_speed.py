@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
+import hashlib
 import importlib
 import json
 import math
@@ -98,11 +99,67 @@ def cycles(scene, samples, seed, path):
     start = time.perf_counter()
     bpy.ops.render.render(write_still=True)
     seconds = time.perf_counter() - start
+    return read_exr(path), seconds
+
+
+def read_exr(path):
     image = bpy.data.images.load(str(path))
     width, height = image.size
     pixels = np.array(image.pixels[:], dtype=np.float64).reshape(height, width, 4)[::-1, :, :3]
     bpy.data.images.remove(image)
-    return pixels, seconds
+    return pixels
+
+
+def bake_key(lit) -> str:
+    """A checksum of the bake's lit voxels (what Cycles renders): a kept render is reused only
+    for the same grids."""
+    voxel, centres, values = lit
+    digest = hashlib.sha256(np.float64(voxel).tobytes())
+    digest.update(np.ascontiguousarray(centres).tobytes())
+    digest.update(np.ascontiguousarray(values).tobytes())
+    return digest.hexdigest()[:16]
+
+
+def kept_cycles(scene, samples, seed, renders: Path, key: str, run: dict):
+    """A Cycles render kept in ``renders`` (the EXR and, beside it, its seconds and the run that
+    rendered it), rendered and kept there first if it is not yet: so the long reference renders can
+    be rendered by separate runs (each under the bench lock's limit) and used by a later one."""
+    size = f"{scene.render.resolution_x}x{scene.render.resolution_y}"
+    path = renders / f"cycles_{size}_{samples}spp_seed{seed}_{key}.exr"
+    meta = path.with_suffix(".json")
+    if path.exists() and meta.exists():
+        info = json.loads(meta.read_text())
+        return read_exr(path), info
+    partial = path.with_name(path.stem + ".partial.exr")
+    pixels, seconds = cycles(scene, samples, seed, partial)
+    info = {"samples": samples, "seed": seed, "seconds": seconds, "blender": bpy.app.version_string, **run}
+    partial.replace(path)  # a render that did not finish leaves no file to be taken for a whole one
+    meta.write_text(json.dumps(info, indent=1, sort_keys=True) + "\n")
+    return pixels, info
+
+
+def first_sample_check(scene, folder):
+    """Whether Cycles' first sample is taken at the pixel centre: a 1-spp render with a pixel filter
+    of 0.01 px against one of 1.5 px (Gaussian, the same seed). Equal images mean the filter
+    offset of sample 0 is the filter's centre, so a 1-spp render point-samples the image (only the
+    ray marching's offset is random) instead of sampling the pixel box, which makes its error
+    against the box-filtered reference a different one from that of 2 spp and more."""
+    cyc = scene.cycles
+    kept = cyc.pixel_filter_type, cyc.filter_width
+    images = {}
+    try:
+        cyc.pixel_filter_type = "GAUSSIAN"
+        for samples in (1, 2):
+            for width in (0.01, 1.5):
+                cyc.filter_width = width
+                images[samples, width], _ = cycles(scene, samples, 7, folder / f"filter_{samples}_{width}.exr")
+    finally:
+        cyc.pixel_filter_type, cyc.filter_width = kept
+    out = {}
+    for samples in (1, 2):
+        narrow, wide = images[samples, 0.01], images[samples, 1.5]
+        out[f"{samples}_spp"] = float(np.linalg.norm(wide - narrow) / np.linalg.norm(wide))
+    return out
 
 
 def error(image, reference, reference_noise2):
@@ -114,7 +171,7 @@ def error(image, reference, reference_noise2):
 def time_at_error(rows, target):
     """Cycles seconds at ``target`` error: log-log interpolation, else extrapolation from the end."""
     pts = sorted((r["seconds"], r["error"]) for r in rows if r["error"] > 0)
-    if len(pts) < 2:
+    if len(pts) < 2 or target <= 0:  # an error under the reference's noise reads 0: no equal-error point
         return None, False
     for (t0, e0), (t1, e1) in zip(pts, pts[1:]):
         if e1 <= target <= e0:
@@ -125,26 +182,31 @@ def time_at_error(rows, target):
     return math.exp(math.log(t1) + math.log(target / e1) / slope), True
 
 
-def measure(addon, size, reference_samples, folder, samples_list=SAMPLES):
+def measure(addon, size, reference_samples, folder, samples_list=SAMPLES, *, renders=None, seeds=(101, 202), run=None):
+    """One size's figures; with ``run["stage"]`` only the reference renders (kept in ``renders``)."""
     scene = aurora_alone(addon, size, folder)
     layer = addon.layer
     inputs = layer.LayerInputs(scene)
     parallel = importlib.import_module("bl_ext.user_default.aurora_borealis.physics.parallel")
     vdb = importlib.import_module("bl_ext.user_default.aurora_borealis.physics.vdb")
-    parallel.shutdown()  # the 2-worker run starts its workers, as a session's first render does
-    runs = {}
-    for key, workers in (("1", 1), ("2, starting them", 2), ("2, running", 2)):
-        start = time.perf_counter()
-        pixels = layer.render_rgb(inputs, workers=workers)
-        runs[key] = (workers, pixels, time.perf_counter() - start)
-    start = time.perf_counter()
-    vdb.read_lit(inputs.volumes[0][1])
-    read_seconds = time.perf_counter() - start
-    ref_a, ta = cycles(scene, reference_samples, 101, folder / "ref_a.exr")
-    ref_b, tb = cycles(scene, reference_samples, 202, folder / "ref_b.exr")
+    renders = folder if renders is None else renders
+    key = bake_key(vdb.read_lit(inputs.volumes[0][1]))
+    kept = [kept_cycles(scene, reference_samples, seed, renders, key, run or {}) for seed in seeds]
+    if (run or {}).get("stage"):
+        return None
+    (ref_a, info_a), (ref_b, info_b) = kept
     reference = 0.5 * (ref_a + ref_b)
     # Var of the mean of two renders = half a render's; ‖a − b‖² = 2 × a render's noise².
     noise2 = 0.25 * float(np.sum((ref_a - ref_b) ** 2))
+    parallel.shutdown()  # the 2-worker run starts its workers, as a session's first render does
+    runs = {}
+    for key_, workers in (("1", 1), ("2, starting them", 2), ("2, running", 2)):
+        start = time.perf_counter()
+        pixels = layer.render_rgb(inputs, workers=workers)
+        runs[key_] = (workers, pixels, time.perf_counter() - start)
+    start = time.perf_counter()
+    vdb.read_lit(inputs.volumes[0][1])
+    read_seconds = time.perf_counter() - start
     rows = []
     for samples in samples_list:
         pixels, seconds = cycles(scene, samples, 7, folder / f"cycles_{samples}.exr")
@@ -152,6 +214,18 @@ def measure(addon, size, reference_samples, folder, samples_list=SAMPLES):
         print(
             f"{size[0]}x{size[1]} Cycles {samples:3d} spp: {seconds:6.2f} s, error {rows[-1]['error']:.4f}", flush=True
         )
+    # Cycles at the reference's samples: its error against its own expectation is its noise (it has
+    # no bias against itself), which the two seeds estimate without any reference, ‖a − b‖² / 2.
+    rows.append(
+        {
+            "samples": reference_samples,
+            "seconds": 0.5 * (info_a["seconds"] + info_b["seconds"]),
+            "error": math.sqrt(2.0 * noise2) / float(np.linalg.norm(reference)),
+            "pair": True,
+        }
+    )
+    print(f"{size[0]}x{size[1]} Cycles {reference_samples} spp (two seeds): error {rows[-1]['error']:.4f}", flush=True)
+    first_sample = first_sample_check(scene, folder)
     # The layer's error and seconds against the same reference at several subdivisions
     # (physics.forward.FOOTPRINT_SUBDIVISION; k = 1: each voxel centre a Gaussian of VOXEL_BLUR).
     forward = importlib.import_module("bl_ext.user_default.aurora_borealis.physics.forward")
@@ -201,9 +275,12 @@ def measure(addon, size, reference_samples, folder, samples_list=SAMPLES):
         "voxel_blur": forward.VOXEL_BLUR,
         "subdivision": chosen,
         "subdivision_sweep": sweep,
+        "first_sample": first_sample,
         "reference": {
             "samples": reference_samples,
-            "seconds": [ta, tb],
+            "seeds": list(seeds),
+            "renders": [info_a, info_b],
+            "seconds": [info_a["seconds"], info_b["seconds"]],
             "noise": math.sqrt(noise2) / float(np.linalg.norm(reference)),
         },
         "cycles": rows,
@@ -428,11 +505,29 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--doc-only", action="store_true", help="only regenerate the docs/performance.md section from bench/results"
     )
+    parser.add_argument("--reference-seeds", default="101,202", help="the Cycles seeds of the two reference renders")
+    parser.add_argument(
+        "--renders",
+        type=Path,
+        default=None,
+        help="folder keeping the reference renders (each rendered once, then read): with --stage, separate runs "
+        "can render them one by one",
+    )
+    parser.add_argument(
+        "--stage", action="store_true", help="only render the reference renders (--reference-seeds) into --renders"
+    )
     args = parser.parse_args(argv)
     if args.doc_only:
         write_doc(json.loads(RESULT.read_text()))
         return 0
     sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
+    seeds = tuple(int(v) for v in args.reference_seeds.split(","))
+    if args.stage and args.renders is None:
+        parser.error("--stage needs --renders (the folder that keeps the reference renders for a later run)")
+    if not args.stage and len(seeds) != 2:
+        parser.error(f"--reference-seeds {args.reference_seeds} is out of range; valid: two seeds (one with --stage)")
+    if args.renders is not None:
+        args.renders.mkdir(parents=True, exist_ok=True)
     addon = install()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     folder = Path(tempfile.mkdtemp(prefix="aurora-layer-bench-"))
@@ -441,7 +536,25 @@ def main(argv=None) -> int:
     entries = []
     for size in sizes:
         start_load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
-        entry = measure(addon, size, args.reference, folder, [int(v) for v in args.samples.split(",")])
+        run = {
+            "command": command,
+            "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+            "load_average_1min": None if start_load is None else round(start_load, 2),
+            "stage": args.stage,
+        }
+        entry = measure(
+            addon,
+            size,
+            args.reference,
+            folder,
+            [int(v) for v in args.samples.split(",")],
+            renders=args.renders,
+            seeds=seeds,
+            run=run,
+        )
+        if entry is None:
+            print(f"{size[0]}x{size[1]}: reference renders kept in {args.renders}")
+            continue
         end_load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
         entry["run"] = {
             "command": command,
@@ -450,6 +563,8 @@ def main(argv=None) -> int:
             "load_average_1min_end": None if end_load is None else round(end_load, 2),
         }
         entries.append(entry)
+    if args.stage:
+        return 0
     if args.merge and RESULT.exists():
         measured = {tuple(e["size"]) for e in entries}
         kept = [e for e in json.loads(RESULT.read_text())["figures"]["sizes"] if tuple(e["size"]) not in measured]
