@@ -11,8 +11,10 @@ noise of a ray tracer. Where a voxel images a pixel or more (:data:`SUBDIVIDE_FR
 lattice is that of spacing Δ/3 through the voxel centres (:data:`FOOTPRINT_SUBDIVISION`), on whose
 cells the trilinear field is itself trilinear, so its points' Δ/3 tents rebuild the field exactly
 and a Gaussian stands in only for those small tents: the splats then have the footprint of the
-trilinear voxels that Cycles ray-marches, not just its second moments. Smaller voxels are splatted
-at their centres:
+trilinear voxels that Cycles ray-marches, not just its second moments. Field-aligned voxels
+(r times longer along the field) get 3⌈r⌉ points along their long edge, on the grids' own axes, where
+Cycles' trilinear field lives. Smaller voxels are splatted at their centres (field-aligned ones with
+⌈r⌉ points along the field):
 
     pixel mean column brightness [R] = 10⁻⁶ Ω_p⁻¹ Σ_points N_point / r²      (N photons s⁻¹, r cm)
 
@@ -310,26 +312,39 @@ def _lattice(delta: float, lattice_m: float | None) -> tuple[float, np.ndarray, 
     return spacing, sub, np.einsum("i,j,k->ijk", tent, tent, tent).reshape(-1)
 
 
-def _subdivide(centres: np.ndarray, values: np.ndarray, delta: float, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """The trilinear field of voxels (centres m on a lattice of edge Δ along the world axes, VER
-    (n, lines)) on the lattice of spacing Δ/k through their centres: (points m (m, 3), field (m, lines)).
+def _subdivide(
+    centres: np.ndarray,
+    values: np.ndarray,
+    delta: float,
+    k: int | tuple[int, int, int],
+    axes: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The trilinear field of voxels (centres m on a lattice of edge Δ, VER (n, lines)) on the
+    lattice of spacing Δ/k through their centres: (points m (m, 3), field (m, lines)).
 
     Voxel v adds c_v Λ(o/k) to the point at its centre + o Δ/k for every o in (−k, k)³ (Λ the unit
     tent per axis); points that several voxels reach are merged, so a lattice point appears once per
-    chunk, in increasing index order (x slowest). Σ field · (Δ/k)³ = Σ c_v Δ³ exactly.
+    chunk, in increasing index order (first axis slowest). Σ field · (Δ/k)³ = Σ c_v Δ³ exactly.
+
+    ``axes``: the world vectors of one voxel edge along each index axis (3×3, columns; default
+    Δ times the world axes), for grids with a frame (field-aligned voxels, :attr:`SparseGrids.frame`
+    × Δ): the lattice is then that of the grid's own axes, ``k`` may differ per axis (k_a points per
+    edge a) and the field is trilinear in the grid's index coordinates, as Cycles samples it.
     """
     n_lines = values.shape[1]
     if centres.shape[0] == 0:
         return np.zeros((0, 3)), np.zeros((0, n_lines))
     origin = centres[0]
-    index = np.rint((centres - origin) / delta).astype(np.int64) * k
-    o = np.arange(-(k - 1), k)
-    tent = 1.0 - np.abs(o) / k
-    lo = index.min(axis=0) - (k - 1)
-    span = index.max(axis=0) + (k - 1) - lo + 1
+    ks = np.broadcast_to(np.asarray(k, dtype=np.int64), (3,))
+    axes_m = np.eye(3) * delta if axes is None else np.asarray(axes, dtype=np.float64)
+    index = np.rint(np.linalg.solve(axes_m, (centres - origin).T).T).astype(np.int64) * ks
+    o = [np.arange(-(ka - 1), ka) for ka in ks]
+    tents = [1.0 - np.abs(oa) / ka for oa, ka in zip(o, ks)]
+    lo = index.min(axis=0) - (ks - 1)
+    span = index.max(axis=0) + (ks - 1) - lo + 1
     strides = np.array([span[1] * span[2], span[2], 1], dtype=np.int64)
-    offsets = np.stack(np.meshgrid(o, o, o, indexing="ij"), -1).reshape(-1, 3) @ strides
-    weights = np.einsum("i,j,k->ijk", tent, tent, tent).reshape(-1)
+    offsets = np.stack(np.meshgrid(*o, indexing="ij"), -1).reshape(-1, 3) @ strides
+    weights = np.einsum("i,j,k->ijk", *tents).reshape(-1)
     keys = ((index - lo) @ strides)[:, None] + offsets[None, :]  # (n, (2k - 1)³)
     flat = keys.reshape(-1)
     cells = int(np.prod(span))
@@ -350,16 +365,15 @@ def _subdivide(centres: np.ndarray, values: np.ndarray, delta: float, k: int) ->
         contrib = (values[:, None, :] * weights[None, :, None]).reshape(-1, n_lines)[order]
         field = np.add.reduceat(contrib, starts, axis=0)
     fine = np.stack([at // strides[0], (at // strides[1]) % span[1], at % span[2]], axis=-1) + lo
-    return origin + fine * (delta / k), field
+    return origin + (fine / ks) @ axes_m.T, field
 
 
 def _frame_lattice(
     grids: SparseGrids, lattice_m: float | None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, bool]:
-    """The lattice of grids with a frame (voxels of edges ``grids.edges_m`` along the frame's axes):
-    per axis k_a = ⌈edge_a / lattice⌉ points per voxel edge (default lattice: the shortest edge,
-    so a field-aligned grid's long voxels get k = ⌈r⌉ points along the field and the voxel centres
-    across it). Returns (world spacing per axis (3,), world sub-point offsets (m, 3), tent weights
+    """The tent-weighted lattice of an explicit ``lattice_m`` for grids with a frame (voxels of edges
+    ``grids.edges_m`` along the frame's axes): per axis k_a = ⌈edge_a / lattice⌉ points per voxel
+    edge, offset by half a spacing (None: the shortest edge). Returns (world spacing per axis (3,), world sub-point offsets (m, 3), tent weights
     (m,), cell volume in cm³, whether any axis keeps its voxel centres only (k = 1))."""
     edges = grids.edges_m
     lattice = float(edges.min()) if lattice_m is None else float(lattice_m)
@@ -431,12 +445,15 @@ class _Task:
     world_from_grid: np.ndarray | None
     transmittance: tuple[np.ndarray, np.ndarray] | None
     voxel_m: float = 0.0
-    subdivision: int = 1
-    """k > 1: the chunk's voxels (edge ``voxel_m``) are splatted as their field on the Δ/k lattice
-    (:func:`_subdivide`; ``sub`` is then the one zero offset)."""
-    coarse_blur_m: float | None = None
-    """With k > 1: σ (m) at which a chunk whose voxels all image smaller than
-    :data:`SUBDIVIDE_FROM_PX` is splatted at its voxel centres instead (None: always subdivided)."""
+    """The voxels' edge (their shortest edge with a frame), m: what :data:`SUBDIVIDE_FROM_PX` measures."""
+    subdivision: tuple[int, int, int] = (1, 1, 1)
+    """k_a > 1 on some axis: the chunk's voxels are splatted as their field on the lattice of k_a
+    points per voxel edge (:func:`_subdivide`; ``sub`` is then the one zero offset)."""
+    axes: np.ndarray | None = None
+    """World vectors of a voxel edge along each index axis (3×3, columns) for grids with a frame."""
+    coarse: tuple[tuple[int, int, int], float, float] | None = None
+    """(subdivision, σ m, cell cm³) of a chunk whose voxels all image smaller than
+    :data:`SUBDIVIDE_FROM_PX` (None: the chunk is splatted as it is, whatever its size)."""
 
     def payload(self) -> tuple:
         """The task as plain values (a worker process imports this package under its own name)."""
@@ -454,7 +471,8 @@ class _Task:
             self.transmittance,
             self.voxel_m,
             self.subdivision,
-            self.coarse_blur_m,
+            self.axes,
+            self.coarse,
         )
 
 
@@ -469,12 +487,11 @@ def _run_task(task: _Task) -> tuple[int, np.ndarray]:
     cam = task.camera
     n_lines = task.values.shape[1]
     centres, values = task.centres, task.values
-    blur_m, cell_cm3 = task.blur_m, task.cell_cm3
-    if task.subdivision > 1:
-        if task.coarse_blur_m is not None and _voxel_px(task) < SUBDIVIDE_FROM_PX:
-            blur_m, cell_cm3 = task.coarse_blur_m, (task.voxel_m * _CM_PER_M) ** 3
-        else:
-            centres, values = _subdivide(centres, values, task.voxel_m, task.subdivision)
+    ks, blur_m, cell_cm3 = task.subdivision, task.blur_m, task.cell_cm3
+    if task.coarse is not None and _voxel_px(task) < SUBDIVIDE_FROM_PX:
+        ks, blur_m, cell_cm3 = task.coarse
+    if max(ks) > 1:
+        centres, values = _subdivide(centres, values, task.voxel_m, ks, task.axes)
     points = (centres[:, None, :] + task.sub[None, :, :]).reshape(-1, 3)
     photons = (values[:, None, :] * task.sub_w[None, :, None]).reshape(-1, n_lines) * cell_cm3
     if task.world_from_grid is not None:
@@ -675,31 +692,44 @@ def _tasks(
     if subdivision is not None:
         if isinstance(subdivision, bool) or int(subdivision) != subdivision or subdivision < 1:
             raise ValueError(f"subdivision = {subdivision!r} is out of range; valid: an integer >= 1")
-        if subdivision > 1 and (lattice_m is not None or framed):
+        if subdivision > 1 and lattice_m is not None:
             raise ValueError(
-                "subdivision > 1 is for cubic grids without lattice_m (field-aligned grids and an explicit "
-                "lattice_m take the tent-weighted lattice)"
+                "subdivision > 1 is for grids without lattice_m (an explicit lattice_m takes the tent-weighted lattice)"
             )
-    k = 1
-    if not framed and lattice_m is None:
-        k = FOOTPRINT_SUBDIVISION if subdivision is None else int(subdivision)
-        if k > 1 and isinstance(grids, tuple) and not _on_world_lattice(grids[1], delta):
-            k = 1  # a file whose voxels are not along the world axes: its voxel centres
-    if isinstance(grids, SparseGrids) and framed:  # field-aligned voxels: a lattice per axis
+    fine: tuple[int, int, int] = (1, 1, 1)
+    axes, voxel_m, coarse = None, delta, None
+    if lattice_m is not None and isinstance(grids, SparseGrids) and framed:  # field-aligned, tent-weighted
         spacings, sub, sub_w, cell_cm3, centred = _frame_lattice(grids, lattice_m)
         spacing = float(spacings.max())
         default_blur = (VOXEL_BLUR if centred else LATTICE_BLUR) * spacing
-    elif k > 1:
-        spacing, sub, sub_w = delta / k, np.zeros((1, 3)), np.ones(1)
-        cell_cm3 = (spacing * _CM_PER_M) ** 3
-        default_blur = SUBDIVIDED_BLUR * spacing
-    else:
+    elif lattice_m is not None:
         spacing, sub, sub_w = _lattice(delta, lattice_m)
         cell_cm3 = (spacing * _CM_PER_M) ** 3
         default_blur = (VOXEL_BLUR if sub.shape[0] == 1 else LATTICE_BLUR) * spacing
-    # With the default σ, chunks of voxels too small in the image for their shape to show keep
-    # their centres (SUBDIVIDE_FROM_PX); an explicit σ is that of every point.
-    coarse_blur = VOXEL_BLUR * delta if k > 1 and blur_m is None else None
+    else:
+        # The field on the lattice of k_a points per voxel edge through the voxel centres (the
+        # footprint-exact splat): k points per edge of a cubic voxel; a field-aligned voxel, r times
+        # longer along the field, gets k ⌈r⌉ along it, so the lattice's cells are about cubes of the
+        # cross-field edge / k and one isotropic σ fits their tents.
+        m = FOOTPRINT_SUBDIVISION if subdivision is None else int(subdivision)
+        if isinstance(grids, SparseGrids) and framed:
+            edges = grids.edges_m
+            axes, voxel_m, voxel_cm3 = grids.frame * delta, float(edges.min()), grids.voxel_volume_cm3
+        else:
+            edges, voxel_cm3 = np.full(3, delta), (delta * _CM_PER_M) ** 3
+            if m > 1 and isinstance(grids, tuple) and not _on_world_lattice(grids[1], delta):
+                m = 1  # a file whose voxels are not along the world axes: its voxel centres
+        per_edge = tuple(max(1, math.ceil(e / voxel_m - 1e-9)) for e in edges)
+        fine = (m * per_edge[0], m * per_edge[1], m * per_edge[2])
+        sub, sub_w = np.zeros((1, 3)), np.ones(1)
+        spacing = float(np.max(edges / np.asarray(fine)))
+        cell_cm3 = voxel_cm3 / float(np.prod(fine))
+        default_blur = (SUBDIVIDED_BLUR if m > 1 else VOXEL_BLUR) * spacing
+        if m > 1 and blur_m is None:
+            # With the default σ, chunks of voxels too small in the image for their shape to show
+            # keep their centres across (SUBDIVIDE_FROM_PX); an explicit σ is that of every point.
+            coarse_spacing = float(np.max(edges / np.asarray(per_edge)))
+            coarse = (per_edge, VOXEL_BLUR * coarse_spacing, voxel_cm3 / float(np.prod(per_edge)))
     if blur_m is None:
         blur = default_blur
     else:
@@ -713,13 +743,12 @@ def _tasks(
             raise ValueError("world_from_grid must be a finite, invertible 4×4 affine matrix")
         if np.allclose(matrix, np.eye(4)):
             matrix = None
-    if coarse_blur is not None and isinstance(grids, tuple):
+    if coarse is not None and isinstance(grids, tuple):
         # A voxel list whose voxels all image under SUBDIVIDE_FROM_PX is splatted at its centres
         # throughout, in chunks of voxel-centre size (each chunk would decide the same).
-        probe = _Task(camera, grids[1], grids[2][:0], sub, sub_w, cell_cm3, blur, matrix, None, delta, k)
+        probe = _Task(camera, grids[1], grids[2][:0], sub, sub_w, cell_cm3, blur, matrix, None, voxel_m, fine)
         if _voxel_px(probe) < SUBDIVIDE_FROM_PX:
-            k, blur, coarse_blur = 1, coarse_blur, None
-            spacing, sub, sub_w, cell_cm3 = delta, np.zeros((1, 3)), np.ones(1), (delta * _CM_PER_M) ** 3
+            (fine, blur, cell_cm3), coarse = coarse, None
     table = None
     if transmittance is not None:
         grid_deg = np.asarray(transmittance[0], dtype=np.float64).reshape(-1)
@@ -735,8 +764,8 @@ def _tasks(
                 "transmittance must be (elevations in degrees, increasing; values (n, n_lines) within 0..1)"
             )
         table = (grid_deg, values)
-    # A subdivided voxel becomes about k³ points, twice that on a thin sheet's boundary.
-    per_chunk = max(1, CHUNK_POINTS // (sub.shape[0] if k == 1 else 2 * k**3))
+    # A subdivided voxel becomes about Π k_a points, twice that on a thin sheet's boundary.
+    per_chunk = max(1, CHUNK_POINTS // (sub.shape[0] if max(fine) == 1 else 2 * math.prod(fine)))
     n_tasks = max(1, math.ceil(n_lit / per_chunk))
 
     def generate() -> Iterator[_Task]:
@@ -752,9 +781,10 @@ def _tasks(
                     blur,
                     matrix,
                     table,
-                    delta,
-                    k,
-                    coarse_blur,
+                    voxel_m,
+                    fine,
+                    axes,
+                    coarse,
                 )
 
     return n_tasks, generate()
@@ -795,15 +825,16 @@ def render_rayleigh(
         Spacing of a tent-weighted lattice carrying the trilinear field, metres (the measuring
         benches' lattice, :func:`physics.lineofsight.splat_image_rayleigh`); default none: the
         ``subdivision`` lattice. A finer lattice (Δ/k, offset by half a spacing) carries the tent
-        weights at k³·8 points per voxel. Grids with a frame (field-aligned
-        voxels, longer along one axis) get ⌈edge / lattice⌉ points per edge on each axis; the
-        default lattice is their shortest edge.
+        weights at k³·8 points per voxel. Grids with a frame (field-aligned voxels, longer along
+        one axis) get ⌈edge / lattice⌉ points per edge on each axis.
     subdivision
-        k ≥ 1 for cubic grids without ``lattice_m``: the splatted points are the trilinear field on
-        the lattice of spacing Δ/k through the voxel centres (:func:`_subdivide`), each a Gaussian of
+        k ≥ 1 without ``lattice_m``: the splatted points are the trilinear field on the lattice of
+        spacing Δ/k through the voxel centres (:func:`_subdivide`), each a Gaussian of
         σ = :data:`SUBDIVIDED_BLUR` · Δ/k; default :data:`FOOTPRINT_SUBDIVISION`. k = 1 is the voxel
-        centres with :data:`VOXEL_BLUR`. A voxel list (:func:`physics.vdb.read_lit`) whose centres
-        are not on a lattice along the world axes is splatted at its centres (k = 1).
+        centres with :data:`VOXEL_BLUR`. Grids with a frame get k points per edge across the field
+        and k ⌈r⌉ along it (r: the long edge in short edges), along their own axes. A voxel list
+        (:func:`physics.vdb.read_lit`) whose centres are not on a lattice along the world axes is
+        splatted at its centres (k = 1).
     blur_m
         σ of each lattice point's Gaussian, metres; default :data:`SUBDIVIDED_BLUR` spacings on the
         subdivided lattice, :data:`VOXEL_BLUR` voxel edges on the voxel lattice,

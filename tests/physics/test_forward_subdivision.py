@@ -9,7 +9,7 @@ import pytest
 
 from physics import forward
 from physics.forward import LayerCamera, render_rayleigh
-from physics.voxels import SparseGrids
+from physics.voxels import SparseGrids, field_aligned_frame
 
 
 def _voxels(seed=4, n=60, delta=1000.0):
@@ -160,16 +160,106 @@ def test_a_bad_subdivision_names_itself(value):
         render_rayleigh(g, cam, subdivision=value)
 
 
-def test_subdivision_with_an_explicit_lattice_or_field_aligned_grids_is_refused():
+def test_subdivision_with_an_explicit_lattice_is_refused():
     cam, centre = _one_voxel_camera()
     g = SparseGrids(1000.0, n_lines=1)
     g.add(centre[None, :], np.ones((1, 1)))
-    with pytest.raises(ValueError, match="subdivision > 1 is for cubic grids"):
+    with pytest.raises(ValueError, match="subdivision > 1 is for grids without lattice_m"):
         render_rayleigh(g, cam, lattice_m=500.0, subdivision=2)
-    from physics.voxels import field_aligned_frame
-
-    aligned = SparseGrids(1000.0, n_lines=1, frame=field_aligned_frame(np.array([0.2, 0.1, -0.975]), 4.0))
+    aligned = SparseGrids(1000.0, n_lines=1, frame=field_aligned_frame(FIELD, 4.0))
     aligned.add(centre[None, :], np.ones((1, 1)))
-    with pytest.raises(ValueError, match="subdivision > 1 is for cubic grids"):
-        render_rayleigh(aligned, cam, subdivision=2)
-    render_rayleigh(aligned, cam)  # the default: their own lattice
+    with pytest.raises(ValueError, match="subdivision > 1 is for grids without lattice_m"):
+        render_rayleigh(aligned, cam, lattice_m=500.0, subdivision=2)
+
+
+FIELD = np.array([0.2, 0.1, -0.975])
+"""A field 13° from the vertical: field-aligned voxels then lie along none of the world axes."""
+
+
+def _aligned_voxels(along, seed=5, n=40, delta=1000.0):
+    """Field-aligned grids (voxels Δ × Δ × rΔ, the long axis along FIELD) holding n clustered voxels
+    of 3 lines, deposited at their centres."""
+    g = SparseGrids(delta, n_lines=3, deposit="nearest", frame=field_aligned_frame(FIELD, along))
+    rng = np.random.default_rng(seed)
+    index = np.unique(rng.integers(-3, 4, size=(3 * n, 3)), axis=0)[:n] + np.array([30, -5, 40])
+    g.add(g.voxel_centre_m(index), rng.random((index.shape[0], 3)) * 100.0 * g.voxel_volume_cm3)
+    return g
+
+
+@pytest.mark.parametrize(("k", "along"), [((2, 2, 8), 4.0), ((3, 3, 9), 2.5)])
+def test_field_aligned_points_carry_the_grids_own_trilinear_field(k, along):
+    # The lattice of k_a points per edge along the grids' own axes: each point holds the field that
+    # the grids' trilinear reader (the one Cycles' sampling matches, trilinear in index space) gives
+    # there, each point once, and the lattice's cells hold the voxels' photons.
+    g = _aligned_voxels(along)
+    centres, values = next(forward._lit_voxels(g))
+    axes = g.frame * g.voxel_size_m
+    points, field = forward._subdivide(centres, values, g.voxel_size_m, k, axes)
+    np.testing.assert_allclose(field, g.sample(points), rtol=1e-6)  # the reader samples in float32
+    steps = np.linalg.solve(axes, (points - centres[0]).T).T * np.asarray(k)
+    np.testing.assert_allclose(steps, np.rint(steps), atol=1e-6)
+    assert np.unique(np.rint(steps), axis=0).shape[0] == points.shape[0]
+    assert field.any(axis=1).all()
+    np.testing.assert_allclose(field.sum(axis=0) / np.prod(k), values.sum(axis=0), rtol=1e-12)
+
+
+def _exact_aligned_footprint(cam, centre, axes, n=48, sub=8):
+    """The box-filtered image of one trilinear field-aligned voxel (VER 1 photon cm⁻³ s⁻¹, edges
+    the columns of ``axes``): its tent in index space by a midpoint rule of n points per cross-field
+    edge (n r along), shared bilinearly among sub × sub sub-pixels, summed per pixel."""
+    lengths = np.linalg.norm(axes, axis=0)
+    counts = [max(n, round(n * length / lengths.min())) for length in lengths]
+    o = [(np.arange(c) + 0.5) / c * 2.0 - 1.0 for c in counts]  # index offsets in (−1, 1)
+    u = np.stack(np.meshgrid(*o, indexing="ij"), -1).reshape(-1, 3)
+    tent = np.prod(1.0 - np.abs(u), axis=1)
+    cell_cm3 = abs(np.linalg.det(axes)) * 8.0 / np.prod(counts) * 1e6
+    pts = centre + u @ axes.T
+    px, py, _, _ = cam.project(pts)
+    w = tent * cell_cm3 / (np.sum((pts - np.asarray(cam.origin_m)) ** 2, axis=1) * 1e4)
+    fx, fy = px * sub - 0.5, py * sub - 0.5
+    ix, iy = np.floor(fx).astype(int), np.floor(fy).astype(int)
+    ax, ay = fx - ix, fy - iy
+    width, height = cam.width * sub, cam.height * sub
+    img = np.zeros(width * height)
+    for dx, dy, share in ((0, 0, (1 - ax) * (1 - ay)), (1, 0, ax * (1 - ay)), (0, 1, (1 - ax) * ay), (1, 1, ax * ay)):
+        img += np.bincount((iy + dy) * width + ix + dx, w * share, minlength=width * height)
+    return img.reshape(cam.height, sub, cam.width, sub).sum(axis=(1, 3))
+
+
+def test_a_field_aligned_voxel_has_the_footprint_of_its_trilinear_tent():
+    # A 1 × 1 × 4 km voxel along a tilted field, 3.4 px across: the footprint-exact lattice (3 points
+    # per cross-field edge, 12 along) against the old tent-weighted offset lattice at the cross-field
+    # edge (0.6 spacings of blur) and the voxel-centre σ (subdivision 1: the centres across, 4 points along).
+    cam, centre = _one_voxel_camera()
+    g = SparseGrids(1000.0, n_lines=1, deposit="nearest", frame=field_aligned_frame(FIELD, 4.0))
+    index = np.rint(g.world_to_index(centre[None, :]))
+    at = g.voxel_centre_m(index)
+    g.add(at, np.full((1, 1), g.voxel_volume_cm3))  # VER 1 photon cm⁻³ s⁻¹
+    exact = _exact_aligned_footprint(cam, at[0], g.frame * g.voxel_size_m)
+    omega = cam.pixel_solid_angle()
+    images = {
+        "default": render_rayleigh(g, cam),
+        "k1": render_rayleigh(g, cam, subdivision=1),
+        "offset lattice": render_rayleigh(g, cam, lattice_m=1000.0),
+    }
+    err = {}
+    for name, img in images.items():
+        img = img[..., 0] * omega * 1e6
+        assert img.sum() == pytest.approx(exact.sum(), rel=1e-3), name
+        err[name] = np.linalg.norm(img - exact) / np.linalg.norm(exact)
+    np.testing.assert_array_equal(images["default"], render_rayleigh(g, cam, subdivision=forward.FOOTPRINT_SUBDIVISION))
+    assert min(err["k1"], err["offset lattice"]) > 0.03  # a Gaussian's shape error at 3 px per voxel
+    assert err["default"] < min(0.01, 0.15 * err["k1"], 0.15 * err["offset lattice"])
+
+
+def test_field_aligned_voxels_smaller_than_a_pixel_keep_their_centres_across():
+    cam, near = _one_voxel_camera()  # 3.4 px across at 16 km
+    for distance, subdivided in ((80e3, False), (40e3, True)):
+        g = SparseGrids(1000.0, n_lines=1, deposit="nearest", frame=field_aligned_frame(FIELD, 4.0))
+        at = g.voxel_centre_m(np.rint(g.world_to_index(near[None, :] / np.linalg.norm(near) * distance)))
+        g.add(at, np.ones((1, 1)) * 1e20)
+        size = cam.project(at)[2][0] * 1000.0
+        assert (size >= forward.SUBDIVIDE_FROM_PX) == subdivided
+        default, coarse = render_rayleigh(g, cam), render_rayleigh(g, cam, subdivision=1)
+        assert np.array_equal(default, coarse) != subdivided
+        np.testing.assert_allclose(default.sum(), coarse.sum(), rtol=1e-3)
