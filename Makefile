@@ -119,9 +119,15 @@ bench-landscape: extension
 
 # The aurora layer against Cycles: time against error at 480x270 and 960x540, and a 48-frame drifting
 # arc at 960x540 (about 30 minutes on two cores): bench/results/layer_*.json, a docs/performance.md section.
+# The 960x540 reference renders take ~16 min each here: each is its own run (--stage), kept in
+# LAYER_RENDERS, and the size's run reads them.
+LAYER_RENDERS ?= /tmp/aurora-layer-renders
 bench-layer: extension
-	$(PY) bench/layer_speed.py
-	$(PY) bench/layer_sequence.py
+	$(PY) bench/layer_speed.py --sizes 480x270 --reference 384 --samples 1,2,4,8,16,32,64
+	$(PY) bench/layer_speed.py --sizes 960x540 --reference 384 --reference-seeds 101 --renders $(LAYER_RENDERS) --stage
+	$(PY) bench/layer_speed.py --sizes 960x540 --reference 384 --reference-seeds 202 --renders $(LAYER_RENDERS) --stage
+	$(PY) bench/layer_speed.py --sizes 960x540 --reference 384 --samples 1,2,4,8,16,32,64,128 --renders $(LAYER_RENDERS) --merge
+	$(PY) bench/layer_sequence.py --frames 48 --layer-frames 48 --cycles-frames 2 --real-time --shutter 0.02
 	$(PY) bench/layer_speed.py --doc-only
 
 clean:

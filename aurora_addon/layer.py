@@ -182,6 +182,13 @@ tests/blender/test_layer.py): on 4.5 the layer moves the grids the same way, so 
 Cycles draws them, for the composite's sake."""
 
 
+def layer_subdivision(scene) -> int | None:
+    """The subdivision (:func:`physics.forward.render_rayleigh`) of the scene's Layer Quality: Final
+    the layer's own rule (None: :data:`physics.forward.FOOTPRINT_SUBDIVISION` where a voxel images
+    a pixel or more), Draft the voxel centres (1)."""
+    return 1 if getattr(scene.aurora, "layer_quality", "FINAL") == "DRAFT" else None
+
+
 class LayerInputs:
     """Everything the layer needs, read from Blender on the main thread (plain values only)."""
 
@@ -192,6 +199,7 @@ class LayerInputs:
             view_layer.update()
         self.camera = layer_camera(scene)
         self.weights = line_weights(scene)
+        self.subdivision = layer_subdivision(scene)
         self.transmittance = transmittance_table(scene)
         self.volumes = []
         objects = aurora_volumes(scene)
@@ -255,6 +263,7 @@ def render_rgb(inputs: LayerInputs, *, workers: int = 1, progress=None, cancel=N
                 cam,
                 world_from_grid=matrix,
                 transmittance=inputs.transmittance,
+                subdivision=inputs.subdivision,
                 workers=workers,
                 progress=lambda f, m, sample=sample, count=count: report(f, m, sample=sample, count=count),
                 cancel=cancel,
@@ -647,6 +656,7 @@ __all__ = [
     "frame_layer",
     "layer_camera",
     "layer_path",
+    "layer_subdivision",
     "render_rgb",
     "render_scene_pass",
     "restore_cycles",

@@ -145,6 +145,7 @@ class VIEW3D_PT_aurora_quality(AuroraSettingsPanel, bpy.types.Panel):
         box.label(text="Render")
         box.prop(scene_settings, "use_aurora_layer")
         box.prop(scene_settings, "layer_workers")
+        box.prop(scene_settings, "layer_quality")
         row = box.row(align=True)
         row.operator("aurora.render_layer", text="Layer (Frame)", icon="RENDER_STILL").animation = False
         row.operator("aurora.render_layer", text="Layer (Range)", icon="RENDER_ANIMATION").animation = True

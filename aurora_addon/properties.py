@@ -500,6 +500,25 @@ class AuroraSceneProperties(bpy.types.PropertyGroup):
         min=0,
         max=64,
     )
+    layer_quality: EnumProperty(
+        name="Layer Quality",
+        description="How exactly the aurora layer images each voxel",
+        items=(
+            (
+                "FINAL",
+                "Final",
+                "Where a voxel images a pixel or more, splat its trilinear field on a lattice 3 points per "
+                "voxel edge: the footprint Cycles draws (slower)",
+            ),
+            (
+                "DRAFT",
+                "Draft",
+                "Each voxel a Gaussian at its centre: several times faster where voxels image a pixel or more, "
+                "less exact in shape (the same light)",
+            ),
+        ),
+        default="FINAL",
+    )
 
 
 from . import preview  # noqa: E402  (preview imports this module's names lazily)

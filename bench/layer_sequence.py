@@ -15,8 +15,14 @@ renders ``--cycles-frames`` and is scaled per frame. Every extrapolation is reco
 Writes ``bench/results/layer_sequence.json`` and its lines in the ``aurora-layer`` section of
 ``docs/performance.md`` (through ``bench/layer_speed.py --doc-only``).
 
+The layer's seconds of each frame are recorded with the light the camera sees in that frame (its
+layer image summed, relative to the first frame's), since a frame of the layer costs what is in
+view: with render.py's default time-lapse (10 s of aurora a frame) the arc drifts 25 km south a
+frame and leaves the view within a few frames, which real time (``--real-time``, 1/24 s a frame)
+does not.
+
 Usage: ``python bench/layer_sequence.py [--frames 48] [--layer-frames 8] [--cycles-frames 2]
-[--size 960x540] [--quality final]`` (``make bench-layer``).
+[--size 960x540] [--quality final] [--real-time] [--shutter S]`` (``make bench-layer``).
 """
 
 from __future__ import annotations
@@ -30,6 +36,8 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 RESULT = REPO / "bench" / "results" / "layer_sequence.json"
@@ -72,6 +80,20 @@ def once(stages: dict[str, float]) -> float:
     return sum(s for name, s in stages.items() if name.startswith("Cycles scene pass, once"))
 
 
+def light_in_view(paths: list[Path]) -> list[float]:
+    """Each frame's layer image summed (all pixels, all channels), relative to the first frame's: how
+    much of the aurora's light the camera sees, which is what a frame of the layer costs (points out
+    of view are dropped before they are splatted)."""
+    import bpy
+
+    sums = []
+    for path in paths:
+        image = bpy.data.images.load(str(path))
+        sums.append(float(np.sum(np.asarray(image.pixels[:], dtype=np.float64).reshape(-1, 4)[:, :3])))
+        bpy.data.images.remove(image)
+    return [v / sums[0] if sums and sums[0] > 0 else 0.0 for v in sums]
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--frames", type=int, default=48, help="frames of the sequence")
@@ -80,6 +102,12 @@ def main(argv=None) -> int:
     parser.add_argument("--size", default="960x540")
     parser.add_argument("--samples", type=int, default=32)
     parser.add_argument("--quality", default="final", choices=("preview", "final"))
+    parser.add_argument(
+        "--real-time",
+        action="store_true",
+        help="one frame is 1/24 s of aurora time (render.py --real-time; default render.py's time-lapse, 10 s a frame)",
+    )
+    parser.add_argument("--shutter", type=float, default=None, help="render.py --shutter (seconds)")
     args = parser.parse_args(argv)
     layer_frames = args.frames if args.layer_frames is None else args.layer_frames
     # The layer run needs two frames at least: one frame is a still (scene and layer in one render).
@@ -106,6 +134,8 @@ def main(argv=None) -> int:
         args.size,
         "--samples",
         str(args.samples),
+        *(["--real-time"] if args.real_time else []),
+        *([] if args.shutter is None else ["--shutter", str(args.shutter)]),
     ]
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     layer = run(
@@ -116,6 +146,8 @@ def main(argv=None) -> int:
         [*common, "--frames", f"1-{args.cycles_frames}", "--output", str(folder / "cycles" / "f.png")],
         tempfile.mkdtemp(prefix="aurora-seq-user-"),
     )
+    per_frame = [layer[f"aurora layer frame {f}"] for f in range(1, layer_frames + 1)]
+    light = light_in_view(sorted((folder / "layer").rglob("*_layer_[0-9][0-9][0-9][0-9].exr")))
     layer_once = once(layer)
     layer_per_frame = (rendering(layer) - layer_once) / layer_frames
     layer_s = layer_once + layer_per_frame * args.frames
@@ -136,6 +168,10 @@ def main(argv=None) -> int:
         "cycles_seconds_extrapolated": cycles_per_frame * args.frames,
         "speedup": cycles_per_frame * args.frames / layer_s,
         "scene_pass_once": any(name.startswith("Cycles scene pass, once") for name in layer),
+        "time_mode": "real time, 24 frames per aurora second" if args.real_time else "time-lapse, 10 s a frame",
+        "shutter_s": args.shutter,
+        "layer_seconds_by_frame": per_frame,
+        "light_in_view_by_frame": light,
     }
     load_end = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     RESULT.parent.mkdir(exist_ok=True)

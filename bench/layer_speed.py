@@ -288,41 +288,47 @@ def measure(addon, size, reference_samples, folder, samples_list=SAMPLES, *, ren
     }
 
 
+def runs_text(result) -> str:
+    """Every run whose renders the figures use, in order: the --stage runs that rendered a reference
+    render, then each size's own run."""
+    seen, parts = set(), []
+    for entry in result["figures"]["sizes"]:
+        for info in entry["reference"].get("renders", []):
+            if info.get("stage") and (info["command"], info["date"]) not in seen:
+                seen.add((info["command"], info["date"]))
+                parts.append(
+                    f"`{info['command']}` ({info['date']}, load average {info['load_average_1min']} at the start: "
+                    f"the reference render of seed {info['seed']}, {info['seconds']:.0f} s)"
+                )
+        run = entry.get("run")
+        if run and (run["command"], run["date"]) not in seen:
+            seen.add((run["command"], run["date"]))
+            parts.append(
+                f"`{run['command']}` ({run['date']}, load average {run['load_average_1min']} at the start and "
+                f"{run['load_average_1min_end']} at the end{load_note(run)})"
+            )
+    return "; ".join(parts)
+
+
 def section(result) -> str:
     lines = [
         "## Aurora layer against Cycles (aurora alone)",
         "",
-        f"`{result['command']}` ({result['date']}, {result['machine']['cpus']} CPUs, load average "
-        f"{result['machine']['load_average_1min']} at the start and {result['machine'].get('load_average_1min_end')} "
-        f"at the end{load_note(result)}). "
+        f"Runs: {runs_text(result)}; {result['machine']['cpus']} CPUs. A load average at the start counts the "
+        "minute before the run, one at the end the run's own renders (they use every core). "
         "The default preset at final quality seen by the default scene's camera, no scene; "
-        "errors are relative L2 against a Cycles reference (two seeds averaged, its own noise taken out), "
-        "Cycles with a 1-pixel box filter, the layer as `aurora_addon.layer.render_rgb` runs it (reading the "
-        "bake file).",
+        "errors are relative L2 against a Cycles reference (the mean of two renders with different seeds, its own "
+        "noise taken out), Cycles with a 1-pixel box filter, the layer as `aurora_addon.layer.render_rgb` runs it "
+        "(reading the bake file).",
         "",
         "| size | renderer | samples / workers | seconds | error | Cycles s at equal error | speed-up |",
         "|---|---|---|---|---|---|---|",
     ]
-    runs = [e["run"] for e in result["figures"]["sizes"] if "run" in e]
-    if len({r["command"] for r in runs}) > 1:
-        lines[2] = (
-            "Runs, one size each: "
-            + "; ".join(
-                f"`{r['command']}` ({r['date']}, load average {r['load_average_1min']} at the start and "
-                f"{r['load_average_1min_end']} at the end{load_note(r)})"
-                for r in runs
-            )
-            + (
-                f", {result['machine']['cpus']} CPUs. The default preset at final quality seen by the default scene's "
-                "camera, no scene; errors are relative L2 against a Cycles reference (two seeds averaged, its own noise "
-                "taken out), Cycles with a 1-pixel box filter, the layer as `aurora_addon.layer.render_rgb` runs it "
-                "(reading the bake file)."
-            )
-        )
     for entry in result["figures"]["sizes"]:
         size = f"{entry['size'][0]}×{entry['size'][1]}"
         for row in entry["cycles"]:
-            lines.append(f"| {size} | Cycles | {row['samples']} spp | {row['seconds']:.2f} | {row['error']:.4f} | | |")
+            how = f"{row['samples']} spp" + (" (two seeds)" if row.get("pair") else "")
+            lines.append(f"| {size} | Cycles | {how} | {row['seconds']:.2f} | {row['error']:.4f} | | |")
         for row in entry["layer"]:
             at = row["cycles_seconds_at_equal_error"]
             mark = " (extrapolated)" if row["extrapolated"] else ""
@@ -332,8 +338,9 @@ def section(result) -> str:
                 f"{'' if row['speedup'] is None else format(row['speedup'], '.0f') + '×'} |"
             )
         ref = entry["reference"]
+        seeds = f" (seeds {', '.join(map(str, ref['seeds']))})" if "seeds" in ref else ""
         lines.append(
-            f"| {size} | reference | 2 × {ref['samples']} spp | {sum(ref['seconds']):.1f} | "
+            f"| {size} | reference | 2 × {ref['samples']} spp{seeds} | {sum(ref['seconds']):.1f} | "
             f"noise {ref['noise']:.4f} | | |"
         )
     best, verdicts = [], []
@@ -342,7 +349,11 @@ def section(result) -> str:
         rows = [row for row in entry["layer"] if row["speedup"] and row.get("run") != "2, running"]
         if rows:
             top = max(rows, key=lambda row: row["speedup"])
-            how = " (Cycles' time extrapolated: it was not run to that error)" if top["extrapolated"] else ""
+            how = (
+                " (Cycles' time extrapolated: it was not run to that error)"
+                if top["extrapolated"]
+                else " (Cycles' time interpolated between its measured sample counts)"
+            )
             best.append(f"{top['speedup']:.1f}× at {name}{how}")
             verdicts.append(f"{'met' if top['speedup'] >= 20.0 else 'not met'} at {name}")
         else:
@@ -365,40 +376,53 @@ def section(result) -> str:
                 + "."
                 + convergence_text(entry),
             ]
-        elif entry.get("blur_sweep"):
-            lines += [
-                "",
-                f"The layer's error at {entry['size'][0]}×{entry['size'][1]} against the same reference, by the "
-                f"σ each voxel's Gaussian has (in voxel edges; the layer used {entry['voxel_blur']:g}, the "
-                "trilinear tent's own σ being 0.408): "
-                + ", ".join(f"{row['voxel_blur']:g}: {100 * row['error']:.2f} %" for row in entry["blur_sweep"])
-                + ".",
-            ]
+    lines += ["", quality_text(result)]
     against = []
     for e in result["figures"]["sizes"]:
         pixels = 3 * e["size"][0] * e["size"][1]
         err = min(row["error"] for row in e["layer"])
         against.append(
-            f"at {e['size'][0]}×{e['size'][1]} the reference's own noise is {100 * e['reference']['noise']:.2f} % "
-            f"against the layer's {100 * err:.2f} %, estimated over {pixels:,} pixel values (so known to "
-            f"√(2/{pixels:,}) = {100 * math.sqrt(2 / pixels):.2f} % of its square) and taken out"
+            f"at {e['size'][0]}×{e['size'][1]} the reference's own noise is {100 * e['reference']['noise']:.3f} % "
+            f"against the layer's {100 * err:.3f} %, estimated over {pixels:,} pixel values (so known to "
+            f"√(2/{pixels:,}) = {100 * math.sqrt(2 / pixels):.2f} % of its square)"
         )
     lines += [
         "",
-        "What the errors are against: the reference is Cycles itself (the add-on's volume settings, converged "
-        "as far as the samples above go), not the exact line integral; "
+        "What the errors are against: the reference is Cycles itself (the add-on's volume settings), the mean of "
+        "two renders with different seeds; their difference estimates its own noise without bias "
+        "(‖a − b‖²/4 for the mean of two, the seeds' noise being independent), which is taken out of every error "
+        "(error² = ‖I − R‖² − σ_R²): "
         + "; ".join(against)
-        + ". So the layer's error is its bias against converged Cycles, not the reference's noise; Cycles' own "
+        + ". Cycles' row at the reference's samples (two seeds) needs no reference at all: Cycles has no bias "
+        "against its own expectation, so its error is its noise, √(‖a − b‖²/2) / ‖R‖; its seconds are the two "
+        "renders' mean. The layer has no noise, so its error is its bias against converged Cycles; Cycles' own "
         "ray-marching bias against the exact integral is in neither error and not measured here.",
     ]
+    first = [e for e in result["figures"]["sizes"] if "first_sample" in e]
+    if first:
+        lines += [
+            "",
+            "Cycles at 1 spp has a lower error than at 2 spp because its first sample is taken at the pixel "
+            "centre: a 1-spp render with a Gaussian pixel filter of 0.01 px differs from one of 1.5 px by "
+            + ", ".join(f"{100 * e['first_sample']['1_spp']:.2f} %" for e in first)
+            + " (relative L2; at 2 spp by "
+            + ", ".join(f"{100 * e['first_sample']['2_spp']:.1f} %" for e in first)
+            + "; "
+            + ", ".join(f"{e['size'][0]}×{e['size'][1]}" for e in first)
+            + "), so a 1-spp render point-samples "
+            "the image (only the ray march's offset is random) where more samples sample the pixel box. It is "
+            "another estimator, not a better one, and it does not enter the comparison: the layer's errors lie "
+            "far below the 1- and 2-spp errors, and its equal-error times come from the counts that bracket them.",
+        ]
     lines += [
         "",
         f"Goal (issue 15): the layer ≥ 20× faster than Cycles at equal error, for a still (the layer in this "
         f"process or starting its workers). Measured here: {', '.join(best) or 'no equal-error point'}; the goal "
-        f"is **{'; '.join(verdicts)}**. The layer's error is its bias (it has no noise); "
-        "Cycles' time at that error is interpolated log-log between its sample counts, or extrapolated from the last "
-        "two (marked) where the layer's error is below that of the most samples timed. The layer's cost grows with the "
-        f"lit voxels (each splatted over the few pixels its Gaussian reaches), Cycles' with pixels × samples ({profile}).",
+        f"is **{'; '.join(verdicts)}**. "
+        "Cycles' time at the layer's error is interpolated log-log between its sample counts, or extrapolated from "
+        "the last two (marked) where the layer's error is below that of the most samples timed. The layer's cost "
+        f"grows with the lit voxels (each splatted over the few pixels its Gaussian reaches), Cycles' with pixels × "
+        f"samples ({profile}).",
         "",
     ]
     sequence = REPO / "bench" / "results" / "layer_sequence.json"
@@ -426,6 +450,38 @@ def section(result) -> str:
             "",
         ]
     return "\n".join(lines)
+
+
+def quality_text(result) -> str:
+    """The Layer Quality setting's two choices by size: Final (the layer's k rule) and Draft (k = 1)."""
+    parts = []
+    for entry in result["figures"]["sizes"]:
+        sweep = {row["subdivision"]: row for row in entry.get("subdivision_sweep", [])}
+        if 1 not in sweep:
+            continue
+        lo, hi = entry["voxel_px"]
+        final = entry["subdivision"] if hi >= entry.get("subdivide_from_px", 0.0) else 1
+        if final not in sweep:
+            continue
+
+        def one(row, cycles=entry["cycles"]):
+            at, extrapolated = time_at_error(cycles, row["error"])
+            speed = "" if at is None else f", {at / row['seconds']:.1f}× Cycles at that error"
+            return f"{100 * row['error']:.2f} % in {row['seconds']:.2f} s{speed}{' (extrapolated)' if extrapolated else ''}"
+
+        size = f"{entry['size'][0]}×{entry['size'][1]}"
+        if final == 1:
+            parts.append(f"at {size} (voxels {lo:.2f}-{hi:.2f} px) both are k = 1: {one(sweep[1])}")
+        else:
+            parts.append(f"at {size} (voxels {lo:.2f}-{hi:.2f} px) Final {one(sweep[final])}, Draft {one(sweep[1])}")
+    if not parts:
+        return ""
+    return (
+        "Layer Quality (the Quality panel's *Layer Quality*, `scene.aurora.layer_quality`, `render.py "
+        "--layer-quality`): Final (the default) is the rule above, Draft is k = 1 everywhere; in one process "
+        + "; ".join(parts)
+        + "."
+    )
 
 
 def sweep_text(entry, row) -> str:

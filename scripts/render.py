@@ -342,6 +342,13 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         "it behind the Cycles foreground; a camera it cannot image falls back to Cycles",
     )
     parser.add_argument(
+        "--layer-quality",
+        choices=("final", "draft"),
+        default="final",
+        help="with --aurora-layer: final splats voxels imaging a pixel or more as their exact trilinear "
+        "footprint, draft as a Gaussian at each voxel centre (faster, less exact; default final)",
+    )
+    parser.add_argument(
         "--extension",
         type=Path,
         default=None,
@@ -510,6 +517,7 @@ def render(args: argparse.Namespace) -> None:
     bpy.ops.aurora.exposure_rig()
     size = f"{args.resolution[0]}x{args.resolution[1]}, {args.samples} samples"
     layer = aurora_layer(scene) if args.aurora_layer else None
+    scene.aurora.layer_quality = args.layer_quality.upper()
     if layer is not None:
         output = render_with_layer(scene, layer, args, output, size, stage)
     elif args.frames is None:

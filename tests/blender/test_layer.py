@@ -173,6 +173,41 @@ def test_a_lone_voxel_renders_where_the_layer_puts_it(addon, tmp_path, along):
     assert abs(centroids[0] - centroids[1]) < 0.1 and abs(centroids[2] - centroids[3]) < 0.1
 
 
+@pytest.mark.parametrize("along", [1.0, 4.0], ids=["cubic", "field-aligned"])
+def test_layer_quality_draft_splats_the_voxel_centres_and_final_their_footprint(addon, tmp_path, along):
+    """A voxel 100 km north and 100 km up seen through a 200 mm lens (1.6 px across): Final (the
+    default) splats it on the 3-per-edge lattice, Draft as Gaussians at the voxel centres
+    (physics.forward's subdivision 1); the same light either way."""
+    voxels, forward = module(addon, "physics.voxels"), module(addon, "physics.forward")
+    g = voxels.SparseGrids(
+        1000.0, deposit="nearest", frame=voxels.field_aligned_frame(np.array([0.21, -0.16, -0.965]), along)
+    )
+    centre = g.voxel_centre_m(np.round(g.world_to_index(np.array([0.0, 100e3, 100e3]))))
+    g.add(centre[None], np.array([[0.0, 1e27, 0.0]]))
+    path = tmp_path / "one.vdb"
+    module(addon, "physics.vdb").write_grids(path, g, {"seed": 0, "parameter_hash": "one", "version": 1})
+    obj = module(addon, "aurora_addon.scene_build").create_aurora_object(bpy.context, path, name="One")
+    obj.aurora.params_json = "{}"
+    scene = bpy.context.scene
+    black_world(scene)
+    aim_camera(Vector((0.0, 1.0, 1.0)), 200.0, (40, 40)).location = (0.0, 0.0, 0.0)
+    layer = module(addon, "aurora_addon.layer")
+    assert scene.aurora.layer_quality == "FINAL"
+    final = layer.render_rgb(layer.LayerInputs(scene))
+    scene.aurora.layer_quality = "DRAFT"
+    draft = layer.render_rgb(layer.LayerInputs(scene))
+    inputs = layer.LayerInputs(scene)
+    matrix = inputs.volumes[0][2]
+    if layer.CYCLES_HALF_VOXEL_OFFSET:
+        matrix = matrix @ layer._translation(layer._half_voxel(layer._read(path)))
+    centres = forward.render_rayleigh(
+        layer._read(path), inputs.camera, world_from_grid=matrix, transmittance=inputs.transmittance, subdivision=1
+    )
+    np.testing.assert_allclose(draft, forward.layer_rgb(centres, inputs.weights), rtol=1e-12, atol=0)
+    assert np.linalg.norm(final - draft) > 0.005 * np.linalg.norm(final)  # 1.4 % for the cubic voxel
+    assert draft.sum() == pytest.approx(final.sum(), rel=2e-3)
+
+
 def test_motion_blur_spreads_the_layer_as_cycles_spreads_the_volume(addon, tmp_path):
     """A lone voxel keyframed to move 4 km east per frame, Cycles motion blur over a whole frame."""
     g = module(addon, "physics.voxels").SparseGrids(1000.0, deposit="nearest")
