@@ -373,8 +373,9 @@ def _frame_lattice(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, bool]:
     """The tent-weighted lattice of an explicit ``lattice_m`` for grids with a frame (voxels of edges
     ``grids.edges_m`` along the frame's axes): per axis k_a = ⌈edge_a / lattice⌉ points per voxel
-    edge, offset by half a spacing (None: the shortest edge). Returns (world spacing per axis (3,), world sub-point offsets (m, 3), tent weights
-    (m,), cell volume in cm³, whether any axis keeps its voxel centres only (k = 1))."""
+    edge, offset by half a spacing (None: the shortest edge). Returns (world spacing per axis (3,),
+    world sub-point offsets (m, 3), tent weights (m,), cell volume in cm³, whether any axis keeps its
+    voxel centres only (k = 1))."""
     edges = grids.edges_m
     lattice = float(edges.min()) if lattice_m is None else float(lattice_m)
     if not (math.isfinite(lattice) and lattice > 0.0):
