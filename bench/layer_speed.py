@@ -219,7 +219,8 @@ def measure(addon, size, reference_samples, folder, samples_list=SAMPLES, *, ren
     rows.append(
         {
             "samples": reference_samples,
-            "seconds": 0.5 * (info_a["seconds"] + info_b["seconds"]),
+            # the faster of the two: a render slowed by other work on the machine would favour the layer
+            "seconds": min(info_a["seconds"], info_b["seconds"]),
             "error": math.sqrt(2.0 * noise2) / float(np.linalg.norm(reference)),
             "pair": True,
         }
@@ -394,8 +395,8 @@ def section(result) -> str:
         "(error² = ‖I − R‖² − σ_R²): "
         + "; ".join(against)
         + ". Cycles' row at the reference's samples (two seeds) needs no reference at all: Cycles has no bias "
-        "against its own expectation, so its error is its noise, √(‖a − b‖²/2) / ‖R‖; its seconds are the two "
-        "renders' mean. The layer has no noise, so its error is its bias against converged Cycles; Cycles' own "
+        "against its own expectation, so its error is its noise, √(‖a − b‖²/2) / ‖R‖; its seconds are the faster render's "
+        "(the one less slowed by anything else on the machine: the choice that favours Cycles). The layer has no noise, so its error is its bias against converged Cycles; Cycles' own "
         "ray-marching bias against the exact integral is in neither error and not measured here.",
     ]
     first = [e for e in result["figures"]["sizes"] if "first_sample" in e]
