@@ -108,6 +108,13 @@ def main(argv=None) -> int:
         help="one frame is 1/24 s of aurora time (render.py --real-time; default render.py's time-lapse, 10 s a frame)",
     )
     parser.add_argument("--shutter", type=float, default=None, help="render.py --shutter (seconds)")
+    parser.add_argument(
+        "--result",
+        type=Path,
+        default=RESULT,
+        help="where the record goes (default bench/results/layer_sequence.json; the time-lapse check of "
+        "docs/performance.md is bench/results/layer_sequence_timelapse.json)",
+    )
     args = parser.parse_args(argv)
     layer_frames = args.frames if args.layer_frames is None else args.layer_frames
     # The layer run needs two frames at least: one frame is a still (scene and layer in one render).
@@ -174,8 +181,9 @@ def main(argv=None) -> int:
         "light_in_view_by_frame": light,
     }
     load_end = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
-    RESULT.parent.mkdir(exist_ok=True)
-    RESULT.write_text(
+    result = args.result if args.result.is_absolute() else REPO / args.result
+    result.parent.mkdir(exist_ok=True)
+    result.write_text(
         json.dumps(
             {
                 "benchmark": "layer_sequence",
