@@ -394,9 +394,9 @@ def section(result) -> str:
         "(‖a − b‖²/4 for the mean of two, the seeds' noise being independent), which is taken out of every error "
         "(error² = ‖I − R‖² − σ_R²): "
         + "; ".join(against)
-        + ". Cycles' row at the reference's samples (two seeds) needs no reference at all: Cycles has no bias "
-        "against its own expectation, so its error is its noise, √(‖a − b‖²/2) / ‖R‖; its seconds are the faster render's "
-        "(the one less slowed by anything else on the machine: the choice that favours Cycles). The layer has no noise, so its error is its bias against converged Cycles; Cycles' own "
+        + ". "
+        + pair_text(result)
+        + "The layer has no noise, so its error is its bias against converged Cycles; Cycles' own "
         "ray-marching bias against the exact integral is in neither error and not measured here.",
     ]
     first = [e for e in result["figures"]["sizes"] if "first_sample" in e]
@@ -428,28 +428,10 @@ def section(result) -> str:
     ]
     sequence = REPO / "bench" / "results" / "layer_sequence.json"
     if sequence.exists():
-        seq = json.loads(sequence.read_text())
-        f = seq["figures"]
-        measured = f.get("layer_frames_measured", f["frames"])
-        layer_how = (
-            f"measured on all {f['frames']} frames"
-            if measured == f["frames"]
-            else f"the scene pass {f['layer_scene_pass_seconds']:.1f} s once plus {f['layer_seconds_per_frame']:.2f} s per "
-            f"frame of layer and composite, measured on {measured} frames and extrapolated to {f['frames']}"
-        )
-        lines += [
-            f"**Sequence** (`{seq['command']}`, {seq['date']}, load average {seq['machine']['load_average_1min']} "
-            f"at the start and {seq['machine'].get('load_average_1min_end')} at the end{load_note(seq)}): "
-            f"the `drifting_arc` preset ({f['quality']} bake, VDB sequence with drift keyframes) over {f['frames']} "
-            f"frames at {f['size']}, {f['samples']} samples, render stages only (bakes left out, the same for both): "
-            f"with the layer {f['layer_seconds']:.1f} s in all ({layer_how}; the Cycles scene pass "
-            f"{'rendered once, the scene being static' if f['scene_pass_once'] else 'rendered with every frame'}); "
-            f"full Cycles frames {f['cycles_seconds_per_frame']:.1f} s per frame "
-            f"(measured on {f['cycles_frames_measured']} frames), {f['cycles_seconds_extrapolated']:.0f} s for "
-            f"{f['frames']}: {f['speedup']:.1f}× faster. The layer's frames carry no aurora noise, Cycles' frames "
-            f"the noise of {f['samples']} samples; the two are not compared at equal error here.",
-            "",
-        ]
+        lines += [sequence_text(json.loads(sequence.read_text())), ""]
+    timelapse = REPO / "bench" / "results" / "layer_sequence_timelapse.json"
+    if timelapse.exists():
+        lines += [timelapse_text(json.loads(timelapse.read_text())), ""]
     return "\n".join(lines)
 
 
@@ -482,6 +464,74 @@ def quality_text(result) -> str:
         "--layer-quality`): Final (the default) is the rule above, Draft is k = 1 everywhere; in one process "
         + "; ".join(parts)
         + "."
+    )
+
+
+def sequence_text(seq) -> str:
+    """The sequence bench's sentence (bench/layer_sequence.py)."""
+    f = seq["figures"]
+    measured = f.get("layer_frames_measured", f["frames"])
+    per_frame = f.get("layer_seconds_by_frame") or []
+    light = f.get("light_in_view_by_frame") or []
+    spread = ""
+    if per_frame:
+        spread = f"; per frame {min(per_frame):.1f}-{max(per_frame):.1f} s"
+        if light:
+            spread += f", the light in view {100 * min(light):.0f}-{100 * max(light):.0f} % of the first frame's"
+    layer_how = (
+        f"measured on all {f['frames']} frames{spread}"
+        if measured == f["frames"]
+        else f"the scene pass {f['layer_scene_pass_seconds']:.1f} s once plus {f['layer_seconds_per_frame']:.2f} s per "
+        f"frame of layer and composite, measured on {measured} frames{spread}, and extrapolated to {f['frames']}"
+    )
+    mode = f.get("time_mode", "time-lapse, 10 s a frame")
+    shutter = "" if f.get("shutter_s") is None else f", shutter {f['shutter_s']:g} s"
+    return (
+        f"**Sequence** (`{seq['command']}`, {seq['date']}, load average {seq['machine']['load_average_1min']} "
+        f"at the start and {seq['machine'].get('load_average_1min_end')} at the end{load_note(seq)}): "
+        f"the `drifting_arc` preset ({f['quality']} bake, VDB sequence with drift keyframes) over {f['frames']} "
+        f"frames at {f['size']} ({mode}{shutter}), {f['samples']} samples, render stages only (bakes left out, the "
+        f"same for both): with the layer {f['layer_seconds']:.1f} s in all ({layer_how}; the Cycles scene pass "
+        f"{'rendered once, the scene being static' if f['scene_pass_once'] else 'rendered with every frame'}); "
+        f"full Cycles frames {f['cycles_seconds_per_frame']:.1f} s per frame "
+        f"(measured on {f['cycles_frames_measured']} frame{'s' if f['cycles_frames_measured'] > 1 else ''}), "
+        f"{f['cycles_seconds_extrapolated']:.0f} s for {f['frames']}: {f['speedup']:.1f}× faster. The layer's frames "
+        f"carry no aurora noise, Cycles' frames the noise of {f['samples']} samples; the two are not compared at "
+        "equal error here."
+    )
+
+
+def timelapse_text(seq) -> str:
+    """Why a time-lapse sequence's layer frames get cheaper: the arc drifts out of the view."""
+    f = seq["figures"]
+    secs = f.get("layer_seconds_by_frame") or []
+    light = f.get("light_in_view_by_frame") or []
+    if not secs or not light:
+        return ""
+    return (
+        f"In render.py's default time-lapse (10 s of aurora a frame) the arc drifts 25 km south a frame from 180 km "
+        f"north, so it climbs out of the camera's view within a few frames, and a layer frame costs what is in view "
+        f"(points outside the image are dropped before they are splatted): `{seq['command']}` ({seq['date']}, load "
+        f"average {seq['machine']['load_average_1min']} at the start) measured, frame by frame, the light in view "
+        + ", ".join(f"{100 * v:.0f} %" for v in light)
+        + " of the first frame's and the layer's seconds "
+        + ", ".join(f"{v:.2f}" for v in secs)
+        + ". That is why an earlier record in time-lapse saw its layer frames fall from 9.9 to 1.3 s, and why the "
+        "sequence above runs in real time, where the arc stays in view."
+    )
+
+
+def pair_text(result) -> str:
+    """What Cycles' row at the reference's samples is, where a size has one."""
+    sizes = [
+        f"{e['size'][0]}×{e['size'][1]}" for e in result["figures"]["sizes"] if any(r.get("pair") for r in e["cycles"])
+    ]
+    if not sizes:
+        return ""
+    return (
+        f"Cycles' row at the reference's samples (two seeds; {', '.join(sizes)}) needs no reference at all: Cycles "
+        "has no bias against its own expectation, so its error is its noise, √(‖a − b‖²/2) / ‖R‖; its seconds are "
+        "the faster render's (the one less slowed by anything else on the machine: the choice that favours Cycles). "
     )
 
 
