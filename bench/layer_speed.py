@@ -71,6 +71,11 @@ def aurora_alone(addon, size, folder: Path):
     bpy.ops.wm.save_as_mainfile(filepath=str(folder / "layer_bench.blend"))
     assert bpy.ops.aurora.build_scene() == {"FINISHED"}
     assert bpy.ops.aurora.add(preset="folded_curtain") == {"FINISHED"}
+    # The grids these figures were recorded with: the preset's 1000 m cubic voxels (not the camera's
+    # field-aligned voxels that Voxel Size from Camera bakes by default since issue 13), so that
+    # a rerun bakes what the kept reference renders show (bake_key checks it).
+    bpy.context.active_object.aurora.voxel_auto = False
+    assert bpy.ops.aurora.bake(quality="FINAL") == {"FINISHED"}
     scene = bpy.context.scene
     keep = {scene.camera.name} | {obj.name for obj in addon.baking.aurora_objects(scene)}
     for obj in [o for o in scene.objects if o.name not in keep]:
