@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
+import hashlib
 import importlib
 import json
 import math
@@ -70,6 +71,11 @@ def aurora_alone(addon, size, folder: Path):
     bpy.ops.wm.save_as_mainfile(filepath=str(folder / "layer_bench.blend"))
     assert bpy.ops.aurora.build_scene() == {"FINISHED"}
     assert bpy.ops.aurora.add(preset="folded_curtain") == {"FINISHED"}
+    # The grids these figures were recorded with: the preset's 1000 m cubic voxels (not the camera's
+    # field-aligned voxels that Voxel Size from Camera bakes by default since issue 13), so that
+    # a rerun bakes what the kept reference renders show (bake_key checks it).
+    bpy.context.active_object.aurora.voxel_auto = False
+    assert bpy.ops.aurora.bake(quality="FINAL") == {"FINISHED"}
     scene = bpy.context.scene
     keep = {scene.camera.name} | {obj.name for obj in addon.baking.aurora_objects(scene)}
     for obj in [o for o in scene.objects if o.name not in keep]:
@@ -98,11 +104,67 @@ def cycles(scene, samples, seed, path):
     start = time.perf_counter()
     bpy.ops.render.render(write_still=True)
     seconds = time.perf_counter() - start
+    return read_exr(path), seconds
+
+
+def read_exr(path):
     image = bpy.data.images.load(str(path))
     width, height = image.size
     pixels = np.array(image.pixels[:], dtype=np.float64).reshape(height, width, 4)[::-1, :, :3]
     bpy.data.images.remove(image)
-    return pixels, seconds
+    return pixels
+
+
+def bake_key(lit) -> str:
+    """A checksum of the bake's lit voxels (what Cycles renders): a kept render is reused only
+    for the same grids."""
+    voxel, centres, values = lit
+    digest = hashlib.sha256(np.float64(voxel).tobytes())
+    digest.update(np.ascontiguousarray(centres).tobytes())
+    digest.update(np.ascontiguousarray(values).tobytes())
+    return digest.hexdigest()[:16]
+
+
+def kept_cycles(scene, samples, seed, renders: Path, key: str, run: dict):
+    """A Cycles render kept in ``renders`` (the EXR and, beside it, its seconds and the run that
+    rendered it), rendered and kept there first if it is not yet: so the long reference renders can
+    be rendered by separate runs (each under the bench lock's limit) and used by a later one."""
+    size = f"{scene.render.resolution_x}x{scene.render.resolution_y}"
+    path = renders / f"cycles_{size}_{samples}spp_seed{seed}_{key}.exr"
+    meta = path.with_suffix(".json")
+    if path.exists() and meta.exists():
+        info = json.loads(meta.read_text())
+        return read_exr(path), info
+    partial = path.with_name(path.stem + ".partial.exr")
+    pixels, seconds = cycles(scene, samples, seed, partial)
+    info = {"samples": samples, "seed": seed, "seconds": seconds, "blender": bpy.app.version_string, **run}
+    partial.replace(path)  # a render that did not finish leaves no file to be taken for a whole one
+    meta.write_text(json.dumps(info, indent=1, sort_keys=True) + "\n")
+    return pixels, info
+
+
+def first_sample_check(scene, folder):
+    """Whether Cycles' first sample is taken at the pixel centre: a 1-spp render with a pixel filter
+    of 0.01 px against one of 1.5 px (Gaussian, the same seed). Equal images mean the filter
+    offset of sample 0 is the filter's centre, so a 1-spp render point-samples the image (only the
+    ray marching's offset is random) instead of sampling the pixel box, which makes its error
+    against the box-filtered reference a different one from that of 2 spp and more."""
+    cyc = scene.cycles
+    kept = cyc.pixel_filter_type, cyc.filter_width
+    images = {}
+    try:
+        cyc.pixel_filter_type = "GAUSSIAN"
+        for samples in (1, 2):
+            for width in (0.01, 1.5):
+                cyc.filter_width = width
+                images[samples, width], _ = cycles(scene, samples, 7, folder / f"filter_{samples}_{width}.exr")
+    finally:
+        cyc.pixel_filter_type, cyc.filter_width = kept
+    out = {}
+    for samples in (1, 2):
+        narrow, wide = images[samples, 0.01], images[samples, 1.5]
+        out[f"{samples}_spp"] = float(np.linalg.norm(wide - narrow) / np.linalg.norm(wide))
+    return out
 
 
 def error(image, reference, reference_noise2):
@@ -114,7 +176,7 @@ def error(image, reference, reference_noise2):
 def time_at_error(rows, target):
     """Cycles seconds at ``target`` error: log-log interpolation, else extrapolation from the end."""
     pts = sorted((r["seconds"], r["error"]) for r in rows if r["error"] > 0)
-    if len(pts) < 2:
+    if len(pts) < 2 or target <= 0:  # an error under the reference's noise reads 0: no equal-error point
         return None, False
     for (t0, e0), (t1, e1) in zip(pts, pts[1:]):
         if e1 <= target <= e0:
@@ -125,26 +187,31 @@ def time_at_error(rows, target):
     return math.exp(math.log(t1) + math.log(target / e1) / slope), True
 
 
-def measure(addon, size, reference_samples, folder, samples_list=SAMPLES):
+def measure(addon, size, reference_samples, folder, samples_list=SAMPLES, *, renders=None, seeds=(101, 202), run=None):
+    """One size's figures; with ``run["stage"]`` only the reference renders (kept in ``renders``)."""
     scene = aurora_alone(addon, size, folder)
     layer = addon.layer
     inputs = layer.LayerInputs(scene)
     parallel = importlib.import_module("bl_ext.user_default.aurora_borealis.physics.parallel")
     vdb = importlib.import_module("bl_ext.user_default.aurora_borealis.physics.vdb")
-    parallel.shutdown()  # the 2-worker run starts its workers, as a session's first render does
-    runs = {}
-    for key, workers in (("1", 1), ("2, starting them", 2), ("2, running", 2)):
-        start = time.perf_counter()
-        pixels = layer.render_rgb(inputs, workers=workers)
-        runs[key] = (workers, pixels, time.perf_counter() - start)
-    start = time.perf_counter()
-    vdb.read_lit(inputs.volumes[0][1])
-    read_seconds = time.perf_counter() - start
-    ref_a, ta = cycles(scene, reference_samples, 101, folder / "ref_a.exr")
-    ref_b, tb = cycles(scene, reference_samples, 202, folder / "ref_b.exr")
+    renders = folder if renders is None else renders
+    key = bake_key(vdb.read_lit(inputs.volumes[0][1]))
+    kept = [kept_cycles(scene, reference_samples, seed, renders, key, run or {}) for seed in seeds]
+    if (run or {}).get("stage"):
+        return None
+    (ref_a, info_a), (ref_b, info_b) = kept
     reference = 0.5 * (ref_a + ref_b)
     # Var of the mean of two renders = half a render's; ‖a − b‖² = 2 × a render's noise².
     noise2 = 0.25 * float(np.sum((ref_a - ref_b) ** 2))
+    parallel.shutdown()  # the 2-worker run starts its workers, as a session's first render does
+    runs = {}
+    for key_, workers in (("1", 1), ("2, starting them", 2), ("2, running", 2)):
+        start = time.perf_counter()
+        pixels = layer.render_rgb(inputs, workers=workers)
+        runs[key_] = (workers, pixels, time.perf_counter() - start)
+    start = time.perf_counter()
+    vdb.read_lit(inputs.volumes[0][1])
+    read_seconds = time.perf_counter() - start
     rows = []
     for samples in samples_list:
         pixels, seconds = cycles(scene, samples, 7, folder / f"cycles_{samples}.exr")
@@ -152,6 +219,19 @@ def measure(addon, size, reference_samples, folder, samples_list=SAMPLES):
         print(
             f"{size[0]}x{size[1]} Cycles {samples:3d} spp: {seconds:6.2f} s, error {rows[-1]['error']:.4f}", flush=True
         )
+    # Cycles at the reference's samples: its error against its own expectation is its noise (it has
+    # no bias against itself), which the two seeds estimate without any reference, ‖a − b‖² / 2.
+    rows.append(
+        {
+            "samples": reference_samples,
+            # the faster of the two: a render slowed by other work on the machine would favour the layer
+            "seconds": min(info_a["seconds"], info_b["seconds"]),
+            "error": math.sqrt(2.0 * noise2) / float(np.linalg.norm(reference)),
+            "pair": True,
+        }
+    )
+    print(f"{size[0]}x{size[1]} Cycles {reference_samples} spp (two seeds): error {rows[-1]['error']:.4f}", flush=True)
+    first_sample = first_sample_check(scene, folder)
     # The layer's error and seconds against the same reference at several subdivisions
     # (physics.forward.FOOTPRINT_SUBDIVISION; k = 1: each voxel centre a Gaussian of VOXEL_BLUR).
     forward = importlib.import_module("bl_ext.user_default.aurora_borealis.physics.forward")
@@ -201,9 +281,12 @@ def measure(addon, size, reference_samples, folder, samples_list=SAMPLES):
         "voxel_blur": forward.VOXEL_BLUR,
         "subdivision": chosen,
         "subdivision_sweep": sweep,
+        "first_sample": first_sample,
         "reference": {
             "samples": reference_samples,
-            "seconds": [ta, tb],
+            "seeds": list(seeds),
+            "renders": [info_a, info_b],
+            "seconds": [info_a["seconds"], info_b["seconds"]],
             "noise": math.sqrt(noise2) / float(np.linalg.norm(reference)),
         },
         "cycles": rows,
@@ -211,41 +294,47 @@ def measure(addon, size, reference_samples, folder, samples_list=SAMPLES):
     }
 
 
+def runs_text(result) -> str:
+    """Every run whose renders the figures use, in order: the --stage runs that rendered a reference
+    render, then each size's own run."""
+    seen, parts = set(), []
+    for entry in result["figures"]["sizes"]:
+        for info in entry["reference"].get("renders", []):
+            if info.get("stage") and (info["command"], info["date"]) not in seen:
+                seen.add((info["command"], info["date"]))
+                parts.append(
+                    f"`{info['command']}` ({info['date']}, load average {info['load_average_1min']} at the start: "
+                    f"the reference render of seed {info['seed']}, {info['seconds']:.0f} s)"
+                )
+        run = entry.get("run")
+        if run and (run["command"], run["date"]) not in seen:
+            seen.add((run["command"], run["date"]))
+            parts.append(
+                f"`{run['command']}` ({run['date']}, load average {run['load_average_1min']} at the start and "
+                f"{run['load_average_1min_end']} at the end{load_note(run)})"
+            )
+    return "; ".join(parts)
+
+
 def section(result) -> str:
     lines = [
         "## Aurora layer against Cycles (aurora alone)",
         "",
-        f"`{result['command']}` ({result['date']}, {result['machine']['cpus']} CPUs, load average "
-        f"{result['machine']['load_average_1min']} at the start and {result['machine'].get('load_average_1min_end')} "
-        f"at the end{load_note(result)}). "
+        f"Runs: {runs_text(result)}; {result['machine']['cpus']} CPUs. A load average at the start counts the "
+        "minute before the run, one at the end the run's own renders (they use every core). "
         "The default preset at final quality seen by the default scene's camera, no scene; "
-        "errors are relative L2 against a Cycles reference (two seeds averaged, its own noise taken out), "
-        "Cycles with a 1-pixel box filter, the layer as `aurora_addon.layer.render_rgb` runs it (reading the "
-        "bake file).",
+        "errors are relative L2 against a Cycles reference (the mean of two renders with different seeds, its own "
+        "noise taken out), Cycles with a 1-pixel box filter, the layer as `aurora_addon.layer.render_rgb` runs it "
+        "(reading the bake file).",
         "",
         "| size | renderer | samples / workers | seconds | error | Cycles s at equal error | speed-up |",
         "|---|---|---|---|---|---|---|",
     ]
-    runs = [e["run"] for e in result["figures"]["sizes"] if "run" in e]
-    if len({r["command"] for r in runs}) > 1:
-        lines[2] = (
-            "Runs, one size each: "
-            + "; ".join(
-                f"`{r['command']}` ({r['date']}, load average {r['load_average_1min']} at the start and "
-                f"{r['load_average_1min_end']} at the end{load_note(r)})"
-                for r in runs
-            )
-            + (
-                f", {result['machine']['cpus']} CPUs. The default preset at final quality seen by the default scene's "
-                "camera, no scene; errors are relative L2 against a Cycles reference (two seeds averaged, its own noise "
-                "taken out), Cycles with a 1-pixel box filter, the layer as `aurora_addon.layer.render_rgb` runs it "
-                "(reading the bake file)."
-            )
-        )
     for entry in result["figures"]["sizes"]:
         size = f"{entry['size'][0]}×{entry['size'][1]}"
         for row in entry["cycles"]:
-            lines.append(f"| {size} | Cycles | {row['samples']} spp | {row['seconds']:.2f} | {row['error']:.4f} | | |")
+            how = f"{row['samples']} spp" + (" (two seeds)" if row.get("pair") else "")
+            lines.append(f"| {size} | Cycles | {how} | {row['seconds']:.2f} | {row['error']:.4f} | | |")
         for row in entry["layer"]:
             at = row["cycles_seconds_at_equal_error"]
             mark = " (extrapolated)" if row["extrapolated"] else ""
@@ -255,8 +344,9 @@ def section(result) -> str:
                 f"{'' if row['speedup'] is None else format(row['speedup'], '.0f') + '×'} |"
             )
         ref = entry["reference"]
+        seeds = f" (seeds {', '.join(map(str, ref['seeds']))})" if "seeds" in ref else ""
         lines.append(
-            f"| {size} | reference | 2 × {ref['samples']} spp | {sum(ref['seconds']):.1f} | "
+            f"| {size} | reference | 2 × {ref['samples']} spp{seeds} | {sum(ref['seconds']):.1f} | "
             f"noise {ref['noise']:.4f} | | |"
         )
     best, verdicts = [], []
@@ -265,7 +355,11 @@ def section(result) -> str:
         rows = [row for row in entry["layer"] if row["speedup"] and row.get("run") != "2, running"]
         if rows:
             top = max(rows, key=lambda row: row["speedup"])
-            how = " (Cycles' time extrapolated: it was not run to that error)" if top["extrapolated"] else ""
+            how = (
+                " (Cycles' time extrapolated: it was not run to that error)"
+                if top["extrapolated"]
+                else " (Cycles' time interpolated between its measured sample counts)"
+            )
             best.append(f"{top['speedup']:.1f}× at {name}{how}")
             verdicts.append(f"{'met' if top['speedup'] >= 20.0 else 'not met'} at {name}")
         else:
@@ -288,67 +382,162 @@ def section(result) -> str:
                 + "."
                 + convergence_text(entry),
             ]
-        elif entry.get("blur_sweep"):
-            lines += [
-                "",
-                f"The layer's error at {entry['size'][0]}×{entry['size'][1]} against the same reference, by the "
-                f"σ each voxel's Gaussian has (in voxel edges; the layer used {entry['voxel_blur']:g}, the "
-                "trilinear tent's own σ being 0.408): "
-                + ", ".join(f"{row['voxel_blur']:g}: {100 * row['error']:.2f} %" for row in entry["blur_sweep"])
-                + ".",
-            ]
+    lines += ["", quality_text(result)]
     against = []
     for e in result["figures"]["sizes"]:
         pixels = 3 * e["size"][0] * e["size"][1]
         err = min(row["error"] for row in e["layer"])
         against.append(
-            f"at {e['size'][0]}×{e['size'][1]} the reference's own noise is {100 * e['reference']['noise']:.2f} % "
-            f"against the layer's {100 * err:.2f} %, estimated over {pixels:,} pixel values (so known to "
-            f"√(2/{pixels:,}) = {100 * math.sqrt(2 / pixels):.2f} % of its square) and taken out"
+            f"at {e['size'][0]}×{e['size'][1]} the reference's own noise is {100 * e['reference']['noise']:.3f} % "
+            f"against the layer's {100 * err:.3f} %, estimated over {pixels:,} pixel values (so known to "
+            f"√(2/{pixels:,}) = {100 * math.sqrt(2 / pixels):.2f} % of its square)"
         )
     lines += [
         "",
-        "What the errors are against: the reference is Cycles itself (the add-on's volume settings, converged "
-        "as far as the samples above go), not the exact line integral; "
+        "What the errors are against: the reference is Cycles itself (the add-on's volume settings), the mean of "
+        "two renders with different seeds; their difference estimates its own noise without bias "
+        "(‖a − b‖²/4 for the mean of two, the seeds' noise being independent), which is taken out of every error "
+        "(error² = ‖I − R‖² − σ_R²): "
         + "; ".join(against)
-        + ". So the layer's error is its bias against converged Cycles, not the reference's noise; Cycles' own "
+        + ". "
+        + pair_text(result)
+        + "The layer has no noise, so its error is its bias against converged Cycles; Cycles' own "
         "ray-marching bias against the exact integral is in neither error and not measured here.",
     ]
+    first = [e for e in result["figures"]["sizes"] if "first_sample" in e]
+    if first:
+        lines += [
+            "",
+            "Cycles at 1 spp has a lower error than at 2 spp because its first sample is taken at the pixel "
+            "centre: a 1-spp render with a Gaussian pixel filter of 0.01 px differs from one of 1.5 px by "
+            + ", ".join(f"{100 * e['first_sample']['1_spp']:.2f} %" for e in first)
+            + " (relative L2; at 2 spp by "
+            + ", ".join(f"{100 * e['first_sample']['2_spp']:.1f} %" for e in first)
+            + "; "
+            + ", ".join(f"{e['size'][0]}×{e['size'][1]}" for e in first)
+            + "), so a 1-spp render point-samples "
+            "the image (only the ray march's offset is random) where more samples sample the pixel box. It is "
+            "another estimator, not a better one, and it does not enter the comparison: the layer's errors lie "
+            "far below the 1- and 2-spp errors, and its equal-error times come from the counts that bracket them.",
+        ]
     lines += [
         "",
         f"Goal (issue 15): the layer ≥ 20× faster than Cycles at equal error, for a still (the layer in this "
         f"process or starting its workers). Measured here: {', '.join(best) or 'no equal-error point'}; the goal "
-        f"is **{'; '.join(verdicts)}**. The layer's error is its bias (it has no noise); "
-        "Cycles' time at that error is interpolated log-log between its sample counts, or extrapolated from the last "
-        "two (marked) where the layer's error is below that of the most samples timed. The layer's cost grows with the "
-        f"lit voxels (each splatted over the few pixels its Gaussian reaches), Cycles' with pixels × samples ({profile}).",
+        f"is **{'; '.join(verdicts)}**. "
+        "Cycles' time at the layer's error is interpolated log-log between its sample counts, or extrapolated from "
+        "the last two (marked) where the layer's error is below that of the most samples timed. The layer's cost "
+        f"grows with the lit voxels (each splatted over the few pixels its Gaussian reaches), Cycles' with pixels × "
+        f"samples ({profile}).",
         "",
     ]
     sequence = REPO / "bench" / "results" / "layer_sequence.json"
     if sequence.exists():
-        seq = json.loads(sequence.read_text())
-        f = seq["figures"]
-        measured = f.get("layer_frames_measured", f["frames"])
-        layer_how = (
-            f"measured on all {f['frames']} frames"
-            if measured == f["frames"]
-            else f"the scene pass {f['layer_scene_pass_seconds']:.1f} s once plus {f['layer_seconds_per_frame']:.2f} s per "
-            f"frame of layer and composite, measured on {measured} frames and extrapolated to {f['frames']}"
-        )
-        lines += [
-            f"**Sequence** (`{seq['command']}`, {seq['date']}, load average {seq['machine']['load_average_1min']} "
-            f"at the start and {seq['machine'].get('load_average_1min_end')} at the end{load_note(seq)}): "
-            f"the `drifting_arc` preset ({f['quality']} bake, VDB sequence with drift keyframes) over {f['frames']} "
-            f"frames at {f['size']}, {f['samples']} samples, render stages only (bakes left out, the same for both): "
-            f"with the layer {f['layer_seconds']:.1f} s in all ({layer_how}; the Cycles scene pass "
-            f"{'rendered once, the scene being static' if f['scene_pass_once'] else 'rendered with every frame'}); "
-            f"full Cycles frames {f['cycles_seconds_per_frame']:.1f} s per frame "
-            f"(measured on {f['cycles_frames_measured']} frames), {f['cycles_seconds_extrapolated']:.0f} s for "
-            f"{f['frames']}: {f['speedup']:.1f}× faster. The layer's frames carry no aurora noise, Cycles' frames "
-            f"the noise of {f['samples']} samples; the two are not compared at equal error here.",
-            "",
-        ]
+        lines += [sequence_text(json.loads(sequence.read_text())), ""]
+    timelapse = REPO / "bench" / "results" / "layer_sequence_timelapse.json"
+    if timelapse.exists():
+        lines += [timelapse_text(json.loads(timelapse.read_text())), ""]
     return "\n".join(lines)
+
+
+def quality_text(result) -> str:
+    """The Layer Quality setting's two choices by size: Final (the layer's k rule) and Draft (k = 1)."""
+    parts = []
+    for entry in result["figures"]["sizes"]:
+        sweep = {row["subdivision"]: row for row in entry.get("subdivision_sweep", [])}
+        if 1 not in sweep:
+            continue
+        lo, hi = entry["voxel_px"]
+        final = entry["subdivision"] if hi >= entry.get("subdivide_from_px", 0.0) else 1
+        if final not in sweep:
+            continue
+
+        def one(row, cycles=entry["cycles"]):
+            at, extrapolated = time_at_error(cycles, row["error"])
+            speed = "" if at is None else f", {at / row['seconds']:.1f}× Cycles at that error"
+            return f"{100 * row['error']:.2f} % in {row['seconds']:.2f} s{speed}{' (extrapolated)' if extrapolated else ''}"
+
+        size = f"{entry['size'][0]}×{entry['size'][1]}"
+        if final == 1:
+            parts.append(f"at {size} (voxels {lo:.2f}-{hi:.2f} px) both are k = 1: {one(sweep[1])}")
+        else:
+            parts.append(f"at {size} (voxels {lo:.2f}-{hi:.2f} px) Final {one(sweep[final])}, Draft {one(sweep[1])}")
+    if not parts:
+        return ""
+    return (
+        "Layer Quality (the Quality panel's *Layer Quality*, `scene.aurora.layer_quality`, `render.py "
+        "--layer-quality`): Final (the default) is the rule above, Draft is k = 1 everywhere; in one process "
+        + "; ".join(parts)
+        + "."
+    )
+
+
+def sequence_text(seq) -> str:
+    """The sequence bench's sentence (bench/layer_sequence.py)."""
+    f = seq["figures"]
+    measured = f.get("layer_frames_measured", f["frames"])
+    per_frame = f.get("layer_seconds_by_frame") or []
+    light = f.get("light_in_view_by_frame") or []
+    spread = ""
+    if per_frame:
+        spread = f"; per frame {min(per_frame):.1f}-{max(per_frame):.1f} s"
+        if light:
+            spread += f", the light in view {100 * min(light):.0f}-{100 * max(light):.0f} % of the first frame's"
+    layer_how = (
+        f"measured on all {f['frames']} frames{spread}"
+        if measured == f["frames"]
+        else f"the scene pass {f['layer_scene_pass_seconds']:.1f} s once plus {f['layer_seconds_per_frame']:.2f} s per "
+        f"frame of layer and composite, measured on {measured} frames{spread}, and extrapolated to {f['frames']}"
+    )
+    mode = f.get("time_mode", "time-lapse, 10 s a frame")
+    shutter = "" if f.get("shutter_s") is None else f", shutter {f['shutter_s']:g} s"
+    return (
+        f"**Sequence** (`{seq['command']}`, {seq['date']}, load average {seq['machine']['load_average_1min']} "
+        f"at the start and {seq['machine'].get('load_average_1min_end')} at the end{load_note(seq)}): "
+        f"the `drifting_arc` preset ({f['quality']} bake, VDB sequence with drift keyframes) over {f['frames']} "
+        f"frames at {f['size']} ({mode}{shutter}), {f['samples']} samples, render stages only (bakes left out, the "
+        f"same for both): with the layer {f['layer_seconds']:.1f} s in all ({layer_how}; the Cycles scene pass "
+        f"{'rendered once, the scene being static' if f['scene_pass_once'] else 'rendered with every frame'}); "
+        f"full Cycles frames {f['cycles_seconds_per_frame']:.1f} s per frame "
+        f"(measured on {f['cycles_frames_measured']} frame{'s' if f['cycles_frames_measured'] > 1 else ''}), "
+        f"{f['cycles_seconds_extrapolated']:.0f} s for {f['frames']}: {f['speedup']:.1f}× faster. The layer's frames "
+        f"carry no aurora noise, Cycles' frames the noise of {f['samples']} samples; the two are not compared at "
+        "equal error here."
+    )
+
+
+def timelapse_text(seq) -> str:
+    """Why a time-lapse sequence's layer frames get cheaper: the arc drifts out of the view."""
+    f = seq["figures"]
+    secs = f.get("layer_seconds_by_frame") or []
+    light = f.get("light_in_view_by_frame") or []
+    if not secs or not light:
+        return ""
+    return (
+        f"In render.py's default time-lapse (10 s of aurora a frame) the arc drifts 25 km south a frame from 180 km "
+        f"north, so it climbs out of the camera's view within a few frames, and a layer frame costs what is in view "
+        f"(points outside the image are dropped before they are splatted): `{seq['command']}` ({seq['date']}, load "
+        f"average {seq['machine']['load_average_1min']} at the start) measured, frame by frame, the light in view "
+        + ", ".join(f"{100 * v:.0f} %" for v in light)
+        + " of the first frame's and the layer's seconds "
+        + ", ".join(f"{v:.2f}" for v in secs)
+        + ". That is why an earlier record in time-lapse saw its layer frames fall from 9.9 to 1.3 s, and why the "
+        "sequence above runs in real time, where the arc stays in view."
+    )
+
+
+def pair_text(result) -> str:
+    """What Cycles' row at the reference's samples is, where a size has one."""
+    sizes = [
+        f"{e['size'][0]}×{e['size'][1]}" for e in result["figures"]["sizes"] if any(r.get("pair") for r in e["cycles"])
+    ]
+    if not sizes:
+        return ""
+    return (
+        f"Cycles' row at the reference's samples (two seeds; {', '.join(sizes)}) needs no reference at all: Cycles "
+        "has no bias against its own expectation, so its error is its noise, √(‖a − b‖²/2) / ‖R‖; its seconds are "
+        "the faster render's (the one less slowed by anything else on the machine: the choice that favours Cycles). "
+    )
 
 
 def sweep_text(entry, row) -> str:
@@ -428,11 +617,29 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--doc-only", action="store_true", help="only regenerate the docs/performance.md section from bench/results"
     )
+    parser.add_argument("--reference-seeds", default="101,202", help="the Cycles seeds of the two reference renders")
+    parser.add_argument(
+        "--renders",
+        type=Path,
+        default=None,
+        help="folder keeping the reference renders (each rendered once, then read): with --stage, separate runs "
+        "can render them one by one",
+    )
+    parser.add_argument(
+        "--stage", action="store_true", help="only render the reference renders (--reference-seeds) into --renders"
+    )
     args = parser.parse_args(argv)
     if args.doc_only:
         write_doc(json.loads(RESULT.read_text()))
         return 0
     sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
+    seeds = tuple(int(v) for v in args.reference_seeds.split(","))
+    if args.stage and args.renders is None:
+        parser.error("--stage needs --renders (the folder that keeps the reference renders for a later run)")
+    if not args.stage and len(seeds) != 2:
+        parser.error(f"--reference-seeds {args.reference_seeds} is out of range; valid: two seeds (one with --stage)")
+    if args.renders is not None:
+        args.renders.mkdir(parents=True, exist_ok=True)
     addon = install()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     folder = Path(tempfile.mkdtemp(prefix="aurora-layer-bench-"))
@@ -441,7 +648,25 @@ def main(argv=None) -> int:
     entries = []
     for size in sizes:
         start_load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
-        entry = measure(addon, size, args.reference, folder, [int(v) for v in args.samples.split(",")])
+        run = {
+            "command": command,
+            "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+            "load_average_1min": None if start_load is None else round(start_load, 2),
+            "stage": args.stage,
+        }
+        entry = measure(
+            addon,
+            size,
+            args.reference,
+            folder,
+            [int(v) for v in args.samples.split(",")],
+            renders=args.renders,
+            seeds=seeds,
+            run=run,
+        )
+        if entry is None:
+            print(f"{size[0]}x{size[1]}: reference renders kept in {args.renders}")
+            continue
         end_load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
         entry["run"] = {
             "command": command,
@@ -450,6 +675,8 @@ def main(argv=None) -> int:
             "load_average_1min_end": None if end_load is None else round(end_load, 2),
         }
         entries.append(entry)
+    if args.stage:
+        return 0
     if args.merge and RESULT.exists():
         measured = {tuple(e["size"]) for e in entries}
         kept = [e for e in json.loads(RESULT.read_text())["figures"]["sizes"] if tuple(e["size"]) not in measured]
