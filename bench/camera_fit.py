@@ -4,13 +4,16 @@
 For each width: the camera-derived voxel (``physics.camera``: 2/3 footprint across, 4x along B),
 what the Final bake does with it (``physics.bake.bake_fitting``: the rung that fits
 ``FIT_MEMORY_LIMIT_MB`` of grids, each refusal a quarter octave coarser), its seconds (refused
-attempts included), its peak RSS (bake process plus its largest worker) and pool, in a fresh
-process; and, at the voxel asked for, how many 8³ blocks each line lights (``--lines``: every
-task's grids counted one at a time, so it fits in little memory), against the blocks the shared
-pool allocates for all three lines together: what per-line blocks would save.
+attempts included), its peak RSS (bake process plus its largest worker, each its own high-water
+mark) and pool, in a fresh process; what is resident stage by stage (the bake process and its
+workers sampled every 5 ms: each attempt's walk, light, deposit and merge, the prune thresholds,
+the write, the stats); and, at the voxel asked for, how many 8³ blocks each line lights
+(``--lines``: every task's grids counted one at a time, so it fits in little memory), against the
+blocks one pool shared by the three lines would allocate: what per-line blocks save.
 
-Writes ``bench/results/camera_fit.json``. Usage: ``python bench/camera_fit.py [--widths 960,1920]
-[--lines]`` (minutes; run it on an idle machine, ``/work/wt/quietbench`` here).
+Writes ``bench/results/camera_fit.json`` and the section between the ``camera-fit`` markers of
+``docs/performance.md`` (``--doc-only`` rewrites it from the JSON). Usage: ``python
+bench/camera_fit.py [--widths 960,1920] [--lines] [--doc-only]`` (minutes; run it on an idle machine).
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ CAMERA_M = (0.0, 0.0, 2.0)
 LENS_MM, SENSOR_MM = 16.0, 36.0
 
 _CHILD = """
-import json, sys, tempfile, time
+import json, os, sys, tempfile, threading, time
 try:  # the peak RSS carried over from the forked bench process is reset (Linux)
     with open("/proc/self/clear_refs", "w") as fh:
         fh.write("5")
@@ -53,10 +56,61 @@ def _hwm_mb():
                 return int(line.split()[1]) / 1e3
 
 
+_PAGE_MB = os.sysconf("SC_PAGE_SIZE") / 1e6
+
+
+def _rss_mb(pid="self"):
+    try:
+        with open(f"/proc/{pid}/statm") as fh:
+            return int(fh.read().split()[1]) * _PAGE_MB
+    except OSError:  # a worker that just exited
+        return 0.0
+
+
 from pathlib import Path
-from physics import bake
+from physics import bake, parallel, vdb, voxels
 from physics.params import AuroraParams
 from physics.voxels import GridMemoryError
+
+# What is resident, stage by stage: the bake process and its workers sampled every 5 ms (RSS), the
+# stage named by wrapping the bake's own functions (nothing else changes).
+stages = []
+
+
+def enter(name):
+    stages.append({"stage": name, "process_mb": 0.0, "workers_mb": 0.0, "together_mb": 0.0})
+
+
+def sample():
+    while True:
+        here = _rss_mb()
+        workers = sum(_rss_mb(w.proc.pid) for w in list(parallel._pool))
+        row = stages[-1]
+        row["process_mb"] = max(row["process_mb"], here)
+        row["workers_mb"] = max(row["workers_mb"], workers)
+        row["together_mb"] = max(row["together_mb"], here + workers)
+        time.sleep(0.005)
+
+
+def staged(owner, name, label):
+    inner = getattr(owner, name)
+
+    def wrapper(*args, **kwargs):
+        enter(label(*args) if callable(label) else label)
+        try:
+            return inner(*args, **kwargs)
+        finally:
+            enter("between stages")
+
+    setattr(owner, name, wrapper)
+
+
+enter("start")
+staged(bake, "bake_grids", lambda p, *a: f"walk, light, deposit and merge at {p.grid.voxel_size_m:.0f} m")
+staged(vdb, "prune_thresholds", "prune thresholds")
+staged(vdb, "write_grids", "write: OpenVDB grids, file, check")
+staged(voxels.SparseGrids, "vertical_columns_rayleigh", "stats: column brightness")
+threading.Thread(target=sample, daemon=True).start()
 params = AuroraParams.from_dict(json.loads(sys.argv[2]))
 with tempfile.TemporaryDirectory() as folder:
     start, cpu = time.perf_counter(), time.process_time()
@@ -67,10 +121,16 @@ with tempfile.TemporaryDirectory() as folder:
                "voxel_baked_m": baked.grid.voxel_size_m, "rungs": fallback["rungs"] if fallback else 0,
                "message": fallback["message"] if fallback else None, "write_s": stats["seconds"]["write"],
                "peak_rss_mb": (_hwm_mb() or 0.0) + stats["workers_peak_rss_mb"], "pool_mb": stats["grid_memory_mb"],
+               "process_peak_rss_mb": _hwm_mb(), "workers_peak_rss_mb": stats["workers_peak_rss_mb"],
                "blocks": stats["blocks"], "points": stats["points"], "workers": stats["workers"]}
     except GridMemoryError as error:
         out = {"refused": str(error), "seconds": time.perf_counter() - start}
+enter("end")
+time.sleep(0.02)
 out["memory_limit_mb"] = bake.FIT_MEMORY_LIMIT_MB
+out["stages"] = [{k: round(v) if isinstance(v, float) else v for k, v in row.items()} for row in stages
+                 if row["stage"] != "end" and row["together_mb"] > 0]
+out["peak_together_mb"] = max(row["together_mb"] for row in out["stages"])
 print(json.dumps(out))
 """
 
@@ -101,9 +161,8 @@ def line_blocks(params) -> dict:
 
     def collect(self, other):
         keys = np.asarray(other.keys)
-        lit = other._data[np.asarray(other.slots)].any(axis=2)  # (blocks, lines)
         for line, seen in enumerate(keys_per_line):
-            seen.update(keys[lit[:, line]].tolist())
+            seen.update(keys[other.line_keys(line)].tolist())
         union.update(keys.tolist())
 
     merge, reserve = SparseGrids.merge, SparseGrids.reserve
@@ -126,11 +185,93 @@ def line_blocks(params) -> dict:
     }
 
 
+MARK_BEGIN, MARK_END = "<!-- camera-fit:begin -->", "<!-- camera-fit:end -->"
+LINE_NAMES = ("427.8", "557.7", "630.0")
+
+
+def markdown(data: dict) -> str:
+    """The docs section: each frame's bake, what is resident stage by stage, the blocks per line."""
+    f, m = data["figures"], data["machine"]
+    widths = sorted(f["widths"].items(), key=lambda item: int(item[0]))
+    rows, stages, lines = [], [], []
+    for width, row in widths:
+        b = row["bake"]
+        if "refused" in b:
+            rows.append(f"| {width} px | {row['voxel_asked_m']:.0f} m | refused | | {b['seconds']:.1f} | | | |")
+            continue
+        rows.append(
+            f"| {width} px | {row['voxel_asked_m']:.0f} m × {row['along_field']:g} | {b['voxel_baked_m']:.0f} m | "
+            f"{b['rungs']} | {b['seconds']:.1f} | {b['pool_mb']:.0f} | {b['peak_rss_mb']:.0f} "
+            f"({b['process_peak_rss_mb']:.0f} + {b['workers_peak_rss_mb']:.0f}) | {b['peak_together_mb']:.0f} |"
+        )
+        stages.append(f"\n{width} px, stage by stage (MB resident, most while the stage ran):\n")
+        stages.append("| stage | bake process | workers | together |\n|---|---|---|---|")
+        stages += [
+            f"| {s['stage']} | {s['process_mb']} | {s['workers_mb']} | {s['together_mb']} |" for s in b["stages"]
+        ]
+        if "lines" in row:
+            ln = row["lines"]
+            lines.append(
+                f"- {width} px at {row['voxel_asked_m']:.0f} m: "
+                + " / ".join(f"{n} nm {k}" for n, k in zip(LINE_NAMES, ln["blocks_per_line"]))
+                + f" of {ln['blocks_union']} block positions: {ln['pool_mb_per_line']:.0f} MB of blocks where one "
+                f"pool shared by the lines would hold {ln['pool_mb_shared']:.0f} MB ({ln['saving']:.0%} less)."
+            )
+    load = m["load_average_1min"]
+    busy = (load or 0) > 0.5 * (m["cpus"] or 1)
+    return "\n".join(
+        [
+            MARK_BEGIN,
+            "## Memory at the camera's own voxels (960×540 and 1920×1080)",
+            "",
+            f"Regenerate with `{data['command']}` ({data['date']}, load average {load} on {m['cpus']} cores"
+            + ("; other work shared the machine, so the seconds are inflated" if busy else "")
+            + "). The default preset at the `make render` camera's own voxels (⅔ of a pixel footprint across, "
+            "4× along B), baked as *Final* bakes it: `physics.bake.bake_fitting` under "
+            f"`FIT_MEMORY_LIMIT_MB` = {widths[0][1]['bake']['memory_limit_mb']:g} MB of grids, a quarter-octave "
+            "rung coarser after each refusal, with 2 workers, in a fresh process. **peak** is the bake process's "
+            "high-water mark plus its largest worker's (each over the whole bake, refused attempts included); "
+            "**at once** is the most the bake process and its workers held together, sampled every 5 ms.",
+            "",
+            "| frame | voxel asked | voxel baked | rungs | seconds | pool MB | peak MB (process + worker) | at once MB |",
+            "|---|---|---|---|---|---|---|---|",
+            *rows,
+            *stages,
+            "",
+            "What is resident: the bake process holds the pool of one-line 8³ blocks (each line only the "
+            "blocks it lights), the task grids the workers send back while they wait to be merged in task "
+            "order, then, while it writes, OpenVDB's own copy of the grids (about the pool's size). Each "
+            "worker holds its task's grids (a fixed run of beams along the sheet, so at fine voxels a large "
+            "share of the bake's blocks) and its walk's work arrays; after the merge the workers give their "
+            "task grids back. The prune thresholds and the column statistics read the pool a few blocks at a time.",
+            "",
+            "Blocks per line at the voxel asked (`--lines`; every task's blocks counted):",
+            "",
+            *lines,
+            MARK_END,
+        ]
+    )
+
+
+def write_doc(data: dict) -> None:
+    doc = REPO / "docs" / "performance.md"
+    body = doc.read_text(encoding="utf-8")
+    if MARK_BEGIN not in body:
+        body = body.rstrip("\n") + "\n\n" + MARK_BEGIN + "\n" + MARK_END + "\n"
+    body = body[: body.index(MARK_BEGIN)] + markdown(data) + body[body.index(MARK_END) + len(MARK_END) :]
+    doc.write_text(body, encoding="utf-8")
+    print(f"wrote {doc}")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--widths", default="960,1920")
     parser.add_argument("--lines", action="store_true", help="count the blocks each line lights")
+    parser.add_argument("--doc-only", action="store_true", help="rewrite the docs section from the JSON")
     args = parser.parse_args(argv)
+    if args.doc_only:
+        write_doc(json.loads((REPO / "bench" / "results" / "camera_fit.json").read_text(encoding="utf-8")))
+        return 0
     from physics.camera import DEFAULT_ALONG_FIELD, pixel_angle_rad, voxel_size_for_camera
     from physics.params import load_preset, with_overrides
 
@@ -146,7 +287,8 @@ def main(argv=None) -> int:
             row["lines"] = line_blocks(params)
             print(f"  blocks per line {row['lines']}", flush=True)
         rows[str(width)] = row
-    record("camera_fit", {"preset": "folded_curtain", "widths": rows}, context=context)
+    path = record("camera_fit", {"preset": "folded_curtain", "widths": rows}, context=context)
+    write_doc(json.loads(path.read_text(encoding="utf-8")))
     return 0
 
 

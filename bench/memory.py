@@ -1,8 +1,10 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Peak memory of final-quality bakes: every preset, and the default one at camera-derived voxels.
 
-Each bake runs in a fresh Python process (``physics.bake.bake`` with the .vdb write, one core), so
-its peak resident set size (``ru_maxrss``) is its own. Prints a table: bake, voxel edge, beams,
+Each bake runs in a fresh Python process (``physics.bake.bake`` with the .vdb write, its default
+workers), so its peak resident set size (``ru_maxrss``, the bake process's own) is its own. The
+camera rows use the camera's own voxels as *Voxel Size from Camera* makes them (field-aligned,
+:data:`physics.camera.DEFAULT_ALONG_FIELD` times longer along B). Prints a table: bake, voxel edge, beams,
 emission points, blocks, grid pool MB, peak RSS MB, seconds. The issue's bar: the largest preset
 at final quality bakes within 2 GB peak RSS. Camera-derived voxels for wide frames can need far
 more; past :data:`physics.voxels.DEFAULT_MEMORY_LIMIT_MB` of grids the bake is refused, and the
@@ -27,7 +29,7 @@ import json, sys, tempfile, time
 sys.path.insert(0, sys.argv[1])
 from physics import bake, params
 base = params.load_preset(sys.argv[2])
-p = params.with_overrides(base, {"grid.voxel_size_m": float(sys.argv[3])}) if float(sys.argv[3]) > 0 else base
+p = params.with_overrides(base, {"grid.voxel_size_m": float(sys.argv[3]), "grid.along_field": float(sys.argv[4])}) if float(sys.argv[3]) > 0 else base
 from physics.voxels import GridMemoryError
 with tempfile.TemporaryDirectory() as folder:
     t = time.perf_counter()
@@ -37,7 +39,7 @@ with tempfile.TemporaryDirectory() as folder:
         print(json.dumps({"voxel": p.grid.voxel_size_m, "refused": str(error), "seconds": time.perf_counter() - t}))
         raise SystemExit(0)
     seconds = time.perf_counter() - t
-print(json.dumps({"voxel": stats["voxel_size_m"], "beams": stats["beams"], "points": stats["points"],
+print(json.dumps({"voxel": stats["voxel_size_m"], "along_field": p.grid.along_field or 1.0, "beams": stats["beams"], "points": stats["points"],
                   "blocks": stats["blocks"], "pool_mb": stats["grid_memory_mb"], "rss_mb": stats["peak_rss_mb"],
                   "seconds": seconds}))
 """
@@ -46,10 +48,10 @@ LIMIT_MB = 2000.0
 """The issue's bar for the largest preset at final quality."""
 
 
-def run(preset: str, voxel_m: float = 0.0) -> dict:
+def run(preset: str, voxel_m: float = 0.0, along_field: float = 1.0) -> dict:
     env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
     done = subprocess.run(
-        [sys.executable, "-c", _CHILD, str(REPO), preset, str(voxel_m)],
+        [sys.executable, "-c", _CHILD, str(REPO), preset, str(voxel_m), str(along_field)],
         capture_output=True,
         text=True,
         env=env,
@@ -97,7 +99,8 @@ def main(argv=None) -> int:
     for width in (int(w) for w in args.widths.split(",") if w):
         angle = camera.pixel_angle_rad(16.0, 36.0, width)
         voxel = camera.voxel_size_for_camera(base, (0.0, 0.0, 2.0), angle)
-        rows[f"camera {width} px"] = row = run("folded_curtain", voxel)
+        # the camera's own voxels as Voxel Size from Camera makes them: field-aligned, longer along B
+        rows[f"camera {width} px"] = row = run("folded_curtain", voxel, camera.DEFAULT_ALONG_FIELD)
         show(f"folded_curtain, camera @ {width} px", row)
     verdict = "within" if worst[1] <= LIMIT_MB else "OVER"
     print(f"\nlargest preset peak RSS: {worst[0]} {worst[1]:.0f} MB, {verdict} the {LIMIT_MB:.0f} MB bar")

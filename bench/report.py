@@ -101,7 +101,8 @@ def readme_section() -> str:
             f"at {k.split()[1]} px wide ({v['voxel']:.0f} m voxels) refused with a message once its grids pass "
             f"{m['grid_limit_mb']:.0f} MB"
             if "refused" in v
-            else f"{v['rss_mb']:.0f} MB at {k.split()[1]} px wide ({v['voxel']:.0f} m voxels)"
+            else f"{v['rss_mb']:.0f} MB at {k.split()[1]} px wide ({v['voxel']:.0f} m voxels"
+            + (f", {v['along_field']:g}× along B)" if v.get("along_field", 1.0) != 1.0 else ")")
         )
         for k, v in cams.items()
     )
@@ -156,15 +157,18 @@ def readme_section() -> str:
                     f"baked at {b['voxel_baked_m']:.0f} m{rungs} in {b['seconds']:.1f} s "
                     f"(pool {b['pool_mb']:.0f} MB, peak {b['peak_rss_mb']:.0f} MB, grid limit {b['memory_limit_mb']:g} MB)"
                 )
+                if "peak_together_mb" in b:
+                    text += f", at most {b['peak_together_mb']:.0f} MB resident at once"
             lines.append(
                 f"  - at {width} px the camera asks {row['voxel_asked_m']:.0f} m × {row['along_field']:g} along B: {text}"
             )
             if "lines" in row:
                 ln = row["lines"]
                 lines[-1] += (
-                    f"; at the voxel asked the shared pool holds {ln['pool_mb_shared']:.0f} MB, per-line blocks would hold "
-                    f"{ln['pool_mb_per_line']:.0f} MB ({ln['saving']:.0%} less: 427.8/557.7/630.0 nm light "
-                    f"{'/'.join(str(n) for n in ln['blocks_per_line'])} of {ln['blocks_union']} blocks)"
+                    f"; at the voxel asked the per-line blocks hold {ln['pool_mb_per_line']:.0f} MB where one pool "
+                    f"shared by the lines would hold {ln['pool_mb_shared']:.0f} MB ({ln['saving']:.0%} less: "
+                    f"427.8/557.7/630.0 nm light {'/'.join(str(n) for n in ln['blocks_per_line'])} of "
+                    f"{ln['blocks_union']} blocks)"
                 )
             lines[-1] += "."
     runs = (
