@@ -56,14 +56,14 @@ FALLBACK_RUNGS: int = 4
 """Most quarter-octave rungs :func:`bake_fitting` steps the voxel edge up (4: at most twice the
 edge asked for, an eighth of the blocks of a volume, a quarter of those of a sheet)."""
 
-FIT_MEMORY_LIMIT_MB: float = 640.0
+FIT_MEMORY_LIMIT_MB: float = 1280.0
 """Grid memory limit of bakes at camera-derived voxels (:func:`bake_fitting`, the add-on's *Voxel
-Size from Camera* at Final quality, ``make render``), MB. ``bench/camera_fit.py`` measured the
-default preset's peak RSS (bake process plus its largest worker): 1281 MB at 960x540 (446 MB of
-grids at the camera's 256 m: fits); at 1920x1080 the camera's 128 m need 2260 MB of grids, and the
-bake lands 3 rungs coarser at 215 m (642 MB) with a 3610 MB peak (4548 MB at 181 m under a
-1024 MB limit). The peak there is not the pool alone: lowering the limit further would push the
-960 px picture off its converged voxel."""
+Size from Camera* at Final quality, ``make render``), MB. Each line holds only the blocks it lights
+(:class:`physics.voxels.SparseGrids`), so the default preset's grids at the camera voxel of a
+1920x1080 ``make render`` frame fit here; the bake process peaks at about twice its pool (the pool
+and OpenVDB's copy of it while it writes), its workers at their largest task's grids. What each
+part costs, at 960 and 1920 px: ``python bench/camera_fit.py --lines`` (docs/performance.md,
+*Memory at the camera's own voxels*)."""
 
 _WRITE_SHARE: float = 0.05
 """Share of the progress bar given to writing the file."""
