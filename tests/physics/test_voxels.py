@@ -791,3 +791,19 @@ def test_a_line_block_added_where_other_lines_have_blocks_is_read_back_everywher
     (origin, ver), *_ = list(g.blocks())
     assert ver[:, 0, 0, 0].tolist() == pytest.approx([1.0 / cm3, 0.0, 3.0 / cm3])
     np.testing.assert_allclose(g.dense(origin, (8, 8, 8))[:, 0, 0, 0] * cm3, [1.0, 0.0, 3.0], rtol=1e-6)
+
+
+def test_slots_for_allocates_only_the_lines_marked_and_numbers_new_blocks_in_key_then_line_order():
+    g = SparseGrids(100.0)
+    keys = np.array([5, 9, 40], dtype=np.int64)
+    lit = np.array([[True, False, True], [False, False, False], [False, True, False]])
+    slots = g.slots_for(keys, lit)
+    # a key no line marks gets no block and stays out of the table; the others in (key, line) order
+    assert slots.tolist() == [[1, 0, 2], [0, 0, 0], [0, 3, 0]]
+    assert g.keys.tolist() == [5, 40] and g.slots.tolist() == [[1, 0, 2], [0, 3, 0]] and g.n_line_blocks == 3
+    # known keys keep their blocks; a line marked where it has none gets one; None marks every line
+    again = g.slots_for(np.array([5, 40], dtype=np.int64), np.array([[True, True, False], [False, True, False]]))
+    assert again.tolist() == [[1, 4, 2], [0, 3, 0]] and g.slots.tolist() == [[1, 4, 2], [0, 3, 0]]
+    every = g.slots_for(np.array([40, 41], dtype=np.int64))
+    assert every.tolist() == [[5, 3, 6], [7, 8, 9]] and g.keys.tolist() == [5, 40, 41] and g.n_line_blocks == 9
+    assert g.pool_rows == 10 and not g.pool.any()
