@@ -279,6 +279,23 @@ parallel._serve(sys.stdin.buffer, sys.stdout.buffer)
 """
 
 
+def _trim_heap() -> None:
+    """Hand freed heap memory back to the system (glibc's ``malloc_trim``; nothing elsewhere).
+
+    glibc keeps the pages of freed allocations below its (growing) mmap threshold: an idle worker
+    kept ~400 MB of its walk's and deposits' freed arrays resident while the bake process wrote
+    the file (bench/camera_fit.py at 1920 px), and the bake process its merge's.
+    """
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):  # another C library (musl): nothing to trim
+        pass
+
+
 def _peak_rss_mb() -> float:
     try:
         import resource
@@ -306,6 +323,7 @@ def _serve(inp: IO[bytes], out: IO[bytes]) -> None:
         if kind == "release":  # the bake is merged: give the task grids' pool back (no reply)
             if ctx is not None:
                 ctx.grids = None
+            _trim_heap()
             continue
         reply: tuple[Any, ...]
         try:
@@ -623,6 +641,7 @@ def run(
         # camera voxels) beside the bake process while it wrote the file, and then until the next bake.
         for w in pool:
             w.send(("release",))
+        _trim_heap()  # the replies and merge temporaries, before the write needs room for OpenVDB's copy
         seconds["worker_cpu"] = sorted(worker_cpu.values(), reverse=True)
         return n_points, seconds, worker_peak
 

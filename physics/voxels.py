@@ -107,8 +107,9 @@ DEPOSIT_METHODS: tuple[str, ...] = ("trilinear", "nearest")
 
 _CM_PER_M: float = 100.0
 
-_KEYS_AT_A_TIME: int = 1 << 15
-"""Block positions a whole-grid reader gathers at a time (all lines: 12 MB of float32 blocks)."""
+_KEYS_AT_A_TIME: int = 1 << 11
+"""Block positions a whole-grid reader gathers at a time (all lines: 12.6 MB of float32 blocks;
+2¹⁵ held 201 MB, which bench/camera_fit.py saw as the column statistics' own peak at 960 px)."""
 
 MAX_ALONG_FIELD: float = 64.0
 """Largest along-field voxel edge of :func:`field_aligned_frame`, in cross-field edges."""
