@@ -4,8 +4,8 @@
 For each width: the camera-derived voxel (``physics.camera``: 2/3 footprint across, 4x along B),
 what the Final bake does with it (``physics.bake.bake_fitting``: the rung that fits
 ``FIT_MEMORY_LIMIT_MB`` of grids, each refusal a quarter octave coarser), its seconds (refused
-attempts included), its peak RSS (bake process plus its largest worker, each its own high-water
-mark) and pool, in a fresh process; what is resident stage by stage (the bake process and its
+attempts included), its peak RSS (the bake process's high-water mark plus its largest worker's
+sampled peak: a worker's own ``ru_maxrss`` starts at its parent's on Linux) and pool, in a fresh process; what is resident stage by stage (the bake process and its
 workers sampled every 5 ms: each attempt's walk, light, deposit and merge, the prune thresholds,
 the write, the stats); and, at the voxel asked for, how many 8³ blocks each line lights
 (``--lines``: every task's grids counted one at a time, so it fits in little memory), against the
@@ -75,6 +75,9 @@ from physics.voxels import GridMemoryError
 # What is resident, stage by stage: the bake process and its workers sampled every 5 ms (RSS), the
 # stage named by wrapping the bake's own functions (nothing else changes).
 stages = []
+worker_peak = [0.0]  # the largest worker's RSS, sampled: a worker's own ru_maxrss starts at its parent's
+# high-water mark on Linux (kept across fork and exec), so workers restarted after a refused attempt
+# reported the bake process's peak as their own
 
 
 def enter(name):
@@ -84,7 +87,9 @@ def enter(name):
 def sample():
     while True:
         here = _rss_mb()
-        workers = sum(_rss_mb(w.proc.pid) for w in list(parallel._pool))
+        each = [_rss_mb(w.proc.pid) for w in list(parallel._pool)]
+        workers = sum(each)
+        worker_peak[0] = max([worker_peak[0], *each])
         row = stages[-1]
         row["process_mb"] = max(row["process_mb"], here)
         row["workers_mb"] = max(row["workers_mb"], workers)
@@ -120,8 +125,9 @@ with tempfile.TemporaryDirectory() as folder:
         out = {"seconds": time.perf_counter() - start, "bake_cpu_s": time.process_time() - cpu,
                "voxel_baked_m": baked.grid.voxel_size_m, "rungs": fallback["rungs"] if fallback else 0,
                "message": fallback["message"] if fallback else None, "write_s": stats["seconds"]["write"],
-               "peak_rss_mb": (_hwm_mb() or 0.0) + stats["workers_peak_rss_mb"], "pool_mb": stats["grid_memory_mb"],
-               "process_peak_rss_mb": _hwm_mb(), "workers_peak_rss_mb": stats["workers_peak_rss_mb"],
+               "peak_rss_mb": (_hwm_mb() or 0.0) + worker_peak[0], "pool_mb": stats["grid_memory_mb"],
+               "process_peak_rss_mb": _hwm_mb(), "workers_peak_rss_mb": worker_peak[0],
+               "workers_ru_maxrss_mb": stats["workers_peak_rss_mb"],
                "blocks": stats["blocks"], "points": stats["points"], "workers": stats["workers"]}
     except GridMemoryError as error:
         out = {"refused": str(error), "seconds": time.perf_counter() - start}
@@ -230,7 +236,8 @@ def markdown(data: dict) -> str:
             "4× along B), baked as *Final* bakes it: `physics.bake.bake_fitting` under "
             f"`FIT_MEMORY_LIMIT_MB` = {widths[0][1]['bake']['memory_limit_mb']:g} MB of grids, a quarter-octave "
             "rung coarser after each refusal, with 2 workers, in a fresh process. **peak** is the bake process's "
-            "high-water mark plus its largest worker's (each over the whole bake, refused attempts included); "
+            "high-water mark plus its largest worker's (sampled; each over the whole bake, refused attempts "
+            "included); "
             "**at once** is the most the bake process and its workers held together, sampled every 5 ms.",
             "",
             "| frame | voxel asked | voxel baked | rungs | seconds | pool MB | peak MB (process + worker) | at once MB |",
