@@ -127,7 +127,7 @@ with tempfile.TemporaryDirectory() as folder:
                "message": fallback["message"] if fallback else None, "write_s": stats["seconds"]["write"],
                "peak_rss_mb": (_hwm_mb() or 0.0) + worker_peak[0], "pool_mb": stats["grid_memory_mb"],
                "process_peak_rss_mb": _hwm_mb(), "workers_peak_rss_mb": worker_peak[0],
-               "workers_ru_maxrss_mb": stats["workers_peak_rss_mb"],
+               "workers_reported_peak_mb": stats["workers_peak_rss_mb"],
                "blocks": stats["blocks"], "points": stats["points"], "workers": stats["workers"]}
     except GridMemoryError as error:
         out = {"refused": str(error), "seconds": time.perf_counter() - start}

@@ -297,6 +297,16 @@ def _trim_heap() -> None:
 
 
 def _peak_rss_mb() -> float:
+    """This worker's peak resident set size, MB. On Linux its own memory's high-water mark
+    (``VmHWM``): ``ru_maxrss`` starts at the parent's peak there (it is kept across fork and
+    exec), so a worker started by a large bake process would report that process's peak."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1e3
+    except OSError:  # not Linux
+        pass
     try:
         import resource
     except ImportError:  # pragma: no cover - Windows
