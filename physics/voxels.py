@@ -590,10 +590,12 @@ class SparseGrids:
 
     def active_voxel_count(self, line: int | None = None) -> int:
         """Number of voxels with non-zero emission, for one line or for any line (``None``)."""
-        if line is not None:
-            counts = np.count_nonzero(self._data[: self._n_used], axis=1)
-            return int(counts[self.line_slots(line)].sum())
         total = 0
+        if line is not None:  # that line's blocks, a few at a time (count_nonzero copies them as bools)
+            slots = self.line_slots(line)
+            for lo in range(0, slots.shape[0], _KEYS_AT_A_TIME):
+                total += int(np.count_nonzero(self._data[slots[lo : lo + _KEYS_AT_A_TIME]]))
+            return total
         for lo in range(0, self.n_blocks, _KEYS_AT_A_TIME):  # the voxels of all lines, a few keys at a time
             slots = self._slots[lo : lo + _KEYS_AT_A_TIME]
             total += int(np.count_nonzero(self._data[slots].any(axis=1)))

@@ -350,8 +350,10 @@ def test_vertical_columns_sum_each_column_of_the_dense_grids(aligned, keys_at_a_
     # holds (R x 1e6) V / h photons/s
     rise_cm = abs(g.frame[2, 2]) * g.voxel_size_m * 100.0
     np.testing.assert_allclose(col.sum(axis=0) * 1e6 * g.voxel_volume_cm3 / rise_cm, g.total_photons(), rtol=1e-5)
-    # voxels lit in any line, counted over the same reads
+    # voxels lit in any line and in each, counted over the same reads
     assert g.active_voxel_count() == sum(int(np.count_nonzero(ver.any(axis=0))) for _, ver in g.blocks())
+    per_line = [sum(int(np.count_nonzero(ver[line])) for _, ver in g.blocks()) for line in range(3)]
+    assert [g.active_voxel_count(line) for line in range(3)] == per_line and per_line[1] == 0
 
 
 def test_merge_adds_the_other_grids_as_if_their_points_were_added_here():
