@@ -507,8 +507,8 @@ class AuroraSceneProperties(bpy.types.PropertyGroup):
             (
                 "FINAL",
                 "Final",
-                "Where a voxel images a pixel or more, splat its trilinear field on a lattice 3 points per "
-                "voxel edge: the footprint Cycles draws (slower)",
+                "Where a cubic voxel images a pixel or more, splat its trilinear field on a lattice 3 points "
+                "per voxel edge: the footprint Cycles draws (slower); field-aligned voxels as in Draft",
             ),
             (
                 "DRAFT",

@@ -353,7 +353,12 @@ def section(result) -> str:
     for entry in result["figures"]["sizes"]:
         name = f"{entry['size'][0]}×{entry['size'][1]}"
         rows = [row for row in entry["layer"] if row["speedup"] and row.get("run") != "2, running"]
-        if rows:
+        floor = lower_bound(entry)
+        if floor is not None:
+            # A measured bound needs no extrapolation: it decides the goal where it exists.
+            best.append(f"at least {floor[0]:.0f}× at {name} (a bound, no extrapolation: below)")
+            verdicts.append(f"{'met' if floor[0] >= 20.0 else 'not shown by the bound'} at {name}")
+        elif rows:
             top = max(rows, key=lambda row: row["speedup"])
             how = (
                 " (Cycles' time extrapolated: it was not run to that error)"
@@ -425,12 +430,16 @@ def section(result) -> str:
         f"Goal (issue 15): the layer ≥ 20× faster than Cycles at equal error, for a still (the layer in this "
         f"process or starting its workers). Measured here: {', '.join(best) or 'no equal-error point'}; the goal "
         f"is **{'; '.join(verdicts)}**. "
-        "Cycles' time at the layer's error is interpolated log-log between its sample counts, or extrapolated from "
-        "the last two (marked) where the layer's error is below that of the most samples timed. The layer's cost "
+        "In the table, Cycles' time at the layer's error is interpolated log-log between its sample counts, or "
+        "extrapolated from the last two (marked) where the layer's error is below that of the most samples timed: an "
+        "estimate only, since Cycles' rate of convergence changes with its samples. The layer's cost "
         f"grows with the lit voxels (each splatted over the few pixels its Gaussian reaches), Cycles' with pixels × "
         f"samples ({profile}).",
         "",
     ]
+    bound = bound_text(result)
+    if bound:
+        lines += [bound, ""]
     sequence = REPO / "bench" / "results" / "layer_sequence.json"
     if sequence.exists():
         lines += [sequence_text(json.loads(sequence.read_text())), ""]
@@ -538,6 +547,54 @@ def pair_text(result) -> str:
         "has no bias against its own expectation, so its error is its noise, √(‖a − b‖²/2) / ‖R‖; its seconds are "
         "the faster render's (the one less slowed by anything else on the machine: the choice that favours Cycles). "
     )
+
+
+RUN_NAMES = {
+    "1": "in one process",
+    "2, starting them": "on 2 workers started for it",
+    "2, running": "on 2 running workers",
+}
+
+
+def lower_bound(entry):
+    """(speed-up, layer row) that needs neither an extrapolation nor the reference's noise taken out,
+    or None: where the layer's raw error against the reference (its bias and the reference's own
+    noise together, so at least its bias) is below Cycles' lowest measured error, Cycles needs more
+    than that render's seconds to reach the layer's error, so the layer is at least that many times
+    its own seconds faster (the best of the still rows: in one process or starting its workers)."""
+    best = min(entry["cycles"], key=lambda row: row["error"])
+    noise = entry["reference"]["noise"]
+    rows = [row for row in entry["layer"] if row.get("run") != "2, running"]
+    if not rows or max(math.hypot(row["error"], noise) for row in rows) >= best["error"]:
+        return None
+    top = min(rows, key=lambda row: row["seconds"])
+    return best["seconds"] / top["seconds"], top
+
+
+def bound_text(result) -> str:
+    """The sentence of :func:`lower_bound` for every size that has one."""
+    parts = []
+    for entry in result["figures"]["sizes"]:
+        if lower_bound(entry) is None:
+            continue
+        best = min(entry["cycles"], key=lambda row: row["error"])
+        noise = entry["reference"]["noise"]
+        rows = [row for row in entry["layer"] if row.get("run") != "2, running"]
+        raw = max(math.hypot(row["error"], noise) for row in rows)
+        speed = ", ".join(
+            f"≥ {best['seconds'] / row['seconds']:.0f}× {RUN_NAMES.get(row.get('run'), row.get('run'))} "
+            f"({row['seconds']:.1f} s)"
+            for row in rows
+        )
+        parts.append(
+            f"at {entry['size'][0]}×{entry['size'][1]} Cycles' lowest measured error, {100 * best['error']:.3f} % at "
+            f"{best['samples']} spp in {best['seconds']:.0f} s, is above even the layer's raw error against the "
+            f"reference ({100 * raw:.3f} %, the reference's noise not taken out, so at least the layer's bias), so "
+            f"Cycles needs more than {best['seconds']:.0f} s to reach the layer's error: the layer is {speed} faster"
+        )
+    if not parts:
+        return ""
+    return "Without extrapolating and without taking any noise out: " + "; ".join(parts) + "."
 
 
 def sweep_text(entry, row) -> str:

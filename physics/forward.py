@@ -12,9 +12,10 @@ lattice is that of spacing Δ/3 through the voxel centres (:data:`FOOTPRINT_SUBD
 cells the trilinear field is itself trilinear, so its points' Δ/3 tents rebuild the field exactly
 and a Gaussian stands in only for those small tents: the splats then have the footprint of the
 trilinear voxels that Cycles ray-marches, not just its second moments. Field-aligned voxels
-(r times longer along the field) get 3⌈r⌉ points along their long edge, on the grids' own axes, where
-Cycles' trilinear field lives. Smaller voxels are splatted at their centres (field-aligned ones with
-⌈r⌉ points along the field):
+(r times longer along the field) take the same lattice on the grids' own axes, where Cycles'
+trilinear field lives: by default ⌈r⌉ points along the field and their centres across
+(:data:`FRAMED_SUBDIVISION`), with ``subdivision = k`` k across and k⌈r⌉ along. Smaller voxels are
+splatted at their centres (field-aligned ones with ⌈r⌉ points along the field):
 
     pixel mean column brightness [R] = 10⁻⁶ Ω_p⁻¹ Σ_points N_point / r²      (N photons s⁻¹, r cm)
 
@@ -103,6 +104,14 @@ aurora at 1.4 px per voxel (960×540) against converged Cycles, in one process: 
 0.75, 0.25 and 0.06 % error in 1.4, 7.8 and 31 s, 20×, 14× and 22× Cycles' time at those errors;
 at 0.7 px per voxel (480×270) 28.8×, 19.6× and 20.3×: k = 2 is neither the fast nor the exact
 choice, so the layer takes k = 1 below a pixel and k = 3 from a pixel."""
+
+FRAMED_SUBDIVISION: int = 1
+"""Default subdivision k of grids with a frame (field-aligned voxels): their lattice carries the
+field at ⌈r⌉ points along each voxel's long edge (exact tents along B) and the voxel centres across
+(:data:`VOXEL_BLUR`), 4 points a voxel of r = 4 (the old tent-weighted lattice had 8). k = 3 (the
+footprint lattice of :data:`FOOTPRINT_SUBDIVISION`, 36 points a voxel) is what ``subdivision = 3``
+gives: on the drifting-arc sequence's 256 m × 4 grids at 960×540 (a voxel 1.6 px across) it cost
+87 s a frame (9 shutter samples), which a sequence cannot pay; its error there is not measured yet."""
 
 SUBDIVIDED_BLUR: float = 1.0 / math.sqrt(6.0)
 """σ of each subdivided lattice point's Gaussian, in lattice spacings: the tent's own σ, s/√6."""
@@ -712,7 +721,7 @@ def _tasks(
         # footprint-exact splat): k points per edge of a cubic voxel; a field-aligned voxel, r times
         # longer along the field, gets k ⌈r⌉ along it, so the lattice's cells are about cubes of the
         # cross-field edge / k and one isotropic σ fits their tents.
-        m = FOOTPRINT_SUBDIVISION if subdivision is None else int(subdivision)
+        m = (FRAMED_SUBDIVISION if framed else FOOTPRINT_SUBDIVISION) if subdivision is None else int(subdivision)
         if isinstance(grids, SparseGrids) and framed:
             edges = grids.edges_m
             axes, voxel_m, voxel_cm3 = grids.frame * delta, float(edges.min()), grids.voxel_volume_cm3

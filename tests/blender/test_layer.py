@@ -176,8 +176,8 @@ def test_a_lone_voxel_renders_where_the_layer_puts_it(addon, tmp_path, along):
 @pytest.mark.parametrize("along", [1.0, 4.0], ids=["cubic", "field-aligned"])
 def test_layer_quality_draft_splats_the_voxel_centres_and_final_their_footprint(addon, tmp_path, along):
     """A voxel 100 km north and 100 km up seen through a 200 mm lens (1.6 px across): Final (the
-    default) splats it on the 3-per-edge lattice, Draft as Gaussians at the voxel centres
-    (physics.forward's subdivision 1); the same light either way."""
+    default) splats a cubic voxel on the 3-per-edge lattice, Draft as Gaussians at the voxel centres
+    (physics.forward's subdivision 1), as Final does field-aligned voxels; the same light either way."""
     voxels, forward = module(addon, "physics.voxels"), module(addon, "physics.forward")
     g = voxels.SparseGrids(
         1000.0, deposit="nearest", frame=voxels.field_aligned_frame(np.array([0.21, -0.16, -0.965]), along)
@@ -204,7 +204,10 @@ def test_layer_quality_draft_splats_the_voxel_centres_and_final_their_footprint(
         layer._read(path), inputs.camera, world_from_grid=matrix, transmittance=inputs.transmittance, subdivision=1
     )
     np.testing.assert_allclose(draft, forward.layer_rgb(centres, inputs.weights), rtol=1e-12, atol=0)
-    assert np.linalg.norm(final - draft) > 0.005 * np.linalg.norm(final)  # 1.4 % for the cubic voxel
+    if along == 1.0:
+        assert np.linalg.norm(final - draft) > 0.005 * np.linalg.norm(final)  # 1.4 % for the cubic voxel
+    else:  # field-aligned grids: Final is physics.forward.FRAMED_SUBDIVISION, the voxel centres across
+        np.testing.assert_array_equal(final, draft)
     assert draft.sum() == pytest.approx(final.sum(), rel=2e-3)
 
 

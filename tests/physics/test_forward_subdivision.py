@@ -238,7 +238,7 @@ def test_a_field_aligned_voxel_has_the_footprint_of_its_trilinear_tent():
     exact = _exact_aligned_footprint(cam, at[0], g.frame * g.voxel_size_m)
     omega = cam.pixel_solid_angle()
     images = {
-        "default": render_rayleigh(g, cam),
+        "default": render_rayleigh(g, cam, subdivision=3),
         "k1": render_rayleigh(g, cam, subdivision=1),
         "offset lattice": render_rayleigh(g, cam, lattice_m=1000.0),
     }
@@ -247,8 +247,12 @@ def test_a_field_aligned_voxel_has_the_footprint_of_its_trilinear_tent():
         img = img[..., 0] * omega * 1e6
         assert img.sum() == pytest.approx(exact.sum(), rel=1e-3), name
         err[name] = np.linalg.norm(img - exact) / np.linalg.norm(exact)
-    np.testing.assert_array_equal(images["default"], render_rayleigh(g, cam, subdivision=forward.FOOTPRINT_SUBDIVISION))
+    # Field-aligned grids default to FRAMED_SUBDIVISION (the centres across, the field lattice along B).
+    np.testing.assert_array_equal(
+        render_rayleigh(g, cam), render_rayleigh(g, cam, subdivision=forward.FRAMED_SUBDIVISION)
+    )
     assert min(err["k1"], err["offset lattice"]) > 0.03  # a Gaussian's shape error at 3 px per voxel
+    assert err["k1"] < err["offset lattice"]
     assert err["default"] < min(0.01, 0.15 * err["k1"], 0.15 * err["offset lattice"])
 
 
@@ -260,6 +264,6 @@ def test_field_aligned_voxels_smaller_than_a_pixel_keep_their_centres_across():
         g.add(at, np.ones((1, 1)) * 1e20)
         size = cam.project(at)[2][0] * 1000.0
         assert (size >= forward.SUBDIVIDE_FROM_PX) == subdivided
-        default, coarse = render_rayleigh(g, cam), render_rayleigh(g, cam, subdivision=1)
-        assert np.array_equal(default, coarse) != subdivided
-        np.testing.assert_allclose(default.sum(), coarse.sum(), rtol=1e-3)
+        fine, coarse = render_rayleigh(g, cam, subdivision=3), render_rayleigh(g, cam, subdivision=1)
+        assert np.array_equal(fine, coarse) != subdivided
+        np.testing.assert_allclose(fine.sum(), coarse.sum(), rtol=1e-3)
