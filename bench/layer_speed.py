@@ -516,22 +516,32 @@ def sequence_text(seq) -> str:
 
 
 def timelapse_text(seq) -> str:
-    """Why a time-lapse sequence's layer frames get cheaper: the arc drifts out of the view."""
+    """What a time-lapse sequence's layer frames cost frame by frame, against the light in view."""
     f = seq["figures"]
     secs = f.get("layer_seconds_by_frame") or []
     light = f.get("light_in_view_by_frame") or []
     if not secs or not light:
         return ""
+    gone = next((i for i, v in enumerate(light) if v < 0.2), None)
     return (
         f"In render.py's default time-lapse (10 s of aurora a frame) the arc drifts 25 km south a frame from 180 km "
-        f"north, so it climbs out of the camera's view within a few frames, and a layer frame costs what is in view "
-        f"(points outside the image are dropped before they are splatted): `{seq['command']}` ({seq['date']}, load "
-        f"average {seq['machine']['load_average_1min']} at the start) measured, frame by frame, the light in view "
+        f"north: `{seq['command']}` ({seq['date']}, load average {seq['machine']['load_average_1min']} at the "
+        f"start) measured, frame by frame, the layer's seconds "
+        + ", ".join(f"{v:.1f}" for v in secs)
+        + " and the light in view "
         + ", ".join(f"{100 * v:.0f} %" for v in light)
-        + " of the first frame's and the layer's seconds "
-        + ", ".join(f"{v:.2f}" for v in secs)
-        + ". That is why an earlier record in time-lapse saw its layer frames fall from 9.9 to 1.3 s, and why the "
-        "sequence above runs in real time, where the arc stays in view."
+        + " of the first frame's. "
+        + (
+            f"The arc grows brighter as it nears and has left the view by frame {gone + 1}, while the seconds fall "
+            f"throughout and stop near {secs[-1]:.1f} s once little or nothing is in view: the cost of taking every "
+            "lit voxel through the lattice and the projection before the points outside the image are dropped. "
+            if gone is not None
+            else ""
+        )
+        + "The light in view does not count the points in view (nearer points are brighter), so the fall over the "
+        "first frames is consistent with the arc climbing out of the top of the frame, not measured as such. The "
+        "earlier record in time-lapse (layer frames falling from 9.9 to 1.3 s) saw this; the sequence above runs "
+        "in real time, where the arc stays in view."
     )
 
 
