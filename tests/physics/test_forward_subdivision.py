@@ -12,6 +12,21 @@ from physics.forward import LayerCamera, render_rayleigh
 from physics.voxels import SparseGrids, field_aligned_frame
 
 
+def _box_filtered_image(cam, pts, w, sub):
+    """The points' light (w per point, over 4π sr and the distance squared, in cm) box-filtered into
+    the camera's pixels: each point shared bilinearly among ``sub`` × ``sub`` sub-pixels per pixel."""
+    px, py, _, _ = cam.project(pts)
+    w = w / (np.sum((pts - np.asarray(cam.origin_m)) ** 2, axis=1) * 1e4)
+    fx, fy = px * sub - 0.5, py * sub - 0.5  # in sub-pixels from the first sub-pixel's centre
+    ix, iy = np.floor(fx).astype(int), np.floor(fy).astype(int)
+    ax, ay = fx - ix, fy - iy
+    width, height = cam.width * sub, cam.height * sub
+    img = np.zeros(width * height)
+    for dx, dy, share in ((0, 0, (1 - ax) * (1 - ay)), (1, 0, ax * (1 - ay)), (0, 1, (1 - ax) * ay), (1, 1, ax * ay)):
+        img += np.bincount((iy + dy) * width + ix + dx, w * share, minlength=width * height)
+    return img.reshape(cam.height, sub, cam.width, sub).sum(axis=(1, 3))
+
+
 def _voxels(seed=4, n=60, delta=1000.0):
     """n distinct voxels (centres on the Δ lattice, clustered so that their tents overlap), 3 lines."""
     rng = np.random.default_rng(seed)
@@ -74,16 +89,7 @@ def _exact_footprint(cam, centre, delta, n=96, sub=8):
     tent = 1.0 - np.abs(o) / delta
     pts = centre + np.stack(np.meshgrid(o, o, o, indexing="ij"), -1).reshape(-1, 3)
     w = np.einsum("i,j,k->ijk", tent, tent, tent).reshape(-1) * (2.0 * delta / n * 100.0) ** 3
-    px, py, _, _ = cam.project(pts)
-    w = w / (np.sum((pts - np.asarray(cam.origin_m)) ** 2, axis=1) * 1e4)
-    fx, fy = px * sub - 0.5, py * sub - 0.5  # in sub-pixels from the first sub-pixel's centre
-    ix, iy = np.floor(fx).astype(int), np.floor(fy).astype(int)
-    ax, ay = fx - ix, fy - iy
-    width, height = cam.width * sub, cam.height * sub
-    img = np.zeros(width * height)
-    for dx, dy, share in ((0, 0, (1 - ax) * (1 - ay)), (1, 0, ax * (1 - ay)), (0, 1, (1 - ax) * ay), (1, 1, ax * ay)):
-        img += np.bincount((iy + dy) * width + ix + dx, w * share, minlength=width * height)
-    return img.reshape(cam.height, sub, cam.width, sub).sum(axis=(1, 3))
+    return _box_filtered_image(cam, pts, w, sub)
 
 
 def test_a_subdivided_voxel_has_the_footprint_of_its_trilinear_tent():
@@ -214,16 +220,7 @@ def _exact_aligned_footprint(cam, centre, axes, n=48, sub=8):
     tent = np.prod(1.0 - np.abs(u), axis=1)
     cell_cm3 = abs(np.linalg.det(axes)) * 8.0 / np.prod(counts) * 1e6
     pts = centre + u @ axes.T
-    px, py, _, _ = cam.project(pts)
-    w = tent * cell_cm3 / (np.sum((pts - np.asarray(cam.origin_m)) ** 2, axis=1) * 1e4)
-    fx, fy = px * sub - 0.5, py * sub - 0.5
-    ix, iy = np.floor(fx).astype(int), np.floor(fy).astype(int)
-    ax, ay = fx - ix, fy - iy
-    width, height = cam.width * sub, cam.height * sub
-    img = np.zeros(width * height)
-    for dx, dy, share in ((0, 0, (1 - ax) * (1 - ay)), (1, 0, ax * (1 - ay)), (0, 1, (1 - ax) * ay), (1, 1, ax * ay)):
-        img += np.bincount((iy + dy) * width + ix + dx, w * share, minlength=width * height)
-    return img.reshape(cam.height, sub, cam.width, sub).sum(axis=(1, 3))
+    return _box_filtered_image(cam, pts, tent * cell_cm3, sub)
 
 
 def test_a_field_aligned_voxel_has_the_footprint_of_its_trilinear_tent():
