@@ -159,6 +159,26 @@ TARGET = 0.02
 """Issue 13's beam-noise target at the picture the user renders."""
 
 
+def tile_image(choice: dict, params, cam, tile: tuple[int, int], footprint: float):
+    """One beam stream's noise-free image of the converge tile (``choice`` picks each random source's
+    stream, :func:`streams`), RGB, and the tile bake's CPU seconds (one worker)."""
+    with streams(choice):
+        grids, info = physics_bake.bake_grids(params, view=cam[3], workers=1)
+    per_line = converge.splat_image_rayleigh(
+        grids,
+        converge.CAMERA_M,
+        tile[0],
+        tile[1],
+        converge.LENS_MM,
+        cam[2],
+        cam[0],
+        cam[1],
+        lattice_m=footprint,
+        blur_m=0.6 * footprint,
+    )
+    return per_line @ converge.rgb_weights(), info["seconds"]["cpu"]
+
+
 @contextlib.contextmanager
 def forced_nodes(nodes: int | None):
     """The expected walk's nodes per step forced to ``nodes`` (None: ``nodes_per_step``'s own)."""
@@ -255,22 +275,8 @@ def record_camera(presets: list[str], tile: tuple[int, int]) -> int:
         rule_nodes = plans[0].nodes
 
         def image(choice, params, cam=cam, footprint=footprint):
-            with streams(choice):
-                grids, info = physics_bake.bake_grids(params, view=cam[3], workers=1)
-            image.cpu = info["seconds"]["cpu"]
-            per_line = converge.splat_image_rayleigh(
-                grids,
-                converge.CAMERA_M,
-                tile[0],
-                tile[1],
-                converge.LENS_MM,
-                cam[2],
-                cam[0],
-                cam[1],
-                lattice_m=footprint,
-                blur_m=0.6 * footprint,
-            )
-            return per_line @ converge.rgb_weights()
+            picture, image.cpu = tile_image(choice, params, cam, tile, footprint)
+            return picture
 
         setups = [(None, b) for b in CAMERA_PER_POINT] + [(m, 1) for m in FORCED_NODES if m != rule_nodes]
         rows = []
@@ -345,22 +351,8 @@ def main(argv=None) -> int:
     params = with_overrides(base, overrides)
 
     def image(choice, params=params):
-        with streams(choice):
-            grids, info = physics_bake.bake_grids(params, view=cam[3], workers=1)
-        image.cpu = info["seconds"]["cpu"]
-        per_line = converge.splat_image_rayleigh(
-            grids,
-            converge.CAMERA_M,
-            tile[0],
-            tile[1],
-            converge.LENS_MM,
-            cam[2],
-            cam[0],
-            cam[1],
-            lattice_m=footprint,
-            blur_m=0.6 * footprint,
-        )
-        return per_line @ converge.rgb_weights()
+        picture, image.cpu = tile_image(choice, params, cam, tile, footprint)
+        return picture
 
     if args.write:
         return record(args.preset, base, voxel, image, tile)
