@@ -24,11 +24,12 @@ the expected walk at 1, 2, 4 nodes per point and 1, 2, 4 beams per point), write
 ``--write-camera`` measures the levers at each preset's own camera default instead (the voxels
 ``make render`` and *Voxel Size from Camera* bake: ``physics.camera``, field-aligned ×4): for
 ``folded_curtain``, ``rayed_arc`` and ``corona`` (``--presets``), the beam noise and tile CPU at
-the walk's own nodes per step (``physics.beams.nodes_per_step``) with 1, 2 and 4 beams per point,
-and at 1 beam with the nodes forced to 4, 8, 16 and 32 (a diagnostic: ``nodes_per_step`` replaced
-for the run), with the lateral spread σ (``nodes_per_step``'s estimate) in voxels. It writes
-``bench/results/noise_camera.json`` and the section between the ``noise-camera`` markers;
-``--doc-only`` rewrites both sections.
+the walk's own nodes per step (``physics.beams.nodes_per_step``, from the lateral spread and the
+beams' spacing) with 1 and 2 beams per point, at its lateral-spread rule alone (the rule before
+2026-12-24) with 1, 2 and 4, and at 1 beam with the nodes forced to 4, 8, 16 and 32 (a diagnostic:
+``nodes_per_step`` replaced for the run), with the lateral spread σ (``nodes_per_step``'s estimate)
+in voxels and the beams per voxel along the sheet. It writes ``bench/results/noise_camera.json``
+and the section between the ``noise-camera`` markers; ``--doc-only`` rewrites both sections.
 """
 
 from __future__ import annotations
@@ -155,6 +156,7 @@ CAMERA_RESULT = REPO / "bench" / "results" / "noise_camera.json"
 CAMERA_PRESETS = ("folded_curtain", "rayed_arc", "corona")
 FORCED_NODES = (4, 8, 16, 32)
 CAMERA_PER_POINT = (1, 2, 4)
+RULE_PER_POINT = (1, 2)
 TARGET = 0.02
 """Issue 13's beam-noise target at the picture the user renders."""
 
@@ -180,10 +182,13 @@ def tile_image(choice: dict, params, cam, tile: tuple[int, int], footprint: floa
 
 
 @contextlib.contextmanager
-def forced_nodes(nodes: int | None):
-    """The expected walk's nodes per step forced to ``nodes`` (None: ``nodes_per_step``'s own)."""
+def forced_nodes(nodes: int | str | None):
+    """The expected walk's nodes per step forced to ``nodes`` (None: ``nodes_per_step``'s own;
+    ``"sigma"``: its lateral-spread rule alone, without the beams' spacing, the rule before 2026-12-24)."""
     original = physics_beams.nodes_per_step
-    if nodes is not None:
+    if nodes == "sigma":
+        physics_beams.nodes_per_step = lambda L, dt, cone, voxel, spacing=None: original(L, dt, cone, voxel)
+    elif nodes is not None:
         physics_beams.nodes_per_step = lambda *args, **kwargs: nodes
     try:
         yield
@@ -211,31 +216,44 @@ def camera_markdown(data: dict) -> str:
         "`bench/results/noise_camera.json`). The converge bench's beam noise (one stream's own, all sources",
         f"varied) on each preset's {f['tile'][0]}×{f['tile'][1]} px tile of the `make render` frame, at the camera",
         "default (field-aligned voxels, 4× along B): the walk's own nodes per step (*rule*,",
-        "`physics.beams.nodes_per_step`) with more beams per point, and one beam with the nodes forced (a",
-        "diagnostic). *σ / voxel*: the beams' lateral spread in voxels, the rule's input. *Tile CPU s*: one",
-        "worker's CPU seconds for the tile's bake; the full frame's bake time scales with the points walked.",
+        "`physics.beams.nodes_per_step`: as many as a voxel's worth of sheet needs for the 2 % target, from the",
+        "lateral spread σ and the beams' spacing along the sheet), the lateral-spread rule alone (*σ rule*, the",
+        "rule before 2026-12-24: 1, 2 or 4 nodes from σ / voxel) with more beams per point, and one beam with the",
+        "nodes forced (a diagnostic). Nodes are per sheet (a preset's sheets differ in spacing). *σ / voxel*: the",
+        "beams' lateral spread in voxels; *voxel / spacing*: beams per voxel along the sheet (sheet 0). *Tile",
+        "CPU s*: one worker's CPU seconds for the tile's bake; the full frame's bake time scales with the points",
+        "walked.",
         "",
-        "| preset | voxel m | σ / voxel | nodes / step | beams / point | beam noise | tile CPU s |",
-        "|---|---|---|---|---|---|---|",
+        "| preset | voxel m | σ / voxel | voxel / spacing | nodes / step | beams / point | beam noise | tile CPU s |",
+        "|---|---|---|---|---|---|---|---|",
     ]
+    labels = {True: " (rule)", "rule": " (rule)", "sigma": " (σ rule)", False: ""}
     for preset in f["presets"]:
         entry = f["entries"][preset]
         for r in entry["rows"]:
-            nodes = f"{r['nodes']} (rule)" if r["rule"] else str(r["nodes"])
+            nodes = ", ".join(str(n) for n in sorted(set(r.get("sheet_nodes", [r["nodes"]]))))
+            spacing = f"{entry['voxel_m'] / entry['spacing_m']:.2f}" if "spacing_m" in entry else "—"
             lines.append(
-                f"| {preset} | {entry['voxel_m']:.0f} | {entry['sigma_voxels']:.2f} | {nodes} | {r['per_point']} | "
-                f"{r['beam_noise']:.1%} | {r['cpu_s']:.1f} |"
+                f"| {preset} | {entry['voxel_m']:.0f} | {entry['sigma_voxels']:.2f} | {spacing} | "
+                f"{nodes}{labels[r['rule']]} | {r['per_point']} | {r['beam_noise']:.1%} | {r['cpu_s']:.1f} |"
             )
-    lines += ["", f"Cheapest setting at or under {TARGET:.0%} per preset (tile CPU against the rule's one beam):", ""]
+    lines += [
+        "",
+        f"Cheapest setting at or under {TARGET:.0%} per preset (tile CPU against the σ rule's one beam, the",
+        "earlier default):",
+        "",
+    ]
     for preset in f["presets"]:
         rows = f["entries"][preset]["rows"]
-        base = next(r for r in rows if r["rule"] and r["per_point"] == 1)
+        base = next(r for r in rows if r["rule"] in (True, "sigma") and r["per_point"] == 1)
         good = [r for r in rows if r["beam_noise"] <= TARGET]
         if good:
             best = min(good, key=lambda r: r["cpu_s"])
+            nodes = ", ".join(str(n) for n in sorted(set(best.get("sheet_nodes", [best["nodes"]]))))
             lines.append(
-                f"- {preset}: {best['nodes']} nodes × {best['per_point']} beams/point, {best['beam_noise']:.1%}, "
-                f"{best['cpu_s'] / base['cpu_s']:.1f}× the CPU of the rule's {base['beam_noise']:.1%}"
+                f"- {preset}: {nodes} nodes{labels[best['rule']]} × {best['per_point']} beams/point, "
+                f"{best['beam_noise']:.1%}, {best['cpu_s'] / base['cpu_s']:.1f}× the CPU of the σ rule's "
+                f"{base['beam_noise']:.1%}"
             )
         else:
             lowest = min(rows, key=lambda r: r["beam_noise"])
@@ -272,13 +290,14 @@ def record_camera(presets: list[str], tile: tuple[int, int]) -> int:
         cam = converge.tile_camera(converge.brightest_direction(base, converge.PITCH_DEG.get(preset, 24.0)), tile)
         camera_default = with_overrides(base, {"grid.voxel_size_m": voxel, "grid.along_field": DEFAULT_ALONG_FIELD})
         _, plans = physics_beams.plan(camera_default)
-        rule_nodes = plans[0].nodes
+        spacing = plans[0].geometry.length / plans[0].beams
 
         def image(choice, params, cam=cam, footprint=footprint):
             picture, image.cpu = tile_image(choice, params, cam, tile, footprint)
             return picture
 
-        setups = [(None, b) for b in CAMERA_PER_POINT] + [(m, 1) for m in FORCED_NODES if m != rule_nodes]
+        setups = [(None, b) for b in RULE_PER_POINT] + [("sigma", b) for b in CAMERA_PER_POINT]
+        setups += [(m, 1) for m in FORCED_NODES]
         rows = []
         for nodes, per_point in setups:
             params = with_overrides(camera_default, {"beams.per_point": per_point})
@@ -289,7 +308,8 @@ def record_camera(presets: list[str], tile: tuple[int, int]) -> int:
                 _, plans = physics_beams.plan(params)
             row = {
                 "nodes": plans[0].nodes,
-                "rule": nodes is None,
+                "sheet_nodes": [sp.nodes for sp in plans],
+                "rule": "rule" if nodes is None else ("sigma" if nodes == "sigma" else False),
                 "per_point": per_point,
                 "beam_noise": beam_noise([a, b]),
                 "cpu_s": cpu,
@@ -300,6 +320,7 @@ def record_camera(presets: list[str], tile: tuple[int, int]) -> int:
             "voxel_m": voxel,
             "along_field": DEFAULT_ALONG_FIELD,
             "footprint_m": footprint,
+            "spacing_m": spacing,
             "sigma_voxels": lateral_sigma_m(camera_default) / voxel,
             "rows": rows,
         }
@@ -336,7 +357,7 @@ def main(argv=None) -> int:
     if args.write_camera:
         return record_camera(args.presets.split(","), tile)
     if args.nodes:
-        physics_beams.NODES_PER_STEP = args.nodes
+        forced_nodes(args.nodes).__enter__()  # for the whole run
     base = load_preset(args.preset)
     angle = pixel_angle_rad(converge.LENS_MM, converge.SENSOR_MM, converge.WIDTH)
     footprint = nearest_emission_distance_m(base, converge.CAMERA_M) * angle
@@ -380,16 +401,16 @@ def record(preset: str, base, voxel: float, image, tile) -> int:
     setups = [("literal", 1, None, "all"), *[("literal", 1, None, s) for s in ("zeta", "xi", "azimuth", "diffusion")]]
     setups += [("expected", 1, m, "all") for m in (1, 2, 4)] + [("expected", b, 4, "all") for b in (2, 4)]
     for walk, per_point, nodes, varies in setups:
-        physics_beams.NODES_PER_STEP = nodes or 4
         p = with_overrides(
             base, {"grid.voxel_size_m": voxel, "beams.per_point": per_point, "beams.literal": walk == "literal"}
         )
         used = [s for s in SOURCES if s not in (("lattice",) if walk == "literal" else ("zeta", "azimuth"))]
         varied = set(used) if varies == "all" else {varies}
-        a = image(dict.fromkeys(SOURCES, 0), p)
-        cpu = image.cpu
-        b = image({s: int(s in varied) for s in SOURCES}, p)
-        _, plans = physics_beams.plan(p)
+        with forced_nodes(nodes or 4):
+            a = image(dict.fromkeys(SOURCES, 0), p)
+            cpu = image.cpu
+            b = image({s: int(s in varied) for s in SOURCES}, p)
+            _, plans = physics_beams.plan(p)
         row = {
             "walk": walk,
             "per_point": per_point,
@@ -400,7 +421,6 @@ def record(preset: str, base, voxel: float, image, tile) -> int:
         }
         rows.append(row)
         print(row, flush=True)
-    physics_beams.NODES_PER_STEP = 4
     figures = {"preset": preset, "tile": list(tile), "voxel_m": voxel}
     figures["rows"] = rows
     results.record("noise_sources", figures)

@@ -170,6 +170,9 @@ __all__ = [
     "MAX_ROUND_STEPS",
     "DEFAULT_CHUNK_POINTS",
     "NODES_PER_STEP",
+    "MAX_NODES_PER_STEP",
+    "TARGET_BEAM_NOISE",
+    "SAMPLE_NOISE",
     "nodes_per_step",
     "EmissionChunk",
     "SheetPlan",
@@ -213,6 +216,19 @@ NODES_PER_STEP: int = 4
 equal parts of the step, each carrying the power of its part and a lateral offset (two antithetic
 pairs), so a beam's light fills its lateral spread evenly instead of following one random path
 (:func:`nodes_per_step`)."""
+
+MAX_NODES_PER_STEP: int = 64
+"""Most emission points per step :func:`nodes_per_step` gives sparse light (rays far apart)."""
+
+TARGET_BEAM_NOISE: float = 0.02
+"""Beam noise :func:`nodes_per_step` aims at: issue 13's convergence target at the picture the user
+renders (one beam stream's relative L2 noise, ``bench/converge.py``'s measure)."""
+
+SAMPLE_NOISE: float = 0.026
+"""Beam noise at one node sample per voxel's worth of sheet (:func:`nodes_per_step`'s N = 1),
+measured by ``bench/noise_sources.py --write-camera`` at the camera defaults (2026-12-24): the
+noise times √N is 2.1 % (folded_curtain, 2 nodes), 2.5 % (rayed_arc, 2 nodes) and 2.5 % (corona,
+32 nodes), up to 3.0 % (corona, 4 nodes: its noise falls a little faster than 1/√N)."""
 
 SPAWN_BEAMS: int = 2
 SPAWN_NOISE: int = 3
@@ -300,26 +316,49 @@ class _ExpectedPower:
         return out
 
 
-def nodes_per_step(L_max: float, dt: float, loss_cone_deg: float, voxel_size_m: float) -> int:
-    r"""Emission points per step of the expected walk: only as many as the voxels resolve.
+def nodes_per_step(
+    L_max: float, dt: float, loss_cone_deg: float, voxel_size_m: float, beam_spacing_m: float | None = None
+) -> int:
+    r"""Emission points per step of the expected walk: only as many as the voxels resolve and the
+    light's sparseness needs.
 
     The lateral spread of a beam reaches a per-axis σ of about
     :math:`L \sin\alpha_D \sqrt{dt/3}` at its end (n ≈ 2/dt steps of mean square length
     :math:`(L\,dt)^2/3`, half of it per axis). Where that is under a quarter voxel the
     deposit's own kernel hides it and one point per step suffices; under one voxel, two;
-    else :data:`NODES_PER_STEP`. Measured with ``bench/noise_sources.py`` (one beam per point,
-    the default preset on the ``make render`` tile): at 128 m voxels (σ ≈ 1.8 voxels) 5.2 / 2.6 /
-    1.4 % beam noise for 1 / 2 / 4 nodes; at the camera default, 256 m × 4 along B (σ ≈ 0.9
-    voxel), 1.4 % for 2 nodes and 0.7 % for 4: two meet the 2 % target there at half the points.
+    else :data:`NODES_PER_STEP`.
+
+    Sparse light needs more (``beam_spacing_m``: the distance along the sheet between its beams,
+    all layers together, i.e. path length / (start points × beams per point)). The nodes sample
+    each beam's cross-section; how many samples a voxel's worth of sheet gets is
+    :math:`N = m\,(v / s)\,/\max(1, (\sigma/v)^2)` (m nodes, v the voxel, s the beam spacing:
+    beams per voxel along the sheet, their nodes spread over a σ² area once σ passes the voxel).
+    The beam noise of the picture falls as :math:`c/\sqrt{N}`, so m is the least even number with
+    :math:`N \ge (c / \text{target})^2` (:data:`SAMPLE_NOISE`, :data:`TARGET_BEAM_NOISE`), at most
+    :data:`MAX_NODES_PER_STEP`. The voxel stands for the camera's pixel footprint here: *Voxel
+    Size from Camera* makes it 0.56-0.67 footprints (:mod:`physics.camera`), so the rule is the
+    camera's (``bench/noise_sources.py --write-camera`` measures it at each preset's camera
+    default: docs/performance.md, "Beam noise at each preset's camera default").
 
     Examples
     --------
     >>> nodes_per_step(155e3, 1 / 300, 2.5, 128.0), nodes_per_step(155e3, 1 / 300, 2.5, 1000.0)
     (4, 1)
+
+    Rays 1.45 km apart seen at 128 m voxels (the corona at its camera default) need many more:
+
+    >>> nodes_per_step(155e3, 1 / 180, 1.5, 128.0), nodes_per_step(155e3, 1 / 180, 1.5, 128.0, 1446.0)
+    (4, 36)
     """
     sigma = L_max * math.sin(math.radians(loss_cone_deg)) * math.sqrt(dt / 3.0)
     ratio = sigma / voxel_size_m
-    return 1 if ratio < 0.25 else (2 if ratio < 1.0 else NODES_PER_STEP)
+    if ratio < 0.25:
+        return 1
+    nodes = 2 if ratio < 1.0 else NODES_PER_STEP
+    if beam_spacing_m is not None:
+        need = (SAMPLE_NOISE / TARGET_BEAM_NOISE) ** 2 * max(1.0, ratio * ratio) * beam_spacing_m / voxel_size_m
+        nodes = max(nodes, min(MAX_NODES_PER_STEP, 2 * math.ceil(need / 2.0)))
+    return nodes
 
 
 def _along_coefficients(alpha: float, dalpha: float) -> list[float]:
@@ -614,8 +653,15 @@ def plan_sheets(
         steps_next = int(min(MAX_ROUND_STEPS, max(16, math.ceil(0.5 * (n_mean * bp.path_variation + 8.0 * sigma)))))
         steps += steps & 1  # even: one 64-bit draw feeds two steps
         steps_next += steps_next & 1
-        block_beams = BLOCK_POINTS // steps  # >= 2: steps <= MAX_ROUND_STEPS = BLOCK_POINTS / 2
         beams = g.count * bp.per_point
+        nodes = (
+            1
+            if bp.literal
+            else nodes_per_step(float(L.max()), float(dt), bp.loss_cone_deg, params.grid.voxel_size_m, g.length / beams)
+        )
+        # >= 2: steps <= MAX_ROUND_STEPS = BLOCK_POINTS / 2. Many nodes (sparse rays) take blocks of
+        # fewer beams, so a block's points, and its work arrays, stay within 4 nodes' worth.
+        block_beams = max(2, BLOCK_POINTS // (steps * max(1, nodes // NODES_PER_STEP)))
         power_total = energy_flux[g.sheet_index] * (ERG / 1e-4) * g.footprint_area  # erg cm^-2 s^-1 -> W m^-2
         power_total *= float(intensity_factor(sheet, params.grid.time_s))  # pulsation, flicker (physics.motion)
         plans.append(
@@ -632,9 +678,7 @@ def plan_sheets(
                 block_beams=block_beams,
                 energy_kev=float(sheet.energy_kev),
                 beam_power=power_total / beams,
-                nodes=1
-                if bp.literal
-                else nodes_per_step(float(L.max()), float(dt), bp.loss_cone_deg, params.grid.voxel_size_m),
+                nodes=nodes,
             )
         )
         offset += beams

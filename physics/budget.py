@@ -60,7 +60,8 @@ def estimate(params: Any) -> Work:
     A beam's t advances by ``dt ξ``, ξ uniform in [0, 1], over [0, 1 - ζ δL]: the literal walk
     makes about ``2 (1 - δL/2) / dt`` emission points (10 keV: ≈ 570, as a bake measures); the
     expected walk goes on to t = 1 and makes :func:`physics.beams.nodes_per_step` points per
-    step, from the path length of a straight field line through the display.
+    step, from the path length of a straight field line through the display and the estimated
+    start points' spacing along the sheet.
     """
     from . import beams as _beams
     from . import motion as _motion
@@ -77,7 +78,8 @@ def estimate(params: Any) -> Work:
             points += n * 2.0 * (1.0 - 0.5 * bp.path_variation) / dt
         else:
             L = 1e3 * (sheet.top_km - sheet.bottom_km) / sin_inc
-            points += n * 2.0 / dt * _beams.nodes_per_step(L, dt, bp.loss_cone_deg, params.grid.voxel_size_m)
+            spacing = 1e3 * sheet.length_km / (sheet.start_points_estimate * bp.per_point)
+            points += n * 2.0 / dt * _beams.nodes_per_step(L, dt, bp.loss_cone_deg, params.grid.voxel_size_m, spacing)
     samples = int(_motion.time_samples(params))
     return Work(beams=beams, points=points * samples, time_samples=samples)
 

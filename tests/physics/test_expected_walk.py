@@ -13,6 +13,7 @@ import math
 import numpy as np
 import pytest
 
+from physics import beams
 from physics.beams import nodes_per_step, plan, simulate
 from physics.frame import orthonormal_basis
 from physics.params import AuroraParams, BeamParams, GridParams, SheetParams
@@ -55,16 +56,25 @@ def first_at(cat, t0):
     return pick
 
 
-@pytest.mark.parametrize("t0", [0.3, 0.9])
-def test_lateral_displacement_matches_the_literal_walk(t0):
-    # dt = 1/100 keeps the walks short; L sin(alpha) sqrt(dt/3) ~ 380 m, so 128 m voxels take 4 nodes.
+def forced(monkeypatch, nodes):
+    """The expected walk's nodes per step forced to ``nodes`` (None: the rule's own)."""
+    if nodes is not None:
+        monkeypatch.setattr(beams, "nodes_per_step", lambda *args: nodes)
+
+
+@pytest.mark.parametrize("t0, nodes", [(0.3, None), (0.9, None), (0.9, 38)])
+def test_lateral_displacement_matches_the_literal_walk(t0, nodes, monkeypatch):
+    # dt = 1/100 keeps the walks short; L sin(alpha) sqrt(dt/3) ~ 380 m, so 128 m voxels take 4 nodes
+    # (the beams are dense: 60 per start point). 38 nodes: what the rule gives sparse rays (the
+    # lattice's pairs run 19 to a step).
     kw = dict(per_point=60, dt=0.01, path_variation=0.0)
+    forced(monkeypatch, nodes)
     samples = {}
     for literal in (True, False):
         p = small(literal, **kw)
         d, plans = plan(p)
         sp = plans[0]
-        assert sp.nodes == (1 if literal else 4)
+        assert sp.nodes == (1 if literal else nodes or 4)
         cat = collect(p)
         idx = first_at(cat, t0)
         rel = cat["position"][idx] - sp.start[cat["beam_id"][idx] // sp.per_point]
@@ -101,6 +111,8 @@ def test_each_beam_deposits_its_power(path_variation, voxel_m):
     p = small(False, voxel_m=voxel_m, per_point=2, path_variation=path_variation)
     _, plans = plan(p)
     sp = plans[0]
+    if voxel_m == 128.0:
+        assert sp.nodes > beams.NODES_PER_STEP  # 250 m between beams: the sparse rule's nodes
     cat = collect(p)
     per_beam = np.bincount(cat["beam_id"] - sp.beam_offset, weights=cat["power"], minlength=sp.beams)
     np.testing.assert_allclose(per_beam, sp.beam_power, rtol=1e-9)
@@ -118,3 +130,49 @@ def test_nodes_follow_what_the_voxels_resolve():
         1,
     ]
     assert nodes_per_step(155e3, 1 / 300, 0.0, 10.0) == 1  # no loss cone: no lateral spread to fill
+
+
+def test_sparse_beams_get_the_nodes_the_target_needs():
+    # N = m (v / s) / max(1, (sigma / v)^2) samples a voxel's worth of sheet; m is the least even
+    # count with N >= (c / target)^2, never under the lateral-spread rule's own, at most the cap.
+    need = (beams.SAMPLE_NOISE / beams.TARGET_BEAM_NOISE) ** 2
+    for L, dt, cone, voxel in (
+        (155e3, 1 / 300, 2.5, 256.0),
+        (155e3, 1 / 180, 1.5, 128.0),
+        (103e3, 1 / 240, 2.0, 215.0),
+    ):
+        sigma = L * math.sin(math.radians(cone)) * math.sqrt(dt / 3.0)
+        area = max(1.0, (sigma / voxel) ** 2)
+        base = nodes_per_step(L, dt, cone, voxel)
+        previous = base
+        for spacing in (10.0, 100.0, 250.0, 500.0, 1000.0, 1446.0, 3000.0, 1e5):
+            m = nodes_per_step(L, dt, cone, voxel, spacing)
+            assert m % 2 == 0 and base <= m <= beams.MAX_NODES_PER_STEP and m >= previous
+            samples = m * (voxel / spacing) / area
+            assert samples >= need or m == beams.MAX_NODES_PER_STEP
+            if m > base:  # the least such even count
+                assert (m - 2) * (voxel / spacing) / area < need
+            previous = m
+        assert nodes_per_step(L, dt, cone, voxel, 1.0) == base  # dense beams: the lateral rule alone
+        assert nodes_per_step(L, dt, cone, voxel, 1e9) == beams.MAX_NODES_PER_STEP
+    # sigma under a quarter voxel: one point per step however far apart the beams
+    assert nodes_per_step(155e3, 1 / 300, 2.5, 4000.0, 1e6) == 1
+    assert nodes_per_step(155e3, 1 / 300, 0.0, 10.0, 1e6) == 1
+
+
+def test_plan_takes_the_nodes_from_the_beams_spacing_and_keeps_blocks_bounded():
+    # One beam per start point 250 m apart along the 40 km sheet, 128 m voxels: sparse for the rule.
+    p = small(False, voxel_m=128.0, per_point=1)
+    _, plans = plan(p)
+    sp = plans[0]
+    spacing = sp.geometry.length / sp.beams
+    assert sp.nodes == nodes_per_step(float(sp.L.max()), sp.dt, p.beams.loss_cone_deg, 128.0, spacing) > 4
+    # A block holds at most 4 nodes' worth of points: fewer beams per block as the nodes grow.
+    assert sp.block_beams == max(2, beams.BLOCK_POINTS // (sp.steps_per_round * (sp.nodes // beams.NODES_PER_STEP)))
+    # Four times the beams per point: a quarter of the spacing, fewer nodes for the same samples.
+    dense = plan(small(False, voxel_m=128.0, per_point=4))[1][0]
+    assert dense.nodes < sp.nodes and dense.nodes == nodes_per_step(
+        float(dense.L.max()), dense.dt, p.beams.loss_cone_deg, 128.0, spacing / 4.0
+    )
+    # The literal walk makes one point per deflection whatever the spacing.
+    assert plan(small(True, voxel_m=128.0, per_point=1))[1][0].nodes == 1

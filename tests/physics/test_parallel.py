@@ -69,6 +69,22 @@ def test_field_aligned_grids_are_the_same_bit_for_bit_on_one_and_two_workers(par
     np.testing.assert_allclose(one.total_photons(), one.input_photons, rtol=1e-5)
 
 
+def test_sparse_rays_with_many_nodes_are_the_same_bit_for_bit_on_one_and_two_workers(parallel_always):
+    # Rays 1.5 km apart at 400 m voxels take 8 nodes a step (physics.beams.nodes_per_step) and
+    # blocks of half the beams; two sheets of two blocks each.
+    params = with_overrides(
+        load_preset("corona"),
+        {"grid.voxel_size_m": 400.0, "sheet.points_km": [[-200.0, -30.0], [200.0, -90.0]], "sheet.count": 2},
+    )
+    plans = resolve(params).instants[0]
+    assert all(sp.nodes >= 8 and sp.beams > sp.block_beams for sp in plans)
+    one, info1 = bake_mod.bake_grids(params, workers=1)
+    two, info2 = bake_mod.bake_grids(params, workers=2)
+    chunked, _ = bake_mod.bake_grids(params, workers=2, chunk_points=5000)
+    assert info2["workers"] == 2 and info1["points"] == info2["points"]
+    assert _digest(one) == _digest(two) == _digest(chunked)
+
+
 def test_motion_blur_tasks_cover_every_instant(parallel_always):
     params = _params(**{"sheet.drift_kms": [1.0, 0.0], "grid.shutter_s": 4.0})
     plan = resolve(params)

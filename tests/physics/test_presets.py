@@ -118,7 +118,7 @@ def test_preset_is_physically_plausible(name):
 def test_preset_simulates_fast_and_where_it_should(name, points):
     p = load_preset(name)
     pts = points(name)
-    # The expected walk deposits each deflection point as 1, 2 or 4 nodes (physics.beams.nodes_per_step).
+    # The expected walk deposits each deflection point as its sheet's nodes (physics.beams.nodes_per_step).
     _, plans = plan(p)
     sheet_of = np.searchsorted([sp.beam_offset for sp in plans], pts["beam_id"], side="right") - 1
     deflections = sum(np.count_nonzero(sheet_of == i) / sp.nodes for i, sp in enumerate(plans))
