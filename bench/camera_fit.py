@@ -125,7 +125,8 @@ with tempfile.TemporaryDirectory() as folder:
         out = {"seconds": time.perf_counter() - start, "bake_cpu_s": time.process_time() - cpu,
                "voxel_baked_m": baked.grid.voxel_size_m, "rungs": fallback["rungs"] if fallback else 0,
                "message": fallback["message"] if fallback else None, "write_s": stats["seconds"]["write"],
-               "peak_rss_mb": (_hwm_mb() or 0.0) + worker_peak[0], "pool_mb": stats["grid_memory_mb"],
+               "peak_rss_mb": (_hwm_mb() or 0.0) + worker_peak[0], "pool_mb": stats["grid_capacity_mb"],
+               "pool_used_mb": stats["grid_used_mb"],
                "process_peak_rss_mb": _hwm_mb(), "workers_peak_rss_mb": worker_peak[0],
                "workers_reported_peak_mb": stats["workers_peak_rss_mb"],
                "blocks": stats["blocks"], "points": stats["points"], "workers": stats["workers"]}
@@ -205,9 +206,11 @@ def markdown(data: dict) -> str:
         if "refused" in b:
             rows.append(f"| {width} px | {row['voxel_asked_m']:.0f} m | refused | | {b['seconds']:.1f} | | | |")
             continue
+        # Records before 2026-12-24 hold the pool's capacity only.
+        pool = f"{b['pool_used_mb']:.0f} / {b['pool_mb']:.0f}" if "pool_used_mb" in b else f"— / {b['pool_mb']:.0f}"
         rows.append(
             f"| {width} px | {row['voxel_asked_m']:.0f} m × {row['along_field']:g} | {b['voxel_baked_m']:.0f} m | "
-            f"{b['rungs']} | {b['seconds']:.1f} | {b['pool_mb']:.0f} | {b['peak_rss_mb']:.0f} "
+            f"{b['rungs']} | {b['seconds']:.1f} | {pool} | {b['peak_rss_mb']:.0f} "
             f"({b['process_peak_rss_mb']:.0f} + {b['workers_peak_rss_mb']:.0f}) | {b['peak_together_mb']:.0f} |"
         )
         stages.append(f"\n{width} px, stage by stage (MB resident, most while the stage ran):\n")
@@ -238,9 +241,12 @@ def markdown(data: dict) -> str:
             "rung coarser after each refusal, with 2 workers, in a fresh process. **peak** is the bake process's "
             "high-water mark plus its largest worker's (sampled; each over the whole bake, refused attempts "
             "included); "
-            "**at once** is the most the bake process and its workers held together, sampled every 5 ms.",
+            "**at once** is the most the bake process and its workers held together, sampled every 5 ms. "
+            "**pool MB**: the grids' blocks in use / the pool as allocated (it grows ahead of use), key tables "
+            "included (`physics.bake.grid_memory_mb`).",
             "",
-            "| frame | voxel asked | voxel baked | rungs | seconds | pool MB | peak MB (process + worker) | at once MB |",
+            "| frame | voxel asked | voxel baked | rungs | seconds | pool MB used / capacity | peak MB (process + worker) "
+            "| at once MB |",
             "|---|---|---|---|---|---|---|---|",
             *rows,
             *stages,

@@ -156,7 +156,8 @@ with tempfile.TemporaryDirectory() as folder:
         out = {"seconds": time.perf_counter() - start, "bake_cpu_s": time.process_time() - cpu,
                "worker_cpu_s": stats["seconds"].get("worker_cpu", []), "write_s": stats["seconds"]["write"],
                "peak_rss_mb": (_hwm_mb() or stats["peak_rss_mb"] or 0.0) + stats["workers_peak_rss_mb"],
-               "points": stats["points"], "workers": stats["workers"], "grid_mb": stats["grid_memory_mb"]}
+               "points": stats["points"], "workers": stats["workers"], "grid_mb": stats["grid_capacity_mb"],
+               "grid_used_mb": stats["grid_used_mb"]}
     except GridMemoryError as error:
         out = {"refused": str(error), "seconds": time.perf_counter() - start}
 out["memory_limit_mb"] = limit

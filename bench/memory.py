@@ -5,7 +5,8 @@ Each bake runs in a fresh Python process (``physics.bake.bake`` with the .vdb wr
 workers), so its peak resident set size (``ru_maxrss``, the bake process's own) is its own. The
 camera rows use the camera's own voxels as *Voxel Size from Camera* makes them (field-aligned,
 :data:`physics.camera.DEFAULT_ALONG_FIELD` times longer along B). Prints a table: bake, voxel edge, beams,
-emission points, blocks, grid pool MB, peak RSS MB, seconds. The issue's bar: the largest preset
+emission points, blocks, grid MB in use and the pool's capacity (``physics.bake.grid_memory_mb``), peak
+RSS MB, seconds. The issue's bar: the largest preset
 at final quality bakes within 2 GB peak RSS. Camera-derived voxels for wide frames can need far
 more; past :data:`physics.voxels.DEFAULT_MEMORY_LIMIT_MB` of grids the bake is refused, and the
 row says so.
@@ -40,7 +41,7 @@ with tempfile.TemporaryDirectory() as folder:
         raise SystemExit(0)
     seconds = time.perf_counter() - t
 print(json.dumps({"voxel": stats["voxel_size_m"], "along_field": p.grid.along_field or 1.0, "beams": stats["beams"], "points": stats["points"],
-                  "blocks": stats["blocks"], "pool_mb": stats["grid_memory_mb"], "rss_mb": stats["peak_rss_mb"],
+                  "blocks": stats["blocks"], "pool_mb": stats["grid_capacity_mb"], "used_mb": stats["grid_used_mb"], "rss_mb": stats["peak_rss_mb"],
                   "seconds": seconds}))
 """
 
@@ -69,7 +70,7 @@ def main(argv=None) -> int:
     from physics.voxels import DEFAULT_MEMORY_LIMIT_MB
 
     print(
-        f"{'bake':34s} {'voxel m':>8s} {'beams':>7s} {'points':>10s} {'blocks':>8s} {'pool MB':>8s} "
+        f"{'bake':34s} {'voxel m':>8s} {'beams':>7s} {'points':>10s} {'blocks':>8s} {'used MB':>8s} {'pool MB':>8s} "
         f"{'RSS MB':>8s} {'seconds':>8s}"
     )
     worst = ("", 0.0)
@@ -85,7 +86,7 @@ def main(argv=None) -> int:
             return
         print(
             f"{label:34s} {row['voxel']:8.0f} {row['beams']:7d} {row['points']:10d} {row['blocks']:8d} "
-            f"{row['pool_mb']:8.1f} {row['rss_mb']:8.0f} {row['seconds']:8.2f}",
+            f"{row.get('used_mb', float('nan')):8.1f} {row['pool_mb']:8.1f} {row['rss_mb']:8.0f} {row['seconds']:8.2f}",
             flush=True,
         )
 

@@ -33,7 +33,7 @@ from .constants import GRID_NAMES
 from .params import AuroraParams
 from .resolve import resolve
 from .spread import SPREAD_THRESHOLD, SpreadTable
-from .voxels import DEFAULT_MEMORY_LIMIT_MB, SparseGrids, field_aligned_frame
+from .voxels import BLOCK_VOXELS, DEFAULT_MEMORY_LIMIT_MB, SparseGrids, field_aligned_frame
 
 if TYPE_CHECKING:  # annotations only
     from .camera import View
@@ -46,6 +46,7 @@ __all__ = [
     "FALLBACK_RUNGS",
     "FIT_MEMORY_LIMIT_MB",
     "GRID_FORMAT_VERSION",
+    "grid_memory_mb",
     "SPREAD_THRESHOLD",
 ]
 
@@ -272,8 +273,10 @@ def bake(
         ``photons_per_s`` (dicts by grid name, before pruning); ``pruned_light_fraction``
         (share of each line's light left out of the file by :data:`PRUNE_LIGHT_FRACTION`); ``peak_column_kR`` (brightest vertical
         column per grid, kR); ``seconds`` (``simulate``, ``emission``, ``voxelize``,
-        ``write``, ``total``); ``blocks``; ``grid_memory_mb``; ``peak_rss_mb`` (``None``
-        where unavailable).
+        ``write``, ``total``); ``blocks``; ``grid_used_mb`` (the one-line blocks in use and the
+        key tables: what the grids hold) and ``grid_capacity_mb`` (the block pool as allocated,
+        grown ahead of use, and the tables: what the process holds for them; see
+        :func:`grid_memory_mb`); ``peak_rss_mb`` (``None`` where unavailable).
 
     Raises
     ------
@@ -341,12 +344,21 @@ def bake(
         "photons_per_s": {name: float(photons[i]) for i, name in enumerate(GRID_NAMES)},
         "peak_column_kR": {name: float(peak_kr[i]) for i, name in enumerate(GRID_NAMES)},
         "seconds": seconds,
-        "grid_memory_mb": grids.nbytes / 1e6,
+        **grid_memory_mb(grids),
         "pruned_light_fraction": {name: float(pruned[i]) for i, name in enumerate(GRID_NAMES)},
         "peak_rss_mb": peak_rss_mb(),
         "workers": info["workers"],
         "workers_peak_rss_mb": info["workers_peak_rss_mb"],
     }
+
+
+def grid_memory_mb(grids: SparseGrids) -> dict[str, float]:
+    """What the grids take, MB: ``grid_used_mb``, the pool's blocks in use (the shared zero block
+    included) and the key tables, and ``grid_capacity_mb``, the pool as allocated (it grows ahead
+    of use, :meth:`~physics.voxels.SparseGrids.reserve`) and the tables."""
+    tables = grids.keys.nbytes + grids.slots.nbytes
+    used = grids.pool_rows * BLOCK_VOXELS * grids.dtype.itemsize + tables
+    return {"grid_used_mb": used / 1e6, "grid_capacity_mb": grids.nbytes / 1e6}
 
 
 def bake_fitting(

@@ -295,7 +295,7 @@ def test_grids_beyond_the_memory_limit_stop_the_bake_with_a_message_and_touch_no
         bake(params, target, memory_limit_mb=0.1)  # 0.1 MB: 16 blocks of 3 lines
     assert target.read_bytes() == b"previous bake"
     stats = bake(params, target, memory_limit_mb=None)
-    assert stats["grid_memory_mb"] > 0.1
+    assert 0.1 < stats["grid_used_mb"] <= stats["grid_capacity_mb"]
 
 
 def test_sparse_grids_memory_limit_caps_the_pool_and_is_validated():
@@ -311,3 +311,18 @@ def test_sparse_grids_memory_limit_caps_the_pool_and_is_validated():
     for bad in (0.0, -1.0, float("nan")):
         with pytest.raises(ValueError, match="memory_limit_mb"):
             SparseGrids(100.0, memory_limit_mb=bad)
+
+
+def test_grid_memory_counts_the_blocks_in_use_apart_from_the_pools_capacity():
+    from physics.bake import grid_memory_mb
+    from physics.voxels import SparseGrids
+
+    g = SparseGrids(100.0)
+    assert grid_memory_mb(g) == {"grid_used_mb": 0.0, "grid_capacity_mb": 0.0}
+    far = np.column_stack([np.arange(10) * 1000.0, np.zeros(10), np.full(10, 100e3)])  # 10 blocks, 800 m apart
+    g.add(far, np.ones((10, 3)), deposit="nearest")
+    # 10 positions x 3 lines and the zero block, 512 float32 voxels each; keys (int64) and slots (10 x 3 int64)
+    used = (10 * 3 + 1) * 512 * 4 + 10 * 8 + 10 * 3 * 8
+    memory = grid_memory_mb(g)
+    assert memory["grid_used_mb"] == pytest.approx(used / 1e6, rel=1e-12)
+    assert memory["grid_capacity_mb"] == pytest.approx(g.nbytes / 1e6) and g.nbytes > used  # grown ahead of use
