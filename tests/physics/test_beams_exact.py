@@ -16,7 +16,18 @@ import warnings
 import numpy as np
 import pytest
 
-from physics.beams import NODES_PER_STEP, _ExpectedPower, nodes_per_step, plan, simulate, step_from_energy
+from physics.beams import (
+    BLOCK_POINTS,
+    MAX_NODES_PER_STEP,
+    NODES_PER_STEP,
+    SAMPLE_NOISE,
+    TARGET_BEAM_NOISE,
+    _ExpectedPower,
+    nodes_per_step,
+    plan,
+    simulate,
+    step_from_energy,
+)
 from physics.params import AuroraParams, BeamParams, FieldParams, GridParams, SheetParams
 
 
@@ -71,14 +82,19 @@ def test_nodes_follow_the_beam_spread_against_the_voxel(voxel_ratio, nodes):
     assert nodes_per_step(L, dt, alpha, sigma / voxel_ratio) == nodes
 
 
-def _walk(literal, voxel_m=128.0, seed=5, **beams):
-    """A 40 km sheet of 1 km thickness at 200 km (dt = 1/100 keeps the walks short), its plan and
-    its points, each beam's points in walk order."""
+def _params(literal, voxel_m=128.0, seed=5, **beams):
+    """A 40 km sheet of 1 km thickness at 200 km, 80 start points 500 m apart (dt = 1/100 keeps the
+    walks short)."""
     sheet = SheetParams(
         points_km=((-20.0, 200.0), (20.0, 200.0)), wavelength_km=20.0, points_per_wave=20, layers=0, thickness_km=1.0
     )
     bp = BeamParams(literal=literal, depth_noise_km=0.0, dt=0.01, **beams)
-    p = AuroraParams(seed=seed, sheets=(sheet,), beams=bp, grid=GridParams(voxel_size_m=voxel_m))
+    return AuroraParams(seed=seed, sheets=(sheet,), beams=bp, grid=GridParams(voxel_size_m=voxel_m))
+
+
+def _walk(literal, voxel_m=128.0, seed=5, **beams):
+    """:func:`_params`' plan and its points, each beam's points in walk order."""
+    p = _params(literal, voxel_m, seed, **beams)
     d, plans = plan(p)
     chunks = list(simulate(p))
     cat = {f: np.concatenate([getattr(c, f) for c in chunks]) for f in ("position", "beam_id", "t", "power")}
@@ -86,7 +102,8 @@ def _walk(literal, voxel_m=128.0, seed=5, **beams):
     return d, plans[0], {f: v[order] for f, v in cat.items()}
 
 
-@pytest.mark.parametrize("voxel_m, nodes", [(2000.0, 1), (1000.0, 2), (128.0, 4)])
+# 128 m: the beams 500 m apart are sparse for the voxel (sigma ~ 3 voxels): the rule gives 56.
+@pytest.mark.parametrize("voxel_m, nodes", [(2000.0, 1), (1000.0, 2), (128.0, 56)])
 @pytest.mark.parametrize("dl", [0.0, 1.0])
 def test_expected_walk_gives_every_beam_its_power_whatever_its_nodes(voxel_m, nodes, dl):
     _, sp, cat = _walk(False, voxel_m=voxel_m, path_variation=dl)
@@ -109,8 +126,17 @@ def test_expected_walk_nodes_lie_at_the_integral_of_cos_theta_along_the_field():
     assert np.abs(s - expect).max() < 3e-7 * sp.L.max()
 
 
+@pytest.fixture
+def four_nodes(monkeypatch):
+    """The expected walk at 4 nodes a step (two pairs), whatever the beams' spacing asks of
+    nodes_per_step: these tests check where the nodes go, not how many there are."""
+    import physics.beams
+
+    monkeypatch.setattr(physics.beams, "nodes_per_step", lambda *args: 4)
+
+
 @pytest.mark.parametrize("da", [0.0, 3.0])
-def test_expected_walk_spreads_each_step_as_the_literal_walk_does(da):
+def test_expected_walk_spreads_each_step_as_the_literal_walk_does(da, four_nodes):
     # A node of step k sits sigma_k z off the beam's axis, z a standard 2D normal and sigma_k^2 half
     # the sum of the steps' squared lateral lengths, so E|offset|^2 = sum_j E[(L dt xi sin theta_j)^2]
     # = (L dt)^2 / 3 sum_j sin^2(alpha - t_j da), the literal walk's law (test_beams.py), t_j ~ j dt / 2.
@@ -226,7 +252,7 @@ def test_the_step_is_capped_at_the_whole_path():
     assert step_from_energy(0.05) == pytest.approx(2 / 3)
 
 
-def test_expected_walk_offsets_follow_the_shifted_r2_lattice():
+def test_expected_walk_offsets_follow_the_shifted_r2_lattice(four_nodes):
     # Pair p of a beam's nodes sits at +-sigma z_p, z_p = R_p e^{i psi_p}, (psi_p / 2 pi, F(R_p)) the
     # p-th point of the R2 lattice shifted by the beam's own uniform (u, v) (module Notes): one pair
     # on, the azimuth turns by 2 pi / rho (to the 4096 directions' resolution); the start azimuth is
@@ -814,11 +840,16 @@ def _expected_walk_by_hand(p):
     return sp, {f: np.concatenate(v) for f, v in out.items()}
 
 
-@pytest.mark.parametrize("voxel_m, nodes", [(128.0, 4), (3000.0, 2), (10000.0, 1)])
-def test_expected_walk_is_its_definition_step_by_step(voxel_m, nodes):
+@pytest.mark.parametrize("voxel_m, nodes", [(128.0, 4), (128.0, 6), (128.0, 8), (3000.0, 2), (10000.0, 1)])
+def test_expected_walk_is_its_definition_step_by_step(voxel_m, nodes, monkeypatch):
     # As the literal walk's test: a 10-degree loss cone losing 5 degrees, dt = 1/100 (2-3 rounds),
-    # every node count. Tolerances: t and positions as there (float32 t, 1e-6 L); the power is
+    # every node count (forced: the sparse rule would give these 160 beams 64 nodes at 128 m, and
+    # several blocks, which the one-beam-at-a-time reference does not follow; 8 nodes take blocks of
+    # half the beams). Tolerances: t and positions as there (float32 t, 1e-6 L); the power is
     # float64 (1e-12).
+    import physics.beams
+
+    monkeypatch.setattr(physics.beams, "nodes_per_step", lambda *args: nodes)
     p = AuroraParams(
         seed=7,
         sheets=(_sheet(brightness_variation=0.5, brightness_scale_km=5.0),),
@@ -872,3 +903,49 @@ def test_collisions_are_float64_for_energies_of_any_real_dtype():
         got = collisions_from_energy(e)
         assert got.dtype == np.float64
         np.testing.assert_array_equal(got, e.astype(np.float64) / COLLISION_ENERGY_KEV)
+
+
+def test_sparse_beams_get_the_nodes_the_target_needs():
+    # N = m (v / s) / max(1, (sigma / v)^2) samples a voxel's worth of sheet; m is the least even
+    # count with N >= (c / target)^2, never under the lateral-spread rule's own, at most the cap.
+    need = (SAMPLE_NOISE / TARGET_BEAM_NOISE) ** 2
+    for L, dt, cone, voxel in (
+        (155e3, 1 / 300, 2.5, 256.0),
+        (155e3, 1 / 180, 1.5, 128.0),
+        (103e3, 1 / 240, 2.0, 215.0),
+    ):
+        sigma = L * math.sin(math.radians(cone)) * math.sqrt(dt / 3.0)
+        area = max(1.0, (sigma / voxel) ** 2)
+        base = nodes_per_step(L, dt, cone, voxel)
+        previous = base
+        for spacing in (10.0, 100.0, 250.0, 500.0, 1000.0, 1446.0, 3000.0, 1e5):
+            m = nodes_per_step(L, dt, cone, voxel, spacing)
+            assert m % 2 == 0 and base <= m <= MAX_NODES_PER_STEP and m >= previous
+            samples = m * (voxel / spacing) / area
+            assert samples >= need or m == MAX_NODES_PER_STEP
+            if m > base:  # the least such even count
+                assert (m - 2) * (voxel / spacing) / area < need
+            previous = m
+        assert nodes_per_step(L, dt, cone, voxel, 1.0) == base  # dense beams: the lateral rule alone
+        assert nodes_per_step(L, dt, cone, voxel, 1e9) == MAX_NODES_PER_STEP
+    # sigma under a quarter voxel: one point per step however far apart the beams
+    assert nodes_per_step(155e3, 1 / 300, 2.5, 4000.0, 1e6) == 1
+    assert nodes_per_step(155e3, 1 / 300, 0.0, 10.0, 1e6) == 1
+
+
+def test_plan_takes_the_nodes_from_the_beams_spacing_and_keeps_blocks_bounded():
+    # One beam per start point 250 m apart along the 40 km sheet, 128 m voxels: sparse for the rule.
+    p = _params(False, per_point=1)
+    _, plans = plan(p)
+    sp = plans[0]
+    spacing = sp.geometry.length / sp.beams
+    assert sp.nodes == nodes_per_step(float(sp.L.max()), sp.dt, p.beams.loss_cone_deg, 128.0, spacing) > 4
+    # A block holds at most 4 nodes' worth of points: fewer beams per block as the nodes grow.
+    assert sp.block_beams == max(2, BLOCK_POINTS // (sp.steps_per_round * (sp.nodes // NODES_PER_STEP)))
+    # Four times the beams per point: a quarter of the spacing, fewer nodes for the same samples.
+    dense = plan(_params(False, per_point=4))[1][0]
+    assert dense.nodes < sp.nodes and dense.nodes == nodes_per_step(
+        float(dense.L.max()), dense.dt, p.beams.loss_cone_deg, 128.0, spacing / 4.0
+    )
+    # The literal walk makes one point per deflection whatever the spacing.
+    assert plan(_params(True, per_point=1))[1][0].nodes == 1
