@@ -72,6 +72,7 @@ from physics.voxels import DEFAULT_MEMORY_LIMIT_MB  # noqa: E402
 CAMERA_M = (0.0, 0.0, 2.0)
 LENS_MM, SENSOR_MM = 16.0, 36.0
 WIDTH, HEIGHT = 960, 540
+WIDTH_DEFAULT = WIDTH  # the make render frame's (bench/noise_sources.py --width changes WIDTH)
 PITCH_DEG = {"corona": 80.0}
 """Camera pitch per preset (default 24°, the default scene's)."""
 MARGIN_M = 30e3

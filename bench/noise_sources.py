@@ -153,6 +153,28 @@ def write_doc(data: dict) -> None:
 
 CAMERA_MARK_BEGIN, CAMERA_MARK_END = "<!-- noise-camera:begin -->", "<!-- noise-camera:end -->"
 CAMERA_RESULT = REPO / "bench" / "results" / "noise_camera.json"
+CAMERA_WIDTHS = (960, 1920)
+"""Frame widths of ``--write-camera`` records: the ``make render`` frame's, and full HD (``--width``)."""
+
+
+def camera_names(width: int) -> tuple[str, str, str, Path]:
+    """The markers, result name and path of the ``--write-camera`` record at frame ``width``."""
+    if width == converge.WIDTH_DEFAULT:
+        return CAMERA_MARK_BEGIN, CAMERA_MARK_END, "noise_camera", CAMERA_RESULT
+    name = f"noise_camera_{width}"
+    return (
+        f"<!-- noise-camera-{width}:begin -->",
+        f"<!-- noise-camera-{width}:end -->",
+        name,
+        CAMERA_RESULT.with_name(name + ".json"),
+    )
+
+
+def set_width(width: int) -> None:
+    """The converge bench's frame (and tile pixels) at ``width`` × 9/16 (its camera voxel follows)."""
+    converge.WIDTH, converge.HEIGHT = width, width * 9 // 16
+
+
 CAMERA_PRESETS = ("folded_curtain", "rayed_arc", "corona")
 FORCED_NODES = (4, 8, 16, 32)
 CAMERA_PER_POINT = (1, 2, 4)
@@ -208,13 +230,24 @@ def lateral_sigma_m(params) -> float:
 def camera_markdown(data: dict) -> str:
     load = data["machine"].get("load_average_1min")
     f = data["figures"]
+    width = f.get("width", converge.WIDTH_DEFAULT)
+    begin, end, name, _ = camera_names(width)
+    if width == converge.WIDTH_DEFAULT:
+        title, command, frame = "", "", "the `make render` frame"
+    else:
+        title, command, frame = (
+            f" ({width}×{width * 9 // 16})",
+            f" --width {width}",
+            f"a {width}×{width * 9 // 16} frame (the `make render` camera's lens)",
+        )
     lines = [
-        CAMERA_MARK_BEGIN,
-        "## Beam noise at each preset's camera default: nodes per step and beams per point",
+        begin,
+        f"## Beam noise at each preset's camera default{title}: nodes per step and beams per point",
         "",
-        f"Regenerate with `python bench/noise_sources.py --write-camera` ({data['date']}, load {load}; results in",
-        "`bench/results/noise_camera.json`). The converge bench's beam noise (one stream's own, all sources",
-        f"varied) on each preset's {f['tile'][0]}×{f['tile'][1]} px tile of the `make render` frame, at the camera",
+        f"Regenerate with `python bench/noise_sources.py --write-camera{command}` ({data['date']}, load {load}; "
+        "results in",
+        f"`bench/results/{name}.json`). The converge bench's beam noise (one stream's own, all sources",
+        f"varied) on each preset's {f['tile'][0]}×{f['tile'][1]} px tile of {frame}, at the camera",
         "default (field-aligned voxels, 4× along B): the walk's own nodes per step (*rule*,",
         "`physics.beams.nodes_per_step`: as many as a voxel's worth of sheet needs for the 2 % target, from the",
         "lateral spread σ and the beams' spacing along the sheet), the lateral-spread rule alone (*σ rule*, the",
@@ -261,7 +294,7 @@ def camera_markdown(data: dict) -> str:
                 f"- {preset}: none measured; lowest {lowest['beam_noise']:.2%} ({lowest['nodes']} nodes × "
                 f"{lowest['per_point']} beams/point, {lowest['cpu_s'] / base['cpu_s']:.1f}× the CPU)"
             )
-    lines += ["", CAMERA_MARK_END]
+    lines += ["", end]
     return "\n".join(lines)
 
 
@@ -269,18 +302,22 @@ def write_camera_doc(data: dict) -> None:
     doc = REPO / "docs" / "performance.md"
     body = doc.read_text(encoding="utf-8")
     text = camera_markdown(data)
-    if CAMERA_MARK_BEGIN in body:
-        body = body[: body.index(CAMERA_MARK_BEGIN)] + text + body[body.index(CAMERA_MARK_END) + len(CAMERA_MARK_END) :]
-    else:  # right after the noise sources' section
-        at = body.index(MARK_END) + len(MARK_END)
+    begin, end, _, _ = camera_names(data["figures"].get("width", converge.WIDTH_DEFAULT))
+    if begin in body:
+        body = body[: body.index(begin)] + text + body[body.index(end) + len(end) :]
+    else:  # right after the section before it (the noise sources', or the narrower frame's)
+        after = MARK_END if begin == CAMERA_MARK_BEGIN else CAMERA_MARK_END
+        at = body.index(after) + len(after)
         body = body[:at] + "\n\n" + text + body[at:]
     doc.write_text(body, encoding="utf-8")
 
 
-def record_camera(presets: list[str], tile: tuple[int, int]) -> int:
-    """The levers at each preset's camera default (``--write-camera``)."""
+def record_camera(presets: list[str], tile: tuple[int, int], width: int = 960) -> int:
+    """The levers at each preset's camera default (``--write-camera``) on a frame ``width`` wide: at
+    the ``make render`` width every lever, at others the rules and the forced 4, 8 and 16 nodes."""
     import results
 
+    set_width(width)
     angle = pixel_angle_rad(converge.LENS_MM, converge.SENSOR_MM, converge.WIDTH)
     entries = {}
     for preset in presets:
@@ -296,8 +333,11 @@ def record_camera(presets: list[str], tile: tuple[int, int]) -> int:
             picture, image.cpu = tile_image(choice, params, cam, tile, footprint)
             return picture
 
-        setups = [(None, b) for b in RULE_PER_POINT] + [("sigma", b) for b in CAMERA_PER_POINT]
-        setups += [(m, 1) for m in FORCED_NODES]
+        if width == converge.WIDTH_DEFAULT:
+            setups = [(None, b) for b in RULE_PER_POINT] + [("sigma", b) for b in CAMERA_PER_POINT]
+            setups += [(m, 1) for m in FORCED_NODES]
+        else:
+            setups = [(None, 1), ("sigma", 1), *[(m, 1) for m in FORCED_NODES[:3]]]
         rows = []
         for nodes, per_point in setups:
             params = with_overrides(camera_default, {"beams.per_point": per_point})
@@ -324,8 +364,9 @@ def record_camera(presets: list[str], tile: tuple[int, int]) -> int:
             "sigma_voxels": lateral_sigma_m(camera_default) / voxel,
             "rows": rows,
         }
-    results.record("noise_camera", {"presets": presets, "tile": list(tile), "target": TARGET, "entries": entries})
-    data = json.loads(CAMERA_RESULT.read_text(encoding="utf-8"))
+    _, _, name, path = camera_names(width)
+    results.record(name, {"presets": presets, "tile": list(tile), "target": TARGET, "width": width, "entries": entries})
+    data = json.loads(path.read_text(encoding="utf-8"))
     write_camera_doc(data)
     print(camera_markdown(data))
     return 0
@@ -347,15 +388,18 @@ def main(argv=None) -> int:
         "--write-camera", action="store_true", help="the levers at each preset's camera default: JSON and docs"
     )
     parser.add_argument("--presets", default=",".join(CAMERA_PRESETS), help="presets of --write-camera")
+    parser.add_argument("--width", type=int, default=converge.WIDTH_DEFAULT, help="frame width of --write-camera")
     args = parser.parse_args(argv)
     if args.doc_only:
         write_doc(json.loads(RESULT.read_text(encoding="utf-8")))
-        if CAMERA_RESULT.exists():
-            write_camera_doc(json.loads(CAMERA_RESULT.read_text(encoding="utf-8")))
+        for width in CAMERA_WIDTHS:
+            path = camera_names(width)[3]
+            if path.exists():
+                write_camera_doc(json.loads(path.read_text(encoding="utf-8")))
         return 0
     tile = tuple(int(v) for v in args.tile.lower().split("x"))
     if args.write_camera:
-        return record_camera(args.presets.split(","), tile)
+        return record_camera(args.presets.split(","), tile, args.width)
     if args.nodes:
         forced_nodes(args.nodes).__enter__()  # for the whole run
     base = load_preset(args.preset)

@@ -949,3 +949,16 @@ def test_plan_takes_the_nodes_from_the_beams_spacing_and_keeps_blocks_bounded():
     )
     # The literal walk makes one point per deflection whatever the spacing.
     assert plan(_params(True, per_point=1))[1][0].nodes == 1
+
+
+def test_blocks_keep_two_beams_however_long_the_walks_and_many_the_nodes(monkeypatch):
+    # dt = 1e-4: first rounds of ~17 700 steps; at 16 nodes a block of 4 nodes' worth of points
+    # holds 131072 // (17 700 * 4) = 1 beam: the floor of 2 beams binds.
+    import physics.beams
+
+    monkeypatch.setattr(physics.beams, "nodes_per_step", lambda *args: 16)
+    p = _params(False)
+    p = AuroraParams(seed=p.seed, sheets=p.sheets, beams=BeamParams(depth_noise_km=0.0, dt=1e-4), grid=p.grid)
+    sp = plan(p)[1][0]
+    assert sp.nodes == 16 and sp.steps_per_round * 4 > BLOCK_POINTS // 2
+    assert sp.block_beams == 2
