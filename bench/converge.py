@@ -42,6 +42,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import contextlib  # noqa: E402
 import json  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
@@ -57,6 +58,7 @@ sys.path.insert(0, str(REPO / "bench"))
 from voxel_error import beam_noise, rgb_weights, voxel_error, with_stream  # noqa: E402
 
 from physics import bake as physics_bake  # noqa: E402
+from physics import beams as physics_beams  # noqa: E402
 from physics.camera import (  # noqa: E402
     DEFAULT_ALONG_FIELD,
     DEFAULT_PIXELS_PER_VOXEL,
@@ -203,6 +205,22 @@ FRESH_FRAMES = False
 _MEASURED: set[str] = set()
 
 
+@contextlib.contextmanager
+def lateral_rule_nodes():
+    """``physics.beams.nodes_per_step`` from the lateral spread alone (1, 2 or 4 nodes; the beams'
+    spacing ignored): for the reference bakes. At 1/6 footprint the sparse rule gives rays its 64
+    nodes, whose Gaussian tails light the whole lateral cylinder of every beam: the corona's reference
+    tile passed the 2 GB grid limit (over a million 400 m blocks). Nodes only sample each beam's
+    lateral spread (every count is unbiased), so the reference's image is the same in expectation;
+    its beam noise is removed with its two streams."""
+    original = physics_beams.nodes_per_step
+    physics_beams.nodes_per_step = lambda L, dt, cone, voxel, spacing=None: original(L, dt, cone, voxel)
+    try:
+        yield
+    finally:
+        physics_beams.nodes_per_step = original
+
+
 def study(
     preset: str,
     tile: tuple[int, int],
@@ -237,6 +255,7 @@ def study(
         "camera_voxel_m": camera_voxel,
         "camera_along_field": camera_along,
         "reference_m": reference,
+        "reference_nodes": "lateral spread",
         "tile_px": list(tile),
         "tile_direction": direction.tolist(),
         "voxel": [],
@@ -253,7 +272,8 @@ def study(
         )
         return pair
 
-    ref = images(reference, voxel_per_point)
+    with lateral_rule_nodes():
+        ref = images(reference, voxel_per_point)
     camera_pair = None
     for size, along in rows:
         pair = images(size, voxel_per_point, along)
@@ -347,7 +367,9 @@ Regenerate with `make bench-converge` (`bench/converge.py`; results in
 frame around its brightest direction (the full frame at these voxels does not fit in memory;
 the tile's bakes deposit only the light it sees). **Beam noise**: one beam stream's own relative
 L2 noise (two independent streams). **Voxel error**: systematic relative L2 difference from a
-reference of cubic voxels of 1/6 footprint, beam noise removed (± jackknife); rows with "× B"
+reference of cubic voxels of 1/6 footprint (its nodes per step from the lateral spread alone, at
+most 4: the beams' sparse rule would light > 2 GB of blocks there), beam noise removed (± jackknife);
+rows with "× B"
 are field-aligned grids (`grid.along_field`: voxels that many times longer along the magnetic
 field), the first of them the camera default (`physics.camera`, what `make render` and *Voxel
 Size from Camera* bake). **Bake s / MB**: the full frame's `physics.bake.bake` with its .vdb
@@ -360,6 +382,8 @@ machine with the load average given per preset (other sessions' work inflates th
             parts.append(f"**{r['preset']}**: not measured on a {r.get('tile', 'tile')}: {r['failed']}\n")
             continue
         when = f", {r['date']}, load {r['load_average_1min']}" if "date" in r else ""
+        if "reference_nodes" not in r:  # recorded before the reference took the lateral rule's nodes
+            when += ", the reference at the bakes' own nodes per step"
         camera = (
             f"camera default {r['camera_voxel_m']:.0f} m × {r['camera_along_field']:g} along B"
             if "camera_along_field" in r
