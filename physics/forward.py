@@ -33,6 +33,14 @@ RGB × the photographic gain, i.e. exactly the weights of the add-on's Cycles em
 An optional per-line transmittance of the atmosphere as a function of the elevation of each
 point's line of sight multiplies every point's photons before they are splatted.
 
+Exposure blur (:func:`shutter_instants`): a moving aurora is imaged at instants across the shutter
+and their images averaged, as Cycles' object motion blur averages its samples' times; the object's
+transform between Cycles' motion steps is interpolated as Cycles interpolates it
+(:func:`interpolate_motion`), and the instants are as many as the image motion needs: one, at the
+middle of the exposure, when no lit voxel moves :data:`MOTION_STEP_PX` over the shutter (a real-time
+frame of a drifting arc moves a tenth of that), else instants that far apart, at most
+:data:`MOTION_SAMPLES_MAX`.
+
 Work is split in chunks of lit voxels over worker processes (:func:`render_rayleigh`,
 ``workers``: the bake's own, :func:`physics.parallel.map_ordered`, kept alive between renders);
 each chunk returns only the image rows it touched, the chunks are summed in their submission order
@@ -63,7 +71,18 @@ import numpy.typing as npt
 
 from .voxels import BLOCK_SIZE, SparseGrids
 
-__all__ = ["PROJECTIONS", "LayerCamera", "LayerCancelled", "layer_rgb", "line_weights", "render_rayleigh", "total_flux"]
+__all__ = [
+    "PROJECTIONS",
+    "LayerCamera",
+    "LayerCancelled",
+    "image_motion_px",
+    "interpolate_motion",
+    "layer_rgb",
+    "line_weights",
+    "render_rayleigh",
+    "shutter_instants",
+    "total_flux",
+]
 
 PROJECTIONS: tuple[str, ...] = ("PERSPECTIVE", "FISHEYE_EQUISOLID")
 """Cameras the layer can image (Blender ``Camera.type = 'PERSP'``; ``'PANO'`` with
@@ -912,6 +931,169 @@ def render_rayleigh(
     check_cancel()
     omega = camera.pixel_solid_angle()
     return out / (omega[:, :, None] * _RAYLEIGH)
+
+
+# -- exposure (motion) blur ----------------------------------------------------------------------
+
+MOTION_STEP_PX: float = 0.25
+"""Most image motion (pixels) of any lit voxel between successive shutter instants the layer averages
+(:func:`shutter_instants`); a shutter over which no lit voxel moves more than this is imaged at its
+middle instant alone. The error against the continuous smear grows about as the square of the
+spacing s (each instant stands for a stretch s long, whose own blur it lacks): one instant, against
+32, measured 1.2 % relative L2 for motion of ¼ px and 3.2 % for ½ px on a cloud of voxels 7×
+smaller than a pixel (detail at the pixel scale, the worst case), 0.10 % and 0.32 % on voxels of a
+pixel; two instants over ½ px (s = ¼ px) 0.78 % and 0.08 % (tests/physics/test_forward_motion.py).
+So a quarter of a pixel, not half: one instant then costs at most about 1 %."""
+
+MOTION_SAMPLES_MAX: int = 16
+"""Most shutter instants per frame (each costs a frame's splat, so 16 of them cost 16 frames): a
+shutter over which a voxel moves more than 4 px (16 × :data:`MOTION_STEP_PX`) is averaged over 16
+instants spaced more than a quarter pixel apart (the time-lapse default's 8 s exposure of an arc
+drifting 2.5 km/s: 15 px at 480×270, instants 0.94 px apart)."""
+
+MOTION_PROBE_VOXELS: int = 4096
+"""Lit voxels (every n-th of them) whose image paths measure the motion (:func:`image_motion_px`)."""
+
+
+def _rotation_quaternion(r: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method: the largest term first)."""
+    trace = float(np.trace(r))
+    diagonal = np.diag(r)
+    if trace >= float(diagonal.max()):
+        w = 0.5 * math.sqrt(max(1.0 + trace, 0.0))
+        q = np.array([w, (r[2, 1] - r[1, 2]) / (4 * w), (r[0, 2] - r[2, 0]) / (4 * w), (r[1, 0] - r[0, 1]) / (4 * w)])
+    else:
+        i = int(np.argmax(diagonal))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        v = 0.5 * math.sqrt(max(1.0 + r[i, i] - r[j, j] - r[k, k], 0.0))
+        q = np.empty(4)
+        q[0] = (r[k, j] - r[j, k]) / (4 * v)
+        q[1 + i] = v
+        q[1 + j] = (r[j, i] + r[i, j]) / (4 * v)
+        q[1 + k] = (r[k, i] + r[i, k]) / (4 * v)
+    return q / np.linalg.norm(q)
+
+
+def _quaternion_rotation(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = q / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def _decompose(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(translation, rotation quaternion, stretch) with linear part = rotation × stretch: Cycles'
+    ``transform_decompose`` (the polar decomposition; a mirror keeps −R, so the rotation is proper)."""
+    linear = matrix[:3, :3]
+    u, _, vt = np.linalg.svd(linear)
+    rotation = u @ vt  # the orthogonal polar factor, which Cycles' iteration converges to
+    if np.linalg.det(rotation) < 0.0:
+        rotation = -rotation
+    return matrix[:3, 3].copy(), _rotation_quaternion(rotation), rotation.T @ linear
+
+
+def _motion_steps(steps: Iterable[npt.ArrayLike]) -> list[np.ndarray]:
+    out = [np.asarray(m, dtype=np.float64).reshape(4, 4) for m in steps]
+    if not out:
+        raise ValueError("motion steps: at least one 4×4 world matrix is needed")
+    for m in out:
+        if not np.all(np.isfinite(m)) or abs(np.linalg.det(m[:3, :3])) < 1e-12:
+            raise ValueError("motion steps must be finite, invertible 4×4 affine matrices")
+    return out
+
+
+def interpolate_motion(steps: Iterable[npt.ArrayLike], time: float) -> np.ndarray:
+    """World matrix at ``time`` (0 the shutter's opening, 1 its closing) between motion steps.
+
+    ``steps``: the object's world matrices at equally spaced instants from the opening to the
+    closing, as Cycles samples them for object motion blur (``2^steps + 1`` of them, ``steps`` the
+    object's Cycles *Motion Steps*: 3 by default). Between two steps the matrix is interpolated as
+    Cycles does (``transform_motion_array_interpolate``): translation and stretch linearly, the
+    rotation by slerp, its quaternions' signs matched along the steps; so the layer's object is
+    where Cycles draws it at every instant, not only at the steps.
+    """
+    mats = _motion_steps(steps)
+    if not (math.isfinite(time) and 0.0 <= time <= 1.0):
+        raise ValueError(f"time = {time!r} is out of range; valid range [0, 1] (the shutter)")
+    if len(mats) == 1:
+        return mats[0].copy()
+    parts = [_decompose(m) for m in mats]
+    for i in range(1, len(parts)):  # the shortest way round: q and −q are the same rotation
+        if float(parts[i][1] @ parts[i - 1][1]) < 0.0:
+            parts[i] = (parts[i][0], -parts[i][1], parts[i][2])
+    last = len(mats) - 1
+    step = min(int(time * last), last - 1)
+    f = time * last - step
+    (ta, qa, sa), (tb, qb, sb) = parts[step], parts[step + 1]
+    cos = float(np.clip(qa @ qb, -1.0, 1.0))
+    if cos > 0.9995:  # nearly equal: Cycles' normalised lerp
+        q = (1.0 - f) * qa + f * qb
+    else:
+        angle = math.acos(cos)
+        q = (math.sin((1.0 - f) * angle) * qa + math.sin(f * angle) * qb) / math.sin(angle)
+    out = np.eye(4)
+    out[:3, :3] = _quaternion_rotation(q) @ ((1.0 - f) * sa + f * sb)
+    out[:3, 3] = (1.0 - f) * ta + f * tb
+    return out
+
+
+def _probe_centres(grids: SparseGrids | tuple, count: int) -> np.ndarray:
+    """Every n-th lit voxel centre (grid metres), about ``count`` of them."""
+    stride = max(1, _grid_shape(grids)[2] // max(1, count))
+    if isinstance(grids, tuple):
+        return np.asarray(grids[1], dtype=np.float64)[::stride]
+    picked = [centres[::stride] for centres, _ in _lit_voxels(grids)]
+    return np.concatenate(picked) if picked else np.zeros((0, 3))
+
+
+def image_motion_px(
+    grids: SparseGrids | tuple, camera: LayerCamera, steps: Iterable[npt.ArrayLike], *, probe: int | None = None
+) -> float:
+    """The longest image path (pixels) of a lit voxel over the shutter: :data:`MOTION_PROBE_VOXELS`
+    of them (every n-th) carried through :func:`interpolate_motion` at four instants per step and
+    projected by ``camera``, counting the voxels in front of the camera throughout and inside the
+    image at some instant (0 when none is)."""
+    mats = _motion_steps(steps)
+    centres = _probe_centres(grids, MOTION_PROBE_VOXELS if probe is None else int(probe))
+    if len(mats) == 1 or centres.shape[0] == 0:
+        return 0.0
+    path = np.zeros(centres.shape[0])
+    ahead = np.ones(centres.shape[0], dtype=bool)
+    seen = np.zeros(centres.shape[0], dtype=bool)
+    previous = None
+    for t in np.linspace(0.0, 1.0, 4 * (len(mats) - 1) + 1):
+        m = interpolate_motion(mats, float(t))
+        px, py, _, visible = camera.project(np.einsum("nj,kj->nk", centres, m[:3, :3]) + m[:3, 3])
+        ahead &= visible
+        seen |= visible & (px >= 0.0) & (px <= camera.width) & (py >= 0.0) & (py <= camera.height)
+        if previous is not None:
+            path += np.hypot(px - previous[0], py - previous[1])
+        previous = px, py
+    return float(np.max(path[ahead & seen], initial=0.0))
+
+
+def shutter_instants(
+    grids: SparseGrids | tuple, camera: LayerCamera, steps: Iterable[npt.ArrayLike]
+) -> list[np.ndarray]:
+    """World matrices at the instants whose images the layer averages for the exposure's motion blur.
+
+    One matrix (no motion, or a single step) is returned as it is. Otherwise the lit voxels' image
+    motion d (:func:`image_motion_px`) sets the count: d ≤ :data:`MOTION_STEP_PX` takes the
+    shutter's middle instant alone (every voxel is then within d/2 of where it is at any instant of
+    the exposure), more takes n = ⌈d / MOTION_STEP_PX⌉ instants (at most
+    :data:`MOTION_SAMPLES_MAX`) at the middles of n equal parts of the shutter, so successive ones
+    are at most that far apart in the image. ``steps`` as in :func:`interpolate_motion`.
+    """
+    mats = _motion_steps(steps)
+    if all(np.array_equal(m, mats[0]) for m in mats[1:]):
+        return [mats[0]]
+    moved = image_motion_px(grids, camera, mats)
+    n = 1 if moved <= MOTION_STEP_PX else min(MOTION_SAMPLES_MAX, math.ceil(moved / MOTION_STEP_PX))
+    return [interpolate_motion(mats, (k + 0.5) / n) for k in range(n)]
 
 
 def line_weights(line_rgb: np.ndarray, lines_angstrom: Iterable[float], exposure_gain: float) -> np.ndarray:
