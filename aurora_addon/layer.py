@@ -209,33 +209,48 @@ class LayerInputs:
                 raise FileNotFoundError(f"aurora '{obj.name}' has no baked grids at {path}; bake it first")
             self.volumes.append((obj.name, path, np.array(obj.matrix_world, dtype=np.float64)))
         self.shutter_matrices = _shutter_matrices(scene, objects)
+        self.instant_counts: list[int] = []  # per aurora, the shutter instants render_rgb averaged
 
 
-MOTION_SAMPLES: int = 9
-"""Object transforms sampled across the shutter when Cycles motion blur is on (the layer averages
-the images of the grids at these transforms, as Cycles blurs the moving volume)."""
+def motion_step_count(obj) -> int:
+    """Object transforms Cycles samples across the shutter for its motion blur: 2^steps + 1, with
+    ``steps`` the object's Cycles *Motion Steps* (``object_motion_steps`` in Cycles' Blender sync:
+    one at the middle, and the same instants for objects with more or fewer steps)."""
+    settings = getattr(obj, "cycles", None)
+    steps = max(1, int(getattr(settings, "motion_steps", 1)))
+    return (2 << (steps - 1)) + 1
 
 
 def _shutter_matrices(scene, objects) -> list[list[np.ndarray]]:
-    """Per aurora, its world matrices at :data:`MOTION_SAMPLES` instants across the shutter, or
-    just the frame's when motion blur is off or the object does not move during the exposure."""
+    """Per aurora, its world matrices at Cycles' motion steps across the shutter
+    (:func:`motion_step_count`, evenly spaced from its opening to its closing; the layer
+    interpolates between them as Cycles does, :func:`physics.forward.interpolate_motion`), or just
+    the frame's when motion blur is off (for the scene or the object) or the object does not move
+    during the exposure."""
     frame_matrices = [[np.array(obj.matrix_world, dtype=np.float64)] for obj in objects]
     render = scene.render
     if not render.use_motion_blur or not objects or render.motion_blur_shutter <= 0.0:
         return frame_matrices
     shutter = float(render.motion_blur_shutter)
+    # The shutter opens at the frame (START), closes at it (END) or is centred on it (Cycles' sync).
     start = {"START": 0.0, "END": -shutter}.get(render.motion_blur_position, -0.5 * shutter)
     frame = scene.frame_current
-    samples = [[] for _ in objects]
+    counts = [motion_step_count(obj) for obj in objects]
+    samples: list[list[np.ndarray]] = [[] for _ in objects]
     try:
-        for k in range(MOTION_SAMPLES):
-            t = frame + start + shutter * (k + 0.5) / MOTION_SAMPLES
-            scene.frame_set(math.floor(t), subframe=t - math.floor(t))
-            for index, obj in enumerate(objects):
-                samples[index].append(np.array(obj.matrix_world, dtype=np.float64))
+        for t in sorted({k / (n - 1) for n in counts for k in range(n)}):
+            time = frame + start + shutter * t
+            scene.frame_set(math.floor(time), subframe=time - math.floor(time))
+            for index, (obj, n) in enumerate(zip(objects, counts)):
+                if abs(t * (n - 1) - round(t * (n - 1))) < 1e-9:
+                    samples[index].append(np.array(obj.matrix_world, dtype=np.float64))
     finally:
         scene.frame_set(frame)
-    return [s if not all(np.allclose(m, s[0]) for m in s) else f for s, f in zip(samples, frame_matrices)]
+    blurred = [getattr(getattr(obj, "cycles", None), "use_motion_blur", True) for obj in objects]
+    return [
+        s if blur and not all(np.array_equal(m, s[0]) for m in s) else f
+        for s, f, blur in zip(samples, frame_matrices, blurred)
+    ]
 
 
 def render_rgb(inputs: LayerInputs, *, workers: int = 1, progress=None, cancel=None) -> np.ndarray:
@@ -246,6 +261,7 @@ def render_rgb(inputs: LayerInputs, *, workers: int = 1, progress=None, cancel=N
     cam = inputs.camera
     out = np.zeros((cam.height, cam.width, 3))
     n = max(1, len(inputs.volumes))
+    inputs.instant_counts = []
     for index, (name, path, _) in enumerate(inputs.volumes):
         matrices = inputs.shutter_matrices[index]
 
@@ -254,8 +270,11 @@ def render_rgb(inputs: LayerInputs, *, workers: int = 1, progress=None, cancel=N
                 progress((index + (sample + fraction) / count) / n, f"{name}: {message}")
 
         grids = _read(path)
-        count = len(matrices)
-        for sample, matrix in enumerate(matrices):
+        # As many shutter instants as the image motion needs: one when no lit voxel moves ¼ px.
+        instants = forward.shutter_instants(grids, cam, matrices)
+        inputs.instant_counts.append(len(instants))
+        count = len(instants)
+        for sample, matrix in enumerate(instants):
             if CYCLES_HALF_VOXEL_OFFSET:
                 matrix = matrix @ _translation(_half_voxel(grids))
             rayleigh = forward.render_rayleigh(
@@ -346,8 +365,13 @@ def _oiio():
     return OpenImageIO
 
 
-def write_exr(pixels: np.ndarray, path: Path) -> Path:
-    """Write linear RGB (height, width, 3), row 0 at the top, as a 32-bit float RGBA EXR, atomically.
+SHUTTER_INSTANTS_ATTRIBUTE = "aurora:shutter_instants"
+"""EXR header attribute of a layer frame: the shutter instants averaged per aurora (comma-separated)."""
+
+
+def write_exr(pixels: np.ndarray, path: Path, attributes: dict[str, str] | None = None) -> Path:
+    """Write linear RGB (height, width, 3), row 0 at the top, as a 32-bit float RGBA EXR, atomically,
+    with optional string ``attributes`` in its header.
 
     Written with OpenImageIO (bundled with Blender) so the floats go to the file as they are
     (``Image.save`` would bake a view transform into a generated image).
@@ -360,6 +384,8 @@ def write_exr(pixels: np.ndarray, path: Path) -> Path:
     try:
         spec = oiio.ImageSpec(width, height, 4, "float")
         spec.attribute("compression", "zip")
+        for name, value in (attributes or {}).items():
+            spec.attribute(name, str(value))
         out = oiio.ImageOutput.create(str(temporary))
         if out is None or not out.open(str(temporary), spec):
             raise OSError(f"cannot write {temporary}: {oiio.geterror()}")
@@ -636,7 +662,8 @@ def frame_layer(scene, frame: int, *, workers: int | None = None, progress=None,
         scene.frame_set(frame)
     inputs = LayerInputs(scene)
     pixels = render_rgb(inputs, workers=workers or workers_for(scene), progress=progress, cancel=cancel)
-    return write_exr(pixels, layer_path(scene, frame))
+    instants = ",".join(str(n) for n in inputs.instant_counts)
+    return write_exr(pixels, layer_path(scene, frame), {SHUTTER_INSTANTS_ATTRIBUTE: instants})
 
 
 def use_layer(scene, frames) -> None:

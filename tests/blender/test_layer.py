@@ -14,6 +14,7 @@ would blur edges by a further pixel).
 
 from __future__ import annotations
 
+import copy
 import importlib
 import math
 
@@ -211,27 +212,47 @@ def test_layer_quality_draft_splats_the_voxel_centres_and_final_their_footprint(
     assert draft.sum() == pytest.approx(final.sum(), rel=2e-3)
 
 
-def test_motion_blur_spreads_the_layer_as_cycles_spreads_the_volume(addon, tmp_path):
-    """A lone voxel keyframed to move 4 km east per frame, Cycles motion blur over a whole frame."""
+def make_linear(obj):
+    """Every keyframe of the object's action interpolates linearly (through its slot's channel bag:
+    5.x's layered actions have no ``action.fcurves``)."""
+    from bpy_extras import anim_utils
+
+    anim = obj.animation_data
+    for curve in anim_utils.action_get_channelbag_for_slot(anim.action, anim.action_slot).fcurves:
+        for point in curve.keyframe_points:
+            point.interpolation = "LINEAR"
+
+
+def lone_voxel_drifting(addon, tmp_path, east_m_per_frame):
+    """A lone 1 km voxel keyframed to drift east (linear keyframes), seen 45° up at frame 2 by a
+    40 px camera, Cycles motion blur on over a whole frame."""
     g = module(addon, "physics.voxels").SparseGrids(1000.0, deposit="nearest")
     g.add(np.array([[0.0, 100e3, 100e3]]), np.array([[0.0, 1e27, 0.0]]))  # 45° up: little extinction
     path = tmp_path / "one.vdb"
     module(addon, "physics.vdb").write_grids(path, g, {"seed": 0, "parameter_hash": "one", "version": 1})
     obj = module(addon, "aurora_addon.scene_build").create_aurora_object(bpy.context, path, name="One")
     obj.aurora.params_json = "{}"
-    for frame, x in ((1, -4000.0), (2, 0.0), (3, 4000.0)):
-        obj.location = (x, 0.0, 0.0)
+    for frame in (1, 2, 3):
+        obj.location = ((frame - 2) * east_m_per_frame, 0.0, 0.0)
         obj.keyframe_insert("location", frame=frame)
-    for curve in obj.animation_data.action.fcurves if hasattr(obj.animation_data.action, "fcurves") else []:
-        for point in curve.keyframe_points:
-            point.interpolation = "LINEAR"
+    make_linear(obj)
     scene = bpy.context.scene
     scene.frame_set(2)
     black_world(scene)
     aim_camera(Vector((0.0, 1.0, 1.0)), 200.0, (40, 40)).location = (0.0, 0.0, 0.0)
     scene.render.use_motion_blur = True
     scene.render.motion_blur_shutter = 1.0
-    layer = layer_pixels(addon, scene)[..., 1].sum(axis=0)
+    return obj, scene
+
+
+def test_motion_blur_spreads_the_layer_as_cycles_spreads_the_volume(addon, tmp_path):
+    """A lone voxel keyframed to move 4 km east per frame, Cycles motion blur over a whole frame."""
+    _, scene = lone_voxel_drifting(addon, tmp_path, 4000.0)
+    layer_module = module(addon, "aurora_addon.layer")
+    inputs = layer_module.LayerInputs(scene)
+    layer = layer_module.render_rgb(inputs)[..., 1].sum(axis=0)
+    # ~7 px of motion: the most instants (a quarter pixel apart would need 28).
+    assert inputs.instant_counts == [module(addon, "physics.forward").MOTION_SAMPLES_MAX]
     cycles = cycles_pixels(addon, scene, tmp_path / "blur.exr", samples=256)[..., 1].sum(axis=0)
     x = np.arange(40)
 
@@ -246,6 +267,81 @@ def test_motion_blur_spreads_the_layer_as_cycles_spreads_the_volume(addon, tmp_p
     )
     assert width_l > 1.5  # unblurred, the 1 km voxel is 0.8 px wide (σ) here: the motion dominates
     assert abs(mean_l - mean_c) < 0.15 and width_l == pytest.approx(width_c, rel=0.05)
+
+
+def test_the_shutter_is_sampled_at_cycles_motion_steps_and_interpolated_as_the_animation_moves(addon, tmp_path):
+    """Cycles samples an object's transform at 2^steps + 1 instants across the shutter and
+    interpolates between them; the layer takes the same steps and, between them, the same
+    interpolation, which for linear keyframes is where the animation puts the object."""
+    obj, scene = lone_voxel_drifting(addon, tmp_path, 4000.0)
+    layer = module(addon, "aurora_addon.layer")
+    forward = module(addon, "physics.forward")
+    obj.rotation_mode = "XYZ"
+    for frame, angle in ((1, -0.2), (3, 0.2)):
+        obj.rotation_euler = (0.0, 0.0, angle)
+        obj.keyframe_insert("rotation_euler", frame=frame)
+    make_linear(obj)
+    for steps, count in ((1, 3), (2, 5)):
+        obj.cycles.motion_steps = steps
+        assert layer.motion_step_count(obj) == count
+        matrices = layer._shutter_matrices(scene, [obj])[0]
+        assert len(matrices) == count and scene.frame_current == 2
+        for t in (0.0, 0.3, 0.5, 0.85, 1.0):
+            time = 1.5 + t  # the shutter is centred on frame 2, one frame long
+            scene.frame_set(math.floor(time), subframe=time - math.floor(time))
+            animated = np.array(obj.matrix_world)
+            scene.frame_set(2)
+            # Linear location keyframes: exact; the rotation's Euler angle is linear in time too, so
+            # slerp between the steps follows it exactly (about one axis).
+            np.testing.assert_allclose(forward.interpolate_motion(matrices, t), animated, atol=1e-3)
+    obj.cycles.use_motion_blur = False  # Cycles then draws the object where the frame puts it
+    assert len(layer._shutter_matrices(scene, [obj])[0]) == 1
+
+
+def test_a_still_aurora_under_motion_blur_is_splatted_once_and_a_slow_one_at_mid_exposure(addon, tmp_path):
+    layer = module(addon, "aurora_addon.layer")
+    forward = module(addon, "physics.forward")
+    # Still: the motion blur setting changes nothing.
+    obj, scene = lone_voxel_drifting(addon, tmp_path, 0.0)
+    inputs = layer.LayerInputs(scene)
+    still = layer.render_rgb(inputs)
+    assert inputs.instant_counts == [1]
+    scene.render.use_motion_blur = False
+    np.testing.assert_array_equal(layer.render_rgb(layer.LayerInputs(scene)), still)
+    # 40 m a frame (0.07 px of motion): one instant, the shutter's middle, within 0.1 % of the
+    # mean of 9 instants across it (the layer's rule before it counted the motion).
+    obj.animation_data_clear()
+    for frame in (1, 2, 3):
+        obj.location = ((frame - 2) * 40.0, 0.0, 0.0)
+        obj.keyframe_insert("location", frame=frame)
+    make_linear(obj)
+    scene.render.use_motion_blur = True
+    scene.render.motion_blur_position = "START"  # the shutter opens at the frame: its middle is 2.5
+    scene.frame_set(2)
+    inputs = layer.LayerInputs(scene)
+    slow = layer.render_rgb(inputs)
+    assert inputs.instant_counts == [1]
+    steps = inputs.shutter_matrices[0]
+    assert len(steps) == 3
+    nine = _mean_at(layer, inputs, [forward.interpolate_motion(steps, (k + 0.5) / 9) for k in range(9)])
+    middle = _mean_at(layer, inputs, [forward.interpolate_motion(steps, 0.5)])
+    np.testing.assert_array_equal(slow, middle)
+    error = np.linalg.norm(slow - nine) / np.linalg.norm(nine)
+    print(f"one instant against nine at 0.07 px of motion: {error:.2e}")
+    assert error < 1e-3
+    assert np.linalg.norm(still - nine) > 10 * np.linalg.norm(
+        slow - nine
+    )  # the frame's own position is not mid-exposure
+
+
+def _mean_at(layer, inputs, matrices):
+    """The mean of the layer images of ``inputs``' single aurora at each of these world matrices."""
+    images = []
+    for matrix in matrices:
+        one = copy.copy(inputs)
+        one.shutter_matrices = [[matrix]]
+        images.append(layer.render_rgb(one))
+    return sum(images) / len(images)
 
 
 def test_fisheye_corona_rays_converge_on_the_magnetic_zenith_as_in_cycles(addon, tmp_path):
