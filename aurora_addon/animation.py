@@ -252,6 +252,8 @@ def apply_sequence(obj, jobs: list) -> None:
     volume.frame_offset = first - 1
     volume.sequence_mode = "CLIP"
     volume.grids.load()
+    # Every frame's grids share the first's voxels; across B is their finest edge (along_field >= 1).
+    scene_build.set_volume_step(volume, jobs[0].params.grid.voxel_size_m)
     settings = obj.aurora
     settings.sequence_folder = scene_build.blend_relative(jobs[0].path.parent)
     settings.cache_file = volume.filepath

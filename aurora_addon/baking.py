@@ -241,6 +241,7 @@ def apply_bake(obj, aurora_params, path: Path, stats: dict | None, seconds: floa
         obj.data.is_sequence = False
         obj.aurora.sequence_status = "still bake loaded; Bake Animation plays the sequence again"
     path = load_volume(obj.data, Path(path))
+    scene_build.set_volume_step(obj.data)
     relative = scene_build.blend_relative(path)
     written = path.stat().st_size if stats is not None and path.exists() else None
     cache.record_use(path, bpy.data.filepath, size=written)

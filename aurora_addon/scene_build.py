@@ -161,14 +161,49 @@ def new_aurora_object(context, name: str = "Aurora") -> bpy.types.Object:
     volume = bpy.data.volumes.new(name)
     # VER reaches 10⁵–10⁶ photons cm⁻³ s⁻¹ in bright aurora: beyond half floats (max 65504).
     volume.render.precision = "FULL"
-    volume.render.space = "WORLD"
-    volume.render.step_size = 0.0  # automatic: from the voxel size
+    volume.render.space = "OBJECT"
+    volume.render.step_size = 0.0  # automatic until grids load: set_volume_step
     if hasattr(volume.render, "clipping"):
         volume.render.clipping = 0.0  # the grids are already sparse; keep every photon
     volume.materials.append(aurora_material(context.scene, f"{name} Emission"))
     obj = bpy.data.objects.new(name, volume)
     context.collection.objects.link(obj)
     return obj
+
+
+STEP_VOXEL_EDGES = 1.5
+"""Cycles' ray-marching step through an aurora volume, in its grids' finest voxel edges.
+
+``bench/volume_step.py`` measured it on the ``make render`` scene (camera-fitted field-aligned
+grids, 256 m across B): in the aurora's band of the frame one edge renders with the noise of
+Cycles' automatic step (7.79 % against 7.78 % at 8 samples) in 0.29 of its time, 1.5 edges with
+1.4 % more noise in 0.72 of one edge's time, the least cost at equal noise of the steps tried
+(1 to 4 edges), and the band's mean unchanged within its noise: an emission-only volume's
+estimate of the line integral stays unbiased whatever the step (each sample's random offset
+along the ray). In the foreground (snow and trees the aurora lights) the step changes neither
+the time nor the noise."""
+
+
+def volume_step_m(volume) -> float | None:
+    """The step :func:`set_volume_step` gives ``volume``: :data:`STEP_VOXEL_EDGES` times its grids'
+    shortest voxel edge, in object space (metres); None when no grid is loaded."""
+    volume.grids.load()  # the file's grid metadata (a no-op when loaded)
+    edges = [min(grid.matrix_object.to_3x3().col[axis].length for axis in range(3)) for grid in volume.grids]
+    return STEP_VOXEL_EDGES * min(edges) if edges else None
+
+
+def set_volume_step(volume, voxel_edge_m: float | None = None) -> None:
+    """Set Cycles' ray-marching step through ``volume`` from its grids (object space).
+
+    Cycles' automatic step (``step_size = 0``) is far shorter than any voxel edge on the
+    field-aligned grids (rotated to the field, 4× longer along it): ``bench/volume_step.py``
+    measured 3.5× the render time of a one-edge step at the same noise. ``voxel_edge_m``: the
+    finest voxel edge baked, for a volume sequence (Blender loads a sequence's grids per frame,
+    not when it is set up); else it is read off the loaded grids. Without either (a failed load)
+    the step stays automatic."""
+    step = STEP_VOXEL_EDGES * voxel_edge_m if voxel_edge_m is not None else volume_step_m(volume)
+    volume.render.space = "OBJECT"  # the step follows the grids when the object is scaled
+    volume.render.step_size = 0.0 if step is None else step
 
 
 def remove_aurora_object(obj) -> None:
@@ -206,6 +241,7 @@ def create_aurora_object(context, vdb_path: Path, name: str = "Aurora") -> bpy.t
     except RuntimeError:
         remove_aurora_object(obj)
         raise
+    set_volume_step(obj.data)
     return obj
 
 
@@ -225,8 +261,8 @@ def configure_cycles(scene, *, samples: int = 32, resolution=(960, 540)) -> None
     """Cycles on the CPU with settings for emission-only volumes.
 
     Ray marching (``volume_biased``, 5.x) is an order of magnitude faster than null scattering
-    on emission-only volumes at equal noise (BRIEF environment facts); the step follows the
-    voxel size (``Volume.render.step_size = 0``). No volume bounces: aurora is optically thin.
+    on emission-only volumes at equal noise (BRIEF environment facts); each aurora's step follows
+    its voxels (:func:`set_volume_step`). No volume bounces: aurora is optically thin.
     """
     scene.render.engine = "CYCLES"
     cycles = scene.cycles

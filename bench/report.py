@@ -339,6 +339,23 @@ def replace_section(text: str, section: str, begin: str = BEGIN, end: str = END,
     return f"{head}{begin}{chr(10) if newline else ''}{section}{end}{tail}"
 
 
+def upsert_section(text: str, begin: str, end: str, section: str, after: str | None = None) -> str:
+    """``text`` with ``begin``'s section (markers included) replaced by ``section``, or, where it has
+    none yet, ``section`` added after the ``after`` marker (the end of ``text`` without one).
+
+    ``section`` is the whole section without its markers; a ``begin`` without its ``end`` raises
+    ``ValueError`` (the rest of the document would be lost)."""
+    block = f"{begin}\n{section}{end}"
+    if begin in text:
+        if end not in text.split(begin, 1)[1]:
+            raise ValueError(f"{begin} has no {end} after it")
+        return replace_section(text, section, begin, end)
+    if after is not None and after in text:
+        at = text.index(after) + len(after)
+        return f"{text[:at]}\n\n{block}{text[at:]}"
+    return f"{text.rstrip()}\n\n{block}\n"
+
+
 def generated() -> dict[Path, str]:
     """Every generated file's expected text: README.md, docs/architecture.md, docs/performance.md."""
     out = {README: replace_section(README.read_text(encoding="utf-8"), readme_section())}

@@ -87,6 +87,9 @@ def test_animation_bake_plays_as_a_volume_sequence_and_resumes(addon, tmp_path):
     assert bpy.ops.aurora.bake_animation(workers=1) == {"FINISHED"}
     volume = obj.data
     assert volume.is_sequence and (volume.frame_start, volume.frame_duration, volume.frame_offset) == (1, 3, 0)
+    scene_build = module(addon, "aurora_addon.scene_build")
+    voxel = obj.aurora.to_params(obj.aurora.quality).grid.voxel_size_m  # preview: 8 km
+    assert volume.render.step_size == pytest.approx(scene_build.STEP_VOXEL_EDGES * voxel, rel=1e-5)
     folder = Path(bpy.path.abspath(obj.aurora.sequence_folder))
     files = sorted(p.name for p in folder.iterdir())
     assert files == ["aurora_0001.vdb", "aurora_0002.vdb", "aurora_0003.vdb"]

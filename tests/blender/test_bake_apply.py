@@ -151,6 +151,26 @@ def test_apply_bake_replaces_a_loaded_sequence(source_addon, tmp_path):
     assert obj.aurora.sequence_status == "still bake loaded; Bake Animation plays the sequence again"
 
 
+def test_apply_bake_sets_cycles_step_from_the_grids_finest_voxel_edge(source_addon, tmp_path):
+    # Cycles' automatic step on field-aligned grids is several times shorter than any voxel edge
+    # (bench/volume_step.py); the step is set from the grids baked, in object space.
+    scene_build = baking.scene_build
+    params = _physics(source_addon, "params")
+    obj = _aurora()
+    baking.apply_bake(obj, _params(source_addon), _bake(source_addon, tmp_path / "cubic.vdb"), None)
+    assert obj.data.render.space == "OBJECT"
+    assert obj.data.render.step_size == pytest.approx(scene_build.STEP_VOXEL_EDGES * 4000.0, rel=1e-5)
+    aligned = params.with_overrides(_params(source_addon), {"grid.along_field": 4.0})
+    path = tmp_path / "aligned.vdb"
+    _physics(source_addon, "bake").bake(aligned, path, workers=1)
+    baking.apply_bake(obj, aligned, path, None)
+    # across B, not along it (16 km) nor a diagonal of the rotated voxel
+    assert obj.data.render.step_size == pytest.approx(scene_build.STEP_VOXEL_EDGES * 4000.0, rel=1e-5)
+    # no grids (a file deleted meanwhile): Cycles' automatic step, not the last bake's
+    baking.apply_bake(obj, aligned, tmp_path / "gone.vdb", None)
+    assert obj.data.render.step_size == 0.0
+
+
 def test_apply_bake_of_a_file_gone_before_it_is_applied(source_addon, tmp_path):
     obj = _aurora()
     path = tmp_path / "aurora_gone.vdb"

@@ -72,3 +72,14 @@ def test_the_beam_noise_sections_say_what_their_results_give():
     ):
         text = markdown(json.loads(result.read_text(encoding="utf-8")))
         assert text in body, f"{result.name}: run `python bench/noise_sources.py --doc-only`"
+
+
+def test_the_volume_step_section_says_what_its_result_gives():
+    import volume_step
+
+    body = (REPO / "docs" / "performance.md").read_text(encoding="utf-8")
+    recorded = results.load("volume_step")
+    assert f"{volume_step.BEGIN}\n{volume_step.markdown(recorded)}{volume_step.END}" in body
+    changed = copy.deepcopy(recorded)
+    changed["figures"]["rows"][0]["seconds"] += 100.0
+    assert volume_step.markdown(changed) != volume_step.markdown(recorded)
