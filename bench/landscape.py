@@ -145,8 +145,8 @@ PRESET_VOXELS = False
 def scene_for(kind, size, folder):
     """One of the three scenes, built as ``scripts/render.py`` builds the default scene: the frame's
     size first, the aurora added at preview and baked at final quality with the camera's voxels,
-    the star sky for the final resolution, then the Exposure Rig. Returns the scene and the Cycles
-    settings the product left on it (:data:`PRODUCT_SETTINGS`)."""
+    the star sky for the final resolution, then the Exposure Rig. Returns the scene, the Cycles
+    settings the product left on it (:data:`PRODUCT_SETTINGS`) and its setup (:func:`setup_of`)."""
     bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
     bpy.ops.wm.save_as_mainfile(filepath=str(folder / "bench.blend"))  # one bake cache for every scene
     scene = bpy.context.scene
@@ -169,9 +169,68 @@ def scene_for(kind, size, folder):
         assert bpy.ops.aurora.add_star_sky() == {"FINISHED"}  # star disks sized for this resolution, as render.py
     assert bpy.ops.aurora.exposure_rig() == {"FINISHED"}  # the view a user sees (render.py does the same)
     product = {name: getattr(scene.cycles, name) for name in PRODUCT_SETTINGS}
+    setup = setup_of(scene)
     scene.render.image_settings.file_format = "OPEN_EXR"
     scene.render.image_settings.color_depth = "32"
-    return scene, product
+    return scene, product, setup
+
+
+CYCLES_SETUP = (
+    "samples_offset",
+    "volume_biased",
+    "volume_step_rate",
+    "volume_max_steps",
+    "volume_bounces",
+    "max_bounces",
+    "diffuse_bounces",
+    "glossy_bounces",
+    "transparent_max_bounces",
+    "use_light_tree",
+    "pixel_filter_type",
+    "filter_width",
+    "light_sampling_threshold",
+    "sample_clamp_direct",
+    "sample_clamp_indirect",
+)
+"""Scene Cycles settings that change a render's time or noise but not between a sweep's renders
+(the adaptive sampling and denoiser settings, which do, are the treatment's: :func:`treat`)."""
+
+
+def setup_of(scene) -> dict:
+    """What a sweep's renders depend on besides their samples, seed and treatment: the bake (its
+    cache file, named by the parameters' and the physics' hash; voxel size; along-B factor), the
+    volume's render settings, the scene's Cycles settings (:data:`CYCLES_SETUP`), the view, the
+    landscape and the star sky. :func:`merged` refuses to join runs whose setups differ."""
+    aurora = next(o for o in scene.objects if o.type == "VOLUME")
+    grid = aurora.aurora.to_params("FINAL").grid
+    render = aurora.data.render
+    land = scene.aurora_landscape
+    landscape = importlib.import_module(f"{MODULE}.aurora_addon.landscape")
+    stars = next((o for o in scene.objects if "aurora_star_count" in o), None)
+    return {
+        "blender": bpy.app.version_string,
+        "bake": {
+            "file": Path(bpy.path.abspath(aurora.data.filepath)).name,
+            "voxel_size_m": grid.voxel_size_m,
+            "along_field": grid.along_field,
+        },
+        "volume": {"step_size": render.step_size, "precision": render.precision, "space": render.space},
+        "cycles": {name: getattr(scene.cycles, name) for name in CYCLES_SETUP if hasattr(scene.cycles, name)},
+        "view": {
+            "transform": scene.view_settings.view_transform,
+            "look": scene.view_settings.look,
+            "exposure": scene.view_settings.exposure,
+        },
+        "landscape": {
+            "kind": land.landscape,
+            "camera": land.camera,
+            "seed": land.seed,
+            "tree_density": land.tree_density,
+            "trees": landscape.tree_count(scene),
+        },
+        "stars": int(stars["aurora_star_count"]) if stars is not None else 0,
+        "world": scene.world.name if scene.world else None,
+    }
 
 
 def treat(scene, product, treatment):
@@ -226,7 +285,7 @@ def noise_sweep(kind, size, reference_samples, sweeps, folder):
     A row is (kind, samples, seconds (mean of the two), linear error, display error, linear
     noise, display noise in levels, display noise in levels per band (:func:`band_noise`)), the
     errors None without a reference."""
-    scene, product = scene_for(kind, size, folder)
+    scene, product, setup = scene_for(kind, size, folder)
     treat(scene, product, "raw")
     extra = {}
     if reference_samples > 0:
@@ -272,13 +331,13 @@ def noise_sweep(kind, size, reference_samples, sweeps, folder):
                 flush=True,
             )
     trees = importlib.import_module(f"{MODULE}.aurora_addon.landscape").tree_count(scene)
-    return {**out, **extra, "trees": trees, "product_settings": product}
+    return {**out, **extra, "trees": trees, "product_settings": product, "setup": setup}
 
 
 def aurora_light_cost(size, folder, samples=16):
     """Render time of the aurora-only scene with the aurora visible to diffuse rays (it lights the
     snow) and with that switched off, at equal samples; and the snow's brightening."""
-    scene, product = scene_for("aurora only", size, folder)
+    scene, product, _ = scene_for("aurora only", size, folder)
     treat(scene, product, "raw")
     aurora = next(o for o in scene.objects if o.type == "VOLUME")
     lit, lit_seconds = render_speed.render(scene, samples, 3, folder / "lit.exr")
@@ -297,7 +356,8 @@ def aurora_light_cost(size, folder, samples=16):
 
 
 def forest_cost(trees, folder):
-    """Build time, tree count, Cycles peak memory (240×135, 1 sample) and process RSS growth."""
+    """Build time, tree count, Cycles' memory (240×135, 1 sample), the process's resident peak
+    during that render (above its RSS when the render starts) and its RSS growth over build and render."""
     bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
     scene = bpy.context.scene
     land = scene.aurora_landscape
@@ -313,43 +373,69 @@ def forest_cost(trees, folder):
     variant_tris = sum(len(o.data.polygons) for o in bpy.data.objects if o.name.startswith("Aurora Conifer"))
     mean_tris = variant_tris / max(1, len([o for o in bpy.data.objects if o.name.startswith("Aurora Conifer")]))
     stats = []
-    handler = lambda text: stats.append(text)  # noqa: E731
+    handler = lambda text, *_: stats.append(text)  # noqa: E731
     bpy.app.handlers.render_stats.append(handler)
     scene.render.resolution_x, scene.render.resolution_y = 240, 135
     scene.cycles.samples = 1
     scene.render.filepath = str(folder / f"trees_{trees}.png")
+    rss_at_render = rss_mb()
+    reset_peak_rss()
     start = time.perf_counter()
     bpy.ops.render.render(write_still=True)
     render_seconds = time.perf_counter() - start
+    render_peak = rss_mb("VmHWM:")
     bpy.app.handlers.render_stats.remove(handler)
-    peak = max((peak_mb(text) for text in stats), default=float("nan"))
     return {
         "requested": trees,
         "trees": count,
         "build_seconds": build_seconds,
         "render_seconds_240x135_1spp": render_seconds,
-        "cycles_peak_mb": peak,
+        "cycles_peak_mb": cycles_memory_mb(stats),
+        "render_rss_peak_growth_mb": render_peak - rss_at_render,
         "rss_growth_mb": rss_mb() - rss_before,
         "instanced_triangles": variant_tris,
         "realized_triangles": int(round(mean_tris * count)),
     }
 
 
-def rss_mb() -> float:
+def rss_mb(field: str = "VmRSS:") -> float:
+    """The process's resident memory (``VmRSS``) or its resident peak (``VmHWM``), MB (Linux)."""
     with open("/proc/self/status", encoding="ascii") as status:
         for line in status:
-            if line.startswith("VmRSS:"):
+            if line.startswith(field):
                 return int(line.split()[1]) / 1024.0
     return float("nan")
 
 
-def peak_mb(text: str) -> float:
+def reset_peak_rss() -> None:
+    """Start the process's resident peak (``VmHWM``) afresh at its present RSS (Linux: writing 5
+    to ``/proc/self/clear_refs``), so the next reading is the peak of what follows."""
+    with open("/proc/self/clear_refs", "w", encoding="ascii") as refs:
+        refs.write("5")
+
+
+def cycles_memory_mb(stats) -> float:
+    """Cycles' peak memory from a render's stats lines: its own ``Peak`` where it gives one (4.5:
+    ``Fra:1 Mem:8.57M (Peak 8.57M) | ... | Mem:0.26M, Peak:0.26M | ...``, Blender's memory first,
+    Cycles' last), else the largest ``Mem`` of the render's updates (5.3 prints only ``Mem: 12M``,
+    Cycles' memory in use at each update, so that is the peak as far as the updates see it);
+    NaN when no line gives either."""
+    for label in ("Peak", "Mem"):
+        values = [v for v in (stats_mb(text, label) for text in stats) if not math.isnan(v)]
+        if values:
+            return max(values)
+    return float("nan")
+
+
+def stats_mb(text: str, label: str = "Peak") -> float:
+    """The last ``label`` (``Peak`` or ``Mem``) figure of a Cycles stats line, MB (K, M, G); NaN if none."""
     import re
 
-    match = re.search(r"Peak[: ]+([\d.]+)\s*([MG])", text)
-    if not match:
+    found = re.findall(rf"{label}[: ]+([\d.]+)\s*([KMG])", text)
+    if not found:
         return float("nan")
-    return float(match.group(1)) * (1024.0 if match.group(2) == "G" else 1.0)
+    value, unit = found[-1]
+    return float(value) * {"K": 1.0 / 1024.0, "M": 1.0, "G": 1024.0}[unit]
 
 
 METRICS = {
@@ -701,12 +787,39 @@ def equal_error(sweeps):
     return {f"{t} {m}": ratios(sweeps, m, t) for t, m in _measures(sweeps)}
 
 
+def _differences(a, b, path=""):
+    """The key paths (``bake.voxel_size_m``) where two nested dicts differ, with both values."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        out = []
+        for key in sorted(set(a) | set(b)):
+            out += _differences(a.get(key), b.get(key), f"{path}.{key}" if path else key)
+        return out
+    return [] if a == b else [(path, a, b)]
+
+
 def merged(result, earlier):
     """``result`` with ``earlier``'s sweep rows, aurora-light and forest rows wherever ``result``
-    has none of its own; both runs must be of the same size, voxels and reference samples."""
+    has none of its own. Both runs must be of the same size, voxels and reference samples, and
+    every scene both measure must have the same setup (:func:`setup_of`: the same bake, volume and
+    Cycles settings, view, landscape and stars): rows of different bakes or scenes are not one
+    sweep. Raises ``ValueError`` naming what differs."""
     for key in ("size", "voxels", "reference_samples"):
         if list(np.atleast_1d(result[key])) != list(np.atleast_1d(earlier[key])):
             raise ValueError(f"--merge: the earlier run's {key} is {earlier[key]}, this run's {result[key]}")
+    for kind, sweep in result["sweeps"].items():
+        before = earlier["sweeps"].get(kind)
+        if before is None:
+            continue
+        if "setup" not in before or "setup" not in sweep:
+            which = "earlier" if "setup" not in before else "this"
+            raise ValueError(
+                f"--merge: the {which} run's '{kind}' scene records no setup (bake, volume and Cycles settings), "
+                "so it cannot be shown to be the same scene: rerun it with this bench/landscape.py"
+            )
+        differ = _differences(before["setup"], sweep["setup"])
+        if differ:
+            said = "; ".join(f"{key}: {a!r} earlier, {b!r} now" for key, a, b in differ)
+            raise ValueError(f"--merge: the '{kind}' scene differs from the earlier run's ({said}); not merged")
     out = dict(result)
     sweeps = {}
     for kind, sweep in result["sweeps"].items():

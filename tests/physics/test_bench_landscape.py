@@ -124,8 +124,11 @@ def test_the_section_says_the_noise_verdict_without_a_reference():
 
 
 def test_a_split_sweep_merges_raw_and_product_runs():
-    raw = {k: noise_sweep(1.0, 0.02) for k in ("aurora only", "forest")}
-    product = {k: {**noise_sweep(3.0, 0.005, (16, 32), key="product"), "rows": []} for k in ("aurora only", "forest")}
+    raw = {k: {**noise_sweep(1.0, 0.02), "setup": setup()} for k in ("aurora only", "forest")}
+    product = {
+        k: {**noise_sweep(3.0, 0.005, (16, 32), key="product"), "rows": [], "setup": setup()}
+        for k in ("aurora only", "forest")
+    }
     first = result_of(raw)
     second = result_of(product, command="python bench/landscape.py --size 96x54 --samples ''", aurora_light=None)
     joined = landscape.merged(second, first)
@@ -164,3 +167,59 @@ def test_band_noise_says_where_in_the_frame_the_noise_is():
     sweeps["forest"]["product"] = [("forest", 32, 30.0, None, None, 0.01, 0.3, [255 * v for v in bands])]
     text = landscape.section(result_of(sweeps))
     assert "| forest | 32 | product | " + "0.00 | " * 9 + f"{255 * bands[9]:.2f} |" in text
+
+
+def test_cycles_memory_is_read_from_either_versions_stats_lines():
+    # 4.5 gives Blender's memory first and Cycles' own Peak last; 5.3 gives Cycles' Mem alone.
+    blender_45 = [
+        "Fra:1 Mem:8.57M (Peak 8.57M) | Time:00:00.25 | Mem:0.26M, Peak:0.31M | Scene, ViewLayer | Sample 1/1",
+        "Fra:1 Mem:9.10M (Peak 9.90M) | Time:00:00.30 | Mem:0.20M, Peak:0.45M | Scene, ViewLayer | Finished",
+    ]
+    assert landscape.cycles_memory_mb(blender_45) == pytest.approx(0.45)
+    blender_53 = [
+        "Mem: 1M | Loading denoising kernels",
+        "Mem: 1.2G | Sample 0/1",
+        "Mem: 900M | Finished",
+        "Time: 00:00.48",
+    ]
+    assert landscape.cycles_memory_mb(blender_53) == pytest.approx(1.2 * 1024)
+    assert math.isnan(landscape.cycles_memory_mb(["Time: 00:00.48 (Saving: 00:00.18)"]))
+
+
+def setup(**changes):
+    base = {
+        "blender": "5.3.0",
+        "bake": {"file": "aurora_0123456789abcdef.vdb", "voxel_size_m": 256.0, "along_field": 4.0},
+        "volume": {"step_size": 0.0, "precision": "FULL", "space": "WORLD"},
+        "cycles": {"volume_step_rate": 1.0, "filter_width": 1.5},
+        "landscape": {"kind": "FOREST", "trees": 46876},
+        "stars": 0,
+    }
+    for path, value in changes.items():
+        group, key = path.split("__")
+        base[group] = {**base[group], key: value}
+    return base
+
+
+def test_runs_of_different_bakes_or_scenes_are_not_merged():
+    raw = {k: {**noise_sweep(1.0, 0.02), "setup": setup()} for k in ("aurora only", "forest")}
+    product = {
+        k: {**noise_sweep(3.0, 0.005, (16, 32), key="product"), "rows": [], "setup": setup()}
+        for k in ("aurora only", "forest")
+    }
+    first, second = result_of(raw), result_of(product, aurora_light=None)
+    assert landscape.merged(second, first)["sweeps"]["forest"]["rows"] == raw["forest"]["rows"]
+    other_bake = {
+        k: {**v, "setup": setup(bake__voxel_size_m=128.0, bake__file="aurora_fedcba9876543210.vdb")}
+        for k, v in product.items()
+    }
+    with pytest.raises(
+        ValueError, match=r"'aurora only' scene differs.*bake\.file.*bake\.voxel_size_m: 256\.0 earlier, 128\.0 now"
+    ):
+        landscape.merged(result_of(other_bake), first)
+    other_step = {**product, "forest": {**product["forest"], "setup": setup(volume__step_size=500.0)}}
+    with pytest.raises(ValueError, match=r"'forest' scene differs.*volume\.step_size"):
+        landscape.merged(result_of(other_step), first)
+    unrecorded = {k: {kk: vv for kk, vv in v.items() if kk != "setup"} for k, v in raw.items()}
+    with pytest.raises(ValueError, match="earlier run's 'aurora only' scene records no setup"):
+        landscape.merged(second, result_of(unrecorded))
