@@ -330,8 +330,89 @@ def noise_sweep(kind, size, reference_samples, sweeps, folder):
                 f"{row[6]:.3f} display levels",
                 flush=True,
             )
+            if treatment == "product":
+                last_product = (samples, linear, display)
+    if "product" in sweeps and sweeps["product"] and product["use_denoising"]:
+        samples, linear, display = last_product
+        treat(scene, product, "raw")
+        raw_linear, raw_display, _ = render_both(scene, samples, SEEDS[0], folder / f"{kind}_{samples}_undenoised.exr")
+        extra["denoiser"] = denoiser_change(samples, raw_linear, raw_display, linear, display, setup["stars"] > 0)
+        print(f"{kind}: the denoiser at {samples} spp: {extra['denoiser']}", flush=True)
     trees = importlib.import_module(f"{MODULE}.aurora_addon.landscape").tree_count(scene)
     return {**out, **extra, "trees": trees, "product_settings": product, "setup": setup}
+
+
+STAR_WINDOW = 2
+"""Half-width (px) of the window a star's flux is summed over: 5×5 px, the disk (``star_size_px``)
+and the pixel filter's spread; the background is the median of the ring just outside it."""
+
+
+def star_fluxes(linear, positions, half=STAR_WINDOW):
+    """Background-subtracted luminance summed over a (2·half+1)² window at each (row, column)."""
+    lum = linear @ np.array([0.2126, 0.7152, 0.0722])
+    out = []
+    for r, c in positions:
+        window = lum[r - half - 1 : r + half + 2, c - half - 1 : c + half + 2]
+        ring = np.concatenate([window[0], window[-1], window[1:-1, 0], window[1:-1, -1]])
+        out.append(float(window[1:-1, 1:-1].sum() - np.median(ring) * (2 * half + 1) ** 2))
+    return np.array(out)
+
+
+def bright_points(linear, count=100, rows=None, half=STAR_WINDOW):
+    """The ``count`` brightest local maxima of luminance over their ring's median (stars), within
+    ``rows`` (a slice; default: all rows clear of the border)."""
+    lum = linear @ np.array([0.2126, 0.7152, 0.0722])
+    h, w = lum.shape
+    lo, hi = (rows.start, rows.stop) if rows is not None else (0, h)
+    edge = half + 2
+    candidates = []
+    for r in range(max(lo, edge), min(hi, h - edge)):
+        row = lum[r, edge:-edge]
+        peak = np.nonzero(
+            (row > lum[r - 1, edge:-edge])
+            & (row >= lum[r + 1, edge:-edge])
+            & (row > lum[r, edge - 1 : -edge - 1])
+            & (row >= lum[r, edge + 1 : w - edge + 1])
+        )[0]
+        for c in peak + edge:
+            # A star's own pixel, not a noise peak on its flank: the largest of its window.
+            if row[c - edge] >= lum[r - half : r + half + 1, c - half : c + half + 1].max():
+                candidates.append((r, int(c)))
+    if not candidates:
+        return []
+    flux = star_fluxes(linear, candidates, half)
+    order = np.argsort(flux)[::-1][:count]
+    return [candidates[i] for i in order if flux[i] > 0]
+
+
+def denoiser_change(samples, raw_linear, raw_display, linear, display, stars=True):
+    """What the product's denoiser did to one render: the same seed and samples undenoised
+    (adaptive sampling stops no pixel at the product's sample counts, so the denoiser's input is
+    that raw render) against denoised. Mean display change (levels) per band, top first (a
+    brightening or darkening bias: tree silhouettes, snow); RMS change (levels: about the noise
+    taken out); and, with ``stars``, the flux of the brightest stars above the treeline (linear,
+    window sums over the ring's median), denoised over raw: median and 10th–90th percentiles, for
+    the 100 brightest and the 20 brightest."""
+    # Image rows run bottom-up: the upper 45 % of the frame is sky above every treeline.
+    top = slice(int(0.55 * raw_linear.shape[0]), raw_linear.shape[0])
+    stars = bright_points(raw_linear, 100, top) if stars else []
+    ratio = star_fluxes(linear, stars) / star_fluxes(raw_linear, stars) if stars else np.array([])
+
+    def spread(values):
+        if not len(values):
+            return None
+        return [float(np.percentile(values, q)) for q in (10, 50, 90)]
+
+    edges = np.linspace(0, display.shape[0], BANDS + 1).round().astype(int)
+    d, r = display[::-1], raw_display[::-1]
+    return {
+        "samples": samples,
+        "mean_change_levels_by_band": [float(LEVELS * (d[a:b] - r[a:b]).mean()) for a, b in zip(edges[:-1], edges[1:])],
+        "rms_change_levels": float(LEVELS * np.sqrt(np.mean((d - r) ** 2))),
+        "stars": len(stars),
+        "star_flux_ratio_p10_p50_p90": spread(ratio),
+        "brightest_20_star_flux_ratio_p10_p50_p90": spread(ratio[:20]),
+    }
 
 
 def aurora_light_cost(size, folder, samples=16):
@@ -665,7 +746,20 @@ def section(result) -> str:
             else:
                 met = "met" if span[1] <= 1.5 else "not met"
                 verdicts.append(f"{kind}, {treatment} {metric}: {span[0]:.2f}–{span[1]:.2f}× ({met})")
-    lines += ["", "Goal (forest and stars ≤ 1.5× the aurora-only time at equal noise): " + "; ".join(verdicts) + "."]
+    user = [v for v in verdicts if ", product display noise:" in v]
+    others = [v for v in verdicts if v not in user]
+    lines += [
+        "",
+        "*Equal noise*, for the goal, means equal noise in the picture the user gets: `make render`'s image, "
+        "rendered at the product's Cycles settings (adaptive sampling, denoiser) and seen through the Exposure "
+        "Rig's AgX view as an 8-bit PNG, i.e. the *product, display noise* comparison. Linear noise and the raw "
+        "sweep are diagnostics: they say where the noise comes from, not what the user sees.",
+        "",
+        "Goal (forest and stars ≤ 1.5× the aurora-only time at equal noise in the user's picture): "
+        + ("; ".join(user) if user else "not measured (no product sweep with display noise in this result)")
+        + "."
+        + (" Diagnostics: " + "; ".join(others) + "." if others else ""),
+    ]
     light = result.get("aurora_light")
     if light:
         lines += [
@@ -679,15 +773,28 @@ def section(result) -> str:
         "",
         "Forest memory and build time (Geometry-Nodes instances, never realized; render 240×135, 1 sample):",
         "",
-        "| trees | build s | render s | process RSS growth MB | triangles stored | triangles if realized |",
-        "|---|---|---|---|---|---|",
+        "| trees | build s | render s | Cycles memory MB | render's resident peak MB | process RSS growth MB "
+        "| triangles stored | triangles if realized |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for row in result["forest"]:
+        memory = row.get("cycles_peak_mb", math.nan)
+        peak = row.get("render_rss_peak_growth_mb")
         lines.append(
             f"| {row['trees']:,} | {row['build_seconds']:.2f} | {row['render_seconds_240x135_1spp']:.2f} | "
-            f"{row['rss_growth_mb']:.0f} | {row['instanced_triangles']:,} | "
-            f"{row['realized_triangles']:,} |"
+            + ("—" if math.isnan(memory) else f"{memory:.0f}")
+            + " | "
+            + ("—" if peak is None else f"+{peak:.0f}")
+            + f" | {row['rss_growth_mb']:.0f} | {row['instanced_triangles']:,} | {row['realized_triangles']:,} |"
         )
+    if result["forest"]:
+        lines += [
+            "",
+            "*Cycles memory*: the largest memory Cycles reports during the render (5.3 prints only the memory in "
+            "use at each update, 4.5 its own peak); *render's resident peak*: the process's resident high-water "
+            "mark over the render above its size when the render starts; *RSS growth*: over build and render.",
+        ]
+    lines += _denoiser(sweeps)
     lines += _equal_samples(sweeps)
     lines += _bands(sweeps)
     lines += ["", MARK_END]
@@ -750,6 +857,30 @@ def _equal_samples(sweeps):
                 f"The star sky's own share, raw at {top} samples: the default scene's linear noise is "
                 f"{d[5] / f[5]:.2f}× the forest's and its display noise {d[6] / f[6]:.2f}×.",
             ]
+    return lines
+
+
+def _denoiser(sweeps):
+    """What the product's denoiser changed, per scene that recorded it (:func:`denoiser_change`)."""
+    lines = []
+    for kind, sweep in sweeps.items():
+        change = sweep.get("denoiser")
+        if not change:
+            continue
+        bands = ", ".join(f"{v:+.2f}" for v in change["mean_change_levels_by_band"])
+        text = (
+            f"The denoiser in the {kind} scene at {change['samples']} samples (the same render undenoised, same "
+            f"seed, against denoised): it changes the picture by {change['rms_change_levels']:.2f} levels RMS (the "
+            f"noise it takes out), and its mean by band, top first: {bands} levels."
+        )
+        if change["stars"] and change["star_flux_ratio_p10_p50_p90"]:
+            p10, p50, p90 = change["star_flux_ratio_p10_p50_p90"]
+            b10, b50, b90 = change["brightest_20_star_flux_ratio_p10_p50_p90"]
+            text += (
+                f" The {change['stars']} brightest stars above the treeline keep {p50:.2f} of their flux (median; "
+                f"10th–90th percentile {p10:.2f}–{p90:.2f}), the 20 brightest {b50:.2f} ({b10:.2f}–{b90:.2f})."
+            )
+        lines += ["", text]
     return lines
 
 

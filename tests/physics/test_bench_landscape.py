@@ -223,3 +223,42 @@ def test_runs_of_different_bakes_or_scenes_are_not_merged():
     unrecorded = {k: {kk: vv for kk, vv in v.items() if kk != "setup"} for k, v in raw.items()}
     with pytest.raises(ValueError, match="earlier run's 'aurora only' scene records no setup"):
         landscape.merged(second, result_of(unrecorded))
+
+
+def sky_with_stars(shape=(60, 100), seed=3):
+    """A dim noisy sky (linear RGB, rows bottom-up) with a few stars of known flux spread over
+    a 2×2-pixel footprint, all in its upper half."""
+    rng = np.random.default_rng(seed)
+    image = np.full((*shape, 3), 0.01) + rng.normal(0.0, 2e-4, (*shape, 3))
+    stars = [((50, 20), 1.0), ((45, 60), 0.5), ((40, 80), 0.25)]
+    for (r, c), flux in stars:
+        for dr, dc, share in ((0, 0, 0.55), (1, 0, 0.2), (0, 1, 0.15), (1, 1, 0.1)):
+            image[r + dr, c + dc] += flux * share
+    return image, stars
+
+
+def test_bright_points_find_each_star_once_and_sum_its_flux():
+    image, stars = sky_with_stars()
+    found = landscape.bright_points(image, 3, slice(30, 60))
+    assert sorted(found) == sorted(position for position, _ in stars)
+    by_position = dict(zip(found, landscape.star_fluxes(image, found)))
+    for position, flux in stars:
+        assert by_position[position] == pytest.approx(flux, rel=0.01)  # luminance of a grey star = its flux
+
+
+def test_the_denoisers_change_names_the_stars_it_dims_and_the_bands_it_shifts():
+    image, stars = sky_with_stars()
+    display = np.sqrt(image)
+    dimmed = image.copy()
+    (r, c), _ = stars[0]
+    dimmed[r : r + 2, c : c + 2] = 0.01 + 0.5 * (image[r : r + 2, c : c + 2] - 0.01)  # the brightest star at half
+    shifted = display.copy()
+    shifted[:6] += 1.0 / 255  # the bottom band (rows run bottom-up) one level brighter
+    change = landscape.denoiser_change(32, image, display, dimmed, shifted)
+    assert change["stars"] == 3
+    assert min(change["brightest_20_star_flux_ratio_p10_p50_p90"]) == pytest.approx(
+        0.6, abs=0.01
+    )  # 10th pct of 0.5, 1, 1
+    assert change["mean_change_levels_by_band"][-1] == pytest.approx(1.0)
+    assert change["mean_change_levels_by_band"][:-1] == pytest.approx([0.0] * 9)
+    assert landscape.denoiser_change(32, image, display, image, display, stars=False)["stars"] == 0
