@@ -278,7 +278,7 @@ def band_noise(a, b, bands=BANDS):
     return [seed_noise(a[lo:hi], b[lo:hi]) for lo, hi in zip(edges[:-1], edges[1:])]
 
 
-def noise_sweep(kind, size, reference_samples, sweeps, folder):
+def noise_sweep(kind, size, reference_samples, sweeps, folder, denoiser_check=True):
     """References (raw, two seeds; none if ``reference_samples`` is 0) and, per treatment in
     ``sweeps`` ({treatment: sample counts}), two renders per sample count (:data:`SEEDS`).
 
@@ -332,7 +332,7 @@ def noise_sweep(kind, size, reference_samples, sweeps, folder):
             )
             if treatment == "product":
                 last_product = (samples, linear, display)
-    if "product" in sweeps and sweeps["product"] and product["use_denoising"]:
+    if denoiser_check and sweeps.get("product") and product["use_denoising"]:
         samples, linear, display = last_product
         treat(scene, product, "raw")
         raw_linear, raw_display, _ = render_both(scene, samples, SEEDS[0], folder / f"{kind}_{samples}_undenoised.exr")
@@ -1010,6 +1010,12 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--light-samples", type=int, default=8, help="samples of the aurora-light renders (0: not measured)"
     )
+    parser.add_argument(
+        "--denoiser-check",
+        default="all",
+        help="scenes whose top product render is also rendered undenoised, to measure what the denoiser "
+        "changed ('all', '' for none, or a comma list: 'aurora only,default')",
+    )
     parser.add_argument("--note", default="", help="a sentence on the conditions (e.g. a loaded machine)")
     parser.add_argument(
         "--merge",
@@ -1042,7 +1048,16 @@ def main(argv=None) -> int:
     render_speed.install()
     folder = Path(tempfile.mkdtemp(prefix="aurora-bench-landscape-"))
     kinds = ["aurora only", "forest"] + (["default"] if has_sky() else [])
-    sweeps = {kind: noise_sweep(kind, size, args.reference_samples, sweep_samples, folder) for kind in kinds}
+    checked = (
+        kinds if args.denoiser_check == "all" else [k.strip() for k in args.denoiser_check.split(",") if k.strip()]
+    )
+    if unknown := [k for k in checked if k not in kinds]:
+        parser.error(
+            f"--denoiser-check: {', '.join(unknown)} is not a scene (valid: all, or some of {', '.join(kinds)})"
+        )
+    sweeps = {
+        kind: noise_sweep(kind, size, args.reference_samples, sweep_samples, folder, kind in checked) for kind in kinds
+    }
     light = aurora_light_cost(size, folder, args.light_samples) if args.light_samples > 0 else None
     forest = [forest_cost(int(n), folder) for n in args.trees.split(",") if n.strip()]
     for row in forest:
