@@ -359,8 +359,9 @@ def star_fluxes(linear, positions, half=STAR_WINDOW):
 
 
 def bright_points(linear, count=100, rows=None, half=STAR_WINDOW):
-    """The ``count`` brightest local maxima of luminance over their ring's median (stars), within
-    ``rows`` (a slice; default: all rows clear of the border)."""
+    """The ``count`` brightest stars: local maxima of luminance that stand out of the sky around
+    them, brightest by window flux over the ring's median, within ``rows`` (a slice; default: all
+    rows clear of the border)."""
     lum = linear @ np.array([0.2126, 0.7152, 0.0722])
     h, w = lum.shape
     lo, hi = (rows.start, rows.stop) if rows is not None else (0, h)
@@ -375,8 +376,13 @@ def bright_points(linear, count=100, rows=None, half=STAR_WINDOW):
             & (row >= lum[r, edge + 1 : w - edge + 1])
         )[0]
         for c in peak + edge:
-            # A star's own pixel, not a noise peak on its flank: the largest of its window.
-            if row[c - edge] >= lum[r - half : r + half + 1, c - half : c + half + 1].max():
+            # A star's own pixel, not a noise peak on its flank (the largest of its window) nor
+            # of the sky (10 robust standard deviations of its ring above the ring's median).
+            window = lum[r - half - 1 : r + half + 2, c - half - 1 : c + half + 2]
+            ring = np.concatenate([window[0], window[-1], window[1:-1, 0], window[1:-1, -1]])
+            median = np.median(ring)
+            spread = 1.4826 * np.median(np.abs(ring - median))
+            if lum[r, c] >= window[1:-1, 1:-1].max() and lum[r, c] > median + 10.0 * spread:
                 candidates.append((r, int(c)))
     if not candidates:
         return []

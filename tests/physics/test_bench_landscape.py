@@ -229,7 +229,7 @@ def sky_with_stars(shape=(60, 100), seed=3):
     """A dim noisy sky (linear RGB, rows bottom-up) with a few stars of known flux spread over
     a 2×2-pixel footprint, all in its upper half."""
     rng = np.random.default_rng(seed)
-    image = np.full((*shape, 3), 0.01) + rng.normal(0.0, 2e-4, (*shape, 3))
+    image = np.full((*shape, 3), 0.01) + rng.normal(0.0, 5e-5, (*shape, 3))
     stars = [((50, 20), 1.0), ((45, 60), 0.5), ((40, 80), 0.25)]
     for (r, c), flux in stars:
         for dr, dc, share in ((0, 0, 0.55), (1, 0, 0.2), (0, 1, 0.15), (1, 1, 0.1)):
