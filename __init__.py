@@ -22,7 +22,7 @@ def register():
     import bpy
     from bpy.props import PointerProperty
 
-    from .aurora_addon import cache, landscape_settings, preview, properties, sky
+    from .aurora_addon import cache, landscape_settings, preview, properties, scene_build, sky
 
     register_classes, unregister_classes = bpy.utils.register_classes_factory(_classes())
     register_classes()
@@ -33,19 +33,22 @@ def register():
     bpy.types.Scene.aurora_sky = PointerProperty(type=sky.AuroraSkyProperties)
     bpy.app.handlers.load_pre.append(preview.stop_previews)
     bpy.app.handlers.load_post.append(sky.migrate_site)
+    bpy.app.handlers.load_post.append(scene_build.migrate_volume_step)
     bpy.app.handlers.save_post.append(cache.record_saved_file)
 
 
 def unregister():
     import bpy
 
-    from .aurora_addon import cache, preview, sky
+    from .aurora_addon import cache, preview, scene_build, sky
 
     preview.cancel_all()
     if cache.record_saved_file in bpy.app.handlers.save_post:
         bpy.app.handlers.save_post.remove(cache.record_saved_file)
     if sky.migrate_site in bpy.app.handlers.load_post:
         bpy.app.handlers.load_post.remove(sky.migrate_site)
+    if scene_build.migrate_volume_step in bpy.app.handlers.load_post:
+        bpy.app.handlers.load_post.remove(scene_build.migrate_volume_step)
     del bpy.types.Scene.aurora_sky
     if preview.stop_previews in bpy.app.handlers.load_pre:
         bpy.app.handlers.load_pre.remove(preview.stop_previews)

@@ -206,6 +206,20 @@ def set_volume_step(volume, voxel_edge_m: float | None = None) -> None:
     volume.render.step_size = 0.0 if step is None else step
 
 
+@bpy.app.handlers.persistent
+def migrate_volume_step(*_args) -> None:
+    """Files from before :func:`set_volume_step`: give their aurora volumes its step on load.
+
+    Their volumes kept Cycles' automatic step (0), several times slower on field-aligned grids
+    at the same noise. A still bake's step comes from its grids; a sequence (whose grids Blender
+    loads per frame) gets it at its next Bake Animation. A step the user set is kept."""
+    for obj in bpy.data.objects:
+        if obj.type != "VOLUME" or not obj.aurora.params_json or obj.data.render.step_size != 0.0:
+            continue
+        if not obj.data.is_sequence:
+            set_volume_step(obj.data)
+
+
 def remove_aurora_object(obj) -> None:
     """Remove an aurora object made by :func:`new_aurora_object`, its volume and its material."""
     volume = obj.data

@@ -171,6 +171,21 @@ def test_apply_bake_sets_cycles_step_from_the_grids_finest_voxel_edge(source_add
     assert obj.data.render.step_size == 0.0
 
 
+def test_a_file_saved_with_the_automatic_step_gets_the_grids_step_on_load(source_addon, tmp_path):
+    scene_build = baking.scene_build
+    path = _bake(source_addon, tmp_path / "old.vdb")
+    old, user, plain = _aurora("Old"), _aurora("User step"), _aurora("Plain volume", params_json="")
+    for obj in (old, user, plain):
+        baking.apply_bake(obj, _params(source_addon), path, None)
+        obj.data.render.step_size = 0.0  # as files from before set_volume_step have it
+    user.data.render.step_size = 123.0  # the user's own choice
+    _save(tmp_path / "old.blend")
+    assert bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "old.blend")) == {"FINISHED"}
+    steps = {obj.name: obj.data.render.step_size for obj in bpy.data.objects}
+    assert steps["Old"] == pytest.approx(scene_build.STEP_VOXEL_EDGES * 4000.0, rel=1e-5)
+    assert (steps["User step"], steps["Plain volume"]) == (123.0, 0.0)  # kept; not an aurora: untouched
+
+
 def test_apply_bake_of_a_file_gone_before_it_is_applied(source_addon, tmp_path):
     obj = _aurora()
     path = tmp_path / "aurora_gone.vdb"
