@@ -25,7 +25,6 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -75,23 +74,15 @@ def finest_edge_m(volume) -> float:
 
 def render_band(scene, rows: tuple[int, int], seed: int, path: Path) -> tuple[np.ndarray, float]:
     """Linear RGB of the band's pixels and the render's seconds."""
-    import bpy
+    from render_speed import render
 
     height = scene.render.resolution_y
-    render = scene.render
-    render.use_border, render.use_crop_to_border = True, True
-    render.border_min_x, render.border_max_x = 0.0, 1.0
-    render.border_min_y, render.border_max_y = (height - rows[1]) / height, (height - rows[0]) / height
-    render.image_settings.file_format = "OPEN_EXR"
-    render.filepath = str(path)
-    scene.cycles.seed = seed
-    start = time.perf_counter()
-    bpy.ops.render.render(write_still=True)
-    seconds = time.perf_counter() - start
-    image = bpy.data.images.load(str(path))
-    pixels = np.array(image.pixels[:], dtype=np.float64).reshape(image.size[1], image.size[0], 4)[..., :3]
-    bpy.data.images.remove(image)
-    return pixels, seconds
+    settings = scene.render
+    settings.use_border, settings.use_crop_to_border = True, True
+    settings.border_min_x, settings.border_max_x = 0.0, 1.0
+    settings.border_min_y, settings.border_max_y = (height - rows[1]) / height, (height - rows[0]) / height
+    settings.image_settings.file_format = "OPEN_EXR"
+    return render(scene, scene.cycles.samples, seed, path)
 
 
 def measure(blend: Path, samples: int, folder: Path) -> dict:
