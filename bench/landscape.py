@@ -287,7 +287,11 @@ def noise_sweep(kind, size, reference_samples, sweeps, folder, denoiser_check=Tr
     errors None without a reference."""
     scene, product, setup = scene_for(kind, size, folder)
     treat(scene, product, "raw")
-    extra = {}
+    # Every scene has the same camera, site and time, so the same star places (with or without stars).
+    star_positions = star_pixels(scene)
+    star_mask = star_windows_mask(star_positions, (size[1], size[0]))
+    has_stars = setup["stars"] > 0
+    extra = {"star_mask_share": float(star_mask.mean()), "stars_in_frame": len(star_positions)}
     if reference_samples > 0:
         lin_a, disp_a, ref_seconds = render_both(scene, reference_samples, 0, folder / f"{kind}_ref_a.exr")
         lin_b, disp_b, _ = render_both(scene, reference_samples, 1, folder / f"{kind}_ref_b.exr")
@@ -313,7 +317,7 @@ def noise_sweep(kind, size, reference_samples, sweeps, folder, denoiser_check=Tr
             ]
             (linear, display, seconds), (linear_b, display_b, seconds_b) = pair
             errors = (None, None)
-            if extra:
+            if reference_samples > 0:
                 errors = (render_speed.relative_rms(linear, lin_ref), render_speed.relative_rms(display, disp_ref))
             row = (
                 kind,
@@ -323,6 +327,8 @@ def noise_sweep(kind, size, reference_samples, sweeps, folder, denoiser_check=Tr
                 seed_noise(linear, linear_b) / float(np.mean(0.5 * (linear + linear_b))),
                 seed_noise(display, display_b) * LEVELS,
                 [LEVELS * v for v in band_noise(display[::-1], display_b[::-1])],  # image rows run bottom-up
+                seed_noise(display[~star_mask], display_b[~star_mask]) * LEVELS,
+                star_flux_noise(linear, linear_b, star_positions) if has_stars else None,
             )
             out[TREATMENTS[treatment]].append(row)
             print(
@@ -340,6 +346,52 @@ def noise_sweep(kind, size, reference_samples, sweeps, folder, denoiser_check=Tr
         print(f"{kind}: the denoiser at {samples} spp: {extra['denoiser']}", flush=True)
     trees = importlib.import_module(f"{MODULE}.aurora_addon.landscape").tree_count(scene)
     return {**out, **extra, "trees": trees, "product_settings": product, "setup": setup}
+
+
+STAR_MASK_RADIUS = 3
+"""Half-width (px) of the window masked around each star's place for the noise off the stars: the
+disk's 1.5 px radius (``star_size_px``) and the 1.5 px pixel filter."""
+
+
+def star_pixels(scene):
+    """(row from the bottom, column) of every catalogue star in the frame, from its apparent place
+    (:func:`sky.star_field`, the site and time of the scene) through the scene camera: where the
+    star sky draws them, whether or not this scene has one."""
+    from bpy_extras.object_utils import world_to_camera_view
+    from mathutils import Vector
+
+    sky = importlib.import_module(f"{MODULE}.aurora_addon.sky")
+    astronomy = importlib.import_module(f"{MODULE}.physics.astronomy")
+    field = sky.star_field(scene, astronomy.parse_utc(scene.aurora_sky.time_utc))
+    width, height = scene.render.resolution_x, scene.render.resolution_y
+    origin = scene.camera.matrix_world.translation
+    out = []
+    for direction in field["enu"]:
+        x, y, z = world_to_camera_view(scene, scene.camera, origin + Vector(direction.tolist()) * 1e7)
+        if z > 0 and 0 <= x < 1 and 0 <= y < 1:
+            out.append((int(y * height), int(x * width)))
+    return out
+
+
+def star_windows_mask(positions, shape, half=STAR_MASK_RADIUS):
+    """Boolean (rows bottom-up, columns): True within ``half`` px of a star's place."""
+    mask = np.zeros(shape, dtype=bool)
+    for r, c in positions:
+        mask[max(0, r - half) : r + half + 1, max(0, c - half) : c + half + 1] = True
+    return mask
+
+
+def star_flux_noise(a, b, positions, half=None):
+    """Seed-to-seed noise of the stars as points: each star's window flux (:func:`star_fluxes`)
+    in the two renders, the RMS of their difference over √2, relative to the RMS flux, over the
+    stars clear of the frame's border (``half``: :data:`STAR_WINDOW`). None without stars."""
+    half = STAR_WINDOW if half is None else half
+    h, w = a.shape[:2]
+    inside = [(r, c) for r, c in positions if half + 1 <= r < h - half - 1 and half + 1 <= c < w - half - 1]
+    if not inside:
+        return None
+    fa, fb = star_fluxes(a, inside, half), star_fluxes(b, inside, half)
+    return float(np.sqrt(np.mean((fa - fb) ** 2)) / math.sqrt(2.0) / np.sqrt(np.mean((0.5 * (fa + fb)) ** 2)))
 
 
 STAR_WINDOW = 2
@@ -526,6 +578,7 @@ def stats_mb(text: str, label: str = "Peak") -> float:
 
 
 METRICS = {
+    "display noise off stars": (8, None),
     "display noise": (6, None),
     "linear noise": (5, None),
     "display error": (4, "reference_noise_display"),
@@ -587,13 +640,19 @@ def ratios(sweeps, metric="linear noise", treatment="raw"):
     return out
 
 
-UNITS = {"display noise": "levels", "linear noise": "", "display error": "", "linear error": ""}
+UNITS = {
+    "display noise off stars": "levels",
+    "display noise": "levels",
+    "linear noise": "",
+    "display error": "",
+    "linear error": "",
+}
 """The unit each measure's figures carry in the docs."""
 
 
 def _figure(value, metric) -> str:
     """A measure's value as the docs print it: levels with two decimals, relative ones with four."""
-    return f"{value:.2f}" if metric == "display noise" else f"{value:.4f}"
+    return f"{value:.2f}" if metric.startswith("display noise") else f"{value:.4f}"
 
 
 def _equal_error_table(sweeps, entries, metric):
@@ -610,6 +669,53 @@ def _equal_error_table(sweeps, entries, metric):
             cells.append("—" if t is None else f"{t:.2f} s ({t / entry['aurora only']:.2f}×)")
         lines.append(f"| {_figure(entry['error'], metric)} | {entry['aurora only']:.2f} | " + " | ".join(cells) + " |")
     return lines if entries else ["(no level reached by the aurora-only scene that the others reach)"]
+
+
+MIN_EXTRAPOLATION_SLOPE = -0.25
+"""Noise falling more slowly than samples^-0.25 between two renders (a denoiser's residue, which
+is no power law) is not extrapolated: the level is then called out of reach along that slope."""
+
+
+USER_METRIC = "display noise off stars"
+"""The noise of the goal (the user's picture: see :func:`section`)."""
+
+
+def as_clean_as_make_render(sweeps, metric=USER_METRIC, treatment="product"):
+    """Per other scene: the time it needs to be as clean (``metric``) as the aurora-only scene at
+    the treatment's top sample count (``make render``'s 32), over that render's time. Log-log
+    between the scene's measured points where the level lies within them, else extrapolated along
+    its two nearest points' slope (flagged). Returns {kind: (ratio, seconds, how)} and the
+    aurora-only row used ((samples, seconds, level)); ({}, None) without rows."""
+    base_rows = sweep_rows(sweeps["aurora only"], metric, treatment)
+    if not base_rows:
+        return {}, None
+    top = max(base_rows, key=lambda r: r[1])
+    target, base_seconds = top[3], top[2]
+    out = {}
+    for kind, sweep in sweeps.items():
+        rows = sorted(sweep_rows(sweep, metric, treatment), key=lambda r: r[1])
+        if kind == "aurora only" or not rows:
+            continue
+        seconds = time_at_error(rows, target)
+        how = "interpolated"
+        if seconds is None and len(rows) >= 2:
+            ends = rows[-2:] if target < min(r[3] for r in rows) else rows[:2]
+            (_, n0, _, e0), (_, n1, t1, e1) = ends
+            slope = math.log(e1 / e0) / math.log(n1 / n0) if e0 > 0 and e1 > 0 else 0.0  # noise ∝ samples^slope
+            how = f"extrapolated along its {n0}–{n1} spp noise slope, samples^{slope:.2f}"
+            if slope <= MIN_EXTRAPOLATION_SLOPE:
+                # The samples that reach the level along that slope, at the nearer render's time per sample.
+                seconds = t1 * (target / e1) ** (1.0 / slope)
+            else:
+                out[kind] = (None, None, how)
+        if seconds is not None:
+            out[kind] = (seconds / base_seconds, seconds, how)
+    return out, (top[1], base_seconds, target)
+
+
+def _mask_share(sweeps):
+    """The share of the frame the star windows mask (recorded with each sweep), None if none recorded."""
+    return next((s["star_mask_share"] for s in sweeps.values() if "star_mask_share" in s), None)
 
 
 def _summary(sweeps, entries):
@@ -714,20 +820,25 @@ def section(result) -> str:
         + " *Raw*: every pixel the given samples, no denoiser."
         + _product_text(sweeps),
         "",
-        "| scene | trees | samples | treatment | seconds | display noise (levels) | linear noise "
-        + ("| display error | linear error |" if has_reference else "|"),
-        "|---|---|---|---|---|---|---|" + ("---|---|" if has_reference else ""),
+        "| scene | trees | samples | treatment | seconds | display noise off stars (levels) | display noise "
+        "(levels) | star flux noise | linear noise " + ("| display error | linear error |" if has_reference else "|"),
+        "|---|---|---|---|---|---|---|---|---|" + ("---|---|" if has_reference else ""),
     ]
     for kind, sweep in sweeps.items():
         floor_d, floor_l = reference_floor(sweep, "display error"), reference_floor(sweep, "linear error")
         if has_reference and "reference_seconds" in sweep:
             lines.append(
                 f"| {kind} | {sweep['trees']:,} | {result['reference_samples']}×2 (floor) | raw | "
-                f"{sweep['reference_seconds']:.2f} | — | — | {floor_d:.4f} | {floor_l:.4f} |"
+                f"{sweep['reference_seconds']:.2f} | — | — | — | — | {floor_d:.4f} | {floor_l:.4f} |"
             )
         for treatment, key in TREATMENTS.items():
             for row in sweep.get(key, []):
-                cells = [_cell(row, 6, 0.0, "display noise"), _cell(row, 5, 0.0, "linear noise")]
+                cells = [
+                    _cell(row, 8, 0.0, "display noise off stars"),
+                    _cell(row, 6, 0.0, "display noise"),
+                    "—" if len(row) <= 9 or row[9] is None else f"{row[9]:.1%}",
+                    _cell(row, 5, 0.0, "linear noise"),
+                ]
                 if has_reference:
                     cells += [_cell(row, 4, floor_d, "display error"), _cell(row, 3, floor_l, "linear error")]
                 lines.append(
@@ -752,14 +863,36 @@ def section(result) -> str:
             else:
                 met = "met" if span[1] <= 1.5 else "not met"
                 verdicts.append(f"{kind}, {treatment} {metric}: {span[0]:.2f}–{span[1]:.2f}× ({met})")
-    user = [v for v in verdicts if ", product display noise:" in v]
+    clean, base = as_clean_as_make_render(sweeps)
+    if base is not None:
+        said = "; ".join(
+            f"the {kind} scene {seconds:.1f} s, {ratio:.2f}× ({how}; {'met' if ratio <= 1.5 else 'not met'})"
+            if ratio is not None
+            else f"the {kind} scene out of reach along its own slope ({how}; not met)"
+            for kind, (ratio, seconds, how) in clean.items()
+        )
+        verdicts.append(
+            f"as clean as the aurora-only scene's `make render` picture ({base[0]} samples, "
+            f"{_figure(base[2], 'display noise')} levels in {base[1]:.1f} s): {said or 'no scene to compare'}"
+        )
+    user = [v for v in verdicts if f", product {USER_METRIC}:" in v or v.startswith("as clean as")]
     others = [v for v in verdicts if v not in user]
     lines += [
         "",
         "*Equal noise*, for the goal, means equal noise in the picture the user gets: `make render`'s image, "
         "rendered at the product's Cycles settings (adaptive sampling, denoiser) and seen through the Exposure "
-        "Rig's AgX view as an 8-bit PNG, i.e. the *product, display noise* comparison. Linear noise and the raw "
-        "sweep are diagnostics: they say where the noise comes from, not what the user sees.",
+        "Rig's AgX view as an 8-bit PNG, i.e. the *product, display noise off stars* comparison, with the stars "
+        "judged as the points they are. A star is a 1.5-pixel cone of light 10–10⁴× a sky pixel's flux: from "
+        "one seed to the next its few pixels share its light differently, which moves the per-pixel RMS by "
+        "many levels yet is not grain anyone sees in a still (a point of the same brightness at the same "
+        "place); what one can see is its brightness, so the stars are measured by their *star flux noise* (each "
+        f"star's {2 * STAR_WINDOW + 1}×{2 * STAR_WINDOW + 1}-pixel flux, seed to seed, relative RMS over the stars "
+        f"in the frame), and the grain by the display noise of every pixel more than {STAR_MASK_RADIUS} px from "
+        "a catalogue star's place (the same pixels in every scene: the stars' places do not depend on whether a "
+        "scene draws them"
+        + (f"; {share:.1%} of the frame is masked" if (share := _mask_share(sweeps)) is not None else "")
+        + "). Whole-frame display noise, linear noise and the raw sweep are diagnostics: they say where the noise "
+        "comes from, not what the user sees.",
         "",
         "Goal (forest and stars ≤ 1.5× the aurora-only time at equal noise in the user's picture): "
         + ("; ".join(user) if user else "not measured (no product sweep with display noise in this result)")
@@ -819,15 +952,17 @@ def _error_text(sweep, row, metric):
     floor = reference_floor(sweep, metric)
     if FLOOR_SHARE * row[column] ** 2 < floor**2:
         return f"≤ {row[column]:.4f} (within the reference's noise)"
-    return _figure(corrected(row[column], floor), metric) + (" levels" if metric == "display noise" else "")
+    return _figure(corrected(row[column], floor), metric) + (" levels" if metric.startswith("display noise") else "")
 
 
 def _rounding_text(row, base) -> str:
-    """Both pictures' display noise against the 8-bit output's own rounding (:data:`ROUNDING_LEVELS`)."""
-    if len(row) <= 6 or row[6] is None or base[6] is None:
+    """Both pictures' display noise (off the stars, where recorded) against the 8-bit output's own
+    rounding (:data:`ROUNDING_LEVELS`)."""
+    column = 8 if len(row) > 8 and len(base) > 8 else 6  # the noise off the stars where recorded
+    if len(row) <= column or row[column] is None or base[column] is None:
         return ""
     side = {True: "under", False: "over"}
-    a, b = row[6] <= ROUNDING_LEVELS, base[6] <= ROUNDING_LEVELS
+    a, b = row[column] <= ROUNDING_LEVELS, base[column] <= ROUNDING_LEVELS
     where = f"both {side[a]}" if a == b else f"this scene's {side[a]}, the aurora-only scene's {side[b]}"
     return f" Against the {ROUNDING_LEVELS:.2f} levels an 8-bit PNG's own rounding carries: {where}."
 
@@ -924,6 +1059,13 @@ def equal_error(sweeps):
     return {f"{t} {m}": ratios(sweeps, m, t) for t, m in _measures(sweeps)}
 
 
+KINDS = ("aurora only", "forest", "default")
+"""The scenes, in the order the bench renders and the docs list them (``default`` only with a sky module)."""
+
+SHARED_SETUP = ("blender", "bake", "volume", "cycles", "view")
+"""The parts of a scene's setup (:func:`setup_of`) every scene of one result must share."""
+
+
 def _differences(a, b, path=""):
     """The key paths (``bake.voxel_size_m``) where two nested dicts differ, with both values."""
     if isinstance(a, dict) and isinstance(b, dict):
@@ -959,13 +1101,27 @@ def merged(result, earlier):
             raise ValueError(f"--merge: the '{kind}' scene differs from the earlier run's ({said}); not merged")
     out = dict(result)
     sweeps = {}
-    for kind, sweep in result["sweeps"].items():
-        before = earlier["sweeps"].get(kind, {})
+    for kind in [k for k in KINDS if k in result["sweeps"] or k in earlier["sweeps"]]:
+        before, sweep = earlier["sweeps"].get(kind, {}), result["sweeps"].get(kind, {})
         joined = dict(before)
         joined.update({k: v for k, v in sweep.items() if v or k not in before})
         for key in TREATMENTS.values():
             joined[key] = sweep.get(key) or before.get(key, [])
         sweeps[kind] = joined
+    # Scenes measured in different runs are compared with each other: what every scene shares
+    # (the bake, the volume's and Cycles' settings, the view, Blender) must be the same in all.
+    if unrecorded := [kind for kind, sweep in sweeps.items() if "setup" not in sweep]:
+        raise ValueError(
+            f"--merge: the '{unrecorded[0]}' scene records no setup (bake, volume and Cycles settings), so it "
+            "cannot be shown to share the other scenes' bake: rerun it with this bench/landscape.py"
+        )
+    first = next(iter(sweeps))
+    for kind, sweep in sweeps.items():
+        shared = {key: sweep["setup"].get(key) for key in SHARED_SETUP}
+        differ = _differences({key: sweeps[first]["setup"].get(key) for key in SHARED_SETUP}, shared)
+        if differ:
+            said = "; ".join(f"{key}: {a!r} in '{first}', {b!r} in '{kind}'" for key, a, b in differ)
+            raise ValueError(f"--merge: the scenes of the two runs do not share one bake and settings ({said})")
     out["sweeps"] = sweeps
     for key in ("aurora_light", "forest"):
         if not result.get(key):
@@ -978,6 +1134,15 @@ def merged(result, earlier):
         out["note"] = (earlier["note"] + " " + result.get("note", "")).strip()
     out["equal_error"] = equal_error(sweeps)
     return out
+
+
+def atomic_json(path: Path, data) -> None:
+    """Write ``data`` as JSON through a checked temp file: a crash mid-write must not lose the old file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    staged = path.with_suffix(path.suffix + ".tmp")
+    staged.write_text(json.dumps(data, indent=1), encoding="utf-8")
+    json.loads(staged.read_text(encoding="utf-8"))
+    staged.replace(path)
 
 
 def _without_note(argv):
@@ -1022,6 +1187,19 @@ def main(argv=None) -> int:
         help="scenes whose top product render is also rendered undenoised, to measure what the denoiser "
         "changed ('all', '' for none, or a comma list: 'aurora only,default')",
     )
+    parser.add_argument(
+        "--scenes",
+        default="all",
+        help="the scenes this run renders ('all', or a comma list of 'aurora only', 'forest', 'default'): "
+        "a sweep too long for one run can be split by scene, --merge joining them",
+    )
+    parser.add_argument(
+        "--partial",
+        type=Path,
+        default=None,
+        metavar="JSON",
+        help="also write the sweeps measured so far here after each scene (a run stopped by its time limit keeps them)",
+    )
     parser.add_argument("--note", default="", help="a sentence on the conditions (e.g. a loaded machine)")
     parser.add_argument(
         "--merge",
@@ -1053,7 +1231,16 @@ def main(argv=None) -> int:
     blender()
     render_speed.install()
     folder = Path(tempfile.mkdtemp(prefix="aurora-bench-landscape-"))
-    kinds = ["aurora only", "forest"] + (["default"] if has_sky() else [])
+    kinds = [k for k in KINDS if k != "default" or has_sky()]
+    if args.scenes != "all":
+        wanted = [k.strip() for k in args.scenes.split(",") if k.strip()]
+        if unknown := [k for k in wanted if k not in kinds]:
+            parser.error(f"--scenes: {', '.join(unknown)} is not a scene (valid: all, or some of {', '.join(kinds)})")
+        kinds = [k for k in kinds if k in wanted]
+    if "aurora only" not in kinds and (earlier is None or "aurora only" not in earlier["sweeps"]):
+        parser.error(
+            "--scenes: every other scene is compared with 'aurora only': render it too, or --merge a run that has it"
+        )
     checked = (
         kinds if args.denoiser_check == "all" else [k.strip() for k in args.denoiser_check.split(",") if k.strip()]
     )
@@ -1061,9 +1248,13 @@ def main(argv=None) -> int:
         parser.error(
             f"--denoiser-check: {', '.join(unknown)} is not a scene (valid: all, or some of {', '.join(kinds)})"
         )
-    sweeps = {
-        kind: noise_sweep(kind, size, args.reference_samples, sweep_samples, folder, kind in checked) for kind in kinds
-    }
+    sweeps = {}
+    for kind in kinds:
+        sweeps[kind] = noise_sweep(kind, size, args.reference_samples, sweep_samples, folder, kind in checked)
+        if args.partial is not None:  # what a run cut short by its time limit has measured
+            atomic_json(
+                args.partial, {"size": size, "voxels": "preset" if args.preset_voxels else "camera", "sweeps": sweeps}
+            )
     light = aurora_light_cost(size, folder, args.light_samples) if args.light_samples > 0 else None
     forest = [forest_cost(int(n), folder) for n in args.trees.split(",") if n.strip()]
     for row in forest:
@@ -1078,18 +1269,14 @@ def main(argv=None) -> int:
         "command": "python bench/landscape.py " + shlex.join(_without_note(argv if argv is not None else sys.argv[1:])),
         "note": args.note,
         "sweeps": sweeps,
-        "equal_error": equal_error(sweeps),
+        "equal_error": equal_error(sweeps) if "aurora only" in sweeps else {},  # merged() recomputes it
         "aurora_light": light,
         "forest": forest,
     }
     if earlier is not None:
         result = merged(result, earlier)
     out = REPO / "bench" / "results" / "landscape.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staged = out.with_suffix(".json.tmp")  # a crash mid-write must not lose the recorded result
-    staged.write_text(json.dumps(result, indent=1), encoding="utf-8")
-    json.loads(staged.read_text(encoding="utf-8"))
-    staged.replace(out)
+    atomic_json(out, result)
     write_docs(result)
     print(f"wrote {out} and docs/performance.md", flush=True)
     return 0

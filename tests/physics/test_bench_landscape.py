@@ -119,7 +119,7 @@ def test_the_section_says_the_noise_verdict_without_a_reference():
     sweeps = {"aurora only": noise_sweep(1.0, 0.02), "forest": noise_sweep(1.0, 0.02 * math.sqrt(2.0))}
     text = landscape.section(result_of(sweeps))
     assert "forest, raw display noise: 2.00–2.00× (not met)" in text
-    assert "| forest | 0 | 1 | raw | 1.00 | 7.21 | 0.0283 |" in text  # 255 × 0.02 × √2 levels at 1 spp
+    assert "| forest | 0 | 1 | raw | 1.00 | — | 7.21 | — | 0.0283 |" in text  # 255 × 0.02 × √2 levels at 1 spp
     assert "floor" not in text and "display error" not in text
 
 
@@ -262,3 +262,68 @@ def test_the_denoisers_change_names_the_stars_it_dims_and_the_bands_it_shifts():
     assert change["mean_change_levels_by_band"][-1] == pytest.approx(1.0)
     assert change["mean_change_levels_by_band"][:-1] == pytest.approx([0.0] * 9)
     assert landscape.denoiser_change(32, image, display, image, display, stars=False)["stars"] == 0
+
+
+def test_a_sweep_split_by_scene_keeps_every_scene_and_needs_one_bake():
+    product = {
+        k: {**noise_sweep(3.0, 0.005, (16, 32), key="product"), "rows": [], "setup": setup()}
+        for k in ("aurora only", "default")
+    }
+    forest = {"forest": {**noise_sweep(3.0, 0.007, (16, 32), key="product"), "rows": [], "setup": setup()}}
+    joined = landscape.merged(result_of(forest), result_of(product))
+    assert list(joined["sweeps"]) == ["aurora only", "forest", "default"]
+    assert joined["sweeps"]["default"]["product"] == product["default"]["product"]
+    assert [e["forest"] / e["aurora only"] for e in joined["equal_error"]["product display noise"] if e.get("forest")]
+    rebaked = {"forest": {**forest["forest"], "setup": setup(bake__file="aurora_fedcba9876543210.vdb")}}
+    with pytest.raises(ValueError, match=r"do not share one bake.*bake\.file"):
+        landscape.merged(result_of(rebaked), result_of(product))
+    recut = {"forest": {**forest["forest"], "setup": setup(cycles__filter_width=1.0)}}
+    with pytest.raises(ValueError, match=r"cycles\.filter_width: 1\.5 in 'aurora only', 1\.0 in 'forest'"):
+        landscape.merged(result_of(recut), result_of(product))
+
+
+def test_star_windows_mask_the_stars_places_and_star_flux_noise_is_the_points_noise():
+    mask = landscape.star_windows_mask([(10, 10), (0, 99)], (40, 100), half=3)
+    assert mask[7:14, 7:14].all() and mask.sum() == 49 + 4 * 4  # the corner star's window is cut by the frame
+    assert not mask[6, 10] and not mask[10, 14]
+    image, stars = sky_with_stars()
+    places = [position for position, _ in stars]
+    other = image.copy()
+    for (r, c), flux in stars:  # the same stars, their light shared differently among their pixels
+        other[r, c] -= 0.2 * flux
+        other[r + 1, c + 1] += 0.2 * flux
+    assert landscape.star_flux_noise(image, other, places) == pytest.approx(0.0, abs=2e-3)
+    off = ~landscape.star_windows_mask(places, image.shape[:2])
+    assert landscape.seed_noise(image, other) > 10 * landscape.seed_noise(image[off], other[off])
+    brighter = image.copy()
+    for (r, c), flux in stars:
+        brighter[r, c] += 0.1 * flux  # each 10 % brighter: the difference's RMS over √2, relative
+    expected = (
+        0.1
+        / math.sqrt(2.0)
+        / math.sqrt(np.mean([(1.05 * f) ** 2 for _, f in stars]))
+        * math.sqrt(np.mean([f**2 for _, f in stars]))
+    )
+    assert landscape.star_flux_noise(image, brighter, places) == pytest.approx(expected, rel=0.02)
+
+
+def test_as_clean_as_make_render_interpolates_or_extrapolates_along_the_scenes_own_slope():
+    def product(level_at_16, seconds_per_sample, samples=(16, 32)):
+        rows = [
+            ("s", n, seconds_per_sample * n, None, None, 0.0, 0.0, [], level_at_16 * (16 / n) ** 0.5, None)
+            for n in samples
+        ]
+        return {"product": rows, "rows": [], "trees": 0}
+
+    sweeps = {"aurora only": product(1.0, 1.0), "forest": product(1.2, 1.0), "default": product(2.0, 1.0)}
+    clean, base = landscape.as_clean_as_make_render(sweeps)
+    assert base == (32, 32.0, pytest.approx(1.0 / math.sqrt(2.0)))
+    # Forest: 1.2 at 16, 0.85 at 32: 0.707 needs (1.2/0.707)² × 16 = 46 samples, past 32: extrapolated.
+    ratio, seconds, how = clean["forest"]
+    assert ratio == pytest.approx(1.44, rel=1e-6) and "extrapolated" in how and "samples^-0.50" in how
+    assert clean["default"][0] == pytest.approx(4.0, rel=1e-6)
+    sweeps["forest"] = product(0.9, 1.0)  # reaches the level between its own 16 and 32 samples
+    assert landscape.as_clean_as_make_render(sweeps)[0]["forest"][2] == "interpolated"
+    flat = {"aurora only": product(1.0, 1.0), "forest": product(1.2, 1.0)}
+    flat["forest"]["product"][1] = flat["forest"]["product"][1][:8] + (1.15, None)  # a denoiser's residue: flat
+    assert landscape.as_clean_as_make_render(flat)[0]["forest"][0] is None
