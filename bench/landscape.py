@@ -145,8 +145,8 @@ PRESET_VOXELS = False
 def scene_for(kind, size, folder):
     """One of the three scenes, built as ``scripts/render.py`` builds the default scene: the frame's
     size first, the aurora added at preview and baked at final quality with the camera's voxels,
-    the star sky for the final resolution, then the Exposure Rig. Returns the scene and the Cycles
-    settings the product left on it (:data:`PRODUCT_SETTINGS`)."""
+    the star sky for the final resolution, then the Exposure Rig. Returns the scene, the Cycles
+    settings the product left on it (:data:`PRODUCT_SETTINGS`) and its setup (:func:`setup_of`)."""
     bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
     bpy.ops.wm.save_as_mainfile(filepath=str(folder / "bench.blend"))  # one bake cache for every scene
     scene = bpy.context.scene
@@ -169,9 +169,68 @@ def scene_for(kind, size, folder):
         assert bpy.ops.aurora.add_star_sky() == {"FINISHED"}  # star disks sized for this resolution, as render.py
     assert bpy.ops.aurora.exposure_rig() == {"FINISHED"}  # the view a user sees (render.py does the same)
     product = {name: getattr(scene.cycles, name) for name in PRODUCT_SETTINGS}
+    setup = setup_of(scene)
     scene.render.image_settings.file_format = "OPEN_EXR"
     scene.render.image_settings.color_depth = "32"
-    return scene, product
+    return scene, product, setup
+
+
+CYCLES_SETUP = (
+    "samples_offset",
+    "volume_biased",
+    "volume_step_rate",
+    "volume_max_steps",
+    "volume_bounces",
+    "max_bounces",
+    "diffuse_bounces",
+    "glossy_bounces",
+    "transparent_max_bounces",
+    "use_light_tree",
+    "pixel_filter_type",
+    "filter_width",
+    "light_sampling_threshold",
+    "sample_clamp_direct",
+    "sample_clamp_indirect",
+)
+"""Scene Cycles settings that change a render's time or noise but not between a sweep's renders
+(the adaptive sampling and denoiser settings, which do, are the treatment's: :func:`treat`)."""
+
+
+def setup_of(scene) -> dict:
+    """What a sweep's renders depend on besides their samples, seed and treatment: the bake (its
+    cache file, named by the parameters' and the physics' hash; voxel size; along-B factor), the
+    volume's render settings, the scene's Cycles settings (:data:`CYCLES_SETUP`), the view, the
+    landscape and the star sky. :func:`merged` refuses to join runs whose setups differ."""
+    aurora = next(o for o in scene.objects if o.type == "VOLUME")
+    grid = aurora.aurora.to_params("FINAL").grid
+    render = aurora.data.render
+    land = scene.aurora_landscape
+    landscape = importlib.import_module(f"{MODULE}.aurora_addon.landscape")
+    stars = next((o for o in scene.objects if "aurora_star_count" in o), None)
+    return {
+        "blender": bpy.app.version_string,
+        "bake": {
+            "file": Path(bpy.path.abspath(aurora.data.filepath)).name,
+            "voxel_size_m": grid.voxel_size_m,
+            "along_field": grid.along_field,
+        },
+        "volume": {"step_size": render.step_size, "precision": render.precision, "space": render.space},
+        "cycles": {name: getattr(scene.cycles, name) for name in CYCLES_SETUP if hasattr(scene.cycles, name)},
+        "view": {
+            "transform": scene.view_settings.view_transform,
+            "look": scene.view_settings.look,
+            "exposure": scene.view_settings.exposure,
+        },
+        "landscape": {
+            "kind": land.landscape,
+            "camera": land.camera,
+            "seed": land.seed,
+            "tree_density": land.tree_density,
+            "trees": landscape.tree_count(scene),
+        },
+        "stars": int(stars["aurora_star_count"]) if stars is not None else 0,
+        "world": scene.world.name if scene.world else None,
+    }
 
 
 def treat(scene, product, treatment):
@@ -219,16 +278,20 @@ def band_noise(a, b, bands=BANDS):
     return [seed_noise(a[lo:hi], b[lo:hi]) for lo, hi in zip(edges[:-1], edges[1:])]
 
 
-def noise_sweep(kind, size, reference_samples, sweeps, folder):
+def noise_sweep(kind, size, reference_samples, sweeps, folder, denoiser_check=True):
     """References (raw, two seeds; none if ``reference_samples`` is 0) and, per treatment in
     ``sweeps`` ({treatment: sample counts}), two renders per sample count (:data:`SEEDS`).
 
     A row is (kind, samples, seconds (mean of the two), linear error, display error, linear
     noise, display noise in levels, display noise in levels per band (:func:`band_noise`)), the
     errors None without a reference."""
-    scene, product = scene_for(kind, size, folder)
+    scene, product, setup = scene_for(kind, size, folder)
     treat(scene, product, "raw")
-    extra = {}
+    # Every scene has the same camera, site and time, so the same star places (with or without stars).
+    star_positions = star_pixels(scene)
+    star_mask = star_windows_mask(star_positions, (size[1], size[0]))
+    has_stars = setup["stars"] > 0
+    extra = {"star_mask_share": float(star_mask.mean()), "stars_in_frame": len(star_positions)}
     if reference_samples > 0:
         lin_a, disp_a, ref_seconds = render_both(scene, reference_samples, 0, folder / f"{kind}_ref_a.exr")
         lin_b, disp_b, _ = render_both(scene, reference_samples, 1, folder / f"{kind}_ref_b.exr")
@@ -254,7 +317,7 @@ def noise_sweep(kind, size, reference_samples, sweeps, folder):
             ]
             (linear, display, seconds), (linear_b, display_b, seconds_b) = pair
             errors = (None, None)
-            if extra:
+            if reference_samples > 0:
                 errors = (render_speed.relative_rms(linear, lin_ref), render_speed.relative_rms(display, disp_ref))
             row = (
                 kind,
@@ -264,6 +327,8 @@ def noise_sweep(kind, size, reference_samples, sweeps, folder):
                 seed_noise(linear, linear_b) / float(np.mean(0.5 * (linear + linear_b))),
                 seed_noise(display, display_b) * LEVELS,
                 [LEVELS * v for v in band_noise(display[::-1], display_b[::-1])],  # image rows run bottom-up
+                seed_noise(display[~star_mask], display_b[~star_mask]) * LEVELS,
+                star_flux_noise(linear, linear_b, star_positions) if has_stars else None,
             )
             out[TREATMENTS[treatment]].append(row)
             print(
@@ -271,14 +336,147 @@ def noise_sweep(kind, size, reference_samples, sweeps, folder):
                 f"{row[6]:.3f} display levels",
                 flush=True,
             )
+            if treatment == "product":
+                last_product = (samples, linear, display)
+    if denoiser_check and sweeps.get("product") and product["use_denoising"]:
+        samples, linear, display = last_product
+        treat(scene, product, "raw")
+        raw_linear, raw_display, _ = render_both(scene, samples, SEEDS[0], folder / f"{kind}_{samples}_undenoised.exr")
+        extra["denoiser"] = denoiser_change(samples, raw_linear, raw_display, linear, display, setup["stars"] > 0)
+        print(f"{kind}: the denoiser at {samples} spp: {extra['denoiser']}", flush=True)
     trees = importlib.import_module(f"{MODULE}.aurora_addon.landscape").tree_count(scene)
-    return {**out, **extra, "trees": trees, "product_settings": product}
+    return {**out, **extra, "trees": trees, "product_settings": product, "setup": setup}
+
+
+STAR_MASK_RADIUS = 3
+"""Half-width (px) of the window masked around each star's place for the noise off the stars: the
+disk's 1.5 px radius (``star_size_px``) and the 1.5 px pixel filter."""
+
+
+def star_pixels(scene):
+    """(row from the bottom, column) of every catalogue star in the frame, from its apparent place
+    (:func:`sky.star_field`, the site and time of the scene) through the scene camera: where the
+    star sky draws them, whether or not this scene has one."""
+    from bpy_extras.object_utils import world_to_camera_view
+    from mathutils import Vector
+
+    sky = importlib.import_module(f"{MODULE}.aurora_addon.sky")
+    astronomy = importlib.import_module(f"{MODULE}.physics.astronomy")
+    field = sky.star_field(scene, astronomy.parse_utc(scene.aurora_sky.time_utc))
+    width, height = scene.render.resolution_x, scene.render.resolution_y
+    origin = scene.camera.matrix_world.translation
+    out = []
+    for direction in field["enu"]:
+        x, y, z = world_to_camera_view(scene, scene.camera, origin + Vector(direction.tolist()) * 1e7)
+        if z > 0 and 0 <= x < 1 and 0 <= y < 1:
+            out.append((int(y * height), int(x * width)))
+    return out
+
+
+def star_windows_mask(positions, shape, half=STAR_MASK_RADIUS):
+    """Boolean (rows bottom-up, columns): True within ``half`` px of a star's place."""
+    mask = np.zeros(shape, dtype=bool)
+    for r, c in positions:
+        mask[max(0, r - half) : r + half + 1, max(0, c - half) : c + half + 1] = True
+    return mask
+
+
+def star_flux_noise(a, b, positions, half=None):
+    """Seed-to-seed noise of the stars as points: each star's window flux (:func:`star_fluxes`)
+    in the two renders, the RMS of their difference over √2, relative to the RMS flux, over the
+    stars clear of the frame's border (``half``: :data:`STAR_WINDOW`). None without stars."""
+    half = STAR_WINDOW if half is None else half
+    h, w = a.shape[:2]
+    inside = [(r, c) for r, c in positions if half + 1 <= r < h - half - 1 and half + 1 <= c < w - half - 1]
+    if not inside:
+        return None
+    fa, fb = star_fluxes(a, inside, half), star_fluxes(b, inside, half)
+    return float(np.sqrt(np.mean((fa - fb) ** 2)) / math.sqrt(2.0) / np.sqrt(np.mean((0.5 * (fa + fb)) ** 2)))
+
+
+STAR_WINDOW = 2
+"""Half-width (px) of the window a star's flux is summed over: 5×5 px, the disk (``star_size_px``)
+and the pixel filter's spread; the background is the median of the ring just outside it."""
+
+
+def star_fluxes(linear, positions, half=STAR_WINDOW):
+    """Background-subtracted luminance summed over a (2·half+1)² window at each (row, column)."""
+    lum = linear @ np.array([0.2126, 0.7152, 0.0722])
+    out = []
+    for r, c in positions:
+        window = lum[r - half - 1 : r + half + 2, c - half - 1 : c + half + 2]
+        ring = np.concatenate([window[0], window[-1], window[1:-1, 0], window[1:-1, -1]])
+        out.append(float(window[1:-1, 1:-1].sum() - np.median(ring) * (2 * half + 1) ** 2))
+    return np.array(out)
+
+
+def bright_points(linear, count=100, rows=None, half=STAR_WINDOW):
+    """The ``count`` brightest stars: local maxima of luminance that stand out of the sky around
+    them, brightest by window flux over the ring's median, within ``rows`` (a slice; default: all
+    rows clear of the border)."""
+    lum = linear @ np.array([0.2126, 0.7152, 0.0722])
+    h, w = lum.shape
+    lo, hi = (rows.start, rows.stop) if rows is not None else (0, h)
+    edge = half + 2
+    candidates = []
+    for r in range(max(lo, edge), min(hi, h - edge)):
+        row = lum[r, edge:-edge]
+        peak = np.nonzero(
+            (row > lum[r - 1, edge:-edge])
+            & (row >= lum[r + 1, edge:-edge])
+            & (row > lum[r, edge - 1 : -edge - 1])
+            & (row >= lum[r, edge + 1 : w - edge + 1])
+        )[0]
+        for c in peak + edge:
+            # A star's own pixel, not a noise peak on its flank (the largest of its window) nor
+            # of the sky (10 robust standard deviations of its ring above the ring's median).
+            window = lum[r - half - 1 : r + half + 2, c - half - 1 : c + half + 2]
+            ring = np.concatenate([window[0], window[-1], window[1:-1, 0], window[1:-1, -1]])
+            median = np.median(ring)
+            spread = 1.4826 * np.median(np.abs(ring - median))
+            if lum[r, c] >= window[1:-1, 1:-1].max() and lum[r, c] > median + 10.0 * spread:
+                candidates.append((r, int(c)))
+    if not candidates:
+        return []
+    flux = star_fluxes(linear, candidates, half)
+    order = np.argsort(flux)[::-1][:count]
+    return [candidates[i] for i in order if flux[i] > 0]
+
+
+def denoiser_change(samples, raw_linear, raw_display, linear, display, stars=True):
+    """What the product's denoiser did to one render: the same seed and samples undenoised
+    (adaptive sampling stops no pixel at the product's sample counts, so the denoiser's input is
+    that raw render) against denoised. Mean display change (levels) per band, top first (a
+    brightening or darkening bias: tree silhouettes, snow); RMS change (levels: about the noise
+    taken out); and, with ``stars``, the flux of the brightest stars above the treeline (linear,
+    window sums over the ring's median), denoised over raw: median and 10th–90th percentiles, for
+    the 100 brightest and the 20 brightest."""
+    # Image rows run bottom-up: the upper 45 % of the frame is sky above every treeline.
+    top = slice(int(0.55 * raw_linear.shape[0]), raw_linear.shape[0])
+    stars = bright_points(raw_linear, 100, top) if stars else []
+    ratio = star_fluxes(linear, stars) / star_fluxes(raw_linear, stars) if stars else np.array([])
+
+    def spread(values):
+        if not len(values):
+            return None
+        return [float(np.percentile(values, q)) for q in (10, 50, 90)]
+
+    edges = np.linspace(0, display.shape[0], BANDS + 1).round().astype(int)
+    d, r = display[::-1], raw_display[::-1]
+    return {
+        "samples": samples,
+        "mean_change_levels_by_band": [float(LEVELS * (d[a:b] - r[a:b]).mean()) for a, b in zip(edges[:-1], edges[1:])],
+        "rms_change_levels": float(LEVELS * np.sqrt(np.mean((d - r) ** 2))),
+        "stars": len(stars),
+        "star_flux_ratio_p10_p50_p90": spread(ratio),
+        "brightest_20_star_flux_ratio_p10_p50_p90": spread(ratio[:20]),
+    }
 
 
 def aurora_light_cost(size, folder, samples=16):
     """Render time of the aurora-only scene with the aurora visible to diffuse rays (it lights the
     snow) and with that switched off, at equal samples; and the snow's brightening."""
-    scene, product = scene_for("aurora only", size, folder)
+    scene, product, _ = scene_for("aurora only", size, folder)
     treat(scene, product, "raw")
     aurora = next(o for o in scene.objects if o.type == "VOLUME")
     lit, lit_seconds = render_speed.render(scene, samples, 3, folder / "lit.exr")
@@ -297,7 +495,8 @@ def aurora_light_cost(size, folder, samples=16):
 
 
 def forest_cost(trees, folder):
-    """Build time, tree count, Cycles peak memory (240×135, 1 sample) and process RSS growth."""
+    """Build time, tree count, Cycles' memory (240×135, 1 sample), the process's resident peak
+    during that render (above its RSS when the render starts) and its RSS growth over build and render."""
     bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
     scene = bpy.context.scene
     land = scene.aurora_landscape
@@ -313,46 +512,73 @@ def forest_cost(trees, folder):
     variant_tris = sum(len(o.data.polygons) for o in bpy.data.objects if o.name.startswith("Aurora Conifer"))
     mean_tris = variant_tris / max(1, len([o for o in bpy.data.objects if o.name.startswith("Aurora Conifer")]))
     stats = []
-    handler = lambda text: stats.append(text)  # noqa: E731
+    handler = lambda text, *_: stats.append(text)  # noqa: E731
     bpy.app.handlers.render_stats.append(handler)
     scene.render.resolution_x, scene.render.resolution_y = 240, 135
     scene.cycles.samples = 1
     scene.render.filepath = str(folder / f"trees_{trees}.png")
+    rss_at_render = rss_mb()
+    reset_peak_rss()
     start = time.perf_counter()
     bpy.ops.render.render(write_still=True)
     render_seconds = time.perf_counter() - start
+    render_peak = rss_mb("VmHWM:")
     bpy.app.handlers.render_stats.remove(handler)
-    peak = max((peak_mb(text) for text in stats), default=float("nan"))
     return {
         "requested": trees,
         "trees": count,
         "build_seconds": build_seconds,
         "render_seconds_240x135_1spp": render_seconds,
-        "cycles_peak_mb": peak,
+        "cycles_peak_mb": cycles_memory_mb(stats),
+        "render_rss_peak_growth_mb": render_peak - rss_at_render,
         "rss_growth_mb": rss_mb() - rss_before,
         "instanced_triangles": variant_tris,
         "realized_triangles": int(round(mean_tris * count)),
     }
 
 
-def rss_mb() -> float:
+def rss_mb(field: str = "VmRSS:") -> float:
+    """The process's resident memory (``VmRSS``) or its resident peak (``VmHWM``), MB (Linux)."""
     with open("/proc/self/status", encoding="ascii") as status:
         for line in status:
-            if line.startswith("VmRSS:"):
+            if line.startswith(field):
                 return int(line.split()[1]) / 1024.0
     return float("nan")
 
 
-def peak_mb(text: str) -> float:
+def reset_peak_rss() -> None:
+    """Start the process's resident peak (``VmHWM``) afresh at its present RSS (Linux: writing 5
+    to ``/proc/self/clear_refs``), so the next reading is the peak of what follows."""
+    with open("/proc/self/clear_refs", "w", encoding="ascii") as refs:
+        refs.write("5")
+
+
+def cycles_memory_mb(stats) -> float:
+    """Cycles' peak memory from a render's stats lines: its own ``Peak`` where it gives one (4.5:
+    ``Fra:1 Mem:8.57M (Peak 8.57M) | ... | Mem:0.26M, Peak:0.26M | ...``, Blender's memory first,
+    Cycles' last), else the largest ``Mem`` of the render's updates (5.3 prints only ``Mem: 12M``,
+    Cycles' memory in use at each update, so that is the peak as far as the updates see it);
+    NaN when no line gives either."""
+    for label in ("Peak", "Mem"):
+        values = [v for v in (stats_mb(text, label) for text in stats) if not math.isnan(v)]
+        if values:
+            return max(values)
+    return float("nan")
+
+
+def stats_mb(text: str, label: str = "Peak") -> float:
+    """The last ``label`` (``Peak`` or ``Mem``) figure of a Cycles stats line, MB (K, M, G); NaN if none."""
     import re
 
-    match = re.search(r"Peak[: ]+([\d.]+)\s*([MG])", text)
-    if not match:
+    found = re.findall(rf"{label}[: ]+([\d.]+)\s*([KMG])", text)
+    if not found:
         return float("nan")
-    return float(match.group(1)) * (1024.0 if match.group(2) == "G" else 1.0)
+    value, unit = found[-1]
+    return float(value) * {"K": 1.0 / 1024.0, "M": 1.0, "G": 1024.0}[unit]
 
 
 METRICS = {
+    "display noise off stars": (8, None),
     "display noise": (6, None),
     "linear noise": (5, None),
     "display error": (4, "reference_noise_display"),
@@ -414,13 +640,19 @@ def ratios(sweeps, metric="linear noise", treatment="raw"):
     return out
 
 
-UNITS = {"display noise": "levels", "linear noise": "", "display error": "", "linear error": ""}
+UNITS = {
+    "display noise off stars": "levels",
+    "display noise": "levels",
+    "linear noise": "",
+    "display error": "",
+    "linear error": "",
+}
 """The unit each measure's figures carry in the docs."""
 
 
 def _figure(value, metric) -> str:
     """A measure's value as the docs print it: levels with two decimals, relative ones with four."""
-    return f"{value:.2f}" if metric == "display noise" else f"{value:.4f}"
+    return f"{value:.2f}" if metric.startswith("display noise") else f"{value:.4f}"
 
 
 def _equal_error_table(sweeps, entries, metric):
@@ -437,6 +669,53 @@ def _equal_error_table(sweeps, entries, metric):
             cells.append("—" if t is None else f"{t:.2f} s ({t / entry['aurora only']:.2f}×)")
         lines.append(f"| {_figure(entry['error'], metric)} | {entry['aurora only']:.2f} | " + " | ".join(cells) + " |")
     return lines if entries else ["(no level reached by the aurora-only scene that the others reach)"]
+
+
+MIN_EXTRAPOLATION_SLOPE = -0.25
+"""Noise falling more slowly than samples^-0.25 between two renders (a denoiser's residue, which
+is no power law) is not extrapolated: the level is then called out of reach along that slope."""
+
+
+USER_METRIC = "display noise off stars"
+"""The noise of the goal (the user's picture: see :func:`section`)."""
+
+
+def as_clean_as_make_render(sweeps, metric=USER_METRIC, treatment="product"):
+    """Per other scene: the time it needs to be as clean (``metric``) as the aurora-only scene at
+    the treatment's top sample count (``make render``'s 32), over that render's time. Log-log
+    between the scene's measured points where the level lies within them, else extrapolated along
+    its two nearest points' slope (flagged). Returns {kind: (ratio, seconds, how)} and the
+    aurora-only row used ((samples, seconds, level)); ({}, None) without rows."""
+    base_rows = sweep_rows(sweeps["aurora only"], metric, treatment)
+    if not base_rows:
+        return {}, None
+    top = max(base_rows, key=lambda r: r[1])
+    target, base_seconds = top[3], top[2]
+    out = {}
+    for kind, sweep in sweeps.items():
+        rows = sorted(sweep_rows(sweep, metric, treatment), key=lambda r: r[1])
+        if kind == "aurora only" or not rows:
+            continue
+        seconds = time_at_error(rows, target)
+        how = "interpolated"
+        if seconds is None and len(rows) >= 2:
+            ends = rows[-2:] if target < min(r[3] for r in rows) else rows[:2]
+            (_, n0, _, e0), (_, n1, t1, e1) = ends
+            slope = math.log(e1 / e0) / math.log(n1 / n0) if e0 > 0 and e1 > 0 else 0.0  # noise ∝ samples^slope
+            how = f"extrapolated along its {n0}–{n1} spp noise slope, samples^{slope:.2f}"
+            if slope <= MIN_EXTRAPOLATION_SLOPE:
+                # The samples that reach the level along that slope, at the nearer render's time per sample.
+                seconds = t1 * (target / e1) ** (1.0 / slope)
+            else:
+                out[kind] = (None, None, how)
+        if seconds is not None:
+            out[kind] = (seconds / base_seconds, seconds, how)
+    return out, (top[1], base_seconds, target)
+
+
+def _mask_share(sweeps):
+    """The share of the frame the star windows mask (recorded with each sweep), None if none recorded."""
+    return next((s["star_mask_share"] for s in sweeps.values() if "star_mask_share" in s), None)
 
 
 def _summary(sweeps, entries):
@@ -541,20 +820,25 @@ def section(result) -> str:
         + " *Raw*: every pixel the given samples, no denoiser."
         + _product_text(sweeps),
         "",
-        "| scene | trees | samples | treatment | seconds | display noise (levels) | linear noise "
-        + ("| display error | linear error |" if has_reference else "|"),
-        "|---|---|---|---|---|---|---|" + ("---|---|" if has_reference else ""),
+        "| scene | trees | samples | treatment | seconds | display noise off stars (levels) | display noise "
+        "(levels) | star flux noise | linear noise " + ("| display error | linear error |" if has_reference else "|"),
+        "|---|---|---|---|---|---|---|---|---|" + ("---|---|" if has_reference else ""),
     ]
     for kind, sweep in sweeps.items():
         floor_d, floor_l = reference_floor(sweep, "display error"), reference_floor(sweep, "linear error")
         if has_reference and "reference_seconds" in sweep:
             lines.append(
                 f"| {kind} | {sweep['trees']:,} | {result['reference_samples']}×2 (floor) | raw | "
-                f"{sweep['reference_seconds']:.2f} | — | — | {floor_d:.4f} | {floor_l:.4f} |"
+                f"{sweep['reference_seconds']:.2f} | — | — | — | — | {floor_d:.4f} | {floor_l:.4f} |"
             )
         for treatment, key in TREATMENTS.items():
             for row in sweep.get(key, []):
-                cells = [_cell(row, 6, 0.0, "display noise"), _cell(row, 5, 0.0, "linear noise")]
+                cells = [
+                    _cell(row, 8, 0.0, "display noise off stars"),
+                    _cell(row, 6, 0.0, "display noise"),
+                    "—" if len(row) <= 9 or row[9] is None else f"{row[9]:.1%}",
+                    _cell(row, 5, 0.0, "linear noise"),
+                ]
                 if has_reference:
                     cells += [_cell(row, 4, floor_d, "display error"), _cell(row, 3, floor_l, "linear error")]
                 lines.append(
@@ -579,7 +863,42 @@ def section(result) -> str:
             else:
                 met = "met" if span[1] <= 1.5 else "not met"
                 verdicts.append(f"{kind}, {treatment} {metric}: {span[0]:.2f}–{span[1]:.2f}× ({met})")
-    lines += ["", "Goal (forest and stars ≤ 1.5× the aurora-only time at equal noise): " + "; ".join(verdicts) + "."]
+    clean, base = as_clean_as_make_render(sweeps)
+    if base is not None:
+        said = "; ".join(
+            f"the {kind} scene {seconds:.1f} s, {ratio:.2f}× ({how}; {'met' if ratio <= 1.5 else 'not met'})"
+            if ratio is not None
+            else f"the {kind} scene out of reach along its own slope ({how}; not met)"
+            for kind, (ratio, seconds, how) in clean.items()
+        )
+        verdicts.append(
+            f"as clean as the aurora-only scene's `make render` picture ({base[0]} samples, "
+            f"{_figure(base[2], 'display noise')} levels in {base[1]:.1f} s): {said or 'no scene to compare'}"
+        )
+    user = [v for v in verdicts if f", product {USER_METRIC}:" in v or v.startswith("as clean as")]
+    others = [v for v in verdicts if v not in user]
+    lines += [
+        "",
+        "*Equal noise*, for the goal, means equal noise in the picture the user gets: `make render`'s image, "
+        "rendered at the product's Cycles settings (adaptive sampling, denoiser) and seen through the Exposure "
+        "Rig's AgX view as an 8-bit PNG, i.e. the *product, display noise off stars* comparison, with the stars "
+        "judged as the points they are. A star is a 1.5-pixel cone of light 10–10⁴× a sky pixel's flux: from "
+        "one seed to the next its few pixels share its light differently, which moves the per-pixel RMS by "
+        "many levels yet is not grain anyone sees in a still (a point of the same brightness at the same "
+        "place); what one can see is its brightness, so the stars are measured by their *star flux noise* (each "
+        f"star's {2 * STAR_WINDOW + 1}×{2 * STAR_WINDOW + 1}-pixel flux, seed to seed, relative RMS over the stars "
+        f"in the frame), and the grain by the display noise of every pixel more than {STAR_MASK_RADIUS} px from "
+        "a catalogue star's place (the same pixels in every scene: the stars' places do not depend on whether a "
+        "scene draws them"
+        + (f"; {share:.1%} of the frame is masked" if (share := _mask_share(sweeps)) is not None else "")
+        + "). Whole-frame display noise, linear noise and the raw sweep are diagnostics: they say where the noise "
+        "comes from, not what the user sees.",
+        "",
+        "Goal (forest and stars ≤ 1.5× the aurora-only time at equal noise in the user's picture): "
+        + ("; ".join(user) if user else "not measured (no product sweep with display noise in this result)")
+        + "."
+        + (" Diagnostics: " + "; ".join(others) + "." if others else ""),
+    ]
     light = result.get("aurora_light")
     if light:
         lines += [
@@ -593,15 +912,28 @@ def section(result) -> str:
         "",
         "Forest memory and build time (Geometry-Nodes instances, never realized; render 240×135, 1 sample):",
         "",
-        "| trees | build s | render s | process RSS growth MB | triangles stored | triangles if realized |",
-        "|---|---|---|---|---|---|",
+        "| trees | build s | render s | Cycles memory MB | render's resident peak MB | process RSS growth MB "
+        "| triangles stored | triangles if realized |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for row in result["forest"]:
+        memory = row.get("cycles_peak_mb", math.nan)
+        peak = row.get("render_rss_peak_growth_mb")
         lines.append(
             f"| {row['trees']:,} | {row['build_seconds']:.2f} | {row['render_seconds_240x135_1spp']:.2f} | "
-            f"{row['rss_growth_mb']:.0f} | {row['instanced_triangles']:,} | "
-            f"{row['realized_triangles']:,} |"
+            + ("—" if math.isnan(memory) else f"{memory:.0f}")
+            + " | "
+            + ("—" if peak is None else f"+{peak:.0f}")
+            + f" | {row['rss_growth_mb']:.0f} | {row['instanced_triangles']:,} | {row['realized_triangles']:,} |"
         )
+    if result["forest"]:
+        lines += [
+            "",
+            "*Cycles memory*: the largest memory Cycles reports during the render (5.3 prints only the memory in "
+            "use at each update, 4.5 its own peak); *render's resident peak*: the process's resident high-water "
+            "mark over the render above its size when the render starts; *RSS growth*: over build and render.",
+        ]
+    lines += _denoiser(sweeps)
     lines += _equal_samples(sweeps)
     lines += _bands(sweeps)
     lines += ["", MARK_END]
@@ -620,15 +952,17 @@ def _error_text(sweep, row, metric):
     floor = reference_floor(sweep, metric)
     if FLOOR_SHARE * row[column] ** 2 < floor**2:
         return f"≤ {row[column]:.4f} (within the reference's noise)"
-    return _figure(corrected(row[column], floor), metric) + (" levels" if metric == "display noise" else "")
+    return _figure(corrected(row[column], floor), metric) + (" levels" if metric.startswith("display noise") else "")
 
 
 def _rounding_text(row, base) -> str:
-    """Both pictures' display noise against the 8-bit output's own rounding (:data:`ROUNDING_LEVELS`)."""
-    if len(row) <= 6 or row[6] is None or base[6] is None:
+    """Both pictures' display noise (off the stars, where recorded) against the 8-bit output's own
+    rounding (:data:`ROUNDING_LEVELS`)."""
+    column = 8 if len(row) > 8 and len(base) > 8 else 6  # the noise off the stars where recorded
+    if len(row) <= column or row[column] is None or base[column] is None:
         return ""
     side = {True: "under", False: "over"}
-    a, b = row[6] <= ROUNDING_LEVELS, base[6] <= ROUNDING_LEVELS
+    a, b = row[column] <= ROUNDING_LEVELS, base[column] <= ROUNDING_LEVELS
     where = f"both {side[a]}" if a == b else f"this scene's {side[a]}, the aurora-only scene's {side[b]}"
     return f" Against the {ROUNDING_LEVELS:.2f} levels an 8-bit PNG's own rounding carries: {where}."
 
@@ -667,6 +1001,30 @@ def _equal_samples(sweeps):
     return lines
 
 
+def _denoiser(sweeps):
+    """What the product's denoiser changed, per scene that recorded it (:func:`denoiser_change`)."""
+    lines = []
+    for kind, sweep in sweeps.items():
+        change = sweep.get("denoiser")
+        if not change:
+            continue
+        bands = ", ".join(f"{v:+.2f}" for v in change["mean_change_levels_by_band"])
+        text = (
+            f"The denoiser in the {kind} scene at {change['samples']} samples (the same render undenoised, same "
+            f"seed, against denoised): it changes the picture by {change['rms_change_levels']:.2f} levels RMS (the "
+            f"noise it takes out), and its mean by band, top first: {bands} levels."
+        )
+        if change["stars"] and change["star_flux_ratio_p10_p50_p90"]:
+            p10, p50, p90 = change["star_flux_ratio_p10_p50_p90"]
+            b10, b50, b90 = change["brightest_20_star_flux_ratio_p10_p50_p90"]
+            text += (
+                f" The {change['stars']} brightest stars above the treeline keep {p50:.2f} of their flux (median; "
+                f"10th–90th percentile {p10:.2f}–{p90:.2f}), the 20 brightest {b50:.2f} ({b10:.2f}–{b90:.2f})."
+            )
+        lines += ["", text]
+    return lines
+
+
 def _bands(sweeps):
     """A table of the display noise by horizontal band, for every row that records it."""
     rows = [(kind, t, r) for kind, s in sweeps.items() for t, key in TREATMENTS.items() for r in s.get(key, [])]
@@ -701,21 +1059,69 @@ def equal_error(sweeps):
     return {f"{t} {m}": ratios(sweeps, m, t) for t, m in _measures(sweeps)}
 
 
+KINDS = ("aurora only", "forest", "default")
+"""The scenes, in the order the bench renders and the docs list them (``default`` only with a sky module)."""
+
+SHARED_SETUP = ("blender", "bake", "volume", "cycles", "view")
+"""The parts of a scene's setup (:func:`setup_of`) every scene of one result must share."""
+
+
+def _differences(a, b, path=""):
+    """The key paths (``bake.voxel_size_m``) where two nested dicts differ, with both values."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        out = []
+        for key in sorted(set(a) | set(b)):
+            out += _differences(a.get(key), b.get(key), f"{path}.{key}" if path else key)
+        return out
+    return [] if a == b else [(path, a, b)]
+
+
 def merged(result, earlier):
     """``result`` with ``earlier``'s sweep rows, aurora-light and forest rows wherever ``result``
-    has none of its own; both runs must be of the same size, voxels and reference samples."""
+    has none of its own. Both runs must be of the same size, voxels and reference samples, and
+    every scene both measure must have the same setup (:func:`setup_of`: the same bake, volume and
+    Cycles settings, view, landscape and stars): rows of different bakes or scenes are not one
+    sweep. Raises ``ValueError`` naming what differs."""
     for key in ("size", "voxels", "reference_samples"):
         if list(np.atleast_1d(result[key])) != list(np.atleast_1d(earlier[key])):
             raise ValueError(f"--merge: the earlier run's {key} is {earlier[key]}, this run's {result[key]}")
+    for kind, sweep in result["sweeps"].items():
+        before = earlier["sweeps"].get(kind)
+        if before is None:
+            continue
+        if "setup" not in before or "setup" not in sweep:
+            which = "earlier" if "setup" not in before else "this"
+            raise ValueError(
+                f"--merge: the {which} run's '{kind}' scene records no setup (bake, volume and Cycles settings), "
+                "so it cannot be shown to be the same scene: rerun it with this bench/landscape.py"
+            )
+        differ = _differences(before["setup"], sweep["setup"])
+        if differ:
+            said = "; ".join(f"{key}: {a!r} earlier, {b!r} now" for key, a, b in differ)
+            raise ValueError(f"--merge: the '{kind}' scene differs from the earlier run's ({said}); not merged")
     out = dict(result)
     sweeps = {}
-    for kind, sweep in result["sweeps"].items():
-        before = earlier["sweeps"].get(kind, {})
+    for kind in [k for k in KINDS if k in result["sweeps"] or k in earlier["sweeps"]]:
+        before, sweep = earlier["sweeps"].get(kind, {}), result["sweeps"].get(kind, {})
         joined = dict(before)
         joined.update({k: v for k, v in sweep.items() if v or k not in before})
         for key in TREATMENTS.values():
             joined[key] = sweep.get(key) or before.get(key, [])
         sweeps[kind] = joined
+    # Scenes measured in different runs are compared with each other: what every scene shares
+    # (the bake, the volume's and Cycles' settings, the view, Blender) must be the same in all.
+    if unrecorded := [kind for kind, sweep in sweeps.items() if "setup" not in sweep]:
+        raise ValueError(
+            f"--merge: the '{unrecorded[0]}' scene records no setup (bake, volume and Cycles settings), so it "
+            "cannot be shown to share the other scenes' bake: rerun it with this bench/landscape.py"
+        )
+    first = next(iter(sweeps))
+    for kind, sweep in sweeps.items():
+        shared = {key: sweep["setup"].get(key) for key in SHARED_SETUP}
+        differ = _differences({key: sweeps[first]["setup"].get(key) for key in SHARED_SETUP}, shared)
+        if differ:
+            said = "; ".join(f"{key}: {a!r} in '{first}', {b!r} in '{kind}'" for key, a, b in differ)
+            raise ValueError(f"--merge: the scenes of the two runs do not share one bake and settings ({said})")
     out["sweeps"] = sweeps
     for key in ("aurora_light", "forest"):
         if not result.get(key):
@@ -728,6 +1134,15 @@ def merged(result, earlier):
         out["note"] = (earlier["note"] + " " + result.get("note", "")).strip()
     out["equal_error"] = equal_error(sweeps)
     return out
+
+
+def atomic_json(path: Path, data) -> None:
+    """Write ``data`` as JSON through a checked temp file: a crash mid-write must not lose the old file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    staged = path.with_suffix(path.suffix + ".tmp")
+    staged.write_text(json.dumps(data, indent=1), encoding="utf-8")
+    json.loads(staged.read_text(encoding="utf-8"))
+    staged.replace(path)
 
 
 def _without_note(argv):
@@ -766,6 +1181,25 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--light-samples", type=int, default=8, help="samples of the aurora-light renders (0: not measured)"
     )
+    parser.add_argument(
+        "--denoiser-check",
+        default="all",
+        help="scenes whose top product render is also rendered undenoised, to measure what the denoiser "
+        "changed ('all', '' for none, or a comma list: 'aurora only,default')",
+    )
+    parser.add_argument(
+        "--scenes",
+        default="all",
+        help="the scenes this run renders ('all', or a comma list of 'aurora only', 'forest', 'default'): "
+        "a sweep too long for one run can be split by scene, --merge joining them",
+    )
+    parser.add_argument(
+        "--partial",
+        type=Path,
+        default=None,
+        metavar="JSON",
+        help="also write the sweeps measured so far here after each scene (a run stopped by its time limit keeps them)",
+    )
     parser.add_argument("--note", default="", help="a sentence on the conditions (e.g. a loaded machine)")
     parser.add_argument(
         "--merge",
@@ -797,8 +1231,30 @@ def main(argv=None) -> int:
     blender()
     render_speed.install()
     folder = Path(tempfile.mkdtemp(prefix="aurora-bench-landscape-"))
-    kinds = ["aurora only", "forest"] + (["default"] if has_sky() else [])
-    sweeps = {kind: noise_sweep(kind, size, args.reference_samples, sweep_samples, folder) for kind in kinds}
+    kinds = [k for k in KINDS if k != "default" or has_sky()]
+    if args.scenes != "all":
+        wanted = [k.strip() for k in args.scenes.split(",") if k.strip()]
+        if unknown := [k for k in wanted if k not in kinds]:
+            parser.error(f"--scenes: {', '.join(unknown)} is not a scene (valid: all, or some of {', '.join(kinds)})")
+        kinds = [k for k in kinds if k in wanted]
+    if "aurora only" not in kinds and (earlier is None or "aurora only" not in earlier["sweeps"]):
+        parser.error(
+            "--scenes: every other scene is compared with 'aurora only': render it too, or --merge a run that has it"
+        )
+    checked = (
+        kinds if args.denoiser_check == "all" else [k.strip() for k in args.denoiser_check.split(",") if k.strip()]
+    )
+    if unknown := [k for k in checked if k not in kinds]:
+        parser.error(
+            f"--denoiser-check: {', '.join(unknown)} is not a scene (valid: all, or some of {', '.join(kinds)})"
+        )
+    sweeps = {}
+    for kind in kinds:
+        sweeps[kind] = noise_sweep(kind, size, args.reference_samples, sweep_samples, folder, kind in checked)
+        if args.partial is not None:  # what a run cut short by its time limit has measured
+            atomic_json(
+                args.partial, {"size": size, "voxels": "preset" if args.preset_voxels else "camera", "sweeps": sweeps}
+            )
     light = aurora_light_cost(size, folder, args.light_samples) if args.light_samples > 0 else None
     forest = [forest_cost(int(n), folder) for n in args.trees.split(",") if n.strip()]
     for row in forest:
@@ -813,18 +1269,14 @@ def main(argv=None) -> int:
         "command": "python bench/landscape.py " + shlex.join(_without_note(argv if argv is not None else sys.argv[1:])),
         "note": args.note,
         "sweeps": sweeps,
-        "equal_error": equal_error(sweeps),
+        "equal_error": equal_error(sweeps) if "aurora only" in sweeps else {},  # merged() recomputes it
         "aurora_light": light,
         "forest": forest,
     }
     if earlier is not None:
         result = merged(result, earlier)
     out = REPO / "bench" / "results" / "landscape.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staged = out.with_suffix(".json.tmp")  # a crash mid-write must not lose the recorded result
-    staged.write_text(json.dumps(result, indent=1), encoding="utf-8")
-    json.loads(staged.read_text(encoding="utf-8"))
-    staged.replace(out)
+    atomic_json(out, result)
     write_docs(result)
     print(f"wrote {out} and docs/performance.md", flush=True)
     return 0

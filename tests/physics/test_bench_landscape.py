@@ -119,13 +119,16 @@ def test_the_section_says_the_noise_verdict_without_a_reference():
     sweeps = {"aurora only": noise_sweep(1.0, 0.02), "forest": noise_sweep(1.0, 0.02 * math.sqrt(2.0))}
     text = landscape.section(result_of(sweeps))
     assert "forest, raw display noise: 2.00–2.00× (not met)" in text
-    assert "| forest | 0 | 1 | raw | 1.00 | 7.21 | 0.0283 |" in text  # 255 × 0.02 × √2 levels at 1 spp
+    assert "| forest | 0 | 1 | raw | 1.00 | — | 7.21 | — | 0.0283 |" in text  # 255 × 0.02 × √2 levels at 1 spp
     assert "floor" not in text and "display error" not in text
 
 
 def test_a_split_sweep_merges_raw_and_product_runs():
-    raw = {k: noise_sweep(1.0, 0.02) for k in ("aurora only", "forest")}
-    product = {k: {**noise_sweep(3.0, 0.005, (16, 32), key="product"), "rows": []} for k in ("aurora only", "forest")}
+    raw = {k: {**noise_sweep(1.0, 0.02), "setup": setup()} for k in ("aurora only", "forest")}
+    product = {
+        k: {**noise_sweep(3.0, 0.005, (16, 32), key="product"), "rows": [], "setup": setup()}
+        for k in ("aurora only", "forest")
+    }
     first = result_of(raw)
     second = result_of(product, command="python bench/landscape.py --size 96x54 --samples ''", aurora_light=None)
     joined = landscape.merged(second, first)
@@ -164,3 +167,163 @@ def test_band_noise_says_where_in_the_frame_the_noise_is():
     sweeps["forest"]["product"] = [("forest", 32, 30.0, None, None, 0.01, 0.3, [255 * v for v in bands])]
     text = landscape.section(result_of(sweeps))
     assert "| forest | 32 | product | " + "0.00 | " * 9 + f"{255 * bands[9]:.2f} |" in text
+
+
+def test_cycles_memory_is_read_from_either_versions_stats_lines():
+    # 4.5 gives Blender's memory first and Cycles' own Peak last; 5.3 gives Cycles' Mem alone.
+    blender_45 = [
+        "Fra:1 Mem:8.57M (Peak 8.57M) | Time:00:00.25 | Mem:0.26M, Peak:0.31M | Scene, ViewLayer | Sample 1/1",
+        "Fra:1 Mem:9.10M (Peak 9.90M) | Time:00:00.30 | Mem:0.20M, Peak:0.45M | Scene, ViewLayer | Finished",
+    ]
+    assert landscape.cycles_memory_mb(blender_45) == pytest.approx(0.45)
+    blender_53 = [
+        "Mem: 1M | Loading denoising kernels",
+        "Mem: 1.2G | Sample 0/1",
+        "Mem: 900M | Finished",
+        "Time: 00:00.48",
+    ]
+    assert landscape.cycles_memory_mb(blender_53) == pytest.approx(1.2 * 1024)
+    assert math.isnan(landscape.cycles_memory_mb(["Time: 00:00.48 (Saving: 00:00.18)"]))
+
+
+def setup(**changes):
+    base = {
+        "blender": "5.3.0",
+        "bake": {"file": "aurora_0123456789abcdef.vdb", "voxel_size_m": 256.0, "along_field": 4.0},
+        "volume": {"step_size": 0.0, "precision": "FULL", "space": "WORLD"},
+        "cycles": {"volume_step_rate": 1.0, "filter_width": 1.5},
+        "landscape": {"kind": "FOREST", "trees": 46876},
+        "stars": 0,
+    }
+    for path, value in changes.items():
+        group, key = path.split("__")
+        base[group] = {**base[group], key: value}
+    return base
+
+
+def test_runs_of_different_bakes_or_scenes_are_not_merged():
+    raw = {k: {**noise_sweep(1.0, 0.02), "setup": setup()} for k in ("aurora only", "forest")}
+    product = {
+        k: {**noise_sweep(3.0, 0.005, (16, 32), key="product"), "rows": [], "setup": setup()}
+        for k in ("aurora only", "forest")
+    }
+    first, second = result_of(raw), result_of(product, aurora_light=None)
+    assert landscape.merged(second, first)["sweeps"]["forest"]["rows"] == raw["forest"]["rows"]
+    other_bake = {
+        k: {**v, "setup": setup(bake__voxel_size_m=128.0, bake__file="aurora_fedcba9876543210.vdb")}
+        for k, v in product.items()
+    }
+    with pytest.raises(
+        ValueError, match=r"'aurora only' scene differs.*bake\.file.*bake\.voxel_size_m: 256\.0 earlier, 128\.0 now"
+    ):
+        landscape.merged(result_of(other_bake), first)
+    other_step = {**product, "forest": {**product["forest"], "setup": setup(volume__step_size=500.0)}}
+    with pytest.raises(ValueError, match=r"'forest' scene differs.*volume\.step_size"):
+        landscape.merged(result_of(other_step), first)
+    unrecorded = {k: {kk: vv for kk, vv in v.items() if kk != "setup"} for k, v in raw.items()}
+    with pytest.raises(ValueError, match="earlier run's 'aurora only' scene records no setup"):
+        landscape.merged(second, result_of(unrecorded))
+
+
+def sky_with_stars(shape=(60, 100), seed=3):
+    """A dim noisy sky (linear RGB, rows bottom-up) with a few stars of known flux spread over
+    a 2×2-pixel footprint, all in its upper half."""
+    rng = np.random.default_rng(seed)
+    image = np.full((*shape, 3), 0.01) + rng.normal(0.0, 5e-5, (*shape, 3))
+    stars = [((50, 20), 1.0), ((45, 60), 0.5), ((40, 80), 0.25)]
+    for (r, c), flux in stars:
+        for dr, dc, share in ((0, 0, 0.55), (1, 0, 0.2), (0, 1, 0.15), (1, 1, 0.1)):
+            image[r + dr, c + dc] += flux * share
+    return image, stars
+
+
+def test_bright_points_find_each_star_once_and_sum_its_flux():
+    image, stars = sky_with_stars()
+    found = landscape.bright_points(image, 3, slice(30, 60))
+    assert sorted(found) == sorted(position for position, _ in stars)
+    by_position = dict(zip(found, landscape.star_fluxes(image, found)))
+    for position, flux in stars:
+        assert by_position[position] == pytest.approx(flux, rel=0.01)  # luminance of a grey star = its flux
+
+
+def test_the_denoisers_change_names_the_stars_it_dims_and_the_bands_it_shifts():
+    image, stars = sky_with_stars()
+    display = np.sqrt(image)
+    dimmed = image.copy()
+    (r, c), _ = stars[0]
+    dimmed[r : r + 2, c : c + 2] = 0.01 + 0.5 * (image[r : r + 2, c : c + 2] - 0.01)  # the brightest star at half
+    shifted = display.copy()
+    shifted[:6] += 1.0 / 255  # the bottom band (rows run bottom-up) one level brighter
+    change = landscape.denoiser_change(32, image, display, dimmed, shifted)
+    assert change["stars"] == 3
+    assert min(change["brightest_20_star_flux_ratio_p10_p50_p90"]) == pytest.approx(
+        0.6, abs=0.01
+    )  # 10th pct of 0.5, 1, 1
+    assert change["mean_change_levels_by_band"][-1] == pytest.approx(1.0)
+    assert change["mean_change_levels_by_band"][:-1] == pytest.approx([0.0] * 9)
+    assert landscape.denoiser_change(32, image, display, image, display, stars=False)["stars"] == 0
+
+
+def test_a_sweep_split_by_scene_keeps_every_scene_and_needs_one_bake():
+    product = {
+        k: {**noise_sweep(3.0, 0.005, (16, 32), key="product"), "rows": [], "setup": setup()}
+        for k in ("aurora only", "default")
+    }
+    forest = {"forest": {**noise_sweep(3.0, 0.007, (16, 32), key="product"), "rows": [], "setup": setup()}}
+    joined = landscape.merged(result_of(forest), result_of(product))
+    assert list(joined["sweeps"]) == ["aurora only", "forest", "default"]
+    assert joined["sweeps"]["default"]["product"] == product["default"]["product"]
+    assert [e["forest"] / e["aurora only"] for e in joined["equal_error"]["product display noise"] if e.get("forest")]
+    rebaked = {"forest": {**forest["forest"], "setup": setup(bake__file="aurora_fedcba9876543210.vdb")}}
+    with pytest.raises(ValueError, match=r"do not share one bake.*bake\.file"):
+        landscape.merged(result_of(rebaked), result_of(product))
+    recut = {"forest": {**forest["forest"], "setup": setup(cycles__filter_width=1.0)}}
+    with pytest.raises(ValueError, match=r"cycles\.filter_width: 1\.5 in 'aurora only', 1\.0 in 'forest'"):
+        landscape.merged(result_of(recut), result_of(product))
+
+
+def test_star_windows_mask_the_stars_places_and_star_flux_noise_is_the_points_noise():
+    mask = landscape.star_windows_mask([(10, 10), (0, 99)], (40, 100), half=3)
+    assert mask[7:14, 7:14].all() and mask.sum() == 49 + 4 * 4  # the corner star's window is cut by the frame
+    assert not mask[6, 10] and not mask[10, 14]
+    image, stars = sky_with_stars()
+    places = [position for position, _ in stars]
+    other = image.copy()
+    for (r, c), flux in stars:  # the same stars, their light shared differently among their pixels
+        other[r, c] -= 0.2 * flux
+        other[r + 1, c + 1] += 0.2 * flux
+    assert landscape.star_flux_noise(image, other, places) == pytest.approx(0.0, abs=2e-3)
+    off = ~landscape.star_windows_mask(places, image.shape[:2])
+    assert landscape.seed_noise(image, other) > 10 * landscape.seed_noise(image[off], other[off])
+    brighter = image.copy()
+    for (r, c), flux in stars:
+        brighter[r, c] += 0.1 * flux  # each 10 % brighter: the difference's RMS over √2, relative
+    expected = (
+        0.1
+        / math.sqrt(2.0)
+        / math.sqrt(np.mean([(1.05 * f) ** 2 for _, f in stars]))
+        * math.sqrt(np.mean([f**2 for _, f in stars]))
+    )
+    assert landscape.star_flux_noise(image, brighter, places) == pytest.approx(expected, rel=0.02)
+
+
+def test_as_clean_as_make_render_interpolates_or_extrapolates_along_the_scenes_own_slope():
+    def product(level_at_16, seconds_per_sample, samples=(16, 32)):
+        rows = [
+            ("s", n, seconds_per_sample * n, None, None, 0.0, 0.0, [], level_at_16 * (16 / n) ** 0.5, None)
+            for n in samples
+        ]
+        return {"product": rows, "rows": [], "trees": 0}
+
+    sweeps = {"aurora only": product(1.0, 1.0), "forest": product(1.2, 1.0), "default": product(2.0, 1.0)}
+    clean, base = landscape.as_clean_as_make_render(sweeps)
+    assert base == (32, 32.0, pytest.approx(1.0 / math.sqrt(2.0)))
+    # Forest: 1.2 at 16, 0.85 at 32: 0.707 needs (1.2/0.707)² × 16 = 46 samples, past 32: extrapolated.
+    ratio, seconds, how = clean["forest"]
+    assert ratio == pytest.approx(1.44, rel=1e-6) and "extrapolated" in how and "samples^-0.50" in how
+    assert clean["default"][0] == pytest.approx(4.0, rel=1e-6)
+    sweeps["forest"] = product(0.9, 1.0)  # reaches the level between its own 16 and 32 samples
+    assert landscape.as_clean_as_make_render(sweeps)[0]["forest"][2] == "interpolated"
+    flat = {"aurora only": product(1.0, 1.0), "forest": product(1.2, 1.0)}
+    flat["forest"]["product"][1] = flat["forest"]["product"][1][:8] + (1.15, None)  # a denoiser's residue: flat
+    assert landscape.as_clean_as_make_render(flat)[0]["forest"][0] is None
