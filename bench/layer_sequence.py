@@ -94,6 +94,79 @@ def light_in_view(paths: list[Path]) -> list[float]:
     return [v / sums[0] if sums and sums[0] > 0 else 0.0 for v in sums]
 
 
+def instants(paths: list[Path]) -> list[str]:
+    """Each layer frame's shutter instants per aurora, from its EXR header (aurora_addon.layer)."""
+    import bpy
+
+    if hasattr(bpy.utils, "expose_bundled_modules"):
+        bpy.utils.expose_bundled_modules()
+    import OpenImageIO
+
+    out = []
+    for path in paths:
+        image = OpenImageIO.ImageInput.open(str(path))
+        out.append(image.spec().get_string_attribute("aurora:shutter_instants"))
+        image.close()
+    return out
+
+
+def sequence_grids(folder: Path) -> dict:
+    """Voxel edge, frame (field-aligned or not) and lit voxels of the sequence's first frame file: the
+    grids both runs render (render.py bakes a sequence at the aurora's own quality)."""
+    import bpy
+
+    if hasattr(bpy.utils, "expose_bundled_modules"):
+        bpy.utils.expose_bundled_modules()
+    sys.path.insert(0, str(REPO))
+    try:
+        from physics import vdb
+    finally:
+        sys.path.pop(0)
+    first = min(folder.rglob("*_sequence/*.vdb"))
+    framed = any(vdb.FRAME_KEY in meta for meta in vdb.read_metadata(first).values())
+    if framed:
+        grids = vdb.read_sparse(first)
+        return {
+            "voxel_edges_m": [float(e) for e in grids.edges_m],
+            "framed": True,
+            "lit_voxels": grids.active_voxel_count(),
+        }
+    voxel, centres, _ = vdb.read_lit(first)
+    return {"voxel_edges_m": [float(voxel)] * 3, "framed": False, "lit_voxels": int(centres.shape[0])}
+
+
+def read_rgb(path: Path) -> np.ndarray:
+    """An EXR as linear RGB (height, width, 3)."""
+    import bpy
+
+    image = bpy.data.images.load(str(path))
+    width, height = image.size
+    pixels = np.asarray(image.pixels[:], dtype=np.float64).reshape(height, width, 4)[:, :, :3]
+    bpy.data.images.remove(image)
+    return pixels
+
+
+def frame_errors(layer_frame: Path, cycles_frame: Path, aurora: Path) -> dict[str, float]:
+    """The layer run's frame (composite) against the full Cycles frame, linear RGB: relative L2 over
+    the frame and over the pixels the aurora lights (its layer image above 1 % of its brightest
+    pixel), and the relative difference of the means. Cycles' noise at the bench's samples is in
+    both renders (the scene pass and the full frame) and is not taken out: the L2 figures bound the
+    layer's error from above; the means average the noise away."""
+    composite, full, light = read_rgb(layer_frame), read_rgb(cycles_frame), read_rgb(aurora).sum(axis=-1)
+    lit = light > 0.01 * light.max()
+
+    def rel(a, b):
+        return float(np.linalg.norm(a - b) / np.linalg.norm(b))
+
+    return {
+        "frame_l2": rel(composite, full),
+        "lit_l2": rel(composite[lit], full[lit]),
+        "lit_pixels": int(lit.sum()),
+        "mean": float(abs(composite.mean() - full.mean()) / full.mean()),
+        "lit_mean": float(abs(composite[lit].mean() - full[lit].mean()) / full[lit].mean()),
+    }
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--frames", type=int, default=48, help="frames of the sequence")
@@ -145,16 +218,26 @@ def main(argv=None) -> int:
         *([] if args.shutter is None else ["--shutter", str(args.shutter)]),
     ]
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    # EXR frames (linear, no view transform), so the layer's frames and Cycles' compare as light.
     layer = run(
-        [*common, "--aurora-layer", "--frames", f"1-{layer_frames}", "--output", str(folder / "layer" / "f.png")],
+        [*common, "--aurora-layer", "--frames", f"1-{layer_frames}", "--output", str(folder / "layer" / "f.exr")],
         tempfile.mkdtemp(prefix="aurora-seq-user-"),
     )
     cycles = run(
-        [*common, "--frames", f"1-{args.cycles_frames}", "--output", str(folder / "cycles" / "f.png")],
+        [*common, "--frames", f"1-{args.cycles_frames}", "--output", str(folder / "cycles" / "f.exr")],
         tempfile.mkdtemp(prefix="aurora-seq-user-"),
     )
     per_frame = [layer[f"aurora layer frame {f}"] for f in range(1, layer_frames + 1)]
-    light = light_in_view(sorted((folder / "layer").rglob("*_layer_[0-9][0-9][0-9][0-9].exr")))
+    layer_images = sorted((folder / "layer").rglob("*_layer_[0-9][0-9][0-9][0-9].exr"))
+    light = light_in_view(layer_images)
+    errors = {
+        str(f): frame_errors(
+            folder / "layer" / f"f_{f:04d}.exr", folder / "cycles" / f"f_{f:04d}.exr", layer_images[f - 1]
+        )
+        for f in range(1, min(layer_frames, args.cycles_frames) + 1)
+    }
+    for frame, e in errors.items():
+        print(f"frame {frame}: layer against full Cycles {e}", flush=True)
     layer_once = once(layer)
     layer_per_frame = (rendering(layer) - layer_once) / layer_frames
     layer_s = layer_once + layer_per_frame * args.frames
@@ -179,6 +262,9 @@ def main(argv=None) -> int:
         "shutter_s": args.shutter,
         "layer_seconds_by_frame": per_frame,
         "light_in_view_by_frame": light,
+        "errors_against_cycles_by_frame": errors,
+        "shutter_instants_by_frame": instants(layer_images),
+        "sequence_grids": sequence_grids(folder / "layer"),
     }
     load_end = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     result = args.result if args.result.is_absolute() else REPO / args.result

@@ -49,6 +49,8 @@ sys.path.insert(0, str(REPO / "scripts"))
 import build_extension  # noqa: E402
 
 RESULT = REPO / "bench" / "results" / "layer_speed.json"
+RESULT_CAMERA = REPO / "bench" / "results" / "layer_speed_camera.json"
+"""``--bake camera``'s record: the same measures on the product's camera-fitted field-aligned bake."""
 DOC = REPO / "docs" / "performance.md"
 BEGIN, END = "<!-- aurora-layer:begin -->", "<!-- aurora-layer:end -->"
 SAMPLES = (1, 2, 4, 8, 16)
@@ -65,16 +67,21 @@ def install():
     return importlib.import_module("bl_ext.user_default.aurora_borealis.aurora_addon")
 
 
-def aurora_alone(addon, size, folder: Path):
+def aurora_alone(addon, size, folder: Path, camera_bake: bool = False):
     """The default scene's camera and the default aurora, and nothing else."""
     bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
     bpy.ops.wm.save_as_mainfile(filepath=str(folder / "layer_bench.blend"))
     assert bpy.ops.aurora.build_scene() == {"FINISHED"}
+    # The render size first: the camera-fitted voxels follow the pixel footprint.
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = size
+    scene.render.resolution_percentage = 100
     assert bpy.ops.aurora.add(preset="folded_curtain") == {"FINISHED"}
-    # The grids these figures were recorded with: the preset's 1000 m cubic voxels (not the camera's
-    # field-aligned voxels that Voxel Size from Camera bakes by default since issue 13), so that
-    # a rerun bakes what the kept reference renders show (bake_key checks it).
-    bpy.context.active_object.aurora.voxel_auto = False
+    # The grids of the main record: the preset's 1000 m cubic voxels (not the camera's field-aligned
+    # voxels that Voxel Size from Camera bakes by default since issue 13), so that a rerun bakes what
+    # the kept reference renders show (bake_key checks it); --bake camera: the product's own bake
+    # (what `make render` renders), field-aligned voxels fitted to the camera's pixel.
+    bpy.context.active_object.aurora.voxel_auto = camera_bake
     assert bpy.ops.aurora.bake(quality="FINAL") == {"FINISHED"}
     scene = bpy.context.scene
     keep = {scene.camera.name} | {obj.name for obj in addon.baking.aurora_objects(scene)}
@@ -113,6 +120,18 @@ def read_exr(path):
     pixels = np.array(image.pixels[:], dtype=np.float64).reshape(height, width, 4)[::-1, :, :3]
     bpy.data.images.remove(image)
     return pixels
+
+
+def lit_list(grids):
+    """(shortest voxel edge m, centres (n, 3) m, VER (n, lines)) of what ``aurora_addon.layer._read``
+    returns: read_lit's tuple as it is, a field-aligned bake's SparseGrids voxel by voxel."""
+    if isinstance(grids, tuple):
+        return grids
+    forward = importlib.import_module("bl_ext.user_default.aurora_borealis.physics.forward")
+    parts = list(forward._lit_voxels(grids))
+    centres = np.concatenate([c for c, _ in parts]) if parts else np.zeros((0, 3))
+    values = np.concatenate([v for _, v in parts]) if parts else np.zeros((0, grids.n_lines))
+    return float(np.min(grids.edges_m)), centres, values
 
 
 def bake_key(lit) -> str:
@@ -187,15 +206,25 @@ def time_at_error(rows, target):
     return math.exp(math.log(t1) + math.log(target / e1) / slope), True
 
 
-def measure(addon, size, reference_samples, folder, samples_list=SAMPLES, *, renders=None, seeds=(101, 202), run=None):
+def measure(
+    addon,
+    size,
+    reference_samples,
+    folder,
+    samples_list=SAMPLES,
+    *,
+    renders=None,
+    seeds=(101, 202),
+    run=None,
+    camera_bake=False,
+):
     """One size's figures; with ``run["stage"]`` only the reference renders (kept in ``renders``)."""
-    scene = aurora_alone(addon, size, folder)
+    scene = aurora_alone(addon, size, folder, camera_bake)
     layer = addon.layer
     inputs = layer.LayerInputs(scene)
     parallel = importlib.import_module("bl_ext.user_default.aurora_borealis.physics.parallel")
-    vdb = importlib.import_module("bl_ext.user_default.aurora_borealis.physics.vdb")
     renders = folder if renders is None else renders
-    key = bake_key(vdb.read_lit(inputs.volumes[0][1]))
+    key = bake_key(lit_list(layer._read(inputs.volumes[0][1])))
     kept = [kept_cycles(scene, reference_samples, seed, renders, key, run or {}) for seed in seeds]
     if (run or {}).get("stage"):
         return None
@@ -210,7 +239,7 @@ def measure(addon, size, reference_samples, folder, samples_list=SAMPLES, *, ren
         pixels = layer.render_rgb(inputs, workers=workers)
         runs[key_] = (workers, pixels, time.perf_counter() - start)
     start = time.perf_counter()
-    vdb.read_lit(inputs.volumes[0][1])
+    grids = layer._read(inputs.volumes[0][1])
     read_seconds = time.perf_counter() - start
     rows = []
     for samples in samples_list:
@@ -235,12 +264,13 @@ def measure(addon, size, reference_samples, folder, samples_list=SAMPLES, *, ren
     # The layer's error and seconds against the same reference at several subdivisions
     # (physics.forward.FOOTPRINT_SUBDIVISION; k = 1: each voxel centre a Gaussian of VOXEL_BLUR).
     forward = importlib.import_module("bl_ext.user_default.aurora_borealis.physics.forward")
-    chosen, threshold = forward.FOOTPRINT_SUBDIVISION, forward.SUBDIVIDE_FROM_PX
+    chosen, threshold, framed_k = forward.FOOTPRINT_SUBDIVISION, forward.SUBDIVIDE_FROM_PX, forward.FRAMED_SUBDIVISION
+    framed = not isinstance(grids, tuple) and grids.has_frame
     sweep = []
     try:
         forward.SUBDIVIDE_FROM_PX = 0.0  # every k as such, whatever the voxels' size in the image
         for k in SUBDIVISIONS:
-            forward.FOOTPRINT_SUBDIVISION = k
+            forward.FOOTPRINT_SUBDIVISION = forward.FRAMED_SUBDIVISION = k
             start = time.perf_counter()
             pixels = layer.render_rgb(inputs, workers=1)
             seconds = time.perf_counter() - start
@@ -248,6 +278,7 @@ def measure(addon, size, reference_samples, folder, samples_list=SAMPLES, *, ren
             print(f"{size[0]}x{size[1]} layer, k = {k}: {seconds:6.2f} s, error {sweep[-1]['error']:.4f}", flush=True)
     finally:
         forward.FOOTPRINT_SUBDIVISION, forward.SUBDIVIDE_FROM_PX = chosen, threshold
+        forward.FRAMED_SUBDIVISION = framed_k
     layer_rows = []
     for key, (workers, pixels, seconds) in runs.items():
         e = error(pixels, reference, noise2)
@@ -269,10 +300,13 @@ def measure(addon, size, reference_samples, folder, samples_list=SAMPLES, *, ren
             f"Cycles at that error {at and round(at, 1)} s{' (extrapolated)' if extrapolated else ''}",
             flush=True,
         )
-    voxel, centres, _ = vdb.read_lit(inputs.volumes[0][1])
+    voxel, centres, _ = lit_list(grids)
     _, _, scale, visible = inputs.camera.project(centres)
     return {
         "voxel_px": [float(np.min(scale[visible]) * voxel), float(np.max(scale[visible]) * voxel)],
+        "voxel_edges_m": [voxel] * 3 if not framed else [float(e) for e in grids.edges_m],
+        "framed": framed,
+        "framed_subdivision": framed_k,
         "subdivide_from_px": threshold,
         "size": list(size),
         "voxel_size_m": voxel,
@@ -440,6 +474,8 @@ def section(result) -> str:
     bound = bound_text(result)
     if bound:
         lines += [bound, ""]
+    if RESULT_CAMERA.exists():
+        lines += [camera_text(json.loads(RESULT_CAMERA.read_text())), ""]
     sequence = REPO / "bench" / "results" / "layer_sequence.json"
     if sequence.exists():
         lines += [sequence_text(json.loads(sequence.read_text())), ""]
@@ -447,6 +483,66 @@ def section(result) -> str:
     if timelapse.exists():
         lines += [timelapse_text(json.loads(timelapse.read_text())), ""]
     return "\n".join(lines)
+
+
+def camera_text(result) -> str:
+    """The same measures on the product's camera-fitted field-aligned bake (``--bake camera``)."""
+    parts = []
+    for e in result["figures"]["sizes"]:
+        edges = e.get("voxel_edges_m") or [e["voxel_size_m"]] * 3
+        grids = (
+            f"{min(edges):.0f} m × {max(edges) / min(edges):g} along B"
+            if e.get("framed")
+            else f"{edges[0]:.0f} m cubic"
+        )
+        ref = e["reference"]
+        cycles = ", ".join(
+            f"{row['samples']} spp{' (two seeds)' if row.get('pair') else ''} {100 * row['error']:.2f} % in "
+            f"{row['seconds']:.1f} s"
+            for row in e["cycles"]
+        )
+        layer_rows = []
+        for row in e["layer"]:
+            at = row["cycles_seconds_at_equal_error"]
+            speed = (
+                ""
+                if at is None
+                else f", Cycles at that error {at:.0f} s{' (extrapolated)' if row['extrapolated'] else ''}: "
+                f"{at / row['seconds']:.1f}×"
+            )
+            layer_rows.append(
+                f"{RUN_NAMES.get(row.get('run'), row.get('run'))} {100 * row['error']:.2f} % in {row['seconds']:.2f} s"
+                f"{speed}"
+            )
+        sweep = ", ".join(sweep_text(e, row) for row in e.get("subdivision_sweep", []))
+        floor = lower_bound(e)
+        bound = (
+            f"; without extrapolating, at least {floor[0]:.0f}× (Cycles' lowest measured error is above the layer's "
+            "raw error)"
+            if floor is not None
+            else ""
+        )
+        run = e.get("run", {})
+        parts.append(
+            f"at {e['size'][0]}×{e['size'][1]} (`{run.get('command', result['command'])}`, {run.get('date', result['date'])}, "
+            f"load average {run.get('load_average_1min')} at the start and {run.get('load_average_1min_end')} at the "
+            f"end{load_note(run) if run else ''}): {e['lit_voxels']:,} lit voxels of {grids} (a voxel "
+            f"{e['voxel_px'][0]:.2f}-{e['voxel_px'][1]:.2f} px across), reading the .vdb {e['layer_read_seconds']:.2f} "
+            f"s; the reference 2 × {ref['samples']} spp (its noise {100 * ref['noise']:.2f} %); Cycles {cycles}; the "
+            f"layer (Final: k = {e.get('framed_subdivision', 1)} on field-aligned grids) "
+            + "; ".join(layer_rows)
+            + bound
+            + (
+                f"; by the field-aligned subdivision k (physics.forward.FRAMED_SUBDIVISION), in this process: {sweep}"
+                if sweep
+                else ""
+            )
+        )
+    return (
+        "**On the product's bake** (`--bake camera`: the camera-fitted field-aligned voxels that Voxel Size from "
+        "Camera bakes by default and `make render` renders; the rows above are on the preset's 1000 m cubic voxels), "
+        "the same measures against the same kind of reference: " + "; ".join(parts) + "."
+    )
 
 
 def quality_text(result) -> str:
@@ -481,6 +577,49 @@ def quality_text(result) -> str:
     )
 
 
+def _grids_text(f) -> str:
+    """The sequence's grids as the record names them (older records did not)."""
+    g = f.get("sequence_grids")
+    if not g:
+        return f"{f['quality']} bake"
+    edges = g["voxel_edges_m"]
+    size = f"{min(edges):.0f} m × {max(edges) / min(edges):g} along B" if g["framed"] else f"{edges[0]:.0f} m cubic"
+    return f"VDB sequence of {size} voxels, {g['lit_voxels']:,} lit in frame 1, baked at the aurora's own quality"
+
+
+def _instants_text(f) -> str:
+    counts = f.get("shutter_instants_by_frame")
+    if not counts:
+        return ""
+    values = sorted({int(c) for text in counts for c in str(text).split(",") if c})
+    each = " or ".join(str(v) for v in values)
+    return (
+        f"; each layer frame averaged {each} shutter instant{'s' if values != [1] else ''} "
+        "(physics.forward.shutter_instants: one where no lit voxel moves a quarter pixel over the shutter)"
+    )
+
+
+def _errors_text(f) -> str:
+    errors = f.get("errors_against_cycles_by_frame")
+    if not errors:
+        return (
+            f" The layer's frames carry no aurora noise, Cycles' frames the noise of {f['samples']} samples; the two "
+            "are not compared at equal error here."
+        )
+    parts = [
+        f"frame {frame}: {100 * e['frame_l2']:.2f} % relative L2 over the frame, {100 * e['lit_l2']:.2f} % over the "
+        f"{e['lit_pixels']:,} pixels the aurora lights (its layer above 1 % of its brightest pixel), means within "
+        f"{100 * e['mean']:.2f} % and {100 * e['lit_mean']:.2f} %"
+        for frame, e in sorted(errors.items(), key=lambda item: int(item[0]))
+    ]
+    return (
+        " The layer's frames (composite) against the full Cycles frames, linear EXR: "
+        + "; ".join(parts)
+        + f". Cycles' noise at {f['samples']} samples is in both (the scene pass and the full frame) and is not "
+        "taken out, so the L2 figures bound the layer's error from above; the means average the noise away."
+    )
+
+
 def sequence_text(seq) -> str:
     """The sequence bench's sentence (bench/layer_sequence.py)."""
     f = seq["figures"]
@@ -503,15 +642,15 @@ def sequence_text(seq) -> str:
     return (
         f"**Sequence** (`{seq['command']}`, {seq['date']}, load average {seq['machine']['load_average_1min']} "
         f"at the start and {seq['machine'].get('load_average_1min_end')} at the end{load_note(seq)}): "
-        f"the `drifting_arc` preset ({f['quality']} bake, VDB sequence with drift keyframes) over {f['frames']} "
+        f"the `drifting_arc` preset ({_grids_text(f)}, drift keyframes) over {f['frames']} "
         f"frames at {f['size']} ({mode}{shutter}), {f['samples']} samples, render stages only (bakes left out, the "
         f"same for both): with the layer {f['layer_seconds']:.1f} s in all ({layer_how}; the Cycles scene pass "
-        f"{'rendered once, the scene being static' if f['scene_pass_once'] else 'rendered with every frame'}); "
+        f"{'rendered once, the scene being static' if f['scene_pass_once'] else 'rendered with every frame'}"
+        f"{_instants_text(f)}); "
         f"full Cycles frames {f['cycles_seconds_per_frame']:.1f} s per frame "
         f"(measured on {f['cycles_frames_measured']} frame{'s' if f['cycles_frames_measured'] > 1 else ''}), "
-        f"{f['cycles_seconds_extrapolated']:.0f} s for {f['frames']}: {f['speedup']:.1f}× faster. The layer's frames "
-        f"carry no aurora noise, Cycles' frames the noise of {f['samples']} samples; the two are not compared at "
-        "equal error here."
+        f"{f['cycles_seconds_extrapolated']:.0f} s for {f['frames']}: **{f['speedup']:.1f}× faster** (goal 20×)."
+        + _errors_text(f)
     )
 
 
@@ -530,7 +669,13 @@ def timelapse_text(seq) -> str:
         + ", ".join(f"{v:.1f}" for v in secs)
         + " and the light in view "
         + ", ".join(f"{100 * v:.0f} %" for v in light)
-        + " of the first frame's. "
+        + " of the first frame's"
+        + (
+            ", each frame averaging " + ", ".join(str(c) for c in f["shutter_instants_by_frame"]) + " shutter instants"
+            if f.get("shutter_instants_by_frame")
+            else ""
+        )
+        + ". "
         + (
             f"The arc grows brighter as it nears and has left the view by frame {gone + 1}, while the seconds fall "
             f"throughout and stop near {secs[-1]:.1f} s once little or nothing is in view: the cost of taking every "
@@ -695,10 +840,18 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--stage", action="store_true", help="only render the reference renders (--reference-seeds) into --renders"
     )
+    parser.add_argument(
+        "--bake",
+        choices=("preset", "camera"),
+        default="preset",
+        help="preset: the preset's 1000 m cubic voxels (bench/results/layer_speed.json); camera: the product's "
+        "camera-fitted field-aligned bake, as make render bakes it (bench/results/layer_speed_camera.json)",
+    )
     args = parser.parse_args(argv)
     if args.doc_only:
         write_doc(json.loads(RESULT.read_text()))
         return 0
+    record = RESULT_CAMERA if args.bake == "camera" else RESULT
     sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
     seeds = tuple(int(v) for v in args.reference_seeds.split(","))
     if args.stage and args.renders is None:
@@ -730,6 +883,7 @@ def main(argv=None) -> int:
             renders=args.renders,
             seeds=seeds,
             run=run,
+            camera_bake=args.bake == "camera",
         )
         if entry is None:
             print(f"{size[0]}x{size[1]}: reference renders kept in {args.renders}")
@@ -744,9 +898,9 @@ def main(argv=None) -> int:
         entries.append(entry)
     if args.stage:
         return 0
-    if args.merge and RESULT.exists():
+    if args.merge and record.exists():
         measured = {tuple(e["size"]) for e in entries}
-        kept = [e for e in json.loads(RESULT.read_text())["figures"]["sizes"] if tuple(e["size"]) not in measured]
+        kept = [e for e in json.loads(record.read_text())["figures"]["sizes"] if tuple(e["size"]) not in measured]
         entries = sorted(kept + entries, key=lambda e: e["size"][0] * e["size"][1])
     load_end = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     result = {
@@ -763,10 +917,10 @@ def main(argv=None) -> int:
         "figures": {"sizes": entries},
     }
     if not args.no_write:
-        RESULT.parent.mkdir(exist_ok=True)
-        RESULT.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
-        write_doc(result)
-        print(f"wrote {RESULT.relative_to(REPO)} and {DOC.relative_to(REPO)}")
+        record.parent.mkdir(exist_ok=True)
+        record.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
+        write_doc(json.loads(RESULT.read_text()))
+        print(f"wrote {record.relative_to(REPO)} and {DOC.relative_to(REPO)}")
     return 0
 
 
