@@ -341,8 +341,9 @@ def _translation(offset_m) -> np.ndarray:
 
 
 def default_workers() -> int:
-    """Worker processes for the layer: every core but one for Blender's interface (at least 1)."""
-    return max(1, min(8, (os.cpu_count() or 2) - 1))
+    """Worker processes for the layer: every core but one for Blender's interface, every core in a
+    background render (``blender -b``, bpy as a module: no interface to keep one for); 1 to 8."""
+    return max(1, min(8, (os.cpu_count() or 2) - (0 if bpy.app.background else 1)))
 
 
 def layer_path(scene, frame: int) -> Path:

@@ -495,7 +495,7 @@ class AuroraSceneProperties(bpy.types.PropertyGroup):
     )
     layer_workers: IntProperty(
         name="Layer Workers",
-        description="Worker processes for the aurora layer (0: every core but one)",
+        description="Worker processes for the aurora layer (0: every core but one, every core in a background render)",
         default=0,
         min=0,
         max=64,

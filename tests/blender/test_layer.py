@@ -574,3 +574,11 @@ def test_the_layer_job_runs_reports_and_cancels_as_the_bake_job_does(addon, tmp_
     stopped.cancel()
     stopped.run()
     assert stopped.done and stopped.cancelled and stopped.pixels is None and stopped.error is None
+
+
+def test_a_background_render_gives_the_layer_every_core(addon):
+    """No interface to keep a core for under ``blender -b`` or bpy as a module (these tests)."""
+    import os
+
+    assert bpy.app.background
+    assert module(addon, "aurora_addon.layer").default_workers() == max(1, min(8, os.cpu_count() or 2))
