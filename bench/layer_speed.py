@@ -847,11 +847,12 @@ def main(argv=None) -> int:
         help="preset: the preset's 1000 m cubic voxels (bench/results/layer_speed.json); camera: the product's "
         "camera-fitted field-aligned bake, as make render bakes it (bench/results/layer_speed_camera.json)",
     )
+    parser.add_argument("--result", type=Path, default=None, help="where the record goes (default by --bake)")
     args = parser.parse_args(argv)
     if args.doc_only:
         write_doc(json.loads(RESULT.read_text()))
         return 0
-    record = RESULT_CAMERA if args.bake == "camera" else RESULT
+    record = args.result or (RESULT_CAMERA if args.bake == "camera" else RESULT)
     sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
     seeds = tuple(int(v) for v in args.reference_seeds.split(","))
     if args.stage and args.renders is None:
@@ -919,8 +920,9 @@ def main(argv=None) -> int:
     if not args.no_write:
         record.parent.mkdir(exist_ok=True)
         record.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
-        write_doc(json.loads(RESULT.read_text()))
-        print(f"wrote {record.relative_to(REPO)} and {DOC.relative_to(REPO)}")
+        if record in (RESULT, RESULT_CAMERA):
+            write_doc(json.loads(RESULT.read_text()))
+        print(f"wrote {record}")
     return 0
 
 
