@@ -476,6 +476,9 @@ def section(result) -> str:
         lines += [bound, ""]
     if RESULT_CAMERA.exists():
         lines += [camera_text(json.loads(RESULT_CAMERA.read_text())), ""]
+    framed = REPO / "bench" / "results" / "layer_framed.json"
+    if framed.exists():
+        lines += [framed_text(json.loads(framed.read_text())), ""]
     sequence = REPO / "bench" / "results" / "layer_sequence.json"
     if sequence.exists():
         lines += [sequence_text(json.loads(sequence.read_text())), ""]
@@ -542,6 +545,39 @@ def camera_text(result) -> str:
         "**On the product's bake** (`--bake camera`: the camera-fitted field-aligned voxels that Voxel Size from "
         "Camera bakes by default and `make render` renders; the rows above are on the preset's 1000 m cubic voxels), "
         "the same measures against the same kind of reference: " + "; ".join(parts) + "."
+    )
+
+
+def framed_text(result) -> str:
+    """bench/layer_framed.py's sentence: the field-aligned subdivision against the finest one."""
+    m = result["machine"]
+    parts = []
+    for e in result["figures"]["sizes"]:
+        edges = e["voxel_edges_m"]
+        finest = max(row["subdivision"] for row in e["rows"])
+        rows = ", ".join(
+            f"k = {row['subdivision']} in {row['seconds']:.1f} s"
+            + (
+                f" ({100 * row['error_against_finest']:.2f} % from k = {finest}, means within "
+                f"{100 * row['mean_against_finest']:.3f} %)"
+                if row["subdivision"] != finest
+                else ""
+            )
+            for row in e["rows"]
+        )
+        parts.append(
+            f"at {e['size'][0]}×{e['size'][1]} ({e['lit_voxels']:,} lit voxels of {min(edges):.0f} m × "
+            f"{max(edges) / min(edges):g} along B, {e['voxel_px'][0]:.2f}-{e['voxel_px'][1]:.2f} px across) {rows}"
+        )
+    return (
+        f"**Field-aligned subdivision on the product's bake** (`{result['command']}`, {result['date']}, load average "
+        f"{m['load_average_1min']} at the start and {m['load_average_1min_end']} at the end"
+        f"{load_note(result)}): the default preset baked as `make render` bakes it (Voxel Size from "
+        "Camera), the layer in one process at field-aligned subdivision k (the default k = 1: ⌈r⌉ points along "
+        "each voxel's long edge, its centre across; k = 3: the trilinear field on a lattice whose tents rebuild "
+        "it exactly, as the footprint lattice does for cubic voxels, which measured 0.03 % from converged Cycles "
+        "at 960×540 above): " + "; ".join(parts) + ". The difference from k = 3 is what the default adds to the "
+        "layer's error against Cycles on these grids (Cycles itself is not rendered here)."
     )
 
 
