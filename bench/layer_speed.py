@@ -479,6 +479,9 @@ def section(result) -> str:
     framed = REPO / "bench" / "results" / "layer_framed.json"
     if framed.exists():
         lines += [framed_text(json.loads(framed.read_text())), ""]
+    crosscheck = REPO / "bench" / "results" / "layer_crosscheck.json"
+    if crosscheck.exists():
+        lines += [crosscheck_text(json.loads(crosscheck.read_text())), ""]
     sequence = REPO / "bench" / "results" / "layer_sequence.json"
     if sequence.exists():
         lines += [sequence_text(json.loads(sequence.read_text())), ""]
@@ -579,6 +582,28 @@ def framed_text(result) -> str:
         "at 960×540 above): " + "; ".join(parts) + ". The difference from k = 3 is what the default adds to the "
         "layer's error against Cycles on these grids (Cycles itself is not rendered here)."
     )
+
+
+def crosscheck_text(result) -> str:
+    """bench/layer_crosscheck.py's table: the layer against converged Cycles, three presets, two cameras."""
+    f, m = result["figures"], result["machine"]
+    lines = [
+        f"**Cross-check** (`{result['command']}`, {result['date']}, load average {m['load_average_1min']} at the "
+        f"start and {m['load_average_1min_end']} at the end{load_note(result)}; Blender {m['blender']}): the layer "
+        f"against Cycles (2 × {f['samples']} spp, seeds {', '.join(map(str, f['seeds']))}, its own noise taken out), "
+        "aurora alone; goal (issue 15): relative L2 ≤ 2 %, mean within 1 %.",
+        "",
+        "| preset | bake | camera | size | relative L2 | (raw, reference noise) | mean | goal |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for row in f["cases"]:
+        met = row["l2"] <= 0.02 and row["mean"] <= 0.01
+        lines.append(
+            f"| {row['preset']} | {row['quality'].lower()} | {row['camera']} | {row['size'][0]}×{row['size'][1]} | "
+            f"{100 * row['l2']:.2f} % | ({100 * row['l2_raw']:.2f} %, {100 * row['reference_noise']:.2f} %) | "
+            f"{100 * row['mean']:.2f} % | {'met' if met else 'not met'} |"
+        )
+    return "\n".join(lines)
 
 
 def quality_text(result) -> str:
