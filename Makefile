@@ -127,9 +127,11 @@ bench-layer: extension
 	$(PY) bench/layer_speed.py --sizes 960x540 --reference 384 --reference-seeds 101 --renders $(LAYER_RENDERS) --stage
 	$(PY) bench/layer_speed.py --sizes 960x540 --reference 384 --reference-seeds 202 --renders $(LAYER_RENDERS) --stage
 	$(PY) bench/layer_speed.py --sizes 960x540 --reference 384 --samples 1,2,4,8,16,32,128 --renders $(LAYER_RENDERS) --merge
-	$(PY) bench/layer_sequence.py --frames 48 --layer-frames 16 --cycles-frames 1 --real-time --shutter 0.02
+	$(PY) bench/layer_sequence.py --frames 48 --layer-frames 48 --cycles-frames 2 --real-time --shutter 0.02
 	$(PY) bench/layer_sequence.py --frames 8 --layer-frames 8 --cycles-frames 1 --size 480x270 --quality preview \
 		--result bench/results/layer_sequence_timelapse.json
+	$(PY) bench/layer_framed.py --sizes 480x270,960x540
+	$(PY) bench/layer_crosscheck.py --size 192x108 --fisheye 128 --samples 256
 	$(PY) bench/layer_speed.py --doc-only
 
 clean:
