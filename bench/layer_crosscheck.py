@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
+import importlib
 import json
 import math
 import os
@@ -28,14 +29,13 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="aurora-bench-user-")
+sys.path.insert(0, str(REPO / "bench"))
+# First: layer_speed sets Blender's user folder (a temporary one) before it imports bpy.
+layer_speed = importlib.import_module("layer_speed")
 
 import bpy  # noqa: E402
 import numpy as np  # noqa: E402
 from mathutils import Vector  # noqa: E402
-
-sys.path.insert(0, str(REPO / "bench"))
-import layer_speed  # noqa: E402
 
 RESULT = REPO / "bench" / "results" / "layer_crosscheck.json"
 CASES = [

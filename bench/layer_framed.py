@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
+import importlib
 import json
 import os
 import sys
@@ -30,19 +31,18 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="aurora-bench-user-")
+sys.path.insert(0, str(REPO / "bench"))
+# First: layer_speed sets Blender's user folder (a temporary one) before it imports bpy.
+layer_speed = importlib.import_module("layer_speed")
 
 import bpy  # noqa: E402
 import numpy as np  # noqa: E402
-
-sys.path.insert(0, str(REPO / "bench"))
-import layer_speed  # noqa: E402
 
 RESULT = REPO / "bench" / "results" / "layer_framed.json"
 SUBDIVISIONS = (1, 2, 3)
 
 
-def measure(addon, size, folder: Path) -> dict:
+def measure(addon, size, folder: Path, subdivisions=SUBDIVISIONS) -> dict:
     scene = layer_speed.aurora_alone(addon, size, folder, camera_bake=True)
     layer = addon.layer
     forward = layer.forward
@@ -53,7 +53,7 @@ def measure(addon, size, folder: Path) -> dict:
     kept = forward.FRAMED_SUBDIVISION
     images, rows = {}, []
     try:
-        for k in SUBDIVISIONS:
+        for k in subdivisions:
             forward.FRAMED_SUBDIVISION = k
             start = time.perf_counter()
             images[k] = layer.render_rgb(inputs, workers=1)
@@ -61,7 +61,7 @@ def measure(addon, size, folder: Path) -> dict:
             print(f"{size[0]}x{size[1]} k = {k}: {rows[-1]['seconds']:.2f} s", flush=True)
     finally:
         forward.FRAMED_SUBDIVISION = kept
-    finest = images[max(SUBDIVISIONS)]
+    finest = images[max(subdivisions)]
     for row in rows:
         image = images[row["subdivision"]]
         row["error_against_finest"] = float(np.linalg.norm(image - finest) / np.linalg.norm(finest))
@@ -81,13 +81,19 @@ def measure(addon, size, folder: Path) -> dict:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--sizes", default="480x270,960x540")
+    parser.add_argument(
+        "--subdivisions",
+        default=",".join(map(str, SUBDIVISIONS)),
+        help="field-aligned subdivisions k to run, the largest the reference (k = 3 costs minutes at 960x540)",
+    )
     parser.add_argument("--result", type=Path, default=RESULT)
     args = parser.parse_args(argv)
     sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
+    subdivisions = tuple(sorted(int(v) for v in args.subdivisions.split(",")))
     addon = layer_speed.install()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     folder = Path(tempfile.mkdtemp(prefix="aurora-layer-framed-"))
-    entries = [measure(addon, size, folder) for size in sizes]
+    entries = [measure(addon, size, folder, subdivisions) for size in sizes]
     load_end = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     result = {
         "benchmark": "layer_framed",

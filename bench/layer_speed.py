@@ -579,8 +579,9 @@ def framed_text(result) -> str:
         "Camera), the layer in one process at field-aligned subdivision k (the default k = 1: ⌈r⌉ points along "
         "each voxel's long edge, its centre across; k = 3: the trilinear field on a lattice whose tents rebuild "
         "it exactly, as the footprint lattice does for cubic voxels, which measured 0.03 % from converged Cycles "
-        "at 960×540 above): " + "; ".join(parts) + ". The difference from k = 3 is what the default adds to the "
-        "layer's error against Cycles on these grids (Cycles itself is not rendered here)."
+        "at 960×540 above): " + "; ".join(parts) + ". The difference from the finest k run is what the default adds to "
+        "the layer's error against Cycles on these grids (Cycles itself is not rendered here; below k = 3 the finest "
+        "k run is itself short of the exact lattice, so the difference is then a lower bound)."
     )
 
 
@@ -716,39 +717,48 @@ def sequence_text(seq) -> str:
 
 
 def timelapse_text(seq) -> str:
-    """What a time-lapse sequence's layer frames cost frame by frame, against the light in view."""
+    """What a time-lapse sequence's layer frames cost frame by frame, against the light in view and
+    the shutter instants the exposure's motion needs."""
     f = seq["figures"]
     secs = f.get("layer_seconds_by_frame") or []
     light = f.get("light_in_view_by_frame") or []
     if not secs or not light:
         return ""
     gone = next((i for i, v in enumerate(light) if v < 0.2), None)
-    return (
-        f"In render.py's default time-lapse (10 s of aurora a frame) the arc drifts 25 km south a frame from 180 km "
-        f"north: `{seq['command']}` ({seq['date']}, load average {seq['machine']['load_average_1min']} at the "
-        f"start) measured, frame by frame, the layer's seconds "
+    instants = f.get("shutter_instants_by_frame") or []
+    text = (
+        f"In render.py's default time-lapse (10 s of aurora a frame, an 8 s exposure) the arc drifts 25 km south a "
+        f"frame from 180 km north: `{seq['command']}` ({seq['date']}, load average "
+        f"{seq['machine']['load_average_1min']} at the start) measured, frame by frame, the layer's seconds "
         + ", ".join(f"{v:.1f}" for v in secs)
         + " and the light in view "
         + ", ".join(f"{100 * v:.0f} %" for v in light)
         + " of the first frame's"
-        + (
-            ", each frame averaging " + ", ".join(str(c) for c in f["shutter_instants_by_frame"]) + " shutter instants"
-            if f.get("shutter_instants_by_frame")
-            else ""
-        )
-        + ". "
-        + (
-            f"The arc grows brighter as it nears and has left the view by frame {gone + 1}, while the seconds fall "
-            f"throughout and stop near {secs[-1]:.1f} s once little or nothing is in view: the cost of taking every "
-            "lit voxel through the lattice and the projection before the points outside the image are dropped. "
-            if gone is not None
-            else ""
-        )
-        + "The light in view does not count the points in view (nearer points are brighter), so the fall over the "
-        "first frames is consistent with the arc climbing out of the top of the frame, not measured as such. The "
-        "earlier record in time-lapse (layer frames falling from 9.9 to 1.3 s) saw this; the sequence above runs "
-        "in real time, where the arc stays in view."
     )
+    if gone is not None:
+        text += f" (the arc grows brighter as it nears and has left the view by frame {gone + 1})"
+    if not instants:
+        return text + "."
+    text += (
+        ", each frame averaging "
+        + ", ".join(str(c) for c in instants)
+        + " shutter instants: over the 8 s exposure the arc's image moves many pixels, so its frames take the most "
+        "instants (physics.forward.MOTION_SAMPLES_MAX, each a splat), and a frame with nothing in view one"
+    )
+    errors = f.get("errors_against_cycles_by_frame") or {}
+    text += (
+        f"; a full Cycles frame took {f['cycles_seconds_per_frame']:.1f} s (measured on "
+        f"{f['cycles_frames_measured']}), so in time-lapse the layer's frames cost about what Cycles' do (the sequence "
+        f"{f['speedup']:.1f}× faster in all, the scene pass rendered once), noise-free"
+    )
+    if "1" in errors:
+        e = errors["1"]
+        text += (
+            f"; frame 1 against Cycles' {100 * e['frame_l2']:.2f} % relative L2 over the frame, "
+            f"{100 * e['lit_l2']:.2f} % where the aurora lights it, means within {100 * e['mean']:.2f} % "
+            f"(Cycles' noise at {f['samples']} samples not taken out)"
+        )
+    return text + "."
 
 
 def pair_text(result) -> str:
