@@ -50,9 +50,12 @@ def measure(addon, size, folder: Path, subdivisions=SUBDIVISIONS) -> dict:
     grids = layer._read(inputs.volumes[0][1])
     if isinstance(grids, tuple) or not grids.has_frame:
         raise RuntimeError(f"{size}: the camera bake is not field-aligned; this bench measures field-aligned grids")
-    kept = forward.FRAMED_SUBDIVISION
+    kept, threshold = forward.FRAMED_SUBDIVISION, forward.SUBDIVIDE_FROM_PX
     images, rows = {}, []
     try:
+        # Every k as such: the layer's own rule keeps the voxel centres of chunks whose voxels image
+        # under SUBDIVIDE_FROM_PX whatever k says (recorded below as what Final does here).
+        forward.SUBDIVIDE_FROM_PX = 0.0
         for k in subdivisions:
             forward.FRAMED_SUBDIVISION = k
             start = time.perf_counter()
@@ -60,7 +63,7 @@ def measure(addon, size, folder: Path, subdivisions=SUBDIVISIONS) -> dict:
             rows.append({"subdivision": k, "seconds": time.perf_counter() - start})
             print(f"{size[0]}x{size[1]} k = {k}: {rows[-1]['seconds']:.2f} s", flush=True)
     finally:
-        forward.FRAMED_SUBDIVISION = kept
+        forward.FRAMED_SUBDIVISION, forward.SUBDIVIDE_FROM_PX = kept, threshold
     finest = images[max(subdivisions)]
     for row in rows:
         image = images[row["subdivision"]]
@@ -74,6 +77,7 @@ def measure(addon, size, folder: Path, subdivisions=SUBDIVISIONS) -> dict:
         "lit_voxels": int(centres.shape[0]),
         "voxel_px": [float(np.min(scale[visible]) * voxel), float(np.max(scale[visible]) * voxel)],
         "default_subdivision": kept,
+        "subdivide_from_px": threshold,
         "rows": rows,
     }
 

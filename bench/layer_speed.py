@@ -568,15 +568,24 @@ def framed_text(result) -> str:
             )
             for row in e["rows"]
         )
+        rule = ""
+        if "subdivide_from_px" in e:
+            below = e["voxel_px"][1] < e["subdivide_from_px"]
+            rule = (
+                f"; the voxels image under {e['subdivide_from_px']:g} px, so Final (physics.forward.SUBDIVIDE_FROM_PX) "
+                "splats them at k = 1 whatever FRAMED_SUBDIVISION says"
+                if below
+                else f"; voxels of {e['subdivide_from_px']:g} px or more take FRAMED_SUBDIVISION"
+            )
         parts.append(
             f"at {e['size'][0]}×{e['size'][1]} ({e['lit_voxels']:,} lit voxels of {min(edges):.0f} m × "
-            f"{max(edges) / min(edges):g} along B, {e['voxel_px'][0]:.2f}-{e['voxel_px'][1]:.2f} px across) {rows}"
+            f"{max(edges) / min(edges):g} along B, {e['voxel_px'][0]:.2f}-{e['voxel_px'][1]:.2f} px across) {rows}{rule}"
         )
     return (
         f"**Field-aligned subdivision on the product's bake** (`{result['command']}`, {result['date']}, load average "
         f"{m['load_average_1min']} at the start and {m['load_average_1min_end']} at the end"
         f"{load_note(result)}): the default preset baked as `make render` bakes it (Voxel Size from "
-        "Camera), the layer in one process at field-aligned subdivision k (the default k = 1: ⌈r⌉ points along "
+        "Camera), the layer in one process at field-aligned subdivision k, every k as such (the default k = 1: ⌈r⌉ points along "
         "each voxel's long edge, its centre across; k = 3: the trilinear field on a lattice whose tents rebuild "
         "it exactly, as the footprint lattice does for cubic voxels, which measured 0.03 % from converged Cycles "
         "at 960×540 above): " + "; ".join(parts) + ". The difference from the finest k run is what the default adds to "
