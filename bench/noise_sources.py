@@ -24,11 +24,12 @@ the expected walk at 1, 2, 4 nodes per point and 1, 2, 4 beams per point), write
 ``--write-camera`` measures the levers at each preset's own camera default instead (the voxels
 ``make render`` and *Voxel Size from Camera* bake: ``physics.camera``, field-aligned ×4): for
 ``folded_curtain``, ``rayed_arc`` and ``corona`` (``--presets``), the beam noise and tile CPU at
-the walk's own nodes per step (``physics.beams.nodes_per_step``) with 1, 2 and 4 beams per point,
-and at 1 beam with the nodes forced to 4, 8, 16 and 32 (a diagnostic: ``nodes_per_step`` replaced
-for the run), with the lateral spread σ (``nodes_per_step``'s estimate) in voxels. It writes
-``bench/results/noise_camera.json`` and the section between the ``noise-camera`` markers;
-``--doc-only`` rewrites both sections.
+the walk's own nodes per step (``physics.beams.nodes_per_step``, from the lateral spread and the
+beams' spacing) with 1 and 2 beams per point, at its lateral-spread rule alone (the rule before
+2026-12-24) with 1, 2 and 4, and at 1 beam with the nodes forced to 4, 8, 16 and 32 (a diagnostic:
+``nodes_per_step`` replaced for the run), with the lateral spread σ (``nodes_per_step``'s estimate)
+in voxels and the beams per voxel along the sheet. It writes ``bench/results/noise_camera.json``
+and the section between the ``noise-camera`` markers; ``--doc-only`` rewrites both sections.
 """
 
 from __future__ import annotations
@@ -152,9 +153,32 @@ def write_doc(data: dict) -> None:
 
 CAMERA_MARK_BEGIN, CAMERA_MARK_END = "<!-- noise-camera:begin -->", "<!-- noise-camera:end -->"
 CAMERA_RESULT = REPO / "bench" / "results" / "noise_camera.json"
+CAMERA_WIDTHS = (960, 1920)
+"""Frame widths of ``--write-camera`` records: the ``make render`` frame's, and full HD (``--width``)."""
+
+
+def camera_names(width: int) -> tuple[str, str, str, Path]:
+    """The markers, result name and path of the ``--write-camera`` record at frame ``width``."""
+    if width == converge.WIDTH_DEFAULT:
+        return CAMERA_MARK_BEGIN, CAMERA_MARK_END, "noise_camera", CAMERA_RESULT
+    name = f"noise_camera_{width}"
+    return (
+        f"<!-- noise-camera-{width}:begin -->",
+        f"<!-- noise-camera-{width}:end -->",
+        name,
+        CAMERA_RESULT.with_name(name + ".json"),
+    )
+
+
+def set_width(width: int) -> None:
+    """The converge bench's frame (and tile pixels) at ``width`` × 9/16 (its camera voxel follows)."""
+    converge.WIDTH, converge.HEIGHT = width, width * 9 // 16
+
+
 CAMERA_PRESETS = ("folded_curtain", "rayed_arc", "corona")
 FORCED_NODES = (4, 8, 16, 32)
 CAMERA_PER_POINT = (1, 2, 4)
+RULE_PER_POINT = (1, 2)
 TARGET = 0.02
 """Issue 13's beam-noise target at the picture the user renders."""
 
@@ -180,10 +204,13 @@ def tile_image(choice: dict, params, cam, tile: tuple[int, int], footprint: floa
 
 
 @contextlib.contextmanager
-def forced_nodes(nodes: int | None):
-    """The expected walk's nodes per step forced to ``nodes`` (None: ``nodes_per_step``'s own)."""
+def forced_nodes(nodes: int | str | None):
+    """The expected walk's nodes per step forced to ``nodes`` (None: ``nodes_per_step``'s own;
+    ``"sigma"``: its lateral-spread rule alone, without the beams' spacing, the rule before 2026-12-24)."""
     original = physics_beams.nodes_per_step
-    if nodes is not None:
+    if nodes == "sigma":
+        physics_beams.nodes_per_step = lambda L, dt, cone, voxel, spacing=None: original(L, dt, cone, voxel)
+    elif nodes is not None:
         physics_beams.nodes_per_step = lambda *args, **kwargs: nodes
     try:
         yield
@@ -203,39 +230,63 @@ def lateral_sigma_m(params) -> float:
 def camera_markdown(data: dict) -> str:
     load = data["machine"].get("load_average_1min")
     f = data["figures"]
+    width = f.get("width", converge.WIDTH_DEFAULT)
+    begin, end, name, _ = camera_names(width)
+    if width == converge.WIDTH_DEFAULT:
+        title, command, frame = "", "", "the `make render` frame"
+    else:
+        title, command, frame = (
+            f" ({width}×{width * 9 // 16})",
+            f" --width {width}",
+            f"a {width}×{width * 9 // 16} frame (the `make render` camera's lens)",
+        )
     lines = [
-        CAMERA_MARK_BEGIN,
-        "## Beam noise at each preset's camera default: nodes per step and beams per point",
+        begin,
+        f"## Beam noise at each preset's camera default{title}: nodes per step and beams per point",
         "",
-        f"Regenerate with `python bench/noise_sources.py --write-camera` ({data['date']}, load {load}; results in",
-        "`bench/results/noise_camera.json`). The converge bench's beam noise (one stream's own, all sources",
-        f"varied) on each preset's {f['tile'][0]}×{f['tile'][1]} px tile of the `make render` frame, at the camera",
+        f"Regenerate with `python bench/noise_sources.py --write-camera{command}` ({data['date']}, load {load}; "
+        "results in",
+        f"`bench/results/{name}.json`). The converge bench's beam noise (one stream's own, all sources",
+        f"varied) on each preset's {f['tile'][0]}×{f['tile'][1]} px tile of {frame}, at the camera",
         "default (field-aligned voxels, 4× along B): the walk's own nodes per step (*rule*,",
-        "`physics.beams.nodes_per_step`) with more beams per point, and one beam with the nodes forced (a",
-        "diagnostic). *σ / voxel*: the beams' lateral spread in voxels, the rule's input. *Tile CPU s*: one",
-        "worker's CPU seconds for the tile's bake; the full frame's bake time scales with the points walked.",
+        "`physics.beams.nodes_per_step`: as many as a voxel's worth of sheet needs for the 2 % target, from the",
+        "lateral spread σ and the beams' spacing along the sheet), the lateral-spread rule alone (*σ rule*, the",
+        "rule before 2026-12-24: 1, 2 or 4 nodes from σ / voxel) with more beams per point, and one beam with the",
+        "nodes forced (a diagnostic). Nodes are per sheet (a preset's sheets differ in spacing). *σ / voxel*: the",
+        "beams' lateral spread in voxels; *voxel / spacing*: beams per voxel along the sheet (sheet 0). *Tile",
+        "CPU s*: one worker's CPU seconds for the tile's bake; the full frame's bake time scales with the points",
+        "walked.",
         "",
-        "| preset | voxel m | σ / voxel | nodes / step | beams / point | beam noise | tile CPU s |",
-        "|---|---|---|---|---|---|---|",
+        "| preset | voxel m | σ / voxel | voxel / spacing | nodes / step | beams / point | beam noise | tile CPU s |",
+        "|---|---|---|---|---|---|---|---|",
     ]
+    labels = {True: " (rule)", "rule": " (rule)", "sigma": " (σ rule)", False: ""}
     for preset in f["presets"]:
         entry = f["entries"][preset]
         for r in entry["rows"]:
-            nodes = f"{r['nodes']} (rule)" if r["rule"] else str(r["nodes"])
+            nodes = ", ".join(str(n) for n in sorted(set(r.get("sheet_nodes", [r["nodes"]]))))
+            spacing = f"{entry['voxel_m'] / entry['spacing_m']:.2f}" if "spacing_m" in entry else "—"
             lines.append(
-                f"| {preset} | {entry['voxel_m']:.0f} | {entry['sigma_voxels']:.2f} | {nodes} | {r['per_point']} | "
-                f"{r['beam_noise']:.1%} | {r['cpu_s']:.1f} |"
+                f"| {preset} | {entry['voxel_m']:.0f} | {entry['sigma_voxels']:.2f} | {spacing} | "
+                f"{nodes}{labels[r['rule']]} | {r['per_point']} | {r['beam_noise']:.1%} | {r['cpu_s']:.1f} |"
             )
-    lines += ["", f"Cheapest setting at or under {TARGET:.0%} per preset (tile CPU against the rule's one beam):", ""]
+    lines += [
+        "",
+        f"Cheapest setting at or under {TARGET:.0%} per preset (tile CPU against the σ rule's one beam, the",
+        "earlier default):",
+        "",
+    ]
     for preset in f["presets"]:
         rows = f["entries"][preset]["rows"]
-        base = next(r for r in rows if r["rule"] and r["per_point"] == 1)
+        base = next(r for r in rows if r["rule"] in (True, "sigma") and r["per_point"] == 1)
         good = [r for r in rows if r["beam_noise"] <= TARGET]
         if good:
             best = min(good, key=lambda r: r["cpu_s"])
+            nodes = ", ".join(str(n) for n in sorted(set(best.get("sheet_nodes", [best["nodes"]]))))
             lines.append(
-                f"- {preset}: {best['nodes']} nodes × {best['per_point']} beams/point, {best['beam_noise']:.1%}, "
-                f"{best['cpu_s'] / base['cpu_s']:.1f}× the CPU of the rule's {base['beam_noise']:.1%}"
+                f"- {preset}: {nodes} nodes{labels[best['rule']]} × {best['per_point']} beams/point, "
+                f"{best['beam_noise']:.1%}, {best['cpu_s'] / base['cpu_s']:.1f}× the CPU of the σ rule's "
+                f"{base['beam_noise']:.1%}"
             )
         else:
             lowest = min(rows, key=lambda r: r["beam_noise"])
@@ -243,7 +294,7 @@ def camera_markdown(data: dict) -> str:
                 f"- {preset}: none measured; lowest {lowest['beam_noise']:.2%} ({lowest['nodes']} nodes × "
                 f"{lowest['per_point']} beams/point, {lowest['cpu_s'] / base['cpu_s']:.1f}× the CPU)"
             )
-    lines += ["", CAMERA_MARK_END]
+    lines += ["", end]
     return "\n".join(lines)
 
 
@@ -251,18 +302,22 @@ def write_camera_doc(data: dict) -> None:
     doc = REPO / "docs" / "performance.md"
     body = doc.read_text(encoding="utf-8")
     text = camera_markdown(data)
-    if CAMERA_MARK_BEGIN in body:
-        body = body[: body.index(CAMERA_MARK_BEGIN)] + text + body[body.index(CAMERA_MARK_END) + len(CAMERA_MARK_END) :]
-    else:  # right after the noise sources' section
-        at = body.index(MARK_END) + len(MARK_END)
+    begin, end, _, _ = camera_names(data["figures"].get("width", converge.WIDTH_DEFAULT))
+    if begin in body:
+        body = body[: body.index(begin)] + text + body[body.index(end) + len(end) :]
+    else:  # right after the section before it (the noise sources', or the narrower frame's)
+        after = MARK_END if begin == CAMERA_MARK_BEGIN else CAMERA_MARK_END
+        at = body.index(after) + len(after)
         body = body[:at] + "\n\n" + text + body[at:]
     doc.write_text(body, encoding="utf-8")
 
 
-def record_camera(presets: list[str], tile: tuple[int, int]) -> int:
-    """The levers at each preset's camera default (``--write-camera``)."""
+def record_camera(presets: list[str], tile: tuple[int, int], width: int = 960) -> int:
+    """The levers at each preset's camera default (``--write-camera``) on a frame ``width`` wide: at
+    the ``make render`` width every lever, at others the rules and the forced 4, 8 and 16 nodes."""
     import results
 
+    set_width(width)
     angle = pixel_angle_rad(converge.LENS_MM, converge.SENSOR_MM, converge.WIDTH)
     entries = {}
     for preset in presets:
@@ -272,13 +327,17 @@ def record_camera(presets: list[str], tile: tuple[int, int]) -> int:
         cam = converge.tile_camera(converge.brightest_direction(base, converge.PITCH_DEG.get(preset, 24.0)), tile)
         camera_default = with_overrides(base, {"grid.voxel_size_m": voxel, "grid.along_field": DEFAULT_ALONG_FIELD})
         _, plans = physics_beams.plan(camera_default)
-        rule_nodes = plans[0].nodes
+        spacing = plans[0].geometry.length / plans[0].beams
 
         def image(choice, params, cam=cam, footprint=footprint):
             picture, image.cpu = tile_image(choice, params, cam, tile, footprint)
             return picture
 
-        setups = [(None, b) for b in CAMERA_PER_POINT] + [(m, 1) for m in FORCED_NODES if m != rule_nodes]
+        if width == converge.WIDTH_DEFAULT:
+            setups = [(None, b) for b in RULE_PER_POINT] + [("sigma", b) for b in CAMERA_PER_POINT]
+            setups += [(m, 1) for m in FORCED_NODES]
+        else:
+            setups = [(None, 1), ("sigma", 1), *[(m, 1) for m in FORCED_NODES[:3]]]
         rows = []
         for nodes, per_point in setups:
             params = with_overrides(camera_default, {"beams.per_point": per_point})
@@ -289,7 +348,8 @@ def record_camera(presets: list[str], tile: tuple[int, int]) -> int:
                 _, plans = physics_beams.plan(params)
             row = {
                 "nodes": plans[0].nodes,
-                "rule": nodes is None,
+                "sheet_nodes": [sp.nodes for sp in plans],
+                "rule": "rule" if nodes is None else ("sigma" if nodes == "sigma" else False),
                 "per_point": per_point,
                 "beam_noise": beam_noise([a, b]),
                 "cpu_s": cpu,
@@ -300,11 +360,13 @@ def record_camera(presets: list[str], tile: tuple[int, int]) -> int:
             "voxel_m": voxel,
             "along_field": DEFAULT_ALONG_FIELD,
             "footprint_m": footprint,
+            "spacing_m": spacing,
             "sigma_voxels": lateral_sigma_m(camera_default) / voxel,
             "rows": rows,
         }
-    results.record("noise_camera", {"presets": presets, "tile": list(tile), "target": TARGET, "entries": entries})
-    data = json.loads(CAMERA_RESULT.read_text(encoding="utf-8"))
+    _, _, name, path = camera_names(width)
+    results.record(name, {"presets": presets, "tile": list(tile), "target": TARGET, "width": width, "entries": entries})
+    data = json.loads(path.read_text(encoding="utf-8"))
     write_camera_doc(data)
     print(camera_markdown(data))
     return 0
@@ -326,17 +388,20 @@ def main(argv=None) -> int:
         "--write-camera", action="store_true", help="the levers at each preset's camera default: JSON and docs"
     )
     parser.add_argument("--presets", default=",".join(CAMERA_PRESETS), help="presets of --write-camera")
+    parser.add_argument("--width", type=int, default=converge.WIDTH_DEFAULT, help="frame width of --write-camera")
     args = parser.parse_args(argv)
     if args.doc_only:
         write_doc(json.loads(RESULT.read_text(encoding="utf-8")))
-        if CAMERA_RESULT.exists():
-            write_camera_doc(json.loads(CAMERA_RESULT.read_text(encoding="utf-8")))
+        for width in CAMERA_WIDTHS:
+            path = camera_names(width)[3]
+            if path.exists():
+                write_camera_doc(json.loads(path.read_text(encoding="utf-8")))
         return 0
     tile = tuple(int(v) for v in args.tile.lower().split("x"))
     if args.write_camera:
-        return record_camera(args.presets.split(","), tile)
+        return record_camera(args.presets.split(","), tile, args.width)
     if args.nodes:
-        physics_beams.NODES_PER_STEP = args.nodes
+        forced_nodes(args.nodes).__enter__()  # for the whole run
     base = load_preset(args.preset)
     angle = pixel_angle_rad(converge.LENS_MM, converge.SENSOR_MM, converge.WIDTH)
     footprint = nearest_emission_distance_m(base, converge.CAMERA_M) * angle
@@ -380,16 +445,16 @@ def record(preset: str, base, voxel: float, image, tile) -> int:
     setups = [("literal", 1, None, "all"), *[("literal", 1, None, s) for s in ("zeta", "xi", "azimuth", "diffusion")]]
     setups += [("expected", 1, m, "all") for m in (1, 2, 4)] + [("expected", b, 4, "all") for b in (2, 4)]
     for walk, per_point, nodes, varies in setups:
-        physics_beams.NODES_PER_STEP = nodes or 4
         p = with_overrides(
             base, {"grid.voxel_size_m": voxel, "beams.per_point": per_point, "beams.literal": walk == "literal"}
         )
         used = [s for s in SOURCES if s not in (("lattice",) if walk == "literal" else ("zeta", "azimuth"))]
         varied = set(used) if varies == "all" else {varies}
-        a = image(dict.fromkeys(SOURCES, 0), p)
-        cpu = image.cpu
-        b = image({s: int(s in varied) for s in SOURCES}, p)
-        _, plans = physics_beams.plan(p)
+        with forced_nodes(nodes or 4):
+            a = image(dict.fromkeys(SOURCES, 0), p)
+            cpu = image.cpu
+            b = image({s: int(s in varied) for s in SOURCES}, p)
+            _, plans = physics_beams.plan(p)
         row = {
             "walk": walk,
             "per_point": per_point,
@@ -400,7 +465,6 @@ def record(preset: str, base, voxel: float, image, tile) -> int:
         }
         rows.append(row)
         print(row, flush=True)
-    physics_beams.NODES_PER_STEP = 4
     figures = {"preset": preset, "tile": list(tile), "voxel_m": voxel}
     figures["rows"] = rows
     results.record("noise_sources", figures)

@@ -13,6 +13,7 @@ import math
 import numpy as np
 import pytest
 
+from physics import beams
 from physics.beams import nodes_per_step, plan, simulate
 from physics.frame import orthonormal_basis
 from physics.params import AuroraParams, BeamParams, GridParams, SheetParams
@@ -55,16 +56,25 @@ def first_at(cat, t0):
     return pick
 
 
-@pytest.mark.parametrize("t0", [0.3, 0.9])
-def test_lateral_displacement_matches_the_literal_walk(t0):
-    # dt = 1/100 keeps the walks short; L sin(alpha) sqrt(dt/3) ~ 380 m, so 128 m voxels take 4 nodes.
+def forced(monkeypatch, nodes):
+    """The expected walk's nodes per step forced to ``nodes`` (None: the rule's own)."""
+    if nodes is not None:
+        monkeypatch.setattr(beams, "nodes_per_step", lambda *args: nodes)
+
+
+@pytest.mark.parametrize("t0, nodes", [(0.3, None), (0.9, None), (0.9, 38)])
+def test_lateral_displacement_matches_the_literal_walk(t0, nodes, monkeypatch):
+    # dt = 1/100 keeps the walks short; L sin(alpha) sqrt(dt/3) ~ 380 m, so 128 m voxels take 4 nodes
+    # (the beams are dense: 60 per start point). 38 nodes: what the rule gives sparse rays (the
+    # lattice's pairs run 19 to a step).
     kw = dict(per_point=60, dt=0.01, path_variation=0.0)
+    forced(monkeypatch, nodes)
     samples = {}
     for literal in (True, False):
         p = small(literal, **kw)
         d, plans = plan(p)
         sp = plans[0]
-        assert sp.nodes == (1 if literal else 4)
+        assert sp.nodes == (1 if literal else nodes or 4)
         cat = collect(p)
         idx = first_at(cat, t0)
         rel = cat["position"][idx] - sp.start[cat["beam_id"][idx] // sp.per_point]
@@ -101,6 +111,8 @@ def test_each_beam_deposits_its_power(path_variation, voxel_m):
     p = small(False, voxel_m=voxel_m, per_point=2, path_variation=path_variation)
     _, plans = plan(p)
     sp = plans[0]
+    if voxel_m == 128.0:
+        assert sp.nodes > beams.NODES_PER_STEP  # 250 m between beams: the sparse rule's nodes
     cat = collect(p)
     per_beam = np.bincount(cat["beam_id"] - sp.beam_offset, weights=cat["power"], minlength=sp.beams)
     np.testing.assert_allclose(per_beam, sp.beam_power, rtol=1e-9)
