@@ -3,7 +3,8 @@
 
 Usage: ``python bench/report.py [--check]`` (``make bench`` and ``make bench-render`` run it).
 It writes the README's performance section (between ``<!-- performance:begin -->`` and
-``<!-- performance:end -->``), docs/performance.md's Cycles and bake-knob sections (from
+``<!-- performance:end -->``), the README picture's caption (from ``make_render.json``, by
+``bench/make_render.py``), docs/performance.md's Cycles and bake-knob sections (from
 ``render_speed.json``) and the slab calibration figure of docs/architecture.md (from
 ``calibration.json``, which ``tests/blender/test_calibration.py`` records), and the landscape
 section of docs/performance.md (from ``landscape.json``, by ``bench/landscape.py``'s own
@@ -339,6 +340,32 @@ def replace_section(text: str, section: str, begin: str = BEGIN, end: str = END,
     return f"{head}{begin}{chr(10) if newline else ''}{section}{end}{tail}"
 
 
+PICTURE_BEGIN, PICTURE_END = "<!-- picture:begin -->", "<!-- picture:end -->"
+PICTURE = REPO / "docs" / "aurora.png"
+
+
+def picture_caption() -> str:
+    """The README picture's caption, from ``bench/results/make_render.json`` (``bench/make_render.py``)."""
+    r = load("make_render")
+    f, m = r["figures"], r["machine"]
+    size = re.search(r"(\d+)x(\d+), (\d+) samples", f["render_stage"])
+    voxels = re.search(r"\((.+)\)", f["bake_stage"])
+    if size is None or voxels is None:
+        raise ValueError(
+            f"make_render.json's stage names are not render.py's: {f['render_stage']!r}, {f['bake_stage']!r}"
+        )
+    return (
+        f"*`make render` made this picture (`out/aurora.png`; `{r['command']}` ran it and copied it to\n"
+        "`docs/aurora.png`): the `folded_curtain` preset (10 keV electrons, 50 erg cm⁻² s⁻¹, 200 km north,\n"
+        "700 km long so it runs out of the frame) over the default boreal forest "
+        f"({f['trees']:,} instanced spruces\nand pines) on snowy hills, the 14 mm camera looking north, "
+        f"{f['stars']:,} catalogue stars, ISO 3200,\nf/2.8, 8 s, AgX with a 4000 K white balance, "
+        f"{size[1]}×{size[2]}, {size[3]} samples; bake {f['bake_s']:.0f} s\n({voxels[1]}) and render "
+        f"{f['render_s']:.0f} s on this {m['cpus']}-core machine ({r['date']}, load average\n"
+        f"{m['load_average_1min']} at the start, {m['load_average_1min_end']} at the end).*\n"
+    )
+
+
 def upsert_section(text: str, begin: str, end: str, section: str, after: str | None = None) -> str:
     """``text`` with ``begin``'s section (markers included) replaced by ``section``, or, where it has
     none yet, ``section`` added after the ``after`` marker (the end of ``text`` without one).
@@ -358,7 +385,8 @@ def upsert_section(text: str, begin: str, end: str, section: str, after: str | N
 
 def generated() -> dict[Path, str]:
     """Every generated file's expected text: README.md, docs/architecture.md, docs/performance.md."""
-    out = {README: replace_section(README.read_text(encoding="utf-8"), readme_section())}
+    readme = replace_section(README.read_text(encoding="utf-8"), readme_section())
+    out = {README: replace_section(readme, picture_caption(), PICTURE_BEGIN, PICTURE_END)}
     out[ARCHITECTURE] = replace_section(
         ARCHITECTURE.read_text(encoding="utf-8"),
         calibration_figure(),

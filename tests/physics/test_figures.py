@@ -83,3 +83,30 @@ def test_the_volume_step_section_says_what_its_result_gives():
     changed = copy.deepcopy(recorded)
     changed["figures"]["rows"][0]["seconds"] += 100.0
     assert volume_step.markdown(changed) != volume_step.markdown(recorded)
+
+
+def test_the_readme_picture_is_the_recorded_make_render_picture():
+    # docs/aurora.png is what bench/make_render.py recorded (it copies the picture it hashed), so the
+    # caption's seconds, trees and stars are that picture's
+    import hashlib
+
+    recorded = results.load("make_render")["figures"]
+    assert hashlib.sha256(report.PICTURE.read_bytes()).hexdigest() == recorded["picture_sha256"], (
+        "docs/aurora.png is not the picture bench/make_render.py recorded: run `python bench/make_render.py --publish`"
+    )
+
+
+def test_a_changed_make_render_record_changes_the_caption(monkeypatch):
+    recorded = results.load("make_render")
+    changed = copy.deepcopy(recorded)
+    changed["figures"]["render_s"] = recorded["figures"]["render_s"] * 3 + 7
+    changed["figures"]["stars"] = recorded["figures"]["stars"] + 11
+    before = report.picture_caption()
+    real_load = results.load
+    monkeypatch.setattr(report, "load", lambda name: changed if name == "make_render" else real_load(name))
+    after = report.picture_caption()
+    assert (
+        f"render {changed['figures']['render_s']:.0f} s" in after
+        and f"{changed['figures']['stars']:,} catalogue" in after
+    )
+    assert after != before
