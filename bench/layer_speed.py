@@ -528,6 +528,12 @@ def camera_text(result) -> str:
             if floor is not None
             else ""
         )
+        still = [row["speedup"] for row in e["layer"] if row["speedup"] and row.get("run") != "2, running"]
+        if still:
+            extrapolated = any(row["extrapolated"] for row in e["layer"])
+            bound += f"; goal ≥ 20×: {'met' if max(still) >= 20.0 else 'not met'}" + (
+                " (Cycles' time extrapolated past its most samples)" if extrapolated and floor is None else ""
+            )
         run = e.get("run", {})
         parts.append(
             f"at {e['size'][0]}×{e['size'][1]} (`{run.get('command', result['command'])}`, {run.get('date', result['date'])}, "

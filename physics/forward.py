@@ -129,8 +129,12 @@ FRAMED_SUBDIVISION: int = 1
 field at ⌈r⌉ points along each voxel's long edge (exact tents along B) and the voxel centres across
 (:data:`VOXEL_BLUR`), 4 points a voxel of r = 4 (the old tent-weighted lattice had 8). k = 3 (the
 footprint lattice of :data:`FOOTPRINT_SUBDIVISION`, 36 points a voxel) is what ``subdivision = 3``
-gives: on the drifting-arc sequence's 256 m × 4 grids at 960×540 (a voxel 1.6 px across) it cost
-87 s a frame (9 shutter samples), which a sequence cannot pay; its error there is not measured yet."""
+gives. On the product's camera-fitted bake at 480×270 (512 m × 4 along B, voxels 0.30-0.40 px
+across), against converged Cycles: k = 1 0.21 % relative L2 in 6.2 s, k = 2 0.05 % in 49 s, k = 3
+under the reference's own noise in 189 s (``bench/layer_speed.py --bake camera``,
+bench/results/layer_speed_camera.json): k = 1 is well inside the layer's 2 % and 8× cheaper than
+k = 2. Such voxels image under :data:`SUBDIVIDE_FROM_PX`, so Final splats them at k = 1 whatever
+this says; it matters only where field-aligned voxels image a pixel or more."""
 
 SUBDIVIDED_BLUR: float = 1.0 / math.sqrt(6.0)
 """σ of each subdivided lattice point's Gaussian, in lattice spacings: the tent's own σ, s/√6."""
