@@ -56,8 +56,10 @@ def test_a_changed_landscape_result_changes_its_section():
 
     recorded = json.loads((results.RESULTS / "landscape.json").read_text(encoding="utf-8"))
     changed = copy.deepcopy(recorded)
-    row = changed["sweeps"]["forest"]["rows"][0]
-    row[2] = row[2] * 3 + 1.0  # seconds of the forest's first render
+    # The first render of the first scene and treatment the result holds (a split run may hold only product rows).
+    rows = next(s[key] for s in changed["sweeps"].values() for key in ("rows", "product") if s.get(key))
+    row = rows[0]
+    row[2] = row[2] * 3 + 1.0  # its seconds
     before, after = landscape.section(recorded), landscape.section(changed)
     assert f"| {row[2]:.2f} |" in after and f"| {row[2]:.2f} |" not in before
 
