@@ -680,12 +680,33 @@ USER_METRIC = "display noise off stars"
 """The noise of the goal (the user's picture: see :func:`section`)."""
 
 
+def time_to_level(rows, target):
+    """(seconds, how) a scene's rows (:func:`sweep_rows`) need to reach ``target``: log-log between
+    its measured points where the level lies within them, else extrapolated (flagged): noise along
+    its two nearest points' power of the samples, time in proportion to the samples from the nearer
+    one; (None, how) where its noise falls more slowly than :data:`MIN_EXTRAPOLATION_SLOPE`, (None,
+    None) with fewer than two rows."""
+    rows = sorted(rows, key=lambda r: r[1])
+    seconds = time_at_error(rows, target)
+    if seconds is not None:
+        return seconds, "interpolated"
+    if len(rows) < 2:
+        return None, None
+    ends = rows[-2:] if target < min(r[3] for r in rows) else rows[:2]
+    (_, n0, _, e0), (_, n1, t1, e1) = ends
+    slope = math.log(e1 / e0) / math.log(n1 / n0) if e0 > 0 and e1 > 0 else 0.0  # noise ∝ samples^slope
+    how = f"extrapolated along its {n0}–{n1} spp noise slope, samples^{slope:.2f}"
+    if slope > MIN_EXTRAPOLATION_SLOPE:
+        return None, how
+    # The samples that reach the level along that slope, at the nearer render's time per sample.
+    return t1 * (target / e1) ** (1.0 / slope), how
+
+
 def as_clean_as_make_render(sweeps, metric=USER_METRIC, treatment="product"):
     """Per other scene: the time it needs to be as clean (``metric``) as the aurora-only scene at
-    the treatment's top sample count (``make render``'s 32), over that render's time. Log-log
-    between the scene's measured points where the level lies within them, else extrapolated along
-    its two nearest points' slope (flagged). Returns {kind: (ratio, seconds, how)} and the
-    aurora-only row used ((samples, seconds, level)); ({}, None) without rows."""
+    the treatment's top sample count (``make render``'s 32), over that render's time
+    (:func:`time_to_level`). Returns {kind: (ratio, seconds, how)} (ratio and seconds None where
+    out of reach) and the aurora-only row used ((samples, seconds, level)); ({}, None) without rows."""
     base_rows = sweep_rows(sweeps["aurora only"], metric, treatment)
     if not base_rows:
         return {}, None
@@ -693,24 +714,25 @@ def as_clean_as_make_render(sweeps, metric=USER_METRIC, treatment="product"):
     target, base_seconds = top[3], top[2]
     out = {}
     for kind, sweep in sweeps.items():
-        rows = sorted(sweep_rows(sweep, metric, treatment), key=lambda r: r[1])
+        rows = sweep_rows(sweep, metric, treatment)
         if kind == "aurora only" or not rows:
             continue
-        seconds = time_at_error(rows, target)
-        how = "interpolated"
-        if seconds is None and len(rows) >= 2:
-            ends = rows[-2:] if target < min(r[3] for r in rows) else rows[:2]
-            (_, n0, _, e0), (_, n1, t1, e1) = ends
-            slope = math.log(e1 / e0) / math.log(n1 / n0) if e0 > 0 and e1 > 0 else 0.0  # noise ∝ samples^slope
-            how = f"extrapolated along its {n0}–{n1} spp noise slope, samples^{slope:.2f}"
-            if slope <= MIN_EXTRAPOLATION_SLOPE:
-                # The samples that reach the level along that slope, at the nearer render's time per sample.
-                seconds = t1 * (target / e1) ** (1.0 / slope)
-            else:
-                out[kind] = (None, None, how)
-        if seconds is not None:
-            out[kind] = (seconds / base_seconds, seconds, how)
+        seconds, how = time_to_level(rows, target)
+        if how is not None:
+            out[kind] = (None if seconds is None else seconds / base_seconds, seconds, how)
     return out, (top[1], base_seconds, target)
+
+
+def under_the_rounding(sweeps, metric=USER_METRIC, treatment="product"):
+    """Per scene: (seconds, how) to reach the 8-bit output's own rounding, :data:`ROUNDING_LEVELS`
+    (:func:`time_to_level`): the time to a picture whose grain an 8-bit PNG cannot show apart from
+    a converged one's."""
+    out = {}
+    for kind, sweep in sweeps.items():
+        rows = sweep_rows(sweep, metric, treatment)
+        if rows:
+            out[kind] = time_to_level(rows, ROUNDING_LEVELS)
+    return out
 
 
 def _mask_share(sweeps):
@@ -875,7 +897,28 @@ def section(result) -> str:
             f"as clean as the aurora-only scene's `make render` picture ({base[0]} samples, "
             f"{_figure(base[2], 'display noise')} levels in {base[1]:.1f} s): {said or 'no scene to compare'}"
         )
-    user = [v for v in verdicts if f", product {USER_METRIC}:" in v or v.startswith("as clean as")]
+    rounding = under_the_rounding(sweeps)
+    base = rounding.get("aurora only", (None, None))[0]
+    if base is not None:
+        said = "; ".join(
+            f"the {kind} scene "
+            + (
+                f"{seconds:.1f} s, {seconds / base:.2f}× ({how}; {'met' if seconds / base <= 1.5 else 'not met'})"
+                if seconds is not None
+                else f"out of reach along its own slope ({how}; not met)"
+            )
+            for kind, (seconds, how) in rounding.items()
+            if kind != "aurora only" and how is not None
+        )
+        verdicts.append(
+            f"grain under the 8-bit rounding ({ROUNDING_LEVELS:.2f} levels, off the stars): the aurora-only scene "
+            f"{base:.1f} s ({rounding['aurora only'][1]}); {said or 'no scene to compare'}"
+        )
+    user = [
+        v
+        for v in verdicts
+        if f", product {USER_METRIC}:" in v or v.startswith("as clean as") or v.startswith("grain under")
+    ]
     others = [v for v in verdicts if v not in user]
     lines += [
         "",

@@ -327,3 +327,29 @@ def test_as_clean_as_make_render_interpolates_or_extrapolates_along_the_scenes_o
     flat = {"aurora only": product(1.0, 1.0), "forest": product(1.2, 1.0)}
     flat["forest"]["product"][1] = flat["forest"]["product"][1][:8] + (1.15, None)  # a denoiser's residue: flat
     assert landscape.as_clean_as_make_render(flat)[0]["forest"][0] is None
+
+
+def test_under_the_rounding_is_the_time_each_scene_needs_for_grain_an_8_bit_png_cannot_show():
+    def product(level_at_8, seconds_per_sample, samples=(8, 32)):
+        rows = [
+            ("s", n, seconds_per_sample * n, None, None, 0.0, 0.0, [], level_at_8 * (8 / n) ** 0.5, None)
+            for n in samples
+        ]
+        return {"product": rows, "rows": [], "trees": 0}
+
+    # 0.289 levels: the aurora-only scene (0.4 at 8 spp) between its 8 and 32 samples, the forest
+    # (1.0 at 8 spp, 0.5 at 32) past its 32: (1.0 / 0.289)² × 8 = 96 samples.
+    sweeps = {"aurora only": product(0.4, 1.0), "forest": product(1.0, 1.0)}
+    rounding = landscape.under_the_rounding(sweeps)
+    assert rounding["aurora only"] == (
+        pytest.approx(8 * (0.4 / landscape.ROUNDING_LEVELS) ** 2, rel=1e-6),
+        "interpolated",
+    )
+    seconds, how = rounding["forest"]
+    assert seconds == pytest.approx(8 * (1.0 / landscape.ROUNDING_LEVELS) ** 2, rel=1e-6) and "extrapolated" in how
+    text = landscape.section(result_of(sweeps))
+    assert (
+        "grain under the 8-bit rounding (0.29 levels, off the stars): the aurora-only scene 15.4 s (interpolated)"
+        in text
+    )
+    assert "the forest scene 96.0 s, 6.25× (extrapolated" in text
