@@ -113,6 +113,10 @@ mutate: $(STAMP)
 # The landscape's cost (minutes): render time against noise with and without the forest (and
 # the star sky), the aurora's light on the snow, memory and build time for 1,000 / 10,000 trees.
 # Writes bench/results/landscape.json and its section of docs/performance.md.
+# On make render's camera-fitted bake a 960x540 Cycles sample takes ~5 s on two cores, so the
+# recorded result is split over two 20-minute runs (bench/results/landscape.json says so):
+#   LANDSCAPE_BENCH_ARGS="--scenes 'aurora only,default' --samples '' --product-samples 32,8 --light-samples 0 --trees '' --denoiser-check default"
+#   then: --scenes forest --samples '' --product-samples 32,8 --light-samples 8 --trees 1000,10000 --denoiser-check forest --merge <the first run's JSON>
 LANDSCAPE_BENCH_ARGS ?=
 bench-landscape: extension
 	$(PY) bench/landscape.py $(LANDSCAPE_BENCH_ARGS)
