@@ -140,15 +140,20 @@ def markdown(data: dict) -> str:
     return "\n".join(lines)
 
 
-def write_doc(data: dict) -> None:
+def write_section(text: str, begin: str, end: str, after: str | None = None) -> None:
+    """Put ``text``, a section with its markers, into docs/performance.md in place of its old one,
+    or after the ``after`` marker (the end of the file without one) where it has none yet."""
+    from report import upsert_section
+
+    if not (text.startswith(begin + "\n") and text.endswith(end)):
+        raise ValueError(f"a section must run from {begin} to {end}")
     doc = REPO / "docs" / "performance.md"
-    body = doc.read_text(encoding="utf-8")
-    text = markdown(data)
-    if MARK_BEGIN in body:
-        body = body[: body.index(MARK_BEGIN)] + text + body[body.index(MARK_END) + len(MARK_END) :]
-    else:
-        body = body.rstrip("\n") + "\n\n" + text + "\n"
+    body = upsert_section(doc.read_text(encoding="utf-8"), begin, end, text[len(begin) + 1 : -len(end)], after)
     doc.write_text(body, encoding="utf-8")
+
+
+def write_doc(data: dict) -> None:
+    write_section(markdown(data), MARK_BEGIN, MARK_END)
 
 
 CAMERA_MARK_BEGIN, CAMERA_MARK_END = "<!-- noise-camera:begin -->", "<!-- noise-camera:end -->"
@@ -299,17 +304,9 @@ def camera_markdown(data: dict) -> str:
 
 
 def write_camera_doc(data: dict) -> None:
-    doc = REPO / "docs" / "performance.md"
-    body = doc.read_text(encoding="utf-8")
-    text = camera_markdown(data)
     begin, end, _, _ = camera_names(data["figures"].get("width", converge.WIDTH_DEFAULT))
-    if begin in body:
-        body = body[: body.index(begin)] + text + body[body.index(end) + len(end) :]
-    else:  # right after the section before it (the noise sources', or the narrower frame's)
-        after = MARK_END if begin == CAMERA_MARK_BEGIN else CAMERA_MARK_END
-        at = body.index(after) + len(after)
-        body = body[:at] + "\n\n" + text + body[at:]
-    doc.write_text(body, encoding="utf-8")
+    # a new section goes right after the one before it (the noise sources', or the narrower frame's)
+    write_section(camera_markdown(data), begin, end, MARK_END if begin == CAMERA_MARK_BEGIN else CAMERA_MARK_END)
 
 
 def record_camera(presets: list[str], tile: tuple[int, int], width: int = 960) -> int:
