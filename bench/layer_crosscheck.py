@@ -18,7 +18,6 @@ Usage: ``python bench/layer_crosscheck.py [--size 192x108] [--fisheye 128] [--sa
 from __future__ import annotations
 
 import argparse
-import datetime as dt
 import importlib
 import json
 import math
@@ -32,6 +31,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "bench"))
 # First: layer_speed sets Blender's user folder (a temporary one) before it imports bpy.
 layer_speed = importlib.import_module("layer_speed")
+results = importlib.import_module("results")
 
 import bpy  # noqa: E402
 import numpy as np  # noqa: E402
@@ -155,20 +155,16 @@ def main(argv=None) -> int:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     folder = Path(tempfile.mkdtemp(prefix="aurora-layer-crosscheck-"))
     rows = [measure(addon, case, size, args.fisheye, args.samples, folder) for case in CASES]
-    load_end = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
-    result = {
-        "benchmark": "layer_crosscheck",
-        "command": "python bench/layer_crosscheck.py " + " ".join(argv or sys.argv[1:]),
-        "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
-        "machine": {
-            "cpus": os.cpu_count(),
-            "load_average_1min": None if load is None else round(load, 2),
-            "load_average_1min_end": None if load_end is None else round(load_end, 2),
-            "blender": bpy.app.version_string,
-        },
-        "figures": {"samples": args.samples, "seeds": list(SEEDS), "cases": rows},
-    }
-    args.result.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
+    command = "python bench/layer_crosscheck.py " + " ".join(argv or sys.argv[1:])
+    context = results.load_context(load, blender=bpy.app.version_string)
+    results.record(
+        "layer_crosscheck",
+        {"samples": args.samples, "seeds": list(SEEDS), "cases": rows},
+        command=command,
+        context=context,
+        path=args.result,
+    )
+    result = json.loads(args.result.read_text())
     print(layer_speed.crosscheck_text(result))
     return 0
 

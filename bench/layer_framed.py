@@ -21,7 +21,6 @@ Usage: ``python bench/layer_framed.py [--sizes 480x270,960x540]``.
 from __future__ import annotations
 
 import argparse
-import datetime as dt
 import importlib
 import json
 import os
@@ -34,6 +33,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "bench"))
 # First: layer_speed sets Blender's user folder (a temporary one) before it imports bpy.
 layer_speed = importlib.import_module("layer_speed")
+results = importlib.import_module("results")
 
 import bpy  # noqa: E402
 import numpy as np  # noqa: E402
@@ -98,20 +98,10 @@ def main(argv=None) -> int:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     folder = Path(tempfile.mkdtemp(prefix="aurora-layer-framed-"))
     entries = [measure(addon, size, folder, subdivisions) for size in sizes]
-    load_end = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
-    result = {
-        "benchmark": "layer_framed",
-        "command": "python bench/layer_framed.py " + " ".join(argv or sys.argv[1:]),
-        "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
-        "machine": {
-            "cpus": os.cpu_count(),
-            "load_average_1min": None if load is None else round(load, 2),
-            "load_average_1min_end": None if load_end is None else round(load_end, 2),
-            "blender": bpy.app.version_string,
-        },
-        "figures": {"sizes": entries},
-    }
-    args.result.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
+    command = "python bench/layer_framed.py " + " ".join(argv or sys.argv[1:])
+    context = results.load_context(load, blender=bpy.app.version_string)
+    results.record("layer_framed", {"sizes": entries}, command=command, context=context, path=args.result)
+    result = json.loads(args.result.read_text())
     print(layer_speed.framed_text(result))
     return 0
 

@@ -28,7 +28,6 @@ Usage: ``python bench/layer_sequence.py [--frames 48] [--layer-frames 8] [--cycl
 from __future__ import annotations
 
 import argparse
-import datetime as dt
 import json
 import os
 import re
@@ -40,6 +39,10 @@ from pathlib import Path
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "bench"))
+
+import results  # noqa: E402
+
 RESULT = REPO / "bench" / "results" / "layer_sequence.json"
 STAGE = re.compile(r"^\[render\.py\] (?P<name>.+): (?P<seconds>[0-9.]+) s$")
 
@@ -266,27 +269,9 @@ def main(argv=None) -> int:
         "shutter_instants_by_frame": instants(layer_images),
         "sequence_grids": sequence_grids(folder / "layer"),
     }
-    load_end = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     result = args.result if args.result.is_absolute() else REPO / args.result
-    result.parent.mkdir(exist_ok=True)
-    result.write_text(
-        json.dumps(
-            {
-                "benchmark": "layer_sequence",
-                "command": "python bench/layer_sequence.py " + " ".join(argv or sys.argv[1:]),
-                "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
-                "machine": {
-                    "cpus": os.cpu_count(),
-                    "load_average_1min": None if load is None else round(load, 2),
-                    "load_average_1min_end": None if load_end is None else round(load_end, 2),
-                },
-                "figures": figures,
-            },
-            indent=1,
-            sort_keys=True,
-        )
-        + "\n"
-    )
+    command = "python bench/layer_sequence.py " + " ".join(argv or sys.argv[1:])
+    results.record("layer_sequence", figures, command=command, context=results.load_context(load), path=result)
     print(json.dumps(figures, indent=1))
     return 0
 

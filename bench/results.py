@@ -43,10 +43,27 @@ def machine() -> dict[str, Any]:
     }
 
 
+def load_context(load_start: float | None, **extra: Any) -> dict[str, Any]:
+    """A record's ``machine``: the cores, the 1-minute load average at the start (``load_start``,
+    taken before the run) and now, at its end, and ``extra`` (e.g. the Blender version)."""
+    load_end = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    return {
+        "cpus": os.cpu_count(),
+        "load_average_1min": None if load_start is None else round(load_start, 2),
+        "load_average_1min_end": None if load_end is None else round(load_end, 2),
+        **extra,
+    }
+
+
 def record(
-    name: str, figures: dict[str, Any], *, command: str | None = None, context: dict[str, Any] | None = None
+    name: str,
+    figures: dict[str, Any],
+    *,
+    command: str | None = None,
+    context: dict[str, Any] | None = None,
+    path: Path | None = None,
 ) -> Path:
-    """Write ``figures`` to ``bench/results/<name>.json`` (atomically) and return the path."""
+    """Write ``figures`` to ``path`` (default ``bench/results/<name>.json``, atomically); returns it."""
     RESULTS.mkdir(exist_ok=True)
     data = {
         "benchmark": name,
@@ -55,11 +72,12 @@ def record(
         "machine": context if context is not None else machine(),
         "figures": figures,
     }
-    path = RESULTS / f"{name}.json"
+    path = RESULTS / f"{name}.json" if path is None else Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".json.tmp")
     tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
     os.replace(tmp, path)
-    print(f"recorded {path.relative_to(RESULTS.parent.parent)}")
+    print(f"recorded {path}")
     return path
 
 
