@@ -123,14 +123,19 @@ bench-landscape: extension
 
 # The aurora layer against Cycles: time against error at 480x270 and 960x540, and a 48-frame drifting
 # arc at 960x540 (about 30 minutes on two cores): bench/results/layer_*.json, a docs/performance.md section.
-# The 960x540 reference renders take ~16 min each here: each is its own run (--stage), kept in
-# LAYER_RENDERS, and the size's run reads them.
+# The 960x540 reference renders take ~12 min each here: each is its own run (--stage), kept in
+# LAYER_RENDERS, and the size's run reads them. --bake camera: the same on the product's camera-fitted
+# field-aligned bake (what make render renders; bench/results/layer_speed_camera.json).
 LAYER_RENDERS ?= /tmp/aurora-layer-renders
 bench-layer: extension
 	$(PY) bench/layer_speed.py --sizes 480x270 --reference 384 --samples 1,2,4,8,16,32,64
 	$(PY) bench/layer_speed.py --sizes 960x540 --reference 384 --reference-seeds 101 --renders $(LAYER_RENDERS) --stage
 	$(PY) bench/layer_speed.py --sizes 960x540 --reference 384 --reference-seeds 202 --renders $(LAYER_RENDERS) --stage
 	$(PY) bench/layer_speed.py --sizes 960x540 --reference 384 --samples 1,2,4,8,16,32,128 --renders $(LAYER_RENDERS) --merge
+	$(PY) bench/layer_speed.py --bake camera --sizes 480x270 --reference 256 --samples 1,2,4,8,16,32 --merge
+	$(PY) bench/layer_speed.py --bake camera --sizes 960x540 --reference 128 --reference-seeds 101 --renders $(LAYER_RENDERS)-camera --stage
+	$(PY) bench/layer_speed.py --bake camera --sizes 960x540 --reference 128 --reference-seeds 202 --renders $(LAYER_RENDERS)-camera --stage
+	$(PY) bench/layer_speed.py --bake camera --sizes 960x540 --reference 128 --samples 1,2,4,8,16,32 --renders $(LAYER_RENDERS)-camera --merge
 	$(PY) bench/layer_sequence.py --frames 48 --layer-frames 48 --cycles-frames 2 --real-time --shutter 0.02
 	$(PY) bench/layer_sequence.py --frames 8 --layer-frames 8 --cycles-frames 1 --size 480x270 --quality preview \
 		--result bench/results/layer_sequence_timelapse.json
