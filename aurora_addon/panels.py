@@ -137,7 +137,9 @@ class VIEW3D_PT_aurora_quality(AuroraSettingsPanel, bpy.types.Panel):
         if settings.voxel_auto:
             self.layout.prop(settings, "voxel_pixels")
             if settings.camera_note("FINAL"):
-                self.layout.label(text="No perspective scene camera: Final bakes the Voxel Size", icon="INFO")
+                self.layout.label(
+                    text="No perspective or fisheye scene camera: Final bakes the Voxel Size", icon="INFO"
+                )
         self.draw_settings(settings)
         self.layout.prop(context.scene.aurora, "live_preview")
         scene_settings = context.scene.aurora

@@ -98,24 +98,36 @@ def _defaults() -> dict[str, object]:
 
 def camera_pixel(scene) -> tuple[tuple[float, ...], float] | None:
     """The scene camera's position (m) and the angle of one of its pixels (rad), or None without
-    a perspective camera."""
+    a perspective or equisolid fisheye camera (orthographic, other panoramic kinds).
+
+    The sensor fit is Cycles' for both kinds (``blender_camera_sensor_size``): the fitted side's
+    sensor size spans the image's width or height. The equisolid fisheye (the Scene panel's
+    all-sky camera) is equal-area: one pixel's angle is its pitch over the focal length
+    everywhere in the frame (:func:`physics.camera.fisheye_pixel_angle_rad`)."""
     from ..physics import camera as physics_camera
 
     cam = scene.camera if scene is not None else None
-    if cam is None or cam.type != "CAMERA" or cam.data.type != "PERSP":
+    if cam is None or cam.type != "CAMERA":
+        return None
+    data = cam.data
+    fisheye = data.type == "PANO" and getattr(data, "panorama_type", None) == "FISHEYE_EQUISOLID"
+    if data.type != "PERSP" and not fisheye:
         return None
     render = scene.render
     width = max(1, round(render.resolution_x * render.resolution_percentage / 100))
     height = max(1, round(render.resolution_y * render.resolution_percentage / 100))
-    fit_width = cam.data.sensor_fit == "HORIZONTAL" or (cam.data.sensor_fit == "AUTO" and width >= height)
-    sensor = cam.data.sensor_width if cam.data.sensor_fit != "VERTICAL" else cam.data.sensor_height
+    fit_width = data.sensor_fit == "HORIZONTAL" or (data.sensor_fit == "AUTO" and width >= height)
+    sensor = data.sensor_width if data.sensor_fit != "VERTICAL" else data.sensor_height
     pixels = width if fit_width else height
     position = tuple(float(v) for v in cam.matrix_world.translation)
-    return position, physics_camera.pixel_angle_rad(cam.data.lens, sensor, pixels)
+    if fisheye:
+        return position, physics_camera.fisheye_pixel_angle_rad(data.fisheye_lens, sensor, pixels)
+    return position, physics_camera.pixel_angle_rad(data.lens, sensor, pixels)
 
 
 def camera_voxel_size(aurora_params, scene, pixels_per_voxel: float | None = None) -> float | None:
-    """Voxel edge from the scene camera's pixel footprint (None without a perspective camera)."""
+    """Voxel edge from the scene camera's pixel footprint (None without a perspective or equisolid
+    fisheye camera)."""
     from ..physics import camera as physics_camera
 
     pixel = camera_pixel(scene)
@@ -253,7 +265,7 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
             "whose voxels are 4 times longer along the magnetic field: converged at the render's resolution "
             "(docs/performance.md). Finer frames bake longer; a bake whose grids would pass the camera bakes' "
             "memory limit bakes up to four quarter octaves coarser and raises Voxel Pixels to match. Without a "
-            "perspective scene camera, and for previews, the Voxel Size is used",
+            "perspective or equisolid fisheye scene camera, and for previews, the Voxel Size is used",
             default=True,
             update=_on_setting_changed,
         ),
@@ -358,7 +370,8 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
 
     def voxels_from_camera(self, quality: str | None = None) -> bool:
         """True when a bake at ``quality`` (default: this aurora's) takes its voxels from the scene
-        camera: *Voxel Size from Camera* on, a Final bake, and a perspective scene camera."""
+        camera: *Voxel Size from Camera* on, a Final bake, and a perspective or equisolid fisheye
+        scene camera (:func:`camera_pixel`)."""
         return self.voxel_auto and (quality or self.quality) == "FINAL" and camera_pixel(bpy.context.scene) is not None
 
     def fallback_rungs(self, aurora_params) -> int:
@@ -376,11 +389,11 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
 
     def camera_note(self, quality: str | None = None) -> str | None:
         """The sentence to tell the user when *Voxel Size from Camera* cannot apply to a Final bake
-        (no perspective scene camera), else None."""
+        (no perspective or equisolid fisheye scene camera), else None."""
         if not self.voxel_auto or (quality or self.quality) != "FINAL" or self.voxels_from_camera(quality):
             return None
         return (
-            f"no perspective scene camera: Voxel Size from Camera baked the Voxel Size, "
+            f"no perspective or equisolid fisheye scene camera: Voxel Size from Camera baked the Voxel Size, "
             f"{self.voxel_size_m:g} m, instead"
         )
 

@@ -34,6 +34,7 @@ __all__ = [
     "DEFAULT_PIXELS_PER_VOXEL",
     "DEFAULT_ALONG_FIELD",
     "pixel_angle_rad",
+    "fisheye_pixel_angle_rad",
     "nearest_emission_distance_m",
     "voxel_size_for_camera",
     "coarser_voxel",
@@ -80,6 +81,37 @@ def pixel_angle_rad(lens_mm: float, sensor_width_mm: float, width_px: int) -> fl
     return math.atan(sensor_width_mm / (2.0 * lens_mm)) * 2.0 / width_px
 
 
+def fisheye_pixel_angle_rad(fisheye_lens_mm: float, sensor_width_mm: float, width_px: int) -> float:
+    """Angle of one pixel of an equisolid fisheye, radians: the pixel pitch over the focal length.
+
+    Cycles' ``FISHEYE_EQUISOLID`` maps a direction θ off the axis to the image radius
+    r = 2 f sin(θ/2) (``kernel/camera/projection.h``). The mapping is equal-area: every pixel of
+    pitch p subtends (p/f)² sr wherever it lies, its side along the radius p / (f cos(θ/2)) and
+    across it p cos(θ/2) / f, so p/f is the geometric mean of the two everywhere (the magnification
+    :meth:`physics.forward.LayerCamera.project` images with). At the corona's magnetic zenith, 12°
+    off the all-sky camera's axis, both sides lie within 0.6 % of it; at 60° off axis within
+    ±15 %, where the aurora lies farther than overhead and its footprint is larger anyway.
+    ``sensor_width_mm`` spans ``width_px`` pixels (the sensor fit resolved, as for
+    :func:`pixel_angle_rad`); the field of view only clips the image and does not enter.
+
+    Examples
+    --------
+    The all-sky camera of the Scene panel (``aurora_addon.landscape``: 180° on a 36 mm sensor,
+    f = 10.125 mm / (2 sin 45°) = 7.16 mm) at 960 px across:
+
+    >>> round(fisheye_pixel_angle_rad(10.125 / (2 * math.sin(math.pi / 4)), 36.0, 960) * 1e3, 3)
+    5.238
+    """
+    for name, value in (
+        ("fisheye_lens_mm", fisheye_lens_mm),
+        ("sensor_width_mm", sensor_width_mm),
+        ("width_px", width_px),
+    ):
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} = {value!r} is out of range; valid range (0, inf)")
+    return sensor_width_mm / width_px / fisheye_lens_mm
+
+
 def _densified(xy: np.ndarray, spacing: float) -> np.ndarray:
     """Polyline vertices with extra points so that no gap exceeds ``spacing`` metres."""
     pieces = []
@@ -122,7 +154,7 @@ def voxel_size_for_camera(
     camera_m
         Camera position (world, metres).
     pixel_angle
-        Angle of one pixel in radians (:func:`pixel_angle_rad`).
+        Angle of one pixel in radians (:func:`pixel_angle_rad`, :func:`fisheye_pixel_angle_rad`).
     pixels_per_voxel
         Voxel edge in pixel footprints (> 0); the default keeps the voxels' image error under
         2 %, larger values bake faster and softer.

@@ -94,6 +94,32 @@ def test_voxel_size_from_the_camera_follows_resolution_and_voxel_pixels(addon):
     assert obj.aurora.to_params().grid.voxel_size_m == obj.aurora.voxel_size_m
 
 
+def test_voxel_size_from_the_all_sky_fisheye_follows_its_equisolid_pixel(addon):
+    # The Scene panel's all-sky camera (render.py's default for the corona) is a panoramic
+    # equisolid fisheye: Final takes its voxels from that pixel, not the preset's 1 km.
+    camera = module(addon, "physics.camera")
+    bpy.context.scene.aurora_landscape.camera = "FISHEYE"
+    scene = small_night_scene(480, 270)
+    data = scene.camera.data
+    assert data.type == "PANO" and data.panorama_type == "FISHEYE_EQUISOLID"
+    assert bpy.ops.aurora.add(preset="corona", quality="PREVIEW") == {"FINISHED"}
+    obj = bpy.context.active_object
+    base = obj.aurora.to_params()
+    where = tuple(scene.camera.matrix_world.translation)
+    angle = camera.fisheye_pixel_angle_rad(data.fisheye_lens, data.sensor_width, 480)
+    final = obj.aurora.to_params("FINAL")
+    assert obj.aurora.voxels_from_camera("FINAL") and obj.aurora.camera_note("FINAL") is None
+    assert final.grid.voxel_size_m == camera.voxel_size_for_camera(base, where, angle) < obj.aurora.voxel_size_m
+    assert final.grid.along_field == camera.DEFAULT_ALONG_FIELD
+    # The fitted side spans the sensor: a portrait frame's height holds the 36 mm (Cycles' AUTO fit).
+    scene.render.resolution_x, scene.render.resolution_y = 270, 480
+    assert obj.aurora.to_params("FINAL").grid.voxel_size_m == final.grid.voxel_size_m
+    # An equirectangular panorama has no fitted pixel here: the preset's voxels, and the note says so.
+    data.panorama_type = "EQUIRECTANGULAR"
+    assert obj.aurora.to_params("FINAL").grid.voxel_size_m == obj.aurora.voxel_size_m
+    assert "no perspective or equisolid fisheye scene camera" in obj.aurora.camera_note("FINAL")
+
+
 def test_a_camera_final_bake_past_the_memory_limit_falls_back_a_rung_and_its_settings_follow(addon, monkeypatch):
     camera, physics_bake = module(addon, "physics.camera"), module(addon, "physics.bake")
     small_night_scene()
@@ -204,7 +230,10 @@ def test_add_without_a_camera_bakes_the_presets_voxels_and_says_so(addon):
     assert obj.aurora.parameter_hash == final.parameter_hash()
     warnings = [message for kind, message in reports if kind == {"WARNING"}]
     assert warnings == [f"{obj.name}: {obj.aurora.camera_note('FINAL')}"]
-    assert "no perspective scene camera" in warnings[0] and f"{obj.aurora.voxel_size_m:g} m" in warnings[0]
+    assert (
+        "no perspective or equisolid fisheye scene camera" in warnings[0]
+        and f"{obj.aurora.voxel_size_m:g} m" in warnings[0]
+    )
     assert reports[-1][0] == {"INFO"}
     # Asked not to, Add bakes the preset's voxels with a camera too, and says nothing.
     small_night_scene()

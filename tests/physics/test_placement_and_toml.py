@@ -104,3 +104,46 @@ def test_spread_switch_must_be_a_boolean():
 
     with pytest.raises(ValueError, match="grid.spread"):
         with_overrides(load_preset("folded_curtain"), {"grid.spread": "yes"})
+
+
+@pytest.mark.parametrize("theta_deg", [0.5, 12.0, 45.0, 80.0])
+def test_fisheye_pixel_angle_is_the_equisolid_projections_pixel(theta_deg):
+    # The pixel's angular sides measured through the layer's equisolid projection (which matches
+    # Cycles', tests/physics/test_forward.py): their geometric mean is the pixel angle everywhere.
+    from physics import camera, forward
+
+    lens, width = 7.16, 960
+    cam = forward.LayerCamera(
+        width, 540, forward=(0.0, 0.0, 1.0), up=(0.0, 1.0, 0.0), projection="FISHEYE_EQUISOLID", fisheye_lens_mm=lens
+    )
+    theta, step, phi = math.radians(theta_deg), 1e-5, 0.7
+
+    def direction(t, p):
+        return np.array([[math.sin(t) * math.cos(p), math.sin(t) * math.sin(p), math.cos(t)]])
+
+    def pixels(a, b):
+        pa, pb = cam.project(direction(*a) * 1e5), cam.project(direction(*b) * 1e5)
+        return math.hypot(float(pb[0][0] - pa[0][0]), float(pb[1][0] - pa[1][0]))
+
+    radial = step / pixels((theta, phi), (theta + step, phi))  # radians per pixel along the radius
+    tangential = step * math.sin(theta) / pixels((theta, phi), (theta, phi + step))
+    angle = camera.fisheye_pixel_angle_rad(lens, 36.0, width)
+    assert math.sqrt(radial * tangential) == pytest.approx(angle, rel=1e-4)
+    assert radial == pytest.approx(angle / math.cos(theta / 2), rel=1e-4)  # equisolid, not equidistant
+    with pytest.raises(ValueError, match="fisheye_lens_mm"):
+        camera.fisheye_pixel_angle_rad(0.0, 36.0, width)
+
+
+def test_the_all_sky_camera_gives_the_corona_voxels_of_its_pixel_footprint():
+    # The corona seen by the Scene panel's all-sky fisheye at 960 px: at its nearest emission, 113 km
+    # away, a pixel spans 592 m; 2/3 of that snaps down the quarter-octave ladder to 2^8.5 m (not
+    # the preset's 1 km voxels, which the Final bake fell back to before).
+    from physics import camera
+
+    corona = load_preset("corona")
+    angle = camera.fisheye_pixel_angle_rad(10.125 / (2.0 * math.sin(math.pi / 4)), 36.0, 960)
+    distance = camera.nearest_emission_distance_m(corona, (0.0, 0.0, 2.0))
+    assert 100e3 < distance < 120e3
+    voxel = camera.voxel_size_for_camera(corona, (0.0, 0.0, 2.0), angle)
+    assert voxel == pytest.approx(2.0**8.5) and voxel <= camera.DEFAULT_PIXELS_PER_VOXEL * distance * angle
+    assert camera.voxel_size_for_camera(corona, (0.0, 0.0, 2.0), angle / 2) == pytest.approx(2.0**7.5)
