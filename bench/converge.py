@@ -9,8 +9,10 @@ noise (``physics.lineofsight.splat_image_rayleigh``, lines combined with the mat
 -   **beam noise**: one beam stream's own noise, ``‖I_A − I_B‖ / (√2 ‖Ī‖)`` over two independent
     streams A and B (other beams and diffusion draws, the same sheets), at the camera voxel
     and 1, 2 beams per start point (``--per-point``; the voxel rows at ``--voxel-per-point``, 1);
--   **voxel error**: the systematic relative L2 difference from a finer reference (cubic voxels of
-    1/6 pixel footprint at the nearest emission), the beams' noise removed with the two streams
+-   **voxel error**: the systematic relative L2 difference from a finer reference (voxels of 1/6
+    pixel footprint at the nearest emission across the field, 2/3 along it, walking the camera
+    default's nodes per step: :func:`camera_nodes`; ``--reference cubic``: cubic ones at the
+    lateral rule's nodes, the record before 2026-12-24), the beams' noise removed with the two streams
     (``bias² = ‖(Δ_A + Δ_B)/2‖² − ‖Δ_A − Δ_B‖²/4``, as ``bench/voxel_error.py``), for cubic voxels
     (the preset's, and 4/3, 2/3, 1/3 footprint) and field-aligned ones (``--aligned``: cross-field
     edge in footprints × ``grid.along_field``; the first is the camera default,
@@ -28,8 +30,14 @@ images share one splat lattice (one footprint at the nearest emission) and blur 
 Writes ``bench/results/converge.json``, the section between the ``converge`` markers of
 ``docs/performance.md`` and ``docs/converge.png`` (matplotlib, dev-only).
 
+``--camera fisheye`` sees the presets through the Scene panel's all-sky camera instead (equisolid
+180° looking up, render.py's default for overhead forms such as the corona): the footprint from its
+pixel (:func:`physics.camera.fisheye_pixel_angle_rad`), the tile ``--tile`` pixels of the whole
+960×540 equisolid frame around its brightest pixel, imaged through that projection and cropped.
+
 Usage: ``python bench/converge.py [--presets folded_curtain,rayed_arc,corona] [--tile 64x36]
-[--aligned 0.667x4,0.333x8] [--write]`` (``make bench-converge``; tens of minutes on two cores).
+[--aligned 0.667x4,0.333x8] [--camera perspective|fisheye] [--reference aligned|cubic] [--write]``
+(``make bench-converge``; tens of minutes on two cores).
 With ``--write`` and a subset of the presets, the other presets' entries of the previous results
 are kept (each entry records its own date and load).
 """
@@ -44,6 +52,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import contextlib  # noqa: E402
 import json  # noqa: E402
+import math  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
@@ -63,10 +72,12 @@ from physics.camera import (  # noqa: E402
     DEFAULT_ALONG_FIELD,
     DEFAULT_PIXELS_PER_VOXEL,
     View,
+    fisheye_pixel_angle_rad,
     nearest_emission_distance_m,
     pixel_angle_rad,
     voxel_size_for_camera,
 )
+from physics.forward import LayerCamera, render_rayleigh  # noqa: E402
 from physics.lineofsight import camera_basis, splat_image_rayleigh  # noqa: E402
 from physics.params import load_preset, with_overrides  # noqa: E402
 from physics.voxels import DEFAULT_MEMORY_LIMIT_MB  # noqa: E402
@@ -77,6 +88,10 @@ WIDTH, HEIGHT = 960, 540
 WIDTH_DEFAULT = WIDTH  # the make render frame's (bench/noise_sources.py --width changes WIDTH)
 PITCH_DEG = {"corona": 80.0}
 """Camera pitch per preset (default 24°, the default scene's)."""
+FISHEYE_LENS_MM = 10.125 / (2.0 * math.sin(math.pi / 4.0))
+"""The Scene panel's all-sky camera (``aurora_addon.landscape``, render.py's default for overhead
+forms): equisolid, 180°, on the 36 mm sensor, looking straight up with north at the image's top."""
+CAMERAS = ("perspective", "fisheye")
 MARGIN_M = 30e3
 MARK_BEGIN, MARK_END = "<!-- converge:begin -->", "<!-- converge:end -->"
 RESULTS = REPO / "bench" / "results" / "converge.json"
@@ -105,24 +120,110 @@ def brightest_direction(params, pitch: float) -> np.ndarray:
     return _normal(LENS_MM * f + x * r + y * u)
 
 
-def tile_camera(direction: np.ndarray, tile: tuple[int, int]):
-    """Forward, up, sensor width and View of a camera of the frame's pixel angle pointed at ``direction``."""
+class TileCamera:
+    """A tile of the frame: the :class:`~physics.camera.View` its bakes deposit light in, and its
+    noise-free image (``image(grids, lattice_m)``: per line, rayleighs, the tile's pixels)."""
+
+    def __init__(self, view: View, image) -> None:
+        self.view, self.image = view, image
+
+
+def tile_camera(direction: np.ndarray, tile: tuple[int, int]) -> TileCamera:
+    """A perspective camera of the frame's pixel angle pointed at ``direction``, ``tile`` pixels."""
     world_up = np.array([0.0, 0.0, 1.0]) if abs(direction[2]) < 0.95 else np.array([0.0, 1.0, 0.0])
     up = _normal(world_up - (world_up @ direction) * direction)
     sensor = SENSOR_MM * tile[0] / WIDTH
     view = View.of_camera(CAMERA_M, direction, up, LENS_MM, sensor, tile[0], tile[1], MARGIN_M)
-    return direction, up, sensor, view
+
+    def image(grids, lattice_m: float) -> np.ndarray:
+        return splat_image_rayleigh(
+            grids,
+            CAMERA_M,
+            tile[0],
+            tile[1],
+            LENS_MM,
+            sensor,
+            direction,
+            up,
+            lattice_m=lattice_m,
+            blur_m=0.6 * lattice_m,
+        )
+
+    return TileCamera(view, image)
 
 
-def tile_image(params, stream: int, cam, tile, lattice_m: float) -> np.ndarray:
-    forward, up, sensor, view = cam
+def fisheye_frame(width: int, height: int) -> LayerCamera:
+    """The all-sky camera (:data:`FISHEYE_LENS_MM`) at ``width`` × ``height`` px, at the tripod."""
+    return LayerCamera(
+        width,
+        height,
+        CAMERA_M,
+        (0.0, 0.0, 1.0),
+        (0.0, 1.0, 0.0),
+        "FISHEYE_EQUISOLID",
+        sensor_width_mm=SENSOR_MM,
+        fisheye_lens_mm=FISHEYE_LENS_MM,
+        fisheye_fov_rad=math.pi,
+    )
+
+
+def fisheye_directions(cam: LayerCamera, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+    """World unit directions (n, 3) imaged at pixel coordinates (px, py) of an equisolid ``cam``
+    (the inverse of :meth:`~physics.forward.LayerCamera.project`: r = 2 f sin(θ/2))."""
+    dx = (np.asarray(px, dtype=np.float64) - 0.5 * cam.width) * cam.pitch_mm
+    dy = (0.5 * cam.height - np.asarray(py, dtype=np.float64)) * cam.pitch_mm
+    theta = 2.0 * np.arcsin(np.clip(np.hypot(dx, dy) / (2.0 * cam.focal_mm), 0.0, 1.0))
+    phi = np.arctan2(dy, dx)
+    local = np.stack([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)], axis=-1)
+    return local @ cam._basis  # rows of the basis: right, up, forward
+
+
+def fisheye_image(grids, cam: LayerCamera, lattice_m: float) -> np.ndarray:
+    """Noise-free image of the grids through ``cam`` (per line, rayleighs), as the perspective
+    tiles' (:func:`physics.lineofsight.splat_image_rayleigh`: that lattice, blur 0.6 of it)."""
+    return render_rayleigh(grids, cam, lattice_m=lattice_m, subdivision=1, blur_m=0.6 * lattice_m)
+
+
+def fisheye_brightest_pixel(params) -> tuple[float, float]:
+    """(x, y) of the brightest pixel of a coarse 240×135 all-sky image, in pixels of the frame."""
+    coarse = with_overrides(params, {"grid.voxel_size_m": 2000.0})
+    grids, _ = physics_bake.bake_grids(coarse, workers=1)
+    lum = (fisheye_image(grids, fisheye_frame(240, 135), 2000.0) @ rgb_weights()).sum(axis=2)
+    row, col = np.unravel_index(int(np.argmax(lum)), lum.shape)
+    return (col + 0.5) * WIDTH / 240, (row + 0.5) * HEIGHT / 135
+
+
+def fisheye_tile_camera(centre_px: tuple[float, float], tile: tuple[int, int]) -> TileCamera:
+    """``tile`` pixels of the all-sky frame (``WIDTH`` × ``HEIGHT``) around ``centre_px``: imaged
+    through the whole frame's equisolid projection and cropped (each pixel's own anisotropy off the
+    axis), its bakes' View the cone around the tile's centre ray holding every ray of its border."""
+    frame = fisheye_frame(WIDTH, HEIGHT)
+    x0 = int(min(max(round(centre_px[0] - 0.5 * tile[0]), 0), WIDTH - tile[0]))
+    y0 = int(min(max(round(centre_px[1] - 0.5 * tile[1]), 0), HEIGHT - tile[1]))
+    centre = fisheye_directions(frame, np.array([x0 + 0.5 * tile[0]]), np.array([y0 + 0.5 * tile[1]]))[0]
+    edge_x, edge_y = np.linspace(x0, x0 + tile[0], 65), np.linspace(y0, y0 + tile[1], 65)
+    px = np.concatenate([edge_x, edge_x, np.full(65, x0), np.full(65, x0 + tile[0])])
+    py = np.concatenate([np.full(65, y0), np.full(65, y0 + tile[1]), edge_y, edge_y])
+    border = fisheye_directions(frame, px, py)
+    axes = View(CAMERA_M, centre, frame._basis[1], 0.0, 0.0, 0.0)
+    depth = border @ axes.forward
+    half_x = float(np.max(np.abs(border @ axes.right) / depth))
+    half_y = float(np.max(np.abs(border @ axes.up) / depth))
+    view = View(CAMERA_M, centre, axes.up, half_x, half_y, MARGIN_M)
+
+    def image(grids, lattice_m: float) -> np.ndarray:
+        return fisheye_image(grids, frame, lattice_m)[y0 : y0 + tile[1], x0 : x0 + tile[0]]
+
+    cam = TileCamera(view, image)
+    cam.box = (x0, y0)
+    return cam
+
+
+def tile_image(params, stream: int, cam: TileCamera, tile, lattice_m: float) -> np.ndarray:
     # One process: the stream switch patches this process's spawn keys, which workers do not see.
     with with_stream(stream):
-        grids, _ = physics_bake.bake_grids(params, view=view, workers=1)
-    per_line = splat_image_rayleigh(
-        grids, CAMERA_M, tile[0], tile[1], LENS_MM, sensor, forward, up, lattice_m=lattice_m, blur_m=0.6 * lattice_m
-    )
-    return per_line @ rgb_weights()
+        grids, _ = physics_bake.bake_grids(params, view=cam.view, workers=1)
+    return cam.image(grids, lattice_m) @ rgb_weights()
 
 
 _CHILD = """
@@ -221,6 +322,33 @@ def lateral_rule_nodes():
         physics_beams.nodes_per_step = original
 
 
+REFERENCES = ("aligned", "cubic")
+"""The reference of the voxel rows (``--reference``): *aligned* (the default since 2026-12-24), voxels
+of 1/6 footprint across the field and :data:`REFERENCE_ALONG_FIELD` times that along it, walking the
+camera default's nodes per step (:func:`camera_nodes`); *cubic*, cubic voxels of 1/6 footprint
+walking the lateral rule's (:func:`lateral_rule_nodes`)."""
+REFERENCE_ALONG_FIELD = 4.0
+"""Along-field edge of the aligned reference in cross-field edges: 2/3 footprint, 4x finer along B
+than the camera default's 2.7 footprints (whose along-field edge measured no error at 1/3 footprint
+across, this section's earlier records)."""
+
+
+@contextlib.contextmanager
+def camera_nodes(voxel_m: float):
+    """``physics.beams.nodes_per_step`` as at ``voxel_m`` (the camera default's), whatever the bake's
+    voxel: for the aligned reference. The walk's points depend on the voxels through the nodes alone
+    (the same nodes and stream give the same points, bit for bit), so the reference and the camera
+    default's bake of one stream walk the same points and their difference holds the voxels' error
+    without the beams' noise, which swamped the corona's earlier estimate (the cubic reference at
+    the lateral rule's 4 nodes, 6.8 % beam noise, against the camera default's 38-40 nodes, 1.5 %)."""
+    original = physics_beams.nodes_per_step
+    physics_beams.nodes_per_step = lambda L, dt, cone, voxel, spacing=None: original(L, dt, cone, voxel_m, spacing)
+    try:
+        yield
+    finally:
+        physics_beams.nodes_per_step = original
+
+
 def study(
     preset: str,
     tile: tuple[int, int],
@@ -228,10 +356,15 @@ def study(
     voxel_per_point: int,
     log,
     aligned: list[tuple[float, float]] | None = None,
+    camera: str = "perspective",
+    reference_kind: str = "aligned",
 ) -> dict:
     base = load_preset(preset)
     pitch = PITCH_DEG.get(preset, 24.0)
-    angle = pixel_angle_rad(LENS_MM, SENSOR_MM, WIDTH)
+    if camera == "fisheye":
+        angle = fisheye_pixel_angle_rad(FISHEYE_LENS_MM, SENSOR_MM, WIDTH)
+    else:
+        angle = pixel_angle_rad(LENS_MM, SENSOR_MM, WIDTH)
     footprint = nearest_emission_distance_m(base, CAMERA_M) * angle
     # Cubic rows from the third-of-a-footprint voxel (the earlier camera rule), reference half of it.
     third = voxel_size_for_camera(base, CAMERA_M, angle, pixels_per_voxel=1.0 / 3.0)
@@ -240,24 +373,32 @@ def study(
     # The camera default (first aligned row): what make render and voxel_auto bake.
     camera_voxel = voxel_size_for_camera(base, CAMERA_M, angle, pixels_per_voxel=aligned[0][0])
     camera_along = aligned[0][1]
-    direction = brightest_direction(base, pitch)
-    cam = tile_camera(direction, tile)
+    if camera == "fisheye":
+        centre_px = fisheye_brightest_pixel(base)
+        cam = fisheye_tile_camera(centre_px, tile)
+        direction = cam.view.forward
+    else:
+        direction = brightest_direction(base, pitch)
+        cam = tile_camera(direction, tile)
     lattice = footprint
     rows = [(size, 1.0) for size in sorted({base.grid.voxel_size_m, 4 * third, 2 * third, third}, reverse=True)]
     rows += [(voxel_size_for_camera(base, CAMERA_M, angle, pixels_per_voxel=k), a) for k, a in aligned]
     rows = list(dict.fromkeys(rows))
     out = {
         "preset": preset,
+        "camera": camera,
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "load_average_1min": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None,
-        "pitch_deg": pitch,
+        "pitch_deg": pitch if camera == "perspective" else 90.0,
         "footprint_m": footprint,
         "camera_voxel_m": camera_voxel,
         "camera_along_field": camera_along,
         "reference_m": reference,
-        "reference_nodes": "lateral spread",
+        "reference_along_field": REFERENCE_ALONG_FIELD if reference_kind == "aligned" else 1.0,
+        "reference_nodes": "camera default" if reference_kind == "aligned" else "lateral spread",
         "tile_px": list(tile),
         "tile_direction": direction.tolist(),
+        **({"tile_origin_px": list(cam.box)} if camera == "fisheye" else {}),
         "voxel": [],
         "beams": [],
     }
@@ -272,8 +413,12 @@ def study(
         )
         return pair
 
-    with lateral_rule_nodes():
-        ref = images(reference, voxel_per_point)
+    if reference_kind == "aligned":
+        with camera_nodes(camera_voxel):
+            ref = images(reference, voxel_per_point, REFERENCE_ALONG_FIELD)
+    else:
+        with lateral_rule_nodes():
+            ref = images(reference, voxel_per_point)
     camera_pair = None
     for size, along in rows:
         pair = images(size, voxel_per_point, along)
@@ -367,14 +512,23 @@ Regenerate with `make bench-converge` (`bench/converge.py`; results in
 frame around its brightest direction (the full frame at these voxels does not fit in memory;
 the tile's bakes deposit only the light it sees). **Beam noise**: one beam stream's own relative
 L2 noise (two independent streams). **Voxel error**: systematic relative L2 difference from a
-reference of cubic voxels of 1/6 footprint (its nodes per step from the lateral spread alone, at
-most 4: the beams' sparse rule would light > 2 GB of blocks there), beam noise removed (± jackknife);
-rows with "× B"
+finer reference, beam noise removed (± jackknife): since 2026-12-24 (`--reference aligned`) voxels
+of 1/6 footprint across the field and 2/3 along it, walking the camera default's nodes per step,
+so that the reference and the camera default's bake of one stream walk the same points (their
+difference then holds the voxels' error alone); entries said "cubic reference" have cubic voxels
+of 1/6 footprint walking the lateral spread's nodes (at most 4: the beams' sparse rule would light
+> 2 GB of blocks there; or, where said, the bakes' own), whose own beam noise swamped small voxel
+errors. Rows with "× B"
 are field-aligned grids (`grid.along_field`: voxels that many times longer along the magnetic
 field), the first of them the camera default (`physics.camera`, what `make render` and *Voxel
 Size from Camera* bake). **Bake s / MB**: the full frame's `physics.bake.bake` with its .vdb
 write, in a fresh process (peak RSS of the bake and its largest worker); taken on this 2-core
 machine with the load average given per preset (other sessions' work inflates the seconds).
+Entries marked *all-sky fisheye* (`--camera fisheye`) see the preset through the Scene panel's
+all-sky camera instead (equisolid 180°, looking up; render.py's default for the corona): footprint
+and camera default from its pixel (`physics.camera.fisheye_pixel_angle_rad`), the tile cropped
+from the whole frame's equisolid image around its brightest pixel, its bakes' view the cone of
+the tile's rays.
 """
     ]
     for r in results:
@@ -389,9 +543,12 @@ machine with the load average given per preset (other sessions' work inflates th
             if "camera_along_field" in r
             else f"camera voxel {r['camera_voxel_m']:.0f} m (the earlier cubic 1/3-footprint rule; not re-run)"
         )
-        parts.append(f"""**{r["preset"]}** (tile {r["tile_px"][0]}×{r["tile_px"][1]} px, nearest footprint
+        name = r["preset"] + (", all-sky fisheye" if r.get("camera") == "fisheye" else "")
+        if "tile_origin_px" in r:
+            name += f" (tile at pixel {r['tile_origin_px'][0]}, {r['tile_origin_px'][1]} of {WIDTH_DEFAULT}×540)"
+        parts.append(f"""**{name}** (tile {r["tile_px"][0]}×{r["tile_px"][1]} px, nearest footprint
 {r["footprint_m"]:.0f} m, {camera},
-reference {r["reference_m"]:.0f} m{when})
+reference {_reference_text(r)}{when})
 
 | voxel m | edge / footprint | voxel error | beam noise ({r["voxel"][0]["per_point"]} beams/point) | bake s | write s | peak MB |
 |---|---|---|---|---|---|---|""")
@@ -414,6 +571,21 @@ reference {r["reference_m"]:.0f} m{when})
 ![convergence](converge.png)
 {MARK_END}""")
     return "\n".join(parts)
+
+
+def _reference_text(r: dict) -> str:
+    if r.get("reference_nodes") == "camera default":
+        return f"{r['reference_m']:.0f} m × {r['reference_along_field']:g} along B at the camera default's nodes"
+    return f"{r['reference_m']:.0f} m, cubic reference"
+
+
+def _entry_name(r: dict) -> str:
+    return r["preset"] + (" (fisheye)" if r.get("camera") == "fisheye" else "")
+
+
+def _entry_key(r: dict) -> tuple[str, str]:
+    """An entry's preset and camera (entries recorded before the fisheye's are perspective)."""
+    return r["preset"], r.get("camera", "perspective")
 
 
 def _minor_label(value: float, _position: int) -> str:
@@ -440,7 +612,7 @@ def plot(results: list[dict], path: Path) -> None:
                     [max(x["voxel_error"], 1e-4) for x in v],
                     style,
                     color=colour,
-                    label=f"{r['preset']} ({label})",
+                    label=f"{_entry_name(r)} ({label})",
                 )
         # The camera voxel's full-frame bakes are refused (> 2 GB): beam noise against beams instead.
         axes[1].loglog(
@@ -448,7 +620,7 @@ def plot(results: list[dict], path: Path) -> None:
             [x["beam_noise"] for x in r["beams"]],
             "o-",
             color=colour,
-            label=r["preset"],
+            label=_entry_name(r),
         )
     for ax, title in zip(axes, ("voxel error (per voxel size)", "beam noise at the camera voxel")):
         ax.axhline(0.02, color="grey", lw=0.8, ls="--")
@@ -474,6 +646,18 @@ def main(argv=None) -> int:
         "--aligned",
         default=f"{DEFAULT_PIXELS_PER_VOXEL!r}x{DEFAULT_ALONG_FIELD!r},{1 / 3!r}x8.0",
         help="field-aligned rows, cross-field edge in footprints x along_field (the first: the camera default)",
+    )
+    parser.add_argument(
+        "--camera",
+        choices=CAMERAS,
+        default="perspective",
+        help="the make render camera (default), or the all-sky fisheye render.py uses for overhead forms",
+    )
+    parser.add_argument(
+        "--reference",
+        choices=REFERENCES,
+        default="aligned",
+        help="the voxel rows' reference: field-aligned at the camera default's nodes (default), or cubic",
     )
     parser.add_argument("--write", action="store_true")
     parser.add_argument("--fresh-frames", action="store_true", help="re-measure cached full-frame bakes")
@@ -504,20 +688,23 @@ def main(argv=None) -> int:
         try:
             aligned = [tuple(float(x) for x in item.split("x")) for item in args.aligned.split(",") if item]
             per_points = [int(v) for v in args.per_point.split(",")]
-            results.append(study(preset, tile, per_points, args.voxel_per_point, log, aligned))
+            results.append(
+                study(preset, tile, per_points, args.voxel_per_point, log, aligned, args.camera, args.reference)
+            )
         except (ValueError, MemoryError) as error:  # the grids' memory guard: report it, keep the others
             log(f"  {preset}: not measured, {error}")
-            results.append({"preset": preset, "failed": str(error)})
+            results.append({"preset": preset, "camera": args.camera, "failed": str(error)})
     text = markdown(results)
     print(text)
     if args.write:
         RESULTS.parent.mkdir(exist_ok=True)
         # Presets not run this time keep their previous entries (each records its date and load).
         previous = json.loads(RESULTS.read_text(encoding="utf-8")) if RESULTS.is_file() else []
-        ran = {r["preset"] for r in results}
-        order = [p for p in ("folded_curtain", "rayed_arc", "corona")]
-        merged = {r["preset"]: r for r in previous if r["preset"] not in ran} | {r["preset"]: r for r in results}
-        results = sorted(merged.values(), key=lambda r: order.index(r["preset"]) if r["preset"] in order else 99)
+        # An entry is a preset seen by one camera; the default preset's perspective entry stays first (the goal's).
+        ran = {_entry_key(r) for r in results}
+        order = [(p, c) for p in ("folded_curtain", "rayed_arc", "corona") for c in CAMERAS]
+        merged = {_entry_key(r): r for r in previous if _entry_key(r) not in ran} | {_entry_key(r): r for r in results}
+        results = sorted(merged.values(), key=lambda r: order.index(_entry_key(r)) if _entry_key(r) in order else 99)
         text = markdown(results)
         RESULTS.write_text(json.dumps(results, indent=1), encoding="utf-8")
         _write_docs(text, results)

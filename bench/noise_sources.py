@@ -192,20 +192,8 @@ def tile_image(choice: dict, params, cam, tile: tuple[int, int], footprint: floa
     """One beam stream's noise-free image of the converge tile (``choice`` picks each random source's
     stream, :func:`streams`), RGB, and the tile bake's CPU seconds (one worker)."""
     with streams(choice):
-        grids, info = physics_bake.bake_grids(params, view=cam[3], workers=1)
-    per_line = converge.splat_image_rayleigh(
-        grids,
-        converge.CAMERA_M,
-        tile[0],
-        tile[1],
-        converge.LENS_MM,
-        cam[2],
-        cam[0],
-        cam[1],
-        lattice_m=footprint,
-        blur_m=0.6 * footprint,
-    )
-    return per_line @ converge.rgb_weights(), info["seconds"]["cpu"]
+        grids, info = physics_bake.bake_grids(params, view=cam.view, workers=1)
+    return cam.image(grids, footprint) @ converge.rgb_weights(), info["seconds"]["cpu"]
 
 
 @contextlib.contextmanager
