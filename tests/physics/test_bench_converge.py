@@ -1,0 +1,61 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""bench/converge.py's all-sky tile: its rays are the equisolid frame's, its View holds them all,
+and its reference walks the camera default's points."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+
+import converge  # noqa: E402
+
+from physics import beams  # noqa: E402
+from physics.params import load_preset, with_overrides  # noqa: E402
+
+
+def test_fisheye_directions_invert_the_layers_equisolid_projection():
+    frame = converge.fisheye_frame(960, 540)
+    rng = np.random.default_rng(3)
+    # pixels inside the 180° circle (radius = half the frame height)
+    radius, angle = 269.0 * np.sqrt(rng.random(200)), 2 * np.pi * rng.random(200)
+    px, py = 480.0 + radius * np.cos(angle), 270.0 + radius * np.sin(angle)
+    directions = converge.fisheye_directions(frame, px, py)
+    assert np.allclose(np.linalg.norm(directions, axis=1), 1.0)
+    qx, qy, _, visible = frame.project(np.asarray(converge.CAMERA_M) + 1e5 * directions)
+    assert visible.all() and np.allclose(qx, px, atol=1e-6) and np.allclose(qy, py, atol=1e-6)
+    # north (+Y) at the top of the image, east (+X) on the left, the zenith at the centre
+    assert np.allclose(converge.fisheye_directions(frame, np.array([480.0]), np.array([270.0])), [[0, 0, 1]])
+    top, left = converge.fisheye_directions(frame, np.array([480.0, 300.0]), np.array([100.0, 270.0]))
+    assert top[1] > 0.5 and abs(top[0]) < 1e-12 and left[0] > 0.5 and abs(left[1]) < 1e-12
+
+
+@pytest.mark.parametrize("centre", [(554.0, 298.0), (480.0, 270.0), (640.0, 120.0)])
+def test_the_tile_view_holds_every_ray_of_the_tile(centre):
+    tile = (64, 36)
+    cam = converge.fisheye_tile_camera(centre, tile)
+    x0, y0 = cam.box
+    assert 0 <= x0 <= 960 - tile[0] and 0 <= y0 <= 540 - tile[1]
+    px, py = np.meshgrid(np.linspace(x0, x0 + tile[0], 97), np.linspace(y0, y0 + tile[1], 55))
+    rays = converge.fisheye_directions(converge.fisheye_frame(960, 540), px.ravel(), py.ravel())
+    far = np.asarray(converge.CAMERA_M) + 300e3 * rays  # every ray at 300 km, the margin 1 m (rounding)
+    strict = converge.View(cam.view.origin, cam.view.forward, cam.view.up, cam.view.half_tan_x, cam.view.half_tan_y, 1)
+    assert strict.contains(far).all()
+    # and not much more: the cone's corners lie within 10 % of the tile's extent
+    wider = converge.View(strict.origin, strict.forward, strict.up, 0.9 * strict.half_tan_x, 0.9 * strict.half_tan_y, 0)
+    assert not wider.contains(far).all()
+
+
+def test_the_aligned_reference_walks_the_camera_defaults_points():
+    corona = load_preset("corona")
+    camera_voxel = 362.0
+    with converge.camera_nodes(camera_voxel):
+        fine = with_overrides(corona, {"grid.voxel_size_m": 90.5, "grid.along_field": 4.0})
+        nodes = [plan.nodes for plan in beams.plan(fine)[1]]
+    default = with_overrides(corona, {"grid.voxel_size_m": camera_voxel, "grid.along_field": 4.0})
+    assert nodes == [plan.nodes for plan in beams.plan(default)[1]]
+    assert nodes != [plan.nodes for plan in beams.plan(fine)[1]]  # the fine voxels' own rule differs
