@@ -273,6 +273,7 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
             name="Voxel Pixels",
             description="Voxel edge across the field in pixel footprints when the size comes from the camera: "
             "two thirds keep the default preset's voxel error near 1 % at 960x540 (docs/performance.md); "
+            "light sharper than a third of a pixel (rays seen by a wide or small frame) takes 3/4 of that; "
             "larger bakes faster and softer",
             default=2.0 / 3.0,
             min=VOXEL_PIXELS_RANGE[0],

@@ -16,6 +16,14 @@ full frame needs > 2 GB; field-aligned ones of 2/3 footprint across and 2.6 alon
 hold about 1 % in a few hundred MB. The curtains' sheets and lower borders are sharp below the
 pixel across the field, so a cubic voxel of a whole footprint visibly softens them
 (``bench/voxel_error.py``: 7.4 % at one footprint).
+
+Light sharper than a third of the footprint needs finer voxels than that rule: the all-sky
+fisheye sees the corona's rays (the beams' lateral spread σ = 176 m) with 592 m pixels, σ / footprint
+0.30, and its 2/3-footprint voxels (362 m × 4 along B) measured 2.96 % voxel error, 1/2 footprint
+(256 m × 4) 1.38 % (``bench/converge.py --camera fisheye``); the perspective frames' 2/3 held
+1.0-1.9 % at σ / footprint 0.37-0.88 (the rayed arc's 0.37: 1.86 %). So where σ is under
+:data:`SHARP_SPREAD_FOOTPRINTS` of the footprint, the voxels work from :data:`SHARP_SCALE` of it
+(:func:`voxel_footprint_m`): 2/3 of the footprint becomes 1/2.
 """
 
 from __future__ import annotations
@@ -36,6 +44,8 @@ __all__ = [
     "pixel_angle_rad",
     "fisheye_pixel_angle_rad",
     "nearest_emission_distance_m",
+    "lateral_spread_m",
+    "voxel_footprint_m",
     "voxel_size_for_camera",
     "coarser_voxel",
     "rungs_between",
@@ -52,6 +62,15 @@ DEFAULT_ALONG_FIELD: float = 4.0
 """Along-field edge of the camera's voxels in cross-field edges (``grid.along_field``): 2.6
 footprints at the default :data:`DEFAULT_PIXELS_PER_VOXEL`; ``bench/converge.py`` measured no
 error from it at 4 (1/3 footprint across) and 2.9 % at 5.2 footprints (8 at 2/3)."""
+
+SHARP_SPREAD_FOOTPRINTS: float = 1.0 / 3.0
+"""Lateral spread of the beams, in pixel footprints at the nearest emission, below which the light
+counts as sharper than the pixel (module notes): the voxels then work from :data:`SHARP_SCALE` of
+the footprint."""
+
+SHARP_SCALE: float = 0.75
+"""The share of the footprint the voxels of light sharper than the pixel work from: Voxel Pixels'
+2/3 footprint becomes 1/2 (module notes: 2.96 % → 1.38 % for the corona in the all-sky frame)."""
 
 VOXEL_BOUNDS_M: tuple[float, float] = (100.0, 4000.0)
 """Sane bounds of a camera-derived voxel edge in metres: below 100 m the beams' own spacing is
@@ -138,6 +157,51 @@ def nearest_emission_distance_m(params: AuroraParams, camera_m: npt.ArrayLike) -
     return best
 
 
+def lateral_spread_m(params: AuroraParams) -> float:
+    r"""The beams' lateral spread at their end, per axis, metres: the least over the sheets.
+
+    :math:`L \sin\alpha_D \sqrt{dt/3}` (L the longest path of the sheet's beams, α_D the loss
+    cone, dt the walk's step), the estimate :func:`physics.beams.nodes_per_step` makes: the width of
+    a ray, and of a sheet's sharpest edge.
+
+    Examples
+    --------
+    >>> from physics.params import load_preset
+    >>> round(lateral_spread_m(load_preset("corona")))
+    176
+    """
+    from .beams import plan  # the walk's own plan (its field, paths and step); beams does not import camera
+
+    _, plans = plan(params)
+    loss_cone = math.radians(params.beams.loss_cone_deg)
+    return min(float(p.L.max()) * math.sin(loss_cone) * math.sqrt(p.dt / 3.0) for p in plans)
+
+
+def voxel_footprint_m(params: AuroraParams, camera_m: npt.ArrayLike, pixel_angle: float) -> float:
+    """The pixel footprint the camera's voxels work from, metres: the footprint at the nearest
+    emission (:func:`nearest_emission_distance_m` × ``pixel_angle``), times :data:`SHARP_SCALE`
+    where the beams' lateral spread (:func:`lateral_spread_m`) is under
+    :data:`SHARP_SPREAD_FOOTPRINTS` of it (light sharper than the pixel).
+
+    Examples
+    --------
+    The corona through the all-sky fisheye at 960 px: 592 m pixels, rays of σ = 176 m (0.30 of
+    them), so its voxels work from 3/4 of the footprint; through the 16 mm lens, 199 m pixels.
+
+    >>> from physics.params import load_preset
+    >>> corona = load_preset("corona")
+    >>> fisheye = fisheye_pixel_angle_rad(10.125 / (2 * math.sin(math.pi / 4)), 36.0, 960)
+    >>> round(voxel_footprint_m(corona, (0.0, 0.0, 2.0), fisheye))
+    444
+    >>> round(voxel_footprint_m(corona, (0.0, 0.0, 2.0), pixel_angle_rad(16.0, 36.0, 960)))
+    199
+    """
+    footprint = nearest_emission_distance_m(params, camera_m) * pixel_angle
+    if lateral_spread_m(params) < SHARP_SPREAD_FOOTPRINTS * footprint:
+        footprint *= SHARP_SCALE
+    return footprint
+
+
 def voxel_size_for_camera(
     params: AuroraParams,
     camera_m: npt.ArrayLike,
@@ -145,7 +209,8 @@ def voxel_size_for_camera(
     pixels_per_voxel: float = DEFAULT_PIXELS_PER_VOXEL,
     bounds: tuple[float, float] = VOXEL_BOUNDS_M,
 ) -> float:
-    """Voxel edge in metres: ``pixels_per_voxel`` pixel footprints at the nearest emission.
+    """Voxel edge in metres: ``pixels_per_voxel`` pixel footprints at the nearest emission (of
+    light sharper than the pixel, :data:`SHARP_SCALE` of them: :func:`voxel_footprint_m`).
 
     Parameters
     ----------
@@ -169,8 +234,10 @@ def voxel_size_for_camera(
     Examples
     --------
     The homogeneous arc seen from the origin through a 16 mm lens on a 36 mm sensor, 240 px
-    wide: its nearest emission is 179 km away, where one pixel (7.03 mrad) spans 1.26 km; two
-    thirds of that, 840 m, snap down the quarter-octave ladder to 2^9.5 m.
+    wide: its nearest emission is 179 km away, where one pixel (7.03 mrad) spans 1.26 km; the
+    beams' lateral spread, 212 m, is under a third of that, so the voxels work from 3/4 of it
+    (:func:`voxel_footprint_m`), and two thirds of those 945 m, 630 m, snap down the
+    quarter-octave ladder to 2^9.25 m.
 
     >>> from physics.params import load_preset
     >>> arc = load_preset("homogeneous_arc")
@@ -178,13 +245,13 @@ def voxel_size_for_camera(
     179 km
     >>> angle = pixel_angle_rad(16.0, 36.0, 240)
     >>> print(f"{voxel_size_for_camera(arc, (0.0, 0.0, 0.0), angle):.1f} m")
-    724.1 m
+    608.9 m
     >>> voxel_size_for_camera(arc, (0.0, 0.0, 0.0), angle / 1000)  # a huge frame: clamped to 100 m
     100.0
     """
     if not (math.isfinite(pixels_per_voxel) and pixels_per_voxel > 0):
         raise ValueError(f"pixels_per_voxel = {pixels_per_voxel!r} is out of range; valid range (0, inf)")
-    footprint = nearest_emission_distance_m(params, camera_m) * pixel_angle * pixels_per_voxel
+    footprint = voxel_footprint_m(params, camera_m, pixel_angle) * pixels_per_voxel
     snapped = _LADDER_STEP ** math.floor(math.log(max(footprint, 1e-9), _LADDER_STEP))
     return float(min(max(snapped, bounds[0]), bounds[1]))
 
@@ -239,7 +306,7 @@ def pixels_per_voxel_for(params: AuroraParams, camera_m: npt.ArrayLike, pixel_an
     >>> voxel_size_for_camera(curtain, (0.0, 0.0, 2.0), angle, pixels) == coarser_voxel(128.0, 2)
     True
     """
-    footprint = nearest_emission_distance_m(params, camera_m) * pixel_angle
+    footprint = voxel_footprint_m(params, camera_m, pixel_angle)
     exponent = round(math.log(voxel_m, _LADDER_STEP))
     return float(_LADDER_STEP ** (exponent + 0.5) / footprint)
 

@@ -136,14 +136,34 @@ def test_fisheye_pixel_angle_is_the_equisolid_projections_pixel(theta_deg):
 
 def test_the_all_sky_camera_gives_the_corona_voxels_of_its_pixel_footprint():
     # The corona seen by the Scene panel's all-sky fisheye at 960 px: at its nearest emission, 113 km
-    # away, a pixel spans 592 m; 2/3 of that snaps down the quarter-octave ladder to 2^8.5 m (not
-    # the preset's 1 km voxels, which the Final bake fell back to before).
+    # away, a pixel spans 592 m (the preset's 1 km voxels were what the Final bake fell back to).
+    # Its rays (σ = 176 m) are sharper than a third of that, so the voxels work from 3/4 of the
+    # footprint: 2/3 of 444 m snaps down the quarter-octave ladder to 2^8 m (bench/converge.py
+    # --camera fisheye: 1.38 % voxel error, where 2/3 of the footprint itself, 362 m, gave 2.96 %).
     from physics import camera
 
     corona = load_preset("corona")
     angle = camera.fisheye_pixel_angle_rad(10.125 / (2.0 * math.sin(math.pi / 4)), 36.0, 960)
     distance = camera.nearest_emission_distance_m(corona, (0.0, 0.0, 2.0))
     assert 100e3 < distance < 120e3
+    assert camera.lateral_spread_m(corona) < camera.SHARP_SPREAD_FOOTPRINTS * distance * angle
+    assert camera.voxel_footprint_m(corona, (0.0, 0.0, 2.0), angle) == pytest.approx(0.75 * distance * angle)
     voxel = camera.voxel_size_for_camera(corona, (0.0, 0.0, 2.0), angle)
-    assert voxel == pytest.approx(2.0**8.5) and voxel <= camera.DEFAULT_PIXELS_PER_VOXEL * distance * angle
+    assert voxel == pytest.approx(2.0**8) and voxel <= camera.DEFAULT_PIXELS_PER_VOXEL * 0.75 * distance * angle
+    # Twice the pixels: 296 m pixels, σ over a third of them: the footprint itself, 2/3 of it 2^7.5 m.
+    assert camera.voxel_footprint_m(corona, (0.0, 0.0, 2.0), angle / 2) == pytest.approx(distance * angle / 2)
     assert camera.voxel_size_for_camera(corona, (0.0, 0.0, 2.0), angle / 2) == pytest.approx(2.0**7.5)
+
+
+@pytest.mark.parametrize("name", ["corona", "folded_curtain", "rayed_arc"])
+def test_the_cameras_lateral_spread_is_the_one_the_walks_nodes_follow(name):
+    # nodes_per_step gives 1 node below σ / voxel = 1/4 and 2 above: the σ at which it switches is
+    # the one the camera's sharp-light rule compares with the footprint.
+    from physics import beams, camera
+
+    params = load_preset(name)
+    sigma = camera.lateral_spread_m(params)
+    sheet = min(beams.plan(params)[1], key=lambda p: float(p.L.max()) * p.dt**0.5)  # the sharpest sheet
+    L, dt, cone = float(sheet.L.max()), sheet.dt, params.beams.loss_cone_deg
+    assert beams.nodes_per_step(L, dt, cone, 4.0 * sigma * 1.001) == 1
+    assert beams.nodes_per_step(L, dt, cone, 4.0 * sigma * 0.999) == 2
