@@ -1165,6 +1165,16 @@ def merged(result, earlier):
         if differ:
             said = "; ".join(f"{key}: {a!r} in '{first}', {b!r} in '{kind}'" for key, a, b in differ)
             raise ValueError(f"--merge: the scenes of the two runs do not share one bake and settings ({said})")
+    # Product rows are compared across scenes at equal noise: they must come from one product
+    # (its adaptive sampling and denoiser), or a scene measured before a change of the product's
+    # threshold would be weighed against one measured after it.
+    with_product = [kind for kind, sweep in sweeps.items() if sweep.get("product")]
+    for kind in with_product[1:]:
+        base, this = with_product[0], sweeps[kind]
+        differ = _differences(sweeps[base].get("product_settings"), this.get("product_settings"))
+        if differ:
+            said = "; ".join(f"{key}: {a!r} in '{base}', {b!r} in '{kind}'" for key, a, b in differ)
+            raise ValueError(f"--merge: the scenes' product rows were rendered at different product settings ({said})")
     out["sweeps"] = sweeps
     for key in ("aurora_light", "forest"):
         if not result.get(key):

@@ -282,6 +282,29 @@ def test_a_sweep_split_by_scene_keeps_every_scene_and_needs_one_bake():
         landscape.merged(result_of(recut), result_of(product))
 
 
+def test_product_rows_of_different_product_settings_are_not_merged():
+    settings = {"adaptive_threshold": 0.01, "adaptive_min_samples": 16, "use_denoising": True}
+    product = {
+        k: {
+            **noise_sweep(3.0, 0.005, (16, 32), key="product"),
+            "rows": [],
+            "setup": setup(),
+            "product_settings": settings,
+        }
+        for k in ("aurora only", "default")
+    }
+    same = {"forest": {**product["default"], "product_settings": dict(settings)}}
+    assert list(landscape.merged(result_of(same), result_of(product))["sweeps"]) == ["aurora only", "forest", "default"]
+    lower = {"forest": {**product["default"], "product_settings": {**settings, "adaptive_threshold": 0.0025}}}
+    with pytest.raises(
+        ValueError, match=r"product settings \(adaptive_threshold: 0\.01 in 'aurora only', 0\.0025 in 'forest'"
+    ):
+        landscape.merged(result_of(lower), result_of(product))
+    # A scene without product rows (a raw sweep only) is not held to them.
+    raw_only = {"forest": {**noise_sweep(1.0, 0.02), "setup": setup(), "product_settings": {"adaptive_threshold": 0.5}}}
+    assert landscape.merged(result_of(raw_only), result_of(product))["sweeps"]["forest"]["rows"]
+
+
 def test_star_windows_mask_the_stars_places_and_star_flux_noise_is_the_points_noise():
     mask = landscape.star_windows_mask([(10, 10), (0, 99)], (40, 100), half=3)
     assert mask[7:14, 7:14].all() and mask.sum() == 49 + 4 * 4  # the corner star's window is cut by the frame
