@@ -135,7 +135,8 @@ bench-layer: extension
 	$(PY) bench/layer_speed.py --bake camera --sizes 480x270 --reference 256 --samples 1,2,4,8,16,32 --merge
 	$(PY) bench/layer_speed.py --bake camera --sizes 960x540 --reference 128 --reference-seeds 101 --renders $(LAYER_RENDERS)-camera --stage
 	$(PY) bench/layer_speed.py --bake camera --sizes 960x540 --reference 128 --reference-seeds 202 --renders $(LAYER_RENDERS)-camera --stage
-	$(PY) bench/layer_speed.py --bake camera --sizes 960x540 --reference 128 --samples 1,2,4,8,16,32 --renders $(LAYER_RENDERS)-camera --merge
+	$(PY) bench/layer_speed.py --bake camera --sizes 960x540 --reference 128 --samples 1,2,4,8,16,32 --subdivisions 1,2 \
+		--renders $(LAYER_RENDERS)-camera --merge
 	$(PY) bench/layer_sequence.py --frames 48 --layer-frames 48 --cycles-frames 2 --real-time --shutter 0.02
 	$(PY) bench/layer_sequence.py --frames 8 --layer-frames 8 --cycles-frames 1 --size 480x270 --quality preview \
 		--result bench/results/layer_sequence_timelapse.json

@@ -217,6 +217,7 @@ def measure(
     seeds=(101, 202),
     run=None,
     camera_bake=False,
+    subdivisions=SUBDIVISIONS,
 ):
     """One size's figures; with ``run["stage"]`` only the reference renders (kept in ``renders``)."""
     scene = aurora_alone(addon, size, folder, camera_bake)
@@ -269,7 +270,7 @@ def measure(
     sweep = []
     try:
         forward.SUBDIVIDE_FROM_PX = 0.0  # every k as such, whatever the voxels' size in the image
-        for k in SUBDIVISIONS:
+        for k in subdivisions:
             forward.FOOTPRINT_SUBDIVISION = forward.FRAMED_SUBDIVISION = k
             start = time.perf_counter()
             pixels = layer.render_rgb(inputs, workers=1)
@@ -934,6 +935,12 @@ def main(argv=None) -> int:
         "camera-fitted field-aligned bake, as make render bakes it (bench/results/layer_speed_camera.json)",
     )
     parser.add_argument("--result", type=Path, default=None, help="where the record goes (default by --bake)")
+    parser.add_argument(
+        "--subdivisions",
+        default=",".join(map(str, SUBDIVISIONS)),
+        help="the layer's subdivisions k to sweep (each k costs about k^3 the k = 1 time: on the camera-fitted 960x540 "
+        "bake k = 3 took 12 min for the error k = 2 had)",
+    )
     args = parser.parse_args(argv)
     if args.doc_only:
         write_doc(json.loads(RESULT.read_text()))
@@ -941,6 +948,12 @@ def main(argv=None) -> int:
     record = args.result or (RESULT_CAMERA if args.bake == "camera" else RESULT)
     sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
     seeds = tuple(int(v) for v in args.reference_seeds.split(","))
+    try:
+        subdivisions = tuple(int(v) for v in args.subdivisions.split(","))
+    except ValueError:
+        subdivisions = ()
+    if not subdivisions or min(subdivisions) < 1:
+        parser.error(f"--subdivisions {args.subdivisions} is out of range; valid: whole numbers >= 1, comma-separated")
     if args.stage and args.renders is None:
         parser.error("--stage needs --renders (the folder that keeps the reference renders for a later run)")
     if not args.stage and len(seeds) != 2:
@@ -971,6 +984,7 @@ def main(argv=None) -> int:
             seeds=seeds,
             run=run,
             camera_bake=args.bake == "camera",
+            subdivisions=subdivisions,
         )
         if entry is None:
             print(f"{size[0]}x{size[1]}: reference renders kept in {args.renders}")
