@@ -114,9 +114,9 @@ mutate: $(STAMP)
 # the star sky), the aurora's light on the snow, memory and build time for 1,000 / 10,000 trees.
 # Writes bench/results/landscape.json and its section of docs/performance.md.
 # On make render's camera-fitted bake a 960x540 Cycles sample takes ~5 s on two cores, so the
-# recorded result is split over two 20-minute runs (bench/results/landscape.json says so):
-#   LANDSCAPE_BENCH_ARGS="--scenes 'aurora only,default' --samples '' --product-samples 32,8 --light-samples 0 --trees '' --denoiser-check default"
-#   then: --scenes forest --samples '' --product-samples 32,8 --light-samples 8 --trees 1000,10000 --denoiser-check forest --merge <the first run's JSON>
+# recorded result is split over 20-minute runs (bench/results/landscape.json says so), e.g.:
+#   LANDSCAPE_BENCH_ARGS="--scenes 'aurora only,default' --samples '' --product-samples 128,8 --light-samples 0 --trees '' --denoiser-check ''"
+#   then: --scenes forest --samples '' --product-samples 128,8 --light-samples 8 --trees 1000,10000 --denoiser-check forest --merge <the first run's JSON>
 LANDSCAPE_BENCH_ARGS ?=
 bench-landscape: extension
 	$(PY) bench/landscape.py $(LANDSCAPE_BENCH_ARGS)

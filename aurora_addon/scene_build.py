@@ -259,19 +259,28 @@ def create_aurora_object(context, vdb_path: Path, name: str = "Aurora") -> bpy.t
     return obj
 
 
-ADAPTIVE_THRESHOLD = 0.01
-"""Adaptive sampling's noise threshold (Cycles' own default)."""
+ADAPTIVE_THRESHOLD = 0.0025
+"""Adaptive sampling's noise threshold, a quarter of Cycles' default 0.01. Cycles' error measure
+is a pixel's noise over the square root of its brightness, so at night every pixel is dark and
+0.01 let the tree silhouettes against the sky stop at 32 samples while they carried most of the
+picture's grain (AgX lifts the dark levels); at 0.0025 they take more samples, the converged sky
+stops early, and the aurora and the snow take a few more (bench/landscape.py, the landscape
+section of docs/performance.md)."""
 
 ADAPTIVE_MIN_SAMPLES = 16
 """Samples every pixel takes before adaptive sampling may stop it. Cycles tests a pixel every 16
-samples past this minimum, so with 16 a converged pixel stops at 32, 48, ... samples: at
-``make render``'s 32 every pixel takes all 32 (as before), and a larger sample count goes to the
-noisy pixels (treeline, stars, aurora-lit snow). Left at 0 (automatic), Cycles picks 64 at the
-default threshold, so no pixel stopped before 64 samples: at 32 samples adaptive sampling was on
-and did nothing (bench/landscape.py measured the images bit-identical)."""
+samples past this minimum, so with 16 a converged pixel stops at 32, 48, ... samples: a render of
+at most 32 samples is the non-adaptive one, and the samples above 32 go to the noisy pixels
+(treeline, stars, aurora-lit snow). Left at 0 (automatic), Cycles picks its own minimum from the
+threshold (64 at 0.01), and no pixel stopped before it."""
+
+RENDER_SAMPLES = 128
+"""The most samples a pixel gets (``make render``, the scene builder): a cap, not a count. With
+:data:`ADAPTIVE_THRESHOLD` the sky, the aurora and the snow stop long before it; the cap is what
+the treeline's silhouettes may take."""
 
 
-def configure_cycles(scene, *, samples: int = 32, resolution=(960, 540)) -> None:
+def configure_cycles(scene, *, samples: int = RENDER_SAMPLES, resolution=(960, 540)) -> None:
     """Cycles on the CPU with settings for emission-only volumes.
 
     Ray marching (``volume_biased``, 5.x) is an order of magnitude faster than null scattering

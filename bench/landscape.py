@@ -84,9 +84,10 @@ REPO = Path(__file__).resolve().parents[1]
 SAMPLES = (1, 2, 4, 8, 16)
 """The raw sweep's sample counts, up to 16 so that the forest's errors (higher at equal samples)
 reach into the aurora-only scene's range."""
-PRODUCT_SAMPLES = (16, 32)
-"""The product sweep's sample counts (the most a pixel gets; ``make render`` renders 32; at 16,
-the adaptive minimum, every pixel gets 16)."""
+PRODUCT_SAMPLES = (128, 8)
+"""The product sweep's sample counts (the most a pixel gets: ``make render``'s cap of 128, where
+adaptive sampling stops the converged pixels early; at 8, under the adaptive minimum, every pixel
+gets 8)."""
 SEEDS = (7, 8)
 """The two seeds of every sweep render (the references use 0 and 1)."""
 LEVELS = 255.0
@@ -340,7 +341,8 @@ def noise_sweep(kind, size, reference_samples, sweeps, folder, denoiser_check=Tr
                 last_product = (samples, linear, display)
     if denoiser_check and sweeps.get("product") and product["use_denoising"]:
         samples, linear, display = last_product
-        treat(scene, product, "raw")
+        treat(scene, product, "product")
+        scene.cycles.use_denoising = False  # the same adaptive sampling: only the denoiser differs
         raw_linear, raw_display, _ = render_both(scene, samples, SEEDS[0], folder / f"{kind}_{samples}_undenoised.exr")
         extra["denoiser"] = denoiser_change(samples, raw_linear, raw_display, linear, display, setup["stars"] > 0)
         print(f"{kind}: the denoiser at {samples} spp: {extra['denoiser']}", flush=True)
@@ -444,9 +446,8 @@ def bright_points(linear, count=100, rows=None, half=STAR_WINDOW):
 
 
 def denoiser_change(samples, raw_linear, raw_display, linear, display, stars=True):
-    """What the product's denoiser did to one render: the same seed and samples undenoised
-    (adaptive sampling stops no pixel at the product's sample counts, so the denoiser's input is
-    that raw render) against denoised. Mean display change (levels) per band, top first (a
+    """What the product's denoiser did to one render: the same seed, samples and adaptive
+    sampling undenoised (the denoiser's input) against denoised. Mean display change (levels) per band, top first (a
     brightening or darkening bias: tree silhouettes, snow); RMS change (levels: about the noise
     taken out); and, with ``stars``, the flux of the brightest stars above the treeline (linear,
     window sums over the ring's median), denoised over raw: median and 10th–90th percentiles, for

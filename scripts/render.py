@@ -201,6 +201,11 @@ def _frame_range(text: str) -> tuple[int, int]:
     return start, end
 
 
+RENDER_SAMPLES = 128
+"""The default ``--samples``: the scene builder's cap (``aurora_addon.scene_build.RENDER_SAMPLES``,
+which this script cannot import before Blender starts; a test keeps the two equal)."""
+
+
 def parse_args(argv: list[str]) -> argparse.Namespace:
     presets = _preset_names()
     parser = OneLineParser(
@@ -233,8 +238,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument(
         "--samples",
         type=_bounded(int, 1, 65536, "sample count"),
-        default=32,
-        help="Cycles samples per pixel (default 32)",
+        default=RENDER_SAMPLES,
+        help=f"the most Cycles samples a pixel gets; adaptive sampling stops converged pixels early "
+        f"(default {RENDER_SAMPLES})",
     )
     frames = parser.add_mutually_exclusive_group()
     frames.add_argument(

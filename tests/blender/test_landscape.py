@@ -34,8 +34,8 @@ def render(scene, path, size=(96, 54), samples=16, adaptive=False):
     scene.render.resolution_x, scene.render.resolution_y = size
     scene.render.resolution_percentage = 100
     scene.cycles.samples = samples
-    if not adaptive:
-        scene.cycles.use_adaptive_sampling = False
+    # Set either way: a non-adaptive render must not leave the next "adaptive" one without it.
+    scene.cycles.use_adaptive_sampling = adaptive
     scene.cycles.use_denoising = False
     scene.cycles.seed = 1
     scene.view_settings.view_transform = "Standard"
@@ -242,10 +242,10 @@ def test_lake_mirrors_the_aurora_below_the_horizon(curtain, tmp_path):
 
 
 def test_adaptive_sampling_stops_the_converged_pixels_early(curtain, tmp_path):
-    """The scene builder's adaptive sampling stops converged pixels at 32 samples, where Cycles'
-    automatic minimum (64 samples at its default threshold) let no pixel stop before 64. With one
-    seed, a pixel that takes every sample repeats the non-adaptive render's value exactly; one
-    that stopped early differs, by its noise."""
+    """The scene builder's adaptive sampling stops converged pixels from 32 samples on (Cycles
+    tests every 16 samples past the minimum of 16) and spends the rest of the cap on the noisy
+    ones. With one seed, a pixel that takes every sample repeats the non-adaptive render's value
+    exactly; one that stopped early differs, by its noise."""
     scene, _ = curtain("FOREST")
     assert scene.cycles.use_adaptive_sampling
     size, samples = (64, 36), 64
@@ -257,7 +257,9 @@ def test_adaptive_sampling_stops_the_converged_pixels_early(curtain, tmp_path):
     assert (~stopped).sum() >= 5, "the noisiest pixels (treeline) take every sample"
     lum_a, lum_f = adaptive[stopped] @ LUMINANCE, full[stopped] @ LUMINANCE
     assert abs(lum_a.mean() / lum_f.mean() - 1.0) < 0.05, "the stopped pixels keep their brightness"
-    # At make render's 32 samples no pixel stops before its last sample: the picture is unchanged.
+    # Up to the first test (32 samples) no pixel stops before its last sample: the picture is the
+    # non-adaptive one. (render() sets adaptive sampling either way: before, the render above
+    # left it off, and this comparison was of two non-adaptive renders.)
     at_32 = render(scene, tmp_path / "adaptive_32.exr", size=size, samples=32, adaptive=True)
     np.testing.assert_array_equal(at_32, render(scene, tmp_path / "full_32.exr", size=size, samples=32))
 

@@ -175,6 +175,19 @@ def test_auto_camera_is_the_fisheye_for_overhead_forms_only():
     assert render.camera_preset("24mm", ["corona"]) == "24MM"
 
 
+def test_the_default_sample_cap_is_the_scene_builders(addon):
+    import importlib
+    import sys
+
+    sys.path.insert(0, str(REPO / "scripts"))
+    try:
+        import render
+    finally:
+        sys.path.pop(0)
+    scene_build = importlib.import_module(f"{addon.__name__}.aurora_addon.scene_build")
+    assert render.parse_args([]).samples == scene_build.RENDER_SAMPLES
+
+
 def test_animated_range_bakes_a_sequence_then_renders_an_mp4(addon, extension_zip, tmp_path):
     user = tempfile.mkdtemp(prefix="aurora-render-user-")
     output = tmp_path / "anim.png"
