@@ -20,7 +20,8 @@ pixel across the field, so a cubic voxel of a whole footprint visibly softens th
 Light sharper than a third of the footprint needs finer voxels than that rule: the all-sky
 fisheye sees the corona's rays (the beams' lateral spread σ = 176 m) with 592 m pixels, σ / footprint
 0.30, and its 2/3-footprint voxels (362 m × 4 along B) measured 2.96 % voxel error, 1/2 footprint
-(256 m × 4) 1.38 % (``bench/converge.py --camera fisheye``); the perspective frames' 2/3 held
+(256 m × 4) 1.38 % (``bench/converge.py --camera fisheye --aligned 0.667x4,0.5x4``, the record of
+commit 3a326a1; since then the camera default, 1.45 % in docs/performance.md); the perspective frames' 2/3 held
 1.0-1.9 % at σ / footprint 0.37-0.88 (the rayed arc's 0.37: 1.86 %). So where σ is under
 :data:`SHARP_SPREAD_FOOTPRINTS` of the footprint, the voxels work from :data:`SHARP_SCALE` of it
 (:func:`voxel_footprint_m`): 2/3 of the footprint becomes 1/2.
