@@ -132,7 +132,7 @@ bench-layer: extension
 	$(PY) bench/layer_speed.py --sizes 960x540 --reference 384 --reference-seeds 101 --renders $(LAYER_RENDERS) --stage
 	$(PY) bench/layer_speed.py --sizes 960x540 --reference 384 --reference-seeds 202 --renders $(LAYER_RENDERS) --stage
 	$(PY) bench/layer_speed.py --sizes 960x540 --reference 384 --samples 1,2,4,8,16,32,128 --renders $(LAYER_RENDERS) --merge
-	$(PY) bench/layer_speed.py --bake camera --sizes 480x270 --reference 256 --samples 1,2,4,8,16,32 --merge
+	$(PY) bench/layer_speed.py --bake camera --sizes 480x270 --reference 256 --samples 1,2,4,8,16,32 --subdivisions 1,2 --merge
 	$(PY) bench/layer_speed.py --bake camera --sizes 960x540 --reference 128 --reference-seeds 101 --renders $(LAYER_RENDERS)-camera --stage
 	$(PY) bench/layer_speed.py --bake camera --sizes 960x540 --reference 128 --reference-seeds 202 --renders $(LAYER_RENDERS)-camera --stage
 	$(PY) bench/layer_speed.py --bake camera --sizes 960x540 --reference 128 --samples 1,2,4,8,16,32 --subdivisions 1,2 \

@@ -2,7 +2,8 @@
 """The README picture: ``make render``'s own command, timed and recorded.
 
 Runs ``scripts/render.py --output <folder>/aurora.png`` exactly as ``make render`` does (its
-defaults: the ``folded_curtain`` preset over the boreal forest, 960×540, 32 samples, the
+defaults: the ``folded_curtain`` preset over the boreal forest, 960×540, at most 128 samples a
+pixel with adaptive sampling (``scene_build.RENDER_SAMPLES``, ``ADAPTIVE_THRESHOLD``), the
 extension built from this checkout and installed into a temporary user folder), and records
 each stage's seconds (render.py prints them), the trees and stars the scene built, the load
 average at the start and the end, and the picture's SHA-256 in ``bench/results/make_render.json``.
@@ -11,7 +12,7 @@ place once its bytes are checked) and regenerates the README's caption from the 
 (``bench/report.py``); ``tests/physics/test_figures.py`` checks that docs/aurora.png is the
 recorded picture and that the caption is the record's.
 
-Usage: ``python bench/make_render.py [--publish]`` (about 4 minutes on this 2-core machine).
+Usage: ``python bench/make_render.py [--publish]`` (about 5 minutes on this 2-core machine).
 """
 
 from __future__ import annotations
