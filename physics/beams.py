@@ -171,6 +171,8 @@ __all__ = [
     "DEFAULT_CHUNK_POINTS",
     "NODES_PER_STEP",
     "MAX_NODES_PER_STEP",
+    "FINEST_CAMERA_VOXEL_M",
+    "CAMERA_VOXEL_FOOTPRINTS",
     "TARGET_BEAM_NOISE",
     "SAMPLE_NOISE",
     "nodes_per_step",
@@ -217,8 +219,19 @@ equal parts of the step, each carrying the power of its part and a lateral offse
 pairs), so a beam's light fills its lateral spread evenly instead of following one random path
 (:func:`nodes_per_step`)."""
 
-MAX_NODES_PER_STEP: int = 64
-"""Most emission points per step :func:`nodes_per_step` gives sparse light (rays far apart)."""
+MAX_NODES_PER_STEP: int = 256
+"""Most emission points per step :func:`nodes_per_step` gives sparse light (rays far apart): the
+corona at 1920×1080 needs some 130-170 (64, the cap before 2026-12-25, left it at 3.0 % beam noise;
+docs/performance.md, "Beam noise at each preset's camera default (1920×1080)")."""
+
+FINEST_CAMERA_VOXEL_M: float = 100.0
+"""The finest voxel edge the camera gives (:data:`physics.camera.VOXEL_BOUNDS_M`), metres. A voxel
+there may stand for a pixel footprint as small as itself, where :func:`nodes_per_step` otherwise
+takes it for :data:`CAMERA_VOXEL_FOOTPRINTS` of one."""
+
+CAMERA_VOXEL_FOOTPRINTS: float = 2.0 / 3.0
+"""Voxel edge in pixel footprints :func:`nodes_per_step`'s samples per voxel assume
+(:data:`physics.camera.DEFAULT_PIXELS_PER_VOXEL`, where :data:`SAMPLE_NOISE` was measured)."""
 
 TARGET_BEAM_NOISE: float = 0.02
 """Beam noise :func:`nodes_per_step` aims at: issue 13's convergence target at the picture the user
@@ -338,7 +351,11 @@ def nodes_per_step(
     :data:`MAX_NODES_PER_STEP`. The voxel stands for the camera's pixel footprint here: *Voxel
     Size from Camera* makes it 0.56-0.67 footprints (:mod:`physics.camera`), so the rule is the
     camera's (``bench/noise_sources.py --write-camera`` measures it at each preset's camera
-    default: docs/performance.md, "Beam noise at each preset's camera default").
+    default: docs/performance.md, "Beam noise at each preset's camera default"). At the camera's
+    finest voxel (:data:`FINEST_CAMERA_VOXEL_M`) the footprint may be as small as the voxel: a
+    pixel then holds (1 / :data:`CAMERA_VOXEL_FOOTPRINTS`)² = 2.25 times fewer voxels, and the
+    samples a voxel needs grow by as much (the corona at 1920×1080: 100 m voxels of 0.99 footprint,
+    beam noise 3.0 % at 64 nodes, 1.9 % at 128).
 
     Examples
     --------
@@ -349,6 +366,11 @@ def nodes_per_step(
 
     >>> nodes_per_step(155e3, 1 / 180, 1.5, 128.0), nodes_per_step(155e3, 1 / 180, 1.5, 128.0, 1446.0)
     (4, 36)
+
+    At the camera's finest voxel, 100 m (the corona at 1920×1080), 2.25 times the samples:
+
+    >>> nodes_per_step(155e3, 1 / 180, 1.5, 100.0, 1446.0)
+    168
     """
     sigma = L_max * math.sin(math.radians(loss_cone_deg)) * math.sqrt(dt / 3.0)
     ratio = sigma / voxel_size_m
@@ -357,6 +379,8 @@ def nodes_per_step(
     nodes = 2 if ratio < 1.0 else NODES_PER_STEP
     if beam_spacing_m is not None:
         need = (SAMPLE_NOISE / TARGET_BEAM_NOISE) ** 2 * max(1.0, ratio * ratio) * beam_spacing_m / voxel_size_m
+        if voxel_size_m <= FINEST_CAMERA_VOXEL_M:  # the footprint may be as small as the voxel
+            need /= CAMERA_VOXEL_FOOTPRINTS**2
         nodes = max(nodes, min(MAX_NODES_PER_STEP, 2 * math.ceil(need / 2.0)))
     return nodes
 

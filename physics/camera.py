@@ -34,6 +34,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from .beams import FINEST_CAMERA_VOXEL_M
 from .frame import world_from_horizontal
 from .params import AuroraParams
 from .sheets import path_polyline
@@ -73,7 +74,7 @@ SHARP_SCALE: float = 0.75
 """The share of the footprint the voxels of light sharper than the pixel work from: Voxel Pixels'
 2/3 footprint becomes 1/2 (module notes: 2.96 % → 1.38 % for the corona in the all-sky frame)."""
 
-VOXEL_BOUNDS_M: tuple[float, float] = (100.0, 4000.0)
+VOXEL_BOUNDS_M: tuple[float, float] = (FINEST_CAMERA_VOXEL_M, 4000.0)
 """Sane bounds of a camera-derived voxel edge in metres: below 100 m the beams' own spacing is
 coarser than the grid; above 4 km even a distant curtain loses its rays."""
 

@@ -933,6 +933,25 @@ def test_sparse_beams_get_the_nodes_the_target_needs():
     assert nodes_per_step(155e3, 1 / 300, 0.0, 10.0, 1e6) == 1
 
 
+def test_the_cameras_finest_voxel_gets_the_samples_of_a_footprint_as_small_as_itself():
+    # At the camera's finest voxel (its lower bound) the footprint may be as small as the voxel: the
+    # samples a voxel needs grow by (1 / (2/3))^2 = 2.25 there, and only there.
+    from physics.beams import CAMERA_VOXEL_FOOTPRINTS, FINEST_CAMERA_VOXEL_M
+    from physics.camera import DEFAULT_PIXELS_PER_VOXEL, VOXEL_BOUNDS_M
+
+    assert FINEST_CAMERA_VOXEL_M == VOXEL_BOUNDS_M[0] and CAMERA_VOXEL_FOOTPRINTS == DEFAULT_PIXELS_PER_VOXEL
+    L, dt, cone, spacing = 155e3, 1 / 180, 1.5, 1446.0
+    sigma = L * math.sin(math.radians(cone)) * math.sqrt(dt / 3.0)
+    need = (SAMPLE_NOISE / TARGET_BEAM_NOISE) ** 2
+    for voxel, factor in ((FINEST_CAMERA_VOXEL_M, 2.25), (FINEST_CAMERA_VOXEL_M * 1.001, 1.0), (95.0, 2.25)):
+        area = max(1.0, (sigma / voxel) ** 2)
+        m = nodes_per_step(L, dt, cone, voxel, spacing)
+        assert m % 2 == 0 and m < MAX_NODES_PER_STEP
+        assert m * (voxel / spacing) / area >= factor * need > (m - 2) * (voxel / spacing) / area
+    assert nodes_per_step(L, dt, cone, FINEST_CAMERA_VOXEL_M, spacing) == 168  # the corona at 1920 px
+    assert nodes_per_step(L, dt, cone, FINEST_CAMERA_VOXEL_M, 1e9) == MAX_NODES_PER_STEP == 256
+
+
 def test_plan_takes_the_nodes_from_the_beams_spacing_and_keeps_blocks_bounded():
     # One beam per start point 250 m apart along the 40 km sheet, 128 m voxels: sparse for the rule.
     p = _params(False, per_point=1)
