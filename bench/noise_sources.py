@@ -182,6 +182,9 @@ def set_width(width: int) -> None:
 
 CAMERA_PRESETS = ("folded_curtain", "rayed_arc", "corona")
 FORCED_NODES = (4, 8, 16, 32)
+WIDE_FORCED_NODES = (64, 128)
+"""Nodes forced at frames wider than ``make render``'s (``--width``): the cap of ``nodes_per_step``
+before 2026-12-25 (64) and twice it, where the sparse corona needs more than the cap gave."""
 CAMERA_PER_POINT = (1, 2, 4)
 RULE_PER_POINT = (1, 2)
 TARGET = 0.02
@@ -253,6 +256,18 @@ def camera_markdown(data: dict) -> str:
         "| preset | voxel m | σ / voxel | voxel / spacing | nodes / step | beams / point | beam noise | tile CPU s |",
         "|---|---|---|---|---|---|---|---|",
     ]
+    dated = {(e.get("date"), e.get("load_average_1min")) for e in f["entries"].values()}
+    if len(dated) > 1 or None not in next(iter(dated)):
+        lines[-2:-2] = [
+            "Measured per preset: "
+            + "; ".join(
+                f"{p} {f['entries'][p]['date']} (load {f['entries'][p]['load_average_1min']})"
+                for p in f["presets"]
+                if f["entries"][p].get("date")
+            )
+            + ".",
+            "",
+        ]
     labels = {True: " (rule)", "rule": " (rule)", "sigma": " (σ rule)", False: ""}
     for preset in f["presets"]:
         entry = f["entries"][preset]
@@ -299,10 +314,15 @@ def write_camera_doc(data: dict) -> None:
 
 def record_camera(presets: list[str], tile: tuple[int, int], width: int = 960) -> int:
     """The levers at each preset's camera default (``--write-camera``) on a frame ``width`` wide: at
-    the ``make render`` width every lever, at others the rules and the forced 4, 8 and 16 nodes."""
+    the ``make render`` width every lever, at others the rules and the forced :data:`WIDE_FORCED_NODES`.
+    Presets not run keep their entries of the previous record (each entry has its date and load)."""
+    import os
+
     import results
 
     set_width(width)
+    load = round(os.getloadavg()[0], 2)
+    date = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     angle = pixel_angle_rad(converge.LENS_MM, converge.SENSOR_MM, converge.WIDTH)
     entries = {}
     for preset in presets:
@@ -322,7 +342,7 @@ def record_camera(presets: list[str], tile: tuple[int, int], width: int = 960) -
             setups = [(None, b) for b in RULE_PER_POINT] + [("sigma", b) for b in CAMERA_PER_POINT]
             setups += [(m, 1) for m in FORCED_NODES]
         else:
-            setups = [(None, 1), ("sigma", 1), *[(m, 1) for m in FORCED_NODES[:3]]]
+            setups = [(None, 1), ("sigma", 1), *[(m, 1) for m in WIDE_FORCED_NODES]]
         rows = []
         for nodes, per_point in setups:
             params = with_overrides(camera_default, {"beams.per_point": per_point})
@@ -348,8 +368,22 @@ def record_camera(presets: list[str], tile: tuple[int, int], width: int = 960) -
             "spacing_m": spacing,
             "sigma_voxels": lateral_sigma_m(camera_default) / voxel,
             "rows": rows,
+            "date": date,
+            "load_average_1min": load,
         }
     _, _, name, path = camera_names(width)
+    if path.exists():  # the presets not run keep their entries (and their own date and load)
+        previous = json.loads(path.read_text(encoding="utf-8"))["figures"]
+        for preset in previous["presets"]:
+            if preset not in entries:
+                entry = previous["entries"][preset]
+                entry.setdefault("date", json.loads(path.read_text(encoding="utf-8"))["date"])
+                entry.setdefault(
+                    "load_average_1min",
+                    json.loads(path.read_text(encoding="utf-8"))["machine"].get("load_average_1min"),
+                )
+                entries[preset] = entry
+    presets = [p for p in CAMERA_PRESETS if p in entries] + [p for p in entries if p not in CAMERA_PRESETS]
     results.record(name, {"presets": presets, "tile": list(tile), "target": TARGET, "width": width, "entries": entries})
     data = json.loads(path.read_text(encoding="utf-8"))
     write_camera_doc(data)
