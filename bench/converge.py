@@ -35,8 +35,14 @@ Writes ``bench/results/converge.json``, the section between the ``converge`` mar
 pixel (:func:`physics.camera.fisheye_pixel_angle_rad`), the tile ``--tile`` pixels of the whole
 960×540 equisolid frame around its brightest pixel, imaged through that projection and cropped.
 
+``--width`` takes another frame width than the ``make render`` frame's 960 px (height 9/16 of it; the
+tile keeps its pixels, so it covers more of the sky at a narrower frame): the footprint, the camera
+default and the tile follow; such entries are recorded beside the 960 px ones (one entry per preset,
+camera and width).
+
 Usage: ``python bench/converge.py [--presets folded_curtain,rayed_arc,corona] [--tile 64x36]
-[--aligned 0.667x4,0.333x8] [--camera perspective|fisheye] [--reference aligned|cubic] [--write]``
+[--aligned 0.667x4,0.333x8] [--camera perspective|fisheye] [--reference aligned|cubic] [--width 960]
+[--write]``
 (``make bench-converge``; tens of minutes on two cores).
 With ``--write`` and a subset of the presets, the other presets' entries of the previous results
 are kept (each entry records its own date and load).
@@ -387,6 +393,7 @@ def study(
     out = {
         "preset": preset,
         "camera": camera,
+        "width": WIDTH,
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "load_average_1min": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None,
         "pitch_deg": pitch if camera == "perspective" else 90.0,
@@ -544,8 +551,11 @@ the tile's rays.
             else f"camera voxel {r['camera_voxel_m']:.0f} m (the earlier cubic 1/3-footprint rule; not re-run)"
         )
         name = r["preset"] + (", all-sky fisheye" if r.get("camera") == "fisheye" else "")
+        width = r.get("width", WIDTH_DEFAULT)
+        if width != WIDTH_DEFAULT:
+            name += f", {width}×{width * 9 // 16} frame"
         if "tile_origin_px" in r:
-            name += f" (tile at pixel {r['tile_origin_px'][0]}, {r['tile_origin_px'][1]} of {WIDTH_DEFAULT}×540)"
+            name += f" (tile at pixel {r['tile_origin_px'][0]}, {r['tile_origin_px'][1]} of {width}×{width * 9 // 16})"
         parts.append(f"""**{name}** (tile {r["tile_px"][0]}×{r["tile_px"][1]} px, nearest footprint
 {r["footprint_m"]:.0f} m, {camera},
 reference {_reference_text(r)}{when})
@@ -580,12 +590,18 @@ def _reference_text(r: dict) -> str:
 
 
 def _entry_name(r: dict) -> str:
-    return r["preset"] + (" (fisheye)" if r.get("camera") == "fisheye" else "")
+    width = r.get("width", WIDTH_DEFAULT)
+    return (
+        r["preset"]
+        + (" (fisheye)" if r.get("camera") == "fisheye" else "")
+        + (f" ({width} px)" if width != WIDTH_DEFAULT else "")
+    )
 
 
-def _entry_key(r: dict) -> tuple[str, str]:
-    """An entry's preset and camera (entries recorded before the fisheye's are perspective)."""
-    return r["preset"], r.get("camera", "perspective")
+def _entry_key(r: dict) -> tuple[str, str, int]:
+    """An entry's preset, camera and frame width (entries recorded before the fisheye's are
+    perspective, before ``--width`` at the ``make render`` frame's 960 px)."""
+    return r["preset"], r.get("camera", "perspective"), int(r.get("width", WIDTH_DEFAULT))
 
 
 def _minor_label(value: float, _position: int) -> str:
@@ -659,6 +675,9 @@ def main(argv=None) -> int:
         default="aligned",
         help="the voxel rows' reference: field-aligned at the camera default's nodes (default), or cubic",
     )
+    parser.add_argument(
+        "--width", type=int, default=WIDTH_DEFAULT, help="frame width in pixels (height 9/16 of it; default 960)"
+    )
     parser.add_argument("--write", action="store_true")
     parser.add_argument("--fresh-frames", action="store_true", help="re-measure cached full-frame bakes")
     parser.add_argument(
@@ -671,7 +690,10 @@ def main(argv=None) -> int:
         "--doc-only", action="store_true", help="regenerate the docs section and plot from the recorded JSON"
     )
     args = parser.parse_args(argv)
-    global FRESH_FRAMES, FRAME_MEMORY_MB
+    global FRESH_FRAMES, FRAME_MEMORY_MB, WIDTH, HEIGHT
+    if args.width < 16:
+        parser.error(f"--width = {args.width} is out of range; valid range [16, inf)")
+    WIDTH, HEIGHT = args.width, args.width * 9 // 16
     FRESH_FRAMES = args.fresh_frames
     FRAME_MEMORY_MB = args.frame_memory_mb
     tile = tuple(int(v) for v in args.tile.lower().split("x"))
@@ -700,10 +722,12 @@ def main(argv=None) -> int:
         RESULTS.parent.mkdir(exist_ok=True)
         # Presets not run this time keep their previous entries (each records its date and load).
         previous = json.loads(RESULTS.read_text(encoding="utf-8")) if RESULTS.is_file() else []
-        # An entry is a preset seen by one camera; the default preset's perspective entry stays first (the goal's).
+        # An entry is a preset seen by one camera at one frame width; the default preset's perspective
+        # entry at the make render frame's width stays first (the goal's), the other widths follow, widest first.
         ran = {_entry_key(r) for r in results}
-        order = [(p, c) for p in ("folded_curtain", "rayed_arc", "corona") for c in CAMERAS]
         merged = {_entry_key(r): r for r in previous if _entry_key(r) not in ran} | {_entry_key(r): r for r in results}
+        widths = sorted({key[2] for key in merged} | {WIDTH_DEFAULT}, key=lambda w: (w != WIDTH_DEFAULT, -w))
+        order = [(p, c, w) for w in widths for p in ("folded_curtain", "rayed_arc", "corona") for c in CAMERAS]
         results = sorted(merged.values(), key=lambda r: order.index(_entry_key(r)) if _entry_key(r) in order else 99)
         text = markdown(results)
         RESULTS.write_text(json.dumps(results, indent=1), encoding="utf-8")
