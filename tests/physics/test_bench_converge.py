@@ -4,6 +4,7 @@ and its reference walks the camera default's points."""
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -59,3 +60,36 @@ def test_the_aligned_reference_walks_the_camera_defaults_points():
     default = with_overrides(corona, {"grid.voxel_size_m": camera_voxel, "grid.along_field": 4.0})
     assert nodes == [plan.nodes for plan in beams.plan(default)[1]]
     assert nodes != [plan.nodes for plan in beams.plan(fine)[1]]  # the fine voxels' own rule differs
+
+
+def test_entries_are_kept_per_preset_camera_and_width_the_make_render_frames_first(tmp_path, monkeypatch):
+    # A --width run records beside the 960 px entries, never over them, and the goal's entry (the
+    # default preset, perspective, 960 px) stays first whatever ran last.
+    def entry(preset, width=None, camera=None):
+        r = {"preset": preset, "failed": "not measured"}
+        if width is not None:
+            r["width"] = width
+        if camera is not None:
+            r["camera"] = camera
+        return r
+
+    results = tmp_path / "converge.json"
+    previous = [entry("folded_curtain"), entry("rayed_arc"), entry("corona", camera="fisheye")]
+    results.write_text(json.dumps(previous), encoding="utf-8")
+    monkeypatch.setattr(converge, "RESULTS", results)
+    monkeypatch.setattr(converge, "_write_docs", lambda text, results: None)
+    monkeypatch.setattr(converge, "study", lambda preset, *args: entry(preset, converge.WIDTH))
+    try:
+        assert converge.main(["--presets", "folded_curtain", "--width", "480", "--write"]) == 0
+        assert converge.main(["--presets", "folded_curtain", "--width", "240", "--write"]) == 0
+    finally:
+        converge.WIDTH, converge.HEIGHT = 960, 540
+    got = [(r["preset"], r.get("camera", "perspective"), r.get("width", 960)) for r in json.loads(results.read_text())]
+    assert got == [
+        ("folded_curtain", "perspective", 960),
+        ("rayed_arc", "perspective", 960),
+        ("corona", "fisheye", 960),
+        ("folded_curtain", "perspective", 480),
+        ("folded_curtain", "perspective", 240),
+    ]
+    assert converge._entry_key(entry("corona")) != converge._entry_key(entry("corona", 480))
