@@ -641,7 +641,7 @@ def plot(results: list[dict], path: Path) -> None:
     for ax, title in zip(axes, ("voxel error (per voxel size)", "beam noise at the camera voxel")):
         ax.axhline(0.02, color="grey", lw=0.8, ls="--")
         ax.set_title(title)
-        ax.legend()
+        ax.legend(fontsize=7, framealpha=0.6)  # many entries: small, and the data shows through
     for ax in axes:  # plain numbers on the log axes (the default minor labels overlap: 2×10⁰ 3×10⁰ …)
         ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
         ax.xaxis.set_minor_formatter(matplotlib.ticker.FuncFormatter(_minor_label))
