@@ -6,7 +6,8 @@ memory and changes no pixel; one much larger blurs what the camera can resolve. 
 voxels are field-aligned (:func:`physics.voxels.field_aligned_frame`): their edge across the
 field is :data:`DEFAULT_PIXELS_PER_VOXEL` pixel footprints at the nearest emission, snapped down
 to a quarter-octave ladder so small camera moves do not trigger re-bakes, and their edge along
-the field :data:`DEFAULT_ALONG_FIELD` times that, where auroral light varies slowly.
+the field :data:`DEFAULT_ALONG_FIELD` times that, where auroral light varies slowly, up to
+:data:`MAX_ALONG_FIELD_M` (:func:`along_field_for_voxel`).
 
 How fine is fine enough was measured, not guessed, at the ``make render`` picture (960×540):
 ``bench/converge.py`` images bakes of the default preset without render noise on a tile of the
@@ -43,6 +44,8 @@ __all__ = [
     "VOXEL_BOUNDS_M",
     "DEFAULT_PIXELS_PER_VOXEL",
     "DEFAULT_ALONG_FIELD",
+    "MAX_ALONG_FIELD_M",
+    "along_field_for_voxel",
     "pixel_angle_rad",
     "fisheye_pixel_angle_rad",
     "nearest_emission_distance_m",
@@ -64,6 +67,15 @@ DEFAULT_ALONG_FIELD: float = 4.0
 """Along-field edge of the camera's voxels in cross-field edges (``grid.along_field``): 2.6
 footprints at the default :data:`DEFAULT_PIXELS_PER_VOXEL`; ``bench/converge.py`` measured no
 error from it at 4 (1/3 footprint across) and 2.9 % at 5.2 footprints (8 at 2/3)."""
+
+MAX_ALONG_FIELD_M: float = 2.0**10.5
+"""Longest along-field edge of the camera's voxels, metres (1448 m): light varies slowly along B, but
+not slower than the emission's altitude profile, whose lower border is a few km deep. Measured on the
+default preset (``bench/converge.py --width 480`` and ``--width 240``, docs/performance.md): at
+DEFAULT_ALONG_FIELD the voxel error grows with the along-field edge itself, 1.0 % at 1024 m (960 px),
+1.45 % at 1448 m (480 px), 2.8 % at 2048 m, 4.6 % at 2896 m (240 px, cubic voxels of that cross edge:
+0.33 %). Coarser voxels than 362 m are therefore less than :data:`DEFAULT_ALONG_FIELD` times longer
+along B (:func:`along_field_for_voxel`)."""
 
 SHARP_SPREAD_FOOTPRINTS: float = 1.0 / 3.0
 """Lateral spread of the beams, in pixel footprints at the nearest emission, below which the light
@@ -256,6 +268,22 @@ def voxel_size_for_camera(
     footprint = voxel_footprint_m(params, camera_m, pixel_angle) * pixels_per_voxel
     snapped = _LADDER_STEP ** math.floor(math.log(max(footprint, 1e-9), _LADDER_STEP))
     return float(min(max(snapped, bounds[0]), bounds[1]))
+
+
+def along_field_for_voxel(voxel_m: float) -> float:
+    """``grid.along_field`` of the camera's voxels of edge ``voxel_m`` across the field:
+    :data:`DEFAULT_ALONG_FIELD`, or less where that would make the along-field edge longer than
+    :data:`MAX_ALONG_FIELD_M` (never under 1: cubic).
+
+    Examples
+    --------
+    >>> along_field_for_voxel(256.0), along_field_for_voxel(2.0**9.5), along_field_for_voxel(4000.0)
+    (4.0, 2.0, 1.0)
+    """
+    if not (math.isfinite(voxel_m) and voxel_m > 0):
+        raise ValueError(f"voxel_m = {voxel_m!r} is out of range; valid range (0, inf)")
+    # rounded to 9 decimals: the ladder's voxels give round ratios (2, not 2.0000000000000027)
+    return round(float(min(DEFAULT_ALONG_FIELD, max(1.0, MAX_ALONG_FIELD_M / voxel_m))), 9)
 
 
 def coarser_voxel(voxel_m: float, rungs: int = 1) -> float:

@@ -17,7 +17,7 @@ same in the UI, in headless scripts and in tests:
 -   a moving or changing aurora (drift, travelling curls, pulsation, flicker) takes the camera's
     shutter as its exposure (a still one keeps its cache key whatever the shutter);
 -   a voxel size from the camera, when asked for, is computed on the merged parameters, and its
-    voxels are field-aligned (``grid.along_field`` = :data:`physics.camera.DEFAULT_ALONG_FIELD`);
+    voxels are field-aligned (``grid.along_field`` = :func:`physics.camera.along_field_for_voxel`);
     it sets the *final* bake only: a preview keeps the voxel setting (4× coarser), so the live
     preview costs what ``bench/preview.py`` measures whatever the camera (camera voxels 4× coarser
     are still several times finer than the preset's, and cost seconds at 1920×1080);
@@ -115,7 +115,7 @@ def apply_edits(
     voxel_for
         Optional ``voxel_for(params) -> metres or None``: the voxel edge from the camera, computed
         on the merged parameters (``None`` keeps the voxel setting); the camera's voxels are
-        field-aligned (``grid.along_field``, :data:`physics.camera.DEFAULT_ALONG_FIELD`). Used at
+        field-aligned (``grid.along_field``, :func:`physics.camera.along_field_for_voxel`). Used at
         ``"FINAL"`` quality only (module notes).
 
     Raises
@@ -182,8 +182,8 @@ def apply_edits(
     if voxel_for is not None and quality == "FINAL":
         voxel = voxel_for(AuroraParams.from_dict(data))
         if voxel is not None:
-            from .camera import DEFAULT_ALONG_FIELD
+            from .camera import along_field_for_voxel
 
             data["grid"]["voxel_size_m"] = voxel
-            data["grid"]["along_field"] = DEFAULT_ALONG_FIELD
+            data["grid"]["along_field"] = along_field_for_voxel(voxel)
     return at_quality(AuroraParams.from_dict(data), quality)

@@ -110,7 +110,8 @@ def test_voxel_size_from_the_all_sky_fisheye_follows_its_equisolid_pixel(addon):
     final = obj.aurora.to_params("FINAL")
     assert obj.aurora.voxels_from_camera("FINAL") and obj.aurora.camera_note("FINAL") is None
     assert final.grid.voxel_size_m == camera.voxel_size_for_camera(base, where, angle) < obj.aurora.voxel_size_m
-    assert final.grid.along_field == camera.DEFAULT_ALONG_FIELD
+    # 512 m across at 480 px: their along-field edge stops at 1448 m, under 4 of them
+    assert final.grid.along_field == camera.along_field_for_voxel(final.grid.voxel_size_m) < camera.DEFAULT_ALONG_FIELD
     # The fitted side spans the sensor: a portrait frame's height holds the 36 mm (Cycles' AUTO fit).
     scene.render.resolution_x, scene.render.resolution_y = 270, 480
     assert obj.aurora.to_params("FINAL").grid.voxel_size_m == final.grid.voxel_size_m
@@ -209,7 +210,8 @@ def test_add_at_final_bakes_the_cameras_voxels_and_a_later_bake_reuses_them(addo
     angle = camera.pixel_angle_rad(scene.camera.data.lens, scene.camera.data.sensor_width, 240)
     where = tuple(scene.camera.matrix_world.translation)
     assert final.grid.voxel_size_m == camera.voxel_size_for_camera(final, where, angle)
-    assert final.grid.along_field == camera.DEFAULT_ALONG_FIELD
+    # 724 m across at 240 px: twice as long along B (1448 m, camera.MAX_ALONG_FIELD_M), not 4 times
+    assert final.grid.along_field == camera.along_field_for_voxel(final.grid.voxel_size_m) == 2.0
     # What Add baked is what the settings give, so Bake has nothing to do.
     assert obj.aurora.parameter_hash == final.parameter_hash()
     assert bpy.ops.aurora.bake(quality="FINAL") == {"FINISHED"}

@@ -62,10 +62,13 @@ def test_camera_voxel_is_computed_on_the_merged_parameters_and_quality_comes_las
 
     p = apply_edits(base, Edits(values={"sheet.top_km": 240.0}), voxel_for=voxel_for)
     assert seen == [240.0] and p.grid.voxel_size_m == 777.0
-    # the camera's voxels are field-aligned; without them the grids stay the preset's cubic ones
-    from physics.camera import DEFAULT_ALONG_FIELD
+    # the camera's voxels are field-aligned, at most 1448 m along B; without them the grids stay the
+    # preset's cubic ones
+    from physics.camera import DEFAULT_ALONG_FIELD, MAX_ALONG_FIELD_M
 
-    assert p.grid.along_field == DEFAULT_ALONG_FIELD > 1.0
+    assert p.grid.along_field == pytest.approx(MAX_ALONG_FIELD_M / 777.0) and p.grid.along_field < DEFAULT_ALONG_FIELD
+    fine = apply_edits(base, Edits(), voxel_for=lambda params: 256.0).grid
+    assert fine.voxel_size_m == 256.0 and fine.along_field == DEFAULT_ALONG_FIELD > 1.0
     kept = apply_edits(base, Edits(), voxel_for=lambda params: None).grid
     assert kept.voxel_size_m == base.grid.voxel_size_m and kept.along_field is None
     preview = apply_edits(base, Edits(), quality="PREVIEW")
@@ -77,3 +80,17 @@ def test_camera_voxel_is_computed_on_the_merged_parameters_and_quality_comes_las
         apply_edits(base, Edits(values={"sheet.top_km": 240.0}), quality="PREVIEW")
     )
     assert seen == []
+
+
+def test_the_cameras_along_field_edge_stops_at_its_longest():
+    from physics.camera import DEFAULT_ALONG_FIELD, MAX_ALONG_FIELD_M, along_field_for_voxel
+
+    for voxel in (100.0, 256.0, 362.0, 2.0**8.5, 724.0, 1024.0, 1448.0, 4000.0):
+        along = along_field_for_voxel(voxel)
+        assert 1.0 <= along <= DEFAULT_ALONG_FIELD
+        # the along-field edge: four cross edges, up to the longest, never shorter than cubic
+        assert voxel * along == pytest.approx(min(DEFAULT_ALONG_FIELD * voxel, max(MAX_ALONG_FIELD_M, voxel)))
+    assert along_field_for_voxel((2.0**0.25) ** 38) == 2.0 and along_field_for_voxel(2.0**8.5) == DEFAULT_ALONG_FIELD
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match=r"voxel_m .* valid range \(0, inf\)"):
+            along_field_for_voxel(bad)
