@@ -285,7 +285,7 @@ def main(argv=None) -> int:
     if args.doc_only:
         write_doc(json.loads((REPO / "bench" / "results" / "camera_fit.json").read_text(encoding="utf-8")))
         return 0
-    from physics.camera import DEFAULT_ALONG_FIELD, pixel_angle_rad, voxel_size_for_camera
+    from physics.camera import along_field_for_voxel, pixel_angle_rad, voxel_size_for_camera
     from physics.params import load_preset, with_overrides
 
     context = machine()
@@ -293,9 +293,10 @@ def main(argv=None) -> int:
     rows = {}
     for width in (int(w) for w in args.widths.split(",")):
         voxel = voxel_size_for_camera(base, CAMERA_M, pixel_angle_rad(LENS_MM, SENSOR_MM, width))
-        params = with_overrides(base, {"grid.voxel_size_m": voxel, "grid.along_field": DEFAULT_ALONG_FIELD})
-        row = {"voxel_asked_m": voxel, "along_field": DEFAULT_ALONG_FIELD, "bake": fitted_bake(params)}
-        print(f"{width} px: camera voxel {voxel:.0f} m x {DEFAULT_ALONG_FIELD:g} along B: {row['bake']}", flush=True)
+        along = along_field_for_voxel(voxel)  # as Voxel Size from Camera makes it (physics.edits)
+        params = with_overrides(base, {"grid.voxel_size_m": voxel, "grid.along_field": along})
+        row = {"voxel_asked_m": voxel, "along_field": along, "bake": fitted_bake(params)}
+        print(f"{width} px: camera voxel {voxel:.0f} m x {along:g} along B: {row['bake']}", flush=True)
         if args.lines:
             row["lines"] = line_blocks(params)
             print(f"  blocks per line {row['lines']}", flush=True)

@@ -16,7 +16,7 @@ noise (``physics.lineofsight.splat_image_rayleigh``, lines combined with the mat
     (``bias² = ‖(Δ_A + Δ_B)/2‖² − ‖Δ_A − Δ_B‖²/4``, as ``bench/voxel_error.py``), for cubic voxels
     (the preset's, and 4/3, 2/3, 1/3 footprint) and field-aligned ones (``--aligned``: cross-field
     edge in footprints × ``grid.along_field``; the first is the camera default,
-    ``physics.camera.DEFAULT_PIXELS_PER_VOXEL`` × ``DEFAULT_ALONG_FIELD``);
+    ``physics.camera.DEFAULT_PIXELS_PER_VOXEL`` × ``physics.camera.along_field_for_voxel``);
 -   **bake seconds and peak memory** of the full frame: ``physics.bake.bake`` (with the .vdb
     write) in a fresh process per setting, peak RSS of the bake process plus its largest worker;
     "refused" where the grids pass the memory guard (the bake's 2 GB, or ``--frame-memory-mb``).
@@ -41,7 +41,7 @@ default and the tile follow; such entries are recorded beside the 960 px ones (o
 camera and width).
 
 Usage: ``python bench/converge.py [--presets folded_curtain,rayed_arc,corona] [--tile 64x36]
-[--aligned 0.667x4,0.333x8] [--camera perspective|fisheye] [--reference aligned|cubic] [--width 960]
+[--aligned 0.667xc,0.333x8] [--camera perspective|fisheye] [--reference aligned|cubic] [--width 960]
 [--write]``
 (``make bench-converge``; tens of minutes on two cores).
 With ``--write`` and a subset of the presets, the other presets' entries of the previous results
@@ -75,9 +75,9 @@ from voxel_error import beam_noise, rgb_weights, voxel_error, with_stream  # noq
 from physics import bake as physics_bake  # noqa: E402
 from physics import beams as physics_beams  # noqa: E402
 from physics.camera import (  # noqa: E402
-    DEFAULT_ALONG_FIELD,
     DEFAULT_PIXELS_PER_VOXEL,
     View,
+    along_field_for_voxel,
     fisheye_pixel_angle_rad,
     nearest_emission_distance_m,
     pixel_angle_rad,
@@ -375,7 +375,12 @@ def study(
     # Cubic rows from the third-of-a-footprint voxel (the earlier camera rule), reference half of it.
     third = voxel_size_for_camera(base, CAMERA_M, angle, pixels_per_voxel=1.0 / 3.0)
     reference = third / 2.0
-    aligned = aligned or [(DEFAULT_PIXELS_PER_VOXEL, DEFAULT_ALONG_FIELD)]
+    aligned = aligned or [(DEFAULT_PIXELS_PER_VOXEL, None)]
+    # An along_field of None: the camera's own for that row's voxel (physics.camera.along_field_for_voxel).
+    aligned = [
+        (k, a if a is not None else along_field_for_voxel(voxel_size_for_camera(base, CAMERA_M, angle, k)))
+        for k, a in aligned
+    ]
     # The camera default (first aligned row): what make render and voxel_auto bake.
     camera_voxel = voxel_size_for_camera(base, CAMERA_M, angle, pixels_per_voxel=aligned[0][0])
     camera_along = aligned[0][1]
@@ -660,8 +665,9 @@ def main(argv=None) -> int:
     parser.add_argument("--voxel-per-point", type=int, default=1)
     parser.add_argument(
         "--aligned",
-        default=f"{DEFAULT_PIXELS_PER_VOXEL!r}x{DEFAULT_ALONG_FIELD!r},{1 / 3!r}x8.0",
-        help="field-aligned rows, cross-field edge in footprints x along_field (the first: the camera default)",
+        default=f"{DEFAULT_PIXELS_PER_VOXEL!r}xc,{1 / 3!r}x8.0",
+        help="field-aligned rows, cross-field edge in footprints x along_field (the first: the camera default; "
+        "along_field c: the camera's own, physics.camera.along_field_for_voxel)",
     )
     parser.add_argument(
         "--camera",
@@ -708,7 +714,10 @@ def main(argv=None) -> int:
     results = []
     for preset in args.presets.split(","):
         try:
-            aligned = [tuple(float(x) for x in item.split("x")) for item in args.aligned.split(",") if item]
+            aligned = [
+                (float(k), None if a == "c" else float(a))
+                for k, a in (item.split("x") for item in args.aligned.split(",") if item)
+            ]
             per_points = [int(v) for v in args.per_point.split(",")]
             results.append(
                 study(preset, tile, per_points, args.voxel_per_point, log, aligned, args.camera, args.reference)

@@ -4,7 +4,7 @@
 Each bake runs in a fresh Python process (``physics.bake.bake`` with the .vdb write, its default
 workers), so its peak resident set size (``ru_maxrss``, the bake process's own) is its own. The
 camera rows use the camera's own voxels as *Voxel Size from Camera* makes them (field-aligned,
-:data:`physics.camera.DEFAULT_ALONG_FIELD` times longer along B). Prints a table: bake, voxel edge, beams,
+:func:`physics.camera.along_field_for_voxel` times longer along B). Prints a table: bake, voxel edge, beams,
 emission points, blocks, grid MB in use and the pool's capacity (``physics.bake.grid_memory_mb``), peak
 RSS MB, seconds. The issue's bar: the largest preset
 at final quality bakes within 2 GB peak RSS. Camera-derived voxels for wide frames can need far
@@ -101,7 +101,7 @@ def main(argv=None) -> int:
         angle = camera.pixel_angle_rad(16.0, 36.0, width)
         voxel = camera.voxel_size_for_camera(base, (0.0, 0.0, 2.0), angle)
         # the camera's own voxels as Voxel Size from Camera makes them: field-aligned, longer along B
-        rows[f"camera {width} px"] = row = run("folded_curtain", voxel, camera.DEFAULT_ALONG_FIELD)
+        rows[f"camera {width} px"] = row = run("folded_curtain", voxel, camera.along_field_for_voxel(voxel))
         show(f"folded_curtain, camera @ {width} px", row)
     verdict = "within" if worst[1] <= LIMIT_MB else "OVER"
     print(f"\nlargest preset peak RSS: {worst[0]} {worst[1]:.0f} MB, {verdict} the {LIMIT_MB:.0f} MB bar")
