@@ -19,6 +19,7 @@ import bpy
 import numpy as np
 
 from . import conifers, terrain
+from .nodes import node_tree
 
 TAG = "aurora_landscape"
 """Custom property on every object, collection, mesh, material and node group the builder made."""
@@ -136,15 +137,9 @@ def remove_collection(scene, collection) -> None:
 # Materials
 
 
-def _node_tree(idblock):
-    if idblock.node_tree is None:  # 4.5: node trees are opt-in
-        idblock.use_nodes = True
-    return idblock.node_tree
-
-
 def _diffuse_material(name, colour):
     material = _tag(bpy.data.materials.new(name))
-    tree = _node_tree(material)
+    tree = node_tree(material)
     tree.nodes.clear()
     out = tree.nodes.new("ShaderNodeOutputMaterial")
     diffuse = tree.nodes.new("ShaderNodeBsdfDiffuse")
@@ -162,7 +157,7 @@ def snow_material():
 def needle_material():
     """Dark spruce needles (albedo ~0.05), mixed with snow by the mesh's per-face ``snow`` value."""
     material = _tag(bpy.data.materials.new("Aurora Conifer Needles"))
-    tree = _node_tree(material)
+    tree = node_tree(material)
     nodes, links = tree.nodes, tree.links
     nodes.clear()
     out = nodes.new("ShaderNodeOutputMaterial")
@@ -186,7 +181,7 @@ def lake_material(frozen: bool):
     """Open water: a black dielectric (IOR 1.33) mirror with Fresnel reflectance, roughness 0.02.
     Frozen: rough ice (IOR 1.31, roughness 0.25) with a little snow dust in the base colour."""
     material = _tag(bpy.data.materials.new("Aurora Lake Ice" if frozen else "Aurora Lake Water"))
-    tree = _node_tree(material)
+    tree = node_tree(material)
     bsdf = next(node for node in tree.nodes if node.bl_idname == "ShaderNodeBsdfPrincipled")
     bsdf.inputs["Base Color"].default_value = (0.12, 0.14, 0.16, 1.0) if frozen else (0.0, 0.0, 0.0, 1.0)
     bsdf.inputs["Roughness"].default_value = 0.25 if frozen else 0.02

@@ -14,6 +14,16 @@ EXTINCTION_K_PREFIX = "Aurora Extinction k "
 """Name prefix of the Value nodes holding k (mag per airmass) per line; 0 turns extinction off."""
 
 
+def node_tree(idblock):
+    """The node tree of a material or world, switching its nodes on where Blender 4.5 has them off.
+
+    In 4.5 a new material's or world's node tree is opt-in (``use_nodes``); in 5.x it always has one.
+    """
+    if idblock.node_tree is None:
+        idblock.use_nodes = True
+    return idblock.node_tree
+
+
 class Expr:
     """Math nodes in one node tree: each call returns an output socket."""
 

@@ -12,6 +12,7 @@ from pathlib import Path
 import bpy
 
 from ..physics import constants, rgb
+from .nodes import node_tree
 
 AURORA_MATERIAL_TAG = "aurora_material"
 """Custom property marking materials built by :func:`aurora_material` (value: material version)."""
@@ -45,12 +46,6 @@ def exposure_gain(scene) -> float:
     return rgb.exposure_gain(settings.iso, settings.f_number, settings.shutter_s)
 
 
-def _node_tree(idblock):
-    if idblock.node_tree is None:  # 4.5: node trees are opt-in; 5.x always has one
-        idblock.use_nodes = True
-    return idblock.node_tree
-
-
 def _output(node, identifier):
     return next(socket for socket in node.outputs if socket.identifier == identifier)
 
@@ -76,7 +71,7 @@ def aurora_material(scene, name: str = "Aurora Emission") -> bpy.types.Material:
 
     material = bpy.data.materials.new(name)
     material[AURORA_MATERIAL_TAG] = 1
-    tree = _node_tree(material)
+    tree = node_tree(material)
     nodes, links = tree.nodes, tree.links
     nodes.clear()
     output = nodes.new("ShaderNodeOutputMaterial")
@@ -352,7 +347,7 @@ def build_world(scene) -> bpy.types.World:
         return sky.build_sky(scene)
     world = scene.world or bpy.data.worlds.new("Polar Night")
     scene.world = world
-    background = next(node for node in _node_tree(world).nodes if node.bl_idname == "ShaderNodeBackground")
+    background = next(node for node in node_tree(world).nodes if node.bl_idname == "ShaderNodeBackground")
     tint = NIGHT_SKY_COLOUR
     luminance = 0.2126 * tint[0] + 0.7152 * tint[1] + 0.0722 * tint[2]
     background.inputs["Color"].default_value = (*(c / luminance for c in tint), 1.0)

@@ -250,10 +250,10 @@ def sky_distance(scene) -> float:
 
 def _emission_material(scene, name: str, kind: str):
     """Emission material: colour from a graph the caller fills, strength = exposure gain."""
-    from .scene_build import EXPOSURE_NODE, _node_tree, exposure_gain
+    from .scene_build import EXPOSURE_NODE, exposure_gain
 
     material = _tagged(bpy.data.materials.new(name), kind)
-    tree = _node_tree(material)
+    tree = nodes.node_tree(material)
     tree.nodes.clear()
     output = tree.nodes.new("ShaderNodeOutputMaterial")
     output.location = (600, 0)
@@ -516,11 +516,11 @@ MOON_B_V = 0.92
 
 
 def _world(scene, moon_info) -> bpy.types.World:
-    from .scene_build import SKY_LUMINANCE_KEY, _node_tree, exposure_gain, working_space
+    from .scene_build import SKY_LUMINANCE_KEY, exposure_gain, working_space
 
     props = scene.aurora_sky
     world = _tagged(bpy.data.worlds.new("Aurora Night Sky"), "world")
-    tree = _node_tree(world)
+    tree = nodes.node_tree(world)
     tree.nodes.clear()
     output = tree.nodes.new("ShaderNodeOutputWorld")
     output.location = (600, 0)

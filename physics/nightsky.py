@@ -42,6 +42,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import extinction
+from .colorimetry import cie_1931_cmfs, luminance_weights, xyz_to_working_rgb
 
 __all__ = [
     "DARK_ZENITH_LUMINANCE",
@@ -137,33 +138,20 @@ def airglow_rgb(working_space: str = "Linear Rec.709") -> np.ndarray:
     photon continuum, the "bluish-green" of long exposures of a dark sky.
     """
     from .rgb import line_rgb
-    from .stars import _cmfs, blackbody_rgb
+    from .stars import blackbody_rgb
 
-    wavelengths, xyz_bar = _cmfs()
+    wavelengths, xyz_bar = cie_1931_cmfs()
     continuum_photons = np.where((wavelengths >= 400.0) & (wavelengths <= 720.0), 5.0, 0.0)  # R per nm
     # Photons → energy ∝ 1/λ; XYZ luminance per W m⁻² sr⁻¹ handled by line_rgb for lines.
     energy = continuum_photons / wavelengths
     xyz = 683.0 * (energy[:, None] * xyz_bar).sum(axis=0) * 5.0  # 5 nm steps
-    import warnings
-
-    from .rgb import _colour
-
-    colour = _colour()
-    from .rgb import _CAT, WORKING_SPACES
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        space = colour.RGB_COLOURSPACES[WORKING_SPACES[working_space]]
-        d65 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
-        continuum = np.maximum(
-            np.asarray(colour.XYZ_to_RGB(xyz, space, illuminant=d65, chromatic_adaptation_transform=_CAT)), 0.0
-        )
+    continuum = np.maximum(xyz_to_working_rgb(xyz, working_space), 0.0)
     lines = sum(
         rayleighs / wavelength * line_rgb(wavelength, working_space)
         for wavelength, rayleighs in ((557.7, 250.0), (589.3, 40.0), (630.0, 60.0))
     )
     airglow = continuum + lines
-    y_row = np.asarray(space.matrix_RGB_to_XYZ, dtype=np.float64)[1]
+    y_row = luminance_weights(working_space)
     airglow = airglow / float(airglow @ y_row)
     mix = AIRGLOW_FRACTION * airglow + (1.0 - AIRGLOW_FRACTION) * blackbody_rgb(5772.0, working_space)
     return mix / float(mix @ y_row)
@@ -176,24 +164,12 @@ def moonlit_sky_rgb(working_space: str = "Linear Rec.709", moon_temperature_k: f
     Ballesteros 2012); scattering by air molecules weights it by λ⁻⁴, which makes the moonlit
     sky the pale blue of a long moonlit exposure. (Aerosol scattering, flatter in λ, is left out.)
     """
-    import warnings
-
-    from .rgb import _CAT, WORKING_SPACES, _colour
-    from .stars import _cmfs
-
-    wavelengths, xyz_bar = _cmfs()
+    wavelengths, xyz_bar = cie_1931_cmfs()
     lam = wavelengths * 1e-9
     spectrum = lam**-5 / np.expm1(1.438776877e-2 / (lam * moon_temperature_k)) * wavelengths**-4.0
     xyz = spectrum @ xyz_bar
-    colour = _colour()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        space = colour.RGB_COLOURSPACES[WORKING_SPACES[working_space]]
-        d65 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
-        rgb = np.maximum(
-            np.asarray(colour.XYZ_to_RGB(xyz / xyz[1], space, illuminant=d65, chromatic_adaptation_transform=_CAT)), 0.0
-        )
-    y_row = np.asarray(space.matrix_RGB_to_XYZ, dtype=np.float64)[1]
+    rgb = np.maximum(xyz_to_working_rgb(xyz / xyz[1], working_space), 0.0)
+    y_row = luminance_weights(working_space)
     return rgb / float(rgb @ y_row)
 
 

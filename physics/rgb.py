@@ -15,8 +15,8 @@ column of 1 kR renders as the line's true radiance, times a photographic exposur
 -   :func:`line_colours` : :func:`line_rgb` of every line of :data:`physics.constants.LINES`.
 -   :func:`exposure_gain` : luminance (cd m⁻²) → display-linear, from ISO, f-number, time.
 
-colour-science is imported inside the functions (it takes ≈0.8 s and warns about the
-optional SciPy and Matplotlib, which these functions silence).
+The colour-science glue (import, working spaces, XYZ → RGB) is :mod:`physics.colorimetry`,
+shared with the stars and the night sky; it imports colour-science only when called.
 
 References
 ----------
@@ -33,10 +33,10 @@ References
 from __future__ import annotations
 
 import warnings
-from typing import Any
 
 import numpy as np
 
+from .colorimetry import WORKING_SPACES, check_working_space, colour_science, xyz_to_working_rgb
 from .constants import LINES, PLANCK, SPEED_OF_LIGHT
 
 __all__ = [
@@ -50,14 +50,6 @@ __all__ = [
     "exposure_gain",
 ]
 
-WORKING_SPACES: dict[str, str] = {
-    "Linear Rec.709": "ITU-R BT.709",
-    "Linear Rec.2020": "ITU-R BT.2020",
-    "ACEScg": "ACEScg",
-}
-"""Blender scene-linear working spaces (``bpy.data.colorspace.working_space`` names in
-Blender 5; 4.5 always uses Linear Rec.709) → colour-science colourspace names."""
-
 LUMINOUS_EFFICACY: float = 683.0
 """Maximum luminous efficacy :math:`K_m` in lm W⁻¹ (cd sr lm⁻¹ per W sr⁻¹) for photopic
 vision, :cite:`CIE1931`."""
@@ -67,10 +59,6 @@ EXPOSURE_METER_K: float = 12.5
 
 MIDDLE_GREY: float = 0.18
 """Display-linear value a correctly metered scene's average luminance maps to."""
-
-_CAT: str = "Bradford"
-"""Chromatic adaptation D65 → the space's white (only ACEScg, white ≈ D60), as in
-Blender's OCIO config (``ACES-AP1_to_CIE-XYZ-D65_BFD``)."""
 
 
 def photon_radiance_factor(line: float) -> float:
@@ -110,25 +98,6 @@ def photon_radiance_factor(line: float) -> float:
         raise ValueError(f"line = {line!r} is invalid: it must be a wavelength > 0 in ångström")
     wavelength_m = line * 1e-10
     return 1.0e6 * PLANCK * SPEED_OF_LIGHT / wavelength_m / (4.0 * np.pi)
-
-
-def _colour() -> Any:
-    """Import colour-science with its optional-dependency warnings silenced.
-
-    Without Matplotlib, ``colour.plotting`` puts ``unittest.mock.MagicMock`` objects into
-    ``sys.modules`` under ``matplotlib`` and friends. Inside Blender that would hand every other
-    add-on a fake Matplotlib, so the placeholders are taken out again (colour never plots here).
-    """
-    import sys
-
-    before = set(sys.modules)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        import colour
-    for name in set(sys.modules) - before:
-        if type(sys.modules[name]).__module__.startswith("unittest.mock"):
-            del sys.modules[name]
-    return colour
 
 
 def line_rgb(wavelength_nm: float, working_space: str = "Linear Rec.709") -> np.ndarray:
@@ -179,24 +148,20 @@ def line_rgb(wavelength_nm: float, working_space: str = "Linear Rec.709") -> np.
     >>> bool(rgb.min() >= 0.0 and rgb[1] > rgb[0] > rgb[2])
     True
     """
-    if working_space not in WORKING_SPACES:
-        raise ValueError(f'working_space = "{working_space}" is invalid, it must be one of {tuple(WORKING_SPACES)}')
+    check_working_space(working_space)
     wavelength_nm = float(wavelength_nm)
     if not (np.isfinite(wavelength_nm) and 360.0 <= wavelength_nm <= 830.0):
         raise ValueError(f"wavelength_nm = {wavelength_nm!r} is invalid: it must be in [360, 830] nm")
-    colour = _colour()
+    colour = colour_science()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"]
         xyz = LUMINOUS_EFFICACY * np.asarray(colour.wavelength_to_XYZ(wavelength_nm, cmfs), dtype=np.float64)
-        space = colour.RGB_COLOURSPACES[WORKING_SPACES[working_space]]
         d65 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
-        to_rgb = lambda v: np.asarray(  # noqa: E731
-            colour.XYZ_to_RGB(v, space, illuminant=d65, chromatic_adaptation_transform=_CAT), dtype=np.float64
-        )
-        rgb = to_rgb(xyz)
-        # D65 white of luminance 1 as the working space holds it
-        display_white = to_rgb(colour.xy_to_XYZ(d65))
+        d65_white = colour.xy_to_XYZ(d65)
+    rgb = xyz_to_working_rgb(xyz, working_space)
+    # D65 white of luminance 1 as the working space holds it
+    display_white = xyz_to_working_rgb(d65_white, working_space)
     return _desaturate_into_gamut(rgb, float(xyz[1]) * display_white)
 
 

@@ -26,12 +26,13 @@ References
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
+
+from .colorimetry import check_working_space, cie_1931_cmfs, luminance_weights, xyz_to_working_rgb
 
 __all__ = [
     "CATALOGUE_PATH",
@@ -245,53 +246,28 @@ def bv_to_temperature(b_v: npt.ArrayLike) -> np.ndarray:
     return 4600.0 * (1.0 / (0.92 * bv + 1.7) + 1.0 / (0.92 * bv + 0.62))
 
 
-_XYZ_CACHE: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-
-
-def _cmfs() -> tuple[np.ndarray, np.ndarray]:
-    """CIE 1931 2° colour-matching functions, 360–830 nm at 5 nm (wavelength nm, xyz)."""
-    if "cmfs" not in _XYZ_CACHE:
-        from .rgb import _colour
-
-        colour = _colour()
-        cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"]
-        wavelengths = np.arange(360.0, 830.1, 5.0)
-        _XYZ_CACHE["cmfs"] = (wavelengths, np.asarray(cmfs[wavelengths], dtype=np.float64))
-    return _XYZ_CACHE["cmfs"]
-
-
 def blackbody_rgb(temperature_k: npt.ArrayLike, working_space: str = "Linear Rec.709") -> np.ndarray:
     """Working-space linear RGB of a blackbody, scaled to luminance Y = 1, shape (..., 3).
 
     Planck's law B_λ(T) integrated against the CIE 1931 2° CMFs (5 nm steps), XYZ → RGB
-    with colour-science (D65 white, Bradford adaptation for ACEScg as in ``physics.rgb``),
+    with :func:`physics.colorimetry.xyz_to_working_rgb` (D65 white, Bradford adaptation for ACEScg),
     divided by Y. Hot stars come out bluish-white, cool ones orange; no component is
     negative for 1,500–40,000 K in Rec.709 (checked by the tests), and any rounding
     negative is clipped.
     """
-    from .rgb import _CAT, WORKING_SPACES, _colour
-
-    if working_space not in WORKING_SPACES:
-        raise ValueError(f'working_space = "{working_space}" is invalid, it must be one of {tuple(WORKING_SPACES)}')
+    check_working_space(working_space)
     t = np.asarray(temperature_k, dtype=np.float64)
     if not np.all(np.isfinite(t)) or np.any(t <= 0.0):
         raise ValueError("temperature_k must be finite and > 0 K")
-    wavelengths, xyz_bar = _cmfs()
+    wavelengths, xyz_bar = cie_1931_cmfs()
     lam = wavelengths * 1e-9
     c2 = 1.438776877e-2  # m K, second radiation constant hc/k
     with np.errstate(over="ignore"):
         planck = lam**-5 / np.expm1(c2 / (lam * t[..., None]))
     xyz = planck @ xyz_bar
     xyz = xyz / xyz[..., 1:2]
-    colour = _colour()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        space = colour.RGB_COLOURSPACES[WORKING_SPACES[working_space]]
-        d65 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
-        rgb = np.asarray(
-            colour.XYZ_to_RGB(xyz, space, illuminant=d65, chromatic_adaptation_transform=_CAT), dtype=np.float64
-        )
-        y_row = np.asarray(space.matrix_RGB_to_XYZ, dtype=np.float64)[1]
+    rgb = xyz_to_working_rgb(xyz, working_space)
+    y_row = luminance_weights(working_space)
     rgb = np.maximum(rgb, 0.0)
     return rgb / (rgb @ y_row)[..., None]
 

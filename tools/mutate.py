@@ -70,6 +70,7 @@ MODULES: dict[str, list[str]] = {
     "physics/sheets.py": ["tests/physics/test_sheets.py"],
     "physics/spread.py": ["tests/physics/test_spread_deposit.py", "tests/physics/test_light.py"],
     "physics/rgb.py": ["tests/physics/test_rgb.py"],
+    "physics/colorimetry.py": ["tests/physics/test_colorimetry.py", "tests/physics/test_rgb.py"],
     "physics/vdb.py": ["tests/physics/test_vdb.py"],
     "physics/brightness.py": ["tests/physics/test_light.py", "tests/physics/test_emission.py"],
     # The add-on's cache and bake logic, on the real bpy: the tests load these files from the

@@ -38,3 +38,38 @@ def test_physics_sources_mention_no_bpy_import():
         text = path.read_text(encoding="utf-8")
         for banned in ("import bpy", "from bpy", "import mathutils", "from mathutils"):
             assert banned not in text, f"{path.relative_to(REPO)} contains '{banned}'"
+
+
+def _private_imports(path: Path) -> list[str]:
+    """`from <this package's module> import _name` statements in one file (dunders allowed)."""
+    import ast
+
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if not isinstance(node, ast.ImportFrom):
+            continue
+        own = node.level > 0 or (node.module or "").split(".")[0] in ("physics", "aurora_addon", "operators")
+        for alias in node.names if own else ():
+            if alias.name.startswith("_") and not alias.name.startswith("__"):
+                found.append(f"{path.name}:{node.lineno} imports {alias.name}")
+    return found
+
+
+def test_no_module_imports_another_modules_private_names():
+    # a private name is a module's own business: whoever needs it across modules gets a public
+    # function (colour-science glue lives in physics.colorimetry, node helpers in aurora_addon.nodes)
+    files = [REPO / "__init__.py", *(REPO / "physics").rglob("*.py"), *(REPO / "aurora_addon").rglob("*.py")]
+    files += [*(REPO / "operators").rglob("*.py")]
+    assert len(files) > 30
+    found = [hit for path in files for hit in _private_imports(path)]
+    assert found == []
+
+
+def test_the_private_import_check_sees_one(tmp_path):
+    probe = tmp_path / "probe.py"
+    probe.write_text(
+        "from .rgb import _x, __all__\nfrom physics.stars import _cmfs\nfrom numpy import _y\n"
+        "def f():\n    from ..scene_build import node_tree, _tag\n",
+        encoding="utf-8",
+    )
+    assert _private_imports(probe) == ["probe.py:1 imports _x", "probe.py:2 imports _cmfs", "probe.py:5 imports _tag"]

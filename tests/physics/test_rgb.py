@@ -131,38 +131,6 @@ def test_import_is_lazy():
     assert out.stdout.split() == ["False", "False"]
 
 
-def test_colour_import_leaves_no_fake_modules_behind():
-    """colour-science mocks Matplotlib when it is missing; none of that may leak into Blender."""
-    import subprocess
-    import sys
-
-    # Matplotlib is blocked in the child, so colour-science makes its stand-ins whether or not
-    # this environment has Matplotlib (bench-render installs it here; Blender has none). The
-    # import runs here too, so that make mutate knows this test covers it (it maps tests to
-    # code by what runs in the test's own process).
-    from physics import rgb
-
-    rgb._colour()
-    code = (
-        "import sys\n"
-        "class NoMatplotlib:\n"
-        "    def find_spec(self, name, path=None, target=None):\n"
-        "        if name.split('.')[0] == 'matplotlib':\n"
-        "            raise ImportError(name)\n"
-        "sys.meta_path.insert(0, NoMatplotlib())\n"
-        "from physics import rgb; rgb.line_rgb(557.7)\n"
-        "print(sorted(n for n, m in sys.modules.items() if type(m).__module__.startswith('unittest.mock')))"
-    )
-    result = subprocess.run(
-        [sys.executable, "-c", code],
-        capture_output=True,
-        text=True,
-        cwd=__import__("pathlib").Path(__file__).resolve().parents[2],
-    )
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.strip() == "[]"
-
-
 def test_radiance_factor_is_the_rayleigh_definition():
     # A path of 1 photon cm^-3 s^-1 over 1 m is a column of 100 photons cm^-2 s^-1 (1e-4 R),
     # i.e. 100e4 photons m^-2 s^-1 over 4 pi sr (Hunten 1956), each of energy h c / lambda
