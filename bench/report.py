@@ -307,10 +307,14 @@ def calibration_figure() -> str:
 def time_at_error(rows, error):
     """Seconds to reach ``error``: log-log interpolation between the measured points (None outside).
 
-    ``rows``: sequences whose items 2 and 3 are the seconds and the error."""
+    ``rows``: sequences whose items 2 and 3 are the seconds and the error. A row of zero error
+    (a measure with nothing to measure in it) has no place on a log scale and is left out; so is a
+    target of zero or less, which no interpolation reaches (None)."""
     import numpy as np
 
-    points = sorted((r[3], r[2]) for r in rows)  # by error, increasing
+    points = sorted((r[3], r[2]) for r in rows if r[3] > 0.0)  # by error, increasing
+    if not points or not error > 0.0:
+        return None
     errors = np.log([p[0] for p in points])
     times = np.log([p[1] for p in points])
     if not errors[0] <= np.log(error) <= errors[-1]:

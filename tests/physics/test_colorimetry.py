@@ -46,22 +46,27 @@ def test_xyz_to_rgb_keeps_the_leading_shape():
 
 
 def test_luminance_weights_are_rec709s():
+    np.testing.assert_array_equal(luminance_weights(), luminance_weights("Linear Rec.709"))
     np.testing.assert_allclose(luminance_weights("Linear Rec.709"), [0.2126, 0.7152, 0.0722], atol=1e-4)
     np.testing.assert_allclose(luminance_weights("Linear Rec.2020"), [0.2627, 0.6780, 0.0593], atol=1e-4)
     for space in WORKING_SPACES:
         assert luminance_weights(space).sum() == pytest.approx(1.0, abs=1e-6)
 
 
-def test_cmfs_are_the_1931_observer_at_5_nm():
+def test_cmfs_are_the_1931_observer_at_5_nm(monkeypatch):
+    monkeypatch.setattr(colorimetry, "_CMFS_CACHE", {})  # compute them here, not in an earlier test
     wavelengths, xyz_bar = cie_1931_cmfs()
     assert wavelengths.shape == (95,) and xyz_bar.shape == (95, 3)
     assert wavelengths[0] == 360.0 and wavelengths[-1] == 830.0
+    np.testing.assert_array_equal(np.diff(wavelengths), 5.0)
+    assert xyz_bar.dtype == np.float64
     assert xyz_bar[np.searchsorted(wavelengths, 555.0), 1] == pytest.approx(1.0, abs=1e-4)
     assert xyz_bar[np.searchsorted(wavelengths, 600.0), 0] == pytest.approx(1.0622, abs=1e-4)
     # shared between callers: nobody may write into them
     assert cie_1931_cmfs()[1] is xyz_bar
-    with pytest.raises(ValueError):
-        xyz_bar[0, 0] = 1.0
+    for shared in (wavelengths, xyz_bar):
+        with pytest.raises(ValueError):
+            shared[0] = 1.0
 
 
 @pytest.mark.parametrize(
