@@ -8,9 +8,11 @@ BLENDER ?= 5.3
 # astropy (5.3 only: it needs numpy 2; offline with its bundled IERS tables) checks physics/astronomy.py.
 DEV_ORACLES := ppigrf==2.1.0
 # Dev-only tools, never bundled: ruff (lint; make test) and mypy (types of physics/; make test),
-# configured in pyproject.toml (ruff format's settings are there too, for the one-time format). mutmut (make mutate) and matplotlib (make bench-render) are
+# configured in pyproject.toml (ruff format's settings are there too, for the one-time format). mutmut (make mutate) and matplotlib (make bench-render, bench-converge) are
 # installed by their own targets.
 DEV_TOOLS := ruff==0.17.7 mypy==2.4.1
+# Dev-only plotting for the bench figures (docs/*.png), installed by the targets that draw them, never bundled.
+PLOT_TOOLS := matplotlib==3.11.2
 
 ifeq ($(BLENDER),5.3)
   VENV := .venv
@@ -85,7 +87,7 @@ bench-voxel: $(STAMP)
 # memory, for the default, a rayed and an overhead preset (tens of minutes): writes
 # bench/results/converge.json, its section of docs/performance.md and docs/converge.png.
 bench-converge: $(STAMP)
-	$(PY) -m pip install --quiet --disable-pip-version-check matplotlib
+	$(PY) -m pip install --quiet --disable-pip-version-check $(PLOT_TOOLS)
 	$(PY) bench/converge.py --fresh-frames --write
 
 # Animation (minutes): per-frame bake time, 240 preview frames in 1 and 2 processes with the memory
@@ -98,7 +100,7 @@ bench-animation: extension
 # Cycles time against error (minutes): writes docs/performance.md and docs/render_speed.png.
 # Matplotlib is a dev-only plotting tool, never bundled.
 bench-render: extension
-	$(PY) -m pip install --quiet --disable-pip-version-check matplotlib
+	$(PY) -m pip install --quiet --disable-pip-version-check $(PLOT_TOOLS)
 	$(PY) bench/render_speed.py
 	$(PY) bench/report.py
 
