@@ -261,23 +261,32 @@ def create_aurora_object(context, vdb_path: Path, name: str = "Aurora") -> bpy.t
 
 ADAPTIVE_THRESHOLD = 0.0025
 """Adaptive sampling's noise threshold, a quarter of Cycles' default 0.01. Cycles' error measure
-is a pixel's noise over the square root of its brightness, so at night every pixel is dark and
-0.01 let the tree silhouettes against the sky stop at 32 samples while they carried most of the
-picture's grain (AgX lifts the dark levels); at 0.0025 they take more samples, the converged sky
-stops early, and the aurora and the snow take a few more (bench/landscape.py, the landscape
-section of docs/performance.md)."""
+(``intern/cycles/kernel/film/adaptive_sampling.h``) is a pixel's noise over the square root of its
+brightness: Σ|I − A| / (10⁻⁴ + √ΣI) over R, G, B, I the pixel's mean and A the mean of half its
+samples, against 5× this threshold (relative, Σ|I − A| / ΣI, only where ΣI > 1). The exposure gain
+is in the materials, so I is display-relative: at night every pixel is dark and 0.01 let the tree
+silhouettes against the sky stop at 32 samples while they carried most of the picture's grain
+(AgX lifts the dark levels); at 0.0025 they take more samples, the converged sky stops early, and
+the aurora and the snow take more (bench/landscape.py, the landscape section of
+docs/performance.md). The snow lit by the aurora rarely converges: its light comes from diffuse
+rays that happen to hit the emission volume, which Cycles cannot sample as a light, so it is noisy
+before denoising (which then removes most of it) and takes nearly the whole cap."""
 
-ADAPTIVE_MIN_SAMPLES = 16
-"""Samples every pixel takes before adaptive sampling may stop it. Cycles tests a pixel every 16
-samples past this minimum, so with 16 a converged pixel stops at 32, 48, ... samples: a render of
-at most 32 samples is the non-adaptive one, and the samples above 32 go to the noisy pixels
-(treeline, stars, aurora-lit snow). Left at 0 (automatic), Cycles picks its own minimum from the
-threshold (64 at 0.01), and no pixel stopped before it."""
+ADAPTIVE_MIN_SAMPLES = 8
+"""Samples every pixel takes before adaptive sampling may stop it. Cycles (4.5 and 5.3 alike:
+``intern/cycles/integrator/adaptive_sampling.cpp``, ``scene/integrator.cpp``) tests pixels only
+after a 0-based sample index ``i`` with ``i > max(4, min samples)`` and ``i % 16 == 15``, i.e.
+after 16, 32, 48, ... samples: any minimum from 4 to 14 gives the first test at 16 samples, while
+15 and 16 both put it at 32 (16 was the setting before: the smooth sky above the aurora, whose
+camera rays march the curtain's whole height, could stop only at 32). There is no test at 8: the
+interval is fixed at 16. A pixel that fails a test also keeps its 3×3 neighbours sampling (the
+kernel's two-pass box filter of the convergence flags). 8 is read as "the first test at 16"; left
+at 0 (automatic), Cycles picks its own minimum from the threshold (97 at 0.0025)."""
 
 RENDER_SAMPLES = 128
 """The most samples a pixel gets (``make render``, the scene builder): a cap, not a count. With
-:data:`ADAPTIVE_THRESHOLD` the sky, the aurora and the snow stop long before it; the cap is what
-the treeline's silhouettes may take."""
+:data:`ADAPTIVE_THRESHOLD` the sky stops at 16 samples and the aurora well before the cap; the cap
+is what the treeline's silhouettes and the aurora-lit snow take."""
 
 
 def configure_cycles(scene, *, samples: int = RENDER_SAMPLES, resolution=(960, 540)) -> None:

@@ -242,12 +242,17 @@ def test_lake_mirrors_the_aurora_below_the_horizon(curtain, tmp_path):
 
 
 def test_adaptive_sampling_stops_the_converged_pixels_early(curtain, tmp_path):
-    """The scene builder's adaptive sampling stops converged pixels from 32 samples on (Cycles
-    tests every 16 samples past the minimum of 16) and spends the rest of the cap on the noisy
-    ones. With one seed, a pixel that takes every sample repeats the non-adaptive render's value
-    exactly; one that stopped early differs, by its noise."""
+    """The scene builder's adaptive sampling stops converged pixels from 16 samples on (Cycles
+    tests after 16, 32, 48, ... samples once past the minimum, and a minimum of 15 or 16 would put
+    the first test at 32) and spends the rest of the cap on the noisy ones. With one seed, a pixel
+    that takes every sample repeats the non-adaptive render's value exactly; one that stopped
+    after n samples repeats the n-sample render's, as long as a pixel's sample sequence does not
+    depend on the render's sample count: Cycles' classic tabulated Sobol pattern, whose table is
+    the same for every count up to 256 (``MIN_TAB_SOBOL_SAMPLES``), not the automatic blue noise,
+    which is laid out for the count (with it no pixel matched)."""
     scene, _ = curtain("FOREST")
     assert scene.cycles.use_adaptive_sampling
+    scene.cycles.sampling_pattern = "TABULATED_SOBOL"
     size, samples = (64, 36), 64
     adaptive = render(scene, tmp_path / "adaptive.exr", size=size, samples=samples, adaptive=True)
     full = render(scene, tmp_path / "full.exr", size=size, samples=samples)
@@ -257,11 +262,13 @@ def test_adaptive_sampling_stops_the_converged_pixels_early(curtain, tmp_path):
     assert (~stopped).sum() >= 5, "the noisiest pixels (treeline) take every sample"
     lum_a, lum_f = adaptive[stopped] @ LUMINANCE, full[stopped] @ LUMINANCE
     assert abs(lum_a.mean() / lum_f.mean() - 1.0) < 0.05, "the stopped pixels keep their brightness"
-    # Up to the first test (32 samples) no pixel stops before its last sample: the picture is the
-    # non-adaptive one. (render() sets adaptive sampling either way: before, the render above
-    # left it off, and this comparison was of two non-adaptive renders.)
-    at_32 = render(scene, tmp_path / "adaptive_32.exr", size=size, samples=32, adaptive=True)
-    np.testing.assert_array_equal(at_32, render(scene, tmp_path / "full_32.exr", size=size, samples=32))
+    # The sky above the aurora (the top rows) stops at the first test, after 16 samples: its
+    # pixels equal the 16-sample render's exactly. (render() sets adaptive sampling either way.)
+    at_16 = render(scene, tmp_path / "full_16.exr", size=size, samples=16)
+    sky = slice(0, size[1] // 4)
+    at_first_test = np.all(adaptive[sky] == at_16[sky], axis=-1)
+    print(f"{at_first_test.mean():.0%} of the top quarter stopped after 16 samples")
+    assert at_first_test.mean() > 0.2, "the smooth sky stops at Cycles' first test"
 
 
 @pytest.mark.parametrize("inclination", [78.0, -70.0])
