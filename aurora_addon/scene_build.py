@@ -283,6 +283,17 @@ interval is fixed at 16. A pixel that fails a test also keeps its 3×3 neighbour
 kernel's two-pass box filter of the convergence flags). 8 is read as "the first test at 16"; left
 at 0 (automatic), Cycles picks its own minimum from the threshold (97 at 0.0025)."""
 
+PIXEL_FILTER = "BOX"
+PIXEL_FILTER_WIDTH_PX = 1.0
+"""Each pixel averages the light over its own square (Cycles' default is a 1.5 px Blackman-Harris).
+At night the grain sits where a pixel straddles an edge (tree silhouettes against the lit sky
+and snow, the aurora's rays): the wider filter lets every pixel within ¾ px of an edge share its
+coverage noise and passes the aurora's ray-march noise to the neighbours, while the 1 px box
+keeps each edge's noise in the pixels it crosses (bench/landscape.py at equal settings otherwise).
+It is also the aurora layer's pixel (:mod:`.layer` images each pixel's square, so its composite
+over the scene pass now meets edges filtered alike). Star disks (1.5 px radius) stay points and
+keep their flux (a normalized filter moves light between pixels, not out of the image)."""
+
 RENDER_SAMPLES = 128
 """The most samples a pixel gets (``make render``, the scene builder): a cap, not a count. With
 :data:`ADAPTIVE_THRESHOLD` the sky stops at 16 samples and the aurora well before the cap; the cap
@@ -303,6 +314,8 @@ def configure_cycles(scene, *, samples: int = RENDER_SAMPLES, resolution=(960, 5
     cycles.use_adaptive_sampling = True
     cycles.adaptive_threshold = ADAPTIVE_THRESHOLD
     cycles.adaptive_min_samples = ADAPTIVE_MIN_SAMPLES
+    cycles.pixel_filter_type = PIXEL_FILTER
+    cycles.filter_width = PIXEL_FILTER_WIDTH_PX
     if hasattr(cycles, "volume_biased"):
         cycles.volume_biased = True
     cycles.volume_bounces = 0

@@ -792,9 +792,14 @@ def _product_text(sweeps) -> str:
     names = {"OPENIMAGEDENOISE": "OpenImageDenoise", "OPTIX": "OptiX"}
     name = names.get(settings["denoiser"], settings["denoiser"])
     denoiser = f"the {name} denoiser" if settings["use_denoising"] else "no denoiser"
+    cycles = next((s["setup"]["cycles"] for s in sweeps.values() if s.get("setup")), {})
+    kind = cycles.get("pixel_filter_type")
+    filters = {"BOX": "box", "GAUSSIAN": "Gaussian", "BLACKMAN_HARRIS": "Blackman-Harris"}
+    pixel = f" and a {cycles['filter_width']:g} px {filters.get(kind, kind)} pixel filter" if kind else ""
     return (
-        f" *Product*: the same scene with the Cycles settings `make render` renders with, {adaptive} and "
-        f"{denoiser}; the sample count is the maximum a pixel gets."
+        f" *Product*: the same scene with the Cycles settings `make render` renders with, {adaptive}, "
+        f"{denoiser}{pixel}; the sample count is the maximum a pixel gets (every render, raw or product, "
+        "uses the scene's pixel filter)."
     )
 
 

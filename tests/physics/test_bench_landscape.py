@@ -376,3 +376,19 @@ def test_under_the_rounding_is_the_time_each_scene_needs_for_grain_an_8_bit_png_
         in text
     )
     assert "the forest scene 96.0 s, 6.25× (extrapolated" in text
+
+
+def test_the_section_names_the_products_pixel_filter_from_the_recorded_setup():
+    settings = {"use_adaptive_sampling": True, "adaptive_threshold": 0.0025, "adaptive_min_samples": 8}
+    settings |= {"use_denoising": True, "denoiser": "OPENIMAGEDENOISE"}
+    sweeps = {
+        k: {**noise_sweep(3.0, 0.005, (8, 16), key="product"), "rows": [], "product_settings": settings}
+        for k in ("aurora only", "default")
+    }
+    for kind, width in (("BOX", 1.0), ("GAUSSIAN", 0.75)):
+        for s in sweeps.values():
+            s["setup"] = setup(cycles__pixel_filter_type=kind, cycles__filter_width=width)
+        text = landscape.section(result_of(sweeps))
+        assert "min samples 8), the OpenImageDenoise denoiser and a " in text
+        assert ("a 1 px box pixel filter" in text) == (kind == "BOX")
+        assert ("a 0.75 px Gaussian pixel filter" in text) == (kind == "GAUSSIAN")
