@@ -474,11 +474,14 @@ def denoiser_change(samples, raw_linear, raw_display, linear, display, stars=Tru
     }
 
 
-def aurora_light_cost(size, folder, samples=16):
+def aurora_light_cost(size, folder, samples=16, treatment="raw"):
     """Render time of the aurora-only scene with the aurora visible to diffuse rays (it lights the
-    snow) and with that switched off, at equal samples; and the snow's brightening."""
+    snow) and with that switched off, at equal samples; and the snow's brightening. ``treatment``
+    (:func:`treat`): ``raw``, every pixel ``samples``; ``product``, make render's adaptive sampling
+    and denoiser with ``samples`` the most a pixel gets, where the cost is what the adaptive
+    sampler spends on the aurora-lit snow's noise."""
     scene, product, _ = scene_for("aurora only", size, folder)
-    treat(scene, product, "raw")
+    treat(scene, product, treatment)
     aurora = next(o for o in scene.objects if o.type == "VOLUME")
     lit, lit_seconds = render_speed.render(scene, samples, 3, folder / "lit.exr")
     aurora.visible_diffuse = False
@@ -492,6 +495,7 @@ def aurora_light_cost(size, folder, samples=16):
         "seconds_lit": lit_seconds,
         "seconds_unlit": dark_seconds,
         "snow_brightening": snow_lit / snow_dark,
+        "treatment": treatment,
     }
 
 
@@ -952,8 +956,13 @@ def section(result) -> str:
     if light:
         lines += [
             "",
-            f"The aurora's light on the snow (aurora visible to diffuse rays, the add-on's setting) at "
-            f"{light['samples']} samples: {light['seconds_lit']:.2f} s against {light['seconds_unlit']:.2f} s with "
+            "The aurora's light on the snow (aurora visible to diffuse rays, the add-on's setting) at "
+            + (
+                f"make render's settings (adaptive sampling, at most {light['samples']} samples a pixel, denoiser)"
+                if light.get("treatment") == "product"
+                else f"{light['samples']} samples"
+            )
+            + f": {light['seconds_lit']:.2f} s against {light['seconds_unlit']:.2f} s with "
             f"the volume hidden from diffuse rays ({light['seconds_lit'] / light['seconds_unlit']:.2f}×); it "
             f"brightens the snow {light['snow_brightening']:.2f}×.",
         ]
@@ -1241,6 +1250,13 @@ def main(argv=None) -> int:
         "--light-samples", type=int, default=8, help="samples of the aurora-light renders (0: not measured)"
     )
     parser.add_argument(
+        "--light-treatment",
+        choices=("raw", "product"),
+        default="raw",
+        help="the aurora-light renders' settings: raw (every pixel --light-samples) or product (make render's "
+        "adaptive sampling and denoiser, --light-samples the most a pixel gets)",
+    )
+    parser.add_argument(
         "--denoiser-check",
         default="all",
         help="scenes whose top product render is also rendered undenoised, to measure what the denoiser "
@@ -1314,7 +1330,9 @@ def main(argv=None) -> int:
             atomic_json(
                 args.partial, {"size": size, "voxels": "preset" if args.preset_voxels else "camera", "sweeps": sweeps}
             )
-    light = aurora_light_cost(size, folder, args.light_samples) if args.light_samples > 0 else None
+    light = (
+        aurora_light_cost(size, folder, args.light_samples, args.light_treatment) if args.light_samples > 0 else None
+    )
     forest = [forest_cost(int(n), folder) for n in args.trees.split(",") if n.strip()]
     for row in forest:
         print(row, flush=True)

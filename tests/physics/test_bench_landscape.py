@@ -392,3 +392,12 @@ def test_the_section_names_the_products_pixel_filter_from_the_recorded_setup():
         assert "min samples 8), the OpenImageDenoise denoiser and a " in text
         assert ("a 1 px box pixel filter" in text) == (kind == "BOX")
         assert ("a 0.75 px Gaussian pixel filter" in text) == (kind == "GAUSSIAN")
+
+
+def test_the_aurora_light_row_says_whether_it_was_rendered_raw_or_at_make_renders_settings():
+    sweeps = {"aurora only": noise_sweep(1.0, 0.02)}
+    light = {"samples": 128, "seconds_lit": 3.0, "seconds_unlit": 2.0, "snow_brightening": 1.1}
+    raw = landscape.section(result_of(sweeps, aurora_light=light))
+    assert "the add-on's setting) at 128 samples: 3.00 s against 2.00 s" in raw and "(1.50×)" in raw
+    product = landscape.section(result_of(sweeps, aurora_light={**light, "treatment": "product"}))
+    assert "at make render's settings (adaptive sampling, at most 128 samples a pixel, denoiser): 3.00 s" in product
