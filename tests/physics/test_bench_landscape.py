@@ -376,3 +376,28 @@ def test_under_the_rounding_is_the_time_each_scene_needs_for_grain_an_8_bit_png_
         in text
     )
     assert "the forest scene 96.0 s, 6.25× (extrapolated" in text
+
+
+def test_the_section_names_the_products_pixel_filter_from_the_recorded_setup():
+    settings = {"use_adaptive_sampling": True, "adaptive_threshold": 0.0025, "adaptive_min_samples": 8}
+    settings |= {"use_denoising": True, "denoiser": "OPENIMAGEDENOISE"}
+    sweeps = {
+        k: {**noise_sweep(3.0, 0.005, (8, 16), key="product"), "rows": [], "product_settings": settings}
+        for k in ("aurora only", "default")
+    }
+    for kind, width in (("BOX", 1.0), ("GAUSSIAN", 0.75)):
+        for s in sweeps.values():
+            s["setup"] = setup(cycles__pixel_filter_type=kind, cycles__filter_width=width)
+        text = landscape.section(result_of(sweeps))
+        assert "min samples 8), the OpenImageDenoise denoiser and a " in text
+        assert ("a 1 px box pixel filter" in text) == (kind == "BOX")
+        assert ("a 0.75 px Gaussian pixel filter" in text) == (kind == "GAUSSIAN")
+
+
+def test_the_aurora_light_row_says_whether_it_was_rendered_raw_or_at_make_renders_settings():
+    sweeps = {"aurora only": noise_sweep(1.0, 0.02)}
+    light = {"samples": 128, "seconds_lit": 3.0, "seconds_unlit": 2.0, "snow_brightening": 1.1}
+    raw = landscape.section(result_of(sweeps, aurora_light=light))
+    assert "the add-on's setting) at 128 samples: 3.00 s against 2.00 s" in raw and "(1.50×)" in raw
+    product = landscape.section(result_of(sweeps, aurora_light={**light, "treatment": "product"}))
+    assert "at make render's settings (adaptive sampling, at most 128 samples a pixel, denoiser): 3.00 s" in product
