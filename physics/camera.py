@@ -75,7 +75,8 @@ default preset (``bench/converge.py --width 480`` and ``--width 240``, docs/perf
 DEFAULT_ALONG_FIELD the voxel error grows with the along-field edge itself, 1.0 % at 1024 m (960 px),
 1.45 % at 1448 m (480 px), 2.8 % at 2048 m, 4.6 % at 2896 m (240 px, cubic voxels of that cross edge:
 0.33 %). Coarser voxels than 362 m are therefore less than :data:`DEFAULT_ALONG_FIELD` times longer
-along B (:func:`along_field_for_voxel`)."""
+along B (:func:`along_field_for_voxel`): at 240 px 724 m × 2, 0.58 % (2/3 footprint, 1024 m × 1.41,
+0.84 %)."""
 
 SHARP_SPREAD_FOOTPRINTS: float = 1.0 / 3.0
 """Lateral spread of the beams, in pixel footprints at the nearest emission, below which the light
