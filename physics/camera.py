@@ -26,6 +26,15 @@ commit 3a326a1; since then the camera default, 1.45 % in docs/performance.md); t
 1.0-1.9 % at σ / footprint 0.37-0.88 (the rayed arc's 0.37: 1.86 %). So where σ is under
 :data:`SHARP_SPREAD_FOOTPRINTS` of the footprint, the voxels work from :data:`SHARP_SCALE` of it
 (:func:`voxel_footprint_m`): 2/3 of the footprint becomes 1/2.
+
+Narrow frames put sheets under that rule too: the default preset's σ is 0.29 of the footprint at
+480 px and 0.15 at 240 px. Measured there (``bench/converge.py --width 480`` / ``--width 240``,
+docs/performance.md, 2026-12-25), 1/2 footprint holds 1.45 % (362 m × 4 along B) and 0.58 % (724 m ×
+2); 2/3 footprint, with the along-field edge capped at :data:`MAX_ALONG_FIELD_M`, would hold 1.56 %
+(512 m × 2.83) and 0.84 % (1024 m × 1.41), and failed only uncapped (512 m × 4: 2.77 %, 1024 m × 4:
+8.39 %), by its along-field edge. So the rule holds the bar at 480 and 240 px; for sheets it is
+conservative (2/3 would do), for rays it is needed, and σ alone does not tell the two apart (the
+corona's rays in the all-sky frame: σ 0.30 of the footprint, like the curtain's at 480 px).
 """
 
 from __future__ import annotations
