@@ -376,7 +376,9 @@ def bake_fitting(
     asks for voxels whose grids need more than ``memory_limit_mb``. Each refusal
     (:class:`physics.voxels.GridMemoryError`, raised before the file is touched) is followed by a
     bake one quarter-octave rung coarser (:func:`physics.camera.coarser_voxel`), up to
-    ``max_rungs`` rungs; the parameters and path of the bake that fits are returned.
+    ``max_rungs`` rungs; the parameters and path of the bake that fits are returned. Field-aligned
+    voxels at the camera's own along-field factor (:func:`physics.camera.along_field_for_voxel`) keep
+    following it, so a rung past 362 m is not longer along B than the camera allows.
 
     Parameters
     ----------
@@ -408,7 +410,7 @@ def bake_fitting(
         When the voxel ``max_rungs`` rungs up still does not fit (its message names every voxel
         size tried).
     """
-    from .camera import coarser_voxel
+    from .camera import along_field_for_voxel, coarser_voxel
     from .params import with_overrides
     from .voxels import GridMemoryError
 
@@ -430,7 +432,12 @@ def bake_fitting(
                     f"the grids' memory limit of {memory_limit_mb:g} MB; use larger voxels "
                     "(more Voxel Pixels when they come from the camera) or a smaller frame"
                 ) from error
-            current = with_overrides(current, {"grid.voxel_size_m": coarser})
+            step: dict[str, Any] = {"grid.voxel_size_m": coarser}
+            if current.grid.along_field is not None and current.grid.along_field == along_field_for_voxel(voxel):
+                # the camera's own along-field factor follows the coarser voxel (physics.edits gives
+                # the settings that baked voxel with it, so the bake loaded is the one they ask for)
+                step["grid.along_field"] = along_field_for_voxel(coarser)
+            current = with_overrides(current, step)
             if progress is not None:
                 progress(0.0, f"{voxel:g} m voxels need more than {memory_limit_mb:g} MB: trying {coarser:.0f} m")
             continue

@@ -95,3 +95,23 @@ def test_rungs_between_counts_the_ladder_coarser_voxel_climbs():
     for name, args in (("fine_m", (0.0, 128.0)), ("coarse_m", (128.0, math.inf)), ("coarse_m", (128.0, -1.0))):
         with pytest.raises(ValueError, match=name):
             rungs_between(*args)
+
+
+def test_a_fallback_keeps_the_cameras_along_field_edge_within_its_longest(tmp_path):
+    # 362 m x 4 along B (1448 m, the camera's longest) refused: the rung up, 431 m, is 3.36x along B
+    # (still 1448 m), as physics.edits gives the settings for that voxel; an along_field of the
+    # user's own stays as it is.
+    from physics.camera import MAX_ALONG_FIELD_M, along_field_for_voxel
+    from physics.params import with_overrides
+
+    voxel = coarser_voxel(362.0, 0)
+    for along, expect in ((along_field_for_voxel(voxel), along_field_for_voxel(coarser_voxel(voxel, 1))), (8.0, 8.0)):
+        asked = with_overrides(curtain(voxel), {"grid.along_field": along})
+        one = with_overrides(asked, {"grid.voxel_size_m": coarser_voxel(voxel, 1), "grid.along_field": expect})
+        limit = 0.5 * (blocks(asked) + blocks(one)) * BLOCK_MB  # the asked voxels pass it, rung 1 fits
+        baked, stats = bake.bake_fitting(asked, paths(tmp_path), memory_limit_mb=limit, spread=False, workers=1)
+        assert stats["fallback"]["rungs"] == 1 and baked.parameter_hash() == one.parameter_hash()
+        assert baked.grid.along_field == expect
+    camera = along_field_for_voxel(coarser_voxel(voxel, 1))
+    assert along_field_for_voxel(voxel) == 4.0 > camera
+    assert coarser_voxel(voxel, 1) * camera == pytest.approx(MAX_ALONG_FIELD_M)
