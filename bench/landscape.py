@@ -809,13 +809,14 @@ def _product_text(sweeps) -> str:
 
 def _runs_text(result) -> str:
     """Where the result was recorded: its command and load, and those of any run merged into it."""
-    runs = [result, *result.get("merged", [])]
+    # merged() appends each earlier run after the runs merged into it, so the list is in recording order.
+    runs = [*result.get("merged", []), result]
     parts = [
         f"`{run.get('command', '?').split(' --note ')[0]}` (load average {run.get('load_average', '?')}, "
         f"1 min, at the start and end)"
         for run in runs
     ]
-    return ("Commands: " if len(parts) > 1 else "Command: ") + "; then ".join(reversed(parts)) + "."
+    return ("Commands: " if len(parts) > 1 else "Command: ") + "; then ".join(parts) + "."
 
 
 def _cell(row, column, floor, metric):

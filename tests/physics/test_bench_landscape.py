@@ -401,3 +401,14 @@ def test_the_aurora_light_row_says_whether_it_was_rendered_raw_or_at_make_render
     assert "the add-on's setting) at 128 samples: 3.00 s against 2.00 s" in raw and "(1.50×)" in raw
     product = landscape.section(result_of(sweeps, aurora_light={**light, "treatment": "product"}))
     assert "at make render's settings (adaptive sampling, at most 128 samples a pixel, denoiser): 3.00 s" in product
+
+
+def test_the_commands_of_runs_merged_one_after_another_are_listed_in_recording_order():
+    sweeps = {"aurora only": {**noise_sweep(1.0, 0.02), "setup": setup()}}
+    result = result_of(sweeps, command="python bench/landscape.py --run A", load_average="1.0 / 1.0")
+    for name in "BCD":
+        later = result_of(sweeps, command=f"python bench/landscape.py --run {name}", load_average="1.0 / 1.0")
+        result = landscape.merged(later, result)
+    text = landscape.section(result)
+    places = [text.index(f"`python bench/landscape.py --run {name}`") for name in "ABCD"]
+    assert places == sorted(places)
