@@ -129,7 +129,10 @@ def test_a_camera_final_bake_past_the_memory_limit_falls_back_a_rung_and_its_set
     obj.aurora.seed += 7  # not a bake an earlier test left in the session's cache
     asked = obj.aurora.to_params("FINAL")
     fallback = camera.coarser_voxel(asked.grid.voxel_size_m, 1)
-    coarse = module(addon, "physics.params").with_overrides(asked, {"grid.voxel_size_m": fallback})
+    # one rung coarser, at the camera's along-field factor for it (2 at 724 m, 1.68 at 861 m: 1448 m along B)
+    coarse = module(addon, "physics.params").with_overrides(
+        asked, {"grid.voxel_size_m": fallback, "grid.along_field": camera.along_field_for_voxel(fallback)}
+    )
     n_asked, n_coarse = (physics_bake.bake_grids(p, workers=1)[0].n_line_blocks for p in (asked, coarse))
     assert n_asked > n_coarse + 2
     block_mb = 512 * 4 / 1e6  # one line's block
@@ -277,7 +280,9 @@ def test_add_falls_back_past_the_memory_limit_with_a_warning_and_its_settings_fo
     obj_params = bpy.context.active_object.aurora.to_params("FINAL")
     bpy.data.objects.remove(bpy.context.active_object)
     fallback = camera.coarser_voxel(obj_params.grid.voxel_size_m, 1)
-    coarse = module(addon, "physics.params").with_overrides(obj_params, {"grid.voxel_size_m": fallback})
+    coarse = module(addon, "physics.params").with_overrides(
+        obj_params, {"grid.voxel_size_m": fallback, "grid.along_field": camera.along_field_for_voxel(fallback)}
+    )
     n_asked, n_coarse = (physics_bake.bake_grids(p, workers=1)[0].n_line_blocks for p in (obj_params, coarse))
     assert n_asked > n_coarse + 2
     monkeypatch.setattr(physics_bake, "FIT_MEMORY_LIMIT_MB", 0.5 * (n_asked + n_coarse) * 512 * 4 / 1e6)
