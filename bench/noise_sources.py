@@ -373,15 +373,13 @@ def record_camera(presets: list[str], tile: tuple[int, int], width: int = 960) -
         }
     _, _, name, path = camera_names(width)
     if path.exists():  # the presets not run keep their entries (and their own date and load)
-        previous = json.loads(path.read_text(encoding="utf-8"))["figures"]
+        record = json.loads(path.read_text(encoding="utf-8"))
+        previous = record["figures"]
         for preset in previous["presets"]:
             if preset not in entries:
                 entry = previous["entries"][preset]
-                entry.setdefault("date", json.loads(path.read_text(encoding="utf-8"))["date"])
-                entry.setdefault(
-                    "load_average_1min",
-                    json.loads(path.read_text(encoding="utf-8"))["machine"].get("load_average_1min"),
-                )
+                entry.setdefault("date", record["date"])
+                entry.setdefault("load_average_1min", record["machine"].get("load_average_1min"))
                 entries[preset] = entry
     presets = [p for p in CAMERA_PRESETS if p in entries] + [p for p in entries if p not in CAMERA_PRESETS]
     results.record(name, {"presets": presets, "tile": list(tile), "target": TARGET, "width": width, "entries": entries})
