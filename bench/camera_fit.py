@@ -253,10 +253,12 @@ def markdown(data: dict) -> str:
             "",
             "What is resident: the bake process holds the pool of one-line 8³ blocks (each line only the "
             "blocks it lights), the task grids the workers send back while they wait to be merged in task "
-            "order, then, while it writes, OpenVDB's own copy of the grids (about the pool's size). Each "
+            "order; while it writes, OpenVDB's copy of the grids grows as the pool shrinks (since 2026-12-25 the "
+            "write drains the pool, `physics.voxels.SparseGrids.drain`; before, both were whole at once). Each "
             "worker holds its task's grids (a fixed run of beams along the sheet, so at fine voxels a large "
             "share of the bake's blocks) and its walk's work arrays; after the merge the workers give their "
-            "task grids back. The prune thresholds and the column statistics read the pool a few blocks at a time.",
+            "task grids back. The column statistics (now before the write) and the prune thresholds read the pool "
+            "a few blocks at a time.",
             "",
             "Blocks per line at the voxel asked (`--lines`; every task's blocks counted):",
             "",

@@ -324,27 +324,36 @@ def bake(
         "points": n_points,
     }
     metadata.update(extra_metadata or {})
+    # What the stats read from the grids, before the write takes their blocks (consume: the pool
+    # shrinks as OpenVDB's copy grows, so the bake process holds about one copy of the grids).
+    _, columns = grids.vertical_columns_rayleigh()
+    peak_kr = columns.max(axis=0) / 1e3 if columns.shape[0] else np.zeros(len(GRID_NAMES))
+    del columns
+    photons = grids.total_photons()
+    counts = {
+        "voxel_size_m": grids.voxel_size_m,
+        "blocks": grids.n_blocks,
+        "active_voxels": {name: grids.active_voxel_count(i) for i, name in enumerate(GRID_NAMES)},
+        **grid_memory_mb(grids),
+    }
     t0 = time.perf_counter()
     tolerances, pruned = vdb.prune_thresholds(grids, PRUNE_LIGHT_FRACTION)
-    vdb.write_grids(path, grids, metadata, tolerances=tolerances)
+    vdb.write_grids(path, grids, metadata, tolerances=tolerances, consume=True)
     seconds["write"] = time.perf_counter() - t0
     seconds["total"] = time.perf_counter() - t_start
     report(1.0, f"wrote {path}")
-
-    _, columns = grids.vertical_columns_rayleigh()
-    peak_kr = columns.max(axis=0) / 1e3 if columns.shape[0] else np.zeros(len(GRID_NAMES))
-    photons = grids.total_photons()
     return {
         "path": path,
         "beams": n_beams,
         "points": n_points,
-        "voxel_size_m": grids.voxel_size_m,
-        "blocks": grids.n_blocks,
-        "active_voxels": {name: grids.active_voxel_count(i) for i, name in enumerate(GRID_NAMES)},
+        "voxel_size_m": counts["voxel_size_m"],
+        "blocks": counts["blocks"],
+        "active_voxels": counts["active_voxels"],
         "photons_per_s": {name: float(photons[i]) for i, name in enumerate(GRID_NAMES)},
         "peak_column_kR": {name: float(peak_kr[i]) for i, name in enumerate(GRID_NAMES)},
         "seconds": seconds,
-        **grid_memory_mb(grids),
+        "grid_used_mb": counts["grid_used_mb"],
+        "grid_capacity_mb": counts["grid_capacity_mb"],
         "pruned_light_fraction": {name: float(pruned[i]) for i, name in enumerate(GRID_NAMES)},
         "peak_rss_mb": peak_rss_mb(),
         "workers": info["workers"],

@@ -44,7 +44,7 @@ import importlib.util
 import os
 import sys
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -235,17 +235,24 @@ def _line_runs(grids: Any, line: int, cut: float) -> Iterator[tuple[tuple[int, i
         return
     pool = grids.pool.reshape(-1, BLOCK_SIZE**3)
     slots = np.asarray(grids.slots)[keys, line]
-    o = grids.block_origins()[keys]
-    follows = np.zeros(keys.size, dtype=bool)
+    yield from _stacked_runs(grids.block_origins()[keys], lambda lo, hi: pool[slots[lo:hi]], cut, grids)
+
+
+def _stacked_runs(
+    o: np.ndarray, fetch: Callable[[int, int], np.ndarray], cut: float, grids: Any
+) -> Iterator[tuple[tuple[int, int, int], np.ndarray]]:
+    """The runs of :func:`_line_runs` for blocks of one line with origins ``o`` (k, 3) in key order,
+    ``fetch(lo, hi)`` giving blocks lo..hi - 1 as (hi - lo, 512) photons s⁻¹."""
+    follows = np.zeros(o.shape[0], dtype=bool)
     follows[1:] = (o[1:, 0] == o[:-1, 0]) & (o[1:, 1] == o[:-1, 1]) & (o[1:, 2] == o[:-1, 2] + BLOCK_SIZE)
     starts = np.flatnonzero(~follows)
-    ends = np.append(starts[1:], keys.size)
+    ends = np.append(starts[1:], o.shape[0])
     scale = 1.0 / grids.voxel_volume_cm3
     for a, b in zip(starts, ends):
         for lo in range(int(a), int(b), _RUN_BLOCKS):
             hi = min(int(b), lo + _RUN_BLOCKS)
             k = hi - lo
-            run = pool[slots[lo:hi]] * scale  # (k, 512) VER, as SparseGrids.blocks
+            run = fetch(lo, hi) * scale  # (k, 512) VER, as SparseGrids.blocks
             run = np.asarray(run, dtype=np.float32)
             if cut > 0.0:
                 run[run < cut] = 0.0
@@ -254,6 +261,14 @@ def _line_runs(grids: Any, line: int, cut: float) -> Iterator[tuple[tuple[int, i
                 (int(o[lo, 0]), int(o[lo, 1]), int(o[lo, 2])),
                 np.ascontiguousarray(ver.reshape(BLOCK_SIZE, BLOCK_SIZE, BLOCK_SIZE * k)),
             )
+
+
+def _drained_runs(grids: Any, cuts: np.ndarray) -> Iterator[tuple[int, tuple[int, int, int], np.ndarray]]:
+    """``(line, ijk, ver)`` runs as :func:`_line_runs`'s, of every line, from
+    :meth:`physics.voxels.SparseGrids.drain` (which frees the pool as they are taken)."""
+    for line, origins, blocks in grids.drain():
+        for ijk, ver in _stacked_runs(origins, lambda lo, hi: blocks[lo:hi], float(cuts[line]), grids):  # noqa: B023
+            yield line, ijk, ver
 
 
 FRAME_KEY: str = "grid_frame"
@@ -280,7 +295,14 @@ def _index_to_world(transform: Any) -> np.ndarray:
     return m
 
 
-def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = None, tolerances: Any = None) -> str:
+def write_grids(
+    path: str | os.PathLike,
+    grids: Any,
+    metadata: dict | None = None,
+    tolerances: Any = None,
+    *,
+    consume: bool = False,
+) -> str:
     """Write the per-line grids of a :class:`physics.voxels.SparseGrids` to one .vdb file.
 
     Parameters
@@ -303,6 +325,11 @@ def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = Non
     tolerances
         Optional per-line VER (n_lines,) below which voxels are left inactive (from
         :func:`prune_thresholds`); default 0: lossless.
+    consume
+        ``True``: take the blocks out of ``grids`` as they go into OpenVDB's grids
+        (:meth:`physics.voxels.SparseGrids.drain`), so the process holds about one copy of the
+        grids instead of two while it writes; ``grids`` is empty afterwards (whether or not the
+        file then writes: the caller takes what it needs from them first). The file is the same. Default ``False``: ``grids`` is left as it was.
 
     Returns
     -------
@@ -343,9 +370,13 @@ def write_grids(path: str | os.PathLike, grids: Any, metadata: dict | None = Non
         g.transform = _transform(vdb, grids)
         vdb_grids.append(g)
     cut = np.zeros(len(LINES)) if tolerances is None else np.asarray(tolerances, dtype=np.float64)
-    for line, g in enumerate(vdb_grids):
-        for ijk, column in _line_runs(grids, line, float(cut[line])):
-            g.copyFromArray(column, ijk=ijk, tolerance=0.0)
+    if consume:
+        for line, ijk, column in _drained_runs(grids, cut):
+            vdb_grids[line].copyFromArray(column, ijk=ijk, tolerance=0.0)
+    else:
+        for line, g in enumerate(vdb_grids):
+            for ijk, column in _line_runs(grids, line, float(cut[line])):
+                g.copyFromArray(column, ijk=ijk, tolerance=0.0)
     for line, g in enumerate(vdb_grids):
         g.prune(0.0)
         g_meta = dict(meta)

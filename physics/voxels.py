@@ -71,6 +71,7 @@ __all__ = [
     "DEPOSIT_METHODS",
     "GridMemoryError",
     "DEFAULT_MEMORY_LIMIT_MB",
+    "DRAIN_ROWS",
     "field_aligned_frame",
     "MAX_ALONG_FIELD",
 ]
@@ -92,10 +93,11 @@ INDEX_LIMIT: int = 1 << (COORD_BITS + BLOCK_LOG2)
 _BLOCK_VOXELS, _COORD_BITS, _INDEX_OFFSET, _INDEX_LIMIT = BLOCK_VOXELS, COORD_BITS, INDEX_OFFSET, INDEX_LIMIT
 
 DEFAULT_MEMORY_LIMIT_MB: float = 2048.0
-"""Most memory a bake's grid pool may take, MB. The bake process holds its pool and, while it
-writes the file, OpenVDB's copy of the grids (about as large), so this keeps a bake under ~5 GB
-of RAM: voxels fine enough to need more are refused with a clear message before they swap the
-machine."""
+"""Most memory a bake's grid pool may take, MB. The bake process holds its pool and the task grids
+waiting to be merged; while it writes the file, OpenVDB's copy of the grids grows as the pool
+shrinks (:meth:`SparseGrids.drain`), so the process holds about its pool and those task grids, not
+twice its pool: voxels fine enough to need more are refused with a clear message before they swap
+the machine."""
 
 
 class GridMemoryError(ValueError):
@@ -106,6 +108,9 @@ DEPOSIT_METHODS: tuple[str, ...] = ("trilinear", "nearest")
 """Valid values of ``SparseGrids(deposit=...)``."""
 
 _CM_PER_M: float = 100.0
+
+DRAIN_ROWS: int = 1 << 13
+"""Pool rows :meth:`SparseGrids.drain` hands out (and then frees) at a time: 16 MB of float32."""
 
 _KEYS_AT_A_TIME: int = 1 << 11
 """Block positions a whole-grid reader gathers at a time (all lines: 12.6 MB of float32 blocks;
@@ -638,6 +643,66 @@ class SparseGrids:
         for origin, slot in zip(origins, self._slots):
             block = self._data[slot].reshape(self.n_lines, BLOCK_SIZE, BLOCK_SIZE, BLOCK_SIZE)
             yield origin, np.ascontiguousarray(block * scale, dtype=np.float32)
+
+    def drain(self, rows: int | None = None) -> Iterator[tuple[int, np.ndarray, np.ndarray]]:
+        """Hand every block out once, freeing the pool as it goes; the grids are empty afterwards.
+
+        For a writer that needs the blocks once (:func:`physics.vdb.write_grids` with ``consume``):
+        its copy of the grids (OpenVDB's, about the pool's size) then grows while the pool shrinks,
+        instead of both being whole at once (2.8 GB at the 128 m camera voxel of a 1920 px frame).
+        The pool is read from its last rows to its first, ``rows`` rows at a time; after each window
+        it is shrunk in place to the rows still to come (``ndarray.resize``: the allocator gives the
+        tail back, glibc by ``mremap``). Where other arrays still view the pool it cannot shrink: the
+        blocks come out the same, the memory is freed only at the end.
+
+        Parameters
+        ----------
+        rows
+            Pool rows (one-line blocks) per window, ≥ 1 (default ``None``: :data:`DRAIN_ROWS`).
+
+        Yields
+        ------
+        tuple
+            ``(line, origins, blocks)``: the blocks of one line in one window, in key order:
+            ``origins`` (k, 3) int64 voxel index of each block's first voxel, ``blocks`` (k, 512)
+            photons s⁻¹ in the storage dtype (a copy; voxel (x, y, z) at ``x << 6 | y << 3 | z``).
+            Every line's block at every key comes out exactly once.
+        """
+        rows = DRAIN_ROWS if rows is None else rows
+        if isinstance(rows, bool) or not isinstance(rows, (int, np.integer)) or rows < 1:
+            raise ValueError(f"rows = {rows!r} is out of range; valid range: an integer >= 1")
+        rows = int(rows)
+        n_used = self._n_used if self._keys.shape[0] else 1
+        row_key = np.zeros(n_used, dtype=np.int64)  # the key index and line of every pool row in use
+        row_line = np.zeros(n_used, dtype=np.int64)
+        for line in range(self.n_lines):
+            has = self._slots[:, line] > 0
+            row_key[self._slots[has, line]] = np.flatnonzero(has)
+            row_line[self._slots[has, line]] = line
+        origins = self.block_origins()
+        shrinks = True
+        hi = n_used
+        while hi > 1:  # row 0 is the shared zero block
+            lo = max(1, hi - rows)
+            keys, lines = row_key[lo:hi], row_line[lo:hi]
+            for line in range(self.n_lines):
+                mine = np.flatnonzero(lines == line)
+                if mine.size == 0:
+                    continue
+                mine = mine[np.argsort(keys[mine], kind="stable")]
+                yield line, origins[keys[mine]], self._data[lo + mine]
+            hi = lo
+            if shrinks:
+                try:
+                    self._data.resize((hi, _BLOCK_VOXELS))
+                except ValueError:  # another array views the pool: keep it whole until the end
+                    shrinks = False
+        self._data = np.zeros((0, _BLOCK_VOXELS), dtype=self.dtype)
+        self._keys = np.empty(0, dtype=np.int64)
+        self._slots = np.empty((0, self.n_lines), dtype=np.int64)
+        self._n_used = 1
+        self._n_points = 0
+        self._input_photons = np.zeros(self.n_lines, dtype=np.float64)
 
     def dense(self, index_min: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
         """Dense copy of a box of the grids as volume emission rate.

@@ -927,3 +927,32 @@ def test_prune_thresholds_read_a_few_blocks_at_a_time_and_cut_where_sorting_all_
         want_threshold, want_lost = _sorted_prune(ver.reshape(-1), fraction)
         assert thresholds[line] == want_threshold and thresholds[line] > 0.0
         assert lost[line] == pytest.approx(want_lost, rel=1e-12) and lost[line] <= fraction
+
+
+def test_consuming_write_gives_the_same_grids_and_empties_them(tmp_path, monkeypatch):
+    """write_grids(consume=True) (the bake's: the pool shrinks as OpenVDB's grids grow) writes the
+    voxels the plain write does, pruning cut included, across many drain windows and z-runs, with a
+    frame; the plain write leaves the grids as they were, the consuming one leaves them empty."""
+    from physics import voxels
+    from physics.voxels import field_aligned_frame
+
+    def made():
+        g = SparseGrids(250.0, frame=field_aligned_frame(np.array([0.17, -0.14, -0.975]), 4.0))
+        rng = np.random.default_rng(13)
+        g.add(rng.normal(size=(6000, 3)) * [6e3, 2e3, 30e3] + [0.0, 200e3, 110e3], rng.random((6000, 3)) * 1e18)
+        return g
+
+    plain, consumed = made(), made()
+    cuts, _ = vdb.prune_thresholds(plain, 0.05)
+    assert (cuts > 0).all()
+    blocks = plain.n_line_blocks
+    monkeypatch.setattr(voxels, "DRAIN_ROWS", 7)  # many windows, z-runs cut at their edges
+    a = vdb.read_grids(vdb.write_grids(tmp_path / "a.vdb", plain, META, tolerances=cuts))
+    b = vdb.read_grids(vdb.write_grids(tmp_path / "b.vdb", consumed, META, tolerances=cuts, consume=True))
+    assert plain.n_line_blocks == blocks and consumed.n_blocks == 0 and consumed.n_line_blocks == 0
+    assert consumed.nbytes == 0 and consumed.total_photons().tolist() == [0.0, 0.0, 0.0]
+    for name in GRID_NAMES:
+        assert a[name]["active_voxels"] == b[name]["active_voxels"] > 0
+        np.testing.assert_array_equal(a[name]["index_min"], b[name]["index_min"])
+        np.testing.assert_array_equal(a[name]["array"], b[name]["array"])
+        assert b[name]["metadata"]["grid_frame"] == a[name]["metadata"]["grid_frame"]

@@ -809,3 +809,67 @@ def test_slots_for_allocates_only_the_lines_marked_and_numbers_new_blocks_in_key
     every = g.slots_for(np.array([40, 41], dtype=np.int64))
     assert every.tolist() == [[5, 3, 6], [7, 8, 9]] and g.keys.tolist() == [5, 40, 41] and g.n_line_blocks == 9
     assert g.pool_rows == 10 and not g.pool.any()
+
+
+def _drained(g, rows):
+    """Every (line, origin) -> block drain hands out, checking each comes out once."""
+    out = {}
+    sizes = []
+    for line, origins, blocks in g.drain(rows):
+        assert origins.shape == (blocks.shape[0], 3) and blocks.shape[1] == voxels.BLOCK_VOXELS
+        keys = [tuple(o) for o in origins.tolist()]
+        assert keys == sorted(keys)  # key order within a window
+        for key, block in zip(keys, blocks):
+            assert (line, key) not in out
+            out[line, key] = block.copy()
+        sizes.append(g.nbytes)
+    return out, sizes
+
+
+@pytest.mark.parametrize("rows", [1, 5, 64, 10**6])
+def test_drain_hands_out_every_block_once_and_frees_the_pool_as_it_goes(rows):
+    g = SparseGrids(250.0)
+    g.add(*_points(30000, seed=4))
+    g.add(np.array([[9e4, 2e5, 110e3]]), np.array([[0.0, 1.0, 0.0]]))  # a block of one line only
+    want = {}
+    scale = g.voxel_volume_cm3
+    for origin, ver in g.blocks():
+        for line in range(3):
+            has = g.slots[np.flatnonzero((g.block_origins() == origin).all(axis=1))[0], line] > 0
+            if has:
+                want[line, tuple(origin.tolist())] = ver[line].reshape(-1) * scale
+    lines = g.line_block_counts().tolist()
+    start = g.nbytes
+    got, sizes = _drained(g, rows)
+    assert sorted(got) == sorted(want) and len(got) == sum(lines)
+    for key, block in want.items():
+        np.testing.assert_allclose(got[key], block, rtol=1e-6)
+    # the pool shrinks window by window (a drain that kept it whole would hold it to the end)
+    assert all(later <= earlier for earlier, later in zip([start, *sizes], sizes))
+    if sum(lines) > 2 * rows:
+        assert sizes[-1] < start / 2
+    assert g.n_blocks == 0 and g.nbytes == 0 and g.active_voxel_count() == 0 and list(g.blocks()) == []
+    g.add(*_points(100, seed=5))  # and the grids still take light afterwards
+    assert g.n_blocks > 0
+
+
+def test_drain_with_the_pool_viewed_elsewhere_keeps_it_whole_and_gives_the_same_blocks():
+    a, b = SparseGrids(250.0), SparseGrids(250.0)
+    a.add(*_points(5000, seed=6))
+    b.add(*_points(5000, seed=6))
+    view = b.pool  # an outside view: the pool cannot shrink under it
+    held = b.nbytes
+    got_a, _ = _drained(a, 16)
+    got_b, sizes_b = _drained(b, 16)
+    assert all(size == held for size in sizes_b[:-1])
+    assert got_a.keys() == got_b.keys() and all(np.array_equal(got_a[k], got_b[k]) for k in got_a)
+    assert view.size >= 512 and b.n_blocks == 0
+
+
+@pytest.mark.parametrize("rows", [0, -3, 2.5, True, "8"])
+def test_drain_refuses_a_bad_window_naming_it(rows):
+    g = SparseGrids(250.0)
+    g.add(*_points(100))
+    with pytest.raises(ValueError, match=r"rows = .* valid range: an integer >= 1"):
+        next(g.drain(rows))
+    assert g.n_blocks > 0  # nothing taken
