@@ -57,14 +57,15 @@ FALLBACK_RUNGS: int = 4
 """Most quarter-octave rungs :func:`bake_fitting` steps the voxel edge up (4: at most twice the
 edge asked for, an eighth of the blocks of a volume, a quarter of those of a sheet)."""
 
-FIT_MEMORY_LIMIT_MB: float = 1280.0
+FIT_MEMORY_LIMIT_MB: float = 1536.0
 """Grid memory limit of bakes at camera-derived voxels (:func:`bake_fitting`, the add-on's *Voxel
 Size from Camera* at Final quality, ``make render``), MB. Each line holds only the blocks it lights
-(:class:`physics.voxels.SparseGrids`), so the default preset's grids at the camera voxel of a
-1920x1080 ``make render`` frame fit here; the bake process peaks at about twice its pool (the pool
-and OpenVDB's copy of it while it writes), its workers at their largest task's grids. What each
-part costs, at 960 and 1920 px: ``python bench/camera_fit.py --lines`` (docs/performance.md,
-*Memory at the camera's own voxels*)."""
+(:class:`physics.voxels.SparseGrids`), and the write takes the blocks out of the pool as OpenVDB's
+copy of them grows (:func:`physics.vdb.write_grids` with ``consume``), so the bake process peaks at
+about its pool and the task grids waiting to be merged, not twice its pool (1280 MB until
+2026-12-25, when it did): the default preset's grids at the 128 m camera voxel of a 1920x1080
+``make render`` frame (1395 MB) fit here. What each part costs, at 960 and 1920 px: ``python
+bench/camera_fit.py --lines`` (docs/performance.md, *Memory at the camera's own voxels*)."""
 
 _WRITE_SHARE: float = 0.05
 """Share of the progress bar given to writing the file."""
