@@ -672,37 +672,29 @@ class SparseGrids:
         if isinstance(rows, bool) or not isinstance(rows, (int, np.integer)) or rows < 1:
             raise ValueError(f"rows = {rows!r} is out of range; valid range: an integer >= 1")
         rows = int(rows)
-        n_used = self._n_used if self._keys.shape[0] else 1
-        row_key = np.zeros(n_used, dtype=np.int64)  # the key index and line of every pool row in use
-        row_line = np.zeros(n_used, dtype=np.int64)
+        row_key = np.zeros(self._n_used, dtype=np.int64)  # the key index and line of every pool row in use
+        row_line = np.zeros_like(row_key)
         for line in range(self.n_lines):
-            has = self._slots[:, line] > 0
-            row_key[self._slots[has, line]] = np.flatnonzero(has)
+            has = np.flatnonzero(self._slots[:, line])
+            row_key[self._slots[has, line]] = has
             row_line[self._slots[has, line]] = line
         origins = self.block_origins()
-        shrinks = True
-        hi = n_used
+        hi = self._n_used
         while hi > 1:  # row 0 is the shared zero block
             lo = max(1, hi - rows)
             keys, lines = row_key[lo:hi], row_line[lo:hi]
             for line in range(self.n_lines):
                 mine = np.flatnonzero(lines == line)
-                if mine.size == 0:
-                    continue
-                mine = mine[np.argsort(keys[mine], kind="stable")]
-                yield line, origins[keys[mine]], self._data[lo + mine]
+                if mine.size:
+                    mine = mine[np.argsort(keys[mine])]  # a line has one block per key: no ties
+                    yield line, origins[keys[mine]], self._data[lo + mine]
             hi = lo
-            if shrinks:
-                try:
-                    self._data.resize((hi, _BLOCK_VOXELS))
-                except ValueError:  # another array views the pool: keep it whole until the end
-                    shrinks = False
+            try:
+                self._data.resize((hi, _BLOCK_VOXELS))
+            except ValueError:  # another array views the pool: it stays whole until the end
+                pass
         self._data = np.zeros((0, _BLOCK_VOXELS), dtype=self.dtype)
-        self._keys = np.empty(0, dtype=np.int64)
-        self._slots = np.empty((0, self.n_lines), dtype=np.int64)
-        self._n_used = 1
-        self._n_points = 0
-        self._input_photons = np.zeros(self.n_lines, dtype=np.float64)
+        self.clear()
 
     def dense(self, index_min: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
         """Dense copy of a box of the grids as volume emission rate.

@@ -826,11 +826,14 @@ def _drained(g, rows):
     return out, sizes
 
 
-@pytest.mark.parametrize("rows", [1, 5, 64, 10**6])
-def test_drain_hands_out_every_block_once_and_frees_the_pool_as_it_goes(rows):
+@pytest.mark.parametrize("rows", [1, 5, 64, 10**6, None])
+def test_drain_hands_out_every_block_once_and_frees_the_pool_as_it_goes(rows, monkeypatch):
+    monkeypatch.setattr(voxels, "DRAIN_ROWS", 9)  # rows=None: drain's default, read when it runs
     g = SparseGrids(250.0)
+    # the pool's first blocks: the red alone, at a key that later blocks sort before
+    g.add(np.array([[9e4, 2e5, 110e3], [9e4, 2.1e5, 110e3]]), np.array([[0.0, 0.0, 2.0], [0.0, 3.0, 0.0]]))
     g.add(*_points(30000, seed=4))
-    g.add(np.array([[9e4, 2e5, 110e3]]), np.array([[0.0, 1.0, 0.0]]))  # a block of one line only
+    rows_used = g.n_line_blocks
     want = {}
     scale = g.voxel_volume_cm3
     for origin, ver in g.blocks():
@@ -846,11 +849,24 @@ def test_drain_hands_out_every_block_once_and_frees_the_pool_as_it_goes(rows):
         np.testing.assert_allclose(got[key], block, rtol=1e-6)
     # the pool shrinks window by window (a drain that kept it whole would hold it to the end)
     assert all(later <= earlier for earlier, later in zip([start, *sizes], sizes))
-    if sum(lines) > 2 * rows:
-        assert sizes[-1] < start / 2
+    if rows_used > 2 * (rows or 9):
+        assert len(sizes) > 2 and sizes[-1] < start / 2
     assert g.n_blocks == 0 and g.nbytes == 0 and g.active_voxel_count() == 0 and list(g.blocks()) == []
-    g.add(*_points(100, seed=5))  # and the grids still take light afterwards
-    assert g.n_blocks > 0
+    assert g.n_points == 0 and g.n_line_blocks == 0 and g.pool.dtype == np.float32 and not g.input_photons.any()
+    pos, ph = _points(100, seed=5)
+    g.add(pos, ph)  # and the grids take light afterwards as new ones do
+    fresh = SparseGrids(250.0)
+    fresh.add(pos, ph)
+    assert g.n_line_blocks == fresh.n_line_blocks == int(g.line_block_counts().sum())
+    assert g.active_voxel_count() == fresh.active_voxel_count() and g.n_points == 100
+    np.testing.assert_array_equal(g.total_photons(), fresh.total_photons())
+
+
+def test_drain_of_empty_grids_yields_nothing():
+    g = SparseGrids(250.0)
+    assert list(g.drain()) == [] and g.n_blocks == 0
+    g.add(np.array([[np.nan, 0.0, 0.0]]), np.zeros((1, 3)))  # a dark point: no block
+    assert list(g.drain(1)) == [] and g.n_points == 0
 
 
 def test_drain_with_the_pool_viewed_elsewhere_keeps_it_whole_and_gives_the_same_blocks():
