@@ -17,8 +17,12 @@ film's alpha cannot tell the two apart (the Moon is opaque, and overlapping star
 path at the transparent-bounce limit, which Cycles counts as opaque), so ``Uncovered`` is Cycles'
 Mist pass with the mist set to a step at that distance: a surface nearer than the threshold
 covers its share of the pixel, one beyond it covers nothing. This is a normal node tree in the
-scene's compositor (Blender 4.5: ``scene.node_tree``; 5.x: a compositor node group,
-``scene.compositing_node_group``), its nodes named ``Aurora Layer …``.
+scene's compositor, its nodes named ``Aurora Layer …``: Blender 4.5 ``scene.node_tree``; 5.0–5.2
+the compositor node group ``scene.compositing_node_group``; 5.3 and later, where the compositor is
+a stack of effects (``scene.compositor_effects``, each a node group fed the one before's image),
+an effect of its own, first in the stack, so that the artist's effects (glare, grading) act on the
+composited picture as they would on a Cycles render of the aurora, and their node groups are never
+edited.
 
 The scene's side can come from a Render Layers node (rendered with every frame) or from a saved
 multilayer EXR of it (``scene pass``), so that a sequence in which only the aurora changes renders
@@ -62,6 +66,13 @@ where the star and Moon disks stand) count as sky in the composite: far beyond a
 can cover the aurora (the horizon from a 9 km summit is 340 km away), well short of the sky."""
 
 _V5 = bpy.app.version >= (5, 0, 0)
+
+_EFFECTS = "compositor_effects" in bpy.types.Scene.bl_rna.properties
+"""Blender 5.3+: the compositor is a stack of effects; ``Scene.compositing_node_group`` (the active
+effect's group) is deprecated there, to be removed in 6.0."""
+
+EFFECT_NAME = NODE_PREFIX
+"""Name of the compositor effect the layer adds on Blender 5.3+ (first in the scene's stack)."""
 
 
 class LayerUnsupported(ValueError):
@@ -447,6 +458,9 @@ def restore_cycles(scene) -> None:
         mist = world.mist_settings
         mist.start, mist.depth, mist.falloff = float(saved["start"]), float(saved["depth"]), str(saved["falloff"])
         del world[_MIST_KEY]
+    if _EFFECTS:
+        _remove_effect(scene)
+        return
     tree = _existing_tree(scene)
     if tree is not None:
         for node in [n for n in tree.nodes if n.name.startswith(NODE_PREFIX)]:
@@ -462,6 +476,62 @@ def _existing_tree(scene):
     return scene.compositing_node_group if _V5 else scene.node_tree
 
 
+def _is_own_group(group) -> bool:
+    # TREE_NAME, or Blender's ".001" copies of it (a copied scene). Earlier versions made a group of
+    # that name on 5.3 too, through the deprecated Scene.compositing_node_group.
+    return group is not None and (group.name == TREE_NAME or group.name.startswith(TREE_NAME + "."))
+
+
+def _own_effects(scene) -> list:
+    """5.3+: the compositor effects whose node group this module made."""
+    return [e for e in scene.compositor_effects if _is_own_group(e.node_group)]
+
+
+def _strip_old_nodes(scene) -> None:
+    """5.3+: remove ``Aurora Layer …`` nodes an earlier version put into the artist's effect groups."""
+    for effect in scene.compositor_effects:
+        group = effect.node_group
+        if group is not None and not _is_own_group(group):
+            for node in [n for n in group.nodes if n.name.startswith(NODE_PREFIX)]:
+                group.nodes.remove(node)
+
+
+def _remove_effect(scene) -> None:
+    """5.3+: remove the layer's effect and its node group; the artist's effects stay as they are."""
+    _strip_old_nodes(scene)
+    for effect in _own_effects(scene):
+        group = effect.node_group
+        scene.compositor_effects.remove(effect)
+        if group.users == 0:
+            bpy.data.node_groups.remove(group)
+
+
+def _effect_tree(scene):
+    """5.3+: the node group of the layer's own effect, made (first in the stack) where there is none."""
+    effects = scene.compositor_effects
+    _strip_old_nodes(scene)
+    own = _own_effects(scene)
+    for extra in own[1:]:  # one effect is enough: a copied scene may hold the group twice
+        effects.remove(extra)
+    if own:
+        effect = own[0]
+    else:
+        effect = effects.new(name=EFFECT_NAME)
+        tree = bpy.data.node_groups.new(TREE_NAME, "CompositorNodeTree")
+        effect.node_group = tree
+    tree = effect.node_group
+    if not any(item.item_type == "SOCKET" and item.in_out == "OUTPUT" for item in tree.interface.items_tree):
+        tree.interface.new_socket("Image", in_out="OUTPUT", socket_type="NodeSocketColor")
+    effect.enable_for_render = True
+    if effects[0] != effect:
+        # The effects after it take its picture as their input; it reads the render passes itself.
+        with bpy.context.temp_override(scene=scene):
+            bpy.ops.scene.move_compositor_effect_to_index(name=effect.name, index=0)
+        if effects[0] != effect:
+            raise RuntimeError(f"could not move the compositor effect {effect.name!r} to the top of the stack")
+    return effect.node_group
+
+
 def _relink_render_layers(scene, tree) -> None:
     """4.5: give the Composite node back the Render Layers image when the layer's nodes are gone."""
     composite = next((n for n in tree.nodes if n.bl_idname == "CompositorNodeComposite"), None)
@@ -472,6 +542,8 @@ def _relink_render_layers(scene, tree) -> None:
 
 def _tree(scene):
     """The scene's compositor node tree, created where there is none."""
+    if _EFFECTS:
+        return _effect_tree(scene)
     if _V5:
         tree = scene.compositing_node_group
         if tree is None:
@@ -556,7 +628,8 @@ def build_composite(scene, layer_image, scene_pass_image=None):
     ``layer_image``: the layer's image datablock (an image sequence for animations).
     ``scene_pass_image``: a multilayer EXR of the scene pass to reuse, or ``None`` to take the
     scene from the Render Layers node (Cycles renders it with every frame). Earlier nodes of this
-    module are replaced; other nodes stay, and the output is taken over.
+    module are replaced; other nodes stay, and the output is taken over. On Blender 5.3+ the nodes
+    live in the layer's own compositor effect, first in the stack, and nothing else is edited.
     """
     configure_scene_pass(scene)
     tree = _tree(scene)

@@ -554,6 +554,63 @@ def test_the_moon_and_stars_add_under_the_layer_and_only_the_foreground_holds_it
     np.testing.assert_allclose(slab_pixels, 0.0, atol=1e-3)
 
 
+def artist_effect(scene, gain):
+    """The artist's own compositor effect on Blender 5.3+: the picture it is fed, times ``gain``."""
+    group = bpy.data.node_groups.new("Artist Grade", "CompositorNodeTree")
+    group.interface.new_socket("Image", in_out="INPUT", socket_type="NodeSocketColor")
+    group.interface.new_socket("Image", in_out="OUTPUT", socket_type="NodeSocketColor")
+    scale = group.nodes.new("ShaderNodeMix")
+    scale.data_type, scale.blend_type = "RGBA", "MULTIPLY"
+    scale.inputs[0].default_value = 1.0
+    scale.inputs[7].default_value = (gain, gain, gain, 1.0)
+    group.links.new(group.nodes.new("NodeGroupInput").outputs[0], scale.inputs[6])
+    group.links.new(scale.outputs[2], group.nodes.new("NodeGroupOutput").inputs[0])
+    effect = scene.compositor_effects.new(name="Grade")
+    effect.node_group = group
+    return effect
+
+
+@pytest.mark.skipif(
+    "compositor_effects" not in bpy.types.Scene.bl_rna.properties, reason="Blender 5.3+: the compositor effect stack"
+)
+def test_the_layer_is_its_own_first_compositor_effect_and_leaves_the_artists_alone(addon, tmp_path):
+    """5.3's compositor is a stack of effects, each fed the one before's picture. The layer adds an
+    effect of its own at the top (the artist's grade then acts on the aurora too, as on a Cycles
+    render of it), never edits the artist's node groups, removes only its own effect and group when
+    turned off (and the nodes an earlier version put into the artist's group), and does not touch
+    the deprecated ``Scene.compositing_node_group``."""
+    import warnings
+
+    layer = module(addon, "aurora_addon.layer")
+    scene = bpy.context.scene
+    aim_camera(Vector((0.0, 1.0, 0.3)), 35.0, (16, 16)).location = (0.0, 0.0, 0.0)
+    module(addon, "aurora_addon.scene_build").configure_cycles(scene, samples=1, resolution=(16, 16))
+    black_world(scene)
+    scene_pass = layer.render_scene_pass(scene, tmp_path / "scene_pass.exr")
+    lit = layer.write_exr(np.full((16, 16, 3), 0.25), tmp_path / "lit.exr")
+    plain = composite_only(scene, layer, scene_pass, lit, tmp_path / "plain.exr")
+    np.testing.assert_allclose(plain[..., :3], 0.25, rtol=1e-4)  # black sky: the layer alone
+    layer.restore_cycles(scene)
+    assert len(scene.compositor_effects) == 0 and layer.TREE_NAME not in bpy.data.node_groups
+
+    grade = artist_effect(scene, 2.0)
+    nodes_before = sorted(n.name for n in grade.node_group.nodes)
+    # What an earlier version left there (it built into the active effect's group): removed.
+    grade.node_group.nodes.new("ShaderNodeMix").name = f"{layer.NODE_PREFIX} Scene + Sky"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeprecationWarning)
+        graded = composite_only(scene, layer, scene_pass, lit, tmp_path / "graded.exr")
+        again = composite_only(scene, layer, scene_pass, lit, tmp_path / "again.exr")  # rebuilt in place
+        assert [e.name for e in scene.compositor_effects] == [layer.EFFECT_NAME, "Grade"]
+        np.testing.assert_allclose(graded[..., :3], 2.0 * plain[..., :3], rtol=1e-4)
+        np.testing.assert_array_equal(again, graded)
+        assert sorted(n.name for n in grade.node_group.nodes) == nodes_before
+        layer.restore_cycles(scene)
+    assert [e.name for e in scene.compositor_effects] == ["Grade"] and grade.node_group.name == "Artist Grade"
+    assert layer.TREE_NAME not in bpy.data.node_groups
+    assert sorted(n.name for n in grade.node_group.nodes) == nodes_before
+
+
 def test_the_layer_job_runs_reports_and_cancels_as_the_bake_job_does(addon, tmp_path):
     """The modal operator's worker-thread job (its modal path needs a window; the job itself does not)."""
     g = module(addon, "physics.voxels").SparseGrids(1000.0, deposit="nearest")
