@@ -89,18 +89,21 @@ def load(name: str) -> dict[str, Any]:
     return json.loads(path.read_text())
 
 
-def record_test_figure(name: str, version: str, values: dict[str, float], test: str) -> Path:
+def record_test_figure(name: str, version: str, values: dict[str, float], test: str, *, tolerance: float = 0.0) -> Path:
     """Record figures a test measures (``bench/results/<name>.json``, one entry per ``version``).
 
-    Written by the test itself on every run, without a date, and only when a value changed, so
-    a deterministic measurement leaves the file untouched; the docs quote these figures
-    (``bench/report.py``), so the figure in the docs is the one the test measured.
+    Written by the test itself on every run, without a date, and only when a value moved by more
+    than ``tolerance`` (absolute; the measurement's own run-to-run scatter, e.g. Cycles' thread
+    scheduling in the fifth decimal), so a repeated measurement leaves the tracked file untouched;
+    the docs quote these figures (``bench/report.py``), so the figure in the docs is the one the
+    test measured, to within that tolerance.
     """
     RESULTS.mkdir(exist_ok=True)
     path = RESULTS / f"{name}.json"
     data = json.loads(path.read_text()) if path.exists() else {"benchmark": name, "recorded_by": test, "figures": {}}
     entry = data["figures"].setdefault(version, {})
-    if all(entry.get(k) == v for k, v in values.items()) and data.get("recorded_by") == test:
+    unchanged = all(k in entry and abs(entry[k] - v) <= tolerance for k, v in values.items())
+    if unchanged and data.get("recorded_by") == test:
         return path
     entry.update(values)
     data["recorded_by"] = test

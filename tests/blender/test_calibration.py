@@ -25,6 +25,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 from results import record_test_figure  # noqa: E402
 
 SLAB_THICKNESS_M = 2_000.0
+RECORD_TOLERANCE = 3e-5
+"""The recorded ratios are rewritten only past this: repeated renders scatter by ±1 in the fifth
+decimal (Cycles' threads), and the docs quote them to 0.01 % (bench/report.py)."""
 VOXEL_M = 500.0
 DISTANCE_M = 100_000.0
 
@@ -160,6 +163,7 @@ def test_slab_displays_its_analytic_luminance_and_the_lines_hue(addon, tmp_path,
         bpy.app.version_string,
         {f"{line} {space}": round(xyz[1] / expected, 5)},
         "tests/blender/test_calibration.py::test_slab_displays_its_analytic_luminance_and_the_lines_hue",
+        tolerance=RECORD_TOLERANCE,
     )
     # Emission of a uniform slab is integrated exactly by ray marching; what is left is float32
     # pixels and the CMF interpolation: 0.2 % catches any colour or radiance error worth the name
@@ -264,6 +268,7 @@ def test_field_aligned_slab_renders_its_analytic_luminance(addon, tmp_path, norm
         bpy.app.version_string,
         {f"{'across' if normal_axis == 0 else 'along'} B": round(xyz[1] / expected, 5)},
         "tests/blender/test_calibration.py::test_field_aligned_slab_renders_its_analytic_luminance",
+        tolerance=RECORD_TOLERANCE,
     )
     assert xyz[1] == pytest.approx(expected, rel=1e-2)
     # Placed by the file's transform: the slab's light is in the centre, none at the image's corners

@@ -35,3 +35,22 @@ def test_a_zero_error_row_or_target_gives_no_log_of_zero():
         assert time_at_error(rows, 0.2) == pytest.approx(20.0, rel=1e-12)
         assert time_at_error(rows, 0.0) is None
         assert time_at_error(_rows((80.0, 0.0)), 0.1) is None
+
+
+def test_a_test_figure_is_rewritten_only_when_it_moves_past_the_tolerance(tmp_path, monkeypatch):
+    """bench/results.record_test_figure: repeated runs of a measuring test leave the tracked file alone."""
+    import results
+
+    monkeypatch.setattr(results, "RESULTS", tmp_path)
+    path = results.record_test_figure("slab", "5.3.0", {"5577": 0.99988}, "test_x", tolerance=3e-5)
+    first = path.read_text()
+    results.record_test_figure("slab", "5.3.0", {"5577": 0.99987}, "test_x", tolerance=3e-5)
+    assert path.read_text() == first  # within the scatter: untouched
+    results.record_test_figure("slab", "5.3.0", {"5577": 0.99980}, "test_x", tolerance=3e-5)
+    assert '"5577": 0.9998' in path.read_text() and path.read_text() != first  # moved: recorded
+    results.record_test_figure("slab", "5.3.0", {"6300": 0.99980}, "test_x", tolerance=3e-5)
+    assert '"6300": 0.9998' in path.read_text()  # a new figure is always recorded
+    results.record_test_figure("slab", "4.5.15 LTS", {"5577": 1.00043}, "test_x")
+    second = path.read_text()
+    results.record_test_figure("slab", "4.5.15 LTS", {"5577": 1.00043}, "test_x")
+    assert path.read_text() == second and "4.5.15 LTS" in second
