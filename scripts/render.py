@@ -495,7 +495,7 @@ def render(args: argparse.Namespace) -> None:
     for preset in args.preset:
         # Voxels from the camera (the add-on's default): add at preview (seconds), then bake the
         # final grids once at the camera's field-aligned voxels (physics.camera). The aurora keeps
-        # its Preview quality setting, which --frames' sequence bakes follow.
+        # its Preview quality setting for the N-panel; --frames' sequence bakes ask for --quality.
         quality = "PREVIEW" if from_camera else args.quality.upper()
         added = bpy.ops.aurora.add(preset=preset, quality=quality, voxel_from_camera=not args.preset_voxels)
         if added != {"FINISHED"}:
@@ -559,9 +559,12 @@ def animate(bpy, obj, args, stage) -> None:
     motion = import_module(f"{EXTENSION_MODULE}.physics.motion")
     if motion.is_time_dependent(settings.to_params()):
         start, end = args.frames
-        if bpy.ops.aurora.bake_animation(frame_start=start, frame_end=end, workers=args.workers) != {"FINISHED"}:
+        # Every frame at the quality asked (final: the camera's voxels, as the single frame's bake).
+        quality = args.quality.upper()
+        baked = bpy.ops.aurora.bake_animation(frame_start=start, frame_end=end, workers=args.workers, quality=quality)
+        if baked != {"FINISHED"}:
             raise RuntimeError(f"baking the animation of '{obj.name}' failed (see the message above)")
-        stage(f"bake animation '{obj.name}' ({settings.sequence_status.rsplit(',', 1)[0]})")
+        stage(f"bake animation '{obj.name}' ({args.quality}, {settings.sequence_status.rsplit(',', 1)[0]})")
 
 
 def set_video_output(scene) -> None:

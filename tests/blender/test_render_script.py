@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import importlib
 import os
 import tempfile
 
@@ -219,7 +220,7 @@ def test_animated_range_bakes_a_sequence_then_renders_an_mp4(addon, extension_zi
     )
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     assert (tmp_path / "anim.mp4").stat().st_size > 0
-    assert "bake animation 'Aurora' (frames 1-2: 2 baked" in result.stdout
+    assert "bake animation 'Aurora' (preview, frames 1-2: 2 baked" in result.stdout
     sequence = sorted(p.name for p in (tmp_path / "aurora_cache" / "Aurora_sequence").iterdir())
     assert sequence == ["aurora_0001.vdb", "aurora_0002.vdb"]
     import bpy
@@ -230,6 +231,45 @@ def test_animated_range_bakes_a_sequence_then_renders_an_mp4(addon, extension_zi
     scene = bpy.context.scene
     assert scene.aurora.time_mode == "REAL_TIME" and scene.render.fps == 30
     assert scene.render.use_motion_blur and abs(scene.render.motion_blur_shutter - 0.6) < 1e-6  # 0.02 s x 30 fps
+
+
+def test_a_final_sequence_bakes_every_frame_at_the_cameras_voxels(addon, extension_zip, tmp_path):
+    """--frames at the default --quality final: each frame's grids at the camera-derived voxels of
+    the single-frame final bake, not at the Preview quality the aurora was added with."""
+    import re
+
+    user = tempfile.mkdtemp(prefix="aurora-render-user-")
+    result = run_python(
+        SCRIPT,
+        "--extension",
+        str(extension_zip),
+        "--output",
+        str(tmp_path / "final.png"),
+        "--preset",
+        "drifting_arc",
+        "--frames",
+        "1-2",
+        "--resolution",
+        "64x36",
+        "--samples",
+        "1",
+        "--workers",
+        "1",
+        env={"BLENDER_USER_RESOURCES": user},
+    )
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    assert "bake animation 'Aurora' (final, frames 1-2: 2 baked" in result.stdout
+    camera_voxel = float(re.search(r"bake 'drifting_arc' \(final, (\d+) m voxels", result.stdout).group(1))
+    vdb = importlib.import_module(f"{addon.__name__}.physics.vdb")
+
+    def voxel_sizes(path):
+        return {round(float(meta["voxel_size_m"])) for meta in vdb.inspect_file(path).values()}
+
+    cache = tmp_path / "aurora_cache"
+    single = [voxel_sizes(p) for p in cache.glob("aurora_*.vdb")]  # the preview the aurora was added at, the final
+    assert {camera_voxel} in single and any(sizes != {camera_voxel} for sizes in single)
+    for frame in (1, 2):
+        assert voxel_sizes(cache / "Aurora_sequence" / f"aurora_000{frame}.vdb") == {camera_voxel}
 
 
 def test_aurora_layer_frames_render_the_cycles_scene_pass_once(extension_zip, tmp_path):
