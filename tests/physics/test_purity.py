@@ -41,18 +41,32 @@ def test_physics_sources_mention_no_bpy_import():
 
 
 def _private_imports(path: Path) -> list[str]:
-    """`from <this package's module> import _name` statements in one file (dunders allowed)."""
+    """Uses of another module's private names in one file (dunders allowed): ``from <this package's
+    module> import _name``, and ``module._name`` where ``module`` was imported from this package
+    (``from . import layer`` … ``layer._read``)."""
     import ast
 
     found = []
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    modules = set()
+    for node in ast.walk(tree):
         if not isinstance(node, ast.ImportFrom):
             continue
         own = node.level > 0 or (node.module or "").split(".")[0] in ("physics", "aurora_addon", "operators")
         for alias in node.names if own else ():
             if alias.name.startswith("_") and not alias.name.startswith("__"):
                 found.append(f"{path.name}:{node.lineno} imports {alias.name}")
-    return found
+            modules.add(alias.asname or alias.name)
+    for node in ast.walk(tree):
+        if (
+            isinstance(node, ast.Attribute)
+            and isinstance(node.value, ast.Name)
+            and node.value.id in modules
+            and node.attr.startswith("_")
+            and not node.attr.startswith("__")
+        ):
+            found.append(f"{path.name}:{node.lineno} uses {node.value.id}.{node.attr}")
+    return sorted(found, key=lambda hit: int(hit.split(":")[1].split()[0]))
 
 
 def test_no_module_imports_another_modules_private_names():
@@ -69,7 +83,14 @@ def test_the_private_import_check_sees_one(tmp_path):
     probe = tmp_path / "probe.py"
     probe.write_text(
         "from .rgb import _x, __all__\nfrom physics.stars import _cmfs\nfrom numpy import _y\n"
-        "def f():\n    from ..scene_build import node_tree, _tag\n",
+        "def f():\n    from ..scene_build import node_tree, _tag\n"
+        "    from . import layer as lay, sky\n    import numpy as np\n"
+        "    return lay._read(sky.public, np._core, sky.__name__), layer._oiio\n",
         encoding="utf-8",
     )
-    assert _private_imports(probe) == ["probe.py:1 imports _x", "probe.py:2 imports _cmfs", "probe.py:5 imports _tag"]
+    assert _private_imports(probe) == [
+        "probe.py:1 imports _x",
+        "probe.py:2 imports _cmfs",
+        "probe.py:5 imports _tag",
+        "probe.py:8 uses lay._read",
+    ]
