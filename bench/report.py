@@ -304,6 +304,29 @@ def calibration_figure() -> str:
     )
 
 
+CONVERGENCE_BEGIN, CONVERGENCE_END = "<!-- figure:convergence -->", "<!-- /figure:convergence -->"
+
+
+def convergence_figure() -> str:
+    """The README's convergence figure: the default preset at the ``make render`` camera (960 px
+    wide, perspective) at the camera-derived voxels, as ``bench/converge.py`` last recorded it."""
+    entry = next(
+        e
+        for e in reversed(load("converge"))
+        if e["preset"] == "folded_curtain" and e["camera"] == "perspective" and e.get("width", 960) == 960
+    )
+    row = next(
+        v
+        for v in entry["voxel"]
+        if v["voxel_m"] == entry["camera_voxel_m"] and v.get("along_field", 1.0) == entry.get("camera_along_field", 1.0)
+    )
+    frame = row["frame"]
+    return (
+        f"{100 * row['voxel_error']:.2f} % voxel error and {100 * row['beam_noise']:.1f} % beam noise, "
+        f"baked in {frame['seconds']:.1f} s at a {frame['peak_rss_mb']:.0f} MB peak"
+    )
+
+
 def time_at_error(rows, error):
     """Seconds to reach ``error``: log-log interpolation between the measured points (None outside).
 
@@ -390,7 +413,8 @@ def upsert_section(text: str, begin: str, end: str, section: str, after: str | N
 def generated() -> dict[Path, str]:
     """Every generated file's expected text: README.md, docs/architecture.md, docs/performance.md."""
     readme = replace_section(README.read_text(encoding="utf-8"), readme_section())
-    out = {README: replace_section(readme, picture_caption(), PICTURE_BEGIN, PICTURE_END)}
+    readme = replace_section(readme, picture_caption(), PICTURE_BEGIN, PICTURE_END)
+    out = {README: replace_section(readme, convergence_figure(), CONVERGENCE_BEGIN, CONVERGENCE_END, newline=False)}
     out[ARCHITECTURE] = replace_section(
         ARCHITECTURE.read_text(encoding="utf-8"),
         calibration_figure(),

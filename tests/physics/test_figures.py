@@ -112,3 +112,17 @@ def test_a_changed_make_render_record_changes_the_caption(monkeypatch):
         and f"{changed['figures']['stars']:,} catalogue" in after
     )
     assert after != before
+
+
+def test_the_readme_convergence_figure_is_the_default_presets_latest_960_px_record(monkeypatch):
+    recorded = results.load("converge")
+    changed = copy.deepcopy(recorded)
+    entry = next(e for e in changed if e["preset"] == "folded_curtain" and e.get("width", 960) == 960)
+    row = next(v for v in entry["voxel"] if v["voxel_m"] == entry["camera_voxel_m"])
+    row["voxel_error"], row["frame"]["seconds"] = 0.0321, 7.25
+    # Other widths and presets do not stand for make render's picture.
+    changed.append({**copy.deepcopy(entry), "width": 1920, "voxel": [{**row, "voxel_error": 0.5}]})
+    real_load = results.load
+    monkeypatch.setattr(report, "load", lambda name: changed if name == "converge" else real_load(name))
+    figure = report.convergence_figure()
+    assert figure.startswith("3.21 % voxel error") and "baked in 7.2 s" in figure
