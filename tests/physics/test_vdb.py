@@ -956,3 +956,30 @@ def test_consuming_write_gives_the_same_grids_and_empties_them(tmp_path, monkeyp
         np.testing.assert_array_equal(a[name]["index_min"], b[name]["index_min"])
         np.testing.assert_array_equal(a[name]["array"], b[name]["array"])
         assert b[name]["metadata"]["grid_frame"] == a[name]["metadata"]["grid_frame"]
+
+
+@pytest.mark.parametrize("consume", [False, True])
+def test_the_file_holds_exactly_the_voxels_at_or_above_each_lines_cut(tmp_path, consume):
+    """Both writes keep every voxel whose float32 VER is >= its line's cut, finite, and no other: a
+    float64 grid's value just under a float32 cut rounds up to it and stays; values far below 1
+    photon cm^-3 s^-1 stay too (the copy's own tolerance is 0)."""
+    g = SparseGrids(100.0, deposit="nearest", dtype=np.float64)
+    volume = g.voxel_volume_cm3
+    cut = np.float32(3.0e-3)
+    just_under = float(cut) * (1.0 - 1e-12)  # below the cut in float64, the cut itself in float32
+    ver = np.array([[just_under, 1e-3, 0.5], [2e-3, 0.2, 0.0], [5e-4, 0.0, 7e-3], [0.0, 4e-3, 2.9e-3]])
+    ijk = np.array([[0, 0, 1000], [1, 0, 1000], [40, 3, 1200], [2, 9, 900]])
+    g.add(ijk * 100.0, ver * volume)
+    f32 = ver.astype(np.float32)
+    want = [int(np.count_nonzero(f32[:, line] >= cut)) for line in range(3)]
+    assert want == [1, 2, 2]
+    r = vdb.read_grids(vdb.write_grids(tmp_path / "cut.vdb", g, META, tolerances=[cut] * 3, consume=consume))
+    for line, name in enumerate(GRID_NAMES):
+        info = r[name]
+        assert info["active_voxels"] == want[line]
+        values = info["array"][info["array"] != 0]
+        assert np.isfinite(info["array"]).all() and sorted(values.tolist()) == sorted(f32[f32[:, line] >= cut, line])
+    faint = SparseGrids(100.0, deposit="nearest")
+    faint.add(ijk * 100.0, np.full((4, 3), 1e-3 * volume))  # VER 1e-3: kept by a cut of 0
+    back = vdb.read_grids(vdb.write_grids(tmp_path / "faint.vdb", faint, META, consume=consume))
+    assert all(back[name]["active_voxels"] == 4 for name in GRID_NAMES)
