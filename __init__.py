@@ -22,7 +22,7 @@ def register():
     import bpy
     from bpy.props import PointerProperty
 
-    from .aurora_addon import cache, landscape_settings, preview, properties, scene_build, sky
+    from .aurora_addon import cache, environment, landscape_settings, preview, properties, scene_build, sky
 
     register_classes, unregister_classes = bpy.utils.register_classes_factory(_classes())
     register_classes()
@@ -35,14 +35,17 @@ def register():
     bpy.app.handlers.load_post.append(sky.migrate_site)
     bpy.app.handlers.load_post.append(scene_build.migrate_volume_step)
     bpy.app.handlers.save_post.append(cache.record_saved_file)
+    bpy.app.handlers.render_pre.append(environment.sync_before_render)
 
 
 def unregister():
     import bpy
 
-    from .aurora_addon import cache, preview, scene_build, sky
+    from .aurora_addon import cache, environment, preview, scene_build, sky
 
     preview.cancel_all()
+    if environment.sync_before_render in bpy.app.handlers.render_pre:
+        bpy.app.handlers.render_pre.remove(environment.sync_before_render)
     if cache.record_saved_file in bpy.app.handlers.save_post:
         bpy.app.handlers.save_post.remove(cache.record_saved_file)
     if sky.migrate_site in bpy.app.handlers.load_post:

@@ -612,6 +612,10 @@ def build_sky(scene) -> bpy.types.World:
     moon_info = _add_moon(scene, collection, when) if props.use_moon else None
     world = _world(scene, moon_info)
     scene.world = world
+    from . import environment
+
+    # The new world holds no environment image yet: the aurora's light on the scene in it.
+    environment.refresh_reporting(scene)
     return world
 
 

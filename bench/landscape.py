@@ -118,6 +118,9 @@ def uniform_sky(scene):
     luminance = 0.2126 * tint[0] + 0.7152 * tint[1] + 0.0722 * tint[2]
     background.inputs["Color"].default_value = (*(c / luminance for c in tint), 1.0)
     background.inputs["Strength"].default_value = scene_build.NIGHT_SKY_LUMINANCE * scene_build.exposure_gain(scene)
+    # As scene_build's fallback world: the exposure follows the Exposure Rig, and the aurora's
+    # environment light (aurora_addon.environment) can be added to it.
+    world[scene_build.SKY_LUMINANCE_KEY] = scene_build.NIGHT_SKY_LUMINANCE
     scene.world = world
 
 
@@ -231,7 +234,18 @@ def setup_of(scene) -> dict:
         },
         "stars": int(stars["aurora_star_count"]) if stars is not None else 0,
         "world": scene.world.name if scene.world else None,
+        "aurora_light": aurora_light_source(scene),
     }
+
+
+def aurora_light_source(scene) -> str:
+    """What lights the snow and trees with the aurora: its ``environment`` image (the add-on's
+    default since it has one: aurora_addon.environment) or its ``volume`` through diffuse rays."""
+    try:
+        environment = importlib.import_module(f"{MODULE}.aurora_addon.environment")
+    except ImportError:
+        return "volume"
+    return "environment" if environment.is_current(scene) else "volume"
 
 
 def treat(scene, product, treatment):
@@ -475,28 +489,37 @@ def denoiser_change(samples, raw_linear, raw_display, linear, display, stars=Tru
 
 
 def aurora_light_cost(size, folder, samples=16, treatment="raw"):
-    """Render time of the aurora-only scene with the aurora visible to diffuse rays (it lights the
-    snow) and with that switched off, at equal samples; and the snow's brightening. ``treatment``
-    (:func:`treat`): ``raw``, every pixel ``samples``; ``product``, make render's adaptive sampling
-    and denoiser with ``samples`` the most a pixel gets, where the cost is what the adaptive
-    sampler spends on the aurora-lit snow's noise."""
-    scene, product, _ = scene_for("aurora only", size, folder)
+    """Render time of the aurora-only scene with the aurora lighting the snow (the add-on's way: its
+    environment image, where the add-on has one), with the aurora volume lighting it through diffuse
+    rays instead (the image switched off), and with no aurora light at all (the image off and the
+    volume hidden from every ray but camera rays), at equal samples; and the snow's brightening
+    each way. ``treatment`` (:func:`treat`): ``raw``, every pixel ``samples``; ``product``, make
+    render's adaptive sampling and denoiser with ``samples`` the most a pixel gets, where the cost
+    is what the adaptive sampler spends on the aurora-lit snow's noise."""
+    scene, product, setup = scene_for("aurora only", size, folder)
     treat(scene, product, treatment)
     aurora = next(o for o in scene.objects if o.type == "VOLUME")
     lit, lit_seconds = render_speed.render(scene, samples, 3, folder / "lit.exr")
-    aurora.visible_diffuse = False
+    out = {"samples": samples, "treatment": treatment, "source": setup["aurora_light"]}
+    if setup["aurora_light"] == "environment":
+        environment = importlib.import_module(f"{MODULE}.aurora_addon.environment")
+        environment.detach(scene.world)
+        environment.sync(scene)  # the volume visible to every ray again: it lights the snow itself
+        volume_lit, out["seconds_volume_lit"] = render_speed.render(scene, samples, 3, folder / "volume_lit.exr")
+    for name in ("visible_diffuse", "visible_glossy", "visible_shadow"):
+        setattr(aurora, name, False)
     dark, dark_seconds = render_speed.render(scene, samples, 3, folder / "unlit.exr")
     lum = np.array([0.2126, 0.7152, 0.0722])
     bottom = max(1, size[1] // 10)  # the bottom tenth of the frame is snow only (EXR rows run bottom-up)
-    snow_lit = float((lit[:bottom] @ lum).mean())
     snow_dark = float((dark[:bottom] @ lum).mean())
-    return {
-        "samples": samples,
-        "seconds_lit": lit_seconds,
-        "seconds_unlit": dark_seconds,
-        "snow_brightening": snow_lit / snow_dark,
-        "treatment": treatment,
-    }
+    out.update(
+        seconds_lit=lit_seconds,
+        seconds_unlit=dark_seconds,
+        snow_brightening=float((lit[:bottom] @ lum).mean()) / snow_dark,
+    )
+    if "seconds_volume_lit" in out:
+        out["snow_brightening_volume_lit"] = float((volume_lit[:bottom] @ lum).mean()) / snow_dark
+    return out
 
 
 def forest_cost(trees, folder):
@@ -955,18 +978,29 @@ def section(result) -> str:
     ]
     light = result.get("aurora_light")
     if light:
-        lines += [
-            "",
-            "The aurora's light on the snow (aurora visible to diffuse rays, the add-on's setting) at "
-            + (
-                f"make render's settings (adaptive sampling, at most {light['samples']} samples a pixel, denoiser)"
-                if light.get("treatment") == "product"
-                else f"{light['samples']} samples"
+        settings = (
+            f"make render's settings (adaptive sampling, at most {light['samples']} samples a pixel, denoiser)"
+            if light.get("treatment") == "product"
+            else f"{light['samples']} samples"
+        )
+        if light.get("source") == "environment":
+            text = (
+                f"The aurora's light on the snow (aurora-only scene, {settings}), from its environment image (the "
+                f"add-on's way): {light['seconds_lit']:.2f} s; from the volume through diffuse rays instead "
+                f"{light['seconds_volume_lit']:.2f} s; without aurora light {light['seconds_unlit']:.2f} s "
+                f"({light['seconds_lit'] / light['seconds_unlit']:.2f}× and "
+                f"{light['seconds_volume_lit'] / light['seconds_unlit']:.2f}×). It brightens the snow "
+                f"{light['snow_brightening']:.3f}× lit by the image, {light['snow_brightening_volume_lit']:.3f}× "
+                "by the volume."
             )
-            + f": {light['seconds_lit']:.2f} s against {light['seconds_unlit']:.2f} s with "
-            f"the volume hidden from diffuse rays ({light['seconds_lit'] / light['seconds_unlit']:.2f}×); it "
-            f"brightens the snow {light['snow_brightening']:.2f}×.",
-        ]
+        else:
+            text = (
+                f"The aurora's light on the snow (aurora visible to diffuse rays, the add-on's setting) at {settings}: "
+                f"{light['seconds_lit']:.2f} s against {light['seconds_unlit']:.2f} s with "
+                f"the volume hidden from diffuse rays ({light['seconds_lit'] / light['seconds_unlit']:.2f}×); it "
+                f"brightens the snow {light['snow_brightening']:.2f}×."
+            )
+        lines += ["", text]
     lines += [
         "",
         "Forest memory and build time (Geometry-Nodes instances, never realized; render 240×135, 1 sample):",
@@ -1121,7 +1155,7 @@ def equal_error(sweeps):
 KINDS = ("aurora only", "forest", "default")
 """The scenes, in the order the bench renders and the docs list them (``default`` only with a sky module)."""
 
-SHARED_SETUP = ("blender", "bake", "volume", "cycles", "view")
+SHARED_SETUP = ("blender", "bake", "volume", "cycles", "view", "aurora_light")
 """The parts of a scene's setup (:func:`setup_of`) every scene of one result must share."""
 
 

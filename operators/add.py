@@ -19,7 +19,7 @@ import bpy
 from bpy.props import BoolProperty, EnumProperty
 from mathutils import Vector
 
-from ..aurora_addon import baking, presets, preview, scene_build
+from ..aurora_addon import baking, environment, presets, preview, scene_build
 from .common import object_mode_poll
 
 _preset_items_cache: list[tuple[str, str, str]] = []
@@ -111,6 +111,9 @@ class AURORA_OT_add(bpy.types.Operator):
             self.report({"INFO"}, f"Added aurora '{self.preset}' ({settings.bake_status}); baking Final…")
             bpy.ops.aurora.bake("INVOKE_DEFAULT", quality="FINAL")
             return {"FINISHED"}
+        light_warning = environment.refresh_reporting(context.scene)
+        if light_warning:
+            self.report({"WARNING"}, light_warning)
         self.report({"INFO"}, f"Added aurora '{self.preset}': {settings.bake_status}")
         return {"FINISHED"}
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import bpy
 from bpy.props import EnumProperty
 
-from ..aurora_addon import baking
+from ..aurora_addon import baking, environment
 from ..aurora_addon.baking import active_aurora
 from .common import ModalProgress, active_aurora_poll
 
@@ -136,6 +136,10 @@ class _BakeQueue(ModalProgress):
         return {"RUNNING_MODAL"}
 
     def _finish(self, context):
+        if self._done:  # the aurora's light on the scene follows the new bake
+            light_warning = environment.refresh_reporting(context.scene)
+            if light_warning:
+                self._warnings.append(light_warning)
         for message in self._warnings:
             self.report({"WARNING"}, message)
         for message in self._failed:

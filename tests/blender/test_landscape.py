@@ -224,6 +224,78 @@ def test_the_aurora_lights_the_snow_green(curtain, tmp_path):
     assert lit[1] / (lit[0] + lit[2]) > 1.05 * dark[1] / (dark[0] + dark[2]), "greener"
 
 
+def environment_module(addon):
+    return importlib.import_module(f"{addon.__name__}.aurora_addon.environment")
+
+
+def test_the_environment_light_matches_the_volume_light_on_the_snow(addon, curtain, tmp_path):
+    """Add bakes the environment image and lights the scene with it, the aurora volume seen by
+    camera rays only. The snow's brightening by the aurora, lit that way, is the volume's own light
+    (the image switched off, the volume visible to every ray) within 3 %: same photometry, same
+    extinction, nothing counted twice (a volume still visible to diffuse rays doubles it). And the
+    camera sees the curtain once: the sky above the treeline renders as without the image."""
+    scene, aurora = curtain("TUNDRA")
+    env = environment_module(addon)
+    assert env.is_current(scene), "Add made and attached the environment image"
+    assert aurora.visible_camera and not (aurora.visible_diffuse or aurora.visible_glossy or aurora.visible_shadow)
+    scene.camera.rotation_euler[0] = math.radians(90.0 - 25.0)  # look down at the snow
+    size, samples = (32, 18), 128
+    env_lit = render(scene, tmp_path / "env.exr", size=size, samples=samples).reshape(-1, 3).mean(axis=0)
+    scene.camera.rotation_euler[0] = math.radians(90.0 + 10.0)  # the curtain over the horizon
+    sky_env = render(scene, tmp_path / "sky_env.exr", size=(48, 27), samples=16)
+    env.detach(scene.world)
+    env.sync(scene)
+    assert aurora.visible_diffuse and aurora.visible_glossy, "without the image the volume lights the scene"
+    sky_volume = render(scene, tmp_path / "sky_volume.exr", size=(48, 27), samples=16)
+    scene.camera.rotation_euler[0] = math.radians(90.0 - 25.0)
+    volume_lit = render(scene, tmp_path / "volume.exr", size=size, samples=samples).reshape(-1, 3).mean(axis=0)
+    aurora.hide_render = True
+    dark = render(scene, tmp_path / "dark.exr", size=size, samples=samples).reshape(-1, 3).mean(axis=0)
+    by_env, by_volume = (env_lit - dark) @ LUMINANCE, (volume_lit - dark) @ LUMINANCE
+    print(f"aurora light on the snow: environment {by_env:.5g}, volume {by_volume:.5g}, sky {dark @ LUMINANCE:.5g}")
+    assert by_volume > 0.05 * (dark @ LUMINANCE), "the aurora visibly lights the snow"
+    assert abs(by_env / by_volume - 1.0) < 0.03
+    top = slice(0, 10)  # the sky, with the curtain in it
+    ratio = (sky_env[top] @ LUMINANCE).mean() / (sky_volume[top] @ LUMINANCE).mean()
+    print(f"sky seen by the camera with / without the image: {ratio:.4f}")
+    assert abs(ratio - 1.0) < 0.02
+
+
+def test_the_environment_light_switches_off_when_it_no_longer_matches(addon, curtain, tmp_path):
+    """Moved, keyframed or hidden, the aurora is lit by its own volume at the next render (the image
+    stands for one bake at one place); a refresh brings the image back. A file that is not ours at
+    the image's name is kept."""
+    scene, aurora = curtain("TUNDRA")
+    env = environment_module(addon)
+
+    def switch():  # looked up afresh: a refresh rebuilds the world's nodes
+        return scene.world.node_tree.nodes[env.SWITCH_NODE].outputs[0].default_value
+
+    assert env.is_current(scene) and switch() == 1.0
+    aurora.location.x += 5000.0
+    bpy.context.view_layer.update()
+    env.sync_before_render(scene)
+    assert switch() == 0.0 and aurora.visible_diffuse and aurora.visible_shadow
+    path = env.refresh(scene)
+    assert path is not None and path.is_file() and switch() == 1.0 and not aurora.visible_diffuse
+    aurora.keyframe_insert("location", frame=1)
+    assert env.light_key(scene) is None, "a keyframed aurora: no image stands for every frame"
+    env.sync_before_render(scene)
+    assert switch() == 0.0 and aurora.visible_diffuse
+    aurora.animation_data_clear()
+    aurora.location.x += 1000.0
+    bpy.context.view_layer.update()
+    key = env.light_key(scene)
+    foreign, _ = env.image_path(scene, key, env.image_size(scene))
+    foreign.write_bytes(b"the user's own file")
+    path = env.refresh(scene)
+    assert path != foreign and foreign.read_bytes() == b"the user's own file"
+    assert env.is_current(scene)
+    aurora.hide_render = True
+    env.sync_before_render(scene)
+    assert switch() == 0.0, "a hidden aurora sheds no light"
+
+
 def test_lake_mirrors_the_aurora_below_the_horizon(curtain, tmp_path):
     scene, aurora = curtain("LAKE")
     scene.camera.rotation_euler[0] = math.radians(90.0 + 5.0)  # horizon mid-frame: sky and mirror

@@ -1,0 +1,440 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The aurora's light on the scene as an environment image in the world (:mod:`physics.envmap`).
+
+Cycles cannot sample a volume's emission as a light, so snow and trees lit by the aurora volume
+are noisy long after the rest of the frame has converged. :func:`refresh` forward-maps the baked
+grids (the aurora layer's renderer, :mod:`physics.forward`, with the material's photometry and
+extinction) into an upward 180° equisolid fisheye seen from the scene camera, writes it to the
+bake cache (``//aurora_cache/environment/``) and adds it to the night sky's world for every ray
+but camera rays, where Cycles samples it by importance. The aurora volumes then stay visible to
+camera rays only, so nothing is counted twice: camera rays see the volume (sharp, with its
+parallax) and the sky; diffuse, glossy and shadow rays see the sky and the image. Glossy rays
+take the image as well (the lake's mirror image): a mirror with the volume while light samples
+see the image would count a rough surface's aurora twice, and at infinity the image misplaces a
+curtain 100 km away by under 0.02 rad as seen from a point of a lake a few km wide. The image is
+as fine at the horizon as the camera's pixel (:func:`physics.envmap.size_for`).
+
+The image holds scene-linear radiance before the exposure gain, divided in the world by the sky's
+zenith luminance (the Background's strength is that luminance times the gain,
+:func:`.scene_build.update_exposure`), so the exposure can change without a refresh.
+
+The image stands for one state of the scene, named by :func:`light_key` (the bake files, the
+volumes' transforms, the observer, extinction, working space; not its size, which follows the
+render's pixel only for the mirror image's sharpness). :func:`sync` switches the
+image on only while the key still matches (before every render: :func:`sync_before_render`);
+otherwise the world ignores it and the volumes light the scene themselves, as before (correct,
+just noisier). So an aurora that moves (keyframed drift, a VDB sequence) is lit by its volume on
+every frame, a hidden aurora sheds no light, and a re-bake without a refresh is never shown with
+the old light. Refreshed by Bake/Add, Add Star Sky and ``scripts/render.py``.
+
+Files: the image's name carries its key; a file of that name which is not ours (no matching key in
+its header) is never overwritten (the next free name is used), and a new image is written to a
+temporary file, read back and compared before it is renamed into place.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+import bpy
+import numpy as np
+
+from ..physics import constants, envmap, forward, rgb
+
+NODE_PREFIX = "Aurora Environment"
+"""Name prefix of every world node this module adds (and removes again)."""
+
+SWITCH_NODE = f"{NODE_PREFIX} On"
+"""Value node: 1 while the image matches the scene (:func:`sync`), else 0."""
+
+KEY_PROPERTY = "aurora_environment_key"
+"""World custom property: the :func:`light_key` of the image attached to it."""
+
+IMAGE_TAG = "aurora_environment"
+"""Custom property on the image datablocks this module loads (value: the file's name)."""
+
+HEADER_KEY = "aurora:environment_key"
+"""EXR header attribute of an environment image: its key (what makes a file ours)."""
+
+VISIBILITY_KEY = "aurora_environment_visibility_was"
+"""Object custom property: the aurora's ray visibility before :func:`sync` hid it from non-camera rays."""
+
+FOLDER = "environment"
+"""Sub-folder of the bake cache holding the environment images."""
+
+VERSION = 1
+"""Part of every key: a change of how the image is made invalidates the old images."""
+
+_RAYS = ("visible_diffuse", "visible_glossy", "visible_transmission", "visible_volume_scatter", "visible_shadow")
+
+
+def _animated(obj) -> bool:
+    while obj is not None:
+        data = obj.animation_data
+        if data is not None and (data.action is not None or len(data.drivers) > 0):
+            return True
+        obj = obj.parent
+    return False
+
+
+def observer_m(scene) -> np.ndarray:
+    """Where the image is seen from: the scene camera (metres), else the world origin."""
+    camera = scene.camera
+    return np.array(camera.matrix_world.translation, dtype=np.float64) if camera is not None else np.zeros(3)
+
+
+def image_size(scene) -> int:
+    from . import sky
+
+    return envmap.size_for(sky._pixel_angle_rad(scene))
+
+
+def light_key(scene) -> str | None:
+    """Hash of everything the image depends on, or None where no image can stand for the aurora's
+    light: no aurora renders, one has no bake file, or one moves over time (keyframes, drivers or
+    a VDB sequence: its volume lights the scene per frame)."""
+    from . import layer, sky
+
+    volumes = layer.aurora_volumes(scene)
+    if not volumes:
+        return None
+    parts: list = [VERSION, bpy.app.version[:2]]
+    for obj in sorted(volumes, key=lambda o: o.name):
+        if obj.data.is_sequence or _animated(obj):
+            return None
+        path = layer.volume_file(obj)
+        if not path.is_file():
+            return None
+        stat = path.stat()
+        matrix = np.array(obj.matrix_world, dtype=np.float64).round(6).tolist()
+        parts.append([str(path.resolve()), stat.st_size, stat.st_mtime_ns, matrix])
+    parts += [
+        observer_m(scene).round(0).tolist(),
+        [round(float(k), 9) for k in sky.line_k(scene)],
+        _working_space(),
+    ]
+    return hashlib.sha256(json.dumps(parts).encode()).hexdigest()[:20]
+
+
+def _working_space() -> str:
+    from .scene_build import working_space
+
+    return working_space()
+
+
+def render_pixels(scene, size: int, workers: int = 1) -> np.ndarray:
+    """The aurora's radiance before the exposure gain per image pixel, scene-linear RGB (size, size, 3),
+    row 0 at the top (north), as :func:`physics.envmap.zenith_camera` sees it."""
+    from . import layer
+
+    camera = envmap.zenith_camera(size, observer_m(scene))
+    colours = np.array([rgb.line_rgb(line / 10.0, _working_space()) for line in constants.LINES])
+    weights = forward.line_weights(colours, constants.LINES, 1.0)
+    transmittance = layer.transmittance_table(scene)
+    out = np.zeros((size, size, 3))
+    for obj in layer.aurora_volumes(scene):
+        grids = layer._read(layer.volume_file(obj))
+        matrix = np.array(obj.matrix_world, dtype=np.float64)
+        if layer.CYCLES_HALF_VOXEL_OFFSET:  # where 4.5's Cycles draws the grids (see layer)
+            matrix = matrix @ layer._translation(layer._half_voxel(grids))
+        rayleigh = forward.render_rayleigh(
+            grids, camera, world_from_grid=matrix, transmittance=transmittance, workers=workers
+        )
+        out += forward.layer_rgb(rayleigh, weights)
+    return out
+
+
+def _read_exr(path: Path):
+    """(pixels (h, w, 3) float32, header key) of an EXR, or (None, None) when it cannot be read."""
+    from . import layer
+
+    oiio = layer._oiio()
+    image = oiio.ImageInput.open(str(path))
+    if image is None:
+        return None, None
+    try:
+        spec = image.spec()
+        key = spec.get_string_attribute(HEADER_KEY, "")
+        pixels = image.read_image(0, 0, 0, 3, "float")
+    finally:
+        image.close()
+    if pixels is None:
+        return None, key or None
+    return np.asarray(pixels, dtype=np.float32).reshape(spec.height, spec.width, 3), key or None
+
+
+def _write_verified(pixels: np.ndarray, path: Path, key: str) -> None:
+    """Write ``pixels`` as a float RGB EXR tagged with ``key``: a temporary file beside ``path``,
+    read back and compared, then renamed over ``path`` (which is absent or ours)."""
+    from . import layer
+
+    oiio = layer._oiio()
+    data = np.ascontiguousarray(pixels, dtype=np.float32)
+    height, width, _ = data.shape
+    temporary = path.with_name(f".tmp-{os.getpid()}-{path.name}")
+    try:
+        spec = oiio.ImageSpec(width, height, 3, "float")
+        spec.attribute("compression", "zip")
+        spec.attribute(HEADER_KEY, key)
+        out = oiio.ImageOutput.create(str(temporary))
+        if out is None or not out.open(str(temporary), spec):
+            raise OSError(f"cannot write {temporary}: {oiio.geterror()}")
+        ok = out.write_image(data)
+        out.close()
+        if not ok:
+            raise OSError(f"cannot write {temporary}: {oiio.geterror()}")
+        back, back_key = _read_exr(temporary)
+        if back is None or back_key != key or not np.array_equal(back, data):
+            raise OSError(f"the environment image written to {temporary} does not read back as written")
+        os.replace(temporary, path)
+    finally:
+        if temporary.exists():
+            temporary.unlink()
+
+
+def image_path(scene, key: str, size: int) -> tuple[Path, bool]:
+    """Where the image of ``key`` at ``size`` pixels goes in the bake cache, and whether a file of
+    ours is already there.
+
+    A file at the name that is not ours (its header has no such key) is kept: the next free name
+    ``…-2.exr``, ``…-3.exr`` is taken instead."""
+    from . import cache
+
+    folder = cache.cache_dir() / FOLDER
+    folder.mkdir(parents=True, exist_ok=True)
+    stem = f"{Path(bpy.data.filepath).stem if bpy.data.filepath else 'untitled'}_aurora_light_{key}_{size}"
+    for index in range(1, 100):
+        path = folder / (f"{stem}.exr" if index == 1 else f"{stem}-{index}.exr")
+        if not path.exists():
+            return path, False
+        if _read_exr(path)[1] == key:
+            return path, True
+    raise OSError(f"no free name for the environment image in {folder}")
+
+
+# -- the world -----------------------------------------------------------------------------------
+
+
+def _background(world):
+    """The Background node feeding the world's active output, or None."""
+    tree = world.node_tree if world is not None else None
+    if tree is None:
+        return None
+    outputs = [n for n in tree.nodes if n.bl_idname == "ShaderNodeOutputWorld"]
+    output = next((n for n in outputs if n.is_active_output), outputs[0] if outputs else None)
+    if output is None or not output.inputs["Surface"].links:
+        return None
+    node = output.inputs["Surface"].links[0].from_node
+    return node if node.bl_idname == "ShaderNodeBackground" else None
+
+
+def detach(world) -> None:
+    """Remove the environment image's nodes from ``world``, restoring the Background's colour."""
+    if world is None or world.node_tree is None:
+        return
+    tree = world.node_tree
+    background = _background(world)
+    add = tree.nodes.get(f"{NODE_PREFIX} Add")
+    if add is not None and background is not None:
+        source = add.inputs[0].links[0].from_socket if add.inputs[0].links else None
+        if source is not None:
+            tree.links.new(source, background.inputs["Color"])
+        else:
+            for link in list(background.inputs["Color"].links):
+                tree.links.remove(link)
+    for node in [n for n in tree.nodes if n.name.startswith(NODE_PREFIX)]:
+        tree.nodes.remove(node)
+    if KEY_PROPERTY in world:
+        del world[KEY_PROPERTY]
+
+
+def attach(world, image, key: str) -> bool:
+    """Add ``image`` to the night sky ``world`` for every ray but camera rays; False (nothing
+    changed) when the world is not one the add-on built (its Background strength must be the
+    zenith luminance times the exposure gain: :data:`.scene_build.SKY_LUMINANCE_KEY`)."""
+    from . import nodes
+    from .scene_build import SKY_LUMINANCE_KEY
+
+    background = _background(world)
+    if background is None or not world.get(SKY_LUMINANCE_KEY):
+        return False
+    detach(world)
+    tree = world.node_tree
+    before = set(tree.nodes.keys())
+    expr = nodes.Expr(tree, x=-1400, y=-700)
+    coords = tree.nodes.new("ShaderNodeTexCoord")
+    coords.location = (-1700, -700)
+    split = tree.nodes.new("ShaderNodeSeparateXYZ")
+    split.location = (-1550, -700)
+    tree.links.new(coords.outputs["Generated"], split.inputs[0])  # the world ray's direction
+    x, y, z = split.outputs[0], split.outputs[1], split.outputs[2]
+    root = expr.math("SQRT", expr.math("MAXIMUM", expr.add(z, 1.0), 1e-6))
+    uv = tree.nodes.new("ShaderNodeCombineXYZ")
+    uv.location = (-900, -700)
+    # physics.envmap.direction_uv: u = ½ − ½ x / √(1 + z), v = ½ + ½ y / √(1 + z).
+    tree.links.new(expr.sub(0.5, expr.mul(0.5, expr.div(x, root))), uv.inputs[0])
+    tree.links.new(expr.add(0.5, expr.mul(0.5, expr.div(y, root))), uv.inputs[1])
+    texture = tree.nodes.new("ShaderNodeTexImage")
+    texture.location = (-700, -700)
+    texture.image = image
+    texture.interpolation = "Linear"
+    texture.extension = "CLIP"
+    tree.links.new(uv.outputs[0], texture.inputs["Vector"])
+    path = tree.nodes.new("ShaderNodeLightPath")
+    path.location = (-900, -1000)
+    switch = expr.value(0.0, SWITCH_NODE)
+    # Every ray but camera rays, above the horizon, while the image matches the scene; the
+    # Background's strength is zenith × gain, so the image's radiance is divided by the zenith's.
+    weight = expr.mul(
+        expr.mul(expr.sub(1.0, path.outputs["Is Camera Ray"]), expr.math("GREATER_THAN", z, 0.0)),
+        expr.mul(switch, 1.0 / float(world[SKY_LUMINANCE_KEY])),
+    )
+    add = tree.nodes.new("ShaderNodeVectorMath")
+    add.operation = "ADD"
+    add.location = (200, -300)
+    colour = background.inputs["Color"]
+    if colour.links:
+        tree.links.new(colour.links[0].from_socket, add.inputs[0])
+    else:
+        add.inputs[0].default_value = tuple(colour.default_value)[:3]
+    tree.links.new(expr.scale(texture.outputs["Color"], weight), add.inputs[1])
+    tree.links.new(add.outputs[0], colour)
+    for name in set(tree.nodes.keys()) - before:
+        node = tree.nodes[name]
+        if name != SWITCH_NODE:
+            node.name = f"{NODE_PREFIX} Add" if node == add else f"{NODE_PREFIX} {name}"
+    world[KEY_PROPERTY] = key
+    # The image is the world's brightest, most uneven part: Cycles samples the world by importance
+    # from a map of it (its equirectangular map: 0.35° per pixel at 1024).
+    world.cycles.sampling_method = "MANUAL"
+    world.cycles.sample_map_resolution = MAP_RESOLUTION
+    return True
+
+
+MAP_RESOLUTION = 1024
+"""Width of Cycles' importance map of the world (equirectangular, 1024 × 512: 0.35° per pixel),
+which it evaluates the world's nodes at once per render; the aurora's narrowest bright features
+are wider than that from the ground, and MIS keeps the estimate unbiased whatever the map."""
+
+
+def _set_switch(world, on: bool) -> None:
+    node = world.node_tree.nodes.get(SWITCH_NODE) if world is not None and world.node_tree else None
+    if node is not None:
+        node.outputs[0].default_value = 1.0 if on else 0.0
+
+
+def _set_volume_rays(scene, hidden: bool) -> None:
+    """Hide every aurora from non-camera rays (keeping what it had), or give it back what it had."""
+    from . import baking
+
+    for obj in baking.aurora_objects(scene):
+        if hidden:
+            if VISIBILITY_KEY not in obj:
+                obj[VISIBILITY_KEY] = {name: bool(getattr(obj, name)) for name in _RAYS}
+            for name in _RAYS:
+                if getattr(obj, name):
+                    setattr(obj, name, False)
+        elif VISIBILITY_KEY in obj:
+            saved = obj[VISIBILITY_KEY]
+            for name in _RAYS:
+                setattr(obj, name, bool(saved.get(name, True)))
+            del obj[VISIBILITY_KEY]
+
+
+def is_current(scene) -> bool:
+    """Whether the world's environment image stands for the scene's aurora as it is now."""
+    world = scene.world
+    if world is None or world.get(KEY_PROPERTY) is None or world.node_tree is None:
+        return False
+    if world.node_tree.nodes.get(SWITCH_NODE) is None:
+        return False
+    key = light_key(scene)
+    return key is not None and key == world[KEY_PROPERTY]
+
+
+def sync(scene) -> bool:
+    """Light the scene with the environment image where it matches the scene, else with the volumes
+    (:func:`is_current`). Returns whether the image is on."""
+    on = is_current(scene)
+    _set_switch(scene.world, on)
+    _set_volume_rays(scene, on)
+    return on
+
+
+def refresh(scene, workers: int | None = None) -> Path | None:
+    """Make (or reuse) the environment image for the scene's aurora as it is now, put it in the
+    world and light the scene with it; returns its file. None where no image can stand for the
+    aurora's light (:func:`light_key`) or the world is not the add-on's night sky: the volumes
+    light the scene themselves."""
+    from . import layer
+
+    key = light_key(scene)
+    world = scene.world
+    if key is None or world is None or _background(world) is None:
+        sync(scene)
+        return None
+    size = image_size(scene)
+    path, ours = image_path(scene, key, size)
+    if not ours:
+        pixels = render_pixels(scene, size, layer.default_workers() if workers is None else workers)
+        _write_verified(pixels, path, key)
+    image = next((i for i in bpy.data.images if i.get(IMAGE_TAG) == path.name), None)
+    if image is None:
+        image = bpy.data.images.load(str(path))
+        image[IMAGE_TAG] = path.name  # (a reload after a change of the file keeps the datablock)
+    else:
+        image.reload()
+    try:
+        image.colorspace_settings.name = _working_space()
+    except TypeError:  # a working space without a colour space of that name: keep the EXR's linear
+        pass
+    if not attach(world, image, key):
+        sync(scene)
+        return None
+    for old in [i for i in bpy.data.images if i.get(IMAGE_TAG) and i.users == 0]:
+        bpy.data.images.remove(old)
+    sync(scene)
+    return path
+
+
+def layer_volumes(scene) -> list:
+    from . import layer
+
+    return layer.aurora_volumes(scene)
+
+
+_told: set[str] = set()
+
+
+@bpy.app.handlers.persistent
+def sync_before_render(scene, *_args) -> None:
+    """``render_pre``: the image lights the scene only while it matches it (:func:`sync`); says once
+    per session and cause when the volumes light it instead."""
+    if scene is None:
+        return
+    if scene.world is None or scene.world.get(KEY_PROPERTY) is None:
+        _set_volume_rays(scene, False)
+        return
+    if sync(scene) or not layer_volumes(scene):
+        return
+    if light_key(scene) is None:
+        message = "an aurora moves over time (keyframes, drivers or a VDB sequence) or has no bake file"
+    else:
+        message = "the environment image is out of date (an aurora moved or was re-baked; Bake refreshes it)"
+    if message not in _told:
+        _told.add(message)
+        print(f"aurora: {message}: the aurora volumes light the scene themselves", flush=True)
+
+
+def refresh_reporting(scene) -> str | None:
+    """:func:`refresh` for an operator: a warning to report when the image could not be made (the
+    volumes then light the scene themselves), else None."""
+    try:
+        refresh(scene)
+    except (OSError, ValueError, RuntimeError) as error:
+        sync(scene)
+        return f"the aurora's light on the scene comes from its volume (no environment image: {error})"
+    return None
