@@ -108,9 +108,10 @@ def light_key(scene) -> str | None:
         path = layer.volume_file(obj)
         if not path.is_file():
             return None
-        stat = path.stat()
+        # A bake's name is the hash of its parameters and the physics (deterministic grids): name
+        # and size stand for its content, and still do when the project folder moves.
         matrix = np.array(obj.matrix_world, dtype=np.float64).round(6).tolist()
-        parts.append([str(path.resolve()), stat.st_size, stat.st_mtime_ns, matrix])
+        parts.append([path.name, path.stat().st_size, matrix])
     parts += [
         observer_m(scene).round(0).tolist(),
         [round(float(k), 9) for k in sky.line_k(scene)],
@@ -384,9 +385,10 @@ def refresh(scene, workers: int | None = None) -> Path | None:
     image = next((i for i in bpy.data.images if i.get(IMAGE_TAG) == path.name), None)
     if image is None:
         image = bpy.data.images.load(str(path))
-        image[IMAGE_TAG] = path.name  # (a reload after a change of the file keeps the datablock)
-    else:
-        image.reload()
+        image[IMAGE_TAG] = path.name
+        from .scene_build import blend_relative
+
+        image.filepath = blend_relative(path)  # beside a saved .blend: moves with the project
     try:
         image.colorspace_settings.name = _working_space()
     except TypeError:  # a working space without a colour space of that name: keep the EXR's linear

@@ -316,9 +316,10 @@ def configure_cycles(scene, *, samples: int = RENDER_SAMPLES, resolution=(960, 5
     cycles.volume_bounces = 0
     # The aurora lights the scene through these limits: a bounce limit stops *further*
     # scattering, so a diffuse ray from the snow (or a mirror ray off the lake, with no glossy
-    # bounce allowed) still marches through the emission volume, which stays visible to diffuse
-    # and glossy rays (tests/blender/test_landscape.py measures both). Deeper paths add almost
-    # nothing at night: snow lit by snow lit by the aurora.
+    # bounce allowed) still finds the aurora: in the world's environment image of it
+    # (aurora_addon.environment, sampled by importance), or, where no image matches the aurora,
+    # in the emission volume itself (tests/blender/test_landscape.py measures both). Deeper paths
+    # add almost nothing at night: snow lit by snow lit by the aurora.
     cycles.max_bounces = 2
     cycles.diffuse_bounces = 1
     cycles.glossy_bounces = 0

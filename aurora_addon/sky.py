@@ -561,6 +561,8 @@ def _world(scene, moon_info) -> bpy.types.World:
     # shadow ray through the aurora volume from every hit. Blender's automatic 1024² map also
     # evaluates this node graph a million times per render: with it the default scene took 3x the
     # time, with a 128² map 1.16x, without 1.02x (bench/sky_cost.py; the moonlight has its own lamp).
+    # The aurora's environment image, where it is added (environment.attach), is the world's bright
+    # uneven part: importance sampling goes on with it, the aurora volume then hidden from shadow rays.
     world.cycles.sampling_method = "NONE"
     world[SKY_LUMINANCE_KEY] = zenith
     background.inputs["Strength"].default_value = zenith * exposure_gain(scene)
