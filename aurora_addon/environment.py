@@ -89,7 +89,7 @@ def observer_m(scene) -> np.ndarray:
 def image_size(scene) -> int:
     from . import sky
 
-    return envmap.size_for(sky._pixel_angle_rad(scene))
+    return envmap.size_for(sky.pixel_angle_rad(scene))
 
 
 def light_key(scene) -> str | None:
@@ -137,10 +137,7 @@ def render_pixels(scene, size: int, workers: int = 1) -> np.ndarray:
     transmittance = layer.transmittance_table(scene)
     out = np.zeros((size, size, 3))
     for obj in layer.aurora_volumes(scene):
-        grids = layer._read(layer.volume_file(obj))
-        matrix = np.array(obj.matrix_world, dtype=np.float64)
-        if layer.CYCLES_HALF_VOXEL_OFFSET:  # where 4.5's Cycles draws the grids (see layer)
-            matrix = matrix @ layer._translation(layer._half_voxel(grids))
+        grids, matrix = layer.bake_as_drawn(layer.volume_file(obj), np.array(obj.matrix_world, dtype=np.float64))
         rayleigh = forward.render_rayleigh(
             grids, camera, world_from_grid=matrix, transmittance=transmittance, workers=workers
         )
@@ -148,11 +145,19 @@ def render_pixels(scene, size: int, workers: int = 1) -> np.ndarray:
     return out
 
 
+def _openimageio():
+    """Blender's bundled OpenImageIO (the bpy wheel exposes it on request): EXR headers and exact floats."""
+    try:
+        import OpenImageIO
+    except ImportError:
+        bpy.utils.expose_bundled_modules()
+        import OpenImageIO
+    return OpenImageIO
+
+
 def _read_exr(path: Path):
     """(pixels (h, w, 3) float32, header key) of an EXR, or (None, None) when it cannot be read."""
-    from . import layer
-
-    oiio = layer._oiio()
+    oiio = _openimageio()
     image = oiio.ImageInput.open(str(path))
     if image is None:
         return None, None
@@ -170,9 +175,7 @@ def _read_exr(path: Path):
 def _write_verified(pixels: np.ndarray, path: Path, key: str) -> None:
     """Write ``pixels`` as a float RGB EXR tagged with ``key``: a temporary file beside ``path``,
     read back and compared, then renamed over ``path`` (which is absent or ours)."""
-    from . import layer
-
-    oiio = layer._oiio()
+    oiio = _openimageio()
     data = np.ascontiguousarray(pixels, dtype=np.float32)
     height, width, _ = data.shape
     temporary = path.with_name(f".tmp-{os.getpid()}-{path.name}")
@@ -436,7 +439,7 @@ def refresh_reporting(scene) -> str | None:
     volumes then light the scene themselves), else None."""
     try:
         refresh(scene)
-    except (OSError, ValueError, RuntimeError) as error:
+    except (OSError, ValueError, RuntimeError, ImportError) as error:
         sync(scene)
         return f"the aurora's light on the scene comes from its volume (no environment image: {error})"
     return None

@@ -351,6 +351,17 @@ def _translation(offset_m) -> np.ndarray:
     return matrix
 
 
+def bake_as_drawn(path, matrix) -> tuple:
+    """A bake file as the layer splats it and the world matrix that puts it where Cycles draws
+    it (Blender 4.5's half-voxel offset included): ``(grids, world_from_grid)`` for
+    :func:`physics.forward.render_rayleigh` (the environment light, :mod:`.environment`, uses it)."""
+    grids = _read(path)
+    matrix = np.asarray(matrix, dtype=np.float64)
+    if CYCLES_HALF_VOXEL_OFFSET:
+        matrix = matrix @ _translation(_half_voxel(grids))
+    return grids, matrix
+
+
 def default_workers() -> int:
     """Worker processes for the layer: every core but one for Blender's interface, every core in a
     background render (``blender -b``, bpy as a module: no interface to keep one for); 1 to 8."""

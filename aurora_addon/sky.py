@@ -220,7 +220,7 @@ def remove_sky(scene) -> None:
         bpy.data.worlds.remove(world)
 
 
-def _pixel_angle_rad(scene) -> float:
+def pixel_angle_rad(scene) -> float:
     """Angle of one pixel of the scene camera (largest over the frame), radians; 0.02° without one."""
     cam = scene.camera
     if cam is None or cam.type != "CAMERA":
@@ -371,7 +371,7 @@ def star_field(scene, when) -> dict[str, np.ndarray]:
 
 def _add_stars(scene, collection, when) -> bpy.types.Object:
     field = star_field(scene, when)
-    theta = max(scene.aurora_sky.star_size_px * _pixel_angle_rad(scene), 1e-6)
+    theta = max(scene.aurora_sky.star_size_px * pixel_angle_rad(scene), 1e-6)
     distance = sky_distance(scene)
     r = math.tan(theta)  # the hexagon's circumradius over the distance
     solid_angle = HEXAGON_AREA * r**2
@@ -407,7 +407,7 @@ def _add_stars(scene, collection, when) -> bpy.types.Object:
     obj = _tagged(bpy.data.objects.new("Aurora Stars", mesh), "stars")
     obj["aurora_star_count"] = int(field["enu"].shape[0])
     obj["aurora_star_radius_deg"] = math.degrees(theta)
-    obj["aurora_star_pixel_rad"] = _pixel_angle_rad(scene)
+    obj["aurora_star_pixel_rad"] = pixel_angle_rad(scene)
     _camera_rays_only(obj)
     collection.objects.link(obj)
     return obj
@@ -421,7 +421,7 @@ def stars_need_resize(scene) -> str:
     obj = next((o for o in scene.objects if o.get(SKY_TAG) == "stars"), None)
     if obj is None or "aurora_star_pixel_rad" not in obj:
         return ""
-    ratio = _pixel_angle_rad(scene) / obj["aurora_star_pixel_rad"]
+    ratio = pixel_angle_rad(scene) / obj["aurora_star_pixel_rad"]
     if 0.8 <= ratio <= 1.25:
         return ""
     return "Stars were sized for another resolution or lens: Add Star Sky again"
