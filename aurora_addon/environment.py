@@ -37,6 +37,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import time
 from pathlib import Path
 
 import bpy
@@ -383,8 +384,13 @@ def refresh(scene, workers: int | None = None) -> Path | None:
     size = image_size(scene)
     path, ours = image_path(scene, key, size)
     if not ours:
+        start = time.perf_counter()
         pixels = render_pixels(scene, size, layer.default_workers() if workers is None else workers)
         _write_verified(pixels, path, key)
+        print(
+            f"aurora: environment light {size}x{size} px in {time.perf_counter() - start:.1f} s: {path.name}",
+            flush=True,
+        )
     image = next((i for i in bpy.data.images if i.get(IMAGE_TAG) == path.name), None)
     if image is None:
         image = bpy.data.images.load(str(path))

@@ -263,9 +263,11 @@ is in the materials, so I is display-relative: at night every pixel is dark and 
 silhouettes against the sky stop at 32 samples while they carried most of the picture's grain
 (AgX lifts the dark levels); at 0.0025 they take more samples, the converged sky stops early, and
 the aurora and the snow take more (bench/landscape.py, the landscape section of
-docs/performance.md). The snow lit by the aurora rarely converges: its light comes from diffuse
-rays that happen to hit the emission volume, which Cycles cannot sample as a light, so it is noisy
-before denoising (which then removes most of it) and takes nearly the whole cap."""
+docs/performance.md). The snow lit by the aurora converges with the sky now that its light comes
+from the aurora's environment image, which Cycles samples by importance (:mod:`.environment`;
+lit by the volume itself, through diffuse rays that happen to cross it, the snow took nearly the
+whole cap); what still takes the cap is the treeline, whose distant trees are smaller than a pixel
+(each pixel's samples hit or miss them)."""
 
 ADAPTIVE_MIN_SAMPLES = 8
 """Samples every pixel takes before adaptive sampling may stop it. Cycles (4.5 and 5.3 alike:
@@ -292,7 +294,7 @@ keep their flux (a normalized filter moves light between pixels, not out of the 
 RENDER_SAMPLES = 128
 """The most samples a pixel gets (``make render``, the scene builder): a cap, not a count. With
 :data:`ADAPTIVE_THRESHOLD` the sky stops at 16 samples and the aurora well before the cap; the cap
-is what the treeline's silhouettes and the aurora-lit snow take."""
+is what the treeline's silhouettes take."""
 
 
 def configure_cycles(scene, *, samples: int = RENDER_SAMPLES, resolution=(960, 540)) -> None:
