@@ -220,7 +220,7 @@ def remove_sky(scene) -> None:
         bpy.data.worlds.remove(world)
 
 
-def _pixel_angle_rad(scene) -> float:
+def pixel_angle_rad(scene) -> float:
     """Angle of one pixel of the scene camera (largest over the frame), radians; 0.02° without one."""
     cam = scene.camera
     if cam is None or cam.type != "CAMERA":
@@ -371,7 +371,7 @@ def star_field(scene, when) -> dict[str, np.ndarray]:
 
 def _add_stars(scene, collection, when) -> bpy.types.Object:
     field = star_field(scene, when)
-    theta = max(scene.aurora_sky.star_size_px * _pixel_angle_rad(scene), 1e-6)
+    theta = max(scene.aurora_sky.star_size_px * pixel_angle_rad(scene), 1e-6)
     distance = sky_distance(scene)
     r = math.tan(theta)  # the hexagon's circumradius over the distance
     solid_angle = HEXAGON_AREA * r**2
@@ -407,7 +407,7 @@ def _add_stars(scene, collection, when) -> bpy.types.Object:
     obj = _tagged(bpy.data.objects.new("Aurora Stars", mesh), "stars")
     obj["aurora_star_count"] = int(field["enu"].shape[0])
     obj["aurora_star_radius_deg"] = math.degrees(theta)
-    obj["aurora_star_pixel_rad"] = _pixel_angle_rad(scene)
+    obj["aurora_star_pixel_rad"] = pixel_angle_rad(scene)
     _camera_rays_only(obj)
     collection.objects.link(obj)
     return obj
@@ -421,7 +421,7 @@ def stars_need_resize(scene) -> str:
     obj = next((o for o in scene.objects if o.get(SKY_TAG) == "stars"), None)
     if obj is None or "aurora_star_pixel_rad" not in obj:
         return ""
-    ratio = _pixel_angle_rad(scene) / obj["aurora_star_pixel_rad"]
+    ratio = pixel_angle_rad(scene) / obj["aurora_star_pixel_rad"]
     if 0.8 <= ratio <= 1.25:
         return ""
     return "Stars were sized for another resolution or lens: Add Star Sky again"
@@ -561,6 +561,8 @@ def _world(scene, moon_info) -> bpy.types.World:
     # shadow ray through the aurora volume from every hit. Blender's automatic 1024² map also
     # evaluates this node graph a million times per render: with it the default scene took 3x the
     # time, with a 128² map 1.16x, without 1.02x (bench/sky_cost.py; the moonlight has its own lamp).
+    # The aurora's environment image, where it is added (environment.attach), is the world's bright
+    # uneven part: importance sampling goes on with it, the aurora volume then hidden from shadow rays.
     world.cycles.sampling_method = "NONE"
     world[SKY_LUMINANCE_KEY] = zenith
     background.inputs["Strength"].default_value = zenith * exposure_gain(scene)
@@ -612,6 +614,10 @@ def build_sky(scene) -> bpy.types.World:
     moon_info = _add_moon(scene, collection, when) if props.use_moon else None
     world = _world(scene, moon_info)
     scene.world = world
+    from . import environment
+
+    # The new world holds no environment image yet: the aurora's light on the scene in it.
+    environment.refresh_reporting(scene)
     return world
 
 
