@@ -20,9 +20,10 @@ k(λ) = 1.0857 (τ_Rayleigh + τ_aerosol + τ_ozone):
     Chappuis-band cross-section read off the published 293 K curve (Serdyuchenko et al.
     2014) at a few wavelengths: approximate, ±20 % (unverified against the data file), which
     moves k by ≤ 0.01 mag.
-This gives k = 0.19 mag/airmass at 557.7 nm, 0.15 at 630.0 nm and 0.37 at 427.8 nm at sea
-level: within the 0.15–0.3 of observatories (Palomar 0.15 in V at 1,700 m; 0.2 for visual
-work) and bluer lines dimmed more, as a Rayleigh-dominated sky does.
+This gives k = 0.18 mag/airmass at 557.7 nm, 0.14 at 630.0 nm, 0.37 at 427.8 nm and 0.19 in V
+(545 nm) at sea level (tests/physics/test_extinction.py): within the 0.15–0.3 of observatories
+(Palomar 0.15 in V at 1,700 m; 0.2 for visual work) and bluer lines dimmed more, as a
+Rayleigh-dominated sky does.
 
 References
 ----------

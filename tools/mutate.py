@@ -73,7 +73,7 @@ MODULES: dict[str, list[str]] = {
     "physics/colorimetry.py": ["tests/physics/test_colorimetry.py", "tests/physics/test_rgb.py"],
     "physics/vdb.py": ["tests/physics/test_vdb.py"],
     "physics/brightness.py": ["tests/physics/test_light.py", "tests/physics/test_emission.py"],
-    "physics/extinction.py": ["tests/physics/test_sky_physics.py"],
+    "physics/extinction.py": ["tests/physics/test_extinction.py", "tests/physics/test_sky_physics.py"],
     "physics/astronomy.py": ["tests/physics/test_astronomy.py", "tests/physics/test_sky_physics.py"],
     "physics/stars.py": ["tests/physics/test_sky_physics.py", "tests/physics/test_colorimetry.py"],
     "physics/nightsky.py": ["tests/physics/test_sky_physics.py"],
