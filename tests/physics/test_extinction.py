@@ -152,3 +152,22 @@ def test_the_ranges_include_their_ends():
         {"angstrom_alpha": 4.0},
     ):
         assert np.isfinite(extinction.extinction_coefficient(557.7, **kwargs))
+
+
+def test_float32_inputs_are_computed_in_float64():
+    # Blender hands float32 arrays: the factors are computed in float64 all the same.
+    elevations = np.array([10.0, 45.0], dtype=np.float32)
+    assert extinction.airmass(elevations).dtype == np.float64
+    assert extinction.airmass(elevations) == pytest.approx(extinction.airmass([10.0, 45.0]), rel=1e-12)
+    for lam in (np.float32(557.7), np.array([427.8, 630.0], dtype=np.float32)):
+        assert extinction.rayleigh_optical_depth(lam).dtype == np.float64
+        assert extinction.extinction_coefficient(lam).dtype == np.float64
+    assert extinction.transmittance(np.float32(30.0), k_mag=np.float32(0.25)).dtype == np.float64
+    assert float(extinction.transmittance(np.float32(30.0), k_mag=np.float32(0.25))) == pytest.approx(
+        10 ** (-0.1 * float(extinction.airmass(30.0))), rel=1e-12
+    )
+
+
+def test_any_positive_wavelength_is_accepted():
+    # "> 0 nm": a vacuum-ultraviolet 0.5 nm is physically meaningless here but not out of range.
+    assert np.isfinite(extinction.extinction_coefficient(0.5, ozone=False))
