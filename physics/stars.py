@@ -25,7 +25,7 @@ References
 
 from __future__ import annotations
 
-import math
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -213,7 +213,7 @@ def load_catalogue(path: Path | str | None = None) -> Catalogue:
             if missing:
                 raise ValueError(f"star catalogue file {path} lacks the field(s) {', '.join(missing)}")
             arrays = {name: np.asarray(data[name]) for name in _FIELDS}
-    except (OSError, EOFError) as error:
+    except (OSError, EOFError, zipfile.BadZipFile) as error:
         raise ValueError(f"star catalogue file {path} cannot be read: {error}") from None
     arrays["ra_rad"] = arrays["ra_rad"].astype(np.float64)
     arrays["dec_rad"] = arrays["dec_rad"].astype(np.float64)
@@ -262,18 +262,16 @@ def blackbody_rgb(temperature_k: npt.ArrayLike, working_space: str = "Linear Rec
     wavelengths, xyz_bar = cie_1931_cmfs()
     lam = wavelengths * 1e-9
     c2 = 1.438776877e-2  # m K, second radiation constant hc/k
-    with np.errstate(over="ignore"):
-        planck = lam**-5 / np.expm1(c2 / (lam * t[..., None]))
+    # In logarithms, each spectrum scaled to its own peak (the colour ignores the scale): λ⁻⁵ /
+    # (e^x − 1) underflows to 0 for every visible λ below ~100 K and overflows e^x, and
+    # ln(e^x − 1) = x + ln(1 − e^−x) holds for every x > 0.
+    x = c2 / (lam * t[..., None])
+    log_planck = -5.0 * np.log(lam) - x - np.log(-np.expm1(-x))
+    with np.errstate(under="ignore"):  # the far tails are 0 at this scale
+        planck = np.exp(log_planck - log_planck.max(axis=-1, keepdims=True))
     xyz = planck @ xyz_bar
     xyz = xyz / xyz[..., 1:2]
     rgb = xyz_to_working_rgb(xyz, working_space)
     y_row = luminance_weights(working_space)
     rgb = np.maximum(rgb, 0.0)
     return rgb / (rgb @ y_row)[..., None]
-
-
-def _check_finite(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name} = {value!r} is invalid: it must be finite")
-    return value

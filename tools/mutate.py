@@ -75,8 +75,12 @@ MODULES: dict[str, list[str]] = {
     "physics/brightness.py": ["tests/physics/test_light.py", "tests/physics/test_emission.py"],
     "physics/extinction.py": ["tests/physics/test_extinction.py", "tests/physics/test_sky_physics.py"],
     "physics/astronomy.py": ["tests/physics/test_astronomy.py", "tests/physics/test_sky_physics.py"],
-    "physics/stars.py": ["tests/physics/test_sky_physics.py", "tests/physics/test_colorimetry.py"],
-    "physics/nightsky.py": ["tests/physics/test_sky_physics.py"],
+    "physics/stars.py": [
+        "tests/physics/test_sky_models.py",
+        "tests/physics/test_sky_physics.py",
+        "tests/physics/test_colorimetry.py",
+    ],
+    "physics/nightsky.py": ["tests/physics/test_sky_models.py", "tests/physics/test_sky_physics.py"],
     # The add-on's cache and bake logic, on the real bpy: the tests load these files from the
     # source tree under the names mutmut gives them (tests/blender/addon_source.py). The
     # extension tests that install the zip (test_cache_trust.py, ...) run other module names,
