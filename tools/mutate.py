@@ -74,7 +74,11 @@ MODULES: dict[str, list[str]] = {
     "physics/vdb.py": ["tests/physics/test_vdb.py"],
     "physics/brightness.py": ["tests/physics/test_light.py", "tests/physics/test_emission.py"],
     "physics/extinction.py": ["tests/physics/test_extinction.py", "tests/physics/test_sky_physics.py"],
-    "physics/astronomy.py": ["tests/physics/test_astronomy.py", "tests/physics/test_sky_physics.py"],
+    "physics/astronomy.py": [
+        "tests/physics/test_astronomy_meeus.py",
+        "tests/physics/test_astronomy.py",
+        "tests/physics/test_sky_physics.py",
+    ],
     "physics/stars.py": [
         "tests/physics/test_sky_models.py",
         "tests/physics/test_sky_physics.py",
