@@ -162,6 +162,10 @@ def test_float32_inputs_are_computed_in_float64():
     for lam in (np.float32(557.7), np.array([427.8, 630.0], dtype=np.float32)):
         assert extinction.rayleigh_optical_depth(lam).dtype == np.float64
         assert extinction.extinction_coefficient(lam).dtype == np.float64
+    # and to float64 precision, not float32's (557.5 and 30 are exact in both)
+    assert float(extinction.extinction_coefficient(np.float32(557.5))) == pytest.approx(
+        float(extinction.extinction_coefficient(557.5)), rel=1e-12
+    )
     assert extinction.transmittance(np.float32(30.0), k_mag=np.float32(0.25)).dtype == np.float64
     assert float(extinction.transmittance(np.float32(30.0), k_mag=np.float32(0.25))) == pytest.approx(
         10 ** (-0.1 * float(extinction.airmass(30.0))), rel=1e-12
