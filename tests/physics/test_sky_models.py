@@ -221,9 +221,9 @@ def test_blackbody_colour_of_a_very_cool_body_is_finite_and_silent():
             rgb = stars.blackbody_rgb(t)
             assert np.all(np.isfinite(rgb)) and rgb[0] > rgb[2], t
     # each spectrum is scaled to its own peak: a cool body beside a hot one in one call keeps its colour
-    both = stars.blackbody_rgb(np.array([30.0, 30000.0]))
+    both = stars.blackbody_rgb(np.array([15.0, 30000.0]))
     assert np.all(np.isfinite(both)) and both == pytest.approx(
-        np.stack([stars.blackbody_rgb(30.0), stars.blackbody_rgb(30000.0)])
+        np.stack([stars.blackbody_rgb(15.0), stars.blackbody_rgb(30000.0)])
     )
     # the Wien limit: far below 1000 K the colour is that of λ⁻⁵ e^(−c2/λT) at the red end
     assert stars.blackbody_rgb(30.0) == pytest.approx(stars.blackbody_rgb(29.0), abs=0.02)
