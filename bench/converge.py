@@ -57,6 +57,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import contextlib  # noqa: E402
+import functools  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import subprocess  # noqa: E402
@@ -76,6 +77,7 @@ from physics import bake as physics_bake  # noqa: E402
 from physics import beams as physics_beams  # noqa: E402
 from physics.camera import (  # noqa: E402
     DEFAULT_PIXELS_PER_VOXEL,
+    VOXEL_BOUNDS_M,
     View,
     along_field_for_voxel,
     fisheye_pixel_angle_rad,
@@ -87,6 +89,8 @@ from physics.forward import LayerCamera, render_rayleigh  # noqa: E402
 from physics.lineofsight import camera_basis, splat_image_rayleigh  # noqa: E402
 from physics.params import load_preset, with_overrides  # noqa: E402
 from physics.voxels import DEFAULT_MEMORY_LIMIT_MB  # noqa: E402
+
+_CAMERA_VOXEL = voxel_size_for_camera  # study() lowers its floor with --finest-voxel-m
 
 CAMERA_M = (0.0, 0.0, 2.0)
 LENS_MM, SENSOR_MM = 16.0, 36.0
@@ -307,6 +311,11 @@ FRAME_MEMORY_MB = DEFAULT_MEMORY_LIMIT_MB
 """Grid memory limit of the full-frame bakes (``--frame-memory-mb``; the bake's default): a lower one
 keeps a measurement on a shared machine from holding gigabytes (the process peaks at ~2.3x its grids)."""
 
+FINEST_VOXEL_M: float | None = None
+"""``--finest-voxel-m``: the camera's voxel floor (``physics.camera.VOXEL_BOUNDS_M``'s lower bound,
+100 m) lowered for the rows and the reference, to see what a finer camera voxel would give where the
+floor holds it (the corona at 1920 px); ``None``: the product's floor. Such entries are recorded apart."""
+
 FRESH_FRAMES = False
 """Re-measure full-frame bakes already in :data:`FRAMES` (``--fresh-frames``), once per run."""
 _MEASURED: set[str] = set()
@@ -367,6 +376,10 @@ def study(
 ) -> dict:
     base = load_preset(preset)
     pitch = PITCH_DEG.get(preset, 24.0)
+    if FINEST_VOXEL_M is not None:  # the camera's voxel floor lowered: its rows and reference follow
+        voxel_size_for_camera = functools.partial(_CAMERA_VOXEL, bounds=(FINEST_VOXEL_M, VOXEL_BOUNDS_M[1]))
+    else:
+        voxel_size_for_camera = _CAMERA_VOXEL
     if camera == "fisheye":
         angle = fisheye_pixel_angle_rad(FISHEYE_LENS_MM, SENSOR_MM, WIDTH)
     else:
@@ -398,6 +411,7 @@ def study(
     out = {
         "preset": preset,
         "camera": camera,
+        **({"finest_voxel_m": FINEST_VOXEL_M} if FINEST_VOXEL_M is not None else {}),
         "width": WIDTH,
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "load_average_1min": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None,
@@ -559,6 +573,11 @@ the tile's rays.
         width = r.get("width", WIDTH_DEFAULT)
         if width != WIDTH_DEFAULT:
             name += f", {width}×{width * 9 // 16} frame"
+        if r.get("finest_voxel_m") is not None:
+            name += (
+                f", the camera's voxel floor lowered to {r['finest_voxel_m']:g} m (`--finest-voxel-m`; "
+                f"the product's is {physics_beams.FINEST_CAMERA_VOXEL_M:g} m)"
+            )
         if "tile_origin_px" in r:
             name += f" (tile at pixel {r['tile_origin_px'][0]}, {r['tile_origin_px'][1]} of {width}×{width * 9 // 16})"
         parts.append(f"""**{name}** (tile {r["tile_px"][0]}×{r["tile_px"][1]} px, nearest footprint
@@ -600,13 +619,15 @@ def _entry_name(r: dict) -> str:
         r["preset"]
         + (" (fisheye)" if r.get("camera") == "fisheye" else "")
         + (f" ({width} px)" if width != WIDTH_DEFAULT else "")
+        + (f" (floor {r['finest_voxel_m']:g} m)" if r.get("finest_voxel_m") is not None else "")
     )
 
 
-def _entry_key(r: dict) -> tuple[str, str, int]:
-    """An entry's preset, camera and frame width (entries recorded before the fisheye's are
-    perspective, before ``--width`` at the ``make render`` frame's 960 px)."""
-    return r["preset"], r.get("camera", "perspective"), int(r.get("width", WIDTH_DEFAULT))
+def _entry_key(r: dict) -> tuple[str, str, int, float | None]:
+    """An entry's preset, camera, frame width and voxel floor (entries recorded before the fisheye's
+    are perspective, before ``--width`` at the ``make render`` frame's 960 px; ``None``: the
+    camera's own floor, entries before ``--finest-voxel-m`` included)."""
+    return r["preset"], r.get("camera", "perspective"), int(r.get("width", WIDTH_DEFAULT)), r.get("finest_voxel_m")
 
 
 def _minor_label(value: float, _position: int) -> str:
@@ -684,6 +705,12 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--width", type=int, default=WIDTH_DEFAULT, help="frame width in pixels (height 9/16 of it; default 960)"
     )
+    parser.add_argument(
+        "--finest-voxel-m",
+        type=float,
+        default=None,
+        help="lower the camera's voxel floor (100 m) for the rows and the reference; recorded as its own entry",
+    )
     parser.add_argument("--write", action="store_true")
     parser.add_argument("--fresh-frames", action="store_true", help="re-measure cached full-frame bakes")
     parser.add_argument(
@@ -696,11 +723,16 @@ def main(argv=None) -> int:
         "--doc-only", action="store_true", help="regenerate the docs section and plot from the recorded JSON"
     )
     args = parser.parse_args(argv)
-    global FRESH_FRAMES, FRAME_MEMORY_MB, WIDTH, HEIGHT
+    global FRESH_FRAMES, FRAME_MEMORY_MB, WIDTH, HEIGHT, FINEST_VOXEL_M
     if args.width < 16:
         parser.error(f"--width = {args.width} is out of range; valid range [16, inf)")
     WIDTH, HEIGHT = args.width, args.width * 9 // 16
     FRESH_FRAMES = args.fresh_frames
+    if args.finest_voxel_m is not None and not (0.0 < args.finest_voxel_m <= VOXEL_BOUNDS_M[0]):
+        parser.error(
+            f"--finest-voxel-m = {args.finest_voxel_m:g} is out of range; valid range (0, {VOXEL_BOUNDS_M[0]:g}]"
+        )
+    FINEST_VOXEL_M = args.finest_voxel_m
     FRAME_MEMORY_MB = args.frame_memory_mb
     tile = tuple(int(v) for v in args.tile.lower().split("x"))
 
@@ -736,7 +768,14 @@ def main(argv=None) -> int:
         ran = {_entry_key(r) for r in results}
         merged = {_entry_key(r): r for r in previous if _entry_key(r) not in ran} | {_entry_key(r): r for r in results}
         widths = sorted({key[2] for key in merged} | {WIDTH_DEFAULT}, key=lambda w: (w != WIDTH_DEFAULT, -w))
-        order = [(p, c, w) for w in widths for p in ("folded_curtain", "rayed_arc", "corona") for c in CAMERAS]
+        floors = sorted({key[3] for key in merged}, key=lambda f: (f is not None, f or 0.0))
+        order = [
+            (p, c, w, f)
+            for w in widths
+            for f in floors
+            for p in ("folded_curtain", "rayed_arc", "corona")
+            for c in CAMERAS
+        ]
         results = sorted(merged.values(), key=lambda r: order.index(_entry_key(r)) if _entry_key(r) in order else 99)
         text = markdown(results)
         RESULTS.write_text(json.dumps(results, indent=1), encoding="utf-8")

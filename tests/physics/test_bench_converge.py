@@ -93,3 +93,33 @@ def test_entries_are_kept_per_preset_camera_and_width_the_make_render_frames_fir
         ("folded_curtain", "perspective", 240),
     ]
     assert converge._entry_key(entry("corona")) != converge._entry_key(entry("corona", 480))
+
+
+def test_an_entry_with_the_voxel_floor_lowered_is_kept_beside_the_products(tmp_path, monkeypatch):
+    # --finest-voxel-m measures what a finer camera voxel would give where the floor holds it: its
+    # entry must not replace the product's entry of the same preset, camera and width.
+    results = tmp_path / "converge.json"
+    product = {"preset": "corona", "width": 1920, "failed": "product floor"}
+    results.write_text(json.dumps([product]), encoding="utf-8")
+    monkeypatch.setattr(converge, "RESULTS", results)
+    monkeypatch.setattr(converge, "_write_docs", lambda text, results: None)
+    seen = []
+
+    def study(preset, *args):
+        seen.append(converge.FINEST_VOXEL_M)
+        r = {"preset": preset, "width": converge.WIDTH, "failed": "lowered floor"}
+        return r | ({"finest_voxel_m": converge.FINEST_VOXEL_M} if converge.FINEST_VOXEL_M else {})
+
+    monkeypatch.setattr(converge, "study", study)
+    try:
+        assert converge.main(["--presets", "corona", "--width", "1920", "--finest-voxel-m", "70", "--write"]) == 0
+    finally:
+        converge.WIDTH, converge.HEIGHT, converge.FINEST_VOXEL_M = 960, 540, None
+    got = json.loads(results.read_text())
+    assert seen == [70.0] and [r["failed"] for r in got] == ["product floor", "lowered floor"]
+    assert (
+        converge._entry_name(got[1]) == "corona (1920 px) (floor 70 m)"
+        and converge._entry_name(got[0]) == "corona (1920 px)"
+    )
+    with pytest.raises(SystemExit):
+        converge.main(["--finest-voxel-m", "150"])  # above the product's floor: refused
