@@ -309,7 +309,8 @@ def _grid(size: float, along: float) -> dict:
 
 FRAME_MEMORY_MB = DEFAULT_MEMORY_LIMIT_MB
 """Grid memory limit of the full-frame bakes (``--frame-memory-mb``; the bake's default): a lower one
-keeps a measurement on a shared machine from holding gigabytes (the process peaks at ~2.3x its grids)."""
+keeps a measurement on a shared machine from holding gigabytes (the process peaked at ~2.3x its grids
+until 2026-12-25; with the draining write bench/camera_fit.py measured 2174 MB at 1409 MB of grids)."""
 
 FINEST_VOXEL_M: float | None = None
 """``--finest-voxel-m``: the camera's voxel floor (``physics.camera.VOXEL_BOUNDS_M``'s lower bound,
