@@ -38,12 +38,14 @@ import hashlib
 import json
 import os
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import bpy
 import numpy as np
 
 from ..physics import constants, envmap, forward, rgb
+from . import baking
 
 NODE_PREFIX = "Aurora Environment"
 """Name prefix of every world node this module adds (and removes again)."""
@@ -127,23 +129,88 @@ def _working_space() -> str:
     return working_space()
 
 
-def render_pixels(scene, size: int, workers: int = 1) -> np.ndarray:
-    """The aurora's radiance before the exposure gain per image pixel, scene-linear RGB (size, size, 3),
-    row 0 at the top (north), as :func:`physics.envmap.zenith_camera` sees it."""
+@dataclass
+class LightPlan:
+    """What the environment image of the scene's aurora needs, read from Blender in the main thread
+    (:func:`plan_light`), so that :class:`LightJob` can make it in a worker thread."""
+
+    key: str
+    size: int
+    path: Path
+    ours: bool
+    """A file of ours for this key is already at ``path``: nothing to render."""
+    observer_m: np.ndarray
+    working_space: str
+    transmittance: tuple | None
+    bakes: list = field(default_factory=list)
+    """(bake file, world matrix) of each aurora volume."""
+
+
+def plan_light(scene) -> LightPlan | None:
+    """The :class:`LightPlan` of the scene's aurora as it is now, or None where no image can stand
+    for its light (:func:`light_key`) or the world is not the add-on's night sky."""
     from . import layer
 
-    camera = envmap.zenith_camera(size, observer_m(scene))
-    colours = np.array([rgb.line_rgb(line / 10.0, _working_space()) for line in constants.LINES])
+    key = light_key(scene)
+    world = scene.world
+    if key is None or world is None or _background(world) is None:
+        return None
+    size = image_size(scene)
+    path, ours = image_path(scene, key, size)
+    bakes = [
+        (layer.volume_file(obj), np.array(obj.matrix_world, dtype=np.float64)) for obj in layer.aurora_volumes(scene)
+    ]
+    return LightPlan(
+        key, size, path, ours, observer_m(scene), _working_space(), layer.transmittance_table(scene), bakes
+    )
+
+
+def plan_pixels(plan: LightPlan, workers: int = 1, progress=None, cancel=None) -> np.ndarray:
+    """The aurora's radiance before the exposure gain per image pixel, scene-linear RGB (size, size, 3),
+    row 0 at the top (north), as :func:`physics.envmap.zenith_camera` sees it. Reads no Blender
+    data (runs in a worker thread); ``progress``/``cancel`` as the bake's."""
+    from . import layer
+
+    camera = envmap.zenith_camera(plan.size, plan.observer_m)
+    colours = np.array([rgb.line_rgb(line / 10.0, plan.working_space) for line in constants.LINES])
     weights = forward.line_weights(colours, constants.LINES, 1.0)
-    transmittance = layer.transmittance_table(scene)
-    out = np.zeros((size, size, 3))
-    for obj in layer.aurora_volumes(scene):
-        grids, matrix = layer.bake_as_drawn(layer.volume_file(obj), np.array(obj.matrix_world, dtype=np.float64))
+    out = np.zeros((plan.size, plan.size, 3))
+    n = max(1, len(plan.bakes))
+    for index, (path, world_matrix) in enumerate(plan.bakes):
+
+        def report(fraction, message, index=index):
+            if progress is not None:
+                progress((index + fraction) / n, message)
+
+        grids, matrix = layer.bake_as_drawn(path, world_matrix)
         rayleigh = forward.render_rayleigh(
-            grids, camera, world_from_grid=matrix, transmittance=transmittance, workers=workers
+            grids,
+            camera,
+            world_from_grid=matrix,
+            transmittance=plan.transmittance,
+            workers=workers,
+            progress=report,
+            cancel=cancel,
         )
         out += forward.layer_rgb(rayleigh, weights)
     return out
+
+
+def render_pixels(scene, size: int, workers: int = 1) -> np.ndarray:
+    """:func:`plan_pixels` of the scene as it is now at ``size`` pixels."""
+    from . import layer
+
+    plan = LightPlan(
+        "",
+        size,
+        Path(),
+        False,
+        observer_m(scene),
+        _working_space(),
+        layer.transmittance_table(scene),
+        [(layer.volume_file(obj), np.array(obj.matrix_world, dtype=np.float64)) for obj in layer.aurora_volumes(scene)],
+    )
+    return plan_pixels(plan, workers)
 
 
 def _openimageio():
@@ -161,6 +228,7 @@ def _read_exr(path: Path):
     oiio = _openimageio()
     image = oiio.ImageInput.open(str(path))
     if image is None:
+        oiio.geterror()  # taken, or OpenImageIO prints it at exit: a file that is not an image is an answer here
         return None, None
     try:
         spec = image.spec()
@@ -369,28 +437,51 @@ def sync(scene) -> bool:
     return on
 
 
-def refresh(scene, workers: int | None = None) -> Path | None:
-    """Make (or reuse) the environment image for the scene's aurora as it is now, put it in the
-    world and light the scene with it; returns its file. None where no image can stand for the
-    aurora's light (:func:`light_key`) or the world is not the add-on's night sky: the volumes
-    light the scene themselves."""
-    from . import layer
+class LightJob(baking.WorkerJob):
+    """The environment image of a :class:`LightPlan` made and written in a worker thread (the bake's
+    job lifecycle, :class:`~.baking.WorkerJob`: progress, cancel); :func:`apply_light` then puts
+    it in the world in the main thread. Reads no Blender data. Cancelled, it writes nothing (a
+    partial image never reaches the file)."""
 
-    key = light_key(scene)
+    thread_name = "aurora-environment"
+
+    def __init__(self, plan: LightPlan, workers: int):
+        super().__init__()
+        self.plan, self.workers = plan, workers
+        self.progress, self.message = 0.0, "queued"
+
+    def _report(self, fraction: float, message: str) -> None:
+        self.progress, self.message = fraction, message
+
+    def _cancelled_error(self) -> type[BaseException]:
+        return forward.LayerCancelled
+
+    def _work(self) -> dict:
+        plan = self.plan
+        if not plan.ours:
+            start = time.perf_counter()
+            pixels = plan_pixels(plan, self.workers, progress=self._report, cancel=self._cancel.is_set)
+            if self._cancel.is_set():
+                raise forward.LayerCancelled()
+            _write_verified(pixels, plan.path, plan.key)
+            print(
+                f"aurora: environment light {plan.size}x{plan.size} px in {time.perf_counter() - start:.1f} s: "
+                f"{plan.path.name}",
+                flush=True,
+            )
+        self.progress, self.message = 1.0, "done"
+        return {"path": str(plan.path)}
+
+
+def apply_light(scene, plan: LightPlan) -> Path | None:
+    """Put the (written) image of ``plan`` in the scene's world and light the scene with it; returns
+    its file, or None (the volumes light the scene) when the world no longer takes it or the scene
+    changed meanwhile (the key no longer matches)."""
     world = scene.world
-    if key is None or world is None or _background(world) is None:
+    if world is None or light_key(scene) != plan.key or not plan.path.is_file():
         sync(scene)
         return None
-    size = image_size(scene)
-    path, ours = image_path(scene, key, size)
-    if not ours:
-        start = time.perf_counter()
-        pixels = render_pixels(scene, size, layer.default_workers() if workers is None else workers)
-        _write_verified(pixels, path, key)
-        print(
-            f"aurora: environment light {size}x{size} px in {time.perf_counter() - start:.1f} s: {path.name}",
-            flush=True,
-        )
+    path = plan.path
     image = next((i for i in bpy.data.images if i.get(IMAGE_TAG) == path.name), None)
     if image is None:
         image = bpy.data.images.load(str(path))
@@ -399,16 +490,35 @@ def refresh(scene, workers: int | None = None) -> Path | None:
 
         image.filepath = blend_relative(path)  # beside a saved .blend: moves with the project
     try:
-        image.colorspace_settings.name = _working_space()
+        image.colorspace_settings.name = plan.working_space
     except TypeError:  # a working space without a colour space of that name: keep the EXR's linear
         pass
-    if not attach(world, image, key):
+    if not attach(world, image, plan.key):
         sync(scene)
         return None
     for old in [i for i in bpy.data.images if i.get(IMAGE_TAG) and i.users == 0]:
         bpy.data.images.remove(old)
     sync(scene)
     return path
+
+
+def refresh(scene, workers: int | None = None) -> Path | None:
+    """Make (or reuse) the environment image for the scene's aurora as it is now, put it in the
+    world and light the scene with it; returns its file. None where no image can stand for the
+    aurora's light (:func:`light_key`) or the world is not the add-on's night sky: the volumes
+    light the scene themselves. In the calling thread (the N-panel's bake runs :class:`LightJob`
+    in a worker thread instead, with progress and Esc)."""
+    from . import layer
+
+    plan = plan_light(scene)
+    if plan is None:
+        sync(scene)
+        return None
+    job = LightJob(plan, layer.default_workers() if workers is None else workers)
+    job.run()
+    if job.error is not None:
+        raise OSError(job.error)
+    return apply_light(scene, plan)
 
 
 def layer_volumes(scene) -> list:

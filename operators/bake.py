@@ -11,7 +11,7 @@ from __future__ import annotations
 import bpy
 from bpy.props import EnumProperty
 
-from ..aurora_addon import baking, environment
+from ..aurora_addon import baking, environment, layer
 from ..aurora_addon.baking import active_aurora
 from .common import ModalProgress, active_aurora_poll
 
@@ -44,6 +44,7 @@ class _BakeQueue(ModalProgress):
     def execute(self, context):
         self._queue = [obj.name for obj in self.targets(context)]
         self._done, self._failed, self._warnings = 0, [], []
+        self._light, self._light_done = None, False  # the environment image's job, once the bakes are done
         if not self.interactive(context):
             while (job := self._next_job()) is not None:
                 baking.run_with_stderr_progress(job, self._queue[0])
@@ -108,6 +109,8 @@ class _BakeQueue(ModalProgress):
             self._done += 1
 
     def modal(self, context, event):
+        if self._light is not None:  # the bakes are done; the environment image of their light is being made
+            return self._light_modal(context, event, self._light)
         if event.type == "ESC":
             self._job.cancel()
             self._job.join()
@@ -130,13 +133,60 @@ class _BakeQueue(ModalProgress):
         self._complete(self._job)
         self._job = self._next_job()
         if self._job is None:
+            self._light = self._start_light(context) if self._done else None
+            if self._light is not None:
+                return {"RUNNING_MODAL"}
             self._cleanup(context)
             return self._finish(context)
         self._job.start()
         return {"RUNNING_MODAL"}
 
+    def _start_light(self, context):
+        """The environment image of the new bakes' light as a worker-thread job, when one must be
+        rendered (seconds at Final); None when :meth:`_finish` can attach it at once."""
+        try:
+            plan = environment.plan_light(context.scene)
+        except (OSError, ValueError) as error:
+            self._warnings.append(
+                f"the aurora's light on the scene comes from its volume (no environment image: {error})"
+            )
+            self._light_done = True
+            environment.sync(context.scene)
+            return None
+        if plan is None or plan.ours:
+            return None
+        return environment.LightJob(plan, layer.default_workers()).start()
+
+    def _light_modal(self, context, event, light):
+        """Progress and Esc while the environment image is made: Esc skips it (the volumes light the
+        scene, as before it); the bakes themselves are done and kept either way."""
+        if event.type == "ESC":
+            light.cancel()
+            light.join()
+        elif event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        elif not light.done:
+            context.window_manager.progress_update(int(100 * light.progress))
+            context.workspace.status_text_set(
+                f"Aurora: the aurora's light on the scene {100 * light.progress:.0f}% — Esc to skip"
+            )
+            return {"RUNNING_MODAL"}
+        if light.cancelled:
+            self._warnings.append("the aurora's light on the scene comes from its volume (environment image skipped)")
+        elif light.error is not None:
+            self._warnings.append(
+                f"the aurora's light on the scene comes from its volume (no environment image: {light.error})"
+            )
+        self._light, self._light_done = None, True
+        if light.cancelled or light.error is not None:
+            environment.sync(context.scene)
+        else:
+            environment.apply_light(context.scene, light.plan)
+        self._cleanup(context)
+        return self._finish(context)
+
     def _finish(self, context):
-        if self._done:  # the aurora's light on the scene follows the new bake
+        if self._done and not self._light_done:  # the aurora's light on the scene follows the new bake
             light_warning = environment.refresh_reporting(context.scene)
             if light_warning:
                 self._warnings.append(light_warning)

@@ -296,6 +296,41 @@ def test_the_environment_light_switches_off_when_it_no_longer_matches(addon, cur
     assert switch() == 0.0, "a hidden aurora sheds no light"
 
 
+def test_the_environment_image_is_made_by_a_job_that_reports_and_cancels(addon, curtain, tmp_path):
+    """The N-panel's bake makes the environment image in a worker thread after the bakes (seconds at
+    Final): :class:`LightJob` reads no Blender data, reports progress, writes what :func:`refresh`
+    writes, and cancelled writes nothing (the volumes keep lighting the scene); the modal path
+    needs a window, the job does not."""
+    scene, aurora = curtain("TUNDRA")
+    env = environment_module(addon)
+    aurora.location.x += 2000.0  # a new key: the image must be rendered again
+    bpy.context.view_layer.update()
+    plan = env.plan_light(scene)
+    assert plan is not None and not plan.ours and not plan.path.exists()
+    stopped = env.LightJob(plan, 1)
+    stopped.cancel()
+    stopped.run()
+    assert stopped.done and stopped.cancelled and stopped.error is None and not plan.path.exists()
+    env.sync(scene)
+    assert not env.is_current(scene) and aurora.visible_diffuse, "without the image the volume lights the scene"
+    seen = []
+    job = env.LightJob(plan, 1)
+    job._report = lambda fraction, message: seen.append(fraction)  # the progress the modal bar shows
+    job.start().join(120.0)
+    assert job.done and job.error is None and not job.cancelled and job.progress == 1.0
+    assert seen and 0.0 <= min(seen) and max(seen) <= 1.0 and plan.path.is_file()
+    assert env.apply_light(scene, plan) == plan.path and env.is_current(scene) and not aurora.visible_diffuse
+    by_job = env._read_exr(plan.path)[0]
+    assert by_job.max() > 0.0, "the curtain is in the image"
+    plan.path.unlink()
+    assert env.refresh(scene, workers=1) == plan.path  # the synchronous path (blender -b, Add Star Sky)
+    np.testing.assert_array_equal(env._read_exr(plan.path)[0], by_job)
+    # the scene moved while the job ran: the image is not attached, the volumes light the scene
+    aurora.location.x += 1000.0
+    bpy.context.view_layer.update()
+    assert env.apply_light(scene, plan) is None and not env.is_current(scene) and aurora.visible_diffuse
+
+
 def test_lake_mirrors_the_aurora_below_the_horizon(curtain, tmp_path):
     scene, aurora = curtain("LAKE")
     scene.camera.rotation_euler[0] = math.radians(90.0 + 5.0)  # horizon mid-frame: sky and mirror
