@@ -196,23 +196,6 @@ def plan_pixels(plan: LightPlan, workers: int = 1, progress=None, cancel=None) -
     return out
 
 
-def render_pixels(scene, size: int, workers: int = 1) -> np.ndarray:
-    """:func:`plan_pixels` of the scene as it is now at ``size`` pixels."""
-    from . import layer
-
-    plan = LightPlan(
-        "",
-        size,
-        Path(),
-        False,
-        observer_m(scene),
-        _working_space(),
-        layer.transmittance_table(scene),
-        [(layer.volume_file(obj), np.array(obj.matrix_world, dtype=np.float64)) for obj in layer.aurora_volumes(scene)],
-    )
-    return plan_pixels(plan, workers)
-
-
 def _openimageio():
     """Blender's bundled OpenImageIO (the bpy wheel exposes it on request): EXR headers and exact floats."""
     try:
