@@ -261,8 +261,9 @@ class AuroraObjectProperties(bpy.types.PropertyGroup):
         "voxel_auto": BoolProperty(
             name="Voxel Size from Camera",
             description="Final bakes take the voxel edge from the scene camera's pixel footprint at the nearest "
-            "emission (Voxel Pixels footprints, snapped to quarter octaves, 100 m - 4 km), in field-aligned grids "
-            "whose voxels are 4 times longer along the magnetic field (at most 1.45 km): converged at the render's resolution "
+            "emission (Voxel Pixels footprints, snapped to quarter octaves, 64 m - 4 km), in field-aligned grids "
+            "whose voxels are 4 times longer along the magnetic field (at most 1.45 km; below 100 m across, as much "
+            "longer as keeps a 100 m voxel's volume): converged at the render's resolution "
             "(docs/performance.md). Finer frames bake longer; a bake whose grids would pass the camera bakes' "
             "memory limit bakes up to four quarter octaves coarser and raises Voxel Pixels to match. Without a "
             "perspective or equisolid fisheye scene camera, and for previews, the Voxel Size is used",

@@ -88,7 +88,7 @@ from physics.camera import (  # noqa: E402
 from physics.forward import LayerCamera, render_rayleigh  # noqa: E402
 from physics.lineofsight import camera_basis, splat_image_rayleigh  # noqa: E402
 from physics.params import load_preset, with_overrides  # noqa: E402
-from physics.voxels import DEFAULT_MEMORY_LIMIT_MB  # noqa: E402
+from physics.voxels import DEFAULT_MEMORY_LIMIT_MB, GridMemoryError  # noqa: E402
 
 _CAMERA_VOXEL = voxel_size_for_camera  # study() lowers its floor with --finest-voxel-m
 
@@ -229,10 +229,12 @@ def fisheye_tile_camera(centre_px: tuple[float, float], tile: tuple[int, int]) -
     return cam
 
 
-def tile_image(params, stream: int, cam: TileCamera, tile, lattice_m: float) -> np.ndarray:
+def tile_image(
+    params, stream: int, cam: TileCamera, tile, lattice_m: float, memory_limit_mb: float = DEFAULT_MEMORY_LIMIT_MB
+) -> np.ndarray:
     # One process: the stream switch patches this process's spawn keys, which workers do not see.
     with with_stream(stream):
-        grids, _ = physics_bake.bake_grids(params, view=cam.view, workers=1)
+        grids, _ = physics_bake.bake_grids(params, view=cam.view, workers=1, memory_limit_mb=memory_limit_mb)
     return cam.image(grids, lattice_m) @ rgb_weights()
 
 
@@ -344,9 +346,16 @@ of 1/6 footprint across the field and :data:`REFERENCE_ALONG_FIELD` times that a
 camera default's nodes per step (:func:`camera_nodes`); *cubic*, cubic voxels of 1/6 footprint
 walking the lateral rule's (:func:`lateral_rule_nodes`)."""
 REFERENCE_ALONG_FIELD = 4.0
-"""Along-field edge of the aligned reference in cross-field edges: 2/3 footprint, 4x finer along B
-than the camera default's 2.7 footprints (whose along-field edge measured no error at 1/3 footprint
-across, this section's earlier records)."""
+"""Along-field edge of the aligned reference in cross-field edges (``--reference-along-field``): 2/3
+footprint, 4x finer along B than the camera default's 2.7 footprints (whose along-field edge measured
+no error at 1/3 footprint across, this section's earlier records). The corona at 1920 px takes 16: its
+reference of 32 m × 4 passed the 2 GB grid limit on its tile, and its error lies across the field (the
+same at 1×, 4× and 8× along B at 100 m)."""
+
+TILE_MEMORY_MB: float = DEFAULT_MEMORY_LIMIT_MB
+"""Grid memory limit of the voxel rows' tile bakes (``--tile-memory-mb``; the reference keeps the
+bake's default): a row past it is recorded as refused on the tile instead of ending the preset's
+study, and a fine cubic row stops before it holds gigabytes on a shared machine."""
 
 
 @contextlib.contextmanager
@@ -430,10 +439,10 @@ def study(
         "beams": [],
     }
 
-    def images(size, per_point, along=1.0):
+    def images(size, per_point, along=1.0, memory_limit_mb=DEFAULT_MEMORY_LIMIT_MB):
         p = with_overrides(base, _grid(size, along) | {"beams.per_point": per_point})
         t0 = time.perf_counter()
-        pair = [tile_image(p, s, cam, tile, lattice) for s in (0, 1)]
+        pair = [tile_image(p, s, cam, tile, lattice, memory_limit_mb) for s in (0, 1)]
         log(
             f"  {preset}: {size:.0f} m x {along:g} along B, {per_point} beams/point imaged in "
             f"{time.perf_counter() - t0:.0f} s"
@@ -448,7 +457,22 @@ def study(
             ref = images(reference, voxel_per_point)
     camera_pair = None
     for size, along in rows:
-        pair = images(size, voxel_per_point, along)
+        try:
+            pair = images(size, voxel_per_point, along, TILE_MEMORY_MB)
+        except GridMemoryError as error:  # recorded as refused on the tile; the other rows go on
+            log(f"    {size:.0f} m x {along:g} along B refused on the tile: {error}")
+            out["voxel"].append(
+                {
+                    "voxel_m": size,
+                    "along_field": along,
+                    "edge_per_footprint": size / footprint,
+                    "tile_refused": str(error),
+                    "tile_memory_mb": TILE_MEMORY_MB,
+                    "per_point": voxel_per_point,
+                    "frame": {},
+                }
+            )
+            continue
         if (size, along) == (camera_voxel, camera_along):
             camera_pair = pair
         error, se = voxel_error(pair, ref)
@@ -588,9 +612,15 @@ reference {_reference_text(r)}{when})
 | voxel m | edge / footprint | voxel error | beam noise ({r["voxel"][0]["per_point"]} beams/point) | bake s | write s | peak MB |
 |---|---|---|---|---|---|---|""")
         for v in r["voxel"]:
-            s, mb = _frame_text(v["frame"])
             along = v.get("along_field", 1.0)
             name = f"{v['voxel_m']:.0f} × {along:g} B" if along > 1.0 else f"{v['voxel_m']:.0f}"
+            if "tile_refused" in v:
+                parts.append(
+                    f"| {name} | {v['edge_per_footprint']:.2f} | refused on the tile (grids > "
+                    f"{v['tile_memory_mb']:g} MB) | — | — | — | — |"
+                )
+                continue
+            s, mb = _frame_text(v["frame"])
             write = f"{v['frame']['write_s']:.1f}" if "write_s" in v["frame"] else "—"
             parts.append(
                 f"| {name} | {v['edge_per_footprint']:.2f} | {v['voxel_error']:.2%} ± "
@@ -648,7 +678,13 @@ def plot(results: list[dict], path: Path) -> None:
     for index, r in enumerate(r for r in results if "failed" not in r):
         colour = f"C{index}"
         for aligned, style, label in ((False, "o-", "cubic"), (True, "s--", "field-aligned")):
-            v = [x for x in r["voxel"] if "refused" not in x["frame"] and (x.get("along_field", 1.0) > 1.0) == aligned]
+            v = [
+                x
+                for x in r["voxel"]
+                if "tile_refused" not in x
+                and "refused" not in x["frame"]
+                and (x.get("along_field", 1.0) > 1.0) == aligned
+            ]
             if v:
                 axes[0].loglog(
                     [x["frame"]["seconds"] for x in v],
@@ -680,6 +716,7 @@ def plot(results: list[dict], path: Path) -> None:
 
 
 def main(argv=None) -> int:
+    global FRESH_FRAMES, FRAME_MEMORY_MB, WIDTH, HEIGHT, FINEST_VOXEL_M, REFERENCE_ALONG_FIELD, TILE_MEMORY_MB
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--presets", default="folded_curtain,rayed_arc,corona")
     parser.add_argument("--tile", default="64x36")
@@ -712,6 +749,18 @@ def main(argv=None) -> int:
         default=None,
         help="lower the camera's voxel floor (100 m) for the rows and the reference; recorded as its own entry",
     )
+    parser.add_argument(
+        "--reference-along-field",
+        type=float,
+        default=REFERENCE_ALONG_FIELD,
+        help=f"along-field edge of the aligned reference in cross-field edges (default {REFERENCE_ALONG_FIELD:g})",
+    )
+    parser.add_argument(
+        "--tile-memory-mb",
+        type=float,
+        default=DEFAULT_MEMORY_LIMIT_MB,
+        help="grid memory limit of the voxel rows' tile bakes: past it a row is recorded as refused on the tile",
+    )
     parser.add_argument("--write", action="store_true")
     parser.add_argument("--fresh-frames", action="store_true", help="re-measure cached full-frame bakes")
     parser.add_argument(
@@ -724,7 +773,6 @@ def main(argv=None) -> int:
         "--doc-only", action="store_true", help="regenerate the docs section and plot from the recorded JSON"
     )
     args = parser.parse_args(argv)
-    global FRESH_FRAMES, FRAME_MEMORY_MB, WIDTH, HEIGHT, FINEST_VOXEL_M
     if args.width < 16:
         parser.error(f"--width = {args.width} is out of range; valid range [16, inf)")
     WIDTH, HEIGHT = args.width, args.width * 9 // 16
@@ -735,6 +783,15 @@ def main(argv=None) -> int:
         )
     FINEST_VOXEL_M = args.finest_voxel_m
     FRAME_MEMORY_MB = args.frame_memory_mb
+    from physics.voxels import MAX_ALONG_FIELD
+
+    if not 1.0 <= args.reference_along_field <= MAX_ALONG_FIELD:
+        parser.error(
+            f"--reference-along-field = {args.reference_along_field:g} is out of range; valid range [1, {MAX_ALONG_FIELD:g}]"
+        )
+    if not (math.isfinite(args.tile_memory_mb) and args.tile_memory_mb > 0):
+        parser.error(f"--tile-memory-mb = {args.tile_memory_mb:g} is out of range; valid range (0, inf)")
+    REFERENCE_ALONG_FIELD, TILE_MEMORY_MB = args.reference_along_field, args.tile_memory_mb
     tile = tuple(int(v) for v in args.tile.lower().split("x"))
 
     def log(text):

@@ -224,10 +224,11 @@ MAX_NODES_PER_STEP: int = 256
 corona at 1920×1080 needs some 130-170 (64, the cap before 2026-12-25, left it at 3.0 % beam noise;
 docs/performance.md, "Beam noise at each preset's camera default (1920×1080)")."""
 
-FINEST_CAMERA_VOXEL_M: float = 100.0
-"""The finest voxel edge the camera gives (:data:`physics.camera.VOXEL_BOUNDS_M`), metres. A voxel
-there may stand for a pixel footprint as small as itself, where :func:`nodes_per_step` otherwise
-takes it for :data:`CAMERA_VOXEL_FOOTPRINTS` of one."""
+FINEST_CAMERA_VOXEL_M: float = 64.0
+"""The finest voxel edge the camera gives (:data:`physics.camera.VOXEL_BOUNDS_M`), metres (100 until
+2026-12-25, which held the corona's rays at 1920×1080 to 3.96 % voxel error). A voxel there may stand
+for a pixel footprint as small as itself, where :func:`nodes_per_step` otherwise takes it for
+:data:`CAMERA_VOXEL_FOOTPRINTS` of one."""
 
 CAMERA_VOXEL_FOOTPRINTS: float = 2.0 / 3.0
 """Voxel edge in pixel footprints :func:`nodes_per_step`'s samples per voxel assume
@@ -354,8 +355,8 @@ def nodes_per_step(
     default: docs/performance.md, "Beam noise at each preset's camera default"). At the camera's
     finest voxel (:data:`FINEST_CAMERA_VOXEL_M`) the footprint may be as small as the voxel: a
     pixel then holds (1 / :data:`CAMERA_VOXEL_FOOTPRINTS`)² = 2.25 times fewer voxels, and the
-    samples a voxel needs grow by as much (the corona at 1920×1080: 100 m voxels of 0.99 footprint,
-    beam noise 3.0 % at 64 nodes, 1.9 % at 128).
+    samples a voxel needs grow by as much (the corona at 1920×1080 when the finest voxel was 100 m:
+    0.99 footprint, beam noise 3.0 % at 64 nodes, 1.9 % at 128; at 64 m, 0.64 footprint, the cap).
 
     Examples
     --------
@@ -367,10 +368,11 @@ def nodes_per_step(
     >>> nodes_per_step(155e3, 1 / 180, 1.5, 128.0), nodes_per_step(155e3, 1 / 180, 1.5, 128.0, 1446.0)
     (4, 36)
 
-    At the camera's finest voxel, 100 m (the corona at 1920×1080), 2.25 times the samples:
+    At the camera's finest voxel, 64 m (the corona at 1920×1080), 2.25 times the samples, up to the
+    cap; a 100 m voxel, no longer the finest, counts as 2/3 of a footprint:
 
-    >>> nodes_per_step(155e3, 1 / 180, 1.5, 100.0, 1446.0)
-    168
+    >>> nodes_per_step(155e3, 1 / 180, 1.5, 64.0, 1446.0), nodes_per_step(155e3, 1 / 180, 1.5, 100.0, 1446.0)
+    (256, 76)
     """
     sigma = L_max * math.sin(math.radians(loss_cone_deg)) * math.sqrt(dt / 3.0)
     ratio = sigma / voxel_size_m

@@ -7,7 +7,9 @@ voxels are field-aligned (:func:`physics.voxels.field_aligned_frame`): their edg
 field is :data:`DEFAULT_PIXELS_PER_VOXEL` pixel footprints at the nearest emission, snapped down
 to a quarter-octave ladder so small camera moves do not trigger re-bakes, and their edge along
 the field :data:`DEFAULT_ALONG_FIELD` times that, where auroral light varies slowly, up to
-:data:`MAX_ALONG_FIELD_M` (:func:`along_field_for_voxel`).
+:data:`MAX_ALONG_FIELD_M` (:func:`along_field_for_voxel`); finer than :data:`EQUAL_VOLUME_BELOW_M`
+across, as much longer along B as keeps the volume of a voxel of that edge (the corona's rays at
+1920×1080: 64 m × 977 m, 0.9 % voxel error, where the earlier 100 m floor held 3.96 %).
 
 How fine is fine enough was measured, not guessed, at the ``make render`` picture (960×540):
 ``bench/converge.py`` images bakes of the default preset without render noise on a tile of the
@@ -48,12 +50,14 @@ from .beams import FINEST_CAMERA_VOXEL_M
 from .frame import world_from_horizontal
 from .params import AuroraParams
 from .sheets import path_polyline
+from .voxels import MAX_ALONG_FIELD
 
 __all__ = [
     "VOXEL_BOUNDS_M",
     "DEFAULT_PIXELS_PER_VOXEL",
     "DEFAULT_ALONG_FIELD",
     "MAX_ALONG_FIELD_M",
+    "EQUAL_VOLUME_BELOW_M",
     "along_field_for_voxel",
     "pixel_angle_rad",
     "fisheye_pixel_angle_rad",
@@ -87,6 +91,18 @@ DEFAULT_ALONG_FIELD the voxel error grows with the along-field edge itself, 1.0 
 along B (:func:`along_field_for_voxel`): at 240 px 724 m × 2, 0.58 % (2/3 footprint, 1024 m × 1.41,
 0.84 %)."""
 
+EQUAL_VOLUME_BELOW_M: float = 100.0
+"""Cross-field edge below which the camera's voxels keep the volume of a voxel of this edge at
+:data:`DEFAULT_ALONG_FIELD` (100 m × 400 m): finer across the field, longer along it by the square of
+the ratio (:func:`along_field_for_voxel`), so that such grids cost about what the 100 m ones did
+instead of growing as the cube of the ratio. Only light sharper than 100 m asks for them: the corona's
+rays at 1920×1080 (64 m across, 977 m along B), where the floor of 100 m held 3.96 % voxel error, all
+of it across the field (the same at 1×, 4× and 8× along B). Measured against 32 m × 16 along B
+(``bench/converge.py --presets corona --width 1920 --reference-along-field 16``, docs/performance.md):
+100 m × 4 4.3 %, 64 m × 8 0.8 %, 64 m × 16 0.9 %. Along B the error is set by the altitude profile in
+metres (:data:`MAX_ALONG_FIELD_M`), so a curtain seen side-on at such voxels would keep about the
+0.9 % of 128 m × 8 at 960 px (1024 m along B)."""
+
 SHARP_SPREAD_FOOTPRINTS: float = 1.0 / 3.0
 """Lateral spread of the beams, in pixel footprints at the nearest emission, below which the light
 counts as sharper than the pixel (module notes): the voxels then work from :data:`SHARP_SCALE` of
@@ -97,8 +113,10 @@ SHARP_SCALE: float = 0.75
 2/3 footprint becomes 1/2 (module notes: 2.96 % → 1.38 % for the corona in the all-sky frame)."""
 
 VOXEL_BOUNDS_M: tuple[float, float] = (FINEST_CAMERA_VOXEL_M, 4000.0)
-"""Sane bounds of a camera-derived voxel edge in metres: below 100 m the beams' own spacing is
-coarser than the grid; above 4 km even a distant curtain loses its rays."""
+"""Sane bounds of a camera-derived voxel edge in metres: below 64 m even the longer voxels along B
+(:data:`EQUAL_VOLUME_BELOW_M`) stop at :data:`MAX_ALONG_FIELD_M` and the grids grow as the square of
+the ratio (64 m: the corona's rays at 1920×1080, 0.9 % voxel error; 100 m until 2026-12-25 held them at
+3.96 %); above 4 km even a distant curtain loses its rays."""
 
 SAMPLE_SPACING_M: float = 2000.0
 """Spacing of the samples along a sheet's path used to find its nearest point, metres."""
@@ -270,8 +288,8 @@ def voxel_size_for_camera(
     >>> angle = pixel_angle_rad(16.0, 36.0, 240)
     >>> print(f"{voxel_size_for_camera(arc, (0.0, 0.0, 0.0), angle):.1f} m")
     608.9 m
-    >>> voxel_size_for_camera(arc, (0.0, 0.0, 0.0), angle / 1000)  # a huge frame: clamped to 100 m
-    100.0
+    >>> voxel_size_for_camera(arc, (0.0, 0.0, 0.0), angle / 1000)  # a huge frame: clamped to 64 m
+    64.0
     """
     if not (math.isfinite(pixels_per_voxel) and pixels_per_voxel > 0):
         raise ValueError(f"pixels_per_voxel = {pixels_per_voxel!r} is out of range; valid range (0, inf)")
@@ -283,17 +301,29 @@ def voxel_size_for_camera(
 def along_field_for_voxel(voxel_m: float) -> float:
     """``grid.along_field`` of the camera's voxels of edge ``voxel_m`` across the field:
     :data:`DEFAULT_ALONG_FIELD`, or less where that would make the along-field edge longer than
-    :data:`MAX_ALONG_FIELD_M` (never under 1: cubic).
+    :data:`MAX_ALONG_FIELD_M` (never under 1: cubic); below :data:`EQUAL_VOLUME_BELOW_M` across,
+    more, so that a voxel keeps the volume of one of that edge (at most :data:`MAX_ALONG_FIELD_M`
+    along B, and :data:`physics.voxels.MAX_ALONG_FIELD` edges).
 
     Examples
     --------
     >>> along_field_for_voxel(256.0), along_field_for_voxel(2.0**9.5), along_field_for_voxel(4000.0)
     (4.0, 2.0, 1.0)
+
+    The corona's 64 m voxels at 1920 px: 15.26 edges (977 m) along B, the volume of 100 m × 400 m;
+    45 m ones would need 2.6 km and stop at 1448 m.
+
+    >>> along_field_for_voxel(64.0), along_field_for_voxel(100.0), along_field_for_voxel(2.0**5.5)
+    (15.258789062, 4.0, 32.0)
     """
     if not (math.isfinite(voxel_m) and voxel_m > 0):
         raise ValueError(f"voxel_m = {voxel_m!r} is out of range; valid range (0, inf)")
+    along = DEFAULT_ALONG_FIELD
+    if voxel_m < EQUAL_VOLUME_BELOW_M:  # finer across the field than 100 m: longer along it, same volume
+        along *= (EQUAL_VOLUME_BELOW_M / voxel_m) ** 3
+    along = min(along, MAX_ALONG_FIELD_M / voxel_m, MAX_ALONG_FIELD)
     # rounded to 9 decimals: the ladder's voxels give round ratios (2, not 2.0000000000000027)
-    return round(float(min(DEFAULT_ALONG_FIELD, max(1.0, MAX_ALONG_FIELD_M / voxel_m))), 9)
+    return round(float(max(1.0, along)), 9)
 
 
 def coarser_voxel(voxel_m: float, rungs: int = 1) -> float:

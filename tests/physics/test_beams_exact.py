@@ -943,12 +943,15 @@ def test_the_cameras_finest_voxel_gets_the_samples_of_a_footprint_as_small_as_it
     L, dt, cone, spacing = 155e3, 1 / 180, 1.5, 1446.0
     sigma = L * math.sin(math.radians(cone)) * math.sqrt(dt / 3.0)
     need = (SAMPLE_NOISE / TARGET_BEAM_NOISE) ** 2
-    for voxel, factor in ((FINEST_CAMERA_VOXEL_M, 2.25), (FINEST_CAMERA_VOXEL_M * 1.001, 1.0), (95.0, 2.25)):
+    # (rays 361 m apart, so that the finest voxel's need stays under the cap)
+    dense = spacing / 4.0
+    for voxel, factor in ((FINEST_CAMERA_VOXEL_M, 2.25), (FINEST_CAMERA_VOXEL_M * 1.001, 1.0), (60.0, 2.25)):
         area = max(1.0, (sigma / voxel) ** 2)
-        m = nodes_per_step(L, dt, cone, voxel, spacing)
+        m = nodes_per_step(L, dt, cone, voxel, dense)
         assert m % 2 == 0 and m < MAX_NODES_PER_STEP
-        assert m * (voxel / spacing) / area >= factor * need > (m - 2) * (voxel / spacing) / area
-    assert nodes_per_step(L, dt, cone, FINEST_CAMERA_VOXEL_M, spacing) == 168  # the corona at 1920 px
+        assert m * (voxel / dense) / area >= factor * need > (m - 2) * (voxel / dense) / area
+    assert nodes_per_step(L, dt, cone, FINEST_CAMERA_VOXEL_M, spacing) == 256  # the corona at 1920 px: the cap
+    assert nodes_per_step(L, dt, cone, 100.0, spacing) == 76  # 100 m, no longer the finest: 2/3 footprint
     assert nodes_per_step(L, dt, cone, FINEST_CAMERA_VOXEL_M, 1e9) == MAX_NODES_PER_STEP == 256
 
 

@@ -94,3 +94,35 @@ def test_the_cameras_along_field_edge_stops_at_its_longest():
     for bad in (0.0, -1.0, float("nan"), float("inf")):
         with pytest.raises(ValueError, match=r"voxel_m .* valid range \(0, inf\)"):
             along_field_for_voxel(bad)
+
+
+def test_the_cameras_voxels_finer_than_100_m_keep_the_volume_of_100_m_ones_along_b():
+    # Below 100 m across (light sharper than that: the corona's rays at 1920 px) the voxels grow
+    # along B by the square of the ratio, so the grids cost what 100 m x 4 ones did, until the
+    # along-field edge reaches its longest; a coarser rung (the memory fallback) never holds more.
+    from physics.camera import (
+        DEFAULT_ALONG_FIELD,
+        EQUAL_VOLUME_BELOW_M,
+        MAX_ALONG_FIELD_M,
+        VOXEL_BOUNDS_M,
+        along_field_for_voxel,
+        coarser_voxel,
+    )
+
+    floor_volume = EQUAL_VOLUME_BELOW_M**3 * DEFAULT_ALONG_FIELD
+    assert along_field_for_voxel(EQUAL_VOLUME_BELOW_M) == DEFAULT_ALONG_FIELD
+    assert along_field_for_voxel(64.0) * 64.0 == pytest.approx(977.0, abs=0.5)  # the corona at 1920 px
+    rungs = [coarser_voxel(VOXEL_BOUNDS_M[0] / 2.0**0.5, k) for k in range(10)]  # 45 m to 152 m
+    volumes = []
+    for voxel in rungs:
+        along = along_field_for_voxel(voxel)
+        volume = voxel**3 * along
+        if voxel < EQUAL_VOLUME_BELOW_M and voxel * along < MAX_ALONG_FIELD_M * 0.999:
+            assert volume == pytest.approx(floor_volume, rel=1e-8)
+        assert voxel * along <= MAX_ALONG_FIELD_M * (1 + 1e-9)
+        volumes.append(volume)
+    assert along_field_for_voxel(rungs[0]) * rungs[0] == pytest.approx(MAX_ALONG_FIELD_M)  # 45 m: capped
+    assert rungs[0] ** 3 * along_field_for_voxel(rungs[0]) < 0.9 * floor_volume
+    assert all(b >= a * (1 - 1e-9) for a, b in zip(volumes, volumes[1:]))  # coarser: never smaller voxels
+    assert volumes[-1] > 1.5 * floor_volume  # past 100 m the volume grows again (4x along B)
+    assert along_field_for_voxel(1.0) == 64.0  # the frame's own limit (physics.voxels.MAX_ALONG_FIELD)

@@ -92,7 +92,7 @@ def test_camera_voxel_size_is_the_pixel_footprint_at_the_nearest_emission():
     default = camera.voxel_size_for_camera(params, (0.0, 0.0, 2.0), angle)
     assert default <= camera.DEFAULT_PIXELS_PER_VOXEL * distance * angle < default * 2.0**0.25
     assert camera.voxel_size_for_camera(params, (0.0, 0.0, 2.0), camera.pixel_angle_rad(16.0, 36.0, 12)) == 4000.0
-    assert camera.voxel_size_for_camera(params, (0.0, 0.0, 2.0), angle / 1e3) == 100.0
+    assert camera.voxel_size_for_camera(params, (0.0, 0.0, 2.0), angle / 1e3) == camera.VOXEL_BOUNDS_M[0] == 64.0
     with pytest.raises(ValueError, match="width_px"):
         camera.pixel_angle_rad(16.0, 36.0, 0)
     with pytest.raises(ValueError, match="pixels_per_voxel"):
