@@ -112,14 +112,59 @@ def test_an_entry_with_the_voxel_floor_lowered_is_kept_beside_the_products(tmp_p
 
     monkeypatch.setattr(converge, "study", study)
     try:
-        assert converge.main(["--presets", "corona", "--width", "1920", "--finest-voxel-m", "70", "--write"]) == 0
+        assert converge.main(["--presets", "corona", "--width", "1920", "--finest-voxel-m", "50", "--write"]) == 0
     finally:
         converge.WIDTH, converge.HEIGHT, converge.FINEST_VOXEL_M = 960, 540, None
     got = json.loads(results.read_text())
-    assert seen == [70.0] and [r["failed"] for r in got] == ["product floor", "lowered floor"]
+    assert seen == [50.0] and [r["failed"] for r in got] == ["product floor", "lowered floor"]
     assert (
-        converge._entry_name(got[1]) == "corona (1920 px) (floor 70 m)"
+        converge._entry_name(got[1]) == "corona (1920 px) (floor 50 m)"
         and converge._entry_name(got[0]) == "corona (1920 px)"
     )
     with pytest.raises(SystemExit):
-        converge.main(["--finest-voxel-m", "150"])  # above the product's floor: refused
+        converge.main(["--finest-voxel-m", "70"])  # above the product's floor (64 m): refused
+
+
+def test_the_reference_and_tile_limits_reach_the_study_and_bad_ones_are_refused(tmp_path, monkeypatch):
+    # The corona at 1920 px needs a reference longer along B (32 m x 4 passed the 2 GB grid limit on
+    # its tile) and a tile limit under which its fine cubic rows are recorded as refused.
+    monkeypatch.setattr(converge, "RESULTS", tmp_path / "converge.json")
+    monkeypatch.setattr(converge, "_write_docs", lambda text, results: None)
+    seen = []
+
+    def study(preset, *args):
+        seen.append((converge.REFERENCE_ALONG_FIELD, converge.TILE_MEMORY_MB))
+        return {"preset": preset, "failed": "not measured"}
+
+    monkeypatch.setattr(converge, "study", study)
+    saved = converge.REFERENCE_ALONG_FIELD, converge.TILE_MEMORY_MB
+    try:
+        converge.main(["--presets", "corona", "--reference-along-field", "16", "--tile-memory-mb", "1200"])
+        assert seen == [(16.0, 1200.0)]
+        for bad in (["--reference-along-field", "0.5"], ["--reference-along-field", "65"], ["--tile-memory-mb", "0"]):
+            with pytest.raises(SystemExit):
+                converge.main(["--presets", "corona", *bad])
+    finally:
+        converge.REFERENCE_ALONG_FIELD, converge.TILE_MEMORY_MB = saved
+    assert seen == [(16.0, 1200.0)]
+
+
+def test_a_row_refused_on_the_tile_is_tabled_as_such_and_left_out_of_the_plot(tmp_path):
+    entry = json.loads((Path(converge.RESULTS)).read_text(encoding="utf-8"))[0]
+    row = dict(entry["voxel"][-1])
+    refused = {
+        "voxel_m": 64.0,
+        "along_field": 1.0,
+        "edge_per_footprint": 0.64,
+        "tile_refused": "voxel_size_m = 64 m needs more than the grids' memory limit of 1200 MB",
+        "tile_memory_mb": 1200.0,
+        "per_point": 1,
+        "frame": {},
+    }
+    entry = {**entry, "voxel": [refused, row]}
+    text = converge.markdown([entry])
+    assert "| 64 | 0.64 | refused on the tile (grids > 1200 MB) | — | — | — | — |" in text
+    assert f"{row['voxel_error']:.2%} ± {row['voxel_error_se']:.2%}" in text
+    pytest.importorskip("matplotlib")
+    converge.plot([entry], tmp_path / "converge.png")
+    assert (tmp_path / "converge.png").stat().st_size > 0
