@@ -21,6 +21,7 @@ import json
 import os
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -326,19 +327,21 @@ def bake(
     }
     metadata.update(extra_metadata or {})
     # What the stats read from the grids, before the write takes their blocks (consume: the pool
-    # shrinks as OpenVDB's copy grows, so the bake process holds about one copy of the grids).
-    _, columns = grids.vertical_columns_rayleigh()
-    peak_kr = columns.max(axis=0) / 1e3 if columns.shape[0] else np.zeros(len(GRID_NAMES))
-    del columns
-    photons = grids.total_photons()
-    counts = {
-        "voxel_size_m": grids.voxel_size_m,
-        "blocks": grids.n_blocks,
-        "active_voxels": {name: grids.active_voxel_count(i) for i, name in enumerate(GRID_NAMES)},
-        **grid_memory_mb(grids),
-    }
+    # shrinks as OpenVDB's copy grows, so the bake process holds about one copy of the grids). They
+    # and the prune thresholds only read the pool, mostly in numpy calls that let other threads run:
+    # on a second thread beside the thresholds they take the core the idle workers leave free.
+    def statistics() -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
+        _, columns = grids.vertical_columns_rayleigh()
+        peak = columns.max(axis=0) / 1e3 if columns.shape[0] else np.zeros(len(GRID_NAMES))
+        active = {name: grids.active_voxel_count(i) for i, name in enumerate(GRID_NAMES)}
+        return peak, grids.total_photons(), active
+
+    counts = {"voxel_size_m": grids.voxel_size_m, "blocks": grids.n_blocks, **grid_memory_mb(grids)}
     t0 = time.perf_counter()
-    tolerances, pruned = vdb.prune_thresholds(grids, PRUNE_LIGHT_FRACTION)
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="aurora-bake-stats") as side:
+        reading = side.submit(statistics)
+        tolerances, pruned = vdb.prune_thresholds(grids, PRUNE_LIGHT_FRACTION)
+        peak_kr, photons, counts["active_voxels"] = reading.result()
     vdb.write_grids(path, grids, metadata, tolerances=tolerances, consume=True)
     seconds["write"] = time.perf_counter() - t0
     seconds["total"] = time.perf_counter() - t_start

@@ -113,6 +113,32 @@ def fake(monkeypatch):
     monkeypatch.setattr(bake_mod, "resolve", beams.resolve)
 
 
+def test_the_stats_are_those_of_the_grids_before_the_write_takes_them(tmp_path, monkeypatch):
+    # The statistics are read on a side thread beside the prune thresholds, while the write
+    # drains the pool after them: read during or after the drain they would miss blocks (a slow
+    # column sum, as a large bake's, must still see the whole pool).
+    import time
+
+    from physics.params import load_preset, with_overrides
+    from physics.voxels import SparseGrids
+
+    params = with_overrides(load_preset("homogeneous_arc"), {"grid.voxel_size_m": 2000.0, "beams.per_point": 1})
+    grids, _ = bake_mod.bake_grids(params, workers=1)
+    _, columns = grids.vertical_columns_rayleigh()
+    column_sums = SparseGrids.vertical_columns_rayleigh
+
+    def slow(self):
+        time.sleep(0.5)
+        return column_sums(self)
+
+    monkeypatch.setattr(SparseGrids, "vertical_columns_rayleigh", slow)
+    stats = bake(params, tmp_path / "a.vdb", workers=1)
+    for line, name in enumerate(GRID_NAMES):
+        assert stats["active_voxels"][name] == grids.active_voxel_count(line) > 0
+        assert stats["photons_per_s"][name] == float(grids.total_photons()[line]) > 0
+        assert stats["peak_column_kR"][name] == float(columns[:, line].max() / 1e3) > 0
+
+
 def test_fake_chain_stats_and_file(tmp_path, fake):
     calls = []
     stats = bake(_FakeParams(), tmp_path / "a.vdb", progress=lambda f, m: calls.append((f, m)))
