@@ -548,7 +548,28 @@ def _goal(goal: dict) -> str:
     return (
         f"Goal (default preset, 960×540): beam noise ≤ 2 % and voxel error ≤ 2 % in ≤ 10 s and ≤ 2 GB.\n"
         f"At the camera default ({goal['camera_voxel_m']:.0f} m voxels, {along:g}× along B): {text}. "
-        f"**Goal {verdict}.**"
+        f"**Goal {verdict}.**" + _moonshot(row)
+    )
+
+
+def _moonshot(row: dict | None) -> str:
+    """The issue's moonshot (≤ 3 s) against the camera default's full-frame bake: where it lands, and
+    the floor its CPU seconds set on this machine's 2 cores (every core busy the whole bake)."""
+    frame = (row or {}).get("frame", {})
+    if "seconds" not in frame or "bake_cpu_s" not in frame or "worker_cpu_s" not in frame:
+        return ""
+    workers = frame["worker_cpu_s"]
+    cpu = frame["bake_cpu_s"] + sum(workers)
+    return (
+        f"\n\nMoonshot (≤ 3 s): {frame['seconds']:.1f} s, **not met**"
+        if frame["seconds"] > 3.0
+        else f"\n\nMoonshot (≤ 3 s): {frame['seconds']:.1f} s, **met**"
+    ) + (
+        f". Its CPU: the bake process {frame['bake_cpu_s']:.2f} s (merge, statistics, prune thresholds and the "
+        f".vdb write, {frame['write_s']:.2f} s of the wall time) and the workers' walk, light and deposit "
+        f"{' + '.join(f'{w:.2f}' for w in workers)} s, {cpu:.1f} s in all: on 2 cores no bake of this work ends "
+        f"before {cpu / 2:.1f} s, and OpenVDB's copy and write hold Python's lock (one core) while the workers "
+        "are idle."
     )
 
 

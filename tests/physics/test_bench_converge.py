@@ -168,3 +168,11 @@ def test_a_row_refused_on_the_tile_is_tabled_as_such_and_left_out_of_the_plot(tm
     pytest.importorskip("matplotlib")
     converge.plot([entry], tmp_path / "converge.png")
     assert (tmp_path / "converge.png").stat().st_size > 0
+
+
+def test_the_moonshot_line_gives_the_bake_and_the_floor_its_cpu_seconds_set():
+    frame = {"seconds": 5.5, "bake_cpu_s": 4.1, "worker_cpu_s": [2.2, 1.9], "write_s": 2.2}
+    text = converge._moonshot({"frame": frame})
+    assert "Moonshot (≤ 3 s): 5.5 s, **not met**" in text and "8.2 s in all" in text and "before 4.1 s" in text
+    assert "**met**" in converge._moonshot({"frame": {**frame, "seconds": 2.9}})
+    assert converge._moonshot({"frame": {"refused": "too large"}}) == converge._moonshot(None) == ""
