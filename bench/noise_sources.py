@@ -22,7 +22,8 @@ the expected walk at 1, 2, 4 nodes per point and 1, 2, 4 beams per point), write
 ``docs/performance.md``; ``--doc-only`` rewrites that section from the JSON.
 
 ``--write-camera`` measures the levers at each preset's own camera default instead (the voxels
-``make render`` and *Voxel Size from Camera* bake: ``physics.camera``, field-aligned ×4): for
+``make render`` and *Voxel Size from Camera* bake: ``physics.camera``, field-aligned, ×4 along B or
+as ``physics.camera.along_field_for_voxel`` makes it below 100 m across): for
 ``folded_curtain``, ``rayed_arc`` and ``corona`` (``--presets``), the beam noise and tile CPU at
 the walk's own nodes per step (``physics.beams.nodes_per_step``, from the lateral spread and the
 beams' spacing) with 1 and 2 beams per point, at its lateral-spread rule alone (the rule before
@@ -59,6 +60,7 @@ from physics import bake as physics_bake  # noqa: E402
 from physics import beams as physics_beams  # noqa: E402
 from physics.camera import (  # noqa: E402
     DEFAULT_ALONG_FIELD,
+    along_field_for_voxel,
     nearest_emission_distance_m,
     pixel_angle_rad,
     voxel_size_for_camera,
@@ -244,7 +246,8 @@ def camera_markdown(data: dict) -> str:
         "results in",
         f"`bench/results/{name}.json`). The converge bench's beam noise (one stream's own, all sources",
         f"varied) on each preset's {f['tile'][0]}×{f['tile'][1]} px tile of {frame}, at the camera",
-        "default (field-aligned voxels, 4× along B): the walk's own nodes per step (*rule*,",
+        "default (field-aligned voxels, 4× along B, or as `physics.camera.along_field_for_voxel` makes them",
+        "below 100 m across: *voxel m* says so): the walk's own nodes per step (*rule*,",
         "`physics.beams.nodes_per_step`: as many as a voxel's worth of sheet needs for the 2 % target, from the",
         "lateral spread σ and the beams' spacing along the sheet), the lateral-spread rule alone (*σ rule*, the",
         "rule before 2026-12-24: 1, 2 or 4 nodes from σ / voxel) with more beams per point, and one beam with the",
@@ -271,11 +274,13 @@ def camera_markdown(data: dict) -> str:
     labels = {True: " (rule)", "rule": " (rule)", "sigma": " (σ rule)", False: ""}
     for preset in f["presets"]:
         entry = f["entries"][preset]
+        along = entry.get("along_field", DEFAULT_ALONG_FIELD)
+        voxel = f"{entry['voxel_m']:.0f}" + (f" × {along:.3g} B" if along != DEFAULT_ALONG_FIELD else "")
         for r in entry["rows"]:
             nodes = ", ".join(str(n) for n in sorted(set(r.get("sheet_nodes", [r["nodes"]]))))
             spacing = f"{entry['voxel_m'] / entry['spacing_m']:.2f}" if "spacing_m" in entry else "—"
             lines.append(
-                f"| {preset} | {entry['voxel_m']:.0f} | {entry['sigma_voxels']:.2f} | {spacing} | "
+                f"| {preset} | {voxel} | {entry['sigma_voxels']:.2f} | {spacing} | "
                 f"{nodes}{labels[r['rule']]} | {r['per_point']} | {r['beam_noise']:.1%} | {r['cpu_s']:.1f} |"
             )
     lines += [
@@ -330,7 +335,8 @@ def record_camera(presets: list[str], tile: tuple[int, int], width: int = 960) -
         footprint = nearest_emission_distance_m(base, converge.CAMERA_M) * angle
         voxel = voxel_size_for_camera(base, converge.CAMERA_M, angle)
         cam = converge.tile_camera(converge.brightest_direction(base, converge.PITCH_DEG.get(preset, 24.0)), tile)
-        camera_default = with_overrides(base, {"grid.voxel_size_m": voxel, "grid.along_field": DEFAULT_ALONG_FIELD})
+        along = along_field_for_voxel(voxel)  # the camera's own (4 from 100 m to 362 m across)
+        camera_default = with_overrides(base, {"grid.voxel_size_m": voxel, "grid.along_field": along})
         _, plans = physics_beams.plan(camera_default)
         spacing = plans[0].geometry.length / plans[0].beams
 
@@ -363,7 +369,7 @@ def record_camera(presets: list[str], tile: tuple[int, int], width: int = 960) -
             print(preset, row, flush=True)
         entries[preset] = {
             "voxel_m": voxel,
-            "along_field": DEFAULT_ALONG_FIELD,
+            "along_field": along,
             "footprint_m": footprint,
             "spacing_m": spacing,
             "sigma_voxels": lateral_sigma_m(camera_default) / voxel,
