@@ -326,6 +326,7 @@ def bake(
         "points": n_points,
     }
     metadata.update(extra_metadata or {})
+
     # What the stats read from the grids, before the write takes their blocks (consume: the pool
     # shrinks as OpenVDB's copy grows, so the bake process holds about one copy of the grids). They
     # and the prune thresholds only read the pool, mostly in numpy calls that let other threads run:
@@ -336,7 +337,7 @@ def bake(
         active = {name: grids.active_voxel_count(i) for i, name in enumerate(GRID_NAMES)}
         return peak, grids.total_photons(), active
 
-    counts = {"voxel_size_m": grids.voxel_size_m, "blocks": grids.n_blocks, **grid_memory_mb(grids)}
+    counts: dict[str, Any] = {"voxel_size_m": grids.voxel_size_m, "blocks": grids.n_blocks, **grid_memory_mb(grids)}
     t0 = time.perf_counter()
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="aurora-bake-stats") as side:
         reading = side.submit(statistics)
