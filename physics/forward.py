@@ -69,7 +69,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from .voxels import BLOCK_SIZE, SparseGrids
+from .voxels import BLOCK_SIZE, BLOCK_VOXELS, SparseGrids
 
 __all__ = [
     "PROJECTIONS",
@@ -441,19 +441,53 @@ def _lit_voxels(grids: SparseGrids | tuple) -> Iterator[tuple[np.ndarray, np.nda
             yield centres_all[a : a + _VOXELS_PER_BATCH], values_all[a : a + _VOXELS_PER_BATCH].astype(np.float64)
         return
     offsets = np.stack(np.meshgrid(*(np.arange(BLOCK_SIZE),) * 3, indexing="ij"), -1).reshape(-1, 3)
-    centres, values, n = [], [], 0
-    for origin_index, ver in grids.blocks():
-        flat = ver.reshape(grids.n_lines, -1).T
-        lit = flat.any(axis=1)
-        if lit.any():
-            centres.append(grids.voxel_centre_m(origin_index + offsets[lit]))
-            values.append(flat[lit].astype(np.float64))
-            n += int(lit.sum())
-        if n >= _VOXELS_PER_BATCH:
-            yield np.concatenate(centres), np.concatenate(values)
-            centres, values, n = [], [], 0
+    # The pool read a group of blocks at a time (a Python step per block cost seconds at 10⁵
+    # blocks), in the batches the block-by-block walk made: a batch ends at the block where it
+    # reaches _VOXELS_PER_BATCH lit voxels (the chunks, hence the sums' order, stay the same).
+    n_blocks, n_lines = grids.n_blocks, grids.n_lines
+    if n_blocks == 0:
+        return
+    origins, slots = grids.block_origins(), grids.slots
+    pool = grids.pool.reshape(-1, BLOCK_VOXELS)
+    scale = 1.0 / grids.voxel_volume_cm3
+
+    def scaled(a: int, b: int) -> tuple[np.ndarray, np.ndarray]:
+        """VER of blocks a..b, (blocks, lines, voxels) float32 as blocks() gives it, and where lit."""
+        ver = np.ascontiguousarray(pool[slots[a:b]] * scale, dtype=np.float32)
+        lit = ver[:, 0] != 0
+        for line in range(1, n_lines):  # not any(axis=1): a reduction over 3 values is slow
+            lit |= ver[:, line] != 0
+        return ver, lit
+
+    centres: list[np.ndarray] = []
+    values: list[np.ndarray] = []
+    n = 0
+    for a in range(0, n_blocks, _BLOCKS_AT_A_TIME):
+        b = min(n_blocks, a + _BLOCKS_AT_A_TIME)
+        ver, lit = scaled(a, b)
+        counts = np.count_nonzero(lit, axis=1)
+        if not counts.any():
+            continue
+        group_centres = grids.voxel_centre_m((origins[a:b, None, :] + offsets[None, :, :])[lit])  # block by block
+        group_values = np.stack([ver[:, line][lit] for line in range(n_lines)], axis=-1).astype(np.float64)
+        taken = 0
+        for count, end in zip(counts.tolist(), np.cumsum(counts).tolist()):
+            n += count
+            if n >= _VOXELS_PER_BATCH:
+                yield (
+                    np.concatenate([*centres, group_centres[taken:end]]),
+                    np.concatenate([*values, group_values[taken:end]]),
+                )
+                centres, values, n, taken = [], [], 0, end
+        if taken < group_centres.shape[0]:
+            centres.append(group_centres[taken:])
+            values.append(group_values[taken:])
     if n:
         yield np.concatenate(centres), np.concatenate(values)
+
+
+_BLOCKS_AT_A_TIME: int = 256
+"""Blocks read from the pool at once by :func:`_lit_voxels` (256 × 3 lines × 512 voxels: 1.6 MB)."""
 
 
 def _grid_shape(grids: SparseGrids | tuple) -> tuple[float, int, int]:
@@ -487,6 +521,11 @@ class _Task:
     coarse: tuple[tuple[int, int, int], float, float] | None = None
     """(subdivision, σ m, cell cm³) of a chunk whose voxels all image smaller than
     :data:`SUBDIVIDE_FROM_PX` (None: the chunk is splatted as it is, whatever its size)."""
+    point: tuple[float, float, float] | None = None
+    """(long edge / short edge × :data:`SUBDIVIDE_FROM_PX` / ``centres_below_px``, σ m, voxel cm³)
+    of field-aligned voxels (``render_rayleigh``'s ``centres_below_px``): a chunk whose voxels' long
+    edge images under ``centres_below_px`` is splatted at the voxel centres, each a Gaussian of that
+    σ, instead of ⌈r⌉ points along the edge (None: always the lattice or :attr:`coarse`)."""
 
     def payload(self) -> tuple:
         """The task as plain values (a worker process imports this package under its own name)."""
@@ -506,6 +545,7 @@ class _Task:
             self.subdivision,
             self.axes,
             self.coarse,
+            self.point,
         )
 
 
@@ -521,8 +561,12 @@ def _run_task(task: _Task) -> tuple[int, np.ndarray]:
     n_lines = task.values.shape[1]
     centres, values = task.centres, task.values
     ks, blur_m, cell_cm3 = task.subdivision, task.blur_m, task.cell_cm3
-    if task.coarse is not None and _voxel_px(task) < SUBDIVIDE_FROM_PX:
-        ks, blur_m, cell_cm3 = task.coarse
+    if task.coarse is not None or task.point is not None:
+        size_px = _voxel_px(task)
+        if task.coarse is not None and size_px < SUBDIVIDE_FROM_PX:
+            ks, blur_m, cell_cm3 = task.coarse
+        if task.point is not None and size_px * task.point[0] < SUBDIVIDE_FROM_PX:
+            ks, blur_m, cell_cm3 = (1, 1, 1), task.point[1], task.point[2]
     if max(ks) > 1:
         centres, values = _subdivide(centres, values, task.voxel_m, ks, task.axes)
     points = (centres[:, None, :] + task.sub[None, :, :]).reshape(-1, 3)
@@ -719,8 +763,13 @@ def _tasks(
     world_from_grid: npt.ArrayLike | None,
     transmittance: tuple[npt.ArrayLike, npt.ArrayLike] | None,
     subdivision: int | None = None,
+    centres_below_px: float | None = None,
 ) -> tuple[int, Iterator[_Task]]:
     delta, n_lines, n_lit = _grid_shape(grids)
+    if centres_below_px is not None and not (math.isfinite(centres_below_px) and centres_below_px > 0.0):
+        raise ValueError(
+            f"centres_below_px = {centres_below_px!r} is out of range; valid range (0, inf) pixels, or None"
+        )
     framed = isinstance(grids, SparseGrids) and grids.has_frame
     if subdivision is not None:
         if isinstance(subdivision, bool) or int(subdivision) != subdivision or subdivision < 1:
@@ -731,6 +780,7 @@ def _tasks(
             )
     fine: tuple[int, int, int] = (1, 1, 1)
     axes, voxel_m, coarse = None, delta, None
+    point: tuple[float, float, float] | None = None
     if lattice_m is not None and isinstance(grids, SparseGrids) and framed:  # field-aligned, tent-weighted
         spacings, sub, sub_w, cell_cm3, centred = _frame_lattice(grids, lattice_m)
         spacing = float(spacings.max())
@@ -763,6 +813,13 @@ def _tasks(
             # keep their centres across (SUBDIVIDE_FROM_PX); an explicit σ is that of every point.
             coarse_spacing = float(np.max(edges / np.asarray(per_edge)))
             coarse = (per_edge, VOXEL_BLUR * coarse_spacing, voxel_cm3 / float(np.prod(per_edge)))
+        if centres_below_px is not None and max(per_edge) > 1 and blur_m is None:
+            # The centre carries each voxel, with the σ of its tents' mean variance (Σ e² / 18)^½.
+            point = (
+                float(edges.max() / voxel_m) * SUBDIVIDE_FROM_PX / centres_below_px,
+                float(np.sqrt(np.sum(edges**2) / 18.0)),
+                voxel_cm3,
+            )
     if blur_m is None:
         blur = default_blur
     else:
@@ -818,6 +875,7 @@ def _tasks(
                     fine,
                     axes,
                     coarse,
+                    point,
                 )
 
     return n_tasks, generate()
@@ -840,6 +898,7 @@ def render_rayleigh(
     blur_m: float | None = None,
     world_from_grid: npt.ArrayLike | None = None,
     transmittance: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
+    centres_below_px: float | None = None,
     workers: int = 1,
     progress: Callable[[float, str], None] | None = None,
     cancel: Callable[[], bool] | None = None,
@@ -877,6 +936,14 @@ def render_rayleigh(
     transmittance
         Optional ``(elevation_deg (n,), T (n, n_lines))``: the atmosphere's transmittance per
         line against the elevation of the line of sight, linearly interpolated.
+    centres_below_px
+        Optional, pixels, for field-aligned grids with the default σ: voxels whose long edge images
+        under this many pixels are splatted at their centres, each a Gaussian of its tents' mean
+        σ, instead of ⌈r⌉ points along the field (r times fewer points; every line's photons and
+        each voxel's centroid kept, its elongation not: a cluster of such voxels at half a pixel
+        along B measured 4 % relative L2 against 0.1 % with the points along,
+        tests/physics/test_forward_subdivision.py). For an image that only lights a scene (the
+        environment image, :mod:`physics.envmap`); default None, the points along B everywhere.
     workers
         Worker processes (1: this process): the bake's workers (:mod:`physics.parallel`), started
         once and kept between renders. Physics is pure numpy, so workers run under Blender's
@@ -905,7 +972,9 @@ def render_rayleigh(
     """
     if isinstance(workers, bool) or int(workers) != workers or workers < 1:
         raise ValueError(f"workers = {workers!r} is out of range; valid: an integer >= 1")
-    n_tasks, tasks = _tasks(grids, camera, lattice_m, blur_m, world_from_grid, transmittance, subdivision)
+    n_tasks, tasks = _tasks(
+        grids, camera, lattice_m, blur_m, world_from_grid, transmittance, subdivision, centres_below_px
+    )
     out = np.zeros((camera.height, camera.width, _grid_shape(grids)[1]))
 
     def report(done: int) -> None:

@@ -264,3 +264,45 @@ def test_field_aligned_voxels_smaller_than_a_pixel_keep_their_centres_across():
         fine, coarse = render_rayleigh(g, cam, subdivision=3), render_rayleigh(g, cam, subdivision=1)
         assert np.array_equal(fine, coarse) != subdivided
         np.testing.assert_allclose(fine.sum(), coarse.sum(), rtol=1e-3)
+
+
+def _aligned_cluster(distance_m):
+    """40 field-aligned voxels of 1 × 1 × 4 km clustered ``distance_m`` from the camera, and the camera."""
+    cam, near = _one_voxel_camera()
+    g = SparseGrids(1000.0, n_lines=1, deposit="nearest", frame=field_aligned_frame(FIELD, 4.0))
+    rng = np.random.default_rng(3)
+    index = np.unique(rng.integers(-3, 4, size=(120, 3)), axis=0)[:40]
+    index = index + np.rint(g.world_to_index(near[None, :] / np.linalg.norm(near) * distance_m))
+    g.add(g.voxel_centre_m(index), rng.random((index.shape[0], 1)) * 100.0 * g.voxel_volume_cm3)
+    return cam, g
+
+
+@pytest.mark.parametrize(("distance_m", "centres"), [(150e3, False), (400e3, True)])
+def test_centres_below_px_splats_voxels_under_a_pixel_along_b_at_their_centres(monkeypatch, distance_m, centres):
+    # At 400 km the 4 km long edge images 0.54 px: with centres_below_px = 1 each voxel is one point
+    # (its light and centroid kept, its elongation not); at 150 km (1.5 px along B) the points along
+    # B stay, and the image is the default's. Against a fine tent-weighted lattice as the reference.
+    cam, g = _aligned_cluster(distance_m)
+    reference = render_rayleigh(g, cam, lattice_m=125.0)
+    counted = []
+    splat = forward._splat
+    monkeypatch.setattr(forward, "_splat", lambda c, p, w, b: (counted.append(p.shape[0]), splat(c, p, w, b))[1])
+    image = render_rayleigh(g, cam, centres_below_px=1.0)
+    default = render_rayleigh(g, cam)
+    assert (sum(counted[:-1]) == g.active_voxel_count()) == centres
+    assert sum(counted[-1:]) > g.active_voxel_count(), "by default the points along B stay"
+    np.testing.assert_allclose(image.sum(), reference.sum(), rtol=1e-3)
+    error = np.linalg.norm(image - reference) / np.linalg.norm(reference)
+    if centres:
+        assert 0.01 < error < 0.06, error  # the elongation lost, within the pixel
+        assert np.linalg.norm(default - reference) / np.linalg.norm(reference) < 0.005
+    else:
+        np.testing.assert_array_equal(image, default)
+        assert error < 0.005
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf])
+def test_a_bad_centres_below_px_names_itself(bad):
+    cam, g = _aligned_cluster(150e3)
+    with pytest.raises(ValueError, match="centres_below_px"):
+        render_rayleigh(g, cam, centres_below_px=bad)
