@@ -12,7 +12,9 @@ parallax) and the sky; diffuse, glossy and shadow rays see the sky and the image
 take the image as well (the lake's mirror image): a mirror with the volume while light samples
 see the image would count a rough surface's aurora twice, and at infinity the image misplaces a
 curtain 100 km away by under 0.02 rad as seen from a point of a lake a few km wide. The image is
-as fine at the horizon as the camera's pixel (:func:`physics.envmap.size_for`).
+as fine as the scene's sharpest reflection shows the sky (:func:`image_size`): at the horizon as fine
+as the camera's pixel where a lake mirrors the aurora, 256 pixels (0.9°) where every surface is
+diffuse and the image only lights the scene.
 
 The image holds scene-linear radiance before the exposure gain, divided in the world by the sky's
 zenith luminance (the Background's strength is that luminance times the gain,
@@ -90,9 +92,69 @@ def observer_m(scene) -> np.ndarray:
 
 
 def image_size(scene) -> int:
+    """Pixels of the image for ``scene``: as fine as its sharpest reflection shows the sky, at
+    most the camera's pixel (:func:`physics.envmap.detail_rad`); 256 where every surface is diffuse."""
     from . import sky
 
-    return envmap.size_for(sky.pixel_angle_rad(scene))
+    return envmap.size_for(envmap.detail_rad(sky.pixel_angle_rad(scene), reflection_roughnesses(scene)))
+
+
+_GLOSSY_NODES: dict[str, tuple[str, ...]] = {
+    "ShaderNodeBsdfPrincipled": ("Roughness",),
+    "ShaderNodeBsdfGlossy": ("Roughness",),
+    "ShaderNodeBsdfAnisotropic": ("Roughness",),
+    "ShaderNodeBsdfMetallic": ("Roughness",),
+    "ShaderNodeBsdfGlass": ("Roughness",),
+    "ShaderNodeBsdfRefraction": ("Roughness",),
+}
+"""Closures that show the world sharply, and their roughness inputs (Principled's coat: below)."""
+
+
+def _roughness(socket) -> float:
+    """An input's roughness: a linked one may be anything, so it counts as a mirror (0)."""
+    if socket.is_linked:
+        return 0.0
+    return min(1.0, max(0.0, float(socket.default_value)))
+
+
+def _tree_roughnesses(tree, seen: set) -> list[float]:
+    if tree is None or tree.as_pointer() in seen:  # (a material's own tree is named like every other's)
+        return []
+    seen.add(tree.as_pointer())
+    found: list[float] = []
+    for node in tree.nodes:
+        if node.mute:
+            continue
+        if node.bl_idname == "ShaderNodeGroup":
+            found += _tree_roughnesses(node.node_tree, seen)
+            continue
+        names = _GLOSSY_NODES.get(node.bl_idname, ())
+        found += [_roughness(node.inputs[name]) for name in names if name in node.inputs]
+        coat = node.inputs.get("Coat Weight") if node.bl_idname == "ShaderNodeBsdfPrincipled" else None
+        if coat is not None and (coat.is_linked or coat.default_value > 0.0) and "Coat Roughness" in node.inputs:
+            found.append(_roughness(node.inputs["Coat Roughness"]))
+    return found
+
+
+def reflection_roughnesses(scene) -> list[float]:
+    """Roughness of every glossy or refractive closure of the materials ``scene`` renders, read from
+    its evaluated dependency graph (so instanced objects' materials count, a forest's among them);
+    where a material cannot be read that way, of every material in the file (a wider set can only
+    make the image finer than needed)."""
+    if bpy.context.scene == scene:
+        depsgraph = bpy.context.evaluated_depsgraph_get()  # brought up to date
+    else:
+        depsgraph = scene.view_layers[0].depsgraph
+        depsgraph.update()
+    materials = [i.original for i in depsgraph.ids if isinstance(i, bpy.types.Material)]
+    if not materials:
+        materials = [m for m in bpy.data.materials if m.users]
+    seen: set = set()
+    found: list[float] = []
+    for material in materials:
+        if bpy.app.version >= (5, 0, 0) or material.use_nodes:
+            found += _tree_roughnesses(material.node_tree, seen)
+    return found
 
 
 def light_key(scene) -> str | None:
@@ -188,6 +250,7 @@ def plan_pixels(plan: LightPlan, workers: int = 1, progress=None, cancel=None) -
             camera,
             world_from_grid=matrix,
             transmittance=plan.transmittance,
+            centres_below_px=envmap.CENTRES_BELOW_PX,
             workers=workers,
             progress=report,
             cancel=cancel,
@@ -224,9 +287,22 @@ def _read_exr(path: Path):
     return np.asarray(pixels, dtype=np.float32).reshape(spec.height, spec.width, 3), key or None
 
 
+def _file_key(path: Path) -> str | None:
+    """The key in an EXR's header (what makes the file ours), or None: read without its pixels."""
+    oiio = _openimageio()
+    image = oiio.ImageInput.open(str(path))
+    if image is None:
+        oiio.geterror()
+        return None
+    try:
+        return image.spec().get_string_attribute(HEADER_KEY, "") or None
+    finally:
+        image.close()
+
+
 def _write_verified(pixels: np.ndarray, path: Path, key: str) -> None:
     """Write ``pixels`` as a float RGB EXR tagged with ``key``: a temporary file beside ``path``,
-    read back and compared, then renamed over ``path`` (which is absent or ours)."""
+    read back and compared, then put at ``path`` only if nothing is there (:func:`_place`)."""
     oiio = _openimageio()
     data = np.ascontiguousarray(pixels, dtype=np.float32)
     height, width, _ = data.shape
@@ -245,10 +321,30 @@ def _write_verified(pixels: np.ndarray, path: Path, key: str) -> None:
         back, back_key = _read_exr(temporary)
         if back is None or back_key != key or not np.array_equal(back, data):
             raise OSError(f"the environment image written to {temporary} does not read back as written")
-        os.replace(temporary, path)
+        _place(temporary, path, key)
     finally:
         if temporary.exists():
             temporary.unlink()
+
+
+def _place(temporary: Path, path: Path, key: str) -> None:
+    """Give the verified ``temporary`` the name ``path`` without ever replacing a file there: the
+    name was free when the job was planned, but a file may have arrived since (the job runs for
+    seconds). A hard link creates the name only if it is free (atomic, POSIX and NTFS); where the
+    file system has no links, the name is checked just before the rename. A file of ours for the
+    same key at ``path`` (another job's) is as good as this one; any other is kept, and this
+    image is not written (the volumes light the scene; the next refresh takes the next free name)."""
+    try:
+        os.link(temporary, path)
+        return
+    except FileExistsError:
+        pass
+    except OSError:  # no hard links here (FAT, some network shares)
+        if not path.exists():
+            os.replace(temporary, path)
+            return
+    if _file_key(path) != key:
+        raise OSError(f"{path} appeared while the environment image was made and is not ours: it is kept")
 
 
 def image_path(scene, key: str, size: int) -> tuple[Path, bool]:
@@ -266,7 +362,7 @@ def image_path(scene, key: str, size: int) -> tuple[Path, bool]:
         path = folder / (f"{stem}.exr" if index == 1 else f"{stem}-{index}.exr")
         if not path.exists():
             return path, False
-        if _read_exr(path)[1] == key:
+        if _file_key(path) == key:
             return path, True
     raise OSError(f"no free name for the environment image in {folder}")
 
@@ -408,7 +504,19 @@ def is_current(scene) -> bool:
     if world.node_tree.nodes.get(SWITCH_NODE) is None:
         return False
     key = light_key(scene)
-    return key is not None and key == world[KEY_PROPERTY]
+    return key is not None and key == world[KEY_PROPERTY] and _image_is_ours(world, key)
+
+
+def _image_is_ours(world, key: str) -> bool:
+    """Whether the world's environment image is ours for ``key``: packed into the .blend (the data
+    attached), or a file whose header carries the key (a file replaced on disk since is not)."""
+    nodes = [n for n in world.node_tree.nodes if n.name.startswith(NODE_PREFIX) and n.bl_idname == "ShaderNodeTexImage"]
+    image = nodes[0].image if nodes else None
+    if image is None:
+        return False
+    if image.packed_file is not None:
+        return True
+    return _file_key(Path(bpy.path.abspath(image.filepath))) == key
 
 
 def sync(scene) -> bool:
@@ -461,8 +569,8 @@ def apply_light(scene, plan: LightPlan) -> Path | None:
     its file, or None (the volumes light the scene) when the world no longer takes it or the scene
     changed meanwhile (the key no longer matches)."""
     world = scene.world
-    if world is None or light_key(scene) != plan.key or not plan.path.is_file():
-        sync(scene)
+    if world is None or light_key(scene) != plan.key or not plan.path.is_file() or _file_key(plan.path) != plan.key:
+        sync(scene)  # (a file that is not ours at the name is never shown as the aurora's light)
         return None
     path = plan.path
     image = next((i for i in bpy.data.images if i.get(IMAGE_TAG) == path.name), None)
@@ -502,6 +610,39 @@ def refresh(scene, workers: int | None = None) -> Path | None:
     if job.error is not None:
         raise OSError(job.error)
     return apply_light(scene, plan)
+
+
+def light_status(scene) -> tuple[str, str] | None:
+    """(text, icon) saying where the aurora's light on the scene comes from, for the N-panel; None
+    where no aurora renders. An image out of date (the aurora moved or was re-baked since) is a
+    warning: the render is still right, only noisier, until Bake refreshes it."""
+    if not layer_volumes(scene):
+        return None
+    world = scene.world
+    if is_current(scene):
+        image = next(
+            (
+                n.image
+                for n in world.node_tree.nodes
+                if n.name.startswith(NODE_PREFIX) and n.bl_idname == "ShaderNodeTexImage"
+            ),
+            None,
+        )
+        size = f" {image.size[0]} px" if image is not None and image.size[0] else ""
+        return f"Aurora light: environment image{size}", "LIGHT_SUN"
+    if light_key(scene) is None:
+        return "Aurora light: from the volumes (an aurora moves over time or is not baked)", "INFO"
+    if world is None or _background(world) is None or not world.get(_sky_luminance_key()):
+        return "Aurora light: from the volumes (Add Star Sky for a low-noise environment light)", "INFO"
+    if world.get(KEY_PROPERTY) is not None:
+        return "Aurora light: environment image out of date, volumes light the scene (Bake refreshes it)", "ERROR"
+    return "Aurora light: from the volumes (Bake makes the environment image)", "INFO"
+
+
+def _sky_luminance_key() -> str:
+    from .scene_build import SKY_LUMINANCE_KEY
+
+    return SKY_LUMINANCE_KEY
 
 
 def layer_volumes(scene) -> list:

@@ -170,6 +170,11 @@ class VIEW3D_PT_aurora_bake(AuroraSettingsPanel, bpy.types.Panel):
         column.label(text=f"Last bake: {settings.bake_seconds:.1f} s, {settings.emission_points:,} points")
         column.label(text=f"Cache: {settings.cache_file}")
         scene = context.scene
+        from . import environment
+
+        light = environment.light_status(scene)
+        if light is not None:
+            column.label(text=light[0], icon=light[1])
         layout.operator("aurora.bake_animation", icon="RENDER_ANIMATION")
         column = layout.column(align=True)
         column.label(

@@ -24,6 +24,7 @@ Pure numpy.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 
 import numpy as np
 import numpy.typing as npt
@@ -63,10 +64,48 @@ def zenith_camera(size_px: int, origin_m: npt.ArrayLike = (0.0, 0.0, 0.0)) -> La
     )
 
 
+CENTRES_BELOW_PX: float = 1.0
+"""The image's ``centres_below_px`` (:func:`physics.forward.render_rayleigh`): field-aligned voxels
+under a pixel along B are splatted at their centres. Their light and centroids are kept; the shape
+error this adds within a pixel (4 % relative L2 on a cluster at half a pixel) is nothing a diffuse
+or rough surface shows, and the image's points fall by the voxels' elongation (4× by default)."""
+
+DIFFUSE_DETAIL_RAD: float = 1.0 / 64.0
+"""Finest angle (radians, 0.9°) the image resolves where no surface reflects it sharply. A diffuse
+surface takes the sky's light cosine-weighted over the whole hemisphere, so detail of a degree
+changes nothing it shows; a 256-pixel image (:func:`size_for`) holds it, finer than Cycles'
+importance map of the world samples it by (0.35°, :data:`aurora_addon.environment.MAP_RESOLUTION`)
+only by the map's own interpolation."""
+
+
+def reflection_detail_rad(roughness: float) -> float:
+    """Finest angle (radians) of the sky that a glossy reflection (or refraction) of Blender
+    ``roughness`` r shows: 2α, α = r² the GGX width Blender's microfacet closures take (the
+    squared remapping of Burley 2012; GGX: Walter et al. 2007, EGSR). The half vector spreads by
+    about α, the reflected direction by twice that; a mirror (r = 0) shows any detail (0)."""
+    r = float(roughness)
+    if not (math.isfinite(r) and 0.0 <= r <= 1.0):
+        raise ValueError(f"roughness = {roughness!r} is out of range; valid range [0, 1]")
+    return 2.0 * r * r
+
+
+def detail_rad(pixel_angle_rad: float, roughnesses: Iterable[float] = ()) -> float:
+    """Finest angle (radians) the image must resolve for a scene whose camera pixel is
+    ``pixel_angle_rad`` and whose glossy closures have ``roughnesses``: the sharpest reflection's
+    detail (:func:`reflection_detail_rad`), at least the camera's pixel (a mirror shows the sky no
+    sharper than the camera sees it directly), at most :data:`DIFFUSE_DETAIL_RAD` (no reflection
+    sharper than diffuse: the image then only lights the scene)."""
+    if not (math.isfinite(pixel_angle_rad) and pixel_angle_rad > 0.0):
+        raise ValueError(f"pixel_angle_rad = {pixel_angle_rad!r} is out of range; valid range (0, inf)")
+    sharpest = min([DIFFUSE_DETAIL_RAD, *(reflection_detail_rad(r) for r in roughnesses)])
+    return max(float(pixel_angle_rad), sharpest)
+
+
 def size_for(pixel_angle_rad: float) -> int:
     """Image size (pixels, a multiple of 16 in [:data:`MIN_SIZE_PX`, :data:`MAX_SIZE_PX`]) whose
-    coarsest pixel, radially at the horizon, is no wider than ``pixel_angle_rad`` (the scene
-    camera's pixel): the lake's mirror image of the aurora stays as sharp as the aurora itself."""
+    coarsest pixel, radially at the horizon, is no wider than ``pixel_angle_rad``: the finest angle
+    the image must show (:func:`detail_rad`; the scene camera's pixel where a lake mirrors the
+    aurora, so its mirror image stays as sharp as the aurora itself)."""
     if not (math.isfinite(pixel_angle_rad) and pixel_angle_rad > 0.0):
         raise ValueError(f"pixel_angle_rad = {pixel_angle_rad!r} is out of range; valid range (0, inf)")
     size = math.ceil(1.0 / (HORIZON_PX_PER_RAD * pixel_angle_rad) / 16.0) * 16

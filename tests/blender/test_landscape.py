@@ -261,6 +261,50 @@ def test_the_environment_light_matches_the_volume_light_on_the_snow(addon, curta
     assert abs(ratio - 1.0) < 0.02
 
 
+def test_the_environment_image_is_as_fine_as_the_sharpest_reflection_needs(addon):
+    """Snow and trees only take the image's light (256 px); open water mirrors it, so its image is
+    as fine as the camera's pixel at the horizon; rough ice is as coarse as snow; a user's glossy
+    material with a textured (linked) roughness counts as a mirror; a muted one does not count."""
+    env = environment_module(addon)
+    envmap = importlib.import_module(f"{addon.__name__}.physics.envmap")
+    sky = importlib.import_module(f"{addon.__name__}.aurora_addon.sky")
+    scene = build("FOREST")
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 960, 540, 100
+    camera_size = envmap.size_for(sky.pixel_angle_rad(scene))
+    assert camera_size >= 1024 and env.reflection_roughnesses(scene) == []
+    assert env.image_size(scene) == 256
+    build("LAKE", lake_frozen=True)
+    assert min(env.reflection_roughnesses(scene)) == pytest.approx(0.25)
+    assert env.image_size(scene) == 256
+    build("LAKE", lake_frozen=False)
+    assert env.image_size(scene) == camera_size, "the lake's mirror image as sharp as the sky"
+    build("TUNDRA")
+    assert env.image_size(scene) == 256
+    bpy.ops.mesh.primitive_cube_add(location=(0.0, 30.0, 1.0))
+    cube = bpy.context.active_object
+    material = bpy.data.materials.new("User Chrome")
+    if bpy.app.version < (5, 0, 0):
+        material.use_nodes = True  # always on, and deprecated, from 5.0
+    tree = material.node_tree
+    glossy = tree.nodes.new("ShaderNodeBsdfGlossy")
+    glossy.inputs["Roughness"].default_value = 0.6
+    tree.links.new(glossy.outputs[0], tree.nodes["Material Output"].inputs["Surface"])
+    cube.data.materials.append(material)
+    bpy.context.view_layer.update()
+    assert 0.6 in [pytest.approx(r) for r in env.reflection_roughnesses(scene)]
+    assert env.image_size(scene) == 256, "a rough reflection needs no detail"
+    noise = tree.nodes.new("ShaderNodeTexNoise")
+    tree.links.new(noise.outputs["Fac"], glossy.inputs["Roughness"])
+    bpy.context.view_layer.update()
+    assert env.image_size(scene) == camera_size, "a textured roughness may be a mirror"
+    glossy.mute = True
+    for node in tree.nodes:  # the new material's own Principled BSDF (unlinked now): a rough one
+        if node.bl_idname == "ShaderNodeBsdfPrincipled":
+            node.inputs["Roughness"].default_value = 0.5
+    bpy.context.view_layer.update()
+    assert env.image_size(scene) == 256, "a muted closure does not count"
+
+
 def test_the_environment_light_switches_off_when_it_no_longer_matches(addon, curtain, tmp_path):
     """Moved, keyframed or hidden, the aurora is lit by its own volume at the next render (the image
     stands for one bake at one place); a refresh brings the image back. A file that is not ours at
@@ -272,14 +316,21 @@ def test_the_environment_light_switches_off_when_it_no_longer_matches(addon, cur
         return scene.world.node_tree.nodes[env.SWITCH_NODE].outputs[0].default_value
 
     assert env.is_current(scene) and switch() == 1.0
+    assert env.light_status(scene)[1] == "LIGHT_SUN"
     aurora.location.x += 5000.0
     bpy.context.view_layer.update()
+    assert env.light_status(scene) == (
+        "Aurora light: environment image out of date, volumes light the scene (Bake refreshes it)",
+        "ERROR",
+    ), "the N-panel warns"
     env.sync_before_render(scene)
     assert switch() == 0.0 and aurora.visible_diffuse and aurora.visible_shadow
     path = env.refresh(scene)
     assert path is not None and path.is_file() and switch() == 1.0 and not aurora.visible_diffuse
+    assert env.light_status(scene)[1] == "LIGHT_SUN"
     aurora.keyframe_insert("location", frame=1)
     assert env.light_key(scene) is None, "a keyframed aurora: no image stands for every frame"
+    assert "moves over time" in env.light_status(scene)[0]
     env.sync_before_render(scene)
     assert switch() == 0.0 and aurora.visible_diffuse
     aurora.animation_data_clear()
@@ -294,9 +345,10 @@ def test_the_environment_light_switches_off_when_it_no_longer_matches(addon, cur
     aurora.hide_render = True
     env.sync_before_render(scene)
     assert switch() == 0.0, "a hidden aurora sheds no light"
+    assert env.light_status(scene) is None
 
 
-def test_the_environment_image_is_made_by_a_job_that_reports_and_cancels(addon, curtain, tmp_path):
+def test_the_environment_image_is_made_by_a_job_that_reports_and_cancels(addon, curtain, tmp_path, monkeypatch):
     """The N-panel's bake makes the environment image in a worker thread after the bakes (seconds at
     Final): :class:`LightJob` reads no Blender data, reports progress, writes what :func:`refresh`
     writes, and cancelled writes nothing (the volumes keep lighting the scene); the modal path
@@ -325,6 +377,23 @@ def test_the_environment_image_is_made_by_a_job_that_reports_and_cancels(addon, 
     plan.path.unlink()
     assert env.refresh(scene, workers=1) == plan.path  # the synchronous path (blender -b, Add Star Sky)
     np.testing.assert_array_equal(env._read_exr(plan.path)[0], by_job)
+    # a file of the user's arrives at the image's name while the job runs: it is kept, not shown
+    plan.path.unlink()
+    arrived = env.LightJob(plan, 1)
+    original = env.plan_pixels
+
+    def user_saves_meanwhile(*args, **kwargs):
+        plan.path.write_bytes(b"the user's own file")
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(env, "plan_pixels", user_saves_meanwhile)
+    arrived.run()
+    monkeypatch.undo()
+    assert arrived.error is not None and "is kept" in str(arrived.error)
+    assert plan.path.read_bytes() == b"the user's own file"
+    assert env.apply_light(scene, plan) is None and not env.is_current(scene) and aurora.visible_diffuse
+    plan.path.unlink()
+    assert env.refresh(scene, workers=1) == plan.path and env.is_current(scene)
     # the scene moved while the job ran: the image is not attached, the volumes light the scene
     aurora.location.x += 1000.0
     bpy.context.view_layer.update()

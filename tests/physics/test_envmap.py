@@ -63,3 +63,23 @@ def test_bad_pixel_angle_names_the_parameter(bad):
 def test_bad_size_names_the_parameter(bad):
     with pytest.raises(ValueError, match="size_px"):
         envmap.zenith_camera(bad)
+
+
+def test_the_image_is_as_fine_as_the_sharpest_reflection_and_the_camera_pixel():
+    pixel = 2.0 * math.atan(36.0 / (2.0 * 14.0 * 960))  # 2.7 mrad
+    assert envmap.detail_rad(pixel) == envmap.DIFFUSE_DETAIL_RAD, "diffuse only: the image only lights"
+    assert envmap.size_for(envmap.detail_rad(pixel)) == 256
+    # GGX α = r², the reflection spreads 2α: open water (0.02) is a mirror finer than the camera's
+    # pixel, rough ice (0.25: 0.125 rad) is as coarse as diffuse, 0.05 (5 mrad) in between.
+    assert envmap.reflection_detail_rad(0.05) == pytest.approx(0.005)
+    assert envmap.detail_rad(pixel, [0.02, 0.9]) == pixel
+    assert envmap.detail_rad(pixel, [0.25]) == envmap.DIFFUSE_DETAIL_RAD
+    assert envmap.detail_rad(pixel, [0.25, 0.05]) == pytest.approx(0.005)
+    assert envmap.detail_rad(0.1, [0.0]) == 0.1, "a coarse camera pixel bounds it"
+    assert envmap.size_for(envmap.detail_rad(pixel, [0.0])) == envmap.size_for(pixel)
+
+
+@pytest.mark.parametrize("bad", [-0.1, 1.5, math.nan])
+def test_a_bad_roughness_names_the_parameter(bad):
+    with pytest.raises(ValueError, match="roughness"):
+        envmap.reflection_detail_rad(bad)
