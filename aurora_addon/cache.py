@@ -47,6 +47,13 @@ SEQUENCE_SUFFIX = "_sequence"
 _FRAME_FILE = re.compile(r"aurora_[0-9]{4,}\.vdb")
 """Names of the frame files a sequence bake writes (:data:`physics.timeline.SEQUENCE_STEM`)."""
 
+ENVIRONMENT_FOLDER = "environment"
+"""Sub-folder of a cache folder holding the aurora's environment images (:mod:`.environment`),
+with a manifest of its own."""
+
+ENVIRONMENT_PATTERN = "*_aurora_light_*.exr"
+"""Names of the environment images (``<file>_aurora_light_<key>_<size>[-n].exr``)."""
+
 
 def cache_dir() -> Path:
     """Folder for baked grids of the current file (created if missing)."""
@@ -102,9 +109,18 @@ def user_id(folder: Path, blend: str | os.PathLike | None) -> str:
         return SESSION
     path = Path(os.path.abspath(blend))
     try:
-        return path.relative_to(Path(os.path.abspath(folder)).parent).as_posix()
+        return path.relative_to(_project_folder(folder)).as_posix()
     except ValueError:
         return str(path)
+
+
+def _project_folder(folder: Path) -> Path:
+    """The folder holding the cache folder of a manifest's ``folder`` (absolute): its parent, or its
+    grandparent for a cache folder's :data:`ENVIRONMENT_FOLDER` (so both name a .blend alike)."""
+    folder = Path(os.path.abspath(folder))
+    if folder.name == ENVIRONMENT_FOLDER and folder.parent.name == CACHE_FOLDER:
+        return folder.parent.parent
+    return folder.parent
 
 
 def read_manifest(folder: Path) -> dict:
@@ -207,8 +223,20 @@ def recorded_size(path: Path) -> int | None:
     return entry["size"] if entry else None
 
 
+def is_environment_image(path: Path) -> bool:
+    """True for an environment image's file: :data:`ENVIRONMENT_PATTERN` in a cache folder's
+    :data:`ENVIRONMENT_FOLDER`."""
+    path = Path(path)
+    return (
+        path.match(ENVIRONMENT_PATTERN)
+        and path.parent.name == ENVIRONMENT_FOLDER
+        and path.parent.parent.name == CACHE_FOLDER
+    )
+
+
 def _used_paths() -> set[Path]:
-    """Bake files the open .blend's volumes point at (resolved), and the folder of each sequence."""
+    """Bake files the open .blend's volumes point at (resolved), the folder of each sequence, and
+    the image files it uses (the environment images among them)."""
     used = set()
     for volume in bpy.data.volumes:
         if volume.filepath:
@@ -216,6 +244,9 @@ def _used_paths() -> set[Path]:
             used.add(path)
             if is_sequence_folder(path.parent):
                 used.add(path.parent)
+    for image in bpy.data.images:
+        if image.source == "FILE" and image.filepath:
+            used.add(Path(bpy.path.abspath(image.filepath)).resolve())
     return used
 
 
@@ -228,11 +259,16 @@ def sync_saved_file() -> None:
         return
     # Only this add-on's cache folders get a manifest: never a folder of the user's own volumes,
     # nor a sequence's frame folder.
-    used = {p for p in _used_paths() if p.parent.name == CACHE_FOLDER and (p.name.startswith("aurora_") or p.is_dir())}
+    used = {
+        p
+        for p in _used_paths()
+        if (p.parent.name == CACHE_FOLDER and (p.name.startswith("aurora_") or p.is_dir())) or is_environment_image(p)
+    }
     folders = {p.parent for p in used if p.exists()}
     own = Path(bpy.path.abspath(f"//{CACHE_FOLDER}"))
-    if own.is_dir():
-        folders.add(own.resolve())
+    for folder in (own, own / ENVIRONMENT_FOLDER):
+        if folder.is_dir():
+            folders.add(folder.resolve())
     for folder in folders:
         manifest = read_manifest(folder)
         me = user_id(folder, blend)
@@ -270,7 +306,7 @@ def _claim_lapsed(folder: Path, user: str, me: str, now: float, stamp: float) ->
         return True
     if user.startswith("unsaved:"):
         return now - stamp > UNSAVED_RECORD_DAYS * 86400.0
-    path = Path(user) if os.path.isabs(user) else Path(os.path.abspath(folder)).parent / user
+    path = Path(user) if os.path.isabs(user) else _project_folder(folder) / user
     return not path.exists()
 
 
@@ -280,23 +316,29 @@ def unused_bakes(folder: Path | None = None) -> tuple[list[Path], list[Path]]:
     A bake goes only when the manifest records it and every claim on it has lapsed
     (:func:`_claim_lapsed`) and the open file does not use it. A bake the manifest does not
     record (made by an older version, or copied in) is kept: nothing proves it unused. A baked
-    sequence is listed by its folder (:func:`is_sequence_folder`).
+    sequence is listed by its folder (:func:`is_sequence_folder`); the environment images of the
+    folder's :data:`ENVIRONMENT_FOLDER` by the same rule, from that folder's manifest.
     """
     folder = Path(folder) if folder is not None else cache_dir()
-    manifest = read_manifest(folder)
     used = _used_paths()
-    me = user_id(folder, bpy.data.filepath)
     now = time.time()
     removable, kept = [], []
     sequences = sorted(p for p in folder.glob(f"*{SEQUENCE_SUFFIX}") if p.is_dir() and is_sequence_folder(p))
-    for path in sorted(folder.glob("aurora_*.vdb")) + sequences:
-        entry = manifest["bakes"].get(sequence_key(path) if path in sequences else path.name)
-        if path.resolve() in used or entry is None:
-            kept.append(path)
-        elif all(_claim_lapsed(folder, user, me, now, stamp) for user, stamp in entry["users"].items()):
-            removable.append(path)
-        else:
-            kept.append(path)
+    images = folder / ENVIRONMENT_FOLDER
+    for where, paths in (
+        (folder, sorted(folder.glob("aurora_*.vdb")) + sequences),
+        (images, sorted(p for p in images.glob(ENVIRONMENT_PATTERN) if p.is_file())),
+    ):
+        manifest = read_manifest(where) if paths else {"bakes": {}}
+        me = user_id(where, bpy.data.filepath)
+        for path in paths:
+            entry = manifest["bakes"].get(sequence_key(path) if path in sequences else path.name)
+            if path.resolve() in used or entry is None:
+                kept.append(path)
+            elif all(_claim_lapsed(where, user, me, now, stamp) for user, stamp in entry["users"].items()):
+                removable.append(path)
+            else:
+                kept.append(path)
     return removable, kept
 
 

@@ -47,7 +47,7 @@ import bpy
 import numpy as np
 
 from ..physics import constants, envmap, forward, rgb
-from . import baking
+from . import baking, cache
 
 NODE_PREFIX = "Aurora Environment"
 """Name prefix of every world node this module adds (and removes again)."""
@@ -67,8 +67,9 @@ HEADER_KEY = "aurora:environment_key"
 VISIBILITY_KEY = "aurora_environment_visibility_was"
 """Object custom property: the aurora's ray visibility before :func:`sync` hid it from non-camera rays."""
 
-FOLDER = "environment"
-"""Sub-folder of the bake cache holding the environment images."""
+FOLDER = cache.ENVIRONMENT_FOLDER
+"""Sub-folder of the bake cache holding the environment images (with its own manifest: who uses
+which image, so *Clear Unused Bakes* removes only images nothing uses)."""
 
 VERSION = 1
 """Part of every key: a change of how the image is made invalidates the old images."""
@@ -353,7 +354,6 @@ def image_path(scene, key: str, size: int) -> tuple[Path, bool]:
 
     A file at the name that is not ours (its header has no such key) is kept: the next free name
     ``…-2.exr``, ``…-3.exr`` is taken instead."""
-    from . import cache
 
     folder = cache.cache_dir() / FOLDER
     folder.mkdir(parents=True, exist_ok=True)
@@ -587,6 +587,10 @@ def apply_light(scene, plan: LightPlan) -> Path | None:
     if not attach(world, image, plan.key):
         sync(scene)
         return None
+    try:
+        cache.record_use(path, bpy.data.filepath, size=path.stat().st_size)
+    except OSError:  # a read-only cache folder: unrecorded, the image is kept as of unknown owner
+        pass
     for old in [i for i in bpy.data.images if i.get(IMAGE_TAG) and i.users == 0]:
         bpy.data.images.remove(old)
     sync(scene)

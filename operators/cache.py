@@ -24,9 +24,9 @@ def _name(path) -> str:
 
 
 class AURORA_OT_clear_cache(bpy.types.Operator):
-    """Delete the cached bakes (.vdb files and baked sequences) of this file's cache folder that no \
-.blend uses: recorded in the folder's manifest, and every file that used them gone or no longer \
-using them. Lists them first"""
+    """Delete the cached bakes (.vdb files, baked sequences, the aurora's environment images) of this \
+file's cache folder that no .blend uses: recorded in the folder's manifest, and every file that used \
+them gone or no longer using them. Lists them first"""
 
     bl_idname = "aurora.clear_cache"
     bl_label = "Clear Unused Bakes"

@@ -292,3 +292,53 @@ def test_saving_replaces_the_sessions_claim_where_the_file_already_claims_the_ba
     assert set(json.loads((folder / cache.MANIFEST_NAME).read_text())["bakes"]["aurora_both.vdb"]["users"]) == {
         "show.blend"
     }
+
+
+def test_environment_images_are_bakes_of_their_own_folder(tmp_path):
+    """The environment images (``aurora_cache/environment/``) follow the bakes' rule from their
+    folder's own manifest, naming a .blend as the cache folder's does (relative to the project
+    folder, so moving the project keeps the claims): used by the open file (an image datablock)
+    or claimed by another file, kept; claimed only by this file, which no longer uses it, removed;
+    unrecorded or not an environment image's name, kept or never listed; saving claims what the
+    file shows."""
+    blend = tmp_path / "show.blend"
+    assert bpy.ops.wm.save_as_mainfile(filepath=str(blend)) == {"FINISHED"}
+    (tmp_path / "other.blend").write_bytes(b"")
+    folder = tmp_path / "aurora_cache"
+    images = folder / cache.ENVIRONMENT_FOLDER
+    images.mkdir(parents=True)
+    names = ["show_aurora_light_a_256.exr", "show_aurora_light_b_256.exr", "x_aurora_light_c_256-2.exr"]
+    shown, dropped, other = (_bake(images, n) for n in names)
+    unknown = _bake(images, "show_aurora_light_d_256.exr")
+    user = _bake(images, "my_sky.exr")  # the user's own file: never listed
+    assert cache.is_environment_image(shown) and not cache.is_environment_image(user)
+    assert not cache.is_environment_image(_bake(tmp_path, "show_aurora_light_e_256.exr")), "not in a cache"
+    assert cache.user_id(images, str(blend)) == "show.blend" == cache.user_id(folder, str(blend))
+    _manifest(
+        images,
+        {
+            shown.name: {"size": 8, "users": {"show.blend": 1.0}},
+            dropped.name: {"size": 8, "users": {"show.blend": 1.0}},
+            other.name: {"size": 8, "users": {"other.blend": 1.0, "show.blend": 1.0}},
+        },
+    )
+    image = bpy.data.images.new("env", 4, 4)
+    image.source = "FILE"
+    image.filepath = str(shown)
+    removable, kept = cache.unused_bakes(folder)
+    assert removable == [dropped]
+    assert kept == [shown, unknown, other]
+    (tmp_path / "other.blend").unlink()
+    assert cache.unused_bakes(folder)[0] == [dropped, other], "the other file gone: its claim lapsed"
+    assert cache.remove_bakes([dropped]) == 8 and not dropped.exists() and user.exists()
+    assert set(cache.read_manifest(images)["bakes"]) == {shown.name, other.name}
+    cache.sync_saved_file()
+    bakes = cache.read_manifest(images)["bakes"]
+    assert bakes[shown.name]["users"].keys() == {"show.blend"} and bakes[other.name]["users"].keys() == {"other.blend"}
+    assert unknown.name not in bakes, "only what the file shows is claimed"
+    cache.record_use(unknown, str(blend), size=8)
+    assert cache.read_manifest(images)["bakes"][unknown.name] == {
+        "size": 8,
+        "users": {"show.blend": cache.read_manifest(images)["bakes"][unknown.name]["users"]["show.blend"]},
+    }
+    bpy.data.images.remove(image)
