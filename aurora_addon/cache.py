@@ -245,7 +245,7 @@ def _used_paths() -> set[Path]:
             if is_sequence_folder(path.parent):
                 used.add(path.parent)
     for image in bpy.data.images:
-        if image.source == "FILE" and image.filepath:
+        if image.filepath:  # whatever its source: a file an image names is never removed under it
             used.add(Path(bpy.path.abspath(image.filepath)).resolve())
     return used
 
@@ -329,7 +329,7 @@ def unused_bakes(folder: Path | None = None) -> tuple[list[Path], list[Path]]:
         (folder, sorted(folder.glob("aurora_*.vdb")) + sequences),
         (images, sorted(p for p in images.glob(ENVIRONMENT_PATTERN) if p.is_file())),
     ):
-        manifest = read_manifest(where) if paths else {"bakes": {}}
+        manifest = read_manifest(where)  # (an absent folder's: empty)
         me = user_id(where, bpy.data.filepath)
         for path in paths:
             entry = manifest["bakes"].get(sequence_key(path) if path in sequences else path.name)

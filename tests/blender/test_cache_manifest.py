@@ -314,6 +314,10 @@ def test_environment_images_are_bakes_of_their_own_folder(tmp_path):
     assert cache.is_environment_image(shown) and not cache.is_environment_image(user)
     assert not cache.is_environment_image(_bake(tmp_path, "show_aurora_light_e_256.exr")), "not in a cache"
     assert cache.user_id(images, str(blend)) == "show.blend" == cache.user_id(folder, str(blend))
+    # Only a cache folder's own environment folder names a .blend from the project folder above it.
+    plain = tmp_path / "renders" / cache.ENVIRONMENT_FOLDER
+    assert cache.user_id(plain, str(tmp_path / "renders" / "a.blend")) == "a.blend"
+    assert cache.user_id(folder / "x_sequence", str(folder / "b.blend")) == "b.blend"
     _manifest(
         images,
         {
