@@ -77,6 +77,7 @@ MODULES: dict[str, list[str]] = {
     "physics/astronomy.py": [
         "tests/physics/test_astronomy_meeus.py",
         "tests/physics/test_astronomy.py",
+        "tests/physics/test_astronomy_series.py",
         "tests/physics/test_sky_physics.py",
     ],
     "physics/stars.py": [

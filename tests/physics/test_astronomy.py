@@ -180,7 +180,8 @@ def test_moon_matches_astropy_within_the_low_precision_bounds():
             alpha = math.degrees(math.atan2(sun_km * math.sin(psi), moon_km - sun_km * math.cos(psi)))
         ours = astronomy.moon_position(*SITE, astronomy.parse_utc(iso))
         cos = float(ours.enu @ astronomy.enu_from_altaz(ref.alt.deg, ref.az.deg))
-        assert math.degrees(math.acos(min(1.0, cos))) < 0.3
+        # np.clip keeps a NaN (min(1.0, nan) is 1.0: a NaN altitude would pass as 0° off)
+        assert math.degrees(math.acos(np.clip(cos, -1.0, 1.0))) < 0.3
         assert ours.distance_km == pytest.approx(ref.distance.km, rel=0.005)
         assert ours.phase_angle_deg == pytest.approx(alpha, abs=0.5)
         assert ours.angular_radius_deg == pytest.approx(math.degrees(math.asin(1737.4 / ref.distance.km)), rel=0.01)
