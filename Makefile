@@ -36,7 +36,7 @@ VERSION := $(shell sed -n 's/^version = "\(.*\)"/\1/p' blender_manifest.toml)
 ZIP := dist/aurora_borealis-$(VERSION).zip
 PYTEST_ARGS ?=
 
-.PHONY: all venv extension install render test bench bench-render bench-voxel bench-converge bench-animation bench-layer mutate clean
+.PHONY: all venv extension install render test bench bench-render bench-voxel bench-converge bench-animation bench-layer bench-landscape bench-environment mutate clean
 
 all: test
 
@@ -122,6 +122,11 @@ mutate: $(STAMP)
 LANDSCAPE_BENCH_ARGS ?=
 bench-landscape: extension
 	$(PY) bench/landscape.py $(LANDSCAPE_BENCH_ARGS)
+
+# The aurora's environment image (about 2 minutes): its cost against its light's error on the default
+# scene, bench/results/environment_light.json and its section of docs/performance.md.
+bench-environment: extension
+	$(PY) bench/environment_light.py
 
 # The aurora layer against Cycles: time against error at 480x270 and 960x540, and a 48-frame drifting
 # arc at 960x540 (about 30 minutes on two cores): bench/results/layer_*.json, a docs/performance.md section.
