@@ -330,19 +330,17 @@ class LayerJob(baking.WorkerJob):
 
 
 def _read(path):
-    """A bake file as the layer splats it: :func:`physics.vdb.read_lit`'s voxel list for cubic grids,
-    :func:`physics.vdb.read_sparse`'s SparseGrids (which carry the frame the layer's lattice needs)
-    for field-aligned ones."""
-    framed = any(vdb.FRAME_KEY in meta for meta in vdb.read_metadata(path).values())
-    return vdb.read_sparse(path) if framed else vdb.read_lit(path)
+    """A bake file as the layer splats it: :func:`physics.vdb.read_lit`'s voxel list with its frame,
+    ``(voxel edge, centres, VER, frame or None)`` (the list is all the splat needs: building sparse
+    blocks from it, only to list them again, took seconds at Final)."""
+    return vdb.read_lit(path, framed=True)
 
 
 def _half_voxel(grids) -> np.ndarray:
     """Blender 4.5's half-voxel offset in world metres: half an index step on every axis (along the
     frame's axes for field-aligned grids)."""
-    if isinstance(grids, tuple):  # read_lit's (voxel edge, centres, VER): cubic voxels
-        return np.full(3, 0.5 * grids[0])
-    return grids.voxel_centre_m(np.full(3, 0.5))
+    voxel, frame = grids[0], grids[3]
+    return np.full(3, 0.5 * voxel) if frame is None else (frame @ np.full(3, 0.5)) * voxel
 
 
 def _translation(offset_m) -> np.ndarray:

@@ -48,7 +48,7 @@ def measure(addon, size, folder: Path, subdivisions=SUBDIVISIONS) -> dict:
     forward = layer.forward
     inputs = layer.LayerInputs(scene)
     grids = layer._read(inputs.volumes[0][1])
-    if isinstance(grids, tuple) or not grids.has_frame:
+    if grids[3] is None:  # read_lit's (voxel edge, centres, VER, frame): cubic voxels
         raise RuntimeError(f"{size}: the camera bake is not field-aligned; this bench measures field-aligned grids")
     kept, threshold = forward.FRAMED_SUBDIVISION, forward.SUBDIVIDE_FROM_PX
     images, rows = {}, []

@@ -124,9 +124,11 @@ def read_exr(path):
 
 def lit_list(grids):
     """(shortest voxel edge m, centres (n, 3) m, VER (n, lines)) of what ``aurora_addon.layer._read``
-    returns: read_lit's tuple as it is, a field-aligned bake's SparseGrids voxel by voxel."""
+    returns: read_lit's list (with its frame: ``framed=True``), or SparseGrids voxel by voxel."""
     if isinstance(grids, tuple):
-        return grids
+        voxel, centres, values, *rest = grids
+        frame = rest[0] if rest else None
+        return (voxel if frame is None else float(np.min(np.linalg.norm(frame, axis=0)) * voxel)), centres, values
     forward = importlib.import_module("bl_ext.user_default.aurora_borealis.physics.forward")
     parts = list(forward._lit_voxels(grids))
     centres = np.concatenate([c for c, _ in parts]) if parts else np.zeros((0, 3))

@@ -400,20 +400,37 @@ def _subdivide(
     return origin + (fine / ks) @ axes_m.T, field
 
 
+def _frame_of(grids: SparseGrids | tuple) -> np.ndarray | None:
+    """The frame (3×3) of field-aligned grids: SparseGrids' own, or a voxel list's read with it
+    (:func:`physics.vdb.read_lit` with ``framed=True``: its fourth item); None for cubic voxels."""
+    if isinstance(grids, SparseGrids):
+        return grids.frame if grids.has_frame else None
+    return None if len(grids) < 4 or grids[3] is None else np.asarray(grids[3], dtype=np.float64)
+
+
+def _framed_voxel(grids: SparseGrids | tuple, frame: np.ndarray) -> tuple[np.ndarray, float]:
+    """(edges m (3,), volume cm³) of a field-aligned voxel: Δ |F e_a| and |det F| Δ³ (SparseGrids'
+    own values, a voxel list's computed alike)."""
+    if isinstance(grids, SparseGrids):
+        return grids.edges_m, grids.voxel_volume_cm3
+    delta = float(grids[0])
+    return np.linalg.norm(frame, axis=0) * delta, (delta * _CM_PER_M) ** 3 * abs(float(np.linalg.det(frame)))
+
+
 def _frame_lattice(
-    grids: SparseGrids, lattice_m: float | None
+    grids: SparseGrids | tuple, frame: np.ndarray, lattice_m: float | None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, bool]:
-    """The tent-weighted lattice of an explicit ``lattice_m`` for grids with a frame (voxels of edges
-    ``grids.edges_m`` along the frame's axes): per axis k_a = ⌈edge_a / lattice⌉ points per voxel
+    """The tent-weighted lattice of an explicit ``lattice_m`` for grids of edge Δ with a frame
+    ``frame`` (voxels of edges Δ |F e_a| along the frame's axes): per axis k_a = ⌈edge_a / lattice⌉ points per voxel
     edge, offset by half a spacing (None: the shortest edge). Returns (world spacing per axis (3,),
     world sub-point offsets (m, 3), tent weights (m,), cell volume in cm³, whether any axis keeps its
     voxel centres only (k = 1))."""
-    edges = grids.edges_m
+    edges, voxel_cm3 = _framed_voxel(grids, frame)
+    delta = grids.voxel_size_m if isinstance(grids, SparseGrids) else float(grids[0])
     lattice = float(edges.min()) if lattice_m is None else float(lattice_m)
     if not (math.isfinite(lattice) and lattice > 0.0):
         raise ValueError(f"lattice_m = {lattice_m!r} is out of range; valid range (0, inf) m")
     ks = [max(1, math.ceil(e / lattice - 1e-9)) for e in edges]
-    delta = grids.voxel_size_m
     offsets, tents = [], []
     for k in ks:  # in the grid's own units (index × Δ), tents of half-width Δ
         if k == 1:
@@ -423,9 +440,9 @@ def _frame_lattice(
             o = (np.arange(2 * k) + 0.5) * (delta / k) - delta
             offsets.append(o)
             tents.append(1.0 - np.abs(o) / delta)
-    sub = np.stack(np.meshgrid(*offsets, indexing="ij"), -1).reshape(-1, 3) @ grids.frame.T
+    sub = np.stack(np.meshgrid(*offsets, indexing="ij"), -1).reshape(-1, 3) @ frame.T
     weights = np.einsum("i,j,k->ijk", *tents).reshape(-1)
-    cell_cm3 = grids.voxel_volume_cm3 / float(np.prod(ks))
+    cell_cm3 = voxel_cm3 / float(np.prod(ks))
     return edges / np.asarray(ks, dtype=np.float64), sub, weights, cell_cm3, min(ks) == 1
 
 
@@ -433,10 +450,10 @@ def _lit_voxels(grids: SparseGrids | tuple) -> Iterator[tuple[np.ndarray, np.nda
     """Yield (centres m (n, 3), VER (n, n_lines)) of the non-zero voxels, a batch at a time.
 
     ``grids``: :class:`~physics.voxels.SparseGrids`, or :func:`physics.vdb.read_lit`'s
-    ``(voxel edge, centres, VER)``.
+    ``(voxel edge, centres, VER)`` (or ``(…, frame)``).
     """
     if isinstance(grids, tuple):
-        _, centres_all, values_all = grids
+        centres_all, values_all = grids[1], grids[2]
         for a in range(0, centres_all.shape[0], _VOXELS_PER_BATCH):
             yield centres_all[a : a + _VOXELS_PER_BATCH], values_all[a : a + _VOXELS_PER_BATCH].astype(np.float64)
         return
@@ -493,7 +510,7 @@ _BLOCKS_AT_A_TIME: int = 256
 def _grid_shape(grids: SparseGrids | tuple) -> tuple[float, int, int]:
     """(voxel edge m, lines, lit voxels) of SparseGrids or a :func:`physics.vdb.read_lit` tuple."""
     if isinstance(grids, tuple):
-        voxel, centres, values = grids
+        voxel, centres, values = grids[:3]
         return float(voxel), int(values.shape[1]), int(centres.shape[0])
     return grids.voxel_size_m, grids.n_lines, grids.active_voxel_count()
 
@@ -770,7 +787,8 @@ def _tasks(
         raise ValueError(
             f"centres_below_px = {centres_below_px!r} is out of range; valid range (0, inf) pixels, or None"
         )
-    framed = isinstance(grids, SparseGrids) and grids.has_frame
+    frame = _frame_of(grids)
+    framed = frame is not None
     if subdivision is not None:
         if isinstance(subdivision, bool) or int(subdivision) != subdivision or subdivision < 1:
             raise ValueError(f"subdivision = {subdivision!r} is out of range; valid: an integer >= 1")
@@ -781,8 +799,8 @@ def _tasks(
     fine: tuple[int, int, int] = (1, 1, 1)
     axes, voxel_m, coarse = None, delta, None
     point: tuple[float, float, float] | None = None
-    if lattice_m is not None and isinstance(grids, SparseGrids) and framed:  # field-aligned, tent-weighted
-        spacings, sub, sub_w, cell_cm3, centred = _frame_lattice(grids, lattice_m)
+    if lattice_m is not None and frame is not None:  # field-aligned, tent-weighted
+        spacings, sub, sub_w, cell_cm3, centred = _frame_lattice(grids, frame, lattice_m)
         spacing = float(spacings.max())
         default_blur = (VOXEL_BLUR if centred else LATTICE_BLUR) * spacing
     elif lattice_m is not None:
@@ -795,9 +813,9 @@ def _tasks(
         # longer along the field, gets k ⌈r⌉ along it, so the lattice's cells are about cubes of the
         # cross-field edge / k and one isotropic σ fits their tents.
         m = (FRAMED_SUBDIVISION if framed else FOOTPRINT_SUBDIVISION) if subdivision is None else int(subdivision)
-        if isinstance(grids, SparseGrids) and framed:
-            edges = grids.edges_m
-            axes, voxel_m, voxel_cm3 = grids.frame * delta, float(edges.min()), grids.voxel_volume_cm3
+        if frame is not None:
+            edges, voxel_cm3 = _framed_voxel(grids, frame)
+            axes, voxel_m = frame * delta, float(edges.min())
         else:
             edges, voxel_cm3 = np.full(3, delta), (delta * _CM_PER_M) ** 3
             if m > 1 and isinstance(grids, tuple) and not _on_world_lattice(grids[1], delta):

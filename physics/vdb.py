@@ -767,24 +767,31 @@ def read_sparse(path: str | os.PathLike, *, memory_limit_mb: float | None = None
     return out
 
 
-def read_lit(path: str | os.PathLike) -> tuple[float, np.ndarray, np.ndarray]:
+def read_lit(path: str | os.PathLike, *, framed: bool = False) -> tuple:
     """The lit voxels of a bake file: ``(voxel edge m, centres (n, 3) m, VER (n, lines) float32)``.
 
     Every voxel active in any of the grids :data:`physics.constants.GRID_NAMES`, with its VER in
     photons cm⁻³ s⁻¹ per line (0 where that line's grid has none), at the voxel centres the file's
     transform gives (today index × edge). What :func:`read_sparse` holds, without building sparse blocks: the
     aurora layer (:mod:`physics.forward`) only needs the list.
+
+    ``framed``: field-aligned grids too, and the frame as a fourth item, ``(voxel edge, centres,
+    VER, frame)`` (the 3×3 frame of :class:`physics.voxels.SparseGrids`, None for cubic voxels):
+    the list :func:`physics.forward.render_rayleigh` splats along the frame's axes. Without it,
+    field-aligned grids are refused (a caller of the 3-tuple would take their voxels for cubes).
     """
     voxel, frame, slabs = _lit_slabs(path)
-    if frame is not None:
+    if frame is not None and not framed:
         raise ValueError(
             f"{path!r} holds field-aligned grids (voxels {frame_text(voxel, frame)}): read them with read_sparse, "
-            "whose SparseGrids carry the frame"
+            "whose SparseGrids carry the frame, or read_lit(framed=True)"
         )
     parts = list(slabs)
-    if not parts:
-        return voxel, np.zeros((0, 3)), np.zeros((0, len(GRID_NAMES)), dtype=np.float32)
-    return voxel, np.concatenate([c for c, _ in parts]), np.concatenate([v for _, v in parts])
+    if parts:
+        centres, ver = np.concatenate([c for c, _ in parts]), np.concatenate([v for _, v in parts])
+    else:
+        centres, ver = np.zeros((0, 3)), np.zeros((0, len(GRID_NAMES)), dtype=np.float32)
+    return (voxel, centres, ver, frame) if framed else (voxel, centres, ver)
 
 
 def frame_text(voxel: float, frame: np.ndarray) -> str:

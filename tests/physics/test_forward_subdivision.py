@@ -306,3 +306,19 @@ def test_a_bad_centres_below_px_names_itself(bad):
     cam, g = _aligned_cluster(150e3)
     with pytest.raises(ValueError, match="centres_below_px"):
         render_rayleigh(g, cam, centres_below_px=bad)
+
+
+@pytest.mark.parametrize("centres_below_px", [None, 1.0])
+def test_a_field_aligned_voxel_list_with_its_frame_renders_as_its_sparse_grids(centres_below_px):
+    # read_lit(framed=True)'s (voxel edge, centres, VER, frame): the layer's reader. The same points
+    # as the SparseGrids it came from, at 150 km (points along B) and 400 km (centres, if asked).
+    for distance_m in (150e3, 400e3):
+        cam, g = _aligned_cluster(distance_m)
+        centres, values = (np.concatenate(a) for a in zip(*forward._lit_voxels(g)))
+        listed = (g.voxel_size_m, centres, values.astype(np.float32), g.frame)
+        kwargs = {"centres_below_px": centres_below_px}
+        np.testing.assert_allclose(
+            render_rayleigh(listed, cam, **kwargs), render_rayleigh(g, cam, **kwargs), rtol=1e-9, atol=0.0
+        )
+        lattice = render_rayleigh(listed, cam, lattice_m=500.0)
+        np.testing.assert_allclose(lattice, render_rayleigh(g, cam, lattice_m=500.0), rtol=1e-9, atol=0.0)

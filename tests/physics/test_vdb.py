@@ -310,6 +310,30 @@ def test_read_lit_refuses_field_aligned_grids_and_names_their_voxels(tmp_path):
     assert vdb.frame_text(250.0, frame) == "250 x 250 x 1000 m"
 
 
+def test_read_lit_framed_gives_field_aligned_voxels_and_their_frame(tmp_path):
+    # The list read_sparse's grids hold, voxel for voxel (its centres on the frame's lattice), with
+    # the grids' own frame; cubic grids come with None; an empty file with its frame still.
+    from physics.voxels import field_aligned_frame
+
+    frame = field_aligned_frame(np.array([0.17, -0.14, -0.975]), 4.0)
+    g = SparseGrids(250.0, frame=frame, deposit="nearest")
+    rng = np.random.default_rng(7)
+    index = np.unique(rng.integers(-20, 20, size=(300, 3)), axis=0) + np.array([10, 800, 100])
+    g.add(g.voxel_centre_m(index), rng.random((index.shape[0], 3)) * g.voxel_volume_cm3)
+    path = vdb.write_grids(tmp_path / "aligned.vdb", g, {})
+    voxel, centres, ver, got = vdb.read_lit(path, framed=True)
+    assert voxel == 250.0 and np.allclose(got, frame, atol=1e-12) and ver.dtype == np.float32
+    back = vdb.read_sparse(path)
+    order = np.lexsort(np.rint(back.world_to_index(centres)).T)
+    steps = back.world_to_index(centres)
+    np.testing.assert_allclose(steps, np.rint(steps), atol=1e-6)  # on the frame's lattice
+    np.testing.assert_allclose(back.sample(centres[order]), ver[order], rtol=1e-6)
+    assert centres.shape[0] == index.shape[0] == back.active_voxel_count()
+    cubic = SparseGrids(100.0, deposit="nearest")
+    cubic.add(np.array([[0.0, 1e4, 1e5]]), np.ones((1, 3)))
+    assert vdb.read_lit(vdb.write_grids(tmp_path / "cubic.vdb", cubic, {}), framed=True)[3] is None
+
+
 def _raw_file(path, grids):
     """A .vdb written by openvdb itself: ``grids`` is [(name, 4x4 transform rows, {ijk: value}, metadata)]."""
     ovdb = vdb.find_openvdb()
