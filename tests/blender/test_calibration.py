@@ -207,13 +207,13 @@ ALIGNED_FIELD = (0.21, -0.16, -0.965)  # downward, ~75° inclination, some decli
 ALIGNED_ALONG = 4.0
 
 
-def write_aligned_slab(addon, path, normal_axis, ver, layers):
-    """A uniform slab of ``layers`` voxels across index axis ``normal_axis`` of field-aligned grids,
-    ±6 km laterally (the camera's central pixels see ±4.5 km, its corners lie beyond ±8 km),
-    centred on that axis' world direction at DISTANCE_M; 557.7 nm only.
+def write_aligned_slab(addon, path, normal_axis, ver, layers, along=ALIGNED_ALONG):
+    """A uniform slab of ``layers`` voxels across index axis ``normal_axis`` of field-aligned grids
+    ``along`` times longer along B, ±6 km laterally (the camera's central pixels see ±4.5 km, its
+    corners lie beyond ±8 km), centred on that axis' world direction at DISTANCE_M; 557.7 nm only.
     Returns the grids and the slab's thickness along its normal in metres."""
     voxels = module(addon, "physics.voxels")
-    frame = voxels.field_aligned_frame(np.array(ALIGNED_FIELD), ALIGNED_ALONG)
+    frame = voxels.field_aligned_frame(np.array(ALIGNED_FIELD), along)
     grids = voxels.SparseGrids(VOXEL_M, deposit="nearest", frame=frame)
     edge = float(grids.edges_m[normal_axis])
     first = round(DISTANCE_M / edge)
@@ -232,12 +232,36 @@ def test_field_aligned_slab_renders_its_analytic_luminance(addon, tmp_path, norm
     # The rotated, stretched transform is the file's own: Blender's volume object must place the
     # voxels by it and Cycles step through them (along B: a slab one 2 km voxel thick, seen along
     # its long edge) to the same analytic luminance as the axis-aligned slab, within 1 %.
+    ratio = render_aligned_slab(addon, tmp_path, normal_axis, layers, ALIGNED_ALONG)
+    record_test_figure(
+        "calibration_field_aligned",
+        bpy.app.version_string,
+        {f"{'across' if normal_axis == 0 else 'along'} B": round(ratio, 5)},
+        "tests/blender/test_calibration.py::test_field_aligned_slab_renders_its_analytic_luminance",
+        tolerance=RECORD_TOLERANCE,
+    )
+    assert ratio == pytest.approx(1.0, rel=1e-2)
+
+
+@pytest.mark.parametrize("normal_axis, layers", [(0, 4), (2, 1)], ids=["across-B", "along-B"])
+def test_the_finest_camera_voxels_long_along_b_render_their_analytic_luminance(addon, tmp_path, normal_axis, layers):
+    # Below 100 m across, the camera's voxels are as much longer along B as keeps a 100 m voxel's
+    # volume (physics.camera.along_field_for_voxel: 15.26 edges at its 64 m floor, the corona's rays
+    # at 1920 px): Cycles must step through voxels that long as through the 4x ones, within 1 %.
+    camera = module(addon, "physics.camera")
+    along = camera.along_field_for_voxel(camera.VOXEL_BOUNDS_M[0])
+    assert along > 15.0
+    assert render_aligned_slab(addon, tmp_path, normal_axis, layers, along) == pytest.approx(1.0, rel=1e-2)
+
+
+def render_aligned_slab(addon, tmp_path, normal_axis, layers, along):
+    """Displayed / analytic luminance of :func:`write_aligned_slab`'s slab seen along its normal."""
     from mathutils import Matrix
 
     scene = bpy.context.scene
     path = tmp_path / f"aligned_{normal_axis}.vdb"
     ver = 3.0e5
-    grids, thickness = write_aligned_slab(addon, path, normal_axis, ver, layers)
+    grids, thickness = write_aligned_slab(addon, path, normal_axis, ver, layers, along)
     scene_build = module(addon, "aurora_addon.scene_build")
     scene.aurora_sky.use_extinction = False
     obj = scene_build.create_aurora_object(bpy.context, path, name="Aligned slab")
@@ -261,15 +285,9 @@ def test_field_aligned_slab_renders_its_analytic_luminance(addon, tmp_path, norm
     xyz = display_xyz(pixels[CENTRE, CENTRE].reshape(-1, 3).mean(axis=0), "Linear Rec.709") / gain
     expected = analytic_luminance(5577, ver, thickness)
     print(
-        f"field-aligned slab ({'across' if normal_axis == 0 else 'along'} B): displayed / analytic = {xyz[1] / expected:.5f}"
+        f"field-aligned slab ({'across' if normal_axis == 0 else 'along'} B, {along:g}x): displayed / analytic = "
+        f"{xyz[1] / expected:.5f}"
     )
-    record_test_figure(
-        "calibration_field_aligned",
-        bpy.app.version_string,
-        {f"{'across' if normal_axis == 0 else 'along'} B": round(xyz[1] / expected, 5)},
-        "tests/blender/test_calibration.py::test_field_aligned_slab_renders_its_analytic_luminance",
-        tolerance=RECORD_TOLERANCE,
-    )
-    assert xyz[1] == pytest.approx(expected, rel=1e-2)
     # Placed by the file's transform: the slab's light is in the centre, none at the image's corners
     assert pixels[0, 0].max() < 1e-3 * pixels[CENTRE, CENTRE].max()
+    return float(xyz[1] / expected)
