@@ -8,7 +8,10 @@ four-triangle pyramid: two upper faces, two lower faces) reaching the crown radi
 
 with H/R ≈ 6–10 for boreal spruce (a modelling choice, not a measured proportion). Whorls sit every ~0.3–0.5 m
 (spruce) or ~0.7 m (pine), turned by the golden angle so branches of successive whorls fill the
-gaps. Up-facing branch surfaces carry snow (a per-face value 0..1 from the face normal's z and a
+gaps. Inside the blades a closed cone of needles (the crown's core, half the crown radius) keeps
+the sky from showing through the middle of a crown, as it does not in a real spruce: from a few
+tens of metres on, the gaps between blades are smaller than a pixel and would only be grain.
+Up-facing branch surfaces carry snow (a per-face value 0..1 from the face normal's z and a
 per-branch draw), which the material mixes with needles; the trunk never does.
 
 Nothing here imports bpy: :func:`conifer_mesh` returns arrays that :mod:`.landscape` writes into
@@ -40,6 +43,7 @@ class ConiferShape:
     droop_deg: float = 28.0  # droop of the lowest branches; the top ones rise a little
     blade_width: float = 0.32  # half-width at mid-length, as a fraction of branch length
     snow_cover: float = 0.7  # share of branches holding snow
+    core: float = 0.5  # radius of the crown's opaque core, as a fraction of r(z) (0: none)
     seed: int = 0
 
     def __post_init__(self):
@@ -52,6 +56,7 @@ class ConiferShape:
             ("droop_deg", -30.0, 80.0),
             ("blade_width", 0.02, 1.0),
             ("snow_cover", 0.0, 1.0),
+            ("core", 0.0, 0.95),
         )
         for name, low, high in checks:
             value = getattr(self, name)
@@ -173,7 +178,43 @@ def conifer_mesh(shape: ConiferShape) -> ConiferMesh:
     t = np.clip((mesh.face_normals()[len(trunk_f) :, 2] - 0.35) / 0.4, 0.0, 1.0)
     holds = np.repeat(rng.random(len(zz)) < shape.snow_cover, 4)
     mesh.snow[len(trunk_f) :] = t * t * (3.0 - 2.0 * t) * holds
+    if shape.core > 0.0:
+        mesh = _with_core(mesh, shape, z[0], z[-1])
     return mesh
+
+
+def _with_core(mesh: ConiferMesh, shape: ConiferShape, bottom_m: float, top_m: float, sides: int = 8):
+    """Add the crown's core: a closed cone of needles (no snow) of radius ``shape.core`` · r(z)
+    from the lowest whorl to the leader. Inside a real crown the shoots of many whorls overlap so
+    densely that no sky shows through; the blades alone leave gaps smaller than a pixel from a
+    few tens of metres on, and each such pixel's samples see tree or sky at random (grain)."""
+    levels = np.linspace(bottom_m, top_m, 6)
+    radii = shape.core * crown_radius(levels, shape.height_m, shape.radius_m, shape.taper_power)
+    angles = np.linspace(0.0, 2.0 * np.pi, sides, endpoint=False)
+    ring = np.stack(
+        [np.outer(radii, np.cos(angles)), np.outer(radii, np.sin(angles)), np.repeat(levels[:, None], sides, 1)], -1
+    ).reshape(-1, 3)
+    apex = len(ring)
+    vertices = np.concatenate([ring, [[0.0, 0.0, shape.height_m * 0.98]], [[0.0, 0.0, bottom_m]]])
+    faces = []
+    for level in range(len(levels) - 1):
+        for k in range(sides):
+            i0, i1 = level * sides + k, level * sides + (k + 1) % sides
+            faces += [(i0, i1, i1 + sides), (i0, i1 + sides, i0 + sides)]
+    top = (len(levels) - 1) * sides
+    faces += [(top + k, top + (k + 1) % sides, apex) for k in range(sides)]
+    faces += [(k, (k + 1) % sides, apex + 1) for k in range(sides)]  # the underside closes it
+    faces = np.array(faces)
+    centres = np.zeros((len(faces), 3))
+    centres[:, 2] = 0.5 * (bottom_m + top_m)
+    faces = _outward(vertices, faces, centres)
+    offset = len(mesh.vertices)
+    return ConiferMesh(
+        vertices=np.concatenate([mesh.vertices, vertices]),
+        faces=np.concatenate([mesh.faces, faces + offset]),
+        snow=np.concatenate([mesh.snow, np.zeros(len(faces))]),
+        material=np.concatenate([mesh.material, np.ones(len(faces), dtype=np.int64)]),
+    )
 
 
 def variants(count: int = 6, height_m: float = 12.0, seed: int = 0) -> list[ConiferShape]:

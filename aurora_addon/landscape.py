@@ -49,8 +49,18 @@ SNOW_ALBEDO = 0.9
 """Diffuse reflectance of the snow (fresh snow 0.96-0.99, less with impurities: :cite:`WarrenWiscombe1980`)."""
 
 FOREST_RADIUS_M = 2_000.0
-"""Trees stand within this distance of the camera by default; farther ones are below a pixel at
-14 mm and 960 px (12 m at 2 km: 0.34°, ~3 px) and cost BVH nodes for nothing."""
+"""The forest (trees, then its far canopy: :data:`CANOPY_FROM_M`) reaches this far from the camera
+by default; farther trees are about a pixel at 14 mm and 960 px (12 m at 2 km: 0.34°, ~2 px)."""
+
+
+CANOPY_FROM_M = 300.0
+"""Beyond this distance the builder's forest is its far canopy (:func:`terrain.canopy_shell`),
+not instanced trees. At 14 mm and 960 px (2.7 mrad a pixel) an 11 m spruce 300 m away is 14 px
+tall and 4 px wide, and the farther trees, a few pixels each and overlapping, make a dark band
+whose every edge pixel sees tree or sky at random: grain. Chosen by measurement (480×270, 32
+samples, make render's settings: display noise off the stars 0.270 levels with the canopy from
+700 m, 0.251 from 300 m, ``bench/landscape.py --canopy-from``), the transition checked in a
+960×540 render (no seam: tests/blender/test_landscape.py compares it with every tree instanced)."""
 
 
 @dataclass(frozen=True)
@@ -60,6 +70,8 @@ class ForestSettings:
     radius_m: float = FOREST_RADIUS_M
     variants: int = 6
     seed: int = 0
+    canopy_from_m: float = CANOPY_FROM_M
+    """Trees stand as instances out to here, the far canopy beyond (to ``radius_m``)."""
 
 
 # ---------------------------------------------------------------------------------------------
@@ -154,8 +166,21 @@ def snow_material():
     return _diffuse_material("Aurora Snow", (SNOW_ALBEDO,) * 3)
 
 
+SNOW_DETAIL_M = (60.0, 240.0)
+"""From the first distance to the second (metres from the camera) the needles' per-face snow
+blends into its mean (:data:`FAR_SNOW_SHARE`). A branch's snow patch is about half a metre: at
+14 mm and 960 px (2.7 mrad a pixel) it fills a pixel at ~190 m, and farther each pixel's samples
+land on snow (albedo 0.86) or needles (0.03) at random, grain that the denoiser keeps because
+its albedo guide has the same grain. Blended, a distant crown is the grey it averages to."""
+
+FAR_SNOW_SHARE = 0.40
+"""The share of snow a crown shows from the side at a distance, where its patches blend
+(matched in a render: the treeline as bright with the blend as without, tests/blender/test_landscape.py)."""
+
+
 def needle_material():
-    """Dark spruce needles (albedo ~0.05), mixed with snow by the mesh's per-face ``snow`` value."""
+    """Dark spruce needles (albedo ~0.05), mixed with snow by the mesh's per-face ``snow`` value,
+    which far from the camera blends into its mean (:data:`SNOW_DETAIL_M`)."""
     material = _tag(bpy.data.materials.new("Aurora Conifer Needles"))
     tree = node_tree(material)
     nodes, links = tree.nodes, tree.links
@@ -168,8 +193,20 @@ def needle_material():
     attribute = nodes.new("ShaderNodeAttribute")
     attribute.attribute_type = "GEOMETRY"
     attribute.attribute_name = "snow"
+    camera = nodes.new("ShaderNodeCameraData")
+    far = nodes.new("ShaderNodeMapRange")
+    far.name = "Snow Detail"
+    far.interpolation_type = "SMOOTHSTEP"
+    far.inputs["From Min"].default_value, far.inputs["From Max"].default_value = SNOW_DETAIL_M
+    blend = nodes.new("ShaderNodeMix")
+    blend.name = "Far Snow"
+    blend.data_type = "FLOAT"
+    links.new(camera.outputs["View Distance"], far.inputs["Value"])
+    links.new(far.outputs["Result"], blend.inputs["Factor"])
+    links.new(attribute.outputs["Fac"], blend.inputs["A"])
+    blend.inputs["B"].default_value = FAR_SNOW_SHARE
     mix = nodes.new("ShaderNodeMixShader")
-    links.new(attribute.outputs["Fac"], mix.inputs[0])
+    links.new(blend.outputs["Result"], mix.inputs[0])
     links.new(needles.outputs[0], mix.inputs[1])
     links.new(snow.outputs[0], mix.inputs[2])
     links.new(mix.outputs[0], out.inputs["Surface"])
@@ -281,6 +318,15 @@ def forest_node_group(variants_collection):
     links.new(attribute("scale", "FLOAT"), instance.inputs["Scale"])
     links.new(instance.outputs[0], sink.inputs[0])
     return group
+
+
+def canopy_mesh(shell: terrain.CanopyShell, needles):
+    """The far canopy's mesh, in the needle material (its ``snow`` per face as the trees')."""
+    mesh = _mesh("Aurora Far Canopy", shell.vertices, shell.faces.ravel(), np.full(len(shell.faces), 3))
+    mesh.materials.append(needles)
+    snow = mesh.attributes.new("snow", "FLOAT", "FACE")
+    snow.data.foreach_set("value", shell.snow.astype(np.float32))
+    return mesh
 
 
 def forest_points_mesh(scatter: terrain.Scatter, z, nominal_heights):
@@ -477,9 +523,11 @@ def build(
         raise ValueError(f"camera preset '{camera}' is not one of {', '.join(CAMERA_PRESETS)}")
     if not (100.0 <= forest.radius_m <= 20_000.0):
         raise ValueError(f"forest radius = {forest.radius_m} m is outside the valid range 100..20000")
+    if not (100.0 <= forest.canopy_from_m <= 20_000.0):
+        raise ValueError(f"far canopy from = {forest.canopy_from_m} m is outside the valid range 100..20000")
     relief = terrain.Relief(seed=seed, far_m=relief_m, near_m=min(4.0, relief_m))
     lake = terrain.Lake(seed=seed) if landscape == "LAKE" else None
-    scatter = z = None
+    scatter = z = shell = None
     if landscape != "TUNDRA":
 
         def inside(x, y):
@@ -495,6 +543,27 @@ def build(
             clearing_m=30.0 if lake is None else 20.0,
             keep=keep,
         )
+        if forest.canopy_from_m < forest.radius_m:
+            # The same stands (scattered over the whole radius, so the glades do not move), the
+            # far ones drawn by the canopy.
+            shell = terrain.canopy_shell(
+                forest.canopy_from_m,
+                forest.radius_m,
+                relief,
+                forest.height_m,
+                terrain.spacing_for_density(forest.density_per_ha),
+                forest.seed + seed,
+                scatter.glade_threshold,
+                lake,
+            )
+            near = np.hypot(scatter.xy[:, 0], scatter.xy[:, 1]) < forest.canopy_from_m
+            scatter = terrain.Scatter(
+                xy=scatter.xy[near],
+                height_m=scatter.height_m[near],
+                variant=scatter.variant[near],
+                turn_rad=scatter.turn_rad[near],
+                glade_threshold=scatter.glade_threshold,
+            )
         z = terrain.ground_height(scatter.xy[:, 0], scatter.xy[:, 1], relief, lake) - 0.2
         conifers.variants(forest.variants, forest.height_m, forest.seed)  # validates the variant count
     user_camera = scene.camera if keep_camera and scene.camera is not None and not _tagged(scene.camera) else None
@@ -512,7 +581,11 @@ def build(
             water.data.materials.append(lake_material(lake_frozen))
             collection.objects.link(water)
         if scatter is not None and len(scatter):
-            make_forest(collection, scatter, z, forest)
+            trees = make_forest(collection, scatter, z, forest)
+            if shell is not None and len(shell.faces):
+                needles = trees["variants"].objects[0].data.materials[1]  # the trees' own needles
+                canopy = _tag(bpy.data.objects.new("Aurora Far Canopy", canopy_mesh(shell, needles)))
+                collection.objects.link(canopy)
         if user_camera is None:
             cam = camera_object(camera)
             collection.objects.link(cam)

@@ -60,6 +60,16 @@ class AuroraLandscapeProperties(bpy.types.PropertyGroup):
         max=20_000.0,
         soft_max=5_000.0,
     )
+    canopy_from_m: FloatProperty(
+        name="Far Canopy From (m)",
+        description="Beyond this distance the forest is drawn as one canopy with a serrated top instead of "
+        "single trees (a few pixels each there, they would only add grain); at or beyond the forest radius: "
+        "every tree instanced",
+        default=landscape.CANOPY_FROM_M,
+        min=100.0,
+        max=20_000.0,
+        soft_max=5_000.0,
+    )
     relief_m: FloatProperty(
         name="Hills (m)",
         description="Height of the distant hills in metres (the foreground stays gentle)",
@@ -77,7 +87,11 @@ class AuroraLandscapeProperties(bpy.types.PropertyGroup):
 
     def forest(self) -> landscape.ForestSettings:
         return landscape.ForestSettings(
-            density_per_ha=self.tree_density, height_m=self.tree_height_m, radius_m=self.forest_radius_m, seed=self.seed
+            density_per_ha=self.tree_density,
+            height_m=self.tree_height_m,
+            radius_m=self.forest_radius_m,
+            seed=self.seed,
+            canopy_from_m=self.canopy_from_m,
         )
 
 

@@ -258,6 +258,7 @@ class VIEW3D_PT_aurora_scene(AuroraPanel, bpy.types.Panel):
         column.prop(settings, "tree_density")
         column.prop(settings, "tree_height_m")
         column.prop(settings, "forest_radius_m")
+        column.prop(settings, "canopy_from_m")
         layout.prop(settings, "relief_m")
         row = layout.row()
         row.active = settings.landscape == "LAKE"

@@ -265,6 +265,8 @@ class Scatter:
     height_m: np.ndarray
     variant: np.ndarray
     turn_rad: np.ndarray
+    glade_threshold: float = -math.inf
+    """The glade noise (:func:`glade_noise`) value above which this forest's stands grow (−∞: no glades)."""
 
     def __len__(self):
         return len(self.xy)
@@ -275,6 +277,18 @@ def spacing_for_density(trees_per_hectare: float) -> float:
     if not (0.5 <= trees_per_hectare <= 5000.0):
         raise ValueError(f"tree density = {trees_per_hectare} trees/ha is outside the valid range 0.5..5000")
     return math.sqrt(0.6 * 10_000.0 / trees_per_hectare)
+
+
+GLADE_WAVELENGTH_M: float = 400.0
+"""Lattice cell of the noise that opens bogs and glades between the stands, in metres."""
+
+
+def glade_noise(seed: int, x, y):
+    """The low-frequency noise (−1..1) whose highest values are forest and lowest glades; the
+    instanced trees and the far canopy (:func:`canopy_shell`) read the same field."""
+    return ValueNoise(np.random.default_rng(seed + 1))(
+        np.asarray(x, dtype=np.float64) / GLADE_WAVELENGTH_M, np.asarray(y, dtype=np.float64) / GLADE_WAVELENGTH_M
+    )
 
 
 def forest_scatter(
@@ -313,10 +327,12 @@ def forest_scatter(
     bearing = np.degrees(np.arctan2(x, y)) - heading_deg
     off_axis = np.abs((bearing + 180.0) % 360.0 - 180.0)
     mask = (distance > clearing_m) & ~((distance < 2.0 * clearing_m) & (off_axis < 35.0))
+    threshold = -math.inf
     if patchiness > 0.0:
-        glades = ValueNoise(np.random.default_rng(seed + 1))(x / 400.0, y / 400.0)
+        glades = glade_noise(seed, x, y)
         if len(glades):
-            mask &= glades > np.quantile(glades, patchiness)
+            threshold = float(np.quantile(glades, patchiness))
+            mask &= glades > threshold
     if keep is not None and mask.any():
         mask[mask] = np.asarray(keep(x[mask], y[mask]), dtype=bool)
     xy = xy[mask]
@@ -328,4 +344,107 @@ def forest_scatter(
         height_m=mean_height_m * np.exp(rng.normal(0.0, 0.25, n)).clip(0.3, 2.5),
         variant=rng.integers(0, variants, n),
         turn_rad=rng.uniform(0.0, 2.0 * np.pi, n),
+        glade_threshold=threshold,
     )
+
+
+@dataclass
+class CanopyShell:
+    """The far forest's stand-in: a triangle mesh over the ground whose top is the stand's tree
+    tops. Vertices (N, 3) in metres (world), faces (M, 3), per-face ``snow`` 0..1."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    snow: np.ndarray
+
+    def face_normals(self) -> np.ndarray:
+        a, b, c = (self.vertices[self.faces[:, k]] for k in range(3))
+        n = np.cross(b - a, c - a)
+        return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+
+
+CANOPY_MAX_VERTICES: int = 400_000
+"""The most vertices a far canopy gets; a denser forest's canopy is drawn at a wider spacing."""
+
+
+def canopy_shell(
+    inner_m: float,
+    outer_m: float,
+    relief: Relief,
+    mean_height_m: float,
+    spacing_m: float,
+    seed: int,
+    glade_threshold: float = -math.inf,
+    lake: Lake | None = None,
+    keep=None,
+    snow_cover: float = 0.7,
+) -> CanopyShell:
+    """The forest from ``inner_m`` to ``outer_m`` as a photograph shows it there: an opaque canopy.
+
+    Beyond a few hundred metres a tree spans a few pixels, and thousands of them against the sky
+    leave each treeline pixel a random mix of tree and sky: grain that falls only slowly with
+    samples. Seen from a tripod, a stand a few hundred metres deep is opaque below its tree tops
+    (60 trees/ha with 3 m crowns: optical depth ≈ 0.006 m⁻² × 3 m × 300 m ≈ 5 at mid-height), so it
+    is drawn as a surface: a polar grid at about the tree ``spacing_m`` over the ground
+    (:func:`ground_height`), every other vertex (a checkerboard) raised to a tree top (lognormal
+    around ``mean_height_m``, σ 0.25, as the instanced trees) and the others to 30-60 % of that
+    height, split along the low diagonal, so every top is its own spike and the skyline is a
+    serrated row of crowns. The canopy follows the stands of :func:`forest_scatter` (the same
+    :func:`glade_noise` above ``glade_threshold``; ``keep(x, y)`` and the ``lake`` as the trees),
+    rises from the ground over two spacings inside ``inner_m`` (under the last instanced trees: no
+    gap) and falls over two spacings to ``outer_m``; faces wholly outside a stand are left out.
+    Snow lies on up-facing faces as on the trees (:func:`conifers.conifer_mesh`), on a share
+    ``snow_cover`` of them. Returns the mesh (metres, world frame).
+    """
+    if not (0.0 < inner_m < outer_m and math.isfinite(outer_m)):
+        raise ValueError(f"canopy from {inner_m} m to {outer_m} m: need 0 < inner < outer")
+    if not (1.0 <= mean_height_m <= 60.0):
+        raise ValueError(f"tree height = {mean_height_m} m is outside the valid range 1..60")
+    if not (spacing_m > 0.0 and math.isfinite(spacing_m)):
+        raise ValueError(f"canopy spacing = {spacing_m} m must be a positive number")
+    ramp = 2.0 * spacing_m
+    start = max(inner_m - ramp, 0.5 * inner_m)
+    # Widen the spacing if the grid would be too large (a very dense forest far out).
+    area_cells = (outer_m - start) * 2.0 * math.pi * outer_m / spacing_m**2
+    spacing = spacing_m * max(1.0, math.sqrt(area_cells / CANOPY_MAX_VERTICES))
+    radii = np.arange(start, outer_m + 0.5 * spacing, spacing)
+    segments = int(math.ceil(2.0 * math.pi * outer_m / spacing / 2.0)) * 2  # even: the checkerboard closes
+    angles = np.linspace(0.0, 2.0 * np.pi, segments, endpoint=False)
+    rng = np.random.default_rng(seed + 3)
+    # Jitter each vertex by up to a third of a cell so the crowns do not stand in visible rows.
+    rr = radii[:, None] + rng.uniform(-1.0, 1.0, (len(radii), segments)) * spacing / 3.0
+    aa = angles[None, :] + rng.uniform(-1.0, 1.0, (len(radii), segments)) * (spacing / 3.0) / rr
+    x, y = (rr * np.cos(aa)).ravel(), (rr * np.sin(aa)).ravel()
+    r = rr.ravel()
+    stand = np.clip((r - start) / (inner_m - start), 0.0, 1.0) * np.clip((outer_m - r) / ramp, 0.0, 1.0)
+    if math.isfinite(glade_threshold):
+        # The trees stop where the noise crosses the threshold: the canopy fades over ±0.02 of it.
+        stand = stand * np.clip((glade_noise(seed, x, y) - glade_threshold + 0.02) / 0.04, 0.0, 1.0)
+    if lake is not None:
+        stand = stand * np.clip(lake.inside(x, y) / 0.08, 0.0, 1.0)
+    if keep is not None:
+        stand = stand * np.asarray(keep(x, y), dtype=np.float64)
+    ring, seg = np.meshgrid(np.arange(len(radii)), np.arange(segments), indexing="ij")
+    top = ((ring + seg) % 2 == 0).ravel()
+    crown = mean_height_m * np.exp(rng.normal(0.0, 0.25, len(r))).clip(0.3, 2.5)
+    height = np.where(top, crown, crown * rng.uniform(0.3, 0.6, len(r))) * stand
+    # Outside the stands the shell sinks a metre under the snow (no coincident surfaces).
+    z = ground_height(x, y, relief, lake) + np.where(stand > 0.0, height - 0.2, -1.0)
+    vertices = np.column_stack([x, y, z])
+    index = np.arange(len(r)).reshape(len(radii), segments)
+    nxt = np.roll(index, -1, axis=1)
+    a, b, c, d = index[:-1], nxt[:-1], nxt[1:], index[1:]  # quad corners (ring i: a b, ring i+1: d c)
+    # a and c are tops when (i + j) is even: split along b-d (the low diagonal), else along a-c.
+    even = ((ring[:-1] + seg[:-1]) % 2 == 0)[..., None]
+    first = np.where(even, np.stack([a, b, d], -1), np.stack([a, b, c], -1))
+    second = np.where(even, np.stack([b, c, d], -1), np.stack([a, c, d], -1))
+    faces = np.concatenate([first.reshape(-1, 3), second.reshape(-1, 3)])
+    faces = faces[(stand[faces] > 0.0).any(axis=1)]
+    shell = CanopyShell(vertices=vertices, faces=faces, snow=np.zeros(len(faces)))
+    normals = shell.face_normals()
+    down = normals[:, 2] < 0.0
+    shell.faces[down] = shell.faces[down][:, [0, 2, 1]]
+    nz = np.abs(normals[:, 2])
+    t = np.clip((nz - 0.35) / 0.4, 0.0, 1.0)
+    shell.snow[:] = t * t * (3.0 - 2.0 * t) * (rng.random(len(faces)) < snow_cover)
+    return shell

@@ -146,6 +146,10 @@ PRESET_VOXELS = False
 """Bake at the preset's own voxels (``render.py --preset-voxels``) instead of the camera's: ``--preset-voxels``."""
 
 
+CANOPY_FROM_M = None
+"""``--canopy-from``: the distance beyond which the forest is its far canopy (None: the add-on's default)."""
+
+
 def scene_for(kind, size, folder):
     """One of the three scenes, built as ``scripts/render.py`` builds the default scene: the frame's
     size first, the aurora added at preview and baked at final quality with the camera's voxels,
@@ -157,6 +161,8 @@ def scene_for(kind, size, folder):
     scene.aurora_landscape.landscape = "TUNDRA" if kind == "aurora only" else "FOREST"
     if kind != "default" and hasattr(scene, "aurora_sky"):
         scene.aurora_sky.use_stars = False
+    if CANOPY_FROM_M is not None:
+        scene.aurora_landscape.canopy_from_m = CANOPY_FROM_M
     assert bpy.ops.aurora.build_scene() == {"FINISHED"}
     if kind != "default":
         uniform_sky(scene)
@@ -231,6 +237,7 @@ def setup_of(scene) -> dict:
             "seed": land.seed,
             "tree_density": land.tree_density,
             "trees": landscape.tree_count(scene),
+            **({"canopy_from_m": land.canopy_from_m} if hasattr(land, "canopy_from_m") else {}),
         },
         "stars": int(stars["aurora_star_count"]) if stars is not None else 0,
         "world": scene.world.name if scene.world else None,
@@ -529,8 +536,11 @@ def forest_cost(trees, folder):
     scene = bpy.context.scene
     land = scene.aurora_landscape
     land.landscape = "FOREST"
-    # Trees ≈ density × area × 0.65 (35 % glades) over the 2 km forest radius.
+    # Trees ≈ density × area × 0.65 (35 % glades) over the 2 km forest radius, every one instanced
+    # (no far canopy): the cost of instancing that many.
     land.tree_density = trees / (math.pi * land.forest_radius_m**2 / 1e4 * 0.65)
+    if hasattr(land, "canopy_from_m"):
+        land.canopy_from_m = land.forest_radius_m
     rss_before = rss_mb()
     start = time.perf_counter()
     assert bpy.ops.aurora.build_scene() == {"FINISHED"}
@@ -1003,7 +1013,8 @@ def section(result) -> str:
         lines += ["", text]
     lines += [
         "",
-        "Forest memory and build time (Geometry-Nodes instances, never realized; render 240×135, 1 sample):",
+        "Forest memory and build time (Geometry-Nodes instances, never realized, every tree instanced out to the "
+        "2 km forest radius; render 240×135, 1 sample):",
         "",
         "| trees | build s | render s | Cycles memory MB | render's resident peak MB | process RSS growth MB "
         "| triangles stored | triangles if realized |",
@@ -1280,6 +1291,14 @@ def main(argv=None) -> int:
         action="store_true",
         help="bake at the preset's voxels (render.py --preset-voxels), not the camera's (make render's default)",
     )
+    parser.add_argument(
+        "--canopy-from",
+        type=float,
+        default=None,
+        metavar="M",
+        help="the forest scenes' far canopy from this distance in metres (default: the add-on's; the forest "
+        "radius or more: every tree instanced)",
+    )
     parser.add_argument("--trees", default="1000,10000", help="forest sizes of the memory rows ('' for none)")
     parser.add_argument(
         "--light-samples", type=int, default=8, help="samples of the aurora-light renders (0: not measured)"
@@ -1335,8 +1354,9 @@ def main(argv=None) -> int:
         write_docs(result)
         return 0
     earlier = json.loads(args.merge.read_text(encoding="utf-8")) if args.merge is not None else None
-    global PRESET_VOXELS
+    global PRESET_VOXELS, CANOPY_FROM_M
     PRESET_VOXELS = args.preset_voxels
+    CANOPY_FROM_M = args.canopy_from
     load_start = os.getloadavg()[0]
     blender()
     render_speed.install()

@@ -189,6 +189,83 @@ def test_tree_silhouettes_are_darker_than_the_sky_above_them(addon, tmp_path):
     assert np.median(pairs[:, 0] / pairs[:, 1]) < 0.5 and np.mean(pairs[:, 0] < 0.6 * pairs[:, 1]) > 0.75
 
 
+def glowing_forest(scene):
+    """The conifers and the far canopy (they share the needle material) glowing, the world black."""
+    for material in bpy.data.materials:
+        if material.name.startswith("Aurora Conifer"):
+            material.node_tree.nodes.clear()
+            out = material.node_tree.nodes.new("ShaderNodeOutputMaterial")
+            light = material.node_tree.nodes.new("ShaderNodeEmission")
+            material.node_tree.links.new(light.outputs[0], out.inputs["Surface"])
+    scene.world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.0
+
+
+def treeline(canopy_from_m, tmp_path, size=(320, 180)):
+    """The default forest with the far canopy from ``canopy_from_m`` (the radius: every tree
+    instanced): night luminance, forest coverage (0..1) and the rows of its treeline band."""
+    scene = build(canopy_from_m=canopy_from_m)
+    night = render(scene, tmp_path / f"night_{canopy_from_m:g}.exr", size=size, samples=32) @ LUMINANCE
+    glowing_forest(scene)
+    cover = render(scene, tmp_path / f"cover_{canopy_from_m:g}.exr", size=size, samples=32) @ LUMINANCE
+    return scene, night, np.clip(cover, 0.0, 1.0)
+
+
+def test_the_far_canopy_draws_the_treeline_the_single_trees_would(addon, tmp_path):
+    """Beyond ``canopy_from_m`` the builder draws the forest as one canopy (terrain.canopy_shell):
+    seen from the camera it must cover the sky where the instanced trees did (no gap between the
+    near trees and it, no band of snow at the seam, nothing towering above the tree tops) and be as
+    dark. Pulled in to 300 m here so that it makes most of the treeline."""
+    land = landscape_module(addon)
+    trees_scene, trees_night, trees_cover = treeline(land.FOREST_RADIUS_M, tmp_path)
+    assert "Aurora Far Canopy" not in bpy.data.objects
+    every_tree = land.tree_count(trees_scene)
+    canopy_scene, canopy_night, canopy_cover = treeline(300.0, tmp_path)
+    canopy = bpy.data.objects["Aurora Far Canopy"]
+    assert canopy.users_collection[0] == land.landscape_collection(canopy_scene)
+    assert land.tree_count(canopy_scene) < 0.1 * every_tree, "only the near trees are instanced"
+    horizon = int(round(horizon_row(canopy_scene)))
+    # Row coverage over the treeline band: the canopy covers at least as much of each row as the
+    # trees did (a gap or a seam of snow shows as less) and reaches no higher than they do.
+    rows = slice(horizon - 12, horizon + 3)
+    by_trees, by_canopy = trees_cover[rows].mean(axis=1), canopy_cover[rows].mean(axis=1)
+    print("coverage by row, trees:", np.round(by_trees, 2), "canopy:", np.round(by_canopy, 2))
+    dense = by_trees > 0.5
+    assert dense.sum() >= 3 and np.all(by_canopy[dense] > 0.9 * by_trees[dense])
+    # Opaque where the single trees left the sky showing between them (that mix was the grain),
+    # but no higher: where the trees cover less than half a row, so does the canopy.
+    assert np.all(by_canopy[~dense] <= by_trees[~dense] + 0.05), "no canopy above the tree tops"
+    # Shaded as the trees it replaces: where both cover the pixel wholly, as bright within 25 %;
+    # and no row of the treeline brighter (a seam of snow between the near trees and the canopy).
+    band = slice(horizon - 8, horizon + 2)
+    solid = (trees_cover[band] > 0.95) & (canopy_cover[band] > 0.95)
+    surface = canopy_night[band][solid].mean() / trees_night[band][solid].mean()
+    ratio = canopy_night[band].mean(axis=1) / trees_night[band].mean(axis=1)
+    sky = trees_night[horizon - 30 : horizon - 20].mean()
+    print(f"canopy / trees where both are solid: {surface:.2f} over {solid.sum()} px; by row:", np.round(ratio, 2))
+    assert solid.sum() > 100 and 0.75 < surface < 1.25
+    assert np.all(ratio < 1.1)
+    assert canopy_night[band].mean() < 0.7 * sky
+
+
+def test_distant_crowns_blend_their_snow_into_a_grey_as_bright_as_its_patches(addon, tmp_path):
+    """Far from the camera the needles' per-face snow blends into FAR_SNOW_SHARE (sub-pixel
+    patches are grain, not detail): the treeline must stay as bright as with every patch drawn,
+    i.e. the share is what the patches average to."""
+    land = landscape_module(addon)
+    scene = build()
+    size = (320, 180)
+    blended = render(scene, tmp_path / "blended.exr", size=size, samples=64) @ LUMINANCE
+    detail = bpy.data.materials["Aurora Conifer Needles"].node_tree.nodes["Snow Detail"]
+    assert tuple(detail.inputs[k].default_value for k in ("From Min", "From Max")) == land.SNOW_DETAIL_M
+    detail.inputs["From Min"].default_value, detail.inputs["From Max"].default_value = 1e7, 2e7  # every patch
+    patches = render(scene, tmp_path / "patches.exr", size=size, samples=64) @ LUMINANCE
+    horizon = int(round(horizon_row(scene)))
+    band = slice(horizon - 8, horizon + 2)
+    ratio = blended[band].mean() / patches[band].mean()
+    print(f"treeline luminance, blended / every patch: {ratio:.3f}")
+    assert 0.9 < ratio < 1.1
+
+
 def test_horizon_is_a_step_in_the_column_profile(addon, tmp_path):
     scene = build(landscape="TUNDRA", relief_m=0.0)  # bare curved snow: the horizon is sharp
     scene.world.node_tree.nodes["Background"].inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -150,3 +151,102 @@ def test_variants_differ_are_deterministic_and_bounded():
         conifers.variants(3)
     with pytest.raises(ValueError, match="slenderness"):
         conifers.ConiferShape(slenderness=0.0)
+
+
+def _canopy_over_stands(inner=700.0, outer=2000.0, density=60.0, height=11.0, seed=0):
+    relief = terrain.Relief(seed=seed)
+    scatter = terrain.forest_scatter(outer, density, height, 6, seed, clearing_m=30.0)
+    shell = terrain.canopy_shell(
+        inner, outer, relief, height, terrain.spacing_for_density(density), seed, scatter.glade_threshold
+    )
+    x, y, z = shell.vertices.T
+    above = z - terrain.ground_height(x, y, relief)
+    return scatter, shell, above
+
+
+def test_far_canopy_stands_where_the_trees_would_at_their_height_and_nowhere_else():
+    scatter, shell, above = _canopy_over_stands()
+    x, y = shell.vertices[:, 0], shell.vertices[:, 1]
+    r = np.hypot(x, y)
+    used = np.unique(shell.faces)
+    assert r[used].min() > 700.0 - 3 * 10.0 and r[used].max() < 2000.0 + 10.0, "from the near forest to the radius"
+    # Under the snow (sunk 1 m) or up to the tallest tree, never floating or towering.
+    assert above.min() >= -1.0 - 1e-6 and above.max() <= 2.5 * 11.0
+    # Where trees stand (the same stands), the canopy stands over them; in the glades it does not.
+    segments = int(math.ceil(2 * np.pi * 2000.0 / 10.0 / 2.0)) * 2
+    heights = above.reshape(-1, segments)  # rings from 680 m (two spacings inside 700 m) by 10 m
+    far = (np.hypot(*scatter.xy.T) > 800.0) & (np.hypot(*scatter.xy.T) < 1950.0)  # (the scatter is a square)
+    ring = np.round((np.hypot(*scatter.xy[far].T) - 680.0) / 10.0).astype(int)
+    seg = np.round(np.arctan2(scatter.xy[far, 1], scatter.xy[far, 0]) % (2 * np.pi) / (2 * np.pi) * segments)
+    around = [
+        heights[(ring + i).clip(0, len(heights) - 1), (seg.astype(int) + j) % segments]
+        for i in (-1, 0, 1)
+        for j in (-1, 0, 1)
+    ]
+    assert np.mean(np.max(around, axis=0) > 0.3 * 11.0) > 0.9
+    glade = (terrain.glade_noise(0, x, y) < scatter.glade_threshold - 0.05) & (r > 800.0) & (r < 1900.0)
+    assert glade.sum() > 1000 and np.all(above[glade] < 0.0)
+    # The stand's top: every other vertex a crown of the trees' heights (lognormal around 11 m),
+    # its neighbours lower, so the skyline is serrated, not a smooth roof.
+    standing = (r > 800.0) & (r < 1900.0) & (terrain.glade_noise(0, x, y) > scatter.glade_threshold + 0.05)
+    ok = standing.reshape(heights.shape)
+    checker = (np.add.outer(np.arange(len(heights)), np.arange(segments)) % 2 == 0) & ok
+    assert 9.0 < np.median(heights[checker]) < 13.0
+    left, right = np.roll(heights, 1, axis=1), np.roll(heights, -1, axis=1)
+    peak = (heights > np.maximum(left, right))[ok]
+    assert 0.35 < peak.mean() < 0.6, "crowns alternate with gaps along every ring"
+
+
+def test_far_canopy_snow_faces_up_determinism_and_bad_input():
+    _, shell, _ = _canopy_over_stands(inner=1500.0)
+    normals = shell.face_normals()
+    assert np.all(normals[:, 2] >= 0.0), "faces turned up (a height field)"
+    assert np.all(shell.snow[normals[:, 2] < 0.35] == 0.0) and shell.snow.max() > 0.9
+    np.testing.assert_array_equal(shell.vertices, _canopy_over_stands(inner=1500.0)[1].vertices)
+    # A very dense forest far out is drawn at a wider spacing, not a runaway mesh.
+    dense = terrain.canopy_shell(1000.0, 20_000.0, terrain.Relief(), 11.0, 1.0, 0)
+    assert len(dense.vertices) <= 1.05 * terrain.CANOPY_MAX_VERTICES
+    with pytest.raises(ValueError, match="canopy from 900"):
+        terrain.canopy_shell(900.0, 800.0, terrain.Relief(), 11.0, 10.0, 0)
+    with pytest.raises(ValueError, match="tree height"):
+        terrain.canopy_shell(700.0, 800.0, terrain.Relief(), 0.5, 10.0, 0)
+
+
+def _hits(mesh, origins, direction):
+    """Whether each ray (origins (N, 3), one direction) crosses a triangle of ``mesh`` (Möller–Trumbore)."""
+    a, b, c = (mesh.vertices[mesh.faces[:, k]] for k in range(3))
+    e1, e2 = b - a, c - a
+    p = np.cross(direction, e2)
+    det = np.einsum("ij,ij->i", e1, p)
+    ok = np.abs(det) > 1e-12
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = origins[:, None, :] - a[None]
+    u = np.einsum("nij,ij->ni", s, p) * inv
+    q = np.cross(s, e1[None])
+    v = (q @ direction) * inv
+    t = np.einsum("nij,ij->ni", q, e2) * inv
+    return np.any(ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0), axis=1)
+
+
+@pytest.mark.parametrize("kind", ["spruce", "pine"])
+def test_a_crown_is_opaque_at_its_core_not_a_lattice_of_blades(kind):
+    """Seen from the side, no sky shows through the middle of a crown: horizontal rays passing
+    the axis at 45 % of the crown radius hit the tree (the core), where the blades alone let
+    many through (the grain of a distant treeline: each such pixel sees tree or sky at random)."""
+    shape = next(s for s in conifers.variants(6, 12.0, seed=1) if s.kind == kind)
+    low = max(shape.crown_base, 0.1) * shape.height_m + 0.3
+    heights = np.linspace(low, 0.85 * shape.height_m, 12)
+    offsets = 0.45 * conifers.crown_radius(heights, shape.height_m, shape.radius_m, shape.taper_power)
+    share = {}
+    for core in (shape.core, 0.0):
+        mesh = conifers.conifer_mesh(replace(shape, core=core))
+        hits = []
+        for angle in np.linspace(0.0, np.pi, 8, endpoint=False):
+            toward = np.array([np.cos(angle), np.sin(angle), 0.0])
+            across = np.array([-np.sin(angle), np.cos(angle), 0.0])
+            origins = -20.0 * toward + offsets[:, None] * across + heights[:, None] * np.array([0.0, 0.0, 1.0])
+            hits.append(_hits(mesh, origins, toward))
+        share[core] = np.mean(hits)
+    assert share[shape.core] == 1.0
+    assert share[0.0] < 0.9, "the test can tell: blades alone leave gaps"
+    assert len(conifers.conifer_mesh(shape).faces) < 2000
