@@ -68,10 +68,14 @@ def test_build_creates_tagged_terrain_forest_camera_and_a_second_build_replaces_
     scene = build()
     collection = land.landscape_collection(scene)
     names = {obj.name for obj in collection.objects}
-    assert {"Aurora Terrain", "Aurora Forest", "Aurora Camera"} <= names
+    assert {"Aurora Terrain", "Aurora Forest", "Aurora Far Canopy", "Aurora Camera"} <= names
     assert scene.camera.name == "Aurora Camera" and scene.camera.data.lens == 14.0
-    trees = land.tree_count(scene)
-    assert 3_000 < trees < 60_000
+    # 60 trees/ha less the glades (a 400 m noise: their share so near the camera is not 35 %)
+    # and the clearing, instanced out to the far canopy (300 m).
+    trees, stand = land.tree_count(scene), 60 * math.pi * 300**2 / 1e4
+    assert 0.3 * stand < trees < 1.1 * stand
+    points = np.array([v.co[:2] for v in collection.objects["Aurora Forest"].data.vertices])
+    assert np.hypot(*points.T).max() < land.CANOPY_FROM_M
     terrain = collection.objects["Aurora Terrain"]
     z = np.array([v.co.z for v in terrain.data.vertices])
     radius = np.array([math.hypot(v.co.x, v.co.y) for v in terrain.data.vertices])
