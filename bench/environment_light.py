@@ -13,7 +13,7 @@ three ways and times each end to end:
 - *camera pixel*: the size a mirror needs (a lake: the horizon's pixel no wider than the camera's),
   with the same rule;
 - *before*: the camera-pixel size with every voxel splatted at its points along B (what every
-  scene made before, 24 s of the README picture's 43 s bake stage).
+  scene got before the size rule; read with today's reader, which no longer rebuilds SparseGrids).
 
 Error: the image's light on a horizontal surface (snow) and on a vertical one facing north (a
 tree's side toward the aurora), luminance, relative to *before* (the finest image); the images
@@ -161,13 +161,16 @@ def markdown(data: dict) -> str:
     lines = [
         "## The aurora's environment image: cost against error",
         "",
-        f"`python bench/environment_light.py` ({data['command']}; {data['date']}; {machine['cpus']} CPUs, "
+        f"`{data['command']}` ({data['date']}; {machine['cpus']} CPUs, "
         f"load average {machine['load_average_1min']} / {machine.get('load_average_1min_end')}, Blender "
         f"{f['blender']}): the default scene at {f['render_size'][0]}×{f['render_size'][1]}, {f['preset']} baked at "
         f"Final ({f['voxel_m']:g} m voxels × {f['along_field'] or 1:g} along B), its environment image made by `LightJob` ({f['workers']} workers: read the bake, forward-map it, "
-        "write and verify the EXR), end to end. Error: the image's luminance irradiance on a horizontal surface "
-        "(snow) and on a vertical one facing north (a tree's side toward the aurora) against the finest image "
-        "(*before*).",
+        "write and verify the EXR), end to end: *product*, the size the scene needs (every surface diffuse: "
+        "256 px) with field-aligned voxels under a pixel along B at their centres; *camera pixel*, the size a "
+        "mirror needs (a lake), the same rule; *before*, the image every scene got before the size rule (the "
+        "camera's pixel, every voxel's points along B; today's reader). Error: the image's luminance irradiance "
+        "on a horizontal surface (snow) and on a vertical one facing north (a tree's side toward the aurora) "
+        "against *before*.",
         "",
         "| image | size px | voxels under a pixel along B | seconds | horizontal irradiance | north-facing irradiance |",
         "|---|---|---|---|---|---|",
@@ -176,15 +179,21 @@ def markdown(data: dict) -> str:
         rule = "points along B" if row["centres_below_px"] is None else f"centres (< {row['centres_below_px']:g} px)"
         lines.append(
             f"| {name} | {row['size_px']} | {rule} | {row['seconds']:.1f} | "
-            f"{100 * row['horizontal_irradiance_error']:+.2f} % | {100 * row['north_irradiance_error']:+.2f} % |"
+            f"{100 * row['horizontal_irradiance_error']:+.4f} % | {100 * row['north_irradiance_error']:+.4f} % |"
         )
     product, before = rows["product"], rows["before"]
     lines += [
         "",
         f"The forest (every surface diffuse) takes the *product* image: {before['seconds'] / product['seconds']:.1f}× "
         f"faster than *before* ({product['seconds']:.1f} s against {before['seconds']:.1f} s) for the same light on the "
-        f"snow within {100 * abs(product['horizontal_irradiance_error']):.2f} %. A scene with a mirror (the lake's open "
-        f"water) takes the *camera pixel* image, {rows['camera pixel']['seconds']:.1f} s.",
+        f"snow within {100 * abs(product['horizontal_irradiance_error']):.4f} %. A scene with a mirror (the lake's open "
+        f"water) takes the *camera pixel* image, {rows['camera pixel']['seconds']:.1f} s"
+        + (
+            ": at that size hardly a voxel images under a pixel along B, and the centres rule changes its light by "
+            "under 0.0001 %."
+            if rows["camera pixel"]["horizontal_irradiance_error"] == 0.0
+            else "."
+        ),
     ]
     return "\n".join(lines)
 
