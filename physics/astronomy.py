@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,6 +90,10 @@ ABERRATION_CONSTANT_RAD: float = 20.49552 * ARCSEC
 """Constant of annual aberration κ = v⊕/c (Meeus ch. 23)."""
 
 
+_DATE_AND_NEXT = re.compile(r"(\d{4}-\d{2}-\d{2}|\d{8})(.)")
+"""A calendar date (extended or basic form) and the character after it, if any."""
+
+
 def parse_utc(text: str) -> _dt.datetime:
     """Parse an ISO-8601 UTC time, e.g. ``2026-12-15T22:00:00Z``.
 
@@ -100,15 +105,22 @@ def parse_utc(text: str) -> _dt.datetime:
     """
     if not isinstance(text, str):
         raise ValueError(f"time_utc = {text!r} is invalid: it must be an ISO-8601 string, e.g. 2026-12-15T22:00:00Z")
+    not_iso = ValueError(
+        f"time_utc = {text!r} is not an ISO-8601 UTC time; use YYYY-MM-DDTHH:MM[:SS]Z, e.g. 2026-12-15T22:00:00Z"
+    )
     cleaned = text.strip()
+    # fromisoformat takes any character after the date as the date/time separator, so
+    # "2026-12-15-05:00" (a date with an offset) would read as 05:00 UTC: ISO 8601 and
+    # RFC 3339 separate a time from its date by "T" ("t", or a space, in RFC 3339) only.
+    after_date = _DATE_AND_NEXT.match(cleaned)
+    if after_date is not None and after_date.group(2) not in "Tt ":
+        raise not_iso
     if cleaned.endswith(("Z", "z")):
         cleaned = cleaned[:-1] + "+00:00"
     try:
         when = _dt.datetime.fromisoformat(cleaned)
     except ValueError:
-        raise ValueError(
-            f"time_utc = {text!r} is not an ISO-8601 UTC time; use YYYY-MM-DDTHH:MM[:SS]Z, e.g. 2026-12-15T22:00:00Z"
-        ) from None
+        raise not_iso from None
     if when.tzinfo is None:
         when = when.replace(tzinfo=_dt.UTC)
     when = when.astimezone(_dt.UTC)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import datetime as dt
 import math
+import re
 import time
 
 import numpy as np
@@ -132,11 +133,29 @@ def test_times_do_not_depend_on_the_machines_time_zone(machine_five_hours_west_o
     assert astronomy.julian_date(naive) == pytest.approx(expected, abs=1e-9)
 
 
-def test_a_date_alone_with_the_utc_designator_is_its_midnight():
-    # "Z" is ISO 8601's UTC designator; Python's fromisoformat accepts it after a time but not after
-    # a bare date, so parse_utc must translate it itself.
-    assert astronomy.parse_utc("2026-12-15Z").isoformat() == "2026-12-15T00:00:00+00:00"
-    assert astronomy.parse_utc("2026-12-15T22:00:00Z") == astronomy.parse_utc("2026-12-15T22:00:00+00:00")
+@pytest.mark.parametrize(
+    "text", ["2026-12-15+01:00", "2026-12-15-05:00", "20261215-0500", "2026-12-15Z", "2026-12-15x22:00"]
+)
+def test_a_date_followed_by_anything_but_t_or_a_space_is_refused(text):
+    # Python's fromisoformat takes any character after the date as the date/time separator, so
+    # "2026-12-15-05:00" (a date with a UTC offset, not an ISO-8601 time) would read as 05:00 UTC.
+    with pytest.raises(
+        ValueError, match=re.escape(f"time_utc = '{text}' is not an ISO-8601 UTC time; use YYYY-MM-DDTHH:MM")
+    ):
+        astronomy.parse_utc(text)
+
+
+def test_the_date_and_time_separators_iso_8601_and_rfc_3339_allow_are_accepted():
+    expected = "2026-12-15T22:00:00+00:00"
+    for text in (
+        "2026-12-15T22:00Z",
+        "2026-12-15t22:00z",
+        "2026-12-15 22:00Z",
+        "20261215T2200Z",
+        "2026-12-15T22:00:00+00:00",
+    ):
+        assert astronomy.parse_utc(text).isoformat() == expected, text
+    assert astronomy.parse_utc("2026-12-15").isoformat() == "2026-12-15T00:00:00+00:00"  # a date alone: its midnight
 
 
 # --- nutation and precession ---------------------------------------------------------------------
