@@ -134,7 +134,8 @@ def test_times_do_not_depend_on_the_machines_time_zone(machine_five_hours_west_o
 
 
 @pytest.mark.parametrize(
-    "text", ["2026-12-15+01:00", "2026-12-15-05:00", "20261215-0500", "2026-12-15Z", "2026-12-15x22:00"]
+    "text",
+    ["2026-12-15+01:00", "2026-12-15-05:00", "20261215-0500", "2026-12-15Z", "2026-12-15x22:00", "2026-12-15X22:00"],
 )
 def test_a_date_followed_by_anything_but_t_or_a_space_is_refused(text):
     # Python's fromisoformat takes any character after the date as the date/time separator, so
