@@ -816,6 +816,17 @@ def _measures(sweeps):
     return [(t, m) for t in ("product", "raw") for m in METRICS if _has(sweeps, m, t)]
 
 
+def _forest_text(sweeps) -> str:
+    """How the forest scenes draw their forest, as their setups recorded it ("" before the far canopy)."""
+    land = next((s["setup"]["landscape"] for k, s in sweeps.items() if k != "aurora only" and "setup" in s), {})
+    if "canopy_from_m" not in land:
+        return ""
+    return (
+        f" The forest scenes' *trees* are the instanced ones, out to {land['canopy_from_m']:g} m; beyond, to the "
+        "forest radius, the forest is its far canopy (one mesh: `aurora_addon.terrain.canopy_shell`)."
+    )
+
+
 def _product_text(sweeps) -> str:
     """The product's settings as the sweeps recorded them, in words."""
     settings = next((s["product_settings"] for s in sweeps.values() if s.get("product_settings")), None)
@@ -884,7 +895,8 @@ def section(result) -> str:
             else ""
         )
         + " *Raw*: every pixel the given samples, no denoiser."
-        + _product_text(sweeps),
+        + _product_text(sweeps)
+        + _forest_text(sweeps),
         "",
         "| scene | trees | samples | treatment | seconds | display noise off stars (levels) | display noise "
         "(levels) | star flux noise | linear noise " + ("| display error | linear error |" if has_reference else "|"),

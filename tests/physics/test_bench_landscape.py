@@ -394,6 +394,16 @@ def test_the_section_names_the_products_pixel_filter_from_the_recorded_setup():
         assert ("a 0.75 px Gaussian pixel filter" in text) == (kind == "GAUSSIAN")
 
 
+def test_the_section_says_where_the_recorded_forest_becomes_its_far_canopy():
+    sweeps = {k: {**noise_sweep(3.0, 0.005, (8, 16), key="product"), "rows": []} for k in ("aurora only", "default")}
+    for canopy, said in ((300.0, "out to 300 m; beyond"), (650.0, "out to 650 m; beyond"), (None, None)):
+        for kind, s in sweeps.items():
+            s["setup"] = setup() if canopy is None or kind == "aurora only" else setup(landscape__canopy_from_m=canopy)
+        text = landscape.section(result_of(sweeps))
+        assert ("far canopy" in text) == (said is not None), "runs before the canopy say nothing of it"
+        assert said is None or said in text
+
+
 def test_the_aurora_light_row_says_whether_it_was_rendered_raw_or_at_make_renders_settings():
     sweeps = {"aurora only": noise_sweep(1.0, 0.02)}
     light = {"samples": 128, "seconds_lit": 3.0, "seconds_unlit": 2.0, "snow_brightening": 1.1}
