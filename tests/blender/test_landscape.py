@@ -170,13 +170,7 @@ def test_tree_silhouettes_are_darker_than_the_sky_above_them(addon, tmp_path):
     scene = build(tree_density=60.0, forest_radius_m=300.0)
     night = render(scene, tmp_path / "trees.exr", size=(128, 72)) @ LUMINANCE
     # Where the trees are: the same view with the conifers glowing and the world black.
-    for material in bpy.data.materials:
-        if material.name.startswith("Aurora Conifer"):
-            material.node_tree.nodes.clear()
-            out = material.node_tree.nodes.new("ShaderNodeOutputMaterial")
-            light = material.node_tree.nodes.new("ShaderNodeEmission")
-            material.node_tree.links.new(light.outputs[0], out.inputs["Surface"])
-    scene.world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.0
+    glowing_forest(scene)
     scene.cycles.samples = 4
     tree = render(scene, tmp_path / "mask.exr", size=(128, 72), samples=4) @ LUMINANCE > 0.9
     assert tree.sum() > 50, "trees in view"
