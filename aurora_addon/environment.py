@@ -507,11 +507,19 @@ def is_current(scene) -> bool:
     return key is not None and key == world[KEY_PROPERTY] and _image_is_ours(world, key)
 
 
+def _attached_image(world):
+    """The image datablock of the world's environment-image node (:func:`attach`), or None."""
+    node = next(
+        (n for n in world.node_tree.nodes if n.name.startswith(NODE_PREFIX) and n.bl_idname == "ShaderNodeTexImage"),
+        None,
+    )
+    return node.image if node is not None else None
+
+
 def _image_is_ours(world, key: str) -> bool:
     """Whether the world's environment image is ours for ``key``: packed into the .blend (the data
     attached), or a file whose header carries the key (a file replaced on disk since is not)."""
-    nodes = [n for n in world.node_tree.nodes if n.name.startswith(NODE_PREFIX) and n.bl_idname == "ShaderNodeTexImage"]
-    image = nodes[0].image if nodes else None
+    image = _attached_image(world)
     if image is None:
         return False
     if image.packed_file is not None:
@@ -624,14 +632,7 @@ def light_status(scene) -> tuple[str, str] | None:
         return None
     world = scene.world
     if is_current(scene):
-        image = next(
-            (
-                n.image
-                for n in world.node_tree.nodes
-                if n.name.startswith(NODE_PREFIX) and n.bl_idname == "ShaderNodeTexImage"
-            ),
-            None,
-        )
+        image = _attached_image(world)
         size = f" {image.size[0]} px" if image is not None and image.size[0] else ""
         return f"Aurora light: environment image{size}", "LIGHT_SUN"
     if light_key(scene) is None:

@@ -76,9 +76,7 @@ def directions(size: int) -> np.ndarray:
 
 def irradiance(pixels: np.ndarray, normal: tuple[float, float, float]) -> float:
     """Luminance-weighted irradiance (radiance units × sr) on a surface of ``normal`` from the image."""
-    from importlib import import_module
-
-    envmap = import_module(f"{MODULE}.physics.envmap")
+    envmap = importlib.import_module(f"{MODULE}.physics.envmap")
     size = pixels.shape[0]
     omega = envmap.zenith_camera(size).pixel_solid_angle()
     cosine = np.nan_to_num(np.clip(directions(size) @ np.asarray(normal, dtype=np.float64), 0.0, None))
